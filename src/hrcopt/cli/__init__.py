@@ -1,0 +1,1 @@
+"""The ``hrcopt`` command line: a thin shell over the library."""

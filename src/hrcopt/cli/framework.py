@@ -1,0 +1,108 @@
+"""``hrcopt decide``, ``hrcopt tree`` and ``hrcopt replay``: the decision framework applied to
+the assembly task (Sec. 5.1-5.3, Figure 4, Table 3)."""
+
+from __future__ import annotations
+
+import typer
+
+from hrcopt.cli.app import app, emit_json
+from hrcopt.humans import HumanModel
+from hrcopt.report.tree import tree_dot, tree_json, tree_text
+from hrcopt.tasks.assembly import Durations, get_case, replay, robot
+
+CASE_HELP = "The reward rule: C1 (state of the art), C2 (Eq. 13, time), C3 (Eq. 14, needs --i1 --i2)."
+HUMAN_TIME_HELP = "Human durations: one number (g and b; a wait takes 0 s) or three, g,w,b."
+ROBOT_TIME_HELP = "Robot durations: one number (g and c; a wait takes 0 s) or three, g,w,c."
+
+
+def _robot(case: str, human_time: str, robot_time: str, i1: float | None, i2: float | None):
+    metrics = get_case(case)
+    durations = Durations(human_time.split(",") if isinstance(human_time, str) else human_time,
+                          robot_time.split(",") if isinstance(robot_time, str) else robot_time)
+    model = None
+    if metrics.name == "C3" or i1 is not None or i2 is not None:
+        if i1 is None or i2 is None:
+            from hrcopt.errors import InvalidProbabilityError
+
+            raise InvalidProbabilityError("case C3 needs the human model: give both --i1 and --i2 (probabilities in [0, 1])")
+        model = HumanModel(i1, i2)
+    return robot(metrics, durations, model)
+
+
+@app.command()
+def decide(
+    human_action: str = typer.Option(..., "--human-action", help="The human's action: g, w or b."),
+    case: str = typer.Option("C1", "--case", help=CASE_HELP),
+    human_time: str = typer.Option("20", "--human-time", help=HUMAN_TIME_HELP),
+    robot_time: str = typer.Option("60", "--robot-time", help=ROBOT_TIME_HELP),
+    i1: float | None = typer.Option(None, "--i1", help="P(human good action), for C3."),
+    i2: float | None = typer.Option(None, "--i2", help="P(human wait), for C3."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
+) -> None:
+    """The robot's decision (Eq. 6) after one human action, with the utility of each robot action."""
+    agent = _robot(case, human_time, robot_time, i1, i2)
+    d = agent.decide(human_action)
+    doc = {"case": d.case, "human_action": d.human_action, "robot_action": d.robot_action,
+           "utilities": {k: round(v, 6) for k, v in d.utilities.items()}}
+    if d.t_c1 is not None:
+        doc["t_C1"], doc["t_C2"] = d.t_c1, d.t_c2
+    if as_json:
+        emit_json(doc)
+        return
+    typer.echo(f"case {d.case}: human {d.human_action} -> robot {d.robot_action}")
+    for action, u in d.utilities.items():
+        mark = "*" if action == d.robot_action else " "
+        typer.echo(f" {mark} U(robot {action}) = {u:.4f}")
+    if d.t_c1 is not None:
+        typer.echo(f"   t_C1 = {d.t_c1:.4f} s, t_C2 = {d.t_c2:.4f} s (Eq. 15)")
+
+
+@app.command()
+def tree(
+    case: str = typer.Option("C1", "--case", help=CASE_HELP),
+    human_time: str = typer.Option("20", "--human-time", help=HUMAN_TIME_HELP),
+    robot_time: str = typer.Option("60", "--robot-time", help=ROBOT_TIME_HELP),
+    i1: float | None = typer.Option(None, "--i1", help="P(human good action), for C3."),
+    i2: float | None = typer.Option(None, "--i2", help="P(human wait), for C3."),
+    fmt: str = typer.Option("text", "--format", help="text, dot or json."),
+) -> None:
+    """Draw the iteration's PIEF tree (Figure 4): utilities at the leaves, equilibrium marked."""
+    from hrcopt.errors import UnknownNameError
+
+    if fmt not in ("text", "dot", "json"):
+        raise UnknownNameError(f"unknown format {fmt!r}; expected text, dot or json")
+    agent = _robot(case, human_time, robot_time, i1, i2)
+    solution = agent.decision.strategy.solve(agent.game)
+    if fmt == "json":
+        emit_json({"case": agent.case.name, **tree_json(agent.game, solution.plan)})
+    elif fmt == "dot":
+        typer.echo(tree_dot(agent.game, solution.plan))
+    else:
+        typer.echo(f"case {agent.case.name}, t = {agent.task.iteration_time:g} s")
+        typer.echo(tree_text(agent.game, solution.plan))
+
+
+@app.command("replay")
+def replay_command(
+    human_actions: str = typer.Option(..., "--human-actions", help="Comma-separated human actions, e.g. b,g,g."),
+    case: str = typer.Option("C1", "--case", help=CASE_HELP),
+    human_time: str = typer.Option("20", "--human-time", help=HUMAN_TIME_HELP),
+    robot_time: str = typer.Option("60", "--robot-time", help=ROBOT_TIME_HELP),
+    cubes: int | None = typer.Option(None, "--cubes", help="Puzzle size; default: the sequence is a whole session."),
+    i1: float | None = typer.Option(None, "--i1", help="P(human good action), for C3."),
+    i2: float | None = typer.Option(None, "--i2", help="P(human wait), for C3."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
+) -> None:
+    """Play a given human sequence against the robot and print Table 3's rows."""
+    agent = _robot(case, human_time, robot_time, i1, i2)
+    rows = replay(agent, [a.strip() for a in human_actions.split(",") if a.strip()], cubes)
+    total = sum(r.time for r in rows)
+    if as_json:
+        emit_json({"case": agent.case.name, "iterations": [{"human": r.human, "robot": r.robot, "time": r.time} for r in rows],
+                   "total_time": total})
+        return
+    typer.echo(f"case {agent.case.name}")
+    typer.echo(f"{'iteration':>9}  {'human':>5}  {'robot':>5}  {'time (s)':>8}")
+    for k, r in enumerate(rows, 1):
+        typer.echo(f"{k:>9}  {r.human:>5}  {r.robot or '-':>5}  {r.time:>8g}")
+    typer.echo(f"total time: {total:g} s")

@@ -1,0 +1,18 @@
+"""Entry point of the ``hrcopt`` console script: every command module registers on ``app``."""
+
+from __future__ import annotations
+
+import sys
+
+from hrcopt.cli import framework  # noqa: F401  (registers decide, tree, replay)
+from hrcopt.cli.app import app, run_app
+
+__all__ = ["app", "main"]
+
+
+def main() -> None:
+    sys.exit(run_app(sys.argv[1:]))
+
+
+if __name__ == "__main__":
+    main()

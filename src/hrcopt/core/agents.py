@@ -1,0 +1,78 @@
+"""Agents and their actions (Sec. 3 of the paper, Eq. 2-4).
+
+An :class:`Agent` (a human or a robot) can carry out a finite set of :class:`Action`; each
+action has a duration ``t_{A_{i,a}}``. The set of feasible actions of agent *i* at
+iteration *k*, ``{A_i}^k`` (Eq. 4), is the agent's ``actions`` tuple, in a fixed order that
+every strategy uses to break ties.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+from hrcopt.errors import InvalidDurationError, InvalidGameError, UnknownActionError
+
+AgentKind = Literal["human", "robot"]
+
+
+def check_duration(value: object, what: str) -> float:
+    """Return ``value`` as a float duration in seconds, or raise InvalidDurationError."""
+    try:
+        seconds = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise InvalidDurationError(f"{what} must be a number of seconds, got {value!r}") from None
+    if not math.isfinite(seconds) or seconds < 0:
+        raise InvalidDurationError(f"{what} must be a finite duration >= 0 s, got {value!r}")
+    return seconds
+
+
+@dataclass(frozen=True)
+class Action:
+    """One action ``A_{i,a}`` with its duration ``t_{A_{i,a}}`` in seconds."""
+
+    name: str
+    duration: float = 0.0
+    description: str = ""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise InvalidGameError(f"an action name must be a non-empty string, got {self.name!r}")
+        object.__setattr__(self, "duration", check_duration(self.duration, f"duration of action {self.name!r}"))
+
+
+@dataclass(frozen=True)
+class Agent:
+    """An agent *i* of {N}: a name, its kind (human or robot) and its feasible actions {A_i} (Eq. 4)."""
+
+    name: str
+    kind: AgentKind
+    actions: tuple[Action, ...] = field(default=())
+
+    def __post_init__(self) -> None:
+        if self.kind not in ("human", "robot"):
+            raise InvalidGameError(f"agent {self.name!r}: kind must be 'human' or 'robot', got {self.kind!r}")
+        object.__setattr__(self, "actions", tuple(self.actions))
+        if not self.actions:
+            raise InvalidGameError(f"agent {self.name!r} has no feasible action; expected at least one")
+        names = [a.name for a in self.actions]
+        if len(set(names)) != len(names):
+            raise InvalidGameError(f"agent {self.name!r} has duplicate action names {names}")
+
+    @property
+    def action_names(self) -> tuple[str, ...]:
+        return tuple(a.name for a in self.actions)
+
+    def action(self, name: str) -> Action:
+        """The action called ``name``; UnknownActionError names the allowed ones otherwise."""
+        for a in self.actions:
+            if a.name == name:
+                return a
+        raise UnknownActionError(
+            f"unknown action {name!r} for {self.kind} {self.name!r}; expected one of {', '.join(self.action_names)}"
+        )
+
+    def index(self, name: str) -> int:
+        """Position of action ``name`` in {A_i}."""
+        return self.action_names.index(self.action(name).name)

@@ -1,0 +1,1 @@
+"""Tables and figures from result data; nothing here recomputes a result."""

@@ -1,0 +1,97 @@
+"""What every decision-making strategy S shares: the :class:`Solution` it returns, the
+``given`` actions (actions already observed, such as the human's move the robot reacts to)
+and the way a game is narrowed to them.
+
+A strategy is any object with a ``name`` and ``solve(game, given) -> Solution`` where
+``game`` is a :class:`~hrcopt.methods.extensive.GameTree` or a
+:class:`~hrcopt.methods.normal_form.NormalFormGame`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from hrcopt.core.profiles import ActionProfile
+from hrcopt.errors import InvalidGameError
+from hrcopt.methods.extensive import Decision, GameTree, History
+from hrcopt.methods.normal_form import NormalFormGame, induced_normal_form
+
+
+@dataclass(frozen=True)
+class Solution:
+    """The result of a strategy: ``profile`` is the optimal action profile (A)_opt^k of Eq. 6
+    (None when the outcome is a lottery over a chance node); ``utilities`` its utilities
+    (expected over chance nodes); ``alternatives`` every optimal profile the strategy found
+    (ties, several equilibria), ``profile`` being the first of them; ``plan`` the action
+    chosen at every decision node (tree strategies only)."""
+
+    strategy: str
+    profile: ActionProfile | None
+    utilities: tuple[float, ...]
+    alternatives: tuple[ActionProfile, ...] = ()
+    plan: Mapping[History, str] = field(default_factory=dict)
+
+
+class Strategy(Protocol):
+    name: str
+
+    def solve(self, game: GameTree | NormalFormGame, given: Mapping[str, str] | None = None) -> Solution: ...
+
+
+def subgame(tree: GameTree, given: Mapping[str, str] | None) -> tuple[History, GameTree]:
+    """Follow the ``given`` actions from the root; return the history walked and the subgame
+    rooted at the first node whose agent's action is not given (Sec. 4.2: a subgame of T rooted
+    at H is the restriction of T to the descendants of H)."""
+    given = dict(given or {})
+    for name in given:
+        if name not in tree.agents:
+            raise InvalidGameError(f"given action for unknown agent {name!r}; agents are {', '.join(tree.agents)}")
+    node = tree.root
+    history: list[str] = []
+    while isinstance(node, Decision) and tree.agents[node.agent] in given:
+        action = given.pop(tree.agents[node.agent])
+        history.append(action)
+        node = node.child(action)
+    if given:
+        raise InvalidGameError(
+            f"given actions {given} are not on the path from the root: in a sequential game only the "
+            "actions of agents who act first can be observed"
+        )
+    return tuple(history), GameTree(tree.agents, node)
+
+
+def as_normal_form(game: GameTree | NormalFormGame, given: Mapping[str, str] | None) -> NormalFormGame:
+    """A normal-form view of ``game`` with the ``given`` agents held to their observed action."""
+    if isinstance(game, GameTree):
+        _, sub = subgame(game, given)
+        return induced_normal_form(sub)
+    keep = [list(range(n)) for n in game.shape]
+    for name, action in (given or {}).items():
+        if name not in game.agents:
+            raise InvalidGameError(f"given action for unknown agent {name!r}; agents are {', '.join(game.agents)}")
+        i = game.agents.index(name)
+        labels = [str(s) for s in game.strategies[i]]
+        if action not in labels:
+            raise InvalidGameError(f"{name!r} has no strategy {action!r}; expected one of {', '.join(labels)}")
+        keep[i] = [labels.index(action)]
+    return game.restrict(keep)
+
+
+def solution_from_cells(name: str, game: NormalFormGame, cells: list[tuple[int, ...]]) -> Solution:
+    """A Solution whose optimal profiles are the outcomes of the given pure-strategy cells."""
+    if not cells:
+        raise InvalidGameError(f"strategy {name!r} found no optimal profile in this game")
+    profiles = [game.action_profile(c) for c in cells]
+    unique = tuple(dict.fromkeys(p for p in profiles if p is not None))
+    return Solution(name, profiles[0], tuple(float(u) for u in game.payoffs[cells[0]]), unique)
+
+
+def best_response_mask(game: NormalFormGame, agent: int) -> np.ndarray:
+    """Boolean array over cells: True where agent's strategy is a best response (Eq. 9) to the
+    others' strategies in that cell (ties: every maximiser is a best response)."""
+    u = game.payoffs[..., agent]
+    return u >= u.max(axis=agent, keepdims=True) - 1e-12

@@ -1,0 +1,1 @@
+"""Tasks, one module each, written in the paper's terms."""
