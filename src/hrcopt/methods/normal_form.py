@@ -116,14 +116,11 @@ def induced_normal_form(tree: GameTree) -> NormalFormGame:
 
     def outcome(cell: tuple[int, ...]) -> ActionProfile | None:
         node = tree.root
-        path: list[str] = []
         while isinstance(node, Decision):
             if node.is_chance:
                 return None
-            action = lookup[node.agent][cell[node.agent]][node.history]
-            path.append(action)
-            node = node.child(action)
-        return ActionProfile(tree.agents, tuple(path))
+            node = node.child(lookup[node.agent][cell[node.agent]][node.history])
+        return ActionProfile(tree.agents, node.history)
 
     shape = tuple(len(p) for p in plans)
     payoffs = np.empty(shape + (n,))
