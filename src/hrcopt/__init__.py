@@ -1,0 +1,47 @@
+"""hrcopt: human-robot collaboration decision-making with changeable performance metrics.
+
+An implementation of Hani Daniel Zakaria, Lengagne, Corrales Ramon and Mezouar, "General
+Framework for the Optimization of the Human-Robot Collaboration Decision-Making Process Through
+the Ability to Change Performance Metrics", Frontiers in Robotics and AI 8 (2021).
+
+The decision function d_{M,S} (Eq. 6) combines a method M and a strategy S, picked by name::
+
+    from hrcopt import decision_function
+    from hrcopt.tasks.assembly import AssemblyTask, Durations, C1, C2
+    d = decision_function("pief", "spe")
+    iteration = AssemblyTask(Durations((20, 0, 20), (60, 0, 60))).iteration()
+    d.decide(iteration, C2, {"human": "g"}).profile["robot"]   # 'w'
+"""
+
+from __future__ import annotations
+
+from hrcopt.core import (
+    Action,
+    ActionProfile,
+    Agent,
+    DecisionFunction,
+    Iteration,
+    MetricSet,
+    UtilityFunction,
+    UtilityProfile,
+    WeightedReward,
+)
+from hrcopt.errors import HrcoptError
+from hrcopt.humans import HumanModel
+from hrcopt.methods import get_method, register_method
+from hrcopt.strategies import get_strategy, register_strategy
+
+__version__ = "0.1.0"
+
+
+def decision_function(method: str = "pief", strategy: str = "spe", utility: UtilityFunction | None = None) -> DecisionFunction:
+    """d_{M,S} (Eq. 6) from a method name ('pief', 'normal-form', ...) and a strategy name
+    ('spe', 'nash', 'dominance', 'pareto', 'stackelberg', ...)."""
+    return DecisionFunction(get_method(method), get_strategy(strategy), utility or UtilityFunction())
+
+
+__all__ = [
+    "Action", "ActionProfile", "Agent", "DecisionFunction", "Iteration", "MetricSet", "UtilityFunction",
+    "UtilityProfile", "WeightedReward", "HrcoptError", "HumanModel", "decision_function", "get_method",
+    "get_strategy", "register_method", "register_strategy", "__version__",
+]
