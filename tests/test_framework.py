@@ -239,3 +239,29 @@ def test_cli_bad_input_one_line_exit_2(args, needle):
     assert result.returncode == 2
     assert needle in result.stderr
     assert "Traceback" not in result.stderr and len(result.stderr.strip().splitlines()) == 1
+
+
+def test_checker_accepts_the_paper_task_and_names_a_users_mistakes():
+    from hrcopt.core import Action, Agent, Iteration, MetricSet, WeightedReward
+    from hrcopt.core.checker import check_iteration, iteration_problems
+
+    task = AssemblyTask(FIG4)
+    for metrics in (C1, C2):
+        assert iteration_problems(task.iteration(), metrics) == []
+
+    class HalfProgress:
+        def task_progress(self, profile, agent):
+            return 0.5 if profile.actions[agent] == "go" else 0.0
+
+    class Broken:
+        def reward(self, profile, agent, progress, iteration):
+            return float("nan")
+
+    agents = (Agent("h", "human", (Action("go", 0.0), Action("stay", 0.0))), Agent("r", "robot", (Action("go", 1.0),)))
+    iteration = Iteration(agents, HalfProgress(), 1.0)
+    problems = iteration_problems(iteration, MetricSet("bad", (WeightedReward(("x",), Broken()),)))
+    assert any("is 0.5; expected -1, 0 or 1" in p for p in problems)
+    assert any("nan" in p for p in problems)
+    assert any("must last > 0 s" in p for p in problems)
+    with pytest.raises(HrcoptError, match="problem"):
+        check_iteration(iteration, MetricSet("bad", (WeightedReward(("x",), Broken()),)))
