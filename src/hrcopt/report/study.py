@@ -1,0 +1,124 @@
+"""Tables and figures of a study (Sec. 5.3.3) from :mod:`hrcopt.study.analysis` results:
+Table 3 per session (measured case against the deduced other case) and Figure 5 (mean and
+standard deviation of the task time per puzzle), as CSV, Markdown, PNG and SVG."""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Sequence
+from pathlib import Path
+
+from hrcopt.study.analysis import CaseRun, PuzzleTimes, SessionComparison
+
+ACTION_NAMES = {"g": "good", "w": "wait", "b": "bad", "c": "correct"}
+
+
+def table3_rows(comparisons: Sequence[SessionComparison]) -> list[dict]:
+    """One row per iteration of each run (long format)."""
+    rows = []
+    for c in comparisons:
+        for role, run in (("measured", c.measured), ("deduced", c.deduced)):
+            for k, it in enumerate(run.iterations, start=1):
+                rows.append({"session_id": c.session_id, "participant_id": c.participant_id, "puzzle_id": c.puzzle_id,
+                             "kind": c.kind, "cubes": c.cubes, "role": role, "case": run.case, "iteration": k,
+                             "human_action": it.human, "robot_action": it.robot or "", "iteration_time_s": it.time,
+                             "assumed": role == "deduced" and k > len(c.measured.iterations)})
+    return rows
+
+
+def session_rows(comparisons: Sequence[SessionComparison]) -> list[dict]:
+    """One row per session: the totals of Table 3."""
+    return [{"session_id": c.session_id, "participant_id": c.participant_id, "puzzle_id": c.puzzle_id, "kind": c.kind,
+             "cubes": c.cubes, "human_actions": c.human_actions, "measured_case": c.measured.case,
+             "measured_iterations": len(c.measured.iterations), "measured_total_s": c.measured.total_time_s,
+             "deduced_case": c.deduced.case, "deduced_iterations": len(c.deduced.iterations),
+             "deduced_total_s": c.deduced.total_time_s, "deduced_assumed_actions": c.deduced.assumed_actions,
+             "wall_clock_s": round(c.wall_time_s, 3), "replay_agrees": c.replay_agrees} for c in comparisons]
+
+
+def figure5_rows(times: Sequence[PuzzleTimes]) -> list[dict]:
+    return [{"puzzle_id": t.puzzle_id, "sessions": t.sessions, "measured_case": t.measured_case,
+             "measured_mean_s": t.measured_mean_s, "measured_std_s": t.measured_std_s, "deduced_case": t.deduced_case,
+             "deduced_mean_s": t.deduced_mean_s, "deduced_std_s": t.deduced_std_s} for t in times]
+
+
+def _run_markdown(run: CaseRun, width: int) -> list[str]:
+    cells = lambda f: [f(i) for i in run.iterations] + [""] * (width - len(run.iterations))  # noqa: E731
+    return [
+        f"| {run.case} | Human actions | " + " | ".join(cells(lambda i: f"{ACTION_NAMES[i.human]} ({i.human})")) + " | |",
+        "| | Robot reactions | " + " | ".join(cells(lambda i: f"{ACTION_NAMES[i.robot]} ({i.robot})" if i.robot else "-")) + " | |",
+        "| | Iteration time | " + " | ".join(cells(lambda i: f"{i.time:g} s")) + f" | {run.total_time_s:g} |",
+    ]
+
+
+def table3_markdown(c: SessionComparison) -> str:
+    """Table 3 of the paper's layout for one session."""
+    width = max(len(c.measured.iterations), len(c.deduced.iterations))
+    head = "| Case | | " + " | ".join(f"Iteration {k}" for k in range(1, width + 1)) + " | Total time (s) |"
+    rule = "|" + "---|" * (width + 3)
+    lines = [f"### Session {c.session_id} ({c.participant_id}, {c.puzzle_id}, {c.cubes} cubes, {c.kind})", "", head, rule,
+             *_run_markdown(c.deduced, width), *_run_markdown(c.measured, width), ""]
+    if c.deduced.assumed_actions:
+        lines.append(f"The deduced run assumes {c.deduced.assumed_actions} more good human action(s) after the recorded ones.")
+    lines.append(f"Measured {c.measured.case}: {c.measured.total_time_s:g} s; deduced {c.deduced.case}: {c.deduced.total_time_s:g} s; "
+                 f"wall clock of the session: {c.wall_time_s:.1f} s.")
+    return "\n".join(lines) + "\n"
+
+
+def _write_csv(path: Path, rows: list[dict], columns: Sequence[str]) -> Path:
+    with path.open("w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(columns))
+        writer.writeheader()
+        writer.writerows(rows)
+    return path
+
+
+def plot_figure5(times: Sequence[PuzzleTimes], out_stem: Path, formats: Sequence[str] = ("png", "svg")) -> list[Path]:
+    """Figure 5: bars of the mean task time per puzzle, measured and deduced, std as error bars."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(max(4.0, 1.4 * len(times) + 2), 3.6), dpi=120)
+    xs = list(range(len(times)))
+    w = 0.38
+    if times:
+        m_case, d_case = times[0].measured_case, times[0].deduced_case
+        ax.bar([x - w / 2 for x in xs], [t.measured_mean_s for t in times], w, yerr=[t.measured_std_s for t in times],
+               capsize=4, label=f"measured ({m_case})", color="#1f77b4")
+        ax.bar([x + w / 2 for x in xs], [t.deduced_mean_s for t in times], w, yerr=[t.deduced_std_s for t in times],
+               capsize=4, label=f"deduced ({d_case})", color="#ff7f0e")
+        ax.set_xticks(xs, [f"{t.puzzle_id}\n(n={t.sessions}, {t.measured_case} vs {t.deduced_case})" for t in times], fontsize=8)
+        ax.legend(fontsize=8)
+    else:
+        ax.text(0.5, 0.5, "no finished session", ha="center", va="center", transform=ax.transAxes)
+    ax.set_ylabel("task time (s)")
+    ax.set_title("Task time per puzzle: mean and std (ddof=0)", fontsize=10)
+    fig.tight_layout()
+    paths = []
+    for f in formats:
+        path = out_stem.with_suffix(f".{f}")
+        fig.savefig(path)
+        paths.append(path)
+    plt.close(fig)
+    return paths
+
+
+def write_study_report(comparisons: Sequence[SessionComparison], times: Sequence[PuzzleTimes], out: str | Path) -> list[Path]:
+    """Write table3.csv (long), sessions.csv (totals), table3.md, figure5.csv/.png/.svg."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    t3 = table3_rows(comparisons)
+    sessions = session_rows(comparisons)
+    f5 = figure5_rows(times)
+    paths = [
+        _write_csv(out / "table3.csv", t3, t3[0].keys() if t3 else ["session_id", "role", "case", "iteration", "human_action", "robot_action", "iteration_time_s"]),
+        _write_csv(out / "sessions.csv", sessions, sessions[0].keys() if sessions else ["session_id", "measured_total_s", "deduced_total_s"]),
+        _write_csv(out / "figure5.csv", f5, f5[0].keys() if f5 else ["puzzle_id", "measured_mean_s", "deduced_mean_s"]),
+    ]
+    md = out / "table3.md"
+    md.write_text("# Table 3 per session: measured against deduced\n\n" + "\n".join(table3_markdown(c) for c in comparisons))
+    paths.append(md)
+    paths += plot_figure5(times, out / "figure5")
+    return paths

@@ -1,0 +1,137 @@
+"""The analysis of Sec. 5.3.3: each recorded session (the measured case, C2 in the paper) set
+against the deduced other case (C1): the same human actions, the other robot's reactions
+(Table 3), and per puzzle the mean and standard deviation of the task time, measured against
+deduced (Figure 5).
+
+The deduced run is :func:`hrcopt.tasks.assembly.replay` of the recorded human actions with the
+session's durations and puzzle size. If the other robot would need more human actions than were
+recorded (possible only when the deduced robot places fewer cubes, e.g. C2 deduced from a
+measured C1), the sequence is continued with good actions, the paper's assumption ("if the human
+does the good action once, they will continue to do it each time"), and the number of assumed
+actions is reported.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+
+from hrcopt.errors import InvalidGameError, UnknownNameError
+from hrcopt.study.decisions import RobotSetting
+from hrcopt.study.storage import StudyStore
+from hrcopt.tasks.assembly import PlayedIteration, replay
+
+#: The comparison of the paper: sessions measured under C2 (or C3) are set against C1.
+DEDUCED_CASE = {"C1": "C2", "C2": "C1", "C3": "C1"}
+
+
+@dataclass(frozen=True)
+class CaseRun:
+    """One column block of Table 3: the case, its iterations and the total time."""
+
+    case: str
+    iterations: tuple[PlayedIteration, ...]
+    assumed_actions: int = 0
+
+    @property
+    def total_time_s(self) -> float:
+        return float(sum(i.time for i in self.iterations))
+
+
+@dataclass(frozen=True)
+class SessionComparison:
+    """Table 3 for one session: the measured run and the deduced run of the other case."""
+
+    session_id: str
+    participant_id: str
+    puzzle_id: str
+    kind: str
+    cubes: int
+    measured: CaseRun
+    deduced: CaseRun
+    wall_time_s: float
+    replay_agrees: bool
+
+    @property
+    def human_actions(self) -> str:
+        return "".join(i.human for i in self.measured.iterations)
+
+
+def compare_session(session: Mapping, turns: Sequence[Mapping], other_case: str | None = None) -> SessionComparison:
+    """Table 3 of one finished session (``session`` and ``turns`` are rows of the database)."""
+    if session["status"] != "finished":
+        raise InvalidGameError(f"session {session['id']} is {session['status']}; only finished sessions can be compared")
+    if not turns:
+        raise InvalidGameError(f"session {session['id']} has no turns")
+    measured_case = session["case_name"]
+    other = (other_case or DEDUCED_CASE[measured_case]).upper()
+    if other not in DEDUCED_CASE:
+        raise UnknownNameError(f"unknown case {other_case!r}; expected one of {', '.join(DEDUCED_CASE)}")
+    cubes = json.loads(session["puzzle"])["size"] if isinstance(session["puzzle"], str) else session["puzzle"]["size"]
+    setting = RobotSetting.build(measured_case, json.loads(session["human_times"]), json.loads(session["robot_times"]), session["i1"], session["i2"])
+    measured = CaseRun(measured_case, tuple(PlayedIteration(t["human_action"], t["robot_action"], float(t["iteration_time_s"])) for t in turns))
+    actions = [t["human_action"] for t in turns]
+    agrees = replay(setting.robot, actions, cubes=cubes) == list(measured.iterations)
+    if other == "C3" and setting.model is None:
+        raise InvalidGameError(f"session {session['id']} has no human model (I1, I2): it cannot be deduced under C3")
+    deduced_setting = RobotSetting(other, setting.durations, setting.model if other == "C3" else None)
+    deduced, assumed = _replay_extended(deduced_setting, actions, cubes)
+    wall = float(sum(t["human_duration_s"] + t["robot_shown_after_s"] for t in turns))
+    return SessionComparison(session["id"], session["participant_id"], session["puzzle_id"], session["kind"], cubes,
+                             measured, CaseRun(other, tuple(deduced), assumed), wall, agrees)
+
+
+def _replay_extended(setting: RobotSetting, actions: list[str], cubes: int) -> tuple[list[PlayedIteration], int]:
+    for assumed in range(cubes + 1):
+        try:
+            return replay(setting.robot, [*actions, *["g"] * assumed], cubes=cubes), assumed
+        except InvalidGameError:
+            continue
+    raise InvalidGameError(f"the recorded actions {''.join(actions)!r} cannot complete a {cubes}-cube puzzle under {setting.case}")
+
+
+def compare_study(store: StudyStore, other_case: str | None = None, kinds: Iterable[str] = ("training", "study")) -> list[SessionComparison]:
+    """Table 3 for every finished session of the given kinds, in recording order."""
+    kinds = tuple(kinds)
+    out = []
+    for s in store.sessions():
+        if s["status"] == "finished" and s["kind"] in kinds:
+            out.append(compare_session(s, store.turns(s["id"]), other_case))
+    return out
+
+
+@dataclass(frozen=True)
+class PuzzleTimes:
+    """One group of Figure 5: a puzzle's task times, measured and deduced (population std)."""
+
+    puzzle_id: str
+    sessions: int
+    measured_case: str
+    measured_mean_s: float
+    measured_std_s: float
+    deduced_case: str
+    deduced_mean_s: float
+    deduced_std_s: float
+
+
+def _mean_std(values: Sequence[float]) -> tuple[float, float]:
+    m = sum(values) / len(values)
+    return m, math.sqrt(sum((v - m) ** 2 for v in values) / len(values))
+
+
+def puzzle_times(comparisons: Iterable[SessionComparison], kinds: Iterable[str] = ("study",)) -> list[PuzzleTimes]:
+    """Figure 5: per puzzle (and measured/deduced case pair), the mean and the standard
+    deviation (ddof=0) of the total task time over the sessions."""
+    kinds = tuple(kinds)
+    groups: dict[tuple[str, str, str], list[SessionComparison]] = {}
+    for c in comparisons:
+        if c.kind in kinds:
+            groups.setdefault((c.puzzle_id, c.measured.case, c.deduced.case), []).append(c)
+    out = []
+    for (puzzle, mcase, dcase), items in sorted(groups.items()):
+        mm, ms = _mean_std([c.measured.total_time_s for c in items])
+        dm, ds = _mean_std([c.deduced.total_time_s for c in items])
+        out.append(PuzzleTimes(puzzle, len(items), mcase, mm, ms, dcase, dm, ds))
+    return out

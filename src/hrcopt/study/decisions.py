@@ -1,0 +1,71 @@
+"""The robot's decision for the study and the decision service: d_{M,S} of the assembly task
+(:func:`hrcopt.tasks.assembly.robot`), one :class:`~hrcopt.tasks.assembly.AssemblyRobot` per
+(case, durations, human model), built once and then a look-up (the iteration is the same every
+turn, Sec. 5.1.2)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import lru_cache
+
+from hrcopt.errors import InvalidProbabilityError
+from hrcopt.humans import HumanModel
+from hrcopt.tasks.assembly import AssemblyRobot, Durations, RobotDecision, get_case, robot
+
+#: The real experiment's accounting (Sec. 5.3, Table 3): t_h = 20 s, t_r = 60 s, a robot wait 20 s.
+PAPER_STUDY_DURATIONS = Durations((20.0, 0.0, 20.0), (60.0, 20.0, 60.0))
+
+
+@dataclass(frozen=True)
+class RobotSetting:
+    """What the robot's decision depends on: the case, the durations and, for C3, the model."""
+
+    case: str = "C2"
+    durations: Durations = PAPER_STUDY_DURATIONS
+    model: HumanModel | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "case", get_case(self.case).name)
+        if self.case == "C3" and self.model is None:
+            raise InvalidProbabilityError("case C3 needs the human model: give I1 and I2 (probabilities in [0, 1], I1 + I2 <= 1)")
+        robot_for(self.case, self.durations.human, self.durations.robot,
+                  None if self.model is None else self.model.i1, None if self.model is None else self.model.i2)
+
+    @classmethod
+    def build(cls, case: str, human: Sequence[float] | str | float | None = None, robot_times: Sequence[float] | str | float | None = None,
+              i1: float | None = None, i2: float | None = None) -> RobotSetting:
+        durations = Durations(PAPER_STUDY_DURATIONS.human if human is None else human,
+                              PAPER_STUDY_DURATIONS.robot if robot_times is None else robot_times)
+        if (i1 is None) != (i2 is None):
+            raise InvalidProbabilityError(f"the human model needs both I1 and I2, got I1={i1!r}, I2={i2!r}")
+        return cls(case, durations, None if i1 is None else HumanModel(i1, i2))
+
+    @property
+    def robot(self) -> AssemblyRobot:
+        m = self.model
+        return robot_for(self.case, self.durations.human, self.durations.robot, None if m is None else m.i1, None if m is None else m.i2)
+
+    def decide(self, human_action: str) -> RobotDecision:
+        return self.robot.decide(human_action)
+
+
+@lru_cache(maxsize=4096)
+def robot_for(case: str, human: tuple, robot_times: tuple, i1: float | None, i2: float | None) -> AssemblyRobot:
+    """The cached robot of ``case`` for the durations (g, w, b) / (g, w, c) and model (I1, I2).
+    Bad values raise the library's own errors (and are not cached)."""
+    model = None if i1 is None and i2 is None else HumanModel(i1, i2)  # type: ignore[arg-type]
+    agent = robot(get_case(case), Durations(human, robot_times), model)
+    agent.decide("g")  # build the reaction table now, so that a bad setting fails here
+    return agent
+
+
+def decide(case: str, human_action: str, human: Sequence[float] | None = None, robot_times: Sequence[float] | None = None,
+           i1: float | None = None, i2: float | None = None) -> RobotDecision:
+    """The robot's action after ``human_action`` (Eq. 6 with the human's move given): the
+    decision the robot controller asks ``POST /v1/decide`` for."""
+    h = tuple(PAPER_STUDY_DURATIONS.human if human is None else human)
+    r = tuple(PAPER_STUDY_DURATIONS.robot if robot_times is None else robot_times)
+    if (i1 is None) != (i2 is None):
+        raise InvalidProbabilityError(f"the human model needs both I1 and I2, got I1={i1!r}, I2={i2!r}")
+    return robot_for(case.upper() if isinstance(case, str) else case, h, r, i1, i2).decide(human_action)

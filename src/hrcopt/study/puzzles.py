@@ -1,0 +1,243 @@
+"""The puzzles of the real experiment (Sec. 5.3, Figure 3): a board of N slots, N cubes and one
+solution (which cube goes in which slot), read from editable TOML files.
+
+A human move places a free cube in an empty slot (the action ``g`` of Eq. 10 when the slot is
+the cube's solution, else the error ``b``) or passes (``w``). The robot knows the solution: its
+answer to the abstract action chosen by d_{M,S} (``g``, ``w`` or ``c`` of Eq. 11) is made
+concrete here (which cube, which slot) and phrased as what the robot says, as Nao did.
+
+The concrete board always agrees with :class:`hrcopt.tasks.assembly.Board` (``abstract``): the
+number of correctly placed cubes and whether a wrong cube lies on the board.
+"""
+
+from __future__ import annotations
+
+import re
+import tomllib
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+from hrcopt.errors import HrcoptError, ScenarioError
+from hrcopt.tasks.assembly import Board
+
+PUZZLE_KINDS = ("training", "study")
+_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,31}$")
+
+
+class InvalidMoveError(HrcoptError):
+    """A move that the board does not allow (an unknown or placed cube, a full or unknown slot)."""
+
+
+@dataclass(frozen=True)
+class Cube:
+    name: str
+    slot: str
+    colour: str = "#888888"
+
+
+@dataclass(frozen=True)
+class Puzzle:
+    """N slots, N cubes, one solution (``Cube.slot``); ``kind`` is training or study."""
+
+    id: str
+    name: str
+    kind: str
+    slots: tuple[str, ...]
+    cubes: tuple[Cube, ...]
+
+    def __post_init__(self) -> None:
+        where = f"puzzle {self.id!r}"
+        if not isinstance(self.id, str) or not _NAME.match(self.id):
+            raise ScenarioError(f"puzzle id must be 1-32 letters, digits, '_', '-' or '.', got {self.id!r}")
+        if self.kind not in PUZZLE_KINDS:
+            raise ScenarioError(f"{where}: kind must be one of {', '.join(PUZZLE_KINDS)}, got {self.kind!r}")
+        if not 1 <= len(self.slots) <= 12:
+            raise ScenarioError(f"{where}: needs 1 to 12 slots, got {len(self.slots)}")
+        if len(set(self.slots)) != len(self.slots):
+            raise ScenarioError(f"{where}: slot labels must be unique, got {list(self.slots)}")
+        names = [c.name for c in self.cubes]
+        if len(set(names)) != len(names):
+            raise ScenarioError(f"{where}: cube names must be unique, got {names}")
+        if len(self.cubes) != len(self.slots):
+            raise ScenarioError(f"{where}: needs as many cubes as slots, got {len(self.cubes)} cubes and {len(self.slots)} slots")
+        for label in (*self.slots, *names):
+            if not isinstance(label, str) or not _NAME.match(label):
+                raise ScenarioError(f"{where}: slot and cube names must be 1-32 letters, digits, '_', '-' or '.', got {label!r}")
+        solution = [c.slot for c in self.cubes]
+        if sorted(solution) != sorted(self.slots):
+            raise ScenarioError(f"{where}: the solution must put one cube in each slot, got {dict(zip(names, solution))}")
+
+    @property
+    def size(self) -> int:
+        """N, the number of cubes (the ``cubes`` of :func:`hrcopt.tasks.assembly.replay`)."""
+        return len(self.cubes)
+
+    def cube(self, name: str) -> Cube:
+        for c in self.cubes:
+            if c.name == name:
+                return c
+        raise InvalidMoveError(f"unknown cube {name!r} in {self.id}; expected one of {', '.join(c.name for c in self.cubes)}")
+
+    def empty_board(self) -> PuzzleBoard:
+        return PuzzleBoard(self, ())
+
+    def as_dict(self) -> dict:
+        return {"id": self.id, "name": self.name, "kind": self.kind, "size": self.size, "slots": list(self.slots),
+                "cubes": [{"name": c.name, "colour": c.colour, "slot": c.slot} for c in self.cubes]}
+
+    @classmethod
+    def from_dict(cls, doc: Mapping, source: str = "<dict>") -> Puzzle:
+        try:
+            cubes = tuple(Cube(str(c["name"]), str(c["slot"]), str(c.get("colour", "#888888"))) for c in doc["cube" if "cube" in doc else "cubes"])
+            return cls(str(doc["id"]), str(doc.get("name", doc["id"])), str(doc.get("kind", "study")),
+                       tuple(str(s) for s in doc["slots"]), cubes)
+        except KeyError as exc:
+            raise ScenarioError(f"{source}: missing key {exc.args[0]!r} (a puzzle needs id, slots and [[cube]] name/slot)") from None
+        except TypeError as exc:
+            raise ScenarioError(f"{source}: malformed puzzle ({exc})") from None
+
+
+@dataclass(frozen=True)
+class RobotMove:
+    """The concrete form of the robot's action: the cube and slot it names, and what it says."""
+
+    action: str
+    cube: str | None
+    slot: str | None
+    says: str
+
+
+@dataclass(frozen=True)
+class PuzzleBoard:
+    """Which cube lies in which slot (``positions``: (slot, cube) pairs, in the order placed)."""
+
+    puzzle: Puzzle
+    positions: tuple[tuple[str, str], ...]
+
+    @property
+    def by_slot(self) -> dict[str, str]:
+        return dict(self.positions)
+
+    @property
+    def free_cubes(self) -> list[str]:
+        used = {cube for _, cube in self.positions}
+        return [c.name for c in self.puzzle.cubes if c.name not in used]
+
+    @property
+    def empty_slots(self) -> list[str]:
+        used = self.by_slot
+        return [s for s in self.puzzle.slots if s not in used]
+
+    def is_right(self, slot: str, cube: str) -> bool:
+        return self.puzzle.cube(cube).slot == slot
+
+    @property
+    def wrong(self) -> list[tuple[str, str]]:
+        return [(s, c) for s, c in self.positions if not self.is_right(s, c)]
+
+    @property
+    def placed(self) -> int:
+        return sum(1 for s, c in self.positions if self.is_right(s, c))
+
+    @property
+    def complete(self) -> bool:
+        return self.placed == self.puzzle.size
+
+    @property
+    def abstract(self) -> Board:
+        return Board(self.puzzle.size, self.placed, bool(self.wrong))
+
+    def classify(self, cube: str | None, slot: str | None) -> str:
+        """The human action of Eq. 10 for a move: ``w`` without a cube, ``g`` for the cube's
+        solution slot, ``b`` otherwise. An impossible move raises :class:`InvalidMoveError`."""
+        if cube is None and slot is None:
+            return "w"
+        if cube is None or slot is None:
+            raise InvalidMoveError(f"a move needs both a cube and a slot (or neither, to pass), got cube={cube!r}, slot={slot!r}")
+        self.puzzle.cube(cube)
+        if slot not in self.puzzle.slots:
+            raise InvalidMoveError(f"unknown slot {slot!r} in {self.puzzle.id}; expected one of {', '.join(self.puzzle.slots)}")
+        if cube not in self.free_cubes:
+            raise InvalidMoveError(f"cube {cube!r} is already on the board; free cubes: {', '.join(self.free_cubes) or 'none'}")
+        if slot not in self.empty_slots:
+            raise InvalidMoveError(f"slot {slot!r} is taken; empty slots: {', '.join(self.empty_slots) or 'none'}")
+        return "g" if self.is_right(slot, cube) else "b"
+
+    def place(self, cube: str, slot: str) -> PuzzleBoard:
+        self.classify(cube, slot)
+        return PuzzleBoard(self.puzzle, (*self.positions, (slot, cube)))
+
+    def remove(self, slot: str) -> PuzzleBoard:
+        return PuzzleBoard(self.puzzle, tuple(p for p in self.positions if p[0] != slot))
+
+    def robot_move(self, action: str) -> RobotMove:
+        """The robot's answer made concrete (Sec. 5.3.1: Nao shows and tells which cube to move
+        and where). ``g``: the first free cube whose solution slot is empty goes there; ``c``:
+        the last wrong cube is taken off (with none, the last good one: the regression of
+        Table 2); ``w``: the robot passes."""
+        if action == "w":
+            return RobotMove("w", None, None, "I pass my turn.")
+        if action == "g":
+            empty = set(self.empty_slots)
+            for c in self.puzzle.cubes:
+                if c.name in self.free_cubes and c.slot in empty:
+                    return RobotMove("g", c.name, c.slot, f"Put the {c.name} cube in slot {c.slot}.")
+            return RobotMove("g", None, None, "I have no cube to place.")
+        if action == "c":
+            target = self.wrong[-1] if self.wrong else (self.positions[-1] if self.positions else None)
+            if target is None:
+                return RobotMove("c", None, None, "There is nothing to take off.")
+            slot, cube = target
+            return RobotMove("c", cube, slot, f"Take the {cube} cube off slot {slot}.")
+        raise InvalidMoveError(f"unknown robot action {action!r}; expected one of g, w, c")
+
+    def after_robot(self, move: RobotMove) -> PuzzleBoard:
+        if move.cube is None:
+            return self
+        if move.action == "g":
+            return PuzzleBoard(self.puzzle, (*self.positions, (move.slot, move.cube)))
+        return self.remove(move.slot)  # type: ignore[arg-type]
+
+    def as_dict(self) -> dict:
+        return {"positions": [{"slot": s, "cube": c, "right": self.is_right(s, c)} for s, c in self.positions],
+                "free_cubes": self.free_cubes, "empty_slots": self.empty_slots, "placed": self.placed,
+                "wrong": len(self.wrong), "complete": self.complete}
+
+    @classmethod
+    def from_positions(cls, puzzle: Puzzle, positions: Iterable[Iterable[str]]) -> PuzzleBoard:
+        return cls(puzzle, tuple((str(s), str(c)) for s, c in positions))
+
+
+def bundled_puzzle_dir() -> Path:
+    return Path(str(resources.files("hrcopt") / "data" / "puzzles"))
+
+
+def load_puzzle(path: str | Path) -> Puzzle:
+    path = Path(path)
+    try:
+        with path.open("rb") as fh:
+            doc = tomllib.load(fh)
+    except OSError as exc:
+        raise ScenarioError(f"cannot read puzzle file {str(path)!r}: {exc.strerror}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"puzzle file {str(path)!r} is not valid TOML: {exc}") from None
+    try:
+        return Puzzle.from_dict(doc, str(path))
+    except ScenarioError as exc:
+        msg = str(exc)
+        raise ScenarioError(msg if msg.startswith(str(path)) else f"{path}: {msg}") from None
+
+
+def load_puzzles(*directories: str | Path | None) -> dict[str, Puzzle]:
+    """The bundled puzzles, then those of each directory (a file with the same id replaces)."""
+    found: dict[str, Puzzle] = {}
+    for directory in (bundled_puzzle_dir(), *[d for d in directories if d is not None]):
+        directory = Path(directory)
+        if not directory.is_dir():
+            raise ScenarioError(f"puzzle directory {str(directory)!r} does not exist")
+        for path in sorted(directory.glob("*.toml")):
+            p = load_puzzle(path)
+            found[p.id] = p
+    return found

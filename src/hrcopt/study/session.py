@@ -1,0 +1,290 @@
+"""The real experiment's protocol and turns (Sec. 5.3.1), for the web service and the terminal.
+
+* A participant (a pseudonymous id, never a name) gets a protocol: the two training puzzles,
+  then three puzzles drawn at random from the five study puzzles (or an explicit list).
+* A session is one puzzle. Each turn the human moves (or passes; a turn not played within the
+  turn limit, 20 s in the protocol, is recorded as a pass ``w``), the robot decides by
+  d_{M,S} on the case's utilities (:mod:`hrcopt.study.decisions`), and its answer is made
+  concrete on the board. The turn is committed before the answer is returned: a crash loses
+  nothing that was acknowledged, and a session resumes from the database.
+* Times: each turn records the human's measured duration and the accounted iteration time
+  (t_h of the human action + t_r of the reaction, as in Table 3).
+"""
+
+from __future__ import annotations
+
+import json
+import random
+import re
+import secrets
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+
+from hrcopt.errors import HrcoptError, InvalidDurationError, UnknownNameError
+from hrcopt.study.decisions import RobotSetting
+from hrcopt.study.puzzles import Puzzle, PuzzleBoard
+from hrcopt.study.storage import StudyStore, dumps
+from hrcopt.tasks.assembly import Durations
+
+TRAINING_PUZZLES = ("training-1", "training-2")
+STUDY_PUZZLES = ("puzzle-1", "puzzle-2", "puzzle-3", "puzzle-4", "puzzle-5")
+PUZZLES_DRAWN = 3
+TURN_LIMIT_S = 20.0
+#: slack for the network between the page's clock and the server's
+CLOCK_GRACE_S = 2.0
+_ID = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
+
+
+class SessionNotFoundError(HrcoptError):
+    """No such participant or session (or not this participant's)."""
+
+
+class SessionStateError(HrcoptError):
+    """The session is not in a state that allows the request (not started, finished...)."""
+
+
+@dataclass(frozen=True)
+class StudySettings:
+    """A participant's setting: the robot's case and durations, the turn limit, and how long the
+    robot's answer takes to appear (``robot_delay_s``; None: the accounted robot time, as a
+    real robot; the paper's demo: account 60 s, show after 1 s)."""
+
+    robot: RobotSetting = RobotSetting()
+    turn_limit_s: float = TURN_LIMIT_S
+    robot_delay_s: float | None = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("turn_limit_s", "robot_delay_s"):
+            value = getattr(self, name)
+            if value is None and name == "robot_delay_s":
+                continue
+            try:
+                v = float(value)
+            except (TypeError, ValueError):
+                raise InvalidDurationError(f"{name} must be a number of seconds, got {value!r}") from None
+            if not (0 <= v <= 3600) or (name == "turn_limit_s" and v <= 0):
+                raise InvalidDurationError(f"{name} must be in {'(0' if name == 'turn_limit_s' else '[0'}, 3600] s, got {value!r}")
+            object.__setattr__(self, name, v)
+
+
+@dataclass(frozen=True)
+class TurnResult:
+    """What the participant is told after a move: the recorded turn and the new state."""
+
+    turn: dict
+    state: dict
+
+
+def new_id(prefix: str, nbytes: int = 4) -> str:
+    return f"{prefix}{secrets.token_hex(nbytes).upper()}"
+
+
+class Study:
+    """The protocol and the turns of a study stored in a :class:`StudyStore`."""
+
+    def __init__(self, store: StudyStore, puzzles: Mapping[str, Puzzle], clock: Callable[[], float] = time.time) -> None:
+        self.store = store
+        self.puzzles = dict(puzzles)
+        self.clock = clock
+        with store.transaction() as db:
+            for p in self.puzzles.values():
+                db.execute("INSERT INTO puzzles VALUES (?, ?, ?, ?, ?) ON CONFLICT(id) DO UPDATE SET name=excluded.name, "
+                           "kind=excluded.kind, size=excluded.size, definition=excluded.definition",
+                           (p.id, p.name, p.kind, p.size, dumps(p.as_dict())))
+
+    # -- protocol ---------------------------------------------------------------------------
+    def protocol(self, puzzles: Sequence[str] | None = None, seed: int | None = None) -> list[str]:
+        """The puzzle ids of a protocol: ``puzzles`` as given, or Sec. 5.3.1's: the two training
+        puzzles, then three drawn at random (``seed``) from the five study puzzles."""
+        if puzzles is not None:
+            chosen = list(puzzles)
+            if not chosen:
+                raise UnknownNameError("a protocol needs at least one puzzle")
+        else:
+            pool = [p for p in STUDY_PUZZLES if p in self.puzzles]
+            if len(pool) < PUZZLES_DRAWN:
+                raise UnknownNameError(f"the paper's protocol needs at least {PUZZLES_DRAWN} of the study puzzles {', '.join(STUDY_PUZZLES)}")
+            chosen = [*[t for t in TRAINING_PUZZLES if t in self.puzzles], *random.Random(seed).sample(pool, PUZZLES_DRAWN)]
+        for p in chosen:
+            if p not in self.puzzles:
+                raise UnknownNameError(f"unknown puzzle {p!r}; expected one of {', '.join(sorted(self.puzzles))}")
+        return chosen
+
+    def create_participant(self, settings: StudySettings, puzzles: Sequence[str] | None = None, seed: int | None = None) -> dict:
+        """A new pseudonymous participant with their protocol (one pending session per puzzle)."""
+        chosen = self.protocol(puzzles, seed)
+        now = self.clock()
+        pid, key = new_id("P-"), secrets.token_urlsafe(12)
+        r = settings.robot
+        with self.store.transaction() as db:
+            db.execute("INSERT INTO participants VALUES (?, ?, ?)", (pid, key, now))
+            for position, puzzle_id in enumerate(chosen, start=1):
+                p = self.puzzles[puzzle_id]
+                db.execute(
+                    "INSERT INTO sessions (id, participant_id, position, kind, puzzle_id, puzzle, case_name, i1, i2, human_times, "
+                    "robot_times, turn_limit_s, robot_delay_s, status, board, created_at) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)",
+                    (new_id("S-", 6), pid, position, p.kind, p.id, dumps(p.as_dict()), r.case,
+                     None if r.model is None else r.model.i1, None if r.model is None else r.model.i2,
+                     dumps(list(r.durations.human)), dumps(list(r.durations.robot)), settings.turn_limit_s,
+                     settings.robot_delay_s, "pending", "[]", now))
+        return self.participant(pid)
+
+    def participant(self, participant_id: str) -> dict:
+        row = self.store.participant(participant_id)
+        if row is None:
+            raise SessionNotFoundError(f"no participant {participant_id!r}")
+        sessions = [self._summary(s) for s in self.store.sessions(participant_id)]
+        current = next((s["id"] for s in sessions if s["status"] != "finished"), None)
+        return {"id": row["id"], "access_key": row["access_key"], "created_at": row["created_at"], "sessions": sessions, "current_session": current}
+
+    def participant_for_key(self, key: str | None) -> dict:
+        row = self.store.participant_by_key(key) if key else None
+        if row is None:
+            raise SessionNotFoundError("unknown participant access key")
+        return self.participant(row["id"])
+
+    def session_for(self, session_id: str, key: str | None) -> dict:
+        """The session, if it belongs to the participant holding ``key`` (else not found)."""
+        row = self.store.session(session_id) if isinstance(session_id, str) and _ID.match(session_id) else None
+        owner = self.store.participant_by_key(key) if key else None
+        if row is None or owner is None or row["participant_id"] != owner["id"]:
+            raise SessionNotFoundError(f"no session {session_id!r} for this participant")
+        return row
+
+    def _row(self, session_id: str) -> dict:
+        row = self.store.session(session_id) if isinstance(session_id, str) and _ID.match(session_id) else None
+        if row is None:
+            raise SessionNotFoundError(f"no session {session_id!r}")
+        return row
+
+    # -- a session --------------------------------------------------------------------------
+    @staticmethod
+    def puzzle_of(row: Mapping) -> Puzzle:
+        return Puzzle.from_dict(json.loads(row["puzzle"]), f"session {row['id']}")
+
+    @staticmethod
+    def setting_of(row: Mapping) -> RobotSetting:
+        return RobotSetting.build(row["case_name"], json.loads(row["human_times"]), json.loads(row["robot_times"]), row["i1"], row["i2"])
+
+    def start(self, session_id: str) -> dict:
+        """Start a pending session (the previous ones of the protocol must be finished); the
+        first human turn's clock starts now. Starting an active session resumes it."""
+        now = self.clock()
+        with self.store.transaction() as db:
+            row = dict(db.execute("SELECT * FROM sessions WHERE id = ?", (session_id,)).fetchone() or {})
+            if not row:
+                raise SessionNotFoundError(f"no session {session_id!r}")
+            if row["status"] == "finished":
+                raise SessionStateError(f"session {session_id} is finished")
+            if row["status"] == "active":
+                db.execute("UPDATE sessions SET human_turn_started_at = ?, resumes = resumes + 1 WHERE id = ?", (now, session_id))
+            else:
+                earlier = db.execute("SELECT id FROM sessions WHERE participant_id = ? AND position < ? AND status != 'finished' "
+                                     "ORDER BY position LIMIT 1", (row["participant_id"], row["position"])).fetchone()
+                if earlier is not None:
+                    raise SessionStateError(f"session {session_id} comes after session {earlier[0]}, which is not finished")
+                db.execute("UPDATE sessions SET status = 'active', started_at = ?, human_turn_started_at = ? WHERE id = ?",
+                           (now, now, session_id))
+        return self.state(session_id)
+
+    resume = start
+
+    def state(self, session_id: str) -> dict:
+        row = self._row(session_id)
+        puzzle = self.puzzle_of(row)
+        board = PuzzleBoard.from_positions(puzzle, json.loads(row["board"]))
+        turns = [self.turn_view(t) for t in self.store.turns(session_id)]
+        now = self.clock()
+        remaining = None
+        if row["status"] == "active" and row["human_turn_started_at"] is not None:
+            remaining = max(0.0, min(row["turn_limit_s"], row["human_turn_started_at"] + row["turn_limit_s"] - now))
+        return {
+            **self._summary(row), "puzzle": puzzle.as_dict() | {"cubes": [{"name": c.name, "colour": c.colour} for c in puzzle.cubes]},
+            "board": board.as_dict(), "turns": turns, "next_turn": len(turns) + 1, "turn_time_left_s": remaining,
+            "turn_starts_in_s": None if row["human_turn_started_at"] is None else max(0.0, row["human_turn_started_at"] - now),
+        }
+
+    @staticmethod
+    def turn_view(t: Mapping) -> dict:
+        return {"k": t["k"], "human_action": t["human_action"], "cube": t["human_cube"], "slot": t["human_slot"],
+                "timed_out": bool(t["timed_out"]), "human_duration_s": t["human_duration_s"], "robot_action": t["robot_action"],
+                "robot_cube": t["robot_cube"], "robot_slot": t["robot_slot"], "robot_says": t["robot_says"],
+                "iteration_time_s": t["iteration_time_s"], "utilities": json.loads(t["utilities"]) if t["utilities"] else None,
+                "t_C1": t["t_c1"], "t_C2": t["t_c2"], "robot_shown_after_s": t["robot_shown_after_s"]}
+
+    def _summary(self, row: Mapping) -> dict:
+        totals = self.store.one("SELECT COUNT(*) AS n, COALESCE(SUM(iteration_time_s), 0) AS task, "
+                                "COALESCE(SUM(human_duration_s + robot_shown_after_s), 0) AS wall FROM turns WHERE session_id = ?", (row["id"],))
+        return {"id": row["id"], "participant_id": row["participant_id"], "position": row["position"], "kind": row["kind"],
+                "puzzle_id": row["puzzle_id"], "case": row["case_name"], "i1": row["i1"], "i2": row["i2"], "status": row["status"],
+                "turn_limit_s": row["turn_limit_s"], "robot_delay_s": row["robot_delay_s"], "turns": totals["n"],
+                "task_time_s": totals["task"], "wall_time_s": totals["wall"], "started_at": row["started_at"],
+                "finished_at": row["finished_at"], "resumes": row["resumes"]}
+
+    def play_turn(self, session_id: str, cube: str | None = None, slot: str | None = None, *, timeout: bool = False,
+                  client_duration_s: float | None = None, expected_turn: int | None = None) -> TurnResult:
+        """One iteration (Sec. 5.1.2): the human's move, the robot's decision and answer, both
+        recorded in one committed row before the answer is returned.
+
+        A move arriving after the turn limit (plus a little network slack), or ``timeout``,
+        is recorded as a pass ``w`` lasting the turn limit. ``expected_turn`` (the iteration
+        the page believes it plays) makes a retried request harmless: a mismatch changes
+        nothing."""
+        if client_duration_s is not None:
+            try:
+                client_duration_s = float(client_duration_s)
+            except (TypeError, ValueError):
+                raise InvalidDurationError(f"client_duration_s must be a number of seconds, got {client_duration_s!r}") from None
+            if not 0 <= client_duration_s <= 3600:
+                raise InvalidDurationError(f"client_duration_s must be in [0, 3600] s, got {client_duration_s!r}")
+        with self.store.transaction() as db:
+            found = db.execute("SELECT * FROM sessions WHERE id = ?", (session_id,)).fetchone()
+            if found is None:
+                raise SessionNotFoundError(f"no session {session_id!r}")
+            row = dict(found)
+            if row["status"] == "pending":
+                raise SessionStateError(f"session {session_id} has not started; start it first")
+            if row["status"] == "finished":
+                raise SessionStateError(f"session {session_id} is finished; no more turns")
+            k = db.execute("SELECT COUNT(*) FROM turns WHERE session_id = ?", (session_id,)).fetchone()[0] + 1
+            if expected_turn is not None and expected_turn != k:
+                raise SessionStateError(f"turn {expected_turn} does not follow: session {session_id} is at turn {k}")
+            puzzle, setting = self.puzzle_of(row), self.setting_of(row)
+            durations: Durations = setting.durations
+            board = PuzzleBoard.from_positions(puzzle, json.loads(row["board"]))
+            now = self.clock()
+            started = row["human_turn_started_at"] if row["human_turn_started_at"] is not None else now
+            elapsed = max(0.0, now - started)
+            limit = row["turn_limit_s"]
+            timed_out = bool(timeout) or elapsed > limit + CLOCK_GRACE_S
+            if timed_out:
+                cube = slot = None
+                human, duration = "w", limit
+            else:
+                human, duration = board.classify(cube, slot), min(elapsed, limit)
+            if human != "w":
+                board = board.place(cube, slot)  # type: ignore[arg-type]
+            human_time = durations.human_time(human)
+            robot_move, decision, robot_time = None, None, 0.0
+            if not board.complete:
+                decision = setting.decide(human)
+                robot_move = board.robot_move(decision.robot_action)
+                board = board.after_robot(robot_move)
+                robot_time = durations.robot_time(decision.robot_action)
+            delay = 0.0 if robot_move is None else (robot_time if row["robot_delay_s"] is None else row["robot_delay_s"])
+            finished = board.complete
+            committed = self.clock()
+            db.execute(
+                "INSERT INTO turns VALUES (" + ",".join("?" * 25) + ")",
+                (session_id, k, human, cube, slot, int(timed_out), duration, client_duration_s, human_time,
+                 None if robot_move is None else robot_move.action, None if robot_move is None else robot_move.cube,
+                 None if robot_move is None else robot_move.slot, None if robot_move is None else robot_move.says,
+                 robot_time, delay, human_time + robot_time, None if decision is None else dumps(decision.utilities),
+                 None if decision is None else decision.t_c1, None if decision is None else decision.t_c2,
+                 dumps([list(p) for p in board.positions]), board.placed, len(board.wrong), started, now, committed))
+            db.execute("UPDATE sessions SET board = ?, status = ?, finished_at = ?, human_turn_started_at = ? WHERE id = ?",
+                       (dumps([list(p) for p in board.positions]), "finished" if finished else "active",
+                        committed if finished else None, None if finished else committed + delay, session_id))
+        state = self.state(session_id)
+        return TurnResult(state["turns"][k - 1], state)
