@@ -20,6 +20,22 @@ app = typer.Typer(
 )
 
 
+def _version(value: bool) -> None:
+    if value:
+        from hrcopt import __version__
+
+        typer.echo(f"hrcopt {__version__}")
+        raise typer.Exit(0)
+
+
+@app.callback()
+def _root(
+    version: bool = typer.Option(False, "--version", callback=_version, is_eager=True, help="Print the version and exit."),
+) -> None:
+    """Human-robot collaboration decision-making with changeable performance metrics
+    (Hani Daniel Zakaria et al., Front. Robot. AI 2021)."""
+
+
 def emit_json(document: Any) -> None:
     """Print one JSON document on stdout."""
     typer.echo(json.dumps(document, indent=2, allow_nan=False))
