@@ -421,7 +421,17 @@ class Scenario:
 
     # -- running ------------------------------------------------------------------------------
     def run(self) -> dict[str, Any]:
-        """What ``hrcopt run`` prints: the decisions (and the quantities used), as plain data."""
+        """What ``hrcopt run`` prints: the decisions (and the quantities used), as plain data.
+        An error while deciding (a game with no pure equilibrium, say) is a ScenarioError
+        naming the file."""
+        try:
+            return self._run()
+        except ScenarioError:
+            raise
+        except HrcoptError as exc:
+            raise ScenarioError(f"{self.source}: {exc}") from None
+
+    def _run(self) -> dict[str, Any]:
         doc: dict[str, Any] = {
             "scenario": self.name, "source": self.source, "method": self.method, "strategy": self.strategy,
             "metrics": self.metrics, "order": self.order, "agents": [a.name for a in self.agents],
@@ -523,6 +533,15 @@ TERM_KEYS = ("metrics", "weight", "rule", "parameters")
 
 def parse_scenario(document: Any, source: str = "<scenario>") -> Scenario:
     """Validate a parsed TOML document and build the :class:`Scenario`."""
+    try:
+        return _parse(document, source)
+    except ScenarioError:
+        raise
+    except HrcoptError as exc:  # a check of the core types: still name the file
+        raise ScenarioError(f"{source}: {exc}") from None
+
+
+def _parse(document: Any, source: str) -> Scenario:
     from hrcopt.methods import METHODS
     from hrcopt.strategies import STRATEGIES
 
