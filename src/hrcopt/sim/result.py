@@ -1,0 +1,79 @@
+"""One point of a simulation (a human model in a configuration): the published columns.
+
+Eq. 16: time improvement = (D_C1 - D_C3) / D_C1 * 100, with D the mean total times.
+Eq. 17: human-error reduction = (I3 - mean(N_he / N_ha)) / I3 * 100, the mean taken over the
+C3 games; 0 where I3 = 0 (I3 compared after rounding to 2 decimals, as the authors' code does).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+__all__ = ["PointResult", "time_improvement", "human_error_reduction", "ROW_FIELDS"]
+
+ROW_FIELDS = (
+    "I1", "I2", "c3_mean", "c1_mean", "c3_std", "c1_std", "c3_min", "c3_max", "c1_min", "c1_max",
+    "time_improvement", "human_error_reduction",
+)
+
+
+def time_improvement(c1_mean: float, c3_mean: float) -> float:
+    """Eq. 16, in percent."""
+    return (c1_mean - c3_mean) / c1_mean * 100.0
+
+
+def human_error_reduction(i3: float, error_ratio: float) -> float:
+    """Eq. 17, in percent: ``error_ratio`` is the mean over games of errors/actions."""
+    if round(i3, 2) == 0:
+        return 0.0
+    return (i3 - error_ratio) / i3 * 100.0
+
+
+@dataclass(frozen=True)
+class PointResult:
+    """The results of one (I1, I2) point. ``games`` is None for an exact evaluation, where the
+    minima and maxima are None as well. ``error_ratio`` is mean(N_he/N_ha) over the C3 games."""
+
+    i1: float
+    i2: float
+    games: int | None
+    c3_mean: float
+    c1_mean: float
+    c3_std: float
+    c1_std: float
+    c3_min: float | None
+    c3_max: float | None
+    c1_min: float | None
+    c1_max: float | None
+    time_improvement: float
+    human_error_reduction: float
+    error_ratio: float
+
+    @property
+    def i3(self) -> float:
+        return max(0.0, 1.0 - (self.i1 + self.i2))
+
+    @property
+    def time_difference(self) -> float:
+        """D_C1 - D_C3 in seconds (the authors' first figure)."""
+        return self.c1_mean - self.c3_mean
+
+    def row(self) -> dict[str, float | None]:
+        """The JSON row of ``hrcopt simulate`` (published columns, paper's names for I1, I2)."""
+        d = asdict(self)
+        out: dict[str, float | None] = {"I1": self.i1, "I2": self.i2}
+        for key in ROW_FIELDS[2:]:
+            out[key] = d[key]
+        return out
+
+    @classmethod
+    def from_stats(cls, i1: float, i2: float, games: int | None, c3: tuple, c1: tuple, error_ratio: float) -> PointResult:
+        """From (mean, std, min, max) of C3 and of C1 and the C3 games' mean error ratio."""
+        i3 = max(0.0, 1.0 - (i1 + i2))
+        return cls(
+            float(i1), float(i2), games,
+            float(c3[0]), float(c1[0]), float(c3[1]), float(c1[1]),
+            None if c3[2] is None else float(c3[2]), None if c3[3] is None else float(c3[3]),
+            None if c1[2] is None else float(c1[2]), None if c1[3] is None else float(c1[3]),
+            time_improvement(float(c1[0]), float(c3[0])), human_error_reduction(i3, float(error_ratio)), float(error_ratio),
+        )

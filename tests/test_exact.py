@@ -1,0 +1,89 @@
+"""The exact evaluator against theory and the paper's exact headline values (Sec. 5.4.4)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from hrcopt.errors import InvalidGameError
+from hrcopt.humans import HumanModel
+from hrcopt.sim import ReactionPolicy, case_policy, exact_error_ratio, exact_point, exact_time
+from hrcopt.sim.exact import exact_batch
+from hrcopt.tasks.assembly import Durations
+
+
+def test_headline_time_improvements_are_exact():
+    # Figure 7 (4 cubes, 1:5) and Figure S2 (3 cubes, 1:3): a human who always does g.
+    # C3 = C2: the human places every cube (4 x 15 s); C1: (15 + 75) + (15 + 75) = 180 s.
+    p = exact_point(4, Durations.from_ratio(5), HumanModel(1.0, 0.0))
+    assert (p.c3_mean, p.c1_mean) == pytest.approx((60.0, 180.0))
+    assert p.time_improvement == pytest.approx(200 / 3)  # 66.67 %
+    q = exact_point(3, Durations.from_ratio(3), HumanModel(1.0, 0.0))
+    assert (q.c3_mean, q.c1_mean) == pytest.approx((45.0, 75.0))
+    assert q.time_improvement == pytest.approx(40.0)
+    assert p.c3_min is None and p.c1_max is None and p.games is None
+
+
+@pytest.mark.parametrize("cubes,ratio,i1,i2", [(2, 2, 0.3, 0.4), (5, 3, 0.1, 0.2), (4, 1.5, 0.6, 0.1), (3, 5, 0.0, 0.7)])
+def test_c2_moments_match_the_closed_form(cubes, ratio, i1, i2):
+    # Under C2 (g->w, w->g, b->c) every non-b iteration places exactly one cube: T is the sum of
+    # `cubes` i.i.d. slot times, each a g or w cost plus Geometric(I1+I2) failures of b costs.
+    d = Durations.from_ratio(ratio)
+    model = HumanModel(i1, i2)
+    c2 = case_policy("C2", cubes, d)
+    p = i1 + i2
+    qg, qw, i3 = i1 / p, i2 / p, 1 - p
+    cg, cw, cb = 15.0, 15.0 * ratio, 15.0 + 15.0 * ratio
+    mean = cubes * (qg * cg + qw * cw + cb * i3 / p)
+    var = cubes * (qg * qw * (cg - cw) ** 2 + cb**2 * i3 / p**2)
+    m, s = exact_time(cubes, d, model, c2)
+    assert m == pytest.approx(mean, rel=1e-12)
+    assert s == pytest.approx(math.sqrt(var), rel=1e-10)
+
+
+def test_always_waiting_human_under_c1_is_deterministic():
+    # I2 = 1: every iteration is w -> robot g; the robot places all cubes.
+    m, s = exact_time(4, Durations.from_ratio(2), HumanModel(0.0, 1.0), case_policy("C1", 4, Durations.from_ratio(2)))
+    assert (m, s) == pytest.approx((4 * 30.0, 0.0), abs=1e-9)
+
+
+def test_error_ratio_matches_the_negative_binomial_series():
+    # I1 = 0 (C3 = C1): 2 cubes need exactly 2 w's; the b's before them are NegBin(2, 0.9).
+    d = Durations.from_ratio(1)
+    e = np.arange(0, 400)
+    pmf = stats.nbinom.pmf(e, 2, 0.9)
+    expected = float(np.sum(pmf * e / (e + 2)))
+    got = exact_error_ratio(2, d, HumanModel(0.0, 0.9))
+    assert got == pytest.approx(expected, abs=1e-12)
+    assert exact_point(2, d, HumanModel(0.0, 0.9)).human_error_reduction == pytest.approx((0.1 - expected) / 0.1 * 100)
+
+
+def test_error_reduction_is_zero_without_errors():
+    p = exact_point(3, Durations.from_ratio(3), HumanModel(0.7, 0.3))
+    assert p.human_error_reduction == 0.0 and p.error_ratio == 0.0
+
+
+def test_policy_that_never_finishes_is_rejected():
+    # Robot answers w with w and the human only waits: the puzzle is never completed.
+    never = ReactionPolicy.from_reactions({"g": "g", "w": "w", "b": "c"}, 3, "lazy")
+    with pytest.raises(InvalidGameError, match="never completes"):
+        exact_time(3, Durations(), HumanModel(0.0, 1.0), never)
+
+
+def test_state_dependent_policy_keeps_wrong_cube():
+    # A robot that waits after a b leaves the wrong cube: the human's next g cannot complete
+    # the puzzle until a later b is corrected. The evaluator must still give finite moments
+    # that agree with the batch path.
+    table = np.zeros((2, 2, 3), dtype=int)
+    table[:, :, 0] = 0  # g -> g
+    table[:, :, 1] = 0  # w -> g
+    table[:, 0, 2] = 1  # b on a clean board -> wait
+    table[:, 1, 2] = 2  # b on a board with a wrong cube -> correct
+    pol = ReactionPolicy(table, "patient")
+    m, s = exact_time(2, Durations.from_ratio(2), HumanModel(0.5, 0.2), pol)
+    assert m > 0 and s > 0
+    [b] = exact_batch([2], [Durations.from_ratio(2)], [HumanModel(0.5, 0.2)], [pol], [pol])
+    assert b.c3_mean == pytest.approx(m) and b.time_improvement == pytest.approx(0.0)
