@@ -1,0 +1,477 @@
+"""The best possible robot for the assembly task: the puzzle as a Markov decision process
+solved exactly by the Bellman method (Eq. 8).
+
+C3 (Eq. 14, 15) picks one of two fixed reaction tables, C1 or C2, once per game. The
+framework also allows a Bellman method, so here the robot may react differently in every
+state of the puzzle:
+
+* **State** at the human's turn: ``(placed, wrong)``, the cubes correctly placed
+  (0..N-1) and whether a wrong cube is on the board; plus one absorbing state, *complete*.
+* **Robot's choice** in a state: a whole *reaction*, one robot action per human action
+  (3^3 = 27 reactions). Choosing a reaction before the human moves is the same as choosing
+  the robot action after seeing it: each human action's branch is chosen on its own. So the
+  decision points are ``(placed, wrong, human action)``, as in
+  :class:`hrcopt.sim.policy.ReactionPolicy`.
+* **Transitions**: the rules of :class:`hrcopt.tasks.assembly.Board` (DESIGN.md section 2):
+  the human acts; a human g that completes the puzzle ends the game at once (the robot does
+  not act); otherwise the robot reacts; the game ends when the puzzle is complete (no wrong
+  cube on the board).
+* **Cost** of an iteration: a weighted sum of additive metrics of the catalogue
+  :mod:`hrcopt.metrics`, each measured on the iteration played (``eps_m`` of Eq. 7):
+  by default the time to completion, t_h[a] + t_r[r] (the robot's part only if it acted).
+
+The problem is a stochastic shortest path problem (gamma = 1). A policy that never completes
+the puzzle (one that leaves a wrong cube in place, say) is *improper*: the solver only ever
+returns proper policies, so no policy can win by stopping the game early. With 0 s passes,
+or a weight on errors only, an improper policy can cost nothing (a human pass answered by a
+robot pass, forever); to exclude those, the solver breaks ties between equally good
+policies by the expected number of iterations (a cost of ``tie_break`` per iteration, 1e-9
+by default), which also makes every improper policy infinitely costly. It runs policy
+iteration from C1 (a proper policy) with :func:`hrcopt.methods.bellman.policy_evaluation`
+(the exact linear system) and then checks the Bellman optimality equation of the *unperturbed*
+costs at the policy's exact values, to ``tol``: a proper policy whose costs solve Bellman's
+equation is optimal among proper policies (Bertsekas and Yu 2016, weak SSP conditions).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from hrcopt.errors import InvalidDurationError, InvalidGameError, UnknownNameError
+from hrcopt.humans import HUMAN_ACTIONS, HumanModel
+from hrcopt.methods.bellman import TabularMDP, policy_evaluation, q_values
+from hrcopt.metrics import assembly_record, get_metric
+from hrcopt.tasks.assembly import ROBOT_ACTIONS, Board, Durations, PlayedIteration, robot
+
+#: The 27 whole reactions: index -> (robot action index for human g, for w, for b).
+REACTIONS: tuple[tuple[int, int, int], ...] = tuple(itertools.product(range(3), repeat=3))
+REACTION_INDEX = {r: k for k, r in enumerate(REACTIONS)}
+
+#: Metrics of the catalogue whose value over a game is the sum of their values over its
+#: iterations: only those can be stage costs of an MDP.
+ADDITIVE_METRICS = (
+    "time_to_completion",
+    "number_of_human_errors",
+    "number_of_robot_errors",
+    "number_of_actions",
+    "effort",
+    "human_idle_time",
+)
+#: How soon a wrong cube must go. "immediate": the robot's next action corrects it (Sec. 5.1:
+#: "The robot will correct the human's move if this move is wrong"; C1, C2 and C3 all do).
+#: "deferred": any time before completion, under Board's rules (a wrong cube takes one of the
+#: N places; another error on a board that already has one changes nothing).
+CORRECTIONS = ("immediate", "deferred")
+
+#: Short names accepted for the catalogue's names.
+METRIC_ALIASES = {"time": "time_to_completion", "human_errors": "number_of_human_errors", "errors": "number_of_human_errors",
+                  "robot_errors": "number_of_robot_errors", "actions": "number_of_actions"}
+
+
+def _metric_name(name: str) -> str:
+    name = METRIC_ALIASES.get(name, name)
+    get_metric(name)  # UnknownNameError for a name outside the catalogue
+    if name not in ADDITIVE_METRICS:
+        raise UnknownNameError(
+            f"metric {name!r} is not a sum over iterations, so it cannot be an MDP cost; expected one of {', '.join(ADDITIVE_METRICS)}"
+        )
+    return name
+
+
+@dataclass(frozen=True)
+class Objective:
+    """What the robot minimises: ``sum_m eps_m * E[metric m over the game]`` (Eq. 7's weights
+    {eps}), metrics named as in :mod:`hrcopt.metrics` (or ``time``, ``human_errors``...).
+    The default is the time to completion alone (Eq. 16's quantity)."""
+
+    weights: Mapping[str, float] = field(default_factory=lambda: {"time_to_completion": 1.0})
+
+    def __post_init__(self) -> None:
+        if not self.weights:
+            raise InvalidGameError("an objective needs at least one metric weight, got none")
+        clean: dict[str, float] = {}
+        for name, eps in dict(self.weights).items():
+            metric = _metric_name(name)
+            try:
+                value = float(eps)
+            except (TypeError, ValueError):
+                raise InvalidGameError(f"weight of metric {name!r} must be a number >= 0, got {eps!r}") from None
+            if not math.isfinite(value) or value < 0:
+                raise InvalidGameError(f"weight of metric {name!r} must be a finite number >= 0, got {eps!r}")
+            clean[metric] = clean.get(metric, 0.0) + value
+        if not any(v > 0 for v in clean.values()):
+            raise InvalidGameError(f"at least one metric weight must be > 0, got {dict(self.weights)}")
+        object.__setattr__(self, "weights", clean)
+
+    @classmethod
+    def parse(cls, specs: list[str] | tuple[str, ...] | None) -> Objective:
+        """From ``["time_to_completion=1", "human_errors=30"]`` (the CLI's ``--weight``)."""
+        if not specs:
+            return cls()
+        weights: dict[str, float] = {}
+        for spec in specs:
+            name, sep, value = str(spec).partition("=")
+            if not sep:
+                raise InvalidGameError(f"a weight is written metric=eps (e.g. human_errors=30), got {spec!r}")
+            try:
+                weights[name.strip()] = weights.get(name.strip(), 0.0) + float(value)
+            except ValueError:
+                raise InvalidGameError(f"weight of metric {name.strip()!r} must be a number, got {value!r}") from None
+        return cls(weights)
+
+    def label(self) -> str:
+        return " + ".join(f"{eps:g}*{name}" for name, eps in self.weights.items())
+
+    def iteration_cost(self, durations: Durations, human: str, robot_action: str | None) -> float:
+        """The cost of one played iteration (the human's action, the robot's reaction or None
+        when the human completed the puzzle), measured by the catalogue's metrics."""
+        time = durations.human_time(human) + (durations.robot_time(robot_action) if robot_action is not None else 0.0)
+        record = assembly_record([PlayedIteration(human, robot_action, time)], durations)
+        return float(sum(eps * get_metric(name).measure(record) for name, eps in self.weights.items() if eps))
+
+
+TIME = Objective()
+
+
+def _check_cubes(cubes: object) -> int:
+    if isinstance(cubes, bool) or not isinstance(cubes, (int, np.integer)) or cubes < 1:
+        raise InvalidGameError(f"cubes must be an integer >= 1, got {cubes!r}")
+    return int(cubes)
+
+
+def pass_durations(durations: Durations, human_pass_time: float | None = None, robot_pass_time: float | None = None) -> Durations:
+    """``durations`` with the human's and/or the robot's wait set to the given seconds (Sec. 5.4:
+    0 s; the real experiment of Sec. 5.3: the human's turn lasts 20 s, pass or not)."""
+    human, robot_ = list(durations.human), list(durations.robot)
+    for value, times, who in ((human_pass_time, human, "human"), (robot_pass_time, robot_, "robot")):
+        if value is None:
+            continue
+        try:
+            t = float(value)
+        except (TypeError, ValueError):
+            raise InvalidDurationError(f"{who} pass time must be a number of seconds >= 0, got {value!r}") from None
+        if not math.isfinite(t) or t < 0:
+            raise InvalidDurationError(f"{who} pass time must be a number of seconds >= 0, got {value!r}")
+        times[1] = t
+    return Durations(tuple(human), tuple(robot_))
+
+
+@dataclass(frozen=True)
+class AssemblyStructure:
+    """What does not depend on the human model: the states, and for each state, human action
+    and robot action the next state and the cost of the iteration.
+
+    ``next_state[s, h, r]`` and ``cost[s, h, r]``; the state index of board (placed, wrong) is
+    ``2 * placed + wrong``, the terminal state is ``2 * cubes``."""
+
+    cubes: int
+    durations: Durations
+    objective: Objective = TIME
+    correction: str = "immediate"
+
+    def __post_init__(self) -> None:
+        _check_cubes(self.cubes)
+        if self.correction not in CORRECTIONS:
+            raise UnknownNameError(f"unknown correction rule {self.correction!r}; expected one of {', '.join(CORRECTIONS)}")
+
+    @property
+    def n_states(self) -> int:
+        return 2 * self.cubes + 1
+
+    @property
+    def terminal_state(self) -> int:
+        return 2 * self.cubes
+
+    def state_index(self, placed: int, wrong: bool) -> int:
+        return 2 * int(placed) + int(bool(wrong))
+
+    def board(self, state: int) -> Board:
+        return Board(self.cubes, state // 2, bool(state % 2))
+
+    @cached_property
+    def _tables(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        n = self.cubes
+        nxt = np.zeros((2 * n, 3, 3), dtype=np.int64)
+        cost = np.zeros((2 * n, 3, 3))
+        robot_acted = np.zeros((2 * n, 3), dtype=bool)
+        for s in range(2 * n):
+            board = self.board(s)
+            for h, human in enumerate(HUMAN_ACTIONS):
+                after = board.after_human(human)
+                if after.complete:
+                    nxt[s, h, :] = self.terminal_state
+                    cost[s, h, :] = self.objective.iteration_cost(self.durations, human, None)
+                    continue
+                robot_acted[s, h] = True
+                for r, robot_action in enumerate(ROBOT_ACTIONS):
+                    final = after.after_robot(robot_action)
+                    nxt[s, h, r] = self.terminal_state if final.complete else self.state_index(final.placed, final.wrong)
+                    cost[s, h, r] = self.objective.iteration_cost(self.durations, human, robot_action)
+        return nxt, cost, robot_acted
+
+    @property
+    def next_state(self) -> np.ndarray:
+        return self._tables[0]
+
+    @property
+    def cost(self) -> np.ndarray:
+        return self._tables[1]
+
+    @property
+    def robot_acts(self) -> np.ndarray:
+        """``robot_acts[s, h]``: False where the human's action completes the puzzle."""
+        return self._tables[2]
+
+    def mdp(self, model: HumanModel, per_iteration: float = 0.0) -> TabularMDP:
+        """The TabularMDP of Eq. 8 for this human: actions are the 27 reactions, rewards are
+        minus the expected cost of the iteration (plus ``per_iteration`` cost)."""
+        p = model.as_array()
+        n_live = 2 * self.cubes
+        reactions = np.array(REACTIONS)  # [a, h] -> r
+        transitions = np.zeros((len(REACTIONS), self.n_states, self.n_states))
+        rewards = np.zeros((len(REACTIONS), self.n_states))
+        live = np.arange(n_live)
+        for h in range(3):
+            if p[h] == 0.0:
+                continue
+            r = reactions[:, h]  # [a]
+            targets = self.next_state[live[None, :], h, r[:, None]]  # [a, s]
+            a_idx = np.repeat(np.arange(len(REACTIONS)), n_live)
+            np.add.at(transitions, (a_idx, np.tile(live, len(REACTIONS)), targets.ravel()), p[h])
+            rewards[:, :n_live] -= p[h] * self.cost[live[None, :], h, r[:, None]]
+        rewards[:, :n_live] -= per_iteration
+        transitions[:, self.terminal_state, self.terminal_state] = 1.0
+        terminal = np.zeros(self.n_states, dtype=bool)
+        terminal[self.terminal_state] = True
+        return TabularMDP(transitions, rewards, terminal, gamma=1.0, available=self.available)
+
+    @cached_property
+    def available(self) -> np.ndarray | None:
+        """``available[a, s]``: with ``correction="immediate"`` the robot's next action after a
+        human error is c (on a clean board the reaction to b is c; a board that still has a
+        wrong cube, which such a robot never leaves, allows only c); None: every reaction."""
+        if self.correction == "deferred":
+            return None
+        c = ROBOT_ACTIONS.index("c")
+        reactions = np.array(REACTIONS)
+        mask = np.ones((len(REACTIONS), self.n_states), dtype=bool)
+        clean = np.arange(0, 2 * self.cubes, 2)
+        dirty = clean + 1
+        mask[:, clean] = (reactions[:, 2] == c)[:, None]
+        mask[:, dirty] = np.all(reactions == c, axis=1)[:, None]
+        return mask
+
+
+def table_from_reactions(reactions: Mapping[str, str], cubes: int) -> np.ndarray:
+    """The state-independent reaction table (C1, C2, C3) as ``table[placed, wrong, h]``."""
+    try:
+        row = [ROBOT_ACTIONS.index(reactions[h]) for h in HUMAN_ACTIONS]
+    except (KeyError, ValueError):
+        raise InvalidGameError(f"a reaction table maps each of g, w, b to one of g, w, c; got {dict(reactions)!r}") from None
+    return np.broadcast_to(np.array(row, dtype=np.int64), (cubes, 2, 3)).copy()
+
+
+def _policy_of_table(table: np.ndarray) -> np.ndarray:
+    """Reaction index per state (the MDP's action) from ``table[placed, wrong, h]``."""
+    flat = np.asarray(table, dtype=np.int64).reshape(-1, 3)
+    return np.array([REACTION_INDEX[tuple(int(x) for x in row)] for row in flat] + [0], dtype=np.int64)
+
+
+def _table_of_policy(policy: np.ndarray, cubes: int) -> np.ndarray:
+    return np.array([REACTIONS[int(a)] for a in policy[: 2 * cubes]], dtype=np.int64).reshape(cubes, 2, 3)
+
+
+def evaluate_table(structure: AssemblyStructure, model: HumanModel, table: np.ndarray) -> float:
+    """Exact expected cost of a game under a reaction table, from the empty board (the linear
+    system of :func:`policy_evaluation` on the states the table reaches; the others, which a
+    game never visits, are made absorbing). InvalidGameError if it never completes the puzzle."""
+    table = np.asarray(table, dtype=np.int64)
+    reached = reachable_states(structure, model, table)
+    mdp = structure.mdp(model)
+    restricted = TabularMDP(mdp.transitions, mdp.rewards, mdp.terminal | ~reached, mdp.gamma)  # any table
+    return float(-policy_evaluation(restricted, _policy_of_table(table))[0])
+
+
+@dataclass(frozen=True)
+class OptimalPolicy:
+    """The solver's answer: ``table[placed, wrong, h]`` (robot action index, ROBOT_ACTIONS
+    order) and ``cost_to_go[s]`` (expected cost from state s, exact), with the Bellman
+    residual that certifies it and the policy-iteration count."""
+
+    structure: AssemblyStructure
+    model: HumanModel
+    table: np.ndarray
+    cost_to_go: np.ndarray
+    residual: float
+    iterations: int
+
+    @property
+    def cubes(self) -> int:
+        return self.structure.cubes
+
+    @property
+    def expected_cost(self) -> float:
+        """Expected cost of a whole game (from the empty board)."""
+        return float(self.cost_to_go[0])
+
+    def reaction(self, placed: int, wrong: bool, human_action: str) -> str:
+        """The robot's action after ``human_action`` with ``placed`` cubes and a wrong cube or not."""
+        if human_action not in HUMAN_ACTIONS:
+            from hrcopt.errors import UnknownActionError
+
+            raise UnknownActionError(f"unknown human action {human_action!r}; expected one of {', '.join(HUMAN_ACTIONS)}")
+        if not 0 <= placed < self.cubes:
+            raise InvalidGameError(f"placed must be in 0..{self.cubes - 1} for a {self.cubes}-cube puzzle, got {placed!r}")
+        return ROBOT_ACTIONS[int(self.table[placed, int(bool(wrong)), HUMAN_ACTIONS.index(human_action)])]
+
+    def decision_points(self) -> list[dict]:
+        """Every (cubes placed, wrong cube on board, human action) where the robot acts, with
+        its action (the human g that completes the puzzle has no reaction)."""
+        rows = []
+        for placed in range(self.cubes):
+            for wrong in (False, True):
+                s = self.structure.state_index(placed, wrong)
+                for h, human in enumerate(HUMAN_ACTIONS):
+                    if self.structure.robot_acts[s, h]:
+                        rows.append({"cubes_placed": placed, "wrong_cube": wrong, "human_action": human,
+                                     "robot_action": ROBOT_ACTIONS[int(self.table[placed, int(wrong), h])]})
+        return rows
+
+    def reaction_policy(self):  # noqa: ANN201 - hrcopt.sim.policy.ReactionPolicy
+        """The policy as a :class:`hrcopt.sim.policy.ReactionPolicy` for the exact evaluator
+        and the Monte Carlo engine."""
+        from hrcopt.sim.policy import ReactionPolicy
+
+        return reaction_policy_of_table(self.table)
+
+
+def reaction_policy_of_table(table: np.ndarray):  # noqa: ANN201
+    """A ``table[placed, wrong, h]`` as the simulation engine's ReactionPolicy."""
+    from hrcopt.sim.policy import ReactionPolicy
+
+    return ReactionPolicy(np.asarray(table, dtype=np.int64))
+
+
+def solve(
+    cubes: int,
+    durations: Durations,
+    model: HumanModel,
+    objective: Objective = TIME,
+    tol: float = 1e-9,
+    tie_break: float = 1e-9,
+    structure: AssemblyStructure | None = None,
+    max_iterations: int = 1000,
+    correction: str = "immediate",
+) -> OptimalPolicy:
+    """The optimal state-dependent robot policy: minimum expected ``objective`` (Eq. 8 with
+    costs, gamma = 1) over every proper deterministic policy.
+
+    Policy iteration from C1 on costs + ``tie_break`` per iteration (exact evaluation by the
+    linear system; a state's action changes only when that improves it by more than ``tol``
+    relative), then the certificate: at the policy's exact unperturbed costs V,
+    ``max_s (V(s) - min_a Q(s, a)) <= tol * max(1, V(s))``. Raises InvalidGameError if it fails."""
+    cubes = _check_cubes(cubes)
+    if structure is None:
+        structure = AssemblyStructure(cubes, durations, objective, correction)
+    elif (structure.cubes, structure.durations, structure.objective, structure.correction) != (cubes, durations, objective, correction):
+        raise InvalidGameError("the given structure is for another puzzle, durations, objective or correction rule")
+    if not (tie_break >= 0 and tol > 0):
+        raise InvalidGameError(f"tol must be > 0 and tie_break >= 0, got tol={tol!r}, tie_break={tie_break!r}")
+    primary = structure.mdp(model)
+    perturbed = structure.mdp(model, per_iteration=tie_break) if tie_break > 0 else primary
+    states = np.arange(structure.n_states)
+    live = ~primary.terminal
+    # Start from C1 corrected: C1's reactions on a board without a wrong cube, "correct" after
+    # any human action on a board with one. It completes the puzzle from every state (C1
+    # itself may not from a state it never reaches: a wrong cube at N-1 placed cubes and a
+    # human who never errs again), and policy iteration keeps a policy proper.
+    start = table_from_reactions({"g": "g", "w": "g", "b": "c"}, cubes)
+    start[:, 1, :] = ROBOT_ACTIONS.index("c")
+    policy = _policy_of_table(start)
+    for iteration in range(1, max_iterations + 1):
+        values = policy_evaluation(perturbed, policy)
+        q = q_values(perturbed, values)
+        best = q.max(axis=0)
+        better = (best > q[policy, states] + tol * np.maximum(1.0, np.abs(best))) & live
+        if not better.any():
+            break
+        policy = np.where(better, q.argmax(axis=0), policy)
+    else:
+        raise InvalidGameError(f"policy iteration did not settle in {max_iterations} steps")
+    values = policy_evaluation(primary, policy)
+    q = q_values(primary, values)
+    gap = (q.max(axis=0) - values)[live]
+    residual = float(np.max(gap / np.maximum(1.0, np.abs(values[live])))) if live.any() else 0.0
+    if residual > tol * 10:
+        raise InvalidGameError(f"the optimal policy's Bellman residual {residual:.3g} exceeds the tolerance {tol:g}")
+    return OptimalPolicy(structure, model, _table_of_policy(policy, cubes), -values, max(residual, 0.0), iteration)
+
+
+def case_table(case: str, durations: Durations, model: HumanModel, cubes: int) -> np.ndarray:
+    """The reaction table of the paper's case (C1, C2, C3) as ``table[placed, wrong, h]``: the
+    framework's own decision (:func:`hrcopt.tasks.assembly.robot`)."""
+    return table_from_reactions(robot(case, durations, model if case.upper() == "C3" else None).reactions, cubes)
+
+
+def reachable_states(structure: AssemblyStructure, model: HumanModel, table: np.ndarray) -> np.ndarray:
+    """``mask[s]``: the states a game under ``table`` visits with positive probability."""
+    seen = np.zeros(structure.n_states, dtype=bool)
+    seen[0] = True
+    p = model.as_array()
+    frontier = [0]
+    while frontier:
+        s = frontier.pop()
+        if s == structure.terminal_state:
+            continue
+        for h in range(3):
+            if p[h] > 0:
+                nxt = int(structure.next_state[s, h, int(table[s // 2, s % 2, h])])
+                if not seen[nxt]:
+                    seen[nxt] = True
+                    frontier.append(nxt)
+    return seen
+
+
+def reachable_decisions(structure: AssemblyStructure, model: HumanModel, table: np.ndarray) -> np.ndarray:
+    """``mask[placed, wrong, h]``: the decision points a game under ``table`` reaches with
+    positive probability from the empty board (the robot acts there)."""
+    p = model.as_array()
+    seen = np.zeros(structure.n_states, dtype=bool)
+    frontier = [0]
+    seen[0] = True
+    mask = np.zeros((structure.cubes, 2, 3), dtype=bool)
+    while frontier:
+        s = frontier.pop()
+        if s == structure.terminal_state:
+            continue
+        placed, wrong = s // 2, s % 2
+        for h in range(3):
+            if p[h] <= 0:
+                continue
+            if structure.robot_acts[s, h]:
+                mask[placed, wrong, h] = True
+            nxt = int(structure.next_state[s, h, int(table[placed, wrong, h])])
+            if not seen[nxt]:
+                seen[nxt] = True
+                frontier.append(nxt)
+    return mask
+
+
+def same_decisions(structure: AssemblyStructure, model: HumanModel, first: np.ndarray, second: np.ndarray) -> bool:
+    """True when two reaction tables choose the same action at every decision point that the
+    first reaches: then they play the same games."""
+    mask = reachable_decisions(structure, model, first)
+    return bool(np.all(np.asarray(first)[mask] == np.asarray(second)[mask]))
+
+
+__all__ = [
+    "ADDITIVE_METRICS", "AssemblyStructure", "CORRECTIONS", "Objective", "OptimalPolicy", "REACTIONS", "TIME", "case_table",
+    "evaluate_table", "pass_durations", "reachable_decisions", "reachable_states", "reaction_policy_of_table", "same_decisions", "solve",
+    "table_from_reactions",
+]
