@@ -11,7 +11,7 @@ from functools import lru_cache
 
 from hrcopt.errors import InvalidProbabilityError
 from hrcopt.humans import HumanModel
-from hrcopt.tasks.assembly import AssemblyRobot, Durations, RobotDecision, get_case, robot
+from hrcopt.tasks.assembly import AssemblyRobot, Durations, RobotDecision, get_case, parse_durations, robot
 
 #: The real experiment's accounting (Sec. 5.3, Table 3): t_h = 20 s, t_r = 60 s, a robot wait 20 s.
 PAPER_STUDY_DURATIONS = Durations((20.0, 0.0, 20.0), (60.0, 20.0, 60.0))
@@ -35,8 +35,8 @@ class RobotSetting:
     @classmethod
     def build(cls, case: str, human: Sequence[float] | str | float | None = None, robot_times: Sequence[float] | str | float | None = None,
               i1: float | None = None, i2: float | None = None) -> RobotSetting:
-        durations = Durations(PAPER_STUDY_DURATIONS.human if human is None else human,
-                              PAPER_STUDY_DURATIONS.robot if robot_times is None else robot_times)
+        durations = Durations(PAPER_STUDY_DURATIONS.human if human is None else parse_durations(human, "human"),
+                              PAPER_STUDY_DURATIONS.robot if robot_times is None else parse_durations(robot_times, "robot"))
         if (i1 is None) != (i2 is None):
             raise InvalidProbabilityError(f"the human model needs both I1 and I2, got I1={i1!r}, I2={i2!r}")
         return cls(case, durations, None if i1 is None else HumanModel(i1, i2))

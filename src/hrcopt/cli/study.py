@@ -1,0 +1,212 @@
+"""``hrcopt play``, ``hrcopt serve``, ``hrcopt study export`` and ``hrcopt study report``: the
+real collaboration sessions of Sec. 5.3 in a terminal or a browser, their data and Table 3 /
+Figure 5. Thin shells over :mod:`hrcopt.study` and :mod:`hrcopt.service`."""
+
+from __future__ import annotations
+
+import ipaddress
+import select
+import sys
+import time
+from pathlib import Path
+
+import typer
+
+from hrcopt.cli.app import app, emit_json
+from hrcopt.errors import HrcoptError, InvalidDurationError
+
+study_app = typer.Typer(help="Study data: export the tables, report Table 3 and Figure 5.", no_args_is_help=True)
+app.add_typer(study_app, name="study")
+
+CASE_HELP = "The robot's case: C1 (state of the art), C2 (Eq. 13, the paper's study), C3 (Eq. 14, needs --i1 --i2)."
+DELAY_HELP = "Seconds before the robot's answer shows (the accounted robot time stays as set), or 'real' for the accounted time."
+
+
+def _delay(value: str) -> float | None:
+    if value.strip().lower() == "real":
+        return None
+    try:
+        return float(value)
+    except ValueError:
+        raise InvalidDurationError(f"--robot-delay must be a number of seconds or 'real', got {value!r}") from None
+
+
+def _existing_db(db: Path) -> str:
+    if not db.is_file():
+        raise HrcoptError(f"no study database at {str(db)!r}; record one with 'hrcopt serve --db FILE' or 'hrcopt play --db FILE'")
+    return str(db)
+
+
+@app.command()
+def serve(
+    host: str = typer.Option("127.0.0.1", "--host", help="Address to listen on (loopback by default)."),
+    port: int = typer.Option(8000, "--port", help="TCP port."),
+    db: Path = typer.Option(Path("hrcopt-study.sqlite"), "--db", help="The study's SQLite file (created if missing)."),
+    token: str | None = typer.Option(None, "--token", envvar="HRCOPT_STUDY_TOKEN",
+                                     help="Experimenter token (default: a random one, printed at start)."),
+    puzzles: Path | None = typer.Option(None, "--puzzles", help="A directory of extra puzzle .toml files (same id replaces)."),
+    robot_delay: str = typer.Option("1", "--robot-delay", help=DELAY_HELP),
+) -> None:
+    """Serve the participant page (/), the experimenter page (/experimenter) and POST /v1/decide."""
+    import uvicorn
+
+    from hrcopt.service import create_app
+    from hrcopt.study.puzzles import load_puzzles
+
+    if not 0 < port < 65536:
+        raise HrcoptError(f"--port must be in 1..65535, got {port}")
+    application = create_app(db, token, load_puzzles(puzzles), _delay(robot_delay))
+    shown = f"[{host}]" if ":" in host else host
+    typer.echo(f"hrcopt study service on http://{shown}:{port}/  (database {db}, WAL)")
+    typer.echo(f"  participant page: http://{shown}:{port}/")
+    typer.echo(f"  experimenter page: http://{shown}:{port}/experimenter#token={application.state.token}")
+    typer.echo(f"  experimenter token: {application.state.token}")
+    typer.echo(f"  API description: http://{shown}:{port}/docs (OpenAPI at /openapi.json)")
+    try:
+        loopback = ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        loopback = host == "localhost"
+    if not loopback:
+        typer.echo(f"hrcopt: warning: listening on {host}, not loopback: anyone who can reach it can call /v1/decide", err=True)
+    sys.stdout.flush()
+    kwargs = {}
+    try:
+        import httptools  # noqa: F401
+        import uvloop  # noqa: F401
+
+        kwargs = {"loop": "uvloop", "http": "httptools"}
+    except ImportError:
+        pass
+    uvicorn.run(application, host=host, port=port, log_level="warning", access_log=False, **kwargs)
+
+
+def _read_move(limit: float) -> str | None:
+    """A line from stdin within ``limit`` seconds (None: the time ran out); EOF raises EOFError."""
+    try:
+        fd = sys.stdin.fileno()
+    except (AttributeError, OSError, ValueError):
+        fd = None
+    if fd is not None:
+        ready, _, _ = select.select([sys.stdin], [], [], limit)
+        if not ready:
+            return None
+    line = sys.stdin.readline()
+    if line == "":
+        raise EOFError
+    return line.strip()
+
+
+def _board_text(state: dict) -> str:
+    by_slot = {p["slot"]: p["cube"] for p in state["board"]["positions"]}
+    slots = " ".join(f"[{s}: {by_slot.get(s, '.')}]" for s in state["puzzle"]["slots"])
+    return f"  board: {slots}\n  free cubes: {', '.join(state['board']['free_cubes']) or 'none'}"
+
+
+@app.command()
+def play(
+    puzzle: str = typer.Option("puzzle-2", "--puzzle", help="The puzzle id (see the files in hrcopt/data/puzzles)."),
+    case: str = typer.Option("C2", "--case", help=CASE_HELP),
+    i1: float | None = typer.Option(None, "--i1", help="P(human good action), for C3."),
+    i2: float | None = typer.Option(None, "--i2", help="P(human wait), for C3."),
+    human_time: str = typer.Option("20,0,20", "--human-time", help="Accounted human durations g,w,b (s)."),
+    robot_time: str = typer.Option("60,20,60", "--robot-time", help="Accounted robot durations g,w,c (s)."),
+    turn_limit: float = typer.Option(20.0, "--turn-limit", help="Seconds per human turn; a turn not played in time is a pass."),
+    robot_delay: str = typer.Option("1", "--robot-delay", help=DELAY_HELP),
+    db: Path | None = typer.Option(None, "--db", help="Record into this SQLite file (default: not kept)."),
+    puzzles: Path | None = typer.Option(None, "--puzzles", help="A directory of extra puzzle .toml files."),
+) -> None:
+    """Play one puzzle with the robot in the terminal: type 'CUBE SLOT' (e.g. 'blue A') or 'pass'."""
+    from hrcopt.report.study import table3_markdown
+    from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore, load_puzzles
+    from hrcopt.study.analysis import compare_session
+
+    setting = RobotSetting.build(case, human_time, robot_time, i1, i2)
+    settings = StudySettings(setting, turn_limit, _delay(robot_delay))
+    study = Study(StudyStore(db if db is not None else ":memory:"), load_puzzles(puzzles))
+    participant = study.create_participant(settings, [puzzle])
+    sid = participant["sessions"][0]["id"]
+    state = study.start(sid)
+    typer.echo(f"{state['puzzle']['name']} ({state['puzzle']['size']} cubes, slots {', '.join(state['puzzle']['slots'])}); "
+               f"robot case {setting.case}; participant {participant['id']}, session {sid}")
+    typer.echo("Each turn: type a cube and a slot (e.g. 'blue A'), or 'pass'. A turn not played in time is a pass.")
+    while state["status"] != "finished":
+        typer.echo(f"\nTurn {state['next_turn']}, task time {state['task_time_s']:g} s")
+        typer.echo(_board_text(state))
+        typer.echo(f"Your move ({turn_limit:g} s): ", nl=False)
+        sys.stdout.flush()
+        try:
+            line = _read_move(turn_limit + 1.0)
+        except EOFError:
+            typer.echo("\nend of input: the session stays open" + (f" in {db}" if db else ""))
+            raise typer.Exit(1) from None
+        try:
+            if line is None:
+                typer.echo("\ntime is up: you pass")
+                result = study.play_turn(sid, timeout=True)
+            elif line.lower() in ("pass", "p", "w", "-"):
+                result = study.play_turn(sid)
+            else:
+                parts = line.split()
+                if len(parts) != 2:
+                    typer.echo("type a cube and a slot, e.g. 'blue A', or 'pass'")
+                    continue
+                result = study.play_turn(sid, parts[0], parts[1])
+        except HrcoptError as exc:
+            typer.echo(f"not a move: {exc}")
+            state = study.state(sid)
+            continue
+        t = result.turn
+        move = "pass" if t["human_action"] == "w" else f"{t['cube']} in {t['slot']}"
+        typer.echo(f"you: {move} ({t['human_action']})")
+        if t["robot_action"] is not None:
+            typer.echo("robot is thinking...")
+            time.sleep(t["robot_shown_after_s"])
+            typer.echo(f"Robot: {t['robot_says']}")
+        state = result.state
+    typer.echo(f"\nPuzzle complete in {len(state['turns'])} turns, task time {state['task_time_s']:g} s.\n")
+    store = study.store
+    typer.echo(table3_markdown(compare_session(store.session(sid), store.turns(sid))))
+
+
+@study_app.command("export")
+def export(
+    db: Path = typer.Option(..., "--db", help="The study's SQLite file."),
+    out: Path = typer.Option(..., "--out", help="Directory to write into (created if needed)."),
+    formats: str = typer.Option("csv,parquet", "--format", help="csv, parquet or both (comma-separated)."),
+) -> None:
+    """Write participants, sessions, puzzles and turns as CSV and Parquet."""
+    from hrcopt.study import StudyStore
+    from hrcopt.study.export import export_study
+
+    paths = export_study(StudyStore(_existing_db(db)), out, tuple(f.strip() for f in formats.split(",") if f.strip()))
+    for p in paths:
+        typer.echo(str(p))
+
+
+@study_app.command("report")
+def report(
+    db: Path = typer.Option(..., "--db", help="The study's SQLite file."),
+    out: Path = typer.Option(..., "--out", help="Directory to write into (created if needed)."),
+    other_case: str | None = typer.Option(None, "--other-case", help="The deduced case (default: C1 for C2/C3 sessions, C2 for C1)."),
+    include_training: bool = typer.Option(False, "--include-training", help="Put the training puzzles in Figure 5 too."),
+    as_json: bool = typer.Option(False, "--json", help="Print the totals as one JSON document."),
+) -> None:
+    """Table 3 per finished session (measured against deduced) and Figure 5 (PNG, SVG, CSV)."""
+    from hrcopt.report.study import figure5_rows, session_rows, write_study_report
+    from hrcopt.study import StudyStore
+    from hrcopt.study.analysis import compare_study, puzzle_times
+
+    comparisons = compare_study(StudyStore(_existing_db(db)), other_case)
+    times = puzzle_times(comparisons, ("training", "study") if include_training else ("study",))
+    paths = write_study_report(comparisons, times, out)
+    if as_json:
+        emit_json({"sessions": session_rows(comparisons), "figure5": figure5_rows(times), "files": [str(p) for p in paths]})
+        return
+    for c in comparisons:
+        typer.echo(f"{c.session_id} {c.puzzle_id:<10} {c.human_actions:<12} measured {c.measured.case} {c.measured.total_time_s:g} s, "
+                   f"deduced {c.deduced.case} {c.deduced.total_time_s:g} s")
+    for t in times:
+        typer.echo(f"{t.puzzle_id:<10} n={t.sessions} measured {t.measured_case} {t.measured_mean_s:.1f} ± {t.measured_std_s:.1f} s, "
+                   f"deduced {t.deduced_case} {t.deduced_mean_s:.1f} ± {t.deduced_std_s:.1f} s")
+    for p in paths:
+        typer.echo(str(p))
