@@ -1,0 +1,249 @@
+"""The protocol and turns of a study session (Sec. 5.3.1), its storage, and the analysis of
+Table 3 / Figure 5 against the paper's numbers."""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+import subprocess
+import sys
+
+import pandas as pd
+import pytest
+
+from hrcopt.cli.main import run_app
+from hrcopt.errors import HrcoptError
+from hrcopt.study import (
+    InvalidMoveError,
+    RobotSetting,
+    SessionNotFoundError,
+    SessionStateError,
+    Study,
+    StudySettings,
+    StudyStore,
+    load_puzzles,
+)
+from hrcopt.study.analysis import compare_session, compare_study, puzzle_times
+from hrcopt.study.decisions import decide
+from hrcopt.study.export import export_study
+from hrcopt.tasks.assembly import Durations, replay, robot
+
+PUZZLES = load_puzzles()
+# puzzle-2: orange -> A, blue -> B. b, g, g of Table 3: blue in A (error), orange in A, blue in B.
+TABLE3_MOVES = [("blue", "A"), ("orange", "A"), ("blue", "B")]
+
+
+class Clock:
+    def __init__(self, t: float = 1_000_000.0) -> None:
+        self.t = t
+
+    def __call__(self) -> float:
+        return self.t
+
+
+@pytest.fixture
+def clock():
+    return Clock()
+
+
+@pytest.fixture
+def study(tmp_path, clock):
+    return Study(StudyStore(tmp_path / "study.sqlite"), PUZZLES, clock)
+
+
+def one_session(study, puzzle="puzzle-2", settings=StudySettings(robot_delay_s=1.0)):
+    p = study.create_participant(settings, [puzzle])
+    sid = p["sessions"][0]["id"]
+    study.start(sid)
+    return p, sid
+
+
+def test_table3_scenario_is_140_s_measured_under_c2_and_160_s_deduced_under_c1(study, clock):
+    _, sid = one_session(study)
+    for cube, slot in TABLE3_MOVES:
+        clock.t += 5
+        result = study.play_turn(sid, cube, slot)
+    assert result.state["status"] == "finished"
+    turns = study.store.turns(sid)
+    assert [(t["human_action"], t["robot_action"], t["iteration_time_s"]) for t in turns] == [
+        ("b", "c", 80.0), ("g", "w", 40.0), ("g", None, 20.0)]
+    assert [t["robot_says"] for t in turns] == ["Take the blue cube off slot A.", "I pass my turn.", None]
+    c = compare_session(study.store.session(sid), turns)
+    assert (c.measured.case, c.measured.total_time_s, len(c.measured.iterations)) == ("C2", 140.0, 3)
+    assert (c.deduced.case, c.deduced.total_time_s, len(c.deduced.iterations)) == ("C1", 160.0, 2)
+    assert [(i.human, i.robot) for i in c.deduced.iterations] == [("b", "c"), ("g", "g")]
+    assert c.replay_agrees and c.deduced.assumed_actions == 0
+    # the same as the assembly task's replay (Table 3)
+    assert sum(i.time for i in replay(robot("C1", Durations((20, 0, 20), (60, 20, 60))), "bgg", cubes=2)) == 160
+
+
+def test_each_turn_records_measured_duration_utilities_and_timestamps(study, clock):
+    _, sid = one_session(study)
+    clock.t += 7.5
+    study.play_turn(sid, "blue", "A", client_duration_s=7.4)
+    t = study.store.turns(sid)[0]
+    assert t["human_duration_s"] == pytest.approx(7.5) and t["client_duration_s"] == pytest.approx(7.4)
+    assert json.loads(t["utilities"]) == pytest.approx({"g": -4 / 3, "w": 0.0, "c": 4 / 3})
+    assert t["turn_started_at"] < t["acted_at"] <= t["committed_at"]
+    # the next human turn's clock starts when the answer is shown (robot delay 1 s)
+    assert study.store.session(sid)["human_turn_started_at"] == pytest.approx(t["committed_at"] + 1.0)
+
+
+def test_a_turn_not_played_within_20_s_is_recorded_as_a_pass(study, clock):
+    _, sid = one_session(study)
+    study.play_turn(sid, timeout=True)
+    clock.t += 1.0 + 30  # the robot's answer shown after 1 s, then 30 s without a move
+    late = study.play_turn(sid, "orange", "A").turn  # arrives too late: a pass, the move is ignored
+    assert [(t["human_action"], t["timed_out"], t["human_duration_s"]) for t in study.store.turns(sid)] == [
+        ("w", 1, 20.0), ("w", 1, 20.0)]
+    assert late["cube"] is None
+
+
+def test_the_paper_protocol_is_two_training_puzzles_then_three_of_the_five(study):
+    p = study.create_participant(StudySettings(), seed=7)
+    ids = [s["puzzle_id"] for s in p["sessions"]]
+    assert ids[:2] == ["training-1", "training-2"]
+    assert len(set(ids[2:])) == 3 and set(ids[2:]) <= {f"puzzle-{k}" for k in range(1, 6)}
+    assert [s["kind"] for s in p["sessions"]] == ["training"] * 2 + ["study"] * 3
+    assert study.protocol(seed=7) == ids
+    draws = {tuple(study.protocol(seed=s)[2:]) for s in range(30)}
+    assert len(draws) > 5
+
+
+def test_sessions_are_played_in_protocol_order(study):
+    p = study.create_participant(StudySettings(), ["training-1", "puzzle-2"])
+    with pytest.raises(SessionStateError, match="comes after"):
+        study.start(p["sessions"][1]["id"])
+
+
+def test_a_finished_session_and_a_wrong_turn_number_change_nothing(study):
+    _, sid = one_session(study)
+    with pytest.raises(SessionStateError, match="turn 3 does not follow"):
+        study.play_turn(sid, "blue", "A", expected_turn=3)
+    with pytest.raises(InvalidMoveError):
+        study.play_turn(sid, "red", "A")
+    assert study.store.turns(sid) == []
+    for cube, slot in TABLE3_MOVES:
+        study.play_turn(sid, cube, slot)
+    with pytest.raises(SessionStateError, match="is finished"):
+        study.play_turn(sid, timeout=True)
+    assert len(study.store.turns(sid)) == 3
+
+
+def test_a_session_survives_reopening_the_file_and_resumes(tmp_path, clock):
+    path = tmp_path / "study.sqlite"
+    first = Study(StudyStore(path), PUZZLES, clock)
+    _, sid = one_session(first)
+    first.play_turn(sid, "blue", "A")
+    # no close(): as after a crash, a second process opens the same file
+    second = Study(StudyStore(path), PUZZLES, clock)
+    assert second.store.journal_mode == "wal"
+    clock.t += 100
+    state = second.resume(sid)
+    assert state["next_turn"] == 2 and state["status"] == "active" and state["resumes"] == 1
+    assert state["turn_time_left_s"] == 20.0  # the interrupted turn's clock restarts
+    second.play_turn(sid, "orange", "A")
+    second.play_turn(sid, "blue", "B")
+    assert compare_session(second.store.session(sid), second.store.turns(sid)).measured.total_time_s == 140.0
+
+
+def test_c3_records_t_c1_and_t_c2_and_decides_like_the_assembly_robot(study):
+    setting = RobotSetting.build("C3", "20,0,20", "60,20,60", 0.8, 0.1)
+    _, sid = one_session(study, "puzzle-3", StudySettings(setting))
+    study.play_turn(sid, timeout=True)
+    t = study.store.turns(sid)[0]
+    expected = robot("C3", Durations((20, 0, 20), (60, 20, 60)), setting.model).decide("w")
+    assert (t["robot_action"], t["t_c1"], t["t_c2"]) == (expected.robot_action, expected.t_c1, expected.t_c2)
+    with pytest.raises(HrcoptError, match="C3 needs the human model"):
+        RobotSetting.build("C3")
+
+
+def test_decide_matches_the_assembly_robot_for_every_case_and_action():
+    for case in ("C1", "C2"):
+        agent = robot(case, Durations((20, 0, 20), (60, 20, 60)))
+        for h in "gwb":
+            assert decide(case, h) == agent.decide(h)
+    assert decide("C2", "g").robot_action == "w" and decide("C1", "g").robot_action == "g"
+
+
+def test_deduced_c2_from_a_measured_c1_session_assumes_good_actions_when_it_needs_more(study):
+    _, sid = one_session(study, "puzzle-2", StudySettings(RobotSetting.build("C1")))
+    study.play_turn(sid, "orange", "A")  # g, then the C1 robot places blue: done in one iteration
+    c = compare_session(study.store.session(sid), study.store.turns(sid))
+    assert (c.measured.case, c.measured.total_time_s) == ("C1", 80.0)
+    assert (c.deduced.case, c.deduced.assumed_actions, c.deduced.total_time_s) == ("C2", 1, 60.0)
+
+
+def test_figure5_mean_and_population_std_per_puzzle(study, clock):
+    for moves in (TABLE3_MOVES, [("orange", "A"), ("blue", "B")]):
+        _, sid = one_session(study)
+        for cube, slot in moves:
+            study.play_turn(sid, cube, slot)
+    _, unfinished = one_session(study)  # not in the report
+    times = puzzle_times(compare_study(study.store))
+    assert len(times) == 1
+    t = times[0]
+    # measured C2: 140 and g,g = 40 + 20 = 60; deduced C1: 160 and g -> g = 80
+    assert (t.sessions, t.measured_mean_s, t.measured_std_s) == (2, 100.0, 40.0)
+    assert (t.deduced_mean_s, t.deduced_std_s) == (120.0, 40.0)
+
+
+def test_export_writes_csv_and_parquet_with_every_row(study, tmp_path):
+    _, sid = one_session(study)
+    for cube, slot in TABLE3_MOVES:
+        study.play_turn(sid, cube, slot)
+    paths = export_study(study.store, tmp_path / "out")
+    assert {p.name for p in paths} == {f"{t}.{f}" for t in ("participants", "sessions", "puzzles", "turns") for f in ("csv", "parquet")}
+    turns = pd.read_parquet(tmp_path / "out" / "turns.parquet")
+    assert len(turns) == 3 and list(turns["human_action"]) == ["b", "g", "g"]
+    assert len(pd.read_csv(tmp_path / "out" / "turns.csv")) == 3
+    assert len(pd.read_csv(tmp_path / "out" / "puzzles.csv")) == len(PUZZLES)
+
+
+def test_cli_report_and_export(study, tmp_path, capsys):
+    _, sid = one_session(study)
+    for cube, slot in TABLE3_MOVES:
+        study.play_turn(sid, cube, slot)
+    db = study.store.path
+    assert run_app(["study", "report", "--db", db, "--out", str(tmp_path / "rep"), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert [(s["measured_total_s"], s["deduced_total_s"]) for s in doc["sessions"]] == [(140.0, 160.0)]
+    for name in ("table3.csv", "sessions.csv", "table3.md", "figure5.csv", "figure5.png", "figure5.svg"):
+        assert (tmp_path / "rep" / name).stat().st_size > 0
+    assert "| 160 |" in (tmp_path / "rep" / "table3.md").read_text()
+    assert run_app(["study", "export", "--db", db, "--out", str(tmp_path / "exp")]) == 0
+    assert (tmp_path / "exp" / "turns.parquet").exists()
+    assert run_app(["study", "report", "--db", str(tmp_path / "none.sqlite"), "--out", str(tmp_path)]) == 2
+    assert "no study database" in capsys.readouterr().err
+
+
+def test_unknown_participant_and_session_are_not_found(study):
+    with pytest.raises(SessionNotFoundError):
+        study.participant("P-NOPE")
+    with pytest.raises(SessionNotFoundError):
+        study.session_for("S-NOPE", "key")
+
+
+def test_a_file_that_is_not_a_study_database_is_refused(tmp_path):
+    path = tmp_path / "junk.sqlite"
+    path.write_bytes(b"not a database" * 100)
+    with pytest.raises(HrcoptError, match="not a usable study database"):
+        StudyStore(path)
+    con = sqlite3.connect(tmp_path / "other.sqlite")
+    con.execute("CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT)")
+    con.execute("INSERT INTO meta VALUES ('schema_version', '99')")
+    con.commit()
+    con.close()
+    with pytest.raises(HrcoptError, match="schema version 99"):
+        StudyStore(tmp_path / "other.sqlite")
+
+
+def test_hrcopt_play_in_a_terminal_records_the_session(tmp_path):
+    db = tmp_path / "play.sqlite"
+    out = subprocess.run([sys.executable, "-m", "hrcopt.cli.main", "play", "--puzzle", "puzzle-2", "--robot-delay", "0", "--db", str(db)],
+                         input="blue A\norange A\nblue B\n", capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert "Robot: Take the blue cube off slot A." in out.stdout and "Robot: I pass my turn." in out.stdout
+    assert "task time 140 s" in out.stdout and "| 160 |" in out.stdout
+    store = StudyStore(db)
+    assert [t["human_action"] for t in store.turns()] == ["b", "g", "g"]
