@@ -47,7 +47,8 @@ from hrcopt.errors import InvalidDurationError, InvalidGameError, UnknownNameErr
 from hrcopt.humans import HUMAN_ACTIONS, HumanModel
 from hrcopt.methods.bellman import TabularMDP, policy_evaluation, q_values
 from hrcopt.metrics import assembly_record, get_metric
-from hrcopt.tasks.assembly import ROBOT_ACTIONS, Board, Durations, PlayedIteration, robot
+from hrcopt.sim.policy import ReactionPolicy, case_policy
+from hrcopt.tasks.assembly import ROBOT_ACTIONS, Board, Durations, PlayedIteration
 
 #: The 27 whole reactions: index -> (robot action index for human g, for w, for b).
 REACTIONS: tuple[tuple[int, int, int], ...] = tuple(itertools.product(range(3), repeat=3))
@@ -343,19 +344,11 @@ class OptimalPolicy:
                                      "robot_action": ROBOT_ACTIONS[int(self.table[placed, int(wrong), h])]})
         return rows
 
-    def reaction_policy(self):  # noqa: ANN201 - hrcopt.sim.policy.ReactionPolicy
-        """The policy as a :class:`hrcopt.sim.policy.ReactionPolicy` for the exact evaluator
-        and the Monte Carlo engine."""
-        from hrcopt.sim.policy import ReactionPolicy
-
-        return reaction_policy_of_table(self.table)
-
-
-def reaction_policy_of_table(table: np.ndarray):  # noqa: ANN201
-    """A ``table[placed, wrong, h]`` as the simulation engine's ReactionPolicy."""
-    from hrcopt.sim.policy import ReactionPolicy
-
-    return ReactionPolicy(np.asarray(table, dtype=np.int64))
+    @property
+    def policy(self) -> ReactionPolicy:
+        """The policy as a :class:`~hrcopt.sim.policy.ReactionPolicy`, for the exact evaluator
+        (:func:`hrcopt.sim.exact.exact_time`) and the Monte Carlo engine."""
+        return ReactionPolicy(self.table, "optimal")
 
 
 def solve(
@@ -415,8 +408,8 @@ def solve(
 
 def case_table(case: str, durations: Durations, model: HumanModel, cubes: int) -> np.ndarray:
     """The reaction table of the paper's case (C1, C2, C3) as ``table[placed, wrong, h]``: the
-    framework's own decision (:func:`hrcopt.tasks.assembly.robot`)."""
-    return table_from_reactions(robot(case, durations, model if case.upper() == "C3" else None).reactions, cubes)
+    framework's own decision, through :func:`hrcopt.sim.policy.case_policy`."""
+    return np.asarray(case_policy(case, cubes, durations, model).table, dtype=np.int64)
 
 
 def reachable_states(structure: AssemblyStructure, model: HumanModel, table: np.ndarray) -> np.ndarray:
@@ -472,6 +465,6 @@ def same_decisions(structure: AssemblyStructure, model: HumanModel, first: np.nd
 
 __all__ = [
     "ADDITIVE_METRICS", "AssemblyStructure", "CORRECTIONS", "Objective", "OptimalPolicy", "REACTIONS", "TIME", "case_table",
-    "evaluate_table", "pass_durations", "reachable_decisions", "reachable_states", "reaction_policy_of_table", "same_decisions", "solve",
+    "evaluate_table", "pass_durations", "reachable_decisions", "reachable_states", "same_decisions", "solve",
     "table_from_reactions",
 ]
