@@ -96,10 +96,6 @@ def _error(status: int, message: str, **extra: object) -> JSONResponse:
     return JSONResponse({"detail": message, **extra}, status_code=status)
 
 
-class _BodyTooLarge(Exception):
-    pass
-
-
 class BodyLimit:
     """Refuse bodies over ``limit`` bytes (413), whether announced by Content-Length or not."""
 
@@ -120,29 +116,30 @@ class BodyLimit:
                 if too_big:
                     await _error(413, message)(scope, receive, send)
                     return
-        received = 0
-        started = False
-
-        async def limited_receive():  # noqa: ANN202
-            nonlocal received
+        if scope.get("method") not in ("POST", "PUT", "PATCH"):
+            await self.app(scope, receive, send)
+            return
+        body = bytearray()
+        more = True
+        while more:  # read the whole (small) body first: an oversized one never reaches the app
             msg = await receive()
-            if msg["type"] == "http.request":
-                received += len(msg.get("body", b""))
-                if received > self.limit:
-                    raise _BodyTooLarge
-            return msg
-
-        async def tracking_send(msg) -> None:  # noqa: ANN001
-            nonlocal started
-            if msg["type"] == "http.response.start":
-                started = True
-            await send(msg)
-
-        try:
-            await self.app(scope, limited_receive, tracking_send)
-        except _BodyTooLarge:
-            if not started:
+            if msg["type"] == "http.disconnect":
+                return
+            body += msg.get("body", b"")
+            more = msg.get("more_body", False)
+            if len(body) > self.limit:
                 await _error(413, message)(scope, receive, send)
+                return
+        replayed = False
+
+        async def replay():  # noqa: ANN202
+            nonlocal replayed
+            if not replayed:
+                replayed = True
+                return {"type": "http.request", "body": bytes(body), "more_body": False}
+            return await receive()
+
+        await self.app(scope, replay, send)
 
 
 def _validation_message(exc: RequestValidationError) -> tuple[int, str]:
