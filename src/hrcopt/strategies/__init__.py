@@ -5,6 +5,7 @@ from __future__ import annotations
 from hrcopt.errors import UnknownNameError
 from hrcopt.strategies.base import Solution, Strategy
 from hrcopt.strategies.dominance import Dominance
+from hrcopt.strategies.mixed import MixedNash
 from hrcopt.strategies.nash import PureNash, SubgamePerfect, best_response
 from hrcopt.strategies.pareto import Pareto
 from hrcopt.strategies.stackelberg import Stackelberg
@@ -15,6 +16,7 @@ STRATEGIES: dict[str, type] = {
     "dominance": Dominance,
     "pareto": Pareto,
     "stackelberg": Stackelberg,
+    "mixed-nash": MixedNash,
 }
 
 
@@ -33,4 +35,4 @@ def get_strategy(name: str | Strategy) -> Strategy:
 
 
 __all__ = ["Solution", "Strategy", "get_strategy", "register_strategy", "best_response", "STRATEGIES",
-           "PureNash", "SubgamePerfect", "Dominance", "Pareto", "Stackelberg"]
+           "PureNash", "SubgamePerfect", "Dominance", "Pareto", "Stackelberg", "MixedNash"]
