@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -113,7 +113,7 @@ class ReactionPolicy:
             raise InvalidGameError(f"placed must be in 0..{self.cubes - 1} for a {self.cubes}-cube policy, got {placed!r}")
         return ROBOT_ACTIONS[int(self.table[placed, int(bool(wrong)), HUMAN_ACTIONS.index(human_action)])]
 
-    @property
+    @cached_property
     def reactions(self) -> dict[str, str] | None:
         """The reaction table if the policy is stationary (same reactions in every state), else None."""
         first = self.table[0, 0]
@@ -121,7 +121,7 @@ class ReactionPolicy:
             return {h: ROBOT_ACTIONS[int(r)] for h, r in zip(HUMAN_ACTIONS, first)}
         return None
 
-    @property
+    @cached_property
     def progressive_reactions(self) -> tuple[int, int, int] | None:
         """The reactions (r_g, r_w, r_b) when the policy allows the engine's fast path, else None.
 
