@@ -209,3 +209,15 @@ def test_pages_are_served(client):
     assert "participant.js" in client.get("/").text
     assert "experimenter.js" in client.get("/experimenter").text
     assert client.get("/static/participant.js").status_code == 200
+
+
+def test_repeated_decisions_are_served_from_the_cache_with_the_same_answer(client, app):
+    body = {"case": "C2", "human_action": "w", "task": {"robot_times": [60, 20, 60]}}
+    first = client.post("/v1/decide", json=body)
+    second = client.post("/v1/decide", json=body)
+    assert first.status_code == second.status_code == 200
+    assert first.content == second.content and first.headers["content-type"] == second.headers["content-type"]
+    assert second.json()["robot_action"] == "g"
+    for _ in range(2):  # an error is never cached: it is checked again and explained each time
+        r = client.post("/v1/decide", json={"case": "C3", "human_action": "w"})
+        assert r.status_code == 422 and "C3 needs the human model" in r.json()["detail"]

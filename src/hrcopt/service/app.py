@@ -142,6 +142,65 @@ class BodyLimit:
         await self.app(scope, replay, send)
 
 
+class DecisionCache:
+    """Memoize ``POST /v1/decide``: the decision is a pure function of the request body, so a
+    200 answer is kept (bounded LRU, keyed by content type and exact body) and served again
+    without routing and validation. Anything not seen before goes through the API as usual, so
+    every error still gets the API's own message. A robot controller sends a handful of
+    distinct bodies (one task setting, three human actions), hence a hit nearly every time."""
+
+    def __init__(self, app, path: str = "/v1/decide", size: int = 1024, max_key: int = 4096) -> None:  # noqa: ANN001
+        from collections import OrderedDict
+
+        self.app, self.path, self.size, self.max_key = app, path, size, max_key
+        self.cache: OrderedDict[tuple[bytes, bytes], tuple[list, bytes]] = OrderedDict()
+
+    async def __call__(self, scope, receive, send) -> None:  # noqa: ANN001
+        if scope["type"] != "http" or scope["path"] != self.path or scope["method"] != "POST":
+            await self.app(scope, receive, send)
+            return
+        body = b""
+        more = True
+        while more:
+            msg = await receive()
+            if msg["type"] == "http.disconnect":
+                return
+            body += msg.get("body", b"")
+            more = msg.get("more_body", False)
+        ctype = next((v for k, v in scope["headers"] if k == b"content-type"), b"")
+        key = (ctype, body)
+        hit = self.cache.get(key)
+        if hit is not None:
+            self.cache.move_to_end(key)
+            await send({"type": "http.response.start", "status": 200, "headers": hit[0]})
+            await send({"type": "http.response.body", "body": hit[1]})
+            return
+        replayed = False
+
+        async def replay():  # noqa: ANN202
+            nonlocal replayed
+            if not replayed:
+                replayed = True
+                return {"type": "http.request", "body": body, "more_body": False}
+            return await receive()
+
+        start: dict = {}
+        chunks: list[bytes] = []
+
+        async def capture(msg) -> None:  # noqa: ANN001
+            if msg["type"] == "http.response.start":
+                start.update(msg)
+            elif msg["type"] == "http.response.body":
+                chunks.append(msg.get("body", b""))
+                if not msg.get("more_body") and start.get("status") == 200 and len(body) <= self.max_key:
+                    self.cache[key] = (list(start.get("headers", [])), b"".join(chunks))
+                    if len(self.cache) > self.size:
+                        self.cache.popitem(last=False)
+            await send(msg)
+
+        await self.app(scope, replay, capture)
+
+
 def _validation_message(exc: RequestValidationError) -> tuple[int, str]:
     errors = exc.errors()
     if any(e.get("type") == "json_invalid" for e in errors):
@@ -170,6 +229,7 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
                   description="Real collaboration sessions (Sec. 5.3 of Hani Daniel Zakaria et al. 2021) and the robot's decision "
                               "d_{M,S} of the assembly task for a robot controller (POST /v1/decide).")
     app.state.study, app.state.store, app.state.token = study, store, token
+    app.add_middleware(DecisionCache)  # inside BodyLimit: the body it reads is already bounded
     app.add_middleware(BodyLimit, limit=MAX_BODY_BYTES)
 
     @app.exception_handler(RequestValidationError)
