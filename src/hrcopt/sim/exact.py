@@ -34,7 +34,7 @@ from hrcopt.sim.policy import ReactionPolicy, board_transitions, case_policy, ch
 from hrcopt.sim.result import PointResult
 from hrcopt.tasks.assembly import Durations
 
-__all__ = ["Chain", "build_chains", "exact_time", "exact_error_ratio", "exact_point", "exact_batch", "DEFAULT_TOL"]
+__all__ = ["Chain", "build_chains", "exact_time", "exact_error_ratio", "exact_error_ratio_std", "exact_point", "exact_batch", "DEFAULT_TOL"]
 
 DEFAULT_TOL = 1e-12
 MAX_ITERATIONS = 10_000_000
@@ -153,33 +153,41 @@ def _moments(chain: Chain) -> tuple[np.ndarray, np.ndarray]:
     return mean[:, 0], np.sqrt(np.maximum(var, 0.0))
 
 
-def _error_ratio(chain: Chain, tol: float = DEFAULT_TOL, max_iterations: int = MAX_ITERATIONS) -> np.ndarray:
-    """E[N_he / N_ha] per point, summed over the game length until the live mass < tol."""
+def _error_ratio(chain: Chain, tol: float = DEFAULT_TOL, max_iterations: int = MAX_ITERATIONS,
+                 check: bool = True, second_moment: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """E[N_he / N_ha] and E[(N_he / N_ha)^2] per point, summed over the game length until the
+    live mass < tol. Tracks the live mass, and the first and second moments of the error count,
+    per state: a b iteration maps e to e + 1, so E[(e+1)^2] = E[e^2] + 2 E[e] + P."""
     n, s, _ = chain.nxt.shape
     P = chain.matrix()
-    one_hot_b = np.zeros((n, s, s + 1))
-    np.put_along_axis(one_hot_b, chain.nxt[:, :, 2:3], chain.p[:, 2, None, None] * np.ones((n, s, 1)), axis=2)
-    # games that stay live forever were rejected by _reachable_and_live (via the moments), but
-    # the error ratio may be asked alone: check here too.
-    _reachable_and_live(P)
+    p_b = np.zeros((n, s, s + 1))
+    np.put_along_axis(p_b, chain.nxt[:, :, 2:3], chain.p[:, 2, None, None] * np.ones((n, s, 1)), axis=2)
+    if check:
+        _reachable_and_live(P)
     mass = np.zeros((n, 1, s))
     mass[:, 0, 0] = 1.0
-    errors = np.zeros((n, 1, s))
+    first = np.zeros((n, 1, s))
+    second = np.zeros((n, 1, s))
     ratio = np.zeros(n)
+    ratio2 = np.zeros(n)
     live = np.arange(n)
     for step in range(1, max_iterations + 1):
         new_mass = mass @ P
-        new_errors = errors @ P + mass @ one_hot_b
-        ratio[live] += new_errors[:, 0, s] / step
-        mass = new_mass[:, :, :s]
-        errors = new_errors[:, :, :s]
+        new_first = first @ P + mass @ p_b
+        ratio[live] += new_first[:, 0, s] / step
+        if second_moment:
+            new_second = second @ P + (2.0 * first + mass) @ p_b
+            ratio2[live] += new_second[:, 0, s] / step**2
+        else:
+            new_second = second
+        mass, first, second = new_mass[:, :, :s], new_first[:, :, :s], new_second[:, :, :s]
         if step % 4 == 0:
             running = mass.sum(axis=2)[:, 0] >= tol
             if not running.all():
-                live, mass, errors = live[running], mass[running], errors[running]
-                P, one_hot_b = P[running], one_hot_b[running]
+                live, mass, first, second = live[running], mass[running], first[running], second[running]
+                P, p_b = P[running], p_b[running]
                 if live.size == 0:
-                    return ratio
+                    return ratio, ratio2
     raise InvalidGameError(f"the error ratio did not converge to {tol:g} within {max_iterations} iterations")
 
 
@@ -202,7 +210,16 @@ def exact_error_ratio(cubes: int, durations: Durations, model: HumanModel, polic
     game is still running is below ``tol`` (1e-12): the result is low by at most ``tol``."""
     cubes = check_cubes(cubes)
     chain = build_chains([cubes], [durations], [model], [_default_policy(cubes, durations, model, policy)])
-    return float(_error_ratio(chain, tol)[0])
+    return float(_error_ratio(chain, tol)[0][0])
+
+
+def exact_error_ratio_std(cubes: int, durations: Durations, model: HumanModel, policy: ReactionPolicy | None = None,
+                          tol: float = DEFAULT_TOL) -> float:
+    """The exact population std of the per-game N_he / N_ha (for sampling-error tolerances)."""
+    cubes = check_cubes(cubes)
+    chain = build_chains([cubes], [durations], [model], [_default_policy(cubes, durations, model, policy)])
+    mean, second = _error_ratio(chain, tol)
+    return float(np.sqrt(max(second[0] - mean[0] ** 2, 0.0)))
 
 
 def exact_batch(cubes: Sequence[int], durations: Sequence[Durations], models: Sequence[HumanModel],
@@ -218,7 +235,7 @@ def exact_batch(cubes: Sequence[int], durations: Sequence[Durations], models: Se
     chain = build_chains(list(cubes) * 2, list(durations) * 2, list(models) * 2, list(policies) + list(baselines))
     mean, std = _moments(chain)
     pol = Chain(chain.nxt[:n], chain.cost[:n], chain.p[:n])
-    ratio = _error_ratio(pol, tol)
+    ratio = _error_ratio(pol, tol, check=False, second_moment=False)[0]
     return [
         PointResult.from_stats(m.i1, m.i2, games, (mean[i], std[i], None, None), (mean[n + i], std[n + i], None, None), ratio[i])
         for i, m in enumerate(models)
