@@ -88,3 +88,101 @@ def policy_evaluation(mdp: TabularMDP, policy: np.ndarray) -> np.ndarray:
     except np.linalg.LinAlgError:
         raise InvalidGameError("this policy never reaches a terminal state from some state (its value is unbounded)") from None
     return values
+
+
+@dataclass(frozen=True)
+class QLearningResult:
+    """What :func:`q_learning` learned: ``q[a, s]`` (the same layout as :func:`q_values`), the
+    greedy ``policy[s]`` (the max of Eq. 8, ties to the lowest action index), and per episode
+    the undiscounted ``returns`` and the number of ``steps`` (the learning curve)."""
+
+    q: np.ndarray
+    policy: np.ndarray
+    returns: np.ndarray
+    steps: np.ndarray
+    visits: np.ndarray
+
+
+def _schedule(value: float | tuple[float, float], what: str) -> tuple[float, float]:
+    start, end = (value, value) if isinstance(value, (int, float)) else tuple(value)
+    for v in (start, end):
+        if not 0.0 <= float(v) <= 1.0:
+            raise InvalidProbabilityError(f"{what} must be in [0, 1] (or a (start, end) pair of them), got {value!r}")
+    return float(start), float(end)
+
+
+def q_learning(
+    env_step,
+    env_reset,
+    n_states: int,
+    n_actions: int,
+    *,
+    episodes: int,
+    rng: np.random.Generator,
+    gamma: float = 1.0,
+    learning_rate: float = 0.5,
+    learning_rate_decay: float = 0.6,
+    epsilon: float | tuple[float, float] = (1.0, 0.05),
+    max_steps: int = 1000,
+    initial_q: float | np.ndarray = 0.0,
+    available: np.ndarray | None = None,
+) -> QLearningResult:
+    """Tabular Q-learning (Watkins), the sample-based form of Eq. 8:
+
+        Q(s, a) <- Q(s, a) + alpha * ( r + gamma * max_a' Q(s', a') - Q(s, a) ),
+
+    with Q(s', .) = 0 when s' ends the episode. The robot tries an action, observes the reward
+    and the next state (trial and error, Sec. 3) and never sees the transition model.
+
+    ``env_reset(rng) -> s`` starts an episode; ``env_step(a, rng) -> (s', r, done)`` applies
+    action ``a`` to the environment's current state. States and actions are indices in
+    ``range(n_states)`` and ``range(n_actions)``. Exploration is epsilon-greedy, epsilon going
+    linearly from ``epsilon[0]`` (first episode) to ``epsilon[1]`` (last). The step size of a
+    pair visited n times is ``learning_rate / n ** learning_rate_decay`` (decay in [0.5, 1]
+    meets the Robbins-Monro conditions; 0 keeps it constant). ``available[a, s]`` restricts
+    the actions as in :class:`TabularMDP`. Every random draw uses ``rng``.
+    """
+    if not isinstance(rng, np.random.Generator):
+        raise InvalidGameError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+    for name, value in (("n_states", n_states), ("n_actions", n_actions), ("episodes", episodes), ("max_steps", max_steps)):
+        if not isinstance(value, (int, np.integer)) or value < 1:
+            raise InvalidGameError(f"{name} must be a positive integer, got {value!r}")
+    if not 0.0 < gamma <= 1.0:
+        raise InvalidGameError(f"discount factor gamma must be in (0, 1], got {gamma!r}")
+    if not 0.0 < learning_rate <= 1.0:
+        raise InvalidProbabilityError(f"learning_rate must be in (0, 1], got {learning_rate!r}")
+    if not 0.0 <= learning_rate_decay <= 1.0:
+        raise InvalidGameError(f"learning_rate_decay must be in [0, 1], got {learning_rate_decay!r}")
+    eps_start, eps_end = _schedule(epsilon, "epsilon")
+    mask = np.ones((n_actions, n_states), dtype=bool) if available is None else np.asarray(available, dtype=bool)
+    if mask.shape != (n_actions, n_states) or not mask.any(axis=0).all():
+        raise InvalidGameError(f"available must be a boolean [n_actions, n_states] array with an action in every state, got shape {mask.shape}")
+    # q is stored [s, a] while learning (row access), returned [a, s].
+    q = np.where(mask.T, np.broadcast_to(np.asarray(initial_q, dtype=float), (n_actions, n_states)).T, -np.inf)
+    visits = np.zeros((n_states, n_actions), dtype=np.int64)
+    returns = np.zeros(episodes)
+    steps = np.zeros(episodes, dtype=np.int64)
+    choices = [np.flatnonzero(mask[:, s]) for s in range(n_states)]
+    for episode in range(episodes):
+        eps = eps_start + (eps_end - eps_start) * (episode / max(1, episodes - 1))
+        s = int(env_reset(rng))
+        total = 0.0
+        for t in range(max_steps):
+            if rng.random() < eps:
+                a = int(choices[s][rng.integers(len(choices[s]))])
+            else:
+                a = int(np.argmax(q[s]))
+            s2, r, done = env_step(a, rng)
+            s2 = int(s2)
+            visits[s, a] += 1
+            alpha = learning_rate / visits[s, a] ** learning_rate_decay
+            target = r if done else r + gamma * q[s2].max()
+            q[s, a] += alpha * (target - q[s, a])
+            total += r
+            s = s2
+            if done:
+                break
+        returns[episode] = total
+        steps[episode] = t + 1
+    q_as = q.T.copy()
+    return QLearningResult(q_as, np.argmax(q_as, axis=0), returns, steps, visits.T.copy())
