@@ -234,8 +234,20 @@ def exact_batch(cubes: Sequence[int], durations: Sequence[Durations], models: Se
         baselines = [case_policy("C1", c, d) for c, d in zip(cubes, durations)]
     chain = build_chains(list(cubes) * 2, list(durations) * 2, list(models) * 2, list(policies) + list(baselines))
     mean, std = _moments(chain)
-    pol = Chain(chain.nxt[:n], chain.cost[:n], chain.p[:n])
-    ratio = _error_ratio(pol, tol, check=False, second_moment=False)[0]
+    # the error ratio does not depend on the durations except through the policy: evaluate
+    # each distinct (cubes, model, policy) once
+    keys: dict[tuple, int] = {}
+    first_of = []
+    which = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        key = (cubes[i], float(chain.p[i, 0]), float(chain.p[i, 1]), hash(policies[i]), policies[i].table.tobytes())
+        if key not in keys:
+            keys[key] = len(first_of)
+            first_of.append(i)
+        which[i] = keys[key]
+    rows = np.array(first_of)
+    pol = Chain(chain.nxt[rows], chain.cost[rows], chain.p[rows])
+    ratio = _error_ratio(pol, tol, check=False, second_moment=False)[0][which]
     return [
         PointResult.from_stats(m.i1, m.i2, games, (mean[i], std[i], None, None), (mean[n + i], std[n + i], None, None), ratio[i])
         for i, m in enumerate(models)

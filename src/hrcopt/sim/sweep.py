@@ -1,0 +1,246 @@
+"""Sweeps over configurations (cubes x durations) and human models (Sec. 5.4.3).
+
+The paper's grid: ratios t_r/t_h in {1, 1.5, 2, 3, 4, 5}, puzzles of 2, 3, 4, 5 cubes, the 65
+(I1, I2) models of :func:`hrcopt.humans.paper_grid`, 10,000 paired games per point. A user
+may give any grid.
+
+Where it runs: in this process (default; a small thread pool, the kernels release the GIL),
+on a local Dask cluster (``workers=N``) or on an existing Dask scheduler (``cluster=ADDRESS``).
+Each point is seeded from ``numpy.random.SeedSequence`` keyed by (seed, cubes, durations,
+point index) (:func:`hrcopt.sim.engine.point_seed`), so the same seed gives the same numbers
+however the work is split. A progress bar (rich) is shown only when stderr is a terminal.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+
+from hrcopt.errors import HrcoptError, InvalidDurationError, InvalidGameError
+from hrcopt.humans import HumanModel, paper_grid
+from hrcopt.sim.engine import check_games, point_seed, simulate_point
+from hrcopt.sim.exact import exact_batch
+from hrcopt.sim.policy import check_cubes
+from hrcopt.sim.result import PointResult
+from hrcopt.tasks.assembly import Durations
+
+__all__ = [
+    "PAPER_RATIOS", "PAPER_CUBES", "Configuration", "SweepResult", "ClusterError", "paper_configurations",
+    "run_sweep", "run_configuration",
+]
+
+PAPER_RATIOS = (1.0, 1.5, 2.0, 3.0, 4.0, 5.0)
+PAPER_CUBES = (2, 3, 4, 5)
+
+
+class ClusterError(HrcoptError):
+    """The Dask scheduler cannot be reached or the cluster cannot be started."""
+
+
+def _format_number(x: float) -> str:
+    return f"{x:g}"
+
+
+@dataclass(frozen=True)
+class Configuration:
+    """One simulated configuration: the puzzle size and the agents' durations; ``ratio`` is
+    t_r/t_h when the durations come from :meth:`Durations.from_ratio` (None otherwise)."""
+
+    cubes: int
+    durations: Durations
+    ratio: float | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "cubes", check_cubes(self.cubes))
+
+    @classmethod
+    def from_ratio(cls, cubes: int, ratio: float) -> Configuration:
+        try:
+            k = float(ratio)
+        except (TypeError, ValueError):
+            raise InvalidDurationError(f"ratio must be a number > 0, got {ratio!r}") from None
+        return cls(cubes, Durations.from_ratio(k), k)
+
+    @property
+    def label(self) -> str:
+        """'4 cubes, 1:5' (t_h : t_r) or '4 cubes, t_h=15,0,15 t_r=75,0,75'."""
+        if self.ratio is not None:
+            return f"{self.cubes} cubes, 1:{_format_number(self.ratio)}"
+        h = ",".join(_format_number(t) for t in self.durations.human)
+        r = ",".join(_format_number(t) for t in self.durations.robot)
+        return f"{self.cubes} cubes, t_h={h} t_r={r}"
+
+    @property
+    def slug(self) -> str:
+        """A file-name stem: 'cubes4_ratio5', 'cubes3_ratio1.5', or 'cubes4_th15-0-15_tr75-0-75'."""
+        if self.ratio is not None:
+            return f"cubes{self.cubes}_ratio{_format_number(self.ratio)}"
+        h = "-".join(_format_number(t) for t in self.durations.human)
+        r = "-".join(_format_number(t) for t in self.durations.robot)
+        return f"cubes{self.cubes}_th{h}_tr{r}"
+
+
+def paper_configurations(ratios: Iterable[float] = PAPER_RATIOS, cubes: Iterable[int] = PAPER_CUBES) -> list[Configuration]:
+    """The 24 configurations of Sec. 5.4.3 (ratio outer, cubes inner), or a user's grid."""
+    configs = [Configuration.from_ratio(c, k) for k in ratios for c in cubes]
+    if not configs:
+        raise InvalidGameError("the grid of configurations is empty; give at least one ratio and one puzzle size")
+    return configs
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """Results per configuration, in the order of the grid; ``games`` None for exact ones."""
+
+    configurations: tuple[Configuration, ...]
+    results: dict[Configuration, tuple[PointResult, ...]] = field(default_factory=dict)
+    games: int | None = None
+    seed: int | None = None
+    exact: bool = False
+
+    def __getitem__(self, config: Configuration) -> tuple[PointResult, ...]:
+        return self.results[config]
+
+    def find(self, cubes: int, ratio: float) -> tuple[PointResult, ...]:
+        for c in self.configurations:
+            if c.cubes == cubes and c.ratio is not None and abs(c.ratio - ratio) < 1e-12:
+                return self.results[c]
+        raise KeyError(f"no configuration with {cubes} cubes and ratio {ratio:g} in this sweep")
+
+
+def run_configuration(config: Configuration, models: Sequence[HumanModel], games: int | None, seed: int,
+                      exact: bool = False, threads: int = 1) -> tuple[PointResult, ...]:
+    """All points of one configuration (the unit of work sent to a Dask worker)."""
+    if exact:
+        n = len(models)
+        return tuple(exact_batch([config.cubes] * n, [config.durations] * n, list(models)))
+    def one(k: int) -> PointResult:
+        return simulate_point(config.cubes, config.durations, models[k], games, point_seed(seed, config.cubes, config.durations, k))
+    if threads <= 1:
+        return tuple(one(k) for k in range(len(models)))
+    with ThreadPoolExecutor(max_workers=threads) as pool:
+        return tuple(pool.map(one, range(len(models))))
+
+
+def _default_threads() -> int:
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        cpus = os.cpu_count() or 1
+    return max(1, min(cpus, 8))
+
+
+class _Progress:
+    """A rich progress bar on a terminal; nothing when stderr is piped (or when disabled)."""
+
+    def __init__(self, total: int, enabled: bool | None) -> None:
+        self.enabled = sys.stderr.isatty() if enabled is None else enabled
+        self.bar = None
+        if self.enabled:
+            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+            from rich.console import Console
+
+            self.bar = Progress(TextColumn("[bold]simulating"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
+                                TextColumn("{task.description}"), console=Console(stderr=True), transient=True)
+            self.task = self.bar.add_task("", total=total)
+
+    def __enter__(self) -> _Progress:
+        if self.bar is not None:
+            self.bar.__enter__()
+        return self
+
+    def advance(self, label: str) -> None:
+        if self.bar is not None:
+            self.bar.update(self.task, advance=1, description=label)
+
+    def __exit__(self, *exc) -> None:
+        if self.bar is not None:
+            self.bar.__exit__(*exc)
+
+
+def _connect(cluster: str, timeout: float):
+    from distributed import Client
+
+    try:
+        return Client(cluster, timeout=timeout, set_as_default=False)
+    except (OSError, TimeoutError) as exc:
+        raise ClusterError(f"cannot reach the Dask scheduler at {cluster!r}: {exc}".replace("\n", " ")) from None
+    except Exception as exc:  # distributed raises various types for bad addresses
+        raise ClusterError(f"cannot reach the Dask scheduler at {cluster!r}: {type(exc).__name__}: {exc}".replace("\n", " ")) from None
+
+
+def run_sweep(configurations: Sequence[Configuration] | None = None, models: Sequence[HumanModel] | None = None,
+              games: int = 10_000, seed: int = 1, exact: bool = False, workers: int | None = None,
+              cluster: str | None = None, threads: int | None = None, progress: bool | None = None,
+              timeout: float = 10.0, on_result: Callable[[Configuration, tuple[PointResult, ...]], None] | None = None
+              ) -> SweepResult:
+    """Run every configuration of the grid (default: the paper's 24) over ``models`` (default:
+    the 65 of the paper). ``workers``: start a local Dask cluster with that many worker
+    processes; ``cluster``: the address of an existing scheduler; neither: in this process with
+    ``threads`` threads. ``on_result`` is called in the main process as each configuration ends."""
+    configs = tuple(paper_configurations() if configurations is None else configurations)
+    if not configs:
+        raise InvalidGameError("the grid of configurations is empty; expected at least one (cubes, ratio)")
+    models = tuple(paper_grid() if models is None else models)
+    if not models:
+        raise InvalidGameError("the grid of human models is empty; expected at least one (I1, I2) point")
+    games_used = None if exact else check_games(games)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise InvalidGameError(f"seed must be a non-negative integer, got {seed!r}")
+    if workers is not None and cluster is not None:
+        raise InvalidGameError("give either workers (a local Dask cluster) or cluster (an existing scheduler), not both")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise InvalidGameError(f"workers must be an integer >= 1, got {workers!r}")
+    results: dict[Configuration, tuple[PointResult, ...]] = {}
+
+    def done(config: Configuration, rows: tuple[PointResult, ...]) -> None:
+        results[config] = rows
+        if on_result is not None:
+            on_result(config, rows)
+
+    with _Progress(len(configs), progress) as bar:
+        if workers is None and cluster is None:
+            n_threads = _default_threads() if threads is None else max(1, int(threads))
+            if exact:
+                everything = [(c, m) for c in configs for m in models]
+                rows = exact_batch([c.cubes for c, _ in everything], [c.durations for c, _ in everything],
+                                   [m for _, m in everything])
+                for k, config in enumerate(configs):
+                    done(config, tuple(rows[k * len(models):(k + 1) * len(models)]))
+                    bar.advance(config.label)
+            else:
+                for config in configs:
+                    done(config, run_configuration(config, models, games_used, seed, exact, n_threads))
+                    bar.advance(config.label)
+        else:
+            _run_dask(configs, models, games_used, seed, exact, workers, cluster, timeout, done, bar)
+    ordered = {c: results[c] for c in configs}
+    return SweepResult(configs, ordered, games_used, seed, exact)
+
+
+def _run_dask(configs, models, games, seed, exact, workers, cluster, timeout, done, bar) -> None:
+    from distributed import Client, LocalCluster, as_completed
+
+    local = None
+    if cluster is None:
+        try:
+            local = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+        except Exception as exc:  # pragma: no cover - environment dependent
+            raise ClusterError(f"cannot start a local Dask cluster with {workers} workers: {exc}") from None
+        client = Client(local, set_as_default=False)
+    else:
+        client = _connect(cluster, timeout)
+    try:
+        futures = {client.submit(run_configuration, c, models, games, seed, exact, 1, pure=False): c for c in configs}
+        for future in as_completed(futures):
+            config = futures[future]
+            done(config, future.result())
+            bar.advance(config.label)
+    finally:
+        client.close()
+        if local is not None:
+            local.close()
