@@ -247,3 +247,16 @@ def test_hrcopt_play_in_a_terminal_records_the_session(tmp_path):
     assert "task time 140 s" in out.stdout and "| 160 |" in out.stdout
     store = StudyStore(db)
     assert [t["human_action"] for t in store.turns()] == ["b", "g", "g"]
+
+
+def test_hrcopt_play_stops_on_end_of_input_and_resumes_the_session(tmp_path):
+    db = tmp_path / "play.sqlite"
+    cmd = [sys.executable, "-m", "hrcopt.cli.main", "play", "--puzzle", "puzzle-2", "--robot-delay", "0", "--db", str(db)]
+    first = subprocess.run(cmd, input="blue A\n", capture_output=True, text=True, timeout=60)
+    assert first.returncode == 2 and "stays open" in first.stderr
+    sid = StudyStore(db).sessions()[0]["id"]
+    second = subprocess.run(cmd + ["--session", sid], input="orange A\nblue B\n", capture_output=True, text=True, timeout=60)
+    assert second.returncode == 0, second.stderr
+    assert "resumed at turn 2" in second.stdout and "task time 140 s" in second.stdout
+    store = StudyStore(db)
+    assert [t["human_action"] for t in store.turns(sid)] == ["b", "g", "g"] and store.session(sid)["resumes"] == 1

@@ -114,20 +114,27 @@ def play(
     robot_delay: str = typer.Option("1", "--robot-delay", help=DELAY_HELP),
     db: Path | None = typer.Option(None, "--db", help="Record into this SQLite file (default: not kept)."),
     puzzles: Path | None = typer.Option(None, "--puzzles", help="A directory of extra puzzle .toml files."),
+    session: str | None = typer.Option(None, "--session", help="Resume this open session of --db (its own settings apply)."),
 ) -> None:
     """Play one puzzle with the robot in the terminal: type 'CUBE SLOT' (e.g. 'blue A') or 'pass'."""
     from hrcopt.report.study import table3_markdown
     from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore, load_puzzles
     from hrcopt.study.analysis import compare_session
 
-    setting = RobotSetting.build(case, human_time, robot_time, i1, i2)
-    settings = StudySettings(setting, turn_limit, _delay(robot_delay))
-    study = Study(StudyStore(db if db is not None else ":memory:"), load_puzzles(puzzles))
-    participant = study.create_participant(settings, [puzzle])
-    sid = participant["sessions"][0]["id"]
+    if session is not None and db is None:
+        raise HrcoptError("--session needs --db, the study file that holds the session")
+    study = Study(StudyStore(_existing_db(db) if session is not None else (db if db is not None else ":memory:")), load_puzzles(puzzles))
+    if session is None:
+        setting = RobotSetting.build(case, human_time, robot_time, i1, i2)
+        participant = study.create_participant(StudySettings(setting, turn_limit, _delay(robot_delay)), [puzzle])
+        sid = participant["sessions"][0]["id"]
+    else:
+        sid = session
     state = study.start(sid)
+    turn_limit = state["turn_limit_s"]
     typer.echo(f"{state['puzzle']['name']} ({state['puzzle']['size']} cubes, slots {', '.join(state['puzzle']['slots'])}); "
-               f"robot case {setting.case}; participant {participant['id']}, session {sid}")
+               f"robot case {state['case']}; participant {state['participant_id']}, session {sid}"
+               + (f", resumed at turn {state['next_turn']}" if session is not None else ""))
     typer.echo("Each turn: type a cube and a slot (e.g. 'blue A'), or 'pass'. A turn not played in time is a pass.")
     while state["status"] != "finished":
         typer.echo(f"\nTurn {state['next_turn']}, task time {state['task_time_s']:g} s")
@@ -137,8 +144,9 @@ def play(
         try:
             line = _read_move(turn_limit + 1.0)
         except EOFError:
-            typer.echo("\nend of input: the session stays open" + (f" in {db}" if db else ""))
-            raise typer.Exit(1) from None
+            typer.echo("")
+            raise HrcoptError(f"the input ended before the puzzle was complete; session {sid} stays open"
+                              + (f" in {db} (resume with --db {db} --session {sid})" if db else "")) from None
         try:
             if line is None:
                 typer.echo("\ntime is up: you pass")
