@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -466,5 +466,183 @@ def same_decisions(structure: AssemblyStructure, model: HumanModel, first: np.nd
 __all__ = [
     "ADDITIVE_METRICS", "AssemblyStructure", "CORRECTIONS", "Objective", "OptimalPolicy", "REACTIONS", "TIME", "case_table",
     "evaluate_table", "pass_durations", "reachable_decisions", "reachable_states", "same_decisions", "solve",
-    "table_from_reactions",
+    "table_from_reactions", "COMPARED", "Comparison", "Headline", "HUMAN_ERRORS", "PAPER_CUBES", "PAPER_RATIOS",
+    "compare_config", "compare_grid", "headline", "human_error_reduction_vs_c1",
 ]
+
+
+# ---------------------------------------------------------------------------------------------
+# C1, C2, C3 and the optimum side by side, exactly.
+
+PAPER_CUBES = (2, 3, 4, 5)
+PAPER_RATIOS = (1.0, 1.5, 2.0, 3.0, 4.0, 5.0)
+HUMAN_ERRORS = Objective({"number_of_human_errors": 1.0})
+COMPARED = ("C1", "C2", "C3", "optimal")
+
+
+def human_error_reduction_vs_c1(c1_errors: float, errors: float) -> float:
+    """The unbiased error metric next to Eq. 17: the reduction (%) of the expected number of
+    human errors per task against C1, ``(E_C1[N_he] - E[N_he]) / E_C1[N_he] * 100``; 0 when C1
+    expects none (I3 = 0). By Wald's identity E[N_he] = I3 * E[N_ha] under any policy: a robot
+    reduces errors only by giving the human fewer turns."""
+    return 0.0 if c1_errors <= 0 else (c1_errors - errors) / c1_errors * 100.0
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """One point of the grid: exact expected time (s), its std, expected human errors per task
+    and Eq. 17's measured error ratio, for C1, C2, C3 and the optimum."""
+
+    cubes: int
+    ratio: float
+    human_pass_time: float
+    i1: float
+    i2: float
+    correction: str
+    time: dict[str, float]
+    std: dict[str, float]
+    errors: dict[str, float]
+    error_ratio: dict[str, float]
+    c3_choice: str
+    optimal_is_c3: bool
+    state_dependent: bool
+    policy: ReactionPolicy
+
+    @property
+    def i3(self) -> float:
+        return max(0.0, 1.0 - (self.i1 + self.i2))
+
+    @property
+    def gap(self) -> float:
+        """How much slower C3 is than the optimum, in % of C3's expected time."""
+        return (self.time["C3"] - self.time["optimal"]) / self.time["C3"] * 100.0
+
+    @property
+    def gap_seconds(self) -> float:
+        return self.time["C3"] - self.time["optimal"]
+
+    def eq17(self, case: str) -> float:
+        """Eq. 17 (percent) for ``case``'s games: (I3 - mean(N_he/N_ha)) / I3 * 100."""
+        from hrcopt.sim.result import human_error_reduction
+
+        return human_error_reduction(self.i3, self.error_ratio[case])
+
+    def row(self) -> dict[str, float | int | str | bool]:
+        out: dict[str, float | int | str | bool] = {
+            "cubes": self.cubes, "ratio": self.ratio, "human_pass_time": self.human_pass_time, "I1": self.i1,
+            "I2": self.i2, "I3": round(self.i3, 10), "correction": self.correction, "c3_choice": self.c3_choice,
+        }
+        for case in COMPARED:
+            out[f"time_{case}"] = self.time[case]
+        for case in COMPARED:
+            out[f"std_{case}"] = self.std[case]
+        out["gap_C3_optimal_pct"] = self.gap
+        out["gap_C3_optimal_s"] = self.gap_seconds
+        out["time_improvement_C3_pct"] = (self.time["C1"] - self.time["C3"]) / self.time["C1"] * 100.0
+        out["time_improvement_optimal_pct"] = (self.time["C1"] - self.time["optimal"]) / self.time["C1"] * 100.0
+        for case in COMPARED:
+            out[f"errors_{case}"] = self.errors[case]
+        for case in ("C3", "optimal"):
+            out[f"error_reduction_{case}_pct"] = human_error_reduction_vs_c1(self.errors["C1"], self.errors[case])
+        for case in ("C1", "C3", "optimal"):
+            out[f"eq17_{case}_pct"] = self.eq17(case)
+        out["optimal_is_c3"] = self.optimal_is_c3
+        out["state_dependent"] = self.state_dependent
+        return out
+
+
+def _state_dependent(structure: AssemblyStructure, model: HumanModel, table: np.ndarray) -> bool:
+    mask = reachable_decisions(structure, model, table)
+    for h in range(3):
+        chosen = table[:, :, h][mask[:, :, h]]
+        if chosen.size and np.any(chosen != chosen[0]):
+            return True
+    return False
+
+
+def compare_config(cubes: int, ratio: float, human_pass_time: float = 0.0, models: Sequence[HumanModel] | None = None,
+                   correction: str = "immediate", objective: Objective = TIME, error_ratio: bool = True) -> list[Comparison]:
+    """C1, C2, C3 and the optimum (for ``objective``, time by default) on every human model of
+    one configuration (the paper's 65 by default): times by the exact evaluator
+    (:func:`hrcopt.sim.exact.exact_batch`), expected errors by the linear system, Eq. 17's
+    error ratio by the exact evaluator's truncated sum (skipped with ``error_ratio=False``)."""
+    from hrcopt.humans import paper_grid
+    from hrcopt.sim.exact import exact_batch
+
+    cubes = _check_cubes(cubes)
+    models = list(paper_grid() if models is None else models)
+    if not models:
+        raise InvalidGameError("compare_config needs at least one human model, got none")
+    durations = pass_durations(Durations.from_ratio(ratio), human_pass_time)
+    structure = AssemblyStructure(cubes, durations, objective, correction)
+    counting = AssemblyStructure(cubes, durations, HUMAN_ERRORS, correction)
+    solutions = [solve(cubes, durations, m, objective, structure=structure, correction=correction) for m in models]
+    policies = {
+        "C1": [case_policy("C1", cubes, durations) for _ in models],
+        "C2": [case_policy("C2", cubes, durations) for _ in models],
+        "C3": [case_policy("C3", cubes, durations, m) for m in models],
+        "optimal": [s.policy for s in solutions],
+    }
+    n = len(models)
+    c = [cubes] * n
+    d = [durations] * n
+    tol = 1e-12 if error_ratio else 1.0
+    first = exact_batch(c, d, models, policies["C3"], policies["C1"], tol=tol)
+    second = exact_batch(c, d, models, policies["optimal"], policies["C2"], tol=tol)
+    third = exact_batch(c, d, models, policies["C1"], policies["C2"], tol=tol) if error_ratio else second
+    out = []
+    for i, m in enumerate(models):
+        time = {"C1": first[i].c1_mean, "C2": second[i].c1_mean, "C3": first[i].c3_mean, "optimal": second[i].c3_mean}
+        std = {"C1": first[i].c1_std, "C2": second[i].c1_std, "C3": first[i].c3_std, "optimal": second[i].c3_std}
+        errors = {k: evaluate_table(counting, m, policies[k][i].table) for k in COMPARED}
+        nan = float("nan")
+        ratios = ({"C1": third[i].error_ratio, "C3": first[i].error_ratio, "optimal": second[i].error_ratio}
+                  if error_ratio else {"C1": nan, "C3": nan, "optimal": nan})
+        c3_reactions = policies["C3"][i].reactions
+        choice = "C2" if c3_reactions == policies["C2"][i].reactions and c3_reactions != policies["C1"][i].reactions else "C1"
+        table = solutions[i].table
+        out.append(Comparison(
+            cubes, float(ratio), float(human_pass_time), m.i1, m.i2, correction, time, std, errors, ratios, choice,
+            same_decisions(structure, m, np.asarray(policies["C3"][i].table, dtype=np.int64), table)
+            and same_decisions(structure, m, table, np.asarray(policies["C3"][i].table, dtype=np.int64)),
+            _state_dependent(structure, m, table), solutions[i].policy,
+        ))
+    return out
+
+
+def compare_grid(cubes: Sequence[int] = PAPER_CUBES, ratios: Sequence[float] = PAPER_RATIOS,
+                 pass_times: Sequence[float] = (0.0, 15.0), correction: str = "immediate", objective: Objective = TIME,
+                 error_ratio: bool = True) -> list[Comparison]:
+    """:func:`compare_config` over the paper's grid (Sec. 5.4.3: 2-5 cubes, ratios 1-5, 65
+    humans) for each human pass time."""
+    if not cubes or not ratios or not pass_times:
+        raise InvalidGameError("the grid needs at least one cube count, one ratio and one pass time")
+    return [row for t in pass_times for n in cubes for k in ratios
+            for row in compare_config(n, k, t, None, correction, objective, error_ratio)]
+
+
+@dataclass(frozen=True)
+class Headline:
+    """Largest and mean gap (%) of C3 to the optimum over a set of comparisons, and where the
+    largest one is."""
+
+    human_pass_time: float
+    correction: str
+    points: int
+    largest_gap: float
+    mean_gap: float
+    improved_points: int
+    worst: Comparison
+
+
+def headline(comparisons: Sequence[Comparison]) -> list[Headline]:
+    """One :class:`Headline` per (human pass time, correction rule)."""
+    groups: dict[tuple[float, str], list[Comparison]] = {}
+    for c in comparisons:
+        groups.setdefault((c.human_pass_time, c.correction), []).append(c)
+    out = []
+    for (t, corr), rows in sorted(groups.items()):
+        gaps = np.array([r.gap for r in rows])
+        worst = rows[int(np.argmax(gaps))]
+        out.append(Headline(t, corr, len(rows), float(gaps.max()), float(gaps.mean()), int((gaps > 1e-9).sum()), worst))
+    return out

@@ -1,0 +1,297 @@
+"""The optimal robot (issue 6): the assembly MDP, its exact solution checked by brute force,
+against C1, C2 and C3 on the paper's whole grid, and the unbiased error metric."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hrcopt.errors import HrcoptError, InvalidDurationError, InvalidGameError, UnknownNameError
+from hrcopt.humans import HUMAN_ACTIONS, HumanModel, paper_grid
+from hrcopt.sim.engine import simulate_point
+from hrcopt.sim.exact import exact_batch, exact_error_ratio, exact_time
+from hrcopt.sim.optimal import (
+    PAPER_CUBES,
+    PAPER_RATIOS,
+    AssemblyStructure,
+    Objective,
+    compare_config,
+    evaluate_table,
+    headline,
+    pass_durations,
+    same_decisions,
+    solve,
+)
+from hrcopt.sim.policy import case_policy
+from hrcopt.tasks.assembly import ROBOT_ACTIONS, Board, Durations
+
+# ---------------------------------------------------------------------------------------------
+# brute force: every deterministic state-dependent policy, evaluated independently of the MDP
+# builder (Board's rules and the durations, one linear system per policy, batched).
+
+
+def _brute_force(cubes: int, durations: Durations, model: HumanModel, weights: dict[str, float], correction: str):
+    p = dict(zip(HUMAN_ACTIONS, model.as_array()))
+    live = [(placed, wrong) for placed in range(cubes) for wrong in (False, True)]
+    index = {s: k for k, s in enumerate(live)}
+    done = len(live)
+
+    def cost(h: str, r: str | None) -> float:
+        time = durations.human_time(h) + (durations.robot_time(r) if r is not None else 0.0)
+        return weights.get("time", 0.0) * time + weights.get("errors", 0.0) * (h == "b")
+
+    fixed_p = np.zeros((len(live), done + 1))
+    fixed_c = np.zeros(len(live))
+    points = []  # (state, h, [(next, cost) for each allowed robot action], allowed actions)
+    for s, (placed, wrong) in enumerate(live):
+        board = Board(cubes, placed, wrong)
+        for h in HUMAN_ACTIONS:
+            after = board.after_human(h)
+            if after.complete:
+                fixed_p[s, done] += p[h]
+                fixed_c[s] += p[h] * cost(h, None)
+                continue
+            if correction == "immediate" and (wrong or h == "b"):
+                allowed = ["c"]
+            else:
+                allowed = list(ROBOT_ACTIONS)
+            options = []
+            for r in allowed:
+                final = after.after_robot(r)
+                options.append((done if final.complete else index[(final.placed, final.wrong)], cost(h, r)))
+            points.append((s, h, options, allowed))
+    choices = np.array(list(itertools.product(*[range(len(pt[2])) for pt in points])), dtype=np.int64)
+    n = choices.shape[0]
+    P = np.broadcast_to(fixed_p, (n, *fixed_p.shape)).copy()
+    c = np.broadcast_to(fixed_c, (n, len(live))).copy()
+    for k, (s, h, options, _) in enumerate(points):
+        nxt = np.array([o[0] for o in options])[choices[:, k]]
+        cst = np.array([o[1] for o in options])[choices[:, k]]
+        np.add.at(P, (np.arange(n), s, nxt), p[h])
+        c[:, s] += p[h] * cst
+    A = np.eye(len(live))[None] - P[:, :, :done]
+    det = np.linalg.det(A)
+    proper = np.abs(det) > 1e-10
+    values = np.full((n, len(live)), np.inf)
+    values[proper] = np.linalg.solve(A[proper], c[proper][..., None])[..., 0]
+    return values, points, choices
+
+
+CASES = [
+    (1, 1.0, 0.0, HumanModel(0.5, 0.3)),
+    (2, 1.0, 0.0, HumanModel(0.5, 0.3)),
+    (2, 3.0, 0.0, HumanModel(0.1, 0.0)),
+    (2, 3.0, 15.0, HumanModel(0.6, 0.2)),
+    (2, 5.0, 0.0, HumanModel(0.0, 1.0)),
+    (2, 2.0, 15.0, HumanModel(1.0, 0.0)),
+    (2, 1.5, 15.0, HumanModel(0.2, 0.4)),
+]
+WEIGHTS = [({"time": 1.0}, Objective()), ({"errors": 1.0}, Objective({"human_errors": 1.0})),
+           ({"time": 1.0, "errors": 30.0}, Objective({"time_to_completion": 1.0, "number_of_human_errors": 30.0}))]
+
+
+@pytest.mark.parametrize("cubes,ratio,pass_time,model", CASES)
+@pytest.mark.parametrize("correction", ["immediate", "deferred"])
+def test_solver_matches_brute_force_over_every_deterministic_policy(cubes, ratio, pass_time, model, correction):
+    durations = pass_durations(Durations.from_ratio(ratio), pass_time)
+    for weights, objective in WEIGHTS:
+        values, points, choices = _brute_force(cubes, durations, model, weights, correction)
+        solution = solve(cubes, durations, model, objective, correction=correction)
+        # the optimum from the empty board, and from every state (over policies proper everywhere)
+        assert solution.expected_cost == pytest.approx(values[:, 0].min(), rel=1e-9, abs=1e-9)
+        everywhere = np.isfinite(values).all(axis=1)
+        assert np.allclose(solution.cost_to_go[: 2 * cubes], values[everywhere].min(axis=0), rtol=1e-9, atol=1e-9)
+        # the solver's own policy is one of the brute-force optima
+        mine = []
+        for s, h, _, allowed in points:
+            placed, wrong = s // 2, s % 2
+            mine.append(allowed.index(solution.reaction(placed, bool(wrong), h)))
+        k = int(np.flatnonzero((choices == np.array(mine)).all(axis=1))[0])
+        assert values[k, 0] == pytest.approx(values[:, 0].min(), rel=1e-9, abs=1e-9)
+        assert solution.residual <= 1e-8
+
+
+# ---------------------------------------------------------------------------------------------
+# against the paper's robots on the whole grid
+
+
+@pytest.mark.parametrize("pass_time", [0.0, 15.0])
+def test_optimum_never_worse_than_c1_c2_c3_on_the_whole_grid_and_equal_where_tables_agree(pass_time):
+    models = list(paper_grid())
+    for cubes in PAPER_CUBES:
+        for ratio in PAPER_RATIOS:
+            durations = pass_durations(Durations.from_ratio(ratio), pass_time)
+            structure = AssemblyStructure(cubes, durations)
+            sols = [solve(cubes, durations, m, structure=structure) for m in models]
+            n = len(models)
+            first = exact_batch([cubes] * n, [durations] * n, models, [s.policy for s in sols],
+                                [case_policy("C3", cubes, durations, m) for m in models], tol=1.0)
+            c1 = case_policy("C1", cubes, durations)
+            c2 = case_policy("C2", cubes, durations)
+            second = exact_batch([cubes] * n, [durations] * n, models, [c1] * n, [c2] * n, tol=1.0)
+            for i, m in enumerate(models):
+                opt, c3 = first[i].c3_mean, first[i].c1_mean
+                # the solver's value is the exact evaluator's value of its policy
+                assert sols[i].expected_cost == pytest.approx(opt, rel=1e-9)
+                for other in (c3, second[i].c3_mean, second[i].c1_mean):
+                    assert opt <= other * (1 + 1e-9), (cubes, ratio, m)
+                for case, value in (("C1", second[i].c3_mean), ("C2", second[i].c1_mean), ("C3", c3)):
+                    table = np.asarray(case_policy(case, cubes, durations, m).table, dtype=np.int64)
+                    if same_decisions(structure, m, sols[i].table, table):
+                        assert opt == pytest.approx(value, rel=1e-9)
+
+
+def test_optimum_beats_c3_by_waiting_when_passes_are_free():
+    """0 s passes, 1:5, 2 cubes, I1 = 0.1, I2 = 0.9: C3 (= C2) sends the slow robot after each
+    human pass; the optimum waits (a pass costs nothing) until the human has placed both cubes:
+    2 * 15 s = 30 s against C3's 138 s."""
+    d = Durations.from_ratio(5)
+    m = HumanModel(0.1, 0.9)
+    sol = solve(2, d, m)
+    assert sol.expected_cost == pytest.approx(30.0)
+    assert exact_time(2, d, m, case_policy("C3", 2, d, m))[0] == pytest.approx(138.0)
+    assert {row["robot_action"] for row in sol.decision_points() if not row["wrong_cube"] and row["human_action"] != "b"} == {"w"}
+
+
+def test_pass_time_changes_the_optimum():
+    """With 15 s passes the waits cost the human's turn: the optimum for the same human lets
+    the robot place a cube after a pass."""
+    d = pass_durations(Durations.from_ratio(5), 15)
+    sol = solve(3, d, HumanModel(0.1, 0.9))
+    assert sol.reaction(0, False, "w") == "g"
+    assert solve(3, Durations.from_ratio(5), HumanModel(0.1, 0.9)).reaction(0, False, "w") == "w"
+
+
+def test_where_the_optimum_differs_from_c3_on_the_grid():
+    """Measured facts behind the headline (docs/optimal.md), on one configuration: with
+    immediate corrections the optimum is stationary, one of C1 (g g c), C2 (w g c) or "wait
+    unless the human errs" (w w c), C3 never picks the worse of C1 and C2, and the whole gap
+    is where w w c wins. With deferred corrections the optimum depends on the state."""
+    for pass_time in (0.0, 15.0):
+        rows = compare_config(4, 3.0, pass_time, error_ratio=False)
+        for r in rows:
+            first = "".join(ROBOT_ACTIONS[x] for x in np.asarray(r.policy.table)[0, 0])
+            assert not r.state_dependent
+            assert first in ("ggc", "wgc", "wwc")
+            assert r.time["C3"] <= min(r.time["C1"], r.time["C2"]) * (1 + 1e-12)
+            assert (r.gap > 1e-9) == (first == "wwc")
+    deferred = compare_config(4, 3.0, 15.0, correction="deferred", error_ratio=False)
+    assert any(r.state_dependent for r in deferred)
+    assert all(r.gap >= -1e-9 for r in deferred)
+
+
+def test_optimal_policy_in_the_monte_carlo_engine_agrees_with_its_exact_value():
+    d = pass_durations(Durations.from_ratio(3), 15)
+    m = HumanModel(0.5, 0.3)
+    sol = solve(4, d, m)
+    point = simulate_point(4, d, m, games=4000, seed=3, policy=sol.policy)
+    mean, std = exact_time(4, d, m, sol.policy)
+    assert point.c3_mean == pytest.approx(mean, abs=4 * std / np.sqrt(4000))
+
+
+def test_no_policy_wins_by_leaving_an_error_in_place():
+    """Errors only, a human who never errs: every proper policy costs 0 errors; the solver
+    still returns one that completes the puzzle (ties go to the fewest iterations), also with
+    deferred corrections, and with a human who only passes."""
+    for m in (HumanModel(0.6, 0.4), HumanModel(0.0, 1.0), HumanModel(0.2, 0.1)):
+        for correction in ("immediate", "deferred"):
+            d = Durations.from_ratio(2)
+            sol = solve(3, d, m, Objective({"human_errors": 1.0}), correction=correction)
+            mean, _ = exact_time(3, d, m, sol.policy)  # raises if the policy never completes
+            assert np.isfinite(mean)
+            assert sol.reaction(2, True, "w") == "c" or correction == "deferred"
+
+
+def test_deferred_corrections_are_never_worse_and_a_wrong_cube_goes_before_completion():
+    d = Durations.from_ratio(1)
+    m = HumanModel(0.0, 0.1)
+    now = solve(3, d, m)
+    later = solve(3, d, m, correction="deferred")
+    assert later.expected_cost <= now.expected_cost
+    # under Board's rules the last cube cannot be placed over a wrong one: at N-1 the robot corrects
+    assert later.reaction(2, True, "g") == "c" and later.reaction(2, True, "w") == "c"
+
+
+def test_weights_move_the_optimum_towards_fewer_errors():
+    d = Durations.from_ratio(5)
+    m = HumanModel(0.5, 0.3)
+    fast = solve(4, d, m)
+    careful = solve(4, d, m, Objective({"time_to_completion": 1.0, "number_of_human_errors": 200.0}))
+    errors = AssemblyStructure(4, d, Objective({"human_errors": 1.0}))
+    assert evaluate_table(errors, m, careful.table) < evaluate_table(errors, m, fast.table)
+    assert exact_time(4, d, m, careful.policy)[0] >= fast.expected_cost
+
+
+# ---------------------------------------------------------------------------------------------
+# the unbiased error metric and the bias of Eq. 17
+
+
+def test_expected_errors_obey_wald_identity_and_eq17_moves_when_nothing_changes():
+    """E[N_he] = I3 * E[N_ha] under any policy; Eq. 17 of C1 against itself is not 0."""
+    d = Durations.from_ratio(1)
+    m = HumanModel(0.0, 0.1)
+    errors = AssemblyStructure(2, d, Objective({"human_errors": 1.0}))
+    c1 = np.asarray(case_policy("C1", 2, d).table, dtype=np.int64)
+    e = evaluate_table(errors, m, c1)
+    row = [r for r in compare_config(2, 1.0, 0.0, [m])][0]
+    assert row.optimal_is_c3 and row.c3_choice == "C1"
+    assert row.errors["C3"] == pytest.approx(row.errors["C1"]) == pytest.approx(e)
+    assert row.row()["error_reduction_C3_pct"] == pytest.approx(0.0)
+    ratio = exact_error_ratio(2, d, m, case_policy("C1", 2, d))
+    assert row.eq17("C1") == pytest.approx((m.i3 - ratio) / m.i3 * 100)
+    assert 6.0 < row.eq17("C1") < 8.5  # Table S2 lists 7.09 % for this point, where C3 = C1
+
+
+@settings(max_examples=25, deadline=None)
+@given(i1=st.integers(0, 10), i2=st.integers(0, 10), cubes=st.integers(1, 4), ratio=st.sampled_from([1.0, 2.0, 5.0]))
+def test_errors_are_i3_times_human_actions_for_the_optimum(i1, i2, cubes, ratio):
+    if i1 + i2 == 0 or i1 + i2 > 10:
+        return
+    m = HumanModel(i1 / 10, i2 / 10)
+    d = pass_durations(Durations.from_ratio(ratio), 15)
+    sol = solve(cubes, d, m)
+    errors = evaluate_table(AssemblyStructure(cubes, d, Objective({"human_errors": 1.0})), m, sol.table)
+    # "effort" counts the human's g and b: by Wald, E[effort] = (I1 + I3) E[N_ha], E[N_he] = I3 E[N_ha]
+    effort = evaluate_table(AssemblyStructure(cubes, d, Objective({"effort": 1.0})), m, sol.table)
+    if m.i1 + m.i3 > 0:
+        assert errors == pytest.approx(effort * m.i3 / (m.i1 + m.i3), rel=1e-9, abs=1e-12)
+    else:
+        assert errors == 0
+
+
+def test_headline_reports_largest_and_mean_gap():
+    rows = compare_config(2, 5.0, 0.0, error_ratio=False)
+    (h,) = headline(rows)
+    assert h.largest_gap == pytest.approx(max(r.gap for r in rows))
+    assert h.mean_gap == pytest.approx(np.mean([r.gap for r in rows]))
+    assert h.worst.gap == h.largest_gap and h.points == 65
+
+
+# ---------------------------------------------------------------------------------------------
+# bad input
+
+
+def test_bad_input_raises_our_errors():
+    d = Durations.from_ratio(2)
+    m = HumanModel(0.5, 0.3)
+    with pytest.raises(InvalidGameError, match="cubes"):
+        solve(0, d, m)
+    with pytest.raises(UnknownNameError, match="posture"):
+        Objective({"posture": 1.0})
+    with pytest.raises(UnknownNameError, match="unknown metric"):
+        Objective({"speed": 1.0})
+    with pytest.raises(InvalidGameError, match="> 0"):
+        Objective({"time": 0.0})
+    with pytest.raises(InvalidGameError, match=">= 0"):
+        Objective({"time": -1.0})
+    with pytest.raises(InvalidGameError, match="metric=eps"):
+        Objective.parse(["time"])
+    with pytest.raises(InvalidDurationError, match="pass time"):
+        pass_durations(d, -1)
+    with pytest.raises(UnknownNameError, match="correction"):
+        solve(2, d, m, correction="never")
+    assert issubclass(InvalidGameError, HrcoptError)
