@@ -24,7 +24,7 @@ SHOWN_START = -0.4
 
 
 def run_training(method: str, metrics: str, episodes: int, seed: int, out: Path) -> dict:
-    """Train under every metric set (the chosen one first), evaluate each on the same starts
+    """Train under every metric set, evaluate each on the same starts
     and human draws, draw the figures; return the measured document."""
     if method not in METHODS:
         raise UnknownNameError(f"unknown method {method!r}; expected one of {', '.join(METHODS)}")
@@ -34,7 +34,7 @@ def run_training(method: str, metrics: str, episodes: int, seed: int, out: Path)
     if seed < 0:
         raise InvalidGameError(f"--seed must be an integer >= 0, got {seed}")
     task = GutterTask()
-    order = [chosen.name] + [name for name in METRIC_SETS if name != chosen.name]
+    order = list(METRIC_SETS)  # both metric sets, always in the same order (and colours)
     starts = np.tile(np.asarray(EVALUATION_STARTS) * task.physics.length, EVALUATION_REPEATS)
     summaries, shown, trainings = {}, {}, {}
     for name in order:

@@ -79,22 +79,26 @@ def learning_curve_figure(curve, stem: str | Path, title: str = "", formats: Seq
 def behaviour_figure(runs: Mapping[str, Mapping[str, np.ndarray]], stem: str | Path, comfort: float = 20.0,
                      limit: float = 30.0, title: str = "", formats: Sequence[str] = ("png", "svg")) -> list[Path]:
     """The learned behaviour under each metric set (one episode each, keyed by the metric set's
-    name): the ball's distance from the centre C_g over time, and the angle the human holds,
-    with the comfort range [-comfort, comfort] shaded and the constraint +-limit dashed."""
+    name): the ball's position relative to the centre C_g over time, the robot's angle, and
+    the angle the human holds, with the comfort range [-comfort, comfort] shaded and the
+    constraint +-limit dashed. Angles are held over each step (t_k, t_k+1]."""
     plt = _pyplot()
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
+    fig, (top, middle, bottom) = plt.subplots(3, 1, figsize=(8, 8.5), sharex=True)
     for k, (name, run) in enumerate(runs.items()):
         colour = COLOURS[k % len(COLOURS)]
         top.plot(run["time"], run["ball_position"], "-o", ms=3, color=colour, label=name)
-        top.plot(run["time"][1:], run["robot_angle"] * 0 + np.nan, color=colour)
-        bottom.step(run["time"][1:], run["human_posture"], where="pre", color=colour, label=name)
+        middle.stairs(run["robot_angle"], run["time"], baseline=None, color=colour, lw=1.6, label=name)
+        bottom.stairs(run["human_posture"], run["time"], baseline=None, color=colour, lw=1.6, label=name)
     top.axhline(0.0, color="k", lw=0.8)
     top.set_ylabel("ball position C_b - C_g (m)")
     top.legend(title="metric set")
     top.grid(True, alpha=0.3)
+    middle.set_ylabel("robot's angle (°)")
+    middle.grid(True, alpha=0.3)
     bottom.axhspan(-comfort, comfort, color="tab:green", alpha=0.12, label=f"comfort [-{comfort:g}°, {comfort:g}°]")
-    for sign in (-1, 1):
-        bottom.axhline(sign * limit, color="tab:red", ls="--", lw=0.8)
+    for axis in (middle, bottom):
+        for sign in (-1, 1):
+            axis.axhline(sign * limit, color="tab:red", ls="--", lw=0.8)
     bottom.set_ylabel("angle the human holds (°)")
     bottom.set_xlabel("time (s)")
     bottom.legend(loc="lower right")
