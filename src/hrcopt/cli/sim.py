@@ -1,0 +1,98 @@
+"""``hrcopt simulate`` (one configuration of Sec. 5.4) and ``hrcopt reproduce`` (the whole
+paper: tables, figures, summary)."""
+
+from __future__ import annotations
+
+import typer
+
+from hrcopt.cli.app import app, emit_json
+from hrcopt.errors import InvalidProbabilityError
+
+HUMAN_TIME_HELP = "Human durations g,w,b in seconds (overrides --ratio; one number t means t,0,t)."
+ROBOT_TIME_HELP = "Robot durations g,w,c in seconds (overrides --ratio; one number t means t,0,t)."
+
+
+def _configuration(cubes: int, ratio: float, human_time: str | None, robot_time: str | None):
+    from hrcopt.sim.policy import check_cubes
+    from hrcopt.sim.sweep import Configuration
+    from hrcopt.tasks.assembly import Durations
+
+    check_cubes(cubes)
+    if human_time is None and robot_time is None:
+        return Configuration.from_ratio(cubes, ratio)
+    base = Durations.from_ratio(ratio)
+    human = human_time.split(",") if human_time is not None else base.human
+    robot = robot_time.split(",") if robot_time is not None else base.robot
+    return Configuration(cubes, Durations(human, robot))
+
+
+@app.command()
+def simulate(
+    cubes: int = typer.Option(4, "--cubes", help="Cubes of the puzzle (>= 1)."),
+    ratio: float = typer.Option(5.0, "--ratio", help="t_r / t_h: the robot's g and c take 15*ratio s, the human's 15 s."),
+    games: int = typer.Option(10_000, "--games", help="Paired games per (I1, I2) point."),
+    seed: int = typer.Option(1, "--seed", help="Seed (each point is seeded from (seed, cubes, durations, index))."),
+    exact: bool = typer.Option(False, "--exact", help="Exact evaluation (no sampling): min and max are null."),
+    human_time: str | None = typer.Option(None, "--human-time", help=HUMAN_TIME_HELP),
+    robot_time: str | None = typer.Option(None, "--robot-time", help=ROBOT_TIME_HELP),
+    i1: float | None = typer.Option(None, "--i1", help="Only this human model: P(g) (with --i2)."),
+    i2: float | None = typer.Option(None, "--i2", help="Only this human model: P(w) (with --i1)."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
+) -> None:
+    """One configuration (cubes, durations): C3 against C1 on the paper's 65 human models (Sec. 5.4)."""
+    from hrcopt.humans import HumanModel
+    from hrcopt.report.tables import published_frame, text_grid
+    from hrcopt.sim.engine import check_games
+    from hrcopt.sim.sweep import run_sweep
+
+    config = _configuration(cubes, ratio, human_time, robot_time)
+    if not exact:
+        check_games(games)
+    models = None
+    if i1 is not None or i2 is not None:
+        if i1 is None or i2 is None:
+            raise InvalidProbabilityError("give both --i1 and --i2 (probabilities in [0, 1], I1 + I2 <= 1) or neither")
+        models = [HumanModel(i1, i2)]
+    result = run_sweep([config], models=models, games=games, seed=seed, exact=exact, progress=None if not as_json else False)
+    rows = result[config]
+    if as_json:
+        emit_json({
+            "cubes": config.cubes, "ratio": config.ratio,
+            "human_time": list(config.durations.human), "robot_time": list(config.durations.robot),
+            "games": None if exact else games, "seed": None if exact else seed, "exact": exact,
+            "rows": [r.row() for r in rows],
+        })
+        return
+    mode = "exact" if exact else f"{games} paired games, seed {seed}"
+    typer.echo(f"{config.label} ({mode})")
+    typer.echo(text_grid(published_frame(rows)), nl=False)
+
+
+@app.command()
+def reproduce(
+    out: str = typer.Option("results", "--out", help="Output folder (created if needed)."),
+    games: int = typer.Option(10_000, "--games", help="Paired games per point."),
+    seed: int = typer.Option(1, "--seed", help="Seed of the whole sweep."),
+    workers: int | None = typer.Option(None, "--workers", help="Run on a local Dask cluster with N worker processes."),
+    cluster: str | None = typer.Option(None, "--cluster", help="Run on an existing Dask scheduler (tcp://host:port)."),
+    figures: bool = typer.Option(True, "--figures/--no-figures", help="Draw the figures (PNG and SVG)."),
+    formats: str = typer.Option("png,svg", "--formats", help="Figure formats, comma-separated."),
+) -> None:
+    """The paper's simulations: 24 configurations x 65 models, tables, figures, summary.json, index.md."""
+    from hrcopt.errors import InvalidGameError
+    from hrcopt.report.paper import reproduce as run
+    from hrcopt.sim.engine import check_games
+
+    check_games(games)
+    fmts = tuple(f.strip().lower() for f in formats.split(",") if f.strip())
+    bad = [f for f in fmts if f not in ("png", "svg", "pdf")]
+    if bad or not fmts:
+        raise InvalidGameError(f"unknown figure format {bad[0] if bad else formats!r}; expected png, svg or pdf")
+    summary = run(out, games=games, seed=seed, workers=workers, cluster=cluster, figures=figures, formats=fmts,
+                  log=lambda m: typer.echo(m, err=True))
+    for h in summary["headlines"]:
+        if h["paper_max_time_improvement"] is not None or h["paper_max_human_error_reduction"] is not None:
+            typer.echo(f"{h['configuration']}: max time improvement {h['max_time_improvement']:.2f} % "
+                       f"(paper {h['paper_max_time_improvement']}), max human-error reduction "
+                       f"{h['max_human_error_reduction']:.2f} % (paper {h['paper_max_human_error_reduction']})")
+    typer.echo(f"index: {out.rstrip('/')}/index.md")
