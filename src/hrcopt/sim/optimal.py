@@ -281,7 +281,7 @@ def table_from_reactions(reactions: Mapping[str, str], cubes: int) -> np.ndarray
 def _policy_of_table(table: np.ndarray) -> np.ndarray:
     """Reaction index per state (the MDP's action) from ``table[placed, wrong, h]``."""
     flat = np.asarray(table, dtype=np.int64).reshape(-1, 3)
-    return np.array([REACTION_INDEX[tuple(int(x) for x in row)] for row in flat] + [0], dtype=np.int64)
+    return np.append(flat @ np.array([9, 3, 1]), 0)  # REACTIONS is itertools.product order
 
 
 def _table_of_policy(policy: np.ndarray, cubes: int) -> np.ndarray:
