@@ -1,0 +1,177 @@
+"""The Monte Carlo engine against the paper (Table 3, Figure 4), the exact evaluator and the
+readable per-game reference. Tolerances come from the standard deviations (z = 4.5 standard
+errors: with ~150 comparisons in this file a false alarm has probability < 0.1 %)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from hrcopt.errors import HrcoptError, InvalidGameError
+from hrcopt.humans import HumanModel
+from hrcopt.sim import ReactionPolicy, case_policy, exact_point, exact_time
+from hrcopt.sim.engine import _progressive, play_game, point_seed, reference_point, simulate_config, simulate_point
+from hrcopt.sim.exact import exact_error_ratio_std
+from hrcopt.tasks.assembly import Durations, robot
+
+Z = 4.5
+TABLE3 = Durations((20.0, 0.0, 20.0), (60.0, 20.0, 60.0))  # Sec. 5.3: the robot's wait takes 20 s
+
+
+def test_table3_scenario_through_the_engine():
+    # Puzzle two (2 cubes), human b, g, g: C1 takes 160 s in 2 iterations, C2 140 s in 3.
+    c1 = play_game(2, TABLE3, case_policy("C1", 2, TABLE3), replay="bgg")
+    c2 = play_game(2, TABLE3, case_policy("C2", 2, TABLE3), replay="bgg")
+    assert (c1.time, c1.human_actions, c1.robot_actions) == (160.0, ("b", "g"), ("c", "g"))
+    assert (c2.time, c2.human_actions, c2.robot_actions) == (140.0, ("b", "g", "g"), ("c", "w", None))
+
+
+def test_figure4_utilities_drive_the_engine_policy():
+    # Figure 4 (t_h = 20, t_r = 60, t = 80): human utilities +-4, robot +-1.33; the engine's
+    # policy is the robot's best response to each human action on those utilities.
+    d = Durations((20.0, 0.0, 20.0), (60.0, 0.0, 60.0))
+    agent = robot("C1", d)
+    assert agent.decide("g").utilities["g"] == pytest.approx(80 / 60)
+    assert agent.decide("b").utilities["c"] == pytest.approx(80 / 60)
+    assert agent.decide("b").utilities["g"] == pytest.approx(-80 / 60)
+    policy = case_policy("C1", 3, d)
+    for h in "gwb":
+        u = agent.decide(h).utilities
+        assert policy.reaction(0, False, h) == max(u, key=u.get)
+
+
+@pytest.mark.parametrize("cubes,ratio", [(4, 5), (3, 3)])
+def test_headline_points_are_deterministic(cubes, ratio):
+    # I1 = 1: every game is the same; C3 (= C2) lets the human place every cube.
+    p = simulate_point(cubes, Durations.from_ratio(ratio), HumanModel(1.0, 0.0), 1000, 7)
+    assert p.c3_min == p.c3_max == 15.0 * cubes and p.c3_std == 0.0
+    expected = {4: 66.66666666666667, 3: 40.0}[cubes]
+    assert p.time_improvement == pytest.approx(expected)
+
+
+def _random_points(n: int, seed: int):
+    rng = np.random.default_rng(seed)
+    for _ in range(n):
+        cubes = int(rng.integers(1, 7))
+        ratio = float(rng.choice([0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 7.5]))
+        i1 = float(rng.integers(0, 21)) / 20
+        i2 = float(rng.integers(0 if i1 > 0 else 1, 21 - int(i1 * 20))) / 20
+        if i1 + i2 < 0.15:  # keep the games short enough
+            i2 = 0.15
+        yield cubes, Durations.from_ratio(ratio), HumanModel(i1, i2)
+
+
+def _close(mc: float, exact: float, std: float, n: int) -> bool:
+    return abs(mc - exact) <= Z * std / math.sqrt(n) + 1e-9
+
+
+@pytest.mark.parametrize("case", range(30))
+def test_fast_engine_agrees_with_exact(case):
+    cubes, d, model = list(_random_points(30, 2024))[case]
+    games = 20_000
+    mc = simulate_point(cubes, d, model, games, point_seed(3, cubes, d, case))
+    ex = exact_point(cubes, d, model)
+    assert _close(mc.c3_mean, ex.c3_mean, ex.c3_std, games)
+    assert _close(mc.c1_mean, ex.c1_mean, ex.c1_std, games)
+    sd = exact_error_ratio_std(cubes, d, model)
+    assert _close(mc.error_ratio, ex.error_ratio, sd, games)
+    # the std estimate: its own standard error is at most sigma * sqrt((kurtosis - 1) / 4n); the
+    # time is a sum of geometric-tailed terms, so allow a kurtosis up to 25 (checked loosely)
+    assert abs(mc.c3_std - ex.c3_std) <= Z * ex.c3_std * math.sqrt(24 / (4 * games)) + 1e-9
+
+
+def _random_state_policy(rng, cubes):
+    while True:
+        table = rng.integers(0, 3, size=(cubes, 2, 3))
+        policy = ReactionPolicy(table, "random")
+        try:
+            exact_time(cubes, Durations.from_ratio(2), HumanModel(0.4, 0.3), policy)
+        except InvalidGameError:
+            continue
+        return policy
+
+
+@pytest.mark.parametrize("case", range(8))
+def test_stepwise_engine_agrees_with_exact_for_state_dependent_policies(case):
+    rng = np.random.default_rng(100 + case)
+    cubes = int(rng.integers(1, 5))
+    d = Durations.from_ratio(float(rng.choice([1.0, 2.0, 3.0])))
+    model = HumanModel(0.4, 0.3)
+    pol, base = _random_state_policy(rng, cubes), _random_state_policy(rng, cubes)
+    games = 20_000
+    mc = simulate_point(cubes, d, model, games, case, policy=pol, baseline=base)
+    ex = exact_point(cubes, d, model, policy=pol, baseline=base)
+    assert _close(mc.c3_mean, ex.c3_mean, ex.c3_std, games)
+    assert _close(mc.c1_mean, ex.c1_mean, ex.c1_std, games)
+    assert _close(mc.error_ratio, ex.error_ratio, exact_error_ratio_std(cubes, d, model, pol), games)
+
+
+@pytest.mark.parametrize("cubes,ratio,i1,i2", [(4, 5, 0.5, 0.3), (2, 1, 0.3, 0.3), (3, 3, 0.8, 0.1)])
+def test_fast_engine_agrees_with_the_reference_loop(cubes, ratio, i1, i2):
+    d, model, n = Durations.from_ratio(ratio), HumanModel(i1, i2), 3000
+    ref = reference_point(cubes, d, model, n, 11)
+    fast = simulate_point(cubes, d, model, 50_000, 12)
+    for a, b, sa, sb in ((ref.c3_mean, fast.c3_mean, ref.c3_std, fast.c3_std),
+                         (ref.c1_mean, fast.c1_mean, ref.c1_std, fast.c1_std)):
+        assert abs(a - b) <= Z * math.sqrt(sa**2 / n + sb**2 / 50_000)
+    sd = exact_error_ratio_std(cubes, d, model)
+    assert abs(ref.error_ratio - fast.error_ratio) <= Z * sd * math.sqrt(1 / n + 1 / 50_000)
+    ex = exact_point(cubes, d, model)
+    assert _close(ref.c3_mean, ex.c3_mean, ex.c3_std, n) and _close(ref.c1_mean, ex.c1_mean, ex.c1_std, n)
+
+
+def test_paired_design_replays_the_human_stream():
+    d, model = Durations.from_ratio(5), HumanModel(0.6, 0.2)
+    r_g_c3 = case_policy("C3", 4, d, model).progressive_reactions[0]
+    assert r_g_c3 == 1  # C3 = C2 here: g -> w
+    t3, t1, _ = _progressive(4, d, model, 20_000, np.random.default_rng(0), r_g_c3, 0)
+    # same human stream: strongly correlated times, and C1 never gains on a game where the
+    # human makes no error and no wait (C3 then beats C1)
+    assert np.corrcoef(t3, t1)[0, 1] > 0.5
+    # reference: the C1 game replays the C3 game's human actions
+    rng = np.random.default_rng(5)
+    first = play_game(4, d, case_policy("C3", 4, d, model), model, rng)
+    second = play_game(4, d, case_policy("C1", 4, d), model, rng, replay=first.human_actions)
+    k = min(len(first.human_actions), len(second.human_actions))
+    assert first.human_actions[:k] == second.human_actions[:k]
+
+
+def test_identical_policies_give_zero_improvement_exactly():
+    p = simulate_point(3, Durations.from_ratio(2), HumanModel(0.2, 0.2), 5000, 1)  # C3 = C1 here
+    assert p.time_improvement == 0.0 and p.c3_mean == p.c1_mean and p.c3_max == p.c1_max
+
+
+def test_same_seed_same_numbers_and_seeds_matter():
+    d = Durations.from_ratio(3)
+    a = simulate_config(3, d, games=500, seed=4)
+    b = simulate_config(3, d, games=500, seed=4)
+    c = simulate_config(3, d, games=500, seed=5)
+    assert a == b and a != c
+
+
+def test_error_reduction_is_zero_when_i3_is_zero():
+    p = simulate_point(4, Durations.from_ratio(5), HumanModel(0.7, 0.3), 2000, 1)
+    assert p.human_error_reduction == 0.0 and p.error_ratio == 0.0
+
+
+@pytest.mark.parametrize("kwargs,match", [
+    ({"games": 0}, "games must be an integer >= 1"),
+    ({"cubes": 0}, "cubes must be an integer >= 1"),
+    ({"seed": -3}, "seed must be"),
+])
+def test_bad_input(kwargs, match):
+    args = {"cubes": 3, "durations": Durations.from_ratio(2), "model": HumanModel(0.3, 0.3), "games": 10, "seed": 1}
+    args.update(kwargs)
+    with pytest.raises(HrcoptError, match=match):
+        simulate_point(**args)
+
+
+def test_bad_models_and_durations():
+    with pytest.raises(HrcoptError, match="I1 \\+ I2 must be <= 1"):
+        HumanModel(0.7, 0.6)
+    with pytest.raises(HrcoptError, match="ratio"):
+        Durations.from_ratio(0)
+    with pytest.raises(HrcoptError):
+        Durations((-1, 0, 15), (15, 0, 15))
