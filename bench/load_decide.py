@@ -39,15 +39,15 @@ BODIES = [
 ]
 
 
-def request_bytes(host: str, port: int, body: dict) -> bytes:
-    data = json.dumps(body).encode()
+def request_bytes(host: str, port: int, body: dict, pad: int = 0) -> bytes:
+    data = json.dumps(body).encode() + b" " * pad
     head = (f"POST /v1/decide HTTP/1.1\r\nHost: {host}:{port}\r\nContent-Type: application/json\r\n"
             f"Content-Length: {len(data)}\r\nConnection: keep-alive\r\n\r\n").encode()
     return head + data
 
 
 async def connection(host: str, port: int, index: int, deadline: float, interval: float, t0: float,
-                     latencies: list[float], failures: list[str]) -> None:
+                     latencies: list[float], failures: list[str], uncached: bool = False) -> None:
     try:
         reader, writer = await asyncio.open_connection(host, port)
     except OSError as exc:
@@ -69,7 +69,10 @@ async def connection(host: str, port: int, index: int, deadline: float, interval
                 scheduled = clock()
             if scheduled >= deadline:
                 break
-            writer.write(requests[(index + k) % len(requests)])
+            if uncached:  # trailing blanks make each body new to the server's answer cache (LRU of 1024)
+                writer.write(request_bytes(host, port, BODIES[(index + k) % len(BODIES)], (index * 37 + k) % 4096))
+            else:
+                writer.write(requests[(index + k) % len(requests)])
             k += 1
             head = await reader.readuntil(b"\r\n\r\n")
             status = int(head.split(b" ", 2)[1])
@@ -87,7 +90,7 @@ async def connection(host: str, port: int, index: int, deadline: float, interval
         writer.close()
 
 
-async def run(host: str, port: int, connections: int, duration: float, rate: float) -> dict:
+async def run(host: str, port: int, connections: int, duration: float, rate: float, uncached: bool = False) -> dict:
     interval = connections / rate if rate > 0 else 0.0
     t0 = time.perf_counter() + 0.2
     deadline = t0 + duration
@@ -97,7 +100,7 @@ async def run(host: str, port: int, connections: int, duration: float, rate: flo
     tasks = []
     for i in range(connections):
         start = t0 + (i / connections) * interval if interval else t0
-        tasks.append(connection(host, port, i, deadline, interval, start, latencies, failures))
+        tasks.append(connection(host, port, i, deadline, interval, start, latencies, failures, uncached))
     await asyncio.gather(*tasks)
     elapsed = max(duration, time.perf_counter() - t0)
     latencies.sort()
@@ -105,7 +108,7 @@ async def run(host: str, port: int, connections: int, duration: float, rate: flo
     def pct(p: float) -> float:
         return round(1000 * latencies[min(len(latencies) - 1, int(p / 100 * len(latencies)))], 3) if latencies else float("nan")
 
-    return {"mode": "open-loop" if rate > 0 else "closed-loop", "target_rate": rate, "connections": connections,
+    return {"mode": "open-loop" if rate > 0 else "closed-loop", "target_rate": rate, "connections": connections, "uncached": uncached,
             "duration_s": duration, "requests": len(latencies), "throughput_rps": round(len(latencies) / elapsed, 1),
             "p50_ms": pct(50), "p90_ms": pct(90), "p99_ms": pct(99), "max_ms": round(1000 * latencies[-1], 3) if latencies else None,
             "failures": len(failures), "failure_examples": failures[:3]}
@@ -138,6 +141,7 @@ def main() -> None:
     ap.add_argument("--connections", type=int, default=100)
     ap.add_argument("--duration", type=float, default=20.0)
     ap.add_argument("--rate", type=float, default=2000.0, help="total requests/s (open loop); 0: closed loop, as fast as possible")
+    ap.add_argument("--uncached", action="store_true", help="make every body new to the server's answer cache (worst case)")
     args = ap.parse_args()
     if not (1 <= args.connections <= 1000 and 0 < args.duration <= 120):
         raise SystemExit("--connections must be in 1..1000 and --duration in (0, 120] s")
@@ -159,7 +163,7 @@ def main() -> None:
             uvloop.install()
         except ImportError:
             pass
-        result = asyncio.run(run(host, port, args.connections, args.duration, args.rate))
+        result = asyncio.run(run(host, port, args.connections, args.duration, args.rate, args.uncached))
     finally:
         if proc is not None:
             proc.send_signal(signal.SIGTERM)
@@ -169,6 +173,7 @@ def main() -> None:
                 proc.kill()
         if tmp is not None:
             tmp.cleanup()
+    result["load_average_after"] = os.getloadavg()[0]
     result["server"] = "started by the bench (hrcopt serve, 1 process)" if proc is not None else args.url
     print(json.dumps(result))
 

@@ -1,5 +1,7 @@
-"""A real server killed with SIGKILL in the middle of a session: after a restart on the same
-database every acknowledged turn is there and the session resumes to the end."""
+"""A real server (``hrcopt serve`` in a subprocess): killed with SIGKILL in the middle of a
+session, every acknowledged turn is in the database after a restart and the session resumes
+to the end; bad input over real HTTP gets a 4xx and the server keeps serving; by default it
+listens on 127.0.0.1 only and prints the experimenter token."""
 
 from __future__ import annotations
 
@@ -13,6 +15,7 @@ import threading
 import time
 
 import httpx
+import psutil
 import pytest
 
 TOKEN = "crash-test-token"
@@ -116,3 +119,44 @@ def test_sigkill_mid_session_loses_no_acknowledged_turn_and_the_session_resumes(
             server.wait(10)
         except subprocess.TimeoutExpired:
             server.kill()
+
+
+def test_real_server_listens_on_loopback_refuses_bad_input_and_keeps_serving(tmp_path):
+    port = free_port()
+    base = f"http://127.0.0.1:{port}"
+    proc = subprocess.Popen([sys.executable, "-m", "hrcopt.cli.main", "serve", "--port", str(port), "--db", str(tmp_path / "s.sqlite")],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    try:
+        lines = [proc.stdout.readline().decode() for _ in range(4)]
+        token = lines[3].split("experimenter token:")[1].strip()
+        assert len(token) >= 20 and f"#token={token}" in lines[2]
+        for _ in range(100):
+            try:
+                httpx.get(f"{base}/healthz", timeout=0.5)
+                break
+            except httpx.HTTPError:
+                time.sleep(0.1)
+        listening = {c.laddr.ip for c in psutil.Process(proc.pid).net_connections(kind="inet") if c.status == psutil.CONN_LISTEN}
+        assert listening == {"127.0.0.1"}
+        assert httpx.get(f"{base}/v1/admin/sessions").status_code == 401
+        assert httpx.get(f"{base}/v1/admin/sessions", headers={"Authorization": f"Bearer {token}"}).json() == []
+        big = b'{"case": "C2", "human_action": "g", "pad": "' + b"x" * (1 << 20) + b'"}'
+
+        def chunked():
+            for _ in range(20):
+                yield b"x" * 65536
+
+        with httpx.Client(base_url=base, timeout=5) as client:
+            for content, status in [(big, 413), (chunked(), 413), (b"{oops", 400), (b'{"case": "C4", "human_action": "g"}', 422),
+                                    (b'{"case": "C3", "human_action": "g", "human_model": {"i1": 2, "i2": 0}}', 422)]:
+                r = client.post("/v1/decide", content=content, headers={"Content-Type": "application/json"})
+                assert r.status_code == status and r.json()["detail"]
+                ok = client.post("/v1/decide", json={"case": "C2", "human_action": "b"})
+                assert ok.status_code == 200 and ok.json()["robot_action"] == "c"
+        assert proc.poll() is None
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
