@@ -527,7 +527,7 @@ class GutterPolicy:
     grid: GutterGrid
     q: np.ndarray
     method: str
-    metrics: str
+    metrics: MetricSet
     interpolate: bool = True
 
     def action_values(self, position: float, velocity: float) -> np.ndarray:
@@ -582,7 +582,7 @@ def train_value_iteration(task: GutterTask, metrics: MetricSet, *, grid: GutterG
                           starts: np.ndarray | None = None, curve_sweeps: int = 60) -> Training:
     """Value iteration (Eq. 8) on :func:`gutter_mdp`, to convergence. The learning curve
     replays the first ``curve_sweeps`` sweeps from V = 0: the residual max |V_{k+1} - V_k| of
-    every sweep, and at checkpoint sweeps the exact expected return on the MDP (policy
+    every sweep (none with ``curve_sweeps=0``), and at checkpoint sweeps the exact expected return on the MDP (policy
     evaluation) of the policy greedy with respect to V_k, averaged over the start states (ball
     at rest; by default +-0.2, 0.3, 0.4 of the length)."""
     grid = grid or task.grid()
@@ -590,8 +590,8 @@ def train_value_iteration(task: GutterTask, metrics: MetricSet, *, grid: GutterG
     values, _ = value_iteration(mdp)
     starts = np.asarray([-0.4, -0.3, -0.2, 0.2, 0.3, 0.4]) * task.physics.length if starts is None else np.asarray(starts)
     idx, w = grid.weights(starts, np.zeros_like(starts))
-    sweeps = _count(curve_sweeps, "curve sweeps")
-    checkpoints = sorted({int(round(k)) for k in np.geomspace(1, sweeps, 14)})
+    sweeps = _count(curve_sweeps, "curve sweeps", minimum=0)
+    checkpoints = sorted({int(round(k)) for k in np.geomspace(1, sweeps, 14)}) if sweeps else []
     v = np.zeros(grid.size)
     returns, evaluated, residual = [], [], []
     for k in range(1, sweeps + 1):
@@ -609,7 +609,7 @@ def train_value_iteration(task: GutterTask, metrics: MetricSet, *, grid: GutterG
         v = new
     curve = LearningCurve("sweep", np.asarray(returns), np.asarray(evaluated), np.asarray(residual))
     q = q_values(mdp, values)
-    return Training(GutterPolicy(task, grid, q, "value-iteration", metrics.name), curve, mdp, values)
+    return Training(GutterPolicy(task, grid, q, "value-iteration", metrics), curve, mdp, values)
 
 
 def simulate_episode(task: GutterTask, metrics: MetricSet, choose, position: float, rng: np.random.Generator,
@@ -686,7 +686,7 @@ def train_q_learning(task: GutterTask, metrics: MetricSet, *, episodes: int, rng
                                          rng=rng, gamma=gamma, max_steps=max_steps, epsilon=epsilon,
                                          learning_rate=learning_rate, learning_rate_decay=learning_rate_decay)
     curve = LearningCurve("episode", result.returns, result.steps)
-    policy = GutterPolicy(task, grid, result.q, "q-learning", metrics.name, interpolate=False)
+    policy = GutterPolicy(task, grid, result.q, "q-learning", metrics, interpolate=False)
     return Training(policy, curve)
 
 
@@ -694,11 +694,13 @@ METHODS = ("value-iteration", "q-learning")
 
 
 def train(task: GutterTask, metrics: MetricSet | str, method: str = "value-iteration", *, episodes: int = 3000,
-          rng: np.random.Generator | None = None, gamma: float = 0.95, grid: GutterGrid | None = None) -> Training:
-    """Train the robot by ``method`` (value-iteration or q-learning) under a metric set."""
+          rng: np.random.Generator | None = None, gamma: float = 0.95, grid: GutterGrid | None = None,
+          curve_sweeps: int = 60) -> Training:
+    """Train the robot by ``method`` (value-iteration or q-learning) under a metric set
+    (a name of :data:`METRIC_SETS` or any :class:`~hrcopt.core.MetricSet`)."""
     metrics = get_metric_set(metrics)
     if method == "value-iteration":
-        return train_value_iteration(task, metrics, grid=grid, gamma=gamma)
+        return train_value_iteration(task, metrics, grid=grid, gamma=gamma, curve_sweeps=curve_sweeps)
     if method == "q-learning":
         if rng is None:
             raise InvalidGameError("q-learning draws random numbers: pass rng=numpy.random.default_rng(seed)")
@@ -730,7 +732,7 @@ class Behaviour:
 def evaluate(policy: GutterPolicy, starts, rng: np.random.Generator, metrics: MetricSet | str | None = None,
              max_steps: int = 100, comfort: float = COMFORT_LIMIT, strategy=None) -> Behaviour:
     """Run the policy from each start (ball at rest) and measure its behaviour. Returns are
-    scored with ``metrics`` (the policy's own metric set by default)."""
+    scored with ``metrics`` (the metric set the policy learned under, by default)."""
     metrics = get_metric_set(metrics or policy.metrics)
     if strategy is None:
         def choose(x, v):
@@ -744,7 +746,7 @@ def evaluate(policy: GutterPolicy, starts, rng: np.random.Generator, metrics: Me
     postures = np.concatenate([r["human_posture"] for r in runs])
     finished = [r["steps_to_centre"] for r in runs if r["steps_to_centre"] is not None]
     return Behaviour(
-        metrics=policy.metrics, method=policy.method,
+        metrics=policy.metrics.name, method=policy.method,
         final_distance=float(np.mean([abs(r["ball_position"][-1] - GUTTER_CENTRE) for r in runs])),
         steps_to_centre=float(np.mean(finished)) if finished else float("nan"),
         completed=len(finished) / len(runs),
