@@ -329,12 +329,12 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
 
     @app.get("/v1/admin/sessions", tags=["experimenter"], dependencies=admin)
     def sessions() -> list[dict]:
-        return [study._summary(s) for s in store.sessions()]
+        return [study.session_summary(s) for s in store.sessions()]
 
     @app.get("/v1/admin/sessions/{session_id}", tags=["experimenter"], dependencies=admin)
     def session_detail(session_id: str) -> dict:
         state = study.state(session_id)
-        state["puzzle"] = Study.puzzle_of(study._row(session_id)).as_dict()
+        state["puzzle"] = Study.puzzle_of(study.session_row(session_id)).as_dict()
         return state
 
     @app.get("/v1/admin/report", tags=["experimenter"], dependencies=admin,

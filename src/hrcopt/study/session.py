@@ -134,7 +134,7 @@ class Study:
         row = self.store.participant(participant_id)
         if row is None:
             raise SessionNotFoundError(f"no participant {participant_id!r}")
-        sessions = [self._summary(s) for s in self.store.sessions(participant_id)]
+        sessions = [self.session_summary(s) for s in self.store.sessions(participant_id)]
         current = next((s["id"] for s in sessions if s["status"] != "finished"), None)
         return {"id": row["id"], "access_key": row["access_key"], "created_at": row["created_at"], "sessions": sessions, "current_session": current}
 
@@ -152,7 +152,7 @@ class Study:
             raise SessionNotFoundError(f"no session {session_id!r} for this participant")
         return row
 
-    def _row(self, session_id: str) -> dict:
+    def session_row(self, session_id: str) -> dict:
         row = self.store.session(session_id) if isinstance(session_id, str) and _ID.match(session_id) else None
         if row is None:
             raise SessionNotFoundError(f"no session {session_id!r}")
@@ -191,7 +191,7 @@ class Study:
     resume = start
 
     def state(self, session_id: str) -> dict:
-        row = self._row(session_id)
+        row = self.session_row(session_id)
         puzzle = self.puzzle_of(row)
         board = PuzzleBoard.from_positions(puzzle, json.loads(row["board"]))
         turns = [self.turn_view(t) for t in self.store.turns(session_id)]
@@ -200,7 +200,7 @@ class Study:
         if row["status"] == "active" and row["human_turn_started_at"] is not None:
             remaining = max(0.0, min(row["turn_limit_s"], row["human_turn_started_at"] + row["turn_limit_s"] - now))
         return {
-            **self._summary(row), "puzzle": puzzle.as_dict() | {"cubes": [{"name": c.name, "colour": c.colour} for c in puzzle.cubes]},
+            **self.session_summary(row), "puzzle": puzzle.as_dict() | {"cubes": [{"name": c.name, "colour": c.colour} for c in puzzle.cubes]},
             "board": board.as_dict(), "turns": turns, "next_turn": len(turns) + 1, "turn_time_left_s": remaining,
             "turn_starts_in_s": None if row["human_turn_started_at"] is None else max(0.0, row["human_turn_started_at"] - now),
         }
@@ -213,7 +213,7 @@ class Study:
                 "iteration_time_s": t["iteration_time_s"], "utilities": json.loads(t["utilities"]) if t["utilities"] else None,
                 "t_C1": t["t_c1"], "t_C2": t["t_c2"], "robot_shown_after_s": t["robot_shown_after_s"]}
 
-    def _summary(self, row: Mapping) -> dict:
+    def session_summary(self, row: Mapping) -> dict:
         totals = self.store.one("SELECT COUNT(*) AS n, COALESCE(SUM(iteration_time_s), 0) AS task, "
                                 "COALESCE(SUM(human_duration_s + robot_shown_after_s), 0) AS wall FROM turns WHERE session_id = ?", (row["id"],))
         return {"id": row["id"], "participant_id": row["participant_id"], "position": row["position"], "kind": row["kind"],
