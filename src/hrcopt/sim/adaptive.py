@@ -243,6 +243,7 @@ class AdaptiveResult:
     adaptive: PlayedGames
     known: PlayedGames
     known_exact: float
+    durations: Durations | None = None
 
     @property
     def regret(self) -> float:
@@ -258,9 +259,12 @@ class AdaptiveResult:
         """Regret as a fraction of the known-model robot's exact expected time."""
         return self.regret / self.known_exact
 
-    def row(self) -> dict[str, float | int | str]:
+    def row(self) -> dict[str, float | int | str | None]:
+        d = self.durations
         return {
-            "cubes": self.cubes, "i1": self.model.i1, "i2": self.model.i2, "planner": self.planner, "games": self.games,
+            "cubes": self.cubes, "ratio": None if d is None else d.robot[0] / d.human[0],
+            "human_pass_time": None if d is None else d.human[1],
+            "I1": self.model.i1, "I2": self.model.i2, "planner": self.planner, "games": self.games,
             "adaptive_mean": self.adaptive.mean, "adaptive_std": float(self.adaptive.time.std()),
             "known_mean": self.known.mean, "known_exact": self.known_exact,
             "regret": self.regret, "regret_se": self.regret_se, "relative_regret_pct": 100 * self.relative_regret,
@@ -282,7 +286,7 @@ def simulate_adaptive(robot: AdaptiveRobot, model: HumanModel, games: int = 1000
     adaptive = _play(robot.cubes, robot.durations, stream, robot, np.array(robot.prior.alpha), robot.resolution, max_iterations)
     known = _play(robot.cubes, robot.durations, stream, known_policy.table, None, robot.resolution, max_iterations)
     known_exact, _ = exact_time(robot.cubes, robot.durations, model, known_policy)
-    return AdaptiveResult(robot.cubes, model, robot.planner, games, adaptive, known, known_exact)
+    return AdaptiveResult(robot.cubes, model, robot.planner, games, adaptive, known, known_exact, robot.durations)
 
 
 def regret_by_length(durations: Durations, model: HumanModel, cubes: Sequence[int] = (5, 10, 20, 40),
@@ -297,7 +301,36 @@ def regret_by_length(durations: Durations, model: HumanModel, cubes: Sequence[in
     return out
 
 
+def adaptive_grid(cubes: Sequence[int] = (2, 3, 4, 5), ratios: Sequence[float] = (1.0, 1.5, 2.0, 3.0, 4.0, 5.0),
+                  pass_times: Sequence[float] = (0.0, 15.0), planner: str = "optimal", prior: DirichletHuman | None = None,
+                  games: int = 500, seed: int = 1, resolution: float = 0.01, correction: str = "immediate",
+                  models: Sequence[HumanModel] | None = None, log=None) -> list[AdaptiveResult]:
+    """The adaptive robot over the paper's grid (Monte Carlo, paired with its known-model
+    counterpart). Each point is seeded from (seed, cubes, ratio, pass time, model index), so a
+    point's numbers do not depend on the rest of the grid. One robot (and its decision cache)
+    per configuration."""
+    from hrcopt.humans import paper_grid
+    from hrcopt.sim.optimal import pass_durations
+
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise InvalidGameError(f"seed must be a non-negative integer, got {seed!r}")
+    games = check_games(games)
+    models = list(paper_grid() if models is None else models)
+    out = []
+    for t in pass_times:
+        for n in cubes:
+            for k in ratios:
+                durations = pass_durations(Durations.from_ratio(k), t)
+                robot = AdaptiveRobot(n, durations, planner, prior or DirichletHuman(), resolution, correction=correction)
+                for i, m in enumerate(models):
+                    ss = np.random.SeedSequence([int(seed), int(n), int(round(k * 1000)), int(round(t * 1000)), i])
+                    out.append(simulate_adaptive(robot, m, games, ss))
+                if log is not None:
+                    log(f"adaptive {planner}: {n} cubes, 1:{k:g}, {t:g} s passes done")
+    return out
+
+
 __all__ = [
-    "AdaptiveGame", "AdaptiveResult", "AdaptiveRobot", "HumanStream", "PLANNERS", "PlayedGames", "play_adaptive_game",
+    "adaptive_grid", "AdaptiveGame", "AdaptiveResult", "AdaptiveRobot", "HumanStream", "PLANNERS", "PlayedGames", "play_adaptive_game",
     "regret_by_length", "simulate_adaptive",
 ]

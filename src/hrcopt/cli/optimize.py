@@ -1,0 +1,150 @@
+"""``hrcopt optimize`` (the optimal robot for one human, with C1's, C2's and C3's exact times)
+and ``hrcopt compare`` (C1, C3, the optimum and the adaptive robot over the paper's grid)."""
+
+from __future__ import annotations
+
+import shlex
+import sys
+
+import typer
+
+from hrcopt.cli.app import app, emit_json
+from hrcopt.errors import InvalidGameError
+
+CORRECTION_HELP = ("When a wrong cube goes: 'immediate' (the robot's next action corrects it, as C1-C3 do) or "
+                   "'deferred' (any time before completion, under Board's rules).")
+WEIGHT_HELP = ("Objective term metric=eps (repeatable), metrics of the catalogue that add up over iterations: "
+               "time_to_completion (or time), number_of_human_errors (or human_errors), number_of_robot_errors, "
+               "number_of_actions, effort, human_idle_time. Default: time_to_completion=1.")
+
+
+def _floats(text: str, name: str) -> tuple[float, ...]:
+    try:
+        values = tuple(float(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise InvalidGameError(f"{name} must be comma-separated numbers, got {text!r}") from None
+    if not values:
+        raise InvalidGameError(f"{name} needs at least one number, got {text!r}")
+    return values
+
+
+@app.command()
+def optimize(
+    cubes: int = typer.Option(..., "--cubes", help="Cubes of the puzzle (>= 1)."),
+    ratio: float = typer.Option(..., "--ratio", help="t_r / t_h: the robot's g and c take 15*ratio s, the human's 15 s."),
+    i1: float = typer.Option(..., "--i1", help="P(human good action)."),
+    i2: float = typer.Option(..., "--i2", help="P(human pass)."),
+    human_pass_time: float = typer.Option(0.0, "--human-pass-time", help="Seconds of a human pass (0 in Sec. 5.4; the real experiment's turn: 20)."),
+    robot_pass_time: float = typer.Option(0.0, "--robot-pass-time", help="Seconds of a robot pass (0 in Sec. 5.4)."),
+    correction: str = typer.Option("immediate", "--correction", help=CORRECTION_HELP),
+    weight: list[str] | None = typer.Option(None, "--weight", help=WEIGHT_HELP),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
+) -> None:
+    """The optimal robot policy (Eq. 8 on the assembly MDP): its reaction to each human action in
+    each state, and the exact expected time of C1, C2, C3 and the optimum."""
+    from hrcopt.humans import HumanModel
+    from hrcopt.sim.exact import exact_time
+    from hrcopt.sim.optimal import HUMAN_ERRORS, AssemblyStructure, Objective, evaluate_table, pass_durations, solve
+    from hrcopt.sim.policy import case_policy
+    from hrcopt.tasks.assembly import Durations
+
+    model = HumanModel(i1, i2)
+    objective = Objective.parse(weight)
+    durations = pass_durations(Durations.from_ratio(ratio), human_pass_time, robot_pass_time)
+    solution = solve(cubes, durations, model, objective, correction=correction)
+    policies = {c: case_policy(c, cubes, durations, model) for c in ("C1", "C2", "C3")}
+    policies["optimal"] = solution.policy
+    times = {name: exact_time(cubes, durations, model, p) for name, p in policies.items()}
+    counting = AssemblyStructure(cubes, durations, HUMAN_ERRORS, correction)
+    errors = {name: evaluate_table(counting, model, p.table) for name, p in policies.items()}
+    from hrcopt.sim.optimal import reachable_states
+
+    reached = reachable_states(solution.structure, model, solution.table)
+    rows = [r for r in solution.decision_points()
+            if not r["wrong_cube"] or reached[solution.structure.state_index(r["cubes_placed"], True)]]
+    gap = (times["C3"][0] - times["optimal"][0]) / times["C3"][0] * 100
+    if as_json:
+        emit_json({
+            "cubes": cubes, "ratio": ratio, "I1": model.i1, "I2": model.i2, "I3": round(model.i3, 12),
+            "human_time": list(durations.human), "robot_time": list(durations.robot),
+            "correction": correction, "objective": objective.weights,
+            "policy": rows,
+            "expected_time": {k: times[k][0] for k in ("C1", "C2", "C3", "optimal")},
+            "std_time": {k: times[k][1] for k in ("C1", "C2", "C3", "optimal")},
+            "expected_human_errors": errors,
+            "expected_cost": solution.expected_cost,
+            "gap_C3_optimal_pct": gap,
+            "c3_reactions": policies["C3"].reactions,
+            "bellman_residual": solution.residual,
+        })
+        return
+    typer.echo(f"{cubes} cubes, t_h/t_r = 1/{ratio:g}, human pass {durations.human[1]:g} s, robot pass {durations.robot[1]:g} s; "
+               f"I1={model.i1:g} I2={model.i2:g} I3={model.i3:g}; objective {objective.label()}; corrections {correction}")
+    typer.echo("optimal policy (state at the human's turn -> robot reaction to g / w / b):")
+    by_state: dict[tuple[int, bool], dict[str, str]] = {}
+    for r in rows:
+        by_state.setdefault((r["cubes_placed"], r["wrong_cube"]), {})[r["human_action"]] = r["robot_action"]
+    for (placed, wrong), reactions in sorted(by_state.items(), key=lambda kv: (kv[0][1], kv[0][0])):
+        cells = " / ".join(f"{h}->{reactions[h]}" if h in reactions else f"{h}: done" for h in "gwb")
+        typer.echo(f"  placed {placed}{', wrong cube on board' if wrong else ''}: {cells}")
+    typer.echo(f"C3 chose {policies['C3'].reactions} (Eq. 15)")
+    for name in ("C1", "C2", "C3", "optimal"):
+        mean, std = times[name]
+        typer.echo(f"  {name:8s} expected time {mean:10.3f} s (std {std:9.3f}), expected human errors {errors[name]:.4f}")
+    typer.echo(f"gap C3 -> optimum: {gap:.2f} %")
+
+
+@app.command()
+def compare(
+    out: str = typer.Option("compare", "--out", help="Output folder (created if needed)."),
+    games: int = typer.Option(500, "--games", help="Monte Carlo games per point for the adaptive robot."),
+    seed: int = typer.Option(1, "--seed", help="Seed of the adaptive robot's games."),
+    pass_times: str = typer.Option("0,15", "--pass-times", help="Human pass durations to compare, comma-separated seconds."),
+    cubes: str = typer.Option("2,3,4,5", "--cubes", help="Puzzle sizes, comma-separated (the paper's: 2,3,4,5)."),
+    ratios: str = typer.Option("1,1.5,2,3,4,5", "--ratios", help="t_r/t_h ratios, comma-separated (the paper's)."),
+    correction: str = typer.Option("immediate", "--correction", help=CORRECTION_HELP + " 'both' runs both."),
+    planner: str = typer.Option("optimal", "--planner", help="The adaptive robot's planner: optimal, C3 or both."),
+    prior: str = typer.Option("1,1,1", "--prior", help="Dirichlet prior alpha_g,alpha_w,alpha_b of the adaptive robot."),
+    adaptive: bool = typer.Option(True, "--adaptive/--no-adaptive", help="Run the adaptive robot (Monte Carlo)."),
+    figures: bool = typer.Option(True, "--figures/--no-figures", help="Draw the figures (PNG)."),
+    as_json: bool = typer.Option(False, "--json", help="Print the headline as one JSON document."),
+) -> None:
+    """C1, C3, the optimum (exact) and the adaptive robot (Monte Carlo) over the paper's grid:
+    tables, figures and the largest and mean gap of C3 to the optimum per pass time."""
+    from hrcopt.humans.bayesian import DirichletHuman
+    from hrcopt.report.compare import write_compare
+    from hrcopt.sim.adaptive import PLANNERS, adaptive_grid
+    from hrcopt.sim.engine import check_games
+    from hrcopt.sim.optimal import CORRECTIONS, compare_grid
+
+    check_games(games)
+    times = _floats(pass_times, "--pass-times")
+    sizes = tuple(int(c) for c in _floats(cubes, "--cubes"))
+    ks = _floats(ratios, "--ratios")
+    corrections = CORRECTIONS if correction == "both" else (correction,)
+    planners = PLANNERS if planner == "both" else (planner,)
+    belief = DirichletHuman(_floats(prior, "--prior"))
+    log = lambda m: typer.echo(m, err=True)  # noqa: E731
+    comparisons = []
+    for corr in corrections:
+        comparisons += compare_grid(sizes, ks, times, corr)
+        log(f"exact comparison done ({corr} corrections)")
+    results = []
+    if adaptive:
+        for p in planners:
+            results += adaptive_grid(sizes, ks, times, p, belief, games, seed, log=log)
+    command = "hrcopt " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:2] == ["compare"] else None
+    doc = write_compare(out, comparisons, results, command, figures)
+    if as_json:
+        emit_json(doc)
+        return
+    for g in doc["gaps"]:
+        w = g["largest_at"]
+        typer.echo(f"{g['human_pass_time']:g} s passes ({g['correction']} corrections): largest gap C3 -> optimum "
+                   f"{g['largest_gap_pct']:.2f} % ({w['cubes']} cubes, 1:{w['ratio']:g}, I1={w['I1']:g}, I2={w['I2']:g}: "
+                   f"{w['time_C3']:.1f} s -> {w['time_optimal']:.1f} s), mean {g['mean_gap_pct']:.2f} % over {g['points']} "
+                   f"points, {g['points_improved']} improved")
+    for a in doc.get("adaptive", []):
+        typer.echo(f"adaptive {a['planner']} ({a['human_pass_time']:g} s passes, {a['games']} games per point): mean regret "
+                   f"{a['mean_regret_s']:.1f} s, mean relative regret {a['mean_relative_regret_pct']:.2f} %")
+    typer.echo(f"tables and figures: {out.rstrip('/')}/")

@@ -1,0 +1,188 @@
+"""Tables and figures of ``hrcopt compare``: C1, C3, the optimum and the adaptive robot over the
+paper's grid, with the gap of C3 to the optimum per configuration. Nothing here recomputes a
+result: the numbers come from :func:`hrcopt.sim.optimal.compare_grid` (exact) and
+:func:`hrcopt.sim.adaptive.adaptive_grid` (Monte Carlo).
+
+Files written in the output folder:
+
+* ``comparison.csv``: one row per (pass time, cubes, ratio, I1, I2): exact mean and std of the
+  time for C1, C2, C3 and the optimum, the gap of C3 to the optimum (% and s), expected human
+  errors per task and their reduction against C1, Eq. 17 for C1, C3 and the optimum.
+* ``gaps_by_configuration.csv``: per (pass time, cubes, ratio), the largest and the mean gap.
+* ``adaptive.csv``: the adaptive robot's mean time, its known-model counterpart, the regret.
+* ``headline.json``: the largest and mean gap per pass time, the adaptive robot's regret.
+* Figures (PNG): ``gaps_pass{t}s`` (largest and mean gap per configuration), ``times_{n}cubes_1to{k}_pass{t}s``
+  (the four robots' times per human, the configurations of Figures 7 and S2) and
+  ``errors_{n}cubes_1to{k}`` (Eq. 17 against the expected-errors reduction, Figure 8's configuration).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg", force=False)
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+
+from hrcopt.sim.adaptive import AdaptiveResult  # noqa: E402
+from hrcopt.sim.optimal import Comparison, headline  # noqa: E402
+
+__all__ = ["comparison_frame", "adaptive_frame", "gaps_by_configuration", "headline_document", "write_compare"]
+
+#: (cubes, ratio) of the paper's figures: Figure 7 (4 cubes, 1:5), S2 (3 cubes, 1:3), Figure 8 (2 cubes, 1:1).
+TIME_FIGURES = ((4, 5.0), (3, 3.0))
+ERROR_FIGURES = ((2, 1.0),)
+
+
+def comparison_frame(comparisons: Sequence[Comparison]) -> pd.DataFrame:
+    return pd.DataFrame([c.row() for c in comparisons])
+
+
+def adaptive_frame(results: Sequence[AdaptiveResult]) -> pd.DataFrame:
+    return pd.DataFrame([r.row() for r in results])
+
+
+def gaps_by_configuration(frame: pd.DataFrame) -> pd.DataFrame:
+    keys = ["correction", "human_pass_time", "cubes", "ratio"]
+    g = frame.groupby(keys)["gap_C3_optimal_pct"]
+    out = pd.DataFrame({"largest_gap_pct": g.max(), "mean_gap_pct": g.mean(),
+                        "points_improved": frame.assign(improved=frame["gap_C3_optimal_pct"] > 1e-9).groupby(keys)["improved"].sum()})
+    return out.reset_index()
+
+
+def headline_document(comparisons: Sequence[Comparison], adaptive: Sequence[AdaptiveResult] = (),
+                      command: str | None = None) -> dict:
+    """The headline: per pass time the largest and the mean gap of C3 to the optimum, where the
+    largest is, and the adaptive robot's regret (mean, largest relative)."""
+    doc: dict = {"command": command, "gaps": []}
+    for h in headline(comparisons):
+        w = h.worst
+        doc["gaps"].append({
+            "human_pass_time": h.human_pass_time, "correction": h.correction, "points": h.points,
+            "largest_gap_pct": h.largest_gap, "mean_gap_pct": h.mean_gap, "points_improved": h.improved_points,
+            "largest_at": {"cubes": w.cubes, "ratio": w.ratio, "I1": w.i1, "I2": w.i2,
+                           "time_C3": w.time["C3"], "time_optimal": w.time["optimal"]},
+        })
+    if adaptive:
+        frame = adaptive_frame(adaptive)
+        doc["adaptive"] = []
+        for (t, planner), rows in frame.groupby(["human_pass_time", "planner"]):
+            doc["adaptive"].append({
+                "human_pass_time": float(t), "planner": planner, "points": int(len(rows)), "games": int(rows["games"].iloc[0]),
+                "mean_regret_s": float(rows["regret"].mean()),
+                "mean_relative_regret_pct": float(rows["relative_regret_pct"].mean()),
+                "largest_relative_regret_pct": float(rows["relative_regret_pct"].max()),
+            })
+    return doc
+
+
+def _save(fig: Figure, path: Path) -> Path:
+    FigureCanvasAgg(fig)
+    fig.savefig(path, dpi=110)
+    return path
+
+
+def gaps_figure(gaps: pd.DataFrame, pass_time: float, correction: str) -> Figure:
+    rows = gaps[(gaps["human_pass_time"] == pass_time) & (gaps["correction"] == correction)]
+    fig = Figure(figsize=(10, 4))
+    for k, (column, title) in enumerate((("largest_gap_pct", "largest"), ("mean_gap_pct", "mean"))):
+        ax = fig.add_subplot(1, 2, k + 1)
+        table = rows.pivot(index="cubes", columns="ratio", values=column)
+        image = ax.imshow(table.values, cmap="viridis", aspect="auto", origin="lower")
+        ax.set_xticks(range(table.shape[1]), [f"1:{r:g}" for r in table.columns])
+        ax.set_yticks(range(table.shape[0]), [str(c) for c in table.index])
+        for i in range(table.shape[0]):
+            for j in range(table.shape[1]):
+                ax.text(j, i, f"{table.values[i, j]:.1f}", ha="center", va="center", color="w", fontsize=8)
+        ax.set_xlabel("t_h / t_r")
+        ax.set_ylabel("cubes")
+        ax.set_title(f"{title} gap C3 -> optimum (%), {pass_time:g} s passes")
+        fig.colorbar(image, ax=ax)
+    fig.tight_layout()
+    return fig
+
+
+def times_figure(frame: pd.DataFrame, adaptive: pd.DataFrame | None, cubes: int, ratio: float, pass_time: float,
+                 correction: str) -> Figure:
+    rows = frame[(frame["cubes"] == cubes) & (frame["ratio"] == ratio) & (frame["human_pass_time"] == pass_time)
+                 & (frame["correction"] == correction)].reset_index(drop=True)
+    fig = Figure(figsize=(11, 4.5))
+    ax = fig.add_subplot(1, 1, 1)
+    x = np.arange(len(rows))
+    for case, style in (("C1", "o-"), ("C3", "s-"), ("optimal", "^-")):
+        ax.plot(x, rows[f"time_{case}"], style, ms=3, lw=1, label=f"{case} (exact)")
+    if adaptive is not None and len(adaptive):
+        a = adaptive[(adaptive["cubes"] == cubes) & (adaptive["ratio"] == ratio) & (adaptive["human_pass_time"] == pass_time)]
+        if len(a):
+            merged = rows.merge(a, on=["I1", "I2"], how="left")
+            for planner, part in merged.groupby("planner"):
+                ax.plot(x[: len(part)], part["adaptive_mean"], "x", ms=4, label=f"adaptive {planner} (Monte Carlo)")
+    ax.set_yscale("log")
+    ax.set_xticks(x, [f"{a:g},{b:g}" for a, b in zip(rows["I1"], rows["I2"])], rotation=90, fontsize=6)
+    ax.set_xlabel("human (I1, I2)")
+    ax.set_ylabel("expected time to completion (s)")
+    ax.set_title(f"{cubes} cubes, t_h/t_r = 1/{ratio:g}, human pass {pass_time:g} s")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def errors_figure(frame: pd.DataFrame, cubes: int, ratio: float, pass_time: float, correction: str) -> Figure:
+    rows = frame[(frame["cubes"] == cubes) & (frame["ratio"] == ratio) & (frame["human_pass_time"] == pass_time)
+                 & (frame["correction"] == correction)].reset_index(drop=True)
+    fig = Figure(figsize=(11, 4.5))
+    ax = fig.add_subplot(1, 1, 1)
+    x = np.arange(len(rows))
+    ax.plot(x, rows["eq17_C1_pct"], "o-", ms=3, lw=1, label="Eq. 17 of C1 against itself (should be 0)")
+    ax.plot(x, rows["eq17_C3_pct"], "s-", ms=3, lw=1, label="Eq. 17 of C3 (the paper's metric)")
+    ax.plot(x, rows["error_reduction_C3_pct"], "^-", ms=3, lw=1, label="C3: reduction of expected errors per task vs C1")
+    ax.plot(x, rows["error_reduction_optimal_pct"], "v-", ms=3, lw=1, label="optimum: reduction of expected errors vs C1")
+    ax.axhline(0, color="k", lw=0.5)
+    ax.set_xticks(x, [f"{a:g},{b:g}" for a, b in zip(rows["I1"], rows["I2"])], rotation=90, fontsize=6)
+    ax.set_xlabel("human (I1, I2)")
+    ax.set_ylabel("%")
+    ax.set_title(f"human errors, {cubes} cubes, t_h/t_r = 1/{ratio:g}, human pass {pass_time:g} s")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def write_compare(out: str | Path, comparisons: Sequence[Comparison], adaptive: Sequence[AdaptiveResult] = (),
+                  command: str | None = None, figures: bool = True) -> dict:
+    """Write the tables, figures and headline.json of ``hrcopt compare`` into ``out``; return
+    the headline document (with the list of files written)."""
+    folder = Path(out)
+    folder.mkdir(parents=True, exist_ok=True)
+    frame = comparison_frame(comparisons)
+    files = []
+    frame.to_csv(folder / "comparison.csv", index=False)
+    files.append("comparison.csv")
+    gaps = gaps_by_configuration(frame)
+    gaps.to_csv(folder / "gaps_by_configuration.csv", index=False)
+    files.append("gaps_by_configuration.csv")
+    afr = adaptive_frame(adaptive) if adaptive else None
+    if afr is not None:
+        afr.to_csv(folder / "adaptive.csv", index=False)
+        files.append("adaptive.csv")
+    if figures:
+        for (t, corr) in sorted(set(zip(frame["human_pass_time"], frame["correction"]))):
+            suffix = "" if corr == "immediate" else f"_{corr}"
+            files.append(_save(gaps_figure(gaps, t, corr), folder / f"gaps_pass{t:g}s{suffix}.png").name)
+            for cubes, ratio in TIME_FIGURES:
+                if ((frame["cubes"] == cubes) & (frame["ratio"] == ratio)).any():
+                    fig = times_figure(frame, afr if corr == "immediate" else None, cubes, ratio, t, corr)
+                    files.append(_save(fig, folder / f"times_{cubes}cubes_1to{ratio:g}_pass{t:g}s{suffix}.png").name)
+            for cubes, ratio in ERROR_FIGURES:
+                if ((frame["cubes"] == cubes) & (frame["ratio"] == ratio)).any() and frame["eq17_C1_pct"].notna().any():
+                    fig = errors_figure(frame, cubes, ratio, t, corr)
+                    files.append(_save(fig, folder / f"errors_{cubes}cubes_1to{ratio:g}_pass{t:g}s{suffix}.png").name)
+    doc = headline_document(comparisons, adaptive, command)
+    doc["files"] = files + ["headline.json"]
+    (folder / "headline.json").write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n")
+    return doc
