@@ -295,3 +295,63 @@ def test_bad_input_raises_our_errors():
     with pytest.raises(UnknownNameError, match="correction"):
         solve(2, d, m, correction="never")
     assert issubclass(InvalidGameError, HrcoptError)
+
+
+# ---------------------------------------------------------------------------------------------
+# the command line
+
+
+def test_cli_optimize_json_has_the_policy_and_the_exact_times():
+    from .conftest import cli_json
+
+    doc = cli_json("optimize", "--cubes", "4", "--ratio", "5", "--i1", "0.5", "--i2", "0.3")
+    assert set(doc["expected_time"]) >= {"C1", "C3", "optimal"}
+    assert doc["expected_time"]["C3"] == pytest.approx(240.0)
+    assert doc["expected_time"]["optimal"] == pytest.approx(204.0)
+    assert doc["expected_time"]["optimal"] <= min(doc["expected_time"].values()) + 1e-9
+    rows = doc["policy"]
+    assert all({"cubes_placed", "human_action", "robot_action"} <= set(r) for r in rows)
+    assert {(r["cubes_placed"], r["human_action"]) for r in rows} == {
+        (p, h) for p in range(4) for h in "gwb" if not (p == 3 and h == "g")}
+    assert all(r["robot_action"] == ("c" if r["human_action"] == "b" else "w") for r in rows)
+    with_passes = cli_json("optimize", "--cubes", "4", "--ratio", "5", "--i1", "0.5", "--i2", "0.3",
+                           "--human-pass-time", "15")
+    assert with_passes["human_time"] == [15.0, 15.0, 15.0]
+    assert with_passes["expected_time"]["optimal"] > doc["expected_time"]["optimal"]
+
+
+def test_cli_optimize_text_and_bad_input(cli):
+    from .conftest import run_cli
+
+    out = cli("optimize", "--cubes", "2", "--ratio", "3", "--i1", "0.6", "--i2", "0.3", "--weight", "human_errors=10",
+              "--weight", "time=1").stdout
+    assert "optimal policy" in out and "gap C3 -> optimum" in out
+    for args, message in ((["--i1", "0.9", "--i2", "0.3"], "I1 + I2"), (["--i1", "0.5", "--i2", "0.3", "--weight", "speed=1"], "unknown metric"),
+                          (["--i1", "0.5", "--i2", "0.3", "--human-pass-time", "-3"], "pass time"),
+                          (["--i1", "0.5", "--i2", "0.3", "--correction", "later"], "correction")):
+        result = run_cli("optimize", "--cubes", "3", "--ratio", "2", *args)
+        assert result.returncode == 2, result.stderr
+        assert message in result.stderr and len(result.stderr.strip().splitlines()) == 1
+
+
+def test_cli_compare_writes_tables_figures_and_headline(tmp_path):
+    import json
+
+    from .conftest import run_cli
+
+    out = tmp_path / "cmp"
+    result = run_cli("compare", "--out", str(out), "--cubes", "2", "--ratios", "5", "--games", "40")
+    assert result.returncode == 0, result.stderr
+    assert "largest gap C3 -> optimum 78.26 %" in result.stdout
+    doc = json.loads((out / "headline.json").read_text())
+    assert [g["human_pass_time"] for g in doc["gaps"]] == [0.0, 15.0]
+    assert doc["gaps"][1]["largest_gap_pct"] == pytest.approx(44.444, abs=1e-3)
+    for name in ("comparison.csv", "gaps_by_configuration.csv", "adaptive.csv", "gaps_pass0s.png", "gaps_pass15s.png"):
+        assert (out / name).exists(), name
+    import pandas as pd
+
+    frame = pd.read_csv(out / "comparison.csv")
+    assert len(frame) == 130 and (frame["gap_C3_optimal_pct"] >= -1e-9).all()
+    assert len(pd.read_csv(out / "adaptive.csv")) == 130
+    bad = run_cli("compare", "--out", str(out), "--ratios", "x")
+    assert bad.returncode == 2 and "--ratios" in bad.stderr
