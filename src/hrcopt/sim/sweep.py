@@ -235,11 +235,12 @@ def _run_dask(configs, models, games, seed, exact, workers, cluster, timeout, do
     else:
         client = _connect(cluster, timeout)
     try:
-        futures = {client.submit(run_configuration, c, models, games, seed, exact, 1, pure=False): c for c in configs}
-        for future in as_completed(futures):
-            config = futures[future]
-            done(config, future.result())
-            bar.advance(config.label)
+        with client.as_current():
+            futures = {client.submit(run_configuration, c, models, games, seed, exact, 1, pure=False): c for c in configs}
+            for future in as_completed(list(futures)):
+                config = futures[future]
+                done(config, future.result())
+                bar.advance(config.label)
     finally:
         client.close()
         if local is not None:
