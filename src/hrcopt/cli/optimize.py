@@ -148,3 +148,42 @@ def compare(
         typer.echo(f"adaptive {a['planner']} ({a['human_pass_time']:g} s passes, {a['games']} games per point): mean regret "
                    f"{a['mean_regret_s']:.1f} s, mean relative regret {a['mean_relative_regret_pct']:.2f} %")
     typer.echo(f"tables and figures: {out.rstrip('/')}/")
+
+
+@app.command()
+def regret(
+    i1: float = typer.Option(..., "--i1", help="P(human good action) of the true human."),
+    i2: float = typer.Option(..., "--i2", help="P(human pass) of the true human."),
+    ratio: float = typer.Option(3.0, "--ratio", help="t_r / t_h (the robot's g and c take 15*ratio s)."),
+    human_pass_time: float = typer.Option(15.0, "--human-pass-time", help="Seconds of a human pass."),
+    cubes: str = typer.Option("5,10,20,40", "--cubes", help="Puzzle sizes (game lengths), comma-separated."),
+    planner: str = typer.Option("both", "--planner", help="optimal, C3 or both."),
+    prior: str = typer.Option("1,1,1", "--prior", help="Dirichlet prior alpha_g,alpha_w,alpha_b."),
+    games: int = typer.Option(2000, "--games", help="Paired games per puzzle size."),
+    seed: int = typer.Option(1, "--seed", help="Seed."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
+) -> None:
+    """The adaptive robot's regret against the known-model robot for games of increasing length."""
+    from hrcopt.humans import HumanModel
+    from hrcopt.humans.bayesian import DirichletHuman
+    from hrcopt.sim.adaptive import PLANNERS, regret_by_length
+    from hrcopt.sim.engine import check_games
+    from hrcopt.sim.optimal import pass_durations
+    from hrcopt.tasks.assembly import Durations
+
+    check_games(games)
+    model = HumanModel(i1, i2)
+    durations = pass_durations(Durations.from_ratio(ratio), human_pass_time)
+    sizes = tuple(int(c) for c in _floats(cubes, "--cubes"))
+    planners = PLANNERS if planner == "both" else (planner,)
+    belief = DirichletHuman(_floats(prior, "--prior"))
+    rows = [r.row() for p in planners for r in regret_by_length(durations, model, sizes, p, belief, games, seed)]
+    if as_json:
+        emit_json({"I1": model.i1, "I2": model.i2, "ratio": ratio, "human_pass_time": human_pass_time,
+                   "prior": list(belief.alpha), "games": games, "seed": seed, "rows": rows})
+        return
+    typer.echo(f"I1={model.i1:g} I2={model.i2:g}, 1:{ratio:g}, {human_pass_time:g} s passes, prior {belief.alpha}, {games} games")
+    typer.echo(f"{'planner':8s} {'cubes':>5s} {'known exact':>12s} {'adaptive':>10s} {'regret (s)':>14s} {'relative':>9s}")
+    for r in rows:
+        typer.echo(f"{r['planner']:8s} {r['cubes']:5d} {r['known_exact']:12.1f} {r['adaptive_mean']:10.1f} "
+                   f"{r['regret']:7.1f} ± {r['regret_se']:4.1f} {r['relative_regret_pct']:8.2f}%")
