@@ -114,6 +114,18 @@ async def run(host: str, port: int, connections: int, duration: float, rate: flo
             "failures": len(failures), "failure_examples": failures[:3]}
 
 
+def _cpu_seconds(proc: subprocess.Popen | None) -> float | None:
+    """User + system CPU time of the server process (None without psutil or a server of ours)."""
+    if proc is None:
+        return None
+    try:
+        import psutil
+    except ImportError:
+        return None
+    t = psutil.Process(proc.pid).cpu_times()
+    return t.user + t.system
+
+
 def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -156,6 +168,7 @@ def main() -> None:
         tmp = tempfile.TemporaryDirectory()
         host, port = "127.0.0.1", free_port()
         proc = start_server(port, os.path.join(tmp.name, "bench.sqlite"))
+    server_cpu = None
     try:
         try:
             import uvloop
@@ -163,7 +176,11 @@ def main() -> None:
             uvloop.install()
         except ImportError:
             pass
+        before = _cpu_seconds(proc)
         result = asyncio.run(run(host, port, args.connections, args.duration, args.rate, args.uncached))
+        after = _cpu_seconds(proc)
+        if before is not None and after is not None:
+            server_cpu = after - before
     finally:
         if proc is not None:
             proc.send_signal(signal.SIGTERM)
@@ -173,7 +190,11 @@ def main() -> None:
                 proc.kill()
         if tmp is not None:
             tmp.cleanup()
-    result["load_average_after"] = os.getloadavg()[0]
+    if server_cpu is not None and result["requests"]:
+        # independent of the other jobs on the machine: the server's own CPU per decision
+        result["server_cpu_s"] = round(server_cpu, 2)
+        result["server_cpu_us_per_request"] = round(1e6 * server_cpu / result["requests"], 1)
+    result["load_average_after"] = round(os.getloadavg()[0], 2)
     result["server"] = "started by the bench (hrcopt serve, 1 process)" if proc is not None else args.url
     print(json.dumps(result))
 
