@@ -94,6 +94,8 @@ def _replay_extended(setting: RobotSetting, actions: list[str], cubes: int) -> t
 
 def compare_study(store: StudyStore, other_case: str | None = None, kinds: Iterable[str] = ("training", "study")) -> list[SessionComparison]:
     """Table 3 for every finished session of the given kinds, in recording order."""
+    if other_case is not None and (not isinstance(other_case, str) or other_case.upper() not in DEDUCED_CASE):
+        raise UnknownNameError(f"unknown case {other_case!r}; expected one of {', '.join(DEDUCED_CASE)}")
     kinds = tuple(kinds)
     out = []
     for s in store.sessions():
