@@ -46,13 +46,13 @@ QUANTITIES = {
     "time_difference": Quantity(
         "time_difference",
         "Difference between the average output time (seconds) obtained by case 1 and 3 over {n}",
-        "$z :$ mean time with C1 - mean time with C3 (seconds)",
+        "z : mean time with C1 - mean time with C3 (seconds)",
     ),
     "time_improvement": Quantity("time_improvement", "Percentage of the time improvement",
-                                 "$z :$ Percentage of the time improvement"),
+                                 "z : Percentage of the time improvement"),
     "human_error_reduction": Quantity("human_error_reduction",
                                       "Percentage of human errors reduction obtained over {n}",
-                                      "$z :$ Percentage of reduction of human errors"),
+                                      "z : Percentage of reduction of human errors"),
 }
 
 
@@ -75,20 +75,21 @@ def lines_figure(points: Sequence[PointResult], quantity: str, title: str, ylabe
     for i1, line in _by_i1(points).items():
         xs = [p.i2 for p in line]
         ys = [q.value(p) for p in line]
-        ax.plot(xs, ys, "-o", markersize=4, label=f"$I_1 = {i1:g}$")
-        ax.annotate(f"$I_1 = {i1:g}$", xy=(xs[-1], ys[-1]), xytext=(xs[-1] + 0.04, ys[-1]), fontsize=8,
+        ax.plot(xs, ys, "-o", markersize=4, label=f"I\u2081 = {i1:g}")
+        ax.annotate(f"I\u2081 = {i1:g}", xy=(xs[-1], ys[-1]), xytext=(xs[-1] + 0.04, ys[-1]), fontsize=8,
                     arrowprops=dict(arrowstyle="-", lw=0.5))
     if mark is not None:
         y = q.value(mark)
         ax.plot([mark.i2], [y], "k*", markersize=14, zorder=5)
-        ax.annotate(f"$I_1 = {mark.i1:g}$, $I_2 = {mark.i2:g}$, $I_3 = {mark.i3:.1f}$\n{y:.1f} %",
+        ax.annotate(f"I\u2081 = {mark.i1:g}, I\u2082 = {mark.i2:g}, I\u2083 = {mark.i3:.1f}\n{y:.1f} %",
                     xy=(mark.i2, y), xytext=(mark.i2 + 0.12, y * 0.93 if y else 1.0),
                     arrowprops=dict(arrowstyle="->"), fontsize=10)
-    ax.set_xlabel("Values of $I_2$")
+    ax.set_xlabel("Values of I\u2082")
     ax.set_ylabel((ylabel or q.axis_2d).format(n=_simulations(games)), fontsize=9)
     ax.set_xlim(-0.03, 1.18)
     ax.set_title(title)
-    ax.legend(title="each line: one $I_1$", fontsize=8, ncol=2, loc="best")
+    ax.legend(title="each line: one I\u2081", fontsize=8, ncol=2, loc="upper right")
+    fig.subplots_adjust(left=0.08, right=0.98, top=0.94, bottom=0.08)
     return fig
 
 
@@ -100,10 +101,11 @@ def scatter_figure(points: Sequence[PointResult], quantity: str, title: str) -> 
     ax = fig.add_subplot(projection="3d")
     z = [q.value(p) for p in points]
     ax.scatter([p.i1 for p in points], [p.i2 for p in points], z, c=z, cmap="viridis")
-    ax.set_xlabel("$x : I_1$", labelpad=10)
-    ax.set_ylabel("$y : I_2$", labelpad=10)
+    ax.set_xlabel("x : I\u2081", labelpad=10)
+    ax.set_ylabel("y : I\u2082", labelpad=10)
     ax.set_zlabel(q.axis_3d, labelpad=10)
     ax.set_title(title)
+    fig.subplots_adjust(left=0.0, right=0.92, top=0.95, bottom=0.03)
     return fig
 
 
@@ -111,7 +113,7 @@ def write_figure(fig: Figure, folder: Path, stem: str, formats: Sequence[str] = 
     """Save as PNG and SVG (each through a temporary file, then renamed)."""
     out = {}
     for fmt in formats:
-        out[fmt] = atomic_write(Path(folder) / f"{stem}.{fmt}", lambda p, f=fmt: fig.savefig(p, format=f, bbox_inches="tight"))
+        out[fmt] = atomic_write(Path(folder) / f"{stem}.{fmt}", lambda p, f=fmt: fig.savefig(p, format=f))
     return out
 
 
@@ -161,7 +163,7 @@ def paper_figure(points: Sequence[PointResult], figure: PaperFigure, folder: Pat
     q = QUANTITIES[figure.quantity]
     best = max(points, key=q.value)
     games = points[0].games
-    title = f"{figure.name}: {figure.cubes}-cube puzzle, $t_{{A_h}}/t_{{A_r}} = 1/{figure.ratio:g}$ ({_simulations(games)})"
+    title = f"{figure.name}: {figure.cubes}-cube puzzle, t_h/t_r = 1/{figure.ratio:g} ({_simulations(games)})"
     fig = lines_figure(points, figure.quantity, title, ylabel=figure.ylabel, mark=best if figure.name == "Figure 7" else None)
     stem = figure.name.lower().replace(" ", "_")
     return write_figure(fig, folder, stem, formats)

@@ -186,6 +186,17 @@ def _clean(value):
     return value
 
 
+def _figure_jobs(n: int) -> int:
+    """Processes drawing figures: one per CPU (at most 4), one if there is little to draw."""
+    import os
+
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        cpus = os.cpu_count() or 1
+    return 1 if n < 4 else max(1, min(cpus, 4))
+
+
 def reproduce(out: Path | str = "results", games: int = 10_000, seed: int = 1, workers: int | None = None,
               cluster: str | None = None, configurations: Sequence[Configuration] | None = None,
               figures: bool = True, formats: Sequence[str] = ("png", "svg"), progress: bool | None = None,
@@ -214,8 +225,19 @@ def reproduce(out: Path | str = "results", games: int = 10_000, seed: int = 1, w
     paper_files: dict[str, dict] = {}
     if figures:
         say("drawing figures")
-        for config in configs:
-            files[config.label]["figures"] = authors_figures(sweep[config], config.label, root / "figures", config.slug, formats)
+        jobs = _figure_jobs(len(configs))
+        if jobs > 1:
+            from concurrent.futures import ProcessPoolExecutor
+
+            with ProcessPoolExecutor(max_workers=jobs) as pool:
+                drawn = pool.map(authors_figures, [sweep[c] for c in configs], [c.label for c in configs],
+                                 [root / "figures"] * len(configs), [c.slug for c in configs], [formats] * len(configs))
+                for config, result in zip(configs, drawn):
+                    files[config.label]["figures"] = result
+        else:
+            for config in configs:
+                files[config.label]["figures"] = authors_figures(sweep[config], config.label, root / "figures",
+                                                                 config.slug, formats)
         for fig in PAPER_FIGURES:
             try:
                 points = sweep.find(fig.cubes, fig.ratio)

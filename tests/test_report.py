@@ -1,0 +1,129 @@
+"""Reports: the results grid, CSV/Parquet, figures, the paper's figures, index.md and
+summary.json of ``reproduce`` (on a reduced grid), and the CLI's JSON."""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+
+import pandas as pd
+import pytest
+
+from hrcopt.humans import paper_grid
+from hrcopt.report.figures import PAPER_FIGURES, authors_figures, paper_figure
+from hrcopt.report.paper import headline_rows, load_table_s2, reproduce, table_s2_comparison
+from hrcopt.report.tables import PUBLISHED_COLUMNS, published_frame, results_frame, text_grid, write_tables
+from hrcopt.sim.sweep import paper_configurations, run_sweep
+
+
+@pytest.fixture(scope="module")
+def small():
+    return run_sweep(paper_configurations(ratios=(5.0,), cubes=(4,)), games=300, seed=2, progress=False)
+
+
+def test_text_grid_has_the_published_columns(small):
+    points = small.find(4, 5)
+    grid = text_grid(published_frame(points))
+    lines = grid.splitlines()
+    assert lines[0].startswith("+--") and lines[0] == lines[2] == lines[-1]
+    header = [c.strip() for c in lines[1].strip("|").split("|")]
+    assert header == list(PUBLISHED_COLUMNS)
+    assert len(lines) == 3 + 2 * 65
+    assert "| I1 : 1 and I2 : 0 " in grid
+
+
+def test_csv_and_parquet_round_trip(small, tmp_path):
+    points = small.find(4, 5)
+    paths = write_tables(points, tmp_path, "cubes4_ratio5")
+    csv = pd.read_csv(paths["csv"])
+    pq = pd.read_parquet(paths["parquet"])
+    assert len(csv) == len(pq) == 65
+    assert csv["time_improvement"].tolist() == pytest.approx([p.time_improvement for p in points])
+    assert pq["c3_max"].tolist() == [p.c3_max for p in points]
+    last = csv.iloc[-1]
+    assert (last["I1"], last["I2"], last["time_improvement"]) == pytest.approx((1.0, 0.0, 200 / 3))
+
+
+def test_exact_results_have_empty_min_max(tmp_path):
+    ex = run_sweep(paper_configurations(ratios=(3.0,), cubes=(3,)), exact=True, progress=False)
+    frame = results_frame(ex.find(3, 3))
+    assert frame["c3_min"].isna().all() and frame["games"].isna().all()
+
+
+def test_figures_are_written(small, tmp_path):
+    points = small.find(4, 5)
+    out = authors_figures(points, "4 cubes, 1:5", tmp_path, "cubes4_ratio5", formats=("png",))
+    assert sorted(out) == [f"fig{k}" for k in range(1, 7)]
+    for f in out.values():
+        assert f["png"].stat().st_size > 10_000
+    fig7 = paper_figure(points, PAPER_FIGURES[0], tmp_path, formats=("png", "svg"))
+    svg = fig7["svg"].read_text()
+    assert "Values of" in svg or "Values" in svg
+    assert fig7["png"].stat().st_size > 10_000
+
+
+def test_table_s2_data_file():
+    t = load_table_s2()
+    assert list(t.columns) == ["I1", "I2", "I3", "fig7_time_improvement", "figS2_time_improvement",
+                               "fig8_error_reduction", "figS3_error_reduction"]
+    assert ((t["I1"] + t["I2"] + t["I3"]).round(6) == 1).all()
+    assert t.iloc[-1]["fig7_time_improvement"] == pytest.approx(66.6666666667)
+    # Eq. 17 gives 0 where I3 = 0
+    zero = t[t["I3"].round(2) == 0]
+    assert (zero["fig8_error_reduction"].fillna(0) == 0).all()
+
+
+def test_headlines_and_comparison(small):
+    exact = run_sweep(small.configurations, exact=True, progress=False)
+    [row] = headline_rows(small, exact)
+    assert row["max_time_improvement"] == pytest.approx(200 / 3) and row["max_time_improvement_at"] == [1.0, 0.0]
+    assert row["exact_max_time_improvement"] == pytest.approx(200 / 3)
+    assert row["paper_max_time_improvement"] == 66.7
+    s2 = table_s2_comparison(small, exact)
+    assert set(s2["column"]) == {"fig7_time_improvement"} and len(s2) >= 45
+
+
+def test_reproduce_writes_a_linked_index(tmp_path):
+    configs = paper_configurations(ratios=(1.0, 3.0), cubes=(2, 3))
+    summary = reproduce(tmp_path, games=200, seed=3, configurations=configs, formats=("png",))
+    index = (tmp_path / "index.md").read_text()
+    links = re.findall(r"\]\(([^)]+)\)", index)
+    assert len(links) >= 4 * (3 + 6) + 3
+    for link in links:
+        assert (tmp_path / link).exists(), link
+    on_disk = json.loads((tmp_path / "summary.json").read_text())
+    assert on_disk == json.loads(json.dumps(summary))
+    assert len(on_disk["headlines"]) == 4
+    assert {h["configuration"] for h in on_disk["headlines"]} == {c.label for c in configs}
+    assert (tmp_path / "paper" / "figure_8.png").exists() and (tmp_path / "paper" / "figure_s3.png").exists()
+    assert not list(tmp_path.rglob("*.tmp"))
+
+
+def test_cli_simulate_json_shape():
+    proc = subprocess.run([sys.executable, "-m", "hrcopt.cli.main", "simulate", "--cubes", "4", "--ratio", "5",
+                           "--exact", "--json"], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(proc.stdout)
+    assert {"cubes", "ratio", "games", "exact", "rows"} <= set(doc)
+    assert doc["exact"] is True and len(doc["rows"]) == len(paper_grid())
+    row = doc["rows"][-1]
+    assert list(row) == ["I1", "I2", "c3_mean", "c1_mean", "c3_std", "c1_std", "c3_min", "c3_max", "c1_min",
+                         "c1_max", "time_improvement", "human_error_reduction"]
+    assert row["c3_min"] is None and row["time_improvement"] == pytest.approx(66.6667, abs=1e-4)
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["--cubes", "0"], "cubes must be an integer >= 1"),
+    (["--ratio", "0"], "ratio"),
+    (["--games", "0"], "games must be an integer >= 1"),
+    (["--i1", "0.8", "--i2", "0.4"], "I1 + I2 must be <= 1"),
+    (["--human-time", "-5,0,15"], "human time"),
+    (["--robot-time", "15,-1,15"], "robot time"),
+])
+def test_cli_bad_input_one_line_exit_2(args, needle):
+    proc = subprocess.run([sys.executable, "-m", "hrcopt.cli.main", "simulate", *args], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 2
+    assert len(proc.stderr.strip().splitlines()) == 1 and needle in proc.stderr, proc.stderr
