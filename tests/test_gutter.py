@@ -252,7 +252,7 @@ class RobotEffort:
 
 
 def test_a_new_metric_is_one_object_passed_in(trained):
-    effort = MetricSet("time+effort", (WeightedReward(("time to completion",), BallCentring(), 1.0),
+    effort = MetricSet("time+effort", (WeightedReward(("time_to_completion",), BallCentring(), 1.0),
                                        WeightedReward(("robot effort",), RobotEffort(), 1.0)))
     base = trained["time"][1]
     frugal = evaluate(train(TASK, effort, curve_sweeps=0).policy, STARTS, np.random.default_rng(11))
@@ -272,6 +272,7 @@ def test_q_learning_gets_close_to_value_iteration():
     q = evaluate(ql.policy, STARTS, np.random.default_rng(5))
     assert q.completed == 1.0
     assert q.mean_return >= v.mean_return - 0.35 * abs(v.mean_return)
+    assert np.all(np.abs(np.concatenate([r["robot_angle"] for r in q.episodes])) <= 30.0)
     assert ql.curve.returns[-100:].mean() > ql.curve.returns[:100].mean()
 
 
@@ -338,3 +339,13 @@ def test_cli_bad_parameters_print_one_line_and_exit_2(tmp_path, args, words):
     result = run_cli("gutter", "train", *args, "--out", str(tmp_path))
     assert result.returncode == 2
     assert words in result.stderr and len(result.stderr.strip().splitlines()) == 1
+
+
+def test_metric_names_are_those_of_the_catalogue():
+    """The gutter's metrics are named as in the catalogue of Table S1 (hrcopt.metrics)."""
+    from hrcopt.metrics import get_metric
+
+    for metrics in (TIME_ONLY, TIME_AND_POSTURE):
+        for name in metrics.metrics:
+            assert get_metric(name).name == name
+    assert TIME_AND_POSTURE.metrics == ("time_to_completion", "posture")

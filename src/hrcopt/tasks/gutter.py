@@ -24,10 +24,12 @@ The formalization of Sec. 3, item by item, and how this module settles each one:
   action is penalised in proportion to how far outside it is (the robot's command and the
   angle the human is made to hold).
 * Metrics {M} (:data:`TIME_ONLY`, :data:`TIME_AND_POSTURE`): time to completion and human
-  posture. Time to completion is served by the paper's reward ``R = -||C_b - C_g|| * lambda``
-  (:class:`BallCentring`): summed over the steps until the ball is centred and still, it is
-  smaller the sooner the ball is there. Human posture (:class:`HumanComfort`, ISO 11226 after
-  Delleman and Dul 2007; the catalogue entry is ``posture`` in :mod:`hrcopt.metrics`) costs
+  posture, named as in the catalogue of Table S1 (``time_to_completion`` and ``posture`` in
+  :mod:`hrcopt.metrics`, which defines and measures them; this module holds only the
+  gutter's reward rules for them). Time to completion is served by the paper's reward
+  ``R = -||C_b - C_g|| * lambda`` (:class:`BallCentring`): summed over the steps until the
+  ball is centred and still, it is smaller the sooner the ball is there. Human posture
+  (:class:`HumanComfort`, ISO 11226 after Delleman and Dul 2007) costs
   ``-lambda_p * (degrees of the human's angle outside [-20°, 20°])``: the same "distance to
   the desired set times a gain" form as the paper's reward. Weights eps = 1 for both (Sec. 3).
   A metric set is a :class:`~hrcopt.core.MetricSet` of :class:`~hrcopt.core.WeightedReward`;
@@ -266,8 +268,9 @@ def _outcome_of(iteration: Iteration, profile: ActionProfile) -> StepOutcome:
     q = iteration.quantities
     human, robot = (parse_angle(a) for a in profile.actions)
     tilt = Grip(iteration.quantity("human_share")).tilt(human, robot)
-    physics = GutterPhysics(length=iteration.quantity("length"), step=iteration.iteration_time,
-                            friction=iteration.quantity("friction"))
+    physics = GutterPhysics(length=iteration.quantity("length"), gravity=iteration.quantity("gravity"),
+                            friction=iteration.quantity("friction"), step=iteration.iteration_time,
+                            substeps=int(iteration.quantity("substeps")), restitution=iteration.quantity("restitution"))
     x, v = physics.advance(iteration.quantity("ball_position"), iteration.quantity("ball_velocity"), tilt)
     return StepOutcome(x, v, np.asarray(human), np.asarray(robot), np.asarray(tilt), q.get("gutter_centre", GUTTER_CENTRE))
 
@@ -312,12 +315,12 @@ class HumanComfort:
 
 TIME_ONLY = MetricSet(
     "time",
-    (WeightedReward(("time to completion",), BallCentring(), 1.0),),
+    (WeightedReward(("time_to_completion",), BallCentring(), 1.0),),
     "time to completion only: R = -||C_b - C_g|| * lambda",
 )
 TIME_AND_POSTURE = MetricSet(
     "time+posture",
-    (WeightedReward(("time to completion",), BallCentring(), 1.0), WeightedReward(("posture",), HumanComfort(), 1.0)),
+    (WeightedReward(("time_to_completion",), BallCentring(), 1.0), WeightedReward(("posture",), HumanComfort(), 1.0)),
     "time to completion and human posture (comfort in [-20°, 20°]), eps = 1 each",
 )
 METRIC_SETS: dict[str, MetricSet] = {m.name: m for m in (TIME_ONLY, TIME_AND_POSTURE)}
@@ -468,7 +471,9 @@ class GutterTask:
             self.agents(human_angle), self.constraint, self.physics.step, order="simultaneous",
             quantities={"ball_position": float(position), "ball_velocity": float(velocity),
                         "gutter_centre": GUTTER_CENTRE, "human_share": self.grip.human_share,
-                        "length": self.physics.length, "friction": self.physics.friction},
+                        "length": self.physics.length, "gravity": self.physics.gravity,
+                        "friction": self.physics.friction, "substeps": float(self.physics.substeps),
+                        "restitution": self.physics.restitution},
         )
 
     def complete(self, position, velocity) -> np.ndarray:
