@@ -1,0 +1,82 @@
+"""Benchmark of the simulation engine (issue 3): run from the repository root in the installed
+environment, ``python bench/sweep.py``. Not a test: the numbers depend on the machine.
+
+Measures
+* ``sweep_s``: the whole paper sweep, 24 configurations x 65 points x 10,000 paired games,
+  in this process (best of ``--repeat`` warm runs; the cold first run is printed too: it
+  includes loading or compiling the numba kernel and building the 390 C3 robots);
+* ``exact_s``: the exact evaluation of the same grid (best warm run; cold printed too);
+* ``loop_s_per_config``: the plain per-game Python loop (``reference_point``) on one
+  configuration (4 cubes, 1:5, 65 points), timed on ``--loop-games`` games per point and
+  scaled to 10,000 (its cost is linear in the games: each game is an independent loop);
+* ``speedup_vs_loop``: loop_s_per_config / (sweep_s / 24);
+* ``peak_mib``: the process's peak resident memory.
+It ends by printing one JSON line with these figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import statistics
+import sys
+import time
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--games", type=int, default=10_000, help="paired games per point (default 10000)")
+    parser.add_argument("--repeat", type=int, default=3, help="warm repetitions (default 3)")
+    parser.add_argument("--threads", type=int, default=None, help="threads of the in-process sweep (default: CPUs)")
+    parser.add_argument("--loop-games", type=int, default=500, help="games per point for the per-game loop timing")
+    args = parser.parse_args(argv)
+
+    start = time.perf_counter()
+    from hrcopt.humans import paper_grid
+    from hrcopt.sim.engine import point_seed, reference_point
+    from hrcopt.sim.sweep import Configuration, paper_configurations, run_sweep
+
+    import_s = time.perf_counter() - start
+    configs = paper_configurations()
+
+    def timed(fn):
+        t = time.perf_counter()
+        out = fn()
+        return time.perf_counter() - t, out
+
+    cold_sweep, result = timed(lambda: run_sweep(configs, games=args.games, seed=1, threads=args.threads, progress=False))
+    warm = [timed(lambda: run_sweep(configs, games=args.games, seed=1, threads=args.threads, progress=False))[0]
+            for _ in range(args.repeat)]
+    cold_exact, _ = timed(lambda: run_sweep(configs, exact=True, progress=False))
+    warm_exact = [timed(lambda: run_sweep(configs, exact=True, progress=False))[0] for _ in range(args.repeat)]
+
+    config = Configuration.from_ratio(4, 5)
+    models = paper_grid()
+    loop_s, _ = timed(lambda: [reference_point(4, config.durations, m, args.loop_games, point_seed(1, 4, config.durations, k))
+                               for k, m in enumerate(models)])
+    loop_per_config = loop_s * args.games / args.loop_games
+    sweep_s = min(warm)
+    peak_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # Linux: KiB
+
+    top = max(p.time_improvement for p in result.find(4, 5))
+    print(f"imports {import_s:.2f} s", file=sys.stderr)
+    print(f"paper sweep ({len(configs)} configurations x {len(models)} points x {args.games} paired games): "
+          f"cold {cold_sweep:.2f} s, warm {', '.join(f'{w:.2f}' for w in warm)} s (median {statistics.median(warm):.2f})",
+          file=sys.stderr)
+    print(f"exact grid: cold {cold_exact:.3f} s, warm {', '.join(f'{w:.3f}' for w in warm_exact)} s", file=sys.stderr)
+    print(f"per-game loop, 4 cubes 1:5: {loop_s:.1f} s for {args.loop_games} games per point, "
+          f"{loop_per_config:.0f} s per configuration at {args.games}", file=sys.stderr)
+    print(f"max time improvement, 4 cubes 1:5: {top:.2f} %", file=sys.stderr)
+    sys.stderr.flush()
+    print(json.dumps({
+        "sweep_s": round(sweep_s, 3), "exact_s": round(min(warm_exact), 4),
+        "loop_s_per_config": round(loop_per_config, 1), "speedup_vs_loop": round(loop_per_config / (sweep_s / len(configs)), 1),
+        "peak_mib": round(peak_mib, 1), "sweep_cold_s": round(cold_sweep, 3), "exact_cold_s": round(cold_exact, 4),
+        "warm": True,
+    }), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
