@@ -52,7 +52,7 @@ def trained():
     human draws)."""
     out = {}
     for metrics in (TIME_ONLY, TIME_AND_POSTURE):
-        training = train_value_iteration(TASK, metrics)
+        training = train_value_iteration(TASK, metrics, curve_sweeps=30)
         out[metrics.name] = (training, evaluate(training.policy, STARTS, np.random.default_rng(11)))
     return out
 
@@ -119,6 +119,32 @@ def test_grip_tilt_is_between_the_two_angles(human, robot, share):
     tilt = float(Grip(share).tilt(human, robot))
     assert min(human, robot) - 1e-9 <= tilt <= max(human, robot) + 1e-9
     assert float(Grip(0.0).tilt(human, robot)) == robot
+
+
+def test_human_tremor_quadrature_has_the_right_moments():
+    offsets, weights = GutterHuman(noise=4.0).quadrature()
+    assert weights.sum() == pytest.approx(1.0)
+    assert np.dot(weights, offsets) == pytest.approx(0.0, abs=1e-12)
+    assert np.dot(weights, offsets**2) == pytest.approx(16.0)
+    assert np.dot(weights, offsets**4) == pytest.approx(3 * 4.0**4)  # Gaussian kurtosis
+
+
+def test_transition_model_keeps_the_mean_of_the_physics(trained):
+    """Bilinear spreading reproduces linear functions: under P[a, s, :] the expected next
+    position and velocity equal the physics' own, averaged over the human's tremor."""
+    mdp = trained["time"][0].mdp
+    grid = TASK.grid()
+    xs, vs = grid.states()
+    offsets, w = TASK.human.quadrature()
+    rng = np.random.default_rng(0)
+    for s in rng.choice(np.flatnonzero(~mdp.terminal), 60, replace=False):
+        for a, angle in enumerate(TASK.robot_angles):
+            human = np.clip(TASK.human.mean_angle(xs[s]) + offsets, -45, 45)
+            out = TASK.step(np.full(w.size, xs[s]), np.full(w.size, vs[s]), human, angle)
+            if np.any(np.abs(out.ball_velocity) > grid.max_speed):
+                continue  # clipped to the grid: the mean is not kept there
+            assert mdp.transitions[a, s] @ xs == pytest.approx(np.dot(w, out.ball_position), abs=1e-9)
+            assert mdp.transitions[a, s] @ vs == pytest.approx(np.dot(w, out.ball_velocity), abs=1e-9)
 
 
 # --------------------------------------------------------------------------- {G} and {R}
