@@ -10,6 +10,8 @@ import sys
 
 import pandas as pd
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from hrcopt.cli.main import run_app
 from hrcopt.errors import HrcoptError
@@ -260,3 +262,58 @@ def test_hrcopt_play_stops_on_end_of_input_and_resumes_the_session(tmp_path):
     assert "resumed at turn 2" in second.stdout and "task time 140 s" in second.stdout
     store = StudyStore(db)
     assert [t["human_action"] for t in store.turns(sid)] == ["b", "g", "g"] and store.session(sid)["resumes"] == 1
+
+
+def test_two_requests_for_the_same_turn_record_it_once(study):
+    import threading
+
+    _, sid = one_session(study)
+    outcomes: list[str] = []
+    barrier = threading.Barrier(8)
+
+    def post() -> None:
+        barrier.wait()
+        try:
+            study.play_turn(sid, "blue", "A", expected_turn=1)
+            outcomes.append("ok")
+        except SessionStateError:
+            outcomes.append("refused")
+
+    threads = [threading.Thread(target=post) for _ in range(8)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert sorted(outcomes) == ["ok"] + ["refused"] * 7
+    assert len(study.store.turns(sid)) == 1
+
+
+@settings(max_examples=60, deadline=None)
+@given(case=st.sampled_from(["C1", "C2"]), puzzle=st.sampled_from(sorted(PUZZLES)), data=st.data())
+def test_recorded_sessions_agree_with_the_assembly_replay(case, puzzle, data):
+    """Whatever the participant does, the recorded iterations are replay()'s for the same human
+    actions and puzzle size, the session ends exactly when the board is complete, and the
+    deduced C1 run of a measured C2 session needs no more iterations and no assumed action
+    (C1 places at least as many cubes as C2 after every human action)."""
+    study = Study(StudyStore(":memory:"), PUZZLES, Clock())
+    p = study.create_participant(StudySettings(RobotSetting.build(case), robot_delay_s=0), [puzzle])
+    sid = p["sessions"][0]["id"]
+    study.start(sid)
+    for _ in range(40):
+        state = study.state(sid)
+        if state["status"] == "finished":
+            break
+        board = state["board"]
+        moves = [None] + [(c, s) for c in board["free_cubes"] for s in board["empty_slots"]]
+        move = data.draw(st.sampled_from(moves))
+        study.play_turn(sid, *(move or (None, None)))
+    session = study.store.session(sid)
+    if session["status"] != "finished":
+        return
+    turns = study.store.turns(sid)
+    c = compare_session(session, turns)
+    assert c.replay_agrees
+    assert json.loads(session["board"]) and turns[-1]["placed_after"] == PUZZLES[puzzle].size
+    assert c.measured.total_time_s == sum(t["iteration_time_s"] for t in turns)
+    if case == "C2":
+        assert len(c.deduced.iterations) <= len(c.measured.iterations) and c.deduced.assumed_actions == 0
