@@ -35,7 +35,8 @@ def optimize(
     i1: float = typer.Option(..., "--i1", help="P(human good action)."),
     i2: float = typer.Option(..., "--i2", help="P(human pass)."),
     human_pass_time: float = typer.Option(0.0, "--human-pass-time", help="Seconds of a human pass (0 in Sec. 5.4; the real experiment's turn: 20)."),
-    robot_pass_time: float = typer.Option(0.0, "--robot-pass-time", help="Seconds of a robot pass (0 in Sec. 5.4)."),
+    robot_pass_time: float = typer.Option(0.0, "--robot-pass-time", help="Seconds of a robot pass (0 in Sec. 5.4; Nao saying it passes: 20)."),
+    human_time: float = typer.Option(15.0, "--human-time", help="Seconds of the human's g and b (15 in Sec. 5.4, 20 in Sec. 5.3)."),
     correction: str = typer.Option("immediate", "--correction", help=CORRECTION_HELP),
     weight: list[str] | None = typer.Option(None, "--weight", help=WEIGHT_HELP),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
@@ -50,7 +51,7 @@ def optimize(
 
     model = HumanModel(i1, i2)
     objective = Objective.parse(weight)
-    durations = pass_durations(Durations.from_ratio(ratio), human_pass_time, robot_pass_time)
+    durations = pass_durations(Durations.from_ratio(ratio, human_time), human_pass_time, robot_pass_time)
     solution = solve(cubes, durations, model, objective, correction=correction)
     policies = {c: case_policy(c, cubes, durations, model) for c in ("C1", "C2", "C3")}
     policies["optimal"] = solution.policy

@@ -641,7 +641,7 @@ def headline(comparisons: Sequence[Comparison]) -> list[Headline]:
     for c in comparisons:
         groups.setdefault((c.human_pass_time, c.correction), []).append(c)
     out = []
-    for (t, corr), rows in sorted(groups.items()):
+    for (t, corr), rows in sorted(groups.items(), key=lambda kv: (CORRECTIONS.index(kv[0][1]), kv[0][0])):
         gaps = np.array([r.gap for r in rows])
         worst = rows[int(np.argmax(gaps))]
         out.append(Headline(t, corr, len(rows), float(gaps.max()), float(gaps.mean()), int((gaps > 1e-9).sum()), worst))
