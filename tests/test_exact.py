@@ -87,3 +87,40 @@ def test_state_dependent_policy_keeps_wrong_cube():
     assert m > 0 and s > 0
     [b] = exact_batch([2], [Durations.from_ratio(2)], [HumanModel(0.5, 0.2)], [pol], [pol])
     assert b.c3_mean == pytest.approx(m) and b.time_improvement == pytest.approx(0.0)
+
+
+# -- properties (hypothesis) -----------------------------------------------------------------
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@st.composite
+def points(draw):
+    cubes = draw(st.integers(1, 7))
+    ratio = draw(st.floats(0.2, 8.0))
+    i1 = draw(st.floats(0.0, 1.0))
+    i2 = draw(st.floats(0.0, 1.0 - i1))
+    if i1 + i2 < 0.05:
+        i2 = 0.05
+    return cubes, Durations.from_ratio(ratio), HumanModel(i1, min(i2, 1.0 - i1))
+
+
+@settings(max_examples=60, deadline=None)
+@given(points())
+def test_c3_is_never_slower_than_c1(point):
+    # Sec. 5.4.4.1: "in the worst-case scenario, the efficiency of our method is as the
+    # state-of-the-art peers": the exact time improvement is >= 0.
+    cubes, d, model = point
+    p = exact_point(cubes, d, model)
+    assert p.time_improvement >= -1e-9
+    # Eq. 17's reduction is >= 0: given the number J of non-b actions used, the errors E have
+    # E[E | J] = J I3 / (1 - I3), and x -> x / (x + J) is concave, so E[E / (E + J)] <= I3 (Jensen)
+    assert 0.0 <= p.error_ratio <= model.i3 + 1e-12
+    assert p.c3_std >= 0 and p.c1_std >= 0
+
+
+def test_c3_never_slower_on_the_whole_paper_grid():
+    from hrcopt.sim.sweep import run_sweep
+
+    ex = run_sweep(exact=True, progress=False)
+    assert min(p.time_improvement for c in ex.configurations for p in ex[c]) >= -1e-9
