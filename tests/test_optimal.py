@@ -355,3 +355,22 @@ def test_cli_compare_writes_tables_figures_and_headline(tmp_path):
     assert len(pd.read_csv(out / "adaptive.csv")) == 130
     bad = run_cli("compare", "--out", str(out), "--ratios", "x")
     assert bad.returncode == 2 and "--ratios" in bad.stderr
+
+
+@settings(max_examples=40, deadline=None)
+@given(i1=st.integers(0, 10), i2=st.integers(0, 10), cubes=st.integers(1, 5), ratio=st.sampled_from([1.0, 1.5, 3.0, 5.0]),
+       pass_time=st.sampled_from([0.0, 15.0]), eps_time=st.sampled_from([0.0, 1.0]), eps_err=st.sampled_from([0.0, 1.0, 30.0]),
+       correction=st.sampled_from(["immediate", "deferred"]))
+def test_any_objective_is_certified_and_beats_the_papers_robots(i1, i2, cubes, ratio, pass_time, eps_time, eps_err, correction):
+    if i1 + i2 == 0 or i1 + i2 > 10 or eps_time + eps_err == 0:
+        return
+    m = HumanModel(i1 / 10, i2 / 10)
+    d = pass_durations(Durations.from_ratio(ratio), pass_time)
+    objective = Objective({"time": eps_time, "human_errors": eps_err})
+    sol = solve(cubes, d, m, objective, correction=correction)
+    assert sol.residual <= 1e-8
+    structure = AssemblyStructure(cubes, d, objective, correction)
+    for case in ("C1", "C2", "C3"):
+        table = np.asarray(case_policy(case, cubes, d, m).table, dtype=np.int64)
+        assert sol.expected_cost <= evaluate_table(structure, m, table) * (1 + 1e-9) + 1e-12
+    assert np.isfinite(exact_time(cubes, d, m, sol.policy)[0])  # it completes the puzzle

@@ -368,7 +368,9 @@ def solve(
     Policy iteration from C1 on costs + ``tie_break`` per iteration (exact evaluation by the
     linear system; a state's action changes only when that improves it by more than ``tol``
     relative), then the certificate: at the policy's exact unperturbed costs V,
-    ``max_s (V(s) - min_a Q(s, a)) <= tol * max(1, V(s))``. Raises InvalidGameError if it fails."""
+    ``max_s (V(s) - min_a Q(s, a)) / max(1, V(s))``, the ``residual`` (about 1e-16 on the
+    paper's grid; InvalidGameError above max(10 tol, 1e-6)). Before it, policy iteration goes on
+    with the unperturbed costs as long as a proper policy improves a state by more than ``tol``."""
     cubes = _check_cubes(cubes)
     if structure is None:
         structure = AssemblyStructure(cubes, durations, objective, correction)
@@ -398,12 +400,38 @@ def solve(
     else:
         raise InvalidGameError(f"policy iteration did not settle in {max_iterations} steps")
     values = policy_evaluation(primary, policy)
+    # Polish on the unperturbed costs: the tie-break may have kept a policy that is worse by
+    # less than tie_break * (expected iterations); improve while a *proper* policy does better.
+    for _ in range(max_iterations):
+        q = q_values(primary, values)
+        best = q.max(axis=0)
+        better = (best > q[policy, states] + tol * np.maximum(1.0, np.abs(best))) & live
+        if not better.any():
+            break
+        candidate = np.where(better, q.argmax(axis=0), policy)
+        if not _proper(primary, candidate):
+            break
+        policy, values = candidate, policy_evaluation(primary, candidate)
     q = q_values(primary, values)
     gap = (q.max(axis=0) - values)[live]
     residual = float(np.max(gap / np.maximum(1.0, np.abs(values[live])))) if live.any() else 0.0
-    if residual > tol * 10:
-        raise InvalidGameError(f"the optimal policy's Bellman residual {residual:.3g} exceeds the tolerance {tol:g}")
+    limit = max(10 * tol, 1e-6)
+    if residual > limit:
+        raise InvalidGameError(f"the optimal policy's Bellman residual {residual:.3g} exceeds {limit:g}")
     return OptimalPolicy(structure, model, _table_of_policy(policy, cubes), -values, max(residual, 0.0), iteration)
+
+
+def _proper(mdp: TabularMDP, policy: np.ndarray) -> bool:
+    """True if, under ``policy``, every state can reach a terminal state (so, the chain being
+    finite, reaches one with probability 1)."""
+    states = np.arange(mdp.terminal.size)
+    reach = mdp.transitions[policy, states, :] > 0
+    ok = mdp.terminal.copy()
+    while True:
+        new = ok | (reach & ok[None, :]).any(axis=1)
+        if np.array_equal(new, ok):
+            return bool(ok.all())
+        ok = new
 
 
 def case_table(case: str, durations: Durations, model: HumanModel, cubes: int) -> np.ndarray:
