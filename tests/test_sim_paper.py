@@ -96,3 +96,22 @@ def test_every_table_s2_cell_within_sampling_error(sweep):
 def test_exact_headlines():
     assert exact_point(4, Durations.from_ratio(5), HumanModel(1, 0)).time_improvement == pytest.approx(66.6667, abs=1e-4)
     assert exact_point(3, Durations.from_ratio(3), HumanModel(1, 0)).time_improvement == pytest.approx(40.0, abs=1e-12)
+
+
+@pytest.mark.slow
+def test_whole_paper_grid_agrees_with_exact():
+    # every point of the 24 configurations (1,560 points, 10,000 games each): means of both
+    # policies and the Eq. 17 error ratio within z = 5 standard errors of the exact values
+    # (4,680 comparisons: a false alarm has probability ~0.3 %)
+    full = run_sweep(games=GAMES, seed=1, progress=False)
+    exact = run_sweep(exact=True, progress=False)
+    z, root_n, bad = 5.0, math.sqrt(GAMES), []
+    for config in full.configurations:
+        for mc, ex in zip(full[config], exact[config]):
+            model = HumanModel(mc.i1, mc.i2)
+            sd = exact_error_ratio_std(config.cubes, config.durations, model)
+            if (abs(mc.c3_mean - ex.c3_mean) > z * ex.c3_std / root_n + 1e-9
+                    or abs(mc.c1_mean - ex.c1_mean) > z * ex.c1_std / root_n + 1e-9
+                    or abs(mc.error_ratio - ex.error_ratio) > z * sd / root_n + 1e-12):
+                bad.append((config.label, mc.i1, mc.i2))
+    assert not bad, bad
