@@ -27,10 +27,17 @@ or a weight on errors only, an improper policy can cost nothing (a human pass an
 robot pass, forever); to exclude those, the solver breaks ties between equally good
 policies by the expected number of iterations (a cost of ``tie_break`` per iteration, 1e-9
 by default), which also makes every improper policy infinitely costly. It runs policy
-iteration from C1 (a proper policy) with :func:`hrcopt.methods.bellman.policy_evaluation`
-(the exact linear system) and then checks the Bellman optimality equation of the *unperturbed*
-costs at the policy's exact values, to ``tol``: a proper policy whose costs solve Bellman's
-equation is optimal among proper policies (Bertsekas and Yu 2016, weak SSP conditions).
+iteration from C1 (corrected at once on a board with a wrong cube: proper from every state)
+with :func:`hrcopt.methods.bellman.policy_evaluation` (the exact linear system), goes on with
+the unperturbed costs while a proper policy still improves, and then checks the Bellman
+optimality equation of the *unperturbed* costs at the policy's exact values: a proper policy
+whose costs solve Bellman's equation is optimal among proper policies (Bertsekas and Yu 2016,
+SSP under weak conditions).
+
+Two correction rules (``correction``): "immediate", the paper's (Sec. 5.1: the robot corrects
+the human's wrong move; C1, C2 and C3 all answer b with c), and "deferred", the task's
+minimum (no wrong cube at completion). Only the second lets the optimum depend on the state,
+and it leans on Board's one-wrong-cube abstraction (see docs/optimal.md).
 """
 
 from __future__ import annotations
@@ -125,6 +132,9 @@ class Objective:
             except ValueError:
                 raise InvalidGameError(f"weight of metric {name.strip()!r} must be a number, got {value!r}") from None
         return cls(weights)
+
+    def __hash__(self) -> int:
+        return hash(tuple(sorted(self.weights.items())))
 
     def label(self) -> str:
         return " + ".join(f"{eps:g}*{name}" for name, eps in self.weights.items())
