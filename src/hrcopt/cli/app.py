@@ -50,7 +50,8 @@ def fail(message: str) -> None:
 def run_app(argv: list[str] | None = None) -> int:
     """Run the app; our own errors become one stderr line and exit status 2."""
     try:
-        app(args=argv, standalone_mode=False)
+        # Without standalone mode click returns the code of a typer.Exit raised in a command.
+        code = app(args=argv, standalone_mode=False)
     except HrcoptError as exc:
         typer.echo(f"hrcopt: error: {exc}", err=True)
         return 2
@@ -66,4 +67,4 @@ def run_app(argv: list[str] | None = None) -> int:
             exc.show(file=sys.stderr)
             return exc.exit_code
         raise
-    return 0
+    return code if isinstance(code, int) else 0
