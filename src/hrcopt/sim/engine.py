@@ -199,6 +199,7 @@ def _progressive_kernel(u, i1, i3, th, tr, r_g_a, r_g_b):  # pragma: no cover - 
     by_log = i3 > 0.6  # E[b's per slot] = I3 / (1 - I3) > 1.5: invert by log
     t_b = th[2] + tr[2]  # a human b answered by c
     t_w = th[1] + tr[0]  # a human w answered by g
+    same = r_g_a == r_g_b  # the same policy plays the same stream: one game, twice
     for i in range(games):
         placed_a = 0
         placed_b = 0
@@ -206,6 +207,8 @@ def _progressive_kernel(u, i1, i3, th, tr, r_g_a, r_g_b):  # pragma: no cover - 
         tb = 0.0
         errors = 0
         actions = 0
+        if same:
+            placed_b = width
         for j in range(width):
             if placed_a >= width and placed_b >= width:
                 break
@@ -262,7 +265,7 @@ def _progressive_kernel(u, i1, i3, th, tr, r_g_a, r_g_b):  # pragma: no cover - 
                     tb += t_w
                     placed_b += 1
         time_a[i] = ta
-        time_b[i] = tb
+        time_b[i] = ta if same else tb
         ratio_a[i] = errors / actions
     return time_a, time_b, ratio_a
 

@@ -61,8 +61,11 @@ class Chain:
     def matrix(self) -> np.ndarray:
         """P[i, s, t] over the S transient states plus the absorbing one (t = S)."""
         s = self.states
-        one_hot = self.nxt[..., None] == np.arange(s + 1)
-        return np.einsum("nsht,nh->nst", one_hot, self.p)
+        targets = np.arange(s + 1)
+        out = np.zeros((self.n, s, s + 1))
+        for h in range(3):
+            out += (self.nxt[:, :, h, None] == targets) * self.p[:, h, None, None]
+        return out
 
 
 def build_chains(cubes: Sequence[int], durations: Sequence[Durations], models: Sequence[HumanModel],
@@ -132,11 +135,14 @@ def _reachable_and_live(P: np.ndarray) -> np.ndarray:
     return reach
 
 
-def _moments(chain: Chain) -> tuple[np.ndarray, np.ndarray]:
-    """Exact mean and std of the total time from the empty board, per point."""
+def _moments(chain: Chain, reach: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Exact mean and std of the total time from the empty board, per point. ``reach`` (the
+    transient states reachable from the empty board, all of which can finish) is computed and
+    checked unless given."""
     P = chain.matrix()
     n, s, _ = P.shape
-    reach = _reachable_and_live(P)
+    if reach is None:
+        reach = _reachable_and_live(P)
     A = np.eye(s)[None] - P[:, :, :s]
     A = np.where(reach[:, :, None], A, np.eye(s)[None])
     r = np.einsum("nh,nsh->ns", chain.p, chain.cost)
@@ -232,8 +238,17 @@ def exact_batch(cubes: Sequence[int], durations: Sequence[Durations], models: Se
         policies = [case_policy("C3", c, d, m) for c, d, m in zip(cubes, durations, models)]
     if baselines is None:
         baselines = [case_policy("C1", c, d) for c, d in zip(cubes, durations)]
-    chain = build_chains(list(cubes) * 2, list(durations) * 2, list(models) * 2, list(policies) + list(baselines))
-    mean, std = _moments(chain)
+    everyone = list(policies) + list(baselines)
+    chain = build_chains(list(cubes) * 2, list(durations) * 2, list(models) * 2, everyone)
+    reach = None
+    if all(p.progressive_reactions is not None for p in everyone):
+        # b is answered by c everywhere without a wrong cube, so a wrong cube never stays: the
+        # reachable states are (placed, 0) for placed < cubes, and each of them can finish
+        # (every non-b iteration places a cube)
+        width = chain.states
+        state = np.arange(width)
+        reach = (state[None, :] % 2 == 0) & (state[None, :] // 2 < np.array(cubes * 2)[:, None])
+    mean, std = _moments(chain, reach)
     # the error ratio does not depend on the durations except through the policy: evaluate
     # each distinct (cubes, model, policy) once
     keys: dict[tuple, int] = {}

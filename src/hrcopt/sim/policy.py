@@ -42,6 +42,8 @@ __all__ = [
 
 def check_cubes(cubes: object) -> int:
     """The puzzle size: an integer >= 1."""
+    if type(cubes) is int and cubes >= 1:
+        return cubes
     if isinstance(cubes, bool) or not isinstance(cubes, (int, np.integer)) or int(cubes) < 1:
         raise InvalidGameError(f"cubes must be an integer >= 1, got {cubes!r}")
     return int(cubes)
@@ -179,14 +181,14 @@ def case_reactions(case: str, durations: Durations, model: HumanModel | None = N
 
 def case_policy(case: str, cubes: int, durations: Durations, model: HumanModel | None = None) -> ReactionPolicy:
     """The stationary policy of the framework's robot for case C1, C2 or C3 (cached)."""
-    if case.upper() != "C3":
-        model = None
-    return _case_policy(case.upper(), check_cubes(cubes), durations, model)
+    if case not in ("C1", "C2", "C3"):
+        case = case.upper()
+    return _case_policy(case, cubes, durations, model if case == "C3" else None)
 
 
 @lru_cache(maxsize=65536)
 def _case_policy(case: str, cubes: int, durations: Durations, model: HumanModel | None) -> ReactionPolicy:
-    return ReactionPolicy.from_reactions(case_reactions(case, durations, model), cubes, case)
+    return ReactionPolicy.from_reactions(case_reactions(case, durations, model), check_cubes(cubes), case)
 
 
 @dataclass(frozen=True)
