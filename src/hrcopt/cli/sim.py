@@ -90,9 +90,12 @@ def reproduce(
         raise InvalidGameError(f"unknown figure format {bad[0] if bad else formats!r}; expected png, svg or pdf")
     summary = run(out, games=games, seed=seed, workers=workers, cluster=cluster, figures=figures, formats=fmts,
                   log=lambda m: typer.echo(m, err=True))
+    def paper(value: float | None) -> str:
+        return f"paper {value:g} %" if value is not None else "not in the paper"
+
     for h in summary["headlines"]:
         if h["paper_max_time_improvement"] is not None or h["paper_max_human_error_reduction"] is not None:
             typer.echo(f"{h['configuration']}: max time improvement {h['max_time_improvement']:.2f} % "
-                       f"(paper {h['paper_max_time_improvement']}), max human-error reduction "
-                       f"{h['max_human_error_reduction']:.2f} % (paper {h['paper_max_human_error_reduction']})")
+                       f"({paper(h['paper_max_time_improvement'])}), max human-error reduction "
+                       f"{h['max_human_error_reduction']:.2f} % ({paper(h['paper_max_human_error_reduction'])})")
     typer.echo(f"index: {out.rstrip('/')}/index.md")
