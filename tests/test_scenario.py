@@ -135,7 +135,7 @@ def test_static_quantities_drive_eq14():
     """With t_C2 >= t_C1 given as numbers, C3 is C1 (a tie goes to C1)."""
     doc = assembly_doc("C3")
     doc["quantities"] = {"t_C1": 30.0, "t_C2": 30.0}
-    del doc["behaviour"]
+    del doc["behaviour"], doc["simulation"]
     reactions, _ = reactions_and_utilities(parse_scenario(doc, "tie.toml"))
     assert reactions == {"g": "g", "w": "g", "b": "c"}
     doc["quantities"] = {"t_C1": 30.0, "t_C2": 29.0}
@@ -175,6 +175,8 @@ def test_catalogue_rule_equals_comparison_table():
     (lambda d: d["behaviour"]["human"].update(x=0.0), "behaviour.human.x"),
     (lambda d: d["quantities"].pop("t_C1"), "metric_sets.C3"),
     (lambda d: d.pop("behaviour"), "behaviour.human"),
+    (lambda d: d["simulation"].update(cubes=0), "simulation.cubes"),
+    (lambda d: d["simulation"].update(baseline="C7"), "simulation.baseline"),
     (lambda d: d["scenario"].update(metrics="C9"), "scenario.metrics"),
     (lambda d: d["scenario"].update(observe=["robot"]), "scenario.observe"),
 ])
@@ -197,3 +199,30 @@ def test_load_errors(tmp_path):
     bad.write_bytes(b"\xff\xfe")
     with pytest.raises(ScenarioError, match="UTF-8"):
         load_scenario(bad)
+
+
+@pytest.mark.parametrize("case", ["C1", "C2", "C3"])
+@pytest.mark.parametrize("ratio, cubes, point", [(3, 3, 0), (5, 4, 40), (1.5, 2, 60), (3, 5, 52)])
+def test_simulation_of_the_files_equals_builtin_same_seed(case, ratio, cubes, point):
+    """The paired Monte Carlo (Sec. 5.4) of each file's robot against C1 gives exactly the
+    built-in robot's point, with the same seed."""
+    from hrcopt.sim.engine import simulate_point
+    from hrcopt.sim.policy import case_policy
+
+    model = paper_grid()[point]
+    doc = with_durations(assembly_doc("C3"), 15.0, 15.0 * ratio)
+    doc["scenario"]["metrics"] = case
+    doc["simulation"] = {"cubes": cubes, "games": 2000, "seed": 7, "baseline": "C1"}
+    scenario = parse_scenario(doc, "sim.toml").with_behaviour("human", model.probabilities)
+    ours = scenario.simulate()
+    durations = Durations.from_ratio(ratio)
+    policy = case_policy(case, cubes, durations, model)
+    builtin = simulate_point(cubes, durations, model, 2000, 7, policy, case_policy("C1", cubes, durations))
+    assert {k: v for k, v in ours.items() if k in builtin.row()} == builtin.row()
+
+
+def test_simulation_needs_an_assembly_shape():
+    doc = tomllib.loads((SCENARIO_DIR / "simultaneous_handover.toml").read_text())
+    doc["simulation"] = {"cubes": 3, "games": 10, "baseline": "no_metric"}
+    with pytest.raises(ScenarioError, match=r"x.toml: simulation: expected an assembly-task scenario"):
+        parse_scenario(doc, "x.toml")

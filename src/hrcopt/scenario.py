@@ -296,11 +296,14 @@ class QuantitySpec:
 
 @dataclass(frozen=True)
 class SimulationSpec:
-    """The ``[simulation]`` table: a Monte Carlo run of the assembly task (Sec. 5.4)."""
+    """The ``[simulation]`` table: a paired Monte Carlo run of the assembly task (Sec. 5.4):
+    the puzzle's size, the number of games, the seed and the metric set of the baseline robot
+    (C1 in the paper)."""
 
     cubes: int
     games: int
     seed: int
+    baseline: str
 
 
 @dataclass(frozen=True)
@@ -450,11 +453,34 @@ class Scenario:
         return doc
 
     def simulate(self) -> dict[str, Any]:
-        """The ``[simulation]`` run: the assembly task of Sec. 5.4 played with this file's
-        reactions (needs the Monte Carlo engine :mod:`hrcopt.sim`)."""
-        from hrcopt.scenario_sim import simulate_scenario
+        """The ``[simulation]`` run: the paired Monte Carlo of Sec. 5.4 (:mod:`hrcopt.sim`) of
+        this file's robot (its reactions to g, w, b) against the baseline metric set's robot,
+        with the file's durations and human behaviour, seeded by ``seed``. With the same seed
+        the shipped C3 file gives exactly the built-in C3-against-C1 point."""
+        spec = self.simulation
+        if spec is None:
+            raise ScenarioError(f"{self.source}: simulation: expected a [simulation] table (cubes, games, seed)")
+        from hrcopt.humans import HumanModel
+        from hrcopt.sim.engine import simulate_point
+        from hrcopt.sim.policy import ReactionPolicy
+        from hrcopt.tasks.assembly import Durations
 
-        return simulate_scenario(self)
+        human, robot = self.agents
+        durations = Durations(tuple(human.action(a).duration for a in ("g", "w", "b")),
+                              tuple(robot.action(a).duration for a in ("g", "w", "c")))
+        p = self.behaviour[human.name]
+        model = HumanModel(p.get("g", 0.0), p.get("w", 0.0))
+        policy = ReactionPolicy.from_reactions(self.reactions(), spec.cubes, self.metrics)
+        baseline = ReactionPolicy.from_reactions(self.reactions(spec.baseline), spec.cubes, spec.baseline)
+        result = simulate_point(spec.cubes, durations, model, spec.games, spec.seed, policy, baseline)
+        return {"cubes": spec.cubes, "games": spec.games, "seed": spec.seed, "policy": self.metrics,
+                "baseline": spec.baseline, **result.row()}
+
+    def reactions(self, metric_set: str | None = None) -> dict[str, str]:
+        """For a human-then-robot scenario: the robot's reaction to each human action."""
+        if len(self.agents) != 2 or self.observe != (self.agents[0].name,):
+            raise ScenarioError(f"{self.source}: agents: expected a human observed by a robot for a reaction table")
+        return {given[self.agents[0].name]: solution.profile[self.agents[1].name] for given, solution in self.decisions(metric_set)}
 
 
 def solution_document(solution: Any) -> dict[str, Any]:
@@ -738,12 +764,23 @@ def _parse(document: Any, source: str) -> Scenario:
     simulation = None
     if "simulation" in doc:
         sim = r.table(doc["simulation"], "simulation")
-        r.keys(sim, "simulation", ("cubes", "games", "seed"), ("cubes", "games"))
+        r.keys(sim, "simulation", ("cubes", "games", "seed", "baseline"), ("cubes", "games", "baseline"))
         simulation = SimulationSpec(
             r.integer(sim["cubes"], "simulation.cubes", 1),
             r.integer(sim["games"], "simulation.games", 1),
-            r.integer(sim.get("seed", 0), "simulation.seed", 0),
+            r.integer(sim.get("seed", 1), "simulation.seed", 0),
+            r.string(sim["baseline"], "simulation.baseline", tuple(metric_sets)),
         )
+        shape = [(a.kind, a.action_names) for a in agents]
+        if shape != [("human", ("g", "w", "b")), ("robot", ("g", "w", "c"))] or order != "sequential":
+            raise r.fail("simulation", "an assembly-task scenario (Sec. 5.4): agents a human with actions g, w, b then "
+                         "a robot with g, w, c, in sequence", [f"{a.name}: {', '.join(a.action_names)}" for a in agents])
+        if names[0] not in behaviour:
+            raise r.fail(_join("behaviour", names[0]), f"the action probabilities of {names[0]!r} (the simulated human)", show=False)
+        if tuple(observe) != (names[0],):
+            raise r.fail("scenario.observe", f"[{names[0]!r}]: the robot reacts to the human's action", observe)
+        if games_too_many(simulation.games):
+            raise r.fail("simulation.games", "at most 10000000 games", simulation.games)
 
     constraint = TableConstraint(progress, {k: v for k, v in progress_cases.items() if v}, units)
     scenario = Scenario(source, name, description, tuple(agents), order, iteration_time, constraint, metric_sets, chosen,
@@ -751,6 +788,10 @@ def _parse(document: Any, source: str) -> Scenario:
     # t(...) terms in progress cases read durations from an iteration of the same agents.
     object.__setattr__(constraint, "iteration_for_terms", Iteration(tuple(agents), constraint, iteration_time, order))  # type: ignore[arg-type]
     return scenario
+
+
+def games_too_many(games: int) -> bool:
+    return games > 10_000_000
 
 
 def load_scenario(path: str | Path) -> Scenario:
