@@ -120,3 +120,13 @@ def test_regret_shrinks_relative_to_the_task_as_games_lengthen(planner):
     assert long_.row()["relative_regret_pct"] == pytest.approx(100 * long_.relative_regret)
     for r in (short, long_):
         assert abs(r.regret_se) > 0 and r.games == 400
+
+
+def test_cli_regret_reports_rows_per_length():
+    from .conftest import cli_json, run_cli
+
+    doc = cli_json("regret", "--i1", "0.7", "--i2", "0.2", "--cubes", "3,6", "--games", "50", "--planner", "C3")
+    assert [r["cubes"] for r in doc["rows"]] == [3, 6]
+    assert all(r["planner"] == "C3" and r["games"] == 50 for r in doc["rows"])
+    bad = run_cli("regret", "--i1", "0.7", "--i2", "0.2", "--prior", "1,0,1")
+    assert bad.returncode == 2 and "alpha_w" in bad.stderr
