@@ -440,12 +440,17 @@ class Scenario:
             "metrics": self.metrics, "order": self.order, "agents": [a.name for a in self.agents],
         }
         quantities = {q: self._quantity(q, ()) for q in self.needs.get(self.metrics, ())}
-        if quantities:
-            doc["quantities"] = quantities
+        if quantities:  # Eq. 15 is infinite when no task unit is ever completed: written "inf"
+            doc["quantities"] = {q: (v if math.isfinite(v) else str(v)) for q, v in quantities.items()}
         rows = []
         for given, solution in self.decisions():
             row: dict[str, Any] = {"given": given}
             row.update(solution_document(solution))
+            if not all(math.isfinite(u) for u in row["utilities"]):
+                raise ScenarioError(
+                    f"{self.source}: agents: expected durations and scenario.iteration_time whose utilities "
+                    f"t G R / t_a (Eq. 12) are finite, got {row['utilities']} after {given}"
+                )
             rows.append(row)
         doc["decisions"] = rows
         if self.simulation is not None:

@@ -1,0 +1,134 @@
+"""Malformed scenario files (property tests): every one is refused with a ScenarioError that
+names the file, and nothing else is ever raised, neither when reading nor when deciding."""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import json
+import tomllib
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from hrcopt.errors import ScenarioError
+from hrcopt.scenario import load_scenario, parse_scenario, shipped_scenarios
+
+SOURCE = "fuzz.toml"
+DOCS = {name: tomllib.loads(path.read_text()) for name, path in shipped_scenarios().items()}
+
+scalars = st.one_of(
+    st.none(), st.booleans(), st.integers(-10**6, 10**6), st.floats(allow_nan=True, allow_infinity=True),
+    st.text(max_size=12), st.sampled_from(["G(self)", "t(other)", "a(previous)", "quantity(t_C1)", "G(nobody)",
+                                           "eval('1')", "<", "==", "g", "w", "b", "c", "C1", "pief", "spe",
+                                           "normal-form", "mixed-nash", "human", "robot", "simultaneous"]),
+)
+values = st.recursive(scalars, lambda children: st.one_of(
+    st.lists(children, max_size=4), st.dictionaries(st.text(max_size=8), children, max_size=4)), max_leaves=10)
+
+
+def paths(node, prefix=()):
+    """Every path to a value in a nested document."""
+    yield prefix
+    if isinstance(node, dict):
+        for k, v in node.items():
+            yield from paths(v, prefix + (k,))
+    elif isinstance(node, list):
+        for i, v in enumerate(node):
+            yield from paths(v, prefix + (i,))
+
+
+def mutate(doc, path, how, value):
+    """Delete, replace or add at ``path`` (in place)."""
+    if not path:
+        return value if how == "replace" else doc
+    parent = doc
+    for step in path[:-1]:
+        parent = parent[step]
+    last = path[-1]
+    if how == "delete":
+        del parent[last]
+    elif how == "replace":
+        parent[last] = value
+    elif isinstance(parent[last], dict):
+        parent[last]["unexpected_key"] = value
+    elif isinstance(parent[last], list):
+        parent[last].append(value)
+    else:
+        parent[last] = [parent[last], value]
+    return doc
+
+
+def check(document) -> None:
+    """Reading and deciding either work or raise a ScenarioError naming the file."""
+    try:
+        scenario = parse_scenario(document, SOURCE)
+        document_out = dataclasses.replace(scenario, simulation=None).run()
+        json.dumps(document_out, allow_nan=False)  # what `hrcopt run --json` prints
+    except ScenarioError as exc:
+        message = str(exc)
+        assert message.startswith(f"{SOURCE}: "), message
+        assert "expected" in message, message
+        assert "\n" not in message.strip(), message
+
+
+@settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.sampled_from(sorted(DOCS)), st.data(), st.lists(st.sampled_from(["delete", "replace", "add"]), min_size=1, max_size=3))
+def test_mutated_shipped_files_are_refused_clearly(name, data, hows):
+    doc = copy.deepcopy(DOCS[name])
+    for how in hows:
+        candidates = list(paths(doc))
+        path = data.draw(st.sampled_from(candidates))
+        doc = mutate(doc, path, how, data.draw(values))
+    check(doc)
+
+
+def test_overflowing_utilities_are_refused():
+    doc = copy.deepcopy(DOCS["assembly_c1"])
+    doc["agents"][0]["actions"][0]["duration"] = 1e-310
+    doc["scenario"]["iteration_time"] = 1e300
+    with pytest.raises(ScenarioError, match="fuzz.toml: .*finite"):
+        check_raw(doc)
+
+
+def test_a_human_who_only_errs_gives_infinite_eq15_written_as_text():
+    doc = copy.deepcopy(DOCS["assembly_c3"])
+    doc["behaviour"]["human"] = {"g": 0.0, "w": 0.0, "b": 1.0}
+    out = json.loads(check_raw(doc))
+    assert out["quantities"] == {"t_C1": "inf", "t_C2": "inf"}
+    assert [d["profile"]["robot"] for d in out["decisions"]] == ["g", "g", "c"]  # a tie goes to C1
+
+
+def check_raw(document):
+    scenario = parse_scenario(document, SOURCE)
+    return json.dumps(dataclasses.replace(scenario, simulation=None).run(), allow_nan=False)
+
+
+@settings(max_examples=200, deadline=None)
+@given(values)
+def test_arbitrary_documents_are_refused(document):
+    with pytest.raises(ScenarioError):
+        parse_scenario(document, SOURCE)
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.binary(max_size=200))
+def test_arbitrary_bytes_are_refused(tmp_path_factory, blob):
+    path = tmp_path_factory.mktemp("fuzz") / "fuzz.toml"
+    path.write_bytes(blob)
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    assert str(info.value).startswith(f"{path}: ")
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.sampled_from(sorted(DOCS)), st.data())
+def test_truncated_files_are_refused_or_valid(name, data):
+    text = shipped_scenarios()[name].read_text()
+    cut = data.draw(st.integers(0, len(text)))
+    try:
+        document = tomllib.loads(text[:cut])
+    except tomllib.TOMLDecodeError:
+        return
+    check(document)
