@@ -36,7 +36,7 @@ from hrcopt.errors import InvalidGameError, UnknownActionError
 from hrcopt.humans import HUMAN_ACTIONS, HumanModel, paper_grid
 from hrcopt.sim.policy import ReactionPolicy, board_transitions, case_policy, check_cubes
 from hrcopt.sim.result import PointResult
-from hrcopt.tasks.assembly import ROBOT_ACTIONS, Board, Durations
+from hrcopt.tasks.assembly import Board, Durations
 
 __all__ = [
     "GameRecord", "play_game", "reference_point", "simulate_point", "simulate_config", "point_seed",
@@ -376,8 +376,3 @@ def simulate_config(cubes: int, durations: Durations, models: Sequence[HumanMode
     if not models:
         raise InvalidGameError("the grid of human models is empty; expected at least one (I1, I2) point")
     return [simulate_point(cubes, durations, m, games, point_seed(seed, cubes, durations, k)) for k, m in enumerate(models)]
-
-
-def robot_action_names(indices: np.ndarray) -> list[str]:
-    """Robot action names of indices (for display)."""
-    return [ROBOT_ACTIONS[int(i)] for i in indices]
