@@ -9,6 +9,7 @@ from hrcopt.cli import gutter  # noqa: F401  (registers gutter train)
 from hrcopt.cli import study  # noqa: F401  (registers play, serve, study export, study report)
 from hrcopt.cli import sim  # noqa: F401  (registers simulate, reproduce)
 from hrcopt.cli import optimize  # noqa: F401  (registers optimize, compare)
+from hrcopt.cli import scenario  # noqa: F401  (registers run, scenarios, metrics, export-efg)
 from hrcopt.cli.app import app, run_app
 
 __all__ = ["app", "main"]
