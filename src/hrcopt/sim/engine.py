@@ -13,8 +13,8 @@ Three implementations, all exact in distribution:
   compare the fast paths against it (statistically) and against the exact evaluator.
 * The fast path (:func:`_progressive_kernel`, numba) for policies whose reactions answer b with
   c, w with g and g with g or w on a board without a wrong cube (the paper's C1, C2 and C3
-  robots do): a b iteration leaves
-  the board unchanged and every other iteration places one or two cubes, so a game is its
+  robots do): a b iteration leaves the board unchanged and every other iteration places one
+  or two cubes, so a game is its
   sequence of at most ``cubes`` non-b human actions (g with probability I1 / (I1 + I2)) with
   a Geometric(I1 + I2) number of b's before each. Per game and slot the engine draws one
   uniform and inverts the slot's distribution (b count and g/w, see the kernel). No
