@@ -432,7 +432,8 @@ class Scenario:
         except ScenarioError:
             raise
         except HrcoptError as exc:
-            raise ScenarioError(f"{self.source}: {exc}") from None
+            raise ScenarioError(f"{self.source}: scenario.strategy: expected a method and strategy that can decide "
+                                f"this game ({exc})") from None
 
     def _run(self) -> dict[str, Any]:
         doc: dict[str, Any] = {
@@ -569,7 +570,7 @@ def parse_scenario(document: Any, source: str = "<scenario>") -> Scenario:
     except ScenarioError:
         raise
     except HrcoptError as exc:  # a check of the core types: still name the file
-        raise ScenarioError(f"{source}: {exc}") from None
+        raise ScenarioError(f"{source}: agents: expected a valid task ({exc})") from None
 
 
 def _parse(document: Any, source: str) -> Scenario:
