@@ -100,6 +100,14 @@ def test_a_human_who_only_errs_gives_infinite_eq15_written_as_text():
     assert [d["profile"]["robot"] for d in out["decisions"]] == ["g", "g", "c"]  # a tie goes to C1
 
 
+def test_a_key_with_a_newline_is_quoted_on_one_line():
+    doc = copy.deepcopy(DOCS["assembly_c1"])
+    doc["\n"] = None
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(doc, SOURCE)
+    assert str(info.value).startswith("fuzz.toml: '\\n': expected one of the keys") and "\n" not in str(info.value)
+
+
 def check_raw(document):
     scenario = parse_scenario(document, SOURCE)
     return json.dumps(dataclasses.replace(scenario, simulation=None).run(), allow_nan=False)

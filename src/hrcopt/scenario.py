@@ -228,7 +228,7 @@ class _Reader:
 
     def fail(self, key: str, expected: str, got: Any = None, *, show: bool = True) -> ScenarioError:
         got_text = f", got {got!r}" if show else ""
-        return ScenarioError(f"{self.source}: {key or '(top level)'}: expected {expected}{got_text}")
+        return ScenarioError(_one_line(f"{self.source}: {key or '(top level)'}: expected {expected}{got_text}"))
 
     def table(self, value: Any, key: str) -> dict[str, Any]:
         if not isinstance(value, dict):
@@ -279,10 +279,20 @@ def _short(value: Any) -> Any:
     return value if len(text) <= 60 else text[:57] + "..."
 
 
+_BARE_KEY = re.compile(r"^[A-Za-z0-9_\-]+$")
+
+
 def _join(key: str, sub: str | int) -> str:
+    """The dotted path of a key, as TOML writes it (a key that is not bare is quoted)."""
     if isinstance(sub, int):
         return f"{key}[{sub}]"
-    return f"{key}.{sub}" if key else sub
+    part = sub if _BARE_KEY.match(sub) else repr(sub)
+    return f"{key}.{part}" if key else part
+
+
+def _one_line(message: str) -> str:
+    """Messages are printed on one line (the CLI's contract): control characters escaped."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in message)
 
 
 @dataclass(frozen=True)
@@ -409,7 +419,8 @@ class Scenario:
                 continue
             solution = self._solve(metric_set, given, stack)
             if solution.profile is None:
-                raise ScenarioError(f"{self.source}: quantities: the decision of {metric_set!r} after {given} is not a single profile")
+                raise ScenarioError(_one_line(f"{self.source}: quantities: expected the decision of {metric_set!r} after "
+                                              f"{given} to be a single action profile (Eq. 15), got a lottery"))
             time += p * self.profile_time(solution.profile)
             units += p * self.profile_units(solution.profile)
         if units <= 0:
@@ -432,8 +443,8 @@ class Scenario:
         except ScenarioError:
             raise
         except HrcoptError as exc:
-            raise ScenarioError(f"{self.source}: scenario.strategy: expected a method and strategy that can decide "
-                                f"this game ({exc})") from None
+            raise ScenarioError(_one_line(f"{self.source}: scenario.strategy: expected a method and strategy that can "
+                                          f"decide this game ({exc})")) from None
 
     def _run(self) -> dict[str, Any]:
         doc: dict[str, Any] = {
@@ -570,7 +581,7 @@ def parse_scenario(document: Any, source: str = "<scenario>") -> Scenario:
     except ScenarioError:
         raise
     except HrcoptError as exc:  # a check of the core types: still name the file
-        raise ScenarioError(f"{source}: agents: expected a valid task ({exc})") from None
+        raise ScenarioError(_one_line(f"{source}: agents: expected a valid task ({exc})")) from None
 
 
 def _parse(document: Any, source: str) -> Scenario:
@@ -821,7 +832,7 @@ def load_scenario(path: str | Path) -> Scenario:
     try:
         document = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{source}: expected valid TOML: {exc}") from None
+        raise ScenarioError(_one_line(f"{source}: expected valid TOML: {exc}")) from None
     return parse_scenario(document, source)
 
 
