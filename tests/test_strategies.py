@@ -126,7 +126,10 @@ def test_backward_induction_is_subgame_perfect(tree):
     sol = SubgamePerfect().solve(tree)
     assert subgame_perfect(tree, sol.plan)
     assert sol.profile in sol.alternatives
-    # its outcome is a Nash equilibrium of the induced normal form
+    # its outcome is a Nash equilibrium of the induced normal form (small trees: the induced
+    # form of a 3-agent tree with 3 actions each has 1.6 million cells)
+    if len(tree.H) > 7:
+        return
     nf = induced_normal_form(tree)
     outcomes = {nf.action_profile(c) for c in pure_nash_cells(nf)}
     assert sol.profile in outcomes
