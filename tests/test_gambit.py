@@ -19,7 +19,8 @@ from hrcopt.scenario import load_scenario
 from hrcopt.strategies import SubgamePerfect
 
 N_RANDOM_TREES = 150  # checked in every subgame by Gambit
-N_LOGIT_TREES = 12  # solved by Gambit itself (logit_solve is slow: seconds per tree)
+N_LOGIT_TREES = 12
+N_STRATEGIC_TREES = 60  # solved by Gambit itself (logit_solve is slow: seconds per tree)
 
 
 def paper_tree(case: str, model=None, chance: bool = False) -> GameTree:
@@ -185,15 +186,31 @@ def gambit_regret_of_our_plan(tree: GameTree, plan: dict | None = None) -> float
     return float(profile.max_regret())
 
 
-def gambit_subgame_regret(tree: GameTree) -> float:
-    """Sec. 4.2's definition of an SPNE checked by Gambit: the restriction of our plan to every
-    subgame (the tree below each decision node) is a Nash equilibrium of that subgame."""
-    plan = our_plan(tree)
+def gambit_subgame_regret(tree: GameTree, plan: dict | None = None) -> float:
+    """Sec. 4.2's definition of an SPNE checked by Gambit, node by node: in the subgame rooted
+    at each choice node h (the tree below h), Gambit's regret of our plan at h itself
+    (``infoset_regret``: the best gain of the agent at h by another action, the plan being
+    followed afterwards). By the one-shot deviation principle of finite perfect-information
+    games, all of them 0 is exactly "the plan's restriction to every subgame is a Nash
+    equilibrium". (``max_regret`` over whole strategies would need Gambit's strategic form,
+    whose size explodes with 4 agents: 4^64 plans for the last one.)"""
+    plan = our_plan(tree) if plan is None else plan
     worst = 0.0
     for node in tree.H:
-        sub = GameTree(tree.agents, node)
-        if any(not n.is_chance for n in sub.H):
-            worst = max(worst, gambit_regret_of_our_plan(sub, plan))
+        if node.is_chance:
+            continue
+        game = gambit_game(GameTree(tree.agents, node))
+        profile = game.mixed_behavior_profile(rational=False)
+        histories = {infoset_label(n.history): n.history for n in GameTree(tree.agents, node).H}
+        root = None
+        for player in game.players:
+            for infoset in player.infosets:
+                for action in infoset.actions:
+                    profile[action] = 1.0 if action.label == plan[histories[infoset.label]] else 0.0
+                if infoset.label == infoset_label(node.history):
+                    root = infoset
+        assert root is not None
+        worst = max(worst, float(profile.infoset_regret(root)))
     return worst
 
 
@@ -239,9 +256,21 @@ def test_gambit_confirms_our_spe_in_every_subgame_of_random_trees():
         assert gambit_subgame_regret(tree) == pytest.approx(0, abs=1e-9), to_efg(tree)
 
 
+def test_gambit_finds_no_profitable_deviation_from_our_plan_on_small_random_trees():
+    """Nash in the whole game (Gambit's ``max_regret`` over whole strategies, via its strategic
+    form): on random trees of two agents, and of three with two actions each."""
+    rng = np.random.default_rng(1)
+    for k in range(N_STRATEGIC_TREES):
+        players, actions = (2, 3) if k % 2 else (3, 2)
+        tree = random_iteration_tree(rng, players, chance=k % 3 == 0, max_actions=actions)
+        assert gambit_regret_of_our_plan(tree) == pytest.approx(0, abs=1e-9), to_efg(tree)
+
+
 def test_gambit_sees_a_wrong_plan():
     """The check has teeth: flipping one choice of the plan off the equilibrium is caught."""
     tree = paper_tree("C1")
     plan = our_plan(tree)
     plan[("b",)] = "g"  # the robot would place a cube on top of the human's error
     assert gambit_regret_of_our_plan(GameTree(tree.agents, tree.node(("b",))), plan) > 0.1
+    assert gambit_subgame_regret(tree, plan) == pytest.approx(80 / 60 * 2)  # -1.33 instead of +1.33
+    assert gambit_subgame_regret(tree) == 0.0
