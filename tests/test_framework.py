@@ -126,12 +126,14 @@ def test_changing_metric_is_one_object():
     assert chosen == {"C1": "g", "C2": "w", "C3": "w"}
 
 
-@pytest.mark.parametrize("strategy", ["spe", "nash", "dominance", "pareto", "stackelberg"])
-@pytest.mark.parametrize("method", [ExtensiveForm(), NormalForm()])
+@pytest.mark.parametrize(
+    "strategy, method",
+    [(s, ExtensiveForm()) for s in ("spe", "nash", "dominance", "pareto", "stackelberg")]
+    + [(s, NormalForm()) for s in ("nash", "dominance", "pareto", "stackelberg")],
+)
 def test_every_strategy_gives_the_paper_reactions(strategy, method):
-    """With the human's action observed, each strategy reduces to the robot's best response."""
-    if strategy == "spe" and isinstance(method, NormalForm):
-        pytest.skip("backward induction needs a tree")
+    """With the human's action observed, each strategy reduces to the robot's best response
+    (backward induction needs a tree, so it has no normal-form case)."""
     d = DecisionFunction(method, get_strategy(strategy))
     iteration = AssemblyTask(FIG4).iteration()
     for metrics, table in ((C1, {"g": "g", "w": "g", "b": "c"}), (C2, {"g": "w", "w": "g", "b": "c"})):
