@@ -389,15 +389,41 @@ class PostureComfortReward:
 RuleFactory = Callable[..., Any]
 
 
-def _faster_agent_yields() -> Any:
-    from hrcopt.tasks.assembly import FasterAgentYields
+class FasterAgentYields:
+    """Eq. 13 (C2, time to completion): R_{i,a} = -1 if G_{i,a} > 0 and another agent i' did
+    a' with G_{i',a'} = 1 and t_{i',a'} < t_{i,a}; else 1. The slower agent is penalised for
+    acting when the faster one did the good action."""
 
+    def reward(self, profile: ActionProfile, agent: int, progress: tuple[float, ...], iteration: Iteration) -> float:
+        if progress[agent] <= 0:
+            return 1.0
+        mine = iteration.duration(agent, profile.actions[agent])
+        for other, g in enumerate(progress):
+            if other != agent and g == 1 and iteration.duration(other, profile.actions[other]) < mine:
+                return -1.0
+        return 1.0
+
+
+class ExpectedTimeRule:
+    """Eq. 14 (C3, time to completion considering human errors): Eq. 13's penalty applies only
+    when t_C2 < t_C1 (Eq. 15: C2 is expected to be faster for this human); otherwise R = 1, as
+    in C1. A tie goes to C1. The iteration must provide the quantities ``t_C1`` and ``t_C2``.
+
+    Eq. 14 as printed drops Eq. 13's ``t_{i',a'} < t_{i,a}``; keeping it makes C3's utilities
+    exactly C2's when C2 is selected ("we select between C1 and C2", Sec. 5.4) and changes no
+    robot choice."""
+
+    def reward(self, profile: ActionProfile, agent: int, progress: tuple[float, ...], iteration: Iteration) -> float:
+        if iteration.quantity("t_C2") < iteration.quantity("t_C1"):
+            return FasterAgentYields().reward(profile, agent, progress, iteration)
+        return 1.0
+
+
+def _faster_agent_yields() -> Any:
     return FasterAgentYields()
 
 
 def _expected_time() -> Any:
-    from hrcopt.tasks.assembly import ExpectedTimeRule
-
     return ExpectedTimeRule()
 
 

@@ -55,7 +55,7 @@ from functools import cached_property
 import numpy as np
 
 from hrcopt.core import Action, ActionProfile, Agent, Iteration, MetricSet, WeightedReward
-from hrcopt.errors import InvalidGameError, InvalidProbabilityError, UnknownNameError
+from hrcopt.errors import InvalidGameError, UnknownNameError
 from hrcopt.methods.bellman import QLearningResult, TabularMDP, policy_evaluation, q_learning, q_values, value_iteration
 from hrcopt.methods.normal_form import NormalFormGame
 from hrcopt.strategies import Dominance
