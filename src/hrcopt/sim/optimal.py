@@ -50,7 +50,8 @@ from functools import cached_property
 
 import numpy as np
 
-from hrcopt.errors import InvalidDurationError, InvalidGameError, UnknownNameError
+from hrcopt.core.agents import check_duration
+from hrcopt.errors import InvalidGameError, UnknownNameError
 from hrcopt.humans import HUMAN_ACTIONS, HumanModel
 from hrcopt.methods.bellman import TabularMDP, policy_evaluation, q_values
 from hrcopt.metrics import assembly_record, get_metric
@@ -163,13 +164,7 @@ def pass_durations(durations: Durations, human_pass_time: float | None = None, r
     for value, times, who in ((human_pass_time, human, "human"), (robot_pass_time, robot_, "robot")):
         if value is None:
             continue
-        try:
-            t = float(value)
-        except (TypeError, ValueError):
-            raise InvalidDurationError(f"{who} pass time must be a number of seconds >= 0, got {value!r}") from None
-        if not math.isfinite(t) or t < 0:
-            raise InvalidDurationError(f"{who} pass time must be a number of seconds >= 0, got {value!r}")
-        times[1] = t
+        times[1] = check_duration(value, f"{who} pass time")
     return Durations(tuple(human), tuple(robot_))
 
 
