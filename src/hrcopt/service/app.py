@@ -96,6 +96,35 @@ def _error(status: int, message: str, **extra: object) -> JSONResponse:
     return JSONResponse({"detail": message, **extra}, status_code=status)
 
 
+async def _read_body(receive, limit: int | None = None) -> bytes | None:  # noqa: ANN001 - ASGI receive
+    """The whole request body (reading stops once past ``limit``); None if the client left."""
+    body = bytearray()
+    more = True
+    while more:
+        msg = await receive()
+        if msg["type"] == "http.disconnect":
+            return None
+        body += msg.get("body", b"")
+        more = msg.get("more_body", False)
+        if limit is not None and len(body) > limit:
+            break
+    return bytes(body)
+
+
+def _replaying(body: bytes, receive):  # noqa: ANN001, ANN202 - ASGI receive
+    """An ASGI receive that gives the already-read body once, then defers to ``receive``."""
+    replayed = False
+
+    async def replay():  # noqa: ANN202
+        nonlocal replayed
+        if not replayed:
+            replayed = True
+            return {"type": "http.request", "body": body, "more_body": False}
+        return await receive()
+
+    return replay
+
+
 class BodyLimit:
     """Refuse bodies over ``limit`` bytes (413), whether announced by Content-Length or not."""
 
@@ -119,27 +148,14 @@ class BodyLimit:
         if scope.get("method") not in ("POST", "PUT", "PATCH"):
             await self.app(scope, receive, send)
             return
-        body = bytearray()
-        more = True
-        while more:  # read the whole (small) body first: an oversized one never reaches the app
-            msg = await receive()
-            if msg["type"] == "http.disconnect":
-                return
-            body += msg.get("body", b"")
-            more = msg.get("more_body", False)
-            if len(body) > self.limit:
-                await _error(413, message)(scope, receive, send)
-                return
-        replayed = False
-
-        async def replay():  # noqa: ANN202
-            nonlocal replayed
-            if not replayed:
-                replayed = True
-                return {"type": "http.request", "body": bytes(body), "more_body": False}
-            return await receive()
-
-        await self.app(scope, replay, send)
+        # Read the whole (small) body first: an oversized one never reaches the app.
+        body = await _read_body(receive, self.limit)
+        if body is None:
+            return
+        if len(body) > self.limit:
+            await _error(413, message)(scope, receive, send)
+            return
+        await self.app(scope, _replaying(body, receive), send)
 
 
 class DecisionCache:
@@ -159,14 +175,9 @@ class DecisionCache:
         if scope["type"] != "http" or scope["path"] != self.path or scope["method"] != "POST":
             await self.app(scope, receive, send)
             return
-        body = b""
-        more = True
-        while more:
-            msg = await receive()
-            if msg["type"] == "http.disconnect":
-                return
-            body += msg.get("body", b"")
-            more = msg.get("more_body", False)
+        body = await _read_body(receive)
+        if body is None:
+            return
         ctype = next((v for k, v in scope["headers"] if k == b"content-type"), b"")
         key = (ctype, body)
         hit = self.cache.get(key)
@@ -175,15 +186,6 @@ class DecisionCache:
             await send({"type": "http.response.start", "status": 200, "headers": hit[0]})
             await send({"type": "http.response.body", "body": hit[1]})
             return
-        replayed = False
-
-        async def replay():  # noqa: ANN202
-            nonlocal replayed
-            if not replayed:
-                replayed = True
-                return {"type": "http.request", "body": body, "more_body": False}
-            return await receive()
-
         start: dict = {}
         chunks: list[bytes] = []
 
@@ -198,7 +200,7 @@ class DecisionCache:
                         self.cache.popitem(last=False)
             await send(msg)
 
-        await self.app(scope, replay, capture)
+        await self.app(scope, _replaying(body, receive), capture)
 
 
 def _validation_message(exc: RequestValidationError) -> tuple[int, str]:
