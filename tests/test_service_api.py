@@ -67,6 +67,8 @@ def test_the_openapi_description_documents_decide(client):
     spec = client.get("/openapi.json").json()
     assert "/v1/decide" in spec["paths"]
     assert "DecideIn" in spec["components"]["schemas"] and "DecideOut" in spec["components"]["schemas"]
+    # no page that would make the browser fetch JavaScript from a CDN
+    assert client.get("/docs").status_code == 404 and client.get("/redoc").status_code == 404
 
 
 @pytest.mark.parametrize("body, status, message", [

@@ -227,7 +227,9 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
     token = token or secrets.token_urlsafe(18)
     StudySettings(robot_delay_s=robot_delay_s)  # validate the default now
 
-    app = FastAPI(title="hrcopt study service", version="1",
+    # FastAPI's /docs and /redoc pages load their JavaScript from a CDN: nothing here downloads
+    # at run time, so they are off; the OpenAPI description is served at /openapi.json.
+    app = FastAPI(title="hrcopt study service", version="1", docs_url=None, redoc_url=None,
                   description="Real collaboration sessions (Sec. 5.3 of Hani Daniel Zakaria et al. 2021) and the robot's decision "
                               "d_{M,S} of the assembly task for a robot controller (POST /v1/decide).")
     app.state.study, app.state.store, app.state.token = study, store, token
