@@ -61,7 +61,7 @@ def serve(
     typer.echo(f"  participant page: http://{shown}:{port}/")
     typer.echo(f"  experimenter page: http://{shown}:{port}/experimenter#token={application.state.token}")
     typer.echo(f"  experimenter token: {application.state.token}")
-    typer.echo(f"  API description: http://{shown}:{port}/docs (OpenAPI at /openapi.json)")
+    typer.echo(f"  API description (OpenAPI): http://{shown}:{port}/openapi.json")
     try:
         loopback = ipaddress.ip_address(host).is_loopback
     except ValueError:
