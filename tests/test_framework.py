@@ -267,3 +267,22 @@ def test_checker_accepts_the_paper_task_and_names_a_users_mistakes():
     assert any("must last > 0 s" in p for p in problems)
     with pytest.raises(HrcoptError, match="problem"):
         check_iteration(iteration, MetricSet("bad", (WeightedReward(("x",), Broken()),)))
+
+
+def test_a_users_own_metric_changes_the_choice_and_nothing_else():
+    """The README's example: a reward rule of the user's, in a MetricSet, is the only change."""
+    from hrcopt import MetricSet, WeightedReward, decision_function
+
+    class LetTheHumanFindErrors:
+        def reward(self, profile, agent, progress, iteration):
+            return -1.0 if agent == 1 and profile.actions[1] == "c" else 1.0
+
+    learning = MetricSet("learning", (WeightedReward(("human_learning",), LetTheHumanFindErrors()),))
+    d = decision_function("pief", "spe")
+    iteration = AssemblyTask(FIG4).iteration()
+    assert d.decide(iteration, C1, {"human": "b"}).profile["robot"] == "c"
+    assert d.decide(iteration, learning, {"human": "b"}).profile["robot"] == "w"
+    # Eq. 12 with R = -1 for the correction: (1/60) * 1 * (-1) * 80
+    assert d.decide(iteration, learning, {"human": "b"}).alternatives[0].actions == ("b", "w")
+    u = d.utility.action_utilities(iteration, learning, ("b", "c"))
+    assert u[1] == pytest.approx(-80 / 60)
