@@ -186,3 +186,27 @@ def q_learning(
         steps[episode] = t + 1
     q_as = q.T.copy()
     return QLearningResult(q_as, np.argmax(q_as, axis=0), returns, steps, visits.T.copy())
+
+
+def policy_iteration(mdp: TabularMDP, policy: np.ndarray, tol: float = 1e-9, max_iterations: int = 10_000,
+                     accept=None) -> tuple[np.ndarray, np.ndarray, int]:  # noqa: ANN001 - accept: policy -> bool
+    """Howard's policy iteration on Eq. 8 from a deterministic ``policy``: evaluate it exactly
+    (:func:`policy_evaluation`), then switch every non-terminal state whose greedy action beats
+    the current one by more than ``tol`` (relative, ``tol * max(1, |V|)``) to it, until no state
+    improves. ``accept(candidate)``, when given, may refuse an improvement step (the iteration
+    then stops there: e.g. to keep only policies that reach a terminal state).
+    Returns (V, policy, number of improvement steps)."""
+    states = np.arange(mdp.terminal.size)
+    live = ~mdp.terminal
+    values = policy_evaluation(mdp, policy)
+    for step in range(max_iterations):
+        q = q_values(mdp, values)
+        best = q.max(axis=0)
+        better = (best > q[policy, states] + tol * np.maximum(1.0, np.abs(best))) & live
+        if not better.any():
+            return values, policy, step
+        candidate = np.where(better, q.argmax(axis=0), policy)
+        if accept is not None and not accept(candidate):
+            return values, policy, step
+        policy, values = candidate, policy_evaluation(mdp, candidate)
+    raise InvalidGameError(f"policy iteration did not settle in {max_iterations} steps")

@@ -53,7 +53,7 @@ import numpy as np
 from hrcopt.core.agents import check_duration
 from hrcopt.errors import InvalidGameError, UnknownNameError
 from hrcopt.humans import HUMAN_ACTIONS, HumanModel
-from hrcopt.methods.bellman import TabularMDP, policy_evaluation, q_values
+from hrcopt.methods.bellman import TabularMDP, policy_evaluation, policy_iteration, q_values
 from hrcopt.metrics import assembly_record, get_metric
 from hrcopt.sim.policy import ReactionPolicy, case_policy
 from hrcopt.tasks.assembly import ROBOT_ACTIONS, Board, Durations, PlayedIteration
@@ -385,7 +385,6 @@ def solve(
         raise InvalidGameError(f"tol must be > 0 and tie_break >= 0, got tol={tol!r}, tie_break={tie_break!r}")
     primary = structure.mdp(model)
     perturbed = structure.mdp(model, per_iteration=tie_break) if tie_break > 0 else primary
-    states = np.arange(structure.n_states)
     live = ~primary.terminal
     # Start from C1 corrected: C1's reactions on a board without a wrong cube, "correct" after
     # any human action on a board with one. It completes the puzzle from every state (C1
@@ -394,29 +393,11 @@ def solve(
     start = table_from_reactions({"g": "g", "w": "g", "b": "c"}, cubes)
     start[:, 1, :] = ROBOT_ACTIONS.index("c")
     policy = _policy_of_table(start)
-    for iteration in range(1, max_iterations + 1):
-        values = policy_evaluation(perturbed, policy)
-        q = q_values(perturbed, values)
-        best = q.max(axis=0)
-        better = (best > q[policy, states] + tol * np.maximum(1.0, np.abs(best))) & live
-        if not better.any():
-            break
-        policy = np.where(better, q.argmax(axis=0), policy)
-    else:
-        raise InvalidGameError(f"policy iteration did not settle in {max_iterations} steps")
-    values = policy_evaluation(primary, policy)
+    _, policy, steps = policy_iteration(perturbed, policy, tol, max_iterations)
+    iteration = steps + 1  # policy evaluations until it settled
     # Polish on the unperturbed costs: the tie-break may have kept a policy that is worse by
     # less than tie_break * (expected iterations); improve while a *proper* policy does better.
-    for _ in range(max_iterations):
-        q = q_values(primary, values)
-        best = q.max(axis=0)
-        better = (best > q[policy, states] + tol * np.maximum(1.0, np.abs(best))) & live
-        if not better.any():
-            break
-        candidate = np.where(better, q.argmax(axis=0), policy)
-        if not _proper(primary, candidate):
-            break
-        policy, values = candidate, policy_evaluation(primary, candidate)
+    values, policy, _ = policy_iteration(primary, policy, tol, max_iterations, accept=lambda p: _proper(primary, p))
     q = q_values(primary, values)
     gap = (q.max(axis=0) - values)[live]
     residual = float(np.max(gap / np.maximum(1.0, np.abs(values[live])))) if live.any() else 0.0
