@@ -30,16 +30,22 @@ def check_duration(value: object, what: str) -> float:
 
 @dataclass(frozen=True)
 class Action:
-    """One action ``A_{i,a}`` with its duration ``t_{A_{i,a}}`` in seconds."""
+    """One action ``A_{i,a}`` with its duration ``t_{A_{i,a}}`` in seconds and the task units
+    it completes, N_c of Eq. 15 (a cube correctly placed: 1; a wait or an error: 0)."""
 
     name: str
     duration: float = 0.0
     description: str = ""
+    units: float = 0.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
             raise InvalidGameError(f"an action name must be a non-empty string, got {self.name!r}")
         object.__setattr__(self, "duration", check_duration(self.duration, f"duration of action {self.name!r}"))
+        units = self.units
+        if isinstance(units, bool) or not isinstance(units, (int, float)) or not math.isfinite(units) or units < 0:
+            raise InvalidGameError(f"units of action {self.name!r} must be a finite number >= 0 (N_c of Eq. 15), got {units!r}")
+        object.__setattr__(self, "units", float(units))
 
 
 @dataclass(frozen=True)

@@ -1,35 +1,89 @@
-"""The decision function d_{M,S} (Eq. 6): (A)_opt^k = d_{M,S}((U)_A^k).
+"""The decision function d_{M,S} (Eq. 6): (A)_opt^k = d_{M,S}((U)_A^k), and the protocols of
+its parts.
 
-It ties a decision-making method M (how the iteration is modelled: a game tree, a normal-form
-game...) and a strategy S (how actions are chosen from utilities: Nash, dominance, ...) to the
-utility profile computed by f_u (Eq. 7). Method and strategy are any objects with
-``build(iteration, utilities)`` and ``solve(game, given)``; ``hrcopt.decision_function`` picks
-them by name.
+* A :class:`Method` M models the iteration as a game: ``build(iteration, metrics, utility)``
+  (a perfect-information tree, a normal-form game, the Bellman model of the whole task).
+* A :class:`Strategy` S chooses actions in that game: ``solve(game, given) -> Solution``
+  (subgame-perfect or Nash equilibrium, dominance, Pareto, Stackelberg).
+* A :class:`Solution` is what a strategy returns: the optimal action profile (A)_opt^k, its
+  utilities and every equally good alternative.
+
+``hrcopt.decision_function(method, strategy)`` picks M and S by name from the registries of
+:mod:`hrcopt.methods` and :mod:`hrcopt.strategies`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol, runtime_checkable
 
+from hrcopt.core.profiles import ActionProfile
 from hrcopt.core.utility import Iteration, MetricSet, UtilityFunction
+
+History = tuple[str, ...]
+
+
+@runtime_checkable
+class Game(Protocol):
+    """What a method builds and a strategy solves: it names its agents, in order."""
+
+    agents: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class Solution:
+    """The result of a strategy: ``profile`` is the optimal action profile (A)_opt^k of Eq. 6
+    (None when the outcome is a lottery over a chance node); ``utilities`` its utilities
+    (expected over chance nodes); ``alternatives`` every optimal profile the strategy found
+    (ties, several equilibria), ``profile`` being the first of them; ``plan`` the action
+    chosen at every decision node (tree strategies only)."""
+
+    strategy: str
+    profile: ActionProfile | None
+    utilities: tuple[float, ...]
+    alternatives: tuple[ActionProfile, ...] = ()
+    plan: Mapping[History, str] = field(default_factory=dict)
+
+
+class Method(Protocol):
+    """M of Eq. 6: models an iteration under a metric set as a game. ``plans_ahead`` is True for
+    a method whose game depends on the task state the iteration is played in, not only on
+    the iteration (the Bellman method of Eq. 8 looks at what the state leads to)."""
+
+    name: str
+    plans_ahead: bool
+
+    def build(self, iteration: Iteration, metrics: MetricSet, utility: UtilityFunction) -> Game: ...
+
+
+class Strategy(Protocol):
+    """S of Eq. 6: chooses the optimal action profile of a game, given the actions already
+    observed (the human's move the robot reacts to)."""
+
+    name: str
+
+    def solve(self, game: Any, given: Mapping[str, str] | None = None) -> Solution: ...
 
 
 @dataclass(frozen=True)
 class DecisionFunction:
-    """d_{M,S}: ``decide(iteration, metrics, given)`` builds (U)_A^k = f_u(...) for the metric
-    set, models it with the method, and returns the strategy's Solution, whose ``profile`` is
-    (A)_opt^k. ``given`` holds actions already observed (the human's move in the assembly task)."""
+    """d_{M,S}: ``decide(iteration, metrics, given)`` models the iteration with the method
+    (whose utilities come from f_u, Eq. 7, for the metric set) and returns the strategy's
+    Solution, whose ``profile`` is (A)_opt^k. ``given`` holds actions already observed."""
 
-    method: Any
-    strategy: Any
+    method: Method
+    strategy: Strategy
     utility: UtilityFunction = field(default_factory=UtilityFunction)
 
-    def game(self, iteration: Iteration, metrics: MetricSet) -> Any:
-        """The method's model of the iteration, with the utilities of ``metrics`` at its leaves."""
-        return self.method.build(iteration, self.utility.utility_profile(iteration, metrics))
+    @property
+    def plans_ahead(self) -> bool:
+        return bool(getattr(self.method, "plans_ahead", False))
 
-    def decide(self, iteration: Iteration, metrics: MetricSet, given: Mapping[str, str] | None = None) -> Any:
+    def game(self, iteration: Iteration, metrics: MetricSet) -> Game:
+        """The method's model of the iteration under ``metrics``."""
+        return self.method.build(iteration, metrics, self.utility)
+
+    def decide(self, iteration: Iteration, metrics: MetricSet, given: Mapping[str, str] | None = None) -> Solution:
         """(A)_opt^k = d_{M,S}((U)_A^k) (Eq. 6)."""
         return self.strategy.solve(self.game(iteration, metrics), given)

@@ -1,19 +1,43 @@
-"""The stochastic human of Sec. 5.4.1: each turn the human draws an action i.i.d. with
-P(A_h,g) = I1, P(A_h,w) = I2 and P(A_h,b) = I3 = 1 - (I1 + I2), with 0 < I1 + I2 <= 1."""
+"""Human behaviour models: the protocol every task's human uses, and its two fixed forms.
+
+A model gives, in a state of the task, the probability of each of a human agent's actions
+(:meth:`HumanBehaviour.action_probabilities`). The simulation draws the human's action from
+it (by inversion of one uniform number, so that two robots can be compared on the same
+humans: the paired design of Sec. 5.4.4); the robot reads it for Eq. 15 and for planning.
+
+* :class:`HumanModel` is the stochastic human of Sec. 5.4.1: each turn the human draws an
+  action i.i.d. with P(A_h,g) = I1, P(A_h,w) = I2 and P(A_h,b) = I3 = 1 - (I1 + I2), with
+  0 < I1 + I2 <= 1 (the assembly task's actions g, w, b).
+* :class:`ActionDistribution` is the same i.i.d. human for any task: a probability per action
+  name (a scenario file's ``[behaviour]``).
+"""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from hrcopt.errors import InvalidProbabilityError
+from hrcopt.core.agents import Agent
+from hrcopt.core.utility import check_probabilities
+from hrcopt.errors import InvalidProbabilityError, UnknownActionError
 
 HUMAN_ACTIONS = ("g", "w", "b")
 
 
+@runtime_checkable
+class HumanBehaviour(Protocol):
+    """A human's behaviour: the probability of each of ``agent``'s actions in ``state``."""
+
+    def action_probabilities(self, state: Any, agent: Agent) -> Mapping[str, float]: ...
+
+
 def _probability(value: object, name: str) -> float:
+    if isinstance(value, bool):
+        raise InvalidProbabilityError(f"{name} must be a probability in [0, 1], got {value!r}")
     try:
         p = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
@@ -23,9 +47,21 @@ def _probability(value: object, name: str) -> float:
     return p
 
 
+def _over_agent(probabilities: Mapping[str, float], agent: Agent, model: str) -> dict[str, float]:
+    """The probabilities on the agent's actions, in its order (an action the model does not
+    name has probability 0; a name the agent does not have is an error)."""
+    unknown = [a for a in probabilities if a not in agent.action_names]
+    if unknown:
+        raise UnknownActionError(
+            f"{model} gives a probability to {unknown[0]!r}, which {agent.kind} {agent.name!r} cannot do; "
+            f"its actions are {', '.join(agent.action_names)}"
+        )
+    return {a: float(probabilities.get(a, 0.0)) for a in agent.action_names}
+
+
 @dataclass(frozen=True)
 class HumanModel:
-    """The human's action probabilities (I1, I2, I3) of Sec. 5.4.1."""
+    """The human's action probabilities (I1, I2, I3) of Sec. 5.4.1 over the actions g, w, b."""
 
     i1: float
     i2: float
@@ -51,6 +87,10 @@ class HumanModel:
     def probabilities(self) -> dict[str, float]:
         return {"g": self.i1, "w": self.i2, "b": self.i3}
 
+    def action_probabilities(self, state: Any, agent: Agent) -> dict[str, float]:
+        """(I1, I2, I3) on the agent's g, w, b, whatever the state (i.i.d., Sec. 5.4.1)."""
+        return _over_agent(self.probabilities, agent, f"the human model (I1={self.i1:g}, I2={self.i2:g})")
+
     def as_array(self) -> np.ndarray:
         return np.array([self.i1, self.i2, self.i3])
 
@@ -60,6 +100,42 @@ class HumanModel:
         if size is None:
             return HUMAN_ACTIONS[int(rng.choice(3, p=p))]
         return [HUMAN_ACTIONS[int(k)] for k in rng.choice(3, p=p, size=size)]
+
+
+@dataclass(frozen=True)
+class ActionDistribution:
+    """An i.i.d. human for any task: ``probabilities`` maps action names to probabilities
+    (each in [0, 1], summing to 1); the same every turn, whatever the state."""
+
+    probabilities: Mapping[str, float]
+
+    def __post_init__(self) -> None:
+        if not self.probabilities:
+            raise InvalidProbabilityError("a human's action distribution needs at least one action")
+        object.__setattr__(self, "probabilities", check_probabilities(self.probabilities, "human behaviour"))
+
+    def __hash__(self) -> int:
+        return hash(tuple(sorted(self.probabilities.items())))
+
+    def action_probabilities(self, state: Any, agent: Agent) -> dict[str, float]:
+        return _over_agent(self.probabilities, agent, "the human's action distribution")
+
+
+def inverse_draw(probabilities: Mapping[str, float], u: float) -> str:
+    """The action whose cumulative-probability interval holds ``u`` in [0, 1) (inversion):
+    the same ``u`` gives the same action to every robot, the paired design of Sec. 5.4.4."""
+    total = 0.0
+    last = None
+    for action, p in probabilities.items():
+        if p <= 0:
+            continue
+        total += p
+        last = action
+        if u < total:
+            return action
+    if last is None:
+        raise InvalidProbabilityError(f"no action has a positive probability in {dict(probabilities)}")
+    return last
 
 
 def paper_grid() -> tuple[HumanModel, ...]:

@@ -1,29 +1,20 @@
-"""Decision-making methods M, selectable by name (``get_method``)."""
+"""Decision-making methods M (Eq. 6), selectable by name (``get_method``): the perfect-information
+extensive form ``pief`` (Sec. 4.1), the ``normal-form`` (Sec. 2.1) and the Bellman method
+``bellman`` over the whole task (Eq. 8). Each follows :class:`hrcopt.core.decision.Method`."""
 
 from __future__ import annotations
 
-from typing import Protocol
-
-from hrcopt.core.profiles import UtilityProfile
-from hrcopt.core.utility import Iteration
+from hrcopt.core.decision import Method
 from hrcopt.errors import UnknownNameError
+from hrcopt.methods.bellman import BellmanMethod
 from hrcopt.methods.extensive import ExtensiveForm, GameTree
 from hrcopt.methods.normal_form import NormalForm, NormalFormGame
 
-
-class Method(Protocol):
-    """A method models the iteration as a game the strategies can solve."""
-
-    name: str
-
-    def build(self, iteration: Iteration, utilities: UtilityProfile) -> GameTree | NormalFormGame: ...
-
-
-METHODS: dict[str, type] = {"pief": ExtensiveForm, "normal-form": NormalForm}
+METHODS: dict[str, type] = {"pief": ExtensiveForm, "normal-form": NormalForm, "bellman": BellmanMethod}
 
 
 def register_method(name: str, factory: type) -> None:
-    """Make a method class available by ``name``."""
+    """Make a method class available by ``name`` (in scenario files and on the command line)."""
     METHODS[name] = factory
 
 
@@ -36,4 +27,5 @@ def get_method(name: str | Method) -> Method:
         raise UnknownNameError(f"unknown method {name!r}; expected one of {', '.join(sorted(METHODS))}") from None
 
 
-__all__ = ["Method", "get_method", "register_method", "METHODS", "ExtensiveForm", "NormalForm", "GameTree", "NormalFormGame"]
+__all__ = ["Method", "get_method", "register_method", "METHODS", "BellmanMethod", "ExtensiveForm", "NormalForm", "GameTree",
+           "NormalFormGame"]

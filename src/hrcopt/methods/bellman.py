@@ -9,7 +9,9 @@ probability 1 under the optimal policy (a stochastic shortest path problem).
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -210,3 +212,286 @@ def policy_iteration(mdp: TabularMDP, policy: np.ndarray, tol: float = 1e-9, max
             return values, policy, step
         policy, values = candidate, policy_evaluation(mdp, candidate)
     raise InvalidGameError(f"policy iteration did not settle in {max_iterations} steps")
+
+
+# ---------------------------------------------------------------------------------------------
+# Eq. 8 over a whole task: the robot plans every iteration's decisions, the humans are chance.
+
+
+@dataclass(frozen=True, eq=False)
+class TaskPlan:
+    """The Bellman method's answer on a tabulated task: ``values[s]`` the expected cost to
+    complete the task from state s (``inf`` where it cannot be completed), ``policy[n]`` the
+    slot chosen at every decision node, the Bellman ``residual`` that certifies it (relative,
+    on the unperturbed costs) and the number of policy evaluations."""
+
+    table: Any
+    values: np.ndarray
+    policy: np.ndarray
+    residual: float
+    evaluations: int
+
+    @property
+    def expected_cost(self) -> float:
+        return float(self.values[0])
+
+
+def node_values(table, p: np.ndarray, cost: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # noqa: ANN001
+    """Backward induction over every state's iteration tree at once: a leaf is worth its cost
+    plus the value of the state it leads to, a chance node the expectation of its children,
+    a decision node the minimum (Eq. 8 with costs). Returns (value per node, child values
+    per node and slot, +inf where there is no child)."""
+    from hrcopt.methods.tabular import CHANCE, DECISION, LEAF
+
+    v_ext = np.append(values, 0.0)
+    node = np.zeros(table.n_nodes)
+    leaves = table.leaves
+    node[leaves] = cost[leaves] + v_ext[table.next_state[leaves]]
+    kids = np.full(table.children.shape, np.inf)
+    for d in range(table.max_depth - 1, -1, -1):
+        at = np.flatnonzero((table.depth == d) & (table.kind != LEAF))
+        if at.size == 0:
+            continue
+        ch = table.children[at]
+        ok = ch >= 0
+        vals = np.where(ok, node[np.where(ok, ch, 0)], np.inf)
+        kids[at] = vals
+        chance = table.kind[at] == CHANCE
+        with np.errstate(invalid="ignore"):
+            expectation = np.where(p[at] > 0, p[at] * np.where(ok, vals, 0.0), 0.0).sum(axis=1)
+            infinite = np.any((p[at] > 0) & ~np.isfinite(vals), axis=1)
+        expectation = np.where(infinite, np.inf, expectation)
+        node[at] = np.where(chance, expectation, np.where(table.kind[at] == DECISION, vals.min(axis=1), expectation))
+    return node, kids
+
+
+def completes(table, p: np.ndarray, policy: np.ndarray, live: np.ndarray | None = None) -> bool:  # noqa: ANN001
+    """True when, under ``policy``, the task can be completed from every ``live`` state (so,
+    the states being finite, it is completed with probability 1: the policy is proper)."""
+    from hrcopt.methods.tabular import CHANCE, LEAF
+
+    S = table.n_states
+    live = np.ones(S, dtype=bool) if live is None else live
+    good = np.zeros(S + 1, dtype=bool)
+    good[S] = True
+    while True:
+        node_good = np.zeros(table.n_nodes, dtype=bool)
+        leaves = table.leaves
+        node_good[leaves] = good[table.next_state[leaves]]
+        for d in range(table.max_depth - 1, -1, -1):
+            at = np.flatnonzero((table.depth == d) & (table.kind != LEAF))
+            ch = table.children[at]
+            ok = (ch >= 0) & node_good[np.where(ch >= 0, ch, 0)]
+            chosen = ok[np.arange(at.size), np.maximum(policy[at], 0)]
+            node_good[at] = np.where(table.kind[at] == CHANCE, np.any(ok & (p[at] > 0), axis=1), chosen)
+        new = good.copy()
+        new[:S] |= node_good[table.root]
+        if np.array_equal(new, good):
+            return bool(np.all(good[:S][live]))
+        good = new
+
+
+def evaluate_task_policy(table, p: np.ndarray, policy: np.ndarray, cost: np.ndarray,  # noqa: ANN001
+                         live: np.ndarray | None = None) -> np.ndarray:
+    """The exact expected cost from every state under a policy (the linear system of the
+    absorbing Markov chain over the states, Eq. 8 without the max); states outside ``live``
+    get inf. InvalidGameError if the policy does not complete the task from a live state."""
+    S = table.n_states
+    live = np.ones(S, dtype=bool) if live is None else live
+    if not completes(table, p, policy, live):
+        raise InvalidGameError("this policy never completes the task from some state (its expected cost is unbounded)")
+    w = table.edge_weights(p, policy)
+    P, r = table.transition(w)
+    stage = np.zeros(S)
+    leaves = table.leaves
+    np.add.at(stage, table.node_state[leaves], r[leaves] * cost[leaves])
+    idx = np.flatnonzero(live)
+    A = np.eye(idx.size) - P[np.ix_(idx, idx)]
+    values = np.full(S, np.inf)
+    values[idx] = np.linalg.solve(A, stage[idx])
+    return values
+
+
+def completing_policy(table, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # noqa: ANN001
+    """A policy that completes the task with probability 1 from every state where some policy
+    can, and the mask of those states: states are ranked by how many iterations they need at
+    least, and every decision node of a state picks a slot from which a lower-ranked state (or
+    completion) can follow."""
+    from hrcopt.methods.tabular import CHANCE, DECISION, LEAF
+
+    S = table.n_states
+    good = np.zeros(S + 1, dtype=bool)
+    good[S] = True
+    policy = np.full(table.n_nodes, -1, dtype=np.int64)
+    while True:
+        node_good = np.zeros(table.n_nodes, dtype=bool)
+        leaves = table.leaves
+        node_good[leaves] = good[table.next_state[leaves]]
+        for d in range(table.max_depth - 1, -1, -1):
+            at = np.flatnonzero((table.depth == d) & (table.kind != LEAF))
+            ch = table.children[at]
+            ok = (ch >= 0) & node_good[np.where(ch >= 0, ch, 0)]
+            chance = table.kind[at] == CHANCE
+            node_good[at] = np.where(chance, np.any(ok & (p[at] > 0), axis=1), ok.any(axis=1))
+            fresh = (table.kind[at] == DECISION) & ok.any(axis=1) & (policy[at] < 0) & ~good[table.node_state[at]]
+            policy[at[fresh]] = np.argmax(ok[fresh], axis=1)
+        new = good.copy()
+        new[:S] |= node_good[table.root]
+        if np.array_equal(new, good):
+            break
+        good = new
+    policy[table.decisions[policy[table.decisions] < 0]] = 0
+    return policy, good[:S]
+
+
+def solve_task(table, p: np.ndarray, cost: np.ndarray, tol: float = 1e-9, tie_break: float = 1e-9,  # noqa: ANN001
+               max_iterations: int = 1000) -> TaskPlan:
+    """The optimal robot on a tabulated task: minimum expected total cost (Eq. 8 with costs,
+    gamma = 1, a stochastic shortest path problem) over every policy that completes the task.
+
+    Policy iteration from a policy that completes the task from every state that can be
+    completed (:func:`completing_policy`), on the costs plus ``tie_break`` per iteration (so
+    that a policy which never completes the task, say a robot's pass answering a 0 s human
+    pass forever, costs infinitely much, and ties go to the shorter game); a decision changes
+    only when that improves it by more than ``tol`` (relative), and ties go to the first legal
+    action. Then policy iteration goes on with the unperturbed costs while a completing policy
+    improves, and the certificate: at the policy's exact values V on the unperturbed costs,
+    ``max_s (V(s) - backup(V)(s)) / max(1, V(s))``, the ``residual`` (InvalidGameError above
+    max(10 tol, 1e-6))."""
+    if not (tie_break >= 0 and tol > 0):
+        raise InvalidGameError(f"tol must be > 0 and tie_break >= 0, got tol={tol!r}, tie_break={tie_break!r}")
+    policy, live = completing_policy(table, p)
+    if not live[0]:
+        raise InvalidGameError("no robot policy completes this task from its initial state (with these humans)")
+    perturbed = cost + np.where(table.kind == 2, tie_break, 0.0)
+    evaluations = 0
+
+    def improve(costs: np.ndarray, policy: np.ndarray, accept) -> tuple[np.ndarray, np.ndarray]:  # noqa: ANN001
+        nonlocal evaluations
+        values = evaluate_task_policy(table, p, policy, costs, live)
+        evaluations += 1
+        for _ in range(max_iterations):
+            _, kids = node_values(table, p, costs, values)
+            d = table.decisions
+            d = d[live[table.node_state[d]]]
+            current = kids[d, policy[d]]
+            best = kids[d].min(axis=1)
+            better = best < current - tol * np.maximum(1.0, np.abs(best))
+            if not better.any():
+                return values, policy
+            candidate = policy.copy()
+            candidate[d[better]] = np.argmin(kids[d[better]], axis=1)
+            try:
+                new_values = evaluate_task_policy(table, p, candidate, costs, live)
+            except InvalidGameError:
+                if accept:
+                    return values, policy
+                raise
+            evaluations += 1
+            policy, values = candidate, new_values
+        raise InvalidGameError(f"policy iteration did not settle in {max_iterations} steps")
+
+    _, policy = improve(perturbed, policy, accept=False)
+    values, policy = improve(cost, policy, accept=True)
+    node, _ = node_values(table, p, cost, values)
+    backup = node[table.root]
+    idx = np.flatnonzero(live)
+    gap = values[idx] - backup[idx]
+    residual = float(np.max(np.abs(gap) / np.maximum(1.0, np.abs(values[idx])))) if idx.size else 0.0
+    limit = max(10 * tol, 1e-6)
+    if residual > limit:
+        raise InvalidGameError(f"the optimal policy's Bellman residual {residual:.3g} exceeds {limit:g}")
+    return TaskPlan(table, values, policy, residual, evaluations)
+
+
+_PLANS: dict[tuple, TaskPlan] = {}
+_PLAN_CACHE_SIZE = 256
+
+
+def plan_task(task, weights: dict[str, float], behaviour, key: tuple | None = None) -> TaskPlan:  # noqa: ANN001
+    """The optimal plan of ``task`` for the objective ``weights`` (metric -> eps) and the
+    humans' ``behaviour(state, agent) -> probabilities``, cached per ``key`` when given."""
+    from hrcopt.methods.tabular import tabulate
+
+    if key is not None and key in _PLANS:
+        return _PLANS[key]
+    table = tabulate(task)
+    plan = solve_task(table, table.chance_probabilities(behaviour), table.cost(weights))
+    if key is not None:
+        if len(_PLANS) >= _PLAN_CACHE_SIZE:
+            _PLANS.pop(next(iter(_PLANS)))
+        _PLANS[key] = plan
+    return plan
+
+
+class BellmanMethod:
+    """Method M = the Bellman equation over the whole task (Eq. 8, with costs and gamma = 1):
+    the robot looks beyond the iteration. The game built for an iteration is its tree (the
+    same as the PIEF method's) whose leaves are worth, to every agent (a team sharing the
+    metric set's objective), minus the expected total of ``sum_m eps_m M_m`` until the task
+    is complete: the iteration's own cost plus the value V of the state it leads to. A
+    strategy that maximises (subgame-perfect, dominance: the max of Eq. 8) then picks the
+    optimal action.
+
+    The iteration must come from a task state (``iteration.state``); the humans' action
+    probabilities are the task's ``behaviour`` models when it has them, else those of the
+    iteration (the same i.i.d. human in every state, Sec. 5.4.1). An action that is not
+    legal in the state is worth less than any legal one."""
+
+    name = "bellman"
+    plans_ahead = True
+
+    def build(self, iteration, metrics, utility):  # noqa: ANN001, ANN201
+        from hrcopt.core.profiles import UtilityProfile
+        from hrcopt.core.task import Turn
+        from hrcopt.methods.extensive import ExtensiveForm
+        from hrcopt.metrics import iteration_cost, stage_weights
+
+        state = iteration.state
+        if state is None:
+            raise InvalidGameError("the Bellman method plans over the whole task: give an iteration played in a task state "
+                                   "(State.iteration()), not a stand-alone one")
+        task = getattr(state, "task", None)
+        if task is None:
+            raise InvalidGameError("the Bellman method needs the task of the state (State.task)")
+        weights = stage_weights(metrics.weights, f"metric set {metrics.name!r}")
+        models = dict(getattr(task, "behaviour", {}) or {})
+        humans = [a.name for a in iteration.agents if a.kind == "human"]
+        missing = [h for h in humans if h not in models and h not in iteration.behaviour]
+        if missing:
+            raise InvalidGameError(f"the Bellman method needs the behaviour of human {missing[0]!r} (its action probabilities)")
+
+        def behaviour(s, agent):  # noqa: ANN001, ANN202
+            if agent.name in models:
+                return models[agent.name].action_probabilities(s, agent)
+            return iteration.behaviour[agent.name]
+
+        key = (task, id(metrics), tuple(sorted(weights.items())),
+               tuple((h, tuple(sorted(iteration.behaviour.get(h, {}).items()))) for h in humans if h not in models))
+        plan = plan_task(task, weights, behaviour, key)
+        values = np.append(plan.values, 0.0)
+        index = plan.table.index
+        sets = tuple(a.action_names for a in iteration.agents)
+        table: dict[tuple[str, ...], tuple[float, ...]] = {}
+        worst = np.inf
+        for actions in itertools.product(*sets):
+            turn = Turn.begin(state)
+            legal = True
+            for a in actions:
+                if turn.over:
+                    break
+                if a not in turn.legal_actions():
+                    legal = False
+                    break
+                turn = turn.play(a)
+            if not legal:
+                continue
+            after = turn.state
+            v = 0.0 if after.complete else float(values[index[after]]) if after in index else np.inf
+            u = -(iteration_cost(turn.record(), weights) + v)
+            worst = min(worst, u)
+            table[actions] = (u,) * len(sets)
+        floor = (worst - 1.0 - abs(worst)) if np.isfinite(worst) else -1e300
+        for actions in itertools.product(*sets):
+            table.setdefault(actions, (floor,) * len(sets))
+        return ExtensiveForm().tree(iteration, UtilityProfile(iteration.agent_names, sets, table))

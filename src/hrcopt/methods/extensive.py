@@ -16,7 +16,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 
 from hrcopt.core.profiles import UtilityProfile
-from hrcopt.core.utility import Iteration
+from hrcopt.core.utility import Iteration, MetricSet, UtilityFunction
 from hrcopt.errors import InvalidGameError, UnknownActionError
 
 History = tuple[str, ...]
@@ -112,11 +112,18 @@ class GameTree:
 
 
 class ExtensiveForm:
-    """Method M = PIEF: the iteration's agents act in sequence, in the iteration's order."""
+    """Method M = PIEF: the iteration's agents act in sequence, in the iteration's order; the
+    leaves carry the utility profile f_u gives for the metric set (Eq. 7)."""
 
     name = "pief"
+    plans_ahead = False
 
-    def build(self, iteration: Iteration, utilities: UtilityProfile) -> GameTree:
+    def build(self, iteration: Iteration, metrics: MetricSet, utility: UtilityFunction) -> GameTree:
+        """The tree of the iteration with the utilities of ``metrics`` at its leaves."""
+        return self.tree(iteration, utility.utility_profile(iteration, metrics))
+
+    def tree(self, iteration: Iteration, utilities: UtilityProfile) -> GameTree:
+        """The tree of the iteration with the given utility profile at its leaves (Figure 4)."""
         if iteration.order != "sequential":
             raise InvalidGameError(
                 "the perfect-information extensive form needs agents acting in sequence; "

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hrcopt.core.profiles import ActionProfile, UtilityProfile
-from hrcopt.core.utility import Iteration
+from hrcopt.core.utility import Iteration, MetricSet, UtilityFunction
 from hrcopt.errors import InvalidGameError
 from hrcopt.methods.extensive import Decision, GameTree, History, Node, Terminal
 
@@ -73,8 +73,14 @@ class NormalForm:
     (whatever the order: a sequential iteration is seen as if the agents chose at once)."""
 
     name = "normal-form"
+    plans_ahead = False
 
-    def build(self, iteration: Iteration, utilities: UtilityProfile) -> NormalFormGame:
+    def build(self, iteration: Iteration, metrics: MetricSet, utility: UtilityFunction) -> NormalFormGame:
+        """The payoff array of the iteration under ``metrics`` (Eq. 7)."""
+        return self.matrix(utility.utility_profile(iteration, metrics))
+
+    def matrix(self, utilities: UtilityProfile) -> NormalFormGame:
+        """The payoff array of a utility profile."""
         sets = utilities.action_sets
         payoffs = np.empty(tuple(len(s) for s in sets) + (len(sets),))
         for cell in itertools.product(*(range(len(s)) for s in sets)):

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from hrcopt.errors import UnknownNameError
-from hrcopt.strategies.base import Solution, Strategy
+from hrcopt.core.decision import Solution, Strategy
 from hrcopt.strategies.dominance import Dominance
 from hrcopt.strategies.mixed import MixedNash
 from hrcopt.strategies.nash import PureNash, SubgamePerfect, best_response

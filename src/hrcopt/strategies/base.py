@@ -2,44 +2,21 @@
 ``given`` actions (actions already observed, such as the human's move the robot reacts to)
 and the way a game is narrowed to them.
 
-A strategy is any object with a ``name`` and ``solve(game, given) -> Solution`` where
-``game`` is a :class:`~hrcopt.methods.extensive.GameTree` or a
+A strategy follows :class:`hrcopt.core.decision.Strategy`: a ``name`` and ``solve(game,
+given) -> Solution`` where ``game`` is a :class:`~hrcopt.methods.extensive.GameTree` or a
 :class:`~hrcopt.methods.normal_form.NormalFormGame`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
-from typing import Protocol
 
 import numpy as np
 
-from hrcopt.core.profiles import ActionProfile
+from hrcopt.core.decision import Solution
 from hrcopt.errors import InvalidGameError
 from hrcopt.methods.extensive import Decision, GameTree, History
 from hrcopt.methods.normal_form import NormalFormGame, induced_normal_form
-
-
-@dataclass(frozen=True)
-class Solution:
-    """The result of a strategy: ``profile`` is the optimal action profile (A)_opt^k of Eq. 6
-    (None when the outcome is a lottery over a chance node); ``utilities`` its utilities
-    (expected over chance nodes); ``alternatives`` every optimal profile the strategy found
-    (ties, several equilibria), ``profile`` being the first of them; ``plan`` the action
-    chosen at every decision node (tree strategies only)."""
-
-    strategy: str
-    profile: ActionProfile | None
-    utilities: tuple[float, ...]
-    alternatives: tuple[ActionProfile, ...] = ()
-    plan: Mapping[History, str] = field(default_factory=dict)
-
-
-class Strategy(Protocol):
-    name: str
-
-    def solve(self, game: GameTree | NormalFormGame, given: Mapping[str, str] | None = None) -> Solution: ...
 
 
 def subgame(tree: GameTree, given: Mapping[str, str] | None) -> tuple[History, GameTree]:

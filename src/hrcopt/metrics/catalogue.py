@@ -1,25 +1,18 @@
-"""The catalogue of performance metrics {M} (Table 1 and Table S1 of the paper) and the reward
-rules {R} that turn a metric into a reward of Eq. 7.
+"""The catalogue of performance metrics {M} (Table 1 and Table S1 of the paper).
 
-Two things live here, both addressed by name so that a scenario file (or another task module)
-can pick them without touching the framework:
+:data:`CATALOGUE` holds one :class:`Metric` per metric of Table S1: its name, the task types it
+is used for (navigation, perception, management, manipulation, social, common) and the paper's
+definition. A metric that can be measured on a played task carries a ``measure`` function over a
+:class:`~hrcopt.core.records.GameRecord` (the moves actually played, which the turn loop of any
+task records); the others (trust, cognitive load, persuasiveness...) need a human in the loop and
+have ``measure = None``. ``get_metric(name)`` returns one, ``register_metric`` adds a user's own.
+The measurable metrics that add up over iterations (:data:`ADDITIVE_METRICS`) are the stage
+costs a planning robot can minimise (the Bellman method, Eq. 8).
 
-* :data:`CATALOGUE` holds one :class:`Metric` per metric of Table S1: its name, the task types
-  it is used for (navigation, perception, management, manipulation, social, common) and the
-  paper's definition. A metric that can be measured on a simulated task carries a ``measure``
-  function over a :class:`GameRecord` (the moves actually played); the others (trust,
-  cognitive load, persuasiveness...) need a human in the loop and have ``measure = None``.
-  ``get_metric(name)`` returns one; ``register_metric`` adds a user's own.
-* :data:`REWARD_RULES` holds the reward rules a :class:`~hrcopt.core.MetricSet` term can use:
-  ``constant``, ``faster-agent-yields`` (Eq. 13), ``expected-time`` (Eq. 14) and
-  ``posture-comfort`` (the human-posture metric of the gutter example, Sec. 3).
-  ``reward_rule(name, **parameters)`` builds one.
-
-The posture metric of the gutter-and-ball task (Sec. 3) is :data:`POSTURE`, named
-``"posture"``: ``get_metric("posture").measure(record)`` is the mean ISO 11226-style
-discomfort of the human's gutter angles, and ``reward_rule("posture-comfort", angles=...)`` the
-matching reward rule. Both read the angle of a move from :attr:`Move.value` or from an action
-name that is a number of degrees. :func:`posture_discomfort` is the scoring of one angle.
+The posture metric of the gutter-and-ball task (Sec. 3) is ``"posture"``: the mean ISO
+11226-style discomfort of the human's gutter angles (:func:`posture_discomfort` scores one
+angle); it reads the angle of a move from :attr:`Move.value` or from an action name that is a
+number of degrees.
 """
 
 from __future__ import annotations
@@ -27,84 +20,13 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Literal
 
-from hrcopt.core.profiles import ActionProfile
-from hrcopt.core.utility import Iteration
-from hrcopt.errors import HrcoptError, InvalidGameError, UnknownNameError
+from hrcopt.core.records import GameRecord, IterationRecord, Move
+from hrcopt.errors import InvalidGameError, UnknownNameError
 
 TaskType = Literal["navigation", "perception", "management", "manipulation", "social", "common"]
 TASK_TYPES: tuple[str, ...] = ("navigation", "perception", "management", "manipulation", "social", "common")
-
-
-# ---------------------------------------------------------------------------------------------
-# A played game: what a measurable metric is computed from.
-
-
-@dataclass(frozen=True)
-class Move:
-    """One action an agent carried out: its name, duration t_{A_{i,a}} (s), its task progress
-    G_{A_{i,a}} (Table 2: 1, 0 or -1) and, for continuous actions, its value (the gutter's
-    angle in degrees for the gutter task of Sec. 3)."""
-
-    agent: str
-    kind: Literal["human", "robot"]
-    action: str
-    duration: float
-    progress: float
-    value: float | None = None
-
-
-@dataclass(frozen=True)
-class IterationRecord:
-    """The moves of one iteration k, in the order played; ``order`` says whether the agents
-    acted one after another (the iteration lasts the sum of the durations) or at once (it lasts
-    as long as the longest move)."""
-
-    moves: tuple[Move, ...]
-    order: Literal["sequential", "simultaneous"] = "sequential"
-
-    @property
-    def time(self) -> float:
-        durations = [m.duration for m in self.moves]
-        if not durations:
-            return 0.0
-        return max(durations) if self.order == "simultaneous" else sum(durations)
-
-
-@dataclass(frozen=True)
-class GameRecord:
-    """A whole played game (one puzzle, one gutter episode): its iterations in order."""
-
-    iterations: tuple[IterationRecord, ...]
-
-    @property
-    def moves(self) -> tuple[Move, ...]:
-        return tuple(m for it in self.iterations for m in it.moves)
-
-    def agents(self, kind: str | None = None) -> tuple[str, ...]:
-        return tuple(dict.fromkeys(m.agent for m in self.moves if kind is None or m.kind == kind))
-
-
-def assembly_record(rows: Iterable[Any], durations: Any) -> GameRecord:
-    """The GameRecord of an assembly game given its rows ``(human, robot, time)`` (as returned
-    by :func:`hrcopt.tasks.assembly.replay`) and its :class:`~hrcopt.tasks.assembly.Durations`;
-    G of each move follows Table 2."""
-    human_g = {"g": 1.0, "w": 0.0, "b": -1.0}
-    iterations = []
-    for row in rows:
-        moves = [Move("human", "human", row.human, durations.human_time(row.human), human_g[row.human])]
-        if row.robot is not None:
-            r = row.robot
-            if r == "w":
-                g = 0.0
-            elif r == "g":
-                g = -1.0 if row.human == "b" else 1.0
-            else:
-                g = 1.0 if row.human == "b" else -1.0
-            moves.append(Move("robot", "robot", r, durations.robot_time(r), g))
-        iterations.append(IterationRecord(tuple(moves)))
-    return GameRecord(tuple(iterations))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -341,151 +263,72 @@ def measure_all(record: GameRecord, names: Iterable[str] | None = None) -> dict[
     return {m.name: m(record) for m in chosen}
 
 
-# ---------------------------------------------------------------------------------------------
-# Reward rules {R} usable in a MetricSet (Eq. 7).
 
 
-@dataclass(frozen=True)
-class ConstantReward:
-    """R = ``value`` for every action (C1 of Sec. 5.2 is R = 1)."""
+#: Measurable metrics whose value over a game is the sum of their values over its iterations:
+#: only those can be the stage costs of a planning robot (the Bellman method, Eq. 8).
+ADDITIVE_METRICS = (
+    "time_to_completion",
+    "number_of_human_errors",
+    "number_of_robot_errors",
+    "number_of_actions",
+    "effort",
+    "human_idle_time",
+)
 
-    value: float = 1.0
+#: Short names accepted wherever a metric is named (the command line's ``--weights``).
+METRIC_ALIASES = {"time": "time_to_completion", "human_errors": "number_of_human_errors",
+                  "errors": "number_of_human_errors", "robot_errors": "number_of_robot_errors",
+                  "actions": "number_of_actions", "idle_time": "human_idle_time"}
 
-    def reward(self, profile: ActionProfile, agent: int, progress: tuple[float, ...], iteration: Iteration) -> float:
-        return float(self.value)
+
+def metric_name(name: str) -> str:
+    """The catalogue's name of a metric given by its name or a short alias (``time``)."""
+    resolved = METRIC_ALIASES.get(name, name)
+    get_metric(resolved)
+    return resolved
 
 
-@dataclass(frozen=True)
-class PostureComfortReward:
-    """The reward of the posture metric (Sec. 3): ``R = 1 - 2 d`` for every agent, d the
-    discomfort (:func:`posture_discomfort`) of the posture the profile imposes on the human
-    agents (the worst one when there are several). A comfortable posture is worth 1, a
-    not-recommended one -1; the term is shared by the team, as the gutter is.
-
-    The angle of an action is ``angles[name]`` when ``angles`` is given, else the action's
-    name read as a number of degrees."""
-
-    angles: Mapping[str, float] = field(default_factory=dict)
-    comfort: ComfortRange = ISO_GUTTER_COMFORT
-
-    def angle(self, action: str) -> float:
-        if action in self.angles:
-            return float(self.angles[action])
+def parse_weights(text: str | Iterable[str]) -> dict[str, float]:
+    """``"time=1,effort=0.5"`` (or a list of ``metric=eps``) -> {catalogue name: eps}, each
+    eps a number in [0, 1] (Eq. 7's weights)."""
+    items = [p for chunk in ([text] if isinstance(text, str) else list(text)) for p in str(chunk).split(",") if p.strip()]
+    if not items:
+        raise InvalidGameError(f"weights are written metric=eps,metric=eps (e.g. time=1,effort=0.5), got {text!r}")
+    out: dict[str, float] = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip():
+            raise InvalidGameError(f"a weight is written metric=eps (e.g. time=1), got {item.strip()!r}")
         try:
-            return float(action)
+            eps = float(value)
         except ValueError:
-            raise InvalidGameError(
-                f"the posture rule needs the angle of action {action!r}: give it in 'angles' or name the action by its angle"
-            ) from None
-
-    def reward(self, profile: ActionProfile, agent: int, progress: tuple[float, ...], iteration: Iteration) -> float:
-        humans = [i for i, a in enumerate(iteration.agents) if a.kind == "human"]
-        if not humans:
-            return 1.0
-        worst = max(posture_discomfort(self.angle(profile.actions[i]), self.comfort) for i in humans)
-        return 1.0 - 2.0 * worst
+            raise InvalidGameError(f"weight of metric {name.strip()!r} must be a number in [0, 1], got {value.strip()!r}") from None
+        if not (0.0 <= eps <= 1.0):
+            raise InvalidGameError(f"weight of metric {name.strip()!r} must be in [0, 1] (Eq. 7), got {value.strip()!r}")
+        out[metric_name(name.strip())] = eps
+    return out
 
 
-RuleFactory = Callable[..., Any]
+def stage_weights(weights: Mapping[str, float], what: str = "the metric set") -> dict[str, float]:
+    """The weights of a planning robot's objective (Eq. 8 with costs): every metric must be
+    measurable and additive over iterations, at least one weight > 0."""
+    clean: dict[str, float] = {}
+    for name, eps in weights.items():
+        m = metric_name(name)
+        if m not in ADDITIVE_METRICS:
+            raise UnknownNameError(
+                f"{what}: metric {m!r} is not a sum over iterations, so a planning robot cannot minimise it; "
+                f"expected one of {', '.join(ADDITIVE_METRICS)}"
+            )
+        clean[m] = clean.get(m, 0.0) + float(eps)
+    if not any(v > 0 for v in clean.values()):
+        raise InvalidGameError(f"{what} names no metric with a weight > 0 to minimise (got {dict(weights) or 'none'}); "
+                               "give one, e.g. with_weights(time_to_completion=1)")
+    return clean
 
 
-class FasterAgentYields:
-    """Eq. 13 (C2, time to completion): R_{i,a} = -1 if G_{i,a} > 0 and another agent i' did
-    a' with G_{i',a'} = 1 and t_{i',a'} < t_{i,a}; else 1. The slower agent is penalised for
-    acting when the faster one did the good action."""
-
-    def reward(self, profile: ActionProfile, agent: int, progress: tuple[float, ...], iteration: Iteration) -> float:
-        if progress[agent] <= 0:
-            return 1.0
-        mine = iteration.duration(agent, profile.actions[agent])
-        for other, g in enumerate(progress):
-            if other != agent and g == 1 and iteration.duration(other, profile.actions[other]) < mine:
-                return -1.0
-        return 1.0
-
-
-class ExpectedTimeRule:
-    """Eq. 14 (C3, time to completion considering human errors): Eq. 13's penalty applies only
-    when t_C2 < t_C1 (Eq. 15: C2 is expected to be faster for this human); otherwise R = 1, as
-    in C1. A tie goes to C1. The iteration must provide the quantities ``t_C1`` and ``t_C2``.
-
-    Eq. 14 as printed drops Eq. 13's ``t_{i',a'} < t_{i,a}``; keeping it makes C3's utilities
-    exactly C2's when C2 is selected ("we select between C1 and C2", Sec. 5.4) and changes no
-    robot choice."""
-
-    def reward(self, profile: ActionProfile, agent: int, progress: tuple[float, ...], iteration: Iteration) -> float:
-        if iteration.quantity("t_C2") < iteration.quantity("t_C1"):
-            return FasterAgentYields().reward(profile, agent, progress, iteration)
-        return 1.0
-
-
-def _faster_agent_yields() -> Any:
-    return FasterAgentYields()
-
-
-def _expected_time() -> Any:
-    return ExpectedTimeRule()
-
-
-def _posture_comfort(angles: Mapping[str, float] | None = None, comfort: Iterable[float] | None = None) -> PostureComfortReward:
-    bounds = ComfortRange(*comfort) if comfort is not None else ISO_GUTTER_COMFORT
-    return PostureComfortReward(dict(angles or {}), bounds)
-
-
-@dataclass(frozen=True)
-class RuleSpec:
-    """A named reward rule: its factory, its parameters (name -> description), the equation it
-    implements and the named quantities of the iteration it reads."""
-
-    name: str
-    factory: RuleFactory
-    parameters: Mapping[str, str]
-    description: str
-    quantities: tuple[str, ...] = ()
-
-
-REWARD_RULES: dict[str, RuleSpec] = {
-    "constant": RuleSpec("constant", ConstantReward, {"value": "the reward of every action (default 1)"},
-                         "R = value (C1 of Sec. 5.2: R = 1)"),
-    "faster-agent-yields": RuleSpec("faster-agent-yields", _faster_agent_yields, {},
-                                    "Eq. 13: R = -1 for the slower agent acting when a faster one did a good action"),
-    "expected-time": RuleSpec("expected-time", _expected_time, {},
-                              "Eq. 14: Eq. 13 when t_C2 < t_C1 (Eq. 15), else R = 1; needs the quantities t_C1, t_C2",
-                              ("t_C1", "t_C2")),
-    "posture-comfort": RuleSpec("posture-comfort", _posture_comfort,
-                                {"angles": "action name -> angle in degrees (default: the name is the angle)",
-                                 "comfort": "[low, high, limit_low, limit_high] in degrees (default [-20, 20, -30, 30])"},
-                                "Sec. 3 posture: R = 1 - 2 d, d the human's ISO 11226-style discomfort"),
-}
-
-
-def reward_rule(name: str, **parameters: Any) -> Any:
-    """Build the reward rule called ``name`` with its parameters."""
-    try:
-        spec = REWARD_RULES[name]
-    except (KeyError, TypeError):
-        raise UnknownNameError(f"unknown reward rule {name!r}; expected one of {', '.join(sorted(REWARD_RULES))}") from None
-    unknown = set(parameters) - set(spec.parameters)
-    if unknown:
-        allowed = ", ".join(spec.parameters) or "none"
-        raise InvalidGameError(f"reward rule {name!r} has no parameter {', '.join(sorted(unknown))}; allowed: {allowed}")
-    try:
-        return spec.factory(**parameters)
-    except HrcoptError:
-        raise
-    except (TypeError, ValueError) as exc:
-        raise InvalidGameError(f"reward rule {name!r}: bad parameters {parameters}: {exc}") from None
-
-
-def register_reward_rule(spec: RuleSpec) -> None:
-    """Make a reward rule available by name (in scenario files too)."""
-    REWARD_RULES[spec.name] = spec
-
-
-__all__ = [
-    "CATALOGUE", "REWARD_RULES", "TASK_TYPES", "ComfortRange", "ConstantReward", "GameRecord", "ISO_GUTTER_COMFORT",
-    "IterationRecord", "Metric", "Move", "POSTURE", "PostureComfortReward", "RuleSpec", "assembly_record",
-    "get_metric", "human_effort", "human_idle_time", "measure_all", "metrics_for", "number_of_actions",
-    "number_of_human_errors", "number_of_robot_errors", "posture", "posture_discomfort", "register_metric",
-    "register_reward_rule", "reward_rule", "time_to_completion",
-]
+def iteration_cost(record: IterationRecord, weights: Mapping[str, float]) -> float:
+    """sum_m eps_m M_m of one iteration's moves (the stage cost of Eq. 8)."""
+    game = GameRecord((record,))
+    return float(sum(eps * get_metric(name).measure(game) for name, eps in weights.items() if eps))  # type: ignore[misc]

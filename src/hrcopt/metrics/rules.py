@@ -1,0 +1,256 @@
+"""Reward rules {R} (Eq. 7) and the quantities they read.
+
+Rules, addressed by name so that a scenario file can pick them without code
+(:data:`REWARD_RULES`, ``reward_rule(name, **parameters)``):
+
+* ``constant``: R = value (C1 of Sec. 5.2 is R = 1);
+* ``faster-agent-yields``: Eq. 13, the slower agent does not interfere with a faster agent's
+  good action (C2);
+* ``expected-time``: Eq. 14, Eq. 13 only when t_C2 < t_C1 (Eq. 15), else R = 1 (C3);
+* ``posture-comfort``: the human-posture metric of the gutter example (Sec. 3).
+
+Quantities (:class:`~hrcopt.core.utility.Quantity`): :class:`TimePerUnit` is Eq. 15 for any
+task, the expected time per task unit when the robot decides by a given metric set;
+:class:`FixedQuantity` a number. A rule lists the quantities it reads in ``quantities``; the
+robot computes them when its metric set needs them (:attr:`MetricSet.quantities`).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from hrcopt.core.profiles import ActionProfile
+from hrcopt.core.utility import Iteration, MetricSet, Quantity, QuantityContext
+from hrcopt.errors import HrcoptError, InvalidGameError, UnknownNameError
+from hrcopt.metrics.catalogue import ISO_GUTTER_COMFORT, ComfortRange, posture_discomfort
+
+#: Eq. 15 as the authors' code computes it: rounded to 4 decimals before t_C2 < t_C1.
+ROUND_TIME_PER_UNIT = 4
+
+
+# ---------------------------------------------------------------------------------------------
+# Quantities
+
+
+@dataclass(frozen=True)
+class FixedQuantity:
+    """A named number, the same in every iteration."""
+
+    name: str
+    value: float
+
+    def evaluate(self, context: QuantityContext) -> float:
+        return float(self.value)
+
+
+@dataclass(frozen=True, eq=False)
+class TimePerUnit:
+    """Eq. 15 for any task: the expected time per task unit when the deciding agent reacts by
+    the decision function under ``metrics``,
+
+        t_C = sum_p P(p) T(p, r(p)) / sum_p P(p) N_c(p, r(p)),
+
+    over the combinations p of the actions of the agents it observes (those before it in a
+    sequential iteration), weighted by their action probabilities (Sec. 5.4.1); r(p) is the
+    decision after p, T the profile's time (sum of the durations, or the longest for
+    simultaneous moves) and N_c the task units the profile completes (the actions'
+    ``units``: the cubes placed). Rounded to 4 decimals as in the authors' code; infinite
+    when no unit is ever completed."""
+
+    name: str
+    metrics: MetricSet
+
+    def evaluate(self, context: QuantityContext) -> float:
+        it = context.iteration
+        observed = list(it.agents[: context.agent]) if it.order == "sequential" else []
+        if not observed:
+            raise InvalidGameError(
+                f"quantity {self.name!r} (Eq. 15) averages over the actions the robot observes; "
+                f"agent {it.agents[context.agent].name!r} observes none"
+            )
+        missing = [a.name for a in observed if a.name not in it.behaviour]
+        if missing:
+            raise InvalidGameError(
+                f"quantity {self.name!r} (Eq. 15) weighs the actions of {missing[0]!r} by their probabilities: "
+                "give its behaviour (a human model)"
+            )
+        bare = Iteration(it.agents, it.constraint, it.iteration_time, it.order, {}, it.behaviour, it.state)
+        time = units = 0.0
+        for combo in itertools.product(*(a.action_names for a in observed)):
+            p = math.prod(it.behaviour[a.name].get(x, 0.0) for a, x in zip(observed, combo))
+            if p <= 0:
+                continue
+            given = {a.name: x for a, x in zip(observed, combo)}
+            solution = context.decision.decide(bare, self.metrics, given)
+            if solution.profile is None:
+                raise InvalidGameError(
+                    f"quantity {self.name!r} (Eq. 15): the decision of {self.metrics.name!r} after {given} is a lottery, "
+                    "not a single action profile"
+                )
+            moves = [bare.agents[i].action(x) for i, x in enumerate(solution.profile.actions)]
+            durations = [m.duration for m in moves]
+            time += p * (max(durations) if bare.order == "simultaneous" else sum(durations))
+            units += p * sum(m.units for m in moves)
+        if units <= 0:
+            return math.inf
+        return round(time / units, ROUND_TIME_PER_UNIT)
+
+
+# ---------------------------------------------------------------------------------------------
+# Reward rules
+
+
+@dataclass(frozen=True)
+class ConstantReward:
+    """R = ``value`` for every action (C1 of Sec. 5.2 is R = 1)."""
+
+    value: float = 1.0
+
+    def reward(self, profile: ActionProfile, agent: int, progress: tuple[float, ...], iteration: Iteration) -> float:
+        return float(self.value)
+
+
+@dataclass(frozen=True)
+class FasterAgentYields:
+    """Eq. 13 (C2, time to completion): R_{i,a} = -1 if G_{i,a} > 0 and another agent i' did
+    a' with G_{i',a'} = 1 and t_{i',a'} < t_{i,a}; else 1. The slower agent is penalised for
+    acting when the faster one did the good action."""
+
+    def reward(self, profile: ActionProfile, agent: int, progress: tuple[float, ...], iteration: Iteration) -> float:
+        if progress[agent] <= 0:
+            return 1.0
+        mine = iteration.duration(agent, profile.actions[agent])
+        for other, g in enumerate(progress):
+            if other != agent and g == 1 and iteration.duration(other, profile.actions[other]) < mine:
+                return -1.0
+        return 1.0
+
+
+@dataclass(frozen=True)
+class ExpectedTimeRule:
+    """Eq. 14 (C3, time to completion considering human errors): Eq. 13's penalty applies only
+    when t_C2 < t_C1 (Eq. 15: C2 is expected to be faster for this human); otherwise R = 1, as
+    in C1. A tie goes to C1. ``baseline`` and ``faster`` are the quantities t_C1 and t_C2.
+
+    Eq. 14 as printed drops Eq. 13's ``t_{i',a'} < t_{i,a}``; keeping it makes C3's utilities
+    exactly C2's when C2 is selected ("we select between C1 and C2", Sec. 5.4) and changes no
+    robot choice."""
+
+    baseline: Quantity
+    faster: Quantity
+
+    @property
+    def quantities(self) -> tuple[Quantity, ...]:
+        return (self.baseline, self.faster)
+
+    def reward(self, profile: ActionProfile, agent: int, progress: tuple[float, ...], iteration: Iteration) -> float:
+        if iteration.quantity(self.faster.name) < iteration.quantity(self.baseline.name):
+            return FasterAgentYields().reward(profile, agent, progress, iteration)
+        return 1.0
+
+
+@dataclass(frozen=True)
+class PostureComfortReward:
+    """The reward of the posture metric (Sec. 3): ``R = 1 - 2 d`` for every agent, d the
+    discomfort (:func:`~hrcopt.metrics.catalogue.posture_discomfort`) of the posture the
+    profile imposes on the human agents (the worst one when there are several). A comfortable
+    posture is worth 1, a not-recommended one -1; the term is shared by the team, as the
+    gutter is.
+
+    The angle of an action is ``angles[name]`` when ``angles`` is given, else the action's
+    name read as a number of degrees."""
+
+    angles: Mapping[str, float] = field(default_factory=dict)
+    comfort: ComfortRange = ISO_GUTTER_COMFORT
+
+    def angle(self, action: str) -> float:
+        if action in self.angles:
+            return float(self.angles[action])
+        try:
+            return float(action)
+        except ValueError:
+            raise InvalidGameError(
+                f"the posture rule needs the angle of action {action!r}: give it in 'angles' or name the action by its angle"
+            ) from None
+
+    def reward(self, profile: ActionProfile, agent: int, progress: tuple[float, ...], iteration: Iteration) -> float:
+        humans = [i for i, a in enumerate(iteration.agents) if a.kind == "human"]
+        if not humans:
+            return 1.0
+        worst = max(posture_discomfort(self.angle(profile.actions[i]), self.comfort) for i in humans)
+        return 1.0 - 2.0 * worst
+
+
+RuleFactory = Callable[..., Any]
+
+
+@dataclass(frozen=True)
+class RuleSpec:
+    """A named reward rule: its factory, its parameters (name -> description), the equation it
+    implements and the names of the quantities it reads (the factory gets them, as Quantity
+    objects, in ``quantities``)."""
+
+    name: str
+    factory: RuleFactory
+    parameters: Mapping[str, str]
+    description: str
+    quantities: tuple[str, ...] = ()
+
+
+def _expected_time(quantities: Mapping[str, Quantity] | None = None) -> ExpectedTimeRule:
+    from hrcopt.metrics.sets import C1, C2
+
+    found = dict(quantities or {})
+    return ExpectedTimeRule(found.get("t_C1", TimePerUnit("t_C1", C1)), found.get("t_C2", TimePerUnit("t_C2", C2)))
+
+
+def _posture_comfort(angles: Mapping[str, float] | None = None, comfort: Iterable[float] | None = None) -> PostureComfortReward:
+    bounds = ComfortRange(*comfort) if comfort is not None else ISO_GUTTER_COMFORT
+    return PostureComfortReward(dict(angles or {}), bounds)
+
+
+REWARD_RULES: dict[str, RuleSpec] = {
+    "constant": RuleSpec("constant", ConstantReward, {"value": "the reward of every action (default 1)"},
+                         "R = value (C1 of Sec. 5.2: R = 1)"),
+    "faster-agent-yields": RuleSpec("faster-agent-yields", FasterAgentYields, {},
+                                    "Eq. 13: R = -1 for the slower agent acting when a faster one did a good action"),
+    "expected-time": RuleSpec("expected-time", _expected_time, {},
+                              "Eq. 14: Eq. 13 when t_C2 < t_C1 (Eq. 15), else R = 1; reads the quantities t_C1, t_C2 "
+                              "(by default Eq. 15 under C1 and C2)", ("t_C1", "t_C2")),
+    "posture-comfort": RuleSpec("posture-comfort", _posture_comfort,
+                                {"angles": "action name -> angle in degrees (default: the name is the angle)",
+                                 "comfort": "[low, high, limit_low, limit_high] in degrees (default [-20, 20, -30, 30])"},
+                                "Sec. 3 posture: R = 1 - 2 d, d the human's ISO 11226-style discomfort"),
+}
+
+
+def reward_rule(name: str, quantities: Mapping[str, Quantity] | None = None, **parameters: Any) -> Any:
+    """Build the reward rule called ``name`` with its parameters; ``quantities`` (name ->
+    Quantity) replaces the default definitions of the quantities the rule reads."""
+    try:
+        spec = REWARD_RULES[name]
+    except (KeyError, TypeError):
+        raise UnknownNameError(f"unknown reward rule {name!r}; expected one of {', '.join(sorted(REWARD_RULES))}") from None
+    unknown = set(parameters) - set(spec.parameters)
+    if unknown:
+        allowed = ", ".join(spec.parameters) or "none"
+        raise InvalidGameError(f"reward rule {name!r} has no parameter {', '.join(sorted(unknown))}; allowed: {allowed}")
+    try:
+        if spec.quantities:
+            return spec.factory(quantities=quantities, **parameters)
+        return spec.factory(**parameters)
+    except HrcoptError:
+        raise
+    except (TypeError, ValueError) as exc:
+        raise InvalidGameError(f"reward rule {name!r}: bad parameters {parameters}: {exc}") from None
+
+
+def register_reward_rule(spec: RuleSpec) -> None:
+    """Make a reward rule available by name (in scenario files too)."""
+    if not isinstance(spec, RuleSpec):
+        raise InvalidGameError(f"register_reward_rule expects a RuleSpec, got {type(spec).__name__}")
+    REWARD_RULES[spec.name] = spec
