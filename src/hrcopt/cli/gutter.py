@@ -12,6 +12,7 @@ import typer
 from hrcopt.cli.app import app, emit_json
 from hrcopt.errors import InvalidGameError, UnknownNameError
 from hrcopt.report.gutter import behaviour_figure, learning_curve_figure
+from hrcopt.strategies import Dominance
 from hrcopt.tasks.gutter import METHODS, METRIC_SETS, GutterTask, evaluate, get_metric_set, simulate_episode, train
 
 gutter_app = typer.Typer(help="The gutter-and-ball task of Sec. 3 (reinforcement learning, dominance).",
@@ -42,8 +43,7 @@ def run_training(method: str, metrics: str, episodes: int, seed: int, out: Path)
         trainings[name] = training
         behaviour = evaluate(training.policy, starts, np.random.default_rng(seed + 1))
         summaries[name] = behaviour.summary()
-        policy = training.policy
-        shown[name] = simulate_episode(task, get_metric_set(name), lambda x, v, p=policy: p.decide(x, v),
+        shown[name] = simulate_episode(task, get_metric_set(name), training.policy.chooser(Dominance()),
                                        SHOWN_START * task.physics.length, np.random.default_rng(seed + 2))
     curve = trainings[chosen.name].curve
     tag = f"{method}_{chosen.name.replace('+', '-')}"
@@ -54,8 +54,8 @@ def run_training(method: str, metrics: str, episodes: int, seed: int, out: Path)
     curve_doc = {"unit": curve.unit, "points": int(curve.returns.size),
                  "first_return": round(float(curve.returns[0]), 4) if np.isfinite(curve.returns[0]) else None,
                  "last_return": round(float(np.mean(curve.returns[-max(1, curve.returns.size // 20):])), 4)}
-    shown_doc = {name: {"steps_to_centre": run["steps_to_centre"],
-                        "max_human_angle_deg": round(float(np.max(np.abs(run["human_posture"]))), 2)}
+    shown_doc = {name: {"steps_to_centre": run.steps_to_centre,
+                        "max_human_angle_deg": round(float(np.max(np.abs(run.human_posture))), 2)}
                  for name, run in shown.items()}
     return {"task": "gutter", "method": method, "metrics": chosen.name, "seed": seed,
             "episodes": episodes if method == "q-learning" else None,

@@ -1,14 +1,18 @@
 """Figures of the gutter-and-ball task (Sec. 3): the robot's learning curve, and the learned
 behaviour under two metric sets (ball position and the angle the human holds over time).
-They draw result data (:class:`~hrcopt.tasks.gutter.LearningCurve`, episode trajectories);
-nothing here trains or simulates."""
+They draw result data (:class:`~hrcopt.tasks.gutter.LearningCurve`,
+:class:`~hrcopt.tasks.gutter.Episode`); nothing here trains or simulates."""
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from hrcopt.tasks.gutter import Episode, LearningCurve
 
 COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red")
 
@@ -43,7 +47,7 @@ def moving_average(values: np.ndarray, window: int) -> np.ndarray:
     return (c[n] - c[lo]) / (n - lo)
 
 
-def learning_curve_figure(curve, stem: str | Path, title: str = "", formats: Sequence[str] = ("png", "svg")) -> list[Path]:
+def learning_curve_figure(curve: LearningCurve, stem: str | Path, title: str = "", formats: Sequence[str] = ("png", "svg")) -> list[Path]:
     """The learning curve: for Q-learning the return of each episode and its moving average;
     for value iteration the expected return of the greedy policy after sweep k, and the
     Bellman residual max |V_{k+1} - V_k| (log scale)."""
@@ -76,7 +80,7 @@ def learning_curve_figure(curve, stem: str | Path, title: str = "", formats: Seq
     return paths
 
 
-def behaviour_figure(runs: Mapping[str, Mapping[str, np.ndarray]], stem: str | Path, comfort: float = 20.0,
+def behaviour_figure(runs: Mapping[str, Episode], stem: str | Path, comfort: float = 20.0,
                      limit: float = 30.0, title: str = "", formats: Sequence[str] = ("png", "svg")) -> list[Path]:
     """The learned behaviour under each metric set (one episode each, keyed by the metric set's
     name): the ball's position relative to the centre C_g over time, the robot's angle, and
@@ -86,9 +90,9 @@ def behaviour_figure(runs: Mapping[str, Mapping[str, np.ndarray]], stem: str | P
     fig, (top, middle, bottom) = plt.subplots(3, 1, figsize=(8, 8.5), sharex=True)
     for k, (name, run) in enumerate(runs.items()):
         colour = COLOURS[k % len(COLOURS)]
-        top.plot(run["time"], run["ball_position"], "-o", ms=3, color=colour, label=name)
-        middle.stairs(run["robot_angle"], run["time"], baseline=None, color=colour, lw=1.6, label=name)
-        bottom.stairs(run["human_posture"], run["time"], baseline=None, color=colour, lw=1.6, label=name)
+        top.plot(run.time, run.ball_position, "-o", ms=3, color=colour, label=name)
+        middle.stairs(run.robot_angle, run.time, baseline=None, color=colour, lw=1.6, label=name)
+        bottom.stairs(run.human_posture, run.time, baseline=None, color=colour, lw=1.6, label=name)
     top.axhline(0.0, color="k", lw=0.8)
     top.set_ylabel("ball position C_b - C_g (m)")
     top.legend(title="metric set", loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
