@@ -37,7 +37,7 @@ from hrcopt.tasks.gutter import (
     train_value_iteration,
 )
 
-from .conftest import run_cli
+from tests.conftest import run_cli
 
 TASK = GutterTask()
 STARTS = np.tile([-0.4, -0.3, -0.2, -0.1, 0.1, 0.2, 0.3, 0.4], 3)

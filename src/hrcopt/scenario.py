@@ -190,7 +190,13 @@ class ComparisonRule:
     units: Mapping[tuple[str, str], float] = field(default_factory=dict)
 
     @property
-    def quantities(self) -> tuple[str, ...]:
+    def action_names(self) -> tuple[str, ...]:
+        """The action names the rule's conditions compare with."""
+        return tuple(dict.fromkeys(t.value for c in self.cases for w in c.when for t in (w.left, w.right)  # type: ignore[misc]
+                                   if t.kind == "literal"))
+
+    @property
+    def quantity_names(self) -> tuple[str, ...]:
         return tuple(dict.fromkeys(t.subject for c in self.cases for w in c.when for t in (w.left, w.right) if t.kind == "quantity"))
 
     def reward(self, profile: ActionProfile, agent: int, progress: tuple[float, ...], iteration: Iteration) -> float:
@@ -478,9 +484,9 @@ class Scenario:
         if spec is None:
             raise ScenarioError(f"{self.source}: simulation: expected a [simulation] table (cubes, games, seed)")
         from hrcopt.humans import HumanModel
-        from hrcopt.sim.engine import simulate_point
-        from hrcopt.sim.policy import ReactionPolicy
+        from hrcopt.sim.points import simulate_point
         from hrcopt.tasks.assembly import Durations
+        from hrcopt.tasks.assembly.simulation import ReactionPolicy
 
         human, robot = self.agents
         durations = Durations(tuple(human.action(a).duration for a in ("g", "w", "b")),
@@ -756,7 +762,7 @@ def _parse(document: Any, source: str) -> Scenario:
                     r.number(rt.get("default", 1.0), _join(rk, "default")),
                     units,
                 )
-                wanted.extend(rule.quantities)
+                wanted.extend(rule.quantity_names)
             terms.append(WeightedReward(tuple(metric_names), rule, weight))
         for q in wanted:
             if q not in specs:

@@ -8,23 +8,28 @@ import typer
 from hrcopt.cli.app import app, emit_json
 from hrcopt.humans import HumanModel
 from hrcopt.report.tree import tree_dot, tree_json, tree_text
-from hrcopt.tasks.assembly import Durations, get_case, replay, robot
+from hrcopt.metrics import get_metric_set
+from hrcopt.tasks.assembly import Durations, replay, robot
 
-CASE_HELP = "The reward rule: C1 (state of the art), C2 (Eq. 13, time), C3 (Eq. 14, needs --i1 --i2)."
+CASE_HELP = ("The metric set: C1 (state of the art), C2 (Eq. 13, time), C3 (Eq. 14, needs --i1 --i2) or any registered "
+             "one (hrcopt metrics).")
 HUMAN_TIME_HELP = "Human durations: one number (g and b; a wait takes 0 s) or three, g,w,b."
 ROBOT_TIME_HELP = "Robot durations: one number (g and c; a wait takes 0 s) or three, g,w,c."
 
 
 def _robot(case: str, human_time: str, robot_time: str, i1: float | None, i2: float | None):
-    metrics = get_case(case)
+    metrics = get_metric_set(case)
     durations = Durations(human_time.split(",") if isinstance(human_time, str) else human_time,
                           robot_time.split(",") if isinstance(robot_time, str) else robot_time)
     model = None
-    if metrics.name == "C3" or i1 is not None or i2 is not None:
+    if metrics.quantities or i1 is not None or i2 is not None:
         if i1 is None or i2 is None:
             from hrcopt.errors import InvalidProbabilityError
 
-            raise InvalidProbabilityError("case C3 needs the human model: give both --i1 and --i2 (probabilities in [0, 1])")
+            names = ", ".join(q.name for q in metrics.quantities)
+            raise InvalidProbabilityError(f"metric set {metrics.name} reads {names} (Eq. 15), computed from the human model: "
+                                          "give both --i1 and --i2 (probabilities in [0, 1])" if names else
+                                          "the human model needs both --i1 and --i2 (probabilities in [0, 1])")
         model = HumanModel(i1, i2)
     return robot(metrics, durations, model)
 

@@ -13,9 +13,9 @@ from hrcopt.errors import InvalidGameError
 
 CORRECTION_HELP = ("When a wrong cube goes: 'immediate' (the robot's next action corrects it, as C1-C3 do) or "
                    "'deferred' (any time before completion, under Board's rules).")
-WEIGHT_HELP = ("Objective term metric=eps (repeatable), metrics of the catalogue that add up over iterations: "
-               "time_to_completion (or time), number_of_human_errors (or human_errors), number_of_robot_errors, "
-               "number_of_actions, effort, human_idle_time. Default: time_to_completion=1.")
+WEIGHT_HELP = ("What the robot minimises, metric=eps,... (eps in [0, 1], Eq. 7), metrics of the catalogue that add up "
+               "over iterations: time_to_completion (or time), number_of_human_errors (or human_errors), "
+               "number_of_robot_errors, number_of_actions, effort, human_idle_time. Default: time=1.")
 
 
 def _floats(text: str, name: str) -> tuple[float, ...]:
@@ -38,49 +38,52 @@ def optimize(
     robot_pass_time: float = typer.Option(0.0, "--robot-pass-time", help="Seconds of a robot pass (0 in Sec. 5.4; Nao saying it passes: 20)."),
     human_time: float = typer.Option(15.0, "--human-time", help="Seconds of the human's g and b (15 in Sec. 5.4, 20 in Sec. 5.3)."),
     correction: str = typer.Option("immediate", "--correction", help=CORRECTION_HELP),
-    weight: list[str] | None = typer.Option(None, "--weight", help=WEIGHT_HELP),
+    weights: str | None = typer.Option(None, "--weights", help=WEIGHT_HELP),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
 ) -> None:
-    """The optimal robot policy (Eq. 8 on the assembly MDP): its reaction to each human action in
+    """The optimal robot policy (Eq. 8 on the assembly task): its reaction to each human action in
     each state, and the exact expected time of C1, C2, C3 and the optimum."""
+    import numpy as np
+
     from hrcopt.humans import HumanModel
-    from hrcopt.sim.exact import exact_time
-    from hrcopt.sim.optimal import HUMAN_ERRORS, AssemblyStructure, Objective, evaluate_table, pass_durations, solve
-    from hrcopt.sim.policy import case_policy
+    from hrcopt.metrics import parse_weights
+    from hrcopt.sim.exact import evaluate_batch
+    from hrcopt.sim.optimal import TIME, optimal_assembly_policy
+    from hrcopt.sim.points import assembly_table, case_policy, model_probabilities
     from hrcopt.tasks.assembly import Durations
 
     model = HumanModel(i1, i2)
-    objective = Objective.parse(weight)
-    durations = pass_durations(Durations.from_ratio(ratio, human_time), human_pass_time, robot_pass_time)
-    solution = solve(cubes, durations, model, objective, correction=correction)
+    objective = parse_weights(weights) if weights is not None else dict(TIME)
+    durations = Durations.from_ratio(ratio, human_time).with_passes(human_pass_time, robot_pass_time)
+    policy, best = optimal_assembly_policy(cubes, durations, model, objective, correction)
     policies = {c: case_policy(c, cubes, durations, model) for c in ("C1", "C2", "C3")}
-    policies["optimal"] = solution.policy
-    times = {name: exact_time(cubes, durations, model, p) for name, p in policies.items()}
-    counting = AssemblyStructure(cubes, durations, HUMAN_ERRORS, correction)
-    errors = {name: evaluate_table(counting, model, p.table) for name, p in policies.items()}
-    from hrcopt.sim.optimal import reachable_states
-
-    reached = reachable_states(solution.structure, model, solution.table)
-    rows = [r for r in solution.decision_points()
-            if not r["wrong_cube"] or reached[solution.structure.state_index(r["cubes_placed"], True)]]
-    gap = (times["C3"][0] - times["optimal"][0]) / times["C3"][0] * 100
+    policies["optimal"] = policy
+    table = assembly_table(cubes, durations, correction)
+    p = model_probabilities(table, [model])
+    names = list(policies)
+    results = dict(zip(names, evaluate_batch(table, np.repeat(p, len(names), axis=0),
+                                              np.stack([policies[k].slots(table) for k in names]), ("number_of_human_errors",))))
+    rows = [{"cubes_placed": r["state"].placed, "wrong_cube": r["state"].wrong, "human_action": r["observed"]["human"],
+             "robot_action": r["action"]} for r in best.decision_points()]
+    gap = (results["C3"].mean - results["optimal"].mean) / results["C3"].mean * 100
     if as_json:
         emit_json({
             "cubes": cubes, "ratio": ratio, "I1": model.i1, "I2": model.i2, "I3": round(model.i3, 12),
             "human_time": list(durations.human), "robot_time": list(durations.robot),
-            "correction": correction, "objective": objective.weights,
+            "correction": correction, "objective": dict(best.weights),
             "policy": rows,
-            "expected_time": {k: times[k][0] for k in ("C1", "C2", "C3", "optimal")},
-            "std_time": {k: times[k][1] for k in ("C1", "C2", "C3", "optimal")},
-            "expected_human_errors": errors,
-            "expected_cost": solution.expected_cost,
+            "expected_time": {k: results[k].mean for k in names},
+            "std_time": {k: results[k].std for k in names},
+            "expected_human_errors": {k: results[k].measures["number_of_human_errors"] for k in names},
+            "expected_cost": best.expected_cost,
             "gap_C3_optimal_pct": gap,
             "c3_reactions": policies["C3"].reactions,
-            "bellman_residual": solution.residual,
+            "bellman_residual": best.residual,
         })
         return
+    label = " + ".join(f"{eps:g}*{name}" for name, eps in best.weights.items())
     typer.echo(f"{cubes} cubes, t_h/t_r = 1/{ratio:g}, human pass {durations.human[1]:g} s, robot pass {durations.robot[1]:g} s; "
-               f"I1={model.i1:g} I2={model.i2:g} I3={model.i3:g}; objective {objective.label()}; corrections {correction}")
+               f"I1={model.i1:g} I2={model.i2:g} I3={model.i3:g}; objective {label}; corrections {correction}")
     typer.echo("optimal policy (state at the human's turn -> robot reaction to g / w / b):")
     by_state: dict[tuple[int, bool], dict[str, str]] = {}
     for r in rows:
@@ -89,9 +92,10 @@ def optimize(
         cells = " / ".join(f"{h}->{reactions[h]}" if h in reactions else f"{h}: done" for h in "gwb")
         typer.echo(f"  placed {placed}{', wrong cube on board' if wrong else ''}: {cells}")
     typer.echo(f"C3 chose {policies['C3'].reactions} (Eq. 15)")
-    for name in ("C1", "C2", "C3", "optimal"):
-        mean, std = times[name]
-        typer.echo(f"  {name:8s} expected time {mean:10.3f} s (std {std:9.3f}), expected human errors {errors[name]:.4f}")
+    for name in names:
+        r = results[name]
+        typer.echo(f"  {name:8s} expected time {r.mean:10.3f} s (std {r.std:9.3f}), "
+                   f"expected human errors {r.measures['number_of_human_errors']:.4f}")
     typer.echo(f"gap C3 -> optimum: {gap:.2f} %")
 
 
@@ -114,9 +118,10 @@ def compare(
     tables, figures and the largest and mean gap of C3 to the optimum per pass time."""
     from hrcopt.humans.bayesian import DirichletHuman
     from hrcopt.report.compare import write_compare
-    from hrcopt.sim.adaptive import PLANNERS, adaptive_grid
+    from hrcopt.sim.adaptive import PLANNERS
+    from hrcopt.sim.compare import adaptive_grid, compare_grid
     from hrcopt.sim.engine import check_games
-    from hrcopt.sim.optimal import CORRECTIONS, compare_grid
+    from hrcopt.tasks.assembly import CORRECTIONS
 
     check_games(games)
     times = _floats(pass_times, "--pass-times")
@@ -167,14 +172,14 @@ def regret(
     """The adaptive robot's regret against the known-model robot for games of increasing length."""
     from hrcopt.humans import HumanModel
     from hrcopt.humans.bayesian import DirichletHuman
-    from hrcopt.sim.adaptive import PLANNERS, regret_by_length
+    from hrcopt.sim.adaptive import PLANNERS
+    from hrcopt.sim.compare import regret_by_length
     from hrcopt.sim.engine import check_games
-    from hrcopt.sim.optimal import pass_durations
     from hrcopt.tasks.assembly import Durations
 
     check_games(games)
     model = HumanModel(i1, i2)
-    durations = pass_durations(Durations.from_ratio(ratio), human_pass_time)
+    durations = Durations.from_ratio(ratio).with_passes(human=human_pass_time)
     sizes = tuple(int(c) for c in _floats(cubes, "--cubes"))
     planners = PLANNERS if planner == "both" else (planner,)
     belief = DirichletHuman(_floats(prior, "--prior"))

@@ -13,9 +13,8 @@ ROBOT_TIME_HELP = "Robot durations g,w,c in seconds (overrides --ratio; one numb
 
 
 def _configuration(cubes: int, ratio: float, human_time: str | None, robot_time: str | None):
-    from hrcopt.sim.policy import check_cubes
     from hrcopt.sim.sweep import Configuration
-    from hrcopt.tasks.assembly import Durations
+    from hrcopt.tasks.assembly import Durations, check_cubes
 
     check_cubes(cubes)
     if human_time is None and robot_time is None:

@@ -56,3 +56,26 @@ def check_iteration(iteration: Iteration, metrics: MetricSet | None = None, util
     problems = iteration_problems(iteration, metrics, utility)
     if problems:
         raise InvalidGameError(f"{len(problems)} problem(s) in the iteration: " + "; ".join(problems[:10]))
+
+
+def metric_set_problems(task, metrics: MetricSet) -> list[str]:  # noqa: ANN001 - a Task
+    """What is wrong with using ``metrics`` on ``task``: a rule that names an action no agent of
+    the task has (rules list the actions they name in ``action_names``), or a problem of the
+    initial state's iteration (:func:`iteration_problems`)."""
+    known = {a for agent in task.agents for a in agent.action_names}
+    problems = []
+    for term in metrics.terms:
+        for name in getattr(term.rule, "action_names", ()) or ():
+            if name not in known:
+                problems.append(f"metric set {metrics.name!r} names the action {name!r}, which no agent of the task has "
+                                f"(actions: {', '.join(sorted(known))})")
+    if not problems:
+        problems += iteration_problems(task.initial_state().iteration(), metrics)
+    return problems
+
+
+def check_metric_set(task, metrics: MetricSet) -> None:  # noqa: ANN001 - a Task
+    """Raise InvalidGameError listing every problem of :func:`metric_set_problems`."""
+    problems = metric_set_problems(task, metrics)
+    if problems:
+        raise InvalidGameError(f"{len(problems)} problem(s) with metric set {metrics.name!r} on this task: " + "; ".join(problems[:10]))

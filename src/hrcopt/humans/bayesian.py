@@ -1,11 +1,13 @@
-"""A learned human model: a Dirichlet posterior over the human's action probabilities.
+"""A learned human model: a Dirichlet posterior over a human's action probabilities.
 
-C3 (Eq. 14, 15) and the optimal solver need I1, I2, I3 (Sec. 5.4.1), which the paper assumes
-known. A robot that does not know its human starts from a Dirichlet(alpha_g, alpha_w, alpha_b)
-prior over (P(g), P(w), P(b)) and, after each human action it sees, adds one to that action's
-count (the Dirichlet is conjugate to the i.i.d. categorical human of Sec. 5.4.1). Its estimate
-of the human is the posterior mean, ``(alpha + counts) / sum(alpha + counts)``, which it feeds
-to C3's choice or to the optimal solver as a :class:`~hrcopt.humans.HumanModel`.
+C3 (Eq. 14, 15) and the optimal solver need the human's probabilities (I1, I2, I3 of Sec.
+5.4.1), which the paper assumes known. A robot that does not know its human starts from a
+Dirichlet(alpha) prior over the probabilities of the human's actions (g, w, b for the assembly
+task; any actions for another task) and, after each human action it sees, adds one to that
+action's count (the Dirichlet is conjugate to the i.i.d. categorical human of Sec. 5.4.1). Its
+estimate of the human is the posterior mean, ``(alpha + counts) / sum(alpha + counts)``: the
+belief is itself a behaviour model (:meth:`DirichletHuman.action_probabilities`), and
+:meth:`DirichletHuman.model` rounds it so that a robot can cache its decisions per estimate.
 
 The paper's conclusion names this as future work ("a predictive function to estimate human
 behavior"); nothing here changes the task, the method or the strategy.
@@ -16,69 +18,82 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
+from hrcopt.core.agents import Agent
 from hrcopt.errors import InvalidProbabilityError, UnknownActionError
-from hrcopt.humans.model import HUMAN_ACTIONS, HumanModel
+from hrcopt.humans.model import HUMAN_ACTIONS, ActionDistribution, HumanModel, _over_agent
 
 
-def _prior(alpha: Sequence[float]) -> tuple[float, float, float]:
+def _prior(alpha: Sequence[float], actions: tuple[str, ...]) -> tuple[float, ...]:
     values = tuple(alpha)
-    if len(values) != 3:
-        raise InvalidProbabilityError(f"a Dirichlet prior has three concentrations (alpha_g, alpha_w, alpha_b), got {alpha!r}")
+    if len(values) != len(actions):
+        raise InvalidProbabilityError(
+            f"a Dirichlet prior over the actions {', '.join(actions)} has {len(actions)} concentrations, got {alpha!r}"
+        )
     out = []
-    for name, a in zip(("alpha_g", "alpha_w", "alpha_b"), values):
+    for name, a in zip(actions, values):
         try:
             x = float(a)
         except (TypeError, ValueError):
-            raise InvalidProbabilityError(f"{name} must be a number > 0, got {a!r}") from None
+            raise InvalidProbabilityError(f"alpha_{name} must be a number > 0, got {a!r}") from None
         if not math.isfinite(x) or x <= 0:
-            raise InvalidProbabilityError(f"{name} must be a finite number > 0 (a Dirichlet concentration), got {a!r}")
+            raise InvalidProbabilityError(f"alpha_{name} must be a finite number > 0 (a Dirichlet concentration), got {a!r}")
         out.append(x)
-    return tuple(out)  # type: ignore[return-value]
+    return tuple(out)
 
 
 @dataclass(frozen=True)
 class DirichletHuman:
-    """The robot's belief about the human: Dirichlet(``alpha`` + ``counts``).
+    """The robot's belief about a human: Dirichlet(``alpha`` + ``counts``) over the
+    probabilities of ``actions`` (g, w, b by default).
 
-    ``alpha``: the prior concentrations (alpha_g, alpha_w, alpha_b), all > 0; (1, 1, 1), the
-    default, is uniform over the simplex. ``counts``: the human actions seen so far."""
+    ``alpha``: the prior concentrations, all > 0; all 1, the default, is uniform over the
+    simplex. ``counts``: the human actions seen so far."""
 
-    alpha: tuple[float, float, float] = (1.0, 1.0, 1.0)
-    counts: tuple[int, int, int] = (0, 0, 0)
+    alpha: tuple[float, ...] = (1.0, 1.0, 1.0)
+    counts: tuple[int, ...] | None = None
+    actions: tuple[str, ...] = HUMAN_ACTIONS
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "alpha", _prior(self.alpha))
-        counts = tuple(self.counts)
-        if len(counts) != 3 or any(isinstance(c, bool) or not isinstance(c, (int, np.integer)) or c < 0 for c in counts):
-            raise InvalidProbabilityError(f"counts are three integers >= 0 (g, w, b seen), got {self.counts!r}")
+        actions = tuple(self.actions)
+        if len(actions) < 2 or len(set(actions)) != len(actions):
+            raise InvalidProbabilityError(f"a Dirichlet belief needs at least two distinct actions, got {self.actions!r}")
+        object.__setattr__(self, "actions", actions)
+        object.__setattr__(self, "alpha", _prior(self.alpha, actions))
+        counts = (0,) * len(actions) if self.counts is None else tuple(self.counts)
+        if len(counts) != len(actions) or any(isinstance(c, bool) or not isinstance(c, (int, np.integer)) or c < 0 for c in counts):
+            raise InvalidProbabilityError(f"counts are {len(actions)} integers >= 0 (actions {', '.join(actions)} seen), got {self.counts!r}")
         object.__setattr__(self, "counts", tuple(int(c) for c in counts))
 
     @classmethod
-    def from_prior_mean(cls, model: HumanModel, strength: float) -> DirichletHuman:
-        """The prior centred on ``model`` (I1, I2, I3) worth ``strength`` pseudo-actions: a robot
-        told roughly who its human is. Every concentration must stay > 0 (I3 = 0 is not allowed:
-        give a strength and a model with all three probabilities > 0)."""
+    def from_prior_mean(cls, model: Any, strength: float, actions: tuple[str, ...] = HUMAN_ACTIONS) -> DirichletHuman:
+        """The prior centred on ``model`` (a HumanModel, or a mapping action -> probability)
+        worth ``strength`` pseudo-actions: a robot told roughly who its human is. Every
+        concentration must stay > 0 (give a model with every probability > 0)."""
         try:
             s = float(strength)
         except (TypeError, ValueError):
             raise InvalidProbabilityError(f"prior strength must be a number > 0, got {strength!r}") from None
         if not math.isfinite(s) or s <= 0:
             raise InvalidProbabilityError(f"prior strength must be a number > 0, got {strength!r}")
-        return cls(tuple(s * p for p in model.as_array()))
+        probabilities = model.probabilities if hasattr(model, "probabilities") else dict(model)
+        return cls(tuple(s * float(probabilities.get(a, 0.0)) for a in actions), None, actions)
 
     # -- belief update -----------------------------------------------------------------------
-    def update(self, action: str) -> DirichletHuman:
-        """The posterior after seeing one human action (g, w or b)."""
+    def index(self, action: str) -> int:
         try:
-            k = HUMAN_ACTIONS.index(action)
+            return self.actions.index(action)
         except ValueError:
-            raise UnknownActionError(f"unknown human action {action!r}; expected one of {', '.join(HUMAN_ACTIONS)}") from None
-        counts = list(self.counts)
-        counts[k] += 1
-        return DirichletHuman(self.alpha, tuple(counts))
+            raise UnknownActionError(f"unknown human action {action!r}; expected one of {', '.join(self.actions)}") from None
+
+    def update(self, action: str) -> DirichletHuman:
+        """The posterior after seeing one human action."""
+        counts = list(self.counts)  # type: ignore[arg-type]
+        counts[self.index(action)] += 1
+        return DirichletHuman(self.alpha, tuple(counts), self.actions)
 
     def observe(self, actions: Iterable[str]) -> DirichletHuman:
         """The posterior after a sequence of human actions."""
@@ -94,7 +109,7 @@ class DirichletHuman:
 
     @property
     def mean(self) -> np.ndarray:
-        """Posterior mean of (P(g), P(w), P(b))."""
+        """Posterior mean of the action probabilities."""
         c = self.concentration
         return c / c.sum()
 
@@ -106,36 +121,47 @@ class DirichletHuman:
         m = c / a0
         return np.sqrt(m * (1 - m) / (a0 + 1))
 
-    def model(self, resolution: float | None = None) -> HumanModel:
-        """The posterior mean as a HumanModel; with ``resolution`` (e.g. 0.01) I1 and I2 are
-        rounded to that grid, so a robot can cache its decisions per estimate. I1 + I2 stays
-        in (0, 1]: when both round to 0, the larger of the two is set to ``resolution``."""
-        return estimate_model(self.mean, resolution)
+    def action_probabilities(self, state: Any, agent: Agent) -> dict[str, float]:
+        """The posterior mean on the agent's actions (the belief as a behaviour model)."""
+        return _over_agent(dict(zip(self.actions, self.mean.tolist())), agent, "the Dirichlet belief")
+
+    def model(self, resolution: float | None = None) -> Any:
+        """The posterior mean as a model (a :class:`HumanModel` for the actions g, w, b, an
+        :class:`ActionDistribution` otherwise); with ``resolution`` (e.g. 0.01) the
+        probabilities are rounded to that grid (:func:`rounded_key`)."""
+        if resolution is None:
+            return model_of_probabilities(self.mean, self.actions)
+        return model_of_key(rounded_key(self.mean[None, :], resolution)[0], resolution, self.actions)
 
 
-def estimate_model(mean: Sequence[float], resolution: float | None = None) -> HumanModel:
-    """A HumanModel from estimated (P(g), P(w), P(b)), optionally rounded (see
-    :meth:`DirichletHuman.model`)."""
-    g, w = float(mean[0]), float(mean[1])
-    if resolution is None:
-        return HumanModel(g, min(w, 1.0 - g))
-    key = rounded_key(np.array([[g, w]]), resolution)[0]
-    return model_of_key(key, resolution)
+def model_of_probabilities(probabilities: Sequence[float], actions: tuple[str, ...] = HUMAN_ACTIONS) -> Any:
+    """A model of these probabilities (a HumanModel for g, w, b)."""
+    p = [float(x) for x in probabilities]
+    if tuple(actions) == HUMAN_ACTIONS:
+        return HumanModel(p[0], min(p[1], 1.0 - p[0]))
+    total = sum(p)
+    return ActionDistribution({a: x / total for a, x in zip(actions, p)})
 
 
-def rounded_key(means: np.ndarray, resolution: float) -> np.ndarray:
-    """Integer keys (round(I1 / resolution), round(I2 / resolution)) of estimated (I1, I2)
-    rows, kept a valid model: I1 + I2 <= 1 and > 0 (vectorized; used to cache decisions)."""
+def _steps(resolution: float) -> int:
     if not (isinstance(resolution, (int, float)) and 0 < resolution <= 0.5):
         raise InvalidProbabilityError(f"resolution must be a number in (0, 0.5], got {resolution!r}")
     steps = int(round(1.0 / resolution))
     if abs(steps * resolution - 1.0) > 1e-9:
         raise InvalidProbabilityError(f"resolution must divide 1 (0.1, 0.05, 0.01...), got {resolution!r}")
-    raw = np.asarray(means, dtype=float)[:, :2]
+    return steps
+
+
+def rounded_key(means: np.ndarray, resolution: float) -> np.ndarray:
+    """Integer keys round(p / resolution) of the estimated probabilities of all actions but the
+    last (rows of ``means``), kept a valid model: their sum at most 1 (the excess taken from the
+    larger), and not all 0 (the larger of them set to one step: for the assembly task, I1 + I2
+    > 0, a human who only errs never finishes). Vectorized; used to cache decisions."""
+    steps = _steps(resolution)
+    raw = np.asarray(means, dtype=float)[:, :-1]
     keys = np.rint(raw * steps).astype(np.int64)
     over = keys.sum(axis=1) - steps
-    # too much mass after rounding: take it from the larger of the two; none: give it to it
-    larger = np.where(raw[:, 0] >= raw[:, 1], 0, 1)
+    larger = np.argmax(raw, axis=1)
     rows = np.arange(keys.shape[0])
     keys[rows, larger] -= np.maximum(over, 0)
     empty = keys.sum(axis=1) == 0
@@ -143,9 +169,11 @@ def rounded_key(means: np.ndarray, resolution: float) -> np.ndarray:
     return keys
 
 
-def model_of_key(key: Sequence[int], resolution: float) -> HumanModel:
-    steps = int(round(1.0 / resolution))
-    return HumanModel(round(int(key[0]) / steps, 10), round(int(key[1]) / steps, 10))
+def model_of_key(key: Sequence[int], resolution: float, actions: tuple[str, ...] = HUMAN_ACTIONS) -> Any:
+    """The model of a rounded key (:func:`rounded_key`)."""
+    steps = _steps(resolution)
+    head = [round(int(k) / steps, 10) for k in key]
+    return model_of_probabilities([*head, max(0.0, 1.0 - sum(head))], actions)
 
 
-__all__ = ["DirichletHuman", "estimate_model", "model_of_key", "rounded_key"]
+__all__ = ["DirichletHuman", "model_of_key", "model_of_probabilities", "rounded_key"]

@@ -1,86 +1,91 @@
-"""The assembly task (Sec. 5.1) as a PettingZoo AEC environment, so that robot policies can be
-trained with standard reinforcement-learning tools.
+"""Any finite task as a PettingZoo AEC environment, so that robot policies can be trained with
+standard reinforcement-learning tools: the assembly puzzle, the team variant, a scenario file's
+task.
 
-The agents act in turn as in the paper: the human, then the robot (``agent_selection``
-alternates). With a ``human_model`` (I1, I2) the human is the stochastic human of Sec. 5.4.1,
-played inside the environment with the environment's generator (``reset(seed=...)``), and the
-robot is the only agent.
+The agents act in turn as in the task's iterations (``agent_selection`` follows the task's
+order; the turn loop is the core one, :class:`hrcopt.core.task.Turn`). With models of the
+humans (``humans``: agent name -> behaviour model), those humans are played inside the
+environment with the environment's generator (``reset(seed=...)``) and only the other agents
+act.
 
-* Actions: ``Discrete(3)``: the human's g, w, b and the robot's g, w, c (Eq. 10, 11), in that
-  order.
-* Observation of every agent: ``MultiDiscrete([cubes + 1, 2, 4])``: cubes correctly placed,
-  whether a wrong cube is on the board, and the human's last action in this iteration
-  (0 none, 1 g, 2 w, 3 b): the robot sees the move it reacts to.
-* Rewards: ``reward="time"`` (default): every agent receives minus the duration of every
-  action played, so an episode's return is minus its time to completion (Table S1, Eq. 16).
-  With a :class:`~hrcopt.core.MetricSet` (C1, C2, C3 or a user's), the acting agent receives
-  its utility U of Eq. 12 for the iteration's action profile under those metrics (the human's
-  when it acts, computed as if the robot waited; the robot's given the human's move): a robot
-  that learns to maximise it learns the paper's best response.
-* The episode terminates when the puzzle is complete (as in Sec. 5.4: a human g that places
-  the last cube ends the game at once) and is truncated after ``max_iterations``.
+* Actions: ``Discrete(k)`` for an agent with k actions, in the agent's order (g, w, b for the
+  puzzle's human; g, w, c for its robot). An action that is not legal now (``action_mask``) is
+  refused.
+* Observation of every agent: ``{"observation": Discrete(nodes), "action_mask": MultiBinary(k)}``:
+  the node of the task in array form (:class:`~hrcopt.methods.tabular.TaskTable`: the state at
+  the start of the iteration and the actions played so far in it: a Markov observation) and
+  the agent's legal actions.
+* Rewards: ``reward="time"`` (default): every agent receives minus the duration of every action
+  played, so an episode's return is minus its time to completion (Table S1, Eq. 16). With a
+  metric set (by name, C1, C2, C3 or a registered one, or a MetricSet) the acting agent receives
+  its utility U of Eq. 12 for its action, given the actions before it and as if the agents after
+  it passed (their action of no task progress, Table 2's w): a robot that learns to maximise it
+  learns the paper's best response.
+* The episode terminates when the task is complete (a human action that completes it ends the
+  iteration at once) and is truncated after ``max_iterations``.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 from gymnasium import spaces
 from pettingzoo import AECEnv
 
-from hrcopt.core import MetricSet, UtilityFunction
+from hrcopt.core.checker import check_metric_set
+from hrcopt.core.task import Turn
+from hrcopt.core.utility import MetricSet, UtilityFunction
 from hrcopt.errors import InvalidGameError
-from hrcopt.humans import HUMAN_ACTIONS, HumanModel
-from hrcopt.tasks.assembly import ROBOT_ACTIONS, AssemblyTask, Board, Durations, get_case
+from hrcopt.humans import inverse_draw
+from hrcopt.methods.tabular import TaskTable, tabulate
+from hrcopt.metrics import get_metric_set
 
-LAST_HUMAN = {None: 0, "g": 1, "w": 2, "b": 3}
 
+class TaskEnv(AECEnv):
+    """``task`` (any finite task) as an AEC game (see the module docstring)."""
 
-class AssemblyEnv(AECEnv):
-    """The assembly puzzle of ``cubes`` cubes as an AEC game (see the module docstring)."""
+    metadata = {"render_modes": ["ansi", "human"], "name": "hrcopt_task_v0", "is_parallelizable": False}
 
-    metadata = {"render_modes": ["ansi", "human"], "name": "hrcopt_assembly_v0", "is_parallelizable": False}
-
-    def __init__(self, cubes: int = 3, durations: Durations | None = None, human_model: HumanModel | None = None,
-                 reward: str | MetricSet = "time", max_iterations: int = 1000, render_mode: str | None = None) -> None:
+    def __init__(self, task: Any, humans: Mapping[str, Any] | None = None, reward: str | MetricSet = "time",
+                 max_iterations: int = 1000, render_mode: str | None = None) -> None:
         super().__init__()
-        if isinstance(cubes, bool) or not isinstance(cubes, int) or cubes < 1:
-            raise InvalidGameError(f"cubes must be an integer >= 1, got {cubes!r}")
-        if human_model is not None and cubes < 2:
-            raise InvalidGameError("with a simulated human the puzzle needs cubes >= 2 (the robot must get a turn)")
         if isinstance(max_iterations, bool) or not isinstance(max_iterations, int) or max_iterations < 1:
             raise InvalidGameError(f"max_iterations must be an integer >= 1, got {max_iterations!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise InvalidGameError(f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}")
-        if isinstance(reward, str):
-            if reward != "time":
-                metrics = get_case(reward)
-                reward = metrics
-        self.cubes = cubes
-        self.durations = durations or Durations()
-        self.human_model = human_model
-        self.reward_kind = reward
+        self.task = task
+        self.humans = dict(humans or {})
+        names = [a.name for a in task.agents]
+        for h in self.humans:
+            if h not in names or next(a for a in task.agents if a.name == h).kind != "human":
+                raise InvalidGameError(f"{h!r} is not a human agent of the task; its agents are {', '.join(names)}")
+        self.metrics: MetricSet | None = None
+        if not (isinstance(reward, str) and reward == "time"):
+            self.metrics = get_metric_set(reward, task)
+            check_metric_set(task, self.metrics)
+            if self.metrics.quantities and not self.humans:
+                names_q = ", ".join(q.name for q in self.metrics.quantities)
+                raise InvalidGameError(f"reward {self.metrics.name} reads {names_q} (Eq. 15), computed from the humans' "
+                                       "behaviour: give the humans' models")
         self.max_iterations = max_iterations
         self.render_mode = render_mode
-        self.task = AssemblyTask(self.durations)
-        self.possible_agents = ["robot"] if human_model is not None else ["human", "robot"]
-        observation = spaces.MultiDiscrete([cubes + 1, 2, 4])
+        self.table: TaskTable = tabulate(task)
+        self.possible_agents = [n for n in names if n not in self.humans]
+        if not self.possible_agents:
+            raise InvalidGameError("every agent is simulated: the environment needs at least one acting agent")
+        self._order = {a.name: k for k, a in enumerate(task.agents)}
+        observation = spaces.Dict({"observation": spaces.Discrete(self.table.n_nodes),
+                                   "action_mask": spaces.MultiBinary(max(len(a.actions) for a in task.agents))})
         self.observation_spaces = {a: observation for a in self.possible_agents}
-        self.action_spaces = {a: spaces.Discrete(3) for a in self.possible_agents}
+        self.action_spaces = {a.name: spaces.Discrete(len(a.actions)) for a in task.agents if a.name in self.possible_agents}
         self._utility = UtilityFunction()
-        self._iteration = None
-        if isinstance(reward, MetricSet):
-            quantities = {}
-            if reward.name == "C3":
-                if human_model is None:
-                    raise InvalidGameError("reward C3 needs the human model (Eq. 15); give human_model")
-                from hrcopt.tasks.assembly import robot
+        self._robot = None
+        if self.metrics is not None and self.metrics.quantities:
+            from hrcopt.tasks.decisions import FrameworkRobot
 
-                quantities = robot("C3", self.durations, human_model).quantities
-            self._iteration = self.task.iteration(quantities)
-        self.board = Board(cubes)
-        self.last_human: str | None = None
+            self._robot = FrameworkRobot(self.metrics, humans=self.humans)
 
     # -- spaces ------------------------------------------------------------------------------
     def observation_space(self, agent: str) -> spaces.Space:
@@ -90,8 +95,21 @@ class AssemblyEnv(AECEnv):
         return self.action_spaces[agent]
 
     # -- the game ----------------------------------------------------------------------------
-    def observe(self, agent: str) -> np.ndarray:
-        return np.array([self.board.placed, int(self.board.wrong), LAST_HUMAN[self.last_human]], dtype=np.int64)
+    @property
+    def node(self) -> int:
+        return self.table.node(self.turn.start, self.turn.actions)
+
+    def _mask(self, agent: str) -> np.ndarray:
+        width = self.observation_spaces[self.possible_agents[0]]["action_mask"].n
+        mask = np.zeros(width, dtype=np.int8)
+        if not self.turn.over and self.turn.agent_name == agent:
+            actions = self.task.agents[self._order[agent]].action_names
+            for a in self.turn.legal_actions():
+                mask[actions.index(a)] = 1
+        return mask
+
+    def observe(self, agent: str) -> dict[str, Any]:
+        return {"observation": self.node, "action_mask": self._mask(agent)}
 
     def reset(self, seed: int | None = None, options: dict[str, Any] | None = None) -> None:
         if seed is not None or not hasattr(self, "_rng"):
@@ -101,91 +119,95 @@ class AssemblyEnv(AECEnv):
         self._cumulative_rewards = {a: 0.0 for a in self.agents}
         self.terminations = {a: False for a in self.agents}
         self.truncations = {a: False for a in self.agents}
-        self.infos = {a: {"time": 0.0} for a in self.agents}
-        self.board = Board(self.cubes)
-        self.last_human = None
+        self.infos = {a: {"time": 0.0, "iterations": 0} for a in self.agents}
+        self.state = self.task.initial_state()
+        self.turn = Turn.begin(self.state)
         self.iterations = 0
         self.time = 0.0
-        self.agent_selection = self.agents[0]
-        if self.human_model is not None:
-            self._simulated_human()
+        self._advance()
 
-    def _share(self, seconds: float) -> None:
-        for a in self.agents:
-            self.rewards[a] += -seconds
+    def _reward(self, agent: int, action: str, seconds: float) -> None:
+        if self.metrics is None:
+            for a in self.agents:
+                self.rewards[a] += -seconds
+            return
+        name = self.task.agents[agent].name
+        if name not in self.rewards:
+            return
+        iteration = self._robot.iteration(self.turn.start) if self._robot is not None else self.turn.iteration
+        actions = list(self.turn.actions) + [action]
+        for later in iteration.agents[len(actions):]:
+            waits = [a.name for a in later.actions if a.duration == 0] or [later.action_names[0]]
+            actions.append(waits[0])
+        self.rewards[name] += self._utility.action_utilities(iteration, self.metrics, tuple(actions))[agent]
 
-    def _human_move(self, action: str) -> None:
-        seconds = self.durations.human_time(action)
+    def _play(self, action: str) -> None:
+        k = self.turn.agent
+        seconds = self.turn.iteration.duration(k, action)
+        self._reward(k, action, seconds)
         self.time += seconds
-        self.board = self.board.after_human(action)
-        self.last_human = action
-        if self.reward_kind == "time":
-            self._share(seconds)
-        elif "human" in self.rewards:
-            self.rewards["human"] += self._utility.action_utilities(self._iteration, self.reward_kind, (action, "w"))[0]
+        self.turn = self.turn.play(action)
 
-    def _simulated_human(self) -> None:
-        assert self.human_model is not None
-        self._human_move(self.human_model.sample(self._rng))
+    def _advance(self) -> None:
+        """Play the simulated humans, end the iteration when it is over, and select the next
+        acting agent (or end the episode)."""
+        while True:
+            if self.turn.over:
+                self.state = self.turn.state
+                self.iterations += 1
+                if self.state.complete or self.iterations >= self.max_iterations:
+                    return
+                self.turn = Turn.begin(self.state)
+            name = self.turn.agent_name
+            if name in self.humans:
+                agent = self.task.agents[self._order[name]]
+                probabilities = self.humans[name].action_probabilities(self.turn.start, agent)
+                legal = self.turn.legal_actions()
+                total = sum(probabilities.get(a, 0.0) for a in legal)
+                self._play(inverse_draw({a: probabilities.get(a, 0.0) / total for a in legal}, float(self._rng.random())))
+                continue
+            self.agent_selection = name
+            return
 
     def step(self, action: Any) -> None:
         agent = self.agent_selection
         if self.terminations[agent] or self.truncations[agent]:
             self._was_dead_step(action)
             return
-        if action is None or not self.action_spaces[agent].contains(np.int64(action) if np.ndim(action) == 0 else action):
-            raise InvalidGameError(f"{agent}: action must be 0, 1 or 2 ({', '.join(self._names(agent))}), got {action!r}")
-        name = self._names(agent)[int(action)]
+        space = self.action_spaces[agent]
+        if action is None or not space.contains(np.int64(action) if np.ndim(action) == 0 else action):
+            raise InvalidGameError(f"{agent}: action must be an integer in 0..{space.n - 1}, got {action!r}")
+        name = self.task.agents[self._order[agent]].action_names[int(action)]
+        if name not in self.turn.legal_actions():
+            raise InvalidGameError(f"{agent}: action {int(action)} ({name!r}) is not legal now; "
+                                   f"legal: {', '.join(self.turn.legal_actions())}")
         self._cumulative_rewards[agent] = 0.0
         for a in self.agents:
             self.rewards[a] = 0.0
-        if agent == "human":
-            self._human_move(name)
-            finished = self.board.complete
-            if not finished:
-                self.agent_selection = "robot"
-        else:
-            seconds = self.durations.robot_time(name)
-            self.time += seconds
-            if self.reward_kind == "time":
-                self._share(seconds)
-            else:
-                self.rewards["robot"] += self._utility.action_utilities(self._iteration, self.reward_kind, (self.last_human, name))[1]
-            self.board = self.board.after_robot(name)
-            self.iterations += 1
-            finished = self.board.complete
-            self.last_human = None
-            if self.human_model is not None and not finished and self.iterations < self.max_iterations:
-                self._simulated_human()
-                finished = self.board.complete
-            if not finished:
-                self.agent_selection = self.agents[0]
+        self._play(name)
+        self._advance()
         for a in self.agents:
             self.infos[a] = {"time": self.time, "iterations": self.iterations}
-        if finished:
+        if self.state.complete and self.turn.over:
             self.terminations = {a: True for a in self.agents}
-        elif self.iterations >= self.max_iterations:
+        elif self.iterations >= self.max_iterations and self.turn.over:
             self.truncations = {a: True for a in self.agents}
         self._accumulate_rewards()
         if self.render_mode == "human":
             print(self.render())
 
-    def _names(self, agent: str) -> tuple[str, ...]:
-        return HUMAN_ACTIONS if agent == "human" else ROBOT_ACTIONS
-
     def render(self) -> str | None:
         if self.render_mode is None:
             return None
-        return (f"cubes {self.board.placed}/{self.cubes}{' + a wrong cube' if self.board.wrong else ''}, "
-                f"time {self.time:g} s, iteration {self.iterations}, next: {self.agent_selection}")
+        return f"{self.turn.start!r}, played {self.turn.actions}, time {self.time:g} s, iteration {self.iterations}"
 
     def close(self) -> None:
         pass
 
 
-def env(**kwargs: Any) -> AssemblyEnv:
+def env(task: Any, **kwargs: Any) -> TaskEnv:
     """PettingZoo's usual constructor name."""
-    return AssemblyEnv(**kwargs)
+    return TaskEnv(task, **kwargs)
 
 
-__all__ = ["AssemblyEnv", "env"]
+__all__ = ["TaskEnv", "env"]

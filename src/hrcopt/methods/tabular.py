@@ -203,6 +203,18 @@ class TaskTable:
     def state_of(self, n: int) -> State:
         return self.states[int(self.node_state[n])]
 
+    @cached_property
+    def _nodes(self) -> dict[tuple[int, tuple[str, ...]], int]:
+        return {(int(self.node_state[n]), t.actions): n for n, t in enumerate(self.turns)}
+
+    def node(self, state: State, actions: tuple[str, ...] = ()) -> int:
+        """The node reached in ``state``'s iteration after ``actions``."""
+        try:
+            return self._nodes[(self.index[state], tuple(actions))]
+        except KeyError:
+            raise InvalidGameError(f"no node for {state!r} after {tuple(actions)} in the task's table "
+                                   "(a state or actions the task's legal play never reaches)") from None
+
 
 def tabulate(task: Task, max_states: int = MAX_STATES) -> TaskTable:
     """The array form of ``task``: every state reachable from the initial one by legal play

@@ -31,7 +31,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 from hrcopt.sim.adaptive import AdaptiveResult  # noqa: E402
-from hrcopt.sim.optimal import Comparison, headline  # noqa: E402
+from hrcopt.sim.compare import Comparison, headline  # noqa: E402
 
 __all__ = ["comparison_frame", "adaptive_frame", "gaps_by_configuration", "headline_document", "write_compare"]
 

@@ -53,7 +53,8 @@ class HumanModelIn(BaseModel):
 
 class DecideIn(BaseModel):
     model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{"case": "C2", "human_action": "g"}]})
-    case: Literal["C1", "C2", "C3"] = Field(description="C1 state of the art, C2 time (Eq. 13), C3 time and errors (Eq. 14, needs human_model)")
+    case: str = Field(max_length=64, description="a registered metric set: C1 state of the art, C2 time (Eq. 13), C3 time and "
+                                                  "errors (Eq. 14, needs human_model), or a user's")
     human_action: Literal["g", "w", "b"] = Field(description="the human's action this iteration: good, wait, bad")
     task: TaskSetting = Field(default_factory=TaskSetting)
     human_model: HumanModelIn | None = Field(None, description="(I1, I2): required for C3")
@@ -70,7 +71,7 @@ class DecideOut(BaseModel):
 
 class ParticipantIn(BaseModel):
     model_config = ConfigDict(extra="forbid")
-    case: Literal["C1", "C2", "C3"] = "C2"
+    case: str = Field("C2", max_length=64, description="a registered metric set (C1, C2, C3 or a user's)")
     i1: float | None = None
     i2: float | None = None
     human_times: tuple[float, float, float] = PAPER_STUDY_DURATIONS.human

@@ -1,22 +1,31 @@
-"""Simulation of the assembly task (Sec. 5.4): robot policies, the paired Monte Carlo engine,
-the exact evaluator and sweeps over the paper's grid.
+"""Simulation over the task protocol (Sec. 5.4): the paired Monte Carlo engine, the exact
+evaluator, the optimal and adaptive robots, and the paper's study of the assembly task (its
+points, sweeps over the grid, in-process or on Dask).
 
-``hrcopt.sim.engine`` and ``hrcopt.sim.sweep`` import numba and dask lazily: their names
-below are loaded on first use."""
+``hrcopt.sim.sweep`` imports dask lazily: its names below are loaded on first use."""
 
-from hrcopt.sim.exact import exact_batch, exact_error_ratio, exact_error_ratio_std, exact_point, exact_time
-from hrcopt.sim.policy import ReactionPolicy, board_transitions, case_policy, case_reactions
+from hrcopt.sim.engine import PlayedGames, paired_games, play_games, reference_games
+from hrcopt.sim.exact import Evaluation, evaluate, evaluate_batch
+from hrcopt.sim.points import (
+    case_policy,
+    case_reactions,
+    exact_batch,
+    exact_error_ratio,
+    exact_error_ratio_std,
+    exact_point,
+    exact_time,
+    simulate_config,
+    simulate_point,
+)
 from hrcopt.sim.result import PointResult
+from hrcopt.tasks.assembly.simulation import ReactionPolicy
 
-_LAZY = {
-    "simulate_point": "hrcopt.sim.engine", "simulate_config": "hrcopt.sim.engine", "play_game": "hrcopt.sim.engine",
-    "reference_point": "hrcopt.sim.engine", "run_sweep": "hrcopt.sim.sweep", "paper_configurations": "hrcopt.sim.sweep",
-    "Configuration": "hrcopt.sim.sweep",
-}
+_LAZY = {"run_sweep": "hrcopt.sim.sweep", "paper_configurations": "hrcopt.sim.sweep", "Configuration": "hrcopt.sim.sweep"}
 
 __all__ = [
-    "PointResult", "ReactionPolicy", "board_transitions", "case_policy", "case_reactions",
-    "exact_batch", "exact_error_ratio", "exact_error_ratio_std", "exact_point", "exact_time", *_LAZY,
+    "Evaluation", "PlayedGames", "PointResult", "ReactionPolicy", "case_policy", "case_reactions", "evaluate",
+    "evaluate_batch", "exact_batch", "exact_error_ratio", "exact_error_ratio_std", "exact_point", "exact_time",
+    "paired_games", "play_games", "reference_games", "simulate_config", "simulate_point", *_LAZY,
 ]
 
 

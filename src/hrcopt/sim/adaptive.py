@@ -1,232 +1,228 @@
-"""The adaptive robot: it does not know the human in advance and learns it while playing.
+"""The adaptive robot: it does not know the human in advance and learns it while playing, in any
+finite task whose human draws i.i.d. actions.
 
-Before the first action the robot holds a Dirichlet prior over the human's (P(g), P(w),
-P(b)) (:class:`hrcopt.humans.bayesian.DirichletHuman`). Each iteration it sees the human's
-action, updates the posterior, and reacts as the robot it would be if the posterior mean
-were the human (certainty equivalence):
+Before the first action the robot holds a Dirichlet prior over the human's action
+probabilities (:class:`hrcopt.humans.bayesian.DirichletHuman`). Each time it sees the human's
+action it updates the posterior and reacts as the robot it would be if the posterior mean were
+the human (certainty equivalence):
 
-* ``planner="C3"``: C3's choice between the C1 and C2 reactions (Eq. 14, 15), re-made every
-  turn from the estimated I1, I2 (the framework's own robot, :func:`case_policy`).
-* ``planner="optimal"``: the optimal state-dependent policy of :mod:`hrcopt.sim.optimal`,
-  re-solved for the estimate, and its reaction in the current board state.
+* ``planner`` a metric set (``"C3"``, say): the framework's robot under that metric set
+  (d_{M,S}; C3 re-makes its choice between the C1 and C2 reactions, Eq. 14, 15, from the
+  estimate), re-planned for the estimate;
+* ``planner="optimal"``: the optimal policy of :mod:`hrcopt.sim.optimal` for the estimate.
 
-Estimates are rounded to ``resolution`` (0.01 by default) so that decisions are cached per
-estimate: a game of 40 cubes solves at most a few hundred tiny MDPs.
+Estimates are rounded to ``resolution`` (0.01 by default) so that plans are cached per
+estimate: a game of 40 cubes solves at most a few hundred small problems.
 
-The known-model counterpart (the same planner told the true I1, I2) plays the same human
-stream (the paired design of the engine: both games read the stream's t-th action at their
-t-th iteration), so the *regret* ``adaptive time - known-model time`` is estimated with low
-variance, game by game. The known-model robot's expectation is also given exactly
-(:func:`hrcopt.sim.exact.exact_time`).
+The known-model counterpart (the same planner told the true human) plays the same human streams
+(the paired design of :mod:`hrcopt.sim.engine`), so the *regret* ``adaptive time - known-model
+time`` is estimated with low variance, game by game; its expectation is also given exactly
+(:mod:`hrcopt.sim.exact`).
 
-Two implementations: :func:`play_adaptive_game`, the readable per-game loop on
-:class:`~hrcopt.tasks.assembly.Board`, and :func:`simulate_adaptive`, vectorized over games
-(numpy), which the tests compare to the loop game by game.
+Two implementations: :func:`play_adaptive_game`, the readable per-game loop through the core
+turn loop, and :func:`simulate_adaptive`, vectorized over games on the task in array form, which
+the tests compare game by game.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
-from hrcopt.errors import InvalidGameError, UnknownNameError
-from hrcopt.humans import HUMAN_ACTIONS, HumanModel
+from hrcopt.core.task import by_agent, play_task
+from hrcopt.core.utility import MetricSet
+from hrcopt.errors import InvalidGameError
+from hrcopt.humans import HumanModel, inverse_draw
 from hrcopt.humans.bayesian import DirichletHuman, model_of_key, rounded_key
-from hrcopt.sim.engine import MAX_ITERATIONS, as_generator, check_games
-from hrcopt.sim.exact import exact_time
-from hrcopt.sim.optimal import TIME, AssemblyStructure, Objective, solve
-from hrcopt.sim.policy import ReactionPolicy, board_transitions, case_policy, check_cubes
-from hrcopt.tasks.assembly import ROBOT_ACTIONS, Board, Durations
+from hrcopt.methods.tabular import CHANCE, DECISION, HUMAN_ACTIONS_MEASURE, LEAF, TaskTable, tabulate
+from hrcopt.metrics import get_metric_set
+from hrcopt.sim.engine import MAX_ITERATIONS, PlayedGames, UniformStream, as_generator, check_games
+from hrcopt.sim.exact import evaluate
+from hrcopt.sim.optimal import optimal_robot
+from hrcopt.tasks.decisions import FrameworkRobot
 
 PLANNERS = ("C3", "optimal")
-STREAM_CHUNK = 64
 
 
 @dataclass(frozen=True, eq=False)
 class AdaptiveRobot:
-    """A robot that estimates the human with a Dirichlet posterior and plans with ``planner``
-    ("C3" or "optimal") on the estimate, rounded to ``resolution``. ``objective`` and
-    ``correction`` are the optimal solver's (time to completion, immediate correction)."""
+    """A robot that estimates the human (agent ``human``, default the task's only one) with a
+    Dirichlet posterior and plans with ``planner`` (a metric set, by name or object, or
+    "optimal") on the estimate rounded to ``resolution``; ``objective`` is the optimal
+    planner's (time to completion by default)."""
 
-    cubes: int
-    durations: Durations
-    planner: str = "optimal"
-    prior: DirichletHuman = field(default_factory=DirichletHuman)
+    task: Any
+    planner: str | MetricSet = "optimal"
+    prior: DirichletHuman | None = None
     resolution: float = 0.01
-    objective: Objective = TIME
-    correction: str = "immediate"
+    objective: Any = None
+    human: str | None = None
     _cache: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "cubes", check_cubes(self.cubes))
-        if self.planner not in PLANNERS:
-            raise UnknownNameError(f"unknown planner {self.planner!r}; expected one of {', '.join(PLANNERS)}")
-        if not isinstance(self.prior, DirichletHuman):
-            raise InvalidGameError(f"prior must be a DirichletHuman, got {type(self.prior).__name__}")
-        if self.prior.counts != (0, 0, 0):
-            raise InvalidGameError(f"the prior must have no counts yet, got {self.prior.counts}; put them in alpha")
-        rounded_key(np.zeros((1, 2)), self.resolution)  # checks the resolution
+        humans = [a.name for a in self.task.agents if a.kind == "human"]
+        if self.human is None:
+            if len(humans) != 1:
+                raise InvalidGameError(f"the task has {len(humans)} humans ({', '.join(humans)}); say which one the robot learns")
+            object.__setattr__(self, "human", humans[0])
+        elif self.human not in humans:
+            raise InvalidGameError(f"{self.human!r} is not a human agent of the task; its humans are {', '.join(humans)}")
+        others = [h for h in humans if h != self.human]
+        if others:
+            raise InvalidGameError(f"the adaptive robot learns one human; the task also has {', '.join(others)}")
+        actions = self.agent.action_names
+        prior = DirichletHuman((1.0,) * len(actions), None, actions) if self.prior is None else self.prior
+        if not isinstance(prior, DirichletHuman):
+            raise InvalidGameError(f"prior must be a DirichletHuman, got {type(prior).__name__}")
+        if prior.actions != actions:
+            raise InvalidGameError(f"the prior is over the actions {', '.join(prior.actions)}; the human's are {', '.join(actions)}")
+        if any(prior.counts):
+            raise InvalidGameError(f"the prior must have no counts yet, got {prior.counts}; put them in alpha")
+        object.__setattr__(self, "prior", prior)
+        if not (isinstance(self.planner, str) and self.planner == "optimal"):
+            object.__setattr__(self, "planner", get_metric_set(self.planner, self.task))
+        rounded_key(np.full((1, len(actions)), 1.0 / len(actions)), self.resolution)  # checks the resolution
+
+    @property
+    def agent(self):  # noqa: ANN201 - the learned human's Agent
+        return next(a for a in self.task.agents if a.name == self.human)
+
+    @property
+    def planner_name(self) -> str:
+        return self.planner if isinstance(self.planner, str) else self.planner.name
 
     @property
     def name(self) -> str:
-        return f"adaptive {self.planner}"
+        return f"adaptive {self.planner_name}"
 
-    def _structure(self) -> AssemblyStructure:
-        key = ("structure",)
-        if key not in self._cache:
-            self._cache[key] = AssemblyStructure(self.cubes, self.durations, self.objective, self.correction)
-        return self._cache[key]
+    @property
+    def table(self) -> TaskTable:
+        if "table" not in self._cache:
+            self._cache["table"] = tabulate(self.task)
+        return self._cache["table"]
 
-    def plan(self, model: HumanModel) -> np.ndarray:
-        """The planner's ``table[placed, wrong, h]`` for a human believed to be ``model``."""
-        if self.planner == "C3":
-            return np.asarray(case_policy("C3", self.cubes, self.durations, model).table, dtype=np.int64)
-        return solve(self.cubes, self.durations, model, self.objective, structure=self._structure(),
-                     correction=self.correction).table
+    def plan(self, model: Any) -> np.ndarray:
+        """The planner's policy (slots on :attr:`table`) for a human believed to be ``model``."""
+        if isinstance(self.planner, str):
+            return optimal_robot(self.task, self.objective, {self.human: model}, self.table).policy
+        return self.table.policy_from(FrameworkRobot(self.planner, humans={self.human: model}))
 
-    def table_for_key(self, key: tuple[int, int]) -> np.ndarray:
+    def policy_for_key(self, key: Sequence[int]) -> np.ndarray:
         """The cached plan for a rounded estimate (integer key of :func:`rounded_key`)."""
-        key = (int(key[0]), int(key[1]))
-        table = self._cache.get(key)
-        if table is None:
-            table = self.plan(model_of_key(key, self.resolution))
-            self._cache[key] = table
-        return table
+        key = tuple(int(k) for k in key)
+        policy = self._cache.get(key)
+        if policy is None:
+            policy = self.plan(model_of_key(key, self.resolution, self.prior.actions))  # type: ignore[union-attr]
+            self._cache[key] = policy
+        return policy
 
-    def known_policy(self, model: HumanModel) -> ReactionPolicy:
+    def known_policy(self, model: Any) -> np.ndarray:
         """The same planner told the true human: the known-model robot the regret compares to."""
-        return ReactionPolicy(self.plan(model), f"known {self.planner}")
+        return self.plan(model)
 
-    def react(self, belief: DirichletHuman, board: Board, human_action: str) -> str:
-        """The robot's action after ``human_action`` on ``board`` (the board at the start of
-        the iteration), ``belief`` already including that action."""
+    def react(self, belief: DirichletHuman, turn: Any) -> str:
+        """The robot's action in ``turn``, ``belief`` already including the human's action of
+        the iteration."""
         key = rounded_key(belief.mean[None, :], self.resolution)[0]
-        table = self.table_for_key(tuple(key))
-        return ROBOT_ACTIONS[int(table[board.placed, int(board.wrong), HUMAN_ACTIONS.index(human_action)])]
+        n = self.table.node(turn.start, turn.actions)
+        return self.table.legal[n][int(self.policy_for_key(key)[n])]
 
 
 @dataclass(frozen=True)
 class AdaptiveGame:
-    """One game of the adaptive robot: total time, human actions, robot actions (None when the
-    human's action completed the puzzle) and the final belief."""
+    """One game of the adaptive robot: total time, the human's actions, the final belief."""
 
     time: float
     human_actions: tuple[str, ...]
-    robot_actions: tuple[str | None, ...]
+    errors: int
     belief: DirichletHuman
 
-    @property
-    def errors(self) -> int:
-        return sum(a == "b" for a in self.human_actions)
+
+def play_adaptive_game(robot: AdaptiveRobot, human_actions: Iterable[str]) -> AdaptiveGame:
+    """The readable reference: one game through the core turn loop, the human's actions read in
+    order from ``human_actions`` (which must be long enough), the robot updating its belief
+    after each."""
+    stream = iter(list(human_actions))
+    state = {"belief": robot.prior}
+
+    def human(turn) -> str:  # noqa: ANN001
+        try:
+            action = next(stream)
+        except StopIteration:
+            raise InvalidGameError("the human sequence ended before the task was complete") from None
+        state["belief"] = state["belief"].update(action)
+        return action
+
+    def decide(turn) -> str:  # noqa: ANN001
+        return robot.react(state["belief"], turn)
+
+    choosers = {a.name: (human if a.name == robot.human else decide) for a in robot.task.agents}
+    played = play_task(robot.task, by_agent(choosers))
+    moves = [m for m in played.record.moves if m.agent == robot.human]
+    return AdaptiveGame(played.time, tuple(m.action for m in moves), sum(1 for m in moves if m.progress < 0), state["belief"])
 
 
-def play_adaptive_game(robot: AdaptiveRobot, human_actions: Sequence[str]) -> AdaptiveGame:
-    """The readable reference: one game, the human's actions read in order from
-    ``human_actions`` (which must be long enough), the robot updating its belief after each."""
-    board = Board(robot.cubes)
-    belief = robot.prior
-    time = 0.0
-    humans: list[str] = []
-    robots: list[str | None] = []
-    d = robot.durations
-    for h in human_actions:
-        belief = belief.update(h)
-        humans.append(h)
-        after = board.after_human(h)
-        if after.complete:
-            robots.append(None)
-            return AdaptiveGame(time + d.human_time(h), tuple(humans), tuple(robots), belief)
-        r = robot.react(belief, board, h)
-        robots.append(r)
-        time += d.human_time(h) + d.robot_time(r)
-        board = after.after_robot(r)
-        if board.complete:
-            return AdaptiveGame(time, tuple(humans), tuple(robots), belief)
-    raise InvalidGameError(f"the human sequence ended after {len(humans)} actions before the puzzle was complete")
-
-
-class HumanStream:
-    """The i.i.d. human actions of ``games`` games (Sec. 5.4.1), drawn in chunks of columns as
-    the longest game needs them; the t-th column is the same whoever asks first, so two
-    robots reading it play paired games."""
-
-    def __init__(self, model: HumanModel, games: int, rng: np.random.Generator, chunk: int = STREAM_CHUNK) -> None:
-        self.p = model.as_array() / model.as_array().sum()
-        self.games = games
-        self.rng = rng
-        self.chunk = chunk
-        self.columns = np.empty((games, 0), dtype=np.int64)
-
-    def column(self, t: int) -> np.ndarray:
-        while t >= self.columns.shape[1]:
-            more = self.rng.choice(3, p=self.p, size=(self.games, self.chunk))
-            self.columns = np.concatenate([self.columns, more], axis=1)
-        return self.columns[:, t]
-
-
-@dataclass(frozen=True)
-class PlayedGames:
-    """Per-game totals of many games: time (s), human errors, human actions (= iterations)."""
-
-    time: np.ndarray
-    errors: np.ndarray
-    actions: np.ndarray
-
-    @property
-    def mean(self) -> float:
-        return float(self.time.mean())
-
-
-def _play(cubes: int, durations: Durations, stream: HumanStream, table_of: object, prior: np.ndarray | None,
-          resolution: float, max_iterations: int = MAX_ITERATIONS) -> PlayedGames:
-    """Vectorized games against ``stream``. ``table_of`` is a fixed table[placed, wrong, h]
-    (known-model robot) or an :class:`AdaptiveRobot` (``prior`` its alpha)."""
+def _play(robot: AdaptiveRobot, p: np.ndarray, stream: UniformStream, fixed: np.ndarray | None,
+          max_iterations: int = MAX_ITERATIONS) -> PlayedGames:
+    """Vectorized games against ``stream``: the adaptive robot, or the fixed policy ``fixed``."""
+    table = robot.table
     games = stream.games
-    bt = board_transitions(cubes)
-    done_state = bt.done
-    th = np.array(durations.human)
-    tr = np.array(durations.robot)
+    cum = np.cumsum(p, axis=1)
+    positive = p > 0
+    last = np.where(positive.any(axis=1), p.shape[1] - 1 - np.argmax(positive[:, ::-1], axis=1), 0)
+    action_index = {a: k for k, a in enumerate(robot.prior.actions)}  # type: ignore[union-attr]
+    slot_action = np.full(table.children.shape, -1, dtype=np.int64)
+    for n in table.chances:
+        for k, a in enumerate(table.legal[n]):
+            slot_action[n, k] = action_index[a]
+    alpha = np.array(robot.prior.alpha)  # type: ignore[union-attr]
+    time_of, errors_of = table.measure("time_to_completion"), table.measure("number_of_human_errors")
+    humans_of = table.measure(HUMAN_ACTIONS_MEASURE)
     state = np.zeros(games, dtype=np.int64)
-    finished = np.zeros(games, dtype=bool)
-    time = np.zeros(games)
-    errors = np.zeros(games, dtype=np.int64)
-    actions = np.zeros(games, dtype=np.int64)
-    counts = np.zeros((games, 3))
-    adaptive = isinstance(table_of, AdaptiveRobot)
-    fixed = None if adaptive else np.asarray(table_of, dtype=np.int64).reshape(2 * cubes, 3)
-    rows = np.arange(games)
-    for t in range(max_iterations):
-        live = rows[~finished]
+    draws = np.zeros(games, dtype=np.int64)
+    counts = np.zeros((games, alpha.size))
+    time, errors, actions = np.zeros(games), np.zeros(games), np.zeros(games)
+    live = np.arange(games)
+    for _ in range(max_iterations):
         if live.size == 0:
             return PlayedGames(time, errors, actions)
-        h = stream.column(t)[live]
-        s = state[live]
-        counts[live, h] += 1
-        time[live] += th[h]
-        errors[live] += h == 2
-        actions[live] += 1
-        s1 = bt.after_human[s, h]
-        cont = s1 != done_state
-        ended = live[~cont]
-        finished[ended] = True
-        live, h, s, s1 = live[cont], h[cont], s[cont], s1[cont]
-        if live.size == 0:
-            continue
-        if adaptive:
-            post = counts[live] + prior
-            keys = rounded_key(post / post.sum(axis=1, keepdims=True), resolution)
-            uniq, inverse = np.unique(keys, axis=0, return_inverse=True)
-            tables = np.stack([table_of.table_for_key(tuple(k)).reshape(2 * cubes, 3) for k in uniq])
-            r = tables[inverse.ravel(), s, h]
-        else:
-            r = fixed[s, h]
-        time[live] += tr[r]
-        s2 = bt.after_robot[s1, r]
-        state[live] = s2
-        finished[live[s2 == done_state]] = True
-    raise InvalidGameError(f"some games did not complete the puzzle within {max_iterations} iterations")
+        node = table.root[state[live]]
+        while True:
+            kind = table.kind[node]
+            if not (kind != LEAF).any():
+                break
+            slot = np.zeros(node.size, dtype=np.int64)
+            chance = np.flatnonzero(kind == CHANCE)
+            if chance.size:
+                g = live[chance]
+                u = stream.take(g, draws[g])
+                draws[g] += 1
+                n = node[chance]
+                slot[chance] = np.minimum((u[:, None] >= cum[n]).sum(axis=1), last[n])
+                counts[g, slot_action[n, slot[chance]]] += 1
+            decision = np.flatnonzero(kind == DECISION)
+            if decision.size:
+                n = node[decision]
+                if fixed is not None:
+                    slot[decision] = fixed[n]
+                else:
+                    post = counts[live[decision]] + alpha
+                    keys = rounded_key(post / post.sum(axis=1, keepdims=True), robot.resolution)
+                    uniq, inverse = np.unique(keys, axis=0, return_inverse=True)
+                    plans = np.stack([robot.policy_for_key(k) for k in uniq])
+                    slot[decision] = plans[inverse.ravel(), n]
+            inner = np.flatnonzero(kind != LEAF)
+            node[inner] = table.children[node[inner], slot[inner]]
+        time[live] += time_of[node]
+        errors[live] += errors_of[node]
+        actions[live] += humans_of[node]
+        nxt = table.next_state[node]
+        state[live] = nxt
+        live = live[nxt != table.done]
+    raise InvalidGameError(f"some games did not complete the task within {max_iterations} iterations")
 
 
 @dataclass(frozen=True)
@@ -234,16 +230,16 @@ class AdaptiveResult:
     """An adaptive robot against its known-model counterpart on the same human streams.
 
     ``regret`` is the paired mean of (adaptive - known) times, ``regret_se`` its standard
-    error; ``known_exact`` the known-model robot's exact expected time."""
+    error; ``known_exact`` the known-model robot's exact expected time. ``labels`` describe the
+    point (cubes, ratio, pass time for the assembly task)."""
 
-    cubes: int
-    model: HumanModel
+    model: Any
     planner: str
     games: int
     adaptive: PlayedGames
     known: PlayedGames
     known_exact: float
-    durations: Durations | None = None
+    labels: Mapping[str, Any] = field(default_factory=dict)
 
     @property
     def regret(self) -> float:
@@ -259,78 +255,53 @@ class AdaptiveResult:
         """Regret as a fraction of the known-model robot's exact expected time."""
         return self.regret / self.known_exact
 
-    def row(self) -> dict[str, float | int | str | None]:
-        d = self.durations
-        return {
-            "cubes": self.cubes, "ratio": None if d is None else d.robot[0] / d.human[0],
-            "human_pass_time": None if d is None else d.human[1],
-            "I1": self.model.i1, "I2": self.model.i2, "planner": self.planner, "games": self.games,
+    def row(self) -> dict[str, Any]:
+        probabilities = self.model.probabilities
+        out: dict[str, Any] = dict(self.labels)
+        if isinstance(self.model, HumanModel):
+            out.update({"I1": self.model.i1, "I2": self.model.i2})
+        else:
+            out.update({f"P({a})": p for a, p in probabilities.items()})
+        out.update({
+            "planner": self.planner, "games": self.games,
             "adaptive_mean": self.adaptive.mean, "adaptive_std": float(self.adaptive.time.std()),
             "known_mean": self.known.mean, "known_exact": self.known_exact,
             "regret": self.regret, "regret_se": self.regret_se, "relative_regret_pct": 100 * self.relative_regret,
             "adaptive_errors": float(self.adaptive.errors.mean()), "known_errors": float(self.known.errors.mean()),
-        }
+        })
+        return out
 
 
-def simulate_adaptive(robot: AdaptiveRobot, model: HumanModel, games: int = 1000, seed=1,
+def simulate_adaptive(robot: AdaptiveRobot, model: Any, games: int = 1000, seed=1, labels: Mapping[str, Any] | None = None,
                       max_iterations: int = MAX_ITERATIONS) -> AdaptiveResult:
     """``games`` paired games of the adaptive robot and of its known-model counterpart against
     the human ``model`` (vectorized over games; every draw from the seed's Generator)."""
     if not isinstance(robot, AdaptiveRobot):
         raise InvalidGameError(f"robot must be an AdaptiveRobot, got {type(robot).__name__}")
-    if not isinstance(model, HumanModel):
-        raise InvalidGameError(f"model must be a hrcopt.humans.HumanModel, got {type(model).__name__}")
+    if not hasattr(model, "action_probabilities"):
+        raise InvalidGameError(f"model must be a human behaviour model (HumanModel, ActionDistribution), got {type(model).__name__}")
     games = check_games(games)
-    stream = HumanStream(model, games, as_generator(seed))
-    known_policy = robot.known_policy(model)
-    adaptive = _play(robot.cubes, robot.durations, stream, robot, np.array(robot.prior.alpha), robot.resolution, max_iterations)
-    known = _play(robot.cubes, robot.durations, stream, known_policy.table, None, robot.resolution, max_iterations)
-    known_exact, _ = exact_time(robot.cubes, robot.durations, model, known_policy)
-    return AdaptiveResult(robot.cubes, model, robot.planner, games, adaptive, known, known_exact, robot.durations)
+    table = robot.table
+    agent = robot.agent
+    p = table.chance_probabilities(lambda s, a: model.action_probabilities(s, a) if a.name == agent.name else {})
+    stream = UniformStream(games, as_generator(seed))
+    known = robot.known_policy(model)
+    adaptive = _play(robot, p, stream, None, max_iterations)
+    fixed = _play(robot, p, stream, known, max_iterations)
+    exact = evaluate(table, p, known).mean
+    return AdaptiveResult(model, robot.planner_name, games, adaptive, fixed, exact, dict(labels or {}))
 
 
-def regret_by_length(durations: Durations, model: HumanModel, cubes: Sequence[int] = (5, 10, 20, 40),
-                     planner: str = "optimal", prior: DirichletHuman | None = None, games: int = 1000, seed=1,
-                     resolution: float = 0.01, correction: str = "immediate") -> list[AdaptiveResult]:
-    """The adaptive robot's regret for puzzles of increasing length: a longer game gives the
-    robot more observations of the human per decision, so the relative regret shrinks."""
-    out = []
-    for k, n in enumerate(cubes):
-        robot = AdaptiveRobot(n, durations, planner, prior or DirichletHuman(), resolution, correction=correction)
-        out.append(simulate_adaptive(robot, model, games, np.random.SeedSequence([int(seed) if isinstance(seed, int) else 0, k])))
-    return out
-
-
-def adaptive_grid(cubes: Sequence[int] = (2, 3, 4, 5), ratios: Sequence[float] = (1.0, 1.5, 2.0, 3.0, 4.0, 5.0),
-                  pass_times: Sequence[float] = (0.0, 15.0), planner: str = "optimal", prior: DirichletHuman | None = None,
-                  games: int = 500, seed: int = 1, resolution: float = 0.01, correction: str = "immediate",
-                  models: Sequence[HumanModel] | None = None, log=None) -> list[AdaptiveResult]:
-    """The adaptive robot over the paper's grid (Monte Carlo, paired with its known-model
-    counterpart). Each point is seeded from (seed, cubes, ratio, pass time, model index), so a
-    point's numbers do not depend on the rest of the grid. One robot (and its decision cache)
-    per configuration."""
-    from hrcopt.humans import paper_grid
-    from hrcopt.sim.optimal import pass_durations
-
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise InvalidGameError(f"seed must be a non-negative integer, got {seed!r}")
-    games = check_games(games)
-    models = list(paper_grid() if models is None else models)
-    out = []
-    for t in pass_times:
-        for n in cubes:
-            for k in ratios:
-                durations = pass_durations(Durations.from_ratio(k), t)
-                robot = AdaptiveRobot(n, durations, planner, prior or DirichletHuman(), resolution, correction=correction)
-                for i, m in enumerate(models):
-                    ss = np.random.SeedSequence([int(seed), int(n), int(round(k * 1000)), int(round(t * 1000)), i])
-                    out.append(simulate_adaptive(robot, m, games, ss))
-                if log is not None:
-                    log(f"adaptive {planner}: {n} cubes, 1:{k:g}, {t:g} s passes done")
-    return out
+def reference_stream(model: Any, agent: Any, games: int, seed, length: int) -> list[list[str]]:
+    """The human actions the vectorized engine draws for ``games`` games (``length`` each) with
+    this seed: the inversion of the same uniform numbers (for the tests' game-by-game check)."""
+    stream = UniformStream(games, as_generator(seed))
+    probabilities = model.action_probabilities(None, agent)
+    return [[inverse_draw(probabilities, u) for u in stream.take(np.full(length, k), np.arange(length))]
+            for k in range(games)]
 
 
 __all__ = [
-    "adaptive_grid", "AdaptiveGame", "AdaptiveResult", "AdaptiveRobot", "HumanStream", "PLANNERS", "PlayedGames", "play_adaptive_game",
-    "regret_by_length", "simulate_adaptive",
+    "AdaptiveGame", "AdaptiveResult", "AdaptiveRobot", "PLANNERS", "play_adaptive_game", "reference_stream",
+    "simulate_adaptive",
 ]

@@ -1,278 +1,263 @@
-"""The exact evaluator: total-time moments and the Eq. 17 error ratio without sampling.
+"""The exact evaluator of any finite task: expected total time, its standard deviation, the
+expected totals of the catalogue's additive metrics and the error ratio of Eq. 17, without
+sampling.
 
-Under a :class:`~hrcopt.sim.policy.ReactionPolicy` and a human model (Sec. 5.4.1: i.i.d.
-actions with probabilities I1, I2, I3) the board state at the start of each iteration is a
-Markov chain on (placed, wrong) with the completed puzzle absorbing. One iteration from state
-s with human action h costs t_h[h] if h completes the puzzle (the robot does not act), else
-t_h[h] + t_r[r(s, h)], and leads to the state given by :class:`~hrcopt.tasks.assembly.Board`.
+Under a robot policy and the humans' behaviour the state at the start of each iteration is a
+Markov chain with the completed task absorbing (the task in array form,
+:class:`~hrcopt.methods.tabular.TaskTable`: the chance nodes of the humans, the policy's
+choices, the leaves with their next state and their iteration's moves).
 
-* Mean total time m (first-step analysis): m(s) = sum_h P(h) [c(s,h) + m(s')], i.e.
-  (I - P) m = r on the transient states.
-* Second moment q = E[T^2]: q(s) = sum_h P(h) [c(s,h)^2 + 2 c(s,h) m(s') + q(s')], a second
-  linear system with the same matrix; std = sqrt(q - m^2) (the population std of the
-  published tables estimates it).
-* Error ratio E[N_he / N_ha] (Eq. 17), N_ha the human's actions (= iterations) and N_he its
-  b's in a game: not linear in the chain, so it is summed over the number of iterations n.
-  Propagating the live mass mu_n(s) and the error moment w_n(s) = E[N_he so far; state s at n],
-  the games ending at iteration n add E[N_he; end at n] / n. The sum stops when the live mass
-  is below ``tol`` (default 1e-12): since N_he/N_ha <= 1, the truncation error is in [0, tol].
+* Mean total time m (first-step analysis): m(s) = sum_leaf P(leaf | s) [c(leaf) + m(s')], i.e.
+  (I - P) m = r on the transient states; any additive metric likewise.
+* Second moment q = E[T^2]: q(s) = sum_leaf P(leaf | s) [c^2 + 2 c m(s') + q(s')], a second
+  linear system with the same matrix; std = sqrt(q - m^2) (the population std of the published
+  tables estimates it).
+* Error ratio E[N_he / N_ha] (Eq. 17), N_ha the human's actions and N_he its errors (moves with
+  G < 0) in a game: not linear in the chain, so it is summed over the game's length. When every
+  iteration has exactly one human action (the paper's task) N_ha is the number of iterations
+  and the live mass and the error moments are propagated iteration by iteration; otherwise the
+  chain is extended by the number of human actions so far. The sum stops when the live mass is
+  below ``tol`` (default 1e-12): since N_he/N_ha <= 1, the truncation error is in [0, tol].
 
-Everything is batched over points (numpy, stacked small matrices), so a whole sweep grid is
-evaluated at once (:func:`exact_batch`).
+Everything is batched over points (a stack of human models and policies on one table).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from hrcopt.errors import InvalidGameError
-from hrcopt.humans import HumanModel
-from hrcopt.sim.policy import ReactionPolicy, board_transitions, case_policy, check_cubes
-from hrcopt.sim.result import PointResult
-from hrcopt.tasks.assembly import Durations
+from hrcopt.methods.bellman import completes
+from hrcopt.methods.tabular import HUMAN_ACTIONS_MEASURE, TaskTable
 
-__all__ = ["Chain", "build_chains", "exact_time", "exact_error_ratio", "exact_error_ratio_std", "exact_point", "exact_batch", "DEFAULT_TOL"]
+__all__ = ["DEFAULT_TOL", "Evaluation", "error_ratio_moments", "evaluate", "evaluate_batch"]
 
 DEFAULT_TOL = 1e-12
 MAX_ITERATIONS = 10_000_000
+TIME = "time_to_completion"
+ERRORS = "number_of_human_errors"
 
 
 @dataclass(frozen=True)
-class Chain:
-    """A batch of n Markov chains padded to S transient states; index S is the completed
-    puzzle, state 0 (empty board) the start. ``nxt[i, s, h]`` the next state, ``cost[i, s, h]``
-    the iteration's time, ``p[i, h]`` the human's action probabilities."""
+class Evaluation:
+    """The exact statistics of one (policy, humans) point: mean and population std of the total
+    time (s), the expected total of each requested additive metric, the expected number of
+    iterations and Eq. 17's E[N_he / N_ha] (None when not computed)."""
 
-    nxt: np.ndarray
-    cost: np.ndarray
-    p: np.ndarray
-
-    @property
-    def n(self) -> int:
-        return self.nxt.shape[0]
-
-    @property
-    def states(self) -> int:
-        return self.nxt.shape[1]
-
-    def matrix(self) -> np.ndarray:
-        """P[i, s, t] over the S transient states plus the absorbing one (t = S)."""
-        s = self.states
-        targets = np.arange(s + 1)
-        out = np.zeros((self.n, s, s + 1))
-        for h in range(3):
-            out += (self.nxt[:, :, h, None] == targets) * self.p[:, h, None, None]
-        return out
+    mean: float
+    std: float
+    measures: dict[str, float] = field(default_factory=dict)
+    iterations: float = float("nan")
+    error_ratio: float | None = None
 
 
-def build_chains(cubes: Sequence[int], durations: Sequence[Durations], models: Sequence[HumanModel],
-                 policies: Sequence[ReactionPolicy]) -> Chain:
-    """The chains of many (cubes, durations, model, policy) points, padded to the largest puzzle."""
-    n = len(models)
-    if not (len(cubes) == len(durations) == len(policies) == n) or n == 0:
-        raise InvalidGameError("build_chains needs as many cubes, durations, models and policies, at least one each")
-    cubes = [check_cubes(c) for c in cubes]
-    width = 2 * max(cubes)
-    nxt = np.full((n, width, 3), width, dtype=np.int64)
-    cost = np.zeros((n, width, 3))
-    th = np.array([d.human for d in durations])
-    tr = np.array([d.robot for d in durations])
-    for k in sorted(set(cubes)):
-        idx = np.array([i for i, c in enumerate(cubes) if c == k])
-        tables = np.stack([_table(policies[i], k) for i in idx])  # (m, k, 2, 3)
-        tables = tables.reshape(len(idx), 2 * k, 3).astype(np.int64)
-        bt = board_transitions(k)
-        done = bt.done
-        sh = np.broadcast_to(bt.after_human[None], tables.shape)  # state after the human
-        finished = sh == done
-        after = bt.after_robot[np.where(finished, 0, sh), tables]
-        step_next = np.where(finished, done, after)
-        step_next = np.where(step_next == done, width, step_next)
-        t_h = th[idx][:, None, :]
-        t_r = np.take_along_axis(tr[idx][:, None, :].repeat(2 * k, axis=1), tables, axis=2)
-        nxt[idx, : 2 * k] = step_next
-        cost[idx, : 2 * k] = np.where(finished, t_h, t_h + t_r)
-    p = np.array([[m.i1, m.i2, m.i3] for m in models])
-    p = p / p.sum(axis=1, keepdims=True)
-    return Chain(nxt, cost, p)
+def _batch(table: TaskTable, p: np.ndarray, policies: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    p = np.asarray(p, dtype=float)
+    policies = np.asarray(policies, dtype=np.int64)
+    if p.ndim == 2:
+        p = p[None]
+    if policies.ndim == 1:
+        policies = policies[None]
+    if p.shape[1:] != table.children.shape:
+        raise InvalidGameError(f"chance probabilities must have shape (points, {table.n_nodes}, {table.children.shape[1]}), got {p.shape}")
+    if p.shape[0] != policies.shape[0]:
+        if p.shape[0] == 1:
+            p = np.broadcast_to(p, (policies.shape[0], *p.shape[1:]))
+        elif policies.shape[0] == 1:
+            policies = np.broadcast_to(policies, (p.shape[0], policies.shape[1]))
+        else:
+            raise InvalidGameError(f"{p.shape[0]} probability tables for {policies.shape[0]} policies; expected as many")
+    for policy in policies:
+        table.check_policy(policy)
+    return p, policies
 
 
-def _table(policy: ReactionPolicy, cubes: int) -> np.ndarray:
-    if not isinstance(policy, ReactionPolicy):
-        raise InvalidGameError(f"expected a ReactionPolicy, got {type(policy).__name__}")
-    if policy.cubes != cubes:
-        policy = policy.with_cubes(cubes)
-    return policy.table
+def _reach(table: TaskTable, p: np.ndarray, policies: np.ndarray) -> np.ndarray:
+    """r[b, n]: the probability of reaching node n of its state's iteration, per point."""
+    B = p.shape[0]
+    w = p.copy()
+    d = table.decisions
+    w[:, d, :] = 0.0
+    w[np.arange(B)[:, None], d[None, :], policies[:, d]] = 1.0
+    r = np.zeros((B, table.n_nodes))
+    r[:, table.root] = 1.0
+    for depth in range(table.max_depth):
+        nodes = np.flatnonzero((table.depth == depth) & (table.kind != 2))
+        kids = table.children[nodes]
+        ok = kids >= 0
+        contrib = r[:, nodes, None] * w[:, nodes, :]
+        rows, cols = np.nonzero(ok)
+        np.add.at(r, (slice(None), kids[rows, cols]), contrib[:, rows, cols])
+    return r
 
 
-def _reachable_and_live(P: np.ndarray) -> np.ndarray:
-    """Transient states reachable from state 0; raise if one cannot reach the completed puzzle."""
-    n, s, _ = P.shape
-    adj = P[:, :, :s] > 0
-    reach = np.zeros((n, s), dtype=bool)
+def _per_state(table: TaskTable, leaf_values: np.ndarray) -> np.ndarray:
+    """sum over each state's leaves of [b, leaf] values -> [b, state]."""
+    leaves = table.leaves
+    out = np.zeros((leaf_values.shape[0], table.n_states))
+    np.add.at(out, (slice(None), table.node_state[leaves]), leaf_values)
+    return out
+
+
+def _transitions(table: TaskTable, reach_leaves: np.ndarray, weight: np.ndarray | None = None) -> np.ndarray:
+    """P[b, s, s'] (s' over the states and, last, the completed task) from leaf reach values."""
+    leaves = table.leaves
+    B = reach_leaves.shape[0]
+    values = reach_leaves if weight is None else reach_leaves * weight[leaves][None, :]
+    P = np.zeros((B, table.n_states, table.n_states + 1))
+    np.add.at(P, (slice(None), table.node_state[leaves], table.next_state[leaves]), values)
+    return P
+
+
+def _reachable(P: np.ndarray) -> np.ndarray:
+    """States reachable from state 0 under each point's chain."""
+    B, S, _ = P.shape
+    adj = P[:, :, :S] > 0
+    reach = np.zeros((B, S), dtype=bool)
     reach[:, 0] = True
-    for _ in range(s):
-        new = reach | (np.einsum("ns,nst->nt", reach.astype(float), adj.astype(float)) > 0)
+    for _ in range(S):
+        new = reach | (np.einsum("bs,bst->bt", reach.astype(float), adj.astype(float)) > 0)
         if np.array_equal(new, reach):
             break
         reach = new
-    ends = P[:, :, s] > 0
-    for _ in range(s):
-        new = ends | (np.einsum("nst,nt->ns", adj.astype(float), ends.astype(float)) > 0)
-        if np.array_equal(new, ends):
-            break
-        ends = new
-    stuck = reach & ~ends
-    if stuck.any():
-        i, state = np.argwhere(stuck)[0]
-        raise InvalidGameError(
-            f"point {int(i)}: from board state (placed={state // 2}, wrong={state % 2}) the policy never completes the "
-            "puzzle (its expected time is infinite)"
-        )
     return reach
 
 
-def _moments(chain: Chain, reach: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Exact mean and std of the total time from the empty board, per point. ``reach`` (the
-    transient states reachable from the empty board, all of which can finish) is computed and
-    checked unless given."""
-    P = chain.matrix()
-    n, s, _ = P.shape
-    if reach is None:
-        reach = _reachable_and_live(P)
-    A = np.eye(s)[None] - P[:, :, :s]
-    A = np.where(reach[:, :, None], A, np.eye(s)[None])
-    r = np.einsum("nh,nsh->ns", chain.p, chain.cost)
-    r = np.where(reach, r, 0.0)
-    mean = np.linalg.solve(A, r[..., None])[..., 0]
-    m_ext = np.concatenate([mean, np.zeros((n, 1))], axis=1)
-    m_next = np.take_along_axis(m_ext, chain.nxt.reshape(n, -1), axis=1).reshape(chain.nxt.shape)
-    q_rhs = np.einsum("nh,nsh->ns", chain.p, chain.cost**2 + 2.0 * chain.cost * m_next)
-    q_rhs = np.where(reach, q_rhs, 0.0)
-    second = np.linalg.solve(A, q_rhs[..., None])[..., 0]
+def evaluate_batch(table: TaskTable, p: np.ndarray, policies: np.ndarray, measures: Sequence[str] = (TIME,),
+                   error_ratio: bool = False, tol: float = DEFAULT_TOL) -> list[Evaluation]:
+    """The exact :class:`Evaluation` of every point b: the humans' chance probabilities
+    ``p[b]`` (from :meth:`TaskTable.chance_probabilities`) and the policy ``policies[b]``
+    (slots at the decision nodes). InvalidGameError if a policy does not complete the task
+    from a state it reaches (its expected time would be infinite)."""
+    p, policies = _batch(table, p, policies)
+    B, S = p.shape[0], table.n_states
+    r = _reach(table, p, policies)
+    leaves = table.leaves
+    rl = r[:, leaves]
+    P = _transitions(table, rl)
+    reach = _reachable(P)
+    for b in range(B):
+        if not completes(table, p[b], policies[b], reach[b]):
+            raise InvalidGameError(f"point {b}: the policy never completes the task from a state it reaches "
+                                   "(its expected time is infinite)")
+    A = np.eye(S)[None] - P[:, :, :S]
+    A = np.where(reach[:, :, None], A, np.eye(S)[None])
+
+    def solve(rhs: np.ndarray) -> np.ndarray:
+        return np.linalg.solve(A, np.where(reach, rhs, 0.0)[..., None])[..., 0]
+
+    time = table.measure(TIME)
+    mean = solve(_per_state(table, rl * time[leaves]))
+    m_ext = np.concatenate([mean, np.zeros((B, 1))], axis=1)
+    m_next = m_ext[:, table.next_state[leaves]]
+    second = solve(_per_state(table, rl * (time[leaves] ** 2 + 2.0 * time[leaves] * m_next)))
     var = second[:, 0] - mean[:, 0] ** 2
-    scale = np.maximum(1.0, second[:, 0])
-    var = np.where(np.abs(var) < 1e-12 * scale, 0.0, var)
-    return mean[:, 0], np.sqrt(np.maximum(var, 0.0))
+    var = np.where(np.abs(var) < 1e-12 * np.maximum(1.0, second[:, 0]), 0.0, var)
+    std = np.sqrt(np.maximum(var, 0.0))
+    totals = {name: (mean[:, 0] if name == TIME else solve(_per_state(table, rl * table.measure(name)[leaves]))[:, 0])
+              for name in measures}
+    iterations = solve(_per_state(table, rl))[:, 0]
+    ratios = _error_ratio(table, P, rl, tol) if error_ratio else [None] * B
+    return [Evaluation(float(mean[b, 0]), float(std[b]), {k: float(v[b]) for k, v in totals.items()}, float(iterations[b]),
+                       None if ratios[b] is None else float(ratios[b])) for b in range(B)]
 
 
-def _error_ratio(chain: Chain, tol: float = DEFAULT_TOL, max_iterations: int = MAX_ITERATIONS,
-                 check: bool = True, second_moment: bool = True) -> tuple[np.ndarray, np.ndarray]:
-    """E[N_he / N_ha] and E[(N_he / N_ha)^2] per point, summed over the game length until the
-    live mass < tol. Tracks the live mass, and the first and second moments of the error count,
-    per state: a b iteration maps e to e + 1, so E[(e+1)^2] = E[e^2] + 2 E[e] + P."""
-    n, s, _ = chain.nxt.shape
-    P = chain.matrix()
-    p_b = np.zeros((n, s, s + 1))
-    np.put_along_axis(p_b, chain.nxt[:, :, 2:3], chain.p[:, 2, None, None] * np.ones((n, s, 1)), axis=2)
-    if check:
-        _reachable_and_live(P)
-    mass = np.zeros((n, 1, s))
+def evaluate(table: TaskTable, p: np.ndarray, policy: np.ndarray, measures: Sequence[str] = (TIME,),
+             error_ratio: bool = False, tol: float = DEFAULT_TOL) -> Evaluation:
+    """:func:`evaluate_batch` of one point."""
+    return evaluate_batch(table, p, policy, measures, error_ratio, tol)[0]
+
+
+def _error_ratio(table: TaskTable, P: np.ndarray, rl: np.ndarray, tol: float,
+                 max_iterations: int = MAX_ITERATIONS) -> np.ndarray:
+    leaves = table.leaves
+    errors = table.measure(ERRORS)
+    humans = table.measure(HUMAN_ACTIONS_MEASURE)[leaves]
+    E = _transitions(table, rl, errors)
+    if np.all(humans == 1):
+        return _error_ratio_per_iteration(P, E, tol, max_iterations)
+    return np.array([_error_ratio_by_count(table, rl[b], errors, humans, tol, max_iterations) for b in range(P.shape[0])])
+
+
+def _error_ratio_per_iteration(P: np.ndarray, E: np.ndarray, tol: float, max_iterations: int,
+                               E2: np.ndarray | None = None) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+    """One human action per iteration: N_ha is the number of iterations n; the games ending at
+    iteration n add E[N_he; end at n] / n (and, with ``E2`` the transitions weighted by the
+    squared error counts, E[N_he^2; end at n] / n^2 for the second moment)."""
+    B, S, _ = P.shape
+    mass = np.zeros((B, 1, S))
     mass[:, 0, 0] = 1.0
-    first = np.zeros((n, 1, s))
-    second = np.zeros((n, 1, s))
-    ratio = np.zeros(n)
-    ratio2 = np.zeros(n)
-    live = np.arange(n)
+    first = np.zeros((B, 1, S))
+    second = np.zeros((B, 1, S))
+    ratio = np.zeros(B)
+    ratio2 = np.zeros(B)
+    live = np.arange(B)
     for step in range(1, max_iterations + 1):
         new_mass = mass @ P
-        new_first = first @ P + mass @ p_b
-        ratio[live] += new_first[:, 0, s] / step
-        if second_moment:
-            new_second = second @ P + (2.0 * first + mass) @ p_b
-            ratio2[live] += new_second[:, 0, s] / step**2
-        else:
-            new_second = second
-        mass, first, second = new_mass[:, :, :s], new_first[:, :, :s], new_second[:, :, :s]
+        new_first = first @ P + mass @ E
+        ratio[live] += new_first[:, 0, S] / step
+        if E2 is not None:
+            new_second = second @ P + 2.0 * first @ E + mass @ E2
+            ratio2[live] += new_second[:, 0, S] / step**2
+            second = new_second[:, :, :S]
+        mass, first = new_mass[:, :, :S], new_first[:, :, :S]
         if step % 4 == 0:
             running = mass.sum(axis=2)[:, 0] >= tol
             if not running.all():
-                live, mass, first, second = live[running], mass[running], first[running], second[running]
-                P, p_b = P[running], p_b[running]
+                live, mass, first, second, P, E = live[running], mass[running], first[running], second[running], P[running], E[running]
+                if E2 is not None:
+                    E2 = E2[running]
                 if live.size == 0:
-                    return ratio, ratio2
+                    return ratio if E2 is None else (ratio, ratio2)
     raise InvalidGameError(f"the error ratio did not converge to {tol:g} within {max_iterations} iterations")
 
 
-def _default_policy(cubes: int, durations: Durations, model: HumanModel, policy: ReactionPolicy | None) -> ReactionPolicy:
-    return case_policy("C3", cubes, durations, model) if policy is None else policy
+def error_ratio_moments(table: TaskTable, p: np.ndarray, policy: np.ndarray, tol: float = DEFAULT_TOL) -> tuple[float, float]:
+    """E[N_he / N_ha] and its population std per game, for a task with one human action per
+    iteration (the sampling-error tolerance of Eq. 17's Monte Carlo estimate)."""
+    p, policies = _batch(table, p, policy)
+    r = _reach(table, p, policies)
+    rl = r[:, table.leaves]
+    if not np.all(table.measure(HUMAN_ACTIONS_MEASURE)[table.leaves] == 1):
+        raise InvalidGameError("error_ratio_moments needs exactly one human action per iteration")
+    errors = table.measure(ERRORS)
+    P, E, E2 = _transitions(table, rl), _transitions(table, rl, errors), _transitions(table, rl, errors**2)
+    m, q = _error_ratio_per_iteration(P, E, tol, MAX_ITERATIONS, E2)
+    return float(m[0]), float(np.sqrt(max(q[0] - m[0] ** 2, 0.0)))
 
 
-def exact_time(cubes: int, durations: Durations, model: HumanModel, policy: ReactionPolicy | None = None) -> tuple[float, float]:
-    """Exact (mean, std) of the total task time (s) under ``policy`` (default: the C3 robot)."""
-    cubes = check_cubes(cubes)
-    chain = build_chains([cubes], [durations], [model], [_default_policy(cubes, durations, model, policy)])
-    mean, std = _moments(chain)
-    return float(mean[0]), float(std[0])
-
-
-def exact_error_ratio(cubes: int, durations: Durations, model: HumanModel, policy: ReactionPolicy | None = None,
-                      tol: float = DEFAULT_TOL) -> float:
-    """Exact E[N_he / N_ha] per game (Eq. 17's measured error probability) under ``policy``
-    (default: the C3 robot). The sum over game lengths stops when the probability that the
-    game is still running is below ``tol`` (1e-12): the result is low by at most ``tol``."""
-    cubes = check_cubes(cubes)
-    chain = build_chains([cubes], [durations], [model], [_default_policy(cubes, durations, model, policy)])
-    return float(_error_ratio(chain, tol)[0][0])
-
-
-def exact_error_ratio_std(cubes: int, durations: Durations, model: HumanModel, policy: ReactionPolicy | None = None,
-                          tol: float = DEFAULT_TOL) -> float:
-    """The exact population std of the per-game N_he / N_ha (for sampling-error tolerances)."""
-    cubes = check_cubes(cubes)
-    chain = build_chains([cubes], [durations], [model], [_default_policy(cubes, durations, model, policy)])
-    mean, second = _error_ratio(chain, tol)
-    return float(np.sqrt(max(second[0] - mean[0] ** 2, 0.0)))
-
-
-def exact_batch(cubes: Sequence[int], durations: Sequence[Durations], models: Sequence[HumanModel],
-                policies: Sequence[ReactionPolicy] | None = None, baselines: Sequence[ReactionPolicy] | None = None,
-                games: int | None = None, tol: float = DEFAULT_TOL) -> list[PointResult]:
-    """Exact :class:`PointResult` of many points at once (policies default to C3, baselines to C1)."""
-    n = len(models)
-    cubes = [check_cubes(c) for c in cubes]
-    if policies is None:
-        policies = [case_policy("C3", c, d, m) for c, d, m in zip(cubes, durations, models)]
-    if baselines is None:
-        baselines = [case_policy("C1", c, d) for c, d in zip(cubes, durations)]
-    everyone = list(policies) + list(baselines)
-    chain = build_chains(list(cubes) * 2, list(durations) * 2, list(models) * 2, everyone)
-    reach = None
-    if all(p.progressive_reactions is not None for p in everyone):
-        # b is answered by c everywhere without a wrong cube, so a wrong cube never stays: the
-        # reachable states are (placed, 0) for placed < cubes, and each of them can finish
-        # (every non-b iteration places a cube)
-        width = chain.states
-        state = np.arange(width)
-        reach = (state[None, :] % 2 == 0) & (state[None, :] // 2 < np.array(cubes * 2)[:, None])
-    mean, std = _moments(chain, reach)
-    # the error ratio does not depend on the durations except through the policy: evaluate
-    # each distinct (cubes, model, policy) once
-    keys: dict[tuple, int] = {}
-    first_of = []
-    which = np.empty(n, dtype=np.int64)
-    for i in range(n):
-        key = (cubes[i], float(chain.p[i, 0]), float(chain.p[i, 1]), hash(policies[i]), policies[i].table.tobytes())
-        if key not in keys:
-            keys[key] = len(first_of)
-            first_of.append(i)
-        which[i] = keys[key]
-    rows = np.array(first_of)
-    pol = Chain(chain.nxt[rows], chain.cost[rows], chain.p[rows])
-    ratio = _error_ratio(pol, tol, check=False, second_moment=False)[0][which]
-    return [
-        PointResult.from_stats(m.i1, m.i2, games, (mean[i], std[i], None, None), (mean[n + i], std[n + i], None, None), ratio[i])
-        for i, m in enumerate(models)
-    ]
-
-
-def exact_point(cubes: int, durations: Durations, model: HumanModel, games: int | None = None,
-                policy: ReactionPolicy | None = None, baseline: ReactionPolicy | None = None,
-                tol: float = DEFAULT_TOL) -> PointResult:
-    """The exact :class:`PointResult` of one point: C3 (or ``policy``) against C1 (or
-    ``baseline``); min and max are None."""
-    return exact_batch([cubes], [durations], [model], None if policy is None else [policy],
-                       None if baseline is None else [baseline], games, tol)[0]
+def _error_ratio_by_count(table: TaskTable, rl: np.ndarray, errors: np.ndarray, humans: np.ndarray, tol: float,
+                          max_iterations: int) -> float:
+    """Any number of human actions per iteration: the chain over (state, N_ha so far)."""
+    leaves = table.leaves
+    S = table.n_states
+    counts = sorted({int(h) for h in humans})
+    W = {}
+    for k in counts:
+        sel = humans == k
+        Wk = np.zeros((S, S + 1))
+        Ek = np.zeros((S, S + 1))
+        np.add.at(Wk, (table.node_state[leaves][sel], table.next_state[leaves][sel]), rl[sel])
+        np.add.at(Ek, (table.node_state[leaves][sel], table.next_state[leaves][sel]), rl[sel] * errors[leaves][sel])
+        W[k] = (Wk, Ek)
+    mass = np.zeros((S, 1))
+    mass[0, 0] = 1.0
+    first = np.zeros((S, 1))
+    ratio = 0.0
+    for _ in range(max_iterations):
+        width = mass.shape[1] + max(counts)
+        new_mass = np.zeros((S + 1, width))
+        new_first = np.zeros((S + 1, width))
+        n = mass.shape[1]
+        for k, (Wk, Ek) in W.items():
+            new_mass[:, k:k + n] += Wk.T @ mass
+            new_first[:, k:k + n] += Wk.T @ first + Ek.T @ mass
+        ended = new_first[S, 1:]
+        ratio += float(np.sum(ended / np.arange(1, width)))
+        mass, first = new_mass[:S], new_first[:S]
+        if mass.sum() < tol:
+            return ratio
+    raise InvalidGameError(f"the error ratio did not converge to {tol:g} within {max_iterations} iterations")

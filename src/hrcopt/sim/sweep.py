@@ -21,19 +21,16 @@ from dataclasses import dataclass, field
 
 from hrcopt.errors import HrcoptError, InvalidDurationError, InvalidGameError
 from hrcopt.humans import HumanModel, paper_grid
-from hrcopt.sim.engine import check_games, point_seed, simulate_point
-from hrcopt.sim.exact import exact_batch
-from hrcopt.sim.policy import check_cubes
+from hrcopt.sim.engine import check_games
+from hrcopt.sim.points import PAPER_CUBES, PAPER_RATIOS, exact_batch, point_seed, simulate_point
 from hrcopt.sim.result import PointResult
-from hrcopt.tasks.assembly import Durations
+from hrcopt.tasks.assembly import Durations, check_cubes
 
 __all__ = [
     "PAPER_RATIOS", "PAPER_CUBES", "Configuration", "SweepResult", "ClusterError", "paper_configurations",
     "run_sweep", "run_configuration",
 ]
 
-PAPER_RATIOS = (1.0, 1.5, 2.0, 3.0, 4.0, 5.0)
-PAPER_CUBES = (2, 3, 4, 5)
 
 
 class ClusterError(HrcoptError):

@@ -18,13 +18,16 @@ import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
-from hrcopt.errors import InvalidGameError, UnknownNameError
+from hrcopt.errors import InvalidGameError
+from hrcopt.metrics import get_metric_set
 from hrcopt.study.decisions import RobotSetting
 from hrcopt.study.storage import StudyStore
 from hrcopt.tasks.assembly import PlayedIteration, replay
 
-#: The comparison of the paper: sessions measured under C2 (or C3) are set against C1.
-DEDUCED_CASE = {"C1": "C2", "C2": "C1", "C3": "C1"}
+def deduced_case(measured: str) -> str:
+    """The comparison of the paper: a session measured under C2 (or any other metric set) is
+    set against the state of the art, C1; one measured under C1 against C2."""
+    return "C2" if measured == "C1" else "C1"
 
 
 @dataclass(frozen=True)
@@ -66,17 +69,17 @@ def compare_session(session: Mapping, turns: Sequence[Mapping], other_case: str 
     if not turns:
         raise InvalidGameError(f"session {session['id']} has no turns")
     measured_case = session["case_name"]
-    other = (other_case or DEDUCED_CASE[measured_case]).upper()
-    if other not in DEDUCED_CASE:
-        raise UnknownNameError(f"unknown case {other_case!r}; expected one of {', '.join(DEDUCED_CASE)}")
+    other = get_metric_set(other_case or deduced_case(measured_case)).name
     cubes = json.loads(session["puzzle"])["size"] if isinstance(session["puzzle"], str) else session["puzzle"]["size"]
     setting = RobotSetting.build(measured_case, json.loads(session["human_times"]), json.loads(session["robot_times"]), session["i1"], session["i2"])
     measured = CaseRun(measured_case, tuple(PlayedIteration(t["human_action"], t["robot_action"], float(t["iteration_time_s"])) for t in turns))
     actions = [t["human_action"] for t in turns]
     agrees = replay(setting.robot, actions, cubes=cubes) == list(measured.iterations)
-    if other == "C3" and setting.model is None:
-        raise InvalidGameError(f"session {session['id']} has no human model (I1, I2): it cannot be deduced under C3")
-    deduced_setting = RobotSetting(other, setting.durations, setting.model if other == "C3" else None)
+    needs_model = bool(get_metric_set(other).quantities)
+    if needs_model and setting.model is None:
+        raise InvalidGameError(f"session {session['id']} has no human model (I1, I2): it cannot be deduced under {other}, "
+                               "which reads quantities computed from it (Eq. 15)")
+    deduced_setting = RobotSetting(other, setting.durations, setting.model if needs_model else None)
     deduced, assumed = _replay_extended(deduced_setting, actions, cubes)
     wall = float(sum(t["human_duration_s"] + t["robot_shown_after_s"] for t in turns))
     return SessionComparison(session["id"], session["participant_id"], session["puzzle_id"], session["kind"], cubes,
@@ -94,8 +97,8 @@ def _replay_extended(setting: RobotSetting, actions: list[str], cubes: int) -> t
 
 def compare_study(store: StudyStore, other_case: str | None = None, kinds: Iterable[str] = ("training", "study")) -> list[SessionComparison]:
     """Table 3 for every finished session of the given kinds, in recording order."""
-    if other_case is not None and (not isinstance(other_case, str) or other_case.upper() not in DEDUCED_CASE):
-        raise UnknownNameError(f"unknown case {other_case!r}; expected one of {', '.join(DEDUCED_CASE)}")
+    if other_case is not None:
+        get_metric_set(other_case)
     kinds = tuple(kinds)
     out = []
     for s in store.sessions():

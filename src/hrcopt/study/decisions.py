@@ -11,7 +11,8 @@ from functools import lru_cache
 
 from hrcopt.errors import InvalidProbabilityError
 from hrcopt.humans import HumanModel
-from hrcopt.tasks.assembly import AssemblyRobot, Durations, RobotDecision, get_case, parse_durations, robot
+from hrcopt.metrics import get_metric_set
+from hrcopt.tasks.assembly import AssemblyRobot, Durations, RobotDecision, parse_durations, robot
 
 #: The real experiment's accounting (Sec. 5.3, Table 3): t_h = 20 s, t_r = 60 s, a robot wait 20 s.
 PAPER_STUDY_DURATIONS = Durations((20.0, 0.0, 20.0), (60.0, 20.0, 60.0))
@@ -19,16 +20,20 @@ PAPER_STUDY_DURATIONS = Durations((20.0, 0.0, 20.0), (60.0, 20.0, 60.0))
 
 @dataclass(frozen=True)
 class RobotSetting:
-    """What the robot's decision depends on: the case, the durations and, for C3, the model."""
+    """What the robot's decision depends on: the metric set (by its registered name: C1, C2, C3
+    or a user's), the durations and, for a metric set that reads quantities (C3), the model."""
 
     case: str = "C2"
     durations: Durations = PAPER_STUDY_DURATIONS
     model: HumanModel | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "case", get_case(self.case).name)
-        if self.case == "C3" and self.model is None:
-            raise InvalidProbabilityError("case C3 needs the human model: give I1 and I2 (probabilities in [0, 1], I1 + I2 <= 1)")
+        metrics = get_metric_set(self.case)
+        object.__setattr__(self, "case", metrics.name)
+        if metrics.quantities and self.model is None:
+            names = ", ".join(q.name for q in metrics.quantities)
+            raise InvalidProbabilityError(f"metric set {metrics.name} reads {names} (Eq. 15), computed from the human model: "
+                                          "give I1 and I2 (probabilities in [0, 1], I1 + I2 <= 1)")
         robot_for(self.case, self.durations.human, self.durations.robot,
                   None if self.model is None else self.model.i1, None if self.model is None else self.model.i2)
 
@@ -55,7 +60,7 @@ def robot_for(case: str, human: tuple, robot_times: tuple, i1: float | None, i2:
     """The cached robot of ``case`` for the durations (g, w, b) / (g, w, c) and model (I1, I2).
     Bad values raise the library's own errors (and are not cached)."""
     model = None if i1 is None and i2 is None else HumanModel(i1, i2)  # type: ignore[arg-type]
-    agent = robot(get_case(case), Durations(human, robot_times), model)
+    agent = robot(get_metric_set(case), Durations(human, robot_times), model)
     agent.decide("g")  # build the reaction table now, so that a bad setting fails here
     return agent
 
@@ -68,4 +73,4 @@ def decide(case: str, human_action: str, human: Sequence[float] | None = None, r
     r = tuple(PAPER_STUDY_DURATIONS.robot if robot_times is None else robot_times)
     if (i1 is None) != (i2 is None):
         raise InvalidProbabilityError(f"the human model needs both I1 and I2, got I1={i1!r}, I2={i2!r}")
-    return robot_for(case.upper() if isinstance(case, str) else case, h, r, i1, i2).decide(human_action)
+    return robot_for(get_metric_set(case).name, h, r, i1, i2).decide(human_action)

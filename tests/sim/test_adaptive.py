@@ -123,7 +123,7 @@ def test_regret_shrinks_relative_to_the_task_as_games_lengthen(planner):
 
 
 def test_cli_regret_reports_rows_per_length():
-    from .conftest import cli_json, run_cli
+    from tests.conftest import cli_json, run_cli
 
     doc = cli_json("regret", "--i1", "0.7", "--i2", "0.2", "--cubes", "3,6", "--games", "50", "--planner", "C3")
     assert [r["cubes"] for r in doc["rows"]] == [3, 6]

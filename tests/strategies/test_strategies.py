@@ -44,7 +44,7 @@ def trees(draw, max_agents=3, max_actions=3):
     sets = tuple(a.action_names for a in agents)
     table = {p: tuple(float(draw(st.integers(-3, 3))) for _ in range(n)) for p in itertools.product(*sets)}
     iteration = Iteration(agents, NoConstraint(), 1.0)
-    return ExtensiveForm().build(iteration, UtilityProfile(iteration.agent_names, sets, table))
+    return ExtensiveForm().tree(iteration, UtilityProfile(iteration.agent_names, sets, table))
 
 
 def is_best_response(game: NormalFormGame, cell, agent) -> bool:

@@ -11,7 +11,8 @@ from scipy import stats
 from hrcopt.errors import InvalidGameError
 from hrcopt.humans import HumanModel
 from hrcopt.sim import ReactionPolicy, case_policy, exact_error_ratio, exact_point, exact_time
-from hrcopt.sim.exact import exact_batch
+from hrcopt.sim.engine import UniformStream, as_generator, play_games
+from hrcopt.sim.points import assembly_table
 from hrcopt.tasks.assembly import Durations
 
 
@@ -75,18 +76,23 @@ def test_policy_that_never_finishes_is_rejected():
 
 def test_state_dependent_policy_keeps_wrong_cube():
     # A robot that waits after a b leaves the wrong cube: the human's next g cannot complete
-    # the puzzle until a later b is corrected. The evaluator must still give finite moments
-    # that agree with the batch path.
+    # the puzzle until a later b is corrected. The evaluator's moments agree with sampling
+    # (the generic Monte Carlo engine, an independent computation) within 4.5 standard errors.
     table = np.zeros((2, 2, 3), dtype=int)
     table[:, :, 0] = 0  # g -> g
     table[:, :, 1] = 0  # w -> g
     table[:, 0, 2] = 1  # b on a clean board -> wait
     table[:, 1, 2] = 2  # b on a board with a wrong cube -> correct
     pol = ReactionPolicy(table, "patient")
-    m, s = exact_time(2, Durations.from_ratio(2), HumanModel(0.5, 0.2), pol)
-    assert m > 0 and s > 0
-    [b] = exact_batch([2], [Durations.from_ratio(2)], [HumanModel(0.5, 0.2)], [pol], [pol])
-    assert b.c3_mean == pytest.approx(m) and b.time_improvement == pytest.approx(0.0)
+    d, model, n = Durations.from_ratio(2), HumanModel(0.5, 0.2), 200_000
+    m, s = exact_time(2, d, model, pol)
+    table = assembly_table(2, d, "deferred")
+    games = play_games(table, table.chance_probabilities(model.action_probabilities), pol.slots(table),
+                       UniformStream(n, as_generator(3)))
+    assert any(st.wrong for st in table.states)  # the wrong cube does stay across iterations
+    assert abs(games.mean - m) <= 4.5 * s / math.sqrt(n)
+    # the std's own standard error: sigma * sqrt((kurtosis - 1) / 4n), kurtosis <= 25 here
+    assert abs(games.time.std() - s) <= 4.5 * s * math.sqrt(24 / (4 * n))
 
 
 # -- properties (hypothesis) -----------------------------------------------------------------

@@ -1,9 +1,11 @@
-"""The optimal robot (issue 6): the assembly MDP, its exact solution checked by brute force,
-against C1, C2 and C3 on the paper's whole grid, and the unbiased error metric."""
+"""The optimal robot (the Bellman method over the task, Eq. 8) against a brute force over every
+deterministic policy, against the paper's robots on the whole grid, and on its own theory
+(Wald's identity, the certificate of optimality)."""
 
 from __future__ import annotations
 
 import itertools
+from dataclasses import dataclass
 
 import numpy as np
 import pytest
@@ -12,22 +14,52 @@ from hypothesis import strategies as st
 
 from hrcopt.errors import HrcoptError, InvalidDurationError, InvalidGameError, UnknownNameError
 from hrcopt.humans import HUMAN_ACTIONS, HumanModel, paper_grid
-from hrcopt.sim.engine import simulate_point
-from hrcopt.sim.exact import exact_batch, exact_error_ratio, exact_time
-from hrcopt.sim.optimal import (
-    PAPER_CUBES,
-    PAPER_RATIOS,
-    AssemblyStructure,
-    Objective,
-    compare_config,
-    evaluate_table,
-    headline,
-    pass_durations,
-    same_decisions,
-    solve,
-)
-from hrcopt.sim.policy import case_policy
-from hrcopt.tasks.assembly import ROBOT_ACTIONS, Board, Durations
+from hrcopt.sim.compare import compare_config, headline
+from hrcopt.sim.exact import evaluate
+from hrcopt.sim.optimal import OptimalRobot, objective_weights, optimal_assembly_policy, optimal_robot
+from hrcopt.sim.points import PAPER_CUBES, PAPER_RATIOS, assembly_table, case_policy, exact_batch, exact_error_ratio, exact_time, simulate_point
+from hrcopt.tasks.assembly import ROBOT_ACTIONS, AssemblyTask, Board, Durations
+from hrcopt.tasks.assembly.simulation import ReactionPolicy
+
+
+@dataclass(frozen=True)
+class Solved:
+    """The optimum of the assembly task as the tests read it."""
+
+    policy: ReactionPolicy
+    robot: OptimalRobot
+
+    @property
+    def table(self) -> np.ndarray:
+        return np.asarray(self.policy.table, dtype=np.int64)
+
+    @property
+    def expected_cost(self) -> float:
+        return self.robot.expected_cost
+
+    @property
+    def residual(self) -> float:
+        return self.robot.residual
+
+    def reaction(self, placed: int, wrong: bool, human: str) -> str:
+        return ROBOT_ACTIONS[int(self.policy.table[placed, int(wrong), HUMAN_ACTIONS.index(human)])]
+
+    def cost_to_go(self, placed: int, wrong: bool) -> float:
+        board = self.robot.table.task.board(placed, wrong)
+        return float(self.robot.plan.values[self.robot.table.index[board]])
+
+
+def solve(cubes: int, durations: Durations, model: HumanModel, weights=None, correction: str = "immediate") -> Solved:  # noqa: ANN001
+    return Solved(*optimal_assembly_policy(cubes, durations, model, weights, correction))
+
+
+def expected(cubes: int, durations: Durations, model: HumanModel, policy: ReactionPolicy, metric: str,
+             correction: str = "immediate") -> float:
+    """The exact expected total of ``metric`` under a reaction table."""
+    table = assembly_table(cubes, durations, correction)
+    result = evaluate(table, table.chance_probabilities(model.action_probabilities), policy.slots(table), (metric,))
+    return result.measures[metric]
+
 
 # ---------------------------------------------------------------------------------------------
 # brute force: every deterministic state-dependent policy, evaluated independently of the MDP
@@ -48,9 +80,10 @@ def _brute_force(cubes: int, durations: Durations, model: HumanModel, weights: d
     fixed_c = np.zeros(len(live))
     points = []  # (state, h, [(next, cost) for each allowed robot action], allowed actions)
     for s, (placed, wrong) in enumerate(live):
-        board = Board(cubes, placed, wrong)
+        task = AssemblyTask(durations, cubes, "deferred")
+        board = Board(task, placed, wrong)
         for h in HUMAN_ACTIONS:
-            after = board.after_human(h)
+            after = board.apply(0, h)
             if after.complete:
                 fixed_p[s, done] += p[h]
                 fixed_c[s] += p[h] * cost(h, None)
@@ -61,7 +94,7 @@ def _brute_force(cubes: int, durations: Durations, model: HumanModel, weights: d
                 allowed = list(ROBOT_ACTIONS)
             options = []
             for r in allowed:
-                final = after.after_robot(r)
+                final = after.apply(1, r)
                 options.append((done if final.complete else index[(final.placed, final.wrong)], cost(h, r)))
             points.append((s, h, options, allowed))
     choices = np.array(list(itertools.product(*[range(len(pt[2])) for pt in points])), dtype=np.int64)
@@ -90,21 +123,25 @@ CASES = [
     (2, 2.0, 15.0, HumanModel(1.0, 0.0)),
     (2, 1.5, 15.0, HumanModel(0.2, 0.4)),
 ]
-WEIGHTS = [({"time": 1.0}, Objective()), ({"errors": 1.0}, Objective({"human_errors": 1.0})),
-           ({"time": 1.0, "errors": 30.0}, Objective({"time_to_completion": 1.0, "number_of_human_errors": 30.0}))]
+WEIGHTS = [({"time": 1.0}, {"time_to_completion": 1.0}), ({"errors": 1.0}, {"number_of_human_errors": 1.0}),
+           ({"time": 1.0, "errors": 30.0}, {"time_to_completion": 1.0, "number_of_human_errors": 30.0})]
 
 
 @pytest.mark.parametrize("cubes,ratio,pass_time,model", CASES)
 @pytest.mark.parametrize("correction", ["immediate", "deferred"])
 def test_solver_matches_brute_force_over_every_deterministic_policy(cubes, ratio, pass_time, model, correction):
-    durations = pass_durations(Durations.from_ratio(ratio), pass_time)
+    durations = Durations.from_ratio(ratio).with_passes(human=pass_time)
     for weights, objective in WEIGHTS:
         values, points, choices = _brute_force(cubes, durations, model, weights, correction)
         solution = solve(cubes, durations, model, objective, correction=correction)
-        # the optimum from the empty board, and from every state (over policies proper everywhere)
+        # the optimum from the empty board, and from every state the task's play reaches
+        # (over policies proper everywhere)
         assert solution.expected_cost == pytest.approx(values[:, 0].min(), rel=1e-9, abs=1e-9)
         everywhere = np.isfinite(values).all(axis=1)
-        assert np.allclose(solution.cost_to_go[: 2 * cubes], values[everywhere].min(axis=0), rtol=1e-9, atol=1e-9)
+        best = values[everywhere].min(axis=0)
+        for k, (placed, wrong) in enumerate((p, w) for p in range(cubes) for w in (False, True)):
+            if AssemblyTask(durations, cubes, correction).board(placed, wrong) in solution.robot.table.index:
+                assert solution.cost_to_go(placed, wrong) == pytest.approx(best[k], rel=1e-9, abs=1e-9)
         # the solver's own policy is one of the brute-force optima
         mine = []
         for s, h, _, allowed in points:
@@ -124,9 +161,8 @@ def test_optimum_never_worse_than_c1_c2_c3_on_the_whole_grid_and_equal_where_tab
     models = list(paper_grid())
     for cubes in PAPER_CUBES:
         for ratio in PAPER_RATIOS:
-            durations = pass_durations(Durations.from_ratio(ratio), pass_time)
-            structure = AssemblyStructure(cubes, durations)
-            sols = [solve(cubes, durations, m, structure=structure) for m in models]
+            durations = Durations.from_ratio(ratio).with_passes(human=pass_time)
+            sols = [solve(cubes, durations, m) for m in models]
             n = len(models)
             first = exact_batch([cubes] * n, [durations] * n, models, [s.policy for s in sols],
                                 [case_policy("C3", cubes, durations, m) for m in models], tol=1.0)
@@ -141,7 +177,7 @@ def test_optimum_never_worse_than_c1_c2_c3_on_the_whole_grid_and_equal_where_tab
                     assert opt <= other * (1 + 1e-9), (cubes, ratio, m)
                 for case, value in (("C1", second[i].c3_mean), ("C2", second[i].c1_mean), ("C3", c3)):
                     table = np.asarray(case_policy(case, cubes, durations, m).table, dtype=np.int64)
-                    if same_decisions(structure, m, sols[i].table, table):
+                    if np.array_equal(sols[i].table[:, 0, :], table[:, 0, :]):
                         assert opt == pytest.approx(value, rel=1e-9)
 
 
@@ -154,13 +190,13 @@ def test_optimum_beats_c3_by_waiting_when_passes_are_free():
     sol = solve(2, d, m)
     assert sol.expected_cost == pytest.approx(30.0)
     assert exact_time(2, d, m, case_policy("C3", 2, d, m))[0] == pytest.approx(138.0)
-    assert {row["robot_action"] for row in sol.decision_points() if not row["wrong_cube"] and row["human_action"] != "b"} == {"w"}
+    assert {row["action"] for row in sol.robot.decision_points() if row["observed"]["human"] != "b"} == {"w"}
 
 
 def test_pass_time_changes_the_optimum():
     """With 15 s passes the waits cost the human's turn: the optimum for the same human lets
     the robot place a cube after a pass."""
-    d = pass_durations(Durations.from_ratio(5), 15)
+    d = Durations.from_ratio(5).with_passes(human=15)
     sol = solve(3, d, HumanModel(0.1, 0.9))
     assert sol.reaction(0, False, "w") == "g"
     assert solve(3, Durations.from_ratio(5), HumanModel(0.1, 0.9)).reaction(0, False, "w") == "w"
@@ -175,17 +211,20 @@ def test_where_the_optimum_differs_from_c3_on_the_grid():
         rows = compare_config(4, 3.0, pass_time, error_ratio=False)
         for r in rows:
             first = "".join(ROBOT_ACTIONS[x] for x in np.asarray(r.policy.table)[0, 0])
+            # a reaction to an action the human never takes plays no game: any table then fits
+            fits = {t for t in ("ggc", "wgc", "wwc")
+                    if all(a == b or p == 0 for a, b, p in zip(first, t, (r.i1, r.i2, r.i3)))}
             assert not r.state_dependent
-            assert first in ("ggc", "wgc", "wwc")
+            assert fits
             assert r.time["C3"] <= min(r.time["C1"], r.time["C2"]) * (1 + 1e-12)
-            assert (r.gap > 1e-9) == (first == "wwc")
+            assert (r.gap > 1e-9) == (fits == {"wwc"})
     deferred = compare_config(4, 3.0, 15.0, correction="deferred", error_ratio=False)
     assert any(r.state_dependent for r in deferred)
     assert all(r.gap >= -1e-9 for r in deferred)
 
 
 def test_optimal_policy_in_the_monte_carlo_engine_agrees_with_its_exact_value():
-    d = pass_durations(Durations.from_ratio(3), 15)
+    d = Durations.from_ratio(3).with_passes(human=15)
     m = HumanModel(0.5, 0.3)
     sol = solve(4, d, m)
     point = simulate_point(4, d, m, games=4000, seed=3, policy=sol.policy)
@@ -200,7 +239,7 @@ def test_no_policy_wins_by_leaving_an_error_in_place():
     for m in (HumanModel(0.6, 0.4), HumanModel(0.0, 1.0), HumanModel(0.2, 0.1)):
         for correction in ("immediate", "deferred"):
             d = Durations.from_ratio(2)
-            sol = solve(3, d, m, Objective({"human_errors": 1.0}), correction=correction)
+            sol = solve(3, d, m, {"human_errors": 1.0}, correction=correction)
             mean, _ = exact_time(3, d, m, sol.policy)  # raises if the policy never completes
             assert np.isfinite(mean)
             assert sol.reaction(2, True, "w") == "c" or correction == "deferred"
@@ -220,9 +259,9 @@ def test_weights_move_the_optimum_towards_fewer_errors():
     d = Durations.from_ratio(5)
     m = HumanModel(0.5, 0.3)
     fast = solve(4, d, m)
-    careful = solve(4, d, m, Objective({"time_to_completion": 1.0, "number_of_human_errors": 200.0}))
-    errors = AssemblyStructure(4, d, Objective({"human_errors": 1.0}))
-    assert evaluate_table(errors, m, careful.table) < evaluate_table(errors, m, fast.table)
+    careful = solve(4, d, m, {"time_to_completion": 1.0, "number_of_human_errors": 200.0})
+    errors = "number_of_human_errors"
+    assert expected(4, d, m, careful.policy, errors) < expected(4, d, m, fast.policy, errors)
     assert exact_time(4, d, m, careful.policy)[0] >= fast.expected_cost
 
 
@@ -234,9 +273,7 @@ def test_expected_errors_obey_wald_identity_and_eq17_moves_when_nothing_changes(
     """E[N_he] = I3 * E[N_ha] under any policy; Eq. 17 of C1 against itself is not 0."""
     d = Durations.from_ratio(1)
     m = HumanModel(0.0, 0.1)
-    errors = AssemblyStructure(2, d, Objective({"human_errors": 1.0}))
-    c1 = np.asarray(case_policy("C1", 2, d).table, dtype=np.int64)
-    e = evaluate_table(errors, m, c1)
+    e = expected(2, d, m, case_policy("C1", 2, d), "number_of_human_errors")
     row = [r for r in compare_config(2, 1.0, 0.0, [m])][0]
     assert row.optimal_is_c3 and row.c3_choice == "C1"
     assert row.errors["C3"] == pytest.approx(row.errors["C1"]) == pytest.approx(e)
@@ -252,11 +289,11 @@ def test_errors_are_i3_times_human_actions_for_the_optimum(i1, i2, cubes, ratio)
     if i1 + i2 == 0 or i1 + i2 > 10:
         return
     m = HumanModel(i1 / 10, i2 / 10)
-    d = pass_durations(Durations.from_ratio(ratio), 15)
+    d = Durations.from_ratio(ratio).with_passes(human=15)
     sol = solve(cubes, d, m)
-    errors = evaluate_table(AssemblyStructure(cubes, d, Objective({"human_errors": 1.0})), m, sol.table)
+    errors = expected(cubes, d, m, sol.policy, "number_of_human_errors")
     # "effort" counts the human's g and b: by Wald, E[effort] = (I1 + I3) E[N_ha], E[N_he] = I3 E[N_ha]
-    effort = evaluate_table(AssemblyStructure(cubes, d, Objective({"effort": 1.0})), m, sol.table)
+    effort = expected(cubes, d, m, sol.policy, "effort")
     if m.i1 + m.i3 > 0:
         assert errors == pytest.approx(effort * m.i3 / (m.i1 + m.i3), rel=1e-9, abs=1e-12)
     else:
@@ -281,19 +318,19 @@ def test_bad_input_raises_our_errors():
     with pytest.raises(InvalidGameError, match="cubes"):
         solve(0, d, m)
     with pytest.raises(UnknownNameError, match="posture"):
-        Objective({"posture": 1.0})
+        objective_weights({"posture": 1.0})
     with pytest.raises(UnknownNameError, match="unknown metric"):
-        Objective({"speed": 1.0})
+        objective_weights({"speed": 1.0})
     with pytest.raises(InvalidGameError, match="> 0"):
-        Objective({"time": 0.0})
-    with pytest.raises(InvalidGameError, match=">= 0"):
-        Objective({"time": -1.0})
-    with pytest.raises(InvalidGameError, match="metric=eps"):
-        Objective.parse(["time"])
+        objective_weights({"time": 0.0})
+    with pytest.raises(InvalidGameError, match="'C1' names no metric"):
+        objective_weights("C1")
     with pytest.raises(InvalidDurationError, match="pass time"):
-        pass_durations(d, -1)
+        d.with_passes(human=-1)
     with pytest.raises(UnknownNameError, match="correction"):
         solve(2, d, m, correction="never")
+    with pytest.raises(InvalidGameError, match="model for 'human'"):
+        optimal_robot(AssemblyTask(d, 3))
     assert issubclass(InvalidGameError, HrcoptError)
 
 
@@ -302,7 +339,7 @@ def test_bad_input_raises_our_errors():
 
 
 def test_cli_optimize_json_has_the_policy_and_the_exact_times():
-    from .conftest import cli_json
+    from tests.conftest import cli_json
 
     doc = cli_json("optimize", "--cubes", "4", "--ratio", "5", "--i1", "0.5", "--i2", "0.3")
     assert set(doc["expected_time"]) >= {"C1", "C3", "optimal"}
@@ -321,12 +358,12 @@ def test_cli_optimize_json_has_the_policy_and_the_exact_times():
 
 
 def test_cli_optimize_text_and_bad_input(cli):
-    from .conftest import run_cli
+    from tests.conftest import run_cli
 
-    out = cli("optimize", "--cubes", "2", "--ratio", "3", "--i1", "0.6", "--i2", "0.3", "--weight", "human_errors=10",
-              "--weight", "time=1").stdout
+    out = cli("optimize", "--cubes", "2", "--ratio", "3", "--i1", "0.6", "--i2", "0.3", "--weights",
+              "human_errors=1,time=0.1").stdout
     assert "optimal policy" in out and "gap C3 -> optimum" in out
-    for args, message in ((["--i1", "0.9", "--i2", "0.3"], "I1 + I2"), (["--i1", "0.5", "--i2", "0.3", "--weight", "speed=1"], "unknown metric"),
+    for args, message in ((["--i1", "0.9", "--i2", "0.3"], "I1 + I2"), (["--i1", "0.5", "--i2", "0.3", "--weights", "speed=1"], "unknown metric"),
                           (["--i1", "0.5", "--i2", "0.3", "--human-pass-time", "-3"], "pass time"),
                           (["--i1", "0.5", "--i2", "0.3", "--correction", "later"], "correction")):
         result = run_cli("optimize", "--cubes", "3", "--ratio", "2", *args)
@@ -337,7 +374,7 @@ def test_cli_optimize_text_and_bad_input(cli):
 def test_cli_compare_writes_tables_figures_and_headline(tmp_path):
     import json
 
-    from .conftest import run_cli
+    from tests.conftest import run_cli
 
     out = tmp_path / "cmp"
     result = run_cli("compare", "--out", str(out), "--cubes", "2", "--ratios", "5", "--games", "40")
@@ -365,12 +402,13 @@ def test_any_objective_is_certified_and_beats_the_papers_robots(i1, i2, cubes, r
     if i1 + i2 == 0 or i1 + i2 > 10 or eps_time + eps_err == 0:
         return
     m = HumanModel(i1 / 10, i2 / 10)
-    d = pass_durations(Durations.from_ratio(ratio), pass_time)
-    objective = Objective({"time": eps_time, "human_errors": eps_err})
+    d = Durations.from_ratio(ratio).with_passes(human=pass_time)
+    objective = {"time": eps_time, "human_errors": eps_err}
     sol = solve(cubes, d, m, objective, correction=correction)
     assert sol.residual <= 1e-8
-    structure = AssemblyStructure(cubes, d, objective, correction)
     for case in ("C1", "C2", "C3"):
-        table = np.asarray(case_policy(case, cubes, d, m).table, dtype=np.int64)
-        assert sol.expected_cost <= evaluate_table(structure, m, table) * (1 + 1e-9) + 1e-12
+        policy = case_policy(case, cubes, d, m)
+        cost = eps_time * expected(cubes, d, m, policy, "time_to_completion", correction) + \
+            eps_err * expected(cubes, d, m, policy, "number_of_human_errors", correction)
+        assert sol.expected_cost <= cost * (1 + 1e-9) + 1e-12
     assert np.isfinite(exact_time(cubes, d, m, sol.policy)[0])  # it completes the puzzle

@@ -1,6 +1,7 @@
-"""The Monte Carlo engine against the paper (Table 3, Figure 4), the exact evaluator and the
-readable per-game reference. Tolerances come from the standard deviations (z = 4.5 standard
-errors: with ~150 comparisons in this file a false alarm has probability < 0.1 %)."""
+"""The points of the paper's study (C3 against C1, Sec. 5.4) against the paper (Table 3,
+Figure 4), the exact evaluator, and the generic engine that the assembly's compiled kernel
+specialises. Tolerances come from the standard deviations (z = 4.5 standard errors: with ~150
+comparisons in this file a false alarm has probability < 0.1 %)."""
 
 from __future__ import annotations
 
@@ -11,21 +12,24 @@ import pytest
 
 from hrcopt.errors import HrcoptError, InvalidGameError
 from hrcopt.humans import HumanModel
+from hrcopt.core import by_agent, play_task, replay
 from hrcopt.sim import ReactionPolicy, case_policy, exact_point, exact_time
-from hrcopt.sim.engine import _progressive, play_game, point_seed, reference_point, simulate_config, simulate_point
-from hrcopt.sim.exact import exact_error_ratio_std
-from hrcopt.tasks.assembly import Durations, robot
+from hrcopt.sim.engine import paired_games, reference_games
+from hrcopt.sim.points import assembly_table, exact_error_ratio_std, point_seed, simulate_config, simulate_point
+from hrcopt.tasks.assembly import AssemblyTask, Durations, robot
+from hrcopt.tasks.assembly.simulation import progressive_games
 
 Z = 4.5
 TABLE3 = Durations((20.0, 0.0, 20.0), (60.0, 20.0, 60.0))  # Sec. 5.3: the robot's wait takes 20 s
 
 
-def test_table3_scenario_through_the_engine():
+def test_table3_scenario_through_the_turn_loop():
     # Puzzle two (2 cubes), human b, g, g: C1 takes 160 s in 2 iterations, C2 140 s in 3.
-    c1 = play_game(2, TABLE3, case_policy("C1", 2, TABLE3), replay="bgg")
-    c2 = play_game(2, TABLE3, case_policy("C2", 2, TABLE3), replay="bgg")
-    assert (c1.time, c1.human_actions, c1.robot_actions) == (160.0, ("b", "g"), ("c", "g"))
-    assert (c2.time, c2.human_actions, c2.robot_actions) == (140.0, ("b", "g", "g"), ("c", "w", None))
+    task = AssemblyTask(TABLE3, 2)
+    c1 = play_task(task, by_agent({"human": replay({"human": "bgg"}), "robot": robot("C1", TABLE3).framework}))
+    c2 = play_task(task, by_agent({"human": replay({"human": "bgg"}), "robot": robot("C2", TABLE3).framework}))
+    assert (c1.time, [it.actions for it in c1.record.iterations]) == (160.0, [("b", "c"), ("g", "g")])
+    assert (c2.time, [it.actions for it in c2.record.iterations]) == (140.0, [("b", "c"), ("g", "w"), ("g",)])
 
 
 def test_figure4_utilities_drive_the_engine_policy():
@@ -109,33 +113,38 @@ def test_stepwise_engine_agrees_with_exact_for_state_dependent_policies(case):
 
 
 @pytest.mark.parametrize("cubes,ratio,i1,i2", [(4, 5, 0.5, 0.3), (2, 1, 0.3, 0.3), (3, 3, 0.8, 0.1)])
-def test_fast_engine_agrees_with_the_reference_loop(cubes, ratio, i1, i2):
-    d, model, n = Durations.from_ratio(ratio), HumanModel(i1, i2), 3000
-    ref = reference_point(cubes, d, model, n, 11)
-    fast = simulate_point(cubes, d, model, 50_000, 12)
-    for a, b, sa, sb in ((ref.c3_mean, fast.c3_mean, ref.c3_std, fast.c3_std),
-                         (ref.c1_mean, fast.c1_mean, ref.c1_std, fast.c1_std)):
-        assert abs(a - b) <= Z * math.sqrt(sa**2 / n + sb**2 / 50_000)
+def test_the_compiled_kernel_agrees_with_the_generic_engine(cubes, ratio, i1, i2):
+    """The kernel is a specialisation of the generic paired engine: same distribution (means
+    within sampling error of each other and of the exact values)."""
+    d, model, n = Durations.from_ratio(ratio), HumanModel(i1, i2), 20_000
+    table = assembly_table(cubes, d)
+    p = table.chance_probabilities(model.action_probabilities)
+    c3, c1 = case_policy("C3", cubes, d, model), case_policy("C1", cubes, d)
+    generic = paired_games(table, p, [c3.slots(table), c1.slots(table)], n, 11)
+    fast = simulate_point(cubes, d, model, n, 12)
+    for g, f_mean, f_std in ((generic[0], fast.c3_mean, fast.c3_std), (generic[1], fast.c1_mean, fast.c1_std)):
+        mean, std, _, _ = g.summary()
+        assert abs(mean - f_mean) <= Z * math.sqrt(std**2 / n + f_std**2 / n)
     sd = exact_error_ratio_std(cubes, d, model)
-    assert abs(ref.error_ratio - fast.error_ratio) <= Z * sd * math.sqrt(1 / n + 1 / 50_000)
+    assert abs(generic[0].error_ratio - fast.error_ratio) <= Z * sd * math.sqrt(2 / n)
     ex = exact_point(cubes, d, model)
-    assert _close(ref.c3_mean, ex.c3_mean, ex.c3_std, n) and _close(ref.c1_mean, ex.c1_mean, ex.c1_std, n)
+    assert _close(generic[0].mean, ex.c3_mean, ex.c3_std, n) and _close(generic[1].mean, ex.c1_mean, ex.c1_std, n)
 
 
 def test_paired_design_replays_the_human_stream():
     d, model = Durations.from_ratio(5), HumanModel(0.6, 0.2)
     r_g_c3 = case_policy("C3", 4, d, model).progressive_reactions[0]
     assert r_g_c3 == 1  # C3 = C2 here: g -> w
-    t3, t1, _ = _progressive(4, d, model, 20_000, np.random.default_rng(0), r_g_c3, 0)
-    # same human stream: strongly correlated times, and C1 never gains on a game where the
-    # human makes no error and no wait (C3 then beats C1)
+    t3, t1, _ = progressive_games(4, d, model.as_array(), 20_000, np.random.default_rng(0), r_g_c3, 0)
+    # same human stream: strongly correlated times
     assert np.corrcoef(t3, t1)[0, 1] > 0.5
-    # reference: the C1 game replays the C3 game's human actions
-    rng = np.random.default_rng(5)
-    first = play_game(4, d, case_policy("C3", 4, d, model), model, rng)
-    second = play_game(4, d, case_policy("C1", 4, d), model, rng, replay=first.human_actions)
-    k = min(len(first.human_actions), len(second.human_actions))
-    assert first.human_actions[:k] == second.human_actions[:k]
+    # reference: game k of the C1 robot replays the human actions of game k of the C3 robot
+    task = AssemblyTask(d, 4)
+    c3, c1 = reference_games(task, [robot("C3", d, model).framework, robot("C1", d).framework], {"human": model}, 50, 5)
+    for a, b in zip(c3, c1):
+        first, second = a.actions_of("human"), b.actions_of("human")
+        k = min(len(first), len(second))
+        assert first[:k] == second[:k]
 
 
 def test_identical_policies_give_zero_improvement_exactly():

@@ -1,8 +1,7 @@
-"""The framework on the paper's own numbers (Figure 4, Table 3, Sec. 5.2-5.4)."""
+"""The paper's robot on the assembly task, on the paper's own numbers (Figure 4, Table 3,
+Sec. 5.2-5.4)."""
 
 from __future__ import annotations
-
-import json
 
 import pytest
 
@@ -11,6 +10,7 @@ from hrcopt.errors import HrcoptError, InvalidDurationError, InvalidProbabilityE
 from hrcopt.humans import HumanModel, paper_grid
 from hrcopt.methods import ExtensiveForm, NormalForm
 from hrcopt.strategies import Dominance, Pareto, Stackelberg, SubgamePerfect, get_strategy
+from hrcopt.metrics import TimePerUnit
 from hrcopt.tasks.assembly import (
     C1,
     C2,
@@ -19,10 +19,7 @@ from hrcopt.tasks.assembly import (
     Durations,
     replay,
     robot,
-    time_per_cube,
 )
-
-from .conftest import cli_json, run_cli
 
 FIG4 = Durations((20, 0, 20), (60, 0, 60))
 
@@ -103,25 +100,35 @@ def test_eq13_strict_at_equal_times():
     assert all(robot("C3", d, m).reactions == robot("C1", d).reactions for m in paper_grid())
 
 
-def test_eq15_matches_design_formula_on_grid():
-    """Eq. 15 evaluated for the task (DESIGN.md 2), on the 65 models and three ratios."""
+def test_eq15_matches_the_formula_of_the_task_on_grid():
+    """Eq. 15 for the assembly task, by hand: with the C1 reactions g->g, w->g, b->c and the C2
+    ones g->w, w->g, b->c (N_c the cubes placed),
+    t_C2 = [I1 (t_h,g + t_r,w) + I2 (t_h,w + t_r,g) + I3 (t_h,b + t_r,c)] / (I1 + I2),
+    t_C1 = [I1 (t_h,g + t_r,g) + I2 (t_h,w + t_r,g) + I3 (t_h,b + t_r,c)] / (2 I1 + I2),
+    equal to what the robot computes for C3 (the generic quantity), on the 65 models."""
     for k in (1.5, 3, 5):
         d = Durations.from_ratio(k)
-        c1, c2 = robot("C1", d).reactions, robot("C2", d).reactions
         (hg, hw, hb), (rg, rw, rc) = d.human, d.robot
         for m in paper_grid():
             i1, i2, i3 = m.i1, m.i2, m.i3
             t_c2 = (i1 * (hg + rw) + i2 * (hw + rg) + i3 * (hb + rc)) / (i1 + i2)
             t_c1 = (i1 * (hg + rg) + i2 * (hw + rg) + i3 * (hb + rc)) / (2 * i1 + i2)
-            assert time_per_cube(c2, d, m) == round(t_c2, 4)
-            assert time_per_cube(c1, d, m) == round(t_c1, 4)
+            assert robot("C3", d, m).quantities == {"t_C1": round(t_c1, 4), "t_C2": round(t_c2, 4)}
+
+
+def test_c3_reads_quantities_c1_and_c2_do_not():
+    """A metric set declares the quantities it needs; the robot computes them only then."""
+    assert C1.quantities == () and C2.quantities == ()
+    assert [q.name for q in C3.quantities] == ["t_C1", "t_C2"]
+    assert all(isinstance(q, TimePerUnit) for q in C3.quantities)
+    assert robot("C2", FIG4, HumanModel(0.5, 0.3)).quantities == {}
 
 
 def test_changing_metric_is_one_object():
     """The same task, method and strategy; only the MetricSet passed in changes."""
     task = AssemblyTask(FIG4)
     d = DecisionFunction(ExtensiveForm(), SubgamePerfect())
-    iteration = task.iteration({"t_C1": 10.0, "t_C2": 5.0})
+    iteration = task.iteration().with_quantities({"t_C1": 10.0, "t_C2": 5.0})
     chosen = {m.name: d.decide(iteration, m, {"human": "g"}).profile["robot"] for m in (C1, C2, C3)}
     assert chosen == {"C1": "g", "C2": "w", "C3": "w"}
 
@@ -154,7 +161,7 @@ def test_chance_node_expected_utility():
     task = AssemblyTask(FIG4)
     model = HumanModel(0.5, 0.25)
     d = DecisionFunction(ExtensiveForm(), SubgamePerfect())
-    tree = d.game(task.iteration(model=model), C1)
+    tree = d.game(task.iteration().with_behaviour({"human": model.probabilities}), C1)
     assert tree.root.is_chance
     solution = SubgamePerfect().solve(tree)
     assert solution.profile is None
@@ -190,83 +197,9 @@ def test_bad_input_errors():
         HumanModel(0.7, 0.5)
     with pytest.raises(InvalidProbabilityError, match="1.5"):
         HumanModel(1.5, 0)
-    with pytest.raises(HrcoptError, match="C3 needs the human model"):
+    with pytest.raises(HrcoptError, match="reads the quantities t_C1, t_C2.*give a human model"):
         robot("C3", FIG4)
     assert len(paper_grid()) == 65
-
-
-def test_cli_decide_json():
-    doc = cli_json("decide", "--case", "C2", "--human-action", "g", "--human-time", "20", "--robot-time", "60")
-    assert doc["case"] == "C2" and doc["human_action"] == "g" and doc["robot_action"] == "w"
-    assert doc["utilities"]["g"] == pytest.approx(-1.333333) and doc["utilities"]["w"] == 0.0
-    doc = cli_json("decide", "--case", "C3", "--human-action", "g", "--human-time", "15", "--robot-time", "45",
-                   "--i1", "0.8", "--i2", "0.1")
-    assert doc["robot_action"] == "w" and doc["t_C2"] == 25.0 and doc["t_C1"] == pytest.approx(34.4118)
-
-
-def test_cli_replay_table3():
-    doc = cli_json("replay", "--case", "C2", "--human-actions", "b,g,g", "--human-time", "20", "--robot-time", "60,20,60")
-    assert doc["total_time"] == 140 and len(doc["iterations"]) == 3
-    assert doc["iterations"][1] == {"human": "g", "robot": "w", "time": 40.0}
-    doc = cli_json("replay", "--case", "C1", "--human-actions", "b,g,g", "--human-time", "20", "--robot-time", "60,20,60",
-                   "--cubes", "2")
-    assert doc["total_time"] == 160 and len(doc["iterations"]) == 2
-
-
-def test_cli_tree_formats():
-    text = run_cli("tree", "--case", "C1", "--human-time", "20", "--robot-time", "60")
-    assert text.returncode == 0 and "(4.00, 1.33)" in text.stdout and "* robot: c  -> (-4.00, 1.33)" in text.stdout
-    dot = run_cli("tree", "--case", "C2", "--format", "dot")
-    assert dot.stdout.startswith("digraph") and "shape=ellipse" in dot.stdout
-    doc = json.loads(run_cli("tree", "--case", "C2", "--format", "json").stdout)
-    assert doc["root"]["chosen"] == "g" and doc["root"]["children"][0]["chosen"] == "w"
-
-
-@pytest.mark.parametrize(
-    "args, needle",
-    [
-        (["decide", "--case", "C9", "--human-action", "g"], "unknown case 'C9'"),
-        (["decide", "--human-action", "q"], "unknown human action 'q'"),
-        (["decide", "--human-action", "g", "--human-time", "-3"], "'-3'"),
-        (["decide", "--human-action", "g", "--robot-time", "fast"], "'fast'"),
-        (["decide", "--human-action", "g", "--case", "C3", "--i1", "0.9", "--i2", "0.2"], "I1 + I2 must be <= 1"),
-        (["decide", "--human-action", "g", "--case", "C3", "--i1", "-0.1", "--i2", "0.2"], "I1 must be a probability"),
-        (["decide", "--human-action", "g", "--case", "C3"], "needs the human model"),
-        (["tree", "--format", "svg"], "unknown format 'svg'"),
-        (["replay", "--human-actions", "g,w", "--cubes", "5"], "ended after 2 actions"),
-    ],
-)
-def test_cli_bad_input_one_line_exit_2(args, needle):
-    result = run_cli(*args)
-    assert result.returncode == 2
-    assert needle in result.stderr
-    assert "Traceback" not in result.stderr and len(result.stderr.strip().splitlines()) == 1
-
-
-def test_checker_accepts_the_paper_task_and_names_a_users_mistakes():
-    from hrcopt.core import Action, Agent, Iteration, MetricSet, WeightedReward
-    from hrcopt.core.checker import check_iteration, iteration_problems
-
-    task = AssemblyTask(FIG4)
-    for metrics in (C1, C2):
-        assert iteration_problems(task.iteration(), metrics) == []
-
-    class HalfProgress:
-        def task_progress(self, profile, agent):
-            return 0.5 if profile.actions[agent] == "go" else 0.0
-
-    class Broken:
-        def reward(self, profile, agent, progress, iteration):
-            return float("nan")
-
-    agents = (Agent("h", "human", (Action("go", 0.0), Action("stay", 0.0))), Agent("r", "robot", (Action("go", 1.0),)))
-    iteration = Iteration(agents, HalfProgress(), 1.0)
-    problems = iteration_problems(iteration, MetricSet("bad", (WeightedReward(("x",), Broken()),)))
-    assert any("is 0.5; expected -1, 0 or 1" in p for p in problems)
-    assert any("nan" in p for p in problems)
-    assert any("must last > 0 s" in p for p in problems)
-    with pytest.raises(HrcoptError, match="problem"):
-        check_iteration(iteration, MetricSet("bad", (WeightedReward(("x",), Broken()),)))
 
 
 def test_a_users_own_metric_changes_the_choice_and_nothing_else():

@@ -1,0 +1,224 @@
+"""The points of the paper's simulation study (Sec. 5.4): one human model (I1, I2) in one
+configuration of the assembly task (cubes, durations), a robot (C3 by default) against a
+baseline (C1 by default), by Monte Carlo (paired games) or exactly.
+
+Everything runs on the generic engine (:mod:`hrcopt.sim.engine`, :mod:`hrcopt.sim.exact`) over
+the assembly task in array form; the paired Monte Carlo of two robots whose reactions are
+"progressive" (the paper's C1, C2 and C3 robots) goes through the assembly's compiled kernel
+(:mod:`hrcopt.tasks.assembly.simulation`), equal in distribution.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from functools import lru_cache
+
+import numpy as np
+
+from hrcopt.core.utility import MetricSet
+from hrcopt.errors import InvalidGameError
+from hrcopt.humans import HumanModel, paper_grid
+from hrcopt.methods.tabular import TaskTable, tabulate
+from hrcopt.metrics import get_metric_set
+from hrcopt.sim.engine import as_generator, check_games, paired_games
+from hrcopt.sim.exact import DEFAULT_TOL, error_ratio_moments, evaluate, evaluate_batch
+from hrcopt.sim.result import PointResult
+from hrcopt.tasks.assembly import AssemblyTask, Durations, check_cubes, robot
+from hrcopt.tasks.assembly.simulation import ReactionPolicy, progressive_games
+
+__all__ = [
+    "PAPER_CUBES", "PAPER_RATIOS", "assembly_table", "case_policy", "case_reactions", "exact_batch", "exact_error_ratio", "exact_error_ratio_std",
+    "exact_point", "exact_time", "model_probabilities", "point_seed", "simulate_config", "simulate_point",
+]
+
+
+#: The paper's grid of configurations (Sec. 5.4.3): ratios t_r/t_h and puzzle sizes.
+PAPER_RATIOS = (1.0, 1.5, 2.0, 3.0, 4.0, 5.0)
+PAPER_CUBES = (2, 3, 4, 5)
+
+
+def _check(cubes: object, durations: object, model: object) -> tuple[int, Durations, HumanModel]:
+    cubes = check_cubes(cubes)
+    if not isinstance(durations, Durations):
+        raise InvalidGameError(f"durations must be a hrcopt.tasks.assembly.Durations, got {type(durations).__name__}")
+    if not isinstance(model, HumanModel):
+        raise InvalidGameError(f"model must be a hrcopt.humans.HumanModel, got {type(model).__name__}")
+    return cubes, durations, model
+
+
+@lru_cache(maxsize=512)
+def assembly_table(cubes: int, durations: Durations, correction: str = "immediate") -> TaskTable:
+    """The assembly task of ``cubes`` cubes in array form (cached)."""
+    return tabulate(AssemblyTask(durations, check_cubes(cubes), correction))
+
+
+def model_probabilities(table: TaskTable, models: Sequence[HumanModel]) -> np.ndarray:
+    """``p[b, n, k]``: the chance probabilities of the human models on the table."""
+    return np.stack([table.chance_probabilities(m.action_probabilities) for m in models])
+
+
+@lru_cache(maxsize=4096)
+def _case_reactions(metrics: MetricSet, durations: Durations, model: HumanModel | None) -> tuple[tuple[str, str], ...]:
+    return tuple(robot(metrics, durations, model).reactions.items())
+
+
+def case_reactions(case: str | MetricSet, durations: Durations, model: HumanModel | None = None) -> dict[str, str]:
+    """The reaction table of the framework's robot for a metric set (C1, C2, C3, any): the
+    human model matters only to a metric set that reads quantities (Eq. 15); cached."""
+    metrics = get_metric_set(case)
+    return dict(_case_reactions(metrics, durations, model if metrics.quantities else None))
+
+
+def case_policy(case: str | MetricSet, cubes: int, durations: Durations, model: HumanModel | None = None) -> ReactionPolicy:
+    """The stationary policy of the framework's robot for a metric set (cached)."""
+    metrics = get_metric_set(case)
+    return _case_policy(metrics, check_cubes(cubes), durations, model if metrics.quantities else None)
+
+
+@lru_cache(maxsize=65536)
+def _case_policy(metrics: MetricSet, cubes: int, durations: Durations, model: HumanModel | None) -> ReactionPolicy:
+    return ReactionPolicy.from_reactions(case_reactions(metrics, durations, model), cubes, metrics.name)
+
+
+def _millis(t: float) -> int:
+    return int(round(float(t) * 1000))
+
+
+def point_seed(seed: int, cubes: int, durations: Durations, index: int) -> np.random.SeedSequence:
+    """The SeedSequence of one point, keyed by (seed, cubes, durations, point index): the
+    durations stand for the ratio (they are the ratio's t_h and t_r, in ms). A point's numbers
+    depend on nothing else, so they are the same however the sweep is split across workers."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or int(seed) < 0:
+        raise InvalidGameError(f"seed must be a non-negative integer, got {seed!r}")
+    key = [int(seed), int(cubes), *(_millis(t) for t in durations.human), *(_millis(t) for t in durations.robot), int(index)]
+    return np.random.SeedSequence(key)
+
+
+def _fast(policy: ReactionPolicy) -> int | None:
+    reactions = policy.progressive_reactions
+    return None if reactions is None else reactions[0]
+
+
+def simulate_point(cubes: int, durations: Durations, model: HumanModel, games: int = 10_000, seed=1,
+                   policy: ReactionPolicy | None = None, baseline: ReactionPolicy | None = None) -> PointResult:
+    """Paired Monte Carlo of one point: ``policy`` (default: the framework's C3 robot for this
+    human) against ``baseline`` (default: C1), ``games`` pairs, seeded by ``seed`` (int,
+    SeedSequence or Generator)."""
+    cubes, durations, model = _check(cubes, durations, model)
+    games = check_games(games)
+    rng = as_generator(seed)
+    policy = case_policy("C3", cubes, durations, model) if policy is None else policy.with_cubes(cubes)
+    baseline = case_policy("C1", cubes, durations) if baseline is None else baseline.with_cubes(cubes)
+    ra, rb = _fast(policy), _fast(baseline)
+    if ra is not None and rb is not None:
+        ta, tb, ratio = progressive_games(cubes, durations, model.as_array(), games, rng, ra, rb)
+        first = (float(ta.mean()), float(ta.std()), float(ta.min()), float(ta.max()))
+        second = (float(tb.mean()), float(tb.std()), float(tb.min()), float(tb.max()))
+        return PointResult.from_stats(model.i1, model.i2, games, first, second, float(ratio.mean()))
+    table = assembly_table(cubes, durations, _correction(policy, baseline))
+    p = table.chance_probabilities(model.action_probabilities)
+    a, b = paired_games(table, p, [policy.slots(table), baseline.slots(table)], games, rng)
+    return PointResult.from_stats(model.i1, model.i2, games, a.summary(), b.summary(), a.error_ratio)
+
+
+def _correction(*policies: ReactionPolicy) -> str:
+    """The correction rule under which the reaction tables are legal: "immediate" when every
+    table answers a human error on a clean board with c (a wrong cube then never stays: the
+    boards with one are never seen at an iteration's start), else "deferred"."""
+    return "immediate" if all(np.all(p.table[:, 0, 2] == 2) for p in policies) else "deferred"
+
+
+def simulate_config(cubes: int, durations: Durations, models: Sequence[HumanModel] | None = None, games: int = 10_000,
+                    seed: int = 1) -> list[PointResult]:
+    """All points of a configuration (default: the paper's 65 models), C3 against C1, each
+    seeded by :func:`point_seed` (seed, cubes, durations, point index)."""
+    cubes = check_cubes(cubes)
+    games = check_games(games)
+    models = paper_grid() if models is None else tuple(models)
+    if not models:
+        raise InvalidGameError("the grid of human models is empty; expected at least one (I1, I2) point")
+    return [simulate_point(cubes, durations, m, games, point_seed(seed, cubes, durations, k)) for k, m in enumerate(models)]
+
+
+def exact_batch(cubes: Sequence[int], durations: Sequence[Durations], models: Sequence[HumanModel],
+                policies: Sequence[ReactionPolicy] | None = None, baselines: Sequence[ReactionPolicy] | None = None,
+                games: int | None = None, tol: float = DEFAULT_TOL, error_ratio: bool = True) -> list[PointResult]:
+    """Exact :class:`PointResult` of many points at once (policies default to C3, baselines to
+    C1); the points of one configuration share one table and one batched solve."""
+    n = len(models)
+    if not (len(cubes) == len(durations) == n) or n == 0:
+        raise InvalidGameError("exact_batch needs as many cubes, durations and models, at least one each")
+    cubes = [check_cubes(c) for c in cubes]
+    policies = [case_policy("C3", c, d, m) for c, d, m in zip(cubes, durations, models)] if policies is None else list(policies)
+    baselines = [case_policy("C1", c, d) for c, d in zip(cubes, durations)] if baselines is None else list(baselines)
+    if not (len(policies) == len(baselines) == n):
+        raise InvalidGameError("exact_batch needs one policy and one baseline per point")
+    groups: dict[tuple[int, Durations, str], list[int]] = {}
+    for i in range(n):
+        groups.setdefault((cubes[i], durations[i], _correction(policies[i], baselines[i])), []).append(i)
+    out: list[PointResult | None] = [None] * n
+    for (c, d, corr), idx in groups.items():
+        table = assembly_table(c, d, corr)
+        p = model_probabilities(table, [models[i] for i in idx])
+        slots = np.stack([policies[i].with_cubes(c).slots(table) for i in idx] + [baselines[i].with_cubes(c).slots(table) for i in idx])
+        both = evaluate_batch(table, np.concatenate([p, p]), slots, error_ratio=False)
+        ratios = _error_ratios(table, p, slots[: len(idx)], tol) if error_ratio else [float("nan")] * len(idx)
+        for j, i in enumerate(idx):
+            a, b = both[j], both[len(idx) + j]
+            out[i] = PointResult.from_stats(models[i].i1, models[i].i2, games, (a.mean, a.std, None, None),
+                                            (b.mean, b.std, None, None), ratios[j])
+    return out  # type: ignore[return-value]
+
+
+def _error_ratios(table: TaskTable, p: np.ndarray, slots: np.ndarray, tol: float) -> list[float]:
+    """Eq. 17's ratio per point, each distinct (probabilities, policy) evaluated once (it does
+    not depend on the durations)."""
+    keys: dict[bytes, int] = {}
+    first: list[int] = []
+    which = []
+    for j in range(len(slots)):
+        key = p[j].tobytes() + slots[j].tobytes()
+        if key not in keys:
+            keys[key] = len(first)
+            first.append(j)
+        which.append(keys[key])
+    rows = np.array(first)
+    values = evaluate_batch(table, p[rows], slots[rows], error_ratio=True, tol=tol)
+    return [float(values[k].error_ratio) for k in which]  # type: ignore[arg-type]
+
+
+def exact_point(cubes: int, durations: Durations, model: HumanModel, games: int | None = None,
+                policy: ReactionPolicy | None = None, baseline: ReactionPolicy | None = None,
+                tol: float = DEFAULT_TOL) -> PointResult:
+    """The exact :class:`PointResult` of one point: C3 (or ``policy``) against C1 (or
+    ``baseline``); min and max are None."""
+    return exact_batch([cubes], [durations], [model], None if policy is None else [policy],
+                       None if baseline is None else [baseline], games, tol)[0]
+
+
+def _one(cubes: int, durations: Durations, model: HumanModel, policy: ReactionPolicy | None):
+    cubes, durations, model = _check(cubes, durations, model)
+    policy = case_policy("C3", cubes, durations, model) if policy is None else policy.with_cubes(cubes)
+    table = assembly_table(cubes, durations, _correction(policy))
+    return table, table.chance_probabilities(model.action_probabilities), policy.slots(table)
+
+
+def exact_time(cubes: int, durations: Durations, model: HumanModel, policy: ReactionPolicy | None = None) -> tuple[float, float]:
+    """Exact (mean, std) of the total task time (s) under ``policy`` (default: the C3 robot)."""
+    result = evaluate(*_one(cubes, durations, model, policy))
+    return result.mean, result.std
+
+
+def exact_error_ratio(cubes: int, durations: Durations, model: HumanModel, policy: ReactionPolicy | None = None,
+                      tol: float = DEFAULT_TOL) -> float:
+    """Exact E[N_he / N_ha] per game (Eq. 17's measured error probability) under ``policy``
+    (default: the C3 robot). The sum over game lengths stops when the probability that the
+    game is still running is below ``tol`` (1e-12): the result is low by at most ``tol``."""
+    table, p, slots = _one(cubes, durations, model, policy)
+    return float(evaluate(table, p, slots, error_ratio=True, tol=tol).error_ratio)  # type: ignore[arg-type]
+
+
+def exact_error_ratio_std(cubes: int, durations: Durations, model: HumanModel, policy: ReactionPolicy | None = None,
+                          tol: float = DEFAULT_TOL) -> float:
+    """The exact population std of the per-game N_he / N_ha (for sampling-error tolerances)."""
+    return error_ratio_moments(*_one(cubes, durations, model, policy), tol=tol)[1]

@@ -1,0 +1,156 @@
+"""The paper's robot for the assembly task, and the replay of a recorded session (Table 3).
+
+The robot reacts to the human's action by d_{M,S} (default: PIEF + subgame-perfect Nash, i.e.
+the best response of Eq. 9 to the observed human action, Sec. 5.1.5) on the utilities of a
+metric set: C1 (Sec. 5.2), C2 (Eq. 13), C3 (Eq. 14, 15: it reads t_C1 and t_C2, which the
+robot computes from the human model) or any other. It is the framework's robot
+(:class:`~hrcopt.tasks.decisions.FrameworkRobot`) on the assembly task; the iteration is the
+same every turn (Sec. 5.1.2), so its reaction to each human action is computed once.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from functools import cached_property
+
+from hrcopt.core.decision import DecisionFunction
+from hrcopt.core.task import by_agent, play_task, replay as replaying
+from hrcopt.core.utility import Iteration, MetricSet
+from hrcopt.errors import InvalidGameError, UnknownActionError
+from hrcopt.humans import HUMAN_ACTIONS, HumanModel
+from hrcopt.metrics import get_metric_set
+from hrcopt.tasks.assembly.rules import ROBOT_ACTIONS, Durations
+from hrcopt.tasks.assembly.task import AssemblyTask
+from hrcopt.tasks.decisions import PAPER_DECISION, FrameworkRobot
+
+
+@dataclass(frozen=True)
+class RobotDecision:
+    """The robot's answer to one human action: its action, the utility U (Eq. 12) of each
+    robot action, and the quantities its metric set read (t_C1, t_C2 of Eq. 15 for C3)."""
+
+    case: str
+    human_action: str
+    robot_action: str
+    utilities: dict[str, float]
+    quantities: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def t_c1(self) -> float | None:
+        """t_C1 of Eq. 15, when the metric set read it."""
+        return self.quantities.get("t_C1")
+
+    @property
+    def t_c2(self) -> float | None:
+        """t_C2 of Eq. 15, when the metric set read it."""
+        return self.quantities.get("t_C2")
+
+
+@dataclass(frozen=True, eq=False)
+class AssemblyRobot:
+    """The robot of ``task`` deciding by ``decision`` under ``case`` (a MetricSet), with the
+    human ``model`` (I1, I2) when the metric set reads quantities (C3)."""
+
+    task: AssemblyTask
+    case: MetricSet
+    model: HumanModel | None = None
+    decision: DecisionFunction = PAPER_DECISION
+
+    def __post_init__(self) -> None:
+        self.iteration  # noqa: B018 - a metric set that needs the human model fails here, not at the first turn
+
+    @cached_property
+    def framework(self) -> FrameworkRobot:
+        humans = {"human": self.model} if self.model is not None else {}
+        return FrameworkRobot(self.case, self.decision, humans)
+
+    @cached_property
+    def iteration(self) -> Iteration:
+        """The iteration (Sec. 5.1.2: the same every turn), with the quantities of the case."""
+        return self.framework.iteration(self.task.initial_state())
+
+    @property
+    def quantities(self) -> dict[str, float]:
+        """The quantities the case reads (t_C1 and t_C2 of Eq. 15 for C3; none for C1, C2)."""
+        return dict(self.iteration.quantities)
+
+    @cached_property
+    def game(self):  # noqa: ANN201 - a GameTree or NormalFormGame, whatever the method builds
+        return self.decision.game(self.iteration, self.case)
+
+    @cached_property
+    def _decisions(self) -> dict[str, RobotDecision]:
+        board = self.task.initial_state()
+        out = {}
+        for h in HUMAN_ACTIONS:
+            solution = self.framework.solution(board, {"human": h})
+            utilities = {r: self.decision.utility.action_utilities(self.iteration, self.case, (h, r))[1] for r in ROBOT_ACTIONS}
+            out[h] = RobotDecision(self.case.name, h, solution.profile["robot"], utilities, self.quantities)
+        return out
+
+    @property
+    def reactions(self) -> dict[str, str]:
+        """The reaction table: human action -> robot action."""
+        return {h: d.robot_action for h, d in self._decisions.items()}
+
+    def decide(self, human_action: str) -> RobotDecision:
+        """The robot's decision after the human's action (Eq. 6 with the human's move given)."""
+        try:
+            return self._decisions[human_action]
+        except KeyError:
+            raise UnknownActionError(f"unknown human action {human_action!r}; expected one of {', '.join(HUMAN_ACTIONS)}") from None
+
+
+def robot(case: str | MetricSet, durations: Durations | None = None, model: HumanModel | None = None,
+          decision: DecisionFunction = PAPER_DECISION, cubes: int = 4) -> AssemblyRobot:
+    """The assembly robot for a metric set, given by name ('C1', 'C2', 'C3' or any registered
+    one) or as a MetricSet."""
+    return AssemblyRobot(AssemblyTask(durations or Durations(), cubes), get_metric_set(case), model, decision)
+
+
+@dataclass(frozen=True)
+class PlayedIteration:
+    """One row of Table 3: the human action, the robot reaction (None when the human's action
+    completed the puzzle) and the iteration time."""
+
+    human: str
+    robot: str | None
+    time: float
+
+
+def replay(agent: AssemblyRobot, human_actions: Iterable[str], cubes: int | None = None) -> list[PlayedIteration]:
+    """Play a given human sequence against the robot (Table 3). With ``cubes`` the game stops as
+    soon as the puzzle is complete and the sequence must complete it; without, the sequence is
+    a whole recorded session: the puzzle is the size that the sequence completes exactly with
+    its last action."""
+    actions = list(human_actions)
+    for a in actions:
+        if a not in HUMAN_ACTIONS:
+            raise UnknownActionError(f"unknown human action {a!r}; expected one of {', '.join(HUMAN_ACTIONS)}")
+    if not actions:
+        raise InvalidGameError("the human sequence is empty; expected at least one action")
+    if cubes is not None:
+        played = _replay(agent, actions, cubes)
+        if played is None:
+            raise InvalidGameError(f"the human sequence {''.join(actions)!r} does not complete a {cubes}-cube puzzle")
+        return played
+    for n in range(1, 2 * len(actions) + 1):
+        played = _replay(agent, actions, n)
+        if played is not None and len(played) == len(actions):
+            return played
+    raise InvalidGameError(f"the human sequence {''.join(actions)!r} does not end with the puzzle complete for any size")
+
+
+def _replay(agent: AssemblyRobot, actions: list[str], cubes: int) -> list[PlayedIteration] | None:
+    task = agent.task.with_cubes(cubes)
+    try:
+        played = play_task(task, by_agent({"human": replaying({"human": actions}), "robot": agent.framework}),
+                           max_iterations=len(actions))
+    except InvalidGameError:
+        return None
+    rows = []
+    for it in played.record.iterations:
+        robot_move = it.moves[1].action if len(it.moves) > 1 else None
+        rows.append(PlayedIteration(it.moves[0].action, robot_move, it.time))
+    return rows

@@ -1,0 +1,315 @@
+"""The assembly task's specialisation of the generic simulation (Sec. 5.4): its robot policies
+as reaction tables, and a compiled kernel that plays the paired games of the paper's robots.
+
+A :class:`ReactionPolicy` maps the board at the *start of the iteration* (cubes correctly placed,
+whether a wrong cube is on the board) and the human's action to the robot's reaction,
+``table[placed, wrong, human_action_index] -> robot_action_index`` (actions indexed as
+``HUMAN_ACTIONS = ("g", "w", "b")`` and ``ROBOT_ACTIONS = ("g", "w", "c")``). The paper's robots
+(C1, C2, C3) react to the human's action only (Sec. 5.1.2: the iteration is the same every turn):
+:meth:`ReactionPolicy.from_reactions`. :meth:`ReactionPolicy.slots` and
+:meth:`ReactionPolicy.from_slots` convert to and from the generic form (a slot per decision node
+of the task in array form, :mod:`hrcopt.methods.tabular`), on which the generic engine, the
+exact evaluator and the Bellman method work.
+
+The kernel (:func:`progressive_games`, numba) plays policies whose reactions answer b with c, w
+with g and g with g or w on a board without a wrong cube (the paper's C1, C2 and C3 robots): a b
+iteration then leaves the board unchanged and every other iteration places one or two cubes, so
+a game is its sequence of at most ``cubes`` non-b human actions (g with probability
+I1 / (I1 + I2)) with a Geometric(I1 + I2) number of b's before each. Per game and slot the
+kernel draws one uniform and inverts the slot's distribution (b count and g/w); no per-iteration
+loop. It is a specialisation of the generic paired engine (:mod:`hrcopt.sim.engine`), which the
+tests show equal in distribution.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from functools import cached_property
+
+import numba
+import numpy as np
+
+from hrcopt.errors import InvalidGameError, UnknownActionError
+from hrcopt.humans import HUMAN_ACTIONS
+from hrcopt.tasks.assembly.rules import ROBOT_ACTIONS, Durations
+from hrcopt.tasks.assembly.task import check_cubes
+
+__all__ = ["ReactionPolicy", "progressive_games"]
+
+
+@dataclass(frozen=True, eq=False)
+class ReactionPolicy:
+    """A robot policy ``table[placed, wrong, h] -> r`` (indices into HUMAN_ACTIONS and
+    ROBOT_ACTIONS), of shape (cubes, 2, 3)."""
+
+    table: np.ndarray
+    name: str = "policy"
+
+    def __post_init__(self) -> None:
+        table = np.asarray(self.table)
+        if table.ndim != 3 or table.shape[1:] != (2, 3) or table.shape[0] < 1:
+            raise InvalidGameError(
+                f"a reaction policy table must have shape (cubes, 2, 3) = [placed, wrong, human action], got {table.shape}"
+            )
+        if not np.issubdtype(table.dtype, np.integer):
+            if not np.all(np.equal(np.mod(table, 1), 0)):
+                raise InvalidGameError("a reaction policy table holds robot action indices (integers 0, 1, 2)")
+        table = table.astype(np.int8)
+        if table.min() < 0 or table.max() >= len(ROBOT_ACTIONS):
+            bad = table[(table < 0) | (table >= len(ROBOT_ACTIONS))].ravel()[0]
+            raise InvalidGameError(
+                f"robot action index {int(bad)} in the policy table; expected 0, 1 or 2 ({', '.join(ROBOT_ACTIONS)})"
+            )
+        table.setflags(write=False)
+        object.__setattr__(self, "table", table)
+
+    # -- construction ---------------------------------------------------------------------
+    @classmethod
+    def from_reactions(cls, reactions: Mapping[str, str], cubes: int, name: str | None = None) -> ReactionPolicy:
+        """A stationary policy: the robot answers each human action a with ``reactions[a]``
+        whatever the board (the paper's C1, C2 and C3 robots)."""
+        cubes = check_cubes(cubes)
+        missing = [h for h in HUMAN_ACTIONS if h not in reactions]
+        if missing:
+            raise UnknownActionError(f"the reaction table has no reaction to human action(s) {', '.join(missing)}")
+        extra = [h for h in reactions if h not in HUMAN_ACTIONS]
+        if extra:
+            raise UnknownActionError(f"unknown human action {extra[0]!r}; expected one of {', '.join(HUMAN_ACTIONS)}")
+        row = []
+        for h in HUMAN_ACTIONS:
+            r = reactions[h]
+            if r not in ROBOT_ACTIONS:
+                raise UnknownActionError(f"unknown robot action {r!r} (reaction to {h!r}); expected one of {', '.join(ROBOT_ACTIONS)}")
+            row.append(ROBOT_ACTIONS.index(r))
+        table = np.broadcast_to(np.array(row, dtype=np.int8), (cubes, 2, 3)).copy()
+        label = name if name is not None else "".join(f"{h}{reactions[h]}" for h in HUMAN_ACTIONS)
+        return cls(table, label)
+
+    # -- queries --------------------------------------------------------------------------
+    @property
+    def cubes(self) -> int:
+        return int(self.table.shape[0])
+
+    def reaction(self, placed: int, wrong: bool | int, human_action: str) -> str:
+        """The robot's action in state (placed, wrong) after the human's action."""
+        if human_action not in HUMAN_ACTIONS:
+            raise UnknownActionError(f"unknown human action {human_action!r}; expected one of {', '.join(HUMAN_ACTIONS)}")
+        if not 0 <= placed < self.cubes:
+            raise InvalidGameError(f"placed must be in 0..{self.cubes - 1} for a {self.cubes}-cube policy, got {placed!r}")
+        return ROBOT_ACTIONS[int(self.table[placed, int(bool(wrong)), HUMAN_ACTIONS.index(human_action)])]
+
+    @cached_property
+    def reactions(self) -> dict[str, str] | None:
+        """The reaction table if the policy is stationary (same reactions in every state), else None."""
+        first = self.table[0, 0]
+        if np.all(self.table == first):
+            return {h: ROBOT_ACTIONS[int(r)] for h, r in zip(HUMAN_ACTIONS, first)}
+        return None
+
+    @cached_property
+    def progressive_reactions(self) -> tuple[int, int, int] | None:
+        """The reactions (r_g, r_w, r_b) when the policy allows the engine's fast path, else None.
+
+        Starting from an empty board, if the robot answers b with c in every state without a
+        wrong cube, the wrong cube is always removed at once: the states with ``wrong = 1`` are
+        never seen and a b iteration leaves the board as it was. If moreover the rows of the
+        states without a wrong cube are equal, g is answered by g or w and w by g, every non-b
+        iteration places at least one cube: a game is then fully described by its sequence of
+        non-b human actions (at most ``cubes`` of them) and the number of b's before each.
+        """
+        rows = self.table[:, 0, :]
+        if not np.all(rows == rows[0]):
+            return None
+        r_g, r_w, r_b = (int(x) for x in rows[0])
+        g, w, c = (ROBOT_ACTIONS.index(x) for x in ("g", "w", "c"))
+        if r_b == c and r_w == g and r_g in (g, w):
+            return r_g, r_w, r_b
+        return None
+
+    def with_cubes(self, cubes: int) -> ReactionPolicy:
+        """The same stationary policy for another puzzle size."""
+        reactions = self.reactions
+        if reactions is None:
+            if check_cubes(cubes) == self.cubes:
+                return self
+            raise InvalidGameError(
+                f"policy {self.name!r} is state-dependent for {self.cubes} cubes; it cannot be used for {cubes} cubes"
+            )
+        return ReactionPolicy.from_reactions(reactions, cubes, self.name)
+
+    # -- the generic form ------------------------------------------------------------------
+    def slots(self, table) -> np.ndarray:  # noqa: ANN001 - a TaskTable of an AssemblyTask
+        """The policy on the task in array form: at every decision node (a board at the start
+        of the iteration and the human's action), the slot of the reaction among the legal
+        actions there. InvalidGameError if the reaction is not legal (a g after a b when
+        corrections are immediate)."""
+        policy = np.full(table.n_nodes, -1, dtype=np.int64)
+        for n in table.decisions:
+            board = table.state_of(n)
+            human = table.turns[n].actions[0]
+            if board.placed >= self.cubes:
+                raise InvalidGameError(f"policy {self.name!r} is for {self.cubes} cubes; the task has {board.cubes}")
+            reaction = ROBOT_ACTIONS[int(self.table[board.placed, int(board.wrong), HUMAN_ACTIONS.index(human)])]
+            try:
+                policy[n] = table.legal[n].index(reaction)
+            except ValueError:
+                raise InvalidGameError(
+                    f"policy {self.name!r} answers {human!r} on {board!r} with {reaction!r}, which is not legal there "
+                    f"({', '.join(table.legal[n])})"
+                ) from None
+        return policy
+
+    @classmethod
+    def from_slots(cls, table, policy: np.ndarray, name: str = "policy") -> ReactionPolicy:  # noqa: ANN001
+        """The reaction table of a generic policy on an assembly task's table; a decision
+        point the table does not have (a board no play reaches) gets g after g and w, c after
+        b, and c on a board with a wrong cube."""
+        cubes = table.task.cubes
+        out = np.broadcast_to(np.array([0, 0, 2], dtype=np.int8), (cubes, 2, 3)).copy()
+        out[:, 1, :] = 2
+        for n in table.decisions:
+            board = table.state_of(n)
+            human = table.turns[n].actions[0]
+            out[board.placed, int(board.wrong), HUMAN_ACTIONS.index(human)] = ROBOT_ACTIONS.index(table.legal[n][int(policy[n])])
+        return cls(out, name)
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, ReactionPolicy) and np.array_equal(self.table, other.table)
+
+    def __hash__(self) -> int:
+        return hash((self.table.shape, self.table.tobytes()))
+
+    def __repr__(self) -> str:
+        reactions = self.reactions
+        body = reactions if reactions is not None else f"state-dependent, {self.cubes} cubes"
+        return f"ReactionPolicy({self.name!r}, {body})"
+
+
+
+@numba.njit(cache=True, nogil=True)
+def _progressive_kernel(u, i1, i3, th, tr, r_g_a, r_g_b):  # pragma: no cover - compiled
+    """Play both games of every pair from one uniform per (game, slot).
+
+    A slot is the run b^k x (k b's, then x = g or w): P(k, x) = I3^k (I1 or I2). With
+    v = 1 - u in (0, 1], k = floor(log v / log I3) (v in (I3^(k+1), I3^k]) and, within that
+    interval, the position (v - I3^(k+1)) / (I3^k - I3^(k+1)) is uniform and independent of k:
+    x = g when it is <= I1 / (I1 + I2). For k = 0 this is plain inversion of (I3 | I1 | I2).
+    ``r_g_*``: the robot's answer to g (0 = g, 1 = w) of the policy (a) and the baseline (b);
+    w is answered by g and b by c. Returns per-game times of (a), of (b), and (a)'s N_he/N_ha.
+    """
+    games, width = u.shape
+    time_a = np.empty(games)
+    time_b = np.empty(games)
+    ratio_a = np.empty(games)
+    p = 1.0 - i3
+    log_i3 = np.log(i3) if i3 > 0.0 else -np.inf
+    q_g = i1 / p
+    by_log = i3 > 0.6  # E[b's per slot] = I3 / (1 - I3) > 1.5: invert by log
+    t_b = th[2] + tr[2]  # a human b answered by c
+    t_w = th[1] + tr[0]  # a human w answered by g
+    same = r_g_a == r_g_b  # the same policy plays the same stream: one game, twice
+    for i in range(games):
+        placed_a = 0
+        placed_b = 0
+        ta = 0.0
+        tb = 0.0
+        errors = 0
+        actions = 0
+        if same:
+            placed_b = width
+        for j in range(width):
+            if placed_a >= width and placed_b >= width:
+                break
+            v = 1.0 - u[i, j]
+            if v > i3:
+                nb = 0
+                good = v - i3 <= i1
+            else:
+                if by_log:
+                    nb = int(np.floor(np.log(v) / log_i3))
+                    hi = np.exp(nb * log_i3)
+                    if v > hi:  # rounding at an interval's edge
+                        nb -= 1
+                        hi = np.exp(nb * log_i3)
+                    lo = hi * i3
+                    if v <= lo:
+                        nb += 1
+                        hi, lo = lo, lo * i3
+                else:  # few b's expected: walk down the intervals
+                    nb = 1
+                    hi = i3
+                    lo = i3 * i3
+                    while v <= lo:
+                        nb += 1
+                        hi = lo
+                        lo = lo * i3
+                good = (v - lo) <= q_g * (hi - lo)
+            if placed_a < width:
+                ta += nb * t_b
+                errors += nb
+                actions += nb + 1
+                if good:
+                    placed_a += 1
+                    if placed_a >= width:
+                        ta += th[0]
+                    else:
+                        ta += th[0] + tr[r_g_a]
+                        if r_g_a == 0:
+                            placed_a += 1
+                else:
+                    ta += t_w
+                    placed_a += 1
+            if placed_b < width:
+                tb += nb * t_b
+                if good:
+                    placed_b += 1
+                    if placed_b >= width:
+                        tb += th[0]
+                    else:
+                        tb += th[0] + tr[r_g_b]
+                        if r_g_b == 0:
+                            placed_b += 1
+                else:
+                    tb += t_w
+                    placed_b += 1
+        time_a[i] = ta
+        time_b[i] = ta if same else tb
+        ratio_a[i] = errors / actions
+    return time_a, time_b, ratio_a
+
+
+@numba.njit(cache=True, nogil=True)
+def _summary(x):  # pragma: no cover - compiled
+    """mean, population std (two passes), min, max."""
+    n = x.size
+    s = 0.0
+    lo = x[0]
+    hi = x[0]
+    for v in x:
+        s += v
+        if v < lo:
+            lo = v
+        if v > hi:
+            hi = v
+    mean = s / n
+    ss = 0.0
+    for v in x:
+        ss += (v - mean) * (v - mean)
+    return mean, np.sqrt(ss / n), lo, hi
+
+
+
+def progressive_games(cubes: int, durations: Durations, probabilities: np.ndarray, games: int, rng: np.random.Generator,
+                      r_g_a: int, r_g_b: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Paired games of two progressive policies (their answers to g: 0 = g, 1 = w), from one
+    uniform per (game, slot): per-game times of the first and of the second, and the first's
+    N_he / N_ha. ``probabilities`` are (I1, I2, I3)."""
+    cubes = check_cubes(cubes)
+    u = rng.random((games, cubes))
+    p = np.asarray(probabilities, dtype=float)
+    p = p / p.sum()
+    i3 = float(p[2]) if p[2] > 1e-12 else 0.0
+    th = np.asarray(durations.human, dtype=np.float64)
+    tr = np.asarray(durations.robot, dtype=np.float64)
+    return _progressive_kernel(u, float(p[0]), i3, th, tr, r_g_a, r_g_b)

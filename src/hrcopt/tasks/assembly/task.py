@@ -1,0 +1,179 @@
+"""The assembly task of Sec. 5 (Camelot Jr.) as a task of the core protocol: the puzzle's
+state and its dynamics, written once.
+
+A :class:`Board` (the state E^k) counts the cubes correctly placed and says whether a wrong
+cube is on the board. One iteration (Sec. 5.1.2, DESIGN of the simulations in Sec. 5.4): the
+human acts; a human g places a cube, and if that was the last one the task is complete at once
+(the robot does not act); otherwise the robot reacts: its g places a cube, its c removes the
+wrong cube (with none, a good one: the regression of Table 2), its w does nothing. A wrong cube
+takes one of the N places, so a good cube cannot be placed while it is there and the puzzle is
+complete when the N cubes are placed and no wrong cube is left.
+
+``correction`` says when a wrong cube must go: "immediate" (the paper's robot: it corrects the
+human's wrong move at once, Sec. 5.1; its only legal action on a board with a wrong cube is c)
+or "deferred" (any time before completion: every action stays legal).
+
+:class:`AssemblyTask` is the paper's human and robot; :class:`AssemblyTeamTask` two humans and
+a robot, acting in sequence each iteration (the formalization is written for n agents).
+"""
+
+from __future__ import annotations
+
+import numbers
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any
+
+from hrcopt.core.agents import Agent
+from hrcopt.core.utility import Iteration, MetricSet
+from hrcopt.errors import InvalidGameError, UnknownActionError, UnknownNameError
+from hrcopt.tasks.assembly.rules import AssemblyConstraint, Durations, parse_durations
+
+CORRECTIONS = ("immediate", "deferred")
+
+
+def check_cubes(cubes: object) -> int:
+    """The puzzle size N: an integer >= 1."""
+    if isinstance(cubes, bool) or not isinstance(cubes, numbers.Integral) or int(cubes) < 1:
+        raise InvalidGameError(f"cubes must be an integer >= 1, got {cubes!r}")
+    return int(cubes)
+
+
+@dataclass(frozen=True)
+class Board:
+    """The puzzle's state: ``placed`` cubes correctly placed and whether a ``wrong`` cube is on
+    the board, in ``task``."""
+
+    task: Any
+    placed: int = 0
+    wrong: bool = False
+
+    @property
+    def cubes(self) -> int:
+        return self.task.cubes
+
+    @property
+    def complete(self) -> bool:
+        return self.placed == self.task.cubes and not self.wrong
+
+    def iteration(self) -> Iteration:
+        """The iteration played from this board: the same every turn (Sec. 5.1.2)."""
+        return self.task.iteration_in(self)
+
+    def legal_actions(self, agent: int) -> tuple[str, ...]:
+        """Every action of the agent, but with ``correction="immediate"`` a robot facing a
+        wrong cube may only correct it."""
+        a = self.task.agents[agent]
+        if a.kind == "robot" and self.wrong and self.task.correction == "immediate":
+            return ("c",)
+        return a.action_names
+
+    def apply(self, agent: int, action: str) -> Board:
+        """The board after one agent's action: g places a cube (not beyond the places left
+        free by a wrong cube), a human's b leaves a wrong cube, the robot's c removes the
+        wrong cube (or, with none, a good one), w changes nothing."""
+        kind = self.task.agents[agent].kind
+        if action == "g":
+            return Board(self.task, min(self.placed + 1, self.task.cubes - int(self.wrong)), self.wrong)
+        if action == "w":
+            return self
+        if kind == "human" and action == "b":
+            return Board(self.task, self.placed, True)
+        if kind == "robot" and action == "c":
+            return Board(self.task, self.placed, False) if self.wrong else Board(self.task, max(self.placed - 1, 0), False)
+        raise UnknownActionError(f"unknown {kind} action {action!r} in the assembly task")
+
+    def __repr__(self) -> str:
+        return f"Board({self.placed}/{self.task.cubes}{', wrong cube' if self.wrong else ''})"
+
+
+@dataclass(frozen=True)
+class AssemblyTask:
+    """The task T of Sec. 5.1: a human and a robot build an N-cube puzzle (``cubes``) with
+    the agents' ``durations``; ``correction`` as in the module docstring."""
+
+    durations: Durations = field(default_factory=Durations)
+    cubes: int = 4
+    correction: str = "immediate"
+
+    name = "assembly"
+    order = "sequential"
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.durations, Durations):
+            raise InvalidGameError(f"durations must be a hrcopt.tasks.assembly.Durations, got {type(self.durations).__name__}")
+        object.__setattr__(self, "cubes", check_cubes(self.cubes))
+        if self.correction not in CORRECTIONS:
+            raise UnknownNameError(f"unknown correction rule {self.correction!r}; expected one of {', '.join(CORRECTIONS)}")
+
+    @cached_property
+    def agents(self) -> tuple[Agent, ...]:
+        return (Agent("human", "human", self.durations.human_actions()), Agent("robot", "robot", self.durations.robot_actions()))
+
+    @property
+    def metric_sets(self) -> Mapping[str, MetricSet]:
+        return {}
+
+    @property
+    def behaviour(self) -> Mapping[str, Any]:
+        return {}
+
+    @property
+    def iteration_time(self) -> float:
+        """t of Eq. 12: the nominal iteration, every agent doing its good action (Figure 4:
+        t_h + t_r = 20 + 60 = 80 s)."""
+        return sum(a.action("g").duration for a in self.agents)
+
+    @cached_property
+    def _iteration(self) -> Iteration:
+        return Iteration(self.agents, AssemblyConstraint(tuple(a.name for a in self.agents if a.kind == "robot")),
+                         self.iteration_time, "sequential")
+
+    def iteration_in(self, board: Board) -> Iteration:
+        from dataclasses import replace
+
+        return replace(self._iteration, state=board)
+
+    def iteration(self) -> Iteration:
+        """The iteration of every turn (Sec. 5.1.2), at the empty board."""
+        return self.initial_state().iteration()
+
+    def initial_state(self) -> Board:
+        return Board(self)
+
+    def board(self, placed: int, wrong: bool = False) -> Board:
+        """The state with ``placed`` cubes correctly placed (and a wrong cube or not)."""
+        if not isinstance(placed, int) or not 0 <= placed <= self.cubes - int(bool(wrong)):
+            raise InvalidGameError(f"placed must be in 0..{self.cubes - int(bool(wrong))} for this puzzle, got {placed!r}")
+        return Board(self, placed, bool(wrong))
+
+    def with_cubes(self, cubes: int) -> AssemblyTask:
+        from dataclasses import replace
+
+        return replace(self, cubes=cubes)
+
+
+@dataclass(frozen=True)
+class AssemblyTeamTask(AssemblyTask):
+    """Two humans (each with its durations g, w, b) and a robot (g, w, c) acting in sequence
+    each iteration: human 1, human 2, then the robot. Table 2 for a team is
+    :class:`AssemblyConstraint` (the robot looks at every human of the iteration)."""
+
+    human_durations: tuple[tuple[float, float, float], ...] = ((20.0, 0.0, 20.0), (20.0, 0.0, 20.0))
+
+    name = "assembly-team"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if len(self.human_durations) != 2:
+            raise InvalidGameError(f"the team task has 2 humans; got durations for {len(self.human_durations)}")
+        object.__setattr__(self, "human_durations", tuple(parse_durations(tuple(h), "human") for h in self.human_durations))
+        for h in self.human_durations:
+            Durations(h, self.durations.robot)
+
+    @cached_property
+    def agents(self) -> tuple[Agent, ...]:
+        humans = tuple(Agent(f"human{k + 1}", "human", Durations(h, self.durations.robot).human_actions())
+                       for k, h in enumerate(self.human_durations))
+        return (*humans, Agent("robot", "robot", self.durations.robot_actions()))

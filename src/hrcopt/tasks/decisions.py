@@ -1,0 +1,149 @@
+"""The framework's robot for any task: every turn it decides by d_{M,S} (Eq. 6) on the iteration
+of the current state, under one metric set.
+
+The robot "chooses the action with the highest utility knowing the one chosen by the human"
+(Sec. 5.1.5): the actions of the agents before it in a sequential iteration are ``given``.
+With models of the humans (their behaviour, Sec. 5.4.1) it also
+
+* computes the quantities its metric set reads (:attr:`MetricSet.quantities`: t_C1 and t_C2
+  of Eq. 15 for C3), and only when the metric set reads some;
+* gives the humans' agents chance nodes in the iteration's game, and lets a method that plans
+  over the task (Bellman, Eq. 8) know what they will do.
+
+Decisions are cached per iteration (the paper's iteration is the same every turn, Sec. 5.1.2,
+so a robot for the puzzle solves its tree once per human action), and per state for a method
+that plans ahead.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from hrcopt.core.decision import DecisionFunction, Solution
+from hrcopt.core.task import Turn
+from hrcopt.core.utility import Iteration, MetricSet, QuantityContext
+from hrcopt.errors import InvalidGameError
+from hrcopt.methods import ExtensiveForm
+from hrcopt.strategies import SubgamePerfect
+
+#: d_{M,S} of the paper (Sec. 4): perfect-information extensive form, subgame-perfect Nash.
+PAPER_DECISION = DecisionFunction(ExtensiveForm(), SubgamePerfect())
+
+
+@dataclass(frozen=True, eq=False)
+class FrameworkRobot:
+    """A robot agent deciding by ``decision`` (d_{M,S}, the paper's by default) on the
+    utilities of ``metrics``; ``humans`` maps human agent names to behaviour models
+    (:class:`~hrcopt.humans.HumanBehaviour`), needed when the metric set reads quantities
+    (Eq. 15) or the method plans ahead. ``agent``: the name of the agent it plays (default:
+    the iteration's only robot). Called with a :class:`~hrcopt.core.task.Turn`, it returns its
+    action: a chooser for the turn loop."""
+
+    metrics: MetricSet
+    decision: DecisionFunction = PAPER_DECISION
+    humans: Mapping[str, Any] = field(default_factory=dict)
+    agent: str | None = None
+    _cache: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.metrics, MetricSet):
+            raise InvalidGameError(f"a robot's metrics must be a MetricSet, got {type(self.metrics).__name__}")
+        object.__setattr__(self, "humans", dict(self.humans))
+
+    @property
+    def name(self) -> str:
+        return self.metrics.name
+
+    # -- the iteration the robot decides on ----------------------------------------------------
+    def position(self, iteration: Iteration) -> int:
+        """The robot's index in the iteration's order."""
+        if self.agent is not None:
+            return iteration.index(self.agent)
+        robots = [i for i, a in enumerate(iteration.agents) if a.kind == "robot"]
+        if len(robots) != 1:
+            raise InvalidGameError(
+                f"the iteration has {len(robots)} robot agents ({', '.join(iteration.agents[i].name for i in robots) or 'none'}); "
+                "give the robot's agent name"
+            )
+        return robots[0]
+
+    def behaviour(self, state: Any, iteration: Iteration) -> dict[str, dict[str, float]]:
+        """The action probabilities of the modelled humans in ``state``."""
+        out = {}
+        for a in iteration.agents:
+            model = self.humans.get(a.name)
+            if model is not None:
+                out[a.name] = dict(model.action_probabilities(state, a))
+        unknown = [h for h in self.humans if h not in iteration.agent_names]
+        if unknown:
+            raise InvalidGameError(f"a human model is given for {unknown[0]!r}, which is not an agent of the task "
+                                   f"({', '.join(iteration.agent_names)})")
+        return out
+
+    def quantities(self, state: Any) -> dict[str, float]:
+        """The quantities the metric set reads, computed for ``state`` (none if it reads none)."""
+        return dict(self.iteration(state).quantities)
+
+    def iteration(self, state: Any) -> Iteration:
+        """The state's iteration with the humans' chance nodes and the quantities the metric
+        set reads (Eq. 15)."""
+        base = state.iteration()
+        behaviour = self.behaviour(state, base)
+        key = ("iteration", base, tuple((k, tuple(v.items())) for k, v in behaviour.items()))
+        found = self._cache.get(key)
+        if found is not None:
+            return found if not self.decision.plans_ahead else _with_state(found, state)
+        iteration = base.with_behaviour(behaviour) if behaviour else base
+        wanted = self.metrics.quantities
+        if wanted:
+            if not behaviour:
+                names = ", ".join(q.name for q in wanted)
+                raise InvalidGameError(
+                    f"metric set {self.metrics.name!r} reads the quantities {names}, which the robot computes from the humans' "
+                    "behaviour: give a human model (e.g. HumanModel(I1, I2))"
+                )
+            context = QuantityContext(iteration, self.position(iteration), self.decision)
+            iteration = iteration.with_quantities({q.name: q.evaluate(context) for q in wanted})
+        self._cache[key] = iteration
+        return iteration
+
+    # -- deciding ------------------------------------------------------------------------------
+    def solution(self, state: Any, given: Mapping[str, str] | None = None) -> Solution:
+        """d_{M,S}(iteration of ``state``, metrics) after the ``given`` actions."""
+        iteration = self.iteration(state)
+        given = dict(given or {})
+        key = ("decision", iteration, tuple(given.items()), state if self.decision.plans_ahead else None)
+        found = self._cache.get(key)
+        if found is None:
+            found = self.decision.decide(iteration, self.metrics, given or None)
+            self._cache[key] = found
+        return found
+
+    def decide(self, turn: Turn) -> Solution:
+        """The decision for the agent to act in ``turn`` (it sees the actions before it)."""
+        return self.solution(turn.start, turn.given)
+
+    def action(self, turn: Turn) -> str:
+        """The robot's action in ``turn``."""
+        solution = self.decide(turn)
+        name = turn.agent_name
+        if solution.profile is None:
+            raise InvalidGameError(f"the decision of {self.metrics.name!r} for {name!r} is a lottery, not an action")
+        action = solution.profile[name]
+        legal = turn.legal_actions()
+        if action not in legal:
+            raise InvalidGameError(
+                f"d_{{M,S}} under {self.metrics.name!r} chose {action!r} for {name!r}, which is not legal now "
+                f"({', '.join(legal)})"
+            )
+        return action
+
+    __call__ = action
+
+
+def _with_state(iteration: Iteration, state: Any) -> Iteration:
+    from dataclasses import replace
+
+    return replace(iteration, state=state)
