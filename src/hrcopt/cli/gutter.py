@@ -86,5 +86,9 @@ def train_command(
     for name, s in doc["summary"].items():
         typer.echo(f"{name:<14}{s['final_distance_m']:>18.4f}{s['steps_to_centre']:>17.2f}{s['completed']:>11.2%}"
                    f"{s['out_of_comfort']:>16.2%}{s['max_human_angle_deg']:>16.1f}°{s['mean_return']:>9.3f}")
+    for name, s in doc["summary"].items():
+        steps = ", ".join(f"{a} x{n}" for a, n in s["robot_angle_steps"].items() if n)
+        typer.echo(f"{name}: robot angles {steps} (of {sum(s['robot_angle_steps'].values())} steps); angle the human "
+                   f"holds: median {s['median_human_angle_deg']:.1f}°, 90th percentile {s['p90_human_angle_deg']:.1f}°")
     for path in doc["files"]:
         typer.echo(f"wrote {path}")

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from hrcopt.core.task import Turn
+from hrcopt.errors import InvalidGameError
 from hrcopt.tasks.gutter import (
     TIME_AND_POSTURE,
     TIME_ONLY,
@@ -33,6 +34,14 @@ def pd_action(state: GutterState, kp: float = 60.0, kd: float = 25.0) -> str:
 def pd_robot(turn: Turn) -> str:
     """:func:`pd_action` as the robot's chooser in the core turn loop."""
     return pd_action(turn.start)
+
+
+def assert_refused_naming(make, bad, words: str) -> None:
+    """``make()`` raises our InvalidGameError saying ``words`` (a regex) and ending with the bad
+    value the test passed (its repr), which is what the message must name."""
+    with pytest.raises(InvalidGameError, match=words) as info:
+        make()
+    assert str(info.value).endswith(f"got {bad!r}")
 
 
 @pytest.fixture(scope="session")

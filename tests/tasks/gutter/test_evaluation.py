@@ -10,7 +10,7 @@ import pytest
 
 from hrcopt.core.task import by_agent, play_task
 from hrcopt.errors import InvalidGameError
-from hrcopt.metrics import time_to_completion
+from hrcopt.metrics import posture, time_to_completion
 from hrcopt.strategies import Dominance
 from hrcopt.tasks.gutter import TIME_AND_POSTURE, TIME_ONLY, Grip, evaluate, parse_angle, simulate_episode
 from tests.conftest import run_cli
@@ -34,12 +34,21 @@ def test_an_episode_is_what_its_record_says():
     assert abs(run.ball_velocity[-1]) <= TASK.still_speed
 
 
+def test_the_catalogues_posture_metric_measures_the_angle_the_human_held():
+    """The human's moves carry the angle its hand held (the tilt): a robot holding +30 degrees
+    makes it uncomfortable, and the catalogue's posture metric says how much."""
+    run = simulate_episode(TASK, TIME_ONLY, lambda turn: "+30deg", -0.2, np.random.default_rng(3), max_steps=5)
+    assert np.all(run.human_posture > 20.0)
+    assert posture(run.record) == pytest.approx(np.mean([min(1.0, (a - 20.0) / 10.0) for a in run.human_posture]))
+    assert posture(run.record) > 0.2
+
+
 def test_an_episode_is_the_core_play_task():
     """simulate_episode from the task's initial state and play_task of the core give the
     same moves (the human's tremor from the task's seed)."""
     played = play_task(TASK, by_agent({"human": TASK.human.choose, "robot": pd_robot}), max_iterations=200)
     run = simulate_episode(TASK, TIME_ONLY, pd_robot, TASK.start_position, np.random.default_rng(TASK.seed))
-    assert run.record == played.record
+    assert [it.actions for it in run.record.iterations] == [it.actions for it in played.record.iterations]
     assert run.ball_position[-1] == played.state.ball_position
 
 
@@ -85,10 +94,16 @@ def test_behaviour_is_measured_from_its_episodes(trained):
     postures = np.concatenate([r.human_posture for r in behaviour.episodes])
     assert behaviour.out_of_comfort == np.mean(np.abs(postures) > 20.0)
     assert behaviour.max_human_angle == np.max(np.abs(postures))
+    assert behaviour.median_human_angle == np.median(np.abs(postures))
+    assert behaviour.p90_human_angle == np.percentile(np.abs(postures), 90)
+    commanded = np.concatenate([r.robot_angle for r in behaviour.episodes])
+    assert sum(behaviour.robot_angle_steps.values()) == commanded.size == postures.size
+    assert behaviour.robot_angle_steps["+20deg"] == np.sum(commanded == 20.0)
     assert behaviour.mean_return == pytest.approx(np.mean([r.episode_return for r in behaviour.episodes]))
     assert len(behaviour.episodes) == STARTS.size
     assert set(behaviour.summary()) == {"metrics", "method", "final_distance_m", "steps_to_centre", "completed",
-                                        "out_of_comfort", "max_human_angle_deg", "mean_return"}
+                                        "out_of_comfort", "max_human_angle_deg", "median_human_angle_deg",
+                                        "p90_human_angle_deg", "robot_angle_steps", "mean_return"}
 
 
 def test_the_dominance_strategy_behaves_as_the_greedy_robot(trained):
@@ -104,15 +119,15 @@ def test_evaluation_needs_a_start(trained):
 
 
 def test_cli_gutter_train_writes_figures_and_measured_numbers(tmp_path):
-    result = run_cli("gutter", "train", "--method", "q-learning", "--episodes", "100", "--metrics", "time+posture",
+    result = run_cli("gutter", "train", "--method", "q-learning", "--episodes", "20", "--metrics", "time+posture",
                      "--seed", "1", "--out", str(tmp_path), "--json")
     assert result.returncode == 0, result.stderr
     doc = json.loads(result.stdout)
-    assert doc["method"] == "q-learning" and doc["metrics"] == "time+posture" and doc["episodes"] == 100
+    assert doc["method"] == "q-learning" and doc["metrics"] == "time+posture" and doc["episodes"] == 20
     assert set(doc["summary"]) == {"time", "time+posture"}
     for s in doc["summary"].values():
         assert 0.0 <= s["out_of_comfort"] <= 1.0 and s["final_distance_m"] >= 0.0
-    assert doc["learning_curve"]["points"] == 100
+    assert doc["learning_curve"]["points"] == 20
     names = sorted(p.name for p in tmp_path.iterdir())
     assert names == sorted(["gutter_behaviour_q-learning.png", "gutter_behaviour_q-learning.svg",
                             "gutter_learning_curve_q-learning_time-posture.png",

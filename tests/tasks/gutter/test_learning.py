@@ -21,9 +21,11 @@ from hrcopt.tasks.gutter import (
     BallCentring,
     GutterEnv,
     HumanComfort,
+    GutterTask,
     HumanTremor,
     evaluate,
     gutter_mdp,
+    outcome_key,
     parse_angle,
     play_step,
     robot_plays,
@@ -137,15 +139,22 @@ def test_a_new_metric_is_one_object_passed_in(trained):
     assert frugal.completed == 1.0
 
 
-def test_a_metric_giving_non_finite_rewards_is_refused():
-    @dataclass(frozen=True)
-    class Broken:
-        def reward(self, profile, agent, progress, iteration) -> float:
-            return float("nan")
+@dataclass(frozen=True)
+class NearTheRobotsStop:
+    """A broken rule: no number once the ball comes near the robot's stop."""
 
-    broken = MetricSet("broken", (WeightedReward(("time_to_completion",), Broken()),))
-    with pytest.raises(InvalidGameError, match="metric set 'broken' gives a non-finite reward nan to robot angle"):
+    def reward(self, profile, agent, progress, iteration) -> float:
+        return float("nan") if iteration.quantity(outcome_key("next_ball_position", profile.actions)) > 0.45 else 0.0
+
+
+def test_a_metric_giving_non_finite_rewards_is_refused():
+    broken = MetricSet("broken", (WeightedReward(("time_to_completion",), NearTheRobotsStop()),))
+    TASK.check_metrics(broken)  # fine in the initial state, the ball at -0.4 m
+    with pytest.raises(InvalidGameError, match="metric set 'broken' gives a non-finite reward nan to robot angle "
+                                               "-40deg at C_b = 0.5 m"):
         gutter_mdp(TASK, broken, TASK.grid(5, 5))
+    with pytest.raises(InvalidGameError, match="reward of .* is nan; expected a finite number"):
+        GutterEnv(GutterTask(start_position=0.48), broken)
 
 
 # --------------------------------------------------------------------------- the Gymnasium env

@@ -10,8 +10,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hrcopt.errors import InvalidGameError
 from hrcopt.tasks.gutter import Grip, GutterPhysics
+
+from .conftest import assert_refused_naming
 
 positions = st.floats(-0.5, 0.5, allow_nan=False)
 speeds = st.floats(-2.0, 2.0, allow_nan=False)
@@ -131,6 +132,4 @@ def test_grip_tilt_is_between_the_two_angles(human, robot, share):
     ],
 )
 def test_bad_physics_parameters_raise_our_error_naming_the_value(make, bad, words):
-    with pytest.raises(InvalidGameError, match=words) as info:
-        make()
-    assert str(info.value).endswith(f"got {bad!r}")
+    assert_refused_naming(make, bad, words)

@@ -23,7 +23,6 @@ from hrcopt.tasks.gutter import (
     HumanComfort,
     StepOutcome,
     angle_name,
-    check_metric_set,
     get_metric_set,
     outcome_key,
     outside,
@@ -31,7 +30,7 @@ from hrcopt.tasks.gutter import (
     robot_reward,
 )
 
-from .conftest import TASK
+from .conftest import TASK, assert_refused_naming
 
 
 def iteration_with(ball: float = 0.2, posture: float = 15.0, human: float = 5.0):
@@ -135,16 +134,19 @@ def test_metric_sets_by_name():
 
 def test_a_metric_set_without_a_rule_is_refused():
     with pytest.raises(InvalidGameError, match="metric set 'C1' has no reward rule"):
-        check_metric_set(C1)
+        TASK.check_metrics(C1)
     measured_only = TIME_ONLY.with_weights(number_of_actions=1.0)
-    assert check_metric_set(measured_only) is measured_only
+    assert TASK.check_metrics(measured_only) is measured_only
 
 
 def test_a_rule_reading_a_quantity_the_gutter_lacks_is_refused_naming_it():
-    """C3's rule reads t_C1 and t_C2 (Eq. 15), which the gutter's iterations do not provide."""
+    """C3's rule reads t_C1 and t_C2 (Eq. 15), which the gutter's iterations do not provide:
+    the reward says which, and the task's check (the core checker) refuses the set up front."""
     it = iteration_with()
     with pytest.raises(InvalidGameError, match="needs the quantity 't_C[12]'.*ball_position"):
         robot_reward(C3, TASK.constraint, it, profile(it, "+0deg"))
+    with pytest.raises(InvalidGameError, match="problem\\(s\\) with metric set 'C3' on this task: .*'t_C[12]'"):
+        TASK.check_metrics(C3)
 
 
 @pytest.mark.parametrize(
@@ -158,6 +160,4 @@ def test_a_rule_reading_a_quantity_the_gutter_lacks_is_refused_naming_it():
     ],
 )
 def test_bad_rule_parameters_raise_our_error_naming_the_value(make, bad, words):
-    with pytest.raises(InvalidGameError, match=words) as info:
-        make()
-    assert str(info.value).endswith(f"got {bad!r}")
+    assert_refused_naming(make, bad, words)

@@ -30,7 +30,7 @@ from hrcopt.tasks.gutter import (
     robot_reward,
 )
 
-from .conftest import TASK, pd_robot
+from .conftest import TASK, assert_refused_naming, pd_robot
 
 PLAYERS = by_agent({"human": TASK.human.choose, "robot": pd_robot})
 
@@ -139,7 +139,10 @@ def test_a_step_is_rewarded_for_the_profile_played():
     assert step.outcome.human_posture == Grip().tilt(state.human_angle, 20.0)
     assert step.robot_angle == 20.0 and step.human_angle == state.human_angle
     after, record = play_iteration(state, by_agent({"human": TASK.human.choose, "robot": robot_plays("+20deg")}))
-    assert after == step.state and record == step.record
+    assert after == step.state and record.actions == step.record.actions
+    human_move, robot_move = step.record.moves
+    assert human_move.value == step.outcome.human_posture and robot_move.value is None
+    assert [dataclasses.replace(m, value=None) for m in step.record.moves] == list(record.moves)
 
 
 def test_human_tremor_quadrature_has_the_right_moments():
@@ -180,6 +183,7 @@ def test_grid_weights_reproduce_linear_functions_and_nearest_states():
         (lambda: GutterTask(centre_tolerance=0.0), 0.0, "centre tolerance"),
         (lambda: GutterTask(start_position=0.8), 0.8, "start position \\(m\\) must be in \\[-0.5, 0.5\\]"),
         (lambda: GutterTask(seed=-1), -1, "seed must be an integer >= 0"),
+        (lambda: GutterTask(start_position=0.02), 0.02, "start position must be more than the centre tolerance 0.05 m"),
         (lambda: GutterGrid(positions=2), 2, "number of grid positions must be an integer >= 3"),
         (lambda: TASK.state(0.7, 0.0, np.random.default_rng(0)), 0.7, "ball position \\(m\\) must be in \\[-0.5, 0.5\\]"),
         (lambda: TASK.state(0.0, float("inf"), np.random.default_rng(0)), float("inf"), "ball velocity"),
@@ -187,9 +191,7 @@ def test_grid_weights_reproduce_linear_functions_and_nearest_states():
     ],
 )
 def test_bad_task_parameters_raise_our_error_naming_the_value(make, bad, words):
-    with pytest.raises(InvalidGameError, match=words) as info:
-        make()
-    assert str(info.value).endswith(f"got {bad!r}")
+    assert_refused_naming(make, bad, words)
 
 
 @pytest.mark.parametrize(

@@ -6,6 +6,7 @@ range. Every number comes from runs; every draw from the Generator given."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -16,7 +17,7 @@ from hrcopt.core.task import Chooser
 from hrcopt.errors import InvalidGameError
 from hrcopt.tasks.gutter._checks import count, generator
 from hrcopt.tasks.gutter.learning import GutterPolicy
-from hrcopt.tasks.gutter.rules import COMFORT_LIMIT, GUTTER_CENTRE, check_metric_set, get_metric_set
+from hrcopt.tasks.gutter.rules import COMFORT_LIMIT, GUTTER_CENTRE, get_metric_set
 from hrcopt.tasks.gutter.task import EPISODE_STEPS, GutterStep, GutterTask, play_step
 
 
@@ -67,7 +68,7 @@ def simulate_episode(task: GutterTask, metrics: MetricSet, robot: Chooser, posit
     the robot's move ``robot(turn)`` (e.g. :meth:`GutterPolicy.chooser`), the human's tremor
     drawn from ``rng``; each step rewarded under ``metrics``. It ends when the ball is centred
     and still, or after ``max_steps`` iterations."""
-    check_metric_set(metrics)
+    task.check_metrics(metrics)
     state = task.state(position, velocity, generator(rng))
     max_steps = count(max_steps, "max_steps", minimum=0)
     steps: list[GutterStep] = []
@@ -88,14 +89,19 @@ class Behaviour:
     completed: float  # fraction of episodes that finished
     out_of_comfort: float  # fraction of steps with the human's angle outside [-20°, 20°]
     max_human_angle: float  # degrees
+    median_human_angle: float  # median |angle the human holds| over the steps, degrees
+    p90_human_angle: float  # its 90th percentile, degrees
+    robot_angle_steps: Mapping[str, int]  # how many steps the robot commanded each angle
     mean_return: float
     episodes: tuple[Episode, ...] = ()
 
-    def summary(self) -> dict[str, float | str]:
+    def summary(self) -> dict[str, float | str | dict[str, int]]:
         return {"metrics": self.metrics, "method": self.method, "final_distance_m": round(self.final_distance, 4),
                 "steps_to_centre": round(self.steps_to_centre, 2), "completed": round(self.completed, 4),
                 "out_of_comfort": round(self.out_of_comfort, 4), "max_human_angle_deg": round(self.max_human_angle, 2),
-                "mean_return": round(self.mean_return, 4)}
+                "median_human_angle_deg": round(self.median_human_angle, 2),
+                "p90_human_angle_deg": round(self.p90_human_angle, 2),
+                "robot_angle_steps": dict(self.robot_angle_steps), "mean_return": round(self.mean_return, 4)}
 
 
 def evaluate(policy: GutterPolicy, starts, rng: np.random.Generator, metrics: MetricSet | str | None = None,
@@ -109,15 +115,20 @@ def evaluate(policy: GutterPolicy, starts, rng: np.random.Generator, metrics: Me
         raise InvalidGameError("evaluation needs at least one start state, got none")
     robot = policy.chooser(strategy)
     runs = tuple(simulate_episode(policy.task, metrics, robot, float(x0), rng, max_steps) for x0 in starts)
-    postures = np.concatenate([r.human_posture for r in runs])
+    postures = np.abs(np.concatenate([r.human_posture for r in runs]))
+    commanded = np.concatenate([r.robot_angle for r in runs])
     finished = [r.steps_to_centre for r in runs if r.steps_to_centre is not None]
     return Behaviour(
         metrics=policy.metrics.name, method=policy.method,
         final_distance=float(np.mean([abs(r.ball_position[-1] - GUTTER_CENTRE) for r in runs])),
         steps_to_centre=float(np.mean(finished)) if finished else float("nan"),
         completed=len(finished) / len(runs),
-        out_of_comfort=float(np.mean(np.abs(postures) > comfort)) if postures.size else 0.0,
-        max_human_angle=float(np.max(np.abs(postures))) if postures.size else 0.0,
+        out_of_comfort=float(np.mean(postures > comfort)) if postures.size else 0.0,
+        max_human_angle=float(np.max(postures)) if postures.size else 0.0,
+        median_human_angle=float(np.median(postures)) if postures.size else 0.0,
+        p90_human_angle=float(np.percentile(postures, 90)) if postures.size else 0.0,
+        robot_angle_steps={name: int(np.sum(commanded == angle))
+                           for name, angle in zip(policy.task.robot_actions, policy.task.robot_angles)},
         mean_return=float(np.mean([r.episode_return for r in runs])),
         episodes=runs,
     )

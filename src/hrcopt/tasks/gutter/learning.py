@@ -37,7 +37,6 @@ from hrcopt.tasks.gutter._checks import count, generator, number
 from hrcopt.tasks.gutter.rules import (
     TIME_ONLY,
     StepOutcome,
-    check_metric_set,
     get_metric_set,
     parse_angle,
     robot_reward,
@@ -57,7 +56,7 @@ def gutter_mdp(task: GutterTask, metrics: MetricSet, grid: GutterGrid | None = N
     node and angle). Grid states where the task is complete are terminal."""
     grid = grid or task.grid()
     gamma = number(gamma, "discount factor gamma", 0.0, 1.0, low_open=True)
-    check_metric_set(metrics)
+    task.check_metrics(metrics)
     xs, vs = grid.states()
     n_s, n_a = grid.size, len(task.robot_angles)
     offsets, qw = task.human.quadrature()
@@ -214,7 +213,9 @@ class GutterEnv(gymnasium.Env):
     * ``reset(seed=..., options={"position": m, "velocity": m/s})``: without a position the
       ball starts at rest at one of ``starts`` (drawn uniformly), or at
       :func:`start_states`' distribution. Every draw (start, human tremor) uses the env's
-      ``np_random``;
+      ``np_random``: seed it (``reset(seed=...)`` or ``env.np_random = generator``) for a
+      reproducible run, as the library's learners do; unseeded, Gymnasium seeds it from the
+      operating system;
     * ``info``: the step k, the human's angle, the angle it holds and the robot's angle."""
 
     metadata = {"render_modes": []}
@@ -224,7 +225,7 @@ class GutterEnv(gymnasium.Env):
         self.task = task if task is not None else GutterTask()
         if not isinstance(self.task, GutterTask):
             raise InvalidGameError(f"GutterEnv needs a GutterTask, got {type(self.task).__name__}")
-        self.metrics = check_metric_set(get_metric_set(metrics))
+        self.metrics = self.task.check_metrics(get_metric_set(metrics))
         self.max_steps = count(max_steps, "max_steps")
         h = self.task.physics.half_length
         if starts is not None:

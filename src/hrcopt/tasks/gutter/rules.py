@@ -205,18 +205,6 @@ def get_metric_set(name: str | MetricSet) -> MetricSet:
         raise UnknownNameError(f"unknown gutter metric set {name!r}; expected one of {', '.join(METRIC_SETS)}") from None
 
 
-def check_metric_set(metrics: MetricSet) -> MetricSet:
-    """``metrics`` if it has at least one term with a reward rule: without one the core's
-    combined reward is R = 1 in every step (C1 of Sec. 5.2), which would reward the robot for
-    keeping the ball away from the centre."""
-    if not isinstance(metrics, MetricSet):
-        raise InvalidGameError(f"a gutter metric set must be a MetricSet, got {type(metrics).__name__}")
-    if not any(term.rule is not None for term in metrics.terms):
-        raise InvalidGameError(f"metric set {metrics.name!r} has no reward rule; the gutter task needs at least one "
-                               f"(e.g. {TIME_ONLY.name!r}: BallCentring)")
-    return metrics
-
-
 def robot_reward(metrics: MetricSet, constraint: AngleConstraint, iteration: Iteration, profile: ActionProfile) -> float:
     """R(s, A_{2,a}) of Eq. 8 for the robot's action in ``profile`` in the iteration played in
     s: the constraint's penalty {G} plus the metric set's weighted rewards sum_m eps_m R_m

@@ -37,6 +37,7 @@ from typing import ClassVar
 import numpy as np
 
 from hrcopt.core import Action, ActionProfile, Agent, Iteration, MetricSet
+from hrcopt.core.checker import check_metric_set
 from hrcopt.core.records import IterationRecord
 from hrcopt.core.task import Chooser, Turn, by_agent, play_iteration
 from hrcopt.errors import InvalidGameError, UnknownActionError
@@ -247,6 +248,9 @@ class GutterTask:
         number(self.still_speed, "still speed (m/s)", 0.0, None, low_open=True)
         h = self.physics.half_length
         number(self.start_position, "start position (m)", -h, h)
+        if self.is_complete(float(self.start_position), 0.0):
+            raise InvalidGameError(f"start position must be more than the centre tolerance {self.centre_tolerance:g} m "
+                                   f"off the centre (else the task is complete from the start), got {self.start_position!r}")
         count(self.seed, "seed", minimum=0)
 
     # -- the task protocol
@@ -327,6 +331,20 @@ class GutterTask:
 
     def grid(self, positions: int = 31, velocities: int = 21, max_speed: float = 1.5) -> GutterGrid:
         return GutterGrid(self.physics.half_length, positions, velocities, max_speed)
+
+    def check_metrics(self, metrics: MetricSet) -> MetricSet:
+        """``metrics`` if it can drive the gutter's robot: it has at least one term with a
+        reward rule (without one the core's combined reward is R = 1 in every step, C1 of
+        Sec. 5.2, which would reward the robot for keeping the ball away from the centre), and
+        the core checker finds nothing wrong with it on the initial state's iteration (a rule
+        that raises, reads a quantity the gutter does not provide, or gives a non-finite R)."""
+        if not isinstance(metrics, MetricSet):
+            raise InvalidGameError(f"a gutter metric set must be a MetricSet, got {type(metrics).__name__}")
+        if not any(term.rule is not None for term in metrics.terms):
+            raise InvalidGameError(f"metric set {metrics.name!r} has no reward rule; the gutter task needs at least one "
+                                   f"(e.g. 'time': BallCentring)")
+        check_metric_set(self, metrics)
+        return metrics
 
 
 @dataclass(frozen=True)
@@ -411,7 +429,9 @@ EPISODE_STEPS = 100  # the default horizon of an episode: 100 steps of 0.1 s
 @dataclass(frozen=True)
 class GutterStep:
     """One iteration played by the core turn loop: the state s it started in, its iteration,
-    the record of the moves, the state s' it led to and the robot's reward R(s, A_2) (Eq. 8)."""
+    the record of the moves, the state s' it led to and the robot's reward R(s, A_2) (Eq. 8).
+    In the record, the human's move carries as its value the angle the human's hand held
+    (the gutter's tilt), which the catalogue's posture metric reads."""
 
     start: GutterState
     iteration: Iteration
@@ -443,8 +463,12 @@ def robot_plays(action: str) -> Chooser:
 
 def play_step(state: GutterState, robot: Chooser, metrics: MetricSet) -> GutterStep:
     """Play one iteration from ``state`` through the core turn loop (the human draws its
-    angle, the robot's move is ``robot(turn)``) and reward it under ``metrics``."""
+    angle, the robot's move is ``robot(turn)``) and reward it under ``metrics`` (R(s, A_2) of
+    Eq. 8 by :func:`~hrcopt.tasks.gutter.rules.robot_reward`)."""
     after, record = play_iteration(state, by_agent({HUMAN: state.task.human.choose, ROBOT: robot}))
     iteration = state.iteration()
-    reward = robot_reward(metrics, state.task.constraint, iteration, iteration.profile(record.actions))
+    profile = iteration.profile(record.actions)
+    held = StepOutcome.of(iteration, profile).human_posture
+    record = IterationRecord(tuple(replace(m, value=held) if m.agent == HUMAN else m for m in record.moves), record.order)
+    reward = robot_reward(metrics, state.task.constraint, iteration, profile)
     return GutterStep(state, iteration, record, after, reward)
