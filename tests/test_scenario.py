@@ -206,8 +206,8 @@ def test_load_errors(tmp_path):
 def test_simulation_of_the_files_equals_builtin_same_seed(case, ratio, cubes, point):
     """The paired Monte Carlo (Sec. 5.4) of each file's robot against C1 gives exactly the
     built-in robot's point, with the same seed."""
-    from hrcopt.sim.engine import simulate_point
-    from hrcopt.sim.policy import case_policy
+    from hrcopt.sim.points import simulate_point
+    from hrcopt.sim.points import case_policy
 
     model = paper_grid()[point]
     doc = with_durations(assembly_doc("C3"), 15.0, 15.0 * ratio)

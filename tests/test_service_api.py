@@ -72,10 +72,10 @@ def test_the_openapi_description_documents_decide(client):
 
 
 @pytest.mark.parametrize("body, status, message", [
-    ({"case": "C9", "human_action": "g"}, 422, "case: Input should be 'C1', 'C2' or 'C3' (got 'C9')"),
+    ({"case": "C9", "human_action": "g"}, 422, "unknown metric set 'C9'"),
     ({"case": "C2", "human_action": "x"}, 422, "human_action"),
     ({"case": "C2"}, 422, "human_action: Field required"),
-    ({"case": "C3", "human_action": "g"}, 422, "C3 needs the human model"),
+    ({"case": "C3", "human_action": "g"}, 422, "reads t_C1, t_C2 (Eq. 15)"),
     ({"case": "C3", "human_action": "g", "human_model": {"i1": 1.5, "i2": 0}}, 422, "I1 must be a probability in [0, 1], got 1.5"),
     ({"case": "C3", "human_action": "g", "human_model": {"i1": 0.7, "i2": 0.6}}, 422, "I1 + I2 must be <= 1"),
     ({"case": "C3", "human_action": "g", "human_model": {"i1": -0.1, "i2": 0.6}}, 422, "I1 must be a probability"),
@@ -149,8 +149,8 @@ def test_the_paper_protocol_and_the_case_are_assigned_by_the_experimenter(client
 
 
 @pytest.mark.parametrize("body, message", [
-    ({"case": "C7"}, "case: Input should be"),
-    ({"case": "C3"}, "C3 needs the human model"),
+    ({"case": "C7"}, "unknown metric set 'C7'"),
+    ({"case": "C3"}, "reads t_C1, t_C2 (Eq. 15)"),
     ({"case": "C3", "i1": 0.5, "i2": 0.7}, "I1 + I2 must be <= 1"),
     ({"case": "C3", "i1": 0.5}, "needs both I1 and I2"),
     ({"puzzles": ["puzzle-9"]}, "unknown puzzle 'puzzle-9'"),
@@ -222,4 +222,4 @@ def test_repeated_decisions_are_served_from_the_cache_with_the_same_answer(clien
     assert second.json()["robot_action"] == "g"
     for _ in range(2):  # an error is never cached: it is checked again and explained each time
         r = client.post("/v1/decide", json={"case": "C3", "human_action": "w"})
-        assert r.status_code == 422 and "C3 needs the human model" in r.json()["detail"]
+        assert r.status_code == 422 and "reads t_C1, t_C2 (Eq. 15)" in r.json()["detail"]

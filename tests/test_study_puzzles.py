@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from hrcopt.errors import HrcoptError, ScenarioError
 from hrcopt.study.puzzles import Cube, InvalidMoveError, Puzzle, load_puzzle, load_puzzles
-from hrcopt.tasks.assembly import Board
+from hrcopt.tasks.assembly import AssemblyTask, Durations
 
 PUZZLES = load_puzzles()
 
@@ -90,7 +90,8 @@ def test_the_concrete_board_follows_the_abstract_board_of_the_assembly_task(puzz
     """Whatever the human's legal moves and the robot's actions, the concrete board's counts are
     those of hrcopt.tasks.assembly.Board after the same abstract actions."""
     board = PUZZLES[puzzle].empty_board()
-    abstract = Board(PUZZLES[puzzle].size)
+    task = AssemblyTask(Durations(), PUZZLES[puzzle].size, "deferred")
+    abstract = task.initial_state()
     for _ in range(12):
         if board.complete:
             break
@@ -99,8 +100,8 @@ def test_the_concrete_board_follows_the_abstract_board_of_the_assembly_task(puzz
         human = board.classify(*(move or (None, None)))
         if move:
             board = board.place(*move)
-        abstract = abstract.after_human(human)
-        assert board.abstract == abstract
+        abstract = abstract.apply(0, human)
+        assert board.abstract(task) == abstract
         if board.complete:
             break
         if board.wrong:
@@ -108,5 +109,5 @@ def test_the_concrete_board_follows_the_abstract_board_of_the_assembly_task(puzz
         else:
             action = data.draw(st.sampled_from(["g", "w"]))
         board = board.after_robot(board.robot_move(action))
-        abstract = abstract.after_robot(action)
-        assert board.abstract == abstract
+        abstract = abstract.apply(1, action)
+        assert board.abstract(task) == abstract

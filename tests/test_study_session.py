@@ -156,7 +156,7 @@ def test_c3_records_t_c1_and_t_c2_and_decides_like_the_assembly_robot(study):
     t = study.store.turns(sid)[0]
     expected = robot("C3", Durations((20, 0, 20), (60, 20, 60)), setting.model).decide("w")
     assert (t["robot_action"], t["t_c1"], t["t_c2"]) == (expected.robot_action, expected.t_c1, expected.t_c2)
-    with pytest.raises(HrcoptError, match="C3 needs the human model"):
+    with pytest.raises(HrcoptError, match="reads t_C1, t_C2"):
         RobotSetting.build("C3")
 
 

@@ -11,7 +11,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from hrcopt.core import Action, Agent, Iteration, MetricSet, UtilityFunction, WeightedReward
+from hrcopt.core import Action, Agent, GameRecord, Iteration, IterationRecord, MetricSet, Move, UtilityFunction, WeightedReward
+from hrcopt.core import by_agent, play_task, replay
 from hrcopt.errors import InvalidGameError, UnknownNameError
 from hrcopt.metrics import (
     CATALOGUE,
@@ -19,10 +20,6 @@ from hrcopt.metrics import (
     REWARD_RULES,
     TASK_TYPES,
     ComfortRange,
-    GameRecord,
-    IterationRecord,
-    Move,
-    assembly_record,
     get_metric,
     measure_all,
     metrics_for,
@@ -30,13 +27,15 @@ from hrcopt.metrics import (
     reward_rule,
 )
 from hrcopt.scenario import SCENARIO_DIR, load_scenario, parse_scenario
-from hrcopt.tasks.assembly import Durations, replay, robot
+from hrcopt.tasks.assembly import AssemblyTask, Durations, robot
 
 TABLE3 = Durations((20, 0, 20), (60, 20, 60))  # Sec. 5.3: Nao's wait takes 20 s
 
 
 def table3_record(case: str) -> GameRecord:
-    return assembly_record(replay(robot(case, TABLE3), ["b", "g", "g"], cubes=2), TABLE3)
+    """The moves of Table 3's session (b, g, g of puzzle two) as the turn loop records them."""
+    task = AssemblyTask(TABLE3, 2)
+    return play_task(task, by_agent({"human": replay({"human": "bgg"}), "robot": robot(case, TABLE3).framework})).record
 
 
 def test_catalogue_covers_table_s1():

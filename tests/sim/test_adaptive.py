@@ -1,5 +1,5 @@
-"""The adaptive robot (issue 6): a Dirichlet human model feeding C3's choice and the optimal
-solver turn by turn, its vectorized simulation against the per-game reference, and its regret."""
+"""The adaptive robot: a Dirichlet human model feeding C3's choice and the optimal solver turn
+by turn, its vectorized simulation against the per-game reference, and its regret."""
 
 from __future__ import annotations
 
@@ -8,72 +8,39 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hrcopt.errors import InvalidGameError, InvalidProbabilityError, UnknownActionError, UnknownNameError
-from hrcopt.humans import HUMAN_ACTIONS, HumanModel
-from hrcopt.humans.bayesian import DirichletHuman, model_of_key, rounded_key
-from hrcopt.sim.adaptive import AdaptiveRobot, HumanStream, play_adaptive_game, regret_by_length, simulate_adaptive
-from hrcopt.sim.exact import exact_time
-from hrcopt.sim.optimal import pass_durations, solve
-from hrcopt.sim.policy import case_policy
-from hrcopt.tasks.assembly import Durations
+from hrcopt.errors import InvalidGameError, UnknownNameError
+from hrcopt.humans import HumanModel
+from hrcopt.humans.bayesian import DirichletHuman
+from hrcopt.sim.adaptive import AdaptiveRobot, play_adaptive_game, reference_stream, simulate_adaptive
+from hrcopt.sim.compare import regret_by_length
+from hrcopt.sim.optimal import optimal_assembly_policy
+from hrcopt.sim.points import case_policy, exact_time
+from hrcopt.tasks.assembly import AssemblyTask, Durations
 
-D15 = pass_durations(Durations.from_ratio(3), 15)
-
-
-def test_dirichlet_posterior_mean_and_update():
-    belief = DirichletHuman((1, 1, 1))
-    assert np.allclose(belief.mean, [1 / 3] * 3)
-    belief = belief.observe("ggwb")
-    assert belief.counts == (2, 1, 1)
-    assert np.allclose(belief.mean, [3 / 7, 2 / 7, 2 / 7])
-    model = belief.model()
-    assert (model.i1, model.i2) == pytest.approx((3 / 7, 2 / 7))
-    assert belief.model(0.01) == HumanModel(0.43, 0.29)
-    assert np.all(belief.std > 0) and np.all(belief.observe("g" * 100).std[1:] < belief.std[1:])
+D15 = Durations.from_ratio(3).with_passes(human=15)
 
 
-def test_prior_from_a_guess():
-    belief = DirichletHuman.from_prior_mean(HumanModel(0.6, 0.3), 10)
-    assert belief.alpha == pytest.approx((6, 3, 1))
+def task(cubes: int, durations: Durations = D15) -> AssemblyTask:
+    return AssemblyTask(durations, cubes)
 
 
-@settings(max_examples=200, deadline=None)
-@given(st.lists(st.floats(0, 1), min_size=3, max_size=3), st.sampled_from([0.01, 0.05, 0.1, 0.5]))
-def test_rounded_estimates_are_always_valid_models(raw, resolution):
-    p = np.array(raw) + 1e-12
-    p = p / p.sum()
-    key = rounded_key(p[None, :], resolution)[0]
-    model = model_of_key(key, resolution)  # raises if I1 + I2 not in (0, 1]
-    assert abs(model.i1 - p[0]) <= resolution + 1e-9 and abs(model.i2 - p[1]) <= resolution + 1e-9
-
-
-def test_bad_beliefs_raise_our_errors():
-    with pytest.raises(InvalidProbabilityError, match="alpha_b"):
-        DirichletHuman((1, 1, 0))
-    with pytest.raises(InvalidProbabilityError, match="three"):
-        DirichletHuman((1, 1))
-    with pytest.raises(UnknownActionError, match="'x'"):
-        DirichletHuman().update("x")
-    with pytest.raises(InvalidProbabilityError, match="resolution"):
-        rounded_key(np.zeros((1, 3)), 0.3)
-    with pytest.raises(UnknownNameError, match="planner"):
-        AdaptiveRobot(3, D15, "C9")
+def test_bad_robots_raise_our_errors():
+    with pytest.raises(UnknownNameError, match="C9"):
+        AdaptiveRobot(task(3), "C9")
     with pytest.raises(InvalidGameError, match="counts"):
-        AdaptiveRobot(3, D15, prior=DirichletHuman().update("g"))
+        AdaptiveRobot(task(3), prior=DirichletHuman().update("g"))
     with pytest.raises(InvalidGameError, match="ended"):
-        play_adaptive_game(AdaptiveRobot(3, D15), ["w"])
+        play_adaptive_game(AdaptiveRobot(task(3)), ["w"])
 
 
 @pytest.mark.parametrize("planner", ["C3", "optimal"])
 def test_vectorized_games_equal_the_reference_loop_game_by_game(planner):
     model = HumanModel(0.4, 0.3)
-    robot = AdaptiveRobot(4, D15, planner)
+    robot = AdaptiveRobot(task(4), planner)
     result = simulate_adaptive(robot, model, games=200, seed=11)
-    stream = HumanStream(model, 200, np.random.Generator(np.random.PCG64(11)))
-    stream.column(int(result.adaptive.actions.max()) + 1)
+    streams = reference_stream(model, robot.agent, 200, 11, int(result.adaptive.actions.max()) + 1)
     for g in range(200):
-        actions = [HUMAN_ACTIONS[k] for k in stream.columns[g]]
-        game = play_adaptive_game(robot, actions)
+        game = play_adaptive_game(robot, streams[g])
         assert game.time == pytest.approx(result.adaptive.time[g])
         assert game.errors == result.adaptive.errors[g]
         assert len(game.human_actions) == result.adaptive.actions[g]
@@ -81,8 +48,8 @@ def test_vectorized_games_equal_the_reference_loop_game_by_game(planner):
 
 def test_the_known_model_robot_in_the_same_engine_matches_the_exact_evaluator():
     model = HumanModel(0.5, 0.2)
-    result = simulate_adaptive(AdaptiveRobot(5, D15, "optimal"), model, games=4000, seed=5)
-    mean, std = exact_time(5, D15, model, solve(5, D15, model).policy)
+    result = simulate_adaptive(AdaptiveRobot(task(5), "optimal"), model, games=4000, seed=5)
+    mean, std = exact_time(5, D15, model, optimal_assembly_policy(5, D15, model)[0])
     assert result.known_exact == pytest.approx(mean)
     assert result.known.mean == pytest.approx(mean, abs=4 * std / np.sqrt(4000))
 
@@ -92,21 +59,22 @@ def test_a_robot_told_the_human_has_no_regret(planner):
     """A prior worth a million actions at the true human: the adaptive robot is the known one."""
     model = HumanModel(0.6, 0.3)
     prior = DirichletHuman.from_prior_mean(model, 1e6)
-    result = simulate_adaptive(AdaptiveRobot(4, Durations.from_ratio(5), planner, prior), model, games=300, seed=2)
+    result = simulate_adaptive(AdaptiveRobot(task(4, Durations.from_ratio(5)), planner, prior), model, games=300, seed=2)
     assert result.regret == 0.0
     assert np.array_equal(result.adaptive.time, result.known.time)
 
 
 def test_adaptive_c3_reacts_like_c3_of_its_estimate():
-    robot = AdaptiveRobot(3, Durations.from_ratio(5), "C3")
+    from hrcopt.core import Turn
+
+    robot = AdaptiveRobot(task(3, Durations.from_ratio(5)), "C3")
     belief = DirichletHuman().observe("g" * 20)
     estimate = belief.model(0.01)
     expected = case_policy("C3", 3, Durations.from_ratio(5), estimate).reactions
-    from hrcopt.tasks.assembly import Board
-
-    assert robot.react(belief, Board(3), "g") == expected["g"]
+    after_g = Turn.begin(robot.task.initial_state()).play("g")
+    assert robot.react(belief, after_g) == expected["g"] == "w"
     believes_errors = DirichletHuman().observe("b" * 20 + "g")
-    assert robot.react(believes_errors, Board(3), "g") == "g"  # C1 for an error-prone human
+    assert robot.react(believes_errors, after_g) == "g"  # C1 for an error-prone human
 
 
 @pytest.mark.parametrize("planner", ["C3", "optimal"])

@@ -58,10 +58,11 @@ def check_iteration(iteration: Iteration, metrics: MetricSet | None = None, util
         raise InvalidGameError(f"{len(problems)} problem(s) in the iteration: " + "; ".join(problems[:10]))
 
 
-def metric_set_problems(task, metrics: MetricSet) -> list[str]:  # noqa: ANN001 - a Task
+def metric_set_problems(task, metrics: MetricSet, iteration: Iteration | None = None) -> list[str]:  # noqa: ANN001 - a Task
     """What is wrong with using ``metrics`` on ``task``: a rule that names an action no agent of
-    the task has (rules list the actions they name in ``action_names``), or a problem of the
-    initial state's iteration (:func:`iteration_problems`)."""
+    the task has (rules list the actions they name in ``action_names``), or a problem of
+    ``iteration`` (default: the initial state's; give one with the quantities the metric set
+    reads) by :func:`iteration_problems`."""
     known = {a for agent in task.agents for a in agent.action_names}
     problems = []
     for term in metrics.terms:
@@ -70,12 +71,12 @@ def metric_set_problems(task, metrics: MetricSet) -> list[str]:  # noqa: ANN001 
                 problems.append(f"metric set {metrics.name!r} names the action {name!r}, which no agent of the task has "
                                 f"(actions: {', '.join(sorted(known))})")
     if not problems:
-        problems += iteration_problems(task.initial_state().iteration(), metrics)
+        problems += iteration_problems(task.initial_state().iteration() if iteration is None else iteration, metrics)
     return problems
 
 
-def check_metric_set(task, metrics: MetricSet) -> None:  # noqa: ANN001 - a Task
+def check_metric_set(task, metrics: MetricSet, iteration: Iteration | None = None) -> None:  # noqa: ANN001 - a Task
     """Raise InvalidGameError listing every problem of :func:`metric_set_problems`."""
-    problems = metric_set_problems(task, metrics)
+    problems = metric_set_problems(task, metrics, iteration)
     if problems:
         raise InvalidGameError(f"{len(problems)} problem(s) with metric set {metrics.name!r} on this task: " + "; ".join(problems[:10]))

@@ -62,13 +62,19 @@ class TaskEnv(AECEnv):
             if h not in names or next(a for a in task.agents if a.name == h).kind != "human":
                 raise InvalidGameError(f"{h!r} is not a human agent of the task; its agents are {', '.join(names)}")
         self.metrics: MetricSet | None = None
+        self._robot = None
         if not (isinstance(reward, str) and reward == "time"):
             self.metrics = get_metric_set(reward, task)
-            check_metric_set(task, self.metrics)
-            if self.metrics.quantities and not self.humans:
-                names_q = ", ".join(q.name for q in self.metrics.quantities)
-                raise InvalidGameError(f"reward {self.metrics.name} reads {names_q} (Eq. 15), computed from the humans' "
-                                       "behaviour: give the humans' models")
+            if self.metrics.quantities:
+                if not self.humans:
+                    names_q = ", ".join(q.name for q in self.metrics.quantities)
+                    raise InvalidGameError(f"reward {self.metrics.name} reads {names_q} (Eq. 15), computed from the humans' "
+                                           "behaviour: give the humans' models")
+                from hrcopt.tasks.decisions import FrameworkRobot
+
+                self._robot = FrameworkRobot(self.metrics, humans=self.humans)
+            start = task.initial_state()
+            check_metric_set(task, self.metrics, self._robot.iteration(start) if self._robot else start.iteration())
         self.max_iterations = max_iterations
         self.render_mode = render_mode
         self.table: TaskTable = tabulate(task)
@@ -81,11 +87,6 @@ class TaskEnv(AECEnv):
         self.observation_spaces = {a: observation for a in self.possible_agents}
         self.action_spaces = {a.name: spaces.Discrete(len(a.actions)) for a in task.agents if a.name in self.possible_agents}
         self._utility = UtilityFunction()
-        self._robot = None
-        if self.metrics is not None and self.metrics.quantities:
-            from hrcopt.tasks.decisions import FrameworkRobot
-
-            self._robot = FrameworkRobot(self.metrics, humans=self.humans)
 
     # -- spaces ------------------------------------------------------------------------------
     def observation_space(self, agent: str) -> spaces.Space:
@@ -109,7 +110,7 @@ class TaskEnv(AECEnv):
         return mask
 
     def observe(self, agent: str) -> dict[str, Any]:
-        return {"observation": self.node, "action_mask": self._mask(agent)}
+        return {"observation": np.int64(self.node), "action_mask": self._mask(agent)}
 
     def reset(self, seed: int | None = None, options: dict[str, Any] | None = None) -> None:
         if seed is not None or not hasattr(self, "_rng"):

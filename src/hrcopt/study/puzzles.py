@@ -6,7 +6,7 @@ the cube's solution, else the error ``b``) or passes (``w``). The robot knows th
 answer to the abstract action chosen by d_{M,S} (``g``, ``w`` or ``c`` of Eq. 11) is made
 concrete here (which cube, which slot) and phrased as what the robot says, as Nao did.
 
-The concrete board always agrees with :class:`hrcopt.tasks.assembly.Board` (``abstract``): the
+The concrete board always agrees with :class:`hrcopt.tasks.assembly.Board` (``abstract(task)``): the
 number of correctly placed cubes and whether a wrong cube lies on the board.
 """
 
@@ -20,7 +20,7 @@ from importlib import resources
 from pathlib import Path
 
 from hrcopt.errors import HrcoptError, ScenarioError
-from hrcopt.tasks.assembly import Board
+from hrcopt.tasks.assembly import AssemblyTask, Board
 
 PUZZLE_KINDS = ("training", "study")
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,31}$")
@@ -145,9 +145,12 @@ class PuzzleBoard:
     def complete(self) -> bool:
         return self.placed == self.puzzle.size
 
-    @property
-    def abstract(self) -> Board:
-        return Board(self.puzzle.size, self.placed, bool(self.wrong))
+    def abstract(self, task: AssemblyTask) -> Board:
+        """The assembly task's state of this board (cubes correctly placed, a wrong cube or not)
+        in ``task``, a task of this puzzle's size."""
+        if task.cubes != self.puzzle.size:
+            raise ScenarioError(f"{self.puzzle.id} has {self.puzzle.size} cubes; the task has {task.cubes}")
+        return Board(task, self.placed, bool(self.wrong))
 
     def classify(self, cube: str | None, slot: str | None) -> str:
         """The human action of Eq. 10 for a move: ``w`` without a cube, ``g`` for the cube's

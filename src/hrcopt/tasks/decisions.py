@@ -101,7 +101,7 @@ class FrameworkRobot:
             if not behaviour:
                 names = ", ".join(q.name for q in wanted)
                 raise InvalidGameError(
-                    f"metric set {self.metrics.name!r} reads the quantities {names}, which the robot computes from the humans' "
+                    f"metric set {self.metrics.name!r} reads {names} (Eq. 15), which the robot computes from the humans' "
                     "behaviour: give a human model (e.g. HumanModel(I1, I2))"
                 )
             context = QuantityContext(iteration, self.position(iteration), self.decision)

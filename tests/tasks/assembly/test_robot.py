@@ -197,7 +197,7 @@ def test_bad_input_errors():
         HumanModel(0.7, 0.5)
     with pytest.raises(InvalidProbabilityError, match="1.5"):
         HumanModel(1.5, 0)
-    with pytest.raises(HrcoptError, match="reads the quantities t_C1, t_C2.*give a human model"):
+    with pytest.raises(HrcoptError, match="reads t_C1, t_C2 \\(Eq. 15\\).*give a human model"):
         robot("C3", FIG4)
     assert len(paper_grid()) == 65
 

@@ -21,7 +21,7 @@ import pytest
 from hrcopt.humans import HumanModel
 from hrcopt.report.paper import TABLE_S2_COLUMNS, load_table_s2
 from hrcopt.sim import exact_point
-from hrcopt.sim.exact import exact_error_ratio_std
+from hrcopt.sim.points import exact_error_ratio_std
 from hrcopt.sim.sweep import paper_configurations, run_sweep
 from hrcopt.tasks.assembly import Durations
 
