@@ -5,8 +5,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 from hrcopt.errors import InvalidGameError, UnknownNameError
 from hrcopt.humans import HumanModel

@@ -265,30 +265,47 @@ def node_values(table, p: np.ndarray, cost: np.ndarray, values: np.ndarray) -> t
     return node, kids
 
 
-def completes(table, p: np.ndarray, policy: np.ndarray, live: np.ndarray | None = None) -> bool:  # noqa: ANN001
-    """True when, under ``policy``, the task can be completed from every ``live`` state (so,
-    the states being finite, it is completed with probability 1: the policy is proper)."""
+def _can_complete(table, p: np.ndarray, good: np.ndarray, policy: np.ndarray | None) -> np.ndarray:  # noqa: ANN001
+    """Per node: whether, from it, the iteration can end in a ``good`` state (or completion),
+    the humans' actions with positive probability and the robot's by ``policy`` (any, when
+    None)."""
     from hrcopt.methods.tabular import CHANCE, LEAF
 
+    node_good = np.zeros(table.n_nodes, dtype=bool)
+    leaves = table.leaves
+    node_good[leaves] = good[table.next_state[leaves]]
+    for d in range(table.max_depth - 1, -1, -1):
+        at = np.flatnonzero((table.depth == d) & (table.kind != LEAF))
+        ch = table.children[at]
+        ok = (ch >= 0) & node_good[np.where(ch >= 0, ch, 0)]
+        robot = ok.any(axis=1) if policy is None else ok[np.arange(at.size), np.maximum(policy[at], 0)]
+        node_good[at] = np.where(table.kind[at] == CHANCE, np.any(ok & (p[at] > 0), axis=1), robot)
+    return node_good
+
+
+def _completion_layers(table, p: np.ndarray, policy: np.ndarray | None):  # noqa: ANN001, ANN202
+    """The states from which the task can be completed, layer by layer (each layer one more
+    iteration away from completion): yields (node goodness, good states so far) per layer."""
     S = table.n_states
-    live = np.ones(S, dtype=bool) if live is None else live
     good = np.zeros(S + 1, dtype=bool)
     good[S] = True
     while True:
-        node_good = np.zeros(table.n_nodes, dtype=bool)
-        leaves = table.leaves
-        node_good[leaves] = good[table.next_state[leaves]]
-        for d in range(table.max_depth - 1, -1, -1):
-            at = np.flatnonzero((table.depth == d) & (table.kind != LEAF))
-            ch = table.children[at]
-            ok = (ch >= 0) & node_good[np.where(ch >= 0, ch, 0)]
-            chosen = ok[np.arange(at.size), np.maximum(policy[at], 0)]
-            node_good[at] = np.where(table.kind[at] == CHANCE, np.any(ok & (p[at] > 0), axis=1), chosen)
+        node_good = _can_complete(table, p, good, policy)
         new = good.copy()
         new[:S] |= node_good[table.root]
+        yield node_good, good
         if np.array_equal(new, good):
-            return bool(np.all(good[:S][live]))
+            return
         good = new
+
+
+def completes(table, p: np.ndarray, policy: np.ndarray, live: np.ndarray | None = None) -> bool:  # noqa: ANN001
+    """True when, under ``policy``, the task can be completed from every ``live`` state (so,
+    the states being finite, it is completed with probability 1: the policy is proper)."""
+    live = np.ones(table.n_states, dtype=bool) if live is None else live
+    for node_good, _ in _completion_layers(table, p, policy):
+        pass
+    return bool(np.all(node_good[table.root][live]))
 
 
 def evaluate_task_policy(table, p: np.ndarray, policy: np.ndarray, cost: np.ndarray,  # noqa: ANN001
@@ -317,31 +334,15 @@ def completing_policy(table, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  #
     can, and the mask of those states: states are ranked by how many iterations they need at
     least, and every decision node of a state picks a slot from which a lower-ranked state (or
     completion) can follow."""
-    from hrcopt.methods.tabular import CHANCE, DECISION, LEAF
-
-    S = table.n_states
-    good = np.zeros(S + 1, dtype=bool)
-    good[S] = True
     policy = np.full(table.n_nodes, -1, dtype=np.int64)
-    while True:
-        node_good = np.zeros(table.n_nodes, dtype=bool)
-        leaves = table.leaves
-        node_good[leaves] = good[table.next_state[leaves]]
-        for d in range(table.max_depth - 1, -1, -1):
-            at = np.flatnonzero((table.depth == d) & (table.kind != LEAF))
-            ch = table.children[at]
-            ok = (ch >= 0) & node_good[np.where(ch >= 0, ch, 0)]
-            chance = table.kind[at] == CHANCE
-            node_good[at] = np.where(chance, np.any(ok & (p[at] > 0), axis=1), ok.any(axis=1))
-            fresh = (table.kind[at] == DECISION) & ok.any(axis=1) & (policy[at] < 0) & ~good[table.node_state[at]]
-            policy[at[fresh]] = np.argmax(ok[fresh], axis=1)
-        new = good.copy()
-        new[:S] |= node_good[table.root]
-        if np.array_equal(new, good):
-            break
-        good = new
-    policy[table.decisions[policy[table.decisions] < 0]] = 0
-    return policy, good[:S]
+    d = table.decisions
+    for node_good, good in _completion_layers(table, p, None):
+        ch = table.children[d]
+        ok = (ch >= 0) & node_good[np.where(ch >= 0, ch, 0)]
+        fresh = ok.any(axis=1) & (policy[d] < 0) & ~good[table.node_state[d]]
+        policy[d[fresh]] = np.argmax(ok[fresh], axis=1)
+    policy[d[policy[d] < 0]] = 0
+    return policy, node_good[table.root]
 
 
 def solve_task(table, p: np.ndarray, cost: np.ndarray, tol: float = 1e-9, tie_break: float = 1e-9,  # noqa: ANN001

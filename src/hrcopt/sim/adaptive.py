@@ -37,9 +37,9 @@ from hrcopt.core.utility import MetricSet
 from hrcopt.errors import InvalidGameError
 from hrcopt.humans import HumanModel, inverse_draw
 from hrcopt.humans.bayesian import DirichletHuman, model_of_key, rounded_key
-from hrcopt.methods.tabular import CHANCE, DECISION, HUMAN_ACTIONS_MEASURE, LEAF, TaskTable, tabulate
+from hrcopt.methods.tabular import TaskTable, tabulate
 from hrcopt.metrics import get_metric_set
-from hrcopt.sim.engine import MAX_ITERATIONS, PlayedGames, UniformStream, as_generator, check_games
+from hrcopt.sim.engine import MAX_ITERATIONS, PlayedGames, UniformStream, as_generator, check_games, play_games
 from hrcopt.sim.exact import evaluate
 from hrcopt.sim.optimal import optimal_robot
 from hrcopt.tasks.decisions import FrameworkRobot
@@ -165,64 +165,31 @@ def play_adaptive_game(robot: AdaptiveRobot, human_actions: Iterable[str]) -> Ad
     return AdaptiveGame(played.time, tuple(m.action for m in moves), sum(1 for m in moves if m.progress < 0), state["belief"])
 
 
-def _play(robot: AdaptiveRobot, p: np.ndarray, stream: UniformStream, fixed: np.ndarray | None,
-          max_iterations: int = MAX_ITERATIONS) -> PlayedGames:
-    """Vectorized games against ``stream``: the adaptive robot, or the fixed policy ``fixed``."""
+def _adaptive_games(robot: AdaptiveRobot, p: np.ndarray, stream: UniformStream,
+                    max_iterations: int = MAX_ITERATIONS) -> PlayedGames:
+    """Vectorized games of the adaptive robot against ``stream``: the generic engine, told each
+    human draw (the counts of the posterior, before the robot decides) and asking the robot's
+    plan for each game's rounded estimate."""
     table = robot.table
-    games = stream.games
-    cum = np.cumsum(p, axis=1)
-    positive = p > 0
-    last = np.where(positive.any(axis=1), p.shape[1] - 1 - np.argmax(positive[:, ::-1], axis=1), 0)
-    action_index = {a: k for k, a in enumerate(robot.prior.actions)}  # type: ignore[union-attr]
+    index = {a: k for k, a in enumerate(robot.prior.actions)}  # type: ignore[union-attr]
     slot_action = np.full(table.children.shape, -1, dtype=np.int64)
     for n in table.chances:
         for k, a in enumerate(table.legal[n]):
-            slot_action[n, k] = action_index[a]
+            slot_action[n, k] = index[a]
     alpha = np.array(robot.prior.alpha)  # type: ignore[union-attr]
-    time_of, errors_of = table.measure("time_to_completion"), table.measure("number_of_human_errors")
-    humans_of = table.measure(HUMAN_ACTIONS_MEASURE)
-    state = np.zeros(games, dtype=np.int64)
-    draws = np.zeros(games, dtype=np.int64)
-    counts = np.zeros((games, alpha.size))
-    time, errors, actions = np.zeros(games), np.zeros(games), np.zeros(games)
-    live = np.arange(games)
-    for _ in range(max_iterations):
-        if live.size == 0:
-            return PlayedGames(time, errors, actions)
-        node = table.root[state[live]]
-        while True:
-            kind = table.kind[node]
-            if not (kind != LEAF).any():
-                break
-            slot = np.zeros(node.size, dtype=np.int64)
-            chance = np.flatnonzero(kind == CHANCE)
-            if chance.size:
-                g = live[chance]
-                u = stream.take(g, draws[g])
-                draws[g] += 1
-                n = node[chance]
-                slot[chance] = np.minimum((u[:, None] >= cum[n]).sum(axis=1), last[n])
-                counts[g, slot_action[n, slot[chance]]] += 1
-            decision = np.flatnonzero(kind == DECISION)
-            if decision.size:
-                n = node[decision]
-                if fixed is not None:
-                    slot[decision] = fixed[n]
-                else:
-                    post = counts[live[decision]] + alpha
-                    keys = rounded_key(post / post.sum(axis=1, keepdims=True), robot.resolution)
-                    uniq, inverse = np.unique(keys, axis=0, return_inverse=True)
-                    plans = np.stack([robot.policy_for_key(k) for k in uniq])
-                    slot[decision] = plans[inverse.ravel(), n]
-            inner = np.flatnonzero(kind != LEAF)
-            node[inner] = table.children[node[inner], slot[inner]]
-        time[live] += time_of[node]
-        errors[live] += errors_of[node]
-        actions[live] += humans_of[node]
-        nxt = table.next_state[node]
-        state[live] = nxt
-        live = live[nxt != table.done]
-    raise InvalidGameError(f"some games did not complete the task within {max_iterations} iterations")
+    counts = np.zeros((stream.games, alpha.size))
+
+    def observe(games: np.ndarray, nodes: np.ndarray, slots: np.ndarray) -> None:
+        counts[games, slot_action[nodes, slots]] += 1
+
+    def decide(games: np.ndarray, nodes: np.ndarray) -> np.ndarray:
+        post = counts[games] + alpha
+        keys = rounded_key(post / post.sum(axis=1, keepdims=True), robot.resolution)
+        uniq, inverse = np.unique(keys, axis=0, return_inverse=True)
+        plans = np.stack([robot.policy_for_key(k) for k in uniq])
+        return plans[inverse.ravel(), nodes]
+
+    return play_games(table, p, decide, stream, max_iterations=max_iterations, observe=observe)
 
 
 @dataclass(frozen=True)
@@ -286,8 +253,8 @@ def simulate_adaptive(robot: AdaptiveRobot, model: Any, games: int = 1000, seed=
     p = table.chance_probabilities(lambda s, a: model.action_probabilities(s, a) if a.name == agent.name else {})
     stream = UniformStream(games, as_generator(seed))
     known = robot.known_policy(model)
-    adaptive = _play(robot, p, stream, None, max_iterations)
-    fixed = _play(robot, p, stream, known, max_iterations)
+    adaptive = _adaptive_games(robot, p, stream, max_iterations)
+    fixed = play_games(table, p, known, stream, max_iterations=max_iterations)
     exact = evaluate(table, p, known).mean
     return AdaptiveResult(model, robot.planner_name, games, adaptive, fixed, exact, dict(labels or {}))
 

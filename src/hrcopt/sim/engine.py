@@ -120,11 +120,23 @@ class PlayedGames:
         return float(t.mean()), float(t.std()), float(t.min()), float(t.max())
 
 
-def play_games(table: TaskTable, p: np.ndarray, policy: np.ndarray, stream: UniformStream,
-               measures: Sequence[str] = (), max_iterations: int = MAX_ITERATIONS) -> PlayedGames:
-    """Every game of ``stream`` played by the robot ``policy`` (slots at the decision nodes)
-    against the humans of ``p`` (chance probabilities), vectorised over games."""
-    policy = table.check_policy(policy)
+Decider = Callable[[np.ndarray, np.ndarray], np.ndarray]
+Observer = Callable[[np.ndarray, np.ndarray, np.ndarray], None]
+
+
+def play_games(table: TaskTable, p: np.ndarray, policy: np.ndarray | Decider, stream: UniformStream,
+               measures: Sequence[str] = (), max_iterations: int = MAX_ITERATIONS,
+               observe: Observer | None = None) -> PlayedGames:
+    """Every game of ``stream`` played by the robot against the humans of ``p`` (chance
+    probabilities), vectorised over games. ``policy`` is a slot per decision node, or a
+    function ``(games, nodes) -> slots`` for a robot whose choice depends on the game (an
+    adaptive one); ``observe(games, nodes, slots)`` is told every human draw."""
+    if not callable(policy):
+        fixed = table.check_policy(policy)
+
+        def policy(games: np.ndarray, nodes: np.ndarray) -> np.ndarray:  # noqa: ARG001
+            return fixed[nodes]
+
     games = stream.games
     cum = np.cumsum(p, axis=1)
     positive = p > 0
@@ -164,11 +176,12 @@ def play_games(table: TaskTable, p: np.ndarray, policy: np.ndarray, stream: Unif
                 u = stream.take(g, draws[g])
                 draws[g] += 1
                 n = node[chance]
-                k = (u[:, None] >= cum[n]).sum(axis=1)
-                slot[chance] = np.minimum(k, last[n])
+                slot[chance] = np.minimum((u[:, None] >= cum[n]).sum(axis=1), last[n])
+                if observe is not None:
+                    observe(g, n, slot[chance])
             decision = np.flatnonzero(kind == DECISION)
             if decision.size:
-                slot[decision] = policy[node[decision]]
+                slot[decision] = policy(live[decision], node[decision])
             at = np.flatnonzero(inner)
             s = np.minimum(slot[at], width[node[at]] - 1)
             node[at] = table.children[node[at], s]
