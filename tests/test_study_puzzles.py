@@ -110,3 +110,32 @@ def test_the_concrete_board_follows_the_abstract_board_of_the_assembly_task(puzz
         board = board.after_robot(board.robot_move(action))
         abstract = abstract.after_robot(action)
         assert board.abstract == abstract
+
+
+def test_slots_as_tables_give_board_positions_and_round_trip_through_the_stored_definition():
+    puzzle = PUZZLES["puzzle-2"]
+    assert puzzle.slots == ("A", "B")
+    assert puzzle.slot_positions == ((85.0, 75.0), (145.0, 75.0))
+    assert dict(puzzle.board) == {"width_mm": 230.0, "height_mm": 150.0}
+    stored = puzzle.as_dict()
+    assert stored["slot_positions"] == {"A": [85.0, 75.0], "B": [145.0, 75.0]}
+    assert Puzzle.from_dict(stored) == puzzle
+
+
+def test_a_plain_list_of_slot_names_still_reads_without_positions(tmp_path):
+    path = tmp_path / "plain.toml"
+    path.write_text('id = "plain"\nslots = ["A"]\n[[cube]]\nname = "red"\nslot = "A"\n')
+    puzzle = load_puzzle(path)
+    assert puzzle.slots == ("A",) and puzzle.slot_positions is None and "slot_positions" not in puzzle.as_dict()
+
+
+@pytest.mark.parametrize("slots, message", [
+    ('[[slots]]\nname = "A"\nx_mm = 10\n', "needs name, x_mm and y_mm.*lacks y_mm"),
+    ('[[slots]]\nname = "A"\nx_mm = 10\ny_mm = "far"\n', "slot 'A' y_mm must be a number, got 'far'"),
+    ('[[slots]]\nname = "A"\nx_mm = 10\ny_mm = nan\n', "finite numbers"),
+])
+def test_a_bad_slot_table_names_the_slot_and_the_key(tmp_path, slots, message):
+    path = tmp_path / "bad.toml"
+    path.write_text(f'id = "bad"\n{slots}[[cube]]\nname = "red"\nslot = "A"\n')
+    with pytest.raises(ScenarioError, match=message):
+        load_puzzle(path)

@@ -8,10 +8,16 @@ concrete here (which cube, which slot) and phrased as what the robot says, as Na
 
 The concrete board always agrees with :class:`hrcopt.tasks.assembly.Board` (``abstract``): the
 number of correctly placed cubes and whether a wrong cube lies on the board.
+
+A puzzle file lists its slots either as names (``slots = ["A", "B"]``) or, for the printed board
+that a robot perceives (Supplementary Sec. 2, Fig. S1), as ``[[slots]]`` tables with ``name``,
+``x_mm`` and ``y_mm``, the slot's centre in the board frame; an optional ``[board]`` table holds
+the sheet's numbers (:mod:`hrcopt.robot.board` reads and checks them).
 """
 
 from __future__ import annotations
 
+import math
 import re
 import tomllib
 from collections.abc import Iterable, Mapping
@@ -39,13 +45,19 @@ class Cube:
 
 @dataclass(frozen=True)
 class Puzzle:
-    """N slots, N cubes, one solution (``Cube.slot``); ``kind`` is training or study."""
+    """N slots, N cubes, one solution (``Cube.slot``); ``kind`` is training or study.
+
+    ``slot_positions`` (x_mm, y_mm per slot, in the order of ``slots``) and ``board`` (the
+    numbers of the file's ``[board]`` table) describe the printed board; a puzzle played only
+    on screen has neither."""
 
     id: str
     name: str
     kind: str
     slots: tuple[str, ...]
     cubes: tuple[Cube, ...]
+    slot_positions: tuple[tuple[float, float], ...] | None = None
+    board: tuple[tuple[str, float], ...] = ()
 
     def __post_init__(self) -> None:
         where = f"puzzle {self.id!r}"
@@ -68,6 +80,15 @@ class Puzzle:
         solution = [c.slot for c in self.cubes]
         if sorted(solution) != sorted(self.slots):
             raise ScenarioError(f"{where}: the solution must put one cube in each slot, got {dict(zip(names, solution))}")
+        if self.slot_positions is not None:
+            if len(self.slot_positions) != len(self.slots):
+                raise ScenarioError(f"{where}: needs one position per slot, got {len(self.slot_positions)} for {len(self.slots)} slots")
+            for label, xy in zip(self.slots, self.slot_positions):
+                if len(xy) != 2 or not all(isinstance(v, float) and math.isfinite(v) for v in xy):
+                    raise ScenarioError(f"{where}: slot {label!r} needs x_mm and y_mm as finite numbers, got {xy!r}")
+        for key, value in self.board:
+            if not isinstance(value, float) or not math.isfinite(value):
+                raise ScenarioError(f"{where}: [board] {key} must be a finite number, got {value!r}")
 
     @property
     def size(self) -> int:
@@ -84,19 +105,58 @@ class Puzzle:
         return PuzzleBoard(self, ())
 
     def as_dict(self) -> dict:
-        return {"id": self.id, "name": self.name, "kind": self.kind, "size": self.size, "slots": list(self.slots),
-                "cubes": [{"name": c.name, "colour": c.colour, "slot": c.slot} for c in self.cubes]}
+        doc = {"id": self.id, "name": self.name, "kind": self.kind, "size": self.size, "slots": list(self.slots),
+               "cubes": [{"name": c.name, "colour": c.colour, "slot": c.slot} for c in self.cubes]}
+        if self.slot_positions is not None:
+            doc["slot_positions"] = {s: list(xy) for s, xy in zip(self.slots, self.slot_positions)}
+        if self.board:
+            doc["board"] = dict(self.board)
+        return doc
 
     @classmethod
     def from_dict(cls, doc: Mapping, source: str = "<dict>") -> Puzzle:
         try:
             cubes = tuple(Cube(str(c["name"]), str(c["slot"]), str(c.get("colour", "#888888"))) for c in doc["cube" if "cube" in doc else "cubes"])
-            return cls(str(doc["id"]), str(doc.get("name", doc["id"])), str(doc.get("kind", "study")),
-                       tuple(str(s) for s in doc["slots"]), cubes)
+            slots, positions = _slots(doc["slots"], doc.get("slot_positions"), source)
+            board = doc.get("board", {})
+            if not isinstance(board, Mapping):
+                raise ScenarioError(f"{source}: [board] must be a table of numbers, got {board!r}")
+            return cls(str(doc["id"]), str(doc.get("name", doc["id"])), str(doc.get("kind", "study")), slots, cubes,
+                       positions, tuple((str(k), _number(v, f"{source}: [board] {k}")) for k, v in board.items()))
         except KeyError as exc:
             raise ScenarioError(f"{source}: missing key {exc.args[0]!r} (a puzzle needs id, slots and [[cube]] name/slot)") from None
         except TypeError as exc:
             raise ScenarioError(f"{source}: malformed puzzle ({exc})") from None
+
+
+def _number(value: object, what: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ScenarioError(f"{what} must be a number, got {value!r}")
+    return float(value)
+
+
+def _slots(entries: object, positions: object, source: str) -> tuple[tuple[str, ...], tuple[tuple[float, float], ...] | None]:
+    """Slot names and, when given, their board positions: ``slots`` as names, or as
+    ``[[slots]]`` tables with ``name``, ``x_mm``, ``y_mm`` (or names with ``slot_positions``,
+    the stored form of :meth:`Puzzle.as_dict`)."""
+    if not isinstance(entries, list | tuple):
+        raise ScenarioError(f"{source}: slots must be a list of names or [[slots]] tables, got {entries!r}")
+    if entries and all(isinstance(e, Mapping) for e in entries):
+        for e in entries:
+            missing = [k for k in ("name", "x_mm", "y_mm") if k not in e]
+            if missing:
+                raise ScenarioError(f"{source}: a [[slots]] table needs name, x_mm and y_mm; {dict(e)!r} lacks {', '.join(missing)}")
+        return (tuple(str(e["name"]) for e in entries),
+                tuple((_number(e["x_mm"], f"{source}: slot {e['name']!r} x_mm"), _number(e["y_mm"], f"{source}: slot {e['name']!r} y_mm"))
+                      for e in entries))
+    if any(isinstance(e, Mapping) for e in entries):
+        raise ScenarioError(f"{source}: slots mixes names and tables; give every slot as a [[slots]] table")
+    names = tuple(str(e) for e in entries)
+    if positions is None:
+        return names, None
+    if not isinstance(positions, Mapping) or set(positions) != set(names):
+        raise ScenarioError(f"{source}: slot_positions must give x_mm, y_mm for each of the slots {list(names)}, got {positions!r}")
+    return names, tuple(tuple(_number(v, f"{source}: slot {n!r} position") for v in positions[n]) for n in names)  # type: ignore[misc]
 
 
 @dataclass(frozen=True)
