@@ -115,10 +115,10 @@ def test_the_concrete_board_follows_the_abstract_board_of_the_assembly_task(puzz
 def test_slots_as_tables_give_board_positions_and_round_trip_through_the_stored_definition():
     puzzle = PUZZLES["puzzle-2"]
     assert puzzle.slots == ("A", "B")
-    assert puzzle.slot_positions == ((85.0, 75.0), (145.0, 75.0))
-    assert dict(puzzle.board) == {"width_mm": 230.0, "height_mm": 150.0}
+    assert puzzle.slot_positions == ((85.0, 70.0), (145.0, 70.0))
+    assert dict(puzzle.board) == {"width_mm": 230.0, "height_mm": 140.0}
     stored = puzzle.as_dict()
-    assert stored["slot_positions"] == {"A": [85.0, 75.0], "B": [145.0, 75.0]}
+    assert stored["slot_positions"] == {"A": [85.0, 70.0], "B": [145.0, 70.0]}
     assert Puzzle.from_dict(stored) == puzzle
 
 

@@ -1,0 +1,102 @@
+"""Perception benchmark (Supplementary Sec. 2, Fig. S1: the robot's camera, ArUco markers, the
+state of the puzzle): renders scenes of the shipped puzzles with the synthetic camera (random
+board states and camera poses, perspective, lens blur, sensor noise, uneven light, partial
+occlusion) and perceives each.
+
+Reports the share of scenes whose state is recognised exactly (target >= 99.5 %), the share
+recognised wrongly (a cube said to be somewhere it is not: target 0; when unsure, the
+perceiver says so), and the time per frame on one core (target <= 15 ms; rendering is not
+timed). Ends with one JSON line.
+
+    python bench/perception.py [--scenes 1000] [--seed 0] [--width 640 --height 480]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+
+import numpy as np
+
+
+def random_board(puzzle, rng):
+    """A random reachable board: some cubes in some slots (right or wrong), the rest free."""
+    board = puzzle.empty_board()
+    for _ in range(int(rng.integers(0, puzzle.size + 1))):
+        cube = board.free_cubes[int(rng.integers(len(board.free_cubes)))]
+        slot = board.empty_slots[int(rng.integers(len(board.empty_slots)))]
+        board = board.place(cube, slot)
+    return board
+
+
+def wrong_cubes(seen, truth) -> list[str]:
+    """Cubes the perceiver placed definitely (in a slot, off the board) other than the truth."""
+    wrong = [c for s, c in seen.slots if truth.by_slot.get(s) != c]
+    wrong += [c for c in seen.off_board if c not in truth.off_board]
+    return wrong
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scenes", type=int, default=1000)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--width", type=int, default=640)
+    parser.add_argument("--height", type=int, default=480)
+    args = parser.parse_args(argv)
+
+    import cv2
+
+    from hrcopt.robot.board import BoardLayout
+    from hrcopt.robot.camera import Noise, SyntheticCamera
+    from hrcopt.robot.perception import Perceiver, PuzzleState
+    from hrcopt.study.puzzles import load_puzzles
+
+    cv2.setNumThreads(1)
+    puzzles = [p for p in load_puzzles().values() if p.kind == "study"]
+    focal = 545.0 * args.width / 640
+    cameras = {p.id: SyntheticCamera(BoardLayout.from_puzzle(p), args.width, args.height, focal) for p in puzzles}
+    perceivers = {p.id: Perceiver(BoardLayout.from_puzzle(p)) for p in puzzles}
+    rng = np.random.default_rng(args.seed)
+    exact = wrong = unsure = occluded = 0
+    times: list[float] = []
+    failures: list[dict] = []
+    for k in range(args.scenes):
+        puzzle = puzzles[int(rng.integers(len(puzzles)))]
+        camera = cameras[puzzle.id]
+        board = random_board(puzzle, rng)
+        placements = camera.placements_for(board, rng)
+        pose = camera.random_pose(rng, placements)
+        noise = Noise.realistic(rng)
+        image, truth = camera.render(placements, pose, noise, rng, PuzzleState.of_board(board))
+        occluded += noise.occlusion
+        start = time.perf_counter()
+        seen = perceivers[puzzle.id].perceive(image)
+        times.append(time.perf_counter() - start)
+        bad = wrong_cubes(seen, truth.state)
+        if bad:
+            wrong += 1
+        elif seen.exact and (seen.slots, seen.off_board) == (truth.state.slots, truth.state.off_board):
+            exact += 1
+        else:
+            unsure += 1
+        if (bad or not seen.exact) and len(failures) < 20:
+            failures.append({"scene": k, "puzzle": puzzle.id, "wrong": bad, "noise": noise.__dict__, "pose": pose.__dict__, "seen": seen.describe(), "truth": truth.state.describe()})
+    for f in failures:
+        print(json.dumps(f), file=sys.stderr)
+    ms = [t * 1000 for t in times]
+    result = {
+        "scenes": args.scenes, "size": f"{args.width}x{args.height}", "seed": args.seed,
+        "exact_share": round(exact / args.scenes, 4), "wrong_share": round(wrong / args.scenes, 4),
+        "unsure_share": round(unsure / args.scenes, 4), "occluded_scenes": occluded,
+        "ms_per_frame_mean": round(statistics.fmean(ms), 2), "ms_per_frame_p99": round(float(np.percentile(ms, 99)), 2),
+        "opencv": cv2.__version__, "threads": cv2.getNumThreads(),
+    }
+    print(json.dumps(result))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,14 @@
+"""The robot's side of the real experiment (Supplementary Sec. 2, Fig. S1): the human ends a
+turn; the robot's camera sees the ArUco markers on the cubes; their positions give the state of
+the puzzle and the human's action; the decision function chooses the robot's action; the robot
+says that it passes, or speaks and points at the cube to move.
+
+* :mod:`hrcopt.robot.board`: the printed board and cube stickers (one data file per puzzle);
+* :mod:`hrcopt.robot.perception`: from an image to the puzzle state, and the human's action;
+* :mod:`hrcopt.robot.camera`: image sources and a synthetic camera that renders a state;
+* :mod:`hrcopt.robot.loop`: the turn loop of Fig. S1, recorded in the study database;
+* :mod:`hrcopt.robot.ros_node`: the ``hrcopt-ros`` node (ROS 1);
+* :mod:`hrcopt.robot.nao`: a Nao robot through NAOqi (``qi``).
+
+OpenCV, rospy and qi are imported by the modules that need them, never here.
+"""

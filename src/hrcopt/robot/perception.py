@@ -1,0 +1,533 @@
+"""Perception (Supplementary Sec. 2, Fig. S1): from one camera image to the state of the puzzle,
+and from two successive states to the human's action of the iteration (Eq. 10).
+
+The robot's camera sees the ArUco markers (Garrido-Jurado et al., 2014; OpenCV's
+``cv2.aruco.ArucoDetector`` with ``DICT_4X4_50``). The board markers 0-3
+(:mod:`hrcopt.robot.board`) give the homography of the board plane; with a calibration file
+the camera matrix and lens distortion are known, otherwise the focal length is estimated from
+that homography (principal point at the image centre, square pixels: the single-view
+constraints of Zhang, 2000). The pose then gives the plane of the cubes' top faces, where each
+cube's marker lies, so that a cube seen from the side is not placed where its top's image
+falls on the sheet.
+
+A cube is in a slot when its marker centre is within ``tolerance_mm`` of the slot's centre;
+off the board when it lies outside the working area (beyond ``margin_mm``); anything else is
+*ambiguous* and reported with its reason, never guessed: a cube near a slot but not within the
+tolerance, on the board in no slot, two cubes in one slot, a marker seen twice, a marker whose
+size does not fit a cube's top, too few board markers. A cube whose marker is not detected is
+*unseen*. Only a state with nothing ambiguous and nothing unseen is *exact*.
+
+:func:`identify_action` compares two states: ``g`` (a cube placed where the solution puts it),
+``w`` (nothing changed), ``b`` (a cube placed where it does not belong), or ``illegal`` (two
+cubes placed, a cube removed or moved by the human...) or ``unsure`` (a state that is not
+exact).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from hrcopt.errors import HrcoptError
+from hrcopt.robot.board import BOARD_MARKER_IDS, BoardLayout, aruco_dictionary
+from hrcopt.study.puzzles import Puzzle, PuzzleBoard
+
+#: fewest board markers that define the board plane
+MIN_BOARD_MARKERS = 3
+#: largest RMS disagreement (px) between the board markers' corners and one homography
+MAX_BOARD_REPROJECTION_PX = 3.0
+#: a cube's marker, mapped onto the plane of the cubes' tops, must measure within this share
+#: of cube_marker_mm
+MARKER_SIZE_TOLERANCE = 0.2
+#: the focal length (in image widths) assumed when the board's view does not determine it
+DEFAULT_FOCAL_WIDTHS = 0.85
+
+
+class PerceptionError(HrcoptError):
+    """An image or a state file that cannot be used (unreadable, wrong puzzle, not exact...)."""
+
+
+# -- camera calibration ----------------------------------------------------------------------
+@dataclass(frozen=True)
+class CameraCalibration:
+    """A camera's intrinsics: the 3 x 3 camera matrix K, the distortion coefficients (OpenCV's
+    k1, k2, p1, p2, k3) and the image size they were measured at."""
+
+    camera_matrix: np.ndarray
+    dist_coeffs: np.ndarray
+    image_size: tuple[int, int]
+    rms_px: float | None = None
+
+    def __post_init__(self) -> None:
+        k = np.asarray(self.camera_matrix, dtype=np.float64)
+        d = np.asarray(self.dist_coeffs, dtype=np.float64).ravel()
+        if k.shape != (3, 3) or not np.all(np.isfinite(k)) or k[0, 0] <= 0 or k[1, 1] <= 0:
+            raise PerceptionError(f"camera_matrix must be a 3 x 3 matrix of finite numbers with positive focal lengths, got {k.tolist()}")
+        if d.size not in (4, 5, 8, 12, 14) or not np.all(np.isfinite(d)):
+            raise PerceptionError(f"dist_coeffs must be 4, 5, 8, 12 or 14 finite numbers (OpenCV), got {d.tolist()}")
+        w, h = self.image_size
+        if int(w) <= 0 or int(h) <= 0:
+            raise PerceptionError(f"image_size must be two positive integers, got {self.image_size!r}")
+        object.__setattr__(self, "camera_matrix", k)
+        object.__setattr__(self, "dist_coeffs", d)
+        object.__setattr__(self, "image_size", (int(w), int(h)))
+
+    def as_dict(self) -> dict:
+        return {"camera_matrix": self.camera_matrix.tolist(), "dist_coeffs": self.dist_coeffs.tolist(),
+                "image_size": list(self.image_size), "rms_px": self.rms_px}
+
+    def save(self, path: str | Path) -> Path:
+        return write_json_atomically(path, self.as_dict())
+
+    @classmethod
+    def load(cls, path: str | Path) -> CameraCalibration:
+        doc = read_json(path, "calibration file")
+        try:
+            return cls(np.array(doc["camera_matrix"], dtype=np.float64), np.array(doc["dist_coeffs"], dtype=np.float64),
+                       tuple(doc["image_size"]), doc.get("rms_px"))  # type: ignore[arg-type]
+        except (KeyError, TypeError, ValueError) as exc:
+            if isinstance(exc, HrcoptError):
+                raise PerceptionError(f"{path}: {exc}") from None
+            raise PerceptionError(f"{path}: a calibration file needs camera_matrix (3 x 3), dist_coeffs and image_size ({exc})") from None
+
+
+def write_json_atomically(path: str | Path, document: object) -> Path:
+    """Write ``document`` as JSON: to a temporary file beside ``path``, then renamed (no
+    half-written file)."""
+    path = Path(path)
+    if not path.parent.is_dir():
+        raise PerceptionError(f"the directory of {str(path)!r} does not exist")
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as fh:
+            json.dump(document, fh, indent=2, allow_nan=False)
+            fh.write("\n")
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def read_json(path: str | Path, what: str) -> dict:
+    try:
+        with open(path) as fh:
+            doc = json.load(fh)
+    except OSError as exc:
+        raise PerceptionError(f"cannot read {what} {str(path)!r}: {exc.strerror}") from None
+    except json.JSONDecodeError as exc:
+        raise PerceptionError(f"{what} {str(path)!r} is not valid JSON: {exc}") from None
+    if not isinstance(doc, dict):
+        raise PerceptionError(f"{what} {str(path)!r} must hold a JSON object, got {type(doc).__name__}")
+    return doc
+
+
+# -- states --------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class CubeSighting:
+    """One cube's marker as seen: where its centre lies on the board (mm) and what that means:
+    ``where`` is ``slot`` (then ``slot``), ``off_board`` or ``ambiguous`` (then ``reason``)."""
+
+    cube: str
+    marker_id: int
+    x_mm: float
+    y_mm: float
+    where: str
+    slot: str | None = None
+    distance_mm: float | None = None
+    reason: str = ""
+
+
+@dataclass(frozen=True)
+class PuzzleState:
+    """The puzzle as the robot perceives it: ``slots`` (slot, cube) pairs; cubes ``off_board``;
+    cubes ``unseen``; ``ambiguous`` (what, why) pairs; the board markers seen."""
+
+    puzzle_id: str
+    slots: tuple[tuple[str, str], ...] = ()
+    off_board: tuple[str, ...] = ()
+    unseen: tuple[str, ...] = ()
+    ambiguous: tuple[tuple[str, str], ...] = ()
+    board_markers: tuple[int, ...] = ()
+    sightings: tuple[CubeSighting, ...] = field(default=(), compare=False)
+    reprojection_px: float | None = field(default=None, compare=False)
+    focal_px: float | None = field(default=None, compare=False)
+
+    def __post_init__(self) -> None:
+        # one state, one value: the order things were found in does not matter
+        object.__setattr__(self, "slots", tuple(sorted(self.slots)))
+        for name in ("off_board", "unseen", "ambiguous", "board_markers"):
+            object.__setattr__(self, name, tuple(sorted(getattr(self, name))))
+
+    @property
+    def exact(self) -> bool:
+        """Every cube seen and placed without doubt (in a slot, or off the board)."""
+        return not self.ambiguous and not self.unseen
+
+    @property
+    def by_slot(self) -> dict[str, str]:
+        return dict(self.slots)
+
+    def board(self, puzzle: Puzzle) -> PuzzleBoard:
+        """The concrete board of :mod:`hrcopt.study.puzzles` (an exact state only)."""
+        if puzzle.id != self.puzzle_id:
+            raise PerceptionError(f"the state is of puzzle {self.puzzle_id!r}, not {puzzle.id!r}")
+        if not self.exact:
+            raise PerceptionError(f"the state is not exact: {self.describe()}")
+        return PuzzleBoard.from_positions(puzzle, self.slots)
+
+    def describe(self) -> str:
+        """One line: what is where, what is unseen, what is ambiguous and why."""
+        parts = [", ".join(f"{c} in {s}" for s, c in self.slots) or "no cube in a slot"]
+        if self.off_board:
+            parts.append(f"off the board: {', '.join(self.off_board)}")
+        if self.unseen:
+            parts.append(f"not seen: {', '.join(self.unseen)}")
+        if self.ambiguous:
+            parts.append("unsure: " + "; ".join(f"{what}: {why}" for what, why in self.ambiguous))
+        return "; ".join(parts)
+
+    def as_dict(self) -> dict:
+        return {
+            "puzzle": self.puzzle_id, "exact": self.exact,
+            "slots": {s: c for s, c in self.slots}, "off_board": list(self.off_board), "unseen": list(self.unseen),
+            "ambiguous": [{"what": w, "why": y} for w, y in self.ambiguous], "board_markers": list(self.board_markers),
+            "cubes": [{"cube": s.cube, "marker": s.marker_id, "x_mm": round(s.x_mm, 2), "y_mm": round(s.y_mm, 2), "where": s.where,
+                       "slot": s.slot, "distance_mm": None if s.distance_mm is None else round(s.distance_mm, 2), "reason": s.reason}
+                      for s in self.sightings],
+            "reprojection_px": None if self.reprojection_px is None else round(self.reprojection_px, 3),
+            "focal_px": None if self.focal_px is None else round(self.focal_px, 1),
+        }
+
+    @classmethod
+    def from_dict(cls, doc: Mapping, puzzle: Puzzle, source: str = "<state>") -> PuzzleState:
+        """A state written by :meth:`as_dict` (``hrcopt perceive --json``), checked against
+        ``puzzle``: its cubes and slots must be the puzzle's."""
+        try:
+            if doc["puzzle"] != puzzle.id:
+                raise PerceptionError(f"{source}: the state is of puzzle {doc['puzzle']!r}, not {puzzle.id!r}")
+            slots = tuple((str(s), str(c)) for s, c in dict(doc["slots"]).items())
+            off = tuple(str(c) for c in doc.get("off_board", ()))
+            unseen = tuple(str(c) for c in doc.get("unseen", ()))
+            ambiguous = tuple((str(a["what"]), str(a["why"])) for a in doc.get("ambiguous", ()))
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:
+            raise PerceptionError(f"{source}: a state needs puzzle, slots, off_board, unseen and ambiguous "
+                                  f"(as written by 'hrcopt perceive --json'); {exc!r}") from None
+        cubes = [c.name for c in puzzle.cubes]
+        for s, c in slots:
+            if s not in puzzle.slots:
+                raise PerceptionError(f"{source}: unknown slot {s!r}; expected one of {', '.join(puzzle.slots)}")
+            if c not in cubes:
+                raise PerceptionError(f"{source}: unknown cube {c!r}; expected one of {', '.join(cubes)}")
+        for c in (*off, *unseen):
+            if c not in cubes:
+                raise PerceptionError(f"{source}: unknown cube {c!r}; expected one of {', '.join(cubes)}")
+        return cls(puzzle.id, slots, off, unseen, ambiguous, tuple(int(m) for m in doc.get("board_markers", ())))
+
+    @classmethod
+    def of_board(cls, board: PuzzleBoard) -> PuzzleState:
+        """The exact state of a concrete board: its placed cubes, the others off the board."""
+        return cls(board.puzzle.id, tuple(board.positions), tuple(board.free_cubes), (), (), BOARD_MARKER_IDS)
+
+
+# -- the human's action ---------------------------------------------------------------------------
+@dataclass(frozen=True)
+class HumanAction:
+    """The human's action of an iteration as perceived: ``action`` is ``g``, ``w`` or ``b``
+    (Eq. 10), or ``illegal`` (``reason`` says why) or ``unsure`` (a state that is not exact)."""
+
+    action: str
+    cube: str | None = None
+    slot: str | None = None
+    reason: str = ""
+
+    @property
+    def legal(self) -> bool:
+        return self.action in ("g", "w", "b")
+
+
+def identify_action(previous: PuzzleState | PuzzleBoard | Mapping[str, str], current: PuzzleState, puzzle: Puzzle) -> HumanAction:
+    """The human's action between two states of ``puzzle`` (Eq. 10): nothing changed, ``w``;
+    one free cube placed in an empty slot, ``g`` if the slot is its solution (Sec. 5.1.3) else
+    ``b``; anything else is ``illegal`` (the human only places cubes: removing, moving or
+    placing two is not a move of the game); a state that is not exact gives ``unsure``."""
+    if isinstance(previous, PuzzleState):
+        if not previous.exact:
+            return HumanAction("unsure", reason=f"the previous state is not exact ({previous.describe()})")
+        before = previous.by_slot
+    elif isinstance(previous, PuzzleBoard):
+        before = previous.by_slot
+    else:
+        before = dict(previous)
+    if current.puzzle_id != puzzle.id:
+        raise PerceptionError(f"the state is of puzzle {current.puzzle_id!r}, not {puzzle.id!r}")
+    if not current.exact:
+        return HumanAction("unsure", reason=current.describe())
+    after = current.by_slot
+    removed = [(s, c) for s, c in before.items() if after.get(s) != c]
+    added = [(s, c) for s, c in after.items() if before.get(s) != c]
+    if not removed and not added:
+        return HumanAction("w")
+    if removed:
+        moved = {c: s for s, c in added}
+        what = "; ".join(f"cube {c} was moved from slot {s} to slot {moved[c]}" if c in moved else f"cube {c} was taken off slot {s}"
+                         for s, c in removed)
+        return HumanAction("illegal", reason=f"{what} (the human only places a free cube)")
+    if len(added) > 1:
+        return HumanAction("illegal", reason=f"{len(added)} cubes were placed ({', '.join(f'{c} in {s}' for s, c in added)}); a turn places one")
+    slot, cube = added[0]
+    return HumanAction("g" if puzzle.cube(cube).slot == slot else "b", cube, slot)
+
+
+# -- geometry ---------------------------------------------------------------------------------
+def focal_from_homography(homography: np.ndarray, principal_point: tuple[float, float]) -> float | None:
+    """The focal length (px) that makes the board's homography a rotation and a translation,
+    for square pixels and a known principal point (Zhang, 2000: h1' w h2 = 0 and
+    h1' w h1 = h2' w h2 with w = K^-T K^-1). None when the view does not determine it (a view
+    nearly square to the board)."""
+    cx, cy = principal_point
+    h = np.array([[1.0, 0.0, -cx], [0.0, 1.0, -cy], [0.0, 0.0, 1.0]]) @ homography
+    h = h / np.linalg.norm(h[:, :2])
+    h1, h2 = h[:, 0], h[:, 1]
+    a = np.array([h1[0] * h2[0] + h1[1] * h2[1], h1[0] ** 2 + h1[1] ** 2 - h2[0] ** 2 - h2[1] ** 2])
+    b = -np.array([h1[2] * h2[2], h1[2] ** 2 - h2[2] ** 2])
+    # weight each constraint by how much it says about the focal length
+    denom = float(a @ a)
+    if denom == 0:
+        return None
+    inv_f2 = float(a @ b) / denom
+    if not math.isfinite(inv_f2) or inv_f2 <= 0:
+        return None
+    f = 1.0 / math.sqrt(inv_f2)
+    # conditioning: how far the view is from square to the board
+    if math.hypot(h1[2], h2[2]) * f < 0.05:
+        return None
+    return f
+
+
+def board_pose(homography: np.ndarray, camera_matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The board's rotation R (columns r1, r2, r3 in the camera frame) and translation t (mm)
+    from its homography H ~ K [r1 r2 t] (the board in front of the camera: t_z > 0)."""
+    m = np.linalg.solve(camera_matrix, homography)
+    scale = 2.0 / (np.linalg.norm(m[:, 0]) + np.linalg.norm(m[:, 1]))
+    if m[2, 2] < 0:
+        scale = -scale
+    r1, r2, t = m[:, 0] * scale, m[:, 1] * scale, m[:, 2] * scale
+    r3 = np.cross(r1, r2)
+    u, _, vt = np.linalg.svd(np.column_stack([r1, r2, r3]))
+    rotation = u @ vt
+    if np.linalg.det(rotation) < 0:
+        rotation = u @ np.diag([1.0, 1.0, -1.0]) @ vt
+    return rotation, t
+
+
+def plane_homography(camera_matrix: np.ndarray, rotation: np.ndarray, t: np.ndarray, height_mm: float) -> np.ndarray:
+    """The homography from the plane z = ``height_mm`` of the board frame to the image."""
+    return camera_matrix @ np.column_stack([rotation[:, 0], rotation[:, 1], height_mm * rotation[:, 2] + t])
+
+
+def marker_centre(corners: np.ndarray) -> np.ndarray:
+    """The image of a square marker's centre: the intersection of its diagonals (exact under
+    perspective, unlike the mean of the corners)."""
+    p0, p1, p2, p3 = (np.append(c, 1.0) for c in corners)
+    x = np.cross(np.cross(p0, p2), np.cross(p1, p3))
+    if abs(x[2]) < 1e-12:
+        return corners.mean(axis=0)
+    return x[:2] / x[2]
+
+
+def to_plane(h_inv: np.ndarray, points: np.ndarray) -> np.ndarray:
+    p = np.column_stack([points, np.ones(len(points))]) @ h_inv.T
+    return p[:, :2] / p[:, 2:3]
+
+
+# -- the perceiver ------------------------------------------------------------------------------
+class Perceiver:
+    """From an image (BGR or greyscale) to the :class:`PuzzleState` of ``layout``'s puzzle.
+
+    ``calibration`` (optional) gives the camera matrix and distortion; without it the focal
+    length is estimated from the board (or ``focal_px`` when given)."""
+
+    def __init__(self, layout: BoardLayout, calibration: CameraCalibration | None = None, focal_px: float | None = None) -> None:
+        import cv2
+
+        self.layout = layout
+        self.calibration = calibration
+        if focal_px is not None and not (isinstance(focal_px, int | float) and math.isfinite(focal_px) and focal_px > 0):
+            raise PerceptionError(f"focal_px must be a positive number of pixels, got {focal_px!r}")
+        self.focal_px = focal_px
+        parameters = cv2.aruco.DetectorParameters()
+        parameters.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
+        # read each bit from the middle of its cell, over more pixels: blurred, tilted markers
+        # of 20-40 px decode (tuned on the synthetic camera's scenes; no false detection)
+        parameters.perspectiveRemovePixelPerCell = 8
+        parameters.perspectiveRemoveIgnoredMarginPerCell = 0.25
+        parameters.polygonalApproxAccuracyRate = 0.05
+        self._detector = cv2.aruco.ArucoDetector(aruco_dictionary(), parameters)
+        self._cv2 = cv2
+
+    def detect(self, image: np.ndarray) -> list[tuple[int, np.ndarray]]:
+        """The markers found: (id, 4 x 2 corners in px, undistorted with a calibration)."""
+        cv2 = self._cv2
+        if not isinstance(image, np.ndarray) or image.ndim not in (2, 3) or image.size == 0:
+            raise PerceptionError(f"an image must be a non-empty 2-D (grey) or 3-D (BGR) array, got {getattr(image, 'shape', type(image))}")
+        grey = image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+        if grey.dtype != np.uint8:
+            raise PerceptionError(f"an image must hold 8-bit pixels, got {grey.dtype}")
+        corners, ids, _ = self._detector.detectMarkers(grey)
+        found = []
+        if ids is None:
+            return found
+        for marker_id, c in zip(ids.ravel(), corners):
+            pts = c.reshape(4, 2).astype(np.float64)
+            if self.calibration is not None:
+                k = self.calibration.camera_matrix
+                pts = cv2.undistortPoints(pts.reshape(-1, 1, 2), k, self.calibration.dist_coeffs, P=k).reshape(4, 2)
+            found.append((int(marker_id), pts))
+        return found
+
+    def perceive(self, image: np.ndarray) -> PuzzleState:
+        """The puzzle's state in ``image`` (Supplementary Sec. 2: "the pose of the cubes ...
+        allows us to compute the state of the puzzle")."""
+        layout, puzzle = self.layout, self.layout.puzzle
+        markers = self.detect(image)
+        height, width = image.shape[:2]
+        counts: dict[int, int] = {}
+        for marker_id, _ in markers:
+            counts[marker_id] = counts.get(marker_id, 0) + 1
+        ambiguous: list[tuple[str, str]] = []
+        board_pts, image_pts, seen_board = [], [], []
+        for marker_id, pts in markers:
+            if marker_id in BOARD_MARKER_IDS:
+                if counts[marker_id] > 1:
+                    continue
+                board_pts.append(layout.board_marker_corners(marker_id))
+                image_pts.append(pts)
+                seen_board.append(marker_id)
+        for marker_id in sorted(m for m in BOARD_MARKER_IDS if counts.get(m, 0) > 1):
+            ambiguous.append((f"board marker {marker_id}", f"seen {counts[marker_id]} times"))
+        all_cubes = tuple(c.name for c in puzzle.cubes)
+        seen_board = sorted(seen_board)
+        if len(seen_board) < MIN_BOARD_MARKERS:
+            ambiguous.append(("board", f"{len(seen_board)} of the board markers 0-3 seen ({', '.join(map(str, seen_board)) or 'none'}); "
+                                       f"at least {MIN_BOARD_MARKERS} are needed"))
+            return PuzzleState(puzzle.id, unseen=all_cubes, ambiguous=tuple(ambiguous), board_markers=tuple(seen_board))
+        cv2 = self._cv2
+        src, dst = np.vstack(board_pts), np.vstack(image_pts)
+        h0, _ = cv2.findHomography(src, dst, 0)
+        if h0 is None:
+            ambiguous.append(("board", "the board markers do not define a plane"))
+            return PuzzleState(puzzle.id, unseen=all_cubes, ambiguous=tuple(ambiguous), board_markers=tuple(seen_board))
+        projected = to_plane(h0, src)
+        reprojection = float(np.sqrt(np.mean(np.sum((projected - dst) ** 2, axis=1))))
+        if reprojection > MAX_BOARD_REPROJECTION_PX:
+            ambiguous.append(("board", f"the board markers disagree by {reprojection:.1f} px (at most {MAX_BOARD_REPROJECTION_PX:g}): "
+                                       "is the sheet flat, is it the right board?"))
+            return PuzzleState(puzzle.id, unseen=all_cubes, ambiguous=tuple(ambiguous), board_markers=tuple(seen_board),
+                               reprojection_px=reprojection)
+        if self.calibration is not None:
+            k = self.calibration.camera_matrix
+        else:
+            f = self.focal_px or focal_from_homography(h0, ((width - 1) / 2, (height - 1) / 2)) or DEFAULT_FOCAL_WIDTHS * width
+            k = np.array([[f, 0.0, (width - 1) / 2], [0.0, f, (height - 1) / 2], [0.0, 0.0, 1.0]])
+        rotation, t = board_pose(h0, k)
+        top_inv = np.linalg.inv(plane_homography(k, rotation, t, layout.cube_mm))
+        sightings, slots, off, seen_cubes = [], [], [], set()
+        for marker_id, pts in markers:
+            cube = layout.cube_for_marker(marker_id)
+            if cube is None:
+                continue
+            seen_cubes.add(cube)
+            if counts[marker_id] > 1:
+                if all(w != f"cube {cube}" for w, _ in ambiguous):
+                    ambiguous.append((f"cube {cube}", f"its marker {marker_id} is seen {counts[marker_id]} times"))
+                continue
+            x, y = to_plane(top_inv, marker_centre(pts)[None, :])[0]
+            sighting = self._place(cube, marker_id, float(x), float(y), to_plane(top_inv, pts))
+            sightings.append(sighting)
+            if sighting.where == "slot":
+                slots.append((sighting.slot, cube))
+            elif sighting.where == "off_board":
+                off.append(cube)
+            else:
+                ambiguous.append((f"cube {cube}", sighting.reason))
+        taken: dict[str, list[str]] = {}
+        for s, c in slots:
+            taken.setdefault(s, []).append(c)
+        for s, cs in taken.items():
+            if len(cs) > 1:
+                ambiguous.append((f"slot {s}", f"cubes {', '.join(cs)} are all within {layout.tolerance_mm:g} mm of it"))
+        slots = [(s, c) for s, c in slots if len(taken[s]) == 1]
+        return PuzzleState(
+            puzzle.id, tuple(slots), tuple(off),
+            tuple(c for c in all_cubes if c not in seen_cubes), tuple(ambiguous), tuple(seen_board), tuple(sightings),
+            reprojection, float(k[0, 0]))
+
+    def _place(self, cube: str, marker_id: int, x: float, y: float, corners_mm: np.ndarray) -> CubeSighting:
+        layout = self.layout
+        sides = np.linalg.norm(corners_mm - np.roll(corners_mm, -1, axis=0), axis=1)
+        side = float(sides.mean())
+        if abs(side - layout.cube_marker_mm) > MARKER_SIZE_TOLERANCE * layout.cube_marker_mm:
+            return CubeSighting(cube, marker_id, x, y, "ambiguous",
+                                reason=f"its marker measures {side:.0f} mm on the cubes' top plane, not {layout.cube_marker_mm:g} mm: "
+                                       "is the cube upright, and on this board?")
+        slot, distance = min(((s, math.dist((x, y), xy)) for s, xy in layout.slots.items()), key=lambda p: p[1])
+        if distance <= layout.tolerance_mm:
+            return CubeSighting(cube, marker_id, x, y, "slot", slot, distance)
+        if distance <= layout.tolerance_mm + layout.margin_mm:
+            return CubeSighting(cube, marker_id, x, y, "ambiguous", slot, distance,
+                                f"{distance:.1f} mm from slot {slot}'s centre: in it within {layout.tolerance_mm:g} mm, "
+                                f"out of it beyond {layout.tolerance_mm + layout.margin_mm:g} mm")
+        if not layout.on_working_area(x, y, layout.margin_mm):
+            return CubeSighting(cube, marker_id, x, y, "off_board", None, distance)
+        return CubeSighting(cube, marker_id, x, y, "ambiguous", slot, distance,
+                            f"on the board at ({x:.0f}, {y:.0f}) mm but in no slot" if layout.on_working_area(x, y)
+                            else f"at the edge of the board at ({x:.0f}, {y:.0f}) mm")
+
+
+def read_image(path: str | Path) -> np.ndarray:
+    """An image file as a BGR array (OpenCV reads PNG, JPEG, ...)."""
+    import cv2
+
+    path = Path(path)
+    if not path.is_file():
+        raise PerceptionError(f"no image file {str(path)!r}")
+    image = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if image is None:
+        raise PerceptionError(f"{str(path)!r} is not an image OpenCV can read (PNG, JPEG, ...)")
+    return image
+
+
+def calibrate_camera(images: Sequence[np.ndarray], layout: BoardLayout) -> CameraCalibration:
+    """The camera's intrinsics from several views of the printed board (Zhang's planar method,
+    ``cv2.calibrateCamera``) using the corners of the board markers: at least 3 images, each
+    seeing all four board markers, from different tilts."""
+    import cv2
+
+    perceiver = Perceiver(layout)
+    object_points, image_points, size = [], [], None
+    for k, image in enumerate(images):
+        found = {m: pts for m, pts in perceiver.detect(image) if m in BOARD_MARKER_IDS}
+        if len(found) < len(BOARD_MARKER_IDS):
+            continue
+        h, w = image.shape[:2]
+        if size is not None and size != (w, h):
+            raise PerceptionError(f"calibration images must have one size; image {k} is {w} x {h}, the first {size[0]} x {size[1]}")
+        size = (w, h)
+        obj = np.vstack([np.column_stack([layout.board_marker_corners(m), np.zeros(4)]) for m in BOARD_MARKER_IDS])
+        object_points.append(obj.astype(np.float32))
+        image_points.append(np.vstack([found[m] for m in BOARD_MARKER_IDS]).astype(np.float32))
+    if len(object_points) < 3 or size is None:
+        raise PerceptionError(f"calibration needs at least 3 images that each show the 4 board markers; {len(object_points)} of "
+                              f"{len(images)} do")
+    flags = cv2.CALIB_FIX_K3 | cv2.CALIB_ZERO_TANGENT_DIST
+    rms, k, dist, _, _ = cv2.calibrateCamera(object_points, image_points, size, None, None, flags=flags)
+    return CameraCalibration(k, dist.ravel(), size, float(rms))
+
