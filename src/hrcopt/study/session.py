@@ -190,6 +190,16 @@ class Study:
 
     resume = start
 
+    def begin_turn(self, session_id: str) -> None:
+        """The human's turn clock starts now. A physical robot calls it when its own turn is
+        over (it has spoken, pointed and seen its instruction carried out), which takes longer
+        than the session's robot delay."""
+        with self.store.transaction() as db:
+            changed = db.execute("UPDATE sessions SET human_turn_started_at = ? WHERE id = ? AND status = 'active'",
+                                 (self.clock(), session_id)).rowcount
+        if changed == 0:
+            raise SessionStateError(f"session {session_id} is not active; start it first (or it is finished)")
+
     def state(self, session_id: str) -> dict:
         row = self.session_row(session_id)
         puzzle = self.puzzle_of(row)

@@ -1,0 +1,285 @@
+"""``hrcopt board print``, ``hrcopt board render``, ``hrcopt perceive``, ``hrcopt robot run`` and
+``hrcopt robot calibrate``: the robot's side of the real experiment (Supplementary Sec. 2,
+Fig. S1). Thin shells over :mod:`hrcopt.robot`; OpenCV, rospy and qi are imported inside the
+commands, so that ``hrcopt --help`` stays fast."""
+
+from __future__ import annotations
+
+import json
+import select
+import sys
+from pathlib import Path
+
+import typer
+
+from hrcopt.cli.app import app, emit_json
+from hrcopt.errors import HrcoptError
+
+board_app = typer.Typer(help="The printed board: print it, render camera images of it.", no_args_is_help=True)
+robot_app = typer.Typer(help="Run the robot's side of a session (camera, perception, decision, speech and pointing).",
+                        no_args_is_help=True)
+app.add_typer(board_app, name="board")
+app.add_typer(robot_app, name="robot")
+
+PUZZLES_HELP = "A directory of extra puzzle .toml files (same id replaces)."
+CALIBRATION_HELP = "A camera calibration file (hrcopt robot calibrate); without it the focal length is estimated from the board."
+CASE_HELP = "The robot's case: C1 (state of the art), C2 (Eq. 13, the paper's study), C3 (Eq. 14, needs --i1 --i2)."
+
+
+def _layout(puzzle: str, puzzles: Path | None):
+    from hrcopt.errors import UnknownNameError
+    from hrcopt.robot.board import BoardLayout
+    from hrcopt.study.puzzles import load_puzzles
+
+    found = load_puzzles(puzzles)
+    if puzzle not in found:
+        raise UnknownNameError(f"unknown puzzle {puzzle!r}; expected one of {', '.join(sorted(found))}")
+    return BoardLayout.from_puzzle(found[puzzle]), found
+
+
+def _calibration(path: Path | None):
+    from hrcopt.robot.perception import CameraCalibration
+
+    return None if path is None else CameraCalibration.load(path)
+
+
+@board_app.command("print")
+def board_print(
+    puzzle: str = typer.Argument(..., help="The puzzle id, e.g. puzzle-2."),
+    out: Path = typer.Option(..., "--out", help="The PDF to write (page 1 the board, page 2 the cube stickers)."),
+    paper: str | None = typer.Option(None, "--paper", help="a4, letter or a3 (landscape; default: the smallest of A4, A3 that fits)."),
+    puzzles: Path | None = typer.Option(None, "--puzzles", help=PUZZLES_HELP),
+) -> None:
+    """Write the board sheet and the cube stickers at true scale (print at 100 %)."""
+    from hrcopt.robot.board import write_board_pdf
+
+    layout, _ = _layout(puzzle, puzzles)
+    typer.echo(str(write_board_pdf(layout, out, paper)))
+
+
+@board_app.command("render")
+def board_render(
+    puzzle: str = typer.Argument(..., help="The puzzle id, e.g. puzzle-2."),
+    out: Path = typer.Option(..., "--out", help="Directory for the images (001.png, ...) and truth.json (created if needed)."),
+    human_actions: str = typer.Option("", "--human-actions", help="A session to render, e.g. b,g,g: the board before, after each "
+                                                                 "human move and after each robot instruction (default: the empty board)."),
+    case: str = typer.Option("C2", "--case", help=CASE_HELP),
+    i1: float | None = typer.Option(None, "--i1", help="P(human good action), for C3."),
+    i2: float | None = typer.Option(None, "--i2", help="P(human wait), for C3."),
+    human_time: str = typer.Option("20,0,20", "--human-time", help="Accounted human durations g,w,b (s)."),
+    robot_time: str = typer.Option("60,20,60", "--robot-time", help="Accounted robot durations g,w,c (s)."),
+    noise: str = typer.Option("realistic", "--noise", help="realistic (blur, sensor noise, uneven light, occlusion) or none."),
+    seed: int = typer.Option(0, "--seed", help="Seed of the camera poses, placements and noise."),
+    puzzles: Path | None = typer.Option(None, "--puzzles", help=PUZZLES_HELP),
+) -> None:
+    """Render what a camera sees of a session (the synthetic camera), with the truth beside."""
+    import cv2
+    import numpy as np
+
+    from hrcopt.robot.camera import NO_NOISE, Noise, SyntheticCamera
+    from hrcopt.robot.loop import scripted_session
+    from hrcopt.robot.perception import PuzzleState, write_json_atomically
+    from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore
+
+    if noise not in ("realistic", "none"):
+        raise HrcoptError(f"--noise must be realistic or none, got {noise!r}")
+    layout, found = _layout(puzzle, puzzles)
+    actions = [a.strip() for a in human_actions.split(",") if a.strip()]
+    if actions:
+        study = Study(StudyStore(":memory:"), found)
+        setting = RobotSetting.build(case, human_time, robot_time, i1, i2)
+        sid = study.create_participant(StudySettings(setting, robot_delay_s=0.0), [puzzle])["sessions"][0]["id"]
+        boards = scripted_session(study, sid, actions)
+    else:
+        boards = [layout.puzzle.empty_board()]
+    out.mkdir(parents=True, exist_ok=True)
+    camera = SyntheticCamera(layout)
+    rng = np.random.default_rng(seed)
+    truths = []
+    for k, board in enumerate(boards, start=1):
+        placements = camera.placements_for(board, rng)
+        pose = camera.random_pose(rng, placements)
+        image, truth = camera.render(placements, pose, Noise.realistic(rng) if noise == "realistic" else NO_NOISE, rng,
+                                     PuzzleState.of_board(board))
+        path = out / f"{k:03d}.png"
+        if not cv2.imwrite(str(path), image):
+            raise HrcoptError(f"cannot write {str(path)!r}")
+        truths.append({"image": path.name, **truth.state.as_dict()})
+        typer.echo(f"{path}  {truth.state.describe()}")
+    write_json_atomically(out / "truth.json", truths)
+
+
+@app.command()
+def perceive(
+    image: Path = typer.Argument(..., help="An image of the board (PNG, JPEG, ...)."),
+    puzzle: str = typer.Option(..., "--puzzle", help="The puzzle on the board, e.g. puzzle-2."),
+    previous: Path | None = typer.Option(None, "--previous", help="The state before (a file written with --json): also say the "
+                                                                  "human's action (g, w, b, or not a legal move)."),
+    calibration: Path | None = typer.Option(None, "--calibration", help=CALIBRATION_HELP),
+    as_json: bool = typer.Option(False, "--json", help="Print the state as one JSON document."),
+    puzzles: Path | None = typer.Option(None, "--puzzles", help=PUZZLES_HELP),
+) -> None:
+    """The puzzle's state in one image: which cube is in which slot, off the board, not seen, unsure."""
+    from hrcopt.robot.perception import Perceiver, PuzzleState, identify_action, read_image, read_json
+
+    layout, _ = _layout(puzzle, puzzles)
+    picture = read_image(image)
+    state = Perceiver(layout, _calibration(calibration)).perceive(picture)
+    action = None
+    if previous is not None:
+        before = PuzzleState.from_dict(read_json(previous, "state file"), layout.puzzle, str(previous))
+        action = identify_action(before, state, layout.puzzle)
+    if as_json:
+        doc = state.as_dict()
+        if action is not None:
+            doc["human_action"] = {"action": action.action, "cube": action.cube, "slot": action.slot, "reason": action.reason}
+        emit_json(doc)
+        return
+    typer.echo(f"{'exact' if state.exact else 'not exact'}: {state.describe()}")
+    if action is not None:
+        if action.legal:
+            typer.echo(f"human action: {action.action}" + (f" ({action.cube} in {action.slot})" if action.cube else " (nothing changed)"))
+        else:
+            typer.echo(f"human action: {'not a legal move' if action.action == 'illegal' else 'unsure'}: {action.reason}")
+
+
+def _open_camera(spec: str, nao_session=None):
+    kind, _, where = spec.partition(":")
+    if kind == "images" and where:
+        from hrcopt.robot.camera import ImageFolderCamera
+
+        return ImageFolderCamera(where)
+    if kind == "opencv" and where:
+        from hrcopt.robot.camera import OpenCVCamera
+
+        return OpenCVCamera(where)
+    if kind == "ros" and where:
+        from hrcopt.robot.ros_node import RosCamera
+
+        return RosCamera(where)
+    if kind == "nao" and not where:
+        if nao_session is None:
+            raise HrcoptError("--camera nao needs --robot nao://HOST:PORT (the camera is the robot's)")
+        from hrcopt.robot.nao import NaoCamera
+
+        return NaoCamera(nao_session)
+    raise HrcoptError(f"--camera must be images:DIR, opencv:DEVICE, ros:TOPIC or nao, got {spec!r}")
+
+
+def _wait_for_enter(limit: float) -> bool:
+    """True when the human pressed Enter within ``limit`` seconds (the end of their turn)."""
+    typer.echo(f"Your turn: move one cube (or pass), then press Enter ({limit:g} s).")
+    ready, _, _ = select.select([sys.stdin], [], [], limit)
+    if ready and sys.stdin.readline() == "":
+        raise HrcoptError("the input ended; the session stays open")
+    return bool(ready)
+
+
+@robot_app.command("run")
+def robot_run(
+    robot: str = typer.Option("console", "--robot", help="console (print what the robot would do) or nao://HOST:9559."),
+    camera: str = typer.Option(..., "--camera", help="images:DIR (one image per capture, name order), opencv:DEVICE, ros:TOPIC, "
+                                                     "or nao (the Nao's top camera)."),
+    puzzle: str = typer.Option("puzzle-2", "--puzzle", help="The puzzle on the board."),
+    case: str = typer.Option("C2", "--case", help=CASE_HELP),
+    i1: float | None = typer.Option(None, "--i1", help="P(human good action), for C3."),
+    i2: float | None = typer.Option(None, "--i2", help="P(human wait), for C3."),
+    human_time: str = typer.Option("20,0,20", "--human-time", help="Accounted human durations g,w,b (s)."),
+    robot_time: str = typer.Option("60,20,60", "--robot-time", help="Accounted robot durations g,w,c (s)."),
+    turn_limit: float = typer.Option(20.0, "--turn-limit", help="Seconds per human turn (Enter ends it sooner)."),
+    db: Path = typer.Option(Path("hrcopt-study.sqlite"), "--db", help="The study's SQLite file (created if missing)."),
+    session: str | None = typer.Option(None, "--session", help="Resume this open session of --db (its own settings apply)."),
+    calibration: Path | None = typer.Option(None, "--calibration", help=CALIBRATION_HELP),
+    board_in_robot: str = typer.Option("0.12,0.1,-0.05,-90", "--board-in-robot",
+                                       help="Nao: the board frame in the robot's frame: x,y,z of marker 0's centre (m) and the "
+                                            "angle of the board's x axis (degrees)."),
+    as_json: bool = typer.Option(False, "--json", help="Print each decision as one JSON line (the robot's words go to stderr)."),
+    puzzles: Path | None = typer.Option(None, "--puzzles", help=PUZZLES_HELP),
+) -> None:
+    """Play a session with a robot: perceive each turn, decide, speak and point; every turn is recorded."""
+    from hrcopt.report.study import table3_markdown
+    from hrcopt.robot.loop import ConsoleRobot, RobotLoop, run_session
+    from hrcopt.robot.perception import Perceiver
+    from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore
+    from hrcopt.study.analysis import compare_session
+
+    layout, found = _layout(puzzle, puzzles)
+    nao_session = None
+    if robot == "console":
+        agent = ConsoleRobot(sys.stderr if as_json else None)
+    elif robot.startswith("nao://"):
+        from hrcopt.robot.nao import NaoRobot, connect, parse_board_in_robot
+
+        nao_session = connect(robot)
+        agent = NaoRobot(nao_session, parse_board_in_robot(board_in_robot))
+    else:
+        raise HrcoptError(f"--robot must be console or nao://HOST:PORT, got {robot!r}")
+    source = _open_camera(camera, nao_session)
+    if session is not None and not db.is_file():
+        raise HrcoptError(f"no study database at {str(db)!r} to resume session {session} from")
+    study = Study(StudyStore(str(db)), found)
+    if session is None:
+        setting = RobotSetting.build(case, human_time, robot_time, i1, i2)
+        participant = study.create_participant(StudySettings(setting, turn_limit, 0.0), [puzzle])
+        session = participant["sessions"][0]["id"]
+    else:
+        layout, _ = _layout(study.session_row(session)["puzzle_id"], puzzles)
+    loop = RobotLoop(study, session, Perceiver(layout, _calibration(calibration)), agent)
+    offline = camera.startswith("images:")
+    limit = study.session_row(session)["turn_limit_s"]
+    if not as_json:
+        typer.echo(f"session {session} of {db}: {layout.puzzle.name} ({layout.puzzle.size} cubes), case "
+                   f"{study.session_row(session)['case_name']}")
+
+    def show(decision) -> None:
+        if as_json:
+            typer.echo(json.dumps(decision.as_dict(), allow_nan=False))
+            return
+        move = "pass" if decision.human_action == "w" else f"{decision.human_cube} in {decision.human_slot}"
+        robot_part = f"robot {decision.robot_action}" if decision.robot_action else "complete"
+        typer.echo(f"turn {decision.turn}: human {decision.human_action} ({move}) -> {robot_part}; "
+                   f"iteration {decision.iteration_time_s:g} s, task {decision.task_time_s:g} s")
+
+    try:
+        run_session(loop, source, (lambda _limit: True) if offline else _wait_for_enter, turn_limit_s=limit,
+                    pause=(lambda _s: None) if offline else __import__("time").sleep, on_decision=show)
+    finally:
+        source.close()
+        agent.close()
+    row, turns = study.store.session(session), study.store.turns(session)
+    if not as_json:
+        typer.echo(f"\nPuzzle complete in {len(turns)} turns, task time {study.state(session)['task_time_s']:g} s.\n")
+        typer.echo(table3_markdown(compare_session(row, turns)))
+
+
+@robot_app.command("calibrate")
+def robot_calibrate(
+    camera: str = typer.Option(..., "--camera", help="images:DIR of views of the printed board (all four board markers in each, "
+                                                     "from different tilts), or opencv:DEVICE / ros:TOPIC (press Enter per view)."),
+    puzzle: str = typer.Option("puzzle-2", "--puzzle", help="The printed board in the views."),
+    out: Path = typer.Option(..., "--out", help="The calibration file to write (JSON)."),
+    views: int = typer.Option(12, "--views", help="Views to take from a live camera."),
+    puzzles: Path | None = typer.Option(None, "--puzzles", help=PUZZLES_HELP),
+) -> None:
+    """The camera's intrinsics (camera matrix, distortion) from views of the printed board."""
+    from hrcopt.robot.perception import calibrate_camera
+
+    layout, _ = _layout(puzzle, puzzles)
+    source = _open_camera(camera)
+    images = []
+    try:
+        if camera.startswith("images:"):
+            images = [source.capture() for _ in range(source.remaining)]
+        else:
+            for k in range(views):
+                typer.echo(f"view {k + 1} of {views}: hold the board at a new tilt, press Enter")
+                if sys.stdin.readline() == "":
+                    break
+                images.append(source.capture())
+    finally:
+        source.close()
+    result = calibrate_camera(images, layout)
+    result.save(out)
+    k = result.camera_matrix
+    typer.echo(f"{out}: focal length {k[0, 0]:.1f} x {k[1, 1]:.1f} px, principal point ({k[0, 2]:.1f}, {k[1, 2]:.1f}), "
+               f"RMS {result.rms_px:.2f} px over {len(images)} views")
