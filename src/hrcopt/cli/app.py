@@ -1,10 +1,17 @@
-"""The typer application and what every command shares: JSON or table output, and bad input
-reported on one line of stderr with exit status 2 (no traceback)."""
+"""The typer application and what every command shares: JSON or table output, the help texts
+of options that several commands have, and every mistake reported on one line of stderr with
+exit status 2 (no traceback): a usage mistake (unknown option or command, missing option, a
+value of the wrong type, an extra argument), bad input to the library, and a file or folder
+that cannot be written.
+
+The usage errors come from the click that typer runs on: typer >= 0.29 bundles its own copy
+(``typer._click``), older ones use the ``click`` package; :func:`run_app` handles both."""
 
 from __future__ import annotations
 
 import json
-import sys
+import tempfile
+from pathlib import Path
 from typing import Any
 
 import typer
@@ -18,6 +25,14 @@ app = typer.Typer(
     add_completion=False,
     pretty_exceptions_enable=False,
 )
+
+#: One name for the human model's parameters everywhere (Sec. 5.4.1: P(g) = I1, P(w) = I2).
+I1_HELP = "I1 = P(human good action g)."
+I2_HELP = "I2 = P(human wait w); the error probability is I3 = 1 - I1 - I2."
+
+
+class OutputPathError(HrcoptError):
+    """A file or folder the command was asked to write cannot be written."""
 
 
 def _version(value: bool) -> None:
@@ -47,24 +62,148 @@ def fail(message: str) -> None:
     raise typer.Exit(2)
 
 
+# -- output paths, checked before any work is done --------------------------------------------
+def _nearest_existing(path: Path) -> Path:
+    path = path.absolute()
+    while not path.exists() and path != path.parent:
+        path = path.parent
+    return path
+
+
+def _cannot_write(folder: Path) -> str | None:
+    """Why nothing can be written in the existing ``folder`` (None: it can). Tried for real with
+    a nameless temporary file, so permissions, read-only file systems and the effective user
+    are all taken into account."""
+    try:
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as exc:
+        return exc.strerror or str(exc)
+    return None
+
+
+def output_folder(path: str | Path, option: str) -> Path:
+    """``path`` as a folder the command may create and write into, or one clear error naming
+    ``option`` (an existing file, a parent that is a file, a folder that is not writable)."""
+    folder = Path(path)
+    if folder.exists() and not folder.is_dir():
+        raise OutputPathError(f"{option}: {str(folder)!r} is an existing file; expected a folder (new or existing)")
+    existing = _nearest_existing(folder)
+    if not existing.is_dir():
+        raise OutputPathError(f"{option}: cannot create the folder {str(folder)!r}: {str(existing)!r} is a file")
+    why = _cannot_write(existing)
+    if why is not None:
+        raise OutputPathError(f"{option}: cannot write into {str(folder)!r}: folder {str(existing)!r}: {why}")
+    return folder
+
+
+def output_file(path: str | Path, option: str) -> Path:
+    """``path`` as a file the command may write: its folder must exist and be writable."""
+    file = Path(path)
+    if file.is_dir():
+        raise OutputPathError(f"{option}: {str(file)!r} is a folder; expected a file name")
+    parent = file.absolute().parent
+    if not parent.is_dir():
+        raise OutputPathError(f"{option}: cannot write {str(file)!r}: folder {str(file.parent)!r} does not exist")
+    why = _cannot_write(parent)
+    if why is not None:
+        raise OutputPathError(f"{option}: cannot write {str(file)!r}: folder {str(file.parent)!r}: {why}")
+    return file
+
+
+# -- running the app --------------------------------------------------------------------------
+def _usage_error_types() -> tuple[type[BaseException], ...]:
+    """The ClickException classes of the click copies typer may run on."""
+    found: list[type[BaseException]] = []
+    try:  # typer >= 0.29: its own click
+        from typer._click.exceptions import ClickException as bundled
+    except ImportError:
+        bundled = None
+    if bundled is not None:
+        found.append(bundled)
+    try:
+        import click
+    except ImportError:
+        click = None
+    if click is not None:
+        found.append(click.ClickException)
+    return tuple(found)
+
+
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+def _usage_message(exc: BaseException) -> str:
+    """A usage error as one sentence: click's message, the offending value when click's copy in
+    typer leaves it out, and where to look for the right usage."""
+    format_message = getattr(exc, "format_message", None)
+    message = format_message() if callable(format_message) else str(exc)
+    errors = getattr(exc.__cause__, "errors", None)  # typer >= 0.29: a pydantic ValidationError
+    if callable(errors):
+        try:
+            inputs = [e.get("input") for e in errors()]
+        except Exception:  # noqa: BLE001 - the hint is optional
+            inputs = []
+        if inputs and isinstance(inputs[0], str | int | float) and repr(inputs[0]) not in message:
+            message = f"{message.rstrip('.')} (got {inputs[0]!r})"
+    ctx = getattr(exc, "ctx", None)
+    path = getattr(ctx, "command_path", None) if ctx is not None else None
+    if path:
+        message = f"{message.rstrip()} (see '{path} --help')"
+    return _one_line(message)
+
+
+def _flags_as_flags(command: Any) -> None:
+    """typer 0.29's help shows a flag as ``--json <bool>``: a flag takes no value, so it gets an
+    empty metavar (older typers already show flags bare)."""
+    params = list(getattr(command, "params", ()))
+    get_help_option = getattr(command, "get_help_option", None)
+    if callable(get_help_option):  # --help itself: made on demand and cached by typer 0.29's click
+        help_option = get_help_option(command.context_class(command))
+        if help_option is not None:
+            params.append(help_option)
+    for param in params:
+        if getattr(param, "is_flag", False) and getattr(param, "metavar", None) is None:
+            param.metavar = ""
+    for sub in getattr(command, "commands", {}).values():
+        _flags_as_flags(sub)
+
+
+def cli_command() -> Any:
+    """The click command of the whole app (what ``hrcopt`` runs)."""
+    command = typer.main.get_command(app)
+    _flags_as_flags(command)
+    return command
+
+
 def run_app(argv: list[str] | None = None) -> int:
-    """Run the app; our own errors become one stderr line and exit status 2."""
+    """Run the app with ``argv``; every mistake becomes one stderr line and exit status 2."""
+    usage_errors = _usage_error_types()
     try:
         # Without standalone mode click returns the code of a typer.Exit raised in a command.
-        code = app(args=argv, standalone_mode=False)
+        code = cli_command().main(args=argv, prog_name="hrcopt", standalone_mode=False)
     except HrcoptError as exc:
-        typer.echo(f"hrcopt: error: {exc}", err=True)
+        typer.echo(f"hrcopt: error: {_one_line(exc)}", err=True)
         return 2
     except typer.Exit as exc:
         return int(exc.exit_code or 0)
     except (typer.Abort, KeyboardInterrupt):
         typer.echo("hrcopt: interrupted", err=True)
         return 130
-    except Exception as exc:  # click usage errors carry their own exit code
-        import click
-
-        if isinstance(exc, click.ClickException):
-            exc.show(file=sys.stderr)
-            return exc.exit_code
-        raise
+    except usage_errors as exc:
+        if type(exc).__name__ == "NoArgsIsHelpError":  # a group without its command: the help is the answer
+            text = exc.format_message()
+            if text.strip():
+                typer.echo(text)
+            return 0
+        typer.echo(f"hrcopt: error: {_usage_message(exc)}", err=True)
+        return 2
+    except OSError as exc:
+        # A file or folder that could not be written or read after the checks passed: which
+        # one and why, in one line (files are written through a temporary file and a rename,
+        # so nothing half-written is left behind).
+        where = f"{exc.filename}: " if exc.filename else ""
+        typer.echo(f"hrcopt: error: {where}{exc.strerror or exc}", err=True)
+        return 2
     return code if isinstance(code, int) else 0

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import typer
 
-from hrcopt.cli.app import app, emit_json
+from hrcopt.cli.app import I1_HELP, I2_HELP, app, emit_json
 from hrcopt.humans import HumanModel
 from hrcopt.report.tree import tree_dot, tree_json, tree_text
 from hrcopt.tasks.assembly import Durations, get_case, replay, robot
@@ -35,8 +35,8 @@ def decide(
     case: str = typer.Option("C1", "--case", help=CASE_HELP),
     human_time: str = typer.Option("20", "--human-time", help=HUMAN_TIME_HELP),
     robot_time: str = typer.Option("60", "--robot-time", help=ROBOT_TIME_HELP),
-    i1: float | None = typer.Option(None, "--i1", help="P(human good action), for C3."),
-    i2: float | None = typer.Option(None, "--i2", help="P(human wait), for C3."),
+    i1: float | None = typer.Option(None, "--i1", help=I1_HELP + " For C3."),
+    i2: float | None = typer.Option(None, "--i2", help=I2_HELP + " For C3."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
 ) -> None:
     """The robot's decision (Eq. 6) after one human action, with the utility of each robot action."""
@@ -62,8 +62,8 @@ def tree(
     case: str = typer.Option("C1", "--case", help=CASE_HELP),
     human_time: str = typer.Option("20", "--human-time", help=HUMAN_TIME_HELP),
     robot_time: str = typer.Option("60", "--robot-time", help=ROBOT_TIME_HELP),
-    i1: float | None = typer.Option(None, "--i1", help="P(human good action), for C3."),
-    i2: float | None = typer.Option(None, "--i2", help="P(human wait), for C3."),
+    i1: float | None = typer.Option(None, "--i1", help=I1_HELP + " For C3."),
+    i2: float | None = typer.Option(None, "--i2", help=I2_HELP + " For C3."),
     fmt: str = typer.Option("text", "--format", help="text, dot or json."),
 ) -> None:
     """Draw the iteration's PIEF tree (Figure 4): utilities at the leaves, equilibrium marked."""
@@ -89,8 +89,8 @@ def replay_command(
     human_time: str = typer.Option("20", "--human-time", help=HUMAN_TIME_HELP),
     robot_time: str = typer.Option("60", "--robot-time", help=ROBOT_TIME_HELP),
     cubes: int | None = typer.Option(None, "--cubes", help="Puzzle size; default: the sequence is a whole session."),
-    i1: float | None = typer.Option(None, "--i1", help="P(human good action), for C3."),
-    i2: float | None = typer.Option(None, "--i2", help="P(human wait), for C3."),
+    i1: float | None = typer.Option(None, "--i1", help=I1_HELP + " For C3."),
+    i2: float | None = typer.Option(None, "--i2", help=I2_HELP + " For C3."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
 ) -> None:
     """Play a given human sequence against the robot and print Table 3's rows."""

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import typer
 
-from hrcopt.cli.app import app, emit_json
+from hrcopt.cli.app import app, emit_json, output_folder
 from hrcopt.errors import InvalidGameError, UnknownNameError
 from hrcopt.report.gutter import behaviour_figure, learning_curve_figure
 from hrcopt.tasks.gutter import METHODS, METRIC_SETS, GutterTask, evaluate, get_metric_set, simulate_episode, train
@@ -75,7 +75,7 @@ def train_command(
 ) -> None:
     """Train the robot, draw the learning curve and the learned behaviour under both metric sets
     (time only vs time + posture), and print measured numbers."""
-    doc = run_training(method, metrics, episodes, seed, out)
+    doc = run_training(method, metrics, episodes, seed, output_folder(out, "--out"))
     if as_json:
         emit_json(doc)
         return

@@ -8,7 +8,7 @@ import sys
 
 import typer
 
-from hrcopt.cli.app import app, emit_json
+from hrcopt.cli.app import I1_HELP, I2_HELP, app, emit_json, output_folder
 from hrcopt.errors import InvalidGameError
 
 CORRECTION_HELP = ("When a wrong cube goes: 'immediate' (the robot's next action corrects it, as C1-C3 do) or "
@@ -32,8 +32,8 @@ def _floats(text: str, name: str) -> tuple[float, ...]:
 def optimize(
     cubes: int = typer.Option(..., "--cubes", help="Cubes of the puzzle (>= 1)."),
     ratio: float = typer.Option(..., "--ratio", help="t_r / t_h: the robot's g and c take 15*ratio s, the human's 15 s."),
-    i1: float = typer.Option(..., "--i1", help="P(human good action)."),
-    i2: float = typer.Option(..., "--i2", help="P(human pass)."),
+    i1: float = typer.Option(..., "--i1", help=I1_HELP),
+    i2: float = typer.Option(..., "--i2", help=I2_HELP),
     human_pass_time: float = typer.Option(0.0, "--human-pass-time", help="Seconds of a human pass (0 in Sec. 5.4; the real experiment's turn: 20)."),
     robot_pass_time: float = typer.Option(0.0, "--robot-pass-time", help="Seconds of a robot pass (0 in Sec. 5.4; Nao saying it passes: 20)."),
     human_time: float = typer.Option(15.0, "--human-time", help="Seconds of the human's g and b (15 in Sec. 5.4, 20 in Sec. 5.3)."),
@@ -118,6 +118,7 @@ def compare(
     from hrcopt.sim.engine import check_games
     from hrcopt.sim.optimal import CORRECTIONS, compare_grid
 
+    output_folder(out, "--out")
     check_games(games)
     times = _floats(pass_times, "--pass-times")
     sizes = tuple(int(c) for c in _floats(cubes, "--cubes"))
@@ -153,8 +154,8 @@ def compare(
 
 @app.command()
 def regret(
-    i1: float = typer.Option(..., "--i1", help="P(human good action) of the true human."),
-    i2: float = typer.Option(..., "--i2", help="P(human pass) of the true human."),
+    i1: float = typer.Option(..., "--i1", help=I1_HELP + " The true human."),
+    i2: float = typer.Option(..., "--i2", help=I2_HELP + " The true human."),
     ratio: float = typer.Option(3.0, "--ratio", help="t_r / t_h (the robot's g and c take 15*ratio s)."),
     human_pass_time: float = typer.Option(15.0, "--human-pass-time", help="Seconds of a human pass."),
     cubes: str = typer.Option("5,10,20,40", "--cubes", help="Puzzle sizes (game lengths), comma-separated."),

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import typer
 
-from hrcopt.cli.app import app, emit_json
+from hrcopt.cli.app import app, emit_json, output_file
 from hrcopt.errors import ScenarioError
 from hrcopt.metrics import CATALOGUE, REWARD_RULES
 from hrcopt.scenario import load_scenario, shipped_scenarios
@@ -96,6 +96,8 @@ def export_efg_command(
     """Export the scenario's iteration tree (PIEF) to Gambit's .efg format."""
     from hrcopt.interop.gambit import to_efg
 
+    if output is not None:
+        output_file(output, "--output")
     s = load_scenario(scenario)
     if s.method != "pief":
         raise ScenarioError(f"{s.source}: scenario.method: expected 'pief' to export a game tree, got {s.method!r}")
@@ -106,5 +108,7 @@ def export_efg_command(
     if output is None:
         typer.echo(text, nl=False)
     else:
-        output.write_text(text, encoding="utf-8")
+        from hrcopt.report.tables import atomic_write
+
+        atomic_write(output, lambda p: p.write_text(text, encoding="utf-8"))
         typer.echo(f"wrote {output}")

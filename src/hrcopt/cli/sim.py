@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import typer
 
-from hrcopt.cli.app import app, emit_json
+from hrcopt.cli.app import I1_HELP, I2_HELP, app, emit_json, output_folder
 from hrcopt.errors import InvalidProbabilityError
 
 HUMAN_TIME_HELP = "Human durations g,w,b in seconds (overrides --ratio; one number t means t,0,t)."
@@ -35,8 +35,8 @@ def simulate(
     exact: bool = typer.Option(False, "--exact", help="Exact evaluation (no sampling): min and max are null."),
     human_time: str | None = typer.Option(None, "--human-time", help=HUMAN_TIME_HELP),
     robot_time: str | None = typer.Option(None, "--robot-time", help=ROBOT_TIME_HELP),
-    i1: float | None = typer.Option(None, "--i1", help="Only this human model: P(g) (with --i2)."),
-    i2: float | None = typer.Option(None, "--i2", help="Only this human model: P(w) (with --i1)."),
+    i1: float | None = typer.Option(None, "--i1", help=I1_HELP + " Only this human model (with --i2)."),
+    i2: float | None = typer.Option(None, "--i2", help=I2_HELP + " Only this human model (with --i1)."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
 ) -> None:
     """One configuration (cubes, durations): C3 against C1 on the paper's 65 human models (Sec. 5.4)."""
@@ -83,6 +83,7 @@ def reproduce(
     from hrcopt.report.paper import reproduce as run
     from hrcopt.sim.engine import check_games
 
+    output_folder(out, "--out")
     check_games(games)
     fmts = tuple(f.strip().lower() for f in formats.split(",") if f.strip())
     bad = [f for f in fmts if f not in ("png", "svg", "pdf")]

@@ -4,15 +4,17 @@ Figure 5. Thin shells over :mod:`hrcopt.study` and :mod:`hrcopt.service`."""
 
 from __future__ import annotations
 
+import errno
 import ipaddress
 import select
+import socket
 import sys
 import time
 from pathlib import Path
 
 import typer
 
-from hrcopt.cli.app import app, emit_json
+from hrcopt.cli.app import I1_HELP, I2_HELP, app, emit_json, output_folder
 from hrcopt.errors import HrcoptError, InvalidDurationError
 
 study_app = typer.Typer(help="Study data: export the tables, report Table 3 and Figure 5.", no_args_is_help=True)
@@ -55,6 +57,7 @@ def serve(
 
     if not 0 < port < 65536:
         raise HrcoptError(f"--port must be in 1..65535, got {port}")
+    listening = _listen(host, port)  # first: a port in use is said before anything is printed or created
     application = create_app(db, token, load_puzzles(puzzles), _delay(robot_delay))
     shown = f"[{host}]" if ":" in host else host
     typer.echo(f"hrcopt study service on http://{shown}:{port}/  (database {db}, WAL)")
@@ -77,7 +80,31 @@ def serve(
         kwargs = {"loop": "uvloop", "http": "httptools"}
     except ImportError:
         pass
-    uvicorn.run(application, host=host, port=port, log_level="warning", access_log=False, **kwargs)
+    server = uvicorn.Server(uvicorn.Config(application, host=host, port=port, log_level="warning", access_log=False, **kwargs))
+    server.run(sockets=[listening])
+
+
+def _listen(host: str, port: int) -> socket.socket:
+    """A socket listening on (host, port), or one clear error: the port is in use, or the
+    address is not one of this machine's."""
+    try:
+        infos = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)
+    except socket.gaierror as exc:
+        raise HrcoptError(f"--host {host!r}: not an address of this machine ({exc.strerror})") from None
+    family, kind, proto, _, address = infos[0]
+    sock = socket.socket(family, kind, proto)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        sock.bind(address)
+        sock.listen(2048)
+    except OSError as exc:
+        sock.close()
+        if exc.errno == errno.EADDRINUSE:
+            raise HrcoptError(f"--port {port}: the port is already in use on {host} (another server listens there); "
+                              "stop it or choose another --port") from None
+        raise HrcoptError(f"--host {host!r} --port {port}: cannot listen there: {exc.strerror}") from None
+    sock.set_inheritable(True)
+    return sock
 
 
 def _read_move(limit: float) -> str | None:
@@ -106,8 +133,8 @@ def _board_text(state: dict) -> str:
 def play(
     puzzle: str = typer.Option("puzzle-2", "--puzzle", help="The puzzle id (see the files in hrcopt/data/puzzles)."),
     case: str = typer.Option("C2", "--case", help=CASE_HELP),
-    i1: float | None = typer.Option(None, "--i1", help="P(human good action), for C3."),
-    i2: float | None = typer.Option(None, "--i2", help="P(human wait), for C3."),
+    i1: float | None = typer.Option(None, "--i1", help=I1_HELP + " For C3."),
+    i2: float | None = typer.Option(None, "--i2", help=I2_HELP + " For C3."),
     human_time: str = typer.Option("20,0,20", "--human-time", help="Accounted human durations g,w,b (s)."),
     robot_time: str = typer.Option("60,20,60", "--robot-time", help="Accounted robot durations g,w,c (s)."),
     turn_limit: float = typer.Option(20.0, "--turn-limit", help="Seconds per human turn; a turn not played in time is a pass."),
@@ -186,6 +213,7 @@ def export(
     from hrcopt.study import StudyStore
     from hrcopt.study.export import export_study
 
+    output_folder(out, "--out")
     paths = export_study(StudyStore(_existing_db(db)), out, tuple(f.strip() for f in formats.split(",") if f.strip()))
     for p in paths:
         typer.echo(str(p))
@@ -204,6 +232,7 @@ def report(
     from hrcopt.study import StudyStore
     from hrcopt.study.analysis import compare_study, puzzle_times
 
+    output_folder(out, "--out")
     comparisons = compare_study(StudyStore(_existing_db(db)), other_case)
     times = puzzle_times(comparisons, ("training", "study") if include_training else ("study",))
     paths = write_study_report(comparisons, times, out)

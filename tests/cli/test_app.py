@@ -1,0 +1,185 @@
+"""The command line's handling of mistakes, in-process against the installed typer/click: every
+usage mistake, bad value and unwritable output path is one line on stderr, exit status 2, no
+traceback and nothing written; help shows flags as flags; `serve` on a port in use says so
+before printing its addresses and token."""
+
+from __future__ import annotations
+
+import os
+import socket
+import tempfile
+from contextlib import contextmanager
+from pathlib import Path
+
+import pytest
+
+from hrcopt.cli.app import I1_HELP, I2_HELP, cli_command
+from hrcopt.cli.main import run_app
+from hrcopt.study import StudyStore
+
+
+def run(capsys, *argv: str) -> tuple[int, str, str]:
+    code = run_app(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def assert_one_line_error(code: int, out: str, err: str, *mentions: str) -> str:
+    assert code == 2, (code, out, err)
+    lines = err.splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("hrcopt: error: "), err
+    assert "Traceback" not in err and out == "", (out, err)
+    for m in mentions:
+        assert m in lines[0], (m, lines[0])
+    return lines[0]
+
+
+# -- usage mistakes -----------------------------------------------------------------------------
+USAGE_MISTAKES = [
+    (["simulate", "--cube", "4"], ["--cube", "--cubes", "hrcopt simulate --help"]),             # unknown option
+    (["decide", "--human-action", "g", "--colour", "red"], ["--colour"]),                        # unknown option
+    (["simulat"], ["simulat", "simulate"]),                                                      # unknown command
+    (["study", "exprot", "--db", "x"], ["exprot"]),                                              # unknown subcommand
+    (["decide", "--case", "C2"], ["--human-action"]),                                            # missing option
+    (["study", "export", "--db", "x.sqlite"], ["--out"]),                                        # missing option
+    (["simulate", "--ratio", "five"], ["--ratio", "five"]),                                      # wrong type (number)
+    (["simulate", "--cubes", "4.5"], ["--cubes", "4.5"]),                                        # wrong type (integer)
+    (["decide", "--human-action", "g", "--i1", "most"], ["--i1", "most"]),                       # wrong type (optional)
+    (["decide", "--human-action", "g", "--json", "true"], ["true"]),                             # extra argument
+    (["scenarios", "extra"], ["extra"]),                                                         # extra argument
+    (["simulate", "--cubes"], ["--cubes"]),                                                      # option without its value
+]
+
+
+@pytest.mark.parametrize("argv, mentions", USAGE_MISTAKES, ids=[" ".join(argv) for argv, _ in USAGE_MISTAKES])
+def test_usage_mistakes_are_one_line_and_exit_2(capsys, argv, mentions):
+    assert_one_line_error(*run(capsys, *argv), *mentions)
+
+
+def test_bad_values_for_the_library_are_one_line_and_exit_2(capsys):
+    line = assert_one_line_error(*run(capsys, "decide", "--human-action", "q"))
+    assert "'q'" in line
+    assert_one_line_error(*run(capsys, "simulate", "--cubes", "0", "--exact"), "cubes")
+    assert_one_line_error(*run(capsys, "decide", "--human-action", "g", "--case", "C3"), "--i1", "--i2")
+
+
+# -- output paths -------------------------------------------------------------------------------
+@contextmanager
+def unprivileged():
+    """Run the block as the unprivileged user 'nobody' when the tests run as root (root may write
+    into a read-only folder); otherwise as the current user."""
+    if os.geteuid() != 0:
+        yield
+        return
+    os.setegid(65534)
+    os.seteuid(65534)
+    try:
+        yield
+    finally:
+        os.seteuid(0)
+        os.setegid(0)
+
+
+@pytest.fixture
+def read_only_folder():
+    base = Path(tempfile.mkdtemp(prefix="hrcopt-ro-"))
+    base.chmod(0o755)  # traversable by 'nobody'
+    folder = base / "archive"
+    folder.mkdir()
+    folder.chmod(0o555)
+    yield folder
+    folder.chmod(0o755)
+    for p in sorted(base.rglob("*"), reverse=True):
+        p.rmdir() if p.is_dir() else p.unlink()
+    base.rmdir()
+
+
+def test_output_into_a_missing_folder(capsys, tmp_path):
+    target = tmp_path / "missing" / "dir" / "x.efg"
+    assert_one_line_error(*run(capsys, "export-efg", "assembly_c1", "-o", str(target)), "--output", str(target), "does not exist")
+    assert not (tmp_path / "missing").exists()
+
+
+def test_an_existing_file_where_a_folder_is_expected(capsys, tmp_path):
+    existing = tmp_path / "results.txt"
+    existing.write_text("keep me\n")
+    for argv in (["reproduce", "--out", str(existing), "--games", "10"],
+                 ["compare", "--out", str(existing), "--no-adaptive", "--cubes", "2", "--ratios", "1"],
+                 ["gutter", "train", "--out", str(existing)]):
+        assert_one_line_error(*run(capsys, *argv), "--out", str(existing), "existing file")
+    # a folder below an existing file cannot be created
+    assert_one_line_error(*run(capsys, "reproduce", "--out", str(existing / "sub")), "--out", "is a file")
+    assert existing.read_text() == "keep me\n"
+    # a folder where a file is expected
+    assert_one_line_error(*run(capsys, "export-efg", "assembly_c1", "-o", str(tmp_path)), "--output", "is a folder")
+
+
+def test_output_into_a_read_only_folder(capsys, read_only_folder, tmp_path):
+    db = tmp_path / "study.sqlite"
+    StudyStore(db).close()  # an (empty) study to export
+    db.chmod(0o644)
+    tmp_path.chmod(0o755)
+    tmp_path.parent.chmod(0o755)
+    tmp_path.parent.parent.chmod(0o755)
+    with unprivileged():
+        for argv in (["export-efg", "assembly_c1", "-o", str(read_only_folder / "x.efg")],
+                     ["reproduce", "--out", str(read_only_folder / "results"), "--games", "10"],
+                     ["study", "export", "--db", str(db), "--out", str(read_only_folder / "export")]):
+            line = assert_one_line_error(*run(capsys, *argv), str(read_only_folder))
+            assert "Permission denied" in line or "Read-only" in line, line
+    assert list(read_only_folder.iterdir()) == []
+
+
+def test_a_file_written_by_a_command_is_complete(capsys, tmp_path):
+    target = tmp_path / "c1.efg"
+    code, out, err = run(capsys, "export-efg", "assembly_c1", "-o", str(target))
+    assert code == 0, err
+    assert target.read_text().startswith("EFG 2 R") and [p.name for p in tmp_path.iterdir()] == ["c1.efg"]
+
+
+# -- help -----------------------------------------------------------------------------------------
+def commands(command, path=("hrcopt",)):
+    yield path, command
+    for name, sub in getattr(command, "commands", {}).items():
+        yield from commands(sub, (*path, name))
+
+
+def test_help_shows_flags_as_flags_on_every_command(capsys, monkeypatch):
+    monkeypatch.setenv("COLUMNS", "200")
+    seen_flags = 0
+    for path, command in commands(cli_command()):
+        code, out, err = run(capsys, *path[1:], "--help")
+        assert code == 0 and err == "", (path, err)
+        assert "<bool>" not in out, (path, out)
+        flags = [p for p in command.params if getattr(p, "is_flag", False)]
+        seen_flags += len(flags)
+        for p in flags:
+            line = next(line for line in out.splitlines() if p.opts[0] in line)
+            assert "<" not in line.split(p.opts[0], 1)[1].split("  ")[0], (path, line)
+    assert seen_flags >= 10  # --json, --exact, --figures/--no-figures, ... are flags
+
+
+def test_i1_and_i2_have_one_name_everywhere():
+    found = []
+    for path, command in commands(cli_command()):
+        for p in getattr(command, "params", ()):
+            if "--i2" in p.opts:
+                assert p.help.startswith(I2_HELP), (path, p.help)
+                found.append(path)
+            if "--i1" in p.opts:
+                assert p.help.startswith(I1_HELP), (path, p.help)
+    assert len(found) >= 6 and "wait" in I2_HELP and "pass" not in I2_HELP
+
+
+# -- serve ----------------------------------------------------------------------------------------
+def test_serve_on_a_port_in_use_says_so_before_printing_addresses(capsys, tmp_path):
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        db = tmp_path / "study.sqlite"
+        line = assert_one_line_error(*run(capsys, "serve", "--port", str(port), "--db", str(db), "--token", "x" * 20),
+                                     f"--port {port}", "in use")
+    assert "token" not in line and "http://" not in line
+    assert not db.exists()  # nothing created either
