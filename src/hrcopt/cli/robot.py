@@ -12,7 +12,7 @@ from pathlib import Path
 
 import typer
 
-from hrcopt.cli.app import app, emit_json
+from hrcopt.cli.app import I1_HELP, I2_HELP, app, emit_json, output_file, output_folder
 from hrcopt.errors import HrcoptError
 
 board_app = typer.Typer(help="The printed board: print it, render camera images of it.", no_args_is_help=True)
@@ -54,7 +54,7 @@ def board_print(
     from hrcopt.robot.board import write_board_pdf
 
     layout, _ = _layout(puzzle, puzzles)
-    typer.echo(str(write_board_pdf(layout, out, paper)))
+    typer.echo(str(write_board_pdf(layout, output_file(out, "--out"), paper)))
 
 
 @board_app.command("render")
@@ -64,8 +64,8 @@ def board_render(
     human_actions: str = typer.Option("", "--human-actions", help="A session to render, e.g. b,g,g: the board before, after each "
                                                                  "human move and after each robot instruction (default: the empty board)."),
     case: str = typer.Option("C2", "--case", help=CASE_HELP),
-    i1: float | None = typer.Option(None, "--i1", help="P(human good action), for C3."),
-    i2: float | None = typer.Option(None, "--i2", help="P(human wait), for C3."),
+    i1: float | None = typer.Option(None, "--i1", help=I1_HELP + " For C3."),
+    i2: float | None = typer.Option(None, "--i2", help=I2_HELP + " For C3."),
     human_time: str = typer.Option("20,0,20", "--human-time", help="Accounted human durations g,w,b (s)."),
     robot_time: str = typer.Option("60,20,60", "--robot-time", help="Accounted robot durations g,w,c (s)."),
     noise: str = typer.Option("realistic", "--noise", help="realistic (blur, sensor noise, uneven light, occlusion) or none."),
@@ -92,7 +92,7 @@ def board_render(
         boards = scripted_session(study, sid, actions)
     else:
         boards = [layout.puzzle.empty_board()]
-    out.mkdir(parents=True, exist_ok=True)
+    output_folder(out, "--out").mkdir(parents=True, exist_ok=True)
     camera = SyntheticCamera(layout)
     rng = np.random.default_rng(seed)
     truths = []
@@ -182,8 +182,8 @@ def robot_run(
                                                      "or nao (the Nao's top camera)."),
     puzzle: str = typer.Option("puzzle-2", "--puzzle", help="The puzzle on the board."),
     case: str = typer.Option("C2", "--case", help=CASE_HELP),
-    i1: float | None = typer.Option(None, "--i1", help="P(human good action), for C3."),
-    i2: float | None = typer.Option(None, "--i2", help="P(human wait), for C3."),
+    i1: float | None = typer.Option(None, "--i1", help=I1_HELP + " For C3."),
+    i2: float | None = typer.Option(None, "--i2", help=I2_HELP + " For C3."),
     human_time: str = typer.Option("20,0,20", "--human-time", help="Accounted human durations g,w,b (s)."),
     robot_time: str = typer.Option("60,20,60", "--robot-time", help="Accounted robot durations g,w,c (s)."),
     turn_limit: float = typer.Option(20.0, "--turn-limit", help="Seconds per human turn (Enter ends it sooner)."),
@@ -279,7 +279,7 @@ def robot_calibrate(
     finally:
         source.close()
     result = calibrate_camera(images, layout)
-    result.save(out)
+    result.save(output_file(out, "--out"))
     k = result.camera_matrix
     typer.echo(f"{out}: focal length {k[0, 0]:.1f} x {k[1, 1]:.1f} px, principal point ({k[0, 2]:.1f}, {k[1, 2]:.1f}), "
                f"RMS {result.rms_px:.2f} px over {len(images)} views")
