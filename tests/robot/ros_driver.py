@@ -1,0 +1,142 @@
+"""The other side of the ROS end-to-end test (run by test_ros_node.py inside a network namespace
+of its own, where nothing is reachable from outside): starts a real roscore and the
+``hrcopt-ros`` node, plays a scripted human with rendered camera images on a sensor_msgs/Image
+topic, ends each turn on ~turn_end, and prints every message the node published as one JSON
+document on stdout."""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def main() -> int:
+    puzzle_id, case, actions, db = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4]
+    port = free_port()
+    env = dict(os.environ, ROS_MASTER_URI=f"http://127.0.0.1:{port}", ROS_IP="127.0.0.1", ROS_HOME=str(Path(db).parent / "ros"))
+    os.environ.update(env)
+    core = subprocess.Popen(["roscore", "-p", str(port)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    node = None
+    try:
+        from hrcopt.robot.ros_node import image_to_msg, import_rospy
+
+        rospy = import_rospy()
+        import numpy as np
+        from std_msgs.msg import Empty, String
+        from sensor_msgs.msg import Image
+
+        from hrcopt.robot.board import BoardLayout
+        from hrcopt.robot.camera import Noise, SyntheticCamera
+        from hrcopt.robot.loop import scripted_session
+        from hrcopt.robot.perception import PuzzleState
+        from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore, load_puzzles
+
+        deadline = time.time() + 30
+        while True:
+            try:
+                import rosgraph
+
+                if rosgraph.Master("/driver").is_online():
+                    break
+            except Exception:
+                pass
+            if time.time() > deadline:
+                raise RuntimeError("roscore did not start")
+            time.sleep(0.2)
+        puzzles = load_puzzles()
+        study = Study(StudyStore(":memory:"), puzzles)
+        sid = study.create_participant(StudySettings(RobotSetting.build(case), robot_delay_s=0.0), [puzzle_id])["sessions"][0]["id"]
+        boards = scripted_session(study, sid, list(actions))
+        camera = SyntheticCamera(BoardLayout.from_puzzle(puzzles[puzzle_id]))
+        rng = np.random.default_rng(11)
+        images = []
+        for board in boards:
+            placements = camera.placements_for(board, rng)
+            images.append(camera.render(placements, camera.random_pose(rng, placements), Noise.realistic(rng), rng,
+                                        PuzzleState.of_board(board))[0])
+
+        node = subprocess.Popen([sys.executable, "-m", "hrcopt.robot.ros_node", f"_puzzle:={puzzle_id}", f"_metric_set:={case}",
+                                 f"_db:={db}", "_image_topic:=/camera/image_raw", "_instruction_wait:=0.2"], env=env,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+        rospy.init_node("driver", disable_signals=True)
+        image_pub = rospy.Publisher("/camera/image_raw", Image, queue_size=1)
+        turn_end = rospy.Publisher("/hrcopt/turn_end", Empty, queue_size=1)
+        received = {"decision": [], "status": [], "say": [], "turns": []}
+        changed = threading.Condition()
+
+        def keep(kind):
+            def callback(msg):
+                with changed:
+                    received[kind].append(msg.data)
+                    changed.notify_all()
+            return callback
+
+        for kind in received:
+            rospy.Subscriber(f"/hrcopt/{kind}", String, keep(kind), queue_size=50)
+        shown = {"k": 0}
+        stop = threading.Event()
+
+        def publish_images():
+            while not stop.is_set():
+                image_pub.publish(image_to_msg(images[shown["k"]]))
+                time.sleep(0.1)
+
+        threading.Thread(target=publish_images, daemon=True).start()
+
+        def wait(predicate, what, timeout=60):
+            with changed:
+                if not changed.wait_for(predicate, timeout):
+                    raise RuntimeError(f"timed out waiting for {what}; got {received}")
+
+        index = 0  # the image shown: boards[index]
+        turn = 0
+        while True:
+            turn += 1
+            wait(lambda: any(s in (f"human_turn {turn}", "complete") or s.startswith("error") for s in received["status"]),
+                 f"human turn {turn}")
+            if "complete" in received["status"] or any(s.startswith("error") for s in received["status"]):
+                break
+            index += 1
+            shown["k"] = index
+            time.sleep(0.4)  # the human's move, seen by the camera
+            turn_end.publish(Empty())
+            wait(lambda: len(received["decision"]) >= turn, f"decision {turn}")
+            decision = json.loads(received["decision"][-1])
+            if decision["robot_action"] in ("g", "c") and decision["robot_cube"] is not None:
+                index += 1
+                shown["k"] = index  # the human carries out the robot's instruction
+            if decision["complete"] and decision["robot_action"] is None:
+                wait(lambda: "complete" in received["status"], "complete")
+                break
+        wait(lambda: "complete" in received["status"], "complete")
+        stop.set()
+        node.wait(timeout=30)
+        out, err = node.communicate()
+        print(json.dumps({"received": received, "node_rc": node.returncode, "node_err": err[-2000:]}))
+        return 0
+    finally:
+        if node is not None and node.poll() is None:
+            node.terminate()
+            node.wait(timeout=10)
+        core.terminate()
+        try:
+            core.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            core.kill()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,71 @@
+"""``hrcopt-ros`` end to end against a real roscore (Fig. S1 on ROS): a driver publishes rendered
+camera images of a whole puzzle (with a human error the robot corrects) and ends each turn; every
+decision the node publishes is checked, and the turns land in the study database. Everything
+runs in a network namespace of its own (only its loopback), so no ROS server is reachable from
+outside; the test skips, saying why, where roscore, rospy or that namespace is missing."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from hrcopt.study import StudyStore
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _ros_ready() -> str | None:
+    if shutil.which("roscore") is None:
+        return "roscore is not installed (apt-get install ros-core python3-rospy python3-sensor-msgs python3-std-msgs)"
+    try:
+        from hrcopt.robot.ros_node import import_rospy
+
+        import_rospy()
+    except Exception as exc:  # noqa: BLE001
+        return str(exc)
+    if shutil.which("unshare") is None or subprocess.run(["unshare", "--net", "true"], capture_output=True).returncode != 0:
+        return "cannot make a network namespace (unshare --net, as root) to keep roscore off the network"
+    return None
+
+
+pytestmark = pytest.mark.skipif(_ros_ready() is not None, reason=str(_ros_ready()))
+
+
+def _drive(tmp_path, puzzle, case, actions):
+    db = tmp_path / "study.sqlite"
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT / "src"), str(ROOT), os.environ.get("PYTHONPATH", "")]))
+    command = (f"ip link set lo up && exec {sys.executable} -m tests.robot.ros_driver {puzzle} {case} {actions} {db}")
+    result = subprocess.run(["unshare", "--net", "sh", "-c", command], capture_output=True, text=True, timeout=240, cwd=ROOT, env=env)
+    assert result.returncode == 0, result.stderr[-3000:]
+    return json.loads(result.stdout.splitlines()[-1]), db
+
+
+@pytest.mark.slow
+def test_the_node_decides_every_turn_of_a_puzzle_with_an_error_it_corrects(tmp_path):
+    """Puzzle one (3 cubes) under C2, the human: b, g, b, w, g. The node must answer c (the
+    wrong cube, where it lies), w, c, g (the cube to place and its slot) and then the end."""
+    out, db = _drive(tmp_path, "puzzle-1", "C2", "bgbwg")
+    assert out["node_rc"] == 0, out["node_err"]
+    decisions = [json.loads(d) for d in out["received"]["decision"]]
+    assert [(d["human_action"], d["robot_action"]) for d in decisions] == [("b", "c"), ("g", "w"), ("b", "c"), ("w", "g"), ("g", None)]
+    first = decisions[0]
+    assert (first["human_cube"], first["human_slot"], first["robot_cube"], first["robot_slot"]) == ("red", "A", "red", "A")
+    assert first["says"] == "Take the red cube off slot A." and first["point_at"][0]["what"] == "slot A"
+    place = decisions[3]
+    assert place["says"] == f"Put the {place['robot_cube']} cube in slot {place['robot_slot']}."
+    assert [p["what"] for p in place["point_at"]] == [f"cube {place['robot_cube']}", f"slot {place['robot_slot']}"]
+    assert [d["task_time_s"] for d in decisions] == [80, 120, 200, 260, 280]
+    assert decisions[-1]["complete"] and out["received"]["status"][-1] == "complete"
+    assert "Take the red cube off slot A." in out["received"]["say"]
+    logged = [json.loads(t) for t in out["received"]["turns"]]
+    assert [t["human_action"] for t in logged] == list("bgbwg")
+    store = StudyStore(str(db))
+    (session,) = store.query("SELECT * FROM sessions")
+    assert session["status"] == "finished" and session["case_name"] == "C2"
+    assert [t["robot_action"] for t in store.turns(session["id"])] == ["c", "w", "c", "g", None]
