@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from hrcopt.errors import HrcoptError, ScenarioError
 from hrcopt.study.puzzles import Cube, InvalidMoveError, Puzzle, load_puzzle, load_puzzles
-from hrcopt.tasks.assembly import Board
+from hrcopt.tasks.assembly import AssemblyTask, Durations
 
 PUZZLES = load_puzzles()
 
@@ -90,7 +90,8 @@ def test_the_concrete_board_follows_the_abstract_board_of_the_assembly_task(puzz
     """Whatever the human's legal moves and the robot's actions, the concrete board's counts are
     those of hrcopt.tasks.assembly.Board after the same abstract actions."""
     board = PUZZLES[puzzle].empty_board()
-    abstract = Board(PUZZLES[puzzle].size)
+    task = AssemblyTask(Durations(), PUZZLES[puzzle].size, "deferred")
+    abstract = task.initial_state()
     for _ in range(12):
         if board.complete:
             break
@@ -99,8 +100,8 @@ def test_the_concrete_board_follows_the_abstract_board_of_the_assembly_task(puzz
         human = board.classify(*(move or (None, None)))
         if move:
             board = board.place(*move)
-        abstract = abstract.after_human(human)
-        assert board.abstract == abstract
+        abstract = abstract.apply(0, human)
+        assert board.abstract(task) == abstract
         if board.complete:
             break
         if board.wrong:
@@ -108,5 +109,34 @@ def test_the_concrete_board_follows_the_abstract_board_of_the_assembly_task(puzz
         else:
             action = data.draw(st.sampled_from(["g", "w"]))
         board = board.after_robot(board.robot_move(action))
-        abstract = abstract.after_robot(action)
-        assert board.abstract == abstract
+        abstract = abstract.apply(1, action)
+        assert board.abstract(task) == abstract
+
+
+def test_slots_as_tables_give_board_positions_and_round_trip_through_the_stored_definition():
+    puzzle = PUZZLES["puzzle-2"]
+    assert puzzle.slots == ("A", "B")
+    assert puzzle.slot_positions == ((85.0, 70.0), (145.0, 70.0))
+    assert dict(puzzle.board) == {"width_mm": 230.0, "height_mm": 140.0}
+    stored = puzzle.as_dict()
+    assert stored["slot_positions"] == {"A": [85.0, 70.0], "B": [145.0, 70.0]}
+    assert Puzzle.from_dict(stored) == puzzle
+
+
+def test_a_plain_list_of_slot_names_still_reads_without_positions(tmp_path):
+    path = tmp_path / "plain.toml"
+    path.write_text('id = "plain"\nslots = ["A"]\n[[cube]]\nname = "red"\nslot = "A"\n')
+    puzzle = load_puzzle(path)
+    assert puzzle.slots == ("A",) and puzzle.slot_positions is None and "slot_positions" not in puzzle.as_dict()
+
+
+@pytest.mark.parametrize("slots, message", [
+    ('[[slots]]\nname = "A"\nx_mm = 10\n', "needs name, x_mm and y_mm.*lacks y_mm"),
+    ('[[slots]]\nname = "A"\nx_mm = 10\ny_mm = "far"\n', "slot 'A' y_mm must be a number, got 'far'"),
+    ('[[slots]]\nname = "A"\nx_mm = 10\ny_mm = nan\n', "finite numbers"),
+])
+def test_a_bad_slot_table_names_the_slot_and_the_key(tmp_path, slots, message):
+    path = tmp_path / "bad.toml"
+    path.write_text(f'id = "bad"\n{slots}[[cube]]\nname = "red"\nslot = "A"\n')
+    with pytest.raises(ScenarioError, match=message):
+        load_puzzle(path)
