@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import json
+import os
+import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -29,3 +32,31 @@ def cli_json(*args: str) -> dict:
     result = run_cli(*args, "--json")
     assert result.returncode == 0, result.stderr
     return json.loads(result.stdout)
+
+
+@pytest.fixture
+def make_read_only():
+    """A function that makes a file or folder (and everything below it) read-only for everyone,
+    root included: permission bits, and for root, who ignores them, the immutable attribute
+    (``chattr +i``). Undone after the test."""
+    done: list[Path] = []
+
+    def make(path: Path) -> Path:
+        path = Path(path)
+        for p in [*sorted(path.rglob("*"), reverse=True), path]:
+            p.chmod(0o555 if p.is_dir() else 0o444)
+        done.append(path)
+        if os.geteuid() == 0:
+            chattr = shutil.which("chattr")
+            result = subprocess.run([chattr, "-R", "+i", str(path)], capture_output=True, text=True) if chattr else None
+            if result is None or result.returncode != 0:
+                pytest.skip("running as root, who may write anywhere, and the immutable attribute cannot be set here "
+                            f"({'no chattr' if result is None else result.stderr.strip()})")
+        return path
+
+    yield make
+    for path in done:
+        if os.geteuid() == 0 and shutil.which("chattr"):
+            subprocess.run(["chattr", "-R", "-i", str(path)], capture_output=True)
+        for p in [path, *path.rglob("*")]:
+            p.chmod(0o755 if p.is_dir() else 0o644)

@@ -140,13 +140,21 @@ def test_a_session_survives_reopening_the_file_and_resumes(tmp_path, clock):
     # no close(): as after a crash, a second process opens the same file
     second = Study(StudyStore(path), PUZZLES, clock)
     assert second.store.journal_mode == "wal"
-    clock.t += 100
+    clock.t += 1.0 + 6  # the answer showed after 1 s; the restart took 6 s of the 20 s turn
     state = second.resume(sid)
     assert state["next_turn"] == 2 and state["status"] == "active" and state["resumes"] == 1
-    assert state["turn_time_left_s"] == 20.0  # the interrupted turn's clock restarts
+    assert state["turn_time_left_s"] == pytest.approx(14.0)  # the deadline is the server's: a restart keeps it
+    clock.t += 3
+    assert second.resume(sid)["turn_time_left_s"] == pytest.approx(11.0)  # and so does a reload
     second.play_turn(sid, "orange", "A")
     second.play_turn(sid, "blue", "B")
     assert compare_session(second.store.session(sid), second.store.turns(sid)).measured.total_time_s == 140.0
+    # a turn whose deadline passed while the server was down is a pass when the page says so
+    other = second.create_participant(StudySettings(robot_delay_s=0.0), ["puzzle-2"])["sessions"][0]["id"]
+    second.start(other)
+    clock.t += 3600
+    assert second.resume(other)["turn_time_left_s"] == 0.0
+    assert second.play_turn(other, "orange", "A").turn["human_action"] == "w"
 
 
 def test_c3_records_t_c1_and_t_c2_and_decides_like_the_assembly_robot(study):
@@ -264,27 +272,35 @@ def test_hrcopt_play_stops_on_end_of_input_and_resumes_the_session(tmp_path):
     assert [t["human_action"] for t in store.turns(sid)] == ["b", "g", "g"] and store.session(sid)["resumes"] == 1
 
 
-def test_two_requests_for_the_same_turn_record_it_once(study):
+def test_concurrent_requests_for_the_same_turn_record_it_once(study):
+    """Eight copies of a request (a page retrying) record one turn and all get its answer;
+    a different move for the turn already recorded is refused."""
     import threading
 
     _, sid = one_session(study)
-    outcomes: list[str] = []
+    outcomes: list = []
     barrier = threading.Barrier(8)
 
-    def post() -> None:
+    def post(cube: str, slot: str) -> None:
         barrier.wait()
         try:
-            study.play_turn(sid, "blue", "A", expected_turn=1)
-            outcomes.append("ok")
-        except SessionStateError:
-            outcomes.append("refused")
+            r = study.play_turn(sid, cube, slot, expected_turn=1)
+            outcomes.append((r.turn["k"], r.turn["cube"], r.turn["robot_says"], r.replayed))
+        except SessionStateError as exc:
+            outcomes.append(str(exc))
 
-    threads = [threading.Thread(target=post) for _ in range(8)]
+    threads = [threading.Thread(target=post, args=("blue", "A")) for _ in range(8)]
     for t in threads:
         t.start()
     for t in threads:
         t.join()
-    assert sorted(outcomes) == ["ok"] + ["refused"] * 7
+    assert sorted(outcomes, key=str) == [(1, "blue", "Take the blue cube off slot A.", False)] + [
+        (1, "blue", "Take the blue cube off slot A.", True)] * 7
+    assert len(study.store.turns(sid)) == 1
+    with pytest.raises(SessionStateError, match="turn 1 .* already recorded with another move"):
+        study.play_turn(sid, "orange", "A", expected_turn=1)
+    with pytest.raises(SessionStateError, match="already recorded with another move"):
+        study.play_turn(sid, expected_turn=1)  # a pass is another move
     assert len(study.store.turns(sid)) == 1
 
 

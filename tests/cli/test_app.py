@@ -5,11 +5,7 @@ before printing its addresses and token."""
 
 from __future__ import annotations
 
-import os
 import socket
-import tempfile
-from contextlib import contextmanager
-from pathlib import Path
 
 import pytest
 
@@ -65,36 +61,6 @@ def test_bad_values_for_the_library_are_one_line_and_exit_2(capsys):
 
 
 # -- output paths -------------------------------------------------------------------------------
-@contextmanager
-def unprivileged():
-    """Run the block as the unprivileged user 'nobody' when the tests run as root (root may write
-    into a read-only folder); otherwise as the current user."""
-    if os.geteuid() != 0:
-        yield
-        return
-    os.setegid(65534)
-    os.seteuid(65534)
-    try:
-        yield
-    finally:
-        os.seteuid(0)
-        os.setegid(0)
-
-
-@pytest.fixture
-def read_only_folder():
-    base = Path(tempfile.mkdtemp(prefix="hrcopt-ro-"))
-    base.chmod(0o755)  # traversable by 'nobody'
-    folder = base / "archive"
-    folder.mkdir()
-    folder.chmod(0o555)
-    yield folder
-    folder.chmod(0o755)
-    for p in sorted(base.rglob("*"), reverse=True):
-        p.rmdir() if p.is_dir() else p.unlink()
-    base.rmdir()
-
-
 def test_output_into_a_missing_folder(capsys, tmp_path):
     target = tmp_path / "missing" / "dir" / "x.efg"
     assert_one_line_error(*run(capsys, "export-efg", "assembly_c1", "-o", str(target)), "--output", str(target), "does not exist")
@@ -115,19 +81,16 @@ def test_an_existing_file_where_a_folder_is_expected(capsys, tmp_path):
     assert_one_line_error(*run(capsys, "export-efg", "assembly_c1", "-o", str(tmp_path)), "--output", "is a folder")
 
 
-def test_output_into_a_read_only_folder(capsys, read_only_folder, tmp_path):
+def test_output_into_a_read_only_folder(capsys, tmp_path, make_read_only):
     db = tmp_path / "study.sqlite"
     StudyStore(db).close()  # an (empty) study to export
-    db.chmod(0o644)
-    tmp_path.chmod(0o755)
-    tmp_path.parent.chmod(0o755)
-    tmp_path.parent.parent.chmod(0o755)
-    with unprivileged():
-        for argv in (["export-efg", "assembly_c1", "-o", str(read_only_folder / "x.efg")],
-                     ["reproduce", "--out", str(read_only_folder / "results"), "--games", "10"],
-                     ["study", "export", "--db", str(db), "--out", str(read_only_folder / "export")]):
-            line = assert_one_line_error(*run(capsys, *argv), str(read_only_folder))
-            assert "Permission denied" in line or "Read-only" in line, line
+    (tmp_path / "archive").mkdir()
+    read_only_folder = make_read_only(tmp_path / "archive")
+    for argv in (["export-efg", "assembly_c1", "-o", str(read_only_folder / "x.efg")],
+                 ["reproduce", "--out", str(read_only_folder / "results"), "--games", "10"],
+                 ["study", "export", "--db", str(db), "--out", str(read_only_folder / "export")]):
+        line = assert_one_line_error(*run(capsys, *argv), str(read_only_folder))
+        assert "Permission denied" in line or "Operation not permitted" in line or "Read-only" in line, line
     assert list(read_only_folder.iterdir()) == []
 
 

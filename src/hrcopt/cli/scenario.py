@@ -108,7 +108,7 @@ def export_efg_command(
     if output is None:
         typer.echo(text, nl=False)
     else:
-        from hrcopt.report.tables import atomic_write
+        from hrcopt.files import atomic_write
 
         atomic_write(output, lambda p: p.write_text(text, encoding="utf-8"))
         typer.echo(f"wrote {output}")

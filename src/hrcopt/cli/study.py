@@ -166,10 +166,11 @@ def play(
     while state["status"] != "finished":
         typer.echo(f"\nTurn {state['next_turn']}, task time {state['task_time_s']:g} s")
         typer.echo(_board_text(state))
-        typer.echo(f"Your move ({turn_limit:g} s): ", nl=False)
+        left = turn_limit if state["turn_time_left_s"] is None else state["turn_time_left_s"]  # the server's deadline
+        typer.echo(f"Your move ({left:.0f} s): ", nl=False)
         sys.stdout.flush()
         try:
-            line = _read_move(turn_limit + 1.0)
+            line = _read_move(left + 1.0)
         except EOFError:
             typer.echo("")
             raise HrcoptError(f"the input ended before the puzzle was complete; session {sid} stays open"
@@ -208,13 +209,16 @@ def export(
     db: Path = typer.Option(..., "--db", help="The study's SQLite file."),
     out: Path = typer.Option(..., "--out", help="Directory to write into (created if needed)."),
     formats: str = typer.Option("csv,parquet", "--format", help="csv, parquet or both (comma-separated)."),
+    with_access_keys: bool = typer.Option(False, "--with-access-keys", help="Keep the participants' access keys in participants.*."),
 ) -> None:
-    """Write participants, sessions, puzzles and turns as CSV and Parquet."""
+    """Write participants, sessions, puzzles and turns as CSV and Parquet (the database is only
+    read: an archived, read-only study exports too)."""
     from hrcopt.study import StudyStore
     from hrcopt.study.export import export_study
 
     output_folder(out, "--out")
-    paths = export_study(StudyStore(_existing_db(db)), out, tuple(f.strip() for f in formats.split(",") if f.strip()))
+    paths = export_study(StudyStore(_existing_db(db), read_only=True), out, tuple(f.strip() for f in formats.split(",") if f.strip()),
+                         include_access_keys=with_access_keys)
     for p in paths:
         typer.echo(str(p))
 
@@ -227,13 +231,14 @@ def report(
     include_training: bool = typer.Option(False, "--include-training", help="Put the training puzzles in Figure 5 too."),
     as_json: bool = typer.Option(False, "--json", help="Print the totals as one JSON document."),
 ) -> None:
-    """Table 3 per finished session (measured against deduced) and Figure 5 (PNG, SVG, CSV)."""
+    """Table 3 per finished session (measured against deduced) and Figure 5 (PNG, SVG, CSV); the
+    database is only read."""
     from hrcopt.report.study import figure5_rows, session_rows, write_study_report
     from hrcopt.study import StudyStore
     from hrcopt.study.analysis import compare_study, puzzle_times
 
     output_folder(out, "--out")
-    comparisons = compare_study(StudyStore(_existing_db(db)), other_case)
+    comparisons = compare_study(StudyStore(_existing_db(db), read_only=True), other_case)
     times = puzzle_times(comparisons, ("training", "study") if include_training else ("study",))
     paths = write_study_report(comparisons, times, out)
     if as_json:

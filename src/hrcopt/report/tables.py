@@ -7,13 +7,12 @@ interrupted run never leaves a half-written table behind.
 
 from __future__ import annotations
 
-import os
-import tempfile
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
 import pandas as pd
 
+from hrcopt.files import atomic_write
 from hrcopt.sim.result import PointResult
 
 __all__ = ["PUBLISHED_COLUMNS", "MACHINE_COLUMNS", "results_frame", "published_frame", "text_grid", "atomic_write",
@@ -82,24 +81,6 @@ def text_grid(frame: pd.DataFrame) -> str:
     for r in body:
         out += [line(r), rule]
     return "\n".join(out) + "\n"
-
-
-def atomic_write(path: Path, write: Callable[[Path], None]) -> Path:
-    """Call ``write(tmp)`` on a temporary path in ``path``'s folder, then rename it to ``path``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        write(Path(tmp))
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-    return path
 
 
 def write_tables(points: Sequence[PointResult], folder: Path, stem: str) -> dict[str, Path]:

@@ -1,5 +1,6 @@
 """Export of a study database: one CSV and one Parquet file per table (participants, sessions,
-puzzles, turns), timestamps also given as ISO 8601 UTC text."""
+puzzles, turns), timestamps also given as ISO 8601 UTC text. The participants' access keys
+(what lets someone play as that participant) are left out unless asked for."""
 
 from __future__ import annotations
 
@@ -8,19 +9,23 @@ from pathlib import Path
 import pandas as pd
 
 from hrcopt.errors import HrcoptError
+from hrcopt.files import atomic_write
 from hrcopt.study.storage import TABLES, StudyStore
 
 FORMATS = ("csv", "parquet")
 _TIMES = ("created_at", "started_at", "finished_at", "human_turn_started_at", "turn_started_at", "acted_at", "committed_at")
 
 
-def table_frame(store: StudyStore, table: str) -> pd.DataFrame:
+#: columns left out of an export unless ``include_access_keys``
+SECRET_COLUMNS = ("access_key",)
+
+
+def table_frame(store: StudyStore, table: str, include_access_keys: bool = False) -> pd.DataFrame:
     """A table of the study as a DataFrame (epoch-second columns get an ``_iso`` twin)."""
-    rows = store.table(table)
-    frame = pd.DataFrame(rows)
-    if frame.empty:
-        columns = [r["name"] for r in store.query(f"PRAGMA table_info({table})")]  # table is checked by store.table
-        frame = pd.DataFrame(columns=columns)
+    columns = store.columns(table)
+    frame = pd.DataFrame(store.table(table), columns=columns)
+    if not include_access_keys:
+        frame = frame.drop(columns=[c for c in SECRET_COLUMNS if c in frame.columns])
     for col in _TIMES:
         if col in frame.columns:
             frame[f"{col}_iso"] = pd.to_datetime(frame[col].astype("float64"), unit="s", utc=True).map(
@@ -28,8 +33,10 @@ def table_frame(store: StudyStore, table: str) -> pd.DataFrame:
     return frame
 
 
-def export_study(store: StudyStore, out: str | Path, formats: tuple[str, ...] = FORMATS) -> list[Path]:
-    """Write every table to ``out`` (created if needed) in each format; returns the paths."""
+def export_study(store: StudyStore, out: str | Path, formats: tuple[str, ...] = FORMATS,
+                 include_access_keys: bool = False) -> list[Path]:
+    """Write every table to ``out`` (created if needed) in each format, each file through a
+    temporary file and a rename; returns the paths."""
     for f in formats:
         if f not in FORMATS:
             raise HrcoptError(f"unknown export format {f!r}; expected one of {', '.join(FORMATS)}")
@@ -37,13 +44,9 @@ def export_study(store: StudyStore, out: str | Path, formats: tuple[str, ...] = 
     out.mkdir(parents=True, exist_ok=True)
     written = []
     for table in TABLES:
-        frame = table_frame(store, table)
+        frame = table_frame(store, table, include_access_keys)
         if "csv" in formats:
-            path = out / f"{table}.csv"
-            frame.to_csv(path, index=False)
-            written.append(path)
+            written.append(atomic_write(out / f"{table}.csv", lambda p, f=frame: f.to_csv(p, index=False)))
         if "parquet" in formats:
-            path = out / f"{table}.parquet"
-            frame.to_parquet(path, index=False)
-            written.append(path)
+            written.append(atomic_write(out / f"{table}.parquet", lambda p, f=frame: f.to_parquet(p, index=False)))
     return written

@@ -26,6 +26,7 @@ from importlib import resources
 from pathlib import Path
 
 from hrcopt.errors import HrcoptError, ScenarioError
+from hrcopt.study.colours import check_colour
 from hrcopt.tasks.assembly import Board
 
 PUZZLE_KINDS = ("training", "study")
@@ -41,6 +42,10 @@ class Cube:
     name: str
     slot: str
     colour: str = "#888888"
+
+    def __post_init__(self) -> None:
+        # '#rrggbb', on which a black or white label has WCAG AA contrast (hrcopt.study.colours)
+        object.__setattr__(self, "colour", check_colour(self.colour, f"cube {self.name!r}"))
 
 
 @dataclass(frozen=True)

@@ -9,6 +9,11 @@
   nothing that was acknowledged, and a session resumes from the database.
 * Times: each turn records the human's measured duration and the accounted iteration time
   (t_h of the human action + t_r of the reaction, as in Table 3).
+* The turn's deadline is the server's: it is stored, and neither a reload of the page nor a
+  restart of the server moves it.
+* Blinding: the participant never learns the experimental condition (the robot's case, the
+  human model I1/I2) nor the robot's utilities; :func:`participant_view` removes them from
+  everything a participant is shown (:data:`EXPERIMENTER_ONLY`).
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ from dataclasses import dataclass
 
 from hrcopt.errors import HrcoptError, InvalidDurationError, UnknownNameError
 from hrcopt.study.decisions import RobotSetting
+from hrcopt.study.colours import label_colour
 from hrcopt.study.puzzles import Puzzle, PuzzleBoard
 from hrcopt.study.storage import StudyStore, dumps
 from hrcopt.tasks.assembly import Durations
@@ -34,6 +40,8 @@ TURN_LIMIT_S = 20.0
 #: slack for the network between the page's clock and the server's
 CLOCK_GRACE_S = 2.0
 _ID = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
+#: what only the experimenter sees: the condition (case, I1, I2) and the robot's reasoning
+EXPERIMENTER_ONLY = frozenset({"case", "i1", "i2", "utilities", "t_C1", "t_C2"})
 
 
 class SessionNotFoundError(HrcoptError):
@@ -74,6 +82,8 @@ class TurnResult:
 
     turn: dict
     state: dict
+    #: the turn had been recorded already: this is the same answer again (a retried request)
+    replayed: bool = False
 
 
 def new_id(prefix: str, nbytes: int = 4) -> str:
@@ -87,6 +97,8 @@ class Study:
         self.store = store
         self.puzzles = dict(puzzles)
         self.clock = clock
+        if store.read_only:
+            return  # an archived study: read, export, report
         with store.transaction() as db:
             for p in self.puzzles.values():
                 db.execute("INSERT INTO puzzles VALUES (?, ?, ?, ?, ?) ON CONFLICT(id) DO UPDATE SET name=excluded.name, "
@@ -169,7 +181,8 @@ class Study:
 
     def start(self, session_id: str) -> dict:
         """Start a pending session (the previous ones of the protocol must be finished); the
-        first human turn's clock starts now. Starting an active session resumes it."""
+        first human turn's clock starts now. Starting an active session resumes it (after a
+        reload or a crash): the current turn keeps its deadline."""
         now = self.clock()
         with self.store.transaction() as db:
             row = dict(db.execute("SELECT * FROM sessions WHERE id = ?", (session_id,)).fetchone() or {})
@@ -178,7 +191,7 @@ class Study:
             if row["status"] == "finished":
                 raise SessionStateError(f"session {session_id} is finished")
             if row["status"] == "active":
-                db.execute("UPDATE sessions SET human_turn_started_at = ?, resumes = resumes + 1 WHERE id = ?", (now, session_id))
+                db.execute("UPDATE sessions SET resumes = resumes + 1 WHERE id = ?", (session_id,))
             else:
                 earlier = db.execute("SELECT id FROM sessions WHERE participant_id = ? AND position < ? AND status != 'finished' "
                                      "ORDER BY position LIMIT 1", (row["participant_id"], row["position"])).fetchone()
@@ -191,27 +204,38 @@ class Study:
     resume = start
 
     def state(self, session_id: str) -> dict:
-        row = self.session_row(session_id)
-        puzzle = self.puzzle_of(row)
-        board = PuzzleBoard.from_positions(puzzle, json.loads(row["board"]))
-        turns = [self.turn_view(t) for t in self.store.turns(session_id)]
+        """The whole session as the experimenter sees it (see :func:`participant_view`): the
+        puzzle without its solution, the board, every turn, the clock of the current turn
+        (``turn_starts_in_s``: until the robot's answer shows; ``turn_time_left_s``: then)."""
+        with self.store.snapshot():
+            row = self.session_row(session_id)
+            puzzle = self.puzzle_of(row)
+            board = PuzzleBoard.from_positions(puzzle, json.loads(row["board"]))
+            turns = [self.turn_view(t, puzzle) for t in self.store.turns(session_id)]
+            summary = self.session_summary(row)
         now = self.clock()
         remaining = None
         if row["status"] == "active" and row["human_turn_started_at"] is not None:
             remaining = max(0.0, min(row["turn_limit_s"], row["human_turn_started_at"] + row["turn_limit_s"] - now))
+        cubes = [{"name": c.name, "colour": c.colour, "label_colour": label_colour(c.colour)} for c in puzzle.cubes]
         return {
-            **self.session_summary(row), "puzzle": puzzle.as_dict() | {"cubes": [{"name": c.name, "colour": c.colour} for c in puzzle.cubes]},
+            **summary, "puzzle": puzzle.as_dict() | {"cubes": cubes},
             "board": board.as_dict(), "turns": turns, "next_turn": len(turns) + 1, "turn_time_left_s": remaining,
             "turn_starts_in_s": None if row["human_turn_started_at"] is None else max(0.0, row["human_turn_started_at"] - now),
         }
 
     @staticmethod
-    def turn_view(t: Mapping) -> dict:
-        return {"k": t["k"], "human_action": t["human_action"], "cube": t["human_cube"], "slot": t["human_slot"],
+    def turn_view(t: Mapping, puzzle: Puzzle | None = None) -> dict:
+        """A recorded turn; with the ``puzzle``, also the robot's answer explained in words
+        (``robot_explains``, see :func:`explain_robot`)."""
+        view = {"k": t["k"], "human_action": t["human_action"], "cube": t["human_cube"], "slot": t["human_slot"],
                 "timed_out": bool(t["timed_out"]), "human_duration_s": t["human_duration_s"], "robot_action": t["robot_action"],
                 "robot_cube": t["robot_cube"], "robot_slot": t["robot_slot"], "robot_says": t["robot_says"],
                 "iteration_time_s": t["iteration_time_s"], "utilities": json.loads(t["utilities"]) if t["utilities"] else None,
                 "t_C1": t["t_c1"], "t_C2": t["t_c2"], "robot_shown_after_s": t["robot_shown_after_s"]}
+        if puzzle is not None:
+            view["robot_explains"] = explain_robot(view, puzzle)
+        return view
 
     def session_summary(self, row: Mapping) -> dict:
         totals = self.store.one("SELECT COUNT(*) AS n, COALESCE(SUM(iteration_time_s), 0) AS task, "
@@ -229,8 +253,9 @@ class Study:
 
         A move arriving after the turn limit (plus a little network slack), or ``timeout``,
         is recorded as a pass ``w`` lasting the turn limit. ``expected_turn`` (the iteration
-        the page believes it plays) makes a retried request harmless: a mismatch changes
-        nothing."""
+        the page believes it plays) makes a retried request harmless: the same move for a turn
+        already recorded gets the recorded answer again (``replayed``), another move or a turn
+        that does not follow is refused, and nothing changes."""
         if client_duration_s is not None:
             try:
                 client_duration_s = float(client_duration_s)
@@ -245,46 +270,114 @@ class Study:
             row = dict(found)
             if row["status"] == "pending":
                 raise SessionStateError(f"session {session_id} has not started; start it first")
-            if row["status"] == "finished":
-                raise SessionStateError(f"session {session_id} is finished; no more turns")
             k = db.execute("SELECT COUNT(*) FROM turns WHERE session_id = ?", (session_id,)).fetchone()[0] + 1
-            if expected_turn is not None and expected_turn != k:
+            replayed = expected_turn is not None and 1 <= expected_turn < k
+            if replayed:
+                recorded = db.execute("SELECT * FROM turns WHERE session_id = ? AND k = ?", (session_id, expected_turn)).fetchone()
+                if not _same_move(recorded, cube, slot, timeout):
+                    raise SessionStateError(f"turn {expected_turn} of session {session_id} is already recorded with another move; "
+                                            f"the session is at turn {k}")
+                k = expected_turn
+            elif row["status"] == "finished":
+                raise SessionStateError(f"session {session_id} is finished; no more turns")
+            elif expected_turn is not None and expected_turn != k:
                 raise SessionStateError(f"turn {expected_turn} does not follow: session {session_id} is at turn {k}")
-            puzzle, setting = self.puzzle_of(row), self.setting_of(row)
-            durations: Durations = setting.durations
-            board = PuzzleBoard.from_positions(puzzle, json.loads(row["board"]))
-            now = self.clock()
-            started = row["human_turn_started_at"] if row["human_turn_started_at"] is not None else now
-            elapsed = max(0.0, now - started)
-            limit = row["turn_limit_s"]
-            timed_out = bool(timeout) or elapsed > limit + CLOCK_GRACE_S
-            if timed_out:
-                cube = slot = None
-                human, duration = "w", limit
             else:
-                human, duration = board.classify(cube, slot), min(elapsed, limit)
-            if human != "w":
-                board = board.place(cube, slot)  # type: ignore[arg-type]
-            human_time = durations.human_time(human)
-            robot_move, decision, robot_time = None, None, 0.0
-            if not board.complete:
-                decision = setting.decide(human)
-                robot_move = board.robot_move(decision.robot_action)
-                board = board.after_robot(robot_move)
-                robot_time = durations.robot_time(decision.robot_action)
-            delay = 0.0 if robot_move is None else (robot_time if row["robot_delay_s"] is None else row["robot_delay_s"])
-            finished = board.complete
-            committed = self.clock()
-            db.execute(
-                "INSERT INTO turns VALUES (" + ",".join("?" * 25) + ")",
-                (session_id, k, human, cube, slot, int(timed_out), duration, client_duration_s, human_time,
-                 None if robot_move is None else robot_move.action, None if robot_move is None else robot_move.cube,
-                 None if robot_move is None else robot_move.slot, None if robot_move is None else robot_move.says,
-                 robot_time, delay, human_time + robot_time, None if decision is None else dumps(decision.utilities),
-                 None if decision is None else decision.t_c1, None if decision is None else decision.t_c2,
-                 dumps([list(p) for p in board.positions]), board.placed, len(board.wrong), started, now, committed))
-            db.execute("UPDATE sessions SET board = ?, status = ?, finished_at = ?, human_turn_started_at = ? WHERE id = ?",
-                       (dumps([list(p) for p in board.positions]), "finished" if finished else "active",
-                        committed if finished else None, None if finished else committed + delay, session_id))
+                self._record_turn(db, row, k, cube, slot, timeout, client_duration_s)
         state = self.state(session_id)
-        return TurnResult(state["turns"][k - 1], state)
+        return TurnResult(state["turns"][k - 1], state, replayed=replayed)
+
+    def _record_turn(self, db, row: dict, k: int, cube: str | None, slot: str | None, timeout: bool,  # noqa: ANN001
+                     client_duration_s: float | None) -> None:
+        session_id = row["id"]
+        puzzle, setting = self.puzzle_of(row), self.setting_of(row)
+        durations: Durations = setting.durations
+        board = PuzzleBoard.from_positions(puzzle, json.loads(row["board"]))
+        now = self.clock()
+        started = row["human_turn_started_at"] if row["human_turn_started_at"] is not None else now
+        elapsed = max(0.0, now - started)
+        limit = row["turn_limit_s"]
+        timed_out = bool(timeout) or elapsed > limit + CLOCK_GRACE_S
+        if timed_out:
+            cube = slot = None
+            human, duration = "w", limit
+        else:
+            human, duration = board.classify(cube, slot), min(elapsed, limit)
+        if human != "w":
+            board = board.place(cube, slot)  # type: ignore[arg-type]
+        human_time = durations.human_time(human)
+        robot_move, decision, robot_time = None, None, 0.0
+        if not board.complete:
+            decision = setting.decide(human)
+            robot_move = board.robot_move(decision.robot_action)
+            board = board.after_robot(robot_move)
+            robot_time = durations.robot_time(decision.robot_action)
+        delay = 0.0 if robot_move is None else (robot_time if row["robot_delay_s"] is None else row["robot_delay_s"])
+        finished = board.complete
+        committed = self.clock()
+        db.execute(
+            "INSERT INTO turns VALUES (" + ",".join("?" * 25) + ")",
+            (session_id, k, human, cube, slot, int(timed_out), duration, client_duration_s, human_time,
+             None if robot_move is None else robot_move.action, None if robot_move is None else robot_move.cube,
+             None if robot_move is None else robot_move.slot, None if robot_move is None else robot_move.says,
+             robot_time, delay, human_time + robot_time, None if decision is None else dumps(decision.utilities),
+             None if decision is None else decision.t_c1, None if decision is None else decision.t_c2,
+             dumps([list(p) for p in board.positions]), board.placed, len(board.wrong), started, now, committed))
+        db.execute("UPDATE sessions SET board = ?, status = ?, finished_at = ?, human_turn_started_at = ? WHERE id = ?",
+                   (dumps([list(p) for p in board.positions]), "finished" if finished else "active",
+                    committed if finished else None, None if finished else committed + delay, session_id))
+
+
+def _same_move(recorded: Mapping, cube: str | None, slot: str | None, timeout: bool) -> bool:
+    """Whether a request asks for the move ``recorded`` in a turn: the same cube and slot, or a
+    pass for a pass. A turn the server recorded as timed out answers any request for it (the
+    original request, whatever it was, arrived too late)."""
+    if recorded["timed_out"]:
+        return True
+    if recorded["human_action"] == "w":
+        return cube is None and slot is None and not timeout
+    return not timeout and (cube, slot) == (recorded["human_cube"], recorded["human_slot"])
+
+
+def participant_view(document: Mapping) -> dict:
+    """``document`` (a session state, a session summary, a participant) as a participant may
+    see it: without the condition (case, I1, I2) and the robot's utilities and Eq. 15 times,
+    at any depth."""
+    def strip(value):  # noqa: ANN001, ANN202
+        if isinstance(value, Mapping):
+            return {k: strip(v) for k, v in value.items() if k not in EXPERIMENTER_ONLY}
+        if isinstance(value, list):
+            return [strip(v) for v in value]
+        return value
+
+    return strip(document)
+
+
+def explain_robot(turn: Mapping, puzzle: Puzzle) -> str | None:
+    """The robot's answer of a recorded ``turn`` in words, for a board that already shows it:
+    what the robot did and why, from what happened on the board (never from the condition).
+    None when the human's move completed the puzzle (the robot did not act)."""
+    action, cube, slot = turn["robot_action"], turn["robot_cube"], turn["robot_slot"]
+    if action is None:
+        return None
+    human = turn["human_action"]
+    before = "Time was up, so your turn passed. " if turn["timed_out"] else ""
+    if action == "c":
+        if cube is None:
+            return before + "The robot found no cube to take off."
+        if puzzle.cube(cube).slot != slot:
+            return before + f"The {cube} cube was not in its place, so the robot took it off slot {slot}."
+        return before + f"The robot took the {cube} cube off slot {slot}."
+    if action == "g":
+        if cube is None:
+            return before + "The robot had no cube to place."
+        if human == "w":
+            return before + ("The robot" if turn["timed_out"] else "You passed, so the robot") + f" put the {cube} cube in its place, slot {slot}."
+        if human == "g":
+            return before + f"Your {turn['cube']} cube is in its place, and the robot put the {cube} cube in its place, slot {slot}."
+        return before + f"The robot put the {cube} cube in its place, slot {slot}."
+    if human == "g":
+        return before + f"Your {turn['cube']} cube is in its place, so the robot passes its turn and lets you go on."
+    if human == "w":
+        return before + "The robot passes its turn too."
+    return before + "The robot passes its turn."

@@ -4,8 +4,15 @@ row per turn.
 Durability: ``synchronous=FULL`` and one transaction per turn, committed before the robot's
 answer is returned, so a crash (even a power cut) loses no acknowledged turn. Every write goes
 through :meth:`StudyStore.transaction` (``BEGIN IMMEDIATE`` under a process-wide lock), so two
-requests for the same session never interleave. Nothing here knows the rules of a turn: that is
+requests for the same session never interleave. Reads use one read-only connection per thread
+and do not wait for the writer (WAL). Nothing here knows the rules of a turn: that is
 :mod:`hrcopt.study.session`.
+
+Failures of the database itself are our own errors, each one sentence, and never a hang: a
+database locked by another process is :class:`StorageBusyError` after at most
+``busy_timeout_s`` (0.4 s by default), a read-only one :class:`StorageReadOnlyError`,
+a damaged one :class:`StorageCorruptError`. An archived study (a read-only file or folder) is
+opened with ``read_only=True``: everything can be read and exported, nothing written.
 """
 
 from __future__ import annotations
@@ -13,13 +20,19 @@ from __future__ import annotations
 import json
 import sqlite3
 import threading
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from urllib.parse import quote
 
 from hrcopt.errors import HrcoptError
 
 SCHEMA_VERSION = 1
+#: how long a request waits for a database locked by another process before it is told to retry
+BUSY_TIMEOUT_S = 0.4
+#: how long a write may queue behind the other writes of this process
+QUEUE_TIMEOUT_S = 5.0
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -85,61 +98,243 @@ CREATE INDEX IF NOT EXISTS sessions_by_participant ON sessions(participant_id, p
 """
 
 TABLES = ("participants", "sessions", "puzzles", "turns")
+_ORDER = {"turns": "session_id, k", "sessions": "created_at, participant_id, position", "participants": "created_at, id",
+          "puzzles": "id"}
 
 
 class StorageError(HrcoptError):
     """The study database cannot be opened or is not a study database."""
 
 
-class StudyStore:
-    """One SQLite study file (``":memory:"`` for a throw-away session)."""
+class StorageBusyError(StorageError):
+    """The database is locked by another process: the request changed nothing; retry."""
 
-    def __init__(self, path: str | Path) -> None:
+
+class StorageReadOnlyError(StorageError):
+    """The database (or its folder) cannot be written: it can be read and exported."""
+
+
+class StorageCorruptError(StorageError):
+    """The file is damaged or is not a study database."""
+
+
+def storage_error(exc: sqlite3.Error, path: str) -> StorageError:
+    """Our error, in one sentence, for an error of SQLite on the study file ``path``."""
+    code = getattr(exc, "sqlite_errorcode", None)
+    primary = None if code is None else code & 0xFF
+    text = str(exc)
+    path = Path(path).name  # what a participant may be shown: not where the file lives
+    if primary in (sqlite3.SQLITE_BUSY, sqlite3.SQLITE_LOCKED) or "locked" in text or "busy" in text:
+        return StorageBusyError(f"the study database {path!r} is locked by another process; nothing was changed, retry in a moment")
+    if primary == sqlite3.SQLITE_READONLY or "readonly" in text or "read-only" in text:
+        return StorageReadOnlyError(f"the study database {path!r} is read-only ({text}); it can be read and exported, not written")
+    if primary in (sqlite3.SQLITE_CORRUPT, sqlite3.SQLITE_NOTADB) or "malformed" in text or "not a database" in text:
+        return StorageCorruptError(f"the study database {path!r} is damaged or not a study database ({text})")
+    return StorageError(f"the study database {path!r} cannot be used: {text}")
+
+
+class StudyStore:
+    """One SQLite study file (``":memory:"`` for a throw-away session).
+
+    ``read_only=True`` opens an existing file for reading only (an archived study: the file or
+    its folder may be read-only); every write then raises :class:`StorageReadOnlyError`."""
+
+    def __init__(self, path: str | Path, *, read_only: bool = False, busy_timeout_s: float = BUSY_TIMEOUT_S) -> None:
         self.path = str(path)
-        if self.path != ":memory:":
-            parent = Path(self.path).resolve().parent
+        self.read_only = read_only
+        self.busy_timeout_s = busy_timeout_s
+        self._immutable = False
+        self._busy_at = float("-inf")
+        self._all_readers: list[sqlite3.Connection] = []
+        self._lock = threading.RLock()
+        self._readers = threading.local()
+        self._conn: sqlite3.Connection | None = None
+        memory = self.path == ":memory:"
+        if memory and read_only:
+            raise StorageError("an in-memory study cannot be opened read-only")
+        if not memory:
+            file = Path(self.path)
+            parent = file.resolve().parent
             if not parent.is_dir():
                 raise StorageError(f"cannot create the study database {self.path!r}: directory {str(parent)!r} does not exist")
+            if read_only and not file.is_file():
+                raise StorageError(f"no study database at {self.path!r}")
         try:
-            self._conn = sqlite3.connect(self.path, check_same_thread=False, isolation_level=None, timeout=10.0)
-            self._conn.row_factory = sqlite3.Row
-            self._conn.execute("PRAGMA journal_mode=WAL")
-            self._conn.execute("PRAGMA synchronous=FULL")
-            self._conn.execute("PRAGMA foreign_keys=ON")
-            self._conn.execute("PRAGMA busy_timeout=10000")
-            self._conn.executescript(SCHEMA)
-            row = self._conn.execute("SELECT value FROM meta WHERE key='schema_version'").fetchone()
-        except sqlite3.DatabaseError as exc:
-            raise StorageError(f"{self.path!r} is not a usable study database: {exc}") from None
-        if row is None:
-            self._conn.execute("INSERT INTO meta VALUES ('schema_version', ?)", (str(SCHEMA_VERSION),))
-        elif int(row[0]) != SCHEMA_VERSION:
+            if read_only:
+                self._check(self._reader())
+            else:
+                self._conn = self._connect(self.path)
+                self._conn.execute("PRAGMA journal_mode=WAL")
+                self._conn.execute("PRAGMA synchronous=FULL")
+                self._conn.execute("PRAGMA foreign_keys=ON")
+                if self._check(self._conn) is None:
+                    self._conn.executescript(SCHEMA)
+                    self._conn.execute("INSERT INTO meta VALUES ('schema_version', ?)", (str(SCHEMA_VERSION),))
+        except sqlite3.Error as exc:
+            error = storage_error(exc, self.path)
+            if isinstance(error, StorageCorruptError):
+                raise StorageCorruptError(f"{self.path!r} is not a usable study database: {exc}") from None
+            raise error from None
+
+    def _connect(self, target: str, uri: bool = False) -> sqlite3.Connection:
+        conn = sqlite3.connect(target, uri=uri, check_same_thread=False, isolation_level=None, timeout=self.busy_timeout_s)
+        conn.row_factory = sqlite3.Row
+        conn.execute(f"PRAGMA busy_timeout={int(self.busy_timeout_s * 1000)}")
+        return conn
+
+    def _check(self, conn: sqlite3.Connection) -> str | None:
+        """The schema version of an existing study (None: a new, empty file); anything else
+        (another program's database, another schema version) is refused."""
+        tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+        if not tables:
+            if self.read_only:
+                raise StorageError(f"{self.path!r} is empty: not a study database")
+            return None
+        row = conn.execute("SELECT value FROM meta WHERE key='schema_version'").fetchone() if "meta" in tables else None
+        if row is not None and row[0] != str(SCHEMA_VERSION):
             raise StorageError(f"{self.path!r} has study schema version {row[0]}; this hrcopt reads version {SCHEMA_VERSION}")
-        self._lock = threading.RLock()
+        if row is None or not set(TABLES) <= tables:
+            raise StorageCorruptError(f"{self.path!r} is not a study database (its tables: {', '.join(sorted(tables))})")
+        return row[0]
+
+    def _reader(self) -> sqlite3.Connection:
+        """This thread's read-only connection (the writer's own for an in-memory study)."""
+        if self.path == ":memory:":
+            return self._conn  # type: ignore[return-value]
+        conn = getattr(self._readers, "conn", None)
+        if conn is None:
+            target = f"file:{quote(str(Path(self.path).resolve()))}?mode=ro"
+            conn = self._connect(target + ("&immutable=1" if self._immutable else ""), uri=True)
+            try:
+                conn.execute("SELECT 1 FROM sqlite_master LIMIT 1").fetchall()
+            except sqlite3.OperationalError as exc:
+                # A WAL file in a read-only folder cannot get its shared-memory index: an
+                # archived study is read as immutable, unless changes are still in its WAL.
+                if not self.read_only or "readonly" not in str(exc) and "unable to open" not in str(exc):
+                    raise
+                conn.close()
+                wal = Path(self.path + "-wal")
+                if wal.is_file() and wal.stat().st_size > 0:
+                    raise StorageReadOnlyError(
+                        f"the study database {self.path!r} has changes not yet merged from {str(wal)!r} and its folder is "
+                        "read-only: copy both files into a writable folder and open the copy") from None
+                self._immutable = True
+                conn = self._connect(target + "&immutable=1", uri=True)
+            conn.execute("PRAGMA query_only=ON")
+            self._readers.conn = conn
+            with self._lock:
+                self._all_readers.append(conn)
+        return conn
 
     @property
     def journal_mode(self) -> str:
-        return self._conn.execute("PRAGMA journal_mode").fetchone()[0]
+        return self.query("PRAGMA journal_mode")[0]["journal_mode"]
+
+    def writable(self) -> tuple[bool, str | None]:
+        """Whether a turn could be recorded now, and if not why: tried for real on a separate
+        connection (a write transaction begun and rolled back at once, waiting 0.1 s at most),
+        so it never waits behind a stalled writer."""
+        if self.read_only:
+            return False, f"the study database {self.path!r} is open read-only"
+        if self.path == ":memory:":
+            return True, None
+        try:
+            probe = sqlite3.connect(self.path, timeout=0.1, isolation_level=None)
+        except sqlite3.Error as exc:
+            return False, str(storage_error(exc, self.path))
+        try:
+            probe.execute("BEGIN IMMEDIATE")
+            probe.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone()
+            probe.execute("ROLLBACK")
+            return True, None
+        except sqlite3.Error as exc:
+            return False, str(storage_error(exc, self.path))
+        finally:
+            probe.close()
 
     def close(self) -> None:
+        """Close every connection (the last one to close merges the WAL into the file)."""
         with self._lock:
-            self._conn.close()
+            for reader in self._all_readers:
+                if reader is not self._conn:
+                    reader.close()
+            self._all_readers.clear()
+            self._readers = threading.local()
+            if self._conn is not None:
+                self._conn.close()
 
     @contextmanager
     def transaction(self) -> Iterator[sqlite3.Connection]:
-        """One write transaction: committed (and synced) on exit, rolled back on an error."""
-        with self._lock:
-            self._conn.execute("BEGIN IMMEDIATE")
+        """One write transaction: committed (and synced) on exit, rolled back on an error.
+
+        Writers of this process queue for the connection (each turn takes milliseconds); a
+        database locked by another process is reported after ``busy_timeout_s``, and the writers
+        that queued meanwhile are told at once instead of each waiting as long again."""
+        if self._conn is None:
+            raise StorageReadOnlyError(f"the study database {Path(self.path).name!r} is open read-only; it can be read and "
+                                       "exported, not written")
+        queued_at = time.monotonic()
+        if not self._lock.acquire(timeout=QUEUE_TIMEOUT_S):
+            raise StorageBusyError(f"the study database {Path(self.path).name!r} is busy; nothing was changed, retry in a moment")
+        try:
+            if self._busy_at >= queued_at:  # found locked while this writer queued
+                raise StorageBusyError(f"the study database {Path(self.path).name!r} is locked by another process; nothing was "
+                                       "changed, retry in a moment")
+            try:
+                self._conn.execute("BEGIN IMMEDIATE")
+            except sqlite3.Error as exc:
+                error = storage_error(exc, self.path)
+                if isinstance(error, StorageBusyError):
+                    self._busy_at = time.monotonic()
+                raise error from None
             try:
                 yield self._conn
+            except sqlite3.Error as exc:
+                self._rollback()
+                raise storage_error(exc, self.path) from None
             except BaseException:
-                self._conn.execute("ROLLBACK")
+                self._rollback()
                 raise
-            self._conn.execute("COMMIT")
+            try:
+                self._conn.execute("COMMIT")
+            except sqlite3.Error as exc:
+                self._rollback()
+                raise storage_error(exc, self.path) from None
+        finally:
+            self._lock.release()
+
+    def _rollback(self) -> None:
+        try:
+            self._conn.execute("ROLLBACK")  # type: ignore[union-attr]
+        except sqlite3.Error:
+            pass  # SQLite rolled back already (e.g. on a full disk)
+
+    @contextmanager
+    def snapshot(self) -> Iterator[None]:
+        """Reads inside the block see one consistent state of the database (one read
+        transaction), even while turns are being recorded."""
+        conn = self._reader()
+        if conn.in_transaction or conn is self._conn:
+            yield
+            return
+        try:
+            conn.execute("BEGIN")
+        except sqlite3.Error as exc:
+            raise storage_error(exc, self.path) from None
+        try:
+            yield
+        finally:
+            conn.execute("COMMIT")
 
     def query(self, sql: str, params: tuple | dict = ()) -> list[dict]:
-        with self._lock:
-            return [dict(r) for r in self._conn.execute(sql, params).fetchall()]
+        conn = self._reader()
+        try:
+            if conn is self._conn:
+                with self._lock:
+                    return [dict(r) for r in conn.execute(sql, params).fetchall()]
+            return [dict(r) for r in conn.execute(sql, params).fetchall()]
+        except sqlite3.Error as exc:
+            raise storage_error(exc, self.path) from None
 
     def one(self, sql: str, params: tuple | dict = ()) -> dict | None:
         rows = self.query(sql, params)
@@ -171,8 +366,12 @@ class StudyStore:
     def table(self, name: str) -> list[dict]:
         if name not in TABLES:
             raise StorageError(f"unknown table {name!r}; expected one of {', '.join(TABLES)}")
-        order = {"turns": "session_id, k", "sessions": "created_at, participant_id, position", "participants": "created_at, id", "puzzles": "id"}[name]
-        return self.query(f"SELECT * FROM {name} ORDER BY {order}")  # noqa: S608 - name is checked above
+        return self.query(f"SELECT * FROM {name} ORDER BY {_ORDER[name]}")  # noqa: S608 - name is checked above
+
+    def columns(self, name: str) -> list[str]:
+        if name not in TABLES:
+            raise StorageError(f"unknown table {name!r}; expected one of {', '.join(TABLES)}")
+        return [r["name"] for r in self.query(f"PRAGMA table_info({name})")]
 
 
 def dumps(value: object) -> str:

@@ -1,120 +1,113 @@
-// The participant page: one session at a time, the 20 s turn clock, the robot's answer.
-// All rules live on the server; this page only shows the state and sends the moves.
+// The participant page: one session at a time, the turn clock, the robot's answer.
+// All rules live on the server (the turn's deadline too); this page shows the state, sends the
+// moves, and works with the keyboard alone: cubes and slots are buttons (Tab, Enter or Space,
+// Escape puts a chosen cube back). The server cannot be reached: "Connection lost, retrying"
+// and the same request again (a turn carries its number, so a retry never records it twice).
 "use strict";
 const $ = (id) => document.getElementById(id);
 const ui = { key: null, session: null, state: null, selected: null, busy: false, deadline: null, timer: null, startedAt: null };
+const RETRY_MS = [1000, 2000, 3000, 5000];
+const HISTORY = 5;
 
-async function api(method, path, body) {
-  const res = await fetch(path, {
-    method, headers: { "Content-Type": "application/json", "X-Participant-Key": ui.key || "" },
-    body: body === undefined ? undefined : JSON.stringify(body),
-  });
+class HttpError extends Error {
+  constructor(status, detail) { super(detail); this.status = status; }
+}
+
+const sleep = (ms) => new Promise((resolve) => setTimeout(resolve, ms));
+
+async function request(method, path, body) {
+  let res;
+  try {
+    res = await fetch(path, {
+      method, headers: { "Content-Type": "application/json", "X-Participant-Key": ui.key || "" },
+      body: body === undefined ? undefined : JSON.stringify(body),
+    });
+  } catch (e) {
+    throw new HttpError(0, "connection lost");
+  }
   const doc = await res.json().catch(() => ({ detail: res.statusText }));
-  if (!res.ok) throw new Error(doc.detail || res.statusText);
+  if (!res.ok) throw new HttpError(res.status, doc.detail || res.statusText);
   return doc;
 }
 
-function show(id) { for (const s of ["login", "overview", "game", "done"]) $(s).classList.toggle("hidden", s !== id); }
+function connection(lost, detail) {
+  $("connection").classList.toggle("hidden", !lost);
+  $("connection").textContent = lost ? (detail ? `The study is not available (${detail}), retrying…` : "Connection lost, retrying…") : "";
+  document.body.dataset.connection = lost ? "lost" : "ok";
+}
+
+// Retried while the server cannot be reached or is busy (503); the turn clock keeps running.
+async function api(method, path, body) {
+  for (let attempt = 0; ; attempt++) {
+    try {
+      const doc = await request(method, path, body);
+      connection(false);
+      return doc;
+    } catch (e) {
+      if (e.status !== 0 && e.status !== 503) { connection(false); throw e; }
+      connection(true, e.status === 503 ? e.message : null);
+      await sleep(RETRY_MS[Math.min(attempt, RETRY_MS.length - 1)]);
+    }
+  }
+}
+
+function show(id) {
+  for (const s of ["login", "overview", "game", "done"]) $(s).classList.toggle("hidden", s !== id);
+  if (id !== "game") document.body.dataset.phase = id;
+}
 function error(msg) { $("error").textContent = msg || ""; }
+function say(text) { $("robot-says").textContent = text || ""; }
 
-function cubeEl(name, colour) {
-  const el = document.createElement("div");
-  el.className = "cube"; el.style.background = colour || "#888"; el.textContent = name; el.dataset.cube = name;
-  return el;
+function cubeOf(name) { return ui.state.puzzle.cubes.find((c) => c.name === name); }
+
+function paint(el, cube) {
+  el.style.backgroundColor = cube.colour;
+  el.style.color = cube.label_colour;  // black or white: the higher contrast (at least 4.5:1)
 }
 
-function colourOf(name) {
-  const c = ui.state.puzzle.cubes.find((c) => c.name === name);
-  return c ? c.colour : "#888";
-}
-
-function renderBoard(positions) {
+function renderBoard(positions, focus) {
   const bySlot = Object.fromEntries(positions.map((p) => [p.slot, p.cube]));
-  const board = $("board"); board.innerHTML = "";
+  const board = $("board");
+  board.replaceChildren();
   for (const slot of ui.state.puzzle.slots) {
-    const el = document.createElement("div");
-    el.className = "slot" + (bySlot[slot] ? " filled" : ""); el.dataset.slot = slot;
-    if (bySlot[slot]) el.appendChild(cubeEl(bySlot[slot], colourOf(bySlot[slot])));
-    const label = document.createElement("span"); label.className = "label"; label.textContent = "slot " + slot;
+    const el = document.createElement("button");
+    el.type = "button"; el.className = "slot" + (bySlot[slot] ? " filled" : ""); el.dataset.slot = slot;
+    el.setAttribute("aria-label", bySlot[slot] ? `slot ${slot}: ${bySlot[slot]} cube` : `slot ${slot}, empty`);
+    el.disabled = ui.busy || !!bySlot[slot] || !ui.selected;
+    if (bySlot[slot]) {
+      const cube = document.createElement("span");
+      cube.className = "cube"; cube.textContent = bySlot[slot]; cube.dataset.cube = bySlot[slot];
+      paint(cube, cubeOf(bySlot[slot]));
+      el.appendChild(cube);
+    }
+    const label = document.createElement("span");
+    label.className = "label"; label.textContent = "slot " + slot;
     el.appendChild(label);
     el.addEventListener("click", () => onSlot(slot));
     board.appendChild(el);
   }
   const used = new Set(positions.map((p) => p.cube));
-  const free = $("free"); free.innerHTML = "";
+  const free = $("free");
+  free.replaceChildren();
   for (const c of ui.state.puzzle.cubes) {
     if (used.has(c.name)) continue;
-    const el = cubeEl(c.name, c.colour);
-    if (ui.selected === c.name) el.classList.add("selected");
-    el.addEventListener("click", () => { if (!ui.busy) { ui.selected = c.name; renderBoard(positions); } });
+    const el = document.createElement("button");
+    el.type = "button"; el.className = "cube"; el.textContent = c.name; el.dataset.cube = c.name;
+    el.setAttribute("aria-label", `${c.name} cube`);
+    el.setAttribute("aria-pressed", String(ui.selected === c.name));
+    el.disabled = ui.busy;
+    paint(el, c);
+    el.addEventListener("click", () => onCube(c.name));
     free.appendChild(el);
   }
+  $("pass").disabled = ui.busy;
+  if (focus) { const target = document.querySelector(focus); if (target && !target.disabled) target.focus(); }
 }
 
-function renderTimes() {
-  $("task-time").textContent = String(Math.round(ui.state.task_time_s));
-  $("turn-no").textContent = String(ui.state.next_turn);
-  $("wall-time").textContent = ui.startedAt ? String(Math.round((Date.now() - ui.startedAt) / 1000)) : "0";
-}
-
-function setBusy(busy) {
-  ui.busy = busy;
-  $("pass").disabled = busy;
-  document.body.dataset.phase = busy ? "robot" : "human";
-}
-
-function stopClock() { if (ui.timer) clearInterval(ui.timer); ui.timer = null; $("clock").textContent = "–"; }
-
-function startClock(seconds) {
-  stopClock();
-  ui.deadline = Date.now() + seconds * 1000;
-  const tick = () => {
-    const left = Math.max(0, (ui.deadline - Date.now()) / 1000);
-    $("clock").textContent = Math.ceil(left) + " s";
-    $("clock").classList.toggle("low", left <= 5);
-    renderTimes();
-    if (left <= 0) { stopClock(); play({ timeout: true }); }
-  };
-  tick(); ui.timer = setInterval(tick, 200);
-}
-
-function humanTurn() {
-  setBusy(false);
-  renderBoard(ui.state.board.positions); renderTimes();
-  startClock(ui.state.turn_time_left_s == null ? ui.state.turn_limit_s : ui.state.turn_time_left_s);
-}
-
-function finish() {
-  stopClock();
-  $("done-time").textContent = String(Math.round(ui.state.task_time_s));
-  $("done-turns").textContent = String(ui.state.turns.length);
-  show("done");
-}
-
-async function play(move) {
+function onCube(name) {
   if (ui.busy) return;
-  setBusy(true); stopClock(); error("");
-  const elapsed = ui.deadline ? Math.max(0, ui.state.turn_limit_s - (ui.deadline - Date.now()) / 1000) : null;
-  const before = ui.state.board.positions.slice();
-  try {
-    const out = await api("POST", `/v1/sessions/${ui.session}/turns`, { turn: ui.state.next_turn, client_duration_s: elapsed, ...move });
-    const t = out.turn;
-    ui.selected = null; ui.state = out.state;
-    if (t.cube) before.push({ slot: t.slot, cube: t.cube });
-    renderBoard(before); renderTimes();
-    if (t.robot_action === null) { $("robot-says").textContent = "You completed the puzzle."; finish(); return; }
-    $("robot-says").textContent = t.timed_out ? "Time is up: your turn passes. The robot is thinking…" : "The robot is thinking…";
-    setTimeout(() => {
-      $("robot-says").textContent = "Robot: " + t.robot_says;
-      document.body.dataset.robotAction = t.robot_action;
-      if (ui.state.status === "finished") { renderBoard(ui.state.board.positions); finish(); }
-      else humanTurn();
-    }, 1000 * (t.robot_shown_after_s || 0));
-  } catch (e) {
-    error(e.message);
-    setBusy(false);
-    await openSession(ui.session, false);  // the server's state is the truth
-  }
+  ui.selected = ui.selected === name ? null : name;
+  renderBoard(ui.state.board.positions, ui.selected ? "#board .slot:not(.filled)" : `#free [data-cube='${name}']`);
 }
 
 function onSlot(slot) {
@@ -122,15 +115,120 @@ function onSlot(slot) {
   play({ cube: ui.selected, slot });
 }
 
+document.addEventListener("keydown", (e) => {
+  if (e.key === "Escape" && ui.selected && !ui.busy) {
+    const name = ui.selected;
+    ui.selected = null;
+    renderBoard(ui.state.board.positions, `#free [data-cube='${name}']`);
+  }
+});
+
+function renderTimes() {
+  $("task-time").textContent = String(Math.round(ui.state.task_time_s));
+  $("turn-no").textContent = String(ui.state.next_turn);
+  $("wall-time").textContent = ui.startedAt ? String(Math.round((Date.now() - ui.startedAt) / 1000)) : "0";
+}
+
+function describeTurn(t) {
+  const robot = t.robot_explains || "You completed the puzzle.";
+  if (t.timed_out) return `Turn ${t.k}: ${robot}`;
+  const you = t.human_action === "w" ? "You passed." : `You put the ${t.cube} cube in slot ${t.slot}.`;
+  return `Turn ${t.k}: ${you} ${robot}`;
+}
+
+function renderHistory() {
+  const list = $("history");
+  list.replaceChildren();
+  for (const t of ui.state.turns.slice(-HISTORY)) {
+    const li = document.createElement("li");
+    li.textContent = describeTurn(t);
+    list.appendChild(li);
+  }
+}
+
+function setBusy(busy) {
+  ui.busy = busy;
+  document.body.dataset.phase = busy ? "robot" : "human";
+}
+
+function stopClock() { if (ui.timer) clearInterval(ui.timer); ui.timer = null; $("clock").textContent = "–"; }
+
+// A state from the server, and the turn's deadline it gives: the time left (after the robot's
+// answer shows), counted from when the state arrived.
+function setState(state) {
+  ui.state = state;
+  const left = state.turn_time_left_s == null ? state.turn_limit_s : state.turn_time_left_s;
+  ui.deadline = Date.now() + 1000 * ((state.turn_starts_in_s || 0) + left);
+}
+
+function startClock() {
+  stopClock();
+  const tick = () => {
+    const secondsLeft = Math.max(0, (ui.deadline - Date.now()) / 1000);
+    $("clock").textContent = Math.ceil(secondsLeft) + " s";
+    $("clock").classList.toggle("low", secondsLeft <= 5);
+    renderTimes();
+    if (secondsLeft <= 0) { stopClock(); play({ timeout: true }); }
+  };
+  tick(); ui.timer = setInterval(tick, 200);
+}
+
+function humanTurn() {
+  setBusy(false);
+  renderBoard(ui.state.board.positions, "#free .cube");
+  renderTimes(); renderHistory();
+  startClock();
+}
+
+function finish() {
+  stopClock();
+  $("done-time").textContent = String(Math.round(ui.state.task_time_s));
+  $("done-turns").textContent = String(ui.state.turns.length);
+  show("done");
+  $("next").focus();
+}
+
+async function play(move) {
+  if (ui.busy) return;
+  setBusy(true); error("");
+  const elapsed = Math.max(0, ui.state.turn_limit_s - (ui.deadline - Date.now()) / 1000);
+  const before = ui.state.board.positions.slice();
+  if (ui.timer) clearInterval(ui.timer);
+  ui.timer = null;
+  let out;
+  try {
+    out = await api("POST", `/v1/sessions/${ui.session}/turns`,
+      { turn: ui.state.next_turn, client_duration_s: Math.min(elapsed, 3600), ...move });
+  } catch (e) {
+    error(e.message);
+    setBusy(false);
+    await openSession(ui.session, false);  // the server's state is the truth
+    return;
+  }
+  const t = out.turn;
+  ui.selected = null; setState(out.state);
+  $("clock").textContent = "–";
+  if (t.cube) before.push({ slot: t.slot, cube: t.cube });
+  renderBoard(before); renderTimes();  // the human's move, as played
+  if (t.robot_action === null) { say("You completed the puzzle."); renderHistory(); finish(); return; }
+  say(t.timed_out ? "Time was up, so your turn passed. The robot is thinking…" : "The robot is thinking…");
+  setTimeout(() => {
+    renderBoard(ui.state.board.positions);  // first the robot's move on the board,
+    say(t.robot_explains);                   // then the words that describe it
+    document.body.dataset.robotAction = t.robot_action;
+    if (ui.state.status === "finished") { renderHistory(); finish(); } else humanTurn();
+  }, 1000 * (t.robot_shown_after_s || 0));
+}
+
 async function openSession(id, doStart) {
   ui.session = id;
-  ui.state = doStart ? await api("POST", `/v1/sessions/${id}/start`) : await api("GET", `/v1/sessions/${id}`);
+  setState(doStart ? await api("POST", `/v1/sessions/${id}/start`) : await api("GET", `/v1/sessions/${id}`));
   ui.startedAt = ui.state.started_at ? ui.state.started_at * 1000 : Date.now();
   $("puzzle-name").textContent = `${ui.state.puzzle.name} (${ui.state.puzzle.size} cubes)`;
   document.body.dataset.session = id;
   show("game");
   const last = ui.state.turns[ui.state.turns.length - 1];
-  $("robot-says").textContent = last && last.robot_says ? "Robot: " + last.robot_says : "";
+  say(last ? last.robot_explains : "");
   if (ui.state.status === "finished") { finish(); return; }
   humanTurn();
 }
@@ -138,7 +236,8 @@ async function openSession(id, doStart) {
 async function overview() {
   const me = await api("GET", "/v1/me");
   $("who").textContent = me.id;
-  const list = $("protocol"); list.innerHTML = "";
+  const list = $("protocol");
+  list.replaceChildren();
   for (const s of me.sessions) {
     const li = document.createElement("li");
     li.textContent = `${s.kind === "training" ? "Training" : "Puzzle"} (${s.puzzle_id}): ${s.status}` +
@@ -148,19 +247,32 @@ async function overview() {
   const current = me.sessions.find((s) => s.id === me.current_session);
   $("start").classList.toggle("hidden", !current); $("all-done").classList.toggle("hidden", !!current);
   $("start").textContent = current && current.status === "active" ? "Resume the puzzle" : "Start the next puzzle";
-  $("start").onclick = () => openSession(current.id, true).catch((e) => alert(e.message));
+  $("start").onclick = () => openSession(current.id, true).catch((e) => error(e.message));
   show("overview");
   if (current && current.status === "active") await openSession(current.id, true);  // resume after a reload or a crash
+  else if (current) $("start").focus();
 }
 
 async function login(key) {
   ui.key = key.trim();
-  try { await overview(); location.hash = "key=" + encodeURIComponent(ui.key); }
-  catch (e) { show("login"); alert(e.message); }
+  $("login-error").textContent = "";
+  try {
+    await overview();
+    sessionStorage.setItem("hrcopt-key", ui.key);
+  } catch (e) {
+    sessionStorage.removeItem("hrcopt-key");
+    show("login");
+    $("login-error").textContent = e.status === 404 ? "This access code is not known. Check it with the experimenter." : e.message;
+    $("key").focus();
+  }
 }
 
-$("login-go").onclick = () => login($("key").value);
+$("login-form").addEventListener("submit", (e) => { e.preventDefault(); login($("key").value); });
 $("pass").onclick = () => play({ pass: true });
 $("next").onclick = () => overview();
+// The access code may come in the link (#key=...): it is kept for this tab only and taken out
+// of the address bar at once.
 const fromHash = new URLSearchParams(location.hash.slice(1)).get("key");
-if (fromHash) login(fromHash); else show("login");
+if (fromHash) history.replaceState(null, "", location.pathname + location.search);
+const known = fromHash || sessionStorage.getItem("hrcopt-key");
+if (known) login(known); else { show("login"); $("key").focus(); }

@@ -1,13 +1,14 @@
 """A real server (``hrcopt serve`` in a subprocess): killed with SIGKILL in the middle of a
 session, every acknowledged turn is in the database after a restart and the session resumes
 to the end; bad input over real HTTP gets a 4xx and the server keeps serving; by default it
-listens on 127.0.0.1 only and prints the experimenter token."""
+listens on 127.0.0.1 only and prints the experimenter token; concurrent retries of a turn
+record it once; a token that is too short is refused."""
 
 from __future__ import annotations
 
+import json
 import os
 import signal
-import socket
 import sqlite3
 import subprocess
 import sys
@@ -18,38 +19,15 @@ import httpx
 import psutil
 import pytest
 
-TOKEN = "crash-test-token"
-ADMIN = {"Authorization": f"Bearer {TOKEN}"}
+from tests.service.conftest import ADMIN, free_port, start_server, stop_server
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def start_server(db, port: int, robot_delay: str = "0") -> subprocess.Popen:
-    proc = subprocess.Popen([sys.executable, "-m", "hrcopt.cli.main", "serve", "--port", str(port), "--db", str(db),
-                             "--token", TOKEN, "--robot-delay", robot_delay],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env={**os.environ, "PYTHONUNBUFFERED": "1"})
-    deadline = time.monotonic() + 30
-    while time.monotonic() < deadline:
-        if proc.poll() is not None:
-            raise AssertionError(f"server exited: {proc.stderr.read().decode()}")
-        try:
-            if httpx.get(f"http://127.0.0.1:{port}/healthz", timeout=0.5).status_code == 200:
-                return proc
-        except httpx.HTTPError:
-            time.sleep(0.1)
-    proc.kill()
-    raise AssertionError("server did not start")
-
-
+@pytest.mark.slow
 def test_sigkill_mid_session_loses_no_acknowledged_turn_and_the_session_resumes(tmp_path):
     db = tmp_path / "study.sqlite"
     port = free_port()
     base = f"http://127.0.0.1:{port}"
-    server = start_server(db, port)
+    server = start_server(db, port, "--robot-delay", "0", stdout=subprocess.PIPE)
     try:
         assert server.stdout.readline().decode().startswith("hrcopt study service on http://127.0.0.1:")
         r = httpx.post(f"{base}/v1/admin/participants", json={"puzzles": ["puzzle-5"]}, headers=ADMIN)
@@ -96,10 +74,16 @@ def test_sigkill_mid_session_loses_no_acknowledged_turn_and_the_session_resumes(
     for t, row in zip(acknowledged, rows):
         assert row == (t["k"], "b", t["cube"], t["slot"], "c", t["cube"])
 
-    server = start_server(db, port)
+    server = start_server(db, port, "--robot-delay", "0")
     try:
         state = httpx.post(f"{base}/v1/sessions/{sid}/start", headers=key).json()
         assert state["status"] == "active" and state["resumes"] == 1 and state["next_turn"] == len(rows) + 1
+        # the deadline of the interrupted turn is the one set before the crash
+        con = sqlite3.connect(db)
+        started = con.execute("SELECT human_turn_started_at FROM sessions WHERE id = ?", (sid,)).fetchone()[0]
+        con.close()
+        assert started == pytest.approx(max(t["committed_at"] for t in map(dict, committed_rows(db, sid))))
+        assert state["turn_time_left_s"] < 20.0
         assert state["board"]["positions"] == []
         k = state["next_turn"]
         for cube, slot in [("red", "C"), ("blue", "E"), ("green", "A"), ("yellow", "D"), ("purple", "B")]:
@@ -114,11 +98,15 @@ def test_sigkill_mid_session_loses_no_acknowledged_turn_and_the_session_resumes(
         # deduced C1: same errors, then g -> g places two cubes per iteration: 80, 80, then the last g alone
         assert (rep["measured_total_s"], rep["deduced_total_s"]) == (final["task_time_s"], 80 * len(rows) + 80 + 80 + 20)
     finally:
-        server.send_signal(signal.SIGTERM)
-        try:
-            server.wait(10)
-        except subprocess.TimeoutExpired:
-            server.kill()
+        stop_server(server)
+
+
+def committed_rows(db, sid: str) -> list:
+    con = sqlite3.connect(db)
+    con.row_factory = sqlite3.Row
+    rows = con.execute("SELECT committed_at FROM turns WHERE session_id = ?", (sid,)).fetchall()
+    con.close()
+    return rows
 
 
 def test_real_server_listens_on_loopback_refuses_bad_input_and_keeps_serving(tmp_path):
@@ -129,6 +117,7 @@ def test_real_server_listens_on_loopback_refuses_bad_input_and_keeps_serving(tmp
     try:
         lines = [proc.stdout.readline().decode() for _ in range(4)]
         token = lines[3].split("experimenter token:")[1].strip()
+        assert "#token=" in lines[2]
         assert len(token) >= 20 and f"#token={token}" in lines[2]
         for _ in range(100):
             try:
@@ -155,8 +144,44 @@ def test_real_server_listens_on_loopback_refuses_bad_input_and_keeps_serving(tmp
                 assert ok.status_code == 200 and ok.json()["robot_action"] == "c"
         assert proc.poll() is None
     finally:
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+        stop_server(proc)
+
+
+def test_concurrent_retries_of_a_turn_record_it_once(live_server):
+    base, db = live_server
+    r = httpx.post(f"{base}/v1/admin/participants", json={"puzzles": ["puzzle-5"]}, headers=ADMIN)
+    key, sid = {"X-Participant-Key": r.json()["access_key"]}, r.json()["sessions"][0]["id"]
+    httpx.post(f"{base}/v1/sessions/{sid}/start", headers=key)
+    barrier = threading.Barrier(5)
+
+    def post(body: dict) -> httpx.Response:
+        with httpx.Client(base_url=base, headers=key, timeout=10) as client:
+            barrier.wait()
+            return client.post(f"/v1/sessions/{sid}/turns", json=body)
+
+    def five(body: dict) -> list[httpx.Response]:
+        out: list = [None] * 5
+        threads = [threading.Thread(target=lambda i=i: out.__setitem__(i, post(body))) for i in range(5)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join(30)
+        return out
+
+    without = five({"pass": True})  # no turn number: refused, nothing recorded
+    assert {r.status_code for r in without} == {422} and all("turn: Field required" in r.json()["detail"] for r in without)
+    answers = five({"turn": 1, "pass": True})
+    assert [r.status_code for r in answers] == [200] * 5
+    assert len({json.dumps(r.json()["turn"], sort_keys=True) for r in answers}) == 1
+    assert sorted(r.json()["replayed"] for r in answers) == [False] + [True] * 4
+    con = sqlite3.connect(db)
+    assert con.execute("SELECT COUNT(*) FROM turns WHERE session_id = ?", (sid,)).fetchone()[0] == 1
+    con.close()
+
+
+def test_a_short_token_is_refused_before_the_server_starts(tmp_path):
+    port = free_port()
+    out = subprocess.run([sys.executable, "-m", "hrcopt.cli.main", "serve", "--port", str(port), "--db", str(tmp_path / "s.sqlite"),
+                          "--token", "short-token"], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and out.stdout == ""
+    assert out.stderr == "hrcopt: error: the experimenter token must have at least 16 characters, got 11; leave it out to get a random one\n"

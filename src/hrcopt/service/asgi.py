@@ -1,0 +1,177 @@
+"""The service's ASGI layers, each a few lines of plain ASGI (no per-request objects), in the
+order a request meets them:
+
+* :class:`SecurityHeaders`: every answer carries a Content-Security-Policy (only this origin's
+  scripts, styles and API; no framing), ``X-Content-Type-Options: nosniff``,
+  ``X-Frame-Options: DENY`` and ``Referrer-Policy: no-referrer``.
+* :class:`BodyLimit`: a body over the limit is refused (413) whether announced by
+  Content-Length or not, and a body that is not JSON (its Content-Type) is refused (415)
+  without being echoed back.
+* :class:`DecisionCache`: a repeated ``POST /v1/decide`` body is answered from memory.
+"""
+
+from __future__ import annotations
+
+import json
+from collections import OrderedDict
+
+MAX_BODY_BYTES = 64 * 1024
+
+CONTENT_SECURITY_POLICY = ("default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self' data:; connect-src 'self'; "
+                           "base-uri 'none'; form-action 'none'; frame-ancestors 'none'")
+SECURITY_HEADERS = [
+    (b"content-security-policy", CONTENT_SECURITY_POLICY.encode()),
+    (b"x-content-type-options", b"nosniff"),
+    (b"x-frame-options", b"DENY"),
+    (b"referrer-policy", b"no-referrer"),
+]
+
+
+def error_response(status: int, message: str, headers: list[tuple[bytes, bytes]] = ()):  # noqa: ANN201 - an ASGI app
+    """A plain ASGI answer ``{"detail": message}`` (for the layers below FastAPI)."""
+    body = json.dumps({"detail": message}).encode()
+
+    async def respond(scope, receive, send) -> None:  # noqa: ANN001
+        await send({"type": "http.response.start", "status": status,
+                    "headers": [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode()), *headers]})
+        await send({"type": "http.response.body", "body": body})
+
+    return respond
+
+
+async def read_body(receive, limit: int | None = None) -> bytes | None:  # noqa: ANN001 - ASGI receive
+    """The whole request body (reading stops once past ``limit``); None if the client left."""
+    body = bytearray()
+    more = True
+    while more:
+        msg = await receive()
+        if msg["type"] == "http.disconnect":
+            return None
+        body += msg.get("body", b"")
+        more = msg.get("more_body", False)
+        if limit is not None and len(body) > limit:
+            break
+    return bytes(body)
+
+
+def replaying(body: bytes, receive):  # noqa: ANN001, ANN201 - ASGI receive
+    """An ASGI receive that gives the already-read body once, then defers to ``receive``."""
+    replayed = False
+
+    async def replay():  # noqa: ANN202
+        nonlocal replayed
+        if not replayed:
+            replayed = True
+            return {"type": "http.request", "body": body, "more_body": False}
+        return await receive()
+
+    return replay
+
+
+class SecurityHeaders:
+    """Add :data:`SECURITY_HEADERS` to every answer."""
+
+    def __init__(self, app) -> None:  # noqa: ANN001 - an ASGI app
+        self.app = app
+
+    async def __call__(self, scope, receive, send) -> None:  # noqa: ANN001
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+
+        async def with_headers(msg) -> None:  # noqa: ANN001
+            if msg["type"] == "http.response.start":
+                msg = {**msg, "headers": [*msg.get("headers", []), *SECURITY_HEADERS]}
+            await send(msg)
+
+        await self.app(scope, receive, with_headers)
+
+
+def _is_json(content_type: bytes) -> bool:
+    media = content_type.split(b";", 1)[0].strip().lower()
+    return media == b"application/json" or (media.startswith(b"application/") and media.endswith(b"+json"))
+
+
+class BodyLimit:
+    """Refuse bodies over ``limit`` bytes (413), whether announced by Content-Length or not,
+    and bodies that are not JSON (415)."""
+
+    def __init__(self, app, limit: int = MAX_BODY_BYTES) -> None:  # noqa: ANN001 - an ASGI app
+        self.app, self.limit = app, limit
+
+    async def __call__(self, scope, receive, send) -> None:  # noqa: ANN001
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        too_large = error_response(413, f"request body too large: the limit is {self.limit} bytes")
+        content_type = b""
+        for name, value in scope["headers"]:
+            if name == b"content-length":
+                try:
+                    announced = int(value)
+                except ValueError:
+                    announced = 0
+                if announced > self.limit:
+                    await too_large(scope, receive, send)
+                    return
+            elif name == b"content-type":
+                content_type = value
+        if scope.get("method") not in ("POST", "PUT", "PATCH"):
+            await self.app(scope, receive, send)
+            return
+        # Read the whole (small) body first: an oversized one never reaches the app.
+        body = await read_body(receive, self.limit)
+        if body is None:
+            return
+        if len(body) > self.limit:
+            await too_large(scope, receive, send)
+            return
+        if body and not _is_json(content_type):
+            shown = content_type.decode("latin-1")[:80] or "none"
+            await error_response(415, f"the body must be JSON (Content-Type: application/json), got Content-Type {shown!r}")(
+                scope, receive, send)
+            return
+        await self.app(scope, replaying(body, receive), send)
+
+
+class DecisionCache:
+    """Memoize ``POST /v1/decide``: the decision is a pure function of the request body, so a
+    200 answer is kept (bounded LRU, keyed by content type and exact body) and served again
+    without routing and validation. Anything not seen before goes through the API as usual, so
+    every error still gets the API's own message. A robot controller sends a handful of
+    distinct bodies (one task setting, three human actions), hence a hit nearly every time."""
+
+    def __init__(self, app, path: str = "/v1/decide", size: int = 1024, max_key: int = 4096) -> None:  # noqa: ANN001
+        self.app, self.path, self.size, self.max_key = app, path, size, max_key
+        self.cache: OrderedDict[tuple[bytes, bytes], tuple[list, bytes]] = OrderedDict()
+
+    async def __call__(self, scope, receive, send) -> None:  # noqa: ANN001
+        if scope["type"] != "http" or scope["path"] != self.path or scope["method"] != "POST":
+            await self.app(scope, receive, send)
+            return
+        body = await read_body(receive)
+        if body is None:
+            return
+        ctype = next((v for k, v in scope["headers"] if k == b"content-type"), b"")
+        key = (ctype, body)
+        hit = self.cache.get(key)
+        if hit is not None:
+            self.cache.move_to_end(key)
+            await send({"type": "http.response.start", "status": 200, "headers": hit[0]})
+            await send({"type": "http.response.body", "body": hit[1]})
+            return
+        start: dict = {}
+        chunks: list[bytes] = []
+
+        async def capture(msg) -> None:  # noqa: ANN001
+            if msg["type"] == "http.response.start":
+                start.update(msg)
+            elif msg["type"] == "http.response.body":
+                chunks.append(msg.get("body", b""))
+                if not msg.get("more_body") and start.get("status") == 200 and len(body) <= self.max_key:
+                    self.cache[key] = (list(start.get("headers", [])), b"".join(chunks))
+                    if len(self.cache) > self.size:
+                        self.cache.popitem(last=False)
+            await send(msg)
+
+        await self.app(scope, replaying(body, receive), capture)

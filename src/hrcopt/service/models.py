@@ -1,0 +1,200 @@
+"""The shapes of the service's requests and answers (pydantic), which are also its OpenAPI
+description.
+
+Requests are validated strictly: a boolean is ``true`` or ``false`` (not ``"yes"``), a number
+is a JSON number (not ``"0.6"`` nor ``true``), lists have bounded lengths, strings bounded sizes,
+and unknown fields are refused. The library then checks the values themselves (a probability
+in [0, 1], a positive duration...) with its own messages.
+
+The participant's answers are models too, and they have no field for what only the
+experimenter may see (the case, I1, I2, the utilities, t_C1/t_C2): blinding does not rest on
+remembering to delete a key.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from hrcopt.study.decisions import PAPER_STUDY_DURATIONS
+from hrcopt.study.session import TURN_LIMIT_S
+
+Seconds = Annotated[float, Field(allow_inf_nan=False)]
+Probability = Annotated[float, Field(allow_inf_nan=False, description="a probability in [0, 1]")]
+Durations3 = Annotated[list[Seconds], Field(min_length=3, max_length=3)]
+Name = Annotated[str, Field(min_length=1, max_length=64)]
+MAX_PROTOCOL_PUZZLES = 20
+MAX_TURNS = 10_000
+
+STRICT = ConfigDict(extra="forbid", strict=True)
+
+
+class ErrorOut(BaseModel):
+    """Every error: one sentence naming the value and what is allowed."""
+
+    detail: str
+
+
+# -- the robot's decision ---------------------------------------------------------------------
+class TaskSetting(BaseModel):
+    """The assembly task's durations (seconds): the human's g, w, b and the robot's g, w, c."""
+
+    model_config = STRICT
+    human_times: Durations3 = Field(list(PAPER_STUDY_DURATIONS.human), description="t_h of g, w, b (Sec. 5.3: 20, 0, 20)")
+    robot_times: Durations3 = Field(list(PAPER_STUDY_DURATIONS.robot), description="t_r of g, w, c (Sec. 5.3: 60, 20, 60)")
+
+
+class HumanModelIn(BaseModel):
+    model_config = STRICT
+    i1: Probability = Field(description="I1 = P(human good action g)")
+    i2: Probability = Field(description="I2 = P(human wait w); P(error b) = I3 = 1 - I1 - I2")
+
+
+class DecideIn(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, json_schema_extra={"examples": [{"case": "C2", "human_action": "g"}]})
+    case: Literal["C1", "C2", "C3"] = Field(description="C1 state of the art, C2 time (Eq. 13), C3 time and errors (Eq. 14, needs human_model)")
+    human_action: Literal["g", "w", "b"] = Field(description="the human's action this iteration: good, wait, bad")
+    task: TaskSetting = Field(default_factory=TaskSetting)
+    human_model: HumanModelIn | None = Field(None, description="(I1, I2): required for C3")
+
+
+class DecideOut(BaseModel):
+    case: str
+    human_action: str
+    robot_action: Literal["g", "w", "c"] = Field(description="good (place a cube), wait, correct (remove the wrong cube)")
+    utilities: dict[str, float] = Field(description="U of each robot action (Eq. 12)")
+    t_C1: float | None = Field(None, description="Eq. 15, with a human model")
+    t_C2: float | None = Field(None, description="Eq. 15, with a human model")
+
+
+# -- the service ------------------------------------------------------------------------------
+class DatabaseHealth(BaseModel):
+    writable: bool = Field(description="whether a turn could be recorded now")
+    reason: str | None = Field(description="why not, when not writable")
+    journal_mode: str | None = Field(description="SQLite journal mode (wal)")
+
+
+class HealthOut(BaseModel):
+    ok: bool = Field(description="the service answers (the robot's decision does not need the database)")
+    database: DatabaseHealth
+
+
+# -- the participant --------------------------------------------------------------------------
+class ParticipantSession(BaseModel):
+    """A session as its participant sees it: no case, no I1/I2."""
+
+    id: str
+    participant_id: str
+    position: int
+    kind: Literal["training", "study"]
+    puzzle_id: str
+    status: Literal["pending", "active", "finished"]
+    turn_limit_s: float
+    robot_delay_s: float | None
+    turns: int
+    task_time_s: float = Field(description="accounted task time so far (Table 3), seconds")
+    wall_time_s: float
+    started_at: float | None
+    finished_at: float | None
+    resumes: int
+
+
+class MeOut(BaseModel):
+    id: str
+    access_key: str
+    created_at: float
+    sessions: list[ParticipantSession]
+    current_session: str | None
+
+
+class CubeView(BaseModel):
+    name: str
+    colour: str = Field(description="#rrggbb")
+    label_colour: str = Field(description="#000000 or #ffffff, whichever has the higher contrast (>= 4.5:1)")
+
+
+class PuzzleView(BaseModel):
+    """The puzzle without its solution."""
+
+    id: str
+    name: str
+    kind: str
+    size: int
+    slots: list[str]
+    cubes: list[CubeView]
+
+
+class BoardPosition(BaseModel):
+    slot: str
+    cube: str
+    right: bool
+
+
+class BoardView(BaseModel):
+    positions: list[BoardPosition]
+    free_cubes: list[str]
+    empty_slots: list[str]
+    placed: int
+    wrong: int
+    complete: bool
+
+
+class TurnView(BaseModel):
+    """A recorded turn as the participant sees it: no utilities, no t_C1/t_C2."""
+
+    k: int
+    human_action: Literal["g", "w", "b"]
+    cube: str | None
+    slot: str | None
+    timed_out: bool
+    human_duration_s: float
+    robot_action: Literal["g", "w", "c"] | None
+    robot_cube: str | None
+    robot_slot: str | None
+    robot_says: str | None = Field(description="what the robot says (its instruction, as Nao spoke it)")
+    robot_explains: str | None = Field(description="what the robot did and why, for a board that already shows it")
+    iteration_time_s: float
+    robot_shown_after_s: float
+
+
+class SessionState(ParticipantSession):
+    puzzle: PuzzleView
+    board: BoardView
+    turns: list[TurnView]  # type: ignore[assignment]
+    next_turn: int
+    turn_time_left_s: float | None = Field(description="seconds left in the current human turn (the server's deadline)")
+    turn_starts_in_s: float | None = Field(description="seconds until the current human turn starts (the robot's answer shows)")
+
+
+class TurnIn(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, populate_by_name=True)
+    turn: int = Field(ge=1, le=MAX_TURNS, description="the iteration the page plays (from 1): the same request again gets the "
+                                                        "recorded answer, another move for a recorded turn or a turn that does "
+                                                        "not follow is refused (409)")
+    cube: Name | None = None
+    slot: Name | None = None
+    pass_: bool = Field(False, alias="pass", description="pass the turn (w)")
+    timeout: bool = Field(False, description="the turn clock ran out: recorded as a pass")
+    client_duration_s: Seconds | None = Field(None, ge=0, le=3600, description="the page's measure of the human's duration")
+
+
+class TurnAnswer(BaseModel):
+    turn: TurnView
+    state: SessionState
+    replayed: bool = Field(description="true: the turn had been recorded already; this is its answer again")
+
+
+# -- the experimenter -------------------------------------------------------------------------
+class ParticipantIn(BaseModel):
+    model_config = STRICT
+    case: Literal["C1", "C2", "C3"] = "C2"
+    i1: Probability | None = None
+    i2: Probability | None = None
+    human_times: Durations3 = list(PAPER_STUDY_DURATIONS.human)
+    robot_times: Durations3 = list(PAPER_STUDY_DURATIONS.robot)
+    turn_limit_s: Seconds = TURN_LIMIT_S
+    robot_delay_s: Seconds | None = Field(None, description="seconds before the robot's answer shows; null: the server's default")
+    puzzles: Annotated[list[Name], Field(max_length=MAX_PROTOCOL_PUZZLES)] | None = Field(
+        None, description="explicit protocol; default: 2 training puzzles then 3 drawn from the five")
+    seed: int | None = Field(None, ge=0, le=2**63 - 1, description="seed of the random draw of the protocol")

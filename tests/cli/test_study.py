@@ -1,0 +1,83 @@
+"""``hrcopt study export`` and ``hrcopt study report`` on the databases a lab ends up with: an
+archived read-only study exports and reports (opened read-only), a damaged or foreign file is
+one clear line, and the access keys stay out of participants.csv unless asked for."""
+
+from __future__ import annotations
+
+import pandas as pd
+import pytest
+
+from hrcopt.cli.main import run_app
+from hrcopt.study import Study, StudySettings, StudyStore, load_puzzles
+
+MOVES = [("blue", "A"), ("orange", "A"), ("blue", "B")]  # Table 3's b, g, g on puzzle two
+
+
+def recorded_study(path) -> dict:
+    study = Study(StudyStore(path), load_puzzles())
+    p = study.create_participant(StudySettings(robot_delay_s=0.0), ["puzzle-2"])
+    sid = p["sessions"][0]["id"]
+    study.start(sid)
+    for k, (cube, slot) in enumerate(MOVES, start=1):
+        study.play_turn(sid, cube, slot, expected_turn=k)
+    study.store.close()
+    return p
+
+
+def run(capsys, *argv: str) -> tuple[int, str, str]:
+    code = run_app(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_an_archived_read_only_study_exports_and_reports(capsys, tmp_path, make_read_only):
+    archive = tmp_path / "archive"
+    archive.mkdir()
+    p = recorded_study(archive / "study.sqlite")
+    make_read_only(archive)
+    out = tmp_path / "out"
+    code, stdout, err = run(capsys, "study", "export", "--db", str(archive / "study.sqlite"), "--out", str(out / "data"))
+    assert code == 0, err
+    code, stdout, err = run(capsys, "study", "report", "--db", str(archive / "study.sqlite"), "--out", str(out / "report"), "--json")
+    assert code == 0, err
+    report = pd.read_csv(out / "report" / "sessions.csv")
+    assert (report["measured_total_s"].tolist(), report["deduced_total_s"].tolist()) == ([140.0], [160.0])
+    turns = pd.read_csv(out / "data" / "turns.csv")
+    assert turns["human_action"].tolist() == ["b", "g", "g"]
+    participants = pd.read_csv(out / "data" / "participants.csv")
+    assert "access_key" not in participants.columns and participants["id"].tolist() == [p["id"]]
+    assert sorted(f.name for f in archive.iterdir()) == ["study.sqlite"]  # nothing written beside it
+
+
+def test_access_keys_are_exported_only_when_asked(capsys, tmp_path):
+    p = recorded_study(tmp_path / "study.sqlite")
+    code, _, err = run(capsys, "study", "export", "--db", str(tmp_path / "study.sqlite"), "--out", str(tmp_path / "keys"),
+                       "--with-access-keys", "--format", "csv")
+    assert code == 0, err
+    assert pd.read_csv(tmp_path / "keys" / "participants.csv")["access_key"].tolist() == [p["access_key"]]
+
+
+@pytest.mark.parametrize("content, message", [
+    (b"this is not a database at all" * 200, "is not a usable study database: file is not a database"),
+    (b"", "is empty: not a study database"),
+])
+@pytest.mark.parametrize("command", ["export", "report"])
+def test_a_damaged_database_is_one_clear_line(capsys, tmp_path, content, message, command):
+    db = tmp_path / "study.sqlite"
+    db.write_bytes(content)
+    code, out, err = run(capsys, "study", command, "--db", str(db), "--out", str(tmp_path / "out"))
+    assert code == 2 and out == "" and len(err.splitlines()) == 1, err
+    assert err.startswith("hrcopt: error: ") and message in err and "Traceback" not in err
+    assert db.read_bytes() == content  # not touched
+
+
+def test_a_database_of_another_program_is_refused(capsys, tmp_path):
+    import sqlite3
+
+    db = tmp_path / "other.sqlite"
+    con = sqlite3.connect(db)
+    con.execute("CREATE TABLE orders (id INTEGER)")
+    con.commit()
+    con.close()
+    code, _, err = run(capsys, "study", "report", "--db", str(db), "--out", str(tmp_path / "out"))
+    assert code == 2 and "is not a study database (its tables: orders)" in err

@@ -1,0 +1,547 @@
+"""The study service's API in-process: the robot's decision, the participant and experimenter
+endpoints, bad input to every endpoint (a 4xx with a clear message, nothing changed), blinding,
+a locked, read-only or damaged database, the turn's deadline, retries, strict validation, the
+OpenAPI description and the security headers."""
+
+from __future__ import annotations
+
+import json
+import warnings
+
+import pytest
+
+with warnings.catch_warnings():
+    warnings.simplefilter("ignore")
+    from fastapi.testclient import TestClient
+
+from hrcopt.service import create_app
+from hrcopt.tasks.assembly import Durations, robot
+
+from tests.service.conftest import ADMIN, TOKEN
+
+
+@pytest.fixture
+def app(tmp_path):
+    return create_app(tmp_path / "study.sqlite", TOKEN, robot_delay_s=0.0)
+
+
+@pytest.fixture
+def client(app):
+    return TestClient(app)
+
+
+def participant(client, **body):
+    r = client.post("/v1/admin/participants", json={"puzzles": ["puzzle-2"], **body}, headers=ADMIN)
+    assert r.status_code == 201, r.text
+    doc = r.json()
+    return doc, {"X-Participant-Key": doc["access_key"]}, doc["sessions"][0]["id"]
+
+
+def snapshot(app):
+    store = app.state.store
+    return {t: store.table(t) for t in ("participants", "sessions", "turns")}
+
+
+@pytest.mark.parametrize("case", ["C1", "C2"])
+@pytest.mark.parametrize("human", ["g", "w", "b"])
+def test_decide_returns_the_assembly_robots_action_and_utilities(client, case, human):
+    r = client.post("/v1/decide", json={"case": case, "human_action": human,
+                                        "task": {"human_times": [20, 0, 20], "robot_times": [60, 20, 60]}})
+    assert r.status_code == 200
+    d = robot(case, Durations((20, 0, 20), (60, 20, 60))).decide(human)
+    assert r.json() == {"case": case, "human_action": human, "robot_action": d.robot_action,
+                        "utilities": pytest.approx(d.utilities), "t_C1": None, "t_C2": None}
+
+
+def test_decide_c3_with_the_human_model_gives_t_c1_and_t_c2(client):
+    # with a robot wait of 0 s, a reliable human makes C2 faster (Eq. 15): the robot yields
+    r = client.post("/v1/decide", json={"case": "C3", "human_action": "g", "human_model": {"i1": 0.9, "i2": 0.05},
+                                        "task": {"robot_times": [60, 0, 60]}})
+    doc = r.json()
+    assert r.status_code == 200 and doc["t_C2"] < doc["t_C1"] and doc["robot_action"] == "w"
+    r = client.post("/v1/decide", json={"case": "C3", "human_action": "g", "human_model": {"i1": 0.2, "i2": 0.1},
+                                        "task": {"robot_times": [60, 0, 60]}})
+    assert r.json()["robot_action"] == "g"  # an error-prone human: C1's reactions
+
+
+def test_the_openapi_description_documents_decide(client):
+    spec = client.get("/openapi.json").json()
+    assert "/v1/decide" in spec["paths"]
+    assert "DecideIn" in spec["components"]["schemas"] and "DecideOut" in spec["components"]["schemas"]
+    # no page that would make the browser fetch JavaScript from a CDN
+    assert client.get("/docs").status_code == 404 and client.get("/redoc").status_code == 404
+
+
+@pytest.mark.parametrize("body, status, message", [
+    ({"case": "C9", "human_action": "g"}, 422, "case: Input should be 'C1', 'C2' or 'C3' (got 'C9')"),
+    ({"case": "C2", "human_action": "x"}, 422, "human_action"),
+    ({"case": "C2"}, 422, "human_action: Field required"),
+    ({"case": "C3", "human_action": "g"}, 422, "C3 needs the human model"),
+    ({"case": "C3", "human_action": "g", "human_model": {"i1": 1.5, "i2": 0}}, 422, "I1 must be a probability in [0, 1], got 1.5"),
+    ({"case": "C3", "human_action": "g", "human_model": {"i1": 0.7, "i2": 0.6}}, 422, "I1 + I2 must be <= 1"),
+    ({"case": "C3", "human_action": "g", "human_model": {"i1": -0.1, "i2": 0.6}}, 422, "I1 must be a probability"),
+    ({"case": "C2", "human_action": "g", "task": {"human_times": [20, 0, -1]}}, 422, "must be"),
+    ({"case": "C2", "human_action": "g", "task": {"robot_times": [0, 0, 60]}}, 422, "robot time of 'g' must be > 0"),
+    ({"case": "C2", "human_action": "g", "extra": 1}, 422, "extra: Extra inputs are not permitted"),
+    ([1, 2], 422, "invalid request"),
+])
+def test_decide_refuses_bad_input_with_a_clear_message(client, body, status, message):
+    r = client.post("/v1/decide", json=body)
+    assert r.status_code == status
+    assert message in r.json()["detail"]
+
+
+def test_malformed_json_and_a_1_mb_body_are_refused_and_the_server_keeps_serving(client, app):
+    before = snapshot(app)
+    r = client.post("/v1/decide", content=b'{"case": "C2", "human_action": ', headers={"Content-Type": "application/json"})
+    assert r.status_code == 400 and r.json()["detail"].startswith("malformed JSON body")
+    big = json.dumps({"case": "C2", "human_action": "g", "pad": "x" * (1 << 20)}).encode()
+    for path in ("/v1/decide", "/v1/admin/participants"):
+        r = client.post(path, content=big, headers={"Content-Type": "application/json", **ADMIN})
+        assert r.status_code == 413 and "too large" in r.json()["detail"]
+
+    def chunks():  # no Content-Length: the limit still applies while reading
+        for _ in range(32):
+            yield b"x" * 65536
+
+    r = client.post("/v1/decide", content=chunks(), headers={"Content-Type": "application/json"})
+    assert r.status_code == 413
+    assert snapshot(app) == before
+    assert client.post("/v1/decide", json={"case": "C2", "human_action": "b"}).json()["robot_action"] == "c"
+
+
+def test_experimenter_endpoints_need_the_token(client):
+    for method, path in [("GET", "/v1/admin/participants"), ("GET", "/v1/admin/sessions"), ("POST", "/v1/admin/participants"),
+                         ("GET", "/v1/admin/export/turns.csv"), ("GET", "/v1/admin/report"), ("GET", "/v1/admin/puzzles")]:
+        for headers in ({}, {"Authorization": "Bearer wrong"}):
+            r = client.request(method, path, json={}, headers=headers)
+            assert r.status_code == 401, (path, headers)
+            assert "experimenter token" in r.json()["detail"]
+
+
+def test_a_whole_session_over_the_api(client):
+    doc, key, sid = participant(client)
+    assert client.get("/v1/me", headers=key).json()["current_session"] == sid
+    state = client.post(f"/v1/sessions/{sid}/start", headers=key).json()
+    assert state["status"] == "active" and "slot" not in state["puzzle"]["cubes"][0]  # the solution stays hidden
+    answers = []
+    for k, (cube, slot) in enumerate([("blue", "A"), ("orange", "A"), ("blue", "B")], start=1):
+        r = client.post(f"/v1/sessions/{sid}/turns", json={"turn": k, "cube": cube, "slot": slot}, headers=key)
+        assert r.status_code == 200, r.text
+        answers.append(r.json()["turn"]["robot_says"])
+    assert answers == ["Take the blue cube off slot A.", "I pass my turn.", None]
+    assert r.json()["state"]["status"] == "finished" and r.json()["state"]["task_time_s"] == 140.0
+    rep = client.get("/v1/admin/report", headers=ADMIN).json()
+    assert [(s["measured_total_s"], s["deduced_total_s"]) for s in rep["sessions"]] == [(140.0, 160.0)]
+    csv = client.get("/v1/admin/export/turns.csv", headers=ADMIN)
+    assert csv.status_code == 200 and len(csv.text.strip().splitlines()) == 4
+    assert client.get("/v1/admin/export/turns.parquet", headers=ADMIN).content[:4] == b"PAR1"
+    assert client.get("/v1/admin/export/secrets.csv", headers=ADMIN).status_code == 404
+
+
+def test_the_paper_protocol_and_the_case_are_assigned_by_the_experimenter(client):
+    r = client.post("/v1/admin/participants", json={"case": "C3", "i1": 0.6, "i2": 0.2, "seed": 3}, headers=ADMIN)
+    doc = r.json()
+    assert r.status_code == 201 and doc["id"].startswith("P-")
+    assert [s["kind"] for s in doc["sessions"]] == ["training", "training", "study", "study", "study"]
+    assert {s["case"] for s in doc["sessions"]} == {"C3"} and doc["sessions"][0]["i1"] == 0.6
+    listed = client.get("/v1/admin/sessions", headers=ADMIN).json()
+    assert len(listed) == 5
+
+
+@pytest.mark.parametrize("body, message", [
+    ({"case": "C7"}, "case: Input should be"),
+    ({"case": "C3"}, "C3 needs the human model"),
+    ({"case": "C3", "i1": 0.5, "i2": 0.7}, "I1 + I2 must be <= 1"),
+    ({"case": "C3", "i1": 0.5}, "needs both I1 and I2"),
+    ({"puzzles": ["puzzle-9"]}, "unknown puzzle 'puzzle-9'"),
+    ({"puzzles": []}, "at least one puzzle"),
+    ({"turn_limit_s": -3}, "turn_limit_s must be in"),
+    ({"turn_limit_s": "20"}, "turn_limit_s: Input should be a valid number (got '20')"),
+    ({"case": "C3", "i1": True, "i2": 0.2}, "i1: Input should be a valid number (got True)"),
+    ({"case": "C3", "i1": "0.6", "i2": 0.2}, "i1: Input should be a valid number (got '0.6')"),
+    ({"puzzles": ["puzzle-2"] * 5000}, "puzzles: List should have at most 20 items"),
+    ({"puzzles": ["x" * 65]}, "puzzles.0: String should have at most 64 characters"),
+    ({"human_times": [20, 0]}, "human_times: List should have at least 3 items"),
+    ({"human_times": [20, 0, 20, 4]}, "human_times: List should have at most 3 items"),
+    ({"seed": -1}, "seed: Input should be greater than or equal to 0"),
+    ({"seed": 1.5}, "seed: Input should be a valid integer"),
+    ({"robot_delay_s": 1e9}, "robot_delay_s must be in"),
+    ({"name": "Alice"}, "name: Extra inputs are not permitted"),
+])
+def test_creating_a_participant_refuses_bad_input_and_changes_nothing(client, app, body, message):
+    before = snapshot(app)
+    r = client.post("/v1/admin/participants", json=body, headers=ADMIN)
+    assert r.status_code == 422 and message in r.json()["detail"]
+    assert snapshot(app) == before
+
+
+def test_bad_turns_get_4xx_and_change_nothing(client, app):
+    _, key, sid = participant(client)
+    _, other_key, other_sid = participant(client)
+    r = client.post(f"/v1/sessions/{sid}/turns", json={"turn": 1, "cube": "blue", "slot": "A"}, headers=key)
+    assert r.status_code == 409 and "has not started" in r.json()["detail"]
+    client.post(f"/v1/sessions/{sid}/start", headers=key)
+    before = snapshot(app)
+    bad = [
+        ({"turn": 1, "cube": "red", "slot": "A"}, key, sid, 422, "unknown cube 'red'"),
+        ({"turn": 1, "cube": "blue", "slot": "Q"}, key, sid, 422, "unknown slot 'Q'"),
+        ({"turn": 1, "cube": "blue"}, key, sid, 422, "needs a cube and a slot"),
+        ({"turn": 1, "pass": True, "cube": "blue", "slot": "A"}, key, sid, 422, "names no cube"),
+        ({"turn": 5, "pass": True}, key, sid, 409, "turn 5 does not follow"),
+        ({"pass": True}, key, sid, 422, "turn: Field required"),
+        ({"turn": 1, "pass": "maybe"}, key, sid, 422, "pass: Input should be a valid boolean"),
+        ({"turn": 1, "pass": True, "client_duration_s": -4}, key, sid, 422, "client_duration_s: Input should be greater than or equal to 0"),
+        ({"turn": 1, "pass": True}, other_key, sid, 404, "no session"),     # another participant's session id
+        ({"turn": 1, "pass": True}, {}, sid, 404, "no session"),            # no key
+        ({"turn": 1, "pass": True}, key, "S-DOESNOTEXIST", 404, "no session"),
+        ({"turn": 1, "pass": True}, key, "../../etc", 404, "Not Found"),
+    ]
+    for body, headers, session, status, message in bad:
+        r = client.post(f"/v1/sessions/{session}/turns", json=body, headers=headers)
+        assert r.status_code == status, (body, r.text)
+        assert message in r.json()["detail"], (body, r.text)
+    r = client.post(f"/v1/sessions/{sid}/turns", content=b"{not json", headers={**key, "Content-Type": "application/json"})
+    assert r.status_code == 400 and "malformed JSON" in r.json()["detail"]
+    assert client.get(f"/v1/sessions/{sid}", headers=other_key).status_code == 404
+    assert client.post(f"/v1/sessions/{sid}/start", headers=other_key).status_code == 404
+    assert client.get("/v1/me", headers={"X-Participant-Key": "nope"}).status_code == 404
+    assert snapshot(app) == before
+    # a finished session refuses more turns
+    for k, (cube, slot) in enumerate([("orange", "A"), ("blue", "B")], start=1):
+        assert client.post(f"/v1/sessions/{sid}/turns", json={"turn": k, "cube": cube, "slot": slot}, headers=key).status_code == 200
+    done = snapshot(app)
+    r = client.post(f"/v1/sessions/{sid}/turns", json={"turn": 3, "pass": True}, headers=key)
+    assert r.status_code == 409 and "is finished" in r.json()["detail"]
+    assert client.post(f"/v1/sessions/{sid}/start", headers=key).status_code == 409
+    assert snapshot(app) == done
+    assert client.get("/healthz").json() == {"ok": True, "database": {"writable": True, "reason": None, "journal_mode": "wal"}}
+
+
+def test_pages_are_served(client):
+    assert "participant.js" in client.get("/").text
+    assert "experimenter.js" in client.get("/experimenter").text
+    assert client.get("/static/participant.js").status_code == 200
+
+
+def test_repeated_decisions_are_served_from_the_cache_with_the_same_answer(client, app):
+    body = {"case": "C2", "human_action": "w", "task": {"robot_times": [60, 20, 60]}}
+    first = client.post("/v1/decide", json=body)
+    second = client.post("/v1/decide", json=body)
+    assert first.status_code == second.status_code == 200
+    assert first.content == second.content and first.headers["content-type"] == second.headers["content-type"]
+    assert second.json()["robot_action"] == "g"
+    for _ in range(2):  # an error is never cached: it is checked again and explained each time
+        r = client.post("/v1/decide", json={"case": "C3", "human_action": "w"})
+        assert r.status_code == 422 and "C3 needs the human model" in r.json()["detail"]
+
+
+# -- blinding ---------------------------------------------------------------------------------------
+def keys_and_values(doc, keys=None, values=None):
+    keys = set() if keys is None else keys
+    values = [] if values is None else values
+    if isinstance(doc, dict):
+        for k, v in doc.items():
+            keys.add(k)
+            keys_and_values(v, keys, values)
+    elif isinstance(doc, list):
+        for v in doc:
+            keys_and_values(v, keys, values)
+    else:
+        values.append(doc)
+    return keys, values
+
+
+@pytest.mark.parametrize("case, model", [("C2", {}), ("C3", {"i1": 0.6, "i2": 0.2})])
+def test_participants_never_see_the_condition_nor_the_utilities(client, case, model):
+    doc, key, sid = participant(client, case=case, **model)
+    seen = [client.get("/v1/me", headers=key), client.post(f"/v1/sessions/{sid}/start", headers=key),
+            client.get(f"/v1/sessions/{sid}", headers=key)]
+    for k, (cube, slot) in enumerate([("blue", "A"), ("orange", "A"), ("blue", "B")], start=1):
+        seen.append(client.post(f"/v1/sessions/{sid}/turns", json={"turn": k, "cube": cube, "slot": slot}, headers=key))
+        if seen[-1].json()["state"]["status"] == "finished":
+            break
+    seen.append(client.get(f"/v1/sessions/{sid}", headers=key))
+    for r in seen:
+        assert r.status_code == 200, r.text
+        keys, values = keys_and_values(r.json())
+        assert not keys & {"case", "i1", "i2", "utilities", "t_C1", "t_C2", "case_name"}, (r.request.url, keys)
+        assert case not in values and 0.6 not in values, (r.request.url, values)
+    explained = [r.json()["turn"]["robot_explains"] for r in seen[3:5]]
+    assert explained[0] == "The blue cube was not in its place, so the robot took it off slot A."
+    assert explained[1] in ("Your orange cube is in its place, so the robot passes its turn and lets you go on.",  # C2 waits
+                            "Your orange cube is in its place, and the robot put the blue cube in its place, slot B.")
+    # the experimenter sees all of it
+    detail = client.get(f"/v1/admin/sessions/{sid}", headers=ADMIN).json()
+    assert detail["case"] == case and detail["turns"][0]["utilities"] is not None
+    if case == "C3":
+        assert detail["i1"] == 0.6 and detail["turns"][0]["t_C1"] is not None
+
+
+# -- the turn's deadline and retries ----------------------------------------------------------------
+class Clock:
+    def __init__(self, t: float = 1_000_000.0) -> None:
+        self.t = t
+
+    def __call__(self) -> float:
+        return self.t
+
+
+def test_a_reload_keeps_the_turns_deadline(app, client):
+    clock = app.state.study.clock = Clock()
+    _, key, sid = participant(client, turn_limit_s=20)
+    assert client.post(f"/v1/sessions/{sid}/start", headers=key).json()["turn_time_left_s"] == 20.0
+    clock.t += 12
+    again = client.post(f"/v1/sessions/{sid}/start", headers=key).json()  # a reload of the page
+    assert again["turn_time_left_s"] == pytest.approx(8.0) and again["resumes"] == 1
+    assert client.get(f"/v1/sessions/{sid}", headers=key).json()["turn_time_left_s"] == pytest.approx(8.0)
+    clock.t += 30
+    assert client.post(f"/v1/sessions/{sid}/start", headers=key).json()["turn_time_left_s"] == 0.0
+    late = client.post(f"/v1/sessions/{sid}/turns", json={"turn": 1, "cube": "orange", "slot": "A"}, headers=key).json()
+    assert late["turn"]["human_action"] == "w" and late["turn"]["timed_out"] is True
+    assert late["turn"]["robot_explains"].startswith("Time was up, so your turn passed.")
+
+
+def test_the_same_turn_sent_again_gets_the_same_answer_and_another_move_is_refused(app, client):
+    _, key, sid = participant(client)
+    client.post(f"/v1/sessions/{sid}/start", headers=key)
+    first = client.post(f"/v1/sessions/{sid}/turns", json={"turn": 1, "cube": "blue", "slot": "A"}, headers=key)
+    again = client.post(f"/v1/sessions/{sid}/turns", json={"turn": 1, "cube": "blue", "slot": "A"}, headers=key)
+    assert first.status_code == again.status_code == 200
+    assert first.json()["turn"] == again.json()["turn"] and (first.json()["replayed"], again.json()["replayed"]) == (False, True)
+    before = snapshot(app)
+    other = client.post(f"/v1/sessions/{sid}/turns", json={"turn": 1, "pass": True}, headers=key)
+    assert other.status_code == 409 and "already recorded with another move" in other.json()["detail"]
+    assert snapshot(app) == before and len(before["turns"]) == 1
+
+
+# -- strict validation --------------------------------------------------------------------------------
+@pytest.mark.parametrize("body, message", [
+    ({"turn": 1, "pass": "yes"}, "pass: Input should be a valid boolean (got 'yes')"),
+    ({"turn": 1, "pass": 1}, "pass: Input should be a valid boolean (got 1)"),
+    ({"turn": "1", "pass": True}, "turn: Input should be a valid integer (got '1')"),
+    ({"turn": True, "pass": True}, "turn: Input should be a valid integer (got True)"),
+    ({"turn": 1.0, "pass": True}, "turn: Input should be a valid integer"),
+    ({"turn": 0, "pass": True}, "turn: Input should be greater than or equal to 1"),
+    ({"turn": 1, "timeout": "true"}, "timeout: Input should be a valid boolean"),
+    ({"turn": 1, "cube": 7, "slot": "A"}, "cube: Input should be a valid string (got 7)"),
+    ({"turn": 1, "cube": "b" * 65, "slot": "A"}, "cube: String should have at most 64 characters"),
+    ({"turn": 1, "pass": True, "client_duration_s": "3"}, "client_duration_s: Input should be a valid number"),
+])
+def test_turns_are_validated_strictly(client, app, body, message):
+    _, key, sid = participant(client)
+    client.post(f"/v1/sessions/{sid}/start", headers=key)
+    before = snapshot(app)
+    r = client.post(f"/v1/sessions/{sid}/turns", json=body, headers=key)
+    assert r.status_code == 422 and message in r.json()["detail"], r.text
+    assert snapshot(app) == before
+
+
+@pytest.mark.parametrize("body, message", [
+    ({"case": "C3", "human_action": "g", "human_model": {"i1": True, "i2": 0.2}}, "human_model.i1: Input should be a valid number (got True)"),
+    ({"case": "C3", "human_action": "g", "human_model": {"i1": "0.6", "i2": 0.2}}, "human_model.i1: Input should be a valid number (got '0.6')"),
+    ({"case": "C2", "human_action": "g", "task": {"human_times": ["20", 0, 20]}}, "task.human_times.0: Input should be a valid number"),
+    ({"case": "C2", "human_action": "g", "task": {"human_times": [20] * 1000}}, "task.human_times: List should have at most 3 items"),
+    ({"case": "c2", "human_action": "g"}, "case: Input should be 'C1', 'C2' or 'C3' (got 'c2')"),
+])
+def test_decisions_are_validated_strictly(client, body, message):
+    r = client.post("/v1/decide", json=body)
+    assert r.status_code == 422 and message in r.json()["detail"], r.text
+
+
+def test_a_body_that_is_not_json_is_refused_without_echoing_it(client):
+    body = b"case=C2&human_action=g&" + b"x" * 60_000
+    for ctype in ("text/plain", "application/x-www-form-urlencoded", None):
+        headers = {} if ctype is None else {"Content-Type": ctype}
+        r = client.post("/v1/decide", content=body, headers=headers)
+        assert r.status_code == 415, r.text
+        assert len(r.content) < 300 and b"xxxx" not in r.content
+        assert "must be JSON" in r.json()["detail"]
+    # a JSON body that is not an object: the message shows the value shortened
+    r = client.post("/v1/decide", content=json.dumps("y" * 60_000), headers={"Content-Type": "application/json"})
+    assert r.status_code == 422 and len(r.content) < 400, r.text
+
+
+# -- headers and tokens ----------------------------------------------------------------------------
+def test_every_answer_carries_the_security_headers(client):
+    answers = [client.get("/"), client.head("/"), client.get("/experimenter"), client.get("/static/participant.js"),
+               client.get("/healthz"), client.post("/v1/decide", json={"case": "C2", "human_action": "g"}),
+               client.post("/v1/decide", json={"case": "C2", "human_action": "g"}),  # from the answer cache
+               client.get("/v1/me"), client.get("/v1/admin/sessions"),
+               client.post("/v1/decide", content=b"x" * 70_000, headers={"Content-Type": "application/json"})]
+    for r in answers:
+        csp = r.headers.get("content-security-policy", "")
+        assert "frame-ancestors 'none'" in csp and "script-src 'self'" in csp and "default-src 'none'" in csp, (r.url, r.headers)
+        assert r.headers.get("x-content-type-options") == "nosniff" and r.headers.get("x-frame-options") == "DENY"
+    assert [r.status_code for r in answers[-4:]] == [200, 404, 401, 413]
+
+
+def test_head_of_the_pages_answers(client):
+    for path in ("/", "/experimenter", "/healthz"):
+        r = client.head(path)
+        assert r.status_code == 200 and r.content == b"", path
+
+
+@pytest.mark.parametrize("header, status", [
+    (f"Bearer {TOKEN}", 200), (f"bearer {TOKEN}", 200), (f"BEARER {TOKEN}", 200), (f"Bearer   {TOKEN}  ", 200),
+    (TOKEN, 401), (f"Basic {TOKEN}", 401), (f"Token {TOKEN}", 401), ("Bearer", 401), (f"Bearer {TOKEN}x", 401),
+    (f"Bearer {TOKEN[:-1]}", 401), ("", 401),
+])
+def test_only_a_bearer_token_is_accepted(client, header, status):
+    r = client.get("/v1/admin/sessions", headers={"Authorization": header})
+    assert r.status_code == status, (header, r.text)
+    if status == 401:
+        assert r.headers["www-authenticate"] == "Bearer"
+
+
+def test_experimenter_tokens_shorter_than_16_characters_are_refused(tmp_path):
+    from hrcopt.errors import HrcoptError
+
+    with pytest.raises(HrcoptError, match="at least 16 characters, got 15"):
+        create_app(tmp_path / "s.sqlite", "x" * 15)
+    assert not (tmp_path / "s.sqlite").exists()
+    assert len(create_app(tmp_path / "s.sqlite").state.token) >= 16  # the random one
+    create_app(tmp_path / "t.sqlite", "x" * 16)
+
+
+# -- the database: locked, read-only, damaged --------------------------------------------------------
+LOCK_HOLDER = """
+import sqlite3, sys
+con = sqlite3.connect(sys.argv[1], isolation_level=None)
+con.execute("BEGIN EXCLUSIVE")
+con.execute("UPDATE meta SET value = value")
+print("locked", flush=True)
+sys.stdin.readline()
+con.execute("ROLLBACK")
+"""
+
+
+def test_a_database_locked_by_another_process_gets_a_json_503_within_a_second(app, client, tmp_path):
+    import subprocess
+    import sys
+    import time
+
+    _, key, sid = participant(client)
+    client.post(f"/v1/sessions/{sid}/start", headers=key)
+    before = snapshot(app)
+    holder = subprocess.Popen([sys.executable, "-c", LOCK_HOLDER, str(tmp_path / "study.sqlite")],
+                              stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        writes = [("POST", f"/v1/sessions/{sid}/turns", {"json": {"turn": 1, "pass": True}, "headers": key}),
+                  ("POST", "/v1/admin/participants", {"json": {}, "headers": ADMIN})] * 3
+        for method, path, kw in writes:
+            t0 = time.monotonic()
+            r = client.request(method, path, **kw)
+            assert time.monotonic() - t0 < 1.0, path
+            assert r.status_code == 503 and r.headers["content-type"] == "application/json", (path, r.text)
+            assert "locked by another process" in r.json()["detail"] and "retry" in r.json()["detail"]
+            assert r.headers["retry-after"] == "1"
+        t0 = time.monotonic()
+        health = client.get("/healthz")
+        assert time.monotonic() - t0 < 1.0
+        assert health.status_code == 200 and health.json()["database"]["writable"] is False
+        assert "locked by another process" in health.json()["database"]["reason"]
+        decision = client.post("/v1/decide", json={"case": "C2", "human_action": "b", "task": {"robot_times": [61, 20, 61]}})
+        assert decision.status_code == 200 and decision.json()["robot_action"] == "c"
+        # reads go on (WAL): the participant's page and the experimenter's lists
+        for path, headers in ((f"/v1/sessions/{sid}", key), ("/v1/admin/sessions", ADMIN)):
+            t0 = time.monotonic()
+            assert client.get(path, headers=headers).status_code == 200 and time.monotonic() - t0 < 1.0
+    finally:
+        holder.communicate("\n", timeout=10)
+    assert snapshot(app) == before  # nothing was half-done
+    r = client.post(f"/v1/sessions/{sid}/turns", json={"turn": 1, "pass": True}, headers=key)
+    assert r.status_code == 200 and client.get("/healthz").json()["database"]["writable"] is True
+
+
+def test_an_archived_read_only_database_can_be_read_and_never_written(tmp_path, make_read_only):
+    folder = tmp_path / "archive"
+    folder.mkdir()
+    app = create_app(folder / "study.sqlite", TOKEN, robot_delay_s=0.0)
+    client = TestClient(app)
+    doc, key, sid = participant(client)
+    client.post(f"/v1/sessions/{sid}/start", headers=key)
+    client.post(f"/v1/sessions/{sid}/turns", json={"turn": 1, "cube": "blue", "slot": "A"}, headers=key)
+    app.state.store.close()
+    make_read_only(folder)
+    archived = TestClient(create_app(folder / "study.sqlite", TOKEN, robot_delay_s=0.0))
+    health = archived.get("/healthz").json()["database"]
+    assert health["writable"] is False and "read-only" in health["reason"]
+    listed = archived.get("/v1/admin/sessions", headers=ADMIN)
+    assert listed.status_code == 200 and [s["id"] for s in listed.json()] == [sid]
+    turns = archived.get("/v1/admin/export/turns.csv", headers=ADMIN)
+    assert turns.status_code == 200 and len(turns.text.strip().splitlines()) == 2
+    assert archived.get(f"/v1/sessions/{sid}", headers=key).json()["next_turn"] == 2
+    for r in (archived.post("/v1/admin/participants", json={}, headers=ADMIN),
+              archived.post(f"/v1/sessions/{sid}/turns", json={"turn": 2, "pass": True}, headers=key)):
+        assert r.status_code == 503 and "read-only" in r.json()["detail"], r.text
+    assert sorted(p.name for p in folder.iterdir()) == ["study.sqlite"]
+
+
+def test_a_database_damaged_while_serving_gives_one_clear_503(app, client, tmp_path):
+    import sqlite3
+
+    for _ in range(20):
+        participant(client)
+    db = tmp_path / "study.sqlite"
+    con = sqlite3.connect(db)
+    con.execute("PRAGMA wal_checkpoint(TRUNCATE)")
+    con.close()
+    size = db.stat().st_size
+    with db.open("r+b") as fh:  # keep the header, damage every page after the first
+        fh.seek(4096)
+        fh.write(bytes(range(256)) * ((size - 4096) // 256))
+    for method, path in (("GET", "/v1/admin/sessions"), ("GET", "/v1/admin/participants"), ("GET", "/v1/admin/report"),
+                         ("GET", "/v1/admin/export/turns.csv"), ("POST", "/v1/admin/participants")):
+        r = client.request(method, path, json={} if method == "POST" else None, headers=ADMIN)
+        assert r.status_code == 503 and r.headers["content-type"] == "application/json", (path, r.text)
+        assert r.json()["detail"] == ("the study database 'study.sqlite' is damaged or not a study database "
+                                      "(database disk image is malformed)"), r.text
+    assert client.post("/v1/decide", json={"case": "C1", "human_action": "g"}).status_code == 200
+
+
+# -- exports ------------------------------------------------------------------------------------------
+def test_the_participants_table_leaves_out_access_keys_unless_asked(client):
+    doc, _, _ = participant(client)
+    plain = client.get("/v1/admin/export/participants.csv", headers=ADMIN).text
+    assert "access_key" not in plain and doc["access_key"] not in plain and doc["id"] in plain
+    with_keys = client.get("/v1/admin/export/participants.csv?access_keys=true", headers=ADMIN).text
+    assert with_keys.splitlines()[0].startswith("id,access_key,") and doc["access_key"] in with_keys
+
+
+def test_the_experimenter_lists_are_paged(client):
+    for _ in range(7):
+        participant(client)
+    r = client.get("/v1/admin/participants?limit=3&offset=5", headers=ADMIN)
+    everyone = client.get("/v1/admin/participants", headers=ADMIN).json()
+    assert r.status_code == 200 and r.headers["x-total-count"] == "7" and r.json() == everyone[5:8]
+    sessions = client.get("/v1/admin/sessions?limit=2", headers=ADMIN)
+    assert len(sessions.json()) == 2 and sessions.headers["x-total-count"] == "7"
+    bad = client.get("/v1/admin/sessions?limit=0", headers=ADMIN)
+    assert bad.status_code == 422 and "limit: Input should be greater than or equal to 1" in bad.json()["detail"]
+
+
+# -- the OpenAPI description --------------------------------------------------------------------------
+def test_the_openapi_description_is_true_to_the_errors(client):
+    spec = client.get("/openapi.json").json()
+    schemas = spec["components"]["schemas"]
+    assert "HTTPValidationError" not in schemas and schemas["ErrorOut"]["required"] == ["detail"]
+    expected = {
+        ("post", "/v1/decide"): {"200", "400", "413", "415", "422"},
+        ("post", "/v1/sessions/{session_id}/turns"): {"200", "400", "404", "409", "413", "415", "422", "503"},
+        ("post", "/v1/sessions/{session_id}/start"): {"200", "404", "409", "413", "415", "503"},
+        ("get", "/v1/me"): {"200", "404", "503"},
+        ("post", "/v1/admin/participants"): {"201", "400", "401", "413", "415", "422", "503"},
+        ("get", "/v1/admin/export/{name}"): {"200", "401", "404", "422", "503"},
+        ("get", "/healthz"): {"200"},
+    }
+    for (method, path), statuses in expected.items():
+        responses = spec["paths"][path][method]["responses"]
+        assert set(responses) == statuses, (method, path, set(responses))
+        for status, answer in responses.items():
+            if status[0] in "45":
+                assert answer["content"]["application/json"]["schema"] == {"$ref": "#/components/schemas/ErrorOut"}
+    # the participant's answers have no field for the condition
+    for name in ("SessionState", "ParticipantSession", "TurnView", "MeOut"):
+        assert not set(schemas[name]["properties"]) & {"case", "i1", "i2", "utilities", "t_C1", "t_C2"}, name

@@ -1,0 +1,243 @@
+"""The participant and experimenter pages in a real headless Chromium (Debian's
+/usr/bin/chromium through Playwright) against a real ``hrcopt serve``: a participant plays a
+whole puzzle with the keyboard alone (access code, cubes, slots, the robot's answers, the turn
+history), with legible labels on every cube and a visible focus; a turn left to the clock is a
+pass and a reload keeps the turn's deadline; a server that goes away shows "connection lost,
+retrying" and the turn is recorded once it is back; the experimenter page asks for a token,
+clears it from the address bar, creates participants and pages its lists."""
+
+from __future__ import annotations
+
+import re
+import sqlite3
+import time
+from pathlib import Path
+
+import httpx
+import pytest
+
+from hrcopt.study.colours import contrast_ratio
+from tests.service.conftest import ADMIN, TOKEN, free_port, start_server, stop_server
+
+CHROMIUM = Path("/usr/bin/chromium")
+ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update", "--disable-sync",
+        "--no-first-run"]
+
+pytestmark = pytest.mark.skipif(not CHROMIUM.exists(), reason="Debian's chromium is not installed at /usr/bin/chromium "
+                                                              "(apt-get install chromium; .ci/run installs it)")
+
+
+@pytest.fixture
+def server(tmp_path):
+    db, port = tmp_path / "study.sqlite", free_port()
+    proc = start_server(db, port, "--robot-delay", "0.5")
+    state = {"proc": proc}
+    yield f"http://127.0.0.1:{port}", db, port, state
+    stop_server(state["proc"])
+
+
+@pytest.fixture
+def browser():
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as pw:
+        b = pw.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=ARGS)
+        yield b
+        b.close()
+
+
+def new_participant(base: str, **body) -> dict:
+    r = httpx.post(f"{base}/v1/admin/participants", json=body, headers=ADMIN)
+    assert r.status_code == 201, r.text
+    return r.json()
+
+
+def expect():
+    from playwright.sync_api import expect as playwright_expect
+
+    return playwright_expect
+
+
+def tab_to(page, selector: str, limit: int = 30) -> None:
+    """Press Tab until the element matching ``selector`` has the focus."""
+    for _ in range(limit):
+        page.keyboard.press("Tab")
+        if page.locator(f"{selector}:focus").count():
+            return
+    raise AssertionError(f"Tab never reached {selector}")
+
+
+def rgb(css: str) -> str:
+    r, g, b = (int(v) for v in re.findall(r"\d+", css)[:3])
+    return f"#{r:02x}{g:02x}{b:02x}"
+
+
+def place_with_keyboard(page, cube: str, slot: str) -> None:
+    expect()(page.locator("body")).to_have_attribute("data-phase", "human", timeout=10_000)
+    tab_to(page, f"#free [data-cube='{cube}']")
+    page.keyboard.press("Enter")  # choose the cube: the focus moves to the first empty slot
+    expect()(page.locator(f"#free [data-cube='{cube}']")).to_have_attribute("aria-pressed", "true")
+    if not page.locator(f"#board [data-slot='{slot}']:focus").count():
+        tab_to(page, f"#board [data-slot='{slot}']")
+    page.keyboard.press("Space")
+
+
+def test_a_participant_plays_a_whole_puzzle_with_the_keyboard_only(server, browser, tmp_path):
+    base, db, _, _ = server
+    p = new_participant(base, case="C2", puzzles=["puzzle-2"])  # orange -> A, blue -> B
+    page = browser.new_page()
+    page.goto(f"{base}/")
+    assert page.locator("meta[name='viewport']").count() == 1
+    expect()(page.locator("#key")).to_be_focused()
+    page.keyboard.type(p["access_key"])
+    page.keyboard.press("Enter")  # Enter submits the access code
+    expect()(page.locator("#overview")).to_be_visible()
+    assert "puzzle-2" in page.inner_text("#protocol")
+    expect()(page.locator("#start")).to_be_focused()
+    page.keyboard.press("Enter")
+    expect()(page.locator("#game")).to_be_visible()
+    assert page.inner_text("#puzzle-name") == "Puzzle two (2 cubes)"
+    # the cubes and the slots are buttons with names a screen reader says
+    assert page.get_by_role("button", name="orange cube").count() == 1 and page.get_by_role("button", name="slot A, empty").count() == 1
+    for cube in page.locator("#free .cube").all():  # WCAG AA contrast of the label on the cube
+        colours = cube.evaluate("e => [getComputedStyle(e).color, getComputedStyle(e).backgroundColor]")
+        assert contrast_ratio(rgb(colours[0]), rgb(colours[1])) >= 4.5, colours
+    tab_to(page, "#free [data-cube='blue']")
+    assert page.locator(":focus").evaluate("e => getComputedStyle(e).outlineStyle") != "none"  # a visible focus
+    page.keyboard.press("Shift+Tab")
+
+    place_with_keyboard(page, "blue", "A")  # an error: the robot corrects it
+    says = "The blue cube was not in its place, so the robot took it off slot A."
+    expect()(page.locator("#robot-says")).to_have_text(says, timeout=10_000)
+    # the words fit the board on the screen: the cube is already off the board
+    assert page.locator("#board .slot.filled").count() == 0 and page.locator("#free .cube").count() == 2
+    expect()(page.locator("body")).to_have_attribute("data-phase", "human")
+    assert page.inner_text("#task-time") == "80"
+    assert 15 <= int(page.inner_text("#clock").split()[0]) <= 20
+
+    place_with_keyboard(page, "orange", "A")  # good: the robot (C2) passes
+    expect()(page.locator("#robot-says")).to_have_text(
+        "Your orange cube is in its place, so the robot passes its turn and lets you go on.", timeout=10_000)
+    assert page.locator("#board [data-slot='A'] [data-cube='orange']").count() == 1
+    assert page.locator("#history li").all_inner_texts() == [
+        f"Turn 1: You put the blue cube in slot A. {says}",
+        "Turn 2: You put the orange cube in slot A. Your orange cube is in its place, so the robot passes its turn and lets you go on.",
+    ]
+    expect()(page.locator("body")).to_have_attribute("data-phase", "human")
+    assert page.inner_text("#task-time") == "120"
+
+    place_with_keyboard(page, "blue", "B")  # completes the puzzle
+    expect()(page.locator("#done")).to_be_visible(timeout=10_000)
+    assert page.inner_text("#done-time") == "140" and page.inner_text("#done-turns") == "3"
+    expect()(page.locator("#next")).to_be_focused()
+    page.keyboard.press("Enter")
+    expect()(page.locator("#all-done")).to_be_visible()
+
+    con = sqlite3.connect(db)
+    rows = con.execute("SELECT k, human_action, human_cube, human_slot, robot_action, robot_says, iteration_time_s, "
+                       "human_duration_s, client_duration_s, robot_shown_after_s FROM turns ORDER BY k").fetchall()
+    status = con.execute("SELECT status, finished_at IS NOT NULL FROM sessions").fetchone()
+    con.close()
+    assert [r[:7] for r in rows] == [
+        (1, "b", "blue", "A", "c", "Take the blue cube off slot A.", 80.0),
+        (2, "g", "orange", "A", "w", "I pass my turn.", 40.0),
+        (3, "g", "blue", "B", None, None, 20.0),
+    ]
+    assert all(0 <= r[7] < 20 and r[8] is not None for r in rows)
+    assert [r[9] for r in rows] == [0.5, 0.5, 0.0]
+    assert status == ("finished", 1)
+
+    from hrcopt.cli.main import run_app
+
+    out = tmp_path / "report"
+    assert run_app(["study", "report", "--db", str(db), "--out", str(out)]) == 0
+    sessions = (out / "sessions.csv").read_text().splitlines()
+    totals = dict(zip(sessions[0].split(","), sessions[1].split(",")))
+    assert (totals["human_actions"], totals["measured_total_s"], totals["deduced_total_s"]) == ("bgg", "140.0", "160.0")
+
+
+@pytest.mark.slow
+def test_a_turn_left_to_the_clock_is_a_pass_and_a_reload_keeps_the_deadline(server, browser):
+    base, db, _, _ = server
+    p = new_participant(base, case="C2", puzzles=["puzzle-2"], turn_limit_s=3)
+    page = browser.new_page()
+    page.goto(f"{base}/#key={p['access_key']}")
+    expect()(page.locator("#overview")).to_be_visible()
+    assert "#key" not in page.url  # the access code is taken out of the address bar
+    page.keyboard.press("Enter")  # the start button has the focus
+    # nobody plays: after 3 s the turn passes and the robot (after w: good) places a cube
+    expect()(page.locator("#robot-says")).to_have_text(
+        "Time was up, so your turn passed. The robot put the orange cube in its place, slot A.", timeout=10_000)
+    time.sleep(1.5)  # of the second turn's 3 s
+    page.reload()  # the session resumes where it was, with the turn's deadline kept
+    expect()(page.locator("body")).to_have_attribute("data-phase", "human")
+    assert int(page.inner_text("#clock").split()[0]) <= 2  # not 3 again
+    expect()(page.locator("#board [data-slot='A'] [data-cube='orange']")).to_have_count(1)
+    expect()(page.locator("#history li")).to_have_count(2, timeout=10_000)  # the second turn ran out too
+    con = sqlite3.connect(db)
+    rows = con.execute("SELECT human_action, timed_out, human_duration_s, robot_action FROM turns ORDER BY k").fetchall()
+    resumes = con.execute("SELECT resumes FROM sessions").fetchone()[0]
+    con.close()
+    assert rows[0] == ("w", 1, 3.0, "g") and rows[1][:2] == ("w", 1)
+    assert resumes == 1
+
+
+@pytest.mark.slow
+def test_a_server_that_goes_away_shows_connection_lost_and_the_turn_is_kept(server, browser):
+    base, db, port, state = server
+    p = new_participant(base, case="C2", puzzles=["puzzle-2"], turn_limit_s=120)
+    page = browser.new_page()
+    page.goto(f"{base}/#key={p['access_key']}")
+    expect()(page.locator("#overview")).to_be_visible()
+    page.keyboard.press("Enter")
+    expect()(page.locator("body")).to_have_attribute("data-phase", "human", timeout=10_000)
+    stop_server(state["proc"])  # the server goes away during the participant's turn
+    before = int(page.inner_text("#clock").split()[0])
+    time.sleep(2.2)
+    assert int(page.inner_text("#clock").split()[0]) <= before - 2  # the clock keeps running
+    place_with_keyboard(page, "blue", "A")
+    expect()(page.locator("#connection")).to_have_text("Connection lost, retrying…", timeout=10_000)
+    assert "Failed to fetch" not in page.inner_text("body")
+    state["proc"] = start_server(db, port, "--robot-delay", "0.5")
+    expect()(page.locator("#robot-says")).to_have_text("The blue cube was not in its place, so the robot took it off slot A.",
+                                                       timeout=20_000)
+    expect()(page.locator("#connection")).to_be_hidden()
+    con = sqlite3.connect(db)
+    rows = con.execute("SELECT k, human_action, human_cube FROM turns").fetchall()
+    con.close()
+    assert rows == [(1, "b", "blue")]  # recorded once, however often the page retried
+
+
+def test_the_experimenter_page_asks_for_the_token_creates_participants_and_pages(server, browser):
+    base, _, _, _ = server
+    page = browser.new_page()
+    page.goto(f"{base}/experimenter")
+    assert page.locator("meta[name='viewport']").count() == 1
+    expect()(page.locator("#auth")).to_be_visible()
+    expect()(page.locator("#work")).to_be_hidden()  # nothing else without a token
+    expect()(page.locator("#token")).to_be_focused()
+    page.keyboard.type("a-wrong-token-of-some-length")
+    page.keyboard.press("Enter")
+    expect()(page.locator("#auth-error")).to_contain_text("experimenter token missing or wrong")
+    expect()(page.locator("#work")).to_be_hidden()
+    for _ in range(11):
+        new_participant(base, puzzles=["puzzle-2"])
+    page.goto(f"{base}/experimenter#token={TOKEN}")
+    page.reload()
+    expect()(page.locator("#auth-state")).to_have_text("token accepted")
+    assert "#token" not in page.url  # the token is taken out of the address bar
+    expect()(page.locator("#page")).to_have_text("page 1 of 2 (11 participants)")
+    assert page.locator("#sessions tr").count() == 10
+    page.click("#next")
+    expect()(page.locator("#page")).to_have_text("page 2 of 2 (11 participants)")
+    assert page.locator("#sessions tr").count() == 1
+    page.select_option("#case", "C3")
+    page.fill("#i1", "0.6")
+    page.fill("#i2", "0.2")
+    page.click("#create")
+    expect()(page.locator("#created")).to_contain_text("Participant P-")
+    expect()(page.locator("#sessions tr")).to_have_count(6)  # the new one's five sessions, with the one before on page 2
+    text = page.inner_text("#sessions")
+    assert "training-1" in text and "C3 (0.6, 0.2)" in text
+    listed = httpx.get(f"{base}/v1/admin/participants?offset=11", headers=ADMIN).json()
+    assert len(listed) == 1 and [s["kind"] for s in listed[0]["sessions"]] == ["training"] * 2 + ["study"] * 3
