@@ -14,6 +14,7 @@ Files written in the output folder:
 * Figures (PNG): ``gaps_pass{t}s`` (largest and mean gap per configuration), ``times_{n}cubes_1to{k}_pass{t}s``
   (the four robots' times per human, the configurations of Figures 7 and S2) and
   ``errors_{n}cubes_1to{k}`` (Eq. 17 against the expected-errors reduction, Figure 8's configuration).
+  Every figure marks its maximum; series that coincide are drawn once with both names.
 """
 
 from __future__ import annotations
@@ -29,7 +30,9 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
+from matplotlib.patches import Rectangle  # noqa: E402
 
+from hrcopt.files import atomic_write  # noqa: E402
 from hrcopt.sim.adaptive import AdaptiveResult  # noqa: E402
 from hrcopt.sim.optimal import Comparison, headline  # noqa: E402
 
@@ -84,14 +87,44 @@ def headline_document(comparisons: Sequence[Comparison], adaptive: Sequence[Adap
 
 def _save(fig: Figure, path: Path) -> Path:
     FigureCanvasAgg(fig)
-    fig.savefig(path, dpi=110)
-    return path
+    return atomic_write(path, lambda p: fig.savefig(p, format="png", dpi=110))
+
+
+#: the gid of the artist that marks a figure's maximum (as in :mod:`hrcopt.report.figures`)
+MAXIMUM = "maximum"
+
+
+def _mark_maximum(ax, x: float, y: float, text: str) -> None:  # noqa: ANN001 - a matplotlib Axes
+    ax.plot([x], [y], "*", color="#d62728", markeredgecolor="k", markersize=15, zorder=6, gid=MAXIMUM)
+    ax.annotate(text, xy=(x, y), xytext=(10, -10), textcoords="offset points", ha="left", va="top", fontsize=8,
+                bbox=dict(boxstyle="round", fc="white", ec="0.6"), arrowprops=dict(arrowstyle="->"), zorder=7)
+
+
+def plot_series(ax, x: np.ndarray, series: Sequence[tuple[str, np.ndarray, str]]) -> list[str]:  # noqa: ANN001
+    """Plot (label, values, style) series; series equal to an earlier one are drawn once, with
+    the labels joined ("A = B"), so that no line hides under another with its own legend
+    entry. Returns the legend labels drawn."""
+    groups: list[tuple[list[str], np.ndarray, str]] = []
+    for label, values, style in series:
+        values = np.asarray(values, dtype=float)
+        for group in groups:
+            if group[1].shape == values.shape and np.allclose(group[1], values, equal_nan=True, atol=1e-9):
+                group[0].append(label)
+                break
+        else:
+            groups.append(([label], values, style))
+    labels = []
+    for names, values, style in groups:
+        label = names[0] if len(names) == 1 else " = ".join(names) + " (identical here)"
+        ax.plot(x, values, style, ms=3, lw=1, label=label)
+        labels.append(label)
+    return labels
 
 
 def gaps_figure(gaps: pd.DataFrame, pass_time: float, correction: str) -> Figure:
     rows = gaps[(gaps["human_pass_time"] == pass_time) & (gaps["correction"] == correction)]
-    fig = Figure(figsize=(10, 4))
-    for k, (column, title) in enumerate((("largest_gap_pct", "largest"), ("mean_gap_pct", "mean"))):
+    fig = Figure(figsize=(10, 4), layout="constrained")
+    for k, (column, title) in enumerate((("largest_gap_pct", "Largest"), ("mean_gap_pct", "Mean"))):
         ax = fig.add_subplot(1, 2, k + 1)
         table = rows.pivot(index="cubes", columns="ratio", values=column)
         image = ax.imshow(table.values, cmap="viridis", aspect="auto", origin="lower")
@@ -99,12 +132,18 @@ def gaps_figure(gaps: pd.DataFrame, pass_time: float, correction: str) -> Figure
         ax.set_yticks(range(table.shape[0]), [str(c) for c in table.index])
         for i in range(table.shape[0]):
             for j in range(table.shape[1]):
-                ax.text(j, i, f"{table.values[i, j]:.1f}", ha="center", va="center", color="w", fontsize=8)
+                value = table.values[i, j]
+                ax.text(j, i, f"{value:.1f}", ha="center", va="center", fontsize=8,
+                        color="k" if image.norm(value) > 0.6 else "w")
+        i, j = np.unravel_index(np.nanargmax(table.values), table.shape)
+        ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, ec="#d62728", lw=3, gid=MAXIMUM))
+        ax.annotate(f"maximum {table.values[i, j]:.1f} %", xy=(j, i - 0.5), xytext=(0, -4), textcoords="offset points",
+                    ha="center", va="top", fontsize=8, bbox=dict(boxstyle="round", fc="white", ec="#d62728"))
         ax.set_xlabel("t_h / t_r")
         ax.set_ylabel("cubes")
-        ax.set_title(f"{title} gap C3 -> optimum (%), {pass_time:g} s passes")
-        fig.colorbar(image, ax=ax)
-    fig.tight_layout()
+        ax.set_title(f"{title} gap C3 -> optimum (% of C3's time)\n{pass_time:g} s human passes, {correction} corrections",
+                     fontsize=9)
+        fig.colorbar(image, ax=ax, label="gap (%)")
     return fig
 
 
@@ -112,44 +151,59 @@ def times_figure(frame: pd.DataFrame, adaptive: pd.DataFrame | None, cubes: int,
                  correction: str) -> Figure:
     rows = frame[(frame["cubes"] == cubes) & (frame["ratio"] == ratio) & (frame["human_pass_time"] == pass_time)
                  & (frame["correction"] == correction)].reset_index(drop=True)
-    fig = Figure(figsize=(11, 4.5))
+    fig = Figure(figsize=(11, 4.5), layout="constrained")
     ax = fig.add_subplot(1, 1, 1)
     x = np.arange(len(rows))
-    for case, style in (("C1", "o-"), ("C3", "s-"), ("optimal", "^-")):
-        ax.plot(x, rows[f"time_{case}"], style, ms=3, lw=1, label=f"{case} (exact)")
+    plot_series(ax, x, [(f"{case} (exact)", rows[f"time_{case}"].to_numpy(), style)
+                        for case, style in (("C1", "o-"), ("C3", "s-"), ("optimal", "^-"))])
     if adaptive is not None and len(adaptive):
         a = adaptive[(adaptive["cubes"] == cubes) & (adaptive["ratio"] == ratio) & (adaptive["human_pass_time"] == pass_time)]
         if len(a):
             merged = rows.merge(a, on=["I1", "I2"], how="left")
             for planner, part in merged.groupby("planner"):
                 ax.plot(x[: len(part)], part["adaptive_mean"], "x", ms=4, label=f"adaptive {planner} (Monte Carlo)")
+    if len(rows):
+        k = int(np.argmax(rows["gap_C3_optimal_s"].to_numpy()))
+        _mark_maximum(ax, x[k], rows["time_C3"].iloc[k],
+                      f"largest gap C3 -> optimum: {rows['gap_C3_optimal_s'].iloc[k]:.1f} s "
+                      f"({rows['gap_C3_optimal_pct'].iloc[k]:.1f} %) at I1 = {rows['I1'].iloc[k]:g}, I2 = {rows['I2'].iloc[k]:g}")
     ax.set_yscale("log")
     ax.set_xticks(x, [f"{a:g},{b:g}" for a, b in zip(rows["I1"], rows["I2"])], rotation=90, fontsize=6)
     ax.set_xlabel("human (I1, I2)")
     ax.set_ylabel("expected time to completion (s)")
-    ax.set_title(f"{cubes} cubes, t_h/t_r = 1/{ratio:g}, human pass {pass_time:g} s")
+    ax.set_title(f"Expected time to completion of each robot: {cubes} cubes, t_h/t_r = 1/{ratio:g}, human pass {pass_time:g} s")
     ax.legend(fontsize=8)
-    fig.tight_layout()
     return fig
 
 
 def errors_figure(frame: pd.DataFrame, cubes: int, ratio: float, pass_time: float, correction: str) -> Figure:
+    """Eq. 17 for C1's own games and for C3's, against the reduction of the expected number of
+    human errors per task (C3 and the optimum against C1). Eq. 17 of C1 is not 0 although C1
+    does not change the human: the metric depends on when a game stops. Series that are equal
+    (at 1:1 C3 plays C1's games) are drawn once with both names."""
     rows = frame[(frame["cubes"] == cubes) & (frame["ratio"] == ratio) & (frame["human_pass_time"] == pass_time)
                  & (frame["correction"] == correction)].reset_index(drop=True)
-    fig = Figure(figsize=(11, 4.5))
+    fig = Figure(figsize=(11, 4.8), layout="constrained")
     ax = fig.add_subplot(1, 1, 1)
     x = np.arange(len(rows))
-    ax.plot(x, rows["eq17_C1_pct"], "o-", ms=3, lw=1, label="Eq. 17 of C1 against itself (should be 0)")
-    ax.plot(x, rows["eq17_C3_pct"], "s-", ms=3, lw=1, label="Eq. 17 of C3 (the paper's metric)")
-    ax.plot(x, rows["error_reduction_C3_pct"], "^-", ms=3, lw=1, label="C3: reduction of expected errors per task vs C1")
-    ax.plot(x, rows["error_reduction_optimal_pct"], "v-", ms=3, lw=1, label="optimum: reduction of expected errors vs C1")
+    plot_series(ax, x, [
+        ("Eq. 17 of C1's games (the human does not change, yet not 0)", rows["eq17_C1_pct"].to_numpy(), "o-"),
+        ("Eq. 17 of C3's games (the paper's metric)", rows["eq17_C3_pct"].to_numpy(), "s--"),
+        ("C3: reduction of expected errors per task vs C1", rows["error_reduction_C3_pct"].to_numpy(), "^-"),
+        ("optimum: reduction of expected errors per task vs C1", rows["error_reduction_optimal_pct"].to_numpy(), "v:"),
+    ])
+    if len(rows):
+        k = int(np.nanargmax(rows["eq17_C3_pct"].to_numpy()))
+        _mark_maximum(ax, x[k], rows["eq17_C3_pct"].iloc[k],
+                      f"maximum of Eq. 17 (C3): {rows['eq17_C3_pct'].iloc[k]:.1f} % at I1 = {rows['I1'].iloc[k]:g}, "
+                      f"I2 = {rows['I2'].iloc[k]:g}")
     ax.axhline(0, color="k", lw=0.5)
     ax.set_xticks(x, [f"{a:g},{b:g}" for a, b in zip(rows["I1"], rows["I2"])], rotation=90, fontsize=6)
     ax.set_xlabel("human (I1, I2)")
-    ax.set_ylabel("%")
-    ax.set_title(f"human errors, {cubes} cubes, t_h/t_r = 1/{ratio:g}, human pass {pass_time:g} s")
+    ax.set_ylabel("human-error reduction (%)")
+    ax.set_title(f"Human-error reduction: Eq. 17 against expected errors per task, {cubes} cubes, t_h/t_r = 1/{ratio:g}, "
+                 f"human pass {pass_time:g} s")
     ax.legend(fontsize=8)
-    fig.tight_layout()
     return fig
 
 

@@ -3,8 +3,10 @@ configuration and the paper's Figures 7, 8, S2 and S3. Nothing here recomputes a
 
 The authors' figures (construction_game.py): for the time difference D_C1 - D_C3, the time
 improvement (Eq. 16) and the human-error reduction (Eq. 17), a 2-D figure with one line per I1
-against I2 (each line annotated "I1 = ...") and a 3-D scatter over (I1, I2). The paper's
-figures are the 2-D ones of given configurations, with the paper's axis titles.
+against I2 (each line annotated "I1 = ...", coloured by I1 on a sequential colour map with its
+colour bar) and a 3-D scatter over (I1, I2) (coloured by the value, with its colour bar). Every
+figure marks and labels its maximum, and its title names the quantity. The paper's figures
+are the 2-D ones of given configurations, with the paper's axis titles.
 """
 
 from __future__ import annotations
@@ -19,10 +21,10 @@ matplotlib.use("Agg", force=False)
 from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from hrcopt.report.tables import atomic_write  # noqa: E402
+from hrcopt.files import atomic_write  # noqa: E402
 from hrcopt.sim.result import PointResult  # noqa: E402
 
-__all__ = ["QUANTITIES", "PAPER_FIGURES", "PaperFigure", "lines_figure", "scatter_figure", "write_figure",
+__all__ = ["QUANTITIES", "PAPER_FIGURES", "PaperFigure", "best_point", "lines_figure", "scatter_figure", "write_figure",
            "authors_figures", "paper_figure"]
 
 FORMATS = ("png", "svg")
@@ -30,12 +32,19 @@ FORMATS = ("png", "svg")
 
 @dataclass(frozen=True)
 class Quantity:
+    """A quantity of the results: its field, what the figures call it, and its unit."""
+
     key: str
+    title: str
     axis_2d: str
     axis_3d: str
+    unit: str
 
     def value(self, p: PointResult) -> float:
         return float(getattr(p, self.key))
+
+    def shown(self, value: float) -> str:
+        return f"{value:.1f} {self.unit}" if self.unit == "s" else f"{value:.1f} %"
 
 
 def _simulations(games: int | None) -> str:
@@ -44,16 +53,21 @@ def _simulations(games: int | None) -> str:
 
 QUANTITIES = {
     "time_difference": Quantity(
-        "time_difference",
-        "Difference between the average output time (seconds) obtained by case 1 and 3 over {n}",
-        "z : mean time with C1 - mean time with C3 (seconds)",
+        "time_difference", "Time saved by C3: mean time with C1 - mean time with C3",
+        "Difference between the average output time (seconds)\nobtained by case 1 and 3 over {n}",
+        "z : mean time with C1 - mean time with C3 (s)", "s",
     ),
-    "time_improvement": Quantity("time_improvement", "Percentage of the time improvement",
-                                 "z : Percentage of the time improvement"),
-    "human_error_reduction": Quantity("human_error_reduction",
-                                      "Percentage of human errors reduction obtained over {n}",
-                                      "z : Percentage of reduction of human errors"),
+    "time_improvement": Quantity("time_improvement", "Time improvement of C3 over C1 (Eq. 16)",
+                                 "Percentage of the time improvement", "z : Percentage of the time improvement", "%"),
+    "human_error_reduction": Quantity("human_error_reduction", "Human-error reduction of C3 (Eq. 17)",
+                                      "Percentage of human errors reduction\nobtained over {n}",
+                                      "z : Percentage of reduction of human errors", "%"),
 }
+
+#: the sequential colour map of I1 (0 ... 1): one colour per line, read off the colour bar
+I1_COLOURS = "viridis"
+#: the gid of the artist that marks a figure's maximum (for the tests, and for anyone editing the SVG)
+MAXIMUM = "maximum"
 
 
 def _by_i1(points: Sequence[PointResult]) -> dict[float, list[PointResult]]:
@@ -63,49 +77,75 @@ def _by_i1(points: Sequence[PointResult]) -> dict[float, list[PointResult]]:
     return {k: sorted(v, key=lambda q: q.i2) for k, v in sorted(lines.items())}
 
 
-def lines_figure(points: Sequence[PointResult], quantity: str, title: str, ylabel: str | None = None,
-                 mark: PointResult | None = None) -> Figure:
-    """One line per I1 value (x: I2), each annotated 'I1 = ...' at its last dot, and a legend."""
+def best_point(points: Sequence[PointResult], quantity: str) -> PointResult:
+    """The point where ``quantity`` is largest (the first one on a tie, in grid order)."""
+    q = QUANTITIES[quantity]
+    return max(points, key=q.value)
+
+
+def _where(p: PointResult) -> str:
+    return f"I\u2081 = {p.i1:g}, I\u2082 = {p.i2:g}, I\u2083 = {p.i3:.1f}"
+
+
+def lines_figure(points: Sequence[PointResult], quantity: str, title: str, ylabel: str | None = None) -> Figure:
+    """One line per I1 value (x: I2), coloured by I1 on a sequential colour map with its colour
+    bar, each annotated 'I1 = ...' at its last dot; the maximum is marked and labelled."""
+    from matplotlib import colormaps
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import Normalize
+
     q = QUANTITIES[quantity]
     games = points[0].games if points else None
-    fig = Figure(figsize=(12, 7), dpi=100)
+    fig = Figure(figsize=(12, 7), dpi=100, layout="constrained")
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
     ax.grid(True)
+    norm, cmap = Normalize(0.0, 1.0), colormaps[I1_COLOURS]
     for i1, line in _by_i1(points).items():
         xs = [p.i2 for p in line]
         ys = [q.value(p) for p in line]
-        ax.plot(xs, ys, "-o", markersize=4, label=f"I\u2081 = {i1:g}")
+        ax.plot(xs, ys, "-o", markersize=4, color=cmap(norm(i1)), label=f"I\u2081 = {i1:g}")
         ax.annotate(f"I\u2081 = {i1:g}", xy=(xs[-1], ys[-1]), xytext=(xs[-1] + 0.04, ys[-1]), fontsize=8,
                     arrowprops=dict(arrowstyle="-", lw=0.5))
-    if mark is not None:
-        y = q.value(mark)
-        ax.plot([mark.i2], [y], "k*", markersize=14, zorder=5)
-        ax.annotate(f"I\u2081 = {mark.i1:g}, I\u2082 = {mark.i2:g}, I\u2083 = {mark.i3:.1f}\n{y:.1f} %",
-                    xy=(mark.i2, y), xytext=(mark.i2 + 0.12, y * 0.93 if y else 1.0),
-                    arrowprops=dict(arrowstyle="->"), fontsize=10)
+    if points:
+        best = best_point(points, quantity)
+        y = q.value(best)
+        ax.plot([best.i2], [y], "*", color="#d62728", markeredgecolor="k", markersize=16, zorder=5, gid=MAXIMUM,
+                label="maximum")
+        ax.annotate(f"maximum {q.shown(y)}\n{_where(best)}", xy=(best.i2, y), xytext=(12, -28), textcoords="offset points",
+                    ha="left", va="top", fontsize=10, arrowprops=dict(arrowstyle="->"),
+                    bbox=dict(boxstyle="round", fc="white", ec="0.6"), zorder=6)
+    colorbar = fig.colorbar(ScalarMappable(norm, cmap), ax=ax, pad=0.01, fraction=0.04)
+    colorbar.set_label("I\u2081 of the line (P(human good action))")
     ax.set_xlabel("Values of I\u2082")
     ax.set_ylabel((ylabel or q.axis_2d).format(n=_simulations(games)), fontsize=9)
     ax.set_xlim(-0.03, 1.18)
     ax.set_title(title)
-    ax.legend(title="each line: one I\u2081", fontsize=8, ncol=2, loc="upper right")
-    fig.subplots_adjust(left=0.08, right=0.98, top=0.94, bottom=0.08)
     return fig
 
 
 def scatter_figure(points: Sequence[PointResult], quantity: str, title: str) -> Figure:
-    """The 3-D scatter over (I1, I2), coloured by the value."""
+    """The 3-D scatter over (I1, I2), coloured by the value, with its colour bar; the maximum
+    is marked and labelled."""
     q = QUANTITIES[quantity]
     fig = Figure(figsize=(10, 7), dpi=100)
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(projection="3d")
     z = [q.value(p) for p in points]
-    ax.scatter([p.i1 for p in points], [p.i2 for p in points], z, c=z, cmap="viridis")
+    dots = ax.scatter([p.i1 for p in points], [p.i2 for p in points], z, c=z, cmap="viridis", depthshade=False)
+    if points:
+        best = best_point(points, quantity)
+        y = q.value(best)
+        ax.scatter([best.i1], [best.i2], [y], marker="*", s=320, c="#d62728", edgecolors="k", depthshade=False, gid=MAXIMUM,
+                   zorder=5)
+        ax.text(best.i1, best.i2, y, f"  maximum {q.shown(y)}\n  {_where(best)}", fontsize=9, zorder=6)
+    colorbar = fig.colorbar(dots, ax=ax, shrink=0.7, pad=0.12)
+    colorbar.set_label(q.axis_3d.removeprefix("z : "))
     ax.set_xlabel("x : I\u2081", labelpad=10)
     ax.set_ylabel("y : I\u2082", labelpad=10)
     ax.set_zlabel(q.axis_3d, labelpad=10)
-    ax.set_title(title)
-    fig.subplots_adjust(left=0.0, right=0.92, top=0.95, bottom=0.03)
+    fig.suptitle(title, fontsize=12)
+    fig.subplots_adjust(left=0.0, right=0.95, top=0.9, bottom=0.03)
     return fig
 
 
@@ -122,9 +162,11 @@ def authors_figures(points: Sequence[PointResult], label: str, folder: Path, ste
     """The authors' six figures of one configuration: fig1/fig2 time difference (2-D, 3-D),
     fig3/fig4 time improvement, fig5/fig6 human-error reduction."""
     out = {}
+    games = points[0].games if points else None
     for k, quantity in enumerate(("time_difference", "time_improvement", "human_error_reduction")):
-        out[f"fig{2 * k + 1}"] = write_figure(lines_figure(points, quantity, label), folder, f"{stem}_fig{2 * k + 1}", formats)
-        out[f"fig{2 * k + 2}"] = write_figure(scatter_figure(points, quantity, label), folder, f"{stem}_fig{2 * k + 2}", formats)
+        title = f"{QUANTITIES[quantity].title}\n{label} ({_simulations(games)})"
+        out[f"fig{2 * k + 1}"] = write_figure(lines_figure(points, quantity, title), folder, f"{stem}_fig{2 * k + 1}", formats)
+        out[f"fig{2 * k + 2}"] = write_figure(scatter_figure(points, quantity, title), folder, f"{stem}_fig{2 * k + 2}", formats)
     return out
 
 
@@ -159,11 +201,10 @@ PAPER_FIGURES = (
 
 def paper_figure(points: Sequence[PointResult], figure: PaperFigure, folder: Path,
                  formats: Sequence[str] = FORMATS) -> dict[str, Path]:
-    """One of the paper's figures; Figure 7 marks its best dot with I1, I2, I3 as the paper does."""
-    q = QUANTITIES[figure.quantity]
-    best = max(points, key=q.value)
+    """One of the paper's figures, its maximum marked with I1, I2, I3 as the paper's Figure 7 does."""
     games = points[0].games
-    title = f"{figure.name}: {figure.cubes}-cube puzzle, t_h/t_r = 1/{figure.ratio:g} ({_simulations(games)})"
-    fig = lines_figure(points, figure.quantity, title, ylabel=figure.ylabel, mark=best if figure.name == "Figure 7" else None)
+    title = (f"{figure.name}: {QUANTITIES[figure.quantity].title}\n{figure.cubes}-cube puzzle, "
+             f"t_h/t_r = 1/{figure.ratio:g} ({_simulations(games)})")
+    fig = lines_figure(points, figure.quantity, title, ylabel=figure.ylabel)
     stem = figure.name.lower().replace(" ", "_")
     return write_figure(fig, folder, stem, formats)

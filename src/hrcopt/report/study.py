@@ -8,6 +8,7 @@ import csv
 from collections.abc import Sequence
 from pathlib import Path
 
+from hrcopt.files import atomic_write
 from hrcopt.study.analysis import CaseRun, PuzzleTimes, SessionComparison
 
 ACTION_NAMES = {"g": "good", "w": "wait", "b": "bad", "c": "correct"}
@@ -66,43 +67,63 @@ def table3_markdown(c: SessionComparison) -> str:
 
 
 def _write_csv(path: Path, rows: list[dict], columns: Sequence[str]) -> Path:
-    with path.open("w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=list(columns))
-        writer.writeheader()
-        writer.writerows(rows)
-    return path
+    def write(tmp: Path) -> None:
+        with tmp.open("w", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=list(columns))
+            writer.writeheader()
+            writer.writerows(rows)
+
+    return atomic_write(path, write)
 
 
-def plot_figure5(times: Sequence[PuzzleTimes], out_stem: Path, formats: Sequence[str] = ("png", "svg")) -> list[Path]:
-    """Figure 5: bars of the mean task time per puzzle, measured and deduced, std as error bars."""
-    import matplotlib
+#: one colour per case; a deduced run is the same colour, hatched
+CASE_COLOURS = {"C1": "#1f77b4", "C2": "#d95f02", "C3": "#1b9e77"}
+#: the gid of the artist that marks the figure's maximum (as in :mod:`hrcopt.report.figures`)
+MAXIMUM = "maximum"
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(max(4.0, 1.4 * len(times) + 2), 3.6), dpi=120)
-    xs = list(range(len(times)))
-    w = 0.38
+def figure5(times: Sequence[PuzzleTimes]):  # noqa: ANN201 - a matplotlib Figure
+    """Figure 5: bars of the mean task time per puzzle, measured and deduced, std as error bars.
+    Each bar has its own case's colour (deduced ones hatched), so that a study mixing C1 and C2
+    sessions says which is which in every group; the legend lists each (role, case) once. The
+    largest mean is marked."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Patch
+
+    fig = Figure(figsize=(max(4.5, 1.6 * len(times) + 2), 3.8), dpi=120, layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    width = 0.38
+    legend: dict[tuple[str, str], Patch] = {}
+    bars = []
+    for x, t in enumerate(times):
+        for offset, role, case, mean, std in ((-width / 2, "measured", t.measured_case, t.measured_mean_s, t.measured_std_s),
+                                              (width / 2, "deduced", t.deduced_case, t.deduced_mean_s, t.deduced_std_s)):
+            colour, hatch = CASE_COLOURS.get(case, "#777777"), ("//" if role == "deduced" else None)
+            ax.bar([x + offset], [mean], width, yerr=[std], capsize=4, color=colour, hatch=hatch, edgecolor="k", lw=0.5)
+            bars.append((x + offset, mean, f"{role} {case}"))
+            legend.setdefault((role, case), Patch(facecolor=colour, hatch=hatch, edgecolor="k", label=f"{role} ({case})"))
     if times:
-        m_case, d_case = times[0].measured_case, times[0].deduced_case
-        ax.bar([x - w / 2 for x in xs], [t.measured_mean_s for t in times], w, yerr=[t.measured_std_s for t in times],
-               capsize=4, label=f"measured ({m_case})", color="#1f77b4")
-        ax.bar([x + w / 2 for x in xs], [t.deduced_mean_s for t in times], w, yerr=[t.deduced_std_s for t in times],
-               capsize=4, label=f"deduced ({d_case})", color="#ff7f0e")
-        ax.set_xticks(xs, [f"{t.puzzle_id}\n(n={t.sessions}, {t.measured_case} vs {t.deduced_case})" for t in times], fontsize=8)
-        ax.legend(fontsize=8)
+        ax.set_xticks(range(len(times)), [f"{t.puzzle_id}\n(n={t.sessions}, {t.measured_case} vs {t.deduced_case})" for t in times],
+                      fontsize=8)
+        ax.legend(handles=list(legend.values()), fontsize=8)
+        x, y, what = max(bars, key=lambda b: b[1])
+        ax.plot([x], [y], "*", color="#d62728", markeredgecolor="k", markersize=14, zorder=5, gid=MAXIMUM)
+        ax.annotate(f"maximum {y:.1f} s ({what})", xy=(x, y), xytext=(0, 8), textcoords="offset points", ha="center",
+                    fontsize=8)
+        ax.set_ylim(0, max(b[1] for b in bars) * 1.25 + 1)
     else:
         ax.text(0.5, 0.5, "no finished session", ha="center", va="center", transform=ax.transAxes)
     ax.set_ylabel("task time (s)")
-    ax.set_title("Task time per puzzle: mean and std (ddof=0)", fontsize=10)
-    fig.tight_layout()
-    paths = []
-    for f in formats:
-        path = out_stem.with_suffix(f".{f}")
-        fig.savefig(path)
-        paths.append(path)
-    plt.close(fig)
-    return paths
+    ax.set_title("Figure 5: task time per puzzle, measured against deduced (mean and std, ddof=0)", fontsize=9)
+    return fig
+
+
+def plot_figure5(times: Sequence[PuzzleTimes], out_stem: Path, formats: Sequence[str] = ("png", "svg")) -> list[Path]:
+    """Write :func:`figure5` in each format (through a temporary file and a rename)."""
+    fig = figure5(times)
+    return [atomic_write(out_stem.with_suffix(f".{f}"), lambda p, f=f: fig.savefig(p, format=f)) for f in formats]
 
 
 def write_study_report(comparisons: Sequence[SessionComparison], times: Sequence[PuzzleTimes], out: str | Path) -> list[Path]:
@@ -117,8 +138,7 @@ def write_study_report(comparisons: Sequence[SessionComparison], times: Sequence
         _write_csv(out / "sessions.csv", sessions, sessions[0].keys() if sessions else ["session_id", "measured_total_s", "deduced_total_s"]),
         _write_csv(out / "figure5.csv", f5, f5[0].keys() if f5 else ["puzzle_id", "measured_mean_s", "deduced_mean_s"]),
     ]
-    md = out / "table3.md"
-    md.write_text("# Table 3 per session: measured against deduced\n\n" + "\n".join(table3_markdown(c) for c in comparisons))
-    paths.append(md)
+    text = "# Table 3 per session: measured against deduced\n\n" + "\n".join(table3_markdown(c) for c in comparisons)
+    paths.append(atomic_write(out / "table3.md", lambda p: p.write_text(text, encoding="utf-8")))
     paths += plot_figure5(times, out / "figure5")
     return paths
