@@ -193,6 +193,9 @@ def robot_run(
     board_in_robot: str = typer.Option("0.12,0.1,-0.05,-90", "--board-in-robot",
                                        help="Nao: the board frame in the robot's frame: x,y,z of marker 0's centre (m) and the "
                                             "angle of the board's x axis (degrees)."),
+    turn_end: str = typer.Option("auto", "--turn-end", help="How the human's turn ends: enter (Enter, or the turn limit), limit "
+                                                           "(the whole turn limit), now (no wait: recorded images); auto: now for "
+                                                           "images:, else enter."),
     as_json: bool = typer.Option(False, "--json", help="Print each decision as one JSON line (the robot's words go to stderr)."),
     puzzles: Path | None = typer.Option(None, "--puzzles", help=PUZZLES_HELP),
 ) -> None:
@@ -203,6 +206,11 @@ def robot_run(
     from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore
     from hrcopt.study.analysis import compare_session
 
+    if turn_end not in ("auto", "enter", "limit", "now"):
+        raise HrcoptError(f"--turn-end must be auto, enter, limit or now, got {turn_end!r}")
+    offline = camera.startswith("images:")
+    if turn_end == "auto":
+        turn_end = "now" if offline else "enter"
     layout, found = _layout(puzzle, puzzles)
     nao_session = None
     if robot == "console":
@@ -225,8 +233,10 @@ def robot_run(
     else:
         layout, _ = _layout(study.session_row(session)["puzzle_id"], puzzles)
     loop = RobotLoop(study, session, Perceiver(layout, _calibration(calibration)), agent)
-    offline = camera.startswith("images:")
     limit = study.session_row(session)["turn_limit_s"]
+    import time
+
+    waits = {"now": lambda _limit: True, "enter": _wait_for_enter, "limit": lambda limit: time.sleep(limit) or False}
     if not as_json:
         typer.echo(f"session {session} of {db}: {layout.puzzle.name} ({layout.puzzle.size} cubes), case "
                    f"{study.session_row(session)['case_name']}")
@@ -241,8 +251,8 @@ def robot_run(
                    f"iteration {decision.iteration_time_s:g} s, task {decision.task_time_s:g} s")
 
     try:
-        run_session(loop, source, (lambda _limit: True) if offline else _wait_for_enter, turn_limit_s=limit,
-                    pause=(lambda _s: None) if offline else __import__("time").sleep, on_decision=show)
+        run_session(loop, source, waits[turn_end], turn_limit_s=limit, pause=(lambda _s: None) if offline else time.sleep,
+                    on_decision=show)
     finally:
         source.close()
         agent.close()

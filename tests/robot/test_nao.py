@@ -1,0 +1,149 @@
+"""The Nao backend against a real local qi session (LibQi) that registers stand-in services under
+NAOqi's names (ALTextToSpeech, ALTracker, ALVideoDevice): the whole loop of Fig. S1 runs through
+them, and the calls and their arguments are checked; then ``hrcopt robot run --robot nao://``
+does the same from the command line."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+qi = pytest.importorskip("qi", reason="the Nao backend needs qi (NAOqi's Python bindings): pip install -e '.[robot]'")
+
+from hrcopt.robot.camera import Noise  # noqa: E402
+from hrcopt.robot.loop import RobotLoop, run_session, scripted_session  # noqa: E402
+from hrcopt.robot.nao import (FRAME_ROBOT, BoardInRobot, NaoCamera, NaoError, NaoRobot, connect, parse_address,  # noqa: E402
+                              parse_board_in_robot)
+from hrcopt.robot.perception import Perceiver, PuzzleState  # noqa: E402
+from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore  # noqa: E402
+from tests.conftest import run_cli  # noqa: E402
+
+from .conftest import PUZZLES  # noqa: E402
+
+
+class TextToSpeech:
+    def __init__(self):
+        self.said = []
+
+    @qi.bind(qi.Void, [qi.String])
+    def say(self, text):
+        self.said.append(text)
+
+
+class Tracker:
+    def __init__(self):
+        self.calls = []
+
+    @qi.bind(qi.Void, [qi.String, qi.List(qi.Float), qi.Int32, qi.Float])
+    def pointAt(self, effector, position, frame, max_speed):  # noqa: N802 (NAOqi's name)
+        self.calls.append((effector, list(position), frame, max_speed))
+
+
+#: NAOqi's ALImage: width, height, layers, colour space, seconds, microseconds, the pixels
+#: (a raw buffer), the camera id (qi.Struct of this wheel cannot build it: set the signature)
+AL_IMAGE = qi.List(qi.Int32)
+AL_IMAGE.signature = "(iiiiiiri)"
+
+
+class VideoDevice:
+    """Gives the rendered images one per getImageRemote, in NAOqi's ALImage layout."""
+
+    def __init__(self, images):
+        self.images, self.position, self.subscribed = images, 0, []
+
+    @qi.bind(qi.String, [qi.String, qi.Int32, qi.Int32, qi.Int32, qi.Int32])
+    def subscribeCamera(self, name, camera, resolution, colour_space, fps):  # noqa: N802
+        self.subscribed.append((name, camera, resolution, colour_space, fps))
+        return f"{name}_0"
+
+    @qi.bind(AL_IMAGE, [qi.String])
+    def getImageRemote(self, handle):  # noqa: N802
+        image = self.images[min(self.position, len(self.images) - 1)]
+        self.position += 1
+        h, w = image.shape[:2]
+        return [w, h, 3, 13, 0, 0, image.tobytes(), 0]
+
+    @qi.bind(qi.Bool, [qi.String])
+    def unsubscribe(self, handle):
+        self.subscribed.append(("unsubscribe", handle))
+        return True
+
+
+@pytest.fixture
+def nao(cameras):
+    """A local NAOqi stand-in on 127.0.0.1 (a free port), with the session b, g, g of puzzle two
+    rendered for its camera (C1: the robot corrects, then places the second cube)."""
+    study = Study(StudyStore(":memory:"), PUZZLES)
+    sid = study.create_participant(StudySettings(RobotSetting.build("C1"), robot_delay_s=0.0), ["puzzle-2"])["sessions"][0]["id"]
+    boards = scripted_session(study, sid, "bg")
+    camera, rng = cameras["puzzle-2"], np.random.default_rng(2)
+    images = []
+    for board in boards:
+        placements = camera.placements_for(board, rng)
+        images.append(camera.render(placements, camera.random_pose(rng, placements), Noise.realistic(rng), rng,
+                                    PuzzleState.of_board(board))[0])
+    server = qi.Session()
+    server.listenStandalone("tcp://127.0.0.1:0")
+    services = {"ALTextToSpeech": TextToSpeech(), "ALTracker": Tracker(), "ALVideoDevice": VideoDevice(images)}
+    for name, service in services.items():
+        server.registerService(name, service)
+    url = "nao://" + server.endpoints()[0][len("tcp://"):]
+    yield url, services
+    server.close()
+
+
+def test_the_loop_speaks_and_points_through_naoqi(nao, layouts):
+    url, services = nao
+    board = BoardInRobot(0.15, 0.12, -0.05, -90.0)
+    session = connect(url)
+    study = Study(StudyStore(":memory:"), PUZZLES)
+    sid = study.create_participant(StudySettings(RobotSetting.build("C1"), robot_delay_s=0.0), ["puzzle-2"])["sessions"][0]["id"]
+    camera = NaoCamera(session)
+    loop = RobotLoop(study, sid, Perceiver(layouts["puzzle-2"]), NaoRobot(session, board))
+    decisions = run_session(loop, camera, lambda limit: True, turn_limit_s=20, pause=lambda s: None)
+    camera.close()
+    session.close()
+    assert [(d.human_action, d.robot_action) for d in decisions] == [("b", "c"), ("g", "g")]
+    assert study.state(sid)["task_time_s"] == 160  # Table 3, C1
+    assert services["ALTextToSpeech"].said == ["Take the orange cube off slot B.", "Put the blue cube in slot B.",
+                                               "The puzzle is complete."]
+    calls = services["ALTracker"].calls
+    # c: the wrong cube's slot, at the cubes' top; g: the blue cube where it lies, then slot B
+    assert len(calls) == 3 and all(c[2] == FRAME_ROBOT and c[3] == 0.5 for c in calls)
+    assert [c[0] for c in calls] == ["LArm" if c[1][1] > 0 else "RArm" for c in calls]  # the arm on the target's side
+    slot_b = board.to_robot(145, 70, 40)
+    assert calls[0][1] == pytest.approx(slot_b, abs=1e-6)
+    assert calls[2][1] == pytest.approx(board.to_robot(145, 70, 0), abs=1e-6)
+    blue = calls[1][1]  # blue stood beside the sheet, in front of it (y < 0 on the board)
+    assert blue[2] == pytest.approx(-0.05 + 0.04) and blue[0] < 0.15  # board y < 0: nearer the robot than marker 0
+    assert math.dist(blue[:2], board.to_robot(145, 70, 0)[:2]) > 0.08
+    assert services["ALVideoDevice"].subscribed[0] == ("hrcopt", 0, 2, 13, 5)
+    assert services["ALVideoDevice"].subscribed[-1] == ("unsubscribe", "hrcopt_0")
+
+
+@pytest.mark.slow
+def test_hrcopt_robot_run_on_a_nao(nao, tmp_path):
+    """The command line with a live camera: the robot waits (5 s) for each instruction to be
+    carried out, as on a real Nao."""
+    url, services = nao
+    result = run_cli("robot", "run", "--robot", url, "--camera", "nao", "--case", "C1", "--db", str(tmp_path / "study.sqlite"),
+                     "--board-in-robot", "0.15,0.12,-0.05,-90", "--turn-end", "now")
+    assert result.returncode == 0, result.stderr
+    assert "Puzzle complete in 2 turns, task time 160 s." in result.stdout
+    assert services["ALTextToSpeech"].said[:2] == ["Take the orange cube off slot B.", "Put the blue cube in slot B."]
+    assert len(services["ALTracker"].calls) == 3
+
+
+def test_bad_nao_settings_are_refused():
+    assert parse_address("nao://192.0.2.1") == "tcp://192.0.2.1:9559"
+    assert parse_address("nao://nao.local:9560") == "tcp://nao.local:9560"
+    with pytest.raises(NaoError, match="nao://HOST:PORT"):
+        parse_address("tcp://nao.local:9559")
+    with pytest.raises(NaoError, match="port in 1..65535"):
+        parse_address("nao://nao.local:99999")
+    with pytest.raises(NaoError, match="--board-in-robot must be x,y,z"):
+        parse_board_in_robot("0.1,0.2")
+    with pytest.raises(NaoError, match="cannot reach NAOqi"):
+        connect("nao://127.0.0.1:1")
