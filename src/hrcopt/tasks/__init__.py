@@ -1,1 +1,72 @@
-"""Tasks, one module each, written in the paper's terms."""
+"""Tasks, one package each, written in the paper's terms, and the registry of tasks by name.
+
+A task follows the core task protocol (:mod:`hrcopt.core.task`). ``get_task(name, **parameters)``
+makes one by name: the built-in ``assembly`` (Sec. 5, the puzzle of a human and a robot),
+``assembly-team`` (two humans and a robot) and ``gutter`` (Sec. 3), and any task a user (or a
+scenario file) registers with :func:`register_task`. The service's ``POST /v1/decide``, the
+PettingZoo environment and the command line name tasks this way.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from hrcopt.errors import HrcoptError, InvalidGameError, UnknownNameError
+
+TaskFactory = Callable[..., Any]
+
+
+def _assembly(**parameters: Any) -> Any:
+    from hrcopt.tasks.assembly import AssemblyTask
+
+    return AssemblyTask(**parameters)
+
+
+def _assembly_team(**parameters: Any) -> Any:
+    from hrcopt.tasks.assembly import AssemblyTeamTask
+
+    return AssemblyTeamTask(**parameters)
+
+
+def _gutter(**parameters: Any) -> Any:
+    from hrcopt.tasks.gutter import GutterTask
+
+    return GutterTask(**parameters)
+
+
+TASKS: dict[str, TaskFactory] = {"assembly": _assembly, "assembly-team": _assembly_team, "gutter": _gutter}
+
+
+def register_task(name: str, factory: TaskFactory, replace: bool = False) -> None:
+    """Make a task available by ``name``: ``factory(**parameters)`` returns the task. A name
+    already taken is refused unless ``replace``."""
+    if not isinstance(name, str) or not name:
+        raise InvalidGameError(f"a task name must be a non-empty string, got {name!r}")
+    if not callable(factory):
+        raise InvalidGameError(f"task {name!r}: the factory must be callable, got {type(factory).__name__}")
+    if name in TASKS and TASKS[name] is not factory and not replace:
+        raise InvalidGameError(f"a task named {name!r} is already registered; pass replace=True to replace it")
+    TASKS[name] = factory
+
+
+def task_names() -> tuple[str, ...]:
+    return tuple(TASKS)
+
+
+def get_task(name: str, **parameters: Any) -> Any:
+    """The task called ``name``, made with ``parameters`` (UnknownNameError lists the names; a
+    parameter the task does not take is an InvalidGameError naming it)."""
+    try:
+        factory = TASKS[name]
+    except (KeyError, TypeError):
+        raise UnknownNameError(f"unknown task {name!r}; expected one of {', '.join(TASKS)}") from None
+    try:
+        return factory(**parameters)
+    except HrcoptError:
+        raise
+    except TypeError as exc:
+        raise InvalidGameError(f"task {name!r}: bad parameters {sorted(parameters)}: {exc}") from None
+
+
+__all__ = ["TASKS", "get_task", "register_task", "task_names"]
