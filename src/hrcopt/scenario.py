@@ -675,8 +675,16 @@ def _parse(document: Any, source: str) -> Scenario:
         bk = _join("behaviour", agent_name)
         if agent_name not in names:
             raise r.fail(bk, f"an agent name ({', '.join(names)})", agent_name)
-        table = r.table(probs, bk)
         agent = agents[names.index(agent_name)]
+        if isinstance(probs, str):  # a human-model file (hrcopt study fit's model.json): its population's mean
+            from hrcopt.humans.population import behaviour_probabilities
+
+            try:
+                behaviour[agent_name] = behaviour_probabilities(probs, agent.action_names, Path(source).parent)
+            except HrcoptError as exc:
+                raise ScenarioError(_one_line(f"{source}: {bk}: expected a readable human-model file: {exc}")) from None
+            continue
+        table = r.table(probs, bk)
         r.keys(table, bk, agent.action_names)
         values = {a: r.number(v, _join(bk, a), 0.0, 1.0) for a, v in table.items()}
         total = sum(values.values())

@@ -7,6 +7,7 @@ import sys
 from hrcopt.cli import framework  # noqa: F401  (registers decide, tree, replay)
 from hrcopt.cli import gutter  # noqa: F401  (registers gutter train)
 from hrcopt.cli import study  # noqa: F401  (registers play, serve, study export, study report)
+from hrcopt.cli import fitting  # noqa: F401  (registers study fit, study predict, study simulate, bayes)
 from hrcopt.cli import sim  # noqa: F401  (registers simulate, reproduce)
 from hrcopt.cli import optimize  # noqa: F401  (registers optimize, compare)
 from hrcopt.cli import scenario  # noqa: F401  (registers run, scenarios, metrics, export-efg)

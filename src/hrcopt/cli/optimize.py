@@ -32,8 +32,9 @@ def _floats(text: str, name: str) -> tuple[float, ...]:
 def optimize(
     cubes: int = typer.Option(..., "--cubes", help="Cubes of the puzzle (>= 1)."),
     ratio: float = typer.Option(..., "--ratio", help="t_r / t_h: the robot's g and c take 15*ratio s, the human's 15 s."),
-    i1: float = typer.Option(..., "--i1", help=I1_HELP),
-    i2: float = typer.Option(..., "--i2", help=I2_HELP),
+    i1: float | None = typer.Option(None, "--i1", help=I1_HELP + " (Or --model.)"),
+    i2: float | None = typer.Option(None, "--i2", help=I2_HELP + " (Or --model.)"),
+    model_file: str | None = typer.Option(None, "--model", help="A human-model file: its population's mean is the human."),
     human_pass_time: float = typer.Option(0.0, "--human-pass-time", help="Seconds of a human pass (0 in Sec. 5.4; the real experiment's turn: 20)."),
     robot_pass_time: float = typer.Option(0.0, "--robot-pass-time", help="Seconds of a robot pass (0 in Sec. 5.4; Nao saying it passes: 20)."),
     human_time: float = typer.Option(15.0, "--human-time", help="Seconds of the human's g and b (15 in Sec. 5.4, 20 in Sec. 5.3)."),
@@ -52,7 +53,16 @@ def optimize(
     from hrcopt.sim.points import assembly_table, case_policy, model_probabilities
     from hrcopt.tasks.assembly import Durations
 
-    model = HumanModel(i1, i2)
+    if model_file is not None:
+        from hrcopt.cli.fitting import assembly_model
+
+        if i1 is not None or i2 is not None:
+            raise InvalidGameError("give --model FILE or --i1 and --i2, not both")
+        model = assembly_model(model_file)
+    elif i1 is None or i2 is None:
+        raise InvalidGameError("give the human: --i1 and --i2 (probabilities, I1 + I2 <= 1), or --model FILE")
+    else:
+        model = HumanModel(i1, i2)
     objective = parse_weights(weights) if weights is not None else dict(TIME)
     durations = Durations.from_ratio(ratio, human_time).with_passes(human_pass_time, robot_pass_time)
     policy, best = optimal_assembly_policy(cubes, durations, model, objective, correction)
@@ -109,7 +119,9 @@ def compare(
     ratios: str = typer.Option("1,1.5,2,3,4,5", "--ratios", help="t_r/t_h ratios, comma-separated (the paper's)."),
     correction: str = typer.Option("immediate", "--correction", help=CORRECTION_HELP + " 'both' runs both."),
     planner: str = typer.Option("optimal", "--planner", help="The adaptive robot's planner: optimal, C3 or both."),
-    prior: str = typer.Option("1,1,1", "--prior", help="Dirichlet prior alpha_g,alpha_w,alpha_b of the adaptive robot."),
+    prior: str | None = typer.Option(None, "--prior", help="Dirichlet prior alpha_g,alpha_w,alpha_b of the adaptive robot "
+                                                         "(default 1,1,1)."),
+    model_file: str | None = typer.Option(None, "--model", help="A human-model file: the adaptive robot's prior is its population."),
     adaptive: bool = typer.Option(True, "--adaptive/--no-adaptive", help="Run the adaptive robot (Monte Carlo)."),
     figures: bool = typer.Option(True, "--figures/--no-figures", help="Draw the figures (PNG)."),
     as_json: bool = typer.Option(False, "--json", help="Print the headline as one JSON document."),
@@ -130,7 +142,15 @@ def compare(
     ks = _floats(ratios, "--ratios")
     corrections = CORRECTIONS if correction == "both" else (correction,)
     planners = PLANNERS if planner == "both" else (planner,)
-    belief = DirichletHuman(_floats(prior, "--prior"))
+    if model_file is not None:
+        from hrcopt.cli.fitting import assembly_model, human_model_file
+
+        if prior is not None:
+            raise InvalidGameError("give --model FILE or --prior, not both")
+        assembly_model(model_file)
+        belief = human_model_file(model_file).prior()
+    else:
+        belief = DirichletHuman(_floats("1,1,1" if prior is None else prior, "--prior"))
     log = lambda m: typer.echo(m, err=True)  # noqa: E731
     comparisons = []
     for corr in corrections:

@@ -36,6 +36,7 @@ def simulate(
     robot_time: str | None = typer.Option(None, "--robot-time", help=ROBOT_TIME_HELP),
     i1: float | None = typer.Option(None, "--i1", help=I1_HELP + " Only this human model (with --i2)."),
     i2: float | None = typer.Option(None, "--i2", help=I2_HELP + " Only this human model (with --i1)."),
+    model: str | None = typer.Option(None, "--model", help="Only the human of this human-model file (its population's mean)."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
 ) -> None:
     """One configuration (cubes, durations): C3 against C1 on the paper's 65 human models (Sec. 5.4)."""
@@ -52,6 +53,12 @@ def simulate(
         if i1 is None or i2 is None:
             raise InvalidProbabilityError("give both --i1 and --i2 (probabilities in [0, 1], I1 + I2 <= 1) or neither")
         models = [HumanModel(i1, i2)]
+    if model is not None:
+        from hrcopt.cli.fitting import assembly_model
+
+        if models is not None:
+            raise InvalidProbabilityError("give --model FILE or --i1 and --i2, not both")
+        models = [assembly_model(model)]
     result = run_sweep([config], models=models, games=games, seed=seed, exact=exact, progress=None if not as_json else False)
     rows = result[config]
     if as_json:

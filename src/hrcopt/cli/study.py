@@ -48,6 +48,8 @@ def serve(
                                      help="Experimenter token (default: a random one, printed at start)."),
     puzzles: Path | None = typer.Option(None, "--puzzles", help="A directory of extra puzzle .toml files (same id replaces)."),
     robot_delay: str = typer.Option("1", "--robot-delay", help=DELAY_HELP),
+    model: Path | None = typer.Option(None, "--model", help="A human-model file (hrcopt study fit): C3 robots whose "
+                                                           "participant or request gives no I1, I2 use its population's mean."),
 ) -> None:
     """Serve the participant page (/), the experimenter page (/experimenter) and POST /v1/decide."""
     import uvicorn
@@ -57,14 +59,21 @@ def serve(
 
     if not 0 < port < 65536:
         raise HrcoptError(f"--port must be in 1..65535, got {port}")
+    human = None
+    if model is not None:
+        from hrcopt.cli.fitting import assembly_model
+
+        human = assembly_model(model)
     listening = _listen(host, port)  # first: a port in use is said before anything is printed or created
-    application = create_app(db, token, load_puzzles(puzzles), _delay(robot_delay))
+    application = create_app(db, token, load_puzzles(puzzles), _delay(robot_delay), human)
     shown = f"[{host}]" if ":" in host else host
     typer.echo(f"hrcopt study service on http://{shown}:{port}/  (database {db}, WAL)")
     typer.echo(f"  participant page: http://{shown}:{port}/")
     typer.echo(f"  experimenter page: http://{shown}:{port}/experimenter#token={application.state.token}")
     typer.echo(f"  experimenter token: {application.state.token}")
     typer.echo(f"  API description (OpenAPI): http://{shown}:{port}/openapi.json")
+    if human is not None:
+        typer.echo(f"  human model for C3: I1 = {human.i1:.4f}, I2 = {human.i2:.4f} (from {model})")
     try:
         loopback = ipaddress.ip_address(host).is_loopback
     except ValueError:

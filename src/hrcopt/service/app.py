@@ -108,6 +108,13 @@ class _Unauthorized(HrcoptError):
     pass
 
 
+def _reads_model(case: str) -> bool:
+    """Whether the metric set ``case`` reads quantities computed from the human model (C3)."""
+    from hrcopt.metrics import get_metric_set
+
+    return bool(get_metric_set(case).quantities)
+
+
 def _open_study(db: str | Path, puzzles: dict[str, Puzzle]) -> Study:
     """The study of ``db``; a database that cannot be written (an archive) is opened read-only:
     the experimenter can read and download it, and every write says why it cannot be done."""
@@ -123,9 +130,10 @@ def _open_study(db: str | Path, puzzles: dict[str, Puzzle]) -> Study:
 
 # -- the application ----------------------------------------------------------------------------
 def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzzle] | None = None,
-               robot_delay_s: float | None = 1.0) -> FastAPI:
+               robot_delay_s: float | None = 1.0, human_model=None) -> FastAPI:  # noqa: ANN001 - a HumanModel or None
     """The service over the study database ``db``; ``token`` (16 characters or more) guards the
-    experimenter API (a random one when None, in ``app.state.token``)."""
+    experimenter API (a random one when None, in ``app.state.token``). ``human_model`` (I1, I2:
+    a fitted population's mean) is the human of a C3 robot whose request gives none."""
     from hrcopt.study.puzzles import load_puzzles
 
     if token is not None and len(token) < MIN_TOKEN_LENGTH:
@@ -199,7 +207,7 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
     @app.post("/v1/decide", response_model=DecideOut, tags=["robot"], responses=_errors(*BODY),
               summary="The robot's action after the human's (Eq. 6: PIEF + subgame-perfect Nash on Eq. 12 utilities)")
     async def v1_decide(body: DecideIn) -> Response:
-        m = body.human_model
+        m = body.human_model if body.human_model is not None or not _reads_model(body.case) else human_model
         d = decide(body.case, body.human_action, tuple(body.task.human_times), tuple(body.task.robot_times),
                    None if m is None else m.i1, None if m is None else m.i2)
         doc = {"case": d.case, "human_action": d.human_action, "robot_action": d.robot_action, "utilities": d.utilities,
@@ -250,7 +258,10 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
               responses=_errors(*BODY, 401, 503),
               summary="Create a pseudonymous participant and assign the protocol and the robot's case")
     def create_participant(body: ParticipantIn) -> dict:
-        setting = RobotSetting.build(body.case, body.human_times, body.robot_times, body.i1, body.i2)
+        i1, i2 = body.i1, body.i2
+        if i1 is None and i2 is None and human_model is not None and _reads_model(body.case):
+            i1, i2 = human_model.i1, human_model.i2
+        setting = RobotSetting.build(body.case, body.human_times, body.robot_times, i1, i2)
         settings = StudySettings(setting, body.turn_limit_s, robot_delay_s if body.robot_delay_s is None else body.robot_delay_s)
         return study.create_participant(settings, body.puzzles, body.seed)
 

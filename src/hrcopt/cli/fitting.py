@@ -1,0 +1,220 @@
+"""``hrcopt study fit``, ``hrcopt study predict``, ``hrcopt study simulate`` and ``hrcopt bayes``:
+the human model measured from a study (Sec. 5.3's records, Sec. 5.4.1's model), what it
+predicts, simulated studies, and the Bayes-adaptive robot. Thin shells over
+:mod:`hrcopt.study.fit`, :mod:`hrcopt.study.predict`, :mod:`hrcopt.study.simulate` and
+:mod:`hrcopt.sim.bayes_adaptive`; :func:`human_model_file` is the ``--model FILE`` of the
+other commands."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from hrcopt.cli.app import app, emit_json, output_file, output_folder
+from hrcopt.cli.study import _existing_db, study_app
+from hrcopt.errors import HrcoptError
+
+MODEL_HELP = ("A human-model file: the model.json of 'hrcopt study fit', or a population in TOML; the human is its "
+              "population's mean (I1, I2).")
+
+
+def human_model_file(path: Path | str):  # noqa: ANN201 - a PopulationModel
+    """The human model of ``--model FILE``."""
+    from hrcopt.humans.population import load_human_model
+
+    return load_human_model(path)
+
+
+def assembly_model(path: Path | str):  # noqa: ANN201 - a HumanModel
+    """The population mean of ``--model FILE`` as the assembly task's (I1, I2)."""
+    model = human_model_file(path)
+    if model.actions != ("g", "w", "b"):
+        raise HrcoptError(f"--model {path}: the assembly task's human plays g, w, b; the model is over {', '.join(model.actions)}")
+    return model.behaviour()
+
+
+def _floats(text: str, option: str) -> tuple[float, ...]:
+    try:
+        values = tuple(float(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise HrcoptError(f"{option} must be comma-separated numbers, got {text!r}") from None
+    if not values:
+        raise HrcoptError(f"{option} needs at least one number, got {text!r}")
+    return values
+
+
+@study_app.command("fit")
+def fit(
+    db: Path | None = typer.Option(None, "--db", help="The study's SQLite file (web and robot-loop sessions alike)."),
+    csv: Path | None = typer.Option(None, "--csv", help="Or a CSV of turns (columns participant, action, ...; any task)."),
+    actions: str | None = typer.Option(None, "--actions", help="The human's actions in the task's order (CSV; default g,w,b)."),
+    out: Path = typer.Option(Path("fit"), "--out", help="Directory to write the model and the report into."),
+    kinds: str = typer.Option("training,study", "--kinds", help="Session kinds fitted (database)."),
+    level: float = typer.Option(0.9, "--level", help="Credible level of the intervals."),
+    seed: int = typer.Option(1, "--seed", help="Seed of every random draw of the fit."),
+    bootstrap: int = typer.Option(200, "--bootstrap", help="Parametric-bootstrap replications of the duration checks."),
+    figures: bool = typer.Option(True, "--figures/--no-figures", help="Draw the figures (PNG and SVG)."),
+    as_json: bool = typer.Option(False, "--json", help="Print the fit (without the posterior draws) as one JSON document."),
+) -> None:
+    """Fit the human model (action probabilities per participant and for the population,
+    durations, learning, checks) and write DIR/model.json, the file that --model options read."""
+    from hrcopt.report.fit import write_fit_report
+    from hrcopt.study import StudyStore
+    from hrcopt.study.fit import fit_study, turns_from_csv, turns_from_store
+
+    if (db is None) == (csv is None):
+        raise HrcoptError("give one of --db FILE (a study database) or --csv FILE (a CSV of turns)")
+    output_folder(out, "--out")
+    if db is not None:
+        data = turns_from_store(StudyStore(_existing_db(db), read_only=True), tuple(k.strip() for k in kinds.split(",") if k.strip()))
+    else:
+        data = turns_from_csv(csv, None if actions is None else tuple(a.strip() for a in actions.split(",") if a.strip()))  # type: ignore[arg-type]
+    result = fit_study(data, level, seed, bootstrap)
+    paths = write_fit_report(result, out, figures)
+    if as_json:
+        emit_json({**result.summary(), "files": [str(p) for p in paths]})
+        return
+    src = result.source
+    typer.echo(f"{src['participants']} participants, {src['sessions']} sessions, {src['turns']} turns "
+               f"({src['turns_counted']} counted)")
+    c = result.concentration()
+    for r in result.population_rows():
+        typer.echo(f"P({r['action']}) = {r['mean']:.3f}  ({100 * level:g} %: {r['mean_lower']:.3f} - {r['mean_upper']:.3f}; "
+                   f"a new participant {r['new_participant_lower']:.3f} - {r['new_participant_upper']:.3f})")
+    typer.echo(f"concentration {c['median']:.2f} ({c['lower']:.2f} - {c['upper']:.2f})")
+    for a, d in result.durations.items():
+        typer.echo(f"duration of {a}: median {d.median_s:.2f} s, sigma {d.sigma:.3f} (KS p = {d.ks_pvalue:.3f})")
+    for t in result.learning:
+        typer.echo(f"learning: P({t.action}) against the {t.against}: slope {t.slope:+.4f} per step, p = {t.p_value:.3f}")
+    typer.echo(f"model: {out / 'model.json'}")
+
+
+@study_app.command("predict")
+def predict(
+    model: Path = typer.Option(..., "--model", help="The fitted model (model.json of 'hrcopt study fit') or a population TOML."),
+    metrics: str = typer.Option("C1,C2,C3,optimal", "--metrics",
+                                help="Robots: metric sets (C1, C2, C3, ...), optimal, oracle (knows each participant), "
+                                     "adaptive (posterior mean), bayes (Bayes-adaptive)."),
+    draws: int = typer.Option(200, "--draws", help="Draws of the population from its posterior."),
+    per_draw: int = typer.Option(10, "--per-draw", help="Participants drawn per population draw."),
+    seed: int = typer.Option(1, "--seed", help="Seed of the draws."),
+    level: float = typer.Option(0.9, "--level", help="Level of the intervals."),
+    horizon: int = typer.Option(40, "--horizon", help="Human actions the learning robots plan on (adaptive, bayes)."),
+    out: Path | None = typer.Option(None, "--out", help="Directory to write predict.json, predict.csv and predict.md into."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
+) -> None:
+    """Expected task time and human errors of each robot on the study's puzzles, with intervals
+    carrying the population's uncertainty (each draw evaluated exactly)."""
+    from hrcopt.report.fit import predict_markdown, write_json
+    from hrcopt.report.study import _write_csv
+    from hrcopt.study.predict import predict as run
+
+    if out is not None:
+        output_folder(out, "--out")
+    prediction = run(human_model_file(model), tuple(metrics.split(",")), None, None, draws, per_draw, seed, level, horizon)
+    doc = prediction.document()
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        rows = prediction.rows()
+        doc["files"] = [str(write_json(out / "predict.json", doc)), str(_write_csv(out / "predict.csv", rows, list(rows[0].keys()))),
+                        str(out / "predict.md")]
+        text = predict_markdown(prediction)
+        from hrcopt.files import atomic_write
+
+        atomic_write(out / "predict.md", lambda p: p.write_text(text, encoding="utf-8"))
+    if as_json:
+        emit_json(doc)
+        return
+    typer.echo(f"{draws} x {per_draw} participants drawn from {model}; {100 * level:g} % intervals")
+    typer.echo(f"{'puzzle':<10} {'robot':<9} {'time (s)':>9}  {'population mean':>17}  {'participants':>15}  {'errors':>6}")
+    for r in prediction.rows():
+        typer.echo(f"{r['puzzle']:<10} {r['robot']:<9} {r['time_s']:9.1f}  {r['time_s_population_low']:7.1f} - "
+                   f"{r['time_s_population_high']:7.1f}  {r['time_s_participant_low']:6.1f} - {r['time_s_participant_high']:6.1f}  "
+                   f"{r['human_errors']:6.2f}")
+    for f in doc.get("files", []):
+        typer.echo(f)
+
+
+@study_app.command("simulate")
+def simulate(
+    population: Path = typer.Option(..., "--population", help="The population: a fitted model.json or a population TOML."),
+    participants: int = typer.Option(20, "--participants", help="Simulated participants."),
+    db: Path = typer.Option(..., "--db", help="The study's SQLite file (created if missing; participants are added)."),
+    seed: int = typer.Option(1, "--seed", help="Seed of every draw."),
+    case: str = typer.Option("C2", "--case", help="The robot's case: C1, C2 (the paper's study) or C3 (on the population mean)."),
+    turn_limit: float = typer.Option(20.0, "--turn-limit", help="Seconds per human turn; a turn not played in time is a pass."),
+    truth: Path | None = typer.Option(None, "--truth", help="Write each participant's drawn probabilities here (JSON)."),
+) -> None:
+    """Fill a study database with participants drawn from a population, through the same session
+    code as the web page (simulated clock)."""
+    from hrcopt.report.fit import write_json
+    from hrcopt.study import StudyStore
+    from hrcopt.study.simulate import simulate_study
+
+    output_file(db, "--db")
+    if truth is not None:
+        output_file(truth, "--truth")
+    pop = human_model_file(population)
+    store = StudyStore(db)
+    try:
+        people = simulate_study(store, pop, participants, seed, case, turn_limit)
+    finally:
+        store.close()
+    if truth is not None:
+        write_json(truth, {"population": str(population), "seed": seed,
+                           "participants": [{"id": p.id, "probabilities": p.probabilities, "sessions": list(p.sessions)} for p in people]})
+    turns = sum(len(p.sessions) for p in people)
+    typer.echo(f"{len(people)} simulated participants ({turns} sessions) added to {db}")
+
+
+@app.command()
+def bayes(
+    model: Path | None = typer.Option(None, "--model", help="The population: a fitted model.json or a population TOML."),
+    prior: str | None = typer.Option(None, "--prior", help="Or its Dirichlet alpha_g,alpha_w,alpha_b."),
+    grid: bool = typer.Option(False, "--grid", help="Over the paper's 65 human models instead: populations "
+                                                   "Dirichlet(1 + concentration * (I1, I2, I3))."),
+    concentration: float = typer.Option(10.0, "--concentration", help="With --grid: the pseudo-actions around each grid point."),
+    cubes: str = typer.Option("5", "--cubes", help="Puzzle sizes, comma-separated."),
+    ratios: str = typer.Option("3", "--ratios", help="t_r / t_h ratios (the robot's g and c take 15*ratio s), comma-separated."),
+    pass_times: str = typer.Option("0", "--pass-times", help="Human pass durations (s), comma-separated."),
+    horizon: int = typer.Option(60, "--horizon", help="Human actions the robots learn from (the belief layers)."),
+    humans: int = typer.Option(200, "--humans", help="Humans drawn from the population for the per-human comparison."),
+    seed: int = typer.Option(1, "--seed", help="Seed of the drawn humans."),
+    out: Path | None = typer.Option(None, "--out", help="Directory to write bayes.json and bayes.csv into."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
+) -> None:
+    """The Bayes-adaptive robot against the posterior-mean robot (exact, on the population it is
+    built for), C3 and the optimum, for one population or over the paper's grid."""
+    import numpy as np
+
+    from hrcopt.report.fit import write_json
+    from hrcopt.report.study import _write_csv
+    from hrcopt.sim.bayes_grid import gain_grid, population_comparison
+
+    if sum(x is not None for x in (model, prior)) + grid != 1:
+        raise HrcoptError("give one of --model FILE, --prior a,b,c or --grid")
+    if out is not None:
+        output_folder(out, "--out")
+    sizes = tuple(int(c) for c in _floats(cubes, "--cubes"))
+    ks = _floats(ratios, "--ratios")
+    times = _floats(pass_times, "--pass-times")
+    log = lambda m: typer.echo(m, err=True)  # noqa: E731
+    if grid:
+        rows = gain_grid(sizes, ks, times, concentration, horizon, log=log)
+        doc = {"concentration": concentration, "horizon": horizon, "rows": rows}
+    else:
+        if model is not None:
+            assembly_model(model)
+            alpha = tuple(float(a) for a in human_model_file(model).alpha)
+        else:
+            alpha = _floats(prior, "--prior")  # type: ignore[arg-type]
+        rows = population_comparison(alpha, sizes, ks, times, horizon, humans, np.random.default_rng(seed), log=log)
+        doc = {"alpha": list(alpha), "horizon": horizon, "humans": humans, "seed": seed, "rows": rows}
+    if out is not None:
+        doc["files"] = [str(write_json(out / "bayes.json", doc)), str(_write_csv(out / "bayes.csv", rows, list(rows[0].keys())))]
+    if as_json:
+        emit_json(doc)
+        return
+    for r in rows:
+        typer.echo(" ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in r.items()))

@@ -1,0 +1,737 @@
+"""The Bayes-adaptive robot: it plans on its belief about the human, not on the belief's mean.
+
+The robot does not know its human's probabilities theta; it knows the population they come
+from, Dirichlet(alpha) (:class:`~hrcopt.humans.bayesian.DirichletHuman`, e.g. the prior a
+study's fit gives, :meth:`~hrcopt.humans.population.PopulationModel.prior`). After seeing n
+actions (the counts n) its belief is Dirichlet(alpha + n), and the next action of the human
+is a with probability (alpha_a + n_a) / (A + |n|): the human drawn from the population is a
+Polya urn. So the robot's problem is a Markov decision process over (task state, counts): the
+*Bayes-adaptive* process. Its optimal policy minimises the expected cost over the humans of
+the population, and no other robot (the posterior-mean robot of :mod:`hrcopt.sim.adaptive`
+among them) does better there; it also values information, e.g. a robot that waits to see
+what the human does when that is worth more than the time it costs.
+
+The counts grow without bound (a human may pass or err forever), so the process is solved on
+a truncated model P_H, exactly, and the truncation is bounded:
+
+* **P_H**: for the first H actions of the human (the *horizon*), the human is the Polya urn;
+  after the H-th, the robot stops learning: it keeps the posterior-mean robot's plan for its
+  estimate then (both robots do, so that they are compared on the same footing), and the
+  model's human goes on with the probabilities of that estimate. The values of P_H are exact:
+  every iteration in which the task goes on has one action of the learned human (a sequential
+  iteration has every agent's, a simultaneous one too), so |n| grows by one per iteration and
+  the belief states form H layers solved by backward induction from layer H, whose values are
+  those of a known human (a linear system per count vector).
+* **The true population**: after the H-th action the human's probabilities are still
+  uncertain, Dirichlet(alpha + n). For a robot that keeps a fixed plan pi from there, the
+  expected cost to go is E[V^pi_theta(s)] over that Dirichlet (de Finetti), which is bounded
+  below by the cheapest path to completion L(s) and above by a drift bound: with Phi the plan's
+  value at the estimate, every learned action a either leaves Phi's expectation alone or
+  lowers it by Delta_{s,a} > 0, so V^pi_theta(s) <= Phi(s) max_s' c_s' / (sum_a theta_a Delta_{s',a})
+  (Phi M is a supersolution of the plan's Bellman equation), and 1 / (sum_{a in S} theta_a) has
+  the closed-form Dirichlet expectation (B - 1) / (beta_S - 1). Putting L and U at layer H
+  brackets the robot's true expected cost: [low, high] (infinite when the bound does not
+  exist: a plan under which a human action can make things worse, or a population whose
+  humans may make no progress for so long that the expected time is itself infinite). The
+  bracket shrinks as H grows (``hrcopt`` picks H by the size of the bracket).
+
+Against one human with known theta (a human drawn from the population), the same layers are
+played with theta instead of the urn, and the robot's plan after layer H is evaluated exactly
+(a linear system per plan): the values are then exact.
+
+Any finite task works (:func:`~hrcopt.methods.tabular.tabulate`) with one human, who can play
+each of their actions at each of their turns (the Dirichlet is then conjugate), and an
+objective that is a weighted sum of additive metrics with weights >= 0.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from functools import cached_property
+from typing import Any
+
+import numba
+import numpy as np
+
+from hrcopt.errors import InvalidGameError
+from hrcopt.humans.bayesian import DirichletHuman, rounded_key
+from hrcopt.methods.tabular import CHANCE, DECISION, LEAF, TaskTable, tabulate
+from hrcopt.sim.adaptive import AdaptiveRobot
+from hrcopt.sim.optimal import objective_weights
+
+__all__ = ["DEFAULT_HORIZON", "BayesAdaptiveRobot", "PolicyValue", "PopulationComparison", "compare_on_population",
+           "count_layers"]
+
+DEFAULT_HORIZON = 60
+#: the largest number of belief states (count vectors x task states) solved at once
+MAX_BELIEF_STATES = 20_000_000
+TIE_BREAK = 1e-9
+
+
+# -- count vectors --------------------------------------------------------------------------------
+def _compositions(total: int, parts: int) -> np.ndarray:
+    """Every vector of ``parts`` integers >= 0 summing to ``total`` (lexicographic)."""
+    if parts == 1:
+        return np.array([[total]], dtype=np.int64)
+    blocks = [np.column_stack([np.full(len(rest), first, dtype=np.int64), rest])
+              for first in range(total, -1, -1) for rest in [_compositions(total - first, parts - 1)]]
+    return np.concatenate(blocks)
+
+
+@dataclass(frozen=True)
+class CountLayers:
+    """The count vectors of K actions by their total N = 0..H: ``vectors[N]`` [V_N, K];
+    ``up[N][a]`` the index in layer N + 1 of each vector of layer N plus one action a."""
+
+    K: int
+    H: int
+    vectors: tuple[np.ndarray, ...]
+    up: tuple[np.ndarray, ...]
+
+    @property
+    def size(self) -> int:
+        return sum(v.shape[0] for v in self.vectors)
+
+    def index(self, counts: Sequence[int]) -> tuple[int, int]:
+        """(layer, position) of a count vector."""
+        c = np.asarray(counts, dtype=np.int64)
+        N = int(c.sum())
+        if N > self.H or c.size != self.K:
+            raise InvalidGameError(f"counts {tuple(counts)} are outside the belief layers (K={self.K}, H={self.H})")
+        base = self.H + 1
+        keys = self.vectors[N] @ (base ** np.arange(self.K))
+        pos = int(np.flatnonzero(keys == int(c @ (base ** np.arange(self.K))))[0])
+        return N, pos
+
+
+def count_layers(K: int, H: int) -> CountLayers:
+    """:class:`CountLayers` for K actions up to a total of H."""
+    if isinstance(H, bool) or not isinstance(H, (int, np.integer)) or H < 1:
+        raise InvalidGameError(f"the horizon H (human actions the robot learns from) must be an integer >= 1, got {H!r}")
+    base = H + 1
+    weights = base ** np.arange(K, dtype=np.int64)
+    vectors = tuple(_compositions(N, K) for N in range(H + 1))
+    up = []
+    for N in range(H):
+        keys = vectors[N + 1] @ weights
+        order = np.argsort(keys)
+        shifted = vectors[N] @ weights
+        up.append(np.stack([order[np.searchsorted(keys[order], shifted + weights[a])] for a in range(K)]))
+    return CountLayers(K, int(H), vectors, tuple(up))
+
+
+# -- results ----------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class PolicyValue:
+    """A robot's expected cost over the population: ``value`` in the truncated model P_H
+    (exact), and the bracket [``low``, ``high``] that holds the true population's value."""
+
+    name: str
+    value: float
+    low: float
+    high: float
+
+    @property
+    def bound(self) -> float:
+        """The bracket's width: how far the truncation may be from the truth."""
+        return self.high - self.low
+
+    def row(self) -> dict[str, float | str]:
+        return {"robot": self.name, "expected_cost": self.value, "low": self.low, "high": self.high}
+
+
+# -- the robot -----------------------------------------------------------------------------------------
+@dataclass(eq=False)
+class BayesAdaptiveRobot:
+    """The Bayes-adaptive robot of ``task`` for a human drawn from ``prior`` (Dirichlet, over
+    the learned human's actions), planning on its belief for ``horizon`` human actions, then
+    keeping the posterior-mean robot's plan (``continuation``: the posterior-mean
+    :class:`~hrcopt.sim.adaptive.AdaptiveRobot` with the same prior, planner "optimal" and
+    ``resolution``). ``objective``: what it minimises (time to completion by default)."""
+
+    task: Any
+    prior: DirichletHuman | None = None
+    horizon: int = DEFAULT_HORIZON
+    objective: Any = None
+    human: str | None = None
+    resolution: float = 0.01
+    continuation: AdaptiveRobot | None = None
+    table: TaskTable | None = None
+    _solved: dict = field(default_factory=dict, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.continuation is None:
+            self.continuation = AdaptiveRobot(self.task, "optimal", self.prior, self.resolution, self.objective, self.human)
+        elif not isinstance(self.continuation, AdaptiveRobot):
+            raise InvalidGameError(f"continuation must be an AdaptiveRobot, got {type(self.continuation).__name__}")
+        pm = self.continuation
+        self.human = pm.human
+        self.prior = pm.prior
+        if self.table is None:
+            self.table = pm.table
+        self.weights = objective_weights(self.objective, self.task)
+        negative = [m for m, eps in self.weights.items() if eps < 0]
+        if negative:
+            raise InvalidGameError(f"the Bayes-adaptive robot needs weights >= 0, got {negative[0]}={self.weights[negative[0]]}")
+        self.layers = count_layers(len(self.prior.actions), self.horizon)  # type: ignore[union-attr]
+        states = self.layers.size * self.table.n_states
+        if states > MAX_BELIEF_STATES:
+            raise InvalidGameError(f"{self.layers.size} count vectors x {self.table.n_states} task states = {states} belief states "
+                                   f"exceed {MAX_BELIEF_STATES}: choose a smaller horizon (now {self.horizon})")
+        self._structure()
+
+    # -- the table, seen from the learned human ------------------------------------------------------
+    def _structure(self) -> None:
+        t = self.table
+        agents = [a.name for a in t.task.agents]
+        learned = agents.index(self.human)
+        actions = self.prior.actions  # type: ignore[union-attr]
+        cost = t.cost(self.weights)
+        if np.any(cost < -1e-12):
+            raise InvalidGameError("the objective has negative iteration costs; the Bayes-adaptive robot needs costs >= 0")
+        self.cost = np.maximum(cost, 0.0)
+        chance = t.kind == CHANCE
+        self.learned = np.flatnonzero(chance & (t.agent == learned))
+        slot_action = np.full(t.children.shape, -1, dtype=np.int64)
+        for n in self.learned:
+            legal = t.legal[n]
+            if set(legal) != set(actions):
+                raise InvalidGameError(f"the learned human {self.human!r} can play only {', '.join(legal)} in "
+                                       f"{t.states[int(t.node_state[n])]!r}: the Bayes-adaptive robot needs all its actions "
+                                       f"({', '.join(actions)}) possible at each of its turns (the Dirichlet is then conjugate)")
+            slot_action[n, : len(legal)] = [actions.index(a) for a in legal]
+        self.slot_action = slot_action
+        others = sorted({agents[int(t.agent[n])] for n in np.flatnonzero(chance & (t.agent != learned))})
+        if others:
+            raise InvalidGameError(f"the Bayes-adaptive robot learns one human; the task also has {', '.join(others)}")
+        self.fixed = np.zeros(t.children.shape)
+        # the learned action on the path to each node (-1: not yet)
+        delta = np.full(t.n_nodes, -1, dtype=np.int64)
+        learned_nodes = set(self.learned.tolist())
+        for n in np.argsort(t.depth, kind="stable"):
+            for k, c in enumerate(t.children[n]):
+                if c >= 0:
+                    delta[c] = slot_action[n, k] if n in learned_nodes else delta[n]
+        self.delta = delta
+        leaves = t.leaves
+        bad = leaves[(delta[leaves] < 0) & (t.next_state[leaves] != t.done)]
+        if bad.size:
+            raise InvalidGameError("an iteration goes on without an action of the learned human: the counts would not grow "
+                                   "by one per iteration (not supported)")
+
+    # -- the posterior-mean robot's plans ------------------------------------------------------------
+    def _plans(self, counts: np.ndarray) -> np.ndarray:
+        """The posterior-mean robot's plan (slots per node) for each row of counts [V, K]."""
+        pm = self.continuation
+        alpha = np.asarray(self.prior.alpha)  # type: ignore[union-attr]
+        post = counts + alpha
+        keys = rounded_key(post / post.sum(axis=1, keepdims=True), pm.resolution)  # type: ignore[union-attr]
+        uniq, inverse = np.unique(keys, axis=0, return_inverse=True)
+        plans = np.stack([pm.policy_for_key(k) for k in uniq])  # type: ignore[union-attr]
+        return plans[inverse.ravel()]
+
+    def pm_slots(self, N: int) -> np.ndarray:
+        """The posterior-mean robot's slot at every decision node for each count vector of
+        layer N: [decisions, V_N] (its estimate includes the human's action of the iteration)."""
+        t = self.table
+        vec = self.layers.vectors[N]
+        d = t.decisions
+        out = np.zeros((d.size, vec.shape[0]), dtype=np.int64)
+        for a in np.unique(self.delta[d]):
+            rows = np.flatnonzero(self.delta[d] == a)
+            counts = vec.copy()
+            if a >= 0:
+                counts[:, a] += 1
+            plans = self._plans(counts)
+            out[rows] = plans[:, d[rows]].T
+        return out
+
+    # -- conditional transitions of a fixed plan ------------------------------------------------------
+    def _conditional(self, plan: np.ndarray, cost: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """For a fixed plan: P[a, s, s'] (s' over states and, last, completion) and C[a, s], the
+        transitions and expected costs of an iteration given the learned action a (the other
+        humans' probabilities folded in), and (P0, C0) for the iterations where the learned
+        human does not act (they complete the task)."""
+        t = self.table
+        K = len(self.prior.actions)  # type: ignore[union-attr]
+        S = t.n_states
+        P = np.zeros((K, S, S + 1))
+        C = np.zeros((K, S))
+        P0 = np.zeros((S, S + 1))
+        C0 = np.zeros(S)
+        leaves = t.leaves
+        for a in range(K):
+            w = self.fixed.copy()
+            w[self.learned] = (self.slot_action[self.learned] == a).astype(float)
+            d = t.decisions
+            w[d] = 0.0
+            w[d, plan[d]] = 1.0
+            r = t.reach(w)
+            mine = leaves[self.delta[leaves] == a]
+            np.add.at(P[a], (t.node_state[mine], t.next_state[mine]), r[mine])
+            np.add.at(C[a], t.node_state[mine], r[mine] * cost[mine])
+            if a == 0:
+                none = leaves[self.delta[leaves] < 0]
+                np.add.at(P0, (t.node_state[none], t.next_state[none]), r[none])
+                np.add.at(C0, t.node_state[none], r[none] * cost[none])
+        return P, C, P0, C0
+
+    def _plan_values(self, plan: np.ndarray, theta: np.ndarray, measure: str | None = None) -> np.ndarray:
+        """V of a fixed plan against humans with probabilities ``theta`` [M, K]: [M, S] (the
+        objective's cost, or the expected total of ``measure``)."""
+        P, C, P0, C0 = self._conditional_cached(plan, measure)
+        S = self.table.n_states
+        T = np.einsum("mk,kst->mst", theta, P[:, :, :S]) + P0[None, :, :S]
+        c = theta @ C + C0[None, :]
+        A = np.eye(S)[None] - T
+        try:
+            return np.linalg.solve(A, c[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            raise InvalidGameError("the posterior-mean plan never completes the task against one of these humans") from None
+
+    def _cost(self, measure: str | None) -> np.ndarray:
+        return self.cost if measure is None else self.table.measure(measure)
+
+    def _conditional_cached(self, plan: np.ndarray, measure: str | None = None):  # noqa: ANN202
+        cache = self._solved.setdefault("conditional", {})
+        key = (plan.tobytes(), measure)
+        if key not in cache:
+            cache[key] = self._conditional(plan, self._cost(measure))
+        return cache[key]
+
+    # -- the frontier (layer H) -------------------------------------------------------------------------
+    @cached_property
+    def frontier(self) -> dict[str, np.ndarray]:
+        """Per count vector v of layer H (and task state s): ``plan`` index, ``W`` the plan's
+        value against a human with the estimate's probabilities (P_H), ``L`` and ``U`` the
+        bounds of its value over the Dirichlet(alpha + v) of the human's probabilities."""
+        t = self.table
+        S = t.n_states
+        vec = self.layers.vectors[self.layers.H]
+        alpha = np.asarray(self.prior.alpha)  # type: ignore[union-attr]
+        post = vec + alpha
+        plans = self._plans(vec)
+        uniq, plan_of = np.unique(plans, axis=0, return_inverse=True)
+        plan_of = plan_of.ravel()
+        mean = post / post.sum(axis=1, keepdims=True)
+        W = np.zeros((S, vec.shape[0]))
+        L = np.zeros((S, vec.shape[0]))
+        U = np.zeros((S, vec.shape[0]))
+        B = post.sum(axis=1)
+        for u, plan in enumerate(uniq):
+            cols = np.flatnonzero(plan_of == u)
+            phi = self._plan_values(plan, mean[cols])  # [m, S]
+            W[:, cols] = phi.T
+            P, C, P0, C0 = self._conditional_cached(plan)
+            nxt = np.concatenate([phi, np.zeros((cols.size, 1))], axis=1)  # Phi of the next state, 0 when complete
+            expected = np.einsum("kst,mt->mks", P, nxt)  # E[Phi(s') | s, a] (with the learned human acting)
+            delta = phi[:, None, :] - expected  # [m, K, S]
+            U[:, cols] = self._drift_bound(phi, delta, C.max(axis=0) + C0, post[cols], B[cols]).T
+            L[:, cols] = np.maximum(self._cheapest(plan)[:, None], self._drift_floor(phi, delta, C, C0, post[cols], B[cols]).T)
+        return {"plans": uniq, "plan_of": plan_of, "W": W, "L": L, "U": U}
+
+    def _cheapest(self, plan: np.ndarray) -> np.ndarray:
+        """The cheapest completion from each state under ``plan``, over the outcomes with
+        positive probability (a lower bound of every human's cost to go)."""
+        t = self.table
+        S = t.n_states
+        best = np.zeros(S)
+        positive = self.fixed > 0
+        positive[self.learned] = self.slot_action[self.learned] >= 0
+        for _ in range(S + 1):
+            ext = np.append(best, 0.0)
+            node = np.zeros(t.n_nodes)
+            leaves = t.leaves
+            node[leaves] = self.cost[leaves] + ext[t.next_state[leaves]]
+            for d in range(t.max_depth - 1, -1, -1):
+                at = np.flatnonzero((t.depth == d) & (t.kind != LEAF))
+                ch = t.children[at]
+                vals = np.where(ch >= 0, node[np.maximum(ch, 0)], np.inf)
+                chance = np.where(positive[at], vals, np.inf).min(axis=1)
+                chosen = vals[np.arange(at.size), np.maximum(plan[at], 0)]
+                node[at] = np.where(t.kind[at] == DECISION, chosen, chance)
+            new = node[t.root]
+            if np.allclose(new, best, rtol=0, atol=0):
+                break
+            best = new
+        return best
+
+    @staticmethod
+    def _drift_floor(phi: np.ndarray, delta: np.ndarray, C: np.ndarray, C0: np.ndarray, beta: np.ndarray, B: np.ndarray
+                     ) -> np.ndarray:
+        """A lower bound [m, S] of E[V^pi_theta(s)] over Dirichlet(beta): Phi / Lambda(theta) is
+        a subsolution of the plan's Bellman equation when Lambda(theta) >= delta_s(theta) /
+        E_theta[c | s] at every state whose drift delta_s is positive; with S_s the actions that
+        lower Phi at s, delta_s <= Dmax_s theta_{S_s} and E[c | s] >= max(min_a C_s,a + C0_s,
+        (1 - theta_{S_s}) min_{a not in S_s} C_s,a), so 1 / Lambda >= max(c'_min,
+        k_min (1 / theta_S - 1)) with S the union of the S_s, whose expectation is bounded by
+        the closed form E[1 / theta_S] = (B - 1) / (beta_S - 1)."""
+        m, K, S = delta.shape
+        tol = 1e-9 * np.maximum(1.0, np.abs(phi))[:, None, :]
+        lowering = delta > tol  # [m, K, S]
+        dmax = np.where(lowering, delta, 0.0).max(axis=1)  # [m, S]
+        moving = dmax > 0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            floor = np.where(moving, (C.min(axis=0) + C0)[None, :] / dmax, np.inf).min(axis=1)  # c'_min
+            others = np.where(~lowering, C[None, :, :], np.inf).min(axis=1)  # min over the actions not lowering Phi
+            k = np.where(moving & ~lowering.all(axis=1), others / dmax, 0.0)
+            k = np.where(moving, k, np.inf).min(axis=1)
+        union = (lowering & moving[:, None, :]).any(axis=2)  # [m, K]
+        beta_s = (beta * union).sum(axis=1)
+        full = union.all(axis=1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inverse = np.where(full, 1.0, np.where(beta_s > 1, (B - 1) / (beta_s - 1), np.inf))
+            term = np.where(np.isfinite(k) & (k > 0), k * (inverse - 1.0), 0.0)
+        floor = np.where(np.isfinite(floor), floor, 0.0)
+        return phi * np.maximum(floor, term)[:, None]
+
+    def _drift_bound(self, phi: np.ndarray, delta: np.ndarray, c_max: np.ndarray, beta: np.ndarray, B: np.ndarray) -> np.ndarray:
+        """U [m, S] (see the module docstring): Phi(s) * sum over the groups S of states with the
+        same set of lowering actions of max(c_s / min Delta_s) * E[1 / theta_S]; inf where an
+        action can raise Phi's expectation or no action lowers it."""
+        m, K, S = delta.shape
+        tol = 1e-9 * np.maximum(1.0, np.abs(phi))[:, None, :]
+        out = np.zeros((m, S))
+        for i in range(m):
+            if np.any(delta[i] < -tol[i]):
+                out[i] = np.inf
+                continue
+            lowering = delta[i] > tol[i]  # [K, S]
+            groups: dict[tuple[bool, ...], float] = {}
+            for s in range(S):
+                subset = tuple(bool(x) for x in lowering[:, s])
+                if c_max[s] <= 0:
+                    continue
+                if not any(subset):
+                    groups = {(): math.inf}
+                    break
+                ratio = c_max[s] / delta[i][np.array(subset), s].min()
+                groups[subset] = max(groups.get(subset, 0.0), ratio)
+            total = 0.0
+            for subset, ratio in groups.items():
+                if not subset or math.isinf(ratio):
+                    total = math.inf
+                    break
+                mask = np.array(subset)
+                if mask.all():
+                    inverse = 1.0
+                else:
+                    beta_s = beta[i][mask].sum()
+                    inverse = (B[i] - 1) / (beta_s - 1) if beta_s > 1 else math.inf
+                total += ratio * inverse
+            out[i] = phi[i] * total if math.isfinite(total) else np.inf
+        return out
+
+    # -- the layers ------------------------------------------------------------------------------------
+    @cached_property
+    def _flat(self) -> dict[str, np.ndarray]:
+        """The layers and the table as flat arrays for the compiled backward pass."""
+        t = self.table
+        sizes = np.array([v.shape[0] for v in self.layers.vectors], dtype=np.int64)
+        offset = np.concatenate([[0], np.cumsum(sizes)])
+        up = np.concatenate([u for u in self.layers.up], axis=1) if self.layers.H else np.zeros((len(self.prior.actions), 0), np.int64)
+        row = np.full(t.n_nodes, -1, dtype=np.int64)
+        row[t.decisions] = np.arange(t.decisions.size)
+        next_state = np.where(t.kind == LEAF, t.next_state, -1).astype(np.int64)
+        return {"sizes": sizes, "offset": offset, "vectors": np.concatenate(self.layers.vectors).astype(np.float64),
+                "up": np.ascontiguousarray(up, dtype=np.int64), "row": row, "next_state": next_state,
+                "kind": t.kind.astype(np.int64), "children": t.children.astype(np.int64),
+                "slot_action": self.slot_action.astype(np.int64), "delta": self.delta.astype(np.int64),
+                "root": t.root.astype(np.int64)}
+
+    def _run(self, frontier: np.ndarray, theta: np.ndarray | None, slots: np.ndarray | None, tie_break: float = 0.0,
+             measure: str | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+        """Backward induction from layer H (``frontier`` [S, V_H, M]) to the root, the learned
+        human being the urn (``theta`` None) or the humans ``theta`` [M, K]; the robot plays
+        ``slots`` [decisions, all count vectors] or, when None, the best slot (M must be 1),
+        returned. Returns the root's value [M] and the choice."""
+        f = self._flat
+        t = self.table
+        M = frontier.shape[2]
+        choose = slots is None
+        if choose:
+            slots = np.zeros((t.decisions.size, int(f["offset"][-1])), dtype=np.int64)
+        cost = self._cost(measure) + tie_break * (t.kind == LEAF)
+        alpha = np.asarray(self.prior.alpha, dtype=np.float64)  # type: ignore[union-attr]
+        th = np.zeros((M, alpha.size)) if theta is None else np.ascontiguousarray(theta, dtype=np.float64)
+        root = _backward(np.ascontiguousarray(frontier, dtype=np.float64), f["sizes"], f["offset"], f["vectors"], f["up"], f["kind"],
+                         f["children"], f["slot_action"], f["delta"], f["next_state"], f["root"], f["row"], cost.astype(np.float64),
+                         alpha, th, theta is None, slots, choose, int(t.done))
+        return root, (slots if choose else None)
+
+    # -- solving and evaluating ---------------------------------------------------------------------------
+    def solve(self) -> BayesAdaptiveRobot:
+        """Backward induction on P_H (the plan with a tie-break of 1e-9 per iteration, so that
+        among equal plans the shorter game wins); the policy is kept for every count vector."""
+        if "policy" not in self._solved:
+            _, chosen = self._run(self.frontier["W"][:, :, None], None, None, TIE_BREAK)
+            self._solved["policy"] = chosen
+        return self
+
+    @property
+    def policy(self) -> np.ndarray:
+        """The slot at each decision node for each count vector of layers 0..H:
+        [decisions, all count vectors] (layer N's vectors from ``layers`` offset)."""
+        return self.solve()._solved["policy"]
+
+    @cached_property
+    def pm_policy(self) -> np.ndarray:
+        """The posterior-mean robot's slots, laid out as :attr:`policy`."""
+        return np.concatenate([self.pm_slots(N) for N in range(self.layers.H + 1)], axis=1)
+
+    def population_values(self) -> tuple[PolicyValue, PolicyValue]:
+        """The exact values on P_H of this robot and of the posterior-mean robot, each with
+        the bracket of the true population's value (see the module docstring)."""
+        if "population" not in self._solved:
+            f = self.frontier
+            stack = np.stack([f["W"], f["L"], f["U"]], axis=2)
+            out = []
+            for name, slots in (("bayes-adaptive", self.policy), ("posterior-mean", self.pm_policy)):
+                root, _ = self._run(stack, None, slots)
+                out.append(PolicyValue(name, float(root[0]), float(root[1]), float(root[2])))
+            self._solved["population"] = tuple(out)
+        return self._solved["population"]
+
+    def human_values(self, theta: np.ndarray, robots: Sequence[str] = ("bayes-adaptive", "posterior-mean"),
+                     measure: str | None = None, chunk: int = 256) -> dict[str, np.ndarray]:
+        """Exact expected costs (or totals of ``measure``, e.g. ``number_of_human_errors``)
+        against humans with known probabilities ``theta`` [M, K] (the robots do not know them),
+        for ``robots`` among ``bayes-adaptive`` and ``posterior-mean``: [M] each."""
+        theta = np.atleast_2d(np.asarray(theta, dtype=float))
+        K = len(self.prior.actions)  # type: ignore[union-attr]
+        if theta.shape[1] != K or np.any(theta < 0) or not np.allclose(theta.sum(axis=1), 1.0):
+            raise InvalidGameError(f"theta must be rows of {K} probabilities summing to 1, got shape {theta.shape}")
+        policies = {"bayes-adaptive": lambda: self.policy, "posterior-mean": lambda: self.pm_policy}
+        unknown = [r for r in robots if r not in policies]
+        if unknown:
+            raise InvalidGameError(f"unknown robot {unknown[0]!r}; expected bayes-adaptive or posterior-mean")
+        f = self.frontier
+        out = {name: np.zeros(theta.shape[0]) for name in robots}
+        for start in range(0, theta.shape[0], chunk):
+            th = theta[start:start + chunk]
+            frontier = np.zeros((self.table.n_states, f["plan_of"].size, th.shape[0]))
+            for u, plan in enumerate(f["plans"]):
+                cols = np.flatnonzero(f["plan_of"] == u)
+                frontier[:, cols, :] = self._plan_values(plan, th, measure).T[:, None, :]
+            for name in robots:
+                root, _ = self._run(frontier, th, policies[name](), measure=measure)
+                out[name][start:start + th.shape[0]] = root
+        return out
+
+    # -- playing --------------------------------------------------------------------------------------
+    def react(self, counts: Sequence[int], turn: Any, frozen: Sequence[int] | None = None) -> str:
+        """The robot's action in ``turn``; ``counts``: the human actions seen before this
+        iteration (the iteration's own is in ``turn.actions``); after H actions the plan of the
+        posterior-mean estimate at the H-th (``frozen``: those counts)."""
+        t = self.table
+        n = t.node(turn.start, turn.actions)
+        c = np.asarray(counts, dtype=np.int64)
+        if c.sum() >= self.layers.H:
+            if frozen is None or int(np.sum(frozen)) != self.layers.H:
+                raise InvalidGameError(f"after {self.layers.H} human actions the robot keeps the plan of its estimate then: "
+                                       "give those counts (frozen)")
+            plan = self._plans(np.asarray(frozen, dtype=np.int64)[None, :])[0]
+            return t.legal[n][int(plan[n])]
+        N, v = self.layers.index(c)
+        row = int(np.flatnonzero(t.decisions == n)[0])
+        return t.legal[n][int(self.policy[row, self._flat["offset"][N] + v])]
+
+
+def play_bayes_game(robot: BayesAdaptiveRobot, human_actions: Sequence[str]) -> tuple[float, tuple[str, ...]]:
+    """One game of the Bayes-adaptive robot through the core turn loop, the learned human
+    playing ``human_actions`` in order: (total time, the human's actions played)."""
+    from hrcopt.core.task import by_agent, play_task
+
+    actions = robot.prior.actions  # type: ignore[union-attr]
+    stream = iter(list(human_actions))
+    counts = np.zeros(len(actions), dtype=np.int64)
+    state: dict[str, Any] = {"frozen": None, "seen": [], "before": counts.copy()}
+
+    def human(turn) -> str:  # noqa: ANN001
+        try:
+            a = next(stream)
+        except StopIteration:
+            raise InvalidGameError("the human sequence ended before the task was complete") from None
+        state["before"] = counts.copy()
+        counts[actions.index(a)] += 1
+        state["seen"].append(a)
+        if counts.sum() == robot.layers.H:
+            state["frozen"] = counts.copy()
+        return a
+
+    def decide(turn) -> str:  # noqa: ANN001
+        return robot.react(state["before"], turn, state["frozen"])
+
+    choosers = {a.name: (human if a.name == robot.human else decide) for a in robot.task.agents}
+    played = play_task(robot.task, by_agent(choosers))
+    return played.time, tuple(state["seen"])
+
+
+# -- a population's comparison ----------------------------------------------------------------------
+@dataclass(frozen=True)
+class PopulationComparison:
+    """The robots on one population (Dirichlet ``alpha``): on P_H (exact) the Bayes-adaptive
+    and the posterior-mean robots with their true-population brackets; over ``humans`` drawn
+    from the population (``theta`` [M, K]), each robot's exact expected cost per human
+    (``per_human``): the two learners, C3 knowing the human (the paper's assumption), C3 and
+    the optimum planned on the population's mean, and the optimum knowing the human."""
+
+    alpha: tuple[float, ...]
+    horizon: int
+    population: tuple[PolicyValue, PolicyValue]
+    theta: np.ndarray
+    per_human: Mapping[str, np.ndarray]
+    labels: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def gain(self) -> float:
+        """How much less the Bayes-adaptive robot costs than the posterior-mean one on P_H."""
+        return self.population[1].value - self.population[0].value
+
+    @property
+    def gain_pct(self) -> float:
+        return 100.0 * self.gain / self.population[1].value if self.population[1].value > 0 else 0.0
+
+    def summary(self, level: float = 0.9) -> list[dict[str, Any]]:
+        """Per robot over the drawn humans: mean expected cost (with a 95 % interval of the mean),
+        the central ``level`` interval over humans, and the regret against the optimum knowing
+        the human (mean, its 95 % interval, and the interval over humans)."""
+        oracle = self.per_human["optimal (knows the human)"]
+        rows = []
+        q = [(1 - level) / 2, (1 + level) / 2]
+        for name, values in self.per_human.items():
+            regret = values - oracle
+            m = values.size
+            se = values.std(ddof=1) / math.sqrt(m) if m > 1 else float("nan")
+            rse = regret.std(ddof=1) / math.sqrt(m) if m > 1 else float("nan")
+            rows.append({**dict(self.labels), "robot": name, "humans": int(m), "mean": float(values.mean()),
+                         "mean_low": float(values.mean() - 1.96 * se), "mean_high": float(values.mean() + 1.96 * se),
+                         "spread_low": float(np.quantile(values, q[0])), "spread_high": float(np.quantile(values, q[1])),
+                         "regret": float(regret.mean()), "regret_low": float(regret.mean() - 1.96 * rse),
+                         "regret_high": float(regret.mean() + 1.96 * rse),
+                         "regret_spread_low": float(np.quantile(regret, q[0])), "regret_spread_high": float(np.quantile(regret, q[1]))})
+        return rows
+
+
+def compare_on_population(robot: BayesAdaptiveRobot, humans: int, rng: np.random.Generator,
+                          labels: Mapping[str, Any] | None = None) -> PopulationComparison:
+    """:class:`PopulationComparison` of ``robot`` on its own population (its prior), ``humans``
+    drawn with ``rng``; C3 only for a task with a metric set C3 (the assembly task)."""
+    from hrcopt.sim.exact import evaluate_batch
+    from hrcopt.sim.optimal import optimal_robot
+    from hrcopt.humans.bayesian import model_of_probabilities
+    from hrcopt.tasks.decisions import FrameworkRobot
+
+    if not isinstance(rng, np.random.Generator):
+        raise InvalidGameError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+    if isinstance(humans, bool) or not isinstance(humans, (int, np.integer)) or humans < 2:
+        raise InvalidGameError(f"humans must be an integer >= 2, got {humans!r}")
+    alpha = np.asarray(robot.prior.alpha)  # type: ignore[union-attr]
+    actions = robot.prior.actions  # type: ignore[union-attr]
+    theta = rng.dirichlet(alpha, size=int(humans))
+    table = robot.table
+    per_human: dict[str, np.ndarray] = dict(robot.human_values(theta))
+    measures = tuple(robot.weights)
+
+    def cost_of(evaluations) -> np.ndarray:  # noqa: ANN001
+        return np.array([sum(eps * e.measures[m] for m, eps in robot.weights.items()) for e in evaluations])
+
+    def behaviour(model):  # noqa: ANN001, ANN202
+        return table.chance_probabilities(lambda s, a: model.action_probabilities(s, a))
+
+    models = [model_of_probabilities(th, actions) for th in theta]
+    p = np.stack([behaviour(m) for m in models])
+    mean_model = model_of_probabilities(alpha / alpha.sum(), actions)
+    plans: dict[str, np.ndarray] = {}
+    c3 = _c3(robot.task)
+    if c3 is not None:
+        plans["C3 (knows the human)"] = np.stack([table.policy_from(FrameworkRobot(c3, humans={robot.human: m}))
+                                                  for m in models])
+        plans["C3 (population mean)"] = table.policy_from(FrameworkRobot(c3, humans={robot.human: mean_model}))[None]
+    plans["optimal (population mean)"] = optimal_robot(robot.task, robot.objective, {robot.human: mean_model},
+                                                       table).policy[None]
+    plans["optimal (knows the human)"] = np.stack([optimal_robot(robot.task, robot.objective, {robot.human: m}, table).policy
+                                                   for m in models])
+    for name, policy in plans.items():
+        per_human[name] = cost_of(evaluate_batch(table, p, policy, measures))
+    return PopulationComparison(tuple(float(a) for a in alpha), robot.layers.H, robot.population_values(), theta, per_human,
+                                dict(labels or {}))
+
+
+def _c3(task: Any) -> Any:
+    from hrcopt.metrics import get_metric_set
+
+    try:
+        return get_metric_set("C3", task)
+    except Exception:  # noqa: BLE001 - a task without C3's quantities: no C3 row
+        return None
+
+
+@numba.njit(cache=True, nogil=True)
+def _backward(frontier, sizes, offset, vectors, up, kind, children, slot_action, delta, next_state, root, row, cost,  # noqa: ANN001, ANN202
+              alpha, theta, urn, slots, choose, done):
+    """The layers' backward induction (see :meth:`BayesAdaptiveRobot._run`): nodes are
+    numbered parents first, so one pass in decreasing order values every iteration tree."""
+    H = sizes.size - 1
+    S = root.size
+    M = frontier.shape[2]
+    K = alpha.size
+    n_nodes = kind.size
+    width = children.shape[1]
+    nxt = np.zeros((S + 1, sizes[H], M))
+    nxt[:S] = frontier
+    X = np.empty(n_nodes)
+    p = np.empty(K)
+    A = alpha.sum()
+    for N in range(H - 1, -1, -1):
+        V = sizes[N]
+        base = offset[N]
+        cur = np.zeros((S + 1, V, M))
+        for v in range(V):
+            for m in range(M):
+                if urn:
+                    for a in range(K):
+                        p[a] = (alpha[a] + vectors[base + v, a]) / (A + N)
+                else:
+                    for a in range(K):
+                        p[a] = theta[m, a]
+                for n in range(n_nodes - 1, -1, -1):
+                    k = kind[n]
+                    if k == 2:
+                        nx = next_state[n]
+                        if nx == done:
+                            X[n] = cost[n]
+                        else:
+                            X[n] = cost[n] + nxt[nx, up[delta[n], base + v], m]
+                    elif k == 0:
+                        total = 0.0
+                        for j in range(width):
+                            c = children[n, j]
+                            if c >= 0 and slot_action[n, j] >= 0:
+                                q = p[slot_action[n, j]]
+                                if q > 0.0:
+                                    total += q * X[c]
+                        X[n] = total
+                    else:
+                        r = row[n]
+                        if choose:
+                            best = np.inf
+                            arg = 0
+                            for j in range(width):
+                                c = children[n, j]
+                                if c >= 0 and X[c] < best:
+                                    best = X[c]
+                                    arg = j
+                            X[n] = best
+                            slots[r, base + v] = arg
+                        else:
+                            X[n] = X[children[n, slots[r, base + v]]]
+                for s in range(S):
+                    cur[s, v, m] = X[root[s]]
+        nxt = cur
+    out = np.empty(M)
+    for m in range(M):
+        out[m] = nxt[0, 0, m]
+    return out

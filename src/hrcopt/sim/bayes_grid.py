@@ -1,0 +1,96 @@
+"""The Bayes-adaptive robot on the assembly task's configurations (Sec. 5.4.3): one population
+compared in full, or the gain over the posterior-mean robot on the paper's grid of populations.
+
+A grid point (I1, I2, I3) of Sec. 5.4.3 becomes the population Dirichlet(1 + s (I1, I2, I3)):
+the belief of a robot that started from the uniform prior and saw s actions of a human at that
+point (the paper's grid has zeros, which a Dirichlet cannot have). Every value is exact on the
+truncated model P_H of :mod:`hrcopt.sim.bayes_adaptive`, with the bracket of the true
+population's value beside it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from hrcopt.errors import InvalidGameError
+from hrcopt.humans import paper_grid
+from hrcopt.humans.bayesian import DirichletHuman
+from hrcopt.sim.bayes_adaptive import BayesAdaptiveRobot, compare_on_population
+from hrcopt.tasks.assembly import AssemblyTask, Durations
+
+__all__ = ["gain_grid", "grid_population", "population_comparison"]
+
+
+def _configurations(cubes: Sequence[int], ratios: Sequence[float], pass_times: Sequence[float]):  # noqa: ANN202
+    if not cubes or not ratios or not pass_times:
+        raise InvalidGameError("give at least one cube count, one ratio and one pass time")
+    for t in pass_times:
+        for n in cubes:
+            for k in ratios:
+                yield {"cubes": int(n), "ratio": float(k), "human_pass_time": float(t)}, \
+                    AssemblyTask(Durations.from_ratio(k).with_passes(human=t), int(n))
+
+
+def grid_population(i1: float, i2: float, concentration: float) -> DirichletHuman:
+    """Dirichlet(1 + s (I1, I2, I3)) (see the module docstring)."""
+    if not concentration >= 0:
+        raise InvalidGameError(f"the concentration must be a number >= 0, got {concentration!r}")
+    i3 = max(0.0, 1.0 - i1 - i2)
+    return DirichletHuman(tuple(1.0 + concentration * x for x in (i1, i2, i3)))
+
+
+def population_comparison(alpha: Sequence[float], cubes: Sequence[int], ratios: Sequence[float], pass_times: Sequence[float],
+                          horizon: int, humans: int, rng: np.random.Generator,
+                          log: Callable[[str], Any] | None = None) -> list[dict[str, Any]]:
+    """Per configuration and robot: on P_H, the Bayes-adaptive and posterior-mean robots'
+    exact values with their brackets; over ``humans`` drawn from Dirichlet(``alpha``), each
+    robot's mean expected time and regret with intervals
+    (:meth:`~hrcopt.sim.bayes_adaptive.PopulationComparison.summary`)."""
+    prior = DirichletHuman(tuple(alpha))
+    rows = []
+    for labels, task in _configurations(cubes, ratios, pass_times):
+        robot = BayesAdaptiveRobot(task, prior, horizon)
+        comparison = compare_on_population(robot, humans, rng, labels)
+        exact = {v.name: v for v in comparison.population}
+        for row in comparison.summary():
+            value = exact.get(row["robot"])
+            row["population_exact"] = None if value is None else value.value
+            row["population_low"] = None if value is None else value.low
+            row["population_high"] = None if value is None else value.high
+            rows.append(row)
+        if log is not None:
+            log(f"{labels['cubes']} cubes, 1:{labels['ratio']:g}, {labels['human_pass_time']:g} s passes: "
+                f"gain of the Bayes-adaptive robot {comparison.gain:.4f} s ({comparison.gain_pct:.3f} %)")
+    return rows
+
+
+def gain_grid(cubes: Sequence[int], ratios: Sequence[float], pass_times: Sequence[float], concentration: float = 10.0,
+              horizon: int = 60, models: Sequence[Any] | None = None, log: Callable[[str], Any] | None = None) -> list[dict[str, Any]]:
+    """For each configuration and grid point: the exact values (P_H) of the Bayes-adaptive and
+    the posterior-mean robots on the point's population, the gain (s and %) and the brackets'
+    widths. The posterior-mean robot's plans are shared by the points of a configuration (they
+    depend on the estimate, not on the prior)."""
+    models = list(paper_grid() if models is None else models)
+    rows = []
+    for labels, task in _configurations(cubes, ratios, pass_times):
+        continuation = None
+        for m in models:
+            prior = grid_population(m.i1, m.i2, concentration)
+            kwargs = {} if continuation is None else {"continuation": replace(continuation, prior=prior)}
+            robot = BayesAdaptiveRobot(task, prior, horizon, **kwargs)
+            continuation = robot.continuation
+            bayes, pm = robot.population_values()
+            gain = pm.value - bayes.value
+            rows.append({**labels, "I1": m.i1, "I2": m.i2, "concentration": concentration, "horizon": horizon,
+                         "bayes": bayes.value, "posterior_mean": pm.value, "gain_s": gain,
+                         "gain_pct": 100 * gain / pm.value if pm.value > 0 else 0.0,
+                         "bayes_low": bayes.low, "bayes_high": bayes.high, "posterior_mean_low": pm.low, "posterior_mean_high": pm.high})
+        if log is not None:
+            part = rows[-len(models):]
+            log(f"{labels['cubes']} cubes, 1:{labels['ratio']:g}, {labels['human_pass_time']:g} s passes: largest gain "
+                f"{max(r['gain_pct'] for r in part):.3f} %, mean {np.mean([r['gain_pct'] for r in part]):.3f} %")
+    return rows

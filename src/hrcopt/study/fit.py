@@ -1,0 +1,428 @@
+"""The human model of a study, fitted from its records: ``hrcopt study fit``.
+
+Sec. 5.4.1 models the participant as drawing each action i.i.d. with probabilities (I1, I2, I3)
+that vary between participants; Sec. 5.3 records real participants (the web sessions and the
+robot-loop sessions land in the same tables). This module reads the recorded turns (a study
+database, or a CSV of turns for any task) and fits, with :mod:`hrcopt.humans.fitting`:
+
+* the population's Dirichlet over the action probabilities (hierarchical Dirichlet-multinomial)
+  and each participant's posterior, with credible intervals;
+* a lognormal duration per action (the measured decision time), checked;
+* a learning test (does I1 move with the turn index, or with the puzzle order?);
+* posterior-predictive checks;
+
+and makes the result a :class:`~hrcopt.humans.population.PopulationModel`, the file that
+``simulate``, ``optimize``, ``compare``, ``serve``, scenario files and ``study predict`` read.
+
+Which turns count. A turn counts towards the action probabilities only if every action was
+possible on the board before it: on the last empty slot of a puzzle no error can be made (the
+only free cube goes to its own slot), so the choice there is between g and w only, and its
+likelihood theta_a / (theta_g + theta_w) is not the Dirichlet's. Leaving such turns out keeps
+every retained factor theta_a (each turn's legal set depends only on the past), so the
+posterior stays the exact conjugate one, at the price of those turns' information; their number
+is reported. A turn not played in time counts as the pass the robot answered (``w``): the model
+is of the task's actions as the robot sees them; the number of timeouts is reported. Durations
+are those of the moves played in time (a timeout is not a move's duration).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections import Counter
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hrcopt.humans.fitting import (
+    DEFAULT_LEVEL,
+    FitError,
+    LearningTest,
+    LognormalFit,
+    PopulationPosterior,
+    PredictiveCheck,
+    fit_lognormal,
+    fit_population,
+    learning_test,
+    posterior_predictive,
+)
+from hrcopt.humans.model import HUMAN_ACTIONS
+from hrcopt.humans.population import (
+    LognormalDuration,
+    ParticipantPosterior,
+    PopulationModel,
+    population_document,
+)
+from hrcopt.study.puzzles import Puzzle, PuzzleBoard
+from hrcopt.study.session import CLOCK_GRACE_S
+from hrcopt.study.storage import StudyStore
+
+__all__ = ["StudyFit", "Turn", "TurnData", "fit_study", "legal_actions", "turns_from_csv", "turns_from_store"]
+
+KINDS = ("training", "study")
+
+
+@dataclass(frozen=True)
+class Turn:
+    """One recorded human turn: who, where in the protocol (``position``: the puzzle's order,
+    from 1; ``k``: the turn within the session, from 1), the action, the actions the board left
+    possible (``legal``), the measured duration and whether the turn ran out of time; a
+    duration at ``limit_s`` or more is censored (the move came in the grace of
+    ``grace_s``)."""
+
+    participant: str
+    session: str
+    position: int
+    puzzle: str
+    kind: str
+    k: int
+    action: str
+    legal: tuple[str, ...]
+    duration_s: float | None = None
+    timed_out: bool = False
+    limit_s: float | None = None
+    grace_s: float = 0.0
+
+
+@dataclass(frozen=True)
+class TurnData:
+    """The turns of a study for one human agent with ``actions``; ``study`` holds the accounted
+    durations and puzzles of the sessions (the study database's), ``source`` where they came from."""
+
+    actions: tuple[str, ...]
+    turns: tuple[Turn, ...]
+    source: Mapping[str, Any] = field(default_factory=dict)
+    study: Mapping[str, Any] = field(default_factory=dict)
+    human: str = "human"
+    task: str | None = None
+
+    def __post_init__(self) -> None:
+        if not self.turns:
+            raise FitError(f"no recorded turn to fit in {self.source.get('path', 'the data')}")
+        unknown = sorted({t.action for t in self.turns} - set(self.actions))
+        if unknown:
+            raise FitError(f"action {unknown[0]!r} was recorded; expected one of {', '.join(self.actions)}")
+
+    @property
+    def participants(self) -> list[str]:
+        return list(dict.fromkeys(t.participant for t in self.turns))
+
+    def full_choice(self, turn: Turn) -> bool:
+        return set(turn.legal) >= set(self.actions)
+
+
+# -- reading a study database -------------------------------------------------------------------
+def legal_actions(board: PuzzleBoard) -> tuple[str, ...]:
+    """The human actions a concrete board allows: g if a free cube's own slot is empty, b if a
+    free cube and an empty slot that do not match exist, and always w."""
+    free = [board.puzzle.cube(c) for c in board.free_cubes]
+    empty = set(board.empty_slots)
+    legal = []
+    if any(c.slot in empty for c in free):
+        legal.append("g")
+    legal.append("w")
+    if any(s != c.slot for c in free for s in empty):
+        legal.append("b")
+    return tuple(legal)
+
+
+def turns_from_store(store: StudyStore, kinds: Iterable[str] = KINDS) -> TurnData:
+    """The human turns of every session (finished or not) of the given ``kinds`` of a study
+    database: web sessions and robot-loop sessions alike (the same tables)."""
+    kinds = tuple(kinds)
+    bad = [k for k in kinds if k not in KINDS]
+    if bad or not kinds:
+        raise FitError(f"unknown session kind {bad[0] if bad else kinds!r}; expected training and/or study")
+    turns: list[Turn] = []
+    human_times: Counter = Counter()
+    robot_times: Counter = Counter()
+    puzzles: dict[str, dict] = {}
+    cases: Counter = Counter()
+    sessions = 0
+    with store.snapshot():
+        for s in store.sessions():
+            if s["kind"] not in kinds:
+                continue
+            rows = store.turns(s["id"])
+            if not rows:
+                continue
+            sessions += 1
+            puzzle = Puzzle.from_dict(json.loads(s["puzzle"]), f"session {s['id']}")
+            human_times[tuple(json.loads(s["human_times"]))] += 1
+            robot_times[tuple(json.loads(s["robot_times"]))] += 1
+            cases[s["case_name"]] += 1
+            entry = puzzles.setdefault(puzzle.id, {"id": puzzle.id, "kind": puzzle.kind, "cubes": puzzle.size, "sessions": 0})
+            entry["sessions"] += 1
+            board = puzzle.empty_board()
+            for t in rows:
+                turns.append(Turn(s["participant_id"], s["id"], int(s["position"]), puzzle.id, s["kind"], int(t["k"]),
+                                  t["human_action"], legal_actions(board), float(t["human_duration_s"]), bool(t["timed_out"]),
+                                  float(s["turn_limit_s"]), CLOCK_GRACE_S))
+                board = PuzzleBoard.from_positions(puzzle, json.loads(t["board_after"]))
+    study = {}
+    if human_times:
+        study = {"human_times": list(human_times.most_common(1)[0][0]), "robot_times": list(robot_times.most_common(1)[0][0]),
+                 "puzzles": sorted(puzzles.values(), key=lambda p: (p["kind"] != "study", p["id"])), "cases": dict(cases),
+                 "sessions": sessions}
+    return TurnData(HUMAN_ACTIONS, tuple(turns), {"kind": "study-database", "path": store.path, "kinds": list(kinds)}, study,
+                    "human", "assembly")
+
+
+# -- reading a CSV of turns ----------------------------------------------------------------------------
+CSV_COLUMNS = {
+    "participant": ("participant", "participant_id"),
+    "session": ("session", "session_id"),
+    "position": ("position", "puzzle_order"),
+    "puzzle": ("puzzle", "puzzle_id"),
+    "kind": ("kind",),
+    "k": ("k", "turn"),
+    "action": ("action", "human_action"),
+    "legal": ("legal", "legal_actions"),
+    "duration_s": ("duration_s", "human_duration_s"),
+    "timed_out": ("timed_out",),
+    "limit_s": ("limit_s", "turn_limit_s"),
+}
+
+
+def turns_from_csv(path: str | Path, actions: Sequence[str] | None = None, human: str = "human") -> TurnData:
+    """The turns of a CSV file, one row per human turn, for any task. Columns (header names;
+    only ``participant`` and ``action`` are required): ``participant``, ``session`` (default: the
+    participant), ``position`` (the puzzle's order), ``puzzle``, ``kind``, ``k`` (the turn within
+    the session; default: the row order), ``action``, ``legal`` (the actions possible at that
+    turn, separated by ``|``; default: all), ``duration_s``, ``timed_out`` (0/1), ``limit_s``
+    (the turn limit: longer durations are censored). ``actions``: the human's action names in
+    the task's order (default: g, w, b when the recorded ones are among them, else the order of
+    first appearance)."""
+    source = str(path)
+    try:
+        with open(path, newline="", encoding="utf-8") as fh:
+            reader = csv.DictReader(fh)
+            header = reader.fieldnames or []
+            rows = list(reader)
+    except FileNotFoundError:
+        raise FitError(f"{source}: no such CSV file") from None
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise FitError(f"{source}: cannot read the CSV file: {exc}") from None
+    column = {}
+    for key, names in CSV_COLUMNS.items():
+        found = next((n for n in names if n in header), None)
+        if found is not None:
+            column[key] = found
+    for required in ("participant", "action"):
+        if required not in column:
+            raise FitError(f"{source}: expected a column {required!r} (or {', '.join(CSV_COLUMNS[required][1:])}); "
+                           f"the header has {', '.join(header) or 'nothing'}")
+    if not rows:
+        raise FitError(f"{source}: no rows")
+    seen = list(dict.fromkeys(r[column["action"]].strip() for r in rows))
+    if actions is None:
+        actions = HUMAN_ACTIONS if set(seen) <= set(HUMAN_ACTIONS) else tuple(seen)
+    actions = tuple(actions)
+    if len(actions) < 2 or len(set(actions)) != len(actions):
+        raise FitError(f"the human needs at least two distinct actions, got {actions!r}")
+
+    def cell(row: Mapping, key: str, line: int) -> str | None:
+        name = column.get(key)
+        value = None if name is None else (row.get(name) or "").strip()
+        return value or None
+
+    def number(text: str | None, key: str, line: int, integer: bool = False) -> float | int | None:
+        if text is None:
+            return None
+        try:
+            value = int(text) if integer else float(text)
+        except ValueError:
+            raise FitError(f"{source}:{line}: column {column[key]!r} must be {'an integer' if integer else 'a number'}, "
+                           f"got {text!r}") from None
+        if not integer and not math.isfinite(value):
+            raise FitError(f"{source}:{line}: column {column[key]!r} must be a finite number, got {text!r}")
+        return value
+
+    turns = []
+    order: Counter = Counter()
+    for line, row in enumerate(rows, start=2):
+        participant = cell(row, "participant", line)
+        action = cell(row, "action", line)
+        if participant is None or action is None:
+            raise FitError(f"{source}:{line}: participant and action must not be empty")
+        if action not in actions:
+            raise FitError(f"{source}:{line}: action {action!r} is not one of {', '.join(actions)}")
+        session = cell(row, "session", line) or participant
+        order[session] += 1
+        legal_text = cell(row, "legal", line)
+        legal = actions if legal_text is None else tuple(a.strip() for a in legal_text.split("|") if a.strip())
+        wrong = [a for a in legal if a not in actions]
+        if wrong or action not in legal:
+            raise FitError(f"{source}:{line}: legal {legal_text!r} must list actions among {', '.join(actions)}, "
+                           f"including the one played ({action!r})")
+        timed = cell(row, "timed_out", line)
+        if timed not in (None, "0", "1", "true", "false", "True", "False"):
+            raise FitError(f"{source}:{line}: timed_out must be 0 or 1, got {timed!r}")
+        duration = number(cell(row, "duration_s", line), "duration_s", line)
+        if duration is not None and duration < 0:
+            raise FitError(f"{source}:{line}: duration_s must be >= 0 seconds, got {duration!r}")
+        limit = number(cell(row, "limit_s", line), "limit_s", line)
+        if limit is not None and limit <= 0:
+            raise FitError(f"{source}:{line}: limit_s must be > 0 seconds, got {limit!r}")
+        k = number(cell(row, "k", line), "k", line, integer=True)
+        position = number(cell(row, "position", line), "position", line, integer=True)
+        turns.append(Turn(participant, session, int(position or 1), cell(row, "puzzle", line) or session,
+                          cell(row, "kind", line) or "study", int(k if k is not None else order[session]), action, legal,
+                          duration, timed in ("1", "true", "True"), limit, 0.0))
+    return TurnData(actions, tuple(turns), {"kind": "csv", "path": source}, {}, human, None)
+
+
+# -- the fit -------------------------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class StudyFit:
+    """Everything ``hrcopt study fit`` finds (see the module docstring)."""
+
+    data: TurnData
+    posterior: PopulationPosterior
+    participant_ids: tuple[str, ...]
+    counts: np.ndarray
+    participant_mean: np.ndarray
+    participant_interval: np.ndarray
+    durations: Mapping[str, LognormalFit]
+    durations_skipped: Mapping[str, str]
+    learning: tuple[LearningTest, ...]
+    checks: tuple[PredictiveCheck, ...]
+    level: float
+    seed: int
+    excluded_turns: int
+    timeouts: int
+
+    @property
+    def actions(self) -> tuple[str, ...]:
+        return self.data.actions
+
+    @property
+    def model(self) -> PopulationModel:
+        participants = tuple(ParticipantPosterior(pid, tuple(int(c) for c in self.counts[i]),
+                                                  tuple(float(x) for x in self.participant_mean[i]),
+                                                  tuple(float(x) for x in self.participant_interval[0, i]),
+                                                  tuple(float(x) for x in self.participant_interval[1, i]))
+                             for i, pid in enumerate(self.participant_ids))
+        durations = {a: LognormalDuration(f.mu, f.sigma) for a, f in self.durations.items()}
+        return PopulationModel(self.actions, self.posterior.draws, durations, participants, self.data.human, self.data.task,
+                               dict(self.data.study), self.source, self.level)
+
+    @property
+    def source(self) -> dict[str, Any]:
+        turns = self.data.turns
+        return {**self.data.source, "participants": len(self.participant_ids), "sessions": len({t.session for t in turns}),
+                "turns": len(turns), "turns_counted": int(self.counts.sum()), "turns_without_every_action": self.excluded_turns,
+                "timeouts": self.timeouts}
+
+    def population_rows(self) -> list[dict[str, Any]]:
+        """The population's mean probabilities (with intervals) and the spread of a new
+        participant, per action; and its concentration."""
+        post = self.posterior
+        mean_iv = post.interval(post.mean_draws, self.level)
+        new_mean, new_iv = post.new_participant(self.level)
+        return [{"action": a, "mean": float(post.mean_probabilities[k]), "mean_lower": float(mean_iv[0, k]),
+                 "mean_upper": float(mean_iv[1, k]), "new_participant_lower": float(new_iv[0, k]),
+                 "new_participant_upper": float(new_iv[1, k])} for k, a in enumerate(self.actions)]
+
+    def concentration(self) -> dict[str, float]:
+        post = self.posterior
+        iv = post.interval(post.concentration_draws, self.level)
+        return {"mean": float(post.concentration_draws.mean()), "median": float(np.median(post.concentration_draws)),
+                "lower": float(iv[0]), "upper": float(iv[1]), "mode": float(post.mode.sum())}
+
+    def participant_rows(self) -> list[dict[str, Any]]:
+        rows = []
+        by = Counter(t.participant for t in self.data.turns)
+        for i, pid in enumerate(self.participant_ids):
+            row: dict[str, Any] = {"participant": pid, "turns": by[pid], "turns_counted": int(self.counts[i].sum())}
+            for k, a in enumerate(self.actions):
+                row[f"n_{a}"] = int(self.counts[i, k])
+            for k, a in enumerate(self.actions):
+                row[f"p_{a}"] = float(self.participant_mean[i, k])
+                row[f"p_{a}_lower"] = float(self.participant_interval[0, i, k])
+                row[f"p_{a}_upper"] = float(self.participant_interval[1, i, k])
+            rows.append(row)
+        return rows
+
+    def document(self) -> dict[str, Any]:
+        """The model file's JSON: the population (with its posterior draws), the participants,
+        the durations and the fit's checks."""
+        doc = population_document(self.model)
+        post = self.posterior
+        doc["population"].update({
+            "method": post.method, "importance_draws": post.proposal_draws, "effective_sample_size": post.ess,
+            "hyperprior": {"mean": "Dirichlet(1, ..., 1)", "concentration": "p(A) = 1 / (1 + A)^2"},
+            "alpha_mode": [float(a) for a in post.mode], "rows": self.population_rows(), "concentration": self.concentration(),
+        })
+        doc["durations"] = {a: f.document() for a, f in self.durations.items()}
+        doc["durations_skipped"] = dict(self.durations_skipped)
+        doc["learning"] = [t.document() for t in self.learning]
+        doc["posterior_predictive"] = [c.document() for c in self.checks]
+        doc["seed"] = self.seed
+        return doc
+
+    def summary(self) -> dict[str, Any]:
+        """The document without the draws (what ``--json`` prints)."""
+        doc = self.document()
+        doc["population"] = {k: v for k, v in doc["population"].items() if k != "alpha_draws"}
+        return doc
+
+
+def _check_seed(seed: object) -> int:
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise FitError(f"seed must be an integer >= 0, got {seed!r}")
+    return int(seed)
+
+
+def fit_study(data: TurnData, level: float = DEFAULT_LEVEL, seed: int = 1, bootstrap: int = 200, permutations: int = 5000,
+              replications: int = 1000, learning_action: str | None = None) -> StudyFit:
+    """Fit the human model of ``data`` (see the module docstring). Every random draw comes
+    from ``seed`` (one independent stream per part of the fit); ``bootstrap``,
+    ``permutations`` and ``replications`` size the duration check, the learning test and the
+    posterior-predictive checks; ``learning_action`` is the action whose probability the
+    learning test follows (default: the first, g = I1)."""
+    seed = _check_seed(seed)
+    streams = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(4)]
+    actions = data.actions
+    index = {a: k for k, a in enumerate(actions)}
+    ids = tuple(data.participants)
+    row = {p: i for i, p in enumerate(ids)}
+    counts = np.zeros((len(ids), len(actions)), dtype=np.int64)
+    kept = [t for t in data.turns if data.full_choice(t)]
+    for t in kept:
+        counts[row[t.participant], index[t.action]] += 1
+    posterior = fit_population(counts, actions, streams[0])
+    mean, interval = posterior.participants(counts, level)
+    # durations: moves played in time, > 0 s
+    durations, skipped = {}, {}
+    for a in actions:
+        moves = [t for t in data.turns if t.action == a and not t.timed_out and t.duration_s is not None and t.duration_s > 0]
+        if len(moves) < 3 or sum(1 for t in moves if t.limit_s is None or t.duration_s < t.limit_s) < 2:
+            skipped[a] = f"{len(moves)} timed durations (a lognormal needs at least 3, 2 below the turn limit)"
+            continue
+        grace = max(t.grace_s for t in moves)
+        durations[a] = fit_lognormal(a, [t.duration_s for t in moves], [t.limit_s for t in moves], grace, level, streams[1],
+                                     bootstrap)
+    # learning: the retained turns, against the turn index and the puzzle order
+    action = actions[0] if learning_action is None else learning_action
+    if action not in index:
+        raise FitError(f"learning action {action!r} is not one of {', '.join(actions)}")
+    groups = [row[t.participant] for t in kept]
+    hits = [int(t.action == action) for t in kept]
+    tests = (learning_test(groups, hits, [t.k for t in kept], action, "turn", streams[2], permutations),
+             learning_test(groups, hits, [t.position for t in kept], action, "puzzle", streams[2], permutations))
+    sequences: list[list[np.ndarray]] = [[] for _ in ids]
+    by_session: dict[str, list[Turn]] = {}
+    for t in kept:
+        by_session.setdefault(t.session, []).append(t)
+    for s, ts in by_session.items():
+        ts = sorted(ts, key=lambda t: t.k)
+        sequences[row[ts[0].participant]].append(np.array([index[t.action] for t in ts]))
+    checks = tuple(posterior_predictive(posterior, counts, sequences, streams[3], replications, level))
+    return StudyFit(data, posterior, ids, counts, mean, interval, durations, skipped, tests, checks, float(level), seed,
+                    len(data.turns) - len(kept), sum(1 for t in data.turns if t.timed_out))
+

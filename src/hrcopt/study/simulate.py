@@ -1,0 +1,138 @@
+"""A study with simulated participants: ``hrcopt study simulate``.
+
+Each participant is drawn from a population (:class:`~hrcopt.humans.population.PopulationModel`:
+their action probabilities theta ~ Dirichlet(alpha), alpha itself drawn from its posterior when
+the population was fitted), then plays the protocol of Sec. 5.3.1 through the very session code
+the web page uses (:class:`hrcopt.study.Study`: ``create_participant``, ``start``, ``play_turn``),
+on a simulated clock, so that the database is indistinguishable from a real one:
+
+* each turn the participant draws an action from theta restricted to what the board allows (on
+  the last empty slot no error can be made: theta renormalised over g and w), and a concrete
+  move for it (a free cube to its own slot for g, to a wrong empty slot for b, a pass for w);
+* the move takes a duration drawn from the action's lognormal (1 s when the population has
+  none); the clock advances by it, and the server records the turn as it would any other: a
+  move arriving after the turn limit plus the grace is a timeout (a pass), one in the grace is
+  recorded as lasting the limit; the next turn starts when the robot's answer shows.
+
+``hrcopt study fit`` then recovers the population from the database.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from hrcopt.errors import HrcoptError
+from hrcopt.humans.population import LognormalDuration, PopulationModel
+from hrcopt.study.decisions import PAPER_STUDY_DURATIONS, RobotSetting
+from hrcopt.study.fit import legal_actions
+from hrcopt.study.puzzles import Puzzle, PuzzleBoard, load_puzzles
+from hrcopt.study.session import Study, StudySettings
+from hrcopt.study.storage import StudyStore
+from hrcopt.humans.model import HUMAN_ACTIONS
+
+__all__ = ["SimulatedClock", "SimulatedParticipant", "simulate_study"]
+
+#: the simulated clock's start (2021-01-01, UTC): a fixed epoch, so that a run is reproducible
+CLOCK_START = 1_609_459_200.0
+#: how long a move takes when the population has no durations
+DEFAULT_DURATION_S = 1.0
+#: a session that has not finished after this many turns is abandoned (a human who only errs)
+MAX_TURNS = 10_000
+
+
+class SimulatedClock:
+    """The session code's clock (``Study(clock=...)``), advanced by the simulation."""
+
+    def __init__(self, start: float = CLOCK_START) -> None:
+        self.now = float(start)
+
+    def __call__(self) -> float:
+        return self.now
+
+    def advance(self, seconds: float) -> None:
+        self.now += max(0.0, float(seconds))
+
+
+@dataclass(frozen=True)
+class SimulatedParticipant:
+    """A simulated participant: the id the study gave them and the probabilities they drew."""
+
+    id: str
+    probabilities: dict[str, float]
+    sessions: tuple[str, ...]
+
+
+def _move(board: PuzzleBoard, action: str, rng: np.random.Generator) -> tuple[str | None, str | None]:
+    """A concrete move for ``action`` on ``board`` (chosen with ``rng``)."""
+    if action == "w":
+        return None, None
+    free = [board.puzzle.cube(c) for c in board.free_cubes]
+    empty = board.empty_slots
+    if action == "g":
+        options = [(c.name, c.slot) for c in free if c.slot in empty]
+    else:
+        options = [(c.name, s) for c in free for s in empty if s != c.slot]
+    cube, slot = options[int(rng.integers(len(options)))]
+    return cube, slot
+
+
+def _turn(study: Study, session_id: str, board: PuzzleBoard, theta: np.ndarray, durations: dict[str, LognormalDuration],
+          clock: SimulatedClock, rng: np.random.Generator) -> dict:
+    legal = legal_actions(board)
+    p = np.array([theta[HUMAN_ACTIONS.index(a)] for a in legal])
+    if p.sum() <= 0:
+        p = np.ones(len(legal))
+    action = legal[int(rng.choice(len(legal), p=p / p.sum()))]
+    cube, slot = _move(board, action, rng)
+    duration = durations[action].sample(rng) if action in durations else DEFAULT_DURATION_S
+    clock.advance(duration)
+    return study.play_turn(session_id, cube, slot).state
+
+
+def simulate_study(store: StudyStore, population: PopulationModel, participants: int, seed: int = 1, case: str = "C2",
+                   turn_limit_s: float = 20.0, puzzles: dict[str, Puzzle] | None = None,
+                   protocol: Sequence[str] | None = None, uncertainty: bool = True) -> list[SimulatedParticipant]:
+    """Add ``participants`` simulated participants drawn from ``population`` to the study of
+    ``store`` (see the module docstring), each playing the protocol (``protocol``: puzzle ids;
+    default Sec. 5.3.1's two training puzzles and three drawn study puzzles) with the robot of
+    ``case`` (C3 plans on the population's mean). ``uncertainty``: draw each participant's
+    alpha from the population's posterior draws (else its predictive Dirichlet). Every draw
+    comes from ``seed``."""
+    if isinstance(participants, bool) or not isinstance(participants, (int, np.integer)) or not 1 <= participants <= 100_000:
+        raise HrcoptError(f"participants must be an integer in 1..100000, got {participants!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise HrcoptError(f"seed must be an integer >= 0, got {seed!r}")
+    if population.actions != HUMAN_ACTIONS:
+        raise HrcoptError(f"the study's human plays g, w, b; the population is over {', '.join(population.actions)}")
+    setting = RobotSetting(case, PAPER_STUDY_DURATIONS, population.behaviour())
+    if not setting.robot.case.quantities:
+        setting = RobotSetting(case, PAPER_STUDY_DURATIONS, None)
+    settings = StudySettings(setting, turn_limit_s, None)
+    rng = np.random.default_rng(np.random.SeedSequence(int(seed)))
+    latest = store.one("SELECT MAX(created_at) AS t FROM sessions")
+    clock = SimulatedClock(max(CLOCK_START, (latest or {}).get("t") or 0.0) + 1.0)
+    study = Study(store, puzzles if puzzles is not None else load_puzzles(), clock)
+    durations = dict(population.durations)
+    out = []
+    for _ in range(int(participants)):
+        theta = population.sample_probabilities(rng, 1, uncertainty)[0]
+        person = study.create_participant(settings, protocol, int(rng.integers(2**31)))
+        sessions = [s["id"] for s in person["sessions"]]
+        for sid in sessions:
+            state = study.start(sid)
+            for _turns in range(MAX_TURNS):
+                if state["status"] == "finished":
+                    break
+                clock.advance(state["turn_starts_in_s"] or 0.0)
+                row = study.store.session(sid)
+                board = PuzzleBoard.from_positions(study.puzzle_of(row), [(p["slot"], p["cube"]) for p in state["board"]["positions"]])
+                state = _turn(study, sid, board, theta, durations, clock, rng)
+            else:
+                raise HrcoptError(f"simulated participant {person['id']} did not finish session {sid} in {MAX_TURNS} turns "
+                                  "(a population whose humans almost never place a cube?)")
+            clock.advance(60.0)  # between two puzzles
+        out.append(SimulatedParticipant(person["id"], dict(zip(population.actions, (float(x) for x in theta))), tuple(sessions)))
+    return out

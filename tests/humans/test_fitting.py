@@ -1,0 +1,149 @@
+"""The fitting mathematics against theory: the Dirichlet-multinomial against the beta-binomial,
+the mixture quantiles against Beta's, the lognormal's credible intervals against the classical
+Student-t and chi-square intervals (equal under the flat prior), the permutation test and the
+posterior-predictive runs check on data built to pass and to fail."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy import special, stats
+
+from hrcopt.humans.fitting import (
+    FitError,
+    beta_mixture_interval,
+    dirichlet_multinomial_logpmf,
+    fit_lognormal,
+    fit_population,
+    learning_test,
+    posterior_predictive,
+    predictive_dirichlet,
+)
+
+
+def test_the_dirichlet_multinomial_of_two_actions_is_the_beta_binomial():
+    for n1, n2, a, b in ((3, 5, 0.7, 2.0), (0, 4, 1.0, 1.0), (10, 0, 5.0, 0.3)):
+        ours = dirichlet_multinomial_logpmf(np.array([n1, n2]), np.array([a, b]))
+        # betabinom's pmf counts the unordered outcomes: one sequence is that over the binomial coefficient
+        theirs = stats.betabinom.logpmf(n1, n1 + n2, a, b) - math.log(special.comb(n1 + n2, n1))
+        assert float(ours) == pytest.approx(theirs, rel=1e-12, abs=1e-12)
+
+
+def test_the_mixture_interval_of_one_dirichlet_is_its_beta_quantiles():
+    c = np.array([[3.0, 5.0, 2.0]])
+    iv = beta_mixture_interval(c, 0.9)
+    for a in range(3):
+        rest = c.sum() - c[0, a]
+        assert iv[0, a] == pytest.approx(stats.beta.ppf(0.05, c[0, a], rest), abs=1e-9)
+        assert iv[1, a] == pytest.approx(stats.beta.ppf(0.95, c[0, a], rest), abs=1e-9)
+
+
+def test_the_population_is_recovered_from_many_participants():
+    rng = np.random.default_rng(4)
+    alpha = np.array([6.0, 2.0, 2.0])
+    theta = rng.dirichlet(alpha, 400)
+    counts = np.array([rng.multinomial(30, t) for t in theta])
+    post = fit_population(counts, ("g", "w", "b"), rng)
+    assert post.ess > 2000
+    lo, hi = post.interval(post.mean_draws, 0.99)
+    assert np.all(lo <= alpha / alpha.sum()) and np.all(alpha / alpha.sum() <= hi)
+    a_lo, a_hi = post.interval(post.concentration_draws, 0.99)
+    assert a_lo <= alpha.sum() <= a_hi
+    assert post.mean_probabilities == pytest.approx(alpha / alpha.sum(), abs=0.03)
+    # the predictive Dirichlet keeps the mean, and a known alpha is itself
+    assert predictive_dirichlet(post.draws) / predictive_dirichlet(post.draws).sum() == pytest.approx(post.mean_probabilities)
+    assert predictive_dirichlet(alpha[None]) == pytest.approx(alpha)
+
+
+def test_a_participant_posterior_is_shrunk_towards_the_population():
+    rng = np.random.default_rng(1)
+    counts = np.array([[8, 1, 1]] * 10 + [[0, 0, 10]])
+    post = fit_population(counts, ("g", "w", "b"), rng)
+    mean, iv = post.participant(counts[-1])
+    assert 0 < mean[0] < 0.5 and mean[2] > 0.5  # between the participant's own 0 and the population's 0.8
+    assert iv[0, 2] < 10 / 10 and iv[1, 0] > 0
+
+
+def test_bad_counts_raise_our_error():
+    rng = np.random.default_rng(0)
+    for counts, message in ((np.zeros((3, 3)), "nothing to fit"), (np.array([[1, -1, 2]]), "integers"),
+                            (np.ones((2, 2)), "table")):
+        with pytest.raises(FitError, match=message):
+            fit_population(counts, ("g", "w", "b"), rng)
+    with pytest.raises(FitError, match="Generator"):
+        fit_population(np.ones((2, 3)), ("g", "w", "b"), 3)  # type: ignore[arg-type]
+
+
+def test_lognormal_intervals_without_a_limit_are_the_classical_ones():
+    rng = np.random.default_rng(2)
+    d = np.exp(1.7 + 0.5 * rng.standard_normal(60))
+    fit = fit_lognormal("g", d, None, 0.0, 0.9, rng, bootstrap=0, grid=401)
+    x = np.log(d)
+    n, m, s = x.size, x.mean(), x.std(ddof=1)
+    t = stats.t.ppf(0.95, n - 1) * s / math.sqrt(n)
+    assert fit.mu_interval == pytest.approx((m - t, m + t), abs=2e-3)
+    # sigma^2 | data ~ (n - 1) s^2 / chi2_{n-1}
+    lo = math.sqrt((n - 1) * s**2 / stats.chi2.ppf(0.95, n - 1))
+    hi = math.sqrt((n - 1) * s**2 / stats.chi2.ppf(0.05, n - 1))
+    assert fit.sigma_interval == pytest.approx((lo, hi), abs=3e-3)
+    assert not fit.truncated and fit.censored == 0
+
+
+def test_a_truncated_lognormal_is_recovered_and_checked():
+    rng = np.random.default_rng(5)
+    mu, sigma, limit, grace = math.log(12.0), 0.6, 20.0, 2.0
+    d = np.exp(mu + sigma * rng.standard_normal(800))
+    d = np.minimum(d[d <= limit + grace], limit)  # what the study records
+    fit = fit_lognormal("g", d, [limit] * d.size, grace, 0.99, rng, bootstrap=30)
+    assert fit.truncated and fit.censored > 0
+    assert fit.mu_interval[0] <= mu <= fit.mu_interval[1]
+    assert fit.sigma_interval[0] <= sigma <= fit.sigma_interval[1]
+    naive = np.log(d).std()
+    assert naive < sigma - 0.05  # the truncation matters: ignoring it would be wrong
+    assert fit.ks_pvalue > 0.01
+    # a gamma sample is not lognormal: the check says so
+    g = rng.gamma(1.0, 5.0, 600) + 0.01
+    bad = fit_lognormal("w", g, None, 0.0, 0.9, rng, bootstrap=30)
+    assert bad.ks_pvalue < 0.05
+
+
+def test_bad_durations_raise_our_error():
+    with pytest.raises(FitError, match="at least 3"):
+        fit_lognormal("g", [1.0, 2.0])
+    with pytest.raises(FitError, match="> 0"):
+        fit_lognormal("g", [1.0, 0.0, 2.0], bootstrap=0)
+    with pytest.raises(FitError, match="level"):
+        fit_lognormal("g", [1.0, 3.0, 2.0], level=1.5, bootstrap=0)
+
+
+def test_the_learning_test_finds_a_planted_trend_and_no_trend_in_iid_data():
+    rng = np.random.default_rng(3)
+    groups, hits_iid, hits_trend, turn = [], [], [], []
+    for person in range(20):
+        p = rng.uniform(0.3, 0.7)
+        for k in range(1, 16):
+            groups.append(person)
+            turn.append(k)
+            hits_iid.append(int(rng.random() < p))
+            hits_trend.append(int(rng.random() < min(0.95, 0.2 + 0.05 * k)))
+    none = learning_test(groups, hits_iid, turn, "g", "turn", np.random.default_rng(0), 2000)
+    trend = learning_test(groups, hits_trend, turn, "g", "turn", np.random.default_rng(0), 2000)
+    assert none.p_value > 0.05
+    assert trend.p_value < 0.001 and trend.slope == pytest.approx(0.05, abs=0.015)
+    assert sum(n for _, n, _ in trend.by_value) == len(turn)
+
+
+def test_the_runs_check_flags_sticky_participants():
+    from hrcopt.humans.fitting import fit_population
+
+    rng = np.random.default_rng(7)
+    sticky = [[np.repeat(rng.integers(0, 3, 4), 5)] for _ in range(15)]  # runs of five equal actions
+    iid = [[rng.integers(0, 3, 20)] for _ in range(15)]
+    for sequences, flagged in ((sticky, True), (iid, False)):
+        counts = np.array([np.bincount(s[0], minlength=3) for s in sequences])
+        post = fit_population(counts, ("g", "w", "b"), rng)
+        checks = {c.name: c for c in posterior_predictive(post, counts, sequences, rng, 300)}
+        assert (checks["runs"].p_value < 0.01) is flagged
+        assert 0 <= checks["dispersion"].p_value <= 1
