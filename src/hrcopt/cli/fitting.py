@@ -84,7 +84,8 @@ def fit(
                    f"a new participant {r['new_participant_lower']:.3f} - {r['new_participant_upper']:.3f})")
     typer.echo(f"concentration {c['median']:.2f} ({c['lower']:.2f} - {c['upper']:.2f})")
     for a, d in result.durations.items():
-        typer.echo(f"duration of {a}: median {d.median_s:.2f} s, sigma {d.sigma:.3f} (KS p = {d.ks_pvalue:.3f})")
+        check = "not checked" if d.bootstrap == 0 else f"KS p = {d.ks_pvalue:.3f}"
+        typer.echo(f"duration of {a}: median {d.median_s:.2f} s, sigma {d.sigma:.3f} ({check})")
     for t in result.learning:
         typer.echo(f"learning: P({t.action}) against the {t.against}: slope {t.slope:+.4f} per step, p = {t.p_value:.3f}")
     typer.echo(f"model: {out / 'model.json'}")

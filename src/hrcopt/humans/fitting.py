@@ -351,7 +351,7 @@ class LognormalFit:
                 "mu_interval": list(self.mu_interval), "sigma_interval": list(self.sigma_interval),
                 "median_s": self.median_s, "mean_s": self.mean_s, "mean_s_interval": list(self.mean_interval), "level": self.level,
                 "check": {"statistic": "Kolmogorov-Smirnov of the probability-integral transform", "ks": self.ks,
-                          "p_value": self.ks_pvalue, "bootstrap": self.bootstrap}}
+                          "p_value": None if math.isnan(self.ks_pvalue) else self.ks_pvalue, "bootstrap": self.bootstrap}}
 
 
 _LOG_SQRT_2PI = 0.5 * math.log(2 * math.pi)
