@@ -290,6 +290,24 @@ class SyntheticCamera:
         xy = self.layout.board_marker_corners(marker_id)
         return self.project(pose, np.column_stack([xy, np.zeros(4)]), scale)
 
+    def _silhouettes(self, pose: CameraPose, placements: Mapping[str, CubePlacement]) -> list[np.ndarray]:
+        import cv2
+
+        return [cv2.convexHull(self.project(pose, self.cube_corners(p)).astype(np.float32)) for p in placements.values()]
+
+    def _unblocked(self, pose: CameraPose, placements: Mapping[str, CubePlacement], occluder: np.ndarray | None = None) -> list[int]:
+        """The board markers fully in the frame that no cube (and not ``occluder``) covers."""
+        import cv2
+
+        shapes = self._silhouettes(pose, placements) + ([] if occluder is None else [occluder])
+        visible = []
+        for marker_id in BOARD_MARKER_IDS:
+            poly = self.board_marker_polygon(pose, marker_id)
+            inside = bool(np.all(poly >= 2) and np.all(poly[:, 0] <= self.width - 3) and np.all(poly[:, 1] <= self.height - 3))
+            if inside and not any(cv2.intersectConvexConvex(s, poly.astype(np.float32))[0] > 0 for s in shapes):
+                visible.append(marker_id)
+        return visible
+
     # -- rendering -------------------------------------------------------------------------------
     def render(self, placements: Mapping[str, CubePlacement], pose: CameraPose, noise: Noise = NO_NOISE,
                rng: np.random.Generator | None = None, state: PuzzleState | None = None) -> tuple[np.ndarray, SceneTruth]:
@@ -313,17 +331,15 @@ class SyntheticCamera:
                             borderMode=cv2.BORDER_TRANSPARENT)
         camera_position = -r.T @ t
         order = sorted(placements, key=lambda c: -math.dist(camera_position[:2], (placements[c].x_mm, placements[c].y_mm)))
-        silhouettes: dict[str, np.ndarray] = {}
         for cube in order:
             self._draw_cube(image, cube, placements[cube], pose, camera_position, k, r, t)
-            silhouettes[cube] = cv2.convexHull(self.project(pose, self.cube_corners(placements[cube]), 1).astype(np.float32))
         occluder = self._occluder(placements, pose, rng) if noise.occlusion else None
         if occluder is not None:
             shade = float(rng.uniform(0.75, 1.0))
             cv2.fillPoly(image, [np.round(occluder * s).astype(np.int32)], (120 * shade, 150 * shade, 205 * shade), cv2.LINE_AA)
         small = cv2.resize(image, (self.width, self.height), interpolation=cv2.INTER_AREA)
         small = self._apply_noise(small, noise, rng)
-        truth = self._truth(placements, pose, silhouettes, occluder, state)
+        truth = self._truth(placements, pose, occluder, state)
         return small, truth
 
     def _check_in_front(self, pose: CameraPose) -> None:
@@ -396,6 +412,8 @@ class SyntheticCamera:
                 continue
             if sum(cv2.intersectConvexConvex(arm, b)[0] > 0 for b in boards) > 1:
                 continue
+            if len(self._unblocked(pose, placements, arm)) < 3:
+                continue
             return arm
         return None
 
@@ -420,7 +438,7 @@ class SyntheticCamera:
             out = out + rng.standard_normal(out.shape).astype(np.float32) * sigma
         return np.clip(np.round(out), 0, 255).astype(np.uint8)
 
-    def _truth(self, placements, pose, silhouettes, occluder, state: PuzzleState | None) -> SceneTruth:
+    def _truth(self, placements, pose, occluder, state: PuzzleState | None) -> SceneTruth:
         import cv2
 
         def in_frame(poly: np.ndarray) -> bool:
@@ -431,12 +449,7 @@ class SyntheticCamera:
 
         hidden = tuple(c.name for c in self.layout.puzzle.cubes if c.name in placements
                        and (not in_frame(m := self.marker_polygon(pose, placements[c.name])) or covered(m)))
-        visible = []
-        for marker_id in BOARD_MARKER_IDS:
-            poly = self.board_marker_polygon(pose, marker_id)
-            blocked = any(cv2.intersectConvexConvex(sil, poly.astype(np.float32))[0] > 0 for sil in silhouettes.values())
-            if in_frame(poly) and not covered(poly) and not blocked:
-                visible.append(marker_id)
+        visible = self._unblocked(pose, placements, occluder)
         if state is None:
             state = self.state_of(placements)
         missing = [c.name for c in self.layout.puzzle.cubes if c.name not in placements]
@@ -510,7 +523,7 @@ class SyntheticCamera:
                 continue
             inside = [bool(np.all(p >= 4) and np.all(p[:, 0] <= self.width - 5) and np.all(p[:, 1] <= self.height - 5))
                       for p in (*polys, *boards)]
-            if all(inside[:len(polys)]) and sum(inside[len(polys):]) >= 3:
+            if all(inside[:len(polys)]) and sum(inside[len(polys):]) >= 3 and len(self._unblocked(pose, placements)) >= 3:
                 return pose
         raise CameraError(f"no camera pose in {tries} tries sees every cube and three board markers")
 

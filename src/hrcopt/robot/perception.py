@@ -371,6 +371,16 @@ class Perceiver:
         parameters.perspectiveRemoveIgnoredMarginPerCell = 0.25
         parameters.polygonalApproxAccuracyRate = 0.05
         self._detector = cv2.aruco.ArucoDetector(aruco_dictionary(), parameters)
+        # a second look, only when a marker of the board is missing: a finer threshold, closer
+        # to the image's edge, a tighter polygon fit (dim, blurred or marginal markers)
+        second = cv2.aruco.DetectorParameters()
+        for name in ("cornerRefinementMethod", "perspectiveRemovePixelPerCell", "perspectiveRemoveIgnoredMarginPerCell"):
+            setattr(second, name, getattr(parameters, name))
+        second.adaptiveThreshConstant = 4
+        second.minDistanceToBorder = 0
+        second.polygonalApproxAccuracyRate = 0.03
+        self._second_detector = cv2.aruco.ArucoDetector(aruco_dictionary(), second)
+        self._expected = set(BOARD_MARKER_IDS) | {layout.cube_marker_id(c.name) for c in layout.puzzle.cubes}
         self._cv2 = cv2
 
     def detect(self, image: np.ndarray) -> list[tuple[int, np.ndarray]]:
@@ -383,9 +393,13 @@ class Perceiver:
             raise PerceptionError(f"an image must hold 8-bit pixels, got {grey.dtype}")
         corners, ids, _ = self._detector.detectMarkers(grey)
         found = []
-        if ids is None:
-            return found
-        for marker_id, c in zip(ids.ravel(), corners):
+        pairs = [] if ids is None else list(zip(ids.ravel().tolist(), corners))
+        missing = self._expected - {m for m, _ in pairs}
+        if missing:
+            more, more_ids, _ = self._second_detector.detectMarkers(grey)
+            if more_ids is not None:
+                pairs += [(m, c) for m, c in zip(more_ids.ravel().tolist(), more) if m in missing]
+        for marker_id, c in pairs:
             pts = c.reshape(4, 2).astype(np.float64)
             if self.calibration is not None:
                 k = self.calibration.camera_matrix
