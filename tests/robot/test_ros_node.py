@@ -13,6 +13,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from hrcopt.study import StudyStore
@@ -34,7 +35,7 @@ def _ros_ready() -> str | None:
     return None
 
 
-pytestmark = pytest.mark.skipif(_ros_ready() is not None, reason=str(_ros_ready()))
+needs_ros = pytest.mark.skipif(_ros_ready() is not None, reason=str(_ros_ready()))
 
 
 def _drive(tmp_path, puzzle, case, actions):
@@ -46,6 +47,7 @@ def _drive(tmp_path, puzzle, case, actions):
     return json.loads(result.stdout.splitlines()[-1]), db
 
 
+@needs_ros
 @pytest.mark.slow
 def test_the_node_decides_every_turn_of_a_puzzle_with_an_error_it_corrects(tmp_path):
     """Puzzle one (3 cubes) under C2, the human: b, g, b, w, g. The node must answer c (the
@@ -69,3 +71,46 @@ def test_the_node_decides_every_turn_of_a_puzzle_with_an_error_it_corrects(tmp_p
     (session,) = store.query("SELECT * FROM sessions")
     assert session["status"] == "finished" and session["case_name"] == "C2"
     assert [t["robot_action"] for t in store.turns(session["id"])] == ["c", "w", "c", "g", None]
+
+
+class Msg:
+    """A sensor_msgs/Image's fields (the conversion needs no ROS)."""
+
+    def __init__(self, width, height, encoding, step, data):
+        self.width, self.height, self.encoding, self.step, self.data = width, height, encoding, step, data
+
+
+def test_camera_images_of_every_encoding_become_bgr_rows_padding_dropped():
+    from hrcopt.errors import HrcoptError
+    from hrcopt.robot.ros_node import image_from_msg
+
+    bgr = np.arange(2 * 3 * 3, dtype=np.uint8).reshape(2, 3, 3)
+    padded = np.zeros((2, 12), np.uint8)
+    padded[:, :9] = bgr.reshape(2, 9)
+    assert np.array_equal(image_from_msg(Msg(3, 2, "bgr8", 12, padded.tobytes())), bgr)
+    assert np.array_equal(image_from_msg(Msg(3, 2, "rgb8", 9, bgr[:, :, ::-1].tobytes())), bgr)
+    rgba = np.concatenate([bgr[:, :, ::-1], np.full((2, 3, 1), 255, np.uint8)], axis=2)
+    assert np.array_equal(image_from_msg(Msg(3, 2, "rgba8", 12, rgba.tobytes())), bgr)
+    assert image_from_msg(Msg(3, 2, "mono8", 3, bytes(6))).shape == (2, 3)
+    with pytest.raises(HrcoptError, match="encoding '16UC1' is not supported"):
+        image_from_msg(Msg(3, 2, "16UC1", 6, bytes(12)))
+    with pytest.raises(HrcoptError, match="needs step >= 9 and 18 bytes, got step 9 and 10 bytes"):
+        image_from_msg(Msg(3, 2, "bgr8", 9, bytes(10)))
+
+
+def test_a_missing_rospy_is_one_clear_error(monkeypatch):
+    import builtins
+
+    from hrcopt.robot import ros_node
+
+    real_import = builtins.__import__
+
+    def no_rospy(name, *args, **kwargs):
+        if name == "rospy":
+            raise ImportError("No module named 'rospy'")
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_rospy)
+    monkeypatch.setenv("HRCOPT_ROS_PYTHONPATH", "/nonexistent")
+    with pytest.raises(ros_node.RosUnavailableError, match="apt-get install ros-core python3-rospy"):
+        ros_node.import_rospy()
