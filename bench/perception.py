@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import sys
 import time
@@ -91,8 +92,8 @@ def main(argv: list[str] | None = None) -> int:
         "scenes": args.scenes, "size": f"{args.width}x{args.height}", "seed": args.seed,
         "exact_share": round(exact / args.scenes, 4), "wrong_share": round(wrong / args.scenes, 4),
         "unsure_share": round(unsure / args.scenes, 4), "occluded_scenes": occluded,
-        "ms_per_frame_mean": round(statistics.fmean(ms), 2), "ms_per_frame_p99": round(float(np.percentile(ms, 99)), 2),
-        "opencv": cv2.__version__, "threads": cv2.getNumThreads(),
+        "ms_per_frame_mean": round(statistics.fmean(ms), 2), "ms_per_frame_median": round(statistics.median(ms), 2), "ms_per_frame_p99": round(float(np.percentile(ms, 99)), 2),
+        "opencv": cv2.__version__, "threads": cv2.getNumThreads(), "load_average": round(os.getloadavg()[0], 2),
     }
     print(json.dumps(result))
     return 0

@@ -68,6 +68,8 @@ def board_render(
     i2: float | None = typer.Option(None, "--i2", help=I2_HELP + " For C3."),
     human_time: str = typer.Option("20,0,20", "--human-time", help="Accounted human durations g,w,b (s)."),
     robot_time: str = typer.Option("60,20,60", "--robot-time", help="Accounted robot durations g,w,c (s)."),
+    views: int = typer.Option(1, "--views", help="Images of each board, each from another camera pose (e.g. 12 views of the empty "
+                                                  "board for hrcopt robot calibrate)."),
     noise: str = typer.Option("realistic", "--noise", help="realistic (blur, sensor noise, uneven light, occlusion) or none."),
     seed: int = typer.Option(0, "--seed", help="Seed of the camera poses, placements and noise."),
     puzzles: Path | None = typer.Option(None, "--puzzles", help=PUZZLES_HELP),
@@ -83,6 +85,8 @@ def board_render(
 
     if noise not in ("realistic", "none"):
         raise HrcoptError(f"--noise must be realistic or none, got {noise!r}")
+    if not 1 <= views <= 1000:
+        raise HrcoptError(f"--views must be in 1..1000, got {views}")
     layout, found = _layout(puzzle, puzzles)
     actions = [a.strip() for a in human_actions.split(",") if a.strip()]
     if actions:
@@ -96,7 +100,7 @@ def board_render(
     camera = SyntheticCamera(layout)
     rng = np.random.default_rng(seed)
     truths = []
-    for k, board in enumerate(boards, start=1):
+    for k, board in enumerate((b for b in boards for _ in range(views)), start=1):
         placements = camera.placements_for(board, rng)
         pose = camera.random_pose(rng, placements)
         image, truth = camera.render(placements, pose, Noise.realistic(rng) if noise == "realistic" else NO_NOISE, rng,

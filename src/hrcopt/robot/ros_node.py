@@ -41,7 +41,7 @@ from hrcopt.errors import HrcoptError
 
 DEBIAN_DIST_PACKAGES = "/usr/lib/python3/dist-packages"
 #: how long a capture waits for a frame newer than the request
-FRAME_TIMEOUT_S = 5.0
+FRAME_TIMEOUT_S = 30.0
 
 
 class RosUnavailableError(HrcoptError):
