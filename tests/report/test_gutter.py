@@ -23,6 +23,8 @@ def test_the_behaviour_figure_marks_the_largest_angle_of_each_metric_set():
                      "robot_angle": np.array([10.0, -30.0, 0.0]), "human_posture": np.array([12.0, -25.0, 3.0])},
             "time+posture": {"time": np.array([0.0, 0.1, 0.2, 0.3]), "ball_position": np.array([-0.4, -0.3, -0.1, 0.0]),
                              "robot_angle": np.array([10.0, 5.0, 0.0]), "human_posture": np.array([15.0, 18.0, 2.0])}}
-    bottom = behaviour_plot(runs).axes[2]
+    from types import SimpleNamespace
+
+    bottom = behaviour_plot({name: SimpleNamespace(**run) for name, run in runs.items()}).axes[2]
     marks = sorted((line.get_ydata()[0], line.get_xdata()[0]) for line in bottom.lines if line.get_gid() == MAXIMUM)
     assert [v for m in marks for v in m] == pytest.approx([-25.0, 0.15, 18.0, 0.15])

@@ -34,7 +34,7 @@ from matplotlib.patches import Rectangle  # noqa: E402
 
 from hrcopt.files import atomic_write  # noqa: E402
 from hrcopt.sim.adaptive import AdaptiveResult  # noqa: E402
-from hrcopt.sim.optimal import Comparison, headline  # noqa: E402
+from hrcopt.sim.compare import Comparison, headline  # noqa: E402
 
 __all__ = ["comparison_frame", "adaptive_frame", "gaps_by_configuration", "headline_document", "write_compare"]
 

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -92,9 +93,9 @@ def learning_curve_figure(curve, stem: str | Path, title: str = "", formats: Seq
     return _save(learning_curve_plot(curve, title), Path(stem), formats)
 
 
-def behaviour_plot(runs: Mapping[str, Mapping[str, np.ndarray]], comfort: float = 20.0, limit: float = 30.0,
+def behaviour_plot(runs: Mapping[str, Any], comfort: float = 20.0, limit: float = 30.0,
                    title: str = ""):  # noqa: ANN201 - a matplotlib Figure
-    """The learned behaviour under each metric set (one episode each, keyed by the metric set's
+    """The learned behaviour under each metric set (one :class:`~hrcopt.tasks.gutter.Episode` each, keyed by the metric set's
     name): the ball's position relative to the centre C_g over time, the robot's angle, and
     the angle the human holds, with the comfort range [-comfort, comfort] shaded and the
     constraint +-limit dashed. Angles are held over each step (t_k, t_k+1]. The largest angle
@@ -105,13 +106,13 @@ def behaviour_plot(runs: Mapping[str, Mapping[str, np.ndarray]], comfort: float 
     bottom = fig.add_subplot(3, 1, 3, sharex=top)
     for k, (name, run) in enumerate(runs.items()):
         colour = COLOURS[k % len(COLOURS)]
-        top.plot(run["time"], run["ball_position"], "-o", ms=3, color=colour, label=name)
-        middle.stairs(run["robot_angle"], run["time"], baseline=None, color=colour, lw=1.6, label=name)
-        bottom.stairs(run["human_posture"], run["time"], baseline=None, color=colour, lw=1.6, label=name)
-        posture = np.asarray(run["human_posture"], dtype=float)
+        top.plot(run.time, run.ball_position, "-o", ms=3, color=colour, label=name)
+        middle.stairs(run.robot_angle, run.time, baseline=None, color=colour, lw=1.6, label=name)
+        bottom.stairs(run.human_posture, run.time, baseline=None, color=colour, lw=1.6, label=name)
+        posture = np.asarray(run.human_posture, dtype=float)
         if posture.size:
             j = int(np.argmax(np.abs(posture)))
-            t = np.asarray(run["time"], dtype=float)
+            t = np.asarray(run.time, dtype=float)
             _mark(bottom, (t[j] + t[j + 1]) / 2, posture[j], f"{name}: largest {abs(posture[j]):.1f}°", colour)
     top.axhline(0.0, color="k", lw=0.8)
     top.set_ylabel("ball position C_b - C_g (m)")
