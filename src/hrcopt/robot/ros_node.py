@@ -177,16 +177,20 @@ def main(argv: list[str] | None = None) -> int:
     from hrcopt.robot.board import BoardLayout
     from hrcopt.robot.loop import RobotLoop, run_session
     from hrcopt.robot.perception import CameraCalibration, Perceiver
+    from hrcopt.errors import UnknownNameError
     from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore, load_puzzles
+    from hrcopt.tasks import task_names
 
     rospy.init_node("hrcopt", argv=argv if argv is not None else sys.argv, disable_signals=False)
     status = rospy.Publisher("~status", String, queue_size=10, latch=True)
     try:
         get = rospy.get_param
         puzzles = load_puzzles(get("~puzzles", "") or None)
-        task = get("~task", "assembly")
+        task = str(get("~task", "assembly"))
+        if task not in task_names():
+            raise UnknownNameError(f"unknown ~task {task!r}; expected one of {', '.join(task_names())}")
         if task != "assembly":
-            raise HrcoptError(f"~task must be one of assembly (the registered tasks with a printed board), got {task!r}")
+            raise HrcoptError(f"~task {task!r} has no printed board to perceive; the robot's camera sees the assembly task's puzzles")
         i1, i2 = get("~i1", None), get("~i2", None)
         setting = RobotSetting.build(str(get("~metric_set", "C2")), _float_list(get("~human_times", [20.0, 0.0, 20.0]), "human_times"),
                                      _float_list(get("~robot_times", [60.0, 20.0, 60.0]), "robot_times"),
