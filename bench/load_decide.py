@@ -31,11 +31,11 @@ import urllib.request
 from urllib.parse import urlsplit
 
 BODIES = [
-    {"case": "C2", "human_action": "g"},
-    {"case": "C2", "human_action": "b"},
-    {"case": "C1", "human_action": "w"},
-    {"case": "C3", "human_action": "g", "human_model": {"i1": 0.6, "i2": 0.2},
-     "task": {"human_times": [20, 0, 20], "robot_times": [60, 20, 60]}},
+    {"metrics": "C2", "given": {"human": "g"}},
+    {"metrics": "C2", "given": {"human": "b"}},
+    {"metrics": "C1", "given": {"human": "w"}},
+    {"metrics": "C3", "given": {"human": "g"}, "humans": {"human": {"g": 0.6, "w": 0.2, "b": 0.2}},
+     "parameters": {"human_times": [20, 0, 20], "robot_times": [60, 20, 60]}},
 ]
 
 

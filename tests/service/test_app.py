@@ -42,26 +42,44 @@ def snapshot(app):
     return {t: store.table(t) for t in ("participants", "sessions", "turns")}
 
 
+STUDY = {"human_times": [20, 0, 20], "robot_times": [60, 20, 60]}
+
+
 @pytest.mark.parametrize("case", ["C1", "C2"])
 @pytest.mark.parametrize("human", ["g", "w", "b"])
 def test_decide_returns_the_assembly_robots_action_and_utilities(client, case, human):
-    r = client.post("/v1/decide", json={"case": case, "human_action": human,
-                                        "task": {"human_times": [20, 0, 20], "robot_times": [60, 20, 60]}})
+    r = client.post("/v1/decide", json={"metrics": case, "given": {"human": human}, "parameters": STUDY})
     assert r.status_code == 200
     d = robot(case, Durations((20, 0, 20), (60, 20, 60))).decide(human)
-    assert r.json() == {"case": case, "human_action": human, "robot_action": d.robot_action,
-                        "utilities": pytest.approx(d.utilities), "t_C1": None, "t_C2": None}
+    doc = r.json()
+    assert (doc["task"], doc["metrics"], doc["agent"], doc["action"]) == ("assembly", case, "robot", d.robot_action)
+    assert doc["utilities"] == pytest.approx(d.utilities) and doc["quantities"] == {}
+    assert doc["action"] in doc["alternatives"]
 
 
 def test_decide_c3_with_the_human_model_gives_t_c1_and_t_c2(client):
     # with a robot wait of 0 s, a reliable human makes C2 faster (Eq. 15): the robot yields
-    r = client.post("/v1/decide", json={"case": "C3", "human_action": "g", "human_model": {"i1": 0.9, "i2": 0.05},
-                                        "task": {"robot_times": [60, 0, 60]}})
+    r = client.post("/v1/decide", json={"metrics": "C3", "given": {"human": "g"}, "humans": {"human": {"g": 0.9, "w": 0.05, "b": 0.05}},
+                                        "parameters": {"robot_times": [60, 0, 60]}})
     doc = r.json()
-    assert r.status_code == 200 and doc["t_C2"] < doc["t_C1"] and doc["robot_action"] == "w"
-    r = client.post("/v1/decide", json={"case": "C3", "human_action": "g", "human_model": {"i1": 0.2, "i2": 0.1},
-                                        "task": {"robot_times": [60, 0, 60]}})
-    assert r.json()["robot_action"] == "g"  # an error-prone human: C1's reactions
+    assert r.status_code == 200 and doc["quantities"]["t_C2"] < doc["quantities"]["t_C1"] and doc["action"] == "w"
+    r = client.post("/v1/decide", json={"metrics": "C3", "given": {"human": "g"}, "humans": {"human": {"g": 0.2, "w": 0.1, "b": 0.7}},
+                                        "parameters": {"robot_times": [60, 0, 60]}})
+    assert r.json()["action"] == "g"  # an error-prone human: C1's reactions
+
+
+def test_decide_serves_any_registered_task(client):
+    """Two humans and a robot (the team variant): the robot decides after both humans (Eq. 13)."""
+    r = client.post("/v1/decide", json={"task": "assembly-team", "parameters": {"correction": "deferred"}, "metrics": "C2",
+                                        "given": {"human1": "g", "human2": "b"}})
+    assert r.status_code == 200, r.text
+    assert (r.json()["agent"], r.json()["action"]) == ("robot", "w")
+    bad = client.post("/v1/decide", json={"task": "puzle", "metrics": "C2", "given": {"human": "g"}})
+    assert bad.status_code == 422 and "unknown task 'puzle'" in bad.json()["detail"]
+    state = client.post("/v1/decide", json={"metrics": "C1", "given": {"human": "g"}, "state": {"placed": 2, "wrong": False}})
+    assert state.status_code == 200 and state.json()["action"] == "g"
+    last = client.post("/v1/decide", json={"metrics": "C1", "given": {"human": "g"}, "state": {"placed": 3, "wrong": False}})
+    assert last.status_code == 422 and "no agent acts" in last.json()["detail"]  # the human's g completed the puzzle
 
 
 def test_the_openapi_description_documents_decide(client):
@@ -73,16 +91,19 @@ def test_the_openapi_description_documents_decide(client):
 
 
 @pytest.mark.parametrize("body, status, message", [
-    ({"case": "C9", "human_action": "g"}, 422, "case: Input should be 'C1', 'C2' or 'C3' (got 'C9')"),
-    ({"case": "C2", "human_action": "x"}, 422, "human_action"),
-    ({"case": "C2"}, 422, "human_action: Field required"),
-    ({"case": "C3", "human_action": "g"}, 422, "reads t_C1, t_C2 (Eq. 15)"),
-    ({"case": "C3", "human_action": "g", "human_model": {"i1": 1.5, "i2": 0}}, 422, "I1 must be a probability in [0, 1], got 1.5"),
-    ({"case": "C3", "human_action": "g", "human_model": {"i1": 0.7, "i2": 0.6}}, 422, "I1 + I2 must be <= 1"),
-    ({"case": "C3", "human_action": "g", "human_model": {"i1": -0.1, "i2": 0.6}}, 422, "I1 must be a probability"),
-    ({"case": "C2", "human_action": "g", "task": {"human_times": [20, 0, -1]}}, 422, "must be"),
-    ({"case": "C2", "human_action": "g", "task": {"robot_times": [0, 0, 60]}}, 422, "robot time of 'g' must be > 0"),
-    ({"case": "C2", "human_action": "g", "extra": 1}, 422, "extra: Extra inputs are not permitted"),
+    ({"metrics": "C9", "given": {"human": "g"}}, 422, "unknown metric set 'C9'"),
+    ({"metrics": "C2", "given": {"human": "x"}}, 422, "cannot play 'x' now; legal actions: g, w, b"),
+    ({"metrics": "C2"}, 422, "given: Field required"),
+    ({"metrics": "C3", "given": {"human": "g"}}, 422, "reads t_C1, t_C2 (Eq. 15)"),
+    ({"metrics": "C3", "given": {"human": "g"}, "humans": {"human": {"g": 1.5, "w": 0, "b": 0}}}, 422, "P(g) must be in [0, 1], got 1.5"),
+    ({"metrics": "C3", "given": {"human": "g"}, "humans": {"human": {"g": 0.7, "w": 0.6, "b": 0}}}, 422, "probabilities must sum to 1"),
+    ({"metrics": "C3", "given": {"human": "g"}, "humans": {"human": {"g": 0.7, "w": 0.3, "x": 0}}}, 422, "gives a probability to 'x'"),
+    ({"metrics": "C2", "given": {"human": "g"}, "parameters": {"human_times": [20, 0, -1]}}, 422, "must be"),
+    ({"metrics": "C2", "given": {"human": "g"}, "parameters": {"robot_times": [0, 0, 60]}}, 422, "robot time of 'g' must be > 0"),
+    ({"metrics": "C2", "given": {"human": "g"}, "parameters": {"colour": "red"}}, 422, "task 'assembly': bad parameters ['colour']"),
+    ({"metrics": "C2", "given": {"robot": "g"}}, 422, "'robot' is not one of them"),
+    ({"metrics": "C2", "given": {"human": "g"}, "state": {"placed": 9}}, 422, "placed must be in 0..4"),
+    ({"metrics": "C2", "given": {"human": "g"}, "extra": 1}, 422, "extra: Extra inputs are not permitted"),
     ([1, 2], 422, "invalid request"),
 ])
 def test_decide_refuses_bad_input_with_a_clear_message(client, body, status, message):
@@ -93,9 +114,9 @@ def test_decide_refuses_bad_input_with_a_clear_message(client, body, status, mes
 
 def test_malformed_json_and_a_1_mb_body_are_refused_and_the_server_keeps_serving(client, app):
     before = snapshot(app)
-    r = client.post("/v1/decide", content=b'{"case": "C2", "human_action": ', headers={"Content-Type": "application/json"})
+    r = client.post("/v1/decide", content=b'{"metrics": "C2", "given": ', headers={"Content-Type": "application/json"})
     assert r.status_code == 400 and r.json()["detail"].startswith("malformed JSON body")
-    big = json.dumps({"case": "C2", "human_action": "g", "pad": "x" * (1 << 20)}).encode()
+    big = json.dumps({"metrics": "C2", "given": {"human": "g"}, "pad": "x" * (1 << 20)}).encode()
     for path in ("/v1/decide", "/v1/admin/participants"):
         r = client.post(path, content=big, headers={"Content-Type": "application/json", **ADMIN})
         assert r.status_code == 413 and "too large" in r.json()["detail"]
@@ -107,7 +128,7 @@ def test_malformed_json_and_a_1_mb_body_are_refused_and_the_server_keeps_serving
     r = client.post("/v1/decide", content=chunks(), headers={"Content-Type": "application/json"})
     assert r.status_code == 413
     assert snapshot(app) == before
-    assert client.post("/v1/decide", json={"case": "C2", "human_action": "b"}).json()["robot_action"] == "c"
+    assert client.post("/v1/decide", json={"metrics": "C2", "given": {"human": "b"}}).json()["action"] == "c"
 
 
 def test_experimenter_endpoints_need_the_token(client):
@@ -150,7 +171,7 @@ def test_the_paper_protocol_and_the_case_are_assigned_by_the_experimenter(client
 
 
 @pytest.mark.parametrize("body, message", [
-    ({"case": "C7"}, "case: Input should be"),
+    ({"case": "C7"}, "unknown metric set 'C7'"),
     ({"case": "C3"}, "reads t_C1, t_C2 (Eq. 15)"),
     ({"case": "C3", "i1": 0.5, "i2": 0.7}, "I1 + I2 must be <= 1"),
     ({"case": "C3", "i1": 0.5}, "needs both I1 and I2"),
@@ -225,14 +246,14 @@ def test_pages_are_served(client):
 
 
 def test_repeated_decisions_are_served_from_the_cache_with_the_same_answer(client, app):
-    body = {"case": "C2", "human_action": "w", "task": {"robot_times": [60, 20, 60]}}
+    body = {"metrics": "C2", "given": {"human": "w"}, "parameters": {"robot_times": [60, 20, 60]}}
     first = client.post("/v1/decide", json=body)
     second = client.post("/v1/decide", json=body)
     assert first.status_code == second.status_code == 200
     assert first.content == second.content and first.headers["content-type"] == second.headers["content-type"]
-    assert second.json()["robot_action"] == "g"
+    assert second.json()["action"] == "g"
     for _ in range(2):  # an error is never cached: it is checked again and explained each time
-        r = client.post("/v1/decide", json={"case": "C3", "human_action": "w"})
+        r = client.post("/v1/decide", json={"metrics": "C3", "given": {"human": "w"}})
         assert r.status_code == 422 and "reads t_C1, t_C2 (Eq. 15)" in r.json()["detail"]
 
 
@@ -338,11 +359,11 @@ def test_turns_are_validated_strictly(client, app, body, message):
 
 
 @pytest.mark.parametrize("body, message", [
-    ({"case": "C3", "human_action": "g", "human_model": {"i1": True, "i2": 0.2}}, "human_model.i1: Input should be a valid number (got True)"),
-    ({"case": "C3", "human_action": "g", "human_model": {"i1": "0.6", "i2": 0.2}}, "human_model.i1: Input should be a valid number (got '0.6')"),
-    ({"case": "C2", "human_action": "g", "task": {"human_times": ["20", 0, 20]}}, "task.human_times.0: Input should be a valid number"),
-    ({"case": "C2", "human_action": "g", "task": {"human_times": [20] * 1000}}, "task.human_times: List should have at most 3 items"),
-    ({"case": "c2", "human_action": "g"}, "case: Input should be 'C1', 'C2' or 'C3' (got 'c2')"),
+    ({"metrics": "C3", "given": {"human": "g"}, "humans": {"human": {"g": True, "w": 0.2, "b": 0.0}}}, "humans.human.g: Input should be a valid number (got True)"),
+    ({"metrics": "C3", "given": {"human": "g"}, "humans": {"human": {"g": "0.6", "w": 0.2, "b": 0.2}}}, "humans.human.g: Input should be a valid number (got '0.6')"),
+    ({"metrics": "C2", "given": {"human": True}}, "given.human: Input should be a valid string"),
+    ({"metrics": "C2", "given": {f"a{k}": "g" for k in range(20)}}, "given: Dictionary should have at most 16 items"),
+    ({"metrics": "C2", "given": {"human": "g"}, "parameters": {"human_times": ["20", 0, 20]}}, "times"),
 ])
 def test_decisions_are_validated_strictly(client, body, message):
     r = client.post("/v1/decide", json=body)
@@ -350,7 +371,7 @@ def test_decisions_are_validated_strictly(client, body, message):
 
 
 def test_a_body_that_is_not_json_is_refused_without_echoing_it(client):
-    body = b"case=C2&human_action=g&" + b"x" * 60_000
+    body = b"metrics=C2&human=g&" + b"x" * 60_000
     for ctype in ("text/plain", "application/x-www-form-urlencoded", None):
         headers = {} if ctype is None else {"Content-Type": ctype}
         r = client.post("/v1/decide", content=body, headers=headers)
@@ -365,8 +386,8 @@ def test_a_body_that_is_not_json_is_refused_without_echoing_it(client):
 # -- headers and tokens ----------------------------------------------------------------------------
 def test_every_answer_carries_the_security_headers(client):
     answers = [client.get("/"), client.head("/"), client.get("/experimenter"), client.get("/static/participant.js"),
-               client.get("/healthz"), client.post("/v1/decide", json={"case": "C2", "human_action": "g"}),
-               client.post("/v1/decide", json={"case": "C2", "human_action": "g"}),  # from the answer cache
+               client.get("/healthz"), client.post("/v1/decide", json={"metrics": "C2", "given": {"human": "g"}}),
+               client.post("/v1/decide", json={"metrics": "C2", "given": {"human": "g"}}),  # from the answer cache
                client.get("/v1/me"), client.get("/v1/admin/sessions"),
                client.post("/v1/decide", content=b"x" * 70_000, headers={"Content-Type": "application/json"})]
     for r in answers:
@@ -442,8 +463,8 @@ def test_a_database_locked_by_another_process_gets_a_json_503_within_a_second(ap
         assert time.monotonic() - t0 < 1.0
         assert health.status_code == 200 and health.json()["database"]["writable"] is False
         assert "locked by another process" in health.json()["database"]["reason"]
-        decision = client.post("/v1/decide", json={"case": "C2", "human_action": "b", "task": {"robot_times": [61, 20, 61]}})
-        assert decision.status_code == 200 and decision.json()["robot_action"] == "c"
+        decision = client.post("/v1/decide", json={"metrics": "C2", "given": {"human": "b"}, "parameters": {"robot_times": [61, 20, 61]}})
+        assert decision.status_code == 200 and decision.json()["action"] == "c"
         # reads go on (WAL): the participant's page and the experimenter's lists
         for path, headers in ((f"/v1/sessions/{sid}", key), ("/v1/admin/sessions", ADMIN)):
             t0 = time.monotonic()
@@ -498,7 +519,7 @@ def test_a_database_damaged_while_serving_gives_one_clear_503(app, client, tmp_p
         assert r.status_code == 503 and r.headers["content-type"] == "application/json", (path, r.text)
         assert r.json()["detail"] == ("the study database 'study.sqlite' is damaged or not a study database "
                                       "(database disk image is malformed)"), r.text
-    assert client.post("/v1/decide", json={"case": "C1", "human_action": "g"}).status_code == 200
+    assert client.post("/v1/decide", json={"metrics": "C1", "given": {"human": "g"}}).status_code == 200
 
 
 # -- exports ------------------------------------------------------------------------------------------

@@ -129,19 +129,19 @@ def test_real_server_listens_on_loopback_refuses_bad_input_and_keeps_serving(tmp
         assert listening == {"127.0.0.1"}
         assert httpx.get(f"{base}/v1/admin/sessions").status_code == 401
         assert httpx.get(f"{base}/v1/admin/sessions", headers={"Authorization": f"Bearer {token}"}).json() == []
-        big = b'{"case": "C2", "human_action": "g", "pad": "' + b"x" * (1 << 20) + b'"}'
+        big = b'{"metrics": "C2", "given": {"human": "g"}, "pad": "' + b"x" * (1 << 20) + b'"}'
 
         def chunked():
             for _ in range(20):
                 yield b"x" * 65536
 
         with httpx.Client(base_url=base, timeout=5) as client:
-            for content, status in [(big, 413), (chunked(), 413), (b"{oops", 400), (b'{"case": "C4", "human_action": "g"}', 422),
-                                    (b'{"case": "C3", "human_action": "g", "human_model": {"i1": 2, "i2": 0}}', 422)]:
+            for content, status in [(big, 413), (chunked(), 413), (b"{oops", 400), (b'{"metrics": "C4", "given": {"human": "g"}}', 422),
+                                    (b'{"metrics": "C3", "given": {"human": "g"}, "humans": {"human": {"g": 2}}}', 422)]:
                 r = client.post("/v1/decide", content=content, headers={"Content-Type": "application/json"})
                 assert r.status_code == status and r.json()["detail"]
-                ok = client.post("/v1/decide", json={"case": "C2", "human_action": "b"})
-                assert ok.status_code == 200 and ok.json()["robot_action"] == "c"
+                ok = client.post("/v1/decide", json={"metrics": "C2", "given": {"human": "b"}})
+                assert ok.status_code == 200 and ok.json()["action"] == "c"
         assert proc.poll() is None
     finally:
         stop_server(proc)

@@ -1,6 +1,8 @@
 """The study's web service (FastAPI): the participant page, the experimenter pages and their
-JSON API over :mod:`hrcopt.study`, and ``POST /v1/decide`` for a robot controller over
-:mod:`hrcopt.study.decisions`. Nothing here decides or records on its own: it checks the
+JSON API over :mod:`hrcopt.study`, and ``POST /v1/decide`` for a robot controller: the
+decision d_{M,S} (Eq. 6) of the framework's robot in any registered task (:mod:`hrcopt.tasks`)
+under any metric set (:func:`hrcopt.metrics.get_metric_set`), by
+:func:`hrcopt.tasks.decisions.decide`. Nothing here decides or records on its own: it checks the
 request's shape and who asks, then calls the study.
 
 * ``/`` participant page (access key in the URL fragment ``#key=...`` or typed in);
@@ -32,7 +34,9 @@ from fastapi.responses import FileResponse, JSONResponse, Response
 from fastapi.security import APIKeyHeader, HTTPAuthorizationCredentials, HTTPBearer
 from fastapi.staticfiles import StaticFiles
 
-from hrcopt.errors import HrcoptError
+from hrcopt.errors import HrcoptError, InvalidGameError
+from hrcopt.humans import ActionDistribution
+from hrcopt.metrics import get_metric_set
 from hrcopt.service.asgi import MAX_BODY_BYTES, BodyLimit, DecisionCache, SecurityHeaders
 from hrcopt.service.models import (
     DecideIn,
@@ -46,10 +50,12 @@ from hrcopt.service.models import (
     TurnIn,
 )
 from hrcopt.study.analysis import compare_study, puzzle_times
-from hrcopt.study.decisions import RobotSetting, decide
+from hrcopt.study.decisions import RobotSetting
 from hrcopt.study.export import table_frame
 from hrcopt.study.puzzles import InvalidMoveError, Puzzle
 from hrcopt.study.session import SessionNotFoundError, SessionStateError, Study, StudySettings, participant_view
+from hrcopt.tasks import get_task
+from hrcopt.tasks.decisions import decide as decide_action
 from hrcopt.study.storage import TABLES, StorageBusyError, StorageCorruptError, StorageError, StudyStore, storage_error
 
 STATIC = Path(__file__).parent / "static"
@@ -197,13 +203,20 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
 
     # the robot's decision
     @app.post("/v1/decide", response_model=DecideOut, tags=["robot"], responses=_errors(*BODY),
-              summary="The robot's action after the human's (Eq. 6: PIEF + subgame-perfect Nash on Eq. 12 utilities)")
+              summary="The robot's action after the actions given (Eq. 6: PIEF + subgame-perfect Nash on Eq. 12 utilities), "
+                      "in any registered task, under any metric set")
     async def v1_decide(body: DecideIn) -> Response:
-        m = body.human_model
-        d = decide(body.case, body.human_action, tuple(body.task.human_times), tuple(body.task.robot_times),
-                   None if m is None else m.i1, None if m is None else m.i2)
-        doc = {"case": d.case, "human_action": d.human_action, "robot_action": d.robot_action, "utilities": d.utilities,
-               "t_C1": d.t_c1, "t_C2": d.t_c2}
+        task = get_task(body.task, **body.parameters)
+        metrics = get_metric_set(body.metrics, task)
+        humans = {name: ActionDistribution(p) for name, p in (body.humans or {}).items()}
+        state = None
+        if body.state is not None:
+            if not hasattr(task, "state_from"):
+                raise InvalidGameError(f"task {body.task!r} cannot read a state from a request; leave state out")
+            state = task.state_from(body.state)
+        d = decide_action(task, metrics, body.given, humans, state)
+        doc = {"task": body.task, "metrics": metrics.name, "agent": d.agent, "action": d.action, "given": dict(body.given),
+               "utilities": d.utilities, "alternatives": list(d.alternatives), "quantities": d.quantities}
         return Response(json.dumps(doc, separators=(",", ":")), media_type="application/json")
 
     # participant

@@ -37,35 +37,40 @@ class ErrorOut(BaseModel):
 
 
 # -- the robot's decision ---------------------------------------------------------------------
-class TaskSetting(BaseModel):
-    """The assembly task's durations (seconds): the human's g, w, b and the robot's g, w, c."""
-
-    model_config = STRICT
-    human_times: Durations3 = Field(list(PAPER_STUDY_DURATIONS.human), description="t_h of g, w, b (Sec. 5.3: 20, 0, 20)")
-    robot_times: Durations3 = Field(list(PAPER_STUDY_DURATIONS.robot), description="t_r of g, w, c (Sec. 5.3: 60, 20, 60)")
-
-
-class HumanModelIn(BaseModel):
-    model_config = STRICT
-    i1: Probability = Field(description="I1 = P(human good action g)")
-    i2: Probability = Field(description="I2 = P(human wait w); P(error b) = I3 = 1 - I1 - I2")
+JSONValue = Annotated[float | int | str | bool | list[float] | list[str] | None, Field()]
 
 
 class DecideIn(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=True, json_schema_extra={"examples": [{"case": "C2", "human_action": "g"}]})
-    case: Literal["C1", "C2", "C3"] = Field(description="C1 state of the art, C2 time (Eq. 13), C3 time and errors (Eq. 14, needs human_model)")
-    human_action: Literal["g", "w", "b"] = Field(description="the human's action this iteration: good, wait, bad")
-    task: TaskSetting = Field(default_factory=TaskSetting)
-    human_model: HumanModelIn | None = Field(None, description="(I1, I2): required for C3")
+    model_config = ConfigDict(extra="forbid", strict=True, json_schema_extra={"examples": [
+        {"task": "assembly", "parameters": {"human_times": [20, 0, 20], "robot_times": [60, 20, 60]}, "metrics": "C2",
+         "given": {"human": "g"}},
+        {"metrics": "C3", "given": {"human": "g"}, "humans": {"human": {"g": 0.8, "w": 0.1, "b": 0.1}}},
+    ]})
+    task: Name = Field("assembly", description="a registered task: assembly (Sec. 5), assembly-team, a scenario file's "
+                                               "(hrcopt serve --scenario FILE) or a user's")
+    parameters: Annotated[dict[Name, JSONValue], Field(max_length=16)] = Field(
+        default_factory=dict, description="the task's parameters; assembly: human_times [g, w, b] and robot_times [g, w, c] "
+                                          "in seconds (default 15, 0, 15 and 45, 0, 45), cubes, correction")
+    metrics: Name = Field(description="a metric set: C1 state of the art, C2 time (Eq. 13), C3 time and errors (Eq. 14, "
+                                      "needs the humans' behaviour), the task's own or a registered one")
+    given: Annotated[dict[Name, Name], Field(max_length=16)] = Field(
+        description="the actions played so far in the iteration, by agent, e.g. {\"human\": \"g\"}: the robot acts next")
+    humans: Annotated[dict[Name, Annotated[dict[Name, Probability], Field(max_length=64)]], Field(max_length=16)] | None = Field(
+        None, description="the humans' action probabilities, e.g. {\"human\": {\"g\": 0.8, \"w\": 0.1, \"b\": 0.1}} (Sec. 5.4.1)")
+    state: Annotated[dict[Name, int | bool | list[Name]], Field(max_length=16)] | None = Field(
+        None, description="the task's state at the iteration's start (assembly: {\"placed\": 1, \"wrong\": false}); "
+                          "default: the initial state")
 
 
 class DecideOut(BaseModel):
-    case: str
-    human_action: str
-    robot_action: Literal["g", "w", "c"] = Field(description="good (place a cube), wait, correct (remove the wrong cube)")
-    utilities: dict[str, float] = Field(description="U of each robot action (Eq. 12)")
-    t_C1: float | None = Field(None, description="Eq. 15, with a human model")
-    t_C2: float | None = Field(None, description="Eq. 15, with a human model")
+    task: str
+    metrics: str
+    agent: str = Field(description="the agent whose action is decided")
+    action: str = Field(description="its action (A)_opt of Eq. 6; assembly robot: g place a cube, w wait, c correct")
+    given: dict[str, str]
+    utilities: dict[str, float] = Field(description="U of each action of the agent (Eq. 12)")
+    alternatives: list[str] = Field(description="every equally good legal action")
+    quantities: dict[str, float] = Field(description="what the metric set read (t_C1, t_C2 of Eq. 15 for C3)")
 
 
 # -- the service ------------------------------------------------------------------------------
@@ -188,7 +193,7 @@ class TurnAnswer(BaseModel):
 # -- the experimenter -------------------------------------------------------------------------
 class ParticipantIn(BaseModel):
     model_config = STRICT
-    case: Literal["C1", "C2", "C3"] = "C2"
+    case: Name = Field("C2", description="the robot's metric set: C1, C2, C3 (needs i1, i2) or a registered one")
     i1: Probability | None = None
     i2: Probability | None = None
     human_times: Durations3 = list(PAPER_STUDY_DURATIONS.human)

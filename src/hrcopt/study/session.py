@@ -31,7 +31,8 @@ from hrcopt.study.decisions import RobotSetting
 from hrcopt.study.colours import label_colour
 from hrcopt.study.puzzles import Puzzle, PuzzleBoard
 from hrcopt.study.storage import StudyStore, dumps
-from hrcopt.tasks.assembly import Durations
+from hrcopt.core.task import Turn
+from hrcopt.tasks.assembly import AssemblyTask
 
 TRAINING_PUZZLES = ("training-1", "training-2")
 STUDY_PUZZLES = ("puzzle-1", "puzzle-2", "puzzle-3", "puzzle-4", "puzzle-5")
@@ -301,8 +302,8 @@ class Study:
                      client_duration_s: float | None) -> None:
         session_id = row["id"]
         puzzle, setting = self.puzzle_of(row), self.setting_of(row)
-        durations: Durations = setting.durations
         board = PuzzleBoard.from_positions(puzzle, json.loads(row["board"]))
+        start_board = board
         now = self.clock()
         started = row["human_turn_started_at"] if row["human_turn_started_at"] is not None else now
         elapsed = max(0.0, now - started)
@@ -315,13 +316,21 @@ class Study:
             human, duration = board.classify(cube, slot), min(elapsed, limit)
         if human != "w":
             board = board.place(cube, slot)  # type: ignore[arg-type]
-        human_time = durations.human_time(human)
-        robot_move, decision, robot_time = None, None, 0.0
-        if not board.complete:
+        # the iteration through the task's turn loop (every robot action legal: a metric set may
+        # leave an error for the human to find); the concrete board follows it
+        task = AssemblyTask(setting.durations, puzzle.size, "deferred")
+        turn = Turn.begin(start_board.abstract(task)).play(human)
+        robot_move, decision = None, None
+        if not turn.over:
             decision = setting.decide(human)
             robot_move = board.robot_move(decision.robot_action)
             board = board.after_robot(robot_move)
-            robot_time = durations.robot_time(decision.robot_action)
+            turn = turn.play(decision.robot_action)
+        if turn.state.complete != board.complete:
+            raise SessionStateError(f"session {session_id}: the board and the task disagree on completion")  # pragma: no cover
+        moves = turn.record().moves
+        human_time = moves[0].duration
+        robot_time = moves[1].duration if len(moves) > 1 else 0.0
         delay = 0.0 if robot_move is None else (robot_time if row["robot_delay_s"] is None else row["robot_delay_s"])
         finished = board.complete
         committed = self.clock()

@@ -1,9 +1,10 @@
 """Tasks, one package each, written in the paper's terms, and the registry of tasks by name.
 
 A task follows the core task protocol (:mod:`hrcopt.core.task`). ``get_task(name, **parameters)``
-makes one by name: the built-in ``assembly`` (Sec. 5, the puzzle of a human and a robot),
-``assembly-team`` (two humans and a robot) and ``gutter`` (Sec. 3), and any task a user (or a
-scenario file) registers with :func:`register_task`. The service's ``POST /v1/decide``, the
+makes one by name: the built-in ``assembly`` (Sec. 5, the puzzle of a human and a robot; its
+parameters ``cubes``, ``correction`` and the durations, as ``durations`` or as JSON-friendly
+``human_times``/``robot_times``), ``assembly-team`` (two humans and a robot) and ``gutter``
+(Sec. 3), and any task a user (or a scenario file) registers with :func:`register_task`. The service's ``POST /v1/decide``, the
 PettingZoo environment and the command line name tasks this way.
 """
 
@@ -17,16 +18,30 @@ from hrcopt.errors import HrcoptError, InvalidGameError, UnknownNameError
 TaskFactory = Callable[..., Any]
 
 
+def _durations(parameters: dict[str, Any]) -> dict[str, Any]:
+    """JSON-friendly parameters of the assembly tasks: ``human_times`` and ``robot_times``
+    (g, w, b and g, w, c in seconds) stand for ``durations``."""
+    from hrcopt.tasks.assembly import Durations
+
+    out = dict(parameters)
+    if "human_times" in out or "robot_times" in out:
+        if "durations" in out:
+            raise InvalidGameError("give either durations or human_times/robot_times, not both")
+        base = Durations()
+        out["durations"] = Durations(tuple(out.pop("human_times", base.human)), tuple(out.pop("robot_times", base.robot)))
+    return out
+
+
 def _assembly(**parameters: Any) -> Any:
     from hrcopt.tasks.assembly import AssemblyTask
 
-    return AssemblyTask(**parameters)
+    return AssemblyTask(**_durations(parameters))
 
 
 def _assembly_team(**parameters: Any) -> Any:
     from hrcopt.tasks.assembly import AssemblyTeamTask
 
-    return AssemblyTeamTask(**parameters)
+    return AssemblyTeamTask(**_durations(parameters))
 
 
 def _gutter(**parameters: Any) -> Any:

@@ -147,3 +147,67 @@ def _with_state(iteration: Iteration, state: Any) -> Iteration:
     from dataclasses import replace
 
     return replace(iteration, state=state)
+
+
+@dataclass(frozen=True)
+class Decision:
+    """One decision of a robot agent: its ``action``, the utility (Eq. 12, under the metric
+    set and the strategy) of each of its actions in the iteration, the legal actions equally
+    good, and the quantities its metric set read (t_C1, t_C2 of Eq. 15 for C3)."""
+
+    agent: str
+    action: str
+    utilities: dict[str, float]
+    alternatives: tuple[str, ...]
+    quantities: dict[str, float]
+
+
+_ROBOTS: dict[tuple, FrameworkRobot] = {}
+_ROBOT_CACHE = 1024
+
+
+def decide(task: Any, metrics: MetricSet, given: Mapping[str, str], humans: Mapping[str, Any] | None = None,
+           state: Any = None, decision: DecisionFunction = PAPER_DECISION) -> Decision:
+    """The decision of the agent that acts after the ``given`` actions of the iteration played
+    from ``state`` (default: the task's initial state), by d_{M,S} under ``metrics`` (Eq. 6),
+    with the humans' models when the metric set reads quantities. The robots are cached per
+    (task, metric set, human models)."""
+    humans = dict(humans or {})
+    key = (task, metrics, decision, tuple(sorted((k, _model_key(v)) for k, v in humans.items())))
+    robot = _ROBOTS.get(key)
+    if robot is None:
+        robot = FrameworkRobot(metrics, decision, humans)
+        if len(_ROBOTS) >= _ROBOT_CACHE:
+            _ROBOTS.pop(next(iter(_ROBOTS)))
+        _ROBOTS[key] = robot
+    start = task.initial_state() if state is None else state
+    turn = Turn.begin(start)
+    for agent in turn.iteration.agent_names:
+        if agent not in given:
+            break
+        turn = turn.play(given[agent])
+    unknown = [a for a in given if a not in turn.given]
+    if unknown:
+        raise InvalidGameError(f"the given actions must be those of the agents who act first, in order "
+                               f"({', '.join(turn.iteration.agent_names)}); {unknown[0]!r} is not one of them")
+    if turn.over:
+        raise InvalidGameError(f"after {dict(given)} no agent acts in this iteration (the task is complete or every agent acted)")
+    name = turn.agent_name
+    k = turn.agent
+    if turn.iteration.agents[k].kind != "robot":
+        raise InvalidGameError(f"after {dict(given)} the {name!r} acts, a human: only a robot's action is decided")
+    action = robot.action(turn)
+    utilities = {a: float(robot.solution(start, {**turn.given, name: a}).utilities[k])
+                 for a in turn.iteration.agents[k].action_names}
+    legal = turn.legal_actions()
+    best = max(utilities[a] for a in legal)
+    alternatives = tuple(a for a in legal if utilities[a] >= best - 1e-12)
+    return Decision(name, action, utilities, alternatives, dict(robot.iteration(start).quantities))
+
+
+def _model_key(model: Any) -> Any:
+    try:
+        hash(model)
+        return model
+    except TypeError:
+        return id(model)

@@ -148,6 +148,18 @@ class AssemblyTask:
             raise InvalidGameError(f"placed must be in 0..{self.cubes - int(bool(wrong))} for this puzzle, got {placed!r}")
         return Board(self, placed, bool(wrong))
 
+    def state_from(self, document: Mapping[str, Any]) -> Board:
+        """The state a JSON document describes: ``{"placed": 1, "wrong": false}``."""
+        unknown = sorted(set(document) - {"placed", "wrong"})
+        if unknown:
+            raise InvalidGameError(f"an assembly state has the keys placed and wrong; got {', '.join(unknown)}")
+        placed, wrong = document.get("placed", 0), document.get("wrong", False)
+        if not isinstance(wrong, bool):
+            raise InvalidGameError(f"wrong must be true or false, got {wrong!r}")
+        if isinstance(placed, bool) or not isinstance(placed, int):
+            raise InvalidGameError(f"placed must be an integer, got {placed!r}")
+        return self.board(placed, wrong)
+
     def with_cubes(self, cubes: int) -> AssemblyTask:
         from dataclasses import replace
 
