@@ -5,8 +5,9 @@ occlusion) and perceives each.
 
 Reports the share of scenes whose state is recognised exactly (target >= 99.5 %), the share
 recognised wrongly (a cube said to be somewhere it is not: target 0; when unsure, the
-perceiver says so), and the time per frame on one core (target <= 15 ms; rendering is not
-timed). Ends with one JSON line.
+perceiver says so), and the time per frame on one core (target <= 15 ms; OpenCV limited to one
+thread; wall-clock and this thread's CPU time, which a busy machine does not inflate; rendering
+is not timed). Ends with one JSON line.
 
     python bench/perception.py [--scenes 1000] [--seed 0] [--width 640 --height 480]
 """
@@ -63,6 +64,7 @@ def main(argv: list[str] | None = None) -> int:
     rng = np.random.default_rng(args.seed)
     exact = wrong = unsure = occluded = 0
     times: list[float] = []
+    cpu_times: list[float] = []  # this thread's CPU time: what one core spends, whatever the load
     failures: list[dict] = []
     for k in range(args.scenes):
         puzzle = puzzles[int(rng.integers(len(puzzles)))]
@@ -73,9 +75,10 @@ def main(argv: list[str] | None = None) -> int:
         noise = Noise.realistic(rng)
         image, truth = camera.render(placements, pose, noise, rng, PuzzleState.of_board(board))
         occluded += noise.occlusion
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.thread_time()
         seen = perceivers[puzzle.id].perceive(image)
         times.append(time.perf_counter() - start)
+        cpu_times.append(time.thread_time() - cpu)
         bad = wrong_cubes(seen, truth.state)
         if bad:
             wrong += 1
@@ -93,6 +96,8 @@ def main(argv: list[str] | None = None) -> int:
         "exact_share": round(exact / args.scenes, 4), "wrong_share": round(wrong / args.scenes, 4),
         "unsure_share": round(unsure / args.scenes, 4), "occluded_scenes": occluded,
         "ms_per_frame_mean": round(statistics.fmean(ms), 2), "ms_per_frame_median": round(statistics.median(ms), 2), "ms_per_frame_p99": round(float(np.percentile(ms, 99)), 2),
+        "cpu_ms_per_frame_mean": round(statistics.fmean(cpu_times) * 1000, 2),
+        "cpu_ms_per_frame_p99": round(float(np.percentile(cpu_times, 99)) * 1000, 2),
         "opencv": cv2.__version__, "threads": cv2.getNumThreads(), "load_average": round(os.getloadavg()[0], 2),
     }
     print(json.dumps(result))

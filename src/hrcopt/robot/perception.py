@@ -371,7 +371,7 @@ class Perceiver:
         parameters.perspectiveRemoveIgnoredMarginPerCell = 0.25
         parameters.polygonalApproxAccuracyRate = 0.05
         self._detector = cv2.aruco.ArucoDetector(aruco_dictionary(), parameters)
-        # a second look, only when a marker of the board is missing: a finer threshold, closer
+        # a second look, only when a cube's marker or a needed board marker is missing: a finer threshold, closer
         # to the image's edge, a tighter polygon fit (dim, blurred or marginal markers)
         second = cv2.aruco.DetectorParameters()
         for name in ("cornerRefinementMethod", "perspectiveRemovePixelPerCell", "perspectiveRemoveIgnoredMarginPerCell"):
@@ -395,7 +395,8 @@ class Perceiver:
         found = []
         pairs = [] if ids is None else list(zip(ids.ravel().tolist(), corners))
         missing = self._expected - {m for m, _ in pairs}
-        if missing:
+        # three board markers are enough: a fourth one hidden is no reason to look again
+        if missing - set(BOARD_MARKER_IDS) or len(set(BOARD_MARKER_IDS) - missing) < MIN_BOARD_MARKERS:
             more, more_ids, _ = self._second_detector.detectMarkers(grey)
             if more_ids is not None:
                 pairs += [(m, c) for m, c in zip(more_ids.ravel().tolist(), more) if m in missing]
