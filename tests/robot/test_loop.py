@@ -134,3 +134,22 @@ def test_the_loop_refuses_a_perceiver_of_another_board(layouts):
     study, sid = _session()
     with pytest.raises(RobotLoopError, match="the perceiver's board is 'puzzle-1'"):
         RobotLoop(study, sid, Perceiver(layouts["puzzle-1"]), ConsoleRobot(io.StringIO()))
+
+
+def test_the_human_clock_starts_when_the_robots_turn_is_over():
+    """Study.begin_turn: the human's 20 s count from the end of the robot's turn (speaking,
+    pointing, waiting for its instruction), not from when the decision was recorded."""
+    from hrcopt.study.session import SessionStateError
+
+    clock = [1000.0]
+    study = Study(StudyStore(":memory:"), PUZZLES, clock=lambda: clock[0])
+    sid = study.create_participant(StudySettings(RobotSetting.build("C2"), robot_delay_s=0.0), ["puzzle-2"])["sessions"][0]["id"]
+    with pytest.raises(SessionStateError, match="is not active"):
+        study.begin_turn(sid)
+    study.start(sid)
+    study.play_turn(sid, "orange", "B")  # robot c at t = 1000
+    clock[0] = 1060.0                      # the robot spoke, pointed, saw the cube taken off
+    study.begin_turn(sid)
+    clock[0] = 1070.0                      # the human moves 10 s later: within the 20 s
+    turn = study.play_turn(sid, "orange", "A").turn
+    assert not turn["timed_out"] and turn["human_duration_s"] == 10.0
