@@ -38,10 +38,11 @@ ROUND_TIME_PER_UNIT = 4
 
 @dataclass(frozen=True)
 class FixedQuantity:
-    """A named number, the same in every iteration."""
+    """A named number, the same in every iteration (it reads no human's behaviour)."""
 
     name: str
     value: float
+    reads_behaviour = False
 
     def evaluate(self, context: QuantityContext) -> float:
         return float(self.value)
@@ -59,7 +60,8 @@ class TimePerUnit:
     decision after p, T the profile's time (sum of the durations, or the longest for
     simultaneous moves) and N_c the task units the profile completes (the actions'
     ``units``: the cubes placed). Rounded to 4 decimals as in the authors' code; infinite
-    when no unit is ever completed."""
+    when no unit is ever completed. When ``metrics`` reads quantities itself (Eq. 15 of a set
+    that is C3-like), they are computed first, in the same iteration."""
 
     name: str
     metrics: MetricSet
@@ -79,6 +81,10 @@ class TimePerUnit:
                 "give its behaviour (a human model)"
             )
         bare = Iteration(it.agents, it.constraint, it.iteration_time, it.order, {}, it.behaviour, it.state)
+        inner = self.metrics.quantities  # a metric set that reads quantities of its own (built before this one)
+        if inner:
+            inside = QuantityContext(bare, context.agent, context.decision)
+            bare = bare.with_quantities({q.name: q.evaluate(inside) for q in inner})
         time = units = 0.0
         for combo in itertools.product(*(a.action_names for a in observed)):
             p = math.prod(it.behaviour[a.name].get(x, 0.0) for a, x in zip(observed, combo))

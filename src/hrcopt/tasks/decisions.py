@@ -98,8 +98,9 @@ class FrameworkRobot:
         iteration = base.with_behaviour(behaviour) if behaviour else base
         wanted = self.metrics.quantities
         if wanted:
-            if not behaviour:
-                names = ", ".join(q.name for q in wanted)
+            needing = [q for q in wanted if getattr(q, "reads_behaviour", True)]
+            if needing and not behaviour:
+                names = ", ".join(q.name for q in needing)
                 raise InvalidGameError(
                     f"metric set {self.metrics.name!r} reads {names} (Eq. 15), which the robot computes from the humans' "
                     "behaviour: give a human model (e.g. HumanModel(I1, I2))"
