@@ -35,6 +35,32 @@ def test_pettingzoo_api_test(make):
         api_test(make(), num_cycles=300)
 
 
+@pytest.mark.parametrize("make", [
+    lambda s: TaskEnv(s.task),
+    lambda s: TaskEnv(s.task, humans=s.task.behaviour),
+    lambda s: TaskEnv(s.task, humans=s.task.behaviour, reward="C3"),
+])
+def test_pettingzoo_api_test_on_a_scenario_files_task(make):
+    """The multi-turn task of a scenario file (assembly_c3.toml, its own metric set C3 reading
+    Eq. 15 from the file's behaviour) passes PettingZoo's own API test."""
+    from hrcopt.scenario import load_scenario
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        api_test(make(load_scenario("assembly_c3").with_units(3)), num_cycles=300)
+
+
+def test_a_scenario_task_by_name_from_the_registry():
+    from hrcopt.scenario import load_scenario
+    from hrcopt.tasks import get_task
+
+    load_scenario("assembly_team")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        task = get_task("team-assembly", units=2)
+        api_test(TaskEnv(task, humans={"human1": task.behaviour["human1"]}, reward="C2"), num_cycles=200)
+
+
 def test_pettingzoo_seed_test():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

@@ -1,5 +1,7 @@
 """``hrcopt optimize`` (the optimal robot for one human, with C1's, C2's and C3's exact times)
-and ``hrcopt compare`` (C1, C3, the optimum and the adaptive robot over the paper's grid)."""
+and ``hrcopt compare`` (C1, C3, the optimum and the adaptive robot over the paper's grid); both
+also take a scenario file, whose task they solve and compare exactly through the generic engine
+(with a weight sweep: ``--weights`` repeated)."""
 
 from __future__ import annotations
 
@@ -9,13 +11,33 @@ import sys
 import typer
 
 from hrcopt.cli.app import I1_HELP, I2_HELP, app, emit_json, output_folder
+from hrcopt.cli.scenario import (
+    BEHAVIOUR_HELP,
+    DURATIONS_HELP,
+    ITERATION_TIME_HELP,
+    TASK_SCENARIO_HELP,
+    UNITS_HELP,
+    echo_robots,
+    metric_names,
+    objective_label,
+    refuse_options,
+    scenario_for_run,
+    state_label,
+)
 from hrcopt.errors import InvalidGameError
 
 CORRECTION_HELP = ("When a wrong cube goes: 'immediate' (the robot's next action corrects it, as C1-C3 do) or "
                    "'deferred' (any time before completion, under Board's rules).")
 WEIGHT_HELP = ("What the robot minimises, metric=eps,... (eps in [0, 1], Eq. 7), metrics of the catalogue that add up "
                "over iterations: time_to_completion (or time), number_of_human_errors (or human_errors), "
-               "number_of_robot_errors, number_of_actions, effort, human_idle_time. Default: time=1.")
+               "number_of_robot_errors, number_of_actions, effort, human_idle_time. Default: time=1. With a scenario file, "
+               "repeat it for a weight sweep.")
+COMPARE_WEIGHTS_HELP = ("Scenario file: every metric set with these weights (MetricSet.with_weights, Eq. 7), which are also "
+                        "the objective every robot is measured by and the optimum minimises; metric=eps,...; repeat it for "
+                        "a weight sweep. Default: the metric sets as written, objective time=1.")
+COMPARE_METRICS_HELP = ("Scenario file: the robots to compare, comma-separated metric set names and 'optimal' (the Bellman "
+                        "method's robot). Default: every metric set of the file and optimal.")
+SCENARIO_PARAMETERS = ("units", "durations", "behaviour", "iteration_time")
 
 
 def _floats(text: str, name: str) -> tuple[float, ...]:
@@ -30,19 +52,41 @@ def _floats(text: str, name: str) -> tuple[float, ...]:
 
 @app.command()
 def optimize(
-    cubes: int = typer.Option(..., "--cubes", help="Cubes of the puzzle (>= 1)."),
-    ratio: float = typer.Option(..., "--ratio", help="t_r / t_h: the robot's g and c take 15*ratio s, the human's 15 s."),
-    i1: float = typer.Option(..., "--i1", help=I1_HELP),
-    i2: float = typer.Option(..., "--i2", help=I2_HELP),
+    ctx: typer.Context,
+    scenario: str | None = typer.Argument(None, help=TASK_SCENARIO_HELP),
+    cubes: int | None = typer.Option(None, "--cubes", help="Cubes of the puzzle (>= 1); required for the puzzle."),
+    ratio: float | None = typer.Option(None, "--ratio", help="t_r / t_h: the robot's g and c take 15*ratio s, the human's 15 s; "
+                                       "required for the puzzle."),
+    i1: float | None = typer.Option(None, "--i1", help=I1_HELP + " Required for the puzzle."),
+    i2: float | None = typer.Option(None, "--i2", help=I2_HELP + " Required for the puzzle."),
     human_pass_time: float = typer.Option(0.0, "--human-pass-time", help="Seconds of a human pass (0 in Sec. 5.4; the real experiment's turn: 20)."),
     robot_pass_time: float = typer.Option(0.0, "--robot-pass-time", help="Seconds of a robot pass (0 in Sec. 5.4; Nao saying it passes: 20)."),
     human_time: float = typer.Option(15.0, "--human-time", help="Seconds of the human's g and b (15 in Sec. 5.4, 20 in Sec. 5.3)."),
     correction: str = typer.Option("immediate", "--correction", help=CORRECTION_HELP),
-    weights: str | None = typer.Option(None, "--weights", help=WEIGHT_HELP),
-    as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
+    weights: list[str] | None = typer.Option(None, "--weights", help=WEIGHT_HELP),
+    units: int | None = typer.Option(None, "--units", help=UNITS_HELP),
+    durations: str | None = typer.Option(None, "--durations", help=DURATIONS_HELP),
+    behaviour: str | None = typer.Option(None, "--behaviour", help=BEHAVIOUR_HELP),
+    iteration_time: float | None = typer.Option(None, "--iteration-time", help=ITERATION_TIME_HELP),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON document (a list of them for a weight sweep)."),
 ) -> None:
-    """The optimal robot policy (Eq. 8 on the assembly task): its reaction to each human action in
-    each state, and the exact expected time of C1, C2, C3 and the optimum."""
+    """The optimal robot policy (Eq. 8 on the assembly task, or on a scenario file's task): its
+    reaction in each state, and the exact expected time of C1, C2, C3 (the file's metric sets) and
+    the optimum."""
+    if scenario is not None:
+        refuse_options(ctx, ("cubes", "ratio", "i1", "i2", "human_pass_time", "robot_pass_time", "human_time", "correction"),
+                       "an option of a scenario file (--units, --durations, --behaviour, ...): the puzzle's options do "
+                       "not apply to a scenario file")
+        _optimize_scenario(scenario, weights, units, durations, behaviour, iteration_time, as_json)
+        return
+    refuse_options(ctx, SCENARIO_PARAMETERS, "a scenario file (hrcopt optimize SCENARIO.toml ...) for this option")
+    for value, option, what in ((cubes, "--cubes", "the puzzle's size (an integer >= 1)"), (ratio, "--ratio", "t_r / t_h"),
+                                (i1, "--i1", "I1 = P(g)"), (i2, "--i2", "I2 = P(w)")):
+        if value is None:
+            raise InvalidGameError(f"{option}: expected {what} for the puzzle, or a scenario file (hrcopt optimize SCENARIO.toml)")
+    if weights is not None and len(weights) > 1:
+        raise InvalidGameError("--weights: expected one objective for the puzzle (a weight sweep takes a scenario file)")
+    weights = weights[0] if weights else None
     import numpy as np
 
     from hrcopt.humans import HumanModel
@@ -101,6 +145,8 @@ def optimize(
 
 @app.command()
 def compare(
+    ctx: typer.Context,
+    scenario: str | None = typer.Argument(None, help=TASK_SCENARIO_HELP),
     out: str = typer.Option("compare", "--out", help="Output folder (created if needed)."),
     games: int = typer.Option(500, "--games", help="Monte Carlo games per point for the adaptive robot."),
     seed: int = typer.Option(1, "--seed", help="Seed of the adaptive robot's games."),
@@ -112,10 +158,26 @@ def compare(
     prior: str = typer.Option("1,1,1", "--prior", help="Dirichlet prior alpha_g,alpha_w,alpha_b of the adaptive robot."),
     adaptive: bool = typer.Option(True, "--adaptive/--no-adaptive", help="Run the adaptive robot (Monte Carlo)."),
     figures: bool = typer.Option(True, "--figures/--no-figures", help="Draw the figures (PNG)."),
+    metrics: str | None = typer.Option(None, "--metrics", help=COMPARE_METRICS_HELP),
+    weights: list[str] | None = typer.Option(None, "--weights", help=COMPARE_WEIGHTS_HELP),
+    units: int | None = typer.Option(None, "--units", help=UNITS_HELP),
+    durations: str | None = typer.Option(None, "--durations", help=DURATIONS_HELP),
+    behaviour: str | None = typer.Option(None, "--behaviour", help=BEHAVIOUR_HELP),
+    iteration_time: float | None = typer.Option(None, "--iteration-time", help=ITERATION_TIME_HELP),
     as_json: bool = typer.Option(False, "--json", help="Print the headline as one JSON document."),
 ) -> None:
     """C1, C3, the optimum (exact) and the adaptive robot (Monte Carlo) over the paper's grid:
-    tables, figures and the largest and mean gap of C3 to the optimum per pass time."""
+    tables, figures and the largest and mean gap of C3 to the optimum per pass time. Given a
+    scenario file: its robots (--metrics A,B[,optimal]) compared exactly, for each --weights."""
+    if scenario is not None:
+        refuse_options(ctx, ("out", "games", "seed", "pass_times", "cubes", "ratios", "correction", "planner", "prior",
+                             "adaptive", "figures"),
+                       "an option of a scenario file (--metrics, --weights, --units, ...): the puzzle's grid options do "
+                       "not apply to a scenario file")
+        _compare_scenario(scenario, metrics, weights, units, durations, behaviour, iteration_time, as_json)
+        return
+    refuse_options(ctx, ("metrics", "weights", *SCENARIO_PARAMETERS),
+                   "a scenario file (hrcopt compare SCENARIO.toml ...) for this option")
     from hrcopt.humans.bayesian import DirichletHuman
     from hrcopt.report.compare import write_compare
     from hrcopt.sim.adaptive import PLANNERS
@@ -194,3 +256,49 @@ def regret(
     for r in rows:
         typer.echo(f"{r['planner']:8s} {r['cubes']:5d} {r['known_exact']:12.1f} {r['adaptive_mean']:10.1f} "
                    f"{r['regret']:7.1f} ± {r['regret_se']:4.1f} {r['relative_regret_pct']:8.2f}%")
+
+
+def _objectives(weights: list[str] | None) -> list[dict[str, float] | None]:
+    from hrcopt.metrics import parse_weights
+
+    return [parse_weights(w) for w in weights] if weights else [None]
+
+
+def _optimize_scenario(path: str, weights: list[str] | None, units: int | None, durations: str | None,
+                       behaviour: str | None, iteration_time: float | None, as_json: bool) -> None:
+    """``hrcopt optimize SCENARIO.toml``: the Bellman method's robot on the file's task, per objective."""
+    s = scenario_for_run(path, units, durations, behaviour, iteration_time)
+    docs = [s.optimize_document(objective) for objective in _objectives(weights)]
+    if as_json:
+        emit_json([{"source": s.source, **d} for d in docs] if len(docs) > 1 else {"source": s.source, **docs[0]})
+        return
+    for doc in docs:
+        typer.echo(f"{doc['scenario']} ({s.source}): {doc['units']} units; objective {objective_label(doc['objective'])}")
+        typer.echo("optimal policy (state at the iteration's start; actions observed -> robot):")
+        by_state: dict[str, list[str]] = {}
+        for row in doc["policy"]:
+            seen = ", ".join(f"{k} {v}" for k, v in row["observed"].items()) or "first"
+            by_state.setdefault(state_label(row["state"]), []).append(f"{seen} -> {row['action']}")
+        for state, cells in by_state.items():
+            typer.echo(f"  {state}: " + " / ".join(cells))
+        echo_robots(doc, list(doc["expected_time"]))
+        typer.echo(f"gap {s.metrics} -> optimal: {doc['gap_to_optimal_pct'][s.metrics]:.2f} %")
+
+
+def _compare_scenario(path: str, metrics: str | None, weights: list[str] | None, units: int | None,
+                      durations: str | None, behaviour: str | None, iteration_time: float | None, as_json: bool) -> None:
+    """``hrcopt compare SCENARIO.toml``: the robots of the metric sets (and the optimum) exactly."""
+    s = scenario_for_run(path, units, durations, behaviour, iteration_time)
+    names = metric_names(metrics)
+    docs = [s.compare_document(names, objective) for objective in _objectives(weights)]
+    if as_json:
+        emit_json([{"source": s.source, **d} for d in docs] if len(docs) > 1 else {"source": s.source, **docs[0]})
+        return
+    for doc in docs:
+        label = ",".join(f"{m}={e:g}" for m, e in doc["weights"].items()) if doc["weights"] else "as written"
+        typer.echo(f"{doc['scenario']} ({s.source}): {doc['units']} units; weights {label}; "
+                   f"objective {objective_label(doc['objective'])}")
+        echo_robots(doc, doc["robots"])
+        for name, gap in doc.get("gap_to_optimal_pct", {}).items():
+            if name != "optimal":
+                typer.echo(f"  gap {name} -> optimal: {gap:.2f} %")

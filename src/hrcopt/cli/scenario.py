@@ -1,20 +1,142 @@
 """``hrcopt run``, ``hrcopt scenarios``, ``hrcopt metrics`` and ``hrcopt export-efg``: tasks
 written as scenario files (TOML), the metric catalogue of Table S1 and the export of an
 iteration's tree to Gambit. Thin shells over :mod:`hrcopt.scenario`, :mod:`hrcopt.metrics` and
-:mod:`hrcopt.interop.gambit`."""
+:mod:`hrcopt.interop.gambit`.
+
+Also what ``hrcopt simulate``, ``optimize`` and ``compare`` share when they are given a scenario
+file: its per-run parameters (``--units``, ``--durations``, ``--behaviour``,
+``--iteration-time``), the refusal of the puzzle's own options, and the text they print."""
 
 from __future__ import annotations
 
+import math
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import typer
 
 from hrcopt.cli.app import app, emit_json, output_file
 from hrcopt.errors import ScenarioError
 from hrcopt.metrics import CATALOGUE, REWARD_RULES
-from hrcopt.scenario import load_scenario, shipped_scenarios
+from hrcopt.scenario import Scenario, load_scenario, shipped_scenarios
 
 SCENARIO_HELP = "A scenario file (TOML), or the name of a shipped one (see `hrcopt scenarios`)."
+TASK_SCENARIO_HELP = ("A scenario file (TOML) with a [task] table, or the name of a shipped one (see `hrcopt scenarios`); "
+                      "without it, the paper's puzzle.")
+UNITS_HELP = "Scenario file: the units to complete (task.units; the puzzle's cubes)."
+DURATIONS_HELP = "Scenario file: action durations, agent.action=seconds,... (e.g. robot.g=45,robot.c=45)."
+BEHAVIOUR_HELP = ("Scenario file: a human's action probabilities, agent.action=p,... (all of that agent's actions, "
+                  "summing to 1; e.g. human.g=0.6,human.w=0.3,human.b=0.1).")
+ITERATION_TIME_HELP = "Scenario file: t of Eq. 12 (scenario.iteration_time), seconds."
+METRICS_HELP = "Scenario file: the metric sets' robots, comma-separated names (the file's or registered ones)."
+
+
+# -- scenario files given to simulate / optimize / compare --------------------------------------
+def _source_name(ctx: typer.Context, name: str) -> str:
+    getter = getattr(ctx, "get_parameter_source", None)
+    source = getter(name) if callable(getter) else None
+    return "DEFAULT" if source is None else getattr(source, "name", str(source))
+
+
+def given_options(ctx: typer.Context, names: Iterable[str]) -> list[str]:
+    """The options among ``names`` (parameter names) given on the command line."""
+    flags = {p.name: (p.opts[0] if getattr(p, "opts", None) else p.name) for p in ctx.command.params}
+    return [flags.get(n, n) for n in names if _source_name(ctx, n) not in ("DEFAULT", "DEFAULT_MAP")]
+
+
+def refuse_options(ctx: typer.Context, names: Iterable[str], why: str) -> None:
+    """One clear error when an option of ``names`` was given where it does not apply."""
+    given = given_options(ctx, names)
+    if given:
+        raise ScenarioError(f"{given[0]}: expected {why}")
+
+
+def _assignments(text: str, option: str) -> dict[str, dict[str, float]]:
+    """``agent.action=value,...`` -> {agent: {action: value}}."""
+    out: dict[str, dict[str, float]] = {}
+    items = [p.strip() for p in text.split(",") if p.strip()]
+    if not items:
+        raise ScenarioError(f"{option}: expected agent.action=value,..., got {text!r}")
+    for item in items:
+        key, sep, value = item.partition("=")
+        agent, dot, action = key.strip().partition(".")
+        if not sep or not dot or not agent or not action:
+            raise ScenarioError(f"{option}: expected agent.action=value (e.g. robot.g=45), got {item!r}")
+        try:
+            number = float(value)
+        except ValueError:
+            raise ScenarioError(f"{option}: expected a number for {key.strip()}, got {value.strip()!r}") from None
+        if not math.isfinite(number):
+            raise ScenarioError(f"{option}: expected a finite number for {key.strip()}, got {value.strip()!r}")
+        if action in out.get(agent, {}):
+            raise ScenarioError(f"{option}: expected each agent.action once, got {key.strip()} twice")
+        out.setdefault(agent, {})[action] = number
+    return out
+
+
+def scenario_for_run(path: str, units: int | None = None, durations: str | None = None, behaviour: str | None = None,
+                     iteration_time: float | None = None) -> Scenario:
+    """The scenario file with the run's parameters (validated as the file is)."""
+    scenario = load_scenario(path)
+    if not scenario.multi_turn:
+        raise ScenarioError(f"{scenario.source}: task: expected a [task] table (units, flags, effects of the actions) to "
+                            "play the task over iterations; this file describes one iteration (hrcopt run)")
+    if units is None and durations is None and behaviour is None and iteration_time is None:
+        return scenario
+    return scenario.with_parameters(
+        units=units,
+        durations=_assignments(durations, "--durations") if durations is not None else None,
+        behaviour=_assignments(behaviour, "--behaviour") if behaviour is not None else None,
+        iteration_time=iteration_time,
+    )
+
+
+def metric_names(text: str | None, option: str = "--metrics") -> list[str] | None:
+    if text is None:
+        return None
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    if not names:
+        raise ScenarioError(f"{option}: expected comma-separated metric set names, got {text!r}")
+    return names
+
+
+def state_label(state: Mapping[str, Any]) -> str:
+    """``done 2, wrong_cube`` for {'done': 2, 'wrong_cube': True, ...}."""
+    return ", ".join([f"done {state['done']}"] + [k for k, v in state.items() if k != "done" and v is True])
+
+
+def echo_simulation(scenario: Scenario, doc: Mapping[str, Any], indent: str = "") -> None:
+    """The text of a scenario's simulation document (``hrcopt simulate``, ``hrcopt run``)."""
+    mode = "exact" if doc["exact"] else f"{doc['games']} paired games, seed {doc['seed']}"
+    typer.echo(f"{indent}{doc['scenario']} ({scenario.source}): {doc['units']} units, {mode}")
+    width = max(len(n) for n in doc["results"])
+    for name, r in doc["results"].items():
+        spread = f"std {r['std']:.2f}" + ("" if r["min"] is None else f", min {r['min']:g}, max {r['max']:g}")
+        typer.echo(f"{indent}  {name:<{width}}  mean time {r['mean']:.2f} s ({spread}), human errors {r['human_errors']:.4f}, "
+                   f"error ratio {r['error_ratio']:.4f}")
+    if "time_improvement" in doc:
+        first, second = doc["metrics"]
+        reduction = doc["human_error_reduction"]
+        tail = "" if reduction is None else f", human-error reduction {reduction:.2f} % (Eq. 17)"
+        typer.echo(f"{indent}  {first} against {second}: time improvement {doc['time_improvement']:.2f} % (Eq. 16){tail}")
+
+
+def echo_robots(doc: Mapping[str, Any], names: Sequence[str]) -> None:
+    """One line per robot: exact expected time, std, human errors and cost."""
+    width = max(len(n) for n in names)
+    objective = doc["objective"]
+    costs = not (len(objective) == 1 and "time_to_completion" in objective and objective["time_to_completion"] == 1.0)
+    for name in names:
+        line = (f"  {name:<{width}}  expected time {doc['expected_time'][name]:.3f} s (std {doc['std_time'][name]:.3f}), "
+                f"expected human errors {doc['expected_human_errors'][name]:.4f}")
+        if costs:
+            line += f", expected cost {doc['expected_cost'][name]:.3f}"
+        typer.echo(line)
+
+
+def objective_label(weights: Mapping[str, float]) -> str:
+    return " + ".join(f"{eps:g}*{name}" for name, eps in weights.items())
 
 
 def _fmt(values) -> str:
@@ -48,11 +170,8 @@ def run_command(
             typer.echo(f"      equilibrium: {mix}   utilities {_fmt(eq['utilities'])}")
     sim = doc.get("simulation")
     if sim:
-        typer.echo(f"  simulation: {sim['games']} games of {sim['cubes']} cubes, seed {sim['seed']}, "
-                   f"{sim['policy']} against {sim['baseline']}")
-        typer.echo(f"    mean time {sim['c3_mean']:.2f} s ({sim['policy']}) vs {sim['c1_mean']:.2f} s ({sim['baseline']}); "
-                   f"time improvement {sim['time_improvement']:.2f} % (Eq. 16), "
-                   f"human-error reduction {sim['human_error_reduction']:.2f} % (Eq. 17)")
+        typer.echo("  simulation:")
+        echo_simulation(s, sim, "  ")
 
 
 @app.command("scenarios")

@@ -1,12 +1,30 @@
-"""``hrcopt simulate`` (one configuration of Sec. 5.4) and ``hrcopt reproduce`` (the whole
-paper: tables, figures, summary)."""
+"""``hrcopt simulate`` (one configuration of Sec. 5.4, or a scenario file's task) and ``hrcopt
+reproduce`` (the whole paper: tables, figures, summary)."""
 
 from __future__ import annotations
 
 import typer
 
 from hrcopt.cli.app import I1_HELP, I2_HELP, app, emit_json, output_folder
-from hrcopt.errors import InvalidProbabilityError
+from hrcopt.cli.scenario import (
+    BEHAVIOUR_HELP,
+    DURATIONS_HELP,
+    ITERATION_TIME_HELP,
+    TASK_SCENARIO_HELP,
+    UNITS_HELP,
+    echo_simulation,
+    given_options,
+    metric_names,
+    refuse_options,
+    scenario_for_run,
+)
+from hrcopt.errors import InvalidProbabilityError, ScenarioError
+
+PUZZLE_OPTIONS = ("cubes", "ratio", "human_time", "robot_time", "i1", "i2")
+SCENARIO_OPTIONS = ("metrics", "units", "durations", "behaviour", "iteration_time", "weights")
+SIM_METRICS_HELP = ("Scenario file: the robot's metric set and, after a comma, the baseline's (default: the file's "
+                    "metric set and its [simulation] baseline, if any).")
+SIM_WEIGHTS_HELP = "Scenario file: the metric sets with these weights, metric=eps,... (MetricSet.with_weights, Eq. 7)."
 
 HUMAN_TIME_HELP = "Human durations g,w,b in seconds (overrides --ratio; one number t means t,0,t)."
 ROBOT_TIME_HELP = "Robot durations g,w,c in seconds (overrides --ratio; one number t means t,0,t)."
@@ -27,18 +45,34 @@ def _configuration(cubes: int, ratio: float, human_time: str | None, robot_time:
 
 @app.command()
 def simulate(
+    ctx: typer.Context,
+    scenario: str | None = typer.Argument(None, help=TASK_SCENARIO_HELP),
     cubes: int = typer.Option(4, "--cubes", help="Cubes of the puzzle (>= 1)."),
     ratio: float = typer.Option(5.0, "--ratio", help="t_r / t_h: the robot's g and c take 15*ratio s, the human's 15 s."),
-    games: int = typer.Option(10_000, "--games", help="Paired games per (I1, I2) point."),
+    games: int = typer.Option(10_000, "--games", help="Paired games per (I1, I2) point (per robot for a scenario file)."),
     seed: int = typer.Option(1, "--seed", help="Seed (each point is seeded from (seed, cubes, durations, index))."),
     exact: bool = typer.Option(False, "--exact", help="Exact evaluation (no sampling): min and max are null."),
     human_time: str | None = typer.Option(None, "--human-time", help=HUMAN_TIME_HELP),
     robot_time: str | None = typer.Option(None, "--robot-time", help=ROBOT_TIME_HELP),
     i1: float | None = typer.Option(None, "--i1", help=I1_HELP + " Only this human model (with --i2)."),
     i2: float | None = typer.Option(None, "--i2", help=I2_HELP + " Only this human model (with --i1)."),
+    metrics: str | None = typer.Option(None, "--metrics", help=SIM_METRICS_HELP),
+    units: int | None = typer.Option(None, "--units", help=UNITS_HELP),
+    durations: str | None = typer.Option(None, "--durations", help=DURATIONS_HELP),
+    behaviour: str | None = typer.Option(None, "--behaviour", help=BEHAVIOUR_HELP),
+    iteration_time: float | None = typer.Option(None, "--iteration-time", help=ITERATION_TIME_HELP),
+    weights: str | None = typer.Option(None, "--weights", help=SIM_WEIGHTS_HELP),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
 ) -> None:
-    """One configuration (cubes, durations): C3 against C1 on the paper's 65 human models (Sec. 5.4)."""
+    """One configuration (cubes, durations): C3 against C1 on the paper's 65 human models (Sec. 5.4);
+    or, given a scenario file, its task: the paired Monte Carlo (or --exact evaluation) of its robots."""
+    if scenario is not None:
+        refuse_options(ctx, PUZZLE_OPTIONS, "an option of a scenario file (--units, --durations, --behaviour, ...): "
+                       "the puzzle's options do not apply to a scenario file")
+        _simulate_scenario(ctx, scenario, games, seed, exact, metrics, units, durations, behaviour, iteration_time,
+                           weights, as_json)
+        return
+    refuse_options(ctx, SCENARIO_OPTIONS, "a scenario file (hrcopt simulate SCENARIO.toml ...) for this option")
     from hrcopt.humans import HumanModel
     from hrcopt.report.tables import published_frame, text_grid
     from hrcopt.sim.engine import check_games
@@ -65,6 +99,37 @@ def simulate(
     mode = "exact" if exact else f"{games} paired games, seed {seed}"
     typer.echo(f"{config.label} ({mode})")
     typer.echo(text_grid(published_frame(rows)), nl=False)
+
+
+def _simulate_scenario(ctx: typer.Context, path: str, games: int, seed: int, exact: bool, metrics: str | None,
+                       units: int | None, durations: str | None, behaviour: str | None, iteration_time: float | None,
+                       weights: str | None, as_json: bool) -> None:
+    """``hrcopt simulate SCENARIO.toml``: the paired Monte Carlo (Sec. 5.4.4) of the file's robot
+    against its baseline, through the generic engine."""
+    from hrcopt.metrics import parse_weights
+    from hrcopt.sim.engine import check_games
+
+    s = scenario_for_run(path, units, durations, behaviour, iteration_time)
+    names = metric_names(metrics)
+    if names is None:
+        names = [s.metrics] + ([s.simulation.baseline] if s.simulation is not None else [])
+        if s.simulation is not None:
+            given = given_options(ctx, ("games", "seed"))  # else the file's [simulation] says
+            games = games if "--games" in given else s.simulation.games
+            seed = seed if "--seed" in given else s.simulation.seed
+    if len(names) > 2:
+        raise ScenarioError(f"--metrics: expected one or two metric sets (the robot, then its baseline), got {len(names)}")
+    if not exact:
+        check_games(games)
+    sets = [s.metric_set(n) for n in names]
+    if weights is not None:
+        eps = parse_weights(weights)
+        sets = [m.with_weights(eps) for m in sets]
+    doc = s.simulation_document(sets, games, seed, exact)
+    if as_json:
+        emit_json({"source": s.source, **doc})
+        return
+    echo_simulation(s, doc)
 
 
 @app.command()

@@ -1,5 +1,8 @@
-"""Malformed scenario files (property tests): every one is refused with a ScenarioError that
-names the file, and nothing else is ever raised, neither when reading nor when deciding."""
+"""Malformed scenario files: an edit that no scenario file may contain is refused, naming the file
+and the place (every place of every shipped file, exhaustively); whatever a random edit makes
+of a file (property tests), it is either read faithfully (the scenario says what the document
+says) or refused with a one-line ScenarioError naming the file: nothing else is ever raised,
+neither when reading nor when deciding."""
 
 from __future__ import annotations
 
@@ -40,8 +43,11 @@ def paths(node, prefix=()):
 
 
 def mutate(doc, path, how, value):
-    """Delete, replace or add at ``path`` (in place)."""
+    """Delete, replace or add at ``path`` (in place); "add" puts a key ``unexpected_key`` in a
+    table, an item at the end of an array, and makes a value an array of it and the new one."""
     if not path:
+        if how == "add" and isinstance(doc, dict):
+            doc["unexpected_key"] = value
         return value if how == "replace" else doc
     parent = doc
     for step in path[:-1]:
@@ -60,22 +66,82 @@ def mutate(doc, path, how, value):
     return doc
 
 
+def refused_clearly(exc: ScenarioError) -> str:
+    message = str(exc)
+    assert message.startswith(f"{SOURCE}: "), message
+    assert "expected" in message, message
+    assert "\n" not in message.strip(), message
+    return message
+
+
+def read_faithfully(scenario, document) -> None:
+    """The scenario read from ``document`` is what the document says (checked against the
+    document itself, not against the reader): agents, actions and their durations, G and
+    units, behaviour, metric sets, the chosen one, the task's units and flags."""
+    agents = document["agents"]
+    assert [a.name for a in scenario.agents] == [a["name"] for a in agents]
+    assert [a.kind for a in scenario.agents] == [a["kind"] for a in agents]
+    for agent, raw in zip(scenario.agents, agents):
+        assert agent.action_names == tuple(x["name"] for x in raw["actions"])
+        for action, x in zip(agent.actions, raw["actions"]):
+            assert action.duration == x["duration"] and action.units == x.get("units", 0)
+            assert scenario.constraint.progress[(agent.name, action.name)] == x["progress"]
+    assert dict(scenario.behaviour) == {a: {k: float(v) for k, v in p.items()} for a, p in document.get("behaviour", {}).items()}
+    assert list(scenario.metric_sets) == list(document["metric_sets"])
+    assert scenario.metrics == document["scenario"]["metrics"]
+    if "task" in document:
+        assert scenario.task.units == document["task"]["units"]
+        assert scenario.task.spec.flags == tuple(document["task"].get("flags", []))
+    else:
+        assert not scenario.multi_turn
+
+
 def check(document) -> None:
-    """Reading and deciding either work or raise a ScenarioError naming the file."""
+    """Reading and deciding either work, and the scenario is the document's, or raise a
+    ScenarioError naming the file on one line."""
     try:
         scenario = parse_scenario(document, SOURCE)
         document_out = dataclasses.replace(scenario, simulation=None).run()
         json.dumps(document_out, allow_nan=False)  # what `hrcopt run --json` prints
     except ScenarioError as exc:
-        message = str(exc)
-        assert message.startswith(f"{SOURCE}: "), message
-        assert "expected" in message, message
-        assert "\n" not in message.strip(), message
+        refused_clearly(exc)
+        return
+    read_faithfully(scenario, document)
 
 
-@settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+#: No key of a scenario file is called ``unexpected_key`` and no value anywhere may be this
+#: table: put in place of any value, or as a new key or array item, it makes the file invalid.
+SENTINEL = {"unexpected_key": True}
+
+
+def dotted(path) -> str:
+    """A path as the error messages write it: ``agents[0].actions[1].name``."""
+    out = ""
+    for step in path:
+        out += f"[{step}]" if isinstance(step, int) else ("." if out else "") + str(step)
+    return out
+
+
+@pytest.mark.parametrize("name", sorted(DOCS))
+def test_every_invalid_edit_of_a_shipped_file_is_refused_naming_the_place(name):
+    """The oracle is the edit itself: a sentinel that is valid nowhere, put at every place of the
+    file (replacing the value, or added to it), must be refused, and the message must name the
+    place (or the sentinel's own key)."""
+    edits = 0
+    for path in paths(DOCS[name]):
+        for how in ("replace", "add"):
+            doc = mutate(copy.deepcopy(DOCS[name]), path, how, copy.deepcopy(SENTINEL))
+            with pytest.raises(ScenarioError) as info:
+                check_raw(doc)
+            message = refused_clearly(info.value)
+            assert (path and dotted(path) in message) or "unexpected_key" in message, (how, dotted(path), message)
+            edits += 1
+    assert edits >= 2 * 40  # every value of the file, twice
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.sampled_from(sorted(DOCS)), st.data(), st.lists(st.sampled_from(["delete", "replace", "add"]), min_size=1, max_size=3))
-def test_mutated_shipped_files_are_refused_clearly(name, data, hows):
+def test_randomly_edited_files_are_read_faithfully_or_refused_clearly(name, data, hows):
     doc = copy.deepcopy(DOCS[name])
     for how in hows:
         candidates = list(paths(doc))
@@ -116,6 +182,7 @@ def check_raw(document):
 @settings(max_examples=200, deadline=None)
 @given(values)
 def test_arbitrary_documents_are_refused(document):
+    """A random value is never a scenario (it has no [scenario] table with its required keys)."""
     with pytest.raises(ScenarioError):
         parse_scenario(document, SOURCE)
 
@@ -132,7 +199,7 @@ def test_arbitrary_bytes_are_refused(tmp_path_factory, blob):
 
 @settings(max_examples=150, deadline=None)
 @given(st.sampled_from(sorted(DOCS)), st.data())
-def test_truncated_files_are_refused_or_valid(name, data):
+def test_truncated_files_are_read_faithfully_or_refused_clearly(name, data):
     text = shipped_scenarios()[name].read_text()
     cut = data.draw(st.integers(0, len(text)))
     try:

@@ -1,0 +1,623 @@
+"""A validated scenario and the task it describes.
+
+A :class:`Scenario` is everything Eq. 6 and Eq. 7 need (agents and actions, the constraint
+{G}, the metric sets ({M}, {R}, {eps}), the method M and strategy S) and, when the file has a
+``[task]`` table, a multi-turn task of the core protocol (:mod:`hrcopt.core.task`): a
+:class:`ScenarioTask` whose :class:`ScenarioState` keeps the units done and named flags (a
+wrong part in place, a tool at hand...), applies each action's effect, says which actions are
+legal and when the task is complete. Every multi-turn capability then works on it through the
+generic engine, as on the built-in puzzle:
+
+* :meth:`Scenario.policy`: the framework's robot (:class:`~hrcopt.tasks.decisions.FrameworkRobot`,
+  d_{M,S} of Eq. 6 every turn under one metric set, computing the quantities it reads, Eq. 15)
+  as a policy over the task in array form;
+* :meth:`Scenario.evaluate`: the exact evaluator (absorbing Markov chain: mean, std, expected
+  measures, Eq. 17's error ratio), :mod:`hrcopt.sim.exact`;
+* :meth:`Scenario.simulate`: the paired Monte Carlo of Sec. 5.4.4 (common random numbers),
+  :mod:`hrcopt.sim.engine`;
+* :meth:`Scenario.optimal`: the optimal robot by the Bellman method (Eq. 8),
+  :mod:`hrcopt.sim.optimal`.
+
+Durations, units, the iteration time t and the humans' behaviour are settable per run
+(:meth:`Scenario.with_parameters` and the ``with_...`` methods): the file is validated again
+with the new values, so that a sweep over a grid is as safe as the file itself.
+"""
+
+from __future__ import annotations
+
+import copy
+import itertools
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+
+from hrcopt.core.agents import Agent
+from hrcopt.core.decision import DecisionFunction, Solution
+from hrcopt.core.utility import Iteration, MetricSet, Order
+from hrcopt.errors import HrcoptError, InvalidGameError, ScenarioError
+from hrcopt.scenario.rules import ActionEffect, Condition, NO_EFFECT, StateTest, TableConstraint, Term
+
+#: The task is complete when every unit is done (unless the file says otherwise).
+EVERY_UNIT_DONE = StateTest((Condition(Term("remaining"), "==", Term("number", value=0.0)),))
+ALWAYS = StateTest(())
+TIME = "time_to_completion"
+ERRORS = "number_of_human_errors"
+
+
+def one_line(message: str) -> str:
+    """Messages are printed on one line (the command line's contract): control characters escaped."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in message)
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """The ``[task]`` table: the ``units`` to complete, the named ``flags`` the state keeps, the
+    ``effects`` of the actions on the state ((agent, action) -> effect; none: no change), when
+    an action is ``legal`` ((agent, action) -> test; none: always) and when the task is
+    ``complete``."""
+
+    units: int
+    flags: tuple[str, ...] = ()
+    effects: Mapping[tuple[str, str], ActionEffect] = field(default_factory=dict)
+    legal: Mapping[tuple[str, str], StateTest] = field(default_factory=dict)
+    complete: StateTest = EVERY_UNIT_DONE
+
+
+@dataclass(frozen=True)
+class SimulationSpec:
+    """The ``[simulation]`` table: the paired Monte Carlo run of ``hrcopt run`` (Sec. 5.4.4):
+    the number of games, the seed and the metric set of the baseline robot (C1 in the paper)."""
+
+    games: int
+    seed: int
+    baseline: str
+
+
+@dataclass(frozen=True)
+class ScenarioState:
+    """E^k of a scenario's task: the units ``done`` and the ``flags`` set."""
+
+    task: ScenarioTask
+    done: int = 0
+    flags: frozenset[str] = frozenset()
+
+    @property
+    def remaining(self) -> int:
+        return self.task.units - self.done
+
+    def flag(self, name: str) -> bool:
+        return name in self.flags
+
+    @property
+    def complete(self) -> bool:
+        return self.task.spec.complete(self)
+
+    def iteration(self) -> Iteration:
+        return self.task.iteration_in(self)
+
+    def legal_actions(self, agent: int) -> tuple[str, ...]:
+        """The agent's actions whose ``[task.legal]`` conditions hold in this state."""
+        a = self.task.agents[agent]
+        legal = self.task.spec.legal
+        return tuple(x for x in a.action_names if legal.get((a.name, x), ALWAYS)(self))
+
+    def apply(self, agent: int, action: str) -> ScenarioState:
+        """The state after one agent's action: its ``[task.effects]`` (units done +/-, flags
+        set or cleared), the first of its cases that holds in this state."""
+        a = self.task.agents[agent]
+        a.action(action)
+        effect = self.task.spec.effects.get((a.name, action))
+        change = NO_EFFECT if effect is None else effect.effect(self)
+        done, flags = change.apply(self.done, self.flags, self.task.units)
+        if done == self.done and flags == self.flags:
+            return self
+        return ScenarioState(self.task, done, flags)
+
+    def describe(self) -> dict[str, Any]:
+        """The state as plain data: units done and every flag."""
+        return {"done": self.done, **{f: f in self.flags for f in self.task.spec.flags}}
+
+    def __repr__(self) -> str:
+        flags = "".join(f", {f}" for f in self.task.spec.flags if f in self.flags)
+        return f"ScenarioState(done {self.done}/{self.task.units}{flags})"
+
+
+@dataclass(frozen=True, eq=False)
+class ScenarioTask:
+    """A scenario file's multi-turn task (the core :class:`~hrcopt.core.task.Task` protocol):
+    its agents in ``order``, the constraint {G}, t of Eq. 12, the ``[task]`` table, the file's
+    own ``metric_sets`` and its humans' ``behaviour`` (i.i.d. action distributions, Sec. 5.4.1)."""
+
+    name: str
+    agents: tuple[Agent, ...]
+    order: Order
+    constraint: TableConstraint
+    iteration_time: float
+    spec: TaskSpec
+    metric_sets: Mapping[str, MetricSet] = field(default_factory=dict)
+    behaviour: Mapping[str, Any] = field(default_factory=dict)
+    source: str = "<scenario>"
+
+    @property
+    def units(self) -> int:
+        return self.spec.units
+
+    def initial_state(self) -> ScenarioState:
+        return ScenarioState(self)
+
+    def state(self, done: int = 0, flags: Sequence[str] = ()) -> ScenarioState:
+        """The state with ``done`` units done and these flags set (checked)."""
+        if isinstance(done, bool) or not isinstance(done, (int, np.integer)) or not 0 <= int(done) <= self.units:
+            raise InvalidGameError(f"done must be an integer in 0..{self.units}, got {done!r}")
+        unknown = [f for f in flags if f not in self.spec.flags]
+        if unknown:
+            raise InvalidGameError(f"unknown flag {unknown[0]!r}; the task's flags are {', '.join(self.spec.flags) or 'none'}")
+        return ScenarioState(self, int(done), frozenset(flags))
+
+    @cached_property
+    def _iteration(self) -> Iteration:
+        return Iteration(self.agents, self.constraint, self.iteration_time, self.order)
+
+    def iteration_in(self, state: ScenarioState) -> Iteration:
+        """The iteration played in ``state`` (Eq. 3): the same in every state unless a
+        progress case reads the state."""
+        if self.constraint.reads_state:
+            return Iteration(self.agents, self.constraint.bound(state), self.iteration_time, self.order, state=state)
+        return replace(self._iteration, state=state)
+
+    @cached_property
+    def table(self) -> Any:
+        """The task in array form (:func:`hrcopt.methods.tabular.tabulate`), made once."""
+        from hrcopt.methods.tabular import tabulate
+
+        try:
+            return tabulate(self)
+        except InvalidGameError as exc:
+            raise ScenarioError(one_line(f"{self.source}: task: expected a task that can be played from its first "
+                                         f"state ({exc})")) from None
+
+    def __repr__(self) -> str:
+        return f"ScenarioTask({self.name!r}, units={self.units}, flags={list(self.spec.flags)})"
+
+
+@dataclass(frozen=True)
+class OneIteration:
+    """The state of a scenario without a ``[task]`` table: the one iteration it describes."""
+
+    scenario: Any
+
+    @property
+    def complete(self) -> bool:
+        return False
+
+    @property
+    def task(self) -> Any:
+        return None
+
+    def iteration(self) -> Iteration:
+        s = self.scenario
+        return Iteration(s.agents, s.constraint, s.iteration_time, s.order, state=self)
+
+    def legal_actions(self, agent: int) -> tuple[str, ...]:
+        return self.scenario.agents[agent].action_names
+
+    def apply(self, agent: int, action: str) -> OneIteration:
+        raise ScenarioError(f"{self.scenario.source}: task: expected a [task] table to play more than one iteration")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario: everything Eq. 6 and 7 need, and its multi-turn task when the file
+    has a ``[task]`` table (see the module docstring). ``decide()`` applies d_{M,S} in the
+    first state; ``decisions()`` lists the decision after every combination of the observed
+    agents' actions. Use :func:`~hrcopt.scenario.load_scenario` /
+    :func:`~hrcopt.scenario.parse_scenario` to get one."""
+
+    source: str
+    name: str
+    description: str
+    agents: tuple[Agent, ...]
+    order: Order
+    iteration_time: float
+    constraint: TableConstraint
+    metric_sets: Mapping[str, MetricSet]
+    metrics: str
+    method: str
+    strategy: str
+    behaviour: Mapping[str, Mapping[str, float]]
+    observe: tuple[str, ...]
+    task_spec: TaskSpec | None = None
+    simulation: SimulationSpec | None = None
+    document: Mapping[str, Any] = field(default_factory=dict, repr=False, compare=False)
+
+    # -- the formalization ------------------------------------------------------------------
+    def decision_function(self) -> DecisionFunction:
+        """d_{M,S} (Eq. 6) with the file's method and strategy."""
+        from hrcopt.methods import get_method
+        from hrcopt.strategies import get_strategy
+
+        return DecisionFunction(get_method(self.method), get_strategy(self.strategy))
+
+    def metric_set(self, name: str | MetricSet | None = None) -> MetricSet:
+        """The file's metric set ``name`` (default: the one of ``scenario.metrics``), or a
+        registered one (C1, C2, C3, ...), or the MetricSet given."""
+        if isinstance(name, MetricSet):
+            return name
+        if name is None:
+            return self.metric_sets[self.metrics]
+        from hrcopt.metrics import get_metric_set
+
+        try:
+            return get_metric_set(name, self)
+        except HrcoptError as exc:
+            raise ScenarioError(one_line(f"{self.source}: metric_sets: expected a metric set of the file or a registered "
+                                         f"one ({exc})")) from None
+
+    @property
+    def multi_turn(self) -> bool:
+        return self.task_spec is not None
+
+    @cached_property
+    def task(self) -> ScenarioTask:
+        """The multi-turn task of the ``[task]`` table (ScenarioError without one)."""
+        if self.task_spec is None:
+            raise ScenarioError(f"{self.source}: task: expected a [task] table (units, flags, effects of the actions) "
+                                "to play the task over iterations; this file describes one iteration (hrcopt run)")
+        from hrcopt.humans import ActionDistribution
+
+        behaviour = {a: ActionDistribution(p) for a, p in self.behaviour.items()}
+        return ScenarioTask(self.name, self.agents, self.order, self.constraint, self.iteration_time, self.task_spec,
+                            self.metric_sets, behaviour, self.source)
+
+    def initial_state(self) -> Any:
+        """The first state: the task's, or the one iteration of a file without ``[task]``."""
+        return self.task.initial_state() if self.task_spec is not None else OneIteration(self)
+
+    def humans(self, humans: Mapping[str, Any] | None = None) -> dict[str, Any]:
+        """The humans' behaviour models: ``humans`` (agent name -> a model with
+        ``action_probabilities``) over the file's ``[behaviour]``."""
+        from hrcopt.humans import ActionDistribution
+
+        out: dict[str, Any] = {a: ActionDistribution(p) for a, p in self.behaviour.items()}
+        for name, model in dict(humans or {}).items():
+            if name not in [a.name for a in self.agents if a.kind == "human"]:
+                raise ScenarioError(f"{self.source}: behaviour: expected a human agent of the file, got {name!r}")
+            out[name] = model
+        return out
+
+    def robot(self, metric_set: str | MetricSet | None = None, humans: Mapping[str, Any] | None = None) -> Any:
+        """The framework's robot (:class:`~hrcopt.tasks.decisions.FrameworkRobot`): d_{M,S} of
+        the file on the utilities of the metric set, with the humans' models."""
+        from hrcopt.tasks.decisions import FrameworkRobot
+
+        return FrameworkRobot(self.metric_set(metric_set), self.decision_function(), self.humans(humans))
+
+    def iteration(self, metric_set: str | MetricSet | None = None, *, behaviour: bool = True) -> Iteration:
+        """The iteration of the first state (Eq. 3): agents, order, constraint, t, the
+        quantities the metric set reads (Eq. 15) and, with ``behaviour``, the humans' action
+        probabilities as chance nodes."""
+        iteration = self._guard(lambda: self.robot(metric_set).iteration(self.initial_state()), metric_set)
+        return iteration if behaviour else replace(iteration, behaviour={})
+
+    def quantities(self, metric_set: str | MetricSet | None = None) -> dict[str, float]:
+        """The quantities the metric set's rules read (Eq. 15's expected time per unit, numbers),
+        as the robot computes them in the first state."""
+        return dict(self.iteration(metric_set).quantities)
+
+    def decide(self, given: Mapping[str, str] | None = None, metric_set: str | MetricSet | None = None) -> Solution:
+        """(A)_opt^k = d_{M,S}((U)_A^k) (Eq. 6) in the first state, given the observed actions."""
+        return self._guard(lambda: self.robot(metric_set).solution(self.initial_state(), given), metric_set)
+
+    def observed_profiles(self) -> list[dict[str, str]]:
+        """Every combination of actions of the observed agents (one empty combination if none)."""
+        agents = [a for a in self.agents if a.name in self.observe]
+        return [dict(zip([a.name for a in agents], combo)) for combo in itertools.product(*(a.action_names for a in agents))]
+
+    def decisions(self, metric_set: str | MetricSet | None = None) -> list[tuple[dict[str, str], Solution]]:
+        """The decision after each combination of the observed agents' actions."""
+        robot = self.robot(metric_set)
+        state = self.initial_state()
+        return [(given, self._guard(lambda g=given: robot.solution(state, g or None), metric_set))
+                for given in self.observed_profiles()]
+
+    def _guard(self, compute, metric_set: Any = None):  # noqa: ANN001, ANN202
+        """Run ``compute``; an error of the framework is a ScenarioError naming the file."""
+        try:
+            return compute()
+        except ScenarioError:
+            raise
+        except HrcoptError as exc:
+            name = metric_set.name if isinstance(metric_set, MetricSet) else metric_set or self.metrics
+            raise ScenarioError(one_line(f"{self.source}: metric_sets.{name}: expected a metric set that the method "
+                                         f"{self.method!r} and strategy {self.strategy!r} can decide with ({exc})")) from None
+
+    # -- per-run parameters -----------------------------------------------------------------
+    def with_parameters(self, *, units: int | None = None, durations: Mapping[str, Mapping[str, float]] | None = None,
+                        behaviour: Mapping[str, Mapping[str, float]] | None = None,
+                        iteration_time: float | None = None) -> Scenario:
+        """The same file with other ``units`` (of ``[task]``), action ``durations`` (agent ->
+        action -> seconds), humans' ``behaviour`` (agent -> action -> probability) or t of
+        Eq. 12, validated again as the file itself is (errors name the file and the key)."""
+        from hrcopt.scenario.reader import parse_scenario
+
+        doc = copy.deepcopy(dict(self.document))
+        if units is not None:
+            if not isinstance(doc.get("task"), dict):
+                raise ScenarioError(f"{self.source}: task.units: expected a [task] table whose units to set")
+            doc["task"]["units"] = units
+        for agent_name, actions in dict(durations or {}).items():
+            agent = self._agent_entry(doc, agent_name, "durations")
+            for action_name, seconds in dict(actions).items():
+                entry = next((a for a in agent.get("actions", []) if isinstance(a, dict) and a.get("name") == action_name), None)
+                if entry is None:
+                    names = ", ".join(str(a.get("name")) for a in agent.get("actions", []) if isinstance(a, dict))
+                    raise ScenarioError(f"{self.source}: durations.{agent_name}: expected an action of {agent_name!r} "
+                                        f"({names}), got {action_name!r}")
+                entry["duration"] = seconds
+        for agent_name, probabilities in dict(behaviour or {}).items():
+            self._agent_entry(doc, agent_name, "behaviour")
+            doc.setdefault("behaviour", {})[agent_name] = dict(probabilities)
+        if iteration_time is not None:
+            doc["scenario"]["iteration_time"] = iteration_time
+        return parse_scenario(doc, self.source)
+
+    def _agent_entry(self, doc: Mapping[str, Any], name: str, key: str) -> dict[str, Any]:
+        for entry in doc.get("agents", []):
+            if isinstance(entry, dict) and entry.get("name") == name:
+                return entry
+        raise ScenarioError(f"{self.source}: {key}: expected an agent of the file ({', '.join(a.name for a in self.agents)}), "
+                            f"got {name!r}")
+
+    def with_behaviour(self, agent: str, probabilities: Mapping[str, float]) -> Scenario:
+        """The same scenario with another action distribution for ``agent`` (validated)."""
+        return self.with_parameters(behaviour={agent: probabilities})
+
+    def with_units(self, units: int) -> Scenario:
+        """The same task with ``units`` units to complete (the puzzle's cubes)."""
+        return self.with_parameters(units=units)
+
+    def with_durations(self, durations: Mapping[str, Mapping[str, float]], iteration_time: float | None = None) -> Scenario:
+        """The same scenario with these action durations (agent -> action -> seconds) and,
+        if given, another t of Eq. 12."""
+        return self.with_parameters(durations=durations, iteration_time=iteration_time)
+
+    # -- the task through the generic engine --------------------------------------------------
+    def models(self, humans: Mapping[str, Any] | None = None) -> dict[str, Any]:
+        """The behaviour model of every human (ScenarioError naming the one missing)."""
+        models = self.humans(humans)
+        for a in self.agents:
+            if a.kind == "human" and a.name not in models:
+                raise ScenarioError(f"{self.source}: behaviour.{a.name}: expected the action probabilities of {a.name!r} "
+                                    "(the task is played against its humans' behaviour)")
+        return models
+
+    def chance_probabilities(self, humans: Mapping[str, Any] | None = None) -> np.ndarray:
+        """The humans' probabilities at every chance node of the task's table."""
+        models = self.models(humans)
+        return self.task.table.chance_probabilities(lambda state, agent: models[agent.name].action_probabilities(state, agent))
+
+    def policy(self, metric_set: str | MetricSet | None = None, humans: Mapping[str, Any] | None = None) -> np.ndarray:
+        """The framework's robot under ``metric_set`` as a slot per decision node of the task's
+        table (its decision d_{M,S} at every state and observed actions)."""
+        metrics = self.metric_set(metric_set)
+        robot = self.robot(metrics, self.models(humans))
+        try:
+            return self.task.table.policy_from(robot)
+        except HrcoptError as exc:
+            raise ScenarioError(one_line(f"{self.source}: metric_sets.{metrics.name}: expected decisions that are legal in "
+                                         f"every state of the task ({exc})")) from None
+
+    def evaluate(self, metric_sets: Sequence[str | MetricSet] | None = None, humans: Mapping[str, Any] | None = None,
+                 measures: Sequence[str] = (TIME, ERRORS), error_ratio: bool = True) -> dict[str, Any]:
+        """The exact :class:`~hrcopt.sim.exact.Evaluation` of each metric set's robot (default:
+        the file's), by name."""
+        from hrcopt.sim.exact import evaluate_batch
+
+        sets = [self.metric_set(m) for m in (metric_sets or [self.metrics])]
+        p = self.chance_probabilities(humans)
+        policies = np.stack([self.policy(m, humans) for m in sets])
+        results = self._run(lambda: evaluate_batch(self.task.table, np.repeat(p[None], len(sets), axis=0), policies,
+                                                   tuple(measures), error_ratio), sets)
+        return {m.name: r for m, r in zip(sets, results)}
+
+    def simulate(self, metric_sets: Sequence[str | MetricSet] | None = None, games: int = 10_000, seed: Any = 1,
+                 humans: Mapping[str, Any] | None = None, measures: Sequence[str] = ()) -> dict[str, Any]:
+        """The paired Monte Carlo (Sec. 5.4.4) of each metric set's robot: ``games`` games each,
+        the same humans' random numbers for every robot; :class:`~hrcopt.sim.engine.PlayedGames`
+        by name."""
+        from hrcopt.sim.engine import paired_games
+
+        sets = [self.metric_set(m) for m in (metric_sets or [self.metrics])]
+        p = self.chance_probabilities(humans)
+        policies = [self.policy(m, humans) for m in sets]
+        played = self._run(lambda: paired_games(self.task.table, p, policies, games, seed, tuple(measures)), sets)
+        return {m.name: r for m, r in zip(sets, played)}
+
+    def optimal(self, objective: str | MetricSet | Mapping[str, float] | None = None,
+                humans: Mapping[str, Any] | None = None) -> Any:
+        """The optimal robot (Bellman method, Eq. 8) for ``objective`` (a metric set's weights,
+        ``{metric: eps}``, default the time to completion): :class:`~hrcopt.sim.optimal.OptimalRobot`."""
+        from hrcopt.sim.optimal import optimal_robot
+
+        if isinstance(objective, str):
+            objective = self.metric_set(objective)
+        models = self.models(humans)
+        return self._run(lambda: optimal_robot(self.task, objective, models, self.task.table), ())
+
+    def error_probability(self, humans: Mapping[str, Any] | None = None) -> float | None:
+        """I3 of Eq. 17 for a task with one human who acts first: the probability of its actions
+        whose G is negative whatever happens (no progress case); None otherwise."""
+        humans_ = [k for k, a in enumerate(self.agents) if a.kind == "human"]
+        if humans_ != [0]:
+            return None
+        human = self.agents[0]
+        if any(self.constraint.cases.get((human.name, a)) for a in human.action_names):
+            return None
+        probabilities = self.models(humans)[human.name].action_probabilities(self.initial_state(), human)
+        return float(sum(p for a, p in probabilities.items() if self.constraint.progress[(human.name, a)] < 0))
+
+    def _run(self, compute, sets):  # noqa: ANN001, ANN202
+        try:
+            return compute()
+        except ScenarioError:
+            raise
+        except HrcoptError as exc:
+            names = ", ".join(m.name for m in sets) or "the optimal robot"
+            raise ScenarioError(one_line(f"{self.source}: task: expected a task that {names} can complete ({exc})")) from None
+
+    # -- running ------------------------------------------------------------------------------
+    def run(self) -> dict[str, Any]:
+        """What ``hrcopt run`` prints: the decisions in the first state (and the quantities
+        used), as plain data, and the ``[simulation]`` run when the file has one."""
+        doc: dict[str, Any] = {
+            "scenario": self.name, "source": self.source, "method": self.method, "strategy": self.strategy,
+            "metrics": self.metrics, "order": self.order, "agents": [a.name for a in self.agents],
+        }
+        quantities = self.quantities()
+        if quantities:  # Eq. 15 is infinite when no task unit is ever completed: written "inf"
+            doc["quantities"] = {q: (v if math.isfinite(v) else str(v)) for q, v in quantities.items()}
+        rows = []
+        for given, solution in self.decisions():
+            row: dict[str, Any] = {"given": given}
+            row.update(solution_document(solution))
+            if not all(math.isfinite(u) for u in row["utilities"]):
+                raise ScenarioError(
+                    f"{self.source}: agents: expected durations and scenario.iteration_time whose utilities "
+                    f"t G R / t_a (Eq. 12) are finite, got {row['utilities']} after {given}"
+                )
+            rows.append(row)
+        doc["decisions"] = rows
+        if self.simulation is not None:
+            spec = self.simulation
+            doc["simulation"] = self.simulation_document([self.metrics, spec.baseline], spec.games, spec.seed)
+        return doc
+
+    def simulation_document(self, metric_sets: Sequence[str | MetricSet] | None = None, games: int = 10_000, seed: int = 1,
+                            exact: bool = False, humans: Mapping[str, Any] | None = None) -> dict[str, Any]:
+        """The paired Monte Carlo (or, ``exact``, the exact evaluation) of the metric sets'
+        robots as plain data: per robot the mean, population std, min and max of the total
+        time, the expected number of human errors and Eq. 17's error ratio; with two robots the
+        first against the second (the baseline): the time improvement of Eq. 16 and, when the
+        human's error probability I3 is known, the human-error reduction of Eq. 17."""
+        from hrcopt.sim.result import human_error_reduction, time_improvement
+
+        sets = [self.metric_set(m) for m in (metric_sets or [self.metrics])]
+        if len({m.name for m in sets}) != len(sets):
+            raise ScenarioError(f"{self.source}: metric_sets: expected different metric sets to compare, "
+                                f"got {[m.name for m in sets]}")
+        results: dict[str, dict[str, float | None]] = {}
+        if exact:
+            for name, e in self.evaluate(sets, humans).items():
+                results[name] = {"mean": e.mean, "std": e.std, "min": None, "max": None,
+                                 "human_errors": e.measures[ERRORS], "error_ratio": e.error_ratio}
+        else:
+            for name, played in self.simulate(sets, games, seed, humans).items():
+                mean, std, low, high = played.summary()
+                results[name] = {"mean": mean, "std": std, "min": low, "max": high,
+                                 "human_errors": float(played.errors.mean()), "error_ratio": played.error_ratio}
+        doc: dict[str, Any] = {
+            "scenario": self.name, "units": self.task.units, "metrics": [m.name for m in sets],
+            "games": None if exact else games, "seed": None if exact else seed, "exact": exact, "results": results,
+        }
+        if len(sets) == 2:
+            first, second = (results[m.name] for m in sets)
+            doc["time_improvement"] = time_improvement(second["mean"], first["mean"])  # type: ignore[arg-type]
+            i3 = self.error_probability(humans)
+            doc["error_probability"] = i3
+            doc["human_error_reduction"] = None if i3 is None else human_error_reduction(i3, first["error_ratio"])  # type: ignore[arg-type]
+        return doc
+
+
+    # -- documents of the optimal robot and of a comparison -------------------------------------
+    def optimize_document(self, objective: Mapping[str, float] | None = None,
+                          humans: Mapping[str, Any] | None = None) -> dict[str, Any]:
+        """The optimal robot (Bellman method, Eq. 8) for ``objective`` (metric -> eps, default
+        the time to completion) as plain data: its action at every decision (the state at the
+        iteration's start and the actions observed), and the exact expected time, std, human
+        errors and cost (sum_m eps_m E[M_m]) of every metric set of the file and of the optimum."""
+        from hrcopt.sim.exact import evaluate
+
+        best = self.optimal(objective, humans)
+        weights = dict(best.weights)
+        measures = tuple(dict.fromkeys((TIME, ERRORS, *weights)))
+        results = self.evaluate(list(self.metric_sets), humans, measures, error_ratio=False)
+        results["optimal"] = self._run(lambda: evaluate(self.task.table, self.chance_probabilities(humans), best.policy,
+                                                        measures), ())
+        policy = [{"state": row["state"].describe(), "observed": row["observed"], "action": row["action"]}
+                  for row in best.decision_points()]
+        policy.sort(key=lambda row: (tuple(v for k, v in row["state"].items() if k != "done"), row["state"]["done"]))
+        return {
+            "scenario": self.name, "units": self.task.units, "objective": weights, "policy": policy,
+            **_columns(results, weights), "bellman_residual": best.residual,
+        }
+
+    def compare_document(self, metric_sets: Sequence[str] | None = None, weights: Mapping[str, float] | None = None,
+                         humans: Mapping[str, Any] | None = None) -> dict[str, Any]:
+        """The robots of ``metric_sets`` (names; ``"optimal"`` for the Bellman method's robot;
+        default: every metric set of the file and the optimum) compared exactly. With
+        ``weights`` (Eq. 7's eps, metric -> eps) every metric set becomes
+        ``MetricSet.with_weights(weights)`` (the paper's central operation: its rules' terms
+        take those weights) and the weights are the objective every robot is measured by and
+        the optimum minimises; without, the objective is the time to completion."""
+        from hrcopt.sim.exact import evaluate
+        from hrcopt.sim.optimal import objective_weights
+
+        names = list(metric_sets or [*self.metric_sets, "optimal"])
+        if len(set(names)) != len(names):
+            raise ScenarioError(f"{self.source}: --metrics: expected each metric set once, got {names}")
+        objective = self._run(lambda: objective_weights(dict(weights) if weights else None, self.task), ())
+        sets = []
+        for name in names:
+            if name == "optimal":
+                continue
+            metrics = self.metric_set(name)
+            sets.append(self._run(lambda m=metrics: m.with_weights(dict(weights)), ()) if weights else metrics)
+        measures = tuple(dict.fromkeys((TIME, ERRORS, *objective)))
+        results = self.evaluate(sets, humans, measures, error_ratio=False) if sets else {}
+        if "optimal" in names:
+            best = self.optimal(objective, humans)
+            results["optimal"] = self._run(lambda: evaluate(self.task.table, self.chance_probabilities(humans), best.policy,
+                                                            measures), ())
+        order = [m.name for m in sets] + (["optimal"] if "optimal" in names else [])
+        return {"scenario": self.name, "units": self.task.units, "weights": dict(weights) if weights else None,
+                "objective": objective, "robots": order, **_columns({k: results[k] for k in order}, objective)}
+
+
+def _columns(results: Mapping[str, Any], weights: Mapping[str, float]) -> dict[str, dict[str, float]]:
+    """Per robot: the exact expected time, its std, the expected human errors, the expected cost
+    sum_m eps_m E[M_m] of the objective and, with the optimum among them, the gap of each to it,
+    (cost - optimal cost) / cost in percent."""
+    cost = {k: float(sum(w * e.measures[m] for m, w in weights.items())) for k, e in results.items()}
+    out = {
+        "expected_time": {k: e.mean for k, e in results.items()},
+        "std_time": {k: e.std for k, e in results.items()},
+        "expected_human_errors": {k: e.measures[ERRORS] for k, e in results.items()},
+        "expected_cost": cost,
+    }
+    if "optimal" in cost:
+        out["gap_to_optimal_pct"] = {k: (c - cost["optimal"]) / c * 100.0 if c > 0 else 0.0 for k, c in cost.items()}
+    return out
+
+
+def solution_document(solution: Any) -> dict[str, Any]:
+    """A strategy's Solution as plain data."""
+    doc: dict[str, Any] = {"strategy": solution.strategy}
+    doc["profile"] = solution.profile.as_dict() if solution.profile is not None else None
+    doc["utilities"] = [round(float(u), 9) for u in solution.utilities]
+    doc["alternatives"] = [p.as_dict() for p in solution.alternatives]
+    mixed = getattr(solution, "mixed", None)
+    if mixed:
+        doc["mixed"] = [
+            {"probabilities": {agent: dict(zip(labels, [round(float(x), 9) for x in probs])) for agent, labels, probs in eq.rows()},
+             "utilities": [round(float(u), 9) for u in eq.utilities]}
+            for eq in mixed
+        ]
+    return doc
+
+
+__all__ = ["OneIteration", "Scenario", "ScenarioState", "ScenarioTask", "SimulationSpec", "TaskSpec", "one_line",
+           "solution_document"]

@@ -1,0 +1,233 @@
+"""The command line on scenario files, in-process: ``run``, ``scenarios``, ``metrics``,
+``export-efg``, and the multi-turn commands ``simulate``, ``optimize`` and ``compare`` given a
+scenario file (the same generic engine as the library), bad input in one stderr line, exit 2."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from hrcopt.cli.main import run_app
+from hrcopt.humans import HumanModel
+from hrcopt.scenario import SCENARIO_DIR, load_scenario
+from hrcopt.sim.points import exact_point
+from hrcopt.tasks.assembly import Durations
+from tests.cli.test_app import assert_one_line_error
+
+
+def run(capsys, *argv: str) -> tuple[int, str, str]:
+    code = run_app(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def ok(capsys, *argv: str) -> str:
+    code, out, err = run(capsys, *argv)
+    assert code == 0, err
+    return out
+
+
+def as_json(capsys, *argv: str):
+    return json.loads(ok(capsys, *argv, "--json"))
+
+
+# -- run, scenarios, metrics, export-efg ----------------------------------------------------------
+def test_run_json_c3(capsys):
+    doc = as_json(capsys, "run", "assembly_c3")
+    assert [d["profile"]["robot"] for d in doc["decisions"]] == ["w", "g", "c"]
+    assert doc["quantities"] == {"t_C2": 42.2222, "t_C1": 49.3333}
+    sim = doc["simulation"]
+    assert sim["games"] == 10000 and sim["metrics"] == ["C3", "C1"] and sim["time_improvement"] > 0
+
+
+def test_run_text_and_mixed(capsys):
+    assert "human take 0.5, hold 0.5; robot take 0.5, hold 0.5" in ok(capsys, "run", "simultaneous_handover")
+    text = ok(capsys, "run", "assembly_c3")
+    assert "  simulation:\n  assembly-c3 (assembly_c3): 4 units, 10000 paired games, seed 1\n    C3  mean time " in text
+    assert "C3 against C1: time improvement" in text
+
+
+def test_run_user_file(capsys, tmp_path):
+    path = tmp_path / "mine.toml"
+    path.write_text("""
+[scenario]
+name = "two-button"
+iteration_time = 10
+method = "pief"
+strategy = "spe"
+metrics = "none"
+[metric_sets.none]
+terms = []
+[[agents]]
+name = "operator"
+kind = "human"
+actions = [{ name = "press", duration = 5, progress = 1 }, { name = "idle", duration = 0, progress = 0 }]
+[[agents]]
+name = "arm"
+kind = "robot"
+actions = [{ name = "help", duration = 10, progress = 1 }, { name = "idle", duration = 0, progress = 0 }]
+""")
+    doc = as_json(capsys, "run", str(path))
+    assert [d["profile"]["arm"] for d in doc["decisions"]] == ["help", "help"]
+    assert_one_line_error(*run(capsys, "simulate", str(path)), f"{path}: task: expected a [task] table")
+
+
+def test_bad_file_is_one_line_exit_2(capsys, tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text('[scenario]\nname = "x"\niteration_time = -1\n')
+    line = assert_one_line_error(*run(capsys, "run", str(path)))
+    assert line.startswith(f"hrcopt: error: {path}: agents: expected this key to be present")
+    path.write_text("[scenario\n")
+    assert_one_line_error(*run(capsys, "run", str(path)), "expected valid TOML")
+
+
+def test_run_calls_the_checker(capsys, tmp_path):
+    """A file whose utilities overflow (Eq. 12) is refused by the iteration checker."""
+    text = (SCENARIO_DIR / "assembly_c1.toml").read_text()
+    text = text.replace("iteration_time = 80", "iteration_time = 1e300").replace(
+        '{ name = "g", duration = 20,', '{ name = "g", duration = 1e-310,')
+    path = tmp_path / "overflow.toml"
+    path.write_text(text)
+    assert_one_line_error(*run(capsys, "run", str(path)), "overflow.toml: metric_sets.C1: expected rewards and utilities "
+                          "the checker accepts", "expected finite numbers")
+
+
+def test_export_efg_and_lists(capsys, tmp_path):
+    out = tmp_path / "c2.efg"
+    ok(capsys, "export-efg", "assembly_c3", "--metrics", "C2", "-o", str(out))
+    from hrcopt.interop.gambit import read_efg
+
+    tree = read_efg(out.read_text())
+    assert tree.agents == ("human", "robot") and len(tree.Z) == 9
+    assert run(capsys, "export-efg", "simultaneous_handover")[0] == 2
+    listed = as_json(capsys, "scenarios")
+    assert {"assembly_c1", "assembly_c2", "assembly_c3", "assembly_team", "simultaneous_handover",
+            "weights_example"} <= {r["name"] for r in listed}
+    catalogue = as_json(capsys, "metrics")
+    assert any(m["name"] == "posture" and m["measurable"] for m in catalogue["metrics"])
+
+
+# -- simulate SCENARIO ----------------------------------------------------------------------------------
+def test_simulate_scenario_exact_equals_the_library_and_the_builtin(capsys):
+    """``hrcopt simulate assembly_c3.toml --exact`` with the paper's durations for 3 cubes, 1:3 and
+    the human (0.6, 0.3): the built-in point's exact numbers."""
+    doc = as_json(capsys, "simulate", "assembly_c3", "--exact", "--units", "3", "--durations",
+                  "human.g=15,human.b=15,robot.g=45,robot.c=45", "--iteration-time", "60")
+    point = exact_point(3, Durations.from_ratio(3), HumanModel(0.6, 0.3))
+    assert doc["metrics"] == ["C3", "C1"] and doc["games"] is None and doc["exact"]
+    assert doc["results"]["C3"]["mean"] == pytest.approx(point.c3_mean, abs=1e-9)
+    assert doc["results"]["C1"]["std"] == pytest.approx(point.c1_std, abs=1e-9)
+    assert doc["time_improvement"] == pytest.approx(point.time_improvement, abs=1e-9)
+    assert doc["human_error_reduction"] == pytest.approx(point.human_error_reduction, abs=1e-9)
+
+
+def test_simulate_scenario_monte_carlo_is_the_paired_engine(capsys):
+    doc = as_json(capsys, "simulate", "assembly_c2", "--metrics", "C2,C1", "--games", "300", "--seed", "4",
+                  "--behaviour", "human.g=0.5,human.w=0.4,human.b=0.1")
+    s = load_scenario("assembly_c2").with_behaviour("human", {"g": 0.5, "w": 0.4, "b": 0.1})
+    played = s.simulate(["C2", "C1"], 300, 4)
+    assert doc["games"] == 300 and doc["seed"] == 4
+    for name in ("C2", "C1"):
+        mean, std, low, high = played[name].summary()
+        assert doc["results"][name] == {"mean": mean, "std": std, "min": low, "max": high,
+                                        "human_errors": float(played[name].errors.mean()),
+                                        "error_ratio": played[name].error_ratio}
+    text = ok(capsys, "simulate", "assembly_c2", "--metrics", "C2", "--games", "300", "--seed", "4")
+    assert text.startswith("assembly-c2 (assembly_c2): 4 units, 300 paired games, seed 4\n  C2  mean time ")
+
+
+def test_simulate_scenario_with_weights_and_the_files_simulation_table(capsys):
+    doc = as_json(capsys, "simulate", "assembly_c3", "--exact", "--weights", "time=1,effort=0.5")
+    assert doc["metrics"] == ["C3[time_to_completion=1,effort=0.5]", "C1[time_to_completion=1,effort=0.5]"]
+    default = as_json(capsys, "simulate", "assembly_c3", "--games", "200")
+    assert default["games"] == 200 and default["seed"] == 1  # the file's seed, the given number of games
+
+
+def test_the_puzzle_forms_keep_working(capsys):
+    doc = as_json(capsys, "simulate", "--cubes", "2", "--ratio", "2", "--i1", "0.5", "--i2", "0.3", "--exact")
+    assert doc["cubes"] == 2 and len(doc["rows"]) == 1
+    out = ok(capsys, "optimize", "--cubes", "2", "--ratio", "3", "--i1", "0.6", "--i2", "0.3")
+    assert "gap C3 -> optimum" in out
+
+
+# -- optimize SCENARIO ----------------------------------------------------------------------------------
+def test_optimize_scenario_equals_the_builtin_optimum(capsys):
+    doc = as_json(capsys, "optimize", "assembly_c3", "--units", "4", "--durations", "human.g=15,human.b=15,robot.g=75,robot.c=75",
+                  "--behaviour", "human.g=0.5,human.w=0.3,human.b=0.2")
+    puzzle = as_json(capsys, "optimize", "--cubes", "4", "--ratio", "5", "--i1", "0.5", "--i2", "0.3")
+    for name in ("C1", "C2", "C3", "optimal"):
+        assert doc["expected_time"][name] == pytest.approx(puzzle["expected_time"][name], abs=1e-9)
+    ours = {(r["state"]["done"], r["state"]["wrong_cube"], r["observed"]["human"]): r["action"] for r in doc["policy"]}
+    theirs = {(r["cubes_placed"], r["wrong_cube"], r["human_action"]): r["robot_action"] for r in puzzle["policy"]}
+    assert ours == theirs
+    text = ok(capsys, "optimize", "assembly_c3", "--units", "2")
+    assert "optimal policy (state at the iteration's start; actions observed -> robot):\n  done 0: human g -> " in text
+
+
+def test_optimize_scenario_weight_sweep(capsys):
+    docs = as_json(capsys, "optimize", "assembly_c3", "--weights", "time=1", "--weights", "human_errors=1,time=0.0001")
+    assert [d["objective"] for d in docs] == [{"time_to_completion": 1.0},
+                                              {"number_of_human_errors": 1.0, "time_to_completion": 0.0001}]
+    careful, fast = docs[1], docs[0]
+    assert careful["expected_human_errors"]["optimal"] < fast["expected_human_errors"]["optimal"]
+    assert careful["expected_cost"]["optimal"] <= min(careful["expected_cost"].values()) + 1e-9
+
+
+# -- compare SCENARIO ------------------------------------------------------------------------------------
+def test_compare_scenario_metrics_and_optimal(capsys):
+    doc = as_json(capsys, "compare", "assembly_team", "--metrics", "C1,C2,optimal")
+    assert doc["robots"] == ["C1", "C2", "optimal"]
+    assert doc["expected_cost"]["optimal"] <= min(doc["expected_cost"]["C1"], doc["expected_cost"]["C2"]) + 1e-9
+    s = load_scenario("assembly_team")
+    exact = s.evaluate(["C1", "C2"])
+    assert doc["expected_time"]["C2"] == exact["C2"].mean and doc["std_time"]["C1"] == exact["C1"].std
+    text = ok(capsys, "compare", "assembly_team", "--metrics", "C1,optimal")
+    assert "  gap C1 -> optimal: " in text
+
+
+def test_compare_scenario_weight_sweep_goes_through_with_weights(capsys):
+    """Each --weights makes every metric set MetricSet.with_weights(...) and is the objective."""
+    docs = as_json(capsys, "compare", "assembly_c3", "--metrics", "C2,optimal", "--weights", "time=1",
+                   "--weights", "time=0.5,human_errors=1")
+    assert [d["robots"] for d in docs] == [["C2[time_to_completion=1]", "optimal"],
+                                           ["C2[time_to_completion=0.5,number_of_human_errors=1]", "optimal"]]
+    c2 = load_scenario("assembly_c3").evaluate(["C2"])["C2"]
+    second = docs[1]
+    name = "C2[time_to_completion=0.5,number_of_human_errors=1]"
+    assert second["expected_time"][name] == c2.mean  # Eq. 13 at half weight decides as Eq. 13
+    assert second["expected_cost"][name] == pytest.approx(0.5 * c2.mean + c2.measures["number_of_human_errors"])
+    assert second["expected_cost"]["optimal"] <= second["expected_cost"][name]
+
+
+BAD = [
+    (["simulate", "assembly_c3", "--cubes", "3"], ["--cubes", "scenario file"]),
+    (["simulate", "--units", "3"], ["--units", "a scenario file"]),
+    (["simulate", "assembly_c3", "--metrics", "C1,C2,C3"], ["--metrics", "one or two"]),
+    (["simulate", "assembly_c3", "--metrics", "C9"], ["assembly_c3: metric_sets", "C9"]),
+    (["simulate", "assembly_c3", "--units", "0"], ["assembly_c3: task.units: expected an integer in 1..1000000"]),
+    (["simulate", "assembly_c3", "--durations", "robot.g=-4"], ["assembly_c3: agents[1].actions[0].duration"]),
+    (["simulate", "assembly_c3", "--durations", "robot.x=4"], ["durations.robot: expected an action of 'robot'"]),
+    (["simulate", "assembly_c3", "--durations", "robotg=4"], ["--durations: expected agent.action=value"]),
+    (["simulate", "assembly_c3", "--behaviour", "human.g=0.7"], ["assembly_c3: behaviour.human: expected probabilities that sum to 1"]),
+    (["simulate", "assembly_c3", "--behaviour", "robot.g=1"], ["behaviour.robot: expected a human agent"]),
+    (["simulate", "assembly_c3", "--games", "0"], ["games"]),
+    (["simulate", "assembly_c3", "--weights", "speed=1"], ["speed"]),
+    (["simulate", "nowhere.toml"], ["nowhere.toml: expected an existing scenario file"]),
+    (["optimize", "assembly_c3", "--i1", "0.5"], ["--i1", "scenario file"]),
+    (["optimize", "--cubes", "3"], ["--ratio", "for the puzzle, or a scenario file"]),
+    (["optimize", "--cubes", "3", "--ratio", "2", "--i1", "0.5", "--i2", "0.2", "--weights", "time=1", "--weights", "time=0.5"],
+     ["--weights", "one objective for the puzzle"]),
+    (["optimize", "assembly_c3", "--weights", "posture=1"], ["posture"]),
+    (["compare", "assembly_c3", "--ratios", "5"], ["--ratios", "scenario file"]),
+    (["compare", "--metrics", "C1"], ["--metrics", "a scenario file"]),
+    (["compare", "assembly_c3", "--metrics", "C1,C1"], ["--metrics: expected each metric set once"]),
+    # eps_time = 0: R = 0 everywhere, and d_{M,S} answers an error with g, which immediate correction forbids
+    (["compare", "assembly_c3", "--metrics", "C2", "--weights", "time=0,effort=1"],
+     ["assembly_c3: metric_sets.C2[time_to_completion=0,effort=1]: expected decisions that are legal", "(c)"]),
+]
+
+
+@pytest.mark.parametrize("argv, mentions", BAD, ids=[" ".join(a) for a, _ in BAD])
+def test_bad_input_is_one_line_and_exit_2(capsys, argv, mentions):
+    assert_one_line_error(*run(capsys, *argv), *mentions)

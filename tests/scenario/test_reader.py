@@ -1,0 +1,209 @@
+"""Reading scenario files: every mistake is refused with a ScenarioError naming the file, the key
+and what was expected, including those that would otherwise give a silent wrong answer (an
+action that does not exist, a G outside {-1, 0, 1}, quantities that depend on themselves)."""
+
+from __future__ import annotations
+
+import pytest
+
+from hrcopt.errors import ScenarioError
+from hrcopt.scenario import load_scenario, parse_scenario, shipped_scenarios
+from hrcopt.tasks import TASKS, get_task
+from tests.scenario.helpers import assembly_doc, shipped_doc
+
+
+def refused(doc: dict, source: str = "bad.toml") -> str:
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(doc, source)
+    message = str(info.value)
+    assert "\n" not in message, message
+    return message
+
+
+def test_shipped_scenarios_all_load_and_run():
+    names = set(shipped_scenarios())
+    assert {"assembly_c1", "assembly_c2", "assembly_c3", "assembly_team"} <= names
+    for name in names:
+        load_scenario(name).run()
+
+
+def _when(doc, agent=1, action=0, case=0, k=0):
+    return doc["agents"][agent]["actions"][action]["progress_cases"][case]["when"][k]
+
+
+BAD = [
+    (lambda d: d["scenario"].pop("method"), "scenario.method"),
+    (lambda d: d["scenario"].update(method="minimax"), "scenario.method"),
+    (lambda d: d["scenario"].update(strategy="spe", method="normal-form"), "scenario.strategy"),
+    (lambda d: d["scenario"].update(order="simultaneous"), "scenario.method"),
+    (lambda d: d["scenario"].update(iteration_time=0), "scenario.iteration_time"),
+    (lambda d: d["agents"][0]["actions"][0].update(duration=-1), "agents[0].actions[0].duration"),
+    (lambda d: d["agents"][0]["actions"][0].update(duration=0), "agents[0].actions[0].duration"),
+    (lambda d: d["agents"][0]["actions"][0].update(progress=2), "agents[0].actions[0].progress"),
+    (lambda d: d["agents"][1]["actions"][0]["progress_cases"][0].update(value=0.5),
+     "agents[1].actions[0].progress_cases[0].value"),
+    (lambda d: d["agents"][1]["actions"][0].update(speed=3), "agents[1].actions[0].speed"),
+    (lambda d: _when(d).update(op="=~"), "agents[1].actions[0].progress_cases[0].when[0].op"),
+    (lambda d: _when(d).update(left="G(previous)"), "agents[1].actions[0].progress_cases[0].when[0].left"),
+    (lambda d: _when(d).update(left="__import__('os')"), "agents[1].actions[0].progress_cases[0].when[0].left"),
+    (lambda d: _when(d).update(left="quantity(t_C1)", right=1), "agents[1].actions[0].progress_cases[0].when[0].left"),
+    (lambda d: d["metric_sets"]["C3"]["terms"][0].update(weight=2), "metric_sets.C3.terms[0].weight"),
+    (lambda d: d["metric_sets"]["C3"]["terms"][0].update(metrics=["speed"]), "metric_sets.C3.terms[0].metrics[0]"),
+    (lambda d: d["metric_sets"]["C3"]["terms"][0].update(rule="eq99"), "metric_sets.C3.terms[0].rule"),
+    (lambda d: d["metric_sets"]["C3"]["terms"][0]["rule"]["cases"][0]["when"][1].update(left="done"),
+     "metric_sets.C3.terms[0].rule.cases[0].when[1].left"),
+    (lambda d: d["behaviour"]["human"].update(g=0.9), "behaviour.human"),
+    (lambda d: d["behaviour"]["human"].update(x=0.0), "behaviour.human.x"),
+    (lambda d: d["behaviour"].update(robot={"g": 1.0}), "behaviour.robot"),
+    (lambda d: d["quantities"].pop("t_C1"), "metric_sets.C3"),
+    (lambda d: d["quantities"].update(t_C1={"expected_time_per_unit": "C7"}), "quantities.t_C1.expected_time_per_unit"),
+    (lambda d: d.pop("behaviour"), "behaviour.human"),
+    (lambda d: d["simulation"].update(games=0), "simulation.games"),
+    (lambda d: d["simulation"].update(cubes=3), "simulation.cubes"),
+    (lambda d: d["simulation"].update(baseline="C7"), "simulation.baseline"),
+    (lambda d: d["scenario"].update(metrics="C9"), "scenario.metrics"),
+    (lambda d: d["scenario"].update(observe=["robot"]), "scenario.observe"),
+    # the [task] table
+    (lambda d: d["task"].update(units=0), "task.units"),
+    (lambda d: d["task"].update(units=2.5), "task.units"),
+    (lambda d: d["task"].update(flags=["wrong cube"]), "task.flags[0]"),
+    (lambda d: d["task"].update(flags=["wrong_cube", "wrong_cube"]), "task.flags[1]"),
+    (lambda d: d["task"].update(colour="red"), "task.colour"),
+    (lambda d: d["task"]["effects"].update(nobody={"g": {"done": 1}}), "task.effects.nobody"),
+    (lambda d: d["task"]["effects"]["human"].update(x={"done": 1}), "task.effects.human.x"),
+    (lambda d: d["task"]["effects"]["human"]["g"].update(done=9), "task.effects.human.g.done"),
+    (lambda d: d["task"]["effects"]["human"]["b"].update(set=["misplaced"]), "task.effects.human.b.set[0]"),
+    (lambda d: d["task"]["effects"]["human"]["b"].update(clear=["wrong_cube"]), "task.effects.human.b"),
+    (lambda d: d["task"]["effects"]["robot"]["c"]["cases"][0].update(value=1), "task.effects.robot.c.cases[0].value"),
+    (lambda d: d["task"]["legal"]["robot"]["g"][0].update(left="a(previous)", right="b"), "task.legal.robot.g[0].left"),
+    (lambda d: d["task"]["legal"]["robot"]["g"][0].update(left="flag(tool)"), "task.legal.robot.g[0].left"),
+    (lambda d: d["task"]["legal"]["robot"].update(q=[]), "task.legal.robot.q"),
+    (lambda d: d["task"]["complete"][1].update(right="b"), "task.complete[1].right"),
+    (lambda d: d["task"].update(effects={"human": {"b": {"set": ["wrong_cube"]}}}), "task.effects"),
+]
+
+
+@pytest.mark.parametrize("mutate, key", BAD, ids=[key for _, key in BAD])
+def test_bad_files_name_file_and_key(mutate, key):
+    doc = assembly_doc("C3")
+    mutate(doc)
+    message = refused(doc)
+    assert message.startswith(f"bad.toml: {key}: expected "), message
+
+
+# -- no silent wrong answers -------------------------------------------------------------------
+def test_a_rule_naming_an_action_that_does_not_exist_is_refused():
+    """A comparison with an action no agent has would never hold: the robot would be rewarded as
+    if the rule were not there. Refused, naming the file, the key and the action."""
+    doc = assembly_doc("C2")
+    doc["metric_sets"]["C2"]["terms"][0]["rule"]["cases"][0]["when"].append({"left": "a(other)", "op": "==", "right": "drop"})
+    message = refused(doc)
+    assert message.startswith("bad.toml: metric_sets.C2.terms[0].rule.cases[0].when[3].right: expected an action of ")
+    assert "'drop'" in message
+
+
+def test_progress_cases_naming_an_action_that_does_not_exist_are_refused():
+    doc = assembly_doc("C1")
+    _when(doc).update(right="B")  # a typo: the human's error is 'b'
+    message = refused(doc)
+    assert message.startswith("bad.toml: agents[1].actions[0].progress_cases[0].when[0].right: expected an action of 'human' "
+                              "(b, g, w)"), message
+    assert message.endswith("got 'B'")
+
+
+def test_a_term_on_an_agent_that_never_precedes_is_refused():
+    doc = assembly_doc("C1")
+    doc["agents"][0]["actions"][0]["progress_cases"] = [{"value": -1, "when": [{"left": "a(previous)", "op": "==", "right": "g"}]}]
+    message = refused(doc)
+    assert message.startswith("bad.toml: agents[0].actions[0].progress_cases[0].when[0].left: expected a term on an agent "
+                              "that acts in the iteration: there is no 'previous' agent for 'human'"), message
+
+
+def test_loading_calls_the_iteration_checker():
+    """Utilities t G R / t_a (Eq. 12) that overflow are refused when the file is read, by the
+    checker of :mod:`hrcopt.core.checker` (the values themselves are each valid)."""
+    doc = assembly_doc("C1")
+    doc["agents"][0]["actions"][0]["duration"] = 1e-310
+    doc["scenario"]["iteration_time"] = 1e300
+    message = refused(doc)
+    assert message.startswith("bad.toml: metric_sets.C1: expected rewards and utilities the checker accepts in state "
+                              "ScenarioState(done 0/4): utilities at (human:g, robot:g) are (inf, "), message
+    assert "expected finite numbers" in message
+
+
+def test_the_checker_looks_at_every_state_of_the_task():
+    """A progress case reading the state is checked in every state the task reaches."""
+    doc = assembly_doc("C1")
+    doc["agents"][0]["actions"][0]["duration"] = 1e-310
+    doc["agents"][0]["actions"][0]["progress"] = 0
+    doc["agents"][0]["actions"][0]["progress_cases"] = [{"value": 1, "when": [{"left": "done", "op": ">=", "right": 2}]}]
+    doc["task"]["effects"]["robot"]["g"] = {"done": 1}
+    doc["scenario"]["iteration_time"] = 1e300
+    message = refused(doc)
+    assert "in state ScenarioState(done 2/4)" in message, message
+
+
+@pytest.mark.parametrize("edit, cycle", [
+    (lambda d: d["quantities"].update(t_C1={"expected_time_per_unit": "C3"}),
+     "cycle C3 -> t_C1 (expected time per unit under C3) -> C3"),
+    (lambda d: (d["quantities"].update(t_C1={"expected_time_per_unit": "C4"}, t_C4={"expected_time_per_unit": "C3"}),
+                d["metric_sets"].update(C4={"terms": [{"metrics": ["time_to_completion"], "rule": {"cases": [
+                    {"value": -1, "when": [{"left": "quantity(t_C4)", "op": "<", "right": 0}]}]}}]})),
+     "cycle C3 -> C4 -> t_C4 (expected time per unit under C3) -> C3"),
+])
+def test_quantities_that_depend_on_themselves_are_refused(edit, cycle):
+    doc = assembly_doc("C3")
+    edit(doc)
+    message = refused(doc, "cycle.toml")
+    assert message.startswith("cycle.toml: quantities.t_C"), message
+    assert cycle in message, message
+
+
+def test_unknown_metric_names_are_refused_by_the_catalogue():
+    doc = assembly_doc("C2")
+    doc["metric_sets"]["C2"]["terms"][0]["metrics"] = ["time"]  # an alias of the command line, not a catalogue name
+    assert refused(doc).startswith("bad.toml: metric_sets.C2.terms[0].metrics[0]: expected one of ")
+
+
+def test_state_terms_need_a_task():
+    doc = shipped_doc("weights_example")
+    doc["agents"][1]["actions"][0]["progress_cases"][0]["when"][0] = {"left": "done", "op": ">", "right": 0}
+    assert refused(doc).startswith("bad.toml: agents[1].actions[0].progress_cases[0].when[0].left: expected a state term "
+                                   "only in a multi-turn task")
+
+
+def test_simulation_needs_a_task():
+    doc = shipped_doc("simultaneous_handover")
+    doc["simulation"] = {"games": 10, "baseline": "no_metric"}
+    assert refused(doc, "x.toml").startswith("x.toml: simulation: expected a [task] table")
+
+
+# -- files ---------------------------------------------------------------------------------------
+def test_load_errors(tmp_path):
+    with pytest.raises(ScenarioError, match="nowhere.toml: expected an existing scenario file"):
+        load_scenario(tmp_path / "nowhere.toml")
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[scenario\nname = 1")
+    with pytest.raises(ScenarioError, match="bad.toml: expected valid TOML"):
+        load_scenario(bad)
+    bad.write_bytes(b"\xff\xfe")
+    with pytest.raises(ScenarioError, match="UTF-8"):
+        load_scenario(bad)
+
+
+def test_loading_a_multi_turn_file_registers_its_task():
+    scenario = load_scenario("assembly_c2")
+    assert scenario.name in TASKS
+    task = get_task("assembly-c2", units=2, durations={"robot": {"g": 30, "c": 30}})
+    assert task.units == 2 and task.agents[1].action("g").duration == 30.0
+    assert get_task("assembly-c2").units == 4
+    assert "C2" in task.metric_sets
+
+
+def test_a_scenario_may_not_take_a_built_in_task_name(tmp_path):
+    doc = (shipped_scenarios()["assembly_c1"]).read_text().replace('name = "assembly-c1"', 'name = "gutter"')
+    path = tmp_path / "mine.toml"
+    path.write_text(doc)
+    with pytest.raises(ScenarioError, match=r"mine.toml: scenario.name: expected a name other than the tasks already"):
+        load_scenario(path)
+    assert TASKS["gutter"].__name__ == "_gutter"

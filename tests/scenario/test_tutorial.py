@@ -1,0 +1,254 @@
+"""The "bring your own task" tutorial (docs/bring_your_own_task.md) stays true: its example
+files give the decisions and numbers the tutorial prints; those of the multi-turn handover
+line (step 9) are checked against a Monte Carlo loop and a value iteration written out here by
+hand, without the engine."""
+
+from __future__ import annotations
+
+import copy
+import re
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hrcopt.scenario import load_scenario, parse_scenario
+
+DOCS = Path(__file__).resolve().parents[2] / "docs"
+EXAMPLE = DOCS / "examples" / "kitting.toml"
+HANDOVER = DOCS / "examples" / "handover.toml"
+TUTORIAL = DOCS / "bring_your_own_task.md"
+
+
+def decisions(metrics: str) -> list[tuple[str, tuple[float, ...]]]:
+    doc = tomllib.loads(EXAMPLE.read_text())
+    doc["scenario"]["metrics"] = metrics
+    return [(s.profile["arm"], tuple(round(u, 4) for u in s.utilities)) for _, s in parse_scenario(doc, "kitting").decisions()]
+
+
+@pytest.mark.parametrize("metrics, expected", [
+    ("plain", [("pick", (3.5, 1.4)), ("pick", (0.0, 1.4)), ("recover", (-3.5, 2.1))]),
+    ("fast", [("idle", (3.5, 0.0)), ("pick", (0.0, 1.4)), ("recover", (-3.5, 2.1))]),
+    ("fast_but_gentle", [("pick", (1.4, 0.28)), ("pick", (0.0, 1.4)), ("recover", (-1.4, 2.1))]),
+    ("adaptive", [("pick", (3.5, 1.4)), ("pick", (0.0, 1.4)), ("recover", (-3.5, 2.1))]),
+])
+def test_tutorial_steps(metrics, expected):
+    assert decisions(metrics) == expected
+
+
+def test_tutorial_careful_operator_and_quantities():
+    scenario = load_scenario(EXAMPLE)
+    assert scenario.quantities("adaptive") == {"t_fast": 36.3333, "t_plain": 33.4545}
+    careful = scenario.with_behaviour("operator", {"pick": 0.85, "idle": 0.1, "drop": 0.05})
+    assert careful.quantities("adaptive") == {"t_fast": 15.5789, "t_plain": 22.3889}
+    assert [s.profile["arm"] for _, s in careful.decisions()] == ["idle", "pick", "recover"]
+
+
+def test_tutorial_swapped_weights_wait_again():
+    doc = tomllib.loads(EXAMPLE.read_text())
+    doc["scenario"]["metrics"] = "fast_but_gentle"
+    swapped = copy.deepcopy(doc)
+    terms = swapped["metric_sets"]["fast_but_gentle"]["terms"]
+    terms[0]["weight"], terms[1]["weight"] = 0.6, 0.4
+    assert parse_scenario(swapped, "k").decide({"operator": "pick"}).profile["arm"] == "idle"
+
+
+def test_tutorial_mentions_what_it_shows():
+    text = TUTORIAL.read_text()
+    for needle in ("hrcopt run kitting.toml", "hrcopt export-efg kitting.toml", "t_plain = 33.4545", "pick -> idle",
+                   "'time_to_completion': 74.0", "{'time': 105.0, 'iterations': 3}"):
+        assert needle in text
+
+
+# ---------------------------------------------------------------------------------------------
+# Step 9: the handover line, written out by hand (the task's rules as the tutorial states them)
+
+P = {"fasten": 0.6, "wait": 0.25, "drop": 0.15}   # the worker's behaviour
+WORKER_TIME = {"fasten": 10.0, "wait": 0.0, "drop": 10.0}
+COBOT_TIME = {"help": 25.0, "wait": 0.0, "hand_tool": 6.0, "fix": 15.0}
+PARTS = 3
+STATES = [(done, tool) for tool in (False, True) for done in range(PARTS)]  # (parts done, tool in hand)
+
+
+def iteration(state, worker, cobot):
+    """One iteration by hand: (its time, the worker's errors, the next state or None when the
+    line is done). A fasten does two parts with the tool; the line is done at once when the
+    worker fastens the last part; a dropped part is fixed at once (15 s)."""
+    done, tool = state
+    time = WORKER_TIME[worker]
+    if worker == "fasten":
+        done = min(done + (2 if tool else 1), PARTS)
+        if done == PARTS:
+            return time, 0, None
+    if worker == "drop":
+        return time + COBOT_TIME["fix"], 1, (done, tool)
+    time += COBOT_TIME[cobot]
+    if cobot == "help":
+        done += 1
+    if cobot == "hand_tool":
+        tool = True
+    return time, 0, (None if done == PARTS else (done, tool))
+
+
+def plain(state, worker):  # R = 1: the cobot always helps (fixes after a drop)
+    return "fix" if worker == "drop" else "help"
+
+
+def fast(state, worker):  # Eq. 13: the slower cobot leaves a fasten to the worker
+    return "fix" if worker == "drop" else ("wait" if worker == "fasten" else "help")
+
+
+def cobot_choices(state, worker):
+    return ["fix"] if worker == "drop" else ["help", "wait"] + ([] if state[1] else ["hand_tool"])
+
+
+def by_hand_exact(policy, sweeps: int = 3000) -> tuple[float, float, float]:
+    """Mean and std of the total time and the mean number of errors under ``policy``, by
+    iterating m(s) = sum_a P(a) [c + m(s')] (and the second moment) to its fixed point."""
+    m, q, e = ({s: 0.0 for s in STATES} for _ in range(3))
+    for _ in range(sweeps):
+        for s in STATES:
+            mean = second = errors = 0.0
+            for worker, p in P.items():
+                c, err, nxt = iteration(s, worker, policy(s, worker))
+                mn, qn, en = (0.0, 0.0, 0.0) if nxt is None else (m[nxt], q[nxt], e[nxt])
+                mean += p * (c + mn)
+                second += p * (c * c + 2 * c * mn + qn)
+                errors += p * (err + en)
+            m[s], q[s], e[s] = mean, second, errors
+    start = (0, False)
+    return m[start], float(np.sqrt(q[start] - m[start] ** 2)), e[start]
+
+
+def by_hand_optimum(sweeps: int = 3000) -> tuple[dict, dict]:
+    """Value iteration (Eq. 8 with the time as cost): V(s) = sum_a P(a) min_r [c + V(s')], and
+    the value of every choice."""
+    value = {s: 0.0 for s in STATES}
+
+    def q(s, worker, cobot):
+        c, _, nxt = iteration(s, worker, cobot)
+        return c + (0.0 if nxt is None else value[nxt])
+
+    for _ in range(sweeps):
+        for s in STATES:
+            value[s] = sum(p * min(q(s, w, r) for r in cobot_choices(s, w)) for w, p in P.items())
+    return value, {(s, w, r): q(s, w, r) for s in STATES for w in P for r in cobot_choices(s, w)}
+
+
+def by_hand_monte_carlo(policies, games: int, seed: int) -> list[dict]:
+    """The paired design of Sec. 5.4.4 by hand: game k's j-th worker action inverts the j-th
+    uniform number of game k (drawn 64 columns at a time for all games), the same for every
+    cobot. Per cobot: the total time of every game, the errors and the worker's actions."""
+    rng = np.random.Generator(np.random.PCG64(seed))
+    chunks: list[np.ndarray] = []
+
+    def uniform(k: int, j: int) -> float:
+        while len(chunks) * 64 <= j:
+            chunks.append(rng.random((games, 64)))
+        return float(chunks[j // 64][k, j % 64])
+
+    out = []
+    for policy in policies:
+        times, errors, actions = np.zeros(games), np.zeros(games), np.zeros(games)
+        for k in range(games):
+            state, j = (0, False), 0
+            while state is not None:
+                u, total = uniform(k, j), 0.0
+                j += 1
+                worker = "drop"
+                for name, p in P.items():
+                    total += p
+                    if u < total:
+                        worker = name
+                        break
+                c, err, state = iteration(state, worker, policy(state, worker))
+                times[k] += c
+                errors[k] += err
+                actions[k] += 1
+        out.append({"time": times, "errors": errors, "actions": actions})
+    return out
+
+
+def doc_line(pattern: str) -> re.Match:
+    found = re.search(pattern, TUTORIAL.read_text())
+    assert found, pattern
+    return found
+
+
+def test_the_tutorials_handover_file_is_the_example_file():
+    block = TUTORIAL.read_text().split("<!-- doc-test\nwrite handover.toml\n-->\n```toml\n", 1)[1].split("```", 1)[0]
+    assert block == HANDOVER.read_text()
+
+
+def test_handover_exact_numbers_are_those_of_a_loop_by_hand():
+    plain_by_hand, fast_by_hand = by_hand_exact(plain), by_hand_exact(fast)
+    line = load_scenario(HANDOVER)
+    engine = line.evaluate(["plain", "fast"])
+    for name, (mean, std, errors) in (("plain", plain_by_hand), ("fast", fast_by_hand)):
+        assert engine[name].mean == pytest.approx(mean, abs=1e-9)
+        assert engine[name].std == pytest.approx(std, abs=1e-9)
+        assert engine[name].measures["number_of_human_errors"] == pytest.approx(errors, abs=1e-9)
+        # the tutorial's `hrcopt simulate --exact` and `hrcopt optimize` lines
+        doc_line(rf"  {name} +mean time {mean:.2f} s \(std {std:.2f}\), human errors {errors:.4f}, error ratio ")
+        doc_line(rf"  {name} +expected time {mean:.3f} s \(std {std:.3f}\), expected human errors {errors:.4f}")
+        doc_line(rf"{name}: {mean:.3f} s, std {std:.3f}, {errors:.4f} errors")
+    improvement = (plain_by_hand[0] - fast_by_hand[0]) / plain_by_hand[0] * 100
+    doc_line(rf"handover \(handover.toml\): 3 units, exact\n(.*\n){{2}}  fast against plain: time improvement {improvement:.2f} % ")
+
+
+def test_handover_optimum_is_a_value_iteration_by_hand():
+    value, q = by_hand_optimum()
+    best = load_scenario(HANDOVER).optimal()
+    assert best.expected_cost == pytest.approx(value[(0, False)], abs=1e-9)
+    # every choice of the engine's optimal cobot is optimal by hand (ties have equal values)
+    table = best.table
+    for n in table.decisions:
+        turn = table.turns[n]
+        s = (turn.start.done, turn.start.flag("tool_ready"))
+        chosen = table.legal[n][best.policy[n]]
+        worker = turn.actions[0]
+        assert q[(s, worker, chosen)] <= min(q[(s, worker, r)] for r in cobot_choices(s, worker)) + 1e-9
+    assert engine_choice(best, (0, False), "fasten") == "hand_tool"
+    doc_line(r"  done 0: worker fasten -> hand_tool / ")
+    mean, std, errors = by_hand_exact(lambda s, w: engine_choice(best, s, w))
+    assert mean == pytest.approx(value[(0, False)], abs=1e-9)
+    doc_line(rf"  optimal +expected time {mean:.3f} s \(std {std:.3f}\), expected human errors {errors:.4f}")
+
+
+def engine_choice(best, s, worker) -> str:
+    """The optimal cobot's choice after the worker's action in state s (any, where the worker's
+    action ends the line and the cobot does not act)."""
+    state = best.table.task.state(s[0], ["tool_ready"] if s[1] else [])
+    n = best.table.node(state, (worker,))
+    return best.table.legal[n][best.policy[n]] if best.table.legal[n] else "wait"
+
+
+def test_handover_monte_carlo_is_the_paired_loop_by_hand():
+    """The tutorial's 10,000 paired games (seed 1), replayed by the loop above: the same games,
+    so the same printed numbers; and within sampling error of the exact means by hand."""
+    games = 10_000
+    fast_games, plain_games = by_hand_monte_carlo([fast, plain], games, 1)
+    for name, played, exact in (("fast", fast_games, by_hand_exact(fast)), ("plain", plain_games, by_hand_exact(plain))):
+        t = played["time"]
+        ratio = float(np.mean(played["errors"] / played["actions"]))
+        doc_line(rf"  {name} +mean time {t.mean():.2f} s \(std {t.std():.2f}, min {t.min():g}, max {t.max():g}\), "
+                 rf"human errors {played['errors'].mean():.4f}, error ratio {ratio:.4f}")
+        assert abs(t.mean() - exact[0]) <= 4 * exact[1] / np.sqrt(games)
+    improvement = (plain_games["time"].mean() - fast_games["time"].mean()) / plain_games["time"].mean() * 100
+    reduction = (0.15 - float(np.mean(fast_games["errors"] / fast_games["actions"]))) / 0.15 * 100
+    doc_line(rf"  fast against plain: time improvement {improvement:.2f} % \(Eq. 16\), human-error reduction {reduction:.2f} % ")
+
+
+def test_handover_the_tool_and_the_replayed_game():
+    """Step 9's Python block: a worker who never errs is done in 26 s with the best cobot."""
+    time, state = 0.0, (0, False)
+    value, q = by_hand_optimum()
+    c, _, state = iteration(state, "fasten", "hand_tool")  # the optimal choice (checked above)
+    assert q[((0, False), "fasten", "hand_tool")] == pytest.approx(min(q[((0, False), "fasten", r)] for r in
+                                                                       cobot_choices((0, False), "fasten")))
+    time += c
+    c, _, state = iteration(state, "fasten", "wait")  # two parts at once with the tool: done
+    time += c
+    assert state is None and time == 26.0
+    doc_line(r"\[\('fasten', 'hand_tool'\), \('fasten',\)\] 26\.0")
