@@ -212,7 +212,9 @@ class TableConstraint:
     progress: Mapping[tuple[str, str], float]
     cases: Mapping[tuple[str, str], tuple[Case, ...]]
     units: Mapping[tuple[str, str], float]
-    iteration_for_terms: Any = None
+    # not compared: it is built from the same agents as the iteration holding the constraint
+    # (comparing it would compare that iteration, whose constraint is this one, again)
+    iteration_for_terms: Any = field(default=None, compare=False, repr=False)
 
     def task_progress(self, profile: ActionProfile, agent: int) -> float:
         key = (profile.agents[agent], profile.actions[agent])

@@ -65,16 +65,18 @@ class Agent:
         names = [a.name for a in self.actions]
         if len(set(names)) != len(names):
             raise InvalidGameError(f"agent {self.name!r} has duplicate action names {names}")
+        object.__setattr__(self, "_names", tuple(names))
+        object.__setattr__(self, "_by_name", {a.name: a for a in self.actions})
 
     @property
     def action_names(self) -> tuple[str, ...]:
-        return tuple(a.name for a in self.actions)
+        return self._names  # type: ignore[attr-defined]
 
     def action(self, name: str) -> Action:
         """The action called ``name``; UnknownActionError names the allowed ones otherwise."""
-        for a in self.actions:
-            if a.name == name:
-                return a
+        found = self._by_name.get(name)  # type: ignore[attr-defined]
+        if found is not None:
+            return found
         raise UnknownActionError(
             f"unknown action {name!r} for {self.kind} {self.name!r}; expected one of {', '.join(self.action_names)}"
         )

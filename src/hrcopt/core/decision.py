@@ -18,6 +18,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
+from hrcopt.core.memo import tuple_hash
 from hrcopt.core.profiles import ActionProfile
 from hrcopt.core.utility import Iteration, MetricSet, UtilityFunction
 
@@ -76,14 +77,19 @@ class DecisionFunction:
     strategy: Strategy
     utility: UtilityFunction = field(default_factory=UtilityFunction)
 
-    @property
-    def plans_ahead(self) -> bool:
-        return bool(getattr(self.method, "plans_ahead", False))
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_hash", tuple_hash((self.method, self.strategy, self.utility)))
+        object.__setattr__(self, "plans_ahead", bool(getattr(self.method, "plans_ahead", False)))
+
+    def __hash__(self) -> int:  # computed once: a key of the caches that hold decisions
+        return self._hash  # type: ignore[attr-defined]
 
     def game(self, iteration: Iteration, metrics: MetricSet) -> Game:
         """The method's model of the iteration under ``metrics``."""
         return self.method.build(iteration, metrics, self.utility)
 
     def decide(self, iteration: Iteration, metrics: MetricSet, given: Mapping[str, str] | None = None) -> Solution:
-        """(A)_opt^k = d_{M,S}((U)_A^k) (Eq. 6)."""
-        return self.strategy.solve(self.game(iteration, metrics), given)
+        """(A)_opt^k = d_{M,S}((U)_A^k) (Eq. 6). The method and the strategy cache what they
+        compute per input (the tree per iteration and metric set, its solution per subgame):
+        the same inputs again cost a look-up."""
+        return self.strategy.solve(self.method.build(iteration, metrics, self.utility), given)

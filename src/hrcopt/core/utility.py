@@ -13,11 +13,12 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any, Literal, Protocol
 
 from hrcopt.core.agents import Agent, check_duration
+from hrcopt.core.memo import BoundedCache, HashedKey
 from hrcopt.core.profiles import ActionProfile, UtilityProfile
 from hrcopt.errors import InvalidGameError, InvalidProbabilityError
 
@@ -34,8 +35,17 @@ class Constraint(Protocol):
 class RewardRule(Protocol):
     """{R}: the reward R_{A_{i,a}} of agent i's action in the profile, given the constraint
     values ``progress`` (G of every agent's action) and the iteration (its durations and
-    named quantities). A rule that reads named quantities lists them in ``quantities``
-    (:class:`Quantity` objects that say how to compute each)."""
+    named quantities; not its humans' behaviour nor its state: f_u of Eq. 7 has no
+    probabilities, and utilities are cached per iteration without them).
+
+    Optional parts, which the utility function uses when a rule has them:
+
+    * ``quantities``: the :class:`Quantity` objects (or names) of the quantities the rule
+      reads; a rule with ``quantities = ()`` reads none. A rule without the attribute may read
+      any quantity of the iteration.
+    * ``for_iteration(iteration) -> RewardRule``: the rule this one amounts to in that
+      iteration (Eq. 14 is Eq. 13 when t_C2 < t_C1, else R = 1); it must give the same
+      rewards there."""
 
     def reward(self, profile: ActionProfile, agent: int, progress: tuple[float, ...], iteration: Iteration) -> float: ...
 
@@ -78,6 +88,15 @@ def check_probabilities(probabilities: Mapping[str, float], what: str) -> dict[s
     return out
 
 
+def _checked_quantities(quantities: Mapping[str, float]) -> dict[str, float]:
+    out = {}
+    for name, value in dict(quantities).items():
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise InvalidGameError(f"quantity {name!r} must be a number, got {value!r}")
+        out[str(name)] = float(value)
+    return out
+
+
 @dataclass(frozen=True, eq=False)
 class Iteration:
     """The situation at iteration k: the agents {N} with their feasible actions {A}^k (Eq. 3),
@@ -89,7 +108,9 @@ class Iteration:
 
     Two iterations are equal when everything but the state is: the paper's iteration is the
     same every turn (Sec. 5.1.2), so a decision made in one state holds in every state whose
-    iteration is equal (a method that plans ahead, such as Bellman's, also looks at the state)."""
+    iteration is equal (a method that plans ahead, such as Bellman's, also looks at the state).
+    The hash is computed once; :meth:`with_state`, :meth:`with_quantities` and
+    :meth:`with_behaviour` validate only what they change."""
 
     agents: tuple[Agent, ...]
     constraint: Constraint
@@ -112,33 +133,70 @@ class Iteration:
         if t <= 0:
             raise InvalidGameError(f"iteration time t must be > 0 s, got {self.iteration_time!r}")
         object.__setattr__(self, "iteration_time", t)
-        quantities = {}
-        for name, value in dict(self.quantities).items():
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise InvalidGameError(f"quantity {name!r} must be a number, got {value!r}")
-            quantities[str(name)] = float(value)
-        object.__setattr__(self, "quantities", quantities)
+        object.__setattr__(self, "quantities", _checked_quantities(self.quantities))
+        object.__setattr__(self, "behaviour", self._checked_behaviour(self.behaviour))
+        # Agents, constraint and order: what the tree's shape and the constraint values G depend on.
+        structure = HashedKey((self.agents, self.constraint, self.order))
+        structure.names = tuple(names)  # type: ignore[attr-defined]
+        object.__setattr__(self, "_structure", structure)
+        self._rekey()
+
+    def _checked_behaviour(self, behaviour: Mapping[str, Mapping[str, float]]) -> dict[str, dict[str, float]]:
         checked = {}
-        for agent_name, probs in self.behaviour.items():
+        for agent_name, probs in behaviour.items():
             agent = self.agent(agent_name)
             for action in probs:
                 agent.action(action)
             checked[agent_name] = check_probabilities(probs, f"behaviour of {agent_name!r}")
-        object.__setattr__(self, "behaviour", checked)
-        object.__setattr__(self, "_key", (
-            self.agents, self.constraint, t, self.order, tuple(sorted(quantities.items())),
-            tuple((a, tuple(p.items())) for a, p in checked.items()),
-        ))
+        return checked
+
+    def _rekey(self) -> None:
+        """Forget the key: it is computed when the iteration is first hashed or compared."""
+        object.__setattr__(self, "_key", None)
+
+    def _keyed(self) -> tuple:
+        key = self._key  # type: ignore[attr-defined]
+        if key is None:
+            key = (self._structure, self.iteration_time, tuple(sorted(self.quantities.items())),  # type: ignore[attr-defined]
+                   tuple((a, tuple(p.items())) for a, p in self.behaviour.items()))
+            object.__setattr__(self, "_key", key)
+            object.__setattr__(self, "_hash", hash(key))
+        return key
+
+    def _derive(self, **changes: Any) -> Iteration:
+        """A copy with ``changes`` (already validated) and the key recomputed."""
+        new = object.__new__(Iteration)
+        d = new.__dict__
+        d.update(self.__dict__)
+        d.pop("_derived", None)
+        d.update(changes)
+        if "state" not in changes or len(changes) > 1:
+            d["_key"] = None
+        return new
 
     def __eq__(self, other: object) -> bool:
-        return isinstance(other, Iteration) and self._key == other._key  # type: ignore[attr-defined]
+        if self is other:
+            return True
+        if not isinstance(other, Iteration):
+            return False
+        a, b = self._keyed(), other._keyed()
+        return self._hash == other._hash and a == b  # type: ignore[attr-defined]
 
     def __hash__(self) -> int:
-        return hash(self._key)  # type: ignore[attr-defined]
+        if self._key is None:  # type: ignore[attr-defined]
+            self._keyed()
+        return self._hash  # type: ignore[attr-defined]
+
+    @property
+    def structure(self) -> HashedKey:
+        """The agents, the constraint and the order: what the game tree's shape and the
+        constraint values G (Table 2) of every profile depend on (not t, the quantities, the
+        behaviour or the state)."""
+        return self._structure  # type: ignore[attr-defined]
 
     @property
     def agent_names(self) -> tuple[str, ...]:
-        return tuple(a.name for a in self.agents)
+        return self._structure.names  # type: ignore[attr-defined]
 
     def agent(self, name: str) -> Agent:
         for a in self.agents:
@@ -179,13 +237,52 @@ class Iteration:
                 f"the reward rule needs the quantity {name!r}; the iteration provides {sorted(self.quantities) or 'none'}"
             ) from None
 
+    def with_state(self, state: Any) -> Iteration:
+        """The same iteration played in task state ``state`` (equal to this one)."""
+        return self._derive(state=state)
+
     def with_quantities(self, quantities: Mapping[str, float]) -> Iteration:
         """The same iteration with these named quantities added (or replaced)."""
-        return replace(self, quantities={**self.quantities, **dict(quantities)})
+        new = self._derive(quantities={**self.quantities, **_checked_quantities(quantities)})
+        if not self.quantities:  # this iteration is the new one's without_quantities()
+            object.__setattr__(new, "_derived", {("without_quantities",): self})
+        return new
+
+    def without_quantities(self) -> Iteration:
+        """The same iteration with no named quantity."""
+        if not self.quantities:
+            return self
+        return self._memo(("without_quantities",), lambda: self._derive(quantities={}))
+
+    def _memo(self, key: tuple, make: Callable[[], Iteration]) -> Iteration:
+        """A derived iteration, made once per iteration object (iterations are immutable; the
+        same memo holds the utility tables of :meth:`UtilityFunction.utility_table`)."""
+        memo = self.__dict__.get("_derived")
+        if memo is None:
+            memo = {}
+            object.__setattr__(self, "_derived", memo)
+        found = memo.get(key)
+        if found is None:
+            found = memo[key] = make()
+        return found
 
     def with_behaviour(self, behaviour: Mapping[str, Mapping[str, float]]) -> Iteration:
         """The same iteration with these agents' action probabilities (chance nodes)."""
-        return replace(self, behaviour={**self.behaviour, **dict(behaviour)})
+        new = self._derive(behaviour={**self.behaviour, **self._checked_behaviour(behaviour)})
+        if not self.behaviour and new.behaviour:  # this iteration is the new one's without_behaviour()
+            object.__setattr__(new, "_derived", {("without_behaviour", frozenset(new.behaviour)): self})
+        return new
+
+    def without_behaviour(self, agents: Iterable[str] | None = None) -> Iteration:
+        """The same iteration with the named agents (default: all) choosing instead of being
+        drawn (no chance node)."""
+        if not self.behaviour:
+            return self
+        drop = frozenset(self.behaviour) if agents is None else frozenset(agents)
+        if drop.isdisjoint(self.behaviour):
+            return self
+        return self._memo(("without_behaviour", drop),
+                          lambda: self._derive(behaviour={a: p for a, p in self.behaviour.items() if a not in drop}))
 
 
 @dataclass(frozen=True)
@@ -253,18 +350,40 @@ class MetricSet:
     @property
     def quantities(self) -> tuple[Quantity, ...]:
         """The named quantities the rules read, each once (by name)."""
-        found: dict[str, Quantity] = {}
-        for term in self.terms:
-            for q in getattr(term.rule, "quantities", ()) or ():
-                found.setdefault(q.name, q)
-        return tuple(found.values())
+        cached = self.__dict__.get("_quantities")
+        if cached is None:
+            found: dict[str, Quantity] = {}
+            for term in self.terms:
+                for q in getattr(term.rule, "quantities", ()) or ():
+                    found.setdefault(q.name, q)
+            cached = tuple(found.values())
+            object.__setattr__(self, "_quantities", cached)
+        return cached
+
+    @property
+    def rules(self) -> tuple[tuple[float, RewardRule], ...]:
+        """(eps, R) of every term that has a reward rule, in order."""
+        found = self.__dict__.get("_rules")
+        if found is None:
+            found = tuple((t.weight, t.rule) for t in self.terms if t.rule is not None)
+            object.__setattr__(self, "_rules", found)
+        return found
+
+    def rules_in(self, iteration: Iteration) -> tuple[tuple[float, RewardRule], ...]:
+        """(eps, R) of every term with a rule, each rule as it stands in ``iteration`` (its
+        ``for_iteration``, when it has one: Eq. 14 in an iteration is Eq. 13 or R = 1)."""
+        out = []
+        for weight, rule in self.rules:
+            specialise = getattr(rule, "for_iteration", None)
+            out.append((weight, specialise(iteration) if specialise is not None else rule))
+        return tuple(out)
 
     def reward(self, profile: ActionProfile, agent: int, progress: tuple[float, ...], iteration: Iteration) -> float:
         """R_{A_{i,a}}: the weighted sum of the terms' rewards (1 when no term has a rule)."""
-        rules = [t for t in self.terms if t.rule is not None]
+        rules = self.rules
         if not rules:
             return 1.0
-        return sum(t.weight * t.rule.reward(profile, agent, progress, iteration) for t in rules)  # type: ignore[union-attr]
+        return sum(w * rule.reward(profile, agent, progress, iteration) for w, rule in rules)  # type: ignore[union-attr]
 
     def with_weights(self, weights: Mapping[str, float] | None = None, /, **more: float) -> MetricSet:
         """The paper's central operation (Eq. 7): the same metric set with other weights eps.
@@ -306,14 +425,79 @@ def time_scaled_utility(duration: float, progress: float, reward: float, iterati
 
 UtilityForm = Callable[[float, float, float, float], float]
 
+#: Utility tables f_u(iteration, metric set) computed so far (Sec. 5.1.2: the same every turn).
+UTILITY_TABLES = BoundedCache(8192)
+_PROFILES = BoundedCache(1024)
+
+
+@dataclass(frozen=True, eq=False)
+class ProfileTable:
+    """Every action profile of an iteration's structure (agents, constraint, order), in the
+    order of ``itertools.product`` over the agents' actions (the leaves of the tree, left to
+    right): the action names, the :class:`ActionProfile`, the constraint values G of each
+    agent (Table 2: they depend on the profile only) and each action's duration."""
+
+    action_sets: tuple[tuple[str, ...], ...]
+    actions: tuple[tuple[str, ...], ...]
+    profiles: tuple[ActionProfile, ...]
+    progress: tuple[tuple[float, ...], ...]
+    durations: tuple[tuple[float, ...], ...]
+
+    @classmethod
+    def of(cls, iteration: Iteration) -> ProfileTable:
+        found = _PROFILES.get(iteration.structure)
+        if found is not None:
+            return found
+        names = iteration.agent_names
+        action_sets = tuple(a.action_names for a in iteration.agents)
+        by_name = [{a.name: a.duration for a in agent.actions} for agent in iteration.agents]
+        actions = tuple(itertools.product(*action_sets))
+        profiles = tuple(ActionProfile(names, combo) for combo in actions)
+        progress = tuple(tuple(float(iteration.constraint.task_progress(p, i)) for i in range(len(names))) for p in profiles)
+        durations = tuple(tuple(by_name[i][a] for i, a in enumerate(combo)) for combo in actions)
+        return _PROFILES.put(iteration.structure, cls(action_sets, actions, profiles, progress, durations))
+
+
+def _rule_key(rule: Any) -> Any:
+    try:
+        hash(rule)
+    except TypeError:  # an unhashable rule object stands for itself
+        return ("id", id(rule), rule.__class__)
+    return rule
+
+
+def _read_quantities(iteration: Iteration, rules: tuple[tuple[float, Any], ...]) -> tuple:
+    """The part of the iteration's quantities the rules read: the ones they declare, or all
+    when a rule does not declare what it reads."""
+    if not iteration.quantities or not rules:
+        return ()
+    names: set[str] = set()
+    for _, rule in rules:
+        declared = getattr(rule, "quantities", None)
+        if declared is None:
+            return tuple(sorted(iteration.quantities.items()))
+        names.update(q if isinstance(q, str) else q.name for q in declared)
+    return tuple((n, iteration.quantities[n]) for n in sorted(names) if n in iteration.quantities)
+
 
 @dataclass(frozen=True)
 class UtilityFunction:
     """f_u of Eq. 7: from the iteration's constraints {G} and a metric set ({M}, {R}, {eps}),
     the utility profile (U)_A^k of every action profile. ``form(t_a, G, R, t)`` combines the
-    parts for one action; the default is Eq. 12."""
+    parts for one action; the default is Eq. 12.
+
+    :meth:`utility_table` is the hot path: the utilities of every profile as one tuple, cached
+    per (form, the iteration's agents, constraint, order and t, the quantities its rules
+    read, the rules as they stand in the iteration): a robot computes them once however many
+    turns it plays, and a C3 robot (Eq. 14) shares the table of C1 or C2."""
 
     form: UtilityForm = time_scaled_utility
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_hash", hash((type(self), self.form)))
+
+    def __hash__(self) -> int:  # computed once: it is part of every cache key of the hot path
+        return self._hash  # type: ignore[attr-defined]
 
     def action_utilities(self, iteration: Iteration, metrics: MetricSet, actions: tuple[str, ...]) -> tuple[float, ...]:
         """(U_{A_1}, ..., U_{A_n}) of one action profile."""
@@ -329,10 +513,43 @@ class UtilityFunction:
             for i in range(len(actions))
         )
 
+    def utility_table(self, iteration: Iteration, metrics: MetricSet) -> tuple[tuple[float, ...], ...]:
+        """(U_{A_1}, ..., U_{A_n}) of every action profile, in the order of
+        :class:`ProfileTable` (Eq. 7; cached, see the class docstring)."""
+        memo = iteration.__dict__.get("_derived")
+        if memo is not None:
+            found = memo.get(("utilities", self, metrics))
+            if found is not None:
+                return found
+        rules = metrics.rules_in(iteration)
+        key = (self.form, iteration.structure, iteration.iteration_time, _read_quantities(iteration, rules),
+               tuple((w, _rule_key(r)) for w, r in rules))
+        found = UTILITY_TABLES.get(key)
+        if found is None:
+            found = UTILITY_TABLES.put(key, self._table(iteration, rules))
+        if memo is None:
+            memo = {}
+            object.__setattr__(iteration, "_derived", memo)
+        memo[("utilities", self, metrics)] = found
+        return found
+
+    def _table(self, iteration: Iteration, rules: tuple[tuple[float, Any], ...]) -> tuple[tuple[float, ...], ...]:
+        table = ProfileTable.of(iteration)
+        form, t = self.form, iteration.iteration_time
+        skip_zero = form is time_scaled_utility  # Eq. 12 is 0 where G = 0, whatever R
+        rows = []
+        for profile, progress, durations in zip(table.profiles, table.progress, table.durations):
+            row = []
+            for i, g in enumerate(progress):
+                if skip_zero and g == 0:
+                    row.append(0.0)
+                    continue
+                r = sum(w * rule.reward(profile, i, progress, iteration) for w, rule in rules) if rules else 1.0
+                row.append(float(form(durations[i], g, r, t)))
+            rows.append(tuple(row))
+        return tuple(rows)
+
     def utility_profile(self, iteration: Iteration, metrics: MetricSet) -> UtilityProfile:
         """(U)_A^k = f_u({M}, {G}, {R}, {eps}) (Eq. 7) over every action profile of {A}^k."""
-        action_sets = tuple(a.action_names for a in iteration.agents)
-        table = {
-            actions: self.action_utilities(iteration, metrics, actions) for actions in itertools.product(*action_sets)
-        }
-        return UtilityProfile(iteration.agent_names, action_sets, table)
+        table = ProfileTable.of(iteration)
+        return UtilityProfile(iteration.agent_names, table.action_sets, dict(zip(table.actions, self.utility_table(iteration, metrics))))

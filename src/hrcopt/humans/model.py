@@ -89,6 +89,8 @@ class HumanModel:
 
     def action_probabilities(self, state: Any, agent: Agent) -> dict[str, float]:
         """(I1, I2, I3) on the agent's g, w, b, whatever the state (i.i.d., Sec. 5.4.1)."""
+        if agent.action_names == HUMAN_ACTIONS:
+            return self.probabilities
         return _over_agent(self.probabilities, agent, f"the human model (I1={self.i1:g}, I2={self.i2:g})")
 
     def as_array(self) -> np.ndarray:

@@ -12,9 +12,11 @@ A node is identified by its history, the tuple of actions taken from the root.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Iterator
 from dataclasses import dataclass
 
+from hrcopt.core.memo import BoundedCache
 from hrcopt.core.profiles import UtilityProfile
 from hrcopt.core.utility import Iteration, MetricSet, UtilityFunction
 from hrcopt.errors import InvalidGameError, UnknownActionError
@@ -58,12 +60,202 @@ class Decision:
 Node = Decision | Terminal
 
 
-@dataclass(frozen=True)
-class GameTree:
-    """The PIEF tree of an iteration: ``agents`` in order and the ``root`` node."""
+class TreeArrays:
+    """The array form of a PIEF tree: nodes numbered in level order (the root 0, then its
+    children, then theirs: a parent comes before its children and siblings are contiguous), one
+    entry per node in each tuple:
 
-    agents: tuple[str, ...]
-    root: Node
+    * ``agent[n]``: rho(n), the index of the acting agent, -1 at a terminal node;
+    * ``first[n]``: sigma(n, chi(n)[k]) = ``first[n] + k``;
+    * ``actions[n]``: chi(n), () at a terminal node;
+    * ``probabilities[n]``: the chance node's probabilities, None at a choice or terminal node;
+    * ``utilities[n]``: the terminal node's utility of every agent, None elsewhere;
+    * ``history[n]``: the actions from the root (the readable tree's name of the node).
+
+    This is what the strategies solve (no node objects on the hot path); the readable tree
+    (:class:`Decision`, :class:`Terminal`) is built from it on demand, and the other way round.
+    A tree's solutions are memoised on its array form (``memo``): the tree is immutable."""
+
+    __slots__ = ("agents", "agent", "first", "actions", "probabilities", "utilities", "history", "memo")
+
+    def __init__(self, agents: tuple[str, ...], agent: tuple[int, ...], first: tuple[int, ...],
+                 actions: tuple[tuple[str, ...], ...], probabilities: tuple[tuple[float, ...] | None, ...],
+                 utilities: tuple[tuple[float, ...] | None, ...], history: tuple[History, ...]) -> None:
+        self.agents = agents
+        self.agent = agent
+        self.first = first
+        self.actions = actions
+        self.probabilities = probabilities
+        self.utilities = utilities
+        self.history = history
+        self.memo: dict = {}
+
+    @property
+    def n_nodes(self) -> int:
+        return len(self.agent)
+
+    def child(self, node: int, action: str) -> int:
+        """sigma(node, action), as a node number."""
+        try:
+            return self.first[node] + self.actions[node].index(action)
+        except ValueError:
+            raise UnknownActionError(
+                f"action {action!r} is not available at node {self.history[node] or '(root)'}; "
+                f"expected one of {', '.join(self.actions[node])}"
+            ) from None
+
+    def subtree(self, node: int) -> list[int]:
+        """The nodes of the subgame rooted at ``node``, in depth-first order."""
+        out = []
+        stack = [node]
+        agent, first, actions = self.agent, self.first, self.actions
+        while stack:
+            n = stack.pop()
+            out.append(n)
+            if agent[n] >= 0:
+                f = first[n]
+                stack.extend(range(f + len(actions[n]) - 1, f - 1, -1))
+        return out
+
+    @classmethod
+    def from_root(cls, agents: tuple[str, ...], root: Node) -> TreeArrays:
+        """The array form of a readable tree."""
+        agent, first, actions, probabilities, utilities, history = [], [], [], [], [], []
+        level: list[Node] = [root]
+        while level:
+            following: list[Node] = []
+            offset = len(agent) + len(level)
+            for node in level:
+                history.append(node.history)
+                if isinstance(node, Terminal):
+                    agent.append(-1)
+                    first.append(-1)
+                    actions.append(())
+                    probabilities.append(None)
+                    utilities.append(tuple(float(u) for u in node.utilities))
+                    continue
+                agent.append(node.agent)
+                first.append(offset + len(following))
+                actions.append(node.actions)
+                probabilities.append(tuple(float(p) for p in node.probabilities) if node.probabilities is not None else None)
+                utilities.append(None)
+                following.extend(node.children)
+            level = following
+        return cls(tuple(agents), tuple(agent), tuple(first), tuple(actions), tuple(probabilities), tuple(utilities), tuple(history))
+
+    def root_node(self) -> Node:
+        """The readable tree (Decision and Terminal objects)."""
+        built: list[Node | None] = [None] * self.n_nodes
+        for n in range(self.n_nodes - 1, -1, -1):
+            if self.agent[n] < 0:
+                built[n] = Terminal(self.history[n], self.utilities[n])  # type: ignore[arg-type]
+            else:
+                f = self.first[n]
+                children = tuple(built[f + k] for k in range(len(self.actions[n])))
+                built[n] = Decision(self.history[n], self.agent[n], self.actions[n], children, self.probabilities[n])  # type: ignore[arg-type]
+        return built[0]  # type: ignore[return-value]
+
+
+@dataclass(frozen=True, eq=False)
+class _Shape:
+    """The level-order numbering of an iteration's tree (agents acting in sequence, each with
+    its own actions whatever came before: the tree of every action profile)."""
+
+    agent: tuple[int, ...]
+    first: tuple[int, ...]
+    actions: tuple[tuple[str, ...], ...]
+    history: tuple[History, ...]
+    levels: tuple[range, ...]
+
+
+_SHAPES = BoundedCache(1024)
+
+
+def _shape(action_sets: tuple[tuple[str, ...], ...]) -> _Shape:
+    found = _SHAPES.get(action_sets)
+    if found is not None:
+        return found
+    agent: list[int] = []
+    first: list[int] = []
+    actions: list[tuple[str, ...]] = []
+    history: list[History] = [()]
+    levels = []
+    level: list[History] = [()]
+    for depth, names in enumerate(action_sets):
+        start = len(agent)
+        following: list[History] = []
+        offset = start + len(level)
+        for h in level:
+            agent.append(depth)
+            first.append(offset + len(following))
+            actions.append(names)
+            following.extend(h + (a,) for a in names)
+        levels.append(range(start, start + len(level)))
+        history.extend(following)
+        level = following
+    levels.append(range(len(agent), len(agent) + len(level)))
+    agent.extend([-1] * len(level))
+    first.extend([-1] * len(level))
+    actions.extend([()] * len(level))
+    return _SHAPES.put(action_sets, _Shape(tuple(agent), tuple(first), tuple(actions), tuple(history), tuple(levels)))
+
+
+def iteration_arrays(iteration: Iteration, utilities: tuple[tuple[float, ...], ...]) -> TreeArrays:
+    """The array form of the iteration's tree (Figure 4) with ``utilities`` at the leaves, one
+    row per action profile in the order of ``itertools.product`` (the leaves left to right);
+    an agent with a behaviour gets chance nodes."""
+    sets = tuple(a.action_names for a in iteration.agents)
+    shape = _shape(sets)
+    probabilities: list[tuple[float, ...] | None] = [None] * len(shape.agent)
+    for depth, agent in enumerate(iteration.agents):
+        behaviour = iteration.behaviour.get(agent.name)
+        if behaviour:
+            row = tuple(float(behaviour.get(a, 0.0)) for a in sets[depth])
+            for n in shape.levels[depth]:
+                probabilities[n] = row
+    leaves = shape.levels[-1]
+    if len(utilities) != len(leaves):
+        raise InvalidGameError(f"expected {len(leaves)} utility rows (one per action profile), got {len(utilities)}")
+    values: tuple = (None,) * leaves.start + tuple(utilities)
+    return TreeArrays(iteration.agent_names, shape.agent, shape.first, shape.actions, tuple(probabilities), values, shape.history)
+
+
+class GameTree:
+    """The PIEF tree of an iteration: ``agents`` in order and the ``root`` node.
+
+    Two forms of the same tree: the readable one (``root``: :class:`Decision` and
+    :class:`Terminal` nodes, for drawing, export and teaching) and the array form
+    (``arrays``: :class:`TreeArrays`, what the strategies solve). A tree is made from either
+    (``GameTree(agents, root)`` or ``GameTree(agents, arrays=...)``); the other form is built
+    the first time it is asked for."""
+
+    def __init__(self, agents: tuple[str, ...], root: Node | None = None, *, arrays: TreeArrays | None = None) -> None:
+        if (root is None) == (arrays is None):
+            raise InvalidGameError("a game tree is made from its root node or from its array form (one of them)")
+        self.agents = tuple(agents)
+        self._root = root
+        self._arrays = arrays
+
+    @property
+    def root(self) -> Node:
+        if self._root is None:
+            self._root = self._arrays.root_node()  # type: ignore[union-attr]
+        return self._root
+
+    @property
+    def arrays(self) -> TreeArrays:
+        if self._arrays is None:
+            self._arrays = TreeArrays.from_root(self.agents, self._root)  # type: ignore[arg-type]
+        return self._arrays
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, GameTree) and self.agents == other.agents and self.root == other.root
+
+    def __hash__(self) -> int:
+        return hash((self.agents, self.root))
+
+    def __repr__(self) -> str:
+        return f"GameTree(agents={self.agents!r}, nodes={self.arrays.n_nodes})"
 
     def nodes(self) -> Iterator[Node]:
         stack: list[Node] = [self.root]
@@ -111,6 +303,11 @@ class GameTree:
         return node.child(action)
 
 
+#: Trees built so far, per (iteration, metric set, utility function): the iteration is the
+#: same every turn (Sec. 5.1.2), so a robot builds its tree once.
+TREES = BoundedCache(8192)
+
+
 class ExtensiveForm:
     """Method M = PIEF: the iteration's agents act in sequence, in the iteration's order; the
     leaves carry the utility profile f_u gives for the metric set (Eq. 7)."""
@@ -119,26 +316,32 @@ class ExtensiveForm:
     plans_ahead = False
 
     def build(self, iteration: Iteration, metrics: MetricSet, utility: UtilityFunction) -> GameTree:
-        """The tree of the iteration with the utilities of ``metrics`` at its leaves."""
-        return self.tree(iteration, utility.utility_profile(iteration, metrics))
+        """The tree of the iteration with the utilities of ``metrics`` at its leaves (in array
+        form; cached per iteration, metric set and utility function)."""
+        key = (iteration, metrics, utility)
+        found = TREES.get(key)
+        if found is not None:
+            return found
+        _check_sequential(iteration)
+        table = utility.utility_table(iteration, metrics)
+        # Iterations that differ only in what the utilities do not depend on (quantities no
+        # rule reads, a C3 robot's t_C1 and t_C2 once Eq. 14 has chosen) share one tree.
+        shared = (id(table), iteration.structure, tuple((a, tuple(p.items())) for a, p in iteration.behaviour.items()))
+        same = TREES.get(shared)
+        if same is None or same[0] is not table:
+            same = TREES.put(shared, (table, GameTree(iteration.agent_names, arrays=iteration_arrays(iteration, table))))
+        return TREES.put(key, same[1])
 
     def tree(self, iteration: Iteration, utilities: UtilityProfile) -> GameTree:
         """The tree of the iteration with the given utility profile at its leaves (Figure 4)."""
-        if iteration.order != "sequential":
-            raise InvalidGameError(
-                "the perfect-information extensive form needs agents acting in sequence; "
-                f"this iteration is {iteration.order!r} (use the 'normal-form' method)"
-            )
+        _check_sequential(iteration)
+        rows = tuple(tuple(float(u) for u in utilities[p]) for p in itertools.product(*(a.action_names for a in iteration.agents)))
+        return GameTree(iteration.agent_names, arrays=iteration_arrays(iteration, rows))
 
-        def expand(history: History) -> Node:
-            depth = len(history)
-            if depth == len(iteration.agents):
-                return Terminal(history, tuple(utilities[history]))
-            agent = iteration.agents[depth]
-            names = agent.action_names
-            children = tuple(expand(history + (a,)) for a in names)
-            behaviour = iteration.behaviour.get(agent.name)
-            probabilities = tuple(behaviour.get(a, 0.0) for a in names) if behaviour else None
-            return Decision(history, depth, names, children, probabilities)
 
-        return GameTree(iteration.agent_names, expand(()))
+def _check_sequential(iteration: Iteration) -> None:
+    if iteration.order != "sequential":
+        raise InvalidGameError(
+            "the perfect-information extensive form needs agents acting in sequence; "
+            f"this iteration is {iteration.order!r} (use the 'normal-form' method)"
+        )

@@ -21,8 +21,9 @@ import itertools
 import math
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
+from hrcopt.core.memo import BoundedCache
 from hrcopt.core.profiles import ActionProfile
 from hrcopt.core.utility import Iteration, MetricSet, Quantity, QuantityContext
 from hrcopt.errors import HrcoptError, InvalidGameError, UnknownNameError
@@ -66,38 +67,67 @@ class TimePerUnit:
 
     def evaluate(self, context: QuantityContext) -> float:
         it = context.iteration
-        observed = list(it.agents[: context.agent]) if it.order == "sequential" else []
+        k = context.agent
+        observed = it.agents[:k] if it.order == "sequential" else ()
         if not observed:
             raise InvalidGameError(
                 f"quantity {self.name!r} (Eq. 15) averages over the actions the robot observes; "
-                f"agent {it.agents[context.agent].name!r} observes none"
+                f"agent {it.agents[k].name!r} observes none"
             )
-        missing = [a.name for a in observed if a.name not in it.behaviour]
+        behaviour = it.behaviour
+        missing = [a.name for a in observed if a.name not in behaviour]
         if missing:
             raise InvalidGameError(
                 f"quantity {self.name!r} (Eq. 15) weighs the actions of {missing[0]!r} by their probabilities: "
                 "give its behaviour (a human model)"
             )
-        bare = Iteration(it.agents, it.constraint, it.iteration_time, it.order, {}, it.behaviour, it.state)
+        # The decisions after each observed combination do not depend on the quantities, nor,
+        # for a method that looks at the iteration only, on the observed agents' probabilities
+        # (the subgame after their actions has no node of theirs): without them, every human
+        # model shares these decisions.
+        decision = context.decision
+        plans_ahead = bool(getattr(decision, "plans_ahead", False))
+        bare = it.without_quantities()
+        if not plans_ahead:
+            bare = bare.without_behaviour([a.name for a in observed])
+        key = (bare, self.metrics, decision, bare.state if plans_ahead else None)
+        entry = _REACTION_OUTCOMES.get(key)
+        if entry is None:
+            entry = _REACTION_OUTCOMES.put(key, (tuple(itertools.product(*(a.action_names for a in observed))), {}))
+        combos, outcomes = entry
+        probabilities = [behaviour[a.name] for a in observed]
         time = units = 0.0
-        for combo in itertools.product(*(a.action_names for a in observed)):
-            p = math.prod(it.behaviour[a.name].get(x, 0.0) for a, x in zip(observed, combo))
+        for combo in combos:
+            p = 1.0
+            for probs, x in zip(probabilities, combo):
+                p *= probs.get(x, 0.0)
             if p <= 0:
                 continue
-            given = {a.name: x for a, x in zip(observed, combo)}
-            solution = context.decision.decide(bare, self.metrics, given)
-            if solution.profile is None:
-                raise InvalidGameError(
-                    f"quantity {self.name!r} (Eq. 15): the decision of {self.metrics.name!r} after {given} is a lottery, "
-                    "not a single action profile"
-                )
-            moves = [bare.agents[i].action(x) for i, x in enumerate(solution.profile.actions)]
-            durations = [m.duration for m in moves]
-            time += p * (max(durations) if bare.order == "simultaneous" else sum(durations))
-            units += p * sum(m.units for m in moves)
+            found = outcomes.get(combo)
+            if found is None:
+                found = outcomes[combo] = self._outcome(bare, decision, {a.name: x for a, x in zip(observed, combo)})
+            time += p * found[0]
+            units += p * found[1]
         if units <= 0:
             return math.inf
         return round(time / units, ROUND_TIME_PER_UNIT)
+
+    def _outcome(self, bare: Iteration, decision: Any, given: dict[str, str]) -> tuple[float, float]:
+        """(T, N_c) of the profile the decision function makes of ``given``."""
+        solution = decision.decide(bare, self.metrics, given)
+        if solution.profile is None:
+            raise InvalidGameError(
+                f"quantity {self.name!r} (Eq. 15): the decision of {self.metrics.name!r} after {given} is a lottery, "
+                "not a single action profile"
+            )
+        moves = [bare.agents[i].action(x) for i, x in enumerate(solution.profile.actions)]
+        durations = [m.duration for m in moves]
+        return (max(durations) if bare.order == "simultaneous" else sum(durations)), sum(m.units for m in moves)
+
+
+#: (T, N_c) of the decision after each observed combination, per (iteration without quantities
+#: and observed behaviour, metric set, decision function): shared by every human model.
+_REACTION_OUTCOMES = BoundedCache(4096)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -109,6 +139,7 @@ class ConstantReward:
     """R = ``value`` for every action (C1 of Sec. 5.2 is R = 1)."""
 
     value: float = 1.0
+    quantities: ClassVar[tuple] = ()  # reads none
 
     def reward(self, profile: ActionProfile, agent: int, progress: tuple[float, ...], iteration: Iteration) -> float:
         return float(self.value)
@@ -119,6 +150,8 @@ class FasterAgentYields:
     """Eq. 13 (C2, time to completion): R_{i,a} = -1 if G_{i,a} > 0 and another agent i' did
     a' with G_{i',a'} = 1 and t_{i',a'} < t_{i,a}; else 1. The slower agent is penalised for
     acting when the faster one did the good action."""
+
+    quantities: ClassVar[tuple] = ()  # reads none
 
     def reward(self, profile: ActionProfile, agent: int, progress: tuple[float, ...], iteration: Iteration) -> float:
         if progress[agent] <= 0:
@@ -147,10 +180,19 @@ class ExpectedTimeRule:
     def quantities(self) -> tuple[Quantity, ...]:
         return (self.baseline, self.faster)
 
-    def reward(self, profile: ActionProfile, agent: int, progress: tuple[float, ...], iteration: Iteration) -> float:
+    def for_iteration(self, iteration: Iteration) -> FasterAgentYields | ConstantReward:
+        """The rule Eq. 14 amounts to in ``iteration``: Eq. 13 when t_C2 < t_C1, else R = 1
+        (C1). A C3 robot is a C2 or a C1 robot, chosen by Eq. 15 for its human."""
         if iteration.quantity(self.faster.name) < iteration.quantity(self.baseline.name):
-            return FasterAgentYields().reward(profile, agent, progress, iteration)
-        return 1.0
+            return _EQ_13
+        return _R_ONE
+
+    def reward(self, profile: ActionProfile, agent: int, progress: tuple[float, ...], iteration: Iteration) -> float:
+        return self.for_iteration(iteration).reward(profile, agent, progress, iteration)
+
+
+_EQ_13 = FasterAgentYields()
+_R_ONE = ConstantReward(1.0)
 
 
 @dataclass(frozen=True)
@@ -166,6 +208,7 @@ class PostureComfortReward:
 
     angles: Mapping[str, float] = field(default_factory=dict)
     comfort: ComfortRange = ISO_GUTTER_COMFORT
+    quantities: ClassVar[tuple] = ()  # reads none
 
     def angle(self, action: str) -> float:
         if action in self.angles:

@@ -9,36 +9,55 @@ given) -> Solution`` where ``game`` is a :class:`~hrcopt.methods.extensive.GameT
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Hashable, Mapping
 
 import numpy as np
 
 from hrcopt.core.decision import Solution
 from hrcopt.errors import InvalidGameError
-from hrcopt.methods.extensive import Decision, GameTree, History
+from hrcopt.methods.extensive import GameTree, History, TreeArrays
 from hrcopt.methods.normal_form import NormalFormGame, induced_normal_form
 
 
-def subgame(tree: GameTree, given: Mapping[str, str] | None) -> tuple[History, GameTree]:
-    """Follow the ``given`` actions from the root; return the history walked and the subgame
-    rooted at the first node whose agent's action is not given (Sec. 4.2: a subgame of T rooted
-    at H is the restriction of T to the descendants of H)."""
-    given = dict(given or {})
+def subgame_node(arrays: TreeArrays, given: Mapping[str, str] | None) -> int:
+    """Follow the ``given`` actions from the root of a tree in array form; return the node of
+    the first agent whose action is not given (Sec. 4.2: a subgame of T rooted at H is the
+    restriction of T to the descendants of H)."""
+    node = 0
+    if not given:
+        return node
+    agents = arrays.agents
     for name in given:
-        if name not in tree.agents:
-            raise InvalidGameError(f"given action for unknown agent {name!r}; agents are {', '.join(tree.agents)}")
-    node = tree.root
-    history: list[str] = []
-    while isinstance(node, Decision) and tree.agents[node.agent] in given:
-        action = given.pop(tree.agents[node.agent])
-        history.append(action)
-        node = node.child(action)
-    if given:
+        if name not in agents:
+            raise InvalidGameError(f"given action for unknown agent {name!r}; agents are {', '.join(agents)}")
+    left = dict(given)
+    agent = arrays.agent
+    while agent[node] >= 0 and agents[agent[node]] in left:
+        node = arrays.child(node, left.pop(agents[agent[node]]))
+    if left:
         raise InvalidGameError(
-            f"given actions {given} are not on the path from the root: in a sequential game only the "
+            f"given actions {left} are not on the path from the root: in a sequential game only the "
             "actions of agents who act first can be observed"
         )
-    return tuple(history), GameTree(tree.agents, node)
+    return node
+
+
+def subgame(tree: GameTree, given: Mapping[str, str] | None) -> tuple[History, GameTree]:
+    """The history walked by the ``given`` actions and the subgame they lead to, as a tree
+    (see :func:`subgame_node`)."""
+    node = subgame_node(tree.arrays, given)
+    if node == 0:
+        return (), tree
+    history = tree.arrays.history[node]
+    return history, GameTree(tree.agents, tree.node(history))
+
+
+def memoised(arrays: TreeArrays, key: Hashable, solve: Callable[[], Solution]) -> Solution:
+    """The solution stored on the tree for ``key`` (a strategy and a subgame), solving once."""
+    found = arrays.memo.get(key)
+    if found is None:
+        found = arrays.memo[key] = solve()
+    return found
 
 
 def as_normal_form(game: GameTree | NormalFormGame, given: Mapping[str, str] | None) -> NormalFormGame:

@@ -17,9 +17,10 @@ import numpy as np
 
 from hrcopt.core.profiles import ActionProfile
 from hrcopt.errors import InvalidGameError
-from hrcopt.methods.extensive import Decision, GameTree, History, Node, Terminal
+from hrcopt.methods.extensive import Decision, GameTree, History, Node, Terminal, TreeArrays
 from hrcopt.methods.normal_form import NormalFormGame
-from hrcopt.strategies.base import Solution, as_normal_form, best_response_mask, solution_from_cells, subgame
+from hrcopt.strategies.base import (Solution, as_normal_form, best_response_mask, memoised, solution_from_cells, subgame,
+                                   subgame_node)
 
 TOL = 1e-12
 
@@ -56,73 +57,170 @@ class PureNash:
         return solution_from_cells(self.name, nf, pure_nash_cells(nf))
 
 
-Outcome = tuple[tuple[float, ...], tuple[str, ...]]
-
-
 class SubgamePerfect:
     """SPNE by backward induction over the whole tree (Sec. 4.2).
 
     Ties: the chosen plan takes, at every node, the first maximising action in chi's order;
     ``alternatives`` lists the outcome of every subgame-perfect equilibrium (all ways of
-    breaking ties), computed exactly; ``plan`` gives the chosen action at every choice node.
-    With ``given`` actions (observed moves), the subgame they lead to is solved."""
+    breaking ties; a chance node below a tie counts with the chosen plan's lottery), computed
+    exactly; ``plan`` gives the chosen action at every choice node. With ``given`` actions
+    (observed moves), the subgame they lead to is solved.
+
+    :meth:`solve` works on the tree's array form and memoises each subgame's solution on it
+    (solving once is solving every subgame: that is what backward induction does);
+    :meth:`solve_readable` is the textbook recursion over the readable nodes, the reference
+    the array form is tested against."""
 
     name = "spe"
 
     def solve(self, game: GameTree | NormalFormGame, given: Mapping[str, str] | None = None) -> Solution:
         if not isinstance(game, GameTree):
             raise InvalidGameError("the subgame-perfect strategy needs a game tree (method 'pief')")
-        prefix, sub = subgame(game, given)
+        arrays = game.arrays
+        key = (self.name, tuple(given.items())) if given else (self.name, ())
+        found = arrays.memo.get(key)
+        if found is None:
+            node = subgame_node(arrays, given)
+            found = arrays.memo[key] = memoised(arrays, (self.name, node), lambda: _spe_solution(self.name, arrays, node))
+        return found
+
+    def solve_readable(self, game: GameTree, given: Mapping[str, str] | None = None) -> Solution:
+        """The same answer as :meth:`solve`, by recursion over :class:`Decision` and
+        :class:`Terminal` objects."""
+        if not isinstance(game, GameTree):
+            raise InvalidGameError("the subgame-perfect strategy needs a game tree (method 'pief')")
+        _, sub = subgame(game, given)
         plan: dict[History, str] = {}
-        values = self._induce(sub.root, plan)
-        path = self._path(sub.root, plan)
-        profile = ActionProfile(game.agents, prefix + path) if path is not None else None
-        outcomes = self._outcomes(sub.root)
-        alternatives = tuple(
-            dict.fromkeys(ActionProfile(game.agents, prefix + p) for _, p in outcomes if len(prefix + p) == len(game.agents))
-        )
+        values = _induce(sub.root, plan)
+        path = _path(sub.root, plan)
+        profile = ActionProfile(game.agents, path) if path is not None and len(path) == len(game.agents) else None
+        alternatives = tuple(dict.fromkeys(
+            ActionProfile(game.agents, h) for _, h, leaf in _outcomes(sub.root) if leaf and len(h) == len(game.agents)))
         return Solution(self.name, profile, tuple(float(v) for v in values), alternatives, plan)
 
-    def _induce(self, node: Node, plan: dict[History, str]) -> np.ndarray:
-        if isinstance(node, Terminal):
-            return np.asarray(node.utilities, dtype=float)
-        child_values = [self._induce(c, plan) for c in node.children]
-        if node.is_chance:
-            assert node.probabilities is not None
-            return sum((p * v for p, v in zip(node.probabilities, child_values)), np.zeros_like(child_values[0]))
-        own = {a: float(v[node.agent]) for a, v in zip(node.actions, child_values)}
-        choice = best_response(own)[0]
-        plan[node.history] = choice
-        return child_values[node.actions.index(choice)]
 
-    def _path(self, node: Node, plan: dict[History, str]) -> tuple[str, ...] | None:
-        path: list[str] = []
-        while isinstance(node, Decision):
-            if node.is_chance:
-                return None
-            action = plan[node.history]
-            path.append(action)
-            node = node.child(action)
-        return tuple(path)
+# -- the readable recursion ------------------------------------------------------------------
+def _induce(node: Node, plan: dict[History, str]) -> np.ndarray:
+    """Backward induction: the value of ``node`` under the plan it fills in."""
+    if isinstance(node, Terminal):
+        return np.asarray(node.utilities, dtype=float)
+    child_values = [_induce(c, plan) for c in node.children]
+    if node.is_chance:
+        assert node.probabilities is not None
+        return sum((p * v for p, v in zip(node.probabilities, child_values)), np.zeros_like(child_values[0]))
+    own = {a: float(v[node.agent]) for a, v in zip(node.actions, child_values)}
+    choice = best_response(own)[0]
+    plan[node.history] = choice
+    return child_values[node.actions.index(choice)]
 
-    def _outcomes(self, node: Node) -> list[Outcome]:
-        """All SPE outcomes (utilities, path) of the subgame at ``node``. An outcome v of child c
-        is an equilibrium outcome iff v_i >= max over other children c' of the worst equilibrium
-        value of agent i in c' (the other subgames can be resolved against i)."""
-        if isinstance(node, Terminal):
-            return [(tuple(node.utilities), ())]
-        per_child = [self._outcomes(c) for c in node.children]
+
+def _path(node: Node, plan: dict[History, str]) -> History | None:
+    """The plan's terminal history from ``node`` (None when a chance node is on the way)."""
+    while isinstance(node, Decision):
         if node.is_chance:
-            assert node.probabilities is not None
-            # A lottery: keep the outcome under the first equilibrium of each child (path stops here).
-            value = sum(
-                (p * np.asarray(o[0][0]) for p, o in zip(node.probabilities, per_child)), np.zeros(len(per_child[0][0][0]))
-            )
-            return [(tuple(float(x) for x in value), ())]
-        i = node.agent
-        worst = [min(v[i] for v, _ in outs) for outs in per_child]
-        result: list[Outcome] = []
-        for k, (action, outs) in enumerate(zip(node.actions, per_child)):
-            rivals = max((w for j, w in enumerate(worst) if j != k), default=-np.inf)
-            result.extend((v, (action,) + p) for v, p in outs if v[i] >= rivals - TOL)
-        return result
+            return None
+        node = node.child(plan[node.history])
+    return node.history
+
+
+def _outcomes(node: Node) -> list[tuple[tuple[float, ...], History, bool]]:
+    """All SPE outcomes (utilities, history, whether a terminal node) of the subgame at
+    ``node``. An outcome v of child c is an equilibrium outcome iff v_i >= max over the other
+    children c' of the worst equilibrium value of agent i in c' (the other subgames can be
+    resolved against i). A chance node is one outcome: the lottery of the chosen plan."""
+    if isinstance(node, Terminal):
+        return [(tuple(float(u) for u in node.utilities), node.history, True)]
+    if node.is_chance:
+        return [(tuple(float(v) for v in _induce(node, {})), node.history, False)]
+    per_child = [_outcomes(c) for c in node.children]
+    i = node.agent
+    worst = [min(v[i] for v, _, _ in outs) for outs in per_child]
+    result = []
+    for k, outs in enumerate(per_child):
+        rivals = max((w for j, w in enumerate(worst) if j != k), default=-np.inf)
+        result.extend(o for o in outs if o[0][i] >= rivals - TOL)
+    return result
+
+
+# -- the array form ----------------------------------------------------------------------------
+def backward_induction(arrays: TreeArrays) -> tuple[list[tuple[float, ...]], list[int]]:
+    """Backward induction over a tree in array form, every node at once (children are numbered
+    after their parent, so one pass from the last node to the root): the value of every node
+    under the chosen plan (the first maximising action of the acting agent, Eq. 9, at a
+    choice node; the expectation at a chance node) and the chosen slot at every choice node
+    (-1 elsewhere). Memoised on the tree."""
+    found = arrays.memo.get("backward-induction")
+    if found is not None:
+        return found
+    agent, first, actions, probabilities, utilities = arrays.agent, arrays.first, arrays.actions, arrays.probabilities, arrays.utilities
+    n = len(agent)
+    k = len(arrays.agents)
+    values: list = [None] * n
+    choice = [-1] * n
+    for x in range(n - 1, -1, -1):
+        a = agent[x]
+        if a < 0:
+            values[x] = utilities[x]
+            continue
+        f = first[x]
+        kids = values[f: f + len(actions[x])]
+        probs = probabilities[x]
+        if probs is not None:
+            values[x] = tuple(sum(p * v[i] for p, v in zip(probs, kids)) for i in range(k))
+            continue
+        own = [v[a] for v in kids]
+        top = max(own) - TOL
+        c = 0
+        while own[c] < top:
+            c += 1
+        choice[x] = c
+        values[x] = kids[c]
+    arrays.memo["backward-induction"] = (values, choice)
+    return values, choice
+
+
+def spe_outcomes(arrays: TreeArrays, node: int, values: list[tuple[float, ...]]) -> list[tuple[tuple[float, ...], int]]:
+    """Every SPE outcome (utilities, endpoint node) of the subgame at ``node``, as
+    :func:`_outcomes` defines them, over the array form (children before parents)."""
+    agent, first, actions, probabilities, utilities = arrays.agent, arrays.first, arrays.actions, arrays.probabilities, arrays.utilities
+    outs: dict[int, list] = {}
+    for x in reversed(arrays.subtree(node)):
+        a = agent[x]
+        if a < 0:
+            outs[x] = [(utilities[x], x)]
+            continue
+        f = first[x]
+        m = len(actions[x])
+        if probabilities[x] is not None:
+            for j in range(f, f + m):
+                outs.pop(j, None)
+            outs[x] = [(values[x], x)]
+            continue
+        kids = [outs.pop(f + j) for j in range(m)]
+        if m == 1:
+            outs[x] = kids[0]
+            continue
+        worst = [min(v[a] for v, _ in o) for o in kids]
+        result = []
+        for j, o in enumerate(kids):
+            rivals = max(w for q, w in enumerate(worst) if q != j) - TOL
+            result.extend(e for e in o if e[0][a] >= rivals)
+        outs[x] = result
+    return outs[node]
+
+
+def _spe_solution(name: str, arrays: TreeArrays, node: int) -> Solution:
+    values, choice = backward_induction(arrays)
+    agent, first, probabilities, history = arrays.agent, arrays.first, arrays.probabilities, arrays.history
+    n_agents = len(arrays.agents)
+    x = node
+    while agent[x] >= 0 and probabilities[x] is None:
+        x = first[x] + choice[x]
+    agents = arrays.agents
+    profile = ActionProfile(agents, history[x]) if agent[x] < 0 and len(history[x]) == n_agents else None
+    alternatives = tuple(dict.fromkeys(
+        ActionProfile(agents, history[e]) for _, e in spe_outcomes(arrays, node, values)
+        if agent[e] < 0 and len(history[e]) == n_agents))
+    actions = arrays.actions
+    plan = {history[y]: actions[y][choice[y]] for y in arrays.subtree(node) if choice[y] >= 0}
+    return Solution(name, profile, tuple(float(v) for v in values[node]), alternatives, plan)

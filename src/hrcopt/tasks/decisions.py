@@ -76,7 +76,10 @@ class FrameworkRobot:
             model = self.humans.get(a.name)
             if model is not None:
                 out[a.name] = dict(model.action_probabilities(state, a))
-        unknown = [h for h in self.humans if h not in iteration.agent_names]
+        if len(out) == len(self.humans):
+            return out
+        names = iteration.agent_names
+        unknown = [h for h in self.humans if h not in names]
         if unknown:
             raise InvalidGameError(f"a human model is given for {unknown[0]!r}, which is not an agent of the task "
                                    f"({', '.join(iteration.agent_names)})")
@@ -112,12 +115,22 @@ class FrameworkRobot:
     # -- deciding ------------------------------------------------------------------------------
     def solution(self, state: Any, given: Mapping[str, str] | None = None) -> Solution:
         """d_{M,S}(iteration of ``state``, metrics) after the ``given`` actions."""
-        iteration = self.iteration(state)
-        given = dict(given or {})
-        key = ("decision", iteration, tuple(given.items()), state if self.decision.plans_ahead else None)
+        return self.solution_in(self.iteration(state), given, state)
+
+    def solution_in(self, iteration: Iteration, given: Mapping[str, str] | None = None, state: Any = None) -> Solution:
+        """d_{M,S}(``iteration``, metrics) after the ``given`` actions, ``iteration`` being
+        :meth:`iteration` of ``state`` (which only a method that plans ahead looks at).
+
+        For a method that looks at the iteration only, the observed agents' probabilities do
+        not enter the decision (the subgame after their actions has no node of theirs): it is
+        made on the iteration without them, which robots for every human model share."""
+        plans_ahead = self.decision.plans_ahead
+        items = tuple(given.items()) if given else ()
+        key = ("decision", iteration, items, state if plans_ahead else None)
         found = self._cache.get(key)
         if found is None:
-            found = self.decision.decide(iteration, self.metrics, given or None)
+            seen = iteration if plans_ahead or not items else iteration.without_behaviour(given)
+            found = self.decision.decide(seen, self.metrics, dict(items) or None)
             self._cache[key] = found
         return found
 
@@ -144,6 +157,4 @@ class FrameworkRobot:
 
 
 def _with_state(iteration: Iteration, state: Any) -> Iteration:
-    from dataclasses import replace
-
-    return replace(iteration, state=state)
+    return iteration.with_state(state)

@@ -82,11 +82,26 @@ class AssemblyRobot:
     @cached_property
     def _decisions(self) -> dict[str, RobotDecision]:
         board = self.task.initial_state()
+        iteration = self.iteration
+        decision = self.decision
+        if decision.plans_ahead:
+            table = decision.utility.utility_table(iteration, self.case)
+            solve = lambda h: self.framework.solution_in(iteration, {"human": h}, board)  # noqa: E731
+        else:
+            # the decision after the human's action does not involve its probabilities: one tree
+            # without them (shared by every human model), one memoised subgame per human action
+            seen = iteration.without_behaviour(("human",))
+            table = decision.utility.utility_table(seen, self.case)  # Eq. 12 of every (human, robot) profile
+            tree = decision.method.build(seen, self.case, decision.utility)
+            solve = lambda h: decision.strategy.solve(tree, {"human": h})  # noqa: E731
+        quantities = self.quantities
+        name = self.case.name
         out = {}
+        row = 0
         for h in HUMAN_ACTIONS:
-            solution = self.framework.solution(board, {"human": h})
-            utilities = {r: self.decision.utility.action_utilities(self.iteration, self.case, (h, r))[1] for r in ROBOT_ACTIONS}
-            out[h] = RobotDecision(self.case.name, h, solution.profile["robot"], utilities, self.quantities)
+            utilities = {r: table[row + k][1] for k, r in enumerate(ROBOT_ACTIONS)}
+            row += len(ROBOT_ACTIONS)
+            out[h] = RobotDecision(name, h, solve(h).profile["robot"], utilities, quantities)
         return out
 
     @property

@@ -26,11 +26,21 @@ from functools import cached_property
 from typing import Any
 
 from hrcopt.core.agents import Agent
+from hrcopt.core.memo import BoundedCache
 from hrcopt.core.utility import Iteration, MetricSet
 from hrcopt.errors import InvalidGameError, UnknownActionError, UnknownNameError
 from hrcopt.tasks.assembly.rules import AssemblyConstraint, Durations, parse_durations
 
 CORRECTIONS = ("immediate", "deferred")
+
+#: Agents and iterations of the tasks made so far, shared by equal tasks (a robot is often built
+#: for the same durations again: a new human model, a service request).
+_SHARED = BoundedCache(1024)
+
+
+def _shared(key: tuple, make):  # noqa: ANN001, ANN202
+    found = _SHARED.get(key)
+    return found if found is not None else _SHARED.put(key, make())
 
 
 def check_cubes(cubes: object) -> int:
@@ -109,6 +119,13 @@ class AssemblyTask:
 
     @cached_property
     def agents(self) -> tuple[Agent, ...]:
+        return _shared(("agents", self._agents_key()), self._make_agents)
+
+    def _agents_key(self) -> tuple:
+        """What the agents depend on (tasks with equal keys share their agents and iteration)."""
+        return (type(self), self.durations)
+
+    def _make_agents(self) -> tuple[Agent, ...]:
         return (Agent("human", "human", self.durations.human_actions()), Agent("robot", "robot", self.durations.robot_actions()))
 
     @property
@@ -127,13 +144,13 @@ class AssemblyTask:
 
     @cached_property
     def _iteration(self) -> Iteration:
-        return Iteration(self.agents, AssemblyConstraint(tuple(a.name for a in self.agents if a.kind == "robot")),
-                         self.iteration_time, "sequential")
+        # one Iteration object per agents: its hash and comparisons are then immediate
+        return _shared(("iteration", self._agents_key()), lambda: Iteration(
+            self.agents, AssemblyConstraint(tuple(a.name for a in self.agents if a.kind == "robot")), self.iteration_time,
+            "sequential"))
 
     def iteration_in(self, board: Board) -> Iteration:
-        from dataclasses import replace
-
-        return replace(self._iteration, state=board)
+        return self._iteration.with_state(board)
 
     def iteration(self) -> Iteration:
         """The iteration of every turn (Sec. 5.1.2), at the empty board."""
@@ -172,8 +189,10 @@ class AssemblyTeamTask(AssemblyTask):
         for h in self.human_durations:
             Durations(h, self.durations.robot)
 
-    @cached_property
-    def agents(self) -> tuple[Agent, ...]:
+    def _agents_key(self) -> tuple:
+        return (type(self), self.durations, self.human_durations)
+
+    def _make_agents(self) -> tuple[Agent, ...]:
         humans = tuple(Agent(f"human{k + 1}", "human", Durations(h, self.durations.robot).human_actions())
                        for k, h in enumerate(self.human_durations))
         return (*humans, Agent("robot", "robot", self.durations.robot_actions()))
