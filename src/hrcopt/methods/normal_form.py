@@ -17,7 +17,7 @@ import numpy as np
 from hrcopt.core.profiles import ActionProfile, UtilityProfile
 from hrcopt.core.utility import Iteration, MetricSet, UtilityFunction
 from hrcopt.errors import InvalidGameError
-from hrcopt.methods.extensive import Decision, GameTree, History, Node, Terminal
+from hrcopt.methods.extensive import GameTree, History, TreeArrays
 
 MAX_CELLS = 2_000_000
 
@@ -88,48 +88,85 @@ class NormalForm:
         return NormalFormGame(utilities.agents, sets, payoffs)
 
 
-def _choice_nodes(node: Node, agent: int) -> list[Decision]:
-    if isinstance(node, Terminal):
-        return []
-    here = [node] if (node.agent == agent and not node.is_chance) else []
-    return here + [d for child in node.children for d in _choice_nodes(child, agent)]
+def _choice_nodes(arrays: TreeArrays, agent: int) -> list[int]:
+    """The agent's choice nodes in depth-first order (the order of its plans' digits)."""
+    return [n for n in arrays.subtree(0) if arrays.agent[n] == agent and arrays.probabilities[n] is None]
 
 
 def induced_normal_form(tree: GameTree) -> NormalFormGame:
     """The induced normal form of a PIEF tree: agent i's pure strategies are its plans (an
-    action at every one of its choice nodes); chance nodes are replaced by expectations."""
+    action at every one of its choice nodes, the first node's action varying slowest); chance
+    nodes are replaced by expectations. The payoffs of every plan profile are computed at
+    once: every cell walks the tree (a chance node splits it into weighted branches), so the
+    cost is the number of cells times the depth. A tree whose induced form has more than
+    :data:`MAX_CELLS` cells is refused, with the number of cells it would need."""
+    arrays = tree.arrays
     n = len(tree.agents)
-    nodes = [_choice_nodes(tree.root, i) for i in range(n)]
-    plans: list[list[Plan]] = []
-    for i in range(n):
-        combos = itertools.product(*(d.actions for d in nodes[i]))
-        plans.append([tuple((d.history, a) for d, a in zip(nodes[i], combo)) for combo in combos])
-    cells = math.prod(len(p) for p in plans)
+    nodes = [_choice_nodes(arrays, i) for i in range(n)]
+    sizes = [[len(arrays.actions[x]) for x in nodes[i]] for i in range(n)]
+    shape = tuple(math.prod(m) for m in sizes)
+    cells = math.prod(shape)
     if cells > MAX_CELLS:
         raise InvalidGameError(
-            f"the induced normal form of this tree has {cells} cells (more than {MAX_CELLS}); "
-            "use the subgame-perfect strategy ('spe'), which works on the tree directly"
+            f"the induced normal form of this tree has {cells:,} cells (plans per agent: "
+            f"{' x '.join(f'{p:,}' for p in shape)}; more than {MAX_CELLS:,}); "
+            "use a strategy that works on the tree ('spe', 'pareto', 'dominance')"
         )
+    plans: list[list[Plan]] = []
+    for i in range(n):
+        combos = itertools.product(*(arrays.actions[x] for x in nodes[i]))
+        plans.append([tuple((arrays.history[x], a) for x, a in zip(nodes[i], combo)) for combo in combos])
+    # digit of node x in its agent's plan index: (s // stride[x]) % width[x]
+    n_nodes = arrays.n_nodes
+    stride = np.ones(n_nodes, dtype=np.int64)
+    width = np.ones(n_nodes, dtype=np.int64)
+    for i in range(n):
+        acc = 1
+        for x, m in zip(reversed(nodes[i]), reversed(sizes[i])):
+            stride[x], width[x] = acc, m
+            acc *= m
+    agent = np.asarray(arrays.agent, dtype=np.int64)
+    first = np.asarray(arrays.first, dtype=np.int64)
+    chance = np.array([p is not None for p in arrays.probabilities])
+    strategy = np.stack(np.unravel_index(np.arange(cells), shape)) if n else np.zeros((0, 1), dtype=np.int64)
+    cell = np.arange(cells)
+    pos = np.zeros(cells, dtype=np.int64)
+    weight = np.ones(cells)
+    payoffs = np.zeros((cells, n))
+    utilities = np.array([u if u is not None else (0.0,) * n for u in arrays.utilities], dtype=float).reshape(n_nodes, n)
+    while pos.size:
+        leaf = agent[pos] < 0
+        if leaf.any():
+            np.add.at(payoffs, cell[leaf], weight[leaf, None] * utilities[pos[leaf]])
+            keep = ~leaf
+            cell, pos, weight = cell[keep], pos[keep], weight[keep]
+        at_chance = chance[pos]
+        if at_chance.any():
+            split_cells, split_pos, split_weight = [], [], []
+            for x in np.unique(pos[at_chance]):
+                here = pos == x
+                f = first[x]
+                for k, p in enumerate(arrays.probabilities[x]):
+                    if p > 0:
+                        split_cells.append(cell[here])
+                        split_pos.append(np.full(int(here.sum()), f + k, dtype=np.int64))
+                        split_weight.append(weight[here] * p)
+            keep = ~at_chance
+            cell = np.concatenate([cell[keep], *split_cells])
+            pos = np.concatenate([pos[keep], *split_pos])
+            weight = np.concatenate([weight[keep], *split_weight])
+            continue
+        digit = (strategy[agent[pos], cell] // stride[pos]) % width[pos]
+        pos = first[pos] + digit
     lookup = [[dict(p) for p in plans[i]] for i in range(n)]
 
-    def value(node: Node, cell: tuple[int, ...]) -> np.ndarray:
-        if isinstance(node, Terminal):
-            return np.asarray(node.utilities, dtype=float)
-        if node.is_chance:
-            assert node.probabilities is not None
-            return sum((p * value(c, cell) for p, c in zip(node.probabilities, node.children) if p > 0), np.zeros(n))
-        return value(node.child(lookup[node.agent][cell[node.agent]][node.history]), cell)
-
-    def outcome(cell: tuple[int, ...]) -> ActionProfile | None:
-        node = tree.root
-        while isinstance(node, Decision):
-            if node.is_chance:
+    def outcome(c: tuple[int, ...]) -> ActionProfile | None:
+        x = 0
+        while arrays.agent[x] >= 0:
+            if arrays.probabilities[x] is not None:
                 return None
-            node = node.child(lookup[node.agent][cell[node.agent]][node.history])
-        return ActionProfile(tree.agents, node.history)
+            x = arrays.child(x, lookup[arrays.agent[x]][c[arrays.agent[x]]][arrays.history[x]])
+        history = arrays.history[x]
+        return ActionProfile(tree.agents, history) if len(history) == n else None
 
-    shape = tuple(len(p) for p in plans)
-    payoffs = np.empty(shape + (n,))
-    for cell in itertools.product(*(range(k) for k in shape)):
-        payoffs[cell] = value(tree.root, cell)
-    return NormalFormGame(tree.agents, tuple(tuple(p) for p in plans), payoffs, outcome)
+    return NormalFormGame(tree.agents, tuple(tuple(p) for p in plans), payoffs.reshape(shape + (n,)), outcome)
