@@ -37,9 +37,30 @@ def test_cli_tree_formats():
     assert doc["root"]["chosen"] == "g" and doc["root"]["children"][0]["chosen"] == "w"
 
 
+def test_cli_tree_of_the_whole_task():
+    """--iterations D: the task's tree over D iterations; with the horizon worth the optimal
+    expected time to complete, the root's value is the optimal robot's (hrcopt optimize)."""
+    args = ("--human-time", "15", "--robot-time", "45", "--i1", "0.6", "--i2", "0.2", "--cubes", "3")
+    doc = json.loads(run_cli("tree", "--iterations", "2", "--format", "json", *args).stdout)
+    optimal = cli_json("optimize", "--cubes", "3", "--ratio", "3", "--i1", "0.6", "--i2", "0.2")
+    assert doc["value"] == pytest.approx(doc["optimal_value"], rel=1e-10)
+    assert doc["value"] == pytest.approx(optimal["expected_time"]["optimal"], rel=1e-9)
+    assert doc["nodes"]["nodes"] == doc["nodes"]["chance"] + doc["nodes"]["decision"] + doc["nodes"]["leaves"]
+    # after a human pass (0 s), passing too costs nothing and leaves the state as it was
+    assert doc["first_iteration"] == {"human g": "w", "human w": "w", "human b": "c"}
+    zero = json.loads(run_cli("tree", "--iterations", "1", "--format", "json", "--horizon", "zero", *args).stdout)
+    # one iteration and nothing after it: the robot passes unless it must correct (Table 2, immediate)
+    assert zero["value"] == pytest.approx(0.6 * 15 + 0.2 * 0 + 0.2 * (15 + 45))
+    text = run_cli("tree", "--iterations", "3", *args)
+    assert text.returncode == 0 and "expected cost from the start" in text.stdout and "robot's choices" in text.stdout
+
+
 @pytest.mark.parametrize(
     "args, needle",
     [
+        (["tree", "--iterations", "2"], "give --i1 and --i2"),
+        (["tree", "--iterations", "0", "--i1", "0.5", "--i2", "0.2"], "iterations must be an integer >= 1"),
+        (["tree", "--iterations", "2", "--i1", "0.5", "--i2", "0.2", "--format", "dot"], "a whole-task tree is printed"),
         (["decide", "--case", "C9", "--human-action", "g"], "unknown metric set 'C9'"),
         (["decide", "--human-action", "q"], "unknown human action 'q'"),
         (["decide", "--human-action", "g", "--human-time", "-3"], "'-3'"),

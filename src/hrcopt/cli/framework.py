@@ -67,15 +67,28 @@ def tree(
     case: str = typer.Option("C1", "--case", help=CASE_HELP),
     human_time: str = typer.Option("20", "--human-time", help=HUMAN_TIME_HELP),
     robot_time: str = typer.Option("60", "--robot-time", help=ROBOT_TIME_HELP),
-    i1: float | None = typer.Option(None, "--i1", help=I1_HELP + " For C3."),
-    i2: float | None = typer.Option(None, "--i2", help=I2_HELP + " For C3."),
-    fmt: str = typer.Option("text", "--format", help="text, dot or json."),
+    i1: float | None = typer.Option(None, "--i1", help=I1_HELP + " For C3 and --iterations."),
+    i2: float | None = typer.Option(None, "--i2", help=I2_HELP + " For C3 and --iterations."),
+    fmt: str = typer.Option("text", "--format", help="text, dot or json (dot: one iteration only)."),
+    iterations: int | None = typer.Option(
+        None, "--iterations", help="Unroll the whole task over D iterations (the human a chance node, the robot "
+        "choosing to minimise --weights), solved by backward induction; without it, the iteration's PIEF tree."),
+    cubes: int = typer.Option(4, "--cubes", help="Cubes of the puzzle (with --iterations)."),
+    correction: str = typer.Option("immediate", "--correction", help="immediate or deferred (with --iterations)."),
+    weights: str | None = typer.Option(None, "--weights", help="What the robot minimises with --iterations, "
+                                       "metric=eps,... (default time=1)."),
+    horizon: str = typer.Option("optimal", "--horizon", help="Worth of a leaf after D iterations: optimal (the "
+                                "optimal expected cost to complete) or zero."),
 ) -> None:
-    """Draw the iteration's PIEF tree (Figure 4): utilities at the leaves, equilibrium marked."""
+    """Draw the iteration's PIEF tree (Figure 4): utilities at the leaves, equilibrium marked; or,
+    with --iterations D, the whole task's tree over D iterations."""
     from hrcopt.errors import UnknownNameError
 
     if fmt not in ("text", "dot", "json"):
         raise UnknownNameError(f"unknown format {fmt!r}; expected text, dot or json")
+    if iterations is not None:
+        _task_tree(iterations, human_time, robot_time, i1, i2, fmt, cubes, correction, weights, horizon)
+        return
     agent = _robot(case, human_time, robot_time, i1, i2)
     solution = agent.decision.strategy.solve(agent.game)
     if fmt == "json":
@@ -85,6 +98,43 @@ def tree(
     else:
         typer.echo(f"case {agent.case.name}, t = {agent.task.iteration_time:g} s")
         typer.echo(tree_text(agent.game, solution.plan))
+
+
+def _task_tree(iterations: int, human_time: str, robot_time: str, i1: float | None, i2: float | None, fmt: str,
+               cubes: int, correction: str, weights: str | None, horizon: str) -> None:
+    from hrcopt.errors import InvalidGameError, InvalidProbabilityError
+    from hrcopt.metrics import parse_weights
+    from hrcopt.sim.optimal import whole_task_tree
+    from hrcopt.tasks.assembly import AssemblyTask
+
+    if fmt == "dot":
+        raise InvalidGameError("--format dot draws one iteration's tree; a whole-task tree is printed as text or json")
+    if i1 is None or i2 is None:
+        raise InvalidProbabilityError("a whole-task tree draws the human's actions: give --i1 and --i2 (the human model)")
+    durations = Durations(human_time.split(","), robot_time.split(","))
+    model = HumanModel(i1, i2)
+    task = AssemblyTask(durations, cubes, correction)
+    result = whole_task_tree(task, iterations, parse_weights(weights) if weights else None, {"human": model}, horizon)
+    counts = result.tree.counts
+    choices = {"".join(k): v for k, v in result.first_choices().items()}
+    objective = ",".join(f"{m}={e:g}" for m, e in result.weights.items())
+    if fmt == "json":
+        emit_json({"iterations": iterations, "cubes": cubes, "correction": correction, "i1": i1, "i2": i2,
+                   "human_time": list(durations.human), "robot_time": list(durations.robot), "objective": result.weights,
+                   "horizon": horizon, "nodes": counts, "value": result.value,
+                   "optimal_value": result.plan.expected_cost if result.plan is not None else None,
+                   "first_iteration": {f"human {k}": v for k, v in choices.items()}})
+        return
+    worth = ("the optimal expected cost to complete" if horizon == "optimal" else "0")
+    typer.echo(f"whole-task tree: {cubes} cubes ({correction} corrections), {iterations} iterations, human I1={i1:g} "
+               f"I2={i2:g}, the robot minimising {objective}")
+    typer.echo(f"nodes: {counts['nodes']:,} (human chance {counts['chance']:,}, robot {counts['decision']:,}, leaves "
+               f"{counts['leaves']:,}: {counts['complete']:,} task complete, {counts['horizon']:,} at the horizon, worth {worth})")
+    line = f"expected cost from the start: {result.value:.4f}"
+    if result.plan is not None:
+        line += f" (the Bellman method's over the whole task: {result.plan.expected_cost:.4f})"
+    typer.echo(line)
+    typer.echo("robot's choices in the first iteration: " + ", ".join(f"human {k} -> {v}" for k, v in choices.items()))
 
 
 @app.command("replay")

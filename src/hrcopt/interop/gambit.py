@@ -227,4 +227,51 @@ def read_efg(text: str) -> GameTree:
     return GameTree(tuple(players), root)
 
 
-__all__ = ["efg_number", "infoset_label", "read_efg", "to_efg", "write_efg"]
+def task_tree_efg(tree, p, cost, terminal=None, title: str = "hrcopt task tree") -> str:  # noqa: ANN001
+    """The ``.efg`` text of a whole-task tree (:class:`~hrcopt.methods.task_tree.TaskTree`):
+    the task's robots are the players (numbered in the task's order), its humans chance nodes
+    with the probabilities ``p``, and a terminal node's payoff, the same for every player, is
+    minus the cost along its path (:meth:`TaskTree.path_costs`: the iterations' costs and the
+    terminal value), so that maximising the payoff is minimising the cost. Nodes are written
+    depth first; information sets are numbered per player, one per node (perfect information)."""
+    from hrcopt.methods.tabular import CHANCE, LEAF
+
+    table = tree.table
+    robots = [i for i, a in enumerate(table.task.agents) if a.kind != "human"]
+    if not robots:
+        raise InvalidGameError("the task has no robot: the tree has no player")
+    player = {i: k + 1 for k, i in enumerate(robots)}
+    names = [table.task.agents[i].name for i in robots]
+    payoff = -tree.path_costs(cost, terminal)
+    kind, node, first, count = tree.kind, tree.node, tree.first, tree.count
+    lines = [f"EFG 2 R {_quote(title)} {{ {' '.join(_quote(n) for n in names)} }}", '""', ""]
+    chance_rows: dict[int, str] = {}
+    infosets = {k: 0 for k in player.values()}
+    chance_sets = outcomes = 0
+    stack = [0]
+    while stack:
+        x = stack.pop()
+        if kind[x] == LEAF:
+            outcomes += 1
+            value = efg_number(payoff[x])
+            lines.append(f't "" {outcomes} "" {{ {", ".join([value] * len(names))} }}')
+            continue
+        n = int(node[x])
+        actions = table.legal[n]
+        if kind[x] == CHANCE:
+            row = chance_rows.get(n)
+            if row is None:
+                fractions = chance_fractions(tuple(float(p[n, k]) for k in range(len(actions))))
+                row = chance_rows[n] = " ".join(f"{_quote(a)} {_fraction(f)}" for a, f in zip(actions, fractions))
+            chance_sets += 1
+            lines.append(f'c "" {chance_sets} "" {{ {row} }} 0')
+        else:
+            who = player[int(table.agent[n])]
+            infosets[who] += 1
+            lines.append(f'p "" {who} {infosets[who]} "" {{ {" ".join(_quote(a) for a in actions)} }} 0')
+        f = int(first[x])
+        stack.extend(range(f + int(count[x]) - 1, f - 1, -1))
+    return "\n".join(lines) + "\n"
+
+
+__all__ = ["efg_number", "infoset_label", "read_efg", "task_tree_efg", "to_efg", "write_efg"]

@@ -40,7 +40,8 @@ from hrcopt.metrics import get_metric_set, stage_weights
 from hrcopt.tasks.assembly import AssemblyTask, Durations
 from hrcopt.tasks.assembly.simulation import ReactionPolicy
 
-__all__ = ["TIME", "OptimalRobot", "objective_weights", "optimal_assembly_policy", "optimal_robot"]
+__all__ = ["HORIZONS", "TIME", "OptimalRobot", "WholeTaskTree", "objective_weights", "optimal_assembly_policy", "optimal_robot",
+           "whole_task_tree"]
 
 #: The default objective: the time to completion alone (Eq. 16's quantity).
 TIME: Mapping[str, float] = {"time_to_completion": 1.0}
@@ -133,3 +134,59 @@ def optimal_assembly_policy(cubes: int, durations: Durations, model: HumanModel,
     task = AssemblyTask(durations, cubes, correction)
     best = optimal_robot(task, objective, {"human": model}, assembly_table(cubes, durations, correction))
     return ReactionPolicy.from_slots(best.table, best.policy, "optimal"), best
+
+
+@dataclass(frozen=True, eq=False)
+class WholeTaskTree:
+    """A task unrolled over ``tree.iterations`` iterations (:mod:`hrcopt.methods.task_tree`)
+    with the humans' probabilities, solved by backward induction for ``weights``; the leaves at
+    the horizon are worth ``terminal`` (the optimal robot's expected cost to complete, or 0)."""
+
+    tree: Any
+    values: Any
+    weights: Mapping[str, float]
+    horizon: str
+    plan: TaskPlan | None = None
+
+    @property
+    def value(self) -> float:
+        """The expected cost from the root (with ``horizon="optimal"``: the optimal expected
+        cost of the whole task, whatever the number of iterations)."""
+        return self.values.value
+
+    def first_choices(self) -> dict[tuple[str, ...], str]:
+        """The robot's choice at each of its nodes in the first iteration, by the actions
+        observed before it."""
+        from hrcopt.methods.tabular import DECISION
+
+        tree, table = self.tree, self.tree.table
+        out = {}
+        stop = tree.levels[min(len(tree.levels), len(table.task.agents)) - 1].stop  # the first iteration's depths
+        for x in np.flatnonzero(tree.kind[:stop] == DECISION):
+            n = int(tree.node[x])
+            out[table.turns[n].actions] = table.legal[n][int(self.values.choice[x])]
+        return out
+
+
+HORIZONS = ("optimal", "zero")
+
+
+def whole_task_tree(task: Any, iterations: int, objective: MetricSet | str | Mapping[str, float] | None = None,
+                    humans: Mapping[str, Any] | None = None, horizon: str = "optimal") -> WholeTaskTree:
+    """The game tree of ``task`` over ``iterations`` iterations: the humans chance nodes with
+    their models' probabilities, the robot choosing to minimise ``objective`` (default: time to
+    completion); a leaf at the horizon is worth the optimal expected cost to complete the task
+    from its state (``horizon="optimal"``: the Bellman method's V, so that the root's value is
+    the optimal expected cost) or nothing (``"zero"``: the cost of the iterations alone)."""
+    from hrcopt.methods.task_tree import unroll
+
+    if horizon not in HORIZONS:
+        raise InvalidGameError(f"unknown horizon {horizon!r}; expected one of {', '.join(HORIZONS)}")
+    weights = objective_weights(objective, task)
+    models = _humans(task, humans)
+    table = tabulate(task)
+    p = table.chance_probabilities(lambda state, agent: models[agent.name].action_probabilities(state, agent))
+    cost = table.cost(weights)
+    plan = solve_task(table, p, cost) if horizon == "optimal" else None
+    tree = unroll(table, iterations)
+    return WholeTaskTree(tree, tree.solve(p, cost, plan.values if plan is not None else None), weights, horizon, plan)
