@@ -39,10 +39,11 @@ ROUND_TIME_PER_UNIT = 4
 
 @dataclass(frozen=True)
 class FixedQuantity:
-    """A named number, the same in every iteration."""
+    """A named number, the same in every iteration (it reads no human's behaviour)."""
 
     name: str
     value: float
+    reads_behaviour = False
 
     def evaluate(self, context: QuantityContext) -> float:
         return float(self.value)
@@ -60,7 +61,8 @@ class TimePerUnit:
     decision after p, T the profile's time (sum of the durations, or the longest for
     simultaneous moves) and N_c the task units the profile completes (the actions'
     ``units``: the cubes placed). Rounded to 4 decimals as in the authors' code; infinite
-    when no unit is ever completed."""
+    when no unit is ever completed. When ``metrics`` reads quantities itself (Eq. 15 of a set
+    that is C3-like), they are computed first, in the same iteration."""
 
     name: str
     metrics: MetricSet
@@ -81,13 +83,17 @@ class TimePerUnit:
                 f"quantity {self.name!r} (Eq. 15) weighs the actions of {missing[0]!r} by their probabilities: "
                 "give its behaviour (a human model)"
             )
-        # The decisions after each observed combination do not depend on the quantities, nor,
-        # for a method that looks at the iteration only, on the observed agents' probabilities
-        # (the subgame after their actions has no node of theirs): without them, every human
-        # model shares these decisions.
+        # The decisions after each observed combination do not depend on the quantities (but
+        # those of a metric set that reads its own, computed first), nor, for a method that
+        # looks at the iteration only, on the observed agents' probabilities (the subgame after
+        # their actions has no node of theirs): without them, every human model shares them.
         decision = context.decision
         plans_ahead = bool(getattr(decision, "plans_ahead", False))
         bare = it.without_quantities()
+        inner = self.metrics.quantities  # a metric set that reads quantities of its own (built before this one)
+        if inner:
+            inside = QuantityContext(bare, context.agent, decision)
+            bare = bare.with_quantities({q.name: q.evaluate(inside) for q in inner})
         if not plans_ahead:
             bare = bare.without_behaviour([a.name for a in observed])
         key = (bare, self.metrics, decision, bare.state if plans_ahead else None)
