@@ -80,6 +80,11 @@ BAD = [
     (lambda d: d["task"]["legal"]["robot"].update(q=[]), "task.legal.robot.q"),
     (lambda d: d["task"]["complete"][1].update(right="b"), "task.complete[1].right"),
     (lambda d: d["task"].update(effects={"human": {"b": {"set": ["wrong_cube"]}}}), "task.effects"),
+    # a task that cannot be played or completed
+    (lambda d: d["task"]["legal"]["robot"].update(c=[{"left": "flag(wrong_cube)", "op": "==", "right": 0}]), "task.legal"),
+    (lambda d: d["task"].update(complete=[{"left": "done", "op": ">=", "right": 0}]), "task.complete"),
+    (lambda d: d["task"].update(flags=["wrong_cube", "never"], complete=[{"left": "flag(never)", "op": "==", "right": 1}]),
+     "task"),
 ]
 
 

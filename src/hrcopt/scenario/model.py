@@ -177,8 +177,10 @@ class ScenarioTask:
         try:
             return tabulate(self)
         except InvalidGameError as exc:
-            raise ScenarioError(one_line(f"{self.source}: task: expected a task that can be played from its first "
-                                         f"state ({exc})")) from None
+            text = str(exc)
+            key = "task.legal" if "no legal action" in text else "task.complete" if "complete from the start" in text else "task"
+            raise ScenarioError(one_line(f"{self.source}: {key}: expected a task that can be played from its first "
+                                         f"state ({text})")) from None
 
     def __repr__(self) -> str:
         return f"ScenarioTask({self.name!r}, units={self.units}, flags={list(self.spec.flags)})"

@@ -351,6 +351,8 @@ def _parse(document: Any, source: str) -> Scenario:
     scenario = Scenario(source, name, description, tuple(agents), order, iteration_time, constraint,  # type: ignore[arg-type]
                         metric_sets, chosen, method, strategy, behaviour, tuple(observe), task_spec, simulation,
                         copy.deepcopy(doc))
+    if task_spec is not None:
+        _check_task(r, scenario)
     _check(r, scenario)
     return scenario
 
@@ -682,6 +684,30 @@ def _check_time_per_unit(r: Reader, specs: Mapping[str, QuantitySpec], metric_se
             if a.name not in behaviour:
                 raise r.fail(join("behaviour", a.name), f"the action probabilities of {a.name!r}: quantity {qn!r} "
                              "(Eq. 15) weighs its actions by them", show=False)
+
+
+def _check_task(r: Reader, scenario: Scenario) -> None:
+    """The task can be played (some legal action for every agent in every state it reaches, not
+    complete from the start) and completed (some sequence of actions completes it). Checked
+    when the states, (units + 1) x 2^flags at most, are few enough to list."""
+    from hrcopt.methods.tabular import MAX_STATES
+
+    spec = scenario.task_spec
+    assert spec is not None
+    if (spec.units + 1) * 2 ** len(spec.flags) > MAX_STATES:
+        return
+    table = scenario.task.table  # made once, kept by the task
+    reached, frontier = {0}, [0]
+    while frontier:
+        state = frontier.pop()
+        for leaf in table.leaves[table.node_state[table.leaves] == state]:
+            nxt = int(table.next_state[leaf])
+            if nxt not in reached:
+                reached.add(nxt)
+                frontier.append(nxt)
+    if table.done not in reached:
+        raise r.fail("task", "a task that some sequence of actions completes: none does from the first state (see "
+                     "task.effects, task.legal and task.complete)", show=False)
 
 
 def _check(r: Reader, scenario: Scenario) -> None:
