@@ -566,3 +566,16 @@ def test_the_openapi_description_is_true_to_the_errors(client):
     # the participant's answers have no field for the condition
     for name in ("SessionState", "ParticipantSession", "TurnView", "MeOut"):
         assert not set(schemas[name]["properties"]) & {"case", "i1", "i2", "utilities", "t_C1", "t_C2"}, name
+
+
+def test_decide_serves_a_scenario_files_task(tmp_path):
+    """``hrcopt serve --scenario FILE``: the file's task is registered by its name."""
+    from fastapi.testclient import TestClient
+
+    from hrcopt.scenario import SCENARIO_DIR
+
+    app = create_app(tmp_path / "s.sqlite", "t" * 20, scenarios=[SCENARIO_DIR / "assembly_c2.toml"])
+    with TestClient(app) as client:
+        r = client.post("/v1/decide", json={"task": "assembly-c2", "metrics": "C2", "given": {"human": "g"}})
+        assert r.status_code == 200, r.text
+        assert (r.json()["agent"], r.json()["action"]) == ("robot", "w")

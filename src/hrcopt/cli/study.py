@@ -48,6 +48,8 @@ def serve(
                                      help="Experimenter token (default: a random one, printed at start)."),
     puzzles: Path | None = typer.Option(None, "--puzzles", help="A directory of extra puzzle .toml files (same id replaces)."),
     robot_delay: str = typer.Option("1", "--robot-delay", help=DELAY_HELP),
+    scenario: list[str] | None = typer.Option(None, "--scenario", help="A scenario file (repeatable): POST /v1/decide then "
+                                              "serves its task by its name."),
 ) -> None:
     """Serve the participant page (/), the experimenter page (/experimenter) and POST /v1/decide."""
     import uvicorn
@@ -58,7 +60,7 @@ def serve(
     if not 0 < port < 65536:
         raise HrcoptError(f"--port must be in 1..65535, got {port}")
     listening = _listen(host, port)  # first: a port in use is said before anything is printed or created
-    application = create_app(db, token, load_puzzles(puzzles), _delay(robot_delay))
+    application = create_app(db, token, load_puzzles(puzzles), _delay(robot_delay), scenario or ())
     shown = f"[{host}]" if ":" in host else host
     typer.echo(f"hrcopt study service on http://{shown}:{port}/  (database {db}, WAL)")
     typer.echo(f"  participant page: http://{shown}:{port}/")

@@ -24,6 +24,7 @@ import io
 import json
 import secrets
 import sqlite3
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Annotated
 
@@ -129,11 +130,16 @@ def _open_study(db: str | Path, puzzles: dict[str, Puzzle]) -> Study:
 
 # -- the application ----------------------------------------------------------------------------
 def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzzle] | None = None,
-               robot_delay_s: float | None = 1.0) -> FastAPI:
+               robot_delay_s: float | None = 1.0, scenarios: Sequence[str | Path] = ()) -> FastAPI:
     """The service over the study database ``db``; ``token`` (16 characters or more) guards the
-    experimenter API (a random one when None, in ``app.state.token``)."""
+    experimenter API (a random one when None, in ``app.state.token``). Each of ``scenarios``
+    (scenario files) is read, which registers its task: ``POST /v1/decide`` then serves it by
+    name."""
+    from hrcopt.scenario import load_scenario
     from hrcopt.study.puzzles import load_puzzles
 
+    for path in scenarios:
+        load_scenario(path)
     if token is not None and len(token) < MIN_TOKEN_LENGTH:
         raise HrcoptError(f"the experimenter token must have at least {MIN_TOKEN_LENGTH} characters, got {len(token)}; "
                           "leave it out to get a random one")
