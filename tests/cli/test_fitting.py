@@ -99,22 +99,25 @@ def test_serve_takes_the_model_for_c3(fitted):
 
     from hrcopt.humans.population import load_human_model
     from hrcopt.service import create_app
+    from hrcopt.study import StudyStore
 
-    human = load_human_model(fitted / "fit" / "model.json").behaviour()
-    app = create_app(fitted / "served.sqlite", "t" * 20, human_model=human)
+    model = load_human_model(fitted / "fit" / "model.json")
+    human = model.behaviour()
+    request = {"metrics": "C3", "given": {"human": "g"}}
+    app = create_app(fitted / "served.sqlite", "t" * 20, human_model=model)
     with TestClient(app) as client:
-        answer = client.post("/v1/decide", json={"case": "C3", "human_action": "g"}).json()
-        assert answer["t_C1"] is not None and answer["t_C2"] is not None
+        answer = client.post("/v1/decide", json=request)
+        assert answer.status_code == 200, answer.text
+        given = client.post("/v1/decide", json={**request, "humans": {"human": model.probabilities}}).json()
+        assert answer.json()["quantities"] == given["quantities"] and answer.json()["quantities"]
         p = client.post("/v1/admin/participants", json={"case": "C3", "puzzles": ["puzzle-2"]},
                         headers={"Authorization": "Bearer " + "t" * 20})
         assert p.status_code == 201, p.text
-    from hrcopt.study import StudyStore
-
     session = StudyStore(fitted / "served.sqlite", read_only=True).sessions()[0]
     assert session["i1"] == pytest.approx(human.i1) and session["i2"] == pytest.approx(human.i2)
     plain = create_app(fitted / "plain.sqlite", "t" * 20)
     with TestClient(plain) as client:
-        assert client.post("/v1/decide", json={"case": "C3", "human_action": "g"}).status_code == 422
+        assert client.post("/v1/decide", json=request).status_code == 422
 
 
 def test_a_scenario_file_names_the_model(fitted, capsys):

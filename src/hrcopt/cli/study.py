@@ -48,8 +48,10 @@ def serve(
                                      help="Experimenter token (default: a random one, printed at start)."),
     puzzles: Path | None = typer.Option(None, "--puzzles", help="A directory of extra puzzle .toml files (same id replaces)."),
     robot_delay: str = typer.Option("1", "--robot-delay", help=DELAY_HELP),
-    model: Path | None = typer.Option(None, "--model", help="A human-model file (hrcopt study fit): C3 robots whose "
-                                                           "participant or request gives no I1, I2 use its population's mean."),
+    scenario: list[str] | None = typer.Option(None, "--scenario", help="A scenario file (repeatable): POST /v1/decide then "
+                                              "serves its task by its name."),
+    model: Path | None = typer.Option(None, "--model", help="A human-model file (hrcopt study fit): the human of C3 robots "
+                                                           "(and of decisions) whose participant or request gives none."),
 ) -> None:
     """Serve the participant page (/), the experimenter page (/experimenter) and POST /v1/decide."""
     import uvicorn
@@ -61,11 +63,11 @@ def serve(
         raise HrcoptError(f"--port must be in 1..65535, got {port}")
     human = None
     if model is not None:
-        from hrcopt.cli.fitting import assembly_model
+        from hrcopt.cli.fitting import human_model_file
 
-        human = assembly_model(model)
+        human = human_model_file(model)
     listening = _listen(host, port)  # first: a port in use is said before anything is printed or created
-    application = create_app(db, token, load_puzzles(puzzles), _delay(robot_delay), human)
+    application = create_app(db, token, load_puzzles(puzzles), _delay(robot_delay), scenario or (), human)
     shown = f"[{host}]" if ":" in host else host
     typer.echo(f"hrcopt study service on http://{shown}:{port}/  (database {db}, WAL)")
     typer.echo(f"  participant page: http://{shown}:{port}/")
@@ -73,7 +75,7 @@ def serve(
     typer.echo(f"  experimenter token: {application.state.token}")
     typer.echo(f"  API description (OpenAPI): http://{shown}:{port}/openapi.json")
     if human is not None:
-        typer.echo(f"  human model for C3: I1 = {human.i1:.4f}, I2 = {human.i2:.4f} (from {model})")
+        typer.echo(f"  human model: {', '.join(f'P({a}) = {p:.4f}' for a, p in human.probabilities.items())} (from {model})")
     try:
         loopback = ipaddress.ip_address(host).is_loopback
     except ValueError:

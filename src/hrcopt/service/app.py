@@ -1,6 +1,8 @@
 """The study's web service (FastAPI): the participant page, the experimenter pages and their
-JSON API over :mod:`hrcopt.study`, and ``POST /v1/decide`` for a robot controller over
-:mod:`hrcopt.study.decisions`. Nothing here decides or records on its own: it checks the
+JSON API over :mod:`hrcopt.study`, and ``POST /v1/decide`` for a robot controller: the
+decision d_{M,S} (Eq. 6) of the framework's robot in any registered task (:mod:`hrcopt.tasks`)
+under any metric set (:func:`hrcopt.metrics.get_metric_set`), by
+:func:`hrcopt.tasks.decisions.decide`. Nothing here decides or records on its own: it checks the
 request's shape and who asks, then calls the study.
 
 * ``/`` participant page (access key in the URL fragment ``#key=...`` or typed in);
@@ -22,6 +24,7 @@ import io
 import json
 import secrets
 import sqlite3
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Annotated
 
@@ -32,7 +35,9 @@ from fastapi.responses import FileResponse, JSONResponse, Response
 from fastapi.security import APIKeyHeader, HTTPAuthorizationCredentials, HTTPBearer
 from fastapi.staticfiles import StaticFiles
 
-from hrcopt.errors import HrcoptError
+from hrcopt.errors import HrcoptError, InvalidGameError
+from hrcopt.humans import ActionDistribution
+from hrcopt.metrics import get_metric_set
 from hrcopt.service.asgi import MAX_BODY_BYTES, BodyLimit, DecisionCache, SecurityHeaders
 from hrcopt.service.models import (
     DecideIn,
@@ -46,10 +51,12 @@ from hrcopt.service.models import (
     TurnIn,
 )
 from hrcopt.study.analysis import compare_study, puzzle_times
-from hrcopt.study.decisions import RobotSetting, decide
+from hrcopt.study.decisions import RobotSetting
 from hrcopt.study.export import table_frame
 from hrcopt.study.puzzles import InvalidMoveError, Puzzle
 from hrcopt.study.session import SessionNotFoundError, SessionStateError, Study, StudySettings, participant_view
+from hrcopt.tasks import get_task
+from hrcopt.tasks.decisions import decide as decide_action
 from hrcopt.study.storage import TABLES, StorageBusyError, StorageCorruptError, StorageError, StudyStore, storage_error
 
 STATIC = Path(__file__).parent / "static"
@@ -108,13 +115,6 @@ class _Unauthorized(HrcoptError):
     pass
 
 
-def _reads_model(case: str) -> bool:
-    """Whether the metric set ``case`` reads quantities computed from the human model (C3)."""
-    from hrcopt.metrics import get_metric_set
-
-    return bool(get_metric_set(case).quantities)
-
-
 def _open_study(db: str | Path, puzzles: dict[str, Puzzle]) -> Study:
     """The study of ``db``; a database that cannot be written (an archive) is opened read-only:
     the experimenter can read and download it, and every write says why it cannot be done."""
@@ -130,12 +130,19 @@ def _open_study(db: str | Path, puzzles: dict[str, Puzzle]) -> Study:
 
 # -- the application ----------------------------------------------------------------------------
 def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzzle] | None = None,
-               robot_delay_s: float | None = 1.0, human_model=None) -> FastAPI:  # noqa: ANN001 - a HumanModel or None
+               robot_delay_s: float | None = 1.0, scenarios: Sequence[str | Path] = (),
+               human_model=None) -> FastAPI:  # noqa: ANN001 - a PopulationModel or None
     """The service over the study database ``db``; ``token`` (16 characters or more) guards the
-    experimenter API (a random one when None, in ``app.state.token``). ``human_model`` (I1, I2:
-    a fitted population's mean) is the human of a C3 robot whose request gives none."""
+    experimenter API (a random one when None, in ``app.state.token``). Each of ``scenarios``
+    (scenario files) is read, which registers its task: ``POST /v1/decide`` then serves it by
+    name. ``human_model`` (a fitted population, :mod:`hrcopt.humans.population`) is the human
+    that a request or a new participant does not give: its population's mean, for the metric
+    sets that read the human's probabilities (C3's Eq. 15)."""
+    from hrcopt.scenario import load_scenario
     from hrcopt.study.puzzles import load_puzzles
 
+    for path in scenarios:
+        load_scenario(path)
     if token is not None and len(token) < MIN_TOKEN_LENGTH:
         raise HrcoptError(f"the experimenter token must have at least {MIN_TOKEN_LENGTH} characters, got {len(token)}; "
                           "leave it out to get a random one")
@@ -205,13 +212,23 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
 
     # the robot's decision
     @app.post("/v1/decide", response_model=DecideOut, tags=["robot"], responses=_errors(*BODY),
-              summary="The robot's action after the human's (Eq. 6: PIEF + subgame-perfect Nash on Eq. 12 utilities)")
+              summary="The robot's action after the actions given (Eq. 6: PIEF + subgame-perfect Nash on Eq. 12 utilities), "
+                      "in any registered task, under any metric set")
     async def v1_decide(body: DecideIn) -> Response:
-        m = body.human_model if body.human_model is not None or not _reads_model(body.case) else human_model
-        d = decide(body.case, body.human_action, tuple(body.task.human_times), tuple(body.task.robot_times),
-                   None if m is None else m.i1, None if m is None else m.i2)
-        doc = {"case": d.case, "human_action": d.human_action, "robot_action": d.robot_action, "utilities": d.utilities,
-               "t_C1": d.t_c1, "t_C2": d.t_c2}
+        task = get_task(body.task, **body.parameters)
+        metrics = get_metric_set(body.metrics, task)
+        humans = {name: ActionDistribution(p) for name, p in (body.humans or {}).items()}
+        if human_model is not None and human_model.human not in humans and any(
+                a.name == human_model.human and tuple(a.action_names) == human_model.actions for a in task.agents):
+            humans[human_model.human] = ActionDistribution(human_model.probabilities)
+        state = None
+        if body.state is not None:
+            if not hasattr(task, "state_from"):
+                raise InvalidGameError(f"task {body.task!r} cannot read a state from a request; leave state out")
+            state = task.state_from(body.state)
+        d = decide_action(task, metrics, body.given, humans, state)
+        doc = {"task": body.task, "metrics": metrics.name, "agent": d.agent, "action": d.action, "given": dict(body.given),
+               "utilities": d.utilities, "alternatives": list(d.alternatives), "quantities": d.quantities}
         return Response(json.dumps(doc, separators=(",", ":")), media_type="application/json")
 
     # participant
@@ -259,8 +276,9 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
               summary="Create a pseudonymous participant and assign the protocol and the robot's case")
     def create_participant(body: ParticipantIn) -> dict:
         i1, i2 = body.i1, body.i2
-        if i1 is None and i2 is None and human_model is not None and _reads_model(body.case):
-            i1, i2 = human_model.i1, human_model.i2
+        if i1 is None and i2 is None and human_model is not None and human_model.actions == ("g", "w", "b") \
+                and get_metric_set(body.case).quantities:
+            i1, i2 = human_model.behaviour().i1, human_model.behaviour().i2
         setting = RobotSetting.build(body.case, body.human_times, body.robot_times, i1, i2)
         settings = StudySettings(setting, body.turn_limit_s, robot_delay_s if body.robot_delay_s is None else body.robot_delay_s)
         return study.create_participant(settings, body.puzzles, body.seed)

@@ -26,11 +26,21 @@ from functools import cached_property
 from typing import Any
 
 from hrcopt.core.agents import Agent
+from hrcopt.core.memo import BoundedCache
 from hrcopt.core.utility import Iteration, MetricSet
 from hrcopt.errors import InvalidGameError, UnknownActionError, UnknownNameError
 from hrcopt.tasks.assembly.rules import AssemblyConstraint, Durations, parse_durations
 
 CORRECTIONS = ("immediate", "deferred")
+
+#: Agents and iterations of the tasks made so far, shared by equal tasks (a robot is often built
+#: for the same durations again: a new human model, a service request).
+_SHARED = BoundedCache(1024)
+
+
+def _shared(key: tuple, make):  # noqa: ANN001, ANN202
+    found = _SHARED.get(key)
+    return found if found is not None else _SHARED.put(key, make())
 
 
 def check_cubes(cubes: object) -> int:
@@ -109,6 +119,13 @@ class AssemblyTask:
 
     @cached_property
     def agents(self) -> tuple[Agent, ...]:
+        return _shared(("agents", self._agents_key()), self._make_agents)
+
+    def _agents_key(self) -> tuple:
+        """What the agents depend on (tasks with equal keys share their agents and iteration)."""
+        return (type(self), self.durations)
+
+    def _make_agents(self) -> tuple[Agent, ...]:
         return (Agent("human", "human", self.durations.human_actions()), Agent("robot", "robot", self.durations.robot_actions()))
 
     @property
@@ -127,13 +144,13 @@ class AssemblyTask:
 
     @cached_property
     def _iteration(self) -> Iteration:
-        return Iteration(self.agents, AssemblyConstraint(tuple(a.name for a in self.agents if a.kind == "robot")),
-                         self.iteration_time, "sequential")
+        # one Iteration object per agents: its hash and comparisons are then immediate
+        return _shared(("iteration", self._agents_key()), lambda: Iteration(
+            self.agents, AssemblyConstraint(tuple(a.name for a in self.agents if a.kind == "robot")), self.iteration_time,
+            "sequential"))
 
     def iteration_in(self, board: Board) -> Iteration:
-        from dataclasses import replace
-
-        return replace(self._iteration, state=board)
+        return self._iteration.with_state(board)
 
     def iteration(self) -> Iteration:
         """The iteration of every turn (Sec. 5.1.2), at the empty board."""
@@ -147,6 +164,18 @@ class AssemblyTask:
         if not isinstance(placed, int) or not 0 <= placed <= self.cubes - int(bool(wrong)):
             raise InvalidGameError(f"placed must be in 0..{self.cubes - int(bool(wrong))} for this puzzle, got {placed!r}")
         return Board(self, placed, bool(wrong))
+
+    def state_from(self, document: Mapping[str, Any]) -> Board:
+        """The state a JSON document describes: ``{"placed": 1, "wrong": false}``."""
+        unknown = sorted(set(document) - {"placed", "wrong"})
+        if unknown:
+            raise InvalidGameError(f"an assembly state has the keys placed and wrong; got {', '.join(unknown)}")
+        placed, wrong = document.get("placed", 0), document.get("wrong", False)
+        if not isinstance(wrong, bool):
+            raise InvalidGameError(f"wrong must be true or false, got {wrong!r}")
+        if isinstance(placed, bool) or not isinstance(placed, int):
+            raise InvalidGameError(f"placed must be an integer, got {placed!r}")
+        return self.board(placed, wrong)
 
     def with_cubes(self, cubes: int) -> AssemblyTask:
         from dataclasses import replace
@@ -172,8 +201,10 @@ class AssemblyTeamTask(AssemblyTask):
         for h in self.human_durations:
             Durations(h, self.durations.robot)
 
-    @cached_property
-    def agents(self) -> tuple[Agent, ...]:
+    def _agents_key(self) -> tuple:
+        return (type(self), self.durations, self.human_durations)
+
+    def _make_agents(self) -> tuple[Agent, ...]:
         humans = tuple(Agent(f"human{k + 1}", "human", Durations(h, self.durations.robot).human_actions())
                        for k, h in enumerate(self.human_durations))
         return (*humans, Agent("robot", "robot", self.durations.robot_actions()))
