@@ -12,6 +12,7 @@ from pathlib import Path
 import typer
 
 from hrcopt.cli.app import app, emit_json, output_file, output_folder
+from hrcopt.cli.optimize import _floats
 from hrcopt.cli.study import _existing_db, study_app
 from hrcopt.errors import HrcoptError
 
@@ -32,16 +33,6 @@ def assembly_model(path: Path | str):  # noqa: ANN201 - a HumanModel
     if model.actions != ("g", "w", "b"):
         raise HrcoptError(f"--model {path}: the assembly task's human plays g, w, b; the model is over {', '.join(model.actions)}")
     return model.behaviour()
-
-
-def _floats(text: str, option: str) -> tuple[float, ...]:
-    try:
-        values = tuple(float(x) for x in text.split(",") if x.strip())
-    except ValueError:
-        raise HrcoptError(f"{option} must be comma-separated numbers, got {text!r}") from None
-    if not values:
-        raise HrcoptError(f"{option} needs at least one number, got {text!r}")
-    return values
 
 
 @study_app.command("fit")

@@ -51,7 +51,7 @@ from scipy import optimize, special, stats
 from hrcopt.errors import HrcoptError
 
 __all__ = [
-    "DEFAULT_LEVEL", "FitError", "LognormalFit", "LearningTest", "PopulationPosterior", "PredictiveCheck",
+    "DEFAULT_LEVEL", "FitError", "LognormalDuration", "LognormalFit", "LearningTest", "PopulationPosterior", "PredictiveCheck",
     "beta_mixture_interval", "dirichlet_multinomial_logpmf", "fit_lognormal", "fit_population", "learning_test",
     "posterior_predictive", "predictive_dirichlet",
 ]
@@ -314,6 +314,35 @@ def beta_mixture_interval(concentrations: np.ndarray, level: float = DEFAULT_LEV
 
 # -- durations ------------------------------------------------------------------------------------
 @dataclass(frozen=True)
+class LognormalDuration:
+    """An action's duration D in seconds, log D ~ Normal(mu, sigma^2)."""
+
+    mu: float
+    sigma: float
+
+    def __post_init__(self) -> None:
+        for name in ("mu", "sigma"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise FitError(f"a lognormal duration's {name} must be a finite number, got {v!r}")
+        if self.sigma <= 0:
+            raise FitError(f"a lognormal duration's sigma must be > 0, got {self.sigma!r}")
+
+    @property
+    def median_s(self) -> float:
+        return math.exp(self.mu)
+
+    @property
+    def mean_s(self) -> float:
+        """E[D] = exp(mu + sigma^2 / 2)."""
+        return math.exp(self.mu + self.sigma**2 / 2)
+
+    def sample(self, rng: np.random.Generator, size: int | None = None) -> np.ndarray | float:
+        return np.exp(self.mu + self.sigma * rng.standard_normal(size)) if size is not None else \
+            float(math.exp(self.mu + self.sigma * rng.standard_normal()))
+
+
+@dataclass(frozen=True)
 class LognormalFit:
     """A lognormal fitted to one action's durations: log D ~ Normal(mu, sigma^2).
 
@@ -337,13 +366,17 @@ class LognormalFit:
     truncated: bool
 
     @property
+    def distribution(self) -> LognormalDuration:
+        """The lognormal at the posterior means of mu and sigma."""
+        return LognormalDuration(self.mu, self.sigma)
+
+    @property
     def median_s(self) -> float:
-        return math.exp(self.mu)
+        return self.distribution.median_s
 
     @property
     def mean_s(self) -> float:
-        """E[D] at the posterior means of mu and sigma."""
-        return math.exp(self.mu + self.sigma**2 / 2)
+        return self.distribution.mean_s
 
     def document(self) -> dict:
         return {"action": self.action, "distribution": "lognormal", "n": self.n, "censored_at_limit": self.censored,

@@ -42,7 +42,7 @@ import numpy as np
 from hrcopt.core.agents import Agent
 from hrcopt.errors import HrcoptError
 from hrcopt.humans.bayesian import DirichletHuman, model_of_probabilities
-from hrcopt.humans.fitting import predictive_dirichlet
+from hrcopt.humans.fitting import LognormalDuration, predictive_dirichlet
 from hrcopt.humans.model import _over_agent
 
 __all__ = ["FORMAT", "HumanModelFileError", "LognormalDuration", "ParticipantPosterior", "PopulationModel",
@@ -54,35 +54,6 @@ VERSION = 1
 
 class HumanModelFileError(HrcoptError):
     """A human-model file that cannot be read: the message names the file and the key."""
-
-
-@dataclass(frozen=True)
-class LognormalDuration:
-    """An action's duration D in seconds, log D ~ Normal(mu, sigma^2)."""
-
-    mu: float
-    sigma: float
-
-    def __post_init__(self) -> None:
-        for name in ("mu", "sigma"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise HumanModelFileError(f"a lognormal duration's {name} must be a finite number, got {v!r}")
-        if self.sigma <= 0:
-            raise HumanModelFileError(f"a lognormal duration's sigma must be > 0, got {self.sigma!r}")
-
-    @property
-    def median_s(self) -> float:
-        return math.exp(self.mu)
-
-    @property
-    def mean_s(self) -> float:
-        """E[D] = exp(mu + sigma^2 / 2)."""
-        return math.exp(self.mu + self.sigma**2 / 2)
-
-    def sample(self, rng: np.random.Generator, size: int | None = None) -> np.ndarray | float:
-        return np.exp(self.mu + self.sigma * rng.standard_normal(size)) if size is not None else \
-            float(math.exp(self.mu + self.sigma * rng.standard_normal()))
 
 
 @dataclass(frozen=True)
@@ -178,11 +149,6 @@ class PopulationModel:
             raise HrcoptError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
         alphas = self.sample_alpha(rng, size) if uncertainty else np.broadcast_to(self.alpha, (size, len(self.actions)))
         return np.array([rng.dirichlet(a) for a in alphas])
-
-    def with_durations(self, durations: Mapping[str, LognormalDuration]) -> PopulationModel:
-        from dataclasses import replace
-
-        return replace(self, durations=dict(durations))
 
     def duration(self, action: str) -> LognormalDuration:
         try:

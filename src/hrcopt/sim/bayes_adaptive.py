@@ -48,7 +48,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
 
@@ -57,7 +57,7 @@ import numpy as np
 
 from hrcopt.errors import InvalidGameError
 from hrcopt.humans.bayesian import DirichletHuman, rounded_key
-from hrcopt.methods.tabular import CHANCE, DECISION, LEAF, TaskTable, tabulate
+from hrcopt.methods.tabular import CHANCE, DECISION, LEAF, TaskTable
 from hrcopt.sim.adaptive import AdaptiveRobot
 from hrcopt.sim.optimal import objective_weights
 

@@ -52,7 +52,6 @@ from hrcopt.humans.fitting import (
 )
 from hrcopt.humans.model import HUMAN_ACTIONS
 from hrcopt.humans.population import (
-    LognormalDuration,
     ParticipantPosterior,
     PopulationModel,
     population_document,
@@ -307,7 +306,7 @@ class StudyFit:
                                                   tuple(float(x) for x in self.participant_interval[0, i]),
                                                   tuple(float(x) for x in self.participant_interval[1, i]))
                              for i, pid in enumerate(self.participant_ids))
-        durations = {a: LognormalDuration(f.mu, f.sigma) for a, f in self.durations.items()}
+        durations = {a: f.distribution for a, f in self.durations.items()}
         return PopulationModel(self.actions, self.posterior.draws, durations, participants, self.data.human, self.data.task,
                                dict(self.data.study), self.source, self.level)
 
