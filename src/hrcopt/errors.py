@@ -1,7 +1,7 @@
 """The library's own exception types.
 
 Every bad input raises one of these with a message that names the value and what was
-expected (DESIGN.md, section 5). All derive from :class:`HrcoptError`, itself a
+expected. All derive from :class:`HrcoptError`, itself a
 ``ValueError``, so a caller can catch one type; the command line prints the message on one
 line and exits with status 2.
 """

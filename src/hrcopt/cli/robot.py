@@ -187,7 +187,7 @@ def robot_run(
     human_time: str = typer.Option("20,0,20", "--human-time", help="Accounted human durations g,w,b (s)."),
     robot_time: str = typer.Option("60,20,60", "--robot-time", help="Accounted robot durations g,w,c (s)."),
     turn_limit: float = typer.Option(20.0, "--turn-limit", help="Seconds per human turn (Enter ends it sooner)."),
-    db: Path = typer.Option(Path("hrcopt-study.sqlite"), "--db", help="The study's SQLite file (created if missing)."),
+    db: Path = typer.Option(Path("study.sqlite"), "--db", help="The study's SQLite file (created if missing)."),
     session: str | None = typer.Option(None, "--session", help="Resume this open session of --db (its own settings apply)."),
     calibration: Path | None = typer.Option(None, "--calibration", help=CALIBRATION_HELP),
     board_in_robot: str = typer.Option("0.12,0.1,-0.05,-90", "--board-in-robot",

@@ -43,7 +43,7 @@ def _existing_db(db: Path) -> str:
 def serve(
     host: str = typer.Option("127.0.0.1", "--host", help="Address to listen on (loopback by default)."),
     port: int = typer.Option(8000, "--port", help="TCP port."),
-    db: Path = typer.Option(Path("hrcopt-study.sqlite"), "--db", help="The study's SQLite file (created if missing)."),
+    db: Path = typer.Option(Path("study.sqlite"), "--db", help="The study's SQLite file (created if missing)."),
     token: str | None = typer.Option(None, "--token", envvar="HRCOPT_STUDY_TOKEN",
                                      help="Experimenter token (default: a random one, printed at start)."),
     puzzles: Path | None = typer.Option(None, "--puzzles", help="A directory of extra puzzle .toml files (same id replaces)."),

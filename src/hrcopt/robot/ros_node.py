@@ -191,7 +191,7 @@ def main(argv: list[str] | None = None) -> int:
         setting = RobotSetting.build(str(get("~metric_set", "C2")), _float_list(get("~human_times", [20.0, 0.0, 20.0]), "human_times"),
                                      _float_list(get("~robot_times", [60.0, 20.0, 60.0]), "robot_times"),
                                      None if i1 is None else float(i1), None if i2 is None else float(i2))
-        study = Study(StudyStore(str(get("~db", "hrcopt-study.sqlite"))), puzzles)
+        study = Study(StudyStore(str(get("~db", "study.sqlite"))), puzzles)
         session = get("~session", "") or None
         if session is None:
             puzzle = str(get("~puzzle", "puzzle-2"))
