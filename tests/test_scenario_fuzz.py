@@ -1,5 +1,7 @@
-"""Malformed scenario files (property tests): every one is refused with a ScenarioError that
-names the file, and nothing else is ever raised, neither when reading nor when deciding."""
+"""Malformed scenario files: an edit that no scenario file may contain is refused, naming the
+file and the place (every place of every shipped file, exhaustively); and whatever a random
+edit makes of a file (property tests), it is read or refused with a ScenarioError that names
+the file: nothing else is ever raised, neither when reading nor when deciding."""
 
 from __future__ import annotations
 
@@ -40,8 +42,11 @@ def paths(node, prefix=()):
 
 
 def mutate(doc, path, how, value):
-    """Delete, replace or add at ``path`` (in place)."""
+    """Delete, replace or add at ``path`` (in place); "add" puts a key ``unexpected_key`` in a
+    table, an item at the end of a list."""
     if not path:
+        if how == "add" and isinstance(doc, dict):
+            doc["unexpected_key"] = value
         return value if how == "replace" else doc
     parent = doc
     for step in path[:-1]:
@@ -73,9 +78,37 @@ def check(document) -> None:
         assert "\n" not in message.strip(), message
 
 
+#: no key of a scenario file is called ``unexpected_key`` and no value may be this table: put
+#: anywhere, in place of any value or as a new key or item, it makes the file invalid
+SENTINEL = {"unexpected_key": True}
+
+
+def dotted(path) -> str:
+    """A path as the error messages write it: ``agents[0].actions[1].name``."""
+    out = ""
+    for step in path:
+        out += f"[{step}]" if isinstance(step, int) else ("." if out else "") + str(step)
+    return out
+
+
+@pytest.mark.parametrize("name", sorted(DOCS))
+def test_every_invalid_edit_of_a_shipped_file_is_refused_naming_the_place(name):
+    edits = 0
+    for path in paths(DOCS[name]):
+        for how in ("replace", "add"):
+            doc = mutate(copy.deepcopy(DOCS[name]), path, how, copy.deepcopy(SENTINEL))
+            with pytest.raises(ScenarioError) as info:
+                check_raw(doc)
+            message = str(info.value)
+            assert message.startswith(f"{SOURCE}: ") and "\n" not in message, message
+            assert (path and dotted(path) in message) or "unexpected_key" in message, (how, dotted(path), message)
+            edits += 1
+    assert edits >= 100  # every value of the file, twice
+
+
 @settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.sampled_from(sorted(DOCS)), st.data(), st.lists(st.sampled_from(["delete", "replace", "add"]), min_size=1, max_size=3))
-def test_mutated_shipped_files_are_refused_clearly(name, data, hows):
+def test_randomly_edited_files_are_read_or_refused_clearly(name, data, hows):
     doc = copy.deepcopy(DOCS[name])
     for how in hows:
         candidates = list(paths(doc))
