@@ -16,11 +16,12 @@ An HTML comment right before a block says how to run it, in lines of its own::
     shell: sed -i 's/a/b/' kitting.toml a command run before the block (as the reader's edit)
     stdin: blue A                      a line the command reads (repeatable)
     requires: pygambit                 skip, saying so, unless the module imports
-    slow                               runs with the slow tests only
     not run: REASON                    never run (a server that runs forever...): REASON is said
     -->
 
 A block that is not run is a skipped test carrying its reason (``pytest -rs`` lists them).
+Running the documents takes minutes (whole reproductions, a study played in a terminal...), so
+it is a slow test; the checks of the blocks' form are fast.
 """
 
 from __future__ import annotations
@@ -72,8 +73,6 @@ def _directives(comment: list[str]) -> dict:
             found[key] = value.strip()
         elif line.split()[0] in ("write", "append") and len(line.split()) == 2:
             found[line.split()[0]] = line.split()[1]
-        elif line == "slow":
-            found["slow"] = True
         else:
             raise AssertionError(f"unknown doc-test directive {line!r}")
     return found
@@ -171,11 +170,11 @@ def _runnable(block: Block) -> bool:
     return "not run" not in block.directives and (required is None or importlib.util.find_spec(required) is not None)
 
 
-def run_document(document: Path, folder: Path, with_slow: bool) -> int:
+def run_document(document: Path, folder: Path) -> int:
     session: dict = {"__name__": "__main__"}
     ran = 0
     for block in blocks_of(document):
-        if not _runnable(block) or (block.directives.get("slow") and not with_slow):
+        if not _runnable(block):
             continue
         run_block(block, session, folder)
         ran += 1
@@ -185,16 +184,11 @@ def run_document(document: Path, folder: Path, with_slow: bool) -> int:
 ALL_BLOCKS = [b for doc in DOCUMENTS for b in blocks_of(doc)]
 
 
-@pytest.mark.parametrize("document", DOCUMENTS, ids=lambda d: str(d.relative_to(ROOT)))
-def test_the_document_runs_as_written(document, tmp_path):
-    run_document(document, tmp_path, with_slow=False)
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize("document", [d for d in DOCUMENTS if any(b.directives.get("slow") for b in blocks_of(d))],
+@pytest.mark.parametrize("document", [d for d in DOCUMENTS if any(_runnable(b) for b in blocks_of(d))],
                          ids=lambda d: str(d.relative_to(ROOT)))
-def test_the_document_runs_as_written_with_its_slow_blocks(document, tmp_path):
-    run_document(document, tmp_path, with_slow=True)
+def test_the_document_runs_as_written(document, tmp_path):
+    run_document(document, tmp_path)
 
 
 @pytest.mark.parametrize("block", [b for b in ALL_BLOCKS if not _runnable(b)], ids=lambda b: b.where)
