@@ -82,7 +82,7 @@ async def connection(host: str, port: int, index: int, deadline: float, interval
                     length = int(line[15:])
             body = await reader.readexactly(length)
             latencies.append(clock() - scheduled)
-            if status != 200 or b'"robot_action"' not in body:
+            if status != 200 or b'"action"' not in body:  # the decision's action (POST /v1/decide)
                 failures.append(f"status {status}: {body[:120]!r}")
     except (OSError, asyncio.IncompleteReadError, ValueError) as exc:
         failures.append(f"connection {index}: {type(exc).__name__}: {exc}")
@@ -134,7 +134,7 @@ def free_port() -> int:
 
 def start_server(port: int, db: str) -> subprocess.Popen:
     proc = subprocess.Popen([sys.executable, "-m", "hrcopt.cli.main", "serve", "--host", "127.0.0.1", "--port", str(port),
-                             "--db", db, "--token", "bench"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+                             "--db", db, "--token", "bench-token-of-16-chars"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     for _ in range(200):
         try:
             with urllib.request.urlopen(f"http://127.0.0.1:{port}/healthz", timeout=0.5):
