@@ -2,7 +2,7 @@
 state and its dynamics, written once.
 
 A :class:`Board` (the state E^k) counts the cubes correctly placed and says whether a wrong
-cube is on the board. One iteration (Sec. 5.1.2, DESIGN of the simulations in Sec. 5.4): the
+cube is on the board. One iteration (Sec. 5.1.2, and the simulations of Sec. 5.4): the
 human acts; a human g places a cube, and if that was the last one the task is complete at once
 (the robot does not act); otherwise the robot reacts: its g places a cube, its c removes the
 wrong cube (with none, a good one: the regression of Table 2), its w does nothing. A wrong cube
