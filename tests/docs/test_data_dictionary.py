@@ -48,7 +48,17 @@ def written(tmp_path_factory) -> dict[tuple[str, str], Path]:
     db = str(folder / "study.sqlite")
     assert run_app(["study", "export", "--db", db, "--out", str(folder / "export"), "--format", "csv", "--with-access-keys"]) == 0
     assert run_app(["study", "report", "--db", db, "--out", str(folder / "report")]) == 0
+    assert run_app(["study", "fit", "--db", db, "--out", str(folder / "fit"), "--bootstrap", "5", "--no-figures"]) == 0
+    model = str(folder / "fit" / "model.json")
+    assert run_app(["study", "predict", "--model", model, "--draws", "3", "--per-draw", "2", "--out", str(folder / "predict")]) == 0
+    assert run_app(["bayes", "--prior", "2,1,1", "--cubes", "2", "--horizon", "5", "--humans", "3", "--out", str(folder / "bayes")]) == 0
+    assert run_app(["bayes", "--grid", "--cubes", "2", "--horizon", "4", "--out", str(folder / "bayes")]) == 0
     return {
+        **{("hrcopt study fit", f"{name}.csv"): folder / "fit" / f"{name}.csv"
+           for name in ("population", "participants", "durations", "learning", "checks")},
+        ("hrcopt study predict", "predict.csv"): folder / "predict" / "predict.csv",
+        ("hrcopt bayes", "bayes.csv"): folder / "bayes" / "bayes.csv",
+        ("hrcopt bayes", "bayes_grid.csv"): folder / "bayes" / "bayes_grid.csv",
         ("hrcopt reproduce", "tables/cubesK_ratioR.csv"): folder / "results" / "tables" / "cubes2_ratio1.csv",
         ("hrcopt reproduce", "tables/exact"): folder / "results" / "tables" / "exact" / "cubes3_ratio3.csv",
         ("hrcopt reproduce", "paper/table_s2_comparison.csv"): folder / "results" / "paper" / "table_s2_comparison.csv",

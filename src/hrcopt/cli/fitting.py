@@ -170,6 +170,8 @@ def bayes(
     cubes: str = typer.Option("5", "--cubes", help="Puzzle sizes, comma-separated."),
     ratios: str = typer.Option("3", "--ratios", help="t_r / t_h ratios (the robot's g and c take 15*ratio s), comma-separated."),
     pass_times: str = typer.Option("0", "--pass-times", help="Human pass durations (s), comma-separated."),
+    human_time: float = typer.Option(15.0, "--human-time", help="Seconds of the human's g and b (15 in Sec. 5.4, 20 in Sec. 5.3)."),
+    robot_pass_time: float = typer.Option(0.0, "--robot-pass-time", help="Seconds of a robot pass (0 in Sec. 5.4; Nao: 20)."),
     horizon: int = typer.Option(60, "--horizon", help="Human actions the robots learn from (the belief layers)."),
     humans: int = typer.Option(200, "--humans", help="Humans drawn from the population for the per-human comparison."),
     seed: int = typer.Option(1, "--seed", help="Seed of the drawn humans."),
@@ -177,7 +179,8 @@ def bayes(
     as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
 ) -> None:
     """The Bayes-adaptive robot against the posterior-mean robot (exact, on the population it is
-    built for), C3 and the optimum, for one population or over the paper's grid."""
+    built for), C3 and the optimum, for one population (DIR/bayes.csv) or over the paper's grid
+    (DIR/bayes_grid.csv)."""
     import numpy as np
 
     from hrcopt.report.fit import write_json
@@ -193,7 +196,7 @@ def bayes(
     times = _floats(pass_times, "--pass-times")
     log = lambda m: typer.echo(m, err=True)  # noqa: E731
     if grid:
-        rows = gain_grid(sizes, ks, times, concentration, horizon, log=log)
+        rows = gain_grid(sizes, ks, times, concentration, horizon, log=log, human_time=human_time, robot_pass_time=robot_pass_time)
         doc = {"concentration": concentration, "horizon": horizon, "rows": rows}
     else:
         if model is not None:
@@ -201,12 +204,29 @@ def bayes(
             alpha = tuple(float(a) for a in human_model_file(model).alpha)
         else:
             alpha = _floats(prior, "--prior")  # type: ignore[arg-type]
-        rows = population_comparison(alpha, sizes, ks, times, horizon, humans, np.random.default_rng(seed), log=log)
+        rows = population_comparison(alpha, sizes, ks, times, horizon, humans, np.random.default_rng(seed), log=log,
+                                     human_time=human_time, robot_pass_time=robot_pass_time)
         doc = {"alpha": list(alpha), "horizon": horizon, "humans": humans, "seed": seed, "rows": rows}
     if out is not None:
-        doc["files"] = [str(write_json(out / "bayes.json", doc)), str(_write_csv(out / "bayes.csv", rows, list(rows[0].keys())))]
+        stem = "bayes_grid" if grid else "bayes"
+        doc["files"] = [str(write_json(out / f"{stem}.json", doc)), str(_write_csv(out / f"{stem}.csv", rows, list(rows[0].keys())))]
     if as_json:
         emit_json(doc)
         return
+    if grid:
+        typer.echo(f"{'cubes':>5} {'ratio':>5} {'pass':>4} {'I1':>4} {'I2':>4} {'bayes (s)':>10} {'post. mean (s)':>14} {'gain':>8}")
+        for r in rows:
+            typer.echo(f"{r['cubes']:5d} {r['ratio']:5g} {r['human_pass_time']:4g} {r['I1']:4g} {r['I2']:4g} {r['bayes']:10.2f} "
+                       f"{r['posterior_mean']:14.2f} {r['gain_pct']:7.3f}%")
+        return
+    last = None
     for r in rows:
-        typer.echo(" ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in r.items()))
+        config = (r["cubes"], r["ratio"], r["human_pass_time"])
+        if config != last:
+            typer.echo(f"{r['cubes']} cubes, 1:{r['ratio']:g}, {r['human_pass_time']:g} s human passes ({r['humans']} humans drawn)")
+            typer.echo(f"  {'robot':<27} {'expected time (s)':>24} {'regret (s)':>22}   population (exact, bracket)")
+            last = config
+        exact = "" if r["population_exact"] is None else \
+            f"   {r['population_exact']:.2f} [{r['population_low']:.2f}, {r['population_high']:.2f}]"
+        typer.echo(f"  {r['robot']:<27} {r['mean']:8.1f} ({r['mean_low']:6.1f} - {r['mean_high']:6.1f})"
+                   f" {r['regret']:7.2f} ({r['regret_low']:5.2f} - {r['regret_high']:5.2f}){exact}")

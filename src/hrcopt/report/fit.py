@@ -210,14 +210,22 @@ def write_fit_report(fit, out: str | Path, figures: bool = True) -> list[Path]: 
     paths = [write_json(out / "model.json", fit.document())]
     population = fit.population_rows()
     participants = fit.participant_rows()
-    durations = [{k: (v if not isinstance(v, (list, dict)) else json.dumps(v)) for k, v in d.document().items()}
-                 for d in fit.durations.values()]
+    durations = [{"action": d.action, "n": d.n, "censored_at_limit": d.censored, "truncated_at_limit": d.truncated,
+                  "mu": d.mu, "mu_lower": d.mu_interval[0], "mu_upper": d.mu_interval[1], "sigma": d.sigma,
+                  "sigma_lower": d.sigma_interval[0], "sigma_upper": d.sigma_interval[1], "median_s": d.median_s,
+                  "mean_s": d.mean_s, "mean_s_lower": d.mean_interval[0], "mean_s_upper": d.mean_interval[1], "level": d.level,
+                  "ks": d.ks, "ks_p_value": d.ks_pvalue, "bootstrap": d.bootstrap} for d in fit.durations.values()]
     learning = [{k: v for k, v in t.document().items() if k != "by_value"} for t in fit.learning]
-    checks = [{**c.document(), "replicated_interval": json.dumps(list(c.replicated_interval))} for c in fit.checks]
+    checks = [{"name": c.name, "observed": c.observed, "replicated_mean": c.replicated_mean,
+               "replicated_lower": c.replicated_interval[0], "replicated_upper": c.replicated_interval[1], "p_value": c.p_value,
+               "description": c.description} for c in fit.checks]
+    duration_columns = ["action", "n", "censored_at_limit", "truncated_at_limit", "mu", "mu_lower", "mu_upper", "sigma",
+                        "sigma_lower", "sigma_upper", "median_s", "mean_s", "mean_s_lower", "mean_s_upper", "level", "ks",
+                        "ks_p_value", "bootstrap"]
     for name, rows in (("population", population), ("participants", participants), ("durations", durations),
                        ("learning", learning), ("checks", checks)):
-        if rows:
-            paths.append(_write_csv(out / f"{name}.csv", rows, list(rows[0].keys())))
+        columns = list(rows[0].keys()) if rows else duration_columns  # only the durations may have no row
+        paths.append(_write_csv(out / f"{name}.csv", rows, columns))
     text = fit_markdown(fit)
     paths.append(atomic_write(out / "fit.md", lambda p: p.write_text(text, encoding="utf-8")))
     if figures:

@@ -223,14 +223,27 @@ class BayesAdaptiveRobot:
 
     # -- the posterior-mean robot's plans ------------------------------------------------------------
     def _plans(self, counts: np.ndarray) -> np.ndarray:
-        """The posterior-mean robot's plan (slots per node) for each row of counts [V, K]."""
+        """The posterior-mean robot's plan (slots per node) for each row of counts [V, K]: its
+        plan for the rounded estimate (:meth:`AdaptiveRobot.policy_for_key`), looked up in a
+        table over the rounding grid shared by every robot with the same continuation."""
         pm = self.continuation
         alpha = np.asarray(self.prior.alpha)  # type: ignore[union-attr]
         post = counts + alpha
         keys = rounded_key(post / post.sum(axis=1, keepdims=True), pm.resolution)  # type: ignore[union-attr]
-        uniq, inverse = np.unique(keys, axis=0, return_inverse=True)
-        plans = np.stack([pm.policy_for_key(k) for k in uniq])  # type: ignore[union-attr]
-        return plans[inverse.ravel()]
+        cache = pm._cache  # type: ignore[union-attr]
+        steps = int(round(1.0 / pm.resolution))  # type: ignore[union-attr]
+        shape = (steps + 1,) * keys.shape[1]
+        if "bayes-plan-index" not in cache:
+            cache["bayes-plan-index"] = np.full(int(np.prod(shape)), -1, dtype=np.int64)
+            cache["bayes-plans"] = []
+        index, plans = cache["bayes-plan-index"], cache["bayes-plans"]
+        code = np.ravel_multi_index(tuple(keys.T), shape)
+        missing = np.unique(code[index[code] < 0])
+        for c in missing:
+            key = np.unravel_index(int(c), shape)
+            index[c] = len(plans)
+            plans.append(pm.policy_for_key(tuple(int(k) for k in key)))  # type: ignore[union-attr]
+        return np.asarray(plans)[index[code]] if len(plans) else np.zeros((0, self.table.n_nodes), dtype=np.int64)
 
     def pm_slots(self, N: int) -> np.ndarray:
         """The posterior-mean robot's slot at every decision node for each count vector of
@@ -328,8 +341,8 @@ class BayesAdaptiveRobot:
             nxt = np.concatenate([phi, np.zeros((cols.size, 1))], axis=1)  # Phi of the next state, 0 when complete
             expected = np.einsum("kst,mt->mks", P, nxt)  # E[Phi(s') | s, a] (with the learned human acting)
             delta = phi[:, None, :] - expected  # [m, K, S]
-            U[:, cols] = self._drift_bound(phi, delta, C.max(axis=0) + C0, post[cols], B[cols]).T
-            L[:, cols] = np.maximum(self._cheapest(plan)[:, None], self._drift_floor(phi, delta, C, C0, post[cols], B[cols]).T)
+            U[:, cols] = _drift_bound(phi, delta, C, C0, post[cols], B[cols], upper=True).T
+            L[:, cols] = np.maximum(self._cheapest(plan)[:, None], _drift_bound(phi, delta, C, C0, post[cols], B[cols], upper=False).T)
         return {"plans": uniq, "plan_of": plan_of, "W": W, "L": L, "U": U}
 
     def _cheapest(self, plan: np.ndarray) -> np.ndarray:
@@ -357,72 +370,6 @@ class BayesAdaptiveRobot:
                 break
             best = new
         return best
-
-    @staticmethod
-    def _drift_floor(phi: np.ndarray, delta: np.ndarray, C: np.ndarray, C0: np.ndarray, beta: np.ndarray, B: np.ndarray
-                     ) -> np.ndarray:
-        """A lower bound [m, S] of E[V^pi_theta(s)] over Dirichlet(beta): Phi / Lambda(theta) is
-        a subsolution of the plan's Bellman equation when Lambda(theta) >= delta_s(theta) /
-        E_theta[c | s] at every state whose drift delta_s is positive; with S_s the actions that
-        lower Phi at s, delta_s <= Dmax_s theta_{S_s} and E[c | s] >= max(min_a C_s,a + C0_s,
-        (1 - theta_{S_s}) min_{a not in S_s} C_s,a), so 1 / Lambda >= max(c'_min,
-        k_min (1 / theta_S - 1)) with S the union of the S_s, whose expectation is bounded by
-        the closed form E[1 / theta_S] = (B - 1) / (beta_S - 1)."""
-        m, K, S = delta.shape
-        tol = 1e-9 * np.maximum(1.0, np.abs(phi))[:, None, :]
-        lowering = delta > tol  # [m, K, S]
-        dmax = np.where(lowering, delta, 0.0).max(axis=1)  # [m, S]
-        moving = dmax > 0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            floor = np.where(moving, (C.min(axis=0) + C0)[None, :] / dmax, np.inf).min(axis=1)  # c'_min
-            others = np.where(~lowering, C[None, :, :], np.inf).min(axis=1)  # min over the actions not lowering Phi
-            k = np.where(moving & ~lowering.all(axis=1), others / dmax, 0.0)
-            k = np.where(moving, k, np.inf).min(axis=1)
-        union = (lowering & moving[:, None, :]).any(axis=2)  # [m, K]
-        beta_s = (beta * union).sum(axis=1)
-        full = union.all(axis=1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            inverse = np.where(full, 1.0, np.where(beta_s > 1, (B - 1) / (beta_s - 1), np.inf))
-            term = np.where(np.isfinite(k) & (k > 0), k * (inverse - 1.0), 0.0)
-        floor = np.where(np.isfinite(floor), floor, 0.0)
-        return phi * np.maximum(floor, term)[:, None]
-
-    def _drift_bound(self, phi: np.ndarray, delta: np.ndarray, c_max: np.ndarray, beta: np.ndarray, B: np.ndarray) -> np.ndarray:
-        """U [m, S] (see the module docstring): Phi(s) * sum over the groups S of states with the
-        same set of lowering actions of max(c_s / min Delta_s) * E[1 / theta_S]; inf where an
-        action can raise Phi's expectation or no action lowers it."""
-        m, K, S = delta.shape
-        tol = 1e-9 * np.maximum(1.0, np.abs(phi))[:, None, :]
-        out = np.zeros((m, S))
-        for i in range(m):
-            if np.any(delta[i] < -tol[i]):
-                out[i] = np.inf
-                continue
-            lowering = delta[i] > tol[i]  # [K, S]
-            groups: dict[tuple[bool, ...], float] = {}
-            for s in range(S):
-                subset = tuple(bool(x) for x in lowering[:, s])
-                if c_max[s] <= 0:
-                    continue
-                if not any(subset):
-                    groups = {(): math.inf}
-                    break
-                ratio = c_max[s] / delta[i][np.array(subset), s].min()
-                groups[subset] = max(groups.get(subset, 0.0), ratio)
-            total = 0.0
-            for subset, ratio in groups.items():
-                if not subset or math.isinf(ratio):
-                    total = math.inf
-                    break
-                mask = np.array(subset)
-                if mask.all():
-                    inverse = 1.0
-                else:
-                    beta_s = beta[i][mask].sum()
-                    inverse = (B[i] - 1) / (beta_s - 1) if beta_s > 1 else math.inf
-                total += ratio * inverse
-            out[i] = phi[i] * total if math.isfinite(total) else np.inf
-        return out
 
     # -- the layers ------------------------------------------------------------------------------------
     @cached_property
@@ -539,6 +486,77 @@ class BayesAdaptiveRobot:
         return t.legal[n][int(self.policy[row, self._flat["offset"][N] + v])]
 
 
+def _dirichlet_ratio(beta: np.ndarray, B: float, subset: np.ndarray, a: int) -> float:
+    """E[theta_a / theta_S] under Dirichlet(beta), for a not in S: beta_a / (beta_S - 1) (inf when
+    beta_S <= 1); E[1 / theta_S] for a = -1: (B - 1) / (beta_S - 1); 1 / theta_S = 1 when S holds
+    every action."""
+    if subset.all():
+        return 0.0 if a >= 0 else 1.0
+    beta_s = float(beta[subset].sum())
+    if beta_s <= 1:
+        return math.inf
+    return float(beta[a]) / (beta_s - 1) if a >= 0 else (B - 1) / (beta_s - 1)
+
+
+def _drift_bound(phi: np.ndarray, delta: np.ndarray, C: np.ndarray, C0: np.ndarray, beta: np.ndarray, B: np.ndarray,
+                 upper: bool) -> np.ndarray:
+    """A bound [m, S] of E[V^pi_theta(s)] over Dirichlet(beta[m]) for a fixed plan (see the module
+    docstring), from Phi [m, S] (the plan's value at the estimate), Delta [m, K, S] (how much the
+    learned action a lowers Phi's expectation at s), C [K, S] and C0 [S] (the iteration's expected
+    cost given a, and without the learned human).
+
+    With S_s the actions that lower Phi at s: E_theta[c | s] / delta_s(theta) lies between
+    min_{a in S} C_a / Dmax + sum_{a not in S} (C_a / Dmax) theta_a / theta_S + (C0 / Dmax) / theta_S
+    and the same with max_{a in S} C_a and Dmin. ``upper``: Phi times the sum over the groups of
+    states with the same S of the expectation of the largest (Phi M is then a supersolution: the
+    value is below it; inf if an action can raise Phi's expectation or a state has no lowering
+    action). Otherwise Phi times the expectation of the smallest over the states with a positive
+    drift, every S replaced by their union (Phi / Lambda is then a subsolution: the value is above
+    it). The expectations are closed forms (:func:`_dirichlet_ratio`)."""
+    m, K, S = delta.shape
+    out = np.zeros((m, S))
+    for i in range(m):
+        tol = 1e-9 * max(1.0, float(np.abs(phi[i]).max()))
+        d = delta[i]
+        lowering = d > tol
+        moving = lowering.any(axis=0)
+        if upper:
+            if np.any(d < -tol) or not np.all(moving | (C.max(axis=0) + C0 <= 0)):
+                out[i] = np.inf
+                continue
+            total = 0.0
+            groups: dict[tuple[bool, ...], list[int]] = {}
+            for s in np.flatnonzero(moving):
+                groups.setdefault(tuple(bool(x) for x in lowering[:, s]), []).append(int(s))
+            for key, states in groups.items():
+                subset = np.array(key)
+                dmin = np.array([d[subset, s].min() for s in states])
+                terms = float((np.array([C[subset, s].max() for s in states]) / dmin).max())
+                for a in [*np.flatnonzero(~subset), -1]:
+                    cost = C[a, states] if a >= 0 else C0[states]
+                    weight = float((cost / dmin).max())
+                    if weight > 0:
+                        terms += weight * _dirichlet_ratio(beta[i], float(B[i]), subset, int(a))
+                total += terms
+            out[i] = phi[i] * total
+        else:
+            lowering = d > 0  # every state with any drift constrains Lambda: more states, a smaller (safe) floor
+            moving = lowering.any(axis=0)
+            if not moving.any():
+                continue
+            states = np.flatnonzero(moving)
+            union = lowering[:, states].any(axis=1)
+            dmax = d[:, states].max(axis=0)
+            floor = float((np.array([C[lowering[:, s], s].min() for s in states]) / dmax).min())
+            for a in [*np.flatnonzero(~union), -1]:
+                cost = C[a, states] if a >= 0 else C0[states]
+                weight = float((cost / dmax).min())
+                if weight > 0:
+                    floor += weight * _dirichlet_ratio(beta[i], float(B[i]), union, int(a))
+            out[i] = phi[i] * floor
+    return out
+
+
 def play_bayes_game(robot: BayesAdaptiveRobot, human_actions: Sequence[str]) -> tuple[float, tuple[str, ...]]:
     """One game of the Bayes-adaptive robot through the core turn loop, the learned human
     playing ``human_actions`` in order: (total time, the human's actions played)."""
@@ -603,6 +621,7 @@ class PopulationComparison:
         q = [(1 - level) / 2, (1 + level) / 2]
         for name, values in self.per_human.items():
             regret = values - oracle
+            regret = np.where(np.abs(regret) <= 1e-9 * np.maximum(1.0, oracle), 0.0, regret)  # rounding of two exact values
             m = values.size
             se = values.std(ddof=1) / math.sqrt(m) if m > 1 else float("nan")
             rse = regret.std(ddof=1) / math.sqrt(m) if m > 1 else float("nan")

@@ -25,14 +25,16 @@ from hrcopt.tasks.assembly import AssemblyTask, Durations
 __all__ = ["gain_grid", "grid_population", "population_comparison"]
 
 
-def _configurations(cubes: Sequence[int], ratios: Sequence[float], pass_times: Sequence[float]):  # noqa: ANN202
+def _configurations(cubes: Sequence[int], ratios: Sequence[float], pass_times: Sequence[float], human_time: float = 15.0,
+                    robot_pass_time: float = 0.0):  # noqa: ANN202
+    """The assembly tasks of Sec. 5.4.3: t_h = human_time (15 s), t_r = ratio x t_h, the passes."""
     if not cubes or not ratios or not pass_times:
         raise InvalidGameError("give at least one cube count, one ratio and one pass time")
     for t in pass_times:
         for n in cubes:
             for k in ratios:
                 yield {"cubes": int(n), "ratio": float(k), "human_pass_time": float(t)}, \
-                    AssemblyTask(Durations.from_ratio(k).with_passes(human=t), int(n))
+                    AssemblyTask(Durations.from_ratio(k, human_time).with_passes(t, robot_pass_time), int(n))
 
 
 def grid_population(i1: float, i2: float, concentration: float) -> DirichletHuman:
@@ -45,14 +47,15 @@ def grid_population(i1: float, i2: float, concentration: float) -> DirichletHuma
 
 def population_comparison(alpha: Sequence[float], cubes: Sequence[int], ratios: Sequence[float], pass_times: Sequence[float],
                           horizon: int, humans: int, rng: np.random.Generator,
-                          log: Callable[[str], Any] | None = None) -> list[dict[str, Any]]:
+                          log: Callable[[str], Any] | None = None, human_time: float = 15.0,
+                          robot_pass_time: float = 0.0) -> list[dict[str, Any]]:
     """Per configuration and robot: on P_H, the Bayes-adaptive and posterior-mean robots'
     exact values with their brackets; over ``humans`` drawn from Dirichlet(``alpha``), each
     robot's mean expected time and regret with intervals
     (:meth:`~hrcopt.sim.bayes_adaptive.PopulationComparison.summary`)."""
     prior = DirichletHuman(tuple(alpha))
     rows = []
-    for labels, task in _configurations(cubes, ratios, pass_times):
+    for labels, task in _configurations(cubes, ratios, pass_times, human_time, robot_pass_time):
         robot = BayesAdaptiveRobot(task, prior, horizon)
         comparison = compare_on_population(robot, humans, rng, labels)
         exact = {v.name: v for v in comparison.population}
@@ -69,14 +72,15 @@ def population_comparison(alpha: Sequence[float], cubes: Sequence[int], ratios: 
 
 
 def gain_grid(cubes: Sequence[int], ratios: Sequence[float], pass_times: Sequence[float], concentration: float = 10.0,
-              horizon: int = 60, models: Sequence[Any] | None = None, log: Callable[[str], Any] | None = None) -> list[dict[str, Any]]:
+              horizon: int = 60, models: Sequence[Any] | None = None, log: Callable[[str], Any] | None = None,
+              human_time: float = 15.0, robot_pass_time: float = 0.0) -> list[dict[str, Any]]:
     """For each configuration and grid point: the exact values (P_H) of the Bayes-adaptive and
     the posterior-mean robots on the point's population, the gain (s and %) and the brackets'
     widths. The posterior-mean robot's plans are shared by the points of a configuration (they
     depend on the estimate, not on the prior)."""
     models = list(paper_grid() if models is None else models)
     rows = []
-    for labels, task in _configurations(cubes, ratios, pass_times):
+    for labels, task in _configurations(cubes, ratios, pass_times, human_time, robot_pass_time):
         continuation = None
         for m in models:
             prior = grid_population(m.i1, m.i2, concentration)
