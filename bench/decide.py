@@ -1,44 +1,103 @@
-"""Decision speed of the assembly robot through the public API (issue 2's target: < 20 us per
-decision in-process). Two figures:
+"""Decision speed through the public API (not a test: the numbers depend on the machine). Run
+from the repository root: ``python bench/decide.py``; it ends with one JSON line.
 
-* ``decide_us``: one decision by a robot already set up for its task and case (the per-turn
-  cost in a session: the iteration is the same every turn, Sec. 5.1.2);
-* ``setup_us``: building a robot from scratch (utility profile, PIEF tree, backward induction
-  for the three human actions; for C3 also the C1 and C2 tables and Eq. 15), then one decision:
-  the cost when the human model changes every turn (an adaptive robot).
+* ``framework_us``: the framework's own path, ``decision_function("pief", "spe").decide(
+  iteration, metrics, given={"human": h})`` on Figure 4's iteration (t_h = 20 s, t_r = 60 s),
+  as a robot meets it every turn (Sec. 5.1.2: the same iteration, so the tree and its
+  solution are looked up); ``framework_cold_us`` the same with the caches emptied before every
+  call (utilities f_u, tree and backward induction from scratch); ``framework_solve_us`` the
+  backward induction alone on the tree in array form;
+* ``decide_us_C*``: one decision of a robot already set up (``robot(...).decide(h)``);
+* ``setup_us_C*``: a robot for a new human model, then one decision: ``robot(case, durations,
+  HumanModel(...)).decide("g")`` with a model never seen before at every call (C3 computes
+  Eq. 15 from the C1 and C2 decisions and takes C1's or C2's table; C1 and C2 read no model).
 
-Run from the repository root: ``python bench/decide.py``; it ends with one JSON line.
+Times are CPU time (``time.process_time``: the machine may be shared), per call, the median of
+7 repetitions (and the minimum). The machine's load is printed with them.
 """
 
 from __future__ import annotations
 
 import json
+import os
+import statistics
+import sys
+import time
 import timeit
 
+import numpy as np
+
+from hrcopt import decision_function
+from hrcopt.core.utility import UTILITY_TABLES
 from hrcopt.humans import HumanModel
-from hrcopt.tasks.assembly import Durations, robot
+from hrcopt.methods.extensive import TREES
+from hrcopt.metrics import C1, C2
+from hrcopt.strategies import SubgamePerfect
+from hrcopt.tasks.assembly import AssemblyTask, Durations, robot
+
+FIG4 = Durations((20, 0, 20), (60, 0, 60))
 
 
-def per_call_us(stmt, number: int) -> float:
-    return min(timeit.repeat(stmt, number=number, repeat=5)) / number * 1e6
+def per_call_us(fn, number: int, repeat: int = 7) -> tuple[float, float]:
+    runs = [t / number * 1e6 for t in timeit.repeat(fn, number=number, repeat=repeat, timer=time.process_time)]
+    return round(statistics.median(runs), 3), round(min(runs), 3)
 
 
-def main() -> None:
+def fresh_models(n: int, seed: int = 7) -> list[HumanModel]:
+    """``n`` distinct human models (I1, I2) on a 1e-6 grid, none of them seen before."""
+    rng = np.random.default_rng(seed)
+    seen: set[tuple[float, float]] = set()
+    out = []
+    while len(out) < n:
+        i1, i2 = (round(float(x), 6) for x in rng.uniform(0.05, 0.5, size=2))
+        if (i1, i2) not in seen:
+            seen.add((i1, i2))
+            out.append(HumanModel(i1, i2))
+    return out
+
+
+def main() -> int:
+    d = decision_function("pief", "spe")
+    iteration = AssemblyTask(FIG4).iteration()
+    result: dict[str, float | str | int] = {}
+    for name, metrics in (("C1", C1), ("C2", C2)):
+        for h in "gwb":
+            d.decide(iteration, metrics, {"human": h})
+    med, low = per_call_us(lambda: d.decide(iteration, C2, {"human": "g"}), 100_000)
+    result["framework_us"], result["framework_min_us"] = med, low
+
+    def cold():
+        UTILITY_TABLES.clear()
+        TREES.clear()
+        return d.decide(iteration.with_state(None), C2, {"human": "g"})
+
+    result["framework_cold_us"] = per_call_us(cold, 2_000)[0]
+    tree = d.game(iteration, C2)
+
+    def solve():
+        tree.arrays.memo.clear()
+        return SubgamePerfect().solve(tree, {"human": "g"})
+
+    result["framework_solve_us"] = per_call_us(solve, 5_000)[0]
+    assert cold() == d.decide(iteration, C2, {"human": "g"}) == solve()
+
     durations = Durations((20, 0, 20), (60, 20, 60))
     model = HumanModel(0.6, 0.2)
-    agents = {case: robot(case, durations, model if case == "C3" else None) for case in ("C1", "C2", "C3")}
-    actions = ("g", "w", "b")
-    result = {}
-    for case, agent in agents.items():
-        agent.decide("g")
-        result[f"decide_us_{case}"] = round(per_call_us(lambda: [agent.decide(a) for a in actions], 20_000) / 3, 3)
-    result["setup_us_C2"] = round(per_call_us(lambda: robot("C2", durations).decide("g"), 200), 1)
-    result["setup_us_C3"] = round(per_call_us(lambda: robot("C3", durations, model).decide("g"), 200), 1)
-    result["decide_us"] = max(result[f"decide_us_{c}"] for c in agents)
+    for case in ("C1", "C2", "C3"):
+        agent = robot(case, durations, model if case == "C3" else None)
+        result[f"decide_us_{case}"] = round(per_call_us(lambda: [agent.decide(a) for a in "gwb"], 50_000)[0] / 3, 3)
+    robot("C3", durations, model).decide("g")
+    number, repeat = 2_000, 7
+    for case in ("C1", "C2", "C3"):
+        models = iter(fresh_models(number * repeat, seed={"C1": 1, "C2": 2, "C3": 3}[case]))
+        result[f"setup_us_{case}"] = per_call_us(lambda: robot(case, durations, next(models)).decide("g"), number, repeat)[0]
+    result["load_average"] = round(os.getloadavg()[0], 2)
+    result["cpus"] = os.cpu_count()
     for key, value in result.items():
-        print(f"{key:>14}: {value} us")
-    print(json.dumps(result))
+        print(f"{key:>20}: {value}", file=sys.stderr)
+    print(json.dumps(result), flush=True)
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

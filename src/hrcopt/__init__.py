@@ -15,28 +15,48 @@ The decision function d_{M,S} (Eq. 6) combines a method M and a strategy S, pick
 
 from __future__ import annotations
 
-from hrcopt.core import (
-    Action,
-    ActionProfile,
-    Agent,
-    DecisionFunction,
-    Iteration,
-    MetricSet,
-    UtilityFunction,
-    UtilityProfile,
-    WeightedReward,
-)
+from typing import TYPE_CHECKING, Any
+
 from hrcopt.errors import HrcoptError
-from hrcopt.humans import HumanModel
-from hrcopt.methods import get_method, register_method
-from hrcopt.strategies import get_strategy, register_strategy
 
 __version__ = "0.1.0"
+
+#: What ``hrcopt`` offers at the top, imported on first use (a command line that only prints
+#: its help does not load numpy).
+_LAZY = {
+    "Action": "hrcopt.core", "ActionProfile": "hrcopt.core", "Agent": "hrcopt.core", "DecisionFunction": "hrcopt.core",
+    "Iteration": "hrcopt.core", "MetricSet": "hrcopt.core", "UtilityFunction": "hrcopt.core",
+    "UtilityProfile": "hrcopt.core", "WeightedReward": "hrcopt.core", "HumanModel": "hrcopt.humans",
+    "get_method": "hrcopt.methods", "register_method": "hrcopt.methods", "get_strategy": "hrcopt.strategies",
+    "register_strategy": "hrcopt.strategies",
+}
+
+if TYPE_CHECKING:  # pragma: no cover
+    from hrcopt.core import (Action, ActionProfile, Agent, DecisionFunction, Iteration, MetricSet, UtilityFunction,
+                             UtilityProfile, WeightedReward)
+    from hrcopt.humans import HumanModel
+    from hrcopt.methods import get_method, register_method
+    from hrcopt.strategies import get_strategy, register_strategy
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'hrcopt' has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
 
 
 def decision_function(method: str = "pief", strategy: str = "spe", utility: UtilityFunction | None = None) -> DecisionFunction:
     """d_{M,S} (Eq. 6) from a method name ('pief', 'normal-form', ...) and a strategy name
     ('spe', 'nash', 'dominance', 'pareto', 'stackelberg', ...)."""
+    from hrcopt.core import DecisionFunction, UtilityFunction
+    from hrcopt.methods import get_method
+    from hrcopt.strategies import get_strategy
+
     return DecisionFunction(get_method(method), get_strategy(strategy), utility or UtilityFunction())
 
 

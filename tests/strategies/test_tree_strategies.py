@@ -9,7 +9,7 @@ import itertools
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from hrcopt import decision_function
@@ -50,13 +50,14 @@ def rounded(vectors):
     return {tuple(round(float(x), 9) for x in v) for v in vectors}
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
 @given(small_trees())
 def test_tree_pareto_is_the_pareto_set_of_the_induced_normal_form(tree):
     """The Pareto-optimal outcomes found on the tree are exactly the payoff vectors of the
     Pareto-optimal cells of the induced normal form (its plan profiles), and the profiles
     listed are the same."""
     nf = induced_normal_form(tree)
+    assume(nf.payoffs.size // len(tree.agents) <= 5_000)  # the pairwise test on the normal form stays quick
     cells = pareto_cells(nf)
     assert rounded(v for v, _ in pareto_outcomes(tree.arrays)) == rounded(nf.payoffs[c] for c in cells)
     on_tree = Pareto().solve(tree)

@@ -18,12 +18,17 @@ import typer
 
 from hrcopt.errors import HrcoptError
 
+#: Help texts are plain click formatting: typer's rich formatting imports rich (tens of
+#: milliseconds at every ``hrcopt --help``) for no information the plain text lacks.
+PLAIN_HELP = None
+
 app = typer.Typer(
     name="hrcopt",
     help="Human-robot collaboration decision-making with changeable performance metrics.",
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    rich_markup_mode=PLAIN_HELP,
 )
 
 #: One name for the human model's parameters everywhere (Sec. 5.4.1: P(g) = I1, P(w) = I2).
@@ -170,10 +175,34 @@ def _flags_as_flags(command: Any) -> None:
         _flags_as_flags(sub)
 
 
+_ABBREVIATIONS = ("Eq.", "Eqs.", "Sec.", "Fig.", "e.g.", "i.e.", "vs.")
+
+
+def _first_sentence(text: str, limit: int = 90) -> str:
+    """The help's first sentence, where a period after Eq., Sec., e.g. ... does not end it."""
+    words = " ".join(text.split()).split(" ")
+    out: list[str] = []
+    for word in words:
+        out.append(word)
+        if word.endswith(".") and not word.endswith(_ABBREVIATIONS):
+            break
+    sentence = " ".join(out)
+    return sentence if len(sentence) <= limit else sentence[: limit - 3].rstrip() + "..."
+
+
+def _short_helps(command: Any) -> None:
+    """The command list shows each command's first sentence whole (click cuts at "Eq.")."""
+    for sub in getattr(command, "commands", {}).values():
+        if getattr(sub, "short_help", None) is None and getattr(sub, "help", None):
+            sub.short_help = _first_sentence(sub.help)
+        _short_helps(sub)
+
+
 def cli_command() -> Any:
     """The click command of the whole app (what ``hrcopt`` runs)."""
     command = typer.main.get_command(app)
     _flags_as_flags(command)
+    _short_helps(command)
     return command
 
 

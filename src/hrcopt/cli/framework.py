@@ -6,10 +6,6 @@ from __future__ import annotations
 import typer
 
 from hrcopt.cli.app import I1_HELP, I2_HELP, app, emit_json
-from hrcopt.humans import HumanModel
-from hrcopt.report.tree import tree_dot, tree_json, tree_text
-from hrcopt.metrics import get_metric_set
-from hrcopt.tasks.assembly import Durations, replay, robot
 
 CASE_HELP = ("The metric set: C1 (state of the art), C2 (Eq. 13, time), C3 (Eq. 14, needs --i1 --i2) or any registered "
              "one (hrcopt metrics).")
@@ -18,6 +14,10 @@ ROBOT_TIME_HELP = "Robot durations: one number (g and c; a wait takes 0 s) or th
 
 
 def _robot(case: str, human_time: str, robot_time: str, i1: float | None, i2: float | None):
+    from hrcopt.humans import HumanModel
+    from hrcopt.metrics import get_metric_set
+    from hrcopt.tasks.assembly import Durations, robot
+
     metrics = get_metric_set(case)
     durations = Durations(human_time.split(",") if isinstance(human_time, str) else human_time,
                           robot_time.split(",") if isinstance(robot_time, str) else robot_time)
@@ -89,6 +89,8 @@ def tree(
     if iterations is not None:
         _task_tree(iterations, human_time, robot_time, i1, i2, fmt, cubes, correction, weights, horizon)
         return
+    from hrcopt.report.tree import tree_dot, tree_json, tree_text
+
     agent = _robot(case, human_time, robot_time, i1, i2)
     solution = agent.decision.strategy.solve(agent.game)
     if fmt == "json":
@@ -103,9 +105,10 @@ def tree(
 def _task_tree(iterations: int, human_time: str, robot_time: str, i1: float | None, i2: float | None, fmt: str,
                cubes: int, correction: str, weights: str | None, horizon: str) -> None:
     from hrcopt.errors import InvalidGameError, InvalidProbabilityError
+    from hrcopt.humans import HumanModel
     from hrcopt.metrics import parse_weights
     from hrcopt.sim.optimal import whole_task_tree
-    from hrcopt.tasks.assembly import AssemblyTask
+    from hrcopt.tasks.assembly import AssemblyTask, Durations
 
     if fmt == "dot":
         raise InvalidGameError("--format dot draws one iteration's tree; a whole-task tree is printed as text or json")
@@ -149,6 +152,8 @@ def replay_command(
     as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
 ) -> None:
     """Play a given human sequence against the robot and print Table 3's rows."""
+    from hrcopt.tasks.assembly import replay
+
     agent = _robot(case, human_time, robot_time, i1, i2)
     rows = replay(agent, [a.strip() for a in human_actions.split(",") if a.strip()], cubes)
     total = sum(r.time for r in rows)

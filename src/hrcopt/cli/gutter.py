@@ -6,17 +6,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 import typer
 
-from hrcopt.cli.app import app, emit_json, output_folder
+from hrcopt.cli.app import PLAIN_HELP, app, emit_json, output_folder
 from hrcopt.errors import InvalidGameError, UnknownNameError
-from hrcopt.report.gutter import behaviour_figure, learning_curve_figure
-from hrcopt.strategies import Dominance
-from hrcopt.tasks.gutter import METHODS, METRIC_SETS, GutterTask, evaluate, get_metric_set, simulate_episode, train
 
 gutter_app = typer.Typer(help="The gutter-and-ball task of Sec. 3 (reinforcement learning, dominance).",
-                         no_args_is_help=True)
+                         no_args_is_help=True, rich_markup_mode=PLAIN_HELP)
 app.add_typer(gutter_app, name="gutter")
 
 EVALUATION_STARTS = (-0.4, -0.3, -0.2, -0.1, 0.1, 0.2, 0.3, 0.4)  # ball at rest, m from the centre
@@ -27,6 +23,12 @@ SHOWN_START = -0.4
 def run_training(method: str, metrics: str, episodes: int, seed: int, out: Path) -> dict:
     """Train under every metric set, evaluate each on the same starts
     and human draws, draw the figures; return the measured document."""
+    import numpy as np
+
+    from hrcopt.report.gutter import behaviour_figure, learning_curve_figure
+    from hrcopt.strategies import Dominance
+    from hrcopt.tasks.gutter import METHODS, METRIC_SETS, GutterTask, evaluate, get_metric_set, simulate_episode, train
+
     if method not in METHODS:
         raise UnknownNameError(f"unknown method {method!r}; expected one of {', '.join(METHODS)}")
     chosen = get_metric_set(metrics)

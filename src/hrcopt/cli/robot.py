@@ -12,12 +12,13 @@ from pathlib import Path
 
 import typer
 
-from hrcopt.cli.app import I1_HELP, I2_HELP, app, emit_json, output_file, output_folder
+from hrcopt.cli.app import I1_HELP, I2_HELP, PLAIN_HELP, app, emit_json, output_file, output_folder
 from hrcopt.errors import HrcoptError
 
-board_app = typer.Typer(help="The printed board: print it, render camera images of it.", no_args_is_help=True)
+board_app = typer.Typer(help="The printed board: print it, render camera images of it.", no_args_is_help=True,
+                        rich_markup_mode=PLAIN_HELP)
 robot_app = typer.Typer(help="Run the robot's side of a session (camera, perception, decision, speech and pointing).",
-                        no_args_is_help=True)
+                        no_args_is_help=True, rich_markup_mode=PLAIN_HELP)
 app.add_typer(board_app, name="board")
 app.add_typer(robot_app, name="robot")
 

@@ -12,14 +12,15 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import typer
 
 from hrcopt.cli.app import app, emit_json, output_file
 from hrcopt.errors import ScenarioError
-from hrcopt.metrics import CATALOGUE, REWARD_RULES
-from hrcopt.scenario import Scenario, load_scenario, shipped_scenarios
+
+if TYPE_CHECKING:  # pragma: no cover
+    from hrcopt.scenario import Scenario
 
 SCENARIO_HELP = "A scenario file (TOML), or the name of a shipped one (see `hrcopt scenarios`)."
 TASK_SCENARIO_HELP = ("A scenario file (TOML) with a [task] table, or the name of a shipped one (see `hrcopt scenarios`); "
@@ -78,6 +79,8 @@ def _assignments(text: str, option: str) -> dict[str, dict[str, float]]:
 def scenario_for_run(path: str, units: int | None = None, durations: str | None = None, behaviour: str | None = None,
                      iteration_time: float | None = None) -> Scenario:
     """The scenario file with the run's parameters (validated as the file is)."""
+    from hrcopt.scenario import load_scenario
+
     scenario = load_scenario(path)
     if not scenario.multi_turn:
         raise ScenarioError(f"{scenario.source}: task: expected a [task] table (units, flags, effects of the actions) to "
@@ -149,6 +152,8 @@ def run_command(
     as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
 ) -> None:
     """Make the decisions (Eq. 6) a scenario file describes, and run its simulation if it has one."""
+    from hrcopt.scenario import load_scenario
+
     s = load_scenario(scenario)
     doc = s.run()
     if as_json:
@@ -177,6 +182,8 @@ def run_command(
 @app.command("scenarios")
 def scenarios_command(as_json: bool = typer.Option(False, "--json", help="Print one JSON document.")) -> None:
     """List the scenario files shipped with hrcopt."""
+    from hrcopt.scenario import load_scenario, shipped_scenarios
+
     rows = []
     for name, path in shipped_scenarios().items():
         s = load_scenario(path)
@@ -191,6 +198,8 @@ def scenarios_command(as_json: bool = typer.Option(False, "--json", help="Print 
 @app.command("metrics")
 def metrics_command(as_json: bool = typer.Option(False, "--json", help="Print one JSON document.")) -> None:
     """The metric catalogue (Table 1 / Table S1) and the reward rules a scenario can name."""
+    from hrcopt.metrics import CATALOGUE, REWARD_RULES
+
     metrics = [{"name": m.name, "label": m.label, "task_types": list(m.task_types), "definition": m.definition,
                 "measurable": m.measurable, "better": m.better, "unit": m.unit} for m in CATALOGUE.values()]
     rules = [{"name": r.name, "description": r.description, "parameters": dict(r.parameters),
@@ -214,6 +223,7 @@ def export_efg_command(
 ) -> None:
     """Export the scenario's iteration tree (PIEF) to Gambit's .efg format."""
     from hrcopt.interop.gambit import to_efg
+    from hrcopt.scenario import load_scenario
 
     if output is not None:
         output_file(output, "--output")

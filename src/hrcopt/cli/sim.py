@@ -74,7 +74,7 @@ def simulate(
         return
     refuse_options(ctx, SCENARIO_OPTIONS, "a scenario file (hrcopt simulate SCENARIO.toml ...) for this option")
     from hrcopt.humans import HumanModel
-    from hrcopt.report.tables import published_frame, text_grid
+    from hrcopt.report.tables import published_table, text_grid
     from hrcopt.sim.engine import check_games
     from hrcopt.sim.sweep import run_sweep
 
@@ -98,7 +98,7 @@ def simulate(
         return
     mode = "exact" if exact else f"{games} paired games, seed {seed}"
     typer.echo(f"{config.label} ({mode})")
-    typer.echo(text_grid(published_frame(rows)), nl=False)
+    typer.echo(text_grid(published_table(rows)), nl=False)
 
 
 def _simulate_scenario(ctx: typer.Context, path: str, games: int, seed: int, exact: bool, metrics: str | None,

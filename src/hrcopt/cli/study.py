@@ -14,10 +14,11 @@ from pathlib import Path
 
 import typer
 
-from hrcopt.cli.app import I1_HELP, I2_HELP, app, emit_json, output_folder
+from hrcopt.cli.app import I1_HELP, I2_HELP, PLAIN_HELP, app, emit_json, output_folder
 from hrcopt.errors import HrcoptError, InvalidDurationError
 
-study_app = typer.Typer(help="Study data: export the tables, report Table 3 and Figure 5.", no_args_is_help=True)
+study_app = typer.Typer(help="Study data: export the tables, report Table 3 and Figure 5.", no_args_is_help=True,
+                        rich_markup_mode=PLAIN_HELP)
 app.add_typer(study_app, name="study")
 
 CASE_HELP = "The robot's case: C1 (state of the art), C2 (Eq. 13, the paper's study), C3 (Eq. 14, needs --i1 --i2)."

@@ -11,6 +11,7 @@ bounded amount of memory; it is safe to use from several threads.
 from __future__ import annotations
 
 import threading
+from collections import OrderedDict
 from collections.abc import Hashable
 from typing import Any
 
@@ -26,7 +27,7 @@ class BoundedCache:
         if size < 1:
             raise ValueError(f"a cache holds at least one entry, got size {size!r}")
         self.size = int(size)
-        self._data: dict[Hashable, Any] = {}
+        self._data: OrderedDict[Hashable, Any] = OrderedDict()  # drops its oldest entry in O(1)
         self._lock = threading.Lock()
 
     def get(self, key: Hashable) -> Any:
@@ -38,7 +39,7 @@ class BoundedCache:
         with self._lock:
             data = self._data
             if key not in data and len(data) >= self.size:
-                del data[next(iter(data))]
+                data.popitem(last=False)
             data[key] = value
         return value
 

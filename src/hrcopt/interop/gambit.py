@@ -75,9 +75,19 @@ def _fraction(f: Fraction) -> str:
     return str(f.numerator) if f.denominator == 1 else f"{f.numerator}/{f.denominator}"
 
 
-def to_efg(tree: GameTree, title: str = "hrcopt iteration", comment: str = "") -> str:
+def chance_numbers(probabilities: tuple[float, ...], exact: bool = True) -> list[str]:
+    """Chance probabilities as written in a file: exact fractions summing to exactly 1
+    (:func:`chance_fractions`, what Gambit checks), or, with ``exact=False``, decimals (what
+    OpenSpiel's reader takes: it parses a fraction's terms as 64-bit integers)."""
+    if exact:
+        return [_fraction(f) for f in chance_fractions(probabilities)]
+    return [repr(float(p)) for p in probabilities]
+
+
+def to_efg(tree: GameTree, title: str = "hrcopt iteration", comment: str = "", exact: bool = True) -> str:
     """The ``.efg`` text of a PIEF tree (any number of agents, chance nodes for stochastic
-    agents). Gambit numbers players from 1 in the order of ``tree.agents``."""
+    agents). Gambit numbers players from 1 in the order of ``tree.agents``. ``exact``: chance
+    probabilities as fractions (Gambit) or decimals (OpenSpiel), see :func:`chance_numbers`."""
     if not isinstance(tree, GameTree):
         raise InvalidGameError(f"to_efg expects a GameTree (method 'pief'), got {type(tree).__name__}")
     players = " ".join(_quote(a) for a in tree.agents)
@@ -99,7 +109,7 @@ def to_efg(tree: GameTree, title: str = "hrcopt iteration", comment: str = "") -
         if node.is_chance:
             assert node.probabilities is not None
             chance_sets += 1
-            branches = " ".join(f"{_quote(a)} {_fraction(p)}" for a, p in zip(node.actions, chance_fractions(node.probabilities)))
+            branches = " ".join(f"{_quote(a)} {p}" for a, p in zip(node.actions, chance_numbers(node.probabilities, exact)))
             lines.append(f'c {agent} {chance_sets} {label} {{ {branches} }} 0')
         else:
             infosets[node.agent] += 1
@@ -227,13 +237,14 @@ def read_efg(text: str) -> GameTree:
     return GameTree(tuple(players), root)
 
 
-def task_tree_efg(tree, p, cost, terminal=None, title: str = "hrcopt task tree") -> str:  # noqa: ANN001
+def task_tree_efg(tree, p, cost, terminal=None, title: str = "hrcopt task tree", exact: bool = True) -> str:  # noqa: ANN001
     """The ``.efg`` text of a whole-task tree (:class:`~hrcopt.methods.task_tree.TaskTree`):
     the task's robots are the players (numbered in the task's order), its humans chance nodes
     with the probabilities ``p``, and a terminal node's payoff, the same for every player, is
     minus the cost along its path (:meth:`TaskTree.path_costs`: the iterations' costs and the
     terminal value), so that maximising the payoff is minimising the cost. Nodes are written
-    depth first; information sets are numbered per player, one per node (perfect information)."""
+    depth first; information sets are numbered per player, one per node (perfect information);
+    ``exact`` as in :func:`to_efg`."""
     from hrcopt.methods.tabular import CHANCE, LEAF
 
     table = tree.table
@@ -261,8 +272,8 @@ def task_tree_efg(tree, p, cost, terminal=None, title: str = "hrcopt task tree")
         if kind[x] == CHANCE:
             row = chance_rows.get(n)
             if row is None:
-                fractions = chance_fractions(tuple(float(p[n, k]) for k in range(len(actions))))
-                row = chance_rows[n] = " ".join(f"{_quote(a)} {_fraction(f)}" for a, f in zip(actions, fractions))
+                numbers = chance_numbers(tuple(float(p[n, k]) for k in range(len(actions))), exact)
+                row = chance_rows[n] = " ".join(f"{_quote(a)} {x}" for a, x in zip(actions, numbers))
             chance_sets += 1
             lines.append(f'c "" {chance_sets} "" {{ {row} }} 0')
         else:
@@ -274,4 +285,4 @@ def task_tree_efg(tree, p, cost, terminal=None, title: str = "hrcopt task tree")
     return "\n".join(lines) + "\n"
 
 
-__all__ = ["efg_number", "infoset_label", "read_efg", "task_tree_efg", "to_efg", "write_efg"]
+__all__ = ["chance_numbers", "efg_number", "infoset_label", "read_efg", "task_tree_efg", "to_efg", "write_efg"]

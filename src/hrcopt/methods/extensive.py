@@ -15,6 +15,7 @@ from __future__ import annotations
 import itertools
 from collections.abc import Iterator
 from dataclasses import dataclass
+from typing import Any
 
 from hrcopt.core.memo import BoundedCache
 from hrcopt.core.profiles import UtilityProfile
@@ -76,11 +77,12 @@ class TreeArrays:
     (:class:`Decision`, :class:`Terminal`) is built from it on demand, and the other way round.
     A tree's solutions are memoised on its array form (``memo``): the tree is immutable."""
 
-    __slots__ = ("agents", "agent", "first", "actions", "probabilities", "utilities", "history", "memo")
+    __slots__ = ("agents", "agent", "first", "actions", "probabilities", "utilities", "history", "memo", "product")
 
     def __init__(self, agents: tuple[str, ...], agent: tuple[int, ...], first: tuple[int, ...],
                  actions: tuple[tuple[str, ...], ...], probabilities: tuple[tuple[float, ...] | None, ...],
-                 utilities: tuple[tuple[float, ...] | None, ...], history: tuple[History, ...]) -> None:
+                 utilities: tuple[tuple[float, ...] | None, ...], history: tuple[History, ...],
+                 product: ProductForm | None = None) -> None:
         self.agents = agents
         self.agent = agent
         self.first = first
@@ -89,6 +91,7 @@ class TreeArrays:
         self.utilities = utilities
         self.history = history
         self.memo: dict = {}
+        self.product = product
 
     @property
     def n_nodes(self) -> int:
@@ -157,6 +160,21 @@ class TreeArrays:
 
 
 @dataclass(frozen=True, eq=False)
+class ProductForm:
+    """The tree of an iteration in which agent j acts at depth j with the same actions whatever
+    came before (the tree of every action profile, Figure 4) as arrays, one per depth:
+    ``levels[j]`` the node numbers at depth j, ``sizes[j]`` the number of actions of agent j,
+    ``chance[j]`` its probabilities (None for a choice), ``leaves`` the utilities of the
+    leaves, shape (profiles, agents), left to right. Node x at depth j with local index
+    i = x - levels[j].start has children i * sizes[j] + a at depth j + 1."""
+
+    levels: tuple[range, ...]
+    sizes: tuple[int, ...]
+    chance: tuple[Any, ...]
+    leaves: Any
+
+
+@dataclass(frozen=True, eq=False)
 class _Shape:
     """The level-order numbering of an iteration's tree (agents acting in sequence, each with
     its own actions whatever came before: the tree of every action profile)."""
@@ -217,7 +235,10 @@ def iteration_arrays(iteration: Iteration, utilities: tuple[tuple[float, ...], .
     if len(utilities) != len(leaves):
         raise InvalidGameError(f"expected {len(leaves)} utility rows (one per action profile), got {len(utilities)}")
     values: tuple = (None,) * leaves.start + tuple(utilities)
-    return TreeArrays(iteration.agent_names, shape.agent, shape.first, shape.actions, tuple(probabilities), values, shape.history)
+    chance = tuple(probabilities[level.start] for level in shape.levels[:-1])
+    product = ProductForm(shape.levels, tuple(len(a) for a in sets), chance, utilities)
+    return TreeArrays(iteration.agent_names, shape.agent, shape.first, shape.actions, tuple(probabilities), values, shape.history,
+                      product)
 
 
 class GameTree:

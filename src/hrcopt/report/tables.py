@@ -2,21 +2,24 @@
 (a text grid), plus CSV and Parquet with machine-friendly column names.
 
 Every file is written to a temporary file in the same folder and then renamed, so an
-interrupted run never leaves a half-written table behind.
+interrupted run never leaves a half-written table behind. pandas is imported only to build
+the frames (CSV, Parquet); the text grid of a command's output needs none.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-
-import pandas as pd
+from typing import TYPE_CHECKING, Any
 
 from hrcopt.files import atomic_write
 from hrcopt.sim.result import PointResult
 
-__all__ = ["PUBLISHED_COLUMNS", "MACHINE_COLUMNS", "results_frame", "published_frame", "text_grid", "atomic_write",
-           "write_tables"]
+if TYPE_CHECKING:  # pragma: no cover
+    import pandas as pd
+
+__all__ = ["PUBLISHED_COLUMNS", "MACHINE_COLUMNS", "Table", "results_frame", "published_frame", "published_table",
+           "text_grid", "atomic_write", "write_tables"]
 
 #: The authors' column titles, in their order (results.txt, construction_game.py).
 PUBLISHED_COLUMNS = (
@@ -33,6 +36,8 @@ MACHINE_COLUMNS = (
 
 def results_frame(points: Sequence[PointResult]) -> pd.DataFrame:
     """One row per point, MACHINE_COLUMNS (min/max and games are empty for exact results)."""
+    import pandas as pd
+
     rows = [{
         "I1": p.i1, "I2": p.i2, "I3": round(p.i3, 10), "c3_mean": p.c3_mean, "c1_mean": p.c1_mean,
         "time_improvement": p.time_improvement, "human_error_reduction": p.human_error_reduction,
@@ -59,18 +64,36 @@ def _cell(value: object) -> str:
     return str(value)
 
 
-def published_frame(points: Sequence[PointResult]) -> pd.DataFrame:
+class Table:
+    """A table as plain rows: ``columns`` and ``rows`` (what :func:`text_grid` draws, like a
+    DataFrame's columns and rows)."""
+
+    def __init__(self, columns: Sequence[str], rows: Sequence[Sequence[Any]]) -> None:
+        self.columns = list(columns)
+        self.rows = [list(r) for r in rows]
+
+
+def published_table(points: Sequence[PointResult]) -> Table:
     """The authors' table: PUBLISHED_COLUMNS, one row per point ("I1 : 0.1 and I2 : 0.2")."""
     rows = [[f"I1 : {_label(p.i1)} and I2 : {_label(p.i2)}", p.c3_mean, p.c1_mean, p.time_improvement,
              p.human_error_reduction, p.c3_std, p.c1_std, p.c3_max, p.c3_min, p.c1_max, p.c1_min] for p in points]
-    return pd.DataFrame(rows, columns=list(PUBLISHED_COLUMNS))
+    return Table(PUBLISHED_COLUMNS, rows)
 
 
-def text_grid(frame: pd.DataFrame) -> str:
+def published_frame(points: Sequence[PointResult]) -> pd.DataFrame:
+    """:func:`published_table` as a DataFrame."""
+    import pandas as pd
+
+    table = published_table(points)
+    return pd.DataFrame(table.rows, columns=table.columns)
+
+
+def text_grid(frame: pd.DataFrame | Table) -> str:
     """A plain-text grid (the layout of the authors' results.txt): header row, then every row
-    framed by +---+ lines."""
+    framed by +---+ lines. ``frame``: a DataFrame or a :class:`Table`."""
     header = [str(c) for c in frame.columns]
-    body = [[_cell(v) for v in row] for row in frame.astype(object).itertuples(index=False, name=None)]
+    rows = frame.rows if isinstance(frame, Table) else frame.astype(object).itertuples(index=False, name=None)
+    body = [[_cell(v) for v in row] for row in rows]
     widths = [max(len(h), *(len(r[k]) for r in body)) if body else len(h) for k, h in enumerate(header)]
     rule = "+" + "+".join("-" * (w + 2) for w in widths) + "+"
 
@@ -87,7 +110,7 @@ def write_tables(points: Sequence[PointResult], folder: Path, stem: str) -> dict
     """Write ``stem``.txt (published grid), .csv and .parquet into ``folder``; return the paths."""
     folder = Path(folder)
     machine = results_frame(points)
-    grid = text_grid(published_frame(points))
+    grid = text_grid(published_table(points))
     return {
         "txt": atomic_write(folder / f"{stem}.txt", lambda p: p.write_text(grid, encoding="utf-8")),
         "csv": atomic_write(folder / f"{stem}.csv", lambda p: machine.to_csv(p, index=False)),

@@ -100,10 +100,12 @@ def _fast(policy: ReactionPolicy) -> int | None:
 
 
 def simulate_point(cubes: int, durations: Durations, model: HumanModel, games: int = 10_000, seed=1,
-                   policy: ReactionPolicy | None = None, baseline: ReactionPolicy | None = None) -> PointResult:
+                   policy: ReactionPolicy | None = None, baseline: ReactionPolicy | None = None,
+                   compiled: bool | None = None) -> PointResult:
     """Paired Monte Carlo of one point: ``policy`` (default: the framework's C3 robot for this
     human) against ``baseline`` (default: C1), ``games`` pairs, seeded by ``seed`` (int,
-    SeedSequence or Generator)."""
+    SeedSequence or Generator). ``compiled``: the paper's robots' games by the compiled kernel
+    or by numpy (:func:`~hrcopt.tasks.assembly.simulation.progressive_games`; the same numbers)."""
     cubes, durations, model = _check(cubes, durations, model)
     games = check_games(games)
     rng = as_generator(seed)
@@ -111,7 +113,7 @@ def simulate_point(cubes: int, durations: Durations, model: HumanModel, games: i
     baseline = case_policy("C1", cubes, durations) if baseline is None else baseline.with_cubes(cubes)
     ra, rb = _fast(policy), _fast(baseline)
     if ra is not None and rb is not None:
-        ta, tb, ratio = progressive_games(cubes, durations, model.as_array(), games, rng, ra, rb)
+        ta, tb, ratio = progressive_games(cubes, durations, model.as_array(), games, rng, ra, rb, compiled)
         first = (float(ta.mean()), float(ta.std()), float(ta.min()), float(ta.max()))
         second = (float(tb.mean()), float(tb.std()), float(tb.min()), float(tb.max()))
         return PointResult.from_stats(model.i1, model.i2, games, first, second, float(ratio.mean()))

@@ -25,6 +25,7 @@ from hrcopt.sim.engine import check_games
 from hrcopt.sim.points import PAPER_CUBES, PAPER_RATIOS, exact_batch, point_seed, simulate_point
 from hrcopt.sim.result import PointResult
 from hrcopt.tasks.assembly import Durations, check_cubes
+from hrcopt.tasks.assembly.simulation import COMPILED_ABOVE
 
 __all__ = [
     "PAPER_RATIOS", "PAPER_CUBES", "Configuration", "SweepResult", "ClusterError", "paper_configurations",
@@ -109,13 +110,20 @@ class SweepResult:
 
 
 def run_configuration(config: Configuration, models: Sequence[HumanModel], games: int | None, seed: int,
-                      exact: bool = False, threads: int = 1) -> tuple[PointResult, ...]:
-    """All points of one configuration (the unit of work sent to a Dask worker)."""
+                      exact: bool = False, threads: int = 1, compiled: bool | None = None) -> tuple[PointResult, ...]:
+    """All points of one configuration (the unit of work sent to a Dask worker). ``compiled``:
+    the paper's robots' games by the compiled kernel (a sweep of many configurations) or by
+    numpy (one configuration: loading numba would cost more than it saves); None: by size."""
     if exact:
         n = len(models)
         return tuple(exact_batch([config.cubes] * n, [config.durations] * n, list(models)))
+    if compiled is None:
+        compiled = games is not None and len(models) * games > COMPILED_ABOVE
+    if not compiled:
+        threads = 1  # numpy's games hold the GIL for most of their small operations: threads slow them down
     def one(k: int) -> PointResult:
-        return simulate_point(config.cubes, config.durations, models[k], games, point_seed(seed, config.cubes, config.durations, k))
+        return simulate_point(config.cubes, config.durations, models[k], games, point_seed(seed, config.cubes, config.durations, k),
+                              compiled=compiled)
     if threads <= 1:
         return tuple(one(k) for k in range(len(models)))
     with ThreadPoolExecutor(max_workers=threads) as pool:
@@ -210,8 +218,9 @@ def run_sweep(configurations: Sequence[Configuration] | None = None, models: Seq
                     done(config, tuple(rows[k * len(models):(k + 1) * len(models)]))
                     bar.advance(config.label)
             else:
+                compiled = len(configs) * len(models) * games_used > COMPILED_ABOVE
                 for config in configs:
-                    done(config, run_configuration(config, models, games_used, seed, exact, n_threads))
+                    done(config, run_configuration(config, models, games_used, seed, exact, n_threads, compiled))
                     bar.advance(config.label)
         else:
             _run_dask(configs, models, games_used, seed, exact, workers, cluster, timeout, done, bar)
@@ -233,7 +242,7 @@ def _run_dask(configs, models, games, seed, exact, workers, cluster, timeout, do
         client = _connect(cluster, timeout)
     try:
         with client.as_current():
-            futures = {client.submit(run_configuration, c, models, games, seed, exact, 1, pure=False): c for c in configs}
+            futures = {client.submit(run_configuration, c, models, games, seed, exact, 1, True, pure=False): c for c in configs}
             for future in as_completed(list(futures)):
                 config = futures[future]
                 done(config, future.result())

@@ -143,40 +143,44 @@ def _outcomes(node: Node) -> list[tuple[tuple[float, ...], History, bool]]:
 
 
 # -- the array form ----------------------------------------------------------------------------
-def backward_induction(arrays: TreeArrays) -> tuple[list[tuple[float, ...]], list[int]]:
+def backward_induction(arrays: TreeArrays) -> tuple[list[tuple[float, ...]], list[int], list[bool]]:
     """Backward induction over a tree in array form, every node at once (children are numbered
     after their parent, so one pass from the last node to the root): the value of every node
     under the chosen plan (the first maximising action of the acting agent, Eq. 9, at a
-    choice node; the expectation at a chance node) and the chosen slot at every choice node
-    (-1 elsewhere). Memoised on the tree."""
+    choice node; the expectation at a chance node), the chosen slot at every choice node (-1
+    elsewhere) and whether a tie at the maximum lies at or below the node (then
+    :func:`spe_outcomes` lists the equilibria; otherwise the subgame has one). Memoised on the
+    tree."""
     found = arrays.memo.get("backward-induction")
     if found is not None:
         return found
     agent, first, actions, probabilities, utilities = arrays.agent, arrays.first, arrays.actions, arrays.probabilities, arrays.utilities
     n = len(agent)
-    k = len(arrays.agents)
+    k = range(len(arrays.agents))
     values: list = [None] * n
     choice = [-1] * n
+    tie = [False] * n
     for x in range(n - 1, -1, -1):
         a = agent[x]
         if a < 0:
             values[x] = utilities[x]
             continue
         f = first[x]
-        kids = values[f: f + len(actions[x])]
+        m = len(actions[x])
+        kids = values[f: f + m]
         probs = probabilities[x]
-        if probs is not None:
-            values[x] = tuple(sum(p * v[i] for p, v in zip(probs, kids)) for i in range(k))
+        if probs is not None:  # a chance node is one outcome, its lottery: ties below do not count
+            values[x] = tuple(sum(p * v[i] for p, v in zip(probs, kids)) for i in k)
             continue
         own = [v[a] for v in kids]
         top = max(own) - TOL
-        c = 0
-        while own[c] < top:
-            c += 1
+        near = [j for j in range(m) if own[j] >= top]
+        c = near[0]
         choice[x] = c
         values[x] = kids[c]
-    arrays.memo["backward-induction"] = (values, choice)
-    return values, choice
+        tie[x] = len(near) > 1 or any(tie[f: f + m])
+    arrays.memo["backward-induction"] = found = (values, choice, tie)
+    return found
 
 
 def spe_outcomes(arrays: TreeArrays, node: int, values: list[tuple[float, ...]]) -> list[tuple[tuple[float, ...], int]]:
@@ -209,8 +213,85 @@ def spe_outcomes(arrays: TreeArrays, node: int, values: list[tuple[float, ...]])
     return outs[node]
 
 
+def product_induction(arrays: TreeArrays) -> tuple[list[np.ndarray], list[np.ndarray | None], list[np.ndarray]]:
+    """Backward induction over an iteration's tree (:class:`~hrcopt.methods.extensive.ProductForm`),
+    vectorised a depth at a time: per depth j, the value of every node (shape (nodes, agents)),
+    the chosen slot at a choice depth (None at a chance depth) and whether a tie at the maximum
+    lies at or below the node (then :func:`spe_outcomes` lists the equilibria; otherwise the
+    subgame has one). The same arithmetic as :func:`backward_induction`, in the same order.
+    Memoised on the tree."""
+    found = arrays.memo.get("product-induction")
+    if found is not None:
+        return found
+    form = arrays.product
+    depth = len(form.sizes)
+    k = len(arrays.agents)
+    leaves = np.asarray(form.leaves, dtype=float).reshape(-1, k)
+    values: list = [None] * depth + [leaves]
+    choices: list = [None] * depth
+    ties: list = [None] * depth + [np.zeros(leaves.shape[0], dtype=bool)]
+    for j in range(depth - 1, -1, -1):
+        m = form.sizes[j]
+        below = values[j + 1].reshape(-1, m, k)
+        probs = form.chance[j]
+        if probs is not None:
+            total = np.zeros((below.shape[0], k))
+            for a, pa in enumerate(probs):
+                total = total + pa * below[:, a, :]
+            values[j] = total
+            ties[j] = np.zeros(below.shape[0], dtype=bool)  # a chance node is one outcome: its lottery
+            continue
+        own = below[:, :, j]
+        near = own >= (own.max(axis=1) - TOL)[:, None]
+        chosen = near.argmax(axis=1)
+        values[j] = below[np.arange(below.shape[0]), chosen]
+        choices[j] = chosen
+        ties[j] = (near.sum(axis=1) > 1) | ties[j + 1].reshape(-1, m).any(axis=1)
+    arrays.memo["product-induction"] = found = (values, choices, ties)
+    return found
+
+
+def _product_solution(name: str, arrays: TreeArrays, node: int) -> Solution:
+    form = arrays.product
+    values, choices, ties = product_induction(arrays)
+    depth = len(form.sizes)
+    j = next(d for d, level in enumerate(form.levels) if node in level)
+    local = node - form.levels[j].start
+    agents, history = arrays.agents, arrays.history
+    d, i = j, local
+    while d < depth and choices[d] is not None:
+        i = i * form.sizes[d] + int(choices[d][i])
+        d += 1
+    profile = ActionProfile(agents, history[form.levels[d].start + i]) if d == depth else None
+    if not ties[j][local]:
+        alternatives: tuple[ActionProfile, ...] = (profile,) if profile is not None else ()
+    else:
+        flat, _, _ = backward_induction(arrays)
+        alternatives = tuple(dict.fromkeys(
+            ActionProfile(agents, history[e]) for _, e in spe_outcomes(arrays, node, flat)
+            if arrays.agent[e] < 0 and len(history[e]) == len(agents)))
+    plan: dict[History, str] = {}
+    span = 1
+    for d in range(j, depth):
+        if choices[d] is not None:
+            start, names = form.levels[d].start, arrays.actions[form.levels[d].start]
+            lo = local * span
+            for x, c in enumerate(choices[d][lo: lo + span].tolist(), start + lo):
+                plan[history[x]] = names[c]
+        span *= form.sizes[d]
+    return Solution(name, profile, tuple(float(v) for v in values[j][local]), alternatives, plan)
+
+
+#: Iteration trees with more nodes than this are solved a depth at a time with numpy
+#: (:func:`product_induction`); smaller ones node by node (:func:`backward_induction`), which
+#: costs less than numpy's call overhead.
+VECTORISE_ABOVE = 150
+
+
 def _spe_solution(name: str, arrays: TreeArrays, node: int) -> Solution:
-    values, choice = backward_induction(arrays)
+    if arrays.product is not None and arrays.n_nodes > VECTORISE_ABOVE:
+        return _product_solution(name, arrays, node)
+    values, choice, tie = backward_induction(arrays)
     agent, first, probabilities, history = arrays.agent, arrays.first, arrays.probabilities, arrays.history
     n_agents = len(arrays.agents)
     x = node
@@ -218,9 +299,13 @@ def _spe_solution(name: str, arrays: TreeArrays, node: int) -> Solution:
         x = first[x] + choice[x]
     agents = arrays.agents
     profile = ActionProfile(agents, history[x]) if agent[x] < 0 and len(history[x]) == n_agents else None
-    alternatives = tuple(dict.fromkeys(
-        ActionProfile(agents, history[e]) for _, e in spe_outcomes(arrays, node, values)
-        if agent[e] < 0 and len(history[e]) == n_agents))
+    if not tie[node]:
+        alternatives: tuple[ActionProfile, ...] = (profile,) if profile is not None else ()
+    else:
+        alternatives = tuple(dict.fromkeys(
+            ActionProfile(agents, history[e]) for _, e in spe_outcomes(arrays, node, values)
+            if agent[e] < 0 and len(history[e]) == n_agents))
     actions = arrays.actions
-    plan = {history[y]: actions[y][choice[y]] for y in arrays.subtree(node) if choice[y] >= 0}
+    nodes = range(arrays.n_nodes) if node == 0 else arrays.subtree(node)
+    plan = {history[y]: actions[y][choice[y]] for y in nodes if choice[y] >= 0}
     return Solution(name, profile, tuple(float(v) for v in values[node]), alternatives, plan)

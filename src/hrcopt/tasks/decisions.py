@@ -61,12 +61,16 @@ class FrameworkRobot:
         """The robot's index in the iteration's order."""
         if self.agent is not None:
             return iteration.index(self.agent)
+        found = self._cache.get(("position", iteration.structure))
+        if found is not None:
+            return found
         robots = [i for i, a in enumerate(iteration.agents) if a.kind == "robot"]
         if len(robots) != 1:
             raise InvalidGameError(
                 f"the iteration has {len(robots)} robot agents ({', '.join(iteration.agents[i].name for i in robots) or 'none'}); "
                 "give the robot's agent name"
             )
+        self._cache[("position", iteration.structure)] = robots[0]
         return robots[0]
 
     def behaviour(self, state: Any, iteration: Iteration) -> dict[str, dict[str, float]]:
@@ -95,7 +99,7 @@ class FrameworkRobot:
         base = state.iteration()
         behaviour = self.behaviour(state, base)
         key = ("iteration", base, tuple((k, tuple(v.items())) for k, v in behaviour.items()))
-        found = self._cache.get(key)
+        found = self._cache.get(key) if self._cache else None
         if found is not None:
             return found if not self.decision.plans_ahead else _with_state(found, state)
         iteration = base.with_behaviour(behaviour) if behaviour else base

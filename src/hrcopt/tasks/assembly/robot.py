@@ -15,13 +15,14 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 from hrcopt.core.decision import DecisionFunction
+from hrcopt.core.memo import BoundedCache
 from hrcopt.core.task import by_agent, play_task, replay as replaying
 from hrcopt.core.utility import Iteration, MetricSet
 from hrcopt.errors import InvalidGameError, UnknownActionError
 from hrcopt.humans import HUMAN_ACTIONS, HumanModel
 from hrcopt.metrics import get_metric_set
 from hrcopt.tasks.assembly.rules import ROBOT_ACTIONS, Durations
-from hrcopt.tasks.assembly.task import AssemblyTask
+from hrcopt.tasks.assembly.task import AssemblyTask, check_cubes
 from hrcopt.tasks.decisions import PAPER_DECISION, FrameworkRobot
 
 
@@ -58,7 +59,8 @@ class AssemblyRobot:
     decision: DecisionFunction = PAPER_DECISION
 
     def __post_init__(self) -> None:
-        self.iteration  # noqa: B018 - a metric set that needs the human model fails here, not at the first turn
+        if self.case.quantities or self.decision.plans_ahead:
+            self.iteration  # noqa: B018 - a metric set that needs the human model fails here, not at the first turn
 
     @cached_property
     def framework(self) -> FrameworkRobot:
@@ -73,6 +75,8 @@ class AssemblyRobot:
     @property
     def quantities(self) -> dict[str, float]:
         """The quantities the case reads (t_C1 and t_C2 of Eq. 15 for C3; none for C1, C2)."""
+        if not self.case.quantities and "iteration" not in self.__dict__:
+            return {}
         return dict(self.iteration.quantities)
 
     @cached_property
@@ -80,48 +84,64 @@ class AssemblyRobot:
         return self.decision.game(self.iteration, self.case)
 
     @cached_property
-    def _decisions(self) -> dict[str, RobotDecision]:
+    def _reactions(self) -> tuple[dict[str, str], tuple[tuple[float, ...], ...]]:
+        """The robot's action after each human action, and Eq. 12's utilities of every (human,
+        robot) profile."""
         board = self.task.initial_state()
-        iteration = self.iteration
         decision = self.decision
         if decision.plans_ahead:
+            iteration = self.iteration
             table = decision.utility.utility_table(iteration, self.case)
             solve = lambda h: self.framework.solution_in(iteration, {"human": h}, board)  # noqa: E731
         else:
             # the decision after the human's action does not involve its probabilities: one tree
-            # without them (shared by every human model), one memoised subgame per human action
-            seen = iteration.without_behaviour(("human",))
-            table = decision.utility.utility_table(seen, self.case)  # Eq. 12 of every (human, robot) profile
+            # without them (shared by every human model), one memoised subgame per human action;
+            # a case that reads no quantity does not need the model at all
+            seen = self.iteration.without_behaviour(("human",)) if self.case.quantities else board.iteration()
+            table = decision.utility.utility_table(seen, self.case)
             tree = decision.method.build(seen, self.case, decision.utility)
             solve = lambda h: decision.strategy.solve(tree, {"human": h})  # noqa: E731
-        quantities = self.quantities
-        name = self.case.name
-        out = {}
-        row = 0
-        for h in HUMAN_ACTIONS:
-            utilities = {r: table[row + k][1] for k, r in enumerate(ROBOT_ACTIONS)}
-            row += len(ROBOT_ACTIONS)
-            out[h] = RobotDecision(name, h, solve(h).profile["robot"], utilities, quantities)
-        return out
+        return {h: solve(h).profile["robot"] for h in HUMAN_ACTIONS}, table
+
+    def _decision(self, h: str) -> RobotDecision:
+        reactions, table = self._reactions
+        row = HUMAN_ACTIONS.index(h) * len(ROBOT_ACTIONS)
+        utilities = {r: table[row + k][1] for k, r in enumerate(ROBOT_ACTIONS)}
+        return RobotDecision(self.case.name, h, reactions[h], utilities, self.quantities)
 
     @property
     def reactions(self) -> dict[str, str]:
         """The reaction table: human action -> robot action."""
-        return {h: d.robot_action for h, d in self._decisions.items()}
+        return dict(self._reactions[0])
+
 
     def decide(self, human_action: str) -> RobotDecision:
         """The robot's decision after the human's action (Eq. 6 with the human's move given)."""
-        try:
-            return self._decisions[human_action]
-        except KeyError:
-            raise UnknownActionError(f"unknown human action {human_action!r}; expected one of {', '.join(HUMAN_ACTIONS)}") from None
+        cache = self.__dict__.get("_decided")
+        if cache is None:
+            cache = {}
+            object.__setattr__(self, "_decided", cache)
+        found = cache.get(human_action)
+        if found is None:
+            if human_action not in HUMAN_ACTIONS:
+                raise UnknownActionError(f"unknown human action {human_action!r}; expected one of {', '.join(HUMAN_ACTIONS)}")
+            found = cache[human_action] = self._decision(human_action)
+        return found
 
 
 def robot(case: str | MetricSet, durations: Durations | None = None, model: HumanModel | None = None,
           decision: DecisionFunction = PAPER_DECISION, cubes: int = 4) -> AssemblyRobot:
     """The assembly robot for a metric set, given by name ('C1', 'C2', 'C3' or any registered
-    one) or as a MetricSet."""
-    return AssemblyRobot(AssemblyTask(durations or Durations(), cubes), get_metric_set(case), model, decision)
+    one) or as a MetricSet. Robots of the same durations and puzzle share one task object."""
+    durations = durations or Durations()
+    key = (durations, check_cubes(cubes))
+    task = _TASKS.get(key)
+    if task is None:
+        task = _TASKS.put(key, AssemblyTask(durations, cubes))
+    return AssemblyRobot(task, get_metric_set(case), model, decision)
+
+
+_TASKS = BoundedCache(256)
 
 
 @dataclass(frozen=True)

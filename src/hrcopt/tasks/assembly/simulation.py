@@ -25,9 +25,9 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+import sys
 from functools import cached_property
 
-import numba
 import numpy as np
 
 from hrcopt.errors import InvalidGameError, UnknownActionError
@@ -35,7 +35,7 @@ from hrcopt.humans import HUMAN_ACTIONS
 from hrcopt.tasks.assembly.rules import ROBOT_ACTIONS, Durations
 from hrcopt.tasks.assembly.task import check_cubes
 
-__all__ = ["ReactionPolicy", "progressive_games"]
+__all__ = ["COMPILED_ABOVE", "ReactionPolicy", "progressive_games", "progressive_numpy"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -187,124 +187,18 @@ class ReactionPolicy:
 
 
 
-@numba.njit(cache=True, nogil=True)
-def _progressive_kernel(u, i1, i3, th, tr, r_g_a, r_g_b):  # pragma: no cover - compiled
-    """Play both games of every pair from one uniform per (game, slot).
-
-    A slot is the run b^k x (k b's, then x = g or w): P(k, x) = I3^k (I1 or I2). With
-    v = 1 - u in (0, 1], k = floor(log v / log I3) (v in (I3^(k+1), I3^k]) and, within that
-    interval, the position (v - I3^(k+1)) / (I3^k - I3^(k+1)) is uniform and independent of k:
-    x = g when it is <= I1 / (I1 + I2). For k = 0 this is plain inversion of (I3 | I1 | I2).
-    ``r_g_*``: the robot's answer to g (0 = g, 1 = w) of the policy (a) and the baseline (b);
-    w is answered by g and b by c. Returns per-game times of (a), of (b), and (a)'s N_he/N_ha.
-    """
-    games, width = u.shape
-    time_a = np.empty(games)
-    time_b = np.empty(games)
-    ratio_a = np.empty(games)
-    p = 1.0 - i3
-    log_i3 = np.log(i3) if i3 > 0.0 else -np.inf
-    q_g = i1 / p
-    by_log = i3 > 0.6  # E[b's per slot] = I3 / (1 - I3) > 1.5: invert by log
-    t_b = th[2] + tr[2]  # a human b answered by c
-    t_w = th[1] + tr[0]  # a human w answered by g
-    same = r_g_a == r_g_b  # the same policy plays the same stream: one game, twice
-    for i in range(games):
-        placed_a = 0
-        placed_b = 0
-        ta = 0.0
-        tb = 0.0
-        errors = 0
-        actions = 0
-        if same:
-            placed_b = width
-        for j in range(width):
-            if placed_a >= width and placed_b >= width:
-                break
-            v = 1.0 - u[i, j]
-            if v > i3:
-                nb = 0
-                good = v - i3 <= i1
-            else:
-                if by_log:
-                    nb = int(np.floor(np.log(v) / log_i3))
-                    hi = np.exp(nb * log_i3)
-                    if v > hi:  # rounding at an interval's edge
-                        nb -= 1
-                        hi = np.exp(nb * log_i3)
-                    lo = hi * i3
-                    if v <= lo:
-                        nb += 1
-                        hi, lo = lo, lo * i3
-                else:  # few b's expected: walk down the intervals
-                    nb = 1
-                    hi = i3
-                    lo = i3 * i3
-                    while v <= lo:
-                        nb += 1
-                        hi = lo
-                        lo = lo * i3
-                good = (v - lo) <= q_g * (hi - lo)
-            if placed_a < width:
-                ta += nb * t_b
-                errors += nb
-                actions += nb + 1
-                if good:
-                    placed_a += 1
-                    if placed_a >= width:
-                        ta += th[0]
-                    else:
-                        ta += th[0] + tr[r_g_a]
-                        if r_g_a == 0:
-                            placed_a += 1
-                else:
-                    ta += t_w
-                    placed_a += 1
-            if placed_b < width:
-                tb += nb * t_b
-                if good:
-                    placed_b += 1
-                    if placed_b >= width:
-                        tb += th[0]
-                    else:
-                        tb += th[0] + tr[r_g_b]
-                        if r_g_b == 0:
-                            placed_b += 1
-                else:
-                    tb += t_w
-                    placed_b += 1
-        time_a[i] = ta
-        time_b[i] = ta if same else tb
-        ratio_a[i] = errors / actions
-    return time_a, time_b, ratio_a
-
-
-@numba.njit(cache=True, nogil=True)
-def _summary(x):  # pragma: no cover - compiled
-    """mean, population std (two passes), min, max."""
-    n = x.size
-    s = 0.0
-    lo = x[0]
-    hi = x[0]
-    for v in x:
-        s += v
-        if v < lo:
-            lo = v
-        if v > hi:
-            hi = v
-    mean = s / n
-    ss = 0.0
-    for v in x:
-        ss += (v - mean) * (v - mean)
-    return mean, np.sqrt(ss / n), lo, hi
-
+#: Above this many games in one call, the compiled kernel (numba) plays them; below, numpy does,
+#: vectorised over the games: loading numba and its cached kernel costs more than those games.
+COMPILED_ABOVE = 1_000_000
 
 
 def progressive_games(cubes: int, durations: Durations, probabilities: np.ndarray, games: int, rng: np.random.Generator,
-                      r_g_a: int, r_g_b: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                      r_g_a: int, r_g_b: int, compiled: bool | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Paired games of two progressive policies (their answers to g: 0 = g, 1 = w), from one
     uniform per (game, slot): per-game times of the first and of the second, and the first's
-    N_he / N_ha. ``probabilities`` are (I1, I2, I3)."""
+    N_he / N_ha. ``probabilities`` are (I1, I2, I3). ``compiled``: play them with the numba
+    kernel (True), with numpy (False) or by size (None: numba above :data:`COMPILED_ABOVE`
+    games, or when it is loaded already); both do the same arithmetic."""
     cubes = check_cubes(cubes)
     u = rng.random((games, cubes))
     p = np.asarray(probabilities, dtype=float)
@@ -312,4 +206,86 @@ def progressive_games(cubes: int, durations: Durations, probabilities: np.ndarra
     i3 = float(p[2]) if p[2] > 1e-12 else 0.0
     th = np.asarray(durations.human, dtype=np.float64)
     tr = np.asarray(durations.robot, dtype=np.float64)
-    return _progressive_kernel(u, float(p[0]), i3, th, tr, r_g_a, r_g_b)
+    if compiled is None:
+        compiled = games > COMPILED_ABOVE or "hrcopt.tasks.assembly._kernel" in sys.modules
+    if compiled:
+        from hrcopt.tasks.assembly._kernel import progressive_kernel
+
+        return progressive_kernel(u, float(p[0]), i3, th, tr, r_g_a, r_g_b)
+    return progressive_numpy(u, float(p[0]), i3, th, tr, r_g_a, r_g_b)
+
+
+def progressive_numpy(u: np.ndarray, i1: float, i3: float, th: np.ndarray, tr: np.ndarray, r_g_a: int,
+                      r_g_b: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The compiled kernel's games (:func:`hrcopt.tasks.assembly._kernel.progressive_kernel`,
+    whose docstring says how a uniform gives a slot's b count and g or w), vectorised over the
+    games with numpy, slot by slot: the same operations in the same order, so the same numbers
+    (numpy's log and exp, used when I3 > 0.6, may round differently from the compiled ones in
+    the last bit, which can move a draw at the edge of an interval)."""
+    games, width = u.shape
+    p = 1.0 - i3
+    log_i3 = np.log(i3) if i3 > 0.0 else -np.inf
+    q_g = i1 / p
+    by_log = i3 > 0.6
+    t_b = th[2] + tr[2]
+    t_w = th[1] + tr[0]
+    same = r_g_a == r_g_b
+    placed_a = np.zeros(games, dtype=np.int32)
+    placed_b = np.full(games, width if same else 0, dtype=np.int32)
+    ta = np.zeros(games)
+    tb = np.zeros(games)
+    errors = np.zeros(games, dtype=np.int32)
+    actions = np.zeros(games, dtype=np.int32)
+    for j in range(width):
+        live_a = placed_a < width
+        live_b = placed_b < width
+        if not (live_a.any() or live_b.any()):
+            break
+        v = 1.0 - u[:, j]
+        nb = np.zeros(games, dtype=np.int32)
+        good = v - i3 <= i1
+        run = v <= i3
+        if run.any():
+            vr = v[run]
+            if by_log:
+                k = np.floor(np.log(vr) / log_i3).astype(np.int32)
+                hi = np.exp(k * log_i3)
+                over = vr > hi  # rounding at an interval's edge
+                k = np.where(over, k - 1, k)
+                hi = np.where(over, np.exp(k * log_i3), hi)
+                lo = hi * i3
+                under = vr <= lo
+                k = np.where(under, k + 1, k)
+                hi, lo = np.where(under, lo, hi), np.where(under, lo * i3, lo)
+            else:  # few b's expected: walk down the intervals (only the draws still walking)
+                k = np.ones(vr.size, dtype=np.int32)
+                hi = np.full(vr.size, i3)
+                lo = np.full(vr.size, i3 * i3)
+                walking = np.flatnonzero(vr <= lo)
+                while walking.size:
+                    k[walking] += 1
+                    hi[walking] = lo[walking]
+                    lo[walking] *= i3
+                    walking = walking[vr[walking] <= lo[walking]]
+            nb[run] = k
+            good[run] = (vr - lo) <= q_g * (hi - lo)
+        ta, placed_a, errors, actions = _slot(ta, placed_a, live_a, nb, good, width, t_b, t_w, th[0], tr[r_g_a], r_g_a,
+                                             errors, actions)
+        if not same:
+            tb, placed_b, _, _ = _slot(tb, placed_b, live_b, nb, good, width, t_b, t_w, th[0], tr[r_g_b], r_g_b)
+    return ta, (ta.copy() if same else tb), errors / actions
+
+
+def _slot(t, placed, live, nb, good, width, t_b, t_w, t_h, t_r, r_g, errors=None, actions=None):  # noqa: ANN001, ANN202
+    """One slot of every live game: nb b's (each answered by c), then g (answered by r_g) or w
+    (answered by g), as the compiled kernel plays it (one addition per game for each)."""
+    t = t + (nb * t_b) * live
+    if errors is not None:
+        errors = errors + nb * live
+        actions = actions + (nb + 1) * live
+    g = live & good
+    placed = placed + g
+    last = g & (placed >= width)
+    t = t + np.where(g, np.where(last, t_h, t_h + t_r), np.where(live, t_w, 0.0))
+    placed = placed + (g & ~last & (r_g == 0)) + (live & ~good)
+    return t, placed, errors, actions

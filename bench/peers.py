@@ -1,0 +1,301 @@
+"""The framework's decision path beside the field's tools, in one run (not a test: the numbers
+depend on the machine; compare the ratios). Run from the repository root with the ``bench``
+extra installed (``pip install -e ".[bench]"``; Gambit's ``pygambit`` builds from source):
+
+    python bench/peers.py [--random 20] [--seed 7]
+
+The same iteration trees (Sec. 4.1): Figure 4's (t_h = 20 s, t_r = 60 s, t = 80 s) under C1 and
+C2, the C3 tree with a human model (the human a chance node), and random trees of 2-4 agents
+with 2-5 actions (generic utilities, one agent in four a chance node), each built and solved by
+
+* hrcopt: ``decision_function("pief", "spe").decide(iteration, metrics)``, the framework path,
+  three ways: as a robot meets it (``decide``: the same inputs again, so the tree and its
+  solution are looked up), ``cold`` (utilities f_u, tree and backward induction from scratch:
+  the caches emptied before every call) and ``solve`` (backward induction alone on the tree in
+  array form); also the readable recursion over node objects (``readable``);
+* OpenSpiel (``pyspiel``): the tree loaded from its ``.efg`` text and solved by backward
+  induction over OpenSpiel's states (the load is in the time: it is how the tree reaches it);
+* nashpy: the induced normal form (two agents, at most 2,000 cells), its equilibria by vertex
+  enumeration; an equilibrium is subgame perfect or not;
+* Gambit (``pygambit``): the ``.efg`` text read and solved by ``logit_solve`` (its logit
+  quantal-response limit: the subgame-perfect equilibrium of a generic perfect-information
+  game; trees of at most 60 nodes: it takes seconds to minutes above).
+
+Answers compared: each tool's equilibrium (the action chosen at every node, or the outcome)
+against hrcopt's subgame-perfect one. Times are CPU time per call (``time.process_time``: the
+machine is shared; other jobs' load does not enter), the median of 7 repetitions, and the
+ratios to hrcopt's ``decide`` are printed. It ends with one JSON line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import itertools
+import json
+import os
+import statistics
+import sys
+import time
+import timeit
+
+import numpy as np
+
+from hrcopt import decision_function
+from hrcopt.core import Action, Agent, UtilityProfile
+from hrcopt.core.utility import UTILITY_TABLES, Iteration
+from hrcopt.interop.gambit import infoset_label, to_efg
+from hrcopt.methods import ExtensiveForm
+from hrcopt.methods.extensive import TREES, GameTree
+from hrcopt.methods.normal_form import induced_normal_form
+from hrcopt.metrics import C1, C2, C3
+from hrcopt.strategies import SubgamePerfect
+from hrcopt.tasks.assembly import AssemblyTask, Durations
+from hrcopt.tasks.decisions import FrameworkRobot
+from hrcopt.humans import HumanModel
+
+FIG4 = Durations((20, 0, 20), (60, 0, 60))
+#: Gambit's logit_solve follows a path of quantal-response equilibria: 0.02-0.03 s on Figure 4's
+#: tree, 2-120 s on the random trees of 85-421 nodes; it runs on trees of at most this many nodes.
+GAMBIT_NODES = 60
+SPE = decision_function("pief", "spe")
+
+
+def per_call_us(fn, repeat: int = 7) -> tuple[float, float]:
+    """(median, min) CPU microseconds per call: ``number`` calls per repetition so that one
+    repetition lasts about 20 ms."""
+    number = 1
+    while True:
+        t = timeit.timeit(fn, number=number, timer=time.process_time)
+        if t > 0.02 or number >= 1_000_000:
+            break
+        number *= 4 if t < 0.002 else 2
+    runs = [x / number * 1e6 for x in timeit.repeat(fn, number=number, repeat=repeat, timer=time.process_time)]
+    return statistics.median(runs), min(runs)
+
+
+class NoConstraint:
+    def task_progress(self, profile, agent):  # noqa: ANN001, ANN201
+        return 0.0
+
+
+class TableRule:
+    """A reward rule that is a table (random trees): R of agent i in a profile."""
+
+    quantities = ()
+
+    def __init__(self, table: dict) -> None:
+        self.table = table
+
+    def reward(self, profile, agent, progress, iteration):  # noqa: ANN001, ANN201
+        return self.table[profile.actions][agent]
+
+
+def random_case(rng: np.random.Generator, k: int):  # noqa: ANN201
+    """An iteration of 2-4 agents with 2-5 actions and generic utilities (U = R, the utility
+    form being R itself), an agent in four drawn by chance."""
+    from hrcopt.core.utility import MetricSet, UtilityFunction, WeightedReward
+
+    n = int(rng.integers(2, 5))
+    sizes = [int(rng.integers(2, 6)) for _ in range(n)]
+    agents = tuple(Agent(f"a{i}", "robot", tuple(Action(f"x{j}", 1.0) for j in range(m))) for i, m in enumerate(sizes))
+    behaviour = {}
+    for i, m in enumerate(sizes[:-1]):
+        if rng.random() < 0.25:
+            p = rng.dirichlet(np.ones(m))
+            behaviour[f"a{i}"] = {f"x{j}": float(x) for j, x in enumerate(p / p.sum())}
+    table = {combo: tuple(float(round(v, 3)) for v in rng.normal(size=n))
+             for combo in itertools.product(*(a.action_names for a in agents))}
+    metrics = MetricSet(f"random{k}", (WeightedReward(("random",), TableRule(table)),))
+    utility = UtilityFunction(lambda duration, progress, reward, t: reward)
+    iteration = Iteration(agents, NoConstraint(), 1.0, behaviour=behaviour)
+    return iteration, metrics, utility
+
+
+# -- OpenSpiel -------------------------------------------------------------------------------
+def openspiel_solve(text: str):  # noqa: ANN201
+    """Load the .efg text and solve it by backward induction over OpenSpiel's states: the root's
+    values and the chosen action label at every choice node (by history of labels)."""
+    import pyspiel
+
+    game = pyspiel.load_efg_game(text)
+    plan: dict[tuple[str, ...], str] = {}
+
+    def solve(state, history):  # noqa: ANN001, ANN202
+        if state.is_terminal():
+            return state.returns()
+        if state.is_chance_node():
+            total = None
+            for action, p in state.chance_outcomes():
+                v = solve(state.child(action), history + (state.action_to_string(pyspiel.PlayerId.CHANCE, action),))
+                total = [p * x for x in v] if total is None else [t + p * x for t, x in zip(total, v)]
+            return total
+        player = state.current_player()
+        best = best_value = None
+        for action in state.legal_actions():
+            label = state.action_to_string(player, action)
+            v = solve(state.child(action), history + (label,))
+            if best_value is None or v[player] > best_value[player] + 1e-12:
+                best, best_value = label, v
+        plan[history] = best
+        return best_value
+
+    return solve(game.new_initial_state(), ()), plan
+
+
+# -- nashpy ----------------------------------------------------------------------------------
+def nashpy_solve(tree: GameTree):  # noqa: ANN201
+    """The induced normal form and its equilibria by vertex enumeration (two agents): every
+    equilibrium of a nondegenerate game, the extreme ones of a degenerate game such as Figure 4's
+    (its support enumeration over supports of every size would try 7 x 2**27 pairs)."""
+    import nashpy
+
+    nf = induced_normal_form(tree)
+    A, B = nf.payoffs[..., 0], nf.payoffs[..., 1]
+    return nf, list(nashpy.Game(A, B).vertex_enumeration())
+
+
+def nashpy_answer(tree: GameTree, solution):  # noqa: ANN001, ANN201
+    nf, equilibria = nashpy_solve(tree)
+    plans = [dict(p) for p in nf.strategies[1]]
+    spe_plans = 0
+    found = False
+    for x, y in equilibria:
+        if np.count_nonzero(x > 1e-9) == 1 and np.count_nonzero(y > 1e-9) == 1:
+            row, col = int(np.argmax(x)), int(np.argmax(y))
+            profile = nf.action_profile((row, col))
+            if profile == solution.profile:
+                found = True
+            plan = {**dict(nf.strategies[0][row]), **plans[col]}
+            spe_plans += int(all(plan.get(h, a) == a for h, a in solution.plan.items()))
+    return {"equilibria": len(equilibria), "subgame_perfect": spe_plans, "has_the_spe_outcome": found}
+
+
+# -- Gambit ----------------------------------------------------------------------------------
+def gambit_solve(text: str):  # noqa: ANN201
+    import pygambit as gbt
+
+    game = gbt.read_efg(io.StringIO(text))
+    (eq,) = gbt.nash.logit_solve(game).equilibria
+    return game, eq
+
+
+def gambit_plan(game, eq, tree: GameTree):  # noqa: ANN001, ANN201
+    histories = {infoset_label(n.history): n.history for n in tree.H}
+    plan = {}
+    for player in game.players:
+        for infoset in player.infosets:
+            probabilities = [float(eq[a]) for a in infoset.actions]
+            plan[histories[infoset.label]] = list(infoset.actions)[int(np.argmax(probabilities))].label
+    return plan
+
+
+def available(module: str) -> bool:
+    try:
+        __import__(module)
+        return True
+    except ImportError:
+        return False
+
+
+def measure(name: str, iteration: Iteration, metrics, utility=None, given=None) -> dict:  # noqa: ANN001
+    d = SPE if utility is None else decision_function("pief", "spe", utility)
+    tree = d.game(iteration, metrics)
+    solution = d.decide(iteration, metrics)
+    row: dict = {"tree": name, "agents": len(tree.agents), "nodes": tree.arrays.n_nodes,
+                 "chance": any(p is not None for p in tree.arrays.probabilities)}
+
+    def cold():
+        UTILITY_TABLES.clear()
+        TREES.clear()
+        return d.decide(iteration.with_state(None), metrics)
+
+    def solve_only():
+        tree.arrays.memo.clear()
+        return SubgamePerfect().solve(tree)
+
+    readable_tree = GameTree(tree.agents, tree.root)
+    row["hrcopt_decide_us"] = round(per_call_us(lambda: d.decide(iteration, metrics))[0], 3)
+    if given:
+        row["hrcopt_decide_given_us"] = round(per_call_us(lambda: d.decide(iteration, metrics, given))[0], 3)
+    row["hrcopt_cold_us"] = round(per_call_us(cold)[0], 2)
+    row["hrcopt_solve_us"] = round(per_call_us(solve_only)[0], 2)
+    row["hrcopt_readable_us"] = round(per_call_us(lambda: SubgamePerfect().solve_readable(readable_tree))[0], 2)
+    assert cold() == solution and SubgamePerfect().solve_readable(readable_tree).plan == solution.plan
+    text = to_efg(tree)
+    if available("pyspiel"):
+        decimal = to_efg(tree, exact=False)  # OpenSpiel reads a fraction's terms as 64-bit integers
+        values, plan = openspiel_solve(decimal)
+        row["openspiel_us"] = round(per_call_us(lambda: openspiel_solve(decimal))[0], 2)
+        row["openspiel_agrees"] = bool(np.allclose(values, solution.utilities) and plan == dict(solution.plan))
+    if available("nashpy") and len(tree.agents) == 2:
+        shape = induced_normal_form(tree).shape
+        cells = int(np.prod(shape))
+        if min(shape) == 1:
+            row["nashpy"] = "skipped: one agent has a single plan (the other's best response is the answer)"
+        elif cells <= 2_000:
+            row["nashpy_us"] = round(per_call_us(lambda: nashpy_solve(tree), repeat=3)[0], 1)
+            row["nashpy"] = nashpy_answer(tree, solution)
+        else:
+            row["nashpy"] = f"skipped: the induced normal form has {cells} cells (more than 2000)"
+    if available("pygambit"):
+        if tree.arrays.n_nodes <= GAMBIT_NODES:
+            game, eq = gambit_solve(text)
+            row["gambit_us"] = round(per_call_us(lambda: gambit_solve(text), repeat=3)[0], 1)
+            row["gambit_agrees"] = gambit_plan(game, eq, tree) == dict(solution.plan)
+        else:
+            row["gambit"] = f"skipped: {tree.arrays.n_nodes} nodes (logit_solve takes seconds to minutes above {GAMBIT_NODES})"
+    for peer in ("openspiel", "nashpy", "gambit"):
+        if f"{peer}_us" in row:
+            row[f"{peer}_over_decide"] = round(row[f"{peer}_us"] / row["hrcopt_decide_us"], 1)
+            row[f"{peer}_over_cold"] = round(row[f"{peer}_us"] / row["hrcopt_cold_us"], 2)
+    return row
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--random", type=int, default=20, help="random trees (default 20)")
+    ap.add_argument("--seed", type=int, default=7, help="seed of the random trees (default 7)")
+    args = ap.parse_args(argv)
+    iteration = AssemblyTask(FIG4).iteration()
+    model = HumanModel(0.6, 0.2)
+    c3_iteration = FrameworkRobot(C3, humans={"human": model}).iteration(AssemblyTask(FIG4).initial_state())
+    rows = [measure("Figure 4, C1", iteration, C1, given={"human": "g"}),
+            measure("Figure 4, C2", iteration, C2, given={"human": "g"}),
+            measure("Figure 4, C3, human (0.6, 0.2) as chance", c3_iteration, C3, given={"human": "g"})]
+    rng = np.random.default_rng(args.seed)
+    for k in range(args.random):
+        it, metrics, utility = random_case(rng, k)
+        rows.append(measure(f"random {k}", it, metrics, utility))
+    for r in rows:
+        peers = "  ".join(f"{p} {r[p + '_us']:.1f} us ({r[p + '_over_decide']}x decide, {r[p + '_over_cold']}x cold)"
+                          for p in ("openspiel", "nashpy", "gambit") if p + "_us" in r)
+        print(f"{r['tree']:<42} nodes {r['nodes']:>5}  hrcopt decide {r['hrcopt_decide_us']:.2f} us, cold "
+              f"{r['hrcopt_cold_us']:.1f} us, solve {r['hrcopt_solve_us']:.1f} us, readable {r['hrcopt_readable_us']:.1f} us  "
+              f"{peers}", file=sys.stderr)
+    fig4 = rows[1]
+    randoms = rows[3:]
+
+    def med(key: str, among: list[dict]) -> float | None:
+        values = [r[key] for r in among if key in r]
+        return round(statistics.median(values), 2) if values else None
+
+    summary = {
+        "figure4_C2_decide_us": fig4["hrcopt_decide_us"], "figure4_C2_decide_given_us": fig4.get("hrcopt_decide_given_us"),
+        "figure4_C2_cold_us": fig4["hrcopt_cold_us"], "figure4_C2_openspiel_us": fig4.get("openspiel_us"),
+        "figure4_C2_openspiel_over_decide": fig4.get("openspiel_over_decide"),
+        "figure4_C2_openspiel_over_cold": fig4.get("openspiel_over_cold"),
+        "random_median_decide_us": med("hrcopt_decide_us", randoms), "random_median_cold_us": med("hrcopt_cold_us", randoms),
+        "random_median_openspiel_us": med("openspiel_us", randoms),
+        "random_median_openspiel_over_cold": med("openspiel_over_cold", randoms),
+        "random_median_gambit_us": med("gambit_us", randoms),
+        "all_openspiel_agree": all(r.get("openspiel_agrees", True) for r in rows),
+        "all_gambit_agree": all(r.get("gambit_agrees", True) for r in rows),
+        "load_average": round(os.getloadavg()[0], 2), "cpus": os.cpu_count(), "timer": "process_time (CPU)",
+    }
+    print(json.dumps({"summary": summary, "trees": rows}), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
