@@ -6,9 +6,10 @@ Measures
   in this process (best of ``--repeat`` warm runs; the cold first run is printed too: it
   includes loading or compiling the numba kernel and building the 390 C3 robots);
 * ``exact_s``: the exact evaluation of the same grid (best warm run; cold printed too);
-* ``loop_s_per_config``: the plain per-game Python loop (``reference_point``) on one
-  configuration (4 cubes, 1:5, 65 points), timed on ``--loop-games`` games per point and
-  scaled to 10,000 (its cost is linear in the games: each game is an independent loop);
+* ``loop_s_per_config``: the plain per-game Python loop through the core turn loop
+  (``reference_games``: the C3 and C1 robots, paired) on one configuration (4 cubes, 1:5,
+  65 points), timed on ``--loop-games`` games per point and scaled to 10,000 (its cost is
+  linear in the games: each game is an independent loop);
 * ``speedup_vs_loop``: loop_s_per_config / (sweep_s / 24);
 * ``peak_mib``: the process's peak resident memory.
 It ends by printing one JSON line with these figures.
@@ -18,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import resource
 import statistics
 import sys
@@ -34,8 +36,10 @@ def main(argv: list[str] | None = None) -> int:
 
     start = time.perf_counter()
     from hrcopt.humans import paper_grid
-    from hrcopt.sim.engine import point_seed, reference_point
+    from hrcopt.sim.engine import reference_games
+    from hrcopt.sim.points import point_seed
     from hrcopt.sim.sweep import Configuration, paper_configurations, run_sweep
+    from hrcopt.tasks.assembly import AssemblyTask, robot
 
     import_s = time.perf_counter() - start
     configs = paper_configurations()
@@ -53,8 +57,14 @@ def main(argv: list[str] | None = None) -> int:
 
     config = Configuration.from_ratio(4, 5)
     models = paper_grid()
-    loop_s, _ = timed(lambda: [reference_point(4, config.durations, m, args.loop_games, point_seed(1, 4, config.durations, k))
-                               for k, m in enumerate(models)])
+    task = AssemblyTask(config.durations, 4)
+
+    def loop() -> None:
+        for k, m in enumerate(models):
+            robots = [robot("C3", config.durations, m).framework, robot("C1", config.durations).framework]
+            reference_games(task, robots, {"human": m}, args.loop_games, point_seed(1, 4, config.durations, k))
+
+    loop_s, _ = timed(loop)
     loop_per_config = loop_s * args.games / args.loop_games
     sweep_s = min(warm)
     peak_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # Linux: KiB
@@ -70,10 +80,10 @@ def main(argv: list[str] | None = None) -> int:
     print(f"max time improvement, 4 cubes 1:5: {top:.2f} %", file=sys.stderr)
     sys.stderr.flush()
     print(json.dumps({
-        "sweep_s": round(sweep_s, 3), "exact_s": round(min(warm_exact), 4),
+        "sweep_s": round(sweep_s, 3), "sweep_median_s": round(statistics.median(warm), 3), "exact_s": round(min(warm_exact), 4),
         "loop_s_per_config": round(loop_per_config, 1), "speedup_vs_loop": round(loop_per_config / (sweep_s / len(configs)), 1),
         "peak_mib": round(peak_mib, 1), "sweep_cold_s": round(cold_sweep, 3), "exact_cold_s": round(cold_exact, 4),
-        "warm": True,
+        "warm": True, "load_average": round(os.getloadavg()[0], 2), "cpus": os.cpu_count(),
     }), flush=True)
     return 0
 

@@ -126,6 +126,22 @@ def _reachable(P: np.ndarray) -> np.ndarray:
     return reach
 
 
+def _completes_from(P: np.ndarray, reach: np.ndarray) -> np.ndarray:
+    """Per point: whether the task is completed with probability 1 from every state it reaches,
+    i.e. whether every reached state has a path of positive probability to completion (the
+    states being finite; :func:`hrcopt.methods.bellman.completes` on the iteration trees, here
+    on the chain of states of all points at once)."""
+    B, S, _ = P.shape
+    step = P[:, :, :S] > 0
+    good = P[:, :, S] > 0
+    for _ in range(S):
+        new = good | np.any(step & good[:, None, :], axis=2)
+        if np.array_equal(new, good):
+            break
+        good = new
+    return np.all(good | ~reach, axis=1)
+
+
 def evaluate_batch(table: TaskTable, p: np.ndarray, policies: np.ndarray, measures: Sequence[str] = (TIME,),
                    error_ratio: bool = False, tol: float = DEFAULT_TOL) -> list[Evaluation]:
     """The exact :class:`Evaluation` of every point b: the humans' chance probabilities
@@ -139,10 +155,11 @@ def evaluate_batch(table: TaskTable, p: np.ndarray, policies: np.ndarray, measur
     rl = r[:, leaves]
     P = _transitions(table, rl)
     reach = _reachable(P)
-    for b in range(B):
-        if not completes(table, p[b], policies[b], reach[b]):
-            raise InvalidGameError(f"point {b}: the policy never completes the task from a state it reaches "
-                                   "(its expected time is infinite)")
+    proper = _completes_from(P, reach)
+    if not proper.all():
+        b = int(np.flatnonzero(~proper)[0])
+        raise InvalidGameError(f"point {b}: the policy never completes the task from a state it reaches "
+                               "(its expected time is infinite)")
     A = np.eye(S)[None] - P[:, :, :S]
     A = np.where(reach[:, :, None], A, np.eye(S)[None])
 

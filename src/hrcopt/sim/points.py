@@ -24,6 +24,7 @@ from hrcopt.sim.engine import as_generator, check_games, paired_games
 from hrcopt.sim.exact import DEFAULT_TOL, error_ratio_moments, evaluate, evaluate_batch
 from hrcopt.sim.result import PointResult
 from hrcopt.tasks.assembly import AssemblyTask, Durations, check_cubes, robot
+from hrcopt.tasks.assembly.exact import MAX_I3, progressive_statistics
 from hrcopt.tasks.assembly.simulation import ReactionPolicy, progressive_games
 
 __all__ = [
@@ -146,19 +147,54 @@ def exact_batch(cubes: Sequence[int], durations: Sequence[Durations], models: Se
                 policies: Sequence[ReactionPolicy] | None = None, baselines: Sequence[ReactionPolicy] | None = None,
                 games: int | None = None, tol: float = DEFAULT_TOL, error_ratio: bool = True) -> list[PointResult]:
     """Exact :class:`PointResult` of many points at once (policies default to C3, baselines to
-    C1); the points of one configuration share one table and one batched solve."""
+    C1). Points whose two robots are the paper's (progressive reactions) are computed in closed
+    form (:func:`~hrcopt.tasks.assembly.exact.progressive_statistics`), all at once; the
+    others by the generic evaluator, the points of one configuration sharing one table and one
+    batched solve."""
     n = len(models)
     if not (len(cubes) == len(durations) == n) or n == 0:
         raise InvalidGameError("exact_batch needs as many cubes, durations and models, at least one each")
-    cubes = [check_cubes(c) for c in cubes]
-    policies = [case_policy("C3", c, d, m) for c, d, m in zip(cubes, durations, models)] if policies is None else list(policies)
-    baselines = [case_policy("C1", c, d) for c, d in zip(cubes, durations)] if baselines is None else list(baselines)
+    checked: dict[tuple[type, object], int] = {}
+    cubes = [checked[(type(c), c)] if (type(c), c) in checked else checked.setdefault((type(c), c), check_cubes(c))
+             for c in cubes]
+    if policies is None:
+        c3 = get_metric_set("C3")
+        reads = bool(c3.quantities)
+        policies = [_case_policy(c3, c, d, m if reads else None) for c, d, m in zip(cubes, durations, models)]
+    else:
+        policies = list(policies)
+    if baselines is None:
+        c1 = get_metric_set("C1")
+        known: dict[tuple[int, Durations], ReactionPolicy] = {}
+        baselines = [known.get((c, d)) or known.setdefault((c, d), _case_policy(c1, c, d, None)) for c, d in zip(cubes, durations)]
+    else:
+        baselines = list(baselines)
     if not (len(policies) == len(baselines) == n):
         raise InvalidGameError("exact_batch needs one policy and one baseline per point")
-    groups: dict[tuple[int, Durations, str], list[int]] = {}
-    for i in range(n):
-        groups.setdefault((cubes[i], durations[i], _correction(policies[i], baselines[i])), []).append(i)
     out: list[PointResult | None] = [None] * n
+    # the paper's robots (C1, C2, C3: progressive reactions): closed form, every point at once
+    fast: dict[int, list[int]] = {}
+    slow: list[int] = []
+    for i in range(n):
+        a, b = policies[i].progressive_reactions, baselines[i].progressive_reactions
+        closed = a is not None and b is not None and models[i].i3 <= MAX_I3
+        (fast.setdefault(cubes[i], []) if closed else slow).append(i)
+    for c, idx in fast.items():
+        human = np.array([durations[i].human for i in idx])
+        robot_times = np.array([durations[i].robot for i in idx])
+        p = np.array([(models[i].i1, models[i].i2, models[i].i3) for i in idx])  # the models' own I1, I2
+        a_mean, a_std, ratios = progressive_statistics(c, human, robot_times, p, [policies[i].progressive_reactions[0] for i in idx],
+                                                       tol, error_ratio)
+        b_mean, b_std, _ = progressive_statistics(c, human, robot_times, p, [baselines[i].progressive_reactions[0] for i in idx],
+                                                  tol, error_ratio=False)
+        if not error_ratio:
+            ratios = np.full(len(idx), np.nan)
+        results = PointResult.exact_many(p[:, 0], p[:, 1], games, a_mean, a_std, b_mean, b_std, ratios)
+        for j, i in enumerate(idx):
+            out[i] = results[j]
+    groups: dict[tuple[int, Durations, str], list[int]] = {}
+    for i in slow:
+        groups.setdefault((cubes[i], durations[i], _correction(policies[i], baselines[i])), []).append(i)
     for (c, d, corr), idx in groups.items():
         table = assembly_table(c, d, corr)
         p = model_probabilities(table, [models[i] for i in idx])

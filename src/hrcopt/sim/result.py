@@ -7,7 +7,10 @@ C3 games; 0 where I3 = 0 (I3 compared after rounding to 2 decimals, as the autho
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
+
+import numpy as np
 
 __all__ = ["PointResult", "time_improvement", "human_error_reduction", "ROW_FIELDS"]
 
@@ -77,3 +80,29 @@ class PointResult:
             None if c1[2] is None else float(c1[2]), None if c1[3] is None else float(c1[3]),
             time_improvement(float(c1[0]), float(c3[0])), human_error_reduction(i3, float(error_ratio)), float(error_ratio),
         )
+
+    @classmethod
+    def exact_many(cls, i1: Sequence[float], i2: Sequence[float], games: int | None, c3_mean: Sequence[float],
+                   c3_std: Sequence[float], c1_mean: Sequence[float], c1_std: Sequence[float],
+                   error_ratio: Sequence[float]) -> list[PointResult]:
+        """:meth:`from_stats` of many exact points at once (no minimum or maximum): Eq. 16 and 17
+        computed for all of them together."""
+        i1, i2 = np.asarray(i1, dtype=float), np.asarray(i2, dtype=float)
+        a_mean, a_std = np.asarray(c3_mean, dtype=float), np.asarray(c3_std, dtype=float)
+        b_mean, b_std = np.asarray(c1_mean, dtype=float), np.asarray(c1_std, dtype=float)
+        ratio = np.asarray(error_ratio, dtype=float)
+        i3 = np.maximum(0.0, 1.0 - (i1 + i2))
+        improvement = (b_mean - a_mean) / b_mean * 100.0  # Eq. 16
+        with np.errstate(divide="ignore", invalid="ignore"):
+            reduction = np.where(np.round(i3, 2) == 0, 0.0, (i3 - ratio) / i3 * 100.0)  # Eq. 17
+        out = []
+        new = object.__new__
+        for row in zip(i1.tolist(), i2.tolist(), a_mean.tolist(), b_mean.tolist(), a_std.tolist(), b_std.tolist(),
+                       improvement.tolist(), reduction.tolist(), ratio.tolist()):
+            point = new(cls)
+            point.__dict__.update(zip(_EXACT_FIELDS, row), games=games, c3_min=None, c3_max=None, c1_min=None, c1_max=None)
+            out.append(point)
+        return out
+
+
+_EXACT_FIELDS = ("i1", "i2", "c3_mean", "c1_mean", "c3_std", "c1_std", "time_improvement", "human_error_reduction", "error_ratio")

@@ -68,6 +68,10 @@ class Durations:
             for name, t in zip(names, times):
                 if name != "w" and t <= 0:
                     raise InvalidDurationError(f"{who} time of {name!r} must be > 0 s (Eq. 12 divides by it), got {t:g}")
+        object.__setattr__(self, "_hash", hash((self.human, self.robot)))
+
+    def __hash__(self) -> int:  # computed once: durations key the caches of robots and tables
+        return self._hash  # type: ignore[attr-defined]
 
     @classmethod
     def from_ratio(cls, ratio: float, human_time: float = 15.0) -> Durations:
