@@ -58,7 +58,9 @@ def optimize(
     ratio: float | None = typer.Option(None, "--ratio", help="t_r / t_h: the robot's g and c take 15*ratio s, the human's 15 s; "
                                        "required for the puzzle."),
     i1: float | None = typer.Option(None, "--i1", help=I1_HELP + " Required for the puzzle."),
-    i2: float | None = typer.Option(None, "--i2", help=I2_HELP + " Required for the puzzle."),
+    i2: float | None = typer.Option(None, "--i2", help=I2_HELP + " Required for the puzzle (or --model)."),
+    model_file: str | None = typer.Option(None, "--model", help="A human-model file (hrcopt study fit): the human is its "
+                                                               "population's mean, instead of --i1 --i2."),
     human_pass_time: float = typer.Option(0.0, "--human-pass-time", help="Seconds of a human pass (0 in Sec. 5.4; the real experiment's turn: 20)."),
     robot_pass_time: float = typer.Option(0.0, "--robot-pass-time", help="Seconds of a robot pass (0 in Sec. 5.4; Nao saying it passes: 20)."),
     human_time: float = typer.Option(15.0, "--human-time", help="Seconds of the human's g and b (15 in Sec. 5.4, 20 in Sec. 5.3)."),
@@ -74,14 +76,22 @@ def optimize(
     reaction in each state, and the exact expected time of C1, C2, C3 (the file's metric sets) and
     the optimum."""
     if scenario is not None:
-        refuse_options(ctx, ("cubes", "ratio", "i1", "i2", "human_pass_time", "robot_pass_time", "human_time", "correction"),
+        refuse_options(ctx, ("cubes", "ratio", "i1", "i2", "model_file", "human_pass_time", "robot_pass_time", "human_time",
+                             "correction"),
                        "an option of a scenario file (--units, --durations, --behaviour, ...): the puzzle's options do "
                        "not apply to a scenario file")
         _optimize_scenario(scenario, weights, units, durations, behaviour, iteration_time, as_json)
         return
     refuse_options(ctx, SCENARIO_PARAMETERS, "a scenario file (hrcopt optimize SCENARIO.toml ...) for this option")
+    fitted = None
+    if model_file is not None:
+        from hrcopt.cli.fitting import assembly_model
+
+        refuse_options(ctx, ("i1", "i2"), "--model FILE or --i1 and --i2, not both")
+        fitted = assembly_model(model_file)
+        i1, i2 = fitted.i1, fitted.i2
     for value, option, what in ((cubes, "--cubes", "the puzzle's size (an integer >= 1)"), (ratio, "--ratio", "t_r / t_h"),
-                                (i1, "--i1", "I1 = P(g)"), (i2, "--i2", "I2 = P(w)")):
+                                (i1, "--i1", "I1 = P(g) (or --model FILE)"), (i2, "--i2", "I2 = P(w) (or --model FILE)")):
         if value is None:
             raise InvalidGameError(f"{option}: expected {what} for the puzzle, or a scenario file (hrcopt optimize SCENARIO.toml)")
     if weights is not None and len(weights) > 1:
@@ -96,7 +106,7 @@ def optimize(
     from hrcopt.sim.points import assembly_table, case_policy, model_probabilities
     from hrcopt.tasks.assembly import Durations
 
-    model = HumanModel(i1, i2)
+    model = HumanModel(i1, i2) if fitted is None else fitted
     objective = parse_weights(weights) if weights is not None else dict(TIME)
     durations = Durations.from_ratio(ratio, human_time).with_passes(human_pass_time, robot_pass_time)
     policy, best = optimal_assembly_policy(cubes, durations, model, objective, correction)
@@ -156,6 +166,8 @@ def compare(
     correction: str = typer.Option("immediate", "--correction", help=CORRECTION_HELP + " 'both' runs both."),
     planner: str = typer.Option("optimal", "--planner", help="The adaptive robot's planner: optimal, C3 or both."),
     prior: str = typer.Option("1,1,1", "--prior", help="Dirichlet prior alpha_g,alpha_w,alpha_b of the adaptive robot."),
+    model_file: str | None = typer.Option(None, "--model", help="A human-model file (hrcopt study fit): the adaptive robot's "
+                                                               "prior is its population, instead of --prior."),
     adaptive: bool = typer.Option(True, "--adaptive/--no-adaptive", help="Run the adaptive robot (Monte Carlo)."),
     figures: bool = typer.Option(True, "--figures/--no-figures", help="Draw the figures (PNG)."),
     metrics: str | None = typer.Option(None, "--metrics", help=COMPARE_METRICS_HELP),
@@ -171,7 +183,7 @@ def compare(
     scenario file: its robots (--metrics A,B[,optimal]) compared exactly, for each --weights."""
     if scenario is not None:
         refuse_options(ctx, ("out", "games", "seed", "pass_times", "cubes", "ratios", "correction", "planner", "prior",
-                             "adaptive", "figures"),
+                             "model_file", "adaptive", "figures"),
                        "an option of a scenario file (--metrics, --weights, --units, ...): the puzzle's grid options do "
                        "not apply to a scenario file")
         _compare_scenario(scenario, metrics, weights, units, durations, behaviour, iteration_time, as_json)
@@ -192,7 +204,14 @@ def compare(
     ks = _floats(ratios, "--ratios")
     corrections = CORRECTIONS if correction == "both" else (correction,)
     planners = PLANNERS if planner == "both" else (planner,)
-    belief = DirichletHuman(_floats(prior, "--prior"))
+    if model_file is not None:
+        from hrcopt.cli.fitting import assembly_model, human_model_file
+
+        refuse_options(ctx, ("prior",), "--model FILE or --prior, not both")
+        assembly_model(model_file)
+        belief = human_model_file(model_file).prior()
+    else:
+        belief = DirichletHuman(_floats(prior, "--prior"))
     log = lambda m: typer.echo(m, err=True)  # noqa: E731
     comparisons = []
     for corr in corrections:

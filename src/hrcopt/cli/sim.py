@@ -20,7 +20,7 @@ from hrcopt.cli.scenario import (
 )
 from hrcopt.errors import InvalidProbabilityError, ScenarioError
 
-PUZZLE_OPTIONS = ("cubes", "ratio", "human_time", "robot_time", "i1", "i2")
+PUZZLE_OPTIONS = ("cubes", "ratio", "human_time", "robot_time", "i1", "i2", "model")
 SCENARIO_OPTIONS = ("metrics", "units", "durations", "behaviour", "iteration_time", "weights")
 SIM_METRICS_HELP = ("Scenario file: the robot's metric set and, after a comma, the baseline's (default: the file's "
                     "metric set and its [simulation] baseline, if any).")
@@ -56,6 +56,7 @@ def simulate(
     robot_time: str | None = typer.Option(None, "--robot-time", help=ROBOT_TIME_HELP),
     i1: float | None = typer.Option(None, "--i1", help=I1_HELP + " Only this human model (with --i2)."),
     i2: float | None = typer.Option(None, "--i2", help=I2_HELP + " Only this human model (with --i1)."),
+    model: str | None = typer.Option(None, "--model", help="Only the human of this human-model file (its population's mean)."),
     metrics: str | None = typer.Option(None, "--metrics", help=SIM_METRICS_HELP),
     units: int | None = typer.Option(None, "--units", help=UNITS_HELP),
     durations: str | None = typer.Option(None, "--durations", help=DURATIONS_HELP),
@@ -86,6 +87,12 @@ def simulate(
         if i1 is None or i2 is None:
             raise InvalidProbabilityError("give both --i1 and --i2 (probabilities in [0, 1], I1 + I2 <= 1) or neither")
         models = [HumanModel(i1, i2)]
+    if model is not None:
+        from hrcopt.cli.fitting import assembly_model
+
+        if models is not None:
+            raise InvalidProbabilityError("give --model FILE or --i1 and --i2, not both")
+        models = [assembly_model(model)]
     result = run_sweep([config], models=models, games=games, seed=seed, exact=exact, progress=None if not as_json else False)
     rows = result[config]
     if as_json:

@@ -44,13 +44,15 @@ def _existing_db(db: Path) -> str:
 def serve(
     host: str = typer.Option("127.0.0.1", "--host", help="Address to listen on (loopback by default)."),
     port: int = typer.Option(8000, "--port", help="TCP port."),
-    db: Path = typer.Option(Path("hrcopt-study.sqlite"), "--db", help="The study's SQLite file (created if missing)."),
+    db: Path = typer.Option(Path("study.sqlite"), "--db", help="The study's SQLite file (created if missing)."),
     token: str | None = typer.Option(None, "--token", envvar="HRCOPT_STUDY_TOKEN",
                                      help="Experimenter token (default: a random one, printed at start)."),
     puzzles: Path | None = typer.Option(None, "--puzzles", help="A directory of extra puzzle .toml files (same id replaces)."),
     robot_delay: str = typer.Option("1", "--robot-delay", help=DELAY_HELP),
     scenario: list[str] | None = typer.Option(None, "--scenario", help="A scenario file (repeatable): POST /v1/decide then "
                                               "serves its task by its name."),
+    model: Path | None = typer.Option(None, "--model", help="A human-model file (hrcopt study fit): the human of C3 robots "
+                                                           "(and of decisions) whose participant or request gives none."),
 ) -> None:
     """Serve the participant page (/), the experimenter page (/experimenter) and POST /v1/decide."""
     import uvicorn
@@ -60,14 +62,21 @@ def serve(
 
     if not 0 < port < 65536:
         raise HrcoptError(f"--port must be in 1..65535, got {port}")
+    human = None
+    if model is not None:
+        from hrcopt.cli.fitting import human_model_file
+
+        human = human_model_file(model)
     listening = _listen(host, port)  # first: a port in use is said before anything is printed or created
-    application = create_app(db, token, load_puzzles(puzzles), _delay(robot_delay), scenario or ())
+    application = create_app(db, token, load_puzzles(puzzles), _delay(robot_delay), scenario or (), human)
     shown = f"[{host}]" if ":" in host else host
     typer.echo(f"hrcopt study service on http://{shown}:{port}/  (database {db}, WAL)")
     typer.echo(f"  participant page: http://{shown}:{port}/")
     typer.echo(f"  experimenter page: http://{shown}:{port}/experimenter#token={application.state.token}")
     typer.echo(f"  experimenter token: {application.state.token}")
     typer.echo(f"  API description (OpenAPI): http://{shown}:{port}/openapi.json")
+    if human is not None:
+        typer.echo(f"  human model: {', '.join(f'P({a}) = {p:.4f}' for a, p in human.probabilities.items())} (from {model})")
     try:
         loopback = ipaddress.ip_address(host).is_loopback
     except ValueError:

@@ -497,6 +497,14 @@ def _behaviour(r: Reader, doc: Mapping[str, Any], agents: list[Agent]) -> dict[s
         agent = by_name[agent_name]
         if agent.kind != "human":
             raise r.fail(bk, "a human agent (the robot decides by d_{M,S}; a behaviour model is for humans)", agent_name)
+        if isinstance(probs, str):  # a human-model file (hrcopt study fit's model.json): its population's mean
+            from hrcopt.humans.population import behaviour_probabilities
+
+            try:
+                behaviour[agent_name] = behaviour_probabilities(probs, agent.action_names, Path(r.source).parent)
+            except HrcoptError as exc:
+                raise r.fail(bk, f"a readable human-model file ({exc})", show=False) from None
+            continue
         table = r.table(probs, bk)
         r.keys(table, bk, agent.action_names)
         values = {a: r.number(v, join(bk, a), 0.0, 1.0) for a, v in table.items()}

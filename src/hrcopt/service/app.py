@@ -130,11 +130,14 @@ def _open_study(db: str | Path, puzzles: dict[str, Puzzle]) -> Study:
 
 # -- the application ----------------------------------------------------------------------------
 def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzzle] | None = None,
-               robot_delay_s: float | None = 1.0, scenarios: Sequence[str | Path] = ()) -> FastAPI:
+               robot_delay_s: float | None = 1.0, scenarios: Sequence[str | Path] = (),
+               human_model=None) -> FastAPI:  # noqa: ANN001 - a PopulationModel or None
     """The service over the study database ``db``; ``token`` (16 characters or more) guards the
     experimenter API (a random one when None, in ``app.state.token``). Each of ``scenarios``
     (scenario files) is read, which registers its task: ``POST /v1/decide`` then serves it by
-    name."""
+    name. ``human_model`` (a fitted population, :mod:`hrcopt.humans.population`) is the human
+    that a request or a new participant does not give: its population's mean, for the metric
+    sets that read the human's probabilities (C3's Eq. 15)."""
     from hrcopt.scenario import load_scenario
     from hrcopt.study.puzzles import load_puzzles
 
@@ -215,6 +218,9 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
         task = get_task(body.task, **body.parameters)
         metrics = get_metric_set(body.metrics, task)
         humans = {name: ActionDistribution(p) for name, p in (body.humans or {}).items()}
+        if human_model is not None and human_model.human not in humans and any(
+                a.name == human_model.human and tuple(a.action_names) == human_model.actions for a in task.agents):
+            humans[human_model.human] = ActionDistribution(human_model.probabilities)
         state = None
         if body.state is not None:
             if not hasattr(task, "state_from"):
@@ -269,7 +275,11 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
               responses=_errors(*BODY, 401, 503),
               summary="Create a pseudonymous participant and assign the protocol and the robot's case")
     def create_participant(body: ParticipantIn) -> dict:
-        setting = RobotSetting.build(body.case, body.human_times, body.robot_times, body.i1, body.i2)
+        i1, i2 = body.i1, body.i2
+        if i1 is None and i2 is None and human_model is not None and human_model.actions == ("g", "w", "b") \
+                and get_metric_set(body.case).quantities:
+            i1, i2 = human_model.behaviour().i1, human_model.behaviour().i2
+        setting = RobotSetting.build(body.case, body.human_times, body.robot_times, i1, i2)
         settings = StudySettings(setting, body.turn_limit_s, robot_delay_s if body.robot_delay_s is None else body.robot_delay_s)
         return study.create_participant(settings, body.puzzles, body.seed)
 
