@@ -53,24 +53,31 @@ def serve(
                                               "serves its task by its name."),
     model: Path | None = typer.Option(None, "--model", help="A human-model file (hrcopt study fit): the human of C3 robots "
                                                            "(and of decisions) whose participant or request gives none."),
+    workers: int = typer.Option(1, "--workers", help="Server processes sharing the port (1 or more; Linux): each serves "
+                                                     "every endpoint; turns are committed to the one database."),
 ) -> None:
     """Serve the participant page (/), the experimenter page (/experimenter) and POST /v1/decide."""
     import uvicorn
 
     from hrcopt.service import create_app
+    from hrcopt.service.workers import check_workers, reuse_port_sockets, supervise
     from hrcopt.study.puzzles import load_puzzles
 
     if not 0 < port < 65536:
         raise HrcoptError(f"--port must be in 1..65535, got {port}")
+    check_workers(workers)
     human = None
     if model is not None:
         from hrcopt.cli.fitting import human_model_file
 
         human = human_model_file(model)
-    listening = _listen(host, port)  # first: a port in use is said before anything is printed or created
-    application = create_app(db, token, load_puzzles(puzzles), _delay(robot_delay), scenario or (), human)
+    # first: a port in use is said before anything is printed or created
+    listening = [_listen(host, port)] if workers == 1 else reuse_port_sockets(host, port, workers)
+    extra = load_puzzles(puzzles)
+    application = create_app(db, token, extra, _delay(robot_delay), scenario or (), human)
     shown = f"[{host}]" if ":" in host else host
-    typer.echo(f"hrcopt study service on http://{shown}:{port}/  (database {db}, WAL)")
+    processes = "" if workers == 1 else f", {workers} worker processes"
+    typer.echo(f"hrcopt study service on http://{shown}:{port}/  (database {db}, WAL{processes})")
     typer.echo(f"  participant page: http://{shown}:{port}/")
     typer.echo(f"  experimenter page: http://{shown}:{port}/experimenter#token={application.state.token}")
     typer.echo(f"  experimenter token: {application.state.token}")
@@ -92,8 +99,22 @@ def serve(
         kwargs = {"loop": "uvloop", "http": "httptools"}
     except ImportError:
         pass
-    server = uvicorn.Server(uvicorn.Config(application, host=host, port=port, log_level="warning", access_log=False, **kwargs))
-    server.run(sockets=[listening])
+
+    def run(app, sock: socket.socket) -> None:  # noqa: ANN001 - the service's ASGI app
+        server = uvicorn.Server(uvicorn.Config(app, host=host, port=port, log_level="warning", access_log=False, **kwargs))
+        server.run(sockets=[sock])
+
+    if workers == 1:
+        run(application, listening[0])
+        return
+    # Each worker opens the database itself: no SQLite connection may cross a fork.
+    chosen_token = application.state.token
+    application.state.store.close()
+    del application
+    status = supervise(listening, lambda sock: run(create_app(db, chosen_token, extra, _delay(robot_delay), scenario or (), human),
+                                                   sock))
+    if status:
+        raise typer.Exit(status)
 
 
 def _listen(host: str, port: int) -> socket.socket:

@@ -24,6 +24,7 @@ import io
 import json
 import secrets
 import sqlite3
+from collections import OrderedDict
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Annotated
@@ -111,6 +112,36 @@ def _validation_message(exc: RequestValidationError) -> tuple[int, str]:
     return 422, "invalid request: " + "; ".join(parts[:5]) + (f"; and {len(parts) - 5} more" if len(parts) > 5 else "")
 
 
+def _typed(value: object) -> object:
+    """``value`` (a request's parameter) as a key that tells 1, 1.0 and true apart."""
+    if isinstance(value, list):
+        return tuple(_typed(v) for v in value)
+    return type(value).__name__, value
+
+
+class TaskCache:
+    """:func:`hrcopt.tasks.get_task` of a name and parameters, the same object again for the
+    same name and parameters (a bounded LRU of ``size``, one per service): building a task
+    validates its parameters, which need not be done again for each decision. The decision is
+    still computed for every request."""
+
+    def __init__(self, size: int = 256) -> None:
+        self.size = size
+        self.tasks: OrderedDict[tuple, object] = OrderedDict()
+
+    def __call__(self, name: str, parameters: dict):  # noqa: ANN204 - a Task
+        key = (name, tuple(sorted((k, _typed(v)) for k, v in parameters.items())))
+        task = self.tasks.get(key)
+        if task is None:
+            task = get_task(name, **parameters)
+            self.tasks[key] = task
+            if len(self.tasks) > self.size:
+                self.tasks.popitem(last=False)
+        else:
+            self.tasks.move_to_end(key)
+        return task
+
+
 class _Unauthorized(HrcoptError):
     pass
 
@@ -159,10 +190,6 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
                               "d_{M,S} of the assembly task for a robot controller (POST /v1/decide). Every error is "
                               '{"detail": "<one sentence>"}.')
     app.state.study, app.state.store, app.state.token = study, store, token
-    app.add_middleware(DecisionCache)  # inside BodyLimit: the body it reads is already bounded and JSON
-    app.add_middleware(BodyLimit, limit=MAX_BODY_BYTES)
-    app.add_middleware(SecurityHeaders)  # outermost: every answer, cached ones too
-
     @app.exception_handler(RequestValidationError)
     async def _invalid(request: Request, exc: RequestValidationError) -> JSONResponse:
         status, message = _validation_message(exc)
@@ -211,11 +238,13 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
     app.add_api_route("/healthz", healthz, methods=["HEAD"], include_in_schema=False)
 
     # the robot's decision
-    @app.post("/v1/decide", response_model=DecideOut, tags=["robot"], responses=_errors(*BODY),
-              summary="The robot's action after the actions given (Eq. 6: PIEF + subgame-perfect Nash on Eq. 12 utilities), "
-                      "in any registered task, under any metric set")
-    async def v1_decide(body: DecideIn) -> Response:
-        task = get_task(body.task, **body.parameters)
+    tasks = TaskCache()
+
+    def decision_document(body: DecideIn) -> bytes:
+        """The answer of ``POST /v1/decide`` to a validated ``body``: d_{M,S} by
+        :func:`hrcopt.tasks.decisions.decide`, computed for every request (the task object is
+        reused per name and parameters, :class:`TaskCache`)."""
+        task = tasks(body.task, body.parameters)
         metrics = get_metric_set(body.metrics, task)
         humans = {name: ActionDistribution(p) for name, p in (body.humans or {}).items()}
         if human_model is not None and human_model.human not in humans and any(
@@ -229,7 +258,26 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
         d = decide_action(task, metrics, body.given, humans, state)
         doc = {"task": body.task, "metrics": metrics.name, "agent": d.agent, "action": d.action, "given": dict(body.given),
                "utilities": d.utilities, "alternatives": list(d.alternatives), "quantities": d.quantities}
-        return Response(json.dumps(doc, separators=(",", ":")), media_type="application/json")
+        return json.dumps(doc, separators=(",", ":")).encode()
+
+    def fast_decision(raw: bytes) -> bytes | None:
+        """The answer to a raw ``POST /v1/decide`` body that validates (the same strict model
+        :class:`DecideIn`, from JSON) and decides without error; None sends the request through
+        the API, which then explains what is wrong with its own status and message."""
+        try:
+            return decision_document(DecideIn.model_validate_json(raw))
+        except Exception:  # noqa: BLE001 - whatever it is, the API's route raises it again and answers it
+            return None
+
+    app.add_middleware(DecisionCache, answer=fast_decision)  # inside BodyLimit: the body it reads is already bounded and JSON
+    app.add_middleware(BodyLimit, limit=MAX_BODY_BYTES)
+    app.add_middleware(SecurityHeaders)  # outermost: every answer, cached ones too
+
+    @app.post("/v1/decide", response_model=DecideOut, tags=["robot"], responses=_errors(*BODY),
+              summary="The robot's action after the actions given (Eq. 6: PIEF + subgame-perfect Nash on Eq. 12 utilities), "
+                      "in any registered task, under any metric set")
+    async def v1_decide(body: DecideIn) -> Response:
+        return Response(decision_document(body), media_type="application/json")
 
     # participant
     participant_errors = _errors(404, 503)

@@ -7,13 +7,15 @@ order a request meets them:
 * :class:`BodyLimit`: a body over the limit is refused (413) whether announced by
   Content-Length or not, and a body that is not JSON (its Content-Type) is refused (415)
   without being echoed back.
-* :class:`DecisionCache`: a repeated ``POST /v1/decide`` body is answered from memory.
+* :class:`DecisionCache`: a repeated ``POST /v1/decide`` body is answered from memory, and a new
+  valid one is decided without the web framework's routing (an invalid one goes to the API).
 """
 
 from __future__ import annotations
 
 import json
 from collections import OrderedDict
+from collections.abc import Callable
 
 MAX_BODY_BYTES = 64 * 1024
 
@@ -98,12 +100,12 @@ class BodyLimit:
 
     def __init__(self, app, limit: int = MAX_BODY_BYTES) -> None:  # noqa: ANN001 - an ASGI app
         self.app, self.limit = app, limit
+        self.too_large = error_response(413, f"request body too large: the limit is {limit} bytes")
 
     async def __call__(self, scope, receive, send) -> None:  # noqa: ANN001
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
-        too_large = error_response(413, f"request body too large: the limit is {self.limit} bytes")
         content_type = b""
         for name, value in scope["headers"]:
             if name == b"content-length":
@@ -112,7 +114,7 @@ class BodyLimit:
                 except ValueError:
                     announced = 0
                 if announced > self.limit:
-                    await too_large(scope, receive, send)
+                    await self.too_large(scope, receive, send)
                     return
             elif name == b"content-type":
                 content_type = value
@@ -124,7 +126,7 @@ class BodyLimit:
         if body is None:
             return
         if len(body) > self.limit:
-            await too_large(scope, receive, send)
+            await self.too_large(scope, receive, send)
             return
         if body and not _is_json(content_type):
             shown = content_type.decode("latin-1")[:80] or "none"
@@ -135,15 +137,29 @@ class BodyLimit:
 
 
 class DecisionCache:
-    """Memoize ``POST /v1/decide``: the decision is a pure function of the request body, so a
-    200 answer is kept (bounded LRU, keyed by content type and exact body) and served again
-    without routing and validation. Anything not seen before goes through the API as usual, so
-    every error still gets the API's own message. A robot controller sends a handful of
-    distinct bodies (one task setting, three human actions), hence a hit nearly every time."""
+    """``POST /v1/decide`` without routing: the decision is a pure function of the request
+    body, so
 
-    def __init__(self, app, path: str = "/v1/decide", size: int = 1024, max_key: int = 4096) -> None:  # noqa: ANN001
-        self.app, self.path, self.size, self.max_key = app, path, size, max_key
+    * a 200 answer is kept (bounded LRU, keyed by content type and exact body) and served again
+      as it was. A robot controller sends a handful of distinct bodies (one task setting, three
+      human actions), hence a hit nearly every time;
+    * a body not seen before is given to ``answer`` (``body -> bytes | None``): the JSON
+      document of the decision when the body is valid, None otherwise. Only when it gives None
+      (or without ``answer``) does the request go through the API as usual, so that every error
+      still gets the API's own message and status, and the valid ones skip the framework's
+      routing, dependency solving and response building (the decision itself is computed as
+      before; see :func:`hrcopt.service.app.create_app`)."""
+
+    def __init__(self, app, path: str = "/v1/decide", size: int = 1024, max_key: int = 4096,  # noqa: ANN001
+                 answer: Callable[[bytes], bytes | None] | None = None) -> None:
+        self.app, self.path, self.size, self.max_key, self.answer = app, path, size, max_key, answer
         self.cache: OrderedDict[tuple[bytes, bytes], tuple[list, bytes]] = OrderedDict()
+
+    def _keep(self, key: tuple[bytes, bytes], headers: list, body: bytes) -> None:
+        if len(key[1]) <= self.max_key:
+            self.cache[key] = (headers, body)
+            if len(self.cache) > self.size:
+                self.cache.popitem(last=False)
 
     async def __call__(self, scope, receive, send) -> None:  # noqa: ANN001
         if scope["type"] != "http" or scope["path"] != self.path or scope["method"] != "POST":
@@ -160,6 +176,13 @@ class DecisionCache:
             await send({"type": "http.response.start", "status": 200, "headers": hit[0]})
             await send({"type": "http.response.body", "body": hit[1]})
             return
+        document = None if self.answer is None else self.answer(body)
+        if document is not None:
+            headers = [(b"content-type", b"application/json"), (b"content-length", str(len(document)).encode())]
+            self._keep(key, headers, document)
+            await send({"type": "http.response.start", "status": 200, "headers": headers})
+            await send({"type": "http.response.body", "body": document})
+            return
         start: dict = {}
         chunks: list[bytes] = []
 
@@ -168,10 +191,8 @@ class DecisionCache:
                 start.update(msg)
             elif msg["type"] == "http.response.body":
                 chunks.append(msg.get("body", b""))
-                if not msg.get("more_body") and start.get("status") == 200 and len(body) <= self.max_key:
-                    self.cache[key] = (list(start.get("headers", [])), b"".join(chunks))
-                    if len(self.cache) > self.size:
-                        self.cache.popitem(last=False)
+                if not msg.get("more_body") and start.get("status") == 200:
+                    self._keep(key, list(start.get("headers", [])), b"".join(chunks))
             await send(msg)
 
         await self.app(scope, replaying(body, receive), capture)

@@ -1,0 +1,171 @@
+"""Several server processes on one port (``hrcopt serve --workers N``): a pre-fork supervisor.
+
+The parent binds N listening sockets to the same address with ``SO_REUSEPORT`` (Linux spreads
+new connections over them evenly), then forks one worker per socket. Each worker builds its
+own application (its own SQLite connections: none is carried across ``fork``) and runs its own
+uvicorn server on its socket. The parent accepts nothing itself: it keeps the sockets open,
+starts a worker again on the same socket if one dies (so no connection is left waiting on a
+socket without a server), and on SIGTERM or SIGINT stops every worker and waits for them.
+A worker that dies within :data:`FAST_FAILURE_S` of its start :data:`MAX_FAST_FAILURES` times
+in a row stops the whole server with an error: it would only die again.
+
+Why it is correct for the study: a worker keeps no state of a session in memory. Every request
+reads the session from the database and every turn is one write transaction committed before
+the answer (:mod:`hrcopt.study.storage`), which SQLite's WAL mode serializes across processes,
+and :meth:`hrcopt.study.storage.StudyStore.transaction` queues the writers of all the workers
+on one lock file. The answer cache of ``POST /v1/decide`` is per worker, and the decision is a
+pure function of the request, so any worker gives the same answer.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import errno
+import os
+import signal
+import socket
+import sys
+import time
+from collections.abc import Callable
+
+from hrcopt.errors import HrcoptError
+
+#: a worker that dies this soon after its start failed to start
+FAST_FAILURE_S = 2.0
+#: after this many failed starts in a row the server stops
+MAX_FAST_FAILURES = 3
+#: prctl(2) option: the signal a process gets when its parent dies (Linux)
+_PR_SET_PDEATHSIG = 1
+
+
+def check_workers(workers: int) -> int:
+    """``workers`` if it is a number of processes (1 or more), else a clear error."""
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise HrcoptError(f"--workers must be a whole number of server processes, 1 or more, got {workers!r}")
+    return workers
+
+
+def reuse_port_sockets(host: str, port: int, count: int) -> list[socket.socket]:
+    """``count`` sockets listening on (host, port) with ``SO_REUSEPORT``. The address is first
+    bound without it, so that a port another server holds (with or without ``SO_REUSEPORT``,
+    an ``hrcopt serve --workers`` too) is refused rather than shared."""
+    if not hasattr(socket, "SO_REUSEPORT"):
+        raise HrcoptError("--workers above 1 needs SO_REUSEPORT, which this system does not have; use --workers 1")
+    try:
+        infos = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)
+    except socket.gaierror as exc:
+        raise HrcoptError(f"--host {host!r}: not an address of this machine ({exc.strerror})") from None
+    family, kind, proto, _, address = infos[0]
+    probe = socket.socket(family, kind, proto)
+    try:
+        probe.bind(address)
+    except OSError as exc:
+        probe.close()
+        if exc.errno == errno.EADDRINUSE:
+            raise HrcoptError(f"--port {port}: the port is already in use on {host} (another server listens there); "
+                              "stop it or choose another --port") from None
+        raise HrcoptError(f"--host {host!r} --port {port}: cannot listen there: {exc.strerror}") from None
+    probe.close()
+    sockets = []
+    try:
+        for _ in range(count):
+            sock = socket.socket(family, kind, proto)
+            sockets.append(sock)
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEPORT, 1)
+            sock.bind(address)
+            sock.listen(2048)
+            sock.set_inheritable(True)
+    except OSError as exc:
+        for sock in sockets:
+            sock.close()
+        raise HrcoptError(f"--host {host!r} --port {port}: cannot listen there with {count} workers: {exc.strerror}") from None
+    return sockets
+
+
+def _die_with_parent(parent: int) -> None:
+    """Ask the kernel to stop this worker if the supervisor dies (even by SIGKILL): no worker
+    is left serving without it. Linux only; elsewhere the workers notice at their next start."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+    except (OSError, AttributeError):
+        pass
+    if os.getppid() != parent:  # the parent died before prctl took effect
+        os._exit(0)
+
+
+def supervise(sockets: list[socket.socket], serve: Callable[[socket.socket], None]) -> int:
+    """Run ``serve(sock)`` in one forked worker per socket until SIGTERM or SIGINT; the exit
+    status (0 after a stop asked for, 1 when workers kept failing to start)."""
+    parent = os.getpid()
+    workers: dict[int, tuple[int, float]] = {}  # pid -> (socket index, start time)
+    stopping = False
+
+    def start(index: int) -> None:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        pid = os.fork()
+        if pid == 0:  # the worker
+            code = 0
+            try:
+                signal.signal(signal.SIGTERM, signal.SIG_DFL)
+                signal.signal(signal.SIGINT, signal.default_int_handler)
+                _die_with_parent(parent)
+                for i, other in enumerate(sockets):
+                    if i != index:
+                        other.close()
+                serve(sockets[index])
+            except KeyboardInterrupt:
+                pass
+            except BaseException as exc:  # noqa: BLE001 - a worker reports and exits, never returns into the parent's code
+                print(f"hrcopt: worker {os.getpid()} stopped: {type(exc).__name__}: {exc}", file=sys.stderr)
+                code = 1
+            finally:
+                sys.stdout.flush()
+                sys.stderr.flush()
+                os._exit(code)
+        workers[pid] = (index, time.monotonic())
+
+    def stop(signum, frame) -> None:  # noqa: ANN001
+        nonlocal stopping
+        if os.getpid() != parent:  # a worker between fork and its own handlers: the parent stops the others
+            os._exit(0)
+        stopping = True
+        for pid in list(workers):
+            try:
+                os.kill(pid, signal.SIGTERM)
+            except ProcessLookupError:
+                pass
+
+    previous = {s: signal.signal(s, stop) for s in (signal.SIGTERM, signal.SIGINT)}
+    failures = 0
+    status = 0
+    try:
+        for index in range(len(sockets)):
+            if not stopping:
+                start(index)
+        while workers:
+            try:
+                pid, _ = os.wait()
+            except ChildProcessError:
+                break
+            if pid not in workers:
+                continue
+            index, started = workers.pop(pid)
+            if stopping:
+                continue
+            failures = failures + 1 if time.monotonic() - started < FAST_FAILURE_S else 0
+            if failures >= MAX_FAST_FAILURES:
+                print(f"hrcopt: error: a server worker failed to start {failures} times in a row; stopping", file=sys.stderr)
+                status = 1
+                stop(signal.SIGTERM, None)
+                continue
+            print(f"hrcopt: worker {pid} died; starting another on the same socket", file=sys.stderr)
+            start(index)
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        for sock in sockets:
+            sock.close()
+    return status
