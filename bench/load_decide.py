@@ -47,7 +47,7 @@ def request_bytes(host: str, port: int, body: dict, pad: int = 0) -> bytes:
 
 
 async def connection(host: str, port: int, index: int, deadline: float, interval: float, t0: float,
-                     latencies: list[float], failures: list[str], uncached: bool = False) -> None:
+                     latencies: list[float], failures: list[str], uncached: bool = False, counted_from: float = 0.0) -> None:
     try:
         reader, writer = await asyncio.open_connection(host, port)
     except OSError as exc:
@@ -81,7 +81,8 @@ async def connection(host: str, port: int, index: int, deadline: float, interval
                 if line[:15].lower() == b"content-length:":
                     length = int(line[15:])
             body = await reader.readexactly(length)
-            latencies.append(clock() - scheduled)
+            if scheduled >= counted_from:  # after the warm-up
+                latencies.append(clock() - scheduled)
             if status != 200 or b'"action"' not in body:  # the decision's action (POST /v1/decide)
                 failures.append(f"status {status}: {body[:120]!r}")
     except (OSError, asyncio.IncompleteReadError, ValueError) as exc:
@@ -90,40 +91,157 @@ async def connection(host: str, port: int, index: int, deadline: float, interval
         writer.close()
 
 
-async def run(host: str, port: int, connections: int, duration: float, rate: float, uncached: bool = False) -> dict:
+async def run(host: str, port: int, connections: int, duration: float, rate: float, uncached: bool = False,
+              warmup: float = 0.0) -> dict:
     interval = connections / rate if rate > 0 else 0.0
     t0 = time.perf_counter() + 0.2
-    deadline = t0 + duration
+    counted_from = t0 + warmup
+    deadline = counted_from + duration
     latencies: list[float] = []
     failures: list[str] = []
     # spread the connections' schedules evenly over one interval
     tasks = []
     for i in range(connections):
         start = t0 + (i / connections) * interval if interval else t0
-        tasks.append(connection(host, port, i, deadline, interval, start, latencies, failures, uncached))
+        tasks.append(connection(host, port, i, deadline, interval, start, latencies, failures, uncached, counted_from))
     await asyncio.gather(*tasks)
-    elapsed = max(duration, time.perf_counter() - t0)
+    elapsed = max(duration, time.perf_counter() - counted_from)
     latencies.sort()
-
-    def pct(p: float) -> float:
-        return round(1000 * latencies[min(len(latencies) - 1, int(p / 100 * len(latencies)))], 3) if latencies else float("nan")
-
     return {"mode": "open-loop" if rate > 0 else "closed-loop", "target_rate": rate, "connections": connections, "uncached": uncached,
-            "duration_s": duration, "requests": len(latencies), "throughput_rps": round(len(latencies) / elapsed, 1),
-            "p50_ms": pct(50), "p90_ms": pct(90), "p99_ms": pct(99), "max_ms": round(1000 * latencies[-1], 3) if latencies else None,
-            "failures": len(failures), "failure_examples": failures[:3]}
+            "warmup_s": warmup, "duration_s": duration, "requests": len(latencies), "throughput_rps": round(len(latencies) / elapsed, 1),
+            "p50_ms": pct(latencies, 50), "p90_ms": pct(latencies, 90), "p99_ms": pct(latencies, 99),
+            "max_ms": round(1000 * latencies[-1], 3) if latencies else None, "failures": len(failures), "failure_examples": failures[:3]}
+
+
+def pct(latencies: list[float], p: float) -> float:
+    """The ``p``-th percentile of the sorted ``latencies`` (seconds), in milliseconds."""
+    return round(1000 * latencies[min(len(latencies) - 1, int(p / 100 * len(latencies)))], 3) if latencies else float("nan")
 
 
 def _cpu_seconds(proc: subprocess.Popen | None) -> float | None:
-    """User + system CPU time of the server process (None without psutil or a server of ours)."""
+    """User + system CPU time of the server, its worker processes included (None without
+    psutil or a server of ours)."""
     if proc is None:
         return None
     try:
         import psutil
     except ImportError:
         return None
-    t = psutil.Process(proc.pid).cpu_times()
-    return t.user + t.system
+    total = 0.0
+    main = psutil.Process(proc.pid)
+    for p in (main, *main.children(recursive=True)):
+        try:
+            t = p.cpu_times()
+        except psutil.Error:
+            continue
+        total += t.user + t.system
+    return total
+
+
+# -- study mode: participants playing sessions through the participant API ---------------------
+async def http(reader: asyncio.StreamReader, writer: asyncio.StreamWriter, method: str, path: str, headers: dict,
+               body: dict | None = None) -> tuple[int, dict | list | None]:
+    """One HTTP/1.1 request on a keep-alive connection: (status, JSON answer)."""
+    data = b"" if body is None else json.dumps(body).encode()
+    head = "".join(f"{k}: {v}\r\n" for k, v in headers.items())
+    writer.write(f"{method} {path} HTTP/1.1\r\nHost: bench\r\n{head}Content-Type: application/json\r\n"
+                 f"Content-Length: {len(data)}\r\n\r\n".encode() + data)
+    answer = await reader.readuntil(b"\r\n\r\n")
+    status = int(answer.split(b" ", 2)[1])
+    length = 0
+    for line in answer.split(b"\r\n"):
+        if line[:15].lower() == b"content-length:":
+            length = int(line[15:])
+    raw = await reader.readexactly(length)
+    return status, json.loads(raw) if raw else None
+
+
+async def participant(host: str, port: int, index: int, token: str, puzzles: list[str], deadline: float, counted_from: float,
+                      latencies: list[float], failures: list[str], acknowledged: dict[str, int], think: float) -> None:
+    """One simulated participant: created by the experimenter API, then its sessions one after
+    the other (start, then turns until the puzzle is complete), a random legal move each turn
+    (a pass now and then), each turn numbered as the participant page does; a new participant
+    once the protocol is done, until ``deadline``. Every acknowledged new turn is counted in
+    ``acknowledged`` (session -> turns), to be found in the database afterwards."""
+    import random
+
+    rng = random.Random(index)
+    clock = time.perf_counter
+    try:
+        reader, writer = await asyncio.open_connection(host, port)
+    except OSError as exc:
+        failures.append(f"connect: {exc}")
+        return
+    admin = {"Authorization": f"Bearer {token}"}
+    try:
+        while clock() < deadline:
+            status, doc = await http(reader, writer, "POST", "/v1/admin/participants", admin, {"puzzles": puzzles, "seed": index})
+            if status != 201:
+                failures.append(f"participant: status {status}: {str(doc)[:120]}")
+                return
+            key = {"X-Participant-Key": doc["access_key"]}
+            for session in doc["sessions"]:
+                sid = session["id"]
+                status, state = await http(reader, writer, "POST", f"/v1/sessions/{sid}/start", key)
+                if status != 200:
+                    failures.append(f"start: status {status}: {str(state)[:120]}")
+                    return
+                while state["status"] != "finished" and clock() < deadline:
+                    board = state["board"]
+                    if rng.random() < 0.1 or not board["free_cubes"] or not board["empty_slots"]:
+                        move = {"pass": True}
+                    else:
+                        move = {"cube": rng.choice(board["free_cubes"]), "slot": rng.choice(board["empty_slots"])}
+                    k = state["next_turn"]
+                    sent = clock()
+                    status, answer = await http(reader, writer, "POST", f"/v1/sessions/{sid}/turns", key, {"turn": k, **move})
+                    if sent >= counted_from:
+                        latencies.append(clock() - sent)
+                    if status != 200:
+                        failures.append(f"turn: status {status}: {str(answer)[:120]}")
+                        return
+                    if not answer["replayed"]:
+                        acknowledged[sid] = acknowledged.get(sid, 0) + 1
+                    state = answer["state"]
+                    if think:  # exponential: the participants do not keep in step
+                        await asyncio.sleep(rng.expovariate(1 / think))
+                if clock() >= deadline:
+                    break
+    except (OSError, asyncio.IncompleteReadError, ValueError, KeyError) as exc:
+        failures.append(f"participant {index}: {type(exc).__name__}: {exc}")
+    finally:
+        writer.close()
+
+
+async def run_study(host: str, port: int, participants: int, duration: float, token: str, warmup: float, think: float) -> dict:
+    t0 = time.perf_counter()
+    counted_from = t0 + warmup
+    deadline = counted_from + duration
+    latencies: list[float] = []
+    failures: list[str] = []
+    acknowledged: dict[str, int] = {}
+    puzzles = [f"puzzle-{i}" for i in range(1, 6)]
+    await asyncio.gather(*(participant(host, port, i, token, puzzles, deadline, counted_from, latencies, failures, acknowledged, think)
+                           for i in range(participants)))
+    latencies.sort()
+    return {"mode": "study", "participants": participants, "think_s": think, "warmup_s": warmup, "duration_s": duration,
+            "turns": len(latencies), "turns_per_s": round(len(latencies) / duration, 1), "turn_p50_ms": pct(latencies, 50),
+            "turn_p90_ms": pct(latencies, 90), "turn_p99_ms": pct(latencies, 99),
+            "turn_max_ms": round(1000 * latencies[-1], 3) if latencies else None, "failures": len(failures),
+            "failure_examples": failures[:3], "acknowledged": acknowledged}
+
+
+def recorded_turns(db: str, sessions: dict[str, int]) -> int:
+    """How many of the acknowledged turns of ``sessions`` the database holds (read after the
+    server stopped)."""
+    import sqlite3
+
+    con = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
+    try:
+        return sum(min(n, con.execute("SELECT COUNT(*) FROM turns WHERE session_id = ?", (sid,)).fetchone()[0])
+                   for sid, n in sessions.items())
+    finally:
+        con.close()
 
 
 def free_port() -> int:
@@ -132,9 +250,13 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def start_server(port: int, db: str) -> subprocess.Popen:
+TOKEN = "bench-token-of-16-chars"
+
+
+def start_server(port: int, db: str, workers: int = 1) -> subprocess.Popen:
     proc = subprocess.Popen([sys.executable, "-m", "hrcopt.cli.main", "serve", "--host", "127.0.0.1", "--port", str(port),
-                             "--db", db, "--token", "bench-token-of-16-chars"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+                             "--db", db, "--token", TOKEN, "--workers", str(workers), "--robot-delay", "0"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     for _ in range(200):
         try:
             with urllib.request.urlopen(f"http://127.0.0.1:{port}/healthz", timeout=0.5):
@@ -147,18 +269,42 @@ def start_server(port: int, db: str) -> subprocess.Popen:
     raise SystemExit("the server did not start within 20 s")
 
 
+async def measured(work, counted_from: float, cpu) -> tuple[dict, float | None]:  # noqa: ANN001
+    """``work``'s result and the server's CPU seconds from ``counted_from`` (the end of the
+    warm-up) to its end (``cpu()``: the server's CPU time so far, or None)."""
+    async def at_start() -> float | None:
+        await asyncio.sleep(max(0.0, counted_from - time.perf_counter()))
+        return cpu()
+
+    before, result = await asyncio.gather(at_start(), work)
+    after = cpu()
+    return result, None if before is None or after is None else after - before
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--url", help="base URL of a running server on loopback (default: start one)")
     ap.add_argument("--connections", type=int, default=100)
-    ap.add_argument("--duration", type=float, default=20.0)
+    ap.add_argument("--duration", type=float, default=20.0, help="seconds measured (after the warm-up)")
+    ap.add_argument("--warmup", type=float, default=1.0, help="seconds of load before the measured ones (not counted)")
     ap.add_argument("--rate", type=float, default=2000.0, help="total requests/s (open loop); 0: closed loop, as fast as possible")
     ap.add_argument("--uncached", action="store_true", help="make every body new to the server's answer cache (worst case)")
+    ap.add_argument("--workers", type=int, default=1, help="server processes of the server the bench starts (hrcopt serve --workers)")
+    ap.add_argument("--study", type=int, default=0, metavar="N",
+                    help="instead of decisions: N participants at once, each playing sessions turn after turn through the "
+                         "participant API; reports the turn's latency and checks every acknowledged turn is in the database")
+    ap.add_argument("--think", type=float, default=0.0,
+                    help="study mode: mean seconds a participant waits between turns (exponential; 0: none, back to back)")
+    ap.add_argument("--token", default=TOKEN, help="study mode with --url: the server's experimenter token")
     args = ap.parse_args()
-    if not (1 <= args.connections <= 1000 and 0 < args.duration <= 120):
-        raise SystemExit("--connections must be in 1..1000 and --duration in (0, 120] s")
+    if not (1 <= args.connections <= 1000 and 0 < args.duration <= 120 and 0 <= args.warmup <= 30):
+        raise SystemExit("--connections must be in 1..1000, --duration in (0, 120] s and --warmup in [0, 30] s")
+    if not (1 <= args.workers <= 64 and 0 <= args.study <= 1000 and 0 <= args.think <= 60):
+        raise SystemExit(f"--workers must be in 1..64, --study in 0..1000 and --think in [0, 60] s; got {args.workers}, "
+                         f"{args.study}, {args.think}")
     proc = None
     tmp = None
+    db = None
     if args.url:
         parts = urlsplit(args.url)
         host, port = parts.hostname or "127.0.0.1", parts.port or 80
@@ -167,7 +313,8 @@ def main() -> None:
     else:
         tmp = tempfile.TemporaryDirectory()
         host, port = "127.0.0.1", free_port()
-        proc = start_server(port, os.path.join(tmp.name, "bench.sqlite"))
+        db = os.path.join(tmp.name, "bench.sqlite")
+        proc = start_server(port, db, args.workers)
     server_cpu = None
     try:
         try:
@@ -176,11 +323,12 @@ def main() -> None:
             uvloop.install()
         except ImportError:
             pass
-        before = _cpu_seconds(proc)
-        result = asyncio.run(run(host, port, args.connections, args.duration, args.rate, args.uncached))
-        after = _cpu_seconds(proc)
-        if before is not None and after is not None:
-            server_cpu = after - before
+        counted_from = time.perf_counter() + 0.2 + args.warmup
+        if args.study:
+            work = run_study(host, port, args.study, args.duration, args.token, args.warmup + 0.2, args.think)
+        else:
+            work = run(host, port, args.connections, args.duration, args.rate, args.uncached, args.warmup)
+        result, server_cpu = asyncio.run(measured(work, counted_from, lambda: _cpu_seconds(proc)))
     finally:
         if proc is not None:
             proc.send_signal(signal.SIGTERM)
@@ -188,14 +336,23 @@ def main() -> None:
                 proc.wait(10)
             except subprocess.TimeoutExpired:
                 proc.kill()
+    try:
+        if args.study:
+            acknowledged = result.pop("acknowledged")
+            result["acknowledged_turns"] = sum(acknowledged.values())
+            # durability: every turn answered (committed before its answer) is in the database
+            result["acknowledged_turns_in_db"] = recorded_turns(db, acknowledged) if db is not None else None
+    finally:
         if tmp is not None:
             tmp.cleanup()
-    if server_cpu is not None and result["requests"]:
-        # independent of the other jobs on the machine: the server's own CPU per decision
+    count = result.get("turns", result.get("requests"))
+    if server_cpu is not None and count:
+        # independent of the other jobs on the machine: the server's own CPU per request
         result["server_cpu_s"] = round(server_cpu, 2)
-        result["server_cpu_us_per_request"] = round(1e6 * server_cpu / result["requests"], 1)
+        result["server_cpu_us_per_request"] = round(1e6 * server_cpu / count, 1)
     result["load_average_after"] = round(os.getloadavg()[0], 2)
-    result["server"] = "started by the bench (hrcopt serve, 1 process)" if proc is not None else args.url
+    processes = "1 process" if args.workers == 1 else f"{args.workers} worker processes"
+    result["server"] = f"started by the bench (hrcopt serve, {processes})" if proc is not None else args.url
     print(json.dumps(result))
 
 

@@ -142,6 +142,40 @@ class TaskCache:
         return task
 
 
+class DecisionTable:
+    """The decisions the service has made, by their inputs: (task, parameters, metric set,
+    humans' probabilities, state, given actions) -> the answer's JSON (a bounded LRU of
+    ``size``). d_{M,S} is a pure function of these inputs (Eq. 6), so a request whose body is
+    new but whose inputs were decided before (another spacing or key order, a controller
+    repeating its setting) is validated in full, then answered from here. Errors are never
+    kept: they are raised and explained each time."""
+
+    def __init__(self, size: int = 4096) -> None:
+        self.size = size
+        self.answers: OrderedDict[tuple, bytes] = OrderedDict()
+
+    @staticmethod
+    def key(body: DecideIn) -> tuple:
+        """The decision's inputs in ``body``, hashable, 1, 1.0 and true told apart."""
+        def items(mapping: dict | None) -> tuple | None:
+            return None if mapping is None else tuple((k, _typed(v)) for k, v in mapping.items())
+
+        humans = None if body.humans is None else tuple((name, items(p)) for name, p in body.humans.items())
+        return (body.task, tuple(sorted(items(body.parameters))), body.metrics, tuple(body.given.items()), humans, items(body.state))
+
+    def get(self, key: tuple) -> bytes | None:
+        found = self.answers.get(key)
+        if found is not None:
+            self.answers.move_to_end(key)
+        return found
+
+    def put(self, key: tuple, answer: bytes) -> bytes:
+        self.answers[key] = answer
+        if len(self.answers) > self.size:
+            self.answers.popitem(last=False)
+        return answer
+
+
 class _Unauthorized(HrcoptError):
     pass
 
@@ -239,11 +273,19 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
 
     # the robot's decision
     tasks = TaskCache()
+    table = DecisionTable()
 
     def decision_document(body: DecideIn) -> bytes:
         """The answer of ``POST /v1/decide`` to a validated ``body``: d_{M,S} by
-        :func:`hrcopt.tasks.decisions.decide`, computed for every request (the task object is
-        reused per name and parameters, :class:`TaskCache`)."""
+        :func:`hrcopt.tasks.decisions.decide` (the task object reused per name and parameters,
+        :class:`TaskCache`), kept in the service's :class:`DecisionTable`."""
+        key = DecisionTable.key(body)
+        found = table.get(key)
+        if found is None:
+            found = table.put(key, decide_body(body))
+        return found
+
+    def decide_body(body: DecideIn) -> bytes:
         task = tasks(body.task, body.parameters)
         metrics = get_metric_set(body.metrics, task)
         humans = {name: ActionDistribution(p) for name, p in (body.humans or {}).items()}

@@ -10,6 +10,7 @@ luminance sqrt(0.0525 * 1.05) - 0.05 = 0.1791, where both give 4.58:1, so the ch
 from __future__ import annotations
 
 import re
+from functools import lru_cache
 
 from hrcopt.errors import ScenarioError
 
@@ -26,8 +27,10 @@ def _rgb(colour: str) -> tuple[float, float, float]:
     return tuple(int(digits[i:i + 2], 16) / 255 for i in (0, 2, 4))  # type: ignore[return-value]
 
 
+@lru_cache(maxsize=4096)
 def relative_luminance(colour: str) -> float:
-    """WCAG 2.1 relative luminance of ``#rrggbb`` (0 black ... 1 white)."""
+    """WCAG 2.1 relative luminance of ``#rrggbb`` (0 black ... 1 white); remembered per
+    colour (a session's state shows each cube's label colour on every turn)."""
     def linear(c: float) -> float:
         return c / 12.92 if c <= 0.04045 else ((c + 0.055) / 1.055) ** 2.4
 

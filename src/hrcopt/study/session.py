@@ -45,6 +45,11 @@ _ID = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
 EXPERIMENTER_ONLY = frozenset({"case", "i1", "i2", "utilities", "t_C1", "t_C2"})
 
 
+#: how many puzzle definitions :meth:`Study.puzzle_of` keeps read
+PUZZLE_CACHE = 256
+_PUZZLES: dict[str, Puzzle] = {}
+
+
 class SessionNotFoundError(HrcoptError):
     """No such participant or session (or not this participant's)."""
 
@@ -174,7 +179,16 @@ class Study:
     # -- a session --------------------------------------------------------------------------
     @staticmethod
     def puzzle_of(row: Mapping) -> Puzzle:
-        return Puzzle.from_dict(json.loads(row["puzzle"]), f"session {row['id']}")
+        """The puzzle a session plays, from its row (the definition as played, JSON). Puzzles
+        are immutable, so each definition is read once (bounded by :data:`PUZZLE_CACHE`)."""
+        text = row["puzzle"]
+        puzzle = _PUZZLES.get(text)
+        if puzzle is None:
+            puzzle = Puzzle.from_dict(json.loads(text), f"session {row['id']}")
+            if len(_PUZZLES) >= PUZZLE_CACHE:
+                _PUZZLES.pop(next(iter(_PUZZLES)))
+            _PUZZLES[text] = puzzle
+        return puzzle
 
     @staticmethod
     def setting_of(row: Mapping) -> RobotSetting:
@@ -358,11 +372,16 @@ def _same_move(recorded: Mapping, cube: str | None, slot: str | None, timeout: b
     return not timeout and (cube, slot) == (recorded["human_cube"], recorded["human_slot"])
 
 
+_SCALARS = frozenset({str, int, float, bool, type(None)})
+
+
 def participant_view(document: Mapping) -> dict:
     """``document`` (a session state, a session summary, a participant) as a participant may
     see it: without the condition (case, I1, I2) and the robot's utilities and Eq. 15 times,
     at any depth."""
     def strip(value):  # noqa: ANN001, ANN202
+        if type(value) in _SCALARS:
+            return value
         if isinstance(value, Mapping):
             return {k: strip(v) for k, v in value.items() if k not in EXPERIMENTER_ONLY}
         if isinstance(value, list):

@@ -4,7 +4,11 @@ row per turn.
 Durability: ``synchronous=FULL`` and one transaction per turn, committed before the robot's
 answer is returned, so a crash (even a power cut) loses no acknowledged turn. Every write goes
 through :meth:`StudyStore.transaction` (``BEGIN IMMEDIATE`` under a process-wide lock), so two
-requests for the same session never interleave. Reads use one read-only connection per thread
+requests for the same session never interleave. Writers of several processes on one file (the
+workers of ``hrcopt serve --workers``) also queue on an exclusive ``flock`` of a file beside the
+database (``<db>-writer.lock``): each is woken as soon as the previous one commits, where
+SQLite's own busy handler would sleep in steps of up to 100 ms (and could give up). The lock
+file holds no data; SQLite's locking still guards the database against any other program. Reads use one read-only connection per thread
 and do not wait for the writer (WAL). Nothing here knows the rules of a turn: that is
 :mod:`hrcopt.study.session`.
 
@@ -18,6 +22,7 @@ opened with ``read_only=True``: everything can be read and exported, nothing wri
 from __future__ import annotations
 
 import json
+import os
 import sqlite3
 import threading
 import time
@@ -31,8 +36,18 @@ from hrcopt.errors import HrcoptError
 SCHEMA_VERSION = 1
 #: how long a request waits for a database locked by another process before it is told to retry
 BUSY_TIMEOUT_S = 0.4
-#: how long a write may queue behind the other writes of this process
+#: how long a write may queue behind the other writes of this process (and of the other
+#: processes of the same server, ``hrcopt serve --workers``)
 QUEUE_TIMEOUT_S = 5.0
+#: the file beside the database on which the writers of all processes queue
+WRITER_LOCK_SUFFIX = "-writer.lock"
+#: longest pause between two tries of the writers' lock held by another process
+_LOCK_POLL_S = 0.002
+
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - not on Linux or macOS
+    fcntl = None  # type: ignore[assignment]
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -149,6 +164,7 @@ class StudyStore:
         self._lock = threading.RLock()
         self._readers = threading.local()
         self._conn: sqlite3.Connection | None = None
+        self._writer_lock: int | None = None  # file descriptor of <db>-writer.lock, opened at the first write
         memory = self.path == ":memory:"
         if memory and read_only:
             raise StorageError("an in-memory study cannot be opened read-only")
@@ -262,6 +278,9 @@ class StudyStore:
             self._readers = threading.local()
             if self._conn is not None:
                 self._conn.close()
+            if self._writer_lock is not None:
+                os.close(self._writer_lock)
+                self._writer_lock = None
 
     @contextmanager
     def transaction(self) -> Iterator[sqlite3.Connection]:
@@ -276,10 +295,12 @@ class StudyStore:
         queued_at = time.monotonic()
         if not self._lock.acquire(timeout=QUEUE_TIMEOUT_S):
             raise StorageBusyError(f"the study database {Path(self.path).name!r} is busy; nothing was changed, retry in a moment")
+        locked = False
         try:
             if self._busy_at >= queued_at:  # found locked while this writer queued
                 raise StorageBusyError(f"the study database {Path(self.path).name!r} is locked by another process; nothing was "
                                        "changed, retry in a moment")
+            locked = self._lock_writers(queued_at + QUEUE_TIMEOUT_S)
             try:
                 self._conn.execute("BEGIN IMMEDIATE")
             except sqlite3.Error as exc:
@@ -301,7 +322,33 @@ class StudyStore:
                 self._rollback()
                 raise storage_error(exc, self.path) from None
         finally:
+            if locked:
+                fcntl.flock(self._writer_lock, fcntl.LOCK_UN)
             self._lock.release()
+
+    def _lock_writers(self, deadline: float) -> bool:
+        """Take the writers' lock shared by the processes on this file (see the module's note);
+        False where there is none (an in-memory study, no ``flock``, a folder where the lock
+        file cannot be made: SQLite's busy handler then arbitrates alone). Past ``deadline``
+        (monotonic) the database is reported busy."""
+        if fcntl is None or self.path == ":memory:":
+            return False
+        if self._writer_lock is None:
+            try:
+                self._writer_lock = os.open(self.path + WRITER_LOCK_SUFFIX, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o600)
+            except OSError:
+                return False
+        pause = 0.0001
+        while True:
+            try:
+                fcntl.flock(self._writer_lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                return True
+            except BlockingIOError:
+                if time.monotonic() >= deadline:
+                    raise StorageBusyError(f"the study database {Path(self.path).name!r} is busy with other writers; nothing was "
+                                           "changed, retry in a moment") from None
+                time.sleep(pause)
+                pause = min(2 * pause, _LOCK_POLL_S)
 
     def _rollback(self) -> None:
         try:
