@@ -1,18 +1,27 @@
-"""Load test of ``POST /v1/decide`` on loopback: a client holding N concurrent keep-alive
-connections for a fixed time, then one JSON line with throughput, latency percentiles and
-failures.
+"""Load test of the service on loopback: ``POST /v1/decide`` from N concurrent keep-alive
+connections, or a study's participants playing turns, for a fixed time; then one JSON line
+with throughput, latency percentiles and failures.
 
-Two modes:
+Modes:
 * ``--rate R`` (default 2000/s): open loop. Requests are scheduled at a constant total rate R
   spread over the connections; latency is measured from the *scheduled* send time, so a server
   that falls behind is charged for the queueing it causes (no coordinated omission).
 * ``--rate 0``: closed loop, every connection sends its next request as soon as the answer
   arrives: the maximum throughput. Latency is then ~ connections / throughput (Little's law).
+* ``--uncached``: every body is new to the server's answer cache (trailing blanks): each is
+  validated in full; its decision inputs are one of four settings.
+* ``--study N``: N participants at once, each created through the experimenter API and playing
+  the five study puzzles turn after turn through the participant API (a random legal move or a
+  pass, the turn numbered as the page does), ``--think`` seconds apart on average (exponential;
+  0: back to back); a new participant when one is done. Reports the turn's latency, and after
+  the server stopped checks that every acknowledged turn is in the database.
 
-Without ``--url`` it starts ``hrcopt serve`` itself on a free loopback port (temporary
-database) and stops it at the end. Everything stops by itself after ``--duration`` seconds.
+Without ``--url`` it starts ``hrcopt serve`` itself (``--workers`` processes, robot delay 0) on a
+free loopback port with a temporary database and stops it at the end. ``--warmup`` seconds of
+load come first and are not counted; everything stops by itself after ``--duration`` more.
 
-    python bench/load_decide.py --connections 100 --duration 20 --rate 2000
+    python bench/load_decide.py --connections 100 --duration 20 --rate 5000 --uncached --workers 2
+    python bench/load_decide.py --study 20 --duration 20 --think 0.5 --workers 2
 """
 
 from __future__ import annotations
@@ -46,6 +55,17 @@ def request_bytes(host: str, port: int, body: dict, pad: int = 0) -> bytes:
     return head + data
 
 
+async def read_answer(reader: asyncio.StreamReader) -> tuple[int, bytes]:
+    """An HTTP/1.1 answer's status and body (by its Content-Length)."""
+    head = await reader.readuntil(b"\r\n\r\n")
+    status = int(head.split(b" ", 2)[1])
+    length = 0
+    for line in head.split(b"\r\n"):
+        if line[:15].lower() == b"content-length:":
+            length = int(line[15:])
+    return status, await reader.readexactly(length)
+
+
 async def connection(host: str, port: int, index: int, deadline: float, interval: float, t0: float,
                      latencies: list[float], failures: list[str], uncached: bool = False, counted_from: float = 0.0) -> None:
     try:
@@ -74,13 +94,7 @@ async def connection(host: str, port: int, index: int, deadline: float, interval
             else:
                 writer.write(requests[(index + k) % len(requests)])
             k += 1
-            head = await reader.readuntil(b"\r\n\r\n")
-            status = int(head.split(b" ", 2)[1])
-            length = 0
-            for line in head.split(b"\r\n"):
-                if line[:15].lower() == b"content-length:":
-                    length = int(line[15:])
-            body = await reader.readexactly(length)
+            status, body = await read_answer(reader)
             if scheduled >= counted_from:  # after the warm-up
                 latencies.append(clock() - scheduled)
             if status != 200 or b'"action"' not in body:  # the decision's action (POST /v1/decide)
@@ -146,13 +160,7 @@ async def http(reader: asyncio.StreamReader, writer: asyncio.StreamWriter, metho
     head = "".join(f"{k}: {v}\r\n" for k, v in headers.items())
     writer.write(f"{method} {path} HTTP/1.1\r\nHost: bench\r\n{head}Content-Type: application/json\r\n"
                  f"Content-Length: {len(data)}\r\n\r\n".encode() + data)
-    answer = await reader.readuntil(b"\r\n\r\n")
-    status = int(answer.split(b" ", 2)[1])
-    length = 0
-    for line in answer.split(b"\r\n"):
-        if line[:15].lower() == b"content-length:":
-            length = int(line[15:])
-    raw = await reader.readexactly(length)
+    status, raw = await read_answer(reader)
     return status, json.loads(raw) if raw else None
 
 

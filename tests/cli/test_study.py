@@ -81,3 +81,26 @@ def test_a_database_of_another_program_is_refused(capsys, tmp_path):
     con.close()
     code, _, err = run(capsys, "study", "report", "--db", str(db), "--out", str(tmp_path / "out"))
     assert code == 2 and "is not a study database (its tables: orders)" in err
+
+
+@pytest.mark.parametrize("workers", ["0", "-2"])
+def test_serve_refuses_a_number_of_workers_below_one_before_anything_is_created(capsys, tmp_path, workers):
+    db = tmp_path / "study.sqlite"
+    code, out, err = run(capsys, "serve", "--workers", workers, "--db", str(db), "--token", "x" * 20)
+    lines = err.splitlines()
+    assert code == 2 and out == "" and len(lines) == 1, (code, out, err)
+    assert lines[0].startswith("hrcopt: error: --workers must be") and f"got {workers}" in lines[0]
+    assert not db.exists()
+
+
+def test_serve_with_workers_on_a_port_in_use_says_so(capsys, tmp_path):
+    import socket
+
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        code, out, err = run(capsys, "serve", "--workers", "2", "--port", str(port), "--db", str(tmp_path / "s.sqlite"),
+                             "--token", "x" * 20)
+    assert code == 2 and out == "" and len(err.splitlines()) == 1 and f"--port {port}" in err and "in use" in err
+    assert not (tmp_path / "s.sqlite").exists()

@@ -257,6 +257,23 @@ def test_repeated_decisions_are_served_from_the_cache_with_the_same_answer(clien
         assert r.status_code == 422 and "reads t_C1, t_C2 (Eq. 15)" in r.json()["detail"]
 
 
+
+def test_a_new_body_with_inputs_decided_before_gets_the_same_answer_and_errors_are_still_explained(client):
+    """Another spacing and key order of the same inputs: validated in full, then answered from
+    the decision table, byte for byte as the first time; 1, 1.0 and true are not confused."""
+    body = {"metrics": "C2", "given": {"human": "b"}, "parameters": {"cubes": 3, "robot_times": [60, 20, 60]}}
+    first = client.post("/v1/decide", json=body)
+    again = client.post("/v1/decide", content=json.dumps(dict(reversed(list(body.items()))), indent=2),
+                        headers={"Content-Type": "application/json"})
+    assert first.status_code == again.status_code == 200 and first.content == again.content
+    assert first.json()["action"] == "c" and again.headers["content-length"] == str(len(first.content))
+    for cubes in (True, 3.0):
+        r = client.post("/v1/decide", json={**body, "parameters": {"cubes": cubes, "robot_times": [60, 20, 60]}})
+        assert r.status_code == 422 and f"cubes must be an integer >= 1, got {cubes}" in r.json()["detail"], r.text
+    padded = client.post("/v1/decide", content=json.dumps({**body, "extra": 1}) + " " * 50, headers={"Content-Type": "application/json"})
+    assert padded.status_code == 422 and "extra: Extra inputs are not permitted" in padded.json()["detail"]
+
+
 # -- blinding ---------------------------------------------------------------------------------------
 def keys_and_values(doc, keys=None, values=None):
     keys = set() if keys is None else keys

@@ -55,3 +55,62 @@ def test_a_read_only_store_reads_and_refuses_every_write(tmp_path):
         StudyStore(tmp_path / "missing.sqlite", read_only=True)
     with pytest.raises(StorageError, match="cannot be opened read-only"):
         StudyStore(":memory:", read_only=True)
+
+
+def test_with_the_process_lock_a_second_writer_waits_for_the_first_instead_of_failing(tmp_path):
+    """Two stores on one file stand for two worker processes (a flock is held per open file):
+    the second writer queues on the lock file until the first commits, then writes; SQLite's
+    busy timeout (0.05 s here) would have refused it."""
+    path = tmp_path / "study.sqlite"
+    first, second = StudyStore(path, process_lock=True), StudyStore(path, process_lock=True, busy_timeout_s=0.05)
+    inside, release, done = threading.Event(), threading.Event(), []
+
+    def hold() -> None:
+        with first.transaction() as db:
+            db.execute("INSERT INTO meta VALUES ('first', '1')")
+            inside.set()
+            release.wait(10)
+
+    def write() -> None:
+        with second.transaction() as db:
+            db.execute("INSERT INTO meta VALUES ('second', '2')")
+        done.append(True)
+
+    holder = threading.Thread(target=hold)
+    holder.start()
+    assert inside.wait(10)
+    writer = threading.Thread(target=write)
+    writer.start()
+    writer.join(0.3)
+    assert done == []  # still queued, well past the busy timeout
+    release.set()
+    holder.join(10)
+    writer.join(10)
+    assert done == [True]
+    assert {r["key"] for r in second.query("SELECT key FROM meta")} >= {"first", "second"}
+    assert (tmp_path / "study.sqlite-writer.lock").is_file()
+    first.close()
+    second.close()
+
+
+def test_a_writer_queued_on_the_process_lock_past_the_deadline_is_told_busy(tmp_path, monkeypatch):
+    import hrcopt.study.storage as storage
+
+    monkeypatch.setattr(storage, "QUEUE_TIMEOUT_S", 0.2)
+    path = tmp_path / "study.sqlite"
+    first, second = StudyStore(path, process_lock=True), StudyStore(path, process_lock=True)
+    with first.transaction():
+        with pytest.raises(StorageBusyError, match="busy with other writers; nothing was changed"):
+            with second.transaction() as db:
+                db.execute("INSERT INTO meta VALUES ('never', '1')")
+    assert second.one("SELECT value FROM meta WHERE key = 'never'") is None
+    first.close()
+    second.close()
+
+
+def test_without_the_process_lock_no_lock_file_is_made(tmp_path):
+    store = StudyStore(tmp_path / "study.sqlite")
+    with store.transaction() as db:
+        db.execute("INSERT INTO meta VALUES ('x', 'y')")
+    store.close()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["study.sqlite"]

@@ -4,7 +4,6 @@ Figure 5. Thin shells over :mod:`hrcopt.study` and :mod:`hrcopt.service`."""
 
 from __future__ import annotations
 
-import errno
 import ipaddress
 import select
 import socket
@@ -60,7 +59,7 @@ def serve(
     import uvicorn
 
     from hrcopt.service import create_app
-    from hrcopt.service.workers import check_workers, reuse_port_sockets, supervise
+    from hrcopt.service.workers import check_workers, listening_sockets, supervise
     from hrcopt.study.puzzles import load_puzzles
 
     if not 0 < port < 65536:
@@ -72,9 +71,9 @@ def serve(
 
         human = human_model_file(model)
     # first: a port in use is said before anything is printed or created
-    listening = [_listen(host, port)] if workers == 1 else reuse_port_sockets(host, port, workers)
+    listening = listening_sockets(host, port, workers)
     extra = load_puzzles(puzzles)
-    application = create_app(db, token, extra, _delay(robot_delay), scenario or (), human)
+    application = create_app(db, token, extra, _delay(robot_delay), scenario or (), human, workers)
     shown = f"[{host}]" if ":" in host else host
     processes = "" if workers == 1 else f", {workers} worker processes"
     typer.echo(f"hrcopt study service on http://{shown}:{port}/  (database {db}, WAL{processes})")
@@ -111,33 +110,10 @@ def serve(
     chosen_token = application.state.token
     application.state.store.close()
     del application
-    status = supervise(listening, lambda sock: run(create_app(db, chosen_token, extra, _delay(robot_delay), scenario or (), human),
-                                                   sock))
+    status = supervise(listening, lambda sock: run(create_app(db, chosen_token, extra, _delay(robot_delay), scenario or (), human,
+                                                              workers), sock))
     if status:
         raise typer.Exit(status)
-
-
-def _listen(host: str, port: int) -> socket.socket:
-    """A socket listening on (host, port), or one clear error: the port is in use, or the
-    address is not one of this machine's."""
-    try:
-        infos = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)
-    except socket.gaierror as exc:
-        raise HrcoptError(f"--host {host!r}: not an address of this machine ({exc.strerror})") from None
-    family, kind, proto, _, address = infos[0]
-    sock = socket.socket(family, kind, proto)
-    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-    try:
-        sock.bind(address)
-        sock.listen(2048)
-    except OSError as exc:
-        sock.close()
-        if exc.errno == errno.EADDRINUSE:
-            raise HrcoptError(f"--port {port}: the port is already in use on {host} (another server listens there); "
-                              "stop it or choose another --port") from None
-        raise HrcoptError(f"--host {host!r} --port {port}: cannot listen there: {exc.strerror}") from None
-    sock.set_inheritable(True)
-    return sock
 
 
 def _read_move(limit: float) -> str | None:

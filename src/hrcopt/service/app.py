@@ -180,11 +180,12 @@ class _Unauthorized(HrcoptError):
     pass
 
 
-def _open_study(db: str | Path, puzzles: dict[str, Puzzle]) -> Study:
+def _open_study(db: str | Path, puzzles: dict[str, Puzzle], process_lock: bool = False) -> Study:
     """The study of ``db``; a database that cannot be written (an archive) is opened read-only:
-    the experimenter can read and download it, and every write says why it cannot be done."""
+    the experimenter can read and download it, and every write says why it cannot be done.
+    ``process_lock``: several processes of this server write it (:class:`StudyStore`)."""
     try:
-        return Study(StudyStore(db), puzzles)
+        return Study(StudyStore(db, process_lock=process_lock), puzzles)
     except (StorageCorruptError, StorageBusyError):
         raise
     except StorageError:  # read-only, or a folder where SQLite cannot add its journal files
@@ -196,13 +197,15 @@ def _open_study(db: str | Path, puzzles: dict[str, Puzzle]) -> Study:
 # -- the application ----------------------------------------------------------------------------
 def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzzle] | None = None,
                robot_delay_s: float | None = 1.0, scenarios: Sequence[str | Path] = (),
-               human_model=None) -> FastAPI:  # noqa: ANN001 - a PopulationModel or None
+               human_model=None, processes: int = 1) -> FastAPI:  # noqa: ANN001 - a PopulationModel or None
     """The service over the study database ``db``; ``token`` (16 characters or more) guards the
     experimenter API (a random one when None, in ``app.state.token``). Each of ``scenarios``
     (scenario files) is read, which registers its task: ``POST /v1/decide`` then serves it by
     name. ``human_model`` (a fitted population, :mod:`hrcopt.humans.population`) is the human
     that a request or a new participant does not give: its population's mean, for the metric
-    sets that read the human's probabilities (C3's Eq. 15)."""
+    sets that read the human's probabilities (C3's Eq. 15). ``processes``: how many processes
+    of this server serve the same database (``hrcopt serve --workers``); above 1 their writers
+    queue on one lock file (:class:`~hrcopt.study.storage.StudyStore`)."""
     from hrcopt.scenario import load_scenario
     from hrcopt.study.puzzles import load_puzzles
 
@@ -212,7 +215,7 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
         raise HrcoptError(f"the experimenter token must have at least {MIN_TOKEN_LENGTH} characters, got {len(token)}; "
                           "leave it out to get a random one")
     StudySettings(robot_delay_s=robot_delay_s)  # validate the default now
-    study = _open_study(db, puzzles if puzzles is not None else load_puzzles())
+    study = _open_study(db, puzzles if puzzles is not None else load_puzzles(), processes > 1)
     store = study.store
     token = token or secrets.token_urlsafe(18)
     journal_mode = store.journal_mode

@@ -45,41 +45,58 @@ def check_workers(workers: int) -> int:
     return workers
 
 
-def reuse_port_sockets(host: str, port: int, count: int) -> list[socket.socket]:
-    """``count`` sockets listening on (host, port) with ``SO_REUSEPORT``. The address is first
-    bound without it, so that a port another server holds (with or without ``SO_REUSEPORT``,
-    an ``hrcopt serve --workers`` too) is refused rather than shared."""
-    if not hasattr(socket, "SO_REUSEPORT"):
-        raise HrcoptError("--workers above 1 needs SO_REUSEPORT, which this system does not have; use --workers 1")
+def _address(host: str, port: int) -> tuple:
+    """(family, type, proto, address) to listen on, or a clear error for a host that is not an
+    address of this machine."""
     try:
         infos = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)
     except socket.gaierror as exc:
         raise HrcoptError(f"--host {host!r}: not an address of this machine ({exc.strerror})") from None
     family, kind, proto, _, address = infos[0]
-    probe = socket.socket(family, kind, proto)
+    return family, kind, proto, address
+
+
+def _bind(where: tuple, reuse_port: bool, listen: bool, host: str, port: int) -> socket.socket:
+    """A socket bound to ``where`` (and listening), or one clear error: the port is in use, or
+    the address cannot be listened on."""
+    family, kind, proto, address = where
+    sock = socket.socket(family, kind, proto)
     try:
-        probe.bind(address)
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        if reuse_port:
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEPORT, 1)
+        sock.bind(address)
+        if listen:
+            sock.listen(2048)
     except OSError as exc:
-        probe.close()
+        sock.close()
         if exc.errno == errno.EADDRINUSE:
             raise HrcoptError(f"--port {port}: the port is already in use on {host} (another server listens there); "
                               "stop it or choose another --port") from None
         raise HrcoptError(f"--host {host!r} --port {port}: cannot listen there: {exc.strerror}") from None
-    probe.close()
-    sockets = []
+    sock.set_inheritable(True)
+    return sock
+
+
+def listening_sockets(host: str, port: int, count: int = 1) -> list[socket.socket]:
+    """``count`` sockets listening on (host, port), or one clear error. One is a plain socket;
+    several share the port with ``SO_REUSEPORT``, and the address is first bound without it,
+    so that a port another server holds (an ``hrcopt serve --workers`` too) is refused rather
+    than shared."""
+    where = _address(host, port)
+    if count == 1:
+        return [_bind(where, False, True, host, port)]
+    if not hasattr(socket, "SO_REUSEPORT"):
+        raise HrcoptError("--workers above 1 needs SO_REUSEPORT, which this system does not have; use --workers 1")
+    _bind(where, False, False, host, port).close()  # the probe
+    sockets: list[socket.socket] = []
     try:
         for _ in range(count):
-            sock = socket.socket(family, kind, proto)
-            sockets.append(sock)
-            sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-            sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEPORT, 1)
-            sock.bind(address)
-            sock.listen(2048)
-            sock.set_inheritable(True)
-    except OSError as exc:
+            sockets.append(_bind(where, True, True, host, port))
+    except HrcoptError:
         for sock in sockets:
             sock.close()
-        raise HrcoptError(f"--host {host!r} --port {port}: cannot listen there with {count} workers: {exc.strerror}") from None
+        raise
     return sockets
 
 

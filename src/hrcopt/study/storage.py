@@ -4,11 +4,12 @@ row per turn.
 Durability: ``synchronous=FULL`` and one transaction per turn, committed before the robot's
 answer is returned, so a crash (even a power cut) loses no acknowledged turn. Every write goes
 through :meth:`StudyStore.transaction` (``BEGIN IMMEDIATE`` under a process-wide lock), so two
-requests for the same session never interleave. Writers of several processes on one file (the
-workers of ``hrcopt serve --workers``) also queue on an exclusive ``flock`` of a file beside the
-database (``<db>-writer.lock``): each is woken as soon as the previous one commits, where
-SQLite's own busy handler would sleep in steps of up to 100 ms (and could give up). The lock
-file holds no data; SQLite's locking still guards the database against any other program. Reads use one read-only connection per thread
+requests for the same session never interleave. The processes of one server on one file (the
+workers of ``hrcopt serve --workers``, ``process_lock=True``) also queue their writers on an
+exclusive ``flock`` of a file beside the database (``<db>-writer.lock``): each is woken as soon
+as the previous one commits, where SQLite's own busy handler would sleep in steps of up to
+100 ms (and give up after ``busy_timeout_s``). The lock file holds no data; SQLite's locking
+still guards the database against any other program. Reads use one read-only connection per thread
 and do not wait for the writer (WAL). Nothing here knows the rules of a turn: that is
 :mod:`hrcopt.study.session`.
 
@@ -152,10 +153,14 @@ class StudyStore:
     """One SQLite study file (``":memory:"`` for a throw-away session).
 
     ``read_only=True`` opens an existing file for reading only (an archived study: the file or
-    its folder may be read-only); every write then raises :class:`StorageReadOnlyError`."""
+    its folder may be read-only); every write then raises :class:`StorageReadOnlyError`.
+    ``process_lock=True``: the writers queue on ``<db>-writer.lock`` too, for several processes
+    of one server writing the same file (see the module's note)."""
 
-    def __init__(self, path: str | Path, *, read_only: bool = False, busy_timeout_s: float = BUSY_TIMEOUT_S) -> None:
+    def __init__(self, path: str | Path, *, read_only: bool = False, busy_timeout_s: float = BUSY_TIMEOUT_S,
+                 process_lock: bool = False) -> None:
         self.path = str(path)
+        self.process_lock = process_lock
         self.read_only = read_only
         self.busy_timeout_s = busy_timeout_s
         self._immutable = False
@@ -328,10 +333,10 @@ class StudyStore:
 
     def _lock_writers(self, deadline: float) -> bool:
         """Take the writers' lock shared by the processes on this file (see the module's note);
-        False where there is none (an in-memory study, no ``flock``, a folder where the lock
-        file cannot be made: SQLite's busy handler then arbitrates alone). Past ``deadline``
-        (monotonic) the database is reported busy."""
-        if fcntl is None or self.path == ":memory:":
+        False where there is none (not asked for, an in-memory study, no ``flock``, a folder
+        where the lock file cannot be made: SQLite's busy handler then arbitrates alone). Past
+        ``deadline`` (monotonic) the database is reported busy."""
+        if not self.process_lock or fcntl is None or self.path == ":memory:":
             return False
         if self._writer_lock is None:
             try:

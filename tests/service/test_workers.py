@@ -1,0 +1,121 @@
+"""``hrcopt serve --workers N``: several processes on one port give the library's answers, every
+turn acknowledged under them is in the database, a worker that dies is replaced, and SIGTERM
+stops them all; the checks of the number of workers and of the port."""
+
+from __future__ import annotations
+
+import json
+import socket
+import sqlite3
+import threading
+
+import httpx
+import psutil
+import pytest
+
+from hrcopt.errors import HrcoptError
+from hrcopt.metrics import get_metric_set
+from hrcopt.service.workers import check_workers, listening_sockets
+from hrcopt.tasks import get_task
+from hrcopt.tasks.decisions import decide
+
+from tests.service.conftest import ADMIN, free_port, start_server, stop_server
+
+
+@pytest.mark.parametrize("bad", [0, -1, True, 1.5, "2"])
+def test_a_number_of_workers_below_one_or_not_whole_is_refused(bad):
+    with pytest.raises(HrcoptError, match=r"--workers must be a whole number of server processes, 1 or more, got"):
+        check_workers(bad)
+    assert check_workers(3) == 3
+
+
+def test_the_workers_sockets_refuse_a_port_another_server_holds():
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        with pytest.raises(HrcoptError, match=f"--port {port}: the port is already in use"):
+            listening_sockets("127.0.0.1", port, 2)
+    sockets = listening_sockets("127.0.0.1", port, 2)  # free now: two sockets on the one port
+    try:
+        assert {s.getsockname()[1] for s in sockets} == {port}
+        with pytest.raises(HrcoptError, match="in use"):  # nor can a second server join them
+            listening_sockets("127.0.0.1", port, 2)
+    finally:
+        for s in sockets:
+            s.close()
+
+
+def expected(metrics: str, human: str) -> dict:
+    task = get_task("assembly")
+    d = decide(task, get_metric_set(metrics, task), {"human": human})
+    return {"action": d.action, "utilities": d.utilities, "alternatives": list(d.alternatives)}
+
+
+def test_two_workers_answer_as_the_library_and_every_acknowledged_turn_is_in_the_database(tmp_path):
+    db, port = tmp_path / "study.sqlite", free_port()
+    proc = start_server(db, port, "--robot-delay", "0", "--workers", "2")
+    base = f"http://127.0.0.1:{port}"
+    try:
+        workers = psutil.Process(proc.pid).children()
+        assert len(workers) == 2
+        # new connections each time: the kernel spreads them over both workers
+        for metrics in ("C1", "C2"):
+            for human in ("g", "w", "b"):
+                for _ in range(4):
+                    r = httpx.post(f"{base}/v1/decide", json={"metrics": metrics, "given": {"human": human}})
+                    assert r.status_code == 200 and r.headers["x-frame-options"] == "DENY"
+                    doc = r.json()
+                    assert {k: doc[k] for k in ("action", "utilities", "alternatives")} == expected(metrics, human)
+        r = httpx.post(f"{base}/v1/decide", content=b"x" * 70_000, headers={"Content-Type": "application/json"})
+        assert r.status_code == 413
+        # participants playing at once, each on its own connections (so on either worker)
+        acknowledged: dict[str, int] = {}
+        failures: list[str] = []
+
+        def play(i: int) -> None:
+            with httpx.Client(base_url=base, timeout=10) as client:
+                doc = client.post("/v1/admin/participants", json={"puzzles": ["puzzle-5"]}, headers=ADMIN).json()
+                key, sid = {"X-Participant-Key": doc["access_key"]}, doc["sessions"][0]["id"]
+                state = client.post(f"/v1/sessions/{sid}/start", headers=key).json()
+                while state["status"] != "finished":
+                    with httpx.Client(base_url=base, timeout=10) as fresh:  # a new connection per turn
+                        r = fresh.post(f"/v1/sessions/{sid}/turns", json={"turn": state["next_turn"], "pass": True}, headers=key)
+                    if r.status_code != 200:
+                        failures.append(r.text)
+                        return
+                    acknowledged[sid] = acknowledged.get(sid, 0) + 1
+                    state = r.json()["state"]
+
+        threads = [threading.Thread(target=play, args=(i,)) for i in range(6)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join(60)
+        assert failures == [] and len(acknowledged) == 6
+        # durability: read the file itself while the server still runs (committed, not cached)
+        con = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
+        try:
+            for sid, n in acknowledged.items():
+                assert con.execute("SELECT COUNT(*) FROM turns WHERE session_id = ?", (sid,)).fetchone()[0] == n
+                assert con.execute("SELECT status FROM sessions WHERE id = ?", (sid,)).fetchone()[0] == "finished"
+        finally:
+            con.close()
+        # a worker that dies is replaced, on the same port
+        workers[0].kill()
+        workers[0].wait(10)
+        for _ in range(100):
+            now = psutil.Process(proc.pid).children()
+            if len(now) == 2 and workers[0].pid not in {w.pid for w in now}:
+                break
+            threading.Event().wait(0.1)
+        assert len(psutil.Process(proc.pid).children()) == 2
+        for _ in range(10):
+            r = httpx.post(f"{base}/v1/decide", json={"metrics": "C2", "given": {"human": "b"}})
+            assert r.status_code == 200 and json.loads(r.content)["action"] == "c"
+        workers = psutil.Process(proc.pid).children()
+    finally:
+        stop_server(proc)
+    assert proc.returncode == 0
+    for w in workers:  # SIGTERM to the server stopped every worker
+        assert not w.is_running() or w.status() == psutil.STATUS_ZOMBIE
