@@ -43,7 +43,7 @@ QUEUE_TIMEOUT_S = 5.0
 #: the file beside the database on which the writers of all processes queue
 WRITER_LOCK_SUFFIX = "-writer.lock"
 #: longest pause between two tries of the writers' lock held by another process
-_LOCK_POLL_S = 0.002
+_LOCK_POLL_S = 0.0005
 
 try:
     import fcntl
