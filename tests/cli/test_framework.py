@@ -55,6 +55,52 @@ def test_cli_tree_of_the_whole_task():
     assert text.returncode == 0 and "expected cost from the start" in text.stdout and "robot's choices" in text.stdout
 
 
+def test_cli_tree_of_a_scenario_file_equals_the_puzzle():
+    """A scenario file's trees: the shipped C3 file is the puzzle with t_h = 20 s, t_r = 60 s and
+    the human (0.6, 0.3, 0.1); its whole-task tree has the built-in puzzle's value and size, and
+    the value of the optimal robot of ``hrcopt optimize`` on the same file."""
+    puzzle = json.loads(run_cli("tree", "--iterations", "3", "--format", "json", "--human-time", "20", "--robot-time", "60",
+                                "--i1", "0.6", "--i2", "0.3", "--cubes", "4").stdout)
+    doc = json.loads(run_cli("tree", "assembly_c3", "--iterations", "3", "--format", "json").stdout)
+    assert doc["scenario"] == "assembly-c3" and doc["nodes"] == puzzle["nodes"]
+    assert doc["value"] == pytest.approx(puzzle["value"], rel=1e-12)
+    assert doc["first_iteration"] == puzzle["first_iteration"] == {"human g": "w", "human w": "w", "human b": "c"}
+    optimal = cli_json("optimize", "assembly_c3")
+    assert doc["value"] == pytest.approx(optimal["expected_time"]["optimal"], rel=1e-9)
+    smaller = json.loads(run_cli("tree", "assembly_c3", "--iterations", "1", "--format", "json", "--units", "2",
+                                 "--horizon", "zero").stdout)
+    # one iteration, nothing after it: 0.6 x 20 s + 0.3 x 0 s + 0.1 x (20 + 60) s (a wrong cube is corrected at once)
+    assert smaller["value"] == pytest.approx(0.6 * 20 + 0.1 * 80)
+
+
+def test_cli_tree_of_one_iteration_of_a_scenario_file():
+    """Without --iterations, the PIEF tree of the file's first iteration under its metric set
+    (or --case): C2's reactions of Eq. 13 (g -> w, w -> g, b -> c), as the built-in C2 robot."""
+    doc = json.loads(run_cli("tree", "assembly_c2", "--format", "json").stdout)
+    assert doc["metrics"] == "C2"
+    assert [c["chosen"] for c in doc["root"]["children"]] == ["w", "g", "c"]
+    doc = json.loads(run_cli("tree", "assembly_c2", "--case", "C1", "--format", "json").stdout)
+    assert doc["metrics"] == "C1" and [c["chosen"] for c in doc["root"]["children"]] == ["g", "g", "c"]
+    text = run_cli("tree", "assembly_c2")
+    assert text.returncode == 0 and text.stdout.startswith("scenario assembly-c2, metrics C2, t = 80 s")
+
+
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["tree", "assembly_c3", "--cubes", "3"], "--cubes: expected an option of a scenario file"),
+        (["tree", "--units", "3"], "--units: expected a scenario file"),
+        (["tree", "assembly_c3", "--iterations", "2", "--case", "C2"], "minimises --weights"),
+        (["tree", "weights_example", "--iterations", "2"], "expected a [task] table"),
+        (["tree", "assembly_c3", "--iterations", "2", "--format", "dot"], "a whole-task tree is printed"),
+        (["tree", "no_such_file.toml"], "expected an existing scenario file"),
+    ],
+)
+def test_cli_tree_of_a_scenario_file_bad_input(args, needle):
+    result = run_cli(*args)
+    assert result.returncode == 2 and needle in result.stderr and len(result.stderr.strip().splitlines()) == 1
+
+
 @pytest.mark.parametrize(
     "args, needle",
     [

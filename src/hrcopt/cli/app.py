@@ -34,6 +34,11 @@ app = typer.Typer(
 #: One name for the human model's parameters everywhere (Sec. 5.4.1: P(g) = I1, P(w) = I2).
 I1_HELP = "I1 = P(human good action g)."
 I2_HELP = "I2 = P(human wait w); the error probability is I3 = 1 - I1 - I2."
+ITERATION_TIME_HELP = "Scenario file: t of Eq. 12 (scenario.iteration_time), seconds."
+UNITS_HELP = "Scenario file: the units to complete (task.units; the puzzle's cubes)."
+DURATIONS_HELP = "Scenario file: action durations, agent.action=seconds,... (e.g. robot.g=45,robot.c=45)."
+BEHAVIOUR_HELP = ("Scenario file: a human's action probabilities, agent.action=p,... (all of that agent's actions, "
+                  "summing to 1; e.g. human.g=0.6,human.w=0.3,human.b=0.1).")
 
 
 class OutputPathError(HrcoptError):

@@ -1,11 +1,12 @@
 """``hrcopt decide``, ``hrcopt tree`` and ``hrcopt replay``: the decision framework applied to
-the assembly task (Sec. 5.1-5.3, Figure 4, Table 3)."""
+the assembly task (Sec. 5.1-5.3, Figure 4, Table 3); ``hrcopt tree`` also draws a scenario
+file's trees (one iteration, or the whole task over D iterations)."""
 
 from __future__ import annotations
 
 import typer
 
-from hrcopt.cli.app import I1_HELP, I2_HELP, app, emit_json
+from hrcopt.cli.app import BEHAVIOUR_HELP, DURATIONS_HELP, I1_HELP, I2_HELP, ITERATION_TIME_HELP, UNITS_HELP, app, emit_json
 
 CASE_HELP = ("The metric set: C1 (state of the art), C2 (Eq. 13, time), C3 (Eq. 14, needs --i1 --i2) or any registered "
              "one (hrcopt metrics).")
@@ -64,7 +65,10 @@ def decide(
 
 @app.command()
 def tree(
-    case: str = typer.Option("C1", "--case", help=CASE_HELP),
+    ctx: typer.Context,
+    scenario: str | None = typer.Argument(None, help="A scenario file (TOML) or the name of a shipped one; without it, "
+                                          "the paper's puzzle."),
+    case: str = typer.Option("C1", "--case", help=CASE_HELP + " For a scenario file: default, the file's own."),
     human_time: str = typer.Option("20", "--human-time", help=HUMAN_TIME_HELP),
     robot_time: str = typer.Option("60", "--robot-time", help=ROBOT_TIME_HELP),
     i1: float | None = typer.Option(None, "--i1", help=I1_HELP + " For C3 and --iterations."),
@@ -79,13 +83,27 @@ def tree(
                                        "metric=eps,... (default time=1)."),
     horizon: str = typer.Option("optimal", "--horizon", help="Worth of a leaf after D iterations: optimal (the "
                                 "optimal expected cost to complete) or zero."),
+    units: int | None = typer.Option(None, "--units", help=UNITS_HELP),
+    durations: str | None = typer.Option(None, "--durations", help=DURATIONS_HELP),
+    behaviour: str | None = typer.Option(None, "--behaviour", help=BEHAVIOUR_HELP),
+    iteration_time: float | None = typer.Option(None, "--iteration-time", help=ITERATION_TIME_HELP),
 ) -> None:
     """Draw the iteration's PIEF tree (Figure 4): utilities at the leaves, equilibrium marked; or,
     with --iterations D, the whole task's tree over D iterations."""
     from hrcopt.errors import UnknownNameError
 
+    from hrcopt.cli.scenario import given_options, refuse_options
+
     if fmt not in ("text", "dot", "json"):
         raise UnknownNameError(f"unknown format {fmt!r}; expected text, dot or json")
+    if scenario is not None:
+        refuse_options(ctx, ("human_time", "robot_time", "i1", "i2", "cubes", "correction"),
+                       "an option of a scenario file (--units, --durations, --behaviour): the puzzle's options do not "
+                       "apply to a scenario file")
+        _scenario_tree(scenario, None if "--case" not in given_options(ctx, ("case",)) else case, fmt, iterations,
+                       weights, horizon, units, durations, behaviour, iteration_time)
+        return
+    refuse_options(ctx, ("units", "durations", "behaviour", "iteration_time"), "a scenario file (hrcopt tree SCENARIO.toml ...) for this option")
     if iterations is not None:
         _task_tree(iterations, human_time, robot_time, i1, i2, fmt, cubes, correction, weights, horizon)
         return
@@ -118,26 +136,76 @@ def _task_tree(iterations: int, human_time: str, robot_time: str, i1: float | No
     model = HumanModel(i1, i2)
     task = AssemblyTask(durations, cubes, correction)
     result = whole_task_tree(task, iterations, parse_weights(weights) if weights else None, {"human": model}, horizon)
+    _print_task_tree(result, iterations, horizon, fmt, f"{cubes} cubes ({correction} corrections)", f"human I1={i1:g} I2={i2:g}",
+                     {"cubes": cubes, "correction": correction, "i1": i1, "i2": i2, "human_time": list(durations.human),
+                      "robot_time": list(durations.robot)})
+
+
+def _print_task_tree(result, iterations: int, horizon: str, fmt: str, what: str, humans: str,  # noqa: ANN001
+                     labels: dict) -> None:
+    """The whole-task tree's summary: its size, the value from the start (beside the Bellman
+    method's over the whole task) and the robot's choices in the first iteration."""
     counts = result.tree.counts
-    choices = {"".join(k): v for k, v in result.first_choices().items()}
+    names = [a.name for a in result.tree.table.task.agents]
+    choices = {", ".join(f"{n} {a}" for n, a in zip(names, k)): v for k, v in result.first_choices().items()}
     objective = ",".join(f"{m}={e:g}" for m, e in result.weights.items())
     if fmt == "json":
-        emit_json({"iterations": iterations, "cubes": cubes, "correction": correction, "i1": i1, "i2": i2,
-                   "human_time": list(durations.human), "robot_time": list(durations.robot), "objective": result.weights,
+        emit_json({"iterations": iterations, **labels, "objective": result.weights,
                    "horizon": horizon, "nodes": counts, "value": result.value,
                    "optimal_value": result.plan.expected_cost if result.plan is not None else None,
-                   "first_iteration": {f"human {k}": v for k, v in choices.items()}})
+                   "first_iteration": choices})
         return
     worth = ("the optimal expected cost to complete" if horizon == "optimal" else "0")
-    typer.echo(f"whole-task tree: {cubes} cubes ({correction} corrections), {iterations} iterations, human I1={i1:g} "
-               f"I2={i2:g}, the robot minimising {objective}")
+    typer.echo(f"whole-task tree: {what}, {iterations} iterations, {humans}, the robot minimising {objective}")
     typer.echo(f"nodes: {counts['nodes']:,} (human chance {counts['chance']:,}, robot {counts['decision']:,}, leaves "
                f"{counts['leaves']:,}: {counts['complete']:,} task complete, {counts['horizon']:,} at the horizon, worth {worth})")
     line = f"expected cost from the start: {result.value:.4f}"
     if result.plan is not None:
         line += f" (the Bellman method's over the whole task: {result.plan.expected_cost:.4f})"
     typer.echo(line)
-    typer.echo("robot's choices in the first iteration: " + ", ".join(f"human {k} -> {v}" for k, v in choices.items()))
+    typer.echo("robot's choices in the first iteration: " + "; ".join(f"{k} -> {v}" for k, v in choices.items()))
+
+
+def _scenario_tree(path: str, case: str | None, fmt: str, iterations: int | None, weights: str | None, horizon: str,
+                   units: int | None, durations: str | None, behaviour: str | None, iteration_time: float | None) -> None:
+    """``hrcopt tree SCENARIO``: the PIEF tree of the task's first iteration under the file's
+    metric set (or ``--case``) with its decision function d_{M,S}, or the whole-task tree."""
+    from hrcopt.cli.scenario import scenario_for_run
+    from hrcopt.errors import InvalidGameError
+    from hrcopt.scenario import load_scenario
+
+    if iterations is None:
+        from hrcopt.report.tree import tree_dot, tree_json, tree_text
+
+        s = load_scenario(path)
+        if units is not None or durations is not None or behaviour is not None or iteration_time is not None:
+            s = scenario_for_run(path, units, durations, behaviour, iteration_time)
+        robot = s.robot(case)
+        iteration = robot.iteration(s.initial_state())
+        d = s.decision_function()
+        game = d.game(iteration, robot.metrics)
+        plan = d.strategy.solve(game).plan
+        if fmt == "json":
+            emit_json({"scenario": s.name, "metrics": robot.metrics.name, **tree_json(game, plan)})
+        elif fmt == "dot":
+            typer.echo(tree_dot(game, plan))
+        else:
+            typer.echo(f"scenario {s.name}, metrics {robot.metrics.name}, t = {iteration.iteration_time:g} s")
+            typer.echo(tree_text(game, plan))
+        return
+    from hrcopt.metrics import parse_weights
+    from hrcopt.sim.optimal import whole_task_tree
+
+    if fmt == "dot":
+        raise InvalidGameError("--format dot draws one iteration's tree; a whole-task tree is printed as text or json")
+    if case is not None:
+        raise InvalidGameError("--case: a whole-task tree minimises --weights (default time=1), not a metric set's utilities")
+    s = scenario_for_run(path, units, durations, behaviour, iteration_time)
+    result = whole_task_tree(s.task, iterations, parse_weights(weights) if weights else None, s.humans(), horizon)
+    models = ", ".join(f"{name} " + " ".join(f"P({a})={p:g}" for a, p in getattr(model, "probabilities", {}).items())
+                       for name, model in s.humans().items())
+    _print_task_tree(result, iterations, horizon, fmt, f"scenario {s.name} ({s.task.spec.units} units)", models,
+                     {"scenario": s.name})
 
 
 @app.command("replay")

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 import typer
 
-from hrcopt.cli.app import app, emit_json, output_file
+from hrcopt.cli.app import BEHAVIOUR_HELP, DURATIONS_HELP, ITERATION_TIME_HELP, UNITS_HELP, app, emit_json, output_file
 from hrcopt.errors import ScenarioError
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -25,11 +25,6 @@ if TYPE_CHECKING:  # pragma: no cover
 SCENARIO_HELP = "A scenario file (TOML), or the name of a shipped one (see `hrcopt scenarios`)."
 TASK_SCENARIO_HELP = ("A scenario file (TOML) with a [task] table, or the name of a shipped one (see `hrcopt scenarios`); "
                       "without it, the paper's puzzle.")
-UNITS_HELP = "Scenario file: the units to complete (task.units; the puzzle's cubes)."
-DURATIONS_HELP = "Scenario file: action durations, agent.action=seconds,... (e.g. robot.g=45,robot.c=45)."
-BEHAVIOUR_HELP = ("Scenario file: a human's action probabilities, agent.action=p,... (all of that agent's actions, "
-                  "summing to 1; e.g. human.g=0.6,human.w=0.3,human.b=0.1).")
-ITERATION_TIME_HELP = "Scenario file: t of Eq. 12 (scenario.iteration_time), seconds."
 METRICS_HELP = "Scenario file: the metric sets' robots, comma-separated names (the file's or registered ones)."
 
 
