@@ -123,6 +123,21 @@ def test_help_shows_flags_as_flags_on_every_command(capsys, monkeypatch):
     assert seen_flags >= 10  # --json, --exact, --figures/--no-figures, ... are flags
 
 
+def test_the_command_lists_show_each_first_sentence_whole(capsys, monkeypatch):
+    """A group's --help lists its commands with their help's first sentence, whole: neither cut
+    at "Eq." nor shortened with "..."."""
+    monkeypatch.setenv("COLUMNS", "400")
+    groups = [(path, c) for path, c in commands(cli_command()) if getattr(c, "commands", None)]
+    assert len(groups) >= 4  # hrcopt, study, board, robot, gutter
+    for path, group in groups:
+        code, out, _ = run(capsys, *path[1:], "--help")
+        listing = " ".join(out.split("Commands:", 1)[1].split())
+        for name, sub in group.commands.items():
+            first = " ".join(sub.help.split()).split(". ")[0]
+            assert first.split(" (Eq.")[0] in listing, (path, name)
+        assert "..." not in listing, path
+
+
 def test_i1_and_i2_have_one_name_everywhere():
     found = []
     for path, command in commands(cli_command()):

@@ -183,16 +183,15 @@ def _flags_as_flags(command: Any) -> None:
 _ABBREVIATIONS = ("Eq.", "Eqs.", "Sec.", "Fig.", "e.g.", "i.e.", "vs.")
 
 
-def _first_sentence(text: str, limit: int = 90) -> str:
-    """The help's first sentence, where a period after Eq., Sec., e.g. ... does not end it."""
+def _first_sentence(text: str) -> str:
+    """The help's first sentence, whole, where a period after Eq., Sec., e.g. ... does not end it."""
     words = " ".join(text.split()).split(" ")
     out: list[str] = []
     for word in words:
         out.append(word)
         if word.endswith(".") and not word.endswith(_ABBREVIATIONS):
             break
-    sentence = " ".join(out)
-    return sentence if len(sentence) <= limit else sentence[: limit - 3].rstrip() + "..."
+    return " ".join(out)
 
 
 def _short_helps(command: Any) -> None:
