@@ -38,3 +38,22 @@ def test_checker_accepts_the_paper_task_and_names_a_users_mistakes():
         check_iteration(iteration, MetricSet("bad", (WeightedReward(("x",), Broken()),)))
 
 
+
+
+def test_a_metric_set_reading_quantities_the_iteration_lacks_is_one_clear_problem():
+    """C3 reads Eq. 15's t_C1 and t_C2: without an iteration that carries them the checker says
+    so once, naming them and where they come from; with the robot's iteration C3 is accepted."""
+    from hrcopt.core.checker import check_metric_set, metric_set_problems
+    from hrcopt.humans import HumanModel
+    from hrcopt.metrics import C3
+    from hrcopt.tasks.decisions import FrameworkRobot
+
+    task = AssemblyTask(FIG4)
+    problems = metric_set_problems(task, C3)
+    assert len(problems) == 1 and "reads t_C1, t_C2" in problems[0] and "FrameworkRobot" in problems[0]
+    with pytest.raises(HrcoptError, match="reads t_C1, t_C2"):
+        check_metric_set(task, C3)
+    robot = FrameworkRobot(C3, humans={"human": HumanModel(0.8, 0.1)})
+    iteration = robot.iteration(task.initial_state())
+    assert set(iteration.quantities) == {"t_C1", "t_C2"}
+    check_metric_set(task, C3, iteration)

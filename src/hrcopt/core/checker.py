@@ -70,9 +70,15 @@ def metric_set_problems(task, metrics: MetricSet, iteration: Iteration | None = 
             if name not in known:
                 problems.append(f"metric set {metrics.name!r} names the action {name!r}, which no agent of the task has "
                                 f"(actions: {', '.join(sorted(known))})")
-    if not problems:
-        problems += iteration_problems(task.initial_state().iteration() if iteration is None else iteration, metrics)
-    return problems
+    if problems:
+        return problems
+    iteration = task.initial_state().iteration() if iteration is None else iteration
+    missing = [q.name for q in metrics.quantities if q.name not in iteration.quantities]
+    if missing:
+        return [f"metric set {metrics.name!r} reads {', '.join(missing)}, which the iteration does not provide; give the "
+                "iteration with them (a robot computes them from the humans' models: "
+                "FrameworkRobot(metrics, humans=...).iteration(state))"]
+    return iteration_problems(iteration, metrics)
 
 
 def check_metric_set(task, metrics: MetricSet, iteration: Iteration | None = None) -> None:  # noqa: ANN001 - a Task
