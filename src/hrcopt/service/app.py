@@ -122,8 +122,7 @@ def _typed(value: object) -> object:
 class TaskCache:
     """:func:`hrcopt.tasks.get_task` of a name and parameters, the same object again for the
     same name and parameters (a bounded LRU of ``size``, one per service): building a task
-    validates its parameters, which need not be done again for each decision. The decision is
-    still computed for every request."""
+    validates its parameters, which need not be done again for each decision."""
 
     def __init__(self, size: int = 256) -> None:
         self.size = size
@@ -227,6 +226,7 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
                               "d_{M,S} of the assembly task for a robot controller (POST /v1/decide). Every error is "
                               '{"detail": "<one sentence>"}.')
     app.state.study, app.state.store, app.state.token = study, store, token
+
     @app.exception_handler(RequestValidationError)
     async def _invalid(request: Request, exc: RequestValidationError) -> JSONResponse:
         status, message = _validation_message(exc)
