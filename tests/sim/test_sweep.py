@@ -137,10 +137,10 @@ def test_progress_bar_only_on_a_terminal(monkeypatch):
     from hrcopt.sim import sweep as sweep_module
 
     monkeypatch.setattr(sys.stderr, "isatty", lambda: False, raising=False)
-    assert sweep_module._Progress(3, None).bar is None
+    assert sweep_module.ProgressBar(3, None).bar is None
     monkeypatch.setattr(sys.stderr, "isatty", lambda: True, raising=False)
-    bar = sweep_module._Progress(3, None)
+    bar = sweep_module.ProgressBar(3, None)
     assert bar.bar is not None
     with bar:
         bar.advance("x")
-    assert sweep_module._Progress(3, False).bar is None
+    assert sweep_module.ProgressBar(3, False).bar is None

@@ -96,7 +96,10 @@ def lines_figure(points: Sequence[PointResult], quantity: str, title: str, ylabe
 
     q = QUANTITIES[quantity]
     games = points[0].games if points else None
-    fig = Figure(figsize=(12, 7), dpi=100, layout="constrained")
+    # a fixed layout (margins for two-line titles and axis labels, the colour bar in its own
+    # axes): the constrained layout cost half of every draw, and the figures all share one shape
+    fig = Figure(figsize=(12, 7), dpi=100)
+    fig.subplots_adjust(left=0.085, right=0.895, bottom=0.08, top=0.9)
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
     ax.grid(True)
@@ -105,8 +108,9 @@ def lines_figure(points: Sequence[PointResult], quantity: str, title: str, ylabe
         xs = [p.i2 for p in line]
         ys = [q.value(p) for p in line]
         ax.plot(xs, ys, "-o", markersize=4, color=cmap(norm(i1)), label=f"I\u2081 = {i1:g}")
+        # the connector ends at the middle of the label's left side (relpos), not clipped to its box
         ax.annotate(f"I\u2081 = {i1:g}", xy=(xs[-1], ys[-1]), xytext=(xs[-1] + 0.04, ys[-1]), fontsize=8,
-                    arrowprops=dict(arrowstyle="-", lw=0.5))
+                    va="center", arrowprops=dict(arrowstyle="-", lw=0.5, patchA=None, relpos=(0.0, 0.5)))
     if points:
         best = best_point(points, quantity)
         y = q.value(best)
@@ -115,7 +119,7 @@ def lines_figure(points: Sequence[PointResult], quantity: str, title: str, ylabe
         ax.annotate(f"maximum {q.shown(y)}\n{_where(best)}", xy=(best.i2, y), xytext=(12, -28), textcoords="offset points",
                     ha="left", va="top", fontsize=10, arrowprops=dict(arrowstyle="->"),
                     bbox=dict(boxstyle="round", fc="white", ec="0.6"), zorder=6)
-    colorbar = fig.colorbar(ScalarMappable(norm, cmap), ax=ax, pad=0.01, fraction=0.04)
+    colorbar = fig.colorbar(ScalarMappable(norm, cmap), cax=fig.add_axes((0.905, 0.08, 0.015, 0.82)))
     colorbar.set_label("I\u2081 of the line (P(human good action))")
     ax.set_xlabel("Values of I\u2082")
     ax.set_ylabel((ylabel or q.axis_2d).format(n=_simulations(games)), fontsize=9)

@@ -19,7 +19,7 @@ import pandas as pd
 
 from hrcopt.report.tables import atomic_write, text_grid, write_tables
 from hrcopt.sim.result import PointResult
-from hrcopt.sim.sweep import Configuration, SweepResult, paper_configurations, run_sweep
+from hrcopt.sim.sweep import Configuration, ProgressBar, SweepResult, paper_configurations, run_sweep
 
 __all__ = ["PAPER_HEADLINES", "TABLE_S2_COLUMNS", "load_table_s2", "headline_rows", "table_s2_comparison", "reproduce"]
 
@@ -225,25 +225,40 @@ def reproduce(out: Path | str = "results", games: int = 10_000, seed: int = 1, w
     paper_files: dict[str, dict] = {}
     if figures:
         say("drawing figures")
-        jobs = _figure_jobs(len(configs))
-        if jobs > 1:
-            from concurrent.futures import ProcessPoolExecutor
-
-            with ProcessPoolExecutor(max_workers=jobs) as pool:
-                drawn = pool.map(authors_figures, [sweep[c] for c in configs], [c.label for c in configs],
-                                 [root / "figures"] * len(configs), [c.slug for c in configs], [formats] * len(configs))
-                for config, result in zip(configs, drawn):
-                    files[config.label]["figures"] = result
-        else:
-            for config in configs:
-                files[config.label]["figures"] = authors_figures(sweep[config], config.label, root / "figures",
-                                                                 config.slug, formats)
+        # one job a configuration (its six figures), one a paper figure; the bar counts jobs
+        jobs: list[tuple[str, Callable, tuple]] = [
+            (config.label, authors_figures, (sweep[config], config.label, root / "figures", config.slug, formats))
+            for config in configs]
         for fig in PAPER_FIGURES:
             try:
                 points = sweep.find(fig.cubes, fig.ratio)
             except KeyError:
                 continue
-            paper_files[fig.name] = paper_figure(points, fig, root / "paper", formats)
+            jobs.append((fig.name, paper_figure, (points, fig, root / "paper", formats)))
+
+        def store(k: int, result: dict) -> None:
+            name = jobs[k][0]
+            if k < len(configs):
+                files[name]["figures"] = result
+            else:
+                paper_files[name] = result
+
+        processes = _figure_jobs(len(configs))
+        with ProgressBar(len(jobs), progress, title="drawing figures") as bar:
+            if processes > 1:
+                from concurrent.futures import ProcessPoolExecutor, as_completed
+
+                with ProcessPoolExecutor(max_workers=processes) as pool:
+                    futures = {pool.submit(draw, *args): k for k, (_, draw, args) in enumerate(jobs)}
+                    for future in as_completed(futures):
+                        k = futures[future]
+                        store(k, future.result())
+                        bar.advance(jobs[k][0])
+            else:
+                for k, (name, draw, args) in enumerate(jobs):
+                    store(k, draw(*args))
+                    bar.advance(name)
+        paper_files = {fig.name: paper_files[fig.name] for fig in PAPER_FIGURES if fig.name in paper_files}
     headlines = headline_rows(sweep, exact)
     s2 = table_s2_comparison(sweep, exact)
     s2_files = {

@@ -29,7 +29,7 @@ from hrcopt.tasks.assembly.simulation import COMPILED_ABOVE
 
 __all__ = [
     "PAPER_RATIOS", "PAPER_CUBES", "Configuration", "SweepResult", "ClusterError", "paper_configurations",
-    "run_sweep", "run_configuration",
+    "run_sweep", "run_configuration", "ProgressBar",
 ]
 
 
@@ -138,10 +138,11 @@ def _default_threads() -> int:
     return max(1, min(cpus, 8))
 
 
-class _Progress:
-    """A rich progress bar on a terminal; nothing when stderr is piped (or when disabled)."""
+class ProgressBar:
+    """A rich progress bar on a terminal, ``title`` before the bar and the last finished item
+    after it; nothing when stderr is piped (or when disabled)."""
 
-    def __init__(self, total: int, enabled: bool | None) -> None:
+    def __init__(self, total: int, enabled: bool | None, title: str = "simulating") -> None:
         self.enabled = sys.stderr.isatty() if enabled is None else enabled
         self.bar = None
         if self.enabled:
@@ -149,11 +150,11 @@ class _Progress:
 
             from rich.console import Console
 
-            self.bar = Progress(TextColumn("[bold]simulating"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
+            self.bar = Progress(TextColumn(f"[bold]{title}"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
                                 TextColumn("{task.description}"), console=Console(stderr=True), transient=True)
             self.task = self.bar.add_task("", total=total)
 
-    def __enter__(self) -> _Progress:
+    def __enter__(self) -> ProgressBar:
         if self.bar is not None:
             self.bar.__enter__()
         return self
@@ -207,7 +208,7 @@ def run_sweep(configurations: Sequence[Configuration] | None = None, models: Seq
         if on_result is not None:
             on_result(config, rows)
 
-    with _Progress(len(configs), progress) as bar:
+    with ProgressBar(len(configs), progress) as bar:
         if workers is None and cluster is None:
             n_threads = _default_threads() if threads is None else max(1, int(threads))
             if exact:
