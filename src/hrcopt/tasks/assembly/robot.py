@@ -26,6 +26,11 @@ from hrcopt.tasks.assembly.task import AssemblyTask, check_cubes
 from hrcopt.tasks.decisions import PAPER_DECISION, FrameworkRobot
 
 
+#: The reaction table per (decision function, iteration shape and behaviour, utility table): see
+#: AssemblyRobot._reactions.
+_REACTIONS = BoundedCache(4096)
+
+
 @dataclass(frozen=True)
 class RobotDecision:
     """The robot's answer to one human action: its action, the utility U (Eq. 12) of each
@@ -99,8 +104,16 @@ class AssemblyRobot:
             # a case that reads no quantity does not need the model at all
             seen = self.iteration.without_behaviour(("human",)) if self.case.quantities else board.iteration()
             table = decision.utility.utility_table(seen, self.case)
-            tree = decision.method.build(seen, self.case, decision.utility)
-            solve = lambda h: decision.strategy.solve(tree, {"human": h})  # noqa: E731
+            # the reactions depend on the iteration only through its shape and these utilities:
+            # robots whose tables are one object (every C3 robot for which Eq. 14 chose C2, say)
+            # share them
+            key = (decision, seen.structure, tuple((a, tuple(p.items())) for a, p in seen.behaviour.items()), id(table))
+            shared = _REACTIONS.get(key)
+            if shared is None or shared[0] is not table:
+                tree = decision.method.build(seen, self.case, decision.utility)
+                reactions = {h: decision.strategy.solve(tree, {"human": h}).profile["robot"] for h in HUMAN_ACTIONS}
+                shared = _REACTIONS.put(key, (table, reactions))
+            return dict(shared[1]), table
         return {h: solve(h).profile["robot"] for h in HUMAN_ACTIONS}, table
 
     def _decision(self, h: str) -> RobotDecision:
