@@ -1,6 +1,7 @@
 """The framework's decision path beside the field's tools, in one run (not a test: the numbers
 depend on the machine; compare the ratios). Run from the repository root with the ``bench``
-extra installed (``pip install -e ".[bench]"``; Gambit's ``pygambit`` builds from source):
+extra installed (``pip install -e ".[bench]"``; Gambit's ``pygambit``, the ``gambit`` extra,
+builds from source):
 
     python bench/peers.py [--random 20] [--seed 7]
 
