@@ -34,6 +34,11 @@ app = typer.Typer(
 #: One name for the human model's parameters everywhere (Sec. 5.4.1: P(g) = I1, P(w) = I2).
 I1_HELP = "I1 = P(human good action g)."
 I2_HELP = "I2 = P(human wait w); the error probability is I3 = 1 - I1 - I2."
+ITERATION_TIME_HELP = "Scenario file: t of Eq. 12 (scenario.iteration_time), seconds."
+UNITS_HELP = "Scenario file: the units to complete (task.units; the puzzle's cubes)."
+DURATIONS_HELP = "Scenario file: action durations, agent.action=seconds,... (e.g. robot.g=45,robot.c=45)."
+BEHAVIOUR_HELP = ("Scenario file: a human's action probabilities, agent.action=p,... (all of that agent's actions, "
+                  "summing to 1; e.g. human.g=0.6,human.w=0.3,human.b=0.1).")
 
 
 class OutputPathError(HrcoptError):
@@ -178,16 +183,15 @@ def _flags_as_flags(command: Any) -> None:
 _ABBREVIATIONS = ("Eq.", "Eqs.", "Sec.", "Fig.", "e.g.", "i.e.", "vs.")
 
 
-def _first_sentence(text: str, limit: int = 90) -> str:
-    """The help's first sentence, where a period after Eq., Sec., e.g. ... does not end it."""
+def _first_sentence(text: str) -> str:
+    """The help's first sentence, whole, where a period after Eq., Sec., e.g. ... does not end it."""
     words = " ".join(text.split()).split(" ")
     out: list[str] = []
     for word in words:
         out.append(word)
         if word.endswith(".") and not word.endswith(_ABBREVIATIONS):
             break
-    sentence = " ".join(out)
-    return sentence if len(sentence) <= limit else sentence[: limit - 3].rstrip() + "..."
+    return " ".join(out)
 
 
 def _short_helps(command: Any) -> None:
