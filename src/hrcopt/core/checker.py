@@ -75,8 +75,9 @@ def metric_set_problems(task, metrics: MetricSet, iteration: Iteration | None = 
     iteration = task.initial_state().iteration() if iteration is None else iteration
     missing = [q.name for q in metrics.quantities if q.name not in iteration.quantities]
     if missing:
-        return [f"metric set {metrics.name!r} reads {', '.join(missing)}, which the iteration does not provide; give the "
-                "iteration with them (a robot computes them from the humans' models: "
+        has = ", ".join(iteration.quantities) or "none"
+        return [f"metric set {metrics.name!r} reads {', '.join(missing)}, which the iteration does not provide (its "
+                f"quantities: {has}); give the iteration with them (a robot computes them from the humans' models: "
                 "FrameworkRobot(metrics, humans=...).iteration(state))"]
     return iteration_problems(iteration, metrics)
 

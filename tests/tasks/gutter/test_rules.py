@@ -145,7 +145,7 @@ def test_a_rule_reading_a_quantity_the_gutter_lacks_is_refused_naming_it():
     it = iteration_with()
     with pytest.raises(InvalidGameError, match="needs the quantity 't_C[12]'.*ball_position"):
         robot_reward(C3, TASK.constraint, it, profile(it, "+0deg"))
-    with pytest.raises(InvalidGameError, match="problem\\(s\\) with metric set 'C3' on this task: .*'t_C[12]'"):
+    with pytest.raises(InvalidGameError, match="problem\\(s\\) with metric set 'C3' on this task: .*reads t_C1, t_C2.*ball_position"):
         TASK.check_metrics(C3)
 
 
