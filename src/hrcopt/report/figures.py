@@ -142,7 +142,8 @@ def scatter_figure(points: Sequence[PointResult], quantity: str, title: str) -> 
         y = q.value(best)
         ax.scatter([best.i1], [best.i2], [y], marker="*", s=320, c="#d62728", edgecolors="k", depthshade=False, gid=MAXIMUM,
                    zorder=5)
-        ax.text(best.i1, best.i2, y, f"  maximum {q.shown(y)}\n  {_where(best)}", fontsize=9, zorder=6)
+        ax.text2D(0.02, 0.96, f"\u2605 maximum {q.shown(y)}\n   {_where(best)}", transform=ax.transAxes, fontsize=9,
+                  va="top", bbox={"boxstyle": "round", "fc": "white", "ec": "0.6"})  # beside the plot: never under a dot
     colorbar = fig.colorbar(dots, ax=ax, shrink=0.7, pad=0.12)
     colorbar.set_label(q.axis_3d.removeprefix("z : "))
     ax.set_xlabel("x : I\u2081", labelpad=10)
