@@ -10,6 +10,9 @@ Modes:
   arrives: the maximum throughput. Latency is then ~ connections / throughput (Little's law).
 * ``--uncached``: every body is new to the server's answer cache (trailing blanks): each is
   validated in full; its decision inputs are one of four settings.
+* ``--distinct``: every body's decision inputs are new too: a C3 decision for a human model
+  no request before it had, so the server builds the robot (Eq. 15's
+  t_C1, t_C2 and the reactions) for every request: no cache of any kind can answer it.
 * ``--study N``: N participants at once, each created through the experimenter API and playing
   the five study puzzles turn after turn through the participant API (a random legal move or a
   pass, the turn numbered as the page does), ``--think`` seconds apart on average (exponential;
@@ -48,6 +51,16 @@ BODIES = [
 ]
 
 
+def distinct_body(n: int) -> dict:
+    """The ``n``-th body of ``--distinct``: C3 for the human (g, w, b) = (i / 1000, j / 2000,
+    the rest) with i = n mod 500 and j = n div 500 mod 1000: a different model for each n below
+    500,000."""
+    g, w = (n % 500) / 1000, (n // 500 % 1000) / 2000
+    return {"metrics": "C3", "given": {"human": "gwb"[n % 3]},
+            "humans": {"human": {"g": g, "w": w, "b": round(1 - g - w, 4)}},
+            "parameters": {"human_times": [20, 0, 20], "robot_times": [60, 20, 60]}}
+
+
 def request_bytes(host: str, port: int, body: dict, pad: int = 0) -> bytes:
     data = json.dumps(body).encode() + b" " * pad
     head = (f"POST /v1/decide HTTP/1.1\r\nHost: {host}:{port}\r\nContent-Type: application/json\r\n"
@@ -67,7 +80,8 @@ async def read_answer(reader: asyncio.StreamReader) -> tuple[int, bytes]:
 
 
 async def connection(host: str, port: int, index: int, deadline: float, interval: float, t0: float,
-                     latencies: list[float], failures: list[str], uncached: bool = False, counted_from: float = 0.0) -> None:
+                     latencies: list[float], failures: list[str], uncached: bool = False, counted_from: float = 0.0,
+                     distinct: int | None = None) -> None:
     try:
         reader, writer = await asyncio.open_connection(host, port)
     except OSError as exc:
@@ -89,7 +103,9 @@ async def connection(host: str, port: int, index: int, deadline: float, interval
                 scheduled = clock()
             if scheduled >= deadline:
                 break
-            if uncached:  # trailing blanks make each body new to the server's answer cache (LRU of 1024)
+            if distinct is not None:  # connection i sends the models i, i + N, i + 2N, ...: all different
+                writer.write(request_bytes(host, port, distinct_body(index + k * distinct)))
+            elif uncached:  # trailing blanks make each body new to the server's answer cache (LRU of 1024)
                 writer.write(request_bytes(host, port, BODIES[(index + k) % len(BODIES)], (index * 37 + k) % 4096))
             else:
                 writer.write(requests[(index + k) % len(requests)])
@@ -106,7 +122,7 @@ async def connection(host: str, port: int, index: int, deadline: float, interval
 
 
 async def run(host: str, port: int, connections: int, duration: float, rate: float, uncached: bool = False,
-              warmup: float = 0.0) -> dict:
+              warmup: float = 0.0, distinct: bool = False) -> dict:
     interval = connections / rate if rate > 0 else 0.0
     t0 = time.perf_counter() + 0.2
     counted_from = t0 + warmup
@@ -117,11 +133,13 @@ async def run(host: str, port: int, connections: int, duration: float, rate: flo
     tasks = []
     for i in range(connections):
         start = t0 + (i / connections) * interval if interval else t0
-        tasks.append(connection(host, port, i, deadline, interval, start, latencies, failures, uncached, counted_from))
+        tasks.append(connection(host, port, i, deadline, interval, start, latencies, failures, uncached, counted_from,
+                                connections if distinct else None))
     await asyncio.gather(*tasks)
     elapsed = max(duration, time.perf_counter() - counted_from)
     latencies.sort()
     return {"mode": "open-loop" if rate > 0 else "closed-loop", "target_rate": rate, "connections": connections, "uncached": uncached,
+            "distinct": distinct,
             "warmup_s": warmup, "duration_s": duration, "requests": len(latencies), "throughput_rps": round(len(latencies) / elapsed, 1),
             "p50_ms": pct(latencies, 50), "p90_ms": pct(latencies, 90), "p99_ms": pct(latencies, 99),
             "max_ms": round(1000 * latencies[-1], 3) if latencies else None, "failures": len(failures), "failure_examples": failures[:3]}
@@ -297,6 +315,8 @@ def main() -> None:
     ap.add_argument("--warmup", type=float, default=1.0, help="seconds of load before the measured ones (not counted)")
     ap.add_argument("--rate", type=float, default=2000.0, help="total requests/s (open loop); 0: closed loop, as fast as possible")
     ap.add_argument("--uncached", action="store_true", help="make every body new to the server's answer cache (worst case)")
+    ap.add_argument("--distinct", action="store_true",
+                    help="make every body's decision inputs new (C3 for a human model no request had): no cache helps")
     ap.add_argument("--workers", type=int, default=1, help="server processes of the server the bench starts (hrcopt serve --workers)")
     ap.add_argument("--study", type=int, default=0, metavar="N",
                     help="instead of decisions: N participants at once, each playing sessions turn after turn through the "
@@ -335,7 +355,7 @@ def main() -> None:
         if args.study:
             work = run_study(host, port, args.study, args.duration, args.token, args.warmup + 0.2, args.think)
         else:
-            work = run(host, port, args.connections, args.duration, args.rate, args.uncached, args.warmup)
+            work = run(host, port, args.connections, args.duration, args.rate, args.uncached, args.warmup, args.distinct)
         result, server_cpu = asyncio.run(measured(work, counted_from, lambda: _cpu_seconds(proc)))
     finally:
         if proc is not None:
