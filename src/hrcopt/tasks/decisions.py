@@ -139,13 +139,16 @@ class FrameworkRobot:
             self._cache[key] = found
         return found
 
-    def decide(self, turn: Turn) -> Solution:
-        """The decision for the agent to act in ``turn`` (it sees the actions before it)."""
-        return self.solution(turn.start, turn.given)
+    def decide(self, turn: Turn, iteration: Iteration | None = None) -> Solution:
+        """The decision for the agent to act in ``turn`` (it sees the actions before it);
+        ``iteration``: :meth:`iteration` of ``turn.start`` when the caller has it already."""
+        if iteration is None:
+            return self.solution(turn.start, turn.given)
+        return self.solution_in(iteration, turn.given, turn.start)
 
-    def action(self, turn: Turn) -> str:
-        """The robot's action in ``turn``."""
-        solution = self.decide(turn)
+    def action(self, turn: Turn, iteration: Iteration | None = None) -> str:
+        """The robot's action in ``turn`` (``iteration`` as for :meth:`decide`)."""
+        solution = self.decide(turn, iteration)
         name = turn.agent_name
         if solution.profile is None:
             raise InvalidGameError(f"the decision of {self.metrics.name!r} for {name!r} is a lottery, not an action")
@@ -212,13 +215,14 @@ def decide(task: Any, metrics: MetricSet, given: Mapping[str, str], humans: Mapp
     k = turn.agent
     if turn.iteration.agents[k].kind != "robot":
         raise InvalidGameError(f"after {dict(given)} the {name!r} acts, a human: only a robot's action is decided")
-    action = robot.action(turn)
-    utilities = {a: float(robot.solution(start, {**turn.given, name: a}).utilities[k])
+    iteration = robot.iteration(start)  # once: the humans' chance nodes and Eq. 15's quantities
+    action = robot.action(turn, iteration)
+    utilities = {a: float(robot.solution_in(iteration, {**turn.given, name: a}, start).utilities[k])
                  for a in turn.iteration.agents[k].action_names}
     legal = turn.legal_actions()
     best = max(utilities[a] for a in legal)
     alternatives = tuple(a for a in legal if utilities[a] >= best - 1e-12)
-    return Decision(name, action, utilities, alternatives, dict(robot.iteration(start).quantities))
+    return Decision(name, action, utilities, alternatives, dict(iteration.quantities))
 
 
 def _model_key(model: Any) -> Any:
