@@ -1,4 +1,4 @@
-"""Benchmark of the simulation engine (issue 3): run from the repository root in the installed
+"""Benchmark of the simulation engine: run from the repository root in the installed
 environment, ``python bench/sweep.py``. Not a test: the numbers depend on the machine.
 
 Measures

@@ -1,5 +1,6 @@
-"""The repository stands on its own: its README, docs and data files point at nothing outside
-it (no design notes, no source text, no tracker) and every link between documents resolves."""
+"""The repository stands on its own: its README, docs, data files, source, tests and benchmarks
+point at nothing outside it (no design notes, no source text, no tracker) and every link
+between documents resolves."""
 
 from __future__ import annotations
 
@@ -9,8 +10,11 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-TEXTS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")), *sorted((ROOT / "src" / "hrcopt" / "data").rglob("*.csv"))]
-OUTSIDE = re.compile(r"DESIGN\.md|\.\./shared|\bthe seed\b|\bseed's\b|\bseed/\d|\bthe issue\b|\bissue \d+", re.IGNORECASE)
+TEXTS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")), *sorted((ROOT / "src" / "hrcopt" / "data").rglob("*.csv")),
+         *sorted((ROOT / "src" / "hrcopt").rglob("*.py")), *sorted((ROOT / "bench").glob("*.py")),
+         *sorted(p for p in (ROOT / "tests").rglob("*.py") if p.name != "test_standalone.py")]
+OUTSIDE = re.compile(r"DESIGN\.md|\.\./shared|\bthe seed\b|\bseed's\b|\bseed/\d|\bthe issue\b|\bissue \d+|\bpaired\s+design\b",
+                     re.IGNORECASE)
 
 
 @pytest.mark.parametrize("path", TEXTS, ids=lambda p: str(p.relative_to(ROOT)))

@@ -137,7 +137,7 @@ def by_hand_optimum(sweeps: int = 3000) -> tuple[dict, dict]:
 
 
 def by_hand_monte_carlo(policies, games: int, seed: int) -> list[dict]:
-    """The paired design of Sec. 5.4.4 by hand: game k's j-th worker action inverts the j-th
+    """The paired games of Sec. 5.4.4 by hand: game k's j-th worker action inverts the j-th
     uniform number of game k (drawn 64 columns at a time for all games), the same for every
     cobot. Per cobot: the total time of every game, the errors and the worker's actions."""
     rng = np.random.Generator(np.random.PCG64(seed))

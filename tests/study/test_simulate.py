@@ -1,5 +1,5 @@
 """Simulated participants play through the session code: finished sessions, the records a
-real session leaves, timeouts when a move takes too long, reproducible with the seed."""
+real session leaves, timeouts when a move takes too long, reproducible with a given ``seed``."""
 
 from __future__ import annotations
 

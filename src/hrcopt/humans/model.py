@@ -3,7 +3,7 @@
 A model gives, in a state of the task, the probability of each of a human agent's actions
 (:meth:`HumanBehaviour.action_probabilities`). The simulation draws the human's action from
 it (by inversion of one uniform number, so that two robots can be compared on the same
-humans: the paired design of Sec. 5.4.4); the robot reads it for Eq. 15 and for planning.
+humans: the paired games of Sec. 5.4.4); the robot reads it for Eq. 15 and for planning.
 
 * :class:`HumanModel` is the stochastic human of Sec. 5.4.1: each turn the human draws an
   action i.i.d. with P(A_h,g) = I1, P(A_h,w) = I2 and P(A_h,b) = I3 = 1 - (I1 + I2), with
@@ -125,7 +125,7 @@ class ActionDistribution:
 
 def inverse_draw(probabilities: Mapping[str, float], u: float) -> str:
     """The action whose cumulative-probability interval holds ``u`` in [0, 1) (inversion):
-    the same ``u`` gives the same action to every robot, the paired design of Sec. 5.4.4."""
+    the same ``u`` gives the same action to every robot, the paired games of Sec. 5.4.4."""
     total = 0.0
     last = None
     for action, p in probabilities.items():

@@ -130,7 +130,7 @@ def _index_markdown(root: Path, sweep: SweepResult, headlines: list[dict], s2: p
         "# Simulations of Sec. 5.4 (Hani Daniel Zakaria et al., 2021), reproduced with hrcopt",
         "",
         f"Results: {mode}. Human models: the paper's 65 (I1, I2) points unless a grid was given.",
-        "C3 is the framework's robot with Eq. 14's rewards; C1 the state of the art; paired design (each C1 game replays",
+        "C3 is the framework's robot with Eq. 14's rewards; C1 the state of the art; paired games (each C1 game replays",
         "the C3 game's human actions). Time improvement: Eq. 16; human-error reduction: Eq. 17.",
         "",
         "## Headline figures",

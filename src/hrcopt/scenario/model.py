@@ -70,7 +70,7 @@ class TaskSpec:
 @dataclass(frozen=True)
 class SimulationSpec:
     """The ``[simulation]`` table: the paired Monte Carlo run of ``hrcopt run`` (Sec. 5.4.4):
-    the number of games, the seed and the metric set of the baseline robot (C1 in the paper)."""
+    the number of games, its ``seed`` and the metric set of the baseline robot (C1 in the paper)."""
 
     games: int
     seed: int

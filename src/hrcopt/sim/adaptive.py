@@ -15,7 +15,7 @@ Estimates are rounded to ``resolution`` (0.01 by default) so that plans are cach
 estimate: a game of 40 cubes solves at most a few hundred small problems.
 
 The known-model counterpart (the same planner told the true human) plays the same human streams
-(the paired design of :mod:`hrcopt.sim.engine`), so the *regret* ``adaptive time - known-model
+(the paired games of :mod:`hrcopt.sim.engine`), so the *regret* ``adaptive time - known-model
 time`` is estimated with low variance, game by game; its expectation is also given exactly
 (:mod:`hrcopt.sim.exact`).
 
@@ -242,7 +242,7 @@ class AdaptiveResult:
 def simulate_adaptive(robot: AdaptiveRobot, model: Any, games: int = 1000, seed=1, labels: Mapping[str, Any] | None = None,
                       max_iterations: int = MAX_ITERATIONS) -> AdaptiveResult:
     """``games`` paired games of the adaptive robot and of its known-model counterpart against
-    the human ``model`` (vectorized over games; every draw from the seed's Generator)."""
+    the human ``model`` (vectorized over games; every draw from the Generator of ``seed``)."""
     if not isinstance(robot, AdaptiveRobot):
         raise InvalidGameError(f"robot must be an AdaptiveRobot, got {type(robot).__name__}")
     if not hasattr(model, "action_probabilities"):

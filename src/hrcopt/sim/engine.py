@@ -1,4 +1,4 @@
-"""The Monte Carlo engine of any task (Sec. 5.4.3, 5.4.4), with the paired design of the
+"""The Monte Carlo engine of any task (Sec. 5.4.3, 5.4.4), with the paired games of the
 authors' script.
 
 Every human draw inverts one uniform number (``inverse_draw``): game k's j-th human action
@@ -18,7 +18,7 @@ Two implementations, equal game by game on the same streams:
 
 The assembly task adds a compiled specialisation for the paper's robots
 (:mod:`hrcopt.tasks.assembly.simulation`). Random numbers come only from the
-``numpy.random.Generator`` built from the seed.
+``numpy.random.Generator`` built from the caller's ``seed``.
 """
 
 from __future__ import annotations
@@ -198,7 +198,7 @@ def play_games(table: TaskTable, p: np.ndarray, policy: np.ndarray | Decider, st
 
 def paired_games(table: TaskTable, p: np.ndarray, policies: Sequence[np.ndarray], games: int, seed: Any = 1,
                  measures: Sequence[str] = (), max_iterations: int = MAX_ITERATIONS) -> list[PlayedGames]:
-    """``games`` games of each robot policy against the same human streams (the paired design),
+    """``games`` games of each robot policy against the same human streams (the paired games),
     seeded by ``seed`` (int, SeedSequence or Generator)."""
     if not policies:
         raise InvalidGameError("paired_games needs at least one robot policy")
