@@ -1,6 +1,7 @@
-"""Writing result files so that a crash or an interrupt never leaves a half-written one: the
-content goes to a temporary file in the same folder, which is then renamed over the target
-(an atomic replacement on POSIX file systems)."""
+"""Files: writing results so that a crash or an interrupt never leaves a half-written one (the
+content goes to a temporary file in the same folder, which is then renamed over the target:
+an atomic replacement on POSIX file systems), and reading a user's text file with one clear
+error for each way it can fail."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
-__all__ = ["atomic_write"]
+__all__ = ["atomic_write", "read_text"]
 
 
 def atomic_write(path: str | Path, write: Callable[[Path], object]) -> Path:
@@ -28,3 +29,19 @@ def atomic_write(path: str | Path, write: Callable[[Path], object]) -> Path:
             pass
         raise
     return path
+
+
+def read_text(path: str | Path, error: type[Exception], missing: str, formats: str) -> str:
+    """The UTF-8 text of the file ``path``; otherwise ``error`` with one line that names the file:
+    ``missing`` when there is none, the system's reason when it cannot be read, and the text
+    ``formats`` expected (e.g. "TOML") when it is not UTF-8."""
+    try:
+        raw = Path(path).read_bytes()
+    except FileNotFoundError:
+        raise error(f"{path}: {missing}") from None
+    except OSError as exc:
+        raise error(f"{path}: cannot read the file: {exc.strerror}") from None
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise error(f"{path}: expected a UTF-8 text file ({formats})") from None

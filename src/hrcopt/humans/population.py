@@ -41,6 +41,7 @@ import numpy as np
 
 from hrcopt.core.agents import Agent
 from hrcopt.errors import HrcoptError
+from hrcopt.files import read_text
 from hrcopt.humans.bayesian import DirichletHuman, model_of_probabilities
 from hrcopt.humans.fitting import LognormalDuration, predictive_dirichlet
 from hrcopt.humans.model import _over_agent
@@ -298,16 +299,8 @@ def load_human_model(path: str | Path) -> PopulationModel:
     written by hand in TOML (see the module docstring)."""
     p = Path(path)
     source = str(path)
-    try:
-        raw = p.read_bytes()
-    except FileNotFoundError:
-        raise HumanModelFileError(f"{source}: no such human-model file (write one with 'hrcopt study fit --db FILE --out DIR')") from None
-    except OSError as exc:
-        raise HumanModelFileError(f"{source}: cannot read the human-model file: {exc.strerror}") from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError:
-        raise HumanModelFileError(f"{source}: expected a UTF-8 text file (JSON or TOML)") from None
+    text = read_text(p, HumanModelFileError, "no such human-model file (write one with 'hrcopt study fit --db FILE --out DIR')",
+                     "JSON or TOML")
     if text.lstrip().startswith("{"):
         try:
             doc = json.loads(text)

@@ -28,6 +28,7 @@ from typing import Any
 from hrcopt.core import Action, Agent, MetricSet, WeightedReward
 from hrcopt.core.utility import Quantity
 from hrcopt.errors import HrcoptError, ScenarioError
+from hrcopt.files import read_text
 from hrcopt.metrics import CATALOGUE, REWARD_RULES, FixedQuantity, TimePerUnit, reward_rule
 from hrcopt.scenario.model import EVERY_UNIT_DONE, Scenario, SimulationSpec, TaskSpec, one_line
 from hrcopt.scenario.rules import (
@@ -765,17 +766,8 @@ def load_scenario(path: str | Path) -> Scenario:
     if not p.exists() and not p.suffix and (SCENARIO_DIR / f"{p.name}.toml").exists():
         p = SCENARIO_DIR / f"{p.name}.toml"
     source = str(path)
-    try:
-        data = p.read_bytes()
-    except FileNotFoundError:
-        shipped = ", ".join(sorted(f.stem for f in SCENARIO_DIR.glob("*.toml")))
-        raise ScenarioError(f"{source}: expected an existing scenario file (or a shipped one: {shipped})") from None
-    except OSError as exc:
-        raise ScenarioError(f"{source}: expected a readable file: {exc.strerror}") from None
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError:
-        raise ScenarioError(f"{source}: expected a UTF-8 text file (TOML)") from None
+    shipped = ", ".join(sorted(f.stem for f in SCENARIO_DIR.glob("*.toml")))
+    text = read_text(p, ScenarioError, f"expected an existing scenario file (or a shipped one: {shipped})", "TOML")
     try:
         document = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
