@@ -127,18 +127,18 @@ class AssemblyRobot:
         """The reaction table: human action -> robot action."""
         return dict(self._reactions[0])
 
+    @cached_property
+    def _decided(self) -> dict[str, RobotDecision]:
+        """The decisions made so far, by human action."""
+        return {}
 
     def decide(self, human_action: str) -> RobotDecision:
         """The robot's decision after the human's action (Eq. 6 with the human's move given)."""
-        cache = self.__dict__.get("_decided")
-        if cache is None:
-            cache = {}
-            object.__setattr__(self, "_decided", cache)
-        found = cache.get(human_action)
+        found = self._decided.get(human_action)
         if found is None:
             if human_action not in HUMAN_ACTIONS:
                 raise UnknownActionError(f"unknown human action {human_action!r}; expected one of {', '.join(HUMAN_ACTIONS)}")
-            found = cache[human_action] = self._decision(human_action)
+            found = self._decided[human_action] = self._decision(human_action)
         return found
 
 
