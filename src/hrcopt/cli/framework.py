@@ -170,16 +170,14 @@ def _scenario_tree(path: str, case: str | None, fmt: str, iterations: int | None
                    units: int | None, durations: str | None, behaviour: str | None, iteration_time: float | None) -> None:
     """``hrcopt tree SCENARIO``: the PIEF tree of the task's first iteration under the file's
     metric set (or ``--case``) with its decision function d_{M,S}, or the whole-task tree."""
-    from hrcopt.cli.scenario import scenario_for_run
+    from hrcopt.cli.scenario import scenario_for_run, with_run_parameters
     from hrcopt.errors import InvalidGameError
     from hrcopt.scenario import load_scenario
 
     if iterations is None:
         from hrcopt.report.tree import tree_dot, tree_json, tree_text
 
-        s = load_scenario(path)
-        if units is not None or durations is not None or behaviour is not None or iteration_time is not None:
-            s = scenario_for_run(path, units, durations, behaviour, iteration_time)
+        s = with_run_parameters(load_scenario(path), units, durations, behaviour, iteration_time)
         robot = s.robot(case)
         iteration = robot.iteration(s.initial_state())
         d = s.decision_function()

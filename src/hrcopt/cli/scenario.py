@@ -80,6 +80,12 @@ def scenario_for_run(path: str, units: int | None = None, durations: str | None 
     if not scenario.multi_turn:
         raise ScenarioError(f"{scenario.source}: task: expected a [task] table (units, flags, effects of the actions) to "
                             "play the task over iterations; this file describes one iteration (hrcopt run)")
+    return with_run_parameters(scenario, units, durations, behaviour, iteration_time)
+
+
+def with_run_parameters(scenario: Scenario, units: int | None = None, durations: str | None = None,
+                        behaviour: str | None = None, iteration_time: float | None = None) -> Scenario:
+    """``scenario`` with the options of the command line that change it for one run."""
     if units is None and durations is None and behaviour is None and iteration_time is None:
         return scenario
     return scenario.with_parameters(
