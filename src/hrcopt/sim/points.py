@@ -25,7 +25,7 @@ from hrcopt.sim.exact import DEFAULT_TOL, error_ratio_moments, evaluate, evaluat
 from hrcopt.sim.result import PointResult
 from hrcopt.tasks.assembly import AssemblyTask, Durations, check_cubes, robot
 from hrcopt.tasks.assembly.exact import MAX_I3, progressive_statistics
-from hrcopt.tasks.assembly.simulation import ReactionPolicy, progressive_games
+from hrcopt.tasks.assembly.simulation import ReactionPolicy, progressive_summary
 
 __all__ = [
     "PAPER_CUBES", "PAPER_RATIOS", "assembly_table", "case_policy", "case_reactions", "exact_batch", "exact_error_ratio", "exact_error_ratio_std",
@@ -106,7 +106,7 @@ def simulate_point(cubes: int, durations: Durations, model: HumanModel, games: i
     """Paired Monte Carlo of one point: ``policy`` (default: the framework's C3 robot for this
     human) against ``baseline`` (default: C1), ``games`` pairs, seeded by ``seed`` (int,
     SeedSequence or Generator). ``compiled``: the paper's robots' games by the compiled kernel
-    or by numpy (:func:`~hrcopt.tasks.assembly.simulation.progressive_games`; the same numbers)."""
+    or by numpy (:func:`~hrcopt.tasks.assembly.simulation.progressive_summary`; the same numbers)."""
     cubes, durations, model = _check(cubes, durations, model)
     games = check_games(games)
     rng = as_generator(seed)
@@ -114,10 +114,8 @@ def simulate_point(cubes: int, durations: Durations, model: HumanModel, games: i
     baseline = case_policy("C1", cubes, durations) if baseline is None else baseline.with_cubes(cubes)
     ra, rb = _fast(policy), _fast(baseline)
     if ra is not None and rb is not None:
-        ta, tb, ratio = progressive_games(cubes, durations, model.as_array(), games, rng, ra, rb, compiled)
-        first = (float(ta.mean()), float(ta.std()), float(ta.min()), float(ta.max()))
-        second = (float(tb.mean()), float(tb.std()), float(tb.min()), float(tb.max()))
-        return PointResult.from_stats(model.i1, model.i2, games, first, second, float(ratio.mean()))
+        first, second, ratio = progressive_summary(cubes, durations, model.as_array(), games, rng, ra, rb, compiled)
+        return PointResult.from_stats(model.i1, model.i2, games, first, second, ratio)
     table = assembly_table(cubes, durations, _correction(policy, baseline))
     p = table.chance_probabilities(model.action_probabilities)
     a, b = paired_games(table, p, [policy.slots(table), baseline.slots(table)], games, rng)

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-__all__ = ["progressive_kernel"]
+__all__ = ["progressive_kernel", "progressive_summary"]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -101,3 +101,32 @@ def progressive_kernel(u, i1, i3, th, tr, r_g_a, r_g_b):  # pragma: no cover - c
         time_b[i] = ta if same else tb
         ratio_a[i] = errors / actions
     return time_a, time_b, ratio_a
+
+
+@numba.njit(cache=True, nogil=True)
+def _moments(x):  # pragma: no cover - compiled
+    """(mean, population std, min, max) of x by sequential sums (two passes): the numpy path
+    (:func:`hrcopt.tasks.assembly.simulation.progressive_summary`) sums in the same order,
+    so both give the same numbers to the last bit."""
+    n = x.size
+    total = 0.0
+    low = x[0]
+    high = x[0]
+    for k in range(n):
+        total += x[k]
+        low = min(low, x[k])
+        high = max(high, x[k])
+    mean = total / n
+    squares = 0.0
+    for k in range(n):
+        d = x[k] - mean
+        squares += d * d
+    return mean, np.sqrt(squares / n), low, high
+
+
+@numba.njit(cache=True, nogil=True)
+def progressive_summary(u, i1, i3, th, tr, r_g_a, r_g_b):  # pragma: no cover - compiled
+    """:func:`progressive_kernel`'s games reduced where they are played, without the GIL:
+    (mean, std, min, max) of (a)'s times, the same of (b)'s, and the mean of (a)'s N_he/N_ha."""
+    time_a, time_b, ratio_a = progressive_kernel(u, i1, i3, th, tr, r_g_a, r_g_b)
+    return _moments(time_a), _moments(time_b), _moments(ratio_a)[0]

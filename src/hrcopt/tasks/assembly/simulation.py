@@ -25,6 +25,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+import math
 import sys
 from functools import cached_property
 
@@ -35,7 +36,7 @@ from hrcopt.humans import HUMAN_ACTIONS
 from hrcopt.tasks.assembly.rules import ROBOT_ACTIONS, Durations
 from hrcopt.tasks.assembly.task import check_cubes
 
-__all__ = ["COMPILED_ABOVE", "ReactionPolicy", "progressive_games", "progressive_numpy"]
+__all__ = ["COMPILED_ABOVE", "ReactionPolicy", "progressive_games", "progressive_numpy", "progressive_summary"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -192,13 +193,9 @@ class ReactionPolicy:
 COMPILED_ABOVE = 1_000_000
 
 
-def progressive_games(cubes: int, durations: Durations, probabilities: np.ndarray, games: int, rng: np.random.Generator,
-                      r_g_a: int, r_g_b: int, compiled: bool | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Paired games of two progressive policies (their answers to g: 0 = g, 1 = w), from one
-    uniform per (game, slot): per-game times of the first and of the second, and the first's
-    N_he / N_ha. ``probabilities`` are (I1, I2, I3). ``compiled``: play them with the numba
-    kernel (True), with numpy (False) or by size (None: numba above :data:`COMPILED_ABOVE`
-    games, or when it is loaded already); both do the same arithmetic."""
+def _kernel_inputs(cubes: int, durations: Durations, probabilities: np.ndarray, games: int, rng: np.random.Generator,
+                   compiled: bool | None) -> tuple:
+    """The uniforms (one per game and slot) and the kernels' arguments; whether to compile."""
     cubes = check_cubes(cubes)
     u = rng.random((games, cubes))
     p = np.asarray(probabilities, dtype=float)
@@ -208,11 +205,45 @@ def progressive_games(cubes: int, durations: Durations, probabilities: np.ndarra
     tr = np.asarray(durations.robot, dtype=np.float64)
     if compiled is None:
         compiled = games > COMPILED_ABOVE or "hrcopt.tasks.assembly._kernel" in sys.modules
+    return (u, float(p[0]), i3, th, tr), compiled
+
+
+def progressive_games(cubes: int, durations: Durations, probabilities: np.ndarray, games: int, rng: np.random.Generator,
+                      r_g_a: int, r_g_b: int, compiled: bool | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Paired games of two progressive policies (their answers to g: 0 = g, 1 = w), from one
+    uniform per (game, slot): per-game times of the first and of the second, and the first's
+    N_he / N_ha. ``probabilities`` are (I1, I2, I3). ``compiled``: play them with the numba
+    kernel (True), with numpy (False) or by size (None: numba above :data:`COMPILED_ABOVE`
+    games, or when it is loaded already); both do the same arithmetic."""
+    args, compiled = _kernel_inputs(cubes, durations, probabilities, games, rng, compiled)
     if compiled:
         from hrcopt.tasks.assembly._kernel import progressive_kernel
 
-        return progressive_kernel(u, float(p[0]), i3, th, tr, r_g_a, r_g_b)
-    return progressive_numpy(u, float(p[0]), i3, th, tr, r_g_a, r_g_b)
+        return progressive_kernel(*args, r_g_a, r_g_b)
+    return progressive_numpy(*args, r_g_a, r_g_b)
+
+
+def progressive_summary(cubes: int, durations: Durations, probabilities: np.ndarray, games: int, rng: np.random.Generator,
+                        r_g_a: int, r_g_b: int, compiled: bool | None = None) -> tuple[tuple, tuple, float]:
+    """:func:`progressive_games` reduced to what a point of the sweep reports: (mean, std, min,
+    max) of the first policy's times, the same of the second's, and the first's mean N_he/N_ha.
+    Compiled, the games are reduced inside the kernel, without the GIL (a sweep's threads then
+    run in parallel); with numpy, summed in the same order (the same numbers to the last bit)."""
+    args, compiled = _kernel_inputs(cubes, durations, probabilities, games, rng, compiled)
+    if compiled:
+        from hrcopt.tasks.assembly._kernel import progressive_summary as summary
+
+        return summary(*args, r_g_a, r_g_b)
+    ta, tb, ratio = progressive_numpy(*args, r_g_a, r_g_b)
+    return _moments(ta), _moments(tb), _moments(ratio)[0]
+
+
+def _moments(x: np.ndarray) -> tuple[float, float, float, float]:
+    """The compiled kernel's (mean, population std, min, max): sequential sums (``cumsum``, not
+    numpy's pairwise ``sum``), two passes, in the kernel's order."""
+    mean = float(np.cumsum(x)[-1]) / x.size
+    d = x - mean
+    return mean, math.sqrt(float(np.cumsum(d * d)[-1]) / x.size), float(x.min()), float(x.max())
 
 
 def progressive_numpy(u: np.ndarray, i1: float, i3: float, th: np.ndarray, tr: np.ndarray, r_g_a: int,
