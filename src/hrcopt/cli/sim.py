@@ -146,7 +146,9 @@ def reproduce(
     seed: int = typer.Option(1, "--seed", help="Seed of the whole sweep."),
     workers: int | None = typer.Option(None, "--workers", help="Run on a local Dask cluster with N worker processes."),
     cluster: str | None = typer.Option(None, "--cluster", help="Run on an existing Dask scheduler (tcp://host:port)."),
-    figures: bool = typer.Option(True, "--figures/--no-figures", help="Draw the figures (PNG and SVG)."),
+    figures: bool = typer.Option(True, "--figures/--no-figures", help="Draw the paper's Figures 7, 8, S2 and S3."),
+    authors_figures: bool = typer.Option(False, "--authors-figures",
+                                         help="Also draw the six figures of every configuration (144 more, about 4x the time)."),
     formats: str = typer.Option("png,svg", "--formats", help="Figure formats, comma-separated."),
 ) -> None:
     """The paper's simulations: 24 configurations x 65 models, tables, figures, summary.json, index.md."""
@@ -160,8 +162,8 @@ def reproduce(
     bad = [f for f in fmts if f not in ("png", "svg", "pdf")]
     if bad or not fmts:
         raise InvalidGameError(f"unknown figure format {bad[0] if bad else formats!r}; expected png, svg or pdf")
-    summary = run(out, games=games, seed=seed, workers=workers, cluster=cluster, figures=figures, formats=fmts,
-                  log=lambda m: typer.echo(m, err=True))
+    summary = run(out, games=games, seed=seed, workers=workers, cluster=cluster, figures=figures,
+                  authors_figures=authors_figures, formats=fmts, log=lambda m: typer.echo(m, err=True))
     def paper(value: float | None) -> str:
         return f"paper {value:g} %" if value is not None else "not in the paper"
 

@@ -163,15 +163,22 @@ def _index_markdown(root: Path, sweep: SweepResult, headlines: list[dict], s2: p
         lines.append(f"Largest |ours - published|: {diff.max():.2f} percentage points; median {diff.median():.2f}.")
     else:
         lines.append("(the grid does not contain Table S2's configurations)")
-    lines += ["", "## Per configuration", "",
-              "| configuration | table | CSV | Parquet | authors' figures (fig1-fig6: time difference, time improvement, human-error reduction; 2-D, 3-D) |",
-              "|---|---|---|---|---|"]
+    drawn = any("figures" in f for f in files.values())
+    lines += ["", "## Per configuration", ""]
+    if not drawn:
+        lines += ["The authors' six figures of each configuration (time difference, time improvement, human-error",
+                  "reduction; 2-D and 3-D) were not drawn: `hrcopt reproduce --authors-figures` draws them.", ""]
+    lines += ["| configuration | table | CSV | Parquet |" + (
+              " authors' figures (fig1-fig6: time difference, time improvement, human-error reduction; 2-D, 3-D) |"
+              if drawn else ""), "|---|---|---|---|" + ("---|" if drawn else "")]
     for label, f in files.items():
-        figs = " ".join(f"[{k}]({_rel(v['png'], root)}) ([svg]({_rel(v['svg'], root)}))" if "svg" in v else
-                        f"[{k}]({_rel(v['png'], root)})" for k, v in f.get("figures", {}).items())
         t = f["tables"]
-        lines.append(f"| {label} | [txt]({_rel(t['txt'], root)}) | [csv]({_rel(t['csv'], root)}) | "
-                     f"[parquet]({_rel(t['parquet'], root)}) | {figs or '-'} |")
+        row = f"| {label} | [txt]({_rel(t['txt'], root)}) | [csv]({_rel(t['csv'], root)}) | [parquet]({_rel(t['parquet'], root)}) |"
+        if drawn:
+            figs = " ".join(k + " " + " ".join(f"[{fmt}]({_rel(path, root)})" for fmt, path in v.items())
+                            for k, v in f.get("figures", {}).items())
+            row += f" {figs or '-'} |"
+        lines.append(row)
     lines += ["", "Machine-readable summary: [summary.json](summary.json).", ""]
     return "\n".join(lines)
 
@@ -187,25 +194,26 @@ def _clean(value):
 
 
 def _figure_jobs(n: int) -> int:
-    """Processes drawing figures: one per CPU (at most 4), one if there is little to draw."""
+    """Processes drawing ``n`` figure jobs: one per CPU (at most 4), one if there is only one."""
     import os
 
     try:
         cpus = len(os.sched_getaffinity(0))
     except AttributeError:  # pragma: no cover - not Linux
         cpus = os.cpu_count() or 1
-    return 1 if n < 4 else max(1, min(cpus, 4))
+    return 1 if n < 2 else max(1, min(cpus, n, 4))
 
 
 def reproduce(out: Path | str = "results", games: int = 10_000, seed: int = 1, workers: int | None = None,
               cluster: str | None = None, configurations: Sequence[Configuration] | None = None,
-              figures: bool = True, formats: Sequence[str] = ("png", "svg"), progress: bool | None = None,
-              log: Callable[[str], None] | None = None) -> dict:
-    """Run the paper's sweep (Monte Carlo and exact), write tables, figures, Table S2 beside ours,
-    ``summary.json`` and ``index.md`` into ``out``; return the summary. Each table is written
-    when its configuration finishes (through a temporary file and a rename)."""
-    from hrcopt.report.figures import PAPER_FIGURES, authors_figures, paper_figure
-
+              figures: bool = True, authors_figures: bool = False, formats: Sequence[str] = ("png", "svg"),
+              progress: bool | None = None, log: Callable[[str], None] | None = None) -> dict:
+    """Run the paper's sweep (Monte Carlo and exact), write tables, the paper's figures (7, 8, S2,
+    S3; ``figures``), Table S2 beside ours, ``summary.json`` and ``index.md`` into ``out``; return
+    the summary. ``authors_figures``: also the six figures of every configuration that the
+    authors' script drew (144 more on the paper's grid; matplotlib needs about 0.1 s of CPU a
+    file, so they multiply the run's time by about 4 on 2 cores). Each table is written when its
+    configuration finishes (through a temporary file and a rename)."""
     root = Path(out)
     root.mkdir(parents=True, exist_ok=True)
     configs = tuple(paper_configurations() if configurations is None else configurations)
@@ -223,13 +231,16 @@ def reproduce(out: Path | str = "results", games: int = 10_000, seed: int = 1, w
     for config in configs:
         write_tables(exact[config], root / "tables" / "exact", config.slug)
     paper_files: dict[str, dict] = {}
-    if figures:
+    if figures or authors_figures:
+        from hrcopt.report.figures import PAPER_FIGURES, authors_figures as six_figures, paper_figure
+
         say("drawing figures")
         # one job a configuration (its six figures), one a paper figure; the bar counts jobs
+        drawn = configs if authors_figures else ()
         jobs: list[tuple[str, Callable, tuple]] = [
-            (config.label, authors_figures, (sweep[config], config.label, root / "figures", config.slug, formats))
-            for config in configs]
-        for fig in PAPER_FIGURES:
+            (config.label, six_figures, (sweep[config], config.label, root / "figures", config.slug, formats))
+            for config in drawn]
+        for fig in PAPER_FIGURES if figures else ():
             try:
                 points = sweep.find(fig.cubes, fig.ratio)
             except KeyError:
@@ -238,12 +249,12 @@ def reproduce(out: Path | str = "results", games: int = 10_000, seed: int = 1, w
 
         def store(k: int, result: dict) -> None:
             name = jobs[k][0]
-            if k < len(configs):
+            if k < len(drawn):
                 files[name]["figures"] = result
             else:
                 paper_files[name] = result
 
-        processes = _figure_jobs(len(configs))
+        processes = _figure_jobs(len(jobs))
         with ProgressBar(len(jobs), progress, title="drawing figures") as bar:
             if processes > 1:
                 from concurrent.futures import ProcessPoolExecutor, as_completed
