@@ -1,0 +1,67 @@
+"""The framework's robot for any task (:mod:`hrcopt.tasks.decisions`): ``decide`` reads the
+utility of each of the robot's actions from the utility table when its action ends the
+iteration; that is the solution of the one-leaf subgame, whatever the strategy (Eq. 6, 7)."""
+
+from __future__ import annotations
+
+import itertools
+
+import pytest
+
+from hrcopt import decision_function
+from hrcopt.humans import ActionDistribution, HumanModel
+from hrcopt.metrics.sets import get_metric_set
+from hrcopt.tasks.assembly import AssemblyTask, AssemblyTeamTask, Durations
+from hrcopt.tasks.decisions import FrameworkRobot, decide
+
+DECISIONS = [decision_function("pief", "spe"), decision_function("pief", "pareto"), decision_function("normal-form", "nash")]
+
+
+def _solved_per_action(task, metrics, given, humans, decision):
+    """The reference: the decision's solution after the given actions and each robot action."""
+    robot = FrameworkRobot(metrics, decision, humans)
+    start = task.initial_state()
+    iteration = robot.iteration(start)
+    k = len(given)
+    return {a: float(robot.solution_in(iteration, {**given, "robot": a}, start).utilities[k])
+            for a in iteration.agents[k].action_names}
+
+
+@pytest.mark.parametrize("decision", DECISIONS, ids=lambda d: f"{d.method.name}-{d.strategy.name}")
+@pytest.mark.parametrize("case", ["C1", "C2", "C3"])
+def test_utilities_of_the_robots_actions_are_the_solved_subgames(decision, case):
+    task = AssemblyTask(Durations.from_ratio(3))
+    metrics = get_metric_set(case, task)
+    for (i1, i2), h in itertools.product([(0.6, 0.2), (0.1, 0.8), (0.3, 0.3)], "gwb"):
+        humans = {"human": HumanModel(i1, i2)}
+        got = decide(task, metrics, {"human": h}, humans, decision=decision)
+        assert got.utilities == _solved_per_action(task, metrics, {"human": h}, humans, decision)
+        assert got.action in got.alternatives
+
+
+def test_a_team_and_figure_4_give_the_tables_utilities():
+    """Two humans before the robot: the profile's row in product order. Figure 4 (t_h = 20 s,
+    t_r = 60 s): after g the robot's utilities are +-1.33 (Eq. 12: 4 / 3 for g, 0 for w, -4 / 3
+    for c under C1; under C2, Eq. 13 turns g's reward to -1 and w wins)."""
+    team = AssemblyTeamTask()
+    metrics = get_metric_set("C2", team)
+    humans = {"human1": ActionDistribution({"g": 0.5, "w": 0.3, "b": 0.2}),
+              "human2": ActionDistribution({"g": 0.2, "w": 0.6, "b": 0.2})}
+    for h1, h2 in itertools.product("gw", repeat=2):  # after a b only c is legal
+        given = {"human1": h1, "human2": h2}
+        assert decide(team, metrics, given, humans).utilities == _solved_per_action(team, metrics, given, humans,
+                                                                                     DECISIONS[0])
+    figure4 = AssemblyTask(Durations(human=(20, 0, 20), robot=(60, 0, 60)))
+    c1 = decide(figure4, get_metric_set("C1", figure4), {"human": "g"})
+    c2 = decide(figure4, get_metric_set("C2", figure4), {"human": "g"})
+    assert c1.action == "g" and c1.utilities == pytest.approx({"g": 4 / 3, "w": 0.0, "c": -4 / 3})
+    assert c2.action == "w" and c2.utilities == pytest.approx({"g": -4 / 3, "w": 0.0, "c": -4 / 3})
+
+
+def test_a_method_that_plans_ahead_solves_each_action():
+    task = AssemblyTask(Durations.from_ratio(2), cubes=2)
+    bellman = decision_function("bellman", "spe")
+    metrics = get_metric_set("C2", task)
+    humans = {"human": HumanModel(0.5, 0.3)}
+    got = decide(task, metrics, {"human": "g"}, humans, decision=bellman)
+    assert got.utilities == _solved_per_action(task, metrics, {"human": "g"}, humans, bellman)
