@@ -13,6 +13,7 @@ from hrcopt.errors import HrcoptError
 from hrcopt.humans import HumanModel, paper_grid
 from hrcopt.report.tables import atomic_write, write_tables
 from hrcopt.sim.sweep import ClusterError, Configuration, paper_configurations, run_sweep
+from hrcopt.tasks.assembly.simulation import COMPILED_ABOVE
 
 CONFIGS = paper_configurations(ratios=(1.5, 4.0), cubes=(2, 5))
 MODELS = paper_grid()[::9]
@@ -34,6 +35,17 @@ def test_threads_do_not_change_numbers(reference):
     assert again.results == reference.results
     other = run_sweep(CONFIGS, MODELS, games=400, seed=10, threads=1, progress=False)
     assert other.results != reference.results
+
+
+def test_one_pool_of_threads_over_the_compiled_sweep_gives_the_same_numbers():
+    """Above COMPILED_ABOVE games the points run on one pool of threads across the
+    configurations; the configurations reach ``on_result`` in order, with the numbers of one
+    thread."""
+    configs = paper_configurations(ratios=(2.0,), cubes=(2, 3))
+    seen = []
+    threaded = run_sweep(configs, games=8_000, seed=4, threads=2, progress=False, on_result=lambda c, _: seen.append(c))
+    assert len(configs) * 65 * 8_000 > COMPILED_ABOVE and seen == configs
+    assert threaded.results == run_sweep(configs, games=8_000, seed=4, threads=1, progress=False).results
 
 
 def test_point_numbers_do_not_depend_on_the_grid(reference):

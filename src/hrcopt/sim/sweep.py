@@ -121,13 +121,32 @@ def run_configuration(config: Configuration, models: Sequence[HumanModel], games
         compiled = games is not None and len(models) * games > COMPILED_ABOVE
     if not compiled:
         threads = 1  # numpy's games hold the GIL for most of their small operations: threads slow them down
-    def one(k: int) -> PointResult:
-        return simulate_point(config.cubes, config.durations, models[k], games, point_seed(seed, config.cubes, config.durations, k),
-                              compiled=compiled)
     if threads <= 1:
-        return tuple(one(k) for k in range(len(models)))
+        return tuple(_point(config, models, games, seed, k, compiled) for k in range(len(models)))
     with ThreadPoolExecutor(max_workers=threads) as pool:
-        return tuple(pool.map(one, range(len(models))))
+        return tuple(pool.map(lambda k: _point(config, models, games, seed, k, compiled), range(len(models))))
+
+
+def _point(config: Configuration, models: Sequence[HumanModel], games: int, seed: int, k: int, compiled: bool) -> PointResult:
+    """Point ``k`` of a configuration, seeded by :func:`point_seed`."""
+    return simulate_point(config.cubes, config.durations, models[k], games, point_seed(seed, config.cubes, config.durations, k),
+                          compiled=compiled)
+
+
+def _run_threads(configs: Sequence[Configuration], models: Sequence[HumanModel], games: int, seed: int, threads: int,
+                 compiled: bool, done: Callable, bar: ProgressBar) -> None:
+    """Every point of every configuration on one pool of ``threads`` threads (the compiled
+    games release the GIL): the configurations are handed to ``done`` in order while the
+    threads go on with the next ones, and an interrupt cancels what has not started."""
+    pool = ThreadPoolExecutor(max_workers=threads)
+    try:
+        pending = [(config, [pool.submit(_point, config, models, games, seed, k, compiled) for k in range(len(models))])
+                   for config in configs]
+        for config, futures in pending:
+            done(config, tuple(f.result() for f in futures))
+            bar.advance(config.label)
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _default_threads() -> int:
@@ -218,10 +237,12 @@ def run_sweep(configurations: Sequence[Configuration] | None = None, models: Seq
                 for k, config in enumerate(configs):
                     done(config, tuple(rows[k * len(models):(k + 1) * len(models)]))
                     bar.advance(config.label)
+            elif n_threads > 1 and len(configs) * len(models) * games_used > COMPILED_ABOVE:
+                _run_threads(configs, models, games_used, seed, n_threads, True, done, bar)
             else:
                 compiled = len(configs) * len(models) * games_used > COMPILED_ABOVE
                 for config in configs:
-                    done(config, run_configuration(config, models, games_used, seed, exact, n_threads, compiled))
+                    done(config, run_configuration(config, models, games_used, seed, exact, 1, compiled))
                     bar.advance(config.label)
         else:
             _run_dask(configs, models, games_used, seed, exact, workers, cluster, timeout, done, bar)
