@@ -14,10 +14,12 @@ from scipy import special, stats
 from hrcopt.humans.fitting import (
     FitError,
     beta_mixture_interval,
+    digamma_rise,
     dirichlet_multinomial_logpmf,
     fit_lognormal,
     fit_population,
     learning_test,
+    log_rising,
     posterior_predictive,
     predictive_dirichlet,
 )
@@ -29,6 +31,31 @@ def test_the_dirichlet_multinomial_of_two_actions_is_the_beta_binomial():
         # betabinom's pmf counts the unordered outcomes: one sequence is that over the binomial coefficient
         theirs = stats.betabinom.logpmf(n1, n1 + n2, a, b) - math.log(special.comb(n1 + n2, n1))
         assert float(ours) == pytest.approx(theirs, rel=1e-12, abs=1e-12)
+
+
+@pytest.mark.parametrize("x", [1e-3, 0.5, 3.0, 99.0, 100.5, 150.0, 1e3, 1e5, 1e8, 1e12, 1e15, 1e23])
+def test_log_gamma_and_digamma_differences_hold_for_any_concentration(x):
+    """log Gamma(x + n) - log Gamma(x) = sum_j log(x + j) and digamma(x + n) - digamma(x) =
+    sum_j 1 / (x + j) for integer n, summed exactly (math.fsum): the plain differences of
+    gammaln lose every digit at x = 1e23 (participants all alike)."""
+    for n in (0, 1, 2, 7, 50, 400, 3000):
+        rising = math.fsum(math.log(x) + math.log1p(j / x) for j in range(n))
+        assert float(log_rising(x, n)) == pytest.approx(rising, rel=1e-13, abs=1e-13)
+        derivative = math.fsum(1.0 / (x + j) for j in range(n))
+        assert float(digamma_rise(x, n)) == pytest.approx(derivative, rel=1e-9, abs=1e-300)
+
+
+def test_participants_all_alike_give_a_finite_concentration():
+    """Six participants whose counts are no more spread than a multinomial's: the likelihood
+    is flat in the concentration A as A grows and the prior 1 / (1 + A)^2 makes the posterior
+    decay, so the mode is moderate. (The plain gammaln differences made the log posterior
+    jump by thousands at A = 1e17 and the optimiser stop at A = 1e23.)"""
+    counts = np.array([[4, 8, 0], [7, 3, 2], [9, 3, 0], [6, 3, 3], [5, 6, 1], [6, 4, 2]])
+    post = fit_population(counts, ("g", "w", "b"), np.random.default_rng(2), proposal_draws=4000, kept_draws=400)
+    assert 1.0 < post.mode.sum() < 1e3
+    assert np.median(post.concentration_draws) < 1e4 and post.ess > 400
+    mean, iv = post.participant(counts[0])
+    assert np.all(iv[0] < mean) and np.all(mean < iv[1])
 
 
 def test_the_mixture_interval_of_one_dirichlet_is_its_beta_quantiles():

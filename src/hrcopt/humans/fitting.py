@@ -18,6 +18,9 @@ are measured, for any task's human (K actions):
   participant's posterior is then exactly a mixture of Dirichlet(alpha_s + n_i) over the
   hyperparameter draws alpha_s; its marginals are mixtures of Beta distributions, whose
   quantiles are found by bisection on the mixture's CDF (no sampling error beyond the draws).
+  The log Gamma and digamma differences of the likelihood and its gradient are taken without
+  cancellation (:func:`log_rising`, :func:`digamma_rise`): participants who are all alike push
+  A towards large values, where the plain differences are noise.
 * **Durations** (:func:`fit_lognormal`): a lognormal per action. A turn not played within the
   turn limit L (plus the network grace) is a timeout, so an action's recorded durations are
   truncated at that point, and a move arriving in the grace is recorded as lasting L
@@ -52,7 +55,8 @@ from hrcopt.errors import HrcoptError
 
 __all__ = [
     "DEFAULT_LEVEL", "FitError", "LognormalDuration", "LognormalFit", "LearningTest", "PopulationPosterior", "PredictiveCheck",
-    "beta_mixture_interval", "dirichlet_multinomial_logpmf", "fit_lognormal", "fit_population", "learning_test",
+    "beta_mixture_interval", "digamma_rise", "dirichlet_multinomial_logpmf", "fit_lognormal", "fit_population", "learning_test",
+    "log_rising",
     "posterior_predictive", "predictive_dirichlet",
 ]
 
@@ -93,8 +97,39 @@ def dirichlet_multinomial_logpmf(counts: np.ndarray, alpha: np.ndarray) -> np.nd
     alpha = np.asarray(alpha, dtype=float)
     total = alpha.sum(axis=-1)
     n = counts.sum(axis=-1)
-    return (special.gammaln(total) - special.gammaln(n + total)
-            + (special.gammaln(counts + alpha) - special.gammaln(alpha)).sum(axis=-1))
+    return -log_rising(total, n) + log_rising(alpha, counts).sum(axis=-1)
+
+
+#: above this, log Gamma and digamma differences are taken from their asymptotic series
+ASYMPTOTIC_ABOVE = 100.0
+
+
+def log_rising(x: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """log Gamma(x + n) - log Gamma(x) (x > 0, n >= 0), without the cancellation of the plain
+    difference: for x of 1e15 (participants all alike) ``gammaln(x + n) - gammaln(x)`` has an
+    error of about 1 in the 16th digit of 1e16, i.e. of order 1, and for 1e23 of order 1e9.
+    Above :data:`ASYMPTOTIC_ABOVE` it is Stirling's series written in differences:
+    (x - 1/2) log1p(n / x) + n log(x + n) - n - n / (12 x (x + n)) + the 1/(360 x^3) term
+    (error below 1e-13 there)."""
+    x, n = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(n, dtype=float))
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        plain = special.gammaln(x + n) - special.gammaln(x)
+        y = x + n
+        series = ((x - 0.5) * np.log1p(n / x) + n * np.log(y) - n - n / (12.0 * x * y)
+                  + (1.0 / x**3 - 1.0 / y**3) / 360.0)
+    return np.where(x > ASYMPTOTIC_ABOVE, series, plain)
+
+
+def digamma_rise(x: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """digamma(x + n) - digamma(x), the derivative of :func:`log_rising` in x, by the same
+    asymptotic series above :data:`ASYMPTOTIC_ABOVE`: log1p(n / x) + n / (2 x (x + n)) +
+    (1 / (12 x^2) - 1 / (12 (x + n)^2)) (error below 1e-10 there)."""
+    x, n = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(n, dtype=float))
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        plain = special.digamma(x + n) - special.digamma(x)
+        y = x + n
+        series = np.log1p(n / x) + n / (2.0 * x * y) + n * (x + y) / (12.0 * x**2 * y**2)
+    return np.where(x > ASYMPTOTIC_ABOVE, series, plain)
 
 
 def _alpha_of(phi: np.ndarray) -> np.ndarray:
@@ -129,7 +164,7 @@ def _gradient(phi: np.ndarray, counts: np.ndarray) -> np.ndarray:
     total = alpha.sum()
     m = alpha / total
     n = counts.sum(axis=1)
-    d_alpha = (special.digamma(total) - special.digamma(n + total))[:, None] + special.digamma(counts + alpha) - special.digamma(alpha)
+    d_alpha = -digamma_rise(total, n)[:, None] + digamma_rise(alpha, counts)
     d_alpha = d_alpha.sum(axis=0)
     K = alpha.size
     grad = np.empty(K)
