@@ -110,8 +110,9 @@ class SweepResult:
 
 
 def run_configuration(config: Configuration, models: Sequence[HumanModel], games: int | None, seed: int,
-                      exact: bool = False, threads: int = 1, compiled: bool | None = None) -> tuple[PointResult, ...]:
-    """All points of one configuration (the unit of work sent to a Dask worker). ``compiled``:
+                      exact: bool = False, compiled: bool | None = None) -> tuple[PointResult, ...]:
+    """All points of one configuration, one after the other (the unit of work sent to a Dask
+    worker; in-process, :func:`run_sweep` runs the points on threads). ``compiled``:
     the paper's robots' games by the compiled kernel (a sweep of many configurations) or by
     numpy (one configuration: loading numba would cost more than it saves); None: by size."""
     if exact:
@@ -119,12 +120,7 @@ def run_configuration(config: Configuration, models: Sequence[HumanModel], games
         return tuple(exact_batch([config.cubes] * n, [config.durations] * n, list(models)))
     if compiled is None:
         compiled = games is not None and len(models) * games > COMPILED_ABOVE
-    if not compiled:
-        threads = 1  # numpy's games hold the GIL for most of their small operations: threads slow them down
-    if threads <= 1:
-        return tuple(_point(config, models, games, seed, k, compiled) for k in range(len(models)))
-    with ThreadPoolExecutor(max_workers=threads) as pool:
-        return tuple(pool.map(lambda k: _point(config, models, games, seed, k, compiled), range(len(models))))
+    return tuple(_point(config, models, games, seed, k, compiled) for k in range(len(models)))
 
 
 def _point(config: Configuration, models: Sequence[HumanModel], games: int, seed: int, k: int, compiled: bool) -> PointResult:
@@ -134,13 +130,13 @@ def _point(config: Configuration, models: Sequence[HumanModel], games: int, seed
 
 
 def _run_threads(configs: Sequence[Configuration], models: Sequence[HumanModel], games: int, seed: int, threads: int,
-                 compiled: bool, done: Callable, bar: ProgressBar) -> None:
-    """Every point of every configuration on one pool of ``threads`` threads (the compiled
-    games release the GIL): the configurations are handed to ``done`` in order while the
+                 done: Callable, bar: ProgressBar) -> None:
+    """Every point of every configuration, by the compiled kernel, on one pool of ``threads``
+    threads (the kernel releases the GIL): the configurations are handed to ``done`` in order while the
     threads go on with the next ones, and an interrupt cancels what has not started."""
     pool = ThreadPoolExecutor(max_workers=threads)
     try:
-        pending = [(config, [pool.submit(_point, config, models, games, seed, k, compiled) for k in range(len(models))])
+        pending = [(config, [pool.submit(_point, config, models, games, seed, k, True) for k in range(len(models))])
                    for config in configs]
         for config, futures in pending:
             done(config, tuple(f.result() for f in futures))
@@ -237,13 +233,14 @@ def run_sweep(configurations: Sequence[Configuration] | None = None, models: Seq
                 for k, config in enumerate(configs):
                     done(config, tuple(rows[k * len(models):(k + 1) * len(models)]))
                     bar.advance(config.label)
-            elif n_threads > 1 and len(configs) * len(models) * games_used > COMPILED_ABOVE:
-                _run_threads(configs, models, games_used, seed, n_threads, True, done, bar)
             else:
                 compiled = len(configs) * len(models) * games_used > COMPILED_ABOVE
-                for config in configs:
-                    done(config, run_configuration(config, models, games_used, seed, exact, 1, compiled))
-                    bar.advance(config.label)
+                if compiled and n_threads > 1:  # numpy's games hold the GIL: threads would slow them down
+                    _run_threads(configs, models, games_used, seed, n_threads, done, bar)
+                else:
+                    for config in configs:
+                        done(config, run_configuration(config, models, games_used, seed, exact, compiled))
+                        bar.advance(config.label)
         else:
             _run_dask(configs, models, games_used, seed, exact, workers, cluster, timeout, done, bar)
     ordered = {c: results[c] for c in configs}
@@ -264,7 +261,7 @@ def _run_dask(configs, models, games, seed, exact, workers, cluster, timeout, do
         client = _connect(cluster, timeout)
     try:
         with client.as_current():
-            futures = {client.submit(run_configuration, c, models, games, seed, exact, 1, True, pure=False): c for c in configs}
+            futures = {client.submit(run_configuration, c, models, games, seed, exact, True, pure=False): c for c in configs}
             for future in as_completed(list(futures)):
                 config = futures[future]
                 done(config, future.result())
