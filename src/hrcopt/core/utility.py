@@ -12,7 +12,6 @@ assembly task) stay the same.
 from __future__ import annotations
 
 import itertools
-import math
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any, Literal, Protocol
@@ -79,7 +78,7 @@ def check_probabilities(probabilities: Mapping[str, float], what: str) -> dict[s
             value = float(p)
         except (TypeError, ValueError):
             raise InvalidProbabilityError(f"{what}: P({name}) must be a number in [0, 1], got {p!r}") from None
-        if not (0.0 <= value <= 1.0) or math.isnan(value):
+        if not 0.0 <= value <= 1.0:  # NaN fails it too
             raise InvalidProbabilityError(f"{what}: P({name}) must be in [0, 1], got {p!r}")
         out[name] = value
     total = sum(out.values())
@@ -139,14 +138,17 @@ class Iteration:
         structure = HashedKey((self.agents, self.constraint, self.order))
         structure.names = tuple(names)  # type: ignore[attr-defined]
         object.__setattr__(self, "_structure", structure)
+        object.__setattr__(self, "_robots", tuple(i for i, a in enumerate(self.agents) if a.kind == "robot"))
         self._rekey()
 
     def _checked_behaviour(self, behaviour: Mapping[str, Mapping[str, float]]) -> dict[str, dict[str, float]]:
         checked = {}
         for agent_name, probs in behaviour.items():
             agent = self.agent(agent_name)
+            names = agent.action_names
             for action in probs:
-                agent.action(action)
+                if action not in names:
+                    agent.action(action)  # raises, naming the agent's actions
             checked[agent_name] = check_probabilities(probs, f"behaviour of {agent_name!r}")
         return checked
 
@@ -165,12 +167,15 @@ class Iteration:
 
     def _derive(self, **changes: Any) -> Iteration:
         """A copy with ``changes`` (already validated) and the key recomputed."""
+        keep_key = "state" in changes and len(changes) == 1
+        if keep_key and self._key is None:  # type: ignore[attr-defined]
+            self._keyed()  # once here rather than in every copy played in another state
         new = object.__new__(Iteration)
         d = new.__dict__
         d.update(self.__dict__)
         d.pop("_derived", None)
         d.update(changes)
-        if "state" not in changes or len(changes) > 1:
+        if not keep_key:
             d["_key"] = None
         return new
 
@@ -179,7 +184,7 @@ class Iteration:
             return True
         if not isinstance(other, Iteration):
             return False
-        a, b = self._keyed(), other._keyed()
+        a, b = self._key or self._keyed(), other._key or other._keyed()  # type: ignore[attr-defined]
         return self._hash == other._hash and a == b  # type: ignore[attr-defined]
 
     def __hash__(self) -> int:
@@ -197,6 +202,11 @@ class Iteration:
     @property
     def agent_names(self) -> tuple[str, ...]:
         return self._structure.names  # type: ignore[attr-defined]
+
+    @property
+    def robots(self) -> tuple[int, ...]:
+        """The positions of the robot agents in the order."""
+        return self._robots  # type: ignore[attr-defined]
 
     def agent(self, name: str) -> Agent:
         for a in self.agents:
@@ -522,9 +532,12 @@ class UtilityFunction:
             if found is not None:
                 return found
         rules = metrics.rules_in(iteration)
-        key = (self.form, iteration.structure, iteration.iteration_time, _read_quantities(iteration, rules),
-               tuple((w, _rule_key(r)) for w, r in rules))
-        found = UTILITY_TABLES.get(key)
+        key = (self.form, iteration.structure, iteration.iteration_time, _read_quantities(iteration, rules), rules)
+        try:
+            found = UTILITY_TABLES.get(key)
+        except TypeError:  # a rule that cannot be hashed stands for itself
+            key = (*key[:-1], tuple((w, _rule_key(r)) for w, r in rules))
+            found = UTILITY_TABLES.get(key)
         if found is None:
             found = UTILITY_TABLES.put(key, self._table(iteration, rules))
         if memo is None:

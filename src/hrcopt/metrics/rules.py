@@ -77,12 +77,13 @@ class TimePerUnit:
                 f"agent {it.agents[k].name!r} observes none"
             )
         behaviour = it.behaviour
-        missing = [a.name for a in observed if a.name not in behaviour]
-        if missing:
-            raise InvalidGameError(
-                f"quantity {self.name!r} (Eq. 15) weighs the actions of {missing[0]!r} by their probabilities: "
-                "give its behaviour (a human model)"
-            )
+        names = [a.name for a in observed]
+        for name in names:
+            if name not in behaviour:
+                raise InvalidGameError(
+                    f"quantity {self.name!r} (Eq. 15) weighs the actions of {name!r} by their probabilities: "
+                    "give its behaviour (a human model)"
+                )
         # The decisions after each observed combination do not depend on the quantities (but
         # those of a metric set that reads its own, computed first), nor, for a method that
         # looks at the iteration only, on the observed agents' probabilities (the subgame after
@@ -95,25 +96,27 @@ class TimePerUnit:
             inside = QuantityContext(bare, context.agent, decision)
             bare = bare.with_quantities({q.name: q.evaluate(inside) for q in inner})
         if not plans_ahead:
-            bare = bare.without_behaviour([a.name for a in observed])
+            bare = bare.without_behaviour(names)
         key = (bare, self.metrics, decision, bare.state if plans_ahead else None)
         entry = _REACTION_OUTCOMES.get(key)
         if entry is None:
-            entry = _REACTION_OUTCOMES.put(key, (tuple(itertools.product(*(a.action_names for a in observed))), {}))
+            combos = tuple(itertools.product(*(a.action_names for a in observed)))
+            entry = _REACTION_OUTCOMES.put(key, (combos, [None] * len(combos)))  # (T, N_c) once needed
         combos, outcomes = entry
-        probabilities = [behaviour[a.name] for a in observed]
+        if len(names) == 1:  # P(p) of each combination (the product in the combination's order)
+            probs = behaviour[names[0]]
+            weights = [probs.get(x, 0.0) for (x,) in combos]
+        else:
+            probabilities = [behaviour[name] for name in names]
+            weights = [math.prod([probs.get(x, 0.0) for probs, x in zip(probabilities, combo)]) for combo in combos]
         time = units = 0.0
-        for combo in combos:
-            p = 1.0
-            for probs, x in zip(probabilities, combo):
-                p *= probs.get(x, 0.0)
-            if p <= 0:
-                continue
-            found = outcomes.get(combo)
-            if found is None:
-                found = outcomes[combo] = self._outcome(bare, decision, {a.name: x for a, x in zip(observed, combo)})
-            time += p * found[0]
-            units += p * found[1]
+        for i, p in enumerate(weights):
+            if p > 0:
+                found = outcomes[i]
+                if found is None:
+                    found = outcomes[i] = self._outcome(bare, decision, dict(zip(names, combos[i])))
+                time += p * found[0]
+                units += p * found[1]
         if units <= 0:
             return math.inf
         return round(time / units, ROUND_TIME_PER_UNIT)

@@ -61,16 +61,12 @@ class FrameworkRobot:
         """The robot's index in the iteration's order."""
         if self.agent is not None:
             return iteration.index(self.agent)
-        found = self._cache.get(("position", iteration.structure))
-        if found is not None:
-            return found
-        robots = [i for i, a in enumerate(iteration.agents) if a.kind == "robot"]
+        robots = iteration.robots
         if len(robots) != 1:
             raise InvalidGameError(
                 f"the iteration has {len(robots)} robot agents ({', '.join(iteration.agents[i].name for i in robots) or 'none'}); "
                 "give the robot's agent name"
             )
-        self._cache[("position", iteration.structure)] = robots[0]
         return robots[0]
 
     def behaviour(self, state: Any, iteration: Iteration) -> dict[str, dict[str, float]]:
@@ -105,8 +101,8 @@ class FrameworkRobot:
         iteration = base.with_behaviour(behaviour) if behaviour else base
         wanted = self.metrics.quantities
         if wanted:
-            needing = [q for q in wanted if getattr(q, "reads_behaviour", True)]
-            if needing and not behaviour:
+            needing = () if behaviour else [q for q in wanted if getattr(q, "reads_behaviour", True)]
+            if needing:
                 names = ", ".join(q.name for q in needing)
                 raise InvalidGameError(
                     f"metric set {self.metrics.name!r} reads {names} (Eq. 15), which the robot computes from the humans' "

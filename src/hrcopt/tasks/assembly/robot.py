@@ -64,13 +64,14 @@ class AssemblyRobot:
     decision: DecisionFunction = PAPER_DECISION
 
     def __post_init__(self) -> None:
+        # set here, not as cached properties: a robot for each new human model (the service's,
+        # the adaptive robot's) is built often, and a first cached_property access costs a lock
+        humans = {"human": self.model} if self.model is not None else {}
+        #: The framework's robot it is (FrameworkRobot), a chooser for the turn loop.
+        object.__setattr__(self, "framework", FrameworkRobot(self.case, self.decision, humans))
+        object.__setattr__(self, "_decided", {})  # the decisions made so far, by human action
         if self.case.quantities or self.decision.plans_ahead:
             self.iteration  # noqa: B018 - a metric set that needs the human model fails here, not at the first turn
-
-    @cached_property
-    def framework(self) -> FrameworkRobot:
-        humans = {"human": self.model} if self.model is not None else {}
-        return FrameworkRobot(self.case, self.decision, humans)
 
     @cached_property
     def iteration(self) -> Iteration:
@@ -102,14 +103,18 @@ class AssemblyRobot:
             # the decision after the human's action does not involve its probabilities: one tree
             # without them (shared by every human model), one memoised subgame per human action;
             # a case that reads no quantity does not need the model at all
-            seen = self.iteration.without_behaviour(("human",)) if self.case.quantities else board.iteration()
-            table = decision.utility.utility_table(seen, self.case)
+            # (the utilities do not depend on the behaviour: the table of the iteration with the
+            # model is that of the one without)
+            iteration = self.iteration if self.case.quantities else board.iteration()
+            table = decision.utility.utility_table(iteration, self.case)
             # the reactions depend on the iteration only through its shape and these utilities:
             # robots whose tables are one object (every C3 robot for which Eq. 14 chose C2, say)
             # share them
-            key = (decision, seen.structure, tuple((a, tuple(p.items())) for a, p in seen.behaviour.items()), id(table))
+            others = tuple((a, tuple(p.items())) for a, p in iteration.behaviour.items() if a != "human")
+            key = (decision, iteration.structure, others, id(table))
             shared = _REACTIONS.get(key)
             if shared is None or shared[0] is not table:
+                seen = iteration.without_behaviour(("human",))
                 tree = decision.method.build(seen, self.case, decision.utility)
                 reactions = {h: decision.strategy.solve(tree, {"human": h}).profile["robot"] for h in HUMAN_ACTIONS}
                 shared = _REACTIONS.put(key, (table, reactions))
@@ -126,11 +131,6 @@ class AssemblyRobot:
     def reactions(self) -> dict[str, str]:
         """The reaction table: human action -> robot action."""
         return dict(self._reactions[0])
-
-    @cached_property
-    def _decided(self) -> dict[str, RobotDecision]:
-        """The decisions made so far, by human action."""
-        return {}
 
     def decide(self, human_action: str) -> RobotDecision:
         """The robot's decision after the human's action (Eq. 6 with the human's move given)."""
