@@ -14,7 +14,7 @@ from __future__ import annotations
 import itertools
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field, replace
-from typing import Any, Literal, Protocol
+from typing import Any, Literal, NamedTuple, Protocol
 
 from hrcopt.core.agents import Agent, check_duration
 from hrcopt.core.memo import BoundedCache, HashedKey
@@ -59,11 +59,11 @@ class Quantity(Protocol):
     def evaluate(self, context: QuantityContext) -> float: ...
 
 
-@dataclass(frozen=True)
-class QuantityContext:
+class QuantityContext(NamedTuple):
     """What a quantity is computed from: the iteration, with the action probabilities of its
     stochastic agents in ``behaviour`` (Sec. 5.4.1), the deciding agent's position in the
-    order and the decision function (Any: a :class:`~hrcopt.core.decision.DecisionFunction`)."""
+    order and the decision function (Any: a :class:`~hrcopt.core.decision.DecisionFunction`).
+    A named tuple: a robot for each new human model makes one."""
 
     iteration: Iteration
     agent: int

@@ -71,7 +71,8 @@ class AssemblyRobot:
         object.__setattr__(self, "framework", FrameworkRobot(self.case, self.decision, humans))
         object.__setattr__(self, "_decided", {})  # the decisions made so far, by human action
         if self.case.quantities or self.decision.plans_ahead:
-            self.iteration  # noqa: B018 - a metric set that needs the human model fails here, not at the first turn
+            # a metric set that needs the human model fails here, not at the first turn
+            self.__dict__["iteration"] = self.framework.iteration(self.task.initial_state())
 
     @cached_property
     def iteration(self) -> Iteration:
@@ -89,13 +90,19 @@ class AssemblyRobot:
     def game(self):  # noqa: ANN201 - a GameTree or NormalFormGame, whatever the method builds
         return self.decision.game(self.iteration, self.case)
 
-    @cached_property
+    @property
     def _reactions(self) -> tuple[dict[str, str], tuple[tuple[float, ...], ...]]:
         """The robot's action after each human action, and Eq. 12's utilities of every (human,
-        robot) profile."""
-        board = self.task.initial_state()
+        robot) profile (computed at the first decision)."""
+        found = self.__dict__.get("_reaction_table")
+        if found is None:
+            found = self.__dict__["_reaction_table"] = self._react()
+        return found
+
+    def _react(self) -> tuple[dict[str, str], tuple[tuple[float, ...], ...]]:
         decision = self.decision
         if decision.plans_ahead:
+            board = self.task.initial_state()
             iteration = self.iteration
             table = decision.utility.utility_table(iteration, self.case)
             solve = lambda h: self.framework.solution_in(iteration, {"human": h}, board)  # noqa: E731
@@ -105,7 +112,7 @@ class AssemblyRobot:
             # a case that reads no quantity does not need the model at all
             # (the utilities do not depend on the behaviour: the table of the iteration with the
             # model is that of the one without)
-            iteration = self.iteration if self.case.quantities else board.iteration()
+            iteration = self.iteration if self.case.quantities else self.task.iteration()
             table = decision.utility.utility_table(iteration, self.case)
             # the reactions depend on the iteration only through its shape and these utilities:
             # robots whose tables are one object (every C3 robot for which Eq. 14 chose C2, say)
@@ -118,7 +125,7 @@ class AssemblyRobot:
                 tree = decision.method.build(seen, self.case, decision.utility)
                 reactions = {h: decision.strategy.solve(tree, {"human": h}).profile["robot"] for h in HUMAN_ACTIONS}
                 shared = _REACTIONS.put(key, (table, reactions))
-            return dict(shared[1]), table
+            return shared[1], table  # shared: read only (reactions copies it)
         return {h: solve(h).profile["robot"] for h in HUMAN_ACTIONS}, table
 
     def _decision(self, h: str) -> RobotDecision:

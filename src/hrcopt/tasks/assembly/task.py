@@ -45,6 +45,8 @@ def _shared(key: tuple, make):  # noqa: ANN001, ANN202
 
 def check_cubes(cubes: object) -> int:
     """The puzzle size N: an integer >= 1."""
+    if type(cubes) is int and cubes >= 1:  # the common case, without the ABC check below
+        return cubes
     if isinstance(cubes, bool) or not isinstance(cubes, numbers.Integral) or int(cubes) < 1:
         raise InvalidGameError(f"cubes must be an integer >= 1, got {cubes!r}")
     return int(cubes)
