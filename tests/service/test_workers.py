@@ -7,6 +7,8 @@ from __future__ import annotations
 import json
 import socket
 import sqlite3
+import subprocess
+import sys
 import threading
 
 import httpx
@@ -20,6 +22,25 @@ from hrcopt.tasks import get_task
 from hrcopt.tasks.decisions import decide
 
 from tests.service.conftest import ADMIN, free_port, start_server, stop_server
+
+
+def test_a_server_process_leaves_its_objects_out_of_the_collections():
+    """After settle_collector, what the process holds (the application) is frozen: a collection
+    walks none of it, and the youngest generation waits for 7,000 new objects. In a child
+    process: the test run's own collector stays as it is."""
+    script = (
+        "import gc, json\n"
+        "from hrcopt.service.app import create_app\n"
+        "from hrcopt.service.workers import GC_THRESHOLDS, settle_collector\n"
+        "import sys; app = create_app(sys.argv[1])\n"
+        "before = len(gc.get_objects())\n"
+        "settle_collector()\n"
+        "print(json.dumps([before, len(gc.get_objects()), gc.get_freeze_count(), gc.get_threshold(), list(GC_THRESHOLDS)]))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", script, ":memory:"], capture_output=True, text=True, check=True, timeout=60)
+    before, after, frozen, thresholds, expected = json.loads(out.stdout)
+    assert before > 10_000 and after < 100 and frozen >= before - 100
+    assert thresholds == expected == [7000, 10, 10]
 
 
 @pytest.mark.parametrize("bad", [0, -1, True, 1.5, "2"])

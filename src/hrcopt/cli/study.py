@@ -59,7 +59,7 @@ def serve(
     import uvicorn
 
     from hrcopt.service import create_app
-    from hrcopt.service.workers import check_workers, listening_sockets, supervise
+    from hrcopt.service.workers import check_workers, listening_sockets, settle_collector, supervise
     from hrcopt.study.puzzles import load_puzzles
 
     if not 0 < port < 65536:
@@ -101,6 +101,7 @@ def serve(
 
     def run(app, sock: socket.socket) -> None:  # noqa: ANN001 - the service's ASGI app
         server = uvicorn.Server(uvicorn.Config(app, host=host, port=port, log_level="warning", access_log=False, **kwargs))
+        settle_collector()
         server.run(sockets=[sock])
 
     if workers == 1:

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import ctypes
 import errno
+import gc
 import os
 import signal
 import socket
@@ -36,6 +37,20 @@ FAST_FAILURE_S = 2.0
 MAX_FAST_FAILURES = 3
 #: prctl(2) option: the signal a process gets when its parent dies (Linux)
 _PR_SET_PDEATHSIG = 1
+#: the cyclic garbage collector's thresholds in a server process (Python's default: 700, 10, 10)
+GC_THRESHOLDS = (7000, 10, 10)
+
+
+def settle_collector() -> None:
+    """Make a server process ready to serve: the objects alive now (modules, the application)
+    leave the cyclic garbage collector's generations for good (``gc.freeze``), and its youngest
+    generation is collected after 7,000 new container objects instead of 700
+    (:data:`GC_THRESHOLDS`). Each request leaves a few objects in the caches; the collections
+    they trigger stop the process while they run (every request waiting meanwhile), and a full
+    one walks every tracked object, most of them the application's own: frozen, they are
+    walked no more, and young collections come ten times less often."""
+    gc.freeze()
+    gc.set_threshold(*GC_THRESHOLDS)
 
 
 def check_workers(workers: int) -> int:

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from hrcopt.core.decision import DecisionFunction, Solution
+from hrcopt.core.memo import BoundedCache
 from hrcopt.core.task import Turn
 from hrcopt.core.utility import Iteration, MetricSet, QuantityContext
 from hrcopt.errors import InvalidGameError
@@ -177,8 +178,8 @@ class Decision:
     quantities: dict[str, float]
 
 
-_ROBOTS: dict[tuple, FrameworkRobot] = {}
-_ROBOT_CACHE = 1024
+#: The robots of :func:`decide`, per (task, metric set, decision function, human models).
+_ROBOTS = BoundedCache(1024)
 
 
 def decide(task: Any, metrics: MetricSet, given: Mapping[str, str], humans: Mapping[str, Any] | None = None,
@@ -191,10 +192,7 @@ def decide(task: Any, metrics: MetricSet, given: Mapping[str, str], humans: Mapp
     key = (task, metrics, decision, tuple(sorted((k, _model_key(v)) for k, v in humans.items())))
     robot = _ROBOTS.get(key)
     if robot is None:
-        robot = FrameworkRobot(metrics, decision, humans)
-        if len(_ROBOTS) >= _ROBOT_CACHE:
-            _ROBOTS.pop(next(iter(_ROBOTS)))
-        _ROBOTS[key] = robot
+        robot = _ROBOTS.put(key, FrameworkRobot(metrics, decision, humans))
     start = task.initial_state() if state is None else state
     turn = Turn.begin(start)
     for agent in turn.iteration.agent_names:
