@@ -10,7 +10,10 @@ from the repository root: ``python bench/decide.py``; it ends with one JSON line
 * ``decide_us_C*``: one decision of a robot already set up (``robot(...).decide(h)``);
 * ``setup_us_C*``: a robot for a new human model, then one decision: ``robot(case, durations,
   HumanModel(...)).decide("g")`` with a model never seen before at every call (C3 computes
-  Eq. 15 from the C1 and C2 decisions and takes C1's or C2's table; C1 and C2 read no model).
+  Eq. 15 from the C1 and C2 decisions and takes C1's or C2's table; C1 and C2 read no model);
+* ``service_decide_us``: what ``POST /v1/decide`` computes for a body of ``bench/load_decide.py
+  --distinct`` (a C3 decision for a human model no call had, the task from its parameters):
+  ``hrcopt.tasks.decisions.decide(task, C3, given, {"human": ActionDistribution(p)})``.
 
 Times are CPU time (``time.process_time``: the machine may be shared), per call, the median of
 7 repetitions (and the minimum). The machine's load is printed with them.
@@ -30,10 +33,16 @@ import numpy as np
 from hrcopt import decision_function
 from hrcopt.core.utility import UTILITY_TABLES
 from hrcopt.humans import HumanModel
+from hrcopt.humans.model import ActionDistribution
 from hrcopt.methods.extensive import TREES
-from hrcopt.metrics import C1, C2
+from hrcopt.metrics import C1, C2, get_metric_set
 from hrcopt.strategies import SubgamePerfect
+from hrcopt.tasks import get_task
 from hrcopt.tasks.assembly import AssemblyTask, Durations, robot
+from hrcopt.tasks.decisions import decide
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from load_decide import distinct_body  # noqa: E402 - the bodies of the service benchmark
 
 FIG4 = Durations((20, 0, 20), (60, 0, 60))
 
@@ -91,6 +100,16 @@ def main() -> int:
     for case in ("C1", "C2", "C3"):
         models = iter(fresh_models(number * repeat, seed={"C1": 1, "C2": 2, "C3": 3}[case]))
         result[f"setup_us_{case}"] = per_call_us(lambda: robot(case, durations, next(models)).decide("g"), number, repeat)[0]
+    task = get_task("assembly", human_times=[20, 0, 20], robot_times=[60, 20, 60])
+    c3 = get_metric_set("C3", task)
+    bodies = iter([distinct_body(n) for n in range(1000, 1000 + 1 + number * repeat)])
+
+    def service() -> None:
+        body = next(bodies)
+        decide(task, c3, body["given"], {"human": ActionDistribution(body["humans"]["human"])})
+
+    service()
+    result["service_decide_us"] = per_call_us(service, number, repeat)[0]
     result["load_average"] = round(os.getloadavg()[0], 2)
     result["cpus"] = os.cpu_count()
     for key, value in result.items():

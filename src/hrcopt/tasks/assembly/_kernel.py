@@ -32,16 +32,21 @@ def progressive_kernel(u, i1, i3, th, tr, r_g_a, r_g_b):  # pragma: no cover - c
     by_log = i3 > 0.6  # E[b's per slot] = I3 / (1 - I3) > 1.5: invert by log
     t_b = th[2] + tr[2]  # a human b answered by c
     t_w = th[1] + tr[0]  # a human w answered by g
+    g_a = th[0] + tr[r_g_a]  # a human g answered by the policy (not the last cube)
+    g_b = th[0] + tr[r_g_b]
+    step_a = 2 if r_g_a == 0 else 1  # cubes placed by g answered by g, or by w
+    step_b = 2 if r_g_b == 0 else 1
     same = r_g_a == r_g_b  # the same policy plays the same stream: one game, twice
+    # Below, each slot's time and cubes are chosen, not branched on (the choice depends on a
+    # random draw, a branch would be mispredicted half the time): the same sums, in the same
+    # order, as the plain if/else.
     for i in range(games):
         placed_a = 0
-        placed_b = 0
+        placed_b = width if same else 0
         ta = 0.0
         tb = 0.0
         errors = 0
         actions = 0
-        if same:
-            placed_b = width
         for j in range(width):
             if placed_a >= width and placed_b >= width:
                 break
@@ -70,33 +75,19 @@ def progressive_kernel(u, i1, i3, th, tr, r_g_a, r_g_b):  # pragma: no cover - c
                         lo = lo * i3
                 good = (v - lo) <= q_g * (hi - lo)
             if placed_a < width:
-                ta += nb * t_b
+                if nb:
+                    ta += nb * t_b
                 errors += nb
                 actions += nb + 1
-                if good:
-                    placed_a += 1
-                    if placed_a >= width:
-                        ta += th[0]
-                    else:
-                        ta += th[0] + tr[r_g_a]
-                        if r_g_a == 0:
-                            placed_a += 1
-                else:
-                    ta += t_w
-                    placed_a += 1
+                last = placed_a + 1 >= width  # a g now places the last cube: no robot action
+                ta += (th[0] if last else g_a) if good else t_w
+                placed_a += (1 if last else step_a) if good else 1
             if placed_b < width:
-                tb += nb * t_b
-                if good:
-                    placed_b += 1
-                    if placed_b >= width:
-                        tb += th[0]
-                    else:
-                        tb += th[0] + tr[r_g_b]
-                        if r_g_b == 0:
-                            placed_b += 1
-                else:
-                    tb += t_w
-                    placed_b += 1
+                if nb:
+                    tb += nb * t_b
+                last = placed_b + 1 >= width
+                tb += (th[0] if last else g_b) if good else t_w
+                placed_b += (1 if last else step_b) if good else 1
         time_a[i] = ta
         time_b[i] = ta if same else tb
         ratio_a[i] = errors / actions
