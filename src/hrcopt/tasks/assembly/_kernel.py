@@ -120,4 +120,6 @@ def progressive_summary(u, i1, i3, th, tr, r_g_a, r_g_b):  # pragma: no cover - 
     """:func:`progressive_kernel`'s games reduced where they are played, without the GIL:
     (mean, std, min, max) of (a)'s times, the same of (b)'s, and the mean of (a)'s N_he/N_ha."""
     time_a, time_b, ratio_a = progressive_kernel(u, i1, i3, th, tr, r_g_a, r_g_b)
-    return _moments(time_a), _moments(time_b), _moments(ratio_a)[0]
+    first = _moments(time_a)
+    second = first if r_g_a == r_g_b else _moments(time_b)  # the same policy: the same games
+    return first, second, _moments(ratio_a)[0]
