@@ -160,6 +160,17 @@ def test_same_seed_same_numbers_and_seeds_matter():
     assert a == b and a != c
 
 
+@pytest.mark.parametrize("seed", [0, 1, 2**32 - 1, 2**32, 2**70 + 5])
+def test_a_points_seed_is_the_sequence_of_its_key(seed):
+    """point_seed is SeedSequence([seed, cubes, t_h in ms, t_r in ms, index]) (what every
+    published Monte Carlo number was drawn with), whatever form the entropy is passed in."""
+    d = Durations((20, 0, 20), (60, 20, 60))
+    reference = np.random.SeedSequence([seed, 4, 20000, 0, 20000, 60000, 20000, 60000, 7])
+    got = point_seed(seed, 4, d, 7)
+    assert np.array_equal(got.generate_state(8), reference.generate_state(8))
+    assert np.array_equal(np.random.default_rng(got).random(4), np.random.default_rng(reference).random(4))
+
+
 def test_error_reduction_is_zero_when_i3_is_zero():
     p = simulate_point(4, Durations.from_ratio(5), HumanModel(0.7, 0.3), 2000, 1)
     assert p.human_error_reduction == 0.0 and p.error_ratio == 0.0

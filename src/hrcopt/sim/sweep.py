@@ -7,7 +7,7 @@ may give any grid.
 Where it runs: in this process (default; a small thread pool, the kernels release the GIL),
 on a local Dask cluster (``workers=N``) or on an existing Dask scheduler (``cluster=ADDRESS``).
 Each point is seeded from ``numpy.random.SeedSequence`` keyed by (seed, cubes, durations,
-point index) (:func:`hrcopt.sim.engine.point_seed`), so the same seed gives the same numbers
+point index) (:func:`hrcopt.sim.points.point_seed`), so the same seed gives the same numbers
 however the work is split. A progress bar (rich) is shown only when stderr is a terminal.
 """
 
