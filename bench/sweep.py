@@ -30,7 +30,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--games", type=int, default=10_000, help="paired games per point (default 10000)")
     parser.add_argument("--repeat", type=int, default=3, help="warm repetitions (default 3)")
-    parser.add_argument("--threads", type=int, default=None, help="threads of the in-process sweep (default: CPUs)")
+    parser.add_argument("--threads", type=int, default=None, help="threads of the in-process sweep (default: CPUs + 1)")
     parser.add_argument("--loop-games", type=int, default=500, help="games per point for the per-game loop timing")
     args = parser.parse_args(argv)
 

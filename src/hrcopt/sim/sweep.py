@@ -146,11 +146,14 @@ def _run_threads(configs: Sequence[Configuration], models: Sequence[HumanModel],
 
 
 def _default_threads() -> int:
+    """One thread more than the CPUs (at most 9): while one holds the interpreter's lock for a
+    point's Python part (its seed, generator and result), the others keep every CPU in the
+    compiled kernel (on 2 cores, 3 threads made the paper sweep 5 % faster than 2)."""
     try:
         cpus = len(os.sched_getaffinity(0))
     except AttributeError:  # pragma: no cover - not Linux
         cpus = os.cpu_count() or 1
-    return max(1, min(cpus, 8))
+    return max(1, min(cpus, 8)) + 1
 
 
 class ProgressBar:
