@@ -61,7 +61,9 @@ def _over_agent(probabilities: Mapping[str, float], agent: Agent, model: str) ->
 
 @dataclass(frozen=True)
 class HumanModel:
-    """The human's action probabilities (I1, I2, I3) of Sec. 5.4.1 over the actions g, w, b."""
+    """The human's action probabilities (I1, I2, I3) of Sec. 5.4.1 over the actions g, w, b;
+    ``i3`` = 1 - (I1 + I2), the probability of an error. Its hash is computed once (a model
+    keys the caches of robots and policies)."""
 
     i1: float
     i2: float
@@ -77,11 +79,11 @@ class HumanModel:
             )
         object.__setattr__(self, "i1", i1)
         object.__setattr__(self, "i2", i2)
+        object.__setattr__(self, "i3", max(0.0, 1.0 - (i1 + i2)))
+        object.__setattr__(self, "_hash", hash((i1, i2)))
 
-    @property
-    def i3(self) -> float:
-        """I3 = 1 - (I1 + I2), the probability of an error."""
-        return max(0.0, 1.0 - (self.i1 + self.i2))
+    def __hash__(self) -> int:
+        return self._hash  # type: ignore[attr-defined]
 
     @property
     def probabilities(self) -> dict[str, float]:
