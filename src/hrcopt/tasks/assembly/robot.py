@@ -64,25 +64,28 @@ class AssemblyRobot:
     decision: DecisionFunction = PAPER_DECISION
 
     def __post_init__(self) -> None:
-        # set here, not as cached properties: a robot for each new human model (the service's,
-        # the adaptive robot's) is built often, and a first cached_property access costs a lock
+        # What a robot keeps is set here or memoised by hand in __dict__, not by cached_property:
+        # a robot for each new human model (the service's, the adaptive robot's) is built often,
+        # and a first cached_property access costs a lock.
         humans = {"human": self.model} if self.model is not None else {}
         #: The framework's robot it is (FrameworkRobot), a chooser for the turn loop.
         object.__setattr__(self, "framework", FrameworkRobot(self.case, self.decision, humans))
         object.__setattr__(self, "_decided", {})  # the decisions made so far, by human action
         if self.case.quantities or self.decision.plans_ahead:
-            # a metric set that needs the human model fails here, not at the first turn
-            self.__dict__["iteration"] = self.framework.iteration(self.task.initial_state())
+            self.iteration  # noqa: B018 - a metric set that needs the human model fails here, not at the first turn
 
-    @cached_property
+    @property
     def iteration(self) -> Iteration:
         """The iteration (Sec. 5.1.2: the same every turn), with the quantities of the case."""
-        return self.framework.iteration(self.task.initial_state())
+        found = self.__dict__.get("_iteration")
+        if found is None:
+            found = self.__dict__["_iteration"] = self.framework.iteration(self.task.initial_state())
+        return found
 
     @property
     def quantities(self) -> dict[str, float]:
         """The quantities the case reads (t_C1 and t_C2 of Eq. 15 for C3; none for C1, C2)."""
-        if not self.case.quantities and "iteration" not in self.__dict__:
+        if not self.case.quantities and "_iteration" not in self.__dict__:
             return {}
         return dict(self.iteration.quantities)
 
