@@ -107,3 +107,25 @@ def test_figure_4_tree_in_array_form():
 def test_a_tree_needs_one_form():
     with pytest.raises(InvalidGameError, match="one of them"):
         GameTree(("a",))
+
+
+def test_iterations_whose_utilities_are_one_table_share_one_tree():
+    """Eq. 14 makes a C3 iteration a C2 one when t_C2 < t_C1 (Eq. 15) and a C1 one otherwise:
+    the iterations of human models whose t_C1, t_C2 choose alike share one tree (C2's, or one
+    with C1's utilities), whatever their numbers; an iteration remembers its tree, and a copy
+    of it in another state finds the same one."""
+    from hrcopt import UtilityFunction
+    from hrcopt.metrics import C1, C2, C3
+    from hrcopt.tasks.assembly import AssemblyTask, Durations
+
+    task = AssemblyTask(Durations((20, 0, 20), (60, 0, 60)))
+    iteration, form, utility = task.iteration(), ExtensiveForm(), UtilityFunction()
+    c1, c2 = form.build(iteration, C1, utility), form.build(iteration, C2, utility)
+    assert c1 is not c2 and c1.arrays.utilities != c2.arrays.utilities
+    faster = [iteration.with_quantities({"t_C1": 30.0, "t_C2": t}) for t in (20.0, 29.9999)]
+    assert form.build(faster[0], C3, utility) is form.build(faster[1], C3, utility) is c2
+    # R = 1 (a tie goes to C1): one tree for every such model, with C1's utilities
+    slower = [form.build(iteration.with_quantities({"t_C1": 30.0, "t_C2": t}), C3, utility) for t in (30.0, 45.5)]
+    assert slower[0] is slower[1] and slower[0].arrays.utilities == c1.arrays.utilities
+    moved = faster[0].with_state(task.board(2))
+    assert "_derived" not in moved.__dict__ and form.build(moved, C3, utility) is c2

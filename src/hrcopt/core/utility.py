@@ -159,8 +159,10 @@ class Iteration:
     def _keyed(self) -> tuple:
         key = self._key  # type: ignore[attr-defined]
         if key is None:
-            key = (self._structure, self.iteration_time, tuple(sorted(self.quantities.items())),  # type: ignore[attr-defined]
-                   tuple((a, tuple(p.items())) for a, p in self.behaviour.items()))
+            quantities, behaviour = self.quantities, self.behaviour
+            key = (self._structure, self.iteration_time,  # type: ignore[attr-defined]
+                   tuple(sorted(quantities.items())) if quantities else (),
+                   tuple([(a, tuple(p.items())) for a, p in behaviour.items()]) if behaviour else ())
             object.__setattr__(self, "_key", key)
             object.__setattr__(self, "_hash", hash(key))
         return key
@@ -262,11 +264,13 @@ class Iteration:
         """The same iteration with no named quantity."""
         if not self.quantities:
             return self
-        return self._memo(("without_quantities",), lambda: self._derive(quantities={}))
+        return self.memo(("without_quantities",), lambda: self._derive(quantities={}))
 
-    def _memo(self, key: tuple, make: Callable[[], Iteration]) -> Iteration:
-        """A derived iteration, made once per iteration object (iterations are immutable; the
-        same memo holds the utility tables of :meth:`UtilityFunction.utility_table`)."""
+    def memo(self, key: tuple, make: Callable[[], Any]) -> Any:
+        """What ``make()`` derives from this iteration (a copy without quantities, a game
+        tree), made once per iteration object: iterations are immutable. The same memo holds
+        the utility tables of :meth:`UtilityFunction.utility_table`; a copy in another state
+        starts with none."""
         memo = self.__dict__.get("_derived")
         if memo is None:
             memo = {}
@@ -291,7 +295,7 @@ class Iteration:
         drop = frozenset(self.behaviour) if agents is None else frozenset(agents)
         if drop.isdisjoint(self.behaviour):
             return self
-        return self._memo(("without_behaviour", drop),
+        return self.memo(("without_behaviour", drop),
                           lambda: self._derive(behaviour={a: p for a, p in self.behaviour.items() if a not in drop}))
 
 

@@ -109,17 +109,20 @@ class HumanModel:
 @dataclass(frozen=True)
 class ActionDistribution:
     """An i.i.d. human for any task: ``probabilities`` maps action names to probabilities
-    (each in [0, 1], summing to 1); the same every turn, whatever the state."""
+    (each in [0, 1], summing to 1); the same every turn, whatever the state. Its hash is
+    computed once (a distribution keys the caches of robots)."""
 
     probabilities: Mapping[str, float]
 
     def __post_init__(self) -> None:
         if not self.probabilities:
             raise InvalidProbabilityError("a human's action distribution needs at least one action")
-        object.__setattr__(self, "probabilities", check_probabilities(self.probabilities, "human behaviour"))
+        probabilities = check_probabilities(self.probabilities, "human behaviour")
+        object.__setattr__(self, "probabilities", probabilities)
+        object.__setattr__(self, "_hash", hash(tuple(sorted(probabilities.items()))))
 
     def __hash__(self) -> int:
-        return hash(tuple(sorted(self.probabilities.items())))
+        return self._hash  # type: ignore[attr-defined]
 
     def action_probabilities(self, state: Any, agent: Agent) -> dict[str, float]:
         return _over_agent(self.probabilities, agent, "the human's action distribution")

@@ -324,8 +324,8 @@ class GameTree:
         return node.child(action)
 
 
-#: Trees built so far, per (iteration, metric set, utility function): the iteration is the
-#: same every turn (Sec. 5.1.2), so a robot builds its tree once.
+#: Trees built so far, per utility table, iteration structure and chance nodes: the iteration
+#: is the same every turn (Sec. 5.1.2), so a robot builds its tree once.
 TREES = BoundedCache(8192)
 
 
@@ -338,20 +338,23 @@ class ExtensiveForm:
 
     def build(self, iteration: Iteration, metrics: MetricSet, utility: UtilityFunction) -> GameTree:
         """The tree of the iteration with the utilities of ``metrics`` at its leaves (in array
-        form; cached per iteration, metric set and utility function)."""
-        key = (iteration, metrics, utility)
-        found = TREES.get(key)
-        if found is not None:
-            return found
+        form). It is cached per utility table (itself cached per iteration and metric set),
+        structure and chance nodes: iterations that differ only in what the utilities do not
+        depend on (quantities no rule reads, a C3 robot's t_C1 and t_C2 once Eq. 14 has
+        chosen, the time t when no rule reads it) share one tree; the iteration object
+        remembers its tree (:meth:`Iteration.memo`)."""
+        return iteration.memo(("tree", metrics, utility), lambda: self._shared_tree(iteration, metrics, utility))
+
+    @staticmethod
+    def _shared_tree(iteration: Iteration, metrics: MetricSet, utility: UtilityFunction) -> GameTree:
         _check_sequential(iteration)
         table = utility.utility_table(iteration, metrics)
-        # Iterations that differ only in what the utilities do not depend on (quantities no
-        # rule reads, a C3 robot's t_C1 and t_C2 once Eq. 14 has chosen) share one tree.
-        shared = (id(table), iteration.structure, tuple((a, tuple(p.items())) for a, p in iteration.behaviour.items()))
-        same = TREES.get(shared)
-        if same is None or same[0] is not table:
-            same = TREES.put(shared, (table, GameTree(iteration.agent_names, arrays=iteration_arrays(iteration, table))))
-        return TREES.put(key, same[1])
+        behaviour = iteration.behaviour
+        key = (id(table), iteration.structure, tuple([(a, tuple(p.items())) for a, p in behaviour.items()]) if behaviour else ())
+        found = TREES.get(key)
+        if found is None or found[0] is not table:
+            found = TREES.put(key, (table, GameTree(iteration.agent_names, arrays=iteration_arrays(iteration, table))))
+        return found[1]
 
     def tree(self, iteration: Iteration, utilities: UtilityProfile) -> GameTree:
         """The tree of the iteration with the given utility profile at its leaves (Figure 4)."""

@@ -199,7 +199,8 @@ def decide(task: Any, metrics: MetricSet, given: Mapping[str, str], humans: Mapp
         if agent not in given:
             break
         turn = turn.play(given[agent])
-    unknown = [a for a in given if a not in turn.given]
+    played = turn.given
+    unknown = [a for a in given if a not in played]
     if unknown:
         raise InvalidGameError(f"the given actions must be those of the agents who act first, in order "
                                f"({', '.join(turn.iteration.agent_names)}); {unknown[0]!r} is not one of them")
@@ -211,16 +212,17 @@ def decide(task: Any, metrics: MetricSet, given: Mapping[str, str], humans: Mapp
         raise InvalidGameError(f"after {dict(given)} the {name!r} acts, a human: only a robot's action is decided")
     iteration = robot.iteration(start)  # once: the humans' chance nodes and Eq. 15's quantities
     action = robot.action(turn, iteration)
-    utilities = _action_utilities(robot, iteration, turn, start)
+    utilities = _action_utilities(robot, iteration, turn, played, start)
     legal = turn.legal_actions()
     best = max(utilities[a] for a in legal)
     alternatives = tuple(a for a in legal if utilities[a] >= best - 1e-12)
     return Decision(name, action, utilities, alternatives, dict(iteration.quantities))
 
 
-def _action_utilities(robot: FrameworkRobot, iteration: Iteration, turn: Turn, start: Any) -> dict[str, float]:
-    """The utility of each action of the agent to act in ``turn``: the solution's after the
-    given actions and that one. When that action completes the iteration's profile (the agent
+def _action_utilities(robot: FrameworkRobot, iteration: Iteration, turn: Turn, given: dict[str, str], start: Any) -> dict[str, float]:
+    """The utility of each action of the agent to act in ``turn`` (``given``: its
+    :attr:`~hrcopt.core.task.Turn.given`): the solution's after the given actions and that
+    one. When that action completes the iteration's profile (the agent
     acts last in a sequential iteration) and the method looks at the iteration only, the
     subgame is one leaf, whatever the strategy: its utilities are the profile's of Eq. 7,
     read from the utility table the decision was made on (the tree is not searched again)."""
@@ -228,12 +230,12 @@ def _action_utilities(robot: FrameworkRobot, iteration: Iteration, turn: Turn, s
     agents = turn.iteration.agents
     names = agents[k].action_names
     if robot.decision.plans_ahead or k != len(agents) - 1 or iteration.order != "sequential":
-        return {a: float(robot.solution_in(iteration, {**turn.given, agents[k].name: a}, start).utilities[k]) for a in names}
-    seen = iteration.without_behaviour(turn.given) if turn.given else iteration
+        return {a: float(robot.solution_in(iteration, {**given, agents[k].name: a}, start).utilities[k]) for a in names}
+    seen = iteration.without_behaviour(given) if given else iteration
     table = robot.decision.utility.utility_table(seen, robot.metrics)
     row = 0  # the profile's index in itertools.product order (ProfileTable)
     for agent in agents[:k]:
-        row = row * len(agent.action_names) + agent.action_names.index(turn.given[agent.name])
+        row = row * len(agent.action_names) + agent.action_names.index(given[agent.name])
     row *= len(names)
     return {a: float(table[row + j][k]) for j, a in enumerate(names)}
 
