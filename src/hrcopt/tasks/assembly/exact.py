@@ -76,11 +76,11 @@ def progressive_statistics(cubes: int, human: np.ndarray, robot: np.ndarray, pro
     variance = np.where(np.abs(variance) < 1e-12 * np.maximum(1.0, second[:, 0]), 0.0, variance)
     ratio = None
     if error_ratio:  # it does not depend on the durations: once per (I1, I2, answer to g)
-        keys = np.stack([p[:, 0], p[:, 1], places_two.astype(float)], axis=1)
-        unique, back = np.unique(keys, axis=0, return_inverse=True)
-        first = np.zeros(unique.shape[0], dtype=np.int64)
-        first[back.ravel()[::-1]] = np.arange(points)[::-1]
-        ratio = _error_ratio(n, q[first], i3[first], places_two[first], tol)[back.ravel()]
+        seen: dict[tuple, int] = {}  # each distinct key's number, in order of first appearance
+        back = np.array([seen.setdefault(key, len(seen)) for key in zip(p[:, 0].tolist(), p[:, 1].tolist(), places_two.tolist())])
+        first = np.zeros(len(seen), dtype=np.int64)
+        first[back[::-1]] = np.arange(points)[::-1]  # each key's first point
+        ratio = _error_ratio(n, q[first], i3[first], places_two[first], tol)[back]
     return mean[:, 0], np.sqrt(np.maximum(variance, 0.0)), ratio
 
 
