@@ -490,7 +490,10 @@ def _read_quantities(iteration: Iteration, rules: tuple[tuple[float, Any], ...])
         declared = getattr(rule, "quantities", None)
         if declared is None:
             return tuple(sorted(iteration.quantities.items()))
-        names.update(q if isinstance(q, str) else q.name for q in declared)
+        for q in declared:
+            names.add(q if isinstance(q, str) else q.name)
+    if not names:  # the rules as they stand read none (a C3 rule once Eq. 14 has chosen)
+        return ()
     return tuple((n, iteration.quantities[n]) for n in sorted(names) if n in iteration.quantities)
 
 
