@@ -30,17 +30,6 @@ def team_reactions(metrics) -> dict[tuple[str, str], str]:  # noqa: ANN001
     return {pair: robot.solution(board, {"human1": pair[0], "human2": pair[1]}).profile["robot"] for pair in PAIRS}
 
 
-def test_a_board_makes_its_iteration_once():
-    """The iteration played from a board (Sec. 5.1.2: the same every turn) is made once per
-    board; it is played in that board, and equal boards have equal iterations."""
-    task = AssemblyTask(cubes=3)
-    board = task.board(1)
-    iteration = board.iteration()
-    assert board.iteration() is iteration and iteration.state is board
-    assert task.board(1).iteration() == iteration == task.iteration()
-    assert task.board(1).iteration() is not iteration
-
-
 def test_board_dynamics_of_one_iteration():
     """A human g places a cube, b leaves a wrong cube that takes a place; the robot's c removes
     the wrong cube (or, with none, a good one: Table 2's regression); the puzzle is complete

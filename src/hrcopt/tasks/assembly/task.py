@@ -70,12 +70,8 @@ class Board:
         return self.placed == self.task.cubes and not self.wrong
 
     def iteration(self) -> Iteration:
-        """The iteration played from this board: the same every turn (Sec. 5.1.2), made once
-        per board (a turn and the robot deciding in it both ask)."""
-        found = self.__dict__.get("_iteration")
-        if found is None:
-            found = self.__dict__["_iteration"] = self.task.iteration_in(self)
-        return found
+        """The iteration played from this board: the same every turn (Sec. 5.1.2)."""
+        return self.task.iteration_in(self)
 
     def legal_actions(self, agent: int) -> tuple[str, ...]:
         """Every action of the agent, but with ``correction="immediate"`` a robot facing a
