@@ -12,7 +12,7 @@ from hrcopt import decision_function
 from hrcopt.humans import ActionDistribution, HumanModel
 from hrcopt.metrics.sets import get_metric_set
 from hrcopt.tasks.assembly import AssemblyTask, AssemblyTeamTask, Durations
-from hrcopt.tasks.decisions import FrameworkRobot, decide
+from hrcopt.tasks.decisions import _ROBOTS, FrameworkRobot, decide
 
 DECISIONS = [decision_function("pief", "spe"), decision_function("pief", "pareto"), decision_function("normal-form", "nash")]
 
@@ -65,3 +65,26 @@ def test_a_method_that_plans_ahead_solves_each_action():
     humans = {"human": HumanModel(0.5, 0.3)}
     got = decide(task, metrics, {"human": "g"}, humans, decision=bellman)
     assert got.utilities == _solved_per_action(task, metrics, {"human": "g"}, humans, bellman)
+
+
+def test_a_decision_for_a_new_human_model_leaves_no_reference_cycle():
+    """What a decision derives (iterations, trees, the robot) is freed by reference counting
+    once the caches drop it: a service deciding for ever new human models leaves no garbage
+    that only Python's cyclic collector could free (each collection stops the server)."""
+    import gc
+
+    task = AssemblyTask(Durations((20, 0, 20), (60, 20, 60)))
+    c3 = get_metric_set("C3", task)
+    decide(task, c3, {"human": "g"}, {"human": ActionDistribution({"g": 0.5, "w": 0.25, "b": 0.25})})  # warm: tables, trees
+    gc.collect()
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        for n in range(300):
+            g = 0.2 + n / 1000
+            decide(task, c3, {"human": "gwb"[n % 3]}, {"human": ActionDistribution({"g": g, "w": 0.1, "b": round(0.9 - g, 6)})})
+        _ROBOTS.clear()  # as when they are dropped for newer ones
+        assert gc.collect() == 0
+    finally:
+        if enabled:
+            gc.enable()
