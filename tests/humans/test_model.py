@@ -25,3 +25,20 @@ def test_a_human_model_is_its_i1_and_i2():
     assert model.i3 == pytest.approx(0.2) and model != HumanModel(0.2, 0.6)
     with pytest.raises(InvalidProbabilityError, match="I1 \\+ I2 must be <= 1"):
         HumanModel(0.7, 0.4)
+
+
+def test_an_action_distribution_pickled_in_another_process_is_the_same_key_here():
+    """Action names hash differently in each process (PYTHONHASHSEED): a distribution made and
+    pickled in another process must still find the robot cached for an equal one here."""
+    import os
+    import pickle
+    import subprocess
+    import sys
+
+    code = ("import pickle, sys; from hrcopt.humans import ActionDistribution; "
+            "sys.stdout.buffer.write(pickle.dumps(ActionDistribution({'g': 0.6, 'w': 0.2, 'b': 0.2})))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, check=True,
+                         env={**os.environ, "PYTHONHASHSEED": "12345"}).stdout
+    there = pickle.loads(out)  # noqa: S301 - our own child's bytes
+    here = ActionDistribution({"b": 0.2, "g": 0.6, "w": 0.2})
+    assert there == here and hash(there) == hash(here) and {here: "robot"}[there] == "robot"

@@ -110,19 +110,18 @@ class HumanModel:
 class ActionDistribution:
     """An i.i.d. human for any task: ``probabilities`` maps action names to probabilities
     (each in [0, 1], summing to 1); the same every turn, whatever the state. Its hash is
-    computed once (a distribution keys the caches of robots)."""
+    computed when asked (it hashes action names, which differ from one process to another: a
+    hash kept in the object would be wrong in another process once pickled)."""
 
     probabilities: Mapping[str, float]
 
     def __post_init__(self) -> None:
         if not self.probabilities:
             raise InvalidProbabilityError("a human's action distribution needs at least one action")
-        probabilities = check_probabilities(self.probabilities, "human behaviour")
-        object.__setattr__(self, "probabilities", probabilities)
-        object.__setattr__(self, "_hash", hash(tuple(sorted(probabilities.items()))))
+        object.__setattr__(self, "probabilities", check_probabilities(self.probabilities, "human behaviour"))
 
     def __hash__(self) -> int:
-        return self._hash  # type: ignore[attr-defined]
+        return hash(tuple(sorted(self.probabilities.items())))
 
     def action_probabilities(self, state: Any, agent: Agent) -> dict[str, float]:
         return _over_agent(self.probabilities, agent, "the human's action distribution")
