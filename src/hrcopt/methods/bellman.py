@@ -377,7 +377,8 @@ def solve_task(table, p: np.ndarray, cost: np.ndarray, tol: float = 1e-9, tie_br
             d = d[live[table.node_state[d]]]
             current = kids[d, policy[d]]
             best = kids[d].min(axis=1)
-            better = best < current - tol * np.maximum(1.0, np.abs(best))
+            with np.errstate(invalid="ignore"):  # inf - inf where no action completes the task: no improvement there
+                better = best < current - tol * np.maximum(1.0, np.abs(best))
             if not better.any():
                 return values, policy
             candidate = policy.copy()
