@@ -532,12 +532,11 @@ class UtilityFunction:
 
     def utility_table(self, iteration: Iteration, metrics: MetricSet) -> tuple[tuple[float, ...], ...]:
         """(U_{A_1}, ..., U_{A_n}) of every action profile, in the order of
-        :class:`ProfileTable` (Eq. 7; cached, see the class docstring)."""
-        memo = iteration.__dict__.get("_derived")
-        if memo is not None:
-            found = memo.get(("utilities", self, metrics))
-            if found is not None:
-                return found
+        :class:`ProfileTable` (Eq. 7; cached, see the class docstring; the iteration object
+        remembers its table, :meth:`Iteration.memo`)."""
+        return iteration.memo(("utilities", self, metrics), lambda: self._shared_table(iteration, metrics))
+
+    def _shared_table(self, iteration: Iteration, metrics: MetricSet) -> tuple[tuple[float, ...], ...]:
         rules = metrics.rules_in(iteration)
         key = (self.form, iteration.structure, iteration.iteration_time, _read_quantities(iteration, rules), rules)
         try:
@@ -547,10 +546,6 @@ class UtilityFunction:
             found = UTILITY_TABLES.get(key)
         if found is None:
             found = UTILITY_TABLES.put(key, self._table(iteration, rules))
-        if memo is None:
-            memo = {}
-            object.__setattr__(iteration, "_derived", memo)
-        memo[("utilities", self, metrics)] = found
         return found
 
     def _table(self, iteration: Iteration, rules: tuple[tuple[float, Any], ...]) -> tuple[tuple[float, ...], ...]:

@@ -235,7 +235,8 @@ def progressive_summary(cubes: int, durations: Durations, probabilities: np.ndar
 
         return summary(*args, r_g_a, r_g_b)
     ta, tb, ratio = progressive_numpy(*args, r_g_a, r_g_b)
-    return _moments(ta), _moments(tb), _moments(ratio)[0]
+    first = _moments(ta)
+    return first, (first if r_g_a == r_g_b else _moments(tb)), _moments(ratio)[0]  # the same policy: the same games
 
 
 def _moments(x: np.ndarray) -> tuple[float, float, float, float]:
