@@ -92,10 +92,11 @@ def serve(
     sys.stdout.flush()
     kwargs = {}
     try:
-        import httptools  # noqa: F401
         import uvloop  # noqa: F401
 
-        kwargs = {"loop": "uvloop", "http": "httptools"}
+        from hrcopt.service.transport import CoalescingHttpToolsProtocol  # httptools'
+
+        kwargs = {"loop": "uvloop", "http": CoalescingHttpToolsProtocol}
     except ImportError:
         pass
 
