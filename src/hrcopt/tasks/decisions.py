@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from hrcopt.core.decision import DecisionFunction, Solution
-from hrcopt.core.memo import BoundedCache
+from hrcopt.core.memo import BoundedCache, HashedKey
 from hrcopt.core.task import Turn
 from hrcopt.core.utility import Iteration, MetricSet, QuantityContext
 from hrcopt.errors import InvalidGameError
@@ -145,12 +145,13 @@ class FrameworkRobot:
 
     def action(self, turn: Turn, iteration: Iteration | None = None) -> str:
         """The robot's action in ``turn`` (``iteration`` as for :meth:`decide`)."""
-        solution = self.decide(turn, iteration)
-        name = turn.agent_name
+        return self._checked_action(self.decide(turn, iteration), turn.agent_name, turn.legal_actions())
+
+    def _checked_action(self, solution: Solution, name: str, legal: tuple[str, ...]) -> str:
+        """Agent ``name``'s action in ``solution``, which must be one of its ``legal`` actions."""
         if solution.profile is None:
             raise InvalidGameError(f"the decision of {self.metrics.name!r} for {name!r} is a lottery, not an action")
         action = solution.profile[name]
-        legal = turn.legal_actions()
         if action not in legal:
             raise InvalidGameError(
                 f"d_{{M,S}} under {self.metrics.name!r} chose {action!r} for {name!r}, which is not legal now "
@@ -189,7 +190,7 @@ def decide(task: Any, metrics: MetricSet, given: Mapping[str, str], humans: Mapp
     with the humans' models when the metric set reads quantities. The robots are cached per
     (task, metric set, human models)."""
     humans = dict(humans or {})
-    key = (task, metrics, decision, tuple(sorted((k, _model_key(v)) for k, v in humans.items())))
+    key = HashedKey((task, metrics, decision, tuple(sorted((k, _model_key(v)) for k, v in humans.items()))))  # hashed once
     robot = _ROBOTS.get(key)
     if robot is None:
         robot = _ROBOTS.put(key, FrameworkRobot(metrics, decision, humans))
@@ -204,29 +205,30 @@ def decide(task: Any, metrics: MetricSet, given: Mapping[str, str], humans: Mapp
     if unknown:
         raise InvalidGameError(f"the given actions must be those of the agents who act first, in order "
                                f"({', '.join(turn.iteration.agent_names)}); {unknown[0]!r} is not one of them")
-    if turn.over:
+    k = turn.agent  # the turn's properties are read once each
+    if k is None:
         raise InvalidGameError(f"after {dict(given)} no agent acts in this iteration (the task is complete or every agent acted)")
-    name = turn.agent_name
-    k = turn.agent
-    if turn.iteration.agents[k].kind != "robot":
+    acting = turn.iteration.agents[k]
+    name = acting.name
+    if acting.kind != "robot":
         raise InvalidGameError(f"after {dict(given)} the {name!r} acts, a human: only a robot's action is decided")
     iteration = robot.iteration(start)  # once: the humans' chance nodes and Eq. 15's quantities
-    action = robot.action(turn, iteration)
-    utilities = _action_utilities(robot, iteration, turn, played, start)
     legal = turn.legal_actions()
+    action = robot._checked_action(robot.decide(turn, iteration), name, legal)
+    utilities = _action_utilities(robot, iteration, turn, k, played, start)
     best = max(utilities[a] for a in legal)
     alternatives = tuple(a for a in legal if utilities[a] >= best - 1e-12)
     return Decision(name, action, utilities, alternatives, dict(iteration.quantities))
 
 
-def _action_utilities(robot: FrameworkRobot, iteration: Iteration, turn: Turn, given: dict[str, str], start: Any) -> dict[str, float]:
-    """The utility of each action of the agent to act in ``turn`` (``given``: its
+def _action_utilities(robot: FrameworkRobot, iteration: Iteration, turn: Turn, k: int, given: dict[str, str],
+                      start: Any) -> dict[str, float]:
+    """The utility of each action of agent ``k``, to act in ``turn`` (``given``: its
     :attr:`~hrcopt.core.task.Turn.given`): the solution's after the given actions and that
     one. When that action completes the iteration's profile (the agent
     acts last in a sequential iteration) and the method looks at the iteration only, the
     subgame is one leaf, whatever the strategy: its utilities are the profile's of Eq. 7,
     read from the utility table the decision was made on (the tree is not searched again)."""
-    k = turn.agent
     agents = turn.iteration.agents
     names = agents[k].action_names
     if robot.decision.plans_ahead or k != len(agents) - 1 or iteration.order != "sequential":
