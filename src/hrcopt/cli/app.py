@@ -10,6 +10,7 @@ The usage errors come from the click that typer runs on: typer >= 0.29 bundles i
 from __future__ import annotations
 
 import json
+import sys
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -123,7 +124,9 @@ def output_file(path: str | Path, option: str) -> Path:
 
 # -- running the app --------------------------------------------------------------------------
 def _usage_error_types() -> tuple[type[BaseException], ...]:
-    """The ClickException classes of the click copies typer may run on."""
+    """The ClickException classes of the click copies typer may run on: its own (typer >= 0.29)
+    and click itself when it is loaded (an older typer imports it; one that is not loaded
+    raised nothing, and importing it would cost every command 15 ms)."""
     found: list[type[BaseException]] = []
     try:  # typer >= 0.29: its own click
         from typer._click.exceptions import ClickException as bundled
@@ -131,10 +134,7 @@ def _usage_error_types() -> tuple[type[BaseException], ...]:
         bundled = None
     if bundled is not None:
         found.append(bundled)
-    try:
-        import click
-    except ImportError:
-        click = None
+    click = sys.modules.get("click")
     if click is not None:
         found.append(click.ClickException)
     return tuple(found)
