@@ -94,7 +94,7 @@ def serve(
     try:
         import uvloop  # noqa: F401
 
-        from hrcopt.service.transport import CoalescingHttpToolsProtocol  # httptools'
+        from hrcopt.service.transport import CoalescingHttpToolsProtocol  # needs httptools: each answer in one write
 
         kwargs = {"loop": "uvloop", "http": CoalescingHttpToolsProtocol}
     except ImportError:
