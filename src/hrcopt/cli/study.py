@@ -92,13 +92,14 @@ def serve(
     sys.stdout.flush()
     kwargs = {}
     try:
+        import httptools  # noqa: F401
         import uvloop  # noqa: F401
-
-        from hrcopt.service.transport import CoalescingHttpToolsProtocol  # needs httptools: each answer in one write
+    except ImportError:  # uvicorn's defaults
+        pass
+    else:  # outside the try: a transport that no longer imports is an error, not a quiet fallback
+        from hrcopt.service.transport import CoalescingHttpToolsProtocol  # each answer in one write
 
         kwargs = {"loop": "uvloop", "http": CoalescingHttpToolsProtocol}
-    except ImportError:
-        pass
 
     def run(app, sock: socket.socket) -> None:  # noqa: ANN001 - the service's ASGI app
         server = uvicorn.Server(uvicorn.Config(app, host=host, port=port, log_level="warning", access_log=False, **kwargs))
