@@ -4,8 +4,9 @@ from the repository root: ``python bench/decide.py``; it ends with one JSON line
 * ``framework_us``: the framework's own path, ``decision_function("pief", "spe").decide(
   iteration, metrics, given={"human": h})`` on Figure 4's iteration (t_h = 20 s, t_r = 60 s),
   as a robot meets it every turn (Sec. 5.1.2: the same iteration, so the tree and its
-  solution are looked up); ``framework_cold_us`` the same with the caches emptied before every
-  call (utilities f_u, tree and backward induction from scratch); ``framework_solve_us`` the
+  solution are looked up); ``framework_cold_us`` the same with every cache emptied before each
+  call (``hrcopt.core.memo.clear_caches``: the profiles, utilities f_u, tree and backward
+  induction from scratch); ``framework_solve_us`` the
   backward induction alone on the tree in array form;
 * ``decide_us_C*``: one decision of a robot already set up (``robot(...).decide(h)``);
 * ``setup_us_C*``: a robot for a new human model, then one decision: ``robot(case, durations,
@@ -31,10 +32,9 @@ import timeit
 import numpy as np
 
 from hrcopt import decision_function
-from hrcopt.core.utility import UTILITY_TABLES
+from hrcopt.core.memo import clear_caches
 from hrcopt.humans import HumanModel
 from hrcopt.humans.model import ActionDistribution
-from hrcopt.methods.extensive import TREES
 from hrcopt.metrics import C1, C2, get_metric_set
 from hrcopt.strategies import SubgamePerfect
 from hrcopt.tasks import get_task
@@ -76,8 +76,7 @@ def main() -> int:
     result["framework_us"], result["framework_min_us"] = med, low
 
     def cold():
-        UTILITY_TABLES.clear()
-        TREES.clear()
+        clear_caches()  # every cache of the library
         return d.decide(iteration.with_state(None), C2, {"human": "g"})
 
     result["framework_cold_us"] = per_call_us(cold, 2_000)[0]

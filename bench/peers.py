@@ -12,8 +12,9 @@ with 2-5 actions (generic utilities, one agent in four a chance node), each buil
 * hrcopt: ``decision_function("pief", "spe").decide(iteration, metrics)``, the framework path,
   three ways: as a robot meets it (``decide``: the same inputs again, so the tree and its
   solution are looked up), ``cold`` (utilities f_u, tree and backward induction from scratch:
-  the caches emptied before every call) and ``solve`` (backward induction alone on the tree in
-  array form); also the readable recursion over node objects (``readable``);
+  every cache emptied before each call, ``hrcopt.core.memo.clear_caches``) and ``solve``
+  (backward induction alone on the tree in array form); also the readable recursion over node
+  objects (``readable``);
 * OpenSpiel (``pyspiel``): the tree loaded from its ``.efg`` text and solved by backward
   induction over OpenSpiel's states (the load is in the time: it is how the tree reaches it);
 * nashpy: the induced normal form (two agents, at most 2,000 cells), its equilibria by vertex
@@ -44,10 +45,11 @@ import numpy as np
 
 from hrcopt import decision_function
 from hrcopt.core import Action, Agent, UtilityProfile
-from hrcopt.core.utility import UTILITY_TABLES, Iteration
+from hrcopt.core.memo import clear_caches
+from hrcopt.core.utility import Iteration
 from hrcopt.interop.gambit import infoset_label, to_efg
 from hrcopt.methods import ExtensiveForm
-from hrcopt.methods.extensive import TREES, GameTree
+from hrcopt.methods.extensive import GameTree
 from hrcopt.methods.normal_form import induced_normal_form
 from hrcopt.metrics import C1, C2, C3
 from hrcopt.strategies import SubgamePerfect
@@ -207,8 +209,7 @@ def measure(name: str, iteration: Iteration, metrics, utility=None, given=None) 
                  "chance": any(p is not None for p in tree.arrays.probabilities)}
 
     def cold():
-        UTILITY_TABLES.clear()
-        TREES.clear()
+        clear_caches()  # every cache of the library
         return d.decide(iteration.with_state(None), metrics)
 
     def solve_only():

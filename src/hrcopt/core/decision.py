@@ -18,7 +18,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
-from hrcopt.core.memo import tuple_hash
+from hrcopt.core.memo import snapshot, tuple_hash
 from hrcopt.core.profiles import ActionProfile
 from hrcopt.core.utility import Iteration, MetricSet, UtilityFunction
 
@@ -71,13 +71,22 @@ class Strategy(Protocol):
 class DecisionFunction:
     """d_{M,S}: ``decide(iteration, metrics, given)`` models the iteration with the method
     (whose utilities come from f_u, Eq. 7, for the metric set) and returns the strategy's
-    Solution, whose ``profile`` is (A)_opt^k. ``given`` holds actions already observed."""
+    Solution, whose ``profile`` is (A)_opt^k. ``given`` holds actions already observed.
+
+    The caches key by the method and the strategy themselves: give values (a frozen dataclass
+    equal by its parameters; the library's methods and strategies without parameters are one
+    object each). Any other object is deep-copied here, so changing it afterwards changes
+    nothing this decision function computes."""
 
     method: Method
     strategy: Strategy
     utility: UtilityFunction = field(default_factory=UtilityFunction)
 
     def __post_init__(self) -> None:
+        # a method or strategy that is not a value is the decision function's own copy (the
+        # caches key by them: see hrcopt.core.memo); the library's are values
+        object.__setattr__(self, "method", snapshot(self.method))
+        object.__setattr__(self, "strategy", snapshot(self.strategy))
         object.__setattr__(self, "_hash", tuple_hash((self.method, self.strategy, self.utility)))
         object.__setattr__(self, "plans_ahead", bool(getattr(self.method, "plans_ahead", False)))
 

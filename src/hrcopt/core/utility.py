@@ -17,7 +17,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any, Literal, NamedTuple, Protocol
 
 from hrcopt.core.agents import Agent, check_duration
-from hrcopt.core.memo import BoundedCache, HashedKey
+from hrcopt.core.memo import BoundedCache, HashedKey, Immutable, snapshot, value_key
 from hrcopt.core.profiles import ActionProfile, UtilityProfile
 from hrcopt.errors import InvalidGameError, InvalidProbabilityError
 
@@ -105,6 +105,12 @@ class Iteration:
     chance nodes in the game tree), and the task state E^k it is played in (None for an
     iteration on its own, such as Figure 4's).
 
+    The constraint is kept as given when it is a value (hashable with a hash of its own, e.g.
+    a frozen dataclass), else as a deep copy made here (:func:`hrcopt.core.memo.snapshot`):
+    changing the object given afterwards changes neither this iteration nor what was computed
+    from it, and an iteration built from the changed object gets its own utilities. Quantities
+    and behaviour are copied too; treat an iteration's attributes as read-only.
+
     Two iterations are equal when everything but the state is: the paper's iteration is the
     same every turn (Sec. 5.1.2), so a decision made in one state holds in every state whose
     iteration is equal (a method that plans ahead, such as Bellman's, also looks at the state).
@@ -134,8 +140,10 @@ class Iteration:
         object.__setattr__(self, "iteration_time", t)
         object.__setattr__(self, "quantities", _checked_quantities(self.quantities))
         object.__setattr__(self, "behaviour", self._checked_behaviour(self.behaviour))
+        constraint = snapshot(self.constraint)  # a constraint that is not a value: the iteration's own copy
+        object.__setattr__(self, "constraint", constraint)
         # Agents, constraint and order: what the tree's shape and the constraint values G depend on.
-        structure = HashedKey((self.agents, self.constraint, self.order))
+        structure = HashedKey((self.agents, value_key(constraint), self.order))
         structure.names = tuple(names)  # type: ignore[attr-defined]
         object.__setattr__(self, "_structure", structure)
         object.__setattr__(self, "_robots", tuple(i for i, a in enumerate(self.agents) if a.kind == "robot"))
@@ -303,13 +311,19 @@ class Iteration:
 class WeightedReward:
     """One performance-metric term of Eq. 7: the metrics {M} it stands for, its weight eps in
     [0, 1] and its reward rule {R}. A term without a rule is measured and weighted only: it
-    says what a planning robot minimises (``MetricSet.weights``) and leaves R unchanged."""
+    says what a planning robot minimises (``MetricSet.weights``) and leaves R unchanged.
+
+    A rule that is not a value (hashable with a hash of its own) is kept as a deep copy made
+    here: changing the rule object afterwards does not change this term, and a term built from
+    the changed object gets its own utilities."""
 
     metrics: tuple[str, ...]
     rule: RewardRule | None = None
     weight: float = 1.0
 
     def __post_init__(self) -> None:
+        if self.rule is not None:  # a rule that is not a value: the term's own copy (see Iteration)
+            object.__setattr__(self, "rule", snapshot(self.rule))
         metrics = (self.metrics,) if isinstance(self.metrics, str) else tuple(self.metrics)
         if not metrics or not all(isinstance(m, str) and m for m in metrics):
             raise InvalidGameError(f"a metric term names at least one metric (non-empty strings), got {self.metrics!r}")
@@ -324,7 +338,7 @@ class WeightedReward:
 
 
 @dataclass(frozen=True, eq=False)
-class MetricSet:
+class MetricSet(Immutable):
     """The performance-metric part of f_u: ({M}, {R}, {eps}). The combined reward of an action
     is ``R = sum_m eps_m R_m`` over the terms that have a rule; with none (the state of the
     art, C1 of Sec. 5.2) R = 1.
@@ -332,7 +346,9 @@ class MetricSet:
     Swapping C1 -> C2 -> C3, or a user's own metrics, is passing another MetricSet; changing
     what matters and how much is :meth:`with_weights`. A metric set declares the quantities
     its rules read (:attr:`quantities`: t_C1 and t_C2 of Eq. 15 for C3); the robot computes
-    them when, and only when, a metric set needs them. Metric sets compare by identity."""
+    them when, and only when, a metric set needs them. Metric sets compare by identity; they are
+    immutable by construction (each term holds its own rule, see :class:`WeightedReward`), so
+    a copy of one is itself and the caches key by the object."""
 
     name: str
     terms: tuple[WeightedReward, ...] = ()
@@ -472,14 +488,6 @@ class ProfileTable:
         return _PROFILES.put(iteration.structure, cls(action_sets, actions, profiles, progress, durations))
 
 
-def _rule_key(rule: Any) -> Any:
-    try:
-        hash(rule)
-    except TypeError:  # an unhashable rule object stands for itself
-        return ("id", id(rule), rule.__class__)
-    return rule
-
-
 def _read_quantities(iteration: Iteration, rules: tuple[tuple[float, Any], ...]) -> tuple:
     """The part of the iteration's quantities the rules read: the ones they declare, or all
     when a rule does not declare what it reads."""
@@ -541,8 +549,8 @@ class UtilityFunction:
         key = (self.form, iteration.structure, iteration.iteration_time, _read_quantities(iteration, rules), rules)
         try:
             found = UTILITY_TABLES.get(key)
-        except TypeError:  # a rule that cannot be hashed stands for itself
-            key = (*key[:-1], tuple((w, _rule_key(r)) for w, r in rules))
+        except TypeError:  # a rule that cannot be hashed (a snapshot: see WeightedReward) keys by its contents
+            key = (*key[:-1], tuple((w, value_key(r)) for w, r in rules))
             found = UTILITY_TABLES.get(key)
         if found is None:
             found = UTILITY_TABLES.put(key, self._table(iteration, rules))

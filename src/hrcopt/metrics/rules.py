@@ -23,7 +23,7 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
-from hrcopt.core.memo import BoundedCache
+from hrcopt.core.memo import BoundedCache, Immutable
 from hrcopt.core.profiles import ActionProfile
 from hrcopt.core.utility import Iteration, MetricSet, Quantity, QuantityContext
 from hrcopt.errors import HrcoptError, InvalidGameError, UnknownNameError
@@ -50,7 +50,7 @@ class FixedQuantity:
 
 
 @dataclass(frozen=True, eq=False)
-class TimePerUnit:
+class TimePerUnit(Immutable):
     """Eq. 15 for any task: the expected time per task unit when the deciding agent reacts by
     the decision function under ``metrics``,
 

@@ -36,6 +36,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 from hrcopt.core.agents import Agent
+from hrcopt.core.memo import Immutable
 from hrcopt.core.profiles import ActionProfile
 from hrcopt.core.utility import Iteration, Quantity
 
@@ -227,7 +228,7 @@ def first_case(cases: Sequence[Case], default: Any, at: Situation) -> Any:
 
 
 @dataclass(frozen=True, eq=False)
-class ComparisonRule:
+class ComparisonRule(Immutable):
     """A reward rule {R} written as data: R_{A_{i,a}} is the value of the first case whose
     conditions hold for agent i in the profile, ``default`` when none does. Eq. 13 and Eq. 14
     are such rules. ``quantities``: the Quantity objects of the names it reads with
@@ -236,6 +237,10 @@ class ComparisonRule:
     cases: tuple[Case, ...]
     default: float = 1.0
     quantities: tuple[Quantity, ...] = ()
+
+    def __post_init__(self) -> None:  # its own tuples: immutable by construction (a snapshot is itself)
+        object.__setattr__(self, "cases", tuple(self.cases))
+        object.__setattr__(self, "quantities", tuple(self.quantities))
 
     @property
     def action_names(self) -> tuple[str, ...]:
@@ -253,7 +258,7 @@ class ComparisonRule:
 
 
 @dataclass(frozen=True, eq=False)
-class TableConstraint:
+class TableConstraint(Immutable):
     """The task constraint {G} written as data (Table 2): the G of each (agent, action) is the
     value of the first of its cases that holds (conditions on the other agents' actions and,
     for a multi-turn task, on the state the iteration is played in), its ``progress``
@@ -264,6 +269,11 @@ class TableConstraint:
     agents: tuple[Agent, ...]
     progress: Mapping[tuple[str, str], float]
     cases: Mapping[tuple[str, str], tuple[Case, ...]] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:  # its own copies: immutable by construction (a snapshot is itself)
+        object.__setattr__(self, "agents", tuple(self.agents))
+        object.__setattr__(self, "progress", dict(self.progress))
+        object.__setattr__(self, "cases", {k: tuple(v) for k, v in self.cases.items()})
 
     @property
     def reads_state(self) -> bool:

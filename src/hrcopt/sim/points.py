@@ -15,6 +15,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from hrcopt.core.memo import register_cache
 from hrcopt.core.utility import MetricSet
 from hrcopt.errors import InvalidGameError
 from hrcopt.humans import HumanModel, paper_grid
@@ -53,6 +54,9 @@ def assembly_table(cubes: int, durations: Durations, correction: str = "immediat
     return tabulate(AssemblyTask(durations, check_cubes(cubes), correction))
 
 
+register_cache(assembly_table.cache_clear)
+
+
 def model_probabilities(table: TaskTable, models: Sequence[HumanModel]) -> np.ndarray:
     """``p[b, n, k]``: the chance probabilities of the human models on the table."""
     return np.stack([table.chance_probabilities(m.action_probabilities) for m in models])
@@ -61,6 +65,9 @@ def model_probabilities(table: TaskTable, models: Sequence[HumanModel]) -> np.nd
 @lru_cache(maxsize=4096)
 def _case_reactions(metrics: MetricSet, durations: Durations, model: HumanModel | None) -> tuple[tuple[str, str], ...]:
     return tuple(robot(metrics, durations, model).reactions.items())
+
+
+register_cache(_case_reactions.cache_clear)
 
 
 def case_reactions(case: str | MetricSet, durations: Durations, model: HumanModel | None = None) -> dict[str, str]:
@@ -79,6 +86,9 @@ def case_policy(case: str | MetricSet, cubes: int, durations: Durations, model: 
 @lru_cache(maxsize=65536)
 def _case_policy(metrics: MetricSet, cubes: int, durations: Durations, model: HumanModel | None) -> ReactionPolicy:
     return ReactionPolicy.from_reactions(case_reactions(metrics, durations, model), cubes, metrics.name)
+
+
+register_cache(_case_policy.cache_clear)
 
 
 def _millis(t: float) -> int:

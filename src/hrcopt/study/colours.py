@@ -12,6 +12,7 @@ from __future__ import annotations
 import re
 from functools import lru_cache
 
+from hrcopt.core.memo import register_cache
 from hrcopt.errors import ScenarioError
 
 #: WCAG 2.1 level AA for normal text
@@ -36,6 +37,9 @@ def relative_luminance(colour: str) -> float:
 
     r, g, b = (linear(c) for c in _rgb(colour))
     return 0.2126 * r + 0.7152 * g + 0.0722 * b
+
+
+register_cache(relative_luminance.cache_clear)
 
 
 def contrast_ratio(a: str, b: str) -> float:

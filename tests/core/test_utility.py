@@ -1,0 +1,124 @@
+"""f_u (Eq. 7, 12) and its caches: a table is the current object's, however the objects it was
+computed from were reused, recreated or changed after use."""
+
+from __future__ import annotations
+
+import gc
+from dataclasses import dataclass
+
+import pytest
+
+from hrcopt.core import Action, Agent, Iteration, MetricSet, UtilityFunction, WeightedReward
+from hrcopt.core.profiles import ActionProfile
+from hrcopt.metrics import PostureComfortReward
+from hrcopt.metrics.catalogue import ComfortRange
+
+ANGLES = ("-25", "0", "25")
+
+
+@dataclass(frozen=True)
+class Progress:
+    """G = 1 for every action (a value: hashable, equal by its fields)."""
+
+    def task_progress(self, profile: ActionProfile, agent: int) -> float:
+        return 1.0
+
+
+def gutter_like(constraint=None) -> Iteration:  # noqa: ANN001
+    human = Agent("human", "human", tuple(Action(a, 2.0 + k) for k, a in enumerate(ANGLES)))
+    robot = Agent("robot", "robot", tuple(Action(a, 1.0 + k) for k, a in enumerate(ANGLES)))
+    return Iteration((human, robot), constraint if constraint is not None else Progress(), 6.0)
+
+
+def uncached(iteration: Iteration, metrics: MetricSet) -> list[tuple[float, ...]]:
+    """Eq. 7 profile by profile (UtilityFunction.action_utilities reads no cache)."""
+    f = UtilityFunction()
+    return [f.action_utilities(iteration, metrics, (h, r)) for h in ANGLES for r in ANGLES]
+
+
+def test_an_unhashable_rule_recreated_300_times_gives_every_table_right():
+    # PostureComfortReward holds a dict of angles: it cannot be hashed. Each rule is dropped
+    # after use, so a new one may get its address: a table must still be the new rule's.
+    iteration = gutter_like()
+    f = UtilityFunction()
+    wrong = 0
+    for k in range(300):
+        low = -20.0 + (k % 37)
+        rule = PostureComfortReward({"-25": -25.0 + k % 11, "0": 0.0, "25": 25.0 - k % 7},
+                                    ComfortRange(low, low + 10.0, low - 15.0, low + 25.0))
+        metrics = MetricSet(f"posture-{k}", (WeightedReward(("posture",), rule),))
+        wrong += list(f.utility_table(gutter_like(), metrics)) != uncached(iteration, metrics)
+        del rule, metrics
+        gc.collect()
+    assert wrong == 0
+
+
+def test_an_unhashable_rule_changed_after_use_gives_the_new_table_to_a_new_metric_set():
+    rule = PostureComfortReward({"-25": -25.0, "0": 0.0, "25": 25.0})
+    f = UtilityFunction()
+    before = MetricSet("posture", (WeightedReward(("posture",), rule),))
+    first = f.utility_table(gutter_like(), before)
+    rule.angles["25"] = 0.0  # the user changes the rule they gave
+    after = MetricSet("posture", (WeightedReward(("posture",), rule),))
+    assert list(f.utility_table(gutter_like(), after)) == uncached(gutter_like(), after) != list(first)
+    # the first set keeps the rule it was given
+    assert f.utility_table(gutter_like(), before) == first
+    assert list(first) == uncached(gutter_like(), before)
+
+
+def test_equal_unhashable_rules_share_one_table():
+    f = UtilityFunction()
+    a = MetricSet("a", (WeightedReward(("posture",), PostureComfortReward({"25": 10.0})),))
+    b = MetricSet("b", (WeightedReward(("posture",), PostureComfortReward({"25": 10.0})),))
+    assert f.utility_table(gutter_like(), a) is f.utility_table(gutter_like(), b)
+
+
+@dataclass
+class Sign:
+    """A user's constraint that can be changed (a plain dataclass: equal by value, unhashable)."""
+
+    sign: float = 1.0
+
+    def task_progress(self, profile: ActionProfile, agent: int) -> float:
+        return self.sign if agent == 1 else 1.0
+
+
+def test_a_constraint_changed_after_use_gives_a_new_iteration_its_new_utilities():
+    f = UtilityFunction()
+    metrics = MetricSet("plain")
+    constraint = Sign(1.0)
+    old = gutter_like(constraint)
+    assert f.utility_table(old, metrics)[0] == (3.0, 6.0)  # t / t_a * G: 6/2, 6/1
+    constraint.sign = -1.0  # changed after use
+    assert f.utility_table(gutter_like(constraint), metrics)[0] == (3.0, -6.0)
+    assert f.utility_table(gutter_like(Sign(-1.0)), metrics)[0] == (3.0, -6.0)  # a new, equal one
+    assert old.constraint.sign == 1.0 and f.utility_table(old, metrics)[0] == (3.0, 6.0)  # the old iteration keeps its own
+    assert f.utility_profile(gutter_like(Sign(-1.0)), metrics)[("-25", "-25")] == (3.0, -6.0)
+
+
+class Tilt:
+    """A user's constraint with identity equality (no __eq__), changed after use."""
+
+    def __init__(self, sign: float) -> None:
+        self.sign = sign
+
+    def task_progress(self, profile: ActionProfile, agent: int) -> float:
+        return self.sign
+
+
+def test_an_identity_hashed_constraint_changed_after_use_gives_the_new_utilities():
+    f = UtilityFunction()
+    metrics = MetricSet("plain")
+    constraint = Tilt(1.0)
+    assert f.utility_table(gutter_like(constraint), metrics)[0] == (3.0, 6.0)
+    constraint.sign = -1.0
+    assert f.utility_table(gutter_like(constraint), metrics)[0] == (-3.0, -6.0)
+
+
+@pytest.mark.parametrize("value", [Progress(), Sign(1.0), Tilt(1.0)])
+def test_an_iteration_holds_a_snapshot_of_a_constraint_that_is_not_a_value(value):
+    iteration = gutter_like(value)
+    if isinstance(value, Progress):
+        assert iteration.constraint is value  # a value stands for itself
+    else:
+        assert iteration.constraint is not value and type(iteration.constraint) is type(value)
