@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from hrcopt.core.memo import BoundedCache, Singleton
 from hrcopt.errors import InvalidGameError, InvalidProbabilityError
 
 
@@ -406,8 +407,7 @@ def solve_task(table, p: np.ndarray, cost: np.ndarray, tol: float = 1e-9, tie_br
     return TaskPlan(table, values, policy, residual, evaluations)
 
 
-_PLANS: dict[tuple, TaskPlan] = {}
-_PLAN_CACHE_SIZE = 256
+_PLANS = BoundedCache(256)
 
 
 def plan_task(task, weights: dict[str, float], behaviour, key: tuple | None = None) -> TaskPlan:  # noqa: ANN001
@@ -415,18 +415,16 @@ def plan_task(task, weights: dict[str, float], behaviour, key: tuple | None = No
     humans' ``behaviour(state, agent) -> probabilities``, cached per ``key`` when given."""
     from hrcopt.methods.tabular import tabulate
 
-    if key is not None and key in _PLANS:
-        return _PLANS[key]
+    if key is not None:
+        found = _PLANS.get(key)
+        if found is not None:
+            return found
     table = tabulate(task)
     plan = solve_task(table, table.chance_probabilities(behaviour), table.cost(weights))
-    if key is not None:
-        if len(_PLANS) >= _PLAN_CACHE_SIZE:
-            _PLANS.pop(next(iter(_PLANS)))
-        _PLANS[key] = plan
-    return plan
+    return plan if key is None else _PLANS.put(key, plan)
 
 
-class BellmanMethod:
+class BellmanMethod(Singleton):
     """Method M = the Bellman equation over the whole task (Eq. 8, with costs and gamma = 1):
     the robot looks beyond the iteration. The game built for an iteration is its tree (the
     same as the PIEF method's) whose leaves are worth, to every agent (a team sharing the
@@ -468,7 +466,7 @@ class BellmanMethod:
                 return models[agent.name].action_probabilities(s, agent)
             return iteration.behaviour[agent.name]
 
-        key = (task, id(metrics), tuple(sorted(weights.items())),
+        key = (task, tuple(sorted(weights.items())),  # the plan depends on the metric set through its weights only
                tuple((h, tuple(sorted(iteration.behaviour.get(h, {}).items()))) for h in humans if h not in models))
         plan = plan_task(task, weights, behaviour, key)
         values = np.append(plan.values, 0.0)

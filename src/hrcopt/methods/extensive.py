@@ -17,7 +17,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
-from hrcopt.core.memo import BoundedCache
+from hrcopt.core.memo import BoundedCache, Singleton
 from hrcopt.core.profiles import UtilityProfile
 from hrcopt.core.utility import Iteration, MetricSet, UtilityFunction
 from hrcopt.errors import InvalidGameError, UnknownActionError
@@ -324,12 +324,12 @@ class GameTree:
         return node.child(action)
 
 
-#: Trees built so far, per utility table, iteration structure and chance nodes: the iteration
+#: Trees built so far, per utility table (its values), iteration structure and chance nodes: the iteration
 #: is the same every turn (Sec. 5.1.2), so a robot builds its tree once.
 TREES = BoundedCache(8192)
 
 
-class ExtensiveForm:
+class ExtensiveForm(Singleton):
     """Method M = PIEF: the iteration's agents act in sequence, in the iteration's order; the
     leaves carry the utility profile f_u gives for the metric set (Eq. 7)."""
 
@@ -350,11 +350,11 @@ class ExtensiveForm:
         _check_sequential(iteration)
         table = utility.utility_table(iteration, metrics)
         behaviour = iteration.behaviour
-        key = (id(table), iteration.structure, tuple([(a, tuple(p.items())) for a, p in behaviour.items()]) if behaviour else ())
+        key = (table, iteration.structure, tuple([(a, tuple(p.items())) for a, p in behaviour.items()]) if behaviour else ())
         found = TREES.get(key)
-        if found is None or found[0] is not table:
-            found = TREES.put(key, (table, GameTree(iteration.agent_names, arrays=iteration_arrays(iteration, table))))
-        return found[1]
+        if found is None:
+            found = TREES.put(key, GameTree(iteration.agent_names, arrays=iteration_arrays(iteration, table)))
+        return found
 
     def tree(self, iteration: Iteration, utilities: UtilityProfile) -> GameTree:
         """The tree of the iteration with the given utility profile at its leaves (Figure 4)."""

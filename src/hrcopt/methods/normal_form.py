@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hrcopt.core.memo import Singleton
 from hrcopt.core.profiles import ActionProfile, UtilityProfile
 from hrcopt.core.utility import Iteration, MetricSet, UtilityFunction
 from hrcopt.errors import InvalidGameError
@@ -68,7 +69,7 @@ class NormalFormGame:
         )
 
 
-class NormalForm:
+class NormalForm(Singleton):
     """Method M = normal form: the iteration's utility profile as an n-dimensional payoff array
     (whatever the order: a sequential iteration is seen as if the agents chose at once)."""
 

@@ -52,8 +52,13 @@ def subgame(tree: GameTree, given: Mapping[str, str] | None) -> tuple[History, G
     return history, GameTree(tree.agents, tree.node(history))
 
 
-def memoised(arrays: TreeArrays, key: Hashable, solve: Callable[[], Solution]) -> Solution:
-    """The solution stored on the tree for ``key`` (a strategy and a subgame), solving once."""
+def memoised(arrays: TreeArrays, strategy: Hashable, node: int, solve: Callable[[], Solution]) -> Solution:
+    """The solution of ``strategy`` for the subgame at ``node``, stored on the tree (solving
+    once). The key is the strategy itself, not its name: two strategies of one name with other
+    parameters (a frozen dataclass each) keep their own answers; a strategy should be a value
+    (hashable and equal by its parameters, e.g. a frozen dataclass), or it is keyed by its
+    identity and never changed."""
+    key = (strategy, node)
     found = arrays.memo.get(key)
     if found is None:
         found = arrays.memo[key] = solve()

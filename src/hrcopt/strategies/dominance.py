@@ -26,6 +26,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from hrcopt.core.memo import Singleton
 from hrcopt.core.profiles import ActionProfile
 from hrcopt.errors import InvalidGameError
 from hrcopt.methods.extensive import GameTree, TreeArrays
@@ -128,7 +129,7 @@ def _first_survivors_value(arrays: TreeArrays, node: int, survivors: dict[int, t
     return tuple(sum(p * v[i] for p, v in zip(probs, kids)) for i in range(len(arrays.agents)))
 
 
-class Dominance:
+class Dominance(Singleton):
     """The profiles left after iterated strict elimination. ``alternatives`` lists every
     surviving profile (on a normal form the product of the surviving strategies; on a tree
     every terminal history along surviving actions, in the tree's order); ``profile`` is the
@@ -140,7 +141,7 @@ class Dominance:
         if isinstance(game, GameTree):
             arrays = game.arrays
             node = subgame_node(arrays, given)
-            return memoised(arrays, (self.name, node), lambda: _tree_solution(self.name, arrays, node))
+            return memoised(arrays, self, node, lambda: _tree_solution(self.name, arrays, node))
         nf = as_normal_form(game, given)
         keep = eliminate_dominated(nf)
         reduced = nf.restrict(keep)

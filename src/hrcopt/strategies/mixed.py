@@ -32,6 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hrcopt.core.memo import Singleton
 from hrcopt.core.profiles import ActionProfile
 from hrcopt.errors import InvalidGameError
 from hrcopt.methods.extensive import GameTree
@@ -130,7 +131,7 @@ def support_enumeration(A: np.ndarray, B: np.ndarray, tol: float = TOL) -> list[
     return found
 
 
-class MixedNash:
+class MixedNash(Singleton):
     """Every Nash equilibrium in mixed strategies of a two-agent game (support enumeration);
     with more agents, or a tree, on its (induced) normal form. The pure equilibria come first
     (as in :class:`~hrcopt.strategies.nash.PureNash`), then the mixed ones."""

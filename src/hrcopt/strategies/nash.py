@@ -15,6 +15,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from hrcopt.core.memo import Singleton
 from hrcopt.core.profiles import ActionProfile
 from hrcopt.errors import InvalidGameError
 from hrcopt.methods.extensive import Decision, GameTree, History, Node, Terminal, TreeArrays
@@ -42,7 +43,7 @@ def pure_nash_cells(game: NormalFormGame) -> list[tuple[int, ...]]:
     return [tuple(int(x) for x in c) for c in np.argwhere(mask)]
 
 
-class PureNash:
+class PureNash(Singleton):
     """Every pure Nash equilibrium. ``profile`` is the first in the strategies' order
     (lexicographic over agents); ``alternatives`` lists all. A game with no pure equilibrium
     raises InvalidGameError (use the mixed equilibria of the normal-form method)."""
@@ -57,7 +58,7 @@ class PureNash:
         return solution_from_cells(self.name, nf, pure_nash_cells(nf))
 
 
-class SubgamePerfect:
+class SubgamePerfect(Singleton):
     """SPNE by backward induction over the whole tree (Sec. 4.2).
 
     Ties: the chosen plan takes, at every node, the first maximising action in chi's order;
@@ -77,11 +78,11 @@ class SubgamePerfect:
         if not isinstance(game, GameTree):
             raise InvalidGameError("the subgame-perfect strategy needs a game tree (method 'pief')")
         arrays = game.arrays
-        key = (self.name, tuple(given.items())) if given else (self.name, ())
+        key = (self, tuple(given.items())) if given else (self, ())
         found = arrays.memo.get(key)
         if found is None:
             node = subgame_node(arrays, given)
-            found = arrays.memo[key] = memoised(arrays, (self.name, node), lambda: _spe_solution(self.name, arrays, node))
+            found = arrays.memo[key] = memoised(arrays, self, node, lambda: _spe_solution(self.name, arrays, node))
         return found
 
     def solve_readable(self, game: GameTree, given: Mapping[str, str] | None = None) -> Solution:

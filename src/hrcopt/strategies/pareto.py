@@ -22,6 +22,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from hrcopt.core.memo import Singleton
 from hrcopt.core.profiles import ActionProfile
 from hrcopt.errors import InvalidGameError
 from hrcopt.methods.extensive import GameTree, TreeArrays
@@ -113,7 +114,7 @@ def _tree_solution(name: str, arrays: TreeArrays, node: int) -> Solution:
     return Solution(name, profile, tuple(float(v) for v in values), alternatives)
 
 
-class Pareto:
+class Pareto(Singleton):
     """Every Pareto-optimal profile in ``alternatives``. Several are usual; ``profile`` is the
     one with the largest sum of utilities (the utilitarian choice among them), ties broken by
     the order of the cells (a normal form) or of the terminal nodes (a tree). On a tree the
@@ -127,7 +128,7 @@ class Pareto:
         if isinstance(game, GameTree):
             arrays = game.arrays
             node = subgame_node(arrays, given)
-            return memoised(arrays, (self.name, node), lambda: _tree_solution(self.name, arrays, node))
+            return memoised(arrays, self, node, lambda: _tree_solution(self.name, arrays, node))
         nf = as_normal_form(game, given)
         cells = pareto_cells(nf)
         best = max(range(len(cells)), key=lambda k: (float(nf.payoffs[cells[k]].sum()), -k))

@@ -6,6 +6,7 @@ leader picks the action whose induced outcome is best for it.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import dataclass
 
 from hrcopt.errors import InvalidGameError
 from hrcopt.methods.extensive import GameTree
@@ -14,6 +15,7 @@ from hrcopt.strategies.base import Solution, as_normal_form, solution_from_cells
 from hrcopt.strategies.nash import TOL, pure_nash_cells
 
 
+@dataclass(frozen=True)
 class Stackelberg:
     """Pure-strategy Stackelberg equilibrium with ``leader`` (default: the first agent).
 
@@ -22,9 +24,7 @@ class Stackelberg:
     induced outcome that reaches the leader's optimal utility."""
 
     name = "stackelberg"
-
-    def __init__(self, leader: str | None = None) -> None:
-        self.leader = leader
+    leader: str | None = None
 
     def solve(self, game: GameTree | NormalFormGame, given: Mapping[str, str] | None = None) -> Solution:
         nf = as_normal_form(game, given)

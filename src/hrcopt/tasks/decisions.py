@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from hrcopt.core.decision import DecisionFunction, Solution
-from hrcopt.core.memo import BoundedCache, HashedKey
+from hrcopt.core.memo import BoundedCache, HashedKey, snapshot, value_key
 from hrcopt.core.task import Turn
 from hrcopt.core.utility import Iteration, MetricSet, QuantityContext
 from hrcopt.errors import InvalidGameError
@@ -40,7 +40,11 @@ class FrameworkRobot:
     (:class:`~hrcopt.humans.HumanBehaviour`), needed when the metric set reads quantities
     (Eq. 15) or the method plans ahead. ``agent``: the name of the agent it plays (default:
     the iteration's only robot). Called with a :class:`~hrcopt.core.task.Turn`, it returns its
-    action: a chooser for the turn loop."""
+    action: a chooser for the turn loop.
+
+    The robot keeps its decisions per iteration; a human model that is not a value (hashable
+    with a hash of its own, e.g. a frozen dataclass) is kept as a copy made here, so changing
+    the model object afterwards changes no decision of this robot."""
 
     metrics: MetricSet
     decision: DecisionFunction = PAPER_DECISION
@@ -51,7 +55,8 @@ class FrameworkRobot:
     def __post_init__(self) -> None:
         if not isinstance(self.metrics, MetricSet):
             raise InvalidGameError(f"a robot's metrics must be a MetricSet, got {type(self.metrics).__name__}")
-        object.__setattr__(self, "humans", dict(self.humans))
+        # a model that is not a value is the robot's own copy: its decisions are cached (see hrcopt.core.memo)
+        object.__setattr__(self, "humans", {name: snapshot(model) for name, model in self.humans.items()})
 
     @property
     def name(self) -> str:
@@ -189,8 +194,8 @@ def decide(task: Any, metrics: MetricSet, given: Mapping[str, str], humans: Mapp
     from ``state`` (default: the task's initial state), by d_{M,S} under ``metrics`` (Eq. 6),
     with the humans' models when the metric set reads quantities. The robots are cached per
     (task, metric set, human models)."""
-    humans = dict(humans or {})
-    key = HashedKey((task, metrics, decision, tuple(sorted((k, _model_key(v)) for k, v in humans.items()))))  # hashed once
+    humans = {name: snapshot(model) for name, model in (humans or {}).items()}
+    key = HashedKey((task, metrics, decision, tuple(sorted((k, value_key(v)) for k, v in humans.items()))))  # hashed once
     robot = _ROBOTS.get(key)
     if robot is None:
         robot = _ROBOTS.put(key, FrameworkRobot(metrics, decision, humans))
@@ -241,10 +246,3 @@ def _action_utilities(robot: FrameworkRobot, iteration: Iteration, turn: Turn, k
     row *= len(names)
     return {a: float(table[row + j][k]) for j, a in enumerate(names)}
 
-
-def _model_key(model: Any) -> Any:
-    try:
-        hash(model)
-        return model
-    except TypeError:
-        return id(model)

@@ -117,18 +117,17 @@ class AssemblyRobot:
             # model is that of the one without)
             iteration = self.iteration if self.case.quantities else self.task.iteration()
             table = decision.utility.utility_table(iteration, self.case)
-            # the reactions depend on the iteration only through its shape and these utilities:
-            # robots whose tables are one object (every C3 robot for which Eq. 14 chose C2, say)
-            # share them
+            # the reactions depend on the iteration only through its shape and these utilities
+            # (the table's values): robots with one table (every C3 robot for which Eq. 14 chose
+            # C2, say) share them
             others = tuple((a, tuple(p.items())) for a, p in iteration.behaviour.items() if a != "human")
-            key = (decision, iteration.structure, others, id(table))
+            key = (decision, iteration.structure, others, table)
             shared = _REACTIONS.get(key)
-            if shared is None or shared[0] is not table:
+            if shared is None:
                 seen = iteration.without_behaviour(("human",))
                 tree = decision.method.build(seen, self.case, decision.utility)
-                reactions = {h: decision.strategy.solve(tree, {"human": h}).profile["robot"] for h in HUMAN_ACTIONS}
-                shared = _REACTIONS.put(key, (table, reactions))
-            return shared[1], table  # shared: read only (reactions copies it)
+                shared = _REACTIONS.put(key, {h: decision.strategy.solve(tree, {"human": h}).profile["robot"] for h in HUMAN_ACTIONS})
+            return shared, table  # shared: read only (reactions copies it)
         return {h: solve(h).profile["robot"] for h in HUMAN_ACTIONS}, table
 
     def _decision(self, h: str) -> RobotDecision:
