@@ -596,3 +596,36 @@ def test_decide_serves_a_scenario_files_task(tmp_path):
         r = client.post("/v1/decide", json={"task": "assembly-c2", "metrics": "C2", "given": {"human": "g"}})
         assert r.status_code == 200, r.text
         assert (r.json()["agent"], r.json()["action"]) == ("robot", "w")
+
+
+def test_decide_answers_for_the_metric_set_registered_now(client):
+    # The same body before and after register_metric_set(..., replace=True): the body's bytes
+    # are the same, the metric set they name is not.
+    from hrcopt.core import MetricSet
+    from hrcopt.metrics import C1, C2, METRIC_SETS, register_metric_set
+
+    body = {"metrics": "mine", "given": {"human": "g"}, "parameters": STUDY}
+    spaced = json.dumps(body, indent=2)  # another body of the same inputs (the decision table's path)
+    register_metric_set(MetricSet("mine", C1.terms))
+    try:
+        assert client.post("/v1/decide", json=body).json()["action"] == "g"
+        assert client.post("/v1/decide", json=body).json()["action"] == "g"  # from the body cache
+        register_metric_set(MetricSet("mine", C2.terms), replace=True)
+        assert client.post("/v1/decide", json=body).json()["action"] == "w"
+        assert client.post("/v1/decide", content=spaced, headers={"Content-Type": "application/json"}).json()["action"] == "w"
+    finally:
+        METRIC_SETS.pop("mine", None)
+
+
+def test_decide_answers_for_the_task_registered_now(client):
+    from hrcopt.tasks import TASKS, get_task, register_task
+
+    body = {"task": "mine", "metrics": "C1", "given": {"human": "g"}}
+    register_task("mine", lambda **p: get_task("assembly", human_times=[20, 0, 20], robot_times=[60, 20, 60]))
+    try:
+        first = client.post("/v1/decide", json=body).json()
+        assert first["utilities"]["g"] == pytest.approx(80 / 60)  # Eq. 12: t / t_g, t = 20 + 60 s
+        register_task("mine", lambda **p: get_task("assembly", human_times=[20, 0, 20], robot_times=[30, 20, 30]), replace=True)
+        assert client.post("/v1/decide", json=body).json()["utilities"]["g"] == pytest.approx(50 / 30)
+    finally:
+        TASKS.pop("mine", None)

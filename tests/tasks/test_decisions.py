@@ -88,3 +88,27 @@ def test_a_decision_for_a_new_human_model_leaves_no_reference_cycle():
     finally:
         if enabled:
             gc.enable()
+
+
+class Changing:
+    """A user's human model that can be changed after use (hashed by identity)."""
+
+    def __init__(self, probabilities: dict) -> None:
+        self.probabilities = probabilities
+
+    def action_probabilities(self, state, agent):  # noqa: ANN001, ANN201
+        return self.probabilities
+
+
+def test_a_human_model_changed_after_use_gives_the_new_models_decision():
+    task = AssemblyTask(Durations((20, 0, 20), (60, 20, 60)))
+    c3 = get_metric_set("C3")
+    model = Changing({"g": 0.9, "w": 0.05, "b": 0.05})
+    careful = decide(task, c3, {"human": "g"}, {"human": model})
+    model.probabilities = {"g": 0.2, "w": 0.1, "b": 0.7}
+    careless = decide(task, c3, {"human": "g"}, {"human": model})
+    assert careless.quantities == decide(task, c3, {"human": "g"}, {"human": ActionDistribution(model.probabilities)}).quantities
+    assert careful.quantities == decide(task, c3, {"human": "g"}, {"human": HumanModel(0.9, 0.05)}).quantities
+    assert careful.quantities != careless.quantities
+    robot = FrameworkRobot(c3, humans={"human": model})
+    assert robot.humans["human"] is not model  # the robot's own copy

@@ -23,7 +23,6 @@ from __future__ import annotations
 import io
 import secrets
 import sqlite3
-from collections import OrderedDict
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Annotated
@@ -38,7 +37,9 @@ from pydantic_core import to_json
 
 from hrcopt.errors import HrcoptError, InvalidGameError
 from hrcopt.humans import ActionDistribution
-from hrcopt.metrics import get_metric_set
+from hrcopt.core.memo import BoundedCache
+from hrcopt.core.utility import MetricSet
+from hrcopt.metrics import METRIC_SETS, get_metric_set
 from hrcopt.service.asgi import MAX_BODY_BYTES, BodyLimit, DecisionCache, SecurityHeaders
 from hrcopt.service.models import (
     DecideIn,
@@ -56,7 +57,7 @@ from hrcopt.study.decisions import RobotSetting
 from hrcopt.study.export import table_frame
 from hrcopt.study.puzzles import InvalidMoveError, Puzzle
 from hrcopt.study.session import SessionNotFoundError, SessionStateError, Study, StudySettings, participant_view
-from hrcopt.tasks import get_task
+from hrcopt.tasks import TASKS, get_task
 from hrcopt.tasks.decisions import decide as decide_action
 from hrcopt.study.storage import TABLES, StorageBusyError, StorageCorruptError, StorageError, StudyStore, storage_error
 
@@ -118,57 +119,57 @@ def _inputs_key(*parts: object) -> bytes:
     return to_json(parts)
 
 
+def registered() -> tuple:
+    """What the names of a ``POST /v1/decide`` body stand for now: every registered task
+    factory and metric set (the objects). A cache keyed by the body's bytes holds this too, so
+    an answer is never given again once a name stands for another object
+    (``register_metric_set(..., replace=True)``, a scenario file read again)."""
+    return (*TASKS.values(), *METRIC_SETS.values())
+
+
 class TaskCache:
     """:func:`hrcopt.tasks.get_task` of a name and parameters, the same object again for the
-    same name and parameters (a bounded LRU of ``size``, one per service): building a task
-    validates its parameters, which need not be done again for each decision."""
+    same task factory and parameters (a bounded LRU of ``size``, one per service): building a
+    task validates its parameters, which need not be done again for each decision. Keyed by
+    the factory registered under the name now, not by the name."""
 
     def __init__(self, size: int = 256) -> None:
-        self.size = size
-        self.tasks: OrderedDict[bytes, object] = OrderedDict()
+        self.cache = BoundedCache(size, lru=True)
 
     def __call__(self, name: str, parameters: dict):  # noqa: ANN204 - a Task
-        key = _inputs_key(name, sorted(parameters.items()))
-        task = self.tasks.get(key)
+        factory = TASKS.get(name)
+        if factory is None:
+            return get_task(name, **parameters)  # raises, naming the tasks
+        key = (factory, _inputs_key(sorted(parameters.items())))
+        task = self.cache.get(key)
         if task is None:
-            task = get_task(name, **parameters)
-            self.tasks[key] = task
-            if len(self.tasks) > self.size:
-                self.tasks.popitem(last=False)
-        else:
-            self.tasks.move_to_end(key)
+            task = self.cache.put(key, get_task(name, **parameters))
         return task
 
 
 class DecisionTable:
-    """The decisions the service has made, by their inputs: (task, parameters, metric set,
+    """The decisions the service has made, by their inputs: (task object, metric-set object,
     humans' probabilities, state, given actions) -> the answer's JSON (a bounded LRU of
     ``size``). d_{M,S} is a pure function of these inputs (Eq. 6), so a request whose body is
     new but whose inputs were decided before (another spacing or key order, a controller
-    repeating its setting) is validated in full, then answered from here. Errors are never
-    kept: they are raised and explained each time."""
+    repeating its setting) is validated in full, then answered from here. The task and the
+    metric set are the objects the body's names stand for now (a set registered again under
+    its name is another key). Errors are never kept: they are raised and explained each time."""
 
     def __init__(self, size: int = 4096) -> None:
-        self.size = size
-        self.answers: OrderedDict[bytes, bytes] = OrderedDict()
+        self.cache = BoundedCache(size, lru=True)
 
     @staticmethod
-    def key(body: DecideIn) -> bytes:
-        """The decision's inputs in ``body`` (the task's parameters by name), 1, 1.0 and true
-        told apart."""
-        return _inputs_key(body.task, sorted(body.parameters.items()), body.metrics, body.given, body.humans, body.state)
+    def key(body: DecideIn, task: object, metrics: MetricSet) -> tuple:
+        """The decision's inputs: the task and metric set, and the rest of ``body``'s values,
+        1, 1.0 and true told apart."""
+        return task, metrics, _inputs_key(body.given, body.humans, body.state)
 
-    def get(self, key: bytes) -> bytes | None:
-        found = self.answers.get(key)
-        if found is not None:
-            self.answers.move_to_end(key)
-        return found
+    def get(self, key: tuple) -> bytes | None:
+        return self.cache.get(key)
 
-    def put(self, key: bytes, answer: bytes) -> bytes:
-        self.answers[key] = answer
-        if len(self.answers) > self.size:
-            self.answers.popitem(last=False)
-        return answer
+    def put(self, key: tuple, answer: bytes) -> bytes:
+        return self.cache.put(key, answer)
 
 
 class _Unauthorized(HrcoptError):
@@ -278,15 +279,15 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
         """The answer of ``POST /v1/decide`` to a validated ``body``: d_{M,S} by
         :func:`hrcopt.tasks.decisions.decide` (the task object reused per name and parameters,
         :class:`TaskCache`), kept in the service's :class:`DecisionTable`."""
-        key = DecisionTable.key(body)
-        found = table.get(key)
-        if found is None:
-            found = table.put(key, decide_body(body))
-        return found
-
-    def decide_body(body: DecideIn) -> bytes:
         task = tasks(body.task, body.parameters)
         metrics = get_metric_set(body.metrics, task)
+        key = DecisionTable.key(body, task, metrics)
+        found = table.get(key)
+        if found is None:
+            found = table.put(key, decide_body(body, task, metrics))
+        return found
+
+    def decide_body(body: DecideIn, task, metrics: MetricSet) -> bytes:  # noqa: ANN001 - a Task
         humans = {name: ActionDistribution(p) for name, p in (body.humans or {}).items()}
         if human_model is not None and human_model.human not in humans and any(
                 a.name == human_model.human and tuple(a.action_names) == human_model.actions for a in task.agents):
@@ -310,7 +311,7 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
         except Exception:  # noqa: BLE001 - whatever it is, the API's route raises it again and answers it
             return None
 
-    app.add_middleware(DecisionCache, answer=fast_decision)  # inside BodyLimit: the body it reads is already bounded and JSON
+    app.add_middleware(DecisionCache, answer=fast_decision, inputs=registered)  # inside BodyLimit: the body it reads is already bounded and JSON
     app.add_middleware(BodyLimit, limit=MAX_BODY_BYTES)
     app.add_middleware(SecurityHeaders)  # outermost: every answer, cached ones too
 

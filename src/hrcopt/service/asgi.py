@@ -14,8 +14,9 @@ order a request meets them:
 from __future__ import annotations
 
 import json
-from collections import OrderedDict
 from collections.abc import Callable
+
+from hrcopt.core.memo import BoundedCache
 
 MAX_BODY_BYTES = 64 * 1024
 
@@ -140,9 +141,12 @@ class DecisionCache:
     """``POST /v1/decide`` without routing: the decision is a pure function of the request
     body, so
 
-    * a 200 answer is kept (bounded LRU, keyed by content type and exact body) and served again
-      as it was. A robot controller sends a handful of distinct bodies (one task setting, three
-      human actions), hence a hit nearly every time;
+    * a 200 answer is kept (bounded LRU, keyed by ``inputs()``, the content type and the exact
+      body) and served again as it was. ``inputs()`` gives what the body's names stand for now
+      (the service's: every registered task factory and metric set, the objects), so a name
+      registered again is a new key and never gets the old answer. A robot controller sends a
+      handful of distinct bodies (one task setting, three human actions), hence a hit nearly
+      every time;
     * a body not seen before is given to ``answer`` (``body -> bytes | None``): the JSON
       document of the decision when the body is valid, None otherwise. Only when it gives None
       (or without ``answer``) does the request go through the API as usual, so that every error
@@ -151,15 +155,13 @@ class DecisionCache:
       before; see :func:`hrcopt.service.app.create_app`)."""
 
     def __init__(self, app, path: str = "/v1/decide", size: int = 1024, max_key: int = 4096,  # noqa: ANN001
-                 answer: Callable[[bytes], bytes | None] | None = None) -> None:
-        self.app, self.path, self.size, self.max_key, self.answer = app, path, size, max_key, answer
-        self.cache: OrderedDict[tuple[bytes, bytes], tuple[list, bytes]] = OrderedDict()
+                 answer: Callable[[bytes], bytes | None] | None = None, inputs: Callable[[], tuple] = tuple) -> None:
+        self.app, self.path, self.max_key, self.answer, self.inputs = app, path, max_key, answer, inputs
+        self.cache = BoundedCache(size, lru=True)
 
-    def _keep(self, key: tuple[bytes, bytes], headers: list, body: bytes) -> None:
-        if len(key[1]) <= self.max_key:
-            self.cache[key] = (headers, body)
-            if len(self.cache) > self.size:
-                self.cache.popitem(last=False)
+    def _keep(self, key: tuple, headers: list, body: bytes) -> None:
+        if len(key[2]) <= self.max_key:
+            self.cache.put(key, (headers, body))
 
     async def __call__(self, scope, receive, send) -> None:  # noqa: ANN001
         if scope["type"] != "http" or scope["path"] != self.path or scope["method"] != "POST":
@@ -169,10 +171,9 @@ class DecisionCache:
         if body is None:
             return
         ctype = next((v for k, v in scope["headers"] if k == b"content-type"), b"")
-        key = (ctype, body)
+        key = (self.inputs(), ctype, body)
         hit = self.cache.get(key)
         if hit is not None:
-            self.cache.move_to_end(key)
             await send({"type": "http.response.start", "status": 200, "headers": hit[0]})
             await send({"type": "http.response.body", "body": hit[1]})
             return

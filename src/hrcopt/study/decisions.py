@@ -1,14 +1,17 @@
 """The robot's decision for the study and the decision service: d_{M,S} of the assembly task
 (:func:`hrcopt.tasks.assembly.robot`), one :class:`~hrcopt.tasks.assembly.AssemblyRobot` per
-(case, durations, human model), built once and then a look-up (the iteration is the same every
-turn, Sec. 5.1.2)."""
+(metric set, durations, human model), built once and then a look-up (the iteration is the same
+every turn, Sec. 5.1.2). The robots are kept per metric-set *object*, not per name: a setting
+names its case, and the robot is the one of the set registered under that name now (after
+``register_metric_set(..., replace=True)``, the new set's)."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from functools import lru_cache
 
+from hrcopt.core.memo import BoundedCache
+from hrcopt.core.utility import MetricSet
 from hrcopt.errors import InvalidProbabilityError
 from hrcopt.humans import HumanModel
 from hrcopt.metrics import get_metric_set
@@ -34,8 +37,7 @@ class RobotSetting:
             names = ", ".join(q.name for q in metrics.quantities)
             raise InvalidProbabilityError(f"metric set {metrics.name} reads {names} (Eq. 15), computed from the human model: "
                                           "give I1 and I2 (probabilities in [0, 1], I1 + I2 <= 1)")
-        robot_for(self.case, self.durations.human, self.durations.robot,
-                  None if self.model is None else self.model.i1, None if self.model is None else self.model.i2)
+        robot_for(metrics, self.durations, self.model)
 
     @classmethod
     def build(cls, case: str, human: Sequence[float] | str | float | None = None, robot_times: Sequence[float] | str | float | None = None,
@@ -48,29 +50,35 @@ class RobotSetting:
 
     @property
     def robot(self) -> AssemblyRobot:
-        m = self.model
-        return robot_for(self.case, self.durations.human, self.durations.robot, None if m is None else m.i1, None if m is None else m.i2)
+        """The robot of the metric set registered as :attr:`case` now."""
+        return robot_for(get_metric_set(self.case), self.durations, self.model)
 
     def decide(self, human_action: str) -> RobotDecision:
         return self.robot.decide(human_action)
 
 
-@lru_cache(maxsize=4096)
-def robot_for(case: str, human: tuple, robot_times: tuple, i1: float | None, i2: float | None) -> AssemblyRobot:
-    """The cached robot of ``case`` for the durations (g, w, b) / (g, w, c) and model (I1, I2).
-    Bad values raise the library's own errors (and are not cached)."""
-    model = None if i1 is None and i2 is None else HumanModel(i1, i2)  # type: ignore[arg-type]
-    agent = robot(get_metric_set(case), Durations(human, robot_times), model)
-    agent.decide("g")  # build the reaction table now, so that a bad setting fails here
-    return agent
+#: The robots of :func:`robot_for`, per (metric set, durations, human model): values all three.
+_ROBOTS = BoundedCache(4096)
+
+
+def robot_for(metrics: MetricSet, durations: Durations, model: HumanModel | None) -> AssemblyRobot:
+    """The cached robot of ``metrics`` for the durations (g, w, b) / (g, w, c) and the human
+    model. Bad values raise the library's own errors (and are not cached)."""
+    key = (metrics, durations, model)
+    found = _ROBOTS.get(key)
+    if found is None:
+        found = robot(metrics, durations, model)
+        found.decide("g")  # build the reaction table now, so that a bad setting fails here
+        _ROBOTS.put(key, found)
+    return found
 
 
 def decide(case: str, human_action: str, human: Sequence[float] | None = None, robot_times: Sequence[float] | None = None,
            i1: float | None = None, i2: float | None = None) -> RobotDecision:
     """The robot's action after ``human_action`` (Eq. 6 with the human's move given): the
     decision the robot controller asks ``POST /v1/decide`` for."""
-    h = tuple(PAPER_STUDY_DURATIONS.human if human is None else human)
-    r = tuple(PAPER_STUDY_DURATIONS.robot if robot_times is None else robot_times)
+    durations = Durations(tuple(PAPER_STUDY_DURATIONS.human if human is None else human),
+                          tuple(PAPER_STUDY_DURATIONS.robot if robot_times is None else robot_times))
     if (i1 is None) != (i2 is None):
         raise InvalidProbabilityError(f"the human model needs both I1 and I2, got I1={i1!r}, I2={i2!r}")
-    return robot_for(get_metric_set(case).name, h, r, i1, i2).decide(human_action)
+    return robot_for(get_metric_set(case), durations, None if i1 is None else HumanModel(i1, i2)).decide(human_action)
