@@ -27,7 +27,7 @@ def test_a_users_task_is_registered_by_name():
         with pytest.raises(InvalidGameError, match="already registered"):
             register_task("tiny-puzzle", lambda: None)
     finally:
-        TASKS.pop("tiny-puzzle")
+        TASKS.unregister("tiny-puzzle")
 
 
 def test_bad_names_and_parameters():

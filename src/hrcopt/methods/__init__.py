@@ -5,26 +5,23 @@ extensive form ``pief`` (Sec. 4.1), the ``normal-form`` (Sec. 2.1) and the Bellm
 from __future__ import annotations
 
 from hrcopt.core.decision import Method
-from hrcopt.errors import UnknownNameError
+from hrcopt.core.registry import Registry
 from hrcopt.methods.bellman import BellmanMethod
 from hrcopt.methods.extensive import ExtensiveForm, GameTree
 from hrcopt.methods.normal_form import NormalForm, NormalFormGame
 
-METHODS: dict[str, type] = {"pief": ExtensiveForm, "normal-form": NormalForm, "bellman": BellmanMethod}
+METHODS: Registry[type] = Registry("method", entries={"pief": ExtensiveForm, "normal-form": NormalForm, "bellman": BellmanMethod})
 
 
-def register_method(name: str, factory: type) -> None:
+def register_method(name: str, factory: type, replace: bool = False) -> None:
     """Make a method class available by ``name`` (in scenario files and on the command line)."""
-    METHODS[name] = factory
+    METHODS.register(factory, name, replace)
 
 
 def get_method(name: str | Method) -> Method:
     if not isinstance(name, str):
         return name
-    try:
-        return METHODS[name]()
-    except KeyError:
-        raise UnknownNameError(f"unknown method {name!r}; expected one of {', '.join(sorted(METHODS))}") from None
+    return METHODS[name]()
 
 
 __all__ = ["Method", "get_method", "register_method", "METHODS", "BellmanMethod", "ExtensiveForm", "NormalForm", "GameTree",

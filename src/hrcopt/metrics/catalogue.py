@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 from hrcopt.core.records import GameRecord, IterationRecord, Move
+from hrcopt.core.registry import Registry
 from hrcopt.errors import InvalidGameError, UnknownNameError
 
 TaskType = Literal["navigation", "perception", "management", "manipulation", "social", "common"]
@@ -198,7 +199,7 @@ HUMAN_IDLE_TIME = _m("human_idle_time", "Human idle time", "common",
                      "The time the human spends not acting on the task (waiting for the others or passing); "
                      "a common HRC fluency measure", human_idle_time, unit="s")
 
-CATALOGUE: dict[str, Metric] = {m.name: m for m in (
+CATALOGUE: Registry[Metric] = Registry("metric", Metric, {m.name: m for m in (
     TIME_TO_COMPLETION, HUMAN_ERRORS, ROBOT_ERRORS, NUMBER_OF_ACTIONS, EFFORT, POSTURE, HUMAN_IDLE_TIME,
     _m("failure_rate", "Failure rate", "navigation", "Percentage of navigation tasks completion failure"),
     _m("accuracy", "Accuracy", "navigation perception", "The accuracy of the navigation", better="higher"),
@@ -232,22 +233,17 @@ CATALOGUE: dict[str, Metric] = {m.name: m for m in (
        "The compliance of the robot in appearance, adherence to norms, etc.", better="higher"),
     _m("self_awareness", "Self-awareness", "common", "The robot knows its accuracy", better="higher"),
     _m("autonomy", "Autonomy", "common", "The robot autonomy", better="higher"),
-)}
+)})
 
 
 def get_metric(name: str) -> Metric:
     """The catalogue's metric called ``name``; UnknownNameError lists the known names."""
-    try:
-        return CATALOGUE[name]
-    except (KeyError, TypeError):
-        raise UnknownNameError(f"unknown metric {name!r}; expected one of {', '.join(sorted(CATALOGUE))}") from None
+    return CATALOGUE[name]
 
 
-def register_metric(metric: Metric) -> None:
-    """Add a user's own metric to the catalogue (a task-specific one, say)."""
-    if not isinstance(metric, Metric):
-        raise InvalidGameError(f"register_metric expects a Metric, got {type(metric).__name__}")
-    CATALOGUE[metric.name] = metric
+def register_metric(metric: Metric, replace: bool = False) -> None:
+    """Add a user's own metric to the catalogue (a task-specific one, say); a name already taken needs ``replace=True``."""
+    CATALOGUE.register(metric, replace=replace)
 
 
 def metrics_for(task_type: str) -> tuple[Metric, ...]:

@@ -6,7 +6,8 @@ Rules, addressed by name so that a scenario file can pick them without code
 * ``constant``: R = value (C1 of Sec. 5.2 is R = 1);
 * ``faster-agent-yields``: Eq. 13, the slower agent does not interfere with a faster agent's
   good action (C2);
-* ``expected-time``: Eq. 14, Eq. 13 only when t_C2 < t_C1 (Eq. 15), else R = 1 (C3);
+* ``expected-time``: Eq. 14, Eq. 13 only when t_C2 < t_C1 (Eq. 15), else R = 1 (C3); registered by
+  :mod:`hrcopt.metrics.sets`, since its quantities default to Eq. 15 under that module's C1 and C2;
 * ``posture-comfort``: the human-posture metric of the gutter example (Sec. 3).
 
 Quantities (:class:`~hrcopt.core.utility.Quantity`): :class:`TimePerUnit` is Eq. 15 for any
@@ -25,8 +26,9 @@ from typing import Any, ClassVar
 
 from hrcopt.core.memo import BoundedCache
 from hrcopt.core.profiles import ActionProfile
+from hrcopt.core.registry import Registry
 from hrcopt.core.utility import Iteration, MetricSet, Quantity, QuantityContext
-from hrcopt.errors import HrcoptError, InvalidGameError, UnknownNameError
+from hrcopt.errors import HrcoptError, InvalidGameError
 from hrcopt.metrics.catalogue import ISO_GUTTER_COMFORT, ComfortRange, posture_discomfort
 
 #: Eq. 15 as the authors' code computes it: rounded to 4 decimals before t_C2 < t_C1.
@@ -253,40 +255,27 @@ class RuleSpec:
     quantities: tuple[str, ...] = ()
 
 
-def _expected_time(quantities: Mapping[str, Quantity] | None = None) -> ExpectedTimeRule:
-    from hrcopt.metrics.sets import C1, C2
-
-    found = dict(quantities or {})
-    return ExpectedTimeRule(found.get("t_C1", TimePerUnit("t_C1", C1)), found.get("t_C2", TimePerUnit("t_C2", C2)))
-
-
 def _posture_comfort(angles: Mapping[str, float] | None = None, comfort: Iterable[float] | None = None) -> PostureComfortReward:
     bounds = ComfortRange(*comfort) if comfort is not None else ISO_GUTTER_COMFORT
     return PostureComfortReward(dict(angles or {}), bounds)
 
 
-REWARD_RULES: dict[str, RuleSpec] = {
+REWARD_RULES: Registry[RuleSpec] = Registry("reward rule", RuleSpec, {
     "constant": RuleSpec("constant", ConstantReward, {"value": "the reward of every action (default 1)"},
                          "R = value (C1 of Sec. 5.2: R = 1)"),
     "faster-agent-yields": RuleSpec("faster-agent-yields", FasterAgentYields, {},
                                     "Eq. 13: R = -1 for the slower agent acting when a faster one did a good action"),
-    "expected-time": RuleSpec("expected-time", _expected_time, {},
-                              "Eq. 14: Eq. 13 when t_C2 < t_C1 (Eq. 15), else R = 1; reads the quantities t_C1, t_C2 "
-                              "(by default Eq. 15 under C1 and C2)", ("t_C1", "t_C2")),
     "posture-comfort": RuleSpec("posture-comfort", _posture_comfort,
                                 {"angles": "action name -> angle in degrees (default: the name is the angle)",
                                  "comfort": "[low, high, limit_low, limit_high] in degrees (default [-20, 20, -30, 30])"},
                                 "Sec. 3 posture: R = 1 - 2 d, d the human's ISO 11226-style discomfort"),
-}
+})
 
 
 def reward_rule(name: str, quantities: Mapping[str, Quantity] | None = None, **parameters: Any) -> Any:
     """Build the reward rule called ``name`` with its parameters; ``quantities`` (name ->
     Quantity) replaces the default definitions of the quantities the rule reads."""
-    try:
-        spec = REWARD_RULES[name]
-    except (KeyError, TypeError):
-        raise UnknownNameError(f"unknown reward rule {name!r}; expected one of {', '.join(sorted(REWARD_RULES))}") from None
+    spec = REWARD_RULES[name]
     unknown = set(parameters) - set(spec.parameters)
     if unknown:
         allowed = ", ".join(spec.parameters) or "none"
@@ -301,8 +290,6 @@ def reward_rule(name: str, quantities: Mapping[str, Quantity] | None = None, **p
         raise InvalidGameError(f"reward rule {name!r}: bad parameters {parameters}: {exc}") from None
 
 
-def register_reward_rule(spec: RuleSpec) -> None:
-    """Make a reward rule available by name (in scenario files too)."""
-    if not isinstance(spec, RuleSpec):
-        raise InvalidGameError(f"register_reward_rule expects a RuleSpec, got {type(spec).__name__}")
-    REWARD_RULES[spec.name] = spec
+def register_reward_rule(spec: RuleSpec, replace: bool = False) -> None:
+    """Make a reward rule available by name (in scenario files too); a name already taken needs ``replace=True``."""
+    REWARD_RULES.register(spec, replace=replace)

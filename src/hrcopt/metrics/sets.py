@@ -19,9 +19,10 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from hrcopt.core.utility import MetricSet, WeightedReward
-from hrcopt.errors import InvalidGameError, UnknownNameError
-from hrcopt.metrics.rules import ExpectedTimeRule, FasterAgentYields, TimePerUnit
+from hrcopt.core.registry import Registry
+from hrcopt.core.utility import MetricSet, Quantity, WeightedReward
+from hrcopt.errors import UnknownNameError
+from hrcopt.metrics.rules import REWARD_RULES, ExpectedTimeRule, FasterAgentYields, RuleSpec, TimePerUnit
 
 C1 = MetricSet("C1", (), "state of the art (Sec. 5.2): no performance metric, R = 1")
 C2 = MetricSet(
@@ -36,18 +37,25 @@ C3 = MetricSet(
     "time to completion considering the probability of human errors (Eq. 14, 15)",
 )
 
-METRIC_SETS: dict[str, MetricSet] = {m.name: m for m in (C1, C2, C3)}
+
+
+def _expected_time(quantities: Mapping[str, Quantity] | None = None) -> ExpectedTimeRule:
+    """The ``expected-time`` rule (Eq. 14); its quantities default to Eq. 15 under C1 and C2."""
+    found = dict(quantities or {})
+    return ExpectedTimeRule(found.get("t_C1", TimePerUnit("t_C1", C1)), found.get("t_C2", TimePerUnit("t_C2", C2)))
+
+
+REWARD_RULES.register(RuleSpec("expected-time", _expected_time, {},
+                               "Eq. 14: Eq. 13 when t_C2 < t_C1 (Eq. 15), else R = 1; reads the quantities t_C1, t_C2 "
+                               "(by default Eq. 15 under C1 and C2)", ("t_C1", "t_C2")))
+
+METRIC_SETS: Registry[MetricSet] = Registry("metric set", MetricSet, {m.name: m for m in (C1, C2, C3)})
 
 
 def register_metric_set(metrics: MetricSet, replace: bool = False) -> MetricSet:
     """Make ``metrics`` available by its name everywhere a metric set is named (the command
-    line, the service, the study). A name already taken is refused unless ``replace``."""
-    if not isinstance(metrics, MetricSet):
-        raise InvalidGameError(f"register_metric_set expects a MetricSet, got {type(metrics).__name__}")
-    if metrics.name in METRIC_SETS and METRIC_SETS[metrics.name] is not metrics and not replace:
-        raise InvalidGameError(f"a metric set named {metrics.name!r} is already registered; pass replace=True to replace it")
-    METRIC_SETS[metrics.name] = metrics
-    return metrics
+    line, the service, the study); a name already taken needs ``replace=True``."""
+    return METRIC_SETS.register(metrics, replace=replace)
 
 
 def metric_set_names(task: Any = None) -> tuple[str, ...]:

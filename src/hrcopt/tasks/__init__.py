@@ -13,7 +13,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from hrcopt.errors import HrcoptError, InvalidGameError, UnknownNameError
+from hrcopt.core.registry import Registry
+from hrcopt.errors import HrcoptError, InvalidGameError
 
 TaskFactory = Callable[..., Any]
 
@@ -50,19 +51,14 @@ def _gutter(**parameters: Any) -> Any:
     return GutterTask(**parameters)
 
 
-TASKS: dict[str, TaskFactory] = {"assembly": _assembly, "assembly-team": _assembly_team, "gutter": _gutter}
+TASKS: Registry[TaskFactory] = Registry("task", entries={"assembly": _assembly, "assembly-team": _assembly_team,
+                                                      "gutter": _gutter})
 
 
 def register_task(name: str, factory: TaskFactory, replace: bool = False) -> None:
-    """Make a task available by ``name``: ``factory(**parameters)`` returns the task. A name
-    already taken is refused unless ``replace``."""
-    if not isinstance(name, str) or not name:
-        raise InvalidGameError(f"a task name must be a non-empty string, got {name!r}")
-    if not callable(factory):
-        raise InvalidGameError(f"task {name!r}: the factory must be callable, got {type(factory).__name__}")
-    if name in TASKS and TASKS[name] is not factory and not replace:
-        raise InvalidGameError(f"a task named {name!r} is already registered; pass replace=True to replace it")
-    TASKS[name] = factory
+    """Make a task available by ``name``: ``factory(**parameters)`` returns the task (the
+    registry's one rule: a name already taken needs ``replace=True``)."""
+    TASKS.register(factory, name, replace)
 
 
 def task_names() -> tuple[str, ...]:
@@ -72,10 +68,7 @@ def task_names() -> tuple[str, ...]:
 def get_task(name: str, **parameters: Any) -> Any:
     """The task called ``name``, made with ``parameters`` (UnknownNameError lists the names; a
     parameter the task does not take is an InvalidGameError naming it)."""
-    try:
-        factory = TASKS[name]
-    except (KeyError, TypeError):
-        raise UnknownNameError(f"unknown task {name!r}; expected one of {', '.join(TASKS)}") from None
+    factory = TASKS[name]
     try:
         return factory(**parameters)
     except HrcoptError:

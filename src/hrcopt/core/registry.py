@@ -1,0 +1,81 @@
+"""Named things of one kind, with one rule for adding them: the registries of tasks, metric
+sets, methods, strategies, metrics and reward rules are each a :class:`Registry`.
+
+The rule: a new name is added; a name already taken is refused (one error naming the name and
+the ones registered) unless ``replace=True``, which puts the new object in the old one's place
+(registering the very object already held under that name changes nothing). A registry holds
+the objects themselves, so whatever is keyed by an object it returned sees a replacement as a
+different object. Looking up a missing name raises one error listing the names known.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Iterator, Mapping
+from typing import Any, Generic, TypeVar
+
+from hrcopt.errors import InvalidGameError, UnknownNameError
+
+T = TypeVar("T")
+
+__all__ = ["Registry"]
+
+
+class Registry(Mapping[str, T], Generic[T]):
+    """The objects of one ``kind`` ("task", "metric set"...) by name, in the order registered.
+
+    ``expects`` is the type every object must have; without it, objects must be callable (the
+    registries of factories: tasks, methods, strategies). ``entries`` are the built-in ones."""
+
+    def __init__(self, kind: str, expects: type | None = None, entries: Mapping[str, T] | Iterable[tuple[str, T]] = ()):
+        self.kind = kind
+        self.expects = expects
+        self._entries: dict[str, T] = {}
+        for name, value in dict(entries).items():
+            self.register(value, name)
+
+    def register(self, value: T, name: str | None = None, replace: bool = False) -> T:
+        """Add ``value`` under ``name`` (by default its own ``name`` attribute) and return it."""
+        if self.expects is not None and not isinstance(value, self.expects):
+            raise InvalidGameError(f"a {self.kind} must be a {self.expects.__name__}, got {type(value).__name__}")
+        if self.expects is None and not callable(value):
+            raise InvalidGameError(f"a {self.kind} factory must be callable, got {type(value).__name__}")
+        if name is None:
+            name = getattr(value, "name", None)
+        if not isinstance(name, str) or not name:
+            raise InvalidGameError(f"a {self.kind} name must be a non-empty string, got {name!r}")
+        held = self._entries.get(name)
+        if held is not None and held is not value and not replace:
+            raise InvalidGameError(f"a {self.kind} named {name!r} is already registered (registered: "
+                                   f"{', '.join(self._entries)}); pass replace=True to replace it")
+        self._entries[name] = value
+        return value
+
+    def unregister(self, name: str) -> T:
+        """Remove the object registered as ``name`` and return it."""
+        value = self[name]
+        del self._entries[name]
+        return value
+
+    def __getitem__(self, name: str) -> T:
+        try:
+            return self._entries[name]
+        except (KeyError, TypeError):
+            raise UnknownNameError(f"unknown {self.kind} {name!r}; expected one of {', '.join(sorted(self._entries))}") from None
+
+    def __contains__(self, name: object) -> bool:
+        try:
+            return name in self._entries
+        except TypeError:
+            return False
+
+    def get(self, name: str, default: Any = None) -> Any:
+        return self._entries.get(name, default) if name in self else default
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._entries)
+
+    def __len__(self) -> int:
+        return len(self._entries)
+
+    def __repr__(self) -> str:
+        return f"Registry({self.kind!r}: {', '.join(self._entries)})"
