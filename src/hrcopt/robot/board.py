@@ -24,8 +24,6 @@ scale (:func:`write_board_pdf`).
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -33,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from hrcopt.errors import HrcoptError
+from hrcopt.files import atomic_write
 from hrcopt.study.puzzles import Puzzle
 
 DICTIONARY = "DICT_4X4_50"
@@ -271,14 +270,10 @@ def write_board_pdf(layout: BoardLayout, out: str | Path, paper: str | None = No
         raise BoardError(f"the directory of {str(out)!r} does not exist")
     board, _ = board_figure(layout, paper)
     stickers = stickers_figure(layout, paper)
-    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
-    os.close(fd)
-    try:
+
+    def write(tmp: Path) -> None:
         with PdfPages(tmp, metadata={"Title": f"hrcopt board {layout.puzzle.id}", "Creator": "hrcopt"}) as pdf:
             pdf.savefig(board)
             pdf.savefig(stickers)
-        os.replace(tmp, out)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return out
+
+    return atomic_write(out, write)

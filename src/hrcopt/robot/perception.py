@@ -27,8 +27,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -36,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from hrcopt.errors import HrcoptError
+from hrcopt.files import atomic_write
 from hrcopt.robot.board import BOARD_MARKER_IDS, BoardLayout, aruco_dictionary
 from hrcopt.study.puzzles import Puzzle, PuzzleBoard
 
@@ -104,16 +103,8 @@ def write_json_atomically(path: str | Path, document: object) -> Path:
     path = Path(path)
     if not path.parent.is_dir():
         raise PerceptionError(f"the directory of {str(path)!r} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(document, fh, indent=2, allow_nan=False)
-            fh.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    text = json.dumps(document, indent=2, allow_nan=False) + "\n"
+    return atomic_write(path, lambda tmp: tmp.write_text(text))
 
 
 def read_json(path: str | Path, what: str) -> dict:
