@@ -16,7 +16,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from hrcopt.errors import ScenarioError
-from hrcopt.scenario import load_scenario, parse_scenario, shipped_scenarios
+from hrcopt.scenario import load_scenario, parse_scenario, run_document, shipped_scenarios
 
 SOURCE = "fuzz.toml"
 DOCS = {name: tomllib.loads(path.read_text()) for name, path in shipped_scenarios().items()}
@@ -101,7 +101,7 @@ def check(document) -> None:
     ScenarioError naming the file on one line."""
     try:
         scenario = parse_scenario(document, SOURCE)
-        document_out = dataclasses.replace(scenario, simulation=None).run()
+        document_out = run_document(dataclasses.replace(scenario, simulation=None))
         json.dumps(document_out, allow_nan=False)  # what `hrcopt run --json` prints
     except ScenarioError as exc:
         refused_clearly(exc)
@@ -176,7 +176,7 @@ def test_a_key_with_a_newline_is_quoted_on_one_line():
 
 def check_raw(document):
     scenario = parse_scenario(document, SOURCE)
-    return json.dumps(dataclasses.replace(scenario, simulation=None).run(), allow_nan=False)
+    return json.dumps(run_document(dataclasses.replace(scenario, simulation=None)), allow_nan=False)
 
 
 @settings(max_examples=200, deadline=None)

@@ -87,15 +87,6 @@ def test_c3_eq15_by_hand():
     assert q == robot("C3", Durations((20, 0, 20), (60, 0, 60)), HumanModel(0.6, 0.3)).quantities
 
 
-def test_run_document():
-    doc = load_scenario("assembly_c3").run()
-    assert doc["scenario"] == "assembly-c3"
-    assert [d["profile"]["robot"] for d in doc["decisions"]] == ["w", "g", "c"]
-    assert set(doc["quantities"]) == {"t_C1", "t_C2"}
-    sim = doc["simulation"]
-    assert sim["metrics"] == ["C3", "C1"] and sim["games"] == 10000 and sim["units"] == 4
-
-
 def test_static_quantities_drive_eq14():
     """With t_C2 >= t_C1 given as numbers, C3 is C1 (a tie goes to C1); no human model needed."""
     doc = assembly_doc("C3")

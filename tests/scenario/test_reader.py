@@ -7,7 +7,7 @@ from __future__ import annotations
 import pytest
 
 from hrcopt.errors import ScenarioError
-from hrcopt.scenario import load_scenario, parse_scenario, shipped_scenarios
+from hrcopt.scenario import load_scenario, parse_scenario, run_document, shipped_scenarios
 from hrcopt.tasks import TASKS, get_task
 from tests.scenario.helpers import assembly_doc, shipped_doc
 
@@ -24,7 +24,7 @@ def test_shipped_scenarios_all_load_and_run():
     names = set(shipped_scenarios())
     assert {"assembly_c1", "assembly_c2", "assembly_c3", "assembly_team"} <= names
     for name in names:
-        load_scenario(name).run()
+        run_document(load_scenario(name))
 
 
 def _when(doc, agent=1, action=0, case=0, k=0):

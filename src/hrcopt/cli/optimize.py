@@ -286,8 +286,10 @@ def _objectives(weights: list[str] | None) -> list[dict[str, float] | None]:
 def _optimize_scenario(path: str, weights: list[str] | None, units: int | None, durations: str | None,
                        behaviour: str | None, iteration_time: float | None, as_json: bool) -> None:
     """``hrcopt optimize SCENARIO.toml``: the Bellman method's robot on the file's task, per objective."""
+    from hrcopt.scenario import optimize_document
+
     s = scenario_for_run(path, units, durations, behaviour, iteration_time)
-    docs = [s.optimize_document(objective) for objective in _objectives(weights)]
+    docs = [optimize_document(s, objective) for objective in _objectives(weights)]
     if as_json:
         emit_json([{"source": s.source, **d} for d in docs] if len(docs) > 1 else {"source": s.source, **docs[0]})
         return
@@ -307,9 +309,11 @@ def _optimize_scenario(path: str, weights: list[str] | None, units: int | None, 
 def _compare_scenario(path: str, metrics: str | None, weights: list[str] | None, units: int | None,
                       durations: str | None, behaviour: str | None, iteration_time: float | None, as_json: bool) -> None:
     """``hrcopt compare SCENARIO.toml``: the robots of the metric sets (and the optimum) exactly."""
+    from hrcopt.scenario import compare_document
+
     s = scenario_for_run(path, units, durations, behaviour, iteration_time)
     names = metric_names(metrics)
-    docs = [s.compare_document(names, objective) for objective in _objectives(weights)]
+    docs = [compare_document(s, names, objective) for objective in _objectives(weights)]
     if as_json:
         emit_json([{"source": s.source, **d} for d in docs] if len(docs) > 1 else {"source": s.source, **docs[0]})
         return

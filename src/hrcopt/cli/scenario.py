@@ -153,10 +153,10 @@ def run_command(
     as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
 ) -> None:
     """Make the decisions (Eq. 6) a scenario file describes, and run its simulation if it has one."""
-    from hrcopt.scenario import load_scenario
+    from hrcopt.scenario import load_scenario, run_document
 
     s = load_scenario(scenario)
-    doc = s.run()
+    doc = run_document(s)
     if as_json:
         emit_json(doc)
         return

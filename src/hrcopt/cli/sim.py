@@ -132,7 +132,9 @@ def _simulate_scenario(ctx: typer.Context, path: str, games: int, seed: int, exa
     if weights is not None:
         eps = parse_weights(weights)
         sets = [m.with_weights(eps) for m in sets]
-    doc = s.simulation_document(sets, games, seed, exact)
+    from hrcopt.scenario import simulation_document
+
+    doc = simulation_document(s, sets, games, seed, exact)
     if as_json:
         emit_json({"source": s.source, **doc})
         return

@@ -19,10 +19,18 @@ A scenario file says everything Eq. 6 and Eq. 7 need, without Python:
 
 The package is split by job: :mod:`~hrcopt.scenario.reader` reads and validates the document,
 :mod:`~hrcopt.scenario.rules` is the small interpreter of the data-driven rules,
-:mod:`~hrcopt.scenario.model` is the scenario and its task.
+:mod:`~hrcopt.scenario.model` is the scenario and its task, :mod:`~hrcopt.scenario.documents` the
+documents the commands print from it (``run_document``, ``simulation_document``...).
 """
 
-from hrcopt.scenario.model import Scenario, ScenarioState, ScenarioTask, SimulationSpec, TaskSpec, solution_document
+from hrcopt.scenario.documents import (
+    compare_document,
+    optimize_document,
+    run_document,
+    simulation_document,
+    solution_document,
+)
+from hrcopt.scenario.model import Scenario, ScenarioState, ScenarioTask, SimulationSpec, TaskSpec
 from hrcopt.scenario.reader import SCENARIO_DIR, load_scenario, parse_scenario, shipped_scenarios
 from hrcopt.scenario.rules import (
     ActionEffect,
@@ -37,6 +45,7 @@ from hrcopt.scenario.rules import (
 
 __all__ = [
     "SCENARIO_DIR", "ActionEffect", "Case", "ComparisonRule", "Condition", "Effect", "Scenario", "ScenarioState",
-    "ScenarioTask", "SimulationSpec", "StateTest", "TableConstraint", "TaskSpec", "Term", "load_scenario",
-    "parse_scenario", "shipped_scenarios", "solution_document",
+    "ScenarioTask", "SimulationSpec", "StateTest", "TableConstraint", "TaskSpec", "Term", "compare_document",
+    "load_scenario", "optimize_document", "parse_scenario", "run_document", "shipped_scenarios", "simulation_document",
+    "solution_document",
 ]

@@ -27,8 +27,7 @@ from __future__ import annotations
 
 import copy
 import itertools
-import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 from typing import Any
@@ -235,6 +234,9 @@ class Scenario:
     task_spec: TaskSpec | None = None
     simulation: SimulationSpec | None = None
     document: Mapping[str, Any] = field(default_factory=dict, repr=False, compare=False)
+    #: The reader that validated ``document`` (``parse_scenario``): ``with_parameters`` validates
+    #: the changed document with it again.
+    reader: Callable[[Mapping[str, Any], str], Scenario] | None = field(default=None, repr=False, compare=False)
 
     # -- the formalization ------------------------------------------------------------------
     def decision_function(self) -> DecisionFunction:
@@ -344,8 +346,9 @@ class Scenario:
         """The same file with other ``units`` (of ``[task]``), action ``durations`` (agent ->
         action -> seconds), humans' ``behaviour`` (agent -> action -> probability) or t of
         Eq. 12, validated again as the file itself is (errors name the file and the key)."""
-        from hrcopt.scenario.reader import parse_scenario
-
+        if self.reader is None:
+            raise ScenarioError(f"{self.source}: expected a scenario read by parse_scenario or load_scenario to change "
+                                "its parameters")
         doc = copy.deepcopy(dict(self.document))
         if units is not None:
             if not isinstance(doc.get("task"), dict):
@@ -365,7 +368,7 @@ class Scenario:
             doc.setdefault("behaviour", {})[agent_name] = dict(probabilities)
         if iteration_time is not None:
             doc["scenario"]["iteration_time"] = iteration_time
-        return parse_scenario(doc, self.source)
+        return self.reader(doc, self.source)
 
     def _agent_entry(self, doc: Mapping[str, Any], name: str, key: str) -> dict[str, Any]:
         for entry in doc.get("agents", []):
@@ -422,7 +425,7 @@ class Scenario:
         sets = [self.metric_set(m) for m in (metric_sets or [self.metrics])]
         p = self.chance_probabilities(humans)
         policies = np.stack([self.policy(m, humans) for m in sets])
-        results = self._run(lambda: evaluate_batch(self.task.table, np.repeat(p[None], len(sets), axis=0), policies,
+        results = self.checked(lambda: evaluate_batch(self.task.table, np.repeat(p[None], len(sets), axis=0), policies,
                                                    tuple(measures), error_ratio), sets)
         return {m.name: r for m, r in zip(sets, results)}
 
@@ -436,7 +439,7 @@ class Scenario:
         sets = [self.metric_set(m) for m in (metric_sets or [self.metrics])]
         p = self.chance_probabilities(humans)
         policies = [self.policy(m, humans) for m in sets]
-        played = self._run(lambda: paired_games(self.task.table, p, policies, games, seed, tuple(measures)), sets)
+        played = self.checked(lambda: paired_games(self.task.table, p, policies, games, seed, tuple(measures)), sets)
         return {m.name: r for m, r in zip(sets, played)}
 
     def optimal(self, objective: str | MetricSet | Mapping[str, float] | None = None,
@@ -448,7 +451,7 @@ class Scenario:
         if isinstance(objective, str):
             objective = self.metric_set(objective)
         models = self.models(humans)
-        return self._run(lambda: optimal_robot(self.task, objective, models, self.task.table), ())
+        return self.checked(lambda: optimal_robot(self.task, objective, models, self.task.table), ())
 
     def error_probability(self, humans: Mapping[str, Any] | None = None) -> float | None:
         """I3 of Eq. 17 for a task with one human who acts first: the probability of its actions
@@ -462,7 +465,9 @@ class Scenario:
         probabilities = self.models(humans)[human.name].action_probabilities(self.initial_state(), human)
         return float(sum(p for a, p in probabilities.items() if self.constraint.progress[(human.name, a)] < 0))
 
-    def _run(self, compute, sets):  # noqa: ANN001, ANN202
+    def checked(self, compute, sets):  # noqa: ANN001, ANN202
+        """Run ``compute`` over the task for the metric sets ``sets``; an error of the framework
+        is a ScenarioError naming the file."""
         try:
             return compute()
         except ScenarioError:
@@ -471,155 +476,5 @@ class Scenario:
             names = ", ".join(m.name for m in sets) or "the optimal robot"
             raise ScenarioError(one_line(f"{self.source}: task: expected a task that {names} can complete ({exc})")) from None
 
-    # -- running ------------------------------------------------------------------------------
-    def run(self) -> dict[str, Any]:
-        """What ``hrcopt run`` prints: the decisions in the first state (and the quantities
-        used), as plain data, and the ``[simulation]`` run when the file has one."""
-        doc: dict[str, Any] = {
-            "scenario": self.name, "source": self.source, "method": self.method, "strategy": self.strategy,
-            "metrics": self.metrics, "order": self.order, "agents": [a.name for a in self.agents],
-        }
-        quantities = self.quantities()
-        if quantities:  # Eq. 15 is infinite when no task unit is ever completed: written "inf"
-            doc["quantities"] = {q: (v if math.isfinite(v) else str(v)) for q, v in quantities.items()}
-        rows = []
-        for given, solution in self.decisions():
-            row: dict[str, Any] = {"given": given}
-            row.update(solution_document(solution))
-            if not all(math.isfinite(u) for u in row["utilities"]):
-                raise ScenarioError(
-                    f"{self.source}: agents: expected durations and scenario.iteration_time whose utilities "
-                    f"t G R / t_a (Eq. 12) are finite, got {row['utilities']} after {given}"
-                )
-            rows.append(row)
-        doc["decisions"] = rows
-        if self.simulation is not None:
-            spec = self.simulation
-            doc["simulation"] = self.simulation_document([self.metrics, spec.baseline], spec.games, spec.seed)
-        return doc
 
-    def simulation_document(self, metric_sets: Sequence[str | MetricSet] | None = None, games: int = 10_000, seed: int = 1,
-                            exact: bool = False, humans: Mapping[str, Any] | None = None) -> dict[str, Any]:
-        """The paired Monte Carlo (or, ``exact``, the exact evaluation) of the metric sets'
-        robots as plain data: per robot the mean, population std, min and max of the total
-        time, the expected number of human errors and Eq. 17's error ratio; with two robots the
-        first against the second (the baseline): the time improvement of Eq. 16 and, when the
-        human's error probability I3 is known, the human-error reduction of Eq. 17."""
-        from hrcopt.sim.result import human_error_reduction, time_improvement
-
-        sets = [self.metric_set(m) for m in (metric_sets or [self.metrics])]
-        if len({m.name for m in sets}) != len(sets):
-            raise ScenarioError(f"{self.source}: metric_sets: expected different metric sets to compare, "
-                                f"got {[m.name for m in sets]}")
-        results: dict[str, dict[str, float | None]] = {}
-        if exact:
-            for name, e in self.evaluate(sets, humans).items():
-                results[name] = {"mean": e.mean, "std": e.std, "min": None, "max": None,
-                                 "human_errors": e.measures[ERRORS], "error_ratio": e.error_ratio}
-        else:
-            for name, played in self.simulate(sets, games, seed, humans).items():
-                mean, std, low, high = played.summary()
-                results[name] = {"mean": mean, "std": std, "min": low, "max": high,
-                                 "human_errors": float(played.errors.mean()), "error_ratio": played.error_ratio}
-        doc: dict[str, Any] = {
-            "scenario": self.name, "units": self.task.units, "metrics": [m.name for m in sets],
-            "games": None if exact else games, "seed": None if exact else seed, "exact": exact, "results": results,
-        }
-        if len(sets) == 2:
-            first, second = (results[m.name] for m in sets)
-            doc["time_improvement"] = time_improvement(second["mean"], first["mean"])  # type: ignore[arg-type]
-            i3 = self.error_probability(humans)
-            doc["error_probability"] = i3
-            doc["human_error_reduction"] = None if i3 is None else human_error_reduction(i3, first["error_ratio"])  # type: ignore[arg-type]
-        return doc
-
-
-    # -- documents of the optimal robot and of a comparison -------------------------------------
-    def optimize_document(self, objective: Mapping[str, float] | None = None,
-                          humans: Mapping[str, Any] | None = None) -> dict[str, Any]:
-        """The optimal robot (Bellman method, Eq. 8) for ``objective`` (metric -> eps, default
-        the time to completion) as plain data: its action at every decision (the state at the
-        iteration's start and the actions observed), and the exact expected time, std, human
-        errors and cost (sum_m eps_m E[M_m]) of every metric set of the file and of the optimum."""
-        from hrcopt.sim.exact import evaluate
-
-        best = self.optimal(objective, humans)
-        weights = dict(best.weights)
-        measures = tuple(dict.fromkeys((TIME, ERRORS, *weights)))
-        results = self.evaluate(list(self.metric_sets), humans, measures, error_ratio=False)
-        results["optimal"] = self._run(lambda: evaluate(self.task.table, self.chance_probabilities(humans), best.policy,
-                                                        measures), ())
-        policy = [{"state": row["state"].describe(), "observed": row["observed"], "action": row["action"]}
-                  for row in best.decision_points()]
-        policy.sort(key=lambda row: (tuple(v for k, v in row["state"].items() if k != "done"), row["state"]["done"]))
-        return {
-            "scenario": self.name, "units": self.task.units, "objective": weights, "policy": policy,
-            **_columns(results, weights), "bellman_residual": best.residual,
-        }
-
-    def compare_document(self, metric_sets: Sequence[str] | None = None, weights: Mapping[str, float] | None = None,
-                         humans: Mapping[str, Any] | None = None) -> dict[str, Any]:
-        """The robots of ``metric_sets`` (names; ``"optimal"`` for the Bellman method's robot;
-        default: every metric set of the file and the optimum) compared exactly. With
-        ``weights`` (Eq. 7's eps, metric -> eps) every metric set becomes
-        ``MetricSet.with_weights(weights)`` (the paper's central operation: its rules' terms
-        take those weights) and the weights are the objective every robot is measured by and
-        the optimum minimises; without, the objective is the time to completion."""
-        from hrcopt.sim.exact import evaluate
-        from hrcopt.sim.optimal import objective_weights
-
-        names = list(metric_sets or [*self.metric_sets, "optimal"])
-        if len(set(names)) != len(names):
-            raise ScenarioError(f"{self.source}: --metrics: expected each metric set once, got {names}")
-        objective = self._run(lambda: objective_weights(dict(weights) if weights else None, self.task), ())
-        sets = []
-        for name in names:
-            if name == "optimal":
-                continue
-            metrics = self.metric_set(name)
-            sets.append(self._run(lambda m=metrics: m.with_weights(dict(weights)), ()) if weights else metrics)
-        measures = tuple(dict.fromkeys((TIME, ERRORS, *objective)))
-        results = self.evaluate(sets, humans, measures, error_ratio=False) if sets else {}
-        if "optimal" in names:
-            best = self.optimal(objective, humans)
-            results["optimal"] = self._run(lambda: evaluate(self.task.table, self.chance_probabilities(humans), best.policy,
-                                                            measures), ())
-        order = [m.name for m in sets] + (["optimal"] if "optimal" in names else [])
-        return {"scenario": self.name, "units": self.task.units, "weights": dict(weights) if weights else None,
-                "objective": objective, "robots": order, **_columns({k: results[k] for k in order}, objective)}
-
-
-def _columns(results: Mapping[str, Any], weights: Mapping[str, float]) -> dict[str, dict[str, float]]:
-    """Per robot: the exact expected time, its std, the expected human errors, the expected cost
-    sum_m eps_m E[M_m] of the objective and, with the optimum among them, the gap of each to it,
-    (cost - optimal cost) / cost in percent."""
-    cost = {k: float(sum(w * e.measures[m] for m, w in weights.items())) for k, e in results.items()}
-    out = {
-        "expected_time": {k: e.mean for k, e in results.items()},
-        "std_time": {k: e.std for k, e in results.items()},
-        "expected_human_errors": {k: e.measures[ERRORS] for k, e in results.items()},
-        "expected_cost": cost,
-    }
-    if "optimal" in cost:
-        out["gap_to_optimal_pct"] = {k: (c - cost["optimal"]) / c * 100.0 if c > 0 else 0.0 for k, c in cost.items()}
-    return out
-
-
-def solution_document(solution: Any) -> dict[str, Any]:
-    """A strategy's Solution as plain data."""
-    doc: dict[str, Any] = {"strategy": solution.strategy}
-    doc["profile"] = solution.profile.as_dict() if solution.profile is not None else None
-    doc["utilities"] = [round(float(u), 9) for u in solution.utilities]
-    doc["alternatives"] = [p.as_dict() for p in solution.alternatives]
-    mixed = getattr(solution, "mixed", None)
-    if mixed:
-        doc["mixed"] = [
-            {"probabilities": {agent: dict(zip(labels, [round(float(x), 9) for x in probs])) for agent, labels, probs in eq.rows()},
-             "utilities": [round(float(u), 9) for u in eq.utilities]}
-            for eq in mixed
-        ]
-    return doc
-
-
-__all__ = ["OneIteration", "Scenario", "ScenarioState", "ScenarioTask", "SimulationSpec", "TaskSpec", "one_line",
-           "solution_document"]
+__all__ = ["OneIteration", "Scenario", "ScenarioState", "ScenarioTask", "SimulationSpec", "TaskSpec", "one_line"]

@@ -351,7 +351,7 @@ def _parse(document: Any, source: str) -> Scenario:
 
     scenario = Scenario(source, name, description, tuple(agents), order, iteration_time, constraint,  # type: ignore[arg-type]
                         metric_sets, chosen, method, strategy, behaviour, tuple(observe), task_spec, simulation,
-                        copy.deepcopy(doc))
+                        copy.deepcopy(doc), parse_scenario)
     if task_spec is not None:
         _check_task(r, scenario)
     _check(r, scenario)

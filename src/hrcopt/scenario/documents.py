@@ -1,0 +1,167 @@
+"""The output documents of a scenario: what ``hrcopt run``, ``hrcopt simulate``, ``hrcopt
+optimize`` and ``hrcopt compare`` print, as plain data (JSON-ready dicts) computed from a
+:class:`~hrcopt.scenario.model.Scenario`: the decisions in the first state, the paired Monte
+Carlo or exact evaluation against a baseline (Eq. 16, 17), the optimal robot (Eq. 8) and a
+comparison of robots under an objective."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+from hrcopt.core.utility import MetricSet
+from hrcopt.errors import ScenarioError
+from hrcopt.scenario.model import ERRORS, TIME, Scenario
+
+
+def run_document(scenario: Scenario) -> dict[str, Any]:
+    """What ``hrcopt run`` prints: the decisions in the first state (and the quantities
+    used), as plain data, and the ``[simulation]`` run when the file has one."""
+    doc: dict[str, Any] = {
+        "scenario": scenario.name, "source": scenario.source, "method": scenario.method, "strategy": scenario.strategy,
+        "metrics": scenario.metrics, "order": scenario.order, "agents": [a.name for a in scenario.agents],
+    }
+    quantities = scenario.quantities()
+    if quantities:  # Eq. 15 is infinite when no task unit is ever completed: written "inf"
+        doc["quantities"] = {q: (v if math.isfinite(v) else str(v)) for q, v in quantities.items()}
+    rows = []
+    for given, solution in scenario.decisions():
+        row: dict[str, Any] = {"given": given}
+        row.update(solution_document(solution))
+        if not all(math.isfinite(u) for u in row["utilities"]):
+            raise ScenarioError(
+                f"{scenario.source}: agents: expected durations and scenario.iteration_time whose utilities "
+                f"t G R / t_a (Eq. 12) are finite, got {row['utilities']} after {given}"
+            )
+        rows.append(row)
+    doc["decisions"] = rows
+    if scenario.simulation is not None:
+        spec = scenario.simulation
+        doc["simulation"] = simulation_document(scenario, [scenario.metrics, spec.baseline], spec.games, spec.seed)
+    return doc
+
+
+def simulation_document(scenario: Scenario, metric_sets: Sequence[str | MetricSet] | None = None, games: int = 10_000,
+                        seed: int = 1, exact: bool = False, humans: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The paired Monte Carlo (or, ``exact``, the exact evaluation) of the metric sets'
+    robots as plain data: per robot the mean, population std, min and max of the total
+    time, the expected number of human errors and Eq. 17's error ratio; with two robots the
+    first against the second (the baseline): the time improvement of Eq. 16 and, when the
+    human's error probability I3 is known, the human-error reduction of Eq. 17."""
+    from hrcopt.sim.result import human_error_reduction, time_improvement
+
+    sets = [scenario.metric_set(m) for m in (metric_sets or [scenario.metrics])]
+    if len({m.name for m in sets}) != len(sets):
+        raise ScenarioError(f"{scenario.source}: metric_sets: expected different metric sets to compare, "
+                            f"got {[m.name for m in sets]}")
+    results: dict[str, dict[str, float | None]] = {}
+    if exact:
+        for name, e in scenario.evaluate(sets, humans).items():
+            results[name] = {"mean": e.mean, "std": e.std, "min": None, "max": None,
+                             "human_errors": e.measures[ERRORS], "error_ratio": e.error_ratio}
+    else:
+        for name, played in scenario.simulate(sets, games, seed, humans).items():
+            mean, std, low, high = played.summary()
+            results[name] = {"mean": mean, "std": std, "min": low, "max": high,
+                             "human_errors": float(played.errors.mean()), "error_ratio": played.error_ratio}
+    doc: dict[str, Any] = {
+        "scenario": scenario.name, "units": scenario.task.units, "metrics": [m.name for m in sets],
+        "games": None if exact else games, "seed": None if exact else seed, "exact": exact, "results": results,
+    }
+    if len(sets) == 2:
+        first, second = (results[m.name] for m in sets)
+        doc["time_improvement"] = time_improvement(second["mean"], first["mean"])  # type: ignore[arg-type]
+        i3 = scenario.error_probability(humans)
+        doc["error_probability"] = i3
+        doc["human_error_reduction"] = None if i3 is None else human_error_reduction(i3, first["error_ratio"])  # type: ignore[arg-type]
+    return doc
+
+
+def optimize_document(scenario: Scenario, objective: Mapping[str, float] | None = None,
+                      humans: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The optimal robot (Bellman method, Eq. 8) for ``objective`` (metric -> eps, default
+    the time to completion) as plain data: its action at every decision (the state at the
+    iteration's start and the actions observed), and the exact expected time, std, human
+    errors and cost (sum_m eps_m E[M_m]) of every metric set of the file and of the optimum."""
+    from hrcopt.sim.exact import evaluate
+
+    best = scenario.optimal(objective, humans)
+    weights = dict(best.weights)
+    measures = tuple(dict.fromkeys((TIME, ERRORS, *weights)))
+    results = scenario.evaluate(list(scenario.metric_sets), humans, measures, error_ratio=False)
+    results["optimal"] = scenario.checked(lambda: evaluate(scenario.task.table, scenario.chance_probabilities(humans), best.policy,
+                                                    measures), ())
+    policy = [{"state": row["state"].describe(), "observed": row["observed"], "action": row["action"]}
+              for row in best.decision_points()]
+    policy.sort(key=lambda row: (tuple(v for k, v in row["state"].items() if k != "done"), row["state"]["done"]))
+    return {
+        "scenario": scenario.name, "units": scenario.task.units, "objective": weights, "policy": policy,
+        **_columns(results, weights), "bellman_residual": best.residual,
+    }
+
+def compare_document(scenario: Scenario, metric_sets: Sequence[str] | None = None, weights: Mapping[str, float] | None = None,
+                     humans: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The robots of ``metric_sets`` (names; ``"optimal"`` for the Bellman method's robot;
+    default: every metric set of the file and the optimum) compared exactly. With
+    ``weights`` (Eq. 7's eps, metric -> eps) every metric set becomes
+    ``MetricSet.with_weights(weights)`` (the paper's central operation: its rules' terms
+    take those weights) and the weights are the objective every robot is measured by and
+    the optimum minimises; without, the objective is the time to completion."""
+    from hrcopt.sim.exact import evaluate
+    from hrcopt.sim.optimal import objective_weights
+
+    names = list(metric_sets or [*scenario.metric_sets, "optimal"])
+    if len(set(names)) != len(names):
+        raise ScenarioError(f"{scenario.source}: --metrics: expected each metric set once, got {names}")
+    objective = scenario.checked(lambda: objective_weights(dict(weights) if weights else None, scenario.task), ())
+    sets = []
+    for name in names:
+        if name == "optimal":
+            continue
+        metrics = scenario.metric_set(name)
+        sets.append(scenario.checked(lambda m=metrics: m.with_weights(dict(weights)), ()) if weights else metrics)
+    measures = tuple(dict.fromkeys((TIME, ERRORS, *objective)))
+    results = scenario.evaluate(sets, humans, measures, error_ratio=False) if sets else {}
+    if "optimal" in names:
+        best = scenario.optimal(objective, humans)
+        results["optimal"] = scenario.checked(lambda: evaluate(scenario.task.table, scenario.chance_probabilities(humans), best.policy,
+                                                        measures), ())
+    order = [m.name for m in sets] + (["optimal"] if "optimal" in names else [])
+    return {"scenario": scenario.name, "units": scenario.task.units, "weights": dict(weights) if weights else None,
+            "objective": objective, "robots": order, **_columns({k: results[k] for k in order}, objective)}
+
+
+def _columns(results: Mapping[str, Any], weights: Mapping[str, float]) -> dict[str, dict[str, float]]:
+    """Per robot: the exact expected time, its std, the expected human errors, the expected cost
+    sum_m eps_m E[M_m] of the objective and, with the optimum among them, the gap of each to it,
+    (cost - optimal cost) / cost in percent."""
+    cost = {k: float(sum(w * e.measures[m] for m, w in weights.items())) for k, e in results.items()}
+    out = {
+        "expected_time": {k: e.mean for k, e in results.items()},
+        "std_time": {k: e.std for k, e in results.items()},
+        "expected_human_errors": {k: e.measures[ERRORS] for k, e in results.items()},
+        "expected_cost": cost,
+    }
+    if "optimal" in cost:
+        out["gap_to_optimal_pct"] = {k: (c - cost["optimal"]) / c * 100.0 if c > 0 else 0.0 for k, c in cost.items()}
+    return out
+
+
+def solution_document(solution: Any) -> dict[str, Any]:
+    """A strategy's Solution as plain data."""
+    doc: dict[str, Any] = {"strategy": solution.strategy}
+    doc["profile"] = solution.profile.as_dict() if solution.profile is not None else None
+    doc["utilities"] = [round(float(u), 9) for u in solution.utilities]
+    doc["alternatives"] = [p.as_dict() for p in solution.alternatives]
+    mixed = getattr(solution, "mixed", None)
+    if mixed:
+        doc["mixed"] = [
+            {"probabilities": {agent: dict(zip(labels, [round(float(x), 9) for x in probs])) for agent, labels, probs in eq.rows()},
+             "utilities": [round(float(u), 9) for u in eq.utilities]}
+            for eq in mixed
+        ]
+    return doc
+
+
+__all__ = ["compare_document", "optimize_document", "run_document", "simulation_document", "solution_document"]
