@@ -2,7 +2,8 @@
 of options that several commands have, and every mistake reported on one line of stderr with
 exit status 2 (no traceback): a usage mistake (unknown option or command, missing option, a
 value of the wrong type, an extra argument), bad input to the library, and a file or folder
-that cannot be written.
+that cannot be written; and the readers of options that several commands share (numbers, the
+study database, the human-model file).
 
 The usage errors come from the click that typer runs on: typer >= 0.29 bundles its own copy
 (``typer._click``), older ones use the ``click`` package; :func:`run_app` handles both."""
@@ -17,7 +18,7 @@ from typing import Any
 
 import typer
 
-from hrcopt.errors import HrcoptError
+from hrcopt.errors import HrcoptError, InvalidGameError
 
 #: Help texts are plain click formatting: typer's rich formatting imports rich (tens of
 #: milliseconds at every ``hrcopt --help``) for no information the plain text lacks.
@@ -123,6 +124,39 @@ def output_file(path: str | Path, option: str) -> Path:
 
 
 # -- running the app --------------------------------------------------------------------------
+def numbers(text: str, option: str) -> tuple[float, ...]:
+    """The comma-separated numbers of ``option`` (at least one)."""
+    try:
+        values = tuple(float(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise InvalidGameError(f"{option} must be comma-separated numbers, got {text!r}") from None
+    if not values:
+        raise InvalidGameError(f"{option} needs at least one number, got {text!r}")
+    return values
+
+
+def existing_db(db: Path) -> str:
+    """The study database ``--db`` of a command that reads one (it must exist)."""
+    if not db.is_file():
+        raise HrcoptError(f"no study database at {str(db)!r}; record one with 'hrcopt serve --db FILE' or 'hrcopt play --db FILE'")
+    return str(db)
+
+
+def human_model_file(path: Path | str):  # noqa: ANN201 - a PopulationModel
+    """The human model of ``--model FILE`` (the model.json of ``hrcopt study fit``, or a population in TOML)."""
+    from hrcopt.humans.population import load_human_model
+
+    return load_human_model(path)
+
+
+def assembly_model(path: Path | str):  # noqa: ANN201 - a HumanModel
+    """The population mean of ``--model FILE`` as the assembly task's (I1, I2)."""
+    model = human_model_file(path)
+    if model.actions != ("g", "w", "b"):
+        raise HrcoptError(f"--model {path}: the assembly task's human plays g, w, b; the model is over {', '.join(model.actions)}")
+    return model.behaviour()
+
+
 def _usage_error_types() -> tuple[type[BaseException], ...]:
     """The ClickException classes of the click copies typer may run on: its own (typer >= 0.29)
     and click itself when it is loaded (an older typer imports it; one that is not loaded

@@ -2,8 +2,7 @@
 the human model measured from a study (Sec. 5.3's records, Sec. 5.4.1's model), what it
 predicts, simulated studies, and the Bayes-adaptive robot. Thin shells over
 :mod:`hrcopt.study.fit`, :mod:`hrcopt.study.predict`, :mod:`hrcopt.study.simulate` and
-:mod:`hrcopt.sim.bayes_adaptive`; :func:`human_model_file` is the ``--model FILE`` of the
-other commands."""
+:mod:`hrcopt.sim.bayes_adaptive`."""
 
 from __future__ import annotations
 
@@ -11,29 +10,9 @@ from pathlib import Path
 
 import typer
 
-from hrcopt.cli.app import app, emit_json, output_file, output_folder
-from hrcopt.cli.optimize import _floats
-from hrcopt.cli.study import _existing_db, study_app
+from hrcopt.cli.app import app, assembly_model, emit_json, existing_db, human_model_file, numbers, output_file, output_folder
+from hrcopt.cli.study import study_app
 from hrcopt.errors import HrcoptError
-
-MODEL_HELP = ("A human-model file: the model.json of 'hrcopt study fit', or a population in TOML; the human is its "
-              "population's mean (I1, I2).")
-
-
-def human_model_file(path: Path | str):  # noqa: ANN201 - a PopulationModel
-    """The human model of ``--model FILE``."""
-    from hrcopt.humans.population import load_human_model
-
-    return load_human_model(path)
-
-
-def assembly_model(path: Path | str):  # noqa: ANN201 - a HumanModel
-    """The population mean of ``--model FILE`` as the assembly task's (I1, I2)."""
-    model = human_model_file(path)
-    if model.actions != ("g", "w", "b"):
-        raise HrcoptError(f"--model {path}: the assembly task's human plays g, w, b; the model is over {', '.join(model.actions)}")
-    return model.behaviour()
-
 
 @study_app.command("fit")
 def fit(
@@ -58,7 +37,7 @@ def fit(
         raise HrcoptError("give one of --db FILE (a study database) or --csv FILE (a CSV of turns)")
     output_folder(out, "--out")
     if db is not None:
-        data = turns_from_store(StudyStore(_existing_db(db), read_only=True), tuple(k.strip() for k in kinds.split(",") if k.strip()))
+        data = turns_from_store(StudyStore(existing_db(db), read_only=True), tuple(k.strip() for k in kinds.split(",") if k.strip()))
     else:
         data = turns_from_csv(csv, None if actions is None else tuple(a.strip() for a in actions.split(",") if a.strip()))  # type: ignore[arg-type]
     result = fit_study(data, level, seed, bootstrap)
@@ -191,9 +170,9 @@ def bayes(
         raise HrcoptError("give one of --model FILE, --prior a,b,c or --grid")
     if out is not None:
         output_folder(out, "--out")
-    sizes = tuple(int(c) for c in _floats(cubes, "--cubes"))
-    ks = _floats(ratios, "--ratios")
-    times = _floats(pass_times, "--pass-times")
+    sizes = tuple(int(c) for c in numbers(cubes, "--cubes"))
+    ks = numbers(ratios, "--ratios")
+    times = numbers(pass_times, "--pass-times")
     log = lambda m: typer.echo(m, err=True)  # noqa: E731
     if grid:
         rows = gain_grid(sizes, ks, times, concentration, horizon, log=log, human_time=human_time, robot_pass_time=robot_pass_time)
@@ -203,7 +182,7 @@ def bayes(
             assembly_model(model)
             alpha = tuple(float(a) for a in human_model_file(model).alpha)
         else:
-            alpha = _floats(prior, "--prior")  # type: ignore[arg-type]
+            alpha = numbers(prior, "--prior")  # type: ignore[arg-type]
         rows = population_comparison(alpha, sizes, ks, times, horizon, humans, np.random.default_rng(seed), log=log,
                                      human_time=human_time, robot_pass_time=robot_pass_time)
         doc = {"alpha": list(alpha), "horizon": horizon, "humans": humans, "seed": seed, "rows": rows}

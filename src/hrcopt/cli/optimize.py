@@ -10,7 +10,7 @@ import sys
 
 import typer
 
-from hrcopt.cli.app import I1_HELP, I2_HELP, app, emit_json, output_folder
+from hrcopt.cli.app import I1_HELP, I2_HELP, app, assembly_model, emit_json, human_model_file, numbers, output_folder
 from hrcopt.cli.scenario import (
     BEHAVIOUR_HELP,
     DURATIONS_HELP,
@@ -38,16 +38,6 @@ COMPARE_WEIGHTS_HELP = ("Scenario file: every metric set with these weights (Met
 COMPARE_METRICS_HELP = ("Scenario file: the robots to compare, comma-separated metric set names and 'optimal' (the Bellman "
                         "method's robot). Default: every metric set of the file and optimal.")
 SCENARIO_PARAMETERS = ("units", "durations", "behaviour", "iteration_time")
-
-
-def _floats(text: str, name: str) -> tuple[float, ...]:
-    try:
-        values = tuple(float(x) for x in text.split(",") if x.strip())
-    except ValueError:
-        raise InvalidGameError(f"{name} must be comma-separated numbers, got {text!r}") from None
-    if not values:
-        raise InvalidGameError(f"{name} needs at least one number, got {text!r}")
-    return values
 
 
 @app.command()
@@ -85,8 +75,6 @@ def optimize(
     refuse_options(ctx, SCENARIO_PARAMETERS, "a scenario file (hrcopt optimize SCENARIO.toml ...) for this option")
     fitted = None
     if model_file is not None:
-        from hrcopt.cli.fitting import assembly_model
-
         refuse_options(ctx, ("i1", "i2"), "--model FILE or --i1 and --i2, not both")
         fitted = assembly_model(model_file)
         i1, i2 = fitted.i1, fitted.i2
@@ -199,19 +187,17 @@ def compare(
 
     output_folder(out, "--out")
     check_games(games)
-    times = _floats(pass_times, "--pass-times")
-    sizes = tuple(int(c) for c in _floats(cubes, "--cubes"))
-    ks = _floats(ratios, "--ratios")
+    times = numbers(pass_times, "--pass-times")
+    sizes = tuple(int(c) for c in numbers(cubes, "--cubes"))
+    ks = numbers(ratios, "--ratios")
     corrections = CORRECTIONS if correction == "both" else (correction,)
     planners = PLANNERS if planner == "both" else (planner,)
     if model_file is not None:
-        from hrcopt.cli.fitting import assembly_model, human_model_file
-
         refuse_options(ctx, ("prior",), "--model FILE or --prior, not both")
         assembly_model(model_file)
         belief = human_model_file(model_file).prior()
     else:
-        belief = DirichletHuman(_floats(prior, "--prior"))
+        belief = DirichletHuman(numbers(prior, "--prior"))
     log = lambda m: typer.echo(m, err=True)  # noqa: E731
     comparisons = []
     for corr in corrections:
@@ -262,9 +248,9 @@ def regret(
     check_games(games)
     model = HumanModel(i1, i2)
     durations = Durations.from_ratio(ratio).with_passes(human=human_pass_time)
-    sizes = tuple(int(c) for c in _floats(cubes, "--cubes"))
+    sizes = tuple(int(c) for c in numbers(cubes, "--cubes"))
     planners = PLANNERS if planner == "both" else (planner,)
-    belief = DirichletHuman(_floats(prior, "--prior"))
+    belief = DirichletHuman(numbers(prior, "--prior"))
     rows = [r.row() for p in planners for r in regret_by_length(durations, model, sizes, p, belief, games, seed)]
     if as_json:
         emit_json({"I1": model.i1, "I2": model.i2, "ratio": ratio, "human_pass_time": human_pass_time,

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import typer
 
-from hrcopt.cli.app import I1_HELP, I2_HELP, app, emit_json, output_folder
+from hrcopt.cli.app import I1_HELP, I2_HELP, app, assembly_model, emit_json, output_folder
 from hrcopt.cli.scenario import (
     BEHAVIOUR_HELP,
     DURATIONS_HELP,
@@ -88,8 +88,6 @@ def simulate(
             raise InvalidProbabilityError("give both --i1 and --i2 (probabilities in [0, 1], I1 + I2 <= 1) or neither")
         models = [HumanModel(i1, i2)]
     if model is not None:
-        from hrcopt.cli.fitting import assembly_model
-
         if models is not None:
             raise InvalidProbabilityError("give --model FILE or --i1 and --i2, not both")
         models = [assembly_model(model)]

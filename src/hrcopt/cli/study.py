@@ -13,7 +13,7 @@ from pathlib import Path
 
 import typer
 
-from hrcopt.cli.app import I1_HELP, I2_HELP, PLAIN_HELP, app, emit_json, output_folder
+from hrcopt.cli.app import I1_HELP, I2_HELP, PLAIN_HELP, app, emit_json, existing_db, human_model_file, output_folder
 from hrcopt.errors import HrcoptError, InvalidDurationError
 
 study_app = typer.Typer(help="Study data: export the tables, report Table 3 and Figure 5.", no_args_is_help=True,
@@ -31,12 +31,6 @@ def _delay(value: str) -> float | None:
         return float(value)
     except ValueError:
         raise InvalidDurationError(f"--robot-delay must be a number of seconds or 'real', got {value!r}") from None
-
-
-def _existing_db(db: Path) -> str:
-    if not db.is_file():
-        raise HrcoptError(f"no study database at {str(db)!r}; record one with 'hrcopt serve --db FILE' or 'hrcopt play --db FILE'")
-    return str(db)
 
 
 @app.command()
@@ -67,8 +61,6 @@ def serve(
     check_workers(workers)
     human = None
     if model is not None:
-        from hrcopt.cli.fitting import human_model_file
-
         human = human_model_file(model)
     # first: a port in use is said before anything is printed or created
     listening = listening_sockets(host, port, workers)
@@ -162,7 +154,7 @@ def play(
 
     if session is not None and db is None:
         raise HrcoptError("--session needs --db, the study file that holds the session")
-    study = Study(StudyStore(_existing_db(db) if session is not None else (db if db is not None else ":memory:")), load_puzzles(puzzles))
+    study = Study(StudyStore(existing_db(db) if session is not None else (db if db is not None else ":memory:")), load_puzzles(puzzles))
     if session is None:
         setting = RobotSetting.build(case, human_time, robot_time, i1, i2)
         participant = study.create_participant(StudySettings(setting, turn_limit, _delay(robot_delay)), [puzzle])
@@ -229,7 +221,7 @@ def export(
     from hrcopt.study.export import export_study
 
     output_folder(out, "--out")
-    paths = export_study(StudyStore(_existing_db(db), read_only=True), out, tuple(f.strip() for f in formats.split(",") if f.strip()),
+    paths = export_study(StudyStore(existing_db(db), read_only=True), out, tuple(f.strip() for f in formats.split(",") if f.strip()),
                          include_access_keys=with_access_keys)
     for p in paths:
         typer.echo(str(p))
@@ -250,7 +242,7 @@ def report(
     from hrcopt.study.analysis import compare_study, puzzle_times
 
     output_folder(out, "--out")
-    comparisons = compare_study(StudyStore(_existing_db(db), read_only=True), other_case)
+    comparisons = compare_study(StudyStore(existing_db(db), read_only=True), other_case)
     times = puzzle_times(comparisons, ("training", "study") if include_training else ("study",))
     paths = write_study_report(comparisons, times, out)
     if as_json:
