@@ -35,3 +35,8 @@ class InvalidGameError(HrcoptError):
 
 class ScenarioError(HrcoptError):
     """A scenario file that cannot be read; the message names the file and the key."""
+
+
+class InvalidStateError(InvalidGameError):
+    """A task's state written as plain data (JSON) that is not one of the task's states: an
+    unknown key, a value of the wrong type or out of range."""

@@ -68,6 +68,7 @@ BAD = [
     (lambda d: d["task"].update(units=2.5), "task.units"),
     (lambda d: d["task"].update(flags=["wrong cube"]), "task.flags[0]"),
     (lambda d: d["task"].update(flags=["wrong_cube", "wrong_cube"]), "task.flags[1]"),
+    (lambda d: d["task"].update(flags=["wrong_cube", "done"]), "task.flags[1]"),  # a state is written {"done": ...}
     (lambda d: d["task"].update(colour="red"), "task.colour"),
     (lambda d: d["task"]["effects"].update(nobody={"g": {"done": 1}}), "task.effects.nobody"),
     (lambda d: d["task"]["effects"]["human"].update(x={"done": 1}), "task.effects.human.x"),

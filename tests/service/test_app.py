@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import warnings
+from pathlib import Path
 
 import pytest
 
@@ -14,6 +15,8 @@ with warnings.catch_warnings():
     warnings.simplefilter("ignore")
     from fastapi.testclient import TestClient
 
+from hrcopt.core import write_state
+from hrcopt.scenario import load_scenario
 from hrcopt.service import create_app
 from hrcopt.tasks.assembly import Durations, robot
 
@@ -82,10 +85,81 @@ def test_decide_serves_any_registered_task(client):
     assert last.status_code == 422 and "no agent acts" in last.json()["detail"]  # the human's g completed the puzzle
 
 
+HANDOVER = Path(__file__).resolve().parents[2] / "docs" / "examples" / "handover.toml"
+
+
+@pytest.fixture
+def handover(tmp_path):
+    """The service of a server started with the shipped handover example (hrcopt serve --scenario)."""
+    return TestClient(create_app(tmp_path / "study.sqlite", TOKEN, robot_delay_s=0.0, scenarios=[HANDOVER]))
+
+
+def test_decide_in_every_reachable_state_of_a_scenario_task_is_the_tabulated_policy(handover):
+    """Every state of the handover an iteration starts from (tabulate's), every action of the
+    worker, every metric set of the file: /v1/decide answers the cobot's action of the robot's
+    policy over the task's table, or, when the worker's action completes the task (the last part
+    fastened), that no agent acts."""
+    scenario = load_scenario(HANDOVER)
+    table = scenario.task.table
+    worker = scenario.agents[0]
+    assert table.n_states == 6
+    for metrics in scenario.metric_sets:
+        policy = scenario.policy(metrics)
+        decided = 0
+        for i, start in enumerate(table.states):
+            state = write_state(scenario.task, start)
+            for action in worker.action_names:
+                body = {"task": "handover", "metrics": metrics, "given": {"worker": action}, "state": state}
+                r = handover.post("/v1/decide", json=body)
+                node = next((int(n) for n in table.decisions if table.node_state[n] == i and table.turns[n].given == body["given"]), None)
+                if node is None:
+                    assert start.apply(0, action).complete
+                    assert r.status_code == 422 and "no agent acts" in r.json()["detail"], (metrics, state, action)
+                    continue
+                assert r.status_code == 200, r.text
+                doc = r.json()
+                legal = table.legal[node]
+                assert (doc["agent"], doc["action"]) == ("cobot", legal[policy[node]]), (metrics, state, action)
+                assert doc["action"] in doc["alternatives"] and set(doc["alternatives"]) <= set(legal)
+                assert doc["utilities"][doc["action"]] == max(doc["utilities"][a] for a in legal)
+                decided += 1
+        assert decided == len(table.decisions) == 15
+
+
+@pytest.mark.parametrize("state, message", [
+    ({"done": 4}, "done must be an integer in 0..3, got 4"),
+    ({"done": "2"}, 'done must be an integer in 0..3, got "2"'),
+    ({"done": 1, "tool": True}, 'unknown key "tool" in a state of task \'handover\'; expected done, tool_ready, misaligned'),
+    ({"misaligned": 1}, "misaligned must be true or false, got 1"),
+    ({"done": 1, "misaligned": True}, 'state {"done": 1, "tool_ready": false, "misaligned": true} of task \'handover\' is not '
+                                      "reached by legal play"),
+    ({"done": 3}, "the task is complete: no iteration is played from this state"),
+])
+def test_decide_refuses_a_state_that_is_not_one_of_the_scenario_tasks(handover, state, message):
+    r = handover.post("/v1/decide", json={"task": "handover", "metrics": "fast", "given": {"worker": "wait"}, "state": state})
+    assert r.status_code == 422 and message in r.json()["detail"]
+
+
+def test_decide_names_a_task_that_reads_no_state(client):
+    from hrcopt.tasks import TASKS, register_task
+
+    register_task("no-codec", lambda: type("NoCodec", (), {"name": "no-codec"})())
+    try:
+        r = client.post("/v1/decide", json={"task": "no-codec", "metrics": "C2", "given": {}, "state": {"step": 1}})
+    finally:
+        del TASKS["no-codec"]
+    assert r.status_code == 422 and "task 'no-codec' does not read states from JSON" in r.json()["detail"]
+
+
 def test_the_openapi_description_documents_decide(client):
     spec = client.get("/openapi.json").json()
     assert "/v1/decide" in spec["paths"]
     assert "DecideIn" in spec["components"]["schemas"] and "DecideOut" in spec["components"]["schemas"]
+    decide_in = spec["components"]["schemas"]["DecideIn"]
+    state = decide_in["properties"]["state"]
+    assert "units done" in state["description"] and "placed" in state["description"]
+    states = [e["state"] for e in decide_in["examples"] if "state" in e]
+    assert {"placed": 2, "wrong": False} in states and {"done": 1, "tool_ready": True, "misaligned": False} in states
     # no page that would make the browser fetch JavaScript from a CDN
     assert client.get("/docs").status_code == 404 and client.get("/redoc").status_code == 404
 
@@ -102,7 +176,7 @@ def test_the_openapi_description_documents_decide(client):
     ({"metrics": "C2", "given": {"human": "g"}, "parameters": {"robot_times": [0, 0, 60]}}, 422, "robot time of 'g' must be > 0"),
     ({"metrics": "C2", "given": {"human": "g"}, "parameters": {"colour": "red"}}, 422, "task 'assembly': bad parameters ['colour']"),
     ({"metrics": "C2", "given": {"robot": "g"}}, 422, "'robot' is not one of them"),
-    ({"metrics": "C2", "given": {"human": "g"}, "state": {"placed": 9}}, 422, "placed must be in 0..4"),
+    ({"metrics": "C2", "given": {"human": "g"}, "state": {"placed": 9}}, 422, "placed must be an integer in 0..4, got 9"),
     ({"metrics": "C2", "given": {"human": "g"}, "extra": 1}, 422, "extra: Extra inputs are not permitted"),
     ([1, 2], 422, "invalid request"),
 ])

@@ -1,6 +1,6 @@
 """A schema-based fuzz run of the whole API (schemathesis, from the service's own OpenAPI
-description, in-process): valid and invalid requests to every operation, as generated and again
-against a real participant's active session. No answer may be a 5xx, and every status, content
+description, in-process, the handover example's task served too): valid and invalid requests
+to every operation, as generated and again against a real participant's active session. No answer may be a 5xx, and every status, content
 type, header and body must be the one the description gives. Seeded and bounded; the long run
 is marked slow."""
 
@@ -31,7 +31,8 @@ def _service():
 
     folder = Path(tempfile.mkdtemp(prefix="hrcopt-fuzz-"))
     atexit.register(shutil.rmtree, folder, True)
-    app = create_app(folder / "study.sqlite", TOKEN, robot_delay_s=0.0)
+    examples = Path(__file__).resolve().parents[2] / "docs" / "examples"
+    app = create_app(folder / "study.sqlite", TOKEN, robot_delay_s=0.0, scenarios=[examples / "handover.toml"])
     client = TestClient(app)
     p = client.post("/v1/admin/participants", json={"puzzles": ["puzzle-5", "puzzle-2"]}, headers=ADMIN).json()
     real = {"key": p["access_key"], "session": p["sessions"][0]["id"]}

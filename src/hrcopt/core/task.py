@@ -12,7 +12,9 @@ state it starts from. A :class:`State` is one position E^k of the environment {E
 * ``complete``: whether the task is done (the puzzle built).
 
 States are immutable and hashable, so that a finite task can be tabulated (exact evaluation,
-the Bellman method). A task may carry its own named metric sets (``metric_sets``: a scenario
+the Bellman method). A task whose states cross a process boundary (the service's
+``POST /v1/decide``, a study's records, a robot loop's JSON source) writes and reads them as
+plain JSON objects (:class:`StateCodec`: :func:`write_state`, :func:`read_state`). A task may carry its own named metric sets (``metric_sets``: a scenario
 file's) and the behaviour of its humans (``behaviour``), both possibly empty.
 
 :class:`Turn` is the turn loop of every consumer (simulation, exact evaluation, the study's
@@ -25,6 +27,8 @@ metric catalogue measures.
 
 from __future__ import annotations
 
+import json
+import math
 from collections.abc import Callable, Hashable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
@@ -32,7 +36,7 @@ from typing import Any, Protocol, runtime_checkable
 from hrcopt.core.agents import Agent
 from hrcopt.core.records import GameRecord, IterationRecord, Move
 from hrcopt.core.utility import Iteration, MetricSet, Order
-from hrcopt.errors import InvalidGameError, UnknownActionError
+from hrcopt.errors import InvalidGameError, InvalidStateError, UnknownActionError
 
 MAX_ITERATIONS = 1_000_000
 
@@ -71,6 +75,84 @@ class Task(Protocol):
     def behaviour(self) -> Mapping[str, Any]: ...
 
     def initial_state(self) -> State: ...
+
+
+@runtime_checkable
+class StateCodec(Protocol):
+    """A task whose states are written and read as plain JSON objects: ``state_document(state)``
+    the state as an object of booleans, numbers and names (one key per component of E^k: the
+    puzzle's ``placed`` and ``wrong``, a scenario's ``done`` and its flags);
+    ``state_from(document)`` the state it describes, equal to the one written, a key left out
+    taking its value in the initial state. A document that is not one of the task's states (an
+    unknown key, a value of the wrong type or out of range) is an InvalidStateError naming the
+    key, the value and what was expected."""
+
+    def state_document(self, state: Any) -> dict[str, Any]: ...
+
+    def state_from(self, document: Mapping[str, Any]) -> State: ...
+
+
+def _task_name(task: Any) -> str:
+    return repr(getattr(task, "name", type(task).__name__))
+
+
+def write_state(task: Any, state: State) -> dict[str, Any]:
+    """``state`` of ``task`` as a plain JSON object (:class:`StateCodec`)."""
+    if not isinstance(task, StateCodec):
+        raise InvalidStateError(f"task {_task_name(task)} does not write its states as JSON: expected a task with "
+                                "state_document and state_from (hrcopt.core.task.StateCodec)")
+    return task.state_document(state)
+
+
+def read_state(task: Any, document: Any) -> State:
+    """The state of ``task`` that the JSON object ``document`` describes (:class:`StateCodec`):
+    an InvalidStateError names what is wrong with it."""
+    if not isinstance(task, StateCodec):
+        raise InvalidStateError(f"task {_task_name(task)} does not read states from JSON: expected a task with "
+                                "state_document and state_from (hrcopt.core.task.StateCodec); leave the state out")
+    if not isinstance(document, Mapping) or not all(isinstance(k, str) for k in document):
+        raise InvalidStateError(f"a state of task {_task_name(task)} is a JSON object with names as keys, got {shown(document)}")
+    return task.state_from(document)
+
+
+def shown(value: Any, limit: int = 60) -> str:
+    """``value`` as JSON writes it (``true``, ``"x"``, ``[1, 2]``), cut after ``limit`` characters."""
+    try:
+        text = json.dumps(value, allow_nan=False)
+    except (TypeError, ValueError):
+        text = repr(value)
+    return text if len(text) <= limit else text[:limit] + "..."
+
+
+def state_values(document: Mapping[str, Any], defaults: Mapping[str, Any], what: str) -> dict[str, Any]:
+    """The values of ``document``, a state of ``what`` (its task's name) whose keys are those of
+    ``defaults`` (key -> its value in the initial state, used when the key is left out)."""
+    unknown = [k for k in document if k not in defaults]
+    if unknown:
+        raise InvalidStateError(f"unknown key {shown(unknown[0])} in a state of {what}; expected {', '.join(defaults)}")
+    return {k: document.get(k, default) for k, default in defaults.items()}
+
+
+def state_integer(value: Any, key: str, low: int, high: int) -> int:
+    """The integer ``value`` of a state's ``key``, in ``low..high``."""
+    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+        raise InvalidStateError(f"{key} must be an integer in {low}..{high}, got {shown(value)}")
+    return int(value)
+
+
+def state_flag(value: Any, key: str) -> bool:
+    """The boolean ``value`` of a state's ``key``."""
+    if not isinstance(value, bool):
+        raise InvalidStateError(f"{key} must be true or false, got {shown(value)}")
+    return value
+
+
+def state_number(value: Any, key: str, low: float = -math.inf, high: float = math.inf) -> float:
+    """The finite number ``value`` of a state's ``key``, in [``low``, ``high``]."""
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or not low <= value <= high:
+        bounds = "a finite number" if math.isinf(low) and math.isinf(high) else f"a number in [{low:g}, {high:g}]"
+        raise InvalidStateError(f"{key} must be {bounds}, got {shown(value)}")
+    return float(value)
 
 
 @dataclass(frozen=True)

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import copy
 import itertools
+import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
@@ -37,8 +38,9 @@ import numpy as np
 
 from hrcopt.core.agents import Agent
 from hrcopt.core.decision import DecisionFunction, Solution
+from hrcopt.core.task import state_flag, state_integer, state_values
 from hrcopt.core.utility import Iteration, MetricSet, Order
-from hrcopt.errors import HrcoptError, InvalidGameError, ScenarioError
+from hrcopt.errors import HrcoptError, InvalidGameError, InvalidStateError, ScenarioError
 from hrcopt.scenario.rules import ActionEffect, Condition, NO_EFFECT, StateTest, TableConstraint, Term
 
 #: The task is complete when every unit is done (unless the file says otherwise).
@@ -151,12 +153,39 @@ class ScenarioTask:
 
     def state(self, done: int = 0, flags: Sequence[str] = ()) -> ScenarioState:
         """The state with ``done`` units done and these flags set (checked)."""
-        if isinstance(done, bool) or not isinstance(done, (int, np.integer)) or not 0 <= int(done) <= self.units:
-            raise InvalidGameError(f"done must be an integer in 0..{self.units}, got {done!r}")
+        done = state_integer(int(done) if isinstance(done, np.integer) else done, "done", 0, self.units)
         unknown = [f for f in flags if f not in self.spec.flags]
         if unknown:
-            raise InvalidGameError(f"unknown flag {unknown[0]!r}; the task's flags are {', '.join(self.spec.flags) or 'none'}")
-        return ScenarioState(self, int(done), frozenset(flags))
+            raise InvalidStateError(f"unknown flag {unknown[0]!r}; the task's flags are {', '.join(self.spec.flags) or 'none'}")
+        return ScenarioState(self, done, frozenset(flags))
+
+    def state_document(self, state: ScenarioState) -> dict[str, Any]:
+        """The state as plain JSON (:class:`~hrcopt.core.task.StateCodec`): the units done and
+        every flag, ``{"done": 1, "tool_ready": true, "misaligned": false}``."""
+        return state.describe()
+
+    def state_from(self, document: Mapping[str, Any]) -> ScenarioState:
+        """The state a JSON object describes: ``done`` in 0..units and each flag of
+        ``[task] flags`` true or false (a key left out: 0 done, the flag not set), one that legal
+        play reaches at an iteration's start or at the end (:attr:`reachable`)."""
+        values = state_values(document, {"done": 0, **{f: False for f in self.spec.flags}}, f"task {self.name!r}")
+        flags = frozenset(f for f in self.spec.flags if state_flag(values[f], f))
+        state = ScenarioState(self, state_integer(values["done"], "done", 0, self.units), flags)
+        if state not in self.reachable:
+            known = sorted(self.reachable, key=lambda s: (s.complete, sorted(s.flags), s.done))
+            examples = ", ".join(json.dumps(s.describe()) for s in known[:4])
+            raise InvalidStateError(f"state {json.dumps(state.describe())} of task {self.name!r} is not reached by legal "
+                                    f"play from its first state (at an iteration's start or at the end); expected one of "
+                                    f"its {len(known)} reachable states, e.g. {examples}")
+        return state
+
+    @cached_property
+    def reachable(self) -> frozenset[ScenarioState]:
+        """The states legal play reaches from the first one, at an iteration's start (those of
+        :attr:`table`) or at the end (the complete ones)."""
+        table = self.table
+        ends = (table.turns[n].state for n in table.leaves if table.next_state[n] == table.done)
+        return frozenset((*table.states, *ends))
 
     @cached_property
     def _iteration(self) -> Iteration:

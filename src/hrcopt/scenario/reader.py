@@ -324,6 +324,8 @@ def _parse(document: Any, source: str) -> Scenario:
     flags = tuple(r.names(r.table(raw_task, "task").get("flags", []), "task.flags", "a flag name")) if raw_task is not None else ()
     if len(flags) > MAX_FLAGS:
         raise r.fail("task.flags", f"at most {MAX_FLAGS} flags", flags)
+    if "done" in flags:  # a state is written {"done": units done, <flag>: true/false, ...}
+        raise r.fail(join("task.flags", flags.index("done")), "a flag name other than done (the state's units done)", "done")
     constraint = _constraint(r, agents, raw_agents, flags, multi_turn=raw_task is not None)
     task_spec = _task(r, raw_task, agents, flags) if raw_task is not None else None
     behaviour = _behaviour(r, doc, agents)

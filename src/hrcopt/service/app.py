@@ -36,7 +36,8 @@ from fastapi.security import APIKeyHeader, HTTPAuthorizationCredentials, HTTPBea
 from fastapi.staticfiles import StaticFiles
 from pydantic_core import to_json
 
-from hrcopt.errors import HrcoptError, InvalidGameError
+from hrcopt.core.task import read_state
+from hrcopt.errors import HrcoptError
 from hrcopt.humans import ActionDistribution
 from hrcopt.metrics import get_metric_set
 from hrcopt.service.asgi import MAX_BODY_BYTES, BodyLimit, DecisionCache, SecurityHeaders
@@ -291,11 +292,7 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
         if human_model is not None and human_model.human not in humans and any(
                 a.name == human_model.human and tuple(a.action_names) == human_model.actions for a in task.agents):
             humans[human_model.human] = ActionDistribution(human_model.probabilities)
-        state = None
-        if body.state is not None:
-            if not hasattr(task, "state_from"):
-                raise InvalidGameError(f"task {body.task!r} cannot read a state from a request; leave state out")
-            state = task.state_from(body.state)
+        state = None if body.state is None else read_state(task, body.state)
         d = decide_action(task, metrics, body.given, humans, state)
         doc = {"task": body.task, "metrics": metrics.name, "agent": d.agent, "action": d.action, "given": dict(body.given),
                "utilities": d.utilities, "alternatives": list(d.alternatives), "quantities": d.quantities}

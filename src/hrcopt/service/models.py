@@ -38,6 +38,8 @@ class ErrorOut(BaseModel):
 
 # -- the robot's decision ---------------------------------------------------------------------
 JSONValue = Annotated[float | int | str | bool | list[float] | list[str] | None, Field()]
+StateValue = Annotated[bool | int | Annotated[float, Field(allow_inf_nan=False)] | Name,
+                       Field(description="a key's value: true/false, a number or a name")]
 
 
 class DecideIn(BaseModel):
@@ -45,6 +47,9 @@ class DecideIn(BaseModel):
         {"task": "assembly", "parameters": {"human_times": [20, 0, 20], "robot_times": [60, 20, 60]}, "metrics": "C2",
          "given": {"human": "g"}},
         {"metrics": "C3", "given": {"human": "g"}, "humans": {"human": {"g": 0.8, "w": 0.1, "b": 0.1}}},
+        {"metrics": "C1", "given": {"human": "b"}, "state": {"placed": 2, "wrong": False}},
+        {"task": "handover", "metrics": "fast", "given": {"worker": "fasten"},
+         "state": {"done": 1, "tool_ready": True, "misaligned": False}},
     ]})
     task: Name = Field("assembly", description="a registered task: assembly (Sec. 5), assembly-team, a scenario file's "
                                                "(hrcopt serve --scenario FILE) or a user's")
@@ -57,9 +62,13 @@ class DecideIn(BaseModel):
         description="the actions played so far in the iteration, by agent, e.g. {\"human\": \"g\"}: the robot acts next")
     humans: Annotated[dict[Name, Annotated[dict[Name, Probability], Field(max_length=64)]], Field(max_length=16)] | None = Field(
         None, description="the humans' action probabilities, e.g. {\"human\": {\"g\": 0.8, \"w\": 0.1, \"b\": 0.1}} (Sec. 5.4.1)")
-    state: Annotated[dict[Name, int | bool | list[Name]], Field(max_length=16)] | None = Field(
-        None, description="the task's state at the iteration's start (assembly: {\"placed\": 1, \"wrong\": false}); "
-                          "default: the initial state")
+    state: Annotated[dict[Name, StateValue], Field(max_length=16)] | None = Field(
+        None, description="the task's state at the iteration's start as the task writes it (hrcopt.core.write_state), "
+                          "a key left out taking its initial value; assembly: {\"placed\": 1, \"wrong\": false} (cubes "
+                          "correctly placed, 0..cubes, and below cubes with a wrong cube on the board); a scenario file's "
+                          "task: {\"done\": 1, \"tool_ready\": true} (units done, 0..units, and each flag of [task] "
+                          "true or false); gutter: ball_position (m), ball_velocity (m/s), tremor (the human's draw). "
+                          "Default: the initial state")
 
 
 class DecideOut(BaseModel):

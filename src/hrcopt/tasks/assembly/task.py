@@ -27,8 +27,9 @@ from typing import Any
 
 from hrcopt.core.agents import Agent
 from hrcopt.core.memo import BoundedCache
+from hrcopt.core.task import state_flag, state_integer, state_values
 from hrcopt.core.utility import Iteration, MetricSet
-from hrcopt.errors import InvalidGameError, UnknownActionError, UnknownNameError
+from hrcopt.errors import InvalidGameError, InvalidStateError, UnknownActionError, UnknownNameError
 from hrcopt.tasks.assembly.rules import AssemblyConstraint, Durations, parse_durations
 
 CORRECTIONS = ("immediate", "deferred")
@@ -163,21 +164,23 @@ class AssemblyTask:
 
     def board(self, placed: int, wrong: bool = False) -> Board:
         """The state with ``placed`` cubes correctly placed (and a wrong cube or not)."""
-        if not isinstance(placed, int) or not 0 <= placed <= self.cubes - int(bool(wrong)):
-            raise InvalidGameError(f"placed must be in 0..{self.cubes - int(bool(wrong))} for this puzzle, got {placed!r}")
-        return Board(self, placed, bool(wrong))
+        return Board(self, state_integer(placed, "placed", 0, self.cubes - int(bool(wrong))), bool(wrong))
+
+    def state_document(self, board: Board) -> dict[str, Any]:
+        """The board as plain JSON (:class:`~hrcopt.core.task.StateCodec`): ``{"placed": 1, "wrong": false}``."""
+        return {"placed": board.placed, "wrong": board.wrong}
 
     def state_from(self, document: Mapping[str, Any]) -> Board:
-        """The state a JSON document describes: ``{"placed": 1, "wrong": false}``."""
-        unknown = sorted(set(document) - {"placed", "wrong"})
-        if unknown:
-            raise InvalidGameError(f"an assembly state has the keys placed and wrong; got {', '.join(unknown)}")
-        placed, wrong = document.get("placed", 0), document.get("wrong", False)
-        if not isinstance(wrong, bool):
-            raise InvalidGameError(f"wrong must be true or false, got {wrong!r}")
-        if isinstance(placed, bool) or not isinstance(placed, int):
-            raise InvalidGameError(f"placed must be an integer, got {placed!r}")
-        return self.board(placed, wrong)
+        """The board a JSON object describes, ``{"placed": 1, "wrong": false}`` (a key left out:
+        0 placed, no wrong cube): placed in 0..N, and below N with a wrong cube on the board
+        (it takes one of the N places); with ``correction="immediate"`` no wrong cube (the robot
+        removes it in the iteration it is placed: no iteration starts with one)."""
+        values = state_values(document, {"placed": 0, "wrong": False}, f"task {self.name!r}")
+        wrong = state_flag(values["wrong"], "wrong")
+        if wrong and self.correction == "immediate":
+            raise InvalidStateError('wrong must be false with correction "immediate": the robot removes a wrong cube in the '
+                                    'iteration it is placed, so no iteration starts with one (got true)')
+        return Board(self, state_integer(values["placed"], "placed", 0, self.cubes - int(wrong)), wrong)
 
     def with_cubes(self, cubes: int) -> AssemblyTask:
         from dataclasses import replace

@@ -39,8 +39,8 @@ import numpy as np
 from hrcopt.core import Action, ActionProfile, Agent, Iteration, MetricSet
 from hrcopt.core.checker import check_metric_set
 from hrcopt.core.records import IterationRecord
-from hrcopt.core.task import Chooser, Turn, by_agent, play_iteration
-from hrcopt.errors import InvalidGameError, UnknownActionError
+from hrcopt.core.task import Chooser, Turn, by_agent, play_iteration, state_number, state_values
+from hrcopt.errors import InvalidGameError, InvalidStateError, UnknownActionError
 from hrcopt.tasks.gutter._checks import count, generator, number
 from hrcopt.tasks.gutter.physics import Grip, GutterPhysics, scalars
 from hrcopt.tasks.gutter.rules import (
@@ -294,6 +294,26 @@ class GutterTask:
             tremor = HumanTremor(generator(tremor, "tremor"))
         h = self.physics.half_length
         return GutterState(self, number(position, "ball position (m)", -h, h), number(velocity, "ball velocity (m/s)"), tremor)
+
+    def state_document(self, state: GutterState) -> dict[str, float]:
+        """A state at an iteration's start as plain JSON (:class:`~hrcopt.core.task.StateCodec`):
+        the ball's position C_b (m) and velocity (m/s) and the human's tremor draw z_k of the
+        iteration, ``{"ball_position": -0.4, "ball_velocity": 0.0, "tremor": 0.31}``. The
+        index k and the earlier draws are not part of it: the state read back plays the same
+        iteration (the same observation, the same human angle)."""
+        if state.human_move is not None:
+            raise InvalidStateError("a gutter state is written at an iteration's start, before the human's move")
+        return {"ball_position": state.ball_position, "ball_velocity": state.ball_velocity, "tremor": state.tremor[state.step]}
+
+    def state_from(self, document: Mapping[str, object]) -> GutterState:
+        """The state a JSON object describes (see :meth:`state_document`; a key left out: the
+        start position, at rest, no tremor)."""
+        values = state_values(document, {"ball_position": self.start_position, "ball_velocity": 0.0, "tremor": 0.0},
+                              f"task {self.name!r}")
+        h = self.physics.half_length
+        return GutterState(self, state_number(values["ball_position"], "ball_position", -h, h),
+                           state_number(values["ball_velocity"], "ball_velocity"),
+                           HumanTremor(draws=(state_number(values["tremor"], "tremor"),)))
 
     # -- the dynamics
 
