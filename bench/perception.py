@@ -52,7 +52,7 @@ def main(argv: list[str] | None = None) -> int:
     import cv2
 
     from hrcopt.robot.board import BoardLayout
-    from hrcopt.robot.camera import Noise, SyntheticCamera
+    from hrcopt.robot.synthetic import Noise, SyntheticCamera
     from hrcopt.robot.perception import Perceiver, PuzzleState
     from hrcopt.study.puzzles import load_puzzles
 

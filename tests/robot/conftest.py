@@ -8,7 +8,7 @@ import pytest
 pytest.importorskip("cv2", reason="the robot's side needs OpenCV: pip install -e '.[robot]'")
 
 from hrcopt.robot.board import BoardLayout  # noqa: E402
-from hrcopt.robot.camera import SyntheticCamera  # noqa: E402
+from hrcopt.robot.synthetic import SyntheticCamera  # noqa: E402
 from hrcopt.study.puzzles import load_puzzles  # noqa: E402
 
 PUZZLES = load_puzzles()

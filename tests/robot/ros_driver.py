@@ -39,7 +39,7 @@ def main() -> int:
         from sensor_msgs.msg import Image
 
         from hrcopt.robot.board import BoardLayout
-        from hrcopt.robot.camera import Noise, SyntheticCamera
+        from hrcopt.robot.synthetic import Noise, SyntheticCamera
         from hrcopt.robot.loop import scripted_session
         from hrcopt.robot.perception import PuzzleState
         from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore, load_puzzles

@@ -9,7 +9,7 @@ import io
 import numpy as np
 import pytest
 
-from hrcopt.robot.camera import CameraPose, Noise
+from hrcopt.robot.synthetic import Noise
 from hrcopt.robot.loop import ConsoleRobot, RobotLoop, RobotLoopError, run_session, scripted_move, scripted_session
 from hrcopt.robot.perception import Perceiver, PuzzleState
 from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore

@@ -12,7 +12,7 @@ import pytest
 
 qi = pytest.importorskip("qi", reason="the Nao backend needs qi (NAOqi's Python bindings): pip install -e '.[robot]'")
 
-from hrcopt.robot.camera import Noise  # noqa: E402
+from hrcopt.robot.synthetic import Noise  # noqa: E402
 from hrcopt.robot.loop import RobotLoop, run_session, scripted_session  # noqa: E402
 from hrcopt.robot.nao import (FRAME_ROBOT, BoardInRobot, NaoCamera, NaoError, NaoRobot, connect, parse_address,  # noqa: E402
                               parse_board_in_robot)

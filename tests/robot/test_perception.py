@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from hrcopt.robot.camera import NO_NOISE, CameraPose, CubePlacement, Noise
+from hrcopt.robot.synthetic import NO_NOISE, CameraPose, CubePlacement, Noise
 from hrcopt.robot.perception import (CameraCalibration, PerceptionError, Perceiver, PuzzleState, focal_from_homography,
                                      identify_action)
 

@@ -79,9 +79,10 @@ def board_render(
     import cv2
     import numpy as np
 
-    from hrcopt.robot.camera import NO_NOISE, Noise, SyntheticCamera
+    from hrcopt.robot.files import write_json
     from hrcopt.robot.loop import scripted_session
-    from hrcopt.robot.perception import PuzzleState, write_json_atomically
+    from hrcopt.robot.perception import PuzzleState
+    from hrcopt.robot.synthetic import NO_NOISE, Noise, SyntheticCamera
     from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore
 
     if noise not in ("realistic", "none"):
@@ -111,7 +112,7 @@ def board_render(
             raise HrcoptError(f"cannot write {str(path)!r}")
         truths.append({"image": path.name, **truth.state.as_dict()})
         typer.echo(f"{path}  {truth.state.describe()}")
-    write_json_atomically(out / "truth.json", truths)
+    write_json(out / "truth.json", truths)
 
 
 @app.command()
@@ -125,7 +126,8 @@ def perceive(
     puzzles: Path | None = typer.Option(None, "--puzzles", help=PUZZLES_HELP),
 ) -> None:
     """The puzzle's state in one image: which cube is in which slot, off the board, not seen, unsure."""
-    from hrcopt.robot.perception import Perceiver, PuzzleState, identify_action, read_image, read_json
+    from hrcopt.robot.files import read_image, read_json
+    from hrcopt.robot.perception import Perceiver, PuzzleState, identify_action
 
     layout, _ = _layout(puzzle, puzzles)
     picture = read_image(image)

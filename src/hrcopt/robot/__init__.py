@@ -5,7 +5,9 @@ says that it passes, or speaks and points at the cube to move.
 
 * :mod:`hrcopt.robot.board`: the printed board and cube stickers (one data file per puzzle);
 * :mod:`hrcopt.robot.perception`: from an image to the puzzle state, and the human's action;
-* :mod:`hrcopt.robot.camera`: image sources and a synthetic camera that renders a state;
+* :mod:`hrcopt.robot.files`: images and the JSON documents (states, calibrations) read and written;
+* :mod:`hrcopt.robot.camera`: image sources (a folder of images, an OpenCV device);
+* :mod:`hrcopt.robot.synthetic`: a synthetic camera that renders a state, with its truth;
 * :mod:`hrcopt.robot.loop`: the turn loop of Fig. S1, recorded in the study database;
 * :mod:`hrcopt.robot.ros_node`: the ``hrcopt-ros`` node (ROS 1);
 * :mod:`hrcopt.robot.nao`: a Nao robot through NAOqi (``qi``).

@@ -26,9 +26,10 @@ import numpy as np
 from hrcopt.errors import HrcoptError
 from hrcopt.robot.board import BoardLayout
 from hrcopt.robot.camera import Camera
-from hrcopt.robot.perception import HumanAction, Perceiver, PuzzleState, identify_action
+from hrcopt.robot.perception import Perceiver, PuzzleState, identify_action
 from hrcopt.study.puzzles import Puzzle, PuzzleBoard
 from hrcopt.study.session import Study
+from hrcopt.tasks.assembly.moves import HumanAction
 
 #: how often the robot says its instruction again before it gives up on a session
 MAX_REMINDERS = 3

@@ -1,5 +1,6 @@
 """Perception (Supplementary Sec. 2, Fig. S1): from one camera image to the state of the puzzle,
-and from two successive states to the human's action of the iteration (Eq. 10).
+and from two successive states to the human's action of the iteration (Eq. 10, by the puzzle's
+move rules, :mod:`hrcopt.tasks.assembly.moves`).
 
 The robot's camera sees the ArUco markers (Garrido-Jurado et al., 2014; OpenCV's
 ``cv2.aruco.ArucoDetector`` with ``DICT_4X4_50``). The board markers 0-3
@@ -20,15 +21,12 @@ size does not fit a cube's top, too few board markers. A cube whose marker is no
 :func:`identify_action` compares two states: ``g`` (a cube placed where the solution puts it),
 ``w`` (nothing changed), ``b`` (a cube placed where it does not belong), or ``illegal`` (two
 cubes placed, a cube removed or moved by the human...) or ``unsure`` (a state that is not
-exact).
+exact). Images and state files are read by :mod:`hrcopt.robot.files`.
 """
 
 from __future__ import annotations
 
-import json
 import math
-import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,7 +35,9 @@ import numpy as np
 
 from hrcopt.errors import HrcoptError
 from hrcopt.robot.board import BOARD_MARKER_IDS, BoardLayout, aruco_dictionary
+from hrcopt.robot.files import PerceptionError, read_json, write_json
 from hrcopt.study.puzzles import Puzzle, PuzzleBoard
+from hrcopt.tasks.assembly.moves import HumanAction, identify_move
 
 #: fewest board markers that define the board plane
 MIN_BOARD_MARKERS = 3
@@ -48,10 +48,6 @@ MAX_BOARD_REPROJECTION_PX = 3.0
 MARKER_SIZE_TOLERANCE = 0.2
 #: the focal length (in image widths) assumed when the board's view does not determine it
 DEFAULT_FOCAL_WIDTHS = 0.85
-
-
-class PerceptionError(HrcoptError):
-    """An image or a state file that cannot be used (unreadable, wrong puzzle, not exact...)."""
 
 
 # -- camera calibration ----------------------------------------------------------------------
@@ -84,7 +80,7 @@ class CameraCalibration:
                 "image_size": list(self.image_size), "rms_px": self.rms_px}
 
     def save(self, path: str | Path) -> Path:
-        return write_json_atomically(path, self.as_dict())
+        return write_json(path, self.as_dict())
 
     @classmethod
     def load(cls, path: str | Path) -> CameraCalibration:
@@ -96,37 +92,6 @@ class CameraCalibration:
             if isinstance(exc, HrcoptError):
                 raise PerceptionError(f"{path}: {exc}") from None
             raise PerceptionError(f"{path}: a calibration file needs camera_matrix (3 x 3), dist_coeffs and image_size ({exc})") from None
-
-
-def write_json_atomically(path: str | Path, document: object) -> Path:
-    """Write ``document`` as JSON: to a temporary file beside ``path``, then renamed (no
-    half-written file)."""
-    path = Path(path)
-    if not path.parent.is_dir():
-        raise PerceptionError(f"the directory of {str(path)!r} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(document, fh, indent=2, allow_nan=False)
-            fh.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
-
-
-def read_json(path: str | Path, what: str) -> dict:
-    try:
-        with open(path) as fh:
-            doc = json.load(fh)
-    except OSError as exc:
-        raise PerceptionError(f"cannot read {what} {str(path)!r}: {exc.strerror}") from None
-    except json.JSONDecodeError as exc:
-        raise PerceptionError(f"{what} {str(path)!r} is not valid JSON: {exc}") from None
-    if not isinstance(doc, dict):
-        raise PerceptionError(f"{what} {str(path)!r} must hold a JSON object, got {type(doc).__name__}")
-    return doc
 
 
 # -- states --------------------------------------------------------------------------------------
@@ -238,26 +203,11 @@ class PuzzleState:
 
 
 # -- the human's action ---------------------------------------------------------------------------
-@dataclass(frozen=True)
-class HumanAction:
-    """The human's action of an iteration as perceived: ``action`` is ``g``, ``w`` or ``b``
-    (Eq. 10), or ``illegal`` (``reason`` says why) or ``unsure`` (a state that is not exact)."""
-
-    action: str
-    cube: str | None = None
-    slot: str | None = None
-    reason: str = ""
-
-    @property
-    def legal(self) -> bool:
-        return self.action in ("g", "w", "b")
-
-
 def identify_action(previous: PuzzleState | PuzzleBoard | Mapping[str, str], current: PuzzleState, puzzle: Puzzle) -> HumanAction:
-    """The human's action between two states of ``puzzle`` (Eq. 10): nothing changed, ``w``;
-    one free cube placed in an empty slot, ``g`` if the slot is its solution (Sec. 5.1.3) else
-    ``b``; anything else is ``illegal`` (the human only places cubes: removing, moving or
-    placing two is not a move of the game); a state that is not exact gives ``unsure``."""
+    """The human's action between two states of ``puzzle`` (Eq. 10), by the puzzle's move rules
+    (:func:`hrcopt.tasks.assembly.moves.identify_move`): nothing changed, ``w``; one free cube
+    placed in an empty slot, ``g`` if the slot is its solution (Sec. 5.1.3) else ``b``; anything
+    else is ``illegal``; a state that is not exact gives ``unsure``."""
     if isinstance(previous, PuzzleState):
         if not previous.exact:
             return HumanAction("unsure", reason=f"the previous state is not exact ({previous.describe()})")
@@ -270,20 +220,7 @@ def identify_action(previous: PuzzleState | PuzzleBoard | Mapping[str, str], cur
         raise PerceptionError(f"the state is of puzzle {current.puzzle_id!r}, not {puzzle.id!r}")
     if not current.exact:
         return HumanAction("unsure", reason=current.describe())
-    after = current.by_slot
-    removed = [(s, c) for s, c in before.items() if after.get(s) != c]
-    added = [(s, c) for s, c in after.items() if before.get(s) != c]
-    if not removed and not added:
-        return HumanAction("w")
-    if removed:
-        moved = {c: s for s, c in added}
-        what = "; ".join(f"cube {c} was moved from slot {s} to slot {moved[c]}" if c in moved else f"cube {c} was taken off slot {s}"
-                         for s, c in removed)
-        return HumanAction("illegal", reason=f"{what} (the human only places a free cube)")
-    if len(added) > 1:
-        return HumanAction("illegal", reason=f"{len(added)} cubes were placed ({', '.join(f'{c} in {s}' for s, c in added)}); a turn places one")
-    slot, cube = added[0]
-    return HumanAction("g" if puzzle.cube(cube).slot == slot else "b", cube, slot)
+    return identify_move({c.name: c.slot for c in puzzle.cubes}, puzzle.slots, before, current.by_slot)
 
 
 # -- geometry ---------------------------------------------------------------------------------
@@ -505,19 +442,6 @@ class Perceiver:
         return CubeSighting(cube, marker_id, x, y, "ambiguous", slot, distance,
                             f"on the board at ({x:.0f}, {y:.0f}) mm but in no slot" if layout.on_working_area(x, y)
                             else f"at the edge of the board at ({x:.0f}, {y:.0f}) mm")
-
-
-def read_image(path: str | Path) -> np.ndarray:
-    """An image file as a BGR array (OpenCV reads PNG, JPEG, ...)."""
-    import cv2
-
-    path = Path(path)
-    if not path.is_file():
-        raise PerceptionError(f"no image file {str(path)!r}")
-    image = cv2.imread(str(path), cv2.IMREAD_COLOR)
-    if image is None:
-        raise PerceptionError(f"{str(path)!r} is not an image OpenCV can read (PNG, JPEG, ...)")
-    return image
 
 
 def calibrate_camera(images: Sequence[np.ndarray], layout: BoardLayout) -> CameraCalibration:

@@ -25,16 +25,13 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-from hrcopt.errors import HrcoptError, ScenarioError
+from hrcopt.errors import ScenarioError
 from hrcopt.study.colours import check_colour
 from hrcopt.tasks.assembly import AssemblyTask, Board
+from hrcopt.tasks.assembly.moves import InvalidMoveError, placement
 
 PUZZLE_KINDS = ("training", "study")
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,31}$")
-
-
-class InvalidMoveError(HrcoptError):
-    """A move that the board does not allow (an unknown or placed cube, a full or unknown slot)."""
 
 
 @dataclass(frozen=True)
@@ -218,8 +215,9 @@ class PuzzleBoard:
         return Board(task, self.placed, bool(self.wrong))
 
     def classify(self, cube: str | None, slot: str | None) -> str:
-        """The human action of Eq. 10 for a move: ``w`` without a cube, ``g`` for the cube's
-        solution slot, ``b`` otherwise. An impossible move raises :class:`InvalidMoveError`."""
+        """The human action of Eq. 10 for a move: ``w`` without a cube, else the move rule of
+        :func:`hrcopt.tasks.assembly.moves.placement` (``g`` for the cube's solution slot, ``b``
+        otherwise). An impossible move raises :class:`InvalidMoveError`."""
         if cube is None and slot is None:
             return "w"
         if cube is None or slot is None:
@@ -227,11 +225,7 @@ class PuzzleBoard:
         self.puzzle.cube(cube)
         if slot not in self.puzzle.slots:
             raise InvalidMoveError(f"unknown slot {slot!r} in {self.puzzle.id}; expected one of {', '.join(self.puzzle.slots)}")
-        if cube not in self.free_cubes:
-            raise InvalidMoveError(f"cube {cube!r} is already on the board; free cubes: {', '.join(self.free_cubes) or 'none'}")
-        if slot not in self.empty_slots:
-            raise InvalidMoveError(f"slot {slot!r} is taken; empty slots: {', '.join(self.empty_slots) or 'none'}")
-        return "g" if self.is_right(slot, cube) else "b"
+        return placement({c.name: c.slot for c in self.puzzle.cubes}, self.puzzle.slots, self.by_slot, cube, slot)
 
     def place(self, cube: str, slot: str) -> PuzzleBoard:
         self.classify(cube, slot)
