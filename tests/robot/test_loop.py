@@ -1,17 +1,23 @@
-"""The robot's turn of Fig. S1 over rendered images, recorded in the study database: Table 3's
-session b, g, g of puzzle two takes 140 s under C2 and 160 s under C1; an illegal move, an
-unclear image and an instruction not carried out are handled without recording anything false."""
+"""The robot's turn of Fig. S1, recorded in the study database. Over rendered images of the
+puzzle: Table 3's session b, g, g of puzzle two takes 140 s under C2 and 160 s under C1; an
+illegal move, an unclear image and an instruction not carried out are handled without recording
+anything false. From JSON lines: the shipped handover task played to its end, each of the
+cobot's answers the framework's robot's (d_{M,S}, Eq. 6) in the state it was in."""
 
 from __future__ import annotations
 
 import io
+import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from hrcopt.robot.synthetic import Noise
-from hrcopt.robot.loop import ConsoleRobot, RobotLoop, RobotLoopError, run_session, scripted_move, scripted_session
+from hrcopt.robot.loop import ConsoleRobot, RobotLoop, RobotLoopError, scripted_move, scripted_session
 from hrcopt.robot.perception import Perceiver, PuzzleState
+from hrcopt.core.task import Turn
+from hrcopt.robot.sources import BoardCamera, JsonSource
 from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore
 from hrcopt.study.analysis import compare_session
 
@@ -58,8 +64,9 @@ def _boards(actions, case="C2", puzzle="puzzle-2"):
 def _run(layouts, camera, case="C2", puzzle="puzzle-2"):
     study, sid = _session(case, puzzle)
     out = io.StringIO()
-    loop = RobotLoop(study, sid, Perceiver(layouts[puzzle]), ConsoleRobot(out))
-    decisions = run_session(loop, camera, lambda limit: True, turn_limit_s=20, pause=lambda s: None)
+    loop = RobotLoop(study, sid, BoardCamera(camera, Perceiver(layouts[puzzle]), lambda limit: True, pause=lambda s: None),
+                     ConsoleRobot(out))
+    decisions = loop.run()
     return study, sid, decisions, out.getvalue()
 
 
@@ -133,7 +140,8 @@ def test_the_scripted_human_refuses_a_move_the_board_does_not_allow():
 def test_the_loop_refuses_a_perceiver_of_another_board(layouts):
     study, sid = _session()
     with pytest.raises(RobotLoopError, match="the perceiver's board is 'puzzle-1'"):
-        RobotLoop(study, sid, Perceiver(layouts["puzzle-1"]), ConsoleRobot(io.StringIO()))
+        RobotLoop(study, sid, BoardCamera(FrameList(None, []), Perceiver(layouts["puzzle-1"]), lambda limit: True),
+                  ConsoleRobot(io.StringIO()))
 
 
 def test_the_human_clock_starts_when_the_robots_turn_is_over():
@@ -153,3 +161,119 @@ def test_the_human_clock_starts_when_the_robots_turn_is_over():
     clock[0] = 1070.0                      # the human moves 10 s later: within the 20 s
     turn = study.play_turn(sid, "orange", "A").turn
     assert not turn["timed_out"] and turn["human_duration_s"] == 10.0
+
+
+# -- a task without a camera: the shipped handover line, from JSON lines -----------------------------
+HANDOVER = Path(__file__).resolve().parents[2] / "docs" / "examples" / "handover.toml"
+#: the worker fastens, drops a part, fastens (given as the state seen after it), lets the turn
+#: run out, and the cobot's help completes the line
+WORKER = ['{"action": "fasten"}', '{"action": "drop"}', '{"state": {"done": 2, "tool_ready": false, "misaligned": false}}',
+          '{"timed_out": true}']
+
+
+def _task_session(metrics="fast"):
+    from hrcopt.scenario import load_scenario
+    from hrcopt.study.plays import TaskSetting
+
+    scenario = load_scenario(HANDOVER)
+    study = Study(StudyStore(":memory:"), PUZZLES)
+    setting = TaskSetting(scenario.name, metrics)
+    sid = study.create_participant(StudySettings(setting, robot_delay_s=0.0), sessions=1)["sessions"][0]["id"]
+    return scenario, study, sid
+
+
+def _play_lines(lines, metrics="fast"):
+    scenario, study, sid = _task_session(metrics)
+    out = io.StringIO()
+    decisions = RobotLoop(study, sid, JsonSource(io.StringIO("\n".join(lines) + "\n"), "worker.jsonl"), ConsoleRobot(out)).run()
+    return scenario, study, sid, decisions, out.getvalue()
+
+
+@pytest.mark.parametrize("metrics", ["fast", "shared", "plain"])
+def test_the_handover_task_is_played_from_json_lines_and_the_cobot_decides_as_the_framework_robot(metrics):
+    """Every recorded answer is d_{M,S} (Eq. 6) of the scenario's robot under the metric set in
+    the state the turn started from; the accounted time of a turn is the two actions' durations."""
+    worker = ["fasten", "drop", "fasten", None, "fasten", "fasten", "fasten"]  # None: the turn ran out
+    lines = [json.dumps({"action": a} if a else {"timed_out": True}) for a in worker]
+    scenario, study, sid, decisions, said = _play_lines(lines, metrics)
+    task, robot = scenario.task, scenario.robot(metrics)
+    durations = {(a.name, x.name): x.duration for a in scenario.agents for x in a.actions}
+    state = task.initial_state()
+    turns = study.store.turns(sid)
+    assert [t["human_action"] for t in turns] == [a or "wait" for a in worker[:len(turns)]]
+    assert [bool(t["timed_out"]) for t in turns] == [a is None for a in worker[:len(turns)]]
+    for decision, turn in zip(decisions, turns, strict=True):
+        played = Turn.begin(state).play(decision.human_action)
+        assert decision.robot_action == (None if played.over else robot.action(played))
+        if decision.robot_action is not None:
+            assert decision.iteration_time_s == durations["worker", decision.human_action] + durations["cobot", decision.robot_action]
+            played = played.play(decision.robot_action)
+        else:
+            assert decision.iteration_time_s == durations["worker", decision.human_action]
+        state = played.state
+        assert decision.state == task.state_document(state) == json.loads(turn["state_after"])
+    assert state.complete and decisions[-1].complete and study.state(sid)["status"] == "finished"
+    assert study.state(sid)["task_time_s"] == sum(d.iteration_time_s for d in decisions)
+    assert said.splitlines()[-1] == "robot says: The task is complete."
+
+
+def test_under_fast_the_slower_cobot_yields_fixes_a_drop_and_helps_after_a_wait():
+    """Eq. 13 (faster-agent-yields): the cobot (25 s) yields to the faster worker (10 s), may
+    only fix a dropped part (15 s), and fastens when the worker waits: 10 + 25 + 10 + 25 s."""
+    _, study, sid, decisions, said = _play_lines(WORKER)
+    assert [d.robot_action for d in decisions] == ["wait", "fix", "wait", "help"]
+    assert [d.iteration_time_s for d in decisions] == [10, 25, 10, 25] and study.state(sid)["task_time_s"] == 70
+    assert "robot says: I realign the dropped part." in said and "robot says: I fasten the next part." in said
+
+
+def test_a_line_the_task_cannot_use_is_said_not_recorded_and_the_loop_reads_on():
+    lines = ['{"action": "fix"}', '{"state": {"done": 3}}', *WORKER]
+    _, study, sid, decisions, said = _play_lines(lines)
+    assert "robot says: That is not a legal move now: 'fix'; possible: fasten, wait, drop." in said
+    assert ('robot says: That state is not what any of your actions gives now (fasten gives {"done": 1, "tool_ready": false, '
+            '"misaligned": false}; wait gives {"done": 0, ') in said
+    assert [t["human_action"] for t in study.store.turns(sid)] == ["fasten", "drop", "fasten", "wait"]
+
+
+def test_lines_that_run_out_or_are_not_json_objects_stop_the_loop_and_the_session_stays_open():
+    with pytest.raises(RobotLoopError, match=r"worker.jsonl ended after line 2; session S-\w+ stays open"):
+        _play_lines(WORKER[:2])
+    with pytest.raises(RobotLoopError, match=r"worker.jsonl line 2: expected a JSON object, got 'fasten'"):
+        _play_lines([WORKER[0], "fasten"])
+    with pytest.raises(RobotLoopError, match=r"line 1: unknown key 'cubes'; expected action, state, cube, slot, timed_out"):
+        _play_lines(['{"cubes": 1}'])
+    with pytest.raises(RobotLoopError, match=r"line 1: a turn of task 'handover' gives the human's action or the state after it, "
+                                             r"got action, state"):
+        _play_lines(['{"action": "wait", "state": {"done": 0}}'])
+    with pytest.raises(RobotLoopError, match=r"line 1: unknown key 'parts' in a state of task 'handover'; expected done, "
+                                             r"tool_ready, misaligned"):
+        _play_lines(['{"state": {"parts": 1}}'])
+    with pytest.raises(RobotLoopError, match=r"line 1: tool_ready must be true or false in a state of task 'handover', got 1"):
+        _play_lines(['{"state": {"tool_ready": 1}}'])
+    scenario, study, sid = _task_session()
+    with pytest.raises(RobotLoopError):
+        RobotLoop(study, sid, JsonSource(io.StringIO(WORKER[0] + "\n"), "w"), ConsoleRobot(io.StringIO())).run()
+    assert study.state(sid)["status"] == "active" and len(study.store.turns(sid)) == 1
+    # the session resumes where it stopped, from the next lines
+    RobotLoop(study, sid, JsonSource(io.StringIO("\n".join(WORKER[1:])), "w"), ConsoleRobot(io.StringIO())).run()
+    assert study.state(sid)["status"] == "finished" and len(study.store.turns(sid)) == 4
+
+
+def test_json_lines_play_the_puzzle_too_table_3_under_c2():
+    """A puzzle session from JSON moves (a cube and a slot): Table 3's b, g, g; a move the board
+    does not allow (a taken slot) is said, not recorded."""
+    study, sid = _session()
+    out = io.StringIO()
+    lines = ['{"cube": "orange", "slot": "B"}', '{"cube": "orange", "slot": "A"}', '{"cube": "blue", "slot": "A"}',
+             '{"cube": "blue", "slot": "B"}']
+    decisions = RobotLoop(study, sid, JsonSource(io.StringIO("\n".join(lines)), "moves"), ConsoleRobot(out)).run()
+    assert [(d.human_action, d.robot_action) for d in decisions] == [("b", "c"), ("g", "w"), ("g", None)]
+    assert study.state(sid)["task_time_s"] == 140
+    assert "robot says: That is not a legal move: slot 'A' is taken; empty slots: B." in out.getvalue()
+
+
+def test_a_camera_cannot_watch_a_task_without_a_board(layouts):
+    _, study, sid = _task_session()
+    with pytest.raises(RobotLoopError, match="plays task 'handover', which has no board for a camera to see"):
+        RobotLoop(study, sid, BoardCamera(FrameList(None, []), Perceiver(layouts["puzzle-2"]), lambda limit: True),
+                  ConsoleRobot(io.StringIO()))

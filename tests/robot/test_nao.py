@@ -13,10 +13,11 @@ import pytest
 qi = pytest.importorskip("qi", reason="the Nao backend needs qi (NAOqi's Python bindings): pip install -e '.[robot]'")
 
 from hrcopt.robot.synthetic import Noise  # noqa: E402
-from hrcopt.robot.loop import RobotLoop, run_session, scripted_session  # noqa: E402
+from hrcopt.robot.loop import RobotLoop, scripted_session  # noqa: E402
 from hrcopt.robot.nao import (FRAME_ROBOT, BoardInRobot, NaoCamera, NaoError, NaoRobot, connect, parse_address,  # noqa: E402
                               parse_board_in_robot)
 from hrcopt.robot.perception import Perceiver, PuzzleState  # noqa: E402
+from hrcopt.robot.sources import BoardCamera  # noqa: E402
 from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore  # noqa: E402
 from tests.conftest import run_cli  # noqa: E402
 
@@ -101,9 +102,9 @@ def test_the_loop_speaks_and_points_through_naoqi(nao, layouts):
     study = Study(StudyStore(":memory:"), PUZZLES)
     sid = study.create_participant(StudySettings(RobotSetting.build("C1"), robot_delay_s=0.0), ["puzzle-2"])["sessions"][0]["id"]
     camera = NaoCamera(session)
-    loop = RobotLoop(study, sid, Perceiver(layouts["puzzle-2"]), NaoRobot(session, board))
-    decisions = run_session(loop, camera, lambda limit: True, turn_limit_s=20, pause=lambda s: None)
-    camera.close()
+    source = BoardCamera(camera, Perceiver(layouts["puzzle-2"]), lambda limit: True, pause=lambda s: None)
+    decisions = RobotLoop(study, sid, source, NaoRobot(session, board)).run()
+    source.close()
     session.close()
     assert [(d.human_action, d.robot_action) for d in decisions] == [("b", "c"), ("g", "g")]
     assert study.state(sid)["task_time_s"] == 160  # Table 3, C1

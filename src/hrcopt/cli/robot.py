@@ -185,8 +185,15 @@ def _wait_for_enter(limit: float) -> bool:
 @robot_app.command("run")
 def robot_run(
     robot: str = typer.Option("console", "--robot", help="console (print what the robot would do) or nao://HOST:9559."),
-    camera: str = typer.Option(..., "--camera", help="images:DIR (one image per capture, name order), opencv:DEVICE, ros:TOPIC, "
-                                                     "or nao (the Nao's top camera)."),
+    camera: str | None = typer.Option(None, "--camera", help="The puzzle's board through a camera: images:DIR (one image per "
+                                                             "capture, name order), opencv:DEVICE, ros:TOPIC, or nao (the Nao's "
+                                                             "top camera)."),
+    source: str | None = typer.Option(None, "--source", help="What the human did, as JSON lines: json:FILE, or json:- (stdin, "
+                                                             "typed): {\"action\": NAME}, {\"state\": {...}} (a task), "
+                                                             "{\"cube\": C, \"slot\": S} (the puzzle), {\"timed_out\": true}."),
+    scenario: Path | None = typer.Option(None, "--scenario", help="A scenario file with a [task] table: the session plays its task "
+                                                                  "(with --source)."),
+    metrics: str | None = typer.Option(None, "--metrics", help="The robot's metric set for --scenario (default: the file's)."),
     puzzle: str = typer.Option("puzzle-2", "--puzzle", help="The puzzle on the board."),
     case: str = typer.Option("C2", "--case", help=CASE_HELP),
     i1: float | None = typer.Option(None, "--i1", help=I1_HELP + " For C3."),
@@ -206,19 +213,36 @@ def robot_run(
     as_json: bool = typer.Option(False, "--json", help="Print each decision as one JSON line (the robot's words go to stderr)."),
     puzzles: Path | None = typer.Option(None, "--puzzles", help=PUZZLES_HELP),
 ) -> None:
-    """Play a session with a robot: perceive each turn, decide, speak and point; every turn is recorded."""
-    from hrcopt.report.study import table3_markdown
-    from hrcopt.robot.loop import ConsoleRobot, RobotLoop, run_session
-    from hrcopt.robot.perception import Perceiver
-    from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore
-    from hrcopt.study.analysis import compare_session
+    """Play a session with a robot: learn what the human did (a camera on the puzzle's board, or JSON lines), decide, speak
+    and point; every turn is recorded."""
+    import time
 
+    from hrcopt.robot.loop import ConsoleRobot, RobotLoop
+    from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore
+    from hrcopt.study.plays import PuzzlePlay, TaskSetting
+
+    if (camera is None) == (source is None):
+        raise HrcoptError("give either --camera (the puzzle's board) or --source json:FILE (what the human did), not both"
+                          if camera is not None else "give --camera (the puzzle's board) or --source json:FILE (what the human did)")
+    if source is not None and not source.startswith("json:"):
+        raise HrcoptError(f"--source must be json:FILE or json:- (stdin), got {source!r}")
+    if scenario is not None and source is None:
+        raise HrcoptError("--scenario plays a task without a camera: give what the human did with --source json:FILE")
+    if metrics is not None and scenario is None:
+        raise HrcoptError("--metrics chooses the metric set of a --scenario's task; the puzzle's robot takes --case")
     if turn_end not in ("auto", "enter", "limit", "now"):
         raise HrcoptError(f"--turn-end must be auto, enter, limit or now, got {turn_end!r}")
-    offline = camera.startswith("images:")
+    offline = camera is None or camera.startswith("images:")
     if turn_end == "auto":
         turn_end = "now" if offline else "enter"
-    layout, found = _layout(puzzle, puzzles)
+    task_name = None
+    if scenario is not None:
+        from hrcopt.scenario import load_scenario
+
+        loaded = load_scenario(scenario)
+        if not loaded.multi_turn:
+            raise HrcoptError(f"{scenario}: the robot loop plays a task over iterations: expected a [task] table")
+        task_name, metrics = loaded.name, metrics or loaded.metrics
     nao_session = None
     if robot == "console":
         agent = ConsoleRobot(sys.stderr if as_json else None)
@@ -229,44 +253,72 @@ def robot_run(
         agent = NaoRobot(nao_session, parse_board_in_robot(board_in_robot))
     else:
         raise HrcoptError(f"--robot must be console or nao://HOST:PORT, got {robot!r}")
-    source = _open_camera(camera, nao_session)
+    if source is not None:
+        from hrcopt.robot.sources import JsonSource
+
+        seen = JsonSource.open(source[len("json:"):])
+    else:
+        images = _open_camera(camera, nao_session)  # type: ignore[arg-type]
+    _, found = _layout(puzzle, puzzles)
     if session is not None and not db.is_file():
         raise HrcoptError(f"no study database at {str(db)!r} to resume session {session} from")
     study = Study(StudyStore(str(db)), found)
-    if session is None:
-        setting = RobotSetting.build(case, human_time, robot_time, i1, i2)
-        participant = study.create_participant(StudySettings(setting, turn_limit, 0.0), [puzzle])
+    if session is None and task_name is not None:
+        participant = study.create_participant(StudySettings(TaskSetting(task_name, metrics), turn_limit, 0.0), sessions=1)
         session = participant["sessions"][0]["id"]
-    else:
-        layout, _ = _layout(study.session_row(session)["puzzle_id"], puzzles)
-    loop = RobotLoop(study, session, Perceiver(layout, _calibration(calibration)), agent)
-    limit = study.session_row(session)["turn_limit_s"]
-    import time
+    elif session is None:
+        setting = RobotSetting.build(case, human_time, robot_time, i1, i2)
+        session = study.create_participant(StudySettings(setting, turn_limit, 0.0), [puzzle])["sessions"][0]["id"]
+    row = study.session_row(session)
+    if source is None:
+        from hrcopt.robot.board import BoardLayout
+        from hrcopt.robot.perception import Perceiver
+        from hrcopt.robot.sources import BoardCamera
 
-    waits = {"now": lambda _limit: True, "enter": _wait_for_enter, "limit": lambda limit: time.sleep(limit) or False}
-    if not as_json:
-        typer.echo(f"session {session} of {db}: {layout.puzzle.name} ({layout.puzzle.size} cubes), case "
-                   f"{study.session_row(session)['case_name']}")
-
-    def show(decision) -> None:
-        if as_json:
-            typer.echo(json.dumps(decision.as_dict(), allow_nan=False))
-            return
-        move = "pass" if decision.human_action == "w" else f"{decision.human_cube} in {decision.human_slot}"
-        robot_part = f"robot {decision.robot_action}" if decision.robot_action else "complete"
-        typer.echo(f"turn {decision.turn}: human {decision.human_action} ({move}) -> {robot_part}; "
-                   f"iteration {decision.iteration_time_s:g} s, task {decision.task_time_s:g} s")
-
+        waits = {"now": lambda _limit: True, "enter": _wait_for_enter, "limit": lambda limit: time.sleep(limit) or False}
+        if not isinstance(study.play_of(row), PuzzlePlay):
+            raise HrcoptError(f"session {session} plays task {row['task']!r}, which has no board for a camera: give --source json:FILE")
+        layout = BoardLayout.from_puzzle(study.puzzle_of(row))
+        seen = BoardCamera(images, Perceiver(layout, _calibration(calibration)), waits[turn_end],
+                           pause=(lambda _s: None) if offline else time.sleep)
     try:
-        run_session(loop, source, waits[turn_end], turn_limit_s=limit, pause=(lambda _s: None) if offline else time.sleep,
-                    on_decision=show)
+        loop = RobotLoop(study, session, seen, agent)
+        play = loop.play
+        task = play.puzzle if isinstance(play, PuzzlePlay) else None
+        if not as_json:
+            what = f"{task.name} ({task.size} cubes)" if task is not None else f"task {play.name}"
+            typer.echo(f"session {session} of {db}: {what}, {'case' if task is not None else 'metric set'} {row['case_name']}")
+
+        def show(decision) -> None:
+            if as_json:
+                typer.echo(json.dumps(decision.as_dict(), allow_nan=False))
+                return
+            if task is not None:
+                move = "pass" if decision.human_action == "w" else f"{decision.human_cube} in {decision.human_slot}"
+                human = f"human {decision.human_action} ({move})"
+            else:
+                human = f"{play.human.name} {decision.human_action}"
+            robot_part = (f"robot {decision.robot_action}" if task is not None else f"{play.robot.name} {decision.robot_action}") \
+                if decision.robot_action else "complete"
+            typer.echo(f"turn {decision.turn}: {human} -> {robot_part}; "
+                       f"iteration {decision.iteration_time_s:g} s, task {decision.task_time_s:g} s")
+
+        loop.run(on_decision=show)
     finally:
-        source.close()
+        seen.close()
         agent.close()
-    row, turns = study.store.session(session), study.store.turns(session)
-    if not as_json:
-        typer.echo(f"\nPuzzle complete in {len(turns)} turns, task time {study.state(session)['task_time_s']:g} s.\n")
-        typer.echo(table3_markdown(compare_session(row, turns)))
+    if as_json:
+        return
+    turns = study.store.turns(session)
+    total = study.state(session)["task_time_s"]
+    if task is None:
+        typer.echo(f"\nTask complete in {len(turns)} turns, task time {total:g} s.")
+        return
+    from hrcopt.report.study import table3_markdown
+    from hrcopt.study.analysis import compare_session
+
+    typer.echo(f"\nPuzzle complete in {len(turns)} turns, task time {total:g} s.\n")
+    typer.echo(table3_markdown(compare_session(study.store.session(session), turns)))
 
 
 @robot_app.command("calibrate")

@@ -1,45 +1,37 @@
-"""The robot's turn (Supplementary Sec. 2, Fig. S1), recorded in the study database.
+"""The robot's turn (Supplementary Sec. 2, Fig. S1) for a study session of any task, recorded in
+the study database.
 
-"First, the participant finishes their turn. Then, it is the turn of the robot": perception
-(the camera's image gives the puzzle's state and the human's action, :mod:`hrcopt.robot.perception`),
-the decision (d_{M,S} on the case's utilities, Eq. 6 and 12: the study's own turn,
-:meth:`hrcopt.study.Study.play_turn`, which records it), and the robot's action: it says that it
-passes (A_{r,w}) or speaks and points at the cube to move (A_{r,c}, A_{r,g}; Nao did not move
-the cubes itself, Sec. 5.3.1: the human carries out the instruction, and the robot looks
-until the board shows it done).
+"First, the participant finishes their turn. Then, it is the turn of the robot": the loop learns
+what the human did from a *source* (:mod:`hrcopt.robot.sources`: the puzzle's board through a
+camera and the ArUco perceiver, or JSON lines giving the human's action or the task's state for
+a task without a camera); the study records the turn with the robot's decision (d_{M,S} on the
+session's metric set, Eq. 6 and 12: :meth:`hrcopt.study.Study.play_turn`, the one decision path
+of the web study too); and the robot carries it out through a backend (:class:`Robot`: the
+console, a Nao, the ROS node's topics): it says what it does, and on the puzzle it points at
+the cube to move (A_{r,c}, A_{r,g}; Nao did not move the cubes itself, Sec. 5.3.1: the human
+carries out the instruction, and the camera looks until the board shows it done).
 
-:class:`RobotLoop` holds the steps, for an event-driven caller (the ROS node);
-:func:`run_session` drives them with a camera and a way to learn when the human's turn ends
-(``hrcopt robot run``). Every turn lands in the same tables, in the same schema, as the web
-sessions, so ``hrcopt study export`` and ``hrcopt study report`` (Table 3, Figure 5) work on it.
+:class:`RobotLoop` holds the steps, and :meth:`RobotLoop.run` plays the session to its end
+(``hrcopt robot run``, the ROS node). Every turn lands in the same tables, in the same schema,
+as the web sessions, so ``hrcopt study export`` (and, for the puzzle, ``hrcopt study report``:
+Table 3, Figure 5) work on it.
 """
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Protocol, TextIO
-
-import numpy as np
+from typing import Any, Protocol, TextIO
 
 from hrcopt.errors import HrcoptError
-from hrcopt.robot.board import BoardLayout
-from hrcopt.robot.camera import Camera
-from hrcopt.robot.perception import Perceiver, PuzzleState, identify_action
-from hrcopt.study.puzzles import Puzzle, PuzzleBoard
+from hrcopt.study.plays import PuzzlePlay
+from hrcopt.study.puzzles import PuzzleBoard
 from hrcopt.study.session import Study
-from hrcopt.tasks.assembly.moves import HumanAction
-
-#: how often the robot says its instruction again before it gives up on a session
-MAX_REMINDERS = 3
-#: captures of one moment before the robot says it cannot see the board
-MAX_RETAKES = 5
 
 
 class RobotLoopError(HrcoptError):
-    """The loop cannot go on (the board does not match, images ran out...); the session stays
-    open and resumes later."""
+    """The loop cannot go on (the board does not match, the images or the lines ran out...); the
+    session stays open and resumes later."""
 
 
 @dataclass(frozen=True)
@@ -53,26 +45,41 @@ class PointTarget:
 
 
 @dataclass(frozen=True)
+class Move:
+    """What the human did in a turn, as the study records it: the puzzle's ``cube`` and ``slot``
+    (neither: a pass), or a task's ``action``; ``timed_out``: the turn was left to the clock
+    (the study records the pass, or the task's timeout action)."""
+
+    cube: str | None = None
+    slot: str | None = None
+    action: str | None = None
+    timed_out: bool = False
+
+
+@dataclass(frozen=True)
 class Decision:
-    """One iteration as the robot plays it: the human's perceived action, the robot's action
-    (Eq. 11), the cube and slot it names, what it says, where it points, and the accounted
-    times of Table 3."""
+    """One iteration as the robot plays it: the human's action (Eq. 10 on the puzzle, with its
+    cube and slot), the robot's action (Eq. 11; None: the human completed the task), the cube
+    and slot it names on the puzzle, what it says, where it points, the accounted times of
+    Table 3, the utilities of its actions (Eq. 12) and, for a task, its ``state`` after the
+    turn (units done and flags, as the task writes it)."""
 
     session_id: str
     turn: int
     human_action: str
-    human_cube: str | None
-    human_slot: str | None
     timed_out: bool
     robot_action: str | None
-    robot_cube: str | None
-    robot_slot: str | None
     says: str
+    human_cube: str | None = None
+    human_slot: str | None = None
+    robot_cube: str | None = None
+    robot_slot: str | None = None
     point_at: tuple[PointTarget, ...] = ()
     iteration_time_s: float = 0.0
     task_time_s: float = 0.0
     complete: bool = False
     utilities: dict | None = None
+    state: dict | None = None
 
     def as_dict(self) -> dict:
         return {"session": self.session_id, "turn": self.turn, "human_action": self.human_action, "human_cube": self.human_cube,
@@ -81,7 +88,7 @@ class Decision:
                 "point_at": [{"what": p.what, "x_mm": round(p.x_mm, 1), "y_mm": round(p.y_mm, 1), "z_mm": round(p.z_mm, 1)}
                              for p in self.point_at],
                 "iteration_time_s": self.iteration_time_s, "task_time_s": self.task_time_s, "complete": self.complete,
-                "utilities": self.utilities}
+                "utilities": self.utilities, "state": self.state}
 
 
 class Robot(Protocol):
@@ -114,44 +121,62 @@ class ConsoleRobot:
         pass
 
 
-@dataclass(frozen=True)
-class TurnOutcome:
-    """What one end of a human turn gave: ``kind`` is ``played`` (``decision`` recorded),
-    ``unsure`` (capture again), or ``illegal`` (``human.reason``; nothing recorded)."""
+class Source(Protocol):
+    """Where the loop learns what the human did (:mod:`hrcopt.robot.sources`)."""
 
-    kind: str
-    state: PuzzleState
-    human: HumanAction | None = None
-    decision: Decision | None = None
+    def check(self, loop: RobotLoop) -> None:
+        """Refuse (RobotLoopError) a session this source cannot see."""
+
+    def begin(self, loop: RobotLoop) -> None:
+        """Before the first turn (the camera: the board shows the session's position)."""
+
+    def next_move(self, loop: RobotLoop) -> Move:
+        """The human's move at the end of their turn: a move the study can record (a source
+        says what it cannot use, and waits for the next); RobotLoopError when it can give none."""
+
+    def targets(self, turn: dict) -> tuple[PointTarget, ...]:
+        """Where the robot points for the recorded ``turn`` (none without a board)."""
+
+    def after(self, loop: RobotLoop, decision: Decision) -> None:
+        """The robot has acted (the camera: look until its instruction is carried out)."""
+
+    def close(self) -> None: ...
 
 
 @dataclass
 class RobotLoop:
-    """The steps of the robot's turn over one study session (Fig. S1)."""
+    """The steps of the robot's turn over one study session (Fig. S1): ``source`` says what the
+    human did, the study records the turn and decides, ``robot`` carries it out."""
 
     study: Study
     session_id: str
-    perceiver: Perceiver
+    source: Source
     robot: Robot
     decisions: list[Decision] = field(default_factory=list)
 
     def __post_init__(self) -> None:
-        row = self.study.session_row(self.session_id)
-        self.puzzle: Puzzle = self.study.puzzle_of(row)
-        if self.perceiver.layout.puzzle.id != self.puzzle.id:
-            raise RobotLoopError(f"the perceiver's board is {self.perceiver.layout.puzzle.id!r}, the session's puzzle {self.puzzle.id!r}")
-        self.layout: BoardLayout = self.perceiver.layout
+        self.source.check(self)
 
     # -- what the session says ----------------------------------------------------------------
     @property
-    def expected(self) -> PuzzleBoard:
-        """The board as the study has it: after the last human move and the robot's instruction."""
-        state = self.study.state(self.session_id)
-        return PuzzleBoard.from_positions(self.puzzle, [(p["slot"], p["cube"]) for p in state["board"]["positions"]])
+    def play(self) -> Any:
+        """What the session plays (:mod:`hrcopt.study.plays`): the puzzle, or a task."""
+        return self.study.play_of(self.study.session_row(self.session_id))
+
+    @property
+    def position(self) -> Any:
+        """The position as the study has it (after the last human move and the robot's answer):
+        the puzzle's board, or the task's state."""
+        row = self.study.session_row(self.session_id)
+        return self.study.play_of(row).position(row)
 
     @property
     def finished(self) -> bool:
         return self.study.session_row(self.session_id)["status"] == "finished"
+
+    @property
+    def turn_limit_s(self) -> float:
+        return float(self.study.session_row(self.session_id)["turn_limit_s"])
 
     def start(self) -> None:
         """Start (or resume) the session in the study."""
@@ -161,109 +186,44 @@ class RobotLoop:
         """The robot's turn is over: the human's clock starts now."""
         self.study.begin_turn(self.session_id)
 
-    def shows_expected(self, image: np.ndarray) -> tuple[bool, PuzzleState]:
-        """Whether the image shows the board as the study has it (the robot's instruction
-        carried out, or the board as it was before an illegal move)."""
-        state = self.perceiver.perceive(image)
-        return state.exact and state.by_slot == self.expected.by_slot, state
-
     # -- the robot's turn ------------------------------------------------------------------------
-    def end_of_human_turn(self, image: np.ndarray, timed_out: bool = False) -> TurnOutcome:
-        """Perceive the board, identify the human's action (Eq. 10), and, when it is a move of
-        the game, record the turn with the robot's decision and carry it out."""
-        state = self.perceiver.perceive(image)
-        if not state.exact:
-            return TurnOutcome("unsure", state)
-        human = identify_action(self.expected, state, self.puzzle)
-        if not human.legal:
-            return TurnOutcome(human.action, state, human)
-        result = self.study.play_turn(self.session_id, human.cube, human.slot, timeout=timed_out and human.action == "w")
-        decision = self._decision(result.turn, result.state, state)
+    def play_move(self, move: Move) -> Decision:
+        """Record the human's ``move`` with the robot's decision (the study's turn), and carry
+        the decision out."""
+        result = self.study.play_turn(self.session_id, move.cube, move.slot, action=move.action, timeout=move.timed_out)
+        turn, session = result.turn, result.state
+        complete = session["status"] == "finished"
+        play = self.play
+        says = turn["robot_says"] if turn["robot_action"] is not None else self.complete_sentence(play)
+        state = None if isinstance(play, PuzzlePlay) else play.record(play.position(self.study.session_row(self.session_id)))["state"]
+        decision = Decision(self.session_id, turn["k"], turn["human_action"], turn["timed_out"], turn["robot_action"], says,
+                            turn["cube"], turn["slot"], turn["robot_cube"], turn["robot_slot"], self.source.targets(turn),
+                            turn["iteration_time_s"], session["task_time_s"], complete, turn["utilities"], state)
         self.decisions.append(decision)
         self.robot.act(decision)
-        return TurnOutcome("played", state, human, decision)
+        return decision
 
-    def _decision(self, turn: dict, session: dict, seen: PuzzleState) -> Decision:
-        complete = session["status"] == "finished"
-        says = turn["robot_says"] if turn["robot_action"] is not None else "The puzzle is complete."
-        points: list[PointTarget] = []
-        if turn["robot_cube"] is not None:
-            cube, slot = turn["robot_cube"], turn["robot_slot"]
-            sighting = next((s for s in seen.sightings if s.cube == cube), None)
-            if turn["robot_action"] == "g" and sighting is not None:
-                points.append(PointTarget(f"cube {cube}", sighting.x_mm, sighting.y_mm, self.layout.cube_mm))
-            x, y = self.layout.slots[slot]
-            points.append(PointTarget(f"slot {slot}", x, y, self.layout.cube_mm if turn["robot_action"] == "c" else 0.0))
-        return Decision(self.session_id, turn["k"], turn["human_action"], turn["cube"], turn["slot"], turn["timed_out"],
-                        turn["robot_action"], turn["robot_cube"], turn["robot_slot"], says, tuple(points),
-                        turn["iteration_time_s"], session["task_time_s"], complete, turn["utilities"])
+    @staticmethod
+    def complete_sentence(play: Any) -> str:
+        return "The puzzle is complete." if isinstance(play, PuzzlePlay) else "The task is complete."
 
-    def illegal_notice(self, human: HumanAction) -> str:
-        board = self.expected
-        placed = ", ".join(f"{c} in {s}" for s, c in board.positions) or "no cube on the board"
-        return f"That is not a legal move: {human.reason}. Please put the board back as it was: {placed}."
-
-
-def run_session(loop: RobotLoop, camera: Camera, wait_for_turn_end: Callable[[float], bool], *, turn_limit_s: float,
-                pause: Callable[[float], None] = time.sleep, recapture_s: float = 0.5, instruction_wait_s: float = 5.0,
-                on_decision: Callable[[Decision], None] | None = None) -> list[Decision]:
-    """Play the session to its end: check that the board shows the session's state; then each
-    iteration, wait for the human's turn to end (``wait_for_turn_end(limit)`` returns False
-    when the limit ran out: the 20 s turn of Sec. 5.3.1), perceive, decide, act, and after an
-    instruction look until the board shows it carried out (reminding up to ``MAX_REMINDERS``
-    times). Returns the decisions; a session that cannot go on raises :class:`RobotLoopError`
-    and stays open."""
-    loop.start()
-    _wait_until_expected(loop, camera, pause, recapture_s, "Please set up the board: {board}.", instruction_wait_s)
-    while not loop.finished:
-        loop.begin_human_turn()
-        timed_out = not wait_for_turn_end(turn_limit_s)
-        outcome = None
-        for _ in range(MAX_RETAKES):
-            outcome = loop.end_of_human_turn(camera.capture(), timed_out)
-            if outcome.kind != "unsure":
-                break
-            pause(recapture_s)
-        assert outcome is not None
-        if outcome.kind == "unsure":
-            loop.robot.say("I cannot see the board well. Please keep the cubes in view and your hands off the board.")
-            raise RobotLoopError(f"session {loop.session_id}: after {MAX_RETAKES} images the board is still unclear "
-                                 f"({outcome.state.describe()}); the session stays open")
-        if outcome.kind == "illegal":
-            loop.robot.say(loop.illegal_notice(outcome.human))  # type: ignore[arg-type]
-            _wait_until_expected(loop, camera, pause, recapture_s, "Please put the board back as it was: {board}.", instruction_wait_s)
-            continue
-        decision = outcome.decision
-        assert decision is not None
-        if on_decision is not None:
-            on_decision(decision)
-        if decision.robot_action in ("g", "c") and decision.robot_cube is not None:
-            pause(instruction_wait_s)
-            _wait_until_expected(loop, camera, pause, recapture_s, decision.says, instruction_wait_s)
-            if decision.complete:
-                loop.robot.say("The puzzle is complete.")
-    return loop.decisions
-
-
-def _wait_until_expected(loop: RobotLoop, camera: Camera, pause, recapture_s: float, sentence: str, instruction_wait_s: float) -> None:
-    """Capture until the board shows the study's state; say ``sentence`` again each time it
-    does not (``{board}`` is the expected board), at most ``MAX_REMINDERS`` times."""
-    for reminder in range(MAX_REMINDERS + 1):
-        for _ in range(MAX_RETAKES):
-            ok, state = loop.shows_expected(camera.capture())
-            if ok:
-                return
-            if state.exact:
-                break
-            pause(recapture_s)
-        if reminder == MAX_REMINDERS:
-            break
-        placed = ", ".join(f"{c} in {s}" for s, c in loop.expected.positions) or "no cube on the board"
-        loop.robot.say(sentence.format(board=placed))
-        pause(instruction_wait_s)
-    raise RobotLoopError(f"session {loop.session_id}: the board shows {state.describe()}, expected "
-                         f"{', '.join(f'{c} in {s}' for s, c in loop.expected.positions) or 'no cube on the board'}; "
-                         "the session stays open")
+    def run(self, on_decision: Callable[[Decision], None] | None = None) -> list[Decision]:
+        """Play the session to its end: the source's first look; then each iteration the
+        human's clock starts, the source gives the human's move, the study records it with the
+        robot's decision, the robot acts, and the source looks at what follows (on the puzzle,
+        until the robot's instruction is carried out). Returns the decisions; a session that
+        cannot go on raises :class:`RobotLoopError` and stays open."""
+        self.start()
+        self.source.begin(self)
+        while not self.finished:
+            self.begin_human_turn()
+            decision = self.play_move(self.source.next_move(self))
+            if on_decision is not None:
+                on_decision(decision)
+            self.source.after(self, decision)
+            if decision.complete and decision.robot_action is not None:
+                self.robot.say(self.complete_sentence(self.play))
+        return self.decisions
 
 
 # -- a scripted human, for tests, demos and the benchmark ------------------------------------------------

@@ -175,8 +175,9 @@ def main(argv: list[str] | None = None) -> int:
     from std_msgs.msg import Empty, String
 
     from hrcopt.robot.board import BoardLayout
-    from hrcopt.robot.loop import RobotLoop, run_session
+    from hrcopt.robot.loop import RobotLoop
     from hrcopt.robot.perception import CameraCalibration, Perceiver
+    from hrcopt.robot.sources import BoardCamera
     from hrcopt.errors import UnknownNameError
     from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore, load_puzzles
     from hrcopt.tasks import task_names
@@ -210,7 +211,6 @@ def main(argv: list[str] | None = None) -> int:
         camera = RosCamera(str(get("~image_topic", "camera/image_raw")), init_node=False)
         ended = threading.Event()
         rospy.Subscriber("~turn_end", Empty, lambda _msg: ended.set(), queue_size=1)
-        loop = RobotLoop(study, session, perceiver, RosRobot(say, decisions))
 
         def wait_for_turn_end(limit: float) -> bool:
             ended.clear()
@@ -224,8 +224,9 @@ def main(argv: list[str] | None = None) -> int:
             turns.publish(String(data=json.dumps(dict(turn), default=str, allow_nan=False)))
 
         rospy.loginfo("hrcopt: session %s, puzzle %s, case %s", session, layout.puzzle.id, row["case_name"])
-        run_session(loop, camera, wait_for_turn_end, turn_limit_s=row["turn_limit_s"], on_decision=log,
-                    instruction_wait_s=float(get("~instruction_wait", 1.0)), recapture_s=0.2)
+        board = BoardCamera(camera, perceiver, wait_for_turn_end, instruction_wait_s=float(get("~instruction_wait", 1.0)),
+                            recapture_s=0.2)
+        RobotLoop(study, session, board, RosRobot(say, decisions)).run(on_decision=log)
         status.publish(String(data="complete"))
         rospy.loginfo("hrcopt: session %s complete, task time %g s", session, study.state(session)["task_time_s"])
         time.sleep(0.5)  # let the latched messages reach late subscribers

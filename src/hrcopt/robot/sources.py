@@ -1,0 +1,290 @@
+"""Where the robot loop (:mod:`hrcopt.robot.loop`) learns what the human did, at the level a task
+supports:
+
+* :class:`BoardCamera`: the puzzle's board through a camera (Supplementary Sec. 2, Fig. S1):
+  the ArUco perceiver gives the board, the puzzle's move rules the human's action (Eq. 10);
+  the robot points at what it names and looks until its instruction is carried out;
+* :class:`JsonSource`: JSON lines (a file, or typed on stdin) for a task without a camera:
+  each line gives the human's action by name, or the task's state as seen after it (units done
+  and flags, the task's JSON form, :func:`hrcopt.core.task.write_state`), from which the
+  action is found by the task's own dynamics (:func:`actions_giving`).
+
+A move a source cannot use (not a move of the game, a state no action gives) is said by the
+robot and not recorded; the source then waits for the next.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from collections.abc import Callable, Iterator, Mapping
+from pathlib import Path
+from typing import Any, TextIO
+
+from hrcopt.core.task import write_state
+from hrcopt.robot.camera import Camera
+from hrcopt.robot.loop import Decision, Move, PointTarget, RobotLoop, RobotLoopError
+from hrcopt.robot.perception import Perceiver, PuzzleState, identify_action
+from hrcopt.study.plays import PuzzlePlay
+from hrcopt.tasks.assembly.moves import HumanAction, InvalidMoveError
+
+#: how often the robot says its instruction again before it gives up on a session
+MAX_REMINDERS = 3
+#: captures of one moment before the robot says it cannot see the board
+MAX_RETAKES = 5
+#: the keys of a JSON line
+LINE_KEYS = ("action", "state", "cube", "slot", "timed_out")
+
+
+def _placed(board: Any) -> str:
+    return ", ".join(f"{c} in {s}" for s, c in board.positions) or "no cube on the board"
+
+
+class BoardCamera:
+    """The puzzle's board seen by ``camera`` through ``perceiver`` (Fig. S1). The human's turn
+    ends when ``wait_for_turn_end(limit)`` returns (False: the limit ran out, the 20 s turn of
+    Sec. 5.3.1); an unclear image is taken again (``recapture_s`` apart); after an instruction
+    the robot waits ``instruction_wait_s``, then looks until the board shows it carried out,
+    saying it again up to :data:`MAX_REMINDERS` times."""
+
+    def __init__(self, camera: Camera, perceiver: Perceiver, wait_for_turn_end: Callable[[float], bool], *,
+                 pause: Callable[[float], None] = time.sleep, recapture_s: float = 0.5, instruction_wait_s: float = 5.0) -> None:
+        self.camera, self.perceiver, self.wait_for_turn_end = camera, perceiver, wait_for_turn_end
+        self.pause, self.recapture_s, self.instruction_wait_s = pause, recapture_s, instruction_wait_s
+        self.layout = perceiver.layout
+        self.seen: PuzzleState | None = None
+
+    def check(self, loop: RobotLoop) -> None:
+        play = loop.play
+        if not isinstance(play, PuzzlePlay):
+            raise RobotLoopError(f"session {loop.session_id} plays task {play.name!r}, which has no board for a camera to see; "
+                                 "give what the human did as JSON lines (--source json:FILE)")
+        if self.layout.puzzle.id != play.puzzle.id:
+            raise RobotLoopError(f"the perceiver's board is {self.layout.puzzle.id!r}, the session's puzzle {play.puzzle.id!r}")
+
+    def shows_expected(self, loop: RobotLoop, image: Any) -> tuple[bool, PuzzleState]:
+        """Whether the image shows the board as the study has it (the robot's instruction
+        carried out, or the board as it was before an illegal move)."""
+        state = self.perceiver.perceive(image)
+        return state.exact and state.by_slot == loop.position.by_slot, state
+
+    def begin(self, loop: RobotLoop) -> None:
+        self._wait_until_expected(loop, "Please set up the board: {board}.")
+
+    def next_move(self, loop: RobotLoop) -> Move:
+        """Wait for the end of the human's turn, perceive the board (taking it again while it
+        is unclear), and identify the human's action (Eq. 10); a move that is not one of the
+        game is said, the board put back, and the human's turn starts again."""
+        while True:
+            timed_out = not self.wait_for_turn_end(loop.turn_limit_s)
+            state = self.perceiver.perceive(self.camera.capture())
+            for _ in range(MAX_RETAKES - 1):
+                if state.exact:
+                    break
+                self.pause(self.recapture_s)
+                state = self.perceiver.perceive(self.camera.capture())
+            if not state.exact:
+                loop.robot.say("I cannot see the board well. Please keep the cubes in view and your hands off the board.")
+                raise RobotLoopError(f"session {loop.session_id}: after {MAX_RETAKES} images the board is still unclear "
+                                     f"({state.describe()}); the session stays open")
+            human = identify_action(loop.position, state, self.layout.puzzle)
+            if human.legal:
+                self.seen = state
+                return Move(human.cube, human.slot, timed_out=timed_out and human.action == "w")
+            loop.robot.say(self.illegal_notice(loop, human))
+            self._wait_until_expected(loop, "Please put the board back as it was: {board}.")
+            loop.begin_human_turn()
+
+    def illegal_notice(self, loop: RobotLoop, human: HumanAction) -> str:
+        return f"That is not a legal move: {human.reason}. Please put the board back as it was: {_placed(loop.position)}."
+
+    def targets(self, turn: dict) -> tuple[PointTarget, ...]:
+        """The cube to place where the camera saw it (A_{r,g}), then the slot it names, at the
+        cubes' top for a cube to take off (A_{r,c})."""
+        if turn["robot_cube"] is None:
+            return ()
+        cube, slot = turn["robot_cube"], turn["robot_slot"]
+        points: list[PointTarget] = []
+        sighting = next((s for s in self.seen.sightings if s.cube == cube), None) if self.seen is not None else None
+        if turn["robot_action"] == "g" and sighting is not None:
+            points.append(PointTarget(f"cube {cube}", sighting.x_mm, sighting.y_mm, self.layout.cube_mm))
+        x, y = self.layout.slots[slot]
+        points.append(PointTarget(f"slot {slot}", x, y, self.layout.cube_mm if turn["robot_action"] == "c" else 0.0))
+        return tuple(points)
+
+    def after(self, loop: RobotLoop, decision: Decision) -> None:
+        if decision.robot_action in ("g", "c") and decision.robot_cube is not None:
+            self.pause(self.instruction_wait_s)
+            self._wait_until_expected(loop, decision.says)
+
+    def _wait_until_expected(self, loop: RobotLoop, sentence: str) -> None:
+        """Capture until the board shows the study's position; say ``sentence`` again each time
+        it does not (``{board}`` is the expected board), at most ``MAX_REMINDERS`` times."""
+        for reminder in range(MAX_REMINDERS + 1):
+            for _ in range(MAX_RETAKES):
+                ok, state = self.shows_expected(loop, self.camera.capture())
+                if ok:
+                    return
+                if state.exact:
+                    break
+                self.pause(self.recapture_s)
+            if reminder == MAX_REMINDERS:
+                break
+            loop.robot.say(sentence.format(board=_placed(loop.position)))
+            self.pause(self.instruction_wait_s)
+        raise RobotLoopError(f"session {loop.session_id}: the board shows {state.describe()}, expected {_placed(loop.position)}; "
+                             "the session stays open")
+
+    def close(self) -> None:
+        self.camera.close()
+
+
+def _same_kind(expected: Any, value: Any) -> bool:
+    """Whether ``value`` is a JSON value of the kind of ``expected`` (true/false, a number, a name)."""
+    if isinstance(expected, bool) or isinstance(value, bool):
+        return isinstance(expected, bool) and isinstance(value, bool)
+    if isinstance(expected, int | float):
+        return isinstance(value, int | float)
+    return isinstance(value, type(expected))
+
+
+def actions_giving(task: Any, state: Any, agent: int, seen: Mapping[str, Any]) -> tuple[tuple[str, ...], dict[str, dict]]:
+    """The legal actions of ``agent`` in ``state`` whose effect is the state ``seen`` (the task's
+    JSON form, :func:`hrcopt.core.task.write_state`; a key left out has its value in the initial
+    state), found by the task's own dynamics (``State.apply``); and what each legal action gives.
+    A key the task's states do not have, or a value of another type, raises RobotLoopError."""
+    initial = write_state(task, task.initial_state())
+    unknown = [k for k in seen if k not in initial]
+    if unknown:
+        raise RobotLoopError(f"unknown key {unknown[0]!r} in a state of task {task.name!r}; expected {', '.join(initial)}")
+    for key, value in seen.items():
+        if not _same_kind(initial[key], value):
+            kind = "true or false" if isinstance(initial[key], bool) else "a number" if isinstance(initial[key], int | float) else "a name"
+            raise RobotLoopError(f"{key} must be {kind} in a state of task {task.name!r}, got {json.dumps(value)}")
+    wanted = {**initial, **seen}
+    gives = {a: write_state(task, state.apply(agent, a)) for a in state.legal_actions(agent)}
+    return tuple(a for a, doc in gives.items() if doc == wanted), gives
+
+
+class JsonSource:
+    """What the human did, as JSON lines (``--source json:FILE``; ``json:-`` reads stdin, typed
+    at a terminal): each line one object, one human turn:
+
+    * ``{"action": "fasten"}``: the human's action by name (a task);
+    * ``{"state": {"done": 1, "tool_ready": false, "misaligned": false}}``: the task's state as
+      seen after the human's action; the action is the one whose effect it is
+      (:func:`actions_giving`);
+    * ``{"cube": "orange", "slot": "B"}``, ``{}`` (a pass): a move on the puzzle;
+    * ``"timed_out": true`` alone: the turn was left to the clock.
+
+    Blank lines are skipped. A line that is not such an object stops the loop (the session
+    stays open); an action that is not legal now, or a state that no action gives, is said by
+    the robot and not recorded."""
+
+    def __init__(self, stream: TextIO, name: str) -> None:
+        self.stream, self.name = stream, name
+        self.line = 0
+        self._lines: Iterator[str] = iter(stream)
+
+    @classmethod
+    def open(cls, where: str) -> JsonSource:
+        """``-`` (stdin) or a file of JSON lines."""
+        if where == "-":
+            return cls(sys.stdin, "stdin")
+        path = Path(where)
+        try:
+            return cls(path.open(encoding="utf-8"), str(path))
+        except OSError as exc:
+            raise RobotLoopError(f"cannot read the JSON lines {where!r}: {exc.strerror}") from None
+
+    def check(self, loop: RobotLoop) -> None:
+        """Any session: a puzzle's moves or a task's."""
+
+    def begin(self, loop: RobotLoop) -> None:
+        pass
+
+    def _document(self) -> dict | None:
+        """The next line's object (None at the end of the input)."""
+        for raw in self._lines:
+            self.line += 1
+            text = raw.strip()
+            if not text:
+                continue
+            try:
+                doc = json.loads(text)
+            except json.JSONDecodeError as exc:
+                raise RobotLoopError(f"{self.name} line {self.line}: expected a JSON object, got {text[:60]!r} ({exc.msg})") from None
+            if not isinstance(doc, dict):
+                raise RobotLoopError(f"{self.name} line {self.line}: expected a JSON object, got {type(doc).__name__}")
+            unknown = [k for k in doc if k not in LINE_KEYS]
+            if unknown:
+                raise RobotLoopError(f"{self.name} line {self.line}: unknown key {unknown[0]!r}; expected {', '.join(LINE_KEYS)}")
+            return doc
+        return None
+
+    def _move(self, loop: RobotLoop, doc: dict) -> Move | str:
+        """The move a line gives, or what the robot says when it gives none."""
+        where = f"{self.name} line {self.line}"
+        timed_out = doc.get("timed_out", False)
+        if not isinstance(timed_out, bool):
+            raise RobotLoopError(f"{where}: timed_out must be true or false, got {json.dumps(timed_out)}")
+        given = [k for k in ("action", "state", "cube", "slot") if doc.get(k) is not None]
+        if timed_out:
+            if given:
+                raise RobotLoopError(f"{where}: a turn left to the clock gives nothing else, got {', '.join(given)}")
+            return Move(timed_out=True)
+        play = loop.play
+        if isinstance(play, PuzzlePlay):
+            if "action" in given or "state" in given:
+                raise RobotLoopError(f"{where}: a move on the puzzle is a cube and a slot (neither: a pass), got {', '.join(given)}")
+            cube, slot = doc.get("cube"), doc.get("slot")
+            try:
+                loop.position.classify(cube, slot)
+            except InvalidMoveError as exc:
+                return f"That is not a legal move: {exc}."
+            return Move(cube, slot)
+        if "cube" in given or "slot" in given or len(given) != 1:
+            raise RobotLoopError(f"{where}: a turn of task {play.name!r} gives the human's action or the state after it, "
+                                 f"got {', '.join(given) or 'neither'}")
+        state = loop.position
+        legal = play.human_legal(state)
+        if "action" in given:
+            action = doc["action"]
+            if action in legal:
+                return Move(action=action)
+            return f"That is not a legal move now: {action!r}; possible: {', '.join(legal)}."
+        seen = doc["state"]
+        if not isinstance(seen, dict):
+            raise RobotLoopError(f"{where}: state must be a JSON object of the task's units and flags, got {json.dumps(seen)}")
+        try:
+            found, gives = actions_giving(play.task, state, 0, seen)
+        except RobotLoopError as exc:
+            raise RobotLoopError(f"{where}: {exc}") from None
+        if len(found) == 1:
+            return Move(action=found[0])
+        if found:
+            return f"I cannot tell which you did: {' or '.join(found)} all give this state. Please say which."
+        options = "; ".join(f"{a} gives {json.dumps(d)}" for a, d in gives.items())
+        return f"That state is not what any of your actions gives now ({options})."
+
+    def next_move(self, loop: RobotLoop) -> Move:
+        while True:
+            doc = self._document()
+            if doc is None:
+                raise RobotLoopError(f"{self.name} ended after line {self.line}; session {loop.session_id} stays open "
+                                     "(resume it with --session)")
+            move = self._move(loop, doc)
+            if isinstance(move, Move):
+                return move
+            loop.robot.say(move)
+
+    def targets(self, turn: dict) -> tuple[PointTarget, ...]:
+        return ()
+
+    def after(self, loop: RobotLoop, decision: Decision) -> None:
+        pass
+
+    def close(self) -> None:
+        if self.stream is not sys.stdin:
+            self.stream.close()
