@@ -5,7 +5,11 @@ gives Table 3's 140 s under C2 (160 s under C1), and the study's export and repo
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
+import pytest
+
+from hrcopt.cli.main import run_app
 from tests.conftest import run_cli
 
 
@@ -61,3 +65,80 @@ def test_bad_camera_and_robot_specs_are_refused(tmp_path):
     assert bad.returncode == 2 and "--camera must be images:DIR, opencv:DEVICE, ros:TOPIC or nao, got 'webcam'" in bad.stderr
     bad = run_cli("robot", "run", "--camera", f"images:{tmp_path}", "--robot", "pepper", "--db", str(tmp_path / "db.sqlite"))
     assert bad.returncode == 2 and "--robot must be console or nao://HOST:PORT, got 'pepper'" in bad.stderr
+
+
+# -- a task without a camera ---------------------------------------------------------------------------
+HANDOVER = Path(__file__).resolve().parents[2] / "docs" / "examples" / "handover.toml"
+WORKER = ['{"action": "fasten"}', '{"action": "drop"}', '{"state": {"done": 2, "tool_ready": false, "misaligned": false}}',
+          '{"timed_out": true}']
+
+
+def run(capsys, *argv: str) -> tuple[int, str, str]:
+    code = run_app(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_the_handover_task_is_played_from_json_lines_recorded_and_exported(capsys, tmp_path):
+    lines, db = tmp_path / "worker.jsonl", tmp_path / "study.sqlite"
+    lines.write_text("\n".join(WORKER) + "\n")
+    code, out, err = run(capsys, "robot", "run", "--scenario", str(HANDOVER), "--source", f"json:{lines}", "--db", str(db))
+    assert code == 0, err
+    assert out.splitlines()[1:] == [
+        "robot says: I wait.",
+        "turn 1: worker fasten -> cobot wait; iteration 10 s, task 10 s",
+        "robot says: I realign the dropped part.",
+        "turn 2: worker drop -> cobot fix; iteration 25 s, task 35 s",
+        "robot says: I wait.",
+        "turn 3: worker fasten -> cobot wait; iteration 10 s, task 45 s",
+        "robot says: I fasten the next part.",
+        "turn 4: worker wait -> cobot help; iteration 25 s, task 70 s",
+        "robot says: The task is complete.",
+        "",
+        "Task complete in 4 turns, task time 70 s.",
+    ]
+    assert out.splitlines()[0].endswith(f"of {db}: task handover, metric set fast")
+    # the same lines under the metric set that weighs the worker's effort, as JSON lines
+    code, out, err = run(capsys, "robot", "run", "--scenario", str(HANDOVER), "--source", f"json:{lines}", "--db", str(db),
+                         "--metrics", "shared", "--json")
+    assert code == 0, err
+    decisions = [json.loads(line) for line in out.splitlines()]
+    assert decisions[-1]["complete"] and decisions[0]["state"] == {"done": 1, "tool_ready": False, "misaligned": False}
+    assert "robot says:" in err and "robot says:" not in out
+    code, out, err = run(capsys, "study", "export", "--db", str(db), "--out", str(tmp_path / "export"), "--format", "csv")
+    assert code == 0, err
+    import pandas as pd
+
+    turns = pd.read_csv(tmp_path / "export" / "turns.csv")
+    sessions = pd.read_csv(tmp_path / "export" / "sessions.csv")
+    assert sorted(sessions["case_name"]) == ["fast", "shared"] and set(sessions["task"]) == {"handover"}
+    first = turns[turns["session_id"] == sessions.loc[sessions["case_name"] == "fast", "id"].item()]
+    assert list(first["human_action"]) == ["fasten", "drop", "fasten", "wait"]
+    assert list(first["robot_action"]) == ["wait", "fix", "wait", "help"] and first["iteration_time_s"].sum() == 70
+
+
+def test_a_json_session_that_stops_resumes_with_session(capsys, tmp_path):
+    lines, db = tmp_path / "worker.jsonl", tmp_path / "study.sqlite"
+    lines.write_text(WORKER[0] + "\n")
+    code, out, err = run(capsys, "robot", "run", "--scenario", str(HANDOVER), "--source", f"json:{lines}", "--db", str(db))
+    assert code == 2 and err.count("\n") == 1 and "ended after line 1; session S-" in err
+    session = err.split("session ")[1].split()[0]
+    lines.write_text("\n".join(WORKER[1:]) + "\n")
+    code, out, err = run(capsys, "robot", "run", "--scenario", str(HANDOVER), "--source", f"json:{lines}", "--db", str(db),
+                         "--session", session)
+    assert code == 0, err
+    assert "turn 2: worker drop -> cobot fix" in out and "Task complete in 4 turns, task time 70 s." in out
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--source", "xml:lines"], "--source must be json:FILE or json:- (stdin), got 'xml:lines'"),
+    (["--camera", "images:x", "--source", "json:-"], "give either --camera (the puzzle's board) or --source json:FILE"),
+    ([], "give --camera (the puzzle's board) or --source json:FILE"),
+    (["--scenario", str(HANDOVER), "--camera", "images:x"], "--scenario plays a task without a camera"),
+    (["--source", "json:-", "--metrics", "fast"], "--metrics chooses the metric set of a --scenario's task"),
+    (["--source", "json:missing.jsonl", "--scenario", str(HANDOVER)], "cannot read the JSON lines 'missing.jsonl'"),
+    (["--source", "json:-", "--scenario", "simultaneous_handover"], "expected a [task] table"),
+])
+def test_bad_task_loop_options_are_one_line_exit_2(capsys, tmp_path, args, message):
+    code, out, err = run(capsys, "robot", "run", "--db", str(tmp_path / "study.sqlite"), *args)
+    assert code == 2 and err.count("\n") == 1 and message in err, err
