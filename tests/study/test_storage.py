@@ -4,13 +4,17 @@ error within the busy timeout, and the writers queued meanwhile told at once), o
 
 from __future__ import annotations
 
+import json
 import sqlite3
 import threading
 import time
+from pathlib import Path
 
+import pandas as pd
 import pytest
 
-from hrcopt.study.storage import StorageBusyError, StorageError, StorageReadOnlyError, StudyStore
+from hrcopt.study.export import export_study
+from hrcopt.study.storage import SCHEMA_VERSION, TABLES, StorageBusyError, StorageError, StorageReadOnlyError, StudyStore
 
 
 def test_a_lock_held_by_another_connection_is_a_busy_error_within_the_timeout(tmp_path):
@@ -114,3 +118,60 @@ def test_without_the_process_lock_no_lock_file_is_made(tmp_path):
         db.execute("INSERT INTO meta VALUES ('x', 'y')")
     store.close()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["study.sqlite"]
+
+
+# -- schema versions ------------------------------------------------------------------------------
+V1 = Path(__file__).parent / "data"
+
+
+def v1_study(path: Path) -> Path:
+    """The study in ``data/study_v1.sql``: written by hrcopt at commit 6133bd3 (schema version 1:
+    a C2 session of puzzle-2 played b, g, g; a C3 session with a timed-out turn and a pass; a
+    pending one), dumped with ``iterdump``; ``data/study_v1_export`` is that version's export."""
+    con = sqlite3.connect(path)
+    con.executescript((V1 / "study_v1.sql").read_text())
+    con.close()
+    return path
+
+
+def exported(folder: Path) -> dict[str, pd.DataFrame]:
+    return {t: pd.read_csv(folder / f"{t}.csv", dtype=str, keep_default_na=False) for t in TABLES}
+
+
+@pytest.mark.parametrize("read_only", [False, True])
+def test_a_study_of_schema_1_opens_and_exports_the_same_rows(tmp_path, read_only):
+    path = v1_study(tmp_path / "old.sqlite")
+    before = path.read_bytes()
+    store = StudyStore(path, read_only=read_only)
+    export_study(store, tmp_path / "out", ("csv",))
+    old, new = exported(V1 / "study_v1_export"), exported(tmp_path / "out")
+    for table in TABLES:
+        assert len(new[table]) == len(old[table]) > 0
+        assert new[table][list(old[table].columns)].equals(old[table]), table  # every column of version 1, unchanged
+    sessions, turns = new["sessions"], new["turns"]
+    assert set(sessions["task"]) == {"assembly"} and set(sessions["task_parameters"]) == {"{}"}
+    # the task's state of the puzzle: its last turn's (placed, wrong), the empty board before any turn
+    assert [json.loads(s) for s in sessions["state"]] == [{"placed": 2, "wrong": False}, {"placed": 2, "wrong": False},
+                                                         {"placed": 0, "wrong": False}]
+    assert json.loads(sessions["humans"][1]) == {"human": {"g": 0.6, "w": 0.2, "b": 1 - 0.6 - 0.2}} and sessions["humans"][0] == ""
+    assert [json.loads(s) for s in turns["state_after"]][:3] == [{"placed": 0, "wrong": False}, {"placed": 1, "wrong": False},
+                                                                {"placed": 2, "wrong": False}]
+    store.close()
+    if read_only:  # an archive is read through a migrated copy: the file is left as it was
+        assert path.read_bytes() == before
+    else:
+        con = sqlite3.connect(path)
+        assert con.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone() == (str(SCHEMA_VERSION),)
+        con.close()
+        StudyStore(path).close()  # opened again: nothing left to migrate
+
+
+def test_a_schema_newer_than_this_hrcopt_is_refused(tmp_path):
+    path = tmp_path / "new.sqlite"
+    StudyStore(path).close()
+    con = sqlite3.connect(path)
+    con.execute("UPDATE meta SET value = ? WHERE key = 'schema_version'", (str(SCHEMA_VERSION + 1),))
+    con.commit()
+    con.close()
+    with pytest.raises(StorageError, match=f"schema version {SCHEMA_VERSION + 1}; this hrcopt reads versions 1 to {SCHEMA_VERSION}"):
+        StudyStore(path)

@@ -210,6 +210,20 @@ class PuzzleBoard:
     def complete(self) -> bool:
         return self.placed == self.puzzle.size
 
+    def human_actions(self) -> tuple[str, ...]:
+        """The human actions this board allows: g if a free cube's own slot is empty, b if a
+        free cube and an empty slot that do not match exist, and always w (on the last empty
+        slot no error can be made)."""
+        free = [self.puzzle.cube(c) for c in self.free_cubes]
+        empty = set(self.empty_slots)
+        legal = []
+        if any(c.slot in empty for c in free):
+            legal.append("g")
+        legal.append("w")
+        if any(s != c.slot for c in free for s in empty):
+            legal.append("b")
+        return tuple(legal)
+
     def abstract(self, task: AssemblyTask) -> Board:
         """The assembly task's state of this board (cubes correctly placed, a wrong cube or not)
         in ``task``, a task of this puzzle's size."""

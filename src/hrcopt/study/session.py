@@ -26,13 +26,12 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
+from hrcopt.core.memo import BoundedCache
 from hrcopt.errors import HrcoptError, InvalidDurationError, UnknownNameError
 from hrcopt.study.decisions import RobotSetting
-from hrcopt.study.colours import label_colour
-from hrcopt.study.puzzles import Puzzle, PuzzleBoard
-from hrcopt.study.storage import StudyStore, dumps
-from hrcopt.core.task import Turn
-from hrcopt.tasks.assembly import AssemblyTask
+from hrcopt.study.plays import PUZZLE_TASK, PuzzlePlay, TaskPlay, TaskSetting
+from hrcopt.study.puzzles import Puzzle
+from hrcopt.study.storage import TURN_COLUMNS, StudyStore, dumps
 
 TRAINING_PUZZLES = ("training-1", "training-2")
 STUDY_PUZZLES = ("puzzle-1", "puzzle-2", "puzzle-3", "puzzle-4", "puzzle-5")
@@ -48,6 +47,11 @@ EXPERIMENTER_ONLY = frozenset({"case", "i1", "i2", "utilities", "t_C1", "t_C2"})
 #: how many puzzle definitions :meth:`Study.puzzle_of` keeps read
 PUZZLE_CACHE = 256
 _PUZZLES: dict[str, Puzzle] = {}
+#: the sessions of a task in a participant's protocol, unless the experimenter says otherwise
+TASK_SESSIONS = 3
+#: the plays of task sessions, by everything they are made from (the task's factory too: a
+#: task registered again under its name is another key)
+_TASK_PLAYS = BoundedCache(256)
 
 
 class SessionNotFoundError(HrcoptError):
@@ -60,11 +64,13 @@ class SessionStateError(HrcoptError):
 
 @dataclass(frozen=True)
 class StudySettings:
-    """A participant's setting: the robot's case and durations, the turn limit, and how long the
-    robot's answer takes to appear (``robot_delay_s``; None: the accounted robot time, as a
-    real robot; the paper's demo: account 60 s, show after 1 s)."""
+    """A participant's setting: the robot's case and durations (the puzzle's
+    :class:`RobotSetting`), or the task, its metric set and model of the humans
+    (:class:`~hrcopt.study.plays.TaskSetting`); the turn limit, and how long the robot's answer
+    takes to appear (``robot_delay_s``; None: the accounted robot time, as a real robot; the
+    paper's demo: account 60 s, show after 1 s)."""
 
-    robot: RobotSetting = RobotSetting()
+    robot: RobotSetting | TaskSetting = RobotSetting()
     turn_limit_s: float = TURN_LIMIT_S
     robot_delay_s: float | None = 1.0
 
@@ -129,23 +135,46 @@ class Study:
                 raise UnknownNameError(f"unknown puzzle {p!r}; expected one of {', '.join(sorted(self.puzzles))}")
         return chosen
 
-    def create_participant(self, settings: StudySettings, puzzles: Sequence[str] | None = None, seed: int | None = None) -> dict:
-        """A new pseudonymous participant with their protocol (one pending session per puzzle)."""
-        chosen = self.protocol(puzzles, seed)
+    def create_participant(self, settings: StudySettings, puzzles: Sequence[str] | None = None, seed: int | None = None,
+                           sessions: int | None = None) -> dict:
+        """A new pseudonymous participant with their protocol (one pending session per puzzle,
+        or ``sessions`` sessions of the task of a :class:`TaskSetting`, :data:`TASK_SESSIONS` by
+        default)."""
+        r = settings.robot
+        if isinstance(r, TaskSetting):
+            play = r.play
+            count = TASK_SESSIONS if sessions is None else sessions
+            if isinstance(count, bool) or not isinstance(count, int) or not 1 <= count <= 100:
+                raise UnknownNameError(f"a task's protocol has 1 to 100 sessions, got {count!r}")
+            definition = play.definition()
+            start = dumps(play.record(play.task.initial_state())["state"])
+            durations = [a.duration for a in play.human.actions], [a.duration for a in play.robot.actions]
+            plays = [(play.name, "study", definition)] * count
+            task, parameters, humans, i1, i2 = play.name, dumps(dict(r.parameters)), dumps(play.humans_document), None, None
+        else:
+            plays = [(p, self.puzzles[p].kind, self.puzzles[p].as_dict()) for p in self.protocol(puzzles, seed)]
+            start = dumps({"placed": 0, "wrong": False})
+            durations = list(r.durations.human), list(r.durations.robot)
+            m = r.model
+            i1, i2 = (None, None) if m is None else (m.i1, m.i2)
+            task, parameters = PUZZLE_TASK, "{}"
+            humans = None if m is None else dumps({"human": {"g": i1, "w": i2, "b": 1 - i1 - i2}})
         now = self.clock()
         pid, key = new_id("P-"), secrets.token_urlsafe(12)
-        r = settings.robot
         with self.store.transaction() as db:
+            if isinstance(r, TaskSetting):
+                db.execute("INSERT INTO puzzles VALUES (?, ?, ?, ?, ?) ON CONFLICT(id) DO UPDATE SET name=excluded.name, "
+                           "kind=excluded.kind, size=excluded.size, definition=excluded.definition",
+                           (play.name, play.description, "study", play.units, dumps(definition)))
             db.execute("INSERT INTO participants VALUES (?, ?, ?)", (pid, key, now))
-            for position, puzzle_id in enumerate(chosen, start=1):
-                p = self.puzzles[puzzle_id]
+            for position, (played, kind, definition_) in enumerate(plays, start=1):
                 db.execute(
                     "INSERT INTO sessions (id, participant_id, position, kind, puzzle_id, puzzle, case_name, i1, i2, human_times, "
-                    "robot_times, turn_limit_s, robot_delay_s, status, board, created_at) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)",
-                    (new_id("S-", 6), pid, position, p.kind, p.id, dumps(p.as_dict()), r.case,
-                     None if r.model is None else r.model.i1, None if r.model is None else r.model.i2,
-                     dumps(list(r.durations.human)), dumps(list(r.durations.robot)), settings.turn_limit_s,
-                     settings.robot_delay_s, "pending", "[]", now))
+                    "robot_times, turn_limit_s, robot_delay_s, status, board, created_at, task, task_parameters, humans, state) "
+                    "VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)",
+                    (new_id("S-", 6), pid, position, kind, played, dumps(definition_), r.case, i1, i2, dumps(durations[0]),
+                     dumps(durations[1]), settings.turn_limit_s, settings.robot_delay_s, "pending", "[]", now, task, parameters,
+                     humans, start))
         return self.participant(pid)
 
     def participant(self, participant_id: str) -> dict:
@@ -194,6 +223,17 @@ class Study:
     def setting_of(row: Mapping) -> RobotSetting:
         return RobotSetting.build(row["case_name"], json.loads(row["human_times"]), json.loads(row["robot_times"]), row["i1"], row["i2"])
 
+    @classmethod
+    def play_of(cls, row: Mapping) -> PuzzlePlay | TaskPlay:
+        """What the session of ``row`` plays: its puzzle with its robot, or its task."""
+        if "task" not in json.loads(row["puzzle"]):  # a puzzle's definition (its slots and cubes)
+            return PuzzlePlay(cls.puzzle_of(row), cls.setting_of(row))
+        from hrcopt.tasks import TASKS
+
+        key = (TASKS.get(row["task"]), row["task"], row["task_parameters"], row["case_name"], row["humans"], row["puzzle"])
+        play = _TASK_PLAYS.get(key)
+        return play if play is not None else _TASK_PLAYS.put(key, TaskPlay.of_row(row))
+
     def start(self, session_id: str) -> dict:
         """Start a pending session (the previous ones of the protocol must be finished); the
         first human turn's clock starts now. Starting an active session resumes it (after a
@@ -230,54 +270,54 @@ class Study:
 
     def state(self, session_id: str) -> dict:
         """The whole session as the experimenter sees it (see :func:`participant_view`): the
-        puzzle without its solution, the board, every turn, the clock of the current turn
-        (``turn_starts_in_s``: until the robot's answer shows; ``turn_time_left_s``: then)."""
+        puzzle without its solution and the board, or the task and its state; every turn, the
+        clock of the current turn (``turn_starts_in_s``: until the robot's answer shows;
+        ``turn_time_left_s``: then)."""
         with self.store.snapshot():
             row = self.session_row(session_id)
-            puzzle = self.puzzle_of(row)
-            board = PuzzleBoard.from_positions(puzzle, json.loads(row["board"]))
-            turns = [self.turn_view(t, puzzle) for t in self.store.turns(session_id)]
+            play = self.play_of(row)
+            position = play.position(row)
+            turns = [self.turn_view(t, play) for t in self.store.turns(session_id)]
             summary = self.session_summary(row)
         now = self.clock()
         remaining = None
         if row["status"] == "active" and row["human_turn_started_at"] is not None:
             remaining = max(0.0, min(row["turn_limit_s"], row["human_turn_started_at"] + row["turn_limit_s"] - now))
-        cubes = [{"name": c.name, "colour": c.colour, "label_colour": label_colour(c.colour)} for c in puzzle.cubes]
         return {
-            **summary, "puzzle": puzzle.as_dict() | {"cubes": cubes},
-            "board": board.as_dict(), "turns": turns, "next_turn": len(turns) + 1, "turn_time_left_s": remaining,
+            **summary, **play.view(position), "turns": turns, "next_turn": len(turns) + 1, "turn_time_left_s": remaining,
             "turn_starts_in_s": None if row["human_turn_started_at"] is None else max(0.0, row["human_turn_started_at"] - now),
         }
 
     @staticmethod
-    def turn_view(t: Mapping, puzzle: Puzzle | None = None) -> dict:
-        """A recorded turn; with the ``puzzle``, also the robot's answer explained in words
-        (``robot_explains``, see :func:`explain_robot`)."""
+    def turn_view(t: Mapping, play: PuzzlePlay | TaskPlay | None = None) -> dict:
+        """A recorded turn; with what the session plays, also the robot's answer explained in
+        words (``robot_explains``)."""
         view = {"k": t["k"], "human_action": t["human_action"], "cube": t["human_cube"], "slot": t["human_slot"],
                 "timed_out": bool(t["timed_out"]), "human_duration_s": t["human_duration_s"], "robot_action": t["robot_action"],
                 "robot_cube": t["robot_cube"], "robot_slot": t["robot_slot"], "robot_says": t["robot_says"],
                 "iteration_time_s": t["iteration_time_s"], "utilities": json.loads(t["utilities"]) if t["utilities"] else None,
                 "t_C1": t["t_c1"], "t_C2": t["t_c2"], "robot_shown_after_s": t["robot_shown_after_s"]}
-        if puzzle is not None:
-            view["robot_explains"] = explain_robot(view, puzzle)
+        if play is not None:
+            view["robot_explains"] = play.explain(view)
         return view
 
     def session_summary(self, row: Mapping) -> dict:
         totals = self.store.one("SELECT COUNT(*) AS n, COALESCE(SUM(iteration_time_s), 0) AS task, "
                                 "COALESCE(SUM(human_duration_s + robot_shown_after_s), 0) AS wall FROM turns WHERE session_id = ?", (row["id"],))
         return {"id": row["id"], "participant_id": row["participant_id"], "position": row["position"], "kind": row["kind"],
-                "puzzle_id": row["puzzle_id"], "case": row["case_name"], "i1": row["i1"], "i2": row["i2"], "status": row["status"],
+                "puzzle_id": row["puzzle_id"], "task": row["task"], "case": row["case_name"], "i1": row["i1"], "i2": row["i2"], "status": row["status"],
                 "turn_limit_s": row["turn_limit_s"], "robot_delay_s": row["robot_delay_s"], "turns": totals["n"],
                 "task_time_s": totals["task"], "wall_time_s": totals["wall"], "started_at": row["started_at"],
                 "finished_at": row["finished_at"], "resumes": row["resumes"]}
 
     def play_turn(self, session_id: str, cube: str | None = None, slot: str | None = None, *, timeout: bool = False,
-                  client_duration_s: float | None = None, expected_turn: int | None = None) -> TurnResult:
+                  client_duration_s: float | None = None, expected_turn: int | None = None, action: str | None = None) -> TurnResult:
         """One iteration (Sec. 5.1.2): the human's move, the robot's decision and answer, both
-        recorded in one committed row before the answer is returned.
+        recorded in one committed row before the answer is returned. The move is a ``cube`` and
+        a ``slot`` (neither: a pass) on the puzzle, the human's ``action`` in a task.
 
         A move arriving after the turn limit (plus a little network slack), or ``timeout``,
-        is recorded as a pass ``w`` lasting the turn limit. ``expected_turn`` (the iteration
+        is recorded as a pass ``w`` (a task's timeout action) lasting the turn limit. ``expected_turn`` (the iteration
         the page believes it plays) makes a retried request harmless: the same move for a turn
         already recorded gets the recorded answer again (``replayed``), another move or a turn
         that does not follow is refused, and nothing changes."""
@@ -299,7 +339,7 @@ class Study:
             replayed = expected_turn is not None and 1 <= expected_turn < k
             if replayed:
                 recorded = db.execute("SELECT * FROM turns WHERE session_id = ? AND k = ?", (session_id, expected_turn)).fetchone()
-                if not _same_move(recorded, cube, slot, timeout):
+                if not _same_move(recorded, cube, slot, timeout, action):
                     raise SessionStateError(f"turn {expected_turn} of session {session_id} is already recorded with another move; "
                                             f"the session is at turn {k}")
                 k = expected_turn
@@ -308,65 +348,52 @@ class Study:
             elif expected_turn is not None and expected_turn != k:
                 raise SessionStateError(f"turn {expected_turn} does not follow: session {session_id} is at turn {k}")
             else:
-                self._record_turn(db, row, k, cube, slot, timeout, client_duration_s)
+                self._record_turn(db, row, k, {"cube": cube, "slot": slot, "action": action}, timeout, client_duration_s)
         state = self.state(session_id)
         return TurnResult(state["turns"][k - 1], state, replayed=replayed)
 
-    def _record_turn(self, db, row: dict, k: int, cube: str | None, slot: str | None, timeout: bool,  # noqa: ANN001
+    def _record_turn(self, db, row: dict, k: int, move: dict, timeout: bool,  # noqa: ANN001
                      client_duration_s: float | None) -> None:
         session_id = row["id"]
-        puzzle, setting = self.puzzle_of(row), self.setting_of(row)
-        board = PuzzleBoard.from_positions(puzzle, json.loads(row["board"]))
-        start_board = board
+        play = self.play_of(row)
+        position = play.position(row)
         now = self.clock()
         started = row["human_turn_started_at"] if row["human_turn_started_at"] is not None else now
         elapsed = max(0.0, now - started)
         limit = row["turn_limit_s"]
         timed_out = bool(timeout) or elapsed > limit + CLOCK_GRACE_S
-        if timed_out:
-            cube = slot = None
-            human, duration = "w", limit
-        else:
-            human, duration = board.classify(cube, slot), min(elapsed, limit)
-        if human != "w":
-            board = board.place(cube, slot)  # type: ignore[arg-type]
-        # the iteration through the task's turn loop (every robot action legal: a metric set may
-        # leave an error for the human to find); the concrete board follows it
-        task = AssemblyTask(setting.durations, puzzle.size, "deferred")
-        turn = Turn.begin(start_board.abstract(task)).play(human)
-        robot_move, decision = None, None
-        if not turn.over:
-            decision = setting.decide(human)
-            robot_move = board.robot_move(decision.robot_action)
-            board = board.after_robot(robot_move)
-            turn = turn.play(decision.robot_action)
-        if turn.state.complete != board.complete:
-            raise SessionStateError(f"session {session_id}: the board and the task disagree on completion")  # pragma: no cover
-        moves = turn.record().moves
-        human_time = moves[0].duration
-        robot_time = moves[1].duration if len(moves) > 1 else 0.0
-        delay = 0.0 if robot_move is None else (robot_time if row["robot_delay_s"] is None else row["robot_delay_s"])
-        finished = board.complete
+        played = play.play(position, move, timed_out)
+        duration = limit if timed_out else min(elapsed, limit)
+        after = play.record(played.position)
+        acted = played.robot_action is not None
+        delay = 0.0 if not acted else (played.robot_time if row["robot_delay_s"] is None else row["robot_delay_s"])
+        finished = after["complete"]
         committed = self.clock()
-        db.execute(
-            "INSERT INTO turns VALUES (" + ",".join("?" * 25) + ")",
-            (session_id, k, human, cube, slot, int(timed_out), duration, client_duration_s, human_time,
-             None if robot_move is None else robot_move.action, None if robot_move is None else robot_move.cube,
-             None if robot_move is None else robot_move.slot, None if robot_move is None else robot_move.says,
-             robot_time, delay, human_time + robot_time, None if decision is None else dumps(decision.utilities),
-             None if decision is None else decision.t_c1, None if decision is None else decision.t_c2,
-             dumps([list(p) for p in board.positions]), board.placed, len(board.wrong), started, now, committed))
-        db.execute("UPDATE sessions SET board = ?, status = ?, finished_at = ?, human_turn_started_at = ? WHERE id = ?",
-                   (dumps([list(p) for p in board.positions]), "finished" if finished else "active",
+        values = {
+            "session_id": session_id, "k": k, "human_action": played.action, "human_cube": played.cube, "human_slot": played.slot,
+            "timed_out": int(timed_out), "human_duration_s": duration, "client_duration_s": client_duration_s,
+            "human_time_s": played.human_time, "robot_action": played.robot_action, "robot_cube": played.robot_cube,
+            "robot_slot": played.robot_slot, "robot_says": played.robot_says, "robot_time_s": played.robot_time,
+            "robot_shown_after_s": delay, "iteration_time_s": played.human_time + played.robot_time,
+            "utilities": None if played.utilities is None else dumps(dict(played.utilities)), "t_c1": played.t_c1,
+            "t_c2": played.t_c2, "board_after": dumps(after["board"]) if isinstance(play, PuzzlePlay) else None,
+            "placed_after": after["placed"], "wrong_after": after["wrong"], "turn_started_at": started, "acted_at": now,
+            "committed_at": committed, "human_legal": dumps(list(played.legal)), "state_after": dumps(after["state"])}
+        db.execute(f"INSERT INTO turns ({', '.join(TURN_COLUMNS)}) VALUES ({','.join('?' * len(TURN_COLUMNS))})",
+                   tuple(values[c] for c in TURN_COLUMNS))
+        db.execute("UPDATE sessions SET board = ?, state = ?, status = ?, finished_at = ?, human_turn_started_at = ? WHERE id = ?",
+                   (dumps(after["board"]), dumps(after["state"]), "finished" if finished else "active",
                     committed if finished else None, None if finished else committed + delay, session_id))
 
 
-def _same_move(recorded: Mapping, cube: str | None, slot: str | None, timeout: bool) -> bool:
+def _same_move(recorded: Mapping, cube: str | None, slot: str | None, timeout: bool, action: str | None = None) -> bool:
     """Whether a request asks for the move ``recorded`` in a turn: the same cube and slot, or a
-    pass for a pass. A turn the server recorded as timed out answers any request for it (the
-    original request, whatever it was, arrived too late)."""
+    pass for a pass (the same action, in a task). A turn the server recorded as timed out
+    answers any request for it (the original request, whatever it was, arrived too late)."""
     if recorded["timed_out"]:
         return True
+    if action is not None or recorded["board_after"] is None:
+        return not timeout and action == recorded["human_action"]
     if recorded["human_action"] == "w":
         return cube is None and slot is None and not timeout
     return not timeout and (cube, slot) == (recorded["human_cube"], recorded["human_slot"])
@@ -389,33 +416,3 @@ def participant_view(document: Mapping) -> dict:
         return value
 
     return strip(document)
-
-
-def explain_robot(turn: Mapping, puzzle: Puzzle) -> str | None:
-    """The robot's answer of a recorded ``turn`` in words, for a board that already shows it:
-    what the robot did and why, from what happened on the board (never from the condition).
-    None when the human's move completed the puzzle (the robot did not act)."""
-    action, cube, slot = turn["robot_action"], turn["robot_cube"], turn["robot_slot"]
-    if action is None:
-        return None
-    human = turn["human_action"]
-    before = "Time was up, so your turn passed. " if turn["timed_out"] else ""
-    if action == "c":
-        if cube is None:
-            return before + "The robot found no cube to take off."
-        if puzzle.cube(cube).slot != slot:
-            return before + f"The {cube} cube was not in its place, so the robot took it off slot {slot}."
-        return before + f"The robot took the {cube} cube off slot {slot}."
-    if action == "g":
-        if cube is None:
-            return before + "The robot had no cube to place."
-        if human == "w":
-            return before + ("The robot" if turn["timed_out"] else "You passed, so the robot") + f" put the {cube} cube in its place, slot {slot}."
-        if human == "g":
-            return before + f"Your {turn['cube']} cube is in its place, and the robot put the {cube} cube in its place, slot {slot}."
-        return before + f"The robot put the {cube} cube in its place, slot {slot}."
-    if human == "g":
-        return before + f"Your {turn['cube']} cube is in its place, so the robot passes its turn and lets you go on."
-    if human == "w":
-        return before + "The robot passes its turn too."
-    return before + "The robot passes its turn."

@@ -34,7 +34,8 @@ from urllib.parse import quote
 
 from hrcopt.errors import HrcoptError
 
-SCHEMA_VERSION = 1
+#: the version of the schema below; an older study is migrated when it is opened (:data:`MIGRATIONS`)
+SCHEMA_VERSION = 2
 #: how long a request waits for a database locked by another process before it is told to retry
 BUSY_TIMEOUT_S = 0.4
 #: how long a write may queue behind the other writes of this process (and of the other
@@ -53,10 +54,10 @@ except ImportError:  # pragma: no cover - not on Linux or macOS
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS puzzles (
-    id TEXT PRIMARY KEY,
+    id TEXT PRIMARY KEY,                -- a puzzle's id, or the name of the task a session plays
     name TEXT NOT NULL,
     kind TEXT NOT NULL,
-    size INTEGER NOT NULL,
+    size INTEGER NOT NULL,              -- cubes of a puzzle, units of a task
     definition TEXT NOT NULL
 );
 CREATE TABLE IF NOT EXISTS participants (
@@ -70,48 +71,92 @@ CREATE TABLE IF NOT EXISTS sessions (
     position INTEGER NOT NULL,          -- order in the participant's protocol, from 1
     kind TEXT NOT NULL,                 -- training or study
     puzzle_id TEXT NOT NULL REFERENCES puzzles(id),
-    puzzle TEXT NOT NULL,               -- the puzzle definition as played (JSON)
-    case_name TEXT NOT NULL,            -- C1, C2 or C3
-    i1 REAL, i2 REAL,                   -- the human model, for C3
-    human_times TEXT NOT NULL,          -- JSON [g, w, b] accounted seconds
-    robot_times TEXT NOT NULL,          -- JSON [g, w, c] accounted seconds
+    puzzle TEXT NOT NULL,               -- what is played, as played (JSON): the puzzle, or the task
+    case_name TEXT NOT NULL,            -- the robot's metric set: C1, C2, C3 or a task's own
+    i1 REAL, i2 REAL,                   -- the puzzle's human model, for C3
+    human_times TEXT NOT NULL,          -- JSON accounted seconds of the human's actions (the puzzle: g, w, b)
+    robot_times TEXT NOT NULL,          -- JSON accounted seconds of the robot's actions (the puzzle: g, w, c)
     turn_limit_s REAL NOT NULL,         -- a turn not played in time is a pass
     robot_delay_s REAL,                 -- seconds before the answer is shown; NULL: the robot's time
     status TEXT NOT NULL CHECK (status IN ('pending', 'active', 'finished')),
-    board TEXT NOT NULL,                -- JSON [[slot, cube], ...] after the last turn
+    board TEXT NOT NULL,                -- JSON [[slot, cube], ...] after the last turn (the puzzle's; [] for a task)
     created_at REAL NOT NULL,
     started_at REAL,
     finished_at REAL,
     human_turn_started_at REAL,         -- when the current human turn's clock started
     resumes INTEGER NOT NULL DEFAULT 0,
+    task TEXT NOT NULL DEFAULT 'assembly',      -- the task's registered name (schema 2)
+    task_parameters TEXT NOT NULL DEFAULT '{}', -- JSON: its parameters (schema 2)
+    humans TEXT,                        -- JSON {agent: {action: p}}: the robot's model of the humans (schema 2)
+    state TEXT,                         -- JSON: the task's state after the last turn (schema 2)
     UNIQUE (participant_id, position)
 );
 CREATE TABLE IF NOT EXISTS turns (
     session_id TEXT NOT NULL REFERENCES sessions(id),
     k INTEGER NOT NULL,                 -- iteration number, from 1
-    human_action TEXT NOT NULL CHECK (human_action IN ('g', 'w', 'b')),
+    human_action TEXT NOT NULL,         -- one of the human's actions in the task
     human_cube TEXT, human_slot TEXT,
     timed_out INTEGER NOT NULL,
     human_duration_s REAL NOT NULL,     -- measured by the server's clock
     client_duration_s REAL,             -- measured by the page, when it sent one
     human_time_s REAL NOT NULL,         -- accounted: t_h of the action
-    robot_action TEXT CHECK (robot_action IN ('g', 'w', 'c')),  -- NULL: the human finished
+    robot_action TEXT,                  -- one of the robot's actions; NULL: the human completed the task
     robot_cube TEXT, robot_slot TEXT, robot_says TEXT,
     robot_time_s REAL NOT NULL,         -- accounted: t_r of the reaction (0 when none)
     robot_shown_after_s REAL NOT NULL,  -- the answer was shown this long after the commit
     iteration_time_s REAL NOT NULL,     -- accounted: human_time_s + robot_time_s (Table 3)
-    utilities TEXT,                     -- JSON {g, w, c}: U of each robot action (Eq. 12)
+    utilities TEXT,                     -- JSON {action: U} of each robot action (Eq. 12)
     t_c1 REAL, t_c2 REAL,               -- Eq. 15, for C3
-    board_after TEXT NOT NULL,
-    placed_after INTEGER NOT NULL,
-    wrong_after INTEGER NOT NULL,
+    board_after TEXT,                   -- the puzzle's board after the turn (NULL for a task)
+    placed_after INTEGER NOT NULL,      -- cubes placed / units done after the turn
+    wrong_after INTEGER,                -- wrong cubes after the turn (NULL for a task)
     turn_started_at REAL NOT NULL,
     acted_at REAL NOT NULL,
     committed_at REAL NOT NULL,
+    human_legal TEXT,                   -- JSON: the human's actions possible in this turn (schema 2)
+    state_after TEXT,                   -- JSON: the task's state after the turn (schema 2)
     PRIMARY KEY (session_id, k)
 );
 CREATE INDEX IF NOT EXISTS sessions_by_participant ON sessions(participant_id, position);
 """
+
+#: the columns of the turns table, in order
+TURN_COLUMNS = ("session_id", "k", "human_action", "human_cube", "human_slot", "timed_out", "human_duration_s",
+                "client_duration_s", "human_time_s", "robot_action", "robot_cube", "robot_slot", "robot_says", "robot_time_s",
+                "robot_shown_after_s", "iteration_time_s", "utilities", "t_c1", "t_c2", "board_after", "placed_after",
+                "wrong_after", "turn_started_at", "acted_at", "committed_at", "human_legal", "state_after")
+_V1_TURN_COLUMNS = TURN_COLUMNS[:-2]
+
+
+def _turns_table(name: str) -> str:
+    """The CREATE TABLE statement of the turns table, under ``name``."""
+    start = SCHEMA.index("CREATE TABLE IF NOT EXISTS turns")
+    return SCHEMA[start:SCHEMA.index(");", start) + 2].replace("IF NOT EXISTS turns", name, 1)
+
+
+#: Each step takes a study from the version before it to its number, in the open write transaction.
+#: 2: any task: sessions record the task, its parameters, the robot's model of the humans and the
+#: task's state; a turn records the human's possible actions and the task's state after it; the
+#: actions are no longer checked against the puzzle's (a task names its own). A puzzle session of
+#: version 1 gets task 'assembly' and its state from its last turn (placed, wrong).
+MIGRATIONS = {
+    2: (
+        "ALTER TABLE sessions ADD COLUMN task TEXT NOT NULL DEFAULT 'assembly'",
+        "ALTER TABLE sessions ADD COLUMN task_parameters TEXT NOT NULL DEFAULT '{}'",
+        "ALTER TABLE sessions ADD COLUMN humans TEXT",
+        "ALTER TABLE sessions ADD COLUMN state TEXT",
+        _turns_table("turns_v2"),
+        f"INSERT INTO turns_v2 ({', '.join(_V1_TURN_COLUMNS)}) SELECT {', '.join(_V1_TURN_COLUMNS)} FROM turns",
+        "UPDATE turns_v2 SET state_after = json_object('placed', placed_after, 'wrong', json(CASE WHEN wrong_after > 0 "
+        "THEN 'true' ELSE 'false' END))",
+        "DROP TABLE turns",
+        "ALTER TABLE turns_v2 RENAME TO turns",
+        "UPDATE sessions SET state = COALESCE((SELECT state_after FROM turns WHERE turns.session_id = sessions.id "
+        "ORDER BY k DESC LIMIT 1), json_object('placed', 0, 'wrong', json('false')))",
+        "UPDATE sessions SET humans = json_object('human', json_object('g', i1, 'w', i2, 'b', 1 - i1 - i2)) "
+        "WHERE i1 IS NOT NULL",
+    ),
+}
 
 TABLES = ("participants", "sessions", "puzzles", "turns")
 _ORDER = {"turns": "session_id, k", "sessions": "created_at, participant_id, position", "participants": "created_at, id",
@@ -169,6 +214,7 @@ class StudyStore:
         self._lock = threading.RLock()
         self._readers = threading.local()
         self._conn: sqlite3.Connection | None = None
+        self._memory: sqlite3.Connection | None = None  # an older archived study, migrated in memory
         self._writer_lock: int | None = None  # file descriptor of <db>-writer.lock, opened at the first write
         memory = self.path == ":memory:"
         if memory and read_only:
@@ -182,15 +228,21 @@ class StudyStore:
                 raise StorageError(f"no study database at {self.path!r}")
         try:
             if read_only:
-                self._check(self._reader())
+                version = self._check(self._reader())
+                if version < SCHEMA_VERSION:
+                    self._migrated_copy(version)
             else:
                 self._conn = self._connect(self.path)
                 self._conn.execute("PRAGMA journal_mode=WAL")
                 self._conn.execute("PRAGMA synchronous=FULL")
                 self._conn.execute("PRAGMA foreign_keys=ON")
-                if self._check(self._conn) is None:
+                version = self._check(self._conn)
+                if version is None:
                     self._conn.executescript(SCHEMA)
                     self._conn.execute("INSERT INTO meta VALUES ('schema_version', ?)", (str(SCHEMA_VERSION),))
+                elif version < SCHEMA_VERSION:
+                    with self.transaction() as db:
+                        migrate(db, version)
         except sqlite3.Error as exc:
             error = storage_error(exc, self.path)
             if isinstance(error, StorageCorruptError):
@@ -203,25 +255,41 @@ class StudyStore:
         conn.execute(f"PRAGMA busy_timeout={int(self.busy_timeout_s * 1000)}")
         return conn
 
-    def _check(self, conn: sqlite3.Connection) -> str | None:
+    def _check(self, conn: sqlite3.Connection) -> int | None:
         """The schema version of an existing study (None: a new, empty file); anything else
-        (another program's database, another schema version) is refused."""
+        (another program's database, a version newer than this hrcopt's) is refused."""
         tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
         if not tables:
             if self.read_only:
                 raise StorageError(f"{self.path!r} is empty: not a study database")
             return None
         row = conn.execute("SELECT value FROM meta WHERE key='schema_version'").fetchone() if "meta" in tables else None
-        if row is not None and row[0] != str(SCHEMA_VERSION):
-            raise StorageError(f"{self.path!r} has study schema version {row[0]}; this hrcopt reads version {SCHEMA_VERSION}")
         if row is None or not set(TABLES) <= tables:
             raise StorageCorruptError(f"{self.path!r} is not a study database (its tables: {', '.join(sorted(tables))})")
-        return row[0]
+        version = int(row[0]) if row[0].isdigit() else None
+        if version is None or not 1 <= version <= SCHEMA_VERSION:
+            raise StorageError(f"{self.path!r} has study schema version {row[0]}; this hrcopt reads versions 1 to {SCHEMA_VERSION}")
+        return version
+
+    def _migrated_copy(self, version: int) -> None:
+        """An archived study of an older ``version``, opened read-only: the file is left as it is
+        and read through a copy in memory, migrated (a study is small)."""
+        memory = sqlite3.connect(":memory:", check_same_thread=False, isolation_level=None)
+        self._reader().backup(memory)
+        memory.row_factory = sqlite3.Row
+        memory.execute("BEGIN")
+        migrate(memory, version)
+        memory.execute("COMMIT")
+        memory.execute("PRAGMA query_only=ON")
+        self._memory = memory
 
     def _reader(self) -> sqlite3.Connection:
-        """This thread's read-only connection (the writer's own for an in-memory study)."""
+        """This thread's read-only connection (the writer's own for an in-memory study, the
+        migrated copy's for an older archived one)."""
         if self.path == ":memory:":
             return self._conn  # type: ignore[return-value]
+        if self._memory is not None:
+            return self._memory
         conn = getattr(self._readers, "conn", None)
         if conn is None:
             target = f"file:{quote(str(Path(self.path).resolve()))}?mode=ro"
@@ -283,6 +351,9 @@ class StudyStore:
             self._readers = threading.local()
             if self._conn is not None:
                 self._conn.close()
+            if self._memory is not None:
+                self._memory.close()
+                self._memory = None
             if self._writer_lock is not None:
                 os.close(self._writer_lock)
                 self._writer_lock = None
@@ -366,7 +437,7 @@ class StudyStore:
         """Reads inside the block see one consistent state of the database (one read
         transaction), even while turns are being recorded."""
         conn = self._reader()
-        if conn.in_transaction or conn is self._conn:
+        if conn.in_transaction or conn is self._conn or conn is self._memory:
             yield
             return
         try:
@@ -381,7 +452,7 @@ class StudyStore:
     def query(self, sql: str, params: tuple | dict = ()) -> list[dict]:
         conn = self._reader()
         try:
-            if conn is self._conn:
+            if conn is self._conn or conn is self._memory:
                 with self._lock:
                     return [dict(r) for r in conn.execute(sql, params).fetchall()]
             return [dict(r) for r in conn.execute(sql, params).fetchall()]
@@ -424,6 +495,15 @@ class StudyStore:
         if name not in TABLES:
             raise StorageError(f"unknown table {name!r}; expected one of {', '.join(TABLES)}")
         return [r["name"] for r in self.query(f"PRAGMA table_info({name})")]
+
+
+def migrate(db: sqlite3.Connection, version: int) -> None:
+    """Bring a study of schema ``version`` to :data:`SCHEMA_VERSION`, in ``db``'s open
+    transaction (each step of :data:`MIGRATIONS` in turn)."""
+    for step in range(version + 1, SCHEMA_VERSION + 1):
+        for statement in MIGRATIONS[step]:
+            db.execute(statement)
+    db.execute("UPDATE meta SET value = ? WHERE key = 'schema_version'", (str(SCHEMA_VERSION),))
 
 
 def dumps(value: object) -> str:
