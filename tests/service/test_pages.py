@@ -8,6 +8,7 @@ clears it from the address bar, creates participants and pages its lists."""
 
 from __future__ import annotations
 
+import json
 import re
 import sqlite3
 import time
@@ -241,3 +242,85 @@ def test_the_experimenter_page_asks_for_the_token_creates_participants_and_pages
     assert "training-1" in text and "C3 (0.6, 0.2)" in text
     listed = httpx.get(f"{base}/v1/admin/participants?offset=11", headers=ADMIN).json()
     assert len(listed) == 1 and [s["kind"] for s in listed[0]["sessions"]] == ["training"] * 2 + ["study"] * 3
+
+
+HANDOVER = Path(__file__).resolve().parents[2] / "docs" / "examples" / "handover.toml"
+
+
+@pytest.fixture
+def task_server(tmp_path):
+    db, port = tmp_path / "study.sqlite", free_port()
+    proc = start_server(db, port, "--robot-delay", "0.3", "--scenario", str(HANDOVER))
+    yield f"http://127.0.0.1:{port}", db
+    stop_server(proc)
+
+
+def choose_with_keyboard(page, action: str) -> None:
+    expect()(page.locator("body")).to_have_attribute("data-phase", "human", timeout=10_000)
+    tab_to(page, f"#actions [data-action='{action}']")
+    page.keyboard.press("Enter")
+
+
+@pytest.mark.slow
+def test_a_participant_plays_a_scenario_task_recorded_exported_fitted_and_predicted(task_server, browser, tmp_path):
+    base, db = task_server
+    p = new_participant(base, task="handover", sessions=1)  # the file's metric set: fast
+    page = browser.new_page()
+    page.goto(f"{base}/#key={p['access_key']}")
+    expect()(page.locator("#overview")).to_be_visible()
+    assert "handover" in page.inner_text("#protocol") and page.inner_text("#start") == "Start the next task"
+    page.keyboard.press("Enter")
+    expect()(page.locator("#game")).to_be_visible()
+    expect()(page.locator("#task-view")).to_be_visible()
+    expect()(page.locator("#puzzle-view")).to_be_hidden()
+    assert page.inner_text("#puzzle-name") == "handover (3 to do)"
+    assert page.locator("#actions button").all_inner_texts() == ["fasten a part", "wait", "drop a part"]  # the file's descriptions
+    expect()(page.locator("#task-progress")).to_have_text("Done: 0 of 3")
+    assert page.locator("#task-flags li").all_inner_texts() == ["tool ready: no", "misaligned: no"]
+
+    choose_with_keyboard(page, "drop")  # an error: the cobot may only fix it (the file's [task.legal])
+    expect()(page.locator("#robot-says")).to_have_text(
+        "After your action (drop a part), the cobot chose to realign the dropped part.", timeout=10_000)
+    choose_with_keyboard(page, "fasten")  # under "fast" the slower cobot does not interfere
+    expect()(page.locator("#robot-says")).to_have_text("After your action (fasten a part), the cobot chose to wait.", timeout=10_000)
+    expect()(page.locator("#task-progress")).to_have_text("Done: 1 of 3")
+    choose_with_keyboard(page, "wait")
+    expect()(page.locator("#robot-says")).to_have_text("After your action (wait), the cobot chose to fasten the next part.",
+                                                       timeout=10_000)
+    expect()(page.locator("#task-progress")).to_have_text("Done: 2 of 3")
+    assert page.locator("#history li").all_inner_texts()[-1] == \
+        "Turn 3: You chose to wait. After your action (wait), the cobot chose to fasten the next part."
+    choose_with_keyboard(page, "fasten")  # the last part: the task is complete, the cobot does not act
+    expect()(page.locator("#done")).to_be_visible(timeout=10_000)
+    assert page.inner_text("#done-title") == "Task complete!"
+    assert page.inner_text("#done-time") == "70" and page.inner_text("#done-turns") == "4"  # 10+15, 10+0, 0+25, 10
+
+    con = sqlite3.connect(db)
+    rows = con.execute("SELECT k, human_action, robot_action, robot_says, iteration_time_s, human_legal, state_after FROM turns "
+                       "ORDER BY k").fetchall()
+    session = con.execute("SELECT task, case_name, status, state, humans FROM sessions").fetchone()
+    con.close()
+    assert [r[:5] for r in rows] == [(1, "drop", "fix", "I realign the dropped part.", 25.0), (2, "fasten", "wait", "I wait.", 10.0),
+                                     (3, "wait", "help", "I fasten the next part.", 25.0), (4, "fasten", None, None, 10.0)]
+    assert {r[5] for r in rows} == {'["fasten","wait","drop"]'}
+    assert [r[6] for r in rows] == ['{"done":0,"flags":[]}', '{"done":1,"flags":[]}', '{"done":2,"flags":[]}',
+                                    '{"done":3,"flags":[]}']
+    assert session[:4] == ("handover", "fast", "finished", '{"done":3,"flags":[]}')
+    assert session[4] == '{"worker":{"fasten":0.6,"wait":0.25,"drop":0.15}}'  # the robot's model: the file's behaviour
+
+    from hrcopt.cli.main import run_app
+
+    assert run_app(["study", "export", "--db", str(db), "--out", str(tmp_path / "data"), "--format", "csv"]) == 0
+    turns = (tmp_path / "data" / "turns.csv").read_text().splitlines()
+    assert len(turns) == 5 and "human_legal" in turns[0]
+    assert run_app(["study", "fit", "--db", str(db), "--out", str(tmp_path / "fit"), "--bootstrap", "5", "--no-figures"]) == 0
+    model = json.loads((tmp_path / "fit" / "model.json").read_text())
+    assert model["task"] == "handover" and model["human"] == "worker" and model["actions"] == ["fasten", "wait", "drop"]
+    assert model["participants"][0]["counts"] == [2, 1, 1]
+    out = tmp_path / "predict"
+    assert run_app(["study", "predict", "--model", str(tmp_path / "fit" / "model.json"), "--scenario", str(HANDOVER),
+                    "--metrics", "plain,fast,optimal", "--draws", "3", "--per-draw", "2", "--out", str(out)]) == 0
+    predicted = json.loads((out / "predict.json").read_text())
+    assert [(r["puzzle"], r["robot"]) for r in predicted["rows"]] == [("handover", "plain"), ("handover", "fast"),
+                                                                      ("handover", "optimal")]
+    assert all(r["time_s"] > 0 for r in predicted["rows"])

@@ -54,6 +54,7 @@ from hrcopt.service.models import (
 from hrcopt.study.analysis import compare_study, puzzle_times
 from hrcopt.study.decisions import RobotSetting
 from hrcopt.study.export import table_frame
+from hrcopt.study.plays import TaskSetting
 from hrcopt.study.puzzles import InvalidMoveError, Puzzle
 from hrcopt.study.session import SessionNotFoundError, SessionStateError, Study, StudySettings, participant_view
 from hrcopt.tasks import get_task
@@ -204,8 +205,12 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
     from hrcopt.scenario import load_scenario
     from hrcopt.study.puzzles import load_puzzles
 
+    #: the metric set of a task's participants when the experimenter names none: its file's
+    default_metrics = {}
     for path in scenarios:
-        load_scenario(path)
+        scenario = load_scenario(path)
+        if scenario.multi_turn:
+            default_metrics[scenario.name] = scenario.metrics
     if token is not None and len(token) < MIN_TOKEN_LENGTH:
         raise HrcoptError(f"the experimenter token must have at least {MIN_TOKEN_LENGTH} characters, got {len(token)}; "
                           "leave it out to get a random one")
@@ -345,13 +350,16 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
               summary="Play one turn: the move (or a pass); the turn is committed before the robot's answer is returned")
     def turn(session_id: str, body: TurnIn, x_participant_key: ParticipantKey = None) -> dict:
         study.session_for(session_id, x_participant_key)
-        if body.pass_ or body.timeout:
+        if body.action is not None:
+            if body.pass_ or body.cube is not None or body.slot is not None:
+                raise InvalidMoveError("a task's move is its action alone: no cube, no slot, no pass")
+        elif body.pass_ or body.timeout:
             if body.cube is not None or body.slot is not None:
                 raise InvalidMoveError("a pass (or a timeout) names no cube and no slot")
         elif body.cube is None or body.slot is None:
-            raise InvalidMoveError("a move needs a cube and a slot; send {\"pass\": true} to pass")
+            raise InvalidMoveError("a move needs a cube and a slot (a task's: its action); send {\"pass\": true} to pass")
         result = study.play_turn(session_id, body.cube, body.slot, timeout=body.timeout,
-                                 client_duration_s=body.client_duration_s, expected_turn=body.turn)
+                                 client_duration_s=body.client_duration_s, expected_turn=body.turn, action=body.action)
         return participant_view({"turn": result.turn, "state": result.state, "replayed": result.replayed})
 
     # experimenter
@@ -364,13 +372,27 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
               responses=_errors(*BODY, 401, 503),
               summary="Create a pseudonymous participant and assign the protocol and the robot's case")
     def create_participant(body: ParticipantIn) -> dict:
+        delay = robot_delay_s if body.robot_delay_s is None else body.robot_delay_s
+        if body.task is not None:
+            if body.puzzles is not None or body.i1 is not None or body.i2 is not None:
+                raise InvalidGameError("a task's participant takes no puzzles and no i1/i2 (give humans: the robot's model of "
+                                       "the humans)")
+            humans = body.humans
+            if humans is None and human_model is not None:
+                humans = {human_model.human: dict(human_model.probabilities)}
+            setting = TaskSetting(body.task, body.case or default_metrics.get(body.task, "C2"), body.parameters, humans,
+                                  body.timeout_action)
+            return study.create_participant(StudySettings(setting, body.turn_limit_s, delay), seed=body.seed,
+                                            sessions=body.sessions)
+        if body.humans is not None or body.sessions is not None or body.parameters or body.timeout_action is not None:
+            raise InvalidGameError("humans, sessions, parameters and timeout_action are a task's; the puzzle takes i1 and i2")
+        case = body.case or "C2"
         i1, i2 = body.i1, body.i2
         if i1 is None and i2 is None and human_model is not None and human_model.actions == ("g", "w", "b") \
-                and get_metric_set(body.case).quantities:
+                and get_metric_set(case).quantities:
             i1, i2 = human_model.behaviour().i1, human_model.behaviour().i2
-        setting = RobotSetting.build(body.case, body.human_times, body.robot_times, i1, i2)
-        settings = StudySettings(setting, body.turn_limit_s, robot_delay_s if body.robot_delay_s is None else body.robot_delay_s)
-        return study.create_participant(settings, body.puzzles, body.seed)
+        setting = RobotSetting.build(case, body.human_times, body.robot_times, i1, i2)
+        return study.create_participant(StudySettings(setting, body.turn_limit_s, delay), body.puzzles, body.seed)
 
     @app.get("/v1/admin/participants", tags=["experimenter"], dependencies=admin, responses=_errors(401, 422, 503),
              summary="The participants with their sessions, oldest first (paged: X-Total-Count gives the number)")
@@ -389,7 +411,9 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
     @app.get("/v1/admin/sessions/{session_id}", tags=["experimenter"], dependencies=admin, responses=_errors(401, 404, 503))
     def session_detail(session_id: str) -> dict:
         state = study.state(session_id)
-        state["puzzle"] = Study.puzzle_of(study.session_row(session_id)).as_dict()
+        play = Study.play_of(study.session_row(session_id))
+        if hasattr(play, "puzzle"):
+            state["puzzle"] = play.puzzle.as_dict()  # with its solution
         return state
 
     @app.get("/v1/admin/report", tags=["experimenter"], dependencies=admin, responses=_errors(401, 503),

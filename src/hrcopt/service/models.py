@@ -93,7 +93,8 @@ class ParticipantSession(BaseModel):
     participant_id: str
     position: int
     kind: Literal["training", "study"]
-    puzzle_id: str
+    puzzle_id: str = Field(description="the puzzle played, or the task's name")
+    task: str = Field(description="the task played: assembly for a puzzle, or a scenario file's or registered task")
     status: Literal["pending", "active", "finished"]
     turn_limit_s: float
     robot_delay_s: float | None
@@ -145,16 +146,42 @@ class BoardView(BaseModel):
     complete: bool
 
 
+class TaskFlag(BaseModel):
+    name: str
+    label: str = Field(description="the flag's name in words")
+    set: bool
+
+
+class TaskAction(BaseModel):
+    name: str
+    description: str = Field(description="the action in words (the scenario file's description, or its name)")
+    legal: bool = Field(description="whether the human may play it now")
+
+
+class TaskView(BaseModel):
+    """A task's state as the participant sees it: the units done, the flags, the human's actions."""
+
+    name: str
+    description: str
+    units: int = Field(description="units to complete")
+    done: int = Field(description="units done")
+    complete: bool
+    human: str = Field(description="the participant's agent")
+    robot: str = Field(description="the robot's agent")
+    flags: list[TaskFlag]
+    actions: list[TaskAction]
+
+
 class TurnView(BaseModel):
     """A recorded turn as the participant sees it: no utilities, no t_C1/t_C2."""
 
     k: int
-    human_action: Literal["g", "w", "b"]
+    human_action: str = Field(description="the human's action: g, w or b on the puzzle; a task's own")
     cube: str | None
     slot: str | None
     timed_out: bool
     human_duration_s: float
-    robot_action: Literal["g", "w", "c"] | None
+    robot_action: str | None = Field(description="the robot's action (g, w or c on the puzzle); null: the human completed the task")
     robot_cube: str | None
     robot_slot: str | None
     robot_says: str | None = Field(description="what the robot says (its instruction, as Nao spoke it)")
@@ -164,8 +191,9 @@ class TurnView(BaseModel):
 
 
 class SessionState(ParticipantSession):
-    puzzle: PuzzleView
-    board: BoardView
+    puzzle: PuzzleView | None = Field(None, description="a puzzle session: the puzzle")
+    board: BoardView | None = Field(None, description="a puzzle session: the board")
+    task_state: TaskView | None = Field(None, description="a task session: the task and its state")
     turns: list[TurnView]  # type: ignore[assignment]
     next_turn: int
     turn_time_left_s: float | None = Field(description="seconds left in the current human turn (the server's deadline)")
@@ -179,6 +207,7 @@ class TurnIn(BaseModel):
                                                         "not follow is refused (409)")
     cube: Name | None = None
     slot: Name | None = None
+    action: Name | None = Field(None, description="in a task session: the human's action (one of the task's legal ones)")
     pass_: bool = Field(False, alias="pass", description="pass the turn (w)")
     timeout: bool = Field(False, description="the turn clock ran out: recorded as a pass")
     client_duration_s: Seconds | None = Field(None, ge=0, le=3600, description="the page's measure of the human's duration")
@@ -193,7 +222,16 @@ class TurnAnswer(BaseModel):
 # -- the experimenter -------------------------------------------------------------------------
 class ParticipantIn(BaseModel):
     model_config = STRICT
-    case: Name = Field("C2", description="the robot's metric set: C1, C2, C3 (needs i1, i2) or a registered one")
+    task: Name | None = Field(None, description="a task to play instead of the puzzles: a scenario file's (hrcopt serve "
+                                                "--scenario FILE) or a registered one")
+    parameters: Annotated[dict[Name, JSONValue], Field(max_length=16)] = Field(
+        default_factory=dict, description="the task's parameters (e.g. units)")
+    humans: Annotated[dict[Name, Annotated[dict[Name, Probability], Field(max_length=64)]], Field(max_length=16)] | None = Field(
+        None, description="a task: the robot's model of the humans (agent -> action -> probability); default the task's behaviour")
+    sessions: int | None = Field(None, ge=1, le=100, description="a task: how many sessions of it (default 3)")
+    timeout_action: Name | None = Field(None, description="a task: the human's action when the turn clock runs out (default wait)")
+    case: Name | None = Field(None, description="the robot's metric set: C1, C2 (the puzzle's default), C3 (needs i1, i2), a "
+                                                "task's own (its file's default) or a registered one")
     i1: Probability | None = None
     i2: Probability | None = None
     human_times: Durations3 = list(PAPER_STUDY_DURATIONS.human)

@@ -327,7 +327,7 @@ class TaskPlay:
         actions (with their descriptions)."""
         document = state_document(state)
         legal = set(self.human_legal(state)) if not state.complete else set()
-        return {"task": {"name": self.name, "description": self.description, "units": self.units,
+        return {"task_state": {"name": self.name, "description": self.description, "units": self.units,
                          "done": int(document.get("done", 0)), "complete": bool(state.complete),
                          "human": self.human.name, "robot": self.robot.name,
                          "flags": [{"name": f, "label": _words(f), "set": f in document.get("flags", [])} for f in self.flags],

@@ -1,7 +1,8 @@
 // The participant page: one session at a time, the turn clock, the robot's answer.
 // All rules live on the server (the turn's deadline too); this page shows the state, sends the
 // moves, and works with the keyboard alone: cubes and slots are buttons (Tab, Enter or Space,
-// Escape puts a chosen cube back). The server cannot be reached: "Connection lost, retrying"
+// Escape puts a chosen cube back). A session of a task (not the puzzle) shows the task's state
+// (units done, flags) and the human's possible actions as buttons. The server cannot be reached: "Connection lost, retrying"
 // and the same request again (a turn carries its number, so a retry never records it twice).
 "use strict";
 const $ = (id) => document.getElementById(id);
@@ -123,6 +124,42 @@ document.addEventListener("keydown", (e) => {
   }
 });
 
+// -- a task session: its state and the human's actions -----------------------------------------
+function isTask() { return !!ui.state.task_state; }
+
+function renderTask(focus) {
+  const t = ui.state.task_state;
+  $("task-progress").textContent = `Done: ${t.done} of ${t.units}` + (t.complete ? " (complete)" : "");
+  const flags = $("task-flags");
+  flags.replaceChildren();
+  for (const f of t.flags) {
+    const li = document.createElement("li");
+    li.textContent = `${f.label}: ${f.set ? "yes" : "no"}`;
+    li.dataset.flag = f.name; li.dataset.set = String(f.set);
+    flags.appendChild(li);
+  }
+  const actions = $("actions");
+  actions.replaceChildren();
+  for (const a of t.actions) {
+    const el = document.createElement("button");
+    el.type = "button"; el.textContent = a.description; el.dataset.action = a.name;
+    el.disabled = ui.busy || !a.legal || t.complete;
+    el.addEventListener("click", () => { if (!ui.busy) play({ action: a.name }); });
+    actions.appendChild(el);
+  }
+  if (focus) { const target = document.querySelector(focus); if (target && !target.disabled) target.focus(); }
+}
+
+function actionWords(name) {
+  const a = ui.state.task_state.actions.find((x) => x.name === name);
+  return a ? a.description : name;
+}
+
+function render(focus) {
+  if (isTask()) renderTask(focus ? "#actions button:not(:disabled)" : null);
+  else renderBoard(ui.state.board.positions, focus ? "#free .cube" : null);
+}
+
 function renderTimes() {
   $("task-time").textContent = String(Math.round(ui.state.task_time_s));
   $("turn-no").textContent = String(ui.state.next_turn);
@@ -130,9 +167,10 @@ function renderTimes() {
 }
 
 function describeTurn(t) {
-  const robot = t.robot_explains || "You completed the puzzle.";
+  const robot = t.robot_explains || (isTask() ? "You completed the task." : "You completed the puzzle.");
   if (t.timed_out) return `Turn ${t.k}: ${robot}`;
-  const you = t.human_action === "w" ? "You passed." : `You put the ${t.cube} cube in slot ${t.slot}.`;
+  const you = isTask() ? `You chose to ${actionWords(t.human_action)}.` :
+    t.human_action === "w" ? "You passed." : `You put the ${t.cube} cube in slot ${t.slot}.`;
   return `Turn ${t.k}: ${you} ${robot}`;
 }
 
@@ -175,7 +213,7 @@ function startClock() {
 
 function humanTurn() {
   setBusy(false);
-  renderBoard(ui.state.board.positions, "#free .cube");
+  render(true);
   renderTimes(); renderHistory();
   startClock();
 }
@@ -192,7 +230,8 @@ async function play(move) {
   if (ui.busy) return;
   setBusy(true); error("");
   const elapsed = Math.max(0, ui.state.turn_limit_s - (ui.deadline - Date.now()) / 1000);
-  const before = ui.state.board.positions.slice();
+  const before = isTask() ? null : ui.state.board.positions.slice();
+  if (isTask()) renderTask();  // its buttons disabled while the turn is sent
   if (ui.timer) clearInterval(ui.timer);
   ui.timer = null;
   let out;
@@ -208,12 +247,18 @@ async function play(move) {
   const t = out.turn;
   ui.selected = null; setState(out.state);
   $("clock").textContent = "–";
-  if (t.cube) before.push({ slot: t.slot, cube: t.cube });
-  renderBoard(before); renderTimes();  // the human's move, as played
-  if (t.robot_action === null) { say("You completed the puzzle."); renderHistory(); finish(); return; }
+  if (before) {
+    if (t.cube) before.push({ slot: t.slot, cube: t.cube });
+    renderBoard(before);  // the human's move, as played
+  }
+  renderTimes();
+  if (t.robot_action === null) {
+    if (isTask()) renderTask();
+    say(isTask() ? "You completed the task." : "You completed the puzzle."); renderHistory(); finish(); return;
+  }
   say(t.timed_out ? "Time was up, so your turn passed. The robot is thinking…" : "The robot is thinking…");
   setTimeout(() => {
-    renderBoard(ui.state.board.positions);  // first the robot's move on the board,
+    render(false);                           // first the robot's move on the board (the task's state),
     say(t.robot_explains);                   // then the words that describe it
     document.body.dataset.robotAction = t.robot_action;
     if (ui.state.status === "finished") { renderHistory(); finish(); } else humanTurn();
@@ -224,7 +269,10 @@ async function openSession(id, doStart) {
   ui.session = id;
   setState(doStart ? await api("POST", `/v1/sessions/${id}/start`) : await api("GET", `/v1/sessions/${id}`));
   ui.startedAt = ui.state.started_at ? ui.state.started_at * 1000 : Date.now();
-  $("puzzle-name").textContent = `${ui.state.puzzle.name} (${ui.state.puzzle.size} cubes)`;
+  const task = ui.state.task_state;
+  $("puzzle-name").textContent = task ? `${task.description} (${task.units} to do)` : `${ui.state.puzzle.name} (${ui.state.puzzle.size} cubes)`;
+  $("puzzle-view").classList.toggle("hidden", !!task); $("task-view").classList.toggle("hidden", !task);
+  $("done-title").textContent = task ? "Task complete!" : "Puzzle complete!";
   document.body.dataset.session = id;
   show("game");
   const last = ui.state.turns[ui.state.turns.length - 1];
@@ -240,13 +288,20 @@ async function overview() {
   list.replaceChildren();
   for (const s of me.sessions) {
     const li = document.createElement("li");
-    li.textContent = `${s.kind === "training" ? "Training" : "Puzzle"} (${s.puzzle_id}): ${s.status}` +
+    const what = s.task !== "assembly" ? "Session" : s.kind === "training" ? "Training" : "Puzzle";
+    li.textContent = `${what} (${s.puzzle_id}): ${s.status}` +
       (s.status === "finished" ? `, ${Math.round(s.task_time_s)} s` : "");
     list.appendChild(li);
   }
   const current = me.sessions.find((s) => s.id === me.current_session);
   $("start").classList.toggle("hidden", !current); $("all-done").classList.toggle("hidden", !!current);
-  $("start").textContent = current && current.status === "active" ? "Resume the puzzle" : "Start the next puzzle";
+  const tasks = me.sessions.some((s) => s.task !== "assembly");
+  const thing = tasks ? "task" : "puzzle";
+  $("page-title").textContent = tasks ? "Work on the task with the robot" : "Build the puzzle with the robot";
+  $("overview-title").textContent = tasks ? "Your sessions" : "Your puzzles";
+  $("all-done").textContent = tasks ? "All sessions are done. Thank you!" : "All puzzles are done. Thank you!";
+  $("next").textContent = tasks ? "Back to my sessions" : "Back to my puzzles";
+  $("start").textContent = current && current.status === "active" ? `Resume the ${thing}` : `Start the next ${thing}`;
   $("start").onclick = () => openSession(current.id, true).catch((e) => error(e.message));
   show("overview");
   if (current && current.status === "active") await openSession(current.id, true);  // resume after a reload or a crash
