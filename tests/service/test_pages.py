@@ -316,7 +316,7 @@ def test_a_participant_plays_a_scenario_task_recorded_exported_fitted_and_predic
     assert run_app(["study", "fit", "--db", str(db), "--out", str(tmp_path / "fit"), "--bootstrap", "5", "--no-figures"]) == 0
     model = json.loads((tmp_path / "fit" / "model.json").read_text())
     assert model["task"] == "handover" and model["human"] == "worker" and model["actions"] == ["fasten", "wait", "drop"]
-    assert model["participants"][0]["counts"] == [2, 1, 1]
+    assert model["participants"][0]["counts"] == {"fasten": 2, "wait": 1, "drop": 1}
     out = tmp_path / "predict"
     assert run_app(["study", "predict", "--model", str(tmp_path / "fit" / "model.json"), "--scenario", str(HANDOVER),
                     "--metrics", "plain,fast,optimal", "--draws", "3", "--per-draw", "2", "--out", str(out)]) == 0

@@ -42,6 +42,8 @@ def fit(
     actions: str | None = typer.Option(None, "--actions", help="The human's actions in the task's order (CSV; default g,w,b)."),
     out: Path = typer.Option(Path("fit"), "--out", help="Directory to write the model and the report into."),
     kinds: str = typer.Option("training,study", "--kinds", help="Session kinds fitted (database)."),
+    task: str | None = typer.Option(None, "--task", help="The task whose sessions are fitted (database; default: the only "
+                                                         "one played, the puzzle's are 'assembly')."),
     level: float = typer.Option(0.9, "--level", help="Credible level of the intervals."),
     seed: int = typer.Option(1, "--seed", help="Seed of every random draw of the fit."),
     bootstrap: int = typer.Option(200, "--bootstrap", help="Parametric-bootstrap replications of the duration checks."),
@@ -58,7 +60,8 @@ def fit(
         raise HrcoptError("give one of --db FILE (a study database) or --csv FILE (a CSV of turns)")
     output_folder(out, "--out")
     if db is not None:
-        data = turns_from_store(StudyStore(_existing_db(db), read_only=True), tuple(k.strip() for k in kinds.split(",") if k.strip()))
+        data = turns_from_store(StudyStore(_existing_db(db), read_only=True), tuple(k.strip() for k in kinds.split(",") if k.strip()),
+                                task)
     else:
         data = turns_from_csv(csv, None if actions is None else tuple(a.strip() for a in actions.split(",") if a.strip()))  # type: ignore[arg-type]
     result = fit_study(data, level, seed, bootstrap)
@@ -94,16 +97,24 @@ def predict(
     level: float = typer.Option(0.9, "--level", help="Level of the intervals."),
     horizon: int = typer.Option(40, "--horizon", help="Human actions the learning robots plan on (adaptive, bayes)."),
     out: Path | None = typer.Option(None, "--out", help="Directory to write predict.json, predict.csv and predict.md into."),
+    scenario: list[str] | None = typer.Option(None, "--scenario", help="A scenario file (repeatable): the task of a model "
+                                                                     "fitted on its sessions."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
 ) -> None:
-    """Expected task time and human errors of each robot on the study's puzzles, with intervals
-    carrying the population's uncertainty (each draw evaluated exactly)."""
+    """Expected task time and human errors of each robot on the study's puzzles (or the task its
+    sessions played), with intervals carrying the population's uncertainty (each draw evaluated
+    exactly)."""
     from hrcopt.report.fit import predict_markdown, write_json
     from hrcopt.report.study import _write_csv
     from hrcopt.study.predict import predict as run
 
     if out is not None:
         output_folder(out, "--out")
+    if scenario:
+        from hrcopt.scenario import load_scenario
+
+        for path in scenario:
+            load_scenario(path)
     prediction = run(human_model_file(model), tuple(metrics.split(",")), None, None, draws, per_draw, seed, level, horizon)
     doc = prediction.document()
     if out is not None:

@@ -59,6 +59,7 @@ from hrcopt.humans.population import (
 from hrcopt.study.puzzles import Puzzle, PuzzleBoard
 from hrcopt.study.session import CLOCK_GRACE_S
 from hrcopt.study.storage import StudyStore
+from hrcopt.tasks.assembly import AssemblyTask, Durations
 
 __all__ = ["StudyFit", "Turn", "TurnData", "fit_study", "legal_actions", "turns_from_csv", "turns_from_store"]
 
@@ -116,22 +117,34 @@ class TurnData:
 
 # -- reading a study database -------------------------------------------------------------------
 def legal_actions(board: PuzzleBoard) -> tuple[str, ...]:
-    """The human actions a concrete board allows: g if a free cube's own slot is empty, b if a
-    free cube and an empty slot that do not match exist, and always w."""
-    free = [board.puzzle.cube(c) for c in board.free_cubes]
-    empty = set(board.empty_slots)
-    legal = []
-    if any(c.slot in empty for c in free):
-        legal.append("g")
-    legal.append("w")
-    if any(s != c.slot for c in free for s in empty):
-        legal.append("b")
-    return tuple(legal)
+    """The human actions a concrete board allows (:meth:`PuzzleBoard.human_actions`)."""
+    return board.human_actions()
 
 
-def turns_from_store(store: StudyStore, kinds: Iterable[str] = KINDS) -> TurnData:
+def _human_of(session: Mapping, definition: Mapping) -> tuple[str, tuple[str, ...]]:
+    """The human agent of a session and its actions, in the task's order: a task's, from its
+    recorded definition; the puzzle's, from the assembly task."""
+    if "task" in definition:
+        human = definition["agents"][0]
+        return human["name"], tuple(a["name"] for a in human["actions"])
+    agent = AssemblyTask(Durations(tuple(json.loads(session["human_times"])), tuple(json.loads(session["robot_times"])))).agents[0]
+    return agent.name, agent.action_names
+
+
+def study_tasks(store: StudyStore, kinds: Iterable[str] = KINDS) -> list[str]:
+    """The tasks of the sessions of ``kinds`` that have turns, in the order first played."""
+    rows = store.query("SELECT s.task AS task, MIN(s.created_at) AS t FROM sessions s WHERE s.kind IN (%s) AND EXISTS "
+                       "(SELECT 1 FROM turns WHERE session_id = s.id) GROUP BY s.task ORDER BY t" % ",".join("?" * len(tuple(kinds))),
+                       tuple(kinds))
+    return [r["task"] for r in rows]
+
+
+def turns_from_store(store: StudyStore, kinds: Iterable[str] = KINDS, task: str | None = None) -> TurnData:
     """The human turns of every session (finished or not) of the given ``kinds`` of a study
-    database: web sessions and robot-loop sessions alike (the same tables)."""
+    database: web sessions and robot-loop sessions alike (the same tables), of one ``task``
+    (default: the only one played; the puzzle's sessions are task ``assembly``). Each turn's
+    possible actions are the recorded ones (a puzzle turn of schema 1 has none recorded: they
+    are read from its board)."""
     kinds = tuple(kinds)
     bad = [k for k in kinds if k not in KINDS]
     if bad or not kinds:
@@ -139,36 +152,50 @@ def turns_from_store(store: StudyStore, kinds: Iterable[str] = KINDS) -> TurnDat
     turns: list[Turn] = []
     human_times: Counter = Counter()
     robot_times: Counter = Counter()
+    parameters: Counter = Counter()
     puzzles: dict[str, dict] = {}
     cases: Counter = Counter()
     sessions = 0
+    human, actions = "human", None
     with store.snapshot():
+        played = study_tasks(store, kinds)
+        if task is None:
+            if len(played) > 1:
+                raise FitError(f"the study has sessions of the tasks {', '.join(played)}; say which task to fit")
+            task = played[0] if played else "assembly"
+        elif task not in played:
+            raise FitError(f"no recorded turn of task {task!r} in {store.path}; its tasks: {', '.join(played) or 'none'}")
         for s in store.sessions():
-            if s["kind"] not in kinds:
+            if s["kind"] not in kinds or s["task"] != task:
                 continue
             rows = store.turns(s["id"])
             if not rows:
                 continue
             sessions += 1
-            puzzle = Puzzle.from_dict(json.loads(s["puzzle"]), f"session {s['id']}")
+            definition = json.loads(s["puzzle"])
+            human, actions = _human_of(s, definition)
             human_times[tuple(json.loads(s["human_times"]))] += 1
             robot_times[tuple(json.loads(s["robot_times"]))] += 1
+            parameters[s["task_parameters"]] += 1
             cases[s["case_name"]] += 1
-            entry = puzzles.setdefault(puzzle.id, {"id": puzzle.id, "kind": puzzle.kind, "cubes": puzzle.size, "sessions": 0})
+            size = definition["units"] if "task" in definition else len(definition["cubes"])
+            entry = puzzles.setdefault(s["puzzle_id"], {"id": s["puzzle_id"], "kind": s["kind"], "cubes": size, "sessions": 0})
             entry["sessions"] += 1
-            board = puzzle.empty_board()
+            board = None if "task" in definition else Puzzle.from_dict(definition, f"session {s['id']}").empty_board()
             for t in rows:
-                turns.append(Turn(s["participant_id"], s["id"], int(s["position"]), puzzle.id, s["kind"], int(t["k"]),
-                                  t["human_action"], legal_actions(board), float(t["human_duration_s"]), bool(t["timed_out"]),
+                legal = tuple(json.loads(t["human_legal"])) if t["human_legal"] else legal_actions(board)  # type: ignore[arg-type]
+                turns.append(Turn(s["participant_id"], s["id"], int(s["position"]), s["puzzle_id"], s["kind"], int(t["k"]),
+                                  t["human_action"], legal, float(t["human_duration_s"]), bool(t["timed_out"]),
                                   float(s["turn_limit_s"]), CLOCK_GRACE_S))
-                board = PuzzleBoard.from_positions(puzzle, json.loads(t["board_after"]))
+                if board is not None:
+                    board = PuzzleBoard.from_positions(board.puzzle, json.loads(t["board_after"]))
     study = {}
     if human_times:
         study = {"human_times": list(human_times.most_common(1)[0][0]), "robot_times": list(robot_times.most_common(1)[0][0]),
                  "puzzles": sorted(puzzles.values(), key=lambda p: (p["kind"] != "study", p["id"])), "cases": dict(cases),
-                 "sessions": sessions}
-    return TurnData(HUMAN_ACTIONS, tuple(turns), {"kind": "study-database", "path": store.path, "kinds": list(kinds)}, study,
-                    "human", "assembly")
+                 "sessions": sessions, "task_parameters": json.loads(parameters.most_common(1)[0][0])}
+    return TurnData(actions or HUMAN_ACTIONS, tuple(turns), {"kind": "study-database", "path": store.path, "kinds": list(kinds)},
+                    study, human, task)
 
 
 # -- reading a CSV of turns ----------------------------------------------------------------------------

@@ -1,6 +1,8 @@
 """What a fitted population predicts: ``hrcopt study predict``.
 
-For the study's puzzles (their sizes and the sessions' accounted durations, Table 3's), the
+For the study's puzzles (their sizes and the sessions' accounted durations, Table 3's), or the
+task its sessions played (a scenario file's, registered by reading the file: its parameters as
+the sessions recorded them, its units), the
 expected task time and the expected number of human errors of each robot, for the
 participants of the fitted population (:class:`~hrcopt.humans.population.PopulationModel`),
 with intervals that carry the uncertainty about the population itself:
@@ -35,6 +37,7 @@ from hrcopt.humans.bayesian import model_of_probabilities
 from hrcopt.humans.population import PopulationModel
 from hrcopt.metrics import get_metric_set
 from hrcopt.study.decisions import PAPER_STUDY_DURATIONS
+from hrcopt.study.plays import PUZZLE_TASK
 from hrcopt.tasks.assembly import AssemblyTask, Durations
 
 __all__ = ["LEARNERS", "Prediction", "predict"]
@@ -54,7 +57,7 @@ class Prediction:
     robots: tuple[str, ...]
     time: dict[str, dict[str, np.ndarray]]
     errors: dict[str, dict[str, np.ndarray]]
-    durations: Durations
+    durations: Durations | None
     level: float
     seed: int
     horizon: int
@@ -88,11 +91,12 @@ class Prediction:
     def document(self) -> dict[str, Any]:
         draws, per = next(iter(next(iter(self.time.values())).values())).shape
         return {"level": self.level, "seed": self.seed, "draws": draws, "participants_per_draw": per, "horizon": self.horizon,
-                "human_time": list(self.durations.human), "robot_time": list(self.durations.robot),
+                "human_time": None if self.durations is None else list(self.durations.human),
+                "robot_time": None if self.durations is None else list(self.durations.robot),
                 "robots": list(self.robots), "puzzles": list(self.puzzles), "rows": self.rows(), **self.labels}
 
 
-def _robots(names: Sequence[str]) -> tuple[str, ...]:
+def _robots(names: Sequence[str], task: Any = None) -> tuple[str, ...]:
     out = []
     for n in names:
         n = n.strip()
@@ -100,7 +104,7 @@ def _robots(names: Sequence[str]) -> tuple[str, ...]:
             continue
         if n not in SPECIAL:
             try:
-                n = get_metric_set(n).name
+                n = get_metric_set(n, task).name
             except UnknownNameError:
                 raise UnknownNameError(f"unknown robot {n!r}; expected a metric set (C1, C2, C3, ...) or one of "
                                        f"{', '.join(SPECIAL)}") from None
@@ -117,6 +121,21 @@ def study_puzzles(model: PopulationModel) -> tuple[dict, ...]:
     if found:
         return tuple({"id": str(p["id"]), "cubes": int(p["cubes"])} for p in found)
     return tuple({"id": f"{n}-cubes", "cubes": n} for n in (2, 3, 4, 5))
+
+
+def study_task(model: PopulationModel, cubes: int, durations: Durations | None, correction: str) -> Any:
+    """The task a prediction plays: the puzzle of ``cubes`` (the assembly task with the
+    ``durations``), or the model's task (:func:`hrcopt.tasks.get_task`, with the parameters its
+    sessions recorded) with ``cubes`` units."""
+    if model.task in (None, PUZZLE_TASK):
+        return AssemblyTask(durations, cubes, correction)
+    from hrcopt.tasks import get_task
+
+    parameters = dict(model.study.get("task_parameters", {}))
+    task = get_task(model.task, **parameters)
+    if getattr(task, "units", cubes) != cubes:
+        task = get_task(model.task, **{**parameters, "units": cubes})
+    return task
 
 
 def study_durations(model: PopulationModel) -> Durations:
@@ -139,7 +158,8 @@ def predict(model: PopulationModel, robots: Sequence[str] = ("C1", "C2", "C3", "
     from hrcopt.sim.optimal import optimal_robot
     from hrcopt.tasks.decisions import FrameworkRobot
 
-    if model.actions != ("g", "w", "b"):
+    puzzle = model.task in (None, PUZZLE_TASK)
+    if puzzle and model.actions != AssemblyTask().agents[0].action_names:
         raise HrcoptError(f"study predict plays the assembly task, whose human plays g, w, b; the model is over "
                           f"{', '.join(model.actions)}")
     for name, value in (("draws", draws), ("per_draw", per_draw)):
@@ -149,9 +169,9 @@ def predict(model: PopulationModel, robots: Sequence[str] = ("C1", "C2", "C3", "
         raise HrcoptError(f"seed must be an integer >= 0, got {seed!r}")
     if not 0 < level < 1:
         raise HrcoptError(f"level must be in (0, 1), got {level!r}")
-    names = _robots(robots)
     puzzles = tuple(study_puzzles(model) if puzzles is None else puzzles)
-    durations = study_durations(model) if durations is None else durations
+    durations = (study_durations(model) if puzzle else None) if durations is None else durations
+    names = _robots(robots, None if puzzle else study_task(model, int(puzzles[0]["cubes"]), durations, correction))
     rng = np.random.default_rng(np.random.SeedSequence(int(seed)))
     alphas = model.sample_alpha(rng, int(draws))
     theta = np.array([rng.dirichlet(a, size=int(per_draw)) for a in alphas]).reshape(-1, len(model.actions))
@@ -163,7 +183,7 @@ def predict(model: PopulationModel, robots: Sequence[str] = ("C1", "C2", "C3", "
     for p in puzzles:
         cubes = int(p["cubes"])
         if cubes not in by_size:
-            task = AssemblyTask(durations, cubes, correction)
+            task = study_task(model, cubes, durations, correction)
             table = tabulate(task)
             probs = np.stack([table.chance_probabilities(lambda s, a, h=h: h.action_probabilities(s, a)) for h in humans])
             t_out: dict[str, np.ndarray] = {}
@@ -176,12 +196,12 @@ def predict(model: PopulationModel, robots: Sequence[str] = ("C1", "C2", "C3", "
                     e_out[name] = bayes.human_values(theta, (LEARNERS[name],), ERRORS)[LEARNERS[name]]  # type: ignore[union-attr]
                     continue
                 if name == "optimal":
-                    policy = optimal_robot(task, None, {"human": mean_model}, table).policy[None]
+                    policy = optimal_robot(task, None, {model.human: mean_model}, table).policy[None]
                 elif name == "oracle":
-                    policy = np.stack([optimal_robot(task, None, {"human": h}, table).policy for h in humans])
+                    policy = np.stack([optimal_robot(task, None, {model.human: h}, table).policy for h in humans])
                 else:
                     metrics = get_metric_set(name, task)
-                    policy = table.policy_from(FrameworkRobot(metrics, humans={"human": mean_model}))[None]
+                    policy = table.policy_from(FrameworkRobot(metrics, humans={model.human: mean_model}))[None]
                 results = evaluate_batch(table, probs, policy, (ERRORS,))
                 t_out[name] = np.array([r.mean for r in results])
                 e_out[name] = np.array([r.measures[ERRORS] for r in results])
@@ -190,4 +210,4 @@ def predict(model: PopulationModel, robots: Sequence[str] = ("C1", "C2", "C3", "
         time[p["id"]] = {k: v.reshape(int(draws), int(per_draw)) for k, v in t_out.items()}
         errors[p["id"]] = {k: v.reshape(int(draws), int(per_draw)) for k, v in e_out.items()}
     return Prediction(puzzles, names, time, errors, durations, float(level), int(seed), int(horizon),
-                      {"model": model.path, "correction": correction})
+                      {"model": model.path, "correction": correction, "task": model.task or PUZZLE_TASK})
