@@ -85,3 +85,17 @@ def test_re_registering_a_metric_set_gives_the_new_object_to_whoever_names_it():
         assert get_metric_set("mine") is second and second is not first
     finally:
         METRIC_SETS.unregister("mine")
+
+
+def test_contents_is_a_value_that_changes_with_every_registration():
+    reg: Registry[MetricSet] = Registry("metric set", MetricSet, {"A": MetricSet("A", ())})
+    before = reg.contents
+    assert reg.contents is before and {before: 1}[reg.contents] == 1  # unchanged: the same key
+    reg.register(reg["A"], "A")  # the object already held: nothing changes
+    assert reg.contents == before
+    reg.register(MetricSet("A", ()), replace=True)  # an equal-looking set, another object
+    replaced = reg.contents
+    assert replaced != before
+    reg.register(MetricSet("B", ()))
+    reg.unregister("B")
+    assert reg.contents == replaced and reg.contents is not replaced

@@ -147,7 +147,7 @@ def test_decide_names_a_task_that_reads_no_state(client):
     try:
         r = client.post("/v1/decide", json={"task": "no-codec", "metrics": "C2", "given": {}, "state": {"step": 1}})
     finally:
-        del TASKS["no-codec"]
+        TASKS.unregister("no-codec")
     assert r.status_code == 422 and "task 'no-codec' does not read states from JSON" in r.json()["detail"]
 
 
@@ -688,7 +688,7 @@ def test_decide_answers_for_the_metric_set_registered_now(client):
         assert client.post("/v1/decide", json=body).json()["action"] == "w"
         assert client.post("/v1/decide", content=spaced, headers={"Content-Type": "application/json"}).json()["action"] == "w"
     finally:
-        METRIC_SETS.pop("mine", None)
+        METRIC_SETS.unregister("mine") if "mine" in METRIC_SETS else None
 
 
 def test_decide_answers_for_the_task_registered_now(client):
@@ -702,4 +702,4 @@ def test_decide_answers_for_the_task_registered_now(client):
         register_task("mine", lambda **p: get_task("assembly", human_times=[20, 0, 20], robot_times=[30, 20, 30]), replace=True)
         assert client.post("/v1/decide", json=body).json()["utilities"]["g"] == pytest.approx(50 / 30)
     finally:
-        TASKS.pop("mine", None)
+        TASKS.unregister("mine") if "mine" in TASKS else None

@@ -15,7 +15,7 @@ def mine():
     """A metric set 'mine' that is C1's terms; removed afterwards."""
     register_metric_set(MetricSet("mine", C1.terms))
     yield "mine"
-    METRIC_SETS.pop("mine", None)
+    METRIC_SETS.unregister("mine") if "mine" in METRIC_SETS else None
 
 
 def test_re_registering_a_metric_set_gives_the_new_sets_answer(mine):

@@ -5,7 +5,9 @@ The rule: a new name is added; a name already taken is refused (one error naming
 the ones registered) unless ``replace=True``, which puts the new object in the old one's place
 (registering the very object already held under that name changes nothing). A registry holds
 the objects themselves, so whatever is keyed by an object it returned sees a replacement as a
-different object. Looking up a missing name raises one error listing the names known.
+different object, and :attr:`Registry.contents` (the names with their objects, one value)
+changes with every registration. Looking up a missing name raises one error listing the names
+known.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Iterator, Mapping
 from typing import Any, Generic, TypeVar
 
+from hrcopt.core.memo import HashedKey
 from hrcopt.errors import InvalidGameError, UnknownNameError
 
 T = TypeVar("T")
@@ -30,6 +33,7 @@ class Registry(Mapping[str, T], Generic[T]):
         self.kind = kind
         self.expects = expects
         self._entries: dict[str, T] = {}
+        self._contents = HashedKey(())
         for name, value in dict(entries).items():
             self.register(value, name)
 
@@ -48,13 +52,22 @@ class Registry(Mapping[str, T], Generic[T]):
             raise InvalidGameError(f"a {self.kind} named {name!r} is already registered (registered: "
                                    f"{', '.join(self._entries)}); pass replace=True to replace it")
         self._entries[name] = value
+        self._contents = HashedKey(tuple(self._entries.items()))
         return value
 
     def unregister(self, name: str) -> T:
         """Remove the object registered as ``name`` and return it."""
         value = self[name]
         del self._entries[name]
+        self._contents = HashedKey(tuple(self._entries.items()))
         return value
+
+    @property
+    def contents(self) -> HashedKey:
+        """The (name, object) pairs registered now, as one value hashed once: a cache whose key
+        holds it never answers for an object that has been replaced or removed since (the
+        objects compare as the objects do: a metric set or a factory by identity)."""
+        return self._contents
 
     def __getitem__(self, name: str) -> T:
         try:

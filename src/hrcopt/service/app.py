@@ -122,11 +122,12 @@ def _inputs_key(*parts: object) -> bytes:
 
 
 def registered() -> tuple:
-    """What the names of a ``POST /v1/decide`` body stand for now: every registered task
-    factory and metric set (the objects). A cache keyed by the body's bytes holds this too, so
-    an answer is never given again once a name stands for another object
-    (``register_metric_set(..., replace=True)``, a scenario file read again)."""
-    return (*TASKS.values(), *METRIC_SETS.values())
+    """What the names of a ``POST /v1/decide`` body stand for now: the registered task
+    factories and metric sets with their names (:attr:`hrcopt.core.registry.Registry.contents`,
+    each hashed once). A cache keyed by the body's bytes holds this too, so an answer is never
+    given again once a name stands for another object (``register_metric_set(...,
+    replace=True)``, a scenario file read again)."""
+    return TASKS.contents, METRIC_SETS.contents
 
 
 class TaskCache:
