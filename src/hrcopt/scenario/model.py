@@ -132,7 +132,8 @@ class ScenarioState:
 class ScenarioTask:
     """A scenario file's multi-turn task (the core :class:`~hrcopt.core.task.Task` protocol):
     its agents in ``order``, the constraint {G}, t of Eq. 12, the ``[task]`` table, the file's
-    own ``metric_sets`` and its humans' ``behaviour`` (i.i.d. action distributions, Sec. 5.4.1)."""
+    own ``metric_sets``, its humans' ``behaviour`` (i.i.d. action distributions, Sec. 5.4.1) and
+    its ``decision`` d_{M,S} (the file's method and strategy; None: the paper's)."""
 
     name: str
     agents: tuple[Agent, ...]
@@ -143,6 +144,7 @@ class ScenarioTask:
     metric_sets: Mapping[str, MetricSet] = field(default_factory=dict)
     behaviour: Mapping[str, Any] = field(default_factory=dict)
     source: str = "<scenario>"
+    decision: DecisionFunction | None = None
 
     @property
     def units(self) -> int:
@@ -302,7 +304,7 @@ class Scenario:
 
         behaviour = {a: ActionDistribution(p) for a, p in self.behaviour.items()}
         return ScenarioTask(self.name, self.agents, self.order, self.constraint, self.iteration_time, self.task_spec,
-                            self.metric_sets, behaviour, self.source)
+                            self.metric_sets, behaviour, self.source, self.decision_function())
 
     def initial_state(self) -> Any:
         """The first state: the task's, or the one iteration of a file without ``[task]``."""

@@ -184,12 +184,15 @@ _ROBOTS = BoundedCache(1024)
 
 
 def decide(task: Any, metrics: MetricSet, given: Mapping[str, str], humans: Mapping[str, Any] | None = None,
-           state: Any = None, decision: DecisionFunction = PAPER_DECISION) -> Decision:
+           state: Any = None, decision: DecisionFunction | None = None) -> Decision:
     """The decision of the agent that acts after the ``given`` actions of the iteration played
     from ``state`` (default: the task's initial state), by d_{M,S} under ``metrics`` (Eq. 6),
-    with the humans' models when the metric set reads quantities. The robots are cached per
-    (task, metric set, human models)."""
-    humans = dict(humans or {})
+    with the humans' models when the metric set reads quantities: ``humans`` over the task's
+    own (:attr:`~hrcopt.core.task.Task.behaviour`). ``decision``: d_{M,S} (default: the
+    task's ``decision`` if it has one, a scenario file's method and strategy, else the
+    paper's). The robots are cached per (task, metric set, human models)."""
+    humans = {**task.behaviour, **(humans or {})}
+    decision = decision or getattr(task, "decision", None) or PAPER_DECISION
     key = HashedKey((task, metrics, decision, tuple(sorted((k, _model_key(v)) for k, v in humans.items()))))  # hashed once
     robot = _ROBOTS.get(key)
     if robot is None:
