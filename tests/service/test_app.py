@@ -147,7 +147,7 @@ def test_decide_names_a_task_that_reads_no_state(client):
     try:
         r = client.post("/v1/decide", json={"task": "no-codec", "metrics": "C2", "given": {}, "state": {"step": 1}})
     finally:
-        del TASKS["no-codec"]
+        TASKS.unregister("no-codec")
     assert r.status_code == 422 and "task 'no-codec' does not read states from JSON" in r.json()["detail"]
 
 
