@@ -126,6 +126,29 @@ def test_decide_in_every_reachable_state_of_a_scenario_task_is_the_tabulated_pol
         assert decided == len(table.decisions) == 15
 
 
+def test_decide_in_a_state_of_the_registered_gutter_task(client):
+    """The gutter task of Sec. 3 (both agents act at once) by its own d_{M,S}: the robot's
+    angle, by dominance, of the values value iteration learned (Eq. 8), at the ball's position
+    and velocity the state gives; the human's move is not seen, so none is given."""
+    from hrcopt.tasks.gutter import GutterTask
+    from hrcopt.tasks.gutter.learning import trained_policy
+    from hrcopt.tasks.gutter.rules import TIME_ONLY
+
+    policy = trained_policy(GutterTask(), TIME_ONLY)
+    for x, v in [(-0.4, 0.0), (0.3, 0.2)]:
+        state = {"ball_position": x, "ball_velocity": v, "tremor": 0.5}
+        r = client.post("/v1/decide", json={"task": "gutter", "metrics": "time", "given": {}, "state": state})
+        assert r.status_code == 200, r.text
+        doc = r.json()
+        assert (doc["agent"], doc["action"]) == ("robot", policy.decide_action(x, v))
+        assert list(doc["utilities"].values()) == pytest.approx(policy.action_values(x, v))
+    seen = client.post("/v1/decide", json={"task": "gutter", "metrics": "time", "given": {"human": "+12deg"},
+                                           "state": {"ball_position": -0.4}})
+    assert seen.status_code == 422 and "no agent sees the others' actions" in seen.json()["detail"]
+    bad = client.post("/v1/decide", json={"task": "gutter", "metrics": "time", "given": {}, "state": {"ball_position": 2}})
+    assert bad.status_code == 422 and "ball_position" in bad.json()["detail"]
+
+
 @pytest.mark.parametrize("state, message", [
     ({"done": 4}, "done must be an integer in 0..3, got 4"),
     ({"done": "2"}, 'done must be an integer in 0..3, got "2"'),

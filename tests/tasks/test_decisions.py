@@ -75,6 +75,7 @@ def test_a_decision_for_a_new_human_model_leaves_no_reference_cycle():
 
     task = AssemblyTask(Durations((20, 0, 20), (60, 20, 60)))
     c3 = get_metric_set("C3", task)
+    _ROBOTS.clear()  # only this test's robots (another task's states may cache their iteration, which names them)
     decide(task, c3, {"human": "g"}, {"human": ActionDistribution({"g": 0.5, "w": 0.25, "b": 0.25})})  # warm: tables, trees
     gc.collect()
     enabled = gc.isenabled()

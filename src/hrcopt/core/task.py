@@ -15,7 +15,9 @@ States are immutable and hashable, so that a finite task can be tabulated (exact
 the Bellman method). A task whose states cross a process boundary (the service's
 ``POST /v1/decide``, a study's records, a robot loop's JSON source) writes and reads them as
 plain JSON objects (:class:`StateCodec`: :func:`write_state`, :func:`read_state`). A task may carry its own named metric sets (``metric_sets``: a scenario
-file's) and the behaviour of its humans (``behaviour``), both possibly empty.
+file's) and the behaviour of its humans (``behaviour``), both possibly empty, and its own
+d_{M,S} (``decision``, optional: a scenario file's method and strategy, the gutter's learned
+values), which :func:`hrcopt.tasks.decisions.decide` uses unless told another.
 
 :class:`Turn` is the turn loop of every consumer (simulation, exact evaluation, the study's
 sessions, the robot loop, the PettingZoo environment): the agents act in the task's order,

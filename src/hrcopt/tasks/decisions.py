@@ -199,6 +199,29 @@ def decide(task: Any, metrics: MetricSet, given: Mapping[str, str], humans: Mapp
         robot = _ROBOTS.put(key, FrameworkRobot(metrics, decision, humans))
     start = task.initial_state() if state is None else state
     turn = Turn.begin(start)
+    iteration = robot.iteration(start)  # once: the humans' chance nodes and Eq. 15's quantities
+    if turn.sequential:
+        k, played, legal = _after(turn, given)
+    else:  # both act at once (Sec. 3): the robot decides seeing no one's action of the iteration
+        if given:
+            raise InvalidGameError(f"in a simultaneous iteration no agent sees the others' actions: give no actions, "
+                                   f"got {dict(given)}")
+        k, played = robot.position(iteration), {}
+        legal = tuple(start.legal_actions(k))
+    acting = iteration.agents[k]
+    name = acting.name
+    if acting.kind != "robot":
+        raise InvalidGameError(f"after {dict(given)} the {name!r} acts, a human: only a robot's action is decided")
+    action = robot._checked_action(robot.solution_in(iteration, played, start), name, legal)
+    utilities = _action_utilities(robot, iteration, k, played, start)
+    best = max(utilities[a] for a in legal)
+    alternatives = tuple(a for a in legal if utilities[a] >= best - 1e-12)
+    return Decision(name, action, utilities, alternatives, dict(iteration.quantities))
+
+
+def _after(turn: Turn, given: Mapping[str, str]) -> tuple[int, dict[str, str], tuple[str, ...]]:
+    """In a sequential iteration: the agent to act after the ``given`` actions (those of the
+    agents who act first, in order), the actions it sees and its legal actions."""
     for agent in turn.iteration.agent_names:
         if agent not in given:
             break
@@ -211,28 +234,17 @@ def decide(task: Any, metrics: MetricSet, given: Mapping[str, str], humans: Mapp
     k = turn.agent  # the turn's properties are read once each
     if k is None:
         raise InvalidGameError(f"after {dict(given)} no agent acts in this iteration (the task is complete or every agent acted)")
-    acting = turn.iteration.agents[k]
-    name = acting.name
-    if acting.kind != "robot":
-        raise InvalidGameError(f"after {dict(given)} the {name!r} acts, a human: only a robot's action is decided")
-    iteration = robot.iteration(start)  # once: the humans' chance nodes and Eq. 15's quantities
-    legal = turn.legal_actions()
-    action = robot._checked_action(robot.decide(turn, iteration), name, legal)
-    utilities = _action_utilities(robot, iteration, turn, k, played, start)
-    best = max(utilities[a] for a in legal)
-    alternatives = tuple(a for a in legal if utilities[a] >= best - 1e-12)
-    return Decision(name, action, utilities, alternatives, dict(iteration.quantities))
+    return k, played, turn.legal_actions()
 
 
-def _action_utilities(robot: FrameworkRobot, iteration: Iteration, turn: Turn, k: int, given: dict[str, str],
+def _action_utilities(robot: FrameworkRobot, iteration: Iteration, k: int, given: dict[str, str],
                       start: Any) -> dict[str, float]:
-    """The utility of each action of agent ``k``, to act in ``turn`` (``given``: its
-    :attr:`~hrcopt.core.task.Turn.given`): the solution's after the given actions and that
-    one. When that action completes the iteration's profile (the agent
-    acts last in a sequential iteration) and the method looks at the iteration only, the
-    subgame is one leaf, whatever the strategy: its utilities are the profile's of Eq. 7,
+    """The utility of each action of agent ``k`` of ``iteration``, played from ``start``, after
+    the ``given`` actions it sees: the solution's after the given actions and that one. When
+    that action completes the iteration's profile (the agent acts last in a sequential
+    iteration) and the method looks at the iteration only, the subgame is one leaf, whatever the strategy: its utilities are the profile's of Eq. 7,
     read from the utility table the decision was made on (the tree is not searched again)."""
-    agents = turn.iteration.agents
+    agents = iteration.agents
     names = agents[k].action_names
     if robot.decision.plans_ahead or k != len(agents) - 1 or iteration.order != "sequential":
         return {a: float(robot.solution_in(iteration, {**given, agents[k].name: a}, start).utilities[k]) for a in names}

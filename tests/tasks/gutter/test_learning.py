@@ -15,6 +15,7 @@ from hrcopt.core import MetricSet, WeightedReward
 from hrcopt.errors import InvalidGameError, UnknownActionError, UnknownNameError
 from hrcopt.methods.bellman import policy_evaluation, q_values
 from hrcopt.strategies import Dominance
+from hrcopt.tasks.decisions import decide
 from hrcopt.tasks.gutter import (
     TIME_AND_POSTURE,
     TIME_ONLY,
@@ -35,6 +36,7 @@ from hrcopt.tasks.gutter import (
     train_q_learning,
     train_value_iteration,
 )
+from hrcopt.tasks.gutter.learning import GUTTER_DECISION, LearnedValues
 
 from .conftest import STARTS, TASK, pd_action, pd_robot
 
@@ -100,6 +102,34 @@ def test_dominance_picks_the_max_of_eq_8(trained):
         values = policy.action_values(x, v)
         assert policy.decide(x, v, Dominance()) == TASK.robot_angles[int(np.argmax(values))]
         assert parse_angle(policy.decide_action(x, v)) == TASK.robot_angles[policy.greedy_index(x, v)]
+
+
+@pytest.mark.slow
+def test_the_tasks_decision_is_dominance_on_the_learned_values(trained):
+    """d_{M,S} of the task on one iteration (GUTTER_DECISION, what POST /v1/decide answers):
+    the angle the policy value iteration learned picks by dominance at the state's observation
+    (C_b, velocity), its values Q(s, a) of Eq. 8 the utilities. The robot does not see the
+    human's draw, keeps within the constraint [-30, 30] degrees (Sec. 3) and tilts a mirrored
+    ball by the mirrored angle (the physics is symmetric about C_g)."""
+    assert TASK.decision is GUTTER_DECISION
+    for metrics in (TIME_ONLY, TIME_AND_POSTURE):
+        policy = trained[metrics.name][0].policy
+        for x, v in [(-0.4, 0.0), (0.25, -0.3), (0.1, 0.5), (-0.33, 0.17)]:
+            seen = set()
+            for z in (-1.0, 0.0, 1.5):
+                d = decide(TASK, metrics, {}, state=TASK.state(x, v, HumanTremor(draws=(z,))))
+                assert (d.agent, d.action) == ("robot", policy.decide_action(x, v))
+                assert list(d.utilities.values()) == pytest.approx(policy.action_values(x, v))
+                seen.add(d.action)
+            assert len(seen) == 1 and abs(parse_angle(d.action)) <= 30
+            mirrored = decide(TASK, metrics, {}, state=TASK.state(-x, -v, HumanTremor(draws=(0.0,))))
+            assert parse_angle(mirrored.action) == -parse_angle(d.action)
+
+
+def test_the_learned_values_model_a_gutter_state_only():
+    iteration = TASK.iteration_at(-0.4, 0.0, 5.0)  # a stand-alone iteration: no state to read the values at
+    with pytest.raises(InvalidGameError, match="the gutter's learned values are those of a gutter state"):
+        LearnedValues().build(iteration, TIME_ONLY, None)
 
 
 def test_changing_the_metric_set_is_the_only_change(trained):

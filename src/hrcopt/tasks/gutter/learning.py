@@ -13,6 +13,9 @@ velocity) of :class:`~hrcopt.tasks.gutter.task.GutterGrid`.
   terminated, truncated, info)``), the observation mapped to its nearest grid state.
 * Strategy S: dominance, the max of Eq. 8; :meth:`GutterPolicy.decide` hands the robot's
   action values to a strategy (:class:`~hrcopt.strategies.Dominance` by default).
+* d_{M,S} on one iteration (:data:`GUTTER_DECISION`, the task's ``decision``): the method
+  :class:`LearnedValues` models the iteration played in a state by the values value
+  iteration learned, which dominance solves (what ``POST /v1/decide`` answers for the task).
 
 The metric set is the only thing that changes between learning for time and learning for
 time and posture: the task, its physics, the method and the strategy stay the same.
@@ -21,13 +24,14 @@ time and posture: the task, its physics, the method and the strategy stay the sa
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from hrcopt.core import MetricSet
+from hrcopt.core import DecisionFunction, Iteration, MetricSet
+from hrcopt.core.memo import BoundedCache
 from hrcopt.core.task import Chooser
 from hrcopt.errors import InvalidGameError, UnknownActionError, UnknownNameError
 from hrcopt.methods.bellman import QLearningResult, TabularMDP, policy_evaluation, q_learning, q_values, value_iteration
@@ -41,7 +45,7 @@ from hrcopt.tasks.gutter.rules import (
     parse_angle,
     robot_reward,
 )
-from hrcopt.tasks.gutter.task import EPISODE_STEPS, GutterGrid, GutterTask, HumanTremor, play_step, robot_plays
+from hrcopt.tasks.gutter.task import EPISODE_STEPS, GutterGrid, GutterState, GutterTask, HumanTremor, play_step, robot_plays
 
 # --------------------------------------------------------------------------- method M: Eq. 8
 
@@ -112,12 +116,16 @@ class GutterPolicy:
         """The max of Eq. 8 (ties: lowest index), the fast path of :meth:`decide`."""
         return int(np.argmax(self.action_values(position, velocity)))
 
+    def finite_values(self, position: float, velocity: float) -> np.ndarray:
+        """:meth:`action_values` with an angle never available worth less than any other (a
+        finite payoff for the strategy)."""
+        values = self.action_values(position, velocity)
+        return np.where(np.isfinite(values), values, np.finfo(float).min / 4)
+
     def decide_action(self, position: float, velocity: float, strategy=None) -> str:
         """The robot's action (an angle name) by d_{M,S} (Eq. 6): the Bellman values of the
         robot's angles form a one-agent game, which the strategy (dominance by default) solves."""
-        values = self.action_values(position, velocity)
-        finite = np.where(np.isfinite(values), values, np.finfo(float).min / 4)
-        game = NormalFormGame(("robot",), (self.task.robot_actions,), finite[:, None])
+        game = NormalFormGame(("robot",), (self.task.robot_actions,), self.finite_values(position, velocity)[:, None])
         return (strategy or Dominance()).solve(game).profile["robot"]
 
     def decide(self, position: float, velocity: float, strategy=None) -> float:
@@ -196,6 +204,48 @@ def train_value_iteration(task: GutterTask, metrics: MetricSet, *, grid: GutterG
     curve = LearningCurve("sweep", np.asarray(returns), np.asarray(evaluated), np.asarray(residual))
     q = q_values(mdp, values)
     return Training(GutterPolicy(task, grid, q, "value-iteration", metrics), curve, mdp, values)
+
+
+#: The robots :func:`trained_policy` trained, per (task, metric set).
+_TRAINED = BoundedCache(16)
+
+
+def trained_policy(task: GutterTask, metrics: MetricSet) -> GutterPolicy:
+    """The robot value iteration trains for ``task`` under ``metrics`` (Eq. 8 on the task's
+    default grid, gamma 0.95), trained once per (task, metric set)."""
+    key = (task, metrics)
+    policy = _TRAINED.get(key)
+    if policy is None:
+        policy = _TRAINED.put(key, train_value_iteration(task, metrics, curve_sweeps=0).policy)
+    return policy
+
+
+@dataclass(frozen=True)
+class LearnedValues:
+    """Method M of the gutter task (Sec. 3): the robot's values Q(s, A_2,a) = R(s, A_2,a) +
+    gamma V(s') of its angles in the state s the iteration is played in, V learned by value
+    iteration (Eq. 8, :func:`trained_policy`). The game is the iteration's normal form (both
+    agents act at once), the human's one action being the angle it draws in s, and the robot's
+    values the payoffs of both (a team); dominance, the max of Eq. 8, then picks the angle
+    (:data:`GUTTER_DECISION`). The utility function f_u is not used: Eq. 8's values are the
+    payoffs."""
+
+    name: ClassVar[str] = "value-iteration"
+    plans_ahead: ClassVar[bool] = True
+
+    def build(self, iteration: Iteration, metrics: MetricSet, utility: Any) -> NormalFormGame:
+        state = iteration.state
+        if not isinstance(state, GutterState):
+            raise InvalidGameError("the gutter's learned values are those of a gutter state: give an iteration played in one "
+                                   f"(GutterState.iteration()), got one played in {type(state).__name__}")
+        values = trained_policy(state.task, metrics).finite_values(*state.observation)
+        human, robot = iteration.agents
+        return NormalFormGame((human.name, robot.name), (human.action_names, robot.action_names),
+                              np.repeat(values[None, :, None], 2, axis=2))
+
+
+#: d_{M,S} of the gutter task (Sec. 3): the learned values of Eq. 8, the dominance strategy.
+GUTTER_DECISION = DecisionFunction(LearnedValues(), Dominance())
 
 
 # --------------------------------------------------------------------------- the Gymnasium environment

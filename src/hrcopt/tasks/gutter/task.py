@@ -36,7 +36,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from hrcopt.core import Action, ActionProfile, Agent, Iteration, MetricSet
+from hrcopt.core import Action, ActionProfile, Agent, DecisionFunction, Iteration, MetricSet
 from hrcopt.core.checker import check_metric_set
 from hrcopt.core.records import IterationRecord
 from hrcopt.core.task import Chooser, Turn, by_agent, play_iteration, state_number, state_values
@@ -280,6 +280,14 @@ class GutterTask:
     @property
     def behaviour(self) -> Mapping[str, GutterHuman]:
         return {HUMAN: self.human}
+
+    @property
+    def decision(self) -> DecisionFunction:
+        """d_{M,S} of Sec. 3 on the iteration of a state: the values the robot learned by
+        value iteration (Eq. 8), the dominance strategy (:data:`~hrcopt.tasks.gutter.learning.GUTTER_DECISION`)."""
+        from hrcopt.tasks.gutter.learning import GUTTER_DECISION  # learning builds on this module
+
+        return GUTTER_DECISION
 
     def initial_state(self) -> GutterState:
         return self.state(self.start_position, 0.0, np.random.default_rng(self.seed))
