@@ -6,6 +6,7 @@ does the same from the command line."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -122,6 +123,23 @@ def test_the_loop_speaks_and_points_through_naoqi(nao, layouts):
     assert math.dist(blue[:2], board.to_robot(145, 70, 0)[:2]) > 0.08
     assert services["ALVideoDevice"].subscribed[0] == ("hrcopt", 0, 2, 13, 5)
     assert services["ALVideoDevice"].subscribed[-1] == ("unsubscribe", "hrcopt_0")
+
+
+def test_a_task_without_a_camera_speaks_through_naoqi_and_points_at_nothing(nao, tmp_path):
+    """The handover line from JSON lines, with a Nao as the cobot's voice: the same backend says
+    each answer in the words of the action's description; with no board there is nothing to
+    point at."""
+    url, services = nao
+    lines = tmp_path / "worker.jsonl"
+    lines.write_text('{"action": "fasten"}\n{"action": "drop"}\n{"action": "fasten"}\n{"timed_out": true}\n')
+    handover = Path(__file__).resolve().parents[2] / "docs" / "examples" / "handover.toml"
+    result = run_cli("robot", "run", "--robot", url, "--scenario", str(handover), "--source", f"json:{lines}",
+                     "--db", str(tmp_path / "study.sqlite"))
+    assert result.returncode == 0, result.stderr
+    assert "Task complete in 4 turns, task time 70 s." in result.stdout
+    assert services["ALTextToSpeech"].said == ["I wait.", "I realign the dropped part.", "I wait.", "I fasten the next part.",
+                                               "The task is complete."]
+    assert services["ALTracker"].calls == [] and services["ALVideoDevice"].subscribed == []
 
 
 @pytest.mark.slow

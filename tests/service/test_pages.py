@@ -303,9 +303,8 @@ def test_a_participant_plays_a_scenario_task_recorded_exported_fitted_and_predic
     assert [r[:5] for r in rows] == [(1, "drop", "fix", "I realign the dropped part.", 25.0), (2, "fasten", "wait", "I wait.", 10.0),
                                      (3, "wait", "help", "I fasten the next part.", 25.0), (4, "fasten", None, None, 10.0)]
     assert {r[5] for r in rows} == {'["fasten","wait","drop"]'}
-    assert [r[6] for r in rows] == ['{"done":0,"flags":[]}', '{"done":1,"flags":[]}', '{"done":2,"flags":[]}',
-                                    '{"done":3,"flags":[]}']
-    assert session[:4] == ("handover", "fast", "finished", '{"done":3,"flags":[]}')
+    assert [r[6] for r in rows] == [f'{{"done":{k},"tool_ready":false,"misaligned":false}}' for k in range(4)]
+    assert session[:4] == ("handover", "fast", "finished", '{"done":3,"tool_ready":false,"misaligned":false}')
     assert session[4] == '{"worker":{"fasten":0.6,"wait":0.25,"drop":0.15}}'  # the robot's model: the file's behaviour
 
     from hrcopt.cli.main import run_app

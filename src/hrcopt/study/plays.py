@@ -28,8 +28,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from hrcopt.core.task import Turn
-from hrcopt.errors import HrcoptError, InvalidGameError
+from hrcopt.core.task import Turn, read_state, write_state
+from hrcopt.errors import InvalidGameError
 from hrcopt.humans import ActionDistribution
 from hrcopt.study.colours import label_colour
 from hrcopt.study.decisions import RobotSetting
@@ -278,7 +278,7 @@ class TaskPlay:
 
     def position(self, row: Mapping) -> Any:
         """The task's state after the session's last turn."""
-        return state_from(self.task, json.loads(row["state"])) if row["state"] else self.task.initial_state()
+        return read_state(self.task, json.loads(row["state"])) if row["state"] else self.task.initial_state()
 
     def human_legal(self, state: Any) -> tuple[str, ...]:
         return tuple(state.legal_actions(0))
@@ -319,18 +319,18 @@ class TaskPlay:
         return a.description or _words(a.name)
 
     def record(self, state: Any) -> dict[str, Any]:
-        document = state_document(state)
+        document = write_state(self.task, state)
         return {"board": [], "placed": int(document.get("done", 0)), "wrong": None, "state": document, "complete": state.complete}
 
     def view(self, state: Any) -> dict[str, Any]:
         """The state as the participant sees it: the units done, the flags, the human's possible
         actions (with their descriptions)."""
-        document = state_document(state)
+        document = write_state(self.task, state)
         legal = set(self.human_legal(state)) if not state.complete else set()
         return {"task_state": {"name": self.name, "description": self.description, "units": self.units,
                          "done": int(document.get("done", 0)), "complete": bool(state.complete),
                          "human": self.human.name, "robot": self.robot.name,
-                         "flags": [{"name": f, "label": _words(f), "set": f in document.get("flags", [])} for f in self.flags],
+                         "flags": [{"name": f, "label": _words(f), "set": bool(document.get(f, False))} for f in self.flags],
                          "actions": [{"name": a.name, "description": a.description or _words(a.name), "legal": a.name in legal}
                                      for a in self.human.actions]}}
 
@@ -347,20 +347,4 @@ class TaskPlay:
         return before + _sentence(f"after your action ({human}), the {robot} chose to {did}")
 
 
-def state_from(task: Any, document: Mapping[str, Any]) -> Any:
-    """The state of ``task`` that :func:`state_document` wrote."""
-    if hasattr(task, "state_from"):
-        return task.state_from(document)
-    return task.state(document.get("done", 0), document.get("flags", ()))
-
-
-def state_document(state: Any) -> dict[str, Any]:
-    """A task's state as JSON-ready data that its ``state_from`` reads back."""
-    if hasattr(state, "done") and hasattr(state, "flags"):
-        return {"done": int(state.done), "flags": sorted(state.flags)}
-    if hasattr(state, "placed") and hasattr(state, "wrong"):
-        return {"placed": int(state.placed), "wrong": bool(state.wrong)}
-    raise HrcoptError(f"cannot record a state of type {type(state).__name__}")
-
-
-__all__ = ["PUZZLE_TASK", "PlayedTurn", "PuzzlePlay", "TaskPlay", "TaskSetting", "state_document"]
+__all__ = ["PUZZLE_TASK", "PlayedTurn", "PuzzlePlay", "TaskPlay", "TaskSetting"]
