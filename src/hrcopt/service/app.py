@@ -35,11 +35,11 @@ from fastapi.security import APIKeyHeader, HTTPAuthorizationCredentials, HTTPBea
 from fastapi.staticfiles import StaticFiles
 from pydantic_core import to_json
 
-from hrcopt.core.task import read_state
-from hrcopt.errors import HrcoptError
-from hrcopt.humans import ActionDistribution
 from hrcopt.core.memo import BoundedCache
+from hrcopt.core.task import read_state
 from hrcopt.core.utility import MetricSet
+from hrcopt.errors import HrcoptError, InvalidGameError
+from hrcopt.humans import ActionDistribution
 from hrcopt.metrics import METRIC_SETS, get_metric_set
 from hrcopt.service.asgi import MAX_BODY_BYTES, BodyLimit, DecisionCache, SecurityHeaders
 from hrcopt.service.models import (
