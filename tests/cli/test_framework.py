@@ -4,9 +4,15 @@ bad input: one line on stderr, exit 2."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
+from fastapi.testclient import TestClient
 
+from hrcopt.cli.main import run_app
+from hrcopt.core import write_state
+from hrcopt.scenario import load_scenario
+from hrcopt.service import create_app
 from tests.conftest import cli_json, run_cli
 
 
@@ -17,6 +23,58 @@ def test_cli_decide_json():
     doc = cli_json("decide", "--case", "C3", "--human-action", "g", "--human-time", "15", "--robot-time", "45",
                    "--i1", "0.8", "--i2", "0.1")
     assert doc["robot_action"] == "w" and doc["t_C2"] == 25.0 and doc["t_C1"] == pytest.approx(34.4118)
+
+
+HANDOVER = Path(__file__).resolve().parents[2] / "docs" / "examples" / "handover.toml"
+
+
+def test_cli_decide_in_every_state_of_a_scenario_task_is_the_tabulated_policy_and_the_services_answer(capsys, tmp_path):
+    """``hrcopt decide --scenario --state --given`` in every state an iteration of the handover
+    starts from (tabulate's) after each worker action the cobot then answers: the cobot's
+    action of the robot's policy over the task's table, and the very document POST /v1/decide
+    answers for the same state (one codec, one decision document)."""
+    scenario = load_scenario(HANDOVER)
+    table = scenario.task.table
+    policy = scenario.policy("fast")
+    service = TestClient(create_app(tmp_path / "study.sqlite", "experimenter-secret-token", robot_delay_s=0.0,
+                                    scenarios=[HANDOVER]))
+    checked = 0
+    for node in table.decisions:
+        state = write_state(scenario.task, table.states[table.node_state[node]])
+        given = table.turns[node].given
+        assert run_app(["decide", "--scenario", str(HANDOVER), "--case", "fast", "--state", json.dumps(state),
+                        "--given", json.dumps(given), "--json"]) == 0
+        doc = json.loads(capsys.readouterr().out)
+        assert (doc["agent"], doc["action"]) == ("cobot", table.legal[node][policy[node]]), (state, given)
+        answer = service.post("/v1/decide", json={"task": "handover", "metrics": "fast", "given": given, "state": state})
+        assert answer.json() == doc
+        checked += 1
+    assert checked == 15
+    # the file's own metric set is the default; the text names the action chosen
+    assert run_app(["decide", "--scenario", str(HANDOVER), "--state", '{"done": 1, "tool_ready": true}',
+                    "--given", '{"worker": "wait"}']) == 0
+    out = capsys.readouterr().out
+    assert out.splitlines()[0] == 'handover, metrics fast, state {"done": 1, "tool_ready": true}: after worker wait -> cobot help'
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["--state", '{"done": 4}'], "done must be an integer in 0..3, got 4"),
+    (["--state", "[1]"], '--state: expected a JSON object, e.g. {"done": 1}, got \'[1]\''),
+    (["--state", "{done"], "--state: expected a JSON object"),
+    (["--given", '{"worker": 3}'], "--given: expected an action name for each agent"),
+    (["--given", '{"worker": "run"}'], "cannot play 'run' now; legal actions: fasten, wait, drop"),
+    (["--given", '{"worker": "wait"}', "--human-action", "g"], "--human-action: expected no puzzle option with --scenario"),
+    (["--given", '{"worker": "wait"}', "--case", "C9"], "unknown metric set 'C9'"),
+])
+def test_cli_decide_in_a_scenario_task_refuses_bad_input_naming_it(capsys, args, needle):
+    assert run_app(["decide", "--scenario", str(HANDOVER), *args]) == 2
+    err = capsys.readouterr().err
+    assert needle in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_cli_decide_state_and_given_need_a_scenario(capsys):
+    assert run_app(["decide", "--human-action", "g", "--state", '{"placed": 1}']) == 2
+    assert "--state: expected --scenario FILE for this option" in capsys.readouterr().err
 
 
 def test_cli_replay_table3():

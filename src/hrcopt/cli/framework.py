@@ -37,15 +37,36 @@ def _robot(case: str, human_time: str, robot_time: str, i1: float | None, i2: fl
 
 @app.command()
 def decide(
-    human_action: str = typer.Option(..., "--human-action", help="The human's action: g, w or b."),
-    case: str = typer.Option("C1", "--case", help=CASE_HELP),
+    ctx: typer.Context,
+    human_action: str | None = typer.Option(None, "--human-action", help="The puzzle: the human's action, g, w or b."),
+    case: str = typer.Option("C1", "--case", help=CASE_HELP + " For --scenario: default, the file's own."),
     human_time: str = typer.Option("20", "--human-time", help=HUMAN_TIME_HELP),
     robot_time: str = typer.Option("60", "--robot-time", help=ROBOT_TIME_HELP),
     i1: float | None = typer.Option(None, "--i1", help=I1_HELP + " For C3."),
     i2: float | None = typer.Option(None, "--i2", help=I2_HELP + " For C3."),
+    scenario: str | None = typer.Option(None, "--scenario", help="A scenario file with a [task] table, or the name of a "
+                                        "shipped one: the robot's decision in its task, as POST /v1/decide answers it."),
+    state: str | None = typer.Option(None, "--state", help='With --scenario: the task\'s state as JSON, e.g. {"done": 1, '
+                                     '"tool_ready": true} (a key left out takes its initial value; default: the initial state).'),
+    given: str | None = typer.Option(None, "--given", help='With --scenario: the actions played so far in the iteration, '
+                                     'by agent, as JSON, e.g. {"worker": "fasten"} (default: none).'),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
 ) -> None:
-    """The robot's decision (Eq. 6) after one human action, with the utility of each robot action."""
+    """The robot's decision (Eq. 6) after one human action, with the utility of each robot action;
+    with --scenario, in a state of a scenario file's task."""
+    from hrcopt.cli.scenario import given_options, refuse_options
+
+    if scenario is not None:
+        refuse_options(ctx, ("human_action", "human_time", "robot_time", "i1", "i2"),
+                       "no puzzle option with --scenario (a scenario file's task takes --given and --state)")
+        _scenario_decision(scenario, case if given_options(ctx, ("case",)) else None, given, state, as_json)
+        return
+    refuse_options(ctx, ("state", "given"), "--scenario FILE for this option (the puzzle's decision takes --human-action)")
+    if human_action is None:
+        from hrcopt.errors import UnknownActionError
+
+        raise UnknownActionError("--human-action: expected the human's action, g, w or b (or --scenario FILE for a "
+                                 "scenario file's task)")
     agent = _robot(case, human_time, robot_time, i1, i2)
     d = agent.decide(human_action)
     doc = {"case": d.case, "human_action": d.human_action, "robot_action": d.robot_action,
@@ -61,6 +82,49 @@ def decide(
         typer.echo(f" {mark} U(robot {action}) = {u:.4f}")
     if d.t_c1 is not None:
         typer.echo(f"   t_C1 = {d.t_c1:.4f} s, t_C2 = {d.t_c2:.4f} s (Eq. 15)")
+
+
+def _json_object(text: str | None, option: str, example: str) -> dict | None:
+    """The JSON object an option gives (None when not given)."""
+    import json
+
+    from hrcopt.errors import ScenarioError
+
+    if text is None:
+        return None
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ScenarioError(f"{option}: expected a JSON object, e.g. {example}, got {text!r} ({exc.msg})") from None
+    if not isinstance(value, dict):
+        raise ScenarioError(f"{option}: expected a JSON object, e.g. {example}, got {text!r}")
+    return value
+
+
+def _scenario_decision(path: str, case: str | None, given: str | None, state: str | None, as_json: bool) -> None:
+    """``hrcopt decide --scenario``: the document of POST /v1/decide for the file's task."""
+    from hrcopt.cli.scenario import scenario_for_run
+    from hrcopt.errors import ScenarioError
+    from hrcopt.metrics import get_metric_set
+    from hrcopt.tasks.decisions import decision_document
+
+    s = scenario_for_run(path)
+    task = s.task
+    actions = _json_object(given, "--given", '{"worker": "fasten"}') or {}
+    bad = next((f"{k}: {v!r}" for k, v in actions.items() if not isinstance(v, str)), None)
+    if bad is not None:
+        raise ScenarioError(f'--given: expected an action name for each agent, e.g. {{"worker": "fasten"}}, got {bad}')
+    doc = decision_document(s.name, task, get_metric_set(case or s.metrics, task), actions,
+                            state=_json_object(state, "--state", '{"done": 1}'))
+    if as_json:
+        emit_json(doc)
+        return
+    seen = ", ".join(f"{k} {v}" for k, v in actions.items()) or "no action yet"
+    typer.echo(f"{doc['task']}, metrics {doc['metrics']}, {'the initial state' if state is None else 'state ' + state}: "
+               f"after {seen} -> {doc['agent']} {doc['action']}")
+    for action, u in doc["utilities"].items():
+        mark = "*" if action == doc["action"] else " "
+        typer.echo(f" {mark} U({doc['agent']} {action}) = {u:.4f}")
 
 
 @app.command()

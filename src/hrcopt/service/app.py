@@ -36,7 +36,6 @@ from fastapi.security import APIKeyHeader, HTTPAuthorizationCredentials, HTTPBea
 from fastapi.staticfiles import StaticFiles
 from pydantic_core import to_json
 
-from hrcopt.core.task import read_state
 from hrcopt.errors import HrcoptError
 from hrcopt.humans import ActionDistribution
 from hrcopt.metrics import get_metric_set
@@ -58,8 +57,7 @@ from hrcopt.study.export import table_frame
 from hrcopt.study.plays import TaskSetting
 from hrcopt.study.puzzles import InvalidMoveError, Puzzle
 from hrcopt.study.session import SessionNotFoundError, SessionStateError, Study, StudySettings, participant_view
-from hrcopt.tasks import get_task
-from hrcopt.tasks.decisions import decide as decide_action
+from hrcopt.tasks import decisions, get_task
 from hrcopt.study.storage import TABLES, StorageBusyError, StorageCorruptError, StorageError, StudyStore, storage_error
 
 STATIC = Path(__file__).parent / "static"
@@ -297,10 +295,7 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
         if human_model is not None and human_model.human not in humans and any(
                 a.name == human_model.human and tuple(a.action_names) == human_model.actions for a in task.agents):
             humans[human_model.human] = ActionDistribution(human_model.probabilities)
-        state = None if body.state is None else read_state(task, body.state)
-        d = decide_action(task, metrics, body.given, humans, state)
-        doc = {"task": body.task, "metrics": metrics.name, "agent": d.agent, "action": d.action, "given": dict(body.given),
-               "utilities": d.utilities, "alternatives": list(d.alternatives), "quantities": d.quantities}
+        doc = decisions.decision_document(body.task, task, metrics, body.given, humans, body.state)
         return to_json(doc)  # compact, as json.dumps with separators (",", ":") writes it, in a fifth of its time
 
     def fast_decision(raw: bytes) -> bytes | None:

@@ -23,7 +23,7 @@ from typing import Any
 
 from hrcopt.core.decision import DecisionFunction, Solution
 from hrcopt.core.memo import BoundedCache, HashedKey
-from hrcopt.core.task import Turn
+from hrcopt.core.task import Turn, read_state
 from hrcopt.core.utility import Iteration, MetricSet, QuantityContext
 from hrcopt.errors import InvalidGameError
 from hrcopt.methods import ExtensiveForm
@@ -217,6 +217,16 @@ def decide(task: Any, metrics: MetricSet, given: Mapping[str, str], humans: Mapp
     best = max(utilities[a] for a in legal)
     alternatives = tuple(a for a in legal if utilities[a] >= best - 1e-12)
     return Decision(name, action, utilities, alternatives, dict(iteration.quantities))
+
+
+def decision_document(name: str, task: Any, metrics: MetricSet, given: Mapping[str, str],
+                      humans: Mapping[str, Any] | None = None, state: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The answer of ``POST /v1/decide`` and of ``hrcopt decide --scenario``: :func:`decide` in
+    the task's ``state`` as JSON (read by :func:`~hrcopt.core.task.read_state`, the task's
+    one codec; None: the initial state), as a JSON object naming the task by ``name``."""
+    d = decide(task, metrics, given, humans, None if state is None else read_state(task, state))
+    return {"task": name, "metrics": metrics.name, "agent": d.agent, "action": d.action, "given": dict(given),
+            "utilities": d.utilities, "alternatives": list(d.alternatives), "quantities": d.quantities}
 
 
 def _after(turn: Turn, given: Mapping[str, str]) -> tuple[int, dict[str, str], tuple[str, ...]]:
