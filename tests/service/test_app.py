@@ -6,6 +6,7 @@ OpenAPI description and the security headers."""
 from __future__ import annotations
 
 import json
+import re
 import warnings
 from pathlib import Path
 
@@ -182,9 +183,34 @@ def test_the_openapi_description_documents_decide(client):
     state = decide_in["properties"]["state"]
     assert "units done" in state["description"] and "placed" in state["description"]
     states = [e["state"] for e in decide_in["examples"] if "state" in e]
-    assert {"placed": 2, "wrong": False} in states and {"done": 1, "tool_ready": True, "misaligned": False} in states
+    assert {"placed": 2, "wrong": False} in states and {"done": 0, "tool_ready": True, "misaligned": False} in states
     # no page that would make the browser fetch JavaScript from a CDN
     assert client.get("/docs").status_code == 404 and client.get("/redoc").status_code == 404
+
+
+def test_every_example_of_the_openapi_description_is_answered(handover):
+    """The examples of DecideIn (the puzzle, its state, the handover line's state, the gutter's)
+    are requests the service answers, the robot's action one of its legal ones."""
+    examples = handover.get("/openapi.json").json()["components"]["schemas"]["DecideIn"]["examples"]
+    assert {e.get("task", "assembly") for e in examples} == {"assembly", "handover", "gutter"}
+    for example in examples:
+        r = handover.post("/v1/decide", json=example)
+        assert r.status_code == 200, (example, r.text)
+        assert r.json()["action"] in r.json()["alternatives"]
+
+
+STUDY_DOC = Path(__file__).resolve().parents[2] / "docs" / "study.md"
+
+
+def test_the_answers_docs_study_shows_are_the_services(handover):
+    """Each ``curl ... -d '<body>'`` of docs/study.md followed by its answer in full (``# {...}``
+    without an elision) is answered so by the service started with the handover example."""
+    shown = re.findall(r"curl -s http://127\.0\.0\.1:8000/v1/decide [^\n]*\\\n\s+-d '([^']*)'\n# (\{[^\n]*\})\n",
+                       STUDY_DOC.read_text())
+    full = [(json.loads(body), json.loads(answer)) for body, answer in shown if "..." not in answer]
+    assert sum(b.get("task") == "handover" and "state" in b for b, _ in full) == 2
+    for body, answer in full:
+        assert handover.post("/v1/decide", json=body).json() == answer, body
 
 
 @pytest.mark.parametrize("body, status, message", [

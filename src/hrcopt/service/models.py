@@ -49,7 +49,8 @@ class DecideIn(BaseModel):
         {"metrics": "C3", "given": {"human": "g"}, "humans": {"human": {"g": 0.8, "w": 0.1, "b": 0.1}}},
         {"metrics": "C1", "given": {"human": "b"}, "state": {"placed": 2, "wrong": False}},
         {"task": "handover", "metrics": "fast", "given": {"worker": "fasten"},
-         "state": {"done": 1, "tool_ready": True, "misaligned": False}},
+         "state": {"done": 0, "tool_ready": True, "misaligned": False}},
+        {"task": "gutter", "metrics": "time", "given": {}, "state": {"ball_position": -0.4, "ball_velocity": 0.0, "tremor": 0.5}},
     ]})
     task: Name = Field("assembly", description="a registered task: assembly (Sec. 5), assembly-team, a scenario file's "
                                                "(hrcopt serve --scenario FILE) or a user's")
@@ -59,7 +60,8 @@ class DecideIn(BaseModel):
     metrics: Name = Field(description="a metric set: C1 state of the art, C2 time (Eq. 13), C3 time and errors (Eq. 14, "
                                       "needs the humans' behaviour), the task's own or a registered one")
     given: Annotated[dict[Name, Name], Field(max_length=16)] = Field(
-        description="the actions played so far in the iteration, by agent, e.g. {\"human\": \"g\"}: the robot acts next")
+        description="the actions played so far in the iteration, by agent, e.g. {\"human\": \"g\"}: the robot acts next "
+                    "(none when the agents act at once, as in the gutter task: no one sees the others' actions)")
     humans: Annotated[dict[Name, Annotated[dict[Name, Probability], Field(max_length=64)]], Field(max_length=16)] | None = Field(
         None, description="the humans' action probabilities, e.g. {\"human\": {\"g\": 0.8, \"w\": 0.1, \"b\": 0.1}} (Sec. 5.4.1)")
     state: Annotated[dict[Name, StateValue], Field(max_length=16)] | None = Field(
