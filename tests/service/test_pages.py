@@ -303,9 +303,9 @@ def test_a_participant_plays_a_scenario_task_recorded_exported_fitted_and_predic
     assert [r[:5] for r in rows] == [(1, "drop", "fix", "I realign the dropped part.", 25.0), (2, "fasten", "wait", "I wait.", 10.0),
                                      (3, "wait", "help", "I fasten the next part.", 25.0), (4, "fasten", None, None, 10.0)]
     assert {r[5] for r in rows} == {'["fasten","wait","drop"]'}
-    assert [r[6] for r in rows] == ['{"done":0,"flags":[]}', '{"done":1,"flags":[]}', '{"done":2,"flags":[]}',
-                                    '{"done":3,"flags":[]}']
-    assert session[:4] == ("handover", "fast", "finished", '{"done":3,"flags":[]}')
+    assert [json.loads(r[6]) for r in rows] == [{"done": d, "tool_ready": False, "misaligned": False} for d in (0, 1, 2, 3)]
+    assert session[:3] == ("handover", "fast", "finished")
+    assert json.loads(session[3]) == {"done": 3, "tool_ready": False, "misaligned": False}
     assert session[4] == '{"worker":{"fasten":0.6,"wait":0.25,"drop":0.15}}'  # the robot's model: the file's behaviour
 
     from hrcopt.cli.main import run_app

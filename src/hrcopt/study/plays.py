@@ -15,7 +15,8 @@ The session code records it; nothing here reads a clock or a database.
   :func:`hrcopt.tasks.decisions.decide` (d_{M,S}, Eq. 6, under the session's metric set, with
   the session's model of the humans for a metric set that reads quantities, Eq. 15) and its
   answer is its action, said in the words of the action's description. The task's state is
-  kept as its units done and its flags.
+  kept as the task writes it (:func:`hrcopt.core.task.write_state`: a scenario's units done
+  and flags, ``{"done": 1, "tool_ready": true}``).
 
 The study plays tasks of one human agent, who acts first in a sequential iteration, and one
 robot agent (the puzzle's shape; a participant is one human).
@@ -28,8 +29,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from hrcopt.core.task import Turn
-from hrcopt.errors import HrcoptError, InvalidGameError
+from hrcopt.core.task import Turn, read_state, write_state
+from hrcopt.errors import InvalidGameError
 from hrcopt.humans import ActionDistribution
 from hrcopt.study.colours import label_colour
 from hrcopt.study.decisions import RobotSetting
@@ -269,8 +270,8 @@ class TaskPlay:
 
     @property
     def flags(self) -> tuple[str, ...]:
-        spec = getattr(self.task, "spec", None)
-        return tuple(getattr(spec, "flags", ()))
+        """The state's yes/no components (a scenario's flags), as the task writes its state."""
+        return tuple(k for k, v in write_state(self.task, self.task.initial_state()).items() if isinstance(v, bool))
 
     @property
     def description(self) -> str:
@@ -278,7 +279,7 @@ class TaskPlay:
 
     def position(self, row: Mapping) -> Any:
         """The task's state after the session's last turn."""
-        return state_from(self.task, json.loads(row["state"])) if row["state"] else self.task.initial_state()
+        return read_state(self.task, json.loads(row["state"])) if row["state"] else self.task.initial_state()
 
     def human_legal(self, state: Any) -> tuple[str, ...]:
         return tuple(state.legal_actions(0))
@@ -319,18 +320,18 @@ class TaskPlay:
         return a.description or _words(a.name)
 
     def record(self, state: Any) -> dict[str, Any]:
-        document = state_document(state)
+        document = write_state(self.task, state)
         return {"board": [], "placed": int(document.get("done", 0)), "wrong": None, "state": document, "complete": state.complete}
 
     def view(self, state: Any) -> dict[str, Any]:
         """The state as the participant sees it: the units done, the flags, the human's possible
         actions (with their descriptions)."""
-        document = state_document(state)
+        document = write_state(self.task, state)
         legal = set(self.human_legal(state)) if not state.complete else set()
         return {"task_state": {"name": self.name, "description": self.description, "units": self.units,
                          "done": int(document.get("done", 0)), "complete": bool(state.complete),
                          "human": self.human.name, "robot": self.robot.name,
-                         "flags": [{"name": f, "label": _words(f), "set": f in document.get("flags", [])} for f in self.flags],
+                         "flags": [{"name": f, "label": _words(f), "set": document[f]} for f in self.flags],
                          "actions": [{"name": a.name, "description": a.description or _words(a.name), "legal": a.name in legal}
                                      for a in self.human.actions]}}
 
@@ -347,20 +348,4 @@ class TaskPlay:
         return before + _sentence(f"after your action ({human}), the {robot} chose to {did}")
 
 
-def state_from(task: Any, document: Mapping[str, Any]) -> Any:
-    """The state of ``task`` that :func:`state_document` wrote."""
-    if hasattr(task, "state_from"):
-        return task.state_from(document)
-    return task.state(document.get("done", 0), document.get("flags", ()))
-
-
-def state_document(state: Any) -> dict[str, Any]:
-    """A task's state as JSON-ready data that its ``state_from`` reads back."""
-    if hasattr(state, "done") and hasattr(state, "flags"):
-        return {"done": int(state.done), "flags": sorted(state.flags)}
-    if hasattr(state, "placed") and hasattr(state, "wrong"):
-        return {"placed": int(state.placed), "wrong": bool(state.wrong)}
-    raise HrcoptError(f"cannot record a state of type {type(state).__name__}")
-
-
-__all__ = ["PUZZLE_TASK", "PlayedTurn", "PuzzlePlay", "TaskPlay", "TaskSetting", "state_document"]
+__all__ = ["PUZZLE_TASK", "PlayedTurn", "PuzzlePlay", "TaskPlay", "TaskSetting"]
