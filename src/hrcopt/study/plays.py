@@ -331,7 +331,7 @@ class TaskPlay:
         return {"task_state": {"name": self.name, "description": self.description, "units": self.units,
                          "done": int(document.get("done", 0)), "complete": bool(state.complete),
                          "human": self.human.name, "robot": self.robot.name,
-                         "flags": [{"name": f, "label": _words(f), "set": document[f]} for f in self.flags],
+                         "flags": [{"name": f, "label": _words(f), "set": bool(document.get(f, False))} for f in self.flags],
                          "actions": [{"name": a.name, "description": a.description or _words(a.name), "legal": a.name in legal}
                                      for a in self.human.actions]}}
 
