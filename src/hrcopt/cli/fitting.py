@@ -11,7 +11,7 @@ from pathlib import Path
 import typer
 
 from hrcopt.cli.app import app, assembly_model, emit_json, existing_db, human_model_file, numbers, output_file, output_folder
-from hrcopt.cli.study import study_app
+from hrcopt.cli.study import SCENARIO_HELP, scenario_tasks, study_app
 from hrcopt.errors import HrcoptError
 
 @study_app.command("fit")
@@ -76,8 +76,7 @@ def predict(
     level: float = typer.Option(0.9, "--level", help="Level of the intervals."),
     horizon: int = typer.Option(40, "--horizon", help="Human actions the learning robots plan on (adaptive, bayes)."),
     out: Path | None = typer.Option(None, "--out", help="Directory to write predict.json, predict.csv and predict.md into."),
-    scenario: list[str] | None = typer.Option(None, "--scenario", help="A scenario file (repeatable): the task of a model "
-                                                                     "fitted on its sessions."),
+    scenario: list[str] | None = typer.Option(None, "--scenario", help=SCENARIO_HELP),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
 ) -> None:
     """Expected task time and human errors of each robot on the study's puzzles (or the task its
@@ -89,11 +88,7 @@ def predict(
 
     if out is not None:
         output_folder(out, "--out")
-    if scenario:
-        from hrcopt.scenario import load_scenario
-
-        for path in scenario:
-            load_scenario(path)
+    scenario_tasks(scenario)
     prediction = run(human_model_file(model), tuple(metrics.split(",")), None, None, draws, per_draw, seed, level, horizon)
     doc = prediction.document()
     if out is not None:
@@ -127,9 +122,13 @@ def simulate(
     case: str = typer.Option("C2", "--case", help="The robot's case: C1, C2 (the paper's study) or C3 (on the population mean)."),
     turn_limit: float = typer.Option(20.0, "--turn-limit", help="Seconds per human turn; a turn not played in time is a pass."),
     truth: Path | None = typer.Option(None, "--truth", help="Write each participant's drawn probabilities here (JSON)."),
+    scenario: list[str] | None = typer.Option(None, "--scenario", help=SCENARIO_HELP),
+    sessions: int | None = typer.Option(None, "--sessions", help="A task's population: sessions of the task per participant "
+                                                                "(default 3)."),
 ) -> None:
     """Fill a study database with participants drawn from a population, through the same session
-    code as the web page (simulated clock)."""
+    code as the web page (simulated clock): the puzzles of Sec. 5.3.1, or the task the population
+    was fitted on."""
     from hrcopt.report.fit import write_json
     from hrcopt.study import StudyStore
     from hrcopt.study.simulate import simulate_study
@@ -137,10 +136,11 @@ def simulate(
     output_file(db, "--db")
     if truth is not None:
         output_file(truth, "--truth")
+    scenario_tasks(scenario)
     pop = human_model_file(population)
     store = StudyStore(db)
     try:
-        people = simulate_study(store, pop, participants, seed, case, turn_limit)
+        people = simulate_study(store, pop, participants, seed, case, turn_limit, sessions=sessions)
     finally:
         store.close()
     if truth is not None:

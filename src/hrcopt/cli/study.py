@@ -22,6 +22,15 @@ app.add_typer(study_app, name="study")
 
 CASE_HELP = "The robot's case: C1 (state of the art), C2 (Eq. 13, the paper's study), C3 (Eq. 14, needs --i1 --i2)."
 DELAY_HELP = "Seconds before the robot's answer shows (the accounted robot time stays as set), or 'real' for the accounted time."
+SCENARIO_HELP = "A scenario file (repeatable): registers its task, the one the sessions (or the model) played."
+
+
+def scenario_tasks(paths: list[str] | None) -> None:
+    """Read each scenario file of a ``--scenario`` option, which registers its task by its name."""
+    from hrcopt.scenario import load_scenario
+
+    for path in paths or ():
+        load_scenario(path)
 
 
 def _delay(value: str) -> float | None:
@@ -42,8 +51,8 @@ def serve(
                                      help="Experimenter token (default: a random one, printed at start)."),
     puzzles: Path | None = typer.Option(None, "--puzzles", help="A directory of extra puzzle .toml files (same id replaces)."),
     robot_delay: str = typer.Option("1", "--robot-delay", help=DELAY_HELP),
-    scenario: list[str] | None = typer.Option(None, "--scenario", help="A scenario file (repeatable): POST /v1/decide then "
-                                              "serves its task by its name."),
+    scenario: list[str] | None = typer.Option(None, "--scenario", help="A scenario file (repeatable): its task is served by its "
+                                              "name, to participants of it (the participant page plays it) and POST /v1/decide."),
     model: Path | None = typer.Option(None, "--model", help="A human-model file (hrcopt study fit): the human of C3 robots "
                                                            "(and of decisions) whose participant or request gives none."),
     workers: int = typer.Option(1, "--workers", help="Server processes sharing the port (1 or more; Linux): each serves "
@@ -127,7 +136,13 @@ def _read_move(limit: float) -> str | None:
     return line.strip()
 
 
-def _board_text(state: dict) -> str:
+def _position_text(state: dict) -> str:
+    """The board and the free cubes, or the task's state and the human's possible actions."""
+    task = state.get("task_state")
+    if task is not None:
+        flags = ", ".join(f"{f['label']}: {'yes' if f['set'] else 'no'}" for f in task["flags"])
+        actions = "\n".join(f"    {a['name']}: {a['description']}" for a in task["actions"] if a["legal"])
+        return f"  done: {task['done']} of {task['units']}" + (f" ({flags})" if flags else "") + f"\n  your actions:\n{actions}"
     by_slot = {p["slot"]: p["cube"] for p in state["board"]["positions"]}
     slots = " ".join(f"[{s}: {by_slot.get(s, '.')}]" for s in state["puzzle"]["slots"])
     return f"  board: {slots}\n  free cubes: {', '.join(state['board']['free_cubes']) or 'none'}"
@@ -136,7 +151,7 @@ def _board_text(state: dict) -> str:
 @app.command()
 def play(
     puzzle: str = typer.Option("puzzle-2", "--puzzle", help="The puzzle id (see the files in hrcopt/data/puzzles)."),
-    case: str = typer.Option("C2", "--case", help=CASE_HELP),
+    case: str | None = typer.Option(None, "--case", help=CASE_HELP + " A task: its metric set (default: its file's)."),
     i1: float | None = typer.Option(None, "--i1", help=I1_HELP + " For C3."),
     i2: float | None = typer.Option(None, "--i2", help=I2_HELP + " For C3."),
     human_time: str = typer.Option("20,0,20", "--human-time", help="Accounted human durations g,w,b (s)."),
@@ -146,30 +161,48 @@ def play(
     db: Path | None = typer.Option(None, "--db", help="Record into this SQLite file (default: not kept)."),
     puzzles: Path | None = typer.Option(None, "--puzzles", help="A directory of extra puzzle .toml files."),
     session: str | None = typer.Option(None, "--session", help="Resume this open session of --db (its own settings apply)."),
+    scenario: Path | None = typer.Option(None, "--scenario", help="Play this scenario file's task instead of a puzzle (its "
+                                                                  "[task] table; the durations are the file's)."),
 ) -> None:
-    """Play one puzzle with the robot in the terminal: type 'CUBE SLOT' (e.g. 'blue A') or 'pass'."""
+    """Play one puzzle (or a scenario's task) with the robot in the terminal: type 'CUBE SLOT'
+    (e.g. 'blue A') or 'pass'; in a task, one of your actions by its name."""
     from hrcopt.report.study import table3_markdown
     from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore, load_puzzles
     from hrcopt.study.analysis import compare_session
+    from hrcopt.study.plays import TaskSetting
 
     if session is not None and db is None:
         raise HrcoptError("--session needs --db, the study file that holds the session")
+    task = None
+    if scenario is not None:
+        from hrcopt.scenario import load_scenario
+
+        task = load_scenario(scenario)
+        if not task.multi_turn:
+            raise HrcoptError(f"{scenario}: a study plays a task of several turns; the file has no [task] table")
     study = Study(StudyStore(existing_db(db) if session is not None else (db if db is not None else ":memory:")), load_puzzles(puzzles))
     if session is None:
-        setting = RobotSetting.build(case, human_time, robot_time, i1, i2)
-        participant = study.create_participant(StudySettings(setting, turn_limit, _delay(robot_delay)), [puzzle])
+        if task is not None:
+            setting = TaskSetting(task.name, case or task.metrics)
+        else:
+            setting = RobotSetting.build(case or "C2", human_time, robot_time, i1, i2)
+        participant = study.create_participant(StudySettings(setting, turn_limit, _delay(robot_delay)), [puzzle], sessions=1)
         sid = participant["sessions"][0]["id"]
     else:
         sid = session
     state = study.start(sid)
     turn_limit = state["turn_limit_s"]
-    typer.echo(f"{state['puzzle']['name']} ({state['puzzle']['size']} cubes, slots {', '.join(state['puzzle']['slots'])}); "
-               f"robot case {state['case']}; participant {state['participant_id']}, session {sid}"
+    shown = state.get("task_state")
+    what = (f"{shown['description']} ({shown['units']} to do)" if shown is not None else
+            f"{state['puzzle']['name']} ({state['puzzle']['size']} cubes, slots {', '.join(state['puzzle']['slots'])})")
+    typer.echo(f"{what}; robot case {state['case']}; participant {state['participant_id']}, session {sid}"
                + (f", resumed at turn {state['next_turn']}" if session is not None else ""))
-    typer.echo("Each turn: type a cube and a slot (e.g. 'blue A'), or 'pass'. A turn not played in time is a pass.")
+    typer.echo("Each turn: type one of your actions by its name. A turn not played in time is a pass." if shown is not None else
+               "Each turn: type a cube and a slot (e.g. 'blue A'), or 'pass'. A turn not played in time is a pass.")
+    thing = "task" if shown is not None else "puzzle"
     while state["status"] != "finished":
         typer.echo(f"\nTurn {state['next_turn']}, task time {state['task_time_s']:g} s")
-        typer.echo(_board_text(state))
+        typer.echo(_position_text(state))
         left = turn_limit if state["turn_time_left_s"] is None else state["turn_time_left_s"]  # the server's deadline
         typer.echo(f"Your move ({left:.0f} s): ", nl=False)
         sys.stdout.flush()
@@ -177,12 +210,14 @@ def play(
             line = _read_move(left + 1.0)
         except EOFError:
             typer.echo("")
-            raise HrcoptError(f"the input ended before the puzzle was complete; session {sid} stays open"
+            raise HrcoptError(f"the input ended before the {thing} was complete; session {sid} stays open"
                               + (f" in {db} (resume with --db {db} --session {sid})" if db else "")) from None
         try:
             if line is None:
                 typer.echo("\ntime is up: you pass")
                 result = study.play_turn(sid, timeout=True)
+            elif shown is not None:
+                result = study.play_turn(sid, action=line)
             elif line.lower() in ("pass", "p", "w", "-"):
                 result = study.play_turn(sid)
             else:
@@ -196,14 +231,14 @@ def play(
             state = study.state(sid)
             continue
         t = result.turn
-        move = "pass" if t["human_action"] == "w" else f"{t['cube']} in {t['slot']}"
-        typer.echo(f"you: {move} ({t['human_action']})")
+        move = t["human_action"] if shown is not None else "pass" if t["human_action"] == "w" else f"{t['cube']} in {t['slot']}"
+        typer.echo(f"you: {move}" + ("" if shown is not None else f" ({t['human_action']})"))
         if t["robot_action"] is not None:
             typer.echo("robot is thinking...")
             time.sleep(t["robot_shown_after_s"])
             typer.echo(f"Robot: {t['robot_says']}")
         state = result.state
-    typer.echo(f"\nPuzzle complete in {len(state['turns'])} turns, task time {state['task_time_s']:g} s.\n")
+    typer.echo(f"\n{thing.capitalize()} complete in {len(state['turns'])} turns, task time {state['task_time_s']:g} s.\n")
     store = study.store
     typer.echo(table3_markdown(compare_session(store.session(sid), store.turns(sid))))
 
@@ -234,14 +269,16 @@ def report(
     other_case: str | None = typer.Option(None, "--other-case", help="The deduced case (default: C1 for C2/C3 sessions, C2 for C1)."),
     include_training: bool = typer.Option(False, "--include-training", help="Put the training puzzles in Figure 5 too."),
     as_json: bool = typer.Option(False, "--json", help="Print the totals as one JSON document."),
+    scenario: list[str] | None = typer.Option(None, "--scenario", help=SCENARIO_HELP),
 ) -> None:
-    """Table 3 per finished session (measured against deduced) and Figure 5 (PNG, SVG, CSV); the
-    database is only read."""
+    """Table 3 per finished session (measured against deduced) and Figure 5 (PNG, SVG, CSV), for
+    the puzzles or any task's sessions; the database is only read."""
     from hrcopt.report.study import figure5_rows, session_rows, write_study_report
     from hrcopt.study import StudyStore
     from hrcopt.study.analysis import compare_study, puzzle_times
 
     output_folder(out, "--out")
+    scenario_tasks(scenario)
     comparisons = compare_study(StudyStore(existing_db(db), read_only=True), other_case)
     times = puzzle_times(comparisons, ("training", "study") if include_training else ("study",))
     paths = write_study_report(comparisons, times, out)

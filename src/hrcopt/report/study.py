@@ -10,6 +10,7 @@ from pathlib import Path
 
 from hrcopt.files import atomic_write
 from hrcopt.study.analysis import CaseRun, PuzzleTimes, SessionComparison
+from hrcopt.study.plays import PUZZLE_TASK
 
 ACTION_NAMES = {"g": "good", "w": "wait", "b": "bad", "c": "correct"}
 
@@ -43,11 +44,16 @@ def figure5_rows(times: Sequence[PuzzleTimes]) -> list[dict]:
              "deduced_mean_s": t.deduced_mean_s, "deduced_std_s": t.deduced_std_s} for t in times]
 
 
+def _named(action: str) -> str:
+    """The puzzle's ``g`` as ``good (g)``; a task's action by its own name."""
+    return f"{ACTION_NAMES[action]} ({action})" if action in ACTION_NAMES else action
+
+
 def _run_markdown(run: CaseRun, width: int) -> list[str]:
     cells = lambda f: [f(i) for i in run.iterations] + [""] * (width - len(run.iterations))  # noqa: E731
     return [
-        f"| {run.case} | Human actions | " + " | ".join(cells(lambda i: f"{ACTION_NAMES[i.human]} ({i.human})")) + " | |",
-        "| | Robot reactions | " + " | ".join(cells(lambda i: f"{ACTION_NAMES[i.robot]} ({i.robot})" if i.robot else "-")) + " | |",
+        f"| {run.case} | Human actions | " + " | ".join(cells(lambda i: _named(i.human))) + " | |",
+        "| | Robot reactions | " + " | ".join(cells(lambda i: _named(i.robot) if i.robot else "-")) + " | |",
         "| | Iteration time | " + " | ".join(cells(lambda i: f"{i.time:g} s")) + f" | {run.total_time_s:g} |",
     ]
 
@@ -57,7 +63,8 @@ def table3_markdown(c: SessionComparison) -> str:
     width = max(len(c.measured.iterations), len(c.deduced.iterations))
     head = "| Case | | " + " | ".join(f"Iteration {k}" for k in range(1, width + 1)) + " | Total time (s) |"
     rule = "|" + "---|" * (width + 3)
-    lines = [f"### Session {c.session_id} ({c.participant_id}, {c.puzzle_id}, {c.cubes} cubes, {c.kind})", "", head, rule,
+    size = f"{c.cubes} cubes" if c.task == PUZZLE_TASK else f"task {c.task}, {c.cubes} units"
+    lines = [f"### Session {c.session_id} ({c.participant_id}, {c.puzzle_id}, {size}, {c.kind})", "", head, rule,
              *_run_markdown(c.deduced, width), *_run_markdown(c.measured, width), ""]
     if c.deduced.assumed_actions:
         lines.append(f"The deduced run assumes {c.deduced.assumed_actions} more good human action(s) after the recorded ones.")

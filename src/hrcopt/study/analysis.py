@@ -3,26 +3,27 @@ against the deduced other case (C1): the same human actions, the other robot's r
 (Table 3), and per puzzle the mean and standard deviation of the task time, measured against
 deduced (Figure 5).
 
-The deduced run is :func:`hrcopt.tasks.assembly.replay` of the recorded human actions with the
-session's durations and puzzle size. If the other robot would need more human actions than were
-recorded (possible only when the deduced robot places fewer cubes, e.g. C2 deduced from a
+The deduced run is the session's play (:mod:`hrcopt.study.plays`) under the other metric set,
+fed the recorded human actions: on the puzzle :func:`hrcopt.tasks.assembly.replay` with the
+session's durations and puzzle size, in any other task the task itself, turn by turn, with the
+robot deciding as it did in the session. If the other robot would need more human actions than
+were recorded (possible only when the deduced robot completes less, e.g. C2 deduced from a
 measured C1), the sequence is continued with good actions, the paper's assumption ("if the human
 does the good action once, they will continue to do it each time"), and the number of assumed
-actions is reported.
+actions is reported. The same tables and Figure 5 follow for the sessions of any task.
 """
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
 from hrcopt.errors import InvalidGameError
 from hrcopt.metrics import get_metric_set
-from hrcopt.study.decisions import RobotSetting
+from hrcopt.study.plays import PUZZLE_TASK
 from hrcopt.study.storage import StudyStore
-from hrcopt.tasks.assembly import PlayedIteration, replay
+from hrcopt.tasks.assembly import PlayedIteration
 
 def deduced_case(measured: str) -> str:
     """The comparison of the paper: a session measured under C2 (or any other metric set) is
@@ -56,49 +57,42 @@ class SessionComparison:
     deduced: CaseRun
     wall_time_s: float
     replay_agrees: bool
+    task: str = PUZZLE_TASK
 
     @property
     def human_actions(self) -> str:
-        return "".join(i.human for i in self.measured.iterations)
+        """The human's actions in order: ``bgg`` on the puzzle, a task's separated by spaces."""
+        return ("" if self.task == PUZZLE_TASK else " ").join(i.human for i in self.measured.iterations)
 
 
 def compare_session(session: Mapping, turns: Sequence[Mapping], other_case: str | None = None) -> SessionComparison:
-    """Table 3 of one finished session (``session`` and ``turns`` are rows of the database)."""
+    """Table 3 of one finished session (``session`` and ``turns`` are rows of the database):
+    a puzzle's, or a task's (the same human actions played again in the task under the other
+    metric set, through the session's own turn, :meth:`hrcopt.study.plays.TaskPlay.replay`)."""
+    from hrcopt.study.session import Study
+
     if session["status"] != "finished":
         raise InvalidGameError(f"session {session['id']} is {session['status']}; only finished sessions can be compared")
     if not turns:
         raise InvalidGameError(f"session {session['id']} has no turns")
     measured_case = session["case_name"]
-    other = get_metric_set(other_case or deduced_case(measured_case)).name
-    cubes = json.loads(session["puzzle"])["size"] if isinstance(session["puzzle"], str) else session["puzzle"]["size"]
-    setting = RobotSetting.build(measured_case, json.loads(session["human_times"]), json.loads(session["robot_times"]), session["i1"], session["i2"])
+    play = Study.play_of(session)
+    other = get_metric_set(other_case or deduced_case(measured_case), play.task).name
     measured = CaseRun(measured_case, tuple(PlayedIteration(t["human_action"], t["robot_action"], float(t["iteration_time_s"])) for t in turns))
     actions = [t["human_action"] for t in turns]
-    agrees = replay(setting.robot, actions, cubes=cubes) == list(measured.iterations)
-    needs_model = bool(get_metric_set(other).quantities)
-    if needs_model and setting.model is None:
-        raise InvalidGameError(f"session {session['id']} has no human model (I1, I2): it cannot be deduced under {other}, "
-                               "which reads quantities computed from it (Eq. 15)")
-    deduced_setting = RobotSetting(other, setting.durations, setting.model if needs_model else None)
-    deduced, assumed = _replay_extended(deduced_setting, actions, cubes)
+    agrees = play.replay(actions) == (list(measured.iterations), 0)
+    try:
+        deduced, assumed = play.under(other).replay(actions)
+    except InvalidGameError as exc:
+        raise InvalidGameError(f"session {session['id']}: {exc}") from None
     wall = float(sum(t["human_duration_s"] + t["robot_shown_after_s"] for t in turns))
-    return SessionComparison(session["id"], session["participant_id"], session["puzzle_id"], session["kind"], cubes,
-                             measured, CaseRun(other, tuple(deduced), assumed), wall, agrees)
-
-
-def _replay_extended(setting: RobotSetting, actions: list[str], cubes: int) -> tuple[list[PlayedIteration], int]:
-    for assumed in range(cubes + 1):
-        try:
-            return replay(setting.robot, [*actions, *["g"] * assumed], cubes=cubes), assumed
-        except InvalidGameError:
-            continue
-    raise InvalidGameError(f"the recorded actions {''.join(actions)!r} cannot complete a {cubes}-cube puzzle under {setting.case}")
+    return SessionComparison(session["id"], session["participant_id"], session["puzzle_id"], session["kind"], play.size,
+                             measured, CaseRun(other, tuple(deduced), assumed), wall, agrees, session["task"])
 
 
 def compare_study(store: StudyStore, other_case: str | None = None, kinds: Iterable[str] = ("training", "study")) -> list[SessionComparison]:
-    """Table 3 for every finished session of the given kinds, in recording order."""
-    if other_case is not None:
-        get_metric_set(other_case)
+    """Table 3 for every finished session of the given kinds, in recording order (``other_case``
+    a registered metric set or, for a task's sessions, one of the task's own)."""
     kinds = tuple(kinds)
     out = []
     for s in store.sessions():

@@ -25,17 +25,17 @@ robot agent (the puzzle's shape; a participant is one human).
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 from hrcopt.core.task import Turn, read_state, write_state
-from hrcopt.errors import InvalidGameError
+from hrcopt.errors import InvalidGameError, UnknownNameError
 from hrcopt.humans import ActionDistribution
 from hrcopt.study.colours import label_colour
 from hrcopt.study.decisions import RobotSetting
 from hrcopt.study.puzzles import InvalidMoveError, Puzzle, PuzzleBoard
-from hrcopt.tasks.assembly import AssemblyTask
+from hrcopt.tasks.assembly import AssemblyTask, PlayedIteration, replay
 
 #: the task name a puzzle session records (the puzzle is the assembly task of Sec. 5)
 PUZZLE_TASK = "assembly"
@@ -78,6 +78,35 @@ class PuzzlePlay:
         """The assembly task of this puzzle's size (every robot action legal: a metric set may
         leave an error for the human to find)."""
         return AssemblyTask(self.setting.durations, self.puzzle.size, "deferred")
+
+    @property
+    def size(self) -> int:
+        """The puzzle's cubes."""
+        return self.puzzle.size
+
+    def under(self, case: str) -> PuzzlePlay:
+        """The same puzzle with the robot of metric set ``case`` (the same durations; the
+        session's human model if ``case`` reads quantities, Eq. 15)."""
+        from hrcopt.metrics import get_metric_set
+
+        needs_model = bool(get_metric_set(case).quantities)
+        if needs_model and self.setting.model is None:
+            raise InvalidGameError(f"no human model (I1, I2) was recorded: the session cannot be played under {case}, which "
+                                   "reads quantities computed from it (Eq. 15)")
+        return PuzzlePlay(self.puzzle, RobotSetting(case, self.setting.durations, self.setting.model if needs_model else None))
+
+    def replay(self, actions: Sequence[str]) -> tuple[list[PlayedIteration], int]:
+        """The recorded human ``actions`` against this robot until the puzzle is complete
+        (Table 3, :func:`hrcopt.tasks.assembly.replay`); if they run out first, continued with
+        good actions, the paper's assumption ("if the human does the good action once, they
+        will continue to do it each time"), and how many were assumed."""
+        for assumed in range(self.size + 1):
+            try:
+                return replay(self.setting.robot, [*actions, *["g"] * assumed], cubes=self.size), assumed
+            except InvalidGameError:
+                continue
+        raise InvalidGameError(f"the recorded actions {''.join(actions)!r} cannot complete a {self.size}-cube puzzle under "
+                               f"{self.setting.case}")
 
     def position(self, row: Mapping) -> PuzzleBoard:
         """The board after the session's last turn."""
@@ -211,8 +240,11 @@ class TaskPlay:
     def build(cls, name: str, parameters: Mapping[str, Any], metrics: str, humans: Mapping[str, Mapping[str, float]] | None,
               timeout_action: str | None) -> TaskPlay:
         from hrcopt.metrics import get_metric_set
-        from hrcopt.tasks import get_task
+        from hrcopt.tasks import TASKS, get_task
 
+        if name not in TASKS:
+            raise UnknownNameError(f"task {name!r} is not registered here; a scenario file's task is registered by reading "
+                                   f"the file (--scenario FILE); registered: {', '.join(sorted(TASKS))}")
         task = get_task(name, **dict(parameters))
         agents = tuple(task.agents)
         if task.order != "sequential" or len(agents) != 2 or agents[0].kind != "human" or agents[1].kind != "robot":
@@ -267,6 +299,38 @@ class TaskPlay:
     @property
     def units(self) -> int:
         return int(getattr(self.task, "units", 0))
+
+    size = units
+
+    def under(self, metrics: str) -> TaskPlay:
+        """The same task, parameters and model of the humans with the robot of metric set
+        ``metrics``."""
+        return TaskPlay.build(self.name, self.parameters, metrics, self.humans_document, self.timeout_action)
+
+    def replay(self, actions: Sequence[str]) -> tuple[list[PlayedIteration], int]:
+        """The recorded human ``actions`` played again from the task's first state against this
+        robot, by the session's own turn (:meth:`play`), until the task is complete (Table 3's
+        deduced run). If they run out first, they are continued with the human's good action,
+        the paper's assumption ("if the human does the good action once, they will continue to
+        do it each time"): the legal one completing the most units (N_c of Eq. 15); the second
+        value says how many were assumed."""
+        state, rows, assumed = self.task.initial_state(), [], 0
+        while not state.complete:
+            if len(rows) < len(actions):
+                action = actions[len(rows)]
+            elif assumed <= self.units:
+                action = max(self.human_legal(state), key=lambda a: self.human.action(a).units)
+                assumed += 1
+            else:
+                raise InvalidGameError(f"the recorded actions {', '.join(actions)} and {assumed - 1} good ones after them do not "
+                                       f"complete task {self.name!r} under {self.metrics_name}")
+            try:
+                played = self.play(state, {"action": action}, False)
+            except InvalidMoveError as exc:
+                raise InvalidGameError(f"turn {len(rows) + 1} under {self.metrics_name}: {exc}") from None
+            rows.append(PlayedIteration(action, played.robot_action, played.human_time + played.robot_time))
+            state = played.position
+        return rows, assumed
 
     @property
     def flags(self) -> tuple[str, ...]:

@@ -9,6 +9,9 @@ on a simulated clock, so that the database is indistinguishable from a real one:
 * each turn the participant draws an action from theta restricted to what the board allows (on
   the last empty slot no error can be made: theta renormalised over g and w), and a concrete
   move for it (a free cube to its own slot for g, to a wrong empty slot for b, a pass for w);
+  in a task fitted from its sessions (the population's ``task``: a scenario file's, registered
+  by reading it), theta restricted to the human's legal actions in the task's state, and the
+  action is the move;
 * the move takes a duration drawn from the action's lognormal (1 s when the population has
   none); the clock advances by it, and the server records the turn as it would any other: a
   move arriving after the turn limit plus the grace is a timeout (a pass), one in the grace is
@@ -19,7 +22,7 @@ on a simulated clock, so that the database is indistinguishable from a real one:
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,6 +31,7 @@ from hrcopt.errors import HrcoptError
 from hrcopt.humans.population import LognormalDuration, PopulationModel
 from hrcopt.study.decisions import PAPER_STUDY_DURATIONS, RobotSetting
 from hrcopt.study.fit import legal_actions
+from hrcopt.study.plays import PUZZLE_TASK, TaskSetting
 from hrcopt.study.puzzles import Puzzle, PuzzleBoard, load_puzzles
 from hrcopt.study.session import Study, StudySettings
 from hrcopt.study.storage import StudyStore
@@ -79,37 +83,54 @@ def _move(board: PuzzleBoard, action: str, rng: np.random.Generator) -> tuple[st
     return cube, slot
 
 
-def _turn(study: Study, session_id: str, board: PuzzleBoard, theta: np.ndarray, durations: dict[str, LognormalDuration],
+def _turn(study: Study, session_id: str, state: dict, theta: Mapping[str, float], durations: dict[str, LognormalDuration],
           clock: SimulatedClock, rng: np.random.Generator) -> dict:
-    legal = legal_actions(board)
-    p = np.array([theta[HUMAN_ACTIONS.index(a)] for a in legal])
+    """One turn of the participant of probabilities ``theta`` in the session at ``state``."""
+    if state.get("task_state") is not None:
+        legal = tuple(a["name"] for a in state["task_state"]["actions"] if a["legal"])
+        board = None
+    else:
+        board = PuzzleBoard.from_positions(study.puzzle_of(study.store.session(session_id)),
+                                           [(p["slot"], p["cube"]) for p in state["board"]["positions"]])
+        legal = legal_actions(board)
+    p = np.array([theta[a] for a in legal])
     if p.sum() <= 0:
         p = np.ones(len(legal))
     action = legal[int(rng.choice(len(legal), p=p / p.sum()))]
-    cube, slot = _move(board, action, rng)
     duration = durations[action].sample(rng) if action in durations else DEFAULT_DURATION_S
     clock.advance(duration)
+    if board is None:
+        return study.play_turn(session_id, action=action).state
+    cube, slot = _move(board, action, rng)
     return study.play_turn(session_id, cube, slot).state
 
 
 def simulate_study(store: StudyStore, population: PopulationModel, participants: int, seed: int = 1, case: str = "C2",
                    turn_limit_s: float = 20.0, puzzles: dict[str, Puzzle] | None = None,
-                   protocol: Sequence[str] | None = None, uncertainty: bool = True) -> list[SimulatedParticipant]:
+                   protocol: Sequence[str] | None = None, uncertainty: bool = True,
+                   sessions: int | None = None) -> list[SimulatedParticipant]:
     """Add ``participants`` simulated participants drawn from ``population`` to the study of
     ``store`` (see the module docstring), each playing the protocol (``protocol``: puzzle ids;
-    default Sec. 5.3.1's two training puzzles and three drawn study puzzles) with the robot of
-    ``case`` (C3 plans on the population's mean). ``uncertainty``: draw each participant's
-    alpha from the population's posterior draws (else its predictive Dirichlet). Every draw
-    comes from ``seed``."""
+    default Sec. 5.3.1's two training puzzles and three drawn study puzzles; for the population
+    of a task, ``sessions`` sessions of it, with the parameters its fitted sessions recorded)
+    with the robot of metric set ``case`` (C3 plans on the population's mean; a task's robot
+    models its human by the population's mean). ``uncertainty``: draw each participant's alpha
+    from the population's posterior draws (else its predictive Dirichlet). Every draw comes
+    from ``seed``."""
     if isinstance(participants, bool) or not isinstance(participants, (int, np.integer)) or not 1 <= participants <= 100_000:
         raise HrcoptError(f"participants must be an integer in 1..100000, got {participants!r}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise HrcoptError(f"seed must be an integer >= 0, got {seed!r}")
-    if population.actions != HUMAN_ACTIONS:
-        raise HrcoptError(f"the study's human plays g, w, b; the population is over {', '.join(population.actions)}")
-    setting = RobotSetting(case, PAPER_STUDY_DURATIONS, population.behaviour())
-    if not setting.robot.case.quantities:
-        setting = RobotSetting(case, PAPER_STUDY_DURATIONS, None)
+    if population.task in (None, PUZZLE_TASK):
+        if population.actions != HUMAN_ACTIONS:
+            raise HrcoptError(f"the study's human plays g, w, b; the population is over {', '.join(population.actions)}")
+        setting = RobotSetting(case, PAPER_STUDY_DURATIONS, population.behaviour())
+        if not setting.robot.case.quantities:
+            setting = RobotSetting(case, PAPER_STUDY_DURATIONS, None)
+    else:
+        setting = TaskSetting(population.task, case, population.study.get("task_parameters", {}),
+                              {population.human: population.probabilities})
+        population.for_agent(setting.play.human)
     settings = StudySettings(setting, turn_limit_s, None)
     rng = np.random.default_rng(np.random.SeedSequence(int(seed)))
     latest = store.one("SELECT MAX(created_at) AS t FROM sessions")
@@ -119,20 +140,19 @@ def simulate_study(store: StudyStore, population: PopulationModel, participants:
     out = []
     for _ in range(int(participants)):
         theta = population.sample_probabilities(rng, 1, uncertainty)[0]
-        person = study.create_participant(settings, protocol, int(rng.integers(2**31)))
-        sessions = [s["id"] for s in person["sessions"]]
-        for sid in sessions:
+        person = study.create_participant(settings, protocol, int(rng.integers(2**31)), sessions)
+        played = [s["id"] for s in person["sessions"]]
+        probabilities = dict(zip(population.actions, (float(x) for x in theta)))
+        for sid in played:
             state = study.start(sid)
             for _turns in range(MAX_TURNS):
                 if state["status"] == "finished":
                     break
                 clock.advance(state["turn_starts_in_s"] or 0.0)
-                row = study.store.session(sid)
-                board = PuzzleBoard.from_positions(study.puzzle_of(row), [(p["slot"], p["cube"]) for p in state["board"]["positions"]])
-                state = _turn(study, sid, board, theta, durations, clock, rng)
+                state = _turn(study, sid, state, probabilities, durations, clock, rng)
             else:
                 raise HrcoptError(f"simulated participant {person['id']} did not finish session {sid} in {MAX_TURNS} turns "
                                   "(a population whose humans almost never place a cube?)")
             clock.advance(60.0)  # between two puzzles
-        out.append(SimulatedParticipant(person["id"], dict(zip(population.actions, (float(x) for x in theta))), tuple(sessions)))
+        out.append(SimulatedParticipant(person["id"], probabilities, tuple(played)))
     return out

@@ -264,11 +264,13 @@ class StudyStore:
                 raise StorageError(f"{self.path!r} is empty: not a study database")
             return None
         row = conn.execute("SELECT value FROM meta WHERE key='schema_version'").fetchone() if "meta" in tables else None
-        if row is None or not set(TABLES) <= tables:
+        if row is None:
             raise StorageCorruptError(f"{self.path!r} is not a study database (its tables: {', '.join(sorted(tables))})")
-        version = int(row[0]) if row[0].isdigit() else None
-        if version is None or not 1 <= version <= SCHEMA_VERSION:
+        version = int(row[0]) if str(row[0]).isdigit() else None
+        if version is None or not 1 <= version <= SCHEMA_VERSION:  # a newer hrcopt's study may have other tables
             raise StorageError(f"{self.path!r} has study schema version {row[0]}; this hrcopt reads versions 1 to {SCHEMA_VERSION}")
+        if not set(TABLES) <= tables:
+            raise StorageCorruptError(f"{self.path!r} is not a study database (its tables: {', '.join(sorted(tables))})")
         return version
 
     def _migrated_copy(self, version: int) -> None:
