@@ -1,14 +1,22 @@
 """``hrcopt study export`` and ``hrcopt study report`` on the databases a lab ends up with: an
 archived read-only study exports and reports (opened read-only), a damaged or foreign file is
-one clear line, and the access keys stay out of participants.csv unless asked for."""
+one clear line, and the access keys stay out of participants.csv unless asked for; a scenario's
+task played in a terminal and read back by the same study commands."""
 
 from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
 
 import pandas as pd
 import pytest
 
 from hrcopt.cli.main import run_app
+from hrcopt.scenario import load_scenario
 from hrcopt.study import Study, StudySettings, StudyStore, load_puzzles
+from hrcopt.study.plays import TaskSetting
+from hrcopt.tasks import TASKS
 
 MOVES = [("blue", "A"), ("orange", "A"), ("blue", "B")]  # Table 3's b, g, g on puzzle two
 
@@ -104,3 +112,46 @@ def test_serve_with_workers_on_a_port_in_use_says_so(capsys, tmp_path):
                              "--token", "x" * 20)
     assert code == 2 and out == "" and len(err.splitlines()) == 1 and f"--port {port}" in err and "in use" in err
     assert not (tmp_path / "s.sqlite").exists()
+
+
+HANDOVER = Path(__file__).resolve().parents[2] / "docs" / "examples" / "handover.toml"
+
+
+@pytest.mark.slow
+def test_play_a_scenario_task_in_a_terminal_then_fit_simulate_and_report_it(tmp_path):
+    """``hrcopt play --scenario`` records a handover session (the file's robot, fast); the same
+    study commands as the puzzle's then read it: fit, simulate from the fit, report."""
+    db = tmp_path / "study.sqlite"
+    out = subprocess.run([sys.executable, "-m", "hrcopt.cli.main", "play", "--scenario", str(HANDOVER), "--robot-delay", "0",
+                          "--db", str(db)], input="drop\nhold\nfasten\nwait\nfasten\n", capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert "done: 0 of 3 (tool ready: no, misaligned: no)" in out.stdout and "    fasten: fasten a part" in out.stdout
+    assert "Robot: I realign the dropped part." in out.stdout and "not a move: worker cannot 'hold' now" in out.stdout
+    assert "Task complete in 4 turns, task time 70 s." in out.stdout and "deduced C1: 85 s" in out.stdout
+    assert run_app(["study", "fit", "--db", str(db), "--out", str(tmp_path / "fit"), "--bootstrap", "0", "--no-figures"]) == 0
+    sim = tmp_path / "sim.sqlite"
+    assert run_app(["study", "simulate", "--population", str(tmp_path / "fit" / "model.json"), "--scenario", str(HANDOVER),
+                    "--case", "fast", "--participants", "2", "--sessions", "1", "--db", str(sim)]) == 0
+    store = StudyStore(sim, read_only=True)
+    assert [(s["task"], s["case_name"], s["status"]) for s in store.sessions()] == [("handover", "fast", "finished")] * 2
+    store.close()
+    assert run_app(["study", "report", "--db", str(sim), "--out", str(tmp_path / "report"), "--scenario", str(HANDOVER)]) == 0
+    rows = pd.read_csv(tmp_path / "report" / "sessions.csv")
+    assert list(rows["measured_case"]) == ["fast", "fast"] and list(rows["deduced_case"]) == ["C1", "C1"]
+
+
+def test_a_scenario_tasks_study_without_its_file_says_which_option_registers_it(capsys, tmp_path):
+    load_scenario(HANDOVER)
+    db = tmp_path / "study.sqlite"
+    study = Study(StudyStore(db), {})
+    sid = study.create_participant(StudySettings(TaskSetting("handover", "fast"), 20, 0), sessions=1)["sessions"][0]["id"]
+    study.start(sid)
+    for _ in range(3):  # under fast the cobot waits each time: the worker fastens the three parts
+        study.play_turn(sid, action="fasten")
+    study.store.close()
+    TASKS.unregister("handover")  # as in a new process that has not read the file
+    try:
+        code, _, err = run(capsys, "study", "report", "--db", str(db), "--out", str(tmp_path / "report"))
+    finally:
+        load_scenario(HANDOVER)
+    assert code == 2 and "task 'handover' is not registered here" in err and "--scenario FILE" in err

@@ -262,7 +262,7 @@ def choose_with_keyboard(page, action: str) -> None:
 
 
 @pytest.mark.slow
-def test_a_participant_plays_a_scenario_task_recorded_exported_fitted_and_predicted(task_server, browser, tmp_path):
+def test_a_participant_plays_a_scenario_task_recorded_exported_fitted_predicted_and_reported(task_server, browser, tmp_path):
     base, db = task_server
     p = new_participant(base, task="handover", sessions=1)  # the file's metric set: fast
     page = browser.new_page()
@@ -323,3 +323,10 @@ def test_a_participant_plays_a_scenario_task_recorded_exported_fitted_and_predic
     assert [(r["puzzle"], r["robot"]) for r in predicted["rows"]] == [("handover", "plain"), ("handover", "fast"),
                                                                       ("handover", "optimal")]
     assert all(r["time_s"] > 0 for r in predicted["rows"])
+    # Table 3 of the task: the same actions under C1, which helps whenever it can (fix 25 s,
+    # fasten + help 35 s, wait + help 25 s: done in three iterations)
+    assert run_app(["study", "report", "--db", str(db), "--out", str(tmp_path / "report"), "--scenario", str(HANDOVER)]) == 0
+    sessions = (tmp_path / "report" / "sessions.csv").read_text().splitlines()
+    totals = dict(zip(sessions[0].split(","), sessions[1].split(",")))
+    assert (totals["human_actions"], totals["measured_total_s"], totals["deduced_case"], totals["deduced_total_s"]) == \
+        ("drop fasten wait fasten", "70.0", "C1", "85.0")
