@@ -84,11 +84,11 @@ def test_bad_file_is_one_line_exit_2(capsys, tmp_path):
 
 def test_run_calls_the_checker(capsys, tmp_path):
     """A file whose utilities overflow (Eq. 12) is refused by the iteration checker."""
-    text = (SCENARIO_DIR / "assembly_c1.toml").read_text()
-    text = text.replace("iteration_time = 80", "iteration_time = 1e300").replace(
-        '{ name = "g", duration = 20,', '{ name = "g", duration = 1e-310,')
+    base = (SCENARIO_DIR / "base" / "assembly.toml").read_text()
+    (tmp_path / "base.toml").write_text(base.replace("iteration_time = 80", "iteration_time = 1e300").replace(
+        '{ name = "g", duration = 20,', '{ name = "g", duration = 1e-310,'))
     path = tmp_path / "overflow.toml"
-    path.write_text(text)
+    path.write_text((SCENARIO_DIR / "assembly_c1.toml").read_text().replace("base/assembly.toml", "base.toml"))
     assert_one_line_error(*run(capsys, "run", str(path)), "overflow.toml: metric_sets.C1: expected rewards and utilities "
                           "the checker accepts", "expected finite numbers")
 

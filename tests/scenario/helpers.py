@@ -2,15 +2,12 @@
 
 from __future__ import annotations
 
-import copy
-import tomllib
-
-from hrcopt.scenario import SCENARIO_DIR, parse_scenario
+from hrcopt.scenario import parse_scenario, read_document
 
 
 def shipped_doc(name: str) -> dict:
-    """A shipped scenario file as a parsed TOML document (a fresh copy)."""
-    return copy.deepcopy(tomllib.loads((SCENARIO_DIR / f"{name}.toml").read_text()))
+    """A shipped scenario file as a parsed TOML document, over the file it extends (a fresh copy)."""
+    return read_document(name)
 
 
 def assembly_doc(case: str) -> dict:

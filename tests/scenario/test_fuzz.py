@@ -9,6 +9,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import json
+import shutil
 import tomllib
 
 import pytest
@@ -16,10 +17,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from hrcopt.errors import ScenarioError
-from hrcopt.scenario import load_scenario, parse_scenario, run_document, shipped_scenarios
+from hrcopt.scenario import SCENARIO_DIR, load_scenario, parse_scenario, read_document, run_document, shipped_scenarios
 
 SOURCE = "fuzz.toml"
-DOCS = {name: tomllib.loads(path.read_text()) for name, path in shipped_scenarios().items()}
+DOCS = {name: read_document(path) for name, path in shipped_scenarios().items()}
 
 scalars = st.one_of(
     st.none(), st.booleans(), st.integers(-10**6, 10**6), st.floats(allow_nan=True, allow_infinity=True),
@@ -197,13 +198,30 @@ def test_arbitrary_bytes_are_refused(tmp_path_factory, blob):
     assert str(info.value).startswith(f"{path}: ")
 
 
+def files_read(path):
+    """A scenario file and the files it extends, in the order read."""
+    files = [path]
+    while "extends" in (doc := tomllib.loads(files[-1].read_text())):
+        files.append(files[-1].parent / doc["extends"])
+    return files
+
+
 @settings(max_examples=150, deadline=None)
 @given(st.sampled_from(sorted(DOCS)), st.data())
-def test_truncated_files_are_read_faithfully_or_refused_clearly(name, data):
-    text = shipped_scenarios()[name].read_text()
-    cut = data.draw(st.integers(0, len(text)))
+def test_truncated_files_are_read_faithfully_or_refused_clearly(tmp_path_factory, name, data):
+    """A copy of the shipped files with the scenario file, or a file it extends, cut short."""
+    folder = tmp_path_factory.mktemp("cut")
+    shutil.copytree(SCENARIO_DIR, folder, dirs_exist_ok=True)
+    cut_file = folder / data.draw(st.sampled_from(files_read(shipped_scenarios()[name]))).relative_to(SCENARIO_DIR)
+    text = cut_file.read_text()
+    cut_file.write_text(text[:data.draw(st.integers(0, len(text)))])
+    path = folder / f"{name}.toml"
     try:
-        document = tomllib.loads(text[:cut])
-    except tomllib.TOMLDecodeError:
+        scenario = load_scenario(path)
+        json.dumps(run_document(dataclasses.replace(scenario, simulation=None)), allow_nan=False)
+    except ScenarioError as exc:
+        message = str(exc)
+        assert message.startswith((f"{path}: ", f"{cut_file}: ")) and "expected" in message, message
+        assert "\n" not in message.strip(), message
         return
-    check(document)
+    read_faithfully(scenario, read_document(path))

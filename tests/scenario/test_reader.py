@@ -4,10 +4,14 @@ action that does not exist, a G outside {-1, 0, 1}, quantities that depend on th
 
 from __future__ import annotations
 
+import json
+
+import numpy as np
 import pytest
 
 from hrcopt.errors import ScenarioError
-from hrcopt.scenario import load_scenario, parse_scenario, run_document, shipped_scenarios
+from hrcopt.humans.population import PopulationModel, population_document
+from hrcopt.scenario import load_scenario, parse_scenario, read_document, run_document, shipped_scenarios
 from hrcopt.tasks import TASKS, get_task
 from tests.scenario.helpers import assembly_doc, shipped_doc
 
@@ -207,9 +211,86 @@ def test_loading_a_multi_turn_file_registers_its_task():
 
 
 def test_a_scenario_may_not_take_a_built_in_task_name(tmp_path):
-    doc = (shipped_scenarios()["assembly_c1"]).read_text().replace('name = "assembly-c1"', 'name = "gutter"')
     path = tmp_path / "mine.toml"
-    path.write_text(doc)
+    path.write_text(f'extends = "{shipped_scenarios()["assembly_c1"]}"\n[scenario]\nname = "gutter"\n')
     with pytest.raises(ScenarioError, match=r"mine.toml: scenario.name: expected a name other than the tasks already"):
         load_scenario(path)
     assert TASKS["gutter"].__name__ == "_gutter"
+
+
+# -- extends -------------------------------------------------------------------------------------
+def _files(folder, **texts):
+    for name, text in texts.items():
+        path = folder / f"{name}.toml"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text)
+    return folder
+
+
+def test_a_file_is_read_over_the_file_it_extends(tmp_path):
+    """Tables merged key by key (the file's own keys first), any other value replaced, and the
+    base's own base read too, each ``extends`` relative to the folder of the file saying it."""
+    _files(tmp_path, **{
+        "task/root": 'x = 1\nlist = [1, 2]\n[t]\na = 1\nb = 1\n[t.deep]\nk = "root"\n[sets.A]\nv = 1\n',
+        "task/middle": 'extends = "root.toml"\nlist = [3]\n[t]\nb = 2\n[sets.B]\nv = 2\n',
+        "leaf": 'extends = "task/middle.toml"\n[t]\nc = 3\n[t.deep]\nj = "leaf"\n[sets.C]\nv = 3\n',
+    })
+    doc = read_document(tmp_path / "leaf.toml")
+    assert doc == {"x": 1, "list": [3], "t": {"a": 1, "b": 2, "c": 3, "deep": {"k": "root", "j": "leaf"}},
+                   "sets": {"A": {"v": 1}, "B": {"v": 2}, "C": {"v": 3}}}
+    assert list(doc["sets"]) == ["C", "B", "A"]
+
+
+def test_the_shipped_assembly_files_extend_one_base():
+    """C1 and C2 extend the assembly task; C3 extends C2 (whose Eq. 13 it uses) and lists its
+    own metric sets first."""
+    c1, c2, c3 = (read_document(f"assembly_{c}") for c in ("c1", "c2", "c3"))
+    assert c1["agents"] == c2["agents"] == c3["agents"] and c1["task"] == c2["task"] == c3["task"]
+    assert [list(d["metric_sets"]) for d in (c1, c2, c3)] == [["C1"], ["C2"], ["C3", "C1", "C2"]]
+    assert c3["metric_sets"]["C2"] == c2["metric_sets"]["C2"] and c3["metric_sets"]["C1"] == c1["metric_sets"]["C1"]
+    assert "base" not in shipped_scenarios()  # the base is not a scenario of its own
+    decisions = [[d["profile"]["robot"] for d in run_document(load_scenario(f"assembly_{c}"))["decisions"]]
+                 for c in ("c1", "c2")]
+    assert decisions == [["g", "g", "c"], ["w", "g", "c"]]  # Sec. 5.2: C1 and C2's reactions to g, w, b
+
+
+def test_extends_errors_name_the_file_and_what_was_expected(tmp_path):
+    _files(tmp_path, a='extends = "b.toml"\n', b='extends = "sub/c.toml"\n', **{"sub/c": 'extends = "../a.toml"\n'},
+           me='extends = "me.toml"\n', lost='extends = "nowhere.toml"\n', number="extends = 3\n")
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(tmp_path / "a.toml")
+    assert str(info.value) == (f"{tmp_path / 'sub/c.toml'}: extends: expected a file that does not extend this one again "
+                               f"(a cycle: {tmp_path / 'a.toml'} -> {tmp_path / 'b.toml'} -> {tmp_path / 'sub/c.toml'} -> "
+                               f"{tmp_path / 'a.toml'}), got '../a.toml'")
+    with pytest.raises(ScenarioError, match=r"me.toml: extends: expected a file that does not extend this one again"):
+        load_scenario(tmp_path / "me.toml")
+    with pytest.raises(ScenarioError, match=r"lost.toml: extends: expected an existing scenario file \(its path relative "
+                                            r"to the folder of .*lost.toml\), got 'nowhere.toml'"):
+        load_scenario(tmp_path / "lost.toml")
+    with pytest.raises(ScenarioError, match=r"number.toml: extends: expected a non-empty string, got 3"):
+        load_scenario(tmp_path / "number.toml")
+    doc = assembly_doc("C1")
+    doc["extends"] = "base/assembly.toml"
+    assert refused(doc) == ("bad.toml: extends: expected a file read by load_scenario (extends names a file relative to "
+                            "the file that says it; a document given as data has no folder), got 'base/assembly.toml'")
+
+
+def test_a_mistake_in_a_base_is_reported_with_the_files_read(tmp_path):
+    base = shipped_scenarios()["assembly_c2"]
+    _files(tmp_path, mine=f'extends = "{base}"\n[scenario]\nname = "mine"\niteration_time = -1\n')
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(tmp_path / "mine.toml")
+    assert str(info.value) == (f"{tmp_path / 'mine.toml'}: scenario.iteration_time: expected a number > 0, got -1 "
+                               f"(the file extends {base} -> {base.parent / 'base/assembly.toml'}: the key may be set there)")
+
+
+def test_a_human_model_named_by_a_base_is_relative_to_the_base(tmp_path):
+    model = PopulationModel(("g", "w", "b"), np.array([[4.0, 2.0, 2.0]]))
+    (tmp_path / "task").mkdir()
+    (tmp_path / "task" / "model.json").write_text(json.dumps(population_document(model)))
+    base = shipped_scenarios()["assembly_c2"]
+    _files(tmp_path, **{"task/humans": f'extends = "{base}"\n[behaviour]\nhuman = "model.json"\n'},
+           mine='extends = "task/humans.toml"\n')
+    scenario = load_scenario(tmp_path / "mine.toml")
+    assert scenario.behaviour["human"] == pytest.approx({"g": 0.5, "w": 0.25, "b": 0.25})
+    assert scenario.with_parameters(units=2).behaviour == scenario.behaviour  # the merged document reads the same again

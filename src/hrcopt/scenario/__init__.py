@@ -31,7 +31,7 @@ from hrcopt.scenario.documents import (
     solution_document,
 )
 from hrcopt.scenario.model import Scenario, ScenarioState, ScenarioTask, SimulationSpec, TaskSpec
-from hrcopt.scenario.reader import SCENARIO_DIR, load_scenario, parse_scenario, shipped_scenarios
+from hrcopt.scenario.reader import SCENARIO_DIR, load_scenario, parse_scenario, read_document, shipped_scenarios
 from hrcopt.scenario.rules import (
     ActionEffect,
     Case,
@@ -46,6 +46,6 @@ from hrcopt.scenario.rules import (
 __all__ = [
     "SCENARIO_DIR", "ActionEffect", "Case", "ComparisonRule", "Condition", "Effect", "Scenario", "ScenarioState",
     "ScenarioTask", "SimulationSpec", "StateTest", "TableConstraint", "TaskSpec", "Term", "compare_document",
-    "load_scenario", "optimize_document", "parse_scenario", "run_document", "shipped_scenarios", "simulation_document",
-    "solution_document",
+    "load_scenario", "optimize_document", "parse_scenario", "read_document", "run_document", "shipped_scenarios",
+    "simulation_document", "solution_document",
 ]

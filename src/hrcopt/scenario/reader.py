@@ -304,6 +304,9 @@ def _parse(document: Any, source: str) -> Scenario:
 
     r = Reader(source)
     doc = r.table(document, "")
+    if "extends" in doc:
+        raise r.fail("extends", "a file read by load_scenario (extends names a file relative to the file that says it; "
+                     "a document given as data has no folder)", doc["extends"])
     r.keys(doc, "", TOP_KEYS, ("scenario", "agents", "metric_sets"))
     head = r.table(doc["scenario"], "scenario")
     r.keys(head, "scenario", SCENARIO_KEYS, ("name", "iteration_time", "method", "strategy", "metrics"))
@@ -761,23 +764,78 @@ def _check(r: Reader, scenario: Scenario) -> None:
 
 def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario file. A bare name (``assembly_c3``) is looked up among the
-    scenarios shipped with hrcopt. A file with a ``[task]`` table registers its task under the
+    scenarios shipped with hrcopt. A file with ``extends`` is read over the file it names
+    (:func:`read_document`). A file with a ``[task]`` table registers its task under the
     scenario's name (:func:`hrcopt.tasks.register_task`), so that whatever names tasks (the
     PettingZoo environment, the service) can make it."""
+    source = str(path)
+    document, bases = _read(_scenario_path(path), source, ())
+    try:
+        scenario = parse_scenario(document, source)
+    except ScenarioError as exc:
+        if not bases:
+            raise
+        raise ScenarioError(f"{exc} (the file extends {' -> '.join(bases)}: the key may be set there)") from None
+    if scenario.multi_turn:
+        register_scenario_task(scenario)
+    return scenario
+
+
+def read_document(path: str | Path) -> dict[str, Any]:
+    """A scenario file as a TOML document (a bare name is a shipped file), read over the file
+    its top-level ``extends = "FILE"`` names (relative to its folder), itself read the same
+    way: a table the two files both have is merged key by key, the file's own keys first;
+    any other value the file gives (a number, a string, an array such as ``agents``) replaces
+    the base's. A human-model file a base names (``behaviour.AGENT = "model.json"``) stays
+    relative to the base. A missing base and a file that extends itself, directly or not,
+    are refused naming the file and its ``extends``."""
+    return _read(_scenario_path(path), str(path), ())[0]
+
+
+def _scenario_path(path: str | Path) -> Path:
     p = Path(path)
     if not p.exists() and not p.suffix and (SCENARIO_DIR / f"{p.name}.toml").exists():
-        p = SCENARIO_DIR / f"{p.name}.toml"
-    source = str(path)
+        return SCENARIO_DIR / f"{p.name}.toml"
+    return p
+
+
+def _read(p: Path, source: str, chain: tuple[tuple[Path, str], ...]) -> tuple[dict[str, Any], list[str]]:
+    """The document of ``p`` over its bases, and the bases' names; ``chain``: the files that
+    extend ``p`` (resolved, named), outermost first."""
     shipped = ", ".join(sorted(f.stem for f in SCENARIO_DIR.glob("*.toml")))
     text = read_text(p, ScenarioError, f"expected an existing scenario file (or a shipped one: {shipped})", "TOML")
     try:
         document = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(one_line(f"{source}: expected valid TOML: {exc}")) from None
-    scenario = parse_scenario(document, source)
-    if scenario.multi_turn:
-        register_scenario_task(scenario)
-    return scenario
+    if "extends" not in document:
+        return document, []
+    r = Reader(source)
+    name = r.string(document.pop("extends"), "extends")
+    target = p.parent / name
+    chain = (*chain, (p.resolve(), source))
+    seen = [resolved for resolved, _ in chain]
+    if target.resolve() in seen:
+        cycle = [named for _, named in chain[seen.index(target.resolve()):]]
+        raise r.fail("extends", f"a file that does not extend this one again (a cycle: {' -> '.join([*cycle, cycle[0]])})",
+                     name)
+    if not target.is_file():
+        raise r.fail("extends", f"an existing scenario file (its path relative to the folder of {source})", name)
+    base, bases = _read(target, str(target), chain)
+    behaviour = base.get("behaviour")
+    if isinstance(behaviour, dict):  # a human-model file named by the base is relative to the base
+        for agent, model in behaviour.items():
+            if isinstance(model, str):
+                behaviour[agent] = str(target.resolve().parent / model)
+    return _over(document, base), [str(target), *bases]
+
+
+def _over(own: dict[str, Any], base: dict[str, Any]) -> dict[str, Any]:
+    """``own`` read over ``base``: a table of both merged key by key (own keys first), any
+    other value of ``own`` in place of the base's."""
+    merged = {k: _over(v, base[k]) if isinstance(v, dict) and isinstance(base.get(k), dict) else v for k, v in own.items()}
+    merged.update((k, v) for k, v in base.items() if k not in own)
+    return merged
 
 
 #: The task names registered from scenario files (a later file of the same name replaces them).
@@ -806,4 +864,5 @@ def shipped_scenarios() -> dict[str, Path]:
     return {f.stem: f for f in sorted(SCENARIO_DIR.glob("*.toml"))}
 
 
-__all__ = ["Reader", "SCENARIO_DIR", "load_scenario", "parse_scenario", "register_scenario_task", "shipped_scenarios"]
+__all__ = ["Reader", "SCENARIO_DIR", "load_scenario", "parse_scenario", "read_document", "register_scenario_task",
+           "shipped_scenarios"]
