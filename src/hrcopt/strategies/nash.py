@@ -3,8 +3,8 @@
 * :func:`best_response` is Eq. 9: A_i* in BR(A_-i) iff U(A_i*|A_-i) >= U(A_i|A_-i) for all A_i.
 * :class:`PureNash` finds every pure-strategy Nash equilibrium of a game: profiles where every
   agent best-responds to the others. On a PIEF tree it is the subgame-perfect equilibrium (the
-  paper's Nash equilibrium of a tree), which rules out non-credible threats; every equilibrium
-  of the tree's induced normal form is the ``mixed-nash`` strategy's.
+  paper's Nash equilibrium of a tree), which rules out non-credible threats; the equilibria of
+  the tree's induced normal form, threats included, are the ``mixed-nash`` strategy's.
 * :class:`SubgamePerfect` is the subgame-perfect Nash equilibrium (SPNE) of a PIEF tree by
   backward induction: at every node the agent picks the action with the highest utility,
   knowing what follows (the robot "chooses the action with the highest utility knowing the one
