@@ -1,8 +1,11 @@
 """Predictions of a fitted population: a population that is one human gives that human's exact
 values; nobody beats the optimum that knows the participant; the intervals widen with the
-population's uncertainty; bad robots are refused."""
+population's uncertainty; bad robots are refused; a scenario task's population predicts the
+file's exact times."""
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,6 +13,7 @@ import pytest
 from hrcopt.errors import HrcoptError, UnknownNameError
 from hrcopt.humans import HumanModel
 from hrcopt.humans.population import PopulationModel
+from hrcopt.scenario import load_scenario
 from hrcopt.sim.points import case_policy, exact_time
 from hrcopt.study.decisions import PAPER_STUDY_DURATIONS
 from hrcopt.study.predict import predict
@@ -61,3 +65,28 @@ def test_bad_requests_raise_our_errors():
         predict(pop, ("C1",), PUZZLES, draws=0)
     with pytest.raises(HrcoptError, match="g, w, b"):
         predict(PopulationModel(("x", "y"), np.array([[1.0, 1.0]])), ("C1",), PUZZLES)
+
+
+HANDOVER = Path(__file__).resolve().parents[2] / "docs" / "examples" / "handover.toml"
+
+
+def test_a_tasks_population_of_one_worker_predicts_the_files_exact_times():
+    """A population fitted on handover sessions that is one worker, the file's (0.6, 0.25,
+    0.15): the exact expected times of the file's robots, as the scenario's own exact evaluator
+    gives them (fast 56.47 s, plain 62.11 s, docs/bring_your_own_task.md), and its errors."""
+    load_scenario(HANDOVER)
+    one = PopulationModel(("fasten", "wait", "drop"), np.array([[6e10, 2.5e10, 1.5e10]]), human="worker", task="handover")
+    pr = predict(one, ("plain", "fast"), draws=3, per_draw=2)
+    rows = {r["robot"]: r for r in pr.rows()}
+    assert [r["puzzle"] for r in rows.values()] == ["handover", "handover"]
+    assert rows["fast"]["time_s"] == pytest.approx(56.47, abs=0.01) and rows["plain"]["time_s"] == pytest.approx(62.11, abs=0.01)
+    assert rows["fast"]["human_errors"] == pytest.approx(0.5294, abs=1e-3)
+
+
+def test_a_population_of_few_sessions_whose_draws_never_complete_says_so():
+    """Dirichlet(0.02, 0.02, 1): most workers drawn drop nearly every part (a fasten or a wait of
+    probability 1e-20), so the expected time is beyond floating point: one clear error."""
+    load_scenario(HANDOVER)
+    few = PopulationModel(("fasten", "wait", "drop"), np.array([[0.02, 0.02, 1.0]]), human="worker", task="handover")
+    with pytest.raises(HrcoptError, match="robot fast: .*probability too small.*fit more sessions"):
+        predict(few, ("fast",), draws=20, per_draw=10)

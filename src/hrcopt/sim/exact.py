@@ -164,7 +164,11 @@ def evaluate_batch(table: TaskTable, p: np.ndarray, policies: np.ndarray, measur
     A = np.where(reach[:, :, None], A, np.eye(S)[None])
 
     def solve(rhs: np.ndarray) -> np.ndarray:
-        return np.linalg.solve(A, np.where(reach, rhs, 0.0)[..., None])[..., 0]
+        try:
+            return np.linalg.solve(A, np.where(reach, rhs, 0.0)[..., None])[..., 0]
+        except np.linalg.LinAlgError:  # a probability of leaving a state below float precision (a theta of 1e-20)
+            raise InvalidGameError("a point completes the task with a probability too small to compute in floating point "
+                                   "from a state it reaches (its expected time is beyond 1e16 times an iteration)") from None
 
     time = table.measure(TIME)
     mean = solve(_per_state(table, rl * time[leaves]))

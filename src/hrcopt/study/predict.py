@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from hrcopt.errors import HrcoptError, UnknownNameError
+from hrcopt.errors import HrcoptError, InvalidGameError, UnknownNameError
 from hrcopt.humans.bayesian import model_of_probabilities
 from hrcopt.humans.population import PopulationModel
 from hrcopt.metrics import get_metric_set
@@ -116,10 +116,15 @@ def _robots(names: Sequence[str], task: Any = None) -> tuple[str, ...]:
 
 
 def study_puzzles(model: PopulationModel) -> tuple[dict, ...]:
-    """The study puzzles of the fitted data (id and cubes), or the paper's sizes 2-5."""
+    """The study puzzles of the fitted data (id and cubes), or the paper's sizes 2-5; for a
+    task's population without them (a population written by hand), the task with its units."""
     found = [p for p in model.study.get("puzzles", []) if p.get("kind", "study") == "study"]
     if found:
         return tuple({"id": str(p["id"]), "cubes": int(p["cubes"])} for p in found)
+    if model.task not in (None, PUZZLE_TASK):
+        from hrcopt.tasks import get_task
+
+        return ({"id": model.task, "cubes": int(get_task(model.task, **dict(model.study.get("task_parameters", {}))).units)},)
     return tuple({"id": f"{n}-cubes", "cubes": n} for n in (2, 3, 4, 5))
 
 
@@ -202,7 +207,12 @@ def predict(model: PopulationModel, robots: Sequence[str] = ("C1", "C2", "C3", "
                 else:
                     metrics = get_metric_set(name, task)
                     policy = table.policy_from(FrameworkRobot(metrics, humans={model.human: mean_model}))[None]
-                results = evaluate_batch(table, probs, policy, (ERRORS,))
+                try:
+                    results = evaluate_batch(table, probs, policy, (ERRORS,))
+                except InvalidGameError as exc:
+                    raise HrcoptError(f"robot {name}: {exc}: a participant drawn from the population almost never acts to "
+                                      f"complete the task (its concentration, {model.concentration:.2g}, is that of few "
+                                      "sessions); fit more sessions") from None
                 t_out[name] = np.array([r.mean for r in results])
                 e_out[name] = np.array([r.measures[ERRORS] for r in results])
             by_size[cubes] = (t_out, e_out)
