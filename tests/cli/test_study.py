@@ -1,8 +1,14 @@
-"""``hrcopt study export`` and ``hrcopt study report`` on the databases a lab ends up with: an
-archived read-only study exports and reports (opened read-only), a damaged or foreign file is
-one clear line, and the access keys stay out of participants.csv unless asked for."""
+"""``hrcopt study export`` and ``hrcopt study report`` on the databases a lab ends up with: a
+study's Table 3 and Figure 5 written, an archived read-only study exports and reports (opened
+read-only), a damaged or foreign file is one clear line, and the access keys stay out of
+participants.csv unless asked for; ``hrcopt play`` in a terminal records Table 3's session and
+resumes it after the input ends."""
 
 from __future__ import annotations
+
+import json
+import subprocess
+import sys
 
 import pandas as pd
 import pytest
@@ -104,3 +110,42 @@ def test_serve_with_workers_on_a_port_in_use_says_so(capsys, tmp_path):
                              "--token", "x" * 20)
     assert code == 2 and out == "" and len(err.splitlines()) == 1 and f"--port {port}" in err and "in use" in err
     assert not (tmp_path / "s.sqlite").exists()
+
+
+def test_cli_report_and_export(tmp_path, capsys):
+    db = str(tmp_path / "study.sqlite")
+    recorded_study(db)
+    assert run_app(["study", "report", "--db", db, "--out", str(tmp_path / "rep"), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert [(s["measured_total_s"], s["deduced_total_s"]) for s in doc["sessions"]] == [(140.0, 160.0)]
+    for name in ("table3.csv", "sessions.csv", "table3.md", "figure5.csv", "figure5.png", "figure5.svg"):
+        assert (tmp_path / "rep" / name).stat().st_size > 0
+    assert "| 160 |" in (tmp_path / "rep" / "table3.md").read_text()
+    assert run_app(["study", "export", "--db", db, "--out", str(tmp_path / "exp")]) == 0
+    assert (tmp_path / "exp" / "turns.parquet").exists()
+    assert run_app(["study", "report", "--db", str(tmp_path / "none.sqlite"), "--out", str(tmp_path)]) == 2
+    assert "no study database" in capsys.readouterr().err
+
+
+def test_hrcopt_play_in_a_terminal_records_the_session(tmp_path):
+    db = tmp_path / "play.sqlite"
+    out = subprocess.run([sys.executable, "-m", "hrcopt.cli.main", "play", "--puzzle", "puzzle-2", "--robot-delay", "0", "--db", str(db)],
+                         input="blue A\norange A\nblue B\n", capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert "Robot: Take the blue cube off slot A." in out.stdout and "Robot: I pass my turn." in out.stdout
+    assert "task time 140 s" in out.stdout and "| 160 |" in out.stdout
+    store = StudyStore(db)
+    assert [t["human_action"] for t in store.turns()] == ["b", "g", "g"]
+
+
+def test_hrcopt_play_stops_on_end_of_input_and_resumes_the_session(tmp_path):
+    db = tmp_path / "play.sqlite"
+    cmd = [sys.executable, "-m", "hrcopt.cli.main", "play", "--puzzle", "puzzle-2", "--robot-delay", "0", "--db", str(db)]
+    first = subprocess.run(cmd, input="blue A\n", capture_output=True, text=True, timeout=60)
+    assert first.returncode == 2 and "stays open" in first.stderr
+    sid = StudyStore(db).sessions()[0]["id"]
+    second = subprocess.run(cmd + ["--session", sid], input="orange A\nblue B\n", capture_output=True, text=True, timeout=60)
+    assert second.returncode == 0, second.stderr
+    assert "resumed at turn 2" in second.stdout and "task time 140 s" in second.stdout
+    store = StudyStore(db)
+    assert [t["human_action"] for t in store.turns(sid)] == ["b", "g", "g"] and store.session(sid)["resumes"] == 1

@@ -13,6 +13,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from hrcopt.errors import HrcoptError
 from hrcopt.study.export import export_study
 from hrcopt.study.storage import SCHEMA_VERSION, TABLES, StorageBusyError, StorageError, StorageReadOnlyError, StudyStore
 
@@ -175,3 +176,17 @@ def test_a_schema_newer_than_this_hrcopt_is_refused(tmp_path):
     con.close()
     with pytest.raises(StorageError, match=f"schema version {SCHEMA_VERSION + 1}; this hrcopt reads versions 1 to {SCHEMA_VERSION}"):
         StudyStore(path)
+
+
+def test_a_file_that_is_not_a_study_database_is_refused(tmp_path):
+    path = tmp_path / "junk.sqlite"
+    path.write_bytes(b"not a database" * 100)
+    with pytest.raises(HrcoptError, match="not a usable study database"):
+        StudyStore(path)
+    con = sqlite3.connect(tmp_path / "other.sqlite")
+    con.execute("CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT)")
+    con.execute("INSERT INTO meta VALUES ('schema_version', '99')")
+    con.commit()
+    con.close()
+    with pytest.raises(HrcoptError, match=r"other.sqlite' is not a study database \(its tables: meta\)"):
+        StudyStore(tmp_path / "other.sqlite")  # a meta table alone is not a study (a newer study's schema: above)

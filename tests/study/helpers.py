@@ -1,0 +1,25 @@
+"""Shared helpers of the study tests: the shipped puzzles, Table 3's moves, a clock the test
+moves by hand and a session of one puzzle started."""
+
+from __future__ import annotations
+
+from hrcopt.study import StudySettings, load_puzzles
+
+PUZZLES = load_puzzles()
+# puzzle-2: orange -> A, blue -> B. b, g, g of Table 3: blue in A (error), orange in A, blue in B.
+TABLE3_MOVES = [("blue", "A"), ("orange", "A"), ("blue", "B")]
+
+
+class Clock:
+    def __init__(self, t: float = 1_000_000.0) -> None:
+        self.t = t
+
+    def __call__(self) -> float:
+        return self.t
+
+
+def one_session(study, puzzle="puzzle-2", settings=StudySettings(robot_delay_s=1.0)):
+    p = study.create_participant(settings, [puzzle])
+    sid = p["sessions"][0]["id"]
+    study.start(sid)
+    return p, sid
