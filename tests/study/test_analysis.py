@@ -1,6 +1,7 @@
-"""Table 3 and Figure 5 of a scenario task's sessions (Sec. 5.3.3's comparison for any task):
-the recorded human actions played again in the task under the other metric set, with the
-file's durations, continued with the human's good action when they run out."""
+"""Table 3 and Figure 5 (Sec. 5.3.3): a puzzle session measured under one metric set and deduced
+under the other, the mean and population std per puzzle; the same comparison for a scenario
+task's sessions: the recorded human actions played again in the task under the other metric
+set, with the file's durations, continued with the human's good action when they run out."""
 
 from __future__ import annotations
 
@@ -11,9 +12,10 @@ import pytest
 from hrcopt.errors import HrcoptError
 from hrcopt.report.study import session_rows, table3_markdown
 from hrcopt.scenario import load_scenario
-from hrcopt.study import Study, StudySettings, StudyStore
+from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore
 from hrcopt.study.analysis import compare_session, compare_study, puzzle_times
 from hrcopt.study.plays import TaskSetting
+from tests.study.helpers import TABLE3_MOVES, one_session
 
 HANDOVER = Path(__file__).resolve().parents[2] / "docs" / "examples" / "handover.toml"
 
@@ -78,3 +80,25 @@ def test_figure5_groups_a_tasks_sessions_and_an_unknown_metric_set_is_named():
     assert (times.deduced_case, times.deduced_mean_s, times.deduced_std_s) == ("C1", 52.5, 7.5)
     with pytest.raises(HrcoptError, match="unknown metric set 'nope'"):
         compare_study(study.store, "nope")
+
+
+def test_deduced_c2_from_a_measured_c1_session_assumes_good_actions_when_it_needs_more(study):
+    _, sid = one_session(study, "puzzle-2", StudySettings(RobotSetting.build("C1")))
+    study.play_turn(sid, "orange", "A")  # g, then the C1 robot places blue: done in one iteration
+    c = compare_session(study.store.session(sid), study.store.turns(sid))
+    assert (c.measured.case, c.measured.total_time_s) == ("C1", 80.0)
+    assert (c.deduced.case, c.deduced.assumed_actions, c.deduced.total_time_s) == ("C2", 1, 60.0)
+
+
+def test_figure5_mean_and_population_std_per_puzzle(study, clock):
+    for moves in (TABLE3_MOVES, [("orange", "A"), ("blue", "B")]):
+        _, sid = one_session(study)
+        for cube, slot in moves:
+            study.play_turn(sid, cube, slot)
+    _, unfinished = one_session(study)  # not in the report
+    times = puzzle_times(compare_study(study.store))
+    assert len(times) == 1
+    t = times[0]
+    # measured C2: 140 and g,g = 40 + 20 = 60; deduced C1: 160 and g -> g = 80
+    assert (t.sessions, t.measured_mean_s, t.measured_std_s) == (2, 100.0, 40.0)
+    assert (t.deduced_mean_s, t.deduced_std_s) == (120.0, 40.0)
