@@ -1,7 +1,6 @@
 """The fitting mathematics against theory: the Dirichlet-multinomial against the beta-binomial,
-the mixture quantiles against Beta's, the lognormal's credible intervals against the classical
-Student-t and chi-square intervals (equal under the flat prior), the permutation test and the
-posterior-predictive runs check on data built to pass and to fail."""
+the mixture quantiles against Beta's, the permutation test and the posterior-predictive runs
+check on data built to pass and to fail."""
 
 from __future__ import annotations
 
@@ -16,7 +15,6 @@ from hrcopt.humans.fitting import (
     beta_mixture_interval,
     digamma_rise,
     dirichlet_multinomial_logpmf,
-    fit_lognormal,
     fit_population,
     learning_test,
     log_rising,
@@ -101,48 +99,6 @@ def test_bad_counts_raise_our_error():
             fit_population(counts, ("g", "w", "b"), rng)
     with pytest.raises(FitError, match="Generator"):
         fit_population(np.ones((2, 3)), ("g", "w", "b"), 3)  # type: ignore[arg-type]
-
-
-def test_lognormal_intervals_without_a_limit_are_the_classical_ones():
-    rng = np.random.default_rng(2)
-    d = np.exp(1.7 + 0.5 * rng.standard_normal(60))
-    fit = fit_lognormal("g", d, None, 0.0, 0.9, rng, bootstrap=0, grid=401)
-    x = np.log(d)
-    n, m, s = x.size, x.mean(), x.std(ddof=1)
-    t = stats.t.ppf(0.95, n - 1) * s / math.sqrt(n)
-    assert fit.mu_interval == pytest.approx((m - t, m + t), abs=2e-3)
-    # sigma^2 | data ~ (n - 1) s^2 / chi2_{n-1}
-    lo = math.sqrt((n - 1) * s**2 / stats.chi2.ppf(0.95, n - 1))
-    hi = math.sqrt((n - 1) * s**2 / stats.chi2.ppf(0.05, n - 1))
-    assert fit.sigma_interval == pytest.approx((lo, hi), abs=3e-3)
-    assert not fit.truncated and fit.censored == 0
-
-
-def test_a_truncated_lognormal_is_recovered_and_checked():
-    rng = np.random.default_rng(5)
-    mu, sigma, limit, grace = math.log(12.0), 0.6, 20.0, 2.0
-    d = np.exp(mu + sigma * rng.standard_normal(800))
-    d = np.minimum(d[d <= limit + grace], limit)  # what the study records
-    fit = fit_lognormal("g", d, [limit] * d.size, grace, 0.99, rng, bootstrap=30)
-    assert fit.truncated and fit.censored > 0
-    assert fit.mu_interval[0] <= mu <= fit.mu_interval[1]
-    assert fit.sigma_interval[0] <= sigma <= fit.sigma_interval[1]
-    naive = np.log(d).std()
-    assert naive < sigma - 0.05  # the truncation matters: ignoring it would be wrong
-    assert fit.ks_pvalue > 0.01
-    # a gamma sample is not lognormal: the check says so
-    g = rng.gamma(1.0, 5.0, 600) + 0.01
-    bad = fit_lognormal("w", g, None, 0.0, 0.9, rng, bootstrap=30)
-    assert bad.ks_pvalue < 0.05
-
-
-def test_bad_durations_raise_our_error():
-    with pytest.raises(FitError, match="at least 3"):
-        fit_lognormal("g", [1.0, 2.0])
-    with pytest.raises(FitError, match="> 0"):
-        fit_lognormal("g", [1.0, 0.0, 2.0], bootstrap=0)
-    with pytest.raises(FitError, match="level"):
-        fit_lognormal("g", [1.0, 3.0, 2.0], level=1.5, bootstrap=0)
 
 
 def test_the_learning_test_finds_a_planted_trend_and_no_trend_in_iid_data():

@@ -1,4 +1,5 @@
-"""Fitting the human model of Sec. 5.4.1 to recorded turns: the mathematics, on plain arrays.
+"""Fitting the human model of Sec. 5.4.1 to recorded turns: the action probabilities of a
+population, on plain arrays (the durations: :mod:`hrcopt.humans.durations`).
 
 The paper's human draws each action i.i.d. with P(A_h,g) = I1, P(A_h,w) = I2, P(A_h,b) = I3,
 "variable from one participant to another" (Sec. 5.4.1), and never measures them. Here they
@@ -21,15 +22,6 @@ are measured, for any task's human (K actions):
   The log Gamma and digamma differences of the likelihood and its gradient are taken without
   cancellation (:func:`log_rising`, :func:`digamma_rise`): participants who are all alike push
   A towards large values, where the plain differences are noise.
-* **Durations** (:func:`fit_lognormal`): a lognormal per action. A turn not played within the
-  turn limit L (plus the network grace) is a timeout, so an action's recorded durations are
-  truncated at that point, and a move arriving in the grace is recorded as lasting L
-  (censored). The posterior of (mu, log sigma) under the flat prior is computed on a fine grid
-  around the maximum-likelihood point (exact up to the grid's resolution); without a limit it
-  is the classical result (sigma^2 scaled-inverse-chi^2, mu Student-t), whose credible
-  intervals have exact frequentist coverage. The fit is checked by a Kolmogorov-Smirnov
-  statistic of the probability-integral transform with a parametric-bootstrap p-value (the
-  parameters being estimated, the textbook KS table would be wrong).
 * **Learning across a session** (:func:`learning_test`): whether I1 moves with the turn index
   or the puzzle order, by a permutation test of the within-participant covariance (under the
   paper's i.i.d. human the actions of one participant are exchangeable), with the pooled
@@ -54,10 +46,9 @@ from scipy import optimize, special, stats
 from hrcopt.errors import HrcoptError
 
 __all__ = [
-    "DEFAULT_LEVEL", "FitError", "LognormalDuration", "LognormalFit", "LearningTest", "PopulationPosterior", "PredictiveCheck",
-    "beta_mixture_interval", "digamma_rise", "dirichlet_multinomial_logpmf", "fit_lognormal", "fit_population", "learning_test",
-    "log_rising",
-    "posterior_predictive", "predictive_dirichlet",
+    "DEFAULT_LEVEL", "FitError", "LearningTest", "PopulationPosterior", "PredictiveCheck", "beta_mixture_interval", "digamma_rise",
+    "dirichlet_multinomial_logpmf", "fit_population", "learning_test", "log_rising", "posterior_predictive",
+    "predictive_dirichlet",
 ]
 
 DEFAULT_LEVEL = 0.9
@@ -345,203 +336,6 @@ def beta_mixture_interval(concentrations: np.ndarray, level: float = DEFAULT_LEV
             x = np.where(inside, step, 0.5 * (lo + hi))
         out[row] = x
     return out
-
-
-# -- durations ------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class LognormalDuration:
-    """An action's duration D in seconds, log D ~ Normal(mu, sigma^2)."""
-
-    mu: float
-    sigma: float
-
-    def __post_init__(self) -> None:
-        for name in ("mu", "sigma"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise FitError(f"a lognormal duration's {name} must be a finite number, got {v!r}")
-        if self.sigma <= 0:
-            raise FitError(f"a lognormal duration's sigma must be > 0, got {self.sigma!r}")
-
-    @property
-    def median_s(self) -> float:
-        return math.exp(self.mu)
-
-    @property
-    def mean_s(self) -> float:
-        """E[D] = exp(mu + sigma^2 / 2)."""
-        return math.exp(self.mu + self.sigma**2 / 2)
-
-    def sample(self, rng: np.random.Generator, size: int | None = None) -> np.ndarray | float:
-        return np.exp(self.mu + self.sigma * rng.standard_normal(size)) if size is not None else \
-            float(math.exp(self.mu + self.sigma * rng.standard_normal()))
-
-
-@dataclass(frozen=True)
-class LognormalFit:
-    """A lognormal fitted to one action's durations: log D ~ Normal(mu, sigma^2).
-
-    ``mu``, ``sigma``: posterior means; ``mu_interval``, ``sigma_interval``, ``mean_interval``
-    (of E[D] = exp(mu + sigma^2 / 2)): central credible intervals at ``level``; ``n`` durations
-    of which ``censored`` were recorded at the turn limit; ``ks`` the KS statistic of the
-    probability-integral transform and ``ks_pvalue`` its parametric-bootstrap p-value."""
-
-    action: str
-    n: int
-    censored: int
-    mu: float
-    sigma: float
-    mu_interval: tuple[float, float]
-    sigma_interval: tuple[float, float]
-    mean_interval: tuple[float, float]
-    level: float
-    ks: float
-    ks_pvalue: float
-    bootstrap: int
-    truncated: bool
-
-    @property
-    def distribution(self) -> LognormalDuration:
-        """The lognormal at the posterior means of mu and sigma."""
-        return LognormalDuration(self.mu, self.sigma)
-
-    @property
-    def median_s(self) -> float:
-        return self.distribution.median_s
-
-    @property
-    def mean_s(self) -> float:
-        return self.distribution.mean_s
-
-    def document(self) -> dict:
-        return {"action": self.action, "distribution": "lognormal", "n": self.n, "censored_at_limit": self.censored,
-                "truncated_at_limit": self.truncated, "mu": self.mu, "sigma": self.sigma,
-                "mu_interval": list(self.mu_interval), "sigma_interval": list(self.sigma_interval),
-                "median_s": self.median_s, "mean_s": self.mean_s, "mean_s_interval": list(self.mean_interval), "level": self.level,
-                "check": {"statistic": "Kolmogorov-Smirnov of the probability-integral transform", "ks": self.ks,
-                          "p_value": None if math.isnan(self.ks_pvalue) else self.ks_pvalue, "bootstrap": self.bootstrap}}
-
-
-_LOG_SQRT_2PI = 0.5 * math.log(2 * math.pi)
-
-
-def _lognormal_loglik(mu: np.ndarray, sigma: np.ndarray, logs: np.ndarray, cens_lo: np.ndarray, cens_hi: np.ndarray,
-                      trunc: np.ndarray, exact: np.ndarray) -> np.ndarray:
-    """The log-likelihood at (mu, sigma) (broadcast arrays) of durations whose logs are ``logs``:
-    an exact observation has density phi((x - mu) / sigma) / (sigma D); a censored one lies in
-    [log L, log(L + grace)]; each one is divided by P(D <= L + grace) (``trunc``, inf: none)."""
-    mu = np.asarray(mu, dtype=float)[..., None]
-    sigma = np.asarray(sigma, dtype=float)[..., None]
-    x, lo, hi, top = logs[exact], cens_lo[~exact], cens_hi[~exact], trunc[np.isfinite(trunc)]
-    z = (x - mu) / sigma
-    total = (-0.5 * z**2 - _LOG_SQRT_2PI - np.log(sigma) - x).sum(axis=-1)
-    if lo.size:
-        band = special.ndtr((hi - mu) / sigma) - special.ndtr((lo - mu) / sigma)
-        total = total + np.log(np.maximum(band, 1e-300)).sum(axis=-1)
-    if top.size:
-        total = total - special.log_ndtr((top - mu) / sigma).sum(axis=-1)
-    return total
-
-
-def _lognormal_mle(logs, cens_lo, cens_hi, trunc, exact) -> tuple[float, float]:  # noqa: ANN001
-    x = logs[exact] if exact.any() else cens_lo
-    mu0, s0 = float(np.mean(x)), float(max(np.std(x), 0.05))
-    if not (~exact).any() and not np.isfinite(trunc).any():
-        return mu0, s0
-    res = optimize.minimize(lambda p: -float(_lognormal_loglik(p[0], math.exp(p[1]), logs, cens_lo, cens_hi, trunc, exact)),
-                            [mu0, math.log(s0)], method="Nelder-Mead", options={"xatol": 1e-6, "fatol": 1e-8, "maxiter": 2000})
-    return float(res.x[0]), float(math.exp(res.x[1]))
-
-
-def _pit(mu: float, sigma: float, logs, cens_lo, cens_hi, trunc, exact) -> np.ndarray:  # noqa: ANN001
-    """The fitted CDF (truncated) at each exact observation."""
-    top = np.where(np.isfinite(trunc), special.ndtr((trunc - mu) / sigma), 1.0)
-    return (special.ndtr((logs - mu) / sigma) / top)[exact]
-
-
-def _ks(u: np.ndarray) -> float:
-    u = np.sort(u)
-    n = u.size
-    if n == 0:
-        return 0.0
-    k = np.arange(1, n + 1)
-    return float(max(np.max(k / n - u), np.max(u - (k - 1) / n)))
-
-
-def fit_lognormal(action: str, durations: Sequence[float], limits: Sequence[float] | None = None, grace: float = 0.0,
-                  level: float = DEFAULT_LEVEL, rng: np.random.Generator | None = None, bootstrap: int = 200,
-                  grid: int = 241) -> LognormalFit:
-    """The lognormal of one action's ``durations`` (seconds, > 0). ``limits`` per duration: the
-    turn limit L of its session (None or inf: no limit); a duration >= L is censored in
-    [L, L + ``grace``] and every duration truncated at L + grace (see the module docstring).
-    The posterior (flat prior in mu and log sigma) on a ``grid`` x ``grid`` grid; the check by
-    ``bootstrap`` parametric-bootstrap replications drawn with ``rng``."""
-    level = _check_level(level)
-    d = np.asarray(durations, dtype=float)
-    if d.ndim != 1 or d.size < 3:
-        raise FitError(f"a duration fit of action {action!r} needs at least 3 durations, got {d.size}")
-    if not np.all(np.isfinite(d)) or np.any(d <= 0):
-        raise FitError(f"durations of action {action!r} must be finite numbers of seconds > 0")
-    L = np.full(d.size, np.inf) if limits is None else np.asarray([np.inf if x is None else float(x) for x in limits])
-    if L.shape != d.shape:
-        raise FitError(f"one limit per duration: {d.size} durations and {L.size} limits")
-    if grace < 0 or not math.isfinite(grace):
-        raise FitError(f"grace must be a number of seconds >= 0, got {grace!r}")
-    exact = ~(d >= L - 1e-9)
-    logs = np.log(d)
-    cens_lo = np.log(np.where(np.isfinite(L), L, 1.0))
-    cens_hi = np.log(np.where(np.isfinite(L), L + grace, 1.0)) if grace > 0 else cens_lo + 1e-9
-    trunc = np.where(np.isfinite(L), np.log(L + grace), np.inf)
-    if exact.sum() < 2:
-        raise FitError(f"action {action!r}: fewer than 2 durations below the turn limit; no lognormal can be fitted")
-    truncated = bool(np.isfinite(trunc).any())
-    mu_hat, s_hat = _lognormal_mle(logs, cens_lo, cens_hi, trunc, exact)
-    n = d.size
-    # the grid: +-7 standard errors around the maximum-likelihood point, in (mu, log sigma)
-    se_mu, se_ls = s_hat / math.sqrt(n), 1.0 / math.sqrt(2 * max(n - 1, 1))
-    mus = np.linspace(mu_hat - 7 * se_mu * 1.5, mu_hat + 7 * se_mu * 1.5, grid)
-    lss = np.linspace(math.log(s_hat) - 7 * se_ls * 1.5, math.log(s_hat) + 7 * se_ls * 1.5, grid)
-    M, LS = np.meshgrid(mus, lss, indexing="ij")
-    logpost = np.concatenate([_lognormal_loglik(M[k:k + 16], np.exp(LS[k:k + 16]), logs, cens_lo, cens_hi, trunc, exact)
-                              for k in range(0, grid, 16)])
-    post = np.exp(logpost - logpost.max())
-    post /= post.sum()
-    sig = np.exp(LS)
-    mean_d = np.exp(M + sig**2 / 2)
-    mu_mean, s_mean = float((post * M).sum()), float((post * sig).sum())
-
-    def interval(values: np.ndarray) -> tuple[float, float]:
-        order = np.argsort(values, axis=None)
-        v = values.ravel()[order]
-        c = np.cumsum(post.ravel()[order])
-        lo, hi = np.interp([(1 - level) / 2, (1 + level) / 2], c, v)
-        return float(lo), float(hi)
-
-    u = _pit(mu_hat, s_hat, logs, cens_lo, cens_hi, trunc, exact)
-    ks = _ks(u)
-    pvalue = float("nan")
-    if bootstrap:
-        rng = _check_rng(rng)
-        exceed = 0
-        for _ in range(int(bootstrap)):
-            sim = _draw_recorded(mu_hat, s_hat, L, grace, rng)
-            e = ~(sim >= L - 1e-9)
-            if e.sum() < 2:
-                continue
-            m_b, s_b = _lognormal_mle(np.log(sim), cens_lo, cens_hi, trunc, e)
-            exceed += _ks(_pit(m_b, s_b, np.log(sim), cens_lo, cens_hi, trunc, e)) >= ks
-        pvalue = (1 + exceed) / (1 + int(bootstrap))
-    return LognormalFit(action, int(n), int((~exact).sum()), mu_mean, s_mean, interval(M), interval(sig), interval(mean_d), level,
-                        ks, pvalue, int(bootstrap), truncated)
-
-
-def _draw_recorded(mu: float, sigma: float, limits: np.ndarray, grace: float, rng: np.random.Generator) -> np.ndarray:
-    """Durations as the study records them: lognormal, truncated at L + grace (a longer turn is
-    a timeout, not this action), and capped at L."""
-    finite = np.isfinite(limits)
-    top = np.where(finite, special.ndtr((np.log(np.where(finite, limits + grace, 1.0)) - mu) / sigma), 1.0)
-    u = np.maximum(rng.random(limits.size) * top, 1e-300)
-    return np.minimum(np.exp(mu + sigma * special.ndtri(u)), limits)
 
 
 # -- learning ----------------------------------------------------------------------------------

@@ -43,7 +43,8 @@ from hrcopt.core.agents import Agent
 from hrcopt.errors import HrcoptError
 from hrcopt.files import read_text
 from hrcopt.humans.bayesian import DirichletHuman, model_of_probabilities
-from hrcopt.humans.fitting import LognormalDuration, predictive_dirichlet
+from hrcopt.humans.durations import LognormalDuration
+from hrcopt.humans.fitting import predictive_dirichlet
 from hrcopt.humans.model import _over_agent
 
 __all__ = ["FORMAT", "HumanModelFileError", "LognormalDuration", "ParticipantPosterior", "PopulationModel",

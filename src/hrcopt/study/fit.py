@@ -3,7 +3,8 @@
 Sec. 5.4.1 models the participant as drawing each action i.i.d. with probabilities (I1, I2, I3)
 that vary between participants; Sec. 5.3 records real participants (the web sessions and the
 robot-loop sessions land in the same tables). This module reads the recorded turns (a study
-database, or a CSV of turns for any task) and fits, with :mod:`hrcopt.humans.fitting`:
+database, or a CSV of turns for any task) and fits, with :mod:`hrcopt.humans.fitting` and
+:mod:`hrcopt.humans.durations`:
 
 * the population's Dirichlet over the action probabilities (hierarchical Dirichlet-multinomial)
   and each participant's posterior, with credible intervals;
@@ -38,14 +39,13 @@ from typing import Any
 
 import numpy as np
 
+from hrcopt.humans.durations import LognormalFit, fit_lognormal
 from hrcopt.humans.fitting import (
     DEFAULT_LEVEL,
     FitError,
     LearningTest,
-    LognormalFit,
     PopulationPosterior,
     PredictiveCheck,
-    fit_lognormal,
     fit_population,
     learning_test,
     posterior_predictive,
