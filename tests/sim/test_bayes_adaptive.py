@@ -1,8 +1,9 @@
 """The Bayes-adaptive robot against theory: never worse in expectation than the posterior-mean
-robot on its population (exact values), never worse than any other count-dependent robot
+robot on its population (true values), never worse than any other count-dependent robot
 (random ones), the layers' exact values equal the exact evaluator and the Monte Carlo of the
 core turn loop, the urn's value is the average over the population's humans (de Finetti), the
-brackets hold, and the robot works on a task that is not the paper's."""
+brackets hold, the value reported is the built robot's true value (against an independent
+continuation after H), and the robot works on a task that is not the paper's."""
 
 from __future__ import annotations
 
@@ -18,7 +19,7 @@ from hrcopt.humans import HumanModel
 from hrcopt.humans.bayesian import DirichletHuman
 from hrcopt.methods.tabular import tabulate
 from hrcopt.sim.adaptive import simulate_adaptive
-from hrcopt.sim.bayes_adaptive import BayesAdaptiveRobot, compare_on_population, count_layers, play_bayes_game
+from hrcopt.sim.bayes_adaptive import TIE_BREAK, BayesAdaptiveRobot, count_layers, dirichlet_quadrature, play_bayes_game
 from hrcopt.sim.exact import evaluate
 from hrcopt.sim.optimal import optimal_robot
 from hrcopt.tasks.assembly import AssemblyTask, AssemblyTeamTask, Durations
@@ -66,7 +67,7 @@ def test_the_gain_is_real_somewhere():
 
 def test_never_worse_than_random_count_dependent_robots():
     robot = BayesAdaptiveRobot(assembly(3, 3.0, 15.0), DirichletHuman((1.5, 1.0, 1.0)), horizon=12, resolution=COARSE)
-    stack = np.stack([robot.frontier["W"]], axis=2)
+    stack = np.stack([robot.frontier["F"]], axis=2)
     best, _ = robot._run(stack, None, robot.policy)
     rng = np.random.default_rng(0)
     t = robot.table
@@ -77,6 +78,94 @@ def test_never_worse_than_random_count_dependent_robots():
         for policy in (random_policy, mixed):
             value, _ = robot._run(stack, None, policy)
             assert best[0] <= value[0] + 1e-9
+
+
+def test_the_dirichlet_quadrature_has_the_dirichlet_moments():
+    """E[theta], E[theta_a theta_b] and E[1 / theta_a] = (B - 1) / (beta_a - 1): the rule
+    integrates a value that grows like 1 / theta_a (a plan that waits for the human's g) exactly."""
+    beta = np.array([[2.0, 10.0, 1.0], [2.5, 1.3, 3.7]])
+    theta, w = dirichlet_quadrature(beta, 12)
+    B = beta.sum(axis=1)
+    assert np.allclose(np.einsum("mq,mqk->mk", w, theta), beta / B[:, None], rtol=1e-13)
+    second = np.einsum("mq,mq->m", w, theta[:, :, 0] * theta[:, :, 1])
+    assert np.allclose(second, beta[:, 0] * beta[:, 1] / (B * (B + 1)), rtol=1e-12)
+    for a in range(3):
+        inverse = np.einsum("mq,mq->m", w, 1.0 / theta[:, :, a])
+        finite = beta[:, a] > 1
+        assert np.allclose(inverse[finite], (B[finite] - 1) / (beta[finite, a] - 1), rtol=1e-10)
+
+
+def _tanh_sinh(level: int = 4) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Double-exponential nodes x (and 1 - x, accurate near 1) and weights on (0, 1): exact to
+    rounding for integrands analytic inside, whatever their endpoint singularities."""
+    h = 2.0**-level
+    t = np.arange(-4.0, 4.0 + h / 2, h)
+    u = 0.5 * np.pi * np.sinh(t)
+    x, rest = 1.0 / (1.0 + np.exp(-2 * u)), 1.0 / (1.0 + np.exp(2 * u))
+    w = h * 0.5 * np.pi * np.cosh(t) / (2.0 * np.cosh(u) ** 2)
+    keep = (x > 1e-300) & (rest > 1e-300)
+    return x[keep], rest[keep], w[keep]
+
+
+def _independent_value(robot: BayesAdaptiveRobot, policy: np.ndarray) -> float:
+    """The robot's value with the continuation after H integrated without the robot's rule:
+    E[V^plan_theta(s)] over theta ~ Dirichlet(alpha + v) by a tanh-sinh product rule over
+    stick-breaking coordinates in the other order (theta_b = x, theta_w = (1 - x) y), each
+    V^plan_theta by the plan's linear system (the evaluator the exact-evaluator test checks)."""
+    from scipy import stats
+
+    f = robot.frontier
+    alpha = np.asarray(robot.prior.alpha)
+    x, x1, w = _tanh_sinh()
+    X, Y = np.meshgrid(x, x, indexing="ij")
+    X1, Y1 = np.meshgrid(x1, x1, indexing="ij")
+    W = np.outer(w, w)
+    theta = np.stack([X1 * Y1, X1 * Y, X], axis=-1).reshape(-1, 3)  # (g, w, b)
+    inside = theta.min(axis=1) > 1e-10  # beyond, a plan's system is singular to rounding; its mass < 1e-10
+    theta = theta[inside]
+    F = np.zeros_like(f["F"])
+    for col, v in enumerate(robot.layers.vectors[robot.layers.H]):
+        g, wa, b = alpha + v
+        density = (W * np.exp(stats.beta.logpdf(X, b, g + wa) + stats.beta.logpdf(Y, wa, g))).ravel()[inside]
+        values = robot._plan_values(f["plans"][f["plan_of"][col]], theta)
+        F[:, col] = density @ values / density.sum()
+    root, _ = robot._run(F[:, :, None], None, policy)
+    return float(root[0])
+
+
+@pytest.mark.slow
+def test_the_gain_reported_on_the_truncated_model_was_not_the_built_robots():
+    """Two cubes at 1:3, Dirichlet(2, 10, 1), H = 8: the robot solved on the truncated model P_H
+    (its value after H human actions the plan's value at the posterior mean) reported 88.27 s
+    against the posterior-mean robot's 90.03 s (a gain of 1.76 s), but its true value is
+    101.69 s against 90.26 s. The robot solved on the true continuation is within its bracket,
+    and its bracket is not below the posterior-mean robot's: no gain is established."""
+    from hrcopt.sim.bayes_population import gain_established, gain_message
+
+    robot = BayesAdaptiveRobot(assembly(2, 3.0), DirichletHuman((2.0, 10.0, 1.0)), horizon=8)
+    f = robot.frontier
+    _, truncated_robot = robot._run(f["W"][:, :, None], None, None, TIE_BREAK)
+    stack = np.stack([f["F"], f["L"], f["U"], f["W"]], axis=2)
+    old, _ = robot._run(stack, None, truncated_robot)
+    assert old[3] == pytest.approx(88.274, abs=1e-3) and old[0] == pytest.approx(101.693, abs=1e-3)
+    assert old[1] <= old[0] <= old[2]
+    bayes, pm = robot.population_values()
+    assert pm.value == pytest.approx(90.258, abs=1e-3) and pm.truncated == pytest.approx(90.030, abs=1e-3)
+    for v in (bayes, pm):
+        assert v.low <= v.value <= v.high
+    assert bayes.value <= pm.value
+    assert not gain_established(bayes, pm) and gain_message(bayes, pm).startswith("warning: no gain established")
+
+
+@pytest.mark.parametrize("alpha", [(2.0, 10.0, 1.0), (2.0, 1.0, 1.0), (1.5, 1.5, 2.0)])
+def test_the_reported_value_is_an_independent_continuations(alpha):
+    robot = BayesAdaptiveRobot(assembly(2, 3.0), DirichletHuman(alpha), horizon=4, resolution=COARSE)
+    bayes, pm = robot.population_values()
+    """Within 2 ms (values are reported to 10 ms): the Gauss-Jacobi rule's error where a Dirichlet
+    parameter is near 1 (the corner singularity of a plan that waits for either of two actions)
+    is 1.3 ms here at 32 nodes (1.9 ms for (2, 1, 1) at 16 nodes, 0.16 ms at 32)."""
+    assert _independent_value(robot, robot.policy) == pytest.approx(bayes.value, abs=2e-3)
+    assert _independent_value(robot, robot.pm_policy) == pytest.approx(pm.value, abs=2e-3)
 
 
 def test_a_fixed_plan_is_valued_as_the_exact_evaluator_values_it():
@@ -117,20 +206,6 @@ def test_the_urn_is_the_average_over_the_population_and_the_bracket_holds(humans
         mc = values[name]
         se = mc.std() / np.sqrt(mc.size)
         assert v.low - 4 * se <= mc.mean() <= v.high + 4 * se
-
-
-def test_deferred_corrections_and_the_comparison_on_humans():
-    robot = BayesAdaptiveRobot(assembly(3, 4.0, 0.0, "deferred"), DirichletHuman((2.0, 1.0, 1.5)), horizon=20, resolution=COARSE)
-    bayes, pm = robot.population_values()
-    assert bayes.value <= pm.value + 1e-9
-    comparison = compare_on_population(robot, 40, np.random.default_rng(1), {"cubes": 3})
-    rows = {r["robot"]: r for r in comparison.summary()}
-    oracle = comparison.per_human["optimal (knows the human)"]
-    for name, values in comparison.per_human.items():
-        assert np.all(values >= oracle - 1e-6), name  # nobody beats the optimum that knows the human
-    assert rows["optimal (knows the human)"]["regret"] == 0.0 and rows["bayes-adaptive"]["cubes"] == 3
-    assert set(rows) == {"bayes-adaptive", "posterior-mean", "C3 (knows the human)", "C3 (population mean)",
-                         "optimal (population mean)", "optimal (knows the human)"}
 
 
 # -- a task that is not the paper's: two human actions, a tray of three parts -----------------------------

@@ -178,8 +178,8 @@ def bayes(
     out: Path | None = typer.Option(None, "--out", help="Directory to write bayes.json and bayes.csv into."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
 ) -> None:
-    """The Bayes-adaptive robot against the posterior-mean robot (exact, on the population it is
-    built for), C3 and the optimum, for one population (DIR/bayes.csv) or over the paper's grid
+    """The Bayes-adaptive robot against the posterior-mean robot (true values on the population
+    they are built for, bracketed), the task's robots that plan on the human and the optimum, for one population (DIR/bayes.csv) or over the paper's grid
     (DIR/bayes_grid.csv)."""
     import numpy as np
 
@@ -214,19 +214,19 @@ def bayes(
         emit_json(doc)
         return
     if grid:
-        typer.echo(f"{'cubes':>5} {'ratio':>5} {'pass':>4} {'I1':>4} {'I2':>4} {'bayes (s)':>10} {'post. mean (s)':>14} {'gain':>8}")
+        typer.echo(f"{'cubes':>5} {'ratio':>5} {'pass':>4} {'I1':>4} {'I2':>4} {'bayes (s)':>10} {'post. mean (s)':>14} {'gain':>8}  established")
         for r in rows:
             typer.echo(f"{r['cubes']:5d} {r['ratio']:5g} {r['human_pass_time']:4g} {r['I1']:4g} {r['I2']:4g} {r['bayes']:10.2f} "
-                       f"{r['posterior_mean']:14.2f} {r['gain_pct']:7.3f}%")
+                       f"{r['posterior_mean']:14.2f} {r['gain_pct']:7.3f}%  {'yes' if r['gain_established'] else 'no'}")
         return
     last = None
     for r in rows:
         config = (r["cubes"], r["ratio"], r["human_pass_time"])
         if config != last:
             typer.echo(f"{r['cubes']} cubes, 1:{r['ratio']:g}, {r['human_pass_time']:g} s human passes ({r['humans']} humans drawn)")
-            typer.echo(f"  {'robot':<27} {'expected time (s)':>24} {'regret (s)':>22}   population (exact, bracket)")
+            typer.echo(f"  {'robot':<27} {'expected time (s)':>24} {'regret (s)':>22}   population (true value, bracket)")
             last = config
-        exact = "" if r["population_exact"] is None else \
-            f"   {r['population_exact']:.2f} [{r['population_low']:.2f}, {r['population_high']:.2f}]"
+        exact = "" if r["population_value"] is None else \
+            f"   {r['population_value']:.2f} [{r['population_low']:.2f}, {r['population_high']:.2f}]"
         typer.echo(f"  {r['robot']:<27} {r['mean']:8.1f} ({r['mean_low']:6.1f} - {r['mean_high']:6.1f})"
                    f" {r['regret']:7.2f} ({r['regret_low']:5.2f} - {r['regret_high']:5.2f}){exact}")

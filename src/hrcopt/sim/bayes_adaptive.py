@@ -11,29 +11,32 @@ the population, and no other robot (the posterior-mean robot of :mod:`hrcopt.sim
 among them) does better there; it also values information, e.g. a robot that waits to see
 what the human does when that is worth more than the time it costs.
 
-The counts grow without bound (a human may pass or err forever), so the process is solved on
-a truncated model P_H, exactly, and the truncation is bounded:
+The counts grow without bound (a human may pass or err forever), so the robot learns for the
+first H actions of the human (the *horizon*) and then stops: it keeps the posterior-mean
+robot's plan for its estimate then (both robots do, so that they are compared on the same
+footing). Every iteration in which the task goes on has one action of the learned human (a
+sequential iteration has every agent's, a simultaneous one too), so |n| grows by one per
+iteration and the belief states form H layers, solved by backward induction from layer H:
 
-* **P_H**: for the first H actions of the human (the *horizon*), the human is the Polya urn;
-  after the H-th, the robot stops learning: it keeps the posterior-mean robot's plan for its
-  estimate then (both robots do, so that they are compared on the same footing), and the
-  model's human goes on with the probabilities of that estimate. The values of P_H are exact:
-  every iteration in which the task goes on has one action of the learned human (a sequential
-  iteration has every agent's, a simultaneous one too), so |n| grows by one per iteration and
-  the belief states form H layers solved by backward induction from layer H, whose values are
-  those of a known human (a linear system per count vector).
-* **The true population**: after the H-th action the human's probabilities are still
-  uncertain, Dirichlet(alpha + n). For a robot that keeps a fixed plan pi from there, the
-  expected cost to go is E[V^pi_theta(s)] over that Dirichlet (de Finetti), which is bounded
-  below by the cheapest path to completion L(s) and above by a drift bound: with Phi the plan's
-  value at the estimate, every learned action a either leaves Phi's expectation alone or
-  lowers it by Delta_{s,a} > 0, so V^pi_theta(s) <= Phi(s) max_s' c_s' / (sum_a theta_a Delta_{s',a})
-  (Phi M is a supersolution of the plan's Bellman equation), and 1 / (sum_{a in S} theta_a) has
-  the closed-form Dirichlet expectation (B - 1) / (beta_S - 1). Putting L and U at layer H
-  brackets the robot's true expected cost: [low, high] (infinite when the bound does not
-  exist: a plan under which a human action can make things worse, or a population whose
-  humans may make no progress for so long that the expected time is itself infinite). The
-  bracket shrinks as H grows (``hrcopt`` picks H by the size of the bracket).
+* **The continuation after H, priced**: after the H-th action the human's probabilities are
+  still uncertain, Dirichlet(alpha + n), and the expected cost to go of the fixed plan pi is
+  E[V^pi_theta(s)] over that Dirichlet (de Finetti). It is computed by a product Gauss-Jacobi
+  rule over stick-breaking coordinates (:func:`dirichlet_quadrature`, exact for a value that
+  grows like 1 / theta_a, the plan that waits for the human's a), and the robot is solved on
+  it: its policy minimises, and ``value`` reports, its true expected cost on the population
+  it is built for (ties in the induction are then ties in the true value).
+* **A rigorous bracket** of that expectation: below, the cheapest path to completion L(s);
+  above, a drift bound: with Phi the plan's value at the estimate, every learned action a
+  either leaves Phi's expectation alone or lowers it by Delta_{s,a} > 0, so V^pi_theta(s) <=
+  Phi(s) max_s' c_s' / (sum_a theta_a Delta_{s',a}) (Phi M is a supersolution of the plan's
+  Bellman equation), and 1 / (sum_{a in S} theta_a) has the closed-form Dirichlet expectation
+  (B - 1) / (beta_S - 1). Putting L and U at layer H brackets the robot's true expected cost:
+  [low, high] (infinite when the bound does not exist: a plan under which a human action can
+  make things worse, or a population whose humans may make no progress for so long that the
+  expected time is itself infinite). The bracket shrinks as H grows.
+* **The truncated model P_H** (``truncated``): the same layers with the human after H playing
+  the estimate's probabilities. It underprices an uncertain human (with 0 s waits a robot
+  reaches layer H cheaply), so it is reported beside the true value, never as the robot's.
 
 Against one human with known theta (a human drawn from the population), the same layers are
 played with theta instead of the urn, and the robot's plan after layer H is evaluated exactly
@@ -46,14 +49,16 @@ objective that is a weighted sum of additive metrics with weights >= 0.
 
 from __future__ import annotations
 
+import functools
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
 
 import numba
 import numpy as np
+from scipy import special
 
 from hrcopt.errors import InvalidGameError
 from hrcopt.humans.bayesian import DirichletHuman, rounded_key
@@ -61,8 +66,7 @@ from hrcopt.methods.tabular import CHANCE, DECISION, LEAF, TaskTable
 from hrcopt.sim.adaptive import AdaptiveRobot
 from hrcopt.sim.optimal import objective_weights
 
-__all__ = ["DEFAULT_HORIZON", "BayesAdaptiveRobot", "PolicyValue", "PopulationComparison", "compare_on_population",
-           "count_layers"]
+__all__ = ["DEFAULT_HORIZON", "BayesAdaptiveRobot", "PolicyValue", "count_layers", "dirichlet_quadrature", "play_bayes_game"]
 
 DEFAULT_HORIZON = 60
 #: the largest number of belief states (count vectors x task states) solved at once
@@ -125,13 +129,16 @@ def count_layers(K: int, H: int) -> CountLayers:
 # -- results ----------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class PolicyValue:
-    """A robot's expected cost over the population: ``value`` in the truncated model P_H
-    (exact), and the bracket [``low``, ``high``] that holds the true population's value."""
+    """A robot's expected cost over the population it is built for: ``value`` the true one
+    (the uncertainty left after H human actions priced by quadrature), the rigorous bracket
+    [``low``, ``high``] that holds it, and ``truncated`` its value on the truncated model P_H
+    (which prices a human after H at the posterior mean: not the robot's value)."""
 
     name: str
     value: float
     low: float
     high: float
+    truncated: float = math.nan
 
     @property
     def bound(self) -> float:
@@ -139,7 +146,8 @@ class PolicyValue:
         return self.high - self.low
 
     def row(self) -> dict[str, float | str]:
-        return {"robot": self.name, "expected_cost": self.value, "low": self.low, "high": self.high}
+        return {"robot": self.name, "expected_cost": self.value, "low": self.low, "high": self.high,
+                "truncated": self.truncated}
 
 
 # -- the robot -----------------------------------------------------------------------------------------
@@ -318,8 +326,9 @@ class BayesAdaptiveRobot:
     @cached_property
     def frontier(self) -> dict[str, np.ndarray]:
         """Per count vector v of layer H (and task state s): ``plan`` index, ``W`` the plan's
-        value against a human with the estimate's probabilities (P_H), ``L`` and ``U`` the
-        bounds of its value over the Dirichlet(alpha + v) of the human's probabilities."""
+        value against a human with the estimate's probabilities (P_H), ``F`` its expected value
+        over the Dirichlet(alpha + v) of the human's probabilities (the true continuation, by
+        quadrature), and ``L`` and ``U`` the rigorous bounds of that expectation."""
         t = self.table
         S = t.n_states
         vec = self.layers.vectors[self.layers.H]
@@ -330,6 +339,7 @@ class BayesAdaptiveRobot:
         plan_of = plan_of.ravel()
         mean = post / post.sum(axis=1, keepdims=True)
         W = np.zeros((S, vec.shape[0]))
+        F = np.zeros((S, vec.shape[0]))
         L = np.zeros((S, vec.shape[0]))
         U = np.zeros((S, vec.shape[0]))
         B = post.sum(axis=1)
@@ -343,7 +353,22 @@ class BayesAdaptiveRobot:
             delta = phi[:, None, :] - expected  # [m, K, S]
             U[:, cols] = _drift_bound(phi, delta, C, C0, post[cols], B[cols], upper=True).T
             L[:, cols] = np.maximum(self._cheapest(plan)[:, None], _drift_bound(phi, delta, C, C0, post[cols], B[cols], upper=False).T)
-        return {"plans": uniq, "plan_of": plan_of, "W": W, "L": L, "U": U}
+            F[:, cols] = self._expected_plan_values(plan, post[cols]).T
+        # the quadrature's value inside the rigorous bracket (it can only leave it by its own error)
+        F = np.minimum(np.maximum(F, L), U)
+        return {"plans": uniq, "plan_of": plan_of, "W": W, "L": L, "U": U, "F": F}
+
+    def _expected_plan_values(self, plan: np.ndarray, beta: np.ndarray, chunk: int = 4096) -> np.ndarray:
+        """E[V^plan_theta(s)] over theta ~ Dirichlet(beta[m]) for each row m: [m, S], by the
+        product Gauss-Jacobi rule of :func:`dirichlet_quadrature` (``QUADRATURE_NODES`` per
+        coordinate)."""
+        out = np.zeros((beta.shape[0], self.table.n_states))
+        theta, weights = dirichlet_quadrature(beta, QUADRATURE_NODES)
+        m, q, K = theta.shape
+        flat = theta.reshape(m * q, K)
+        values = np.concatenate([self._plan_values(plan, flat[k:k + chunk]) for k in range(0, m * q, chunk)])
+        out[:] = np.einsum("mq,mqs->ms", weights, values.reshape(m, q, -1))
+        return out
 
     def _cheapest(self, plan: np.ndarray) -> np.ndarray:
         """The cheapest completion from each state under ``plan``, over the outcomes with
@@ -410,10 +435,11 @@ class BayesAdaptiveRobot:
 
     # -- solving and evaluating ---------------------------------------------------------------------------
     def solve(self) -> BayesAdaptiveRobot:
-        """Backward induction on P_H (the plan with a tie-break of 1e-9 per iteration, so that
-        among equal plans the shorter game wins); the policy is kept for every count vector."""
+        """Backward induction over the layers from the true continuation ``F`` at layer H (the
+        plan with a tie-break of 1e-9 per iteration, so that among equal plans the shorter game
+        wins); the policy is kept for every count vector."""
         if "policy" not in self._solved:
-            _, chosen = self._run(self.frontier["W"][:, :, None], None, None, TIE_BREAK)
+            _, chosen = self._run(self.frontier["F"][:, :, None], None, None, TIE_BREAK)
             self._solved["policy"] = chosen
         return self
 
@@ -429,15 +455,16 @@ class BayesAdaptiveRobot:
         return np.concatenate([self.pm_slots(N) for N in range(self.layers.H + 1)], axis=1)
 
     def population_values(self) -> tuple[PolicyValue, PolicyValue]:
-        """The exact values on P_H of this robot and of the posterior-mean robot, each with
-        the bracket of the true population's value (see the module docstring)."""
+        """The values of this robot and of the posterior-mean robot on the population they
+        are built for: the true value (the continuation after H by quadrature), its rigorous
+        bracket, and the value on P_H (see the module docstring)."""
         if "population" not in self._solved:
             f = self.frontier
-            stack = np.stack([f["W"], f["L"], f["U"]], axis=2)
+            stack = np.stack([f["F"], f["L"], f["U"], f["W"]], axis=2)
             out = []
             for name, slots in (("bayes-adaptive", self.policy), ("posterior-mean", self.pm_policy)):
                 root, _ = self._run(stack, None, slots)
-                out.append(PolicyValue(name, float(root[0]), float(root[1]), float(root[2])))
+                out.append(PolicyValue(name, float(root[0]), float(root[1]), float(root[2]), float(root[3])))
             self._solved["population"] = tuple(out)
         return self._solved["population"]
 
@@ -484,6 +511,50 @@ class BayesAdaptiveRobot:
         N, v = self.layers.index(c)
         row = int(np.flatnonzero(t.decisions == n)[0])
         return t.legal[n][int(self.policy[row, self._flat["offset"][N] + v])]
+
+
+#: Gauss-Jacobi nodes per coordinate of the Dirichlet quadrature of the continuation after H
+QUADRATURE_NODES = 32
+
+
+@functools.lru_cache(maxsize=65536)
+def _jacobi(n: int, p: float, q: float) -> tuple[np.ndarray, np.ndarray]:
+    """Nodes x in (0, 1) and weights w (summing to 1) with sum w f(x) = E[f(X)], X ~ Beta(p, q),
+    for f(x) = g(x) / (x^i (1 - x)^j) with g a polynomial of degree < 2n and i, j in {0, 1}
+    where p > 1, q > 1 (the shifted weight x^(p - 1 - i)(1 - x)^(q - 1 - j): a value that
+    grows like 1 / theta_a as theta_a -> 0 is integrated as a polynomial)."""
+    i, j = float(p > 1.0), float(q > 1.0)
+    t, w = special.roots_jacobi(n, q - 1.0 - j, p - 1.0 - i)
+    x = (1.0 + t) / 2.0
+    w = w * x**i * (1.0 - x) ** j
+    return x, w / w.sum()
+
+
+def dirichlet_quadrature(beta: np.ndarray, nodes: int = QUADRATURE_NODES) -> tuple[np.ndarray, np.ndarray]:
+    """A product Gauss-Jacobi rule for E[f(theta)], theta ~ Dirichlet(beta[m]) ([m, K]), by
+    stick breaking: theta_1 = x_1, theta_k = x_k prod_{j<k} (1 - x_j), x_k ~ Beta(beta_k,
+    sum_{j>k} beta_j) independent. Returns the points [m, nodes^(K-1), K] and weights [m, nodes^(K-1)]."""
+    beta = np.atleast_2d(np.asarray(beta, dtype=float))
+    m, K = beta.shape
+    q = nodes ** (K - 1)
+    theta = np.zeros((m, q, K))
+    weights = np.zeros((m, q))
+    for r in range(m):
+        xs, ws = [], []
+        for k in range(K - 1):
+            x, w = _jacobi(int(nodes), round(float(beta[r, k]), 12), round(float(beta[r, k + 1:].sum()), 12))
+            xs.append(x)
+            ws.append(w)
+        grid = np.meshgrid(*xs, indexing="ij")
+        wgrid = np.meshgrid(*ws, indexing="ij")
+        rest = np.ones(q)
+        for k in range(K - 1):
+            xk = grid[k].ravel()
+            theta[r, :, k] = rest * xk
+            rest = rest * (1.0 - xk)
+        theta[r, :, K - 1] = rest
+        weights[r] = np.prod([g.ravel() for g in wgrid], axis=0)
+    return theta, weights
 
 
 def _dirichlet_ratio(beta: np.ndarray, B: float, subset: np.ndarray, a: int) -> float:
@@ -585,107 +656,6 @@ def play_bayes_game(robot: BayesAdaptiveRobot, human_actions: Sequence[str]) -> 
     choosers = {a.name: (human if a.name == robot.human else decide) for a in robot.task.agents}
     played = play_task(robot.task, by_agent(choosers))
     return played.time, tuple(state["seen"])
-
-
-# -- a population's comparison ----------------------------------------------------------------------
-@dataclass(frozen=True)
-class PopulationComparison:
-    """The robots on one population (Dirichlet ``alpha``): on P_H (exact) the Bayes-adaptive
-    and the posterior-mean robots with their true-population brackets; over ``humans`` drawn
-    from the population (``theta`` [M, K]), each robot's exact expected cost per human
-    (``per_human``): the two learners, C3 knowing the human (the paper's assumption), C3 and
-    the optimum planned on the population's mean, and the optimum knowing the human."""
-
-    alpha: tuple[float, ...]
-    horizon: int
-    population: tuple[PolicyValue, PolicyValue]
-    theta: np.ndarray
-    per_human: Mapping[str, np.ndarray]
-    labels: Mapping[str, Any] = field(default_factory=dict)
-
-    @property
-    def gain(self) -> float:
-        """How much less the Bayes-adaptive robot costs than the posterior-mean one on P_H."""
-        return self.population[1].value - self.population[0].value
-
-    @property
-    def gain_pct(self) -> float:
-        return 100.0 * self.gain / self.population[1].value if self.population[1].value > 0 else 0.0
-
-    def summary(self, level: float = 0.9) -> list[dict[str, Any]]:
-        """Per robot over the drawn humans: mean expected cost (with a 95 % interval of the mean),
-        the central ``level`` interval over humans, and the regret against the optimum knowing
-        the human (mean, its 95 % interval, and the interval over humans)."""
-        oracle = self.per_human["optimal (knows the human)"]
-        rows = []
-        q = [(1 - level) / 2, (1 + level) / 2]
-        for name, values in self.per_human.items():
-            regret = values - oracle
-            regret = np.where(np.abs(regret) <= 1e-9 * np.maximum(1.0, oracle), 0.0, regret)  # rounding of two exact values
-            m = values.size
-            se = values.std(ddof=1) / math.sqrt(m) if m > 1 else float("nan")
-            rse = regret.std(ddof=1) / math.sqrt(m) if m > 1 else float("nan")
-            rows.append({**dict(self.labels), "robot": name, "humans": int(m), "mean": float(values.mean()),
-                         "mean_low": float(values.mean() - 1.96 * se), "mean_high": float(values.mean() + 1.96 * se),
-                         "spread_low": float(np.quantile(values, q[0])), "spread_high": float(np.quantile(values, q[1])),
-                         "regret": float(regret.mean()), "regret_low": float(regret.mean() - 1.96 * rse),
-                         "regret_high": float(regret.mean() + 1.96 * rse),
-                         "regret_spread_low": float(np.quantile(regret, q[0])), "regret_spread_high": float(np.quantile(regret, q[1]))})
-        return rows
-
-
-def compare_on_population(robot: BayesAdaptiveRobot, humans: int, rng: np.random.Generator,
-                          labels: Mapping[str, Any] | None = None) -> PopulationComparison:
-    """:class:`PopulationComparison` of ``robot`` on its own population (its prior), ``humans``
-    drawn with ``rng``; C3 only for a task with a metric set C3 (the assembly task)."""
-    from hrcopt.sim.exact import evaluate_batch
-    from hrcopt.sim.optimal import optimal_robot
-    from hrcopt.humans.bayesian import model_of_probabilities
-    from hrcopt.tasks.decisions import FrameworkRobot
-
-    if not isinstance(rng, np.random.Generator):
-        raise InvalidGameError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
-    if isinstance(humans, bool) or not isinstance(humans, (int, np.integer)) or humans < 2:
-        raise InvalidGameError(f"humans must be an integer >= 2, got {humans!r}")
-    alpha = np.asarray(robot.prior.alpha)  # type: ignore[union-attr]
-    actions = robot.prior.actions  # type: ignore[union-attr]
-    theta = rng.dirichlet(alpha, size=int(humans))
-    table = robot.table
-    per_human: dict[str, np.ndarray] = dict(robot.human_values(theta))
-    measures = tuple(robot.weights)
-
-    def cost_of(evaluations) -> np.ndarray:  # noqa: ANN001
-        return np.array([sum(eps * e.measures[m] for m, eps in robot.weights.items()) for e in evaluations])
-
-    def behaviour(model):  # noqa: ANN001, ANN202
-        return table.chance_probabilities(lambda s, a: model.action_probabilities(s, a))
-
-    models = [model_of_probabilities(th, actions) for th in theta]
-    p = np.stack([behaviour(m) for m in models])
-    mean_model = model_of_probabilities(alpha / alpha.sum(), actions)
-    plans: dict[str, np.ndarray] = {}
-    c3 = _c3(robot.task)
-    if c3 is not None:
-        plans["C3 (knows the human)"] = np.stack([table.policy_from(FrameworkRobot(c3, humans={robot.human: m}))
-                                                  for m in models])
-        plans["C3 (population mean)"] = table.policy_from(FrameworkRobot(c3, humans={robot.human: mean_model}))[None]
-    plans["optimal (population mean)"] = optimal_robot(robot.task, robot.objective, {robot.human: mean_model},
-                                                       table).policy[None]
-    plans["optimal (knows the human)"] = np.stack([optimal_robot(robot.task, robot.objective, {robot.human: m}, table).policy
-                                                   for m in models])
-    for name, policy in plans.items():
-        per_human[name] = cost_of(evaluate_batch(table, p, policy, measures))
-    return PopulationComparison(tuple(float(a) for a in alpha), robot.layers.H, robot.population_values(), theta, per_human,
-                                dict(labels or {}))
-
-
-def _c3(task: Any) -> Any:
-    from hrcopt.metrics import get_metric_set
-
-    try:
-        return get_metric_set("C3", task)
-    except Exception:  # noqa: BLE001 - a task without C3's quantities: no C3 row
-        return None
 
 
 @numba.njit(cache=True, nogil=True)

@@ -3,9 +3,9 @@ compared in full, or the gain over the posterior-mean robot on the paper's grid 
 
 A grid point (I1, I2, I3) of Sec. 5.4.3 becomes the population Dirichlet(1 + s (I1, I2, I3)):
 the belief of a robot that started from the uniform prior and saw s actions of a human at that
-point (the paper's grid has zeros, which a Dirichlet cannot have). Every value is exact on the
-truncated model P_H of :mod:`hrcopt.sim.bayes_adaptive`, with the bracket of the true
-population's value beside it.
+point (the paper's grid has zeros, which a Dirichlet cannot have). Every value is the robot's
+true value on its population (:mod:`hrcopt.sim.bayes_adaptive`), with its rigorous bracket
+beside it; a gain is established only where the brackets separate.
 """
 
 from __future__ import annotations
@@ -19,7 +19,9 @@ import numpy as np
 from hrcopt.errors import InvalidGameError
 from hrcopt.humans import paper_grid
 from hrcopt.humans.bayesian import DirichletHuman
-from hrcopt.sim.bayes_adaptive import BayesAdaptiveRobot, compare_on_population
+from hrcopt.metrics import get_metric_set, metric_set_names
+from hrcopt.sim.bayes_adaptive import BayesAdaptiveRobot
+from hrcopt.sim.bayes_population import compare_on_population, gain_established, gain_message
 from hrcopt.tasks.assembly import AssemblyTask, Durations
 
 __all__ = ["gain_grid", "grid_population", "population_comparison"]
@@ -49,34 +51,50 @@ def population_comparison(alpha: Sequence[float], cubes: Sequence[int], ratios: 
                           horizon: int, humans: int, rng: np.random.Generator,
                           log: Callable[[str], Any] | None = None, human_time: float = 15.0,
                           robot_pass_time: float = 0.0) -> list[dict[str, Any]]:
-    """Per configuration and robot: on P_H, the Bayes-adaptive and posterior-mean robots'
-    exact values with their brackets; over ``humans`` drawn from Dirichlet(``alpha``), each
+    """Per configuration and robot: the Bayes-adaptive and posterior-mean robots' true values
+    on their population with their brackets (and their values on P_H); over ``humans`` drawn from Dirichlet(``alpha``), each
     robot's mean expected time and regret with intervals
-    (:meth:`~hrcopt.sim.bayes_adaptive.PopulationComparison.summary`)."""
+    (:meth:`~hrcopt.sim.bayes_population.PopulationComparison.summary`)."""
     prior = DirichletHuman(tuple(alpha))
     rows = []
     for labels, task in _configurations(cubes, ratios, pass_times, human_time, robot_pass_time):
         robot = BayesAdaptiveRobot(task, prior, horizon)
-        comparison = compare_on_population(robot, humans, rng, labels)
+        comparison = compare_on_population(robot, humans, rng, labels, _planners(task))
         exact = {v.name: v for v in comparison.population}
         for row in comparison.summary():
             value = exact.get(row["robot"])
-            row["population_exact"] = None if value is None else value.value
+            row["population_value"] = None if value is None else value.value
             row["population_low"] = None if value is None else value.low
             row["population_high"] = None if value is None else value.high
+            row["population_truncated"] = None if value is None else value.truncated
+            row["gain_established"] = comparison.gain_established
             rows.append(row)
         if log is not None:
             log(f"{labels['cubes']} cubes, 1:{labels['ratio']:g}, {labels['human_pass_time']:g} s passes: "
-                f"gain of the Bayes-adaptive robot {comparison.gain:.4f} s ({comparison.gain_pct:.3f} %)")
+                f"{comparison.gain_message()}")
     return rows
+
+
+def _planners(task) -> dict:  # noqa: ANN001
+    """The metric sets of ``task`` that plan on a model of the human (their rules read
+    quantities, as C3's Eq. 15 does): compared knowing the human and on the population's mean."""
+    out = {}
+    for name in metric_set_names(task):
+        try:
+            metrics = get_metric_set(name, task)
+            if metrics.quantities:
+                out[name] = metrics
+        except Exception:  # noqa: BLE001 - a set whose quantities this task cannot give: not compared
+            continue
+    return out
 
 
 def gain_grid(cubes: Sequence[int], ratios: Sequence[float], pass_times: Sequence[float], concentration: float = 10.0,
               horizon: int = 60, models: Sequence[Any] | None = None, log: Callable[[str], Any] | None = None,
               human_time: float = 15.0, robot_pass_time: float = 0.0) -> list[dict[str, Any]]:
-    """For each configuration and grid point: the exact values (P_H) of the Bayes-adaptive and
-    the posterior-mean robots on the point's population, the gain (s and %) and the brackets'
-    widths. The posterior-mean robot's plans are shared by the points of a configuration (they
+    """For each configuration and grid point: the true values of the Bayes-adaptive and the
+    posterior-mean robots on the point's population, the gain (s and %), whether it is
+    established (the brackets separate), the brackets, and the values on P_H. The posterior-mean robot's plans are shared by the points of a configuration (they
     depend on the estimate, not on the prior)."""
     models = list(paper_grid() if models is None else models)
     rows = []
@@ -92,9 +110,12 @@ def gain_grid(cubes: Sequence[int], ratios: Sequence[float], pass_times: Sequenc
             rows.append({**labels, "I1": m.i1, "I2": m.i2, "concentration": concentration, "horizon": horizon,
                          "bayes": bayes.value, "posterior_mean": pm.value, "gain_s": gain,
                          "gain_pct": 100 * gain / pm.value if pm.value > 0 else 0.0,
-                         "bayes_low": bayes.low, "bayes_high": bayes.high, "posterior_mean_low": pm.low, "posterior_mean_high": pm.high})
+                         "gain_established": gain_established(bayes, pm),
+                         "bayes_low": bayes.low, "bayes_high": bayes.high, "posterior_mean_low": pm.low, "posterior_mean_high": pm.high,
+                         "bayes_truncated": bayes.truncated, "posterior_mean_truncated": pm.truncated})
         if log is not None:
             part = rows[-len(models):]
             log(f"{labels['cubes']} cubes, 1:{labels['ratio']:g}, {labels['human_pass_time']:g} s passes: largest gain "
-                f"{max(r['gain_pct'] for r in part):.3f} %, mean {np.mean([r['gain_pct'] for r in part]):.3f} %")
+                f"{max(r['gain_pct'] for r in part):.3f} %, mean {np.mean([r['gain_pct'] for r in part]):.3f} %, "
+                f"established at {sum(r['gain_established'] for r in part)} of {len(part)} points")
     return rows
