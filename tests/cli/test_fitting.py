@@ -142,7 +142,9 @@ def test_the_bayes_command(capsys, tmp_path):
     assert code == 0, err
     rows = json.loads(out)["rows"]
     by = {r["robot"]: r for r in rows}
-    assert by["bayes-adaptive"]["population_exact"] <= by["posterior-mean"]["population_exact"] + 1e-9
+    assert by["bayes-adaptive"]["population_value"] <= by["posterior-mean"]["population_value"] + 1e-9
+    for name in ("bayes-adaptive", "posterior-mean"):
+        assert by[name]["population_low"] <= by[name]["population_value"] <= by[name]["population_high"]
     assert (tmp_path / "b" / "bayes.csv").is_file()
     code, out, err = run(capsys, "bayes", "--grid", "--cubes", "2", "--ratios", "5", "--horizon", "6", "--json")
     assert code == 0, err
@@ -150,3 +152,17 @@ def test_the_bayes_command(capsys, tmp_path):
     assert len(grid) == 65 and all(r["gain_s"] >= -1e-9 for r in grid)
     code, out, err = run(capsys, "bayes", "--grid", "--prior", "1,1,1")
     assert code == 2 and "one of" in err
+
+
+@pytest.mark.slow
+def test_no_gain_is_claimed_where_the_brackets_overlap(capsys):
+    """Dirichlet(2, 10, 1), two cubes at 1:3, H = 8: on the truncated model the robot gained
+    1.76 s, but its true value was 101.69 s against the posterior-mean robot's 90.26 s. Now its
+    value lies in its own bracket and, the brackets overlapping, no gain is claimed."""
+    code, out, err = run(capsys, "bayes", "--prior", "2,10,1", "--cubes", "2", "--ratios", "3", "--horizon", "8", "--humans", "20")
+    assert code == 0, err
+    assert "warning: no gain established" in err and "gain of the Bayes-adaptive robot" not in err
+    rows = {line.split()[0]: line for line in out.splitlines() if line.strip().startswith(("bayes-adaptive", "posterior-mean"))}
+    for name, line in rows.items():
+        value, low, high = (float(x) for x in line.replace("[", " ").replace("]", " ").replace(",", " ").split()[-3:])
+        assert low <= value <= high, name
