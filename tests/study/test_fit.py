@@ -61,8 +61,8 @@ def test_a_csv_of_turns_of_any_task(tmp_path):
             rows.append(f"P{p},S{p},{k},{a},pick|idle|drop,{rng.lognormal(1.5, 0.3):.3f}")
     rows.append("P0,S0,13,pick,pick|idle,2.0")
     path.write_text("\n".join(rows) + "\n")
-    seen = list(dict.fromkeys(r.split(",")[3] for r in rows[1:]))
-    assert turns_from_csv(path).actions == tuple(seen)  # default: the order of first appearance
+    with pytest.raises(FitError, match=":2: action 'idle' is not one of the task's actions g, w, b"):
+        turns_from_csv(path)  # the action set is the task's, not the file's
     data = turns_from_csv(path, ("pick", "idle", "drop"))
     fit = fit_study(data, seed=2, **QUICK)
     assert fit.counts.sum() == 72 and fit.excluded_turns == 1
@@ -84,6 +84,85 @@ def test_bad_csv_files_name_the_line(tmp_path, text, message):
     with pytest.raises(FitError) as info:
         turns_from_csv(path, ("g", "w", "b") if "x" in text else None)
     assert message in str(info.value)
+
+
+def _puzzle_csv(tmp_path, rows: list[str], header: str = "participant,session,k,action,legal,duration_s,timed_out,limit_s"):
+    """A CSV of puzzle turns: three participants of 12 ordinary turns each, then ``rows``."""
+    rng = np.random.default_rng(4)
+    lines = [header]
+    columns = header.split(",")
+    for p in range(3):
+        for k in range(1, 13):
+            a = "gwb"[int(rng.choice(3, p=[0.6, 0.25, 0.15]))]
+            cells = {"participant": f"P{p}", "session": f"S{p}", "k": str(k), "action": a, "legal": "g|w|b",
+                     "duration_s": f"{rng.lognormal(math.log(7.0), 0.4):.3f}", "timed_out": "0", "limit_s": "20", "grace_s": "2"}
+            lines.append(",".join(cells[c] for c in columns))
+    path = tmp_path / "turns.csv"
+    path.write_text("\n".join([lines[0], *rows, *lines[1:]]) + "\n")
+    return path
+
+
+def test_a_typo_is_refused_not_made_an_action(tmp_path):
+    """A typo in the first row made a new action set (g, w, b and the typo, in order of first
+    appearance): now the task's actions are the only ones, and the message lists them in order."""
+    path = _puzzle_csv(tmp_path, ["P0,S0,99,B,g|w|b,3.0,0,20"])
+    with pytest.raises(FitError, match=r":2: action 'B' is not one of the task's actions g, w, b$"):
+        turns_from_csv(path)
+
+
+def test_a_turn_recorded_twice_is_refused(tmp_path):
+    """Duplicated rows were counted twice (the concentration fell from 15.87 to 8.71)."""
+    path = _puzzle_csv(tmp_path, ["P0,S0,1,g,g|w|b,3.0,0,20"])
+    with pytest.raises(FitError, match="turn 1 of session 'S0' is recorded twice"):
+        turns_from_csv(path)
+
+
+def test_a_duration_over_the_limit_is_a_timeout_or_censored_when_the_file_says_so(tmp_path):
+    """A 21 s move under a 20 s limit was an exact observation at the limit inside a truncated
+    likelihood; now it is refused, or, given the grace within which it counts, censored."""
+    with pytest.raises(FitError, match=r":2: duration_s 21 s is above limit_s 20 s \(\+ 0 s grace\) and the turn did not"):
+        turns_from_csv(_puzzle_csv(tmp_path, ["P0,S0,99,g,g|w|b,21.0,0,20"]))
+    path = _puzzle_csv(tmp_path, ["P0,S0,99,g,g|w|b,21.0,0,20,2"],
+                       "participant,session,k,action,legal,duration_s,timed_out,limit_s,grace_s")
+    fit = fit_study(turns_from_csv(path), seed=1, **QUICK)
+    assert fit.durations["g"].censored == 1 and fit.durations["g"].truncated
+
+
+def test_durations_in_milliseconds_are_refused_with_the_reason(tmp_path):
+    path = _puzzle_csv(tmp_path, [])
+    text = path.read_text().splitlines()
+    rows = [r.split(",") for r in text[1:]]
+    path.write_text("\n".join([text[0], *(",".join([*r[:5], f"{1000 * float(r[5]):.0f}", *r[6:]]) for r in rows)]) + "\n")
+    with pytest.raises(FitError, match=r"36 of 36 durations are above their turn limit .* are these milliseconds\?"):
+        turns_from_csv(path)
+
+
+def test_a_timeout_is_a_pass(tmp_path):
+    """timed_out=1 on a g row was counted as a g."""
+    with pytest.raises(FitError, match=r":2: a timeout \(timed_out=1\) is a turn left to the clock, recorded as the pass 'w'; "
+                                       "this one is 'g'"):
+        turns_from_csv(_puzzle_csv(tmp_path, ["P0,S0,99,g,g|w|b,22.0,1,20"]))
+    data = turns_from_csv(_puzzle_csv(tmp_path, ["P0,S0,99,w,g|w|b,22.0,1,20"]))
+    assert sum(t.timed_out for t in data.turns) == 1
+
+
+def test_what_the_data_cannot_say_is_a_warning(tmp_path):
+    """A CSV without a 'legal' column (its last-slot turns counted silently), one participant,
+    and a learning test against the puzzle order when every session is the first puzzle (it
+    printed p = 1.000): each a warning in the fit and in model.json."""
+    path = _puzzle_csv(tmp_path, [], "participant,session,k,action,duration_s")
+    one = tmp_path / "one.csv"
+    one.write_text("\n".join(line for line in path.read_text().splitlines() if not line.startswith(("P1", "P2"))) + "\n")
+    fit = fit_study(turns_from_csv(one), seed=1, **QUICK)
+    puzzle = next(t for t in fit.learning if t.against == "puzzle")
+    assert puzzle.p_value is None and puzzle.verdict == "not testable (the puzzle does not vary within any participant)"
+    assert fit.document()["learning"][1]["p_value"] is None
+    warnings = fit.document()["warnings"]
+    assert warnings == list(fit.warnings) and len(warnings) == 3
+    assert "has no column 'legal'" in warnings[0] and warnings[1].startswith("one participant (P0)")
+    assert warnings[2] == "learning: P(g) against the puzzle: not testable (the puzzle does not vary within any participant)"
+    assert fit_study(turns_from_csv(_puzzle_csv(tmp_path, [])), seed=1, **QUICK).warnings == (
+        "learning: P(g) against the puzzle: not testable (the puzzle does not vary within any participant)",)
 
 
 def _coverage(fit, truth) -> dict[str, list[bool]]:

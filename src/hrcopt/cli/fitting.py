@@ -44,6 +44,8 @@ def fit(
     else:
         data = turns_from_csv(csv, None if actions is None else tuple(a.strip() for a in actions.split(",") if a.strip()))  # type: ignore[arg-type]
     result = fit_study(data, level, seed, bootstrap)
+    for warning in result.warnings:
+        typer.echo(f"hrcopt: warning: {warning}", err=True)
     paths = write_fit_report(result, out, figures)
     if as_json:
         emit_json({**result.summary(), "files": [str(p) for p in paths]})
@@ -60,7 +62,7 @@ def fit(
         check = "not checked" if d.bootstrap == 0 else f"KS p = {d.ks_pvalue:.3f}"
         typer.echo(f"duration of {a}: median {d.median_s:.2f} s, sigma {d.sigma:.3f} ({check})")
     for t in result.learning:
-        typer.echo(f"learning: P({t.action}) against the {t.against}: slope {t.slope:+.4f} per step, p = {t.p_value:.3f}")
+        typer.echo(f"learning: P({t.action}) against the {t.against}: slope {t.slope:+.4f} per step, {t.verdict}")
     typer.echo(f"model: {out / 'model.json'}")
 
 

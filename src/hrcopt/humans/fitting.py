@@ -343,21 +343,28 @@ def beta_mixture_interval(concentrations: np.ndarray, level: float = DEFAULT_LEV
 class LearningTest:
     """Whether the probability of ``action`` changes with ``against`` (turn index within a
     puzzle, or puzzle order) within participants: the pooled within-participant slope (change
-    of P(action) per step) and the permutation p-value (two-sided)."""
+    of P(action) per step) and the permutation p-value (two-sided); ``p_value`` None when
+    the data cannot test it (``untestable`` says why: nothing to permute)."""
 
     action: str
     against: str
     slope: float
     statistic: float
-    p_value: float
+    p_value: float | None
     permutations: int
     turns: int
     participants: int
     by_value: tuple[tuple[int, int, int], ...] = field(default=())  # (value, turns, times the action)
+    untestable: str = ""
+
+    @property
+    def verdict(self) -> str:
+        """``p = 0.123``, or ``not testable (why)``."""
+        return f"not testable ({self.untestable})" if self.p_value is None else f"p = {self.p_value:.3f}"
 
     def document(self) -> dict:
         return {"action": self.action, "against": self.against, "slope_per_step": self.slope, "statistic": self.statistic,
-                "p_value": self.p_value, "permutations": self.permutations, "turns": self.turns,
+                "p_value": self.p_value, "untestable": self.untestable or None, "permutations": self.permutations, "turns": self.turns,
                 "participants": self.participants,
                 "by_value": [{"value": v, "turns": n, "count": k, "share": k / n if n else None} for v, n, k in self.by_value]}
 
@@ -384,6 +391,12 @@ def learning_test(groups: Sequence[int], hits: Sequence[int], covariate: Sequenc
     stat = float(xc @ zc)
     denominator = float(zc @ zc)
     slope = stat / denominator if denominator > 0 else 0.0
+    untestable = (f"the {against} does not vary within any participant" if denominator == 0 else
+                  f"P({action}) has no variation within any participant to permute" if float(xc @ xc) == 0 else "")
+    values = sorted({int(v) for v in z})
+    by = tuple((v, int((z == v).sum()), int(x[z == v].sum())) for v in values)
+    if untestable:
+        return LearningTest(action, against, slope, stat, None, 0, int(x.size), n_groups, by, untestable)
     order = np.argsort(gi, kind="stable")
     starts = np.concatenate([[0], np.cumsum(size)])
     exceed = 0
@@ -395,9 +408,7 @@ def learning_test(groups: Sequence[int], hits: Sequence[int], covariate: Sequenc
             a, b = starts[k], starts[k + 1]
             perm[a:b] = xs[a:b][np.argsort(keys[a:b])]
         exceed += abs(float(perm @ zs)) >= abs(stat) - 1e-12
-    p = (1 + exceed) / (1 + int(permutations)) if denominator > 0 else 1.0
-    values = sorted({int(v) for v in z})
-    by = tuple((v, int((z == v).sum()), int(x[z == v].sum())) for v in values)
+    p = (1 + exceed) / (1 + int(permutations))
     return LearningTest(action, against, slope, stat, float(p), int(permutations), int(x.size), n_groups, by)
 
 

@@ -86,7 +86,8 @@ def fit_markdown(fit) -> str:  # noqa: ANN001 - a StudyFit
     lines += ["", "## Learning across a session", "",
               "| P of | against | slope per step | permutation p | turns | participants |", "|---|---|---|---|---|---|"]
     for t in fit.learning:
-        lines.append(f"| {t.action} | {t.against} | {t.slope:+.4f} | {t.p_value:.3f} | {t.turns} | {t.participants} |")
+        p = t.verdict if t.p_value is None else f"{t.p_value:.3f}"
+        lines.append(f"| {t.action} | {t.against} | {t.slope:+.4f} | {p} | {t.turns} | {t.participants} |")
     lines += ["", "## Posterior-predictive checks", "", "| statistic | observed | replicated (mean, interval) | p |",
               "|---|---|---|---|"]
     for ch in fit.checks:
@@ -185,7 +186,7 @@ def learning_figure(fit) -> Figure:  # noqa: ANN001
         ax.set_ylim(0, 1)
         ax.set_xlabel("turn within the puzzle" if t.against == "turn" else "puzzle order")
         ax.set_ylabel(f"share of {t.action}")
-        ax.set_title(f"slope {t.slope:+.3f} per step, p = {t.p_value:.3f}", fontsize=8)
+        ax.set_title(f"slope {t.slope:+.3f} per step, {t.verdict}", fontsize=8)
     fig.suptitle(f"Learning: does P({fit.learning[0].action}) change during the protocol?", fontsize=10)
     return fig
 

@@ -57,6 +57,7 @@ from hrcopt.humans.population import (
     population_document,
 )
 from hrcopt.study.puzzles import Puzzle, PuzzleBoard
+from hrcopt.study.plays import timeout_action_of
 from hrcopt.study.session import CLOCK_GRACE_S
 from hrcopt.study.storage import StudyStore
 from hrcopt.tasks.assembly import AssemblyTask, Durations
@@ -99,13 +100,20 @@ class TurnData:
     study: Mapping[str, Any] = field(default_factory=dict)
     human: str = "human"
     task: str | None = None
+    warnings: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
+        where = self.source.get("path", "the data")
         if not self.turns:
-            raise FitError(f"no recorded turn to fit in {self.source.get('path', 'the data')}")
-        unknown = sorted({t.action for t in self.turns} - set(self.actions))
+            raise FitError(f"no recorded turn to fit in {where}")
+        unknown = [a for a in dict.fromkeys(t.action for t in self.turns) if a not in self.actions]
         if unknown:
             raise FitError(f"action {unknown[0]!r} was recorded; expected one of {', '.join(self.actions)}")
+        seen: set[tuple[str, int]] = set()
+        for t in self.turns:
+            if (t.session, t.k) in seen:
+                raise FitError(f"{where}: turn {t.k} of session {t.session!r} is recorded twice: a turn is one row")
+            seen.add((t.session, t.k))
 
     @property
     def participants(self) -> list[str]:
@@ -211,6 +219,7 @@ CSV_COLUMNS = {
     "duration_s": ("duration_s", "human_duration_s"),
     "timed_out": ("timed_out",),
     "limit_s": ("limit_s", "turn_limit_s"),
+    "grace_s": ("grace_s",),
 }
 
 
@@ -220,9 +229,14 @@ def turns_from_csv(path: str | Path, actions: Sequence[str] | None = None, human
     participant), ``position`` (the puzzle's order), ``puzzle``, ``kind``, ``k`` (the turn within
     the session; default: the row order), ``action``, ``legal`` (the actions possible at that
     turn, separated by ``|``; default: all), ``duration_s``, ``timed_out`` (0/1), ``limit_s``
-    (the turn limit: longer durations are censored). ``actions``: the human's action names in
-    the task's order (default: g, w, b when the recorded ones are among them, else the order of
-    first appearance)."""
+    (the turn limit), ``grace_s`` (the grace after the limit within which a move still counts:
+    such a move is censored, recorded as lasting at least the limit). ``actions``: the human's
+    action names in the task's order (default: the puzzle's, g, w, b); a recorded action
+    outside them is an error, never a new action. Refused besides: a turn recorded twice
+    (session, k), a duration above its limit (and grace) that is not a timeout, durations in
+    milliseconds (most above the limit), a timeout on a turn whose action is not the pass
+    (``wait`` or ``w``: what a turn left to the clock is). Without a ``legal`` column every turn
+    is taken to allow every action: a warning (``TurnData.warnings``)."""
     source = str(path)
     try:
         with open(path, newline="", encoding="utf-8") as fh:
@@ -244,12 +258,10 @@ def turns_from_csv(path: str | Path, actions: Sequence[str] | None = None, human
                            f"the header has {', '.join(header) or 'nothing'}")
     if not rows:
         raise FitError(f"{source}: no rows")
-    seen = list(dict.fromkeys(r[column["action"]].strip() for r in rows))
-    if actions is None:
-        actions = HUMAN_ACTIONS if set(seen) <= set(HUMAN_ACTIONS) else tuple(seen)
-    actions = tuple(actions)
+    actions = HUMAN_ACTIONS if actions is None else tuple(actions)
     if len(actions) < 2 or len(set(actions)) != len(actions):
         raise FitError(f"the human needs at least two distinct actions, got {actions!r}")
+    timeout = timeout_action_of(actions)
 
     def cell(row: Mapping, key: str, line: int) -> str | None:
         name = column.get(key)
@@ -268,6 +280,7 @@ def turns_from_csv(path: str | Path, actions: Sequence[str] | None = None, human
             raise FitError(f"{source}:{line}: column {column[key]!r} must be a finite number, got {text!r}")
         return value
 
+    _check_units(source, rows, column)
     turns = []
     order: Counter = Counter()
     for line, row in enumerate(rows, start=2):
@@ -276,7 +289,7 @@ def turns_from_csv(path: str | Path, actions: Sequence[str] | None = None, human
         if participant is None or action is None:
             raise FitError(f"{source}:{line}: participant and action must not be empty")
         if action not in actions:
-            raise FitError(f"{source}:{line}: action {action!r} is not one of {', '.join(actions)}")
+            raise FitError(f"{source}:{line}: action {action!r} is not one of the task's actions {', '.join(actions)}")
         session = cell(row, "session", line) or participant
         order[session] += 1
         legal_text = cell(row, "legal", line)
@@ -294,12 +307,45 @@ def turns_from_csv(path: str | Path, actions: Sequence[str] | None = None, human
         limit = number(cell(row, "limit_s", line), "limit_s", line)
         if limit is not None and limit <= 0:
             raise FitError(f"{source}:{line}: limit_s must be > 0 seconds, got {limit!r}")
+        grace = number(cell(row, "grace_s", line), "grace_s", line) or 0.0
+        if grace < 0:
+            raise FitError(f"{source}:{line}: grace_s must be >= 0 seconds, got {grace!r}")
+        timed_out = timed in ("1", "true", "True")
+        if timed_out and action != timeout:
+            raise FitError(f"{source}:{line}: a timeout (timed_out=1) is a turn left to the clock, recorded as the pass "
+                           f"{timeout!r}; this one is {action!r}" if timeout else
+                           f"{source}:{line}: a timeout (timed_out=1) needs a pass among the actions ({', '.join(actions)})")
+        if not timed_out and duration is not None and limit is not None and duration > limit + grace:
+            raise FitError(f"{source}:{line}: duration_s {duration:g} s is above limit_s {limit:g} s (+ {grace:g} s grace) and "
+                           "the turn did not time out: a move that late is a timeout (timed_out=1), or give the grace within "
+                           "which it still counts (grace_s)")
         k = number(cell(row, "k", line), "k", line, integer=True)
         position = number(cell(row, "position", line), "position", line, integer=True)
         turns.append(Turn(participant, session, int(position or 1), cell(row, "puzzle", line) or session,
                           cell(row, "kind", line) or "study", int(k if k is not None else order[session]), action, legal,
-                          duration, timed in ("1", "true", "True"), limit, 0.0))
-    return TurnData(actions, tuple(turns), {"kind": "csv", "path": source}, {}, human, None)
+                          duration, timed_out, limit, grace))
+    warnings = () if "legal" in column else (
+        f"{source} has no column 'legal': every turn is taken to allow every action ({', '.join(actions)}), so turns on "
+        "which one was impossible (on the puzzle's last empty slot, an error) are counted as free choices",)
+    return TurnData(actions, tuple(turns), {"kind": "csv", "path": source}, {}, human, None, warnings)
+
+
+def _check_units(source: str, rows: Sequence[Mapping], column: Mapping[str, str]) -> None:
+    """Durations in seconds, checked against the turn limit: a file whose durations are mostly
+    above their limit records milliseconds (or something else), not seconds."""
+    if "duration_s" not in column or "limit_s" not in column:
+        return
+    pairs = []
+    for row in rows:
+        try:
+            pairs.append((float(row[column["duration_s"]]), float(row[column["limit_s"]])))
+        except (TypeError, ValueError):
+            continue  # an empty or bad cell: the row's own check says so
+    over = [d for d, L in pairs if d > L]
+    if pairs and len(over) > len(pairs) / 2:
+        median = float(np.median([d for d, _ in pairs]))
+        raise FitError(f"{source}: {len(over)} of {len(pairs)} durations are above their turn limit (median {median:g} "
+                       f"against a limit of {pairs[0][1]:g} s): duration_s must be in seconds; are these milliseconds?")
 
 
 # -- the fit -------------------------------------------------------------------------------------------
@@ -321,6 +367,7 @@ class StudyFit:
     seed: int
     excluded_turns: int
     timeouts: int
+    warnings: tuple[str, ...] = ()
 
     @property
     def actions(self) -> tuple[str, ...]:
@@ -388,6 +435,7 @@ class StudyFit:
         doc["durations_skipped"] = dict(self.durations_skipped)
         doc["learning"] = [t.document() for t in self.learning]
         doc["posterior_predictive"] = [c.document() for c in self.checks]
+        doc["warnings"] = list(self.warnings)
         doc["seed"] = self.seed
         return doc
 
@@ -449,6 +497,12 @@ def fit_study(data: TurnData, level: float = DEFAULT_LEVEL, seed: int = 1, boots
         ts = sorted(ts, key=lambda t: t.k)
         sequences[row[ts[0].participant]].append(np.array([index[t.action] for t in ts]))
     checks = tuple(posterior_predictive(posterior, counts, sequences, streams[3], replications, level))
+    warnings = list(data.warnings)
+    if len(ids) == 1:
+        warnings.append(f"one participant ({ids[0]}): the population's spread between participants is its prior's, "
+                        "not measured")
+    warnings += [f"duration of {a}: {w}" for a, f in durations.items() for w in f.warnings]
+    warnings += [f"learning: P({t.action}) against the {t.against}: {t.verdict}" for t in tests if t.p_value is None]
     return StudyFit(data, posterior, ids, counts, mean, interval, durations, skipped, tests, checks, float(level), seed,
-                    len(data.turns) - len(kept), sum(1 for t in data.turns if t.timed_out))
+                    len(data.turns) - len(kept), sum(1 for t in data.turns if t.timed_out), tuple(warnings))
 

@@ -24,7 +24,7 @@ robot agent (the puzzle's shape; a participant is one human).
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -193,6 +193,12 @@ class TaskSetting:
         return self.metrics
 
 
+def timeout_action_of(actions: Sequence[str]) -> str | None:
+    """The human's action a turn left to the clock is recorded as, by default: ``wait`` or
+    ``w`` (the pass), None when the human has neither."""
+    return next((a for a in ("wait", "w") if a in actions), None)
+
+
 @dataclass(frozen=True, eq=False)
 class TaskPlay:
     """A task of the task protocol played by one participant (its human agent) with the robot;
@@ -229,7 +235,7 @@ class TaskPlay:
             raise InvalidGameError(f"a model of the humans is given for {unknown[0]!r}; the task's human is {human.name!r}")
         models = {a: ActionDistribution(p) for a, p in document.items()}
         if timeout_action is None:
-            timeout_action = next((a for a in ("wait", "w") if a in human.action_names), None)
+            timeout_action = timeout_action_of(human.action_names)
             if timeout_action is None:
                 raise InvalidGameError(f"task {name!r}: the human {human.name!r} has no action 'wait': say which of its actions "
                                        f"({', '.join(human.action_names)}) a turn left to the clock is")
@@ -347,4 +353,4 @@ class TaskPlay:
         return before + _sentence(f"after your action ({human}), the {robot} chose to {did}")
 
 
-__all__ = ["PUZZLE_TASK", "PlayedTurn", "PuzzlePlay", "TaskPlay", "TaskSetting"]
+__all__ = ["PUZZLE_TASK", "PlayedTurn", "PuzzlePlay", "TaskPlay", "TaskSetting", "timeout_action_of"]
