@@ -82,8 +82,9 @@ def test_never_worse_than_random_count_dependent_robots():
 
 def test_the_dirichlet_quadrature_has_the_dirichlet_moments():
     """E[theta], E[theta_a theta_b] and E[1 / theta_a] = (B - 1) / (beta_a - 1): the rule
-    integrates a value that grows like 1 / theta_a (a plan that waits for the human's g) exactly."""
-    beta = np.array([[2.0, 10.0, 1.0], [2.5, 1.3, 3.7]])
+    integrates a value that grows like 1 / theta_a (a plan that waits for the human's g) exactly,
+    for a population of thousands of actions too."""
+    beta = np.array([[2.0, 10.0, 1.0], [2.5, 1.3, 3.7], [3000.0, 5000.0, 2000.0]])  # the last overflowed scipy's constant
     theta, w = dirichlet_quadrature(beta, 12)
     B = beta.sum(axis=1)
     assert np.allclose(np.einsum("mq,mqk->mk", w, theta), beta / B[:, None], rtol=1e-13)

@@ -58,7 +58,7 @@ from typing import Any
 
 import numba
 import numpy as np
-from scipy import special
+from scipy import linalg
 
 from hrcopt.errors import InvalidGameError
 from hrcopt.humans.bayesian import DirichletHuman, rounded_key
@@ -524,10 +524,27 @@ def _jacobi(n: int, p: float, q: float) -> tuple[np.ndarray, np.ndarray]:
     where p > 1, q > 1 (the shifted weight x^(p - 1 - i)(1 - x)^(q - 1 - j): a value that
     grows like 1 / theta_a as theta_a -> 0 is integrated as a polynomial)."""
     i, j = float(p > 1.0), float(q > 1.0)
-    t, w = special.roots_jacobi(n, q - 1.0 - j, p - 1.0 - i)
+    t, w = _gauss_jacobi(n, q - 1.0 - j, p - 1.0 - i)
     x = (1.0 + t) / 2.0
     w = w * x**i * (1.0 - x) ** j
     return x, w / w.sum()
+
+
+def _gauss_jacobi(n: int, a: float, b: float) -> tuple[np.ndarray, np.ndarray]:
+    """The n-point Gauss rule of the weight (1 - t)^a (1 + t)^b on (-1, 1), weights up to a
+    constant, by Golub-Welsch on the monic Jacobi recurrence (no normalising constant
+    2^(a + b + 1) B(a + 1, b + 1), which overflows for a population of thousands of actions)."""
+    k = np.arange(n, dtype=float)
+    s = 2.0 * k + a + b
+    with np.errstate(invalid="ignore", divide="ignore"):
+        diagonal = np.where(k == 0, (b - a) / (a + b + 2.0), (b * b - a * a) / (s * (s + 2.0)))
+    m = k[1:]
+    sm = s[1:]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        off = np.where(m == 1, 4.0 * (1 + a) * (1 + b) / ((2 + a + b) ** 2 * (3 + a + b)),
+                       4.0 * m * (m + a) * (m + b) * (m + a + b) / (sm**2 * (sm + 1.0) * (sm - 1.0)))
+    t, vectors = linalg.eigh_tridiagonal(diagonal, np.sqrt(off))
+    return t, vectors[0] ** 2
 
 
 def dirichlet_quadrature(beta: np.ndarray, nodes: int = QUADRATURE_NODES) -> tuple[np.ndarray, np.ndarray]:
