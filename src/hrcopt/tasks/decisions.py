@@ -164,6 +164,46 @@ class FrameworkRobot:
             )
         return action
 
+    def decision_after(self, start: Any, given: Mapping[str, str]) -> Decision:
+        """The decision of the agent that acts after the ``given`` actions of the iteration
+        played from state ``start`` (Eq. 6): its action, the utility of each of its actions
+        and the quantities the metric set read. What the CLI, the service, the study and the
+        robot loop ask a robot, in any task."""
+        iteration = self.iteration(start)  # once: the humans' chance nodes and Eq. 15's quantities
+        # d_{M,S} is a function of values only: the decision function, the metric set, the
+        # iteration it is made on (without the observed agents' probabilities: they do not
+        # enter it), the state and the actions seen. Robots for every model of an observed
+        # human share the decision (the quantities it reads are this robot's)
+        items = tuple(given.items()) if given else ()
+        seen = iteration if self.decision.plans_ahead or not items else iteration.without_behaviour(given)
+        key = HashedKey((self.decision, self.metrics, seen, start, items))
+        found = _DECISIONS.get(key)
+        if found is None:
+            found = _DECISIONS.put(key, self._decision_after(iteration, start, given))
+        if found.quantities == iteration.quantities:
+            return found
+        return Decision(found.agent, found.action, found.utilities, found.alternatives, dict(iteration.quantities))
+
+    def _decision_after(self, iteration: Iteration, start: Any, given: Mapping[str, str]) -> Decision:
+        turn = Turn.begin(start)
+        if turn.sequential:
+            k, played, legal = _after(turn, given)
+        else:  # both act at once (Sec. 3): the robot decides seeing no one's action of the iteration
+            if given:
+                raise InvalidGameError(f"in a simultaneous iteration no agent sees the others' actions: give no actions, "
+                                       f"got {dict(given)}")
+            k, played = self.position(iteration), {}
+            legal = tuple(start.legal_actions(k))
+        acting = iteration.agents[k]
+        name = acting.name
+        if acting.kind != "robot":
+            raise InvalidGameError(f"after {dict(given)} the {name!r} acts, a human: only a robot's action is decided")
+        action = self._checked_action(self.solution_in(iteration, played, start), name, legal)
+        utilities = _action_utilities(self, iteration, k, played, start)
+        best = max(utilities[a] for a in legal)
+        alternatives = tuple(a for a in legal if utilities[a] >= best - 1e-12)
+        return Decision(name, action, utilities, alternatives, dict(iteration.quantities))
+
     __call__ = action
 
 
@@ -186,6 +226,9 @@ class Decision:
 
 #: The robots of :func:`decide`, per (task, metric set, decision function, human models).
 _ROBOTS = BoundedCache(1024)
+#: The decisions of :meth:`FrameworkRobot.decision_after`, per (decision function, metric set,
+#: iteration seen, state, actions given): values all.
+_DECISIONS = BoundedCache(8192)
 
 
 def decide(task: Any, metrics: MetricSet, given: Mapping[str, str], humans: Mapping[str, Any] | None = None,
@@ -203,26 +246,7 @@ def decide(task: Any, metrics: MetricSet, given: Mapping[str, str], humans: Mapp
     robot = _ROBOTS.get(key)
     if robot is None:
         robot = _ROBOTS.put(key, FrameworkRobot(metrics, decision, humans))
-    start = task.initial_state() if state is None else state
-    turn = Turn.begin(start)
-    iteration = robot.iteration(start)  # once: the humans' chance nodes and Eq. 15's quantities
-    if turn.sequential:
-        k, played, legal = _after(turn, given)
-    else:  # both act at once (Sec. 3): the robot decides seeing no one's action of the iteration
-        if given:
-            raise InvalidGameError(f"in a simultaneous iteration no agent sees the others' actions: give no actions, "
-                                   f"got {dict(given)}")
-        k, played = robot.position(iteration), {}
-        legal = tuple(start.legal_actions(k))
-    acting = iteration.agents[k]
-    name = acting.name
-    if acting.kind != "robot":
-        raise InvalidGameError(f"after {dict(given)} the {name!r} acts, a human: only a robot's action is decided")
-    action = robot._checked_action(robot.solution_in(iteration, played, start), name, legal)
-    utilities = _action_utilities(robot, iteration, k, played, start)
-    best = max(utilities[a] for a in legal)
-    alternatives = tuple(a for a in legal if utilities[a] >= best - 1e-12)
-    return Decision(name, action, utilities, alternatives, dict(iteration.quantities))
+    return robot.decision_after(task.initial_state() if state is None else state, given)
 
 
 def decision_document(name: str, task: Any, metrics: MetricSet, given: Mapping[str, str],

@@ -83,21 +83,17 @@ def test_c3_choice_by_hand():
     assert slow.reactions == robot("C1", durations).reactions
 
 
-def test_shared_reaction_tables_are_the_ones_solved_afresh():
-    """Robots whose utility tables are one object share one reaction table (Eq. 14 makes a C3
-    robot a C1 or a C2 robot); over the paper's grid, each equals the reactions backward
-    induction gives on the robot's own tree, built with every cache emptied."""
-    from hrcopt.core.utility import UTILITY_TABLES
-    from hrcopt.methods.extensive import TREES
-    from hrcopt.tasks.assembly.robot import _REACTIONS
+def test_reactions_are_the_ones_solved_afresh():
+    """Over the paper's grid, a robot's reactions (cached trees and solutions shared by robots
+    whose utility tables are equal: Eq. 14 makes a C3 robot a C1 or a C2 robot) equal those
+    backward induction gives on the robot's own tree, built with every cache emptied."""
+    from hrcopt.core.memo import clear_caches
 
     durations = Durations.from_ratio(3)
     for model in paper_grid():
         for case in ("C1", "C2", "C3"):
             shared = robot(case, durations, model).reactions
-            _REACTIONS.clear()
-            UTILITY_TABLES.clear()
-            TREES.clear()
+            clear_caches()
             agent = robot(case, durations, model)
             seen = agent.iteration.without_behaviour(("human",))
             tree = agent.decision.method.build(seen, agent.case, agent.decision.utility)

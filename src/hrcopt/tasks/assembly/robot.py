@@ -3,9 +3,11 @@
 The robot reacts to the human's action by d_{M,S} (default: PIEF + subgame-perfect Nash, i.e.
 the best response of Eq. 9 to the observed human action, Sec. 5.1.5) on the utilities of a
 metric set: C1 (Sec. 5.2), C2 (Eq. 13), C3 (Eq. 14, 15: it reads t_C1 and t_C2, which the
-robot computes from the human model) or any other. It is the framework's robot
-(:class:`~hrcopt.tasks.decisions.FrameworkRobot`) on the assembly task; the iteration is the
-same every turn (Sec. 5.1.2), so its reaction to each human action is computed once.
+robot computes from the human model) or any other. It decides as the framework's robot
+(:class:`~hrcopt.tasks.decisions.FrameworkRobot`, the one robot type of the library, which
+the service, the study and the robot loop ask too) in the task's initial state: the iteration
+is the same every turn (Sec. 5.1.2), so its decision after each human action is made once and
+kept.
 """
 
 from __future__ import annotations
@@ -21,14 +23,9 @@ from hrcopt.core.utility import Iteration, MetricSet
 from hrcopt.errors import InvalidGameError, UnknownActionError
 from hrcopt.humans import HUMAN_ACTIONS, HumanModel
 from hrcopt.metrics import get_metric_set
-from hrcopt.tasks.assembly.rules import ROBOT_ACTIONS, Durations
+from hrcopt.tasks.assembly.rules import Durations
 from hrcopt.tasks.assembly.task import AssemblyTask, check_cubes
 from hrcopt.tasks.decisions import PAPER_DECISION, FrameworkRobot
-
-
-#: The reaction table per (decision function, iteration shape and behaviour, utility table): see
-#: AssemblyRobot._reactions.
-_REACTIONS = BoundedCache(4096)
 
 
 @dataclass(frozen=True)
@@ -56,7 +53,9 @@ class RobotDecision:
 @dataclass(frozen=True, eq=False)
 class AssemblyRobot:
     """The robot of ``task`` deciding by ``decision`` under ``case`` (a MetricSet), with the
-    human ``model`` (I1, I2) when the metric set reads quantities (C3)."""
+    human ``model`` (I1, I2) when the metric set reads quantities (C3): the puzzle's view of
+    :attr:`framework`, the framework's robot, which makes every decision
+    (:meth:`~hrcopt.tasks.decisions.FrameworkRobot.decision_after`)."""
 
     task: AssemblyTask
     case: MetricSet
@@ -94,52 +93,9 @@ class AssemblyRobot:
         return self.decision.game(self.iteration, self.case)
 
     @property
-    def _reactions(self) -> tuple[dict[str, str], tuple[tuple[float, ...], ...]]:
-        """The robot's action after each human action, and Eq. 12's utilities of every (human,
-        robot) profile (computed at the first decision)."""
-        found = self.__dict__.get("_reaction_table")
-        if found is None:
-            found = self.__dict__["_reaction_table"] = self._react()
-        return found
-
-    def _react(self) -> tuple[dict[str, str], tuple[tuple[float, ...], ...]]:
-        decision = self.decision
-        if decision.plans_ahead:
-            board = self.task.initial_state()
-            iteration = self.iteration
-            table = decision.utility.utility_table(iteration, self.case)
-            solve = lambda h: self.framework.solution_in(iteration, {"human": h}, board)  # noqa: E731
-        else:
-            # the decision after the human's action does not involve its probabilities: one tree
-            # without them (shared by every human model), one memoised subgame per human action;
-            # a case that reads no quantity does not need the model at all
-            # (the utilities do not depend on the behaviour: the table of the iteration with the
-            # model is that of the one without)
-            iteration = self.iteration if self.case.quantities else self.task.iteration()
-            table = decision.utility.utility_table(iteration, self.case)
-            # the reactions depend on the iteration only through its shape and these utilities
-            # (the table's values): robots with one table (every C3 robot for which Eq. 14 chose
-            # C2, say) share them
-            others = tuple((a, tuple(p.items())) for a, p in iteration.behaviour.items() if a != "human")
-            key = (decision, iteration.structure, others, table)
-            shared = _REACTIONS.get(key)
-            if shared is None:
-                seen = iteration.without_behaviour(("human",))
-                tree = decision.method.build(seen, self.case, decision.utility)
-                shared = _REACTIONS.put(key, {h: decision.strategy.solve(tree, {"human": h}).profile["robot"] for h in HUMAN_ACTIONS})
-            return shared, table  # shared: read only (reactions copies it)
-        return {h: solve(h).profile["robot"] for h in HUMAN_ACTIONS}, table
-
-    def _decision(self, h: str) -> RobotDecision:
-        reactions, table = self._reactions
-        row = HUMAN_ACTIONS.index(h) * len(ROBOT_ACTIONS)
-        utilities = {r: table[row + k][1] for k, r in enumerate(ROBOT_ACTIONS)}
-        return RobotDecision(self.case.name, h, reactions[h], utilities, self.quantities)
-
-    @property
     def reactions(self) -> dict[str, str]:
         """The reaction table: human action -> robot action."""
-        return dict(self._reactions[0])
+        return {h: self.decide(h).robot_action for h in HUMAN_ACTIONS}
 
     def decide(self, human_action: str) -> RobotDecision:
         """The robot's decision after the human's action (Eq. 6 with the human's move given)."""
@@ -147,7 +103,8 @@ class AssemblyRobot:
         if found is None:
             if human_action not in HUMAN_ACTIONS:
                 raise UnknownActionError(f"unknown human action {human_action!r}; expected one of {', '.join(HUMAN_ACTIONS)}")
-            found = self._decided[human_action] = self._decision(human_action)
+            d = self.framework.decision_after(self.task.initial_state(), {"human": human_action})
+            found = self._decided[human_action] = RobotDecision(self.case.name, human_action, d.action, d.utilities, d.quantities)
         return found
 
 
