@@ -60,6 +60,7 @@ import numba
 import numpy as np
 from scipy import linalg
 
+from hrcopt.core.memo import register_cache
 from hrcopt.errors import InvalidGameError
 from hrcopt.humans.bayesian import DirichletHuman, rounded_key
 from hrcopt.methods.tabular import CHANCE, DECISION, LEAF, TaskTable
@@ -528,6 +529,9 @@ def _jacobi(n: int, p: float, q: float) -> tuple[np.ndarray, np.ndarray]:
     x = (1.0 + t) / 2.0
     w = w * x**i * (1.0 - x) ** j
     return x, w / w.sum()
+
+
+register_cache(_jacobi.cache_clear)
 
 
 def _gauss_jacobi(n: int, a: float, b: float) -> tuple[np.ndarray, np.ndarray]:

@@ -164,12 +164,18 @@ class FrameworkRobot:
             )
         return action
 
-    def decision_after(self, start: Any, given: Mapping[str, str]) -> Decision:
+    def decision_after(self, start: Any, given: Mapping[str, str], iteration: Iteration | None = None) -> Decision:
         """The decision of the agent that acts after the ``given`` actions of the iteration
         played from state ``start`` (Eq. 6): its action, the utility of each of its actions
         and the quantities the metric set read. What the CLI, the service, the study and the
-        robot loop ask a robot, in any task."""
-        iteration = self.iteration(start)  # once: the humans' chance nodes and Eq. 15's quantities
+        robot loop ask a robot, in any task. ``iteration``: :meth:`iteration` of ``start``
+        when the caller has it already."""
+        if iteration is not None:
+            pass
+        elif not self.decision.plans_ahead and not self.metrics.quantities and given and all(h in given for h in self.humans):
+            iteration = start.iteration()  # every modelled human is seen: their probabilities do not enter
+        else:
+            iteration = self.iteration(start)  # once: the humans' chance nodes and Eq. 15's quantities
         # d_{M,S} is a function of values only: the decision function, the metric set, the
         # iteration it is made on (without the observed agents' probabilities: they do not
         # enter it), the state and the actions seen. Robots for every model of an observed

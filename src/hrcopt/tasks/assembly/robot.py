@@ -103,7 +103,7 @@ class AssemblyRobot:
         if found is None:
             if human_action not in HUMAN_ACTIONS:
                 raise UnknownActionError(f"unknown human action {human_action!r}; expected one of {', '.join(HUMAN_ACTIONS)}")
-            d = self.framework.decision_after(self.task.initial_state(), {"human": human_action})
+            d = self.framework.decision_after(self.task.initial_state(), {"human": human_action}, self.__dict__.get("_iteration"))
             found = self._decided[human_action] = RobotDecision(self.case.name, human_action, d.action, d.utilities, d.quantities)
         return found
 
