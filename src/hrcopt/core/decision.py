@@ -50,7 +50,11 @@ class Solution:
 class Method(Protocol):
     """M of Eq. 6: models an iteration under a metric set as a game. ``plans_ahead`` is True for
     a method whose game depends on the task state the iteration is played in, not only on
-    the iteration (the Bellman method of Eq. 8 looks at what the state leads to)."""
+    the iteration (the Bellman method of Eq. 8 looks at what the state leads to). A method
+    that does not plan ahead builds its game from the iteration's shape (agents, constraint,
+    order), its time, the humans' probabilities and the utilities f_u gives (Eq. 7): the
+    quantities a metric set reads (Eq. 15) enter through f_u only, so the decisions made on
+    it are kept per utility table (:meth:`hrcopt.tasks.decisions.FrameworkRobot.decision_after`)."""
 
     name: str
     plans_ahead: bool

@@ -178,11 +178,19 @@ class FrameworkRobot:
             iteration = self.iteration(start)  # once: the humans' chance nodes and Eq. 15's quantities
         # d_{M,S} is a function of values only: the decision function, the metric set, the
         # iteration it is made on (without the observed agents' probabilities: they do not
-        # enter it), the state and the actions seen. Robots for every model of an observed
-        # human share the decision (the quantities it reads are this robot's)
+        # enter it), the state and the actions seen. A method that does not plan ahead reads
+        # the quantities through the utility table only (see Method): robots for every model
+        # of an observed human whose tables are equal (every C3 robot for which Eq. 14 chose
+        # C2, say) share the decision; the quantities it reports are this robot's
         items = tuple(given.items()) if given else ()
-        seen = iteration if self.decision.plans_ahead or not items else iteration.without_behaviour(given)
-        key = HashedKey((self.decision, self.metrics, seen, start, items))
+        decision = self.decision
+        if decision.plans_ahead:
+            key = HashedKey((decision, self.metrics, iteration, start, items))
+        else:
+            seen = iteration.without_behaviour(given) if items else iteration
+            behaviour = tuple([(a, tuple(p.items())) for a, p in seen.behaviour.items()]) if seen.behaviour else ()
+            key = HashedKey((decision, self.metrics, seen.structure, seen.iteration_time, behaviour,
+                             decision.utility.utility_table(seen, self.metrics), start, items))
         found = _DECISIONS.get(key)
         if found is None:
             found = _DECISIONS.put(key, self._decision_after(iteration, start, given))
