@@ -113,3 +113,17 @@ def test_a_human_model_changed_after_use_gives_the_new_models_decision():
     assert careful.quantities != careless.quantities
     robot = FrameworkRobot(c3, humans={"human": model})
     assert robot.humans["human"] is not model  # the robot's own copy
+
+
+def test_robots_sharing_a_decision_report_their_own_quantities():
+    # with a robot wait of 0 s, two reliable humans make Eq. 14 choose C2's table for both: the
+    # decision is shared (one utility table), t_C1 and t_C2 (Eq. 15) are each robot's own
+    task = AssemblyTask(Durations((20, 0, 20), (60, 0, 60)))
+    c3 = get_metric_set("C3")
+    a, b = HumanModel(0.9, 0.05), HumanModel(0.85, 0.1)
+    da, db = decide(task, c3, {"human": "g"}, {"human": a}), decide(task, c3, {"human": "g"}, {"human": b})
+    assert da.action == db.action == "w" and da.utilities == db.utilities
+    assert da.quantities == FrameworkRobot(c3, humans={"human": a}).quantities(task.initial_state())
+    assert db.quantities == FrameworkRobot(c3, humans={"human": b}).quantities(task.initial_state())
+    assert da.quantities != db.quantities and db.quantities["t_C2"] < db.quantities["t_C1"]
+    assert decide(task, c3, {"human": "g"}, {"human": HumanModel(0.2, 0.1)}).action == "g"  # an error-prone human: C1's

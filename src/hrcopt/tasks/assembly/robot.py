@@ -103,7 +103,10 @@ class AssemblyRobot:
         if found is None:
             if human_action not in HUMAN_ACTIONS:
                 raise UnknownActionError(f"unknown human action {human_action!r}; expected one of {', '.join(HUMAN_ACTIONS)}")
-            d = self.framework.decision_after(self.task.initial_state(), {"human": human_action}, self.__dict__.get("_iteration"))
+            # the iteration is the same every turn (Sec. 5.1.2); without quantities to read and
+            # with the human seen, the model does not enter it (see FrameworkRobot.decision_after)
+            iteration = self.__dict__.get("_iteration") or self.task.iteration()
+            d = self.framework.decision_after(self.task.initial_state(), {"human": human_action}, iteration)
             found = self._decided[human_action] = RobotDecision(self.case.name, human_action, d.action, d.utilities, d.quantities)
         return found
 
