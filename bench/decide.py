@@ -32,7 +32,7 @@ import numpy as np
 
 from hrcopt import decision_function
 from hrcopt.core.utility import UTILITY_TABLES
-from hrcopt.humans import HumanModel
+from hrcopt.tasks.assembly import HumanModel
 from hrcopt.humans.model import ActionDistribution
 from hrcopt.methods.extensive import TREES
 from hrcopt.metrics import C1, C2, get_metric_set

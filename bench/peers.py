@@ -53,7 +53,7 @@ from hrcopt.metrics import C1, C2, C3
 from hrcopt.strategies import SubgamePerfect
 from hrcopt.tasks.assembly import AssemblyTask, Durations
 from hrcopt.tasks.decisions import FrameworkRobot
-from hrcopt.humans import HumanModel
+from hrcopt.tasks.assembly import HumanModel
 
 FIG4 = Durations((20, 0, 20), (60, 0, 60))
 #: Gambit's logit_solve follows a path of quantal-response equilibria: 0.02-0.03 s on Figure 4's

@@ -35,10 +35,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     start = time.perf_counter()
-    from hrcopt.humans import paper_grid
+    from hrcopt.tasks.assembly import paper_grid
     from hrcopt.sim.engine import reference_games
-    from hrcopt.sim.points import point_seed
-    from hrcopt.sim.sweep import Configuration, paper_configurations, run_sweep
+    from hrcopt.tasks.assembly.points import point_seed
+    from hrcopt.tasks.assembly.sweep import Configuration, paper_configurations, run_sweep
     from hrcopt.tasks.assembly import AssemblyTask, robot
 
     import_s = time.perf_counter() - start

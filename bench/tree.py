@@ -34,7 +34,7 @@ import tempfile
 import time
 import tracemalloc
 
-from hrcopt.humans import HumanModel
+from hrcopt.tasks.assembly import HumanModel
 from hrcopt.methods.bellman import solve_task
 from hrcopt.methods.tabular import tabulate
 from hrcopt.methods.task_tree import unroll

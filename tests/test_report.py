@@ -11,11 +11,11 @@ import sys
 import pandas as pd
 import pytest
 
-from hrcopt.humans import paper_grid
+from hrcopt.tasks.assembly import paper_grid
 from hrcopt.report.figures import PAPER_FIGURES, authors_figures, paper_figure
 from hrcopt.report.paper import headline_rows, load_table_s2, reproduce, table_s2_comparison
 from hrcopt.report.tables import PUBLISHED_COLUMNS, published_frame, results_frame, text_grid, write_tables
-from hrcopt.sim.sweep import paper_configurations, run_sweep
+from hrcopt.tasks.assembly.sweep import paper_configurations, run_sweep
 
 
 @pytest.fixture(scope="module")

@@ -26,7 +26,7 @@ __version__ = "0.1.0"
 _LAZY = {
     "Action": "hrcopt.core", "ActionProfile": "hrcopt.core", "Agent": "hrcopt.core", "DecisionFunction": "hrcopt.core",
     "Iteration": "hrcopt.core", "MetricSet": "hrcopt.core", "UtilityFunction": "hrcopt.core",
-    "UtilityProfile": "hrcopt.core", "WeightedReward": "hrcopt.core", "HumanModel": "hrcopt.humans",
+    "UtilityProfile": "hrcopt.core", "WeightedReward": "hrcopt.core", "HumanModel": "hrcopt.tasks.assembly",
     "get_method": "hrcopt.methods", "register_method": "hrcopt.methods", "get_strategy": "hrcopt.strategies",
     "register_strategy": "hrcopt.strategies",
 }
@@ -34,7 +34,7 @@ _LAZY = {
 if TYPE_CHECKING:  # pragma: no cover
     from hrcopt.core import (Action, ActionProfile, Agent, DecisionFunction, Iteration, MetricSet, UtilityFunction,
                              UtilityProfile, WeightedReward)
-    from hrcopt.humans import HumanModel
+    from hrcopt.tasks.assembly import HumanModel
     from hrcopt.methods import get_method, register_method
     from hrcopt.strategies import get_strategy, register_strategy
 

@@ -114,7 +114,7 @@ def test_serve_takes_the_model_for_c3(fitted):
                         headers={"Authorization": "Bearer " + "t" * 20})
         assert p.status_code == 201, p.text
     session = StudyStore(fitted / "served.sqlite", read_only=True).sessions()[0]
-    assert session["i1"] == pytest.approx(human.i1) and session["i2"] == pytest.approx(human.i2)
+    assert session["i1"] == pytest.approx(human.probabilities["g"]) and session["i2"] == pytest.approx(human.probabilities["w"])
     plain = create_app(fitted / "plain.sqlite", "t" * 20)
     with TestClient(plain) as client:
         assert client.post("/v1/decide", json=request).status_code == 422

@@ -9,9 +9,9 @@ import json
 import pytest
 
 from hrcopt.cli.main import run_app
-from hrcopt.humans import HumanModel
+from hrcopt.tasks.assembly import HumanModel
 from hrcopt.scenario import SCENARIO_DIR, load_scenario
-from hrcopt.sim.points import exact_point
+from hrcopt.tasks.assembly.points import exact_point
 from hrcopt.tasks.assembly import Durations
 from tests.cli.test_app import assert_one_line_error
 

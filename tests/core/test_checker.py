@@ -44,7 +44,7 @@ def test_a_metric_set_reading_quantities_the_iteration_lacks_is_one_clear_proble
     """C3 reads Eq. 15's t_C1 and t_C2: without an iteration that carries them the checker says
     so once, naming them and where they come from; with the robot's iteration C3 is accepted."""
     from hrcopt.core.checker import check_metric_set, metric_set_problems
-    from hrcopt.humans import HumanModel
+    from hrcopt.tasks.assembly import HumanModel
     from hrcopt.metrics import C3
     from hrcopt.tasks.decisions import FrameworkRobot
 

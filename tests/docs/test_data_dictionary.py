@@ -11,7 +11,7 @@ import pytest
 
 from hrcopt.cli.main import run_app
 from hrcopt.report.paper import reproduce
-from hrcopt.sim.sweep import paper_configurations
+from hrcopt.tasks.assembly.sweep import paper_configurations
 from hrcopt.study import Study, StudySettings, StudyStore, load_puzzles
 
 ROOT = Path(__file__).resolve().parents[2]

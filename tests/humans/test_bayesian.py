@@ -9,7 +9,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hrcopt.errors import InvalidProbabilityError, UnknownActionError
-from hrcopt.humans import ActionDistribution, HumanModel
+from hrcopt.humans import ActionDistribution
+from hrcopt.tasks.assembly import HumanModel
 from hrcopt.humans.bayesian import DirichletHuman, model_of_key, rounded_key
 
 
@@ -20,8 +21,9 @@ def test_dirichlet_posterior_mean_and_update():
     assert belief.counts == (2, 1, 1)
     assert np.allclose(belief.mean, [3 / 7, 2 / 7, 2 / 7])
     model = belief.model()
-    assert (model.i1, model.i2) == pytest.approx((3 / 7, 2 / 7))
-    assert belief.model(0.01) == HumanModel(0.43, 0.29)
+    assert isinstance(model, ActionDistribution)
+    assert model.probabilities == pytest.approx({"g": 3 / 7, "w": 2 / 7, "b": 2 / 7})
+    assert HumanModel.of(belief.model(0.01)) == HumanModel(0.43, 0.29)
     assert np.all(belief.std > 0) and np.all(belief.observe("g" * 100).std[1:] < belief.std[1:])
 
 
@@ -36,7 +38,7 @@ def test_rounded_estimates_are_always_valid_models(raw, resolution):
     p = np.array(raw) + 1e-12
     p = p / p.sum()
     key = rounded_key(p[None, :], resolution)[0]
-    model = model_of_key(key, resolution)  # raises if I1 + I2 not in (0, 1]
+    model = HumanModel.of(model_of_key(key, resolution))  # raises if I1 + I2 not in (0, 1]
     assert abs(model.i1 - p[0]) <= resolution + 1e-9 and abs(model.i2 - p[1]) <= resolution + 1e-9
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from hrcopt.errors import InvalidProbabilityError
-from hrcopt.humans import ActionDistribution, HumanModel
+from hrcopt.humans import ActionDistribution
 
 
 def test_an_action_distribution_is_one_key_whatever_the_order_of_its_actions():
@@ -19,12 +19,12 @@ def test_an_action_distribution_is_one_key_whatever_the_order_of_its_actions():
         ActionDistribution({})
 
 
-def test_a_human_model_is_its_i1_and_i2():
-    model = HumanModel(0.6, 0.2)
-    assert model == HumanModel(0.6, 0.2) and hash(model) == hash(HumanModel(0.6, 0.2))
-    assert model.i3 == pytest.approx(0.2) and model != HumanModel(0.2, 0.6)
-    with pytest.raises(InvalidProbabilityError, match="I1 \\+ I2 must be <= 1"):
-        HumanModel(0.7, 0.4)
+def test_complement_takes_the_last_probability_as_what_the_others_leave():
+    d = ActionDistribution.complement([0.6, 0.5, 0.3], ("pick", "idle", "drop"))  # idle clipped to 0.4
+    assert d.probabilities == {"pick": 0.6, "idle": 0.4, "drop": 0.0}
+    assert ActionDistribution.complement([0.25, 0.75], ("a", "b")).probabilities == {"a": 0.25, "b": 0.75}
+    with pytest.raises(InvalidProbabilityError, match="one probability per action"):
+        ActionDistribution.complement([0.5], ("a", "b"))
 
 
 def test_an_action_distribution_pickled_in_another_process_is_the_same_key_here():

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from hrcopt.core.agents import Action, Agent
-from hrcopt.humans import HumanModel
+from hrcopt.humans import ActionDistribution
 from hrcopt.humans.population import (
     HumanModelFileError,
     LognormalDuration,
@@ -37,7 +37,8 @@ def test_a_population_written_by_hand(tmp_path):
     model = load_human_model(path)
     assert model.alpha == pytest.approx([4.8, 1.6, 1.6])
     assert model.probabilities == pytest.approx({"g": 0.6, "w": 0.2, "b": 0.2})
-    assert model.behaviour() == HumanModel(0.6, 0.2)
+    assert isinstance(model.behaviour(), ActionDistribution)
+    assert model.behaviour().probabilities == pytest.approx({"g": 0.6, "w": 0.2, "b": 0.2})
     assert model.prior().alpha == pytest.approx((4.8, 1.6, 1.6))
     assert model.duration("g").median_s == pytest.approx(7.0)
     with pytest.raises(HumanModelFileError, match="no duration for action 'w'"):

@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hrcopt.errors import InvalidGameError
-from hrcopt.humans.model import paper_grid
+from hrcopt.tasks.assembly import paper_grid
 from hrcopt.interop.gambit import efg_number, infoset_label, read_efg, to_efg, write_efg
 from hrcopt.methods.extensive import Decision, GameTree, Terminal
 from hrcopt.scenario import load_scenario

@@ -14,7 +14,7 @@ from pettingzoo.test import api_test, seed_test  # noqa: E402
 
 from hrcopt.core import MetricSet, WeightedReward  # noqa: E402
 from hrcopt.errors import InvalidGameError  # noqa: E402
-from hrcopt.humans import HUMAN_ACTIONS, HumanModel  # noqa: E402
+from hrcopt.tasks.assembly import HUMAN_ACTIONS, HumanModel  # noqa: E402
 from hrcopt.interop.pettingzoo_env import TaskEnv  # noqa: E402
 from hrcopt.scenario import ComparisonRule, Case, Condition, Term  # noqa: E402
 from hrcopt.tasks.assembly import ROBOT_ACTIONS, AssemblyTask, AssemblyTeamTask, Durations, robot  # noqa: E402
@@ -151,3 +151,14 @@ def test_a_metric_set_naming_actions_the_task_does_not_have_is_refused():
     metrics = MetricSet("kitting-rule", (WeightedReward(("effort",), rule),))
     with pytest.raises(InvalidGameError, match="names the action 'drop'"):
         TaskEnv(AssemblyTask(Durations(), 3), reward=metrics)
+
+
+def test_a_reward_named_is_always_a_metric_set():
+    """Without ``reward`` the agents share minus the time; a name is a metric set's, whatever it is
+    (no name stands for the time reward)."""
+    from hrcopt.errors import UnknownNameError
+
+    env = TaskEnv(AssemblyTask(Durations(), 2))
+    assert env.metrics is None
+    with pytest.raises(UnknownNameError, match="unknown metric set 'time'"):
+        TaskEnv(AssemblyTask(Durations(), 2), reward="time")

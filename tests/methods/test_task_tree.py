@@ -9,13 +9,13 @@ import pytest
 
 from hrcopt.core.task import Turn
 from hrcopt.errors import InvalidGameError
-from hrcopt.humans import HumanModel
+from hrcopt.tasks.assembly import HumanModel
 from hrcopt.methods.bellman import evaluate_task_policy, solve_task
 from hrcopt.methods.tabular import DECISION, LEAF, tabulate
 from hrcopt.methods.task_tree import unroll
 from hrcopt.metrics import C1, C2
 from hrcopt.sim.exact import evaluate
-from hrcopt.sim.points import case_policy
+from hrcopt.tasks.assembly.points import case_policy
 from hrcopt.tasks.assembly import AssemblyTask, Durations
 
 DURATIONS = Durations.from_ratio(3)

@@ -10,7 +10,7 @@ import pytest
 
 from hrcopt.core.utility import QuantityContext
 from hrcopt.errors import InvalidGameError
-from hrcopt.humans import HumanModel
+from hrcopt.tasks.assembly import HumanModel
 from hrcopt.humans.model import ActionDistribution
 from hrcopt.metrics import TimePerUnit, get_metric_set
 from hrcopt.tasks.assembly import AssemblyTask, AssemblyTeamTask, Durations

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from hrcopt.report.compare import MAXIMUM, comparison_frame, errors_figure, gaps_by_configuration, gaps_figure, times_figure
-from hrcopt.sim.compare import compare_grid
+from hrcopt.tasks.assembly.compare import compare_grid
 
 
 @pytest.fixture(scope="module")

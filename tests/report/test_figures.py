@@ -11,7 +11,7 @@ import pytest
 
 from hrcopt.report.figures import MAXIMUM, PAPER_FIGURES, QUANTITIES, lines_figure, paper_figure, scatter_figure
 from hrcopt.report.tables import results_frame
-from hrcopt.sim.sweep import paper_configurations, run_sweep
+from hrcopt.tasks.assembly.sweep import paper_configurations, run_sweep
 
 
 @pytest.fixture(scope="module")

@@ -11,7 +11,7 @@ import pytest
 from hrcopt.core import State, Task, Turn, UtilityFunction, play_task
 from hrcopt.core.task import by_agent, replay
 from hrcopt.errors import InvalidGameError, ScenarioError
-from hrcopt.humans import HumanModel, paper_grid
+from hrcopt.tasks.assembly import HumanModel, paper_grid
 from hrcopt.metrics import FixedQuantity, TimePerUnit
 from hrcopt.scenario import ScenarioTask, load_scenario, parse_scenario
 from hrcopt.tasks.assembly import ROBOT_ACTIONS, AssemblyTask, Durations, robot

@@ -1,23 +1,23 @@
 """The shipped assembly scenario files, played through the generic engine as multi-turn tasks,
 equal the built-in puzzle on the paper's grid (2-5 cubes x ratios 1, 1.5, 2, 3, 4, 5 x the 65
 human models of Sec. 5.4.3): the exact evaluator to 1e-9 (against
-:func:`hrcopt.sim.points.exact_batch`), the Monte Carlo game by game against the generic engine
+:func:`hrcopt.tasks.assembly.points.exact_batch`), the Monte Carlo game by game against the generic engine
 on the built-in task and within sampling error of the paper study's compiled kernel, and the
 optimal policy of the Bellman method identical state by state (against
-:func:`hrcopt.sim.optimal.optimal_assembly_policy`)."""
+:func:`hrcopt.tasks.assembly.optimal.optimal_assembly_policy`)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from hrcopt.humans import HumanModel, paper_grid
+from hrcopt.tasks.assembly import HumanModel, paper_grid
 from hrcopt.methods.tabular import tabulate
 from hrcopt.scenario import load_scenario
 from hrcopt.sim.engine import paired_games
 from hrcopt.sim.exact import evaluate_batch
-from hrcopt.sim.optimal import optimal_assembly_policy
-from hrcopt.sim.points import PAPER_CUBES, PAPER_RATIOS, assembly_table, case_policy, exact_batch, simulate_point
+from hrcopt.tasks.assembly.optimal import optimal_assembly_policy
+from hrcopt.tasks.assembly.points import PAPER_CUBES, PAPER_RATIOS, assembly_table, case_policy, exact_batch, simulate_point
 from hrcopt.tasks.assembly import AssemblyTeamTask, Durations
 from hrcopt.tasks.decisions import FrameworkRobot
 from tests.scenario.helpers import at_ratio

@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 
 from hrcopt.errors import InvalidGameError, UnknownNameError
-from hrcopt.humans import HumanModel
+from hrcopt.tasks.assembly import HumanModel
 from hrcopt.humans.bayesian import DirichletHuman
 from hrcopt.sim.adaptive import AdaptiveRobot, play_adaptive_game, reference_stream, simulate_adaptive
-from hrcopt.sim.compare import regret_by_length
-from hrcopt.sim.optimal import optimal_assembly_policy
-from hrcopt.sim.points import case_policy, exact_time
+from hrcopt.tasks.assembly.compare import regret_by_length
+from hrcopt.tasks.assembly.optimal import optimal_assembly_policy
+from hrcopt.tasks.assembly.points import case_policy, exact_time
 from hrcopt.tasks.assembly import AssemblyTask, Durations
 
 D15 = Durations.from_ratio(3).with_passes(human=15)

@@ -14,7 +14,7 @@ import pytest
 from hrcopt.core.agents import Action, Agent
 from hrcopt.core.utility import Iteration
 from hrcopt.errors import InvalidGameError
-from hrcopt.humans import HumanModel
+from hrcopt.tasks.assembly import HumanModel
 from hrcopt.humans.bayesian import DirichletHuman
 from hrcopt.methods.tabular import tabulate
 from hrcopt.sim.adaptive import simulate_adaptive

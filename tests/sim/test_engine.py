@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from hrcopt.errors import InvalidGameError
-from hrcopt.humans import ActionDistribution, HumanModel
+from hrcopt.humans import ActionDistribution
+from hrcopt.tasks.assembly import HumanModel
 from hrcopt.methods.tabular import tabulate
 from hrcopt.metrics import C1, C2
 from hrcopt.sim.engine import UniformStream, as_generator, paired_games, play_games, reference_games

@@ -9,10 +9,10 @@ import pytest
 from scipy import stats
 
 from hrcopt.errors import InvalidGameError
-from hrcopt.humans import HumanModel
-from hrcopt.sim import ReactionPolicy, case_policy, exact_error_ratio, exact_point, exact_time
+from hrcopt.tasks.assembly import HumanModel
+from hrcopt.tasks.assembly import ReactionPolicy, case_policy, exact_error_ratio, exact_point, exact_time
 from hrcopt.sim.engine import UniformStream, as_generator, play_games
-from hrcopt.sim.points import assembly_table
+from hrcopt.tasks.assembly.points import assembly_table
 from hrcopt.tasks.assembly import Durations
 
 
@@ -126,7 +126,7 @@ def test_c3_is_never_slower_than_c1(point):
 
 
 def test_c3_never_slower_on_the_whole_paper_grid():
-    from hrcopt.sim.sweep import run_sweep
+    from hrcopt.tasks.assembly.sweep import run_sweep
 
     ex = run_sweep(exact=True, progress=False)
     assert min(p.time_improvement for c in ex.configurations for p in ex[c]) >= -1e-9

@@ -13,11 +13,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hrcopt.errors import HrcoptError, InvalidDurationError, InvalidGameError, UnknownNameError
-from hrcopt.humans import HUMAN_ACTIONS, HumanModel, paper_grid
-from hrcopt.sim.compare import compare_config, headline
+from hrcopt.tasks.assembly import HUMAN_ACTIONS, HumanModel, paper_grid
+from hrcopt.tasks.assembly.compare import compare_config, headline
 from hrcopt.sim.exact import evaluate
-from hrcopt.sim.optimal import OptimalRobot, objective_weights, optimal_assembly_policy, optimal_robot
-from hrcopt.sim.points import PAPER_CUBES, PAPER_RATIOS, assembly_table, case_policy, exact_batch, exact_error_ratio, exact_time, simulate_point
+from hrcopt.sim.optimal import OptimalRobot, objective_weights, optimal_robot
+from hrcopt.tasks.assembly.optimal import optimal_assembly_policy
+from hrcopt.tasks.assembly.points import PAPER_CUBES, PAPER_RATIOS, assembly_table, case_policy, exact_batch, exact_error_ratio, exact_time, simulate_point
 from hrcopt.tasks.assembly import ROBOT_ACTIONS, AssemblyTask, Board, Durations
 from hrcopt.tasks.assembly.simulation import ReactionPolicy
 

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from hrcopt.errors import HrcoptError, UnknownNameError
-from hrcopt.humans import HumanModel
+from hrcopt.tasks.assembly import HumanModel
 from hrcopt.humans.population import PopulationModel
-from hrcopt.sim.points import case_policy, exact_time
+from hrcopt.tasks.assembly.points import case_policy, exact_time
 from hrcopt.study.decisions import PAPER_STUDY_DURATIONS
 from hrcopt.study.predict import predict
 

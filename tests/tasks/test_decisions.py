@@ -9,7 +9,8 @@ import itertools
 import pytest
 
 from hrcopt import decision_function
-from hrcopt.humans import ActionDistribution, HumanModel
+from hrcopt.humans import ActionDistribution
+from hrcopt.tasks.assembly import HumanModel
 from hrcopt.metrics.sets import get_metric_set
 from hrcopt.tasks.assembly import AssemblyTask, AssemblyTeamTask, Durations
 from hrcopt.tasks.decisions import _ROBOTS, FrameworkRobot, decide

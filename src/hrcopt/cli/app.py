@@ -67,6 +67,15 @@ def emit_json(document: Any) -> None:
     typer.echo(json.dumps(document, indent=2, allow_nan=False))
 
 
+def study_case(case: str | None) -> str:
+    """``--case`` of the puzzle's study and robot: as given, or the paper's study robot's metric set."""
+    if case is not None:
+        return case
+    from hrcopt.tasks.assembly import STUDY_SET
+
+    return STUDY_SET
+
+
 def fail(message: str) -> None:
     """Report bad input: one line on stderr, exit status 2."""
     typer.echo(f"hrcopt: error: {message}", err=True)

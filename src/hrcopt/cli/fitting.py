@@ -11,7 +11,7 @@ from pathlib import Path
 
 import typer
 
-from hrcopt.cli.app import app, emit_json, output_file, output_folder
+from hrcopt.cli.app import app, emit_json, output_file, output_folder, study_case
 from hrcopt.cli.optimize import _floats
 from hrcopt.cli.study import _existing_db, study_app
 from hrcopt.errors import HrcoptError
@@ -32,7 +32,9 @@ def assembly_model(path: Path | str):  # noqa: ANN201 - a HumanModel
     model = human_model_file(path)
     if model.actions != ("g", "w", "b"):
         raise HrcoptError(f"--model {path}: the assembly task's human plays g, w, b; the model is over {', '.join(model.actions)}")
-    return model.behaviour()
+    from hrcopt.tasks.assembly import HumanModel
+
+    return HumanModel.of(model.behaviour())
 
 
 @study_app.command("fit")
@@ -134,7 +136,8 @@ def simulate(
     participants: int = typer.Option(20, "--participants", help="Simulated participants."),
     db: Path = typer.Option(..., "--db", help="The study's SQLite file (created if missing; participants are added)."),
     seed: int = typer.Option(1, "--seed", help="Seed of every draw."),
-    case: str = typer.Option("C2", "--case", help="The robot's case: C1, C2 (the paper's study) or C3 (on the population mean)."),
+    case: str | None = typer.Option(None, "--case", help="The robot's case: C1, C2 (the paper's study, the default) or C3 "
+                                    "(on the population mean)."),
     turn_limit: float = typer.Option(20.0, "--turn-limit", help="Seconds per human turn; a turn not played in time is a pass."),
     truth: Path | None = typer.Option(None, "--truth", help="Write each participant's drawn probabilities here (JSON)."),
 ) -> None:
@@ -150,7 +153,7 @@ def simulate(
     pop = human_model_file(population)
     store = StudyStore(db)
     try:
-        people = simulate_study(store, pop, participants, seed, case, turn_limit)
+        people = simulate_study(store, pop, participants, seed, study_case(case), turn_limit)
     finally:
         store.close()
     if truth is not None:
@@ -185,7 +188,7 @@ def bayes(
 
     from hrcopt.report.fit import write_json
     from hrcopt.report.study import _write_csv
-    from hrcopt.sim.bayes_grid import gain_grid, population_comparison
+    from hrcopt.tasks.assembly.bayes_grid import gain_grid, population_comparison
 
     if sum(x is not None for x in (model, prior)) + grid != 1:
         raise HrcoptError("give one of --model FILE, --prior a,b,c or --grid")

@@ -8,18 +8,17 @@ import typer
 
 from hrcopt.cli.app import BEHAVIOUR_HELP, DURATIONS_HELP, I1_HELP, I2_HELP, ITERATION_TIME_HELP, UNITS_HELP, app, emit_json
 
-CASE_HELP = ("The metric set: C1 (state of the art), C2 (Eq. 13, time), C3 (Eq. 14, needs --i1 --i2) or any registered "
-             "one (hrcopt metrics).")
+CASE_HELP = ("The metric set: C1 (state of the art, the default), C2 (Eq. 13, time), C3 (Eq. 14, needs --i1 --i2) or any "
+             "registered one (hrcopt metrics).")
 HUMAN_TIME_HELP = "Human durations: one number (g and b; a wait takes 0 s) or three, g,w,b."
 ROBOT_TIME_HELP = "Robot durations: one number (g and c; a wait takes 0 s) or three, g,w,c."
 
 
-def _robot(case: str, human_time: str, robot_time: str, i1: float | None, i2: float | None):
-    from hrcopt.humans import HumanModel
+def _robot(case: str | None, human_time: str, robot_time: str, i1: float | None, i2: float | None):
     from hrcopt.metrics import get_metric_set
-    from hrcopt.tasks.assembly import Durations, robot
+    from hrcopt.tasks.assembly import REFERENCE_SET, Durations, HumanModel, robot
 
-    metrics = get_metric_set(case)
+    metrics = get_metric_set(REFERENCE_SET if case is None else case)
     durations = Durations(human_time.split(",") if isinstance(human_time, str) else human_time,
                           robot_time.split(",") if isinstance(robot_time, str) else robot_time)
     model = None
@@ -38,7 +37,7 @@ def _robot(case: str, human_time: str, robot_time: str, i1: float | None, i2: fl
 @app.command()
 def decide(
     human_action: str = typer.Option(..., "--human-action", help="The human's action: g, w or b."),
-    case: str = typer.Option("C1", "--case", help=CASE_HELP),
+    case: str | None = typer.Option(None, "--case", help=CASE_HELP),
     human_time: str = typer.Option("20", "--human-time", help=HUMAN_TIME_HELP),
     robot_time: str = typer.Option("60", "--robot-time", help=ROBOT_TIME_HELP),
     i1: float | None = typer.Option(None, "--i1", help=I1_HELP + " For C3."),
@@ -68,7 +67,7 @@ def tree(
     ctx: typer.Context,
     scenario: str | None = typer.Argument(None, help="A scenario file (TOML) or the name of a shipped one; without it, "
                                           "the paper's puzzle."),
-    case: str = typer.Option("C1", "--case", help=CASE_HELP + " For a scenario file: default, the file's own."),
+    case: str | None = typer.Option(None, "--case", help=CASE_HELP + " For a scenario file: default, the file's own."),
     human_time: str = typer.Option("20", "--human-time", help=HUMAN_TIME_HELP),
     robot_time: str = typer.Option("60", "--robot-time", help=ROBOT_TIME_HELP),
     i1: float | None = typer.Option(None, "--i1", help=I1_HELP + " For C3 and --iterations."),
@@ -123,7 +122,7 @@ def tree(
 def _task_tree(iterations: int, human_time: str, robot_time: str, i1: float | None, i2: float | None, fmt: str,
                cubes: int, correction: str, weights: str | None, horizon: str) -> None:
     from hrcopt.errors import InvalidGameError, InvalidProbabilityError
-    from hrcopt.humans import HumanModel
+    from hrcopt.tasks.assembly import HumanModel
     from hrcopt.metrics import parse_weights
     from hrcopt.sim.optimal import whole_task_tree
     from hrcopt.tasks.assembly import AssemblyTask, Durations
@@ -209,7 +208,7 @@ def _scenario_tree(path: str, case: str | None, fmt: str, iterations: int | None
 @app.command("replay")
 def replay_command(
     human_actions: str = typer.Option(..., "--human-actions", help="Comma-separated human actions, e.g. b,g,g."),
-    case: str = typer.Option("C1", "--case", help=CASE_HELP),
+    case: str | None = typer.Option(None, "--case", help=CASE_HELP),
     human_time: str = typer.Option("20", "--human-time", help=HUMAN_TIME_HELP),
     robot_time: str = typer.Option("60", "--robot-time", help=ROBOT_TIME_HELP),
     cubes: int | None = typer.Option(None, "--cubes", help="Puzzle size; default: the sequence is a whole session."),

@@ -97,29 +97,18 @@ def optimize(
     if weights is not None and len(weights) > 1:
         raise InvalidGameError("--weights: expected one objective for the puzzle (a weight sweep takes a scenario file)")
     weights = weights[0] if weights else None
-    import numpy as np
-
-    from hrcopt.humans import HumanModel
     from hrcopt.metrics import parse_weights
-    from hrcopt.sim.exact import evaluate_batch
-    from hrcopt.sim.optimal import TIME, optimal_assembly_policy
-    from hrcopt.sim.points import assembly_table, case_policy, model_probabilities
-    from hrcopt.tasks.assembly import Durations
+    from hrcopt.sim.optimal import TIME
+    from hrcopt.tasks.assembly import Durations, HumanModel
+    from hrcopt.tasks.assembly.compare import compare_point
 
     model = HumanModel(i1, i2) if fitted is None else fitted
     objective = parse_weights(weights) if weights is not None else dict(TIME)
     durations = Durations.from_ratio(ratio, human_time).with_passes(human_pass_time, robot_pass_time)
-    policy, best = optimal_assembly_policy(cubes, durations, model, objective, correction)
-    policies = {c: case_policy(c, cubes, durations, model) for c in ("C1", "C2", "C3")}
-    policies["optimal"] = policy
-    table = assembly_table(cubes, durations, correction)
-    p = model_probabilities(table, [model])
-    names = list(policies)
-    results = dict(zip(names, evaluate_batch(table, np.repeat(p, len(names), axis=0),
-                                              np.stack([policies[k].slots(table) for k in names]), ("number_of_human_errors",))))
+    point = compare_point(cubes, durations, model, objective, correction)
+    best, results, names, gap = point.optimal, point.results, list(point.results), point.gap
     rows = [{"cubes_placed": r["state"].placed, "wrong_cube": r["state"].wrong, "human_action": r["observed"]["human"],
              "robot_action": r["action"]} for r in best.decision_points()]
-    gap = (results["C3"].mean - results["optimal"].mean) / results["C3"].mean * 100
     if as_json:
         emit_json({
             "cubes": cubes, "ratio": ratio, "I1": model.i1, "I2": model.i2, "I3": round(model.i3, 12),
@@ -131,7 +120,7 @@ def optimize(
             "expected_human_errors": {k: results[k].measures["number_of_human_errors"] for k in names},
             "expected_cost": best.expected_cost,
             "gap_C3_optimal_pct": gap,
-            "c3_reactions": policies["C3"].reactions,
+            "c3_reactions": point.model_set_reactions,
             "bellman_residual": best.residual,
         })
         return
@@ -145,7 +134,7 @@ def optimize(
     for (placed, wrong), reactions in sorted(by_state.items(), key=lambda kv: (kv[0][1], kv[0][0])):
         cells = " / ".join(f"{h}->{reactions[h]}" if h in reactions else f"{h}: done" for h in "gwb")
         typer.echo(f"  placed {placed}{', wrong cube on board' if wrong else ''}: {cells}")
-    typer.echo(f"C3 chose {policies['C3'].reactions} (Eq. 15)")
+    typer.echo(f"C3 chose {point.model_set_reactions} (Eq. 15)")
     for name in names:
         r = results[name]
         typer.echo(f"  {name:8s} expected time {r.mean:10.3f} s (std {r.std:9.3f}), "
@@ -192,8 +181,7 @@ def compare(
                    "a scenario file (hrcopt compare SCENARIO.toml ...) for this option")
     from hrcopt.humans.bayesian import DirichletHuman
     from hrcopt.report.compare import write_compare
-    from hrcopt.sim.adaptive import PLANNERS
-    from hrcopt.sim.compare import adaptive_grid, compare_grid
+    from hrcopt.tasks.assembly.compare import PLANNERS, adaptive_grid, compare_grid
     from hrcopt.sim.engine import check_games
     from hrcopt.tasks.assembly import CORRECTIONS
 
@@ -252,10 +240,9 @@ def regret(
     as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
 ) -> None:
     """The adaptive robot's regret against the known-model robot for games of increasing length."""
-    from hrcopt.humans import HumanModel
+    from hrcopt.tasks.assembly import HumanModel
     from hrcopt.humans.bayesian import DirichletHuman
-    from hrcopt.sim.adaptive import PLANNERS
-    from hrcopt.sim.compare import regret_by_length
+    from hrcopt.tasks.assembly.compare import PLANNERS, regret_by_length
     from hrcopt.sim.engine import check_games
     from hrcopt.tasks.assembly import Durations
 

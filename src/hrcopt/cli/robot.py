@@ -12,7 +12,7 @@ from pathlib import Path
 
 import typer
 
-from hrcopt.cli.app import I1_HELP, I2_HELP, PLAIN_HELP, app, emit_json, output_file, output_folder
+from hrcopt.cli.app import I1_HELP, I2_HELP, PLAIN_HELP, app, emit_json, output_file, output_folder, study_case
 from hrcopt.errors import HrcoptError
 
 board_app = typer.Typer(help="The printed board: print it, render camera images of it.", no_args_is_help=True,
@@ -24,7 +24,7 @@ app.add_typer(robot_app, name="robot")
 
 PUZZLES_HELP = "A directory of extra puzzle .toml files (same id replaces)."
 CALIBRATION_HELP = "A camera calibration file (hrcopt robot calibrate); without it the focal length is estimated from the board."
-CASE_HELP = "The robot's case: C1 (state of the art), C2 (Eq. 13, the paper's study), C3 (Eq. 14, needs --i1 --i2)."
+CASE_HELP = "The robot's case: C1 (state of the art), C2 (Eq. 13, the paper's study, the default), C3 (Eq. 14, needs --i1 --i2)."
 
 
 def _layout(puzzle: str, puzzles: Path | None):
@@ -64,7 +64,7 @@ def board_render(
     out: Path = typer.Option(..., "--out", help="Directory for the images (001.png, ...) and truth.json (created if needed)."),
     human_actions: str = typer.Option("", "--human-actions", help="A session to render, e.g. b,g,g: the board before, after each "
                                                                  "human move and after each robot instruction (default: the empty board)."),
-    case: str = typer.Option("C2", "--case", help=CASE_HELP),
+    case: str | None = typer.Option(None, "--case", help=CASE_HELP),
     i1: float | None = typer.Option(None, "--i1", help=I1_HELP + " For C3."),
     i2: float | None = typer.Option(None, "--i2", help=I2_HELP + " For C3."),
     human_time: str = typer.Option("20,0,20", "--human-time", help="Accounted human durations g,w,b (s)."),
@@ -92,7 +92,7 @@ def board_render(
     actions = [a.strip() for a in human_actions.split(",") if a.strip()]
     if actions:
         study = Study(StudyStore(":memory:"), found)
-        setting = RobotSetting.build(case, human_time, robot_time, i1, i2)
+        setting = RobotSetting.build(study_case(case), human_time, robot_time, i1, i2)
         sid = study.create_participant(StudySettings(setting, robot_delay_s=0.0), [puzzle])["sessions"][0]["id"]
         boards = scripted_session(study, sid, actions)
     else:
@@ -186,7 +186,7 @@ def robot_run(
     camera: str = typer.Option(..., "--camera", help="images:DIR (one image per capture, name order), opencv:DEVICE, ros:TOPIC, "
                                                      "or nao (the Nao's top camera)."),
     puzzle: str = typer.Option("puzzle-2", "--puzzle", help="The puzzle on the board."),
-    case: str = typer.Option("C2", "--case", help=CASE_HELP),
+    case: str | None = typer.Option(None, "--case", help=CASE_HELP),
     i1: float | None = typer.Option(None, "--i1", help=I1_HELP + " For C3."),
     i2: float | None = typer.Option(None, "--i2", help=I2_HELP + " For C3."),
     human_time: str = typer.Option("20,0,20", "--human-time", help="Accounted human durations g,w,b (s)."),
@@ -232,7 +232,7 @@ def robot_run(
         raise HrcoptError(f"no study database at {str(db)!r} to resume session {session} from")
     study = Study(StudyStore(str(db)), found)
     if session is None:
-        setting = RobotSetting.build(case, human_time, robot_time, i1, i2)
+        setting = RobotSetting.build(study_case(case), human_time, robot_time, i1, i2)
         participant = study.create_participant(StudySettings(setting, turn_limit, 0.0), [puzzle])
         session = participant["sessions"][0]["id"]
     else:

@@ -31,7 +31,7 @@ ROBOT_TIME_HELP = "Robot durations g,w,c in seconds (overrides --ratio; one numb
 
 
 def _configuration(cubes: int, ratio: float, human_time: str | None, robot_time: str | None):
-    from hrcopt.sim.sweep import Configuration
+    from hrcopt.tasks.assembly.sweep import Configuration
     from hrcopt.tasks.assembly import Durations, check_cubes
 
     check_cubes(cubes)
@@ -74,10 +74,10 @@ def simulate(
                            weights, as_json)
         return
     refuse_options(ctx, SCENARIO_OPTIONS, "a scenario file (hrcopt simulate SCENARIO.toml ...) for this option")
-    from hrcopt.humans import HumanModel
+    from hrcopt.tasks.assembly import HumanModel
     from hrcopt.report.tables import published_table, text_grid
     from hrcopt.sim.engine import check_games
-    from hrcopt.sim.sweep import run_sweep
+    from hrcopt.tasks.assembly.sweep import run_sweep
 
     config = _configuration(cubes, ratio, human_time, robot_time)
     if not exact:

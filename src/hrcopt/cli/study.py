@@ -13,14 +13,14 @@ from pathlib import Path
 
 import typer
 
-from hrcopt.cli.app import I1_HELP, I2_HELP, PLAIN_HELP, app, emit_json, output_folder
+from hrcopt.cli.app import I1_HELP, I2_HELP, PLAIN_HELP, app, emit_json, output_folder, study_case
 from hrcopt.errors import HrcoptError, InvalidDurationError
 
 study_app = typer.Typer(help="Study data: export the tables, report Table 3 and Figure 5.", no_args_is_help=True,
                         rich_markup_mode=PLAIN_HELP)
 app.add_typer(study_app, name="study")
 
-CASE_HELP = "The robot's case: C1 (state of the art), C2 (Eq. 13, the paper's study), C3 (Eq. 14, needs --i1 --i2)."
+CASE_HELP = "The robot's case: C1 (state of the art), C2 (Eq. 13, the paper's study, the default), C3 (Eq. 14, needs --i1 --i2)."
 DELAY_HELP = "Seconds before the robot's answer shows (the accounted robot time stays as set), or 'real' for the accounted time."
 
 
@@ -144,7 +144,7 @@ def _board_text(state: dict) -> str:
 @app.command()
 def play(
     puzzle: str = typer.Option("puzzle-2", "--puzzle", help="The puzzle id (see the files in hrcopt/data/puzzles)."),
-    case: str = typer.Option("C2", "--case", help=CASE_HELP),
+    case: str | None = typer.Option(None, "--case", help=CASE_HELP),
     i1: float | None = typer.Option(None, "--i1", help=I1_HELP + " For C3."),
     i2: float | None = typer.Option(None, "--i2", help=I2_HELP + " For C3."),
     human_time: str = typer.Option("20,0,20", "--human-time", help="Accounted human durations g,w,b (s)."),
@@ -164,7 +164,7 @@ def play(
         raise HrcoptError("--session needs --db, the study file that holds the session")
     study = Study(StudyStore(_existing_db(db) if session is not None else (db if db is not None else ":memory:")), load_puzzles(puzzles))
     if session is None:
-        setting = RobotSetting.build(case, human_time, robot_time, i1, i2)
+        setting = RobotSetting.build(study_case(case), human_time, robot_time, i1, i2)
         participant = study.create_participant(StudySettings(setting, turn_limit, _delay(robot_delay)), [puzzle])
         sid = participant["sessions"][0]["id"]
     else:

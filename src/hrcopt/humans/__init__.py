@@ -1,7 +1,8 @@
 """Human behaviour models: one protocol (:class:`HumanBehaviour`: the probability of each of a
-human's actions in a state), fixed models (the paper's :class:`HumanModel` (I1, I2, I3), an
-:class:`ActionDistribution` for any task) and learned ones (:mod:`hrcopt.humans.bayesian`)."""
+human's actions in a state), the fixed model of any task (:class:`ActionDistribution`; the
+assembly task's :class:`~hrcopt.tasks.assembly.HumanModel` (I1, I2, I3) is one) and learned
+ones (:mod:`hrcopt.humans.bayesian`)."""
 
-from hrcopt.humans.model import HUMAN_ACTIONS, ActionDistribution, HumanBehaviour, HumanModel, inverse_draw, paper_grid
+from hrcopt.humans.model import ActionDistribution, HumanBehaviour, inverse_draw
 
-__all__ = ["HUMAN_ACTIONS", "ActionDistribution", "HumanBehaviour", "HumanModel", "inverse_draw", "paper_grid"]
+__all__ = ["ActionDistribution", "HumanBehaviour", "inverse_draw"]

@@ -24,7 +24,10 @@ import numpy as np
 
 from hrcopt.core.agents import Agent
 from hrcopt.errors import InvalidProbabilityError, UnknownActionError
-from hrcopt.humans.model import HUMAN_ACTIONS, ActionDistribution, HumanModel, _over_agent
+from hrcopt.humans.model import ActionDistribution, _over_agent
+
+#: The actions of a belief that names none: three, as the paper's human's (g, w, b).
+DEFAULT_ACTIONS = ("g", "w", "b")
 
 
 def _prior(alpha: Sequence[float], actions: tuple[str, ...]) -> tuple[float, ...]:
@@ -55,7 +58,7 @@ class DirichletHuman:
 
     alpha: tuple[float, ...] = (1.0, 1.0, 1.0)
     counts: tuple[int, ...] | None = None
-    actions: tuple[str, ...] = HUMAN_ACTIONS
+    actions: tuple[str, ...] = DEFAULT_ACTIONS
 
     def __post_init__(self) -> None:
         actions = tuple(self.actions)
@@ -69,8 +72,8 @@ class DirichletHuman:
         object.__setattr__(self, "counts", tuple(int(c) for c in counts))
 
     @classmethod
-    def from_prior_mean(cls, model: Any, strength: float, actions: tuple[str, ...] = HUMAN_ACTIONS) -> DirichletHuman:
-        """The prior centred on ``model`` (a HumanModel, or a mapping action -> probability)
+    def from_prior_mean(cls, model: Any, strength: float, actions: tuple[str, ...] = DEFAULT_ACTIONS) -> DirichletHuman:
+        """The prior centred on ``model`` (a behaviour with ``probabilities``, or a mapping action -> probability)
         worth ``strength`` pseudo-actions: a robot told roughly who its human is. Every
         concentration must stay > 0 (give a model with every probability > 0)."""
         try:
@@ -126,21 +129,17 @@ class DirichletHuman:
         return _over_agent(dict(zip(self.actions, self.mean.tolist())), agent, "the Dirichlet belief")
 
     def model(self, resolution: float | None = None) -> Any:
-        """The posterior mean as a model (a :class:`HumanModel` for the actions g, w, b, an
-        :class:`ActionDistribution` otherwise); with ``resolution`` (e.g. 0.01) the
+        """The posterior mean as a model (:func:`model_of_probabilities`); with ``resolution`` (e.g. 0.01) the
         probabilities are rounded to that grid (:func:`rounded_key`)."""
         if resolution is None:
             return model_of_probabilities(self.mean, self.actions)
         return model_of_key(rounded_key(self.mean[None, :], resolution)[0], resolution, self.actions)
 
 
-def model_of_probabilities(probabilities: Sequence[float], actions: tuple[str, ...] = HUMAN_ACTIONS) -> Any:
-    """A model of these probabilities (a HumanModel for g, w, b)."""
-    p = [float(x) for x in probabilities]
-    if tuple(actions) == HUMAN_ACTIONS:
-        return HumanModel(p[0], min(p[1], 1.0 - p[0]))
-    total = sum(p)
-    return ActionDistribution({a: x / total for a, x in zip(actions, p)})
+def model_of_probabilities(probabilities: Sequence[float], actions: tuple[str, ...] = DEFAULT_ACTIONS) -> ActionDistribution:
+    """The human of these probabilities over ``actions``: an :class:`ActionDistribution`
+    whose last probability is the complement of the others (:meth:`ActionDistribution.complement`)."""
+    return ActionDistribution.complement(probabilities, actions)
 
 
 def _steps(resolution: float) -> int:
@@ -169,7 +168,7 @@ def rounded_key(means: np.ndarray, resolution: float) -> np.ndarray:
     return keys
 
 
-def model_of_key(key: Sequence[int], resolution: float, actions: tuple[str, ...] = HUMAN_ACTIONS) -> Any:
+def model_of_key(key: Sequence[int], resolution: float, actions: tuple[str, ...] = DEFAULT_ACTIONS) -> Any:
     """The model of a rounded key (:func:`rounded_key`)."""
     steps = _steps(resolution)
     head = [round(int(k) / steps, 10) for k in key]

@@ -119,8 +119,7 @@ class PopulationModel:
         return _over_agent(self.probabilities, agent, "the population model")
 
     def behaviour(self) -> Any:
-        """The mean as a fixed model: a :class:`~hrcopt.humans.HumanModel` (I1, I2) for the
-        actions g, w, b, an :class:`~hrcopt.humans.ActionDistribution` otherwise."""
+        """The mean as a fixed model, an :class:`~hrcopt.humans.ActionDistribution`."""
         return model_of_probabilities(self.mean, self.actions)
 
     # -- the population as a prior -------------------------------------------------------------------

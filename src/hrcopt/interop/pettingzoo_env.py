@@ -15,7 +15,7 @@ act.
   the node of the task in array form (:class:`~hrcopt.methods.tabular.TaskTable`: the state at
   the start of the iteration and the actions played so far in it: a Markov observation) and
   the agent's legal actions.
-* Rewards: ``reward="time"`` (default): every agent receives minus the duration of every action
+* Rewards: without ``reward`` (default): every agent receives minus the duration of every action
   played, so an episode's return is minus its time to completion (Table S1, Eq. 16). With a
   metric set (by name, C1, C2, C3 or a registered one, or a MetricSet) the acting agent receives
   its utility U of Eq. 12 for its action, given the actions before it and as if the agents after
@@ -48,7 +48,7 @@ class TaskEnv(AECEnv):
 
     metadata = {"render_modes": ["ansi", "human"], "name": "hrcopt_task_v0", "is_parallelizable": False}
 
-    def __init__(self, task: Any, humans: Mapping[str, Any] | None = None, reward: str | MetricSet = "time",
+    def __init__(self, task: Any, humans: Mapping[str, Any] | None = None, reward: str | MetricSet | None = None,
                  max_iterations: int = 1000, render_mode: str | None = None) -> None:
         super().__init__()
         if isinstance(max_iterations, bool) or not isinstance(max_iterations, int) or max_iterations < 1:
@@ -63,7 +63,7 @@ class TaskEnv(AECEnv):
                 raise InvalidGameError(f"{h!r} is not a human agent of the task; its agents are {', '.join(names)}")
         self.metrics: MetricSet | None = None
         self._robot = None
-        if not (isinstance(reward, str) and reward == "time"):
+        if reward is not None:
             self.metrics = get_metric_set(reward, task)
             if self.metrics.quantities:
                 if not self.humans:

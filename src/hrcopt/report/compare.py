@@ -34,7 +34,8 @@ from matplotlib.patches import Rectangle  # noqa: E402
 
 from hrcopt.files import atomic_write  # noqa: E402
 from hrcopt.sim.adaptive import AdaptiveResult  # noqa: E402
-from hrcopt.sim.compare import Comparison, headline  # noqa: E402
+from hrcopt.tasks.assembly import MODEL_SET, REFERENCE_SET  # noqa: E402
+from hrcopt.tasks.assembly.compare import Comparison, headline  # noqa: E402
 
 __all__ = ["comparison_frame", "adaptive_frame", "gaps_by_configuration", "headline_document", "write_compare"]
 
@@ -70,7 +71,7 @@ def headline_document(comparisons: Sequence[Comparison], adaptive: Sequence[Adap
             "human_pass_time": h.human_pass_time, "correction": h.correction, "points": h.points,
             "largest_gap_pct": h.largest_gap, "mean_gap_pct": h.mean_gap, "points_improved": h.improved_points,
             "largest_at": {"cubes": w.cubes, "ratio": w.ratio, "I1": w.i1, "I2": w.i2,
-                           "time_C3": w.time["C3"], "time_optimal": w.time["optimal"]},
+                           f"time_{MODEL_SET}": w.time[MODEL_SET], "time_optimal": w.time["optimal"]},
         })
     if adaptive:
         frame = adaptive_frame(adaptive)
@@ -155,7 +156,7 @@ def times_figure(frame: pd.DataFrame, adaptive: pd.DataFrame | None, cubes: int,
     ax = fig.add_subplot(1, 1, 1)
     x = np.arange(len(rows))
     plot_series(ax, x, [(f"{case} (exact)", rows[f"time_{case}"].to_numpy(), style)
-                        for case, style in (("C1", "o-"), ("C3", "s-"), ("optimal", "^-"))])
+                        for case, style in ((REFERENCE_SET, "o-"), (MODEL_SET, "s-"), ("optimal", "^-"))])
     if adaptive is not None and len(adaptive):
         a = adaptive[(adaptive["cubes"] == cubes) & (adaptive["ratio"] == ratio) & (adaptive["human_pass_time"] == pass_time)]
         if len(a):

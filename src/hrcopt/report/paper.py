@@ -19,7 +19,7 @@ import pandas as pd
 
 from hrcopt.report.tables import atomic_write, text_grid, write_tables
 from hrcopt.sim.result import PointResult
-from hrcopt.sim.sweep import Configuration, ProgressBar, SweepResult, paper_configurations, run_sweep
+from hrcopt.tasks.assembly.sweep import Configuration, ProgressBar, SweepResult, paper_configurations, run_sweep
 
 __all__ = ["PAPER_HEADLINES", "TABLE_S2_COLUMNS", "load_table_s2", "headline_rows", "table_s2_comparison", "reproduce"]
 

@@ -10,6 +10,7 @@ from pathlib import Path
 
 from hrcopt.files import atomic_write
 from hrcopt.study.analysis import CaseRun, PuzzleTimes, SessionComparison
+from hrcopt.tasks.assembly import PAPER_METRIC_SETS
 
 ACTION_NAMES = {"g": "good", "w": "wait", "b": "bad", "c": "correct"}
 
@@ -77,7 +78,7 @@ def _write_csv(path: Path, rows: list[dict], columns: Sequence[str]) -> Path:
 
 
 #: one colour per case; a deduced run is the same colour, hatched
-CASE_COLOURS = {"C1": "#1f77b4", "C2": "#d95f02", "C3": "#1b9e77"}
+CASE_COLOURS = dict(zip(PAPER_METRIC_SETS, ("#1f77b4", "#d95f02", "#1b9e77")))
 #: the gid of the artist that marks the figure's maximum (as in :mod:`hrcopt.report.figures`)
 MAXIMUM = "maximum"
 

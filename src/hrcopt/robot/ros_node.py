@@ -180,6 +180,7 @@ def main(argv: list[str] | None = None) -> int:
     from hrcopt.errors import UnknownNameError
     from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore, load_puzzles
     from hrcopt.tasks import task_names
+    from hrcopt.tasks.assembly import STUDY_SET
 
     rospy.init_node("hrcopt", argv=argv if argv is not None else sys.argv, disable_signals=False)
     status = rospy.Publisher("~status", String, queue_size=10, latch=True)
@@ -192,7 +193,7 @@ def main(argv: list[str] | None = None) -> int:
         if task != "assembly":
             raise HrcoptError(f"~task {task!r} has no printed board to perceive; the robot's camera sees the assembly task's puzzles")
         i1, i2 = get("~i1", None), get("~i2", None)
-        setting = RobotSetting.build(str(get("~metric_set", "C2")), _float_list(get("~human_times", [20.0, 0.0, 20.0]), "human_times"),
+        setting = RobotSetting.build(str(get("~metric_set", STUDY_SET)), _float_list(get("~human_times", [20.0, 0.0, 20.0]), "human_times"),
                                      _float_list(get("~robot_times", [60.0, 20.0, 60.0]), "robot_times"),
                                      None if i1 is None else float(i1), None if i2 is None else float(i2))
         study = Study(StudyStore(str(get("~db", "study.sqlite"))), puzzles)

@@ -367,7 +367,8 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
         i1, i2 = body.i1, body.i2
         if i1 is None and i2 is None and human_model is not None and human_model.actions == ("g", "w", "b") \
                 and get_metric_set(body.case).quantities:
-            i1, i2 = human_model.behaviour().i1, human_model.behaviour().i2
+            mean = human_model.behaviour().probabilities
+            i1, i2 = mean["g"], mean["w"]
         setting = RobotSetting.build(body.case, body.human_times, body.robot_times, i1, i2)
         settings = StudySettings(setting, body.turn_limit_s, robot_delay_s if body.robot_delay_s is None else body.robot_delay_s)
         return study.create_participant(settings, body.puzzles, body.seed)

@@ -19,6 +19,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from hrcopt.study.decisions import PAPER_STUDY_DURATIONS
 from hrcopt.study.session import TURN_LIMIT_S
+from hrcopt.tasks.assembly import MODEL_SET, STUDY_SET
 
 Seconds = Annotated[float, Field(allow_inf_nan=False)]
 Probability = Annotated[float, Field(allow_inf_nan=False, description="a probability in [0, 1]")]
@@ -42,9 +43,9 @@ JSONValue = Annotated[float | int | str | bool | list[float] | list[str] | None,
 
 class DecideIn(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=True, json_schema_extra={"examples": [
-        {"task": "assembly", "parameters": {"human_times": [20, 0, 20], "robot_times": [60, 20, 60]}, "metrics": "C2",
+        {"task": "assembly", "parameters": {"human_times": [20, 0, 20], "robot_times": [60, 20, 60]}, "metrics": STUDY_SET,
          "given": {"human": "g"}},
-        {"metrics": "C3", "given": {"human": "g"}, "humans": {"human": {"g": 0.8, "w": 0.1, "b": 0.1}}},
+        {"metrics": MODEL_SET, "given": {"human": "g"}, "humans": {"human": {"g": 0.8, "w": 0.1, "b": 0.1}}},
     ]})
     task: Name = Field("assembly", description="a registered task: assembly (Sec. 5), assembly-team, a scenario file's "
                                                "(hrcopt serve --scenario FILE) or a user's")
@@ -193,7 +194,7 @@ class TurnAnswer(BaseModel):
 # -- the experimenter -------------------------------------------------------------------------
 class ParticipantIn(BaseModel):
     model_config = STRICT
-    case: Name = Field("C2", description="the robot's metric set: C1, C2, C3 (needs i1, i2) or a registered one")
+    case: Name = Field(STUDY_SET, description="the robot's metric set: C1, C2, C3 (needs i1, i2) or a registered one")
     i1: Probability | None = None
     i2: Probability | None = None
     human_times: Durations3 = list(PAPER_STUDY_DURATIONS.human)

@@ -35,7 +35,7 @@ import numpy as np
 from hrcopt.core.task import by_agent, play_task
 from hrcopt.core.utility import MetricSet
 from hrcopt.errors import InvalidGameError
-from hrcopt.humans import HumanModel, inverse_draw
+from hrcopt.humans import inverse_draw
 from hrcopt.humans.bayesian import DirichletHuman, model_of_key, rounded_key
 from hrcopt.methods.tabular import TaskTable, tabulate
 from hrcopt.metrics import get_metric_set
@@ -43,9 +43,6 @@ from hrcopt.sim.engine import MAX_ITERATIONS, PlayedGames, UniformStream, as_gen
 from hrcopt.sim.exact import evaluate
 from hrcopt.sim.optimal import optimal_robot
 from hrcopt.tasks.decisions import FrameworkRobot
-
-PLANNERS = ("C3", "optimal")
-
 
 @dataclass(frozen=True, eq=False)
 class AdaptiveRobot:
@@ -223,12 +220,9 @@ class AdaptiveResult:
         return self.regret / self.known_exact
 
     def row(self) -> dict[str, Any]:
-        probabilities = self.model.probabilities
         out: dict[str, Any] = dict(self.labels)
-        if isinstance(self.model, HumanModel):
-            out.update({"I1": self.model.i1, "I2": self.model.i2})
-        else:
-            out.update({f"P({a})": p for a, p in probabilities.items()})
+        labels = getattr(self.model, "labels", None)
+        out.update(labels() if callable(labels) else {f"P({a})": p for a, p in self.model.probabilities.items()})
         out.update({
             "planner": self.planner, "games": self.games,
             "adaptive_mean": self.adaptive.mean, "adaptive_std": float(self.adaptive.time.std()),
@@ -246,7 +240,7 @@ def simulate_adaptive(robot: AdaptiveRobot, model: Any, games: int = 1000, seed=
     if not isinstance(robot, AdaptiveRobot):
         raise InvalidGameError(f"robot must be an AdaptiveRobot, got {type(robot).__name__}")
     if not hasattr(model, "action_probabilities"):
-        raise InvalidGameError(f"model must be a human behaviour model (HumanModel, ActionDistribution), got {type(model).__name__}")
+        raise InvalidGameError(f"model must be a human behaviour model (an ActionDistribution, say), got {type(model).__name__}")
     games = check_games(games)
     table = robot.table
     agent = robot.agent
@@ -269,6 +263,6 @@ def reference_stream(model: Any, agent: Any, games: int, seed, length: int) -> l
 
 
 __all__ = [
-    "AdaptiveGame", "AdaptiveResult", "AdaptiveRobot", "PLANNERS", "play_adaptive_game", "reference_stream",
+    "AdaptiveGame", "AdaptiveResult", "AdaptiveRobot", "play_adaptive_game", "reference_stream",
     "simulate_adaptive",
 ]

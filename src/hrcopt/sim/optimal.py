@@ -17,9 +17,9 @@ also allows a Bellman method, so here the robot may react differently in every s
   and certifies the answer by the Bellman residual (Bertsekas and Yu 2016, SSP under weak
   conditions).
 
-For the assembly task the legal actions carry the correction rule: "immediate" (the paper's
-robot corrects a human error at once: C1, C2 and C3 all answer b with c) or "deferred" (any
-time before completion), a parameter of :class:`~hrcopt.tasks.assembly.AssemblyTask`.
+A task's legal actions carry its rules (for the assembly task, the correction rule: "immediate"
+or "deferred", a parameter of its task; its optimal robot as a reaction table is
+:func:`hrcopt.tasks.assembly.optimal_assembly_policy`).
 """
 
 from __future__ import annotations
@@ -33,14 +33,11 @@ import numpy as np
 from hrcopt.core.task import Turn
 from hrcopt.core.utility import MetricSet
 from hrcopt.errors import InvalidGameError
-from hrcopt.humans import HumanModel
 from hrcopt.methods.bellman import TaskPlan, solve_task
 from hrcopt.methods.tabular import TaskTable, tabulate
 from hrcopt.metrics import get_metric_set, stage_weights
-from hrcopt.tasks.assembly import AssemblyTask, Durations
-from hrcopt.tasks.assembly.simulation import ReactionPolicy
 
-__all__ = ["HORIZONS", "TIME", "OptimalRobot", "WholeTaskTree", "objective_weights", "optimal_assembly_policy", "optimal_robot",
+__all__ = ["HORIZONS", "TIME", "OptimalRobot", "WholeTaskTree", "objective_weights", "optimal_robot",
            "whole_task_tree"]
 
 #: The default objective: the time to completion alone (Eq. 16's quantity).
@@ -122,18 +119,6 @@ def optimal_robot(task: Any, objective: MetricSet | str | Mapping[str, float] | 
 
     plan = solve_task(table, table.chance_probabilities(behaviour), table.cost(weights), tol, tie_break)
     return OptimalRobot(table, plan, weights, models)
-
-
-def optimal_assembly_policy(cubes: int, durations: Durations, model: HumanModel,
-                            objective: MetricSet | str | Mapping[str, float] | None = None,
-                            correction: str = "immediate") -> tuple[ReactionPolicy, OptimalRobot]:
-    """The optimal robot of the assembly task as a reaction table ``[placed, wrong, h]`` (for
-    the paper's study and its fast paths), with the robot itself."""
-    from hrcopt.sim.points import assembly_table
-
-    task = AssemblyTask(durations, cubes, correction)
-    best = optimal_robot(task, objective, {"human": model}, assembly_table(cubes, durations, correction))
-    return ReactionPolicy.from_slots(best.table, best.policy, "optimal"), best
 
 
 @dataclass(frozen=True, eq=False)

@@ -22,12 +22,12 @@ from hrcopt.errors import InvalidGameError
 from hrcopt.metrics import get_metric_set
 from hrcopt.study.decisions import RobotSetting
 from hrcopt.study.storage import StudyStore
-from hrcopt.tasks.assembly import PlayedIteration, replay
+from hrcopt.tasks.assembly import REFERENCE_SET, STUDY_SET, PlayedIteration, replay
 
 def deduced_case(measured: str) -> str:
     """The comparison of the paper: a session measured under C2 (or any other metric set) is
     set against the state of the art, C1; one measured under C1 against C2."""
-    return "C2" if measured == "C1" else "C1"
+    return STUDY_SET if measured == REFERENCE_SET else REFERENCE_SET
 
 
 @dataclass(frozen=True)

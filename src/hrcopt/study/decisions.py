@@ -10,9 +10,9 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 from hrcopt.errors import InvalidProbabilityError
-from hrcopt.humans import HumanModel
+from hrcopt.tasks.assembly import HumanModel
 from hrcopt.metrics import get_metric_set
-from hrcopt.tasks.assembly import AssemblyRobot, Durations, RobotDecision, parse_durations, robot
+from hrcopt.tasks.assembly import STUDY_SET, AssemblyRobot, Durations, RobotDecision, parse_durations, robot
 
 #: The real experiment's accounting (Sec. 5.3, Table 3): t_h = 20 s, t_r = 60 s, a robot wait 20 s.
 PAPER_STUDY_DURATIONS = Durations((20.0, 0.0, 20.0), (60.0, 20.0, 60.0))
@@ -23,7 +23,7 @@ class RobotSetting:
     """What the robot's decision depends on: the metric set (by its registered name: C1, C2, C3
     or a user's), the durations and, for a metric set that reads quantities (C3), the model."""
 
-    case: str = "C2"
+    case: str = STUDY_SET
     durations: Durations = PAPER_STUDY_DURATIONS
     model: HumanModel | None = None
 

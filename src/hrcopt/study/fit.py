@@ -50,7 +50,7 @@ from hrcopt.humans.fitting import (
     learning_test,
     posterior_predictive,
 )
-from hrcopt.humans.model import HUMAN_ACTIONS
+from hrcopt.tasks.assembly.rules import HUMAN_ACTIONS
 from hrcopt.humans.population import (
     ParticipantPosterior,
     PopulationModel,

@@ -35,7 +35,7 @@ from hrcopt.humans.bayesian import model_of_probabilities
 from hrcopt.humans.population import PopulationModel
 from hrcopt.metrics import get_metric_set
 from hrcopt.study.decisions import PAPER_STUDY_DURATIONS
-from hrcopt.tasks.assembly import AssemblyTask, Durations
+from hrcopt.tasks.assembly import PAPER_METRIC_SETS, REFERENCE_SET, AssemblyTask, Durations
 
 __all__ = ["LEARNERS", "Prediction", "predict"]
 
@@ -68,7 +68,7 @@ class Prediction:
         out = []
         for p in self.puzzles:
             key = p["id"]
-            base = self.time[key].get("C1")
+            base = self.time[key].get(REFERENCE_SET)
             for robot in self.robots:
                 t, e = self.time[key][robot], self.errors[key][robot]
                 row: dict[str, Any] = {"puzzle": key, "cubes": p["cubes"], "robot": robot}
@@ -128,7 +128,7 @@ def study_durations(model: PopulationModel) -> Durations:
     return Durations(tuple(h), tuple(r))
 
 
-def predict(model: PopulationModel, robots: Sequence[str] = ("C1", "C2", "C3", "optimal"), puzzles: Sequence[dict] | None = None,
+def predict(model: PopulationModel, robots: Sequence[str] = (*PAPER_METRIC_SETS, "optimal"), puzzles: Sequence[dict] | None = None,
             durations: Durations | None = None, draws: int = 200, per_draw: int = 10, seed: int = 1, level: float = 0.9,
             horizon: int = 40, correction: str = "immediate") -> Prediction:
     """The prediction of the module docstring. ``puzzles``: dicts with ``id`` and ``cubes``

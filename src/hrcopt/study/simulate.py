@@ -31,7 +31,7 @@ from hrcopt.study.fit import legal_actions
 from hrcopt.study.puzzles import Puzzle, PuzzleBoard, load_puzzles
 from hrcopt.study.session import Study, StudySettings
 from hrcopt.study.storage import StudyStore
-from hrcopt.humans.model import HUMAN_ACTIONS
+from hrcopt.tasks.assembly import HUMAN_ACTIONS, STUDY_SET, HumanModel
 
 __all__ = ["SimulatedClock", "SimulatedParticipant", "simulate_study"]
 
@@ -92,7 +92,7 @@ def _turn(study: Study, session_id: str, board: PuzzleBoard, theta: np.ndarray, 
     return study.play_turn(session_id, cube, slot).state
 
 
-def simulate_study(store: StudyStore, population: PopulationModel, participants: int, seed: int = 1, case: str = "C2",
+def simulate_study(store: StudyStore, population: PopulationModel, participants: int, seed: int = 1, case: str = STUDY_SET,
                    turn_limit_s: float = 20.0, puzzles: dict[str, Puzzle] | None = None,
                    protocol: Sequence[str] | None = None, uncertainty: bool = True) -> list[SimulatedParticipant]:
     """Add ``participants`` simulated participants drawn from ``population`` to the study of
@@ -107,7 +107,7 @@ def simulate_study(store: StudyStore, population: PopulationModel, participants:
         raise HrcoptError(f"seed must be an integer >= 0, got {seed!r}")
     if population.actions != HUMAN_ACTIONS:
         raise HrcoptError(f"the study's human plays g, w, b; the population is over {', '.join(population.actions)}")
-    setting = RobotSetting(case, PAPER_STUDY_DURATIONS, population.behaviour())
+    setting = RobotSetting(case, PAPER_STUDY_DURATIONS, HumanModel.of(population.behaviour()))
     if not setting.robot.case.quantities:
         setting = RobotSetting(case, PAPER_STUDY_DURATIONS, None)
     settings = StudySettings(setting, turn_limit_s, None)

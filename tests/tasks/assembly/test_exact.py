@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hrcopt.humans import HumanModel, paper_grid
+from hrcopt.tasks.assembly import HumanModel, paper_grid
 from hrcopt.sim.exact import evaluate
-from hrcopt.sim.points import assembly_table, case_policy
+from hrcopt.tasks.assembly.points import assembly_table, case_policy
 from hrcopt.tasks.assembly import Durations
 from hrcopt.tasks.assembly.exact import progressive_statistics
 

@@ -7,7 +7,7 @@ import pytest
 
 from hrcopt.core import DecisionFunction
 from hrcopt.errors import HrcoptError, InvalidDurationError, InvalidProbabilityError, UnknownActionError, UnknownNameError
-from hrcopt.humans import HumanModel, paper_grid
+from hrcopt.tasks.assembly import HumanModel, paper_grid
 from hrcopt.methods import ExtensiveForm, NormalForm
 from hrcopt.strategies import Dominance, Pareto, Stackelberg, SubgamePerfect, get_strategy
 from hrcopt.metrics import TimePerUnit

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hrcopt.humans import HumanModel, paper_grid
+from hrcopt.tasks.assembly import HumanModel, paper_grid
 from hrcopt.tasks.assembly import Durations
 from hrcopt.tasks.assembly.simulation import progressive_games, progressive_summary
 

@@ -11,7 +11,7 @@ import pytest
 
 from hrcopt.core import ActionProfile, UtilityFunction, by_agent, play_task, replay
 from hrcopt.errors import InvalidGameError, UnknownActionError, UnknownNameError
-from hrcopt.humans import HumanModel
+from hrcopt.tasks.assembly import HumanModel
 from hrcopt.methods.extensive import Decision
 from hrcopt.methods.tabular import tabulate
 from hrcopt.metrics import C1, C2

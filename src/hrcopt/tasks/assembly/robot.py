@@ -19,9 +19,9 @@ from hrcopt.core.memo import BoundedCache
 from hrcopt.core.task import by_agent, play_task, replay as replaying
 from hrcopt.core.utility import Iteration, MetricSet
 from hrcopt.errors import InvalidGameError, UnknownActionError
-from hrcopt.humans import HUMAN_ACTIONS, HumanModel
 from hrcopt.metrics import get_metric_set
-from hrcopt.tasks.assembly.rules import ROBOT_ACTIONS, Durations
+from hrcopt.tasks.assembly.human import HumanModel
+from hrcopt.tasks.assembly.rules import HUMAN_ACTIONS, ROBOT_ACTIONS, Durations
 from hrcopt.tasks.assembly.task import AssemblyTask, check_cubes
 from hrcopt.tasks.decisions import PAPER_DECISION, FrameworkRobot
 

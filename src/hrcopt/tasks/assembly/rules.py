@@ -17,8 +17,7 @@ from dataclasses import dataclass
 from hrcopt.core.agents import Action, check_duration
 from hrcopt.core.profiles import ActionProfile
 from hrcopt.errors import InvalidDurationError, UnknownActionError
-from hrcopt.humans import HUMAN_ACTIONS
-
+HUMAN_ACTIONS = ("g", "w", "b")
 ROBOT_ACTIONS = ("g", "w", "c")
 HUMAN_DESCRIPTIONS = {
     "g": "grasp a free cube and release it at the right place",
@@ -30,6 +29,11 @@ ROBOT_DESCRIPTIONS = {
     "w": "wait: do nothing and pass the turn",
     "c": "correct: remove the cube from the wrong place",
 }
+#: The paper's metric sets of the task (Sec. 5.2), in its order: C1, the state of the art every
+#: robot is compared with (Eq. 16, 17); C2 (Eq. 13), the robot of the user study (Sec. 5.3); C3
+#: (Eq. 14, 15), which plans on the human model.
+PAPER_METRIC_SETS = ("C1", "C2", "C3")
+REFERENCE_SET, STUDY_SET, MODEL_SET = PAPER_METRIC_SETS
 #: N_c of Eq. 15: a good action places one cube.
 UNITS = {"g": 1.0}
 

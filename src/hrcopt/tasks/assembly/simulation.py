@@ -32,8 +32,7 @@ from functools import cached_property
 import numpy as np
 
 from hrcopt.errors import InvalidGameError, UnknownActionError
-from hrcopt.humans import HUMAN_ACTIONS
-from hrcopt.tasks.assembly.rules import ROBOT_ACTIONS, Durations
+from hrcopt.tasks.assembly.rules import HUMAN_ACTIONS, ROBOT_ACTIONS, Durations
 from hrcopt.tasks.assembly.task import check_cubes
 
 __all__ = ["COMPILED_ABOVE", "ReactionPolicy", "progressive_games", "progressive_numpy", "progressive_summary"]

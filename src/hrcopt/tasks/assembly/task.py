@@ -29,7 +29,7 @@ from hrcopt.core.agents import Agent
 from hrcopt.core.memo import BoundedCache
 from hrcopt.core.utility import Iteration, MetricSet
 from hrcopt.errors import InvalidGameError, UnknownActionError, UnknownNameError
-from hrcopt.tasks.assembly.rules import AssemblyConstraint, Durations, parse_durations
+from hrcopt.tasks.assembly.rules import MODEL_SET, PAPER_METRIC_SETS, REFERENCE_SET, STUDY_SET, AssemblyConstraint, Durations, parse_durations
 
 CORRECTIONS = ("immediate", "deferred")
 
@@ -111,6 +111,11 @@ class AssemblyTask:
 
     name = "assembly"
     order = "sequential"
+    #: the paper's metric sets of the task and their roles (:data:`~hrcopt.tasks.assembly.rules.PAPER_METRIC_SETS`)
+    paper_metric_sets = PAPER_METRIC_SETS
+    reference_metric_set = REFERENCE_SET
+    study_metric_set = STUDY_SET
+    model_metric_set = MODEL_SET
 
     def __post_init__(self) -> None:
         if not isinstance(self.durations, Durations):

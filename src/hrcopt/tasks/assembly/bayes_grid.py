@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from hrcopt.errors import InvalidGameError
-from hrcopt.humans import paper_grid
+from hrcopt.tasks.assembly import paper_grid
 from hrcopt.humans.bayesian import DirichletHuman
 from hrcopt.sim.bayes_adaptive import BayesAdaptiveRobot, compare_on_population
 from hrcopt.tasks.assembly import AssemblyTask, Durations

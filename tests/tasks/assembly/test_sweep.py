@@ -10,9 +10,9 @@ import time
 import pytest
 
 from hrcopt.errors import HrcoptError
-from hrcopt.humans import HumanModel, paper_grid
+from hrcopt.tasks.assembly import HumanModel, paper_grid
 from hrcopt.report.tables import atomic_write, write_tables
-from hrcopt.sim.sweep import ClusterError, Configuration, paper_configurations, run_sweep
+from hrcopt.tasks.assembly.sweep import ClusterError, Configuration, paper_configurations, run_sweep
 from hrcopt.tasks.assembly.simulation import COMPILED_ABOVE
 
 CONFIGS = paper_configurations(ratios=(1.5, 4.0), cubes=(2, 5))
@@ -81,7 +81,7 @@ def test_cli_unreachable_scheduler_exits_2():
 
 
 def test_exact_sweep_matches_pointwise():
-    from hrcopt.sim import exact_point
+    from hrcopt.tasks.assembly import exact_point
 
     ex = run_sweep(CONFIGS, MODELS, exact=True, progress=False)
     for c in CONFIGS:
@@ -146,7 +146,7 @@ def test_user_grid_with_durations():
 
 
 def test_progress_bar_only_on_a_terminal(monkeypatch):
-    from hrcopt.sim import sweep as sweep_module
+    from hrcopt.tasks.assembly import sweep as sweep_module
 
     monkeypatch.setattr(sys.stderr, "isatty", lambda: False, raising=False)
     assert sweep_module.ProgressBar(3, None).bar is None

@@ -1,13 +1,13 @@
 """Sweeps over configurations (cubes x durations) and human models (Sec. 5.4.3).
 
 The paper's grid: ratios t_r/t_h in {1, 1.5, 2, 3, 4, 5}, puzzles of 2, 3, 4, 5 cubes, the 65
-(I1, I2) models of :func:`hrcopt.humans.paper_grid`, 10,000 paired games per point. A user
+(I1, I2) models of :func:`hrcopt.tasks.assembly.paper_grid`, 10,000 paired games per point. A user
 may give any grid.
 
 Where it runs: in this process (default; a small thread pool, the kernels release the GIL),
 on a local Dask cluster (``workers=N``) or on an existing Dask scheduler (``cluster=ADDRESS``).
 Each point is seeded from ``numpy.random.SeedSequence`` keyed by (seed, cubes, durations,
-point index) (:func:`hrcopt.sim.points.point_seed`), so the same seed gives the same numbers
+point index) (:func:`hrcopt.tasks.assembly.points.point_seed`), so the same seed gives the same numbers
 however the work is split. A progress bar (rich) is shown only when stderr is a terminal.
 """
 
@@ -20,9 +20,9 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 from hrcopt.errors import HrcoptError, InvalidDurationError, InvalidGameError
-from hrcopt.humans import HumanModel, paper_grid
+from hrcopt.tasks.assembly import HumanModel, paper_grid
 from hrcopt.sim.engine import check_games
-from hrcopt.sim.points import PAPER_CUBES, PAPER_RATIOS, exact_batch, point_seed, simulate_point
+from hrcopt.tasks.assembly.points import PAPER_CUBES, PAPER_RATIOS, exact_batch, point_seed, simulate_point
 from hrcopt.sim.result import PointResult
 from hrcopt.tasks.assembly import Durations, check_cubes
 from hrcopt.tasks.assembly.simulation import COMPILED_ABOVE

@@ -14,19 +14,22 @@ from dataclasses import dataclass
 import numpy as np
 
 from hrcopt.errors import InvalidGameError
-from hrcopt.humans import HumanModel, paper_grid
+from hrcopt.tasks.assembly import HumanModel, paper_grid
 from hrcopt.methods.tabular import TaskTable
-from hrcopt.sim.exact import evaluate_batch
-from hrcopt.sim.optimal import TIME, objective_weights, optimal_assembly_policy
-from hrcopt.sim.points import PAPER_CUBES, PAPER_RATIOS, assembly_table, case_policy, model_probabilities
+from hrcopt.sim.exact import Evaluation, evaluate_batch
+from hrcopt.sim.optimal import TIME, OptimalRobot, objective_weights
+from hrcopt.tasks.assembly.points import PAPER_CUBES, PAPER_RATIOS, assembly_table, case_policy, model_probabilities
 from hrcopt.sim.result import human_error_reduction
-from hrcopt.tasks.assembly import CORRECTIONS, Durations
+from hrcopt.tasks.assembly.optimal import optimal_assembly_policy
+from hrcopt.tasks.assembly import CORRECTIONS, MODEL_SET, PAPER_METRIC_SETS, Durations
 from hrcopt.tasks.assembly.simulation import ReactionPolicy
 
-__all__ = ["COMPARED", "Comparison", "Headline", "adaptive_grid", "compare_config", "compare_grid", "headline",
+__all__ = ["COMPARED", "PLANNERS", "Comparison", "Headline", "PointComparison", "adaptive_grid", "compare_config", "compare_grid", "compare_point", "headline",
            "human_error_reduction_vs_c1", "regret_by_length"]
 
 COMPARED = ("C1", "C2", "C3", "optimal")
+#: The planners of the adaptive robot in the paper's grid: C3 re-planned on its estimate, and the optimum.
+PLANNERS = ("C3", "optimal")
 HUMAN_ERRORS = "number_of_human_errors"
 
 
@@ -207,6 +210,41 @@ def headline(comparisons: Sequence[Comparison]) -> list[Headline]:
         worst = rows[int(np.argmax(gaps))]
         out.append(Headline(t, corr, len(rows), float(gaps.max()), float(gaps.mean()), int((gaps > 1e-9).sum()), worst))
     return out
+
+
+@dataclass(frozen=True, eq=False)
+class PointComparison:
+    """One human in one configuration, exactly: C1, C2, C3 and the optimum's expected time, std
+    and human errors (``results``, by robot), the optimal robot itself and the reaction tables."""
+
+    policies: dict[str, ReactionPolicy]
+    results: dict[str, Evaluation]
+    optimal: OptimalRobot
+
+    @property
+    def gap(self) -> float:
+        """How much slower C3 is than the optimum, in % of C3's expected time."""
+        return (self.results[MODEL_SET].mean - self.results["optimal"].mean) / self.results[MODEL_SET].mean * 100
+
+    @property
+    def model_set_reactions(self) -> dict[str, str] | None:
+        """C3's reaction table (Eq. 15's choice between C1's and C2's)."""
+        return self.policies[MODEL_SET].reactions
+
+
+def compare_point(cubes: int, durations: Durations, model: HumanModel, objective: Mapping[str, float] = TIME,
+                  correction: str = "immediate") -> PointComparison:
+    """C1, C2, C3 and the optimum (for ``objective``) against one human, exactly (the exact
+    evaluator, the expected number of human errors beside the time)."""
+    policy, best = optimal_assembly_policy(cubes, durations, model, objective, correction)
+    policies = {c: case_policy(c, cubes, durations, model) for c in PAPER_METRIC_SETS}
+    policies["optimal"] = policy
+    table = assembly_table(cubes, durations, correction)
+    p = model_probabilities(table, [model])
+    names = list(policies)
+    results = dict(zip(names, evaluate_batch(table, np.repeat(p, len(names), axis=0),
+                                             np.stack([policies[k].slots(table) for k in names]), (HUMAN_ERRORS,))))
+    return PointComparison(policies, results, best)
 
 
 def _assembly_adaptive(cubes: int, durations: Durations, planner: str, prior, resolution: float, correction: str):  # noqa: ANN001, ANN202

@@ -17,7 +17,7 @@ import numpy as np
 
 from hrcopt.core.utility import MetricSet
 from hrcopt.errors import InvalidGameError
-from hrcopt.humans import HumanModel, paper_grid
+from hrcopt.tasks.assembly import HumanModel, paper_grid
 from hrcopt.methods.tabular import TaskTable, tabulate
 from hrcopt.metrics import get_metric_set
 from hrcopt.sim.engine import as_generator, check_games, paired_games
@@ -43,7 +43,7 @@ def _check(cubes: object, durations: object, model: object) -> tuple[int, Durati
     if not isinstance(durations, Durations):
         raise InvalidGameError(f"durations must be a hrcopt.tasks.assembly.Durations, got {type(durations).__name__}")
     if not isinstance(model, HumanModel):
-        raise InvalidGameError(f"model must be a hrcopt.humans.HumanModel, got {type(model).__name__}")
+        raise InvalidGameError(f"model must be a hrcopt.tasks.assembly.HumanModel, got {type(model).__name__}")
     return cubes, durations, model
 
 

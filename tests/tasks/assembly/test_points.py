@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 
 from hrcopt.errors import HrcoptError, InvalidGameError
-from hrcopt.humans import HumanModel
+from hrcopt.tasks.assembly import HumanModel
 from hrcopt.core import by_agent, play_task, replay
-from hrcopt.sim import ReactionPolicy, case_policy, exact_point, exact_time
+from hrcopt.tasks.assembly import ReactionPolicy, case_policy, exact_point, exact_time
 from hrcopt.sim.engine import paired_games, reference_games
-from hrcopt.sim.points import assembly_table, exact_error_ratio_std, point_seed, simulate_config, simulate_point
+from hrcopt.tasks.assembly.points import assembly_table, exact_error_ratio_std, point_seed, simulate_config, simulate_point
 from hrcopt.tasks.assembly import AssemblyTask, Durations, robot
 from hrcopt.tasks.assembly.simulation import progressive_games
 

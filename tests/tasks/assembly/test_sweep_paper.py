@@ -18,11 +18,11 @@ import math
 
 import pytest
 
-from hrcopt.humans import HumanModel
+from hrcopt.tasks.assembly import HumanModel
 from hrcopt.report.paper import TABLE_S2_COLUMNS, load_table_s2
-from hrcopt.sim import exact_point
-from hrcopt.sim.points import exact_error_ratio_std
-from hrcopt.sim.sweep import paper_configurations, run_sweep
+from hrcopt.tasks.assembly import exact_point
+from hrcopt.tasks.assembly.points import exact_error_ratio_std
+from hrcopt.tasks.assembly.sweep import paper_configurations, run_sweep
 from hrcopt.tasks.assembly import Durations
 
 Z = 4.0
