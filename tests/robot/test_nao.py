@@ -6,17 +6,19 @@ does the same from the command line."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 qi = pytest.importorskip("qi", reason="the Nao backend needs qi (NAOqi's Python bindings): pip install -e '.[robot]'")
 
-from hrcopt.robot.camera import Noise  # noqa: E402
-from hrcopt.robot.loop import RobotLoop, run_session, scripted_session  # noqa: E402
+from hrcopt.robot.synthetic import Noise  # noqa: E402
+from hrcopt.robot.loop import RobotLoop, scripted_session  # noqa: E402
 from hrcopt.robot.nao import (FRAME_ROBOT, BoardInRobot, NaoCamera, NaoError, NaoRobot, connect, parse_address,  # noqa: E402
                               parse_board_in_robot)
 from hrcopt.robot.perception import Perceiver, PuzzleState  # noqa: E402
+from hrcopt.robot.sources import BoardCamera  # noqa: E402
 from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore  # noqa: E402
 from tests.conftest import run_cli  # noqa: E402
 
@@ -101,9 +103,9 @@ def test_the_loop_speaks_and_points_through_naoqi(nao, layouts):
     study = Study(StudyStore(":memory:"), PUZZLES)
     sid = study.create_participant(StudySettings(RobotSetting.build("C1"), robot_delay_s=0.0), ["puzzle-2"])["sessions"][0]["id"]
     camera = NaoCamera(session)
-    loop = RobotLoop(study, sid, Perceiver(layouts["puzzle-2"]), NaoRobot(session, board))
-    decisions = run_session(loop, camera, lambda limit: True, turn_limit_s=20, pause=lambda s: None)
-    camera.close()
+    source = BoardCamera(camera, Perceiver(layouts["puzzle-2"]), lambda limit: True, pause=lambda s: None)
+    decisions = RobotLoop(study, sid, source, NaoRobot(session, board)).run()
+    source.close()
     session.close()
     assert [(d.human_action, d.robot_action) for d in decisions] == [("b", "c"), ("g", "g")]
     assert study.state(sid)["task_time_s"] == 160  # Table 3, C1
@@ -121,6 +123,23 @@ def test_the_loop_speaks_and_points_through_naoqi(nao, layouts):
     assert math.dist(blue[:2], board.to_robot(145, 70, 0)[:2]) > 0.08
     assert services["ALVideoDevice"].subscribed[0] == ("hrcopt", 0, 2, 13, 5)
     assert services["ALVideoDevice"].subscribed[-1] == ("unsubscribe", "hrcopt_0")
+
+
+def test_a_task_without_a_camera_speaks_through_naoqi_and_points_at_nothing(nao, tmp_path):
+    """The handover line from JSON lines, with a Nao as the cobot's voice: the same backend says
+    each answer in the words of the action's description; with no board there is nothing to
+    point at."""
+    url, services = nao
+    lines = tmp_path / "worker.jsonl"
+    lines.write_text('{"action": "fasten"}\n{"action": "drop"}\n{"action": "fasten"}\n{"timed_out": true}\n')
+    handover = Path(__file__).resolve().parents[2] / "docs" / "examples" / "handover.toml"
+    result = run_cli("robot", "run", "--robot", url, "--scenario", str(handover), "--source", f"json:{lines}",
+                     "--db", str(tmp_path / "study.sqlite"))
+    assert result.returncode == 0, result.stderr
+    assert "Task complete in 4 turns, task time 70 s." in result.stdout
+    assert services["ALTextToSpeech"].said == ["I wait.", "I realign the dropped part.", "I wait.", "I fasten the next part.",
+                                               "The task is complete."]
+    assert services["ALTracker"].calls == [] and services["ALVideoDevice"].subscribed == []
 
 
 @pytest.mark.slow
