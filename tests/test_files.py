@@ -1,4 +1,5 @@
-"""hrcopt.files: a user's text file read with one clear error for each way it can fail."""
+"""hrcopt.files: a user's text file read with one clear error for each way it can fail; results
+written atomically, created with the user's umask."""
 
 from __future__ import annotations
 
@@ -35,3 +36,32 @@ def test_atomic_write_leaves_the_old_file_when_writing_fails(tmp_path):
     with pytest.raises(RuntimeError):
         atomic_write(target, fail)
     assert target.read_text() == "first" and os.listdir(tmp_path) == ["out.txt"]
+
+
+@pytest.mark.parametrize("umask, mode", [(0o022, 0o644), (0o077, 0o600), (0o002, 0o664)])
+def test_atomic_write_creates_the_file_with_the_users_umask(tmp_path, umask, mode):
+    """As open() creates a file: mode 0666 less the umask, whether the writer opens the path or
+    replaces it (a library that writes a new file over it), and over an old file of another mode."""
+    old = os.umask(umask)
+    try:
+        target = atomic_write(tmp_path / "out.txt", lambda p: p.write_text("first"))
+        assert os.stat(target).st_mode & 0o777 == mode
+        os.chmod(target, 0o400)
+        atomic_write(target, lambda p: (p.unlink(), p.write_text("second")))
+        assert os.stat(target).st_mode & 0o777 == mode and target.read_text() == "second"
+    finally:
+        os.umask(old)
+    assert os.listdir(tmp_path) == ["out.txt"]
+
+
+def test_a_command_writes_its_output_file_with_the_users_umask(tmp_path):
+    """A command's output (hrcopt export-efg --output) under umask 022: readable by the group
+    and others (0644), not 0600."""
+    import subprocess
+    import sys
+
+    out = tmp_path / "c2.efg"
+    result = subprocess.run([sys.executable, "-m", "hrcopt.cli.main", "export-efg", "assembly_c2", "--output", str(out)],
+                            capture_output=True, text=True, timeout=120, preexec_fn=lambda: os.umask(0o022))
+    assert result.returncode == 0, result.stderr
+    assert os.stat(out).st_mode & 0o777 == 0o644 and out.read_text().startswith("EFG 2 R")

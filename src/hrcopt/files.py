@@ -6,7 +6,7 @@ error for each way it can fail."""
 from __future__ import annotations
 
 import os
-import tempfile
+import secrets
 from collections.abc import Callable
 from pathlib import Path
 
@@ -14,11 +14,12 @@ __all__ = ["atomic_write", "read_text"]
 
 
 def atomic_write(path: str | Path, write: Callable[[Path], object]) -> Path:
-    """Call ``write(tmp)`` on a temporary path in ``path``'s folder, then rename it to ``path``."""
+    """Call ``write(tmp)`` on a temporary path in ``path``'s folder, then rename it to ``path``.
+    The file is created as ``open()`` creates one, mode 0666 less the user's umask (0644 under
+    umask 022), so that whoever may read the user's other files may read it."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
+    tmp = _new_file(path)
     try:
         write(Path(tmp))
         os.replace(tmp, path)
@@ -29,6 +30,19 @@ def atomic_write(path: str | Path, write: Callable[[Path], object]) -> Path:
             pass
         raise
     return path
+
+
+def _new_file(path: Path) -> Path:
+    """A new empty file beside ``path``, ``.<name>.<random>.tmp``, created with mode 0666 less
+    the umask (``tempfile.mkstemp`` would make it 0600 whatever the umask)."""
+    for _ in range(100):
+        tmp = path.with_name(f".{path.name}.{secrets.token_hex(6)}.tmp")
+        try:
+            os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
+        except FileExistsError:
+            continue
+        return tmp
+    raise FileExistsError(f"{path.parent}: cannot create a temporary file beside {path.name}: every name tried exists")
 
 
 def read_text(path: str | Path, error: type[Exception], missing: str, formats: str) -> str:
