@@ -11,13 +11,13 @@ import pytest
 from hrcopt import decision_function
 from hrcopt.core import memo
 from hrcopt.core.memo import BoundedCache, Held, Immutable, Singleton, clear_caches, is_value, snapshot, value_key
-from hrcopt.humans import ActionDistribution, HumanModel
+from hrcopt.humans import ActionDistribution
 from hrcopt.metrics import C2, C3
-from hrcopt.sim.points import assembly_table, case_policy
+from hrcopt.tasks.assembly.points import assembly_table, case_policy
 from hrcopt.study.colours import relative_luminance
 from hrcopt.study.decisions import decide as study_decide
 from hrcopt.tasks import get_task
-from hrcopt.tasks.assembly import Durations
+from hrcopt.tasks.assembly import Durations, HumanModel
 from hrcopt.tasks.decisions import decide
 
 
