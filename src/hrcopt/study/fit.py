@@ -325,8 +325,8 @@ def turns_from_csv(path: str | Path, actions: Sequence[str] | None = None, human
                           cell(row, "kind", line) or "study", int(k if k is not None else order[session]), action, legal,
                           duration, timed_out, limit, grace))
     warnings = () if "legal" in column else (
-        f"{source} has no column 'legal': every turn is taken to allow every action ({', '.join(actions)}), so turns on "
-        "which one was impossible (on the puzzle's last empty slot, an error) are counted as free choices",)
+        f"{source} has no column 'legal': every turn is taken to allow every action ({', '.join(actions)}), and one on "
+        "which an action was impossible (an error on the puzzle's last empty slot) is counted as a free choice",)
     return TurnData(actions, tuple(turns), {"kind": "csv", "path": source}, {}, human, None, warnings)
 
 
