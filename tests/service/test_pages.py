@@ -4,7 +4,9 @@ whole puzzle with the keyboard alone (access code, cubes, slots, the robot's ans
 history), with legible labels on every cube and a visible focus; a turn left to the clock is a
 pass and a reload keeps the turn's deadline; a server that goes away shows "connection lost,
 retrying" and the turn is recorded once it is back; the experimenter page asks for a token,
-clears it from the address bar, creates participants and pages its lists."""
+clears it from the address bar, creates participants and pages its lists; a scenario task
+served with --scenario is played on the participant page, recorded, exported, fitted,
+predicted and reported, and the experimenter page creates its participants."""
 
 from __future__ import annotations
 
@@ -330,3 +332,32 @@ def test_a_participant_plays_a_scenario_task_recorded_exported_fitted_predicted_
     totals = dict(zip(sessions[0].split(","), sessions[1].split(",")))
     assert (totals["human_actions"], totals["measured_total_s"], totals["deduced_case"], totals["deduced_total_s"]) == \
         ("drop fasten wait fasten", "70.0", "C1", "85.0")
+
+
+@pytest.mark.slow
+def test_the_experimenter_page_creates_a_participant_of_a_served_task(task_server, browser):
+    base, _ = task_server
+    page = browser.new_page()
+    page.goto(f"{base}/experimenter#token={TOKEN}")
+    expect()(page.locator("#auth-state")).to_have_text("token accepted")
+    expect()(page.locator("#task option")).to_have_count(2)  # the puzzles, the task of --scenario
+    page.select_option("#task", "handover")
+    assert page.locator("#case option").all_inner_texts() == ["plain", "fast", "shared", "C1", "C2", "C3"]
+    assert page.input_value("#case") == "fast"  # the file's metric set
+    expect()(page.locator("#puzzle-fields")).to_be_hidden()
+    page.fill("#task-sessions", "2")
+    page.click("#create")
+    expect()(page.locator("#created")).to_contain_text("(handover, handover)")
+    p = httpx.get(f"{base}/v1/admin/participants", headers=ADMIN).json()[-1]
+    assert [(s["task"], s["case"], s["status"]) for s in p["sessions"]] == [("handover", "fast", "pending")] * 2
+    key, sid = p["access_key"], p["sessions"][0]["id"]
+    participant = {"X-Participant-Key": key}
+    assert httpx.post(f"{base}/v1/sessions/{sid}/start", headers=participant).status_code == 200
+    for k in (1, 2, 3):  # under fast the cobot waits while the worker fastens
+        assert httpx.post(f"{base}/v1/sessions/{sid}/turns", json={"turn": k, "action": "fasten"}, headers=participant).status_code == 200
+    page.click("#refresh")
+    expect()(page.locator("#report tr")).to_have_count(1)  # Table 3 of the finished task session
+    assert page.locator("#report tr td").all_inner_texts()[1:] == ["handover", "fasten fasten fasten", "fast: 30 s", "C1: 45 s"]
+    page.select_option("#task", "")
+    assert page.locator("#case option").all_inner_texts() == ["C2", "C1", "C3"]
+    expect()(page.locator("#puzzle-fields")).to_be_visible()

@@ -36,9 +36,9 @@ from fastapi.security import APIKeyHeader, HTTPAuthorizationCredentials, HTTPBea
 from fastapi.staticfiles import StaticFiles
 from pydantic_core import to_json
 
-from hrcopt.errors import HrcoptError
+from hrcopt.errors import HrcoptError, InvalidGameError
 from hrcopt.humans import ActionDistribution
-from hrcopt.metrics import get_metric_set
+from hrcopt.metrics import get_metric_set, metric_set_names
 from hrcopt.service.asgi import MAX_BODY_BYTES, BodyLimit, DecisionCache, SecurityHeaders
 from hrcopt.service.models import (
     DecideIn,
@@ -206,10 +206,14 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
 
     #: the metric set of a task's participants when the experimenter names none: its file's
     default_metrics = {}
+    #: the tasks served to participants (the experimenter page offers them beside the puzzles)
+    served_tasks = []
     for path in scenarios:
         scenario = load_scenario(path)
         if scenario.multi_turn:
             default_metrics[scenario.name] = scenario.metrics
+            served_tasks.append({"task": scenario.name, "description": scenario.description, "metrics": scenario.metrics,
+                                 "metric_sets": list(metric_set_names(scenario))})
     if token is not None and len(token) < MIN_TOKEN_LENGTH:
         raise HrcoptError(f"the experimenter token must have at least {MIN_TOKEN_LENGTH} characters, got {len(token)}; "
                           "leave it out to get a random one")
@@ -359,6 +363,11 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
     @app.get("/v1/admin/puzzles", tags=["experimenter"], dependencies=admin, responses=_errors(401))
     def puzzles_list() -> list[dict]:
         return [p.as_dict() for p in study.puzzles.values()]
+
+    @app.get("/v1/admin/tasks", tags=["experimenter"], dependencies=admin, responses=_errors(401),
+             summary="The scenario tasks served (hrcopt serve --scenario): name, description, default and known metric sets")
+    def tasks_list() -> list[dict]:
+        return served_tasks
 
     @app.post("/v1/admin/participants", tags=["experimenter"], dependencies=admin, status_code=201,
               responses=_errors(*BODY, 401, 503),

@@ -1,12 +1,13 @@
-// The experimenter page: create participants, assign the protocol and the robot's case,
-// follow the sessions (paged), download the data. Every call carries the experimenter token;
+// The experimenter page: create participants, assign the protocol (the puzzles, or sessions
+// of a task the server serves) and the robot's case, follow the sessions (paged), download the data. Every call carries the experimenter token;
 // without one the page asks for it. A token in the link (#token=...) is kept for this tab and
 // taken out of the address bar at once.
 "use strict";
 const $ = (id) => document.getElementById(id);
 const PARTICIPANTS_PER_PAGE = 10;
 const REPORT_ROWS_PER_PAGE = 20;
-const view = { page: 0, total: 0, reportPage: 0, report: [] };
+const view = { page: 0, total: 0, reportPage: 0, report: [], tasks: null };
+const PUZZLE_CASES = ["C2", "C1", "C3"];
 
 const fromHash = new URLSearchParams(location.hash.slice(1)).get("token");
 if (fromHash) history.replaceState(null, "", location.pathname + location.search);
@@ -84,12 +85,35 @@ async function refresh() {
     $("auth").classList.add("hidden"); $("work").classList.remove("hidden");
     $("error").textContent = "";
     renderSessions(people);
+    if (view.tasks === null) { view.tasks = (await api("GET", "/v1/admin/tasks")).doc; renderTasks(); }
     view.report = (await api("GET", "/v1/admin/report")).doc.sessions;
     renderReport();
   } catch (e) {
     if (e.status === 401) { sessionStorage.removeItem("hrcopt-token"); askForToken(e.message); }
     else $("error").textContent = e.message;  // e.g. the database is locked, read-only or damaged
   }
+}
+
+function options(select, names, chosen) {
+  select.replaceChildren();
+  for (const n of names) {
+    const o = document.createElement("option"); o.value = n; o.textContent = n; o.selected = n === chosen; select.appendChild(o);
+  }
+}
+
+function renderTasks() {
+  for (const t of view.tasks) {
+    const o = document.createElement("option"); o.value = t.task; o.textContent = `task ${t.task}`; $("task").appendChild(o);
+  }
+}
+
+// A task's participant: its metric sets (the file's default first chosen), a number of sessions,
+// no puzzle protocol and no puzzle durations (the task's own).
+function onTask() {
+  const task = view.tasks.find((t) => t.task === $("task").value);
+  options($("case"), task ? task.metric_sets : PUZZLE_CASES, task ? task.metrics : "C2");
+  $("puzzle-fields").classList.toggle("hidden", !!task); $("sessions-field").classList.toggle("hidden", !task);
+  $("model").classList.toggle("hidden", !!task || $("case").value !== "C3");
 }
 
 async function download(name) {
@@ -99,7 +123,8 @@ async function download(name) {
   const a = document.createElement("a"); a.href = URL.createObjectURL(await res.blob()); a.download = name; a.click();
 }
 
-$("case").onchange = () => $("model").classList.toggle("hidden", $("case").value !== "C3");
+$("case").onchange = () => $("model").classList.toggle("hidden", !!$("task").value || $("case").value !== "C3");
+$("task").onchange = onTask;
 $("protocol").onchange = () => $("puzzles").classList.toggle("hidden", $("protocol").value !== "custom");
 $("token-form").addEventListener("submit", (e) => { e.preventDefault(); token = $("token").value.trim(); view.page = 0; refresh(); });
 $("refresh").onclick = refresh;
@@ -110,12 +135,16 @@ $("report-next").onclick = () => { view.reportPage += 1; renderReport(); };
 $("create-form").addEventListener("submit", async (e) => {
   e.preventDefault();
   $("error").textContent = "";
-  const body = { case: $("case").value, human_times: times($("human").value), robot_times: times($("robot").value),
-    turn_limit_s: Number($("limit").value) };
+  const body = { case: $("case").value, turn_limit_s: Number($("limit").value) };
   if ($("delay").value.trim()) body.robot_delay_s = Number($("delay").value);
-  if ($("seed").value.trim()) body.seed = Number($("seed").value);
-  if (body.case === "C3") { body.i1 = Number($("i1").value); body.i2 = Number($("i2").value); }
-  if ($("protocol").value === "custom") body.puzzles = $("puzzles").value.split(",").map((s) => s.trim()).filter(Boolean);
+  if ($("task").value) {  // the task's robot models its human by the task's behaviour
+    body.task = $("task").value; body.sessions = Number($("task-sessions").value);
+  } else {
+    body.human_times = times($("human").value); body.robot_times = times($("robot").value);
+    if ($("seed").value.trim()) body.seed = Number($("seed").value);
+    if (body.case === "C3") { body.i1 = Number($("i1").value); body.i2 = Number($("i2").value); }
+    if ($("protocol").value === "custom") body.puzzles = $("puzzles").value.split(",").map((s) => s.trim()).filter(Boolean);
+  }
   try {
     const { doc: p } = await api("POST", "/v1/admin/participants", body);
     const out = $("created");
