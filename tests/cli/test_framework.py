@@ -1,5 +1,6 @@
-"""``hrcopt decide``, ``tree`` and ``replay`` on the paper's numbers (Figure 4, Table 3), and their
-bad input: one line on stderr, exit 2."""
+"""``hrcopt decide``, ``tree`` and ``replay`` on the paper's numbers (Figure 4, Table 3), ``decide
+--scenario`` in every state of the handover line, and their bad input: one line on stderr,
+exit 2."""
 
 from __future__ import annotations
 

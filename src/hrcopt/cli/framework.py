@@ -1,6 +1,7 @@
 """``hrcopt decide``, ``hrcopt tree`` and ``hrcopt replay``: the decision framework applied to
-the assembly task (Sec. 5.1-5.3, Figure 4, Table 3); ``hrcopt tree`` also draws a scenario
-file's trees (one iteration, or the whole task over D iterations)."""
+the assembly task (Sec. 5.1-5.3, Figure 4, Table 3); ``hrcopt decide --scenario`` also decides
+in a state of a scenario file's task (the document of ``POST /v1/decide``), and ``hrcopt
+tree`` draws a scenario file's trees (one iteration, or the whole task over D iterations)."""
 
 from __future__ import annotations
 
