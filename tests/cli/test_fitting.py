@@ -121,17 +121,15 @@ def test_serve_takes_the_model_for_c3(fitted):
 
 
 def test_a_scenario_file_names_the_model(fitted, capsys):
-    text = (SCENARIO_DIR / "assembly_c3.toml").read_text()
-    start = text.index("[behaviour.human]")
-    end = text.index("\n\n", start)
+    over = f'extends = "{SCENARIO_DIR / "assembly_c3.toml"}"\n\n[behaviour]\nhuman = '  # the shipped C3, its human fitted
     scenario = fitted / "c3_fitted.toml"
-    scenario.write_text(text[:start] + '[behaviour]\nhuman = "fit/model.json"' + text[end:])
+    scenario.write_text(over + '"fit/model.json"\n')
     loaded = load_scenario(scenario)
     mean = json.loads((fitted / "fit" / "model.json").read_text())["population"]["mean"]
     assert loaded.behaviour["human"] == pytest.approx(mean)
     code, out, err = run(capsys, "run", str(scenario))
     assert code == 0, err
-    scenario.write_text(text[:start] + '[behaviour]\nhuman = "missing.json"' + text[end:])
+    scenario.write_text(over + '"missing.json"\n')
     code, out, err = run(capsys, "run", str(scenario))
     assert code == 2 and "behaviour.human" in err and "missing.json" in err
 
