@@ -240,7 +240,7 @@ def test_lines_that_run_out_or_are_not_json_objects_stop_the_loop_and_the_sessio
         _play_lines(WORKER[:2])
     with pytest.raises(RobotLoopError, match=r"worker.jsonl line 2: expected a JSON object, got 'fasten'"):
         _play_lines([WORKER[0], "fasten"])
-    with pytest.raises(RobotLoopError, match=r"line 1: unknown key 'cubes'; expected action, state, cube, slot, timed_out"):
+    with pytest.raises(RobotLoopError, match=r"line 1: unknown key 'cubes'; expected action, state, cube, slot, duration_s, timed_out"):
         _play_lines(['{"cubes": 1}'])
     with pytest.raises(RobotLoopError, match=r"line 1: a turn of task 'handover' gives the human's action or the state after it, "
                                              r"got action, state"):

@@ -56,4 +56,141 @@ def test_a_file_that_cannot_be_read_is_one_error(tmp_path):
     source = JsonSource.open(str(tmp_path / "w.jsonl"))
     assert source.name == str(tmp_path / "w.jsonl")
     source.close()
-    assert source.stream.closed
+    assert source.lines.closed
+
+
+# -- JSON lines and typed lines over a study session of the handover line -------------------------------
+def _session(turn_limit_s=20.0):
+    from hrcopt.study import Study, StudySettings, StudyStore
+    from hrcopt.study.plays import TaskSetting
+
+    from .conftest import PUZZLES
+
+    study = Study(StudyStore(":memory:"), PUZZLES)
+    setting = TaskSetting(load_scenario(HANDOVER).name, "fast")
+    return study, study.create_participant(StudySettings(setting, turn_limit_s, 0.0), sessions=1)["sessions"][0]["id"]
+
+
+def _run(study, sid, source):
+    import io
+
+    from hrcopt.robot.loop import ConsoleRobot, RobotLoop
+
+    said = io.StringIO()
+    return RobotLoop(study, sid, source, ConsoleRobot(said)).run(), said.getvalue()
+
+
+def test_every_kind_of_line_gives_its_move_and_the_durations_given_are_recorded():
+    """An action by name, the state after it, a turn left to the clock: each one turn. A line's
+    duration_s is the human's recorded duration; over the 20 s turn limit it is a turn left to
+    the clock (the task's timeout action, wait, lasting the limit); without it the study's clock
+    measures the turn (reading a line takes well under a second)."""
+    import io
+
+    study, sid = _session()
+    lines = ['{"action": "drop", "duration_s": 25}', "", '{"action": "drop"}',
+             '{"state": {"done": 2, "tool_ready": false, "misaligned": false}, "duration_s": 8.5}', '{"timed_out": true}']
+    decisions, _ = _run(study, sid, JsonSource(io.StringIO("\n".join(lines)), "worker.jsonl"))
+    turns = study.store.turns(sid)
+    assert [(t["human_action"], bool(t["timed_out"])) for t in turns] == [("wait", True), ("drop", False), ("fasten", False),
+                                                                          ("wait", True)]
+    assert [t["human_duration_s"] for t in (turns[0], turns[2], turns[3])] == [20.0, 8.5, 20.0]
+    assert turns[1]["human_duration_s"] < 1
+    # Eq. 13: the cobot (25 s) fastens when the worker waits, fixes a drop, yields to a fastening worker (10 s)
+    assert [d.robot_action for d in decisions] == ["help", "fix", "wait", "help"]
+    assert study.state(sid)["status"] == "finished"
+
+
+@pytest.mark.parametrize("line, message", [
+    ("fasten", r"worker.jsonl line 3: expected a JSON object, got 'fasten' \(Expecting value\)"),
+    ('["fasten"]', "worker.jsonl line 3: expected a JSON object, got list"),
+    ('{"action": "fasten", "duration_s": -1}', r"worker.jsonl line 3: duration_s must be in \[0, 3600\] s, got -1"),
+    ('{"action": "fasten", "duration_s": "8"}', 'worker.jsonl line 3: duration_s must be a number of seconds, got "8"'),
+    ('{"action": "fasten", "duration_s": true}', "worker.jsonl line 3: duration_s must be a number of seconds, got true"),
+    ('{"timed_out": true, "duration_s": 3}', "worker.jsonl line 3: a turn left to the clock gives nothing else, got duration_s"),
+    ('{"timed_out": "yes"}', 'worker.jsonl line 3: timed_out must be true or false, got "yes"'),
+    ('{"cube": "red", "slot": "A"}', "worker.jsonl line 3: a turn of task 'handover' gives the human's action or the state"),
+])
+def test_a_malformed_line_stops_the_loop_naming_it_and_nothing_recorded_is_lost(line, message):
+    """The two turns before the bad line stay recorded, the session stays open, and the lines
+    after it resume it to the same end as lines without the bad one."""
+    import io
+
+    from hrcopt.robot.loop import RobotLoopError
+
+    good = ['{"action": "fasten"}', '{"action": "drop"}', '{"action": "fasten"}', '{"timed_out": true}']
+    study, sid = _session()
+    with pytest.raises(RobotLoopError, match=message):
+        _run(study, sid, JsonSource(io.StringIO("\n".join(good[:2] + [line] + good[2:])), "worker.jsonl"))
+    assert study.state(sid)["status"] == "active"
+    assert [t["human_action"] for t in study.store.turns(sid)] == ["fasten", "drop"]
+    _run(study, sid, JsonSource(io.StringIO("\n".join(good[2:])), "worker.jsonl"))
+    straight, straight_sid = _session()
+    _run(straight, straight_sid, JsonSource(io.StringIO("\n".join(good)), "worker.jsonl"))
+    columns = ("human_action", "robot_action", "iteration_time_s", "state_after")
+    assert [tuple(t[c] for c in columns) for t in study.store.turns(sid)] == \
+           [tuple(t[c] for c in columns) for t in straight.store.turns(straight_sid)]
+    assert study.state(sid)["status"] == "finished" and study.state(sid)["task_time_s"] == 70
+
+
+def test_a_live_source_says_a_bad_line_and_reads_the_next():
+    import io
+
+    refused = []
+    study, sid = _session()
+    lines = ['{"action": "fasten"}', "{fasten", '{"action": "drop"}', '{"action": "fasten"}', '{"timed_out": true}']
+    _run(study, sid, JsonSource(io.StringIO("\n".join(lines)), "/hrcopt/human", refused=refused.append))
+    assert refused == ["/hrcopt/human line 2: expected a JSON object, got '{fasten' (Expecting property name enclosed in double "
+                       "quotes); not recorded"]
+    assert len(study.store.turns(sid)) == 4 and study.state(sid)["status"] == "finished"
+
+
+def test_the_left_over_lines_of_a_finished_session_are_counted():
+    import io
+
+    study, sid = _session()
+    source = JsonSource(io.StringIO('{"action": "wait"}\n{"action": "fasten"}\n{"action": "fasten"}\n\n{"action": "drop"}\n'
+                                    '{"action": "fasten"}\n'), "worker.jsonl")
+    decisions, _ = _run(study, sid, source)
+    assert [d.robot_action for d in decisions] == ["help", "wait", None]  # 1 + 1 + 1 parts: done after line 3
+    assert source.unread() == 2
+
+
+def test_the_experimenter_types_each_turn_asked_with_the_possible_actions():
+    """Typed words: an action's name, ``timeout``; a line it cannot use is said on the prompt and
+    asked again, nothing recorded for it."""
+    import io
+
+    from hrcopt.robot.sources import TypedSource
+
+    prompt = io.StringIO()
+    study, sid = _session()
+    typed = io.StringIO("fasten\n\nfasten twice over\ndrop\nfix\nfasten\ntimeout\n")
+    decisions, said = _run(study, sid, TypedSource(typed, prompt))
+    assert [(t["human_action"], bool(t["timed_out"])) for t in study.store.turns(sid)] == [
+        ("fasten", False), ("drop", False), ("fasten", False), ("wait", True)]
+    assert [d.robot_action for d in decisions] == ["wait", "fix", "wait", "help"]
+    asked = prompt.getvalue().splitlines()
+    assert asked[0] == "turn 1, worker's action (fasten, wait, drop or timeout) within 20 s:"
+    assert asked[3] == ("typed line 3: expected an action's name, a cube and a slot, pass or timeout, got 'fasten twice over'; "
+                        "not recorded")
+    assert "robot says: That is not a legal move now: 'fix'; possible: fasten, wait, drop." in said
+
+
+def test_typed_moves_on_the_puzzle_give_table_3_under_c2():
+    import io
+
+    from hrcopt.robot.loop import ConsoleRobot, RobotLoop
+    from hrcopt.robot.sources import TypedSource
+    from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore
+
+    from .conftest import PUZZLES
+
+    study = Study(StudyStore(":memory:"), PUZZLES)
+    sid = study.create_participant(StudySettings(RobotSetting.build("C2"), robot_delay_s=0.0), ["puzzle-2"])["sessions"][0]["id"]
+    prompt = io.StringIO()
+    decisions = RobotLoop(study, sid, TypedSource(io.StringIO("orange B\norange A\nblue B\n"), prompt),
+                          ConsoleRobot(io.StringIO())).run()
+    assert [(d.human_action, d.robot_action) for d in decisions] == [("b", "c"), ("g", "w"), ("g", None)]
+    assert study.state(sid)["task_time_s"] == 140
+    assert prompt.getvalue().splitlines()[0] == "turn 1, the human's move (CUBE SLOT, pass or timeout) within 20 s:"

@@ -48,12 +48,14 @@ class PointTarget:
 class Move:
     """What the human did in a turn, as the study records it: the puzzle's ``cube`` and ``slot``
     (neither: a pass), or a task's ``action``; ``timed_out``: the turn was left to the clock
-    (the study records the pass, or the task's timeout action)."""
+    (the study records the pass, or the task's timeout action); ``duration_s``: how long the
+    human's turn took, when the source measured it (None: the study's clock measures it)."""
 
     cube: str | None = None
     slot: str | None = None
     action: str | None = None
     timed_out: bool = False
+    duration_s: float | None = None
 
 
 @dataclass(frozen=True)
@@ -190,7 +192,8 @@ class RobotLoop:
     def play_move(self, move: Move) -> Decision:
         """Record the human's ``move`` with the robot's decision (the study's turn), and carry
         the decision out."""
-        result = self.study.play_turn(self.session_id, move.cube, move.slot, action=move.action, timeout=move.timed_out)
+        result = self.study.play_turn(self.session_id, move.cube, move.slot, action=move.action, timeout=move.timed_out,
+                                      duration_s=move.duration_s)
         turn, session = result.turn, result.state
         complete = session["status"] == "finished"
         play = self.play

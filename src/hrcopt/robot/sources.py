@@ -4,10 +4,11 @@ supports:
 * :class:`BoardCamera`: the puzzle's board through a camera (Supplementary Sec. 2, Fig. S1):
   the ArUco perceiver gives the board, the puzzle's move rules the human's action (Eq. 10);
   the robot points at what it names and looks until its instruction is carried out;
-* :class:`JsonSource`: JSON lines (a file, or typed on stdin) for a task without a camera:
+* :class:`JsonSource`: JSON lines (a file, a pipe, a ROS topic) for a task without a camera:
   each line gives the human's action by name, or the task's state as seen after it (units done
   and flags, the task's JSON form, :func:`hrcopt.core.task.write_state`), from which the
-  action is found by the task's own dynamics (:func:`actions_giving`).
+  action is found by the task's own dynamics (:func:`actions_giving`);
+* :class:`TypedSource`: the human's action typed by the experimenter, turn by turn.
 
 A move a source cannot use (not a move of the game, a state no action gives) is said by the
 robot and not recorded; the source then waits for the next.
@@ -18,15 +19,17 @@ from __future__ import annotations
 import json
 import sys
 import time
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import Any, TextIO
 
 from hrcopt.core.task import write_state
+from hrcopt.errors import InvalidDurationError
 from hrcopt.robot.camera import Camera
 from hrcopt.robot.loop import Decision, Move, PointTarget, RobotLoop, RobotLoopError
 from hrcopt.robot.perception import Perceiver, PuzzleState, identify_action
 from hrcopt.study.plays import PuzzlePlay
+from hrcopt.study.session import given_seconds
 from hrcopt.tasks.assembly.moves import HumanAction, InvalidMoveError
 
 #: how often the robot says its instruction again before it gives up on a session
@@ -34,7 +37,7 @@ MAX_REMINDERS = 3
 #: captures of one moment before the robot says it cannot see the board
 MAX_RETAKES = 5
 #: the keys of a JSON line
-LINE_KEYS = ("action", "state", "cube", "slot", "timed_out")
+LINE_KEYS = ("action", "state", "cube", "slot", "duration_s", "timed_out")
 
 
 def _placed(board: Any) -> str:
@@ -168,24 +171,29 @@ def actions_giving(task: Any, state: Any, agent: int, seen: Mapping[str, Any]) -
 
 
 class JsonSource:
-    """What the human did, as JSON lines (``--source json:FILE``; ``json:-`` reads stdin, typed
-    at a terminal): each line one object, one human turn:
+    """What the human did, as JSON lines (``--source json:FILE``; ``json:-`` reads them from
+    stdin, piped from another program): each line one object, one human turn:
 
     * ``{"action": "fasten"}``: the human's action by name (a task);
     * ``{"state": {"done": 1, "tool_ready": false, "misaligned": false}}``: the task's state as
       seen after the human's action; the action is the one whose effect it is
       (:func:`actions_giving`);
     * ``{"cube": "orange", "slot": "B"}``, ``{}`` (a pass): a move on the puzzle;
+    * ``"duration_s": 8.5`` beside any of them: how long the human's turn took, as the log
+      measured it (without it, the study's clock measures the turn: reading a file takes no
+      time); over the turn limit it is a turn left to the clock;
     * ``"timed_out": true`` alone: the turn was left to the clock.
 
-    Blank lines are skipped. A line that is not such an object stops the loop (the session
-    stays open); an action that is not legal now, or a state that no action gives, is said by
-    the robot and not recorded."""
+    Blank lines are skipped. A line that is not such an object stops the loop with an error
+    naming the line (the turns recorded before it stay, the session stays open and resumes with
+    the lines that follow); a live source (``refused`` given: typed lines, a ROS topic) says
+    what is wrong through ``refused`` and reads the next line instead. An action that is not
+    legal now, or a state that no action gives, is said by the robot and not recorded."""
 
-    def __init__(self, stream: TextIO, name: str) -> None:
-        self.stream, self.name = stream, name
+    def __init__(self, lines: Iterable[str], name: str, refused: Callable[[str], None] | None = None) -> None:
+        self.lines, self.name, self.refused = lines, name, refused
         self.line = 0
-        self._lines: Iterator[str] = iter(stream)
+        self._lines: Iterator[str] = iter(lines)
 
     @classmethod
     def open(cls, where: str) -> JsonSource:
@@ -204,65 +212,76 @@ class JsonSource:
     def begin(self, loop: RobotLoop) -> None:
         pass
 
-    def _document(self) -> dict | None:
-        """The next line's object (None at the end of the input)."""
-        for raw in self._lines:
-            self.line += 1
-            text = raw.strip()
-            if not text:
-                continue
-            try:
-                doc = json.loads(text)
-            except json.JSONDecodeError as exc:
-                raise RobotLoopError(f"{self.name} line {self.line}: expected a JSON object, got {text[:60]!r} ({exc.msg})") from None
-            if not isinstance(doc, dict):
-                raise RobotLoopError(f"{self.name} line {self.line}: expected a JSON object, got {type(doc).__name__}")
-            unknown = [k for k in doc if k not in LINE_KEYS]
-            if unknown:
-                raise RobotLoopError(f"{self.name} line {self.line}: unknown key {unknown[0]!r}; expected {', '.join(LINE_KEYS)}")
-            return doc
-        return None
+    def ask(self, loop: RobotLoop) -> None:
+        """Before each line is read (a typed source asks for it)."""
 
-    def _move(self, loop: RobotLoop, doc: dict) -> Move | str:
-        """The move a line gives, or what the robot says when it gives none."""
-        where = f"{self.name} line {self.line}"
+    def parse(self, text: str) -> Any:
+        """The object a line gives."""
+        try:
+            return json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise RobotLoopError(f"expected a JSON object, got {text[:60]!r} ({exc.msg})") from None
+
+    def _text(self, loop: RobotLoop) -> str | None:
+        """The next line that is not blank (None at the end of the input)."""
+        while True:
+            self.ask(loop)
+            raw = next(self._lines, None)
+            if raw is None:
+                return None
+            self.line += 1
+            if raw.strip():
+                return raw.strip()
+
+    def _move(self, loop: RobotLoop, doc: Any) -> Move | str:
+        """The move a line's object gives, or what the robot says when it gives none."""
+        if not isinstance(doc, dict):
+            raise RobotLoopError(f"expected a JSON object, got {type(doc).__name__}")
+        unknown = [k for k in doc if k not in LINE_KEYS]
+        if unknown:
+            raise RobotLoopError(f"unknown key {unknown[0]!r}; expected {', '.join(LINE_KEYS)}")
         timed_out = doc.get("timed_out", False)
         if not isinstance(timed_out, bool):
-            raise RobotLoopError(f"{where}: timed_out must be true or false, got {json.dumps(timed_out)}")
-        given = [k for k in ("action", "state", "cube", "slot") if doc.get(k) is not None]
+            raise RobotLoopError(f"timed_out must be true or false, got {json.dumps(timed_out)}")
+        given = [k for k in ("action", "state", "cube", "slot", "duration_s") if doc.get(k) is not None]
         if timed_out:
             if given:
-                raise RobotLoopError(f"{where}: a turn left to the clock gives nothing else, got {', '.join(given)}")
+                raise RobotLoopError(f"a turn left to the clock gives nothing else, got {', '.join(given)}")
             return Move(timed_out=True)
+        duration = doc.get("duration_s")
+        if duration is not None and (isinstance(duration, bool) or not isinstance(duration, int | float)):
+            raise RobotLoopError(f"duration_s must be a number of seconds, got {json.dumps(duration)}")
+        try:
+            duration = given_seconds(duration, "duration_s")
+        except InvalidDurationError as exc:
+            raise RobotLoopError(str(exc)) from None
+        given = [k for k in given if k != "duration_s"]
         play = loop.play
         if isinstance(play, PuzzlePlay):
             if "action" in given or "state" in given:
-                raise RobotLoopError(f"{where}: a move on the puzzle is a cube and a slot (neither: a pass), got {', '.join(given)}")
+                raise RobotLoopError(f"a move on the puzzle is a cube and a slot (neither: a pass), got {', '.join(given)}")
             cube, slot = doc.get("cube"), doc.get("slot")
             try:
                 loop.position.classify(cube, slot)
             except InvalidMoveError as exc:
                 return f"That is not a legal move: {exc}."
-            return Move(cube, slot)
+            return Move(cube, slot, duration_s=duration)
         if "cube" in given or "slot" in given or len(given) != 1:
-            raise RobotLoopError(f"{where}: a turn of task {play.name!r} gives the human's action or the state after it, "
+            raise RobotLoopError(f"a turn of task {play.name!r} gives the human's action or the state after it, "
                                  f"got {', '.join(given) or 'neither'}")
         state = loop.position
         legal = play.human_legal(state)
         if "action" in given:
             action = doc["action"]
             if action in legal:
-                return Move(action=action)
+                return Move(action=action, duration_s=duration)
             return f"That is not a legal move now: {action!r}; possible: {', '.join(legal)}."
         seen = doc["state"]
         if not isinstance(seen, dict):
-            raise RobotLoopError(f"{where}: state must be a JSON object of the task's units and flags, got {json.dumps(seen)}")
-        try:
-            found, gives = actions_giving(play.task, state, 0, seen)
-        except RobotLoopError as exc:
-            raise RobotLoopError(f"{where}: {exc}") from None
+            raise RobotLoopError(f"state must be a JSON object of the task's units and flags, got {json.dumps(seen)}")
+        found, gives = actions_giving(play.task, state, 0, seen)
         if len(found) == 1:
-            return Move(action=found[0])
+            return Move(action=found[0], duration_s=duration)
         if found:
             return f"I cannot tell which you did: {' or '.join(found)} all give this state. Please say which."
         options = "; ".join(f"{a} gives {json.dumps(d)}" for a, d in gives.items())
@@ -270,14 +289,25 @@ class JsonSource:
 
     def next_move(self, loop: RobotLoop) -> Move:
         while True:
-            doc = self._document()
-            if doc is None:
+            text = self._text(loop)
+            if text is None:
                 raise RobotLoopError(f"{self.name} ended after line {self.line}; session {loop.session_id} stays open "
                                      "(resume it with --session)")
-            move = self._move(loop, doc)
+            try:
+                move = self._move(loop, self.parse(text))
+            except RobotLoopError as exc:
+                error = RobotLoopError(f"{self.name} line {self.line}: {exc}")
+                if self.refused is None:
+                    raise error from None
+                self.refused(f"{error}; not recorded")
+                continue
             if isinstance(move, Move):
                 return move
             loop.robot.say(move)
+
+    def unread(self) -> int:
+        """The lines left after the session's end that are not blank (read to the end)."""
+        return sum(1 for raw in self._lines if raw.strip())
 
     def targets(self, turn: dict) -> tuple[PointTarget, ...]:
         return ()
@@ -286,5 +316,44 @@ class JsonSource:
         pass
 
     def close(self) -> None:
-        if self.stream is not sys.stdin:
-            self.stream.close()
+        close = getattr(self.lines, "close", None)
+        if self.lines is not sys.stdin and close is not None:
+            close()
+
+
+#: what the experimenter types for a turn left to the clock, and for a pass on the puzzle
+TYPED_TIMEOUT, TYPED_PASS = "timeout", "pass"
+
+
+class TypedSource(JsonSource):
+    """The human's action typed by the experimenter at the end of each turn (``--source typed``):
+    the task's action by name (``fasten``), on the puzzle the cube and the slot (``orange B``) or
+    ``pass``; ``timeout`` for a turn left to the clock. Each turn is asked for on ``prompt`` with
+    the human's possible actions; the study's clock measures the turn (typed after the turn
+    limit, it is a turn left to the clock). A line it cannot use is said on ``prompt`` and asked
+    again: nothing is recorded for it."""
+
+    def __init__(self, lines: Iterable[str] | None = None, prompt: TextIO | None = None) -> None:
+        self.prompt = prompt if prompt is not None else sys.stderr
+        super().__init__(sys.stdin if lines is None else lines, "typed",
+                         refused=lambda text: print(text, file=self.prompt, flush=True))
+
+    def ask(self, loop: RobotLoop) -> None:
+        play, k = loop.play, len(loop.study.store.turns(loop.session_id)) + 1
+        if isinstance(play, PuzzlePlay):
+            what = f"the human's move (CUBE SLOT, {TYPED_PASS} or {TYPED_TIMEOUT})"
+        else:
+            what = f"{play.human.name}'s action ({', '.join(play.human_legal(loop.position))} or {TYPED_TIMEOUT})"
+        print(f"turn {k}, {what} within {loop.turn_limit_s:g} s:", file=self.prompt, flush=True)
+
+    def parse(self, text: str) -> dict:
+        words = text.split()
+        if words == [TYPED_TIMEOUT]:
+            return {"timed_out": True}
+        if words == [TYPED_PASS]:
+            return {}
+        if len(words) == 2:
+            return {"cube": words[0], "slot": words[1]}
+        if len(words) == 1:
+            return {"action": words[0]}
+        raise RobotLoopError(f"expected an action's name, a cube and a slot, {TYPED_PASS} or {TYPED_TIMEOUT}, got {text[:60]!r}")

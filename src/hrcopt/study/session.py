@@ -311,7 +311,8 @@ class Study:
                 "finished_at": row["finished_at"], "resumes": row["resumes"]}
 
     def play_turn(self, session_id: str, cube: str | None = None, slot: str | None = None, *, timeout: bool = False,
-                  client_duration_s: float | None = None, expected_turn: int | None = None, action: str | None = None) -> TurnResult:
+                  client_duration_s: float | None = None, expected_turn: int | None = None, action: str | None = None,
+                  duration_s: float | None = None) -> TurnResult:
         """One iteration (Sec. 5.1.2): the human's move, the robot's decision and answer, both
         recorded in one committed row before the answer is returned. The move is a ``cube`` and
         a ``slot`` (neither: a pass) on the puzzle, the human's ``action`` in a task.
@@ -320,14 +321,11 @@ class Study:
         is recorded as a pass ``w`` (a task's timeout action) lasting the turn limit. ``expected_turn`` (the iteration
         the page believes it plays) makes a retried request harmless: the same move for a turn
         already recorded gets the recorded answer again (``replayed``), another move or a turn
-        that does not follow is refused, and nothing changes."""
-        if client_duration_s is not None:
-            try:
-                client_duration_s = float(client_duration_s)
-            except (TypeError, ValueError):
-                raise InvalidDurationError(f"client_duration_s must be a number of seconds, got {client_duration_s!r}") from None
-            if not 0 <= client_duration_s <= 3600:
-                raise InvalidDurationError(f"client_duration_s must be in [0, 3600] s, got {client_duration_s!r}")
+        that does not follow is refused, and nothing changes. ``duration_s``: how long the
+        human's turn took as the move's source measured it (a robot loop replaying a log), in
+        place of the study's clock; over the turn limit it is a turn left to the clock."""
+        client_duration_s = given_seconds(client_duration_s, "client_duration_s")
+        duration_s = given_seconds(duration_s, "duration_s")
         with self.store.transaction() as db:
             found = db.execute("SELECT * FROM sessions WHERE id = ?", (session_id,)).fetchone()
             if found is None:
@@ -348,18 +346,19 @@ class Study:
             elif expected_turn is not None and expected_turn != k:
                 raise SessionStateError(f"turn {expected_turn} does not follow: session {session_id} is at turn {k}")
             else:
-                self._record_turn(db, row, k, {"cube": cube, "slot": slot, "action": action}, timeout, client_duration_s)
+                self._record_turn(db, row, k, {"cube": cube, "slot": slot, "action": action}, timeout, client_duration_s,
+                                  duration_s)
         state = self.state(session_id)
         return TurnResult(state["turns"][k - 1], state, replayed=replayed)
 
     def _record_turn(self, db, row: dict, k: int, move: dict, timeout: bool,  # noqa: ANN001
-                     client_duration_s: float | None) -> None:
+                     client_duration_s: float | None, duration_s: float | None) -> None:
         session_id = row["id"]
         play = self.play_of(row)
         position = play.position(row)
         now = self.clock()
         started = row["human_turn_started_at"] if row["human_turn_started_at"] is not None else now
-        elapsed = max(0.0, now - started)
+        elapsed = max(0.0, now - started) if duration_s is None else duration_s
         limit = row["turn_limit_s"]
         timed_out = bool(timeout) or elapsed > limit + CLOCK_GRACE_S
         played = play.play(position, move, timed_out)
@@ -384,6 +383,19 @@ class Study:
         db.execute("UPDATE sessions SET board = ?, state = ?, status = ?, finished_at = ?, human_turn_started_at = ? WHERE id = ?",
                    (dumps(after["board"]), dumps(after["state"]), "finished" if finished else "active",
                     committed if finished else None, None if finished else committed + delay, session_id))
+
+
+def given_seconds(value: object, name: str) -> float | None:
+    """A duration a request gives (None: not given), a number of seconds in [0, 3600]."""
+    if value is None:
+        return None
+    try:
+        seconds = float(value)
+    except (TypeError, ValueError):
+        raise InvalidDurationError(f"{name} must be a number of seconds, got {value!r}") from None
+    if not 0 <= seconds <= 3600:
+        raise InvalidDurationError(f"{name} must be in [0, 3600] s, got {value!r}")
+    return seconds
 
 
 def _same_move(recorded: Mapping, cube: str | None, slot: str | None, timeout: bool, action: str | None = None) -> bool:
