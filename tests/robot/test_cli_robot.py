@@ -4,12 +4,15 @@ gives Table 3's 140 s under C2 (160 s under C1), and the study's export and repo
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 from pathlib import Path
 
 import pytest
 
 from hrcopt.cli.main import run_app
+from hrcopt.study import StudyStore
 from tests.conftest import run_cli
 
 
@@ -131,7 +134,7 @@ def test_a_json_session_that_stops_resumes_with_session(capsys, tmp_path):
 
 
 @pytest.mark.parametrize("args, message", [
-    (["--source", "xml:lines"], "--source must be json:FILE or json:- (stdin), got 'xml:lines'"),
+    (["--source", "xml:lines"], "--source must be json:FILE, json:- (stdin) or typed, got 'xml:lines'"),
     (["--camera", "images:x", "--source", "json:-"], "give either --camera (the puzzle's board) or --source json:FILE"),
     ([], "give --camera (the puzzle's board) or --source json:FILE"),
     (["--scenario", str(HANDOVER), "--camera", "images:x"], "--scenario plays a task without a camera"),
@@ -142,3 +145,51 @@ def test_a_json_session_that_stops_resumes_with_session(capsys, tmp_path):
 def test_bad_task_loop_options_are_one_line_exit_2(capsys, tmp_path, args, message):
     code, out, err = run(capsys, "robot", "run", "--db", str(tmp_path / "study.sqlite"), *args)
     assert code == 2 and err.count("\n") == 1 and message in err, err
+
+
+def test_the_experimenter_types_the_workers_actions(capsys, monkeypatch, tmp_path):
+    monkeypatch.setattr("sys.stdin", io.StringIO("fasten\ndrop\nfasten twice\nfasten\ntimeout\n"))
+    db = tmp_path / "study.sqlite"
+    code, out, err = run(capsys, "robot", "run", "--scenario", str(HANDOVER), "--source", "typed", "--db", str(db))
+    assert code == 0, err
+    assert "turn 2: worker drop -> cobot fix; iteration 25 s, task 35 s" in out
+    assert "Task complete in 4 turns, task time 70 s." in out
+    assert err.splitlines()[:2] == ["turn 1, worker's action (fasten, wait, drop or timeout) within 20 s:",
+                                    "turn 2, worker's action (fasten, wait, drop or timeout) within 20 s:"]
+    assert "typed line 3: expected an action's name, a cube and a slot, pass or timeout, got 'fasten twice'; not recorded" in err
+
+
+@pytest.mark.slow
+def test_robot_sessions_from_json_lines_are_fitted_and_predicted(capsys, tmp_path):
+    """Two workers' lines with the durations their log measured: a malformed line stops the
+    first session naming it, its turns kept; resumed, both sessions are fitted (the durations
+    are the lines' own, not the time it took to read them) and the model predicts the line."""
+    db = tmp_path / "study.sqlite"
+    first, second = tmp_path / "w1.jsonl", tmp_path / "w2.jsonl"
+    first.write_text('{"action": "fasten", "duration_s": 8}\n{"action": "drop", "duration_s": 11}\n{"action": fasten}\n')
+    code, out, err = run(capsys, "robot", "run", "--scenario", str(HANDOVER), "--source", f"json:{first}", "--db", str(db))
+    assert code == 2 and err.count("\n") == 1
+    assert f"{first} line 3: expected a JSON object, got '{{\"action\": fasten}}'" in err
+    (session,) = StudyStore(str(db)).query("SELECT id FROM sessions")
+    assert [t["human_action"] for t in StudyStore(str(db)).turns(session["id"])] == ["fasten", "drop"]
+    first.write_text('{"action": "fasten", "duration_s": 10}\n{"action": "wait", "duration_s": 4}\n')
+    code, out, err = run(capsys, "robot", "run", "--scenario", str(HANDOVER), "--source", f"json:{first}", "--db", str(db),
+                         "--session", session["id"])
+    assert code == 0 and "Task complete in 4 turns, task time 70 s." in out, err
+    second.write_text('{"action": "wait", "duration_s": 3}\n{"action": "fasten", "duration_s": 12.5}\n'
+                      '{"action": "fasten", "duration_s": 9}\n{"action": "drop"}\n')
+    code, out, err = run(capsys, "robot", "run", "--scenario", str(HANDOVER), "--source", f"json:{second}", "--db", str(db))
+    assert code == 0 and "Task complete in 3 turns, task time 45 s." in out
+    assert err == f"{second}: the session is finished; 1 line after line 3 not played\n"
+    code, out, err = run(capsys, "study", "fit", "--db", str(db), "--out", str(tmp_path / "fit"), "--no-figures",
+                         "--bootstrap", "20", "--json")
+    assert code == 0, err
+    fit = json.loads(out)
+    assert fit["source"]["participants"] == 2 and fit["source"]["sessions"] == 2 and fit["source"]["turns"] == 7
+    fasten = next(r for r in csv.DictReader((tmp_path / "fit" / "durations.csv").open()) if r["action"] == "fasten")
+    assert fasten["n"] == "4" and 8 <= float(fasten["median_s"]) <= 12.5  # the lines' 8, 10, 12.5 and 9 s
+    code, out, err = run(capsys, "study", "predict", "--model", str(tmp_path / "fit" / "model.json"), "--scenario", str(HANDOVER),
+                         "--metrics", "fast,plain", "--draws", "20", "--json")
+    assert code == 0, err
+    rows = json.loads(out)["rows"]
+    assert [(r["puzzle"], r["robot"]) for r in rows] == [("handover", "fast"), ("handover", "plain")]

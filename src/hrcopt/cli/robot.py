@@ -188,9 +188,10 @@ def robot_run(
     camera: str | None = typer.Option(None, "--camera", help="The puzzle's board through a camera: images:DIR (one image per "
                                                              "capture, name order), opencv:DEVICE, ros:TOPIC, or nao (the Nao's "
                                                              "top camera)."),
-    source: str | None = typer.Option(None, "--source", help="What the human did, as JSON lines: json:FILE, or json:- (stdin, "
-                                                             "typed): {\"action\": NAME}, {\"state\": {...}} (a task), "
-                                                             "{\"cube\": C, \"slot\": S} (the puzzle), {\"timed_out\": true}."),
+    source: str | None = typer.Option(None, "--source", help="What the human did: json:FILE or json:- (stdin) of JSON lines "
+                                                             "({\"action\": NAME}, {\"state\": {...}} (a task), {\"cube\": C, "
+                                                             "\"slot\": S} (the puzzle), {\"timed_out\": true}; \"duration_s\": "
+                                                             "S), or typed (the experimenter types each turn's action)."),
     scenario: Path | None = typer.Option(None, "--scenario", help="A scenario file with a [task] table: the session plays its task "
                                                                   "(with --source)."),
     metrics: str | None = typer.Option(None, "--metrics", help="The robot's metric set for --scenario (default: the file's)."),
@@ -222,12 +223,13 @@ def robot_run(
     from hrcopt.study.plays import PuzzlePlay, TaskSetting
 
     if (camera is None) == (source is None):
-        raise HrcoptError("give either --camera (the puzzle's board) or --source json:FILE (what the human did), not both"
-                          if camera is not None else "give --camera (the puzzle's board) or --source json:FILE (what the human did)")
-    if source is not None and not source.startswith("json:"):
-        raise HrcoptError(f"--source must be json:FILE or json:- (stdin), got {source!r}")
+        raise HrcoptError("give either --camera (the puzzle's board) or --source json:FILE or typed (what the human did), not both"
+                          if camera is not None else "give --camera (the puzzle's board) or --source json:FILE or typed (what the "
+                                                     "human did)")
+    if source is not None and not (source.startswith("json:") and len(source) > 5) and source != "typed":
+        raise HrcoptError(f"--source must be json:FILE, json:- (stdin) or typed, got {source!r}")
     if scenario is not None and source is None:
-        raise HrcoptError("--scenario plays a task without a camera: give what the human did with --source json:FILE")
+        raise HrcoptError("--scenario plays a task without a camera: give what the human did with --source json:FILE or typed")
     if metrics is not None and scenario is None:
         raise HrcoptError("--metrics chooses the metric set of a --scenario's task; the puzzle's robot takes --case")
     if turn_end not in ("auto", "enter", "limit", "now"):
@@ -253,7 +255,11 @@ def robot_run(
         agent = NaoRobot(nao_session, parse_board_in_robot(board_in_robot))
     else:
         raise HrcoptError(f"--robot must be console or nao://HOST:PORT, got {robot!r}")
-    if source is not None:
+    if source == "typed":
+        from hrcopt.robot.sources import TypedSource
+
+        seen = TypedSource()
+    elif source is not None:
         from hrcopt.robot.sources import JsonSource
 
         seen = JsonSource.open(source[len("json:"):])
@@ -277,7 +283,8 @@ def robot_run(
 
         waits = {"now": lambda _limit: True, "enter": _wait_for_enter, "limit": lambda limit: time.sleep(limit) or False}
         if not isinstance(study.play_of(row), PuzzlePlay):
-            raise HrcoptError(f"session {session} plays task {row['task']!r}, which has no board for a camera: give --source json:FILE")
+            raise HrcoptError(f"session {session} plays task {row['task']!r}, which has no board for a camera: give --source "
+                              "json:FILE or typed")
         layout = BoardLayout.from_puzzle(study.puzzle_of(row))
         seen = BoardCamera(images, Perceiver(layout, _calibration(calibration)), waits[turn_end],
                            pause=(lambda _s: None) if offline else time.sleep)
@@ -304,6 +311,9 @@ def robot_run(
                        f"iteration {decision.iteration_time_s:g} s, task {decision.task_time_s:g} s")
 
         loop.run(on_decision=show)
+        if source is not None and source not in ("typed", "json:-") and (left := seen.unread()):
+            typer.echo(f"{seen.name}: the session is finished; {left} line{'s' if left > 1 else ''} after line {seen.line} "
+                       "not played", err=True)
     finally:
         seen.close()
         agent.close()
