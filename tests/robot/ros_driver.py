@@ -138,5 +138,87 @@ def main() -> int:
             core.kill()
 
 
+#: the node's turn limit when it plays a task: a turn without a line waits that long
+TASK_TURN_LIMIT_S = 3.0
+
+
+def task_main() -> int:
+    """``task SCENARIO DB LINE...``: the node plays the scenario's task; each human turn (its
+    ~status ``human_turn K``) gets the next line on /hrcopt/human (``-``: none, the turn is left
+    to the clock of the node's turn limit)."""
+    scenario, db, lines = sys.argv[2], sys.argv[3], sys.argv[4:]
+    port = free_port()
+    env = dict(os.environ, ROS_MASTER_URI=f"http://127.0.0.1:{port}", ROS_IP="127.0.0.1", ROS_HOME=str(Path(db).parent / "ros"))
+    os.environ.update(env)
+    core = subprocess.Popen(["roscore", "-p", str(port)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    node = None
+    try:
+        from hrcopt.robot.ros_node import import_rospy
+
+        rospy = import_rospy()
+        import rosgraph
+        from std_msgs.msg import String
+
+        deadline = time.time() + 30
+        while not _online(rosgraph):
+            if time.time() > deadline:
+                raise RuntimeError("roscore did not start")
+            time.sleep(0.2)
+        rospy.init_node("driver", disable_signals=True)
+        human = rospy.Publisher("/hrcopt/human", String, queue_size=10)
+        received = {"decision": [], "status": [], "say": [], "turns": []}
+        changed = threading.Condition()
+
+        def keep(kind):
+            def callback(msg):
+                with changed:
+                    received[kind].append(msg.data)
+                    changed.notify_all()
+            return callback
+
+        for kind in received:  # listening before the node starts: its first turn is not missed
+            rospy.Subscriber(f"/hrcopt/{kind}", String, keep(kind), queue_size=50)
+        node = subprocess.Popen([sys.executable, "-m", "hrcopt.robot.ros_node", f"_scenario:={scenario}", f"_db:={db}",
+                                 f"_turn_limit:={TASK_TURN_LIMIT_S}"], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                text=True, start_new_session=True)
+        sent = 0
+        with changed:
+            for line in lines:  # each line (or "-") answers one wait of the node: the (sent + 1)-th human_turn
+                if not changed.wait_for(lambda: sum(s.startswith("human_turn") for s in received["status"]) > sent
+                                        or "complete" in received["status"], 60):
+                    raise RuntimeError(f"timed out waiting for a human turn; got {received}")
+                if "complete" in received["status"]:
+                    break
+                if line != "-":
+                    while human.get_num_connections() == 0:
+                        changed.wait(0.05)
+                    human.publish(String(data=line))
+                sent += 1
+            if not changed.wait_for(lambda: "complete" in received["status"] or any(s.startswith("error") for s in received["status"]),
+                                    60):
+                raise RuntimeError(f"timed out waiting for the end; got {received}")
+        node.wait(timeout=30)
+        out, err = node.communicate()
+        print(json.dumps({"received": received, "sent": sent, "node_rc": node.returncode, "node_err": err[-2000:]}))
+        return 0
+    finally:
+        if node is not None and node.poll() is None:
+            node.terminate()
+            node.wait(timeout=10)
+        core.terminate()
+        try:
+            core.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            core.kill()
+
+
+def _online(rosgraph) -> bool:
+    try:
+        return rosgraph.Master("/driver").is_online()
+    except Exception:  # noqa: BLE001 - not up yet
+        return False
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(task_main() if sys.argv[1] == "task" else main())

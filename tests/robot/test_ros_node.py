@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import shlex
 import shutil
 import subprocess
 import sys
@@ -71,6 +72,39 @@ def test_the_node_decides_every_turn_of_a_puzzle_with_an_error_it_corrects(tmp_p
     (session,) = store.query("SELECT * FROM sessions")
     assert session["status"] == "finished" and session["case_name"] == "C2"
     assert [t["robot_action"] for t in store.turns(session["id"])] == ["c", "w", "c", "g", None]
+
+
+@needs_ros
+@pytest.mark.slow
+def test_the_node_plays_a_scenario_task_from_lines_on_human(tmp_path):
+    """The shipped handover line on ROS: the worker's actions as JSON lines on ~human; a line
+    that is not JSON is refused and not recorded, a turn without a line is left to the clock
+    (the worker waits), and the cobot's answers are Eq. 13's (it yields to the faster worker,
+    fixes a drop, fastens when the worker waits)."""
+    db = tmp_path / "study.sqlite"
+    lines = ['{"action": "fasten"}', "{fasten", '{"action": "drop"}', "-", '{"state": {"done": 3, "tool_ready": false, '
+             '"misaligned": false}}']
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT / "src"), str(ROOT), os.environ.get("PYTHONPATH", "")]))
+    command = " ".join(["ip link set lo up && exec", sys.executable, "-m tests.robot.ros_driver task",
+                        str(ROOT / "docs" / "examples" / "handover.toml"), str(db), *(shlex.quote(line) for line in lines)])
+    result = subprocess.run(["unshare", "--net", "sh", "-c", command], capture_output=True, text=True, timeout=240, cwd=ROOT, env=env)
+    assert result.returncode == 0, result.stderr[-3000:]
+    out = json.loads(result.stdout.splitlines()[-1])
+    assert out["node_rc"] == 0, out["node_err"]
+    decisions = [json.loads(d) for d in out["received"]["decision"]]
+    assert [(d["human_action"], d["robot_action"], d["timed_out"]) for d in decisions] == [
+        ("fasten", "wait", False), ("drop", "fix", False), ("wait", "help", True), ("fasten", None, False)]
+    assert [d["task_time_s"] for d in decisions] == [10, 35, 60, 70] and decisions[-1]["complete"]
+    assert decisions[1]["says"] == "I realign the dropped part." and all(d["point_at"] == [] for d in decisions)
+    refused = [s for s in out["received"]["status"] if s.startswith("refused")]
+    assert refused == ["refused: /hrcopt/human line 2: expected a JSON object, got '{fasten' (Expecting property name enclosed in "
+                       "double quotes); not recorded"]
+    # ~say is not latched: its first sentence may go before the driver's subscription connects
+    assert out["received"]["say"][-3:] == ["I realign the dropped part.", "I fasten the next part.", "The task is complete."]
+    store = StudyStore(str(db))
+    (session,) = store.query("SELECT * FROM sessions")
+    assert (session["task"], session["case_name"], session["status"]) == ("handover", "fast", "finished")
+    assert [t["human_action"] for t in store.turns(session["id"])] == ["fasten", "drop", "wait", "fasten"]
 
 
 class Msg:

@@ -1,18 +1,25 @@
 """``hrcopt-ros``: the robot's side of the real experiment as a ROS 1 node (Fig. S1: "Implementation
 of the conducted experiments using ROS").
 
-The node subscribes to a ``sensor_msgs/Image`` camera topic; when the human's turn ends (a
-``std_msgs/Empty`` on ``~turn_end``, or the study's 20 s turn limit) it perceives the board,
-identifies the human's action, decides with the case's metric set (d_{M,S}, Eq. 6 and 12, through
-the study's own turn, so that every turn is recorded in the study database), and publishes:
+On the puzzle, the node subscribes to a ``sensor_msgs/Image`` camera topic; when the human's turn
+ends (a ``std_msgs/Empty`` on ``~turn_end``, or the study's 20 s turn limit) it perceives the
+board, identifies the human's action, decides with the case's metric set (d_{M,S}, Eq. 6 and 12,
+through the study's own turn, so that every turn is recorded in the study database). A scenario's
+task (``~scenario``: a file with a ``[task]`` table) has no board to perceive: the human's action
+comes as one JSON line a message on ``~human`` (``std_msgs/String``, the lines of
+:class:`hrcopt.robot.sources.JsonSource`: ``{"action": "fasten"}``, ``{"state": {...}}``); no line
+within the turn limit is a turn left to the clock, and a line it cannot use is refused
+(``~status``) and not recorded. Either way the node publishes:
 
 * ``~decision`` (``std_msgs/String``, JSON): the robot's action, the cube and slot to point at
   and where they are on the board (mm), the sentence to say, the accounted times;
 * ``~say`` (``std_msgs/String``): every sentence the robot says (speech node, Nao's TTS...);
 * ``~turns`` (``std_msgs/String``, JSON): the log of every recorded turn, as stored;
-* ``~status`` (``std_msgs/String``): ``human_turn K``, ``robot_turn K``, ``complete``, ``error: ...``.
+* ``~status`` (``std_msgs/String``): ``human_turn K``, ``robot_turn K``, ``complete``, ``refused: ...``
+  (a line on ``~human`` not recorded), ``error: ...``.
 
-Parameters (private, from the parameter server or ``_name:=value``): ``~puzzle`` (puzzle-2),
+Parameters (private, from the parameter server or ``_name:=value``): ``~scenario`` (a scenario
+file: play its task; ``~metric_set`` then defaults to the file's), ``~puzzle`` (puzzle-2),
 ``~puzzles`` (a directory of extra puzzle files), ``~metric_set`` (C1, C2, C3), ``~human_times``
 and ``~robot_times`` (g,w,b and g,w,c in s, the paper's [20, 0, 20] and [60, 20, 60]), ``~i1``,
 ``~i2`` (the human model, C3), ``~turn_limit`` (20 s), ``~db`` (the study database),
@@ -138,6 +145,46 @@ class RosCamera:
         self._subscriber.unregister()
 
 
+class TopicLines:
+    """The JSON lines of a ``std_msgs/String`` topic (``~human``), one a message, for
+    :class:`hrcopt.robot.sources.JsonSource`: a line is waited for up to the turn limit
+    (``limit()``); a turn that passes without one is left to the clock (``{"timed_out": true}``).
+    ``on_turn(started)`` is told when each wait starts (True) and ends (False). The lines end
+    when ROS shuts down."""
+
+    TIMED_OUT = '{"timed_out": true}'
+
+    def __init__(self, topic: str, limit, on_turn=lambda started: None) -> None:
+        rospy = import_rospy()
+        from std_msgs.msg import String
+
+        self.rospy, self.limit, self.on_turn = rospy, limit, on_turn
+        self._condition = threading.Condition()
+        self._queue: list[str] = []
+        self._subscriber = rospy.Subscriber(topic, String, self._on_line, queue_size=10)
+
+    def _on_line(self, msg) -> None:
+        with self._condition:
+            self._queue.append(msg.data)
+            self._condition.notify_all()
+
+    def __iter__(self):
+        return self
+
+    def __next__(self) -> str:
+        if self.rospy.is_shutdown():
+            raise StopIteration
+        self.on_turn(True)
+        with self._condition:
+            got = self._condition.wait_for(lambda: bool(self._queue), float(self.limit()))
+            line = self._queue.pop(0) if got else self.TIMED_OUT
+        self.on_turn(False)
+        return line
+
+    def close(self) -> None:
+        self._subscriber.unregister()
+
+
 class RosRobot:
     """A robot whose speech and pointing are ROS messages: ``~say`` and ``~decision`` (the
     Nao's own driver, or any robot, carries them out)."""
@@ -177,9 +224,11 @@ def main(argv: list[str] | None = None) -> int:
     from hrcopt.robot.board import BoardLayout
     from hrcopt.robot.loop import RobotLoop
     from hrcopt.robot.perception import CameraCalibration, Perceiver
-    from hrcopt.robot.sources import BoardCamera
+    from hrcopt.robot.sources import BoardCamera, JsonSource
     from hrcopt.errors import UnknownNameError
+    from hrcopt.scenario import load_scenario
     from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore, load_puzzles
+    from hrcopt.study.plays import PuzzlePlay, TaskSetting
     from hrcopt.tasks import task_names
 
     rospy.init_node("hrcopt", argv=argv if argv is not None else sys.argv, disable_signals=False)
@@ -190,43 +239,72 @@ def main(argv: list[str] | None = None) -> int:
         task = str(get("~task", "assembly"))
         if task not in task_names():
             raise UnknownNameError(f"unknown ~task {task!r}; expected one of {', '.join(task_names())}")
-        if task != "assembly":
-            raise HrcoptError(f"~task {task!r} has no printed board to perceive; the robot's camera sees the assembly task's puzzles")
-        i1, i2 = get("~i1", None), get("~i2", None)
-        setting = RobotSetting.build(str(get("~metric_set", "C2")), _float_list(get("~human_times", [20.0, 0.0, 20.0]), "human_times"),
-                                     _float_list(get("~robot_times", [60.0, 20.0, 60.0]), "robot_times"),
-                                     None if i1 is None else float(i1), None if i2 is None else float(i2))
+        scenario = get("~scenario", "") or None
+        if task != "assembly" and scenario is None:
+            raise HrcoptError(f"~task {task!r} has no printed board to perceive; the robot's camera sees the assembly task's puzzles "
+                              "(a scenario's task: ~scenario FILE, the human's actions on ~human)")
+        turn_limit = float(get("~turn_limit", 20.0))
         study = Study(StudyStore(str(get("~db", "study.sqlite"))), puzzles)
         session = get("~session", "") or None
-        if session is None:
+        if session is None and scenario is not None:
+            loaded = load_scenario(scenario)
+            if not loaded.multi_turn:
+                raise HrcoptError(f"~scenario {scenario}: the robot loop plays a task over iterations: expected a [task] table")
+            setting = TaskSetting(loaded.name, str(get("~metric_set", "") or loaded.metrics))
+            session = study.create_participant(StudySettings(setting, turn_limit, 0.0), sessions=1)["sessions"][0]["id"]
+        elif session is None:
+            i1, i2 = get("~i1", None), get("~i2", None)
+            setting = RobotSetting.build(str(get("~metric_set", "C2")),
+                                         _float_list(get("~human_times", [20.0, 0.0, 20.0]), "human_times"),
+                                         _float_list(get("~robot_times", [60.0, 20.0, 60.0]), "robot_times"),
+                                         None if i1 is None else float(i1), None if i2 is None else float(i2))
             puzzle = str(get("~puzzle", "puzzle-2"))
-            session = study.create_participant(StudySettings(setting, float(get("~turn_limit", 20.0)), 0.0), [puzzle])["sessions"][0]["id"]
+            session = study.create_participant(StudySettings(setting, turn_limit, 0.0), [puzzle])["sessions"][0]["id"]
+        elif scenario is not None:
+            load_scenario(scenario)  # the task of the session to resume
         row = study.session_row(session)
-        layout = BoardLayout.from_puzzle(study.puzzle_of(row))
-        calibration = get("~calibration", "") or None
-        perceiver = Perceiver(layout, None if calibration is None else CameraCalibration.load(calibration))
         decisions = rospy.Publisher("~decision", String, queue_size=10, latch=True)
         say = rospy.Publisher("~say", String, queue_size=10)
         turns = rospy.Publisher("~turns", String, queue_size=10, latch=True)
-        camera = RosCamera(str(get("~image_topic", "camera/image_raw")), init_node=False)
-        ended = threading.Event()
-        rospy.Subscriber("~turn_end", Empty, lambda _msg: ended.set(), queue_size=1)
 
-        def wait_for_turn_end(limit: float) -> bool:
-            ended.clear()
-            status.publish(String(data=f"human_turn {len(study.store.turns(session)) + 1}"))
-            got = ended.wait(limit)
-            status.publish(String(data=f"robot_turn {len(study.store.turns(session)) + 1}"))
-            return got
+        def turn_status(started: bool) -> None:
+            status.publish(String(data=f"{'human' if started else 'robot'}_turn {len(study.store.turns(session)) + 1}"))
 
         def log(decision) -> None:
             turn = study.store.turns(session)[-1]
             turns.publish(String(data=json.dumps(dict(turn), default=str, allow_nan=False)))
 
-        rospy.loginfo("hrcopt: session %s, puzzle %s, case %s", session, layout.puzzle.id, row["case_name"])
-        board = BoardCamera(camera, perceiver, wait_for_turn_end, instruction_wait_s=float(get("~instruction_wait", 1.0)),
-                            recapture_s=0.2)
-        RobotLoop(study, session, board, RosRobot(say, decisions)).run(on_decision=log)
+        play = study.play_of(row)
+        if isinstance(play, PuzzlePlay):
+            layout = BoardLayout.from_puzzle(play.puzzle)
+            calibration = get("~calibration", "") or None
+            perceiver = Perceiver(layout, None if calibration is None else CameraCalibration.load(calibration))
+            camera = RosCamera(str(get("~image_topic", "camera/image_raw")), init_node=False)
+            ended = threading.Event()
+            rospy.Subscriber("~turn_end", Empty, lambda _msg: ended.set(), queue_size=1)
+
+            def wait_for_turn_end(limit: float) -> bool:
+                ended.clear()
+                turn_status(True)
+                got = ended.wait(limit)
+                turn_status(False)
+                return got
+
+            rospy.loginfo("hrcopt: session %s, puzzle %s, case %s", session, layout.puzzle.id, row["case_name"])
+            source = BoardCamera(camera, perceiver, wait_for_turn_end, instruction_wait_s=float(get("~instruction_wait", 1.0)),
+                                 recapture_s=0.2)
+        else:
+            def refused(text: str) -> None:
+                rospy.logwarn("hrcopt: %s", text)
+                status.publish(String(data=f"refused: {text}"))
+
+            lines = TopicLines(rospy.resolve_name("~human"), lambda: study.session_row(session)["turn_limit_s"], turn_status)
+            rospy.loginfo("hrcopt: session %s, task %s, metric set %s", session, play.name, row["case_name"])
+            source = JsonSource(lines, rospy.resolve_name("~human"), refused)
+        try:
+            RobotLoop(study, session, source, RosRobot(say, decisions)).run(on_decision=log)
+        finally:
+            source.close()
         status.publish(String(data="complete"))
         rospy.loginfo("hrcopt: session %s complete, task time %g s", session, study.state(session)["task_time_s"])
         time.sleep(0.5)  # let the latched messages reach late subscribers
