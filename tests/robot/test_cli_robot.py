@@ -156,7 +156,7 @@ def test_the_experimenter_types_the_workers_actions(capsys, monkeypatch, tmp_pat
     assert "Task complete in 4 turns, task time 70 s." in out
     assert err.splitlines()[:2] == ["turn 1, worker's action (fasten, wait, drop or timeout) within 20 s:",
                                     "turn 2, worker's action (fasten, wait, drop or timeout) within 20 s:"]
-    assert "typed line 3: expected an action's name, a cube and a slot, pass or timeout, got 'fasten twice'; not recorded" in err
+    assert "typed line 3: expected one of worker's actions (fasten, wait, drop) or timeout, got 'fasten twice'; not recorded" in err
 
 
 @pytest.mark.slow

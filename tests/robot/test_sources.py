@@ -172,8 +172,8 @@ def test_the_experimenter_types_each_turn_asked_with_the_possible_actions():
     assert [d.robot_action for d in decisions] == ["wait", "fix", "wait", "help"]
     asked = prompt.getvalue().splitlines()
     assert asked[0] == "turn 1, worker's action (fasten, wait, drop or timeout) within 20 s:"
-    assert asked[3] == ("typed line 3: expected an action's name, a cube and a slot, pass or timeout, got 'fasten twice over'; "
-                        "not recorded")
+    assert asked[3] == "typed line 3: expected one of worker's actions (fasten, wait, drop) or timeout, got 'fasten twice over'; " \
+                       "not recorded"
     assert "robot says: That is not a legal move now: 'fix'; possible: fasten, wait, drop." in said
 
 
@@ -189,8 +189,10 @@ def test_typed_moves_on_the_puzzle_give_table_3_under_c2():
     study = Study(StudyStore(":memory:"), PUZZLES)
     sid = study.create_participant(StudySettings(RobotSetting.build("C2"), robot_delay_s=0.0), ["puzzle-2"])["sessions"][0]["id"]
     prompt = io.StringIO()
-    decisions = RobotLoop(study, sid, TypedSource(io.StringIO("orange B\norange A\nblue B\n"), prompt),
+    decisions = RobotLoop(study, sid, TypedSource(io.StringIO("orange B\norange\norange A\nblue B\n"), prompt),
                           ConsoleRobot(io.StringIO())).run()
     assert [(d.human_action, d.robot_action) for d in decisions] == [("b", "c"), ("g", "w"), ("g", None)]
     assert study.state(sid)["task_time_s"] == 140
-    assert prompt.getvalue().splitlines()[0] == "turn 1, the human's move (CUBE SLOT, pass or timeout) within 20 s:"
+    asked = prompt.getvalue().splitlines()
+    assert asked[0] == "turn 1, the human's move (CUBE SLOT, pass or timeout) within 20 s:"
+    assert asked[2] == "typed line 2: expected a cube and a slot (blue A), pass or timeout, got 'orange'; not recorded"

@@ -215,7 +215,7 @@ class JsonSource:
     def ask(self, loop: RobotLoop) -> None:
         """Before each line is read (a typed source asks for it)."""
 
-    def parse(self, text: str) -> Any:
+    def parse(self, text: str, loop: RobotLoop) -> Any:
         """The object a line gives."""
         try:
             return json.loads(text)
@@ -294,7 +294,7 @@ class JsonSource:
                 raise RobotLoopError(f"{self.name} ended after line {self.line}; session {loop.session_id} stays open "
                                      "(resume it with --session)")
             try:
-                move = self._move(loop, self.parse(text))
+                move = self._move(loop, self.parse(text, loop))
             except RobotLoopError as exc:
                 error = RobotLoopError(f"{self.name} line {self.line}: {exc}")
                 if self.refused is None:
@@ -346,14 +346,17 @@ class TypedSource(JsonSource):
             what = f"{play.human.name}'s action ({', '.join(play.human_legal(loop.position))} or {TYPED_TIMEOUT})"
         print(f"turn {k}, {what} within {loop.turn_limit_s:g} s:", file=self.prompt, flush=True)
 
-    def parse(self, text: str) -> dict:
-        words = text.split()
+    def parse(self, text: str, loop: RobotLoop) -> dict:
+        words, play = text.split(), loop.play
         if words == [TYPED_TIMEOUT]:
             return {"timed_out": True}
-        if words == [TYPED_PASS]:
-            return {}
-        if len(words) == 2:
-            return {"cube": words[0], "slot": words[1]}
+        if isinstance(play, PuzzlePlay):
+            if words == [TYPED_PASS]:
+                return {}
+            if len(words) == 2:
+                return {"cube": words[0], "slot": words[1]}
+            raise RobotLoopError(f"expected a cube and a slot (blue A), {TYPED_PASS} or {TYPED_TIMEOUT}, got {text[:60]!r}")
         if len(words) == 1:
             return {"action": words[0]}
-        raise RobotLoopError(f"expected an action's name, a cube and a slot, {TYPED_PASS} or {TYPED_TIMEOUT}, got {text[:60]!r}")
+        raise RobotLoopError(f"expected one of {play.human.name}'s actions ({', '.join(a.name for a in play.human.actions)}) "
+                             f"or {TYPED_TIMEOUT}, got {text[:60]!r}")
