@@ -37,7 +37,7 @@ from fastapi.staticfiles import StaticFiles
 from pydantic_core import to_json
 
 from hrcopt.core.task import read_state
-from hrcopt.errors import HrcoptError
+from hrcopt.errors import HrcoptError, InvalidGameError
 from hrcopt.humans import ActionDistribution
 from hrcopt.metrics import get_metric_set
 from hrcopt.service.asgi import MAX_BODY_BYTES, BodyLimit, DecisionCache, SecurityHeaders
