@@ -79,6 +79,7 @@ def test_small_samples_with_a_limit_have_their_coverage():
     assert np.all(np.abs(hits - 180) <= 2.5 * math.sqrt(200 * 0.9 * 0.1)), hits
 
 
+@pytest.mark.slow
 def test_a_truncated_lognormal_is_recovered_and_checked():
     rng = np.random.default_rng(5)
     mu, sigma, limit, grace = math.log(12.0), 0.6, 20.0, 2.0
