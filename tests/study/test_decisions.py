@@ -1,4 +1,5 @@
-"""The study's robot is the one of the metric set registered under the case's name now."""
+"""The study's robot (:mod:`hrcopt.study.decisions`): the assembly robot's decision for every case and
+human action, and the one of the metric set registered under the case's name now."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import pytest
 from hrcopt.core import MetricSet
 from hrcopt.metrics import C1, C2, METRIC_SETS, register_metric_set
 from hrcopt.study.decisions import PAPER_STUDY_DURATIONS, RobotSetting, decide
-from hrcopt.tasks.assembly import robot
+from hrcopt.tasks.assembly import Durations, robot
 
 
 @pytest.fixture
@@ -28,3 +29,11 @@ def test_re_registering_a_metric_set_gives_the_new_sets_answer(mine):
     assert decide(mine, "g").robot_action == c2
     assert RobotSetting.build(mine).decide("g").robot_action == c2
     assert setting.decide("g").robot_action == c2  # a setting names its case: the set registered now
+
+
+def test_decide_matches_the_assembly_robot_for_every_case_and_action():
+    for case in ("C1", "C2"):
+        agent = robot(case, Durations((20, 0, 20), (60, 20, 60)))
+        for h in "gwb":
+            assert decide(case, h) == agent.decide(h)
+    assert decide("C2", "g").robot_action == "w" and decide("C1", "g").robot_action == "g"
