@@ -85,13 +85,8 @@ def metric_set_names(root: Path = SOURCE) -> list[str]:
     return found
 
 
-#: Files whose last name of a metric set is being replaced by the task's declaration
-#: (``AssemblyTask.model_metric_set``) in work under way: tolerated, never required.
-PENDING = ("sim/bayes_adaptive.py",)
-
-
 def test_only_the_registry_and_the_puzzle_name_the_paper_metric_sets():
-    found = [f for f in metric_set_names() if f.split(":")[0] not in PENDING]
+    found = metric_set_names()
     assert not found, "a metric set is tested by name outside metrics/sets.py and tasks/assembly/:\n" + "\n".join(found)
 
 
