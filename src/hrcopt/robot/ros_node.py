@@ -172,12 +172,18 @@ class TopicLines:
         return self
 
     def __next__(self) -> str:
+        """The next line; the whole turn limit without one: a turn left to the clock. ROS shutting
+        down ends the lines (a turn cut short is not one left to the clock)."""
         if self.rospy.is_shutdown():
             raise StopIteration
         self.on_turn(True)
+        deadline = time.monotonic() + float(self.limit())
         with self._condition:
-            got = self._condition.wait_for(lambda: bool(self._queue), float(self.limit()))
-            line = self._queue.pop(0) if got else self.TIMED_OUT
+            while not self._queue and time.monotonic() < deadline:
+                if self.rospy.is_shutdown():
+                    raise StopIteration
+                self._condition.wait(min(deadline - time.monotonic(), 0.2))
+            line = self._queue.pop(0) if self._queue else self.TIMED_OUT
         self.on_turn(False)
         return line
 
@@ -300,7 +306,7 @@ def main(argv: list[str] | None = None) -> int:
 
             lines = TopicLines(rospy.resolve_name("~human"), lambda: study.session_row(session)["turn_limit_s"], turn_status)
             rospy.loginfo("hrcopt: session %s, task %s, metric set %s", session, play.name, row["case_name"])
-            source = JsonSource(lines, rospy.resolve_name("~human"), refused)
+            source = JsonSource(lines, rospy.resolve_name("~human"), refused, resume=f"_session:={session}")
         try:
             RobotLoop(study, session, source, RosRobot(say, decisions)).run(on_decision=log)
         finally:

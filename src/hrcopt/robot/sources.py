@@ -188,10 +188,13 @@ class JsonSource:
     naming the line (the turns recorded before it stay, the session stays open and resumes with
     the lines that follow); a live source (``refused`` given: typed lines, a ROS topic) says
     what is wrong through ``refused`` and reads the next line instead. An action that is not
-    legal now, or a state that no action gives, is said by the robot and not recorded."""
+    legal now, or a state that no action gives, is said by the robot and not recorded.
+    ``resume``: how the user resumes a session whose lines ended (the command line's
+    ``--session``)."""
 
-    def __init__(self, lines: Iterable[str], name: str, refused: Callable[[str], None] | None = None) -> None:
-        self.lines, self.name, self.refused = lines, name, refused
+    def __init__(self, lines: Iterable[str], name: str, refused: Callable[[str], None] | None = None, *,
+                 resume: str = "--session") -> None:
+        self.lines, self.name, self.refused, self.resume = lines, name, refused, resume
         self.line = 0
         self._lines: Iterator[str] = iter(lines)
 
@@ -292,7 +295,7 @@ class JsonSource:
             text = self._text(loop)
             if text is None:
                 raise RobotLoopError(f"{self.name} ended after line {self.line}; session {loop.session_id} stays open "
-                                     "(resume it with --session)")
+                                     f"(resume it with {self.resume})")
             try:
                 move = self._move(loop, self.parse(text, loop))
             except RobotLoopError as exc:
