@@ -10,7 +10,7 @@ from pathlib import Path
 
 import typer
 
-from hrcopt.cli.app import app, assembly_model, emit_json, existing_db, human_model_file, numbers, output_file, output_folder
+from hrcopt.cli.app import app, assembly_model, emit_json, existing_db, human_model_file, numbers, output_file, output_folder, study_case
 from hrcopt.cli.study import SCENARIO_HELP, scenario_tasks, study_app
 from hrcopt.errors import HrcoptError
 
@@ -121,7 +121,8 @@ def simulate(
     participants: int = typer.Option(20, "--participants", help="Simulated participants."),
     db: Path = typer.Option(..., "--db", help="The study's SQLite file (created if missing; participants are added)."),
     seed: int = typer.Option(1, "--seed", help="Seed of every draw."),
-    case: str = typer.Option("C2", "--case", help="The robot's case: C1, C2 (the paper's study) or C3 (on the population mean)."),
+    case: str | None = typer.Option(None, "--case", help="The robot's case: C1, C2 (the paper's study, the default) or C3 "
+                                    "(on the population mean)."),
     turn_limit: float = typer.Option(20.0, "--turn-limit", help="Seconds per human turn; a turn not played in time is a pass."),
     truth: Path | None = typer.Option(None, "--truth", help="Write each participant's drawn probabilities here (JSON)."),
     scenario: list[str] | None = typer.Option(None, "--scenario", help=SCENARIO_HELP),
@@ -142,7 +143,7 @@ def simulate(
     pop = human_model_file(population)
     store = StudyStore(db)
     try:
-        people = simulate_study(store, pop, participants, seed, case, turn_limit, sessions=sessions)
+        people = simulate_study(store, pop, participants, seed, study_case(case), turn_limit, sessions=sessions)
     finally:
         store.close()
     if truth is not None:
@@ -177,7 +178,7 @@ def bayes(
 
     from hrcopt.report.fit import write_json
     from hrcopt.report.study import _write_csv
-    from hrcopt.sim.bayes_grid import gain_grid, population_comparison
+    from hrcopt.tasks.assembly.bayes_grid import gain_grid, population_comparison
 
     if sum(x is not None for x in (model, prior)) + grid != 1:
         raise HrcoptError("give one of --model FILE, --prior a,b,c or --grid")

@@ -236,6 +236,7 @@ def main(argv: list[str] | None = None) -> int:
     from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore, load_puzzles
     from hrcopt.study.plays import PuzzlePlay, TaskSetting
     from hrcopt.tasks import task_names
+    from hrcopt.tasks.assembly import STUDY_SET
 
     rospy.init_node("hrcopt", argv=argv if argv is not None else sys.argv, disable_signals=False)
     status = rospy.Publisher("~status", String, queue_size=10, latch=True)
@@ -260,7 +261,7 @@ def main(argv: list[str] | None = None) -> int:
             session = study.create_participant(StudySettings(setting, turn_limit, 0.0), sessions=1)["sessions"][0]["id"]
         elif session is None:
             i1, i2 = get("~i1", None), get("~i2", None)
-            setting = RobotSetting.build(str(get("~metric_set", "C2")),
+            setting = RobotSetting.build(str(get("~metric_set", STUDY_SET)),
                                          _float_list(get("~human_times", [20.0, 0.0, 20.0]), "human_times"),
                                          _float_list(get("~robot_times", [60.0, 20.0, 60.0]), "robot_times"),
                                          None if i1 is None else float(i1), None if i2 is None else float(i2))
