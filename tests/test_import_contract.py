@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import ast
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -22,6 +23,8 @@ CONFIG = ROOT / "pyproject.toml"
 
 #: Where the names of the paper's metric sets may be written: the registry and the puzzle.
 NAMES = ("C1", "C2", "C3")
+#: A value that lists names (``"C1,C2,C3,optimal"``, an option's default say), not prose.
+LISTED = re.compile(r"[\w.+-]+(,[\w.+-]+)*")
 MAY_NAME = ("tasks/assembly/", "metrics/sets.py")
 
 LINT = ("import sys; import importlinter.api; from importlinter.application import use_cases; "
@@ -69,9 +72,14 @@ def _exported(tree: ast.AST) -> set[int]:
     return out
 
 
+def _names(value: str) -> bool:
+    """Whether a string literal is a metric set's name, or a comma-separated list naming one."""
+    return LISTED.fullmatch(value) is not None and any(n in NAMES for n in value.split(","))
+
+
 def metric_set_names(root: Path = SOURCE) -> list[str]:
-    """Every string literal C1, C2 or C3 in the package's code outside the registry and the
-    puzzle (``__all__`` aside), as ``path:line 'name'``."""
+    """Every string literal C1, C2 or C3 (alone or in a list such as ``"C1,optimal"``) in the
+    package's code outside the registry and the puzzle (``__all__`` aside), as ``path:line 'name'``."""
     found = []
     for path in sorted(root.rglob("*.py")):
         relative = path.relative_to(root).as_posix()
@@ -80,7 +88,7 @@ def metric_set_names(root: Path = SOURCE) -> list[str]:
         tree = ast.parse(path.read_text(), str(path))
         exported = _exported(tree)
         for node in ast.walk(tree):
-            if isinstance(node, ast.Constant) and isinstance(node.value, str) and node.value in NAMES and id(node) not in exported:
+            if isinstance(node, ast.Constant) and isinstance(node.value, str) and _names(node.value) and id(node) not in exported:
                 found.append(f"{relative}:{node.lineno} {node.value!r}")
     return found
 
@@ -96,3 +104,15 @@ def test_the_name_scan_finds_a_name(tmp_path):
     (tmp_path / "metrics").mkdir()
     (tmp_path / "metrics" / "sets.py").write_text('C3 = "C3"\n')
     assert metric_set_names(tmp_path) == ["sim/x.py:2 'C3'"]
+
+
+def test_the_name_scan_finds_an_option_default(tmp_path):
+    """A command's option defaulting to a metric set (or a list of them) is a literal the scan
+    reports, next to ``__all__`` in the same file and a help text that names the sets in prose."""
+    (tmp_path / "cli").mkdir()
+    (tmp_path / "cli" / "x.py").write_text(
+        'import typer\n__all__ = ["C2", "run"]\n\n'
+        'def run(case: str = typer.Option("C2", "--case", help="C1, C2 or C3."),\n'
+        '        robots: str = typer.Option("C1,C3,optimal", "--robots", help=", ".join(__all__))) -> None:\n'
+        '    """Runs C2."""\n')
+    assert metric_set_names(tmp_path) == ["cli/x.py:4 'C2'", "cli/x.py:5 'C1,C3,optimal'"]

@@ -69,9 +69,10 @@ def fit(
 @study_app.command("predict")
 def predict(
     model: Path = typer.Option(..., "--model", help="The fitted model (model.json of 'hrcopt study fit') or a population TOML."),
-    metrics: str = typer.Option("C1,C2,C3,optimal", "--metrics",
-                                help="Robots: metric sets (C1, C2, C3, ...), optimal, oracle (knows each participant), "
-                                     "adaptive (posterior mean), bayes (Bayes-adaptive)."),
+    metrics: str | None = typer.Option(None, "--metrics",
+                                       help="Robots (CSV): metric sets (C1, C2, C3, ...), optimal, oracle (knows each participant), "
+                                            "adaptive (posterior mean), bayes (Bayes-adaptive); default: the paper's C1, C2, C3 "
+                                            "and optimal."),
     draws: int = typer.Option(200, "--draws", help="Draws of the population from its posterior."),
     per_draw: int = typer.Option(10, "--per-draw", help="Participants drawn per population draw."),
     seed: int = typer.Option(1, "--seed", help="Seed of the draws."),
@@ -91,7 +92,8 @@ def predict(
     if out is not None:
         output_folder(out, "--out")
     scenario_tasks(scenario)
-    prediction = run(human_model_file(model), tuple(metrics.split(",")), None, None, draws, per_draw, seed, level, horizon)
+    robots = {} if metrics is None else {"robots": tuple(metrics.split(","))}
+    prediction = run(human_model_file(model), draws=draws, per_draw=per_draw, seed=seed, level=level, horizon=horizon, **robots)
     doc = prediction.document()
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
