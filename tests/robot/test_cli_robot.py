@@ -16,6 +16,7 @@ from hrcopt.study import StudyStore
 from tests.conftest import run_cli
 
 
+@pytest.mark.slow
 def test_board_print_writes_the_pdf_and_a_bad_puzzle_is_one_line_exit_2(tmp_path):
     result = run_cli("board", "print", "puzzle-2", "--out", str(tmp_path / "board.pdf"))
     assert result.returncode == 0, result.stderr
@@ -25,6 +26,7 @@ def test_board_print_writes_the_pdf_and_a_bad_puzzle_is_one_line_exit_2(tmp_path
     assert not (tmp_path / "x.pdf").exists()
 
 
+@pytest.mark.slow
 def test_the_offline_robot_run_over_a_rendered_session_gives_table_3(tmp_path):
     images, db = tmp_path / "session", tmp_path / "study.sqlite"
     rendered = run_cli("board", "render", "puzzle-2", "--human-actions", "b,g,g", "--out", str(images))
@@ -48,6 +50,7 @@ def test_the_offline_robot_run_over_a_rendered_session_gives_table_3(tmp_path):
     assert (tmp_path / "export" / "turns.csv").read_text().count("\n") == 1 + 3 + 2
 
 
+@pytest.mark.slow
 def test_perceive_prints_the_state_and_with_the_previous_state_the_human_action(tmp_path):
     images = tmp_path / "session"
     assert run_cli("board", "render", "puzzle-2", "--human-actions", "b", "--out", str(images)).returncode == 0
