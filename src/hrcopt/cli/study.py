@@ -13,14 +13,14 @@ from pathlib import Path
 
 import typer
 
-from hrcopt.cli.app import I1_HELP, I2_HELP, PLAIN_HELP, app, emit_json, existing_db, human_model_file, output_folder
+from hrcopt.cli.app import I1_HELP, I2_HELP, PLAIN_HELP, app, emit_json, existing_db, human_model_file, output_folder, study_case
 from hrcopt.errors import HrcoptError, InvalidDurationError
 
 study_app = typer.Typer(help="Study data: export the tables, report Table 3 and Figure 5.", no_args_is_help=True,
                         rich_markup_mode=PLAIN_HELP)
 app.add_typer(study_app, name="study")
 
-CASE_HELP = "The robot's case: C1 (state of the art), C2 (Eq. 13, the paper's study), C3 (Eq. 14, needs --i1 --i2)."
+CASE_HELP = "The robot's case: C1 (state of the art), C2 (Eq. 13, the paper's study, the default), C3 (Eq. 14, needs --i1 --i2)."
 DELAY_HELP = "Seconds before the robot's answer shows (the accounted robot time stays as set), or 'real' for the accounted time."
 SCENARIO_HELP = "A scenario file (repeatable): registers its task, the one the sessions (or the model) played."
 
@@ -185,7 +185,7 @@ def play(
         if task is not None:
             setting = TaskSetting(task.name, case or task.metrics)
         else:
-            setting = RobotSetting.build(case or "C2", human_time, robot_time, i1, i2)
+            setting = RobotSetting.build(study_case(case), human_time, robot_time, i1, i2)
         participant = study.create_participant(StudySettings(setting, turn_limit, _delay(robot_delay)), [puzzle], sessions=1)
         sid = participant["sessions"][0]["id"]
     else:

@@ -172,12 +172,18 @@ class TopicLines:
         return self
 
     def __next__(self) -> str:
+        """The next line; the whole turn limit without one: a turn left to the clock. ROS shutting
+        down ends the lines (a turn cut short is not one left to the clock)."""
         if self.rospy.is_shutdown():
             raise StopIteration
         self.on_turn(True)
+        deadline = time.monotonic() + float(self.limit())
         with self._condition:
-            got = self._condition.wait_for(lambda: bool(self._queue), float(self.limit()))
-            line = self._queue.pop(0) if got else self.TIMED_OUT
+            while not self._queue and time.monotonic() < deadline:
+                if self.rospy.is_shutdown():
+                    raise StopIteration
+                self._condition.wait(min(deadline - time.monotonic(), 0.2))
+            line = self._queue.pop(0) if self._queue else self.TIMED_OUT
         self.on_turn(False)
         return line
 
@@ -230,6 +236,7 @@ def main(argv: list[str] | None = None) -> int:
     from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore, load_puzzles
     from hrcopt.study.plays import PuzzlePlay, TaskSetting
     from hrcopt.tasks import task_names
+    from hrcopt.tasks.assembly import STUDY_SET
 
     rospy.init_node("hrcopt", argv=argv if argv is not None else sys.argv, disable_signals=False)
     status = rospy.Publisher("~status", String, queue_size=10, latch=True)
@@ -254,7 +261,7 @@ def main(argv: list[str] | None = None) -> int:
             session = study.create_participant(StudySettings(setting, turn_limit, 0.0), sessions=1)["sessions"][0]["id"]
         elif session is None:
             i1, i2 = get("~i1", None), get("~i2", None)
-            setting = RobotSetting.build(str(get("~metric_set", "C2")),
+            setting = RobotSetting.build(str(get("~metric_set", STUDY_SET)),
                                          _float_list(get("~human_times", [20.0, 0.0, 20.0]), "human_times"),
                                          _float_list(get("~robot_times", [60.0, 20.0, 60.0]), "robot_times"),
                                          None if i1 is None else float(i1), None if i2 is None else float(i2))
@@ -300,7 +307,7 @@ def main(argv: list[str] | None = None) -> int:
 
             lines = TopicLines(rospy.resolve_name("~human"), lambda: study.session_row(session)["turn_limit_s"], turn_status)
             rospy.loginfo("hrcopt: session %s, task %s, metric set %s", session, play.name, row["case_name"])
-            source = JsonSource(lines, rospy.resolve_name("~human"), refused)
+            source = JsonSource(lines, rospy.resolve_name("~human"), refused, resume=f"_session:={session}")
         try:
             RobotLoop(study, session, source, RosRobot(say, decisions)).run(on_decision=log)
         finally:

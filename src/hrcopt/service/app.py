@@ -59,6 +59,7 @@ from hrcopt.study.plays import TaskSetting
 from hrcopt.study.puzzles import InvalidMoveError, Puzzle
 from hrcopt.study.session import SessionNotFoundError, SessionStateError, Study, StudySettings, participant_view
 from hrcopt.tasks import TASKS, decisions, get_task
+from hrcopt.tasks.assembly import STUDY_SET
 from hrcopt.study.storage import TABLES, StorageBusyError, StorageCorruptError, StorageError, StudyStore, storage_error
 
 STATIC = Path(__file__).parent / "static"
@@ -383,17 +384,18 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
             humans = body.humans
             if humans is None and human_model is not None:
                 humans = {human_model.human: dict(human_model.probabilities)}
-            setting = TaskSetting(body.task, body.case or default_metrics.get(body.task, "C2"), body.parameters, humans,
+            setting = TaskSetting(body.task, body.case or default_metrics.get(body.task, STUDY_SET), body.parameters, humans,
                                   body.timeout_action)
             return study.create_participant(StudySettings(setting, body.turn_limit_s, delay), seed=body.seed,
                                             sessions=body.sessions)
         if body.humans is not None or body.sessions is not None or body.parameters or body.timeout_action is not None:
             raise InvalidGameError("humans, sessions, parameters and timeout_action are a task's; the puzzle takes i1 and i2")
-        case = body.case or "C2"
+        case = body.case or STUDY_SET
         i1, i2 = body.i1, body.i2
         if i1 is None and i2 is None and human_model is not None and human_model.actions == ("g", "w", "b") \
                 and get_metric_set(case).quantities:
-            i1, i2 = human_model.behaviour().i1, human_model.behaviour().i2
+            mean = human_model.behaviour().probabilities
+            i1, i2 = mean["g"], mean["w"]
         setting = RobotSetting.build(case, body.human_times, body.robot_times, i1, i2)
         return study.create_participant(StudySettings(setting, body.turn_limit_s, delay), body.puzzles, body.seed)
 

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from hrcopt.errors import InvalidGameError
-from hrcopt.humans import paper_grid
+from hrcopt.tasks.assembly import paper_grid
 from hrcopt.humans.bayesian import DirichletHuman
 from hrcopt.metrics import get_metric_set, metric_set_names
 from hrcopt.sim.bayes_adaptive import BayesAdaptiveRobot
