@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 
 from hrcopt.cli.main import run_app
-from hrcopt.report.paper import reproduce
+from hrcopt.tasks.assembly.paper import reproduce
 from hrcopt.tasks.assembly.sweep import paper_configurations
 from hrcopt.study import Study, StudySettings, StudyStore, load_puzzles
 

@@ -75,7 +75,7 @@ def simulate(
         return
     refuse_options(ctx, SCENARIO_OPTIONS, "a scenario file (hrcopt simulate SCENARIO.toml ...) for this option")
     from hrcopt.tasks.assembly import HumanModel
-    from hrcopt.report.tables import published_table, text_grid
+    from hrcopt.tasks.assembly.tables import published_table, text_grid
     from hrcopt.sim.engine import check_games
     from hrcopt.tasks.assembly.sweep import run_sweep
 
@@ -153,7 +153,7 @@ def reproduce(
 ) -> None:
     """The paper's simulations: 24 configurations x 65 models, tables, figures, summary.json, index.md."""
     from hrcopt.errors import InvalidGameError
-    from hrcopt.report.paper import reproduce as run
+    from hrcopt.tasks.assembly.paper import reproduce as run
     from hrcopt.sim.engine import check_games
 
     output_folder(out, "--out")

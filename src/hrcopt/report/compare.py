@@ -91,7 +91,7 @@ def _save(fig: Figure, path: Path) -> Path:
     return atomic_write(path, lambda p: fig.savefig(p, format="png", dpi=110))
 
 
-#: the gid of the artist that marks a figure's maximum (as in :mod:`hrcopt.report.figures`)
+#: the gid of the artist that marks a figure's maximum (as in :mod:`hrcopt.tasks.assembly.figures`)
 MAXIMUM = "maximum"
 
 

@@ -16,7 +16,7 @@ from hrcopt.files import atomic_write
 COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red")
 
 
-#: the gid of the artists that mark a figure's maximum (as in :mod:`hrcopt.report.figures`)
+#: the gid of the artists that mark a figure's maximum (as in :mod:`hrcopt.tasks.assembly.figures`)
 MAXIMUM = "maximum"
 
 

@@ -86,7 +86,7 @@ def _write_csv(path: Path, rows: list[dict], columns: Sequence[str]) -> Path:
 
 #: one colour per case; a deduced run is the same colour, hatched
 CASE_COLOURS = dict(zip(PAPER_METRIC_SETS, ("#1f77b4", "#d95f02", "#1b9e77")))
-#: the gid of the artist that marks the figure's maximum (as in :mod:`hrcopt.report.figures`)
+#: the gid of the artist that marks the figure's maximum (as in :mod:`hrcopt.tasks.assembly.figures`)
 MAXIMUM = "maximum"
 
 

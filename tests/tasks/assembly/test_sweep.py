@@ -11,7 +11,8 @@ import pytest
 
 from hrcopt.errors import HrcoptError
 from hrcopt.tasks.assembly import HumanModel, paper_grid
-from hrcopt.report.tables import atomic_write, write_tables
+from hrcopt.files import atomic_write
+from hrcopt.tasks.assembly.tables import write_tables
 from hrcopt.tasks.assembly.sweep import ClusterError, Configuration, paper_configurations, run_sweep
 from hrcopt.tasks.assembly.simulation import COMPILED_ABOVE
 

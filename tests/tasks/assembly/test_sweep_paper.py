@@ -19,7 +19,7 @@ import math
 import pytest
 
 from hrcopt.tasks.assembly import HumanModel
-from hrcopt.report.paper import TABLE_S2_COLUMNS, load_table_s2
+from hrcopt.tasks.assembly.paper import TABLE_S2_COLUMNS, load_table_s2
 from hrcopt.tasks.assembly import exact_point
 from hrcopt.tasks.assembly.points import exact_error_ratio_std
 from hrcopt.tasks.assembly.sweep import paper_configurations, run_sweep

@@ -1,4 +1,4 @@
-"""Reports: the results grid, CSV/Parquet, figures, the paper's figures, index.md and
+"""The paper's simulations end to end: Table S2 and the headlines beside ours, index.md and
 summary.json of ``reproduce`` (on a reduced grid), and the CLI's JSON."""
 
 from __future__ import annotations
@@ -8,60 +8,16 @@ import re
 import subprocess
 import sys
 
-import pandas as pd
 import pytest
 
 from hrcopt.tasks.assembly import paper_grid
-from hrcopt.report.figures import PAPER_FIGURES, authors_figures, paper_figure
-from hrcopt.report.paper import headline_rows, load_table_s2, reproduce, table_s2_comparison
-from hrcopt.report.tables import PUBLISHED_COLUMNS, published_frame, results_frame, text_grid, write_tables
+from hrcopt.tasks.assembly.paper import headline_rows, load_table_s2, reproduce, table_s2_comparison
 from hrcopt.tasks.assembly.sweep import paper_configurations, run_sweep
 
 
 @pytest.fixture(scope="module")
 def small():
     return run_sweep(paper_configurations(ratios=(5.0,), cubes=(4,)), games=300, seed=2, progress=False)
-
-
-def test_text_grid_has_the_published_columns(small):
-    points = small.find(4, 5)
-    grid = text_grid(published_frame(points))
-    lines = grid.splitlines()
-    assert lines[0].startswith("+--") and lines[0] == lines[2] == lines[-1]
-    header = [c.strip() for c in lines[1].strip("|").split("|")]
-    assert header == list(PUBLISHED_COLUMNS)
-    assert len(lines) == 3 + 2 * 65
-    assert "| I1 : 1 and I2 : 0 " in grid
-
-
-def test_csv_and_parquet_round_trip(small, tmp_path):
-    points = small.find(4, 5)
-    paths = write_tables(points, tmp_path, "cubes4_ratio5")
-    csv = pd.read_csv(paths["csv"])
-    pq = pd.read_parquet(paths["parquet"])
-    assert len(csv) == len(pq) == 65
-    assert csv["time_improvement"].tolist() == pytest.approx([p.time_improvement for p in points])
-    assert pq["c3_max"].tolist() == [p.c3_max for p in points]
-    last = csv.iloc[-1]
-    assert (last["I1"], last["I2"], last["time_improvement"]) == pytest.approx((1.0, 0.0, 200 / 3))
-
-
-def test_exact_results_have_empty_min_max(tmp_path):
-    ex = run_sweep(paper_configurations(ratios=(3.0,), cubes=(3,)), exact=True, progress=False)
-    frame = results_frame(ex.find(3, 3))
-    assert frame["c3_min"].isna().all() and frame["games"].isna().all()
-
-
-def test_figures_are_written(small, tmp_path):
-    points = small.find(4, 5)
-    out = authors_figures(points, "4 cubes, 1:5", tmp_path, "cubes4_ratio5", formats=("png",))
-    assert sorted(out) == [f"fig{k}" for k in range(1, 7)]
-    for f in out.values():
-        assert f["png"].stat().st_size > 10_000
-    fig7 = paper_figure(points, PAPER_FIGURES[0], tmp_path, formats=("png", "svg"))
-    svg = fig7["svg"].read_text()
-    assert "Values of" in svg or "Values" in svg
-    assert fig7["png"].stat().st_size > 10_000
 
 
 def test_table_s2_data_file():

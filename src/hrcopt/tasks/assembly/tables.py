@@ -1,5 +1,6 @@
-"""Results tables of a configuration: the published columns of the authors' ``results.txt``
-(a text grid), plus CSV and Parquet with machine-friendly column names.
+"""Results tables of a configuration of the paper's grid (Sec. 5.4): the published columns of
+the authors' ``results.txt`` (a text grid), plus CSV and Parquet with machine-friendly column
+names.
 
 Every file is written to a temporary file in the same folder and then renamed, so an
 interrupted run never leaves a half-written table behind. pandas is imported only to build
@@ -19,7 +20,7 @@ if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
 
 __all__ = ["PUBLISHED_COLUMNS", "MACHINE_COLUMNS", "Table", "results_frame", "published_frame", "published_table",
-           "text_grid", "atomic_write", "write_tables"]
+           "text_grid", "write_tables"]
 
 #: The authors' column titles, in their order (results.txt, construction_game.py).
 PUBLISHED_COLUMNS = (

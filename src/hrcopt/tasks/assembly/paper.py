@@ -17,7 +17,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from hrcopt.report.tables import atomic_write, text_grid, write_tables
+from hrcopt.files import atomic_write
+from hrcopt.tasks.assembly.tables import text_grid, write_tables
 from hrcopt.sim.result import PointResult
 from hrcopt.tasks.assembly.sweep import Configuration, ProgressBar, SweepResult, paper_configurations, run_sweep
 
@@ -232,7 +233,7 @@ def reproduce(out: Path | str = "results", games: int = 10_000, seed: int = 1, w
         write_tables(exact[config], root / "tables" / "exact", config.slug)
     paper_files: dict[str, dict] = {}
     if figures or authors_figures:
-        from hrcopt.report.figures import PAPER_FIGURES, authors_figures as six_figures, paper_figure
+        from hrcopt.tasks.assembly.figures import PAPER_FIGURES, authors_figures as six_figures, paper_figure
 
         say("drawing figures")
         # one job a configuration (its six figures), one a paper figure; the bar counts jobs
