@@ -9,7 +9,8 @@ import matplotlib.colors as mcolors
 import numpy as np
 import pytest
 
-from hrcopt.report.figures import MAXIMUM, PAPER_FIGURES, QUANTITIES, lines_figure, paper_figure, scatter_figure
+from hrcopt.report.figures import (MAXIMUM, PAPER_FIGURES, QUANTITIES, authors_figures, lines_figure, paper_figure,
+                                  scatter_figure)
 from hrcopt.report.tables import results_frame
 from hrcopt.tasks.assembly.sweep import paper_configurations, run_sweep
 
@@ -105,3 +106,14 @@ def test_the_papers_figures_mark_their_maximum_and_name_the_quantity(points, tmp
     assert 'id="maximum' in svg and "Time improvement of C3 over C1 (Eq. 16)" in svg
     best = max(points, key=lambda p: p.time_improvement)
     assert f"maximum {best.time_improvement:.1f} %" in svg
+
+
+def test_figures_are_written(points, tmp_path):
+    out = authors_figures(points, "4 cubes, 1:5", tmp_path, "cubes4_ratio5", formats=("png",))
+    assert sorted(out) == [f"fig{k}" for k in range(1, 7)]
+    for f in out.values():
+        assert f["png"].stat().st_size > 10_000
+    fig7 = paper_figure(points, PAPER_FIGURES[0], tmp_path, formats=("png", "svg"))
+    svg = fig7["svg"].read_text()
+    assert "Values of" in svg or "Values" in svg
+    assert fig7["png"].stat().st_size > 10_000
