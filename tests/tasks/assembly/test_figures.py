@@ -9,7 +9,8 @@ import matplotlib.colors as mcolors
 import numpy as np
 import pytest
 
-from hrcopt.tasks.assembly.figures import MAXIMUM, PAPER_FIGURES, QUANTITIES, authors_figures, lines_figure, paper_figure, scatter_figure
+from hrcopt.tasks.assembly.figures import (MAXIMUM, PAPER_FIGURES, QUANTITIES, authors_figures, lines_figure, paper_figure,
+                                  scatter_figure)
 from hrcopt.tasks.assembly.tables import results_frame
 from hrcopt.tasks.assembly.sweep import paper_configurations, run_sweep
 

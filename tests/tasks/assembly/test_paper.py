@@ -1,23 +1,16 @@
-"""The paper's simulations end to end: Table S2 and the headlines beside ours, index.md and
-summary.json of ``reproduce`` (on a reduced grid), and the CLI's JSON."""
+"""The paper's numbers (:mod:`hrcopt.tasks.assembly.paper`): Table S2's data file, the headlines and the
+comparison with Table S2, and ``reproduce``'s index.md, summary.json and figures (on a reduced
+grid)."""
 
 from __future__ import annotations
 
 import json
 import re
-import subprocess
-import sys
 
 import pytest
 
-from hrcopt.tasks.assembly import paper_grid
 from hrcopt.tasks.assembly.paper import headline_rows, load_table_s2, reproduce, table_s2_comparison
 from hrcopt.tasks.assembly.sweep import paper_configurations, run_sweep
-
-
-@pytest.fixture(scope="module")
-def small():
-    return run_sweep(paper_configurations(ratios=(5.0,), cubes=(4,)), games=300, seed=2, progress=False)
 
 
 def test_table_s2_data_file():
@@ -74,31 +67,3 @@ def test_reproduce_draws_the_papers_figures_and_the_authors_on_request(tmp_path)
     index = (tmp_path / "svg" / "index.md").read_text()
     assert "[svg](figures/cubes2_ratio1_fig6.svg)" in index and not (tmp_path / "svg" / "paper" / "figure_8.svg").exists()
     assert not list(tmp_path.rglob("*.tmp"))
-
-
-def test_cli_simulate_json_shape():
-    proc = subprocess.run([sys.executable, "-m", "hrcopt.cli.main", "simulate", "--cubes", "4", "--ratio", "5",
-                           "--exact", "--json"], capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 0, proc.stderr
-    doc = json.loads(proc.stdout)
-    assert {"cubes", "ratio", "games", "exact", "rows"} <= set(doc)
-    assert doc["exact"] is True and len(doc["rows"]) == len(paper_grid())
-    row = doc["rows"][-1]
-    assert list(row) == ["I1", "I2", "c3_mean", "c1_mean", "c3_std", "c1_std", "c3_min", "c3_max", "c1_min",
-                         "c1_max", "time_improvement", "human_error_reduction"]
-    assert row["c3_min"] is None and row["time_improvement"] == pytest.approx(66.6667, abs=1e-4)
-
-
-@pytest.mark.parametrize("args,needle", [
-    (["--cubes", "0"], "cubes must be an integer >= 1"),
-    (["--ratio", "0"], "ratio"),
-    (["--games", "0"], "games must be an integer >= 1"),
-    (["--i1", "0.8", "--i2", "0.4"], "I1 + I2 must be <= 1"),
-    (["--human-time", "-5,0,15"], "human time"),
-    (["--robot-time", "15,-1,15"], "robot time"),
-])
-def test_cli_bad_input_one_line_exit_2(args, needle):
-    proc = subprocess.run([sys.executable, "-m", "hrcopt.cli.main", "simulate", *args], capture_output=True, text=True,
-                          timeout=120)
-    assert proc.returncode == 2
-    assert len(proc.stderr.strip().splitlines()) == 1 and needle in proc.stderr, proc.stderr

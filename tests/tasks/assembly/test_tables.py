@@ -1,19 +1,13 @@
-"""The results tables of a configuration: the authors' published grid (their column titles, one
-framed row per model of the 65-point grid), CSV and Parquet that round-trip the results, and
-empty min/max for exact results."""
+"""The results grid (:mod:`hrcopt.tasks.assembly.tables`): the published columns as text, CSV and Parquet
+written and read back, exact results with empty min and max."""
 
 from __future__ import annotations
 
 import pandas as pd
 import pytest
 
-from hrcopt.tasks.assembly.sweep import paper_configurations, run_sweep
 from hrcopt.tasks.assembly.tables import PUBLISHED_COLUMNS, published_frame, results_frame, text_grid, write_tables
-
-
-@pytest.fixture(scope="module")
-def small():
-    return run_sweep(paper_configurations(ratios=(5.0,), cubes=(4,)), games=300, seed=2, progress=False)
+from hrcopt.tasks.assembly.sweep import paper_configurations, run_sweep
 
 
 def test_text_grid_has_the_published_columns(small):
