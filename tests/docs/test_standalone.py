@@ -30,3 +30,10 @@ def test_links_between_documents_resolve(path):
         if "://" in target:
             continue
         assert (path.parent / target).exists(), f"{path.relative_to(ROOT)} links to {target}, which does not exist"
+
+
+@pytest.mark.parametrize("path", [p for p in TEXTS if p.suffix == ".md"], ids=lambda p: str(p.relative_to(ROOT)))
+def test_the_tests_a_document_cites_exist(path):
+    cited = sorted(set(re.findall(r"\btests/[\w/]+\.py\b", path.read_text(encoding="utf-8"))))
+    missing = [c for c in cited if not (ROOT / c).exists()]
+    assert missing == [], f"{path.relative_to(ROOT)} cites {', '.join(missing)}, which do not exist"
