@@ -33,7 +33,7 @@ import numpy as np
 
 from hrcopt import decision_function
 from hrcopt.core.memo import clear_caches
-from hrcopt.humans import HumanModel
+from hrcopt.tasks.assembly import HumanModel
 from hrcopt.humans.model import ActionDistribution
 from hrcopt.metrics import C1, C2, get_metric_set
 from hrcopt.strategies import SubgamePerfect

@@ -114,24 +114,22 @@ def test_serve_takes_the_model_for_c3(fitted):
                         headers={"Authorization": "Bearer " + "t" * 20})
         assert p.status_code == 201, p.text
     session = StudyStore(fitted / "served.sqlite", read_only=True).sessions()[0]
-    assert session["i1"] == pytest.approx(human.i1) and session["i2"] == pytest.approx(human.i2)
+    assert session["i1"] == pytest.approx(human.probabilities["g"]) and session["i2"] == pytest.approx(human.probabilities["w"])
     plain = create_app(fitted / "plain.sqlite", "t" * 20)
     with TestClient(plain) as client:
         assert client.post("/v1/decide", json=request).status_code == 422
 
 
 def test_a_scenario_file_names_the_model(fitted, capsys):
-    text = (SCENARIO_DIR / "assembly_c3.toml").read_text()
-    start = text.index("[behaviour.human]")
-    end = text.index("\n\n", start)
+    over = f'extends = "{SCENARIO_DIR / "assembly_c3.toml"}"\n\n[behaviour]\nhuman = '  # the shipped C3, its human fitted
     scenario = fitted / "c3_fitted.toml"
-    scenario.write_text(text[:start] + '[behaviour]\nhuman = "fit/model.json"' + text[end:])
+    scenario.write_text(over + '"fit/model.json"\n')
     loaded = load_scenario(scenario)
     mean = json.loads((fitted / "fit" / "model.json").read_text())["population"]["mean"]
     assert loaded.behaviour["human"] == pytest.approx(mean)
     code, out, err = run(capsys, "run", str(scenario))
     assert code == 0, err
-    scenario.write_text(text[:start] + '[behaviour]\nhuman = "missing.json"' + text[end:])
+    scenario.write_text(over + '"missing.json"\n')
     code, out, err = run(capsys, "run", str(scenario))
     assert code == 2 and "behaviour.human" in err and "missing.json" in err
 

@@ -68,6 +68,15 @@ def emit_json(document: Any) -> None:
     typer.echo(json.dumps(document, indent=2, allow_nan=False))
 
 
+def study_case(case: str | None) -> str:
+    """``--case`` of the puzzle's study and robot: as given, or the paper's study robot's metric set."""
+    if case is not None:
+        return case
+    from hrcopt.tasks.assembly import STUDY_SET
+
+    return STUDY_SET
+
+
 def fail(message: str) -> None:
     """Report bad input: one line on stderr, exit status 2."""
     typer.echo(f"hrcopt: error: {message}", err=True)
@@ -154,7 +163,9 @@ def assembly_model(path: Path | str):  # noqa: ANN201 - a HumanModel
     model = human_model_file(path)
     if model.actions != ("g", "w", "b"):
         raise HrcoptError(f"--model {path}: the assembly task's human plays g, w, b; the model is over {', '.join(model.actions)}")
-    return model.behaviour()
+    from hrcopt.tasks.assembly import HumanModel
+
+    return HumanModel.of(model.behaviour())
 
 
 def _usage_error_types() -> tuple[type[BaseException], ...]:

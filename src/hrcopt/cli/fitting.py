@@ -10,7 +10,7 @@ from pathlib import Path
 
 import typer
 
-from hrcopt.cli.app import app, assembly_model, emit_json, existing_db, human_model_file, numbers, output_file, output_folder
+from hrcopt.cli.app import app, assembly_model, emit_json, existing_db, human_model_file, numbers, output_file, output_folder, study_case
 from hrcopt.cli.study import SCENARIO_HELP, scenario_tasks, study_app
 from hrcopt.errors import HrcoptError
 
@@ -69,9 +69,10 @@ def fit(
 @study_app.command("predict")
 def predict(
     model: Path = typer.Option(..., "--model", help="The fitted model (model.json of 'hrcopt study fit') or a population TOML."),
-    metrics: str = typer.Option("C1,C2,C3,optimal", "--metrics",
-                                help="Robots: metric sets (C1, C2, C3, ...), optimal, oracle (knows each participant), "
-                                     "adaptive (posterior mean), bayes (Bayes-adaptive)."),
+    metrics: str | None = typer.Option(None, "--metrics",
+                                       help="Robots (CSV): metric sets (C1, C2, C3, ...), optimal, oracle (knows each participant), "
+                                            "adaptive (posterior mean), bayes (Bayes-adaptive); default: the paper's C1, C2, C3 "
+                                            "and optimal."),
     draws: int = typer.Option(200, "--draws", help="Draws of the population from its posterior."),
     per_draw: int = typer.Option(10, "--per-draw", help="Participants drawn per population draw."),
     seed: int = typer.Option(1, "--seed", help="Seed of the draws."),
@@ -91,7 +92,8 @@ def predict(
     if out is not None:
         output_folder(out, "--out")
     scenario_tasks(scenario)
-    prediction = run(human_model_file(model), tuple(metrics.split(",")), None, None, draws, per_draw, seed, level, horizon)
+    robots = {} if metrics is None else {"robots": tuple(metrics.split(","))}
+    prediction = run(human_model_file(model), draws=draws, per_draw=per_draw, seed=seed, level=level, horizon=horizon, **robots)
     doc = prediction.document()
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
@@ -121,7 +123,8 @@ def simulate(
     participants: int = typer.Option(20, "--participants", help="Simulated participants."),
     db: Path = typer.Option(..., "--db", help="The study's SQLite file (created if missing; participants are added)."),
     seed: int = typer.Option(1, "--seed", help="Seed of every draw."),
-    case: str = typer.Option("C2", "--case", help="The robot's case: C1, C2 (the paper's study) or C3 (on the population mean)."),
+    case: str | None = typer.Option(None, "--case", help="The robot's case: C1, C2 (the paper's study, the default) or C3 "
+                                    "(on the population mean)."),
     turn_limit: float = typer.Option(20.0, "--turn-limit", help="Seconds per human turn; a turn not played in time is a pass."),
     truth: Path | None = typer.Option(None, "--truth", help="Write each participant's drawn probabilities here (JSON)."),
     scenario: list[str] | None = typer.Option(None, "--scenario", help=SCENARIO_HELP),
@@ -142,7 +145,7 @@ def simulate(
     pop = human_model_file(population)
     store = StudyStore(db)
     try:
-        people = simulate_study(store, pop, participants, seed, case, turn_limit, sessions=sessions)
+        people = simulate_study(store, pop, participants, seed, study_case(case), turn_limit, sessions=sessions)
     finally:
         store.close()
     if truth is not None:
@@ -177,7 +180,7 @@ def bayes(
 
     from hrcopt.report.fit import write_json
     from hrcopt.report.study import _write_csv
-    from hrcopt.sim.bayes_grid import gain_grid, population_comparison
+    from hrcopt.tasks.assembly.bayes_grid import gain_grid, population_comparison
 
     if sum(x is not None for x in (model, prior)) + grid != 1:
         raise HrcoptError("give one of --model FILE, --prior a,b,c or --grid")

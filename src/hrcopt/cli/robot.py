@@ -12,7 +12,7 @@ from pathlib import Path
 
 import typer
 
-from hrcopt.cli.app import I1_HELP, I2_HELP, PLAIN_HELP, app, emit_json, output_file, output_folder
+from hrcopt.cli.app import I1_HELP, I2_HELP, PLAIN_HELP, app, emit_json, output_file, output_folder, study_case
 from hrcopt.errors import HrcoptError
 
 board_app = typer.Typer(help="The printed board: print it, render camera images of it.", no_args_is_help=True,
@@ -24,7 +24,7 @@ app.add_typer(robot_app, name="robot")
 
 PUZZLES_HELP = "A directory of extra puzzle .toml files (same id replaces)."
 CALIBRATION_HELP = "A camera calibration file (hrcopt robot calibrate); without it the focal length is estimated from the board."
-CASE_HELP = "The robot's case: C1 (state of the art), C2 (Eq. 13, the paper's study), C3 (Eq. 14, needs --i1 --i2)."
+CASE_HELP = "The robot's case: C1 (state of the art), C2 (Eq. 13, the paper's study, the default), C3 (Eq. 14, needs --i1 --i2)."
 
 
 def _layout(puzzle: str, puzzles: Path | None):
@@ -64,7 +64,7 @@ def board_render(
     out: Path = typer.Option(..., "--out", help="Directory for the images (001.png, ...) and truth.json (created if needed)."),
     human_actions: str = typer.Option("", "--human-actions", help="A session to render, e.g. b,g,g: the board before, after each "
                                                                  "human move and after each robot instruction (default: the empty board)."),
-    case: str = typer.Option("C2", "--case", help=CASE_HELP),
+    case: str | None = typer.Option(None, "--case", help=CASE_HELP),
     i1: float | None = typer.Option(None, "--i1", help=I1_HELP + " For C3."),
     i2: float | None = typer.Option(None, "--i2", help=I2_HELP + " For C3."),
     human_time: str = typer.Option("20,0,20", "--human-time", help="Accounted human durations g,w,b (s)."),
@@ -93,7 +93,7 @@ def board_render(
     actions = [a.strip() for a in human_actions.split(",") if a.strip()]
     if actions:
         study = Study(StudyStore(":memory:"), found)
-        setting = RobotSetting.build(case, human_time, robot_time, i1, i2)
+        setting = RobotSetting.build(study_case(case), human_time, robot_time, i1, i2)
         sid = study.create_participant(StudySettings(setting, robot_delay_s=0.0), [puzzle])["sessions"][0]["id"]
         boards = scripted_session(study, sid, actions)
     else:
@@ -188,14 +188,15 @@ def robot_run(
     camera: str | None = typer.Option(None, "--camera", help="The puzzle's board through a camera: images:DIR (one image per "
                                                              "capture, name order), opencv:DEVICE, ros:TOPIC, or nao (the Nao's "
                                                              "top camera)."),
-    source: str | None = typer.Option(None, "--source", help="What the human did, as JSON lines: json:FILE, or json:- (stdin, "
-                                                             "typed): {\"action\": NAME}, {\"state\": {...}} (a task), "
-                                                             "{\"cube\": C, \"slot\": S} (the puzzle), {\"timed_out\": true}."),
+    source: str | None = typer.Option(None, "--source", help="What the human did: json:FILE or json:- (stdin) of JSON lines "
+                                                             "({\"action\": NAME}, {\"state\": {...}} (a task), {\"cube\": C, "
+                                                             "\"slot\": S} (the puzzle), {\"timed_out\": true}; \"duration_s\": "
+                                                             "S), or typed (the experimenter types each turn's action)."),
     scenario: Path | None = typer.Option(None, "--scenario", help="A scenario file with a [task] table: the session plays its task "
                                                                   "(with --source)."),
     metrics: str | None = typer.Option(None, "--metrics", help="The robot's metric set for --scenario (default: the file's)."),
     puzzle: str = typer.Option("puzzle-2", "--puzzle", help="The puzzle on the board."),
-    case: str = typer.Option("C2", "--case", help=CASE_HELP),
+    case: str | None = typer.Option(None, "--case", help=CASE_HELP),
     i1: float | None = typer.Option(None, "--i1", help=I1_HELP + " For C3."),
     i2: float | None = typer.Option(None, "--i2", help=I2_HELP + " For C3."),
     human_time: str = typer.Option("20,0,20", "--human-time", help="Accounted human durations g,w,b (s)."),
@@ -222,12 +223,13 @@ def robot_run(
     from hrcopt.study.plays import PuzzlePlay, TaskSetting
 
     if (camera is None) == (source is None):
-        raise HrcoptError("give either --camera (the puzzle's board) or --source json:FILE (what the human did), not both"
-                          if camera is not None else "give --camera (the puzzle's board) or --source json:FILE (what the human did)")
-    if source is not None and not source.startswith("json:"):
-        raise HrcoptError(f"--source must be json:FILE or json:- (stdin), got {source!r}")
+        raise HrcoptError("give either --camera (the puzzle's board) or --source json:FILE or typed (what the human did), not both"
+                          if camera is not None else "give --camera (the puzzle's board) or --source json:FILE or typed (what the "
+                                                     "human did)")
+    if source is not None and not (source.startswith("json:") and len(source) > 5) and source != "typed":
+        raise HrcoptError(f"--source must be json:FILE, json:- (stdin) or typed, got {source!r}")
     if scenario is not None and source is None:
-        raise HrcoptError("--scenario plays a task without a camera: give what the human did with --source json:FILE")
+        raise HrcoptError("--scenario plays a task without a camera: give what the human did with --source json:FILE or typed")
     if metrics is not None and scenario is None:
         raise HrcoptError("--metrics chooses the metric set of a --scenario's task; the puzzle's robot takes --case")
     if turn_end not in ("auto", "enter", "limit", "now"):
@@ -253,7 +255,11 @@ def robot_run(
         agent = NaoRobot(nao_session, parse_board_in_robot(board_in_robot))
     else:
         raise HrcoptError(f"--robot must be console or nao://HOST:PORT, got {robot!r}")
-    if source is not None:
+    if source == "typed":
+        from hrcopt.robot.sources import TypedSource
+
+        seen = TypedSource()
+    elif source is not None:
         from hrcopt.robot.sources import JsonSource
 
         seen = JsonSource.open(source[len("json:"):])
@@ -267,7 +273,7 @@ def robot_run(
         participant = study.create_participant(StudySettings(TaskSetting(task_name, metrics), turn_limit, 0.0), sessions=1)
         session = participant["sessions"][0]["id"]
     elif session is None:
-        setting = RobotSetting.build(case, human_time, robot_time, i1, i2)
+        setting = RobotSetting.build(study_case(case), human_time, robot_time, i1, i2)
         session = study.create_participant(StudySettings(setting, turn_limit, 0.0), [puzzle])["sessions"][0]["id"]
     row = study.session_row(session)
     if source is None:
@@ -277,7 +283,8 @@ def robot_run(
 
         waits = {"now": lambda _limit: True, "enter": _wait_for_enter, "limit": lambda limit: time.sleep(limit) or False}
         if not isinstance(study.play_of(row), PuzzlePlay):
-            raise HrcoptError(f"session {session} plays task {row['task']!r}, which has no board for a camera: give --source json:FILE")
+            raise HrcoptError(f"session {session} plays task {row['task']!r}, which has no board for a camera: give --source "
+                              "json:FILE or typed")
         layout = BoardLayout.from_puzzle(study.puzzle_of(row))
         seen = BoardCamera(images, Perceiver(layout, _calibration(calibration)), waits[turn_end],
                            pause=(lambda _s: None) if offline else time.sleep)
@@ -304,6 +311,9 @@ def robot_run(
                        f"iteration {decision.iteration_time_s:g} s, task {decision.task_time_s:g} s")
 
         loop.run(on_decision=show)
+        if source is not None and source not in ("typed", "json:-") and (left := seen.unread()):
+            typer.echo(f"{seen.name}: the session is finished; {left} line{'s' if left > 1 else ''} after line {seen.line} "
+                       "not played", err=True)
     finally:
         seen.close()
         agent.close()

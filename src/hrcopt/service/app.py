@@ -39,7 +39,7 @@ from hrcopt.core.memo import BoundedCache
 from hrcopt.core.utility import MetricSet
 from hrcopt.errors import HrcoptError, InvalidGameError
 from hrcopt.humans import ActionDistribution
-from hrcopt.metrics import METRIC_SETS, get_metric_set
+from hrcopt.metrics import METRIC_SETS, get_metric_set, metric_set_names
 from hrcopt.service.asgi import MAX_BODY_BYTES, BodyLimit, DecisionCache, SecurityHeaders
 from hrcopt.service.models import (
     DecideIn,
@@ -59,6 +59,7 @@ from hrcopt.study.plays import TaskSetting
 from hrcopt.study.puzzles import InvalidMoveError, Puzzle
 from hrcopt.study.session import SessionNotFoundError, SessionStateError, Study, StudySettings, participant_view
 from hrcopt.tasks import TASKS, decisions, get_task
+from hrcopt.tasks.assembly import STUDY_SET
 from hrcopt.study.storage import TABLES, StorageBusyError, StorageCorruptError, StorageError, StudyStore, storage_error
 
 STATIC = Path(__file__).parent / "static"
@@ -208,10 +209,14 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
 
     #: the metric set of a task's participants when the experimenter names none: its file's
     default_metrics = {}
+    #: the tasks served to participants (the experimenter page offers them beside the puzzles)
+    served_tasks = []
     for path in scenarios:
         scenario = load_scenario(path)
         if scenario.multi_turn:
             default_metrics[scenario.name] = scenario.metrics
+            served_tasks.append({"task": scenario.name, "description": scenario.description, "metrics": scenario.metrics,
+                                 "metric_sets": list(metric_set_names(scenario))})
     if token is not None and len(token) < MIN_TOKEN_LENGTH:
         raise HrcoptError(f"the experimenter token must have at least {MIN_TOKEN_LENGTH} characters, got {len(token)}; "
                           "leave it out to get a random one")
@@ -362,6 +367,11 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
     def puzzles_list() -> list[dict]:
         return [p.as_dict() for p in study.puzzles.values()]
 
+    @app.get("/v1/admin/tasks", tags=["experimenter"], dependencies=admin, responses=_errors(401),
+             summary="The scenario tasks served (hrcopt serve --scenario): name, description, default and known metric sets")
+    def tasks_list() -> list[dict]:
+        return served_tasks
+
     @app.post("/v1/admin/participants", tags=["experimenter"], dependencies=admin, status_code=201,
               responses=_errors(*BODY, 401, 503),
               summary="Create a pseudonymous participant and assign the protocol and the robot's case")
@@ -374,17 +384,18 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
             humans = body.humans
             if humans is None and human_model is not None:
                 humans = {human_model.human: dict(human_model.probabilities)}
-            setting = TaskSetting(body.task, body.case or default_metrics.get(body.task, "C2"), body.parameters, humans,
+            setting = TaskSetting(body.task, body.case or default_metrics.get(body.task, STUDY_SET), body.parameters, humans,
                                   body.timeout_action)
             return study.create_participant(StudySettings(setting, body.turn_limit_s, delay), seed=body.seed,
                                             sessions=body.sessions)
         if body.humans is not None or body.sessions is not None or body.parameters or body.timeout_action is not None:
             raise InvalidGameError("humans, sessions, parameters and timeout_action are a task's; the puzzle takes i1 and i2")
-        case = body.case or "C2"
+        case = body.case or STUDY_SET
         i1, i2 = body.i1, body.i2
         if i1 is None and i2 is None and human_model is not None and human_model.actions == ("g", "w", "b") \
                 and get_metric_set(case).quantities:
-            i1, i2 = human_model.behaviour().i1, human_model.behaviour().i2
+            mean = human_model.behaviour().probabilities
+            i1, i2 = mean["g"], mean["w"]
         setting = RobotSetting.build(case, body.human_times, body.robot_times, i1, i2)
         return study.create_participant(StudySettings(setting, body.turn_limit_s, delay), body.puzzles, body.seed)
 

@@ -19,6 +19,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from hrcopt.study.decisions import PAPER_STUDY_DURATIONS
 from hrcopt.study.session import TURN_LIMIT_S
+from hrcopt.tasks.assembly import MODEL_SET, REFERENCE_SET, STUDY_SET
 
 Seconds = Annotated[float, Field(allow_inf_nan=False)]
 Probability = Annotated[float, Field(allow_inf_nan=False, description="a probability in [0, 1]")]
@@ -44,10 +45,10 @@ StateValue = Annotated[bool | int | Annotated[float, Field(allow_inf_nan=False)]
 
 class DecideIn(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=True, json_schema_extra={"examples": [
-        {"task": "assembly", "parameters": {"human_times": [20, 0, 20], "robot_times": [60, 20, 60]}, "metrics": "C2",
+        {"task": "assembly", "parameters": {"human_times": [20, 0, 20], "robot_times": [60, 20, 60]}, "metrics": STUDY_SET,
          "given": {"human": "g"}},
-        {"metrics": "C3", "given": {"human": "g"}, "humans": {"human": {"g": 0.8, "w": 0.1, "b": 0.1}}},
-        {"metrics": "C1", "given": {"human": "b"}, "state": {"placed": 2, "wrong": False}},
+        {"metrics": MODEL_SET, "given": {"human": "g"}, "humans": {"human": {"g": 0.8, "w": 0.1, "b": 0.1}}},
+        {"metrics": REFERENCE_SET, "given": {"human": "b"}, "state": {"placed": 2, "wrong": False}},
         {"task": "handover", "metrics": "fast", "given": {"worker": "fasten"},
          "state": {"done": 0, "tool_ready": True, "misaligned": False}},
         {"task": "gutter", "metrics": "time", "given": {}, "state": {"ball_position": -0.4, "ball_velocity": 0.0, "tremor": 0.5}},
