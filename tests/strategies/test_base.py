@@ -63,3 +63,24 @@ def test_strategies_are_values():
     assert SubgamePerfect() is SubgamePerfect()  # no parameters: one object
     assert Stackelberg("human") == Stackelberg("human") != Stackelberg("robot")
     assert hash(Stackelberg("human")) == hash(Stackelberg("human"))
+
+
+class Worst(Pick):
+    """A strategy class without parameters: its worst action (registered under 'pick')."""
+
+    def __init__(self) -> None:
+        object.__setattr__(self, "rank", -1)
+
+
+def test_a_strategy_re_registered_under_its_name_gives_the_new_ones_answer():
+    from hrcopt import decision_function
+    from hrcopt.strategies import STRATEGIES, register_strategy
+
+    iteration = AssemblyTask(Durations((20, 0, 20), (60, 0, 60))).iteration()
+    register_strategy("pick", Pick)
+    try:
+        assert decision_function("pief", "pick").decide(iteration, C2, {"human": "g"}).profile["robot"] == "w"
+        register_strategy("pick", Worst, replace=True)
+        assert decision_function("pief", "pick").decide(iteration, C2, {"human": "g"}).profile["robot"] == "c"
+    finally:
+        STRATEGIES.unregister("pick")
