@@ -46,7 +46,7 @@ import numpy as np
 from hrcopt import decision_function
 from hrcopt.core import Action, Agent, UtilityProfile
 from hrcopt.core.memo import clear_caches
-from hrcopt.core.utility import Iteration
+from hrcopt.core.iteration import Iteration
 from hrcopt.interop.gambit import infoset_label, to_efg
 from hrcopt.methods import ExtensiveForm
 from hrcopt.methods.extensive import GameTree

@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hrcopt.core import Action, Agent, UtilityProfile
-from hrcopt.core.utility import Iteration
+from hrcopt.core.iteration import Iteration
 from hrcopt.errors import InvalidGameError, UnknownActionError
 from hrcopt.methods import ExtensiveForm
 from hrcopt.methods.extensive import GameTree, TreeArrays

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from hrcopt.core.agents import Action, Agent
-from hrcopt.core.utility import Iteration
+from hrcopt.core.iteration import Iteration
 from hrcopt.errors import InvalidGameError
 from hrcopt.tasks.assembly import HumanModel
 from hrcopt.humans.bayesian import DirichletHuman

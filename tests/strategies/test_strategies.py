@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hrcopt.core import Action, Agent, UtilityProfile
-from hrcopt.core.utility import Iteration
+from hrcopt.core.iteration import Iteration
 from hrcopt.methods import ExtensiveForm
 from hrcopt.methods.extensive import Decision, GameTree, Terminal
 from hrcopt.methods.normal_form import NormalFormGame, induced_normal_form

@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 
 from hrcopt import decision_function
 from hrcopt.core import Action, Agent, UtilityProfile
-from hrcopt.core.utility import Iteration
+from hrcopt.core.iteration import Iteration
 from hrcopt.errors import InvalidGameError
 from hrcopt.methods import ExtensiveForm
 from hrcopt.methods.normal_form import induced_normal_form

@@ -24,18 +24,8 @@ from hrcopt.core.task import (
     replay,
     write_state,
 )
-from hrcopt.core.utility import (
-    Constraint,
-    Iteration,
-    MetricSet,
-    Quantity,
-    QuantityContext,
-    RewardRule,
-    UtilityFunction,
-    WeightedReward,
-    check_probabilities,
-    time_scaled_utility,
-)
+from hrcopt.core.iteration import Constraint, Iteration, check_probabilities
+from hrcopt.core.utility import MetricSet, Quantity, QuantityContext, RewardRule, UtilityFunction, WeightedReward, time_scaled_utility
 
 __all__ = [
     "Action", "Agent", "ActionProfile", "UtilityProfile", "Constraint", "Iteration", "MetricSet", "Quantity",

@@ -7,7 +7,8 @@ from __future__ import annotations
 import itertools
 import math
 
-from hrcopt.core.utility import Iteration, MetricSet, UtilityFunction
+from hrcopt.core.iteration import Iteration
+from hrcopt.core.utility import MetricSet, UtilityFunction
 from hrcopt.errors import HrcoptError, InvalidGameError
 
 

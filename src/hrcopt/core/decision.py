@@ -20,7 +20,8 @@ from typing import Any, Protocol, runtime_checkable
 
 from hrcopt.core.memo import snapshot, tuple_hash
 from hrcopt.core.profiles import ActionProfile
-from hrcopt.core.utility import Iteration, MetricSet, UtilityFunction
+from hrcopt.core.iteration import Iteration
+from hrcopt.core.utility import MetricSet, UtilityFunction
 
 History = tuple[str, ...]
 

@@ -37,7 +37,8 @@ from typing import Any, Protocol, runtime_checkable
 
 from hrcopt.core.agents import Agent
 from hrcopt.core.records import GameRecord, IterationRecord, Move
-from hrcopt.core.utility import Iteration, MetricSet, Order
+from hrcopt.core.iteration import Iteration, Order
+from hrcopt.core.utility import MetricSet
 from hrcopt.errors import InvalidGameError, InvalidStateError, UnknownActionError
 
 MAX_ITERATIONS = 1_000_000

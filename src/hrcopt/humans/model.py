@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
 from hrcopt.core.agents import Agent
-from hrcopt.core.utility import check_probabilities
+from hrcopt.core.iteration import check_probabilities
 from hrcopt.errors import InvalidProbabilityError, UnknownActionError
 
 

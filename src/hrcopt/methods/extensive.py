@@ -19,7 +19,8 @@ from typing import Any
 
 from hrcopt.core.memo import BoundedCache, Singleton
 from hrcopt.core.profiles import UtilityProfile
-from hrcopt.core.utility import Iteration, MetricSet, UtilityFunction
+from hrcopt.core.iteration import Iteration
+from hrcopt.core.utility import MetricSet, UtilityFunction
 from hrcopt.errors import InvalidGameError, UnknownActionError
 
 History = tuple[str, ...]

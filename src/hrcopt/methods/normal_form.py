@@ -16,7 +16,8 @@ import numpy as np
 
 from hrcopt.core.memo import Singleton
 from hrcopt.core.profiles import ActionProfile, UtilityProfile
-from hrcopt.core.utility import Iteration, MetricSet, UtilityFunction
+from hrcopt.core.iteration import Iteration
+from hrcopt.core.utility import MetricSet, UtilityFunction
 from hrcopt.errors import InvalidGameError
 from hrcopt.methods.extensive import GameTree, History, TreeArrays
 

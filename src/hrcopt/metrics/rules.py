@@ -27,7 +27,8 @@ from typing import Any, ClassVar
 from hrcopt.core.memo import BoundedCache, Immutable
 from hrcopt.core.profiles import ActionProfile
 from hrcopt.core.registry import Registry
-from hrcopt.core.utility import Iteration, MetricSet, Quantity, QuantityContext
+from hrcopt.core.iteration import Iteration
+from hrcopt.core.utility import MetricSet, Quantity, QuantityContext
 from hrcopt.errors import HrcoptError, InvalidGameError
 from hrcopt.metrics.catalogue import ISO_GUTTER_COMFORT, ComfortRange, posture_discomfort
 

@@ -39,7 +39,8 @@ import numpy as np
 from hrcopt.core.agents import Agent
 from hrcopt.core.decision import DecisionFunction, Solution
 from hrcopt.core.task import state_flag, state_integer, state_values
-from hrcopt.core.utility import Iteration, MetricSet, Order
+from hrcopt.core.iteration import Iteration, Order
+from hrcopt.core.utility import MetricSet
 from hrcopt.errors import HrcoptError, InvalidGameError, InvalidStateError, ScenarioError
 from hrcopt.scenario.rules import ActionEffect, Condition, NO_EFFECT, StateTest, TableConstraint, Term
 

@@ -38,7 +38,8 @@ from typing import Any
 from hrcopt.core.agents import Agent
 from hrcopt.core.memo import Immutable
 from hrcopt.core.profiles import ActionProfile
-from hrcopt.core.utility import Iteration, Quantity
+from hrcopt.core.iteration import Iteration
+from hrcopt.core.utility import Quantity
 
 OPERATORS = ("<", "<=", ">", ">=", "==", "!=")
 SUBJECTS = ("self", "other", "previous", "next")

@@ -24,7 +24,8 @@ from typing import Any
 from hrcopt.core.decision import DecisionFunction, Solution
 from hrcopt.core.memo import BoundedCache, HashedKey, snapshot, value_key
 from hrcopt.core.task import Turn, read_state
-from hrcopt.core.utility import Iteration, MetricSet, QuantityContext
+from hrcopt.core.iteration import Iteration
+from hrcopt.core.utility import MetricSet, QuantityContext
 from hrcopt.errors import InvalidGameError
 from hrcopt.methods import ExtensiveForm
 from hrcopt.strategies import SubgamePerfect

@@ -19,7 +19,8 @@ from functools import cached_property
 from hrcopt.core.decision import DecisionFunction
 from hrcopt.core.memo import BoundedCache
 from hrcopt.core.task import by_agent, play_task, replay as replaying
-from hrcopt.core.utility import Iteration, MetricSet
+from hrcopt.core.iteration import Iteration
+from hrcopt.core.utility import MetricSet
 from hrcopt.errors import InvalidGameError, UnknownActionError
 from hrcopt.metrics import get_metric_set
 from hrcopt.tasks.assembly.human import HumanModel

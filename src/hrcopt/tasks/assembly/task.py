@@ -28,7 +28,8 @@ from typing import Any
 from hrcopt.core.agents import Agent
 from hrcopt.core.memo import BoundedCache
 from hrcopt.core.task import state_flag, state_integer, state_values
-from hrcopt.core.utility import Iteration, MetricSet
+from hrcopt.core.iteration import Iteration
+from hrcopt.core.utility import MetricSet
 from hrcopt.errors import InvalidGameError, InvalidStateError, UnknownActionError, UnknownNameError
 from hrcopt.tasks.assembly.rules import MODEL_SET, PAPER_METRIC_SETS, REFERENCE_SET, STUDY_SET, AssemblyConstraint, Durations, parse_durations
 

@@ -1,0 +1,262 @@
+"""The iteration k of Sec. 3: the agents {N} with their feasible actions {A}^k (Eq. 3), the order
+they act in, the task constraint {G} (Table 2 for the assembly task), the iteration time t that
+scales the utility (Eq. 12), the named quantities reward rules read (Eq. 15's t_C1, t_C2), the
+action probabilities of the agents modelled as stochastic (Sec. 5.4.1) and the task state E^k.
+The utility function f_u that scores its profiles is :mod:`hrcopt.core.utility`'s."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import Any, Literal, Protocol
+
+from hrcopt.core.agents import Agent, check_duration
+from hrcopt.core.memo import HashedKey, snapshot, value_key
+from hrcopt.core.profiles import ActionProfile
+from hrcopt.errors import InvalidGameError, InvalidProbabilityError
+
+Order = Literal["sequential", "simultaneous"]
+
+
+class Constraint(Protocol):
+    """{G}: the task constraint. ``task_progress(profile, i)`` is G_{A_{i,a}} of agent i's
+    action in the profile: 1 progression, 0 none, -1 regression (Table 2)."""
+
+    def task_progress(self, profile: ActionProfile, agent: int) -> float: ...
+
+
+def check_probabilities(probabilities: Mapping[str, float], what: str) -> dict[str, float]:
+    """Validate a discrete distribution: each value in [0, 1], the sum 1 (to 1e-9)."""
+    out: dict[str, float] = {}
+    for name, p in probabilities.items():
+        try:
+            value = float(p)
+        except (TypeError, ValueError):
+            raise InvalidProbabilityError(f"{what}: P({name}) must be a number in [0, 1], got {p!r}") from None
+        if not 0.0 <= value <= 1.0:  # NaN fails it too
+            raise InvalidProbabilityError(f"{what}: P({name}) must be in [0, 1], got {p!r}")
+        out[name] = value
+    total = sum(out.values())
+    if abs(total - 1.0) > 1e-9:
+        raise InvalidProbabilityError(f"{what}: probabilities must sum to 1, got {total:g} from {out}")
+    return out
+
+
+def _checked_quantities(quantities: Mapping[str, float]) -> dict[str, float]:
+    out = {}
+    for name, value in dict(quantities).items():
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise InvalidGameError(f"quantity {name!r} must be a number, got {value!r}")
+        out[str(name)] = float(value)
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class Iteration:
+    """The situation at iteration k: the agents {N} with their feasible actions {A}^k (Eq. 3),
+    the order in which they act, the task constraint {G}, the iteration time t used as the
+    utility's scale (Eq. 12), named quantities that reward rules may read (e.g. t_C1, t_C2 of
+    Eq. 15), for agents modelled as stochastic their action probabilities (these become
+    chance nodes in the game tree), and the task state E^k it is played in (None for an
+    iteration on its own, such as Figure 4's).
+
+    The constraint is kept as given when it is a value (hashable with a hash of its own, e.g.
+    a frozen dataclass), else as a deep copy made here (:func:`hrcopt.core.memo.snapshot`):
+    changing the object given afterwards changes neither this iteration nor what was computed
+    from it, and an iteration built from the changed object gets its own utilities. Quantities
+    and behaviour are copied too; treat an iteration's attributes as read-only.
+
+    Two iterations are equal when everything but the state is: the paper's iteration is the
+    same every turn (Sec. 5.1.2), so a decision made in one state holds in every state whose
+    iteration is equal (a method that plans ahead, such as Bellman's, also looks at the state).
+    The hash is computed once; :meth:`with_state`, :meth:`with_quantities` and
+    :meth:`with_behaviour` validate only what they change."""
+
+    agents: tuple[Agent, ...]
+    constraint: Constraint
+    iteration_time: float
+    order: Order = "sequential"
+    quantities: Mapping[str, float] = field(default_factory=dict)
+    behaviour: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
+    state: Any = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "agents", tuple(self.agents))
+        if not self.agents:
+            raise InvalidGameError("an iteration needs at least one agent")
+        names = [a.name for a in self.agents]
+        if len(set(names)) != len(names):
+            raise InvalidGameError(f"agent names must be unique, got {names}")
+        if self.order not in ("sequential", "simultaneous"):
+            raise InvalidGameError(f"order must be 'sequential' or 'simultaneous', got {self.order!r}")
+        t = check_duration(self.iteration_time, "iteration time t")
+        if t <= 0:
+            raise InvalidGameError(f"iteration time t must be > 0 s, got {self.iteration_time!r}")
+        object.__setattr__(self, "iteration_time", t)
+        object.__setattr__(self, "quantities", _checked_quantities(self.quantities))
+        object.__setattr__(self, "behaviour", self._checked_behaviour(self.behaviour))
+        constraint = snapshot(self.constraint)  # a constraint that is not a value: the iteration's own copy
+        object.__setattr__(self, "constraint", constraint)
+        # Agents, constraint and order: what the tree's shape and the constraint values G depend on.
+        structure = HashedKey((self.agents, value_key(constraint), self.order))
+        structure.names = tuple(names)  # type: ignore[attr-defined]
+        object.__setattr__(self, "_structure", structure)
+        object.__setattr__(self, "_robots", tuple(i for i, a in enumerate(self.agents) if a.kind == "robot"))
+        self._rekey()
+
+    def _checked_behaviour(self, behaviour: Mapping[str, Mapping[str, float]]) -> dict[str, dict[str, float]]:
+        checked = {}
+        for agent_name, probs in behaviour.items():
+            agent = self.agent(agent_name)
+            names = agent.action_names
+            for action in probs:
+                if action not in names:
+                    agent.action(action)  # raises, naming the agent's actions
+            checked[agent_name] = check_probabilities(probs, f"behaviour of {agent_name!r}")
+        return checked
+
+    def _rekey(self) -> None:
+        """Forget the key: it is computed when the iteration is first hashed or compared."""
+        object.__setattr__(self, "_key", None)
+
+    def _keyed(self) -> tuple:
+        key = self._key  # type: ignore[attr-defined]
+        if key is None:
+            quantities, behaviour = self.quantities, self.behaviour
+            key = (self._structure, self.iteration_time,  # type: ignore[attr-defined]
+                   tuple(sorted(quantities.items())) if quantities else (),
+                   tuple([(a, tuple(p.items())) for a, p in behaviour.items()]) if behaviour else ())
+            object.__setattr__(self, "_key", key)
+            object.__setattr__(self, "_hash", hash(key))
+        return key
+
+    def _derive(self, **changes: Any) -> Iteration:
+        """A copy with ``changes`` (already validated) and the key recomputed."""
+        keep_key = "state" in changes and len(changes) == 1
+        if keep_key and self._key is None:  # type: ignore[attr-defined]
+            self._keyed()  # once here rather than in every copy played in another state
+        new = object.__new__(Iteration)
+        d = new.__dict__
+        d.update(self.__dict__)
+        d.pop("_derived", None)
+        d.update(changes)
+        if not keep_key:
+            d["_key"] = None
+        return new
+
+    def __eq__(self, other: object) -> bool:
+        if self is other:
+            return True
+        if not isinstance(other, Iteration):
+            return False
+        a, b = self._key or self._keyed(), other._key or other._keyed()  # type: ignore[attr-defined]
+        return self._hash == other._hash and a == b  # type: ignore[attr-defined]
+
+    def __hash__(self) -> int:
+        if self._key is None:  # type: ignore[attr-defined]
+            self._keyed()
+        return self._hash  # type: ignore[attr-defined]
+
+    @property
+    def structure(self) -> HashedKey:
+        """The agents, the constraint and the order: what the game tree's shape and the
+        constraint values G (Table 2) of every profile depend on (not t, the quantities, the
+        behaviour or the state)."""
+        return self._structure  # type: ignore[attr-defined]
+
+    @property
+    def agent_names(self) -> tuple[str, ...]:
+        return self._structure.names  # type: ignore[attr-defined]
+
+    @property
+    def robots(self) -> tuple[int, ...]:
+        """The positions of the robot agents in the order."""
+        return self._robots  # type: ignore[attr-defined]
+
+    def agent(self, name: str) -> Agent:
+        for a in self.agents:
+            if a.name == name:
+                return a
+        raise InvalidGameError(f"no agent {name!r}; agents are {', '.join(self.agent_names)}")
+
+    def index(self, name: str) -> int:
+        """Position of agent ``name`` in the iteration's order."""
+        return self.agent_names.index(self.agent(name).name)
+
+    def profile(self, actions: tuple[str, ...]) -> ActionProfile:
+        """The action profile (Eq. 5) of the given action names, checked against {A_i}."""
+        if len(actions) != len(self.agents):
+            raise InvalidGameError(f"expected {len(self.agents)} actions, one per agent, got {actions}")
+        for agent, action in zip(self.agents, actions):
+            agent.action(action)
+        return ActionProfile(self.agent_names, tuple(actions))
+
+    def partial_profile(self, actions: tuple[str, ...]) -> ActionProfile:
+        """The profile of the agents who acted so far (the first ``len(actions)`` of the
+        order): an iteration in which the task is completed before every agent acts."""
+        if len(actions) > len(self.agents):
+            raise InvalidGameError(f"expected at most {len(self.agents)} actions, got {actions}")
+        for agent, action in zip(self.agents, actions):
+            agent.action(action)
+        return ActionProfile(self.agent_names[: len(actions)], tuple(actions))
+
+    def duration(self, agent: int, action: str) -> float:
+        """t_{A_{i,a}} of agent i's action."""
+        return self.agents[agent].action(action).duration
+
+    def quantity(self, name: str) -> float:
+        try:
+            return float(self.quantities[name])
+        except KeyError:
+            raise InvalidGameError(
+                f"the reward rule needs the quantity {name!r}; the iteration provides {sorted(self.quantities) or 'none'}"
+            ) from None
+
+    def with_state(self, state: Any) -> Iteration:
+        """The same iteration played in task state ``state`` (equal to this one)."""
+        return self._derive(state=state)
+
+    def with_quantities(self, quantities: Mapping[str, float]) -> Iteration:
+        """The same iteration with these named quantities added (or replaced)."""
+        new = self._derive(quantities={**self.quantities, **_checked_quantities(quantities)})
+        if not self.quantities:  # this iteration is the new one's without_quantities()
+            object.__setattr__(new, "_derived", {("without_quantities",): self})
+        return new
+
+    def without_quantities(self) -> Iteration:
+        """The same iteration with no named quantity."""
+        if not self.quantities:
+            return self
+        return self.memo(("without_quantities",), lambda: self._derive(quantities={}))
+
+    def memo(self, key: tuple, make: Callable[[], Any]) -> Any:
+        """What ``make()`` derives from this iteration (a copy without quantities, a game
+        tree), made once per iteration object: iterations are immutable. The same memo holds
+        the utility tables of :meth:`UtilityFunction.utility_table`; a copy in another state
+        starts with none."""
+        memo = self.__dict__.get("_derived")
+        if memo is None:
+            memo = {}
+            object.__setattr__(self, "_derived", memo)
+        found = memo.get(key)
+        if found is None:
+            found = memo[key] = make()
+        return found
+
+    def with_behaviour(self, behaviour: Mapping[str, Mapping[str, float]]) -> Iteration:
+        """The same iteration with these agents' action probabilities (chance nodes)."""
+        new = self._derive(behaviour={**self.behaviour, **self._checked_behaviour(behaviour)})
+        if not self.behaviour and new.behaviour:  # this iteration is the new one's without_behaviour()
+            object.__setattr__(new, "_derived", {("without_behaviour", frozenset(new.behaviour)): self})
+        return new
+
+    def without_behaviour(self, agents: Iterable[str] | None = None) -> Iteration:
+        """The same iteration with the named agents (default: all) choosing instead of being
+        drawn (no chance node)."""
+        if not self.behaviour:
+            return self
+        drop = frozenset(self.behaviour) if agents is None else frozenset(agents)
+        if drop.isdisjoint(self.behaviour):
+            return self
+        return self.memo(("without_behaviour", drop),
+                          lambda: self._derive(behaviour={a: p for a, p in self.behaviour.items() if a not in drop}))
