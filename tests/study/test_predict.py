@@ -14,24 +14,64 @@ from hrcopt.errors import HrcoptError, UnknownNameError
 from hrcopt.tasks.assembly import HumanModel
 from hrcopt.humans.population import PopulationModel
 from hrcopt.scenario import load_scenario
-from hrcopt.tasks.assembly.points import case_policy, exact_time
+from hrcopt.metrics import get_metric_set
+from hrcopt.methods.tabular import tabulate
+from hrcopt.sim.exact import evaluate
+from hrcopt.study import StudyStore
+from hrcopt.study.simulate import simulate_study
+from hrcopt.tasks.assembly import AssemblyTask
+from hrcopt.tasks.decisions import FrameworkRobot
 from hrcopt.study.decisions import PAPER_STUDY_DURATIONS
 from hrcopt.study.predict import predict
 
 PUZZLES = ({"id": "three", "cubes": 3},)
 
 
+def test_a_population_of_one_human_predicts_that_human_on_the_real_puzzle():
+    """theta = (0.6, 0.3, 0.1) against C2 on 2 cubes (t_h 20 s, a human pass 0 s; the robot's g
+    and c 60 s, its pass 20 s), by hand: C2 waits after a human g, places after a pass, corrects
+    an error. On the last slot the human places or passes, theta renormalised (2/3, 1/3):
+    V1 = 2/3 * 20 + 1/3 * 60 = 100/3 s; V0 = .6 (40 + V1) + .3 (60 + V1) + .1 (80 + V0), so
+    V0 = 800/9 = 88.89 s, and errors 0.1 / 0.9 = 1/9. With errors on the last slot (the paper's
+    simulation model) V1 = 380/9 and V0 = 880/9 = 97.78 s, errors 2/9."""
+    one = PopulationModel(("g", "w", "b"), np.array([[6e6, 3e6, 1e6]]))
+    pr = predict(one, ("C2",), ({"id": "two", "cubes": 2},), draws=3, per_draw=2)
+    assert pr.time["two"]["C2"] == pytest.approx(np.full((3, 2), 800 / 9), rel=5e-4)
+    assert pr.errors["two"]["C2"] == pytest.approx(np.full((3, 2), 1 / 9), rel=5e-3)
+    assert pr.document()["last_slot_errors"] is False
+
+
 def test_a_population_of_one_human_predicts_that_human():
     one = PopulationModel(("g", "w", "b"), np.array([[6e6, 3e6, 1e6]]))
     pr = predict(one, ("C1", "C2", "C3"), PUZZLES, draws=3, per_draw=2)
+    human = HumanModel(0.6, 0.3)
+    table = tabulate(AssemblyTask(PAPER_STUDY_DURATIONS, 3, last_slot_errors=False))
+    probs = table.chance_probabilities(lambda s, a: human.action_probabilities(s, a))
     for case in ("C1", "C2", "C3"):
         t = pr.time["three"][case]
         assert t.std() < 0.05
-        human = HumanModel(0.6, 0.3)
-        exact, _ = exact_time(3, PAPER_STUDY_DURATIONS, human, case_policy(case, 3, PAPER_STUDY_DURATIONS, human))
-        assert t.mean() == pytest.approx(exact, rel=5e-4)
+        policy = table.policy_from(FrameworkRobot(get_metric_set(case, table.task), humans={"human": human}))
+        assert t.mean() == pytest.approx(evaluate(table, probs, policy).mean, rel=5e-4)
     rows = {r["robot"]: r for r in pr.rows()}
     assert rows["C1"]["saved_vs_C1_s"] == 0.0 and "saved_vs_C1_s" in rows["C2"]
+
+
+@pytest.mark.slow
+def test_the_prediction_is_the_mean_of_simulated_sessions():
+    """study simulate's participants, the same human, on the 2-cube study puzzle under C2: their
+    sessions' accounted time and errors agree with the exact prediction within 3 standard errors
+    (and exclude the paper's simulation model's 880/9 s)."""
+    one = PopulationModel(("g", "w", "b"), np.array([[6e6, 3e6, 1e6]]))
+    store = StudyStore(":memory:")
+    simulate_study(store, one, 300, seed=3, protocol=["puzzle-2"] * 5, uncertainty=False)
+    turns = [store.turns(s["id"]) for s in store.sessions()]
+    times = np.array([sum(t["iteration_time_s"] for t in ts) for ts in turns])
+    errors = np.array([sum(t["human_action"] == "b" for t in ts) for ts in turns])
+    pr = predict(one, ("C2",), ({"id": "two", "cubes": 2},), draws=2, per_draw=2)
+    se = times.std() / np.sqrt(times.size)
+    assert abs(times.mean() - pr.time["two"]["C2"].mean()) < 3 * se
+    assert abs(times.mean() - 880 / 9) > 6 * se
+    assert abs(errors.mean() - pr.errors["two"]["C2"].mean()) < 3 * errors.std() / np.sqrt(errors.size)
 
 
 def test_the_oracle_bounds_every_robot_participant_by_participant():

@@ -88,13 +88,17 @@ def test_cube_and_slot_names_are_checked():
 @given(puzzle=st.sampled_from(sorted(PUZZLES)), data=st.data())
 def test_the_concrete_board_follows_the_abstract_board_of_the_assembly_task(puzzle, data):
     """Whatever the human's legal moves and the robot's actions, the concrete board's counts are
-    those of hrcopt.tasks.assembly.Board after the same abstract actions."""
+    those of hrcopt.tasks.assembly.Board after the same abstract actions, and on a board without
+    a wrong cube the human's legal actions are the real puzzle's task's (no error on the last
+    empty slot)."""
     board = PUZZLES[puzzle].empty_board()
-    task = AssemblyTask(Durations(), PUZZLES[puzzle].size, "deferred")
+    task = AssemblyTask(Durations(), PUZZLES[puzzle].size, "deferred", last_slot_errors=False)
     abstract = task.initial_state()
     for _ in range(12):
         if board.complete:
             break
+        if not board.wrong:
+            assert set(board.human_actions()) == set(abstract.legal_actions(0))
         options = [(c, s) for c in board.free_cubes for s in board.empty_slots]
         move = data.draw(st.sampled_from([None, *options]))
         human = board.classify(*(move or (None, None)))

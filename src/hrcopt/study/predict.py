@@ -16,6 +16,12 @@ with intervals that carry the uncertainty about the population itself:
    and a *new participant* (the mean over all participants, and the central interval of the
    participants' expected times: the spread between people, with the population's uncertainty).
 
+The puzzle is played on its real rules (:class:`~hrcopt.tasks.assembly.AssemblyTask` without
+``last_slot_errors``: no error on the last empty slot, as the fit counted the human's choices),
+but by the learning robots (``adaptive``, ``bayes``), whose belief DP needs all three actions
+possible at each turn: they play the paper's simulation model (Sec. 5.4), as the prediction's
+``learners_last_slot_errors`` label says.
+
 Robots: any metric set (C1, C2, C3, a user's), planned on the population's mean when it reads
 quantities (C3's Eq. 15): the robot one would deploy; ``optimal``, the optimum (Eq. 8) for the
 population's mean; ``oracle``, the optimum that knows each participant's probabilities (the
@@ -128,12 +134,15 @@ def study_puzzles(model: PopulationModel) -> tuple[dict, ...]:
     return tuple({"id": f"{n}-cubes", "cubes": n} for n in (2, 3, 4, 5))
 
 
-def study_task(model: PopulationModel, cubes: int, durations: Durations | None, correction: str) -> Any:
+def study_task(model: PopulationModel, cubes: int, durations: Durations | None, correction: str,
+               last_slot_errors: bool = False) -> Any:
     """The task a prediction plays: the puzzle of ``cubes`` (the assembly task with the
-    ``durations``), or the model's task (:func:`hrcopt.tasks.get_task`, with the parameters its
-    sessions recorded) with ``cubes`` units."""
+    ``durations``, on the real puzzle's rules: no error on the last empty slot, the rule the fit
+    counted; ``last_slot_errors`` for the paper's simulation model, Sec. 5.4), or the model's
+    task (:func:`hrcopt.tasks.get_task`, with the parameters its sessions recorded) with
+    ``cubes`` units."""
     if model.task in (None, PUZZLE_TASK):
-        return AssemblyTask(durations, cubes, correction)
+        return AssemblyTask(durations, cubes, correction, last_slot_errors)
     from hrcopt.tasks import get_task
 
     parameters = dict(model.study.get("task_parameters", {}))
@@ -194,7 +203,10 @@ def predict(model: PopulationModel, robots: Sequence[str] = (*PAPER_METRIC_SETS,
             t_out: dict[str, np.ndarray] = {}
             e_out: dict[str, np.ndarray] = {}
             learners = [LEARNERS[n] for n in names if n in LEARNERS]
-            bayes = BayesAdaptiveRobot(task, model.prior(), horizon, table=table) if learners else None
+            # the learning robots' DP needs every human action legal at each turn (its Dirichlet
+            # is then conjugate): on the puzzle they play the paper's model, errors on the last slot
+            learning = study_task(model, cubes, durations, correction, True) if puzzle else task
+            bayes = BayesAdaptiveRobot(learning, model.prior(), horizon) if learners else None
             for name in names:
                 if name in LEARNERS:
                     t_out[name] = bayes.human_values(theta, (LEARNERS[name],))[LEARNERS[name]]  # type: ignore[union-attr]
@@ -220,4 +232,5 @@ def predict(model: PopulationModel, robots: Sequence[str] = (*PAPER_METRIC_SETS,
         time[p["id"]] = {k: v.reshape(int(draws), int(per_draw)) for k, v in t_out.items()}
         errors[p["id"]] = {k: v.reshape(int(draws), int(per_draw)) for k, v in e_out.items()}
     return Prediction(puzzles, names, time, errors, durations, float(level), int(seed), int(horizon),
-                      {"model": model.path, "correction": correction, "task": model.task or PUZZLE_TASK})
+                      {"model": model.path, "correction": correction, "task": model.task or PUZZLE_TASK,
+                       **({"last_slot_errors": False, "learners_last_slot_errors": True} if puzzle else {})})

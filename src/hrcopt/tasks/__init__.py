@@ -2,7 +2,7 @@
 
 A task follows the core task protocol (:mod:`hrcopt.core.task`). ``get_task(name, **parameters)``
 makes one by name: the built-in ``assembly`` (Sec. 5, the puzzle of a human and a robot; its
-parameters ``cubes``, ``correction`` and the durations, as ``durations`` or as JSON-friendly
+parameters ``cubes``, ``correction``, ``last_slot_errors`` and the durations, as ``durations`` or as JSON-friendly
 ``human_times``/``robot_times``), ``assembly-team`` (two humans and a robot) and ``gutter``
 (Sec. 3), and any task a user (or a scenario file) registers with :func:`register_task`. The service's ``POST /v1/decide``, the
 PettingZoo environment and the command line name tasks this way.

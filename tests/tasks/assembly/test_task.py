@@ -59,6 +59,21 @@ def test_immediate_correction_leaves_only_c_after_an_error():
         AssemblyTask(Durations(), 3, "later")
 
 
+def test_without_last_slot_errors_the_human_facing_one_empty_slot_places_or_passes():
+    """The real puzzle (Sec. 5.3): one empty slot and one free cube, which can go only to its own
+    slot; the paper's simulation model (Sec. 5.4, the default) keeps b on every turn."""
+    real = AssemblyTask(Durations(), cubes=3, correction="deferred", last_slot_errors=False)
+    paper = AssemblyTask(Durations(), cubes=3, correction="deferred")
+    assert Board(real, 2).legal_actions(0) == ("g", "w")
+    assert Board(paper, 2).legal_actions(0) == ("g", "w", "b")
+    assert Board(real, 1).legal_actions(0) == ("g", "w", "b")
+    assert Board(real, 2).legal_actions(1) == ("g", "w", "c")
+    assert Board(real, 1, True).legal_actions(0) == ("g", "w", "b")  # a wrong cube: the rule is about a free board
+    assert real != paper and len(tabulate(real).legal) < len(tabulate(paper).legal)
+    with pytest.raises(InvalidGameError, match="last_slot_errors must be true or false, got 'no'"):
+        AssemblyTask(Durations(), 3, last_slot_errors="no")
+
+
 def test_the_turn_loop_ends_the_iteration_when_the_human_completes_the_puzzle():
     """Sec. 5.4: a human g that places the last cube ends the game at once."""
     task = AssemblyTask(Durations((20, 0, 20), (60, 20, 60)), cubes=2)

@@ -76,10 +76,14 @@ class Board:
 
     def legal_actions(self, agent: int) -> tuple[str, ...]:
         """Every action of the agent, but with ``correction="immediate"`` a robot facing a
-        wrong cube may only correct it."""
+        wrong cube may only correct it, and without ``last_slot_errors`` a human facing one
+        empty slot (no wrong cube) may only place the last cube or pass (g, w): the one free
+        cube can go only to its own slot."""
         a = self.task.agents[agent]
         if a.kind == "robot" and self.wrong and self.task.correction == "immediate":
             return ("c",)
+        if a.kind == "human" and not self.task.last_slot_errors and not self.wrong and self.placed == self.task.cubes - 1:
+            return tuple(x for x in a.action_names if x != "b")
         return a.action_names
 
     def apply(self, agent: int, action: str) -> Board:
@@ -104,11 +108,17 @@ class Board:
 @dataclass(frozen=True)
 class AssemblyTask:
     """The task T of Sec. 5.1: a human and a robot build an N-cube puzzle (``cubes``) with
-    the agents' ``durations``; ``correction`` as in the module docstring."""
+    the agents' ``durations``; ``correction`` as in the module docstring.
+
+    ``last_slot_errors``: whether the human may err (b) on the last empty slot. True is the
+    model of the paper's simulations (Sec. 5.4: the human draws b on every turn); False is the
+    real puzzle (Sec. 5.3), where one empty slot and one free cube leave the human g and w, the
+    rule :meth:`hrcopt.study.puzzles.PuzzleBoard.human_actions` gives on a concrete board."""
 
     durations: Durations = field(default_factory=Durations)
     cubes: int = 4
     correction: str = "immediate"
+    last_slot_errors: bool = True
 
     name = "assembly"
     order = "sequential"
@@ -124,6 +134,8 @@ class AssemblyTask:
         object.__setattr__(self, "cubes", check_cubes(self.cubes))
         if self.correction not in CORRECTIONS:
             raise UnknownNameError(f"unknown correction rule {self.correction!r}; expected one of {', '.join(CORRECTIONS)}")
+        if not isinstance(self.last_slot_errors, bool):
+            raise InvalidGameError(f"last_slot_errors must be true or false, got {self.last_slot_errors!r}")
 
     @cached_property
     def agents(self) -> tuple[Agent, ...]:
