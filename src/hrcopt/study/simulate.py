@@ -7,7 +7,9 @@ the web page uses (:class:`hrcopt.study.Study`: ``create_participant``, ``start`
 on a simulated clock, so that the database is indistinguishable from a real one:
 
 * each turn the participant draws an action from theta restricted to what the board allows (on
-  the last empty slot no error can be made: theta renormalised over g and w), and a concrete
+  the last empty slot no error can be made: theta renormalised over g and w, the legal actions
+  of :class:`~hrcopt.tasks.assembly.AssemblyTask` without ``last_slot_errors``, which ``study
+  predict`` evaluates), and a concrete
   move for it (a free cube to its own slot for g, to a wrong empty slot for b, a pass for w);
   in a task fitted from its sessions (the population's ``task``: a scenario file's, registered
   by reading it), theta restricted to the human's legal actions in the task's state, and the
