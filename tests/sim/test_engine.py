@@ -41,6 +41,16 @@ def test_vectorised_games_equal_the_reference_on_the_puzzle():
     _same_games(task, [FrameworkRobot(C1), FrameworkRobot(C2)], {"human": HumanModel(0.4, 0.3)}, 300, 9)
 
 
+def test_vectorised_games_equal_the_reference_on_the_real_puzzle():
+    """No error on the last slot: both draw the human from theta renormalised over g and w there."""
+    task = AssemblyTask(Durations.from_ratio(3), 3, last_slot_errors=False)
+    played = _same_games(task, [FrameworkRobot(C1), FrameworkRobot(C2)], {"human": HumanModel(0.3, 0.2)}, 300, 5)
+    table = tabulate(task)
+    p = table.chance_probabilities(lambda s, a: HumanModel(0.3, 0.2).action_probabilities(s, a))
+    exact = evaluate(table, p, table.policy_from(FrameworkRobot(C2))).mean
+    assert abs(played[1].time.mean() - exact) < 3 * played[1].time.std() / math.sqrt(300)
+
+
 def test_vectorised_games_equal_the_reference_with_two_humans():
     # C2 yields after (g, b) (Eq. 13): the wrong cube may stay, so corrections are deferred
     task = AssemblyTeamTask(Durations((20, 0, 20), (60, 0, 60)), cubes=3, correction="deferred")

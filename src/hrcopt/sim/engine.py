@@ -225,8 +225,10 @@ def reference_games(task: Any, robots: Sequence[Callable[[Turn], str]], humans: 
             def human(turn: Turn, numbers=numbers) -> str:  # noqa: ANN001
                 agent = turn.iteration.agents[turn.agent]
                 probabilities = humans[agent.name].action_probabilities(turn.start, agent)
-                legal = turn.legal_actions()
-                return inverse_draw({a: probabilities.get(a, 0.0) for a in legal}, next(numbers))
+                # restricted to the legal actions and renormalised, as TaskTable.chance_probabilities
+                legal = {a: probabilities.get(a, 0.0) for a in turn.legal_actions()}
+                total = sum(legal.values())
+                return inverse_draw({a: x / total for a, x in legal.items()} if total > 0 else legal, next(numbers))
 
             choosers = {a.name: human for a in task.agents if a.kind == "human"}
             choosers.update({a.name: robot for a in task.agents if a.kind == "robot"})
