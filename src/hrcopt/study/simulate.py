@@ -99,12 +99,12 @@ def _turn(study: Study, session_id: str, state: dict, theta: Mapping[str, float]
     if p.sum() <= 0:
         p = np.ones(len(legal))
     action = legal[int(rng.choice(len(legal), p=p / p.sum()))]
+    move = None if board is None else _move(board, action, rng)  # drawn before the duration: a seed's study stays the same
     duration = durations[action].sample(rng) if action in durations else DEFAULT_DURATION_S
     clock.advance(duration)
-    if board is None:
+    if move is None:
         return study.play_turn(session_id, action=action).state
-    cube, slot = _move(board, action, rng)
-    return study.play_turn(session_id, cube, slot).state
+    return study.play_turn(session_id, *move).state
 
 
 def simulate_study(store: StudyStore, population: PopulationModel, participants: int, seed: int = 1, case: str = STUDY_SET,
