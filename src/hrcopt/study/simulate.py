@@ -99,7 +99,7 @@ def _turn(study: Study, session_id: str, state: dict, theta: Mapping[str, float]
     if p.sum() <= 0:
         p = np.ones(len(legal))
     action = legal[int(rng.choice(len(legal), p=p / p.sum()))]
-    move = None if board is None else _move(board, action, rng)  # drawn before the duration: a seed's study stays the same
+    move = None if board is None else _move(board, action, rng)  # drawn before the duration: one seed, one study, as before
     duration = durations[action].sample(rng) if action in durations else DEFAULT_DURATION_S
     clock.advance(duration)
     if move is None:
