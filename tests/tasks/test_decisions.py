@@ -9,6 +9,7 @@ import itertools
 import pytest
 
 from hrcopt import decision_function
+from hrcopt.core.memo import clear_caches
 from hrcopt.humans import ActionDistribution
 from hrcopt.tasks.assembly import HumanModel
 from hrcopt.metrics.sets import get_metric_set
@@ -76,7 +77,8 @@ def test_a_decision_for_a_new_human_model_leaves_no_reference_cycle():
 
     task = AssemblyTask(Durations((20, 0, 20), (60, 20, 60)))
     c3 = get_metric_set("C3", task)
-    _ROBOTS.clear()  # only this test's robots (another task's states may cache their iteration, which names them)
+    clear_caches()  # only this test's objects in the caches: dropping another test's (a gutter state's iteration names
+    # its robot, a cycle) while this one's are evicted would be counted here
     decide(task, c3, {"human": "g"}, {"human": ActionDistribution({"g": 0.5, "w": 0.25, "b": 0.25})})  # warm: tables, trees
     gc.collect()
     enabled = gc.isenabled()
