@@ -72,24 +72,30 @@ def test_a_method_that_plans_ahead_solves_each_action():
 def test_a_decision_for_a_new_human_model_leaves_no_reference_cycle():
     """What a decision derives (iterations, trees, the robot) is freed by reference counting
     once the caches drop it: a service deciding for ever new human models leaves no garbage
-    that only Python's cyclic collector could free (each collection stops the server)."""
+    that only Python's cyclic collector could free (each collection stops the server). The
+    garbage counted is the library's: threads other tests left running (servers, schedulers)
+    may make garbage of their own meanwhile."""
     import gc
 
     task = AssemblyTask(Durations((20, 0, 20), (60, 20, 60)))
     c3 = get_metric_set("C3", task)
-    clear_caches()  # only this test's objects in the caches: dropping another test's (a gutter state's iteration names
-    # its robot, a cycle) while this one's are evicted would be counted here
+    clear_caches()  # only this test's objects in the caches
     decide(task, c3, {"human": "g"}, {"human": ActionDistribution({"g": 0.5, "w": 0.25, "b": 0.25})})  # warm: tables, trees
     gc.collect()
     enabled = gc.isenabled()
     gc.disable()
+    gc.set_debug(gc.DEBUG_SAVEALL)
     try:
         for n in range(300):
             g = 0.2 + n / 1000
             decide(task, c3, {"human": "gwb"[n % 3]}, {"human": ActionDistribution({"g": g, "w": 0.1, "b": round(0.9 - g, 6)})})
         _ROBOTS.clear()  # as when they are dropped for newer ones
-        assert gc.collect() == 0
+        gc.collect()
+        ours = sorted({type(o).__qualname__ for o in gc.garbage if type(o).__module__.startswith("hrcopt")})
+        assert ours == []
     finally:
+        gc.set_debug(0)
+        gc.garbage.clear()
         if enabled:
             gc.enable()
 
