@@ -191,8 +191,10 @@ def task_main() -> int:
                 if "complete" in received["status"]:
                     break
                 if line != "-":
-                    while human.get_num_connections() == 0:
-                        changed.wait(0.05)
+                    if human.get_num_connections() == 0:
+                        while human.get_num_connections() == 0:
+                            changed.wait(0.05)
+                        changed.wait(0.5)  # ROS 1 counts the connection before the subscriber's side is ready: a first message can be lost
                     human.publish(String(data=line))
                 sent += 1
             if not changed.wait_for(lambda: "complete" in received["status"] or any(s.startswith("error") for s in received["status"]),
