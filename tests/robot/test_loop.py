@@ -1,7 +1,7 @@
 """The robot's turn of Fig. S1, recorded in the study database. Over rendered images of the
 puzzle: Table 3's session b, g, g of puzzle two takes 140 s under C2 and 160 s under C1; an
 illegal move, an unclear image and an instruction not carried out are handled without recording
-anything false. From JSON lines: the shipped handover task played to its end, each of the
+anything false, and never stop the session. From JSON lines: the shipped handover task played to its end, each of the
 cobot's answers the framework's robot's (d_{M,S}, Eq. 6) in the state it was in."""
 
 from __future__ import annotations
@@ -120,12 +120,40 @@ def test_an_unclear_image_is_taken_again_and_an_instruction_not_carried_out_is_r
     assert study.state(sid)["task_time_s"] == 140
 
 
-def test_a_board_that_never_shows_the_instruction_stops_the_loop_and_the_session_stays_open(layouts, cameras):
+def test_an_instruction_never_carried_out_is_said_four_times_and_the_next_turn_sees_the_board_as_it_is(layouts, cameras):
+    """Patient, never stuck: the robot says its instruction, then again three times; then the
+    human's turn starts, and the board still shows the bad placement: the human's b again (the
+    board as the camera sees it), corrected again (Eq. 11 under C2)."""
     puzzle = PUZZLES["puzzle-2"]
-    orange_b = puzzle.empty_board().place("orange", "B")
-    boards = [puzzle.empty_board(), orange_b] + [orange_b] * 4
-    with pytest.raises(RobotLoopError, match="expected no cube on the board; the session stays open"):
-        _run(layouts, FrameList(cameras["puzzle-2"], boards, noise=False))
+    empty, orange_a, orange_b = puzzle.empty_board(), puzzle.empty_board().place("orange", "A"), puzzle.empty_board().place("orange", "B")
+    boards = [empty, orange_b] + [orange_b] * 4 + [orange_b, empty, orange_a, orange_a.place("blue", "B")]
+    study, sid, decisions, said = _run(layouts, FrameList(cameras["puzzle-2"], boards, noise=False))
+    assert [(t["human_action"], t["robot_action"]) for t in study.store.turns(sid)] == [("b", "c"), ("b", "c"), ("g", "w"), ("g", None)]
+    assert said.count("Take the orange cube off slot B.") == 4 + 1
+    assert study.state(sid)["status"] == "finished" and study.state(sid)["task_time_s"] == 80 + 80 + 40 + 20
+
+
+def test_a_board_still_unclear_after_asking_for_a_clear_view_is_the_humans_pass(layouts, cameras):
+    """Five unclear images, the robot asks for a clear view, five more: the turn is recorded as
+    a pass (w), the robot answers it (C2 places the orange cube: 0 + 60 s), and the session goes on."""
+    puzzle = PUZZLES["puzzle-2"]
+    blank = np.full((480, 640, 3), 90, np.uint8)
+    orange_a = puzzle.empty_board().place("orange", "A")
+    boards = [puzzle.empty_board()] + [blank] * 10 + [orange_a, orange_a.place("blue", "B")]
+    study, sid, decisions, said = _run(layouts, FrameList(cameras["puzzle-2"], boards, noise=False))
+    assert said.count("I cannot see the board well.") == 1 and said.count("I still cannot see the board: I count this turn as a pass.") == 1
+    assert [(t["human_action"], t["timed_out"], t["robot_action"]) for t in study.store.turns(sid)] == [("w", False, "g"), ("g", False, None)]
+    assert study.state(sid)["task_time_s"] == 60 + 20
+
+
+def test_a_board_not_put_back_after_an_illegal_move_is_the_humans_pass(layouts, cameras):
+    puzzle = PUZZLES["puzzle-2"]
+    orange_a, orange_b = puzzle.empty_board().place("orange", "A"), puzzle.empty_board().place("orange", "B")
+    boards = [puzzle.empty_board(), orange_a] + [orange_b] * 5 + [orange_a.place("blue", "B")]
+    study, sid, decisions, said = _run(layouts, FrameList(cameras["puzzle-2"], boards, noise=False))
+    assert said.count("Please put the board back as it was: orange in A.") == 1 + 3
+    assert "The board is not as it was: I count this turn as a pass." in said
+    assert [(t["human_action"], t["robot_action"]) for t in study.store.turns(sid)] == [("g", "w"), ("w", "g")]
 
 
 def test_the_scripted_human_refuses_a_move_the_board_does_not_allow():

@@ -32,10 +32,14 @@ from hrcopt.study.plays import PuzzlePlay
 from hrcopt.study.session import given_seconds
 from hrcopt.tasks.assembly.moves import HumanAction, InvalidMoveError
 
-#: how often the robot says its instruction again before it gives up on a session
+#: how often the robot says what it waits for again (its instruction, the board to put back or to
+#: set up, a clear view of the board) before it goes on
 MAX_REMINDERS = 3
-#: captures of one moment before the robot says it cannot see the board
+#: captures of one moment, ``recapture_s`` apart, before the robot asks for a clear view
 MAX_RETAKES = 5
+#: the seconds the robot gives the human to carry out what it asked before it looks (and between
+#: two reminders), and between two captures of an unclear board: ``robot run``'s and the ROS nodes'
+INSTRUCTION_WAIT_S, RECAPTURE_S = 5.0, 0.5
 #: the keys of a JSON line
 LINE_KEYS = ("action", "state", "cube", "slot", "duration_s", "timed_out")
 
@@ -47,12 +51,16 @@ def _placed(board: Any) -> str:
 class BoardCamera:
     """The puzzle's board seen by ``camera`` through ``perceiver`` (Fig. S1). The human's turn
     ends when ``wait_for_turn_end(limit)`` returns (False: the limit ran out, the 20 s turn of
-    Sec. 5.3.1); an unclear image is taken again (``recapture_s`` apart); after an instruction
-    the robot waits ``instruction_wait_s``, then looks until the board shows it carried out,
-    saying it again up to :data:`MAX_REMINDERS` times."""
+    Sec. 5.3.1); an unclear image is taken again (``recapture_s`` apart, :data:`MAX_RETAKES`
+    times), then the robot asks for a clear view and looks as long again; after an instruction
+    it waits ``instruction_wait_s``, then looks until the board shows it carried out, saying it
+    again up to :data:`MAX_REMINDERS` times, ``instruction_wait_s`` apart. The robot is patient
+    but never stuck: a board it cannot see, or not put back after an illegal move, is recorded as
+    the human's pass (Eq. 10's w) and the session goes on; nothing it did not see is recorded."""
 
     def __init__(self, camera: Camera, perceiver: Perceiver, wait_for_turn_end: Callable[[float], bool], *,
-                 pause: Callable[[float], None] = time.sleep, recapture_s: float = 0.5, instruction_wait_s: float = 5.0) -> None:
+                 pause: Callable[[float], None] = time.sleep, recapture_s: float = RECAPTURE_S,
+                 instruction_wait_s: float = INSTRUCTION_WAIT_S) -> None:
         self.camera, self.perceiver, self.wait_for_turn_end = camera, perceiver, wait_for_turn_end
         self.pause, self.recapture_s, self.instruction_wait_s = pause, recapture_s, instruction_wait_s
         self.layout = perceiver.layout
@@ -73,31 +81,44 @@ class BoardCamera:
         return state.exact and state.by_slot == loop.position.by_slot, state
 
     def begin(self, loop: RobotLoop) -> None:
+        """Ask for the session's board; a board not set up is seen at the end of the first turn
+        (put back, or the turn is a pass)."""
         self._wait_until_expected(loop, "Please set up the board: {board}.")
 
     def next_move(self, loop: RobotLoop) -> Move:
         """Wait for the end of the human's turn, perceive the board (taking it again while it
-        is unclear), and identify the human's action (Eq. 10); a move that is not one of the
-        game is said, the board put back, and the human's turn starts again."""
+        is unclear, then asking once for a clear view), and identify the human's action
+        (Eq. 10); a move that is not one of the game is said, the board put back, and the
+        human's turn starts again. A board still unclear, or not put back, is the human's pass."""
         while True:
             timed_out = not self.wait_for_turn_end(loop.turn_limit_s)
-            state = self.perceiver.perceive(self.camera.capture())
-            for _ in range(MAX_RETAKES - 1):
-                if state.exact:
-                    break
-                self.pause(self.recapture_s)
-                state = self.perceiver.perceive(self.camera.capture())
+            state = self._clear_view()
             if not state.exact:
                 loop.robot.say("I cannot see the board well. Please keep the cubes in view and your hands off the board.")
-                raise RobotLoopError(f"session {loop.session_id}: after {MAX_RETAKES} images the board is still unclear "
-                                     f"({state.describe()}); the session stays open")
+                state = self._clear_view()
+            if not state.exact:
+                loop.robot.say("I still cannot see the board: I count this turn as a pass.")
+                return Move()
             human = identify_action(loop.position, state, self.layout.puzzle)
             if human.legal:
                 self.seen = state
                 return Move(human.cube, human.slot, timed_out=timed_out and human.action == "w")
             loop.robot.say(self.illegal_notice(loop, human))
-            self._wait_until_expected(loop, "Please put the board back as it was: {board}.")
+            if not self._wait_until_expected(loop, "Please put the board back as it was: {board}."):
+                loop.robot.say("The board is not as it was: I count this turn as a pass.")
+                return Move()
             loop.begin_human_turn()
+
+    def _clear_view(self) -> PuzzleState:
+        """The board perceived, taken again ``recapture_s`` apart while it is unclear, at most
+        :data:`MAX_RETAKES` images."""
+        state = self.perceiver.perceive(self.camera.capture())
+        for _ in range(MAX_RETAKES - 1):
+            if state.exact:
+                break
+            self.pause(self.recapture_s)
+            state = self.perceiver.perceive(self.camera.capture())
+        return state
 
     def illegal_notice(self, loop: RobotLoop, human: HumanAction) -> str:
         return f"That is not a legal move: {human.reason}. Please put the board back as it was: {_placed(loop.position)}."
@@ -117,27 +138,29 @@ class BoardCamera:
         return tuple(points)
 
     def after(self, loop: RobotLoop, decision: Decision) -> None:
+        """Look until the robot's instruction is carried out (Sec. 5.3.1: the human moves the
+        cube); one still not carried out after the reminders is seen at the end of the next turn
+        (put back, or the turn is a pass)."""
         if decision.robot_action in ("g", "c") and decision.robot_cube is not None:
             self.pause(self.instruction_wait_s)
             self._wait_until_expected(loop, decision.says)
 
-    def _wait_until_expected(self, loop: RobotLoop, sentence: str) -> None:
+    def _wait_until_expected(self, loop: RobotLoop, sentence: str) -> bool:
         """Capture until the board shows the study's position; say ``sentence`` again each time
-        it does not (``{board}`` is the expected board), at most ``MAX_REMINDERS`` times."""
+        it does not (``{board}`` is the expected board), at most ``MAX_REMINDERS`` times,
+        ``instruction_wait_s`` apart. Whether the board came to show it."""
         for reminder in range(MAX_REMINDERS + 1):
+            if reminder:
+                loop.robot.say(sentence.format(board=_placed(loop.position)))
+                self.pause(self.instruction_wait_s)
             for _ in range(MAX_RETAKES):
                 ok, state = self.shows_expected(loop, self.camera.capture())
                 if ok:
-                    return
+                    return True
                 if state.exact:
                     break
                 self.pause(self.recapture_s)
-            if reminder == MAX_REMINDERS:
-                break
-            loop.robot.say(sentence.format(board=_placed(loop.position)))
-            self.pause(self.instruction_wait_s)
-        raise RobotLoopError(f"session {loop.session_id}: the board shows {state.describe()}, expected {_placed(loop.position)}; "
-                             "the session stays open")
+        return False
 
     def close(self) -> None:
         self.camera.close()
