@@ -161,9 +161,9 @@ def _open_camera(spec: str, nao_session=None):
 
         return OpenCVCamera(where)
     if kind == "ros" and where:
-        from hrcopt.robot.ros_node import RosCamera
+        from hrcopt.robot.ros_node import ros_camera
 
-        return RosCamera(where)
+        return ros_camera(where)
     if kind == "nao" and not where:
         if nao_session is None:
             raise HrcoptError("--camera nao needs --robot nao://HOST:PORT (the camera is the robot's)")

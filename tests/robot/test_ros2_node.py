@@ -1,0 +1,95 @@
+"""``hrcopt-ros2`` (the node of test_ros_node.py on ROS 2, rclpy with Fast DDS) end to end: the
+same driver publishes rendered camera images of a whole puzzle with a human error and ends each
+turn; every decision the node publishes is checked, and the turns land in the study database;
+the patient node over image_transport's compressed stream; the handover task from lines on
+~human. The node starts from the shipped params file, whose values are the node's defaults.
+Everything runs in a network namespace of its own. Without rclpy the tests skip saying why,
+except where HRCOPT_REQUIRE_ROS2=1 (CI), where they fail."""
+
+from __future__ import annotations
+
+import os
+import random
+
+import pytest
+
+from hrcopt.robot.node import PARAMETERS
+
+from .ros_driver import (PATIENT, ROOT, TASK_LINES, expect_patient_session, expect_puzzle_with_an_error, expect_task_from_lines,
+                         ros_ready, run_driver)
+
+
+@pytest.fixture
+def ros2(monkeypatch):
+    """ROS 2 is here (or the test skips, or fails where it is required); discovery of an
+    in-process node stays on this machine, in a domain of its own."""
+    reason = ros_ready(2)
+    if reason is not None:
+        if os.environ.get("HRCOPT_REQUIRE_ROS2") == "1":
+            pytest.fail(f"HRCOPT_REQUIRE_ROS2=1 but ROS 2 cannot run here: {reason}")
+        pytest.skip(reason)
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(random.randrange(1, 101)))
+
+
+def test_the_shipped_params_file_gives_every_parameter_its_default_and_p_overrides_it(ros2):
+    from hrcopt.robot.ros2_node import PARAMS_FILE, Ros2
+
+    transport = Ros2("hrcopt", args=["hrcopt-ros2", "--ros-args", "--params-file", str(PARAMS_FILE), "-p", "metric_set:=C1",
+                                     "-p", "i1:=0.6"])
+    try:
+        given = {name: transport.param(name, default) for name, (default, _) in PARAMETERS.items()}
+        assert given == {name: default for name, (default, _) in PARAMETERS.items()} | {"metric_set": "C1", "i1": 0.6}
+        assert sorted(transport.param_names()) == sorted(set(PARAMETERS) - {"i2"})
+        assert transport.resolve("~human") == "/hrcopt/human"
+    finally:
+        transport.close()
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["--ros-args", "-p", "metric_sets:=C2"], "unknown parameter 'metric_sets'; expected one of scenario, task, puzzle"),
+    (["--ros-args", "-p", "instruction_wait:=-1.0"], "instruction_wait must be in [0, 3600] s, got -1.0"),
+    (["_puzzle:=puzzle-2"], "unexpected argument '_puzzle:=puzzle-2': the node's settings are ROS 2 parameters"),
+])
+def test_a_bad_argument_or_parameter_is_one_error_line_and_exit_2(ros2, tmp_path, capsys, args, message):
+    from hrcopt.robot.ros2_node import main
+
+    assert main(["hrcopt-ros2", *args, "-p", f"db:={tmp_path / 'study.sqlite'}"] if args[0] == "--ros-args" else
+                ["hrcopt-ros2", *args]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("hrcopt-ros2: error: ") and message in err
+
+
+def test_a_missing_rclpy_is_one_clear_error(monkeypatch):
+    import builtins
+
+    from hrcopt.robot import ros2_node
+
+    real_import = builtins.__import__
+
+    def no_rclpy(name, *args, **kwargs):
+        if name == "rclpy":
+            raise ImportError("No module named 'rclpy'")
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_rclpy)
+    with pytest.raises(ros2_node.RosUnavailableError, match=r'pip install -e "\.\[ros2\]"'):
+        ros2_node.import_rclpy()
+
+
+@pytest.mark.slow
+def test_the_node_decides_every_turn_of_a_puzzle_with_an_error_it_corrects(ros2, tmp_path):
+    db = str(tmp_path / "study.sqlite")
+    expect_puzzle_with_an_error(run_driver(2, "puzzle", "puzzle-1", "C2", "bgbwg", db), db)
+
+
+@pytest.mark.slow
+def test_the_node_asks_again_then_records_a_pass_and_waits_for_a_late_instruction_on_compressed_images(ros2, tmp_path):
+    db = str(tmp_path / "study.sqlite")
+    expect_patient_session(run_driver(2, *PATIENT, "--compressed", db), db)
+
+
+@pytest.mark.slow
+def test_the_node_plays_a_scenario_task_from_lines_on_human(ros2, tmp_path):
+    db = str(tmp_path / "study.sqlite")
+    expect_task_from_lines(run_driver(2, "task", str(ROOT / "docs" / "examples" / "handover.toml"), db, *TASK_LINES), db)
