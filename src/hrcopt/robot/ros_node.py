@@ -11,6 +11,7 @@ them: when ``import rospy`` fails it appends that directory (or ``HRCOPT_ROS_PYT
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import sys
 from collections.abc import Callable
@@ -33,6 +34,11 @@ def import_rospy():
         try:
             import rospy
         except ImportError as exc:
+            if importlib.util.find_spec("rclpy") is not None:
+                raise RosUnavailableError(
+                    f"rospy (ROS 1) is not importable ({exc}): this environment has ROS 2 (the ros2 extra), whose message "
+                    "packages (std_msgs, sensor_msgs, rosgraph_msgs) shadow Debian's ROS 1 ones; run hrcopt-ros from an "
+                    "environment without it") from None
             raise RosUnavailableError(
                 f"rospy (ROS 1) is not importable ({exc}); on Debian: apt-get install ros-core python3-rospy python3-sensor-msgs "
                 f"python3-std-msgs (into {DEBIAN_DIST_PACKAGES}, read by Python {sys.version_info[0]}.{sys.version_info[1]} "
