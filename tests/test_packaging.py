@@ -1,5 +1,7 @@
 """What a lab expects of the package: the MIT license README and pyproject state, a citation
-file for the paper and the software, a changelog, and ``py.typed`` shipped in the wheel."""
+file for the paper and the software, a changelog, ``py.typed`` shipped in the wheel with a type
+check of ``src/`` that passes (mypy, configured in pyproject.toml), and an API reference built
+from the docstrings (mkdocs + mkdocstrings) with warnings as errors and no network."""
 
 from __future__ import annotations
 
@@ -65,3 +67,41 @@ def test_the_wheel_ships_py_typed_and_the_license(tmp_path):
     names = zipfile.ZipFile(wheel).namelist()
     assert "hrcopt/py.typed" in names
     assert any(n.endswith(".dist-info/licenses/LICENSE") for n in names)
+
+
+@pytest.mark.slow
+def test_the_type_check_of_src_passes(tmp_path):
+    result = subprocess.run([sys.executable, "-m", "mypy", "--cache-dir", str(tmp_path / "cache")], cwd=ROOT,
+                            capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stdout[-4000:] + result.stderr[-2000:]
+    assert re.search(r"^Success: no issues found in \d+ source files$", result.stdout, re.M), result.stdout
+    configured = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["mypy"]
+    assert configured["files"] == ["src"]
+
+
+def _offline() -> list[str]:
+    """A command prefix that runs without a network (a new network namespace), where the
+    machine allows one; nothing otherwise."""
+    unshare = shutil.which("unshare")
+    if unshare and subprocess.run([unshare, "--net", "true"], capture_output=True).returncode == 0:
+        return [unshare, "--net"]
+    return []
+
+
+@pytest.mark.slow
+def test_the_api_reference_builds_from_the_docstrings_strict_and_offline(tmp_path):
+    site = tmp_path / "site"
+    result = subprocess.run([*_offline(), sys.executable, "-m", "mkdocs", "build", "--strict", "-q", "-d", str(site)],
+                            cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-4000:]
+    config = yaml.safe_load((ROOT / "mkdocs.yml").read_text())
+    pages = [next(iter(entry.values())) for entry in config["nav"]]
+    for page in pages:
+        assert (site / page.replace(".md", "") / "index.html").is_file() or page == "index.md", page
+    # every subpackage of hrcopt has its page, and the pages carry the docstrings
+    packages = sorted(p.parent.name for p in (ROOT / "src" / "hrcopt").glob("*/__init__.py") if p.parent.name != "cli")
+    assert {f"{name}.md" for name in packages} <= set(pages)
+    core = (site / "core" / "index.html").read_text()
+    assert "DecisionFunction" in core and "Eq. 6" in core
+    study = (site / "study" / "index.html").read_text()
+    assert "fit_study" in study and "Fit the human model of <code>data</code>" in " ".join(study.split())

@@ -102,7 +102,7 @@ def gain_grid(cubes: Sequence[int], ratios: Sequence[float], pass_times: Sequenc
         continuation = None
         for m in models:
             prior = grid_population(m.i1, m.i2, concentration)
-            kwargs = {} if continuation is None else {"continuation": replace(continuation, prior=prior)}
+            kwargs: dict[str, Any] = {} if continuation is None else {"continuation": replace(continuation, prior=prior)}
             robot = BayesAdaptiveRobot(task, prior, horizon, **kwargs)
             continuation = robot.continuation
             bayes, pm = robot.population_values()
