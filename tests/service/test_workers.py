@@ -140,3 +140,60 @@ def test_two_workers_answer_as_the_library_and_every_acknowledged_turn_is_in_the
     assert proc.returncode == 0
     for w in workers:  # SIGTERM to the server stopped every worker
         assert not w.is_running() or w.status() == psutil.STATUS_ZOMBIE
+
+
+def _replaced(proc: subprocess.Popen, dead: int, timeout: float = 20) -> psutil.Process:
+    """The worker that replaced worker ``dead``, once it serves its socket's connections."""
+    deadline = threading.Event()
+    for _ in range(int(timeout / 0.05)):
+        assert proc.poll() is None, f"the server stopped: {proc.stderr.read().decode()}"
+        now = [w for w in psutil.Process(proc.pid).children() if w.pid != dead and w.status() != psutil.STATUS_ZOMBIE]
+        if len(now) == 2:
+            return now
+        deadline.wait(0.05)
+    raise AssertionError("no worker replaced the one that died")
+
+
+@pytest.mark.slow
+def test_workers_killed_under_another_programs_write_lock_are_replaced_and_serve_after_it(tmp_path):
+    """Another program holds the study's write lock while workers die: fresh ones (under 2 s
+    old) killed three times in a row on one socket, then the other socket's; each replacement
+    starts under the lock, the server never gives up while a worker serves, and once the lock
+    goes a turn is recorded and both sockets answer."""
+    db, port = tmp_path / "study.sqlite", free_port()
+    proc = start_server(db, port, "--robot-delay", "0", "--workers", "2")
+    base = f"http://127.0.0.1:{port}"
+    outside = sqlite3.connect(db, isolation_level=None)
+    try:
+        doc = httpx.post(f"{base}/v1/admin/participants", json={"puzzles": ["puzzle-5"]}, headers=ADMIN).json()
+        key, sid = {"X-Participant-Key": doc["access_key"]}, doc["sessions"][0]["id"]
+        outside.execute("BEGIN IMMEDIATE")  # the write lock, held by another program
+        workers = psutil.Process(proc.pid).children()
+        victim = workers[0]
+        for _ in range(3):  # fresh workers of one socket, killed as soon as they are up
+            victim.kill()
+            victim.wait(10)
+            now = _replaced(proc, victim.pid)
+            victim = next(w for w in now if w.pid not in {x.pid for x in workers})
+            workers = now
+        other = next(w for w in workers if w.pid != victim.pid)
+        other.kill()
+        other.wait(10)
+        workers = _replaced(proc, other.pid)
+        threading.Event().wait(2.5)  # the replacements have been up longer than a failed start
+        assert proc.poll() is None and len(psutil.Process(proc.pid).children()) == 2
+        r = httpx.post(f"{base}/v1/sessions/{sid}/start", headers=key)
+        assert r.status_code == 503 and r.headers["retry-after"] == "1"  # the lock still held: retry
+        outside.execute("ROLLBACK")
+        r = httpx.post(f"{base}/v1/sessions/{sid}/start", headers=key)
+        assert r.status_code == 200, r.text
+        r = httpx.post(f"{base}/v1/sessions/{sid}/turns", json={"turn": 1, "pass": True}, headers=key)
+        assert r.status_code == 200 and r.json()["turn"]["human_action"] == "w"
+        for _ in range(12):  # new connections: both sockets' workers answer
+            r = httpx.post(f"{base}/v1/decide", json={"metrics": "C2", "given": {"human": "b"}})
+            assert r.status_code == 200 and r.json()["action"] == "c"
+        assert sqlite3.connect(db).execute("SELECT COUNT(*) FROM turns WHERE session_id = ?", (sid,)).fetchone()[0] == 1
+    finally:
+        outside.close()
+        stop_server(proc)
+    assert proc.returncode == 0

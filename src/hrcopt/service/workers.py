@@ -6,8 +6,13 @@ own application (its own SQLite connections: none is carried across ``fork``) an
 uvicorn server on its socket. The parent accepts nothing itself: it keeps the sockets open,
 starts a worker again on the same socket if one dies (so no connection is left waiting on a
 socket without a server), and on SIGTERM or SIGINT stops every worker and waits for them.
-A worker that dies within :data:`FAST_FAILURE_S` of its start :data:`MAX_FAST_FAILURES` times
-in a row stops the whole server with an error: it would only die again.
+A worker that dies within :data:`FAST_FAILURE_S` of its start failed to start: the next one on
+its socket starts after a back-off (doubling from :data:`RESTART_BACKOFF_S` up to
+:data:`MAX_RESTART_BACKOFF_S`), for as long as the parent lives. Only when the workers of every
+socket have failed to start :data:`MAX_FAST_FAILURES` times in a row (none serves: they would
+only die again) does the server stop with an error. A worker starts without the database's
+write lock (:class:`hrcopt.study.session.Study` writes nothing to a study it served before), so
+another program holding that lock cannot keep a replacement from starting.
 
 Why it is correct for the study: a worker keeps no state of a session in memory. Every request
 reads the session from the database and every turn is one write transaction committed before
@@ -33,8 +38,12 @@ from hrcopt.errors import HrcoptError
 
 #: a worker that dies this soon after its start failed to start
 FAST_FAILURE_S = 2.0
-#: after this many failed starts in a row the server stops
+#: after this many failed starts in a row of the workers of every socket the server stops
 MAX_FAST_FAILURES = 3
+#: the pause before the first start again after a failed start (it doubles with each one)
+RESTART_BACKOFF_S = 0.25
+#: the longest pause between two starts of a worker that keeps failing
+MAX_RESTART_BACKOFF_S = 5.0
 #: prctl(2) option: the signal a process gets when its parent dies (Linux)
 _PR_SET_PDEATHSIG = 1
 #: the cyclic garbage collector's thresholds in a server process (Python's default: 700, 10, 10)
@@ -129,9 +138,11 @@ def _die_with_parent(parent: int) -> None:
 
 def supervise(sockets: list[socket.socket], serve: Callable[[socket.socket], None]) -> int:
     """Run ``serve(sock)`` in one forked worker per socket until SIGTERM or SIGINT; the exit
-    status (0 after a stop asked for, 1 when workers kept failing to start)."""
+    status (0 after a stop asked for, 1 when the workers of every socket kept failing to start)."""
     parent = os.getpid()
     workers: dict[int, tuple[int, float]] = {}  # pid -> (socket index, start time)
+    failures = [0] * len(sockets)  # failed starts in a row, per socket
+    restarts: dict[int, float] = {}  # socket index -> when (monotonic) its next worker starts
     stopping = False
 
     def start(index: int) -> None:
@@ -164,37 +175,65 @@ def supervise(sockets: list[socket.socket], serve: Callable[[socket.socket], Non
         if os.getpid() != parent:  # a worker between fork and its own handlers: the parent stops the others
             os._exit(0)
         stopping = True
+        restarts.clear()
         for pid in list(workers):
             try:
                 os.kill(pid, signal.SIGTERM)
             except ProcessLookupError:
                 pass
 
+    def reap() -> int | None:
+        """The next worker that died (waiting until one does, or until the next restart is due: None)."""
+        if not restarts:
+            return os.wait()[0]
+        while True:
+            pid, _ = os.waitpid(-1, os.WNOHANG)
+            if pid or stopping:
+                return pid or None
+            wait = min(restarts.values()) - time.monotonic()
+            if wait <= 0:
+                return None
+            time.sleep(min(wait, 0.05))
+
     previous = {s: signal.signal(s, stop) for s in (signal.SIGTERM, signal.SIGINT)}
-    failures = 0
     status = 0
     try:
         for index in range(len(sockets)):
             if not stopping:
                 start(index)
-        while workers:
+        while workers or restarts:
             try:
-                pid, _ = os.wait()
+                pid = reap()
             except ChildProcessError:
-                break
-            if pid not in workers:
+                pid = None
+                if not restarts:
+                    break
+            now = time.monotonic()
+            for index, at in list(restarts.items()):
+                if at <= now and not stopping:
+                    del restarts[index]
+                    start(index)
+            if pid is None or pid not in workers:
                 continue
             index, started = workers.pop(pid)
             if stopping:
                 continue
-            failures = failures + 1 if time.monotonic() - started < FAST_FAILURE_S else 0
-            if failures >= MAX_FAST_FAILURES:
-                print(f"hrcopt: error: a server worker failed to start {failures} times in a row; stopping", file=sys.stderr)
+            failures[index] = failures[index] + 1 if now - started < FAST_FAILURE_S else 0
+            serving = any(now - at >= FAST_FAILURE_S for _, at in workers.values())
+            if min(failures) >= MAX_FAST_FAILURES and not serving:
+                print(f"hrcopt: error: the server workers failed to start {MAX_FAST_FAILURES} times in a row each; stopping",
+                      file=sys.stderr)
                 status = 1
                 stop(signal.SIGTERM, None)
                 continue
-            print(f"hrcopt: worker {pid} died; starting another on the same socket", file=sys.stderr)
-            start(index)
+            if failures[index]:
+                pause = min(RESTART_BACKOFF_S * 2 ** (failures[index] - 1), MAX_RESTART_BACKOFF_S)
+                print(f"hrcopt: worker {pid} died {now - started:.1f} s after its start; starting another on the same socket "
+                      f"in {pause:g} s", file=sys.stderr)
+                restarts[index] = now + pause
+            else:
+                print(f"hrcopt: worker {pid} died; starting another on the same socket", file=sys.stderr)
+                start(index)
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler)

@@ -111,11 +111,18 @@ class Study:
         self.clock = clock
         if store.read_only:
             return  # an archived study: read, export, report
+        # Only the puzzles not stored as they are now are written: a server process that starts
+        # on a study it served before (a worker replaced by ``hrcopt serve --workers``) never
+        # waits for the write lock, which another program may hold.
+        stored = {r["id"]: tuple(r.values()) for r in store.query("SELECT id, name, kind, size, definition FROM puzzles")}
+        changed = [row for row in ((p.id, p.name, p.kind, p.size, dumps(p.as_dict())) for p in self.puzzles.values())
+                   if stored.get(row[0]) != row]
+        if not changed:
+            return
         with store.transaction() as db:
-            for p in self.puzzles.values():
+            for row in changed:
                 db.execute("INSERT INTO puzzles VALUES (?, ?, ?, ?, ?) ON CONFLICT(id) DO UPDATE SET name=excluded.name, "
-                           "kind=excluded.kind, size=excluded.size, definition=excluded.definition",
-                           (p.id, p.name, p.kind, p.size, dumps(p.as_dict())))
+                           "kind=excluded.kind, size=excluded.size, definition=excluded.definition", row)
 
     # -- protocol ---------------------------------------------------------------------------
     def protocol(self, puzzles: Sequence[str] | None = None, seed: int | None = None) -> list[str]:
