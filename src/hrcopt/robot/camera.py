@@ -1,6 +1,6 @@
 """Where the robot's images come from (Fig. S1: "Nao's camera captures the markers"): a folder
 of image files, an OpenCV video device. The ROS and NAOqi cameras live in
-:mod:`hrcopt.robot.ros_node` and :mod:`hrcopt.robot.nao`; the synthetic camera that renders a
+:mod:`hrcopt.robot.node` and :mod:`hrcopt.robot.nao`; the synthetic camera that renders a
 state is :mod:`hrcopt.robot.synthetic`.
 """
 

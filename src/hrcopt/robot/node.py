@@ -33,7 +33,7 @@ import json
 import threading
 import time
 from collections.abc import Callable
-from typing import Any, Protocol
+from typing import Any, Protocol, cast
 
 import numpy as np
 
@@ -316,6 +316,9 @@ def run_node(transport: Transport) -> int:
         def get(name: str) -> Any:
             return transport.param(name, PARAMETERS[name][0])
 
+        def seconds(name: str) -> float:
+            return cast(float, given_seconds(get(name), name))  # every such parameter has a default
+
         puzzles = load_puzzles(get("puzzles") or None)
         task = str(get("task"))
         if task not in task_names():
@@ -324,9 +327,10 @@ def run_node(transport: Transport) -> int:
         if task != "assembly" and scenario is None:
             raise HrcoptError(f"task {task!r} has no printed board to perceive; the robot's camera sees the assembly task's puzzles "
                               "(a scenario's task: the parameter scenario, the human's actions on ~human)")
-        turn_limit = given_seconds(get("turn_limit"), "turn_limit")
+        turn_limit = seconds("turn_limit")
         study = Study(StudyStore(str(get("db"))), puzzles)
         session = get("session") or None
+        setting: TaskSetting | RobotSetting
         if session is None and scenario is not None:
             loaded = load_scenario(scenario)
             if not loaded.multi_turn:
@@ -371,8 +375,8 @@ def run_node(transport: Transport) -> int:
 
             transport.log("info", f"hrcopt: session {session}, puzzle {layout.puzzle.id}, case {row['case_name']}")
             source: Any = BoardCamera(camera, perceiver, wait_for_turn_end,
-                                      instruction_wait_s=given_seconds(get("instruction_wait"), "instruction_wait"),
-                                      recapture_s=given_seconds(get("recapture"), "recapture"))
+                                      instruction_wait_s=seconds("instruction_wait"),
+                                      recapture_s=seconds("recapture"))
         else:
             def refused(text: str) -> None:
                 transport.log("warn", f"hrcopt: {text}")
