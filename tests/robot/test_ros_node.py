@@ -1,8 +1,9 @@
 """``hrcopt-ros`` end to end against a real roscore (Fig. S1 on ROS 1): a driver
 (tests/robot/ros_driver.py, the same as ROS 2's) publishes rendered camera images of a whole
 puzzle (with a human error the robot corrects) and ends each turn; every decision the node
-publishes is checked, and the turns land in the study database. The patient node: a board it
-cannot see is asked for, then a pass; an instruction carried out late is waited for. Everything
+publishes is checked, and the turns land in the study database. The patient node (over
+image_transport's compressed images): a board it cannot see is asked for, then a pass; an
+instruction carried out late is waited for. Everything
 runs in a network namespace of its own (only its loopback), so no ROS server is reachable from
 outside; the tests skip, saying why, where roscore, rospy or that namespace is missing."""
 
@@ -25,9 +26,9 @@ def test_the_node_decides_every_turn_of_a_puzzle_with_an_error_it_corrects(tmp_p
 
 @needs_ros
 @pytest.mark.slow
-def test_the_node_asks_again_then_records_a_pass_and_waits_for_a_late_instruction(tmp_path):
+def test_the_node_asks_again_then_records_a_pass_and_waits_for_a_late_instruction_on_compressed_images(tmp_path):
     db = str(tmp_path / "study.sqlite")
-    expect_patient_session(run_driver(1, *PATIENT, db), db)
+    expect_patient_session(run_driver(1, *PATIENT, "--compressed", db), db)
 
 
 @needs_ros
