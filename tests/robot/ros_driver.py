@@ -7,7 +7,7 @@ library's own transports (:mod:`hrcopt.robot.ros_node`, :mod:`hrcopt.robot.ros2_
 same script drives both nodes.
 
 ``python -m tests.robot.ros_driver {1,2} puzzle PUZZLE CASE ACTIONS DB [--unclear-first-turn]
-[--instruction-delay S] [--compressed] [--patient-defaults]`` and ``... {1,2} task SCENARIO DB LINE...``.
+[--instruction-delay S] [--compressed] [--patient-defaults] [--interrupt-after K]`` and ``... {1,2} task SCENARIO DB LINE...``.
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ import os
 import random
 import shlex
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -186,6 +187,7 @@ def puzzle_main(version: int, argv: list[str]) -> dict:
     parser.add_argument("--instruction-delay", type=float, default=0.0)
     parser.add_argument("--compressed", action="store_true")
     parser.add_argument("--patient-defaults", action="store_true", help="the node's own instruction_wait and recapture")
+    parser.add_argument("--interrupt-after", type=int, default=0, help="Ctrl-C (SIGINT) to the node after this decision")
     a = parser.parse_args(argv)
     node = None
     with ros_graph(version, a.db) as env:
@@ -244,6 +246,10 @@ def puzzle_main(version: int, argv: list[str]) -> dict:
                 turn_end()
                 driver.wait(lambda: len(received["decision"]) >= turn, f"decision {turn}")
                 shown["image"] = images[index]
+                if turn == a.interrupt_after:
+                    node.send_signal(signal.SIGINT)
+                    stop.set()
+                    return _node_result(node, driver)
                 decision = json.loads(received["decision"][-1])
                 if decision["robot_action"] in ("g", "c") and decision["robot_cube"] is not None:
                     index += 1
@@ -355,6 +361,18 @@ def expect_patient_session(out: dict, db: str) -> None:
     store = StudyStore(db)
     (session,) = store.query("SELECT * FROM sessions")
     assert session["status"] == "finished"
+
+
+def expect_shut_down_after_one_turn(out: dict, db: str) -> None:
+    """Ctrl-C after the first decision: the node says the session stays open and how to resume
+    it, exits 130, and the first turn stays recorded."""
+    from hrcopt.study import StudyStore
+
+    store = StudyStore(db)
+    (session,) = store.query("SELECT * FROM sessions")
+    assert out["node_rc"] == 130, out["node_err"]
+    assert f"the node was shut down; session {session['id']} stays open (resume it: " in out["node_err"]
+    assert session["status"] != "finished" and [t["human_action"] for t in store.turns(session["id"])] == ["b"]
 
 
 #: the handover line's human: a line that is not JSON, a turn without a line ("-")

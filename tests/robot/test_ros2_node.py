@@ -15,7 +15,7 @@ import pytest
 
 from hrcopt.robot.node import PARAMETERS
 
-from .ros_driver import (PATIENT, ROOT, TASK_LINES, expect_patient_session, expect_puzzle_with_an_error, expect_task_from_lines,
+from .ros_driver import (PATIENT, ROOT, TASK_LINES, expect_patient_session, expect_shut_down_after_one_turn, expect_puzzle_with_an_error, expect_task_from_lines,
                          ros_ready, run_driver)
 
 
@@ -93,3 +93,9 @@ def test_the_node_asks_again_then_records_a_pass_and_waits_for_a_late_instructio
 def test_the_node_plays_a_scenario_task_from_lines_on_human(ros2, tmp_path):
     db = str(tmp_path / "study.sqlite")
     expect_task_from_lines(run_driver(2, "task", str(ROOT / "docs" / "examples" / "handover.toml"), db, *TASK_LINES), db)
+
+
+@pytest.mark.slow
+def test_a_node_shut_down_mid_session_leaves_it_open_saying_how_to_resume(ros2, tmp_path):
+    db = str(tmp_path / "study.sqlite")
+    expect_shut_down_after_one_turn(run_driver(2, "puzzle", "--interrupt-after", "1", "puzzle-1", "C2", "bgbwg", db), db)

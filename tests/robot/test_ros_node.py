@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import pytest
 
-from .ros_driver import (PATIENT, TASK_LINES, ROOT, expect_patient_session, expect_puzzle_with_an_error, expect_task_from_lines,
+from .ros_driver import (PATIENT, TASK_LINES, ROOT, expect_patient_session, expect_shut_down_after_one_turn, expect_puzzle_with_an_error, expect_task_from_lines,
                          ros_ready, run_driver)
 
 needs_ros = pytest.mark.skipif(ros_ready(1) is not None, reason=str(ros_ready(1)))
@@ -54,3 +54,10 @@ def test_a_missing_rospy_is_one_clear_error(monkeypatch):
     monkeypatch.setenv("HRCOPT_ROS_PYTHONPATH", "/nonexistent")
     with pytest.raises(ros_node.RosUnavailableError, match="apt-get install ros-core python3-rospy"):
         ros_node.import_rospy()
+
+
+@needs_ros
+@pytest.mark.slow
+def test_a_node_shut_down_mid_session_leaves_it_open_saying_how_to_resume(tmp_path):
+    db = str(tmp_path / "study.sqlite")
+    expect_shut_down_after_one_turn(run_driver(1, "puzzle", "--interrupt-after", "1", "puzzle-1", "C2", "bgbwg", db), db)

@@ -25,6 +25,7 @@ node publishes:
 
 Its parameters are :data:`PARAMETERS` (ROS 1: private, ``_name:=value``; ROS 2: the node's,
 ``-p name:=value`` or a params file); a parameter the node does not have is refused, naming it.
+A node shut down in a session (Ctrl-C) leaves it open, saying how to resume it (exit status 130).
 """
 
 from __future__ import annotations
@@ -42,6 +43,8 @@ from hrcopt.robot.sources import INSTRUCTION_WAIT_S, RECAPTURE_S
 
 #: how long a capture waits for a frame newer than the request
 FRAME_TIMEOUT_S = 30.0
+#: the exit status of a node shut down in a session (128 + SIGINT, as a shell reports Ctrl-C)
+SHUT_DOWN_STATUS = 130
 #: the node's name (and so the namespace of its private topics: /hrcopt/decision...)
 NODE_NAME = "hrcopt"
 #: the node's parameters, their defaults and what they are ("" and None: not given)
@@ -72,6 +75,25 @@ IMAGE_TRANSPORTS = ("raw", "compressed")
 
 class RosUnavailableError(HrcoptError):
     """The ROS client library (rospy, rclpy) cannot be imported."""
+
+
+class NodeShutDown(HrcoptError):
+    """The node was shut down (Ctrl-C, ``rosnode kill``) while it waited; the session stays open."""
+
+
+def wait_unless_shut_down(transport: Transport, condition: threading.Condition, predicate: Callable[[], bool],
+                          timeout_s: float) -> bool:
+    """Wait on ``condition`` (held by the caller) until ``predicate()`` or ``timeout_s``:
+    whether it came true; :class:`NodeShutDown` when the node shuts down meanwhile."""
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        if transport.is_shutdown():
+            raise NodeShutDown("the node was shut down")
+        left = deadline - time.monotonic()
+        if left <= 0:
+            return False
+        condition.wait(min(left, 0.2))
+    return True
 
 
 class Transport(Protocol):
@@ -189,6 +211,7 @@ class TopicCamera:
     asked for (never one from before the human's move)."""
 
     def __init__(self, transport: Transport, topic: str, image_transport: str = "raw", timeout_s: float = FRAME_TIMEOUT_S) -> None:
+        self.transport = transport
         if image_transport not in IMAGE_TRANSPORTS:
             raise HrcoptError(f"image_transport must be one of {', '.join(IMAGE_TRANSPORTS)}, got {image_transport!r}")
         self.compressed = image_transport == "compressed"
@@ -210,7 +233,7 @@ class TopicCamera:
 
         with self._condition:
             wanted = self._count + 1
-            if not self._condition.wait_for(lambda: self._count >= wanted, self.timeout_s):
+            if not wait_unless_shut_down(self.transport, self._condition, lambda: self._count >= wanted, self.timeout_s):
                 raise CameraError(f"no image on {self.topic} within {self.timeout_s:g} s")
             msg = self._frame
         return image_from_compressed(msg) if self.compressed else image_from_msg(msg)
@@ -223,8 +246,7 @@ class TopicLines:
     """The JSON lines of a ``std_msgs/String`` topic (``~human``), one a message, for
     :class:`hrcopt.robot.sources.JsonSource`: a line is waited for up to the turn limit
     (``limit()``); a turn that passes without one is left to the clock (``{"timed_out": true}``).
-    ``on_turn(started)`` is told when each wait starts (True) and ends (False). The lines end
-    when the node shuts down."""
+    ``on_turn(started)`` is told when each wait starts (True) and ends (False)."""
 
     TIMED_OUT = '{"timed_out": true}'
 
@@ -245,16 +267,11 @@ class TopicLines:
 
     def __next__(self) -> str:
         """The next line; the whole turn limit without one: a turn left to the clock. The node
-        shutting down ends the lines (a turn cut short is not one left to the clock)."""
-        if self.transport.is_shutdown():
-            raise StopIteration
+        shutting down meanwhile raises :class:`NodeShutDown` (a turn cut short is not one left
+        to the clock)."""
         self.on_turn(True)
-        deadline = time.monotonic() + float(self.limit())
         with self._condition:
-            while not self._queue and time.monotonic() < deadline:
-                if self.transport.is_shutdown():
-                    raise StopIteration
-                self._condition.wait(min(deadline - time.monotonic(), 0.2))
+            wait_unless_shut_down(self.transport, self._condition, lambda: bool(self._queue), float(self.limit()))
             line = self._queue.pop(0) if self._queue else self.TIMED_OUT
         self.on_turn(False)
         return line
@@ -308,6 +325,7 @@ def run_node(transport: Transport) -> int:
     from hrcopt.tasks.assembly import STUDY_SET
 
     status = transport.publisher("~status", "string", latched=True)
+    session: str | None = None
     try:
         unknown = [name for name in transport.param_names() if name not in PARAMETERS]
         if unknown:
@@ -363,13 +381,20 @@ def run_node(transport: Transport) -> int:
             calibration = get("calibration") or None
             perceiver = Perceiver(layout, None if calibration is None else CameraCalibration.load(calibration))
             camera = TopicCamera(transport, str(get("image_topic")), str(get("image_transport")))
-            ended = threading.Event()
-            transport.subscribe("~turn_end", "empty", lambda _msg: ended.set())
+            turn_ends, ending = [0], threading.Condition()
+
+            def on_turn_end(_msg: Any) -> None:
+                with ending:
+                    turn_ends[0] += 1
+                    ending.notify_all()
+
+            transport.subscribe("~turn_end", "empty", on_turn_end)
 
             def wait_for_turn_end(limit: float) -> bool:
-                ended.clear()
-                turn_status(True)
-                got = ended.wait(limit)
+                with ending:
+                    seen = turn_ends[0]
+                    turn_status(True)
+                    got = wait_unless_shut_down(transport, ending, lambda: turn_ends[0] > seen, limit)
                 turn_status(False)
                 return got
 
@@ -394,8 +419,13 @@ def run_node(transport: Transport) -> int:
         transport.log("info", f"hrcopt: session {session} complete, task time {study.state(session)['task_time_s']:g} s")
         time.sleep(0.5)  # let the latched messages reach late subscribers
         return 0
+    except (NodeShutDown, KeyboardInterrupt):  # rclpy's Ctrl-C also interrupts the loop's thread
+        print(f"{transport.program}: the node was shut down; session {session} stays open "
+              f"(resume it: {transport.param_syntax('session', str(session))})", file=sys.stderr)
+        return SHUT_DOWN_STATUS
     except HrcoptError as exc:
-        status(f"error: {exc}")
+        if not transport.is_shutdown():
+            status(f"error: {exc}")
         print(f"{transport.program}: error: {exc}", file=sys.stderr)
         time.sleep(0.5)
         return 2
