@@ -122,6 +122,25 @@ def test_simulate_scenario_exact_equals_the_library_and_the_builtin(capsys):
     assert doc["human_error_reduction"] == pytest.approx(point.human_error_reduction, abs=1e-9)
 
 
+def test_simulate_scenario_says_eq17_is_a_ratio_to_i3_and_prints_the_change_in_human_errors(capsys):
+    """Eq. 17 compares the first robot's error ratio with I3, not with the second robot: two
+    robots with the same policy (C3 and C1 for 2 cubes, 1:1, I1 = 0.9, I2 = 0: both give 1/9 errors
+    per task) have a 48.24 % Eq. 17 ratio and no change in human errors; on 3 cubes, 1:3, C3 makes
+    1/9 more errors per task than C1 (1/3 against 2/9, Sec. 5.4.4.2's trade of errors for time)."""
+    same = ok(capsys, "simulate", "assembly_c3", "--exact", "--units", "2", "--metrics", "C3,C1", "--behaviour",
+              "human.g=0.9,human.w=0,human.b=0.1", "--durations", "human.g=15,human.b=15,robot.g=15,robot.c=15",
+              "--iteration-time", "30").splitlines()
+    assert same[-2:] == ["  C3 against C1: time improvement 0.00 % (Eq. 16)",
+                         "  C3: Eq. 17 ratio to I3 48.24 %; human errors per task, C3 - C1: +0.0000 (+0.00 %)"]
+    args = ("simulate", "assembly_c3", "--exact", "--units", "3", "--metrics", "C3,C1", "--behaviour", "human.g=0.9,human.w=0,human.b=0.1")
+    more = ok(capsys, *args).splitlines()
+    assert more[-1] == "  C3: Eq. 17 ratio to I3 23.45 %; human errors per task, C3 - C1: +0.1111 (+50.00 %)"
+    doc = as_json(capsys, *args)
+    assert doc["human_errors_change"] == pytest.approx(1 / 3 - 2 / 9, abs=1e-12)
+    assert doc["human_errors_change_pct"] == pytest.approx(50.0, abs=1e-9)
+    assert "reduction" not in " ".join(same + more)
+
+
 def test_simulate_scenario_monte_carlo_is_the_paired_engine(capsys):
     doc = as_json(capsys, "simulate", "assembly_c2", "--metrics", "C2,C1", "--games", "300", "--seed", "4",
                   "--behaviour", "human.g=0.5,human.w=0.4,human.b=0.1")

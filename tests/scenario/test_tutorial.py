@@ -237,7 +237,10 @@ def test_handover_monte_carlo_is_the_paired_loop_by_hand():
         assert abs(t.mean() - exact[0]) <= 4 * exact[1] / np.sqrt(games)
     improvement = (plain_games["time"].mean() - fast_games["time"].mean()) / plain_games["time"].mean() * 100
     reduction = (0.15 - float(np.mean(fast_games["errors"] / fast_games["actions"]))) / 0.15 * 100
-    doc_line(rf"  fast against plain: time improvement {improvement:.2f} % \(Eq. 16\), human-error reduction {reduction:.2f} % ")
+    change = fast_games["errors"].mean() - plain_games["errors"].mean()
+    doc_line(rf"  fast against plain: time improvement {improvement:.2f} % \(Eq. 16\)\n"
+             rf"  fast: Eq. 17 ratio to I3 {reduction:.2f} %; human errors per task, fast - plain: \+{change:.4f} "
+             rf"\(\+{change / plain_games['errors'].mean() * 100:.2f} %\)\n")
 
 
 def test_handover_the_tool_and_the_replayed_game():

@@ -121,9 +121,17 @@ def echo_simulation(scenario: Scenario, doc: Mapping[str, Any], indent: str = ""
                    f"error ratio {r['error_ratio']:.4f}")
     if "time_improvement" in doc:
         first, second = doc["metrics"]
-        reduction = doc["human_error_reduction"]
-        tail = "" if reduction is None else f", human-error reduction {reduction:.2f} % (Eq. 17)"
-        typer.echo(f"{indent}  {first} against {second}: time improvement {doc['time_improvement']:.2f} % (Eq. 16){tail}")
+        reduction, pct = doc["human_error_reduction"], doc["human_errors_change_pct"]
+        typer.echo(f"{indent}  {first} against {second}: time improvement {doc['time_improvement']:.2f} % (Eq. 16)")
+        eq17 = "" if reduction is None else f"Eq. 17 ratio to I3 {reduction:.2f} %; "
+        relative = "" if pct is None else f" ({_signed(pct, 2)} %)"
+        typer.echo(f"{indent}  {first}: {eq17}human errors per task, {first} - {second}: "
+                   f"{_signed(doc['human_errors_change'], 4)}{relative}")
+
+
+def _signed(x: float, digits: int) -> str:
+    """``x`` with its sign, +0 for what rounds to 0 (never -0.0000)."""
+    return f"{x if round(x, digits) != 0 else 0.0:+.{digits}f}"
 
 
 def echo_robots(doc: Mapping[str, Any], names: Sequence[str]) -> None:

@@ -47,8 +47,10 @@ def simulation_document(scenario: Scenario, metric_sets: Sequence[str | MetricSe
     """The paired Monte Carlo (or, ``exact``, the exact evaluation) of the metric sets'
     robots as plain data: per robot the mean, population std, min and max of the total
     time, the expected number of human errors and Eq. 17's error ratio; with two robots the
-    first against the second (the baseline): the time improvement of Eq. 16 and, when the
-    human's error probability I3 is known, the human-error reduction of Eq. 17."""
+    first against the second (the baseline): the time improvement of Eq. 16; the change in
+    human errors per task from the second to the first (``human_errors_change``, and in % of the
+    second's); and, when the human's error probability I3 is known, Eq. 17's human-error
+    reduction of the first, which compares its error ratio with I3, not with the second robot."""
     from hrcopt.sim.result import human_error_reduction, time_improvement
 
     sets = [scenario.metric_set(m) for m in (metric_sets or [scenario.metrics])]
@@ -75,6 +77,9 @@ def simulation_document(scenario: Scenario, metric_sets: Sequence[str | MetricSe
         i3 = scenario.error_probability(humans)
         doc["error_probability"] = i3
         doc["human_error_reduction"] = None if i3 is None else human_error_reduction(i3, first["error_ratio"])  # type: ignore[arg-type]
+        change = first["human_errors"] - second["human_errors"]  # type: ignore[operator]
+        doc["human_errors_change"] = change
+        doc["human_errors_change_pct"] = None if second["human_errors"] == 0 else change / second["human_errors"] * 100  # type: ignore[operator]
     return doc
 
 
