@@ -65,3 +65,50 @@ def test_a_command_writes_its_output_file_with_the_users_umask(tmp_path):
                             capture_output=True, text=True, timeout=120, preexec_fn=lambda: os.umask(0o022))
     assert result.returncode == 0, result.stderr
     assert os.stat(out).st_mode & 0o777 == 0o644 and out.read_text().startswith("EFG 2 R")
+
+
+def test_whole_folder_replaces_an_earlier_run_and_keeps_it_when_interrupted(tmp_path):
+    """A re-run replaces the whole folder (no file of the old run is left beside the new run's);
+    an interrupted one (Ctrl-C: KeyboardInterrupt) leaves the old run as it was, nothing beside it."""
+    import json
+
+    from hrcopt.files import MANIFEST, whole_folder
+
+    out = tmp_path / "results"
+    with whole_folder(out) as new:
+        (new.path / "tables").mkdir()
+        (new.path / "tables" / "a.csv").write_text("old")
+        (new.path / "index.md").write_text("old index")
+        assert not out.exists()  # nothing in place before the run is complete
+    assert json.loads((out / MANIFEST).read_text()) == {"complete": True, "files": ["index.md", "tables/a.csv"]}
+    with pytest.raises(KeyboardInterrupt):
+        with whole_folder(out) as new:
+            (new.path / "tables").mkdir()
+            (new.path / "tables" / "a.csv").write_text("new")
+            raise KeyboardInterrupt
+    assert (out / "tables" / "a.csv").read_text() == "old" and (out / "index.md").read_text() == "old index"
+    assert sorted(os.listdir(tmp_path)) == ["results"]
+    with whole_folder(out) as new:
+        (new.path / "b.csv").write_text("new")
+        assert new.final([new.path / "b.csv"]) == [out / "b.csv"]
+    assert sorted(os.listdir(out)) == [MANIFEST, "b.csv"] and sorted(os.listdir(tmp_path)) == ["results"]
+
+
+def test_whole_folder_never_replaces_a_folder_of_the_users_own_files(tmp_path, monkeypatch):
+    from hrcopt.files import OutputFolderError, whole_folder
+
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("keep me")
+    with pytest.raises(OutputFolderError, match=r"mine' holds files that hrcopt did not write as one folder \(notes\.txt\)"):
+        with whole_folder(mine):
+            pass
+    assert os.listdir(mine) == ["notes.txt"] and sorted(os.listdir(tmp_path)) == ["mine"]
+    monkeypatch.chdir(mine)
+    (mine / "notes.txt").unlink()
+    with pytest.raises(OutputFolderError, match="is the current folder or holds it"):
+        with whole_folder("."):
+            pass
+    with whole_folder(tmp_path / "empty") as new:  # a new folder, and an empty one, are fine
+        (new.path / "x").write_text("x")
+    assert (tmp_path / "empty" / "x").read_text() == "x"

@@ -94,6 +94,40 @@ def test_output_into_a_read_only_folder(capsys, tmp_path, make_read_only):
     assert list(read_only_folder.iterdir()) == []
 
 
+@pytest.mark.slow
+def test_a_command_asked_for_json_only_writes_no_file(capsys, tmp_path, monkeypatch):
+    """``--json`` without ``--out`` prints the document and writes nothing (study fit wrote a fit/
+    folder into the current one, compare a compare/ folder, gutter train a gutter_out/ one)."""
+    import json
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "population.toml").write_text('[population]\nactions = ["g", "w", "b"]\nmean = { g = 0.6, w = 0.2, b = 0.2 }\n'
+                                              'concentration = 8\n')
+    assert run_app(["study", "simulate", "--population", "population.toml", "--participants", "3", "--db", "study.sqlite"]) == 0
+    capsys.readouterr()
+    def written() -> list[str]:  # beside the inputs (SQLite's -wal/-shm files come and go with its connections)
+        return sorted(p.name for p in tmp_path.iterdir() if not p.name.startswith("study.sqlite"))
+
+    for argv in (["study", "fit", "--db", "study.sqlite", "--bootstrap", "0"],
+                 ["compare", "--cubes", "2", "--ratios", "1", "--pass-times", "0", "--no-adaptive"],
+                 ["gutter", "train", "--method", "value-iteration"]):
+        code, out, err = run(capsys, *argv, "--json")
+        assert code == 0, err
+        assert json.loads(out)["files"] == [] and written() == ["population.toml"], argv
+
+
+def test_a_results_folder_of_the_users_own_files_is_refused_before_any_work(capsys, tmp_path):
+    """A results folder is replaced as a whole: a folder that holds other files is refused at once,
+    one line naming the option and the folder, and left as it was."""
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("keep me")
+    for argv in (["reproduce", "--out", str(mine)], ["compare", "--out", str(mine)],
+                 ["study", "export", "--db", str(tmp_path / "none.sqlite"), "--out", str(mine)]):
+        assert_one_line_error(*run(capsys, *argv), "--out", "mine' holds files that hrcopt did not write as one folder")
+    assert [p.name for p in mine.iterdir()] == ["notes.txt"]
+
+
 def test_a_file_written_by_a_command_is_complete(capsys, tmp_path):
     target = tmp_path / "c1.efg"
     code, out, err = run(capsys, "export-efg", "assembly_c1", "-o", str(target))

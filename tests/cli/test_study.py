@@ -128,7 +128,7 @@ def test_cli_report_and_export(tmp_path, capsys):
     assert "| 160 |" in (tmp_path / "rep" / "table3.md").read_text()
     assert run_app(["study", "export", "--db", db, "--out", str(tmp_path / "exp")]) == 0
     assert (tmp_path / "exp" / "turns.parquet").exists()
-    assert run_app(["study", "report", "--db", str(tmp_path / "none.sqlite"), "--out", str(tmp_path)]) == 2
+    assert run_app(["study", "report", "--db", str(tmp_path / "none.sqlite"), "--out", str(tmp_path / "rep2")]) == 2
     assert "no study database" in capsys.readouterr().err
 
 

@@ -31,7 +31,8 @@ def test_the_offline_robot_run_over_a_rendered_session_gives_table_3(tmp_path):
     images, db = tmp_path / "session", tmp_path / "study.sqlite"
     rendered = run_cli("board", "render", "puzzle-2", "--human-actions", "b,g,g", "--out", str(images))
     assert rendered.returncode == 0, rendered.stderr
-    assert sorted(p.name for p in images.iterdir()) == ["001.png", "002.png", "003.png", "004.png", "005.png", "truth.json"]
+    assert sorted(p.name for p in images.iterdir()) == [".hrcopt-folder.json", "001.png", "002.png", "003.png", "004.png", "005.png",
+                                                         "truth.json"]
     c2 = run_cli("robot", "run", "--camera", f"images:{images}", "--robot", "console", "--db", str(db))
     assert c2.returncode == 0, c2.stderr
     assert "robot says: Take the orange cube off slot B." in c2.stdout

@@ -103,13 +103,22 @@ def _cannot_write(folder: Path) -> str | None:
     return None
 
 
-def output_folder(path: str | Path, option: str) -> Path:
+def output_folder(path: str | Path, option: str, whole: bool = True) -> Path:
     """``path`` as a folder the command may create and write into, or one clear error naming
-    ``option`` (an existing file, a parent that is a file, a folder that is not writable)."""
+    ``option`` (an existing file, a parent that is a file, a folder that is not writable). A
+    folder the command writes ``whole`` (:func:`hrcopt.files.whole_folder`: a new folder beside
+    it replaces it) must be new, empty or an earlier run's, and its parent writable."""
+    from hrcopt.files import OutputFolderError, check_replaceable
+
     folder = Path(path)
     if folder.exists() and not folder.is_dir():
         raise OutputPathError(f"{option}: {str(folder)!r} is an existing file; expected a folder (new or existing)")
-    existing = _nearest_existing(folder)
+    if whole:
+        try:
+            check_replaceable(folder)
+        except OutputFolderError as exc:
+            raise OutputPathError(f"{option}: {exc}") from None
+    existing = _nearest_existing(folder.parent if whole and folder.exists() else folder)
     if not existing.is_dir():
         raise OutputPathError(f"{option}: cannot create the folder {str(folder)!r}: {str(existing)!r} is a file")
     why = _cannot_write(existing)

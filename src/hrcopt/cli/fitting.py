@@ -19,7 +19,8 @@ def fit(
     db: Path | None = typer.Option(None, "--db", help="The study's SQLite file (web and robot-loop sessions alike)."),
     csv: Path | None = typer.Option(None, "--csv", help="Or a CSV of turns (columns participant, action, ...; any task)."),
     actions: str | None = typer.Option(None, "--actions", help="The human's actions in the task's order (CSV; default g,w,b)."),
-    out: Path = typer.Option(Path("fit"), "--out", help="Directory to write the model and the report into."),
+    out: Path | None = typer.Option(None, "--out", help="Directory to write the model and the report into (default fit; "
+                                                        "with --json, none unless given)."),
     kinds: str = typer.Option("training,study", "--kinds", help="Session kinds fitted (database)."),
     task: str | None = typer.Option(None, "--task", help="The task whose sessions are fitted (database; default: the only "
                                                          "one played, the puzzle's are 'assembly')."),
@@ -37,7 +38,10 @@ def fit(
 
     if (db is None) == (csv is None):
         raise HrcoptError("give one of --db FILE (a study database) or --csv FILE (a CSV of turns)")
-    output_folder(out, "--out")
+    if out is None and not as_json:
+        out = Path("fit")
+    if out is not None:
+        output_folder(out, "--out")
     if db is not None:
         data = turns_from_store(StudyStore(existing_db(db), read_only=True), tuple(k.strip() for k in kinds.split(",") if k.strip()),
                                 task)
@@ -46,7 +50,7 @@ def fit(
     result = fit_study(data, level, seed, bootstrap)
     for warning in result.warnings:
         typer.echo(f"hrcopt: warning: {warning}", err=True)
-    paths = write_fit_report(result, out, figures)
+    paths = [] if out is None else write_fit_report(result, out, figures)
     if as_json:
         emit_json({**result.summary(), "files": [str(p) for p in paths]})
         return
@@ -63,7 +67,7 @@ def fit(
         typer.echo(f"duration of {a}: median {d.median_s:.2f} s, sigma {d.sigma:.3f} ({check})")
     for t in result.learning:
         typer.echo(f"learning: P({t.action}) against the {t.against}: slope {t.slope:+.4f} per step, {t.verdict}")
-    typer.echo(f"model: {out / 'model.json'}")
+    typer.echo(f"model: {out / 'model.json'}")  # type: ignore[operator] - out is set without --json
 
 
 @study_app.command("predict")
@@ -96,14 +100,14 @@ def predict(
     prediction = run(human_model_file(model), draws=draws, per_draw=per_draw, seed=seed, level=level, horizon=horizon, **robots)
     doc = prediction.document()
     if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-        rows = prediction.rows()
-        doc["files"] = [str(write_json(out / "predict.json", doc)), str(_write_csv(out / "predict.csv", rows, list(rows[0].keys()))),
-                        str(out / "predict.md")]
-        text = predict_markdown(prediction)
-        from hrcopt.files import atomic_write
+        from hrcopt.files import atomic_write, whole_folder
 
-        atomic_write(out / "predict.md", lambda p: p.write_text(text, encoding="utf-8"))
+        rows = prediction.rows()
+        text = predict_markdown(prediction)
+        with whole_folder(out) as new:
+            written = [write_json(new.path / "predict.json", doc), _write_csv(new.path / "predict.csv", rows, list(rows[0].keys())),
+                       atomic_write(new.path / "predict.md", lambda p: p.write_text(text, encoding="utf-8"))]
+        doc["files"] = [str(f) for f in new.final(written)]
     if as_json:
         emit_json(doc)
         return
@@ -184,8 +188,8 @@ def bayes(
 
     if sum(x is not None for x in (model, prior)) + grid != 1:
         raise HrcoptError("give one of --model FILE, --prior a,b,c or --grid")
-    if out is not None:
-        output_folder(out, "--out")
+    if out is not None:  # one pair of files for a population, another for the grid: a folder may hold both
+        output_folder(out, "--out", whole=False)
     sizes = tuple(int(c) for c in numbers(cubes, "--cubes"))
     ks = numbers(ratios, "--ratios")
     times = numbers(pass_times, "--pass-times")

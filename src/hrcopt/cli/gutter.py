@@ -20,9 +20,9 @@ EVALUATION_REPEATS = 5
 SHOWN_START = -0.4
 
 
-def run_training(method: str, metrics: str, episodes: int, seed: int, out: Path) -> dict:
+def run_training(method: str, metrics: str, episodes: int, seed: int, out: Path | None) -> dict:
     """Train under every metric set, evaluate each on the same starts
-    and human draws, draw the figures; return the measured document."""
+    and human draws, draw the figures into ``out`` (none if None); return the measured document."""
     import numpy as np
 
     from hrcopt.report.gutter import behaviour_figure, learning_curve_figure
@@ -49,10 +49,11 @@ def run_training(method: str, metrics: str, episodes: int, seed: int, out: Path)
                                        SHOWN_START * task.physics.length, np.random.default_rng(seed + 2))
     curve = trainings[chosen.name].curve
     tag = f"{method}_{chosen.name.replace('+', '-')}"
-    files = learning_curve_figure(curve, out / f"gutter_learning_curve_{tag}",
-                                  title=f"Gutter task: {method} under metric set '{chosen.name}' (seed {seed})")
-    files += behaviour_figure(shown, out / f"gutter_behaviour_{method}",
-                              title=f"Learned behaviour ({method}): ball from {SHOWN_START:+g} m at rest, same human draws")
+    files = [] if out is None else [
+        *learning_curve_figure(curve, out / f"gutter_learning_curve_{tag}",
+                               title=f"Gutter task: {method} under metric set '{chosen.name}' (seed {seed})"),
+        *behaviour_figure(shown, out / f"gutter_behaviour_{method}",
+                          title=f"Learned behaviour ({method}): ball from {SHOWN_START:+g} m at rest, same human draws")]
     curve_doc = {"unit": curve.unit, "points": int(curve.returns.size),
                  "first_return": round(float(curve.returns[0]), 4) if np.isfinite(curve.returns[0]) else None,
                  "last_return": round(float(np.mean(curve.returns[-max(1, curve.returns.size // 20):])), 4)}
@@ -72,12 +73,16 @@ def train_command(
     metrics: str = typer.Option("time", "--metrics", help="Metric set: time (time to completion) or time+posture."),
     episodes: int = typer.Option(5000, "--episodes", help="Q-learning training episodes (value iteration ignores it)."),
     seed: int = typer.Option(0, "--seed", help="Seed of the human's draws and of Q-learning's exploration."),
-    out: Path = typer.Option(Path("gutter_out"), "--out", help="Directory for the figures (PNG and SVG)."),
+    out: Path | None = typer.Option(None, "--out", help="Directory for the figures (PNG and SVG; default gutter_out; with "
+                                                        "--json, none unless given). Figures of other methods in it are kept."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
 ) -> None:
     """Train the robot, draw the learning curve and the learned behaviour under both metric sets
     (time only vs time + posture), and print measured numbers."""
-    doc = run_training(method, metrics, episodes, seed, output_folder(out, "--out"))
+    if out is None and not as_json:
+        out = Path("gutter_out")
+    # each figure is named by its method: a folder collects both methods' figures (docs/gutter)
+    doc = run_training(method, metrics, episodes, seed, None if out is None else output_folder(out, "--out", whole=False))
     if as_json:
         emit_json(doc)
         return

@@ -134,7 +134,8 @@ def optimize(
 def compare(
     ctx: typer.Context,
     scenario: str | None = typer.Argument(None, help=TASK_SCENARIO_HELP),
-    out: str = typer.Option("compare", "--out", help="Output folder (created if needed)."),
+    out: str | None = typer.Option(None, "--out", help="Output folder (created if needed; default compare; with --json, none "
+                                                       "unless given)."),
     games: int = typer.Option(500, "--games", help="Monte Carlo games per point for the adaptive robot."),
     seed: int = typer.Option(1, "--seed", help="Seed of the adaptive robot's games."),
     pass_times: str = typer.Option("0,15", "--pass-times", help="Human pass durations to compare, comma-separated seconds."),
@@ -168,12 +169,15 @@ def compare(
     refuse_options(ctx, ("metrics", "weights", *SCENARIO_PARAMETERS),
                    "a scenario file (hrcopt compare SCENARIO.toml ...) for this option")
     from hrcopt.humans.bayesian import DirichletHuman
-    from hrcopt.report.compare import write_compare
+    from hrcopt.report.compare import headline_document, write_compare
     from hrcopt.tasks.assembly.compare import PLANNERS, adaptive_grid, compare_grid
     from hrcopt.sim.engine import check_games
     from hrcopt.tasks.assembly import CORRECTIONS
 
-    output_folder(out, "--out")
+    if out is None and not as_json:
+        out = "compare"
+    if out is not None:
+        output_folder(out, "--out")
     check_games(games)
     times = numbers(pass_times, "--pass-times")
     sizes = tuple(int(c) for c in numbers(cubes, "--cubes"))
@@ -196,7 +200,8 @@ def compare(
         for p in planners:
             results += adaptive_grid(sizes, ks, times, p, belief, games, seed, log=log)
     command = "hrcopt " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:2] == ["compare"] else None
-    doc = write_compare(out, comparisons, results, command, figures)
+    doc = {**headline_document(comparisons, results, command), "files": []} if out is None else \
+        write_compare(out, comparisons, results, command, figures)
     if as_json:
         emit_json(doc)
         return
@@ -209,7 +214,7 @@ def compare(
     for a in doc.get("adaptive", []):
         typer.echo(f"adaptive {a['planner']} ({a['human_pass_time']:g} s passes, {a['games']} games per point): mean regret "
                    f"{a['mean_regret_s']:.1f} s, mean relative regret {a['mean_relative_regret_pct']:.2f} %")
-    typer.echo(f"tables and figures: {out.rstrip('/')}/")
+    typer.echo(f"tables and figures: {out.rstrip('/')}/")  # type: ignore[union-attr] - out is set without --json
 
 
 @app.command()

@@ -79,6 +79,7 @@ def board_render(
     import cv2
     import numpy as np
 
+    from hrcopt.files import whole_folder
     from hrcopt.robot.files import write_json
     from hrcopt.robot.loop import scripted_session
     from hrcopt.robot.perception import PuzzleState
@@ -98,21 +99,22 @@ def board_render(
         boards = scripted_session(study, sid, actions)
     else:
         boards = [layout.puzzle.empty_board()]
-    output_folder(out, "--out").mkdir(parents=True, exist_ok=True)
+    output_folder(out, "--out")
     camera = SyntheticCamera(layout)
     rng = np.random.default_rng(seed)
     truths = []
-    for k, board in enumerate((b for b in boards for _ in range(views)), start=1):
-        placements = camera.placements_for(board, rng)
-        pose = camera.random_pose(rng, placements)
-        image, truth = camera.render(placements, pose, Noise.realistic(rng) if noise == "realistic" else NO_NOISE, rng,
-                                     PuzzleState.of_board(board))
-        path = out / f"{k:03d}.png"
-        if not cv2.imwrite(str(path), image):
-            raise HrcoptError(f"cannot write {str(path)!r}")
-        truths.append({"image": path.name, **truth.state.as_dict()})
-        typer.echo(f"{path}  {truth.state.describe()}")
-    write_json(out / "truth.json", truths)
+    with whole_folder(out) as new:
+        for k, board in enumerate((b for b in boards for _ in range(views)), start=1):
+            placements = camera.placements_for(board, rng)
+            pose = camera.random_pose(rng, placements)
+            image, truth = camera.render(placements, pose, Noise.realistic(rng) if noise == "realistic" else NO_NOISE, rng,
+                                         PuzzleState.of_board(board))
+            path = new.path / f"{k:03d}.png"
+            if not cv2.imwrite(str(path), image):
+                raise HrcoptError(f"cannot write {str(out / path.name)!r}")
+            truths.append({"image": path.name, **truth.state.as_dict()})
+            typer.echo(f"{out / path.name}  {truth.state.describe()}")
+        write_json(new.path / "truth.json", truths)
 
 
 @app.command()

@@ -32,7 +32,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.patches import Rectangle  # noqa: E402
 
-from hrcopt.files import atomic_write  # noqa: E402
+from hrcopt.files import atomic_write, whole_folder  # noqa: E402
 from hrcopt.sim.adaptive import AdaptiveResult  # noqa: E402
 from hrcopt.tasks.assembly import MODEL_SET, REFERENCE_SET  # noqa: E402
 from hrcopt.tasks.assembly.compare import Comparison, headline  # noqa: E402
@@ -211,9 +211,14 @@ def errors_figure(frame: pd.DataFrame, cubes: int, ratio: float, pass_time: floa
 def write_compare(out: str | Path, comparisons: Sequence[Comparison], adaptive: Sequence[AdaptiveResult] = (),
                   command: str | None = None, figures: bool = True) -> dict:
     """Write the tables, figures and headline.json of ``hrcopt compare`` into ``out``; return
-    the headline document (with the list of files written)."""
-    folder = Path(out)
-    folder.mkdir(parents=True, exist_ok=True)
+    the headline document (with the list of files written). The folder is written as a whole
+    (:func:`hrcopt.files.whole_folder`)."""
+    with whole_folder(out) as new:
+        return _write_compare(new.path, comparisons, adaptive, command, figures)
+
+
+def _write_compare(folder: Path, comparisons: Sequence[Comparison], adaptive: Sequence[AdaptiveResult], command: str | None,
+                   figures: bool) -> dict:
     frame = comparison_frame(comparisons)
     files = []
     frame.to_csv(folder / "comparison.csv", index=False)

@@ -21,7 +21,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from scipy import stats
 
-from hrcopt.files import atomic_write
+from hrcopt.files import atomic_write, whole_folder
 from hrcopt.report.study import _write_csv
 
 __all__ = ["fit_markdown", "predict_markdown", "write_fit_report", "write_json"]
@@ -205,9 +205,14 @@ def checks_figure(fit) -> Figure:  # noqa: ANN001
 
 
 def write_fit_report(fit, out: str | Path, figures: bool = True) -> list[Path]:  # noqa: ANN001
-    """Write the files of the module docstring into ``out``."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    """Write the files of the module docstring into ``out``, as a whole (:func:`hrcopt.files.whole_folder`);
+    return their paths."""
+    with whole_folder(out) as new:
+        paths = _write_fit_report(fit, new.path, figures)
+    return new.final(paths)
+
+
+def _write_fit_report(fit, out: Path, figures: bool) -> list[Path]:  # noqa: ANN001
     paths = [write_json(out / "model.json", fit.document())]
     population = fit.population_rows()
     participants = fit.participant_rows()

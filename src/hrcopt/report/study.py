@@ -8,7 +8,7 @@ import csv
 from collections.abc import Sequence
 from pathlib import Path
 
-from hrcopt.files import atomic_write
+from hrcopt.files import atomic_write, whole_folder
 from hrcopt.study.analysis import CaseRun, PuzzleTimes, SessionComparison
 from hrcopt.study.plays import PUZZLE_TASK
 from hrcopt.tasks.assembly import PAPER_METRIC_SETS
@@ -135,9 +135,14 @@ def plot_figure5(times: Sequence[PuzzleTimes], out_stem: Path, formats: Sequence
 
 
 def write_study_report(comparisons: Sequence[SessionComparison], times: Sequence[PuzzleTimes], out: str | Path) -> list[Path]:
-    """Write table3.csv (long), sessions.csv (totals), table3.md, figure5.csv/.png/.svg."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    """Write table3.csv (long), sessions.csv (totals), table3.md, figure5.csv/.png/.svg into
+    ``out``, as a whole (:func:`hrcopt.files.whole_folder`); return their paths."""
+    with whole_folder(out) as new:
+        paths = _write_study_report(comparisons, times, new.path)
+    return new.final(paths)
+
+
+def _write_study_report(comparisons: Sequence[SessionComparison], times: Sequence[PuzzleTimes], out: Path) -> list[Path]:
     t3 = table3_rows(comparisons)
     sessions = session_rows(comparisons)
     f5 = figure5_rows(times)

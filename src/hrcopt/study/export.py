@@ -9,7 +9,7 @@ from pathlib import Path
 import pandas as pd
 
 from hrcopt.errors import HrcoptError
-from hrcopt.files import atomic_write
+from hrcopt.files import atomic_write, whole_folder
 from hrcopt.study.storage import TABLES, StudyStore
 
 FORMATS = ("csv", "parquet")
@@ -35,18 +35,17 @@ def table_frame(store: StudyStore, table: str, include_access_keys: bool = False
 
 def export_study(store: StudyStore, out: str | Path, formats: tuple[str, ...] = FORMATS,
                  include_access_keys: bool = False) -> list[Path]:
-    """Write every table to ``out`` (created if needed) in each format, each file through a
-    temporary file and a rename; returns the paths."""
+    """Write every table to ``out`` in each format, the folder as a whole
+    (:func:`hrcopt.files.whole_folder`: created if needed, replaced once complete); returns the paths."""
     for f in formats:
         if f not in FORMATS:
             raise HrcoptError(f"unknown export format {f!r}; expected one of {', '.join(FORMATS)}")
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    written = []
-    for table in TABLES:
-        frame = table_frame(store, table, include_access_keys)
-        if "csv" in formats:
-            written.append(atomic_write(out / f"{table}.csv", lambda p, f=frame: f.to_csv(p, index=False)))
-        if "parquet" in formats:
-            written.append(atomic_write(out / f"{table}.parquet", lambda p, f=frame: f.to_parquet(p, index=False)))
-    return written
+    with whole_folder(out) as new:
+        written = []
+        for table in TABLES:
+            frame = table_frame(store, table, include_access_keys)
+            if "csv" in formats:
+                written.append(atomic_write(new.path / f"{table}.csv", lambda p, f=frame: f.to_csv(p, index=False)))
+            if "parquet" in formats:
+                written.append(atomic_write(new.path / f"{table}.parquet", lambda p, f=frame: f.to_parquet(p, index=False)))
+    return new.final(written)

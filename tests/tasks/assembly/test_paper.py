@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import re
+from pathlib import Path
 
 import pytest
 
@@ -67,3 +68,24 @@ def test_reproduce_draws_the_papers_figures_and_the_authors_on_request(tmp_path)
     index = (tmp_path / "svg" / "index.md").read_text()
     assert "[svg](figures/cubes2_ratio1_fig6.svg)" in index and not (tmp_path / "svg" / "paper" / "figure_8.svg").exists()
     assert not list(tmp_path.rglob("*.tmp"))
+
+
+def test_an_interrupted_rerun_of_reproduce_leaves_the_earlier_run_whole(tmp_path):
+    """Ctrl-C (KeyboardInterrupt) during a re-run into the same folder, after the new run's tables
+    were written: the folder is the earlier run's, its index, summary and tables together."""
+    configs = paper_configurations(ratios=(1.0,), cubes=(2,))
+    out = tmp_path / "R"
+    reproduce(out, games=100, seed=3, configurations=configs, figures=False, progress=False)
+    before = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
+
+    def interrupt(message: str) -> None:
+        if message.startswith("exact evaluation"):  # the Monte Carlo tables of seed 4 are written by now
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        reproduce(out, games=100, seed=4, configurations=configs, figures=False, progress=False, log=interrupt)
+    assert {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()} == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["R"]
+    reproduce(out, games=100, seed=4, configurations=configs, figures=False, progress=False)
+    assert json.loads((out / "summary.json").read_text())["seed"] == 4
+    assert (out / "tables" / "cubes2_ratio1.csv").read_bytes() != before[Path("tables/cubes2_ratio1.csv")]

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from hrcopt.files import atomic_write
+from hrcopt.files import atomic_write, whole_folder
 from hrcopt.tasks.assembly.tables import text_grid, write_tables
 from hrcopt.sim.result import PointResult
 from hrcopt.tasks.assembly.sweep import Configuration, ProgressBar, SweepResult, paper_configurations, run_sweep
@@ -214,12 +214,22 @@ def reproduce(out: Path | str = "results", games: int = 10_000, seed: int = 1, w
     the summary. ``authors_figures``: also the six figures of every configuration that the
     authors' script drew (144 more on the paper's grid; matplotlib needs about 0.1 s of CPU a
     file, so they multiply the run's time by about 4 on 2 cores). Each table is written when its
-    configuration finishes (through a temporary file and a rename)."""
-    root = Path(out)
-    root.mkdir(parents=True, exist_ok=True)
+    configuration finishes, into a new folder beside ``out`` that replaces it once the run is
+    complete (:func:`hrcopt.files.whole_folder`: an interrupted re-run leaves the old run as it was)."""
+    say = log or (lambda _m: None)
+    with whole_folder(out) as folder:
+        summary = _reproduce(folder.path, games, seed, workers, cluster, configurations, figures, authors_figures, formats,
+                             progress, say)
+    say(f"wrote {folder.target / 'index.md'}")
+    return summary
+
+
+def _reproduce(root: Path, games: int, seed: int, workers: int | None, cluster: str | None,
+               configurations: Sequence[Configuration] | None, figures: bool, authors_figures: bool, formats: Sequence[str],
+               progress: bool | None, say: Callable[[str], None]) -> dict:
+    """:func:`reproduce` into the folder ``root``."""
     configs = tuple(paper_configurations() if configurations is None else configurations)
     files: dict[str, dict] = {c.label: {} for c in configs}
-    say = log or (lambda _m: None)
 
     def tables_for(config: Configuration, rows: tuple[PointResult, ...]) -> None:
         files[config.label]["tables"] = write_tables(rows, root / "tables", config.slug)
@@ -287,5 +297,4 @@ def reproduce(out: Path | str = "results", games: int = 10_000, seed: int = 1, w
     atomic_write(root / "summary.json", lambda p: p.write_text(json.dumps(summary, indent=2), encoding="utf-8"))
     index = _index_markdown(root, sweep, headlines, s2, files, paper_files, s2_files)
     atomic_write(root / "index.md", lambda p: p.write_text(index, encoding="utf-8"))
-    say(f"wrote {root / 'index.md'}")
     return summary
