@@ -67,7 +67,7 @@ def fit(
         typer.echo(f"duration of {a}: median {d.median_s:.2f} s, sigma {d.sigma:.3f} ({check})")
     for t in result.learning:
         typer.echo(f"learning: P({t.action}) against the {t.against}: slope {t.slope:+.4f} per step, {t.verdict}")
-    typer.echo(f"model: {out / 'model.json'}")  # type: ignore[operator] - out is set without --json
+    typer.echo(f"model: {paths[0]}")  # model.json, written first
 
 
 @study_app.command("predict")

@@ -214,7 +214,7 @@ def compare(
     for a in doc.get("adaptive", []):
         typer.echo(f"adaptive {a['planner']} ({a['human_pass_time']:g} s passes, {a['games']} games per point): mean regret "
                    f"{a['mean_regret_s']:.1f} s, mean relative regret {a['mean_relative_regret_pct']:.2f} %")
-    typer.echo(f"tables and figures: {out.rstrip('/')}/")  # type: ignore[union-attr] - out is set without --json
+    typer.echo(f"tables and figures: {str(out).rstrip('/')}/")
 
 
 @app.command()
