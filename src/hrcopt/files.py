@@ -18,7 +18,8 @@ from pathlib import Path
 
 from hrcopt.errors import HrcoptError
 
-__all__ = ["MANIFEST", "NewFolder", "OutputFolderError", "atomic_write", "check_replaceable", "read_text", "whole_folder"]
+__all__ = ["MANIFEST", "GrowingFile", "NewFolder", "OutputFolderError", "atomic_write", "check_replaceable", "read_text",
+           "whole_folder"]
 
 #: The file that marks a folder written complete by :func:`whole_folder` (the list of its files).
 MANIFEST = ".hrcopt-folder.json"
@@ -34,17 +35,35 @@ def atomic_write(path: str | Path, write: Callable[[Path], object]) -> Path:
     umask 022), so that whoever may read the user's other files may read it."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = _new_file(path)
+    file = GrowingFile(path)
     try:
-        write(Path(tmp))
-        os.replace(tmp, path)
+        write(file.tmp)
+        return file.keep()
     except BaseException:
+        file.discard()
+        raise
+
+
+class GrowingFile:
+    """A file written over a long time (a session's recording): the content goes to
+    :attr:`tmp`, a new file beside ``path``, which :meth:`keep` renames to ``path`` once the
+    writer has completed it (also after the session stopped on an error: what it recorded is
+    kept) and :meth:`discard` removes (the writer could not complete it). ``path`` never holds a
+    half-written file."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self.tmp = _new_file(self.path)
+
+    def keep(self) -> Path:
+        os.replace(self.tmp, self.path)
+        return self.path
+
+    def discard(self) -> None:
         try:
-            os.unlink(tmp)
+            os.unlink(self.tmp)
         except FileNotFoundError:
             pass
-        raise
-    return path
 
 
 def _new_file(path: Path) -> Path:

@@ -214,6 +214,9 @@ def robot_run(
                                                            "(the whole turn limit), now (no wait: recorded images); auto: now for "
                                                            "images:, else enter."),
     as_json: bool = typer.Option(False, "--json", help="Print each decision as one JSON line (the robot's words go to stderr)."),
+    record: Path | None = typer.Option(None, "--record", help="Record the session as MCAP (ROS 2 messages): the frames perceived "
+                                                              "on, the boards, the decisions, what the robot said and pointed at, "
+                                                              "the turns (hrcopt robot replay plays it again)."),
     puzzles: Path | None = typer.Option(None, "--puzzles", help=PUZZLES_HELP),
 ) -> None:
     """Play a session with a robot: learn what the human did (a camera on the puzzle's board, or JSON lines), decide, speak
@@ -221,6 +224,7 @@ def robot_run(
     import time
 
     from hrcopt.robot.loop import ConsoleRobot, RobotLoop
+    from hrcopt.robot.recording import SessionRecorder
     from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore
     from hrcopt.study.plays import PuzzlePlay, TaskSetting
 
@@ -234,6 +238,7 @@ def robot_run(
         raise HrcoptError("--scenario plays a task without a camera: give what the human did with --source json:FILE or typed")
     if metrics is not None and scenario is None:
         raise HrcoptError("--metrics chooses the metric set of a --scenario's task; the puzzle's robot takes --case")
+    recorder = None if record is None else SessionRecorder(output_file(record, "--record"))
     if turn_end not in ("auto", "enter", "limit", "now"):
         raise HrcoptError(f"--turn-end must be auto, enter, limit or now, got {turn_end!r}")
     offline = camera is None or camera.startswith("images:")
@@ -291,7 +296,7 @@ def robot_run(
         seen = BoardCamera(images, Perceiver(layout, _calibration(calibration)), waits[turn_end],
                            pause=(lambda _s: None) if offline else time.sleep)
     try:
-        loop = RobotLoop(study, session, seen, agent)
+        loop = RobotLoop(study, session, seen, agent, recorder=recorder)
         play = loop.play
         task = play.puzzle if isinstance(play, PuzzlePlay) else None
         if not as_json:
@@ -331,6 +336,33 @@ def robot_run(
 
     typer.echo(f"\nPuzzle complete in {len(turns)} turns, task time {total:g} s.\n")
     typer.echo(table3_markdown(compare_session(study.store.session(session), turns)))
+
+
+@robot_app.command("replay")
+def robot_replay(
+    recording: Path = typer.Argument(..., help="A session recorded with hrcopt robot run --record (or the ROS nodes' record)."),
+    scenario: Path | None = typer.Option(None, "--scenario", help="The scenario file of a recorded session of its task."),
+    as_json: bool = typer.Option(False, "--json", help="Print the recorded and replayed decisions and the differences as JSON."),
+) -> None:
+    """Play a recorded session again through perception and the decision path; exit 1 when a decision differs."""
+    from hrcopt.robot.recording import read_recording, replay
+
+    if scenario is not None:
+        from hrcopt.scenario import load_scenario
+
+        load_scenario(scenario)
+    result = replay(read_recording(recording))
+    if as_json:
+        emit_json({"same": result.same, "recorded": result.recorded, "replayed": result.replayed,
+                   "differences": result.differences})
+    else:
+        for line in result.differences:
+            typer.echo(f"differs: {line}")
+        typer.echo(f"{recording}: {len(result.replayed)} of {len(result.recorded)} decisions replayed, "
+                   + ("every one the same" if result.same else
+                      f"{len(result.differences)} difference{'s' if len(result.differences) > 1 else ''}"))
+    if not result.same:
+        raise typer.Exit(1)
 
 
 @robot_app.command("calibrate")

@@ -123,6 +123,51 @@ class ConsoleRobot:
         pass
 
 
+class Recorder(Protocol):
+    """Where a session is recorded as it happens (:class:`hrcopt.robot.recording.SessionRecorder`,
+    ``--record FILE.mcap``): what the loop saw, decided, said and pointed at."""
+
+    def begin(self, loop: RobotLoop) -> None:
+        """The session as it begins (before the first turn)."""
+
+    def frame(self, image: Any, state: Any) -> None:
+        """A camera frame the loop perceived on, and the board perceived in it."""
+
+    def turn_end(self, timed_out: bool) -> None:
+        """The human's turn ended (``timed_out``: by the turn limit)."""
+
+    def move(self, move: Move) -> None: ...
+
+    def decision(self, decision: Decision, turn: dict) -> None:
+        """A decision and the turn the study recorded with it."""
+
+    def say(self, text: str) -> None: ...
+
+    def point(self, target: PointTarget) -> None: ...
+
+    def close(self) -> None: ...
+
+
+class RecordedRobot:
+    """``robot``, with what it says and points at written to ``recorder`` too."""
+
+    def __init__(self, robot: Robot, recorder: Recorder) -> None:
+        self.robot, self.recorder = robot, recorder
+
+    def say(self, text: str) -> None:
+        self.recorder.say(text)
+        self.robot.say(text)
+
+    def act(self, decision: Decision) -> None:
+        for target in decision.point_at:
+            self.recorder.point(target)
+        self.recorder.say(decision.says)
+        self.robot.act(decision)
+
+    def close(self) -> None:
+        self.robot.close()
+
+
 class Source(Protocol):
     """Where the loop learns what the human did (:mod:`hrcopt.robot.sources`)."""
 
@@ -148,16 +193,32 @@ class Source(Protocol):
 @dataclass
 class RobotLoop:
     """The steps of the robot's turn over one study session (Fig. S1): ``source`` says what the
-    human did, the study records the turn and decides, ``robot`` carries it out."""
+    human did, the study records the turn and decides, ``robot`` carries it out; ``recorder``
+    (optional) records the session as it happens (what the source saw, each move and decision,
+    what the robot said and pointed at), the one place every robot loop (``robot run``, the ROS
+    nodes) records through."""
 
     study: Study
     session_id: str
     source: Source
     robot: Robot
     decisions: list[Decision] = field(default_factory=list)
+    recorder: Recorder | None = None
 
     def __post_init__(self) -> None:
         self.source.check(self)
+        if self.recorder is not None:
+            self.robot = RecordedRobot(self.robot, self.recorder)
+
+    def saw(self, image: Any, state: Any) -> None:
+        """The source perceived ``state`` in the camera frame ``image`` (recorded)."""
+        if self.recorder is not None:
+            self.recorder.frame(image, state)
+
+    def turn_ended(self, timed_out: bool) -> None:
+        """The human's turn ended, by the turn limit when ``timed_out`` (recorded)."""
+        if self.recorder is not None:
+            self.recorder.turn_end(timed_out)
 
     # -- what the session says ----------------------------------------------------------------
     @property
@@ -203,6 +264,9 @@ class RobotLoop:
                             turn["cube"], turn["slot"], turn["robot_cube"], turn["robot_slot"], self.source.targets(turn),
                             turn["iteration_time_s"], session["task_time_s"], complete, turn["utilities"], state)
         self.decisions.append(decision)
+        if self.recorder is not None:
+            self.recorder.move(move)
+            self.recorder.decision(decision, self.study.store.turns(self.session_id)[-1])
         self.robot.act(decision)
         return decision
 
@@ -215,17 +279,24 @@ class RobotLoop:
         human's clock starts, the source gives the human's move, the study records it with the
         robot's decision, the robot acts, and the source looks at what follows (on the puzzle,
         until the robot's instruction is carried out). Returns the decisions; a session that
-        cannot go on raises :class:`RobotLoopError` and stays open."""
-        self.start()
-        self.source.begin(self)
-        while not self.finished:
-            self.begin_human_turn()
-            decision = self.play_move(self.source.next_move(self))
-            if on_decision is not None:
-                on_decision(decision)
-            self.source.after(self, decision)
-            if decision.complete and decision.robot_action is not None:
-                self.robot.say(self.complete_sentence(self.play))
+        cannot go on raises :class:`RobotLoopError` and stays open. The recorder, if any, is
+        closed at the end, also when the session stops (what it recorded is kept)."""
+        try:
+            if self.recorder is not None:
+                self.recorder.begin(self)
+            self.start()
+            self.source.begin(self)
+            while not self.finished:
+                self.begin_human_turn()
+                decision = self.play_move(self.source.next_move(self))
+                if on_decision is not None:
+                    on_decision(decision)
+                self.source.after(self, decision)
+                if decision.complete and decision.robot_action is not None:
+                    self.robot.say(self.complete_sentence(self.play))
+        finally:
+            if self.recorder is not None:
+                self.recorder.close()
         return self.decisions
 
 

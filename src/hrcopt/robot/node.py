@@ -67,6 +67,7 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     "instruction_wait": (INSTRUCTION_WAIT_S, "seconds before the robot looks whether its instruction is carried out, and "
                                              "between two reminders"),
     "recapture": (RECAPTURE_S, "seconds between two captures of an unclear board"),
+    "record": ("", "an MCAP file to record the session in (hrcopt robot replay plays it again)"),
 }
 #: an image's encodings and their channels
 ENCODINGS = {"bgr8": 3, "rgb8": 3, "bgra8": 4, "rgba8": 4, "mono8": 1}
@@ -316,6 +317,7 @@ def run_node(transport: Transport) -> int:
     from hrcopt.robot.board import BoardLayout
     from hrcopt.robot.loop import RobotLoop
     from hrcopt.robot.perception import CameraCalibration, Perceiver
+    from hrcopt.robot.recording import SessionRecorder
     from hrcopt.robot.sources import BoardCamera, JsonSource
     from hrcopt.scenario import load_scenario
     from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore, load_puzzles
@@ -412,7 +414,9 @@ def run_node(transport: Transport) -> int:
             transport.log("info", f"hrcopt: session {session}, task {play.name}, metric set {row['case_name']}")
             source = JsonSource(lines, human, refused, resume=transport.param_syntax("session", session))
         try:
-            RobotLoop(study, session, source, TopicRobot(say, decisions)).run(on_decision=log)
+            record = get("record") or None
+            RobotLoop(study, session, source, TopicRobot(say, decisions),
+                      recorder=None if record is None else SessionRecorder(record)).run(on_decision=log)
         finally:
             source.close()
         status("complete")

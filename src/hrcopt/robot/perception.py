@@ -84,14 +84,18 @@ class CameraCalibration:
 
     @classmethod
     def load(cls, path: str | Path) -> CameraCalibration:
-        doc = read_json(path, "calibration file")
+        return cls.from_dict(read_json(path, "calibration file"), str(path))
+
+    @classmethod
+    def from_dict(cls, doc: Mapping, source: str) -> CameraCalibration:
+        """A calibration written by :meth:`as_dict` (``source`` names where it was read)."""
         try:
             return cls(np.array(doc["camera_matrix"], dtype=np.float64), np.array(doc["dist_coeffs"], dtype=np.float64),
                        tuple(doc["image_size"]), doc.get("rms_px"))  # type: ignore[arg-type]
         except (KeyError, TypeError, ValueError) as exc:
             if isinstance(exc, HrcoptError):
-                raise PerceptionError(f"{path}: {exc}") from None
-            raise PerceptionError(f"{path}: a calibration file needs camera_matrix (3 x 3), dist_coeffs and image_size ({exc})") from None
+                raise PerceptionError(f"{source}: {exc}") from None
+            raise PerceptionError(f"{source}: a calibration file needs camera_matrix (3 x 3), dist_coeffs and image_size ({exc})") from None
 
 
 # -- states --------------------------------------------------------------------------------------

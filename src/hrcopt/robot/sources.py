@@ -74,10 +74,17 @@ class BoardCamera:
         if self.layout.puzzle.id != play.puzzle.id:
             raise RobotLoopError(f"the perceiver's board is {self.layout.puzzle.id!r}, the session's puzzle {play.puzzle.id!r}")
 
-    def shows_expected(self, loop: RobotLoop, image: Any) -> tuple[bool, PuzzleState]:
-        """Whether the image shows the board as the study has it (the robot's instruction
-        carried out, or the board as it was before an illegal move)."""
+    def look(self, loop: RobotLoop) -> PuzzleState:
+        """The board perceived in the camera's next frame (both told to the loop's recorder)."""
+        image = self.camera.capture()
         state = self.perceiver.perceive(image)
+        loop.saw(image, state)
+        return state
+
+    def shows_expected(self, loop: RobotLoop) -> tuple[bool, PuzzleState]:
+        """Whether the camera's next frame shows the board as the study has it (the robot's
+        instruction carried out, or the board as it was before an illegal move)."""
+        state = self.look(loop)
         return state.exact and state.by_slot == loop.position.by_slot, state
 
     def begin(self, loop: RobotLoop) -> None:
@@ -92,10 +99,11 @@ class BoardCamera:
         human's turn starts again. A board still unclear, or not put back, is the human's pass."""
         while True:
             timed_out = not self.wait_for_turn_end(loop.turn_limit_s)
-            state = self._clear_view()
+            loop.turn_ended(timed_out)
+            state = self._clear_view(loop)
             if not state.exact:
                 loop.robot.say("I cannot see the board well. Please keep the cubes in view and your hands off the board.")
-                state = self._clear_view()
+                state = self._clear_view(loop)
             if not state.exact:
                 loop.robot.say("I still cannot see the board: I count this turn as a pass.")
                 return Move()
@@ -109,15 +117,15 @@ class BoardCamera:
                 return Move()
             loop.begin_human_turn()
 
-    def _clear_view(self) -> PuzzleState:
+    def _clear_view(self, loop: RobotLoop) -> PuzzleState:
         """The board perceived, taken again ``recapture_s`` apart while it is unclear, at most
         :data:`MAX_RETAKES` images."""
-        state = self.perceiver.perceive(self.camera.capture())
+        state = self.look(loop)
         for _ in range(MAX_RETAKES - 1):
             if state.exact:
                 break
             self.pause(self.recapture_s)
-            state = self.perceiver.perceive(self.camera.capture())
+            state = self.look(loop)
         return state
 
     def illegal_notice(self, loop: RobotLoop, human: HumanAction) -> str:
@@ -154,7 +162,7 @@ class BoardCamera:
                 loop.robot.say(sentence.format(board=_placed(loop.position)))
                 self.pause(self.instruction_wait_s)
             for _ in range(MAX_RETAKES):
-                ok, state = self.shows_expected(loop, self.camera.capture())
+                ok, state = self.shows_expected(loop)
                 if ok:
                     return True
                 if state.exact:

@@ -20,3 +20,4 @@
     calibration: ""             # a camera calibration file (hrcopt robot calibrate)
     instruction_wait: 5.0       # s before the robot looks whether its instruction is carried out, and between reminders
     recapture: 0.5              # s between two captures of an unclear board
+    record: ""                  # an MCAP file to record the session in (hrcopt robot replay plays it again)
