@@ -188,6 +188,7 @@ def puzzle_main(version: int, argv: list[str]) -> dict:
     parser.add_argument("--compressed", action="store_true")
     parser.add_argument("--patient-defaults", action="store_true", help="the node's own instruction_wait and recapture")
     parser.add_argument("--interrupt-after", type=int, default=0, help="Ctrl-C (SIGINT) to the node after this decision")
+    parser.add_argument("--record", default="", help="the node's record parameter (an MCAP file)")
     a = parser.parse_args(argv)
     node = None
     with ros_graph(version, a.db) as env:
@@ -218,6 +219,8 @@ def puzzle_main(version: int, argv: list[str]) -> dict:
                 params["image_transport"] = "compressed"
             if not a.patient_defaults:
                 params["instruction_wait"] = 0.2
+            if a.record:
+                params["record"] = a.record
             node = subprocess.Popen(node_command(version, params), env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                     start_new_session=True)
             kind = "compressed" if a.compressed else "image"
@@ -332,6 +335,21 @@ def expect_puzzle_with_an_error(out: dict, db: str) -> None:
     (session,) = store.query("SELECT * FROM sessions")
     assert session["status"] == "finished" and session["case_name"] == "C2"
     assert [t["robot_action"] for t in store.turns(session["id"])] == ["c", "w", "c", "g", None]
+
+
+def expect_recorded_session(record: str, out: dict) -> None:
+    """The node's recording (its ``record`` parameter) holds every decision it published, each
+    frame it perceived on with the board seen in it, and replays (perception and decision on the
+    recorded frames) to the same decisions."""
+    from hrcopt.robot.recording import IMAGE_TOPIC, read_recording, replay
+
+    recording = read_recording(record)
+    assert recording.of("/hrcopt/decision") == out["received"]["decision"]
+    assert recording.of("/hrcopt/turns") == out["received"]["turns"]
+    assert len(recording.of(IMAGE_TOPIC)) == len(recording.of("/hrcopt/board")) >= len(recording.of("/hrcopt/decision"))
+    result = replay(recording)
+    assert result.same, result.differences
+    assert [d["robot_action"] for d in result.replayed] == ["c", "w", "c", "g", None]
 
 
 #: the patient session: puzzle one under C2, the human w, g, g; no board seen at the first turn's

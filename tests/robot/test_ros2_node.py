@@ -15,7 +15,8 @@ import pytest
 
 from hrcopt.robot.node import PARAMETERS
 
-from .ros_driver import (PATIENT, ROOT, TASK_LINES, expect_patient_session, expect_shut_down_after_one_turn, expect_puzzle_with_an_error, expect_task_from_lines,
+from .ros_driver import (PATIENT, ROOT, TASK_LINES, expect_patient_session, expect_shut_down_after_one_turn, expect_puzzle_with_an_error, expect_recorded_session,
+                         expect_task_from_lines,
                          ros_ready, run_driver)
 
 
@@ -79,8 +80,10 @@ def test_a_missing_rclpy_is_one_clear_error(monkeypatch):
 
 @pytest.mark.slow
 def test_the_node_decides_every_turn_of_a_puzzle_with_an_error_it_corrects(ros2, tmp_path):
-    db = str(tmp_path / "study.sqlite")
-    expect_puzzle_with_an_error(run_driver(2, "puzzle", "puzzle-1", "C2", "bgbwg", db), db)
+    db, record = str(tmp_path / "study.sqlite"), str(tmp_path / "session.mcap")
+    out = run_driver(2, "puzzle", "--record", record, "puzzle-1", "C2", "bgbwg", db)
+    expect_puzzle_with_an_error(out, db)
+    expect_recorded_session(record, out)
 
 
 @pytest.mark.slow
@@ -99,3 +102,36 @@ def test_the_node_plays_a_scenario_task_from_lines_on_human(ros2, tmp_path):
 def test_a_node_shut_down_mid_session_leaves_it_open_saying_how_to_resume(ros2, tmp_path):
     db = str(tmp_path / "study.sqlite")
     expect_shut_down_after_one_turn(run_driver(2, "puzzle", "--interrupt-after", "1", "puzzle-1", "C2", "bgbwg", db), db)
+
+
+def test_a_recorded_session_is_read_by_ros_2s_own_message_types(ros2, tmp_path, capsys):
+    """Every message of a ``robot run --record`` recording deserializes with rclpy (the CDR
+    of ROS 2's own sensor_msgs, geometry_msgs and std_msgs types, as ``ros2 bag play`` sends
+    them) to what the mcap reader decodes."""
+    import importlib
+
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    from rclpy.serialization import deserialize_message
+
+    from hrcopt.cli.main import run_app
+
+    images, record = tmp_path / "session", tmp_path / "session.mcap"
+    assert run_app(["board", "render", "puzzle-2", "--human-actions", "b,g,g", "--out", str(images)]) == 0
+    assert run_app(["robot", "run", "--camera", f"images:{images}", "--db", str(tmp_path / "study.sqlite"), "--record",
+                    str(record)]) == 0
+    capsys.readouterr()
+    seen = {}
+    with record.open("rb") as stream:
+        for schema, channel, message, decoded in make_reader(stream, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
+            package, _, name = schema.name.split("/")
+            msg = deserialize_message(message.data, getattr(importlib.import_module(f"{package}.msg"), name))
+            if name == "CompressedImage":
+                assert (msg.format, bytes(msg.data), msg.header.frame_id) == (decoded.format, bytes(decoded.data), "camera")
+                assert msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec == message.log_time
+            elif name == "PointStamped":
+                assert (msg.point.x, msg.point.y, msg.point.z) == (decoded.point.x, decoded.point.y, decoded.point.z)
+            else:
+                assert msg.data == decoded.data
+            seen[channel.topic] = seen.get(channel.topic, 0) + 1
+    assert seen["/camera/image_raw/compressed"] == 5 and seen["/hrcopt/decision"] == 3 and seen["/hrcopt/point_at"] == 1

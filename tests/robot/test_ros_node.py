@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import pytest
 
-from .ros_driver import (PATIENT, TASK_LINES, ROOT, expect_patient_session, expect_shut_down_after_one_turn, expect_puzzle_with_an_error, expect_task_from_lines,
+from .ros_driver import (PATIENT, TASK_LINES, ROOT, expect_patient_session, expect_shut_down_after_one_turn, expect_puzzle_with_an_error, expect_recorded_session,
+                         expect_task_from_lines,
                          ros_ready, run_driver)
 
 needs_ros = pytest.mark.skipif(ros_ready(1) is not None, reason=str(ros_ready(1)))
@@ -20,8 +21,10 @@ needs_ros = pytest.mark.skipif(ros_ready(1) is not None, reason=str(ros_ready(1)
 @needs_ros
 @pytest.mark.slow
 def test_the_node_decides_every_turn_of_a_puzzle_with_an_error_it_corrects(tmp_path):
-    db = str(tmp_path / "study.sqlite")
-    expect_puzzle_with_an_error(run_driver(1, "puzzle", "puzzle-1", "C2", "bgbwg", db), db)
+    db, record = str(tmp_path / "study.sqlite"), str(tmp_path / "session.mcap")
+    out = run_driver(1, "puzzle", "--record", record, "puzzle-1", "C2", "bgbwg", db)
+    expect_puzzle_with_an_error(out, db)
+    expect_recorded_session(record, out)
 
 
 @needs_ros
