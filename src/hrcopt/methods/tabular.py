@@ -160,12 +160,17 @@ class TaskTable:
                 ) from None
         return policy
 
+    @cached_property
+    def decision_widths(self) -> np.ndarray:
+        """The number of legal actions at each decision node (in the order of ``decisions``)."""
+        return np.array([len(self.legal[n]) for n in self.decisions], dtype=np.int64)
+
     def check_policy(self, policy: np.ndarray) -> np.ndarray:
         policy = np.asarray(policy, dtype=np.int64)
         if policy.shape != (self.n_nodes,):
             raise InvalidGameError(f"a policy has one slot per node ({self.n_nodes}), got shape {policy.shape}")
         chosen = policy[self.decisions]
-        width = np.array([len(self.legal[n]) for n in self.decisions], dtype=np.int64)
+        width = self.decision_widths
         if np.any((chosen < 0) | (chosen >= width)):
             bad = int(self.decisions[np.flatnonzero((chosen < 0) | (chosen >= width))[0]])
             raise InvalidGameError(f"the policy's slot {int(policy[bad])} at a decision node is not one of its {len(self.legal[bad])} legal actions")

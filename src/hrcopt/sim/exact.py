@@ -20,6 +20,14 @@ choices, the leaves with their next state and their iteration's moves).
   below ``tol`` (default 1e-12): since N_he/N_ha <= 1, the truncation error is in [0, tol].
 
 Everything is batched over points (a stack of human models and policies on one table).
+
+A task may specialise the evaluator (the task protocol's optional hook): if the table's task has
+a method ``exact_statistics(table, p, policies, error_ratio, tol)``, :func:`evaluate_batch`
+asks it first, when only the total time is asked for. It returns None where it does not apply,
+else ``(points, mean, std, iterations, ratios)``: the indices of the points it computed and
+their statistics (``ratios`` None unless ``error_ratio``), equal to this module's to the
+precision of the solve; the other points take the generic path (the assembly task's closed
+form for the paper's robots, :mod:`hrcopt.tasks.assembly.exact`).
 """
 
 from __future__ import annotations
@@ -70,8 +78,11 @@ def _batch(table: TaskTable, p: np.ndarray, policies: np.ndarray) -> tuple[np.nd
             policies = np.broadcast_to(policies, (p.shape[0], policies.shape[1]))
         else:
             raise InvalidGameError(f"{p.shape[0]} probability tables for {policies.shape[0]} policies; expected as many")
-    for policy in policies:
-        table.check_policy(policy)
+    if policies.shape[1:] != (table.n_nodes,):
+        raise InvalidGameError(f"a policy has one slot per node ({table.n_nodes}), got shape {policies.shape[1:]}")
+    bad = np.flatnonzero(np.any((policies[:, table.decisions] < 0) | (policies[:, table.decisions] >= table.decision_widths), axis=1))
+    if bad.size:
+        table.check_policy(policies[bad[0]])  # names the node and its legal actions
     return p, policies
 
 
@@ -147,8 +158,29 @@ def evaluate_batch(table: TaskTable, p: np.ndarray, policies: np.ndarray, measur
     """The exact :class:`Evaluation` of every point b: the humans' chance probabilities
     ``p[b]`` (from :meth:`TaskTable.chance_probabilities`) and the policy ``policies[b]``
     (slots at the decision nodes). InvalidGameError if a policy does not complete the task
-    from a state it reaches (its expected time would be infinite)."""
+    from a state it reaches (its expected time would be infinite). The points the table's
+    task specialises (module docstring) take its specialisation, the others the generic path."""
     p, policies = _batch(table, p, policies)
+    special = getattr(table.task, "exact_statistics", None)
+    taken = None if special is None or set(measures) - {TIME} else special(table, p, policies, error_ratio, tol)
+    if taken is None:
+        return _generic(table, p, policies, measures, error_ratio, tol, np.arange(p.shape[0]))
+    points, mean, std, iterations, ratios = taken
+    out: list[Evaluation | None] = [None] * p.shape[0]
+    for j, b in enumerate(points):
+        out[b] = Evaluation(float(mean[j]), float(std[j]), {name: float(mean[j]) for name in measures}, float(iterations[j]),
+                            None if ratios is None else float(ratios[j]))
+    rest = np.setdiff1d(np.arange(p.shape[0]), points)
+    if rest.size:
+        for b, result in zip(rest, _generic(table, p[rest], policies[rest], measures, error_ratio, tol, rest)):
+            out[b] = result
+    return out  # type: ignore[return-value]
+
+
+def _generic(table: TaskTable, p: np.ndarray, policies: np.ndarray, measures: Sequence[str], error_ratio: bool,
+             tol: float, numbers: np.ndarray) -> list[Evaluation]:
+    """The generic path of :func:`evaluate_batch` (the module docstring's linear systems);
+    ``numbers[b]``: point b's number in the caller's batch (for the error messages)."""
     B, S = p.shape[0], table.n_states
     r = _reach(table, p, policies)
     leaves = table.leaves
@@ -157,7 +189,7 @@ def evaluate_batch(table: TaskTable, p: np.ndarray, policies: np.ndarray, measur
     reach = _reachable(P)
     proper = _completes_from(P, reach)
     if not proper.all():
-        b = int(np.flatnonzero(~proper)[0])
+        b = int(numbers[np.flatnonzero(~proper)[0]])
         raise InvalidGameError(f"point {b}: the policy never completes the task from a state it reaches "
                                "(its expected time is infinite)")
     A = np.eye(S)[None] - P[:, :, :S]

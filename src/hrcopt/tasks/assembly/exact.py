@@ -22,13 +22,26 @@ M ~ NegativeBinomial(k, 1 - I3) the b's of k slots (N_ha = M + K human actions, 
 them errors), summed over m until the tail's mass is below ``tol`` (so the result is low by at
 most ``tol``, as the generic evaluator's). The tests show it equal to the generic exact
 evaluator on the paper's grid.
+
+:func:`table_statistics` is the task's hook into the generic evaluator
+(:meth:`~hrcopt.tasks.assembly.task.AssemblyTask.exact_statistics`, asked by
+:func:`hrcopt.sim.exact.evaluate_batch`): it takes the points of a table whose policy array is
+progressive and whose humans are i.i.d. per state with I3 <= :data:`MAX_I3`. (Only the exact
+evaluator is specialised so: the compiled Monte Carlo kernel is equal to the generic engine in
+distribution only, not game by game, so the Monte Carlo choice stays with the caller,
+:func:`hrcopt.tasks.assembly.points.simulate_point`.)
 """
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
-__all__ = ["MAX_I3", "progressive_statistics"]
+from hrcopt.core.memo import BoundedCache
+from hrcopt.tasks.assembly.rules import HUMAN_ACTIONS, ROBOT_ACTIONS
+
+__all__ = ["MAX_I3", "progressive_statistics", "table_statistics"]
 
 DEFAULT_TOL = 1e-12
 
@@ -75,12 +88,19 @@ def progressive_statistics(cubes: int, human: np.ndarray, robot: np.ndarray, pro
     variance = second[:, 0] - mean[:, 0] ** 2
     variance = np.where(np.abs(variance) < 1e-12 * np.maximum(1.0, second[:, 0]), 0.0, variance)
     ratio = None
-    if error_ratio:  # it does not depend on the durations: once per (I1, I2, answer to g)
+    if error_ratio:  # it does not depend on the durations: once per (N, I1, I2, answer to g, tol), remembered across calls
         seen: dict[tuple, int] = {}  # each distinct key's number, in order of first appearance
-        back = np.array([seen.setdefault(key, len(seen)) for key in zip(p[:, 0].tolist(), p[:, 1].tolist(), places_two.tolist())])
+        keys = [(n, a, b, two, tol) for a, b, two in zip(p[:, 0].tolist(), p[:, 1].tolist(), places_two.tolist())]
+        back = np.array([seen.setdefault(key, len(seen)) for key in keys])
         first = np.zeros(len(seen), dtype=np.int64)
         first[back[::-1]] = np.arange(points)[::-1]  # each key's first point
-        ratio = _error_ratio(n, q[first], i3[first], places_two[first], tol)[back]
+        distinct = np.array([_RATIOS.get(key) for key in seen], dtype=float)  # nan: not yet computed
+        new = np.flatnonzero(np.isnan(distinct))
+        if new.size:
+            distinct[new] = _error_ratio(n, q[first[new]], i3[first[new]], places_two[first[new]], tol)
+            for key, value in zip([keys[first[j]] for j in new], distinct[new].tolist()):
+                _RATIOS.put(key, value)
+        ratio = distinct[back]
     return mean[:, 0], np.sqrt(np.maximum(variance, 0.0)), ratio
 
 
@@ -118,6 +138,10 @@ def _error_ratio(n: int, q: np.ndarray, i3: np.ndarray, places_two: np.ndarray, 
     return ratio
 
 
+#: The error ratios computed, by (N, I1, I2, answer to g, tol) (a point's ratio does not
+#: depend on the points computed with it).
+_RATIOS = BoundedCache(65_536)
+
 #: The sums over m are done in lengths that are multiples of this.
 BAND = 64
 #: The largest I3 the closed form takes (the sum over m grows as 1 / (1 - I3)).
@@ -141,3 +165,65 @@ def _ratio_given_slots(n: int, slots: np.ndarray, r: np.ndarray, m_max: int, tol
             raise ValueError(f"the error ratio's sum over m stopped at m = {m_max} with mass {left:.3g} left")
         out += pk * (pmf * (m / (m + k))[None, :]).sum(axis=1)
     return out
+
+
+def _layout(table: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+    """Per table (cached on it): the decision nodes of the boards without a wrong cube, the
+    human's action before each (an index in HUMAN_ACTIONS), the robot action of each of their
+    slots (an index in ROBOT_ACTIONS, -1 past the legal ones), and the chance nodes' slots of
+    g, w, b; None if the chance nodes do not all offer the human's g, w, b in one order."""
+    cache = table.__dict__
+    if "_progressive_layout" not in cache:
+        legal = {table.legal[n] for n in table.chances}
+        layout = None
+        if len(legal) == 1 and set(HUMAN_ACTIONS) <= set(next(iter(legal))):
+            order = next(iter(legal))
+            nodes = np.array([n for n in table.decisions if not table.state_of(n).wrong], dtype=np.int64)
+            human = np.array([HUMAN_ACTIONS.index(table.turns[n].actions[0]) for n in nodes], dtype=np.int64)
+            actions = np.full((nodes.size, table.children.shape[1]), -1, dtype=np.int64)
+            for j, n in enumerate(nodes):
+                actions[j, : len(table.legal[n])] = [ROBOT_ACTIONS.index(a) for a in table.legal[n]]
+            layout = (nodes, human, actions, np.array([order.index(a) for a in HUMAN_ACTIONS], dtype=np.int64))
+        cache["_progressive_layout"] = layout
+    return cache["_progressive_layout"]
+
+
+def table_statistics(task: Any, table: Any, p: np.ndarray, policies: np.ndarray, error_ratio: bool,
+                     tol: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None] | None:
+    """The closed form on the assembly ``task``'s ``table`` (the hook of
+    :func:`hrcopt.sim.exact.evaluate_batch`): ``(points, mean, std, iterations, ratios)`` of
+    the points b whose policy ``policies[b]`` is progressive on the array (at every board
+    without a wrong cube: b answered by c, w by g, g by one action, g or w, shared by every
+    board) and whose chance probabilities ``p[b]`` are one (I1, I2, I3) at every chance node
+    with I3 <= MAX_I3; None if there is none. The expected number of iterations is the mean
+    total time with every human action lasting 1 and every robot action 0 (one human action
+    per iteration)."""
+    layout = _layout(table)
+    if layout is None:
+        return None
+    nodes, human, actions, order = layout
+    g, w, c = (ROBOT_ACTIONS.index(a) for a in ("g", "w", "c"))
+    chosen = actions[np.arange(nodes.size)[None, :], policies[:, nodes]]  # [b, node]: the robot action
+    after_g = human == HUMAN_ACTIONS.index("g")
+    want = np.where(human == HUMAN_ACTIONS.index("b"), c, g)  # after b: c; after w: g
+    progressive = np.all((chosen == want[None, :]) | after_g[None, :], axis=1)
+    if after_g.any():  # (a one-cube puzzle has no answer to g: its g ends the game)
+        answer = chosen[:, np.flatnonzero(after_g)[0]]
+        progressive &= np.all((chosen == answer[:, None]) | ~after_g[None, :], axis=1) & np.isin(answer, (g, w))
+    else:
+        answer = np.full(len(policies), g)
+    rows = p[:, table.chances][:, :, order]  # [b, chance node, (g, w, b)]
+    iid = np.all(rows == rows[:, :1], axis=(1, 2))
+    points = np.flatnonzero(progressive & iid & (rows[:, 0, 2] <= MAX_I3))
+    if points.size == 0:
+        return None
+    probabilities = rows[points, 0]
+    answer_g = np.where(answer[points] == g, 0, 1)
+    k = points.size  # the points' times, then their iterations (human actions lasting 1, robot actions 0), in one call
+    human_times = np.concatenate([np.tile(task.durations.human, (k, 1)), np.ones((k, 3))])
+    robot_times = np.concatenate([np.tile(task.durations.robot, (k, 1)), np.zeros((k, 3))])
+    both, std, ratios = progressive_statistics(task.cubes, human_times, robot_times, np.concatenate([probabilities, probabilities]),
+                                               np.concatenate([answer_g, answer_g]), tol, error_ratio)
+    mean, iterations, std = both[:k], both[k:], std[:k]
+    ratios = None if ratios is None else ratios[:k]
+    return points, mean, std, iterations, ratios

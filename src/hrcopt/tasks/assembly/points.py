@@ -3,9 +3,12 @@ configuration of the assembly task (cubes, durations), a robot (C3 by default) a
 baseline (C1 by default), by Monte Carlo (paired games) or exactly.
 
 Everything runs on the generic engine (:mod:`hrcopt.sim.engine`, :mod:`hrcopt.sim.exact`) over
-the assembly task in array form; the paired Monte Carlo of two robots whose reactions are
-"progressive" (the paper's C1, C2 and C3 robots) goes through the assembly's compiled kernel
-(:mod:`hrcopt.tasks.assembly.simulation`), equal in distribution.
+the assembly task in array form. The exact evaluator picks the task's closed form for the
+paper's robots itself (:meth:`~hrcopt.tasks.assembly.task.AssemblyTask.exact_statistics`:
+the same numbers). The paired Monte Carlo of two robots whose reactions are "progressive" (the
+paper's C1, C2 and C3 robots) goes through the assembly's compiled kernel
+(:mod:`hrcopt.tasks.assembly.simulation`), chosen here: it is equal to the generic engine in
+distribution only, not game by game, so the generic engine does not pick it.
 """
 
 from __future__ import annotations
@@ -25,7 +28,7 @@ from hrcopt.sim.engine import as_generator, check_games, paired_games
 from hrcopt.sim.exact import DEFAULT_TOL, error_ratio_moments, evaluate, evaluate_batch
 from hrcopt.sim.result import PointResult
 from hrcopt.tasks.assembly import AssemblyTask, Durations, check_cubes, robot
-from hrcopt.tasks.assembly.exact import MAX_I3, progressive_statistics
+from hrcopt.tasks.assembly.rules import HUMAN_ACTIONS
 from hrcopt.tasks.assembly.simulation import ReactionPolicy, progressive_summary
 
 __all__ = [
@@ -58,8 +61,20 @@ register_cache(assembly_table.cache_clear)
 
 
 def model_probabilities(table: TaskTable, models: Sequence[HumanModel]) -> np.ndarray:
-    """``p[b, n, k]``: the chance probabilities of the human models on the table."""
-    return np.stack([table.chance_probabilities(m.action_probabilities) for m in models])
+    """``p[b, n, k]``: the chance probabilities of the human models on the table
+    (:meth:`~hrcopt.methods.tabular.TaskTable.chance_probabilities` of each model's
+    ``action_probabilities``, all models at once: a model gives the same (I1, I2, I3) in every
+    state, Sec. 5.4.1, so each chance node's row is the model's probabilities of its legal
+    actions, normalised)."""
+    chances = table.chances
+    width = table.children.shape[1]
+    slot = np.array([[HUMAN_ACTIONS.index(a) for a in table.legal[n]] + [3] * (width - len(table.legal[n])) for n in chances],
+                    dtype=np.int64).reshape(len(chances), width)  # 3: no action (probability 0)
+    values = np.concatenate([np.stack([m.as_array() for m in models]), np.zeros((len(models), 1))], axis=1)
+    rows = values[:, slot]
+    p = np.zeros((len(models), table.n_nodes, width))
+    p[:, chances] = rows / rows.sum(axis=2, keepdims=True)
+    return p
 
 
 @lru_cache(maxsize=4096)
@@ -157,10 +172,10 @@ def exact_batch(cubes: Sequence[int], durations: Sequence[Durations], models: Se
                 policies: Sequence[ReactionPolicy] | None = None, baselines: Sequence[ReactionPolicy] | None = None,
                 games: int | None = None, tol: float = DEFAULT_TOL, error_ratio: bool = True) -> list[PointResult]:
     """Exact :class:`PointResult` of many points at once (policies default to C3, baselines to
-    C1). Points whose two robots are the paper's (progressive reactions) are computed in closed
-    form (:func:`~hrcopt.tasks.assembly.exact.progressive_statistics`), all at once; the
-    others by the generic evaluator, the points of one configuration sharing one table and one
-    batched solve."""
+    C1), by the generic evaluator (:func:`hrcopt.sim.exact.evaluate_batch`), the points of one
+    configuration sharing one table and one batched call; the task's specialisation of it takes
+    the paper's robots (progressive reactions) in closed form
+    (:func:`~hrcopt.tasks.assembly.exact.table_statistics`)."""
     n = len(models)
     if not (len(cubes) == len(durations) == n) or n == 0:
         raise InvalidGameError("exact_batch needs as many cubes, durations and models, at least one each")
@@ -182,33 +197,18 @@ def exact_batch(cubes: Sequence[int], durations: Sequence[Durations], models: Se
     if not (len(policies) == len(baselines) == n):
         raise InvalidGameError("exact_batch needs one policy and one baseline per point")
     out: list[PointResult | None] = [None] * n
-    # the paper's robots (C1, C2, C3: progressive reactions): closed form, every point at once
-    fast: dict[int, list[int]] = {}
-    slow: list[int] = []
-    for i in range(n):
-        a, b = policies[i].progressive_reactions, baselines[i].progressive_reactions
-        closed = a is not None and b is not None and models[i].i3 <= MAX_I3
-        (fast.setdefault(cubes[i], []) if closed else slow).append(i)
-    for c, idx in fast.items():
-        human = np.array([durations[i].human for i in idx])
-        robot_times = np.array([durations[i].robot for i in idx])
-        p = np.array([(models[i].i1, models[i].i2, models[i].i3) for i in idx])  # the models' own I1, I2
-        a_mean, a_std, ratios = progressive_statistics(c, human, robot_times, p, [policies[i].progressive_reactions[0] for i in idx],
-                                                       tol, error_ratio)
-        b_mean, b_std, _ = progressive_statistics(c, human, robot_times, p, [baselines[i].progressive_reactions[0] for i in idx],
-                                                  tol, error_ratio=False)
-        if not error_ratio:
-            ratios = np.full(len(idx), np.nan)
-        results = PointResult.exact_many(p[:, 0], p[:, 1], games, a_mean, a_std, b_mean, b_std, ratios)
-        for j, i in enumerate(idx):
-            out[i] = results[j]
     groups: dict[tuple[int, Durations, str], list[int]] = {}
-    for i in slow:
-        groups.setdefault((cubes[i], durations[i], _correction(policies[i], baselines[i])), []).append(i)
+    immediate: dict[bytes, str] = {}  # the correction rule of each distinct reaction table
+    for i in range(n):
+        rules = [immediate[k] if (k := r.table.tobytes()) in immediate else immediate.setdefault(k, _correction(r))
+                 for r in (policies[i], baselines[i])]
+        groups.setdefault((cubes[i], durations[i], "immediate" if rules == ["immediate"] * 2 else "deferred"), []).append(i)
     for (c, d, corr), idx in groups.items():
         table = assembly_table(c, d, corr)
         p = model_probabilities(table, [models[i] for i in idx])
-        slots = np.stack([policies[i].with_cubes(c).slots(table) for i in idx] + [baselines[i].with_cubes(c).slots(table) for i in idx])
+        known: dict[bytes, np.ndarray] = {}  # the slots of each distinct reaction table
+        slots = np.stack([known[k] if (k := r.table.tobytes()) in known else known.setdefault(k, r.with_cubes(c).slots(table))
+                          for r in [policies[i] for i in idx] + [baselines[i] for i in idx]])
         both = evaluate_batch(table, np.concatenate([p, p]), slots, error_ratio=False)
         ratios = _error_ratios(table, p, slots[: len(idx)], tol) if error_ratio else [float("nan")] * len(idx)
         for j, i in enumerate(idx):
