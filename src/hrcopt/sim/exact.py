@@ -170,7 +170,9 @@ def evaluate_batch(table: TaskTable, p: np.ndarray, policies: np.ndarray, measur
     for j, b in enumerate(points):
         out[b] = Evaluation(float(mean[j]), float(std[j]), {name: float(mean[j]) for name in measures}, float(iterations[j]),
                             None if ratios is None else float(ratios[j]))
-    rest = np.setdiff1d(np.arange(p.shape[0]), points)
+    rest = np.ones(p.shape[0], dtype=bool)
+    rest[points] = False
+    rest = np.flatnonzero(rest)
     if rest.size:
         for b, result in zip(rest, _generic(table, p[rest], policies[rest], measures, error_ratio, tol, rest)):
             out[b] = result

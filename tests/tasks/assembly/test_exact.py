@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from hrcopt.tasks.assembly import HumanModel, paper_grid
-from hrcopt.sim.exact import evaluate
+from hrcopt.sim.exact import evaluate, evaluate_batch
 from hrcopt.tasks.assembly.points import assembly_table, case_policy
 from hrcopt.tasks.assembly import Durations
 from hrcopt.tasks.assembly.exact import progressive_statistics
@@ -41,3 +41,58 @@ def test_a_point_does_not_depend_on_the_points_beside_it():
     for k in (0, 17, 64):
         alone = progressive_statistics(4, np.array([d.human]), np.array([d.robot]), p[k:k + 1], [1])
         assert all(a[0] == t[k] for a, t in zip(alone, together))
+
+
+def _spy(monkeypatch):
+    """Count the points the generic path of hrcopt.sim.exact computes."""
+    from hrcopt.sim import exact
+
+    generic = exact._generic
+    counted: list[int] = []
+
+    def counting(table, p, policies, *args):
+        counted.append(len(p))
+        return generic(table, p, policies, *args)
+
+    monkeypatch.setattr(exact, "_generic", counting)
+    return generic, counted
+
+
+@pytest.mark.parametrize("case", ["C1", "C3"])
+def test_the_generic_evaluator_takes_the_closed_form_for_a_progressive_policy(monkeypatch, case):
+    generic, counted = _spy(monkeypatch)
+    d, model = Durations.from_ratio(3), HumanModel(0.37, 0.21)
+    table = assembly_table(4, d)
+    p, slots = table.chance_probabilities(model.action_probabilities), case_policy(case, 4, d, model).slots(table)
+    special = evaluate(table, p, slots, error_ratio=True)
+    assert counted == []  # no point went through the linear systems
+    ref = generic(table, p[None], slots[None], ("time_to_completion",), True, 1e-12, np.arange(1))[0]
+    assert special.mean == pytest.approx(ref.mean, abs=1e-9) and special.std == pytest.approx(ref.std, abs=1e-9)
+    assert special.iterations == pytest.approx(ref.iterations, abs=1e-9)
+    assert special.error_ratio == pytest.approx(ref.error_ratio, abs=1e-9)
+    assert special.measures == {"time_to_completion": special.mean}
+
+
+def test_the_generic_evaluator_keeps_the_generic_path_where_the_closed_form_does_not_hold(monkeypatch):
+    from hrcopt.tasks.assembly import ReactionPolicy
+
+    generic, counted = _spy(monkeypatch)
+    d, model = Durations.from_ratio(3), HumanModel(0.37, 0.21)
+    table = assembly_table(4, d)
+    p = table.chance_probabilities(model.action_probabilities)
+    progressive = case_policy("C1", 4, d).slots(table)
+    idle = ReactionPolicy.from_reactions({"g": "g", "w": "w", "b": "c"}, 4, "idle after w").slots(table)  # w not answered by g
+    mixed = ReactionPolicy(np.array([[[0, 0, 2], [0, 0, 2]]] * 2 + [[[1, 0, 2], [1, 0, 2]]] * 2), "g by board").slots(table)
+    other = p.copy()  # a human whose probabilities depend on the board: not i.i.d.
+    other[table.root[1]] = other[table.root[1]][[1, 0, 2]]
+    careless = HumanModel(0.005, 0.01)  # I3 = 0.985 > MAX_I3
+    batch_p = np.stack([p, p, p, other, table.chance_probabilities(careless.action_probabilities), p])
+    batch = np.stack([idle, mixed, progressive, progressive, progressive, progressive])
+    results = evaluate_batch(table, batch_p, batch, error_ratio=True)
+    assert counted == [4]  # the four points the closed form does not cover, in one call
+    assert table.task.exact_statistics(table, batch_p, batch, False, 1e-12)[0].tolist() == [2, 5]
+    ref = generic(table, batch_p, batch, ("time_to_completion",), True, 1e-12, np.arange(6))
+    for a, b in zip(results, ref):
+        assert (a.mean, a.std, a.error_ratio) == pytest.approx((b.mean, b.std, b.error_ratio), abs=1e-9)
+    assert evaluate(table, p, idle, measures=("time_to_completion", "number_of_human_errors")).measures  # other measures: generic
+    assert counted[-1] == 1

@@ -209,7 +209,7 @@ def table_statistics(task: Any, table: Any, p: np.ndarray, policies: np.ndarray,
     progressive = np.all((chosen == want[None, :]) | after_g[None, :], axis=1)
     if after_g.any():  # (a one-cube puzzle has no answer to g: its g ends the game)
         answer = chosen[:, np.flatnonzero(after_g)[0]]
-        progressive &= np.all((chosen == answer[:, None]) | ~after_g[None, :], axis=1) & np.isin(answer, (g, w))
+        progressive &= np.all((chosen == answer[:, None]) | ~after_g[None, :], axis=1) & ((answer == g) | (answer == w))
     else:
         answer = np.full(len(policies), g)
     rows = p[:, table.chances][:, :, order]  # [b, chance node, (g, w, b)]

@@ -211,10 +211,12 @@ def exact_batch(cubes: Sequence[int], durations: Sequence[Durations], models: Se
                           for r in [policies[i] for i in idx] + [baselines[i] for i in idx]])
         both = evaluate_batch(table, np.concatenate([p, p]), slots, error_ratio=False)
         ratios = _error_ratios(table, p, slots[: len(idx)], tol) if error_ratio else [float("nan")] * len(idx)
+        k = len(idx)
+        results = PointResult.exact_many([models[i].i1 for i in idx], [models[i].i2 for i in idx], games,
+                                         [e.mean for e in both[:k]], [e.std for e in both[:k]],
+                                         [e.mean for e in both[k:]], [e.std for e in both[k:]], ratios)
         for j, i in enumerate(idx):
-            a, b = both[j], both[len(idx) + j]
-            out[i] = PointResult.from_stats(models[i].i1, models[i].i2, games, (a.mean, a.std, None, None),
-                                            (b.mean, b.std, None, None), ratios[j])
+            out[i] = results[j]
     return out  # type: ignore[return-value]
 
 
