@@ -209,32 +209,15 @@ def exact_batch(cubes: Sequence[int], durations: Sequence[Durations], models: Se
         known: dict[bytes, np.ndarray] = {}  # the slots of each distinct reaction table
         slots = np.stack([known[k] if (k := r.table.tobytes()) in known else known.setdefault(k, r.with_cubes(c).slots(table))
                           for r in [policies[i] for i in idx] + [baselines[i] for i in idx]])
-        both = evaluate_batch(table, np.concatenate([p, p]), slots, error_ratio=False)
-        ratios = _error_ratios(table, p, slots[: len(idx)], tol) if error_ratio else [float("nan")] * len(idx)
         k = len(idx)
+        a = evaluate_batch(table, p, slots[:k], error_ratio=error_ratio, tol=tol)
+        b = evaluate_batch(table, p, slots[k:], error_ratio=False)
+        ratios = [e.error_ratio for e in a] if error_ratio else [float("nan")] * k
         results = PointResult.exact_many([models[i].i1 for i in idx], [models[i].i2 for i in idx], games,
-                                         [e.mean for e in both[:k]], [e.std for e in both[:k]],
-                                         [e.mean for e in both[k:]], [e.std for e in both[k:]], ratios)
+                                         [e.mean for e in a], [e.std for e in a], [e.mean for e in b], [e.std for e in b], ratios)
         for j, i in enumerate(idx):
             out[i] = results[j]
     return out  # type: ignore[return-value]
-
-
-def _error_ratios(table: TaskTable, p: np.ndarray, slots: np.ndarray, tol: float) -> list[float]:
-    """Eq. 17's ratio per point, each distinct (probabilities, policy) evaluated once (it does
-    not depend on the durations)."""
-    keys: dict[bytes, int] = {}
-    first: list[int] = []
-    which = []
-    for j in range(len(slots)):
-        key = p[j].tobytes() + slots[j].tobytes()
-        if key not in keys:
-            keys[key] = len(first)
-            first.append(j)
-        which.append(keys[key])
-    rows = np.array(first)
-    values = evaluate_batch(table, p[rows], slots[rows], error_ratio=True, tol=tol)
-    return [float(values[k].error_ratio) for k in which]  # type: ignore[arg-type]
 
 
 def exact_point(cubes: int, durations: Durations, model: HumanModel, games: int | None = None,
