@@ -74,6 +74,22 @@ def test_policy_that_never_finishes_is_rejected():
         exact_time(3, Durations(), HumanModel(0.0, 1.0), never)
 
 
+def test_several_tables_are_evaluated_at_once_and_a_failing_point_is_named_by_its_batch():
+    from hrcopt.sim.exact import evaluate_batch, evaluate_tables
+
+    d, model = Durations(), HumanModel(0.0, 1.0)
+    never = ReactionPolicy.from_reactions({"g": "g", "w": "w", "b": "c"}, 3, "lazy")
+    jobs = []
+    for cubes, policy in ((2, case_policy("C2", 2, d)), (3, case_policy("C2", 3, d)), (3, never)):
+        table = assembly_table(cubes, d)
+        jobs.append((table, table.chance_probabilities(model.action_probabilities), policy.slots(table)))
+    # the human always waits: C2 answers w by g, so the robot places every cube (45 s each)
+    assert [float(e.mean[0]) for e in evaluate_tables(jobs[:2])] == pytest.approx([90.0, 135.0])
+    assert evaluate_tables(jobs[:2])[1].points() == evaluate_batch(*jobs[1])
+    with pytest.raises(InvalidGameError, match="batch 2, point 0: the policy never completes"):
+        evaluate_tables(jobs)
+
+
 def test_state_dependent_policy_keeps_wrong_cube():
     # A robot that waits after a b leaves the wrong cube: the human's next g cannot complete
     # the puzzle until a later b is corrected. The evaluator's moments agree with sampling

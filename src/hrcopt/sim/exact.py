@@ -19,20 +19,23 @@ choices, the leaves with their next state and their iteration's moves).
   chain is extended by the number of human actions so far. The sum stops when the live mass is
   below ``tol`` (default 1e-12): since N_he/N_ha <= 1, the truncation error is in [0, tol].
 
-Everything is batched over points (a stack of human models and policies on one table).
+Everything is batched over points (a stack of human models and policies on one table), and
+:func:`evaluate_tables` takes several such batches, each on its own table, at once.
 
-A task may specialise the evaluator (the task protocol's optional hook): if the table's task has
-a method ``exact_statistics(table, p, policies, error_ratio, tol)``, :func:`evaluate_batch`
-asks it first, when only the total time is asked for. It returns None where it does not apply,
-else ``(points, mean, std, iterations, ratios)``: the indices of the points it computed and
-their statistics (``ratios`` None unless ``error_ratio``), equal to this module's to the
-precision of the solve; the other points take the generic path (the assembly task's closed
-form for the paper's robots, :mod:`hrcopt.tasks.assembly.exact`).
+A task may specialise the evaluator (the task protocol's optional hook): if the task's type
+has a static method ``exact_statistics(jobs, error_ratio, tol)``, :func:`evaluate_tables`
+hands it, when only the total time is asked for, every batch whose task has that same method
+in one call: ``jobs`` the ``(table, p, policies)`` of those batches (checked, broadcast),
+``error_ratio`` one flag per job. It returns one entry per job: None where it does not apply, else ``(points, mean, std,
+iterations, ratios)``: the indices of the points it computed, in increasing order, and their
+statistics (``ratios`` None unless ``error_ratio``), equal to this module's to the precision
+of the solve. The other points take the generic path (the assembly task's closed form for the
+paper's robots, :mod:`hrcopt.tasks.assembly.exact`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -41,7 +44,7 @@ from hrcopt.errors import InvalidGameError
 from hrcopt.methods.bellman import completes
 from hrcopt.methods.tabular import HUMAN_ACTIONS_MEASURE, TaskTable
 
-__all__ = ["DEFAULT_TOL", "Evaluation", "error_ratio_moments", "evaluate", "evaluate_batch"]
+__all__ = ["DEFAULT_TOL", "Evaluation", "Evaluations", "error_ratio_moments", "evaluate", "evaluate_batch", "evaluate_tables"]
 
 DEFAULT_TOL = 1e-12
 MAX_ITERATIONS = 10_000_000
@@ -62,6 +65,26 @@ class Evaluation:
     error_ratio: float | None = None
 
 
+@dataclass(frozen=True)
+class Evaluations:
+    """The exact statistics of a batch of points on one table, as arrays over the points
+    (:class:`Evaluation`'s fields, point b at index b); ``error_ratio`` None when not computed."""
+
+    mean: np.ndarray
+    std: np.ndarray
+    measures: Mapping[str, np.ndarray]
+    iterations: np.ndarray
+    error_ratio: np.ndarray | None = None
+
+    def points(self) -> list[Evaluation]:
+        """One :class:`Evaluation` per point."""
+        names = list(self.measures)
+        columns = [v.tolist() for v in self.measures.values()]
+        ratios = [None] * len(self.mean) if self.error_ratio is None else self.error_ratio.tolist()
+        return [Evaluation(m, s, dict(zip(names, values)), k, r)
+                for m, s, k, r, *values in zip(self.mean.tolist(), self.std.tolist(), self.iterations.tolist(), ratios, *columns)]
+
+
 def _batch(table: TaskTable, p: np.ndarray, policies: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     p = np.asarray(p, dtype=float)
     policies = np.asarray(policies, dtype=np.int64)
@@ -80,7 +103,8 @@ def _batch(table: TaskTable, p: np.ndarray, policies: np.ndarray) -> tuple[np.nd
             raise InvalidGameError(f"{p.shape[0]} probability tables for {policies.shape[0]} policies; expected as many")
     if policies.shape[1:] != (table.n_nodes,):
         raise InvalidGameError(f"a policy has one slot per node ({table.n_nodes}), got shape {policies.shape[1:]}")
-    bad = np.flatnonzero(np.any((policies[:, table.decisions] < 0) | (policies[:, table.decisions] >= table.decision_widths), axis=1))
+    chosen = policies[:, table.decisions]
+    bad = np.flatnonzero(((chosen < 0) | (chosen >= table.decision_widths)).any(axis=1))
     if bad.size:
         table.check_policy(policies[bad[0]])  # names the node and its legal actions
     return p, policies
@@ -158,31 +182,68 @@ def evaluate_batch(table: TaskTable, p: np.ndarray, policies: np.ndarray, measur
     """The exact :class:`Evaluation` of every point b: the humans' chance probabilities
     ``p[b]`` (from :meth:`TaskTable.chance_probabilities`) and the policy ``policies[b]``
     (slots at the decision nodes). InvalidGameError if a policy does not complete the task
-    from a state it reaches (its expected time would be infinite). The points the table's
-    task specialises (module docstring) take its specialisation, the others the generic path."""
-    p, policies = _batch(table, p, policies)
-    special = getattr(table.task, "exact_statistics", None)
-    taken = None if special is None or set(measures) - {TIME} else special(table, p, policies, error_ratio, tol)
+    from a state it reaches (its expected time would be infinite). :func:`evaluate_tables` of
+    one batch."""
+    return evaluate_tables([(table, p, policies)], measures, error_ratio, tol)[0].points()
+
+
+def evaluate_tables(jobs: Sequence[tuple[TaskTable, np.ndarray, np.ndarray]], measures: Sequence[str] = (TIME,),
+                    error_ratio: bool | Sequence[bool] = False, tol: float = DEFAULT_TOL) -> list[Evaluations]:
+    """The exact :class:`Evaluations` of several batches at once, ``jobs[j] = (table, p,
+    policies)`` as in :func:`evaluate_batch`, each on its own table; ``error_ratio`` for every
+    batch or one flag per batch. The batches whose tasks share a specialisation (module
+    docstring) go to it in one call; the points it does not take, and every point when it
+    does not apply, take the generic path, one batched solve per batch. InvalidGameError
+    (naming the batch and the point) as :func:`evaluate_batch`."""
+    checked = [(table, *_batch(table, p, policies)) for table, p, policies in jobs]
+    ratios = [bool(error_ratio)] * len(checked) if isinstance(error_ratio, (bool, np.bool_)) else [bool(r) for r in error_ratio]
+    if len(ratios) != len(checked):
+        raise InvalidGameError(f"error_ratio gives {len(ratios)} flags for {len(checked)} batches; expected one per batch")
+    taken: list[tuple | None] = [None] * len(checked)
+    if not set(measures) - {TIME}:
+        groups: dict[Callable, list[int]] = {}
+        for j, (table, _, _) in enumerate(checked):
+            special = getattr(type(table.task), "exact_statistics", None)
+            if special is not None:
+                groups.setdefault(special, []).append(j)
+        for special, numbers in groups.items():
+            for j, result in zip(numbers, special([checked[j] for j in numbers], [ratios[j] for j in numbers], tol)):
+                taken[j] = result
+    label = (lambda j: "") if len(checked) == 1 else (lambda j: f"batch {j}, ")
+    return [_combine(table, p, policies, taken[j], measures, ratios[j], tol, label(j))
+            for j, (table, p, policies) in enumerate(checked)]
+
+
+def _combine(table: TaskTable, p: np.ndarray, policies: np.ndarray, taken: tuple | None, measures: Sequence[str],
+             error_ratio: bool, tol: float, label: str) -> Evaluations:
+    """One batch's :class:`Evaluations`: the specialisation's points (``taken``, or None) and
+    the generic path's for the others."""
+    B = p.shape[0]
     if taken is None:
-        return _generic(table, p, policies, measures, error_ratio, tol, np.arange(p.shape[0]))
+        return _generic(table, p, policies, measures, error_ratio, tol, np.arange(B), label)
     points, mean, std, iterations, ratios = taken
-    out: list[Evaluation | None] = [None] * p.shape[0]
-    for j, b in enumerate(points):
-        out[b] = Evaluation(float(mean[j]), float(std[j]), {name: float(mean[j]) for name in measures}, float(iterations[j]),
-                            None if ratios is None else float(ratios[j]))
-    rest = np.ones(p.shape[0], dtype=bool)
+    if points.size == B:  # every point (the indices are increasing)
+        ratios = None if not error_ratio else np.asarray(ratios, dtype=float)
+        return Evaluations(mean, std, {name: mean for name in measures}, iterations, ratios)
+    rest = np.ones(B, dtype=bool)
     rest[points] = False
     rest = np.flatnonzero(rest)
-    if rest.size:
-        for b, result in zip(rest, _generic(table, p[rest], policies[rest], measures, error_ratio, tol, rest)):
-            out[b] = result
-    return out  # type: ignore[return-value]
+    other = _generic(table, p[rest], policies[rest], measures, error_ratio, tol, rest, label)
+    columns = []
+    for special, generic in ((mean, other.mean), (std, other.std), (iterations, other.iterations)) + (
+            ((ratios, other.error_ratio),) if error_ratio else ()):
+        column = np.empty(B)
+        column[points], column[rest] = special, generic
+        columns.append(column)
+    return Evaluations(columns[0], columns[1], {name: columns[0] for name in measures}, columns[2],
+                       columns[3] if error_ratio else None)
 
 
 def _generic(table: TaskTable, p: np.ndarray, policies: np.ndarray, measures: Sequence[str], error_ratio: bool,
-             tol: float, numbers: np.ndarray) -> list[Evaluation]:
-    """The generic path of :func:`evaluate_batch` (the module docstring's linear systems);
-    ``numbers[b]``: point b's number in the caller's batch (for the error messages)."""
+             tol: float, numbers: np.ndarray, label: str = "") -> Evaluations:
+    """The generic path of :func:`evaluate_tables` (the module docstring's linear systems);
+    ``numbers[b]``: point b's number in the caller's batch and ``label`` the batch (for the
+    error messages)."""
     B, S = p.shape[0], table.n_states
     r = _reach(table, p, policies)
     leaves = table.leaves
@@ -192,7 +253,7 @@ def _generic(table: TaskTable, p: np.ndarray, policies: np.ndarray, measures: Se
     proper = _completes_from(P, reach)
     if not proper.all():
         b = int(numbers[np.flatnonzero(~proper)[0]])
-        raise InvalidGameError(f"point {b}: the policy never completes the task from a state it reaches "
+        raise InvalidGameError(f"{label}point {b}: the policy never completes the task from a state it reaches "
                                "(its expected time is infinite)")
     A = np.eye(S)[None] - P[:, :, :S]
     A = np.where(reach[:, :, None], A, np.eye(S)[None])
@@ -215,9 +276,8 @@ def _generic(table: TaskTable, p: np.ndarray, policies: np.ndarray, measures: Se
     totals = {name: (mean[:, 0] if name == TIME else solve(_per_state(table, rl * table.measure(name)[leaves]))[:, 0])
               for name in measures}
     iterations = solve(_per_state(table, rl))[:, 0]
-    ratios = _error_ratio(table, P, rl, tol) if error_ratio else [None] * B
-    return [Evaluation(float(mean[b, 0]), float(std[b]), {k: float(v[b]) for k, v in totals.items()}, float(iterations[b]),
-                       None if ratios[b] is None else float(ratios[b])) for b in range(B)]
+    ratios = np.asarray(_error_ratio(table, P, rl, tol), dtype=float) if error_ratio else None
+    return Evaluations(mean[:, 0], std, totals, iterations, ratios)
 
 
 def evaluate(table: TaskTable, p: np.ndarray, policy: np.ndarray, measures: Sequence[str] = (TIME,),

@@ -25,7 +25,7 @@ evaluator on the paper's grid.
 
 :func:`table_statistics` is the task's hook into the generic evaluator
 (:meth:`~hrcopt.tasks.assembly.task.AssemblyTask.exact_statistics`, asked by
-:func:`hrcopt.sim.exact.evaluate_batch`): it takes the points of a table whose policy array is
+:func:`hrcopt.sim.exact.evaluate_tables`): it takes the points of a table whose policy array is
 progressive and whose humans are i.i.d. per state with I3 <= :data:`MAX_I3`. (Only the exact
 evaluator is specialised so: the compiled Monte Carlo kernel is equal to the generic engine in
 distribution only, not game by game, so the Monte Carlo choice stays with the caller,
@@ -34,14 +34,15 @@ distribution only, not game by game, so the Monte Carlo choice stays with the ca
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Sequence
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from hrcopt.core.memo import BoundedCache
 from hrcopt.tasks.assembly.rules import HUMAN_ACTIONS, ROBOT_ACTIONS
 
-__all__ = ["MAX_I3", "progressive_statistics", "table_statistics"]
+__all__ = ["MAX_I3", "progressive_error_ratio", "progressive_iterations", "progressive_statistics", "table_statistics"]
 
 DEFAULT_TOL = 1e-12
 
@@ -87,21 +88,51 @@ def progressive_statistics(cubes: int, human: np.ndarray, robot: np.ndarray, pro
         second[:, s] = errors_square * t_b * t_b + 2 * errors_mean * t_b * rest + rest_square
     variance = second[:, 0] - mean[:, 0] ** 2
     variance = np.where(np.abs(variance) < 1e-12 * np.maximum(1.0, second[:, 0]), 0.0, variance)
-    ratio = None
-    if error_ratio:  # it does not depend on the durations: once per (N, I1, I2, answer to g, tol), remembered across calls
-        seen: dict[tuple, int] = {}  # each distinct key's number, in order of first appearance
-        keys = [(n, a, b, two, tol) for a, b, two in zip(p[:, 0].tolist(), p[:, 1].tolist(), places_two.tolist())]
-        back = np.array([seen.setdefault(key, len(seen)) for key in keys])
-        first = np.zeros(len(seen), dtype=np.int64)
-        first[back[::-1]] = np.arange(points)[::-1]  # each key's first point
-        distinct = np.array([_RATIOS.get(key) for key in seen], dtype=float)  # nan: not yet computed
-        new = np.flatnonzero(np.isnan(distinct))
-        if new.size:
-            distinct[new] = _error_ratio(n, q[first[new]], i3[first[new]], places_two[first[new]], tol)
-            for key, value in zip([keys[first[j]] for j in new], distinct[new].tolist()):
-                _RATIOS.put(key, value)
-        ratio = distinct[back]
+    ratio = progressive_error_ratio(n, probabilities, answer_g, tol) if error_ratio else None
     return mean[:, 0], np.sqrt(np.maximum(variance, 0.0)), ratio
+
+
+def progressive_error_ratio(cubes: int, probabilities: np.ndarray, answer_g: np.ndarray, tol: float = DEFAULT_TOL) -> np.ndarray:
+    """E[N_he / N_ha] (Eq. 17) of every point b of :func:`progressive_statistics` (the same
+    ``probabilities`` and ``answer_g``). It does not depend on the durations: it is computed
+    once per distinct (I1, I2, answer to g), and the ratios of a set of distinct points are
+    remembered across calls (by N, ``tol`` and the points' values)."""
+    n = int(cubes)
+    p = np.asarray(probabilities, dtype=float).reshape(-1, 3)
+    p = p / p.sum(axis=1, keepdims=True)
+    places_two = np.asarray(answer_g).reshape(-1) == 0
+    order = np.lexsort((p[:, 1], p[:, 0], places_two))  # the points sorted by (answer to g, I1, I2)
+    starts = np.ones(order.size, dtype=bool)
+    starts[1:] = (np.diff(p[order, 0]) != 0) | (np.diff(p[order, 1]) != 0) | (places_two[order][1:] != places_two[order][:-1])
+    first = order[starts]  # one point of each distinct (I1, I2, answer to g)
+    back = np.empty(order.size, dtype=np.int64)
+    back[order] = np.cumsum(starts) - 1
+    key = (n, tol, np.column_stack([p[first, :2], places_two[first]]).tobytes())
+    values = _RATIOS.get(key)
+    if values is None:
+        rows = p[first]
+        i3 = np.where(rows[:, 2] > 1e-12, rows[:, 2], 0.0)
+        values = _error_ratio(n, rows[:, 0] / (1.0 - i3), i3, places_two[first], tol)
+        values.setflags(write=False)
+        _RATIOS.put(key, values)
+    return values[back]
+
+
+def progressive_iterations(cubes: int, probabilities: np.ndarray, answer_g: np.ndarray) -> np.ndarray:
+    """E[N_ha], the expected number of iterations (one human action each) of every point b of
+    :func:`progressive_statistics`: the slots K from board 0 to N (module docstring), each
+    after I3 / (1 - I3) b's on average, so E[K] / (1 - I3)."""
+    n = int(cubes)
+    p = np.asarray(probabilities, dtype=float).reshape(-1, 3)
+    p = p / p.sum(axis=1, keepdims=True)
+    i3 = np.where(p[:, 2] > 1e-12, p[:, 2], 0.0)
+    q = p[:, 0] / (1.0 - i3)
+    places_two = np.asarray(answer_g).reshape(-1) == 0
+    slots = np.zeros((p.shape[0], n + 1))  # E[K] from each board
+    for s in range(n - 1, -1, -1):
+        after_g = 0.0 if s + 1 == n else np.where(places_two, slots[:, min(s + 2, n)], slots[:, s + 1])
+        slots[:, s] = 1.0 + q * after_g + (1.0 - q) * slots[:, s + 1]
+    return slots[:, 0] / (1.0 - i3)
 
 
 def _error_ratio(n: int, q: np.ndarray, i3: np.ndarray, places_two: np.ndarray, tol: float) -> np.ndarray:
@@ -138,9 +169,9 @@ def _error_ratio(n: int, q: np.ndarray, i3: np.ndarray, places_two: np.ndarray, 
     return ratio
 
 
-#: The error ratios computed, by (N, I1, I2, answer to g, tol) (a point's ratio does not
-#: depend on the points computed with it).
-_RATIOS = BoundedCache(65_536)
+#: The error ratios computed, by (N, tol, the distinct points' (I1, I2, answer to g)) (a point's
+#: ratio does not depend on the points computed with it).
+_RATIOS = BoundedCache(4096)
 
 #: The sums over m are done in lengths that are multiples of this.
 BAND = 64
@@ -167,63 +198,110 @@ def _ratio_given_slots(n: int, slots: np.ndarray, r: np.ndarray, m_max: int, tol
     return out
 
 
-def _layout(table: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
-    """Per table (cached on it): the decision nodes of the boards without a wrong cube, the
-    human's action before each (an index in HUMAN_ACTIONS), the robot action of each of their
-    slots (an index in ROBOT_ACTIONS, -1 past the legal ones), and the chance nodes' slots of
-    g, w, b; None if the chance nodes do not all offer the human's g, w, b in one order."""
+class _Layout(NamedTuple):
+    """The array form of a table as the closed form reads it: ``key`` equal for tables of one
+    structure (their points are checked together), ``cubes`` the puzzle's size, the chance
+    nodes (``chances``), the decision nodes of the boards without a wrong cube (``nodes``),
+    the human's action before each (``human``, an index in HUMAN_ACTIONS), the robot action of
+    each of their slots (``actions``, an index in ROBOT_ACTIONS, -1 past the legal ones), and
+    the chance nodes' slots of g, w, b (``order``)."""
+
+    key: tuple
+    cubes: int
+    chances: np.ndarray
+    nodes: np.ndarray
+    human: np.ndarray
+    actions: np.ndarray
+    order: np.ndarray
+
+
+def _layout(table: Any) -> _Layout | None:
+    """The table's :class:`_Layout` (cached on it, as its cached properties); None unless one
+    human then one robot act in each iteration (not a team's task) and every chance node
+    offers the human's g, w, b in one order."""
     cache = table.__dict__
     if "_progressive_layout" not in cache:
         legal = {table.legal[n] for n in table.chances}
         layout = None
-        if len(legal) == 1 and set(HUMAN_ACTIONS) <= set(next(iter(legal))):
+        pair = [a.kind for a in table.task.agents] == ["human", "robot"]
+        if pair and len(legal) == 1 and set(HUMAN_ACTIONS) <= set(next(iter(legal))):
             order = next(iter(legal))
             nodes = np.array([n for n in table.decisions if not table.state_of(n).wrong], dtype=np.int64)
             human = np.array([HUMAN_ACTIONS.index(table.turns[n].actions[0]) for n in nodes], dtype=np.int64)
             actions = np.full((nodes.size, table.children.shape[1]), -1, dtype=np.int64)
             for j, n in enumerate(nodes):
                 actions[j, : len(table.legal[n])] = [ROBOT_ACTIONS.index(a) for a in table.legal[n]]
-            layout = (nodes, human, actions, np.array([order.index(a) for a in HUMAN_ACTIONS], dtype=np.int64))
+            chances = np.asarray(table.chances, dtype=np.int64)
+            key = (table.task.cubes, table.children.shape, order, chances.tobytes(), nodes.tobytes(), human.tobytes(), actions.tobytes())
+            layout = _Layout(key, table.task.cubes, chances, nodes, human, actions,
+                             np.array([order.index(a) for a in HUMAN_ACTIONS], dtype=np.int64))
         cache["_progressive_layout"] = layout
     return cache["_progressive_layout"]
 
 
-def table_statistics(task: Any, table: Any, p: np.ndarray, policies: np.ndarray, error_ratio: bool,
-                     tol: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None] | None:
-    """The closed form on the assembly ``task``'s ``table`` (the hook of
-    :func:`hrcopt.sim.exact.evaluate_batch`): ``(points, mean, std, iterations, ratios)`` of
-    the points b whose policy ``policies[b]`` is progressive on the array (at every board
-    without a wrong cube: b answered by c, w by g, g by one action, g or w, shared by every
-    board) and whose chance probabilities ``p[b]`` are one (I1, I2, I3) at every chance node
-    with I3 <= MAX_I3; None if there is none. The expected number of iterations is the mean
-    total time with every human action lasting 1 and every robot action 0 (one human action
-    per iteration)."""
-    layout = _layout(table)
-    if layout is None:
-        return None
-    nodes, human, actions, order = layout
+def table_statistics(jobs: Sequence[tuple[Any, np.ndarray, np.ndarray]], error_ratio: Sequence[bool],
+                     tol: float) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None] | None]:
+    """The closed form on assembly tasks' tables (the hook of
+    :func:`hrcopt.sim.exact.evaluate_tables`): per job ``(table, p, policies)``, ``(points,
+    mean, std, iterations, ratios)`` of the points b whose policy ``policies[b]`` is
+    progressive on the array (at every board without a wrong cube: b answered by c, w by g, g
+    by one action, g or w, shared by every board) and whose chance probabilities ``p[b]`` are
+    one (I1, I2, I3) at every chance node with I3 <= MAX_I3; None if there is none;
+    ``ratios`` None where ``error_ratio[j]`` is false. The points of the jobs whose tables have
+    one structure (one puzzle size) are checked and computed together, in one call of
+    :func:`progressive_statistics`, :func:`progressive_iterations` and
+    :func:`progressive_error_ratio` each."""
+    out: list[tuple | None] = [None] * len(jobs)
+    groups: dict[tuple, list[int]] = {}
+    for j, (table, _, _) in enumerate(jobs):
+        layout = _layout(table)
+        if layout is not None:
+            groups.setdefault(layout.key, []).append(j)
+    for numbers in groups.values():
+        layout = _layout(jobs[numbers[0]][0])
+        sizes = [len(jobs[j][1]) for j in numbers]
+        rows = np.concatenate([jobs[j][1][:, layout.chances] for j in numbers])  # the chance nodes' probabilities
+        chosen = np.concatenate([jobs[j][2][:, layout.nodes] for j in numbers])  # the slots at the boards without a wrong cube
+        points, probabilities, answer_g = _progressive_points(layout, rows, chosen)
+        k = points.size
+        if k == 0:
+            continue
+        owner = np.repeat(np.arange(len(numbers)), sizes)[points]  # each point's job (increasing)
+        durations = [jobs[j][0].task.durations for j in numbers]
+        human = np.array([d.human for d in durations], dtype=float)[owner]
+        robot = np.array([d.robot for d in durations], dtype=float)[owner]
+        mean, std, _ = progressive_statistics(layout.cubes, human, robot, probabilities, answer_g, tol, error_ratio=False)
+        iterations = progressive_iterations(layout.cubes, probabilities, answer_g)
+        asked = np.array([error_ratio[j] for j in numbers], dtype=bool)[owner]
+        ratios = np.full(k, np.nan)
+        if asked.any():
+            ratios[asked] = progressive_error_ratio(layout.cubes, probabilities[asked], answer_g[asked], tol)
+        bounds = np.searchsorted(owner, np.arange(len(numbers) + 1)).tolist()
+        starts = np.cumsum([0, *sizes]).tolist()
+        for m, j in enumerate(numbers):
+            lo, hi = bounds[m], bounds[m + 1]
+            if hi > lo:
+                out[j] = (points[lo:hi] - starts[m], mean[lo:hi], std[lo:hi], iterations[lo:hi], ratios[lo:hi] if error_ratio[j] else None)
+    return out
+
+
+def _progressive_points(layout: _Layout, rows: np.ndarray, slots: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The points of a stack of jobs on tables of one ``layout`` that the closed form takes
+    (:func:`table_statistics`), from their probabilities at the chance nodes (``rows[b, node,
+    slot]``) and their policies' slots at the layout's decision nodes (``slots[b, node]``):
+    the points, their (I1, I2, I3) and their answers to g (0: g, 1: w)."""
     g, w, c = (ROBOT_ACTIONS.index(a) for a in ("g", "w", "c"))
-    chosen = actions[np.arange(nodes.size)[None, :], policies[:, nodes]]  # [b, node]: the robot action
-    after_g = human == HUMAN_ACTIONS.index("g")
-    want = np.where(human == HUMAN_ACTIONS.index("b"), c, g)  # after b: c; after w: g
-    progressive = np.all((chosen == want[None, :]) | after_g[None, :], axis=1)
-    if after_g.any():  # (a one-cube puzzle has no answer to g: its g ends the game)
+    width = layout.actions.shape[1]
+    chosen = layout.actions.ravel()[np.arange(0, layout.nodes.size * width, width)[None, :] + slots]  # [b, node]: the robot action
+    after_g = layout.human == HUMAN_ACTIONS.index("g")
+    want = np.where(layout.human == HUMAN_ACTIONS.index("b"), c, g)  # after b: c; after w: g
+    if after_g.any():  # after g: the answer at the first board, g or w (a one-cube puzzle has none: its g ends the game)
         answer = chosen[:, np.flatnonzero(after_g)[0]]
-        progressive &= np.all((chosen == answer[:, None]) | ~after_g[None, :], axis=1) & ((answer == g) | (answer == w))
+        progressive = (chosen == np.where(after_g[None, :], answer[:, None], want[None, :])).all(axis=1) & ((answer == g) | (answer == w))
     else:
-        answer = np.full(len(policies), g)
-    rows = p[:, table.chances][:, :, order]  # [b, chance node, (g, w, b)]
-    iid = np.all(rows == rows[:, :1], axis=(1, 2))
-    points = np.flatnonzero(progressive & iid & (rows[:, 0, 2] <= MAX_I3))
-    if points.size == 0:
-        return None
-    probabilities = rows[points, 0]
-    answer_g = np.where(answer[points] == g, 0, 1)
-    k = points.size  # the points' times, then their iterations (human actions lasting 1, robot actions 0), in one call
-    human_times = np.concatenate([np.tile(task.durations.human, (k, 1)), np.ones((k, 3))])
-    robot_times = np.concatenate([np.tile(task.durations.robot, (k, 1)), np.zeros((k, 3))])
-    both, std, ratios = progressive_statistics(task.cubes, human_times, robot_times, np.concatenate([probabilities, probabilities]),
-                                               np.concatenate([answer_g, answer_g]), tol, error_ratio)
-    mean, iterations, std = both[:k], both[k:], std[:k]
-    ratios = None if ratios is None else ratios[:k]
-    return points, mean, std, iterations, ratios
+        answer = np.full(len(slots), g)
+        progressive = (chosen == want[None, :]).all(axis=1)
+    first = rows[:, 0][:, layout.order]  # (I1, I2, I3) at the first chance node
+    iid = (rows.max(axis=1) == rows.min(axis=1)).all(axis=1)  # the same row at every chance node
+    points = np.flatnonzero(progressive & iid & (first[:, 2] <= MAX_I3))
+    return points, first[points], np.where(answer[points] == g, 0, 1)

@@ -18,14 +18,14 @@ from functools import lru_cache
 
 import numpy as np
 
-from hrcopt.core.memo import register_cache
+from hrcopt.core.memo import BoundedCache, register_cache
 from hrcopt.core.utility import MetricSet
 from hrcopt.errors import InvalidGameError
 from hrcopt.tasks.assembly import HumanModel, paper_grid
 from hrcopt.methods.tabular import TaskTable, tabulate
 from hrcopt.metrics import get_metric_set
 from hrcopt.sim.engine import as_generator, check_games, paired_games
-from hrcopt.sim.exact import DEFAULT_TOL, error_ratio_moments, evaluate, evaluate_batch
+from hrcopt.sim.exact import DEFAULT_TOL, error_ratio_moments, evaluate, evaluate_tables
 from hrcopt.sim.result import PointResult
 from hrcopt.tasks.assembly import AssemblyTask, Durations, check_cubes, robot
 from hrcopt.tasks.assembly.rules import HUMAN_ACTIONS
@@ -66,14 +66,19 @@ def model_probabilities(table: TaskTable, models: Sequence[HumanModel]) -> np.nd
     ``action_probabilities``, all models at once: a model gives the same (I1, I2, I3) in every
     state, Sec. 5.4.1, so each chance node's row is the model's probabilities of its legal
     actions, normalised)."""
-    chances = table.chances
-    width = table.children.shape[1]
-    slot = np.array([[HUMAN_ACTIONS.index(a) for a in table.legal[n]] + [3] * (width - len(table.legal[n])) for n in chances],
-                    dtype=np.int64).reshape(len(chances), width)  # 3: no action (probability 0)
-    values = np.concatenate([np.stack([m.as_array() for m in models]), np.zeros((len(models), 1))], axis=1)
-    rows = values[:, slot]
-    p = np.zeros((len(models), table.n_nodes, width))
-    p[:, chances] = rows / rows.sum(axis=2, keepdims=True)
+    return _probabilities(table, np.array([(m.i1, m.i2, m.i3) for m in models], dtype=float).reshape(-1, 3))
+
+
+def _probabilities(table: TaskTable, values: np.ndarray) -> np.ndarray:
+    """:func:`model_probabilities` of the models' (I1, I2, I3) rows ``values``."""
+    if "_human_slots" not in table.__dict__:  # per table, as its cached properties: each chance node's actions in g, w, b
+        width = table.children.shape[1]
+        table.__dict__["_human_slots"] = np.array(
+            [[HUMAN_ACTIONS.index(a) for a in table.legal[n]] + [3] * (width - len(table.legal[n])) for n in table.chances],
+            dtype=np.int64).reshape(len(table.chances), width)  # 3: no action (probability 0)
+    rows = np.concatenate([values, np.zeros((len(values), 1))], axis=1)[:, table.__dict__["_human_slots"]]
+    p = np.zeros((len(values), table.n_nodes, table.children.shape[1]))
+    p[:, table.chances] = rows / rows.sum(axis=2, keepdims=True)
     return p
 
 
@@ -172,10 +177,10 @@ def exact_batch(cubes: Sequence[int], durations: Sequence[Durations], models: Se
                 policies: Sequence[ReactionPolicy] | None = None, baselines: Sequence[ReactionPolicy] | None = None,
                 games: int | None = None, tol: float = DEFAULT_TOL, error_ratio: bool = True) -> list[PointResult]:
     """Exact :class:`PointResult` of many points at once (policies default to C3, baselines to
-    C1), by the generic evaluator (:func:`hrcopt.sim.exact.evaluate_batch`), the points of one
-    configuration sharing one table and one batched call; the task's specialisation of it takes
-    the paper's robots (progressive reactions) in closed form
-    (:func:`~hrcopt.tasks.assembly.exact.table_statistics`)."""
+    C1), by the generic evaluator in one call over every configuration's table
+    (:func:`hrcopt.sim.exact.evaluate_tables`); the task's specialisation of it takes the
+    paper's robots (progressive reactions) in closed form, the points of one puzzle size
+    together (:func:`~hrcopt.tasks.assembly.exact.table_statistics`)."""
     n = len(models)
     if not (len(cubes) == len(durations) == n) or n == 0:
         raise InvalidGameError("exact_batch needs as many cubes, durations and models, at least one each")
@@ -196,28 +201,64 @@ def exact_batch(cubes: Sequence[int], durations: Sequence[Durations], models: Se
         baselines = list(baselines)
     if not (len(policies) == len(baselines) == n):
         raise InvalidGameError("exact_batch needs one policy and one baseline per point")
-    out: list[PointResult | None] = [None] * n
+    numbers: dict[bytes, int] = {}  # each distinct reaction table's number, in order of first appearance
+    robots: list[tuple[bytes, ReactionPolicy]] = []
+    pairs = []
+    for a, b in zip(policies, baselines):
+        ja = numbers.get(ka := a.table.tobytes())
+        if ja is None:
+            ja = numbers[ka] = len(robots)
+            robots.append((ka, a))
+        jb = numbers.get(kb := b.table.tobytes())
+        if jb is None:
+            jb = numbers[kb] = len(robots)
+            robots.append((kb, b))
+        pairs.append((ja, jb))
+    immediate = [_correction(r) == "immediate" for _, r in robots]
     groups: dict[tuple[int, Durations, str], list[int]] = {}
-    immediate: dict[bytes, str] = {}  # the correction rule of each distinct reaction table
-    for i in range(n):
-        rules = [immediate[k] if (k := r.table.tobytes()) in immediate else immediate.setdefault(k, _correction(r))
-                 for r in (policies[i], baselines[i])]
-        groups.setdefault((cubes[i], durations[i], "immediate" if rules == ["immediate"] * 2 else "deferred"), []).append(i)
+    for i, (c, d, (ja, jb)) in enumerate(zip(cubes, durations, pairs)):
+        groups.setdefault((c, d, "immediate" if immediate[ja] and immediate[jb] else "deferred"), []).append(i)
+    pairs = np.array(pairs, dtype=np.int64)
+    values = np.array([(m.i1, m.i2, m.i3) for m in models], dtype=float)
+    jobs, order = [], []
+    slot_of = np.zeros(len(robots), dtype=np.int64)  # a reaction table's row in a configuration's slots
     for (c, d, corr), idx in groups.items():
         table = assembly_table(c, d, corr)
-        p = model_probabilities(table, [models[i] for i in idx])
-        known: dict[bytes, np.ndarray] = {}  # the slots of each distinct reaction table
-        slots = np.stack([known[k] if (k := r.table.tobytes()) in known else known.setdefault(k, r.with_cubes(c).slots(table))
-                          for r in [policies[i] for i in idx] + [baselines[i] for i in idx]])
-        k = len(idx)
-        a = evaluate_batch(table, p, slots[:k], error_ratio=error_ratio, tol=tol)
-        b = evaluate_batch(table, p, slots[k:], error_ratio=False)
-        ratios = [e.error_ratio for e in a] if error_ratio else [float("nan")] * k
-        results = PointResult.exact_many([models[i].i1 for i in idx], [models[i].i2 for i in idx], games,
-                                         [e.mean for e in a], [e.std for e in a], [e.mean for e in b], [e.std for e in b], ratios)
-        for j, i in enumerate(idx):
-            out[i] = results[j]
+        idx = np.array(idx)
+        p = _probabilities(table, values[idx])
+        pair = pairs[idx]
+        used = sorted(set(pair.ravel().tolist()))
+        slot_of[used] = range(len(used))
+        slots = np.stack([_policy_slots(*robots[j], c, d, corr) for j in used])[slot_of[pair]]
+        jobs += [(table, p, slots[:, 0]), (table, p, slots[:, 1])]
+        order.append(idx)
+    order = np.concatenate(order)
+    # every configuration's robot then baseline in one call of the generic evaluator
+    evaluations = evaluate_tables(jobs, error_ratio=[error_ratio, False] * len(groups), tol=tol)
+    a, b = evaluations[::2], evaluations[1::2]
+    a_mean, a_std = np.concatenate([e.mean for e in a]), np.concatenate([e.std for e in a])
+    ratios = np.concatenate([e.error_ratio for e in a]) if error_ratio else np.full(n, np.nan)
+    results = PointResult.exact_many(values[order, 0], values[order, 1], games, a_mean, a_std,
+                                     np.concatenate([e.mean for e in b]), np.concatenate([e.std for e in b]), ratios)
+    out: list[PointResult | None] = [None] * n
+    for i, result in zip(order.tolist(), results):
+        out[i] = result
     return out  # type: ignore[return-value]
+
+
+def _policy_slots(key: bytes, policy: ReactionPolicy, cubes: int, durations: Durations, correction: str) -> np.ndarray:
+    """:meth:`ReactionPolicy.slots` of ``policy`` (its table's bytes ``key``) for a puzzle of
+    ``cubes`` on :func:`assembly_table`'s table, cached by value (read-only)."""
+    found = _SLOTS.get(k := (key, policy.cubes, cubes, durations, correction))
+    if found is None:
+        found = policy.with_cubes(cubes).slots(assembly_table(cubes, durations, correction))
+        found.setflags(write=False)
+        _SLOTS.put(k, found)
+    return found
+
+
+#: The slots of the reaction tables, by (table bytes, its puzzle size, cubes, durations, correction).
+_SLOTS = BoundedCache(4096)
 
 
 def exact_point(cubes: int, durations: Durations, model: HumanModel, games: int | None = None,

@@ -173,13 +173,14 @@ class AssemblyTask:
     def iteration_in(self, board: Board) -> Iteration:
         return self._iteration.with_state(board)
 
-    def exact_statistics(self, table: Any, p: Any, policies: Any, error_ratio: bool, tol: float) -> Any:
-        """The task's specialisation of the exact evaluator (:mod:`hrcopt.sim.exact`): the
-        closed form of the paper's progressive robots,
-        :func:`~hrcopt.tasks.assembly.exact.table_statistics`."""
+    @staticmethod
+    def exact_statistics(jobs: Any, error_ratio: Any, tol: float) -> Any:
+        """The task's specialisation of the exact evaluator (:mod:`hrcopt.sim.exact`), for the
+        batches of many assembly tasks at once: the closed form of the paper's progressive
+        robots, :func:`~hrcopt.tasks.assembly.exact.table_statistics`."""
         from hrcopt.tasks.assembly.exact import table_statistics
 
-        return table_statistics(self, table, p, policies, error_ratio, tol)
+        return table_statistics(jobs, error_ratio, tol)
 
     def iteration(self) -> Iteration:
         """The iteration of every turn (Sec. 5.1.2), at the empty board."""
