@@ -183,11 +183,21 @@ class AssemblyTask:
         return table_statistics(jobs, error_ratio, tol)
 
     def iteration(self) -> Iteration:
-        """The iteration of every turn (Sec. 5.1.2), at the empty board."""
-        return self.initial_state().iteration()
+        """The iteration of every turn (Sec. 5.1.2), at the empty board: one object per task
+        (kept in its ``__dict__``, as its cached properties, without their lock: a robot for
+        each new human model asks it), so what it memoises (the utility table, say) serves
+        every robot of the task."""
+        found = self.__dict__.get("_initial_iteration")
+        if found is None:
+            found = self.__dict__["_initial_iteration"] = self.initial_state().iteration()
+        return found
 
     def initial_state(self) -> Board:
-        return Board(self)
+        """The empty board (one object per task)."""
+        found = self.__dict__.get("_initial_state")
+        if found is None:
+            found = self.__dict__["_initial_state"] = Board(self)
+        return found
 
     def board(self, placed: int, wrong: bool = False) -> Board:
         """The state with ``placed`` cubes correctly placed (and a wrong cube or not)."""
