@@ -96,13 +96,14 @@ class PointResult:
         with np.errstate(divide="ignore", invalid="ignore"):
             reduction = np.where(np.round(i3, 2) == 0, 0.0, (i3 - ratio) / i3 * 100.0)  # Eq. 17
         out = []
-        new = object.__new__
+        new, append, rest = object.__new__, out.append, (games, None, None, None, None)
         for row in zip(i1.tolist(), i2.tolist(), a_mean.tolist(), b_mean.tolist(), a_std.tolist(), b_std.tolist(),
                        improvement.tolist(), reduction.tolist(), ratio.tolist()):
             point = new(cls)
-            point.__dict__.update(zip(_EXACT_FIELDS, row), games=games, c3_min=None, c3_max=None, c1_min=None, c1_max=None)
-            out.append(point)
+            point.__dict__.update(zip(_EXACT_FIELDS, row + rest))
+            append(point)
         return out
 
 
-_EXACT_FIELDS = ("i1", "i2", "c3_mean", "c1_mean", "c3_std", "c1_std", "time_improvement", "human_error_reduction", "error_ratio")
+_EXACT_FIELDS = ("i1", "i2", "c3_mean", "c1_mean", "c3_std", "c1_std", "time_improvement", "human_error_reduction", "error_ratio",
+                 "games", "c3_min", "c3_max", "c1_min", "c1_max")

@@ -260,7 +260,12 @@ def table_statistics(jobs: Sequence[tuple[Any, np.ndarray, np.ndarray]], error_r
     for numbers in groups.values():
         layout = _layout(jobs[numbers[0]][0])
         sizes = [len(jobs[j][1]) for j in numbers]
-        rows = np.concatenate([jobs[j][1][:, layout.chances] for j in numbers])  # the chance nodes' probabilities
+        rows, seen = [], None
+        for j in numbers:  # the chance nodes' probabilities (sliced once for jobs that share one array: a robot and its baseline)
+            if seen is None or jobs[j][1] is not seen[0]:
+                seen = (jobs[j][1], jobs[j][1][:, layout.chances])
+            rows.append(seen[1])
+        rows = np.concatenate(rows)
         chosen = np.concatenate([jobs[j][2][:, layout.nodes] for j in numbers])  # the slots at the boards without a wrong cube
         points, probabilities, answer_g = _progressive_points(layout, rows, chosen)
         k = points.size
