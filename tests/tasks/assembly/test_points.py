@@ -195,3 +195,26 @@ def test_bad_models_and_durations():
         Durations.from_ratio(0)
     with pytest.raises(HrcoptError):
         Durations((-1, 0, 15), (15, 0, 15))
+
+
+def test_a_batch_of_interleaved_points_gives_each_point_its_own_result():
+    # exact_batch groups the points by configuration and correction rule (runs of consecutive
+    # points, then one table each): points of two configurations in turn, one with a robot that
+    # leaves a wrong cube (corrections deferred, the generic path), get what each gets alone
+    from hrcopt.tasks.assembly.points import exact_batch
+
+    patient = np.zeros((3, 2, 3), dtype=int)
+    patient[:, 0, 2], patient[:, 1, 2] = 1, 2  # b on a clean board -> wait, then correct
+    patient = ReactionPolicy(patient, "patient")
+    d2, d5 = Durations.from_ratio(2), Durations.from_ratio(5)
+    points = [(3, d2, HumanModel(0.5, 0.2), None), (4, d5, HumanModel(0.3, 0.3), None), (3, d2, HumanModel(0.6, 0.1), patient),
+              (4, d5, HumanModel(0.1, 0.8), None), (3, d2, HumanModel(0.2, 0.2), None)]
+    batch = exact_batch([c for c, _, _, _ in points], [d for _, d, _, _ in points], [m for _, _, m, _ in points],
+                        [case_policy("C3", c, d, m) if p is None else p for c, d, m, p in points],
+                        [case_policy("C1", c, d) for c, d, _, _ in points])
+    for (c, d, m, p), got in zip(points, batch):
+        alone = exact_point(c, d, m, policy=p)
+        assert (got.i1, got.i2) == (m.i1, m.i2)
+        assert (got.c3_mean, got.c3_std, got.c1_mean, got.c1_std, got.error_ratio) == pytest.approx(
+            (alone.c3_mean, alone.c3_std, alone.c1_mean, alone.c1_std, alone.error_ratio), rel=1e-12, abs=1e-12)
+    assert batch[2].c3_mean != pytest.approx(exact_point(3, d2, HumanModel(0.6, 0.1)).c3_mean)  # the patient robot is not C3

@@ -193,10 +193,12 @@ def exact_batch(cubes: Sequence[int], durations: Sequence[Durations], models: Se
         policies = [_case_policy(c3, c, d, m if reads else None) for c, d, m in zip(cubes, durations, models)]
     else:
         policies = list(policies)
+    runs = _runs(cubes, durations)
     if baselines is None:
         c1 = get_metric_set("C1")
-        known: dict[tuple[int, Durations], ReactionPolicy] = {}
-        baselines = [known.get((c, d)) or known.setdefault((c, d), _case_policy(c1, c, d, None)) for c, d in zip(cubes, durations)]
+        baselines = []
+        for c, d, start, end in runs:
+            baselines += [_case_policy(c1, c, d, None)] * (end - start)
     else:
         baselines = list(baselines)
     if not (len(policies) == len(baselines) == n):
@@ -205,26 +207,29 @@ def exact_batch(cubes: Sequence[int], durations: Sequence[Durations], models: Se
     robots: list[tuple[bytes, ReactionPolicy]] = []
     pairs = []
     for a, b in zip(policies, baselines):
-        ja = numbers.get(ka := a.table.tobytes())
+        ja = numbers.get(ka := a.key)
         if ja is None:
             ja = numbers[ka] = len(robots)
             robots.append((ka, a))
-        jb = numbers.get(kb := b.table.tobytes())
+        jb = numbers.get(kb := b.key)
         if jb is None:
             jb = numbers[kb] = len(robots)
             robots.append((kb, b))
         pairs.append((ja, jb))
-    immediate = [_correction(r) == "immediate" for _, r in robots]
-    groups: dict[tuple[int, Durations, str], list[int]] = {}
-    for i, (c, d, (ja, jb)) in enumerate(zip(cubes, durations, pairs)):
-        groups.setdefault((c, d, "immediate" if immediate[ja] and immediate[jb] else "deferred"), []).append(i)
-    pairs = np.array(pairs, dtype=np.int64)
+    pairs = np.array(pairs, dtype=np.int64).reshape(n, 2)
+    immediate = np.array([_correction(r) == "immediate" for _, r in robots])[pairs].all(axis=1)
+    groups: dict[tuple[int, Durations, str], list[np.ndarray]] = {}
+    for c, d, start, end in runs:
+        rule = immediate[start:end]
+        for corr, ok in (("immediate", rule), ("deferred", ~rule)):
+            if ok.any():
+                groups.setdefault((c, d, corr), []).append(start + np.flatnonzero(ok))
     values = np.array([(m.i1, m.i2, m.i3) for m in models], dtype=float)
     jobs, order = [], []
     slot_of = np.zeros(len(robots), dtype=np.int64)  # a reaction table's row in a configuration's slots
-    for (c, d, corr), idx in groups.items():
+    for (c, d, corr), parts in groups.items():
         table = assembly_table(c, d, corr)
-        idx = np.array(idx)
+        idx = parts[0] if len(parts) == 1 else np.concatenate(parts)
         p = _probabilities(table, values[idx])
         pair = pairs[idx]
         used = sorted(set(pair.ravel().tolist()))
@@ -244,6 +249,20 @@ def exact_batch(cubes: Sequence[int], durations: Sequence[Durations], models: Se
     for i, result in zip(order.tolist(), results):
         out[i] = result
     return out  # type: ignore[return-value]
+
+
+def _runs(cubes: Sequence[int], durations: Sequence[Durations]) -> list[tuple[int, Durations, int, int]]:
+    """``(cubes, durations, start, end)`` of each run of consecutive points of one
+    configuration (the points of a sweep come configuration by configuration)."""
+    runs: list[list] = []
+    last_c, last_d = None, None
+    for i, (c, d) in enumerate(zip(cubes, durations)):
+        if c != last_c or (d is not last_d and d != last_d):
+            if runs:
+                runs[-1][3] = i
+            runs.append([c, d, i, len(cubes)])
+            last_c, last_d = c, d
+    return [tuple(r) for r in runs]  # type: ignore[misc]
 
 
 def _policy_slots(key: bytes, policy: ReactionPolicy, cubes: int, durations: Durations, correction: str) -> np.ndarray:

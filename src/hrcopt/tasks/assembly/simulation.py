@@ -63,6 +63,8 @@ class ReactionPolicy:
             )
         table.setflags(write=False)
         object.__setattr__(self, "table", table)
+        #: The table's bytes (int8, its length six times the cubes): equal for equal tables.
+        object.__setattr__(self, "key", table.tobytes())
 
     # -- construction ---------------------------------------------------------------------
     @classmethod
@@ -177,8 +179,8 @@ class ReactionPolicy:
     def __eq__(self, other: object) -> bool:
         return isinstance(other, ReactionPolicy) and np.array_equal(self.table, other.table)
 
-    def __hash__(self) -> int:
-        return hash((self.table.shape, self.table.tobytes()))
+    def __hash__(self) -> int:  # a bytes object keeps its hash once computed
+        return hash(self.key)  # type: ignore[attr-defined]
 
     def __repr__(self) -> str:
         reactions = self.reactions
