@@ -26,11 +26,11 @@ A task may specialise the evaluator (the task protocol's optional hook): if the 
 has a static method ``exact_statistics(jobs, error_ratio, tol)``, :func:`evaluate_tables`
 hands it, when only the total time is asked for, every batch whose task has that same method
 in one call: ``jobs`` the ``(table, p, policies)`` of those batches (checked, broadcast),
-``error_ratio`` one flag per job. It returns one entry per job: None where it does not apply, else ``(points, mean, std,
-iterations, ratios)``: the indices of the points it computed, in increasing order, and their
-statistics (``ratios`` None unless ``error_ratio``), equal to this module's to the precision
-of the solve. The other points take the generic path (the assembly task's closed form for the
-paper's robots, :mod:`hrcopt.tasks.assembly.exact`).
+``error_ratio`` one flag per job. It returns one entry per job: None where it does not apply,
+else ``(points, mean, std, iterations, ratios)``: the indices of the points it computed, in
+increasing order, and their statistics (``ratios`` None unless the job's flag), equal to this
+module's to the precision of the solve. The other points take the generic path. (The
+assembly task's closed form for the paper's robots, :mod:`hrcopt.tasks.assembly.exact`.)
 """
 
 from __future__ import annotations
@@ -196,9 +196,9 @@ def evaluate_tables(jobs: Sequence[tuple[TaskTable, np.ndarray, np.ndarray]], me
     does not apply, take the generic path, one batched solve per batch. InvalidGameError
     (naming the batch and the point) as :func:`evaluate_batch`."""
     checked = [(table, *_batch(table, p, policies)) for table, p, policies in jobs]
-    ratios = [bool(error_ratio)] * len(checked) if isinstance(error_ratio, (bool, np.bool_)) else [bool(r) for r in error_ratio]
-    if len(ratios) != len(checked):
-        raise InvalidGameError(f"error_ratio gives {len(ratios)} flags for {len(checked)} batches; expected one per batch")
+    flags = [bool(error_ratio)] * len(checked) if isinstance(error_ratio, (bool, np.bool_)) else [bool(r) for r in error_ratio]
+    if len(flags) != len(checked):
+        raise InvalidGameError(f"error_ratio gives {len(flags)} flags for {len(checked)} batches; expected one per batch")
     taken: list[tuple | None] = [None] * len(checked)
     if not set(measures) - {TIME}:
         groups: dict[Callable, list[int]] = {}
@@ -207,10 +207,9 @@ def evaluate_tables(jobs: Sequence[tuple[TaskTable, np.ndarray, np.ndarray]], me
             if special is not None:
                 groups.setdefault(special, []).append(j)
         for special, numbers in groups.items():
-            for j, result in zip(numbers, special([checked[j] for j in numbers], [ratios[j] for j in numbers], tol)):
+            for j, result in zip(numbers, special([checked[j] for j in numbers], [flags[j] for j in numbers], tol)):
                 taken[j] = result
-    label = (lambda j: "") if len(checked) == 1 else (lambda j: f"batch {j}, ")
-    return [_combine(table, p, policies, taken[j], measures, ratios[j], tol, label(j))
+    return [_combine(table, p, policies, taken[j], measures, flags[j], tol, "" if len(checked) == 1 else f"batch {j}, ")
             for j, (table, p, policies) in enumerate(checked)]
 
 
