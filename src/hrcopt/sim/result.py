@@ -95,7 +95,7 @@ class PointResult:
         improvement = (b_mean - a_mean) / b_mean * 100.0  # Eq. 16
         with np.errstate(divide="ignore", invalid="ignore"):
             reduction = np.where(np.round(i3, 2) == 0, 0.0, (i3 - ratio) / i3 * 100.0)  # Eq. 17
-        out = []
+        out: list[PointResult] = []
         new, append, rest = object.__new__, out.append, (games, None, None, None, None)
         for row in zip(i1.tolist(), i2.tolist(), a_mean.tolist(), b_mean.tolist(), a_std.tolist(), b_std.tolist(),
                        improvement.tolist(), reduction.tolist(), ratio.tolist()):

@@ -252,20 +252,20 @@ def table_statistics(jobs: Sequence[tuple[Any, np.ndarray, np.ndarray]], error_r
     :func:`progressive_statistics`, :func:`progressive_iterations` and
     :func:`progressive_error_ratio` each."""
     out: list[tuple | None] = [None] * len(jobs)
-    groups: dict[tuple, list[int]] = {}
+    groups: dict[tuple, tuple[_Layout, list[int]]] = {}
     for j, (table, _, _) in enumerate(jobs):
-        layout = _layout(table)
-        if layout is not None:
-            groups.setdefault(layout.key, []).append(j)
-    for numbers in groups.values():
-        layout = _layout(jobs[numbers[0]][0])
+        found = _layout(table)
+        if found is not None:
+            groups.setdefault(found.key, (found, []))[1].append(j)
+    for layout, numbers in groups.values():
         sizes = [len(jobs[j][1]) for j in numbers]
-        rows, seen = [], None
+        parts: list[np.ndarray] = []
+        seen: tuple[np.ndarray, np.ndarray] | None = None
         for j in numbers:  # the chance nodes' probabilities (sliced once for jobs that share one array: a robot and its baseline)
             if seen is None or jobs[j][1] is not seen[0]:
                 seen = (jobs[j][1], jobs[j][1][:, layout.chances])
-            rows.append(seen[1])
-        rows = np.concatenate(rows)
+            parts.append(seen[1])
+        rows = np.concatenate(parts)
         chosen = np.concatenate([jobs[j][2][:, layout.nodes] for j in numbers])  # the slots at the boards without a wrong cube
         points, probabilities, answer_g = _progressive_points(layout, rows, chosen)
         k = points.size

@@ -205,7 +205,7 @@ def exact_batch(cubes: Sequence[int], durations: Sequence[Durations], models: Se
         raise InvalidGameError("exact_batch needs one policy and one baseline per point")
     numbers: dict[bytes, int] = {}  # each distinct reaction table's number, in order of first appearance
     robots: list[tuple[bytes, ReactionPolicy]] = []
-    pairs = []
+    numbered: list[tuple[int, int]] = []
     for a, b in zip(policies, baselines):
         ja = numbers.get(ka := a.key)
         if ja is None:
@@ -215,8 +215,8 @@ def exact_batch(cubes: Sequence[int], durations: Sequence[Durations], models: Se
         if jb is None:
             jb = numbers[kb] = len(robots)
             robots.append((kb, b))
-        pairs.append((ja, jb))
-    pairs = np.array(pairs, dtype=np.int64).reshape(n, 2)
+        numbered.append((ja, jb))
+    pairs = np.array(numbered, dtype=np.int64).reshape(n, 2)
     immediate = np.array([_correction(r) == "immediate" for _, r in robots])[pairs].all(axis=1)
     groups: dict[tuple[int, Durations, str], list[np.ndarray]] = {}
     for c, d, start, end in runs:
@@ -225,7 +225,8 @@ def exact_batch(cubes: Sequence[int], durations: Sequence[Durations], models: Se
             if ok.any():
                 groups.setdefault((c, d, corr), []).append(start + np.flatnonzero(ok))
     values = np.array([(m.i1, m.i2, m.i3) for m in models], dtype=float)
-    jobs, order = [], []
+    jobs: list[tuple[TaskTable, np.ndarray, np.ndarray]] = []
+    indices: list[np.ndarray] = []
     slot_of = np.zeros(len(robots), dtype=np.int64)  # a reaction table's row in a configuration's slots
     for (c, d, corr), parts in groups.items():
         table = assembly_table(c, d, corr)
@@ -234,17 +235,17 @@ def exact_batch(cubes: Sequence[int], durations: Sequence[Durations], models: Se
         pair = pairs[idx]
         used = sorted(set(pair.ravel().tolist()))
         slot_of[used] = range(len(used))
-        slots = np.stack([_policy_slots(*robots[j], c, d, corr) for j in used])[slot_of[pair]]
+        slots = np.stack([_policy_slots(robots[j][0], robots[j][1], c, d, corr) for j in used])[slot_of[pair]]
         jobs += [(table, p, slots[:, 0]), (table, p, slots[:, 1])]
-        order.append(idx)
-    order = np.concatenate(order)
+        indices.append(idx)
+    order = np.concatenate(indices)
     # every configuration's robot then baseline in one call of the generic evaluator
     evaluations = evaluate_tables(jobs, error_ratio=[error_ratio, False] * len(groups), tol=tol)
-    a, b = evaluations[::2], evaluations[1::2]
-    a_mean, a_std = np.concatenate([e.mean for e in a]), np.concatenate([e.std for e in a])
-    ratios = np.concatenate([e.error_ratio for e in a]) if error_ratio else np.full(n, np.nan)
-    results = PointResult.exact_many(values[order, 0], values[order, 1], games, a_mean, a_std,
-                                     np.concatenate([e.mean for e in b]), np.concatenate([e.std for e in b]), ratios)
+    mine, theirs = evaluations[::2], evaluations[1::2]  # the robots', the baselines'
+    ratios = np.concatenate([e.error_ratio for e in mine]) if error_ratio else np.full(n, np.nan)
+    results = PointResult.exact_many(values[order, 0], values[order, 1], games, np.concatenate([e.mean for e in mine]),
+                                     np.concatenate([e.std for e in mine]), np.concatenate([e.mean for e in theirs]),
+                                     np.concatenate([e.std for e in theirs]), ratios)
     out: list[PointResult | None] = [None] * n
     for i, result in zip(order.tolist(), results):
         out[i] = result

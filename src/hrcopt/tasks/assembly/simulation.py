@@ -24,7 +24,7 @@ tests show equal in distribution.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import math
 import sys
 from functools import cached_property
@@ -45,6 +45,8 @@ class ReactionPolicy:
 
     table: np.ndarray
     name: str = "policy"
+    #: The table's bytes (int8, six a cube): equal for equal tables (set at construction).
+    key: bytes = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         table = np.asarray(self.table)
@@ -63,7 +65,6 @@ class ReactionPolicy:
             )
         table.setflags(write=False)
         object.__setattr__(self, "table", table)
-        #: The table's bytes (int8, its length six times the cubes): equal for equal tables.
         object.__setattr__(self, "key", table.tobytes())
 
     # -- construction ---------------------------------------------------------------------
