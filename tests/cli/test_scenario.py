@@ -83,12 +83,12 @@ def test_bad_file_is_one_line_exit_2(capsys, tmp_path):
 
 
 def test_run_calls_the_checker(capsys, tmp_path):
-    """A file whose utilities overflow (Eq. 12) is refused by the iteration checker."""
-    base = (SCENARIO_DIR / "base" / "assembly.toml").read_text()
-    (tmp_path / "base.toml").write_text(base.replace("iteration_time = 80", "iteration_time = 1e300").replace(
-        '{ name = "g", duration = 20,', '{ name = "g", duration = 1e-310,'))
+    """A file whose utilities overflow (Eq. 12: a reward of 1e308) is refused by the iteration checker."""
+    (tmp_path / "base").mkdir()
+    (tmp_path / "base" / "assembly.toml").write_text((SCENARIO_DIR / "base" / "assembly.toml").read_text())
     path = tmp_path / "overflow.toml"
-    path.write_text((SCENARIO_DIR / "assembly_c1.toml").read_text().replace("base/assembly.toml", "base.toml"))
+    path.write_text((SCENARIO_DIR / "assembly_c1.toml").read_text().replace(
+        "terms = []", 'terms = [{ metrics = ["time_to_completion"], rule = "constant", parameters = { value = 1e308 } }]'))
     assert_one_line_error(*run(capsys, "run", str(path)), "overflow.toml: metric_sets.C1: expected rewards and utilities "
                           "the checker accepts", "expected finite numbers")
 

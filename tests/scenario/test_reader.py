@@ -133,8 +133,8 @@ def test_loading_calls_the_iteration_checker():
     """Utilities t G R / t_a (Eq. 12) that overflow are refused when the file is read, by the
     checker of :mod:`hrcopt.core.checker` (the values themselves are each valid)."""
     doc = assembly_doc("C1")
-    doc["agents"][0]["actions"][0]["duration"] = 1e-310
-    doc["scenario"]["iteration_time"] = 1e300
+    doc["metric_sets"]["C1"]["terms"] = [{"metrics": ["time_to_completion"], "rule": "constant", "parameters": {"value": 1e308}}]
+    doc["scenario"]["iteration_time"] = 1e6
     message = refused(doc)
     assert message.startswith("bad.toml: metric_sets.C1: expected rewards and utilities the checker accepts in state "
                               "ScenarioState(done 0/4): utilities at (human:g, robot:g) are (inf, "), message

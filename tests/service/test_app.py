@@ -6,6 +6,7 @@ OpenAPI description and the security headers."""
 from __future__ import annotations
 
 import json
+import math
 import re
 import warnings
 from pathlib import Path
@@ -223,7 +224,7 @@ def test_the_answers_docs_study_shows_are_the_services(handover):
     ({"metrics": "C3", "given": {"human": "g"}, "humans": {"human": {"g": 0.7, "w": 0.3, "x": 0}}}, 422, "gives a probability to 'x'"),
     ({"metrics": "C2", "given": {"human": "g"}, "parameters": {"human_times": [20, 0, -1]}}, 422, "must be"),
     ({"metrics": "C2", "given": {"human": "g"}, "parameters": {"robot_times": [0, 0, 60]}}, 422, "robot time of 'g' must be > 0"),
-    ({"metrics": "C2", "given": {"human": "g"}, "parameters": {"colour": "red"}}, 422, "task 'assembly': bad parameters ['colour']"),
+    ({"metrics": "C2", "given": {"human": "g"}, "parameters": {"colour": "red"}}, 422, "task 'assembly' has no parameter 'colour'"),
     ({"metrics": "C2", "given": {"robot": "g"}}, 422, "'robot' is not one of them"),
     ({"metrics": "C2", "given": {"human": "g"}, "state": {"placed": 9}}, 422, "placed must be an integer in 0..4, got 9"),
     ({"metrics": "C2", "given": {"human": "g"}, "extra": 1}, 422, "extra: Extra inputs are not permitted"),
@@ -752,3 +753,114 @@ def test_decide_answers_for_the_task_registered_now(client):
         assert client.post("/v1/decide", json=body).json()["utilities"]["g"] == pytest.approx(50 / 30)
     finally:
         TASKS.unregister("mine") if "mine" in TASKS else None
+
+
+# -- inputs the model cannot compute with, and no answer that is not JSON ------------------------------
+TINY = [5e-324, 20, 60]  # Eq. 12 divides by the robot's time: 1 / 5e-324 is infinite
+
+
+def test_durations_the_model_cannot_compute_with_are_refused_with_the_field_and_the_range(client, app):
+    before = snapshot(app)
+    message = "robot time of 'g' must be 0 or between 0.001 and 1e+06 s, got 5e-324"
+    r = client.post("/v1/admin/participants", json={"puzzles": ["puzzle-2"], "robot_times": TINY}, headers=ADMIN)
+    assert r.status_code == 422 and r.json()["detail"] == message
+    assert snapshot(app) == before
+    r = client.post("/v1/decide", json={"metrics": "C2", "given": {"human": "g"}, "parameters": {"robot_times": TINY}})
+    assert r.status_code == 422 and r.json()["detail"] == message and b"Infinity" not in r.content
+    r = client.post("/v1/decide", json={"metrics": "C2", "given": {"human": "g"}, "parameters": {"human_times": [20, 2e6, 20]}})
+    assert r.status_code == 422 and r.json()["detail"] == "human time of 'w' must be 0 or between 0.001 and 1e+06 s, got 2000000.0"
+    # the bounds themselves are computed with: a millisecond and a million seconds
+    r = client.post("/v1/decide", json={"metrics": "C2", "given": {"human": "b"}, "parameters": {"robot_times": [1e-3, 0, 1e6]}})
+    assert r.status_code == 200 and all(math.isfinite(u) for u in r.json()["utilities"].values())
+
+
+def test_a_stored_session_the_model_cannot_play_answers_a_json_409_never_a_500(tmp_path):
+    """A session stored with such durations (by an older hrcopt) is refused with a sentence on
+    every endpoint, with the security headers; nothing is recorded."""
+    import sqlite3
+
+    app = create_app(tmp_path / "study.sqlite", TOKEN, robot_delay_s=0.0)
+    client = TestClient(app, raise_server_exceptions=False)
+    _, key, sid = participant(client)
+    assert client.post(f"/v1/sessions/{sid}/start", headers=key).status_code == 200
+    with sqlite3.connect(tmp_path / "study.sqlite") as con:
+        con.execute("UPDATE sessions SET robot_times = ? WHERE id = ?", (json.dumps(TINY), sid))
+    answers = [client.post(f"/v1/sessions/{sid}/turns", json={"turn": 1, "cube": "blue", "slot": "A"}, headers=key),
+               client.post(f"/v1/sessions/{sid}/turns", json={"turn": 1, "pass": True}, headers=key),
+               client.get(f"/v1/sessions/{sid}", headers=key), client.post(f"/v1/sessions/{sid}/start", headers=key),
+               client.get(f"/v1/admin/sessions/{sid}", headers=ADMIN)]
+    for r in answers:
+        assert r.status_code == 409 and r.headers["content-type"] == "application/json", r.text
+        assert r.json()["detail"].startswith(f"session {sid} cannot be played: its stored setting is refused (robot time of 'g'")
+        assert r.headers["x-frame-options"] == "DENY" and "default-src 'none'" in r.headers["content-security-policy"]
+    assert app.state.store.turns(sid) == []
+
+
+def test_an_unexpected_error_is_a_json_500_with_the_security_headers(tmp_path):
+    from hrcopt.tasks import TASKS, register_task
+
+    def broken(**parameters):
+        raise RuntimeError("a bug in a user's task")
+
+    register_task("broken", broken)
+    try:
+        client = TestClient(create_app(tmp_path / "study.sqlite", TOKEN), raise_server_exceptions=False)
+        r = client.post("/v1/decide", json={"task": "broken", "metrics": "C2", "given": {}})
+    finally:
+        TASKS.unregister("broken")
+    assert r.status_code == 500 and r.headers["content-type"] == "application/json"
+    assert r.json()["detail"].startswith("internal error of the study service (RuntimeError)") and "a bug" not in r.text
+    assert r.headers["x-frame-options"] == "DENY" and "default-src 'none'" in r.headers["content-security-policy"]
+
+
+# -- the server is the clock ----------------------------------------------------------------------------
+def test_the_server_is_the_clock_of_timeouts_and_of_the_robots_delay(tmp_path):
+    """A page's "timeout" before the stored deadline is refused; a move during the robot's
+    delay (5 s) is refused, and the next one's duration is counted from when the answer
+    showed; a reload during the delay says the turn starts later and has its whole limit."""
+    app = create_app(tmp_path / "study.sqlite", TOKEN, robot_delay_s=5.0)
+    client = TestClient(app)
+    clock = app.state.study.clock = Clock()
+    _, key, sid = participant(client, turn_limit_s=20)
+    client.post(f"/v1/sessions/{sid}/start", headers=key)
+    clock.t += 0.1
+    r = client.post(f"/v1/sessions/{sid}/turns", json={"turn": 1, "timeout": True}, headers=key)
+    assert r.status_code == 409 and r.json()["detail"].endswith("has 19.9 s left: its time is not up; nothing was recorded")
+    clock.t += 3.4
+    first = client.post(f"/v1/sessions/{sid}/turns", json={"turn": 1, "cube": "blue", "slot": "A"}, headers=key).json()["turn"]
+    assert (first["human_action"], first["timed_out"], first["human_duration_s"]) == ("b", False, pytest.approx(3.5))  # Table 3
+    assert first["robot_shown_after_s"] == 5.0
+    clock.t += 2.0  # the robot's answer shows in 3 s: a reload
+    state = client.get(f"/v1/sessions/{sid}", headers=key).json()
+    assert (state["turn_starts_in_s"], state["turn_time_left_s"]) == (pytest.approx(3.0), 20.0)
+    r = client.post(f"/v1/sessions/{sid}/turns", json={"turn": 2, "cube": "orange", "slot": "A"}, headers=key)
+    assert r.status_code == 409 and "turn 2 of session" in r.json()["detail"] and "starts in 3.0 s" in r.json()["detail"]
+    assert len(app.state.store.turns(sid)) == 1
+    clock.t += 3.0 + 1.25
+    second = client.post(f"/v1/sessions/{sid}/turns", json={"turn": 2, "cube": "orange", "slot": "A"}, headers=key).json()["turn"]
+    assert second["human_duration_s"] == pytest.approx(1.25) and second["timed_out"] is False
+    clock.t += 5.0 + 20.0  # a timeout at the deadline is the turn limit's pass
+    third = client.post(f"/v1/sessions/{sid}/turns", json={"turn": 3, "timeout": True}, headers=key).json()["turn"]
+    assert (third["human_action"], third["timed_out"], third["human_duration_s"]) == ("w", True, 20.0)
+
+
+def test_a_receipt_keeps_the_time_a_move_was_received_and_fits_that_move_only(tmp_path):
+    app = create_app(tmp_path / "study.sqlite", TOKEN, robot_delay_s=0.0)
+    client = TestClient(app)
+    clock = app.state.study.clock = Clock()
+    _, key, sid = participant(client)
+    client.post(f"/v1/sessions/{sid}/start", headers=key)
+    receipts = app.state.receipts
+    from hrcopt.service.models import TurnIn
+
+    move = {"turn": 1, "cube": "blue", "slot": "A"}
+    receipt = receipts.make(sid, TurnIn(**move), clock.t + 0.4)
+    clock.t += 30  # past the deadline: without the receipt a pass
+    for other in ({"turn": 1, "cube": "orange", "slot": "A"}, {"turn": 1, "pass": True}):
+        r = client.post(f"/v1/sessions/{sid}/turns", json={**other, "receipt": receipt}, headers=key)
+        assert r.status_code == 422 and "receipt does not belong to this move" in r.json()["detail"]
+    forged = receipt.replace(receipt.split(":")[0], repr(clock.t - 29.9))
+    assert client.post(f"/v1/sessions/{sid}/turns", json={**move, "receipt": forged}, headers=key).status_code == 422
+    r = client.post(f"/v1/sessions/{sid}/turns", json={**move, "receipt": receipt}, headers=key)
+    assert r.status_code == 200 and r.json()["turn"]["human_duration_s"] == pytest.approx(0.4)
+    assert r.json()["turn"]["timed_out"] is False

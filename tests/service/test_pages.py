@@ -354,7 +354,9 @@ def test_the_experimenter_page_creates_a_participant_of_a_served_task(task_serve
     participant = {"X-Participant-Key": key}
     assert httpx.post(f"{base}/v1/sessions/{sid}/start", headers=participant).status_code == 200
     for k in (1, 2, 3):  # under fast the cobot waits while the worker fastens
-        assert httpx.post(f"{base}/v1/sessions/{sid}/turns", json={"turn": k, "action": "fasten"}, headers=participant).status_code == 200
+        r = httpx.post(f"{base}/v1/sessions/{sid}/turns", json={"turn": k, "action": "fasten"}, headers=participant)
+        assert r.status_code == 200
+        time.sleep(r.json()["turn"]["robot_shown_after_s"])  # the next turn starts once the robot's answer shows
     page.click("#refresh")
     expect()(page.locator("#report tr")).to_have_count(1)  # Table 3 of the finished task session
     assert page.locator("#report tr td").all_inner_texts()[1:] == ["handover", "fasten fasten fasten", "fast: 30 s", "C1: 45 s"]

@@ -185,3 +185,93 @@ def test_a_short_token_is_refused_before_the_server_starts(tmp_path):
                           "--token", "short-token"], capture_output=True, text=True, timeout=60)
     assert out.returncode == 2 and out.stdout == ""
     assert out.stderr == "hrcopt: error: the experimenter token must have at least 16 characters, got 11; leave it out to get a random one\n"
+
+
+@pytest.mark.slow
+def test_a_25_s_database_lock_keeps_the_time_of_20_quick_moves(tmp_path):
+    """Another program holds the write lock for 25 s while 20 participants each move 0.2 s
+    into their turn (two worker processes): each gets a 503 within a second with a receipt,
+    retries with it every second, and once the lock goes each move is recorded as played (not
+    a timed-out pass) with the duration the server measured when it first received it."""
+    db, port = tmp_path / "study.sqlite", free_port()
+    proc = start_server(db, port, "--robot-delay", "0", "--workers", "2")
+    base = f"http://127.0.0.1:{port}"
+    sessions = []
+    try:
+        with httpx.Client(base_url=base, timeout=10) as client:
+            for _ in range(20):
+                doc = client.post("/v1/admin/participants", json={"puzzles": ["puzzle-2"]}, headers=ADMIN).json()
+                key, sid = {"X-Participant-Key": doc["access_key"]}, doc["sessions"][0]["id"]
+                sessions.append((key, sid))
+                assert client.post(f"/v1/sessions/{sid}/start", headers=key).status_code == 200
+        reads: list[float] = []  # the server's pace on this machine: 20 reads at once
+
+        def read(key: dict, sid: str) -> None:
+            t0 = time.monotonic()
+            assert httpx.get(f"{base}/v1/sessions/{sid}", headers=key).status_code == 200
+            reads.append(time.monotonic() - t0)
+
+        readers = [threading.Thread(target=read, args=s) for s in sessions]
+        for t in readers:
+            t.start()
+        for t in readers:
+            t.join(30)
+        outside = sqlite3.connect(db, isolation_level=None)
+        outside.execute("BEGIN IMMEDIATE")
+        locked_at = time.monotonic()
+        first_answers: list[float] = []
+        results: dict[str, httpx.Response] = {}
+        answered: list[float] = []
+        sent: dict[str, float] = {}
+        errors: list[BaseException] = []
+
+        def participant(key: dict, sid: str) -> None:
+            try:
+                move(key, sid)
+            except BaseException as exc:  # noqa: BLE001 - reported by the test's thread
+                errors.append(exc)
+
+        def move(key: dict, sid: str) -> None:
+            time.sleep(0.2)
+            body = {"turn": 1, "cube": "orange", "slot": "A"}
+            with httpx.Client(base_url=base, timeout=10) as client:
+                sent[sid] = time.time()
+                for attempt in range(60):
+                    t0 = time.monotonic()
+                    r = client.post(f"/v1/sessions/{sid}/turns", json=body, headers=key)
+                    if attempt == 0:
+                        first_answers.append(time.monotonic() - t0)
+                    if r.status_code != 503:
+                        results[sid] = r
+                        answered.append(time.monotonic())
+                        return
+                    assert r.headers["retry-after"] == "1" and r.headers["content-type"] == "application/json"
+                    body["receipt"] = r.json()["receipt"]
+                    time.sleep(1.0)
+
+        threads = [threading.Thread(target=participant, args=s) for s in sessions]
+        for t in threads:
+            t.start()
+        time.sleep(max(0.0, 25.0 - (time.monotonic() - locked_at)))
+        outside.execute("ROLLBACK")
+        released_at = time.monotonic()
+        outside.close()
+        for t in threads:
+            t.join(30)
+        assert errors == []
+        # a busy answer within a second (beyond what a read takes on this machine), not each after the others' waits
+        assert len(first_answers) == len(reads) == 20 and max(first_answers) < 1.0 + max(reads), (sorted(first_answers), reads)
+        assert len(results) == 20 and min(answered) >= released_at  # recorded once the lock went, on a retry
+        with sqlite3.connect(db) as con:
+            rows = {r[0]: r[1:] for r in con.execute("SELECT session_id, human_action, timed_out, human_duration_s, acted_at, "
+                                                     "turn_started_at FROM turns")}
+        assert len(rows) == 20
+        for sid, r in results.items():
+            turn = r.json()["turn"]
+            assert r.status_code == 200 and (turn["human_action"], turn["cube"], turn["timed_out"]) == ("g", "orange", False)
+            action, timed_out, duration, acted_at, started = rows[sid]
+            # stamped when the first attempt arrived (25 s before it was recorded), and the duration is from that stamp
+            assert sent[sid] <= acted_at < sent[sid] + 1.0 + max(reads), (sid, acted_at - sent[sid])
+            assert (action, timed_out) == ("g", 0) and duration == pytest.approx(acted_at - started) and duration < 20
+    finally:
+        stop_server(proc)

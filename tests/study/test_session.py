@@ -82,6 +82,7 @@ def test_each_turn_records_measured_duration_utilities_and_timestamps(study, clo
 
 def test_a_turn_not_played_within_20_s_is_recorded_as_a_pass(study, clock):
     _, sid = one_session(study)
+    clock.t += 20  # the page says time is up at the turn's deadline
     study.play_turn(sid, timeout=True)
     clock.t += 1.0 + 30  # the robot's answer shown after 1 s, then 30 s without a move
     late = study.play_turn(sid, "orange", "A").turn  # arrives too late: a pass, the move is ignored
@@ -116,6 +117,7 @@ def test_a_finished_session_and_a_wrong_turn_number_change_nothing(study):
     assert study.store.turns(sid) == []
     for cube, slot in TABLE3_MOVES:
         study.play_turn(sid, cube, slot)
+        study.clock.t += 1.0  # the robot's answer shows for 1 s
     with pytest.raises(SessionStateError, match="is finished"):
         study.play_turn(sid, timeout=True)
     assert len(study.store.turns(sid)) == 3
@@ -136,6 +138,7 @@ def test_a_session_survives_reopening_the_file_and_resumes(tmp_path, clock):
     clock.t += 3
     assert second.resume(sid)["turn_time_left_s"] == pytest.approx(11.0)  # and so does a reload
     second.play_turn(sid, "orange", "A")
+    clock.t += 1.0
     second.play_turn(sid, "blue", "B")
     assert compare_session(second.store.session(sid), second.store.turns(sid)).measured.total_time_s == 140.0
     # a turn whose deadline passed while the server was down is a pass when the page says so
@@ -149,6 +152,7 @@ def test_a_session_survives_reopening_the_file_and_resumes(tmp_path, clock):
 def test_c3_records_t_c1_and_t_c2_and_decides_like_the_assembly_robot(study):
     setting = RobotSetting.build("C3", "20,0,20", "60,20,60", 0.8, 0.1)
     _, sid = one_session(study, "puzzle-3", StudySettings(setting))
+    study.clock.t += 20
     study.play_turn(sid, timeout=True)
     t = study.store.turns(sid)[0]
     expected = robot("C3", Durations((20, 0, 20), (60, 20, 60)), setting.model).decide("w")

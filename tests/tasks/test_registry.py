@@ -33,5 +33,5 @@ def test_a_users_task_is_registered_by_name():
 def test_bad_names_and_parameters():
     with pytest.raises(UnknownNameError, match="unknown task 'puzle'; expected one of assembly"):
         get_task("puzle")
-    with pytest.raises(InvalidGameError, match="task 'assembly': bad parameters \\['colour'\\]"):
+    with pytest.raises(InvalidGameError, match="task 'assembly' has no parameter 'colour'$"):
         get_task("assembly", colour="red")

@@ -17,14 +17,23 @@ from hrcopt.errors import InvalidDurationError, InvalidGameError, UnknownActionE
 AgentKind = Literal["human", "robot"]
 
 
+#: the shortest duration of an action that takes time: Eq. 12's time metric divides by it, and
+#: below a millisecond its utility is no longer a number a decision can be made on (5e-324 s: inf)
+MIN_DURATION_S = 1e-3
+#: the longest duration: sums of durations over a game's iterations stay finite
+MAX_DURATION_S = 1e6
+
+
 def check_duration(value: object, what: str) -> float:
-    """Return ``value`` as a float duration in seconds, or raise InvalidDurationError."""
+    """Return ``value`` as a float duration in seconds: 0 (an action that takes no time) or in
+    [:data:`MIN_DURATION_S`, :data:`MAX_DURATION_S`], what the utilities of Eq. 12 can be
+    computed with; else raise InvalidDurationError."""
     try:
         seconds = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
         raise InvalidDurationError(f"{what} must be a number of seconds, got {value!r}") from None
-    if not math.isfinite(seconds) or seconds < 0:
-        raise InvalidDurationError(f"{what} must be a finite duration >= 0 s, got {value!r}")
+    if not math.isfinite(seconds) or not (seconds == 0 or MIN_DURATION_S <= seconds <= MAX_DURATION_S):
+        raise InvalidDurationError(f"{what} must be 0 or between {MIN_DURATION_S:g} and {MAX_DURATION_S:g} s, got {value!r}")
     return seconds
 
 

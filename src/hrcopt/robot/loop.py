@@ -192,8 +192,10 @@ class RobotLoop:
     def play_move(self, move: Move) -> Decision:
         """Record the human's ``move`` with the robot's decision (the study's turn), and carry
         the decision out."""
+        # a turn the source left to the clock lasted the turn limit (the study's clock does not judge the source's)
+        duration_s = self.turn_limit_s if move.timed_out and move.duration_s is None else move.duration_s
         result = self.study.play_turn(self.session_id, move.cube, move.slot, action=move.action, timeout=move.timed_out,
-                                      duration_s=move.duration_s)
+                                      duration_s=duration_s)
         turn, session = result.turn, result.state
         complete = session["status"] == "finished"
         play = self.play

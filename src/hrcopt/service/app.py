@@ -20,7 +20,10 @@ request's shape and who asks, then calls the study.
 
 from __future__ import annotations
 
+import hashlib
+import hmac
 import io
+import math
 import secrets
 import sqlite3
 from collections.abc import Sequence
@@ -40,7 +43,7 @@ from hrcopt.core.utility import MetricSet
 from hrcopt.errors import HrcoptError, InvalidGameError
 from hrcopt.humans import ActionDistribution
 from hrcopt.metrics import METRIC_SETS, get_metric_set, metric_set_names
-from hrcopt.service.asgi import MAX_BODY_BYTES, BodyLimit, DecisionCache, SecurityHeaders
+from hrcopt.service.asgi import MAX_BODY_BYTES, SECURITY_HEADERS, BodyLimit, DecisionCache, SecurityHeaders
 from hrcopt.service.models import (
     DecideIn,
     DecideOut,
@@ -178,6 +181,35 @@ class _Unauthorized(HrcoptError):
     pass
 
 
+class Receipts:
+    """The time a move was received, handed to the page when the move could not be recorded
+    (503: the database busy) so that its retry keeps it: the server is the clock, and a
+    database outage does not change what the participant did. A receipt is the stamp and an
+    HMAC (SHA-256, keyed by a secret of the server's processes) of the session, the turn, the
+    move and the stamp: it cannot be made for another move nor moved in time."""
+
+    def __init__(self, secret: bytes) -> None:
+        self.key = hashlib.sha256(b"hrcopt move receipts\0" + secret).digest()
+
+    def _mac(self, session_id: str, body: TurnIn, stamp: str) -> str:
+        move = to_json([session_id, body.turn, body.cube, body.slot, body.action, body.pass_, body.timeout, stamp])
+        return hmac.new(self.key, move, hashlib.sha256).hexdigest()
+
+    def make(self, session_id: str, body: TurnIn, received_at: float) -> str:
+        stamp = repr(received_at)
+        return f"{stamp}:{self._mac(session_id, body, stamp)}"
+
+    def received_at(self, session_id: str, body: TurnIn, now: float) -> float:
+        """When the move of ``body`` was first received: its receipt's time, else ``now``."""
+        if body.receipt is None:
+            return now
+        stamp, _, mac = body.receipt.partition(":")
+        if not hmac.compare_digest(mac, self._mac(session_id, body, stamp)):
+            raise InvalidMoveError("receipt does not belong to this move of this turn: send the receipt of a busy answer back "
+                                   "with the same move, or no receipt")
+        return min(float(stamp), now)
+
+
 def _open_study(db: str | Path, puzzles: dict[str, Puzzle], process_lock: bool = False) -> Study:
     """The study of ``db``; a database that cannot be written (an archive) is opened read-only:
     the experimenter can read and download it, and every write says why it cannot be done.
@@ -244,12 +276,20 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
         if isinstance(exc, _Unauthorized):
             return _error(401, "experimenter token missing or wrong: send 'Authorization: Bearer <token>' (printed when the server started)",
                           {"WWW-Authenticate": "Bearer"})
-        if isinstance(exc, StorageBusyError):
-            return _error(503, str(exc), {"Retry-After": "1"})
         if isinstance(exc, StorageError):
-            return _error(503, str(exc))
+            receipt = getattr(exc, "receipt", None)  # a move not recorded: its retry keeps the time it was received
+            return JSONResponse({"detail": str(exc), **({} if receipt is None else {"receipt": receipt})}, status_code=503,
+                                headers={"Retry-After": "1"} if isinstance(exc, StorageBusyError) else None)
         status = 404 if isinstance(exc, SessionNotFoundError) else 409 if isinstance(exc, SessionStateError) else 422
         return _error(status, str(exc))
+
+    @app.exception_handler(Exception)
+    async def _unexpected(request: Request, exc: Exception) -> JSONResponse:
+        # Starlette answers it outside the middleware: the security headers are added here.
+        answer = _error(500, f"internal error of the study service ({type(exc).__name__}); nothing was changed by this "
+                             "request if it was a turn: retry, and tell the experimenter if it persists")
+        answer.headers.update({k.decode(): v.decode() for k, v in SECURITY_HEADERS})
+        return answer
 
     @app.exception_handler(sqlite3.Error)
     async def _database(request: Request, exc: sqlite3.Error) -> JSONResponse:
@@ -303,6 +343,10 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
                 a.name == human_model.human and tuple(a.action_names) == human_model.actions for a in task.agents):
             humans[human_model.human] = ActionDistribution(human_model.probabilities)
         doc = decisions.decision_document(body.task, task, metrics, body.given, humans, body.state)
+        infinite = sorted(f"{part} of {a}" for part in ("utilities", "quantities") for a, v in doc[part].items() if not math.isfinite(v))
+        if infinite:  # JSON has no Infinity: the inputs are beyond what the model computes with
+            raise InvalidGameError(f"the task's parameters and the metric set give {', '.join(infinite)} beyond a finite number "
+                                   "(Eq. 12); give durations, weights and parameters of a realistic size")
         return to_json(doc)  # compact, as json.dumps with separators (",", ":") writes it, in a fifth of its time
 
     def fast_decision(raw: bytes) -> bytes | None:
@@ -326,6 +370,12 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
 
     # participant
     participant_errors = _errors(404, 503)
+    receipts = app.state.receipts = Receipts(token.encode())
+
+    async def received_now() -> float:
+        """The study clock when the request arrived: run on the event loop as the request comes
+        in, before it waits for a thread or for the database."""
+        return study.clock()
 
     @app.get("/v1/me", tags=["participant"], response_model=MeOut, responses=participant_errors,
              summary="The participant's protocol and current session")
@@ -347,7 +397,9 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
     @app.post("/v1/sessions/{session_id}/turns", tags=["participant"], response_model=TurnAnswer,
               responses=_errors(*BODY, 404, 409, 503),
               summary="Play one turn: the move (or a pass); the turn is committed before the robot's answer is returned")
-    def turn(session_id: str, body: TurnIn, x_participant_key: ParticipantKey = None) -> dict:
+    def turn(session_id: str, body: TurnIn, received: float = Depends(received_now),
+             x_participant_key: ParticipantKey = None) -> dict:
+        received_at = receipts.received_at(session_id, body, received)
         study.session_for(session_id, x_participant_key)
         if body.action is not None:
             if body.pass_ or body.cube is not None or body.slot is not None:
@@ -357,8 +409,12 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
                 raise InvalidMoveError("a pass (or a timeout) names no cube and no slot")
         elif body.cube is None or body.slot is None:
             raise InvalidMoveError("a move needs a cube and a slot (a task's: its action); send {\"pass\": true} to pass")
-        result = study.play_turn(session_id, body.cube, body.slot, timeout=body.timeout,
-                                 client_duration_s=body.client_duration_s, expected_turn=body.turn, action=body.action)
+        try:
+            result = study.play_turn(session_id, body.cube, body.slot, timeout=body.timeout, client_duration_s=body.client_duration_s,
+                                     expected_turn=body.turn, action=body.action, received_at=received_at)
+        except StorageError as exc:
+            exc.receipt = receipts.make(session_id, body, received_at)  # type: ignore[attr-defined]
+            raise
         return participant_view({"turn": result.turn, "state": result.state, "replayed": result.replayed})
 
     # experimenter

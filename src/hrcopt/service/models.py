@@ -35,6 +35,7 @@ class ErrorOut(BaseModel):
     """Every error: one sentence naming the value and what is allowed."""
 
     detail: str
+    receipt: str | None = Field(None, description="a 503 to a turn: send it back with the same move (the time it was received)")
 
 
 # -- the robot's decision ---------------------------------------------------------------------
@@ -221,8 +222,12 @@ class TurnIn(BaseModel):
     slot: Name | None = None
     action: Name | None = Field(None, description="in a task session: the human's action (one of the task's legal ones)")
     pass_: bool = Field(False, alias="pass", description="pass the turn (w)")
-    timeout: bool = Field(False, description="the turn clock ran out: recorded as a pass")
+    timeout: bool = Field(False, description="the turn clock ran out: recorded as a pass (refused, 409, before the turn's stored "
+                                             "deadline)")
     client_duration_s: Seconds | None = Field(None, ge=0, le=3600, description="the page's measure of the human's duration")
+    receipt: Annotated[str, Field(max_length=128)] | None = Field(
+        None, description="the receipt of a 503 answer to this move, sent back with the same move: the move keeps the time "
+                          "the server first received it")
 
 
 class TurnAnswer(BaseModel):

@@ -232,14 +232,22 @@ class Study:
 
     @classmethod
     def play_of(cls, row: Mapping) -> PuzzlePlay | TaskPlay:
-        """What the session of ``row`` plays: its puzzle with its robot, or its task."""
-        if "task" not in json.loads(row["puzzle"]):  # a puzzle's definition (its slots and cubes)
-            return PuzzlePlay(cls.puzzle_of(row), cls.setting_of(row))
-        from hrcopt.tasks import TASKS
+        """What the session of ``row`` plays: its puzzle with its robot, or its task. A stored
+        setting this hrcopt refuses (a duration of 5e-324 s stored by an older one) is a
+        :class:`SessionStateError` saying so: the session cannot go on."""
+        try:
+            if "task" not in json.loads(row["puzzle"]):  # a puzzle's definition (its slots and cubes)
+                return PuzzlePlay(cls.puzzle_of(row), cls.setting_of(row))
+            from hrcopt.tasks import TASKS
 
-        key = (TASKS.get(row["task"]), row["task"], row["task_parameters"], row["case_name"], row["humans"], row["puzzle"])
-        play = _TASK_PLAYS.get(key)
-        return play if play is not None else _TASK_PLAYS.put(key, TaskPlay.of_row(row))
+            key = (TASKS.get(row["task"]), row["task"], row["task_parameters"], row["case_name"], row["humans"], row["puzzle"])
+            play = _TASK_PLAYS.get(key)
+            return play if play is not None else _TASK_PLAYS.put(key, TaskPlay.of_row(row))
+        except (SessionStateError, UnknownNameError):  # an unknown task: the server was started without its scenario
+            raise
+        except HrcoptError as exc:
+            raise SessionStateError(f"session {row['id']} cannot be played: its stored setting is refused ({exc}); "
+                                    "the experimenter can give the participant a new one") from None
 
     def start(self, session_id: str) -> dict:
         """Start a pending session (the previous ones of the protocol must be finished); the
@@ -319,7 +327,7 @@ class Study:
 
     def play_turn(self, session_id: str, cube: str | None = None, slot: str | None = None, *, timeout: bool = False,
                   client_duration_s: float | None = None, expected_turn: int | None = None, action: str | None = None,
-                  duration_s: float | None = None) -> TurnResult:
+                  duration_s: float | None = None, received_at: float | None = None) -> TurnResult:
         """One iteration (Sec. 5.1.2): the human's move, the robot's decision and answer, both
         recorded in one committed row before the answer is returned. The move is a ``cube`` and
         a ``slot`` (neither: a pass) on the puzzle, the human's ``action`` in a task.
@@ -330,7 +338,14 @@ class Study:
         already recorded gets the recorded answer again (``replayed``), another move or a turn
         that does not follow is refused, and nothing changes. ``duration_s``: how long the
         human's turn took as the move's source measured it (a robot loop replaying a log), in
-        place of the study's clock; over the turn limit it is a turn left to the clock."""
+        place of the study's clock; over the turn limit it is a turn left to the clock.
+
+        The server is the clock: ``received_at`` (the study clock's time when the move was
+        received, before any wait for the database; default now) decides the move's duration
+        and whether it came in time. Measured so, a move received before its turn started (the
+        robot's answer still showing, ``robot_delay_s``) is refused, and so is ``timeout``
+        before the turn's stored deadline: the page's clock is not the study's."""
+        received_at = self.clock() if received_at is None else received_at
         client_duration_s = given_seconds(client_duration_s, "client_duration_s")
         duration_s = given_seconds(duration_s, "duration_s")
         with self.store.transaction() as db:
@@ -354,19 +369,25 @@ class Study:
                 raise SessionStateError(f"turn {expected_turn} does not follow: session {session_id} is at turn {k}")
             else:
                 self._record_turn(db, row, k, {"cube": cube, "slot": slot, "action": action}, timeout, client_duration_s,
-                                  duration_s)
+                                  duration_s, received_at)
         state = self.state(session_id)
         return TurnResult(state["turns"][k - 1], state, replayed=replayed)
 
     def _record_turn(self, db, row: dict, k: int, move: dict, timeout: bool,  # noqa: ANN001
-                     client_duration_s: float | None, duration_s: float | None) -> None:
+                     client_duration_s: float | None, duration_s: float | None, now: float) -> None:
         session_id = row["id"]
         play = self.play_of(row)
         position = play.position(row)
-        now = self.clock()
         started = row["human_turn_started_at"] if row["human_turn_started_at"] is not None else now
-        elapsed = max(0.0, now - started) if duration_s is None else duration_s
         limit = row["turn_limit_s"]
+        if duration_s is None:
+            if now < started:
+                raise SessionStateError(f"turn {k} of session {session_id} starts in {started - now:.1f} s (the robot's answer "
+                                        "is still showing); nothing was recorded")
+            if timeout and now < started + limit:
+                raise SessionStateError(f"turn {k} of session {session_id} has {started + limit - now:.1f} s left: its time is "
+                                        "not up; nothing was recorded")
+        elapsed = max(0.0, now - started) if duration_s is None else duration_s
         timed_out = bool(timeout) or elapsed > limit + CLOCK_GRACE_S
         played = play.play(position, move, timed_out)
         duration = limit if timed_out else min(elapsed, limit)

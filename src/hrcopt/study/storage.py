@@ -8,7 +8,9 @@ requests for the same session never interleave. The processes of one server on o
 workers of ``hrcopt serve --workers``, ``process_lock=True``) also queue their writers on an
 exclusive ``flock`` of a file beside the database (``<db>-writer.lock``): each is woken as soon
 as the previous one commits, where SQLite's own busy handler would sleep in steps of up to
-100 ms (and give up after ``busy_timeout_s``). The lock file holds no data; SQLite's locking
+100 ms (and give up after ``busy_timeout_s``). The lock file holds one number: when a writer
+last found the database locked by another program, so that the writers of every process queued
+meanwhile are told at once (a 503 within a second), not each after its own wait. SQLite's locking
 still guards the database against any other program. Reads use one read-only connection per thread
 and do not wait for the writer (WAL). Nothing here knows the rules of a turn: that is
 :mod:`hrcopt.study.session`.
@@ -25,6 +27,7 @@ from __future__ import annotations
 import json
 import os
 import sqlite3
+import struct
 import threading
 import time
 from collections.abc import Iterator
@@ -38,9 +41,11 @@ from hrcopt.errors import HrcoptError
 SCHEMA_VERSION = 2
 #: how long a request waits for a database locked by another process before it is told to retry
 BUSY_TIMEOUT_S = 0.4
-#: how long a write may queue behind the other writes of this process (and of the other
-#: processes of the same server, ``hrcopt serve --workers``)
-QUEUE_TIMEOUT_S = 5.0
+#: how long a write may wait in all: behind the other writes of this process and of the other
+#: processes of the same server (``hrcopt serve --workers``), and for a lock another program
+#: holds. Past it the write is told busy (a 503 within a second: the page retries, and its move
+#: keeps the time it was received, :mod:`hrcopt.service.app`)
+QUEUE_TIMEOUT_S = 0.9
 #: the file beside the database on which the writers of all processes queue
 WRITER_LOCK_SUFFIX = "-writer.lock"
 #: longest pause between two tries of the writers' lock held by another process
@@ -212,6 +217,7 @@ class StudyStore:
         self._busy_at = float("-inf")
         self._all_readers: list[sqlite3.Connection] = []
         self._lock = threading.RLock()
+        self._readers_lock = threading.Lock()  # not the writers' lock: a reader never waits for a write
         self._readers = threading.local()
         self._conn: sqlite3.Connection | None = None
         self._memory: sqlite3.Connection | None = None  # an older archived study, migrated in memory
@@ -313,7 +319,7 @@ class StudyStore:
                 conn = self._connect(target + "&immutable=1", uri=True)
             conn.execute("PRAGMA query_only=ON")
             self._readers.conn = conn
-            with self._lock:
+            with self._readers_lock:
                 self._all_readers.append(conn)
         return conn
 
@@ -345,7 +351,7 @@ class StudyStore:
 
     def close(self) -> None:
         """Close every connection (the last one to close merges the WAL into the file)."""
-        with self._lock:
+        with self._lock, self._readers_lock:
             for reader in self._all_readers:
                 if reader is not self._conn:
                     reader.close()
@@ -378,13 +384,22 @@ class StudyStore:
             if self._busy_at >= queued_at:  # found locked while this writer queued
                 raise StorageBusyError(f"the study database {Path(self.path).name!r} is locked by another process; nothing was "
                                        "changed, retry in a moment")
-            locked = self._lock_writers(queued_at + QUEUE_TIMEOUT_S)
+            deadline = queued_at + QUEUE_TIMEOUT_S
+            locked = self._lock_writers(deadline)
+            if locked and self._shared_busy_at() >= queued_at:  # another process's writer found it locked meanwhile
+                raise StorageBusyError(f"the study database {Path(self.path).name!r} is locked by another process; nothing was "
+                                       "changed, retry in a moment")
+            # SQLite's busy handler waits for another program's lock until the same deadline at most
+            wait_ms = max(1, int(1000 * min(self.busy_timeout_s, deadline - time.monotonic())))
             try:
+                self._conn.execute(f"PRAGMA busy_timeout={wait_ms}")
                 self._conn.execute("BEGIN IMMEDIATE")
             except sqlite3.Error as exc:
                 error = storage_error(exc, self.path)
                 if isinstance(error, StorageBusyError):
                     self._busy_at = time.monotonic()
+                    if locked:  # told to the other processes' writers too, in the lock file
+                        os.pwrite(self._writer_lock, struct.pack("d", self._busy_at), 0)  # type: ignore[arg-type]
                 raise error from None
             try:
                 yield self._conn
@@ -403,6 +418,12 @@ class StudyStore:
             if locked:
                 fcntl.flock(self._writer_lock, fcntl.LOCK_UN)
             self._lock.release()
+
+    def _shared_busy_at(self) -> float:
+        """When a writer of any process on this file last found the database locked by another
+        program (monotonic, the system's clock shared by its processes), from the lock file."""
+        stamp = os.pread(self._writer_lock, 8, 0)  # type: ignore[arg-type]
+        return struct.unpack("d", stamp)[0] if len(stamp) == 8 else float("-inf")
 
     def _lock_writers(self, deadline: float) -> bool:
         """Take the writers' lock shared by the processes on this file (see the module's note);

@@ -10,6 +10,7 @@ PettingZoo environment and the command line name tasks this way.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable
 from typing import Any
 
@@ -74,7 +75,12 @@ def get_task(name: str, **parameters: Any) -> Any:
     except HrcoptError:
         raise
     except TypeError as exc:
-        raise InvalidGameError(f"task {name!r}: bad parameters {sorted(parameters)}: {exc}") from None
+        unknown = re.search(r"unexpected keyword argument '([^']*)'", str(exc))
+        if unknown:
+            raise InvalidGameError(f"task {name!r} has no parameter {unknown.group(1)!r}") from None
+        reason = re.sub(r"^[\w.<>]+\(\) ", "", str(exc))  # the reason without the function's Python name
+        raise InvalidGameError(f"task {name!r}: its parameters {', '.join(sorted(parameters)) or '(none)'} do not make a task: "
+                               f"{reason}") from None
 
 
 __all__ = ["TASKS", "get_task", "register_task", "task_names"]

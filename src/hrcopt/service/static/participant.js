@@ -3,15 +3,20 @@
 // moves, and works with the keyboard alone: cubes and slots are buttons (Tab, Enter or Space,
 // Escape puts a chosen cube back). A session of a task (not the puzzle) shows the task's state
 // (units done, flags) and the human's possible actions as buttons. The server cannot be reached: "Connection lost, retrying"
-// and the same request again (a turn carries its number, so a retry never records it twice).
+// and the same request again (a turn carries its number, so a retry never records it twice; a busy answer's receipt goes
+// with it, so the move keeps the time the server first received it). The server is the clock: the turn's clock counts
+// down to the deadline the server gave, and keeps counting while a move is retried.
 "use strict";
 const $ = (id) => document.getElementById(id);
 const ui = { key: null, session: null, state: null, selected: null, busy: false, deadline: null, timer: null, startedAt: null };
-const RETRY_MS = [1000, 2000, 3000, 5000];
+// the pause before each retry: the server says "Retry-After: 1"
+const RETRY_MS = [250, 500, 1000];
+// a "time is up" is sent this long after the page's deadline, which is never before the server's
+const TIMEOUT_MARGIN_MS = 250;
 const HISTORY = 5;
 
 class HttpError extends Error {
-  constructor(status, detail) { super(detail); this.status = status; }
+  constructor(status, detail, doc) { super(detail); this.status = status; this.doc = doc || {}; }
 }
 
 const sleep = (ms) => new Promise((resolve) => setTimeout(resolve, ms));
@@ -27,7 +32,7 @@ async function request(method, path, body) {
     throw new HttpError(0, "connection lost");
   }
   const doc = await res.json().catch(() => ({ detail: res.statusText }));
-  if (!res.ok) throw new HttpError(res.status, doc.detail || res.statusText);
+  if (!res.ok) throw new HttpError(res.status, doc.detail || res.statusText, doc);
   return doc;
 }
 
@@ -47,6 +52,7 @@ async function api(method, path, body) {
     } catch (e) {
       if (e.status !== 0 && e.status !== 503) { connection(false); throw e; }
       connection(true, e.status === 503 ? e.message : null);
+      if (e.doc.receipt && body) body = { ...body, receipt: e.doc.receipt };  // the move keeps its time
       await sleep(RETRY_MS[Math.min(attempt, RETRY_MS.length - 1)]);
     }
   }
@@ -206,7 +212,8 @@ function startClock() {
     $("clock").textContent = Math.ceil(secondsLeft) + " s";
     $("clock").classList.toggle("low", secondsLeft <= 5);
     renderTimes();
-    if (secondsLeft <= 0) { stopClock(); play({ timeout: true }); }
+    // the turn's time is up at the server's deadline; a move being sent (and retried) meanwhile keeps the clock going
+    if (!ui.busy && Date.now() >= ui.deadline + TIMEOUT_MARGIN_MS) play({ timeout: true });
   };
   tick(); ui.timer = setInterval(tick, 200);
 }
@@ -231,9 +238,7 @@ async function play(move) {
   setBusy(true); error("");
   const elapsed = Math.max(0, ui.state.turn_limit_s - (ui.deadline - Date.now()) / 1000);
   const before = isTask() ? null : ui.state.board.positions.slice();
-  if (isTask()) renderTask();  // its buttons disabled while the turn is sent
-  if (ui.timer) clearInterval(ui.timer);
-  ui.timer = null;
+  if (isTask()) renderTask();  // its buttons disabled while the turn is sent; the clock runs on
   let out;
   try {
     out = await api("POST", `/v1/sessions/${ui.session}/turns`,
@@ -246,7 +251,7 @@ async function play(move) {
   }
   const t = out.turn;
   ui.selected = null; setState(out.state);
-  $("clock").textContent = "–";
+  stopClock();
   if (before) {
     if (t.cube) before.push({ slot: t.slot, cube: t.cube });
     renderBoard(before);  // the human's move, as played
@@ -278,6 +283,12 @@ async function openSession(id, doStart) {
   const last = ui.state.turns[ui.state.turns.length - 1];
   say(last ? last.robot_explains : "");
   if (ui.state.status === "finished") { finish(); return; }
+  const startsIn = ui.state.turn_starts_in_s || 0;
+  if (startsIn > 0) {  // a reload while the robot's answer shows: the turn starts when the server says
+    stopClock(); setBusy(true); render(false);
+    await sleep(1000 * startsIn);
+    if (ui.session !== id) return;
+  }
   humanTurn();
 }
 
