@@ -144,11 +144,14 @@ def test_loading_calls_the_iteration_checker():
 def test_the_checker_looks_at_every_state_of_the_task():
     """A progress case reading the state is checked in every state the task reaches."""
     doc = assembly_doc("C1")
-    doc["agents"][0]["actions"][0]["duration"] = 1e-310
-    doc["agents"][0]["actions"][0]["progress"] = 0
+    doc["metric_sets"]["C1"]["terms"] = [{"metrics": ["time_to_completion"], "rule": "constant", "parameters": {"value": 1e308}}]
+    doc["scenario"]["iteration_time"] = 1e6
+    for agent in doc["agents"]:  # no action progresses (G = 0: utilities 0) until the human's g does from 2 units done
+        for action in agent["actions"]:
+            action["progress"] = 0
+            action.pop("progress_cases", None)
     doc["agents"][0]["actions"][0]["progress_cases"] = [{"value": 1, "when": [{"left": "done", "op": ">=", "right": 2}]}]
     doc["task"]["effects"]["robot"]["g"] = {"done": 1}
-    doc["scenario"]["iteration_time"] = 1e300
     message = refused(doc)
     assert "in state ScenarioState(done 2/4)" in message, message
 

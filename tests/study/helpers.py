@@ -23,3 +23,10 @@ def one_session(study, puzzle="puzzle-2", settings=StudySettings(robot_delay_s=1
     sid = p["sessions"][0]["id"]
     study.start(sid)
     return p, sid
+
+
+def play_moves(study, sid, moves) -> None:
+    """Play ``moves`` (cube, slot) in turn, the study's clock moved past each robot's answer
+    (the server refuses a move while it shows)."""
+    for cube, slot in moves:
+        study.clock.t += study.play_turn(sid, cube, slot).turn["robot_shown_after_s"]

@@ -15,7 +15,7 @@ from hrcopt.scenario import load_scenario
 from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore
 from hrcopt.study.analysis import compare_session, compare_study, puzzle_times
 from hrcopt.study.plays import TaskSetting
-from tests.study.helpers import TABLE3_MOVES, one_session
+from tests.study.helpers import TABLE3_MOVES, one_session, play_moves
 
 HANDOVER = Path(__file__).resolve().parents[2] / "docs" / "examples" / "handover.toml"
 
@@ -93,8 +93,7 @@ def test_deduced_c2_from_a_measured_c1_session_assumes_good_actions_when_it_need
 def test_figure5_mean_and_population_std_per_puzzle(study, clock):
     for moves in (TABLE3_MOVES, [("orange", "A"), ("blue", "B")]):
         _, sid = one_session(study)
-        for cube, slot in moves:
-            study.play_turn(sid, cube, slot)
+        play_moves(study, sid, moves)
     _, unfinished = one_session(study)  # not in the report
     times = puzzle_times(compare_study(study.store))
     assert len(times) == 1

@@ -266,4 +266,6 @@ def scripted_session(study: Study, session_id: str, human_actions: Sequence[str]
         board = PuzzleBoard.from_positions(puzzle, [(p["slot"], p["cube"]) for p in result.state["board"]["positions"]])
         if result.turn["robot_cube"] is not None and result.turn["robot_action"] in ("g", "c") and board != boards[-1]:
             boards.append(board)
+        if result.state["status"] != "finished":
+            study.begin_turn(session_id)  # the robot's instruction is carried out: the human's turn starts now
     return boards
