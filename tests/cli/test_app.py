@@ -1,11 +1,17 @@
 """The command line's handling of mistakes, in-process against the installed typer/click: every
 usage mistake, bad value and unwritable output path is one line on stderr, exit status 2, no
 traceback and nothing written; help shows flags as flags; `serve` on a port in use says so
-before printing its addresses and token."""
+before printing its addresses and token; --quiet and --verbose say less or more on stderr, a
+long run shows its progress on a terminal, and Ctrl-C is one line and exit status 130."""
 
 from __future__ import annotations
 
+import os
+import re
+import signal
 import socket
+import subprocess
+import sys
 
 import pytest
 
@@ -161,3 +167,96 @@ def test_serve_on_a_port_in_use_says_so_before_printing_addresses(capsys, tmp_pa
                                      f"--port {port}", "in use")
     assert "token" not in line and "http://" not in line
     assert not db.exists()  # nothing created either
+
+
+# -- what a run says on stderr: --quiet, --verbose, Ctrl-C ---------------------------------------
+def test_quiet_and_verbose_are_global_options(capsys):
+    code, out, err = run(capsys, "--quiet", "--verbose", "decide", "--human-action", "g")
+    assert_one_line_error(code, out, err, "--quiet", "--verbose")
+    code, out, err = run(capsys, "decide", "--human-action", "g")
+    assert code == 0 and err == "" and "robot g" in out
+    code, out_verbose, err = run(capsys, "-v", "decide", "--human-action", "g")
+    assert code == 0 and out_verbose == out  # the output is the same; the details go to stderr
+    assert re.fullmatch(r"hrcopt: done in \d+\.\d s\n", err), err
+    code, out_quiet, err = run(capsys, "-q", "decide", "--human-action", "g")
+    assert code == 0 and out_quiet == out and err == ""
+
+
+def test_quiet_silences_what_a_run_is_doing_but_not_its_errors(capsys, tmp_path):
+    argv = ("compare", "--cubes", "2", "--ratios", "1", "--pass-times", "0", "--no-figures", "--no-adaptive", "--correction", "immediate")
+    code, out, err = run(capsys, *argv, "--out", str(tmp_path / "a"))
+    assert code == 0 and err == "exact comparison done (immediate corrections)\n", err
+    code, out_quiet, err = run(capsys, "--quiet", *argv, "--out", str(tmp_path / "b"))
+    assert code == 0 and err == "" and out_quiet == out.replace(str(tmp_path / "a"), str(tmp_path / "b"))
+    (tmp_path / "file").write_text("")
+    code, out, err = run(capsys, "--quiet", *argv, "--out", str(tmp_path / "file" / "c"))
+    assert_one_line_error(code, out, err, "--out")
+
+
+def cli_process(*argv: str, stderr=subprocess.PIPE, **kwargs) -> subprocess.Popen:
+    """``hrcopt ARGV`` in a child process that Ctrl-C (SIGINT) interrupts as in a shell."""
+    return subprocess.Popen([sys.executable, "-m", "hrcopt.cli.main", *argv], stdout=subprocess.PIPE, stderr=stderr,
+                            text=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL), **kwargs)
+
+
+@pytest.mark.slow
+def test_ctrl_c_is_one_line_and_exit_130(tmp_path):
+    from tests.cli.test_fitting import POPULATION
+
+    (tmp_path / "population.toml").write_text(POPULATION)
+    assert run_app(["study", "simulate", "--population", str(tmp_path / "population.toml"), "--participants", "6",
+                    "--db", str(tmp_path / "study.sqlite"), "--seed", "2"]) == 0
+    proc = cli_process("-v", "study", "fit", "--db", str(tmp_path / "study.sqlite"), "--out", str(tmp_path / "fit"),
+                       "--bootstrap", "2000")
+    first = proc.stderr.readline()  # the fit is under way: its first stage is done
+    assert first.startswith("hrcopt: fitting: population in"), first
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, (proc.returncode, err)
+    assert "Traceback" not in err and err.splitlines()[-1] == "hrcopt: interrupted", err
+    assert not (tmp_path / "fit" / "model.json").exists()
+
+
+def on_a_terminal(*argv: str) -> tuple[int, str]:
+    """Run ``hrcopt ARGV`` with stderr a terminal (a pseudo-terminal): its exit status and what
+    the terminal received."""
+    import pty
+
+    main, child = pty.openpty()
+    proc = cli_process(*argv, stderr=child, env={**os.environ, "COLUMNS": "120", "TERM": "xterm"})
+    os.close(child)
+    received = b""
+    while True:
+        try:
+            chunk = os.read(main, 65536)
+        except OSError:  # the child closed the terminal
+            break
+        if not chunk:
+            break
+        received += chunk
+    os.close(main)
+    proc.communicate(timeout=300)
+    return proc.returncode, received.decode(errors="replace")
+
+
+@pytest.mark.slow
+def test_study_fit_shows_its_progress_on_a_terminal_unless_quiet(tmp_path):
+    from tests.cli.test_fitting import POPULATION
+
+    (tmp_path / "population.toml").write_text(POPULATION)
+    assert run_app(["study", "simulate", "--population", str(tmp_path / "population.toml"), "--participants", "6",
+                    "--db", str(tmp_path / "study.sqlite"), "--seed", "2"]) == 0
+    fit = ("study", "fit", "--db", str(tmp_path / "study.sqlite"), "--bootstrap", "100", "--no-figures")
+    code, shown = on_a_terminal(*fit, "--out", str(tmp_path / "a"))
+    assert code == 0, shown
+    assert "fitting" in shown and re.search(r"[1-7]/7", shown), shown  # the bar over the fit's 7 stages
+    code, shown = on_a_terminal("--quiet", *fit, "--out", str(tmp_path / "b"))
+    assert code == 0 and "fitting" not in shown and "/7" not in shown, shown
+    code, out, err = run_cli(*fit, "--out", str(tmp_path / "c"))  # stderr not a terminal: no bar
+    assert code == 0 and "fitting" not in err and "/7" not in err, err
+
+
+def run_cli(*argv: str) -> tuple[int, str, str]:
+    proc = cli_process(*argv)
+    out, err = proc.communicate(timeout=300)
+    return proc.returncode, out, err

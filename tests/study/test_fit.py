@@ -12,7 +12,7 @@ import pytest
 from hrcopt.humans.fitting import FitError
 from hrcopt.humans.population import LognormalDuration, PopulationModel
 from hrcopt.study import Study, StudySettings, StudyStore, load_puzzles
-from hrcopt.study.fit import fit_study, legal_actions, turns_from_csv, turns_from_store
+from hrcopt.study.fit import fit_stages, fit_study, legal_actions, turns_from_csv, turns_from_store
 from hrcopt.study.simulate import simulate_study
 
 ALPHA = np.array([4.8, 1.6, 1.6])
@@ -64,7 +64,10 @@ def test_a_csv_of_turns_of_any_task(tmp_path):
     with pytest.raises(FitError, match=":2: action 'idle' is not one of the task's actions g, w, b"):
         turns_from_csv(path)  # the action set is the task's, not the file's
     data = turns_from_csv(path, ("pick", "idle", "drop"))
-    fit = fit_study(data, seed=2, **QUICK)
+    stages: list[str] = []
+    fit = fit_study(data, seed=2, **QUICK, advance=stages.append)
+    assert stages == list(fit_stages(data.actions)) == ["population", "duration of pick", "duration of idle",
+                                                        "duration of drop", "learning", "checks"]
     assert fit.counts.sum() == 72 and fit.excluded_turns == 1
     assert set(fit.durations) == {"pick", "idle", "drop"}
     assert fit.model.actions == ("pick", "idle", "drop")

@@ -13,6 +13,9 @@ from __future__ import annotations
 import json
 import sys
 import tempfile
+import time
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -55,12 +58,61 @@ def _version(value: bool) -> None:
         raise typer.Exit(0)
 
 
+#: What the commands say on stderr besides their errors and warnings, set by the root's
+#: ``--quiet`` / ``--verbose``: QUIET nothing more, NORMAL what a run is doing (and progress bars
+#: on a terminal), VERBOSE also the details (each stage's time, the command's).
+QUIET, NORMAL, VERBOSE = 0, 1, 2
+_say = {"level": NORMAL}
+
+
 @app.callback()
 def _root(
     version: bool = typer.Option(False, "--version", callback=_version, is_eager=True, help="Print the version and exit."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="Say nothing on stderr but errors and warnings (no progress)."),
+    verbose: bool = typer.Option(False, "--verbose", "-v", help="Also say each stage's time on stderr."),
 ) -> None:
     """Human-robot collaboration decision-making with changeable performance metrics
     (Hani Daniel Zakaria et al., Front. Robot. AI 2021)."""
+    if quiet and verbose:
+        raise HrcoptError("give --quiet or --verbose, not both")
+    _say["level"] = QUIET if quiet else VERBOSE if verbose else NORMAL
+
+
+def info(message: str) -> None:
+    """What a run is doing, on stderr (not under ``--quiet``)."""
+    if _say["level"] >= NORMAL:
+        typer.echo(message, err=True)
+
+
+def detail(message: str) -> None:
+    """A detail of the run, on stderr under ``--verbose`` only."""
+    if _say["level"] >= VERBOSE:
+        typer.echo(f"hrcopt: {message}", err=True)
+
+
+def progress(as_json: bool = False) -> bool | None:
+    """Whether a progress bar is drawn: never under ``--quiet`` or ``--json`` (a program reads the
+    output), else when stderr is a terminal (None: :class:`hrcopt.progress.ProgressBar` looks)."""
+    return False if as_json or _say["level"] == QUIET else None
+
+
+@contextmanager
+def stages(names: Sequence[str], title: str, as_json: bool = False) -> Iterator[Callable[[str], None]]:
+    """A progress bar over the stages ``names`` of a long run (:func:`progress` says whether it
+    is drawn); the callable it gives marks a stage done and, under ``--verbose``, says its time."""
+    from hrcopt.progress import ProgressBar
+
+    with ProgressBar(len(names), progress(as_json), title=title) as bar:
+        last = time.perf_counter()
+
+        def done(name: str) -> None:
+            nonlocal last
+            now = time.perf_counter()
+            detail(f"{title}: {name} in {now - last:.1f} s")
+            last = now
+            bar.advance(name)
+
+        yield done
 
 
 def emit_json(document: Any) -> None:
@@ -255,20 +307,27 @@ def cli_command() -> Any:
     return command
 
 
+#: The exit status of a run stopped by Ctrl-C (128 + SIGINT, as a shell reports it).
+INTERRUPTED = 130
+
+
 def run_app(argv: list[str] | None = None) -> int:
-    """Run the app with ``argv``; every mistake becomes one stderr line and exit status 2."""
+    """Run the app with ``argv``; every mistake becomes one stderr line and exit status 2, and
+    Ctrl-C the line "hrcopt: interrupted" and exit status 130 (no traceback)."""
     usage_errors = _usage_error_types()
+    _say["level"] = NORMAL
+    started = time.perf_counter()
     try:
-        # Without standalone mode click returns the code of a typer.Exit raised in a command.
+        # Without standalone mode click returns the code of a typer.Exit raised in a command
+        # (typer >= 0.29 turns Ctrl-C into Exit(130); older ones raise Abort).
         code = cli_command().main(args=argv, prog_name="hrcopt", standalone_mode=False)
     except HrcoptError as exc:
         typer.echo(f"hrcopt: error: {_one_line(exc)}", err=True)
         return 2
     except typer.Exit as exc:
-        return int(exc.exit_code or 0)
+        code = int(exc.exit_code or 0)
     except (typer.Abort, KeyboardInterrupt):
-        typer.echo("hrcopt: interrupted", err=True)
-        return 130
+        code = INTERRUPTED
     except usage_errors as exc:
         if type(exc).__name__ == "NoArgsIsHelpError":  # a group without its command: the help is the answer
             text = exc.format_message()
@@ -284,4 +343,8 @@ def run_app(argv: list[str] | None = None) -> int:
         where = f"{exc.filename}: " if exc.filename else ""
         typer.echo(f"hrcopt: error: {where}{exc.strerror or exc}", err=True)
         return 2
+    if code == INTERRUPTED:
+        typer.echo("hrcopt: interrupted", err=True)
+        return INTERRUPTED
+    detail(f"done in {time.perf_counter() - started:.1f} s")
     return code if isinstance(code, int) else 0

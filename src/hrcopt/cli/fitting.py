@@ -10,7 +10,8 @@ from pathlib import Path
 
 import typer
 
-from hrcopt.cli.app import app, assembly_model, emit_json, existing_db, human_model_file, numbers, output_file, output_folder, study_case
+from hrcopt.cli.app import (app, assembly_model, emit_json, existing_db, human_model_file, info, numbers, output_file, output_folder,
+                            stages, study_case)
 from hrcopt.cli.study import SCENARIO_HELP, scenario_tasks, study_app
 from hrcopt.errors import HrcoptError
 
@@ -33,7 +34,7 @@ def fit(
     durations, learning, checks) and write DIR/model.json, the file that --model options read."""
     from hrcopt.report.fit import write_fit_report
     from hrcopt.study import StudyStore
-    from hrcopt.study.fit import fit_study, turns_from_csv, turns_from_store
+    from hrcopt.study.fit import fit_stages, fit_study, turns_from_csv, turns_from_store
 
     if (db is None) == (csv is None):
         raise HrcoptError("give one of --db FILE (a study database) or --csv FILE (a CSV of turns)")
@@ -43,10 +44,12 @@ def fit(
                                 task)
     else:
         data = turns_from_csv(csv, None if actions is None else tuple(a.strip() for a in actions.split(",") if a.strip()))  # type: ignore[arg-type]
-    result = fit_study(data, level, seed, bootstrap)
+    with stages((*fit_stages(data.actions), "report"), "fitting", as_json) as done:
+        result = fit_study(data, level, seed, bootstrap, advance=done)
+        paths = write_fit_report(result, out, figures)
+        done("report")
     for warning in result.warnings:
         typer.echo(f"hrcopt: warning: {warning}", err=True)
-    paths = write_fit_report(result, out, figures)
     if as_json:
         emit_json({**result.summary(), "files": [str(p) for p in paths]})
         return
@@ -189,9 +192,8 @@ def bayes(
     sizes = tuple(int(c) for c in numbers(cubes, "--cubes"))
     ks = numbers(ratios, "--ratios")
     times = numbers(pass_times, "--pass-times")
-    log = lambda m: typer.echo(m, err=True)  # noqa: E731
     if grid:
-        rows = gain_grid(sizes, ks, times, concentration, horizon, log=log, human_time=human_time, robot_pass_time=robot_pass_time)
+        rows = gain_grid(sizes, ks, times, concentration, horizon, log=info, human_time=human_time, robot_pass_time=robot_pass_time)
         doc = {"concentration": concentration, "horizon": horizon, "rows": rows}
     else:
         if model is not None:
@@ -199,7 +201,7 @@ def bayes(
             alpha = tuple(float(a) for a in human_model_file(model).alpha)
         else:
             alpha = numbers(prior, "--prior")  # type: ignore[arg-type]
-        rows = population_comparison(alpha, sizes, ks, times, horizon, humans, np.random.default_rng(seed), log=log,
+        rows = population_comparison(alpha, sizes, ks, times, horizon, humans, np.random.default_rng(seed), log=info,
                                      human_time=human_time, robot_pass_time=robot_pass_time)
         doc = {"alpha": list(alpha), "horizon": horizon, "humans": humans, "seed": seed, "rows": rows}
     if out is not None:

@@ -10,7 +10,7 @@ import sys
 
 import typer
 
-from hrcopt.cli.app import I1_HELP, I2_HELP, app, assembly_model, emit_json, human_model_file, numbers, output_folder
+from hrcopt.cli.app import I1_HELP, I2_HELP, app, assembly_model, emit_json, human_model_file, info, numbers, output_folder
 from hrcopt.cli.scenario import (
     BEHAVIOUR_HELP,
     DURATIONS_HELP,
@@ -186,15 +186,14 @@ def compare(
         belief = human_model_file(model_file).prior()
     else:
         belief = DirichletHuman(numbers(prior, "--prior"))
-    log = lambda m: typer.echo(m, err=True)  # noqa: E731
     comparisons = []
     for corr in corrections:
         comparisons += compare_grid(sizes, ks, times, corr)
-        log(f"exact comparison done ({corr} corrections)")
+        info(f"exact comparison done ({corr} corrections)")
     results = []
     if adaptive:
         for p in planners:
-            results += adaptive_grid(sizes, ks, times, p, belief, games, seed, log=log)
+            results += adaptive_grid(sizes, ks, times, p, belief, games, seed, log=info)
     command = "hrcopt " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:2] == ["compare"] else None
     doc = write_compare(out, comparisons, results, command, figures)
     if as_json:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import typer
 
-from hrcopt.cli.app import I1_HELP, I2_HELP, app, assembly_model, emit_json, output_folder
+from hrcopt.cli.app import I1_HELP, I2_HELP, app, assembly_model, emit_json, info, output_folder, progress
 from hrcopt.cli.scenario import (
     BEHAVIOUR_HELP,
     DURATIONS_HELP,
@@ -91,7 +91,7 @@ def simulate(
         if models is not None:
             raise InvalidProbabilityError("give --model FILE or --i1 and --i2, not both")
         models = [assembly_model(model)]
-    result = run_sweep([config], models=models, games=games, seed=seed, exact=exact, progress=None if not as_json else False)
+    result = run_sweep([config], models=models, games=games, seed=seed, exact=exact, progress=progress(as_json))
     rows = result[config]
     if as_json:
         emit_json({
@@ -163,7 +163,7 @@ def reproduce(
     if bad or not fmts:
         raise InvalidGameError(f"unknown figure format {bad[0] if bad else formats!r}; expected png, svg or pdf")
     summary = run(out, games=games, seed=seed, workers=workers, cluster=cluster, figures=figures,
-                  authors_figures=authors_figures, formats=fmts, log=lambda m: typer.echo(m, err=True))
+                  authors_figures=authors_figures, formats=fmts, progress=progress(), log=info)
     def paper(value: float | None) -> str:
         return f"paper {value:g} %" if value is not None else "not in the paper"
 

@@ -32,7 +32,7 @@ import csv
 import json
 import math
 from collections import Counter
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -62,7 +62,7 @@ from hrcopt.study.session import CLOCK_GRACE_S
 from hrcopt.study.storage import StudyStore
 from hrcopt.tasks.assembly import AssemblyTask, Durations
 
-__all__ = ["StudyFit", "Turn", "TurnData", "fit_study", "legal_actions", "turns_from_csv", "turns_from_store"]
+__all__ = ["StudyFit", "Turn", "TurnData", "fit_stages", "fit_study", "legal_actions", "turns_from_csv", "turns_from_store"]
 
 KINDS = ("training", "study")
 
@@ -452,13 +452,22 @@ def _check_seed(seed: object) -> int:
     return int(seed)
 
 
+def fit_stages(actions: Sequence[str]) -> tuple[str, ...]:
+    """The stages of :func:`fit_study`, in order: the population's posterior, the duration of
+    each action, the learning tests, the posterior-predictive checks."""
+    return ("population", *(f"duration of {a}" for a in actions), "learning", "checks")
+
+
 def fit_study(data: TurnData, level: float = DEFAULT_LEVEL, seed: int = 1, bootstrap: int = 200, permutations: int = 5000,
-              replications: int = 1000, learning_action: str | None = None) -> StudyFit:
+              replications: int = 1000, learning_action: str | None = None,
+              advance: Callable[[str], None] | None = None) -> StudyFit:
     """Fit the human model of ``data`` (see the module docstring). Every random draw comes
     from ``seed`` (one independent stream per part of the fit); ``bootstrap``,
     ``permutations`` and ``replications`` size the duration check, the learning test and the
     posterior-predictive checks; ``learning_action`` is the action whose probability the
-    learning test follows (default: the first, g = I1)."""
+    learning test follows (default: the first, g = I1). ``advance`` is called with the name of
+    each stage of :func:`fit_stages` as it ends (a progress bar)."""
+    done = advance or (lambda _stage: None)
     seed = _check_seed(seed)
     streams = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(4)]
     actions = data.actions
@@ -471,16 +480,18 @@ def fit_study(data: TurnData, level: float = DEFAULT_LEVEL, seed: int = 1, boots
         counts[row[t.participant], index[t.action]] += 1
     posterior = fit_population(counts, actions, streams[0])
     mean, interval = posterior.participants(counts, level)
+    done("population")
     # durations: moves played in time, > 0 s
     durations, skipped = {}, {}
     for a in actions:
         moves = [t for t in data.turns if t.action == a and not t.timed_out and t.duration_s is not None and t.duration_s > 0]
         if len(moves) < 3 or sum(1 for t in moves if t.limit_s is None or t.duration_s < t.limit_s) < 2:
             skipped[a] = f"{len(moves)} timed durations (a lognormal needs at least 3, 2 below the turn limit)"
-            continue
-        grace = max(t.grace_s for t in moves)
-        durations[a] = fit_lognormal(a, [t.duration_s for t in moves], [t.limit_s for t in moves], grace, level, streams[1],
-                                     bootstrap)
+        else:
+            grace = max(t.grace_s for t in moves)
+            durations[a] = fit_lognormal(a, [t.duration_s for t in moves], [t.limit_s for t in moves], grace, level,
+                                         streams[1], bootstrap)
+        done(f"duration of {a}")
     # learning: the retained turns, against the turn index and the puzzle order
     action = actions[0] if learning_action is None else learning_action
     if action not in index:
@@ -489,6 +500,7 @@ def fit_study(data: TurnData, level: float = DEFAULT_LEVEL, seed: int = 1, boots
     hits = [int(t.action == action) for t in kept]
     tests = (learning_test(groups, hits, [t.k for t in kept], action, "turn", streams[2], permutations),
              learning_test(groups, hits, [t.position for t in kept], action, "puzzle", streams[2], permutations))
+    done("learning")
     sequences: list[list[np.ndarray]] = [[] for _ in ids]
     by_session: dict[str, list[Turn]] = {}
     for t in kept:
@@ -497,6 +509,7 @@ def fit_study(data: TurnData, level: float = DEFAULT_LEVEL, seed: int = 1, boots
         ts = sorted(ts, key=lambda t: t.k)
         sequences[row[ts[0].participant]].append(np.array([index[t.action] for t in ts]))
     checks = tuple(posterior_predictive(posterior, counts, sequences, streams[3], replications, level))
+    done("checks")
     warnings = list(data.warnings)
     if len(ids) == 1:
         warnings.append(f"one participant ({ids[0]}): the population's spread between participants is its prior's, "

@@ -144,16 +144,3 @@ def test_user_grid_with_durations():
     config = Configuration(3, Durations((10, 0, 12), (40, 5, 40)))
     res = run_sweep([config], [HumanModel(0.5, 0.2)], games=100, progress=False)
     assert config.slug == "cubes3_th10-0-12_tr40-5-40" and len(res[config]) == 1
-
-
-def test_progress_bar_only_on_a_terminal(monkeypatch):
-    from hrcopt.tasks.assembly import sweep as sweep_module
-
-    monkeypatch.setattr(sys.stderr, "isatty", lambda: False, raising=False)
-    assert sweep_module.ProgressBar(3, None).bar is None
-    monkeypatch.setattr(sys.stderr, "isatty", lambda: True, raising=False)
-    bar = sweep_module.ProgressBar(3, None)
-    assert bar.bar is not None
-    with bar:
-        bar.advance("x")
-    assert sweep_module.ProgressBar(3, False).bar is None

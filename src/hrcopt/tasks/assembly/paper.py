@@ -20,7 +20,8 @@ import pandas as pd
 from hrcopt.files import atomic_write
 from hrcopt.tasks.assembly.tables import text_grid, write_tables
 from hrcopt.sim.result import PointResult
-from hrcopt.tasks.assembly.sweep import Configuration, ProgressBar, SweepResult, paper_configurations, run_sweep
+from hrcopt.progress import ProgressBar
+from hrcopt.tasks.assembly.sweep import Configuration, SweepResult, paper_configurations, run_sweep
 
 __all__ = ["PAPER_HEADLINES", "TABLE_S2_COLUMNS", "load_table_s2", "headline_rows", "table_s2_comparison", "reproduce"]
 

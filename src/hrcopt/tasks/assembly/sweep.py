@@ -8,18 +8,19 @@ Where it runs: in this process (default; a small thread pool, the kernels releas
 on a local Dask cluster (``workers=N``) or on an existing Dask scheduler (``cluster=ADDRESS``).
 Each point is seeded from ``numpy.random.SeedSequence`` keyed by (seed, cubes, durations,
 point index) (:func:`hrcopt.tasks.assembly.points.point_seed`), so the same seed gives the same numbers
-however the work is split. A progress bar (rich) is shown only when stderr is a terminal.
+however the work is split. A progress bar (:class:`hrcopt.progress.ProgressBar`) is shown only when stderr is a
+terminal.
 """
 
 from __future__ import annotations
 
 import os
-import sys
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 from hrcopt.errors import HrcoptError, InvalidDurationError, InvalidGameError
+from hrcopt.progress import ProgressBar
 from hrcopt.tasks.assembly import HumanModel, paper_grid
 from hrcopt.sim.engine import check_games
 from hrcopt.tasks.assembly.points import PAPER_CUBES, PAPER_RATIOS, exact_batch, point_seed, simulate_point
@@ -29,7 +30,7 @@ from hrcopt.tasks.assembly.simulation import COMPILED_ABOVE
 
 __all__ = [
     "PAPER_RATIOS", "PAPER_CUBES", "Configuration", "SweepResult", "ClusterError", "paper_configurations",
-    "run_sweep", "run_configuration", "ProgressBar",
+    "run_sweep", "run_configuration",
 ]
 
 
@@ -154,36 +155,6 @@ def _default_threads() -> int:
     except AttributeError:  # pragma: no cover - not Linux
         cpus = os.cpu_count() or 1
     return max(1, min(cpus, 8)) + 1
-
-
-class ProgressBar:
-    """A rich progress bar on a terminal, ``title`` before the bar and the last finished item
-    after it; nothing when stderr is piped (or when disabled)."""
-
-    def __init__(self, total: int, enabled: bool | None, title: str = "simulating") -> None:
-        self.enabled = sys.stderr.isatty() if enabled is None else enabled
-        self.bar = None
-        if self.enabled:
-            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
-
-            from rich.console import Console
-
-            self.bar = Progress(TextColumn(f"[bold]{title}"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
-                                TextColumn("{task.description}"), console=Console(stderr=True), transient=True)
-            self.task = self.bar.add_task("", total=total)
-
-    def __enter__(self) -> ProgressBar:
-        if self.bar is not None:
-            self.bar.__enter__()
-        return self
-
-    def advance(self, label: str) -> None:
-        if self.bar is not None:
-            self.bar.update(self.task, advance=1, description=label)
-
-    def __exit__(self, *exc) -> None:
-        if self.bar is not None:
-            self.bar.__exit__(*exc)
 
 
 def _connect(cluster: str, timeout: float):
