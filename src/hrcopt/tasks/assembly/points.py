@@ -3,9 +3,12 @@ configuration of the assembly task (cubes, durations), a robot (C3 by default) a
 baseline (C1 by default), by Monte Carlo (paired games) or exactly.
 
 Everything runs on the generic engine (:mod:`hrcopt.sim.engine`, :mod:`hrcopt.sim.exact`) over
-the assembly task in array form; the paired Monte Carlo of two robots whose reactions are
-"progressive" (the paper's C1, C2 and C3 robots) goes through the assembly's compiled kernel
-(:mod:`hrcopt.tasks.assembly.simulation`), equal in distribution.
+the assembly task in array form. The exact evaluator picks the task's closed form for the
+paper's robots itself (:meth:`~hrcopt.tasks.assembly.task.AssemblyTask.exact_statistics`:
+the same numbers). The paired Monte Carlo of two robots whose reactions are "progressive" (the
+paper's C1, C2 and C3 robots) goes through the assembly's compiled kernel
+(:mod:`hrcopt.tasks.assembly.simulation`), chosen here: it is equal to the generic engine in
+distribution only, not game by game, so the generic engine does not pick it.
 """
 
 from __future__ import annotations
@@ -15,17 +18,17 @@ from functools import lru_cache
 
 import numpy as np
 
-from hrcopt.core.memo import register_cache
+from hrcopt.core.memo import BoundedCache, register_cache
 from hrcopt.core.utility import MetricSet
 from hrcopt.errors import InvalidGameError
 from hrcopt.tasks.assembly import HumanModel, paper_grid
 from hrcopt.methods.tabular import TaskTable, tabulate
 from hrcopt.metrics import get_metric_set
 from hrcopt.sim.engine import as_generator, check_games, paired_games
-from hrcopt.sim.exact import DEFAULT_TOL, error_ratio_moments, evaluate, evaluate_batch
+from hrcopt.sim.exact import DEFAULT_TOL, error_ratio_moments, evaluate, evaluate_tables
 from hrcopt.sim.result import PointResult
 from hrcopt.tasks.assembly import AssemblyTask, Durations, check_cubes, robot
-from hrcopt.tasks.assembly.exact import MAX_I3, progressive_statistics
+from hrcopt.tasks.assembly.rules import HUMAN_ACTIONS
 from hrcopt.tasks.assembly.simulation import ReactionPolicy, progressive_summary
 
 __all__ = [
@@ -58,8 +61,25 @@ register_cache(assembly_table.cache_clear)
 
 
 def model_probabilities(table: TaskTable, models: Sequence[HumanModel]) -> np.ndarray:
-    """``p[b, n, k]``: the chance probabilities of the human models on the table."""
-    return np.stack([table.chance_probabilities(m.action_probabilities) for m in models])
+    """``p[b, n, k]``: the chance probabilities of the human models on the table
+    (:meth:`~hrcopt.methods.tabular.TaskTable.chance_probabilities` of each model's
+    ``action_probabilities``, all models at once: a model gives the same (I1, I2, I3) in every
+    state, Sec. 5.4.1, so each chance node's row is the model's probabilities of its legal
+    actions, normalised)."""
+    return _probabilities(table, np.array([(m.i1, m.i2, m.i3) for m in models], dtype=float).reshape(-1, 3))
+
+
+def _probabilities(table: TaskTable, values: np.ndarray) -> np.ndarray:
+    """:func:`model_probabilities` of the models' (I1, I2, I3) rows ``values``."""
+    if "_human_slots" not in table.__dict__:  # per table, as its cached properties: each chance node's actions in g, w, b
+        width = table.children.shape[1]
+        table.__dict__["_human_slots"] = np.array(
+            [[HUMAN_ACTIONS.index(a) for a in table.legal[n]] + [3] * (width - len(table.legal[n])) for n in table.chances],
+            dtype=np.int64).reshape(len(table.chances), width)  # 3: no action (probability 0)
+    rows = np.concatenate([values, np.zeros((len(values), 1))], axis=1)[:, table.__dict__["_human_slots"]]
+    p = np.zeros((len(values), table.n_nodes, table.children.shape[1]))
+    p[:, table.chances] = rows / rows.sum(axis=2, keepdims=True)
+    return p
 
 
 @lru_cache(maxsize=4096)
@@ -157,10 +177,10 @@ def exact_batch(cubes: Sequence[int], durations: Sequence[Durations], models: Se
                 policies: Sequence[ReactionPolicy] | None = None, baselines: Sequence[ReactionPolicy] | None = None,
                 games: int | None = None, tol: float = DEFAULT_TOL, error_ratio: bool = True) -> list[PointResult]:
     """Exact :class:`PointResult` of many points at once (policies default to C3, baselines to
-    C1). Points whose two robots are the paper's (progressive reactions) are computed in closed
-    form (:func:`~hrcopt.tasks.assembly.exact.progressive_statistics`), all at once; the
-    others by the generic evaluator, the points of one configuration sharing one table and one
-    batched solve."""
+    C1), by the generic evaluator in one call over every configuration's table
+    (:func:`hrcopt.sim.exact.evaluate_tables`); the task's specialisation of it takes the
+    paper's robots (progressive reactions) in closed form, the points of one puzzle size
+    together (:func:`~hrcopt.tasks.assembly.exact.table_statistics`)."""
     n = len(models)
     if not (len(cubes) == len(durations) == n) or n == 0:
         raise InvalidGameError("exact_batch needs as many cubes, durations and models, at least one each")
@@ -173,66 +193,91 @@ def exact_batch(cubes: Sequence[int], durations: Sequence[Durations], models: Se
         policies = [_case_policy(c3, c, d, m if reads else None) for c, d, m in zip(cubes, durations, models)]
     else:
         policies = list(policies)
+    runs = _runs(cubes, durations)
     if baselines is None:
         c1 = get_metric_set("C1")
-        known: dict[tuple[int, Durations], ReactionPolicy] = {}
-        baselines = [known.get((c, d)) or known.setdefault((c, d), _case_policy(c1, c, d, None)) for c, d in zip(cubes, durations)]
+        baselines = []
+        for c, d, start, end in runs:
+            baselines += [_case_policy(c1, c, d, None)] * (end - start)
     else:
         baselines = list(baselines)
     if not (len(policies) == len(baselines) == n):
         raise InvalidGameError("exact_batch needs one policy and one baseline per point")
-    out: list[PointResult | None] = [None] * n
-    # the paper's robots (C1, C2, C3: progressive reactions): closed form, every point at once
-    fast: dict[int, list[int]] = {}
-    slow: list[int] = []
-    for i in range(n):
-        a, b = policies[i].progressive_reactions, baselines[i].progressive_reactions
-        closed = a is not None and b is not None and models[i].i3 <= MAX_I3
-        (fast.setdefault(cubes[i], []) if closed else slow).append(i)
-    for c, idx in fast.items():
-        human = np.array([durations[i].human for i in idx])
-        robot_times = np.array([durations[i].robot for i in idx])
-        p = np.array([(models[i].i1, models[i].i2, models[i].i3) for i in idx])  # the models' own I1, I2
-        a_mean, a_std, ratios = progressive_statistics(c, human, robot_times, p, [policies[i].progressive_reactions[0] for i in idx],
-                                                       tol, error_ratio)
-        b_mean, b_std, _ = progressive_statistics(c, human, robot_times, p, [baselines[i].progressive_reactions[0] for i in idx],
-                                                  tol, error_ratio=False)
-        if not error_ratio:
-            ratios = np.full(len(idx), np.nan)
-        results = PointResult.exact_many(p[:, 0], p[:, 1], games, a_mean, a_std, b_mean, b_std, ratios)
-        for j, i in enumerate(idx):
-            out[i] = results[j]
-    groups: dict[tuple[int, Durations, str], list[int]] = {}
-    for i in slow:
-        groups.setdefault((cubes[i], durations[i], _correction(policies[i], baselines[i])), []).append(i)
-    for (c, d, corr), idx in groups.items():
+    numbers: dict[bytes, int] = {}  # each distinct reaction table's number, in order of first appearance
+    robots: list[tuple[bytes, ReactionPolicy]] = []
+    pairs = []
+    for a, b in zip(policies, baselines):
+        ja = numbers.get(ka := a.key)
+        if ja is None:
+            ja = numbers[ka] = len(robots)
+            robots.append((ka, a))
+        jb = numbers.get(kb := b.key)
+        if jb is None:
+            jb = numbers[kb] = len(robots)
+            robots.append((kb, b))
+        pairs.append((ja, jb))
+    pairs = np.array(pairs, dtype=np.int64).reshape(n, 2)
+    immediate = np.array([_correction(r) == "immediate" for _, r in robots])[pairs].all(axis=1)
+    groups: dict[tuple[int, Durations, str], list[np.ndarray]] = {}
+    for c, d, start, end in runs:
+        rule = immediate[start:end]
+        for corr, ok in (("immediate", rule), ("deferred", ~rule)):
+            if ok.any():
+                groups.setdefault((c, d, corr), []).append(start + np.flatnonzero(ok))
+    values = np.array([(m.i1, m.i2, m.i3) for m in models], dtype=float)
+    jobs, order = [], []
+    slot_of = np.zeros(len(robots), dtype=np.int64)  # a reaction table's row in a configuration's slots
+    for (c, d, corr), parts in groups.items():
         table = assembly_table(c, d, corr)
-        p = model_probabilities(table, [models[i] for i in idx])
-        slots = np.stack([policies[i].with_cubes(c).slots(table) for i in idx] + [baselines[i].with_cubes(c).slots(table) for i in idx])
-        both = evaluate_batch(table, np.concatenate([p, p]), slots, error_ratio=False)
-        ratios = _error_ratios(table, p, slots[: len(idx)], tol) if error_ratio else [float("nan")] * len(idx)
-        for j, i in enumerate(idx):
-            a, b = both[j], both[len(idx) + j]
-            out[i] = PointResult.from_stats(models[i].i1, models[i].i2, games, (a.mean, a.std, None, None),
-                                            (b.mean, b.std, None, None), ratios[j])
+        idx = parts[0] if len(parts) == 1 else np.concatenate(parts)
+        p = _probabilities(table, values[idx])
+        pair = pairs[idx]
+        used = sorted(set(pair.ravel().tolist()))
+        slot_of[used] = range(len(used))
+        slots = np.stack([_policy_slots(*robots[j], c, d, corr) for j in used])[slot_of[pair]]
+        jobs += [(table, p, slots[:, 0]), (table, p, slots[:, 1])]
+        order.append(idx)
+    order = np.concatenate(order)
+    # every configuration's robot then baseline in one call of the generic evaluator
+    evaluations = evaluate_tables(jobs, error_ratio=[error_ratio, False] * len(groups), tol=tol)
+    a, b = evaluations[::2], evaluations[1::2]
+    a_mean, a_std = np.concatenate([e.mean for e in a]), np.concatenate([e.std for e in a])
+    ratios = np.concatenate([e.error_ratio for e in a]) if error_ratio else np.full(n, np.nan)
+    results = PointResult.exact_many(values[order, 0], values[order, 1], games, a_mean, a_std,
+                                     np.concatenate([e.mean for e in b]), np.concatenate([e.std for e in b]), ratios)
+    out: list[PointResult | None] = [None] * n
+    for i, result in zip(order.tolist(), results):
+        out[i] = result
     return out  # type: ignore[return-value]
 
 
-def _error_ratios(table: TaskTable, p: np.ndarray, slots: np.ndarray, tol: float) -> list[float]:
-    """Eq. 17's ratio per point, each distinct (probabilities, policy) evaluated once (it does
-    not depend on the durations)."""
-    keys: dict[bytes, int] = {}
-    first: list[int] = []
-    which = []
-    for j in range(len(slots)):
-        key = p[j].tobytes() + slots[j].tobytes()
-        if key not in keys:
-            keys[key] = len(first)
-            first.append(j)
-        which.append(keys[key])
-    rows = np.array(first)
-    values = evaluate_batch(table, p[rows], slots[rows], error_ratio=True, tol=tol)
-    return [float(values[k].error_ratio) for k in which]  # type: ignore[arg-type]
+def _runs(cubes: Sequence[int], durations: Sequence[Durations]) -> list[tuple[int, Durations, int, int]]:
+    """``(cubes, durations, start, end)`` of each run of consecutive points of one
+    configuration (the points of a sweep come configuration by configuration)."""
+    runs: list[list] = []
+    last_c, last_d = None, None
+    for i, (c, d) in enumerate(zip(cubes, durations)):
+        if c != last_c or (d is not last_d and d != last_d):
+            if runs:
+                runs[-1][3] = i
+            runs.append([c, d, i, len(cubes)])
+            last_c, last_d = c, d
+    return [tuple(r) for r in runs]  # type: ignore[misc]
+
+
+def _policy_slots(key: bytes, policy: ReactionPolicy, cubes: int, durations: Durations, correction: str) -> np.ndarray:
+    """:meth:`ReactionPolicy.slots` of ``policy`` (its table's bytes ``key``) for a puzzle of
+    ``cubes`` on :func:`assembly_table`'s table, cached by value (read-only)."""
+    found = _SLOTS.get(k := (key, policy.cubes, cubes, durations, correction))
+    if found is None:
+        found = policy.with_cubes(cubes).slots(assembly_table(cubes, durations, correction))
+        found.setflags(write=False)
+        _SLOTS.put(k, found)
+    return found
+
+
+#: The slots of the reaction tables, by (table bytes, its puzzle size, cubes, durations, correction).
+_SLOTS = BoundedCache(4096)
 
 
 def exact_point(cubes: int, durations: Durations, model: HumanModel, games: int | None = None,
