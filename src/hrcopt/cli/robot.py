@@ -354,7 +354,7 @@ def robot_replay(
     result = replay(read_recording(recording))
     if as_json:
         emit_json({"same": result.same, "recorded": result.recorded, "replayed": result.replayed,
-                   "differences": result.differences})
+                   "differences": result.differences, "stopped": result.stopped})
     else:
         for line in result.differences:
             typer.echo(f"differs: {line}")

@@ -283,10 +283,10 @@ class RobotLoop:
         until the robot's instruction is carried out). Returns the decisions; a session that
         cannot go on raises :class:`RobotLoopError` and stays open. The recorder, if any, is
         closed at the end, also when the session stops (what it recorded is kept)."""
+        self.start()
         try:
             if self.recorder is not None:
                 self.recorder.begin(self)
-            self.start()
             self.source.begin(self)
             while not self.finished:
                 self.begin_human_turn()
