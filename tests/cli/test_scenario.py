@@ -5,6 +5,7 @@ scenario file (the same generic engine as the library), bad input in one stderr 
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -14,6 +15,8 @@ from hrcopt.scenario import SCENARIO_DIR, load_scenario
 from hrcopt.tasks.assembly.points import exact_point
 from hrcopt.tasks.assembly import Durations
 from tests.cli.test_app import assert_one_line_error
+
+HANDOVER = str(Path(__file__).resolve().parents[2] / "docs" / "examples" / "handover.toml")
 
 
 def run(capsys, *argv: str) -> tuple[int, str, str]:
@@ -138,8 +141,8 @@ def test_simulate_scenario_monte_carlo_is_the_paired_engine(capsys):
 
 
 def test_simulate_scenario_with_weights_and_the_files_simulation_table(capsys):
-    doc = as_json(capsys, "simulate", "assembly_c3", "--exact", "--weights", "time=1,effort=0.5")
-    assert doc["metrics"] == ["C3[time_to_completion=1,effort=0.5]", "C1[time_to_completion=1,effort=0.5]"]
+    doc = as_json(capsys, "simulate", "assembly_c3", "--exact", "--metrics", "C3,C2", "--weights", "time=1")
+    assert doc["metrics"] == ["C3[time_to_completion=1]", "C2[time_to_completion=1]"]
     default = as_json(capsys, "simulate", "assembly_c3", "--games", "200")
     assert default["games"] == 200 and default["seed"] == 1  # the file's seed, the given number of games
 
@@ -189,15 +192,29 @@ def test_compare_scenario_metrics_and_optimal(capsys):
 def test_compare_scenario_weight_sweep_goes_through_with_weights(capsys):
     """Each --weights makes every metric set MetricSet.with_weights(...) and is the objective."""
     docs = as_json(capsys, "compare", "assembly_c3", "--metrics", "C2,optimal", "--weights", "time=1",
-                   "--weights", "time=0.5,human_errors=1")
+                   "--weights", "time=0.5")
     assert [d["robots"] for d in docs] == [["C2[time_to_completion=1]", "optimal"],
-                                           ["C2[time_to_completion=0.5,number_of_human_errors=1]", "optimal"]]
+                                           ["C2[time_to_completion=0.5]", "optimal"]]
     c2 = load_scenario("assembly_c3").evaluate(["C2"])["C2"]
     second = docs[1]
-    name = "C2[time_to_completion=0.5,number_of_human_errors=1]"
+    name = "C2[time_to_completion=0.5]"
     assert second["expected_time"][name] == c2.mean  # Eq. 13 at half weight decides as Eq. 13
-    assert second["expected_cost"][name] == pytest.approx(0.5 * c2.mean + c2.measures["number_of_human_errors"])
+    assert second["expected_cost"][name] == pytest.approx(0.5 * c2.mean)
     assert second["expected_cost"]["optimal"] <= second["expected_cost"][name]
+
+
+@pytest.mark.parametrize("argv, name, reads", [
+    (["compare", HANDOVER, "--metrics", "shared,fast", "--weights", "time=1,number_of_actions=1"],
+     "shared", "time_to_completion, effort"),
+    (["compare", HANDOVER, "--metrics", "fast", "--weights", "time=1,effort=1"],
+     "fast", "time_to_completion"),
+    (["simulate", "assembly_c3", "--exact", "--weights", "time=1"], "C1", "none (R = 1)"),
+])
+def test_a_weight_no_term_reads_is_refused_naming_the_set_and_its_metrics(capsys, argv, name, reads):
+    """A weight on a metric that no term of the set reads would change no decision: before, the
+    metric was added as measured-only and the robots only relabelled; now --weights refuses it."""
+    assert_one_line_error(*run(capsys, *argv), "--weights", f"metric set {name!r} has no term whose rule reads",
+                          f"(the metrics its terms read: {reads})")
 
 
 BAD = [
@@ -222,9 +239,6 @@ BAD = [
     (["compare", "assembly_c3", "--ratios", "5"], ["--ratios", "scenario file"]),
     (["compare", "--metrics", "C1"], ["--metrics", "a scenario file"]),
     (["compare", "assembly_c3", "--metrics", "C1,C1"], ["--metrics: expected each metric set once"]),
-    # eps_time = 0: R = 0 everywhere, and d_{M,S} answers an error with g, which immediate correction forbids
-    (["compare", "assembly_c3", "--metrics", "C2", "--weights", "time=0,effort=1"],
-     ["assembly_c3: metric_sets.C2[time_to_completion=0,effort=1]: expected decisions that are legal", "(c)"]),
 ]
 
 

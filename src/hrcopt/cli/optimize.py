@@ -34,7 +34,8 @@ WEIGHT_HELP = ("What the robot minimises, metric=eps,... (eps in [0, 1], Eq. 7),
                "repeat it for a weight sweep.")
 COMPARE_WEIGHTS_HELP = ("Scenario file: every metric set with these weights (MetricSet.with_weights, Eq. 7), which are also "
                         "the objective every robot is measured by and the optimum minimises; metric=eps,...; repeat it for "
-                        "a weight sweep. Default: the metric sets as written, objective time=1.")
+                        "a weight sweep; a weight on a metric no term of a set reads is refused. Default: the metric sets "
+                        "as written, objective time=1.")
 COMPARE_METRICS_HELP = ("Scenario file: the robots to compare, comma-separated metric set names and 'optimal' (the Bellman "
                         "method's robot). Default: every metric set of the file and optimal.")
 SCENARIO_PARAMETERS = ("units", "durations", "behaviour", "iteration_time")

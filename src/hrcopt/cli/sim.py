@@ -24,7 +24,8 @@ PUZZLE_OPTIONS = ("cubes", "ratio", "human_time", "robot_time", "i1", "i2", "mod
 SCENARIO_OPTIONS = ("metrics", "units", "durations", "behaviour", "iteration_time", "weights")
 SIM_METRICS_HELP = ("Scenario file: the robot's metric set and, after a comma, the baseline's (default: the file's "
                     "metric set and its [simulation] baseline, if any).")
-SIM_WEIGHTS_HELP = "Scenario file: the metric sets with these weights, metric=eps,... (MetricSet.with_weights, Eq. 7)."
+SIM_WEIGHTS_HELP = ("Scenario file: the metric sets with these weights, metric=eps,... (MetricSet.with_weights, Eq. 7); "
+                    "a weight on a metric no term of a set reads is refused.")
 
 HUMAN_TIME_HELP = "Human durations g,w,b in seconds (overrides --ratio; one number t means t,0,t)."
 ROBOT_TIME_HELP = "Robot durations g,w,c in seconds (overrides --ratio; one number t means t,0,t)."
@@ -127,10 +128,12 @@ def _simulate_scenario(ctx: typer.Context, path: str, games: int, seed: int, exa
     if not exact:
         check_games(games)
     sets = [s.metric_set(n) for n in names]
+    from hrcopt.scenario import simulation_document
+    from hrcopt.scenario.documents import weighted
+
     if weights is not None:
         eps = parse_weights(weights)
-        sets = [m.with_weights(eps) for m in sets]
-    from hrcopt.scenario import simulation_document
+        sets = [weighted(s, m, eps) for m in sets]
 
     doc = simulation_document(s, sets, games, seed, exact)
     if as_json:

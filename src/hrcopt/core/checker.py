@@ -8,6 +8,7 @@ import itertools
 import math
 
 from hrcopt.core.iteration import Iteration
+from hrcopt.core.profiles import ActionProfile
 from hrcopt.core.utility import MetricSet, UtilityFunction
 from hrcopt.errors import HrcoptError, InvalidGameError
 
@@ -27,8 +28,7 @@ def iteration_problems(iteration: Iteration, metrics: MetricSet | None = None,
             problems.append(f"constraint raised {type(exc).__name__}: {exc} at profile {profile}")
             continue
         for i, g in enumerate(progress):
-            if g not in (-1, 0, 1):
-                problems.append(f"G of {iteration.agents[i].name}'s {actions[i]!r} at {profile} is {g!r}; expected -1, 0 or 1")
+            problems.extend(progress_problems(iteration, profile, i, g, durations=False))
         if metrics is None:
             continue
         for i in range(len(actions)):
@@ -52,9 +52,26 @@ def iteration_problems(iteration: Iteration, metrics: MetricSet | None = None,
     return problems
 
 
+def progress_problems(iteration: Iteration, profile: ActionProfile, agent: int, progress: float,
+                      durations: bool = True) -> list[str]:
+    """What is wrong with G = ``progress`` of agent ``agent``'s action in ``profile`` (a full or
+    partial profile): outside {-1, 0, 1} (Table 2's scale) or, with ``durations``, a
+    progressing action that does not last more than 0 s (Eq. 12 divides by it)."""
+    who, action = iteration.agents[agent], profile.actions[agent]
+    if progress not in (-1, 0, 1):
+        return [f"G of {who.name}'s {action!r} at {profile} is {progress!r}; expected -1, 0 or 1"]
+    if durations and progress != 0 and not who.action(action).duration > 0:
+        return [f"utility at {profile}: an action with task progress G={progress:g} must last > 0 s (Eq. 12 divides by it)"]
+    return []
+
+
 def check_iteration(iteration: Iteration, metrics: MetricSet | None = None, utility: UtilityFunction | None = None) -> None:
     """Raise InvalidGameError listing every problem of :func:`iteration_problems`."""
-    problems = iteration_problems(iteration, metrics, utility)
+    raise_problems(iteration_problems(iteration, metrics, utility))
+
+
+def raise_problems(problems: list[str]) -> None:
+    """Raise InvalidGameError listing ``problems`` (nothing when there is none)."""
     if problems:
         raise InvalidGameError(f"{len(problems)} problem(s) in the iteration: " + "; ".join(problems[:10]))
 

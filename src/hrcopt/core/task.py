@@ -36,6 +36,7 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
 from hrcopt.core.agents import Agent
+from hrcopt.core.checker import check_iteration, progress_problems, raise_problems
 from hrcopt.core.records import GameRecord, IterationRecord, Move
 from hrcopt.core.iteration import Iteration, Order
 from hrcopt.core.utility import MetricSet
@@ -238,7 +239,11 @@ class Turn:
 
     def record(self) -> IterationRecord:
         """The moves played, with their durations, task progress G (from the iteration's
-        constraint, Table 2) and units (N_c of Eq. 15)."""
+        constraint, Table 2) and units (N_c of Eq. 15). A G outside {-1, 0, 1}, or a
+        progressing action (G != 0) that does not last more than 0 s (Eq. 12 divides by it),
+        raises InvalidGameError listing every problem of the iteration
+        (:func:`~hrcopt.core.checker.check_iteration`, the checker a scenario file passes):
+        every consumer of the turn loop (the robot, ``tabulate``, the evaluators) meets it."""
         it = self.iteration
         profile = it.partial_profile(self.actions)
         moves = []
@@ -246,6 +251,9 @@ class Turn:
             agent = it.agents[i]
             action = agent.action(a)
             g = float(it.constraint.task_progress(profile, i))
+            if g not in (-1.0, 0.0, 1.0) or (g != 0.0 and not action.duration > 0):
+                check_iteration(it)  # every problem of the iteration, as for a file; else this move's
+                raise_problems(progress_problems(it, profile, i, g))
             moves.append(Move(agent.name, agent.kind, a, action.duration, g, action.units))
         return IterationRecord(tuple(moves), it.order)
 

@@ -12,6 +12,7 @@ assembly task) stay the same.
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 from typing import Any, NamedTuple, Protocol
@@ -169,14 +170,28 @@ class MetricSet(Immutable):
             return 1.0
         return sum(w * rule.reward(profile, agent, progress, iteration) for w, rule in rules)  # type: ignore[union-attr]
 
-    def with_weights(self, weights: Mapping[str, float] | None = None, /, **more: float) -> MetricSet:
+    @property
+    def read_metrics(self) -> tuple[str, ...]:
+        """The metrics of the terms that have a reward rule: those whose weight changes R (Eq. 7)."""
+        return tuple(dict.fromkeys(m for term in self.terms if term.rule is not None for m in term.metrics))
+
+    def with_weights(self, weights: Mapping[str, float] | None = None, /, *, measured_only: bool = True,
+                     **more: float) -> MetricSet:
         """The paper's central operation (Eq. 7): the same metric set with other weights eps.
         A metric one of the terms stands for gets that term's weight; a metric no term has is
-        added as a measured-only term (it changes what a planning robot minimises, not R).
-        The new set is named after the old one and its weights, e.g. ``C2[time_to_completion=0.5]``."""
+        added as a measured-only term (it changes what a planning robot minimises, not R), or,
+        with ``measured_only=False``, refused when no term with a rule reads it (a weight that
+        would change no decision: what ``--weights`` asks). The new set is named after the old
+        one and its weights, e.g. ``C2[time_to_completion=0.5]``."""
         wanted = {**dict(weights or {}), **more}
         if not wanted:
             raise InvalidGameError(f"with_weights needs at least one metric=eps for metric set {self.name!r}")
+        if not measured_only:
+            unread = [m for m in wanted if m not in self.read_metrics]
+            if unread:
+                reads = ", ".join(self.read_metrics) or "none (R = 1)"
+                raise InvalidGameError(f"metric set {self.name!r} has no term whose rule reads {unread[0]!r} (the metrics "
+                                       f"its terms read: {reads}): a weight on it would change no decision")
         terms = list(self.terms)
         for metric, eps in wanted.items():
             owners = [k for k, t in enumerate(terms) if metric in t.metrics]
@@ -307,8 +322,25 @@ class UtilityFunction:
             key = (*key[:-1], tuple((w, value_key(r)) for w, r in rules))
             found = UTILITY_TABLES.get(key)
         if found is None:
-            found = UTILITY_TABLES.put(key, self._table(iteration, rules))
+            found = UTILITY_TABLES.put(key, self._checked_table(iteration, metrics, rules))
         return found
+
+    def _checked_table(self, iteration: Iteration, metrics: MetricSet, rules: tuple[tuple[float, Any], ...]) -> tuple:
+        """:meth:`_table`, checked the first time it is made: a G outside {-1, 0, 1}, a reward or
+        utility that is not a finite number, a progressing action of 0 s raise InvalidGameError
+        listing every problem of the iteration (:func:`hrcopt.core.checker.check_iteration`,
+        the checker a scenario file passes), for a task written in Python as for a file."""
+        from hrcopt.core.checker import check_iteration
+
+        try:
+            table = self._table(iteration, rules)
+        except InvalidGameError:
+            check_iteration(iteration, metrics, self)
+            raise
+        progress = ProfileTable.of(iteration).progress
+        if not all(g in (-1.0, 0.0, 1.0) for row in progress for g in row) or not all(math.isfinite(u) for row in table for u in row):
+            check_iteration(iteration, metrics, self)
+        return table
 
     def _table(self, iteration: Iteration, rules: tuple[tuple[float, Any], ...]) -> tuple[tuple[float, ...], ...]:
         table = ProfileTable.of(iteration)

@@ -11,8 +11,8 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from hrcopt.core.utility import MetricSet
-from hrcopt.errors import ScenarioError
-from hrcopt.scenario.model import ERRORS, TIME, Scenario
+from hrcopt.errors import HrcoptError, ScenarioError
+from hrcopt.scenario.model import ERRORS, TIME, Scenario, one_line
 
 
 def run_document(scenario: Scenario) -> dict[str, Any]:
@@ -120,7 +120,7 @@ def compare_document(scenario: Scenario, metric_sets: Sequence[str] | None = Non
         if name == "optimal":
             continue
         metrics = scenario.metric_set(name)
-        sets.append(scenario.checked(lambda m=metrics: m.with_weights(dict(weights)), ()) if weights else metrics)
+        sets.append(weighted(scenario, metrics, weights) if weights else metrics)
     measures = tuple(dict.fromkeys((TIME, ERRORS, *objective)))
     results = scenario.evaluate(sets, humans, measures, error_ratio=False) if sets else {}
     if "optimal" in names:
@@ -130,6 +130,16 @@ def compare_document(scenario: Scenario, metric_sets: Sequence[str] | None = Non
     order = [m.name for m in sets] + (["optimal"] if "optimal" in names else [])
     return {"scenario": scenario.name, "units": scenario.task.units, "weights": dict(weights) if weights else None,
             "objective": objective, "robots": order, **_columns({k: results[k] for k in order}, objective)}
+
+
+def weighted(scenario: Scenario, metrics: MetricSet, weights: Mapping[str, float]) -> MetricSet:
+    """``metrics`` with the ``--weights`` given (:meth:`MetricSet.with_weights`, Eq. 7): a weight
+    on a metric that no term's rule reads is refused, naming the set and the metrics it reads."""
+    try:
+        return metrics.with_weights(dict(weights), measured_only=False)
+    except HrcoptError as exc:
+        raise ScenarioError(one_line(f"{scenario.source}: --weights: expected a weight on a metric a term of the set "
+                                     f"reads; {exc}")) from None
 
 
 def _columns(results: Mapping[str, Any], weights: Mapping[str, float]) -> dict[str, dict[str, float]]:
@@ -164,4 +174,4 @@ def solution_document(solution: Any) -> dict[str, Any]:
     return doc
 
 
-__all__ = ["compare_document", "optimize_document", "run_document", "simulation_document", "solution_document"]
+__all__ = ["compare_document", "optimize_document", "run_document", "simulation_document", "solution_document", "weighted"]
