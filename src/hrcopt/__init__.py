@@ -50,14 +50,17 @@ def __getattr__(name: str) -> Any:
     return value
 
 
-def decision_function(method: str = "pief", strategy: str = "spe", utility: UtilityFunction | None = None) -> DecisionFunction:
-    """d_{M,S} (Eq. 6) from a method name ('pief', 'normal-form', ...) and a strategy name
-    ('spe', 'nash', 'dominance', 'pareto', 'stackelberg', ...)."""
+def decision_function(method: str = "pief", strategy: str = "spe", utility: UtilityFunction | None = None,
+                      tie_break: Any = "first") -> DecisionFunction:
+    """d_{M,S} (Eq. 6) from a method name ('pief', 'normal-form', ...), a strategy name
+    ('spe', 'nash', 'dominance', 'pareto', 'stackelberg', ...) and the rule that breaks its
+    ties (``"first"``, ``"prefer-wait"``, ``"random"``, a list of action names or a
+    :class:`~hrcopt.core.decision.TieBreak`)."""
     from hrcopt.core import DecisionFunction, UtilityFunction
     from hrcopt.methods import get_method
     from hrcopt.strategies import get_strategy
 
-    return DecisionFunction(get_method(method), get_strategy(strategy), utility or UtilityFunction())
+    return DecisionFunction(get_method(method), get_strategy(strategy), utility or UtilityFunction(), tie_break)
 
 
 __all__ = [

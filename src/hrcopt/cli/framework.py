@@ -8,6 +8,7 @@ from __future__ import annotations
 import typer
 
 from hrcopt.cli.app import BEHAVIOUR_HELP, DURATIONS_HELP, I1_HELP, I2_HELP, ITERATION_TIME_HELP, UNITS_HELP, app, emit_json
+from hrcopt.cli.scenario import tie_text
 
 CASE_HELP = ("The metric set: C1 (state of the art, the default), C2 (Eq. 13, time), C3 (Eq. 14, needs --i1 --i2) or any "
              "registered one (hrcopt metrics).")
@@ -125,6 +126,8 @@ def _scenario_decision(path: str, case: str | None, given: str | None, state: st
     for action, u in doc["utilities"].items():
         mark = "*" if action == doc["action"] else " "
         typer.echo(f" {mark} U({doc['agent']} {action}) = {u:.4f}")
+    if doc["tie"] is not None:
+        typer.echo(f"  {tie_text(doc['tie'], doc['action'])}")
 
 
 @app.command()

@@ -139,6 +139,12 @@ def echo_robots(doc: Mapping[str, Any], names: Sequence[str]) -> None:
         typer.echo(line)
 
 
+def tie_text(tie: Mapping[str, Any], chosen: str) -> str:
+    """``tie: wait U=0 = hand_tool U=0; rule first chose wait`` for a Decision's ``tie``."""
+    branches = " = ".join(f"{a} U={u:.4g}" for a, u in tie["branches"].items())
+    return f"tie: {branches}; rule {tie['rule']} chose {chosen}"
+
+
 def objective_label(weights: Mapping[str, float]) -> str:
     return " + ".join(f"{eps:g}*{name}" for name, eps in weights.items())
 
@@ -170,6 +176,8 @@ def run_command(
         chosen = ", ".join(f"{k} {v}" for k, v in profile.items() if k not in row["given"]) if profile else "a lottery"
         prefix = f"after {given}: " if given else ""
         typer.echo(f"  {prefix}{chosen}   utilities {_fmt(row['utilities'])}")
+        if row.get("tie"):
+            typer.echo(f"      {tie_text(row['tie'], profile[next(iter(set(profile) - set(row['given'])))])}")
         for eq in row.get("mixed", []):
             mix = "; ".join(f"{agent} " + ", ".join(f"{a} {p:.4g}" for a, p in probs.items() if p > 0)
                             for agent, probs in eq["probabilities"].items())

@@ -14,14 +14,19 @@ its parts.
 
 from __future__ import annotations
 
+import zlib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
+import numpy as np
+
+from hrcopt.core.agents import Agent
 from hrcopt.core.memo import snapshot, tuple_hash
 from hrcopt.core.profiles import ActionProfile
 from hrcopt.core.iteration import Iteration
 from hrcopt.core.utility import MetricSet, UtilityFunction
+from hrcopt.errors import InvalidGameError
 
 History = tuple[str, ...]
 
@@ -72,11 +77,72 @@ class Strategy(Protocol):
     def solve(self, game: Any, given: Mapping[str, str] | None = None) -> Solution: ...
 
 
+#: The tie-breaking rules by name (a list of action names is a rule too: see :class:`TieBreak`).
+TIE_RULES = ("first", "prefer-wait", "random")
+
+
+@dataclass(frozen=True)
+class TieBreak:
+    """How d_{M,S} chooses among equally good actions (a tie of the strategy, Eq. 9's argmax
+    holding several actions): every strategy takes the first optimal action in the order of
+    the feasible actions, and this rule is that order.
+
+    * ``"first"`` (the default): the order the task lists its actions in;
+    * ``"prefer-wait"``: the action that lasts least first (a wait of 0 s before a hand-over
+      of 6 s), then the order listed;
+    * ``"random"``: an order drawn from ``seed`` and the situation (the agent, the actions it
+      observed and its feasible actions): the same situation always draws the same order, so
+      a policy, its exact value and a replay are reproducible;
+    * a tuple of action names, ``("wait", "help")``: those first, in that order, then the
+      others as listed."""
+
+    rule: str | tuple[str, ...] = "first"
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        rule = self.rule
+        if isinstance(rule, (list, tuple)):
+            names = tuple(rule)
+            if not names or not all(isinstance(a, str) and a for a in names) or len(set(names)) != len(names):
+                raise InvalidGameError(f"tie_break: expected {', '.join(TIE_RULES)} or a list of distinct action names, "
+                                       f"got {list(rule)!r}")
+            object.__setattr__(self, "rule", names)
+        elif rule not in TIE_RULES:
+            raise InvalidGameError(f"tie_break: expected {', '.join(TIE_RULES)} or a list of action names, got {rule!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int):
+            raise InvalidGameError(f"tie_break seed: expected an integer, got {self.seed!r}")
+
+    @property
+    def label(self) -> str:
+        """The rule as a file writes it: ``first``, ``prefer-wait``, ``random`` or ``[wait, help]``."""
+        return self.rule if isinstance(self.rule, str) else "[" + ", ".join(self.rule) + "]"
+
+    def order(self, agent: Agent, feasible: tuple[str, ...], given: tuple[tuple[str, str], ...] = ()) -> tuple[str, ...]:
+        """``feasible`` (actions of ``agent``, in the order listed) in the order ties go by."""
+        rule = self.rule
+        if rule == "first":
+            return feasible
+        if rule == "prefer-wait":
+            return tuple(sorted(feasible, key=lambda a: agent.action(a).duration))  # stable: then as listed
+        if rule == "random":  # drawn over the names sorted: the order they are listed in plays no part
+            names = tuple(sorted(feasible))
+            situation = repr((agent.name, tuple(sorted(given)), names)).encode()
+            rng = np.random.default_rng([self.seed, zlib.crc32(situation)])
+            return tuple(names[i] for i in rng.permutation(len(names)))
+        rank = {a: k for k, a in enumerate(rule)}
+        return tuple(sorted(feasible, key=lambda a: rank.get(a, len(rank))))
+
+
+FIRST = TieBreak()
+
+
 @dataclass(frozen=True)
 class DecisionFunction:
-    """d_{M,S}: ``decide(iteration, metrics, given)`` models the iteration with the method
-    (whose utilities come from f_u, Eq. 7, for the metric set) and returns the strategy's
-    Solution, whose ``profile`` is (A)_opt^k. ``given`` holds actions already observed.
+    """d_{M,S}: ``decide(iteration, metrics, given, feasible)`` models the iteration with the
+    method (whose utilities come from f_u, Eq. 7, for the metric set) over the agents'
+    ``feasible`` actions {A}^k (Eq. 3: a task's legal actions in the state) and returns the
+    strategy's Solution, whose ``profile`` is (A)_opt^k. ``given`` holds actions already
+    observed; ``tie_break`` (:class:`TieBreak`) decides among equally good actions.
 
     The caches key by the method and the strategy themselves: give values (a frozen dataclass
     equal by its parameters; the library's methods and strategies without parameters are one
@@ -86,13 +152,16 @@ class DecisionFunction:
     method: Method
     strategy: Strategy
     utility: UtilityFunction = field(default_factory=UtilityFunction)
+    tie_break: TieBreak = FIRST
 
     def __post_init__(self) -> None:
         # a method or strategy that is not a value is the decision function's own copy (the
         # caches key by them: see hrcopt.core.memo); the library's are values
         object.__setattr__(self, "method", snapshot(self.method))
         object.__setattr__(self, "strategy", snapshot(self.strategy))
-        object.__setattr__(self, "_hash", tuple_hash((self.method, self.strategy, self.utility)))
+        if not isinstance(self.tie_break, TieBreak):
+            object.__setattr__(self, "tie_break", TieBreak(self.tie_break))
+        object.__setattr__(self, "_hash", tuple_hash((self.method, self.strategy, self.utility, self.tie_break)))
         object.__setattr__(self, "plans_ahead", bool(getattr(self.method, "plans_ahead", False)))
 
     def __hash__(self) -> int:  # computed once: a key of the caches that hold decisions
@@ -102,8 +171,30 @@ class DecisionFunction:
         """The method's model of the iteration under ``metrics``."""
         return self.method.build(iteration, metrics, self.utility)
 
-    def decide(self, iteration: Iteration, metrics: MetricSet, given: Mapping[str, str] | None = None) -> Solution:
-        """(A)_opt^k = d_{M,S}((U)_A^k) (Eq. 6). The method and the strategy cache what they
-        compute per input (the tree per iteration and metric set, its solution per subgame):
-        the same inputs again cost a look-up."""
+    def decide(self, iteration: Iteration, metrics: MetricSet, given: Mapping[str, str] | None = None,
+               feasible: Mapping[str, tuple[str, ...]] | None = None) -> Solution:
+        """(A)_opt^k = d_{M,S}((U)_A^k) (Eq. 6) over the ``feasible`` actions of the agents it
+        names (agent -> its actions legal now; an agent left out: all of its actions), each
+        agent's feasible actions in the order of :attr:`tie_break` (the strategies break ties
+        by that order). The method and the strategy cache what they compute per input (the
+        tree per iteration and metric set, its solution per subgame): the same inputs again
+        cost a look-up."""
+        if feasible or self.tie_break != FIRST:
+            iteration = self.feasible_iteration(iteration, given, feasible)
         return self.strategy.solve(self.method.build(iteration, metrics, self.utility), given)
+
+    def feasible_iteration(self, iteration: Iteration, given: Mapping[str, str] | None = None,
+                           feasible: Mapping[str, tuple[str, ...]] | None = None) -> Iteration:
+        """The iteration the method models: every agent that has not acted (not in ``given``)
+        keeps its ``feasible`` actions (all of them when not named), in the tie-break order."""
+        seen = tuple(given.items()) if given else ()
+        actions = {}
+        for agent in iteration.agents:
+            if given and agent.name in given:
+                continue
+            names = agent.action_names
+            if feasible and agent.name in feasible:
+                allowed = set(feasible[agent.name])
+                names = tuple(a for a in names if a in allowed)
+            actions[agent.name] = self.tie_break.order(agent, names, seen)
+        return iteration.with_actions(actions)

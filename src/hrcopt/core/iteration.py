@@ -243,6 +243,33 @@ class Iteration:
             found = memo[key] = make()
         return found
 
+    def with_actions(self, actions: Mapping[str, tuple[str, ...]]) -> Iteration:
+        """The same iteration with these agents' feasible actions {A_i}^k (Eq. 3): a subset
+        of theirs (the task's legal actions in the state), in the order given (the order a
+        strategy breaks ties by). An agent with a behaviour keeps its probabilities over the
+        actions left, renormalised (as the task's table draws a human's legal actions).
+        Itself when nothing changes."""
+        agents = []
+        behaviour = dict(self.behaviour)
+        for agent in self.agents:
+            names = actions.get(agent.name)
+            if names is None or tuple(names) == agent.action_names:
+                agents.append(agent)
+                continue
+            if not names:
+                raise InvalidGameError(f"agent {agent.name!r} has no feasible action in this state; expected at least one")
+            agents.append(Agent(agent.name, agent.kind, tuple(agent.action(a) for a in names)))
+            probs = behaviour.get(agent.name)
+            if probs is not None:
+                total = sum(probs.get(a, 0.0) for a in names)
+                if total <= 0:
+                    raise InvalidProbabilityError(f"the behaviour of {agent.name!r} gives no probability to any of its "
+                                                  f"feasible actions {', '.join(names)}")
+                behaviour[agent.name] = {a: probs.get(a, 0.0) / total for a in names}
+        if all(a is b for a, b in zip(agents, self.agents)):
+            return self
+        return Iteration(tuple(agents), self.constraint, self.iteration_time, self.order, self.quantities, behaviour, self.state)
+
     def with_behaviour(self, behaviour: Mapping[str, Mapping[str, float]]) -> Iteration:
         """The same iteration with these agents' action probabilities (chance nodes)."""
         new = self._derive(behaviour={**self.behaviour, **self._checked_behaviour(behaviour)})

@@ -26,9 +26,11 @@ def run_document(scenario: Scenario) -> dict[str, Any]:
     if quantities:  # Eq. 15 is infinite when no task unit is ever completed: written "inf"
         doc["quantities"] = {q: (v if math.isfinite(v) else str(v)) for q, v in quantities.items()}
     rows = []
+    robot, start = scenario.robot(), scenario.initial_state()
     for given, solution in scenario.decisions():
         row: dict[str, Any] = {"given": given}
         row.update(solution_document(solution))
+        row["tie"] = _tie(robot, start, given)
         if not all(math.isfinite(u) for u in row["utilities"]):
             raise ScenarioError(
                 f"{scenario.source}: agents: expected durations and scenario.iteration_time whose utilities "
@@ -40,6 +42,18 @@ def run_document(scenario: Scenario) -> dict[str, Any]:
         spec = scenario.simulation
         doc["simulation"] = simulation_document(scenario, [scenario.metrics, spec.baseline], spec.games, spec.seed)
     return doc
+
+
+def _tie(robot: Any, start: Any, given: Mapping[str, str]) -> dict[str, Any] | None:
+    """The tie that decided the robot's action after ``given`` (the rule, each tied branch's
+    utility: :attr:`~hrcopt.tasks.decisions.Decision.tie`); None without one, or when no
+    robot acts next (a lottery, several agents at once)."""
+    if not given or robot.decision.plans_ahead:
+        return None
+    try:
+        return robot.decision_after(start, given).tie
+    except HrcoptError:
+        return None
 
 
 def simulation_document(scenario: Scenario, metric_sets: Sequence[str | MetricSet] | None = None, games: int = 10_000,

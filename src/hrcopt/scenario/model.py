@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from hrcopt.core.agents import Agent
-from hrcopt.core.decision import DecisionFunction, Solution
+from hrcopt.core.decision import FIRST, DecisionFunction, Solution, TieBreak
 from hrcopt.core.task import state_flag, state_integer, state_values
 from hrcopt.core.iteration import Iteration, Order
 from hrcopt.core.utility import MetricSet
@@ -240,7 +240,11 @@ class OneIteration:
         return self.scenario.agents[agent].action_names
 
     def apply(self, agent: int, action: str) -> OneIteration:
-        raise ScenarioError(f"{self.scenario.source}: task: expected a [task] table to play more than one iteration")
+        """The same state: an action played within the one iteration changes nothing it reads
+        (the turn loop plays the iteration's actions on it; no second iteration follows, as
+        :attr:`Scenario.task` refuses such a file)."""
+        self.scenario.agents[agent].action(action)
+        return self
 
 
 @dataclass(frozen=True)
@@ -270,14 +274,16 @@ class Scenario:
     #: The reader that validated ``document`` (``parse_scenario``): ``with_parameters`` validates
     #: the changed document with it again.
     reader: Callable[[Mapping[str, Any], str], Scenario] | None = field(default=None, repr=False, compare=False)
+    #: ``scenario.tie_break``: how d_{M,S} chooses among equally good actions (default: the first listed).
+    tie_break: TieBreak = FIRST
 
     # -- the formalization ------------------------------------------------------------------
     def decision_function(self) -> DecisionFunction:
-        """d_{M,S} (Eq. 6) with the file's method and strategy."""
+        """d_{M,S} (Eq. 6) with the file's method, strategy and tie-break rule."""
         from hrcopt.methods import get_method
         from hrcopt.strategies import get_strategy
 
-        return DecisionFunction(get_method(self.method), get_strategy(self.strategy))
+        return DecisionFunction(get_method(self.method), get_strategy(self.strategy), tie_break=self.tie_break)
 
     def metric_set(self, name: str | MetricSet | None = None) -> MetricSet:
         """The file's metric set ``name`` (default: the one of ``scenario.metrics``), or a

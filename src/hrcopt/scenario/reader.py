@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from hrcopt.core import Action, Agent, MetricSet, WeightedReward
+from hrcopt.core.decision import TIE_RULES, TieBreak
 from hrcopt.core.utility import Quantity
 from hrcopt.errors import HrcoptError, ScenarioError
 from hrcopt.files import read_text
@@ -47,7 +48,8 @@ from hrcopt.scenario.rules import (
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "data" / "scenarios"
 
 TOP_KEYS = ("scenario", "agents", "metric_sets", "quantities", "behaviour", "task", "simulation")
-SCENARIO_KEYS = ("name", "description", "order", "iteration_time", "method", "strategy", "metrics", "observe")
+SCENARIO_KEYS = ("name", "description", "order", "iteration_time", "method", "strategy", "metrics", "observe", "tie_break",
+                 "tie_seed")
 AGENT_KEYS = ("name", "kind", "actions")
 ACTION_KEYS = ("name", "duration", "progress", "progress_cases", "units", "description")
 TERM_KEYS = ("metrics", "weight", "rule", "parameters")
@@ -333,6 +335,7 @@ def _parse(document: Any, source: str) -> Scenario:
     task_spec = _task(r, raw_task, agents, flags) if raw_task is not None else None
     behaviour = _behaviour(r, doc, agents)
     observe = _observe(r, head, agents, order)
+    tie_break = _tie_break(r, head, agents)
     specs = _quantity_specs(r, doc)
     metric_sets = _metric_sets(r, doc, agents, flags, specs)
     _check_time_per_unit(r, specs, metric_sets, agents, behaviour, order)
@@ -356,7 +359,7 @@ def _parse(document: Any, source: str) -> Scenario:
 
     scenario = Scenario(source, name, description, tuple(agents), order, iteration_time, constraint,  # type: ignore[arg-type]
                         metric_sets, chosen, method, strategy, behaviour, tuple(observe), task_spec, simulation,
-                        copy.deepcopy(doc), parse_scenario)
+                        copy.deepcopy(doc), parse_scenario, tie_break=tie_break)
     if task_spec is not None:
         _check_task(r, scenario)
     _check(r, scenario)
@@ -698,6 +701,28 @@ def _check_time_per_unit(r: Reader, specs: Mapping[str, QuantitySpec], metric_se
             if a.name not in behaviour:
                 raise r.fail(join("behaviour", a.name), f"the action probabilities of {a.name!r}: quantity {qn!r} "
                              "(Eq. 15) weighs its actions by them", show=False)
+
+
+def _tie_break(r: Reader, head: Mapping[str, Any], agents: Sequence[Agent]) -> TieBreak:
+    """``scenario.tie_break``: how d_{M,S} chooses among equally good actions (:class:`TieBreak`:
+    ``first``, the default, ``prefer-wait``, ``random`` with ``scenario.tie_seed``, or a list of
+    action names, those first); ``scenario.tie_seed`` only with ``random``."""
+    value = head.get("tie_break", "first")
+    seed = head.get("tie_seed")
+    if isinstance(value, list):
+        known = [a for agent in agents for a in agent.action_names]
+        names = r.names(value, "scenario.tie_break", "an action name")
+        for k, name in enumerate(names):
+            if name not in known:
+                raise r.fail(join("scenario.tie_break", k), f"an action of an agent ({', '.join(dict.fromkeys(known))})", name)
+        if not names:
+            raise r.fail("scenario.tie_break", "at least one action name", value)
+        rule: Any = tuple(names)
+    else:
+        rule = r.string(value, "scenario.tie_break", TIE_RULES)
+    if seed is not None and rule != "random":
+        raise r.fail("scenario.tie_seed", "tie_break = \"random\" (the seed of its draws)", seed)
+    return TieBreak(rule, r.integer(seed, "scenario.tie_seed", 0) if seed is not None else 0)
 
 
 def _check_task(r: Reader, scenario: Scenario) -> None:

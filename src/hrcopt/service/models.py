@@ -74,6 +74,11 @@ class DecideIn(BaseModel):
                           "Default: the initial state")
 
 
+class Tie(BaseModel):
+    rule: str = Field(description="the tie-break rule that chose: first, prefer-wait, random or [action, ...]")
+    branches: dict[str, float] = Field(description="U (Eq. 12) of each equally good legal action")
+
+
 class DecideOut(BaseModel):
     task: str
     metrics: str
@@ -83,6 +88,7 @@ class DecideOut(BaseModel):
     utilities: dict[str, float] = Field(description="U of each action of the agent (Eq. 12)")
     alternatives: list[str] = Field(description="every equally good legal action")
     quantities: dict[str, float] = Field(description="what the metric set read (t_C1, t_C2 of Eq. 15 for C3)")
+    tie: Tie | None = Field(None, description="when a tie decided the action: the rule and each tied branch's utility")
 
 
 # -- the service ------------------------------------------------------------------------------

@@ -122,32 +122,41 @@ class FrameworkRobot:
 
     # -- deciding ------------------------------------------------------------------------------
     def solution(self, state: Any, given: Mapping[str, str] | None = None) -> Solution:
-        """d_{M,S}(iteration of ``state``, metrics) after the ``given`` actions."""
-        return self.solution_in(self.iteration(state), given, state)
+        """d_{M,S}(iteration of ``state``, metrics) after the ``given`` actions, over the
+        actions legal then (:func:`feasible_actions`)."""
+        turn = Turn.begin(state)
+        for agent in turn.iteration.agent_names if turn.sequential and given else ():
+            if agent not in given or turn.over:
+                break
+            turn = turn.play(given[agent])
+        return self.solution_in(self.iteration(state), given, state, feasible_actions(turn))
 
-    def solution_in(self, iteration: Iteration, given: Mapping[str, str] | None = None, state: Any = None) -> Solution:
+    def solution_in(self, iteration: Iteration, given: Mapping[str, str] | None = None, state: Any = None,
+                    feasible: Mapping[str, tuple[str, ...]] | None = None) -> Solution:
         """d_{M,S}(``iteration``, metrics) after the ``given`` actions, ``iteration`` being
-        :meth:`iteration` of ``state`` (which only a method that plans ahead looks at).
+        :meth:`iteration` of ``state`` (which only a method that plans ahead looks at), over
+        the ``feasible`` actions (agent -> its legal actions; :func:`feasible_actions`).
 
         For a method that looks at the iteration only, the observed agents' probabilities do
         not enter the decision (the subgame after their actions has no node of theirs): it is
         made on the iteration without them, which robots for every human model share."""
         plans_ahead = self.decision.plans_ahead
         items = tuple(given.items()) if given else ()
-        key = ("decision", iteration, items, state if plans_ahead else None)
+        allowed = tuple(feasible.items()) if feasible else ()
+        key = ("decision", iteration, items, allowed, state if plans_ahead else None)
         found = self._cache.get(key)
         if found is None:
             seen = iteration if plans_ahead or not items else iteration.without_behaviour(given)
-            found = self.decision.decide(seen, self.metrics, dict(items) or None)
+            found = self.decision.decide(seen, self.metrics, dict(items) or None, dict(allowed) or None)
             self._cache[key] = found
         return found
 
     def decide(self, turn: Turn, iteration: Iteration | None = None) -> Solution:
-        """The decision for the agent to act in ``turn`` (it sees the actions before it);
-        ``iteration``: :meth:`iteration` of ``turn.start`` when the caller has it already."""
-        if iteration is None:
-            return self.solution(turn.start, turn.given)
-        return self.solution_in(iteration, turn.given, turn.start)
+        """The decision for the agent to act in ``turn`` (it sees the actions before it) over
+        its legal actions; ``iteration``: :meth:`iteration` of ``turn.start`` when the caller
+        has it already."""
+        return self.solution_in(self.iteration(turn.start) if iteration is None else iteration, turn.given, turn.start,
+                                feasible_actions(turn))
 
     def action(self, turn: Turn, iteration: Iteration | None = None) -> str:
         """The robot's action in ``turn`` (``iteration`` as for :meth:`decide`)."""
@@ -197,12 +206,13 @@ class FrameworkRobot:
             found = _DECISIONS.put(key, self._decision_after(iteration, start, given))
         if found.quantities == iteration.quantities:
             return found
-        return Decision(found.agent, found.action, found.utilities, found.alternatives, dict(iteration.quantities))
+        return Decision(found.agent, found.action, found.utilities, found.alternatives, dict(iteration.quantities),
+                        found.tie_break)
 
     def _decision_after(self, iteration: Iteration, start: Any, given: Mapping[str, str]) -> Decision:
         turn = Turn.begin(start)
         if turn.sequential:
-            k, played, legal = _after(turn, given)
+            k, played, legal, _ = _after(turn, given)
         else:  # both act at once (Sec. 3): the robot decides seeing no one's action of the iteration
             if given:
                 raise InvalidGameError(f"in a simultaneous iteration no agent sees the others' actions: give no actions, "
@@ -213,11 +223,12 @@ class FrameworkRobot:
         name = acting.name
         if acting.kind != "robot":
             raise InvalidGameError(f"after {dict(given)} the {name!r} acts, a human: only a robot's action is decided")
-        action = self._checked_action(self.solution_in(iteration, played, start), name, legal)
+        feasible = {name: legal} if turn.sequential else feasible_actions(turn)
+        action = self._checked_action(self.solution_in(iteration, played, start, feasible), name, legal)
         utilities = _action_utilities(self, iteration, k, played, start)
         best = max(utilities[a] for a in legal)
         alternatives = tuple(a for a in legal if utilities[a] >= best - 1e-12)
-        return Decision(name, action, utilities, alternatives, dict(iteration.quantities))
+        return Decision(name, action, utilities, alternatives, dict(iteration.quantities), self.decision.tie_break.label)
 
     __call__ = action
 
@@ -230,13 +241,23 @@ def _with_state(iteration: Iteration, state: Any) -> Iteration:
 class Decision:
     """One decision of a robot agent: its ``action``, the utility (Eq. 12, under the metric
     set and the strategy) of each of its actions in the iteration, the legal actions equally
-    good, and the quantities its metric set read (t_C1, t_C2 of Eq. 15 for C3)."""
+    good, the quantities its metric set read (t_C1, t_C2 of Eq. 15 for C3) and the rule that
+    broke a tie (:class:`~hrcopt.core.decision.TieBreak`'s label)."""
 
     agent: str
     action: str
     utilities: dict[str, float]
     alternatives: tuple[str, ...]
     quantities: dict[str, float]
+    tie_break: str = "first"
+
+    @property
+    def tie(self) -> dict[str, Any] | None:
+        """When a tie decided the action (several legal actions equally good): the rule and
+        the exact utility of each tied branch; None otherwise."""
+        if len(self.alternatives) < 2:
+            return None
+        return {"rule": self.tie_break, "branches": {a: self.utilities[a] for a in self.alternatives}}
 
 
 #: The robots of :func:`decide`, per (task, metric set, decision function, human models).
@@ -271,12 +292,21 @@ def decision_document(name: str, task: Any, metrics: MetricSet, given: Mapping[s
     one codec; None: the initial state), as a JSON object naming the task by ``name``."""
     d = decide(task, metrics, given, humans, None if state is None else read_state(task, state))
     return {"task": name, "metrics": metrics.name, "agent": d.agent, "action": d.action, "given": dict(given),
-            "utilities": d.utilities, "alternatives": list(d.alternatives), "quantities": d.quantities}
+            "utilities": d.utilities, "alternatives": list(d.alternatives), "quantities": d.quantities, "tie": d.tie}
 
 
-def _after(turn: Turn, given: Mapping[str, str]) -> tuple[int, dict[str, str], tuple[str, ...]]:
+def feasible_actions(turn: Turn) -> dict[str, tuple[str, ...]]:
+    """The feasible actions {A}^k (Eq. 3) d_{M,S} decides over in ``turn``: in a sequential
+    iteration those legal for the agent to act, in a simultaneous one those legal in the
+    iteration's state for every agent (nobody sees the others' actions); none once over."""
+    if turn.sequential:
+        return {turn.agent_name: turn.legal_actions()} if turn.agent is not None else {}
+    return {a.name: tuple(turn.start.legal_actions(i)) for i, a in enumerate(turn.iteration.agents)}
+
+
+def _after(turn: Turn, given: Mapping[str, str]) -> tuple[int, dict[str, str], tuple[str, ...], Turn]:
     """In a sequential iteration: the agent to act after the ``given`` actions (those of the
-    agents who act first, in order), the actions it sees and its legal actions."""
+    agents who act first, in order), the actions it sees, its legal actions and the turn then."""
     for agent in turn.iteration.agent_names:
         if agent not in given:
             break
@@ -289,7 +319,7 @@ def _after(turn: Turn, given: Mapping[str, str]) -> tuple[int, dict[str, str], t
     k = turn.agent  # the turn's properties are read once each
     if k is None:
         raise InvalidGameError(f"after {dict(given)} no agent acts in this iteration (the task is complete or every agent acted)")
-    return k, played, turn.legal_actions()
+    return k, played, turn.legal_actions(), turn
 
 
 def _action_utilities(robot: FrameworkRobot, iteration: Iteration, k: int, given: dict[str, str],
