@@ -15,11 +15,14 @@ from hrcopt.cli.scenario import (
     BEHAVIOUR_HELP,
     DURATIONS_HELP,
     ITERATION_TIME_HELP,
+    POLICY_HELP,
     TASK_SCENARIO_HELP,
     UNITS_HELP,
     echo_robots,
+    echo_ties,
     metric_names,
     objective_label,
+    read_policies,
     refuse_options,
     scenario_for_run,
     state_label,
@@ -154,6 +157,7 @@ def compare(
     durations: str | None = typer.Option(None, "--durations", help=DURATIONS_HELP),
     behaviour: str | None = typer.Option(None, "--behaviour", help=BEHAVIOUR_HELP),
     iteration_time: float | None = typer.Option(None, "--iteration-time", help=ITERATION_TIME_HELP),
+    policy: list[str] | None = typer.Option(None, "--policy", help="Scenario file: " + POLICY_HELP),
     as_json: bool = typer.Option(False, "--json", help="Print the headline as one JSON document."),
 ) -> None:
     """C1, C3, the optimum (exact) and the adaptive robot (Monte Carlo) over the paper's grid:
@@ -164,9 +168,9 @@ def compare(
                              "model_file", "adaptive", "figures"),
                        "an option of a scenario file (--metrics, --weights, --units, ...): the puzzle's grid options do "
                        "not apply to a scenario file")
-        _compare_scenario(scenario, metrics, weights, units, durations, behaviour, iteration_time, as_json)
+        _compare_scenario(scenario, metrics, weights, units, durations, behaviour, iteration_time, as_json, policy)
         return
-    refuse_options(ctx, ("metrics", "weights", *SCENARIO_PARAMETERS),
+    refuse_options(ctx, ("metrics", "weights", "policy", *SCENARIO_PARAMETERS),
                    "a scenario file (hrcopt compare SCENARIO.toml ...) for this option")
     from hrcopt.humans.bayesian import DirichletHuman
     from hrcopt.report.compare import write_compare
@@ -278,16 +282,19 @@ def _optimize_scenario(path: str, weights: list[str] | None, units: int | None, 
             typer.echo(f"  {state}: " + " / ".join(cells))
         echo_robots(doc, list(doc["expected_time"]))
         typer.echo(f"gap {s.metrics} -> optimal: {doc['gap_to_optimal_pct'][s.metrics]:.2f} %")
+        echo_ties(doc["ties"])
 
 
 def _compare_scenario(path: str, metrics: str | None, weights: list[str] | None, units: int | None,
-                      durations: str | None, behaviour: str | None, iteration_time: float | None, as_json: bool) -> None:
-    """``hrcopt compare SCENARIO.toml``: the robots of the metric sets (and the optimum) exactly."""
+                      durations: str | None, behaviour: str | None, iteration_time: float | None, as_json: bool,
+                      policy: list[str] | None = None) -> None:
+    """``hrcopt compare SCENARIO.toml``: the robots of the metric sets, the policies (and the optimum) exactly."""
     from hrcopt.scenario import compare_document
 
     s = scenario_for_run(path, units, durations, behaviour, iteration_time)
     names = metric_names(metrics)
-    docs = [compare_document(s, names, objective) for objective in _objectives(weights)]
+    policies = read_policies(s, policy)
+    docs = [compare_document(s, names, objective, policies=policies) for objective in _objectives(weights)]
     if as_json:
         emit_json([{"source": s.source, **d} for d in docs] if len(docs) > 1 else {"source": s.source, **docs[0]})
         return

@@ -119,6 +119,7 @@ def echo_simulation(scenario: Scenario, doc: Mapping[str, Any], indent: str = ""
         spread = f"std {r['std']:.2f}" + ("" if r["min"] is None else f", min {r['min']:g}, max {r['max']:g}")
         typer.echo(f"{indent}  {name:<{width}}  mean time {r['mean']:.2f} s ({spread}), human errors {r['human_errors']:.4f}, "
                    f"error ratio {r['error_ratio']:.4f}")
+    echo_ties(doc.get("ties", {}), indent)
     if "time_improvement" in doc:
         first, second = doc["metrics"]
         reduction = doc["human_error_reduction"]
@@ -137,6 +138,22 @@ def echo_robots(doc: Mapping[str, Any], names: Sequence[str]) -> None:
         if costs:
             line += f", expected cost {doc['expected_cost'][name]:.3f}"
         typer.echo(line)
+
+
+def echo_ties(ties: Mapping[str, Sequence[Mapping[str, Any]]], indent: str = "") -> None:
+    """One line per decision a tie decided, per robot: where, the tied actions and the value they
+    share, each tied branch's exact value when it differs (the task's exact time with that
+    branch taken there) and the rule that chose."""
+    for name, rows in ties.items():
+        for row in rows:
+            seen = ", ".join(f"{k} {v}" for k, v in row["observed"].items()) or "first"
+            shared = "utility" if "utility" in row else "expected_cost"
+            line = (f"{indent}  tie {name}: {state_label(row['state'])}, after {seen}: {' or '.join(row['branches'])} "
+                    f"({shared.replace('_', ' ')} {row[shared]:.4g})")
+            if row["branch_value"] != shared:
+                values = ", ".join(f"{a} {v:.3f} s" if isinstance(v, float) else f"{a} {v}" for a, v in row["branches"].items())
+                line += f"; exact time with each: {values}"
+            typer.echo(f"{line}; rule {row['rule']} chose {row['action']}")
 
 
 def tie_text(tie: Mapping[str, Any], chosen: str) -> str:
@@ -186,6 +203,70 @@ def run_command(
     if sim:
         typer.echo("  simulation:")
         echo_simulation(s, sim, "  ")
+
+
+POLICY_HELP = ("A policy file (hrcopt policy FILE --json > policy.json): that robot too, named after the file, its "
+               "action at every decision as written; repeat it for several.")
+
+
+def read_policies(scenario: Scenario, paths: Sequence[str] | None) -> list[Any]:
+    """The robots of the ``--policy`` files, on ``scenario``'s task (:meth:`Scenario.read_policy`)."""
+    import json
+
+    from hrcopt.files import read_text
+
+    out = []
+    for path in paths or ():
+        text = read_text(path, ScenarioError, f"--policy: expected an existing policy file (hrcopt policy FILE --json), "
+                                             f"got {path!r}", "JSON")
+        try:
+            document = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise ScenarioError(f"--policy: {path}: expected JSON (hrcopt policy FILE --json), got {exc}") from None
+        out.append(scenario.read_policy(document, path, Path(path).stem))
+    return out
+
+
+@app.command("policy")
+def policy_command(
+    scenario: str = typer.Argument(..., help=TASK_SCENARIO_HELP.split(";")[0] + "."),
+    metrics: str | None = typer.Option(None, "--metrics", help="The robot: a metric set (the file's or a registered one; "
+                                       "default: the file's) or 'optimal' (the Bellman method's, for the time)."),
+    as_json: bool = typer.Option(False, "--json", help="Print the policy as one JSON document (hrcopt simulate --policy "
+                                 "reads it back)."),
+    as_csv: bool = typer.Option(False, "--csv", help="Print the policy as CSV, one row per decision."),
+) -> None:
+    """The robot's reaction at every state legal play reaches: the state at the iteration's start,
+    the actions observed, its action, the value of each of its actions (Eq. 12's utility; the
+    optimum's expected cost to complete) and, where a tie decided, each tied branch's exact
+    value (the task's expected time with that branch taken there)."""
+    import csv
+    import io
+
+    if as_json and as_csv:
+        raise ScenarioError("--json, --csv: expected one output format")
+    s = scenario_for_run(scenario)
+    table = s.policy_table(metrics)
+    if as_json:
+        emit_json({"source": s.source, **table.document()})
+        return
+    rows = table.csv_rows()
+    if as_csv:
+        out = io.StringIO()
+        writer = csv.DictWriter(out, fieldnames=list(rows[0]), lineterminator="\n")
+        writer.writeheader()
+        writer.writerows(rows)
+        typer.echo(out.getvalue(), nl=False)
+        return
+    typer.echo(f"{s.name} ({s.source}): {s.task.units} units, robot {table.name}; {table.value.replace('_', ' ')} of each "
+               f"action, * the one taken")
+    for r in table.rows:
+        seen = ", ".join(f"{k} {v}" for k, v in r.observed.items()) or "first"
+        cells = "  ".join(f"{'*' if a == r.action else ' '}{a} {v:.4g}" for a, v in r.values.items())
+        typer.echo(f"  {state_label(r.state)}, after {seen}: {cells}")
+        if r.tie is not None:
+            typer.echo("      tie: " + ", ".join(f"{a} {v:.3f}" for a, v in r.tie["branches"].items())
+                       + f" ({table.branch_value.replace('_', ' ')}); rule {r.tie['rule']} chose {r.action}")
 
 
 @app.command("scenarios")

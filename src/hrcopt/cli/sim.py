@@ -10,18 +10,20 @@ from hrcopt.cli.scenario import (
     BEHAVIOUR_HELP,
     DURATIONS_HELP,
     ITERATION_TIME_HELP,
+    POLICY_HELP,
     TASK_SCENARIO_HELP,
     UNITS_HELP,
     echo_simulation,
     given_options,
     metric_names,
+    read_policies,
     refuse_options,
     scenario_for_run,
 )
 from hrcopt.errors import InvalidProbabilityError, ScenarioError
 
 PUZZLE_OPTIONS = ("cubes", "ratio", "human_time", "robot_time", "i1", "i2", "model")
-SCENARIO_OPTIONS = ("metrics", "units", "durations", "behaviour", "iteration_time", "weights")
+SCENARIO_OPTIONS = ("metrics", "units", "durations", "behaviour", "iteration_time", "weights", "policy")
 SIM_METRICS_HELP = ("Scenario file: the robot's metric set and, after a comma, the baseline's (default: the file's "
                     "metric set and its [simulation] baseline, if any).")
 SIM_WEIGHTS_HELP = ("Scenario file: the metric sets with these weights, metric=eps,... (MetricSet.with_weights, Eq. 7); "
@@ -64,6 +66,8 @@ def simulate(
     behaviour: str | None = typer.Option(None, "--behaviour", help=BEHAVIOUR_HELP),
     iteration_time: float | None = typer.Option(None, "--iteration-time", help=ITERATION_TIME_HELP),
     weights: str | None = typer.Option(None, "--weights", help=SIM_WEIGHTS_HELP),
+    policy: list[str] | None = typer.Option(None, "--policy", help="Scenario file: " + POLICY_HELP + " The robots are "
+                                            "the policies, then --metrics (default: the file's metric set)."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
 ) -> None:
     """One configuration (cubes, durations): C3 against C1 on the paper's 65 human models (Sec. 5.4);
@@ -72,7 +76,7 @@ def simulate(
         refuse_options(ctx, PUZZLE_OPTIONS, "an option of a scenario file (--units, --durations, --behaviour, ...): "
                        "the puzzle's options do not apply to a scenario file")
         _simulate_scenario(ctx, scenario, games, seed, exact, metrics, units, durations, behaviour, iteration_time,
-                           weights, as_json)
+                           weights, as_json, policy)
         return
     refuse_options(ctx, SCENARIO_OPTIONS, "a scenario file (hrcopt simulate SCENARIO.toml ...) for this option")
     from hrcopt.tasks.assembly import HumanModel
@@ -109,22 +113,26 @@ def simulate(
 
 def _simulate_scenario(ctx: typer.Context, path: str, games: int, seed: int, exact: bool, metrics: str | None,
                        units: int | None, durations: str | None, behaviour: str | None, iteration_time: float | None,
-                       weights: str | None, as_json: bool) -> None:
+                       weights: str | None, as_json: bool, policy: list[str] | None = None) -> None:
     """``hrcopt simulate SCENARIO.toml``: the paired Monte Carlo (Sec. 5.4.4) of the file's robot
     against its baseline, through the generic engine."""
     from hrcopt.metrics import parse_weights
     from hrcopt.sim.engine import check_games
 
     s = scenario_for_run(path, units, durations, behaviour, iteration_time)
+    policies = read_policies(s, policy)
     names = metric_names(metrics)
+    if names is None and policies:
+        names = [s.metrics]
     if names is None:
         names = [s.metrics] + ([s.simulation.baseline] if s.simulation is not None else [])
         if s.simulation is not None:
             given = given_options(ctx, ("games", "seed"))  # else the file's [simulation] says
             games = games if "--games" in given else s.simulation.games
             seed = seed if "--seed" in given else s.simulation.seed
-    if len(names) > 2:
-        raise ScenarioError(f"--metrics: expected one or two metric sets (the robot, then its baseline), got {len(names)}")
+    if len(names) + len(policies) > 2:
+        raise ScenarioError(f"--metrics: expected one or two metric sets (the robot, then its baseline), got "
+                            f"{len(names) + len(policies)} robots")
     if not exact:
         check_games(games)
     sets = [s.metric_set(n) for n in names]
@@ -135,7 +143,7 @@ def _simulate_scenario(ctx: typer.Context, path: str, games: int, seed: int, exa
         eps = parse_weights(weights)
         sets = [weighted(s, m, eps) for m in sets]
 
-    doc = simulation_document(s, sets, games, seed, exact)
+    doc = simulation_document(s, [*policies, *sets], games, seed, exact)
     if as_json:
         emit_json({"source": s.source, **doc})
         return

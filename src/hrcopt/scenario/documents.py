@@ -13,6 +13,7 @@ from typing import Any
 from hrcopt.core.utility import MetricSet
 from hrcopt.errors import HrcoptError, ScenarioError
 from hrcopt.scenario.model import ERRORS, TIME, Scenario, one_line
+from hrcopt.sim.policy import PolicyTable, tie_document
 
 
 def run_document(scenario: Scenario) -> dict[str, Any]:
@@ -65,7 +66,7 @@ def simulation_document(scenario: Scenario, metric_sets: Sequence[str | MetricSe
     human's error probability I3 is known, the human-error reduction of Eq. 17."""
     from hrcopt.sim.result import human_error_reduction, time_improvement
 
-    sets = [scenario.metric_set(m) for m in (metric_sets or [scenario.metrics])]
+    sets = [m if isinstance(m, PolicyTable) else scenario.metric_set(m) for m in (metric_sets or [scenario.metrics])]
     if len({m.name for m in sets}) != len(sets):
         raise ScenarioError(f"{scenario.source}: metric_sets: expected different metric sets to compare, "
                             f"got {[m.name for m in sets]}")
@@ -83,6 +84,7 @@ def simulation_document(scenario: Scenario, metric_sets: Sequence[str | MetricSe
         "scenario": scenario.name, "units": scenario.task.units, "metrics": [m.name for m in sets],
         "games": None if exact else games, "seed": None if exact else seed, "exact": exact, "results": results,
     }
+    doc["ties"] = {m.name: ties_document(scenario, m, humans) for m in sets}
     if len(sets) == 2:
         first, second = (results[m.name] for m in sets)
         doc["time_improvement"] = time_improvement(second["mean"], first["mean"])  # type: ignore[arg-type]
@@ -90,6 +92,18 @@ def simulation_document(scenario: Scenario, metric_sets: Sequence[str | MetricSe
         doc["error_probability"] = i3
         doc["human_error_reduction"] = None if i3 is None else human_error_reduction(i3, first["error_ratio"])  # type: ignore[arg-type]
     return doc
+
+
+def ties_document(scenario: Scenario, robot: Any, humans: Mapping[str, Any] | None = None,
+                  objective: Mapping[str, float] | None = None) -> list[dict[str, Any]]:
+    """The decisions of a robot (a metric set's, by name or object; a policy read; ``"optimal"``)
+    that a tie decided, at every state legal play reaches (:meth:`Scenario.policy_table`):
+    the state, the actions observed, the action, the value the tied actions share (Eq. 12's
+    utility; the optimum's expected cost), the rule and each tied branch's exact value
+    (``branch_value``: the task's expected time with that branch taken there; the cost)."""
+    table = robot if isinstance(robot, PolicyTable) else scenario.policy_table(robot, humans, objective)
+    return [{"state": dict(r.state), "observed": dict(r.observed), "action": r.action, table.value: r.values[r.action],
+             "branch_value": table.branch_value, **(tie_document(r.tie) or {})} for r in table.ties]
 
 
 def optimize_document(scenario: Scenario, objective: Mapping[str, float] | None = None,
@@ -109,19 +123,22 @@ def optimize_document(scenario: Scenario, objective: Mapping[str, float] | None 
     policy = [{"state": row["state"].describe(), "observed": row["observed"], "action": row["action"]}
               for row in best.decision_points()]
     policy.sort(key=lambda row: (tuple(v for k, v in row["state"].items() if k != "done"), row["state"]["done"]))
+    ties = {name: ties_document(scenario, name, humans) for name in scenario.metric_sets}
+    ties["optimal"] = ties_document(scenario, "optimal", humans, objective)
     return {
         "scenario": scenario.name, "units": scenario.task.units, "objective": weights, "policy": policy,
-        **_columns(results, weights), "bellman_residual": best.residual,
+        **_columns(results, weights), "bellman_residual": best.residual, "ties": ties,
     }
 
 def compare_document(scenario: Scenario, metric_sets: Sequence[str] | None = None, weights: Mapping[str, float] | None = None,
-                     humans: Mapping[str, Any] | None = None) -> dict[str, Any]:
+                     humans: Mapping[str, Any] | None = None, policies: Sequence[PolicyTable] = ()) -> dict[str, Any]:
     """The robots of ``metric_sets`` (names; ``"optimal"`` for the Bellman method's robot;
     default: every metric set of the file and the optimum) compared exactly. With
     ``weights`` (Eq. 7's eps, metric -> eps) every metric set becomes
     ``MetricSet.with_weights(weights)`` (the paper's central operation: its rules' terms
     take those weights) and the weights are the objective every robot is measured by and
-    the optimum minimises; without, the objective is the time to completion."""
+    the optimum minimises; without, the objective is the time to completion. ``policies``
+    (:meth:`Scenario.read_policy`) are robots too, played as written, before the optimum."""
     from hrcopt.sim.exact import evaluate
     from hrcopt.sim.optimal import objective_weights
 
@@ -135,6 +152,9 @@ def compare_document(scenario: Scenario, metric_sets: Sequence[str] | None = Non
             continue
         metrics = scenario.metric_set(name)
         sets.append(weighted(scenario, metrics, weights) if weights else metrics)
+    sets.extend(policies)
+    if len({m.name for m in sets}) != len(sets):
+        raise ScenarioError(f"{scenario.source}: --policy: expected robots of different names, got {[m.name for m in sets]}")
     measures = tuple(dict.fromkeys((TIME, ERRORS, *objective)))
     results = scenario.evaluate(sets, humans, measures, error_ratio=False) if sets else {}
     if "optimal" in names:

@@ -455,15 +455,64 @@ class Scenario:
             raise ScenarioError(one_line(f"{self.source}: metric_sets.{metrics.name}: expected decisions that are legal in "
                                          f"every state of the task ({exc})")) from None
 
+    def policy_table(self, robot: str | MetricSet | None = None, humans: Mapping[str, Any] | None = None,
+                     objective: Mapping[str, float] | None = None) -> Any:
+        """The robot's reaction at every decision legal play reaches, as a
+        :class:`~hrcopt.sim.policy.PolicyTable`: the framework's robot under the metric set
+        ``robot`` (default: the file's; each action's utility, Eq. 12, and at a tie each tied
+        branch's exact expected time) or, ``"optimal"``, the Bellman method's robot for
+        ``objective`` (default: the time to completion; each action's expected cost to complete)."""
+        from hrcopt.sim.policy import optimal_policy, robot_policy
+
+        p = self.chance_probabilities(humans)
+        if robot == "optimal":
+            best = self.optimal(objective, humans)
+            return self.checked(lambda: optimal_policy(best, p), ())
+        metrics = self.metric_set(robot)
+        self.policy(metrics, humans)  # d_{M,S} legal in every state, or the file's error
+        return self.checked(lambda: robot_policy(self.task.table, self.robot(metrics, self.models(humans)), p), [metrics])
+
+    def read_policy(self, document: Any, source: str = "the policy", name: str | None = None) -> Any:
+        """A policy document (``hrcopt policy --json``, :meth:`PolicyTable.document`) as a
+        robot on this file's task named ``name`` (default: the robot it names;
+        :func:`hrcopt.sim.policy.read_policy`): it takes a metric set's place in
+        :meth:`evaluate` and :meth:`simulate`."""
+        from hrcopt.sim.policy import read_policy
+
+        try:
+            return read_policy(self.task.table, document, source, name)
+        except ScenarioError:
+            raise
+        except HrcoptError as exc:
+            raise ScenarioError(one_line(f"{self.source}: --policy: expected a policy of this task ({exc})")) from None
+
+    def robots(self, metric_sets: Sequence[Any] | None = None, humans: Mapping[str, Any] | None = None) -> list[tuple[Any, np.ndarray]]:
+        """(robot, its slot per decision node) of each metric set (by name or object; default
+        the file's) or policy table (:meth:`read_policy`) given, in order."""
+        from hrcopt.sim.policy import PolicyTable
+
+        out = []
+        for m in metric_sets or [self.metrics]:
+            if isinstance(m, PolicyTable):
+                if m.table is not self.task.table:
+                    raise ScenarioError(f"{self.source}: --policy: expected a policy read on this task ({m.name!r} was read "
+                                        "on another)")
+                out.append((m, m.policy))
+            else:
+                metrics = self.metric_set(m)
+                out.append((metrics, self.policy(metrics, humans)))
+        return out
+
     def evaluate(self, metric_sets: Sequence[str | MetricSet] | None = None, humans: Mapping[str, Any] | None = None,
                  measures: Sequence[str] = (TIME, ERRORS), error_ratio: bool = True) -> dict[str, Any]:
         """The exact :class:`~hrcopt.sim.exact.Evaluation` of each metric set's robot (default:
-        the file's), by name."""
+        the file's) or policy read (:meth:`read_policy`), by name."""
         from hrcopt.sim.exact import evaluate_batch
 
-        sets = [self.metric_set(m) for m in (metric_sets or [self.metrics])]
+        robots = self.robots(metric_sets, humans)
+        sets = [m for m, _ in robots]
         p = self.chance_probabilities(humans)
-        policies = np.stack([self.policy(m, humans) for m in sets])
+        policies = np.stack([policy for _, policy in robots])
         results = self.checked(lambda: evaluate_batch(self.task.table, np.repeat(p[None], len(sets), axis=0), policies,
                                                    tuple(measures), error_ratio), sets)
         return {m.name: r for m, r in zip(sets, results)}
@@ -475,9 +524,10 @@ class Scenario:
         by name."""
         from hrcopt.sim.engine import paired_games
 
-        sets = [self.metric_set(m) for m in (metric_sets or [self.metrics])]
+        robots = self.robots(metric_sets, humans)
+        sets = [m for m, _ in robots]
         p = self.chance_probabilities(humans)
-        policies = [self.policy(m, humans) for m in sets]
+        policies = [policy for _, policy in robots]
         played = self.checked(lambda: paired_games(self.task.table, p, policies, games, seed, tuple(measures)), sets)
         return {m.name: r for m, r in zip(sets, played)}
 
