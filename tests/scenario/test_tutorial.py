@@ -252,3 +252,71 @@ def test_handover_the_tool_and_the_replayed_game():
     time += c
     assert state is None and time == 26.0
     doc_line(r"\[\('fasten', 'hand_tool'\), \('fasten',\)\] 26\.0")
+
+
+# ---------------------------------------------------------------------------------------------
+# Ties: after a fasten the fast cobot's wait and hand_tool are both worth U = 0 (G = 0, Eq. 12)
+
+def fast_handing_tool(state, worker):  # the fast cobot whose ties go to hand_tool
+    if worker == "fasten":
+        return "wait" if state[1] else "hand_tool"
+    return fast(state, worker)
+
+
+def with_line(text: str, rule: str | None = None):
+    from hrcopt.scenario import parse_scenario
+
+    if rule is not None:
+        text = text.replace('observe = ["worker"]', f'observe = ["worker"]\ntie_break = {rule}')
+    return parse_scenario(tomllib.loads(text), "handover.toml")
+
+
+WAIT = '  { name = "wait", duration = 0, progress = 0, description = "wait" },\n'
+TOOL = '  { name = "hand_tool", duration = 6, progress = 0, description = "hand the worker the power tool" },\n'
+
+
+def test_a_tie_is_decided_by_the_declared_rule_not_silently_by_the_order():
+    """Listing hand_tool before wait changed the fast cobot's exact time under the order rule
+    (its only one before): 56.47 s -> 52.57 s, both a loop by hand. A declared rule decides the
+    same whatever the order; the default, "first", keeps the shipped file's numbers."""
+    text = HANDOVER.read_text()
+    assert WAIT + TOOL in text
+    swapped = text.replace(WAIT + TOOL, TOOL + WAIT)
+    waiting, handing = by_hand_exact(fast)[0], by_hand_exact(fast_handing_tool)[0]
+    assert (round(waiting, 2), round(handing, 2)) == (56.47, 52.57)
+    assert with_line(text).evaluate(["fast"])["fast"].mean == pytest.approx(waiting, abs=1e-9)
+    assert with_line(swapped).evaluate(["fast"])["fast"].mean == pytest.approx(handing, abs=1e-9)
+    for rule, expected in (('"prefer-wait"', waiting), ('["hand_tool", "wait"]', handing)):
+        for document in (text, swapped):
+            mean = with_line(document, rule).evaluate(["fast"])["fast"].mean
+            assert mean == pytest.approx(expected, abs=1e-9), (rule, document is text)
+    random = [with_line(d, '"random"').evaluate(["fast"])["fast"].mean for d in (text, swapped)]
+    assert random[0] == random[1] and min(abs(random[0] - waiting), abs(random[0] - handing)) < 1e-9
+
+
+def test_an_illegal_action_at_a_tie_gives_way_to_the_legal_one():
+    """d_{M,S} decides over the legal actions: with the cobot's wait legal only once the tool
+    is handed, the tie at U = 0 after a fasten (wait illegal, hand_tool legal) takes hand_tool;
+    before, the tree took the first listed (wait) and the robot was refused."""
+    text = HANDOVER.read_text().replace(
+        'wait = [{ left = "flag(misaligned)", op = "==", right = 0 }]',
+        'wait = [{ left = "flag(misaligned)", op = "==", right = 0 }, { left = "flag(tool_ready)", op = "==", right = 1 }]')
+    line = with_line(text)
+    start = line.task.initial_state()
+    decision = line.robot("fast").decision_after(start, {"worker": "fasten"})
+    assert decision.action == "hand_tool" and decision.utilities["wait"] == decision.utilities["hand_tool"] == 0.0
+    assert decision.alternatives == ("hand_tool",)  # the only legal action at the top: no tie among legal ones
+    assert line.evaluate(["fast"])["fast"].mean == pytest.approx(by_hand_exact(fast_handing_tool)[0], abs=1e-9)
+
+
+def test_tie_break_is_read_from_the_file_and_refused_when_wrong():
+    from hrcopt.errors import ScenarioError
+
+    text = HANDOVER.read_text()
+    assert with_line(text).tie_break.label == "first"
+    assert with_line(text, '["wait", "help"]').decision_function().tie_break.rule == ("wait", "help")
+    for rule, mentions in (('"last"', "scenario.tie_break: expected one of first, prefer-wait, random, got 'last'"),
+                           ('["nap"]', "scenario.tie_break[0]: expected an action of an agent"),
+                           ('"first"\ntie_seed = 3', "scenario.tie_seed: expected tie_break = \"random\"")):
+        with pytest.raises(ScenarioError, match=re.escape(mentions)):
+            with_line(text, rule)
