@@ -146,7 +146,7 @@ def compare_document(scenario: Scenario, metric_sets: Sequence[str] | None = Non
     if len(set(names)) != len(names):
         raise ScenarioError(f"{scenario.source}: --metrics: expected each metric set once, got {names}")
     objective = scenario.checked(lambda: objective_weights(dict(weights) if weights else None, scenario.task), ())
-    sets = []
+    sets: list[Any] = []
     for name in names:
         if name == "optimal":
             continue

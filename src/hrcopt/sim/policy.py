@@ -213,7 +213,8 @@ def read_policy(table: TaskTable, document: Any, source: str = "the policy", nam
         if policy[n] >= 0:
             raise InvalidGameError(f"{where}: expected each decision once; state {dict(row['state'])} after {observed} is twice")
         policy[n] = legal.index(row["action"])
-        values = row.get("values") if isinstance(row.get("values"), Mapping) else {}
+        given_values = row.get("values")
+        values: Mapping[str, Any] = given_values if isinstance(given_values, Mapping) else {}
         rows.append((int(n), PolicyRow(write_state(table.task, state), observed, table.turns[n].agent_name, row["action"],
                                        {a: float(v) for a, v in values.items()}, row.get("tie"))))
     missing = [n for n in table.decisions if policy[n] < 0]

@@ -125,10 +125,11 @@ class FrameworkRobot:
         """d_{M,S}(iteration of ``state``, metrics) after the ``given`` actions, over the
         actions legal then (:func:`feasible_actions`)."""
         turn = Turn.begin(state)
-        for agent in turn.iteration.agent_names if turn.sequential and given else ():
-            if agent not in given or turn.over:
+        seen = dict(given or {})
+        for agent in turn.iteration.agent_names if turn.sequential else ():
+            if agent not in seen or turn.over:
                 break
-            turn = turn.play(given[agent])
+            turn = turn.play(seen[agent])
         return self.solution_in(self.iteration(state), given, state, feasible_actions(turn))
 
     def solution_in(self, iteration: Iteration, given: Mapping[str, str] | None = None, state: Any = None,
