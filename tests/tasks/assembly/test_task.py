@@ -22,11 +22,12 @@ from hrcopt.tasks.decisions import PAPER_DECISION, FrameworkRobot
 
 PAIRS = list(itertools.product("gwb", repeat=2))
 TEAM = AssemblyTeamTask(Durations((20, 0, 20), (60, 0, 60)), cubes=3)
+DEFERRED_TEAM = AssemblyTeamTask(Durations((20, 0, 20), (60, 0, 60)), cubes=3, correction="deferred")  # every action legal
 
 
-def team_reactions(metrics) -> dict[tuple[str, str], str]:  # noqa: ANN001
+def team_reactions(metrics, task=None) -> dict[tuple[str, str], str]:  # noqa: ANN001
     robot = FrameworkRobot(metrics)
-    board = TEAM.initial_state()
+    board = (task or TEAM).initial_state()
     return {pair: robot.solution(board, {"human1": pair[0], "human2": pair[1]}).profile["robot"] for pair in PAIRS}
 
 
@@ -106,10 +107,13 @@ def test_c1_team_reactions():
 def test_c2_team_reactions_follow_eq13():
     """C2 (Eq. 13): the slower robot yields whenever a faster agent did a good action (G = 1),
     even a correction is penalised then; with no good human action it behaves as C1."""
-    reactions = team_reactions(C2)
+    reactions = team_reactions(C2, DEFERRED_TEAM)  # every action legal: the choice is Eq. 13's
     for pair in PAIRS:
         expected = "w" if "g" in pair else ("c" if "b" in pair else "g")
         assert reactions[pair] == expected, pair
+    # with immediate correction a wrong cube leaves the robot c alone: d_{M,S} decides over the legal actions
+    immediate = team_reactions(C2)
+    assert immediate == {pair: "c" if "b" in pair else reactions[pair] for pair in PAIRS}
     it = TEAM.iteration()
     u = {r: UtilityFunction().action_utilities(it, C2, ("g", "b", r))[2] for r in "gwc"}
     assert u == {"g": pytest.approx(-100 / 60), "w": 0.0, "c": pytest.approx(-100 / 60)}
@@ -134,7 +138,7 @@ def test_team_scenario_file_equals_builtin(case):
     doc["scenario"]["metrics"] = case
     scenario = parse_scenario(doc, "assembly_team")
     metrics = {"C1": C1, "C2": C2}[case]
-    reactions = team_reactions(metrics)
+    reactions = team_reactions(metrics, DEFERRED_TEAM)  # the file has no [task.legal]: corrections may wait
     f_u = UtilityFunction()
     for given, solution in scenario.decisions():
         pair = (given["human1"], given["human2"])
