@@ -215,12 +215,13 @@ def _print_task_tree(result, iterations: int, horizon: str, fmt: str, what: str,
     counts = result.tree.counts
     names = [a.name for a in result.tree.table.task.agents]
     choices = {", ".join(f"{n} {a}" for n, a in zip(names, k)): v for k, v in result.first_choices().items()}
+    ties = {", ".join(f"{n} {a}" for n, a in zip(names, k)): v for k, v in result.first_ties().items()}
     objective = ",".join(f"{m}={e:g}" for m, e in result.weights.items())
     if fmt == "json":
         emit_json({"iterations": iterations, **labels, "objective": result.weights,
                    "horizon": horizon, "nodes": counts, "value": result.value,
                    "optimal_value": result.plan.expected_cost if result.plan is not None else None,
-                   "first_iteration": choices})
+                   "first_iteration": choices, "first_iteration_ties": ties})
         return
     worth = ("the optimal expected cost to complete" if horizon == "optimal" else "0")
     typer.echo(f"whole-task tree: {what}, {iterations} iterations, {humans}, the robot minimising {objective}")
@@ -231,6 +232,9 @@ def _print_task_tree(result, iterations: int, horizon: str, fmt: str, what: str,
         line += f" (the Bellman method's over the whole task: {result.plan.expected_cost:.4f})"
     typer.echo(line)
     typer.echo("robot's choices in the first iteration: " + "; ".join(f"{k} -> {v}" for k, v in choices.items()))
+    for seen, tied in ties.items():
+        typer.echo(f"  tie after {seen}: " + " or ".join(tied) + f" (expected cost {min(tied.values()):.4f} each); "
+                   f"the tree took {choices[seen]}")
 
 
 def _scenario_tree(path: str, case: str | None, fmt: str, iterations: int | None, weights: str | None, horizon: str,
@@ -240,6 +244,7 @@ def _scenario_tree(path: str, case: str | None, fmt: str, iterations: int | None
     from hrcopt.cli.scenario import scenario_for_run, with_run_parameters
     from hrcopt.errors import InvalidGameError
     from hrcopt.scenario import load_scenario
+    from hrcopt.scenario.documents import decision_ties
 
     if iterations is None:
         from hrcopt.report.tree import tree_dot, tree_json, tree_text
@@ -257,6 +262,10 @@ def _scenario_tree(path: str, case: str | None, fmt: str, iterations: int | None
         else:
             typer.echo(f"scenario {s.name}, metrics {robot.metrics.name}, t = {iteration.iteration_time:g} s")
             typer.echo(tree_text(game, plan))
+            for given, tie in decision_ties(s, robot):
+                seen = ", ".join(f"{k} {v}" for k, v in given.items())
+                chosen = robot.decision_after(s.initial_state(), given).action
+                typer.echo(f"after {seen}: {tie_text(tie, chosen)}")
         return
     from hrcopt.metrics import parse_weights
     from hrcopt.sim.optimal import whole_task_tree

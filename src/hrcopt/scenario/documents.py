@@ -45,6 +45,14 @@ def run_document(scenario: Scenario) -> dict[str, Any]:
     return doc
 
 
+def decision_ties(scenario: Scenario, robot: Any) -> list[tuple[dict[str, str], dict[str, Any]]]:
+    """(the observed actions, the tie) of every decision in the first state that a tie decided
+    (``hrcopt run`` and ``hrcopt tree`` of one iteration)."""
+    start = scenario.initial_state()
+    found = ((given, _tie(robot, start, given)) for given in scenario.observed_profiles())
+    return [(given, tie) for given, tie in found if tie is not None]
+
+
 def _tie(robot: Any, start: Any, given: Mapping[str, str]) -> dict[str, Any] | None:
     """The tie that decided the robot's action after ``given`` (the rule, each tied branch's
     utility: :attr:`~hrcopt.tasks.decisions.Decision.tie`); None without one, or when no
@@ -102,8 +110,9 @@ def ties_document(scenario: Scenario, robot: Any, humans: Mapping[str, Any] | No
     utility; the optimum's expected cost), the rule and each tied branch's exact value
     (``branch_value``: the task's expected time with that branch taken there; the cost)."""
     table = robot if isinstance(robot, PolicyTable) else scenario.policy_table(robot, humans, objective)
-    return [{"state": dict(r.state), "observed": dict(r.observed), "action": r.action, table.value: r.values[r.action],
+    rows = [{"state": dict(r.state), "observed": dict(r.observed), "action": r.action, table.value: r.values[r.action],
              "branch_value": table.branch_value, **(tie_document(r.tie) or {})} for r in table.ties]
+    return sorted(rows, key=lambda row: (tuple(v for k, v in row["state"].items() if k != "done"), row["state"].get("done", 0)))
 
 
 def optimize_document(scenario: Scenario, objective: Mapping[str, float] | None = None,

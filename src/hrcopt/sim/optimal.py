@@ -132,6 +132,7 @@ class WholeTaskTree:
     weights: Mapping[str, float]
     horizon: str
     plan: TaskPlan | None = None
+    p: Any = None
 
     @property
     def value(self) -> float:
@@ -150,6 +151,27 @@ class WholeTaskTree:
         for x in np.flatnonzero(tree.kind[:stop] == DECISION):
             n = int(tree.node[x])
             out[table.turns[n].actions] = table.legal[n][int(self.values.choice[x])]
+        return out
+
+
+    def first_ties(self, tol: float = 1e-9) -> dict[tuple[str, ...], dict[str, float]]:
+        """The robot's ties in the first iteration (with ``horizon="optimal"``; none otherwise),
+        by the actions observed before it: each tied action's expected cost to complete the
+        task, the Bellman method's Q (Eq. 8), which the tree's backward induction gives there
+        when its horizon is worth the optimal cost; the tree takes the first tied slot."""
+        if self.plan is None:
+            return {}
+        from hrcopt.methods.bellman import node_values
+
+        table = self.tree.table
+        _, kids = node_values(table, self.p, table.cost(self.weights), self.plan.values)
+        out = {}
+        for n in table.decisions[table.node_state[table.decisions] == 0]:
+            costs = {a: float(kids[n, k]) for k, a in enumerate(table.legal[n])}
+            best = min(costs.values())
+            tied = {a: c for a, c in costs.items() if c <= best + tol * max(1.0, abs(best))}
+            if len(tied) > 1:
+                out[table.turns[n].actions] = tied
         return out
 
 
@@ -174,4 +196,4 @@ def whole_task_tree(task: Any, iterations: int, objective: MetricSet | str | Map
     cost = table.cost(weights)
     plan = solve_task(table, p, cost) if horizon == "optimal" else None
     tree = unroll(table, iterations)
-    return WholeTaskTree(tree, tree.solve(p, cost, plan.values if plan is not None else None), weights, horizon, plan)
+    return WholeTaskTree(tree, tree.solve(p, cost, plan.values if plan is not None else None), weights, horizon, plan, p)
