@@ -49,6 +49,9 @@ def test_cli_decide_in_every_state_of_a_scenario_task_is_the_tabulated_policy_an
         assert (doc["agent"], doc["action"]) == ("cobot", table.legal[node][policy[node]]), (state, given)
         answer = service.post("/v1/decide", json={"task": "handover", "metrics": "fast", "given": given, "state": state})
         assert answer.json() == doc
+        # a tie says so, with each tied branch's utility: wait and hand_tool (G = 0: U = 0) after a fasten, tool not in hand
+        tied = given == {"worker": "fasten"} and not state["tool_ready"]
+        assert doc["tie"] == ({"rule": "first", "branches": {"wait": 0.0, "hand_tool": 0.0}} if tied else None), (state, given)
         checked += 1
     assert checked == 15
     # the file's own metric set is the default; the text names the action chosen
@@ -56,6 +59,31 @@ def test_cli_decide_in_every_state_of_a_scenario_task_is_the_tabulated_policy_an
                     "--given", '{"worker": "wait"}']) == 0
     out = capsys.readouterr().out
     assert out.splitlines()[0] == 'handover, metrics fast, state {"done": 1, "tool_ready": true}: after worker wait -> cobot help'
+    assert run_app(["decide", "--scenario", str(HANDOVER), "--given", '{"worker": "fasten"}']) == 0
+    assert capsys.readouterr().out.splitlines()[-1] == "  tie: wait U=0 = hand_tool U=0; rule first chose wait"
+
+
+def test_policy_and_policy_files_from_the_command_line(capsys, tmp_path):
+    """``hrcopt policy --json`` is the policy table; read back by ``simulate --policy`` it is
+    the fast cobot again (the same exact time); the CSV has one row per decision."""
+    assert run_app(["policy", str(HANDOVER), "--json"]) == 0
+    text = capsys.readouterr().out
+    doc = json.loads(text)
+    table = load_scenario(HANDOVER).policy_table("fast")
+    assert doc["robot"] == "fast" and doc["decisions"] == table.document()["decisions"]
+    saved = tmp_path / "mine.json"
+    saved.write_text(text)
+    assert run_app(["simulate", str(HANDOVER), "--policy", str(saved), "--metrics", "fast", "--exact", "--json"]) == 0
+    results = json.loads(capsys.readouterr().out)["results"]
+    assert results["mine"]["mean"] == results["fast"]["mean"] == pytest.approx(56.470588, abs=1e-6)
+    assert run_app(["compare", str(HANDOVER), "--policy", str(saved), "--metrics", "plain", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["expected_time"]["mine"] == results["fast"]["mean"]
+    assert run_app(["policy", str(HANDOVER), "--metrics", "optimal", "--csv"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == 1 + 15 and lines[0].endswith("agent,action,expected_cost_help,expected_cost_wait,"
+                                                      "expected_cost_hand_tool,expected_cost_fix,tie")
+    assert run_app(["simulate", str(HANDOVER), "--policy", str(tmp_path / "none.json")]) == 2
+    assert "--policy: expected an existing policy file" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("args, needle", [
