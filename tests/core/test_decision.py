@@ -225,6 +225,35 @@ def test_when_every_profile_ties_the_first_in_action_order_is_chosen(method, str
         assert pairs(whole) == list(FIGURE_4["C1"]) and pairs(after_b) == [("b", "g"), ("b", "w"), ("b", "c")]
 
 
+@pytest.mark.parametrize("method, strategy", [(m, s) for m, s in SEQUENTIAL if s != "mixed-nash"])
+def test_a_tie_goes_by_the_declared_rule_and_only_to_feasible_actions(method, strategy):
+    """With every utility 0 the robot's action after a human b is the tie-break rule's: the
+    first listed (g), the shortest (w, 0 s, before g and c of 60 s), the first named; and only
+    a feasible action is ever chosen (Eq. 3: the state's legal actions), whatever the rule."""
+    s = figure_4("C1")
+    chosen = {}
+    for rule in ("first", "prefer-wait", ("c", "w"), "random"):
+        d = decision_function(method, strategy, tie_break=rule)
+        chosen[rule] = d.decide(s.iteration(), INDIFFERENT, {"human": "b"}).profile["robot"]
+        only_c = d.decide(s.iteration(), INDIFFERENT, {"human": "b"}, {"robot": ("c",)})
+        assert only_c.profile.actions == ("b", "c") and pairs(only_c) == [("b", "c")], rule
+        assert d != decision_function(method, strategy) or rule == "first"
+    assert (chosen["first"], chosen["prefer-wait"], chosen[("c", "w")]) == ("g", "w", "c")
+    # random: drawn from the seed and the situation, not from the order the actions are listed in
+    again = decision_function(method, strategy, tie_break="random")
+    assert again.decide(s.iteration(), INDIFFERENT, {"human": "b"}).profile["robot"] == chosen["random"]
+
+
+def test_a_tie_break_rule_names_a_known_rule_or_actions():
+    from hrcopt.core.decision import TieBreak
+
+    with pytest.raises(InvalidGameError, match="tie_break: expected first, prefer-wait, random or a list of action names"):
+        TieBreak("last")
+    with pytest.raises(InvalidGameError, match="list of distinct action names"):
+        TieBreak(("w", "w"))
+    assert TieBreak(["w", "g"]).label == "[w, g]" and TieBreak().label == "first"
+
+
 # -- the Bellman method (Eq. 8) -----------------------------------------------------------------
 # One cube, P(g, w, b) = (0.6, 0.3, 0.1), the robot's g and c 60 s, the human's g and b 20 s,
 # the cost the time to completion. A human g completes the task; a human b must be corrected
