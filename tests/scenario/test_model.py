@@ -171,17 +171,20 @@ def test_turn_and_iteration_of_a_state():
     assert turn.play("b").legal_actions() == ("c",)
 
 
-def test_a_decision_that_is_not_legal_is_refused_naming_the_metric_set():
-    """Without immediate corrections in the file's legality, C1's g after an error is legal; with
-    them, a metric set whose d_{M,S} answers b with g is refused, not played."""
+def test_a_decision_is_made_over_the_legal_actions_only():
+    """With immediate corrections in the file's legality a wrong cube leaves the robot c alone:
+    a metric set that penalises c (its d_{M,S} over every action would answer b with w, worth 0)
+    plays c, the only legal action, and its robot plays the whole task (before, the tree was
+    solved over every action and the robot refused)."""
     doc = assembly_doc("C1")
     doc["metric_sets"]["C1"]["terms"] = [{"metrics": ["time_to_completion"], "rule": {"default": 1, "cases": [
         {"value": -1, "when": [{"left": "a(self)", "op": "==", "right": "c"}]}]}}]
     s = parse_scenario(doc, "odd.toml")
-    assert s.decide({"human": "b"}).profile["robot"] == "w"
-    with pytest.raises(ScenarioError, match=r"odd.toml: metric_sets.C1: expected decisions that are legal in every state .*"
-                                            r"chose 'w' for 'robot', which is not legal now \(c\)"):
-        s.policy()
+    assert s.decide({"human": "b"}).profile["robot"] == "c"
+    d = s.robot().decision_after(s.initial_state(), {"human": "b"})
+    assert d.action == "c" and d.utilities["w"] == 0.0 > d.utilities["c"] and d.alternatives == ("c",)
+    # g after g and w (U > 0), c after b: C1's reactions (Sec. 5.2), so C1's exact time
+    assert s.evaluate()["C1"].mean == load_scenario("assembly_c1").evaluate()["C1"].mean
 
 
 def test_with_parameters_validates_again():

@@ -194,7 +194,8 @@ def test_handover_exact_numbers_are_those_of_a_loop_by_hand():
         doc_line(rf"  {name} +expected time {mean:.3f} s \(std {std:.3f}\), expected human errors {errors:.4f}")
         doc_line(rf"{name}: {mean:.3f} s, std {std:.3f}, {errors:.4f} errors")
     improvement = (plain_by_hand[0] - fast_by_hand[0]) / plain_by_hand[0] * 100
-    doc_line(rf"handover \(handover.toml\): 3 units, exact\n(.*\n){{2}}  fast against plain: time improvement {improvement:.2f} % ")
+    # the two robots' lines and the two decisions a tie decided (step 11), then Eq. 16
+    doc_line(rf"handover \(handover.toml\): 3 units, exact\n(.*\n){{4}}  fast against plain: time improvement {improvement:.2f} % ")
 
 
 def test_handover_optimum_is_a_value_iteration_by_hand():
