@@ -10,7 +10,8 @@ from pathlib import Path
 
 import typer
 
-from hrcopt.cli.app import app, assembly_model, emit_json, existing_db, human_model_file, numbers, output_file, output_folder, study_case
+from hrcopt.cli.app import (app, assembly_model, emit_json, existing_db, human_model_file, info, numbers, output_file, output_folder,
+                            stages, study_case)
 from hrcopt.cli.study import SCENARIO_HELP, scenario_tasks, study_app
 from hrcopt.errors import HrcoptError
 
@@ -19,7 +20,8 @@ def fit(
     db: Path | None = typer.Option(None, "--db", help="The study's SQLite file (web and robot-loop sessions alike)."),
     csv: Path | None = typer.Option(None, "--csv", help="Or a CSV of turns (columns participant, action, ...; any task)."),
     actions: str | None = typer.Option(None, "--actions", help="The human's actions in the task's order (CSV; default g,w,b)."),
-    out: Path = typer.Option(Path("fit"), "--out", help="Directory to write the model and the report into."),
+    out: Path | None = typer.Option(None, "--out", help="Directory to write the model and the report into (default fit; "
+                                                        "with --json, none unless given)."),
     kinds: str = typer.Option("training,study", "--kinds", help="Session kinds fitted (database)."),
     task: str | None = typer.Option(None, "--task", help="The task whose sessions are fitted (database; default: the only "
                                                          "one played, the puzzle's are 'assembly')."),
@@ -33,20 +35,27 @@ def fit(
     durations, learning, checks) and write DIR/model.json, the file that --model options read."""
     from hrcopt.report.fit import write_fit_report
     from hrcopt.study import StudyStore
-    from hrcopt.study.fit import fit_study, turns_from_csv, turns_from_store
+    from hrcopt.study.fit import fit_stages, fit_study, turns_from_csv, turns_from_store
 
     if (db is None) == (csv is None):
         raise HrcoptError("give one of --db FILE (a study database) or --csv FILE (a CSV of turns)")
-    output_folder(out, "--out")
+    if out is None and not as_json:
+        out = Path("fit")
+    if out is not None:
+        output_folder(out, "--out")
     if db is not None:
         data = turns_from_store(StudyStore(existing_db(db), read_only=True), tuple(k.strip() for k in kinds.split(",") if k.strip()),
                                 task)
     else:
         data = turns_from_csv(csv, None if actions is None else tuple(a.strip() for a in actions.split(",") if a.strip()))  # type: ignore[arg-type]
-    result = fit_study(data, level, seed, bootstrap)
+    report = () if out is None else ("report",)
+    with stages((*fit_stages(data.actions), *report), "fitting", as_json) as done:
+        result = fit_study(data, level, seed, bootstrap, advance=done)
+        paths = [] if out is None else write_fit_report(result, out, figures)
+        if report:
+            done("report")
     for warning in result.warnings:
         typer.echo(f"hrcopt: warning: {warning}", err=True)
-    paths = write_fit_report(result, out, figures)
     if as_json:
         emit_json({**result.summary(), "files": [str(p) for p in paths]})
         return
@@ -63,7 +72,7 @@ def fit(
         typer.echo(f"duration of {a}: median {d.median_s:.2f} s, sigma {d.sigma:.3f} ({check})")
     for t in result.learning:
         typer.echo(f"learning: P({t.action}) against the {t.against}: slope {t.slope:+.4f} per step, {t.verdict}")
-    typer.echo(f"model: {out / 'model.json'}")
+    typer.echo(f"model: {paths[0]}")  # model.json, written first
 
 
 @study_app.command("predict")
@@ -96,14 +105,14 @@ def predict(
     prediction = run(human_model_file(model), draws=draws, per_draw=per_draw, seed=seed, level=level, horizon=horizon, **robots)
     doc = prediction.document()
     if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-        rows = prediction.rows()
-        doc["files"] = [str(write_json(out / "predict.json", doc)), str(_write_csv(out / "predict.csv", rows, list(rows[0].keys()))),
-                        str(out / "predict.md")]
-        text = predict_markdown(prediction)
-        from hrcopt.files import atomic_write
+        from hrcopt.files import atomic_write, whole_folder
 
-        atomic_write(out / "predict.md", lambda p: p.write_text(text, encoding="utf-8"))
+        rows = prediction.rows()
+        text = predict_markdown(prediction)
+        with whole_folder(out) as new:
+            written = [write_json(new.path / "predict.json", doc), _write_csv(new.path / "predict.csv", rows, list(rows[0].keys())),
+                       atomic_write(new.path / "predict.md", lambda p: p.write_text(text, encoding="utf-8"))]
+        doc["files"] = [str(f) for f in new.final(written)]
     if as_json:
         emit_json(doc)
         return
@@ -184,14 +193,13 @@ def bayes(
 
     if sum(x is not None for x in (model, prior)) + grid != 1:
         raise HrcoptError("give one of --model FILE, --prior a,b,c or --grid")
-    if out is not None:
-        output_folder(out, "--out")
+    if out is not None:  # one pair of files for a population, another for the grid: a folder may hold both
+        output_folder(out, "--out", whole=False)
     sizes = tuple(int(c) for c in numbers(cubes, "--cubes"))
     ks = numbers(ratios, "--ratios")
     times = numbers(pass_times, "--pass-times")
-    log = lambda m: typer.echo(m, err=True)  # noqa: E731
     if grid:
-        rows = gain_grid(sizes, ks, times, concentration, horizon, log=log, human_time=human_time, robot_pass_time=robot_pass_time)
+        rows = gain_grid(sizes, ks, times, concentration, horizon, log=info, human_time=human_time, robot_pass_time=robot_pass_time)
         doc = {"concentration": concentration, "horizon": horizon, "rows": rows}
     else:
         if model is not None:
@@ -199,7 +207,7 @@ def bayes(
             alpha = tuple(float(a) for a in human_model_file(model).alpha)
         else:
             alpha = numbers(prior, "--prior")  # type: ignore[arg-type]
-        rows = population_comparison(alpha, sizes, ks, times, horizon, humans, np.random.default_rng(seed), log=log,
+        rows = population_comparison(alpha, sizes, ks, times, horizon, humans, np.random.default_rng(seed), log=info,
                                      human_time=human_time, robot_pass_time=robot_pass_time)
         doc = {"alpha": list(alpha), "horizon": horizon, "humans": humans, "seed": seed, "rows": rows}
     if out is not None:
