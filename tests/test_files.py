@@ -8,7 +8,7 @@ import os
 import pytest
 
 from hrcopt.errors import ScenarioError
-from hrcopt.files import atomic_write, read_text
+from hrcopt.files import GrowingFile, atomic_write, read_text
 
 
 def test_read_text_names_the_file_and_what_went_wrong(tmp_path):
@@ -39,6 +39,23 @@ def test_atomic_write_leaves_the_old_file_when_writing_fails(tmp_path):
 
 
 @pytest.mark.parametrize("umask, mode", [(0o022, 0o644), (0o077, 0o600), (0o002, 0o664)])
+def test_a_growing_file_is_written_beside_its_target_and_takes_its_place_only_when_kept(tmp_path):
+    target = tmp_path / "session.mcap"
+    target.write_text("the last session")
+    file = GrowingFile(target)
+    assert file.tmp.parent == tmp_path and file.tmp.name.startswith(".session.mcap.") and file.tmp.name.endswith(".tmp")
+    with file.tmp.open("w") as out:
+        out.write("half of a session")
+        out.flush()
+        assert target.read_text() == "the last session"  # the target never holds what is still being written
+    assert file.keep() == target and target.read_text() == "half of a session"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["session.mcap"]
+    broken = GrowingFile(target)
+    broken.tmp.write_text("a file its writer could not complete")
+    broken.discard()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["session.mcap"] and target.read_text() == "half of a session"
+
+
 def test_atomic_write_creates_the_file_with_the_users_umask(tmp_path, umask, mode):
     """As open() creates a file: mode 0666 less the umask, whether the writer opens the path or
     replaces it (a library that writes a new file over it), and over an old file of another mode."""
