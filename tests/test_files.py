@@ -38,7 +38,6 @@ def test_atomic_write_leaves_the_old_file_when_writing_fails(tmp_path):
     assert target.read_text() == "first" and os.listdir(tmp_path) == ["out.txt"]
 
 
-@pytest.mark.parametrize("umask, mode", [(0o022, 0o644), (0o077, 0o600), (0o002, 0o664)])
 def test_a_growing_file_is_written_beside_its_target_and_takes_its_place_only_when_kept(tmp_path):
     target = tmp_path / "session.mcap"
     target.write_text("the last session")
@@ -56,6 +55,7 @@ def test_a_growing_file_is_written_beside_its_target_and_takes_its_place_only_wh
     assert sorted(p.name for p in tmp_path.iterdir()) == ["session.mcap"] and target.read_text() == "half of a session"
 
 
+@pytest.mark.parametrize("umask, mode", [(0o022, 0o644), (0o077, 0o600), (0o002, 0o664)])
 def test_atomic_write_creates_the_file_with_the_users_umask(tmp_path, umask, mode):
     """As open() creates a file: mode 0666 less the umask, whether the writer opens the path or
     replaces it (a library that writes a new file over it), and over an old file of another mode."""
