@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from hrcopt.robot.board import BOARD_MARKER_IDS, BoardError, BoardLayout, board_figure, stickers_figure, write_board_pdf
-from hrcopt.robot.perception import Perceiver
+from hrcopt.robot.perception import PerceptionError, Perceiver
 from hrcopt.study.puzzles import Cube, Puzzle
 
 from .conftest import PUZZLES
@@ -84,7 +84,10 @@ def test_the_printed_sheet_is_at_true_scale_and_the_robot_sees_the_empty_board()
     centres = {m: pts.mean(axis=0) / px_per_mm for m, pts in markers.items()}
     assert np.linalg.norm(centres[1] - centres[0]) == pytest.approx(230.0, abs=0.5)
     assert np.linalg.norm(centres[3] - centres[0]) == pytest.approx(140.0, abs=0.5)
-    state = perceiver.perceive(image)
+    # the raster is the sheet seen square on from afar: no focal length can be estimated from it
+    with pytest.raises(PerceptionError, match="square onto the board"):
+        perceiver.perceive(image)
+    state = Perceiver(layout, focal_px=1e6).perceive(image)
     assert state.slots == () and set(state.unseen) == {"orange", "blue"} and not state.ambiguous
 
 

@@ -51,7 +51,7 @@ def test_rendered_scenes_from_many_poses_with_noise_and_occlusion_are_recognised
     assert exact >= 59
 
 
-@pytest.mark.parametrize("tilt, azimuth", [(0, 0), (15, 90), (30, 200), (45, 315)])
+@pytest.mark.parametrize("tilt, azimuth", [(8, 0), (15, 90), (30, 200), (45, 315)])
 def test_the_focal_length_is_estimated_from_the_board_when_the_view_is_tilted(layouts, cameras, tilt, azimuth):
     camera = cameras["puzzle-4"]
     board = PUZZLES["puzzle-4"].empty_board().place("blue", "B")
@@ -230,13 +230,41 @@ def test_bad_images_are_refused_with_what_was_expected(layouts):
     assert blank.unseen == ("blue", "orange") and "0 of the board markers" in blank.ambiguous[0][1]
 
 
-def test_focal_length_is_not_claimed_for_a_view_square_to_the_board(cameras):
+@pytest.mark.parametrize("tilt", [0.0, 1.0, 2.5])
+def test_a_view_square_onto_the_board_is_refused_without_a_calibration(layouts, tilt):
+    """A camera (true focal length 606 px) looking straight down, or nearly: the board's
+    homography does not determine the focal length (Zhang, 2000), so no estimate is claimed and
+    the perceiver asks for a calibration file instead of placing cubes with a wild one; with the
+    camera's focal length given, the same image is read exactly."""
     import cv2
 
-    camera = cameras["puzzle-2"]
-    pose = CameraPose.looking_at((115, 70), 500, 0, 0)
-    layout = camera.layout
+    from hrcopt.robot.synthetic import SyntheticCamera
+
+    layout = layouts["puzzle-2"]
+    camera = SyntheticCamera(layout, 640, 480, 606.0)
+    rng = np.random.default_rng(24)
+    board = PUZZLES["puzzle-2"].empty_board().place("orange", "B")
+    pose = CameraPose.looking_at((115, 70), 500, tilt, 30)
+    image, truth = camera.render(camera.placements_for(board), pose, Noise.realistic(rng), rng, PuzzleState.of_board(board))
+    perceiver = Perceiver(layout)
+    markers = {m: pts for m, pts in perceiver.detect(image) if m < 4}
+    src = np.vstack([layout.board_marker_corners(m) for m in markers])
+    h, _ = cv2.findHomography(src, np.vstack(list(markers.values())), 0)
+    assert focal_from_homography(h, (319.5, 239.5), src) is None
+    with pytest.raises(PerceptionError, match=r"square onto the board.*--calibration FILE"):
+        perceiver.perceive(image)
+    assert Perceiver(layout, focal_px=606.0).perceive(image) == truth.state
+
+
+def test_a_tilted_view_gives_the_focal_length_within_a_tenth(layouts):
+    import cv2
+
+    from hrcopt.robot.synthetic import SyntheticCamera
+
+    layout = layouts["puzzle-2"]
+    camera = SyntheticCamera(layout, 640, 480, 606.0)
     src = np.vstack([layout.board_marker_corners(m) for m in range(4)])
-    dst = camera.project(pose, np.column_stack([src, np.zeros(len(src))]))
-    h, _ = cv2.findHomography(src, dst, 0)
-    assert focal_from_homography(h, (319.5, 239.5)) is None
+    for tilt in (10, 20, 35):
+        dst = camera.project(CameraPose.looking_at((115, 70), 500, tilt, 60), np.column_stack([src, np.zeros(len(src))]))
+        h, _ = cv2.findHomography(src, dst, 0)
+        assert focal_from_homography(h, (319.5, 239.5), src) == pytest.approx(606.0, rel=0.1)

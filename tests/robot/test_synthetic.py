@@ -29,7 +29,8 @@ def test_a_cube_out_of_the_frame_is_unseen_in_the_truth_and_in_the_perception(ca
     placements = {"orange": CubePlacement(85, 70), "blue": CubePlacement(115, -400)}
     image, truth = camera.render(placements, CameraPose.looking_at((115, 70), 450, 0, 270))
     assert truth.hidden == ("blue",) and truth.state.unseen == ("blue",) and truth.state.by_slot == {"A": "orange"}
-    seen = Perceiver(camera.layout).perceive(image)
+    # straight down: the focal length is the camera's (the board does not give it)
+    seen = Perceiver(camera.layout, focal_px=camera.focal_px).perceive(image)
     assert (seen.by_slot, seen.unseen) == ({"A": "orange"}, ("blue",))
 
 

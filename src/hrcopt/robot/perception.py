@@ -7,7 +7,8 @@ The robot's camera sees the ArUco markers (Garrido-Jurado et al., 2014; OpenCV's
 (:mod:`hrcopt.robot.board`) give the homography of the board plane; with a calibration file
 the camera matrix and lens distortion are known, otherwise the focal length is estimated from
 that homography (principal point at the image centre, square pixels: the single-view
-constraints of Zhang, 2000). The pose then gives the plane of the cubes' top faces, where each
+constraints of Zhang, 2000); a view square onto the board does not determine it, and is refused with a request
+for a calibration file). The pose then gives the plane of the cubes' top faces, where each
 cube's marker lies, so that a cube seen from the side is not placed where its top's image
 falls on the sheet.
 
@@ -46,8 +47,10 @@ MAX_BOARD_REPROJECTION_PX = 3.0
 #: a cube's marker, mapped onto the plane of the cubes' tops, must measure within this share
 #: of cube_marker_mm
 MARKER_SIZE_TOLERANCE = 0.2
-#: the focal length (in image widths) assumed when the board's view does not determine it
-DEFAULT_FOCAL_WIDTHS = 0.85
+#: least perspective (largest over smallest projective scale across the board markers, less 1)
+#: from which the focal length is estimated: below it (a camera within ~5 degrees of looking
+#: straight down) the estimate is noise, e.g. 82,459 px for a true 606 px
+MIN_PERSPECTIVE = 0.03
 
 
 # -- camera calibration ----------------------------------------------------------------------
@@ -228,11 +231,17 @@ def identify_action(previous: PuzzleState | PuzzleBoard | Mapping[str, str], cur
 
 
 # -- geometry ---------------------------------------------------------------------------------
-def focal_from_homography(homography: np.ndarray, principal_point: tuple[float, float]) -> float | None:
+def focal_from_homography(homography: np.ndarray, principal_point: tuple[float, float], board_points: np.ndarray) -> float | None:
     """The focal length (px) that makes the board's homography a rotation and a translation,
     for square pixels and a known principal point (Zhang, 2000: h1' w h2 = 0 and
-    h1' w h1 = h2' w h2 with w = K^-T K^-1). None when the view does not determine it (a view
-    nearly square to the board)."""
+    h1' w h1 = h2' w h2 with w = K^-T K^-1). None when the view does not determine it: the
+    perspective across ``board_points`` (the board markers' corners, mm), the ratio of the
+    largest to the smallest projective scale, exceeds 1 by less than :data:`MIN_PERSPECTIVE`
+    (a view nearly square to the board, where any focal length fits the markers' corners to
+    within their noise)."""
+    w = np.column_stack([board_points, np.ones(len(board_points))]) @ homography[2]
+    if np.any(w <= 0) or w.max() / w.min() - 1.0 < MIN_PERSPECTIVE:
+        return None
     cx, cy = principal_point
     h = np.array([[1.0, 0.0, -cx], [0.0, 1.0, -cy], [0.0, 0.0, 1.0]]) @ homography
     h = h / np.linalg.norm(h[:, :2])
@@ -246,11 +255,7 @@ def focal_from_homography(homography: np.ndarray, principal_point: tuple[float, 
     inv_f2 = float(a @ b) / denom
     if not math.isfinite(inv_f2) or inv_f2 <= 0:
         return None
-    f = 1.0 / math.sqrt(inv_f2)
-    # conditioning: how far the view is from square to the board
-    if math.hypot(h1[2], h2[2]) * f < 0.05:
-        return None
-    return f
+    return 1.0 / math.sqrt(inv_f2)
 
 
 def board_pose(homography: np.ndarray, camera_matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -294,7 +299,8 @@ class Perceiver:
     """From an image (BGR or greyscale) to the :class:`PuzzleState` of ``layout``'s puzzle.
 
     ``calibration`` (optional) gives the camera matrix and distortion; without it the focal
-    length is estimated from the board (or ``focal_px`` when given)."""
+    length is ``focal_px`` when given, else estimated from the board, and a view that does not
+    determine it (square onto the board) raises PerceptionError asking for a calibration."""
 
     def __init__(self, layout: BoardLayout, calibration: CameraCalibration | None = None, focal_px: float | None = None) -> None:
         import cv2
@@ -391,7 +397,11 @@ class Perceiver:
         if self.calibration is not None:
             k = self.calibration.camera_matrix
         else:
-            f = self.focal_px or focal_from_homography(h0, ((width - 1) / 2, (height - 1) / 2)) or DEFAULT_FOCAL_WIDTHS * width
+            f = self.focal_px or focal_from_homography(h0, ((width - 1) / 2, (height - 1) / 2), src)
+            if f is None:
+                raise PerceptionError("the camera looks (nearly) square onto the board: its focal length cannot be estimated from "
+                                      "the board markers; calibrate the camera (hrcopt robot calibrate) and give the calibration "
+                                      "file (--calibration FILE), or tilt the camera by 10 degrees or more")
             k = np.array([[f, 0.0, (width - 1) / 2], [0.0, f, (height - 1) / 2], [0.0, 0.0, 1.0]])
         rotation, t = board_pose(h0, k)
         top_inv = np.linalg.inv(plane_homography(k, rotation, t, layout.cube_mm))

@@ -436,14 +436,17 @@ class SyntheticCamera:
         return placements
 
     def random_pose(self, rng: np.random.Generator, placements: Mapping[str, CubePlacement], tilt_max_deg: float = 40.0,
-                    distance_mm: tuple[float, float] = (420.0, 650.0), tries: int = 200) -> CameraPose:
-        """A random camera pose (any side, tilted up to ``tilt_max_deg`` from the vertical, rolled
-        up to 10 degrees) that sees every cube's marker and at least three board markers."""
+                    distance_mm: tuple[float, float] = (420.0, 650.0), tries: int = 200, tilt_min_deg: float = 8.0) -> CameraPose:
+        """A random camera pose (any side, tilted ``tilt_min_deg`` to ``tilt_max_deg`` from the
+        vertical, rolled up to 10 degrees) that sees every cube's
+        marker and at least three board markers. The default least tilt is a camera at an angle to
+        the table, as the robot's head looks at it; a view square onto the board needs a
+        calibration (:func:`hrcopt.robot.perception.focal_from_homography`)."""
         lay = self.layout
         centre = (lay.width_mm / 2, lay.height_mm / 2)
         for _ in range(tries):
             pose = CameraPose.looking_at((centre[0] + rng.uniform(-30, 30), centre[1] + rng.uniform(-30, 30)),
-                                         float(rng.uniform(*distance_mm)), float(tilt_max_deg * math.sqrt(rng.random())),
+                                         float(rng.uniform(*distance_mm)), float(math.sqrt(tilt_min_deg ** 2 + (tilt_max_deg ** 2 - tilt_min_deg ** 2) * rng.random())),
                                          float(rng.uniform(0, 360)), float(rng.uniform(-10, 10)))
             try:
                 polys = [self.marker_polygon(pose, p) for p in placements.values()]
