@@ -6,7 +6,12 @@ it: one fresh folder and one Python session per document, the blocks in order.
 * ``bash`` / ``sh``: run by ``bash -euo pipefail`` in the document's folder (``hrcopt`` is the
   installed console script of the interpreter running the tests).
 * ``console``: each ``$ command`` is run, and the lines after it are its output (stdout and
-  stderr, as a terminal shows them), compared exactly.
+  stderr, as a terminal shows them), compared exactly; ``...`` in a line stands for any text
+  (a session id, a wall-clock time), and a line ``...`` alone for any lines.
+
+A command is shown in a fenced block only, and its output in a ``console`` block only (a
+``bash`` block's comment line would be an output that no test compares); no output is pasted
+into a paragraph (the fast checks below).
 * ``toml``: parsed; with ``write FILE`` / ``append FILE`` it becomes (part of) a file.
 
 An HTML comment right before a block says how to run it, in lines of its own::
@@ -132,8 +137,20 @@ def _run_console(block: Block, folder: Path) -> None:
             raise AssertionError(f"{block.where}: a console block starts with '$ command'")
     for command, expected in steps:
         result = _shell(command, folder, block.directives["stdin"])
-        shown = [line.rstrip() for line in (result.stdout + result.stderr).splitlines()]
-        assert shown == [line.rstrip() for line in expected], f"{block.where}: $ {command}\n{result.stdout}{result.stderr}"
+        shown = "".join(line.rstrip() + "\n" for line in (result.stdout + result.stderr).splitlines())
+        assert output_pattern(expected).fullmatch(shown), f"{block.where}: $ {command}\n{result.stdout}{result.stderr}"
+
+
+def output_pattern(expected: list[str]) -> re.Pattern:
+    """The lines a console block shows, as a pattern of the whole output (each line ending in a
+    newline): exact, except ``...`` (any text within a line; a line of its own: any lines, or none)."""
+    parts = []
+    for line in (line.rstrip() for line in expected):
+        if line == "...":
+            parts.append(r"(?:[^\n]*\n)*?")
+        else:
+            parts.append("[^\n]*?".join(re.escape(piece) for piece in line.split("...")) + "\n")
+    return re.compile("".join(parts))
 
 
 def _run_python(block: Block, session: dict, folder: Path) -> None:
@@ -209,3 +226,47 @@ def test_every_code_block_is_of_a_kind_that_runs():
                     language = line[3:].strip()
                     assert language in (*RUN, "text"), f"{document.relative_to(ROOT)}:{k}: a block of language {language!r}"
                 inside = not inside
+
+
+# -- the blocks' form (fast) ----------------------------------------------------------------------
+SHOWN_COMMAND = re.compile(r"^    (\$ |hrcopt |python |curl )")
+
+
+def _prose(document: Path) -> list[tuple[int, str]]:
+    """The lines outside fenced blocks and HTML comments, numbered from 1."""
+    out, fenced, comment = [], False, False
+    for k, line in enumerate(document.read_text(encoding="utf-8").splitlines(), start=1):
+        if line.startswith("```"):
+            fenced = not fenced
+        elif line.startswith("<!--"):
+            comment = "-->" not in line
+        elif comment:
+            comment = "-->" not in line
+        elif not fenced:
+            out.append((k, line))
+    return out
+
+
+@pytest.mark.parametrize("document", DOCUMENTS, ids=lambda d: str(d.relative_to(ROOT)))
+def test_a_command_is_shown_in_a_fenced_block_that_the_test_runs(document):
+    """An indented block is never run: a command shown so could be wrong for ever."""
+    shown = [f"{document.name}:{k}: {line.strip()}" for k, line in _prose(document) if SHOWN_COMMAND.match(line)]
+    assert not shown, "show these commands in a fenced console (or bash) block:\n" + "\n".join(shown)
+
+
+@pytest.mark.parametrize("block", [b for b in ALL_BLOCKS if b.language in ("bash", "sh") and _runnable(b)], ids=lambda b: b.where)
+def test_a_shell_block_shows_no_output_in_comments(block):
+    """A ``bash`` block's output is not compared: what a command prints is shown in a console block."""
+    comments = [line for line in block.code.splitlines() if line.strip().startswith("#")]
+    assert not comments, f"{block.where}: show the output in a console block ($ command, then its lines): {comments[0]!r}"
+
+
+@pytest.mark.parametrize("document", DOCUMENTS, ids=lambda d: str(d.relative_to(ROOT)))
+def test_no_printed_output_is_pasted_into_a_paragraph(document):
+    """A line of a block's output (console, or a Python block's printed text) in the prose is a
+    paste gone wrong (a command's output inside two sentences)."""
+    printed = {line.strip() for b in blocks_of(document) for line in
+               ([ln for ln in b.code.splitlines() if not ln.startswith("$ ")] if b.language == "console" else
+                (b.output or "").splitlines()) if len(line.strip()) >= 25 and line.strip() != "..."}
+    pasted = [f"{document.name}:{k}: {line.strip()}" for k, line in _prose(document) if any(p in line for p in printed)]
+    assert not pasted, "output lines in the prose:\n" + "\n".join(pasted)

@@ -125,7 +125,7 @@ CASES = [
     (2, 1.5, 15.0, HumanModel(0.2, 0.4)),
 ]
 WEIGHTS = [({"time": 1.0}, {"time_to_completion": 1.0}), ({"errors": 1.0}, {"number_of_human_errors": 1.0}),
-           ({"time": 1.0, "errors": 30.0}, {"time_to_completion": 1.0, "number_of_human_errors": 30.0})]
+           ({"time": 1 / 30, "errors": 1.0}, {"time_to_completion": 1 / 30, "number_of_human_errors": 1.0})]
 
 
 @pytest.mark.parametrize("cubes,ratio,pass_time,model", CASES)
@@ -260,7 +260,7 @@ def test_weights_move_the_optimum_towards_fewer_errors():
     d = Durations.from_ratio(5)
     m = HumanModel(0.5, 0.3)
     fast = solve(4, d, m)
-    careful = solve(4, d, m, {"time_to_completion": 1.0, "number_of_human_errors": 200.0})
+    careful = solve(4, d, m, {"time_to_completion": 0.005, "number_of_human_errors": 1.0})  # 200 s for an error
     errors = "number_of_human_errors"
     assert expected(4, d, m, careful.policy, errors) < expected(4, d, m, fast.policy, errors)
     assert exact_time(4, d, m, careful.policy)[0] >= fast.expected_cost

@@ -330,7 +330,7 @@ def robot_run(
     from hrcopt.study.analysis import compare_session
 
     typer.echo(f"\nPuzzle complete in {len(turns)} turns, task time {total:g} s.\n")
-    typer.echo(table3_markdown(compare_session(study.store.session(session), turns)))
+    typer.echo(table3_markdown(compare_session(study.store.session(session), turns)), nl=False)  # it ends its last line
 
 
 @robot_app.command("calibrate")

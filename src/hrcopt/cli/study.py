@@ -240,7 +240,7 @@ def play(
         state = result.state
     typer.echo(f"\n{thing.capitalize()} complete in {len(state['turns'])} turns, task time {state['task_time_s']:g} s.\n")
     store = study.store
-    typer.echo(table3_markdown(compare_session(store.session(sid), store.turns(sid))))
+    typer.echo(table3_markdown(compare_session(store.session(sid), store.turns(sid))), nl=False)  # it ends its last line
 
 
 @study_app.command("export")

@@ -82,13 +82,22 @@ class WeightedReward:
         if not metrics or not all(isinstance(m, str) and m for m in metrics):
             raise InvalidGameError(f"a metric term names at least one metric (non-empty strings), got {self.metrics!r}")
         object.__setattr__(self, "metrics", metrics)
-        try:
-            weight = float(self.weight)
-        except (TypeError, ValueError):
-            raise InvalidProbabilityError(f"weight eps of {metrics} must be a number in [0, 1], got {self.weight!r}") from None
-        if isinstance(self.weight, bool) or not (0.0 <= weight <= 1.0):
-            raise InvalidProbabilityError(f"weight eps of {metrics} must be in [0, 1], got {self.weight!r}")
-        object.__setattr__(self, "weight", weight)
+        object.__setattr__(self, "weight", weight_eps(self.weight, str(metrics)))
+
+
+def weight_eps(value: object, what: str) -> float:
+    """A weighting coefficient eps of Eq. 7 ("between 0 and 1", Sec. 4.2) as a float, for the
+    metric(s) ``what``; otherwise InvalidProbabilityError naming them and the value. The one
+    rule of every weight: a metric set's terms, ``--weights`` and a planning robot's objective
+    (whose argmin does not change when every weight is multiplied by the same number, so
+    time=1,errors=200 is time=0.005,errors=1)."""
+    try:
+        weight = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise InvalidProbabilityError(f"weight eps of {what} must be a number in [0, 1] (Eq. 7), got {value!r}") from None
+    if isinstance(value, bool) or not (0.0 <= weight <= 1.0):
+        raise InvalidProbabilityError(f"weight eps of {what} must be in [0, 1] (Eq. 7), got {value!r}")
+    return weight
 
 
 @dataclass(frozen=True, eq=False)

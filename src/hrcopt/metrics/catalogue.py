@@ -24,6 +24,7 @@ from typing import Literal
 
 from hrcopt.core.records import GameRecord, IterationRecord, Move
 from hrcopt.core.registry import Registry
+from hrcopt.core.utility import weight_eps
 from hrcopt.errors import InvalidGameError, UnknownNameError
 
 TaskType = Literal["navigation", "perception", "management", "manipulation", "social", "common"]
@@ -296,13 +297,7 @@ def parse_weights(text: str | Iterable[str]) -> dict[str, float]:
         name, sep, value = item.partition("=")
         if not sep or not name.strip():
             raise InvalidGameError(f"a weight is written metric=eps (e.g. time=1), got {item.strip()!r}")
-        try:
-            eps = float(value)
-        except ValueError:
-            raise InvalidGameError(f"weight of metric {name.strip()!r} must be a number in [0, 1], got {value.strip()!r}") from None
-        if not (0.0 <= eps <= 1.0):
-            raise InvalidGameError(f"weight of metric {name.strip()!r} must be in [0, 1] (Eq. 7), got {value.strip()!r}")
-        out[metric_name(name.strip())] = eps
+        out[metric_name(name.strip())] = weight_eps(value.strip(), f"metric {name.strip()!r}")
     return out
 
 
@@ -317,7 +312,7 @@ def stage_weights(weights: Mapping[str, float], what: str = "the metric set") ->
                 f"{what}: metric {m!r} is not a sum over iterations, so a planning robot cannot minimise it; "
                 f"expected one of {', '.join(ADDITIVE_METRICS)}"
             )
-        clean[m] = clean.get(m, 0.0) + float(eps)
+        clean[m] = clean.get(m, 0.0) + weight_eps(eps, f"{what}: metric {m!r}")
     if not any(v > 0 for v in clean.values()):
         raise InvalidGameError(f"{what} names no metric with a weight > 0 to minimise (got {dict(weights) or 'none'}); "
                                "give one, e.g. with_weights(time_to_completion=1)")
