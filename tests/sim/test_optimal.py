@@ -5,6 +5,7 @@ deterministic policy, against the paper's robots on the whole grid, and on its o
 from __future__ import annotations
 
 import itertools
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -266,6 +267,26 @@ def test_weights_move_the_optimum_towards_fewer_errors():
     assert exact_time(4, d, m, careful.policy)[0] >= fast.expected_cost
 
 
+def test_an_objective_weight_outside_eq7s_range_is_refused_by_the_api_and_the_command_line(capsys):
+    """Eq. 7's weights are between 0 and 1 (Sec. 4.2): the Python API's objective refuses an error
+    worth 200 s written as 200, as --weights does, with the same message; written as its ratio
+    (time=0.005, errors=1) it is the same optimum as a solver given the unscaled costs would find."""
+    from hrcopt.cli.main import run_app
+    from hrcopt.errors import InvalidProbabilityError
+
+    d, m = Durations.from_ratio(5), HumanModel(0.5, 0.3)
+    message = r"weight eps of .*metric 'human_errors' must be in \[0, 1\] \(Eq. 7\), got '?200'?"
+    with pytest.raises(InvalidProbabilityError, match=message):
+        optimal_robot(AssemblyTask(d, 4), {"time": 1, "human_errors": 200}, {"human": m})
+    assert run_app(["optimize", "--cubes", "4", "--ratio", "5", "--i1", "0.5", "--i2", "0.3", "--weights",
+                    "time=1,human_errors=200"]) == 2
+    assert re.search(message, capsys.readouterr().err)
+    careful = solve(4, d, m, objective_weights({"time": 0.005, "human_errors": 1}))
+    errors = "number_of_human_errors"
+    assert expected(4, d, m, careful.policy, errors) == pytest.approx(expected(4, d, m, case_policy("C1", 4, d, m), errors),
+                                                                    abs=1e-12)  # C1's 0.6655 (docs/optimal.md)
+
+
 # ---------------------------------------------------------------------------------------------
 # the unbiased error metric and the bias of Eq. 17
 
@@ -397,7 +418,7 @@ def test_cli_compare_writes_tables_figures_and_headline(tmp_path):
 
 @settings(max_examples=40, deadline=None)
 @given(i1=st.integers(0, 10), i2=st.integers(0, 10), cubes=st.integers(1, 5), ratio=st.sampled_from([1.0, 1.5, 3.0, 5.0]),
-       pass_time=st.sampled_from([0.0, 15.0]), eps_time=st.sampled_from([0.0, 1.0]), eps_err=st.sampled_from([0.0, 1.0, 30.0]),
+       pass_time=st.sampled_from([0.0, 15.0]), eps_time=st.sampled_from([0.0, 1 / 30, 1.0]), eps_err=st.sampled_from([0.0, 1.0]),
        correction=st.sampled_from(["immediate", "deferred"]))
 def test_any_objective_is_certified_and_beats_the_papers_robots(i1, i2, cubes, ratio, pass_time, eps_time, eps_err, correction):
     if i1 + i2 == 0 or i1 + i2 > 10 or eps_time + eps_err == 0:

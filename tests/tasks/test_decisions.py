@@ -136,3 +136,21 @@ def test_robots_sharing_a_decision_report_their_own_quantities():
     assert db.quantities == FrameworkRobot(c3, humans={"human": b}).quantities(task.initial_state())
     assert da.quantities != db.quantities and db.quantities["t_C2"] < db.quantities["t_C1"]
     assert decide(task, c3, {"human": "g"}, {"human": HumanModel(0.2, 0.1)}).action == "g"  # an error-prone human: C1's
+
+
+def test_decide_takes_a_metric_set_by_its_name_as_the_command_line_does():
+    """``decide(task, "C2", ...)`` and ``d.decide(iteration, "C2", ...)`` are the decisions under
+    the registered C2 (Figure 4: t_h = 20 s, t_r = 60 s; C2 waits after a good human action, C1
+    acts); a name no task or registry has is UnknownNameError listing the names."""
+    from hrcopt.errors import UnknownNameError
+
+    task = AssemblyTask(Durations(human=(20, 0, 20), robot=(60, 0, 60)))
+    d = decision_function("pief", "spe")
+    for name, robot in (("C1", "g"), ("C2", "w")):
+        assert decide(task, name, {"human": "g"}).action == robot == decide(task, get_metric_set(name), {"human": "g"}).action
+        assert d.decide(task.iteration(), name, {"human": "g"}).profile["robot"] == robot
+        assert d.game(task.iteration(), name) is d.game(task.iteration(), get_metric_set(name))
+    with pytest.raises(UnknownNameError, match=r"unknown metric set 'C9'; expected one of .*C2"):
+        decide(task, "C9", {"human": "g"})
+    with pytest.raises(UnknownNameError, match=r"unknown metric set 'C9'"):
+        d.decide(task.iteration(), "C9", {"human": "g"})

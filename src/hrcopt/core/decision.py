@@ -98,12 +98,23 @@ class DecisionFunction:
     def __hash__(self) -> int:  # computed once: a key of the caches that hold decisions
         return self._hash  # type: ignore[attr-defined]
 
-    def game(self, iteration: Iteration, metrics: MetricSet) -> Game:
-        """The method's model of the iteration under ``metrics``."""
-        return self.method.build(iteration, metrics, self.utility)
+    def game(self, iteration: Iteration, metrics: MetricSet | str) -> Game:
+        """The method's model of the iteration under ``metrics`` (a MetricSet or a registered
+        metric set's name, as the command line's ``--case``)."""
+        return self.method.build(iteration, _metric_set(metrics), self.utility)
 
-    def decide(self, iteration: Iteration, metrics: MetricSet, given: Mapping[str, str] | None = None) -> Solution:
-        """(A)_opt^k = d_{M,S}((U)_A^k) (Eq. 6). The method and the strategy cache what they
-        compute per input (the tree per iteration and metric set, its solution per subgame):
-        the same inputs again cost a look-up."""
-        return self.strategy.solve(self.method.build(iteration, metrics, self.utility), given)
+    def decide(self, iteration: Iteration, metrics: MetricSet | str, given: Mapping[str, str] | None = None) -> Solution:
+        """(A)_opt^k = d_{M,S}((U)_A^k) (Eq. 6), under ``metrics`` (a MetricSet or a registered
+        metric set's name: ``"C2"``). The method and the strategy cache what they compute per
+        input (the tree per iteration and metric set, its solution per subgame): the same
+        inputs again cost a look-up."""
+        return self.strategy.solve(self.method.build(iteration, _metric_set(metrics), self.utility), given)
+
+
+def _metric_set(metrics: MetricSet | str) -> MetricSet:
+    """``metrics`` itself, or the registered metric set of that name (UnknownNameError lists them)."""
+    if isinstance(metrics, str):
+        from hrcopt.metrics import get_metric_set
+
+        return get_metric_set(metrics)
+    return metrics

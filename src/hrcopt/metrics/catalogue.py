@@ -312,7 +312,7 @@ def stage_weights(weights: Mapping[str, float], what: str = "the metric set") ->
                 f"{what}: metric {m!r} is not a sum over iterations, so a planning robot cannot minimise it; "
                 f"expected one of {', '.join(ADDITIVE_METRICS)}"
             )
-        clean[m] = clean.get(m, 0.0) + weight_eps(eps, f"{what}: metric {m!r}")
+        clean[m] = clean.get(m, 0.0) + weight_eps(eps, f"{what}: metric {name!r}")
     if not any(v > 0 for v in clean.values()):
         raise InvalidGameError(f"{what} names no metric with a weight > 0 to minimise (got {dict(weights) or 'none'}); "
                                "give one, e.g. with_weights(time_to_completion=1)")

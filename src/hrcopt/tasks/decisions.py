@@ -27,6 +27,7 @@ from hrcopt.core.task import Turn, read_state
 from hrcopt.core.iteration import Iteration
 from hrcopt.core.utility import MetricSet, QuantityContext
 from hrcopt.errors import InvalidGameError
+from hrcopt.metrics import get_metric_set
 from hrcopt.methods import ExtensiveForm
 from hrcopt.strategies import SubgamePerfect
 
@@ -246,15 +247,18 @@ _ROBOTS = BoundedCache(1024)
 _DECISIONS = BoundedCache(8192)
 
 
-def decide(task: Any, metrics: MetricSet, given: Mapping[str, str], humans: Mapping[str, Any] | None = None,
+def decide(task: Any, metrics: MetricSet | str, given: Mapping[str, str], humans: Mapping[str, Any] | None = None,
            state: Any = None, decision: DecisionFunction | None = None) -> Decision:
     """The decision of the agent that acts after the ``given`` actions of the iteration played
-    from ``state`` (default: the task's initial state), by d_{M,S} under ``metrics`` (Eq. 6),
+    from ``state`` (default: the task's initial state), by d_{M,S} under ``metrics`` (Eq. 6; a
+    MetricSet, or a metric set's name: the task's own first, then the registry's),
     with the humans' models when the metric set reads quantities: ``humans`` over the task's
     own (:attr:`~hrcopt.core.task.Task.behaviour`). ``decision``: d_{M,S} (default: the
     task's ``decision`` if it has one, a scenario file's method and strategy, else the
     paper's). The robots are cached per (task, metric set, decision function, human models);
     a model that is not a value is snapshotted first (:func:`hrcopt.core.memo.snapshot`)."""
+    if isinstance(metrics, str):
+        metrics = get_metric_set(metrics, task)
     humans = {name: snapshot(model) for name, model in {**task.behaviour, **(humans or {})}.items()}
     decision = decision or getattr(task, "decision", None) or PAPER_DECISION
     key = HashedKey((task, metrics, decision, tuple(sorted((k, value_key(v)) for k, v in humans.items()))))  # hashed once
