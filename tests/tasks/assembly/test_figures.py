@@ -117,3 +117,36 @@ def test_figures_are_written(points, tmp_path):
     svg = fig7["svg"].read_text()
     assert "Values of" in svg or "Values" in svg
     assert fig7["png"].stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("cubes, ratio, quantity", [(2, 1.0, "human_error_reduction"), (4, 5.0, "time_improvement")])
+def test_the_maximums_box_covers_no_point_the_labels_none_another_and_the_exact_value_is_overlaid(cubes, ratio, quantity):
+    """Figures 8 and 7 as data, after a draw: the title inside the canvas; the box that labels
+    the starred Monte Carlo maximum covers no plotted point and no line label; no two 'I1 = ...'
+    labels cover one another (eleven at y = 0 on Figure 8); the exact value at the maximum's
+    point is drawn there and written in the box."""
+    from hrcopt.tasks.assembly.figures import EXACT, MAXIMUM_BOX, box_extent
+
+    config = paper_configurations(ratios=(ratio,), cubes=(cubes,))
+    mc = run_sweep(config, games=300, seed=3, progress=False).find(cubes, ratio)
+    exact = run_sweep(config, exact=True, progress=False).find(cubes, ratio)
+    fig = lines_figure(mc, quantity, "a title\non two lines", exact=exact)
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    ax = fig.axes[0]
+    canvas = fig.bbox
+    title = ax.title.get_window_extent(renderer)
+    assert canvas.x0 <= title.x0 and title.x1 <= canvas.x1 and canvas.y0 <= title.y0 and title.y1 <= canvas.y1
+    (box,) = [t for t in ax.texts if t.get_gid() == MAXIMUM_BOX]
+    frame = box_extent(box, renderer)
+    dots = [xy for line in ax.get_lines() for xy in ax.transData.transform(line.get_xydata())]
+    assert len(dots) >= 66 and not [xy for xy in dots if frame.x0 <= xy[0] <= frame.x1 and frame.y0 <= xy[1] <= frame.y1]
+    labels = [t for t in ax.texts if t.get_text().startswith("I\u2081 = ")]
+    extents = [t.get_window_extent(renderer) for t in labels]
+    assert len(labels) == 11 and not [k for k, e in enumerate(extents) if frame.overlaps(e)]
+    assert not [(a, b) for a in range(11) for b in range(a + 1, 11) if extents[a].overlaps(extents[b])]
+    best = max(mc, key=lambda p: getattr(p, quantity))
+    there = next(p for p in exact if (p.i1, p.i2) == (best.i1, best.i2))
+    (marker,) = find(fig, EXACT)
+    assert tuple(marker.get_xydata()[0]) == pytest.approx((best.i2, getattr(there, quantity)))
+    assert f"exact there: {getattr(there, quantity):.1f} %" in box.get_text()

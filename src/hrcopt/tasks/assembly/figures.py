@@ -87,9 +87,13 @@ def _where(p: PointResult) -> str:
     return f"I\u2081 = {p.i1:g}, I\u2082 = {p.i2:g}, I\u2083 = {p.i3:.1f}"
 
 
-def lines_figure(points: Sequence[PointResult], quantity: str, title: str, ylabel: str | None = None) -> Figure:
+def lines_figure(points: Sequence[PointResult], quantity: str, title: str, ylabel: str | None = None,
+                 exact: Sequence[PointResult] | None = None) -> Figure:
     """One line per I1 value (x: I2), coloured by I1 on a sequential colour map with its colour
-    bar, each annotated 'I1 = ...' at its last dot; the maximum is marked and labelled."""
+    bar, each annotated 'I1 = ...' just below its last dot (no two labels on one another); the
+    maximum is marked with a star and labelled in a box that covers no plotted point. Given
+    the ``exact`` evaluation of the same grid, a Monte Carlo maximum (a maximum over noisy
+    estimates, biased upwards) gets the exact value at its point beside it, drawn and written."""
     from matplotlib import colormaps
     from matplotlib.cm import ScalarMappable
     from matplotlib.colors import Normalize
@@ -99,33 +103,107 @@ def lines_figure(points: Sequence[PointResult], quantity: str, title: str, ylabe
     # a fixed layout (margins for two-line titles and axis labels, the colour bar in its own
     # axes): the constrained layout cost half of every draw, and the figures all share one shape
     fig = Figure(figsize=(12, 7), dpi=100)
-    fig.subplots_adjust(left=0.085, right=0.895, bottom=0.08, top=0.9)
+    fig.subplots_adjust(left=0.085, right=0.895, bottom=0.08, top=0.88)
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
     ax.grid(True)
     norm, cmap = Normalize(0.0, 1.0), colormaps[I1_COLOURS]
+    labels = []
     for i1, line in _by_i1(points).items():
         xs = [p.i2 for p in line]
         ys = [q.value(p) for p in line]
         ax.plot(xs, ys, "-o", markersize=4, color=cmap(norm(i1)), label=f"I\u2081 = {i1:g}")
-        # the connector ends at the middle of the label's left side (relpos), not clipped to its box
-        ax.annotate(f"I\u2081 = {i1:g}", xy=(xs[-1], ys[-1]), xytext=(xs[-1] + 0.04, ys[-1]), fontsize=8,
-                    va="center", arrowprops=dict(arrowstyle="-", lw=0.5, patchA=None, relpos=(0.0, 0.5)))
+        labels.append(ax.annotate(f"I\u2081 = {i1:g}", xy=(xs[-1], ys[-1]), xytext=(3, -5), textcoords="offset points",
+                                  fontsize=8, ha="left", va="top", color="0.2"))
+    ax.set_xlim(-0.03, 1.18)
+    low, high = ax.get_ylim()
+    ax.set_ylim(low - 0.06 * (high - low), high + 0.04 * (high - low))  # room for the labels under the lowest dots
     if points:
         best = best_point(points, quantity)
         y = q.value(best)
         ax.plot([best.i2], [y], "*", color="#d62728", markeredgecolor="k", markersize=16, zorder=5, gid=MAXIMUM,
                 label="maximum")
-        ax.annotate(f"maximum {q.shown(y)}\n{_where(best)}", xy=(best.i2, y), xytext=(12, -28), textcoords="offset points",
-                    ha="left", va="top", fontsize=10, arrowprops=dict(arrowstyle="->"),
-                    bbox=dict(boxstyle="round", fc="white", ec="0.6"), zorder=6)
-    colorbar = fig.colorbar(ScalarMappable(norm, cmap), cax=fig.add_axes((0.905, 0.08, 0.015, 0.82)))
+        text = f"maximum {q.shown(y)}" + ("" if games is None else f" ({games} games)") + f"\n{_where(best)}"
+        there = {(round(p.i1, 6), round(p.i2, 6)): p for p in exact or ()}.get((round(best.i1, 6), round(best.i2, 6)))
+        if there is not None and games is not None:
+            ax.plot([best.i2], [q.value(there)], "D", mfc="none", mec="k", mew=1.2, markersize=9, zorder=6, gid=EXACT,
+                    label="exact value there")
+            text += f"\nexact there: {q.shown(q.value(there))} (\u25c7)"
+        box = ax.annotate(text, xy=(best.i2, y), xytext=(0.5, 0.5), textcoords="axes fraction", ha="left", va="top",
+                          fontsize=10, arrowprops=dict(arrowstyle="->", shrinkB=9), bbox=dict(boxstyle="round", fc="white", ec="0.6"),
+                          zorder=7, gid=MAXIMUM_BOX)
+        _spread(fig, labels)
+        _place_clear_of_points(fig, ax, box, labels)
+    else:
+        _spread(fig, labels)
+    colorbar = fig.colorbar(ScalarMappable(norm, cmap), cax=fig.add_axes((0.905, 0.08, 0.015, 0.80)))
     colorbar.set_label("I\u2081 of the line (P(human good action))")
     ax.set_xlabel("Values of I\u2082")
     ax.set_ylabel((ylabel or q.axis_2d).format(n=_simulations(games)), fontsize=9)
-    ax.set_xlim(-0.03, 1.18)
     ax.set_title(title)
     return fig
+
+
+#: the gid of the exact value drawn at a Monte Carlo maximum, and of the maximum's box
+EXACT = "exact_at_maximum"
+MAXIMUM_BOX = "maximum_box"
+
+
+def _points_in_display(ax) -> list[tuple[float, float]]:  # noqa: ANN001 - a matplotlib Axes
+    return [tuple(xy) for line in ax.get_lines() for xy in ax.transData.transform(line.get_xydata())]
+
+
+def _place_clear_of_points(fig: Figure, ax, box, labels: Sequence = ()) -> None:  # noqa: ANN001 - matplotlib Axes and Annotation
+    """Move the annotation ``box`` (axes-fraction position, top-left anchor) to the place of a
+    grid over the axes where its box covers no plotted point (6 px around each, for the
+    markers) and no label of ``labels``, nearest the marked point."""
+    renderer = fig.canvas.get_renderer()
+    dots = _points_in_display(ax)
+    taken = [label.get_window_extent(renderer) for label in labels]
+    target = ax.transData.transform(box.xy)
+    frame = ax.get_window_extent(renderer)
+    best, best_distance = None, float("inf")
+    for top in (0.97, 0.85, 0.73, 0.61, 0.49, 0.37, 0.25):
+        for left in (0.02, 0.14, 0.26, 0.38, 0.5, 0.62, 0.74):
+            box.set_position((left, top))
+            extent = box_extent(box, renderer).padded(6)
+            if extent.x1 > frame.x1 or extent.y0 < frame.y0:
+                continue
+            if any(extent.x0 <= x <= extent.x1 and extent.y0 <= y <= extent.y1 for x, y in dots) or \
+                    any(extent.overlaps(other) for other in taken):
+                continue
+            distance = (extent.x0 - target[0]) ** 2 + (extent.y1 - target[1]) ** 2
+            if distance < best_distance:
+                best, best_distance = (left, top), distance
+    if best is not None:
+        box.set_position(best)
+
+
+def box_extent(box, renderer):  # noqa: ANN001, ANN201 - a matplotlib Annotation, its renderer -> Bbox
+    """The display extent of an annotation's text box (its rounded frame; not its arrow)."""
+    from matplotlib.text import Text
+
+    box.update_positions(renderer)
+    patch = box.get_bbox_patch()
+    if patch is None:
+        return Text.get_window_extent(box, renderer)
+    box.update_bbox_position_size(renderer)
+    return patch.get_window_extent(renderer)
+
+
+def _spread(fig: Figure, labels: list) -> None:
+    """Move the line labels down, one step of their height at a time, until none covers another."""
+    renderer = fig.canvas.get_renderer()
+    placed = []
+    for label in sorted(labels, key=lambda a: (a.xy[0], a.xy[1])):
+        offset = label.xyann
+        for _ in range(20):
+            extent = label.get_window_extent(renderer)
+            if not any(extent.overlaps(other) for other in placed):
+                break
+            offset = (offset[0], offset[1] - 9)
+            label.xyann = offset
+        placed.append(label.get_window_extent(renderer))
 
 
 def scatter_figure(points: Sequence[PointResult], quantity: str, title: str) -> Figure:
@@ -163,14 +241,16 @@ def write_figure(fig: Figure, folder: Path, stem: str, formats: Sequence[str] = 
 
 
 def authors_figures(points: Sequence[PointResult], label: str, folder: Path, stem: str,
-                    formats: Sequence[str] = FORMATS) -> dict[str, dict[str, Path]]:
+                    formats: Sequence[str] = FORMATS, exact: Sequence[PointResult] | None = None) -> dict[str, dict[str, Path]]:
     """The authors' six figures of one configuration: fig1/fig2 time difference (2-D, 3-D),
-    fig3/fig4 time improvement, fig5/fig6 human-error reduction."""
+    fig3/fig4 time improvement, fig5/fig6 human-error reduction (the 2-D ones with the
+    ``exact`` value at a Monte Carlo maximum, when given)."""
     out = {}
     games = points[0].games if points else None
     for k, quantity in enumerate(("time_difference", "time_improvement", "human_error_reduction")):
         title = f"{QUANTITIES[quantity].title}\n{label} ({_simulations(games)})"
-        out[f"fig{2 * k + 1}"] = write_figure(lines_figure(points, quantity, title), folder, f"{stem}_fig{2 * k + 1}", formats)
+        out[f"fig{2 * k + 1}"] = write_figure(lines_figure(points, quantity, title, exact=exact), folder, f"{stem}_fig{2 * k + 1}",
+                                              formats)
         out[f"fig{2 * k + 2}"] = write_figure(scatter_figure(points, quantity, title), folder, f"{stem}_fig{2 * k + 2}", formats)
     return out
 
@@ -205,11 +285,12 @@ PAPER_FIGURES = (
 
 
 def paper_figure(points: Sequence[PointResult], figure: PaperFigure, folder: Path,
-                 formats: Sequence[str] = FORMATS) -> dict[str, Path]:
-    """One of the paper's figures, its maximum marked with I1, I2, I3 as the paper's Figure 7 does."""
+                 formats: Sequence[str] = FORMATS, exact: Sequence[PointResult] | None = None) -> dict[str, Path]:
+    """One of the paper's figures, its maximum marked with I1, I2, I3 as the paper's Figure 7
+    does (and the ``exact`` value there, when given)."""
     games = points[0].games
     title = (f"{figure.name}: {QUANTITIES[figure.quantity].title}\n{figure.cubes}-cube puzzle, "
              f"t_h/t_r = 1/{figure.ratio:g} ({_simulations(games)})")
-    fig = lines_figure(points, figure.quantity, title, ylabel=figure.ylabel)
+    fig = lines_figure(points, figure.quantity, title, ylabel=figure.ylabel, exact=exact)
     stem = figure.name.lower().replace(" ", "_")
     return write_figure(fig, folder, stem, formats)

@@ -249,14 +249,14 @@ def _reproduce(root: Path, games: int, seed: int, workers: int | None, cluster: 
         # one job a configuration (its six figures), one a paper figure; the bar counts jobs
         drawn = configs if authors_figures else ()
         jobs: list[tuple[str, Callable, tuple]] = [
-            (config.label, six_figures, (sweep[config], config.label, root / "figures", config.slug, formats))
+            (config.label, six_figures, (sweep[config], config.label, root / "figures", config.slug, formats, exact[config]))
             for config in drawn]
         for fig in PAPER_FIGURES if figures else ():
             try:
                 points = sweep.find(fig.cubes, fig.ratio)
             except KeyError:
                 continue
-            jobs.append((fig.name, paper_figure, (points, fig, root / "paper", formats)))
+            jobs.append((fig.name, paper_figure, (points, fig, root / "paper", formats, exact.find(fig.cubes, fig.ratio))))
 
         def store(k: int, result: dict) -> None:
             name = jobs[k][0]
