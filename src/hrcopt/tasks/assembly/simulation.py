@@ -24,7 +24,7 @@ tests show equal in distribution.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import math
 import sys
 from functools import cached_property
@@ -45,6 +45,8 @@ class ReactionPolicy:
 
     table: np.ndarray
     name: str = "policy"
+    #: The table's bytes (int8, six a cube): equal for equal tables (set at construction).
+    key: bytes = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         table = np.asarray(self.table)
@@ -63,6 +65,7 @@ class ReactionPolicy:
             )
         table.setflags(write=False)
         object.__setattr__(self, "table", table)
+        object.__setattr__(self, "key", table.tobytes())
 
     # -- construction ---------------------------------------------------------------------
     @classmethod
@@ -177,8 +180,8 @@ class ReactionPolicy:
     def __eq__(self, other: object) -> bool:
         return isinstance(other, ReactionPolicy) and np.array_equal(self.table, other.table)
 
-    def __hash__(self) -> int:
-        return hash((self.table.shape, self.table.tobytes()))
+    def __hash__(self) -> int:  # a bytes object keeps its hash once computed
+        return hash(self.key)  # type: ignore[attr-defined]
 
     def __repr__(self) -> str:
         reactions = self.reactions
