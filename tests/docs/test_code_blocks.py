@@ -263,10 +263,12 @@ def test_a_shell_block_shows_no_output_in_comments(block):
 
 @pytest.mark.parametrize("document", DOCUMENTS, ids=lambda d: str(d.relative_to(ROOT)))
 def test_no_printed_output_is_pasted_into_a_paragraph(document):
-    """A line of a block's output (console, or a Python block's printed text) in the prose is a
-    paste gone wrong (a command's output inside two sentences)."""
+    """A line of a block's output (console, or a Python block's printed text) in the prose, not
+    quoted between backticks, is a paste gone wrong (a command's output inside two sentences)."""
     printed = {line.strip() for b in blocks_of(document) for line in
                ([ln for ln in b.code.splitlines() if not ln.startswith("$ ")] if b.language == "console" else
                 (b.output or "").splitlines()) if len(line.strip()) >= 25 and line.strip() != "..."}
-    pasted = [f"{document.name}:{k}: {line.strip()}" for k, line in _prose(document) if any(p in line for p in printed)]
+    quoted = re.compile(r"`[^`]*`")  # an output quoted in the prose, between backticks, is fine
+    pasted = [f"{document.name}:{k}: {line.strip()}" for k, line in _prose(document)
+              if any(p in quoted.sub("", line) for p in printed)]
     assert not pasted, "output lines in the prose:\n" + "\n".join(pasted)
