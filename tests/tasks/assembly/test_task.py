@@ -160,3 +160,24 @@ def test_team_against_gambit():
     from tests.interop.test_gambit import gambit_subgame_regret
 
     assert gambit_subgame_regret(PAPER_DECISION.game(TEAM.iteration(), C2)) == pytest.approx(0, abs=1e-9)
+
+
+def test_a_task_keeps_one_empty_board_and_one_iteration_of_it():
+    # what the iteration memoises (Eq. 7's utility table) then serves every robot of the task;
+    # an equal task has an equal board and iteration, and a task crosses a process (pickled,
+    # as to a Dask worker) with them
+    import pickle
+
+    from hrcopt.tasks.assembly import robot
+
+    task = AssemblyTask(Durations((20, 0, 20), (60, 0, 60)), 4)
+    assert task.initial_state() is task.initial_state() and task.iteration() is task.iteration()
+    assert task.iteration().state is task.initial_state() and task.initial_state() == Board(task)
+    other = AssemblyTask(Durations((20, 0, 20), (60, 0, 60)), 4)
+    assert other.iteration() == task.iteration() and other.initial_state() == task.initial_state()
+    copy = pickle.loads(pickle.dumps(task))
+    assert copy == task and copy.iteration() == task.iteration()
+    # Figure 4 (t_h = 20 s, t_r = 60 s): C2 answers g with w, C1 with g, for robot after robot
+    for _ in range(3):
+        assert robot("C2", task.durations, HumanModel(0.5, 0.3)).decide("g").robot_action == "w"
+        assert robot("C1", task.durations, HumanModel(0.2, 0.3)).decide("g").robot_action == "g"
