@@ -268,3 +268,27 @@ def test_a_tilted_view_gives_the_focal_length_within_a_tenth(layouts):
         dst = camera.project(CameraPose.looking_at((115, 70), 500, tilt, 60), np.column_stack([src, np.zeros(len(src))]))
         h, _ = cv2.findHomography(src, dst, 0)
         assert focal_from_homography(h, (319.5, 239.5), src) == pytest.approx(606.0, rel=0.1)
+
+
+@pytest.mark.parametrize("height_mm", [35.0, 60.0, 120.0])
+def test_a_cube_held_above_a_slot_is_never_placed_in_it(layouts, cameras, height_mm):
+    """A hand holds a cube 35-120 mm above an empty slot: its marker lies above the cubes' top
+    plane, nearer the camera, and maps onto that plane larger than a placed cube's (by D / (D - h),
+    D the camera's height above the plane); the perceiver says the board is unsure (the cube
+    held), never that the cube is in the slot under it."""
+    rng = np.random.default_rng(int(height_mm))
+    puzzle = PUZZLES["puzzle-4"]
+    camera = cameras[puzzle.id]
+    perceiver = Perceiver(layouts[puzzle.id])
+    for _ in range(8):
+        board = random_board(puzzle, rng)
+        if not board.free_cubes or not board.empty_slots:
+            board = puzzle.empty_board()
+        placements = camera.placements_for(board, rng)
+        cube = board.free_cubes[0]
+        x, y = camera.layout.slots[board.empty_slots[int(rng.integers(len(board.empty_slots)))]]
+        placements[cube] = CubePlacement(x + rng.uniform(-6, 6), y + rng.uniform(-6, 6), float(rng.uniform(-20, 20)), height_mm)
+        image, truth = camera.render(placements, camera.random_pose(rng, placements), Noise.realistic(rng), rng)
+        seen = perceiver.perceive(image)
+        assert not seen.exact and not wrong(seen, truth.state)
+        assert cube not in seen.by_slot.values() and any(w == f"cube {cube}" and "above the cubes' tops" in why for w, why in seen.ambiguous)

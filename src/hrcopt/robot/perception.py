@@ -44,8 +44,13 @@ from hrcopt.tasks.assembly.moves import HumanAction, identify_move
 MIN_BOARD_MARKERS = 3
 #: largest RMS disagreement (px) between the board markers' corners and one homography
 MAX_BOARD_REPROJECTION_PX = 3.0
-#: a cube's marker, mapped onto the plane of the cubes' tops, must measure within this share
-#: of cube_marker_mm
+#: a cube's marker, mapped onto the plane of the cubes' tops, must measure as one that lies in
+#: that plane to within this height (mm): a larger marker is nearer the camera, a cube held above
+#: the board (25 mm above its top plane measures ~4 % larger from 600 mm), never a placed cube
+HELD_MM = 8.0
+#: ... and measure no less than this share of cube_marker_mm (a marker that is too small is not
+#: a cube's top on this board; ArUco's corners of a blurred, oblique marker measure it up to ~10 %
+#: short)
 MARKER_SIZE_TOLERANCE = 0.2
 #: least perspective (largest over smallest projective scale across the board markers, less 1)
 #: from which the focal length is estimated: below it (a camera within ~5 degrees of looking
@@ -405,6 +410,7 @@ class Perceiver:
             k = np.array([[f, 0.0, (width - 1) / 2], [0.0, f, (height - 1) / 2], [0.0, 0.0, 1.0]])
         rotation, t = board_pose(h0, k)
         top_inv = np.linalg.inv(plane_homography(k, rotation, t, layout.cube_mm))
+        camera_above_top = float(-(rotation.T @ t)[2]) - layout.cube_mm
         sightings, slots, off, seen_cubes = [], [], [], set()
         for marker_id, pts in markers:
             cube = layout.cube_for_marker(marker_id)
@@ -416,7 +422,7 @@ class Perceiver:
                     ambiguous.append((f"cube {cube}", f"its marker {marker_id} is seen {counts[marker_id]} times"))
                 continue
             x, y = to_plane(top_inv, marker_centre(pts)[None, :])[0]
-            sighting = self._place(cube, marker_id, float(x), float(y), to_plane(top_inv, pts))
+            sighting = self._place(cube, marker_id, float(x), float(y), to_plane(top_inv, pts), camera_above_top)
             sightings.append(sighting)
             if sighting.where == "slot":
                 slots.append((sighting.slot, cube))
@@ -436,14 +442,21 @@ class Perceiver:
             tuple(c for c in all_cubes if c not in seen_cubes), tuple(ambiguous), tuple(seen_board), tuple(sightings),
             reprojection, float(k[0, 0]))
 
-    def _place(self, cube: str, marker_id: int, x: float, y: float, corners_mm: np.ndarray) -> CubeSighting:
+    def _place(self, cube: str, marker_id: int, x: float, y: float, corners_mm: np.ndarray, camera_above_top: float) -> CubeSighting:
+        """Where a cube's marker, centred at (x, y) on the cubes' top plane, puts the cube. A
+        marker lying ``h`` above that plane, seen from ``camera_above_top`` mm above it, maps
+        onto it ``D / (D - h)`` times its size (similar triangles): its measured size gives its
+        height, and a cube whose marker is not on the top plane (held, tilted, another board's)
+        is placed nowhere."""
         layout = self.layout
         sides = np.linalg.norm(corners_mm - np.roll(corners_mm, -1, axis=0), axis=1)
         side = float(sides.mean())
-        if abs(side - layout.cube_marker_mm) > MARKER_SIZE_TOLERANCE * layout.cube_marker_mm:
+        height = camera_above_top * (1.0 - layout.cube_marker_mm / side)
+        if height > HELD_MM or side < (1 - MARKER_SIZE_TOLERANCE) * layout.cube_marker_mm:
             return CubeSighting(cube, marker_id, x, y, "ambiguous",
-                                reason=f"its marker measures {side:.0f} mm on the cubes' top plane, not {layout.cube_marker_mm:g} mm: "
-                                       "is the cube upright, and on this board?")
+                                reason=f"its marker measures {side:.1f} mm on the cubes' top plane, not {layout.cube_marker_mm:g} mm: "
+                                       f"it lies {height:.0f} mm {'above' if height > 0 else 'below'} the cubes' tops "
+                                       "(held in a hand, not upright, or not of this board?)")
         slot, distance = min(((s, math.dist((x, y), xy)) for s, xy in layout.slots.items()), key=lambda p: p[1])
         if distance <= layout.tolerance_mm:
             return CubeSighting(cube, marker_id, x, y, "slot", slot, distance)

@@ -103,11 +103,13 @@ NO_NOISE = Noise()
 
 @dataclass(frozen=True)
 class CubePlacement:
-    """Where a cube stands: its centre on the sheet (mm) and its rotation about z."""
+    """Where a cube stands: its centre on the sheet (mm), its rotation about z, and how high
+    above the sheet a hand holds it (``z_mm``; 0: it stands on the sheet)."""
 
     x_mm: float
     y_mm: float
     yaw_deg: float = 0.0
+    z_mm: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -201,19 +203,21 @@ class SyntheticCamera:
         return p[:, :2] / p[:, 2:3]
 
     def cube_corners(self, placement: CubePlacement) -> np.ndarray:
-        """The 8 corners (mm) of a cube: 4 on the sheet, then 4 on its top face."""
+        """The 8 corners (mm) of a cube: 4 at its bottom (on the sheet, or held ``z_mm`` above
+        it), then 4 on its top face."""
         half, a = self.layout.cube_mm / 2, math.radians(placement.yaw_deg)
         c, s = math.cos(a), math.sin(a)
         local = [(-half, -half), (half, -half), (half, half), (-half, half)]
         base = [(placement.x_mm + c * u - s * v, placement.y_mm + s * u + c * v) for u, v in local]
-        return np.array([(x, y, 0.0) for x, y in base] + [(x, y, self.layout.cube_mm) for x, y in base])
+        z = placement.z_mm
+        return np.array([(x, y, z) for x, y in base] + [(x, y, z + self.layout.cube_mm) for x, y in base])
 
     def marker_polygon(self, pose: CameraPose, placement: CubePlacement, scale: int = 1) -> np.ndarray:
         a = math.radians(placement.yaw_deg)
         corners = square_corners(0.0, 0.0, self.layout.cube_marker_mm)
         rot = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
         xy = corners @ rot.T + (placement.x_mm, placement.y_mm)
-        return self.project(pose, np.column_stack([xy, np.full(4, self.layout.cube_mm)]), scale)
+        return self.project(pose, np.column_stack([xy, np.full(4, placement.z_mm + self.layout.cube_mm)]), scale)
 
     def board_marker_polygon(self, pose: CameraPose, marker_id: int, scale: int = 1) -> np.ndarray:
         xy = self.layout.board_marker_corners(marker_id)
@@ -290,7 +294,7 @@ class SyntheticCamera:
             a, b = corners[i], corners[j]
             normal = np.cross(b - a, [0.0, 0.0, 1.0])
             normal /= np.linalg.norm(normal)
-            centre = (a + b) / 2 + [0, 0, lay.cube_mm / 2]
+            centre = (a + b) / 2 + [0, 0, lay.cube_mm / 2]  # a and b are at the cube's bottom
             if normal @ (camera_position - centre) <= 0:
                 continue
             shade = 0.45 + 0.45 * max(0.0, float(normal @ light))
@@ -301,7 +305,7 @@ class SyntheticCamera:
         half = lay.cube_mm / 2
         local = np.array([[1 / ppm, 0, -half + 0.5 / ppm], [0, -1 / ppm, half - 0.5 / ppm], [0, 0, 1.0]])
         place = np.array([[math.cos(a), -math.sin(a), placement.x_mm], [math.sin(a), math.cos(a), placement.y_mm], [0, 0, 1.0]])
-        top = k @ np.column_stack([r[:, 0], r[:, 1], lay.cube_mm * r[:, 2] + t]) @ place @ local
+        top = k @ np.column_stack([r[:, 0], r[:, 1], (placement.z_mm + lay.cube_mm) * r[:, 2] + t]) @ place @ local
         quad = px[4:]
         x0, y0 = np.floor(quad.min(axis=0)).astype(int) - 2
         x1, y1 = np.ceil(quad.max(axis=0)).astype(int) + 2
@@ -390,13 +394,17 @@ class SyntheticCamera:
 
     def state_of(self, placements: Mapping[str, CubePlacement]) -> PuzzleState:
         """The state placements stand for, by the board's rules (a cube within tolerance of a
-        slot is in it; one outside the working area is off the board; else ambiguous)."""
+        slot is in it; one outside the working area is off the board; else ambiguous, as is a
+        cube held above the sheet, wherever it is)."""
         lay = self.layout
         slots, off, ambiguous = [], [], []
         for c in lay.puzzle.cubes:
             if c.name not in placements:
                 continue
             p = placements[c.name]
+            if p.z_mm != 0:
+                ambiguous.append((f"cube {c.name}", f"held {p.z_mm:g} mm above the sheet"))
+                continue
             slot, d = min(((s, math.dist((p.x_mm, p.y_mm), xy)) for s, xy in lay.slots.items()), key=lambda q: q[1])
             if d <= lay.tolerance_mm:
                 slots.append((slot, c.name))
