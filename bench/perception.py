@@ -9,7 +9,12 @@ perceiver says so), and the time per frame on one core (target <= 15 ms; OpenCV 
 thread; wall-clock and this thread's CPU time, which a busy machine does not inflate; rendering
 is not timed). Ends with one JSON line.
 
-    python bench/perception.py [--scenes 1000] [--seed 0] [--width 640 --height 480]
+Then two kinds of hard scene, ``--hard`` of each, counted apart (target: 0 confident wrong in
+each kind): *held*, a cube held 25-120 mm above an empty slot (it must not be placed in it);
+*square-on*, a camera (true focal length 606 px, no calibration) tilted 0-3 degrees from looking
+straight down (the perceiver must refuse the view, asking for a calibration, or read it right).
+
+    python bench/perception.py [--scenes 1000] [--hard 200] [--seed 0] [--width 640 --height 480]
 """
 
 from __future__ import annotations
@@ -44,6 +49,7 @@ def wrong_cubes(seen, truth) -> list[str]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenes", type=int, default=1000)
+    parser.add_argument("--hard", type=int, default=200)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--width", type=int, default=640)
     parser.add_argument("--height", type=int, default=480)
@@ -100,8 +106,65 @@ def main(argv: list[str] | None = None) -> int:
         "cpu_ms_per_frame_p99": round(float(np.percentile(cpu_times, 99)) * 1000, 2),
         "opencv": cv2.__version__, "threads": cv2.getNumThreads(), "load_average": round(os.getloadavg()[0], 2),
     }
+    result["kinds"] = hard_scenes(args, puzzles, cameras, perceivers, rng)
     print(json.dumps(result))
     return 0
+
+
+def hard_scenes(args, puzzles, cameras, perceivers, rng) -> dict:
+    """Held-cube and square-on scenes: per kind, how many were read right (exact and true),
+    refused or unsure, and confidently wrong."""
+    from hrcopt.robot.board import BoardLayout
+    from hrcopt.robot.camera import CameraError
+    from hrcopt.robot.synthetic import CameraPose, CubePlacement, Noise, SyntheticCamera
+    from hrcopt.robot.perception import PerceptionError, PuzzleState
+
+    kinds = {"held": {"right": 0, "unsure": 0, "refused": 0, "wrong": 0},
+             "square_on": {"right": 0, "unsure": 0, "refused": 0, "wrong": 0}}
+    long_lens = {p.id: SyntheticCamera(BoardLayout.from_puzzle(p), args.width, args.height, 606.0 * args.width / 640) for p in puzzles}
+    for kind in kinds:
+        done = 0
+        while done < args.hard:
+            puzzle = puzzles[int(rng.integers(len(puzzles)))]
+            board = random_board(puzzle, rng)
+            if kind == "held":
+                if not board.free_cubes or not board.empty_slots:
+                    continue
+                camera = cameras[puzzle.id]
+                placements = camera.placements_for(board, rng)
+                cube = board.free_cubes[int(rng.integers(len(board.free_cubes)))]
+                x, y = camera.layout.slots[board.empty_slots[int(rng.integers(len(board.empty_slots)))]]
+                placements[cube] = CubePlacement(x + rng.uniform(-6, 6), y + rng.uniform(-6, 6), float(rng.uniform(-20, 20)),
+                                                 float(rng.uniform(25, 120)))
+                try:
+                    pose = camera.random_pose(rng, placements)
+                except CameraError:  # no pose shows the held cube whole: draw another scene
+                    continue
+                image, truth = camera.render(placements, pose, Noise.realistic(rng), rng)
+            else:
+                camera = long_lens[puzzle.id]
+                placements = camera.placements_for(board, rng)
+                lay = camera.layout
+                pose = CameraPose.looking_at((lay.width_mm / 2, lay.height_mm / 2), float(rng.uniform(420, 650)),
+                                             float(rng.uniform(0, 3)), float(rng.uniform(0, 360)), float(rng.uniform(-10, 10)))
+                image, truth = camera.render(placements, pose, Noise.realistic(rng), rng, PuzzleState.of_board(board))
+            done += 1
+            try:
+                seen = perceivers[puzzle.id].perceive(image)
+            except PerceptionError:
+                kinds[kind]["refused"] += 1
+                continue
+            bad = wrong_cubes(seen, truth.state)
+            if bad:
+                kinds[kind]["wrong"] += 1
+                print(json.dumps({"kind": kind, "puzzle": puzzle.id, "wrong": bad, "pose": pose.__dict__,
+                                  "placements": {c: p.__dict__ for c, p in placements.items()}, "seen": seen.describe(),
+                                  "truth": truth.state.describe()}), file=sys.stderr)
+            elif seen.exact and (seen.slots, seen.off_board) == (truth.state.slots, truth.state.off_board):
+                kinds[kind]["right"] += 1
+            else:
+                kinds[kind]["unsure"] += 1
+    return kinds
 
 
 if __name__ == "__main__":

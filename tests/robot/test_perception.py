@@ -270,9 +270,9 @@ def test_a_tilted_view_gives_the_focal_length_within_a_tenth(layouts):
         assert focal_from_homography(h, (319.5, 239.5), src) == pytest.approx(606.0, rel=0.1)
 
 
-@pytest.mark.parametrize("height_mm", [35.0, 60.0, 120.0])
+@pytest.mark.parametrize("height_mm", [25.0, 50.0, 120.0])
 def test_a_cube_held_above_a_slot_is_never_placed_in_it(layouts, cameras, height_mm):
-    """A hand holds a cube 35-120 mm above an empty slot: its marker lies above the cubes' top
+    """A hand holds a cube 25-120 mm above an empty slot: its marker lies above the cubes' top
     plane, nearer the camera, and maps onto that plane larger than a placed cube's (by D / (D - h),
     D the camera's height above the plane); the perceiver says the board is unsure (the cube
     held), never that the cube is in the slot under it."""

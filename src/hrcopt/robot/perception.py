@@ -49,8 +49,7 @@ MAX_BOARD_REPROJECTION_PX = 3.0
 #: the board (25 mm above its top plane measures ~4 % larger from 600 mm), never a placed cube
 HELD_MM = 8.0
 #: ... and measure no less than this share of cube_marker_mm (a marker that is too small is not
-#: a cube's top on this board; ArUco's corners of a blurred, oblique marker measure it up to ~10 %
-#: short)
+#: a cube's top on this board)
 MARKER_SIZE_TOLERANCE = 0.2
 #: least perspective (largest over smallest projective scale across the board markers, less 1)
 #: from which the focal length is estimated: below it (a camera within ~5 degrees of looking
@@ -294,6 +293,18 @@ def marker_centre(corners: np.ndarray) -> np.ndarray:
     return x[:2] / x[2]
 
 
+def side_px(corners: np.ndarray) -> float:
+    """A quadrilateral's mean side."""
+    return float(np.linalg.norm(corners - np.roll(corners, -1, axis=0), axis=1).mean())
+
+
+def grown(corners: np.ndarray, edge_px: float) -> np.ndarray:
+    """A square marker's corners with each edge moved out by ``edge_px`` (its corners along
+    the diagonals by sqrt(2) times that)."""
+    out = corners - marker_centre(corners)
+    return corners + out / np.linalg.norm(out, axis=1, keepdims=True) * edge_px * math.sqrt(2)
+
+
 def to_plane(h_inv: np.ndarray, points: np.ndarray) -> np.ndarray:
     p = np.column_stack([points, np.ones(len(points))]) @ h_inv.T
     return p[:, :2] / p[:, 2:3]
@@ -411,6 +422,9 @@ class Perceiver:
         rotation, t = board_pose(h0, k)
         top_inv = np.linalg.inv(plane_homography(k, rotation, t, layout.cube_mm))
         camera_above_top = float(-(rotation.T @ t)[2]) - layout.cube_mm
+        # ArUco's corners of a blurred marker lie inside it by about the same pixels for every
+        # marker: the board markers, fitted by the homography, say by how much (each edge)
+        inset_px = float(np.mean([side_px(to_plane(h0, corners_mm)) - side_px(pts) for corners_mm, pts in zip(board_pts, image_pts)])) / 2
         sightings, slots, off, seen_cubes = [], [], [], set()
         for marker_id, pts in markers:
             cube = layout.cube_for_marker(marker_id)
@@ -422,7 +436,7 @@ class Perceiver:
                     ambiguous.append((f"cube {cube}", f"its marker {marker_id} is seen {counts[marker_id]} times"))
                 continue
             x, y = to_plane(top_inv, marker_centre(pts)[None, :])[0]
-            sighting = self._place(cube, marker_id, float(x), float(y), to_plane(top_inv, pts), camera_above_top)
+            sighting = self._place(cube, marker_id, float(x), float(y), to_plane(top_inv, grown(pts, inset_px)), camera_above_top)
             sightings.append(sighting)
             if sighting.where == "slot":
                 slots.append((sighting.slot, cube))
