@@ -96,15 +96,44 @@ MAXIMUM = "maximum"
 
 
 def _mark_maximum(ax, x: float, y: float, text: str) -> None:  # noqa: ANN001 - a matplotlib Axes
+    """A star at the maximum and its label in a box placed where it covers no plotted point."""
+    from hrcopt.tasks.assembly.figures import MAXIMUM_BOX, place_clear_of_points
+
     ax.plot([x], [y], "*", color="#d62728", markeredgecolor="k", markersize=15, zorder=6, gid=MAXIMUM)
-    ax.annotate(text, xy=(x, y), xytext=(10, -10), textcoords="offset points", ha="left", va="top", fontsize=8,
-                bbox=dict(boxstyle="round", fc="white", ec="0.6"), arrowprops=dict(arrowstyle="->"), zorder=7)
+    box = ax.annotate(text, xy=(x, y), xytext=(0.5, 0.5), textcoords="axes fraction", ha="left", va="top", fontsize=8,
+                      bbox=dict(boxstyle="round", fc="white", ec="0.6"), arrowprops=dict(arrowstyle="->", shrinkB=8), zorder=7,
+                      gid=MAXIMUM_BOX)
+    place_clear_of_points(ax.figure, ax, box)
 
 
-def plot_series(ax, x: np.ndarray, series: Sequence[tuple[str, np.ndarray, str]]) -> list[str]:  # noqa: ANN001
+def i1_groups(rows: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
+    """The x of each row (the grid's humans in order, I1 then I2) with a gap of one between I1
+    groups, and where each group starts (a line is drawn per group, never across two)."""
+    i1 = rows["I1"].round(6).to_numpy()
+    starts = np.flatnonzero(np.r_[True, i1[1:] != i1[:-1]]) if len(rows) else np.array([], dtype=int)
+    group = np.cumsum(np.isin(np.arange(len(rows)), starts)) - 1
+    return np.arange(len(rows)) + group, starts
+
+
+def _by_group(x: np.ndarray, starts: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``x`` and ``values`` with a NaN before each group after the first: matplotlib breaks the line there."""
+    cut = starts[1:]
+    return np.insert(np.asarray(x, dtype=float), cut, np.nan), np.insert(np.asarray(values, dtype=float), cut, np.nan)
+
+
+def _i1_ticks(ax, rows: pd.DataFrame, x: np.ndarray, starts: np.ndarray) -> None:  # noqa: ANN001 - a matplotlib Axes
+    """One tick per I1 group, at its middle, labelled with its I1 (I2 runs from 0 within each group)."""
+    ends = np.r_[starts[1:], len(rows)] - 1
+    ax.set_xticks([(x[a] + x[b]) / 2 for a, b in zip(starts, ends)], [f"{rows['I1'].iloc[a]:g}" for a in starts], fontsize=8)
+    ax.set_xlabel("human's I1 (within each group, I2 = 0, 0.1, ..., 1 - I1)")
+
+
+def plot_series(ax, x: np.ndarray, series: Sequence[tuple[str, np.ndarray, str]],  # noqa: ANN001
+                starts: np.ndarray | None = None) -> list[str]:
     """Plot (label, values, style) series; series equal to an earlier one are drawn once, with
     the labels joined ("A = B"), so that no line hides under another with its own legend
-    entry. Returns the legend labels drawn."""
+    entry; given the ``starts`` of the I1 groups (:func:`i1_groups`), one line per group.
+    Returns the legend labels drawn."""
     groups: list[tuple[list[str], np.ndarray, str]] = []
     for label, values, style in series:
         values = np.asarray(values, dtype=float)
@@ -116,8 +145,9 @@ def plot_series(ax, x: np.ndarray, series: Sequence[tuple[str, np.ndarray, str]]
             groups.append(([label], values, style))
     labels = []
     for names, values, style in groups:
-        label = names[0] if len(names) == 1 else " = ".join(names) + " (identical here)"
-        ax.plot(x, values, style, ms=3, lw=1, label=label)
+        label = " = ".join(names)
+        xs, ys = (x, values) if starts is None else _by_group(x, starts, values)
+        ax.plot(xs, ys, style, ms=3, lw=1, label=label)
         labels.append(label)
     return labels
 
@@ -138,12 +168,11 @@ def gaps_figure(gaps: pd.DataFrame, pass_time: float, correction: str) -> Figure
                         color="k" if image.norm(value) > 0.6 else "w")
         i, j = np.unravel_index(np.nanargmax(table.values), table.shape)
         ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, ec="#d62728", lw=3, gid=MAXIMUM))
-        ax.annotate(f"maximum {table.values[i, j]:.1f} %", xy=(j, i - 0.5), xytext=(0, -4), textcoords="offset points",
-                    ha="center", va="top", fontsize=8, bbox=dict(boxstyle="round", fc="white", ec="#d62728"))
         ax.set_xlabel("t_h / t_r")
         ax.set_ylabel("cubes")
-        ax.set_title(f"{title} gap C3 -> optimum (% of C3's time)\n{pass_time:g} s human passes, {correction} corrections",
-                     fontsize=9)
+        # the maximum is named in the title (a label by its cell covered a tick of the bottom row)
+        ax.set_title(f"{title} gap C3 -> optimum (% of C3's time)\n{pass_time:g} s human passes, {correction} corrections; "
+                     f"maximum {table.values[i, j]:.1f} % (red)", fontsize=9)
         fig.colorbar(image, ax=ax, label="gap (%)")
     return fig
 
@@ -153,24 +182,24 @@ def times_figure(frame: pd.DataFrame, adaptive: pd.DataFrame | None, cubes: int,
     rows = frame[(frame["cubes"] == cubes) & (frame["ratio"] == ratio) & (frame["human_pass_time"] == pass_time)
                  & (frame["correction"] == correction)].reset_index(drop=True)
     fig = Figure(figsize=(11, 4.5), layout="constrained")
+    FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)
-    x = np.arange(len(rows))
+    ax.set_yscale("log")
+    x, starts = i1_groups(rows)
     plot_series(ax, x, [(f"{case} (exact)", rows[f"time_{case}"].to_numpy(), style)
-                        for case, style in ((REFERENCE_SET, "o-"), (MODEL_SET, "s-"), ("optimal", "^-"))])
+                        for case, style in ((REFERENCE_SET, "o-"), (MODEL_SET, "s-"), ("optimal", "^-"))], starts)
     if adaptive is not None and len(adaptive):
         a = adaptive[(adaptive["cubes"] == cubes) & (adaptive["ratio"] == ratio) & (adaptive["human_pass_time"] == pass_time)]
-        if len(a):
-            merged = rows.merge(a, on=["I1", "I2"], how="left")
-            for planner, part in merged.groupby("planner"):
-                ax.plot(x[: len(part)], part["adaptive_mean"], "x", ms=4, label=f"adaptive {planner} (Monte Carlo)")
+        where = {(round(i1, 6), round(i2, 6)): xk for i1, i2, xk in zip(rows["I1"], rows["I2"], x)}
+        for planner, part in a.groupby("planner"):
+            at = [where.get((round(i1, 6), round(i2, 6)), np.nan) for i1, i2 in zip(part["I1"], part["I2"])]
+            ax.plot(at, part["adaptive_mean"], "x", ms=4, label=f"adaptive {planner} (Monte Carlo)")
     if len(rows):
         k = int(np.argmax(rows["gap_C3_optimal_s"].to_numpy()))
         _mark_maximum(ax, x[k], rows["time_C3"].iloc[k],
                       f"largest gap C3 -> optimum: {rows['gap_C3_optimal_s'].iloc[k]:.1f} s "
                       f"({rows['gap_C3_optimal_pct'].iloc[k]:.1f} %) at I1 = {rows['I1'].iloc[k]:g}, I2 = {rows['I2'].iloc[k]:g}")
-    ax.set_yscale("log")
-    ax.set_xticks(x, [f"{a:g},{b:g}" for a, b in zip(rows["I1"], rows["I2"])], rotation=90, fontsize=6)
-    ax.set_xlabel("human (I1, I2)")
+    _i1_ticks(ax, rows, x, starts)
     ax.set_ylabel("expected time to completion (s)")
     ax.set_title(f"Expected time to completion of each robot: {cubes} cubes, t_h/t_r = 1/{ratio:g}, human pass {pass_time:g} s")
     ax.legend(fontsize=8)
@@ -185,23 +214,23 @@ def errors_figure(frame: pd.DataFrame, cubes: int, ratio: float, pass_time: floa
     rows = frame[(frame["cubes"] == cubes) & (frame["ratio"] == ratio) & (frame["human_pass_time"] == pass_time)
                  & (frame["correction"] == correction)].reset_index(drop=True)
     fig = Figure(figsize=(11, 4.8), layout="constrained")
+    FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)
-    x = np.arange(len(rows))
+    x, starts = i1_groups(rows)
     plot_series(ax, x, [
-        ("Eq. 17 of C1's games (the human does not change, yet not 0)", rows["eq17_C1_pct"].to_numpy(), "o-"),
-        ("Eq. 17 of C3's games (the paper's metric)", rows["eq17_C3_pct"].to_numpy(), "s--"),
-        ("C3: reduction of expected errors per task vs C1", rows["error_reduction_C3_pct"].to_numpy(), "^-"),
-        ("optimum: reduction of expected errors per task vs C1", rows["error_reduction_optimal_pct"].to_numpy(), "v:"),
-    ])
+        (f"Eq. 17, {REFERENCE_SET}'s games", rows["eq17_C1_pct"].to_numpy(), "o-"),
+        (f"Eq. 17, {MODEL_SET}'s games", rows["eq17_C3_pct"].to_numpy(), "s--"),
+        (f"{MODEL_SET}: fewer errors than {REFERENCE_SET}", rows["error_reduction_C3_pct"].to_numpy(), "^-"),
+        (f"optimum: fewer errors than {REFERENCE_SET}", rows["error_reduction_optimal_pct"].to_numpy(), "v:"),
+    ], starts)
     if len(rows):
         k = int(np.nanargmax(rows["eq17_C3_pct"].to_numpy()))
         _mark_maximum(ax, x[k], rows["eq17_C3_pct"].iloc[k],
                       f"maximum of Eq. 17 (C3): {rows['eq17_C3_pct'].iloc[k]:.1f} % at I1 = {rows['I1'].iloc[k]:g}, "
                       f"I2 = {rows['I2'].iloc[k]:g}")
     ax.axhline(0, color="k", lw=0.5)
-    ax.set_xticks(x, [f"{a:g},{b:g}" for a, b in zip(rows["I1"], rows["I2"])], rotation=90, fontsize=6)
-    ax.set_xlabel("human (I1, I2)")
-    ax.set_ylabel("human-error reduction (%)")
+    _i1_ticks(ax, rows, x, starts)
+    ax.set_ylabel("human-error reduction (%)\n(fewer errors: expected errors per task)", fontsize=9)
     ax.set_title(f"Human-error reduction: Eq. 17 against expected errors per task, {cubes} cubes, t_h/t_r = 1/{ratio:g}, "
                  f"human pass {pass_time:g} s")
     ax.legend(fontsize=8)

@@ -25,7 +25,7 @@ from hrcopt.files import atomic_write  # noqa: E402
 from hrcopt.sim.result import PointResult  # noqa: E402
 
 __all__ = ["QUANTITIES", "PAPER_FIGURES", "PaperFigure", "best_point", "lines_figure", "scatter_figure", "write_figure",
-           "authors_figures", "paper_figure"]
+           "authors_figures", "paper_figure", "place_clear_of_points", "box_extent"]
 
 FORMATS = ("png", "svg")
 
@@ -133,7 +133,7 @@ def lines_figure(points: Sequence[PointResult], quantity: str, title: str, ylabe
                           fontsize=10, arrowprops=dict(arrowstyle="->", shrinkB=9), bbox=dict(boxstyle="round", fc="white", ec="0.6"),
                           zorder=7, gid=MAXIMUM_BOX)
         _spread(fig, labels)
-        _place_clear_of_points(fig, ax, box, labels)
+        place_clear_of_points(fig, ax, box, labels)
     else:
         _spread(fig, labels)
     colorbar = fig.colorbar(ScalarMappable(norm, cmap), cax=fig.add_axes((0.905, 0.08, 0.015, 0.80)))
@@ -153,7 +153,7 @@ def _points_in_display(ax) -> list[tuple[float, float]]:  # noqa: ANN001 - a mat
     return [tuple(xy) for line in ax.get_lines() for xy in ax.transData.transform(line.get_xydata())]
 
 
-def _place_clear_of_points(fig: Figure, ax, box, labels: Sequence = ()) -> None:  # noqa: ANN001 - matplotlib Axes and Annotation
+def place_clear_of_points(fig: Figure, ax, box, labels: Sequence = ()) -> None:  # noqa: ANN001 - matplotlib Axes and Annotation
     """Move the annotation ``box`` (axes-fraction position, top-left anchor) to the place of a
     grid over the axes where its box covers no plotted point (6 px around each, for the
     markers) and no label of ``labels``, nearest the marked point."""
