@@ -239,7 +239,7 @@ def test_a_tie_goes_by_the_declared_rule_and_only_to_feasible_actions(method, st
         assert only_c.profile.actions == ("b", "c") and pairs(only_c) == [("b", "c")], rule
         assert d != decision_function(method, strategy) or rule == "first"
     assert (chosen["first"], chosen["prefer-wait"], chosen[("c", "w")]) == ("g", "w", "c")
-    # random: drawn from the seed and the situation, not from the order the actions are listed in
+    # random: drawn from tie_seed and the situation, not from the order the actions are listed in
     again = decision_function(method, strategy, tie_break="random")
     assert again.decide(s.iteration(), INDIFFERENT, {"human": "b"}).profile["robot"] == chosen["random"]
 

@@ -153,8 +153,8 @@ def test_randomly_edited_files_are_read_faithfully_or_refused_clearly(name, data
 
 def test_overflowing_utilities_are_refused():
     doc = copy.deepcopy(DOCS["assembly_c1"])
-    doc["agents"][0]["actions"][0]["duration"] = 1e-310
-    doc["scenario"]["iteration_time"] = 1e300
+    doc["metric_sets"]["C1"]["terms"] = [{"metrics": ["time_to_completion"], "rule": "constant", "parameters": {"value": 1e308}}]
+    doc["scenario"]["iteration_time"] = 1e6  # durations are bounded (0.001 to 1e6 s): the overflow comes from the reward
     with pytest.raises(ScenarioError, match="fuzz.toml: .*finite"):
         check_raw(doc)
 

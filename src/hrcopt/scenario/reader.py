@@ -721,7 +721,7 @@ def _tie_break(r: Reader, head: Mapping[str, Any], agents: Sequence[Agent]) -> T
     else:
         rule = r.string(value, "scenario.tie_break", TIE_RULES)
     if seed is not None and rule != "random":
-        raise r.fail("scenario.tie_seed", "tie_break = \"random\" (the seed of its draws)", seed)
+        raise r.fail("scenario.tie_seed", "tie_break = \"random\" (tie_seed seeds its draws)", seed)
     return TieBreak(rule, r.integer(seed, "scenario.tie_seed", 0) if seed is not None else 0)
 
 
