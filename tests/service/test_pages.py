@@ -131,7 +131,7 @@ def test_a_participant_plays_a_whole_puzzle_with_the_keyboard_only(server, brows
 
     place_with_keyboard(page, "blue", "B")  # completes the puzzle
     expect()(page.locator("#done")).to_be_visible(timeout=10_000)
-    assert page.inner_text("#done-time") == "140" and page.inner_text("#done-turns") == "3"
+    assert page.inner_text("#done-time") == "140" and page.inner_text("#done-turns") == "3 turns"
     expect()(page.locator("#next")).to_be_focused()
     page.keyboard.press("Enter")
     expect()(page.locator("#all-done")).to_be_visible()
@@ -295,7 +295,7 @@ def test_a_participant_plays_a_scenario_task_recorded_exported_fitted_predicted_
     choose_with_keyboard(page, "fasten")  # the last part: the task is complete, the cobot does not act
     expect()(page.locator("#done")).to_be_visible(timeout=10_000)
     assert page.inner_text("#done-title") == "Task complete!"
-    assert page.inner_text("#done-time") == "70" and page.inner_text("#done-turns") == "4"  # 10+15, 10+0, 0+25, 10
+    assert page.inner_text("#done-time") == "70" and page.inner_text("#done-turns") == "4 turns"  # 10+15, 10+0, 0+25, 10
 
     con = sqlite3.connect(db)
     rows = con.execute("SELECT k, human_action, robot_action, robot_says, iteration_time_s, human_legal, state_after FROM turns "

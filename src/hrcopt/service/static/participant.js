@@ -6,9 +6,11 @@
 // and the same request again (a turn carries its number, so a retry never records it twice).
 "use strict";
 const $ = (id) => document.getElementById(id);
-const ui = { key: null, session: null, state: null, selected: null, busy: false, deadline: null, timer: null, startedAt: null };
+const ui = { key: null, session: null, state: null, selected: null, busy: false, deadline: null, timer: null, startedAt: null,
+  warned: false };
 const RETRY_MS = [1000, 2000, 3000, 5000];
 const HISTORY = 5;
+const LOW_S = 5;  // seconds left in a turn when the clock warns
 
 class HttpError extends Error {
   constructor(status, detail) { super(detail); this.status = status; }
@@ -33,7 +35,8 @@ async function request(method, path, body) {
 
 function connection(lost, detail) {
   $("connection").classList.toggle("hidden", !lost);
-  $("connection").textContent = lost ? (detail ? `The study is not available (${detail}), retrying…` : "Connection lost, retrying…") : "";
+  // a busy or unavailable study (503) in the participant's words: what the server says is for the experimenter
+  $("connection").textContent = lost ? (detail ? "The study is busy for a moment, retrying…" : "Connection lost, retrying…") : "";
   document.body.dataset.connection = lost ? "lost" : "ok";
 }
 
@@ -168,7 +171,7 @@ function renderTimes() {
 
 function describeTurn(t) {
   const robot = t.robot_explains || (isTask() ? "You completed the task." : "You completed the puzzle.");
-  if (t.timed_out) return `Turn ${t.k}: ${robot}`;
+  if (t.timed_out || robot.startsWith("You passed")) return `Turn ${t.k}: ${robot}`;  // the robot's words say it
   const you = isTask() ? `You chose to ${actionWords(t.human_action)}.` :
     t.human_action === "w" ? "You passed." : `You put the ${t.cube} cube in slot ${t.slot}.`;
   return `Turn ${t.k}: ${you} ${robot}`;
@@ -199,12 +202,24 @@ function setState(state) {
   ui.deadline = Date.now() + 1000 * ((state.turn_starts_in_s || 0) + left);
 }
 
+// Said aloud once a turn when LOW_S seconds are left (the clock turns red then): an assertive live
+// region for screen readers, and the browser's speech where it has one.
+function warnLow(secondsLeft) {
+  if (secondsLeft > LOW_S || secondsLeft <= 0 || ui.warned) return;
+  ui.warned = true;
+  const text = `${Math.ceil(secondsLeft)} seconds left in your turn.`;
+  $("clock-warning").textContent = text;
+  if ("speechSynthesis" in window) window.speechSynthesis.speak(new SpeechSynthesisUtterance(text));
+}
+
 function startClock() {
   stopClock();
+  ui.warned = false; $("clock-warning").textContent = "";
   const tick = () => {
     const secondsLeft = Math.max(0, (ui.deadline - Date.now()) / 1000);
     $("clock").textContent = Math.ceil(secondsLeft) + " s";
-    $("clock").classList.toggle("low", secondsLeft <= 5);
+    $("clock").classList.toggle("low", secondsLeft <= LOW_S);
+    warnLow(secondsLeft);
     renderTimes();
     if (secondsLeft <= 0) { stopClock(); play({ timeout: true }); }
   };
@@ -221,7 +236,8 @@ function humanTurn() {
 function finish() {
   stopClock();
   $("done-time").textContent = String(Math.round(ui.state.task_time_s));
-  $("done-turns").textContent = String(ui.state.turns.length);
+  const n = ui.state.turns.length;
+  $("done-turns").textContent = `${n} turn${n === 1 ? "" : "s"}`;
   show("done");
   $("next").focus();
 }
