@@ -294,3 +294,14 @@ def run_cli(*argv: str) -> tuple[int, str, str]:
     proc = cli_process(*argv)
     out, err = proc.communicate(timeout=300)
     return proc.returncode, out, err
+
+
+@pytest.mark.slow
+def test_the_sweep_shows_its_progress_on_a_terminal_unless_quiet_or_json():
+    simulate = ("simulate", "--cubes", "4", "--ratio", "3", "--games", "100000")
+    code, shown = on_a_terminal(*simulate)
+    assert code == 0 and "simulating" in shown, shown
+    code, shown = on_a_terminal("--quiet", *simulate)
+    assert code == 0 and "simulating" not in shown, shown
+    code, shown = on_a_terminal(*simulate, "--json")
+    assert code == 0 and "simulating" not in shown, shown
