@@ -129,16 +129,19 @@ def probabilities_figure(fit) -> Figure:  # noqa: ANN001
         ax = fig.add_subplot(1, K, k + 1)
         y = np.arange(P)
         lo, hi = fit.participant_interval[0, :, k], fit.participant_interval[1, :, k]
-        ax.axvspan(rows[k]["mean_lower"], rows[k]["mean_upper"], color="#bbbbbb", alpha=0.5, label="population mean")
+        ax.axvspan(rows[k]["mean_lower"], rows[k]["mean_upper"], color="#bbbbbb", alpha=0.5,
+                   label=f"population mean, {100 * fit.level:g} % interval")
+        ax.axvline(rows[k]["mean"], color="0.3", lw=1, label="population mean")
         ax.errorbar(fit.participant_mean[:, k], y, xerr=[fit.participant_mean[:, k] - lo, hi - fit.participant_mean[:, k]],
-                    fmt="o", ms=3, color="#1f77b4", lw=1, label="participant")
+                    fmt="o", ms=3, color="#1f77b4", lw=1, label="participant, mean and interval")
         ax.set_xlim(0, 1)
         ax.set_yticks(y, fit.participant_ids if P <= 40 else [""] * P, fontsize=6)
         ax.invert_yaxis()
         ax.set_xlabel(f"P({a})")
         ax.set_title(f"P({a}): {rows[k]['mean']:.2f}", fontsize=9)
-        if k == 0:
-            ax.legend(fontsize=7, loc="lower right")
+        if k == 0:  # below the panels: inside one it hid a participant's interval
+            handles, labels = ax.get_legend_handles_labels()
+            fig.legend(handles, labels, fontsize=7, loc="outside lower center", ncols=3, frameon=False)
     fig.suptitle(f"Action probabilities ({100 * fit.level:g} % credible intervals)", fontsize=10)
     return fig
 
