@@ -90,6 +90,10 @@ CASE_COLOURS = dict(zip(PAPER_METRIC_SETS, ("#1f77b4", "#d95f02", "#1b9e77")))
 MAXIMUM = "maximum"
 
 
+#: the gid of Figure 5's label of its maximum
+MAXIMUM_LABEL = "maximum_label"
+
+
 def figure5(times: Sequence[PuzzleTimes]):  # noqa: ANN201 - a matplotlib Figure
     """Figure 5: bars of the mean task time per puzzle, measured and deduced, std as error bars.
     Each bar has its own case's colour (deduced ones hatched), so that a study mixing C1 and C2
@@ -110,21 +114,22 @@ def figure5(times: Sequence[PuzzleTimes]):  # noqa: ANN201 - a matplotlib Figure
                                               (width / 2, "deduced", t.deduced_case, t.deduced_mean_s, t.deduced_std_s)):
             colour, hatch = CASE_COLOURS.get(case, "#777777"), ("//" if role == "deduced" else None)
             ax.bar([x + offset], [mean], width, yerr=[std], capsize=4, color=colour, hatch=hatch, edgecolor="k", lw=0.5)
-            bars.append((x + offset, mean, f"{role} {case}"))
+            bars.append((x + offset, mean, std, f"{role} {case}"))
             legend.setdefault((role, case), Patch(facecolor=colour, hatch=hatch, edgecolor="k", label=f"{role} ({case})"))
     if times:
         ax.set_xticks(range(len(times)), [f"{t.puzzle_id}\n(n={t.sessions}, {t.measured_case} vs {t.deduced_case})" for t in times],
                       fontsize=8)
         ax.legend(handles=list(legend.values()), fontsize=8)
-        x, y, what = max(bars, key=lambda b: b[1])
+        x, y, std, what = max(bars, key=lambda b: b[1])
         ax.plot([x], [y], "*", color="#d62728", markeredgecolor="k", markersize=14, zorder=5, gid=MAXIMUM)
-        ax.annotate(f"maximum {y:.1f} s ({what})", xy=(x, y), xytext=(0, 8), textcoords="offset points", ha="center",
-                    fontsize=8)
-        ax.set_ylim(0, max(b[1] for b in bars) * 1.25 + 1)
+        # above the error bar's cap and the star (a label at the star was struck through by it)
+        ax.annotate(f"maximum {y:.1f} s ({what})", xy=(x, y + std), xytext=(0, 10), textcoords="offset points", ha="center",
+                    va="bottom", fontsize=8, gid=MAXIMUM_LABEL)
+        ax.set_ylim(0, max(b[1] + b[2] for b in bars) * 1.35 + 1)
     else:
         ax.text(0.5, 0.5, "no finished session", ha="center", va="center", transform=ax.transAxes)
     ax.set_ylabel("task time (s)")
-    ax.set_title("Figure 5: task time per puzzle, measured against deduced (mean and std, ddof=0)", fontsize=9)
+    ax.set_title("Figure 5: task time per puzzle\nmeasured against deduced (mean and std, ddof=0)", fontsize=9)
     return fig
 
 
