@@ -864,3 +864,84 @@ def test_a_receipt_keeps_the_time_a_move_was_received_and_fits_that_move_only(tm
     r = client.post(f"/v1/sessions/{sid}/turns", json={**move, "receipt": receipt}, headers=key)
     assert r.status_code == 200 and r.json()["turn"]["human_duration_s"] == pytest.approx(0.4)
     assert r.json()["turn"]["timed_out"] is False
+
+
+# -- a lab's server: secrets not cached, strict names, a full disk seen ----------------------------------
+def test_secret_answers_are_not_stored_by_a_browser_or_a_proxy(client):
+    doc, key, sid = participant(client)
+    secret = [client.get("/v1/me", headers=key), client.get(f"/v1/sessions/{sid}", headers=key),
+              client.get("/v1/admin/participants", headers=ADMIN),
+              client.get("/v1/admin/export/participants.csv?access_keys=true", headers=ADMIN)]
+    assert [r.status_code for r in secret] == [200, 200, 200, 200] and doc["access_key"] in secret[3].text
+    assert all(r.headers["cache-control"] == "no-store" for r in secret)
+    decision = client.post("/v1/decide", json={"metrics": "C2", "given": {"human": "g"}})
+    assert "cache-control" not in decision.headers  # a pure function of its request
+
+
+def test_a_token_with_spaces_around_it_is_refused_before_the_server_starts(tmp_path):
+    from hrcopt.errors import HrcoptError
+
+    for token in (TOKEN + " ", "\t" + TOKEN, TOKEN + "\n"):
+        with pytest.raises(HrcoptError, match="the experimenter token has spaces or line breaks around it"):
+            create_app(tmp_path / "s.sqlite", token)
+    assert not (tmp_path / "s.sqlite").exists()
+
+
+@pytest.mark.parametrize("path, body, message", [
+    ("/v1/admin/participants", {"case": "c2"}, "unknown metric set 'c2' (names are case-sensitive); expected one of C1, C2, C3"),
+    ("/v1/admin/participants", {"case": "C2", "i1": 0.6, "i2": 0.2},
+     "i1 and i2 are the human model of a robot that reads it (C3, Eq. 15); case C2 reads none: leave them out"),
+    ("/v1/admin/participants", {"i1": 0.6, "i2": 0.2}, "case C2 reads none"),
+    ("/v1/decide", {"metrics": "c2", "given": {"human": "g"}}, "unknown metric set 'c2' (names are case-sensitive)"),
+    ("/v1/decide", {"metrics": "C2", "given": {"human": "g"}, "parameters": {"colour": "red"}},
+     "task 'assembly' has no parameter 'colour'"),
+])
+def test_names_are_strict_and_messages_are_in_the_apis_words(client, app, path, body, message):
+    before = snapshot(app)
+    r = client.post(path, json=body, headers=ADMIN)
+    assert r.status_code == 422 and message in r.json()["detail"], r.text
+    assert "__init__" not in r.text and "keyword argument" not in r.text
+    assert snapshot(app) == before
+
+
+@pytest.mark.parametrize("value", ["yes", "1", "on", "True"])
+def test_the_access_keys_switch_is_true_or_false_only(client, value):
+    participant(client)
+    r = client.get(f"/v1/admin/export/participants.csv?access_keys={value}", headers=ADMIN)
+    assert r.status_code == 422 and r.json()["detail"] == f"invalid request: query.access_keys: Input should be 'true' or 'false' (got {value!r})"
+
+
+FULL_DISK = """
+import json, os, resource, signal, sys, warnings
+warnings.simplefilter("ignore")
+from fastapi.testclient import TestClient
+from hrcopt.service import create_app
+db, token = sys.argv[1], sys.argv[2]
+admin = {"Authorization": f"Bearer {token}"}
+client = TestClient(create_app(db, token))
+assert client.post("/v1/admin/participants", json={"puzzles": ["puzzle-2"]}, headers=admin).status_code == 201
+signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a write past the limit fails (EFBIG) as on a full disk
+soft, hard = resource.getrlimit(resource.RLIMIT_FSIZE)
+resource.setrlimit(resource.RLIMIT_FSIZE, (max(os.path.getsize(db + s) for s in ("", "-wal")) + 4096, hard))
+failed = client.post("/v1/admin/participants", json={"puzzles": ["puzzle-2"]}, headers=admin)
+full = client.get("/healthz").json()["database"]
+resource.setrlimit(resource.RLIMIT_FSIZE, (soft, hard))  # space again
+again = client.post("/v1/admin/participants", json={"puzzles": ["puzzle-2"]}, headers=admin).status_code
+print(json.dumps({"failed": [failed.status_code, failed.json()["detail"]], "full": full, "again": again,
+                  "after": client.get("/healthz").json()["database"]}))
+"""
+
+
+def test_healthz_says_the_database_cannot_be_written_after_a_write_failed_on_a_full_disk(tmp_path):
+    """A full disk lets a transaction begin (the probe of /healthz) but not commit: after a
+    failed write /healthz says so, until a write succeeds again. The disk is filled by a file
+    size limit (RLIMIT_FSIZE) in a child process."""
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-c", FULL_DISK, str(tmp_path / "study.sqlite"), TOKEN], capture_output=True,
+                         text=True, timeout=120, check=True)
+    doc = json.loads(out.stdout)
+    assert doc["failed"][0] == 503 and "cannot be used: disk I/O error" in doc["failed"][1]
+    assert doc["full"]["writable"] is False and doc["full"]["reason"] == "the last write failed: " + doc["failed"][1]
+    assert doc["again"] == 201 and doc["after"] == {"writable": True, "reason": None, "journal_mode": "wal"}

@@ -275,3 +275,25 @@ def test_a_25_s_database_lock_keeps_the_time_of_20_quick_moves(tmp_path):
             assert (action, timed_out) == ("g", 0) and duration == pytest.approx(acted_at - started) and duration < 20
     finally:
         stop_server(proc)
+
+
+@pytest.mark.parametrize("workers", ["1", "2"])
+def test_after_a_clean_stop_the_database_file_alone_is_the_whole_study(tmp_path, workers):
+    """SIGTERM checkpoints the WAL into the file: a copy of study.sqlite alone (no -wal) has
+    every participant and turn."""
+    db, port = tmp_path / "study.sqlite", free_port()
+    proc = start_server(db, port, "--robot-delay", "0", "--workers", workers)
+    base = f"http://127.0.0.1:{port}"
+    try:
+        doc = httpx.post(f"{base}/v1/admin/participants", json={"puzzles": ["puzzle-2"]}, headers=ADMIN).json()
+        key, sid = {"X-Participant-Key": doc["access_key"]}, doc["sessions"][0]["id"]
+        httpx.post(f"{base}/v1/sessions/{sid}/start", headers=key)
+        assert httpx.post(f"{base}/v1/sessions/{sid}/turns", json={"turn": 1, "pass": True}, headers=key).status_code == 200
+    finally:
+        stop_server(proc)
+    copy = tmp_path / "copy"
+    copy.mkdir()
+    (copy / "study.sqlite").write_bytes(db.read_bytes())  # the file alone, as a lab copies it
+    with sqlite3.connect(f"file:{copy / 'study.sqlite'}?mode=ro", uri=True) as con:
+        assert con.execute("SELECT id FROM participants").fetchall() == [(doc["id"],)]
+        assert con.execute("SELECT session_id, human_action FROM turns").fetchall() == [(sid, "w")]

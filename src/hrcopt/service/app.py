@@ -28,7 +28,7 @@ import secrets
 import sqlite3
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
 from fastapi import Depends, FastAPI, Query, Request, Security
 from fastapi.exceptions import RequestValidationError
@@ -40,7 +40,7 @@ from pydantic_core import to_json
 
 from hrcopt.core.memo import BoundedCache
 from hrcopt.core.utility import MetricSet
-from hrcopt.errors import HrcoptError, InvalidGameError
+from hrcopt.errors import HrcoptError, InvalidGameError, UnknownNameError
 from hrcopt.humans import ActionDistribution
 from hrcopt.metrics import METRIC_SETS, get_metric_set, metric_set_names
 from hrcopt.service.asgi import MAX_BODY_BYTES, SECURITY_HEADERS, BodyLimit, DecisionCache, SecurityHeaders
@@ -84,7 +84,7 @@ ERRORS = {
 BODY = (400, 413, 415, 422)
 Limit = Annotated[int, Query(ge=1, le=500, description="at most this many (paging)")]
 Offset = Annotated[int, Query(ge=0, le=10**9, description="skip this many (paging)")]
-AccessKeys = Annotated[bool, Query(description="participants: include the access keys")]
+AccessKeys = Annotated[Literal["true", "false"], Query(description="participants: include the access keys (true or false)")]
 #: the experimenter's token: 'Authorization: Bearer <token>' (the scheme in any case)
 BEARER = HTTPBearer(auto_error=False, scheme_name="experimenter", description="the token printed by hrcopt serve")
 ParticipantKey = Annotated[str | None, Security(APIKeyHeader(name="X-Participant-Key", auto_error=False, scheme_name="participant",
@@ -181,6 +181,15 @@ class _Unauthorized(HrcoptError):
     pass
 
 
+def exact_name(name: str | None, task: object = None) -> str | None:
+    """``name`` if it is a metric set's name as written (the API's names are case-sensitive:
+    ``c2`` is not ``C2``), else UnknownNameError listing them."""
+    if name is not None and name not in metric_set_names(task):
+        raise UnknownNameError(f"unknown metric set {name!r} (names are case-sensitive); expected one of "
+                               f"{', '.join(metric_set_names(task))}")
+    return name
+
+
 class Receipts:
     """The time a move was received, handed to the page when the move could not be recorded
     (503: the database busy) so that its retry keeps it: the server is the clock, and a
@@ -249,6 +258,9 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
             default_metrics[scenario.name] = scenario.metrics
             served_tasks.append({"task": scenario.name, "description": scenario.description, "metrics": scenario.metrics,
                                  "metric_sets": list(metric_set_names(scenario))})
+    if token is not None and token != token.strip():
+        raise HrcoptError("the experimenter token has spaces or line breaks around it, which no request could send back; "
+                          "give the token without them")
     if token is not None and len(token) < MIN_TOKEN_LENGTH:
         raise HrcoptError(f"the experimenter token must have at least {MIN_TOKEN_LENGTH} characters, got {len(token)}; "
                           "leave it out to get a random one")
@@ -265,6 +277,10 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
                               "d_{M,S} of the assembly task for a robot controller (POST /v1/decide). Every error is "
                               '{"detail": "<one sentence>"}.')
     app.state.study, app.state.store, app.state.token = study, store, token
+
+    # a clean stop (SIGTERM, Ctrl-C): the study file alone holds every turn (a copy of
+    # study.sqlite without its -wal is the whole study)
+    app.router.add_event_handler("shutdown", store.checkpoint)
 
     @app.exception_handler(RequestValidationError)
     async def _invalid(request: Request, exc: RequestValidationError) -> JSONResponse:
@@ -330,7 +346,7 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
         :func:`hrcopt.tasks.decisions.decide` (the task object reused per name and parameters,
         :class:`TaskCache`), kept in the service's :class:`DecisionTable`."""
         task = tasks(body.task, body.parameters)
-        metrics = get_metric_set(body.metrics, task)
+        metrics = get_metric_set(exact_name(body.metrics, task), task)
         key = DecisionTable.key(body, task, metrics)
         found = table.get(key)
         if found is None:
@@ -442,12 +458,16 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
                 humans = {human_model.human: dict(human_model.probabilities)}
             setting = TaskSetting(body.task, body.case or default_metrics.get(body.task, STUDY_SET), body.parameters, humans,
                                   body.timeout_action)
+            exact_name(body.case, setting.play.task)
             return study.create_participant(StudySettings(setting, body.turn_limit_s, delay), seed=body.seed,
                                             sessions=body.sessions)
         if body.humans is not None or body.sessions is not None or body.parameters or body.timeout_action is not None:
             raise InvalidGameError("humans, sessions, parameters and timeout_action are a task's; the puzzle takes i1 and i2")
-        case = body.case or STUDY_SET
+        case = exact_name(body.case) or STUDY_SET
         i1, i2 = body.i1, body.i2
+        if (i1 is not None or i2 is not None) and not get_metric_set(case).quantities:
+            raise InvalidGameError(f"i1 and i2 are the human model of a robot that reads it (C3, Eq. 15); case {case} reads "
+                                   "none: leave them out")
         if i1 is None and i2 is None and human_model is not None and human_model.actions == ("g", "w", "b") \
                 and get_metric_set(case).quantities:
             mean = human_model.behaviour().probabilities
@@ -488,11 +508,11 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
     @app.get("/v1/admin/export/{name}", tags=["experimenter"], dependencies=admin, responses=_errors(401, 404, 422, 503),
              summary="Download a table (participants, sessions, puzzles, turns) as .csv or .parquet",
              response_class=Response)
-    def export(name: str, access_keys: AccessKeys = False) -> Response:
+    def export(name: str, access_keys: AccessKeys = "false") -> Response:
         table, _, fmt = name.partition(".")
         if table not in TABLES or fmt not in ("csv", "parquet"):
             return _error(404, f"unknown export {_shown(name)}; expected <table>.csv or <table>.parquet with table one of {', '.join(TABLES)}")
-        frame = table_frame(store, table, include_access_keys=access_keys)
+        frame = table_frame(store, table, include_access_keys=access_keys == "true")
         if fmt == "csv":
             body, media = frame.to_csv(index=False).encode(), "text/csv"
         else:

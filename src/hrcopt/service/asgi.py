@@ -3,7 +3,8 @@ order a request meets them:
 
 * :class:`SecurityHeaders`: every answer carries a Content-Security-Policy (only this origin's
   scripts, styles and API; no framing), ``X-Content-Type-Options: nosniff``,
-  ``X-Frame-Options: DENY`` and ``Referrer-Policy: no-referrer``.
+  ``X-Frame-Options: DENY`` and ``Referrer-Policy: no-referrer``; the API's answers but the
+  robot's decision also ``Cache-Control: no-store`` (access keys, sessions, exports).
 * :class:`BodyLimit`: a body over the limit is refused (413) whether announced by
   Content-Length or not, and a body that is not JSON (its Content-Type) is refused (415)
   without being echoed back.
@@ -28,6 +29,17 @@ SECURITY_HEADERS = [
     (b"x-frame-options", b"DENY"),
     (b"referrer-policy", b"no-referrer"),
 ]
+
+
+#: the answers of the participant's and the experimenter's API (access keys, sessions, exports):
+#: never kept by a browser or a proxy
+NO_STORE = [(b"cache-control", b"no-store")]
+
+
+def secret(path: str) -> bool:
+    """Whether the answer to ``path`` may hold what only its asker may see: every ``/v1/`` answer
+    but the robot's decision (a pure function of its request)."""
+    return path.startswith("/v1/") and path != "/v1/decide"
 
 
 def error_response(status: int, message: str, headers: list[tuple[bytes, bytes]] = ()):  # noqa: ANN201 - an ASGI app
@@ -82,9 +94,11 @@ class SecurityHeaders:
             await self.app(scope, receive, send)
             return
 
+        extra = SECURITY_HEADERS + NO_STORE if secret(scope["path"]) else SECURITY_HEADERS
+
         async def with_headers(msg) -> None:  # noqa: ANN001
             if msg["type"] == "http.response.start":
-                msg = {**msg, "headers": [*msg.get("headers", []), *SECURITY_HEADERS]}
+                msg = {**msg, "headers": [*msg.get("headers", []), *extra]}
             await send(msg)
 
         await self.app(scope, receive, with_headers)

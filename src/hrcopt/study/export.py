@@ -40,10 +40,11 @@ def export_study(store: StudyStore, out: str | Path, formats: tuple[str, ...] = 
     for f in formats:
         if f not in FORMATS:
             raise HrcoptError(f"unknown export format {f!r}; expected one of {', '.join(FORMATS)}")
+    with store.snapshot():  # one state of the study for every table, even while turns are being recorded
+        frames = {table: table_frame(store, table, include_access_keys) for table in TABLES}
     with whole_folder(out) as new:
         written = []
-        for table in TABLES:
-            frame = table_frame(store, table, include_access_keys)
+        for table, frame in frames.items():
             if "csv" in formats:
                 written.append(atomic_write(new.path / f"{table}.csv", lambda p, f=frame: f.to_csv(p, index=False)))
             if "parquet" in formats:

@@ -163,6 +163,10 @@ MIGRATIONS = {
     ),
 }
 
+#: SQLite's primary result codes of a failure of the file itself, not of one request
+_FILE_FAILURES = frozenset({sqlite3.SQLITE_FULL, sqlite3.SQLITE_IOERR, sqlite3.SQLITE_READONLY, sqlite3.SQLITE_CORRUPT,
+                            sqlite3.SQLITE_NOTADB, sqlite3.SQLITE_CANTOPEN})
+
 TABLES = ("participants", "sessions", "puzzles", "turns")
 _ORDER = {"turns": "session_id, k", "sessions": "created_at, participant_id, position", "participants": "created_at, id",
           "puzzles": "id"}
@@ -222,6 +226,7 @@ class StudyStore:
         self._conn: sqlite3.Connection | None = None
         self._memory: sqlite3.Connection | None = None  # an older archived study, migrated in memory
         self._writer_lock: int | None = None  # file descriptor of <db>-writer.lock, opened at the first write
+        self._write_failure: str | None = None  # why the last write failed, if the file itself failed it
         memory = self.path == ":memory:"
         if memory and read_only:
             raise StorageError("an in-memory study cannot be opened read-only")
@@ -333,6 +338,8 @@ class StudyStore:
         so it never waits behind a stalled writer."""
         if self.read_only:
             return False, f"the study database {self.path!r} is open read-only"
+        if self._write_failure is not None:  # a full disk lets a transaction begin, not commit
+            return False, f"the last write failed: {self._write_failure}"
         if self.path == ":memory:":
             return True, None
         try:
@@ -348,6 +355,18 @@ class StudyStore:
             return False, str(storage_error(exc, self.path))
         finally:
             probe.close()
+
+    def checkpoint(self) -> None:
+        """Merge the WAL into the database file and empty it (``wal_checkpoint(TRUNCATE)``): the
+        file alone is then the whole study, a copy of it too. A checkpoint another process
+        keeps from finishing (a reader, a writer) is left to SQLite's next one."""
+        if self._conn is None or self.path == ":memory:":
+            return
+        with self._lock:
+            try:
+                self._conn.execute("PRAGMA wal_checkpoint(TRUNCATE)").fetchall()
+            except sqlite3.Error:
+                pass  # busy or read-only: the WAL is still read with the file
 
     def close(self) -> None:
         """Close every connection (the last one to close merges the WAL into the file)."""
@@ -405,7 +424,7 @@ class StudyStore:
                 yield self._conn
             except sqlite3.Error as exc:
                 self._rollback()
-                raise storage_error(exc, self.path) from None
+                raise self._failed_write(exc) from None
             except BaseException:
                 self._rollback()
                 raise
@@ -413,11 +432,22 @@ class StudyStore:
                 self._conn.execute("COMMIT")
             except sqlite3.Error as exc:
                 self._rollback()
-                raise storage_error(exc, self.path) from None
+                raise self._failed_write(exc) from None
+            self._write_failure = None
         finally:
             if locked:
                 fcntl.flock(self._writer_lock, fcntl.LOCK_UN)
             self._lock.release()
+
+    def _failed_write(self, exc: sqlite3.Error) -> StorageError:
+        """Our error for a write that failed; a failure of the file itself (a full disk, an I/O
+        error, a file made read-only or damaged) is kept for :meth:`writable` until a write
+        succeeds again."""
+        error = storage_error(exc, self.path)
+        code = getattr(exc, "sqlite_errorcode", None)
+        if code is not None and code & 0xFF in _FILE_FAILURES:
+            self._write_failure = str(error)
+        return error
 
     def _shared_busy_at(self) -> float:
         """When a writer of any process on this file last found the database locked by another
