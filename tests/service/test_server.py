@@ -297,3 +297,43 @@ def test_after_a_clean_stop_the_database_file_alone_is_the_whole_study(tmp_path,
     with sqlite3.connect(f"file:{copy / 'study.sqlite'}?mode=ro", uri=True) as con:
         assert con.execute("SELECT id FROM participants").fetchall() == [(doc["id"],)]
         assert con.execute("SELECT session_id, human_action FROM turns").fetchall() == [(sid, "w")]
+
+
+def test_beyond_loopback_the_server_answers_only_to_its_own_host_names(tmp_path):
+    """Bound to every address, a request naming another host (a page of another site reaching
+    the server through a name it controls: DNS rebinding) is refused with a JSON 400; the
+    address, loopback's names and --allowed-host are answered."""
+    import socket as sockets
+
+    db, port = tmp_path / "study.sqlite", free_port()
+    proc = start_server(db, port, "--host", "0.0.0.0", "--allowed-host", "study.lab.example")
+    base = f"http://127.0.0.1:{port}"
+    try:
+        for host in (f"127.0.0.1:{port}", f"localhost:{port}", "study.lab.example", f"{sockets.gethostname()}:{port}"):
+            assert httpx.get(f"{base}/healthz", headers={"Host": host}).status_code == 200, host
+        for host in (f"evil.example:{port}", "study.lab.example.evil.example", ""):
+            r = httpx.get(f"{base}/v1/me", headers={"Host": host})
+            assert r.status_code == 400 and r.headers["content-type"] == "application/json", host
+            assert "is not a name of this server" in r.json()["detail"] and "--allowed-host" in r.json()["detail"]
+            assert r.headers["x-frame-options"] == "DENY"
+    finally:
+        stop_server(proc)
+
+
+def test_a_request_uvicorn_cannot_parse_gets_a_json_400_with_the_security_headers(live_server):
+    import socket as sockets
+
+    base, _ = live_server
+    port = int(base.rsplit(":", 1)[1])
+    with sockets.create_connection(("127.0.0.1", port), timeout=10) as conn:
+        conn.sendall(b"GET / HTTP/1.1\r\nHost: 127.0.0.1\r\nA header without a colon\r\n\r\n")
+        answer = b""
+        while chunk := conn.recv(4096):
+            answer += chunk
+    head, _, body = answer.partition(b"\r\n\r\n")
+    lines = head.decode().split("\r\n")
+    headers = dict(line.lower().split(": ", 1) for line in lines[1:])
+    assert lines[0] == "HTTP/1.1 400 Bad Request" and headers["content-type"] == "application/json"
+    assert headers["x-frame-options"] == "deny" and "frame-ancestors 'none'" in headers["content-security-policy"]
+    assert json.loads(body)["detail"].startswith("malformed HTTP request: ")
+    assert httpx.get(f"{base}/healthz").status_code == 200  # and the server goes on

@@ -57,12 +57,15 @@ def serve(
                                                            "(and of decisions) whose participant or request gives none."),
     workers: int = typer.Option(1, "--workers", help="Server processes sharing the port (1 or more; Linux): each serves "
                                                      "every endpoint; turns are committed to the one database."),
+    allowed_host: list[str] | None = typer.Option(None, "--allowed-host", help="A name the server answers to beyond its "
+                                                  "address and this machine's names (repeatable; checked when --host is "
+                                                  "not loopback)."),
 ) -> None:
     """Serve the participant page (/), the experimenter page (/experimenter) and POST /v1/decide."""
     import uvicorn
 
     from hrcopt.service import create_app
-    from hrcopt.service.workers import check_workers, listening_sockets, settle_collector, supervise
+    from hrcopt.service.workers import check_workers, listening_sockets, server_names, settle_collector, supervise
     from hrcopt.study.puzzles import load_puzzles
 
     if not 0 < port < 65536:
@@ -74,7 +77,8 @@ def serve(
     # first: a port in use is said before anything is printed or created
     listening = listening_sockets(host, port, workers)
     extra = load_puzzles(puzzles)
-    application = create_app(db, token, extra, _delay(robot_delay), scenario or (), human, workers)
+    names = server_names(host, allowed_host or ())
+    application = create_app(db, token, extra, _delay(robot_delay), scenario or (), human, workers, names)
     shown = f"[{host}]" if ":" in host else host
     processes = "" if workers == 1 else f", {workers} worker processes"
     typer.echo(f"hrcopt study service on http://{shown}:{port}/  (database {db}, WAL{processes})")
@@ -90,6 +94,7 @@ def serve(
         loopback = host == "localhost"
     if not loopback:
         typer.echo(f"hrcopt: warning: listening on {host}, not loopback: anyone who can reach it can call /v1/decide", err=True)
+        typer.echo(f"  answers to the Host names {', '.join(names or ())} (add one with --allowed-host)")
     sys.stdout.flush()
     kwargs = {}
     try:
@@ -115,7 +120,7 @@ def serve(
     application.state.store.close()
     del application
     status = supervise(listening, lambda sock: run(create_app(db, chosen_token, extra, _delay(robot_delay), scenario or (), human,
-                                                              workers), sock))
+                                                              workers, names), sock))
     if status:
         raise typer.Exit(status)
 

@@ -12,9 +12,16 @@ request's shape and who asks, then calls the study.
   found; answers never show the condition (case, I1, I2) nor the utilities (blinding).
 * Experimenter API under ``/v1/admin``: header ``Authorization: Bearer <token>`` (the scheme in
   any case), a token of at least 16 characters.
-* Every error is JSON ``{"detail": "<one clear sentence>"}`` with the status the OpenAPI
-  description lists: 400 malformed JSON, 401 token, 404 not found, 409 state, 413 body over 64
-  KiB, 415 not JSON, 422 bad value, 503 database busy (retry), read-only or damaged.
+* Every answer is JSON (but the pages and the exports' files) with the security headers, and
+  every error ``{"detail": "<one clear sentence>"}`` with the status the OpenAPI description
+  lists: 400 malformed JSON or HTTP (uvicorn's own 400 too) or a Host header that is not the
+  server's (a server beyond loopback), 401 token, 404 not found, 409 state (a move during the
+  robot's answer, a timeout before the deadline), 413 body over 64 KiB, 415 not JSON, 422 bad
+  value, 500 an error of the service itself, 503 database busy (retry; a turn's answer gives a
+  ``receipt`` to send back with the move), read-only or damaged. The API's answers but the
+  robot's decision are ``Cache-Control: no-store``.
+* The server is the clock: a move is stamped when it arrives, and that stamp decides its
+  duration and whether it came in time (:meth:`hrcopt.study.session.Study.play_turn`).
 * ``/healthz`` and ``POST /v1/decide`` do not depend on the database.
 """
 
@@ -43,7 +50,7 @@ from hrcopt.core.utility import MetricSet
 from hrcopt.errors import HrcoptError, InvalidGameError, UnknownNameError
 from hrcopt.humans import ActionDistribution
 from hrcopt.metrics import METRIC_SETS, get_metric_set, metric_set_names
-from hrcopt.service.asgi import MAX_BODY_BYTES, SECURITY_HEADERS, BodyLimit, DecisionCache, SecurityHeaders
+from hrcopt.service.asgi import MAX_BODY_BYTES, SECURITY_HEADERS, BodyLimit, DecisionCache, HostCheck, SecurityHeaders
 from hrcopt.service.models import (
     DecideIn,
     DecideOut,
@@ -236,7 +243,8 @@ def _open_study(db: str | Path, puzzles: dict[str, Puzzle], process_lock: bool =
 # -- the application ----------------------------------------------------------------------------
 def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzzle] | None = None,
                robot_delay_s: float | None = 1.0, scenarios: Sequence[str | Path] = (),
-               human_model=None, processes: int = 1) -> FastAPI:  # noqa: ANN001 - a PopulationModel or None
+               human_model=None, processes: int = 1,  # noqa: ANN001 - a PopulationModel or None
+               allowed_hosts: Sequence[str] | None = None) -> FastAPI:
     """The service over the study database ``db``; ``token`` (16 characters or more) guards the
     experimenter API (a random one when None, in ``app.state.token``). Each of ``scenarios``
     (scenario files) is read, which registers its task: ``POST /v1/decide`` then serves it by
@@ -244,7 +252,9 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
     that a request or a new participant does not give: its population's mean, for the metric
     sets that read the human's probabilities (C3's Eq. 15). ``processes``: how many processes
     of this server serve the same database (``hrcopt serve --workers``); above 1 their writers
-    queue on one lock file (:class:`~hrcopt.study.storage.StudyStore`)."""
+    queue on one lock file (:class:`~hrcopt.study.storage.StudyStore`). ``allowed_hosts``: the
+    names the Host header may give (``hrcopt serve`` on an address beyond loopback); None
+    answers any."""
     from hrcopt.scenario import load_scenario
     from hrcopt.study.puzzles import load_puzzles
 
@@ -376,6 +386,8 @@ def create_app(db: str | Path, token: str | None = None, puzzles: dict[str, Puzz
 
     app.add_middleware(DecisionCache, answer=fast_decision, inputs=registered)  # inside BodyLimit: the body it reads is already bounded and JSON
     app.add_middleware(BodyLimit, limit=MAX_BODY_BYTES)
+    if allowed_hosts is not None:
+        app.add_middleware(HostCheck, allowed=allowed_hosts)
     app.add_middleware(SecurityHeaders)  # outermost: every answer, cached ones too
 
     @app.post("/v1/decide", response_model=DecideOut, tags=["robot"], responses=_errors(*BODY),

@@ -5,6 +5,8 @@ order a request meets them:
   scripts, styles and API; no framing), ``X-Content-Type-Options: nosniff``,
   ``X-Frame-Options: DENY`` and ``Referrer-Policy: no-referrer``; the API's answers but the
   robot's decision also ``Cache-Control: no-store`` (access keys, sessions, exports).
+* :class:`HostCheck` (a server bound beyond loopback): a request whose Host header is not one
+  of the server's names is refused (400).
 * :class:`BodyLimit`: a body over the limit is refused (413) whether announced by
   Content-Length or not, and a body that is not JSON (its Content-Type) is refused (415)
   without being echoed back.
@@ -15,7 +17,7 @@ order a request meets them:
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 
 from hrcopt.core.memo import BoundedCache
 
@@ -107,6 +109,35 @@ class SecurityHeaders:
 def _is_json(content_type: bytes) -> bool:
     media = content_type.split(b";", 1)[0].strip().lower()
     return media == b"application/json" or (media.startswith(b"application/") and media.endswith(b"+json"))
+
+
+def host_name(header: bytes) -> str:
+    """The name of a Host header without its port (``[::1]:8000`` -> ``::1``), lower case."""
+    text = header.decode("latin-1").strip().lower()
+    if text.startswith("["):
+        return text[1:text.find("]")] if "]" in text else text
+    return text.rsplit(":", 1)[0] if text.count(":") == 1 else text
+
+
+class HostCheck:
+    """Refuse a request whose Host header is not one of ``allowed`` (400, JSON): a server
+    reachable beyond loopback answers only to its own names, so a page of another site cannot
+    reach it through a name it controls (DNS rebinding)."""
+
+    def __init__(self, app, allowed: Iterable[str]) -> None:  # noqa: ANN001 - an ASGI app
+        self.app, self.allowed = app, frozenset(h.lower().strip("[]") for h in allowed)
+
+    async def __call__(self, scope, receive, send) -> None:  # noqa: ANN001
+        if scope["type"] == "http":
+            host = next((v for k, v in scope["headers"] if k == b"host"), b"")
+            name = host_name(host)
+            if name not in self.allowed:
+                shown = name[:80] or "none"
+                await error_response(400, f"Host header {shown!r} is not a name of this server; expected one of "
+                                          f"{', '.join(sorted(self.allowed))} (hrcopt serve --allowed-host adds one)")(
+                    scope, receive, send)
+                return
+        await self.app(scope, receive, send)
 
 
 class BodyLimit:

@@ -10,17 +10,22 @@ writes of one pass of the event loop and gives them to the socket in one ``write
 (``writelines``) at the end of it; :class:`CoalescingHttpToolsProtocol` is uvicorn's protocol
 on that transport (``uvicorn.Config(http=...)``).
 
-Nothing else changes: the bytes, their order and flow control are the transport's own (a
-write that fills the socket's buffer pauses the protocol as before, one pass later at most),
+uvicorn's own answer to a request it cannot parse (400) is JSON with the security headers
+here, as every other answer of the service (without httptools and uvloop, uvicorn's h11
+protocol serves, and that answer is its plain text). Nothing else changes: the bytes, their
+order and flow control are the transport's own (a write that fills the socket's buffer pauses the protocol as before, one pass later at most),
 and closing the transport writes what was gathered first.
 """
 
 from __future__ import annotations
 
 import asyncio
+import json
 from typing import Any
 
 from uvicorn.protocols.http.httptools_impl import HttpToolsProtocol
+
+from hrcopt.service.asgi import SECURITY_HEADERS
 
 
 class CoalescingTransport:
@@ -72,3 +77,15 @@ class CoalescingHttpToolsProtocol(HttpToolsProtocol):
 
     def connection_made(self, transport: asyncio.Transport) -> None:  # type: ignore[override]
         super().connection_made(CoalescingTransport(transport, self.loop))  # type: ignore[arg-type]
+
+    def send_400_response(self, msg: str) -> None:
+        """A request uvicorn cannot parse (bad HTTP, an invalid header) is answered as the
+        service answers every error: JSON ``{"detail": ...}`` with the security headers, not
+        uvicorn's plain text."""
+        body = json.dumps({"detail": f"malformed HTTP request: {msg}"}).encode()
+        head = [b"HTTP/1.1 400 Bad Request\r\n"]
+        for name, value in [*self.server_state.default_headers, (b"content-type", b"application/json"),
+                            (b"content-length", str(len(body)).encode()), (b"connection", b"close"), *SECURITY_HEADERS]:
+            head.extend([name, b": ", value, b"\r\n"])
+        self.transport.write(b"".join([*head, b"\r\n", body]))
+        self.transport.close()

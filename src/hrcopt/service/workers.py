@@ -27,12 +27,13 @@ from __future__ import annotations
 import ctypes
 import errno
 import gc
+import ipaddress
 import os
 import signal
 import socket
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 from hrcopt.errors import HrcoptError
 
@@ -67,6 +68,27 @@ def check_workers(workers: int) -> int:
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise HrcoptError(f"--workers must be a whole number of server processes, 1 or more, got {workers!r}")
     return workers
+
+
+def server_names(host: str, extra: Sequence[str] = ()) -> list[str] | None:
+    """The names a request's Host header may give a server bound to ``host``: None (any) on
+    loopback; beyond it the address itself, this machine's names and loopback's, the
+    machine's addresses when bound to all of them (``0.0.0.0``, ``::``), and ``extra``
+    (``hrcopt serve --allowed-host``: a name a proxy or DNS gives the server)."""
+    try:
+        address = ipaddress.ip_address(host.strip("[]"))
+    except ValueError:
+        address = None
+    if (address is not None and address.is_loopback) or host == "localhost":
+        return None
+    names = {host.strip("[]").lower(), "localhost", "127.0.0.1", "::1", socket.gethostname().lower(), socket.getfqdn().lower(),
+             *(e.strip().lower() for e in extra)}
+    if address is not None and address.is_unspecified:
+        try:
+            names.update(info[4][0] for info in socket.getaddrinfo(socket.gethostname(), None))
+        except socket.gaierror:
+            pass
+    return sorted(names)
 
 
 def _address(host: str, port: int) -> tuple:
