@@ -156,8 +156,10 @@ def test_the_bayes_command(capsys, tmp_path):
 def test_no_gain_is_claimed_where_the_brackets_overlap(capsys):
     """Dirichlet(2, 10, 1), two cubes at 1:3, H = 8: on the truncated model the robot gained
     1.76 s, but its true value was 101.69 s against the posterior-mean robot's 90.26 s. Now its
-    value lies in its own bracket and, the brackets overlapping, no gain is claimed."""
-    code, out, err = run(capsys, "bayes", "--prior", "2,10,1", "--cubes", "2", "--ratios", "3", "--horizon", "8", "--humans", "20")
+    value lies in its own bracket and, the brackets overlapping, no gain is claimed (on the paper's
+    model, where the human may err on the last slot)."""
+    code, out, err = run(capsys, "bayes", "--prior", "2,10,1", "--cubes", "2", "--ratios", "3", "--horizon", "8", "--humans", "20",
+                         "--last-slot-errors")
     assert code == 0, err
     assert "warning: no gain established" in err and "gain of the Bayes-adaptive robot" not in err
     rows = {line.split()[0]: line for line in out.splitlines() if line.strip().startswith(("bayes-adaptive", "posterior-mean"))}

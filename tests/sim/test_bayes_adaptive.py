@@ -17,7 +17,7 @@ from hrcopt.core.iteration import Iteration
 from hrcopt.errors import InvalidGameError
 from hrcopt.tasks.assembly import HumanModel
 from hrcopt.humans.bayesian import DirichletHuman
-from hrcopt.methods.tabular import tabulate
+from hrcopt.methods.tabular import DECISION, LEAF, tabulate
 from hrcopt.sim.adaptive import simulate_adaptive
 from hrcopt.sim.bayes_adaptive import TIE_BREAK, BayesAdaptiveRobot, count_layers, dirichlet_quadrature, play_bayes_game
 from hrcopt.sim.exact import evaluate
@@ -30,8 +30,9 @@ from hrcopt.tasks.assembly import AssemblyTask, AssemblyTeamTask, Durations
 COARSE = 0.05
 
 
-def assembly(cubes: int, ratio: float = 5.0, passes: float = 0.0, correction: str = "immediate") -> AssemblyTask:
-    return AssemblyTask(Durations.from_ratio(ratio).with_passes(human=passes), cubes, correction)
+def assembly(cubes: int, ratio: float = 5.0, passes: float = 0.0, correction: str = "immediate",
+             last_slot_errors: bool = True) -> AssemblyTask:
+    return AssemblyTask(Durations.from_ratio(ratio).with_passes(human=passes), cubes, correction, last_slot_errors)
 
 
 def test_count_layers_hold_every_count_vector_once():
@@ -192,8 +193,127 @@ def test_exact_values_agree_with_the_games_of_the_core_turn_loop():
     pm = simulate_adaptive(robot.continuation, human, games=4000, seed=3)
     assert abs(pm.adaptive.mean - exact["posterior-mean"][0]) < 4 * pm.adaptive.time.std() / np.sqrt(4000)
     rng = np.random.default_rng(8)
-    times = [play_bayes_game(robot, human.sample(rng, 200))[0] for _ in range(1500)]
+    times = [play_bayes_game(robot, (0.45, 0.25, 0.30), rng)[0] for _ in range(1500)]
     assert abs(np.mean(times) - exact["bayes-adaptive"][0]) < 4 * np.std(times) / np.sqrt(len(times))
+
+
+# -- the real puzzle's last slot (no error there): against an enumeration of histories --------------------------
+def _simplex_rule() -> tuple[np.ndarray, np.ndarray]:
+    """Points theta (g, w, b) on the simplex and Lebesgue weights: the tanh-sinh product rule
+    over theta_b = x, theta_w = (1 - x) y, with the map's Jacobian (1 - x)."""
+    x, x1, w = _tanh_sinh()
+    X, Y = np.meshgrid(x, x, indexing="ij")
+    X1, Y1 = np.meshgrid(x1, x1, indexing="ij")
+    theta = np.stack([X1 * Y1, X1 * Y, X], axis=-1).reshape(-1, 3)
+    weights = (np.outer(w, w) * X1).ravel()
+    inside = theta.min(axis=1) > 1e-10
+    return theta[inside], weights[inside]
+
+
+def _plan_values(table, cost: np.ndarray, plan: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """V [Q, S] of a fixed plan against humans theta [Q, K] who play theta restricted to each
+    turn's legal actions and renormalised, walking each state's iteration tree."""
+    S, Q = table.n_states, theta.shape[0]
+    actions = ("g", "w", "b")
+    T = np.zeros((Q, S, S))
+    c = np.zeros((Q, S))
+    for s in range(S):
+        stack = [(int(table.root[s]), np.ones(Q))]
+        while stack:
+            n, reach = stack.pop()
+            if table.kind[n] == LEAF:
+                c[:, s] += reach * cost[n]
+                if table.next_state[n] != table.done:
+                    T[:, s, table.next_state[n]] += reach
+            elif table.kind[n] == DECISION:
+                stack.append((int(table.children[n, plan[n]]), reach))
+            else:
+                legal = [actions.index(a) for a in table.legal[n]]
+                for k, a in enumerate(legal):
+                    stack.append((int(table.children[n, k]), reach * theta[:, a] / theta[:, legal].sum(axis=1)))
+    return np.linalg.solve(np.eye(S)[None] - T, c[..., None])[..., 0]
+
+
+def _enumerated_value(robot: BayesAdaptiveRobot) -> float:
+    """The Bayes-adaptive optimum by enumerating the human's histories up to H, each weighted by
+    its likelihood prod_t theta_(a_t) / theta_(R_t) (R_t the turn's legal actions) under the
+    prior's density integrated on the simplex (no conjugacy, no aggregation, no layers); the
+    robot's every action is open, removing a placed cube on the last slot too; after H the
+    posterior-mean plan of the counts, valued over the history's posterior."""
+    from hrcopt.humans.bayesian import rounded_key
+
+    t = robot.table
+    alpha = np.asarray(robot.prior.alpha)
+    cost = t.cost(robot.weights)
+    theta, weights = _simplex_rule()
+    prior = weights * np.exp(np.log(theta) @ (alpha - 1))
+    plans: dict = {}
+
+    def frontier(s: int, like: np.ndarray, counts: np.ndarray) -> float:
+        post = alpha + counts
+        key = tuple(int(k) for k in rounded_key((post / post.sum())[None], robot.continuation.resolution)[0])
+        if key not in plans:
+            plans[key] = _plan_values(t, cost, robot.continuation.policy_for_key(key), theta)
+        w = prior * like
+        return float(w @ plans[key][:, s] / w.sum())
+
+    def node(n: int, like: np.ndarray, counts: np.ndarray) -> float:
+        if t.kind[n] == LEAF:
+            nxt = int(t.next_state[n])
+            return float(cost[n]) + (0.0 if nxt == t.done else state(nxt, like, counts))
+        if t.kind[n] == DECISION:
+            return min(node(int(c), like, counts) for c in t.children[n] if c >= 0)
+        legal = [("g", "w", "b").index(a) for a in t.legal[n]]
+        w = prior * like
+        total = 0.0
+        for k, a in enumerate(legal):
+            step = theta[:, a] / theta[:, legal].sum(axis=1)
+            p = float(w @ step / w.sum())
+            total += p * node(int(t.children[n, k]), like * step, counts + np.eye(3, dtype=np.int64)[a])
+        return total
+
+    def state(s: int, like: np.ndarray, counts: np.ndarray) -> float:
+        return frontier(s, like, counts) if counts.sum() == robot.layers.H else node(int(t.root[s]), like, counts)
+
+    return state(0, np.ones(theta.shape[0]), np.zeros(3, dtype=np.int64))
+
+
+@pytest.mark.parametrize("last_slot_errors", [False, True])
+@pytest.mark.parametrize("cubes, ratio, passes, alpha", [(2, 5.0, 15.0, (2.0, 3.0, 2.0)), (2, 3.0, 0.0, (3.0, 1.5, 1.5)),
+                                                         (3, 5.0, 0.0, (2.0, 10.0, 1.5))])
+def test_the_layers_are_the_enumerated_optimum_on_the_real_puzzles_last_slot(cubes, ratio, passes, alpha, last_slot_errors):
+    """Populations where learning pays (the Bayes-adaptive robot 0.1-9 s below the posterior-mean
+    one at H = 4): the layers' value is the enumeration's to 1e-7."""
+    robot = BayesAdaptiveRobot(assembly(cubes, ratio, passes, last_slot_errors=last_slot_errors), DirichletHuman(alpha),
+                               horizon=4, resolution=COARSE)
+    bayes, pm = robot.population_values()
+    assert _enumerated_value(robot) == pytest.approx(bayes.value, rel=1e-7)
+
+
+def test_on_the_last_slot_removing_a_placed_cube_is_left_out():
+    """On the last empty slot the human plays g or w, and the robot's c there (removing a placed
+    cube, when its g completes the task) is the only action left out, and never played."""
+    robot = BayesAdaptiveRobot(assembly(2, 3.0, last_slot_errors=False), DirichletHuman((2.0, 3.0, 1.5)), horizon=6,
+                               resolution=COARSE)
+    t = robot.table
+    last = [s for s, b in enumerate(t.states) if b.placed == 1 and not b.wrong]
+    assert robot.legal_mask[last].tolist() == [[True, True, False]]
+    refused = [(t.legal[n][k], t.states[int(t.node_state[n])].placed) for n, k in zip(*np.nonzero(~robot.allowed & (t.children >= 0)))]
+    assert refused and all(a == "c" and placed == 1 for a, placed in refused)
+    rows = np.flatnonzero(np.isin(t.decisions, np.flatnonzero(t.node_state == last[0])))
+    assert robot.allowed[t.decisions[rows][:, None], robot.policy[rows]].all()
+
+
+@pytest.mark.parametrize("games", [pytest.param(3000), pytest.param(20000, marks=pytest.mark.slow)])
+def test_the_policy_played_on_the_real_puzzle_has_its_value(games):
+    """Humans drawn from the population play the real puzzle (no error on the last slot) against
+    the robot's policy through the core turn loop: their mean time is the robot's true value."""
+    alpha = (2.0, 10.0, 1.5)
+    robot = BayesAdaptiveRobot(assembly(2, 3.0, last_slot_errors=False), DirichletHuman(alpha), horizon=8, resolution=COARSE)
+    bayes, _ = robot.population_values()
+    rng = np.random.default_rng(5)
+    times = np.array([play_bayes_game(robot, rng.dirichlet(alpha), rng)[0] for _ in range(games)])
+    assert abs(times.mean() - bayes.value) < 4 * times.std() / np.sqrt(games)
 
 
 @pytest.mark.parametrize("humans", [pytest.param(3000), pytest.param(20000, marks=pytest.mark.slow)])

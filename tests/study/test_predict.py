@@ -86,6 +86,18 @@ def test_the_oracle_bounds_every_robot_participant_by_participant():
     assert pr.document()["draws"] == 8
 
 
+def test_the_learning_robots_play_the_real_puzzle_too():
+    """On a one-cube puzzle the only slot is the last: nobody errs there, so every robot's
+    expected errors are 0, the learners' too (on the paper's model they were not), and no robot
+    is faster than the oracle, participant by participant."""
+    pop = PopulationModel(("g", "w", "b"), np.array([[3.0, 1.0, 1.5]]))
+    pr = predict(pop, ("C1", "oracle", "adaptive", "bayes"), ({"id": "one", "cubes": 1},), draws=3, per_draw=4, horizon=6)
+    for robot in pr.robots:
+        assert np.all(pr.errors["one"][robot] == 0.0), robot
+        assert np.all(pr.time["one"][robot] >= pr.time["one"]["oracle"] - 1e-9), robot
+    assert "learners_last_slot_errors" not in pr.document()
+
+
 def test_uncertain_populations_give_wider_intervals():
     sure = PopulationModel(("g", "w", "b"), np.array([[30.0, 10.0, 10.0]]))
     rng = np.random.default_rng(0)

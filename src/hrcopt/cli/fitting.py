@@ -168,6 +168,9 @@ def bayes(
     human_time: float = typer.Option(15.0, "--human-time", help="Seconds of the human's g and b (15 in Sec. 5.4, 20 in Sec. 5.3)."),
     robot_pass_time: float = typer.Option(0.0, "--robot-pass-time", help="Seconds of a robot pass (0 in Sec. 5.4; Nao: 20)."),
     horizon: int = typer.Option(60, "--horizon", help="Human actions the robots learn from (the belief layers)."),
+    last_slot_errors: bool = typer.Option(False, "--last-slot-errors", help="The paper's simulation model (Sec. 5.4: the "
+                                          "human may err on every turn) instead of the real puzzle's rules (no error on the "
+                                          "last empty slot)."),
     humans: int = typer.Option(200, "--humans", help="Humans drawn from the population for the per-human comparison."),
     seed: int = typer.Option(1, "--seed", help="Seed of the drawn humans."),
     out: Path | None = typer.Option(None, "--out", help="Directory to write bayes.json and bayes.csv into."),
@@ -191,8 +194,9 @@ def bayes(
     times = numbers(pass_times, "--pass-times")
     log = lambda m: typer.echo(m, err=True)  # noqa: E731
     if grid:
-        rows = gain_grid(sizes, ks, times, concentration, horizon, log=log, human_time=human_time, robot_pass_time=robot_pass_time)
-        doc = {"concentration": concentration, "horizon": horizon, "rows": rows}
+        rows = gain_grid(sizes, ks, times, concentration, horizon, log=log, human_time=human_time, robot_pass_time=robot_pass_time,
+                         last_slot_errors=last_slot_errors)
+        doc = {"concentration": concentration, "horizon": horizon, "last_slot_errors": last_slot_errors, "rows": rows}
     else:
         if model is not None:
             assembly_model(model)
@@ -200,8 +204,9 @@ def bayes(
         else:
             alpha = numbers(prior, "--prior")  # type: ignore[arg-type]
         rows = population_comparison(alpha, sizes, ks, times, horizon, humans, np.random.default_rng(seed), log=log,
-                                     human_time=human_time, robot_pass_time=robot_pass_time)
-        doc = {"alpha": list(alpha), "horizon": horizon, "humans": humans, "seed": seed, "rows": rows}
+                                     human_time=human_time, robot_pass_time=robot_pass_time, last_slot_errors=last_slot_errors)
+        doc = {"alpha": list(alpha), "horizon": horizon, "last_slot_errors": last_slot_errors, "humans": humans, "seed": seed,
+               "rows": rows}
     if out is not None:
         stem = "bayes_grid" if grid else "bayes"
         doc["files"] = [str(write_json(out / f"{stem}.json", doc)), str(_write_csv(out / f"{stem}.csv", rows, list(rows[0].keys())))]

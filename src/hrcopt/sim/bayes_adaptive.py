@@ -42,8 +42,19 @@ Against one human with known theta (a human drawn from the population), the same
 played with theta instead of the urn, and the robot's plan after layer H is evaluated exactly
 (a linear system per plan): the values are then exact.
 
-Any finite task works (:func:`~hrcopt.methods.tabular.tabulate`) with one human, who can play
-each of their actions at each of their turns (the Dirichlet is then conjugate), and an
+Where the human cannot play every action (the real puzzle's last empty slot, where the one
+free cube can only go to its own slot: g or w), their choice is theta restricted to the legal
+set R and renormalised, theta_a / theta_R, as everywhere in the library. Under Dirichlet(beta)
+the share theta_R is independent of the choice within R, which is Dirichlet(beta_R)
+(aggregation): there the urn's next action is a with probability (beta_a + n_a) / (beta_R +
+n_R), and on the last slot the layers are a Beta-Bernoulli stopping problem on the g-vs-w
+choice, Beta(beta_g + n_g, beta_w + n_w). This is exact while no iteration leads from a
+restricted turn back to a free one (after one, the belief is no longer one Dirichlet): the
+robot's actions that would are dominated in the puzzle (removing a placed cube when placing the
+last one completes the task) and are left out; a task where they are not is refused
+(:meth:`BayesAdaptiveRobot._restrictions`).
+
+Any finite task works (:func:`~hrcopt.methods.tabular.tabulate`) with one human and an
 objective that is a weighted sum of additive metrics with weights >= 0.
 """
 
@@ -206,10 +217,10 @@ class BayesAdaptiveRobot:
         slot_action = np.full(t.children.shape, -1, dtype=np.int64)
         for n in self.learned:
             legal = t.legal[n]
-            if set(legal) != set(actions):
-                raise InvalidGameError(f"the learned human {self.human!r} can play only {', '.join(legal)} in "
-                                       f"{t.states[int(t.node_state[n])]!r}: the Bayes-adaptive robot needs all its actions "
-                                       f"({', '.join(actions)}) possible at each of its turns (the Dirichlet is then conjugate)")
+            unknown = [a for a in legal if a not in actions]
+            if unknown:
+                raise InvalidGameError(f"the learned human {self.human!r} plays {unknown[0]!r}, which the prior "
+                                       f"({', '.join(actions)}) does not have")
             slot_action[n, : len(legal)] = [actions.index(a) for a in legal]
         self.slot_action = slot_action
         others = sorted({agents[int(t.agent[n])] for n in np.flatnonzero(chance & (t.agent != learned))})
@@ -229,6 +240,83 @@ class BayesAdaptiveRobot:
         if bad.size:
             raise InvalidGameError("an iteration goes on without an action of the learned human: the counts would not grow "
                                    "by one per iteration (not supported)")
+        self._restrictions()
+
+    def _restrictions(self) -> None:
+        """The states where the learned human cannot play every action (the last empty slot of
+        the real puzzle, :class:`~hrcopt.tasks.assembly.AssemblyTask` without
+        ``last_slot_errors``): ``legal_mask`` [S, K]. There the human's choice among the legal
+        set R is theta restricted to R and renormalised; under Dirichlet(beta) the share
+        theta_R splits off independently of the choice within R (aggregation), which is
+        Dirichlet(beta_R): the posterior after restricted turns is no longer Dirichlet(beta + n)
+        in general, but for every value read from R's actions alone it is, with n the counts of
+        every turn. So the layers stay exact as long as no iteration leads from a restricted
+        state to an unrestricted one: the robot's actions that would are refused (``allowed``
+        False) when another action completes the task for no more than they cost at the least
+        (their iteration plus the cheapest completion), which no belief can change; a task
+        where one is not dominated so is refused. All restricted states must share one R."""
+        t = self.table
+        K = len(self.prior.actions)  # type: ignore[union-attr]
+        S = t.n_states
+        mask = np.ones((S, K), dtype=bool)
+        seen = np.zeros(S, dtype=bool)
+        for n in self.learned:
+            s = int(t.node_state[n])
+            row = np.zeros(K, dtype=bool)
+            row[self.slot_action[n][self.slot_action[n] >= 0]] = True
+            if seen[s] and not np.array_equal(mask[s], row):
+                raise InvalidGameError(f"the learned human {self.human!r} has different legal actions at two of its turns in "
+                                       f"{t.states[s]!r} (not supported)")
+            mask[s], seen[s] = row, True
+        self.legal_mask = mask
+        restricted = ~mask.all(axis=1)
+        self.allowed = t.children >= 0
+        if not restricted.any():
+            return
+        subsets = {tuple(r) for r in mask[restricted]}
+        if len(subsets) > 1:
+            raise InvalidGameError(f"the learned human {self.human!r} has more than one restricted set of legal actions "
+                                   "(the belief is then no longer one Dirichlet: not supported)")
+        cheapest = np.append(self._cheapest(None), 0.0)
+        leaves = t.leaves
+        ends = np.full(t.n_nodes, -1, dtype=np.int64)  # per leaf: -1 completes, 0 restricted, 1 unrestricted next state
+        ends[leaves] = np.where(t.next_state[leaves] == t.done, -1, (~restricted[np.minimum(t.next_state[leaves], S - 1)]).astype(np.int64))
+        low = np.zeros(t.n_nodes)  # the least cost from a node to completion, whatever happens
+        worst = np.zeros(t.n_nodes)  # the most an iteration from a node costs when it surely completes (inf otherwise)
+        returns = np.zeros(t.n_nodes, dtype=bool)
+        low[leaves] = self.cost[leaves] + cheapest[t.next_state[leaves]]
+        worst[leaves] = np.where(ends[leaves] < 0, self.cost[leaves], np.inf)
+        returns[leaves] = ends[leaves] > 0
+        positive = self.fixed > 0
+        positive[self.learned] = self.slot_action[self.learned] >= 0
+        for d in range(t.max_depth - 1, -1, -1):
+            for n in np.flatnonzero((t.depth == d) & (t.kind != LEAF)):
+                if not restricted[int(t.node_state[n])]:
+                    continue
+                ch = t.children[n]
+                kids = [int(c) for k, c in enumerate(ch) if c >= 0 and (t.kind[n] == DECISION or positive[n, k])]
+                if t.kind[n] == DECISION:
+                    safe = [c for c in kids if not returns[c]]
+                    bound = min((worst[c] for c in safe), default=np.inf)
+                    for k, c in enumerate(ch):
+                        if c >= 0 and returns[c]:
+                            if not bound <= low[c] * (1 + 1e-12):
+                                raise InvalidGameError(
+                                    f"in {t.states[int(t.node_state[n])]!r} the robot's {t.legal[n][k]!r} leads the learned human "
+                                    "from a restricted turn back to a free one, which no other action rules out: the belief "
+                                    "is then no longer one Dirichlet (not supported)")
+                            self.allowed[n, k] = False
+                    kids = [c for k, c in enumerate(ch) if c >= 0 and self.allowed[n, k]]
+                    low[n] = min(low[c] for c in kids)
+                    worst[n] = min(worst[c] for c in kids)
+                else:
+                    low[n] = min(low[c] for c in kids)
+                    worst[n] = max(worst[c] for c in kids)
+                returns[n] = any(returns[c] for c in kids)
+        back = [s for s in np.flatnonzero(restricted) if returns[t.root[s]]]
+        if back:
+            raise InvalidGameError(f"from {t.states[int(back[0])]!r} the learned human's restricted turn can lead back to a free "
+                                   "one: the belief is then no longer one Dirichlet (not supported)")
 
     # -- the posterior-mean robot's plans ------------------------------------------------------------
     def _plans(self, counts: np.ndarray) -> np.ndarray:
@@ -252,7 +340,16 @@ class BayesAdaptiveRobot:
             key = np.unravel_index(int(c), shape)
             index[c] = len(plans)
             plans.append(pm.policy_for_key(tuple(int(k) for k in key)))  # type: ignore[union-attr]
-        return np.asarray(plans)[index[code]] if len(plans) else np.zeros((0, self.table.n_nodes), dtype=np.int64)
+        if not len(plans):
+            return np.zeros((0, self.table.n_nodes), dtype=np.int64)
+        out = np.asarray(plans)[index[code]]
+        refused = ~self.allowed[np.arange(self.table.n_nodes)[None, :], out] & (self.table.kind == DECISION)[None, :]
+        if refused.any():
+            n = int(np.flatnonzero(refused.any(axis=0))[0])
+            raise InvalidGameError(f"the posterior-mean robot plays {self.table.legal[n][int(out[refused.any(axis=1)][0, n])]!r} in "
+                                   f"{self.table.states[int(self.table.node_state[n])]!r}, which leads the learned human back from "
+                                   "a restricted turn to a free one (not supported)")
+        return out
 
     def pm_slots(self, N: int) -> np.ndarray:
         """The posterior-mean robot's slot at every decision node for each count vector of
@@ -305,8 +402,10 @@ class BayesAdaptiveRobot:
         objective's cost, or the expected total of ``measure``)."""
         P, C, P0, C0 = self._conditional_cached(plan, measure)
         S = self.table.n_states
-        T = np.einsum("mk,kst->mst", theta, P[:, :, :S]) + P0[None, :, :S]
-        c = theta @ C + C0[None, :]
+        z = theta @ self.legal_mask.T  # [M, S]: the mass of each state's legal actions (restricted and renormalised)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            T = np.einsum("mk,kst->mst", theta, P[:, :, :S]) / z[:, :, None] + P0[None, :, :S]
+            c = (theta @ C) / z + C0[None, :]
         A = np.eye(S)[None] - T
         try:
             return np.linalg.solve(A, c[..., None])[..., 0]
@@ -351,7 +450,7 @@ class BayesAdaptiveRobot:
             P, C, P0, C0 = self._conditional_cached(plan)
             nxt = np.concatenate([phi, np.zeros((cols.size, 1))], axis=1)  # Phi of the next state, 0 when complete
             expected = np.einsum("kst,mt->mks", P, nxt)  # E[Phi(s') | s, a] (with the learned human acting)
-            delta = phi[:, None, :] - expected  # [m, K, S]
+            delta = np.where(self.legal_mask.T[None], phi[:, None, :] - expected, 0.0)  # [m, K, S] (0: a not legal at s)
             U[:, cols] = _drift_bound(phi, delta, C, C0, post[cols], B[cols], upper=True).T
             L[:, cols] = np.maximum(self._cheapest(plan)[:, None], _drift_bound(phi, delta, C, C0, post[cols], B[cols], upper=False).T)
             F[:, cols] = self._expected_plan_values(plan, post[cols]).T
@@ -371,9 +470,10 @@ class BayesAdaptiveRobot:
         out[:] = np.einsum("mq,mqs->ms", weights, values.reshape(m, q, -1))
         return out
 
-    def _cheapest(self, plan: np.ndarray) -> np.ndarray:
-        """The cheapest completion from each state under ``plan``, over the outcomes with
-        positive probability (a lower bound of every human's cost to go)."""
+    def _cheapest(self, plan: np.ndarray | None) -> np.ndarray:
+        """The cheapest completion from each state under ``plan`` (None: the robot's cheapest
+        choice too), over the outcomes with positive probability (a lower bound of every
+        human's cost to go)."""
         t = self.table
         S = t.n_states
         best = np.zeros(S)
@@ -389,7 +489,7 @@ class BayesAdaptiveRobot:
                 ch = t.children[at]
                 vals = np.where(ch >= 0, node[np.maximum(ch, 0)], np.inf)
                 chance = np.where(positive[at], vals, np.inf).min(axis=1)
-                chosen = vals[np.arange(at.size), np.maximum(plan[at], 0)]
+                chosen = vals.min(axis=1) if plan is None else vals[np.arange(at.size), np.maximum(plan[at], 0)]
                 node[at] = np.where(t.kind[at] == DECISION, chosen, chance)
             new = node[t.root]
             if np.allclose(new, best, rtol=0, atol=0):
@@ -431,7 +531,7 @@ class BayesAdaptiveRobot:
         th = np.zeros((M, alpha.size)) if theta is None else np.ascontiguousarray(theta, dtype=np.float64)
         root = _backward(np.ascontiguousarray(frontier, dtype=np.float64), f["sizes"], f["offset"], f["vectors"], f["up"], f["kind"],
                          f["children"], f["slot_action"], f["delta"], f["next_state"], f["root"], f["row"], cost.astype(np.float64),
-                         alpha, th, theta is None, slots, choose, int(t.done))
+                         alpha, th, theta is None, slots, choose, int(t.done), self.allowed)
         return root, (slots if choose else None)
 
     # -- solving and evaluating ---------------------------------------------------------------------------
@@ -649,21 +749,22 @@ def _drift_bound(phi: np.ndarray, delta: np.ndarray, C: np.ndarray, C0: np.ndarr
     return out
 
 
-def play_bayes_game(robot: BayesAdaptiveRobot, human_actions: Sequence[str]) -> tuple[float, tuple[str, ...]]:
-    """One game of the Bayes-adaptive robot through the core turn loop, the learned human
-    playing ``human_actions`` in order: (total time, the human's actions played)."""
+def play_bayes_game(robot: BayesAdaptiveRobot, theta: Sequence[float], rng: np.random.Generator) -> tuple[float, tuple[str, ...]]:
+    """One game of the Bayes-adaptive robot through the core turn loop against a human with
+    probabilities ``theta`` (over the prior's actions), who draws each action with ``rng`` from
+    theta restricted to the turn's legal actions and renormalised: (total time, the human's
+    actions played)."""
     from hrcopt.core.task import by_agent, play_task
 
     actions = robot.prior.actions  # type: ignore[union-attr]
-    stream = iter(list(human_actions))
+    theta = np.asarray(theta, dtype=float)
     counts = np.zeros(len(actions), dtype=np.int64)
     state: dict[str, Any] = {"frozen": None, "seen": [], "before": counts.copy()}
 
     def human(turn) -> str:  # noqa: ANN001
-        try:
-            a = next(stream)
-        except StopIteration:
-            raise InvalidGameError("the human sequence ended before the task was complete") from None
+        legal = turn.legal_actions()
+        p = np.array([theta[actions.index(x)] for x in legal])
+        a = legal[min(int(np.searchsorted(np.cumsum(p / p.sum()), rng.random(), side="right")), len(legal) - 1)]
         state["before"] = counts.copy()
         counts[actions.index(a)] += 1
         state["seen"].append(a)
@@ -681,9 +782,11 @@ def play_bayes_game(robot: BayesAdaptiveRobot, human_actions: Sequence[str]) -> 
 
 @numba.njit(cache=True, nogil=True)
 def _backward(frontier, sizes, offset, vectors, up, kind, children, slot_action, delta, next_state, root, row, cost,  # noqa: ANN001, ANN202
-              alpha, theta, urn, slots, choose, done):
+              alpha, theta, urn, slots, choose, done, allowed):
     """The layers' backward induction (see :meth:`BayesAdaptiveRobot._run`): nodes are
-    numbered parents first, so one pass in decreasing order values every iteration tree."""
+    numbered parents first, so one pass in decreasing order values every iteration tree. The
+    human's probabilities at a turn are restricted to its legal actions and renormalised (the
+    urn's: the Dirichlet's aggregation, see :meth:`BayesAdaptiveRobot._restrictions`)."""
     H = sizes.size - 1
     S = root.size
     M = frontier.shape[2]
@@ -717,13 +820,15 @@ def _backward(frontier, sizes, offset, vectors, up, kind, children, slot_action,
                             X[n] = cost[n] + nxt[nx, up[delta[n], base + v], m]
                     elif k == 0:
                         total = 0.0
+                        z = 0.0
                         for j in range(width):
                             c = children[n, j]
                             if c >= 0 and slot_action[n, j] >= 0:
                                 q = p[slot_action[n, j]]
                                 if q > 0.0:
                                     total += q * X[c]
-                        X[n] = total
+                                    z += q
+                        X[n] = total / z if z > 0.0 else np.inf
                     else:
                         r = row[n]
                         if choose:
@@ -731,7 +836,7 @@ def _backward(frontier, sizes, offset, vectors, up, kind, children, slot_action,
                             arg = 0
                             for j in range(width):
                                 c = children[n, j]
-                                if c >= 0 and X[c] < best:
+                                if c >= 0 and allowed[n, j] and X[c] < best:
                                     best = X[c]
                                     arg = j
                             X[n] = best

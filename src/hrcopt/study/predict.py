@@ -18,9 +18,7 @@ with intervals that carry the uncertainty about the population itself:
 
 The puzzle is played on its real rules (:class:`~hrcopt.tasks.assembly.AssemblyTask` without
 ``last_slot_errors``: no error on the last empty slot, as the fit counted the human's choices),
-but by the learning robots (``adaptive``, ``bayes``), whose belief DP needs all three actions
-possible at each turn: they play the paper's simulation model (Sec. 5.4), as the prediction's
-``learners_last_slot_errors`` label says.
+by every robot, the learning ones (``adaptive``, ``bayes``) too.
 
 Robots: any metric set (C1, C2, C3, a user's), planned on the population's mean when it reads
 quantities (C3's Eq. 15): the robot one would deploy; ``optimal``, the optimum (Eq. 8) for the
@@ -203,10 +201,7 @@ def predict(model: PopulationModel, robots: Sequence[str] = (*PAPER_METRIC_SETS,
             t_out: dict[str, np.ndarray] = {}
             e_out: dict[str, np.ndarray] = {}
             learners = [LEARNERS[n] for n in names if n in LEARNERS]
-            # the learning robots' DP needs every human action legal at each turn (its Dirichlet
-            # is then conjugate): on the puzzle they play the paper's model, errors on the last slot
-            learning = study_task(model, cubes, durations, correction, True) if puzzle else task
-            bayes = BayesAdaptiveRobot(learning, model.prior(), horizon) if learners else None
+            bayes = BayesAdaptiveRobot(task, model.prior(), horizon) if learners else None
             for name in names:
                 if name in LEARNERS:
                     t_out[name] = bayes.human_values(theta, (LEARNERS[name],))[LEARNERS[name]]  # type: ignore[union-attr]
@@ -233,4 +228,4 @@ def predict(model: PopulationModel, robots: Sequence[str] = (*PAPER_METRIC_SETS,
         errors[p["id"]] = {k: v.reshape(int(draws), int(per_draw)) for k, v in e_out.items()}
     return Prediction(puzzles, names, time, errors, durations, float(level), int(seed), int(horizon),
                       {"model": model.path, "correction": correction, "task": model.task or PUZZLE_TASK,
-                       **({"last_slot_errors": False, "learners_last_slot_errors": True} if puzzle else {})})
+                       **({"last_slot_errors": False} if puzzle else {})})

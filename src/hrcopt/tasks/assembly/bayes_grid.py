@@ -28,15 +28,18 @@ __all__ = ["gain_grid", "grid_population", "population_comparison"]
 
 
 def _configurations(cubes: Sequence[int], ratios: Sequence[float], pass_times: Sequence[float], human_time: float = 15.0,
-                    robot_pass_time: float = 0.0):  # noqa: ANN202
-    """The assembly tasks of Sec. 5.4.3: t_h = human_time (15 s), t_r = ratio x t_h, the passes."""
+                    robot_pass_time: float = 0.0, last_slot_errors: bool = False):  # noqa: ANN202
+    """The assembly tasks of Sec. 5.4.3: t_h = human_time (15 s), t_r = ratio x t_h, the passes;
+    on the real puzzle's rules (no error on the last empty slot) unless ``last_slot_errors``
+    (the paper's simulation model, Sec. 5.4)."""
     if not cubes or not ratios or not pass_times:
         raise InvalidGameError("give at least one cube count, one ratio and one pass time")
     for t in pass_times:
         for n in cubes:
             for k in ratios:
                 yield {"cubes": int(n), "ratio": float(k), "human_pass_time": float(t)}, \
-                    AssemblyTask(Durations.from_ratio(k, human_time).with_passes(t, robot_pass_time), int(n))
+                    AssemblyTask(Durations.from_ratio(k, human_time).with_passes(t, robot_pass_time), int(n),
+                                 last_slot_errors=last_slot_errors)
 
 
 def grid_population(i1: float, i2: float, concentration: float) -> DirichletHuman:
@@ -50,14 +53,14 @@ def grid_population(i1: float, i2: float, concentration: float) -> DirichletHuma
 def population_comparison(alpha: Sequence[float], cubes: Sequence[int], ratios: Sequence[float], pass_times: Sequence[float],
                           horizon: int, humans: int, rng: np.random.Generator,
                           log: Callable[[str], Any] | None = None, human_time: float = 15.0,
-                          robot_pass_time: float = 0.0) -> list[dict[str, Any]]:
+                          robot_pass_time: float = 0.0, last_slot_errors: bool = False) -> list[dict[str, Any]]:
     """Per configuration and robot: the Bayes-adaptive and posterior-mean robots' true values
     on their population with their brackets (and their values on P_H); over ``humans`` drawn from Dirichlet(``alpha``), each
     robot's mean expected time and regret with intervals
     (:meth:`~hrcopt.sim.bayes_population.PopulationComparison.summary`)."""
     prior = DirichletHuman(tuple(alpha))
     rows = []
-    for labels, task in _configurations(cubes, ratios, pass_times, human_time, robot_pass_time):
+    for labels, task in _configurations(cubes, ratios, pass_times, human_time, robot_pass_time, last_slot_errors):
         robot = BayesAdaptiveRobot(task, prior, horizon)
         comparison = compare_on_population(robot, humans, rng, labels, _planners(task))
         exact = {v.name: v for v in comparison.population}
@@ -91,14 +94,14 @@ def _planners(task) -> dict:  # noqa: ANN001
 
 def gain_grid(cubes: Sequence[int], ratios: Sequence[float], pass_times: Sequence[float], concentration: float = 10.0,
               horizon: int = 60, models: Sequence[Any] | None = None, log: Callable[[str], Any] | None = None,
-              human_time: float = 15.0, robot_pass_time: float = 0.0) -> list[dict[str, Any]]:
+              human_time: float = 15.0, robot_pass_time: float = 0.0, last_slot_errors: bool = False) -> list[dict[str, Any]]:
     """For each configuration and grid point: the true values of the Bayes-adaptive and the
     posterior-mean robots on the point's population, the gain (s and %), whether it is
     established (the brackets separate), the brackets, and the values on P_H. The posterior-mean robot's plans are shared by the points of a configuration (they
     depend on the estimate, not on the prior)."""
     models = list(paper_grid() if models is None else models)
     rows = []
-    for labels, task in _configurations(cubes, ratios, pass_times, human_time, robot_pass_time):
+    for labels, task in _configurations(cubes, ratios, pass_times, human_time, robot_pass_time, last_slot_errors):
         continuation = None
         for m in models:
             prior = grid_population(m.i1, m.i2, concentration)
