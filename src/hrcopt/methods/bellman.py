@@ -238,118 +238,153 @@ class TaskPlan:
 
 
 def node_values(table, p: np.ndarray, cost: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # noqa: ANN001
-    """Backward induction over every state's iteration tree at once: a leaf is worth its cost
-    plus the value of the state it leads to, a chance node the expectation of its children,
-    a decision node the minimum (Eq. 8 with costs). Returns (value per node, child values
-    per node and slot, +inf where there is no child)."""
+    """Backward induction over every state's iteration tree at once, for Q problems at once
+    (``p`` [Q, nodes, width], ``values`` [Q, S]): a leaf is worth its cost plus the value of the
+    state it leads to, a chance node the expectation of its children, a decision node the
+    minimum (Eq. 8 with costs). Returns (value per node [Q, nodes], child values per node and
+    slot [Q, nodes, width], +inf where there is no child)."""
     from hrcopt.methods.tabular import CHANCE, DECISION, LEAF
 
-    v_ext = np.append(values, 0.0)
-    node = np.zeros(table.n_nodes)
+    Q = values.shape[0]
+    v_ext = np.concatenate([values, np.zeros((Q, 1))], axis=1)
+    node = np.zeros((Q, table.n_nodes))
     leaves = table.leaves
-    node[leaves] = cost[leaves] + v_ext[table.next_state[leaves]]
-    kids = np.full(table.children.shape, np.inf)
+    node[:, leaves] = cost[leaves] + v_ext[:, table.next_state[leaves]]
+    kids = np.full((Q, *table.children.shape), np.inf)
     for d in range(table.max_depth - 1, -1, -1):
         at = np.flatnonzero((table.depth == d) & (table.kind != LEAF))
         if at.size == 0:
             continue
         ch = table.children[at]
         ok = ch >= 0
-        vals = np.where(ok, node[np.where(ok, ch, 0)], np.inf)
-        kids[at] = vals
-        chance = table.kind[at] == CHANCE
+        vals = np.where(ok, node[:, np.where(ok, ch, 0)], np.inf)
+        kids[:, at] = vals
+        pa = p[:, at]
         with np.errstate(invalid="ignore"):
-            expectation = np.where(p[at] > 0, p[at] * np.where(ok, vals, 0.0), 0.0).sum(axis=1)
-            infinite = np.any((p[at] > 0) & ~np.isfinite(vals), axis=1)
+            expectation = np.where(pa > 0, pa * np.where(ok, vals, 0.0), 0.0).sum(axis=2)
+            infinite = np.any((pa > 0) & ~np.isfinite(vals), axis=2)
         expectation = np.where(infinite, np.inf, expectation)
-        node[at] = np.where(chance, expectation, np.where(table.kind[at] == DECISION, vals.min(axis=1), expectation))
+        decision = table.kind[at] == DECISION
+        node[:, at] = np.where(table.kind[at] == CHANCE, expectation, np.where(decision, vals.min(axis=2), expectation))
     return node, kids
 
 
 def _can_complete(table, p: np.ndarray, good: np.ndarray, policy: np.ndarray | None) -> np.ndarray:  # noqa: ANN001
-    """Per node: whether, from it, the iteration can end in a ``good`` state (or completion),
-    the humans' actions with positive probability and the robot's by ``policy`` (any, when
-    None)."""
+    """Per problem and node [Q, nodes]: whether, from it, the iteration can end in a ``good``
+    state (or completion; ``good`` [Q, S + 1]), the humans' actions with positive probability
+    and the robot's by ``policy`` [Q, nodes] (any, when None)."""
     from hrcopt.methods.tabular import CHANCE, LEAF
 
-    node_good = np.zeros(table.n_nodes, dtype=bool)
+    Q = good.shape[0]
+    node_good = np.zeros((Q, table.n_nodes), dtype=bool)
     leaves = table.leaves
-    node_good[leaves] = good[table.next_state[leaves]]
+    node_good[:, leaves] = good[:, table.next_state[leaves]]
     for d in range(table.max_depth - 1, -1, -1):
         at = np.flatnonzero((table.depth == d) & (table.kind != LEAF))
         ch = table.children[at]
-        ok = (ch >= 0) & node_good[np.where(ch >= 0, ch, 0)]
-        robot = ok.any(axis=1) if policy is None else ok[np.arange(at.size), np.maximum(policy[at], 0)]
-        node_good[at] = np.where(table.kind[at] == CHANCE, np.any(ok & (p[at] > 0), axis=1), robot)
+        ok = (ch >= 0) & node_good[:, np.where(ch >= 0, ch, 0)]
+        robot = ok.any(axis=2) if policy is None else \
+            np.take_along_axis(ok, np.maximum(policy[:, at], 0)[:, :, None], axis=2)[:, :, 0]
+        node_good[:, at] = np.where(table.kind[at] == CHANCE, np.any(ok & (p[:, at] > 0), axis=2), robot)
     return node_good
 
 
 def _completion_layers(table, p: np.ndarray, policy: np.ndarray | None):  # noqa: ANN001, ANN202
     """The states from which the task can be completed, layer by layer (each layer one more
-    iteration away from completion): yields (node goodness, good states so far) per layer."""
+    iteration away from completion): yields (node goodness, good states so far) per layer,
+    [Q, nodes] and [Q, S + 1]."""
     S = table.n_states
-    good = np.zeros(S + 1, dtype=bool)
-    good[S] = True
+    good = np.zeros((p.shape[0], S + 1), dtype=bool)
+    good[:, S] = True
     while True:
         node_good = _can_complete(table, p, good, policy)
         new = good.copy()
-        new[:S] |= node_good[table.root]
+        new[:, :S] |= node_good[:, table.root]
         yield node_good, good
         if np.array_equal(new, good):
             return
         good = new
 
 
-def completes(table, p: np.ndarray, policy: np.ndarray, live: np.ndarray | None = None) -> bool:  # noqa: ANN001
-    """True when, under ``policy``, the task can be completed from every ``live`` state (so,
-    the states being finite, it is completed with probability 1: the policy is proper)."""
-    live = np.ones(table.n_states, dtype=bool) if live is None else live
+def completes(table, p: np.ndarray, policy: np.ndarray, live: np.ndarray) -> np.ndarray:  # noqa: ANN001
+    """Per problem [Q]: whether, under ``policy``, the task can be completed from every
+    ``live`` state (so, the states being finite, it is completed with probability 1: the policy
+    is proper)."""
     for node_good, _ in _completion_layers(table, p, policy):
         pass
-    return bool(np.all(node_good[table.root][live]))
+    return np.all(node_good[:, table.root] | ~live, axis=1)
 
 
 def evaluate_task_policy(table, p: np.ndarray, policy: np.ndarray, cost: np.ndarray,  # noqa: ANN001
-                         live: np.ndarray | None = None) -> np.ndarray:
-    """The exact expected cost from every state under a policy (the linear system of the
-    absorbing Markov chain over the states, Eq. 8 without the max); states outside ``live``
-    get inf. InvalidGameError if the policy does not complete the task from a live state."""
-    S = table.n_states
-    live = np.ones(S, dtype=bool) if live is None else live
-    if not completes(table, p, policy, live):
-        raise InvalidGameError("this policy never completes the task from some state (its expected cost is unbounded)")
-    w = table.edge_weights(p, policy)
-    P, r = table.transition(w)
-    stage = np.zeros(S)
+                         live: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The exact expected cost from every state under a policy, for Q problems at once (the
+    linear system of the absorbing Markov chain over the states, Eq. 8 without the max): values
+    [Q, S] (inf outside ``live`` [Q, S]) and whether the policy completes the task from every
+    live state [Q] (where not, the values are meaningless)."""
+    from hrcopt.methods.tabular import LEAF
+
+    Q, S = live.shape
+    ok = completes(table, p, policy, live)
+    w = p.copy()
+    d = table.decisions
+    w[:, d] = 0.0
+    w[np.arange(Q)[:, None], d[None, :], policy[:, d]] = 1.0
+    r = np.zeros((Q, table.n_nodes))
+    r[:, table.root] = 1.0
+    for depth in range(table.max_depth):
+        at = np.flatnonzero((table.depth == depth) & (table.kind != LEAF))
+        ch = table.children[at]
+        kids = ch >= 0
+        r[:, ch[kids]] = (r[:, at, None] * w[:, at])[:, kids]
     leaves = table.leaves
-    np.add.at(stage, table.node_state[leaves], r[leaves] * cost[leaves])
-    idx = np.flatnonzero(live)
-    A = np.eye(idx.size) - P[np.ix_(idx, idx)]
-    values = np.full(S, np.inf)
-    values[idx] = np.linalg.solve(A, stage[idx])
-    return values
+    flat = table.node_state[leaves] * (S + 1) + table.next_state[leaves]
+    P = np.zeros((Q, S * (S + 1)))
+    stage = np.zeros((Q, S))
+    np.add.at(P, (slice(None), flat), r[:, leaves])
+    np.add.at(stage, (slice(None), table.node_state[leaves]), r[:, leaves] * cost[leaves])
+    P = P.reshape(Q, S, S + 1)[:, :, :S] * (live[:, :, None] & live[:, None, :])
+    A = np.eye(S)[None] - P
+    A[~live] = 0.0
+    A[:, np.arange(S), np.arange(S)] = np.where(live, A[:, np.arange(S), np.arange(S)], 1.0)
+    values = np.linalg.solve(A[ok], np.where(live, stage, 0.0)[ok][..., None])[..., 0] if ok.any() else np.zeros((0, S))
+    out = np.full((Q, S), np.inf)
+    out[ok] = np.where(live[ok], values, np.inf)
+    return out, ok
 
 
 def completing_policy(table, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # noqa: ANN001
     """A policy that completes the task with probability 1 from every state where some policy
-    can, and the mask of those states: states are ranked by how many iterations they need at
-    least, and every decision node of a state picks a slot from which a lower-ranked state (or
-    completion) can follow."""
-    policy = np.full(table.n_nodes, -1, dtype=np.int64)
+    can, and the mask of those states, per problem ([Q, nodes], [Q, S]): states are ranked by how
+    many iterations they need at least, and every decision node of a state picks a slot from
+    which a lower-ranked state (or completion) can follow. It depends on which probabilities
+    are positive only: computed once per pattern."""
+    patterns, inverse = np.unique((p > 0).reshape(p.shape[0], -1), axis=0, return_inverse=True)
+    inverse = inverse.ravel()
     d = table.decisions
-    for node_good, good in _completion_layers(table, p, None):
+    policies = np.full((patterns.shape[0], table.n_nodes), -1, dtype=np.int64)
+    first = np.array([int(np.flatnonzero(inverse == u)[0]) for u in range(patterns.shape[0])])
+    for node_good, good in _completion_layers(table, p[first], None):
         ch = table.children[d]
-        ok = (ch >= 0) & node_good[np.where(ch >= 0, ch, 0)]
-        fresh = ok.any(axis=1) & (policy[d] < 0) & ~good[table.node_state[d]]
-        policy[d[fresh]] = np.argmax(ok[fresh], axis=1)
-    policy[d[policy[d] < 0]] = 0
-    return policy, node_good[table.root]
+        ok = (ch >= 0)[None] & node_good[:, np.where(ch >= 0, ch, 0)]
+        fresh = ok.any(axis=2) & (policies[:, d] < 0) & ~good[:, table.node_state[d]]
+        u, k = np.nonzero(fresh)
+        policies[u, d[k]] = np.argmax(ok[u, k], axis=1)
+    chosen = policies[:, d]
+    policies[:, d] = np.where(chosen < 0, 0, chosen)
+    return policies[inverse], node_good[:, table.root][inverse]
 
 
 def solve_task(table, p: np.ndarray, cost: np.ndarray, tol: float = 1e-9, tie_break: float = 1e-9,  # noqa: ANN001
                max_iterations: int = 1000) -> TaskPlan:
-    """The optimal robot on a tabulated task: minimum expected total cost (Eq. 8 with costs,
-    gamma = 1, a stochastic shortest path problem) over every policy that completes the task.
+    """The optimal robot on a tabulated task (:func:`solve_tasks` for one problem)."""
+    return solve_tasks(table, p[None], cost, tol, tie_break, max_iterations)[0]
+
+
+def solve_tasks(table, p: np.ndarray, cost: np.ndarray, tol: float = 1e-9, tie_break: float = 1e-9,  # noqa: ANN001
+                max_iterations: int = 1000) -> list[TaskPlan]:
+    """The optimal robot on a tabulated task for each of Q humans' probabilities ``p`` [Q,
+    nodes, width], at once: minimum expected total cost (Eq. 8 with costs, gamma = 1, a
+    stochastic shortest path problem) over every policy that completes the task.
 
     Policy iteration from a policy that completes the task from every state that can be
     completed (:func:`completing_policy`), on the costs plus ``tie_break`` per iteration (so
@@ -359,52 +394,59 @@ def solve_task(table, p: np.ndarray, cost: np.ndarray, tol: float = 1e-9, tie_br
     action. Then policy iteration goes on with the unperturbed costs while a completing policy
     improves, and the certificate: at the policy's exact values V on the unperturbed costs,
     ``max_s (V(s) - backup(V)(s)) / max(1, V(s))``, the ``residual`` (InvalidGameError above
-    max(10 tol, 1e-6))."""
+    max(10 tol, 1e-6)). Each problem follows its own iterations, as if solved alone."""
     if not (tie_break >= 0 and tol > 0):
         raise InvalidGameError(f"tol must be > 0 and tie_break >= 0, got tol={tol!r}, tie_break={tie_break!r}")
+    Q = p.shape[0]
     policy, live = completing_policy(table, p)
-    if not live[0]:
+    if not live[:, 0].all():
         raise InvalidGameError("no robot policy completes this task from its initial state (with these humans)")
     perturbed = cost + np.where(table.kind == 2, tie_break, 0.0)
-    evaluations = 0
+    evaluations = np.zeros(Q, dtype=np.int64)
+    d = table.decisions
+    in_live = live[:, table.node_state[d]]
 
-    def improve(costs: np.ndarray, policy: np.ndarray, accept) -> tuple[np.ndarray, np.ndarray]:  # noqa: ANN001
-        nonlocal evaluations
-        values = evaluate_task_policy(table, p, policy, costs, live)
-        evaluations += 1
+    def improve(costs: np.ndarray, policy: np.ndarray, accept: bool) -> tuple[np.ndarray, np.ndarray]:
+        values, ok = evaluate_task_policy(table, p, policy, costs, live)
+        if not ok.all():
+            raise InvalidGameError("this policy never completes the task from some state (its expected cost is unbounded)")
+        evaluations[:] += 1
+        active = np.arange(Q)
         for _ in range(max_iterations):
-            _, kids = node_values(table, p, costs, values)
-            d = table.decisions
-            d = d[live[table.node_state[d]]]
-            current = kids[d, policy[d]]
-            best = kids[d].min(axis=1)
+            _, kids = node_values(table, p[active], costs, values[active])
+            kd = kids[:, d]
+            current = np.take_along_axis(kd, policy[active][:, d][:, :, None], axis=2)[:, :, 0]
+            best = kd.min(axis=2)
             with np.errstate(invalid="ignore"):  # inf - inf where no action completes the task: no improvement there
-                better = best < current - tol * np.maximum(1.0, np.abs(best))
-            if not better.any():
+                better = (best < current - tol * np.maximum(1.0, np.abs(best))) & in_live[active]
+            moving = better.any(axis=1)
+            active, better, kd = active[moving], better[moving], kd[moving]
+            if active.size == 0:
                 return values, policy
-            candidate = policy.copy()
-            candidate[d[better]] = np.argmin(kids[d[better]], axis=1)
-            try:
-                new_values = evaluate_task_policy(table, p, candidate, costs, live)
-            except InvalidGameError:
-                if accept:
-                    return values, policy
-                raise
-            evaluations += 1
-            policy, values = candidate, new_values
+            candidate = policy[active].copy()
+            rows, cols = np.nonzero(better)
+            candidate[rows, d[cols]] = np.argmin(kd[rows, cols], axis=1)
+            new_values, ok = evaluate_task_policy(table, p[active], candidate, costs, live[active])
+            if not ok.all() and not accept:
+                raise InvalidGameError("this policy never completes the task from some state (its expected cost is unbounded)")
+            active, candidate, new_values = active[ok], candidate[ok], new_values[ok]
+            evaluations[active] += 1
+            policy[active], values[active] = candidate, new_values
+            if active.size == 0:
+                return values, policy
         raise InvalidGameError(f"policy iteration did not settle in {max_iterations} steps")
 
     _, policy = improve(perturbed, policy, accept=False)
     values, policy = improve(cost, policy, accept=True)
     node, _ = node_values(table, p, cost, values)
-    backup = node[table.root]
-    idx = np.flatnonzero(live)
-    gap = values[idx] - backup[idx]
-    residual = float(np.max(np.abs(gap) / np.maximum(1.0, np.abs(values[idx])))) if idx.size else 0.0
+    backup = node[:, table.root]
+    with np.errstate(invalid="ignore"):
+        gap = np.where(live, np.abs(values - backup) / np.maximum(1.0, np.abs(values)), 0.0)
+    residual = gap.max(axis=1) if gap.shape[1] else np.zeros(Q)
     limit = max(10 * tol, 1e-6)
-    if residual > limit:
-        raise InvalidGameError(f"the optimal policy's Bellman residual {residual:.3g} exceeds {limit:g}")
-    return TaskPlan(table, values, policy, residual, evaluations)
+    if np.any(residual > limit):
+        raise InvalidGameError(f"the optimal policy's Bellman residual {float(residual.max()):.3g} exceeds {limit:g}")
+    return [TaskPlan(table, values[q], policy[q], float(residual[q]), int(evaluations[q])) for q in range(Q)]
 
 
 _PLANS = BoundedCache(256)

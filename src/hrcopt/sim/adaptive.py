@@ -41,7 +41,8 @@ from hrcopt.methods.tabular import TaskTable, tabulate
 from hrcopt.metrics import get_metric_set
 from hrcopt.sim.engine import MAX_ITERATIONS, PlayedGames, UniformStream, as_generator, check_games, play_games
 from hrcopt.sim.exact import evaluate
-from hrcopt.sim.optimal import optimal_robot
+from hrcopt.methods.bellman import solve_tasks
+from hrcopt.sim.optimal import objective_weights, optimal_robot
 from hrcopt.tasks.decisions import FrameworkRobot
 
 @dataclass(frozen=True, eq=False)
@@ -109,12 +110,42 @@ class AdaptiveRobot:
 
     def policy_for_key(self, key: Sequence[int]) -> np.ndarray:
         """The cached plan for a rounded estimate (integer key of :func:`rounded_key`)."""
-        key = tuple(int(k) for k in key)
-        policy = self._cache.get(key)
-        if policy is None:
-            policy = self.plan(model_of_key(key, self.resolution, self.prior.actions))  # type: ignore[union-attr]
-            self._cache[key] = policy
-        return policy
+        return self.policies_for_keys([key])[0]
+
+    def policies_for_keys(self, keys: Sequence[Sequence[int]]) -> list[np.ndarray]:
+        """The cached plans of many rounded estimates; those not cached yet solved together
+        (the optimal planner: :func:`~hrcopt.methods.bellman.solve_tasks`, each as if alone)."""
+        keys = [tuple(int(k) for k in key) for key in keys]
+        missing = list(dict.fromkeys(k for k in keys if k not in self._cache))
+        if missing:
+            models = [model_of_key(k, self.resolution, self.prior.actions) for k in missing]  # type: ignore[union-attr]
+            if isinstance(self.planner, str):
+                plans = [plan.policy for plan in solve_tasks(self.table, self._probabilities(models),
+                                                             self.table.cost(objective_weights(self.objective, self.task)))]
+            else:
+                plans = [self.plan(m) for m in models]
+            self._cache.update(zip(missing, plans))
+        return [self._cache[k] for k in keys]
+
+    def _probabilities(self, models: Sequence[Any]) -> np.ndarray:
+        """The chance probabilities [Q, nodes, width] of the table with the learned human played
+        by each of ``models`` (i.i.d. estimates), as :meth:`TaskTable.chance_probabilities`
+        gives them: restricted to each turn's legal actions and renormalised."""
+        t = self.table
+        agent = self.agent
+        actions = agent.action_names
+        theta = np.array([[m.action_probabilities(None, agent).get(a, 0.0) for a in actions] for m in models])
+        chances = t.chances
+        slots = np.full((chances.size, t.children.shape[1]), -1, dtype=np.int64)
+        for i, n in enumerate(chances):
+            slots[i, : len(t.legal[n])] = [actions.index(a) for a in t.legal[n]]
+        raw = np.where(slots >= 0, theta[:, np.maximum(slots, 0)], 0.0)
+        total = raw.sum(axis=2, keepdims=True)
+        if np.any(total <= 0):
+            raise InvalidGameError(f"an estimate gives no probability to any legal action of {self.human!r} at one of its turns")
+        p = np.zeros((len(models), *t.children.shape))
+        p[:, chances] = raw / total
+        return p
 
     def known_policy(self, model: Any) -> np.ndarray:
         """The same planner told the true human: the known-model robot the regret compares to."""

@@ -336,10 +336,10 @@ class BayesAdaptiveRobot:
         index, plans = cache["bayes-plan-index"], cache["bayes-plans"]
         code = np.ravel_multi_index(tuple(keys.T), shape)
         missing = np.unique(code[index[code] < 0])
-        for c in missing:
-            key = np.unravel_index(int(c), shape)
-            index[c] = len(plans)
-            plans.append(pm.policy_for_key(tuple(int(k) for k in key)))  # type: ignore[union-attr]
+        if missing.size:
+            found = pm.policies_for_keys(np.stack(np.unravel_index(missing, shape), axis=1))  # type: ignore[union-attr]
+            index[missing] = len(plans) + np.arange(missing.size)
+            plans.extend(found)
         if not len(plans):
             return np.zeros((0, self.table.n_nodes), dtype=np.int64)
         out = np.asarray(plans)[index[code]]
@@ -401,16 +401,10 @@ class BayesAdaptiveRobot:
         """V of a fixed plan against humans with probabilities ``theta`` [M, K]: [M, S] (the
         objective's cost, or the expected total of ``measure``)."""
         P, C, P0, C0 = self._conditional_cached(plan, measure)
-        S = self.table.n_states
-        z = theta @ self.legal_mask.T  # [M, S]: the mass of each state's legal actions (restricted and renormalised)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            T = np.einsum("mk,kst->mst", theta, P[:, :, :S]) / z[:, :, None] + P0[None, :, :S]
-            c = (theta @ C) / z + C0[None, :]
-        A = np.eye(S)[None] - T
-        try:
-            return np.linalg.solve(A, c[..., None])[..., 0]
-        except np.linalg.LinAlgError:
-            raise InvalidGameError("the posterior-mean plan never completes the task against one of these humans") from None
+        values = _plan_values(P, C, P0, C0, self.legal_mask, np.ascontiguousarray(theta, dtype=np.float64))
+        if not np.all(np.isfinite(values)):
+            raise InvalidGameError("the posterior-mean plan never completes the task against one of these humans")
+        return values
 
     def _cost(self, measure: str | None) -> np.ndarray:
         return self.cost if measure is None else self.table.measure(measure)
@@ -657,24 +651,25 @@ def dirichlet_quadrature(beta: np.ndarray, nodes: int = QUADRATURE_NODES) -> tup
     sum_{j>k} beta_j) independent. Returns the points [m, nodes^(K-1), K] and weights [m, nodes^(K-1)]."""
     beta = np.atleast_2d(np.asarray(beta, dtype=float))
     m, K = beta.shape
-    q = nodes ** (K - 1)
-    theta = np.zeros((m, q, K))
-    weights = np.zeros((m, q))
-    for r in range(m):
-        xs, ws = [], []
-        for k in range(K - 1):
-            x, w = _jacobi(int(nodes), round(float(beta[r, k]), 12), round(float(beta[r, k + 1:].sum()), 12))
-            xs.append(x)
-            ws.append(w)
-        grid = np.meshgrid(*xs, indexing="ij")
-        wgrid = np.meshgrid(*ws, indexing="ij")
-        rest = np.ones(q)
-        for k in range(K - 1):
-            xk = grid[k].ravel()
-            theta[r, :, k] = rest * xk
-            rest = rest * (1.0 - xk)
-        theta[r, :, K - 1] = rest
-        weights[r] = np.prod([g.ravel() for g in wgrid], axis=0)
+    rest = np.cumsum(beta[:, ::-1], axis=1)[:, ::-1]  # sum_{j >= k} beta_j
+    xs = np.zeros((m, K - 1, nodes))
+    ws = np.zeros((m, K - 1, nodes))
+    for k in range(K - 1):
+        pairs = np.round(np.stack([beta[:, k], rest[:, k + 1]], axis=1), 12)
+        unique, inverse = np.unique(pairs, axis=0, return_inverse=True)
+        rules = [_jacobi(int(nodes), float(a), float(b)) for a, b in unique]
+        xs[:, k] = np.stack([r[0] for r in rules])[inverse.ravel()]
+        ws[:, k] = np.stack([r[1] for r in rules])[inverse.ravel()]
+    grid = np.indices((nodes,) * (K - 1)).reshape(K - 1, -1)  # [K - 1, nodes^(K-1)]
+    theta = np.zeros((m, grid.shape[1], K))
+    weights = np.ones((m, grid.shape[1]))
+    left = np.ones((m, grid.shape[1]))
+    for k in range(K - 1):
+        xk = xs[:, k, grid[k]]
+        theta[:, :, k] = left * xk
+        left = left * (1.0 - xk)
+        weights = weights * ws[:, k, grid[k]]
+    theta[:, :, K - 1] = left
     return theta, weights
 
 
@@ -784,9 +779,10 @@ def play_bayes_game(robot: BayesAdaptiveRobot, theta: Sequence[float], rng: np.r
 def _backward(frontier, sizes, offset, vectors, up, kind, children, slot_action, delta, next_state, root, row, cost,  # noqa: ANN001, ANN202
               alpha, theta, urn, slots, choose, done, allowed):
     """The layers' backward induction (see :meth:`BayesAdaptiveRobot._run`): nodes are
-    numbered parents first, so one pass in decreasing order values every iteration tree. The
-    human's probabilities at a turn are restricted to its legal actions and renormalised (the
-    urn's: the Dirichlet's aggregation, see :meth:`BayesAdaptiveRobot._restrictions`)."""
+    numbered parents first, so one pass in decreasing order values every iteration tree, for
+    the M humans at once (innermost). The human's probabilities at a turn are restricted to its
+    legal actions and renormalised (the urn's: the Dirichlet's aggregation, see
+    :meth:`BayesAdaptiveRobot._restrictions`)."""
     H = sizes.size - 1
     S = root.size
     M = frontier.shape[2]
@@ -795,8 +791,10 @@ def _backward(frontier, sizes, offset, vectors, up, kind, children, slot_action,
     width = children.shape[1]
     nxt = np.zeros((S + 1, sizes[H], M))
     nxt[:S] = frontier
-    X = np.empty(n_nodes)
-    p = np.empty(K)
+    X = np.empty((n_nodes, M))
+    p = np.empty((M, K))
+    total = np.empty(M)
+    z = np.empty(M)
     A = alpha.sum()
     for N in range(H - 1, -1, -1):
         V = sizes[N]
@@ -804,49 +802,115 @@ def _backward(frontier, sizes, offset, vectors, up, kind, children, slot_action,
         cur = np.zeros((S + 1, V, M))
         for v in range(V):
             for m in range(M):
-                if urn:
-                    for a in range(K):
-                        p[a] = (alpha[a] + vectors[base + v, a]) / (A + N)
+                for a in range(K):
+                    p[m, a] = (alpha[a] + vectors[base + v, a]) / (A + N) if urn else theta[m, a]
+            for n in range(n_nodes - 1, -1, -1):
+                k = kind[n]
+                if k == 2:
+                    nx = next_state[n]
+                    if nx == done:
+                        for m in range(M):
+                            X[n, m] = cost[n]
+                    else:
+                        u = up[delta[n], base + v]
+                        for m in range(M):
+                            X[n, m] = cost[n] + nxt[nx, u, m]
+                elif k == 0:
+                    for m in range(M):
+                        total[m] = 0.0
+                        z[m] = 0.0
+                    for j in range(width):
+                        c = children[n, j]
+                        a = slot_action[n, j]
+                        if c >= 0 and a >= 0:
+                            for m in range(M):
+                                q = p[m, a]
+                                if q > 0.0:
+                                    total[m] += q * X[c, m]
+                                    z[m] += q
+                    for m in range(M):
+                        X[n, m] = total[m] / z[m] if z[m] > 0.0 else np.inf
                 else:
-                    for a in range(K):
-                        p[a] = theta[m, a]
-                for n in range(n_nodes - 1, -1, -1):
-                    k = kind[n]
-                    if k == 2:
-                        nx = next_state[n]
-                        if nx == done:
-                            X[n] = cost[n]
-                        else:
-                            X[n] = cost[n] + nxt[nx, up[delta[n], base + v], m]
-                    elif k == 0:
-                        total = 0.0
-                        z = 0.0
+                    r = row[n]
+                    if choose:
+                        best = np.inf
+                        arg = 0
                         for j in range(width):
                             c = children[n, j]
-                            if c >= 0 and slot_action[n, j] >= 0:
-                                q = p[slot_action[n, j]]
-                                if q > 0.0:
-                                    total += q * X[c]
-                                    z += q
-                        X[n] = total / z if z > 0.0 else np.inf
+                            if c >= 0 and allowed[n, j] and X[c, 0] < best:
+                                best = X[c, 0]
+                                arg = j
+                        X[n, 0] = best
+                        slots[r, base + v] = arg
                     else:
-                        r = row[n]
-                        if choose:
-                            best = np.inf
-                            arg = 0
-                            for j in range(width):
-                                c = children[n, j]
-                                if c >= 0 and allowed[n, j] and X[c] < best:
-                                    best = X[c]
-                                    arg = j
-                            X[n] = best
-                            slots[r, base + v] = arg
-                        else:
-                            X[n] = X[children[n, slots[r, base + v]]]
-                for s in range(S):
-                    cur[s, v, m] = X[root[s]]
+                        c = children[n, slots[r, base + v]]
+                        for m in range(M):
+                            X[n, m] = X[c, m]
+            for s in range(S):
+                for m in range(M):
+                    cur[s, v, m] = X[root[s], m]
         nxt = cur
     out = np.empty(M)
     for m in range(M):
         out[m] = nxt[0, 0, m]
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _plan_values(P, C, P0, C0, mask, theta):  # noqa: ANN001, ANN202
+    """V [M, S] of a fixed plan against humans ``theta`` [M, K] (see
+    :meth:`BayesAdaptiveRobot._plan_values`): per human the transitions T[s, s'] = sum_a
+    theta_a P[a, s, s'] / theta_R(s) + P0[s, s'] (R(s) the legal actions at s: theta restricted
+    and renormalised) and costs likewise, then (I - T) V = c by Gaussian elimination with
+    partial pivoting; a singular system (a plan that never completes the task) gives inf."""
+    M, K = theta.shape
+    S = C.shape[1]
+    out = np.empty((M, S))
+    A = np.empty((S, S))
+    b = np.empty(S)
+    for m in range(M):
+        for s in range(S):
+            z = 0.0
+            for a in range(K):
+                if mask[s, a]:
+                    z += theta[m, a]
+            cs = 0.0
+            for a in range(K):
+                cs += theta[m, a] * C[a, s]
+            b[s] = (cs / z if z > 0.0 else 0.0) + C0[s]
+            for t in range(S):
+                x = 0.0
+                for a in range(K):
+                    x += theta[m, a] * P[a, s, t]
+                A[s, t] = (1.0 if s == t else 0.0) - ((x / z if z > 0.0 else 0.0) + P0[s, t])
+        singular = False
+        for col in range(S):
+            piv = col
+            big = abs(A[col, col])
+            for r in range(col + 1, S):
+                if abs(A[r, col]) > big:
+                    big = abs(A[r, col])
+                    piv = r
+            if big <= 1e-300:
+                singular = True
+                break
+            if piv != col:
+                for t in range(S):
+                    A[col, t], A[piv, t] = A[piv, t], A[col, t]
+                b[col], b[piv] = b[piv], b[col]
+            for r in range(col + 1, S):
+                f = A[r, col] / A[col, col]
+                if f != 0.0:
+                    for t in range(col, S):
+                        A[r, t] -= f * A[col, t]
+                    b[r] -= f * b[col]
+        if singular:
+            for s in range(S):
+                out[m, s] = np.inf
+            continue
+        for s in range(S - 1, -1, -1):
+            x = b[s]
+            for t in range(s + 1, S):
+                x -= A[s, t] * out[m, t]
+            out[m, s] = x / A[s, s]
     return out
