@@ -101,7 +101,9 @@ def test_value_under_a_policy_equals_the_exact_evaluator(d):
     for case in (C1, C2):
         slots = case_policy(case, 4, DURATIONS).slots(table)
         exact = evaluate(table, p, slots).mean
-        remaining = evaluate_task_policy(table, p, slots, cost)
+        values, proper = evaluate_task_policy(table, p[None], slots[None], cost, np.ones((1, table.n_states), dtype=bool))
+        assert proper[0]
+        remaining = values[0]
         assert tree_value(table, d, p, cost, remaining, slots) == pytest.approx(exact, rel=1e-10)
 
 

@@ -70,6 +70,7 @@ from typing import Any
 import numba
 import numpy as np
 from scipy import linalg
+from scipy.special import gammaln
 
 from hrcopt.core.memo import register_cache
 from hrcopt.errors import InvalidGameError
@@ -87,13 +88,21 @@ TIE_BREAK = 1e-9
 
 
 # -- count vectors --------------------------------------------------------------------------------
+@functools.lru_cache(maxsize=4096)
 def _compositions(total: int, parts: int) -> np.ndarray:
-    """Every vector of ``parts`` integers >= 0 summing to ``total`` (lexicographic)."""
+    """Every vector of ``parts`` integers >= 0 summing to ``total`` (lexicographic, first
+    entry decreasing); read-only, shared."""
     if parts == 1:
-        return np.array([[total]], dtype=np.int64)
-    blocks = [np.column_stack([np.full(len(rest), first, dtype=np.int64), rest])
-              for first in range(total, -1, -1) for rest in [_compositions(total - first, parts - 1)]]
-    return np.concatenate(blocks)
+        out = np.array([[total]], dtype=np.int64)
+    else:
+        blocks = [np.column_stack([np.full(len(rest), first, dtype=np.int64), rest])
+                  for first in range(total, -1, -1) for rest in [_compositions(total - first, parts - 1)]]
+        out = np.concatenate(blocks)
+    out.flags.writeable = False
+    return out
+
+
+register_cache(_compositions.cache_clear)
 
 
 @dataclass(frozen=True)
@@ -447,10 +456,30 @@ class BayesAdaptiveRobot:
             delta = np.where(self.legal_mask.T[None], phi[:, None, :] - expected, 0.0)  # [m, K, S] (0: a not legal at s)
             U[:, cols] = _drift_bound(phi, delta, C, C0, post[cols], B[cols], upper=True).T
             L[:, cols] = np.maximum(self._cheapest(plan)[:, None], _drift_bound(phi, delta, C, C0, post[cols], B[cols], upper=False).T)
-            F[:, cols] = self._expected_plan_values(plan, post[cols]).T
-        # the quadrature's value inside the rigorous bracket (it can only leave it by its own error)
-        F = np.minimum(np.maximum(F, L), U)
-        return {"plans": uniq, "plan_of": plan_of, "W": W, "L": L, "U": U, "F": F}
+        # where to price the continuation first: the vectors most likely reached (the urn's
+        # probability of the counts, Dirichlet-multinomial) times the width of their bracket
+        log_dm = (gammaln(self.layers.H + 1.0) - gammaln(vec + 1.0).sum(axis=1) + gammaln(alpha.sum()) - gammaln(B)
+                  + (gammaln(post) - gammaln(alpha)).sum(axis=1))
+        with np.errstate(invalid="ignore", over="ignore"):
+            score = np.exp(log_dm) * (U - L).max(axis=0)
+        score = np.where(np.isnan(score), np.inf, score)
+        order = np.argsort(-score, kind="stable")
+        rest = np.cumsum(score[order][::-1])[::-1]  # the score left from each position on
+        first = int(np.searchsorted(-rest, -FRONTIER_TOLERANCE * max(1.0, float(np.max(L[0]))), side="right"))
+        f = {"plans": uniq, "plan_of": plan_of, "W": W, "L": L, "U": U, "F": L.copy(), "priced": np.zeros(vec.shape[0], dtype=bool),
+             "order": order, "post": post}
+        self._price(f, order[: max(first, 1)])
+        return f
+
+    def _price(self, f: dict, cols: np.ndarray) -> None:
+        """The true continuation ``F`` at the vectors ``cols`` of layer H, by quadrature, inside
+        the rigorous bracket (it can only leave it by its own error)."""
+        cols = cols[~f["priced"][cols]]
+        for u in np.unique(f["plan_of"][cols]):
+            mine = cols[f["plan_of"][cols] == u]
+            values = self._expected_plan_values(f["plans"][u], f["post"][mine]).T
+            f["F"][:, mine] = np.minimum(np.maximum(values, f["L"][:, mine]), f["U"][:, mine])
+        f["priced"][cols] = True
 
     def _expected_plan_values(self, plan: np.ndarray, beta: np.ndarray, chunk: int = 4096) -> np.ndarray:
         """E[V^plan_theta(s)] over theta ~ Dirichlet(beta[m]) for each row m: [m, S], by the
@@ -532,9 +561,27 @@ class BayesAdaptiveRobot:
     def solve(self) -> BayesAdaptiveRobot:
         """Backward induction over the layers from the true continuation ``F`` at layer H (the
         plan with a tie-break of 1e-9 per iteration, so that among equal plans the shorter game
-        wins); the policy is kept for every count vector."""
+        wins); the policy is kept for every count vector.
+
+        The quadrature is the costly part, and most count vectors of layer H are almost never
+        reached (the task is over long before): ``F`` is priced first where the urn's probability
+        of the counts times the bracket's width is largest, and held at its lower bound L
+        elsewhere. Every value being monotone in the frontier, the robot solved on that is within
+        e of the optimum and its value within e of the true one, e the expected bracket width
+        left unpriced under its policy (the same for the posterior-mean robot's); more vectors
+        are priced (twice as many each round) until e <= ``SOLVE_TOLERANCE`` of the value."""
         if "policy" not in self._solved:
-            _, chosen = self._run(self.frontier["F"][:, :, None], None, None, TIE_BREAK)
+            f = self.frontier
+            while True:
+                _, chosen = self._run(f["F"][:, :, None], None, None, TIE_BREAK)
+                slack = np.where(f["priced"][None, :], 0.0, f["U"] - f["L"])
+                stack = np.stack([f["F"], f["F"] + slack], axis=2)
+                errors = [np.diff(self._run(stack, None, slots)[0])[0] for slots in (chosen, self.pm_policy)]
+                value = self._run(f["F"][:, :, None], None, chosen)[0][0]
+                if max(errors) <= SOLVE_TOLERANCE * max(1.0, abs(value)) or f["priced"].all():
+                    break
+                todo = f["order"][~f["priced"][f["order"]]]
+                self._price(f, todo[: max(int(f["priced"].sum()), 1)])  # twice as many priced
             self._solved["policy"] = chosen
         return self
 
@@ -547,6 +594,9 @@ class BayesAdaptiveRobot:
     @cached_property
     def pm_policy(self) -> np.ndarray:
         """The posterior-mean robot's slots, laid out as :attr:`policy`."""
+        steps = [np.eye(len(self.prior.actions), dtype=np.int64)[a] if a >= 0 else 0  # type: ignore[union-attr]
+                 for a in np.unique(self.delta[self.table.decisions])]
+        self._plans(np.concatenate([v + step for v in self.layers.vectors for step in steps]))  # every plan at once
         return np.concatenate([self.pm_slots(N) for N in range(self.layers.H + 1)], axis=1)
 
     def population_values(self) -> tuple[PolicyValue, PolicyValue]:
@@ -554,10 +604,11 @@ class BayesAdaptiveRobot:
         are built for: the true value (the continuation after H by quadrature), its rigorous
         bracket, and the value on P_H (see the module docstring)."""
         if "population" not in self._solved:
+            policies = (("bayes-adaptive", self.policy), ("posterior-mean", self.pm_policy))
             f = self.frontier
             stack = np.stack([f["F"], f["L"], f["U"], f["W"]], axis=2)
             out = []
-            for name, slots in (("bayes-adaptive", self.policy), ("posterior-mean", self.pm_policy)):
+            for name, slots in policies:
                 root, _ = self._run(stack, None, slots)
                 out.append(PolicyValue(name, float(root[0]), float(root[1]), float(root[2]), float(root[3])))
             self._solved["population"] = tuple(out)
@@ -610,6 +661,11 @@ class BayesAdaptiveRobot:
 
 #: Gauss-Jacobi nodes per coordinate of the Dirichlet quadrature of the continuation after H
 QUADRATURE_NODES = 32
+#: the continuation is priced by quadrature where it can move the robots' values by more than
+#: this (relative): elsewhere it is held at its rigorous lower bound (see :meth:`BayesAdaptiveRobot.solve`)
+SOLVE_TOLERANCE = 1e-10
+#: the first vectors priced: those whose likelihood times bracket width adds up to all but this (relative)
+FRONTIER_TOLERANCE = 1e-12
 
 
 @functools.lru_cache(maxsize=65536)

@@ -103,6 +103,7 @@ def compare_on_population(robot: BayesAdaptiveRobot, humans: int, rng: np.random
     drawn with ``rng``; ``metric_sets``: name -> metric set of the robots compared besides the
     learners and the optima, each planned knowing the human and on the population's mean."""
     from hrcopt.humans.bayesian import model_of_probabilities
+    from hrcopt.methods.bellman import solve_tasks
     from hrcopt.sim.exact import evaluate_batch
     from hrcopt.sim.optimal import optimal_robot
     from hrcopt.tasks.decisions import FrameworkRobot
@@ -134,8 +135,7 @@ def compare_on_population(robot: BayesAdaptiveRobot, humans: int, rng: np.random
         plans[f"{name} (population mean)"] = table.policy_from(FrameworkRobot(metrics, humans={robot.human: mean_model}))[None]
     plans["optimal (population mean)"] = optimal_robot(robot.task, robot.objective, {robot.human: mean_model},
                                                        table).policy[None]
-    plans["optimal (knows the human)"] = np.stack([optimal_robot(robot.task, robot.objective, {robot.human: m}, table).policy
-                                                   for m in models])
+    plans["optimal (knows the human)"] = np.stack([plan.policy for plan in solve_tasks(table, p, table.cost(robot.weights))])
     for name, policy in plans.items():
         per_human[name] = cost_of(evaluate_batch(table, p, policy, measures))
     return PopulationComparison(tuple(float(a) for a in alpha), robot.layers.H, robot.population_values(), theta, per_human,
