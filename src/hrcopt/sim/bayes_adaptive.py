@@ -67,7 +67,6 @@ from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
 
-import numba
 import numpy as np
 from scipy import linalg
 from scipy.special import gammaln
@@ -77,6 +76,7 @@ from hrcopt.errors import InvalidGameError
 from hrcopt.humans.bayesian import DirichletHuman, rounded_key
 from hrcopt.methods.tabular import CHANCE, DECISION, LEAF, TaskTable
 from hrcopt.sim.adaptive import AdaptiveRobot
+from hrcopt.sim.bayes_kernels import backward_layers, plan_values
 from hrcopt.sim.optimal import objective_weights
 
 __all__ = ["DEFAULT_HORIZON", "BayesAdaptiveRobot", "PolicyValue", "count_layers", "dirichlet_quadrature", "play_bayes_game"]
@@ -351,7 +351,9 @@ class BayesAdaptiveRobot:
             plans.extend(found)
         if not len(plans):
             return np.zeros((0, self.table.n_nodes), dtype=np.int64)
-        out = np.asarray(plans)[index[code]]
+        if cache.get("bayes-plan-array") is None or len(cache["bayes-plan-array"]) != len(plans):
+            cache["bayes-plan-array"] = np.asarray(plans)
+        out = cache["bayes-plan-array"][index[code]]
         refused = ~self.allowed[np.arange(self.table.n_nodes)[None, :], out] & (self.table.kind == DECISION)[None, :]
         if refused.any():
             n = int(np.flatnonzero(refused.any(axis=0))[0])
@@ -410,7 +412,7 @@ class BayesAdaptiveRobot:
         """V of a fixed plan against humans with probabilities ``theta`` [M, K]: [M, S] (the
         objective's cost, or the expected total of ``measure``)."""
         P, C, P0, C0 = self._conditional_cached(plan, measure)
-        values = _plan_values(P, C, P0, C0, self.legal_mask, np.ascontiguousarray(theta, dtype=np.float64))
+        values = plan_values(P, C, P0, C0, self.legal_mask, np.ascontiguousarray(theta, dtype=np.float64))
         if not np.all(np.isfinite(values)):
             raise InvalidGameError("the posterior-mean plan never completes the task against one of these humans")
         return values
@@ -552,7 +554,7 @@ class BayesAdaptiveRobot:
         cost = self._cost(measure) + tie_break * (t.kind == LEAF)
         alpha = np.asarray(self.prior.alpha, dtype=np.float64)  # type: ignore[union-attr]
         th = np.zeros((M, alpha.size)) if theta is None else np.ascontiguousarray(theta, dtype=np.float64)
-        root = _backward(np.ascontiguousarray(frontier, dtype=np.float64), f["sizes"], f["offset"], f["vectors"], f["up"], f["kind"],
+        root = backward_layers(np.ascontiguousarray(frontier, dtype=np.float64), f["sizes"], f["offset"], f["vectors"], f["up"], f["kind"],
                          f["children"], f["slot_action"], f["delta"], f["next_state"], f["root"], f["row"], cost.astype(np.float64),
                          alpha, th, theta is None, slots, choose, int(t.done), self.allowed)
         return root, (slots if choose else None)
@@ -665,7 +667,7 @@ QUADRATURE_NODES = 32
 #: this (relative): elsewhere it is held at its rigorous lower bound (see :meth:`BayesAdaptiveRobot.solve`)
 SOLVE_TOLERANCE = 1e-10
 #: the first vectors priced: those whose likelihood times bracket width adds up to all but this (relative)
-FRONTIER_TOLERANCE = 1e-12
+FRONTIER_TOLERANCE = 1e-8
 
 
 @functools.lru_cache(maxsize=65536)
@@ -729,16 +731,21 @@ def dirichlet_quadrature(beta: np.ndarray, nodes: int = QUADRATURE_NODES) -> tup
     return theta, weights
 
 
-def _dirichlet_ratio(beta: np.ndarray, B: float, subset: np.ndarray, a: int) -> float:
-    """E[theta_a / theta_S] under Dirichlet(beta), for a not in S: beta_a / (beta_S - 1) (inf when
-    beta_S <= 1); E[1 / theta_S] for a = -1: (B - 1) / (beta_S - 1); 1 / theta_S = 1 when S holds
-    every action."""
-    if subset.all():
-        return 0.0 if a >= 0 else 1.0
-    beta_s = float(beta[subset].sum())
-    if beta_s <= 1:
-        return math.inf
-    return float(beta[a]) / (beta_s - 1) if a >= 0 else (B - 1) / (beta_s - 1)
+def _dirichlet_ratio(beta: np.ndarray, B: np.ndarray, subset: np.ndarray, a: int) -> np.ndarray:
+    """Per row of ``beta`` [m, K] (and subset [m, K] or [K]): E[theta_a / theta_S] under
+    Dirichlet(beta), for a not in S: beta_a / (beta_S - 1) (inf when beta_S <= 1); E[1 / theta_S]
+    for a = -1: (B - 1) / (beta_S - 1); 1 / theta_S = 1 when S holds every action."""
+    subset = np.broadcast_to(subset, beta.shape)
+    beta_s = (beta * subset).sum(axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(beta_s > 1, (beta[:, a] if a >= 0 else B - 1) / (beta_s - 1), np.inf)
+    return np.where(subset.all(axis=1), 0.0 if a >= 0 else 1.0, ratio)
+
+
+def _masked(values: np.ndarray, mask: np.ndarray, largest: bool) -> np.ndarray:
+    """The largest (smallest) of ``values`` [m, S] over the states of ``mask`` per row (-inf
+    (+inf) where none)."""
+    return np.where(mask, values, -np.inf).max(axis=1) if largest else np.where(mask, values, np.inf).min(axis=1)
 
 
 def _drift_bound(phi: np.ndarray, delta: np.ndarray, C: np.ndarray, C0: np.ndarray, beta: np.ndarray, B: np.ndarray,
@@ -755,49 +762,40 @@ def _drift_bound(phi: np.ndarray, delta: np.ndarray, C: np.ndarray, C0: np.ndarr
     value is below it; inf if an action can raise Phi's expectation or a state has no lowering
     action). Otherwise Phi times the expectation of the smallest over the states with a positive
     drift, every S replaced by their union (Phi / Lambda is then a subsolution: the value is above
-    it). The expectations are closed forms (:func:`_dirichlet_ratio`)."""
+    it). The expectations are closed forms (:func:`_dirichlet_ratio`); all rows at once."""
     m, K, S = delta.shape
-    out = np.zeros((m, S))
-    for i in range(m):
-        tol = 1e-9 * max(1.0, float(np.abs(phi[i]).max()))
-        d = delta[i]
-        lowering = d > tol
-        moving = lowering.any(axis=0)
+    costs = [*(np.broadcast_to(C[a], (m, S)) for a in range(K)), np.broadcast_to(C0, (m, S))]  # per a, then -1
+    with np.errstate(divide="ignore", invalid="ignore"):
         if upper:
-            if np.any(d < -tol) or not np.all(moving | (C.max(axis=0) + C0 <= 0)):
-                out[i] = np.inf
-                continue
-            total = 0.0
-            groups: dict[tuple[bool, ...], list[int]] = {}
-            for s in np.flatnonzero(moving):
-                groups.setdefault(tuple(bool(x) for x in lowering[:, s]), []).append(int(s))
-            for key, states in groups.items():
-                subset = np.array(key)
-                dmin = np.array([d[subset, s].min() for s in states])
-                terms = float((np.array([C[subset, s].max() for s in states]) / dmin).max())
+            tol = 1e-9 * np.maximum(1.0, np.abs(phi).max(axis=1))[:, None, None]
+            lowering = delta > tol
+            moving = lowering.any(axis=1)
+            refused = np.any(delta < -tol, axis=(1, 2)) | ~np.all(moving | (C.max(axis=0) + C0 <= 0)[None], axis=1)
+            code = (lowering * (1 << np.arange(K))[None, :, None]).sum(axis=1)
+            total = np.zeros(m)
+            for c in range(1, 1 << K):
+                subset = np.array([(c >> a) & 1 for a in range(K)], dtype=bool)
+                member = moving & (code == c)
+                present = member.any(axis=1)
+                if not present.any():
+                    continue
+                dmin = delta[:, subset].min(axis=1)
+                terms = _masked(C[subset].max(axis=0)[None] / dmin, member, True)
                 for a in [*np.flatnonzero(~subset), -1]:
-                    cost = C[a, states] if a >= 0 else C0[states]
-                    weight = float((cost / dmin).max())
-                    if weight > 0:
-                        terms += weight * _dirichlet_ratio(beta[i], float(B[i]), subset, int(a))
-                total += terms
-            out[i] = phi[i] * total
-        else:
-            lowering = d > 0  # every state with any drift constrains Lambda: more states, a smaller (safe) floor
-            moving = lowering.any(axis=0)
-            if not moving.any():
-                continue
-            states = np.flatnonzero(moving)
-            union = lowering[:, states].any(axis=1)
-            dmax = d[:, states].max(axis=0)
-            floor = float((np.array([C[lowering[:, s], s].min() for s in states]) / dmax).min())
-            for a in [*np.flatnonzero(~union), -1]:
-                cost = C[a, states] if a >= 0 else C0[states]
-                weight = float((cost / dmax).min())
-                if weight > 0:
-                    floor += weight * _dirichlet_ratio(beta[i], float(B[i]), union, int(a))
-            out[i] = phi[i] * floor
-    return out
+                    weight = _masked(costs[a] / dmin, member, True)
+                    terms = terms + np.where(weight > 0, weight * _dirichlet_ratio(beta, B, subset, int(a)), 0.0)
+                total += np.where(present, terms, 0.0)
+            return np.where(refused[:, None], np.inf, phi * total[:, None])
+        lowering = delta > 0  # every state with any drift constrains Lambda: more states, a smaller (safe) floor
+        moving = lowering.any(axis=1)
+        union = (lowering & moving[:, None, :]).any(axis=2)  # [m, K]
+        dmax = delta.max(axis=1)
+        floor = _masked(np.where(lowering, C[None], np.inf).min(axis=1) / dmax, moving, False)
+        for a in [*range(K), -1]:
+            weight = _masked(costs[a] / dmax, moving, False)
+            add = (weight > 0) & (~union[:, a] if a >= 0 else True)
+            floor = floor + np.where(add, weight * _dirichlet_ratio(beta, B, union, a), 0.0)
+        return np.where(moving.any(axis=1)[:, None], phi * floor[:, None], 0.0)
 
 
 def play_bayes_game(robot: BayesAdaptiveRobot, theta: Sequence[float], rng: np.random.Generator) -> tuple[float, tuple[str, ...]]:
@@ -829,144 +827,3 @@ def play_bayes_game(robot: BayesAdaptiveRobot, theta: Sequence[float], rng: np.r
     choosers = {a.name: (human if a.name == robot.human else decide) for a in robot.task.agents}
     played = play_task(robot.task, by_agent(choosers))
     return played.time, tuple(state["seen"])
-
-
-@numba.njit(cache=True, nogil=True)
-def _backward(frontier, sizes, offset, vectors, up, kind, children, slot_action, delta, next_state, root, row, cost,  # noqa: ANN001, ANN202
-              alpha, theta, urn, slots, choose, done, allowed):
-    """The layers' backward induction (see :meth:`BayesAdaptiveRobot._run`): nodes are
-    numbered parents first, so one pass in decreasing order values every iteration tree, for
-    the M humans at once (innermost). The human's probabilities at a turn are restricted to its
-    legal actions and renormalised (the urn's: the Dirichlet's aggregation, see
-    :meth:`BayesAdaptiveRobot._restrictions`)."""
-    H = sizes.size - 1
-    S = root.size
-    M = frontier.shape[2]
-    K = alpha.size
-    n_nodes = kind.size
-    width = children.shape[1]
-    nxt = np.zeros((S + 1, sizes[H], M))
-    nxt[:S] = frontier
-    X = np.empty((n_nodes, M))
-    p = np.empty((M, K))
-    total = np.empty(M)
-    z = np.empty(M)
-    A = alpha.sum()
-    for N in range(H - 1, -1, -1):
-        V = sizes[N]
-        base = offset[N]
-        cur = np.zeros((S + 1, V, M))
-        for v in range(V):
-            for m in range(M):
-                for a in range(K):
-                    p[m, a] = (alpha[a] + vectors[base + v, a]) / (A + N) if urn else theta[m, a]
-            for n in range(n_nodes - 1, -1, -1):
-                k = kind[n]
-                if k == 2:
-                    nx = next_state[n]
-                    if nx == done:
-                        for m in range(M):
-                            X[n, m] = cost[n]
-                    else:
-                        u = up[delta[n], base + v]
-                        for m in range(M):
-                            X[n, m] = cost[n] + nxt[nx, u, m]
-                elif k == 0:
-                    for m in range(M):
-                        total[m] = 0.0
-                        z[m] = 0.0
-                    for j in range(width):
-                        c = children[n, j]
-                        a = slot_action[n, j]
-                        if c >= 0 and a >= 0:
-                            for m in range(M):
-                                q = p[m, a]
-                                if q > 0.0:
-                                    total[m] += q * X[c, m]
-                                    z[m] += q
-                    for m in range(M):
-                        X[n, m] = total[m] / z[m] if z[m] > 0.0 else np.inf
-                else:
-                    r = row[n]
-                    if choose:
-                        best = np.inf
-                        arg = 0
-                        for j in range(width):
-                            c = children[n, j]
-                            if c >= 0 and allowed[n, j] and X[c, 0] < best:
-                                best = X[c, 0]
-                                arg = j
-                        X[n, 0] = best
-                        slots[r, base + v] = arg
-                    else:
-                        c = children[n, slots[r, base + v]]
-                        for m in range(M):
-                            X[n, m] = X[c, m]
-            for s in range(S):
-                for m in range(M):
-                    cur[s, v, m] = X[root[s], m]
-        nxt = cur
-    out = np.empty(M)
-    for m in range(M):
-        out[m] = nxt[0, 0, m]
-    return out
-
-
-@numba.njit(cache=True, nogil=True)
-def _plan_values(P, C, P0, C0, mask, theta):  # noqa: ANN001, ANN202
-    """V [M, S] of a fixed plan against humans ``theta`` [M, K] (see
-    :meth:`BayesAdaptiveRobot._plan_values`): per human the transitions T[s, s'] = sum_a
-    theta_a P[a, s, s'] / theta_R(s) + P0[s, s'] (R(s) the legal actions at s: theta restricted
-    and renormalised) and costs likewise, then (I - T) V = c by Gaussian elimination with
-    partial pivoting; a singular system (a plan that never completes the task) gives inf."""
-    M, K = theta.shape
-    S = C.shape[1]
-    out = np.empty((M, S))
-    A = np.empty((S, S))
-    b = np.empty(S)
-    for m in range(M):
-        for s in range(S):
-            z = 0.0
-            for a in range(K):
-                if mask[s, a]:
-                    z += theta[m, a]
-            cs = 0.0
-            for a in range(K):
-                cs += theta[m, a] * C[a, s]
-            b[s] = (cs / z if z > 0.0 else 0.0) + C0[s]
-            for t in range(S):
-                x = 0.0
-                for a in range(K):
-                    x += theta[m, a] * P[a, s, t]
-                A[s, t] = (1.0 if s == t else 0.0) - ((x / z if z > 0.0 else 0.0) + P0[s, t])
-        singular = False
-        for col in range(S):
-            piv = col
-            big = abs(A[col, col])
-            for r in range(col + 1, S):
-                if abs(A[r, col]) > big:
-                    big = abs(A[r, col])
-                    piv = r
-            if big <= 1e-300:
-                singular = True
-                break
-            if piv != col:
-                for t in range(S):
-                    A[col, t], A[piv, t] = A[piv, t], A[col, t]
-                b[col], b[piv] = b[piv], b[col]
-            for r in range(col + 1, S):
-                f = A[r, col] / A[col, col]
-                if f != 0.0:
-                    for t in range(col, S):
-                        A[r, t] -= f * A[col, t]
-                    b[r] -= f * b[col]
-        if singular:
-            for s in range(S):
-                out[m, s] = np.inf
-            continue
-        for s in range(S - 1, -1, -1):
-            x = b[s]
-            for t in range(s + 1, S):
-                x -= A[s, t] * out[m, t]
-            out[m, s] = x / A[s, s]
-    return out

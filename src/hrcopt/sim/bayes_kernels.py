@@ -1,0 +1,151 @@
+"""The compiled loops of the Bayes-adaptive robot (:mod:`hrcopt.sim.bayes_adaptive`): the
+layers' backward induction and a fixed plan's values against many humans. A module of their own,
+so that numba's cache of them outlives edits of the robot's Python."""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+__all__ = ["backward_layers", "plan_values"]
+
+
+@numba.njit(cache=True, nogil=True)
+def backward_layers(frontier, sizes, offset, vectors, up, kind, children, slot_action, delta, next_state, root, row, cost,  # noqa: ANN001, ANN202
+              alpha, theta, urn, slots, choose, done, allowed):
+    """The layers' backward induction (see :meth:`BayesAdaptiveRobot._run`): nodes are
+    numbered parents first, so one pass in decreasing order values every iteration tree, for
+    the M humans at once (innermost). The human's probabilities at a turn are restricted to its
+    legal actions and renormalised (the urn's: the Dirichlet's aggregation, see
+    :meth:`BayesAdaptiveRobot._restrictions`)."""
+    H = sizes.size - 1
+    S = root.size
+    M = frontier.shape[2]
+    K = alpha.size
+    n_nodes = kind.size
+    width = children.shape[1]
+    nxt = np.zeros((S + 1, sizes[H], M))
+    nxt[:S] = frontier
+    X = np.empty((n_nodes, M))
+    p = np.empty((M, K))
+    total = np.empty(M)
+    z = np.empty(M)
+    A = alpha.sum()
+    for N in range(H - 1, -1, -1):
+        V = sizes[N]
+        base = offset[N]
+        cur = np.zeros((S + 1, V, M))
+        for v in range(V):
+            for m in range(M):
+                for a in range(K):
+                    p[m, a] = (alpha[a] + vectors[base + v, a]) / (A + N) if urn else theta[m, a]
+            for n in range(n_nodes - 1, -1, -1):
+                k = kind[n]
+                if k == 2:
+                    nx = next_state[n]
+                    if nx == done:
+                        for m in range(M):
+                            X[n, m] = cost[n]
+                    else:
+                        u = up[delta[n], base + v]
+                        for m in range(M):
+                            X[n, m] = cost[n] + nxt[nx, u, m]
+                elif k == 0:
+                    for m in range(M):
+                        total[m] = 0.0
+                        z[m] = 0.0
+                    for j in range(width):
+                        c = children[n, j]
+                        a = slot_action[n, j]
+                        if c >= 0 and a >= 0:
+                            for m in range(M):
+                                q = p[m, a]
+                                if q > 0.0:
+                                    total[m] += q * X[c, m]
+                                    z[m] += q
+                    for m in range(M):
+                        X[n, m] = total[m] / z[m] if z[m] > 0.0 else np.inf
+                else:
+                    r = row[n]
+                    if choose:
+                        best = np.inf
+                        arg = 0
+                        for j in range(width):
+                            c = children[n, j]
+                            if c >= 0 and allowed[n, j] and X[c, 0] < best:
+                                best = X[c, 0]
+                                arg = j
+                        X[n, 0] = best
+                        slots[r, base + v] = arg
+                    else:
+                        c = children[n, slots[r, base + v]]
+                        for m in range(M):
+                            X[n, m] = X[c, m]
+            for s in range(S):
+                for m in range(M):
+                    cur[s, v, m] = X[root[s], m]
+        nxt = cur
+    out = np.empty(M)
+    for m in range(M):
+        out[m] = nxt[0, 0, m]
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def plan_values(P, C, P0, C0, mask, theta):  # noqa: ANN001, ANN202
+    """V [M, S] of a fixed plan against humans ``theta`` [M, K] (see
+    :meth:`BayesAdaptiveRobot._plan_values`): per human the transitions T[s, s'] = sum_a
+    theta_a P[a, s, s'] / theta_R(s) + P0[s, s'] (R(s) the legal actions at s: theta restricted
+    and renormalised) and costs likewise, then (I - T) V = c by Gaussian elimination with
+    partial pivoting; a singular system (a plan that never completes the task) gives inf."""
+    M, K = theta.shape
+    S = C.shape[1]
+    out = np.empty((M, S))
+    A = np.empty((S, S))
+    b = np.empty(S)
+    for m in range(M):
+        for s in range(S):
+            z = 0.0
+            for a in range(K):
+                if mask[s, a]:
+                    z += theta[m, a]
+            cs = 0.0
+            for a in range(K):
+                cs += theta[m, a] * C[a, s]
+            b[s] = (cs / z if z > 0.0 else 0.0) + C0[s]
+            for t in range(S):
+                x = 0.0
+                for a in range(K):
+                    x += theta[m, a] * P[a, s, t]
+                A[s, t] = (1.0 if s == t else 0.0) - ((x / z if z > 0.0 else 0.0) + P0[s, t])
+        singular = False
+        for col in range(S):
+            piv = col
+            big = abs(A[col, col])
+            for r in range(col + 1, S):
+                if abs(A[r, col]) > big:
+                    big = abs(A[r, col])
+                    piv = r
+            if big <= 1e-300:
+                singular = True
+                break
+            if piv != col:
+                for t in range(S):
+                    A[col, t], A[piv, t] = A[piv, t], A[col, t]
+                b[col], b[piv] = b[piv], b[col]
+            for r in range(col + 1, S):
+                f = A[r, col] / A[col, col]
+                if f != 0.0:
+                    for t in range(col, S):
+                        A[r, t] -= f * A[col, t]
+                    b[r] -= f * b[col]
+        if singular:
+            for s in range(S):
+                out[m, s] = np.inf
+            continue
+        for s in range(S - 1, -1, -1):
+            x = b[s]
+            for t in range(s + 1, S):
+                x -= A[s, t] * out[m, t]
+            out[m, s] = x / A[s, s]
+    return out

@@ -1,0 +1,37 @@
+"""The compiled loops of the Bayes-adaptive robot against plain linear algebra: a fixed plan's
+values are the solution of (I - T) V = c with T and c from theta restricted to each state's legal
+actions and renormalised; a plan that never completes the task gives inf."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hrcopt.sim.bayes_kernels import plan_values
+
+
+def test_a_plans_values_solve_its_linear_system():
+    rng = np.random.default_rng(4)
+    K, S, M = 3, 6, 40
+    P = rng.uniform(0, 1, (K, S, S + 1))
+    P /= P.sum(axis=2, keepdims=True) * 1.05  # each action's transitions, a little mass lost to nowhere
+    C = rng.uniform(0, 30, (K, S))
+    P0, C0 = rng.uniform(0, 0.01, (S, S + 1)), rng.uniform(0, 1, S)
+    mask = np.ones((S, K), dtype=bool)
+    mask[S - 1, 2] = False  # the last state: the third action is not legal
+    P[2, S - 1], C[2, S - 1] = 0.0, 0.0
+    theta = rng.dirichlet((2.0, 3.0, 1.5), M)
+    z = theta @ mask.T
+    T = np.einsum("mk,kst->mst", theta, P[:, :, :S]) / z[:, :, None] + P0[None, :, :S]
+    c = theta @ C / z + C0
+    expected = np.linalg.solve(np.eye(S)[None] - T, c[..., None])[..., 0]
+    assert np.allclose(plan_values(P, C, P0, C0, mask, theta), expected, rtol=1e-12, atol=0)
+
+
+def test_a_plan_that_never_completes_is_worth_inf():
+    K, S = 2, 2
+    P = np.zeros((K, S, S + 1))
+    P[:, 0, 0] = 1.0  # state 0 loops forever
+    P[:, 1, 2] = 1.0
+    C = np.ones((K, S))
+    values = plan_values(P, C, np.zeros((S, S + 1)), np.zeros(S), np.ones((S, K), dtype=bool), np.array([[0.5, 0.5]]))
+    assert np.isinf(values[0, 0])
