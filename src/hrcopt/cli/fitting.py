@@ -176,6 +176,7 @@ def bayes(
                                           "human may err on every turn) instead of the real puzzle's rules (no error on the "
                                           "last empty slot)."),
     humans: int = typer.Option(200, "--humans", help="Humans drawn from the population for the per-human comparison."),
+    workers: int | None = typer.Option(None, "--workers", help="With --grid: solve the configurations in N processes at once."),
     seed: int = typer.Option(1, "--seed", help="Seed of the drawn humans."),
     out: Path | None = typer.Option(None, "--out", help="Directory to write bayes.json and bayes.csv into."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
@@ -199,7 +200,7 @@ def bayes(
     log = lambda m: typer.echo(m, err=True)  # noqa: E731
     if grid:
         rows = gain_grid(sizes, ks, times, concentration, horizon, log=log, human_time=human_time, robot_pass_time=robot_pass_time,
-                         last_slot_errors=last_slot_errors)
+                         last_slot_errors=last_slot_errors, workers=workers)
         doc = {"concentration": concentration, "horizon": horizon, "last_slot_errors": last_slot_errors, "rows": rows}
     else:
         if model is not None:

@@ -94,31 +94,55 @@ def _planners(task) -> dict:  # noqa: ANN001
 
 def gain_grid(cubes: Sequence[int], ratios: Sequence[float], pass_times: Sequence[float], concentration: float = 10.0,
               horizon: int = 60, models: Sequence[Any] | None = None, log: Callable[[str], Any] | None = None,
-              human_time: float = 15.0, robot_pass_time: float = 0.0, last_slot_errors: bool = False) -> list[dict[str, Any]]:
+              human_time: float = 15.0, robot_pass_time: float = 0.0, last_slot_errors: bool = False,
+              workers: int | None = None) -> list[dict[str, Any]]:
     """For each configuration and grid point: the true values of the Bayes-adaptive and the
     posterior-mean robots on the point's population, the gain (s and %), whether it is
-    established (the brackets separate), the brackets, and the values on P_H. The posterior-mean robot's plans are shared by the points of a configuration (they
-    depend on the estimate, not on the prior)."""
+    established (the brackets separate), the brackets, and the values on P_H. The posterior-mean
+    robot's plans are shared by the points of a configuration (they depend on the estimate, not
+    on the prior); ``workers``: configurations solved in that many processes at once."""
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise InvalidGameError(f"workers must be an integer >= 1, got {workers!r}")
     models = list(paper_grid() if models is None else models)
+    configs = list(_configurations(cubes, ratios, pass_times, human_time, robot_pass_time, last_slot_errors))
+    jobs = [(labels, task, models, concentration, horizon) for labels, task in configs]
+    if workers is None or workers == 1 or len(jobs) == 1:
+        parts = map(_configuration_rows, jobs)
+    else:
+        from concurrent.futures import ProcessPoolExecutor
+
+        pool = ProcessPoolExecutor(max_workers=workers)
+        parts = pool.map(_configuration_rows, jobs)
     rows = []
-    for labels, task in _configurations(cubes, ratios, pass_times, human_time, robot_pass_time, last_slot_errors):
-        continuation = None
-        for m in models:
-            prior = grid_population(m.i1, m.i2, concentration)
-            kwargs: dict[str, Any] = {} if continuation is None else {"continuation": replace(continuation, prior=prior)}
-            robot = BayesAdaptiveRobot(task, prior, horizon, **kwargs)
-            continuation = robot.continuation
-            bayes, pm = robot.population_values()
-            gain = pm.value - bayes.value
-            rows.append({**labels, "I1": m.i1, "I2": m.i2, "concentration": concentration, "horizon": horizon,
-                         "bayes": bayes.value, "posterior_mean": pm.value, "gain_s": gain,
-                         "gain_pct": 100 * gain / pm.value if pm.value > 0 else 0.0,
-                         "gain_established": gain_established(bayes, pm),
-                         "bayes_low": bayes.low, "bayes_high": bayes.high, "posterior_mean_low": pm.low, "posterior_mean_high": pm.high,
-                         "bayes_truncated": bayes.truncated, "posterior_mean_truncated": pm.truncated})
-        if log is not None:
-            part = rows[-len(models):]
-            log(f"{labels['cubes']} cubes, 1:{labels['ratio']:g}, {labels['human_pass_time']:g} s passes: largest gain "
-                f"{max(r['gain_pct'] for r in part):.3f} %, mean {np.mean([r['gain_pct'] for r in part]):.3f} %, "
-                f"established at {sum(r['gain_established'] for r in part)} of {len(part)} points")
+    try:
+        for (labels, _), part in zip(configs, parts):
+            rows.extend(part)
+            if log is not None:
+                log(f"{labels['cubes']} cubes, 1:{labels['ratio']:g}, {labels['human_pass_time']:g} s passes: largest gain "
+                    f"{max(r['gain_pct'] for r in part):.3f} %, mean {np.mean([r['gain_pct'] for r in part]):.3f} %, "
+                    f"established at {sum(r['gain_established'] for r in part)} of {len(part)} points")
+    finally:
+        if workers is not None and workers > 1 and len(jobs) > 1:
+            pool.shutdown()
+    return rows
+
+
+def _configuration_rows(job: tuple) -> list[dict[str, Any]]:
+    """The rows of :func:`gain_grid` for one configuration (in a worker process or not)."""
+    labels, task, models, concentration, horizon = job
+    continuation = None
+    rows = []
+    for m in models:
+        prior = grid_population(m.i1, m.i2, concentration)
+        kwargs = {} if continuation is None else {"continuation": replace(continuation, prior=prior)}
+        robot = BayesAdaptiveRobot(task, prior, horizon, **kwargs)
+        continuation = robot.continuation
+        bayes, pm = robot.population_values()
+        gain = pm.value - bayes.value
+        rows.append({**labels, "I1": m.i1, "I2": m.i2, "concentration": concentration, "horizon": horizon,
+                     "bayes": bayes.value, "posterior_mean": pm.value, "gain_s": gain,
+                     "gain_pct": 100 * gain / pm.value if pm.value > 0 else 0.0,
+                     "gain_established": gain_established(bayes, pm),
+                     "bayes_low": bayes.low, "bayes_high": bayes.high, "posterior_mean_low": pm.low, "posterior_mean_high": pm.high,
+                     "bayes_truncated": bayes.truncated, "posterior_mean_truncated": pm.truncated})
     return rows

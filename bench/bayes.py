@@ -1,0 +1,79 @@
+"""The Bayes-adaptive robot (:mod:`hrcopt.sim.bayes_adaptive`) at H = 60 on the real puzzle
+(no error on the last slot): ``hrcopt bayes --prior 2,2,2 --cubes 3 --ratios 3`` as a whole
+process; one grid configuration (3 cubes, 1:3) over ``--points`` of the 65 populations of Sec.
+5.4.3 in process (the posterior-mean robot's plans shared), extrapolated to the paper's grid
+(2-5 cubes x 1:1, 1:3, 1:5: 12 configurations); and one population on the 12-cube puzzle. Not a
+test: the numbers depend on the machine and its load. Run from the repository root:
+
+    python bench/bayes.py [--points 5] [--skip-12]
+
+Each figure is wall time and CPU time (``time.process_time``, or the child's user + system time
+for the whole process), with the load average when it ran; the numba kernels are loaded from
+their disk cache (a first run compiles them). It ends with one JSON line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import subprocess
+import sys
+import time
+
+
+def whole_process(args: list[str]) -> dict:
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    w0 = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "hrcopt.cli.main", *args], check=True, capture_output=True)
+    wall = time.perf_counter() - w0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return {"wall_s": round(wall, 3), "cpu_s": round(cpu, 3)}
+
+
+def grid_configuration(points: int) -> dict:
+    from hrcopt.tasks.assembly import paper_grid
+    from hrcopt.tasks.assembly.bayes_grid import gain_grid
+
+    models = paper_grid()[:: max(1, 65 // points)][:points]
+    c0, w0 = time.process_time(), time.perf_counter()
+    rows = gain_grid((3,), (3.0,), (0.0,), models=models)
+    cpu, wall = time.process_time() - c0, time.perf_counter() - w0
+    return {"points": len(rows), "wall_s": round(wall, 3), "cpu_s": round(cpu, 3),
+            "grid_cpu_s_extrapolated": round(cpu / len(rows) * 65 * 12, 1)}
+
+
+def twelve_cubes() -> dict:
+    from hrcopt.humans.bayesian import DirichletHuman
+    from hrcopt.sim.bayes_adaptive import BayesAdaptiveRobot
+    from hrcopt.tasks.assembly import AssemblyTask, Durations
+
+    c0, w0 = time.process_time(), time.perf_counter()
+    robot = BayesAdaptiveRobot(AssemblyTask(Durations.from_ratio(3.0), 12, last_slot_errors=False), DirichletHuman((2.0, 10.0, 1.0)), 60)
+    bayes, pm = robot.population_values()
+    return {"wall_s": round(time.perf_counter() - w0, 3), "cpu_s": round(time.process_time() - c0, 3),
+            "bayes_s": round(bayes.value, 4), "posterior_mean_s": round(pm.value, 4)}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--points", type=int, default=5)
+    parser.add_argument("--skip-12", action="store_true")
+    a = parser.parse_args()
+    out = {"load": os.getloadavg()[0]}
+    whole_process(["bayes", "--prior", "2,2,2", "--cubes", "2", "--ratios", "3", "--horizon", "5", "--humans", "2"])  # warm numba's cache
+    out["bayes_3_cubes_whole_process"] = whole_process(["bayes", "--prior", "2,2,2", "--cubes", "3", "--ratios", "3"])
+    print("hrcopt bayes --prior 2,2,2 --cubes 3 --ratios 3:", out["bayes_3_cubes_whole_process"], file=sys.stderr)
+    out["grid_configuration"] = grid_configuration(a.points)
+    print("one grid configuration:", out["grid_configuration"], file=sys.stderr)
+    if not a.skip_12:
+        out["twelve_cubes"] = twelve_cubes()
+        print("12 cubes:", out["twelve_cubes"], file=sys.stderr)
+    out["load_after"] = os.getloadavg()[0]
+    print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    main()
