@@ -197,6 +197,30 @@ def test_exact_values_agree_with_the_games_of_the_core_turn_loop():
     assert abs(np.mean(times) - exact["bayes-adaptive"][0]) < 4 * np.std(times) / np.sqrt(len(times))
 
 
+#: values of the solver before it was vectorised (commit 36b1a45: one policy iteration per estimate,
+#: numpy's linear systems, the continuation priced at every count vector), resolution 0.05:
+#: (cubes, ratio, passes, alpha, H, last_slot_errors, (bayes value, low, high, posterior-mean value),
+#: (bayes-adaptive, posterior-mean) against the human (0.5, 0.3, 0.2))
+PREVIOUS_SOLVER = [
+    (3, 3.0, 0.0, (2.0, 2.0, 2.0), 20, False, (144.0000014891725, 143.28271090927345, 145.31428862973723, 144.0000014891725), (99.84375, 99.84375)),
+    (2, 3.0, 0.0, (2.0, 10.0, 1.0), 8, True, (90.00185037453357, 89.68816613133068, 90.21491975869412, 90.93746827301538), (80.4283695, 83.25052905)),
+    (4, 5.0, 15.0, (2.0, 1.0, 1.0), 15, True, (314.2312719725659, 311.2918883505599, 324.4201837420432, 314.3075526737109), (259.7592337851621, 258.74495232421873)),
+    (3, 5.0, 0.0, (2.0, 10.0, 1.5), 12, False, (168.58401102924165, 164.61661122018816, 175.74328109471725, 171.23255591275614), (133.660719979725, 128.15625)),
+]
+
+
+@pytest.mark.parametrize("cubes, ratio, passes, alpha, horizon, last_slot_errors, population, human", PREVIOUS_SOLVER)
+def test_the_values_are_the_previous_solvers(cubes, ratio, passes, alpha, horizon, last_slot_errors, population, human):
+    """The batched plans, the compiled loops and the continuation priced only where it matters
+    give the values of the solver that did everything one by one, to 1e-9."""
+    task = AssemblyTask(Durations.from_ratio(ratio).with_passes(human=passes), cubes, last_slot_errors=last_slot_errors)
+    robot = BayesAdaptiveRobot(task, DirichletHuman(alpha), horizon, resolution=COARSE)
+    bayes, pm = robot.population_values()
+    assert (bayes.value, bayes.low, bayes.high, pm.value) == pytest.approx(population, rel=1e-9)
+    values = robot.human_values(np.array([[0.5, 0.3, 0.2]]))
+    assert (values["bayes-adaptive"][0], values["posterior-mean"][0]) == pytest.approx(human, rel=1e-9)
+
+
 # -- the real puzzle's last slot (no error there): against an enumeration of histories --------------------------
 def _simplex_rule() -> tuple[np.ndarray, np.ndarray]:
     """Points theta (g, w, b) on the simplex and Lebesgue weights: the tanh-sinh product rule
