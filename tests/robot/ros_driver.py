@@ -7,7 +7,7 @@ library's own transports (:mod:`hrcopt.robot.ros_node`, :mod:`hrcopt.robot.ros2_
 same script drives both nodes.
 
 ``python -m tests.robot.ros_driver {1,2} puzzle PUZZLE CASE ACTIONS DB [--unclear-first-turn]
-[--instruction-delay S] [--compressed] [--patient-defaults]`` and ``... {1,2} task SCENARIO DB LINE...``.
+[--instruction-delay S] [--compressed] [--patient-defaults] [--interrupt-after K]`` and ``... {1,2} task SCENARIO DB LINE...``.
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ import os
 import random
 import shlex
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -186,6 +187,8 @@ def puzzle_main(version: int, argv: list[str]) -> dict:
     parser.add_argument("--instruction-delay", type=float, default=0.0)
     parser.add_argument("--compressed", action="store_true")
     parser.add_argument("--patient-defaults", action="store_true", help="the node's own instruction_wait and recapture")
+    parser.add_argument("--interrupt-after", type=int, default=0, help="Ctrl-C (SIGINT) to the node after this decision")
+    parser.add_argument("--record", default="", help="the node's record parameter (an MCAP file)")
     a = parser.parse_args(argv)
     node = None
     with ros_graph(version, a.db) as env:
@@ -216,6 +219,8 @@ def puzzle_main(version: int, argv: list[str]) -> dict:
                 params["image_transport"] = "compressed"
             if not a.patient_defaults:
                 params["instruction_wait"] = 0.2
+            if a.record:
+                params["record"] = a.record
             node = subprocess.Popen(node_command(version, params), env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                     start_new_session=True)
             kind = "compressed" if a.compressed else "image"
@@ -244,6 +249,10 @@ def puzzle_main(version: int, argv: list[str]) -> dict:
                 turn_end()
                 driver.wait(lambda: len(received["decision"]) >= turn, f"decision {turn}")
                 shown["image"] = images[index]
+                if turn == a.interrupt_after:
+                    node.send_signal(signal.SIGINT)
+                    stop.set()
+                    return _node_result(node, driver)
                 decision = json.loads(received["decision"][-1])
                 if decision["robot_action"] in ("g", "c") and decision["robot_cube"] is not None:
                     index += 1
@@ -328,6 +337,21 @@ def expect_puzzle_with_an_error(out: dict, db: str) -> None:
     assert [t["robot_action"] for t in store.turns(session["id"])] == ["c", "w", "c", "g", None]
 
 
+def expect_recorded_session(record: str, out: dict) -> None:
+    """The node's recording (its ``record`` parameter) holds every decision it published, each
+    frame it perceived on with the board seen in it, and replays (perception and decision on the
+    recorded frames) to the same decisions."""
+    from hrcopt.robot.recording import IMAGE_TOPIC, read_recording, replay
+
+    recording = read_recording(record)
+    assert recording.of("/hrcopt/decision") == out["received"]["decision"]
+    assert recording.of("/hrcopt/turns") == out["received"]["turns"]
+    assert len(recording.of(IMAGE_TOPIC)) == len(recording.of("/hrcopt/board")) >= len(recording.of("/hrcopt/decision"))
+    result = replay(recording)
+    assert result.same, result.differences
+    assert [d["robot_action"] for d in result.replayed] == ["c", "w", "c", "g", None]
+
+
 #: the patient session: puzzle one under C2, the human w, g, g; no board seen at the first turn's
 #: end, the first instruction carried out 7 s after it is given (beyond the first look, 5 s on)
 PATIENT = ("puzzle", "--unclear-first-turn", "--instruction-delay", "7", "--patient-defaults", "puzzle-1", "C2", "wgg")
@@ -355,6 +379,18 @@ def expect_patient_session(out: dict, db: str) -> None:
     store = StudyStore(db)
     (session,) = store.query("SELECT * FROM sessions")
     assert session["status"] == "finished"
+
+
+def expect_shut_down_after_one_turn(out: dict, db: str) -> None:
+    """Ctrl-C after the first decision: the node says the session stays open and how to resume
+    it, exits 130, and the first turn stays recorded."""
+    from hrcopt.study import StudyStore
+
+    store = StudyStore(db)
+    (session,) = store.query("SELECT * FROM sessions")
+    assert out["node_rc"] == 130, out["node_err"]
+    assert f"the node was shut down; session {session['id']} stays open (resume it: " in out["node_err"]
+    assert session["status"] != "finished" and [t["human_action"] for t in store.turns(session["id"])] == ["b"]
 
 
 #: the handover line's human: a line that is not JSON, a turn without a line ("-")

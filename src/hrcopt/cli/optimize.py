@@ -10,16 +10,19 @@ import sys
 
 import typer
 
-from hrcopt.cli.app import I1_HELP, I2_HELP, app, assembly_model, emit_json, human_model_file, numbers, output_folder
+from hrcopt.cli.app import I1_HELP, I2_HELP, app, assembly_model, emit_json, human_model_file, info, numbers, output_folder
 from hrcopt.cli.scenario import (
     BEHAVIOUR_HELP,
     DURATIONS_HELP,
     ITERATION_TIME_HELP,
+    POLICY_HELP,
     TASK_SCENARIO_HELP,
     UNITS_HELP,
     echo_robots,
+    echo_ties,
     metric_names,
     objective_label,
+    read_policies,
     refuse_options,
     scenario_for_run,
     state_label,
@@ -34,7 +37,8 @@ WEIGHT_HELP = ("What the robot minimises, metric=eps,... (eps in [0, 1], Eq. 7),
                "repeat it for a weight sweep.")
 COMPARE_WEIGHTS_HELP = ("Scenario file: every metric set with these weights (MetricSet.with_weights, Eq. 7), which are also "
                         "the objective every robot is measured by and the optimum minimises; metric=eps,...; repeat it for "
-                        "a weight sweep. Default: the metric sets as written, objective time=1.")
+                        "a weight sweep; a weight on a metric no term of a set reads is refused. Default: the metric sets "
+                        "as written, objective time=1.")
 COMPARE_METRICS_HELP = ("Scenario file: the robots to compare, comma-separated metric set names and 'optimal' (the Bellman "
                         "method's robot). Default: every metric set of the file and optimal.")
 SCENARIO_PARAMETERS = ("units", "durations", "behaviour", "iteration_time")
@@ -154,6 +158,7 @@ def compare(
     durations: str | None = typer.Option(None, "--durations", help=DURATIONS_HELP),
     behaviour: str | None = typer.Option(None, "--behaviour", help=BEHAVIOUR_HELP),
     iteration_time: float | None = typer.Option(None, "--iteration-time", help=ITERATION_TIME_HELP),
+    policy: list[str] | None = typer.Option(None, "--policy", help="Scenario file: " + POLICY_HELP),
     as_json: bool = typer.Option(False, "--json", help="Print the headline as one JSON document."),
 ) -> None:
     """C1, C3, the optimum (exact) and the adaptive robot (Monte Carlo) over the paper's grid:
@@ -164,9 +169,9 @@ def compare(
                              "model_file", "adaptive", "figures"),
                        "an option of a scenario file (--metrics, --weights, --units, ...): the puzzle's grid options do "
                        "not apply to a scenario file")
-        _compare_scenario(scenario, metrics, weights, units, durations, behaviour, iteration_time, as_json)
+        _compare_scenario(scenario, metrics, weights, units, durations, behaviour, iteration_time, as_json, policy)
         return
-    refuse_options(ctx, ("metrics", "weights", *SCENARIO_PARAMETERS),
+    refuse_options(ctx, ("metrics", "weights", "policy", *SCENARIO_PARAMETERS),
                    "a scenario file (hrcopt compare SCENARIO.toml ...) for this option")
     from hrcopt.humans.bayesian import DirichletHuman
     from hrcopt.report.compare import headline_document, write_compare
@@ -190,15 +195,14 @@ def compare(
         belief = human_model_file(model_file).prior()
     else:
         belief = DirichletHuman(numbers(prior, "--prior"))
-    log = lambda m: typer.echo(m, err=True)  # noqa: E731
     comparisons = []
     for corr in corrections:
         comparisons += compare_grid(sizes, ks, times, corr)
-        log(f"exact comparison done ({corr} corrections)")
+        info(f"exact comparison done ({corr} corrections)")
     results = []
     if adaptive:
         for p in planners:
-            results += adaptive_grid(sizes, ks, times, p, belief, games, seed, log=log)
+            results += adaptive_grid(sizes, ks, times, p, belief, games, seed, log=info)
     command = "hrcopt " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:2] == ["compare"] else None
     doc = {**headline_document(comparisons, results, command), "files": []} if out is None else \
         write_compare(out, comparisons, results, command, figures)
@@ -282,16 +286,19 @@ def _optimize_scenario(path: str, weights: list[str] | None, units: int | None, 
             typer.echo(f"  {state}: " + " / ".join(cells))
         echo_robots(doc, list(doc["expected_time"]))
         typer.echo(f"gap {s.metrics} -> optimal: {doc['gap_to_optimal_pct'][s.metrics]:.2f} %")
+        echo_ties(doc["ties"])
 
 
 def _compare_scenario(path: str, metrics: str | None, weights: list[str] | None, units: int | None,
-                      durations: str | None, behaviour: str | None, iteration_time: float | None, as_json: bool) -> None:
-    """``hrcopt compare SCENARIO.toml``: the robots of the metric sets (and the optimum) exactly."""
+                      durations: str | None, behaviour: str | None, iteration_time: float | None, as_json: bool,
+                      policy: list[str] | None = None) -> None:
+    """``hrcopt compare SCENARIO.toml``: the robots of the metric sets, the policies (and the optimum) exactly."""
     from hrcopt.scenario import compare_document
 
     s = scenario_for_run(path, units, durations, behaviour, iteration_time)
     names = metric_names(metrics)
-    docs = [compare_document(s, names, objective) for objective in _objectives(weights)]
+    policies = read_policies(s, policy)
+    docs = [compare_document(s, names, objective, policies=policies) for objective in _objectives(weights)]
     if as_json:
         emit_json([{"source": s.source, **d} for d in docs] if len(docs) > 1 else {"source": s.source, **docs[0]})
         return
