@@ -167,13 +167,15 @@ class DecisionFunction:
     def __hash__(self) -> int:  # computed once: a key of the caches that hold decisions
         return self._hash  # type: ignore[attr-defined]
 
-    def game(self, iteration: Iteration, metrics: MetricSet) -> Game:
-        """The method's model of the iteration under ``metrics``."""
-        return self.method.build(iteration, metrics, self.utility)
+    def game(self, iteration: Iteration, metrics: MetricSet | str) -> Game:
+        """The method's model of the iteration under ``metrics`` (a MetricSet or a registered
+        metric set's name, as the command line's ``--case``)."""
+        return self.method.build(iteration, _metric_set(metrics), self.utility)
 
-    def decide(self, iteration: Iteration, metrics: MetricSet, given: Mapping[str, str] | None = None,
+    def decide(self, iteration: Iteration, metrics: MetricSet | str, given: Mapping[str, str] | None = None,
                feasible: Mapping[str, tuple[str, ...]] | None = None) -> Solution:
-        """(A)_opt^k = d_{M,S}((U)_A^k) (Eq. 6) over the ``feasible`` actions of the agents it
+        """(A)_opt^k = d_{M,S}((U)_A^k) (Eq. 6) under ``metrics`` (a MetricSet or a registered
+        metric set's name: ``"C2"``) over the ``feasible`` actions of the agents it
         names (agent -> its actions legal now; an agent left out: all of its actions), each
         agent's feasible actions in the order of :attr:`tie_break` (the strategies break ties
         by that order). The method and the strategy cache what they compute per input (the
@@ -181,7 +183,7 @@ class DecisionFunction:
         cost a look-up."""
         if feasible or self.tie_break != FIRST:
             iteration = self.feasible_iteration(iteration, given, feasible)
-        return self.strategy.solve(self.method.build(iteration, metrics, self.utility), given)
+        return self.strategy.solve(self.method.build(iteration, _metric_set(metrics), self.utility), given)
 
     def feasible_iteration(self, iteration: Iteration, given: Mapping[str, str] | None = None,
                            feasible: Mapping[str, tuple[str, ...]] | None = None) -> Iteration:
@@ -198,3 +200,12 @@ class DecisionFunction:
                 names = tuple(a for a in names if a in allowed)
             actions[agent.name] = self.tie_break.order(agent, names, seen)
         return iteration.with_actions(actions)
+
+
+def _metric_set(metrics: MetricSet | str) -> MetricSet:
+    """``metrics`` itself, or the registered metric set of that name (UnknownNameError lists them)."""
+    if isinstance(metrics, str):
+        from hrcopt.metrics import get_metric_set
+
+        return get_metric_set(metrics)
+    return metrics
