@@ -42,8 +42,19 @@ Against one human with known theta (a human drawn from the population), the same
 played with theta instead of the urn, and the robot's plan after layer H is evaluated exactly
 (a linear system per plan): the values are then exact.
 
-Any finite task works (:func:`~hrcopt.methods.tabular.tabulate`) with one human, who can play
-each of their actions at each of their turns (the Dirichlet is then conjugate), and an
+Where the human cannot play every action (the real puzzle's last empty slot, where the one
+free cube can only go to its own slot: g or w), their choice is theta restricted to the legal
+set R and renormalised, theta_a / theta_R, as everywhere in the library. Under Dirichlet(beta)
+the share theta_R is independent of the choice within R, which is Dirichlet(beta_R)
+(aggregation): there the urn's next action is a with probability (beta_a + n_a) / (beta_R +
+n_R), and on the last slot the layers are a Beta-Bernoulli stopping problem on the g-vs-w
+choice, Beta(beta_g + n_g, beta_w + n_w). This is exact while no iteration leads from a
+restricted turn back to a free one (after one, the belief is no longer one Dirichlet): the
+robot's actions that would are dominated in the puzzle (removing a placed cube when placing the
+last one completes the task) and are left out; a task where they are not is refused
+(:meth:`BayesAdaptiveRobot._restrictions`).
+
+Any finite task works (:func:`~hrcopt.methods.tabular.tabulate`) with one human and an
 objective that is a weighted sum of additive metrics with weights >= 0.
 """
 
@@ -56,15 +67,16 @@ from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
 
-import numba
 import numpy as np
 from scipy import linalg
+from scipy.special import gammaln
 
 from hrcopt.core.memo import register_cache
 from hrcopt.errors import InvalidGameError
 from hrcopt.humans.bayesian import DirichletHuman, rounded_key
 from hrcopt.methods.tabular import CHANCE, DECISION, LEAF, TaskTable
 from hrcopt.sim.adaptive import AdaptiveRobot
+from hrcopt.sim.bayes_kernels import backward_layers, plan_values
 from hrcopt.sim.optimal import objective_weights
 
 __all__ = ["DEFAULT_HORIZON", "BayesAdaptiveRobot", "PolicyValue", "count_layers", "dirichlet_quadrature", "play_bayes_game"]
@@ -76,13 +88,21 @@ TIE_BREAK = 1e-9
 
 
 # -- count vectors --------------------------------------------------------------------------------
+@functools.lru_cache(maxsize=4096)
 def _compositions(total: int, parts: int) -> np.ndarray:
-    """Every vector of ``parts`` integers >= 0 summing to ``total`` (lexicographic)."""
+    """Every vector of ``parts`` integers >= 0 summing to ``total`` (lexicographic, first
+    entry decreasing); read-only, shared."""
     if parts == 1:
-        return np.array([[total]], dtype=np.int64)
-    blocks = [np.column_stack([np.full(len(rest), first, dtype=np.int64), rest])
-              for first in range(total, -1, -1) for rest in [_compositions(total - first, parts - 1)]]
-    return np.concatenate(blocks)
+        out = np.array([[total]], dtype=np.int64)
+    else:
+        blocks = [np.column_stack([np.full(len(rest), first, dtype=np.int64), rest])
+                  for first in range(total, -1, -1) for rest in [_compositions(total - first, parts - 1)]]
+        out = np.concatenate(blocks)
+    out.flags.writeable = False
+    return out
+
+
+register_cache(_compositions.cache_clear)
 
 
 @dataclass(frozen=True)
@@ -206,10 +226,10 @@ class BayesAdaptiveRobot:
         slot_action = np.full(t.children.shape, -1, dtype=np.int64)
         for n in self.learned:
             legal = t.legal[n]
-            if set(legal) != set(actions):
-                raise InvalidGameError(f"the learned human {self.human!r} can play only {', '.join(legal)} in "
-                                       f"{t.states[int(t.node_state[n])]!r}: the Bayes-adaptive robot needs all its actions "
-                                       f"({', '.join(actions)}) possible at each of its turns (the Dirichlet is then conjugate)")
+            unknown = [a for a in legal if a not in actions]
+            if unknown:
+                raise InvalidGameError(f"the learned human {self.human!r} plays {unknown[0]!r}, which the prior "
+                                       f"({', '.join(actions)}) does not have")
             slot_action[n, : len(legal)] = [actions.index(a) for a in legal]
         self.slot_action = slot_action
         others = sorted({agents[int(t.agent[n])] for n in np.flatnonzero(chance & (t.agent != learned))})
@@ -229,6 +249,83 @@ class BayesAdaptiveRobot:
         if bad.size:
             raise InvalidGameError("an iteration goes on without an action of the learned human: the counts would not grow "
                                    "by one per iteration (not supported)")
+        self._restrictions()
+
+    def _restrictions(self) -> None:
+        """The states where the learned human cannot play every action (the last empty slot of
+        the real puzzle, :class:`~hrcopt.tasks.assembly.AssemblyTask` without
+        ``last_slot_errors``): ``legal_mask`` [S, K]. There the human's choice among the legal
+        set R is theta restricted to R and renormalised; under Dirichlet(beta) the share
+        theta_R splits off independently of the choice within R (aggregation), which is
+        Dirichlet(beta_R): the posterior after restricted turns is no longer Dirichlet(beta + n)
+        in general, but for every value read from R's actions alone it is, with n the counts of
+        every turn. So the layers stay exact as long as no iteration leads from a restricted
+        state to an unrestricted one: the robot's actions that would are refused (``allowed``
+        False) when another action completes the task for no more than they cost at the least
+        (their iteration plus the cheapest completion), which no belief can change; a task
+        where one is not dominated so is refused. All restricted states must share one R."""
+        t = self.table
+        K = len(self.prior.actions)  # type: ignore[union-attr]
+        S = t.n_states
+        mask = np.ones((S, K), dtype=bool)
+        seen = np.zeros(S, dtype=bool)
+        for n in self.learned:
+            s = int(t.node_state[n])
+            row = np.zeros(K, dtype=bool)
+            row[self.slot_action[n][self.slot_action[n] >= 0]] = True
+            if seen[s] and not np.array_equal(mask[s], row):
+                raise InvalidGameError(f"the learned human {self.human!r} has different legal actions at two of its turns in "
+                                       f"{t.states[s]!r} (not supported)")
+            mask[s], seen[s] = row, True
+        self.legal_mask = mask
+        restricted = ~mask.all(axis=1)
+        self.allowed = t.children >= 0
+        if not restricted.any():
+            return
+        subsets = {tuple(r) for r in mask[restricted]}
+        if len(subsets) > 1:
+            raise InvalidGameError(f"the learned human {self.human!r} has more than one restricted set of legal actions "
+                                   "(the belief is then no longer one Dirichlet: not supported)")
+        cheapest = np.append(self._cheapest(None), 0.0)
+        leaves = t.leaves
+        ends = np.full(t.n_nodes, -1, dtype=np.int64)  # per leaf: -1 completes, 0 restricted, 1 unrestricted next state
+        ends[leaves] = np.where(t.next_state[leaves] == t.done, -1, (~restricted[np.minimum(t.next_state[leaves], S - 1)]).astype(np.int64))
+        low = np.zeros(t.n_nodes)  # the least cost from a node to completion, whatever happens
+        worst = np.zeros(t.n_nodes)  # the most an iteration from a node costs when it surely completes (inf otherwise)
+        returns = np.zeros(t.n_nodes, dtype=bool)
+        low[leaves] = self.cost[leaves] + cheapest[t.next_state[leaves]]
+        worst[leaves] = np.where(ends[leaves] < 0, self.cost[leaves], np.inf)
+        returns[leaves] = ends[leaves] > 0
+        positive = self.fixed > 0
+        positive[self.learned] = self.slot_action[self.learned] >= 0
+        for d in range(t.max_depth - 1, -1, -1):
+            for n in np.flatnonzero((t.depth == d) & (t.kind != LEAF)):
+                if not restricted[int(t.node_state[n])]:
+                    continue
+                ch = t.children[n]
+                kids = [int(c) for k, c in enumerate(ch) if c >= 0 and (t.kind[n] == DECISION or positive[n, k])]
+                if t.kind[n] == DECISION:
+                    safe = [c for c in kids if not returns[c]]
+                    bound = min((worst[c] for c in safe), default=np.inf)
+                    for k, c in enumerate(ch):
+                        if c >= 0 and returns[c]:
+                            if not bound <= low[c] * (1 + 1e-12):
+                                raise InvalidGameError(
+                                    f"in {t.states[int(t.node_state[n])]!r} the robot's {t.legal[n][k]!r} leads the learned human "
+                                    "from a restricted turn back to a free one, which no other action rules out: the belief "
+                                    "is then no longer one Dirichlet (not supported)")
+                            self.allowed[n, k] = False
+                    kids = [c for k, c in enumerate(ch) if c >= 0 and self.allowed[n, k]]
+                    low[n] = min(low[c] for c in kids)
+                    worst[n] = min(worst[c] for c in kids)
+                else:
+                    low[n] = min(low[c] for c in kids)
+                    worst[n] = max(worst[c] for c in kids)
+                returns[n] = any(returns[c] for c in kids)
+        back = [s for s in np.flatnonzero(restricted) if returns[t.root[s]]]
+        if back:
+            raise InvalidGameError(f"from {t.states[int(back[0])]!r} the learned human's restricted turn can lead back to a free "
+                                   "one: the belief is then no longer one Dirichlet (not supported)")
 
     # -- the posterior-mean robot's plans ------------------------------------------------------------
     def _plans(self, counts: np.ndarray) -> np.ndarray:
@@ -248,11 +345,22 @@ class BayesAdaptiveRobot:
         index, plans = cache["bayes-plan-index"], cache["bayes-plans"]
         code = np.ravel_multi_index(tuple(keys.T), shape)
         missing = np.unique(code[index[code] < 0])
-        for c in missing:
-            key = np.unravel_index(int(c), shape)
-            index[c] = len(plans)
-            plans.append(pm.policy_for_key(tuple(int(k) for k in key)))  # type: ignore[union-attr]
-        return np.asarray(plans)[index[code]] if len(plans) else np.zeros((0, self.table.n_nodes), dtype=np.int64)
+        if missing.size:
+            found = pm.policies_for_keys(np.stack(np.unravel_index(missing, shape), axis=1))  # type: ignore[union-attr]
+            index[missing] = len(plans) + np.arange(missing.size)
+            plans.extend(found)
+        if not len(plans):
+            return np.zeros((0, self.table.n_nodes), dtype=np.int64)
+        if cache.get("bayes-plan-array") is None or len(cache["bayes-plan-array"]) != len(plans):
+            cache["bayes-plan-array"] = np.asarray(plans)
+        out = cache["bayes-plan-array"][index[code]]
+        refused = ~self.allowed[np.arange(self.table.n_nodes)[None, :], out] & (self.table.kind == DECISION)[None, :]
+        if refused.any():
+            n = int(np.flatnonzero(refused.any(axis=0))[0])
+            raise InvalidGameError(f"the posterior-mean robot plays {self.table.legal[n][int(out[refused.any(axis=1)][0, n])]!r} in "
+                                   f"{self.table.states[int(self.table.node_state[n])]!r}, which leads the learned human back from "
+                                   "a restricted turn to a free one (not supported)")
+        return out
 
     def pm_slots(self, N: int) -> np.ndarray:
         """The posterior-mean robot's slot at every decision node for each count vector of
@@ -304,14 +412,10 @@ class BayesAdaptiveRobot:
         """V of a fixed plan against humans with probabilities ``theta`` [M, K]: [M, S] (the
         objective's cost, or the expected total of ``measure``)."""
         P, C, P0, C0 = self._conditional_cached(plan, measure)
-        S = self.table.n_states
-        T = np.einsum("mk,kst->mst", theta, P[:, :, :S]) + P0[None, :, :S]
-        c = theta @ C + C0[None, :]
-        A = np.eye(S)[None] - T
-        try:
-            return np.linalg.solve(A, c[..., None])[..., 0]
-        except np.linalg.LinAlgError:
-            raise InvalidGameError("the posterior-mean plan never completes the task against one of these humans") from None
+        values = plan_values(P, C, P0, C0, self.legal_mask, np.ascontiguousarray(theta, dtype=np.float64))
+        if not np.all(np.isfinite(values)):
+            raise InvalidGameError("the posterior-mean plan never completes the task against one of these humans")
+        return values
 
     def _cost(self, measure: str | None) -> np.ndarray:
         return self.cost if measure is None else self.table.measure(measure)
@@ -351,13 +455,33 @@ class BayesAdaptiveRobot:
             P, C, P0, C0 = self._conditional_cached(plan)
             nxt = np.concatenate([phi, np.zeros((cols.size, 1))], axis=1)  # Phi of the next state, 0 when complete
             expected = np.einsum("kst,mt->mks", P, nxt)  # E[Phi(s') | s, a] (with the learned human acting)
-            delta = phi[:, None, :] - expected  # [m, K, S]
+            delta = np.where(self.legal_mask.T[None], phi[:, None, :] - expected, 0.0)  # [m, K, S] (0: a not legal at s)
             U[:, cols] = _drift_bound(phi, delta, C, C0, post[cols], B[cols], upper=True).T
             L[:, cols] = np.maximum(self._cheapest(plan)[:, None], _drift_bound(phi, delta, C, C0, post[cols], B[cols], upper=False).T)
-            F[:, cols] = self._expected_plan_values(plan, post[cols]).T
-        # the quadrature's value inside the rigorous bracket (it can only leave it by its own error)
-        F = np.minimum(np.maximum(F, L), U)
-        return {"plans": uniq, "plan_of": plan_of, "W": W, "L": L, "U": U, "F": F}
+        # where to price the continuation first: the vectors most likely reached (the urn's
+        # probability of the counts, Dirichlet-multinomial) times the width of their bracket
+        log_dm = (gammaln(self.layers.H + 1.0) - gammaln(vec + 1.0).sum(axis=1) + gammaln(alpha.sum()) - gammaln(B)
+                  + (gammaln(post) - gammaln(alpha)).sum(axis=1))
+        with np.errstate(invalid="ignore", over="ignore"):
+            score = np.exp(log_dm) * (U - L).max(axis=0)
+        score = np.where(np.isnan(score), np.inf, score)
+        order = np.argsort(-score, kind="stable")
+        rest = np.cumsum(score[order][::-1])[::-1]  # the score left from each position on
+        first = int(np.searchsorted(-rest, -FRONTIER_TOLERANCE * max(1.0, float(np.max(L[0]))), side="right"))
+        f = {"plans": uniq, "plan_of": plan_of, "W": W, "L": L, "U": U, "F": L.copy(), "priced": np.zeros(vec.shape[0], dtype=bool),
+             "order": order, "post": post}
+        self._price(f, order[: max(first, 1)])
+        return f
+
+    def _price(self, f: dict, cols: np.ndarray) -> None:
+        """The true continuation ``F`` at the vectors ``cols`` of layer H, by quadrature, inside
+        the rigorous bracket (it can only leave it by its own error)."""
+        cols = cols[~f["priced"][cols]]
+        for u in np.unique(f["plan_of"][cols]):
+            mine = cols[f["plan_of"][cols] == u]
+            values = self._expected_plan_values(f["plans"][u], f["post"][mine]).T
+            f["F"][:, mine] = np.minimum(np.maximum(values, f["L"][:, mine]), f["U"][:, mine])
+        f["priced"][cols] = True
 
     def _expected_plan_values(self, plan: np.ndarray, beta: np.ndarray, chunk: int = 4096) -> np.ndarray:
         """E[V^plan_theta(s)] over theta ~ Dirichlet(beta[m]) for each row m: [m, S], by the
@@ -371,9 +495,10 @@ class BayesAdaptiveRobot:
         out[:] = np.einsum("mq,mqs->ms", weights, values.reshape(m, q, -1))
         return out
 
-    def _cheapest(self, plan: np.ndarray) -> np.ndarray:
-        """The cheapest completion from each state under ``plan``, over the outcomes with
-        positive probability (a lower bound of every human's cost to go)."""
+    def _cheapest(self, plan: np.ndarray | None) -> np.ndarray:
+        """The cheapest completion from each state under ``plan`` (None: the robot's cheapest
+        choice too), over the outcomes with positive probability (a lower bound of every
+        human's cost to go)."""
         t = self.table
         S = t.n_states
         best = np.zeros(S)
@@ -389,7 +514,7 @@ class BayesAdaptiveRobot:
                 ch = t.children[at]
                 vals = np.where(ch >= 0, node[np.maximum(ch, 0)], np.inf)
                 chance = np.where(positive[at], vals, np.inf).min(axis=1)
-                chosen = vals[np.arange(at.size), np.maximum(plan[at], 0)]
+                chosen = vals.min(axis=1) if plan is None else vals[np.arange(at.size), np.maximum(plan[at], 0)]
                 node[at] = np.where(t.kind[at] == DECISION, chosen, chance)
             new = node[t.root]
             if np.allclose(new, best, rtol=0, atol=0):
@@ -429,18 +554,36 @@ class BayesAdaptiveRobot:
         cost = self._cost(measure) + tie_break * (t.kind == LEAF)
         alpha = np.asarray(self.prior.alpha, dtype=np.float64)  # type: ignore[union-attr]
         th = np.zeros((M, alpha.size)) if theta is None else np.ascontiguousarray(theta, dtype=np.float64)
-        root = _backward(np.ascontiguousarray(frontier, dtype=np.float64), f["sizes"], f["offset"], f["vectors"], f["up"], f["kind"],
+        root = backward_layers(np.ascontiguousarray(frontier, dtype=np.float64), f["sizes"], f["offset"], f["vectors"], f["up"], f["kind"],
                          f["children"], f["slot_action"], f["delta"], f["next_state"], f["root"], f["row"], cost.astype(np.float64),
-                         alpha, th, theta is None, slots, choose, int(t.done))
+                         alpha, th, theta is None, slots, choose, int(t.done), self.allowed)
         return root, (slots if choose else None)
 
     # -- solving and evaluating ---------------------------------------------------------------------------
     def solve(self) -> BayesAdaptiveRobot:
         """Backward induction over the layers from the true continuation ``F`` at layer H (the
         plan with a tie-break of 1e-9 per iteration, so that among equal plans the shorter game
-        wins); the policy is kept for every count vector."""
+        wins); the policy is kept for every count vector.
+
+        The quadrature is the costly part, and most count vectors of layer H are almost never
+        reached (the task is over long before): ``F`` is priced first where the urn's probability
+        of the counts times the bracket's width is largest, and held at its lower bound L
+        elsewhere. Every value being monotone in the frontier, the robot solved on that is within
+        e of the optimum and its value within e of the true one, e the expected bracket width
+        left unpriced under its policy (the same for the posterior-mean robot's); more vectors
+        are priced (twice as many each round) until e <= ``SOLVE_TOLERANCE`` of the value."""
         if "policy" not in self._solved:
-            _, chosen = self._run(self.frontier["F"][:, :, None], None, None, TIE_BREAK)
+            f = self.frontier
+            while True:
+                _, chosen = self._run(f["F"][:, :, None], None, None, TIE_BREAK)
+                slack = np.where(f["priced"][None, :], 0.0, f["U"] - f["L"])
+                stack = np.stack([f["F"], f["F"] + slack], axis=2)
+                errors = [np.diff(self._run(stack, None, slots)[0])[0] for slots in (chosen, self.pm_policy)]
+                value = self._run(f["F"][:, :, None], None, chosen)[0][0]
+                if max(errors) <= SOLVE_TOLERANCE * max(1.0, abs(value)) or f["priced"].all():
+                    break
+                todo = f["order"][~f["priced"][f["order"]]]
+                self._price(f, todo[: max(int(f["priced"].sum()), 1)])  # twice as many priced
             self._solved["policy"] = chosen
         return self
 
@@ -453,6 +596,9 @@ class BayesAdaptiveRobot:
     @cached_property
     def pm_policy(self) -> np.ndarray:
         """The posterior-mean robot's slots, laid out as :attr:`policy`."""
+        steps = [np.eye(len(self.prior.actions), dtype=np.int64)[a] if a >= 0 else 0  # type: ignore[union-attr]
+                 for a in np.unique(self.delta[self.table.decisions])]
+        self._plans(np.concatenate([v + step for v in self.layers.vectors for step in steps]))  # every plan at once
         return np.concatenate([self.pm_slots(N) for N in range(self.layers.H + 1)], axis=1)
 
     def population_values(self) -> tuple[PolicyValue, PolicyValue]:
@@ -460,10 +606,11 @@ class BayesAdaptiveRobot:
         are built for: the true value (the continuation after H by quadrature), its rigorous
         bracket, and the value on P_H (see the module docstring)."""
         if "population" not in self._solved:
+            policies = (("bayes-adaptive", self.policy), ("posterior-mean", self.pm_policy))
             f = self.frontier
             stack = np.stack([f["F"], f["L"], f["U"], f["W"]], axis=2)
             out = []
-            for name, slots in (("bayes-adaptive", self.policy), ("posterior-mean", self.pm_policy)):
+            for name, slots in policies:
                 root, _ = self._run(stack, None, slots)
                 out.append(PolicyValue(name, float(root[0]), float(root[1]), float(root[2]), float(root[3])))
             self._solved["population"] = tuple(out)
@@ -516,6 +663,11 @@ class BayesAdaptiveRobot:
 
 #: Gauss-Jacobi nodes per coordinate of the Dirichlet quadrature of the continuation after H
 QUADRATURE_NODES = 32
+#: the continuation is priced by quadrature where it can move the robots' values by more than
+#: this (relative): elsewhere it is held at its rigorous lower bound (see :meth:`BayesAdaptiveRobot.solve`)
+SOLVE_TOLERANCE = 1e-10
+#: the first vectors priced: those whose likelihood times bracket width adds up to all but this (relative)
+FRONTIER_TOLERANCE = 1e-8
 
 
 @functools.lru_cache(maxsize=65536)
@@ -557,37 +709,43 @@ def dirichlet_quadrature(beta: np.ndarray, nodes: int = QUADRATURE_NODES) -> tup
     sum_{j>k} beta_j) independent. Returns the points [m, nodes^(K-1), K] and weights [m, nodes^(K-1)]."""
     beta = np.atleast_2d(np.asarray(beta, dtype=float))
     m, K = beta.shape
-    q = nodes ** (K - 1)
-    theta = np.zeros((m, q, K))
-    weights = np.zeros((m, q))
-    for r in range(m):
-        xs, ws = [], []
-        for k in range(K - 1):
-            x, w = _jacobi(int(nodes), round(float(beta[r, k]), 12), round(float(beta[r, k + 1:].sum()), 12))
-            xs.append(x)
-            ws.append(w)
-        grid = np.meshgrid(*xs, indexing="ij")
-        wgrid = np.meshgrid(*ws, indexing="ij")
-        rest = np.ones(q)
-        for k in range(K - 1):
-            xk = grid[k].ravel()
-            theta[r, :, k] = rest * xk
-            rest = rest * (1.0 - xk)
-        theta[r, :, K - 1] = rest
-        weights[r] = np.prod([g.ravel() for g in wgrid], axis=0)
+    rest = np.cumsum(beta[:, ::-1], axis=1)[:, ::-1]  # sum_{j >= k} beta_j
+    xs = np.zeros((m, K - 1, nodes))
+    ws = np.zeros((m, K - 1, nodes))
+    for k in range(K - 1):
+        pairs = np.round(np.stack([beta[:, k], rest[:, k + 1]], axis=1), 12)
+        unique, inverse = np.unique(pairs, axis=0, return_inverse=True)
+        rules = [_jacobi(int(nodes), float(a), float(b)) for a, b in unique]
+        xs[:, k] = np.stack([r[0] for r in rules])[inverse.ravel()]
+        ws[:, k] = np.stack([r[1] for r in rules])[inverse.ravel()]
+    grid = np.indices((nodes,) * (K - 1)).reshape(K - 1, -1)  # [K - 1, nodes^(K-1)]
+    theta = np.zeros((m, grid.shape[1], K))
+    weights = np.ones((m, grid.shape[1]))
+    left = np.ones((m, grid.shape[1]))
+    for k in range(K - 1):
+        xk = xs[:, k, grid[k]]
+        theta[:, :, k] = left * xk
+        left = left * (1.0 - xk)
+        weights = weights * ws[:, k, grid[k]]
+    theta[:, :, K - 1] = left
     return theta, weights
 
 
-def _dirichlet_ratio(beta: np.ndarray, B: float, subset: np.ndarray, a: int) -> float:
-    """E[theta_a / theta_S] under Dirichlet(beta), for a not in S: beta_a / (beta_S - 1) (inf when
-    beta_S <= 1); E[1 / theta_S] for a = -1: (B - 1) / (beta_S - 1); 1 / theta_S = 1 when S holds
-    every action."""
-    if subset.all():
-        return 0.0 if a >= 0 else 1.0
-    beta_s = float(beta[subset].sum())
-    if beta_s <= 1:
-        return math.inf
-    return float(beta[a]) / (beta_s - 1) if a >= 0 else (B - 1) / (beta_s - 1)
+def _dirichlet_ratio(beta: np.ndarray, B: np.ndarray, subset: np.ndarray, a: int) -> np.ndarray:
+    """Per row of ``beta`` [m, K] (and subset [m, K] or [K]): E[theta_a / theta_S] under
+    Dirichlet(beta), for a not in S: beta_a / (beta_S - 1) (inf when beta_S <= 1); E[1 / theta_S]
+    for a = -1: (B - 1) / (beta_S - 1); 1 / theta_S = 1 when S holds every action."""
+    subset = np.broadcast_to(subset, beta.shape)
+    beta_s = (beta * subset).sum(axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(beta_s > 1, (beta[:, a] if a >= 0 else B - 1) / (beta_s - 1), np.inf)
+    return np.where(subset.all(axis=1), 0.0 if a >= 0 else 1.0, ratio)
+
+
+def _masked(values: np.ndarray, mask: np.ndarray, largest: bool) -> np.ndarray:
+    """The largest (smallest) of ``values`` [m, S] over the states of ``mask`` per row (-inf
+    (+inf) where none)."""
+    return np.where(mask, values, -np.inf).max(axis=1) if largest else np.where(mask, values, np.inf).min(axis=1)
 
 
 def _drift_bound(phi: np.ndarray, delta: np.ndarray, C: np.ndarray, C0: np.ndarray, beta: np.ndarray, B: np.ndarray,
@@ -604,66 +762,58 @@ def _drift_bound(phi: np.ndarray, delta: np.ndarray, C: np.ndarray, C0: np.ndarr
     value is below it; inf if an action can raise Phi's expectation or a state has no lowering
     action). Otherwise Phi times the expectation of the smallest over the states with a positive
     drift, every S replaced by their union (Phi / Lambda is then a subsolution: the value is above
-    it). The expectations are closed forms (:func:`_dirichlet_ratio`)."""
+    it). The expectations are closed forms (:func:`_dirichlet_ratio`); all rows at once."""
     m, K, S = delta.shape
-    out = np.zeros((m, S))
-    for i in range(m):
-        tol = 1e-9 * max(1.0, float(np.abs(phi[i]).max()))
-        d = delta[i]
-        lowering = d > tol
-        moving = lowering.any(axis=0)
+    costs = [*(np.broadcast_to(C[a], (m, S)) for a in range(K)), np.broadcast_to(C0, (m, S))]  # per a, then -1
+    with np.errstate(divide="ignore", invalid="ignore"):
         if upper:
-            if np.any(d < -tol) or not np.all(moving | (C.max(axis=0) + C0 <= 0)):
-                out[i] = np.inf
-                continue
-            total = 0.0
-            groups: dict[tuple[bool, ...], list[int]] = {}
-            for s in np.flatnonzero(moving):
-                groups.setdefault(tuple(bool(x) for x in lowering[:, s]), []).append(int(s))
-            for key, states in groups.items():
-                subset = np.array(key)
-                dmin = np.array([d[subset, s].min() for s in states])
-                terms = float((np.array([C[subset, s].max() for s in states]) / dmin).max())
+            tol = 1e-9 * np.maximum(1.0, np.abs(phi).max(axis=1))[:, None, None]
+            lowering = delta > tol
+            moving = lowering.any(axis=1)
+            refused = np.any(delta < -tol, axis=(1, 2)) | ~np.all(moving | (C.max(axis=0) + C0 <= 0)[None], axis=1)
+            code = (lowering * (1 << np.arange(K))[None, :, None]).sum(axis=1)
+            total = np.zeros(m)
+            for c in range(1, 1 << K):
+                subset = np.array([(c >> a) & 1 for a in range(K)], dtype=bool)
+                member = moving & (code == c)
+                present = member.any(axis=1)
+                if not present.any():
+                    continue
+                dmin = delta[:, subset].min(axis=1)
+                terms = _masked(C[subset].max(axis=0)[None] / dmin, member, True)
                 for a in [*np.flatnonzero(~subset), -1]:
-                    cost = C[a, states] if a >= 0 else C0[states]
-                    weight = float((cost / dmin).max())
-                    if weight > 0:
-                        terms += weight * _dirichlet_ratio(beta[i], float(B[i]), subset, int(a))
-                total += terms
-            out[i] = phi[i] * total
-        else:
-            lowering = d > 0  # every state with any drift constrains Lambda: more states, a smaller (safe) floor
-            moving = lowering.any(axis=0)
-            if not moving.any():
-                continue
-            states = np.flatnonzero(moving)
-            union = lowering[:, states].any(axis=1)
-            dmax = d[:, states].max(axis=0)
-            floor = float((np.array([C[lowering[:, s], s].min() for s in states]) / dmax).min())
-            for a in [*np.flatnonzero(~union), -1]:
-                cost = C[a, states] if a >= 0 else C0[states]
-                weight = float((cost / dmax).min())
-                if weight > 0:
-                    floor += weight * _dirichlet_ratio(beta[i], float(B[i]), union, int(a))
-            out[i] = phi[i] * floor
-    return out
+                    weight = _masked(costs[a] / dmin, member, True)
+                    terms = terms + np.where(weight > 0, weight * _dirichlet_ratio(beta, B, subset, int(a)), 0.0)
+                total += np.where(present, terms, 0.0)
+            return np.where(refused[:, None], np.inf, phi * total[:, None])
+        lowering = delta > 0  # every state with any drift constrains Lambda: more states, a smaller (safe) floor
+        moving = lowering.any(axis=1)
+        union = (lowering & moving[:, None, :]).any(axis=2)  # [m, K]
+        dmax = delta.max(axis=1)
+        floor = _masked(np.where(lowering, C[None], np.inf).min(axis=1) / dmax, moving, False)
+        for a in [*range(K), -1]:
+            weight = _masked(costs[a] / dmax, moving, False)
+            add = (weight > 0) & (~union[:, a] if a >= 0 else True)
+            floor = floor + np.where(add, weight * _dirichlet_ratio(beta, B, union, a), 0.0)
+        return np.where(moving.any(axis=1)[:, None], phi * floor[:, None], 0.0)
 
 
-def play_bayes_game(robot: BayesAdaptiveRobot, human_actions: Sequence[str]) -> tuple[float, tuple[str, ...]]:
-    """One game of the Bayes-adaptive robot through the core turn loop, the learned human
-    playing ``human_actions`` in order: (total time, the human's actions played)."""
+def play_bayes_game(robot: BayesAdaptiveRobot, theta: Sequence[float], rng: np.random.Generator) -> tuple[float, tuple[str, ...]]:
+    """One game of the Bayes-adaptive robot through the core turn loop against a human with
+    probabilities ``theta`` (over the prior's actions), who draws each action with ``rng`` from
+    theta restricted to the turn's legal actions and renormalised: (total time, the human's
+    actions played)."""
     from hrcopt.core.task import by_agent, play_task
 
     actions = robot.prior.actions  # type: ignore[union-attr]
-    stream = iter(list(human_actions))
+    theta = np.asarray(theta, dtype=float)
     counts = np.zeros(len(actions), dtype=np.int64)
     state: dict[str, Any] = {"frozen": None, "seen": [], "before": counts.copy()}
 
     def human(turn) -> str:  # noqa: ANN001
-        try:
-            a = next(stream)
-        except StopIteration:
-            raise InvalidGameError("the human sequence ended before the task was complete") from None
+        legal = turn.legal_actions()
+        p = np.array([theta[actions.index(x)] for x in legal])
+        a = legal[min(int(np.searchsorted(np.cumsum(p / p.sum()), rng.random(), side="right")), len(legal) - 1)]
         state["before"] = counts.copy()
         counts[actions.index(a)] += 1
         state["seen"].append(a)
@@ -677,71 +827,3 @@ def play_bayes_game(robot: BayesAdaptiveRobot, human_actions: Sequence[str]) -> 
     choosers = {a.name: (human if a.name == robot.human else decide) for a in robot.task.agents}
     played = play_task(robot.task, by_agent(choosers))
     return played.time, tuple(state["seen"])
-
-
-@numba.njit(cache=True, nogil=True)
-def _backward(frontier, sizes, offset, vectors, up, kind, children, slot_action, delta, next_state, root, row, cost,  # noqa: ANN001, ANN202
-              alpha, theta, urn, slots, choose, done):
-    """The layers' backward induction (see :meth:`BayesAdaptiveRobot._run`): nodes are
-    numbered parents first, so one pass in decreasing order values every iteration tree."""
-    H = sizes.size - 1
-    S = root.size
-    M = frontier.shape[2]
-    K = alpha.size
-    n_nodes = kind.size
-    width = children.shape[1]
-    nxt = np.zeros((S + 1, sizes[H], M))
-    nxt[:S] = frontier
-    X = np.empty(n_nodes)
-    p = np.empty(K)
-    A = alpha.sum()
-    for N in range(H - 1, -1, -1):
-        V = sizes[N]
-        base = offset[N]
-        cur = np.zeros((S + 1, V, M))
-        for v in range(V):
-            for m in range(M):
-                if urn:
-                    for a in range(K):
-                        p[a] = (alpha[a] + vectors[base + v, a]) / (A + N)
-                else:
-                    for a in range(K):
-                        p[a] = theta[m, a]
-                for n in range(n_nodes - 1, -1, -1):
-                    k = kind[n]
-                    if k == 2:
-                        nx = next_state[n]
-                        if nx == done:
-                            X[n] = cost[n]
-                        else:
-                            X[n] = cost[n] + nxt[nx, up[delta[n], base + v], m]
-                    elif k == 0:
-                        total = 0.0
-                        for j in range(width):
-                            c = children[n, j]
-                            if c >= 0 and slot_action[n, j] >= 0:
-                                q = p[slot_action[n, j]]
-                                if q > 0.0:
-                                    total += q * X[c]
-                        X[n] = total
-                    else:
-                        r = row[n]
-                        if choose:
-                            best = np.inf
-                            arg = 0
-                            for j in range(width):
-                                c = children[n, j]
-                                if c >= 0 and X[c] < best:
-                                    best = X[c]
-                                    arg = j
-                            X[n] = best
-                            slots[r, base + v] = arg
-                        else:
-                            X[n] = X[children[n, slots[r, base + v]]]
-                for s in range(S):
-                    cur[s, v, m] = X[root[s]]
-        nxt = cur
-    out = np.empty(M)
-    for m in range(M):
-        out[m] = nxt[0, 0, m]
-    return out
