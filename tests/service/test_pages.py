@@ -363,3 +363,43 @@ def test_the_experimenter_page_creates_a_participant_of_a_served_task(task_serve
     page.select_option("#task", "")
     assert page.locator("#case option").all_inner_texts() == ["C2", "C1", "C3"]
     expect()(page.locator("#puzzle-fields")).to_be_visible()
+
+
+@pytest.mark.slow
+def test_the_page_clock_runs_from_the_servers_deadline_through_a_lock_and_a_reload_waits_for_the_robot(tmp_path, browser):
+    """A database lock while the participant moves: the page's clock keeps counting down while
+    the move is retried, and the move is recorded with the time the server first received it;
+    a reload while the robot's answer shows (3 s) leaves the cubes disabled, the clock at no
+    more than the turn limit once the turn starts."""
+    db, port = tmp_path / "study.sqlite", free_port()
+    proc = start_server(db, port, "--robot-delay", "3")
+    base = f"http://127.0.0.1:{port}"
+    try:
+        p = new_participant(base, case="C2", puzzles=["puzzle-2"], turn_limit_s=20)
+        page = browser.new_page()
+        page.goto(f"{base}/#key={p['access_key']}")
+        expect()(page.locator("#overview")).to_be_visible()
+        page.keyboard.press("Enter")
+        expect()(page.locator("body")).to_have_attribute("data-phase", "human", timeout=10_000)
+        outside = sqlite3.connect(db, isolation_level=None)
+        outside.execute("BEGIN IMMEDIATE")
+        moved = time.time()
+        place_with_keyboard(page, "orange", "A")
+        expect()(page.locator("#connection")).to_be_visible(timeout=10_000)
+        first = int(page.inner_text("#clock").split()[0])
+        time.sleep(3.2)
+        assert int(page.inner_text("#clock").split()[0]) <= first - 3  # the clock runs while the move is retried
+        outside.execute("ROLLBACK")
+        outside.close()
+        expect()(page.locator("#connection")).to_be_hidden(timeout=10_000)
+        with sqlite3.connect(db) as con:
+            action, timed_out, acted_at = con.execute("SELECT human_action, timed_out, acted_at FROM turns").fetchone()
+        assert (action, timed_out) == ("g", 0) and acted_at - moved < 1.5  # the time it was first received
+        page.reload()  # during the robot's 3 s answer
+        expect()(page.locator("#game")).to_be_visible(timeout=10_000)
+        expect()(page.locator("#free .cube").first).to_be_disabled()
+        expect()(page.locator("body")).to_have_attribute("data-phase", "human", timeout=10_000)
+        assert int(page.inner_text("#clock").split()[0]) <= 20
+        expect()(page.locator("#free .cube").first).to_be_enabled()
+    finally:
+        stop_server(proc)
