@@ -4,10 +4,15 @@ emptied by one call."""
 from __future__ import annotations
 
 import copy
+import functools
+import importlib
+import pkgutil
+import sys
 from dataclasses import dataclass, field
 
 import pytest
 
+import hrcopt
 from hrcopt import decision_function
 from hrcopt.core import memo
 from hrcopt.core.memo import BoundedCache, Held, Immutable, Singleton, clear_caches, is_value, snapshot, value_key
@@ -37,6 +42,36 @@ def test_clear_caches_empties_every_cache_of_the_library():
     assert assembly_table.cache_info().currsize == relative_luminance.cache_info().currsize == 0
     # and everything is computed again, to the same answers
     assert decide(task, C2, {"human": "b"}).action == "c"
+
+
+def library_caches() -> tuple[list[tuple[str, BoundedCache]], list[tuple[str, functools._lru_cache_wrapper]]]:
+    """Every module-level cache of the library, every module imported: its bounded caches and
+    its functions memoised by ``functools.lru_cache`` / ``functools.cache``."""
+    for info in pkgutil.walk_packages(hrcopt.__path__, "hrcopt."):
+        importlib.import_module(info.name)
+    bounded, memoised = {}, {}
+    for name, module in list(sys.modules.items()):
+        if name == "hrcopt" or name.startswith("hrcopt."):
+            for attribute, value in vars(module).items():
+                if isinstance(value, BoundedCache):
+                    bounded[id(value)] = (f"{name}.{attribute}", value)
+                elif isinstance(value, functools._lru_cache_wrapper) and value.__module__ == name:
+                    memoised[id(value)] = (f"{name}.{attribute}", value)
+    return list(bounded.values()), list(memoised.values())
+
+
+@pytest.mark.slow
+def test_clear_caches_reaches_every_module_level_cache_of_every_module():
+    bounded, memoised = library_caches()
+    names = {name.rsplit(".", 1)[1] for name, _ in bounded}
+    assert {"_PROFILES", "_SHAPES", "_PUZZLES", "_DECISIONS"} <= names  # the ones a benchmark left warm, and the study's
+    unregistered = [name for name, f in memoised if not any(clear == f.cache_clear for clear in memo._CLEARERS)]
+    assert unregistered == [], f"lru caches that clear_caches does not empty: {unregistered}"
+    for name, cache in bounded:
+        cache.put(("sentinel", name), name)
+    clear_caches()
+    assert [name for name, cache in bounded if len(cache)] == []
+    assert [name for name, f in memoised if f.cache_info().currsize] == []
 
 
 def test_a_bounded_cache_drops_its_oldest_or_least_recently_used_entry():

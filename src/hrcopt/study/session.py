@@ -46,7 +46,7 @@ EXPERIMENTER_ONLY = frozenset({"case", "i1", "i2", "utilities", "t_C1", "t_C2"})
 
 #: how many puzzle definitions :meth:`Study.puzzle_of` keeps read
 PUZZLE_CACHE = 256
-_PUZZLES: dict[str, Puzzle] = {}
+_PUZZLES = BoundedCache(PUZZLE_CACHE)
 #: the sessions of a task in a participant's protocol, unless the experimenter says otherwise
 TASK_SESSIONS = 3
 #: the plays of task sessions, by everything they are made from (the task's factory too: a
@@ -220,10 +220,7 @@ class Study:
         text = row["puzzle"]
         puzzle = _PUZZLES.get(text)
         if puzzle is None:
-            puzzle = Puzzle.from_dict(json.loads(text), f"session {row['id']}")
-            if len(_PUZZLES) >= PUZZLE_CACHE:
-                _PUZZLES.pop(next(iter(_PUZZLES)))
-            _PUZZLES[text] = puzzle
+            puzzle = _PUZZLES.put(text, Puzzle.from_dict(json.loads(text), f"session {row['id']}"))
         return puzzle
 
     @staticmethod
