@@ -1,13 +1,16 @@
 """Decision speed through the public API (not a test: the numbers depend on the machine). Run
 from the repository root: ``python bench/decide.py``; it ends with one JSON line.
 
-* ``framework_us``: the framework's own path, ``decision_function("pief", "spe").decide(
-  iteration, metrics, given={"human": h})`` on Figure 4's iteration (t_h = 20 s, t_r = 60 s),
-  as a robot meets it every turn (Sec. 5.1.2: the same iteration, so the tree and its
-  solution are looked up); ``framework_cold_us`` the same with every cache emptied before each
-  call (``hrcopt.core.memo.clear_caches``: the profiles, utilities f_u, tree and backward
-  induction from scratch); ``framework_solve_us`` the
-  backward induction alone on the tree in array form;
+* three figures of the framework's own path, ``decision_function("pief", "spe").decide(
+  iteration, C2, given={"human": "g"})`` on Figure 4's iteration (t_h = 20 s, t_r = 60 s):
+  ``memoised_us``, as a robot meets it every turn (Sec. 5.1.2: the same iteration, so the tree
+  and its solution are looked up); ``all_caches_emptied_us``, the same inputs with every cache
+  of the library emptied before each call (``hrcopt.core.memo.clear_caches``: the profile
+  table, the tree's shape, the utilities f_u, the tree and its backward induction from
+  scratch); ``new_inputs_us``, Figure 4's iteration with durations t_h, t_r drawn anew at every
+  call (on a 1e-6 s grid, none seen before; the task and its iteration built in the call), the
+  caches as earlier calls left them; ``solve_only_us`` the backward induction alone on the
+  tree in array form;
 * ``decide_us_C*``: one decision of a robot already set up (``robot(...).decide(h)``);
 * ``setup_us_C*``: a robot for a new human model, then one decision: ``robot(case, durations,
   HumanModel(...)).decide("g")`` with a model never seen before at every call (C3 computes
@@ -65,6 +68,20 @@ def fresh_models(n: int, seed: int = 7) -> list[HumanModel]:
     return out
 
 
+def fresh_durations(n: int, seed: int = 11):
+    """``n`` distinct (t_h, t_r) in seconds on a 1e-6 grid (t_h in 5-40 s, t_r in 20-120 s),
+    none of them Figure 4's, an iterator."""
+    rng = np.random.default_rng(seed)
+    seen: set[tuple[float, float]] = {(20.0, 60.0)}
+    out = []
+    while len(out) < n:
+        th, tr = round(float(rng.uniform(5, 40)), 6), round(float(rng.uniform(20, 120)), 6)
+        if (th, tr) not in seen:
+            seen.add((th, tr))
+            out.append((th, tr))
+    return iter(out)
+
+
 def main() -> int:
     d = decision_function("pief", "spe")
     iteration = AssemblyTask(FIG4).iteration()
@@ -73,20 +90,28 @@ def main() -> int:
         for h in "gwb":
             d.decide(iteration, metrics, {"human": h})
     med, low = per_call_us(lambda: d.decide(iteration, C2, {"human": "g"}), 100_000)
-    result["framework_us"], result["framework_min_us"] = med, low
+    result["memoised_us"], result["memoised_min_us"] = med, low
 
     def cold():
         clear_caches()  # every cache of the library
         return d.decide(iteration.with_state(None), C2, {"human": "g"})
 
-    result["framework_cold_us"] = per_call_us(cold, 2_000)[0]
+    result["all_caches_emptied_us"] = per_call_us(cold, 2_000)[0]
+    new_durations = fresh_durations(2_000 * 7 + 1)
+
+    def new_inputs():
+        th, tr = next(new_durations)
+        return d.decide(AssemblyTask(Durations((th, 0, th), (tr, 0, tr))).iteration(), C2, {"human": "g"})
+
+    new_inputs()
+    result["new_inputs_us"] = per_call_us(new_inputs, 2_000)[0]
     tree = d.game(iteration, C2)
 
     def solve():
         tree.arrays.memo.clear()
         return SubgamePerfect().solve(tree, {"human": "g"})
 
-    result["framework_solve_us"] = per_call_us(solve, 5_000)[0]
+    result["solve_only_us"] = per_call_us(solve, 5_000)[0]
     assert cold() == d.decide(iteration, C2, {"human": "g"}) == solve()
 
     durations = Durations((20, 0, 20), (60, 20, 60))

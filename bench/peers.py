@@ -10,13 +10,18 @@ C2, the C3 tree with a human model (the human a chance node), and random trees o
 with 2-5 actions (generic utilities, one agent in four a chance node), each built and solved by
 
 * hrcopt: ``decision_function("pief", "spe").decide(iteration, metrics)``, the framework path,
-  three ways: as a robot meets it (``decide``: the same inputs again, so the tree and its
-  solution are looked up), ``cold`` (utilities f_u, tree and backward induction from scratch:
-  every cache emptied before each call, ``hrcopt.core.memo.clear_caches``) and ``solve``
-  (backward induction alone on the tree in array form); also the readable recursion over node
-  objects (``readable``);
+  three ways: ``memoised`` (as a robot meets it: the same inputs again, so the tree and its
+  solution are looked up), ``all caches emptied`` (the same inputs, every cache of the library
+  emptied before each call by ``hrcopt.core.memo.clear_caches``: profile table, tree shape,
+  utilities f_u, tree and backward induction from scratch) and ``new inputs`` (durations drawn
+  anew at every call, none seen before: Figure 4's t_h and t_r, a random tree's action
+  durations; the iteration built in the call, the caches as earlier calls left them); also
+  the backward induction alone on the tree in array form (``solve``) and the readable
+  recursion over node objects (``readable``);
 * OpenSpiel (``pyspiel``): the tree loaded from its ``.efg`` text and solved by backward
-  induction over OpenSpiel's states (the load is in the time: it is how the tree reaches it);
+  induction over OpenSpiel's states (the load is in the time: it is how the tree reaches it;
+  OpenSpiel keeps nothing between calls, so its time is set beside both of hrcopt's figures
+  without a cache: ``openspiel_over_emptied`` and ``openspiel_over_new``);
 * nashpy: the induced normal form (two agents, at most 2,000 cells), its equilibria by vertex
   enumeration; an equilibrium is subgame perfect or not;
 * Gambit (``pygambit``): the ``.efg`` text read and solved by ``logit_solve`` (its logit
@@ -26,7 +31,7 @@ with 2-5 actions (generic utilities, one agent in four a chance node), each buil
 Answers compared: each tool's equilibrium (the action chosen at every node, or the outcome)
 against hrcopt's subgame-perfect one. Times are CPU time per call (``time.process_time``: the
 machine is shared; other jobs' load does not enter), the median of 7 repetitions, and the
-ratios to hrcopt's ``decide`` are printed. It ends with one JSON line.
+ratios to each of hrcopt's three figures are printed. It ends with one JSON line.
 """
 
 from __future__ import annotations
@@ -94,14 +99,31 @@ class TableRule:
         return self.table[profile.actions][agent]
 
 
+def fresh_values(low: float, high: float, seed: int):  # noqa: ANN201
+    """Values in [low, high) on a 1e-6 grid, each drawn once (an endless iterator)."""
+    rng = np.random.default_rng(seed)
+    seen: set[float] = set()
+    while True:
+        for x in rng.uniform(low, high, size=4096):
+            x = round(float(x), 6)
+            if x not in seen:
+                seen.add(x)
+                yield x
+
+
 def random_case(rng: np.random.Generator, k: int):  # noqa: ANN201
     """An iteration of 2-4 agents with 2-5 actions and generic utilities (U = R, the utility
-    form being R itself), an agent in four drawn by chance."""
+    form being R itself), an agent in four drawn by chance; and a function building the same
+    iteration with every action of the given duration."""
     from hrcopt.core.utility import MetricSet, UtilityFunction, WeightedReward
 
     n = int(rng.integers(2, 5))
     sizes = [int(rng.integers(2, 6)) for _ in range(n)]
-    agents = tuple(Agent(f"a{i}", "robot", tuple(Action(f"x{j}", 1.0) for j in range(m))) for i, m in enumerate(sizes))
+
+    def agents_of(duration: float) -> tuple[Agent, ...]:
+        return tuple(Agent(f"a{i}", "robot", tuple(Action(f"x{j}", duration) for j in range(m))) for i, m in enumerate(sizes))
+
+    agents = agents_of(1.0)
     behaviour = {}
     for i, m in enumerate(sizes[:-1]):
         if rng.random() < 0.25:
@@ -112,7 +134,7 @@ def random_case(rng: np.random.Generator, k: int):  # noqa: ANN201
     metrics = MetricSet(f"random{k}", (WeightedReward(("random",), TableRule(table)),))
     utility = UtilityFunction(lambda duration, progress, reward, t: reward)
     iteration = Iteration(agents, NoConstraint(), 1.0, behaviour=behaviour)
-    return iteration, metrics, utility
+    return iteration, metrics, utility, lambda duration: Iteration(agents_of(duration), NoConstraint(), 1.0, behaviour=behaviour)
 
 
 # -- OpenSpiel -------------------------------------------------------------------------------
@@ -201,7 +223,8 @@ def available(module: str) -> bool:
         return False
 
 
-def measure(name: str, iteration: Iteration, metrics, utility=None, given=None) -> dict:  # noqa: ANN001
+def measure(name: str, iteration: Iteration, new_iteration, metrics, utility=None, given=None) -> dict:  # noqa: ANN001
+    """One tree's row; ``new_iteration()`` is the same tree's iteration for inputs no call had."""
     d = SPE if utility is None else decision_function("pief", "spe", utility)
     tree = d.game(iteration, metrics)
     solution = d.decide(iteration, metrics)
@@ -217,10 +240,11 @@ def measure(name: str, iteration: Iteration, metrics, utility=None, given=None) 
         return SubgamePerfect().solve(tree)
 
     readable_tree = GameTree(tree.agents, tree.root)
-    row["hrcopt_decide_us"] = round(per_call_us(lambda: d.decide(iteration, metrics))[0], 3)
+    row["hrcopt_memoised_us"] = round(per_call_us(lambda: d.decide(iteration, metrics))[0], 3)
     if given:
-        row["hrcopt_decide_given_us"] = round(per_call_us(lambda: d.decide(iteration, metrics, given))[0], 3)
-    row["hrcopt_cold_us"] = round(per_call_us(cold)[0], 2)
+        row["hrcopt_memoised_given_us"] = round(per_call_us(lambda: d.decide(iteration, metrics, given))[0], 3)
+    row["hrcopt_emptied_us"] = round(per_call_us(cold)[0], 2)
+    row["hrcopt_new_us"] = round(per_call_us(lambda: d.decide(new_iteration(), metrics))[0], 2)
     row["hrcopt_solve_us"] = round(per_call_us(solve_only)[0], 2)
     row["hrcopt_readable_us"] = round(per_call_us(lambda: SubgamePerfect().solve_readable(readable_tree))[0], 2)
     assert cold() == solution and SubgamePerfect().solve_readable(readable_tree).plan == solution.plan
@@ -249,8 +273,9 @@ def measure(name: str, iteration: Iteration, metrics, utility=None, given=None) 
             row["gambit"] = f"skipped: {tree.arrays.n_nodes} nodes (logit_solve takes seconds to minutes above {GAMBIT_NODES})"
     for peer in ("openspiel", "nashpy", "gambit"):
         if f"{peer}_us" in row:
-            row[f"{peer}_over_decide"] = round(row[f"{peer}_us"] / row["hrcopt_decide_us"], 1)
-            row[f"{peer}_over_cold"] = round(row[f"{peer}_us"] / row["hrcopt_cold_us"], 2)
+            row[f"{peer}_over_memoised"] = round(row[f"{peer}_us"] / row["hrcopt_memoised_us"], 1)
+            row[f"{peer}_over_emptied"] = round(row[f"{peer}_us"] / row["hrcopt_emptied_us"], 2)
+            row[f"{peer}_over_new"] = round(row[f"{peer}_us"] / row["hrcopt_new_us"], 2)
     return row
 
 
@@ -261,20 +286,29 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     iteration = AssemblyTask(FIG4).iteration()
     model = HumanModel(0.6, 0.2)
-    c3_iteration = FrameworkRobot(C3, humans={"human": model}).iteration(AssemblyTask(FIG4).initial_state())
-    rows = [measure("Figure 4, C1", iteration, C1, given={"human": "g"}),
-            measure("Figure 4, C2", iteration, C2, given={"human": "g"}),
-            measure("Figure 4, C3, human (0.6, 0.2) as chance", c3_iteration, C3, given={"human": "g"})]
+    c3_robot = FrameworkRobot(C3, humans={"human": model})
+    c3_iteration = c3_robot.iteration(AssemblyTask(FIG4).initial_state())
+    t_h, t_r = fresh_values(5.0, 40.0, args.seed), fresh_values(41.0, 120.0, args.seed + 1)
+
+    def new_task() -> AssemblyTask:
+        th, tr = next(t_h), next(t_r)
+        return AssemblyTask(Durations((th, 0, th), (tr, 0, tr)))
+
+    rows = [measure("Figure 4, C1", iteration, lambda: new_task().iteration(), C1, given={"human": "g"}),
+            measure("Figure 4, C2", iteration, lambda: new_task().iteration(), C2, given={"human": "g"}),
+            measure("Figure 4, C3, human (0.6, 0.2) as chance", c3_iteration,
+                    lambda: c3_robot.iteration(new_task().initial_state()), C3, given={"human": "g"})]
     rng = np.random.default_rng(args.seed)
+    durations = fresh_values(0.5, 2.0, args.seed + 2)
     for k in range(args.random):
-        it, metrics, utility = random_case(rng, k)
-        rows.append(measure(f"random {k}", it, metrics, utility))
+        it, metrics, utility, with_duration = random_case(rng, k)
+        rows.append(measure(f"random {k}", it, lambda: with_duration(next(durations)), metrics, utility))
     for r in rows:
-        peers = "  ".join(f"{p} {r[p + '_us']:.1f} us ({r[p + '_over_decide']}x decide, {r[p + '_over_cold']}x cold)"
-                          for p in ("openspiel", "nashpy", "gambit") if p + "_us" in r)
-        print(f"{r['tree']:<42} nodes {r['nodes']:>5}  hrcopt decide {r['hrcopt_decide_us']:.2f} us, cold "
-              f"{r['hrcopt_cold_us']:.1f} us, solve {r['hrcopt_solve_us']:.1f} us, readable {r['hrcopt_readable_us']:.1f} us  "
-              f"{peers}", file=sys.stderr)
+        peers = "  ".join(f"{p} {r[p + '_us']:.1f} us ({r[p + '_over_memoised']}x memoised, {r[p + '_over_emptied']}x "
+                          f"emptied, {r[p + '_over_new']}x new)" for p in ("openspiel", "nashpy", "gambit") if p + "_us" in r)
+        print(f"{r['tree']:<42} nodes {r['nodes']:>5}  hrcopt memoised {r['hrcopt_memoised_us']:.2f} us, all caches emptied "
+              f"{r['hrcopt_emptied_us']:.1f} us, new inputs {r['hrcopt_new_us']:.1f} us, solve {r['hrcopt_solve_us']:.1f} us, "
+              f"readable {r['hrcopt_readable_us']:.1f} us  {peers}", file=sys.stderr)
     fig4 = rows[1]
     randoms = rows[3:]
 
@@ -283,13 +317,16 @@ def main(argv: list[str] | None = None) -> int:
         return round(statistics.median(values), 2) if values else None
 
     summary = {
-        "figure4_C2_decide_us": fig4["hrcopt_decide_us"], "figure4_C2_decide_given_us": fig4.get("hrcopt_decide_given_us"),
-        "figure4_C2_cold_us": fig4["hrcopt_cold_us"], "figure4_C2_openspiel_us": fig4.get("openspiel_us"),
-        "figure4_C2_openspiel_over_decide": fig4.get("openspiel_over_decide"),
-        "figure4_C2_openspiel_over_cold": fig4.get("openspiel_over_cold"),
-        "random_median_decide_us": med("hrcopt_decide_us", randoms), "random_median_cold_us": med("hrcopt_cold_us", randoms),
-        "random_median_openspiel_us": med("openspiel_us", randoms),
-        "random_median_openspiel_over_cold": med("openspiel_over_cold", randoms),
+        "figure4_C2_memoised_us": fig4["hrcopt_memoised_us"], "figure4_C2_memoised_given_us": fig4.get("hrcopt_memoised_given_us"),
+        "figure4_C2_emptied_us": fig4["hrcopt_emptied_us"], "figure4_C2_new_us": fig4["hrcopt_new_us"],
+        "figure4_C2_openspiel_us": fig4.get("openspiel_us"),
+        "figure4_C2_openspiel_over_memoised": fig4.get("openspiel_over_memoised"),
+        "figure4_C2_openspiel_over_emptied": fig4.get("openspiel_over_emptied"),
+        "figure4_C2_openspiel_over_new": fig4.get("openspiel_over_new"),
+        "random_median_memoised_us": med("hrcopt_memoised_us", randoms), "random_median_emptied_us": med("hrcopt_emptied_us", randoms),
+        "random_median_new_us": med("hrcopt_new_us", randoms), "random_median_openspiel_us": med("openspiel_us", randoms),
+        "random_median_openspiel_over_emptied": med("openspiel_over_emptied", randoms),
+        "random_median_openspiel_over_new": med("openspiel_over_new", randoms),
         "random_median_gambit_us": med("gambit_us", randoms),
         "all_openspiel_agree": all(r.get("openspiel_agrees", True) for r in rows),
         "all_gambit_agree": all(r.get("gambit_agrees", True) for r in rows),
