@@ -74,6 +74,7 @@ def decide(
            "utilities": {k: round(v, 6) for k, v in d.utilities.items()}}
     if d.t_c1 is not None:
         doc["t_C1"], doc["t_C2"] = d.t_c1, d.t_c2
+    doc["tie"] = d.tie
     if as_json:
         emit_json(doc)
         return
@@ -83,6 +84,8 @@ def decide(
         typer.echo(f" {mark} U(robot {action}) = {u:.4f}")
     if d.t_c1 is not None:
         typer.echo(f"   t_C1 = {d.t_c1:.4f} s, t_C2 = {d.t_c2:.4f} s (Eq. 15)")
+    if d.tie is not None:
+        typer.echo(f"  {tie_text(d.tie, d.robot_action)}")
 
 
 def _json_object(text: str | None, option: str, example: str) -> dict | None:

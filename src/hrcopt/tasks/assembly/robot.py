@@ -13,6 +13,7 @@ kept.
 from __future__ import annotations
 
 from collections.abc import Iterable
+from typing import Any
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -32,13 +33,16 @@ from hrcopt.tasks.decisions import PAPER_DECISION, FrameworkRobot
 @dataclass(frozen=True)
 class RobotDecision:
     """The robot's answer to one human action: its action, the utility U (Eq. 12) of each
-    robot action, and the quantities its metric set read (t_C1, t_C2 of Eq. 15 for C3)."""
+    robot action, the quantities its metric set read (t_C1, t_C2 of Eq. 15 for C3) and, when
+    several legal actions were equally good, the tie (the rule and each tied action's U:
+    :attr:`hrcopt.tasks.decisions.Decision.tie`)."""
 
     case: str
     human_action: str
     robot_action: str
     utilities: dict[str, float]
     quantities: dict[str, float] = field(default_factory=dict)
+    tie: dict[str, Any] | None = None
 
     @property
     def t_c1(self) -> float | None:
@@ -108,7 +112,8 @@ class AssemblyRobot:
             # with the human seen, the model does not enter it (see FrameworkRobot.decision_after)
             iteration = self.__dict__.get("_iteration") or self.task.iteration()
             d = self.framework.decision_after(self.task.initial_state(), {"human": human_action}, iteration)
-            found = self._decided[human_action] = RobotDecision(self.case.name, human_action, d.action, d.utilities, d.quantities)
+            found = self._decided[human_action] = RobotDecision(self.case.name, human_action, d.action, d.utilities, d.quantities,
+                                                                        d.tie)
         return found
 
 
