@@ -213,7 +213,7 @@ class FrameworkRobot:
     def _decision_after(self, iteration: Iteration, start: Any, given: Mapping[str, str]) -> Decision:
         turn = Turn.begin(start)
         if turn.sequential:
-            k, played, legal, _ = _after(turn, given)
+            k, played, legal = _after(turn, given)
         else:  # both act at once (Sec. 3): the robot decides seeing no one's action of the iteration
             if given:
                 raise InvalidGameError(f"in a simultaneous iteration no agent sees the others' actions: give no actions, "
@@ -305,9 +305,9 @@ def feasible_actions(turn: Turn) -> dict[str, tuple[str, ...]]:
     return {a.name: tuple(turn.start.legal_actions(i)) for i, a in enumerate(turn.iteration.agents)}
 
 
-def _after(turn: Turn, given: Mapping[str, str]) -> tuple[int, dict[str, str], tuple[str, ...], Turn]:
+def _after(turn: Turn, given: Mapping[str, str]) -> tuple[int, dict[str, str], tuple[str, ...]]:
     """In a sequential iteration: the agent to act after the ``given`` actions (those of the
-    agents who act first, in order), the actions it sees, its legal actions and the turn then."""
+    agents who act first, in order), the actions it sees and its legal actions."""
     for agent in turn.iteration.agent_names:
         if agent not in given:
             break
@@ -320,7 +320,7 @@ def _after(turn: Turn, given: Mapping[str, str]) -> tuple[int, dict[str, str], t
     k = turn.agent  # the turn's properties are read once each
     if k is None:
         raise InvalidGameError(f"after {dict(given)} no agent acts in this iteration (the task is complete or every agent acted)")
-    return k, played, turn.legal_actions(), turn
+    return k, played, turn.legal_actions()
 
 
 def _action_utilities(robot: FrameworkRobot, iteration: Iteration, k: int, given: dict[str, str],
