@@ -8,12 +8,14 @@
 // down to the deadline the server gave, and keeps counting while a move is retried.
 "use strict";
 const $ = (id) => document.getElementById(id);
-const ui = { key: null, session: null, state: null, selected: null, busy: false, deadline: null, timer: null, startedAt: null };
+const ui = { key: null, session: null, state: null, selected: null, busy: false, deadline: null, timer: null, startedAt: null,
+  warned: false };
 // the pause before each retry: the server says "Retry-After: 1"
 const RETRY_MS = [250, 500, 1000];
 // a "time is up" is sent this long after the page's deadline, which is never before the server's
 const TIMEOUT_MARGIN_MS = 250;
 const HISTORY = 5;
+const LOW_S = 5;  // seconds left in a turn when the clock warns
 
 class HttpError extends Error {
   constructor(status, detail, doc) { super(detail); this.status = status; this.doc = doc || {}; }
@@ -38,7 +40,8 @@ async function request(method, path, body) {
 
 function connection(lost, detail) {
   $("connection").classList.toggle("hidden", !lost);
-  $("connection").textContent = lost ? (detail ? `The study is not available (${detail}), retrying…` : "Connection lost, retrying…") : "";
+  // a busy or unavailable study (503) in the participant's words: what the server says is for the experimenter
+  $("connection").textContent = lost ? (detail ? "The study is busy for a moment, retrying…" : "Connection lost, retrying…") : "";
   document.body.dataset.connection = lost ? "lost" : "ok";
 }
 
@@ -174,7 +177,7 @@ function renderTimes() {
 
 function describeTurn(t) {
   const robot = t.robot_explains || (isTask() ? "You completed the task." : "You completed the puzzle.");
-  if (t.timed_out) return `Turn ${t.k}: ${robot}`;
+  if (t.timed_out || robot.startsWith("You passed")) return `Turn ${t.k}: ${robot}`;  // the robot's words say it
   const you = isTask() ? `You chose to ${actionWords(t.human_action)}.` :
     t.human_action === "w" ? "You passed." : `You put the ${t.cube} cube in slot ${t.slot}.`;
   return `Turn ${t.k}: ${you} ${robot}`;
@@ -205,12 +208,24 @@ function setState(state) {
   ui.deadline = Date.now() + 1000 * ((state.turn_starts_in_s || 0) + left);
 }
 
+// Said aloud once a turn when LOW_S seconds are left (the clock turns red then): an assertive live
+// region for screen readers, and the browser's speech where it has one.
+function warnLow(secondsLeft) {
+  if (secondsLeft > LOW_S || secondsLeft <= 0 || ui.warned) return;
+  ui.warned = true;
+  const text = `${Math.ceil(secondsLeft)} seconds left in your turn.`;
+  $("clock-warning").textContent = text;
+  if ("speechSynthesis" in window) window.speechSynthesis.speak(new SpeechSynthesisUtterance(text));
+}
+
 function startClock() {
   stopClock();
+  ui.warned = false; $("clock-warning").textContent = "";
   const tick = () => {
     const secondsLeft = Math.max(0, (ui.deadline - Date.now()) / 1000);
     $("clock").textContent = Math.ceil(secondsLeft) + " s";
-    $("clock").classList.toggle("low", secondsLeft <= 5);
+    $("clock").classList.toggle("low", secondsLeft <= LOW_S);
+    warnLow(secondsLeft);
     renderTimes();
     // the turn's time is up at the server's deadline; a move being sent (and retried) meanwhile keeps the clock going
     if (!ui.busy && Date.now() >= ui.deadline + TIMEOUT_MARGIN_MS) play({ timeout: true });
@@ -228,7 +243,8 @@ function humanTurn() {
 function finish() {
   stopClock();
   $("done-time").textContent = String(Math.round(ui.state.task_time_s));
-  $("done-turns").textContent = String(ui.state.turns.length);
+  const n = ui.state.turns.length;
+  $("done-turns").textContent = `${n} turn${n === 1 ? "" : "s"}`;
   show("done");
   $("next").focus();
 }
