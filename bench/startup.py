@@ -7,7 +7,8 @@ from the repository root:
 Each command runs once first, so that Python's bytecode caches exist (an installed package has
 them; ``PYTHONDONTWRITEBYTECODE`` is cleared for the children) and numba's on-disk cache of
 the compiled kernel too, then ``--repeat`` times; the median and the minimum wall time are
-reported, with the modules each command leaves unloaded among pandas, matplotlib, numba, dask,
+reported, the median CPU time of the child (user + sys, ``resource.getrusage``: on a shared
+machine the wall time waits for other jobs, the CPU time does not), with the modules each command leaves unloaded among pandas, matplotlib, numba, dask,
 fastapi and scipy. It ends with one JSON line.
 """
 
@@ -16,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -25,6 +27,7 @@ COMMANDS = {
     "help": ["--help"],
     "simulate": ["simulate", "--cubes", "5", "--ratio", "1", "--games", "10000"],
     "simulate_exact": ["simulate", "--cubes", "5", "--ratio", "1", "--exact"],
+    "scenario_exact": ["simulate", "docs/examples/handover.toml", "--exact"],
     "decide": ["decide", "--case", "C3", "--human-action", "g", "--i1", "0.6", "--i2", "0.2"],
     "tree": ["tree", "--case", "C2"],
 }
@@ -35,10 +38,14 @@ PROBE = ("import runpy, sys; sys.argv = ['hrcopt'] + sys.argv[1:]\n"
          "print(' '.join(m for m in {heavy!r} if m in sys.modules), file=sys.stderr)")
 
 
-def run(args: list[str], env: dict) -> float:
+def run(args: list[str], env: dict) -> tuple[float, float]:
+    """(wall, CPU) seconds of one whole process: the CPU time is the child's user + sys."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
     subprocess.run([sys.executable, "-m", "hrcopt.cli.main", *args], env=env, stdout=subprocess.DEVNULL, check=True)
-    return time.perf_counter() - start
+    wall = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
 def loaded(args: list[str], env: dict) -> list[str]:
@@ -54,11 +61,14 @@ def main(argv: list[str] | None = None) -> int:
     result: dict = {}
     for name, command in COMMANDS.items():
         run(command, env)  # bytecode and numba caches
-        times = [run(command, env) for _ in range(args.repeat)]
+        runs = [run(command, env) for _ in range(args.repeat)]
+        times = [wall for wall, _ in runs]
         result[f"{name}_s"] = round(statistics.median(times), 3)
         result[f"{name}_min_s"] = round(min(times), 3)
+        result[f"{name}_cpu_s"] = round(statistics.median(cpu for _, cpu in runs), 3)
         result[f"{name}_loads"] = loaded(command, env)
-        print(f"{'hrcopt ' + ' '.join(command):<70} median {statistics.median(times):.3f} s, min {min(times):.3f} s; "
+        print(f"{'hrcopt ' + ' '.join(command):<70} median {statistics.median(times):.3f} s, min {min(times):.3f} s, "
+              f"CPU {result[f'{name}_cpu_s']:.3f} s; "
               f"loads {', '.join(result[f'{name}_loads']) or 'none of ' + ', '.join(HEAVY)}", file=sys.stderr)
     result["load_average"] = round(os.getloadavg()[0], 2)
     result["cpus"] = os.cpu_count()

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import json
 import sys
-import tempfile
 import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
@@ -148,6 +147,8 @@ def _cannot_write(folder: Path) -> str | None:
     a nameless temporary file, so permissions, read-only file systems and the effective user
     are all taken into account."""
     try:
+        import tempfile
+
         with tempfile.TemporaryFile(dir=folder):
             pass
     except OSError as exc:

@@ -6,7 +6,6 @@ commands, so that ``hrcopt --help`` stays fast."""
 from __future__ import annotations
 
 import json
-import select
 import sys
 from pathlib import Path
 
@@ -177,6 +176,8 @@ def _open_camera(spec: str, nao_session=None):
 
 def _wait_for_enter(limit: float) -> bool:
     """True when the human pressed Enter within ``limit`` seconds (the end of their turn)."""
+    import select
+
     typer.echo(f"Your turn: move one cube (or pass), then press Enter ({limit:g} s).")
     ready, _, _ = select.select([sys.stdin], [], [], limit)
     if ready and sys.stdin.readline() == "":

@@ -4,9 +4,6 @@ Figure 5. Thin shells over :mod:`hrcopt.study` and :mod:`hrcopt.service`."""
 
 from __future__ import annotations
 
-import ipaddress
-import select
-import socket
 import sys
 import time
 from pathlib import Path
@@ -62,6 +59,9 @@ def serve(
                                                   "not loopback)."),
 ) -> None:
     """Serve the participant page (/), the experimenter page (/experimenter) and POST /v1/decide."""
+    import ipaddress
+    import socket
+
     import uvicorn
 
     from hrcopt.service import create_app
@@ -127,6 +127,8 @@ def serve(
 
 def _read_move(limit: float) -> str | None:
     """A line from stdin within ``limit`` seconds (None: the time ran out); EOF raises EOFError."""
+    import select
+
     try:
         fd = sys.stdin.fileno()
     except (AttributeError, OSError, ValueError):
