@@ -263,7 +263,7 @@ def _scenario_tree(path: str, case: str | None, fmt: str, iterations: int | None
     if case is not None:
         raise InvalidGameError("--case: a whole-task tree minimises --weights (default time=1), not a metric set's utilities")
     s = scenario_for_run(path, units, durations, behaviour, iteration_time)
-    result = whole_task_tree(s.task, iterations, parse_weights(weights) if weights else None, s.humans(), horizon)
+    result = whole_task_tree(s.task, iterations, parse_weights(weights, s) if weights else None, s.humans(), horizon)
     models = ", ".join(f"{name} " + " ".join(f"P({a})={p:g}" for a, p in getattr(model, "probabilities", {}).items())
                        for name, model in s.humans().items())
     _print_task_tree(result, iterations, horizon, fmt, f"scenario {s.name} ({s.task.spec.units} units)", models,

@@ -250,10 +250,11 @@ def regret(
                    f"{r['regret']:7.1f} ± {r['regret_se']:4.1f} {r['relative_regret_pct']:8.2f}%")
 
 
-def _objectives(weights: list[str] | None) -> list[dict[str, float] | None]:
+def _objectives(weights: list[str] | None, scenario: object) -> list[dict[str, float] | None]:
+    """Each ``--weights`` as metric -> eps (the scenario's own metrics named first)."""
     from hrcopt.metrics import parse_weights
 
-    return [parse_weights(w) for w in weights] if weights else [None]
+    return [parse_weights(w, scenario) for w in weights] if weights else [None]
 
 
 def _optimize_scenario(path: str, weights: list[str] | None, units: int | None, durations: str | None,
@@ -262,7 +263,7 @@ def _optimize_scenario(path: str, weights: list[str] | None, units: int | None, 
     from hrcopt.scenario import optimize_document
 
     s = scenario_for_run(path, units, durations, behaviour, iteration_time)
-    docs = [optimize_document(s, objective) for objective in _objectives(weights)]
+    docs = [optimize_document(s, objective) for objective in _objectives(weights, s)]
     if as_json:
         emit_json([{"source": s.source, **d} for d in docs] if len(docs) > 1 else {"source": s.source, **docs[0]})
         return
@@ -286,7 +287,7 @@ def _compare_scenario(path: str, metrics: str | None, weights: list[str] | None,
 
     s = scenario_for_run(path, units, durations, behaviour, iteration_time)
     names = metric_names(metrics)
-    docs = [compare_document(s, names, objective) for objective in _objectives(weights)]
+    docs = [compare_document(s, names, objective) for objective in _objectives(weights, s)]
     if as_json:
         emit_json([{"source": s.source, **d} for d in docs] if len(docs) > 1 else {"source": s.source, **docs[0]})
         return

@@ -134,6 +134,7 @@ def echo_robots(doc: Mapping[str, Any], names: Sequence[str]) -> None:
     for name in names:
         line = (f"  {name:<{width}}  expected time {doc['expected_time'][name]:.3f} s (std {doc['std_time'][name]:.3f}), "
                 f"expected human errors {doc['expected_human_errors'][name]:.4f}")
+        line += "".join(f", {m} {v:.4f}" for m, v in doc["expected_metrics"][name].items())
         if costs:
             line += f", expected cost {doc['expected_cost'][name]:.3f}"
         typer.echo(line)

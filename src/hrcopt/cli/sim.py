@@ -128,7 +128,7 @@ def _simulate_scenario(ctx: typer.Context, path: str, games: int, seed: int, exa
         check_games(games)
     sets = [s.metric_set(n) for n in names]
     if weights is not None:
-        eps = parse_weights(weights)
+        eps = parse_weights(weights, s)
         sets = [m.with_weights(eps) for m in sets]
     from hrcopt.scenario import simulation_document
 

@@ -454,7 +454,7 @@ class BellmanMethod(Singleton):
         task = getattr(state, "task", None)
         if task is None:
             raise InvalidGameError("the Bellman method needs the task of the state (State.task)")
-        weights = stage_weights(metrics.weights, f"metric set {metrics.name!r}")
+        weights = stage_weights(metrics.weights, f"metric set {metrics.name!r}", task)
         models = dict(getattr(task, "behaviour", {}) or {})
         humans = [a.name for a in iteration.agents if a.kind == "human"]
         missing = [h for h in humans if h not in models and h not in iteration.behaviour]
@@ -488,7 +488,7 @@ class BellmanMethod(Singleton):
                 continue
             after = turn.state
             v = 0.0 if after.complete else float(values[index[after]]) if after in index else np.inf
-            u = -(iteration_cost(turn.record(), weights) + v)
+            u = -(iteration_cost(turn.record(), weights, task) + v)
             worst = min(worst, u)
             table[actions] = (u,) * len(sets)
         floor = (worst - 1.0 - abs(worst)) if np.isfinite(worst) else -1e300

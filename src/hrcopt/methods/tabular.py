@@ -92,8 +92,10 @@ class TaskTable:
         return np.flatnonzero(self.kind == CHANCE)
 
     def measure(self, name: str) -> np.ndarray:
-        """Per node, the value of an additive metric of the catalogue on the leaf's record
-        (0 elsewhere); ``"human_actions"`` counts the human moves (N_ha of Eq. 17)."""
+        """Per node, the value of an additive metric (the task's own or the catalogue's) on the
+        leaf's record (0 elsewhere); ``"human_actions"`` counts the human moves (N_ha of Eq. 17).
+        A metric that does not add up over iterations is refused: its total is not the sum of
+        the leaves'."""
         return self._measures(name)
 
     def _measures(self, name: str) -> np.ndarray:
@@ -106,7 +108,11 @@ class TaskTable:
             else:
                 from hrcopt.metrics import get_metric
 
-                metric = get_metric(name)
+                metric = get_metric(name, self.task)
+                if not (metric.additive and metric.measurable):
+                    raise InvalidGameError(f"metric {name!r} is not a sum over iterations "
+                                           f"({metric.not_additive or 'it is not declared additive'}): its total over a "
+                                           "task is not the sum of its iterations' values")
                 for n in self.leaves:
                     out[n] = metric(GameRecord((self.records[n],)))  # type: ignore[arg-type]
             out.setflags(write=False)

@@ -14,6 +14,8 @@ from hrcopt.metrics.catalogue import (
     POSTURE,
     TASK_TYPES,
     ComfortRange,
+    additive_metrics,
+    declared_metrics,
     Metric,
     get_metric,
     human_effort,
@@ -48,7 +50,7 @@ from hrcopt.metrics.sets import C1, C2, C3, METRIC_SETS, get_metric_set, metric_
 
 __all__ = [
     "ADDITIVE_METRICS", "C1", "C2", "C3", "CATALOGUE", "ComfortRange", "ConstantReward", "ExpectedTimeRule",
-    "FasterAgentYields", "FixedQuantity", "ISO_GUTTER_COMFORT", "METRIC_ALIASES", "METRIC_SETS", "Metric", "POSTURE",
+    "FasterAgentYields", "FixedQuantity", "ISO_GUTTER_COMFORT", "METRIC_ALIASES", "METRIC_SETS", "Metric", "POSTURE", "additive_metrics", "declared_metrics",
     "PostureComfortReward", "REWARD_RULES", "RuleSpec", "TASK_TYPES", "TimePerUnit", "get_metric", "get_metric_set",
     "human_effort", "human_idle_time", "iteration_cost", "measure_all", "metric_name", "metric_set_names", "metrics_for",
     "number_of_actions", "number_of_human_errors", "number_of_robot_errors", "parse_weights", "posture",

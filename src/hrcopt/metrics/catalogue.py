@@ -6,8 +6,12 @@ definition. A metric that can be measured on a played task carries a ``measure``
 :class:`~hrcopt.core.records.GameRecord` (the moves actually played, which the turn loop of any
 task records); the others (trust, cognitive load, persuasiveness...) need a human in the loop and
 have ``measure = None``. ``get_metric(name)`` returns one, ``register_metric`` adds a user's own.
-The measurable metrics that add up over iterations (:data:`ADDITIVE_METRICS`) are the stage
-costs a planning robot can minimise (the Bellman method, Eq. 8).
+A task may declare metrics of its own (a scenario file's ``[metrics.NAME]`` tables, any task's
+``declared_metrics`` mapping): wherever a metric is named for a task (``get_metric(name, task)``,
+``parse_weights``, ``stage_weights``) the task's own come first, then the catalogue.
+The measurable metrics that add up over iterations (``Metric.additive``; the catalogue's are
+:data:`ADDITIVE_METRICS`) are the stage costs a planning robot can minimise (the Bellman method,
+Eq. 8).
 
 The posture metric of the gutter-and-ball task (Sec. 3) is ``"posture"``: the mean ISO
 11226-style discomfort of the human's gutter angles (:func:`posture_discomfort` scores one
@@ -20,7 +24,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 from hrcopt.core.records import GameRecord, IterationRecord, Move
 from hrcopt.core.registry import Registry
@@ -151,7 +155,9 @@ class Metric:
     """A performance metric M of Table 1 / Table S1: its ``name`` (snake case), the paper's
     ``label``, the task types it is used for, its definition and, when a simulated task can
     measure it, ``measure(record) -> float``; ``better`` says whether lower or higher values
-    are better. ``unit`` is the measure's unit."""
+    are better. ``unit`` is the measure's unit. ``additive``: the value of a game is the sum of
+    the values of its iterations, so that the metric can be a stage cost of Eq. 8 (a planning
+    robot's objective); ``not_additive`` says why a metric is not (shown when it is refused)."""
 
     name: str
     label: str
@@ -160,6 +166,8 @@ class Metric:
     measure: Measure | None = None
     better: Literal["lower", "higher"] = "lower"
     unit: str = ""
+    additive: bool = False
+    not_additive: str = ""
 
     @property
     def measurable(self) -> bool:
@@ -174,9 +182,23 @@ class Metric:
         return self.measure(record)
 
 
+#: Measurable metrics of the catalogue whose value over a game is the sum of their values over its
+#: iterations: only those can be the stage costs of a planning robot (the Bellman method, Eq. 8).
+ADDITIVE_METRICS = (
+    "time_to_completion",
+    "number_of_human_errors",
+    "number_of_robot_errors",
+    "number_of_actions",
+    "effort",
+    "human_idle_time",
+)
+
+
 def _m(name: str, label: str, types: str, definition: str, measure: Measure | None = None,
        better: Literal["lower", "higher"] = "lower", unit: str = "") -> Metric:
-    return Metric(name, label, tuple(types.split()), definition, measure, better, unit)
+    why = "" if name in ADDITIVE_METRICS else (
+        "the mean over the game's moves" if name == "posture" else "it cannot be measured on a simulated task")
+    return Metric(name, label, tuple(types.split()), definition, measure, better, unit, name in ADDITIVE_METRICS, why)
 
 
 TIME_TO_COMPLETION = _m("time_to_completion", "Time to completion", "navigation perception manipulation common",
@@ -236,8 +258,19 @@ CATALOGUE: Registry[Metric] = Registry("metric", Metric, {m.name: m for m in (
 )})
 
 
-def get_metric(name: str) -> Metric:
-    """The catalogue's metric called ``name``; UnknownNameError lists the known names."""
+def declared_metrics(task: Any = None) -> Mapping[str, Metric]:
+    """The metrics ``task`` declares itself (its ``declared_metrics``; none for most tasks)."""
+    return getattr(task, "declared_metrics", None) or {} if task is not None else {}
+
+
+def get_metric(name: str, task: Any = None) -> Metric:
+    """The metric called ``name``: the task's own first (:func:`declared_metrics`), then the
+    catalogue's; UnknownNameError lists the known names."""
+    own = declared_metrics(task)
+    if name in own:
+        return own[name]
+    if own and name not in CATALOGUE:
+        raise UnknownNameError(f"unknown metric {name!r}; expected one of {', '.join([*own, *CATALOGUE])}")
     return CATALOGUE[name]
 
 
@@ -253,24 +286,12 @@ def metrics_for(task_type: str) -> tuple[Metric, ...]:
     return tuple(m for m in CATALOGUE.values() if task_type in m.task_types)
 
 
-def measure_all(record: GameRecord, names: Iterable[str] | None = None) -> dict[str, float]:
-    """Every measurable metric (or the named ones) of a played game."""
-    chosen = [get_metric(n) for n in names] if names is not None else [m for m in CATALOGUE.values() if m.measurable]
-    return {m.name: m(record) for m in chosen}
-
-
-
-
-#: Measurable metrics whose value over a game is the sum of their values over its iterations:
-#: only those can be the stage costs of a planning robot (the Bellman method, Eq. 8).
-ADDITIVE_METRICS = (
-    "time_to_completion",
-    "number_of_human_errors",
-    "number_of_robot_errors",
-    "number_of_actions",
-    "effort",
-    "human_idle_time",
-)
+def measure_all(record: GameRecord, names: Iterable[str] | None = None, task: Any = None) -> dict[str, float]:
+    """Every measurable metric (or the named ones) of a played game, the task's own included."""
+    if names is None:
+        known = {**CATALOGUE, **declared_metrics(task)}
+        return {m.name: m(record) for m in known.values() if m.measurable}
+    return {m.name: m(record) for m in (get_metric(n, task) for n in names)}
 
 #: Short names accepted wherever a metric is named (the command line's ``--weights``).
 METRIC_ALIASES = {"time": "time_to_completion", "human_errors": "number_of_human_errors",
@@ -278,16 +299,17 @@ METRIC_ALIASES = {"time": "time_to_completion", "human_errors": "number_of_human
                   "actions": "number_of_actions", "idle_time": "human_idle_time"}
 
 
-def metric_name(name: str) -> str:
-    """The catalogue's name of a metric given by its name or a short alias (``time``)."""
-    resolved = METRIC_ALIASES.get(name, name)
-    get_metric(resolved)
+def metric_name(name: str, task: Any = None) -> str:
+    """The name of a metric given by its name or a short alias (``time``): one of the task's own
+    metrics or of the catalogue."""
+    resolved = name if name in declared_metrics(task) else METRIC_ALIASES.get(name, name)
+    get_metric(resolved, task)
     return resolved
 
 
-def parse_weights(text: str | Iterable[str]) -> dict[str, float]:
-    """``"time=1,effort=0.5"`` (or a list of ``metric=eps``) -> {catalogue name: eps}, each
-    eps a number in [0, 1] (Eq. 7's weights)."""
+def parse_weights(text: str | Iterable[str], task: Any = None) -> dict[str, float]:
+    """``"time=1,effort=0.5"`` (or a list of ``metric=eps``) -> {metric name: eps}, each
+    eps a number in [0, 1] (Eq. 7's weights); a metric is the task's own or the catalogue's."""
     items = [p for chunk in ([text] if isinstance(text, str) else list(text)) for p in str(chunk).split(",") if p.strip()]
     if not items:
         raise InvalidGameError(f"weights are written metric=eps,metric=eps (e.g. time=1,effort=0.5), got {text!r}")
@@ -302,20 +324,30 @@ def parse_weights(text: str | Iterable[str]) -> dict[str, float]:
             raise InvalidGameError(f"weight of metric {name.strip()!r} must be a number in [0, 1], got {value.strip()!r}") from None
         if not (0.0 <= eps <= 1.0):
             raise InvalidGameError(f"weight of metric {name.strip()!r} must be in [0, 1] (Eq. 7), got {value.strip()!r}")
-        out[metric_name(name.strip())] = eps
+        out[metric_name(name.strip(), task)] = eps
     return out
 
 
-def stage_weights(weights: Mapping[str, float], what: str = "the metric set") -> dict[str, float]:
-    """The weights of a planning robot's objective (Eq. 8 with costs): every metric must be
-    measurable and additive over iterations, at least one weight > 0."""
+def additive_metrics(task: Any = None) -> tuple[str, ...]:
+    """The names of the metrics a planning robot can minimise for ``task``: the task's own
+    additive metrics, then the catalogue's."""
+    names = dict.fromkeys([*declared_metrics(task), *CATALOGUE])
+    return tuple(n for n in names if (m := get_metric(n, task)).additive and m.measurable)
+
+
+def stage_weights(weights: Mapping[str, float], what: str = "the metric set", task: Any = None) -> dict[str, float]:
+    """The weights of a planning robot's objective (Eq. 8 with costs): every metric (the task's
+    own or the catalogue's) must be measurable and additive over iterations, at least one
+    weight > 0."""
     clean: dict[str, float] = {}
     for name, eps in weights.items():
-        m = metric_name(name)
-        if m not in ADDITIVE_METRICS:
+        m = metric_name(name, task)
+        metric = get_metric(m, task)
+        if not (metric.additive and metric.measurable):
+            why = metric.not_additive or "it is not declared additive"
             raise UnknownNameError(
-                f"{what}: metric {m!r} is not a sum over iterations, so a planning robot cannot minimise it; "
-                f"expected one of {', '.join(ADDITIVE_METRICS)}"
+                f"{what}: metric {m!r} is not a sum over iterations ({why}), so a planning robot cannot minimise it; "
+                f"expected one of {', '.join(additive_metrics(task))}"
             )
         clean[m] = clean.get(m, 0.0) + float(eps)
     if not any(v > 0 for v in clean.values()):
@@ -324,7 +356,8 @@ def stage_weights(weights: Mapping[str, float], what: str = "the metric set") ->
     return clean
 
 
-def iteration_cost(record: IterationRecord, weights: Mapping[str, float]) -> float:
-    """sum_m eps_m M_m of one iteration's moves (the stage cost of Eq. 8)."""
+def iteration_cost(record: IterationRecord, weights: Mapping[str, float], task: Any = None) -> float:
+    """sum_m eps_m M_m of one iteration's moves (the stage cost of Eq. 8); a metric is the
+    task's own or the catalogue's."""
     game = GameRecord((record,))
-    return float(sum(eps * get_metric(name).measure(game) for name, eps in weights.items() if eps))  # type: ignore[misc]
+    return float(sum(eps * get_metric(name, task)(game) for name, eps in weights.items() if eps))

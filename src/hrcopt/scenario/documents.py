@@ -86,9 +86,9 @@ def optimize_document(scenario: Scenario, objective: Mapping[str, float] | None 
     errors and cost (sum_m eps_m E[M_m]) of every metric set of the file and of the optimum."""
     from hrcopt.sim.exact import evaluate
 
-    best = scenario.optimal(objective, humans)
+    best = scenario.optimal(_objective(scenario, objective), humans)
     weights = dict(best.weights)
-    measures = tuple(dict.fromkeys((TIME, ERRORS, *weights)))
+    measures = tuple(dict.fromkeys((TIME, ERRORS, *weights, *declared_additive(scenario))))
     results = scenario.evaluate(list(scenario.metric_sets), humans, measures, error_ratio=False)
     results["optimal"] = scenario.checked(lambda: evaluate(scenario.task.table, scenario.chance_probabilities(humans), best.policy,
                                                     measures), ())
@@ -109,19 +109,18 @@ def compare_document(scenario: Scenario, metric_sets: Sequence[str] | None = Non
     take those weights) and the weights are the objective every robot is measured by and
     the optimum minimises; without, the objective is the time to completion."""
     from hrcopt.sim.exact import evaluate
-    from hrcopt.sim.optimal import objective_weights
 
     names = list(metric_sets or [*scenario.metric_sets, "optimal"])
     if len(set(names)) != len(names):
         raise ScenarioError(f"{scenario.source}: --metrics: expected each metric set once, got {names}")
-    objective = scenario.checked(lambda: objective_weights(dict(weights) if weights else None, scenario.task), ())
+    objective = _objective(scenario, weights)
     sets = []
     for name in names:
         if name == "optimal":
             continue
         metrics = scenario.metric_set(name)
         sets.append(scenario.checked(lambda m=metrics: m.with_weights(dict(weights)), ()) if weights else metrics)
-    measures = tuple(dict.fromkeys((TIME, ERRORS, *objective)))
+    measures = tuple(dict.fromkeys((TIME, ERRORS, *objective, *declared_additive(scenario))))
     results = scenario.evaluate(sets, humans, measures, error_ratio=False) if sets else {}
     if "optimal" in names:
         best = scenario.optimal(objective, humans)
@@ -132,15 +131,35 @@ def compare_document(scenario: Scenario, metric_sets: Sequence[str] | None = Non
             "objective": objective, "robots": order, **_columns({k: results[k] for k in order}, objective)}
 
 
-def _columns(results: Mapping[str, Any], weights: Mapping[str, float]) -> dict[str, dict[str, float]]:
-    """Per robot: the exact expected time, its std, the expected human errors, the expected cost
+def declared_additive(scenario: Scenario) -> tuple[str, ...]:
+    """The additive metrics the file declares (``[metrics.NAME]`` with ``over_iterations = "sum"``):
+    those the exact evaluator and the Monte Carlo measure for every robot."""
+    return tuple(n for n, m in scenario.declared_metrics.items() if m.additive)
+
+
+def _objective(scenario: Scenario, weights: Mapping[str, float] | None) -> dict[str, float]:
+    """What a planning robot minimises (Eq. 8), metric -> eps (default: the time to completion);
+    a metric that is not a sum over iterations is refused, saying why."""
+    from hrcopt.errors import HrcoptError
+    from hrcopt.sim.optimal import objective_weights
+
+    try:
+        return objective_weights(dict(weights) if weights else None, scenario.task)
+    except HrcoptError as exc:
+        raise ScenarioError(f"{scenario.source}: objective: expected metrics a planning robot can minimise ({exc})") from None
+
+
+def _columns(results: Mapping[str, Any], weights: Mapping[str, float]) -> dict[str, dict[str, Any]]:
+    """Per robot: the exact expected time, its std, the expected human errors, the expected value
+    of every other metric measured (the objective's and the file's own), the expected cost
     sum_m eps_m E[M_m] of the objective and, with the optimum among them, the gap of each to it,
     (cost - optimal cost) / cost in percent."""
     cost = {k: float(sum(w * e.measures[m] for m, w in weights.items())) for k, e in results.items()}
-    out = {
+    out: dict[str, dict[str, Any]] = {
         "expected_time": {k: e.mean for k, e in results.items()},
         "std_time": {k: e.std for k, e in results.items()},
         "expected_human_errors": {k: e.measures[ERRORS] for k, e in results.items()},
+        "expected_metrics": {k: {m: v for m, v in e.measures.items() if m not in (TIME, ERRORS)} for k, e in results.items()},
         "expected_cost": cost,
     }
     if "optimal" in cost:

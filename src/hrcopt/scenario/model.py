@@ -146,6 +146,8 @@ class ScenarioTask:
     behaviour: Mapping[str, Any] = field(default_factory=dict)
     source: str = "<scenario>"
     decision: DecisionFunction | None = None
+    #: The metrics the file declares ([metrics.NAME]), by name (:func:`hrcopt.metrics.get_metric`).
+    declared_metrics: Mapping[str, Any] = field(default_factory=dict)
 
     @property
     def units(self) -> int:
@@ -270,6 +272,9 @@ class Scenario:
     #: The reader that validated ``document`` (``parse_scenario``): ``with_parameters`` validates
     #: the changed document with it again.
     reader: Callable[[Mapping[str, Any], str], Scenario] | None = field(default=None, repr=False, compare=False)
+    #: The metrics {M} the file declares (``[metrics.NAME]``, :class:`~hrcopt.scenario.rules.MoveMeasure`),
+    #: by name: named for this scenario they come before the catalogue's (:func:`hrcopt.metrics.get_metric`).
+    declared_metrics: Mapping[str, Any] = field(default_factory=dict)
 
     # -- the formalization ------------------------------------------------------------------
     def decision_function(self) -> DecisionFunction:
@@ -308,7 +313,7 @@ class Scenario:
 
         behaviour = {a: ActionDistribution(p) for a, p in self.behaviour.items()}
         return ScenarioTask(self.name, self.agents, self.order, self.constraint, self.iteration_time, self.task_spec,
-                            self.metric_sets, behaviour, self.source, self.decision_function())
+                            self.metric_sets, behaviour, self.source, self.decision_function(), self.declared_metrics)
 
     def initial_state(self) -> Any:
         """The first state: the task's, or the one iteration of a file without ``[task]``."""

@@ -29,16 +29,19 @@ from hrcopt.core import Action, Agent, MetricSet, WeightedReward
 from hrcopt.core.utility import Quantity
 from hrcopt.errors import HrcoptError, ScenarioError
 from hrcopt.files import read_text
-from hrcopt.metrics import CATALOGUE, REWARD_RULES, FixedQuantity, TimePerUnit, reward_rule
+from hrcopt.metrics import CATALOGUE, METRIC_ALIASES, REWARD_RULES, FixedQuantity, Metric, TimePerUnit, reward_rule
 from hrcopt.scenario.model import EVERY_UNIT_DONE, Scenario, SimulationSpec, TaskSpec, one_line
 from hrcopt.scenario.rules import (
+    MEASURED,
     OPERATORS,
+    OVER_ITERATIONS,
     SUBJECTS,
     ActionEffect,
     Case,
     ComparisonRule,
     Condition,
     Effect,
+    MoveMeasure,
     StateTest,
     TableConstraint,
     Term,
@@ -46,7 +49,7 @@ from hrcopt.scenario.rules import (
 
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "data" / "scenarios"
 
-TOP_KEYS = ("scenario", "agents", "metric_sets", "quantities", "behaviour", "task", "simulation")
+TOP_KEYS = ("scenario", "agents", "metrics", "metric_sets", "quantities", "behaviour", "task", "simulation")
 SCENARIO_KEYS = ("name", "description", "order", "iteration_time", "method", "strategy", "metrics", "observe")
 AGENT_KEYS = ("name", "kind", "actions")
 ACTION_KEYS = ("name", "duration", "progress", "progress_cases", "units", "description")
@@ -54,6 +57,7 @@ TERM_KEYS = ("metrics", "weight", "rule", "parameters")
 TASK_KEYS = ("units", "flags", "complete", "effects", "legal")
 EFFECT_KEYS = ("done", "set", "clear", "cases")
 SIMULATION_KEYS = ("games", "seed", "baseline")
+METRIC_KEYS = ("label", "description", "unit", "of", "agents", "cases", "over_iterations", "better")
 MAX_GAMES = 10_000_000
 MAX_FLAGS = 12
 PROGRESS = (-1.0, 0.0, 1.0)
@@ -172,7 +176,7 @@ class Place:
 
     agents: tuple[Agent, ...]
     flags: tuple[str, ...]
-    kind: str  # "progress", "rule" or "state"
+    kind: str  # "progress", "rule", "measure" (a declared metric: the moves of an iteration) or "state"
     agent: int | None = None
     multi_turn: bool = False  # state terms are allowed (a [task] table)
 
@@ -208,7 +212,7 @@ def read_term(r: Reader, value: Any, key: str, place: Place) -> Term:
                          "reads the state, not the actions of an iteration)", value)
         if subject not in SUBJECTS and subject not in names:
             raise r.fail(key, f"a term whose agent is one of {', '.join(SUBJECTS + tuple(names))}", value)
-        if kind == "G" and place.kind != "rule":
+        if kind == "G" and place.kind not in ("rule", "measure"):
             raise r.fail(key, "no G(...) term in a progress case (G is what the case defines); use a(x) or t(x)", value)
         if not place.candidates(subject):
             who = place.agents[place.agent].name if place.agent is not None else "any agent"
@@ -221,7 +225,7 @@ def read_term(r: Reader, value: Any, key: str, place: Place) -> Term:
         if kind == "quantity":
             if place.kind != "rule":
                 raise r.fail(key, "quantity(NAME) only in a reward rule (a metric set's quantities are computed for its "
-                             "robot)", value)
+                             "robot; a metric reads the moves played)", value)
             return Term("quantity", name)
         return _state_term(r, Term("flag", name), key, place, value)
     m = _STATE_WORD.match(value)
@@ -235,6 +239,9 @@ def read_term(r: Reader, value: Any, key: str, place: Place) -> Term:
 
 
 def _state_term(r: Reader, term: Term, key: str, place: Place, text: str) -> Term:
+    if place.kind == "measure":
+        raise r.fail(key, "no state term in a metric (it measures the moves of an iteration: a(x), t(x), G(x), units(x))",
+                     text)
     if place.kind == "rule":
         raise r.fail(key, "no state term in a reward rule (a robot's iteration is the same in every state); a "
                      "progress case or a [task] rule may read the state", text)
@@ -334,7 +341,8 @@ def _parse(document: Any, source: str) -> Scenario:
     behaviour = _behaviour(r, doc, agents)
     observe = _observe(r, head, agents, order)
     specs = _quantity_specs(r, doc)
-    metric_sets = _metric_sets(r, doc, agents, flags, specs)
+    declared = _declared_metrics(r, doc, agents)
+    metric_sets = _metric_sets(r, doc, agents, flags, specs, tuple(declared))
     _check_time_per_unit(r, specs, metric_sets, agents, behaviour, order)
     chosen = r.string(head["metrics"], "scenario.metrics", tuple(metric_sets))
 
@@ -356,7 +364,7 @@ def _parse(document: Any, source: str) -> Scenario:
 
     scenario = Scenario(source, name, description, tuple(agents), order, iteration_time, constraint,  # type: ignore[arg-type]
                         metric_sets, chosen, method, strategy, behaviour, tuple(observe), task_spec, simulation,
-                        copy.deepcopy(doc), parse_scenario)
+                        copy.deepcopy(doc), parse_scenario, declared)
     if task_spec is not None:
         _check_task(r, scenario)
     _check(r, scenario)
@@ -574,8 +582,50 @@ class _TermSpec:
     reads: tuple[str, ...]
 
 
+def _declared_metrics(r: Reader, doc: Mapping[str, Any], agents: list[Agent]) -> dict[str, Metric]:
+    """The metrics {M} the file declares (``[metrics.NAME]``), each a :class:`MoveMeasure` of
+    the moves of an iteration with its unit and how it makes a game's value (``over_iterations``:
+    ``"sum"``, the metric adds up over iterations and can be a planning robot's objective, or
+    ``"max"``)."""
+    out: dict[str, Metric] = {}
+    names = [a.name for a in agents]
+    place = Place(tuple(agents), (), "measure")
+    for metric_name, raw in r.table(doc.get("metrics", {}), "metrics").items():
+        mk = join("metrics", metric_name)
+        if not _NAME.match(metric_name):
+            raise r.fail(mk, "a metric name made of letters, digits and _", metric_name)
+        if metric_name in CATALOGUE or metric_name in METRIC_ALIASES:
+            raise r.fail(mk, "a name the metric catalogue does not have (a file declares its own metrics; the catalogue's "
+                         "are named as they are, see hrcopt metrics)", metric_name)
+        t = r.table(raw, mk)
+        r.keys(t, mk, METRIC_KEYS, ("unit", "of"))
+        of = r.string(t["of"], join(mk, "of"), MEASURED)
+        over = r.string(t.get("over_iterations", "sum"), join(mk, "over_iterations"), OVER_ITERATIONS)
+        counted = r.names(t.get("agents", names), join(mk, "agents"), "an agent name")
+        for k, agent in enumerate(counted):
+            if agent not in names:
+                raise r.fail(join(join(mk, "agents"), k), f"an agent name ({', '.join(names)})", agent)
+        if not counted:
+            raise r.fail(join(mk, "agents"), "at least one agent whose moves are measured", counted)
+
+        def value(table: Mapping[str, Any], ck: str) -> bool:
+            r.keys(table, ck, ("when",), ("when",))
+            return True
+
+        cases = read_cases(r, t.get("cases", []), join(mk, "cases"), place, value)
+        description = r.text(t.get("description", ""), join(mk, "description"))
+        why = "" if over == "sum" else (f"declared with over_iterations = \"max\" in {r.source}: a game's value is its "
+                                         "largest iteration's")
+        out[metric_name] = Metric(metric_name, r.text(t.get("label", metric_name), join(mk, "label")), (),
+                                  description or f"the {of} of the moves of {', '.join(counted)} its cases select",
+                                  MoveMeasure(tuple(agents), tuple(counted), cases, of, over),
+                                  r.string(t.get("better", "lower"), join(mk, "better"), ("lower", "higher")),  # type: ignore[arg-type]
+                                  r.text(t["unit"], join(mk, "unit")), over == "sum", why)
+    return out
+
+
 def _metric_sets(r: Reader, doc: Mapping[str, Any], agents: list[Agent], flags: tuple[str, ...],
-                 specs: Mapping[str, QuantitySpec]) -> dict[str, MetricSet]:
+                 specs: Mapping[str, QuantitySpec], declared: tuple[str, ...] = ()) -> dict[str, MetricSet]:
     """The metric sets ({M}, {R}, {eps}) with their rules' quantities as Quantity objects
     (Eq. 15's TimePerUnit of another metric set, FixedQuantity), built in dependency order."""
     raw_sets = r.table(doc["metric_sets"], "metric_sets")
@@ -589,7 +639,7 @@ def _metric_sets(r: Reader, doc: Mapping[str, Any], agents: list[Agent], flags: 
         r.keys(st, sk, ("description", "terms"))
         terms = []
         for k, raw_term in enumerate(r.array(st.get("terms", []), join(sk, "terms"))):
-            terms.append(_term_spec(r, raw_term, join(join(sk, "terms"), k), place))
+            terms.append(_term_spec(r, raw_term, join(join(sk, "terms"), k), place, declared))
         for term in terms:
             for q in term.reads:
                 if q not in specs:
@@ -638,7 +688,7 @@ def _metric_sets(r: Reader, doc: Mapping[str, Any], agents: list[Agent], flags: 
     return {n: built[n] for n in parsed}
 
 
-def _term_spec(r: Reader, raw_term: Any, tk: str, place: Place) -> _TermSpec:
+def _term_spec(r: Reader, raw_term: Any, tk: str, place: Place, declared: tuple[str, ...] = ()) -> _TermSpec:
     term = r.table(raw_term, tk)
     r.keys(term, tk, TERM_KEYS, ("metrics", "rule"))
     metric_names = term["metrics"]
@@ -648,7 +698,7 @@ def _term_spec(r: Reader, raw_term: Any, tk: str, place: Place) -> _TermSpec:
     if not metric_names:
         raise r.fail(join(tk, "metrics"), "at least one metric name", metric_names)
     for m, mn in enumerate(metric_names):
-        r.string(mn, join(join(tk, "metrics"), m), tuple(sorted(CATALOGUE)))
+        r.string(mn, join(join(tk, "metrics"), m), (*declared, *sorted(CATALOGUE)))
     weight = r.number(term.get("weight", 1.0), join(tk, "weight"), 0.0, 1.0)
     rule_value = term["rule"]
     rk = join(tk, "rule")

@@ -13,7 +13,7 @@ A condition is ``left op right``, ``op`` one of :data:`OPERATORS`, each side a :
 * the task's state: ``done`` (units done), ``remaining`` (units still to do) and
   ``flag(NAME)`` (1 when the flag is set, 0 otherwise).
 
-Four kinds of rules are built from cases:
+Five kinds of rules are built from cases:
 
 * :class:`ComparisonRule`, a reward rule {R} (Eq. 7): R of an agent's action in a profile
   (Eq. 13 and Eq. 14 are such rules); it lists the quantities it reads (``quantities``) and the
@@ -23,7 +23,10 @@ Four kinds of rules are built from cases:
 * :class:`ActionEffect`, the effect of an action on the task's state (units done up or down,
   flags set or cleared), possibly depending on the state;
 * :class:`StateTest`, conditions on the state alone: when an action is legal, when the task is
-  complete.
+  complete;
+* :class:`MoveMeasure`, a metric {M} the file declares (``[metrics.NAME]``): per iteration the
+  count, the total duration or the task units of the moves for which a case holds, over a game
+  the sum of its iterations' values (an additive metric, a stage cost of Eq. 8) or the largest.
 
 A file is parsed and checked into these objects, never evaluated as code
 (:mod:`hrcopt.scenario.reader`).
@@ -38,6 +41,7 @@ from typing import Any
 from hrcopt.core.agents import Agent
 from hrcopt.core.memo import Immutable
 from hrcopt.core.profiles import ActionProfile
+from hrcopt.core.records import GameRecord, IterationRecord
 from hrcopt.core.iteration import Iteration
 from hrcopt.core.utility import Quantity
 
@@ -350,6 +354,55 @@ class StateTest:
         return holds(self.when, Situation((), state=state))
 
 
-__all__ = ["AGENT_TERMS", "ActionEffect", "Case", "ComparisonRule", "Condition", "Effect", "NO_EFFECT", "OPERATORS",
-           "STATE_TERMS", "SUBJECTS", "Situation", "StateConstraint", "StateTest", "TableConstraint", "Term", "compare", "first_case",
+# ---------------------------------------------------------------------------------------------
+# Metrics declared by a file
+
+
+#: What a declared metric adds up for each matching move: 1, its duration t (s), its task units.
+MEASURED = ("count", "duration", "units")
+#: How a declared metric's iteration values make a game's: their sum (additive) or the largest.
+OVER_ITERATIONS = ("sum", "max")
+
+
+@dataclass(frozen=True)
+class MoveMeasure:
+    """A performance metric M measured on the moves of an iteration (a scenario file's
+    ``[metrics.NAME]``): each move of an agent of ``counted`` for which some case holds (no
+    cases: every such move) adds 1 (``of = "count"``), its duration t_{A_{i,a}}
+    (``"duration"``) or its task units N_c (``"units"``). The conditions read the iteration's
+    action profile, ``self`` being the move's agent (the agents after a completing action have
+    not acted). A game's value is the sum of its iterations' (``over = "sum"``: the metric adds
+    up over iterations) or the largest (``"max"``)."""
+
+    agents: tuple[Agent, ...]
+    counted: tuple[str, ...]
+    cases: tuple[Case, ...] = ()
+    of: str = "count"
+    over: str = "sum"
+
+    def iteration_value(self, record: IterationRecord) -> float:
+        """The metric on one iteration's moves."""
+        by_name = {a.name: a for a in self.agents}
+        moves = record.moves
+        profile = ActionProfile(tuple(m.agent for m in moves), tuple(m.action for m in moves))
+        agents = tuple(by_name[m.agent] for m in moves)
+        progress = tuple(m.progress for m in moves)
+        total = 0.0
+        for k, move in enumerate(moves):
+            if move.agent not in self.counted:
+                continue
+            if self.cases and not first_case(self.cases, False, Situation(agents, profile, k, None, progress)):
+                continue
+            total += 1.0 if self.of == "count" else move.duration if self.of == "duration" else move.units
+        return total
+
+    def __call__(self, record: GameRecord) -> float:
+        values = [self.iteration_value(it) for it in record.iterations]
+        if self.over == "sum":
+            return float(sum(values))
+        return float(max(values, default=0.0))
+
+
+__all__ = ["AGENT_TERMS", "ActionEffect", "Case", "ComparisonRule", "Condition", "Effect", "MEASURED", "MoveMeasure",
+           "NO_EFFECT", "OPERATORS", "OVER_ITERATIONS", "STATE_TERMS", "SUBJECTS", "Situation", "StateConstraint", "StateTest", "TableConstraint", "Term", "compare", "first_case",
            "holds", "term_value"]

@@ -51,8 +51,8 @@ def objective_weights(objective: MetricSet | str | Mapping[str, float] | None, t
         return dict(TIME)
     if isinstance(objective, (MetricSet, str)):
         metrics = get_metric_set(objective, task)
-        return stage_weights(metrics.weights, f"metric set {metrics.name!r}")
-    return stage_weights(dict(objective), "the objective")
+        return stage_weights(metrics.weights, f"metric set {metrics.name!r}", task)
+    return stage_weights(dict(objective), "the objective", task)
 
 
 def _humans(task: Any, humans: Mapping[str, Any] | None) -> dict[str, Any]:
