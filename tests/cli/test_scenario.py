@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from hrcopt.cli.main import run_app
@@ -38,7 +39,7 @@ def test_run_json_c3(capsys):
     assert [d["profile"]["robot"] for d in doc["decisions"]] == ["w", "g", "c"]
     assert doc["quantities"] == {"t_C2": 42.2222, "t_C1": 49.3333}
     sim = doc["simulation"]
-    assert sim["games"] == 10000 and sim["metrics"] == ["C3", "C1"] and sim["time_improvement"] > 0
+    assert sim["games"] == 10000 and sim["metrics"] == ["C3", "C1"] and sim["comparisons"][0]["time_improvement"] > 0
 
 
 def test_run_text_and_mixed(capsys):
@@ -118,8 +119,9 @@ def test_simulate_scenario_exact_equals_the_library_and_the_builtin(capsys):
     assert doc["metrics"] == ["C3", "C1"] and doc["games"] is None and doc["exact"]
     assert doc["results"]["C3"]["mean"] == pytest.approx(point.c3_mean, abs=1e-9)
     assert doc["results"]["C1"]["std"] == pytest.approx(point.c1_std, abs=1e-9)
-    assert doc["time_improvement"] == pytest.approx(point.time_improvement, abs=1e-9)
-    assert doc["human_error_reduction"] == pytest.approx(point.human_error_reduction, abs=1e-9)
+    [row] = doc["comparisons"]
+    assert row["time_improvement"] == pytest.approx(point.time_improvement, abs=1e-9)
+    assert row["human_error_reduction"] == pytest.approx(point.human_error_reduction, abs=1e-9)
 
 
 def test_simulate_scenario_monte_carlo_is_the_paired_engine(capsys):
@@ -130,9 +132,22 @@ def test_simulate_scenario_monte_carlo_is_the_paired_engine(capsys):
     assert doc["games"] == 300 and doc["seed"] == 4
     for name in ("C2", "C1"):
         mean, std, low, high = played[name].summary()
-        assert doc["results"][name] == {"mean": mean, "std": std, "min": low, "max": high,
-                                        "human_errors": float(played[name].errors.mean()),
-                                        "error_ratio": played[name].error_ratio}
+        r = doc["results"][name]
+        assert {k: r[k] for k in ("mean", "std", "min", "max", "human_errors", "error_ratio", "measures")} == {
+            "mean": mean, "std": std, "min": low, "max": high, "human_errors": pytest.approx(float(played[name].errors.mean())),
+            "error_ratio": pytest.approx(played[name].error_ratio), "measures": {}}
+        # every Monte Carlo figure: the standard error of its mean (sample std / sqrt(n)) and mean +/- 1.96 of them
+        for figure, values in (("mean", played[name].time), ("human_errors", played[name].errors)):
+            se = values.std(ddof=1) / np.sqrt(300)
+            assert r["standard_error"][figure] == pytest.approx(se, rel=1e-12)
+            assert r["interval_95"][figure] == pytest.approx([values.mean() - 1.959964 * se, values.mean() + 1.959964 * se])
+    [row] = doc["comparisons"]
+    x, y = played["C2"].time, played["C1"].time  # Eq. 16 on the pairs, its standard error by the delta method
+    d = x / y.mean() - x.mean() * y / y.mean() ** 2
+    assert row["time_improvement"] == pytest.approx((y.mean() - x.mean()) / y.mean() * 100)
+    assert row["standard_error"]["time_improvement"] == pytest.approx(100 * d.std(ddof=1) / np.sqrt(300), rel=1e-9)
+    low, high = row["interval_95"]["time_improvement"]
+    assert low < row["time_improvement"] < high
     text = ok(capsys, "simulate", "assembly_c2", "--metrics", "C2", "--games", "300", "--seed", "4")
     assert text.startswith("assembly-c2 (assembly_c2): 4 units, 300 paired games, seed 4\n  C2  mean time ")
 
@@ -203,7 +218,9 @@ def test_compare_scenario_weight_sweep_goes_through_with_weights(capsys):
 BAD = [
     (["simulate", "assembly_c3", "--cubes", "3"], ["--cubes", "scenario file"]),
     (["simulate", "--units", "3"], ["--units", "a scenario file"]),
-    (["simulate", "assembly_c3", "--metrics", "C1,C2,C3"], ["--metrics", "one or two"]),
+    (["simulate", "assembly_c3", "--metrics", "C1,C2,C1"], ["assembly_c3: metric_sets", "different metric sets"]),
+    (["simulate", "assembly_c3", "--start", "[1]"], ["--start", "JSON object"]),
+    (["simulate", "assembly_c3", "--start", '{"done": 4}'], ["assembly_c3: start", "not complete"]),
     (["simulate", "assembly_c3", "--metrics", "C9"], ["assembly_c3: metric_sets", "C9"]),
     (["simulate", "assembly_c3", "--units", "0"], ["assembly_c3: task.units: expected an integer in 1..1000000"]),
     (["simulate", "assembly_c3", "--durations", "robot.g=-4"], ["assembly_c3: agents[1].actions[0].duration"]),

@@ -25,7 +25,10 @@ def test_the_exact_simulation_document_matches_the_exact_evaluation():
     for name in ("C3", "C1"):
         assert doc["results"][name]["mean"] == pytest.approx(evaluation[name].mean, abs=1e-12)
     c3, c1 = doc["results"]["C3"]["mean"], doc["results"]["C1"]["mean"]
-    assert doc["time_improvement"] == pytest.approx((c1 - c3) / c1 * 100.0)
+    [row] = doc["comparisons"]
+    assert (row["robot"], row["baseline"]) == ("C3", "C1")
+    assert row["time_improvement"] == pytest.approx((c1 - c3) / c1 * 100.0)
+    assert "standard_error" not in row and "standard_error" not in doc["results"]["C3"]  # exact: nothing sampled
 
 
 def test_no_robot_of_the_comparison_beats_the_optimum():

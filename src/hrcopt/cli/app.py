@@ -41,6 +41,8 @@ UNITS_HELP = "Scenario file: the units to complete (task.units; the puzzle's cub
 DURATIONS_HELP = "Scenario file: action durations, agent.action=seconds,... (e.g. robot.g=45,robot.c=45)."
 BEHAVIOUR_HELP = ("Scenario file: a human's action probabilities, agent.action=p,... (all of that agent's actions, "
                   "summing to 1; e.g. human.g=0.6,human.w=0.3,human.b=0.1).")
+START_HELP = ('Scenario file: play the task from this state, as JSON, e.g. {"done": 1, "tool_ready": true} (a key left '
+              "out keeps its initial value; default: the first state).")
 
 
 class OutputPathError(HrcoptError):
@@ -142,6 +144,21 @@ def numbers(text: str, option: str) -> tuple[float, ...]:
     if not values:
         raise InvalidGameError(f"{option} needs at least one number, got {text!r}")
     return values
+
+
+def json_object(text: str | None, option: str, example: str) -> dict | None:
+    """The JSON object an option gives (None when not given)."""
+    from hrcopt.errors import ScenarioError
+
+    if text is None:
+        return None
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ScenarioError(f"{option}: expected a JSON object, e.g. {example}, got {text!r} ({exc.msg})") from None
+    if not isinstance(value, dict):
+        raise ScenarioError(f"{option}: expected a JSON object, e.g. {example}, got {text!r}")
+    return value
 
 
 def existing_db(db: Path) -> str:

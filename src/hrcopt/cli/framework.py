@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import typer
 
-from hrcopt.cli.app import BEHAVIOUR_HELP, DURATIONS_HELP, I1_HELP, I2_HELP, ITERATION_TIME_HELP, UNITS_HELP, app, emit_json
+from hrcopt.cli.app import BEHAVIOUR_HELP, DURATIONS_HELP, I1_HELP, I2_HELP, ITERATION_TIME_HELP, UNITS_HELP, app, emit_json, json_object
 
 CASE_HELP = ("The metric set: C1 (state of the art, the default), C2 (Eq. 13, time), C3 (Eq. 14, needs --i1 --i2) or any "
              "registered one (hrcopt metrics).")
@@ -84,23 +84,6 @@ def decide(
         typer.echo(f"   t_C1 = {d.t_c1:.4f} s, t_C2 = {d.t_c2:.4f} s (Eq. 15)")
 
 
-def _json_object(text: str | None, option: str, example: str) -> dict | None:
-    """The JSON object an option gives (None when not given)."""
-    import json
-
-    from hrcopt.errors import ScenarioError
-
-    if text is None:
-        return None
-    try:
-        value = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ScenarioError(f"{option}: expected a JSON object, e.g. {example}, got {text!r} ({exc.msg})") from None
-    if not isinstance(value, dict):
-        raise ScenarioError(f"{option}: expected a JSON object, e.g. {example}, got {text!r}")
-    return value
-
-
 def _scenario_decision(path: str, case: str | None, given: str | None, state: str | None, as_json: bool) -> None:
     """``hrcopt decide --scenario``: the document of POST /v1/decide for the file's task."""
     from hrcopt.cli.scenario import scenario_for_run
@@ -110,12 +93,12 @@ def _scenario_decision(path: str, case: str | None, given: str | None, state: st
 
     s = scenario_for_run(path)
     task = s.task
-    actions = _json_object(given, "--given", '{"worker": "fasten"}') or {}
+    actions = json_object(given, "--given", '{"worker": "fasten"}') or {}
     bad = next((f"{k}: {v!r}" for k, v in actions.items() if not isinstance(v, str)), None)
     if bad is not None:
         raise ScenarioError(f'--given: expected an action name for each agent, e.g. {{"worker": "fasten"}}, got {bad}')
     doc = decision_document(s.name, task, get_metric_set(case or s.metrics, task), actions,
-                            state=_json_object(state, "--state", '{"done": 1}'))
+                            state=json_object(state, "--state", '{"done": 1}'))
     if as_json:
         emit_json(doc)
         return

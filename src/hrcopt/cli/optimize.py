@@ -10,7 +10,18 @@ import sys
 
 import typer
 
-from hrcopt.cli.app import I1_HELP, I2_HELP, app, assembly_model, emit_json, human_model_file, numbers, output_folder
+from hrcopt.cli.app import (
+    I1_HELP,
+    I2_HELP,
+    START_HELP,
+    app,
+    assembly_model,
+    emit_json,
+    human_model_file,
+    json_object,
+    numbers,
+    output_folder,
+)
 from hrcopt.cli.scenario import (
     BEHAVIOUR_HELP,
     DURATIONS_HELP,
@@ -22,6 +33,7 @@ from hrcopt.cli.scenario import (
     objective_label,
     refuse_options,
     scenario_for_run,
+    start_label,
     state_label,
 )
 from hrcopt.errors import InvalidGameError
@@ -37,7 +49,7 @@ COMPARE_WEIGHTS_HELP = ("Scenario file: every metric set with these weights (Met
                         "a weight sweep. Default: the metric sets as written, objective time=1.")
 COMPARE_METRICS_HELP = ("Scenario file: the robots to compare, comma-separated metric set names and 'optimal' (the Bellman "
                         "method's robot). Default: every metric set of the file and optimal.")
-SCENARIO_PARAMETERS = ("units", "durations", "behaviour", "iteration_time")
+SCENARIO_PARAMETERS = ("units", "durations", "behaviour", "iteration_time", "start")
 
 
 @app.command()
@@ -60,6 +72,7 @@ def optimize(
     durations: str | None = typer.Option(None, "--durations", help=DURATIONS_HELP),
     behaviour: str | None = typer.Option(None, "--behaviour", help=BEHAVIOUR_HELP),
     iteration_time: float | None = typer.Option(None, "--iteration-time", help=ITERATION_TIME_HELP),
+    start: str | None = typer.Option(None, "--start", help=START_HELP),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON document (a list of them for a weight sweep)."),
 ) -> None:
     """The optimal robot policy (Eq. 8 on the assembly task, or on a scenario file's task): its
@@ -70,7 +83,7 @@ def optimize(
                              "correction"),
                        "an option of a scenario file (--units, --durations, --behaviour, ...): the puzzle's options do "
                        "not apply to a scenario file")
-        _optimize_scenario(scenario, weights, units, durations, behaviour, iteration_time, as_json)
+        _optimize_scenario(scenario, weights, units, durations, behaviour, iteration_time, start, as_json)
         return
     refuse_options(ctx, SCENARIO_PARAMETERS, "a scenario file (hrcopt optimize SCENARIO.toml ...) for this option")
     fitted = None
@@ -153,6 +166,7 @@ def compare(
     durations: str | None = typer.Option(None, "--durations", help=DURATIONS_HELP),
     behaviour: str | None = typer.Option(None, "--behaviour", help=BEHAVIOUR_HELP),
     iteration_time: float | None = typer.Option(None, "--iteration-time", help=ITERATION_TIME_HELP),
+    start: str | None = typer.Option(None, "--start", help=START_HELP),
     as_json: bool = typer.Option(False, "--json", help="Print the headline as one JSON document."),
 ) -> None:
     """C1, C3, the optimum (exact) and the adaptive robot (Monte Carlo) over the paper's grid:
@@ -163,7 +177,7 @@ def compare(
                              "model_file", "adaptive", "figures"),
                        "an option of a scenario file (--metrics, --weights, --units, ...): the puzzle's grid options do "
                        "not apply to a scenario file")
-        _compare_scenario(scenario, metrics, weights, units, durations, behaviour, iteration_time, as_json)
+        _compare_scenario(scenario, metrics, weights, units, durations, behaviour, iteration_time, start, as_json)
         return
     refuse_options(ctx, ("metrics", "weights", *SCENARIO_PARAMETERS),
                    "a scenario file (hrcopt compare SCENARIO.toml ...) for this option")
@@ -258,17 +272,19 @@ def _objectives(weights: list[str] | None, scenario: object) -> list[dict[str, f
 
 
 def _optimize_scenario(path: str, weights: list[str] | None, units: int | None, durations: str | None,
-                       behaviour: str | None, iteration_time: float | None, as_json: bool) -> None:
+                       behaviour: str | None, iteration_time: float | None, start: str | None, as_json: bool) -> None:
     """``hrcopt optimize SCENARIO.toml``: the Bellman method's robot on the file's task, per objective."""
     from hrcopt.scenario import optimize_document
 
     s = scenario_for_run(path, units, durations, behaviour, iteration_time)
-    docs = [optimize_document(s, objective) for objective in _objectives(weights, s)]
+    first = json_object(start, "--start", '{"done": 1}')
+    docs = [optimize_document(s, objective, start=first) for objective in _objectives(weights, s)]
     if as_json:
         emit_json([{"source": s.source, **d} for d in docs] if len(docs) > 1 else {"source": s.source, **docs[0]})
         return
     for doc in docs:
-        typer.echo(f"{doc['scenario']} ({s.source}): {doc['units']} units; objective {objective_label(doc['objective'])}")
+        typer.echo(f"{doc['scenario']} ({s.source}): {doc['units']} units{start_label(s, doc)}; "
+                   f"objective {objective_label(doc['objective'])}")
         typer.echo("optimal policy (state at the iteration's start; actions observed -> robot):")
         by_state: dict[str, list[str]] = {}
         for row in doc["policy"]:
@@ -281,19 +297,21 @@ def _optimize_scenario(path: str, weights: list[str] | None, units: int | None, 
 
 
 def _compare_scenario(path: str, metrics: str | None, weights: list[str] | None, units: int | None,
-                      durations: str | None, behaviour: str | None, iteration_time: float | None, as_json: bool) -> None:
+                      durations: str | None, behaviour: str | None, iteration_time: float | None, start: str | None,
+                      as_json: bool) -> None:
     """``hrcopt compare SCENARIO.toml``: the robots of the metric sets (and the optimum) exactly."""
     from hrcopt.scenario import compare_document
 
     s = scenario_for_run(path, units, durations, behaviour, iteration_time)
     names = metric_names(metrics)
-    docs = [compare_document(s, names, objective) for objective in _objectives(weights, s)]
+    first = json_object(start, "--start", '{"done": 1}')
+    docs = [compare_document(s, names, objective, start=first) for objective in _objectives(weights, s)]
     if as_json:
         emit_json([{"source": s.source, **d} for d in docs] if len(docs) > 1 else {"source": s.source, **docs[0]})
         return
     for doc in docs:
         label = ",".join(f"{m}={e:g}" for m, e in doc["weights"].items()) if doc["weights"] else "as written"
-        typer.echo(f"{doc['scenario']} ({s.source}): {doc['units']} units; weights {label}; "
+        typer.echo(f"{doc['scenario']} ({s.source}): {doc['units']} units{start_label(s, doc)}; weights {label}; "
                    f"objective {objective_label(doc['objective'])}")
         echo_robots(doc, doc["robots"])
         for name, gap in doc.get("gap_to_optimal_pct", {}).items():

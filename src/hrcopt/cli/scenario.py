@@ -110,20 +110,50 @@ def state_label(state: Mapping[str, Any]) -> str:
     return ", ".join([f"done {state['done']}"] + [k for k, v in state.items() if k != "done" and v is True])
 
 
+def start_label(scenario: Scenario, doc: Mapping[str, Any]) -> str:
+    """``, from done 2`` when the document's play starts elsewhere than the first state."""
+    return "" if doc["start"] == scenario.task.initial_state().describe() else f", from {state_label(doc['start'])}"
+
+
+def _figure(r: Mapping[str, Any], key: str, value: float, digits: int, unit: str = "") -> str:
+    """``0.1621`` (exact) or ``0.1621 (se 0.0040, 95 % [0.1543, 0.1699])`` (Monte Carlo)."""
+    text = f"{value:.{digits}f}{unit}"
+    if "standard_error" not in r:
+        return text
+    low, high = r["interval_95"][key]
+    return f"{text} (se {r['standard_error'][key]:.{digits}f}, 95 % [{low:.{digits}f}, {high:.{digits}f}])"
+
+
 def echo_simulation(scenario: Scenario, doc: Mapping[str, Any], indent: str = "") -> None:
-    """The text of a scenario's simulation document (``hrcopt simulate``, ``hrcopt run``)."""
+    """The text of a scenario's simulation document (``hrcopt simulate``, ``hrcopt run``): a
+    Monte Carlo figure with its standard error and 95 % interval."""
     mode = "exact" if doc["exact"] else f"{doc['games']} paired games, seed {doc['seed']}"
-    typer.echo(f"{indent}{doc['scenario']} ({scenario.source}): {doc['units']} units, {mode}")
+    typer.echo(f"{indent}{doc['scenario']} ({scenario.source}): {doc['units']} units{start_label(scenario, doc)}, {mode}")
     width = max(len(n) for n in doc["results"])
+    pad = indent + " " * (width + 4)
     for name, r in doc["results"].items():
         spread = f"std {r['std']:.2f}" + ("" if r["min"] is None else f", min {r['min']:g}, max {r['max']:g}")
-        typer.echo(f"{indent}  {name:<{width}}  mean time {r['mean']:.2f} s ({spread}), human errors {r['human_errors']:.4f}, "
-                   f"error ratio {r['error_ratio']:.4f}")
-    if "time_improvement" in doc:
-        first, second = doc["metrics"]
-        reduction = doc["human_error_reduction"]
-        tail = "" if reduction is None else f", human-error reduction {reduction:.2f} % (Eq. 17)"
-        typer.echo(f"{indent}  {first} against {second}: time improvement {doc['time_improvement']:.2f} % (Eq. 16){tail}")
+        if "standard_error" in r:
+            low, high = r["interval_95"]["mean"]
+            time = f"{r['mean']:.2f} s (se {r['standard_error']['mean']:.2f}, 95 % [{low:.2f}, {high:.2f}]; {spread})"
+        else:
+            time = f"{r['mean']:.2f} s ({spread})"
+        errors = (f"human errors {_figure(r, 'human_errors', r['human_errors'], 4)}, "
+                  f"error ratio {_figure(r, 'error_ratio', r['error_ratio'], 4)}")
+        measured = ", ".join(f"{m} {_figure(r, m, v, 4, ' ' + scenario.declared_metrics[m].unit)}"
+                             for m, v in r["measures"].items())
+        if "standard_error" in r:
+            typer.echo(f"{indent}  {name:<{width}}  mean time {time}")
+            typer.echo(f"{pad}{errors}")
+            if measured:
+                typer.echo(f"{pad}{measured}")
+        else:
+            typer.echo(f"{indent}  {name:<{width}}  mean time {time}, {errors}" + (f", {measured}" if measured else ""))
+    for row in doc["comparisons"]:
+        reduction = row["human_error_reduction"]
+        tail = "" if reduction is None else f", human-error reduction {_figure(row, 'human_error_reduction', reduction, 2, ' %')} (Eq. 17)"
+        typer.echo(f"{indent}  {row['robot']} against {row['baseline']}: time improvement "
+                   f"{_figure(row, 'time_improvement', row['time_improvement'], 2, ' %')} (Eq. 16){tail}")
 
 
 def echo_robots(doc: Mapping[str, Any], names: Sequence[str]) -> None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import typer
 
-from hrcopt.cli.app import I1_HELP, I2_HELP, app, assembly_model, emit_json, output_folder
+from hrcopt.cli.app import I1_HELP, I2_HELP, START_HELP, app, assembly_model, emit_json, json_object, output_folder
 from hrcopt.cli.scenario import (
     BEHAVIOUR_HELP,
     DURATIONS_HELP,
@@ -18,12 +18,12 @@ from hrcopt.cli.scenario import (
     refuse_options,
     scenario_for_run,
 )
-from hrcopt.errors import InvalidProbabilityError, ScenarioError
+from hrcopt.errors import InvalidProbabilityError
 
 PUZZLE_OPTIONS = ("cubes", "ratio", "human_time", "robot_time", "i1", "i2", "model")
-SCENARIO_OPTIONS = ("metrics", "units", "durations", "behaviour", "iteration_time", "weights")
-SIM_METRICS_HELP = ("Scenario file: the robot's metric set and, after a comma, the baseline's (default: the file's "
-                    "metric set and its [simulation] baseline, if any).")
+SCENARIO_OPTIONS = ("metrics", "units", "durations", "behaviour", "iteration_time", "weights", "start")
+SIM_METRICS_HELP = ("Scenario file: the robots' metric sets, comma-separated, the last one the baseline every other is "
+                    "compared with (Eq. 16, 17); default: the file's metric set and its [simulation] baseline, if any.")
 SIM_WEIGHTS_HELP = "Scenario file: the metric sets with these weights, metric=eps,... (MetricSet.with_weights, Eq. 7)."
 
 HUMAN_TIME_HELP = "Human durations g,w,b in seconds (overrides --ratio; one number t means t,0,t)."
@@ -63,15 +63,17 @@ def simulate(
     behaviour: str | None = typer.Option(None, "--behaviour", help=BEHAVIOUR_HELP),
     iteration_time: float | None = typer.Option(None, "--iteration-time", help=ITERATION_TIME_HELP),
     weights: str | None = typer.Option(None, "--weights", help=SIM_WEIGHTS_HELP),
+    start: str | None = typer.Option(None, "--start", help=START_HELP),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
 ) -> None:
     """One configuration (cubes, durations): C3 against C1 on the paper's 65 human models (Sec. 5.4);
-    or, given a scenario file, its task: the paired Monte Carlo (or --exact evaluation) of its robots."""
+    or, given a scenario file, its task: the paired Monte Carlo (mean, standard error and 95 % interval
+    of every figure) or the --exact evaluation of any number of its robots."""
     if scenario is not None:
         refuse_options(ctx, PUZZLE_OPTIONS, "an option of a scenario file (--units, --durations, --behaviour, ...): "
                        "the puzzle's options do not apply to a scenario file")
         _simulate_scenario(ctx, scenario, games, seed, exact, metrics, units, durations, behaviour, iteration_time,
-                           weights, as_json)
+                           weights, start, as_json)
         return
     refuse_options(ctx, SCENARIO_OPTIONS, "a scenario file (hrcopt simulate SCENARIO.toml ...) for this option")
     from hrcopt.tasks.assembly import HumanModel
@@ -108,9 +110,9 @@ def simulate(
 
 def _simulate_scenario(ctx: typer.Context, path: str, games: int, seed: int, exact: bool, metrics: str | None,
                        units: int | None, durations: str | None, behaviour: str | None, iteration_time: float | None,
-                       weights: str | None, as_json: bool) -> None:
-    """``hrcopt simulate SCENARIO.toml``: the paired Monte Carlo (Sec. 5.4.4) of the file's robot
-    against its baseline, through the generic engine."""
+                       weights: str | None, start: str | None, as_json: bool) -> None:
+    """``hrcopt simulate SCENARIO.toml``: the paired Monte Carlo (Sec. 5.4.4) of the file's robots,
+    each against the last (the baseline), through the generic engine."""
     from hrcopt.metrics import parse_weights
     from hrcopt.sim.engine import check_games
 
@@ -122,8 +124,6 @@ def _simulate_scenario(ctx: typer.Context, path: str, games: int, seed: int, exa
             given = given_options(ctx, ("games", "seed"))  # else the file's [simulation] says
             games = games if "--games" in given else s.simulation.games
             seed = seed if "--seed" in given else s.simulation.seed
-    if len(names) > 2:
-        raise ScenarioError(f"--metrics: expected one or two metric sets (the robot, then its baseline), got {len(names)}")
     if not exact:
         check_games(games)
     sets = [s.metric_set(n) for n in names]
@@ -132,7 +132,7 @@ def _simulate_scenario(ctx: typer.Context, path: str, games: int, seed: int, exa
         sets = [m.with_weights(eps) for m in sets]
     from hrcopt.scenario import simulation_document
 
-    doc = simulation_document(s, sets, games, seed, exact)
+    doc = simulation_document(s, sets, games, seed, exact, start=json_object(start, "--start", '{"done": 1}'))
     if as_json:
         emit_json({"source": s.source, **doc})
         return

@@ -43,73 +43,106 @@ def run_document(scenario: Scenario) -> dict[str, Any]:
 
 
 def simulation_document(scenario: Scenario, metric_sets: Sequence[str | MetricSet] | None = None, games: int = 10_000,
-                        seed: int = 1, exact: bool = False, humans: Mapping[str, Any] | None = None) -> dict[str, Any]:
-    """The paired Monte Carlo (or, ``exact``, the exact evaluation) of the metric sets'
-    robots as plain data: per robot the mean, population std, min and max of the total
-    time, the expected number of human errors and Eq. 17's error ratio; with two robots the
-    first against the second (the baseline): the time improvement of Eq. 16 and, when the
-    human's error probability I3 is known, the human-error reduction of Eq. 17."""
-    from hrcopt.sim.result import human_error_reduction, time_improvement
+                        seed: int = 1, exact: bool = False, humans: Mapping[str, Any] | None = None,
+                        start: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The paired Monte Carlo (or, ``exact``, the exact evaluation) of any number of metric
+    sets' robots as plain data, the task played from its first state or from ``start`` (a state
+    as JSON, ``{"done": 1}``): per robot the mean, population std, min and max of the total
+    time, the expected number of human errors, Eq. 17's error ratio and the file's own additive
+    metrics (``measures``); every robot but the last against the last (the baseline): the time
+    improvement of Eq. 16 and, when the human's error probability I3 is known, the human-error
+    reduction of Eq. 17. Every Monte Carlo figure (the means and Eq. 16, 17) also has its
+    ``standard_error`` and its ``interval_95`` (:class:`~hrcopt.sim.result.Estimate`)."""
+    from hrcopt.sim.result import (
+        estimate,
+        human_error_reduction,
+        human_error_reduction_estimate,
+        time_improvement,
+        time_improvement_estimate,
+    )
 
     sets = [scenario.metric_set(m) for m in (metric_sets or [scenario.metrics])]
     if len({m.name for m in sets}) != len(sets):
         raise ScenarioError(f"{scenario.source}: metric_sets: expected different metric sets to compare, "
                             f"got {[m.name for m in sets]}")
-    results: dict[str, dict[str, float | None]] = {}
+    measures = declared_additive(scenario)
+    results: dict[str, dict[str, Any]] = {}
     if exact:
-        for name, e in scenario.evaluate(sets, humans).items():
-            results[name] = {"mean": e.mean, "std": e.std, "min": None, "max": None,
-                             "human_errors": e.measures[ERRORS], "error_ratio": e.error_ratio}
+        for name, e in scenario.evaluate(sets, humans, (TIME, ERRORS, *measures), start=start).items():
+            results[name] = {"mean": e.mean, "std": e.std, "min": None, "max": None, "human_errors": e.measures[ERRORS],
+                             "error_ratio": e.error_ratio, "measures": {m: e.measures[m] for m in measures}}
     else:
-        for name, played in scenario.simulate(sets, games, seed, humans).items():
-            mean, std, low, high = played.summary()
-            results[name] = {"mean": mean, "std": std, "min": low, "max": high,
-                             "human_errors": float(played.errors.mean()), "error_ratio": played.error_ratio}
+        played = scenario.simulate(sets, games, seed, humans, measures, start=start)
+        for name, g in played.items():
+            mean, std, low, high = g.summary()
+            figures = {"mean": estimate(g.time), "human_errors": estimate(g.errors), "error_ratio": estimate(g.error_ratios),
+                       **{m: estimate(g.measures[m]) for m in measures}}
+            results[name] = {"mean": mean, "std": std, "min": low, "max": high, "human_errors": figures["human_errors"].mean,
+                             "error_ratio": figures["error_ratio"].mean, "measures": {m: figures[m].mean for m in measures},
+                             **_uncertainty(figures)}
     doc: dict[str, Any] = {
         "scenario": scenario.name, "units": scenario.task.units, "metrics": [m.name for m in sets],
+        "start": scenario.start_state(start).describe(),
         "games": None if exact else games, "seed": None if exact else seed, "exact": exact, "results": results,
+        "comparisons": [],
     }
-    if len(sets) == 2:
-        first, second = (results[m.name] for m in sets)
-        doc["time_improvement"] = time_improvement(second["mean"], first["mean"])  # type: ignore[arg-type]
+    if len(sets) > 1:
         i3 = scenario.error_probability(humans)
         doc["error_probability"] = i3
-        doc["human_error_reduction"] = None if i3 is None else human_error_reduction(i3, first["error_ratio"])  # type: ignore[arg-type]
+        baseline = sets[-1].name
+        for m in sets[:-1]:
+            row: dict[str, Any] = {"robot": m.name, "baseline": baseline}
+            if exact:
+                row["time_improvement"] = time_improvement(results[baseline]["mean"], results[m.name]["mean"])
+                row["human_error_reduction"] = None if i3 is None else human_error_reduction(i3, results[m.name]["error_ratio"])
+            else:
+                figures = {"time_improvement": time_improvement_estimate(played[m.name].time, played[baseline].time)}
+                if i3 is not None:
+                    figures["human_error_reduction"] = human_error_reduction_estimate(i3, played[m.name].error_ratios)
+                row.update({k: e.mean for k, e in figures.items()})
+                row.setdefault("human_error_reduction", None)
+                row.update(_uncertainty(figures))
+            doc["comparisons"].append(row)
     return doc
 
 
+def _uncertainty(figures: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
+    """The standard error and the 95 % interval of each Monte Carlo figure, by name."""
+    return {"standard_error": {k: e.standard_error for k, e in figures.items()},
+            "interval_95": {k: list(e.interval_95) for k, e in figures.items()}}
+
+
 def optimize_document(scenario: Scenario, objective: Mapping[str, float] | None = None,
-                      humans: Mapping[str, Any] | None = None) -> dict[str, Any]:
+                      humans: Mapping[str, Any] | None = None, start: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """The optimal robot (Bellman method, Eq. 8) for ``objective`` (metric -> eps, default
     the time to completion) as plain data: its action at every decision (the state at the
     iteration's start and the actions observed), and the exact expected time, std, human
-    errors and cost (sum_m eps_m E[M_m]) of every metric set of the file and of the optimum."""
-    from hrcopt.sim.exact import evaluate
+    errors and cost (sum_m eps_m E[M_m]) of every metric set of the file and of the optimum, the
+    task played from its first state or from ``start`` (a state as JSON)."""
 
     best = scenario.optimal(_objective(scenario, objective), humans)
     weights = dict(best.weights)
     measures = tuple(dict.fromkeys((TIME, ERRORS, *weights, *declared_additive(scenario))))
-    results = scenario.evaluate(list(scenario.metric_sets), humans, measures, error_ratio=False)
-    results["optimal"] = scenario.checked(lambda: evaluate(scenario.task.table, scenario.chance_probabilities(humans), best.policy,
-                                                    measures), ())
+    results = scenario.evaluate(list(scenario.metric_sets), humans, measures, error_ratio=False, start=start)
+    results["optimal"] = _evaluate_policy(scenario, best.policy, measures, humans, start)
     policy = [{"state": row["state"].describe(), "observed": row["observed"], "action": row["action"]}
               for row in best.decision_points()]
     policy.sort(key=lambda row: (tuple(v for k, v in row["state"].items() if k != "done"), row["state"]["done"]))
     return {
-        "scenario": scenario.name, "units": scenario.task.units, "objective": weights, "policy": policy,
+        "scenario": scenario.name, "units": scenario.task.units, "start": scenario.start_state(start).describe(),
+        "objective": weights, "policy": policy,
         **_columns(results, weights), "bellman_residual": best.residual,
     }
 
 def compare_document(scenario: Scenario, metric_sets: Sequence[str] | None = None, weights: Mapping[str, float] | None = None,
-                     humans: Mapping[str, Any] | None = None) -> dict[str, Any]:
+                     humans: Mapping[str, Any] | None = None, start: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """The robots of ``metric_sets`` (names; ``"optimal"`` for the Bellman method's robot;
     default: every metric set of the file and the optimum) compared exactly. With
     ``weights`` (Eq. 7's eps, metric -> eps) every metric set becomes
     ``MetricSet.with_weights(weights)`` (the paper's central operation: its rules' terms
     take those weights) and the weights are the objective every robot is measured by and
-    the optimum minimises; without, the objective is the time to completion."""
-    from hrcopt.sim.exact import evaluate
-
+    the optimum minimises; without, the objective is the time to completion. The task is played
+    from its first state or from ``start`` (a state as JSON)."""
     names = list(metric_sets or [*scenario.metric_sets, "optimal"])
     if len(set(names)) != len(names):
         raise ScenarioError(f"{scenario.source}: --metrics: expected each metric set once, got {names}")
@@ -121,14 +154,23 @@ def compare_document(scenario: Scenario, metric_sets: Sequence[str] | None = Non
         metrics = scenario.metric_set(name)
         sets.append(scenario.checked(lambda m=metrics: m.with_weights(dict(weights)), ()) if weights else metrics)
     measures = tuple(dict.fromkeys((TIME, ERRORS, *objective, *declared_additive(scenario))))
-    results = scenario.evaluate(sets, humans, measures, error_ratio=False) if sets else {}
+    results = scenario.evaluate(sets, humans, measures, error_ratio=False, start=start) if sets else {}
     if "optimal" in names:
-        best = scenario.optimal(objective, humans)
-        results["optimal"] = scenario.checked(lambda: evaluate(scenario.task.table, scenario.chance_probabilities(humans), best.policy,
-                                                        measures), ())
+        results["optimal"] = _evaluate_policy(scenario, scenario.optimal(objective, humans).policy, measures, humans, start)
     order = [m.name for m in sets] + (["optimal"] if "optimal" in names else [])
-    return {"scenario": scenario.name, "units": scenario.task.units, "weights": dict(weights) if weights else None,
+    return {"scenario": scenario.name, "units": scenario.task.units, "start": scenario.start_state(start).describe(),
+            "weights": dict(weights) if weights else None,
             "objective": objective, "robots": order, **_columns({k: results[k] for k in order}, objective)}
+
+
+def _evaluate_policy(scenario: Scenario, policy: Any, measures: Sequence[str], humans: Mapping[str, Any] | None,
+                     start: Mapping[str, Any] | None) -> Any:
+    """The exact evaluation of a policy of the task's table (the optimal robot's) from ``start``."""
+    from hrcopt.sim.exact import evaluate
+
+    table = scenario.task.table
+    index = table.index[scenario.start_state(start)]
+    return scenario.checked(lambda: evaluate(table, scenario.chance_probabilities(humans), policy, measures, start=index), ())
 
 
 def declared_additive(scenario: Scenario) -> tuple[str, ...]:

@@ -454,30 +454,51 @@ class Scenario:
             raise ScenarioError(one_line(f"{self.source}: metric_sets.{metrics.name}: expected decisions that are legal in "
                                          f"every state of the task ({exc})")) from None
 
+    def start_state(self, state: Mapping[str, Any] | None = None) -> ScenarioState:
+        """The state a play starts from: the first one, or the one a JSON object describes
+        (``{"done": 1, "tool_ready": true}``: a key left out keeps its initial value), which legal
+        play must reach and where the task is not complete."""
+        if state is None:
+            return self.task.initial_state()
+        try:
+            found = self.task.state_from(state)
+        except HrcoptError as exc:
+            raise ScenarioError(one_line(f"{self.source}: start: expected a state of the task ({exc})")) from None
+        if found.complete:
+            raise ScenarioError(f"{self.source}: start: expected a state where the task is not complete, got "
+                                f"{json.dumps(found.describe())}")
+        return found
+
     def evaluate(self, metric_sets: Sequence[str | MetricSet] | None = None, humans: Mapping[str, Any] | None = None,
-                 measures: Sequence[str] = (TIME, ERRORS), error_ratio: bool = True) -> dict[str, Any]:
+                 measures: Sequence[str] = (TIME, ERRORS), error_ratio: bool = True,
+                 start: Mapping[str, Any] | None = None) -> dict[str, Any]:
         """The exact :class:`~hrcopt.sim.exact.Evaluation` of each metric set's robot (default:
-        the file's), by name."""
+        the file's), by name, the task played from its first state or from ``start``
+        (:meth:`start_state`)."""
         from hrcopt.sim.exact import evaluate_batch
 
         sets = [self.metric_set(m) for m in (metric_sets or [self.metrics])]
+        index = self.task.table.index[self.start_state(start)]
         p = self.chance_probabilities(humans)
         policies = np.stack([self.policy(m, humans) for m in sets])
         results = self.checked(lambda: evaluate_batch(self.task.table, np.repeat(p[None], len(sets), axis=0), policies,
-                                                   tuple(measures), error_ratio), sets)
+                                                   tuple(measures), error_ratio, start=index), sets)
         return {m.name: r for m, r in zip(sets, results)}
 
     def simulate(self, metric_sets: Sequence[str | MetricSet] | None = None, games: int = 10_000, seed: Any = 1,
-                 humans: Mapping[str, Any] | None = None, measures: Sequence[str] = ()) -> dict[str, Any]:
+                 humans: Mapping[str, Any] | None = None, measures: Sequence[str] = (),
+                 start: Mapping[str, Any] | None = None) -> dict[str, Any]:
         """The paired Monte Carlo (Sec. 5.4.4) of each metric set's robot: ``games`` games each,
-        the same humans' random numbers for every robot; :class:`~hrcopt.sim.engine.PlayedGames`
-        by name."""
+        the same humans' random numbers for every robot, from the first state or from ``start``
+        (:meth:`start_state`); :class:`~hrcopt.sim.engine.PlayedGames` by name."""
         from hrcopt.sim.engine import paired_games
 
         sets = [self.metric_set(m) for m in (metric_sets or [self.metrics])]
+        index = self.task.table.index[self.start_state(start)]
         p = self.chance_probabilities(humans)
         policies = [self.policy(m, humans) for m in sets]
-        played = self.checked(lambda: paired_games(self.task.table, p, policies, games, seed, tuple(measures)), sets)
+        played = self.checked(lambda: paired_games(self.task.table, p, policies, games, seed, tuple(measures), start=index),
+                              sets)
         return {m.name: r for m, r in zip(sets, played)}
 
     def optimal(self, objective: str | MetricSet | Mapping[str, float] | None = None,

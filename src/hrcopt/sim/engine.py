@@ -109,10 +109,14 @@ class PlayedGames:
         return float(self.time.mean())
 
     @property
+    def error_ratios(self) -> np.ndarray:
+        """N_he / N_ha of every game (a game without a human action counts 0)."""
+        return np.divide(self.errors, self.actions, out=np.zeros_like(self.time), where=self.actions > 0)
+
+    @property
     def error_ratio(self) -> float:
-        """mean over games of N_he / N_ha (Eq. 17's measured error probability; a game without
-        a human action counts 0)."""
-        return float(np.mean(np.divide(self.errors, self.actions, out=np.zeros_like(self.time), where=self.actions > 0)))
+        """mean over games of N_he / N_ha (Eq. 17's measured error probability)."""
+        return float(np.mean(self.error_ratios))
 
     def summary(self) -> tuple[float, float, float, float]:
         """mean, population std (ddof = 0, as in the published tables), min, max of the time."""
@@ -126,11 +130,12 @@ Observer = Callable[[np.ndarray, np.ndarray, np.ndarray], None]
 
 def play_games(table: TaskTable, p: np.ndarray, policy: np.ndarray | Decider, stream: UniformStream,
                measures: Sequence[str] = (), max_iterations: int = MAX_ITERATIONS,
-               observe: Observer | None = None) -> PlayedGames:
+               observe: Observer | None = None, start: int = 0) -> PlayedGames:
     """Every game of ``stream`` played by the robot against the humans of ``p`` (chance
-    probabilities), vectorised over games. ``policy`` is a slot per decision node, or a
-    function ``(games, nodes) -> slots`` for a robot whose choice depends on the game (an
-    adaptive one); ``observe(games, nodes, slots)`` is told every human draw."""
+    probabilities), vectorised over games, from the table's state ``start`` (default the
+    first). ``policy`` is a slot per decision node, or a function ``(games, nodes) -> slots``
+    for a robot whose choice depends on the game (an adaptive one); ``observe(games, nodes,
+    slots)`` is told every human draw."""
     if not callable(policy):
         fixed = table.check_policy(policy)
 
@@ -146,7 +151,7 @@ def play_games(table: TaskTable, p: np.ndarray, policy: np.ndarray | Decider, st
     errors_of = table.measure(ERRORS)
     humans_of = table.measure(HUMAN_ACTIONS_MEASURE)
     extra = {m: table.measure(m) for m in measures if m not in (TIME, ERRORS)}
-    state = np.zeros(games, dtype=np.int64)
+    state = np.full(games, start, dtype=np.int64)
     draws = np.zeros(games, dtype=np.int64)
     time = np.zeros(games)
     errors = np.zeros(games)
@@ -197,17 +202,17 @@ def play_games(table: TaskTable, p: np.ndarray, policy: np.ndarray | Decider, st
 
 
 def paired_games(table: TaskTable, p: np.ndarray, policies: Sequence[np.ndarray], games: int, seed: Any = 1,
-                 measures: Sequence[str] = (), max_iterations: int = MAX_ITERATIONS) -> list[PlayedGames]:
+                 measures: Sequence[str] = (), max_iterations: int = MAX_ITERATIONS, start: int = 0) -> list[PlayedGames]:
     """``games`` games of each robot policy against the same human streams (the paired games),
-    seeded by ``seed`` (int, SeedSequence or Generator)."""
+    seeded by ``seed`` (int, SeedSequence or Generator), from the table's state ``start``."""
     if not policies:
         raise InvalidGameError("paired_games needs at least one robot policy")
     from hrcopt.sim.exact import evaluate
 
     for policy in policies:
-        evaluate(table, p, policy)  # refuses a policy that never completes the task (the loop would not end)
+        evaluate(table, p, policy, start=start)  # refuses a policy that never completes the task (the loop would not end)
     stream = UniformStream(check_games(games), as_generator(seed))
-    return [play_games(table, p, policy, stream, measures, max_iterations) for policy in policies]
+    return [play_games(table, p, policy, stream, measures, max_iterations, start=start) for policy in policies]
 
 
 def reference_games(task: Any, robots: Sequence[Callable[[Turn], str]], humans: Mapping[str, Any], games: int,

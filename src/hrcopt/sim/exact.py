@@ -112,12 +112,12 @@ def _transitions(table: TaskTable, reach_leaves: np.ndarray, weight: np.ndarray 
     return P
 
 
-def _reachable(P: np.ndarray) -> np.ndarray:
-    """States reachable from state 0 under each point's chain."""
+def _reachable(P: np.ndarray, start: int = 0) -> np.ndarray:
+    """States reachable from state ``start`` (default the first) under each point's chain."""
     B, S, _ = P.shape
     adj = P[:, :, :S] > 0
     reach = np.zeros((B, S), dtype=bool)
-    reach[:, 0] = True
+    reach[:, start] = True
     for _ in range(S):
         new = reach | (np.einsum("bs,bst->bt", reach.astype(float), adj.astype(float)) > 0)
         if np.array_equal(new, reach):
@@ -143,18 +143,21 @@ def _completes_from(P: np.ndarray, reach: np.ndarray) -> np.ndarray:
 
 
 def evaluate_batch(table: TaskTable, p: np.ndarray, policies: np.ndarray, measures: Sequence[str] = (TIME,),
-                   error_ratio: bool = False, tol: float = DEFAULT_TOL) -> list[Evaluation]:
+                   error_ratio: bool = False, tol: float = DEFAULT_TOL, start: int = 0) -> list[Evaluation]:
     """The exact :class:`Evaluation` of every point b: the humans' chance probabilities
     ``p[b]`` (from :meth:`TaskTable.chance_probabilities`) and the policy ``policies[b]``
-    (slots at the decision nodes). InvalidGameError if a policy does not complete the task
-    from a state it reaches (its expected time would be infinite)."""
+    (slots at the decision nodes), the task played from its state ``start`` (an index of
+    ``table.states``; default the first). InvalidGameError if a policy does not complete the
+    task from a state it reaches (its expected time would be infinite)."""
     p, policies = _batch(table, p, policies)
     B, S = p.shape[0], table.n_states
+    if not 0 <= start < S:
+        raise InvalidGameError(f"start must be the index of a state of the task's table (0..{S - 1}), got {start}")
     r = _reach(table, p, policies)
     leaves = table.leaves
     rl = r[:, leaves]
     P = _transitions(table, rl)
-    reach = _reachable(P)
+    reach = _reachable(P, start)
     proper = _completes_from(P, reach)
     if not proper.all():
         b = int(np.flatnonzero(~proper)[0])
@@ -175,42 +178,43 @@ def evaluate_batch(table: TaskTable, p: np.ndarray, policies: np.ndarray, measur
     m_ext = np.concatenate([mean, np.zeros((B, 1))], axis=1)
     m_next = m_ext[:, table.next_state[leaves]]
     second = solve(_per_state(table, rl * (time[leaves] ** 2 + 2.0 * time[leaves] * m_next)))
-    var = second[:, 0] - mean[:, 0] ** 2
-    var = np.where(np.abs(var) < 1e-12 * np.maximum(1.0, second[:, 0]), 0.0, var)
+    var = second[:, start] - mean[:, start] ** 2
+    var = np.where(np.abs(var) < 1e-12 * np.maximum(1.0, second[:, start]), 0.0, var)
     std = np.sqrt(np.maximum(var, 0.0))
-    totals = {name: (mean[:, 0] if name == TIME else solve(_per_state(table, rl * table.measure(name)[leaves]))[:, 0])
+    totals = {name: (mean[:, start] if name == TIME else solve(_per_state(table, rl * table.measure(name)[leaves]))[:, start])
               for name in measures}
-    iterations = solve(_per_state(table, rl))[:, 0]
-    ratios = _error_ratio(table, P, rl, tol) if error_ratio else [None] * B
-    return [Evaluation(float(mean[b, 0]), float(std[b]), {k: float(v[b]) for k, v in totals.items()}, float(iterations[b]),
+    iterations = solve(_per_state(table, rl))[:, start]
+    ratios = _error_ratio(table, P, rl, tol, start) if error_ratio else [None] * B
+    return [Evaluation(float(mean[b, start]), float(std[b]), {k: float(v[b]) for k, v in totals.items()}, float(iterations[b]),
                        None if ratios[b] is None else float(ratios[b])) for b in range(B)]
 
 
 def evaluate(table: TaskTable, p: np.ndarray, policy: np.ndarray, measures: Sequence[str] = (TIME,),
-             error_ratio: bool = False, tol: float = DEFAULT_TOL) -> Evaluation:
+             error_ratio: bool = False, tol: float = DEFAULT_TOL, start: int = 0) -> Evaluation:
     """:func:`evaluate_batch` of one point."""
-    return evaluate_batch(table, p, policy, measures, error_ratio, tol)[0]
+    return evaluate_batch(table, p, policy, measures, error_ratio, tol, start)[0]
 
 
-def _error_ratio(table: TaskTable, P: np.ndarray, rl: np.ndarray, tol: float,
+def _error_ratio(table: TaskTable, P: np.ndarray, rl: np.ndarray, tol: float, start: int = 0,
                  max_iterations: int = MAX_ITERATIONS) -> np.ndarray:
     leaves = table.leaves
     errors = table.measure(ERRORS)
     humans = table.measure(HUMAN_ACTIONS_MEASURE)[leaves]
     E = _transitions(table, rl, errors)
     if np.all(humans == 1):
-        return _error_ratio_per_iteration(P, E, tol, max_iterations)
-    return np.array([_error_ratio_by_count(table, rl[b], errors, humans, tol, max_iterations) for b in range(P.shape[0])])
+        return _error_ratio_per_iteration(P, E, tol, max_iterations, start=start)
+    return np.array([_error_ratio_by_count(table, rl[b], errors, humans, tol, max_iterations, start)
+                     for b in range(P.shape[0])])
 
 
 def _error_ratio_per_iteration(P: np.ndarray, E: np.ndarray, tol: float, max_iterations: int,
-                               E2: np.ndarray | None = None) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+                               E2: np.ndarray | None = None, start: int = 0) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
     """One human action per iteration: N_ha is the number of iterations n; the games ending at
     iteration n add E[N_he; end at n] / n (and, with ``E2`` the transitions weighted by the
     squared error counts, E[N_he^2; end at n] / n^2 for the second moment)."""
     B, S, _ = P.shape
     mass = np.zeros((B, 1, S))
-    mass[:, 0, 0] = 1.0
+    mass[:, 0, start] = 1.0
     first = np.zeros((B, 1, S))
     second = np.zeros((B, 1, S))
     ratio = np.zeros(B)
@@ -251,7 +255,7 @@ def error_ratio_moments(table: TaskTable, p: np.ndarray, policy: np.ndarray, tol
 
 
 def _error_ratio_by_count(table: TaskTable, rl: np.ndarray, errors: np.ndarray, humans: np.ndarray, tol: float,
-                          max_iterations: int) -> float:
+                          max_iterations: int, start: int = 0) -> float:
     """Any number of human actions per iteration: the chain over (state, N_ha so far)."""
     leaves = table.leaves
     S = table.n_states
@@ -265,7 +269,7 @@ def _error_ratio_by_count(table: TaskTable, rl: np.ndarray, errors: np.ndarray, 
         np.add.at(Ek, (table.node_state[leaves][sel], table.next_state[leaves][sel]), rl[sel] * errors[leaves][sel])
         W[k] = (Wk, Ek)
     mass = np.zeros((S, 1))
-    mass[0, 0] = 1.0
+    mass[start, 0] = 1.0
     first = np.zeros((S, 1))
     ratio = 0.0
     for _ in range(max_iterations):

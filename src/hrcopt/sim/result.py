@@ -3,16 +3,26 @@
 Eq. 16: time improvement = (D_C1 - D_C3) / D_C1 * 100, with D the mean total times.
 Eq. 17: human-error reduction = (I3 - mean(N_he / N_ha)) / I3 * 100, the mean taken over the
 C3 games; 0 where I3 = 0 (I3 compared after rounding to 2 decimals, as the authors' code does).
+
+A Monte Carlo figure is an :class:`Estimate`: the mean over the games, its standard error and
+the 95 % interval of the normal approximation (:func:`estimate`); Eq. 16 over paired games gets
+its standard error by the delta method on the pairs (:func:`time_improvement_estimate`).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
 
-__all__ = ["PointResult", "time_improvement", "human_error_reduction", "ROW_FIELDS"]
+__all__ = ["Estimate", "PointResult", "ROW_FIELDS", "Z_95", "estimate", "human_error_reduction",
+           "human_error_reduction_estimate", "time_improvement", "time_improvement_estimate"]
+
+#: The two-sided 95 % quantile of the standard normal distribution.
+Z_95 = 1.959963984540054
 
 ROW_FIELDS = (
     "I1", "I2", "c3_mean", "c1_mean", "c3_std", "c1_std", "c3_min", "c3_max", "c1_min", "c1_max",
@@ -30,6 +40,56 @@ def human_error_reduction(i3: float, error_ratio: float) -> float:
     if round(i3, 2) == 0:
         return 0.0
     return (i3 - error_ratio) / i3 * 100.0
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """A Monte Carlo figure: its ``mean`` over the games and the ``standard_error`` of that mean;
+    the 95 % interval is mean +/- 1.96 standard errors (normal approximation, games >> 1)."""
+
+    mean: float
+    standard_error: float
+
+    @property
+    def interval_95(self) -> tuple[float, float]:
+        half = Z_95 * self.standard_error
+        return (self.mean - half, self.mean + half)
+
+    def document(self) -> dict[str, Any]:
+        return {"mean": self.mean, "standard_error": self.standard_error, "interval_95": list(self.interval_95)}
+
+
+def estimate(samples: Any) -> Estimate:
+    """The mean of per-game values and its standard error s / sqrt(n) (s the sample std,
+    ddof = 1; 0 for one game)."""
+    x = np.asarray(samples, dtype=float)
+    se = float(x.std(ddof=1) / math.sqrt(x.size)) if x.size > 1 else 0.0
+    return Estimate(float(x.mean()), se)
+
+
+def time_improvement_estimate(robot: Any, baseline: Any) -> Estimate:
+    """Eq. 16 of paired games, 100 (1 - a / b) with a, b the mean total times of the robot's and
+    the baseline's games (game k of both faced the same human draws), and its standard error by
+    the delta method on the pairs: Var(a / b) ~ (Var x - 2 r Cov(x, y) + r^2 Var y) / (n b^2),
+    r = a / b."""
+    x, y = np.asarray(robot, dtype=float), np.asarray(baseline, dtype=float)
+    a, b = float(x.mean()), float(y.mean())
+    n = x.size
+    if n < 2:
+        return Estimate(time_improvement(b, a), 0.0)
+    cov = np.cov(x, y, ddof=1)
+    r = a / b
+    var = (cov[0, 0] - 2.0 * r * cov[0, 1] + r * r * cov[1, 1]) / (n * b * b)
+    return Estimate(time_improvement(b, a), 100.0 * math.sqrt(max(float(var), 0.0)))
+
+
+def human_error_reduction_estimate(i3: float, ratios: Any) -> Estimate:
+    """Eq. 17 of the per-game error ratios N_he / N_ha of the robot's games: (I3 - mean) / I3 x
+    100, whose standard error is 100 / I3 times the mean's; 0 where I3 = 0."""
+    ratio = estimate(ratios)
+    if round(i3, 2) == 0:
+        return Estimate(0.0, 0.0)
+    return Estimate(human_error_reduction(i3, ratio.mean), 100.0 * ratio.standard_error / i3)
 
 
 @dataclass(frozen=True)
