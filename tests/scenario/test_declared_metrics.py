@@ -235,3 +235,9 @@ def test_a_metric_named_as_one_of_the_catalogue_or_unknown_in_a_term_is_refused(
     del doc["metrics"]["collision_risk"]
     with pytest.raises(ScenarioError, match=r"metric_sets.careful.terms\[0\].metrics\[0\].*close_calls.*collision_risk"):
         parse_scenario(doc, "cell.toml")
+
+
+def test_the_tutorials_cell_is_the_example_file():
+    tutorial = CELL.parents[1] / "bring_your_own_task.md"
+    block = tutorial.read_text().split("<!-- doc-test\nwrite welding_cell.toml\n-->\n```toml\n", 1)[1].split("```", 1)[0]
+    assert block == CELL.read_text()

@@ -229,15 +229,25 @@ def test_handover_monte_carlo_is_the_paired_loop_by_hand():
     so the same printed numbers; and within sampling error of the exact means by hand."""
     games = 10_000
     fast_games, plain_games = by_hand_monte_carlo([fast, plain], games, 1)
+    z = 1.959964  # mean +/- z standard errors: the 95 % interval
+
+    def figure(x, digits, unit=""):
+        se = x.std(ddof=1) / np.sqrt(games)
+        return (rf"{x.mean():.{digits}f}{unit} \(se {se:.{digits}f}, 95 % \[{x.mean() - z * se:.{digits}f}, "
+                rf"{x.mean() + z * se:.{digits}f}\]")
+
     for name, played, exact in (("fast", fast_games, by_hand_exact(fast)), ("plain", plain_games, by_hand_exact(plain))):
         t = played["time"]
-        ratio = float(np.mean(played["errors"] / played["actions"]))
-        doc_line(rf"  {name} +mean time {t.mean():.2f} s \(std {t.std():.2f}, min {t.min():g}, max {t.max():g}\), "
-                 rf"human errors {played['errors'].mean():.4f}, error ratio {ratio:.4f}")
+        ratio = played["errors"] / played["actions"]
+        doc_line(rf"  {name} +mean time {figure(t, 2, ' s')}; std {t.std():.2f}, min {t.min():g}, max {t.max():g}\)\n"
+                 rf" +human errors {figure(played['errors'], 4)}\), error ratio {figure(ratio, 4)}\)")
         assert abs(t.mean() - exact[0]) <= 4 * exact[1] / np.sqrt(games)
-    improvement = (plain_games["time"].mean() - fast_games["time"].mean()) / plain_games["time"].mean() * 100
+    x, y = fast_games["time"], plain_games["time"]
+    improvement = (y.mean() - x.mean()) / y.mean() * 100
+    se = 100 * (x / y.mean() - x.mean() * y / y.mean() ** 2).std(ddof=1) / np.sqrt(games)  # Eq. 16 by the delta method
     reduction = (0.15 - float(np.mean(fast_games["errors"] / fast_games["actions"]))) / 0.15 * 100
-    doc_line(rf"  fast against plain: time improvement {improvement:.2f} % \(Eq. 16\), human-error reduction {reduction:.2f} % ")
+    doc_line(rf"  fast against plain: time improvement {improvement:.2f} % \(se {se:.2f}, 95 % \[{improvement - z * se:.2f}, "
+             rf"{improvement + z * se:.2f}\]\) \(Eq. 16\), human-error reduction {reduction:.2f} % ")
 
 
 def test_handover_the_tool_and_the_replayed_game():
