@@ -246,8 +246,11 @@ def test_handover_monte_carlo_is_the_paired_loop_by_hand():
     improvement = (y.mean() - x.mean()) / y.mean() * 100
     se = 100 * (x / y.mean() - x.mean() * y / y.mean() ** 2).std(ddof=1) / np.sqrt(games)  # Eq. 16 by the delta method
     reduction = (0.15 - float(np.mean(fast_games["errors"] / fast_games["actions"]))) / 0.15 * 100
+    change = fast_games["errors"].mean() - plain_games["errors"].mean()
     doc_line(rf"  fast against plain: time improvement {improvement:.2f} % \(se {se:.2f}, 95 % \[{improvement - z * se:.2f}, "
-             rf"{improvement + z * se:.2f}\]\) \(Eq. 16\), human-error reduction {reduction:.2f} % ")
+             rf"{improvement + z * se:.2f}\]\) \(Eq. 16\)\n"
+             rf"  fast: Eq. 17 ratio to I3 {reduction:.2f} % \(se [^\n]*; human errors per task, fast - plain: \+{change:.4f} "
+             rf"\(se [^\n]*\(\+{change / plain_games['errors'].mean() * 100:.2f} % \(se ")
 
 
 def test_handover_the_tool_and_the_replayed_game():

@@ -115,13 +115,15 @@ def start_label(scenario: Scenario, doc: Mapping[str, Any]) -> str:
     return "" if doc["start"] == scenario.task.initial_state().describe() else f", from {state_label(doc['start'])}"
 
 
-def _figure(r: Mapping[str, Any], key: str, value: float, digits: int, unit: str = "") -> str:
-    """``0.1621`` (exact) or ``0.1621 (se 0.0040, 95 % [0.1543, 0.1699])`` (Monte Carlo)."""
-    text = f"{value:.{digits}f}{unit}"
+def _figure(r: Mapping[str, Any], key: str, value: float, digits: int, unit: str = "", signed: bool = False) -> str:
+    """``0.1621`` (exact) or ``0.1621 (se 0.0040, 95 % [0.1543, 0.1699])`` (Monte Carlo);
+    ``signed``: ``+0.1621``, the interval's ends signed too."""
+    number = (lambda x: _signed(x, digits)) if signed else (lambda x: f"{x:.{digits}f}")
+    text = f"{number(value)}{unit}"
     if "standard_error" not in r:
         return text
     low, high = r["interval_95"][key]
-    return f"{text} (se {r['standard_error'][key]:.{digits}f}, 95 % [{low:.{digits}f}, {high:.{digits}f}])"
+    return f"{text} (se {r['standard_error'][key]:.{digits}f}, 95 % [{number(low)}, {number(high)}])"
 
 
 def echo_simulation(scenario: Scenario, doc: Mapping[str, Any], indent: str = "") -> None:
@@ -150,10 +152,20 @@ def echo_simulation(scenario: Scenario, doc: Mapping[str, Any], indent: str = ""
         else:
             typer.echo(f"{indent}  {name:<{width}}  mean time {time}, {errors}" + (f", {measured}" if measured else ""))
     for row in doc["comparisons"]:
-        reduction = row["human_error_reduction"]
-        tail = "" if reduction is None else f", human-error reduction {_figure(row, 'human_error_reduction', reduction, 2, ' %')} (Eq. 17)"
-        typer.echo(f"{indent}  {row['robot']} against {row['baseline']}: time improvement "
-                   f"{_figure(row, 'time_improvement', row['time_improvement'], 2, ' %')} (Eq. 16){tail}")
+        first, second = row["robot"], row["baseline"]
+        reduction, pct = row["human_error_reduction"], row["human_errors_change_pct"]
+        typer.echo(f"{indent}  {first} against {second}: time improvement "
+                   f"{_figure(row, 'time_improvement', row['time_improvement'], 2, ' %')} (Eq. 16)")
+        eq17 = "" if reduction is None else f"Eq. 17 ratio to I3 {_figure(row, 'human_error_reduction', reduction, 2, ' %')}; "
+        relative = "" if pct is None else _figure(row, "human_errors_change_pct", pct, 2, " %", signed=True)
+        relative = relative and (f", {relative}" if "standard_error" in row else f" ({relative})")
+        typer.echo(f"{indent}  {first}: {eq17}human errors per task, {first} - {second}: "
+                   f"{_figure(row, 'human_errors_change', row['human_errors_change'], 4, signed=True)}{relative}")
+
+
+def _signed(x: float, digits: int) -> str:
+    """``x`` with its sign, +0 for what rounds to 0 (never -0.0000)."""
+    return f"{x if round(x, digits) != 0 else 0.0:+.{digits}f}"
 
 
 def echo_robots(doc: Mapping[str, Any], names: Sequence[str]) -> None:

@@ -49,11 +49,14 @@ def simulation_document(scenario: Scenario, metric_sets: Sequence[str | MetricSe
     sets' robots as plain data, the task played from its first state or from ``start`` (a state
     as JSON, ``{"done": 1}``): per robot the mean, population std, min and max of the total
     time, the expected number of human errors, Eq. 17's error ratio and the file's own additive
-    metrics (``measures``); every robot but the last against the last (the baseline): the time
-    improvement of Eq. 16 and, when the human's error probability I3 is known, the human-error
-    reduction of Eq. 17. Every Monte Carlo figure (the means and Eq. 16, 17) also has its
-    ``standard_error`` and its ``interval_95`` (:class:`~hrcopt.sim.result.Estimate`)."""
+    metrics (``measures``); every robot but the last against the last (the baseline,
+    ``comparisons``): the time improvement of Eq. 16; the change in human errors per task from
+    the baseline to the robot (``human_errors_change``, and in % of the baseline's); and, when
+    the human's error probability I3 is known, Eq. 17's human-error reduction of the robot,
+    which compares its error ratio with I3, not with the baseline. Every Monte Carlo figure also
+    has its ``standard_error`` and its ``interval_95`` (:class:`~hrcopt.sim.result.Estimate`)."""
     from hrcopt.sim.result import (
+        Estimate,
         estimate,
         human_error_reduction,
         human_error_reduction_estimate,
@@ -92,15 +95,25 @@ def simulation_document(scenario: Scenario, metric_sets: Sequence[str | MetricSe
         baseline = sets[-1].name
         for m in sets[:-1]:
             row: dict[str, Any] = {"robot": m.name, "baseline": baseline}
+            first, second = results[m.name], results[baseline]
             if exact:
-                row["time_improvement"] = time_improvement(results[baseline]["mean"], results[m.name]["mean"])
-                row["human_error_reduction"] = None if i3 is None else human_error_reduction(i3, results[m.name]["error_ratio"])
+                change = first["human_errors"] - second["human_errors"]
+                row["time_improvement"] = time_improvement(second["mean"], first["mean"])
+                row["human_error_reduction"] = None if i3 is None else human_error_reduction(i3, first["error_ratio"])
+                row["human_errors_change"] = change
+                row["human_errors_change_pct"] = None if second["human_errors"] == 0 else change / second["human_errors"] * 100
             else:
-                figures = {"time_improvement": time_improvement_estimate(played[m.name].time, played[baseline].time)}
+                a, b = played[m.name], played[baseline]
+                figures = {"time_improvement": time_improvement_estimate(a.time, b.time),
+                           "human_errors_change": estimate(a.errors - b.errors)}  # paired games: their difference
                 if i3 is not None:
-                    figures["human_error_reduction"] = human_error_reduction_estimate(i3, played[m.name].error_ratios)
+                    figures["human_error_reduction"] = human_error_reduction_estimate(i3, a.error_ratios)
+                if second["human_errors"] != 0:  # 100 (a / b - 1): Eq. 16's estimate on the errors, sign changed
+                    fewer = time_improvement_estimate(a.errors, b.errors)
+                    figures["human_errors_change_pct"] = Estimate(-fewer.mean, fewer.standard_error)
                 row.update({k: e.mean for k, e in figures.items()})
                 row.setdefault("human_error_reduction", None)
+                row.setdefault("human_errors_change_pct", None)
                 row.update(_uncertainty(figures))
             doc["comparisons"].append(row)
     return doc
