@@ -250,7 +250,7 @@ def test_handover_monte_carlo_is_the_paired_loop_by_hand():
     doc_line(rf"  fast against plain: time improvement {improvement:.2f} % \(se {se:.2f}, 95 % \[{improvement - z * se:.2f}, "
              rf"{improvement + z * se:.2f}\]\) \(Eq. 16\)\n"
              rf"  fast: Eq. 17 ratio to I3 {reduction:.2f} % \(se [^\n]*; human errors per task, fast - plain: \+{change:.4f} "
-             rf"\(se [^\n]*\(\+{change / plain_games['errors'].mean() * 100:.2f} % \(se ")
+             rf"\(se [^\n]*\]\), \+{change / plain_games['errors'].mean() * 100:.2f} % \(se ")
 
 
 def test_handover_the_tool_and_the_replayed_game():
