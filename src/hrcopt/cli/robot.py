@@ -335,7 +335,7 @@ def robot_run(
     from hrcopt.study.analysis import compare_session
 
     typer.echo(f"\nPuzzle complete in {len(turns)} turns, task time {total:g} s.\n")
-    typer.echo(table3_markdown(compare_session(study.store.session(session), turns)))
+    typer.echo(table3_markdown(compare_session(study.store.session(session), turns)), nl=False)  # it ends its last line
 
 
 @robot_app.command("replay")
@@ -354,7 +354,7 @@ def robot_replay(
     result = replay(read_recording(recording))
     if as_json:
         emit_json({"same": result.same, "recorded": result.recorded, "replayed": result.replayed,
-                   "differences": result.differences})
+                   "differences": result.differences, "stopped": result.stopped})
     else:
         for line in result.differences:
             typer.echo(f"differs: {line}")

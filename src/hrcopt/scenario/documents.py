@@ -11,8 +11,9 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from hrcopt.core.utility import MetricSet
-from hrcopt.errors import ScenarioError
-from hrcopt.scenario.model import ERRORS, TIME, Scenario
+from hrcopt.errors import HrcoptError, ScenarioError
+from hrcopt.scenario.model import ERRORS, TIME, Scenario, one_line
+from hrcopt.sim.policy import PolicyTable, tie_document
 
 
 def run_document(scenario: Scenario) -> dict[str, Any]:
@@ -26,9 +27,11 @@ def run_document(scenario: Scenario) -> dict[str, Any]:
     if quantities:  # Eq. 15 is infinite when no task unit is ever completed: written "inf"
         doc["quantities"] = {q: (v if math.isfinite(v) else str(v)) for q, v in quantities.items()}
     rows = []
+    robot, start = scenario.robot(), scenario.initial_state()
     for given, solution in scenario.decisions():
         row: dict[str, Any] = {"given": given}
         row.update(solution_document(solution))
+        row["tie"] = _tie(robot, start, given)
         if not all(math.isfinite(u) for u in row["utilities"]):
             raise ScenarioError(
                 f"{scenario.source}: agents: expected durations and scenario.iteration_time whose utilities "
@@ -40,6 +43,26 @@ def run_document(scenario: Scenario) -> dict[str, Any]:
         spec = scenario.simulation
         doc["simulation"] = simulation_document(scenario, [scenario.metrics, spec.baseline], spec.games, spec.seed)
     return doc
+
+
+def decision_ties(scenario: Scenario, robot: Any) -> list[tuple[dict[str, str], dict[str, Any]]]:
+    """(the observed actions, the tie) of every decision in the first state that a tie decided
+    (``hrcopt run`` and ``hrcopt tree`` of one iteration)."""
+    start = scenario.initial_state()
+    found = ((given, _tie(robot, start, given)) for given in scenario.observed_profiles())
+    return [(given, tie) for given, tie in found if tie is not None]
+
+
+def _tie(robot: Any, start: Any, given: Mapping[str, str]) -> dict[str, Any] | None:
+    """The tie that decided the robot's action after ``given`` (the rule, each tied branch's
+    utility: :attr:`~hrcopt.tasks.decisions.Decision.tie`); None without one, or when no
+    robot acts next (a lottery, several agents at once)."""
+    if not given or robot.decision.plans_ahead:
+        return None
+    try:
+        return robot.decision_after(start, given).tie
+    except HrcoptError:
+        return None
 
 
 def simulation_document(scenario: Scenario, metric_sets: Sequence[str | MetricSet] | None = None, games: int = 10_000,
@@ -64,7 +87,7 @@ def simulation_document(scenario: Scenario, metric_sets: Sequence[str | MetricSe
         time_improvement_estimate,
     )
 
-    sets = [scenario.metric_set(m) for m in (metric_sets or [scenario.metrics])]
+    sets = [m if isinstance(m, PolicyTable) else scenario.metric_set(m) for m in (metric_sets or [scenario.metrics])]
     if len({m.name for m in sets}) != len(sets):
         raise ScenarioError(f"{scenario.source}: metric_sets: expected different metric sets to compare, "
                             f"got {[m.name for m in sets]}")
@@ -89,6 +112,7 @@ def simulation_document(scenario: Scenario, metric_sets: Sequence[str | MetricSe
         "games": None if exact else games, "seed": None if exact else seed, "exact": exact, "results": results,
         "comparisons": [],
     }
+    doc["ties"] = {m.name: ties_document(scenario, m, humans) for m in sets}
     if len(sets) > 1:
         i3 = scenario.error_probability(humans)
         doc["error_probability"] = i3
@@ -125,6 +149,19 @@ def _uncertainty(figures: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
             "interval_95": {k: list(e.interval_95) for k, e in figures.items()}}
 
 
+def ties_document(scenario: Scenario, robot: Any, humans: Mapping[str, Any] | None = None,
+                  objective: Mapping[str, float] | None = None) -> list[dict[str, Any]]:
+    """The decisions of a robot (a metric set's, by name or object; a policy read; ``"optimal"``)
+    that a tie decided, at every state legal play reaches (:meth:`Scenario.policy_table`):
+    the state, the actions observed, the action, the value the tied actions share (Eq. 12's
+    utility; the optimum's expected cost), the rule and each tied branch's exact value
+    (``branch_value``: the task's expected time with that branch taken there; the cost)."""
+    table = robot if isinstance(robot, PolicyTable) else scenario.policy_table(robot, humans, objective)
+    rows = [{"state": dict(r.state), "observed": dict(r.observed), "action": r.action, table.value: r.values[r.action],
+             "branch_value": table.branch_value, **(tie_document(r.tie) or {})} for r in table.ties]
+    return sorted(rows, key=lambda row: (tuple(v for k, v in row["state"].items() if k != "done"), row["state"].get("done", 0)))
+
+
 def optimize_document(scenario: Scenario, objective: Mapping[str, float] | None = None,
                       humans: Mapping[str, Any] | None = None, start: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """The optimal robot (Bellman method, Eq. 8) for ``objective`` (metric -> eps, default
@@ -141,31 +178,38 @@ def optimize_document(scenario: Scenario, objective: Mapping[str, float] | None 
     policy = [{"state": row["state"].describe(), "observed": row["observed"], "action": row["action"]}
               for row in best.decision_points()]
     policy.sort(key=lambda row: (tuple(v for k, v in row["state"].items() if k != "done"), row["state"]["done"]))
+    ties = {name: ties_document(scenario, name, humans) for name in scenario.metric_sets}
+    ties["optimal"] = ties_document(scenario, "optimal", humans, objective)
     return {
         "scenario": scenario.name, "units": scenario.task.units, "start": scenario.start_state(start).describe(),
         "objective": weights, "policy": policy,
-        **_columns(results, weights), "bellman_residual": best.residual,
+        **_columns(results, weights), "bellman_residual": best.residual, "ties": ties,
     }
 
 def compare_document(scenario: Scenario, metric_sets: Sequence[str] | None = None, weights: Mapping[str, float] | None = None,
-                     humans: Mapping[str, Any] | None = None, start: Mapping[str, Any] | None = None) -> dict[str, Any]:
+                     humans: Mapping[str, Any] | None = None, policies: Sequence[PolicyTable] = (),
+                     start: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """The robots of ``metric_sets`` (names; ``"optimal"`` for the Bellman method's robot;
     default: every metric set of the file and the optimum) compared exactly. With
     ``weights`` (Eq. 7's eps, metric -> eps) every metric set becomes
     ``MetricSet.with_weights(weights)`` (the paper's central operation: its rules' terms
     take those weights) and the weights are the objective every robot is measured by and
-    the optimum minimises; without, the objective is the time to completion. The task is played
-    from its first state or from ``start`` (a state as JSON)."""
+    the optimum minimises; without, the objective is the time to completion. ``policies``
+    (:meth:`Scenario.read_policy`) are robots too, played as written, before the optimum. The
+    task is played from its first state or from ``start`` (a state as JSON)."""
     names = list(metric_sets or [*scenario.metric_sets, "optimal"])
     if len(set(names)) != len(names):
         raise ScenarioError(f"{scenario.source}: --metrics: expected each metric set once, got {names}")
     objective = _objective(scenario, weights)
-    sets = []
+    sets: list[Any] = []
     for name in names:
         if name == "optimal":
             continue
         metrics = scenario.metric_set(name)
-        sets.append(scenario.checked(lambda m=metrics: m.with_weights(dict(weights)), ()) if weights else metrics)
+        sets.append(weighted(scenario, metrics, weights) if weights else metrics)
+    sets.extend(policies)
+    if len({m.name for m in sets}) != len(sets):
+        raise ScenarioError(f"{scenario.source}: --policy: expected robots of different names, got {[m.name for m in sets]}")
     measures = tuple(dict.fromkeys((TIME, ERRORS, *objective, *declared_additive(scenario))))
     results = scenario.evaluate(sets, humans, measures, error_ratio=False, start=start) if sets else {}
     if "optimal" in names:
@@ -174,6 +218,16 @@ def compare_document(scenario: Scenario, metric_sets: Sequence[str] | None = Non
     return {"scenario": scenario.name, "units": scenario.task.units, "start": scenario.start_state(start).describe(),
             "weights": dict(weights) if weights else None,
             "objective": objective, "robots": order, **_columns({k: results[k] for k in order}, objective)}
+
+
+def weighted(scenario: Scenario, metrics: MetricSet, weights: Mapping[str, float]) -> MetricSet:
+    """``metrics`` with the ``--weights`` given (:meth:`MetricSet.with_weights`, Eq. 7): a weight
+    on a metric that no term's rule reads is refused, naming the set and the metrics it reads."""
+    try:
+        return metrics.with_weights(dict(weights), measured_only=False)
+    except HrcoptError as exc:
+        raise ScenarioError(one_line(f"{scenario.source}: --weights: expected a weight on a metric a term of the set "
+                                     f"reads; {exc}")) from None
 
 
 def _evaluate_policy(scenario: Scenario, policy: Any, measures: Sequence[str], humans: Mapping[str, Any] | None,
@@ -195,7 +249,6 @@ def declared_additive(scenario: Scenario) -> tuple[str, ...]:
 def _objective(scenario: Scenario, weights: Mapping[str, float] | None) -> dict[str, float]:
     """What a planning robot minimises (Eq. 8), metric -> eps (default: the time to completion);
     a metric that is not a sum over iterations is refused, saying why."""
-    from hrcopt.errors import HrcoptError
     from hrcopt.sim.optimal import objective_weights
 
     try:
@@ -238,4 +291,4 @@ def solution_document(solution: Any) -> dict[str, Any]:
     return doc
 
 
-__all__ = ["compare_document", "optimize_document", "run_document", "simulation_document", "solution_document"]
+__all__ = ["compare_document", "optimize_document", "run_document", "simulation_document", "solution_document", "weighted"]

@@ -22,11 +22,12 @@ from hrcopt.tasks.decisions import PAPER_DECISION, FrameworkRobot
 
 PAIRS = list(itertools.product("gwb", repeat=2))
 TEAM = AssemblyTeamTask(Durations((20, 0, 20), (60, 0, 60)), cubes=3)
+DEFERRED_TEAM = AssemblyTeamTask(Durations((20, 0, 20), (60, 0, 60)), cubes=3, correction="deferred")  # every action legal
 
 
-def team_reactions(metrics) -> dict[tuple[str, str], str]:  # noqa: ANN001
+def team_reactions(metrics, task=None) -> dict[tuple[str, str], str]:  # noqa: ANN001
     robot = FrameworkRobot(metrics)
-    board = TEAM.initial_state()
+    board = (task or TEAM).initial_state()
     return {pair: robot.solution(board, {"human1": pair[0], "human2": pair[1]}).profile["robot"] for pair in PAIRS}
 
 
@@ -106,10 +107,13 @@ def test_c1_team_reactions():
 def test_c2_team_reactions_follow_eq13():
     """C2 (Eq. 13): the slower robot yields whenever a faster agent did a good action (G = 1),
     even a correction is penalised then; with no good human action it behaves as C1."""
-    reactions = team_reactions(C2)
+    reactions = team_reactions(C2, DEFERRED_TEAM)  # every action legal: the choice is Eq. 13's
     for pair in PAIRS:
         expected = "w" if "g" in pair else ("c" if "b" in pair else "g")
         assert reactions[pair] == expected, pair
+    # with immediate correction a wrong cube leaves the robot c alone: d_{M,S} decides over the legal actions
+    immediate = team_reactions(C2)
+    assert immediate == {pair: "c" if "b" in pair else reactions[pair] for pair in PAIRS}
     it = TEAM.iteration()
     u = {r: UtilityFunction().action_utilities(it, C2, ("g", "b", r))[2] for r in "gwc"}
     assert u == {"g": pytest.approx(-100 / 60), "w": 0.0, "c": pytest.approx(-100 / 60)}
@@ -134,7 +138,7 @@ def test_team_scenario_file_equals_builtin(case):
     doc["scenario"]["metrics"] = case
     scenario = parse_scenario(doc, "assembly_team")
     metrics = {"C1": C1, "C2": C2}[case]
-    reactions = team_reactions(metrics)
+    reactions = team_reactions(metrics, DEFERRED_TEAM)  # the file has no [task.legal]: corrections may wait
     f_u = UtilityFunction()
     for given, solution in scenario.decisions():
         pair = (given["human1"], given["human2"])
@@ -160,3 +164,24 @@ def test_team_against_gambit():
     from tests.interop.test_gambit import gambit_subgame_regret
 
     assert gambit_subgame_regret(PAPER_DECISION.game(TEAM.iteration(), C2)) == pytest.approx(0, abs=1e-9)
+
+
+def test_a_task_keeps_one_empty_board_and_one_iteration_of_it():
+    # what the iteration memoises (Eq. 7's utility table) then serves every robot of the task;
+    # an equal task has an equal board and iteration, and a task crosses a process (pickled,
+    # as to a Dask worker) with them
+    import pickle
+
+    from hrcopt.tasks.assembly import robot
+
+    task = AssemblyTask(Durations((20, 0, 20), (60, 0, 60)), 4)
+    assert task.initial_state() is task.initial_state() and task.iteration() is task.iteration()
+    assert task.iteration().state is task.initial_state() and task.initial_state() == Board(task)
+    other = AssemblyTask(Durations((20, 0, 20), (60, 0, 60)), 4)
+    assert other.iteration() == task.iteration() and other.initial_state() == task.initial_state()
+    copy = pickle.loads(pickle.dumps(task))
+    assert copy == task and copy.iteration() == task.iteration()
+    # Figure 4 (t_h = 20 s, t_r = 60 s): C2 answers g with w, C1 with g, for robot after robot
+    for _ in range(3):
+        assert robot("C2", task.durations, HumanModel(0.5, 0.3)).decide("g").robot_action == "w"
+        assert robot("C1", task.durations, HumanModel(0.2, 0.3)).decide("g").robot_action == "g"
