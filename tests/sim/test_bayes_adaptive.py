@@ -14,7 +14,7 @@ import pytest
 
 from hrcopt.core.agents import Action, Agent
 from hrcopt.core.iteration import Iteration
-from hrcopt.errors import InvalidGameError
+from hrcopt.errors import InvalidGameError, InvalidProbabilityError
 from hrcopt.tasks.assembly import HumanModel
 from hrcopt.humans.bayesian import DirichletHuman
 from hrcopt.methods.tabular import DECISION, LEAF, tabulate
@@ -414,7 +414,7 @@ def test_bad_input_raises_our_errors():
         BayesAdaptiveRobot(AssemblyTeamTask(), DirichletHuman(), horizon=5, human="human1")
     with pytest.raises(InvalidGameError, match="horizon"):
         BayesAdaptiveRobot(assembly(2), DirichletHuman(), horizon=0)
-    with pytest.raises(InvalidGameError, match="weights >= 0"):
+    with pytest.raises(InvalidProbabilityError, match=r"metric 'effort' must be in \[0, 1\] \(Eq. 7\), got -0.5"):
         BayesAdaptiveRobot(assembly(2), DirichletHuman(), horizon=5, objective={"time": 1.0, "effort": -0.5})
     robot = BayesAdaptiveRobot(assembly(2), DirichletHuman(), horizon=5)
     with pytest.raises(InvalidGameError, match="probabilities"):
