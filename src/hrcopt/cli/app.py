@@ -8,8 +8,6 @@ study database, the human-model file).
 The usage errors come from the click that typer runs on: typer >= 0.29 bundles its own copy
 (``typer._click``), older ones use the ``click`` package; :func:`run_app` handles both."""
 
-from __future__ import annotations
-
 import json
 import sys
 import time

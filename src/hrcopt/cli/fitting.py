@@ -4,8 +4,6 @@ predicts, simulated studies, and the Bayes-adaptive robot. Thin shells over
 :mod:`hrcopt.study.fit`, :mod:`hrcopt.study.predict`, :mod:`hrcopt.study.simulate` and
 :mod:`hrcopt.sim.bayes_adaptive`."""
 
-from __future__ import annotations
-
 from pathlib import Path
 
 import typer

@@ -3,8 +3,6 @@ the assembly task (Sec. 5.1-5.3, Figure 4, Table 3); ``hrcopt decide --scenario`
 in a state of a scenario file's task (the document of ``POST /v1/decide``), and ``hrcopt
 tree`` draws a scenario file's trees (one iteration, or the whole task over D iterations)."""
 
-from __future__ import annotations
-
 import typer
 
 from hrcopt.cli.app import BEHAVIOUR_HELP, DURATIONS_HELP, I1_HELP, I2_HELP, ITERATION_TIME_HELP, UNITS_HELP, app, emit_json

@@ -2,8 +2,6 @@
 equation (Eq. 8), under one metric set and then the other; the command draws the learning
 curve and the learned behaviour under both metric sets, and prints measured numbers."""
 
-from __future__ import annotations
-
 from pathlib import Path
 
 import typer

@@ -3,8 +3,6 @@ and ``hrcopt compare`` (C1, C3, the optimum and the adaptive robot over the pape
 also take a scenario file, whose task they solve and compare exactly through the generic engine
 (with a weight sweep: ``--weights`` repeated)."""
 
-from __future__ import annotations
-
 import shlex
 import sys
 

@@ -3,8 +3,6 @@
 Fig. S1). Thin shells over :mod:`hrcopt.robot`; OpenCV, rospy and qi are imported inside the
 commands, so that ``hrcopt --help`` stays fast."""
 
-from __future__ import annotations
-
 import json
 import sys
 from pathlib import Path

@@ -7,8 +7,6 @@ Also what ``hrcopt simulate``, ``optimize`` and ``compare`` share when they are 
 file: its per-run parameters (``--units``, ``--durations``, ``--behaviour``,
 ``--iteration-time``), the refusal of the puzzle's own options, and the text they print."""
 
-from __future__ import annotations
-
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
@@ -72,7 +70,7 @@ def _assignments(text: str, option: str) -> dict[str, dict[str, float]]:
 
 
 def scenario_for_run(path: str, units: int | None = None, durations: str | None = None, behaviour: str | None = None,
-                     iteration_time: float | None = None) -> Scenario:
+                     iteration_time: float | None = None) -> "Scenario":
     """The scenario file with the run's parameters (validated as the file is)."""
     from hrcopt.scenario import load_scenario
 
@@ -83,8 +81,8 @@ def scenario_for_run(path: str, units: int | None = None, durations: str | None 
     return with_run_parameters(scenario, units, durations, behaviour, iteration_time)
 
 
-def with_run_parameters(scenario: Scenario, units: int | None = None, durations: str | None = None,
-                        behaviour: str | None = None, iteration_time: float | None = None) -> Scenario:
+def with_run_parameters(scenario: "Scenario", units: int | None = None, durations: str | None = None,
+                        behaviour: str | None = None, iteration_time: float | None = None) -> "Scenario":
     """``scenario`` with the options of the command line that change it for one run."""
     if units is None and durations is None and behaviour is None and iteration_time is None:
         return scenario
@@ -110,7 +108,7 @@ def state_label(state: Mapping[str, Any]) -> str:
     return ", ".join([f"done {state['done']}"] + [k for k, v in state.items() if k != "done" and v is True])
 
 
-def echo_simulation(scenario: Scenario, doc: Mapping[str, Any], indent: str = "") -> None:
+def echo_simulation(scenario: "Scenario", doc: Mapping[str, Any], indent: str = "") -> None:
     """The text of a scenario's simulation document (``hrcopt simulate``, ``hrcopt run``)."""
     mode = "exact" if doc["exact"] else f"{doc['games']} paired games, seed {doc['seed']}"
     typer.echo(f"{indent}{doc['scenario']} ({scenario.source}): {doc['units']} units, {mode}")
@@ -217,7 +215,7 @@ POLICY_HELP = ("A policy file (hrcopt policy FILE --json > policy.json): that ro
                "action at every decision as written; repeat it for several.")
 
 
-def read_policies(scenario: Scenario, paths: Sequence[str] | None) -> list[Any]:
+def read_policies(scenario: "Scenario", paths: Sequence[str] | None) -> list[Any]:
     """The robots of the ``--policy`` files, on ``scenario``'s task (:meth:`Scenario.read_policy`)."""
     import json
 

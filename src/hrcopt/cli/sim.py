@@ -1,8 +1,6 @@
 """``hrcopt simulate`` (one configuration of Sec. 5.4, or a scenario file's task) and ``hrcopt
 reproduce`` (the whole paper: tables, figures, summary)."""
 
-from __future__ import annotations
-
 import typer
 
 from hrcopt.cli.app import I1_HELP, I2_HELP, app, assembly_model, emit_json, info, output_folder, progress

@@ -2,8 +2,6 @@
 real collaboration sessions of Sec. 5.3 in a terminal or a browser, their data and Table 3 /
 Figure 5. Thin shells over :mod:`hrcopt.study` and :mod:`hrcopt.service`."""
 
-from __future__ import annotations
-
 import sys
 import time
 from pathlib import Path
