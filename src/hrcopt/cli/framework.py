@@ -5,7 +5,7 @@ tree`` draws a scenario file's trees (one iteration, or the whole task over D it
 
 import typer
 
-from hrcopt.cli.app import BEHAVIOUR_HELP, DURATIONS_HELP, I1_HELP, I2_HELP, ITERATION_TIME_HELP, UNITS_HELP, app, emit_json
+from hrcopt.cli.app import BEHAVIOUR_HELP, DURATIONS_HELP, I1_HELP, I2_HELP, ITERATION_TIME_HELP, UNITS_HELP, app, emit_json, json_object
 from hrcopt.cli.scenario import tie_text
 
 CASE_HELP = ("The metric set: C1 (state of the art, the default), C2 (Eq. 13, time), C3 (Eq. 14, needs --i1 --i2) or any "
@@ -86,23 +86,6 @@ def decide(
         typer.echo(f"  {tie_text(d.tie, d.robot_action)}")
 
 
-def _json_object(text: str | None, option: str, example: str) -> dict | None:
-    """The JSON object an option gives (None when not given)."""
-    import json
-
-    from hrcopt.errors import ScenarioError
-
-    if text is None:
-        return None
-    try:
-        value = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ScenarioError(f"{option}: expected a JSON object, e.g. {example}, got {text!r} ({exc.msg})") from None
-    if not isinstance(value, dict):
-        raise ScenarioError(f"{option}: expected a JSON object, e.g. {example}, got {text!r}")
-    return value
-
-
 def _scenario_decision(path: str, case: str | None, given: str | None, state: str | None, as_json: bool) -> None:
     """``hrcopt decide --scenario``: the document of POST /v1/decide for the file's task."""
     from hrcopt.cli.scenario import scenario_for_run
@@ -112,12 +95,12 @@ def _scenario_decision(path: str, case: str | None, given: str | None, state: st
 
     s = scenario_for_run(path)
     task = s.task
-    actions = _json_object(given, "--given", '{"worker": "fasten"}') or {}
+    actions = json_object(given, "--given", '{"worker": "fasten"}') or {}
     bad = next((f"{k}: {v!r}" for k, v in actions.items() if not isinstance(v, str)), None)
     if bad is not None:
         raise ScenarioError(f'--given: expected an action name for each agent, e.g. {{"worker": "fasten"}}, got {bad}')
     doc = decision_document(s.name, task, get_metric_set(case or s.metrics, task), actions,
-                            state=_json_object(state, "--state", '{"done": 1}'))
+                            state=json_object(state, "--state", '{"done": 1}'))
     if as_json:
         emit_json(doc)
         return
@@ -276,7 +259,7 @@ def _scenario_tree(path: str, case: str | None, fmt: str, iterations: int | None
     if case is not None:
         raise InvalidGameError("--case: a whole-task tree minimises --weights (default time=1), not a metric set's utilities")
     s = scenario_for_run(path, units, durations, behaviour, iteration_time)
-    result = whole_task_tree(s.task, iterations, parse_weights(weights) if weights else None, s.humans(), horizon)
+    result = whole_task_tree(s.task, iterations, parse_weights(weights, s) if weights else None, s.humans(), horizon)
     models = ", ".join(f"{name} " + " ".join(f"P({a})={p:g}" for a, p in getattr(model, "probabilities", {}).items())
                        for name, model in s.humans().items())
     _print_task_tree(result, iterations, horizon, fmt, f"scenario {s.name} ({s.task.spec.units} units)", models,

@@ -146,6 +146,8 @@ class ScenarioTask:
     behaviour: Mapping[str, Any] = field(default_factory=dict)
     source: str = "<scenario>"
     decision: DecisionFunction | None = None
+    #: The metrics the file declares ([metrics.NAME]), by name (:func:`hrcopt.metrics.get_metric`).
+    declared_metrics: Mapping[str, Any] = field(default_factory=dict)
 
     @property
     def units(self) -> int:
@@ -274,6 +276,9 @@ class Scenario:
     #: The reader that validated ``document`` (``parse_scenario``): ``with_parameters`` validates
     #: the changed document with it again.
     reader: Callable[[Mapping[str, Any], str], Scenario] | None = field(default=None, repr=False, compare=False)
+    #: The metrics {M} the file declares (``[metrics.NAME]``, :class:`~hrcopt.scenario.rules.MoveMeasure`),
+    #: by name: named for this scenario they come before the catalogue's (:func:`hrcopt.metrics.get_metric`).
+    declared_metrics: Mapping[str, Any] = field(default_factory=dict)
     #: ``scenario.tie_break``: how d_{M,S} chooses among equally good actions (default: the first listed).
     tie_break: TieBreak = FIRST
 
@@ -314,7 +319,7 @@ class Scenario:
 
         behaviour = {a: ActionDistribution(p) for a, p in self.behaviour.items()}
         return ScenarioTask(self.name, self.agents, self.order, self.constraint, self.iteration_time, self.task_spec,
-                            self.metric_sets, behaviour, self.source, self.decision_function())
+                            self.metric_sets, behaviour, self.source, self.decision_function(), self.declared_metrics)
 
     def initial_state(self) -> Any:
         """The first state: the task's, or the one iteration of a file without ``[task]``."""
@@ -455,6 +460,21 @@ class Scenario:
             raise ScenarioError(one_line(f"{self.source}: metric_sets.{metrics.name}: expected decisions that are legal in "
                                          f"every state of the task ({exc})")) from None
 
+    def start_state(self, state: Mapping[str, Any] | None = None) -> ScenarioState:
+        """The state a play starts from: the first one, or the one a JSON object describes
+        (``{"done": 1, "tool_ready": true}``: a key left out keeps its initial value), which legal
+        play must reach and where the task is not complete."""
+        if state is None:
+            return self.task.initial_state()
+        try:
+            found = self.task.state_from(state)
+        except HrcoptError as exc:
+            raise ScenarioError(one_line(f"{self.source}: start: expected a state of the task ({exc})")) from None
+        if found.complete:
+            raise ScenarioError(f"{self.source}: start: expected a state where the task is not complete, got "
+                                f"{json.dumps(found.describe())}")
+        return found
+
     def policy_table(self, robot: str | MetricSet | None = None, humans: Mapping[str, Any] | None = None,
                      objective: Mapping[str, float] | None = None) -> Any:
         """The robot's reaction at every decision legal play reaches, as a
@@ -504,31 +524,37 @@ class Scenario:
         return out
 
     def evaluate(self, metric_sets: Sequence[str | MetricSet] | None = None, humans: Mapping[str, Any] | None = None,
-                 measures: Sequence[str] = (TIME, ERRORS), error_ratio: bool = True) -> dict[str, Any]:
+                 measures: Sequence[str] = (TIME, ERRORS), error_ratio: bool = True,
+                 start: Mapping[str, Any] | None = None) -> dict[str, Any]:
         """The exact :class:`~hrcopt.sim.exact.Evaluation` of each metric set's robot (default:
-        the file's) or policy read (:meth:`read_policy`), by name."""
+        the file's) or policy read (:meth:`read_policy`), by name, the task played from its first
+        state or from ``start`` (:meth:`start_state`)."""
         from hrcopt.sim.exact import evaluate_batch
 
         robots = self.robots(metric_sets, humans)
         sets = [m for m, _ in robots]
+        index = self.task.table.index[self.start_state(start)]
         p = self.chance_probabilities(humans)
         policies = np.stack([policy for _, policy in robots])
         results = self.checked(lambda: evaluate_batch(self.task.table, np.repeat(p[None], len(sets), axis=0), policies,
-                                                   tuple(measures), error_ratio), sets)
+                                                   tuple(measures), error_ratio, start=index), sets)
         return {m.name: r for m, r in zip(sets, results)}
 
     def simulate(self, metric_sets: Sequence[str | MetricSet] | None = None, games: int = 10_000, seed: Any = 1,
-                 humans: Mapping[str, Any] | None = None, measures: Sequence[str] = ()) -> dict[str, Any]:
+                 humans: Mapping[str, Any] | None = None, measures: Sequence[str] = (),
+                 start: Mapping[str, Any] | None = None) -> dict[str, Any]:
         """The paired Monte Carlo (Sec. 5.4.4) of each metric set's robot: ``games`` games each,
-        the same humans' random numbers for every robot; :class:`~hrcopt.sim.engine.PlayedGames`
-        by name."""
+        the same humans' random numbers for every robot, from the first state or from ``start``
+        (:meth:`start_state`); :class:`~hrcopt.sim.engine.PlayedGames` by name."""
         from hrcopt.sim.engine import paired_games
 
         robots = self.robots(metric_sets, humans)
         sets = [m for m, _ in robots]
+        index = self.task.table.index[self.start_state(start)]
         p = self.chance_probabilities(humans)
         policies = [policy for _, policy in robots]
-        played = self.checked(lambda: paired_games(self.task.table, p, policies, games, seed, tuple(measures)), sets)
+        played = self.checked(lambda: paired_games(self.task.table, p, policies, games, seed, tuple(measures), start=index),
+                              sets)
         return {m.name: r for m, r in zip(sets, played)}
 
     def optimal(self, objective: str | MetricSet | Mapping[str, float] | None = None,
