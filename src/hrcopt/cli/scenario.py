@@ -7,8 +7,6 @@ Also what ``hrcopt simulate``, ``optimize`` and ``compare`` share when they are 
 file: its per-run parameters (``--units``, ``--durations``, ``--behaviour``,
 ``--iteration-time``), the refusal of the puzzle's own options, and the text they print."""
 
-from __future__ import annotations
-
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
@@ -72,7 +70,7 @@ def _assignments(text: str, option: str) -> dict[str, dict[str, float]]:
 
 
 def scenario_for_run(path: str, units: int | None = None, durations: str | None = None, behaviour: str | None = None,
-                     iteration_time: float | None = None) -> Scenario:
+                     iteration_time: float | None = None) -> "Scenario":
     """The scenario file with the run's parameters (validated as the file is)."""
     from hrcopt.scenario import load_scenario
 
@@ -83,8 +81,8 @@ def scenario_for_run(path: str, units: int | None = None, durations: str | None 
     return with_run_parameters(scenario, units, durations, behaviour, iteration_time)
 
 
-def with_run_parameters(scenario: Scenario, units: int | None = None, durations: str | None = None,
-                        behaviour: str | None = None, iteration_time: float | None = None) -> Scenario:
+def with_run_parameters(scenario: "Scenario", units: int | None = None, durations: str | None = None,
+                        behaviour: str | None = None, iteration_time: float | None = None) -> "Scenario":
     """``scenario`` with the options of the command line that change it for one run."""
     if units is None and durations is None and behaviour is None and iteration_time is None:
         return scenario
@@ -110,7 +108,7 @@ def state_label(state: Mapping[str, Any]) -> str:
     return ", ".join([f"done {state['done']}"] + [k for k, v in state.items() if k != "done" and v is True])
 
 
-def start_label(scenario: Scenario, doc: Mapping[str, Any]) -> str:
+def start_label(scenario: "Scenario", doc: Mapping[str, Any]) -> str:
     """``, from done 2`` when the document's play starts elsewhere than the first state."""
     return "" if doc["start"] == scenario.task.initial_state().describe() else f", from {state_label(doc['start'])}"
 
@@ -126,7 +124,7 @@ def _figure(r: Mapping[str, Any], key: str, value: float, digits: int, unit: str
     return f"{text} (se {r['standard_error'][key]:.{digits}f}, 95 % [{number(low)}, {number(high)}])"
 
 
-def echo_simulation(scenario: Scenario, doc: Mapping[str, Any], indent: str = "") -> None:
+def echo_simulation(scenario: "Scenario", doc: Mapping[str, Any], indent: str = "") -> None:
     """The text of a scenario's simulation document (``hrcopt simulate``, ``hrcopt run``): a
     Monte Carlo figure with its standard error and 95 % interval."""
     mode = "exact" if doc["exact"] else f"{doc['games']} paired games, seed {doc['seed']}"
@@ -252,7 +250,7 @@ POLICY_HELP = ("A policy file (hrcopt policy FILE --json > policy.json): that ro
                "action at every decision as written; repeat it for several.")
 
 
-def read_policies(scenario: Scenario, paths: Sequence[str] | None) -> list[Any]:
+def read_policies(scenario: "Scenario", paths: Sequence[str] | None) -> list[Any]:
     """The robots of the ``--policy`` files, on ``scenario``'s task (:meth:`Scenario.read_policy`)."""
     import json
 
