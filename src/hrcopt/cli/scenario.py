@@ -7,8 +7,6 @@ Also what ``hrcopt simulate``, ``optimize`` and ``compare`` share when they are 
 file: its per-run parameters (``--units``, ``--durations``, ``--behaviour``,
 ``--iteration-time``), the refusal of the puzzle's own options, and the text they print."""
 
-from __future__ import annotations
-
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
@@ -72,7 +70,7 @@ def _assignments(text: str, option: str) -> dict[str, dict[str, float]]:
 
 
 def scenario_for_run(path: str, units: int | None = None, durations: str | None = None, behaviour: str | None = None,
-                     iteration_time: float | None = None) -> Scenario:
+                     iteration_time: float | None = None) -> "Scenario":
     """The scenario file with the run's parameters (validated as the file is)."""
     from hrcopt.scenario import load_scenario
 
@@ -83,8 +81,8 @@ def scenario_for_run(path: str, units: int | None = None, durations: str | None 
     return with_run_parameters(scenario, units, durations, behaviour, iteration_time)
 
 
-def with_run_parameters(scenario: Scenario, units: int | None = None, durations: str | None = None,
-                        behaviour: str | None = None, iteration_time: float | None = None) -> Scenario:
+def with_run_parameters(scenario: "Scenario", units: int | None = None, durations: str | None = None,
+                        behaviour: str | None = None, iteration_time: float | None = None) -> "Scenario":
     """``scenario`` with the options of the command line that change it for one run."""
     if units is None and durations is None and behaviour is None and iteration_time is None:
         return scenario
@@ -110,24 +108,58 @@ def state_label(state: Mapping[str, Any]) -> str:
     return ", ".join([f"done {state['done']}"] + [k for k, v in state.items() if k != "done" and v is True])
 
 
-def echo_simulation(scenario: Scenario, doc: Mapping[str, Any], indent: str = "") -> None:
-    """The text of a scenario's simulation document (``hrcopt simulate``, ``hrcopt run``)."""
+def start_label(scenario: "Scenario", doc: Mapping[str, Any]) -> str:
+    """``, from done 2`` when the document's play starts elsewhere than the first state."""
+    return "" if doc["start"] == scenario.task.initial_state().describe() else f", from {state_label(doc['start'])}"
+
+
+def _figure(r: Mapping[str, Any], key: str, value: float, digits: int, unit: str = "", signed: bool = False) -> str:
+    """``0.1621`` (exact) or ``0.1621 (se 0.0040, 95 % [0.1543, 0.1699])`` (Monte Carlo);
+    ``signed``: ``+0.1621``, the interval's ends signed too."""
+    number = (lambda x: _signed(x, digits)) if signed else (lambda x: f"{x:.{digits}f}")
+    text = f"{number(value)}{unit}"
+    if "standard_error" not in r:
+        return text
+    low, high = r["interval_95"][key]
+    return f"{text} (se {r['standard_error'][key]:.{digits}f}, 95 % [{number(low)}, {number(high)}])"
+
+
+def echo_simulation(scenario: "Scenario", doc: Mapping[str, Any], indent: str = "") -> None:
+    """The text of a scenario's simulation document (``hrcopt simulate``, ``hrcopt run``): a
+    Monte Carlo figure with its standard error and 95 % interval."""
     mode = "exact" if doc["exact"] else f"{doc['games']} paired games, seed {doc['seed']}"
-    typer.echo(f"{indent}{doc['scenario']} ({scenario.source}): {doc['units']} units, {mode}")
+    typer.echo(f"{indent}{doc['scenario']} ({scenario.source}): {doc['units']} units{start_label(scenario, doc)}, {mode}")
     width = max(len(n) for n in doc["results"])
+    pad = indent + " " * (width + 4)
     for name, r in doc["results"].items():
         spread = f"std {r['std']:.2f}" + ("" if r["min"] is None else f", min {r['min']:g}, max {r['max']:g}")
-        typer.echo(f"{indent}  {name:<{width}}  mean time {r['mean']:.2f} s ({spread}), human errors {r['human_errors']:.4f}, "
-                   f"error ratio {r['error_ratio']:.4f}")
+        if "standard_error" in r:
+            low, high = r["interval_95"]["mean"]
+            time = f"{r['mean']:.2f} s (se {r['standard_error']['mean']:.2f}, 95 % [{low:.2f}, {high:.2f}]; {spread})"
+        else:
+            time = f"{r['mean']:.2f} s ({spread})"
+        errors = (f"human errors {_figure(r, 'human_errors', r['human_errors'], 4)}, "
+                  f"error ratio {_figure(r, 'error_ratio', r['error_ratio'], 4)}")
+        measured = ", ".join(f"{m} {_figure(r, m, v, 4, ' ' + scenario.declared_metrics[m].unit)}"
+                             for m, v in r["measures"].items())
+        if "standard_error" in r:
+            typer.echo(f"{indent}  {name:<{width}}  mean time {time}")
+            typer.echo(f"{pad}{errors}")
+            if measured:
+                typer.echo(f"{pad}{measured}")
+        else:
+            typer.echo(f"{indent}  {name:<{width}}  mean time {time}, {errors}" + (f", {measured}" if measured else ""))
     echo_ties(doc.get("ties", {}), indent)
-    if "time_improvement" in doc:
-        first, second = doc["metrics"]
-        reduction, pct = doc["human_error_reduction"], doc["human_errors_change_pct"]
-        typer.echo(f"{indent}  {first} against {second}: time improvement {doc['time_improvement']:.2f} % (Eq. 16)")
-        eq17 = "" if reduction is None else f"Eq. 17 ratio to I3 {reduction:.2f} %; "
-        relative = "" if pct is None else f" ({_signed(pct, 2)} %)"
+    for row in doc["comparisons"]:
+        first, second = row["robot"], row["baseline"]
+        reduction, pct = row["human_error_reduction"], row["human_errors_change_pct"]
+        typer.echo(f"{indent}  {first} against {second}: time improvement "
+                   f"{_figure(row, 'time_improvement', row['time_improvement'], 2, ' %')} (Eq. 16)")
+        eq17 = "" if reduction is None else f"Eq. 17 ratio to I3 {_figure(row, 'human_error_reduction', reduction, 2, ' %')}; "
+        relative = "" if pct is None else _figure(row, "human_errors_change_pct", pct, 2, " %", signed=True)
+        relative = relative and (f", {relative}" if "standard_error" in row else f" ({relative})")
         typer.echo(f"{indent}  {first}: {eq17}human errors per task, {first} - {second}: "
-                   f"{_signed(doc['human_errors_change'], 4)}{relative}")
+                   f"{_figure(row, 'human_errors_change', row['human_errors_change'], 4, signed=True)}{relative}")
 
 
 def _signed(x: float, digits: int) -> str:
@@ -143,6 +175,7 @@ def echo_robots(doc: Mapping[str, Any], names: Sequence[str]) -> None:
     for name in names:
         line = (f"  {name:<{width}}  expected time {doc['expected_time'][name]:.3f} s (std {doc['std_time'][name]:.3f}), "
                 f"expected human errors {doc['expected_human_errors'][name]:.4f}")
+        line += "".join(f", {m} {v:.4f}" for m, v in doc["expected_metrics"][name].items())
         if costs:
             line += f", expected cost {doc['expected_cost'][name]:.3f}"
         typer.echo(line)
@@ -217,7 +250,7 @@ POLICY_HELP = ("A policy file (hrcopt policy FILE --json > policy.json): that ro
                "action at every decision as written; repeat it for several.")
 
 
-def read_policies(scenario: Scenario, paths: Sequence[str] | None) -> list[Any]:
+def read_policies(scenario: "Scenario", paths: Sequence[str] | None) -> list[Any]:
     """The robots of the ``--policy`` files, on ``scenario``'s task (:meth:`Scenario.read_policy`)."""
     import json
 

@@ -66,45 +66,87 @@ def _tie(robot: Any, start: Any, given: Mapping[str, str]) -> dict[str, Any] | N
 
 
 def simulation_document(scenario: Scenario, metric_sets: Sequence[str | MetricSet] | None = None, games: int = 10_000,
-                        seed: int = 1, exact: bool = False, humans: Mapping[str, Any] | None = None) -> dict[str, Any]:
-    """The paired Monte Carlo (or, ``exact``, the exact evaluation) of the metric sets'
-    robots as plain data: per robot the mean, population std, min and max of the total
-    time, the expected number of human errors and Eq. 17's error ratio; with two robots the
-    first against the second (the baseline): the time improvement of Eq. 16; the change in
-    human errors per task from the second to the first (``human_errors_change``, and in % of the
-    second's); and, when the human's error probability I3 is known, Eq. 17's human-error
-    reduction of the first, which compares its error ratio with I3, not with the second robot."""
-    from hrcopt.sim.result import human_error_reduction, time_improvement
+                        seed: int = 1, exact: bool = False, humans: Mapping[str, Any] | None = None,
+                        start: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The paired Monte Carlo (or, ``exact``, the exact evaluation) of any number of metric
+    sets' robots as plain data, the task played from its first state or from ``start`` (a state
+    as JSON, ``{"done": 1}``): per robot the mean, population std, min and max of the total
+    time, the expected number of human errors, Eq. 17's error ratio and the file's own additive
+    metrics (``measures``); every robot but the last against the last (the baseline,
+    ``comparisons``): the time improvement of Eq. 16; the change in human errors per task from
+    the baseline to the robot (``human_errors_change``, and in % of the baseline's); and, when
+    the human's error probability I3 is known, Eq. 17's human-error reduction of the robot,
+    which compares its error ratio with I3, not with the baseline. Every Monte Carlo figure also
+    has its ``standard_error`` and its ``interval_95`` (:class:`~hrcopt.sim.result.Estimate`)."""
+    from hrcopt.sim.result import (
+        Estimate,
+        estimate,
+        human_error_reduction,
+        human_error_reduction_estimate,
+        time_improvement,
+        time_improvement_estimate,
+    )
 
     sets = [m if isinstance(m, PolicyTable) else scenario.metric_set(m) for m in (metric_sets or [scenario.metrics])]
     if len({m.name for m in sets}) != len(sets):
         raise ScenarioError(f"{scenario.source}: metric_sets: expected different metric sets to compare, "
                             f"got {[m.name for m in sets]}")
-    results: dict[str, dict[str, float | None]] = {}
+    measures = declared_additive(scenario)
+    results: dict[str, dict[str, Any]] = {}
     if exact:
-        for name, e in scenario.evaluate(sets, humans).items():
-            results[name] = {"mean": e.mean, "std": e.std, "min": None, "max": None,
-                             "human_errors": e.measures[ERRORS], "error_ratio": e.error_ratio}
+        for name, e in scenario.evaluate(sets, humans, (TIME, ERRORS, *measures), start=start).items():
+            results[name] = {"mean": e.mean, "std": e.std, "min": None, "max": None, "human_errors": e.measures[ERRORS],
+                             "error_ratio": e.error_ratio, "measures": {m: e.measures[m] for m in measures}}
     else:
-        for name, played in scenario.simulate(sets, games, seed, humans).items():
-            mean, std, low, high = played.summary()
-            results[name] = {"mean": mean, "std": std, "min": low, "max": high,
-                             "human_errors": float(played.errors.mean()), "error_ratio": played.error_ratio}
+        played = scenario.simulate(sets, games, seed, humans, measures, start=start)
+        for name, g in played.items():
+            mean, std, low, high = g.summary()
+            figures = {"mean": estimate(g.time), "human_errors": estimate(g.errors), "error_ratio": estimate(g.error_ratios),
+                       **{m: estimate(g.measures[m]) for m in measures}}
+            results[name] = {"mean": mean, "std": std, "min": low, "max": high, "human_errors": figures["human_errors"].mean,
+                             "error_ratio": figures["error_ratio"].mean, "measures": {m: figures[m].mean for m in measures},
+                             **_uncertainty(figures)}
     doc: dict[str, Any] = {
         "scenario": scenario.name, "units": scenario.task.units, "metrics": [m.name for m in sets],
+        "start": scenario.start_state(start).describe(),
         "games": None if exact else games, "seed": None if exact else seed, "exact": exact, "results": results,
+        "comparisons": [],
     }
     doc["ties"] = {m.name: ties_document(scenario, m, humans) for m in sets}
-    if len(sets) == 2:
-        first, second = (results[m.name] for m in sets)
-        doc["time_improvement"] = time_improvement(second["mean"], first["mean"])  # type: ignore[arg-type]
+    if len(sets) > 1:
         i3 = scenario.error_probability(humans)
         doc["error_probability"] = i3
-        doc["human_error_reduction"] = None if i3 is None else human_error_reduction(i3, first["error_ratio"])  # type: ignore[arg-type]
-        change = first["human_errors"] - second["human_errors"]  # type: ignore[operator]
-        doc["human_errors_change"] = change
-        doc["human_errors_change_pct"] = None if second["human_errors"] == 0 else change / second["human_errors"] * 100  # type: ignore[operator]
+        baseline = sets[-1].name
+        for m in sets[:-1]:
+            row: dict[str, Any] = {"robot": m.name, "baseline": baseline}
+            first, second = results[m.name], results[baseline]
+            if exact:
+                change = first["human_errors"] - second["human_errors"]
+                row["time_improvement"] = time_improvement(second["mean"], first["mean"])
+                row["human_error_reduction"] = None if i3 is None else human_error_reduction(i3, first["error_ratio"])
+                row["human_errors_change"] = change
+                row["human_errors_change_pct"] = None if second["human_errors"] == 0 else change / second["human_errors"] * 100
+            else:
+                a, b = played[m.name], played[baseline]
+                figures = {"time_improvement": time_improvement_estimate(a.time, b.time),
+                           "human_errors_change": estimate(a.errors - b.errors)}  # paired games: their difference
+                if i3 is not None:
+                    figures["human_error_reduction"] = human_error_reduction_estimate(i3, a.error_ratios)
+                if second["human_errors"] != 0:  # 100 (a / b - 1): Eq. 16's estimate on the errors, sign changed
+                    fewer = time_improvement_estimate(a.errors, b.errors)
+                    figures["human_errors_change_pct"] = Estimate(-fewer.mean, fewer.standard_error)
+                row.update({k: e.mean for k, e in figures.items()})
+                row.setdefault("human_error_reduction", None)
+                row.setdefault("human_errors_change_pct", None)
+                row.update(_uncertainty(figures))
+            doc["comparisons"].append(row)
     return doc
+
+
+def _uncertainty(figures: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
+    """The standard error and the 95 % interval of each Monte Carlo figure, by name."""
+    return {"standard_error": {k: e.standard_error for k, e in figures.items()},
+            "interval_95": {k: list(e.interval_95) for k, e in figures.items()}}
 
 
 def ties_document(scenario: Scenario, robot: Any, humans: Mapping[str, Any] | None = None,
@@ -121,45 +163,44 @@ def ties_document(scenario: Scenario, robot: Any, humans: Mapping[str, Any] | No
 
 
 def optimize_document(scenario: Scenario, objective: Mapping[str, float] | None = None,
-                      humans: Mapping[str, Any] | None = None) -> dict[str, Any]:
+                      humans: Mapping[str, Any] | None = None, start: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """The optimal robot (Bellman method, Eq. 8) for ``objective`` (metric -> eps, default
     the time to completion) as plain data: its action at every decision (the state at the
     iteration's start and the actions observed), and the exact expected time, std, human
-    errors and cost (sum_m eps_m E[M_m]) of every metric set of the file and of the optimum."""
-    from hrcopt.sim.exact import evaluate
+    errors and cost (sum_m eps_m E[M_m]) of every metric set of the file and of the optimum, the
+    task played from its first state or from ``start`` (a state as JSON)."""
 
-    best = scenario.optimal(objective, humans)
+    best = scenario.optimal(_objective(scenario, objective), humans)
     weights = dict(best.weights)
-    measures = tuple(dict.fromkeys((TIME, ERRORS, *weights)))
-    results = scenario.evaluate(list(scenario.metric_sets), humans, measures, error_ratio=False)
-    results["optimal"] = scenario.checked(lambda: evaluate(scenario.task.table, scenario.chance_probabilities(humans), best.policy,
-                                                    measures), ())
+    measures = tuple(dict.fromkeys((TIME, ERRORS, *weights, *declared_additive(scenario))))
+    results = scenario.evaluate(list(scenario.metric_sets), humans, measures, error_ratio=False, start=start)
+    results["optimal"] = _evaluate_policy(scenario, best.policy, measures, humans, start)
     policy = [{"state": row["state"].describe(), "observed": row["observed"], "action": row["action"]}
               for row in best.decision_points()]
     policy.sort(key=lambda row: (tuple(v for k, v in row["state"].items() if k != "done"), row["state"]["done"]))
     ties = {name: ties_document(scenario, name, humans) for name in scenario.metric_sets}
     ties["optimal"] = ties_document(scenario, "optimal", humans, objective)
     return {
-        "scenario": scenario.name, "units": scenario.task.units, "objective": weights, "policy": policy,
+        "scenario": scenario.name, "units": scenario.task.units, "start": scenario.start_state(start).describe(),
+        "objective": weights, "policy": policy,
         **_columns(results, weights), "bellman_residual": best.residual, "ties": ties,
     }
 
 def compare_document(scenario: Scenario, metric_sets: Sequence[str] | None = None, weights: Mapping[str, float] | None = None,
-                     humans: Mapping[str, Any] | None = None, policies: Sequence[PolicyTable] = ()) -> dict[str, Any]:
+                     humans: Mapping[str, Any] | None = None, policies: Sequence[PolicyTable] = (),
+                     start: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """The robots of ``metric_sets`` (names; ``"optimal"`` for the Bellman method's robot;
     default: every metric set of the file and the optimum) compared exactly. With
     ``weights`` (Eq. 7's eps, metric -> eps) every metric set becomes
     ``MetricSet.with_weights(weights)`` (the paper's central operation: its rules' terms
     take those weights) and the weights are the objective every robot is measured by and
     the optimum minimises; without, the objective is the time to completion. ``policies``
-    (:meth:`Scenario.read_policy`) are robots too, played as written, before the optimum."""
-    from hrcopt.sim.exact import evaluate
-    from hrcopt.sim.optimal import objective_weights
-
+    (:meth:`Scenario.read_policy`) are robots too, played as written, before the optimum. The
+    task is played from its first state or from ``start`` (a state as JSON)."""
     names = list(metric_sets or [*scenario.metric_sets, "optimal"])
     if len(set(names)) != len(names):
         raise ScenarioError(f"{scenario.source}: --metrics: expected each metric set once, got {names}")
-    objective = scenario.checked(lambda: objective_weights(dict(weights) if weights else None, scenario.task), ())
+    objective = _objective(scenario, weights)
     sets: list[Any] = []
     for name in names:
         if name == "optimal":
@@ -169,14 +210,13 @@ def compare_document(scenario: Scenario, metric_sets: Sequence[str] | None = Non
     sets.extend(policies)
     if len({m.name for m in sets}) != len(sets):
         raise ScenarioError(f"{scenario.source}: --policy: expected robots of different names, got {[m.name for m in sets]}")
-    measures = tuple(dict.fromkeys((TIME, ERRORS, *objective)))
-    results = scenario.evaluate(sets, humans, measures, error_ratio=False) if sets else {}
+    measures = tuple(dict.fromkeys((TIME, ERRORS, *objective, *declared_additive(scenario))))
+    results = scenario.evaluate(sets, humans, measures, error_ratio=False, start=start) if sets else {}
     if "optimal" in names:
-        best = scenario.optimal(objective, humans)
-        results["optimal"] = scenario.checked(lambda: evaluate(scenario.task.table, scenario.chance_probabilities(humans), best.policy,
-                                                        measures), ())
+        results["optimal"] = _evaluate_policy(scenario, scenario.optimal(objective, humans).policy, measures, humans, start)
     order = [m.name for m in sets] + (["optimal"] if "optimal" in names else [])
-    return {"scenario": scenario.name, "units": scenario.task.units, "weights": dict(weights) if weights else None,
+    return {"scenario": scenario.name, "units": scenario.task.units, "start": scenario.start_state(start).describe(),
+            "weights": dict(weights) if weights else None,
             "objective": objective, "robots": order, **_columns({k: results[k] for k in order}, objective)}
 
 
@@ -190,15 +230,44 @@ def weighted(scenario: Scenario, metrics: MetricSet, weights: Mapping[str, float
                                      f"reads; {exc}")) from None
 
 
-def _columns(results: Mapping[str, Any], weights: Mapping[str, float]) -> dict[str, dict[str, float]]:
-    """Per robot: the exact expected time, its std, the expected human errors, the expected cost
+def _evaluate_policy(scenario: Scenario, policy: Any, measures: Sequence[str], humans: Mapping[str, Any] | None,
+                     start: Mapping[str, Any] | None) -> Any:
+    """The exact evaluation of a policy of the task's table (the optimal robot's) from ``start``."""
+    from hrcopt.sim.exact import evaluate
+
+    table = scenario.task.table
+    index = table.index[scenario.start_state(start)]
+    return scenario.checked(lambda: evaluate(table, scenario.chance_probabilities(humans), policy, measures, start=index), ())
+
+
+def declared_additive(scenario: Scenario) -> tuple[str, ...]:
+    """The additive metrics the file declares (``[metrics.NAME]`` with ``over_iterations = "sum"``):
+    those the exact evaluator and the Monte Carlo measure for every robot."""
+    return tuple(n for n, m in scenario.declared_metrics.items() if m.additive)
+
+
+def _objective(scenario: Scenario, weights: Mapping[str, float] | None) -> dict[str, float]:
+    """What a planning robot minimises (Eq. 8), metric -> eps (default: the time to completion);
+    a metric that is not a sum over iterations is refused, saying why."""
+    from hrcopt.sim.optimal import objective_weights
+
+    try:
+        return objective_weights(dict(weights) if weights else None, scenario.task)
+    except HrcoptError as exc:
+        raise ScenarioError(f"{scenario.source}: objective: expected metrics a planning robot can minimise ({exc})") from None
+
+
+def _columns(results: Mapping[str, Any], weights: Mapping[str, float]) -> dict[str, dict[str, Any]]:
+    """Per robot: the exact expected time, its std, the expected human errors, the expected value
+    of every other metric measured (the objective's and the file's own), the expected cost
     sum_m eps_m E[M_m] of the objective and, with the optimum among them, the gap of each to it,
     (cost - optimal cost) / cost in percent."""
     cost = {k: float(sum(w * e.measures[m] for m, w in weights.items())) for k, e in results.items()}
-    out = {
+    out: dict[str, dict[str, Any]] = {
         "expected_time": {k: e.mean for k, e in results.items()},
         "std_time": {k: e.std for k, e in results.items()},
         "expected_human_errors": {k: e.measures[ERRORS] for k, e in results.items()},
+        "expected_metrics": {k: {m: v for m, v in e.measures.items() if m not in (TIME, ERRORS)} for k, e in results.items()},
         "expected_cost": cost,
     }
     if "optimal" in cost:

@@ -147,12 +147,12 @@ def _transitions(table: TaskTable, reach_leaves: np.ndarray, weight: np.ndarray 
     return P
 
 
-def _reachable(P: np.ndarray) -> np.ndarray:
-    """States reachable from state 0 under each point's chain."""
+def _reachable(P: np.ndarray, start: int = 0) -> np.ndarray:
+    """States reachable from state ``start`` (default the first) under each point's chain."""
     B, S, _ = P.shape
     adj = P[:, :, :S] > 0
     reach = np.zeros((B, S), dtype=bool)
-    reach[:, 0] = True
+    reach[:, start] = True
     for _ in range(S):
         new = reach | (np.einsum("bs,bst->bt", reach.astype(float), adj.astype(float)) > 0)
         if np.array_equal(new, reach):
@@ -178,29 +178,32 @@ def _completes_from(P: np.ndarray, reach: np.ndarray) -> np.ndarray:
 
 
 def evaluate_batch(table: TaskTable, p: np.ndarray, policies: np.ndarray, measures: Sequence[str] = (TIME,),
-                   error_ratio: bool = False, tol: float = DEFAULT_TOL) -> list[Evaluation]:
+                   error_ratio: bool = False, tol: float = DEFAULT_TOL, start: int = 0) -> list[Evaluation]:
     """The exact :class:`Evaluation` of every point b: the humans' chance probabilities
     ``p[b]`` (from :meth:`TaskTable.chance_probabilities`) and the policy ``policies[b]``
-    (slots at the decision nodes). InvalidGameError if a policy does not complete the task
-    from a state it reaches (its expected time would be infinite). :func:`evaluate_tables` of
-    one batch."""
-    return evaluate_tables([(table, p, policies)], measures, error_ratio, tol)[0].points()
+    (slots at the decision nodes), the task played from its state ``start`` (an index of
+    ``table.states``; default the first). InvalidGameError if a policy does not complete the
+    task from a state it reaches (its expected time would be infinite). :func:`evaluate_tables`
+    of one batch."""
+    return evaluate_tables([(table, p, policies)], measures, error_ratio, tol, start)[0].points()
 
 
 def evaluate_tables(jobs: Sequence[tuple[TaskTable, np.ndarray, np.ndarray]], measures: Sequence[str] = (TIME,),
-                    error_ratio: bool | Sequence[bool] = False, tol: float = DEFAULT_TOL) -> list[Evaluations]:
+                    error_ratio: bool | Sequence[bool] = False, tol: float = DEFAULT_TOL,
+                    start: int = 0) -> list[Evaluations]:
     """The exact :class:`Evaluations` of several batches at once, ``jobs[j] = (table, p,
-    policies)`` as in :func:`evaluate_batch`, each on its own table; ``error_ratio`` for every
-    batch or one flag per batch. The batches whose tasks share a specialisation (module
-    docstring) go to it in one call; the points it does not take, and every point when it
-    does not apply, take the generic path, one batched solve per batch. InvalidGameError
-    (naming the batch and the point) as :func:`evaluate_batch`."""
+    policies)`` as in :func:`evaluate_batch`, each on its own table and played from its state
+    ``start``; ``error_ratio`` for every batch or one flag per batch. The batches whose tasks
+    share a specialisation (module docstring) go to it in one call when they start from the
+    first state; the points it does not take, and every point when it does not apply, take the
+    generic path, one batched solve per batch. InvalidGameError (naming the batch and the
+    point) as :func:`evaluate_batch`."""
     checked = [(table, *_batch(table, p, policies)) for table, p, policies in jobs]
     flags = [bool(error_ratio)] * len(checked) if isinstance(error_ratio, (bool, np.bool_)) else [bool(r) for r in error_ratio]
     if len(flags) != len(checked):
         raise InvalidGameError(f"error_ratio gives {len(flags)} flags for {len(checked)} batches; expected one per batch")
     taken: list[tuple | None] = [None] * len(checked)
-    if not set(measures) - {TIME}:
+    if not set(measures) - {TIME} and start == 0:
         groups: dict[Callable, list[int]] = {}
         for j, (table, _, _) in enumerate(checked):
             special = getattr(type(table.task), "exact_statistics", None)
@@ -209,17 +212,17 @@ def evaluate_tables(jobs: Sequence[tuple[TaskTable, np.ndarray, np.ndarray]], me
         for special, numbers in groups.items():
             for j, result in zip(numbers, special([checked[j] for j in numbers], [flags[j] for j in numbers], tol)):
                 taken[j] = result
-    return [_combine(table, p, policies, taken[j], measures, flags[j], tol, "" if len(checked) == 1 else f"batch {j}, ")
-            for j, (table, p, policies) in enumerate(checked)]
+    return [_combine(table, p, policies, taken[j], measures, flags[j], tol, "" if len(checked) == 1 else f"batch {j}, ",
+                     start) for j, (table, p, policies) in enumerate(checked)]
 
 
 def _combine(table: TaskTable, p: np.ndarray, policies: np.ndarray, taken: tuple | None, measures: Sequence[str],
-             error_ratio: bool, tol: float, label: str) -> Evaluations:
+             error_ratio: bool, tol: float, label: str, start: int = 0) -> Evaluations:
     """One batch's :class:`Evaluations`: the specialisation's points (``taken``, or None) and
     the generic path's for the others."""
     B = p.shape[0]
     if taken is None:
-        return _generic(table, p, policies, measures, error_ratio, tol, np.arange(B), label)
+        return _generic(table, p, policies, measures, error_ratio, tol, np.arange(B), label, start)
     points, mean, std, iterations, ratios = taken
     if points.size == B:  # every point (the indices are increasing)
         ratios = None if not error_ratio else np.asarray(ratios, dtype=float)
@@ -239,16 +242,18 @@ def _combine(table: TaskTable, p: np.ndarray, policies: np.ndarray, taken: tuple
 
 
 def _generic(table: TaskTable, p: np.ndarray, policies: np.ndarray, measures: Sequence[str], error_ratio: bool,
-             tol: float, numbers: np.ndarray, label: str = "") -> Evaluations:
-    """The generic path of :func:`evaluate_tables` (the module docstring's linear systems);
-    ``numbers[b]``: point b's number in the caller's batch and ``label`` the batch (for the
-    error messages)."""
+             tol: float, numbers: np.ndarray, label: str = "", start: int = 0) -> Evaluations:
+    """The generic path of :func:`evaluate_tables` (the module docstring's linear systems) from
+    the state ``start``; ``numbers[b]``: point b's number in the caller's batch and ``label``
+    the batch (for the error messages)."""
     B, S = p.shape[0], table.n_states
+    if not 0 <= start < S:
+        raise InvalidGameError(f"start must be the index of a state of the task's table (0..{S - 1}), got {start}")
     r = _reach(table, p, policies)
     leaves = table.leaves
     rl = r[:, leaves]
     P = _transitions(table, rl)
-    reach = _reachable(P)
+    reach = _reachable(P, start)
     proper = _completes_from(P, reach)
     if not proper.all():
         b = int(numbers[np.flatnonzero(~proper)[0]])
@@ -269,41 +274,42 @@ def _generic(table: TaskTable, p: np.ndarray, policies: np.ndarray, measures: Se
     m_ext = np.concatenate([mean, np.zeros((B, 1))], axis=1)
     m_next = m_ext[:, table.next_state[leaves]]
     second = solve(_per_state(table, rl * (time[leaves] ** 2 + 2.0 * time[leaves] * m_next)))
-    var = second[:, 0] - mean[:, 0] ** 2
-    var = np.where(np.abs(var) < 1e-12 * np.maximum(1.0, second[:, 0]), 0.0, var)
+    var = second[:, start] - mean[:, start] ** 2
+    var = np.where(np.abs(var) < 1e-12 * np.maximum(1.0, second[:, start]), 0.0, var)
     std = np.sqrt(np.maximum(var, 0.0))
-    totals = {name: (mean[:, 0] if name == TIME else solve(_per_state(table, rl * table.measure(name)[leaves]))[:, 0])
+    totals = {name: (mean[:, start] if name == TIME else solve(_per_state(table, rl * table.measure(name)[leaves]))[:, start])
               for name in measures}
-    iterations = solve(_per_state(table, rl))[:, 0]
-    ratios = np.asarray(_error_ratio(table, P, rl, tol), dtype=float) if error_ratio else None
-    return Evaluations(mean[:, 0], std, totals, iterations, ratios)
+    iterations = solve(_per_state(table, rl))[:, start]
+    ratios = np.asarray(_error_ratio(table, P, rl, tol, start), dtype=float) if error_ratio else None
+    return Evaluations(mean[:, start], std, totals, iterations, ratios)
 
 
 def evaluate(table: TaskTable, p: np.ndarray, policy: np.ndarray, measures: Sequence[str] = (TIME,),
-             error_ratio: bool = False, tol: float = DEFAULT_TOL) -> Evaluation:
+             error_ratio: bool = False, tol: float = DEFAULT_TOL, start: int = 0) -> Evaluation:
     """:func:`evaluate_batch` of one point."""
-    return evaluate_batch(table, p, policy, measures, error_ratio, tol)[0]
+    return evaluate_batch(table, p, policy, measures, error_ratio, tol, start)[0]
 
 
-def _error_ratio(table: TaskTable, P: np.ndarray, rl: np.ndarray, tol: float,
+def _error_ratio(table: TaskTable, P: np.ndarray, rl: np.ndarray, tol: float, start: int = 0,
                  max_iterations: int = MAX_ITERATIONS) -> np.ndarray:
     leaves = table.leaves
     errors = table.measure(ERRORS)
     humans = table.measure(HUMAN_ACTIONS_MEASURE)[leaves]
     E = _transitions(table, rl, errors)
     if np.all(humans == 1):
-        return _error_ratio_per_iteration(P, E, tol, max_iterations)
-    return np.array([_error_ratio_by_count(table, rl[b], errors, humans, tol, max_iterations) for b in range(P.shape[0])])
+        return _error_ratio_per_iteration(P, E, tol, max_iterations, start=start)
+    return np.array([_error_ratio_by_count(table, rl[b], errors, humans, tol, max_iterations, start)
+                     for b in range(P.shape[0])])
 
 
 def _error_ratio_per_iteration(P: np.ndarray, E: np.ndarray, tol: float, max_iterations: int,
-                               E2: np.ndarray | None = None) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+                               E2: np.ndarray | None = None, start: int = 0) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
     """One human action per iteration: N_ha is the number of iterations n; the games ending at
     iteration n add E[N_he; end at n] / n (and, with ``E2`` the transitions weighted by the
     squared error counts, E[N_he^2; end at n] / n^2 for the second moment)."""
     B, S, _ = P.shape
     mass = np.zeros((B, 1, S))
-    mass[:, 0, 0] = 1.0
+    mass[:, 0, start] = 1.0
     first = np.zeros((B, 1, S))
     second = np.zeros((B, 1, S))
     ratio = np.zeros(B)
@@ -344,7 +350,7 @@ def error_ratio_moments(table: TaskTable, p: np.ndarray, policy: np.ndarray, tol
 
 
 def _error_ratio_by_count(table: TaskTable, rl: np.ndarray, errors: np.ndarray, humans: np.ndarray, tol: float,
-                          max_iterations: int) -> float:
+                          max_iterations: int, start: int = 0) -> float:
     """Any number of human actions per iteration: the chain over (state, N_ha so far)."""
     leaves = table.leaves
     S = table.n_states
@@ -358,7 +364,7 @@ def _error_ratio_by_count(table: TaskTable, rl: np.ndarray, errors: np.ndarray, 
         np.add.at(Ek, (table.node_state[leaves][sel], table.next_state[leaves][sel]), rl[sel] * errors[leaves][sel])
         W[k] = (Wk, Ek)
     mass = np.zeros((S, 1))
-    mass[0, 0] = 1.0
+    mass[start, 0] = 1.0
     first = np.zeros((S, 1))
     ratio = 0.0
     for _ in range(max_iterations):
