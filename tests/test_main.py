@@ -9,5 +9,5 @@ def test_python_dash_m_hrcopt_runs_the_command_line():
     done = subprocess.run([sys.executable, "-m", "hrcopt", "decide", "--human-action", "g", "--case", "C2"],
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
-    assert done.stdout.splitlines()[0] == "Case C2: human g -> robot w", done.stdout
+    assert done.stdout.splitlines()[0] == "case C2: human g -> robot w", done.stdout
     assert "U(robot g) = -1.3333" in done.stdout, done.stdout
