@@ -139,18 +139,18 @@ def test_robots_sharing_a_decision_report_their_own_quantities():
 
 
 def test_decide_takes_a_metric_set_by_its_name_as_the_command_line_does():
-    """``decide(task, "C2", ...)`` and ``d.decide(iteration, "C2", ...)`` are the decisions under
-    the registered C2 (Figure 4: t_h = 20 s, t_r = 60 s; C2 waits after a good human action, C1
-    acts); a name no task or registry has is UnknownNameError listing the names."""
-    from hrcopt.errors import UnknownNameError
+    """``decide(task, "C2", ...)`` is the decision under the registered C2 (Figure 4: t_h = 20 s,
+    t_r = 60 s; C2 waits after a good human action, C1 acts); a name no task or registry has is
+    UnknownNameError listing the names."""
+    from hrcopt.errors import InvalidGameError, UnknownNameError
 
     task = AssemblyTask(Durations(human=(20, 0, 20), robot=(60, 0, 60)))
     d = decision_function("pief", "spe")
     for name, robot in (("C1", "g"), ("C2", "w")):
         assert decide(task, name, {"human": "g"}).action == robot == decide(task, get_metric_set(name), {"human": "g"}).action
-        assert d.decide(task.iteration(), name, {"human": "g"}).profile["robot"] == robot
-        assert d.game(task.iteration(), name) is d.game(task.iteration(), get_metric_set(name))
+        assert d.decide(task.iteration(), get_metric_set(name), {"human": "g"}).profile["robot"] == robot
     with pytest.raises(UnknownNameError, match=r"unknown metric set 'C9'; expected one of .*C2"):
         decide(task, "C9", {"human": "g"})
-    with pytest.raises(UnknownNameError, match=r"unknown metric set 'C9'"):
-        d.decide(task.iteration(), "C9", {"human": "g"})
+    # the core's d_{M,S} knows no registry (the import contract): a name is one clear error, no AttributeError
+    with pytest.raises(InvalidGameError, match=r"metrics must be a MetricSet, got 'C2'; .*hrcopt.metrics.get_metric_set\('C2'\)"):
+        d.decide(task.iteration(), "C2", {"human": "g"})

@@ -167,15 +167,14 @@ class DecisionFunction:
     def __hash__(self) -> int:  # computed once: a key of the caches that hold decisions
         return self._hash  # type: ignore[attr-defined]
 
-    def game(self, iteration: Iteration, metrics: MetricSet | str) -> Game:
-        """The method's model of the iteration under ``metrics`` (a MetricSet or a registered
-        metric set's name, as the command line's ``--case``)."""
+    def game(self, iteration: Iteration, metrics: MetricSet) -> Game:
+        """The method's model of the iteration under ``metrics``."""
         return self.method.build(iteration, _metric_set(metrics), self.utility)
 
-    def decide(self, iteration: Iteration, metrics: MetricSet | str, given: Mapping[str, str] | None = None,
+    def decide(self, iteration: Iteration, metrics: MetricSet, given: Mapping[str, str] | None = None,
                feasible: Mapping[str, tuple[str, ...]] | None = None) -> Solution:
-        """(A)_opt^k = d_{M,S}((U)_A^k) (Eq. 6) under ``metrics`` (a MetricSet or a registered
-        metric set's name: ``"C2"``) over the ``feasible`` actions of the agents it
+        """(A)_opt^k = d_{M,S}((U)_A^k) (Eq. 6) under ``metrics`` (a MetricSet; a
+        registered one by name: ``hrcopt.tasks.decisions.decide``) over the ``feasible`` actions of the agents it
         names (agent -> its actions legal now; an agent left out: all of its actions), each
         agent's feasible actions in the order of :attr:`tie_break` (the strategies break ties
         by that order). The method and the strategy cache what they compute per input (the
@@ -202,10 +201,11 @@ class DecisionFunction:
         return iteration.with_actions(actions)
 
 
-def _metric_set(metrics: MetricSet | str) -> MetricSet:
-    """``metrics`` itself, or the registered metric set of that name (UnknownNameError lists them)."""
-    if isinstance(metrics, str):
-        from hrcopt.metrics import get_metric_set
-
-        return get_metric_set(metrics)
+def _metric_set(metrics: MetricSet) -> MetricSet:
+    """``metrics``, a MetricSet. The core knows no registry (the layers point one way): a name is
+    resolved above it, by ``hrcopt.tasks.decisions.decide(task, "C2", ...)`` or
+    ``hrcopt.metrics.get_metric_set("C2")``."""
+    if not isinstance(metrics, MetricSet):
+        raise InvalidGameError(f"metrics must be a MetricSet, got {metrics!r}; for a registered metric set by its name "
+                               f"use hrcopt.metrics.get_metric_set({metrics!r}) or hrcopt.tasks.decisions.decide(task, {metrics!r}, ...)")
     return metrics
