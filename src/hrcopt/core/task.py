@@ -251,9 +251,10 @@ class Turn:
             agent = it.agents[i]
             action = agent.action(a)
             g = float(it.constraint.task_progress(profile, i))
-            if g not in (-1.0, 0.0, 1.0) or (g != 0.0 and not action.duration > 0):
+            problems = progress_problems(it, profile, i, g)
+            if problems:
                 check_iteration(it)  # every problem of the iteration, as for a file; else this move's
-                raise_problems(progress_problems(it, profile, i, g))
+                raise_problems(problems)
             moves.append(Move(agent.name, agent.kind, a, action.duration, g, action.units))
         return IterationRecord(tuple(moves), it.order)
 
