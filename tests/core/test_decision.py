@@ -251,7 +251,26 @@ def test_a_tie_break_rule_names_a_known_rule_or_actions():
         TieBreak("last")
     with pytest.raises(InvalidGameError, match="list of distinct action names"):
         TieBreak(("w", "w"))
+    with pytest.raises(InvalidGameError, match=r"tie_break seed: expected an integer >= 0, got -1"):
+        TieBreak("random", -1)  # numpy's generator refuses it: before, the first tie raised its ValueError
     assert TieBreak(["w", "g"]).label == "[w, g]" and TieBreak().label == "first"
+
+
+def test_a_random_tie_is_drawn_from_the_seed_and_the_situation_not_the_listed_order():
+    """``random``: each seed draws an order of the feasible actions; over 20 seeds the robot's
+    tie after a human b (g, w, c all U = 0) falls on each of them; the order the task lists its
+    actions in plays no part, and the same seed and situation always draw the same order."""
+    from hrcopt.core.decision import TieBreak
+
+    robot = figure_4("C1").iteration().agents[1]
+    orders = [TieBreak("random", seed).order(robot, ("g", "w", "c"), (("human", "b"),)) for seed in range(20)]
+    assert all(sorted(o) == ["c", "g", "w"] for o in orders)
+    assert {o[0] for o in orders} == {"g", "w", "c"}
+    for seed, order in enumerate(orders):
+        assert TieBreak("random", seed).order(robot, ("c", "w", "g"), (("human", "b"),)) == order
+    chosen = {decision_function("pief", "spe", tie_break=TieBreak("random", seed)).decide(
+        figure_4("C1").iteration(), INDIFFERENT, {"human": "b"}).profile["robot"] for seed in range(20)}
+    assert chosen == {"g", "w", "c"}
 
 
 # -- the Bellman method (Eq. 8) -----------------------------------------------------------------

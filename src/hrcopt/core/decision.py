@@ -109,8 +109,8 @@ class TieBreak:
             object.__setattr__(self, "rule", names)
         elif rule not in TIE_RULES:
             raise InvalidGameError(f"tie_break: expected {', '.join(TIE_RULES)} or a list of action names, got {rule!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int):
-            raise InvalidGameError(f"tie_break seed: expected an integer, got {self.seed!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise InvalidGameError(f"tie_break seed: expected an integer >= 0, got {self.seed!r}")
 
     @property
     def label(self) -> str:
