@@ -1,10 +1,11 @@
 """What a lab expects of the package: the MIT license README and pyproject state, a citation
 file for the paper and the software, a changelog, ``py.typed`` shipped in the wheel with a type
-check of ``src/`` that passes (mypy, configured in pyproject.toml), and an API reference built
+check of ``src/`` that passes (mypy, configured in pyproject.toml) with a baseline that is exact, and an API reference built
 from the docstrings (mkdocs + mkdocstrings) with warnings as errors and no network."""
 
 from __future__ import annotations
 
+import json
 import re
 import shutil
 import subprocess
@@ -77,6 +78,36 @@ def test_the_type_check_of_src_passes(tmp_path):
     assert re.search(r"^Success: no issues found in \d+ source files$", result.stdout, re.M), result.stdout
     configured = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["mypy"]
     assert configured["files"] == ["src"]
+
+
+def _toml_table(header: str, table: dict) -> str:
+    """A TOML table of strings, booleans and lists of strings (JSON writes them as TOML does)."""
+    return f"{header}\n" + "".join(f"{key} = {json.dumps(value)}\n" for key, value in table.items())
+
+
+@pytest.mark.slow
+def test_the_type_check_baseline_disables_exactly_the_codes_mypy_reports(tmp_path):
+    """Each module of the baseline (pyproject's per-module disable_error_code) lists the error
+    codes mypy reports in it without the baseline, no more (no stale entry: mypy flags none
+    itself) and no fewer; a module with none is not in it."""
+    configured = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["mypy"]
+    baseline: dict[str, set[str]] = {}
+    for override in configured["overrides"]:
+        for module in override["module"] if "disable_error_code" in override else ():
+            baseline[module] = set(override["disable_error_code"])
+    bare = tmp_path / "mypy.toml"  # the configuration without the baseline
+    kept = [o for o in configured["overrides"] if "disable_error_code" not in o]
+    bare.write_text(_toml_table("[tool.mypy]", {k: v for k, v in configured.items() if k != "overrides"})
+                    + "".join(_toml_table("[[tool.mypy.overrides]]", o) for o in kept))
+    result = subprocess.run([sys.executable, "-m", "mypy", "--config-file", str(bare), "--cache-dir", str(tmp_path / "cache")],
+                            cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert "error:" in result.stdout, result.stdout[-4000:] + result.stderr[-2000:]
+    reported: dict[str, set[str]] = {}
+    for path, code in re.findall(r"^src/(\S+?)\.py:\d+: error: .*\[([a-z-]+)\]$", result.stdout, re.M):
+        reported.setdefault(path.removesuffix("/__init__").replace("/", "."), set()).add(code)
+    stale = {m: sorted(codes - reported.get(m, set())) for m, codes in baseline.items() if codes - reported.get(m, set())}
+    missing = {m: sorted(codes - baseline.get(m, set())) for m, codes in reported.items() if codes - baseline.get(m, set())}
+    assert (stale, missing) == ({}, {}), f"stale baseline entries {stale}; codes reported outside it {missing}"
 
 
 def _offline() -> list[str]:
