@@ -1,7 +1,8 @@
 """What a lab expects of the package: the MIT license README and pyproject state, a citation
 file for the paper and the software, a changelog, ``py.typed`` shipped in the wheel with a type
-check of ``src/`` that passes (mypy, configured in pyproject.toml) with a baseline that is exact, and an API reference built
-from the docstrings (mkdocs + mkdocstrings) with warnings as errors and no network."""
+check of ``src/`` that passes (mypy, configured in pyproject.toml, its baseline exact), and an
+API reference built from the docstrings (mkdocs + mkdocstrings) with warnings as errors and no
+network."""
 
 from __future__ import annotations
 
