@@ -261,7 +261,7 @@ CATALOGUE: Registry[Metric] = Registry("metric", Metric, {m.name: m for m in (
 
 def declared_metrics(task: Any = None) -> Mapping[str, Metric]:
     """The metrics ``task`` declares itself (its ``declared_metrics``; none for most tasks)."""
-    return getattr(task, "declared_metrics", None) or {} if task is not None else {}
+    return getattr(task, "declared_metrics", None) or {}
 
 
 def get_metric(name: str, task: Any = None) -> Metric:
