@@ -52,6 +52,50 @@ def test_run_text_and_mixed(capsys):
     assert "C3 against C1: time improvement" in text
 
 
+THREE_AGENTS = """
+[scenario]
+name = "three"
+order = "sequential"
+iteration_time = 30
+method = "pief"
+strategy = "spe"
+metrics = "plain"
+observe = ["worker"]
+[[agents]]
+name = "worker"
+kind = "human"
+actions = [{ name = "fasten", duration = 10, progress = 1, units = 1 }, { name = "rest", duration = 0, progress = 0 }]
+[[agents]]
+name = "cobot"
+kind = "robot"
+actions = [{ name = "wait", duration = 0, progress = 0 }, { name = "hand_tool", duration = 6, progress = 0 }]
+[[agents]]
+name = "inspector"
+kind = "human"
+actions = [{ name = "check", duration = 5, progress = 1, units = 1 }, { name = "skip", duration = 0, progress = 0 }]
+[metric_sets.plain]
+terms = []
+"""
+
+
+def test_run_names_the_action_a_tie_chose_of_the_agent_that_acts_next(tmp_path):
+    """A cobot between two humans ties (wait and hand_tool: G = 0, U = 0) after the worker: the
+    tie's line names the cobot's action, never the inspector's after it. The agent not observed
+    was once taken from a set, whose order is the string hash's: PYTHONHASHSEED=0 chose check."""
+    import os
+    import subprocess
+    import sys
+
+    path = tmp_path / "three.toml"
+    path.write_text(THREE_AGENTS)
+    for seed in ("0", "1"):
+        done = subprocess.run([sys.executable, "-m", "hrcopt", "run", str(path)], capture_output=True, text=True, timeout=120,
+                              env={**os.environ, "PYTHONHASHSEED": seed})
+        assert done.returncode == 0, done.stderr
+        ties = [line.strip() for line in done.stdout.splitlines() if "tie:" in line]
+        assert ties == ["tie: wait U=0 = hand_tool U=0; rule first chose wait"] * 2, (seed, done.stdout)
+
+
 def test_run_user_file(capsys, tmp_path):
     path = tmp_path / "mine.toml"
     path.write_text("""

@@ -234,8 +234,8 @@ def run_command(
         chosen = ", ".join(f"{k} {v}" for k, v in profile.items() if k not in row["given"]) if profile else "a lottery"
         prefix = f"after {given}: " if given else ""
         typer.echo(f"  {prefix}{chosen}   utilities {_fmt(row['utilities'])}")
-        if row.get("tie"):
-            typer.echo(f"      {tie_text(row['tie'], profile[next(iter(set(profile) - set(row['given'])))])}")
+        if row.get("tie"):  # the tie of the agent that acts next: the first in order not observed
+            typer.echo(f"      {tie_text(row['tie'], next(v for k, v in profile.items() if k not in row['given']))}")
         for eq in row.get("mixed", []):
             mix = "; ".join(f"{agent} " + ", ".join(f"{a} {p:.4g}" for a, p in probs.items() if p > 0)
                             for agent, probs in eq["probabilities"].items())
