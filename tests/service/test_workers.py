@@ -17,7 +17,7 @@ import pytest
 
 from hrcopt.errors import HrcoptError
 from hrcopt.metrics import get_metric_set
-from hrcopt.service.workers import check_workers, listening_sockets
+from hrcopt.service.workers import MAX_FAST_FAILURES, MAX_RESTART_BACKOFF_S, RESTART_BACKOFF_S, check_workers, listening_sockets
 from hrcopt.tasks import get_task
 from hrcopt.tasks.decisions import decide
 
@@ -65,6 +65,33 @@ def test_the_workers_sockets_refuse_a_port_another_server_holds():
     finally:
         for s in sockets:
             s.close()
+
+
+def test_a_worker_that_keeps_failing_to_start_is_restarted_after_its_back_off_without_a_busy_wait():
+    """One socket whose worker dies as it starts: started again after RESTART_BACKOFF_S, then
+    twice that, then the server stops (status 1) at the MAX_FAST_FAILURES-th failure. While no
+    worker is left, the supervisor sleeps through the back-off: it uses a small part of it in
+    CPU time (a loop polling waitpid without a child would use all of it). In a child process:
+    supervise forks."""
+    script = (
+        "import json, resource, socket, time\n"
+        "from hrcopt.service.workers import supervise\n"
+        "def cpu():\n"
+        "    r = resource.getrusage(resource.RUSAGE_SELF)\n"
+        "    return r.ru_utime + r.ru_stime\n"
+        "def serve(sock):\n"
+        "    raise RuntimeError('cannot start')\n"
+        "s = socket.socket(); s.bind(('127.0.0.1', 0))\n"
+        "c, t = cpu(), time.monotonic()\n"
+        "status = supervise([s], serve)\n"
+        "print(json.dumps([status, time.monotonic() - t, cpu() - c]))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True, timeout=60)
+    status, elapsed, cpu = json.loads(out.stdout)
+    back_off = sum(min(RESTART_BACKOFF_S * 2 ** k, MAX_RESTART_BACKOFF_S) for k in range(MAX_FAST_FAILURES - 1))
+    assert status == 1 and out.stderr.count("cannot start") == MAX_FAST_FAILURES
+    assert f"in {RESTART_BACKOFF_S:g} s" in out.stderr and f"in {2 * RESTART_BACKOFF_S:g} s" in out.stderr
+    assert elapsed >= back_off and cpu < back_off / 4, (elapsed, cpu)
 
 
 def expected(metrics: str, human: str) -> dict:

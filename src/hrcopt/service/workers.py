@@ -205,17 +205,19 @@ def supervise(sockets: list[socket.socket], serve: Callable[[socket.socket], Non
                 pass
 
     def reap() -> int | None:
-        """The next worker that died (waiting until one does, or until the next restart is due: None)."""
-        if not restarts:
-            return os.wait()[0]
-        while True:
-            pid, _ = os.waitpid(-1, os.WNOHANG)
-            if pid or stopping:
-                return pid or None
+        """The next worker that died (waiting until one does, or until the next restart is due:
+        None). While a restart is due, the workers are polled every 50 ms at most (none may be
+        left to wait for: every socket's worker failed to start)."""
+        while restarts:  # stop() empties it
+            if workers:
+                pid, _ = os.waitpid(-1, os.WNOHANG)
+                if pid:
+                    return pid
             wait = min(restarts.values()) - time.monotonic()
             if wait <= 0:
                 return None
             time.sleep(min(wait, 0.05))
+        return os.wait()[0]
 
     previous = {s: signal.signal(s, stop) for s in (signal.SIGTERM, signal.SIGINT)}
     status = 0
