@@ -188,6 +188,12 @@ class StorageCorruptError(StorageError):
     """The file is damaged or is not a study database."""
 
 
+def _locked(path: str) -> StorageBusyError:
+    """A write refused: another process holds the lock of the study file ``path``."""
+    return StorageBusyError(f"the study database {Path(path).name!r} is locked by another process; nothing was changed, "
+                            "retry in a moment")
+
+
 def storage_error(exc: sqlite3.Error, path: str) -> StorageError:
     """Our error, in one sentence, for an error of SQLite on the study file ``path``."""
     code = getattr(exc, "sqlite_errorcode", None)
@@ -195,7 +201,7 @@ def storage_error(exc: sqlite3.Error, path: str) -> StorageError:
     text = str(exc)
     path = Path(path).name  # what a participant may be shown: not where the file lives
     if primary in (sqlite3.SQLITE_BUSY, sqlite3.SQLITE_LOCKED) or "locked" in text or "busy" in text:
-        return StorageBusyError(f"the study database {path!r} is locked by another process; nothing was changed, retry in a moment")
+        return _locked(path)
     if primary == sqlite3.SQLITE_READONLY or "readonly" in text or "read-only" in text:
         return StorageReadOnlyError(f"the study database {path!r} is read-only ({text}); it can be read and exported, not written")
     if primary in (sqlite3.SQLITE_CORRUPT, sqlite3.SQLITE_NOTADB) or "malformed" in text or "not a database" in text:
@@ -401,13 +407,11 @@ class StudyStore:
         locked = False
         try:
             if self._busy_at >= queued_at:  # found locked while this writer queued
-                raise StorageBusyError(f"the study database {Path(self.path).name!r} is locked by another process; nothing was "
-                                       "changed, retry in a moment")
+                raise _locked(self.path)
             deadline = queued_at + QUEUE_TIMEOUT_S
             locked = self._lock_writers(deadline)
             if locked and self._shared_busy_at() >= queued_at:  # another process's writer found it locked meanwhile
-                raise StorageBusyError(f"the study database {Path(self.path).name!r} is locked by another process; nothing was "
-                                       "changed, retry in a moment")
+                raise _locked(self.path)
             # SQLite's busy handler waits for another program's lock until the same deadline at most
             wait_ms = max(1, int(1000 * min(self.busy_timeout_s, deadline - time.monotonic())))
             try:
