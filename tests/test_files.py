@@ -112,7 +112,7 @@ def test_whole_folder_replaces_an_earlier_run_and_keeps_it_when_interrupted(tmp_
 
 
 def test_whole_folder_never_replaces_a_folder_of_the_users_own_files(tmp_path, monkeypatch):
-    from hrcopt.files import OutputFolderError, whole_folder
+    from hrcopt.files import MANIFEST, OutputFolderError, whole_folder
 
     mine = tmp_path / "mine"
     mine.mkdir()
@@ -126,6 +126,8 @@ def test_whole_folder_never_replaces_a_folder_of_the_users_own_files(tmp_path, m
     with pytest.raises(OutputFolderError, match="is the current folder or holds it"):
         with whole_folder("."):
             pass
-    with whole_folder(tmp_path / "empty") as new:  # a new folder, and an empty one, are fine
-        (new.path / "x").write_text("x")
-    assert (tmp_path / "empty" / "x").read_text() == "x"
+    monkeypatch.chdir(tmp_path)
+    for folder in (tmp_path / "new", mine):  # a new folder, and an empty one (mine, now), are fine
+        with whole_folder(folder) as new:
+            (new.path / "x").write_text("x")
+        assert sorted(os.listdir(folder)) == [MANIFEST, "x"] and (folder / "x").read_text() == "x"
