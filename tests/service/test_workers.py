@@ -169,15 +169,15 @@ def test_two_workers_answer_as_the_library_and_every_acknowledged_turn_is_in_the
         assert not w.is_running() or w.status() == psutil.STATUS_ZOMBIE
 
 
-def _replaced(proc: subprocess.Popen, dead: int, timeout: float = 20) -> psutil.Process:
-    """The worker that replaced worker ``dead``, once it serves its socket's connections."""
-    deadline = threading.Event()
+def _replaced(proc: subprocess.Popen, dead: int, timeout: float = 20) -> list[psutil.Process]:
+    """The two workers once one has replaced worker ``dead``."""
+    pause = threading.Event()
     for _ in range(int(timeout / 0.05)):
         assert proc.poll() is None, f"the server stopped: {proc.stderr.read().decode()}"
         now = [w for w in psutil.Process(proc.pid).children() if w.pid != dead and w.status() != psutil.STATUS_ZOMBIE]
         if len(now) == 2:
             return now
-        deadline.wait(0.05)
+        pause.wait(0.05)
     raise AssertionError("no worker replaced the one that died")
 
 
