@@ -85,6 +85,20 @@ def place_with_keyboard(page, cube: str, slot: str) -> None:
     page.keyboard.press("Space")
 
 
+def first_turn(browser, base: str, participant: dict, init_script: str | None = None):
+    """A new page of ``participant`` (its access key in the address, ``init_script`` run before
+    the page's own) at the first turn of its first session: the overview shown, its start
+    button (which has the focus) pressed with Enter."""
+    page = browser.new_page()
+    if init_script is not None:
+        page.add_init_script(init_script)
+    page.goto(f"{base}/#key={participant['access_key']}")
+    expect()(page.locator("#overview")).to_be_visible()
+    page.keyboard.press("Enter")
+    expect()(page.locator("body")).to_have_attribute("data-phase", "human", timeout=10_000)
+    return page
+
+
 def test_a_participant_plays_a_whole_puzzle_with_the_keyboard_only(server, browser, tmp_path):
     base, db, _, _ = server
     p = new_participant(base, case="C2", puzzles=["puzzle-2"])  # orange -> A, blue -> B
@@ -189,11 +203,7 @@ def test_a_turn_left_to_the_clock_is_a_pass_and_a_reload_keeps_the_deadline(serv
 def test_a_server_that_goes_away_shows_connection_lost_and_the_turn_is_kept(server, browser):
     base, db, port, state = server
     p = new_participant(base, case="C2", puzzles=["puzzle-2"], turn_limit_s=120)
-    page = browser.new_page()
-    page.goto(f"{base}/#key={p['access_key']}")
-    expect()(page.locator("#overview")).to_be_visible()
-    page.keyboard.press("Enter")
-    expect()(page.locator("body")).to_have_attribute("data-phase", "human", timeout=10_000)
+    page = first_turn(browser, base, p)
     stop_server(state["proc"])  # the server goes away during the participant's turn
     before = int(page.inner_text("#clock").split()[0])
     time.sleep(2.2)
@@ -376,11 +386,7 @@ def test_the_page_clock_runs_from_the_servers_deadline_through_a_lock_and_a_relo
     base = f"http://127.0.0.1:{port}"
     try:
         p = new_participant(base, case="C2", puzzles=["puzzle-2"], turn_limit_s=20)
-        page = browser.new_page()
-        page.goto(f"{base}/#key={p['access_key']}")
-        expect()(page.locator("#overview")).to_be_visible()
-        page.keyboard.press("Enter")
-        expect()(page.locator("body")).to_have_attribute("data-phase", "human", timeout=10_000)
+        page = first_turn(browser, base, p)
         outside = sqlite3.connect(db, isolation_level=None)
         outside.execute("BEGIN IMMEDIATE")
         moved = time.time()

@@ -12,7 +12,7 @@ import re
 
 import pytest
 
-from tests.service.test_pages import CHROMIUM, browser, expect, new_participant, place_with_keyboard, server  # noqa: F401
+from tests.service.test_pages import CHROMIUM, browser, expect, first_turn, new_participant, place_with_keyboard, server  # noqa: F401
 
 pytest.importorskip("axe_playwright_python")
 pytestmark = [pytest.mark.skipif(not CHROMIUM.exists(), reason="Debian's chromium is not installed at /usr/bin/chromium "
@@ -70,10 +70,7 @@ def test_the_experimenter_page_has_no_axe_violation_and_its_h1(server, browser):
 def test_the_puzzle_page_states_the_goal_and_what_task_time_counts(server, browser):  # noqa: F811
     base, _, _, _ = server
     p = new_participant(base, case="C1", puzzles=["puzzle-2"])  # orange -> A, blue -> B
-    page = browser.new_page()
-    page.goto(f"{base}/#key={p['access_key']}")
-    page.click("#start")
-    expect()(page.locator("body")).to_have_attribute("data-phase", "human", timeout=10_000)
+    page = first_turn(browser, base, p)
     goal = page.inner_text("#goal")
     assert "Each cube has one right slot" in goal and "The robot knows where every cube goes" in goal
     help_id = page.locator("#task-time").evaluate("e => e.parentElement.getAttribute('aria-describedby')")
@@ -88,10 +85,7 @@ def test_the_puzzle_page_states_the_goal_and_what_task_time_counts(server, brows
 def test_the_history_says_a_pass_once(server, browser):  # noqa: F811
     base, _, _, _ = server
     p = new_participant(base, case="C2", puzzles=["puzzle-2"])
-    page = browser.new_page()
-    page.goto(f"{base}/#key={p['access_key']}")
-    page.click("#start")
-    expect()(page.locator("body")).to_have_attribute("data-phase", "human", timeout=10_000)
+    page = first_turn(browser, base, p)
     page.click("#pass")  # C2: the robot answers a pass with its own move
     expect()(page.locator("#history li")).to_have_count(1, timeout=10_000)
     line = page.inner_text("#history li")
@@ -114,10 +108,7 @@ def test_a_busy_database_is_a_plain_sentence_on_the_page(server, browser):  # no
 
     base, db, _, _ = server
     p = new_participant(base, case="C2", puzzles=["puzzle-2"])
-    page = browser.new_page()
-    page.goto(f"{base}/#key={p['access_key']}")
-    page.click("#start")
-    expect()(page.locator("body")).to_have_attribute("data-phase", "human", timeout=10_000)
+    page = first_turn(browser, base, p)
     holder = subprocess.Popen([sys.executable, "-c", LOCK_HOLDER, str(db)], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                               text=True)
     try:
@@ -144,11 +135,7 @@ if ("speechSynthesis" in window) {
 def test_the_time_running_low_is_said_aloud(server, browser):  # noqa: F811
     base, _, _, _ = server
     p = new_participant(base, case="C2", puzzles=["puzzle-2"], turn_limit_s=8)
-    page = browser.new_page()
-    page.add_init_script(SPEECH)  # what the page asks the browser to say
-    page.goto(f"{base}/#key={p['access_key']}")
-    page.click("#start")
-    expect()(page.locator("body")).to_have_attribute("data-phase", "human", timeout=10_000)
+    page = first_turn(browser, base, p, init_script=SPEECH)  # what the page asks the browser to say
     warning = page.locator("#clock-warning")
     assert warning.get_attribute("aria-live") == "assertive" and warning.inner_text() == ""
     expect()(warning).to_have_text(re.compile(r"^[1-5] seconds left in your turn\.$"), timeout=10_000)
