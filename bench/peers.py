@@ -49,11 +49,10 @@ import timeit
 import numpy as np
 
 from hrcopt import decision_function
-from hrcopt.core import Action, Agent, UtilityProfile
+from hrcopt.core import Action, Agent
 from hrcopt.core.memo import clear_caches
 from hrcopt.core.iteration import Iteration
 from hrcopt.interop.gambit import infoset_label, to_efg
-from hrcopt.methods import ExtensiveForm
 from hrcopt.methods.extensive import GameTree
 from hrcopt.methods.normal_form import induced_normal_form
 from hrcopt.metrics import C1, C2, C3

@@ -444,7 +444,6 @@ class BayesAdaptiveRobot:
         plan_of = plan_of.ravel()
         mean = post / post.sum(axis=1, keepdims=True)
         W = np.zeros((S, vec.shape[0]))
-        F = np.zeros((S, vec.shape[0]))
         L = np.zeros((S, vec.shape[0]))
         U = np.zeros((S, vec.shape[0]))
         B = post.sum(axis=1)

@@ -41,7 +41,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hrcopt.errors import InvalidGameError
-from hrcopt.methods.bellman import completes
 from hrcopt.methods.tabular import HUMAN_ACTIONS_MEASURE, TaskTable
 
 __all__ = ["DEFAULT_TOL", "Evaluation", "Evaluations", "error_ratio_moments", "evaluate", "evaluate_batch", "evaluate_tables"]

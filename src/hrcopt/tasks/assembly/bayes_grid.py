@@ -21,7 +21,7 @@ from hrcopt.tasks.assembly import paper_grid
 from hrcopt.humans.bayesian import DirichletHuman
 from hrcopt.metrics import get_metric_set, metric_set_names
 from hrcopt.sim.bayes_adaptive import BayesAdaptiveRobot
-from hrcopt.sim.bayes_population import compare_on_population, gain_established, gain_message
+from hrcopt.sim.bayes_population import compare_on_population, gain_established
 from hrcopt.tasks.assembly import AssemblyTask, Durations
 
 __all__ = ["gain_grid", "grid_population", "population_comparison"]
