@@ -325,28 +325,13 @@ def evaluate_task_policy(table, p: np.ndarray, policy: np.ndarray, cost: np.ndar
     linear system of the absorbing Markov chain over the states, Eq. 8 without the max): values
     [Q, S] (inf outside ``live`` [Q, S]) and whether the policy completes the task from every
     live state [Q] (where not, the values are meaningless)."""
-    from hrcopt.methods.tabular import LEAF
-
     Q, S = live.shape
     ok = completes(table, p, policy, live)
-    w = p.copy()
-    d = table.decisions
-    w[:, d] = 0.0
-    w[np.arange(Q)[:, None], d[None, :], policy[:, d]] = 1.0
-    r = np.zeros((Q, table.n_nodes))
-    r[:, table.root] = 1.0
-    for depth in range(table.max_depth):
-        at = np.flatnonzero((table.depth == depth) & (table.kind != LEAF))
-        ch = table.children[at]
-        kids = ch >= 0
-        r[:, ch[kids]] = (r[:, at, None] * w[:, at])[:, kids]
+    P, r = table.transition(table.edge_weights(p, policy))
     leaves = table.leaves
-    flat = table.node_state[leaves] * (S + 1) + table.next_state[leaves]
-    P = np.zeros((Q, S * (S + 1)))
     stage = np.zeros((Q, S))
-    np.add.at(P, (slice(None), flat), r[:, leaves])
     np.add.at(stage, (slice(None), table.node_state[leaves]), r[:, leaves] * cost[leaves])
-    P = P.reshape(Q, S, S + 1)[:, :, :S] * (live[:, :, None] & live[:, None, :])
+    P = P[:, :, :S] * (live[:, :, None] & live[:, None, :])
     A = np.eye(S)[None] - P
     A[~live] = 0.0
     A[:, np.arange(S), np.arange(S)] = np.where(live, A[:, np.arange(S), np.arange(S)], 1.0)

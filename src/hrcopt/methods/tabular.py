@@ -183,32 +183,34 @@ class TaskTable:
         return policy
 
     def edge_weights(self, p: np.ndarray, policy: np.ndarray) -> np.ndarray:
-        """``w[n, k]``: the probability of taking slot k at node n (p at chance nodes, 0/1 by
-        the policy at decision nodes)."""
-        w = p.copy()
+        """``w[..., n, k]``: the probability of taking slot k at node n (p at chance nodes, 0/1
+        by the policy at decision nodes); ``p`` [..., nodes, width] and ``policy`` [...,
+        nodes] with the same leading axes (one problem, or many at once)."""
+        w = np.array(p, dtype=float)
         d = self.decisions
-        w[d] = 0.0
-        w[d, policy[d]] = 1.0
+        w[..., d, :] = np.asarray(policy)[..., d, None] == np.arange(w.shape[-1])
         return w
 
     def reach(self, w: np.ndarray) -> np.ndarray:
-        """``r[n]``: the probability of reaching node n from the root of its state's iteration."""
-        r = np.zeros(self.n_nodes)
-        r[self.root] = 1.0
+        """``r[..., n]``: the probability of reaching node n from the root of its state's
+        iteration, for the edge weights ``w`` [..., nodes, width]."""
+        r = np.zeros(w.shape[:-1])
+        r[..., self.root] = 1.0
         for d in range(self.max_depth):
             nodes = np.flatnonzero((self.depth == d) & (self.kind != LEAF))
             kids = self.children[nodes]
             ok = kids >= 0
-            np.add.at(r, kids[ok], (r[nodes, None] * w[nodes])[ok])
+            np.add.at(r, (Ellipsis, kids[ok]), (r[..., nodes, None] * w[..., nodes, :])[..., ok])
         return r
 
     def transition(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(P, leaf probabilities): ``P[s, s']`` over the states and the completed task (last
-        column) for the edge weights ``w``, and the reach probability of every node."""
+        """(P, reach): ``P[..., s, s']`` over the states and the completed task (last column)
+        for the edge weights ``w`` [..., nodes, width], and the reach probability of every node
+        (:meth:`reach`)."""
         r = self.reach(w)
         leaves = self.leaves
-        P = np.zeros((self.n_states, self.n_states + 1))
-        np.add.at(P, (self.node_state[leaves], self.next_state[leaves]), r[leaves])
+        P = np.zeros((*w.shape[:-2], self.n_states, self.n_states + 1))
+        np.add.at(P, (Ellipsis, self.node_state[leaves], self.next_state[leaves]), r[..., leaves])
         return P, r
 
     def state_of(self, n: int) -> State:

@@ -395,10 +395,7 @@ class BayesAdaptiveRobot:
         for a in range(K):
             w = self.fixed.copy()
             w[self.learned] = (self.slot_action[self.learned] == a).astype(float)
-            d = t.decisions
-            w[d] = 0.0
-            w[d, plan[d]] = 1.0
-            r = t.reach(w)
+            r = t.reach(t.edge_weights(w, plan))
             mine = leaves[self.delta[leaves] == a]
             np.add.at(P[a], (t.node_state[mine], t.next_state[mine]), r[mine])
             np.add.at(C[a], t.node_state[mine], r[mine] * cost[mine])

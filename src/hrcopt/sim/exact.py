@@ -109,25 +109,6 @@ def _batch(table: TaskTable, p: np.ndarray, policies: np.ndarray) -> tuple[np.nd
     return p, policies
 
 
-def _reach(table: TaskTable, p: np.ndarray, policies: np.ndarray) -> np.ndarray:
-    """r[b, n]: the probability of reaching node n of its state's iteration, per point."""
-    B = p.shape[0]
-    w = p.copy()
-    d = table.decisions
-    w[:, d, :] = 0.0
-    w[np.arange(B)[:, None], d[None, :], policies[:, d]] = 1.0
-    r = np.zeros((B, table.n_nodes))
-    r[:, table.root] = 1.0
-    for depth in range(table.max_depth):
-        nodes = np.flatnonzero((table.depth == depth) & (table.kind != 2))
-        kids = table.children[nodes]
-        ok = kids >= 0
-        contrib = r[:, nodes, None] * w[:, nodes, :]
-        rows, cols = np.nonzero(ok)
-        np.add.at(r, (slice(None), kids[rows, cols]), contrib[:, rows, cols])
-    return r
-
-
 def _per_state(table: TaskTable, leaf_values: np.ndarray) -> np.ndarray:
     """sum over each state's leaves of [b, leaf] values -> [b, state]."""
     leaves = table.leaves
@@ -248,7 +229,7 @@ def _generic(table: TaskTable, p: np.ndarray, policies: np.ndarray, measures: Se
     B, S = p.shape[0], table.n_states
     if not 0 <= start < S:
         raise InvalidGameError(f"start must be the index of a state of the task's table (0..{S - 1}), got {start}")
-    r = _reach(table, p, policies)
+    r = table.reach(table.edge_weights(p, policies))  # [b, node]
     leaves = table.leaves
     rl = r[:, leaves]
     P = _transitions(table, rl)
@@ -338,7 +319,7 @@ def error_ratio_moments(table: TaskTable, p: np.ndarray, policy: np.ndarray, tol
     """E[N_he / N_ha] and its population std per game, for a task with one human action per
     iteration (the sampling-error tolerance of Eq. 17's Monte Carlo estimate)."""
     p, policies = _batch(table, p, policy)
-    r = _reach(table, p, policies)
+    r = table.reach(table.edge_weights(p, policies))  # [b, node]
     rl = r[:, table.leaves]
     if not np.all(table.measure(HUMAN_ACTIONS_MEASURE)[table.leaves] == 1):
         raise InvalidGameError("error_ratio_moments needs exactly one human action per iteration")

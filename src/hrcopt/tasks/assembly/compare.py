@@ -105,9 +105,9 @@ class Comparison:
 def _reached_decisions(table: TaskTable, p: np.ndarray, slots: np.ndarray) -> np.ndarray:
     """The decision nodes a game under ``slots`` reaches with positive probability from the
     initial state."""
-    from hrcopt.sim.exact import _reach, _reachable, _transitions
+    from hrcopt.sim.exact import _reachable, _transitions
 
-    r = _reach(table, p[None], slots[None])
+    r = table.reach(table.edge_weights(p[None], slots[None]))
     states = _reachable(_transitions(table, r[:, table.leaves]))[0]
     d = table.decisions
     return d[(r[0, d] > 0) & states[table.node_state[d]]]
