@@ -239,16 +239,12 @@ class TaskPlan:
 
 def node_values(table, p: np.ndarray, cost: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # noqa: ANN001
     """Backward induction over every state's iteration tree at once, for Q problems at once
-    (``p`` [Q, nodes, width], ``values`` [Q, S]; or one problem, ``p`` [nodes, width] and
-    ``values`` [S]): a leaf is worth its cost plus the value of the state it leads to, a chance
-    node the expectation of its children, a decision node the minimum (Eq. 8 with costs).
-    Returns (value per node [Q, nodes], child values per node and slot [Q, nodes, width], +inf
-    where there is no child), without the Q axis for one problem."""
+    (``p`` [Q, nodes, width], ``values`` [Q, S]; one problem: Q = 1): a leaf is worth its cost
+    plus the value of the state it leads to, a chance node the expectation of its children, a
+    decision node the minimum (Eq. 8 with costs). Returns (value per node [Q, nodes], child
+    values per node and slot [Q, nodes, width], +inf where there is no child)."""
     from hrcopt.methods.tabular import CHANCE, DECISION, LEAF
 
-    if p.ndim == 2:
-        node, kids = node_values(table, p[None], cost, np.asarray(values)[None])
-        return node[0], kids[0]
     Q = values.shape[0]
     v_ext = np.concatenate([values, np.zeros((Q, 1))], axis=1)
     node = np.zeros((Q, table.n_nodes))

@@ -164,7 +164,7 @@ class WholeTaskTree:
         from hrcopt.methods.bellman import node_values
 
         table = self.tree.table
-        _, kids = node_values(table, self.p, table.cost(self.weights), self.plan.values)
+        kids = node_values(table, self.p[None], table.cost(self.weights), self.plan.values[None])[1][0]
         out = {}
         for n in table.decisions[table.node_state[table.decisions] == 0]:
             costs = {a: float(kids[n, k]) for k, a in enumerate(table.legal[n])}

@@ -163,7 +163,7 @@ def optimal_policy(robot: Any, p: np.ndarray, tol: float = 1e-9) -> PolicyTable:
     from hrcopt.methods.bellman import node_values
 
     table, plan = robot.table, robot.plan
-    _, kids = node_values(table, p, table.cost(robot.weights), plan.values)
+    kids = node_values(table, p[None], table.cost(robot.weights), plan.values[None])[1][0]
     rows = []
     for n in table.decisions:
         turn = table.turns[n]
