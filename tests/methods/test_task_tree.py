@@ -152,3 +152,17 @@ def test_bad_input():
         unroll(table, 5, max_nodes=100)
     with pytest.raises(InvalidGameError, match="one per state"):
         unroll(table, 1).solve(p, cost, np.zeros(1))
+
+
+def test_transitions_of_many_problems_are_each_problems_own():
+    """TaskTable.transition over a stack of problems (two humans, C1 and C2) is each problem's
+    own, and every state's row of P sums to 1 (the iteration ends in some state or completes)."""
+    table, p, _ = setup(3, "immediate")
+    q = table.chance_probabilities(HumanModel(0.3, 0.5).action_probabilities)
+    slots = np.stack([case_policy(case, 3, DURATIONS).slots(table) for case in (C1, C2)])
+    P, reach = table.transition(table.edge_weights(np.stack([p, q]), slots))
+    for k, (pk, sk) in enumerate(zip((p, q), slots)):
+        Pk, rk = table.transition(table.edge_weights(pk, sk))
+        np.testing.assert_array_equal(P[k], Pk)
+        np.testing.assert_array_equal(reach[k], rk)
+        np.testing.assert_allclose(Pk.sum(axis=1), 1.0, rtol=1e-12)
