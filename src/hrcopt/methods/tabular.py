@@ -19,7 +19,7 @@ go depth by depth over all states at once. ``slot`` k of a node is its k-th lega
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
@@ -151,6 +151,32 @@ class TaskTable:
                     f"{', '.join(self.legal[n])} in state {self.states[key[0]]!r}"
                 )
             p[n] /= total
+        return p
+
+    def iid_probabilities(self, theta: np.ndarray, actions: Sequence[str]) -> np.ndarray:
+        """``p[q, n, k]`` for Q humans who each play the same probabilities in every state:
+        ``theta[q, i]`` the probability of ``actions[i]``, restricted at every chance node to its
+        legal actions and renormalised (:meth:`chance_probabilities` of a behaviour that does
+        not read the state, for Q behaviours at once; an action not in ``actions`` gets 0).
+        InvalidGameError if a row gives no legal action of a chance node any probability."""
+        actions = tuple(actions)
+        theta = np.asarray(theta, dtype=float).reshape(-1, len(actions))
+        slots = self.__dict__.setdefault("_iid_slots", {}).get(actions)  # per table, as its cached properties
+        if slots is None:
+            width = self.children.shape[1]
+            index = {a: i for i, a in enumerate(actions)}
+            slots = np.array([[index.get(a, len(actions)) for a in self.legal[n]] + [len(actions)] * (width - len(self.legal[n]))
+                              for n in self.chances], dtype=np.int64).reshape(len(self.chances), width)
+            self.__dict__["_iid_slots"][actions] = slots  # len(actions): no action (probability 0)
+        rows = np.concatenate([theta, np.zeros((len(theta), 1))], axis=1)[:, slots]
+        total = rows.sum(axis=2, keepdims=True)
+        if np.any(total <= 0):
+            q, c = np.argwhere(total[:, :, 0] <= 0)[0]
+            n = int(self.chances[c])
+            raise InvalidGameError(f"human {q}'s probabilities {theta[q].tolist()} over {', '.join(actions)} give none to the legal "
+                                   f"actions {', '.join(self.legal[n])} in state {self.states[int(self.node_state[n])]!r}")
+        p = np.zeros((len(theta), self.n_nodes, self.children.shape[1]))
+        p[:, self.chances] = rows / total
         return p
 
     def policy_from(self, choose: Callable[[Turn], str]) -> np.ndarray:

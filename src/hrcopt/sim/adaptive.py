@@ -131,21 +131,10 @@ class AdaptiveRobot:
         """The chance probabilities [Q, nodes, width] of the table with the learned human played
         by each of ``models`` (i.i.d. estimates), as :meth:`TaskTable.chance_probabilities`
         gives them: restricted to each turn's legal actions and renormalised."""
-        t = self.table
         agent = self.agent
         actions = agent.action_names
-        theta = np.array([[m.action_probabilities(None, agent).get(a, 0.0) for a in actions] for m in models])
-        chances = t.chances
-        slots = np.full((chances.size, t.children.shape[1]), -1, dtype=np.int64)
-        for i, n in enumerate(chances):
-            slots[i, : len(t.legal[n])] = [actions.index(a) for a in t.legal[n]]
-        raw = np.where(slots >= 0, theta[:, np.maximum(slots, 0)], 0.0)
-        total = raw.sum(axis=2, keepdims=True)
-        if np.any(total <= 0):
-            raise InvalidGameError(f"an estimate gives no probability to any legal action of {self.human!r} at one of its turns")
-        p = np.zeros((len(models), *t.children.shape))
-        p[:, chances] = raw / total
-        return p
+        return self.table.iid_probabilities([[m.action_probabilities(None, agent).get(a, 0.0) for a in actions] for m in models],
+                                            actions)
 
     def known_policy(self, model: Any) -> np.ndarray:
         """The same planner told the true human: the known-model robot the regret compares to."""

@@ -66,20 +66,7 @@ def model_probabilities(table: TaskTable, models: Sequence[HumanModel]) -> np.nd
     ``action_probabilities``, all models at once: a model gives the same (I1, I2, I3) in every
     state, Sec. 5.4.1, so each chance node's row is the model's probabilities of its legal
     actions, normalised)."""
-    return _probabilities(table, np.array([(m.i1, m.i2, m.i3) for m in models], dtype=float).reshape(-1, 3))
-
-
-def _probabilities(table: TaskTable, values: np.ndarray) -> np.ndarray:
-    """:func:`model_probabilities` of the models' (I1, I2, I3) rows ``values``."""
-    if "_human_slots" not in table.__dict__:  # per table, as its cached properties: each chance node's actions in g, w, b
-        width = table.children.shape[1]
-        table.__dict__["_human_slots"] = np.array(
-            [[HUMAN_ACTIONS.index(a) for a in table.legal[n]] + [3] * (width - len(table.legal[n])) for n in table.chances],
-            dtype=np.int64).reshape(len(table.chances), width)  # 3: no action (probability 0)
-    rows = np.concatenate([values, np.zeros((len(values), 1))], axis=1)[:, table.__dict__["_human_slots"]]
-    p = np.zeros((len(values), table.n_nodes, table.children.shape[1]))
-    p[:, table.chances] = rows / rows.sum(axis=2, keepdims=True)
-    return p
+    return table.iid_probabilities([(m.i1, m.i2, m.i3) for m in models], HUMAN_ACTIONS)
 
 
 @lru_cache(maxsize=4096)
@@ -231,7 +218,7 @@ def exact_batch(cubes: Sequence[int], durations: Sequence[Durations], models: Se
     for (c, d, corr), parts in groups.items():
         table = assembly_table(c, d, corr)
         idx = parts[0] if len(parts) == 1 else np.concatenate(parts)
-        p = _probabilities(table, values[idx])
+        p = table.iid_probabilities(values[idx], HUMAN_ACTIONS)
         pair = pairs[idx]
         used = sorted(set(pair.ravel().tolist()))
         slot_of[used] = range(len(used))
