@@ -226,7 +226,7 @@ class TaskTable:
             nodes = np.flatnonzero((self.depth == d) & (self.kind != LEAF))
             kids = self.children[nodes]
             ok = kids >= 0
-            np.add.at(r, (Ellipsis, kids[ok]), (r[..., nodes, None] * w[..., nodes, :])[..., ok])
+            r[..., kids[ok]] = (r[..., nodes, None] * w[..., nodes, :])[..., ok]  # a node has one parent
         return r
 
     def transition(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -236,7 +236,8 @@ class TaskTable:
         r = self.reach(w)
         leaves = self.leaves
         P = np.zeros((*w.shape[:-2], self.n_states, self.n_states + 1))
-        np.add.at(P, (Ellipsis, self.node_state[leaves], self.next_state[leaves]), r[..., leaves])
+        at = (Ellipsis, self.node_state[leaves], self.next_state[leaves])
+        np.add.at(P, at, r[..., leaves])  # type: ignore[arg-type]  # numpy's stubs take no tuple index in ufunc.at
         return P, r
 
     def state_of(self, n: int) -> State:
