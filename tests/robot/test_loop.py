@@ -15,9 +15,9 @@ import pytest
 
 from hrcopt.robot.synthetic import Noise
 from hrcopt.robot.loop import ConsoleRobot, RobotLoop, RobotLoopError, scripted_move, scripted_session
-from hrcopt.robot.perception import Perceiver, PuzzleState
+from hrcopt.robot.perception import MIN_FRAMES, Perceiver, PuzzleState
 from hrcopt.core.task import Turn
-from hrcopt.robot.sources import BoardCamera, JsonSource
+from hrcopt.robot.sources import MAX_RETAKES, BoardCamera, JsonSource, SimulatedTime
 from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore
 from hrcopt.study.analysis import compare_session
 
@@ -25,19 +25,22 @@ from .conftest import PUZZLES
 
 
 class FrameList:
-    """A camera that gives the rendered images of a list of boards, one per capture."""
+    """A camera that gives the rendered frames of a list of moments, one frame per capture: each
+    moment a board (MIN_FRAMES frames of it still, from one pose), an image (MIN_FRAMES times),
+    or (either, n): n frames of it."""
 
-    def __init__(self, camera, boards, seed=0, noise=True):
+    def __init__(self, camera, moments, seed=0, noise=True):
         rng = np.random.default_rng(seed)
         self.images = []
-        for board in boards:
+        for moment in moments:
+            board, frames = moment if isinstance(moment, tuple) else (moment, MIN_FRAMES)
             if isinstance(board, np.ndarray):
-                self.images.append(board)
+                self.images += [board] * frames
                 continue
             placements = camera.placements_for(board, rng)
-            image, _ = camera.render(placements, camera.random_pose(rng, placements), Noise.realistic(rng) if noise else Noise(), rng,
-                                     PuzzleState.of_board(board))
-            self.images.append(image)
+            images, _ = camera.still_frames(placements, camera.random_pose(rng, placements), Noise.realistic(rng) if noise else Noise(),
+                                            rng, frames, PuzzleState.of_board(board))
+            self.images += images
         self.used = 0
 
     def capture(self):
@@ -64,7 +67,8 @@ def _boards(actions, case="C2", puzzle="puzzle-2"):
 def _run(layouts, camera, case="C2", puzzle="puzzle-2"):
     study, sid = _session(case, puzzle)
     out = io.StringIO()
-    loop = RobotLoop(study, sid, BoardCamera(camera, Perceiver(layouts[puzzle]), lambda limit: True, pause=lambda s: None),
+    time = SimulatedTime(0.0)
+    loop = RobotLoop(study, sid, BoardCamera(camera, Perceiver(layouts[puzzle]), lambda limit: True, pause=time.pause, clock=time.clock),
                      ConsoleRobot(out))
     decisions = loop.run()
     return study, sid, decisions, out.getvalue()
@@ -134,12 +138,15 @@ def test_an_instruction_never_carried_out_is_said_four_times_and_the_next_turn_s
 
 
 def test_a_board_still_unclear_after_asking_for_a_clear_view_is_the_humans_pass(layouts, cameras):
-    """Five unclear images, the robot asks for a clear view, five more: the turn is recorded as
-    a pass (w), the robot answers it (C2 places the orange cube: 0 + 60 s), and the session goes on."""
+    """A look of unclear frames (the three a settled board needs, 1 s at 0.5 s apart, and
+    MAX_RETAKES - 1 more), the robot asks for a clear view, a look as long again: the turn is
+    recorded as a pass (w), the robot answers it (C2 places the orange cube: 0 + 60 s), and the
+    session goes on."""
     puzzle = PUZZLES["puzzle-2"]
     blank = np.full((480, 640, 3), 90, np.uint8)
     orange_a = puzzle.empty_board().place("orange", "A")
-    boards = [puzzle.empty_board()] + [blank] * 10 + [orange_a, orange_a.place("blue", "B")]
+    look = MIN_FRAMES + MAX_RETAKES - 1
+    boards = [puzzle.empty_board(), (blank, 2 * look), orange_a, orange_a.place("blue", "B")]
     study, sid, decisions, said = _run(layouts, FrameList(cameras["puzzle-2"], boards, noise=False))
     assert said.count("I cannot see the board well.") == 1 and said.count("I still cannot see the board: I count this turn as a pass.") == 1
     assert [(t["human_action"], t["timed_out"], t["robot_action"]) for t in study.store.turns(sid)] == [("w", False, "g"), ("g", False, None)]

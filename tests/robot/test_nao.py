@@ -17,8 +17,8 @@ from hrcopt.robot.synthetic import Noise  # noqa: E402
 from hrcopt.robot.loop import RobotLoop, scripted_session  # noqa: E402
 from hrcopt.robot.nao import (FRAME_ROBOT, BoardInRobot, NaoCamera, NaoError, NaoRobot, connect, parse_address,  # noqa: E402
                               parse_board_in_robot)
-from hrcopt.robot.perception import Perceiver, PuzzleState  # noqa: E402
-from hrcopt.robot.sources import BoardCamera  # noqa: E402
+from hrcopt.robot.perception import MIN_FRAMES, Perceiver, PuzzleState  # noqa: E402
+from hrcopt.robot.sources import BoardCamera, SimulatedTime  # noqa: E402
 from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore  # noqa: E402
 from tests.conftest import run_cli  # noqa: E402
 
@@ -84,8 +84,8 @@ def nao(cameras):
     images = []
     for board in boards:
         placements = camera.placements_for(board, rng)
-        images.append(camera.render(placements, camera.random_pose(rng, placements), Noise.realistic(rng), rng,
-                                    PuzzleState.of_board(board))[0])
+        images += camera.still_frames(placements, camera.random_pose(rng, placements), Noise.realistic(rng), rng, MIN_FRAMES,
+                                      PuzzleState.of_board(board))[0]
     server = qi.Session()
     server.listenStandalone("tcp://127.0.0.1:0")
     services = {"ALTextToSpeech": TextToSpeech(), "ALTracker": Tracker(), "ALVideoDevice": VideoDevice(images)}
@@ -103,7 +103,8 @@ def test_the_loop_speaks_and_points_through_naoqi(nao, layouts):
     study = Study(StudyStore(":memory:"), PUZZLES)
     sid = study.create_participant(StudySettings(RobotSetting.build("C1"), robot_delay_s=0.0), ["puzzle-2"])["sessions"][0]["id"]
     camera = NaoCamera(session)
-    source = BoardCamera(camera, Perceiver(layouts["puzzle-2"]), lambda limit: True, pause=lambda s: None)
+    time = SimulatedTime(0.0)
+    source = BoardCamera(camera, Perceiver(layouts["puzzle-2"]), lambda limit: True, pause=time.pause, clock=time.clock)
     decisions = RobotLoop(study, sid, source, NaoRobot(session, board)).run()
     source.close()
     session.close()

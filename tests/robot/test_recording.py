@@ -32,7 +32,8 @@ def run(capsys, *argv: str) -> tuple[int, str, str]:
 
 @pytest.fixture
 def session_images(tmp_path, capsys):
-    """The rendered images of Table 3's session b, g, g of puzzle two: 5 boards."""
+    """The rendered images of Table 3's session b, g, g of puzzle two: 5 boards, 3 still frames
+    of each (the settle rule's least)."""
     images = tmp_path / "session"
     code, _, err = run(capsys, "board", "render", "puzzle-2", "--human-actions", "b,g,g", "--out", str(images))
     assert code == 0, err
@@ -69,10 +70,10 @@ def test_a_recorded_session_opens_with_the_mcap_reader_and_holds_what_the_loop_s
     assert not list(tmp_path.glob(".session.mcap.*"))  # the file beside it was renamed into place
     header, summary, channels = summary_of(record)
     assert header.profile == "ros2"
-    # 5 frames: the first look, the human's b, the orange cube taken off, the two g's; 3 turns
+    # 5 settled looks of 3 frames: the first look, the human's b, the orange cube taken off, the two g's; 3 turns
     assert channels == {
-        IMAGE_TOPIC: ("sensor_msgs/msg/CompressedImage", "ros2msg", "cdr", 5),
-        "/hrcopt/board": ("std_msgs/msg/String", "ros2msg", "cdr", 5),
+        IMAGE_TOPIC: ("sensor_msgs/msg/CompressedImage", "ros2msg", "cdr", 15),
+        "/hrcopt/board": ("std_msgs/msg/String", "ros2msg", "cdr", 15),
         "/hrcopt/turn_end": ("std_msgs/msg/String", "ros2msg", "cdr", 3),
         "/hrcopt/move": ("std_msgs/msg/String", "ros2msg", "cdr", 3),
         "/hrcopt/decision": ("std_msgs/msg/String", "ros2msg", "cdr", 3),
@@ -84,7 +85,10 @@ def test_a_recorded_session_opens_with_the_mcap_reader_and_holds_what_the_loop_s
     messages = decoded(record)
     truth = json.loads((session_images / "truth.json").read_text())
     frames = [m for topic, m in messages if topic == IMAGE_TOPIC]
-    assert [f.format for f in frames] == ["png"] * 5 and all(bytes(f.data[:4]) == b"\x89PNG" for f in frames)
+    assert [f.format for f in frames] == ["png"] * 15 and all(bytes(f.data[:4]) == b"\x89PNG" for f in frames)
+    # each frame stamped when it was taken: a look's frames 0.5 s apart (recorded images: the pauses' time)
+    stamps = [f.header.stamp.sec + f.header.stamp.nanosec / 1e9 for f in frames]
+    assert [round(b - a, 3) for a, b in zip(stamps, stamps[1:])][:2] == [0.5, 0.5]
     boards = [json.loads(m.data) for topic, m in messages if topic == "/hrcopt/board"]
     assert [(b["exact"], b["slots"]) for b in boards] == [(True, t["slots"]) for t in truth]
     decisions = [json.loads(m.data) for topic, m in messages if topic == "/hrcopt/decision"]
@@ -159,16 +163,17 @@ def test_a_session_stopped_midway_keeps_its_recording_and_the_resumed_one_replay
                                                                                                      session_images):
     first, rest = tmp_path / "first", tmp_path / "rest"
     first.mkdir(), rest.mkdir()
-    for name in ("001.png", "002.png", "003.png", "004.png"):
+    frames = sorted(p.name for p in session_images.glob("*.png"))  # 3 still frames of each of the 5 boards
+    for name in frames[:12]:
         shutil.copy(session_images / name, first / name)
-    for name in ("004.png", "005.png"):  # the resumed session looks at the board, then sees the last move
+    for name in frames[9:]:  # the resumed session looks at the board, then sees the last move
         shutil.copy(session_images / name, rest / name)
     db = tmp_path / "study.sqlite"
     code, out, err = run(capsys, "robot", "run", "--camera", f"images:{first}", "--db", str(db), "--record",
                          str(tmp_path / "first.mcap"))
-    assert code == 2 and "all 4 images" in err
+    assert code == 2 and "all 12 images" in err
     _, _, channels = summary_of(tmp_path / "first.mcap")
-    assert channels["/hrcopt/decision"][3] == 2 and channels[IMAGE_TOPIC][3] == 4
+    assert channels["/hrcopt/decision"][3] == 2 and channels[IMAGE_TOPIC][3] == 12
     code, out, err = run(capsys, "robot", "replay", str(tmp_path / "first.mcap"))
     assert code == 0 and "2 of 2 decisions replayed, every one the same" in out, out + err
     (session,) = StudyStore(str(db)).query("SELECT id FROM sessions")

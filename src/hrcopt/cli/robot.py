@@ -68,6 +68,9 @@ def board_render(
     robot_time: str = typer.Option("60,20,60", "--robot-time", help="Accounted robot durations g,w,c (s)."),
     views: int = typer.Option(1, "--views", help="Images of each board, each from another camera pose (e.g. 12 views of the empty "
                                                   "board for hrcopt robot calibrate)."),
+    frames: int | None = typer.Option(None, "--frames", help="Consecutive frames of each view (one pose, fresh sensor noise): "
+                                                             "a still board as the robot's camera sees it over its settle rule "
+                                                             "(default: for a session, --human-actions, robot run's --min-frames, 3; else 1)."),
     noise: str = typer.Option("realistic", "--noise", help="realistic (blur, sensor noise, uneven light, occlusion) or none."),
     seed: int = typer.Option(0, "--seed", help="Seed of the camera poses, placements and noise."),
     puzzles: Path | None = typer.Option(None, "--puzzles", help=PUZZLES_HELP),
@@ -79,7 +82,7 @@ def board_render(
     from hrcopt.files import whole_folder
     from hrcopt.robot.files import write_json
     from hrcopt.robot.loop import scripted_session
-    from hrcopt.robot.perception import PuzzleState
+    from hrcopt.robot.perception import MIN_FRAMES, PuzzleState
     from hrcopt.robot.synthetic import NO_NOISE, Noise, SyntheticCamera
     from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore
 
@@ -89,6 +92,9 @@ def board_render(
         raise HrcoptError(f"--views must be in 1..1000, got {views}")
     layout, found = _layout(puzzle, puzzles)
     actions = [a.strip() for a in human_actions.split(",") if a.strip()]
+    frames = (MIN_FRAMES if actions else 1) if frames is None else frames
+    if not 1 <= frames <= 100:
+        raise HrcoptError(f"--frames must be in 1..100, got {frames}")
     if actions:
         study = Study(StudyStore(":memory:"), found)
         setting = RobotSetting.build(study_case(case), human_time, robot_time, i1, i2)
@@ -101,16 +107,19 @@ def board_render(
     rng = np.random.default_rng(seed)
     truths = []
     with whole_folder(out) as new:
-        for k, board in enumerate((b for b in boards for _ in range(views)), start=1):
+        k = 0
+        for board in (b for b in boards for _ in range(views)):
             placements = camera.placements_for(board, rng)
             pose = camera.random_pose(rng, placements)
-            image, truth = camera.render(placements, pose, Noise.realistic(rng) if noise == "realistic" else NO_NOISE, rng,
-                                         PuzzleState.of_board(board))
-            path = new.path / f"{k:03d}.png"
-            if not cv2.imwrite(str(path), image):
-                raise HrcoptError(f"cannot write {str(out / path.name)!r}")
-            truths.append({"image": path.name, **truth.state.as_dict()})
-            typer.echo(f"{out / path.name}  {truth.state.describe()}")
+            images, truth = camera.still_frames(placements, pose, Noise.realistic(rng) if noise == "realistic" else NO_NOISE, rng,
+                                                frames, PuzzleState.of_board(board))
+            for image in images:
+                k += 1
+                path = new.path / f"{k:03d}.png"
+                if not cv2.imwrite(str(path), image):
+                    raise HrcoptError(f"cannot write {str(out / path.name)!r}")
+                truths.append({"image": path.name, **truth.state.as_dict()})
+                typer.echo(f"{out / path.name}  {truth.state.describe()}")
         write_json(new.path / "truth.json", truths)
 
 
@@ -212,6 +221,11 @@ def robot_run(
     turn_end: str = typer.Option("auto", "--turn-end", help="How the human's turn ends: enter (Enter, or the turn limit), limit "
                                                            "(the whole turn limit), now (no wait: recorded images); auto: now for "
                                                            "images:, else enter."),
+    settle: float | None = typer.Option(None, "--settle", help="Seconds over which the board must be seen the same, exact, in "
+                                                               "consecutive frames before the robot decides on it (default 1; a "
+                                                               "hand moving over it, a cube carried across it, never settles)."),
+    min_frames: int | None = typer.Option(None, "--min-frames", help="Consecutive frames (0.5 s apart) in which the board must be "
+                                                                     "seen the same before the robot decides on it (default 3)."),
     as_json: bool = typer.Option(False, "--json", help="Print each decision as one JSON line (the robot's words go to stderr)."),
     record: Path | None = typer.Option(None, "--record", help="Record the session as MCAP (ROS 2 messages): the frames perceived "
                                                               "on, the boards, the decisions, what the robot said and pointed at, "
@@ -223,6 +237,7 @@ def robot_run(
     import time
 
     from hrcopt.robot.loop import ConsoleRobot, RobotLoop
+    from hrcopt.robot.perception import MIN_FRAMES, SETTLE_S, settle_parameters
     from hrcopt.robot.recording import SessionRecorder
     from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore
     from hrcopt.study.plays import PuzzlePlay, TaskSetting
@@ -237,6 +252,10 @@ def robot_run(
         raise HrcoptError("--scenario plays a task without a camera: give what the human did with --source json:FILE or typed")
     if metrics is not None and scenario is None:
         raise HrcoptError("--metrics chooses the metric set of a --scenario's task; the puzzle's robot takes --case")
+    if source is not None and (settle is not None or min_frames is not None):
+        raise HrcoptError("--settle and --min-frames are the camera's settle rule: give them with --camera")
+    settle_s, frames = settle_parameters(SETTLE_S if settle is None else settle, MIN_FRAMES if min_frames is None else min_frames,
+                                         ("--settle", "--min-frames"))
     recorder = None if record is None else SessionRecorder(output_file(record, "--record"))
     if turn_end not in ("auto", "enter", "limit", "now"):
         raise HrcoptError(f"--turn-end must be auto, enter, limit or now, got {turn_end!r}")
@@ -285,15 +304,17 @@ def robot_run(
     if source is None:
         from hrcopt.robot.board import BoardLayout
         from hrcopt.robot.perception import Perceiver
-        from hrcopt.robot.sources import BoardCamera
+        from hrcopt.robot.sources import BoardCamera, SimulatedTime
 
         waits = {"now": lambda _limit: True, "enter": _wait_for_enter, "limit": lambda limit: time.sleep(limit) or False}
         if not isinstance(study.play_of(row), PuzzlePlay):
             raise HrcoptError(f"session {session} plays task {row['task']!r}, which has no board for a camera: give --source "
                               "json:FILE or typed")
         layout = BoardLayout.from_puzzle(study.puzzle_of(row))
+        recorded_time = SimulatedTime()  # recorded images: one per capture, as far apart as the pauses between them
         seen = BoardCamera(images, Perceiver(layout, _calibration(calibration)), waits[turn_end],
-                           pause=(lambda _s: None) if offline else time.sleep)
+                           pause=recorded_time.pause if offline else time.sleep, clock=recorded_time.clock if offline else time.time,
+                           settle_s=settle_s, min_frames=frames)
     try:
         loop = RobotLoop(study, session, seen, agent, recorder=recorder)
         play = loop.play

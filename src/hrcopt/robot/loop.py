@@ -130,8 +130,9 @@ class Recorder(Protocol):
     def begin(self, loop: RobotLoop) -> None:
         """The session as it begins (before the first turn)."""
 
-    def frame(self, image: Any, state: Any) -> None:
-        """A camera frame the loop perceived on, and the board perceived in it."""
+    def frame(self, image: Any, state: Any, stamp_s: float) -> None:
+        """A camera frame the loop perceived on, the board perceived in it, and when it was
+        taken (seconds since the epoch)."""
 
     def turn_end(self, timed_out: bool) -> None:
         """The human's turn ended (``timed_out``: by the turn limit)."""
@@ -210,10 +211,11 @@ class RobotLoop:
         if self.recorder is not None:
             self.robot = RecordedRobot(self.robot, self.recorder)
 
-    def saw(self, image: Any, state: Any) -> None:
-        """The source perceived ``state`` in the camera frame ``image`` (recorded)."""
+    def saw(self, image: Any, state: Any, stamp_s: float) -> None:
+        """The source perceived ``state`` in the camera frame ``image`` taken at ``stamp_s``
+        (recorded)."""
         if self.recorder is not None:
-            self.recorder.frame(image, state)
+            self.recorder.frame(image, state, stamp_s)
 
     def turn_ended(self, timed_out: bool) -> None:
         """The human's turn ended, by the turn limit when ``timed_out`` (recorded)."""

@@ -39,6 +39,7 @@ from typing import Any, Protocol, cast
 import numpy as np
 
 from hrcopt.errors import HrcoptError
+from hrcopt.robot.perception import MIN_FRAMES, SETTLE_S, settle_parameters
 from hrcopt.robot.sources import INSTRUCTION_WAIT_S, RECAPTURE_S
 
 #: how long a capture waits for a frame newer than the request
@@ -66,7 +67,10 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     "calibration": ("", "a camera calibration file (hrcopt robot calibrate)"),
     "instruction_wait": (INSTRUCTION_WAIT_S, "seconds before the robot looks whether its instruction is carried out, and "
                                              "between two reminders"),
-    "recapture": (RECAPTURE_S, "seconds between two captures of an unclear board"),
+    "recapture": (RECAPTURE_S, "seconds between two frames of a look at the board"),
+    "settle": (SETTLE_S, "seconds over which the board must be seen the same, exact, in consecutive frames before the robot "
+                         "decides on it"),
+    "min_frames": (MIN_FRAMES, "consecutive frames in which the board must be seen the same before the robot decides on it"),
     "record": ("", "an MCAP file to record the session in (hrcopt robot replay plays it again)"),
 }
 #: an image's encodings and their channels
@@ -348,6 +352,7 @@ def run_node(transport: Transport) -> int:
             raise HrcoptError(f"task {task!r} has no printed board to perceive; the robot's camera sees the assembly task's puzzles "
                               "(a scenario's task: the parameter scenario, the human's actions on ~human)")
         turn_limit = seconds("turn_limit")
+        settle_s, min_frames = settle_parameters(get("settle"), get("min_frames"))
         study = Study(StudyStore(str(get("db"))), puzzles)
         session = get("session") or None
         setting: TaskSetting | RobotSetting
@@ -403,7 +408,7 @@ def run_node(transport: Transport) -> int:
             transport.log("info", f"hrcopt: session {session}, puzzle {layout.puzzle.id}, case {row['case_name']}")
             source: Any = BoardCamera(camera, perceiver, wait_for_turn_end,
                                       instruction_wait_s=seconds("instruction_wait"),
-                                      recapture_s=seconds("recapture"))
+                                      recapture_s=seconds("recapture"), settle_s=settle_s, min_frames=min_frames)
         else:
             def refused(text: str) -> None:
                 transport.log("warn", f"hrcopt: {text}")

@@ -19,6 +19,11 @@ tolerance, on the board in no slot, two cubes in one slot, a marker seen twice, 
 size does not fit a cube's top, too few board markers. A cube whose marker is not detected is
 *unseen*. Only a state with nothing ambiguous and nothing unseen is *exact*.
 
+A state is decided on only once the board has *settled* (:class:`Settling`): seen the same,
+exact, in consecutive frames over a settle time. A hand moving over the board, or a cube carried
+across it, changes what the camera sees from frame to frame; a cube carried a few millimetres
+above a slot, which one frame cannot tell from a placed one, does not stay there for a second.
+
 :func:`identify_action` compares two states: ``g`` (a cube placed where the solution puts it),
 ``w`` (nothing changed), ``b`` (a cube placed where it does not belong), or ``illegal`` (two
 cubes placed, a cube removed or moved by the human...) or ``unsure`` (a state that is not
@@ -55,6 +60,12 @@ MARKER_SIZE_TOLERANCE = 0.2
 #: from which the focal length is estimated: below it (a camera within ~5 degrees of looking
 #: straight down) the estimate is noise, e.g. 82,459 px for a true 606 px
 MIN_PERSPECTIVE = 0.03
+#: the settle rule's defaults (:class:`Settling`): the board seen the same, exact, in at least
+#: MIN_FRAMES consecutive frames spanning at least SETTLE_S seconds (a person's hand carrying a cube
+#: moves it by tens of millimetres, out of a slot's tolerance, within a second)
+SETTLE_S, MIN_FRAMES = 1.0, 3
+#: the settle time is met to within this (s): frame times read back from a recording's stamps
+STAMP_TOLERANCE_S = 1e-3
 
 
 # -- camera calibration ----------------------------------------------------------------------
@@ -211,6 +222,50 @@ class PuzzleState:
     def of_board(cls, board: PuzzleBoard) -> PuzzleState:
         """The exact state of a concrete board: its placed cubes, the others off the board."""
         return cls(board.puzzle.id, tuple(board.positions), tuple(board.free_cubes), (), (), BOARD_MARKER_IDS)
+
+
+# -- a settled board -----------------------------------------------------------------------------
+def settle_parameters(settle_s: object, min_frames: object, names: tuple[str, str] = ("settle", "min_frames")) -> tuple[float, int]:
+    """The settle rule's parameters, checked: ``settle_s`` a number of seconds in [0, 60],
+    ``min_frames`` a whole number of frames in [1, 100] (``names``: what the user calls them)."""
+    if isinstance(settle_s, bool) or not isinstance(settle_s, int | float) or not 0 <= settle_s <= 60:
+        raise PerceptionError(f"{names[0]} must be a number of seconds in [0, 60], got {settle_s!r}")
+    if isinstance(min_frames, bool) or not isinstance(min_frames, int) or not 1 <= min_frames <= 100:
+        raise PerceptionError(f"{names[1]} must be a whole number of frames in [1, 100], got {min_frames!r}")
+    return float(settle_s), int(min_frames)
+
+
+class Settling:
+    """The board as it settles in a stream of perceived frames (the module's doc): :meth:`add`
+    each frame's state with its time, in order; the board is settled once the same exact state
+    (cubes in the same slots, the same cubes off the board) is seen in at least ``min_frames``
+    consecutive frames spanning at least ``settle_s`` seconds. A frame that is not exact, or
+    shows another board, starts the count again."""
+
+    def __init__(self, settle_s: float = SETTLE_S, min_frames: int = MIN_FRAMES) -> None:
+        self.settle_s, self.min_frames = settle_parameters(settle_s, min_frames)
+        self._run: list[float] = []  # the times of the consecutive frames showing the newest exact board
+        self._last: PuzzleState | None = None
+
+    def add(self, state: PuzzleState, stamp_s: float) -> PuzzleState | None:
+        """Add the state of the frame taken at ``stamp_s`` (seconds); the settled state (the
+        newest frame's), or None while the board is not settled."""
+        if not state.exact:
+            self._run, self._last = [], None
+            return None
+        if self._last is None or (state.slots, state.off_board) != (self._last.slots, self._last.off_board):
+            self._run = []
+        self._run.append(stamp_s)
+        self._last = state
+        return self.settled
+
+    @property
+    def settled(self) -> PuzzleState | None:
+        """The newest frame's state when the board has settled, else None."""
+        run = self._run
+        if len(run) < self.min_frames or run[-1] - run[0] < self.settle_s - STAMP_TOLERANCE_S:
+            return None
+        return self._last
 
 
 # -- the human's action ---------------------------------------------------------------------------

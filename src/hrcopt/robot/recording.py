@@ -53,6 +53,9 @@ from hrcopt.robot.loop import Decision, Move, PointTarget, RobotLoop, RobotLoopE
 IMAGE_TOPIC = "/camera/image_raw/compressed"
 #: the metadata record of the session as it began
 METADATA = "hrcopt.session"
+#: the camera source's settle rule and time between frames, recorded for the replay
+#: (:class:`hrcopt.robot.sources.BoardCamera`)
+SETTLE_FIELDS = ("settle_s", "min_frames", "recapture_s")
 
 _HEADER = """std_msgs/Header header
 ================================================================================
@@ -115,10 +118,10 @@ class SessionRecorder:
             raise RecordingError(f"{str(path)!r} is a folder; expected FILE.mcap")
         self._writer: Any = None
 
-    def _write(self, topic: str, message: dict) -> None:
+    def _write(self, topic: str, message: dict, stamp_ns: int | None = None) -> None:
         ns = time.time_ns()
         if "header" in message:
-            message["header"] = _stamp(ns, message["header"])
+            message["header"] = _stamp(ns if stamp_ns is None else stamp_ns, message["header"])
         self._writer.write_message(topic, self._schemas[TOPICS[topic]], message, log_time=ns, publish_time=ns)
 
     def _text(self, topic: str, text: str) -> None:
@@ -127,7 +130,7 @@ class SessionRecorder:
     # -- what the loop tells it ----------------------------------------------------------------
     def begin(self, loop: RobotLoop) -> None:
         """Start the file with the session as it begins: its row, the turns already recorded,
-        the perceiver's calibration."""
+        the perceiver's calibration, the camera source's settle rule and time between frames."""
         from mcap_ros2.writer import Writer
 
         from hrcopt.files import GrowingFile
@@ -146,16 +149,18 @@ class SessionRecorder:
                            "turns": store.turns(loop.session_id)}),
             "calibration": _json(None if calibration is None else calibration.as_dict()),
             "focal_px": _json(getattr(perceiver, "focal_px", None)),
+            "settle": _json({name: getattr(loop.source, name) for name in SETTLE_FIELDS if hasattr(loop.source, name)}),
         })
 
-    def frame(self, image: np.ndarray, state: Any) -> None:
-        """A frame the loop perceived on, and the board it perceived."""
+    def frame(self, image: np.ndarray, state: Any, stamp_s: float) -> None:
+        """A frame the loop perceived on (its header stamped with when it was taken), and the
+        board it perceived."""
         import cv2
 
         ok, data = cv2.imencode(".png", image)
         if not ok:
             raise RecordingError(f"a {image.shape} frame could not be encoded as PNG")
-        self._write(IMAGE_TOPIC, {"header": "camera", "format": "png", "data": data.tobytes()})
+        self._write(IMAGE_TOPIC, {"header": "camera", "format": "png", "data": data.tobytes()}, round(stamp_s * 1e9))
         self._text("/hrcopt/board", _json(state.as_dict()))
 
     def turn_end(self, timed_out: bool) -> None:
@@ -200,6 +205,8 @@ class Recording:
 
     metadata: dict[str, Any]
     messages: dict[str, list[Any]] = field(default_factory=dict)
+    #: when each frame on the camera topic was taken (its header's stamp, seconds)
+    frame_stamps_s: list[float] = field(default_factory=list)
 
     def of(self, topic: str) -> list[Any]:
         return self.messages.get(topic, [])
@@ -230,6 +237,7 @@ def read_recording(path: str | Path) -> Recording:
                     value: Any = cv2.imdecode(np.frombuffer(bytes(decoded.data), np.uint8), cv2.IMREAD_COLOR)
                     if value is None:
                         raise RecordingError(f"{path}: a frame on {IMAGE_TOPIC} ({decoded.format}) could not be decoded")
+                    recording.frame_stamps_s.append(decoded.header.stamp.sec + decoded.header.stamp.nanosec / 1e9)
                 elif channel.topic == "/hrcopt/point_at":
                     value = (decoded.point.x, decoded.point.y, decoded.point.z)
                 else:
@@ -242,17 +250,23 @@ def read_recording(path: str | Path) -> Recording:
 
 # -- replaying -----------------------------------------------------------------------------------------
 class RecordedFrames:
-    """A camera giving the recorded frames, one per capture."""
+    """A camera giving the recorded frames, one per capture; its ``clock`` is the time the
+    frame last given was taken."""
 
-    def __init__(self, frames: list[np.ndarray]) -> None:
-        self.frames: Iterator[np.ndarray] = iter(frames)
+    def __init__(self, frames: list[np.ndarray], stamps_s: list[float]) -> None:
+        self.frames: Iterator[tuple[np.ndarray, float]] = iter(zip(frames, stamps_s, strict=True))
         self.count = len(frames)
+        self.taken_s = 0.0
 
     def capture(self) -> np.ndarray:
         frame = next(self.frames, None)
         if frame is None:
             raise RecordingEnded(f"the loop asked for more than the {self.count} recorded frames")
-        return frame
+        image, self.taken_s = frame
+        return image
+
+    def clock(self) -> float:
+        return self.taken_s
 
     def close(self) -> None:
         pass
@@ -397,7 +411,9 @@ def replay(recording: Recording, puzzles: Any = None) -> ReplayResult:
                 raise RecordingEnded("the loop waited for more turn ends than were recorded")
             return not end["timed_out"]
 
-        source = BoardCamera(RecordedFrames(frames), perceiver, turn_end, pause=lambda _s: None)
+        camera = RecordedFrames(frames, recording.frame_stamps_s)
+        source = BoardCamera(camera, perceiver, turn_end, pause=lambda _s: None, clock=camera.clock,
+                             **recording.metadata.get("settle", {}))
     else:
         source = RecordedMoves(recording.documents("/hrcopt/move"))
     loop = RobotLoop(study, session, RecordedClock(source, turns), QuietRobot())

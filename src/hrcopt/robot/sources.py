@@ -17,6 +17,7 @@ robot and not recorded; the source then waits for the next.
 from __future__ import annotations
 
 import json
+import math
 import sys
 import time
 from collections.abc import Callable, Iterable, Iterator, Mapping
@@ -27,7 +28,7 @@ from hrcopt.core.task import write_state
 from hrcopt.errors import InvalidDurationError
 from hrcopt.robot.camera import Camera
 from hrcopt.robot.loop import Decision, Move, PointTarget, RobotLoop, RobotLoopError
-from hrcopt.robot.perception import Perceiver, PuzzleState, identify_action
+from hrcopt.robot.perception import MIN_FRAMES, SETTLE_S, Perceiver, PerceptionError, PuzzleState, Settling, identify_action
 from hrcopt.study.plays import PuzzlePlay
 from hrcopt.study.session import given_seconds
 from hrcopt.tasks.assembly.moves import HumanAction, InvalidMoveError
@@ -35,10 +36,11 @@ from hrcopt.tasks.assembly.moves import HumanAction, InvalidMoveError
 #: how often the robot says what it waits for again (its instruction, the board to put back or to
 #: set up, a clear view of the board) before it goes on
 MAX_REMINDERS = 3
-#: captures of one moment, ``recapture_s`` apart, before the robot asks for a clear view
+#: a look takes at most the frames a settled board needs and MAX_RETAKES - 1 more (without a settle
+#: rule: MAX_RETAKES frames); a look that does not settle ends, and the robot asks for a clear view
 MAX_RETAKES = 5
 #: the seconds the robot gives the human to carry out what it asked before it looks (and between
-#: two reminders), and between two captures of an unclear board: ``robot run``'s and the ROS nodes'
+#: two reminders), and between two frames of a look: ``robot run``'s and the ROS nodes'
 INSTRUCTION_WAIT_S, RECAPTURE_S = 5.0, 0.5
 #: the keys of a JSON line
 LINE_KEYS = ("action", "state", "cube", "slot", "duration_s", "timed_out")
@@ -48,21 +50,46 @@ def _placed(board: Any) -> str:
     return ", ".join(f"{c} in {s}" for s, c in board.positions) or "no cube on the board"
 
 
+class SimulatedTime:
+    """The time of recorded images (``images:DIR``): a pause takes none, and moves the clock on
+    by its length, so that recorded frames are as far apart as the pauses between the captures."""
+
+    def __init__(self, start_s: float | None = None) -> None:
+        self.now_s = time.time() if start_s is None else start_s
+
+    def clock(self) -> float:
+        return self.now_s
+
+    def pause(self, seconds: float) -> None:
+        self.now_s += seconds
+
+
 class BoardCamera:
     """The puzzle's board seen by ``camera`` through ``perceiver`` (Fig. S1). The human's turn
     ends when ``wait_for_turn_end(limit)`` returns (False: the limit ran out, the 20 s turn of
-    Sec. 5.3.1); an unclear image is taken again (``recapture_s`` apart, :data:`MAX_RETAKES`
-    times), then the robot asks for a clear view and looks as long again; after an instruction
-    it waits ``instruction_wait_s``, then looks until the board shows it carried out, saying it
-    again up to :data:`MAX_REMINDERS` times, ``instruction_wait_s`` apart. The robot is patient
-    but never stuck: a board it cannot see, or not put back after an illegal move, is recorded as
+    Sec. 5.3.1). The robot decides only on a settled board (:class:`hrcopt.robot.perception.Settling`):
+    a look takes frames ``recapture_s`` apart (each timed by ``clock``) until the board is seen
+    the same, exact, in ``min_frames`` consecutive frames over ``settle_s``; a look that does
+    not settle within :data:`MAX_RETAKES` - 1 frames more than it needs ends unsettled, the robot
+    asks for a clear view and looks again. After an instruction it waits ``instruction_wait_s``,
+    then looks until the settled board shows it carried out, saying it again up to
+    :data:`MAX_REMINDERS` times, ``instruction_wait_s`` apart. The robot is patient but never
+    stuck: a board it cannot see settled, or not put back after an illegal move, is recorded as
     the human's pass (Eq. 10's w) and the session goes on; nothing it did not see is recorded."""
 
     def __init__(self, camera: Camera, perceiver: Perceiver, wait_for_turn_end: Callable[[float], bool], *,
-                 pause: Callable[[float], None] = time.sleep, recapture_s: float = RECAPTURE_S,
-                 instruction_wait_s: float = INSTRUCTION_WAIT_S) -> None:
+                 pause: Callable[[float], None] = time.sleep, clock: Callable[[], float] = time.time,
+                 recapture_s: float = RECAPTURE_S, instruction_wait_s: float = INSTRUCTION_WAIT_S,
+                 settle_s: float = SETTLE_S, min_frames: int = MIN_FRAMES) -> None:
+        Settling(settle_s, min_frames)  # the parameters, checked
+        if settle_s > 0 and not recapture_s > 0:
+            raise PerceptionError(f"frames of a look must be apart in time to span settle {settle_s:g} s: recapture must be "
+                                  f"more than 0 s, got {recapture_s!r}")
         self.camera, self.perceiver, self.wait_for_turn_end = camera, perceiver, wait_for_turn_end
-        self.pause, self.recapture_s, self.instruction_wait_s = pause, recapture_s, instruction_wait_s
+        self.pause, self.clock, self.recapture_s, self.instruction_wait_s = pause, clock, recapture_s, instruction_wait_s
+        self.settle_s, self.min_frames = settle_s, min_frames
+        #: the frames a look takes at most: those that span the settle time, and MAX_RETAKES - 1 more
+        self.look_frames = max(min_frames, 1 + (math.ceil(settle_s / recapture_s - 1e-9) if settle_s > 0 else 0)) + MAX_RETAKES - 1
         self.layout = perceiver.layout
         self.seen: PuzzleState | None = None
 
@@ -74,18 +101,26 @@ class BoardCamera:
         if self.layout.puzzle.id != play.puzzle.id:
             raise RobotLoopError(f"the perceiver's board is {self.layout.puzzle.id!r}, the session's puzzle {play.puzzle.id!r}")
 
-    def look(self, loop: RobotLoop) -> PuzzleState:
-        """The board perceived in the camera's next frame (both told to the loop's recorder)."""
+    def frame(self, loop: RobotLoop) -> tuple[PuzzleState, float]:
+        """The board perceived in the camera's next frame and the frame's time (both told to the
+        loop's recorder)."""
         image = self.camera.capture()
+        stamp_s = self.clock()
         state = self.perceiver.perceive(image)
-        loop.saw(image, state)
-        return state
+        loop.saw(image, state, stamp_s)
+        return state, stamp_s
 
-    def shows_expected(self, loop: RobotLoop) -> tuple[bool, PuzzleState]:
-        """Whether the camera's next frame shows the board as the study has it (the robot's
-        instruction carried out, or the board as it was before an illegal move)."""
-        state = self.look(loop)
-        return state.exact and state.by_slot == loop.position.by_slot, state
+    def look(self, loop: RobotLoop) -> PuzzleState | None:
+        """Frames ``recapture_s`` apart until the board settles, at most :attr:`look_frames`:
+        the settled board, or None when it did not settle."""
+        settling = Settling(self.settle_s, self.min_frames)
+        for k in range(self.look_frames):
+            if k:
+                self.pause(self.recapture_s)
+            settled = settling.add(*self.frame(loop))
+            if settled is not None:
+                return settled
+        return None
 
     def begin(self, loop: RobotLoop) -> None:
         """Ask for the session's board; a board not set up is seen at the end of the first turn
@@ -100,11 +135,11 @@ class BoardCamera:
         while True:
             timed_out = not self.wait_for_turn_end(loop.turn_limit_s)
             loop.turn_ended(timed_out)
-            state = self._clear_view(loop)
-            if not state.exact:
+            state = self.look(loop)
+            if state is None:
                 loop.robot.say("I cannot see the board well. Please keep the cubes in view and your hands off the board.")
-                state = self._clear_view(loop)
-            if not state.exact:
+                state = self.look(loop)
+            if state is None:
                 loop.robot.say("I still cannot see the board: I count this turn as a pass.")
                 return Move()
             human = identify_action(loop.position, state, self.layout.puzzle)
@@ -116,17 +151,6 @@ class BoardCamera:
                 loop.robot.say("The board is not as it was: I count this turn as a pass.")
                 return Move()
             loop.begin_human_turn()
-
-    def _clear_view(self, loop: RobotLoop) -> PuzzleState:
-        """The board perceived, taken again ``recapture_s`` apart while it is unclear, at most
-        :data:`MAX_RETAKES` images."""
-        state = self.look(loop)
-        for _ in range(MAX_RETAKES - 1):
-            if state.exact:
-                break
-            self.pause(self.recapture_s)
-            state = self.look(loop)
-        return state
 
     def illegal_notice(self, loop: RobotLoop, human: HumanAction) -> str:
         return f"That is not a legal move: {human.reason}. Please put the board back as it was: {_placed(loop.position)}."
@@ -154,20 +178,16 @@ class BoardCamera:
             self._wait_until_expected(loop, decision.says)
 
     def _wait_until_expected(self, loop: RobotLoop, sentence: str) -> bool:
-        """Capture until the board shows the study's position; say ``sentence`` again each time
-        it does not (``{board}`` is the expected board), at most ``MAX_REMINDERS`` times,
+        """Look until the settled board shows the study's position; say ``sentence`` again each
+        time it does not (``{board}`` is the expected board), at most ``MAX_REMINDERS`` times,
         ``instruction_wait_s`` apart. Whether the board came to show it."""
         for reminder in range(MAX_REMINDERS + 1):
             if reminder:
                 loop.robot.say(sentence.format(board=_placed(loop.position)))
                 self.pause(self.instruction_wait_s)
-            for _ in range(MAX_RETAKES):
-                ok, state = self.shows_expected(loop)
-                if ok:
-                    return True
-                if state.exact:
-                    break
-                self.pause(self.recapture_s)
+            state = self.look(loop)
+            if state is not None and state.by_slot == loop.position.by_slot:
+                return True
         return False
 
     def close(self) -> None:

@@ -243,10 +243,15 @@ class SyntheticCamera:
 
     # -- rendering -------------------------------------------------------------------------------
     def render(self, placements: Mapping[str, CubePlacement], pose: CameraPose, noise: Noise = NO_NOISE,
-               rng: np.random.Generator | None = None, state: PuzzleState | None = None) -> tuple[np.ndarray, SceneTruth]:
+               rng: np.random.Generator | None = None, state: PuzzleState | None = None, hand: np.ndarray | None = None,
+               sensor_rng: np.random.Generator | None = None) -> tuple[np.ndarray, SceneTruth]:
         """The BGR image of the cubes at ``placements`` seen from ``pose``, and its truth.
         ``state`` is the state the placements stand for (the truth's; cubes whose marker is not
-        fully in view become unseen); without it the truth is worked out from the placements."""
+        fully in view become unseen); without it the truth is worked out from the placements.
+        ``hand``: a hand and its arm over the board (a polygon, px), drawn over the sheet and the
+        cubes standing on it and under a cube held above it (the hand holds it by its sides).
+        ``sensor_rng``: where the sensor noise is drawn from (default ``rng``): the frames of a
+        still scene are one scene (``rng`` seeded alike) with fresh sensor noise each."""
         import cv2
 
         rng = rng if rng is not None else np.random.default_rng(0)
@@ -264,16 +269,34 @@ class SyntheticCamera:
                             borderMode=cv2.BORDER_TRANSPARENT)
         camera_position = -r.T @ t
         order = sorted(placements, key=lambda c: -math.dist(camera_position[:2], (placements[c].x_mm, placements[c].y_mm)))
-        for cube in order:
+        for cube in (c for c in order if placements[c].z_mm == 0):
+            self._draw_cube(image, cube, placements[cube], pose, camera_position, k, r, t)
+        if hand is not None:
+            cv2.fillPoly(image, [np.round(np.asarray(hand) * s).astype(np.int32)], (110, 140, 195), cv2.LINE_AA)
+        for cube in (c for c in order if placements[c].z_mm != 0):
             self._draw_cube(image, cube, placements[cube], pose, camera_position, k, r, t)
         occluder = self._occluder(placements, pose, rng) if noise.occlusion else None
         if occluder is not None:
             shade = float(rng.uniform(0.75, 1.0))
             cv2.fillPoly(image, [np.round(occluder * s).astype(np.int32)], (120 * shade, 150 * shade, 205 * shade), cv2.LINE_AA)
         small = cv2.resize(image, (self.width, self.height), interpolation=cv2.INTER_AREA)
-        small = self._apply_noise(small, noise, rng)
-        truth = self._truth(placements, pose, occluder, state)
+        small = self._apply_noise(small, noise, rng, rng if sensor_rng is None else sensor_rng)
+        truth = self._truth(placements, pose, occluder, state, None if hand is None else np.asarray(hand, np.float32))
         return small, truth
+
+    def still_frames(self, placements: Mapping[str, CubePlacement], pose: CameraPose, noise: Noise, rng: np.random.Generator,
+                     frames: int, state: PuzzleState | None = None) -> tuple[list[np.ndarray], SceneTruth]:
+        """``frames`` consecutive frames of a still scene (the board as the camera sees it
+        while nobody touches it): one scene, drawn from ``rng``, each frame with fresh sensor
+        noise; and its truth."""
+        seed = int(rng.integers(2 ** 63))
+        images, truth = [], None
+        for _ in range(frames):
+            image, truth = self.render(placements, pose, noise, np.random.default_rng(seed), state, sensor_rng=rng)
+            images.append(image)
+        if truth is None:
+            raise CameraError(f"a still scene needs at least one frame, got {frames}")
+        return images, truth
 
     def _check_in_front(self, pose: CameraPose) -> None:
         lay = self.layout
@@ -350,7 +373,7 @@ class SyntheticCamera:
             return arm
         return None
 
-    def _apply_noise(self, image: np.ndarray, noise: Noise, rng: np.random.Generator) -> np.ndarray:
+    def _apply_noise(self, image: np.ndarray, noise: Noise, rng: np.random.Generator, sensor_rng: np.random.Generator) -> np.ndarray:
         import cv2
 
         h, w = image.shape[:2]
@@ -368,21 +391,24 @@ class SyntheticCamera:
             out = cv2.GaussianBlur(out, (0, 0), noise.blur_px)
         if noise.read_noise > 0 or noise.shot_noise > 0:
             sigma = np.sqrt(noise.read_noise ** 2 + noise.shot_noise ** 2 * np.clip(out, 0, 255))
-            out = out + rng.standard_normal(out.shape).astype(np.float32) * sigma
+            out = out + sensor_rng.standard_normal(out.shape).astype(np.float32) * sigma
         return np.clip(np.round(out), 0, 255).astype(np.uint8)
 
-    def _truth(self, placements, pose, occluder, state: PuzzleState | None) -> SceneTruth:
+    def _truth(self, placements, pose, occluder, state: PuzzleState | None, hand: np.ndarray | None = None) -> SceneTruth:
         import cv2
 
         def in_frame(poly: np.ndarray) -> bool:
             return bool(np.all(poly >= 2) and np.all(poly[:, 0] <= self.width - 3) and np.all(poly[:, 1] <= self.height - 3))
 
-        def covered(poly: np.ndarray) -> bool:
-            return occluder is not None and cv2.intersectConvexConvex(occluder, poly.astype(np.float32))[0] > 0
+        def covered(poly: np.ndarray, by: np.ndarray | None) -> bool:
+            return by is not None and cv2.intersectConvexConvex(by, poly.astype(np.float32))[0] > 0
+
+        hand = None if hand is None else cv2.convexHull(hand)  # a hand's outline need not be convex: its hull covers it
 
         hidden = tuple(c.name for c in self.layout.puzzle.cubes if c.name in placements
-                       and (not in_frame(m := self.marker_polygon(pose, placements[c.name])) or covered(m)))
-        visible = self._unblocked(pose, placements, occluder)
+                       and (not in_frame(m := self.marker_polygon(pose, placements[c.name])) or covered(m, occluder)
+                            or (placements[c.name].z_mm == 0 and covered(m, hand))))
+        visible = [m for m in self._unblocked(pose, placements, occluder) if not covered(self.board_marker_polygon(pose, m), hand)]
         if state is None:
             state = self.state_of(placements)
         missing = [c.name for c in self.layout.puzzle.cubes if c.name not in placements]

@@ -19,5 +19,7 @@
     image_transport: raw        # raw (sensor_msgs/Image) or compressed (IMAGE_TOPIC/compressed)
     calibration: ""             # a camera calibration file (hrcopt robot calibrate)
     instruction_wait: 5.0       # s before the robot looks whether its instruction is carried out, and between reminders
-    recapture: 0.5              # s between two captures of an unclear board
+    recapture: 0.5              # s between two frames of a look at the board
+    settle: 1.0                 # s over which the board must be seen the same, exact, before the robot decides on it
+    min_frames: 3               # consecutive frames that must show the same board
     record: ""                  # an MCAP file to record the session in (hrcopt robot replay plays it again)
