@@ -145,6 +145,9 @@ def test_a_json_session_that_stops_resumes_with_session(capsys, tmp_path):
     (["--source", "json:-", "--metrics", "fast"], "--metrics chooses the metric set of a --scenario's task"),
     (["--source", "json:missing.jsonl", "--scenario", str(HANDOVER)], "cannot read the JSON lines 'missing.jsonl'"),
     (["--source", "json:-", "--scenario", "simultaneous_handover"], "expected a [task] table"),
+    (["--camera", "images:x", "--settle", "-1"], "--settle must be a number of seconds in [0, 60], got -1.0"),
+    (["--camera", "images:x", "--min-frames", "0"], "--min-frames must be a whole number of frames in [1, 100], got 0"),
+    (["--source", "json:-", "--min-frames", "2"], "--settle and --min-frames are the camera's settle rule: give them with --camera"),
 ])
 def test_bad_task_loop_options_are_one_line_exit_2(capsys, tmp_path, args, message):
     code, out, err = run(capsys, "robot", "run", "--db", str(tmp_path / "study.sqlite"), *args)

@@ -5,12 +5,13 @@ action (Eq. 10) from two states: g, w, b and moves that are not legal."""
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
 
 from hrcopt.robot.synthetic import NO_NOISE, CameraPose, CubePlacement, Noise
-from hrcopt.robot.perception import (CameraCalibration, PerceptionError, Perceiver, PuzzleState, focal_from_homography,
+from hrcopt.robot.perception import (CameraCalibration, PerceptionError, Perceiver, PuzzleState, Settling, focal_from_homography,
                                      identify_action)
 
 from .conftest import PUZZLES
@@ -292,3 +293,33 @@ def test_a_cube_held_above_a_slot_is_never_placed_in_it(layouts, cameras, height
         seen = perceiver.perceive(image)
         assert not seen.exact and not wrong(seen, truth.state)
         assert cube not in seen.by_slot.values() and any(w == f"cube {cube}" and "above the cubes' tops" in why for w, why in seen.ambiguous)
+
+
+def test_a_board_settles_once_seen_the_same_exact_in_enough_frames_over_the_settle_time():
+    """Settled: the same exact board (the same cubes in the same slots and off the board) in
+    min_frames consecutive frames spanning settle_s; another board, or a frame that is not
+    exact (a hand over a cube), starts the count again. The board markers seen do not matter."""
+    a = PuzzleState("puzzle-2", (("A", "orange"),), ("blue",), board_markers=(0, 1, 2, 3))
+    a_hand_on_marker_3 = PuzzleState("puzzle-2", (("A", "orange"),), ("blue",), board_markers=(0, 1, 2))
+    b = PuzzleState("puzzle-2", (("B", "orange"),), ("blue",))
+    unsure = PuzzleState("puzzle-2", (("A", "orange"),), unseen=("blue",))
+    settling = Settling(1.0, 3)
+    assert [settling.add(s, t) for s, t in [(a, 0.0), (a_hand_on_marker_3, 0.5)]] == [None, None]
+    assert settling.add(a, 1.0) is a
+    assert [settling.add(s, t) for s, t in [(b, 1.5), (b, 2.0), (unsure, 2.5), (b, 3.0), (b, 3.5)]] == [None] * 5
+    assert settling.add(b, 4.0) is b
+    frames_first = Settling(0.2, 3)  # 3 frames, whatever their time
+    assert [frames_first.add(a, t) for t in (0.0, 0.1, 0.2)] == [None, None, a]
+    time_first = Settling(2.0, 2)  # 2 s, whatever the frames
+    assert [time_first.add(a, t) for t in (0.0, 0.5, 1.0, 1.5, 1.9995)] == [None, None, None, None, a]  # to a millisecond
+
+
+@pytest.mark.parametrize(("settle_s", "min_frames", "message"), [
+    (61, 3, "settle must be a number of seconds in [0, 60], got 61"),
+    (True, 3, "settle must be a number of seconds in [0, 60], got True"),
+    (1.0, 101, "min_frames must be a whole number of frames in [1, 100], got 101"),
+    (1.0, "3", "min_frames must be a whole number of frames in [1, 100], got '3'"),
+])
+def test_a_bad_settle_rule_is_refused(settle_s, min_frames, message):
+    with pytest.raises(PerceptionError, match=re.escape(message)):
+        Settling(settle_s, min_frames)

@@ -4,11 +4,13 @@ states do not have is refused naming it."""
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
 
 from hrcopt.robot.loop import RobotLoopError
+from hrcopt.robot.perception import PuzzleState
 from hrcopt.robot.sources import JsonSource, actions_giving
 from hrcopt.scenario import load_scenario, parse_scenario
 
@@ -196,3 +198,95 @@ def test_typed_moves_on_the_puzzle_give_table_3_under_c2():
     asked = prompt.getvalue().splitlines()
     assert asked[0] == "turn 1, the human's move (CUBE SLOT, pass or timeout) within 20 s:"
     assert asked[2] == "typed line 2: expected a cube and a slot (blue A), pass or timeout, got 'orange'; not recorded"
+
+
+# -- the camera: decisions on a settled board only ------------------------------------------------------
+def _camera_session(layouts, frames, **settle):
+    """A camera source over ``frames`` (a test_loop.FrameList) in a new session of puzzle two under
+    C2, on simulated time (frames as far apart as the pauses between captures)."""
+    import io
+
+    from hrcopt.robot.loop import ConsoleRobot, RobotLoop
+    from hrcopt.robot.perception import Perceiver
+    from hrcopt.robot.sources import BoardCamera, SimulatedTime
+    from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore
+
+    from .conftest import PUZZLES
+
+    study = Study(StudyStore(":memory:"), PUZZLES)
+    sid = study.create_participant(StudySettings(RobotSetting.build("C2"), robot_delay_s=0.0), ["puzzle-2"])["sessions"][0]["id"]
+    time = SimulatedTime(0.0)
+    source = BoardCamera(frames, Perceiver(layouts["puzzle-2"]), lambda limit: True, pause=time.pause, clock=time.clock, **settle)
+    loop = RobotLoop(study, sid, source, ConsoleRobot(io.StringIO()))
+    loop.start()
+    return loop, source
+
+
+def test_a_cube_carried_low_across_the_board_is_decided_on_only_where_it_is_set_down(layouts, cameras):
+    """A hand carries the orange cube 3 mm above the sheet (below what its marker's size can tell
+    from a placed cube's) over slot A, pausing there 0.4 s, to slot B, sets it down and leaves.
+    A frame alone reads the cube in slot A; the loop decides on the settled board only: orange in
+    B, the human's b (Eq. 10: A is the orange cube's slot), never A."""
+    import numpy as np
+
+    from hrcopt.robot.perception import Perceiver
+    from hrcopt.robot.synthetic import HandMove, Noise, moving_hand_frames
+
+    from .conftest import PUZZLES
+    from .test_loop import FrameList
+
+    puzzle, camera = PUZZLES["puzzle-2"], cameras["puzzle-2"]
+    rng = np.random.default_rng(3)
+    placements = camera.placements_for(puzzle.empty_board(), rng)
+    pose = camera.random_pose(rng, placements)
+    (ax, ay), (bx, by) = camera.layout.slots["A"], camera.layout.slots["B"]
+    start = placements["orange"]
+    move = HandMove(((start.x_mm, start.y_mm, 3.0), (ax, ay, 3.0), (bx, by, 3.0), (bx, by + 150.0, 60.0)), 150.0,
+                    (0.0, 0.4, 0.3, 0.0), release=2)
+    images, truths = moving_hand_frames(camera, placements, pose, Noise(), rng, move, carried="orange", frame_s=0.5)
+    perceiver = Perceiver(camera.layout)
+    alone = [perceiver.perceive(image) for image in images]
+    assert any(s.exact and s.by_slot == {"A": "orange"} for s in alone)  # what deciding on one frame would take
+    assert truths[-1].state.by_slot == {"B": "orange"}
+    first, _ = camera.still_frames(placements, pose, Noise(), rng, 3, PuzzleState.of_board(puzzle.empty_board()))
+    frames = FrameList(None, [(image, 1) for image in first + images])
+    loop, source = _camera_session(layouts, frames)
+    source.begin(loop)
+    move_seen = source.next_move(loop)
+    assert (move_seen.cube, move_seen.slot) == ("orange", "B")
+    decided_on = truths[frames.used - len(first) - 1].state  # the truth of the frame it decided on: the cube let go
+    assert decided_on.exact and decided_on.by_slot == {"B": "orange"}
+
+
+def test_a_board_seen_in_fewer_frames_than_the_settle_rule_asks_is_not_decided_on(layouts, cameras):
+    """Orange in A in two frames (0.5 s), then in B: the loop decides on B, seen in three
+    frames over 1 s; with settle 2 s, the same three frames are not enough: it takes five."""
+    from .conftest import PUZZLES
+    from .test_loop import FrameList
+
+    empty = PUZZLES["puzzle-2"].empty_board()
+    moments = [(empty, 5), (empty.place("orange", "A"), 2), (empty.place("orange", "B"), 5)]
+    frames = FrameList(cameras["puzzle-2"], moments, noise=False)
+    loop, source = _camera_session(layouts, frames)
+    source.begin(loop)
+    assert (source.next_move(loop).slot, frames.used) == ("B", 5 + 2 + 3)
+    frames = FrameList(cameras["puzzle-2"], moments, noise=False)
+    loop, source = _camera_session(layouts, frames, settle_s=2.0)
+    source.begin(loop)
+    assert (source.next_move(loop).slot, frames.used) == ("B", 5 + 2 + 5)
+
+
+@pytest.mark.parametrize(("settle", "message"), [
+    ({"settle_s": -1.0}, "settle must be a number of seconds in [0, 60], got -1.0"),
+    ({"settle_s": "1"}, "settle must be a number of seconds in [0, 60], got '1'"),
+    ({"min_frames": 0}, "min_frames must be a whole number of frames in [1, 100], got 0"),
+    ({"min_frames": 2.5}, "min_frames must be a whole number of frames in [1, 100], got 2.5"),
+    ({"recapture_s": 0.0}, "recapture must be more than 0 s, got 0.0"),
+])
+def test_a_bad_settle_rule_is_refused_naming_the_parameter(layouts, settle, message):
+    from hrcopt.errors import HrcoptError
+    from hrcopt.robot.perception import Perceiver
+    from hrcopt.robot.sources import BoardCamera
+
+    with pytest.raises(HrcoptError, match=re.escape(message)):
+        BoardCamera(None, Perceiver(layouts["puzzle-2"]), lambda limit: True, **settle)

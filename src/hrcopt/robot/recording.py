@@ -26,13 +26,14 @@ under a ``ros2msg`` schema, so that Foxglove and ``ros2 bag`` read it (written w
 The board, the decision and the turn are ``std_msgs/String`` with a JSON payload (the ROS
 node's own messages, one schema every reader knows) rather than messages of a package no
 reader has. The metadata record ``hrcopt.session`` holds the session as it was when the
-recording began (its database row and the turns already recorded) and the perceiver's camera
-calibration: what :func:`replay` needs to play it again.
+recording began (its database row and the turns already recorded), the perceiver's camera
+calibration and the camera source's settle rule: what :func:`replay` needs to play it again;
+each frame's header is stamped with when it was taken.
 
 :func:`replay` plays a recording again through perception and the decision path (a fresh
-in-memory study holding the session as it began, the recorded frames as the camera, the
-recorded turn ends and human turn durations as the clock) and compares every decision with the
-recorded one: a regression test on recorded sessions (``hrcopt robot replay FILE.mcap``).
+in-memory study holding the session as it began, the recorded frames as the camera and their
+stamps as the settle rule's clock, the recorded turn ends and human turn durations as the
+clock) and compares every decision with the recorded one: a regression test on recorded sessions (``hrcopt robot replay FILE.mcap``).
 """
 
 from __future__ import annotations

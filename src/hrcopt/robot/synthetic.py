@@ -360,10 +360,7 @@ class SyntheticCamera:
             direction = np.array([inward[0] * math.cos(angle) - inward[1] * math.sin(angle),
                                   inward[0] * math.sin(angle) + inward[1] * math.cos(angle)])
             length, width = rng.uniform(0.15, 0.45) * max(w, h), rng.uniform(0.07, 0.16) * max(w, h)
-            normal = np.array([-direction[1], direction[0]]) * width / 2
-            tip = np.asarray(start) + direction * length
-            arm = np.array([start + normal, tip + normal * 0.8, tip + direction * width * 0.4, tip - normal * 0.8, start - normal],
-                           np.float32)
+            arm = arm_polygon(np.asarray(start, float), np.asarray(start) + direction * length, width)
             if any(cv2.intersectConvexConvex(arm, m)[0] > 0 for m in keep):
                 continue
             if sum(cv2.intersectConvexConvex(arm, b)[0] > 0 for b in boards) > 1:
@@ -492,6 +489,89 @@ class SyntheticCamera:
             if all(inside[:len(polys)]) and sum(inside[len(polys):]) >= 3 and len(self._unblocked(pose, placements)) >= 3:
                 return pose
         raise CameraError(f"no camera pose in {tries} tries sees every cube and three board markers")
+
+
+def arm_polygon(start_px: np.ndarray, tip_px: np.ndarray, width_px: float) -> np.ndarray:
+    """An arm ``width_px`` wide from ``start_px`` (where it enters the image) to its hand at
+    ``tip_px``: a polygon in px."""
+    direction = (tip_px - start_px) / max(float(np.linalg.norm(tip_px - start_px)), 1e-9)
+    normal = np.array([-direction[1], direction[0]]) * width_px / 2
+    return np.array([start_px + normal, tip_px + normal * 0.8, tip_px + direction * width_px * 0.4, tip_px - normal * 0.8,
+                     start_px - normal], np.float32)
+
+
+@dataclass(frozen=True)
+class HandMove:
+    """A person's hand moving over the board: through ``waypoints`` (x, y, z mm in the board
+    frame) in order at ``speed_mm_s``, pausing ``hovers_s[i]`` at waypoint i; a cube it
+    carries is let go at waypoint ``release`` (set down there, on the sheet), and after the
+    last waypoint the hand has left the camera's view."""
+
+    waypoints: tuple[tuple[float, float, float], ...]
+    speed_mm_s: float
+    hovers_s: tuple[float, ...]
+    release: int | None = None
+
+    def __post_init__(self) -> None:
+        if len(self.waypoints) < 2 or len(self.hovers_s) != len(self.waypoints) or not self.speed_mm_s > 0:
+            raise CameraError(f"a hand's move needs two or more waypoints, a pause at each and a positive speed, got "
+                              f"{len(self.waypoints)} waypoints, {len(self.hovers_s)} pauses, {self.speed_mm_s} mm/s")
+
+    def arrivals_s(self) -> list[float]:
+        """When the hand reaches each waypoint."""
+        times, t = [0.0], 0.0
+        for k in range(1, len(self.waypoints)):
+            t += self.hovers_s[k - 1] + math.dist(self.waypoints[k - 1], self.waypoints[k]) / self.speed_mm_s
+            times.append(t)
+        return times
+
+    @property
+    def duration_s(self) -> float:
+        return self.arrivals_s()[-1] + self.hovers_s[-1]
+
+    def at(self, t_s: float) -> tuple[np.ndarray, bool]:
+        """Where the hand is at ``t_s`` (mm), and whether it has let its cube go."""
+        arrivals = self.arrivals_s()
+        released = self.release is not None and t_s >= arrivals[self.release]
+        for k in range(len(self.waypoints) - 1):
+            leave = arrivals[k] + self.hovers_s[k]
+            if t_s <= leave:
+                return np.asarray(self.waypoints[k], float), released
+            if t_s < arrivals[k + 1]:
+                a, b = np.asarray(self.waypoints[k], float), np.asarray(self.waypoints[k + 1], float)
+                return a + (b - a) * (t_s - leave) / (arrivals[k + 1] - leave), released
+        return np.asarray(self.waypoints[-1], float), released
+
+
+def moving_hand_frames(camera: SyntheticCamera, placements: Mapping[str, CubePlacement], pose: CameraPose, noise: Noise,
+                       rng: np.random.Generator, move: HandMove, *, carried: str | None = None, frame_s: float = 0.5,
+                       still_frames: int = 3) -> tuple[list[np.ndarray], list[SceneTruth]]:
+    """Frames ``frame_s`` apart (from a random moment) while a hand moves along ``move`` over
+    the scene, carrying the cube ``carried`` (its bottom at the hand's height, the hand
+    holding it by its sides) until it lets it go; then ``still_frames`` frames with the hand
+    gone. One scene (light, table) for all, fresh sensor noise in each; each frame's truth
+    (a cube carried is ambiguous: held above the sheet)."""
+    seed = int(rng.integers(2 ** 63))
+    start = np.array([rng.uniform(0.2, 0.8) * camera.width, camera.height + 30.0])  # the arm enters at the image's bottom
+    width = float(rng.uniform(0.08, 0.14)) * max(camera.width, camera.height)
+    times = np.arange(float(rng.uniform(0, frame_s)), move.duration_s, frame_s).tolist()
+    times += [move.duration_s + frame_s * (k + 1) for k in range(still_frames)]
+    images, truths = [], []
+    scene = dict(placements)
+    for t in times:
+        point, released = move.at(t)
+        hand = None
+        if t <= move.duration_s:
+            tip = point + (0.0, 0.0, camera.layout.cube_mm / 2 if carried is not None else 0.0)
+            hand = arm_polygon(start, camera.project(pose, tip[None, :])[0], width)
+        if carried is not None:
+            yaw = scene[carried].yaw_deg
+            x, y, z = move.waypoints[move.release] if released and move.release is not None else point
+            scene[carried] = CubePlacement(float(x), float(y), yaw, 0.0 if released else float(z))
+        image, truth = camera.render(scene, pose, noise, np.random.default_rng(seed), None, hand, sensor_rng=rng)
+        images.append(image)
+        truths.append(truth)
+    return images, truths
 
 
 def render_state(camera: SyntheticCamera, board: PuzzleBoard, pose: CameraPose, noise: Noise = NO_NOISE,
