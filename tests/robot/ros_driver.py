@@ -34,6 +34,9 @@ TOPICS = ("decision", "status", "say", "turns")
 LATCHED = ("decision", "status", "turns")
 #: the node's turn limit when it plays a task: a turn without a line waits that long
 TASK_TURN_LIMIT_S = 3.0
+#: the Fast DDS profile of the driver's participant (ROS 2): a raw frame is one message, not
+#: fragments a best-effort reader loses (the file says why)
+CAMERA_PROFILE = Path(__file__).with_name("fastdds_camera.xml")
 
 
 def ros_ready(version: int) -> str | None:
@@ -137,6 +140,8 @@ class Driver:
         else:
             from hrcopt.robot.ros2_node import Ros2
 
+            # this process only (the node runs on Fast DDS's defaults): a camera frame is one message
+            os.environ["FASTDDS_DEFAULT_PROFILES_FILE"] = str(CAMERA_PROFILE)
             self.transport = Ros2("driver", args=[])
         self.version = version
         self.received: dict[str, list[str]] = {kind: [] for kind in TOPICS}
@@ -155,6 +160,21 @@ class Driver:
         with self.changed:
             if not self.changed.wait_for(predicate, timeout):
                 raise RuntimeError(f"timed out waiting for {what}; got {self.received}")
+
+    def reach(self, publisher) -> None:
+        """Wait until ``publisher`` reaches the node's subscriber: a message published before it
+        does is lost (~turn_end and ~human are not latched)."""
+        with self.changed:
+            if publisher.subscribers() > 0:
+                return
+            deadline = time.monotonic() + 60
+            while publisher.subscribers() == 0:
+                if time.monotonic() > deadline:
+                    raise RuntimeError("timed out waiting for the node to subscribe")
+                self.changed.wait(0.05)
+            settled = time.monotonic() + 0.5  # ROS 1 counts the connection before the subscriber's side is ready
+            while (left := settled - time.monotonic()) > 0:
+                self.changed.wait(left)
 
     def ended(self) -> bool:
         return "complete" in self.received["status"] or any(s.startswith("error") for s in self.received["status"])
@@ -246,6 +266,7 @@ def puzzle_main(version: int, argv: list[str]) -> dict:
                 unclear = a.unclear_first_turn and turn == 1
                 shown["image"] = blank if unclear else images[index]
                 time.sleep(0.4)  # the human's move, seen by the camera
+                driver.reach(turn_end)
                 turn_end()
                 driver.wait(lambda: len(received["decision"]) >= turn, f"decision {turn}")
                 shown["image"] = images[index]
@@ -291,10 +312,7 @@ def task_main(version: int, argv: list[str]) -> dict:
                     if "complete" in received["status"]:
                         break
                     if line != "-":
-                        if human.subscribers() == 0:
-                            while human.subscribers() == 0:
-                                driver.changed.wait(0.05)
-                            driver.changed.wait(0.5)  # ROS 1 counts the connection before the subscriber's side is ready
+                        driver.reach(human)
                         human(line)
                     sent += 1
                 if not driver.changed.wait_for(driver.ended, 60):
