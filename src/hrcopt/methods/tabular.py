@@ -19,7 +19,7 @@ go depth by depth over all states at once. ``slot`` k of a node is its k-th lega
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
@@ -153,6 +153,32 @@ class TaskTable:
             p[n] /= total
         return p
 
+    def iid_probabilities(self, theta: np.ndarray, actions: Sequence[str]) -> np.ndarray:
+        """``p[q, n, k]`` for Q humans who each play the same probabilities in every state:
+        ``theta[q, i]`` the probability of ``actions[i]``, restricted at every chance node to its
+        legal actions and renormalised (:meth:`chance_probabilities` of a behaviour that does
+        not read the state, for Q behaviours at once; an action not in ``actions`` gets 0).
+        InvalidGameError if a row gives no legal action of a chance node any probability."""
+        actions = tuple(actions)
+        theta = np.asarray(theta, dtype=float).reshape(-1, len(actions))
+        slots = self.__dict__.setdefault("_iid_slots", {}).get(actions)  # per table, as its cached properties
+        if slots is None:
+            width = self.children.shape[1]
+            index = {a: i for i, a in enumerate(actions)}
+            slots = np.array([[index.get(a, len(actions)) for a in self.legal[n]] + [len(actions)] * (width - len(self.legal[n]))
+                              for n in self.chances], dtype=np.int64).reshape(len(self.chances), width)
+            self.__dict__["_iid_slots"][actions] = slots  # len(actions): no action (probability 0)
+        rows = np.concatenate([theta, np.zeros((len(theta), 1))], axis=1)[:, slots]
+        total = rows.sum(axis=2, keepdims=True)
+        if np.any(total <= 0):
+            q, c = np.argwhere(total[:, :, 0] <= 0)[0]
+            n = int(self.chances[c])
+            raise InvalidGameError(f"human {q}'s probabilities {theta[q].tolist()} over {', '.join(actions)} give none to the legal "
+                                   f"actions {', '.join(self.legal[n])} in state {self.states[int(self.node_state[n])]!r}")
+        p = np.zeros((len(theta), self.n_nodes, self.children.shape[1]))
+        p[:, self.chances] = rows / total
+        return p
+
     def policy_from(self, choose: Callable[[Turn], str]) -> np.ndarray:
         """``policy[n]``: the slot a chooser picks at every decision node (-1 elsewhere)."""
         policy = np.full(self.n_nodes, -1, dtype=np.int64)
@@ -183,32 +209,35 @@ class TaskTable:
         return policy
 
     def edge_weights(self, p: np.ndarray, policy: np.ndarray) -> np.ndarray:
-        """``w[n, k]``: the probability of taking slot k at node n (p at chance nodes, 0/1 by
-        the policy at decision nodes)."""
-        w = p.copy()
+        """``w[..., n, k]``: the probability of taking slot k at node n (p at chance nodes, 0/1
+        by the policy at decision nodes); ``p`` [..., nodes, width] and ``policy`` [...,
+        nodes] with the same leading axes (one problem, or many at once)."""
+        w = np.array(p, dtype=float)
         d = self.decisions
-        w[d] = 0.0
-        w[d, policy[d]] = 1.0
+        w[..., d, :] = np.asarray(policy)[..., d, None] == np.arange(w.shape[-1])
         return w
 
     def reach(self, w: np.ndarray) -> np.ndarray:
-        """``r[n]``: the probability of reaching node n from the root of its state's iteration."""
-        r = np.zeros(self.n_nodes)
-        r[self.root] = 1.0
+        """``r[..., n]``: the probability of reaching node n from the root of its state's
+        iteration, for the edge weights ``w`` [..., nodes, width]."""
+        r = np.zeros(w.shape[:-1])
+        r[..., self.root] = 1.0
         for d in range(self.max_depth):
             nodes = np.flatnonzero((self.depth == d) & (self.kind != LEAF))
             kids = self.children[nodes]
             ok = kids >= 0
-            np.add.at(r, kids[ok], (r[nodes, None] * w[nodes])[ok])
+            r[..., kids[ok]] = (r[..., nodes, None] * w[..., nodes, :])[..., ok]  # a node has one parent
         return r
 
     def transition(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(P, leaf probabilities): ``P[s, s']`` over the states and the completed task (last
-        column) for the edge weights ``w``, and the reach probability of every node."""
+        """(P, reach): ``P[..., s, s']`` over the states and the completed task (last column)
+        for the edge weights ``w`` [..., nodes, width], and the reach probability of every node
+        (:meth:`reach`)."""
         r = self.reach(w)
         leaves = self.leaves
-        P = np.zeros((self.n_states, self.n_states + 1))
-        np.add.at(P, (self.node_state[leaves], self.next_state[leaves]), r[leaves])
+        P = np.zeros((*w.shape[:-2], self.n_states, self.n_states + 1))
+        at = (Ellipsis, self.node_state[leaves], self.next_state[leaves])
+        np.add.at(P, at, r[..., leaves])  # type: ignore[arg-type]  # numpy's stubs take no tuple index in ufunc.at
         return P, r
 
     def state_of(self, n: int) -> State:

@@ -395,10 +395,7 @@ class BayesAdaptiveRobot:
         for a in range(K):
             w = self.fixed.copy()
             w[self.learned] = (self.slot_action[self.learned] == a).astype(float)
-            d = t.decisions
-            w[d] = 0.0
-            w[d, plan[d]] = 1.0
-            r = t.reach(w)
+            r = t.reach(t.edge_weights(w, plan))
             mine = leaves[self.delta[leaves] == a]
             np.add.at(P[a], (t.node_state[mine], t.next_state[mine]), r[mine])
             np.add.at(C[a], t.node_state[mine], r[mine] * cost[mine])
@@ -444,7 +441,6 @@ class BayesAdaptiveRobot:
         plan_of = plan_of.ravel()
         mean = post / post.sum(axis=1, keepdims=True)
         W = np.zeros((S, vec.shape[0]))
-        F = np.zeros((S, vec.shape[0]))
         L = np.zeros((S, vec.shape[0]))
         U = np.zeros((S, vec.shape[0]))
         B = post.sum(axis=1)
