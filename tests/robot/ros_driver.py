@@ -34,9 +34,6 @@ TOPICS = ("decision", "status", "say", "turns")
 LATCHED = ("decision", "status", "turns")
 #: the node's turn limit when it plays a task: a turn without a line waits that long
 TASK_TURN_LIMIT_S = 3.0
-#: the Fast DDS profile of the driver's participant (ROS 2): a raw frame is one message, not
-#: fragments a best-effort reader loses (the file says why)
-CAMERA_PROFILE = Path(__file__).with_name("fastdds_camera.xml")
 
 
 def ros_ready(version: int) -> str | None:
@@ -68,6 +65,20 @@ def run_driver(version: int, *args: str, timeout: float = 300) -> dict:
                             env=env)
     assert result.returncode == 0, result.stderr[-3000:]
     return json.loads(result.stdout.splitlines()[-1])
+
+
+def without_module(monkeypatch, module: str) -> None:
+    """Make ``import module`` fail in this test, as where it is not installed."""
+    import builtins
+
+    real_import = builtins.__import__
+
+    def blocked(name, *args, **kwargs):
+        if name == module:
+            raise ImportError(f"No module named {module!r}")
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", blocked)
 
 
 def free_port() -> int:
@@ -140,14 +151,12 @@ class Driver:
         else:
             from hrcopt.robot.ros2_node import Ros2
 
-            # this process only (the node runs on Fast DDS's defaults): a camera frame is one message
-            os.environ["FASTDDS_DEFAULT_PROFILES_FILE"] = str(CAMERA_PROFILE)
             self.transport = Ros2("driver", args=[])
         self.version = version
         self.received: dict[str, list[str]] = {kind: [] for kind in TOPICS}
         self.changed = threading.Condition()
-        for kind in TOPICS:
-            self.transport.subscribe(f"/hrcopt/{kind}", "string", self._keep(kind), latched=kind in LATCHED)
+        self.subscriptions = [self.transport.subscribe(f"/hrcopt/{kind}", "string", self._keep(kind), latched=kind in LATCHED)
+                              for kind in TOPICS]
 
     def _keep(self, kind: str):
         def callback(text: str) -> None:
@@ -162,19 +171,14 @@ class Driver:
                 raise RuntimeError(f"timed out waiting for {what}; got {self.received}")
 
     def reach(self, publisher) -> None:
-        """Wait until ``publisher`` reaches the node's subscriber: a message published before it
-        does is lost (~turn_end and ~human are not latched)."""
-        with self.changed:
-            if publisher.subscribers() > 0:
-                return
-            deadline = time.monotonic() + 60
-            while publisher.subscribers() == 0:
-                if time.monotonic() > deadline:
-                    raise RuntimeError("timed out waiting for the node to subscribe")
-                self.changed.wait(0.05)
-            settled = time.monotonic() + 0.5  # ROS 1 counts the connection before the subscriber's side is ready
-            while (left := settled - time.monotonic()) > 0:
-                self.changed.wait(left)
+        """Wait (the caller holds ``changed``) until ``publisher`` is connected to the node's
+        subscriber and each of the node's topics to the driver's: what is sent before is lost
+        (~turn_end, ~human and ~say are not latched; ROS 1 latches only the last message)."""
+        deadline = time.monotonic() + 60
+        while publisher.subscribers() == 0 or any(s.publishers() == 0 for s in self.subscriptions):
+            if time.monotonic() > deadline:
+                raise RuntimeError(f"timed out waiting for the node's connections; got {self.received}")
+            self.changed.wait(0.05)
 
     def ended(self) -> bool:
         return "complete" in self.received["status"] or any(s.startswith("error") for s in self.received["status"])
@@ -241,8 +245,6 @@ def puzzle_main(version: int, argv: list[str]) -> dict:
                 params["instruction_wait"] = 0.2
             if a.record:
                 params["record"] = a.record
-            node = subprocess.Popen(node_command(version, params), env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                                    start_new_session=True)
             kind = "compressed" if a.compressed else "image"
             image_pub = driver.transport.publisher("/camera/image_raw/compressed" if a.compressed else "/camera/image_raw", kind)
             turn_end = driver.transport.publisher("/hrcopt/turn_end", "empty")
@@ -254,7 +256,9 @@ def puzzle_main(version: int, argv: list[str]) -> dict:
                     image_pub(shown["image"])
                     time.sleep(0.1)
 
-            threading.Thread(target=publish_images, daemon=True).start()
+            threading.Thread(target=publish_images, daemon=True).start()  # the camera's driver first, as docs/robot.md says
+            node = subprocess.Popen(node_command(version, params), env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                    start_new_session=True)
             index, turn, delays = 0, 0, []  # the image shown: boards[index]
             received = driver.received
             while True:
@@ -266,7 +270,8 @@ def puzzle_main(version: int, argv: list[str]) -> dict:
                 unclear = a.unclear_first_turn and turn == 1
                 shown["image"] = blank if unclear else images[index]
                 time.sleep(0.4)  # the human's move, seen by the camera
-                driver.reach(turn_end)
+                with driver.changed:
+                    driver.reach(turn_end)
                 turn_end()
                 driver.wait(lambda: len(received["decision"]) >= turn, f"decision {turn}")
                 shown["image"] = images[index]

@@ -15,9 +15,8 @@ import pytest
 
 from hrcopt.robot.node import PARAMETERS
 
-from .ros_driver import (PATIENT, ROOT, TASK_LINES, expect_patient_session, expect_shut_down_after_one_turn, expect_puzzle_with_an_error, expect_recorded_session,
-                         expect_task_from_lines,
-                         ros_ready, run_driver)
+from .ros_driver import (PATIENT, ROOT, TASK_LINES, expect_patient_session, expect_puzzle_with_an_error, expect_recorded_session,
+                         expect_shut_down_after_one_turn, expect_task_from_lines, ros_ready, run_driver, without_module)
 
 
 @pytest.fixture
@@ -62,20 +61,37 @@ def test_a_bad_argument_or_parameter_is_one_error_line_and_exit_2(ros2, tmp_path
 
 
 def test_a_missing_rclpy_is_one_clear_error(monkeypatch):
-    import builtins
-
     from hrcopt.robot import ros2_node
 
-    real_import = builtins.__import__
-
-    def no_rclpy(name, *args, **kwargs):
-        if name == "rclpy":
-            raise ImportError("No module named 'rclpy'")
-        return real_import(name, *args, **kwargs)
-
-    monkeypatch.setattr(builtins, "__import__", no_rclpy)
+    without_module(monkeypatch, "rclpy")
     with pytest.raises(ros2_node.RosUnavailableError, match=r'pip install -e "\.\[ros2\]"'):
         ros2_node.import_rclpy()
+
+
+def test_the_camera_is_subscribed_with_its_publishers_reliability(ros2, monkeypatch):
+    """A reliable camera (image_transport's default) is subscribed reliably: a raw frame comes in
+    fragments, and a lost one is sent again; a best-effort camera (the sensor-data profile), and
+    one not found, best effort, which matches either; a camera without frames is one error saying
+    how many publishers are connected."""
+    from rclpy.qos import ReliabilityPolicy, qos_profile_sensor_data
+    from sensor_msgs.msg import Image
+
+    from hrcopt.robot import ros2_node
+    from hrcopt.robot.camera import CameraError
+    from hrcopt.robot.node import TopicCamera
+
+    transport = ros2_node.Ros2("hrcopt", args=[])
+    try:
+        transport.node.create_publisher(Image, "/reliable/image_raw", 1)  # rclpy's default: reliable
+        transport.node.create_publisher(Image, "/best_effort/image_raw", qos_profile_sensor_data)
+        assert transport.camera_qos("/reliable/image_raw", 1.0).reliability == ReliabilityPolicy.RELIABLE
+        assert transport.camera_qos("/best_effort/image_raw", 1.0).reliability == ReliabilityPolicy.BEST_EFFORT
+        assert transport.camera_qos("/nobody/image_raw", 0.2).reliability == ReliabilityPolicy.BEST_EFFORT
+        monkeypatch.setattr(ros2_node, "CAMERA_DISCOVERY_S", 0.2)
+        with pytest.raises(CameraError, match=r"^no image on /nobody/image_raw within 0.5 s \(from 0 connected publishers\)$"):
+            TopicCamera(transport, "/nobody/image_raw", timeout_s=0.5).capture()
+    finally:
+        transport.close()
 
 
 @pytest.mark.slow

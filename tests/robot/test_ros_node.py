@@ -11,9 +11,8 @@ from __future__ import annotations
 
 import pytest
 
-from .ros_driver import (PATIENT, TASK_LINES, ROOT, expect_patient_session, expect_shut_down_after_one_turn, expect_puzzle_with_an_error, expect_recorded_session,
-                         expect_task_from_lines,
-                         ros_ready, run_driver)
+from .ros_driver import (PATIENT, ROOT, TASK_LINES, expect_patient_session, expect_puzzle_with_an_error, expect_recorded_session,
+                         expect_shut_down_after_one_turn, expect_task_from_lines, ros_ready, run_driver, without_module)
 
 needs_ros = pytest.mark.skipif(ros_ready(1) is not None, reason=str(ros_ready(1)))
 
@@ -42,18 +41,9 @@ def test_the_node_plays_a_scenario_task_from_lines_on_human(tmp_path):
 
 
 def test_a_missing_rospy_is_one_clear_error(monkeypatch):
-    import builtins
-
     from hrcopt.robot import ros_node
 
-    real_import = builtins.__import__
-
-    def no_rospy(name, *args, **kwargs):
-        if name == "rospy":
-            raise ImportError("No module named 'rospy'")
-        return real_import(name, *args, **kwargs)
-
-    monkeypatch.setattr(builtins, "__import__", no_rospy)
+    without_module(monkeypatch, "rospy")
     monkeypatch.setenv("HRCOPT_ROS_PYTHONPATH", "/nonexistent")
     with pytest.raises(ros_node.RosUnavailableError, match="apt-get install ros-core python3-rospy"):
         ros_node.import_rospy()

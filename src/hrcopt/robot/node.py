@@ -119,9 +119,8 @@ class Transport(Protocol):
         """A publisher of ``kind`` on ``topic``; a late subscriber to a latched topic gets its
         last messages."""
 
-    def subscribe(self, topic: str, kind: str, callback: Callable[[Any], None], latched: bool = False) -> Callable[[], None]:
-        """Call ``callback`` with every message on ``topic`` (a latched topic's earlier ones too);
-        returns the function that ends the subscription."""
+    def subscribe(self, topic: str, kind: str, callback: Callable[[Any], None], latched: bool = False) -> Subscription:
+        """Call ``callback`` with every message on ``topic`` (a latched topic's earlier ones too)."""
 
     def resolve(self, topic: str) -> str:
         """The topic's full name (``~human`` is ``/hrcopt/human``)."""
@@ -141,6 +140,15 @@ class Publisher:
 
     def __call__(self, value: Any = None) -> None:
         self.send(value)
+
+
+class Subscription:
+    """What :meth:`Transport.subscribe` gives: ``publishers()`` is how many publishers it is
+    connected to now (a message sent before its publisher is connected does not reach it);
+    ``close()`` ends it."""
+
+    def __init__(self, close: Callable[[], None], publishers: Callable[[], int]) -> None:
+        self.close, self.publishers = close, publishers
 
 
 def image_from_msg(msg: Any) -> np.ndarray:
@@ -221,7 +229,7 @@ class TopicCamera:
         self._condition = threading.Condition()
         self._frame: Any = None
         self._count = 0
-        self._unsubscribe = transport.subscribe(self.topic, "compressed" if self.compressed else "image", self._on_image)
+        self._subscription = transport.subscribe(self.topic, "compressed" if self.compressed else "image", self._on_image)
 
     def _on_image(self, msg: Any) -> None:
         with self._condition:
@@ -235,12 +243,14 @@ class TopicCamera:
         with self._condition:
             wanted = self._count + 1
             if not wait_unless_shut_down(self.transport, self._condition, lambda: self._count >= wanted, self.timeout_s):
-                raise CameraError(f"no image on {self.topic} within {self.timeout_s:g} s")
+                connected = self._subscription.publishers()
+                raise CameraError(f"no image on {self.topic} within {self.timeout_s:g} s (from {connected} connected publisher"
+                                  f"{'' if connected == 1 else 's'})")
             msg = self._frame
         return image_from_compressed(msg) if self.compressed else image_from_msg(msg)
 
     def close(self) -> None:
-        self._unsubscribe()
+        self._subscription.close()
 
 
 class TopicLines:
@@ -256,7 +266,7 @@ class TopicLines:
         self.transport, self.limit, self.on_turn = transport, limit, on_turn
         self._condition = threading.Condition()
         self._queue: list[str] = []
-        self._unsubscribe = transport.subscribe(topic, "string", self._on_line)
+        self._subscription = transport.subscribe(topic, "string", self._on_line)
 
     def _on_line(self, text: str) -> None:
         with self._condition:
@@ -278,7 +288,7 @@ class TopicLines:
         return line
 
     def close(self) -> None:
-        self._unsubscribe()
+        self._subscription.close()
 
 
 class TopicRobot:

@@ -7,21 +7,22 @@ The parameters are the node's (``--ros-args -p name:=value``, or a params file:
 ``--ros-args --params-file FILE``; :data:`PARAMS_FILE` is one with every default); the latched
 topics (``~decision``, ``~turns``, ``~status``) are published with the transient-local
 durability, so that a late subscriber asking for it gets their last messages; the camera is
-subscribed with the sensor-data profile (best effort, the newest frame). Processes on one
-machine find each other with ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``.
+subscribed for the newest frame with its publishers' reliability (:meth:`Ros2.camera_qos`).
+Processes on one machine find each other with ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``.
 """
 
 from __future__ import annotations
 
 import sys
 import threading
+import time
 from collections.abc import Callable
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 from hrcopt.errors import HrcoptError
-from hrcopt.robot.node import NODE_NAME, Publisher, RosUnavailableError, make_message, received, run_node
+from hrcopt.robot.node import NODE_NAME, Publisher, RosUnavailableError, Subscription, make_message, received, run_node
 
 #: a params file of the node with every parameter at its default (``--ros-args --params-file``)
 PARAMS_FILE = Path(str(resources.files("hrcopt") / "data" / "ros2" / "hrcopt.yaml"))
@@ -29,6 +30,8 @@ PARAMS_FILE = Path(str(resources.files("hrcopt") / "data" / "ros2" / "hrcopt.yam
 RCLPY_PARAMETERS = ("use_sim_time", "start_type_description_service")
 #: how many messages of a latched topic a late subscriber gets
 LATCHED_DEPTH = 50
+#: how long the node looks for the camera's publishers before it subscribes to the camera
+CAMERA_DISCOVERY_S = 5.0
 
 
 def import_rclpy():
@@ -65,7 +68,8 @@ class Ros2:
         self.qos = {"latched": QoSProfile(depth=LATCHED_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
                                           durability=DurabilityPolicy.TRANSIENT_LOCAL),
                     "message": QoSProfile(depth=LATCHED_DEPTH, reliability=ReliabilityPolicy.RELIABLE),
-                    "image": qos_profile_sensor_data}
+                    "image": QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE),
+                    "best effort image": qos_profile_sensor_data}
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self._spinner = threading.Thread(target=self._spin, name="hrcopt-ros2-executor", daemon=True)
@@ -81,6 +85,22 @@ class Ros2:
 
     def _qos(self, kind: str, latched: bool) -> Any:
         return self.qos["image" if kind in ("image", "compressed") else "latched" if latched else "message"]
+
+    def camera_qos(self, topic: str, wait_s: float) -> Any:
+        """The QoS of a subscription to the camera ``topic``, the newest frame (depth 1): reliable
+        when every publisher of it found (within ``wait_s``) offers reliable, as image_transport's
+        publishers do by default (a raw 640 x 480 frame, 900 KiB, is 15 fragments with Fast DDS's
+        defaults; a best-effort reader that loses one loses the frame, and on a loaded machine
+        it loses most; a reliable one gets the fragment again); else best effort, the sensor-data
+        profile, which a reliable subscription would not match."""
+        name = self.resolve(topic)
+        deadline = time.monotonic() + wait_s
+        while not (found := self.node.get_publishers_info_by_topic(name)) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        from rclpy.qos import ReliabilityPolicy
+
+        reliable = bool(found) and all(info.qos_profile.reliability == ReliabilityPolicy.RELIABLE for info in found)
+        return self.qos["image" if reliable else "best effort image"]
 
     def param(self, name: str, default: Any) -> Any:
         if not self.node.has_parameter(name):
@@ -98,10 +118,14 @@ class Ros2:
         publisher = self.node.create_publisher(self.types[kind], _name(topic), self._qos(kind, latched))
         return Publisher(lambda value: publisher.publish(make_message(self.types[kind], kind, value)), publisher.get_subscription_count)
 
-    def subscribe(self, topic: str, kind: str, callback: Callable[[Any], None], latched: bool = False) -> Callable[[], None]:
-        subscription = self.node.create_subscription(self.types[kind], _name(topic), lambda msg: callback(received(kind, msg)),
-                                                     self._qos(kind, latched))
-        return lambda: self.node.destroy_subscription(subscription)
+    def subscribe(self, topic: str, kind: str, callback: Callable[[Any], None], latched: bool = False) -> Subscription:
+        if kind in ("image", "compressed"):
+            qos = self.camera_qos(topic, CAMERA_DISCOVERY_S)
+            self.log("info", f"hrcopt: camera {self.resolve(topic)}: {qos.reliability.name.lower().replace('_', ' ')}")
+        else:
+            qos = self._qos(kind, latched)
+        subscription = self.node.create_subscription(self.types[kind], _name(topic), lambda msg: callback(received(kind, msg)), qos)
+        return Subscription(lambda: self.node.destroy_subscription(subscription), subscription.get_publisher_count)
 
     def resolve(self, topic: str) -> str:
         return self.node.resolve_topic_name(_name(topic))

@@ -17,7 +17,8 @@ import sys
 from collections.abc import Callable
 from typing import Any
 
-from hrcopt.robot.node import NODE_NAME, Publisher, RosUnavailableError, TopicCamera, make_message, received, run_node
+from hrcopt.robot.node import (NODE_NAME, Publisher, RosUnavailableError, Subscription, TopicCamera, make_message, received,
+                               run_node)
 
 DEBIAN_DIST_PACKAGES = "/usr/lib/python3/dist-packages"
 
@@ -76,10 +77,10 @@ class Ros1:
         publisher = self.rospy.Publisher(topic, self.types[kind], queue_size=10, latch=latched)
         return Publisher(lambda value: publisher.publish(make_message(self.types[kind], kind, value)), publisher.get_num_connections)
 
-    def subscribe(self, topic: str, kind: str, callback: Callable[[Any], None], latched: bool = False) -> Callable[[], None]:
+    def subscribe(self, topic: str, kind: str, callback: Callable[[Any], None], latched: bool = False) -> Subscription:
         subscriber = self.rospy.Subscriber(topic, self.types[kind], lambda msg: callback(received(kind, msg)),
                                            queue_size=1 if kind in ("image", "compressed") else 50, buff_size=2 ** 24)
-        return subscriber.unregister
+        return Subscription(subscriber.unregister, subscriber.get_num_connections)
 
     def resolve(self, topic: str) -> str:
         return self.rospy.resolve_name(topic)
