@@ -436,8 +436,7 @@ def expect_task_from_lines(out: dict, db: str) -> None:
     refused = [s for s in out["received"]["status"] if s.startswith("refused")]
     assert refused == ["refused: /hrcopt/human line 2: expected a JSON object, got '{fasten' (Expecting property name enclosed in "
                        "double quotes); not recorded"]
-    # ~say is not latched: its first sentence may go before the driver's subscription connects
-    assert out["received"]["say"][-3:] == ["I realign the dropped part.", "I fasten the next part.", "The task is complete."]
+    assert out["received"]["say"] == ["I wait.", "I realign the dropped part.", "I fasten the next part.", "The task is complete."]
     store = StudyStore(db)
     (session,) = store.query("SELECT * FROM sessions")
     assert (session["task"], session["case_name"], session["status"]) == ("handover", "fast", "finished")
