@@ -132,6 +132,67 @@ def _hex_bgr(colour: str) -> tuple[float, float, float]:
     return float(b), float(g), float(r)
 
 
+# -- textures --------------------------------------------------------------------------------
+def sheet_texture(layout: BoardLayout) -> tuple[np.ndarray, np.ndarray]:
+    """The printed sheet as a BGR image at :data:`TEXTURE_PPM` pixels per mm (the working area's
+    outline, the board markers, each slot's square and name, a margin of white around), and the
+    3 x 3 map from its pixels to the board frame (mm)."""
+    import cv2
+
+    lay, ppm = layout, TEXTURE_PPM
+    margin = lay.board_marker_mm / 2 + 10.0
+    x0, y1 = -margin, lay.height_mm + margin
+    w = int(round((lay.width_mm + 2 * margin) * ppm))
+    h = int(round((lay.height_mm + 2 * margin) * ppm))
+    sheet = np.full((h, w, 3), 236, np.uint8)
+
+    def px(x: float, y: float) -> tuple[int, int]:
+        return int(round((x - x0) * ppm)), int(round((y1 - y) * ppm))
+
+    cv2.rectangle(sheet, px(0, lay.height_mm), px(lay.width_mm, 0), (150, 150, 150), 2)
+    for marker_id, (cx, cy) in zip(BOARD_MARKER_IDS, lay.board_marker_centres):
+        side = int(round(lay.board_marker_mm * ppm))
+        img = marker_image(marker_id, side // 6)
+        c0, r0 = px(cx - lay.board_marker_mm / 2, cy + lay.board_marker_mm / 2)
+        sheet[r0:r0 + side, c0:c0 + side] = img[:, :, None]
+    for slot, (x, y) in lay.slots.items():
+        half = lay.cube_mm / 2
+        cv2.rectangle(sheet, px(x - half, y + half), px(x + half, y - half), (90, 90, 90), 2)
+        cv2.putText(sheet, slot, px(x - half + 2, y + half - 9), cv2.FONT_HERSHEY_SIMPLEX, 1.4, (60, 60, 60), 3)
+    texture_to_board = np.array([[1 / ppm, 0, x0 + 0.5 / ppm], [0, -1 / ppm, y1 - 0.5 / ppm], [0, 0, 1.0]])
+    return sheet, texture_to_board
+
+
+def sticker_texture(layout: BoardLayout, marker_id: int) -> np.ndarray:
+    """A cube's top face as a BGR image at :data:`TEXTURE_PPM` pixels per mm: its marker
+    centred on white, the top of the marker up."""
+    ppm = TEXTURE_PPM
+    size = int(round(layout.cube_mm * ppm))
+    side = int(round(layout.cube_marker_mm * ppm))
+    sticker = np.full((size, size, 3), 242, np.uint8)
+    o = (size - side) // 2
+    sticker[o:o + side, o:o + side] = marker_image(marker_id, side // 6)[:, :, None]
+    return sticker
+
+
+def beside_board(layout: BoardLayout, count: int) -> list[tuple[float, float]]:
+    """Where ``count`` free cubes stand (their centres, mm): in a row in front of the sheet (and,
+    if they do not fit, behind it), clear of the board markers."""
+    lay = layout
+    pitch = lay.cube_mm + 16.0
+    per_row = max(1, int(lay.width_mm // pitch))
+    front = -(lay.board_marker_mm / 2 + lay.margin_mm + lay.cube_mm / 2 + 12.0)
+    rows = (front, lay.height_mm - front)
+    x_start = (lay.width_mm - (min(count, per_row) - 1) * pitch) / 2
+    places = []
+    for k in range(count):
+        row, col = divmod(k, per_row)
+        if row >= len(rows):
+            raise CameraError(f"{count} free cubes do not fit beside the board")
+        places.append((x_start + col * pitch, rows[row]))
+    return places
+
+
 class SyntheticCamera:
     """Renders ``layout``'s board and cubes as a ``width`` x ``height`` camera with focal length
     ``focal_px`` would see them (the default is Nao's top camera at 640 x 480: about 61 degrees
@@ -141,48 +202,12 @@ class SyntheticCamera:
         if width < 16 or height < 16 or not focal_px > 0:
             raise CameraError(f"a synthetic camera needs width, height >= 16 px and focal_px > 0, got {width}, {height}, {focal_px}")
         self.layout, self.width, self.height, self.focal_px = layout, int(width), int(height), float(focal_px)
-        self._sheet, self._sheet_from_texture = self._sheet_texture()
-        self._stickers = {c.name: self._sticker_texture(layout.cube_marker_id(c.name)) for c in layout.puzzle.cubes}
+        self._sheet, self._sheet_from_texture = sheet_texture(layout)
+        self._stickers = {c.name: sticker_texture(layout, layout.cube_marker_id(c.name)) for c in layout.puzzle.cubes}
 
     @property
     def camera_matrix(self) -> np.ndarray:
         return np.array([[self.focal_px, 0, (self.width - 1) / 2], [0, self.focal_px, (self.height - 1) / 2], [0, 0, 1.0]])
-
-    # -- textures --------------------------------------------------------------------------------
-    def _sheet_texture(self) -> tuple[np.ndarray, np.ndarray]:
-        import cv2
-
-        lay, ppm = self.layout, TEXTURE_PPM
-        margin = lay.board_marker_mm / 2 + 10.0
-        x0, y1 = -margin, lay.height_mm + margin
-        w = int(round((lay.width_mm + 2 * margin) * ppm))
-        h = int(round((lay.height_mm + 2 * margin) * ppm))
-        sheet = np.full((h, w, 3), 236, np.uint8)
-
-        def px(x: float, y: float) -> tuple[int, int]:
-            return int(round((x - x0) * ppm)), int(round((y1 - y) * ppm))
-
-        cv2.rectangle(sheet, px(0, lay.height_mm), px(lay.width_mm, 0), (150, 150, 150), 2)
-        for marker_id, (cx, cy) in zip(BOARD_MARKER_IDS, lay.board_marker_centres):
-            side = int(round(lay.board_marker_mm * ppm))
-            img = marker_image(marker_id, side // 6)
-            c0, r0 = px(cx - lay.board_marker_mm / 2, cy + lay.board_marker_mm / 2)
-            sheet[r0:r0 + side, c0:c0 + side] = img[:, :, None]
-        for slot, (x, y) in lay.slots.items():
-            half = lay.cube_mm / 2
-            cv2.rectangle(sheet, px(x - half, y + half), px(x + half, y - half), (90, 90, 90), 2)
-            cv2.putText(sheet, slot, px(x - half + 2, y + half - 9), cv2.FONT_HERSHEY_SIMPLEX, 1.4, (60, 60, 60), 3)
-        texture_to_board = np.array([[1 / ppm, 0, x0 + 0.5 / ppm], [0, -1 / ppm, y1 - 0.5 / ppm], [0, 0, 1.0]])
-        return sheet, texture_to_board
-
-    def _sticker_texture(self, marker_id: int) -> np.ndarray:
-        lay, ppm = self.layout, TEXTURE_PPM
-        size = int(round(lay.cube_mm * ppm))
-        side = int(round(lay.cube_marker_mm * ppm))
-        sticker = np.full((size, size, 3), 242, np.uint8)
-        o = (size - side) // 2
-        sticker[o:o + side, o:o + side] = marker_image(marker_id, side // 6)[:, :, None]
-        return sticker
 
     # -- geometry --------------------------------------------------------------------------------
     def _k(self, scale: int) -> np.ndarray:
@@ -430,17 +455,8 @@ class SyntheticCamera:
             r, a = jitter * math.sqrt(rng.random()), rng.uniform(0, 2 * math.pi)
             placements[cube] = CubePlacement(x + r * math.cos(a), y + r * math.sin(a), float(rng.uniform(-yaw_jitter_deg, yaw_jitter_deg)))
         free = [c.name for c in lay.puzzle.cubes if c.name not in placements]
-        pitch = lay.cube_mm + 16.0
-        per_row = max(1, int(lay.width_mm // pitch))
-        front = -(lay.board_marker_mm / 2 + lay.margin_mm + lay.cube_mm / 2 + 12.0)
-        rows = (front, lay.height_mm - front)
-        x_start = (lay.width_mm - (min(len(free), per_row) - 1) * pitch) / 2
-        for k, cube in enumerate(free):
-            row, col = divmod(k, per_row)
-            if row >= len(rows):
-                raise CameraError(f"{len(free)} free cubes do not fit beside the board")
-            placements[cube] = CubePlacement(x_start + col * pitch + rng.uniform(-3, 3), rows[row] + rng.uniform(-3, 3),
-                                             float(rng.uniform(0, 360)))
+        for cube, (x, y) in zip(free, beside_board(lay, len(free))):
+            placements[cube] = CubePlacement(x + rng.uniform(-3, 3), y + rng.uniform(-3, 3), float(rng.uniform(0, 360)))
         return placements
 
     def random_pose(self, rng: np.random.Generator, placements: Mapping[str, CubePlacement], tilt_max_deg: float = 40.0,
