@@ -185,10 +185,15 @@ def _wait_for_enter(limit: float) -> bool:
 
 @robot_app.command("run")
 def robot_run(
-    robot: str = typer.Option("console", "--robot", help="console (print what the robot would do) or nao://HOST:9559."),
+    robot: str = typer.Option("console", "--robot", help="console (print what the robot would do), nao://HOST:9559, or sim "
+                                                        "(the simulated lab's robot, with --camera mujoco:)."),
     camera: str | None = typer.Option(None, "--camera", help="The puzzle's board through a camera: images:DIR (one image per "
-                                                             "capture, name order), opencv:DEVICE, ros:TOPIC, or nao (the Nao's "
-                                                             "top camera)."),
+                                                             "capture, name order), opencv:DEVICE, ros:TOPIC, nao (the Nao's "
+                                                             "top camera), or mujoco:SCENE.xml[#CAMERA] (a camera of the "
+                                                             "simulated lab: hrcopt lab scene)."),
+    participant: str | None = typer.Option(None, "--participant", help="With --robot sim: the simulated participant's actions, "
+                                                                       "one per turn, e.g. b,g,g (g good, w pass, b bad)."),
+    seed: int = typer.Option(0, "--seed", help="With --robot sim: the seed of where the participant sets each cube down."),
     source: str | None = typer.Option(None, "--source", help="What the human did: json:FILE or json:- (stdin) of JSON lines "
                                                              "({\"action\": NAME}, {\"state\": {...}} (a task), {\"cube\": C, "
                                                              "\"slot\": S} (the puzzle), {\"timed_out\": true}; \"duration_s\": "
@@ -237,10 +242,20 @@ def robot_run(
         raise HrcoptError("--scenario plays a task without a camera: give what the human did with --source json:FILE or typed")
     if metrics is not None and scenario is None:
         raise HrcoptError("--metrics chooses the metric set of a --scenario's task; the puzzle's robot takes --case")
+    simulated = camera is not None and camera.startswith("mujoco:")
+    if simulated != (robot == "sim"):
+        raise HrcoptError("--robot sim plays in the simulated lab: give its camera, --camera mujoco:SCENE.xml" if robot == "sim" else
+                          "--camera mujoco: is the simulated lab's camera: its robot is --robot sim")
+    if simulated and participant is None:
+        raise HrcoptError("--robot sim needs the simulated participant's actions, e.g. --participant b,g,g")
+    if simulated and session is not None:
+        raise HrcoptError("--robot sim plays a new session whole, in a new scene: --session resumes a real one")
+    if participant is not None and not simulated:
+        raise HrcoptError("--participant is the simulated lab's participant: give --robot sim --camera mujoco:SCENE.xml")
     recorder = None if record is None else SessionRecorder(output_file(record, "--record"))
     if turn_end not in ("auto", "enter", "limit", "now"):
         raise HrcoptError(f"--turn-end must be auto, enter, limit or now, got {turn_end!r}")
-    offline = camera is None or camera.startswith("images:")
+    offline = camera is None or camera.startswith("images:") or simulated
     if turn_end == "auto":
         turn_end = "now" if offline else "enter"
     task_name = None
@@ -254,13 +269,15 @@ def robot_run(
     nao_session = None
     if robot == "console":
         agent = ConsoleRobot(sys.stderr if as_json else None)
+    elif simulated:
+        agent = None  # built with the simulation, below
     elif robot.startswith("nao://"):
         from hrcopt.robot.nao import NaoRobot, connect, parse_board_in_robot
 
         nao_session = connect(robot)
         agent = NaoRobot(nao_session, parse_board_in_robot(board_in_robot))
     else:
-        raise HrcoptError(f"--robot must be console or nao://HOST:PORT, got {robot!r}")
+        raise HrcoptError(f"--robot must be console, nao://HOST:PORT or sim, got {robot!r}")
     if source == "typed":
         from hrcopt.robot.sources import TypedSource
 
@@ -269,12 +286,18 @@ def robot_run(
         from hrcopt.robot.sources import JsonSource
 
         seen = JsonSource.open(source[len("json:"):])
-    else:
+    elif not simulated:
         images = _open_camera(camera, nao_session)  # type: ignore[arg-type]
     _, found = _layout(puzzle, puzzles)
     if session is not None and not db.is_file():
         raise HrcoptError(f"no study database at {str(db)!r} to resume session {session} from")
-    study = Study(StudyStore(str(db)), found)
+    if simulated:
+        from hrcopt.lab.session import parse_camera
+        from hrcopt.lab.simulation import LabSimulation
+
+        scene, scene_camera = parse_camera(camera[len("mujoco:"):])  # type: ignore[index]
+        simulation = LabSimulation(scene, found[puzzle])
+    study = Study(StudyStore(str(db)), found, clock=simulation.clock) if simulated else Study(StudyStore(str(db)), found)
     if session is None and task_name is not None:
         participant = study.create_participant(StudySettings(TaskSetting(task_name, metrics), turn_limit, 0.0), sessions=1)
         session = participant["sessions"][0]["id"]
@@ -292,8 +315,21 @@ def robot_run(
             raise HrcoptError(f"session {session} plays task {row['task']!r}, which has no board for a camera: give --source "
                               "json:FILE or typed")
         layout = BoardLayout.from_puzzle(study.puzzle_of(row))
-        seen = BoardCamera(images, Perceiver(layout, _calibration(calibration)), waits[turn_end],
-                           pause=(lambda _s: None) if offline else time.sleep)
+        perceiver = Perceiver(layout, _calibration(calibration))
+        if simulated:
+            import numpy as np
+
+            from hrcopt.lab.participant import ScriptedParticipant
+            from hrcopt.lab.robot import SimRobot
+            from hrcopt.lab.session import simulated_board
+
+            durations = study.setting_of(row).durations
+            agent = SimRobot(simulation, durations, sys.stderr if as_json else None)
+            player = ScriptedParticipant(simulation, [a.strip() for a in participant.split(",") if a.strip()],  # type: ignore[union-attr]
+                                         durations, np.random.default_rng(seed))
+            seen = simulated_board(simulation, scene_camera, perceiver, player)
+        else:
+            seen = BoardCamera(images, perceiver, waits[turn_end], pause=(lambda _s: None) if offline else time.sleep)
     try:
         loop = RobotLoop(study, session, seen, agent, recorder=recorder)
         play = loop.play

@@ -123,7 +123,7 @@ class SceneTruth:
     board_markers_visible: tuple[int, ...] = BOARD_MARKER_IDS
 
 
-def _hex_bgr(colour: str) -> tuple[float, float, float]:
+def hex_bgr(colour: str) -> tuple[float, float, float]:
     c = colour.lstrip("#")
     try:
         r, g, b = (int(c[i:i + 2], 16) for i in (0, 2, 4))
@@ -310,7 +310,7 @@ class SyntheticCamera:
 
         lay, s = self.layout, SUPERSAMPLE
         corners = self.cube_corners(placement)
-        colour = np.array(_hex_bgr(lay.puzzle.cube(cube).colour))
+        colour = np.array(hex_bgr(lay.puzzle.cube(cube).colour))
         light = np.array([0.4, -0.5, 0.77])
         light /= np.linalg.norm(light)
         px = self.project(pose, corners, s)

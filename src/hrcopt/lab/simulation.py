@@ -1,0 +1,148 @@
+"""The lab's scene running in MuJoCo: the simulation's clock (the study's clock in a simulated
+session: a turn lasts what the participant and the robot take, not what the computer takes),
+where the cubes stand, moving a cube (a hand or the robot's gripper setting it down, then physics
+letting it settle), and what a camera of the scene sees (:class:`MujocoCamera`, the loop's
+``mujoco:`` camera).
+
+MuJoCo is imported here only (the ``lab`` extra); it renders offscreen with ``MUJOCO_GL=egl``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from hrcopt.lab.scene import IMAGE_SIZE, PUZZLE_TEXT, SceneError, cube_body
+from hrcopt.robot.board import BoardLayout
+from hrcopt.robot.camera import CameraError
+from hrcopt.study.puzzles import Puzzle, PuzzleBoard
+
+#: seconds of physics after a cube is set down (it comes to rest well within them)
+SETTLE_S = 0.3
+#: how far above its resting height a cube is let go (mm)
+RELEASE_MM = 1.0
+
+
+def import_mujoco():  # noqa: ANN201
+    """MuJoCo, rendering offscreen with EGL unless ``MUJOCO_GL`` says otherwise; a clear error
+    when the ``lab`` extra is not installed."""
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    try:
+        import mujoco
+    except ImportError as exc:
+        raise SceneError(f"the simulated lab needs MuJoCo: pip install -e '.[lab]' ({exc})") from None
+    return mujoco
+
+
+class SimulationClock:
+    """The simulated session's time (seconds since the epoch, as the study's clock): it starts at
+    the wall clock's time and moves only when the simulation says time passes."""
+
+    def __init__(self, start: float | None = None) -> None:
+        self.start = time.time() if start is None else float(start)
+        self.elapsed = 0.0
+
+    def __call__(self) -> float:
+        return self.start + self.elapsed
+
+    def advance(self, seconds: float) -> None:
+        if not seconds >= 0:
+            raise SceneError(f"the simulation's time moves forward only, got {seconds!r} s")
+        self.elapsed += float(seconds)
+
+
+class LabSimulation:
+    """A scene written by :func:`hrcopt.lab.scene.write_scene`, loaded from ``scene.xml``, with
+    the puzzle it was built for (its ``hrcopt.puzzle`` text must name ``puzzle``)."""
+
+    def __init__(self, scene: str | Path, puzzle: Puzzle, clock: SimulationClock | None = None) -> None:
+        mujoco = import_mujoco()
+        self.path = Path(scene)
+        if not self.path.is_file():
+            raise SceneError(f"no scene file {str(self.path)!r}; write one with hrcopt lab scene PUZZLE --out DIR")
+        try:
+            self.model = mujoco.MjModel.from_xml_path(str(self.path))
+        except ValueError as exc:
+            raise SceneError(f"{self.path}: not a MuJoCo scene ({str(exc).splitlines()[0]})") from None
+        k = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_TEXT, PUZZLE_TEXT)
+        if k < 0:
+            raise SceneError(f"{self.path}: not a scene of hrcopt (no {PUZZLE_TEXT} text); write one with hrcopt lab scene")
+        adr, size = self.model.text_adr[k], self.model.text_size[k]
+        built_for = bytes(self.model.text_data[adr:adr + size]).rstrip(b"\0").decode("utf-8")
+        if built_for != puzzle.id:
+            raise SceneError(f"{self.path} is the scene of {built_for!r}, the session's puzzle is {puzzle.id!r}")
+        self.layout = BoardLayout.from_puzzle(puzzle)
+        self.data = mujoco.MjData(self.model)
+        mujoco.mj_forward(self.model, self.data)
+        self.clock = clock if clock is not None else SimulationClock()
+        self._mujoco = mujoco
+        self._joints = {c.name: self.model.joint(f"{cube_body(c.name)}:joint") for c in puzzle.cubes}
+        self.home = {c: self.position_mm(c)[:2] for c in self._joints}
+
+    # -- the cubes ---------------------------------------------------------------------------------
+    def position_mm(self, cube: str) -> tuple[float, float, float]:
+        """Where a cube's centre is, in the board frame (mm)."""
+        adr = self._joints[cube].qposadr[0]
+        x, y, z = self.data.qpos[adr:adr + 3] * 1000.0
+        return float(x), float(y), float(z)
+
+    def set_down(self, cube: str, x_mm: float, y_mm: float, yaw_deg: float = 0.0) -> None:
+        """Set ``cube`` down upright at (x, y) on the table (a hand or a gripper lets go of it
+        :data:`RELEASE_MM` above its resting height), then let physics settle it for
+        :data:`SETTLE_S` seconds (physics time: the simulation's clock is the caller's)."""
+        joint = self._joints[cube]
+        adr, dof = joint.qposadr[0], joint.dofadr[0]
+        a = math.radians(yaw_deg) / 2
+        self.data.qpos[adr:adr + 7] = (x_mm / 1000, y_mm / 1000, (self.layout.cube_mm / 2 + RELEASE_MM) / 1000,
+                                       math.cos(a), 0.0, 0.0, math.sin(a))
+        self.data.qvel[dof:dof + 6] = 0.0
+        self._mujoco.mj_forward(self.model, self.data)
+        for _ in range(int(round(SETTLE_S / self.model.opt.timestep))):
+            self._mujoco.mj_step(self.model, self.data)
+
+    def board(self) -> PuzzleBoard:
+        """The board as it stands in the scene (the truth, not what a camera sees): each cube
+        whose centre is within ``tolerance_mm`` of a slot's is in it."""
+        placed = []
+        for cube in self._joints:
+            x, y, _ = self.position_mm(cube)
+            slot, d = min(((s, math.dist((x, y), xy)) for s, xy in self.layout.slots.items()), key=lambda q: q[1])
+            if d <= self.layout.tolerance_mm:
+                placed.append((slot, cube))
+        return PuzzleBoard.from_positions(self.layout.puzzle, placed)
+
+    def camera(self, name: str = "robot") -> MujocoCamera:
+        return MujocoCamera(self, name)
+
+
+class MujocoCamera:
+    """A camera of the scene (``--camera mujoco:SCENE.xml`` for the robot's, ``#overhead`` for
+    the other): each capture renders the scene as it stands (BGR, 640 x 480) and records the
+    render's time."""
+
+    def __init__(self, simulation: LabSimulation, name: str) -> None:
+        self.simulation, self.name = simulation, name
+        try:
+            simulation.model.camera(name)
+        except KeyError:
+            names = ", ".join(simulation.model.camera(k).name for k in range(simulation.model.ncam))
+            raise CameraError(f"{simulation.path} has no camera {name!r}; expected one of {names}") from None
+        try:
+            self.renderer = simulation._mujoco.Renderer(simulation.model, IMAGE_SIZE[1], IMAGE_SIZE[0])
+        except Exception as exc:  # the GL context: MuJoCo raises what the platform gives
+            raise CameraError(f"MuJoCo cannot render offscreen (MUJOCO_GL={os.environ.get('MUJOCO_GL')}): {exc}") from None
+        self.render_s: list[float] = []
+
+    def capture(self) -> np.ndarray:
+        began = time.perf_counter()
+        self.renderer.update_scene(self.simulation.data, self.name)
+        image = np.ascontiguousarray(self.renderer.render()[:, :, ::-1])
+        self.render_s.append(time.perf_counter() - began)
+        return image
+
+    def close(self) -> None:
+        self.renderer.close()

@@ -1,0 +1,51 @@
+"""Shared fixtures of the simulated lab's tests: MuJoCo rendering offscreen (``MUJOCO_GL=egl``),
+the scene of puzzle two written once. Without MuJoCo (the ``lab`` extra) or an offscreen GL the
+tests say so and skip, except where HRCOPT_REQUIRE_MUJOCO=1 (CI), where they fail."""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+pytest.importorskip("cv2", reason="the simulated lab's perception needs OpenCV: pip install -e '.[robot]'")
+
+
+def _mujoco_unavailable() -> str | None:
+    """Why MuJoCo cannot render here, or None."""
+    try:
+        import mujoco
+    except ImportError as exc:
+        return f"the simulated lab needs MuJoCo: pip install -e '.[lab]' ({exc})"
+    try:
+        model = mujoco.MjModel.from_xml_string("<mujoco><worldbody><geom size='1'/></worldbody></mujoco>")
+        mujoco.Renderer(model, 16, 16).close()
+    except Exception as exc:  # noqa: BLE001 (the GL platform's own error)
+        return f"MuJoCo cannot render offscreen with MUJOCO_GL={os.environ['MUJOCO_GL']}: {exc}"
+    return None
+
+
+@pytest.fixture(scope="session", autouse=True)
+def mujoco_renders():
+    reason = _mujoco_unavailable()
+    if reason is not None:
+        if os.environ.get("HRCOPT_REQUIRE_MUJOCO") == "1":
+            pytest.fail(f"HRCOPT_REQUIRE_MUJOCO=1 but {reason}")
+        pytest.skip(reason)
+
+
+@pytest.fixture(scope="session")
+def puzzles():
+    from hrcopt.study.puzzles import load_puzzles
+
+    return load_puzzles()
+
+
+@pytest.fixture(scope="session")
+def scene_of_puzzle_two(tmp_path_factory, puzzles):
+    """The scene folder of puzzle two: scene.xml, its textures, the cameras' calibration files."""
+    from hrcopt.lab.scene import write_scene
+    from hrcopt.robot.board import BoardLayout
+
+    return write_scene(BoardLayout.from_puzzle(puzzles["puzzle-2"]), tmp_path_factory.mktemp("lab") / "puzzle-2")

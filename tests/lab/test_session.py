@@ -1,0 +1,74 @@
+"""The done-when of the simulated lab: Table 3's session of puzzle two (the participant's b, g, g)
+played in the MuJoCo scene through the robot loop a lab runs (the robot's camera rendered,
+perceived by the ArUco perceiver with the scene's calibration file, the study's decision path,
+the ``sim`` robot carrying its decisions out in the scene) takes 160 s of accounted task time
+under C1 (2 iterations) and 140 s under C2 (3 iterations), every decision the one ``hrcopt
+decide`` gives, and the simulation's clock agrees: the session lasted what the accounted
+durations say (Sec. 5.3: t_h = 20 s, t_r = 60 s, Nao's pass 20 s)."""
+
+from __future__ import annotations
+
+import io
+import json
+
+import numpy as np
+import pytest
+
+from hrcopt.lab.participant import ScriptedParticipant
+from hrcopt.lab.robot import SimRobot
+from hrcopt.lab.session import parse_camera, simulated_board
+from hrcopt.lab.simulation import LabSimulation
+from hrcopt.robot.loop import RobotLoop
+from hrcopt.robot.perception import CameraCalibration, Perceiver
+from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore
+from tests.conftest import run_cli
+
+
+def _decide(case: str, human_action: str) -> str:
+    """The robot's action ``hrcopt decide`` gives after ``human_action`` with the study's durations."""
+    result = run_cli("decide", "--human-action", human_action, "--case", case, "--human-time", "20,0,20", "--robot-time", "60,20,60",
+                     "--json")
+    assert result.returncode == 0, result.stderr
+    return json.loads(result.stdout)["robot_action"]
+
+
+def _play(puzzles, scene, case: str, script: str, camera: str = "robot", seed: int = 0):
+    """A new session of puzzle two under ``case`` played in the scene; the study, its session,
+    the decisions, what the robot said, the simulation."""
+    sim = LabSimulation(scene, puzzles["puzzle-2"])
+    study = Study(StudyStore(":memory:"), puzzles, clock=sim.clock)
+    setting = RobotSetting.build(case, "20,0,20", "60,20,60")
+    sid = study.create_participant(StudySettings(setting, robot_delay_s=0.0), ["puzzle-2"])["sessions"][0]["id"]
+    perceiver = Perceiver(sim.layout, CameraCalibration.load(scene.parent / f"{camera}.calibration.json"))
+    participant = ScriptedParticipant(sim, list(script), setting.durations, np.random.default_rng(seed))
+    out = io.StringIO()
+    loop = RobotLoop(study, sid, simulated_board(sim, camera, perceiver, participant), SimRobot(sim, setting.durations, out))
+    decisions = loop.run()
+    return study, sid, decisions, out.getvalue(), sim
+
+
+@pytest.mark.slow
+def test_table_3_b_g_g_in_the_simulated_lab_takes_160_s_under_c1_and_140_s_under_c2(puzzles, scene_of_puzzle_two):
+    expected = {"C1": ([("b", "c"), ("g", "g")], [80, 80], 160), "C2": ([("b", "c"), ("g", "w"), ("g", None)], [80, 40, 20], 140)}
+    for case, (actions, iterations, total) in expected.items():
+        study, sid, decisions, said, sim = _play(puzzles, scene_of_puzzle_two, case, "bgg")
+        assert [(d.human_action, d.robot_action) for d in decisions] == actions, case
+        for d in decisions:
+            if d.robot_action is not None:
+                assert d.robot_action == _decide(case, d.human_action), (case, d)
+        assert [d.iteration_time_s for d in decisions] == iterations
+        state = study.state(sid)
+        assert state["status"] == "finished" and state["task_time_s"] == total
+        # the scene shows the solution: the robot's g and c moved the cubes, the camera saw it
+        assert sim.board().by_slot == {"A": "orange", "B": "blue"}
+        # the study's clock is the simulation's: each human turn lasted t_h, the session its accounted time
+        turns = study.store.turns(sid)
+        assert [t["human_duration_s"] for t in turns] == [20.0] * len(turns)
+        assert sim.clock.elapsed == pytest.approx(total)
+        assert "robot says: Take the orange cube off slot B." in said
+        assert ("robot says: I pass my turn." in said) == (case == "C2")
+
+
+def test_a_camera_is_a_scene_file_and_a_camera_name():
+    assert parse_camera("lab/scene.xml") == (parse_camera("lab/scene.xml#robot")[0], "robot")
+    assert parse_camera("lab/scene.xml#overhead")[1] == "overhead"
