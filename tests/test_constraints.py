@@ -29,7 +29,8 @@ def pins() -> dict[str, Version]:
 
 def test_every_declared_dependency_is_pinned_at_an_allowed_version():
     project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
-    declared = [Requirement(r) for r in project["dependencies"] + project["optional-dependencies"]["test"]]
+    extras = project["optional-dependencies"]
+    declared = [Requirement(r) for r in project["dependencies"] + extras["test"] + extras["lab"]]
     pinned = pins()
     for requirement in declared:
         name = canonicalize_name(requirement.name)

@@ -227,7 +227,7 @@ def robot_run(
     and point; every turn is recorded."""
     import time
 
-    from hrcopt.robot.loop import ConsoleRobot, RobotLoop
+    from hrcopt.robot.loop import ConsoleRobot, Robot, RobotLoop
     from hrcopt.robot.recording import SessionRecorder
     from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore
     from hrcopt.study.plays import PuzzlePlay, TaskSetting
@@ -255,7 +255,7 @@ def robot_run(
     recorder = None if record is None else SessionRecorder(output_file(record, "--record"))
     if turn_end not in ("auto", "enter", "limit", "now"):
         raise HrcoptError(f"--turn-end must be auto, enter, limit or now, got {turn_end!r}")
-    offline = camera is None or camera.startswith("images:") or simulated
+    offline = camera is None or camera.startswith("images:")
     if turn_end == "auto":
         turn_end = "now" if offline else "enter"
     task_name = None
@@ -267,16 +267,15 @@ def robot_run(
             raise HrcoptError(f"{scenario}: the robot loop plays a task over iterations: expected a [task] table")
         task_name, metrics = loaded.name, metrics or loaded.metrics
     nao_session = None
+    agent: Robot  # --robot sim: the simulation's, built with its scene below
     if robot == "console":
         agent = ConsoleRobot(sys.stderr if as_json else None)
-    elif simulated:
-        agent = None  # built with the simulation, below
     elif robot.startswith("nao://"):
         from hrcopt.robot.nao import NaoRobot, connect, parse_board_in_robot
 
         nao_session = connect(robot)
         agent = NaoRobot(nao_session, parse_board_in_robot(board_in_robot))
-    else:
+    elif not simulated:
         raise HrcoptError(f"--robot must be console, nao://HOST:PORT or sim, got {robot!r}")
     if source == "typed":
         from hrcopt.robot.sources import TypedSource
