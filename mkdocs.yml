@@ -21,6 +21,7 @@ nav:
   - hrcopt.scenario: scenario.md
   - hrcopt.interop: interop.md
   - hrcopt.robot: robot.md
+  - hrcopt.lab: lab.md
   - hrcopt.service: service.md
   - hrcopt.report: report.md
   - hrcopt.errors and hrcopt.files: errors.md

@@ -69,9 +69,9 @@ def test_perceive_prints_the_state_and_with_the_previous_state_the_human_action(
 
 def test_bad_camera_and_robot_specs_are_refused(tmp_path):
     bad = run_cli("robot", "run", "--camera", "webcam", "--db", str(tmp_path / "db.sqlite"))
-    assert bad.returncode == 2 and "--camera must be images:DIR, opencv:DEVICE, ros:TOPIC or nao, got 'webcam'" in bad.stderr
+    assert bad.returncode == 2 and "--camera must be images:DIR, opencv:DEVICE, ros:TOPIC, nao or mujoco:SCENE.xml, got 'webcam'" in bad.stderr
     bad = run_cli("robot", "run", "--camera", f"images:{tmp_path}", "--robot", "pepper", "--db", str(tmp_path / "db.sqlite"))
-    assert bad.returncode == 2 and "--robot must be console or nao://HOST:PORT, got 'pepper'" in bad.stderr
+    assert bad.returncode == 2 and "--robot must be console, nao://HOST:PORT or sim, got 'pepper'" in bad.stderr
 
 
 # -- a task without a camera ---------------------------------------------------------------------------

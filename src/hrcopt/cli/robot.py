@@ -169,7 +169,7 @@ def _open_camera(spec: str, nao_session=None):
         from hrcopt.robot.nao import NaoCamera
 
         return NaoCamera(nao_session)
-    raise HrcoptError(f"--camera must be images:DIR, opencv:DEVICE, ros:TOPIC or nao, got {spec!r}")
+    raise HrcoptError(f"--camera must be images:DIR, opencv:DEVICE, ros:TOPIC, nao or mujoco:SCENE.xml, got {spec!r}")
 
 
 def _wait_for_enter(limit: float) -> bool:
