@@ -12,9 +12,11 @@ from pathlib import Path
 import pytest
 
 
-def run_cli(*args: str) -> subprocess.CompletedProcess:
-    """Run the real console entry point in a subprocess (as a user would)."""
-    return subprocess.run([sys.executable, "-m", "hrcopt.cli.main", *args], capture_output=True, text=True, timeout=300)
+def run_cli(*args: str, input: str | None = None) -> subprocess.CompletedProcess:
+    """Run the real console entry point in a subprocess (as a user would); ``input``: what is
+    typed on its stdin."""
+    return subprocess.run([sys.executable, "-m", "hrcopt.cli.main", *args], capture_output=True, text=True, timeout=300,
+                          input=input)
 
 
 @pytest.fixture

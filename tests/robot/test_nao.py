@@ -1,10 +1,13 @@
 """The Nao backend against a real local qi session (LibQi) that registers stand-in services under
-NAOqi's names (ALTextToSpeech, ALTracker, ALVideoDevice): the whole loop of Fig. S1 runs through
-them, and the calls and their arguments are checked; then ``hrcopt robot run --robot nao://``
-does the same from the command line."""
+NAOqi's names (ALTextToSpeech, ALTracker, ALVideoDevice, ALMotion, ALRobotPosture,
+ALAutonomousLife): the whole loop of Fig. S1 runs through them, and the calls and their
+arguments are checked; then ``hrcopt robot run --robot nao://`` does the same from the command
+line, ``hrcopt robot calibrate`` calibrates the Nao's camera, and ``hrcopt robot check-pointing``
+points at the board markers and corrects the board's place."""
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -13,10 +16,10 @@ import pytest
 
 qi = pytest.importorskip("qi", reason="the Nao backend needs qi (NAOqi's Python bindings): pip install -e '.[robot]'")
 
-from hrcopt.robot.synthetic import Noise  # noqa: E402
+from hrcopt.robot.synthetic import CameraPose, Noise  # noqa: E402
 from hrcopt.robot.loop import RobotLoop, scripted_session  # noqa: E402
-from hrcopt.robot.nao import (FRAME_ROBOT, BoardInRobot, NaoCamera, NaoError, NaoRobot, connect, parse_address,  # noqa: E402
-                              parse_board_in_robot)
+from hrcopt.robot.nao import (DEFAULT_BOARD_IN_ROBOT, FRAME_ROBOT, BoardInRobot, NaoCamera, NaoError, NaoPose,  # noqa: E402
+                              NaoRobot, connect, fit_board_in_robot, parse_address, parse_board_in_robot)
 from hrcopt.robot.perception import Perceiver, PuzzleState  # noqa: E402
 from hrcopt.robot.sources import BoardCamera  # noqa: E402
 from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore  # noqa: E402
@@ -26,21 +29,64 @@ from .conftest import PUZZLES  # noqa: E402
 
 
 class TextToSpeech:
-    def __init__(self):
-        self.said = []
+    def __init__(self, log):
+        self.said, self.log = [], log
 
     @qi.bind(qi.Void, [qi.String])
     def say(self, text):
         self.said.append(text)
+        self.log.append(("say", text))
+
+
+class Motion:
+    def __init__(self, log):
+        self.log = log
+
+    @qi.bind(qi.Void, [])
+    def wakeUp(self):  # noqa: N802
+        self.log.append(("wakeUp",))
+
+    @qi.bind(qi.Void, [qi.String, qi.Float, qi.Float])
+    def angleInterpolationWithSpeed(self, names, angles, speed):  # noqa: N802
+        self.log.append(("angleInterpolationWithSpeed", names, round(angles, 6), round(speed, 6)))
+
+    @qi.bind(qi.Void, [])
+    def rest(self):
+        self.log.append(("rest",))
+
+
+class RobotPosture:
+    def __init__(self, log):
+        self.log, self.reachable = log, True
+
+    @qi.bind(qi.Bool, [qi.String, qi.Float])
+    def goToPosture(self, name, speed):  # noqa: N802
+        self.log.append(("goToPosture", name, round(speed, 6)))
+        return self.reachable
+
+
+class AutonomousLife:
+    def __init__(self, log):
+        self.log, self.state = log, "solitary"
+
+    @qi.bind(qi.String, [])
+    def getState(self):  # noqa: N802
+        return self.state
+
+    @qi.bind(qi.Void, [qi.String])
+    def setState(self, state):  # noqa: N802
+        self.state = state
+        self.log.append(("setState", state))
 
 
 class Tracker:
-    def __init__(self):
-        self.calls = []
+    def __init__(self, log):
+        self.calls, self.log = [], log
 
     @qi.bind(qi.Void, [qi.String, qi.List(qi.Float), qi.Int32, qi.Float])
     def pointAt(self, effector, position, frame, max_speed):  # noqa: N802 (NAOqi's name)
         self.calls.append((effector, list(position), frame, max_speed))
+        self.log.append(("pointAt", effector))
 
 
 #: NAOqi's ALImage: width, height, layers, colour space, seconds, microseconds, the pixels
@@ -88,10 +134,13 @@ def nao(cameras):
                                     PuzzleState.of_board(board))[0])
     server = qi.Session()
     server.listenStandalone("tcp://127.0.0.1:0")
-    services = {"ALTextToSpeech": TextToSpeech(), "ALTracker": Tracker(), "ALVideoDevice": VideoDevice(images)}
+    log: list[tuple] = []  # the body's calls, speech and pointing, in the order the robot got them
+    services = {"ALTextToSpeech": TextToSpeech(log), "ALTracker": Tracker(log), "ALVideoDevice": VideoDevice(images),
+                "ALMotion": Motion(log), "ALRobotPosture": RobotPosture(log), "ALAutonomousLife": AutonomousLife(log)}
     for name, service in services.items():
         server.registerService(name, service)
     url = "nao://" + server.endpoints()[0][len("tcp://"):]
+    services["log"] = log
     yield url, services
     server.close()
 
@@ -140,6 +189,53 @@ def test_a_task_without_a_camera_speaks_through_naoqi_and_points_at_nothing(nao,
     assert services["ALTextToSpeech"].said == ["I wait.", "I realign the dropped part.", "I wait.", "I fasten the next part.",
                                                "The task is complete."]
     assert services["ALTracker"].calls == [] and services["ALVideoDevice"].subscribed == []
+    # Autonomous Life off, awake, standing, the head down to the board, before the first answer;
+    # at rest after the last
+    assert services["log"][:4] == [("setState", "disabled"), ("wakeUp",), ("goToPosture", "Stand", 0.5),
+                                   ("angleInterpolationWithSpeed", "HeadPitch", 0.5, 0.5)]
+    assert services["log"][4] == ("say", "I wait.") and services["log"][-1] == ("rest",)
+    assert services["log"].count(("rest",)) == 1
+
+
+def test_the_nao_rests_after_a_session_that_stops_on_an_error(nao, tmp_path):
+    """A line the loop cannot use stops the session (it stays open): the robot still rests;
+    the posture and the head pitch are the command line's."""
+    url, services = nao
+    lines = tmp_path / "worker.jsonl"
+    lines.write_text('{"action": "fasten"}\nfasten\n')
+    handover = Path(__file__).resolve().parents[2] / "docs" / "examples" / "handover.toml"
+    result = run_cli("robot", "run", "--robot", url, "--scenario", str(handover), "--source", f"json:{lines}",
+                     "--db", str(tmp_path / "study.sqlite"), "--posture", "Crouch", "--head-pitch", "-0.2")
+    assert result.returncode != 0 and "line 2" in result.stderr
+    assert services["log"][:4] == [("setState", "disabled"), ("wakeUp",), ("goToPosture", "Crouch", 0.5),
+                                   ("angleInterpolationWithSpeed", "HeadPitch", -0.2, 0.5)]
+    assert services["log"][-2:] == [("say", "I wait."), ("rest",)]
+
+
+def test_the_body_settings_can_keep_the_robot_as_it_is(nao, tmp_path):
+    url, services = nao
+    lines = tmp_path / "worker.jsonl"
+    lines.write_text('{"action": "fasten"}\n{"action": "drop"}\n{"action": "fasten"}\n{"timed_out": true}\n')
+    handover = Path(__file__).resolve().parents[2] / "docs" / "examples" / "handover.toml"
+    result = run_cli("robot", "run", "--robot", url, "--scenario", str(handover), "--source", f"json:{lines}",
+                     "--db", str(tmp_path / "study.sqlite"), "--posture", "none", "--head-pitch", "none", "--no-rest")
+    assert result.returncode == 0, result.stderr
+    assert [c for c in services["log"] if c[0] != "say"] == [("setState", "disabled"), ("wakeUp",)]
+    result = run_cli("robot", "run", "--robot", url, "--scenario", str(handover), "--source", f"json:{lines}",
+                     "--db", str(tmp_path / "other.sqlite"), "--head-pitch", "down")
+    assert result.returncode != 0 and "--head-pitch must be an angle in radians (down positive) or none, got 'down'" in result.stderr
+
+
+def test_a_posture_the_robot_cannot_reach_is_an_error_and_the_robot_rests(nao):
+    url, services = nao
+    services["ALRobotPosture"].reachable = False  # e.g. the robot is held, or lies on its back
+    session = connect(url)
+    robot = NaoRobot(session, parse_board_in_robot(DEFAULT_BOARD_IN_ROBOT), pose=NaoPose("Sit"))
+    with pytest.raises(NaoError, match="could not reach the posture 'Sit'"):
+        robot.wake()
+    robot.close()
+    session.close()
+    assert services["log"] == [("setState", "disabled"), ("wakeUp",), ("goToPosture", "Sit", 0.5), ("rest",)]
 
 
 @pytest.mark.slow
@@ -166,3 +262,9 @@ def test_bad_nao_settings_are_refused():
         parse_board_in_robot("0.1,0.2")
     with pytest.raises(NaoError, match="cannot reach NAOqi"):
         connect("nao://127.0.0.1:1")
+    with pytest.raises(NaoError, match=r"HeadPitch range -0.672..0.5149 rad \(down positive\), got 0.6"):
+        NaoPose(head_pitch_rad=0.6)
+    with pytest.raises(NaoError, match="the posture must be one of Stand, StandInit, StandZero, Crouch, Sit, SitRelax"):
+        NaoPose(posture="LyingBack")
+    with pytest.raises(NaoError, match=r"posture speed must be a fraction of the joints' speed in \(0, 1\], got 0"):
+        NaoPose(speed=0)

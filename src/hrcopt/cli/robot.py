@@ -4,6 +4,7 @@ Fig. S1). Thin shells over :mod:`hrcopt.robot`; OpenCV, rospy and qi are importe
 commands, so that ``hrcopt --help`` stays fast."""
 
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -21,6 +22,12 @@ app.add_typer(robot_app, name="robot")
 
 PUZZLES_HELP = "A directory of extra puzzle .toml files (same id replaces)."
 CALIBRATION_HELP = "A camera calibration file (hrcopt robot calibrate); without it the focal length is estimated from the board."
+ROBOT_NAO_HELP = "The Nao whose top camera is --camera nao: nao://HOST:9559."
+BOARD_IN_ROBOT_HELP = ("Nao: the board frame in the robot's frame: x,y,z of marker 0's centre (m) and the angle of the board's "
+                       "x axis (degrees), or a .json file of hrcopt robot check-pointing (default 0.62,-0.115,0,90: the sheet "
+                       "upright for the participant across the table, marker 0 at the robot's front right).")
+POSTURE_HELP = ("Nao: the posture to take after waking up: Stand (the default), StandInit, StandZero, Crouch, Sit, SitRelax, "
+                "or none (keep the robot's).")
 CASE_HELP = "The robot's case: C1 (state of the art), C2 (Eq. 13, the paper's study, the default), C3 (Eq. 14, needs --i1 --i2)."
 
 
@@ -172,6 +179,25 @@ def _open_camera(spec: str, nao_session=None):
     raise HrcoptError(f"--camera must be images:DIR, opencv:DEVICE, ros:TOPIC or nao, got {spec!r}")
 
 
+def _nao_robot(robot: str, board_in_robot: str | None, posture: str | None, head_pitch: str | None, rest: bool = True):
+    """The Nao backend from the command line's options (None: :class:`NaoPose`'s default), and
+    its qi session."""
+    from hrcopt.robot.nao import DEFAULT_BOARD_IN_ROBOT, NaoPose, NaoRobot, connect, parse_board_in_robot
+
+    given: dict = {"rest": rest}
+    if posture is not None:
+        given["posture"] = None if posture == "none" else posture
+    if head_pitch is not None:
+        try:
+            given["head_pitch_rad"] = None if head_pitch == "none" else float(head_pitch)
+        except ValueError:
+            raise HrcoptError(f"--head-pitch must be an angle in radians (down positive) or none, got {head_pitch!r}") from None
+    pose = NaoPose(**given)
+    board = parse_board_in_robot(board_in_robot if board_in_robot is not None else DEFAULT_BOARD_IN_ROBOT)
+    session = connect(robot)
+    return NaoRobot(session, board, pose=pose), session
+
+
 def _wait_for_enter(limit: float) -> bool:
     """True when the human pressed Enter within ``limit`` seconds (the end of their turn)."""
     import select
@@ -206,9 +232,12 @@ def robot_run(
     db: Path = typer.Option(Path("study.sqlite"), "--db", help="The study's SQLite file (created if missing)."),
     session: str | None = typer.Option(None, "--session", help="Resume this open session of --db (its own settings apply)."),
     calibration: Path | None = typer.Option(None, "--calibration", help=CALIBRATION_HELP),
-    board_in_robot: str = typer.Option("0.12,0.1,-0.05,-90", "--board-in-robot",
-                                       help="Nao: the board frame in the robot's frame: x,y,z of marker 0's centre (m) and the "
-                                            "angle of the board's x axis (degrees)."),
+    board_in_robot: str | None = typer.Option(None, "--board-in-robot", help=BOARD_IN_ROBOT_HELP),
+    posture: str | None = typer.Option(None, "--posture", help=POSTURE_HELP),
+    head_pitch: str | None = typer.Option(None, "--head-pitch", help="Nao: the head's pitch (rad, down positive, -0.672..0.5149) "
+                                                                    "that lets the top camera see the board (default 0.5), or "
+                                                                    "none (keep the robot's)."),
+    rest: bool = typer.Option(True, "--rest/--no-rest", help="Nao: rest (crouch, stiffness off) at the end, also after an error."),
     turn_end: str = typer.Option("auto", "--turn-end", help="How the human's turn ends: enter (Enter, or the turn limit), limit "
                                                            "(the whole turn limit), now (no wait: recorded images); auto: now for "
                                                            "images:, else enter."),
@@ -255,10 +284,7 @@ def robot_run(
     if robot == "console":
         agent = ConsoleRobot(sys.stderr if as_json else None)
     elif robot.startswith("nao://"):
-        from hrcopt.robot.nao import NaoRobot, connect, parse_board_in_robot
-
-        nao_session = connect(robot)
-        agent = NaoRobot(nao_session, parse_board_in_robot(board_in_robot))
+        agent, nao_session = _nao_robot(robot, board_in_robot, posture, head_pitch, rest)
     else:
         raise HrcoptError(f"--robot must be console or nao://HOST:PORT, got {robot!r}")
     if source == "typed":
@@ -296,6 +322,8 @@ def robot_run(
                            pause=(lambda _s: None) if offline else time.sleep)
     try:
         loop = RobotLoop(study, session, seen, agent, recorder=recorder)
+        if nao_session is not None:
+            agent.wake()  # type: ignore[union-attr]
         play = loop.play
         task = play.puzzle if isinstance(play, PuzzlePlay) else None
         if not as_json:
@@ -321,8 +349,10 @@ def robot_run(
             typer.echo(f"{seen.name}: the session is finished; {left} line{'s' if left > 1 else ''} after line {seen.line} "
                        "not played", err=True)
     finally:
-        seen.close()
-        agent.close()
+        try:
+            seen.close()
+        finally:
+            agent.close()  # a Nao rests, also after an error or Ctrl-C
     if as_json:
         return
     turns = study.store.turns(session)
@@ -367,7 +397,9 @@ def robot_replay(
 @robot_app.command("calibrate")
 def robot_calibrate(
     camera: str = typer.Option(..., "--camera", help="images:DIR of views of the printed board (all four board markers in each, "
-                                                     "from different tilts), or opencv:DEVICE / ros:TOPIC (press Enter per view)."),
+                                                     "from different tilts), or opencv:DEVICE / ros:TOPIC / nao (with --robot) "
+                                                     "(press Enter per view)."),
+    robot: str | None = typer.Option(None, "--robot", help=ROBOT_NAO_HELP),
     puzzle: str = typer.Option("puzzle-2", "--puzzle", help="The printed board in the views."),
     out: Path = typer.Option(..., "--out", help="The calibration file to write (JSON)."),
     views: int = typer.Option(12, "--views", help="Views to take from a live camera."),
@@ -377,7 +409,14 @@ def robot_calibrate(
     from hrcopt.robot.perception import calibrate_camera
 
     layout, _ = _layout(puzzle, puzzles)
-    source = _open_camera(camera)
+    nao_session = None
+    if robot is not None:
+        from hrcopt.robot.nao import connect
+
+        if camera != "nao":
+            raise HrcoptError(f"--robot gives the camera of --camera nao, got --camera {camera!r}")
+        nao_session = connect(robot)
+    source = _open_camera(camera, nao_session)
     images = []
     try:
         if camera.startswith("images:"):
@@ -395,3 +434,71 @@ def robot_calibrate(
     k = result.camera_matrix
     typer.echo(f"{out}: focal length {k[0, 0]:.1f} x {k[1, 1]:.1f} px, principal point ({k[0, 2]:.1f}, {k[1, 2]:.1f}), "
                f"RMS {result.rms_px:.2f} px over {len(images)} views")
+
+
+@robot_app.command("check-pointing")
+def robot_check_pointing(
+    robot: str = typer.Option(..., "--robot", help="The Nao: nao://HOST:9559."),
+    board_in_robot: str | None = typer.Option(None, "--board-in-robot", help=BOARD_IN_ROBOT_HELP),
+    out: Path | None = typer.Option(None, "--out", help="Write the transform the check ends with (JSON, for --board-in-robot)."),
+    yes: bool = typer.Option(False, "--yes", help="Point at each marker once and ask nothing (a non-interactive check)."),
+    posture: str | None = typer.Option(None, "--posture", help=POSTURE_HELP),
+    puzzle: str = typer.Option("puzzle-2", "--puzzle", help="The printed board on the table."),
+    puzzles: Path | None = typer.Option(None, "--puzzles", help=PUZZLES_HELP),
+) -> None:
+    """Point at the four board markers in turn; the experimenter confirms each or says where it is, and the board's place
+    in the robot's frame is fitted again from the answers until every marker is confirmed."""
+    from hrcopt.robot.board import BOARD_MARKER_IDS
+    from hrcopt.robot.nao import fit_board_in_robot
+
+    layout, _ = _layout(puzzle, puzzles)
+    markers = list(zip(BOARD_MARKER_IDS, layout.board_marker_centres))
+    out_file = None if out is None else output_file(out, "--out")
+    agent, _ = _nao_robot(robot, board_in_robot, posture, "none")
+    try:
+        agent.wake()
+        while True:
+            board, found = agent.board, []
+            for marker_id, (mx, my) in markers:
+                position = board.to_robot(mx, my, 0.0)
+                agent.point_at(position)
+                agent.say(f"Board marker {marker_id}.")
+                where = ", ".join(f"{v:.3f}" for v in position)
+                if yes:
+                    typer.echo(f"marker {marker_id}: pointed at ({where}) m")
+                    found.append(position)
+                    continue
+                found.append(_marker_answer(marker_id, where, position))
+            if found == [board.to_robot(mx, my, 0.0) for _, (mx, my) in markers]:
+                break
+            agent.board = fit_board_in_robot([c for _, c in markers], found)
+            b = agent.board
+            typer.echo(f"corrected: --board-in-robot {b.x_m:.4f},{b.y_m:.4f},{b.z_m:.4f},{b.yaw_deg:.2f}; pointing again")
+    finally:
+        agent.close()
+    b = agent.board
+    typer.echo(f"every marker confirmed: --board-in-robot {b.x_m:.4f},{b.y_m:.4f},{b.z_m:.4f},{b.yaw_deg:.2f}")
+    if out_file is not None:
+        typer.echo(str(b.save(out_file)))
+
+
+def _marker_answer(marker_id: int, where: str, position: list[float]) -> list[float]:
+    """Where board marker ``marker_id``'s centre is (m, the robot's frame), as the experimenter
+    answers: Enter (or y) when the arm points at it, else its x,y,z measured; asked again until
+    it is one of these."""
+    while True:
+        typer.echo(f"marker {marker_id}: the arm points at ({where}) m; Enter if that is the marker's centre, "
+                   "else its centre as x,y,z (m):")
+        line = sys.stdin.readline()
+        if line == "":
+            raise HrcoptError("the input ended before every marker was confirmed; nothing written")
+        text = line.strip()
+        if text in ("", "y", "yes"):
+            return position
+        try:
+            values = [float(v) for v in text.split(",")]
+        except ValueError:
+            values = []
+        if len(values) == 3 and all(math.isfinite(v) for v in values):
+            return values
+        typer.echo(f"expected Enter, y, or the marker's centre as x,y,z in metres, got {text!r}")
