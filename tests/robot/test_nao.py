@@ -268,3 +268,94 @@ def test_bad_nao_settings_are_refused():
         NaoPose(posture="LyingBack")
     with pytest.raises(NaoError, match=r"posture speed must be a fraction of the joints' speed in \(0, 1\], got 0"):
         NaoPose(speed=0)
+
+
+@pytest.mark.slow
+def test_the_nao_camera_is_calibrated_from_views_through_naoqi(nao, cameras, tmp_path):
+    """``hrcopt robot calibrate --robot nao://... --camera nao``: a view taken through
+    ALVideoDevice per Enter; the synthetic camera's focal length (545 px) comes back within the
+    few per cent that ArUco's corners of blurred markers take."""
+    url, services = nao
+    camera, rng = cameras["puzzle-2"], np.random.default_rng(3)
+    poses = [(35, 0), (35, 90), (35, 180), (35, 270), (20, 45)]
+    services["ALVideoDevice"].images = [camera.render({}, CameraPose.looking_at((115, 70), 480, tilt, azimuth),
+                                                      Noise(blur_px=0.5, read_noise=2), rng)[0] for tilt, azimuth in poses]
+    out = tmp_path / "nao-top.json"
+    result = run_cli("robot", "calibrate", "--robot", url, "--camera", "nao", "--views", "5", "--out", str(out),
+                     input="\n" * 5)
+    assert result.returncode == 0, result.stderr
+    assert services["ALVideoDevice"].position == 5 and services["ALVideoDevice"].subscribed[-1] == ("unsubscribe", "hrcopt_0")
+    matrix = np.array(json.loads(out.read_text())["camera_matrix"])
+    assert matrix[0, 0] == pytest.approx(camera.focal_px, rel=0.04)
+    refused = run_cli("robot", "calibrate", "--robot", url, "--camera", "opencv:0", "--out", str(tmp_path / "x.json"))
+    assert refused.returncode != 0 and "--robot gives the camera of --camera nao, got --camera 'opencv:0'" in refused.stderr
+
+
+def _marker_targets(board, layouts):
+    return [board.to_robot(x, y, 0.0) for x, y in layouts["puzzle-2"].board_marker_centres]
+
+
+def test_check_pointing_points_at_the_four_board_markers(nao, layouts, tmp_path):
+    """--yes: the arm points at markers 0, 1, 2, 3 of the board file, each where the default
+    transform puts it, with the arm on its side; the file written reads back as that transform."""
+    url, services = nao
+    out = tmp_path / "board-in-robot.json"
+    result = run_cli("robot", "check-pointing", "--robot", url, "--yes", "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    default = parse_board_in_robot(DEFAULT_BOARD_IN_ROBOT)
+    calls = services["ALTracker"].calls
+    assert [c[1] for c in calls] == [pytest.approx(t, abs=1e-6) for t in _marker_targets(default, layouts)]
+    # the picture of docs/robot.md: marker 0 at the robot's front right, 1 front left, 2 near left, 3 near right
+    assert [c[0] for c in calls] == ["RArm", "LArm", "LArm", "RArm"]
+    assert calls[0][1][0] > calls[3][1][0] and calls[1][1][0] > calls[2][1][0]
+    assert services["ALTextToSpeech"].said == [f"Board marker {k}." for k in range(4)]
+    assert services["log"][:3] == [("setState", "disabled"), ("wakeUp",), ("goToPosture", "Stand", 0.5)]
+    assert services["log"][-1] == ("rest",)
+    assert parse_board_in_robot(str(out)) == default
+
+
+def test_check_pointing_fits_the_transform_the_experimenter_measures(nao, layouts, tmp_path):
+    """The board lies 2 cm further and turned 4 degrees from what --board-in-robot says: the
+    experimenter types each marker's true centre (one answer mistyped first, asked again); the
+    fit recovers the true transform, the arm points at the true centres in the second round,
+    and the experimenter confirms them."""
+    url, services = nao
+    given = BoardInRobot(0.60, -0.115, 0.0, 90.0)
+    true = BoardInRobot(0.62, -0.105, 0.01, 94.0)
+    measured = [",".join(f"{v:.6f}" for v in p) for p in _marker_targets(true, layouts)]
+    answers = [measured[0], "left a bit", *measured[1:], "", "y", "", ""]
+    out = tmp_path / "board-in-robot.json"
+    result = run_cli("robot", "check-pointing", "--robot", url, "--board-in-robot", "0.60,-0.115,0,90", "--out", str(out),
+                     input="\n".join(answers) + "\n")
+    assert result.returncode == 0, result.stderr
+    assert "expected Enter, y, or the marker's centre as x,y,z in metres, got 'left a bit'" in result.stdout
+    calls = [c[1] for c in services["ALTracker"].calls]
+    assert calls[:4] == [pytest.approx(t, abs=1e-6) for t in _marker_targets(given, layouts)]
+    assert calls[4:] == [pytest.approx(t, abs=1e-5) for t in _marker_targets(true, layouts)]
+    fitted = parse_board_in_robot(str(out))
+    assert [fitted.x_m, fitted.y_m, fitted.z_m, fitted.yaw_deg] == pytest.approx([0.62, -0.105, 0.01, 94.0], abs=1e-5)
+    assert services["log"][-1] == ("rest",)
+    ended = run_cli("robot", "check-pointing", "--robot", url, "--out", str(tmp_path / "other.json"), input="\n\n")
+    assert ended.returncode != 0 and "the input ended before every marker was confirmed; nothing written" in ended.stderr
+    assert not (tmp_path / "other.json").exists() and services["log"][-1] == ("rest",)
+
+
+def test_the_board_in_robot_fit_is_exact_on_a_moved_copy_and_the_file_round_trips(tmp_path):
+    board = [(0, 0), (230, 0), (230, 140), (0, 140)]
+    for true in [BoardInRobot(0.62, -0.115, 0.0, 90.0), BoardInRobot(0.3, 0.2, -0.04, -135.5), BoardInRobot(0.5, 0, 0.02, 179.0)]:
+        fitted = fit_board_in_robot(board, [true.to_robot(x, y, 0) for x, y in board])
+        assert [fitted.x_m, fitted.y_m, fitted.z_m, fitted.yaw_deg] == pytest.approx([true.x_m, true.y_m, true.z_m, true.yaw_deg])
+        assert parse_board_in_robot(str(fitted.save(tmp_path / "b.json"))) == fitted
+    # a marker measured 1 cm off: least squares spreads it (a quarter of it moves the centre)
+    points = [BoardInRobot(0.62, -0.115, 0.0, 90.0).to_robot(x, y, 0) for x, y in board]
+    points[0] = [points[0][0] + 0.01, points[0][1], 0.0]
+    fitted = fit_board_in_robot(board, points)
+    centre = fitted.to_robot(115, 70, 0)
+    assert centre[0] == pytest.approx(0.62 - 0.07 + 0.0025, abs=1e-9) and centre[1] == pytest.approx(0.0, abs=1e-9)
+    with pytest.raises(NaoError, match="2 or more points on each side, got 1 and 1"):
+        fit_board_in_robot(board[:1], points[:1])
+    (tmp_path / "bad.json").write_text('{"x_m": 0.6, "y_m": 0, "z_m": 0}')
+    with pytest.raises(NaoError, match="must hold the numbers x_m, y_m, z_m, yaw_deg and nothing else"):
+        parse_board_in_robot(str(tmp_path / "bad.json"))
+    with pytest.raises(NaoError, match="cannot read board-in-robot file"):
+        parse_board_in_robot(str(tmp_path / "missing.json"))
