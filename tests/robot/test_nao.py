@@ -249,6 +249,9 @@ def test_hrcopt_robot_run_on_a_nao(nao, tmp_path):
     assert "Puzzle complete in 2 turns, task time 160 s." in result.stdout
     assert services["ALTextToSpeech"].said[:2] == ["Take the orange cube off slot B.", "Put the blue cube in slot B."]
     assert len(services["ALTracker"].calls) == 3
+    assert services["log"][:4] == [("setState", "disabled"), ("wakeUp",), ("goToPosture", "Stand", 0.5),
+                                   ("angleInterpolationWithSpeed", "HeadPitch", 0.5, 0.5)]
+    assert services["log"][-1] == ("rest",)
 
 
 def test_bad_nao_settings_are_refused():
