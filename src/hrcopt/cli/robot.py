@@ -180,8 +180,7 @@ def _open_camera(spec: str, nao_session=None):
 
 
 def _nao_robot(robot: str, board_in_robot: str | None, posture: str | None, head_pitch: str | None, rest: bool = True):
-    """The Nao backend from the command line's options (None: :class:`NaoPose`'s default), and
-    its qi session."""
+    """The Nao backend from the command line's options (None: :class:`NaoPose`'s default)."""
     from hrcopt.robot.nao import DEFAULT_BOARD_IN_ROBOT, NaoPose, NaoRobot, connect, parse_board_in_robot
 
     given: dict = {"rest": rest}
@@ -194,8 +193,7 @@ def _nao_robot(robot: str, board_in_robot: str | None, posture: str | None, head
             raise HrcoptError(f"--head-pitch must be an angle in radians (down positive) or none, got {head_pitch!r}") from None
     pose = NaoPose(**given)
     board = parse_board_in_robot(board_in_robot if board_in_robot is not None else DEFAULT_BOARD_IN_ROBOT)
-    session = connect(robot)
-    return NaoRobot(session, board, pose=pose), session
+    return NaoRobot(connect(robot), board, pose=pose)
 
 
 def _wait_for_enter(limit: float) -> bool:
@@ -252,6 +250,7 @@ def robot_run(
     import time
 
     from hrcopt.robot.loop import ConsoleRobot, RobotLoop
+    from hrcopt.robot.nao import NaoRobot
     from hrcopt.robot.recording import SessionRecorder
     from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore
     from hrcopt.study.plays import PuzzlePlay, TaskSetting
@@ -280,11 +279,12 @@ def robot_run(
         if not loaded.multi_turn:
             raise HrcoptError(f"{scenario}: the robot loop plays a task over iterations: expected a [task] table")
         task_name, metrics = loaded.name, metrics or loaded.metrics
-    nao_session = None
+    nao_session, nao = None, None
     if robot == "console":
-        agent = ConsoleRobot(sys.stderr if as_json else None)
+        agent: ConsoleRobot | NaoRobot = ConsoleRobot(sys.stderr if as_json else None)
     elif robot.startswith("nao://"):
-        agent, nao_session = _nao_robot(robot, board_in_robot, posture, head_pitch, rest)
+        agent = nao = _nao_robot(robot, board_in_robot, posture, head_pitch, rest)
+        nao_session = nao.session
     else:
         raise HrcoptError(f"--robot must be console or nao://HOST:PORT, got {robot!r}")
     if source == "typed":
@@ -322,8 +322,8 @@ def robot_run(
                            pause=(lambda _s: None) if offline else time.sleep)
     try:
         loop = RobotLoop(study, session, seen, agent, recorder=recorder)
-        if nao_session is not None:
-            agent.wake()  # type: ignore[union-attr]
+        if nao is not None:
+            nao.wake()
         play = loop.play
         task = play.puzzle if isinstance(play, PuzzlePlay) else None
         if not as_json:
@@ -454,7 +454,7 @@ def robot_check_pointing(
     layout, _ = _layout(puzzle, puzzles)
     markers = list(zip(BOARD_MARKER_IDS, layout.board_marker_centres))
     out_file = None if out is None else output_file(out, "--out")
-    agent, _ = _nao_robot(robot, board_in_robot, posture, "none")
+    agent = _nao_robot(robot, board_in_robot, posture, "none")
     try:
         agent.wake()
         while True:

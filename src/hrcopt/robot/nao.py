@@ -105,11 +105,10 @@ def parse_board_in_robot(text: str) -> BoardInRobot:
         except PerceptionError as exc:
             raise NaoError(str(exc)) from None
         keys = ("x_m", "y_m", "z_m", "yaw_deg")
-        values = [doc.get(k) for k in keys]
-        if set(doc) != set(keys) or not all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
-                                           for v in values):
+        numbers = [float(v) for k in keys if isinstance(v := doc.get(k), int | float) and not isinstance(v, bool)]
+        if set(doc) != set(keys) or len(numbers) != 4 or not all(math.isfinite(v) for v in numbers):
             raise NaoError(f"board-in-robot file {text!r} must hold the numbers {', '.join(keys)} and nothing else, got {doc}")
-        return BoardInRobot(*(float(v) for v in values))
+        return BoardInRobot(*numbers)
     try:
         values = [float(v) for v in text.split(",")]
     except ValueError:
@@ -177,7 +176,7 @@ class NaoRobot:
     def __init__(self, session, board: BoardInRobot, max_speed: float = 0.5, pose: NaoPose = NaoPose()) -> None:
         if not 0 < max_speed <= 1:
             raise NaoError(f"max_speed must be a fraction of the joints' speed in (0, 1], got {max_speed!r}")
-        self.board, self.max_speed, self.pose = board, max_speed, pose
+        self.session, self.board, self.max_speed, self.pose = session, board, max_speed, pose
         self.tts = _service(session, "ALTextToSpeech")
         self.tracker = _service(session, "ALTracker")
         self.motion = _service(session, "ALMotion")
