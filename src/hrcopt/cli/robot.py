@@ -1,5 +1,5 @@
-"""``hrcopt board print``, ``hrcopt board render``, ``hrcopt perceive``, ``hrcopt robot run`` and
-``hrcopt robot calibrate``: the robot's side of the real experiment (Supplementary Sec. 2,
+"""``hrcopt board print``, ``hrcopt board render``, ``hrcopt perceive``, ``hrcopt robot run``,
+``hrcopt robot replay``, ``hrcopt robot calibrate`` and ``hrcopt robot check-pointing``: the robot's side of the real experiment (Supplementary Sec. 2,
 Fig. S1). Thin shells over :mod:`hrcopt.robot`; OpenCV, rospy and qi are imported inside the
 commands, so that ``hrcopt --help`` stays fast."""
 
