@@ -21,6 +21,7 @@ from hrcopt.lab.simulation import LabSimulation
 from hrcopt.robot.loop import RobotLoop
 from hrcopt.robot.perception import CameraCalibration, Perceiver
 from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore
+from hrcopt.study.simulate import CLOCK_START
 from tests.conftest import run_cli
 
 
@@ -64,7 +65,7 @@ def test_table_3_b_g_g_in_the_simulated_lab_takes_160_s_under_c1_and_140_s_under
         # the study's clock is the simulation's: each human turn lasted t_h, the session its accounted time
         turns = study.store.turns(sid)
         assert [t["human_duration_s"] for t in turns] == [20.0] * len(turns)
-        assert sim.clock.elapsed == pytest.approx(total)
+        assert sim.clock() - CLOCK_START == pytest.approx(total)
         assert "robot says: Take the orange cube off slot B." in said
         assert ("robot says: I pass my turn." in said) == (case == "C2")
 

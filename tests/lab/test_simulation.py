@@ -1,5 +1,5 @@
 """The scene running: a cube set down comes to rest upright on the table where it was let go,
-the truth of the board follows the slots' tolerance, the clock moves only forward, and a scene
+the truth of the board follows the slots' tolerance, and a scene
 that is not puzzle two's, a camera it does not have, a missing file each raise a clear error."""
 
 from __future__ import annotations
@@ -7,7 +7,7 @@ from __future__ import annotations
 import pytest
 
 from hrcopt.errors import HrcoptError
-from hrcopt.lab.simulation import LabSimulation, SimulationClock
+from hrcopt.lab.simulation import LabSimulation
 from hrcopt.robot.camera import CameraError
 
 
@@ -21,14 +21,6 @@ def test_a_cube_set_down_rests_on_the_table_where_it_was_let_go(scene_of_puzzle_
     assert sim.board().by_slot == {"A": "orange"}
     sim.set_down("blue", 145.0 - 11.0, 70.0)
     assert sim.board().by_slot == {"A": "orange", "B": "blue"}
-
-
-def test_the_clock_moves_only_forward():
-    clock = SimulationClock(1000.0)
-    clock.advance(20.0)
-    assert clock() == 1020.0 and clock.elapsed == 20.0
-    with pytest.raises(HrcoptError, match="forward only"):
-        clock.advance(-1.0)
 
 
 def test_a_scene_of_another_puzzle_an_unknown_camera_and_a_missing_file_are_refused(scene_of_puzzle_two, puzzles, tmp_path):

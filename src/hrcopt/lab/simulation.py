@@ -1,6 +1,6 @@
 """The lab's scene running in MuJoCo: the simulation's clock (the study's clock in a simulated
-session: a turn lasts what the participant and the robot take, not what the computer takes),
-where the cubes stand, moving a cube (a hand or the robot's gripper setting it down, then physics
+session, :class:`hrcopt.study.simulate.SimulatedClock`: a turn lasts what the participant and
+the robot take, not what the computer takes), where the cubes stand, moving a cube (a hand or the robot's gripper setting it down, then physics
 letting it settle), and what a camera of the scene sees (:class:`MujocoCamera`, the loop's
 ``mujoco:`` camera).
 
@@ -20,6 +20,7 @@ from hrcopt.lab.scene import IMAGE_SIZE, PUZZLE_TEXT, SceneError, cube_body
 from hrcopt.robot.board import BoardLayout
 from hrcopt.robot.camera import CameraError
 from hrcopt.study.puzzles import Puzzle, PuzzleBoard
+from hrcopt.study.simulate import SimulatedClock
 
 #: seconds of physics after a cube is set down (it comes to rest well within them)
 SETTLE_S = 0.3
@@ -38,28 +39,11 @@ def import_mujoco():  # noqa: ANN201
     return mujoco
 
 
-class SimulationClock:
-    """The simulated session's time (seconds since the epoch, as the study's clock): it starts at
-    the wall clock's time and moves only when the simulation says time passes."""
-
-    def __init__(self, start: float | None = None) -> None:
-        self.start = time.time() if start is None else float(start)
-        self.elapsed = 0.0
-
-    def __call__(self) -> float:
-        return self.start + self.elapsed
-
-    def advance(self, seconds: float) -> None:
-        if not seconds >= 0:
-            raise SceneError(f"the simulation's time moves forward only, got {seconds!r} s")
-        self.elapsed += float(seconds)
-
-
 class LabSimulation:
     """A scene written by :func:`hrcopt.lab.scene.write_scene`, loaded from ``scene.xml``, with
     the puzzle it was built for (its ``hrcopt.puzzle`` text must name ``puzzle``)."""
 
-    def __init__(self, scene: str | Path, puzzle: Puzzle, clock: SimulationClock | None = None) -> None:
+    def __init__(self, scene: str | Path, puzzle: Puzzle, clock: SimulatedClock | None = None) -> None:
         mujoco = import_mujoco()
         self.path = Path(scene)
         if not self.path.is_file():
@@ -78,7 +62,7 @@ class LabSimulation:
         self.layout = BoardLayout.from_puzzle(puzzle)
         self.data = mujoco.MjData(self.model)
         mujoco.mj_forward(self.model, self.data)
-        self.clock = clock if clock is not None else SimulationClock()
+        self.clock = clock if clock is not None else SimulatedClock()
         self._mujoco = mujoco
         self._joints = {c.name: self.model.joint(f"{cube_body(c.name)}:joint") for c in puzzle.cubes}
         self.home = {c: self.position_mm(c)[:2] for c in self._joints}
