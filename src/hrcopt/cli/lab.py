@@ -1,12 +1,13 @@
-"""``hrcopt lab scene``: the simulated lab (:mod:`hrcopt.lab`). MuJoCo is imported inside the
+"""``hrcopt lab scene`` and ``hrcopt lab view``: the simulated lab (:mod:`hrcopt.lab`). MuJoCo is imported inside the
 commands, so that ``hrcopt --help`` stays fast."""
 
 from pathlib import Path
 
 import typer
 
-from hrcopt.cli.app import PLAIN_HELP, app, output_folder
+from hrcopt.cli.app import PLAIN_HELP, app, output_file, output_folder
 from hrcopt.cli.robot import PUZZLES_HELP, _layout
+from hrcopt.errors import HrcoptError
 
 lab_app = typer.Typer(help="The simulated lab: the paper's experiment in MuJoCo (the scene, its cameras).", no_args_is_help=True,
                       rich_markup_mode=PLAIN_HELP)
@@ -25,3 +26,46 @@ def lab_scene(
 
     layout, _ = _layout(puzzle, puzzles)
     typer.echo(str(write_scene(layout, output_folder(out, "--out"))))
+
+
+@lab_app.command("view")
+def lab_view(
+    scene: Path = typer.Argument(..., help="A scene.xml written by hrcopt lab scene."),
+    out: Path = typer.Option(..., "--out", help="The PNG to write: the scene as the camera sees it."),
+    camera: str = typer.Option("robot", "--camera", help="The scene's camera: robot or overhead."),
+    board: str = typer.Option("", "--board", help="Cubes to set in slots first, CUBE:SLOT,... e.g. orange:B (default: the empty "
+                                                  "board, every cube in front of it)."),
+    puzzles: Path | None = typer.Option(None, "--puzzles", help=PUZZLES_HELP),
+) -> None:
+    """Render what a camera of the scene sees, and say what the perceiver makes of it with the camera's calibration file (does
+    the camera see the board from where it stands?)."""
+    import cv2
+
+    from hrcopt.files import atomic_write
+    from hrcopt.lab.scene import scene_puzzle
+    from hrcopt.lab.simulation import LabSimulation
+    from hrcopt.robot.perception import CameraCalibration, Perceiver
+
+    if out.suffix.lower() != ".png":
+        raise HrcoptError(f"--out must name a .png file, got {str(out)!r}")
+    layout, _ = _layout(scene_puzzle(scene), puzzles)
+    simulation = LabSimulation(scene, layout.puzzle)
+    placed = layout.puzzle.empty_board()
+    for pair in (p.strip() for p in board.split(",") if p.strip()):
+        cube, sep, slot = pair.partition(":")
+        if not sep:
+            raise HrcoptError(f"--board takes CUBE:SLOT pairs, e.g. orange:B; got {pair!r}")
+        placed = placed.place(cube, slot)
+    for slot, cube in placed.positions:
+        simulation.set_down(cube, *layout.slots[slot])
+    view = simulation.camera(camera)
+    image = view.capture()
+    view.close()
+    calibration = CameraCalibration.load(scene.parent / f"{camera}.calibration.json")
+    state = Perceiver(layout, calibration).perceive(image)
+
+    ok, png = cv2.imencode(".png", image)
+    if not ok:
+        raise HrcoptError(f"cannot encode the image of camera {camera!r} as PNG")
+    atomic_write(output_file(out, "--out"), lambda tmp: tmp.write_bytes(png.tobytes()))
+    typer.echo(f"{out}: {'exact' if state.exact else 'not exact'}: {state.describe()}")

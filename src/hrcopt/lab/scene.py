@@ -138,6 +138,24 @@ def scene_xml(layout: BoardLayout) -> str:
 """
 
 
+def scene_puzzle(scene: str | Path) -> str:
+    """The id of the puzzle a scene file was built for (its ``hrcopt.puzzle`` text); a file that
+    is not a scene of hrcopt raises :class:`SceneError`."""
+    import xml.etree.ElementTree as ElementTree
+
+    path = Path(scene)
+    if not path.is_file():
+        raise SceneError(f"no scene file {str(path)!r}; write one with hrcopt lab scene PUZZLE --out DIR")
+    try:
+        root = ElementTree.parse(path).getroot()
+    except ElementTree.ParseError as exc:
+        raise SceneError(f"{path}: not an MJCF file ({exc})") from None
+    text = root.find(f"./custom/text[@name='{PUZZLE_TEXT}']")
+    if root.tag != "mujoco" or text is None or not text.get("data"):
+        raise SceneError(f"{path}: not a scene of hrcopt (no {PUZZLE_TEXT} text); write one with hrcopt lab scene")
+    return str(text.get("data"))
+
+
 def write_scene(layout: BoardLayout, out: str | Path) -> Path:
     """Write ``layout``'s scene into the folder ``out`` (as a whole: an interrupted write leaves
     the old folder as it was): ``scene.xml``, ``sheet.png``, each cube's ``<cube>.top.png``

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hrcopt.lab.scene import IMAGE_SIZE, PUZZLE_TEXT, SceneError, cube_body
+from hrcopt.lab.scene import IMAGE_SIZE, SceneError, cube_body, scene_puzzle
 from hrcopt.robot.board import BoardLayout
 from hrcopt.robot.camera import CameraError
 from hrcopt.study.puzzles import Puzzle, PuzzleBoard
@@ -46,19 +46,13 @@ class LabSimulation:
     def __init__(self, scene: str | Path, puzzle: Puzzle, clock: SimulatedClock | None = None) -> None:
         mujoco = import_mujoco()
         self.path = Path(scene)
-        if not self.path.is_file():
-            raise SceneError(f"no scene file {str(self.path)!r}; write one with hrcopt lab scene PUZZLE --out DIR")
+        built_for = scene_puzzle(self.path)
+        if built_for != puzzle.id:
+            raise SceneError(f"{self.path} is the scene of {built_for!r}, the session's puzzle is {puzzle.id!r}")
         try:
             self.model = mujoco.MjModel.from_xml_path(str(self.path))
         except ValueError as exc:
             raise SceneError(f"{self.path}: not a MuJoCo scene ({str(exc).splitlines()[0]})") from None
-        k = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_TEXT, PUZZLE_TEXT)
-        if k < 0:
-            raise SceneError(f"{self.path}: not a scene of hrcopt (no {PUZZLE_TEXT} text); write one with hrcopt lab scene")
-        adr, size = self.model.text_adr[k], self.model.text_size[k]
-        built_for = bytes(self.model.text_data[adr:adr + size]).rstrip(b"\0").decode("utf-8")
-        if built_for != puzzle.id:
-            raise SceneError(f"{self.path} is the scene of {built_for!r}, the session's puzzle is {puzzle.id!r}")
         self.layout = BoardLayout.from_puzzle(puzzle)
         self.data = mujoco.MjData(self.model)
         mujoco.mj_forward(self.model, self.data)
