@@ -217,7 +217,7 @@ def robot_run(
                                                              "simulated lab: hrcopt lab scene)."),
     script: str | None = typer.Option(None, "--participant", help="With --robot sim: the simulated participant's actions, "
                                                                        "one per turn, e.g. b,g,g (g good, w pass, b bad)."),
-    seed: int = typer.Option(0, "--seed", help="With --robot sim: the seed of where the participant sets each cube down."),
+    seed: int = typer.Option(0, "--seed", help="With --robot sim: seed of where the participant sets each cube down."),
     source: str | None = typer.Option(None, "--source", help="What the human did: json:FILE or json:- (stdin) of JSON lines "
                                                              "({\"action\": NAME}, {\"state\": {...}} (a task), {\"cube\": C, "
                                                              "\"slot\": S} (the puzzle), {\"timed_out\": true}; \"duration_s\": "
