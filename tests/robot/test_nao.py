@@ -9,6 +9,10 @@ from __future__ import annotations
 
 import json
 import math
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -211,6 +215,25 @@ def test_the_nao_rests_after_a_session_that_stops_on_an_error(nao, tmp_path):
                                    ("angleInterpolationWithSpeed", "HeadPitch", -0.2, 0.5)]
     assert services["log"][-2:] == [("say", "I wait."), ("rest",)]
 
+
+
+def test_ctrl_c_during_a_session_rests_the_nao(nao, tmp_path):
+    """Ctrl-C while the human's turn runs (the robot awake, its head down to the board): the
+    command stops and the robot rests."""
+    url, services = nao
+    process = subprocess.Popen([sys.executable, "-m", "hrcopt.cli.main", "robot", "run", "--robot", url, "--camera", "nao",
+                                "--case", "C1", "--db", str(tmp_path / "study.sqlite"), "--turn-end", "limit",
+                                "--turn-limit", "60"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while services["ALVideoDevice"].position == 0 and time.monotonic() < deadline and process.poll() is None:
+        time.sleep(0.05)  # until the first look at the board: the turn's wait has begun
+    assert services["ALVideoDevice"].position > 0, process.communicate()[1]
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=60)
+    assert process.returncode != 0, err
+    assert services["log"][:4] == [("setState", "disabled"), ("wakeUp",), ("goToPosture", "Stand", 0.5),
+                                   ("angleInterpolationWithSpeed", "HeadPitch", 0.5, 0.5)]
+    assert services["log"][-1] == ("rest",) and services["log"].count(("rest",)) == 1
 
 def test_the_body_settings_can_keep_the_robot_as_it_is(nao, tmp_path):
     url, services = nao
