@@ -145,6 +145,8 @@ def test_a_json_session_that_stops_resumes_with_session(capsys, tmp_path):
     (["--source", "json:-", "--metrics", "fast"], "--metrics chooses the metric set of a --scenario's task"),
     (["--source", "json:missing.jsonl", "--scenario", str(HANDOVER)], "cannot read the JSON lines 'missing.jsonl'"),
     (["--source", "json:-", "--scenario", "simultaneous_handover"], "expected a [task] table"),
+    (["--source", "json:-", "--posture", "Sit", "--no-rest"], "--posture, --no-rest: for a Nao (--robot nao://HOST:PORT), "
+                                                            "got --robot 'console'"),
 ])
 def test_bad_task_loop_options_are_one_line_exit_2(capsys, tmp_path, args, message):
     code, out, err = run(capsys, "robot", "run", "--db", str(tmp_path / "study.sqlite"), *args)

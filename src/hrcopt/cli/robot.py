@@ -280,6 +280,11 @@ def robot_run(
             raise HrcoptError(f"{scenario}: the robot loop plays a task over iterations: expected a [task] table")
         task_name, metrics = loaded.name, metrics or loaded.metrics
     nao_session, nao = None, None
+    if not robot.startswith("nao://") and (given := [name for name, value in [("--board-in-robot", board_in_robot),
+                                                                              ("--posture", posture), ("--head-pitch", head_pitch),
+                                                                              ("--no-rest", None if rest else True)]
+                                             if value is not None]):
+        raise HrcoptError(f"{', '.join(given)}: for a Nao (--robot nao://HOST:PORT), got --robot {robot!r}")
     if robot == "console":
         agent: ConsoleRobot | NaoRobot = ConsoleRobot(sys.stderr if as_json else None)
     elif robot.startswith("nao://"):
