@@ -176,7 +176,7 @@ def _open_camera(spec: str, nao_session=None):
         from hrcopt.robot.nao import NaoCamera
 
         return NaoCamera(nao_session)
-    raise HrcoptError(f"--camera must be images:DIR, opencv:DEVICE, ros:TOPIC or nao, got {spec!r}")
+    raise HrcoptError(f"--camera must be images:DIR, opencv:DEVICE, ros:TOPIC, nao or mujoco:SCENE.xml, got {spec!r}")
 
 
 def _nao_robot(robot: str, board_in_robot: str | None, posture: str | None, head_pitch: str | None, rest: bool = True):
@@ -209,10 +209,15 @@ def _wait_for_enter(limit: float) -> bool:
 
 @robot_app.command("run")
 def robot_run(
-    robot: str = typer.Option("console", "--robot", help="console (print what the robot would do) or nao://HOST:9559."),
+    robot: str = typer.Option("console", "--robot", help="console (print what the robot would do), nao://HOST:9559, or sim "
+                                                        "(the simulated lab's robot, with --camera mujoco:)."),
     camera: str | None = typer.Option(None, "--camera", help="The puzzle's board through a camera: images:DIR (one image per "
-                                                             "capture, name order), opencv:DEVICE, ros:TOPIC, or nao (the Nao's "
-                                                             "top camera)."),
+                                                             "capture, name order), opencv:DEVICE, ros:TOPIC, nao (the Nao's "
+                                                             "top camera), or mujoco:SCENE.xml[#CAMERA] (a camera of the "
+                                                             "simulated lab: hrcopt lab scene)."),
+    script: str | None = typer.Option(None, "--participant", help="With --robot sim: the simulated participant's actions, "
+                                                                       "one per turn, e.g. b,g,g (g good, w pass, b bad)."),
+    seed: int = typer.Option(0, "--seed", help="With --robot sim: the seed of where the participant sets each cube down."),
     source: str | None = typer.Option(None, "--source", help="What the human did: json:FILE or json:- (stdin) of JSON lines "
                                                              "({\"action\": NAME}, {\"state\": {...}} (a task), {\"cube\": C, "
                                                              "\"slot\": S} (the puzzle), {\"timed_out\": true}; \"duration_s\": "
@@ -249,8 +254,7 @@ def robot_run(
     and point; every turn is recorded."""
     import time
 
-    from hrcopt.robot.loop import ConsoleRobot, RobotLoop
-    from hrcopt.robot.nao import NaoRobot
+    from hrcopt.robot.loop import ConsoleRobot, Robot, RobotLoop
     from hrcopt.robot.recording import SessionRecorder
     from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore
     from hrcopt.study.plays import PuzzlePlay, TaskSetting
@@ -265,6 +269,16 @@ def robot_run(
         raise HrcoptError("--scenario plays a task without a camera: give what the human did with --source json:FILE or typed")
     if metrics is not None and scenario is None:
         raise HrcoptError("--metrics chooses the metric set of a --scenario's task; the puzzle's robot takes --case")
+    simulated = camera is not None and camera.startswith("mujoco:")
+    if simulated != (robot == "sim"):
+        raise HrcoptError("--robot sim plays in the simulated lab: give its camera, --camera mujoco:SCENE.xml" if robot == "sim" else
+                          "--camera mujoco: is the simulated lab's camera: its robot is --robot sim")
+    if simulated and script is None:
+        raise HrcoptError("--robot sim needs the simulated participant's actions, e.g. --participant b,g,g")
+    if simulated and session is not None:
+        raise HrcoptError("--robot sim plays a new session whole, in a new scene: --session resumes a real one")
+    if script is not None and not simulated:
+        raise HrcoptError("--participant is the simulated lab's participant: give --robot sim --camera mujoco:SCENE.xml")
     recorder = None if record is None else SessionRecorder(output_file(record, "--record"))
     if turn_end not in ("auto", "enter", "limit", "now"):
         raise HrcoptError(f"--turn-end must be auto, enter, limit or now, got {turn_end!r}")
@@ -285,13 +299,14 @@ def robot_run(
                                                                               ("--no-rest", None if rest else True)]
                                              if value is not None]):
         raise HrcoptError(f"{', '.join(given)}: for a Nao (--robot nao://HOST:PORT), got --robot {robot!r}")
+    agent: Robot  # --robot sim: the simulation's, built with its scene below
     if robot == "console":
-        agent: ConsoleRobot | NaoRobot = ConsoleRobot(sys.stderr if as_json else None)
+        agent = ConsoleRobot(sys.stderr if as_json else None)
     elif robot.startswith("nao://"):
         agent = nao = _nao_robot(robot, board_in_robot, posture, head_pitch, rest)
         nao_session = nao.session
-    else:
-        raise HrcoptError(f"--robot must be console or nao://HOST:PORT, got {robot!r}")
+    elif not simulated:
+        raise HrcoptError(f"--robot must be console, nao://HOST:PORT or sim, got {robot!r}")
     if source == "typed":
         from hrcopt.robot.sources import TypedSource
 
@@ -300,12 +315,18 @@ def robot_run(
         from hrcopt.robot.sources import JsonSource
 
         seen = JsonSource.open(source[len("json:"):])
-    else:
+    elif not simulated:
         images = _open_camera(camera, nao_session)  # type: ignore[arg-type]
     _, found = _layout(puzzle, puzzles)
     if session is not None and not db.is_file():
         raise HrcoptError(f"no study database at {str(db)!r} to resume session {session} from")
-    study = Study(StudyStore(str(db)), found)
+    if simulated:
+        from hrcopt.lab.session import parse_camera
+        from hrcopt.lab.simulation import LabSimulation
+
+        scene, scene_camera = parse_camera(camera[len("mujoco:"):])  # type: ignore[index]
+        simulation = LabSimulation(scene, found[puzzle])
+    study = Study(StudyStore(str(db)), found, clock=simulation.clock) if simulated else Study(StudyStore(str(db)), found)
     if session is None and task_name is not None:
         participant = study.create_participant(StudySettings(TaskSetting(task_name, metrics), turn_limit, 0.0), sessions=1)
         session = participant["sessions"][0]["id"]
@@ -323,8 +344,21 @@ def robot_run(
             raise HrcoptError(f"session {session} plays task {row['task']!r}, which has no board for a camera: give --source "
                               "json:FILE or typed")
         layout = BoardLayout.from_puzzle(study.puzzle_of(row))
-        seen = BoardCamera(images, Perceiver(layout, _calibration(calibration)), waits[turn_end],
-                           pause=(lambda _s: None) if offline else time.sleep)
+        perceiver = Perceiver(layout, _calibration(calibration))
+        if simulated:
+            import numpy as np
+
+            from hrcopt.lab.participant import ScriptedParticipant
+            from hrcopt.lab.robot import SimRobot
+            from hrcopt.lab.session import simulated_board
+
+            durations = study.setting_of(row).durations
+            agent = SimRobot(simulation, durations, sys.stderr if as_json else None)
+            player = ScriptedParticipant(simulation, [a.strip() for a in script.split(",") if a.strip()],  # type: ignore[union-attr]
+                                         durations, np.random.default_rng(seed))
+            seen = simulated_board(simulation, scene_camera, perceiver, player)
+        else:
+            seen = BoardCamera(images, perceiver, waits[turn_end], pause=(lambda _s: None) if offline else time.sleep)
     try:
         loop = RobotLoop(study, session, seen, agent, recorder=recorder)
         if nao is not None:
