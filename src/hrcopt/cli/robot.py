@@ -1,9 +1,10 @@
-"""``hrcopt board print``, ``hrcopt board render``, ``hrcopt perceive``, ``hrcopt robot run`` and
-``hrcopt robot calibrate``: the robot's side of the real experiment (Supplementary Sec. 2,
+"""``hrcopt board print``, ``hrcopt board render``, ``hrcopt perceive``, ``hrcopt robot run``,
+``hrcopt robot replay``, ``hrcopt robot calibrate`` and ``hrcopt robot check-pointing``: the robot's side of the real experiment (Supplementary Sec. 2,
 Fig. S1). Thin shells over :mod:`hrcopt.robot`; OpenCV, rospy and qi are imported inside the
 commands, so that ``hrcopt --help`` stays fast."""
 
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -21,6 +22,12 @@ app.add_typer(robot_app, name="robot")
 
 PUZZLES_HELP = "A directory of extra puzzle .toml files (same id replaces)."
 CALIBRATION_HELP = "A camera calibration file (hrcopt robot calibrate); without it the focal length is estimated from the board."
+ROBOT_NAO_HELP = "The Nao whose top camera is --camera nao: nao://HOST:9559."
+BOARD_IN_ROBOT_HELP = ("Nao: the board frame in the robot's frame: x,y,z of marker 0's centre (m) and the angle of the board's "
+                       "x axis (degrees), or a .json file of hrcopt robot check-pointing (default 0.62,-0.115,0,90: the sheet "
+                       "upright for the participant across the table, marker 0 at the robot's front right).")
+POSTURE_HELP = ("Nao: the posture to take after waking up: Stand (the default), StandInit, StandZero, Crouch, Sit, SitRelax, "
+                "or none (keep the robot's).")
 CASE_HELP = "The robot's case: C1 (state of the art), C2 (Eq. 13, the paper's study, the default), C3 (Eq. 14, needs --i1 --i2)."
 
 
@@ -169,7 +176,24 @@ def _open_camera(spec: str, nao_session=None):
         from hrcopt.robot.nao import NaoCamera
 
         return NaoCamera(nao_session)
-    raise HrcoptError(f"--camera must be images:DIR, opencv:DEVICE, ros:TOPIC or nao, got {spec!r}")
+    raise HrcoptError(f"--camera must be images:DIR, opencv:DEVICE, ros:TOPIC, nao or mujoco:SCENE.xml, got {spec!r}")
+
+
+def _nao_robot(robot: str, board_in_robot: str | None, posture: str | None, head_pitch: str | None, rest: bool = True):
+    """The Nao backend from the command line's options (None: :class:`NaoPose`'s default)."""
+    from hrcopt.robot.nao import DEFAULT_BOARD_IN_ROBOT, NaoPose, NaoRobot, connect, parse_board_in_robot
+
+    given: dict = {"rest": rest}
+    if posture is not None:
+        given["posture"] = None if posture == "none" else posture
+    if head_pitch is not None:
+        try:
+            given["head_pitch_rad"] = None if head_pitch == "none" else float(head_pitch)
+        except ValueError:
+            raise HrcoptError(f"--head-pitch must be an angle in radians (down positive) or none, got {head_pitch!r}") from None
+    pose = NaoPose(**given)
+    board = parse_board_in_robot(board_in_robot if board_in_robot is not None else DEFAULT_BOARD_IN_ROBOT)
+    return NaoRobot(connect(robot), board, pose=pose)
 
 
 def _wait_for_enter(limit: float) -> bool:
@@ -185,10 +209,15 @@ def _wait_for_enter(limit: float) -> bool:
 
 @robot_app.command("run")
 def robot_run(
-    robot: str = typer.Option("console", "--robot", help="console (print what the robot would do) or nao://HOST:9559."),
+    robot: str = typer.Option("console", "--robot", help="console (print what the robot would do), nao://HOST:9559, or sim "
+                                                        "(the simulated lab's robot, with --camera mujoco:)."),
     camera: str | None = typer.Option(None, "--camera", help="The puzzle's board through a camera: images:DIR (one image per "
-                                                             "capture, name order), opencv:DEVICE, ros:TOPIC, or nao (the Nao's "
-                                                             "top camera)."),
+                                                             "capture, name order), opencv:DEVICE, ros:TOPIC, nao (the Nao's "
+                                                             "top camera), or mujoco:SCENE.xml[#CAMERA] (a camera of the "
+                                                             "simulated lab: hrcopt lab scene)."),
+    script: str | None = typer.Option(None, "--participant", help="With --robot sim: the simulated participant's actions, "
+                                                                       "one per turn, e.g. b,g,g (g good, w pass, b bad)."),
+    seed: int = typer.Option(0, "--seed", help="With --robot sim: seed of where the participant sets each cube down."),
     source: str | None = typer.Option(None, "--source", help="What the human did: json:FILE or json:- (stdin) of JSON lines "
                                                              "({\"action\": NAME}, {\"state\": {...}} (a task), {\"cube\": C, "
                                                              "\"slot\": S} (the puzzle), {\"timed_out\": true}; \"duration_s\": "
@@ -206,9 +235,12 @@ def robot_run(
     db: Path = typer.Option(Path("study.sqlite"), "--db", help="The study's SQLite file (created if missing)."),
     session: str | None = typer.Option(None, "--session", help="Resume this open session of --db (its own settings apply)."),
     calibration: Path | None = typer.Option(None, "--calibration", help=CALIBRATION_HELP),
-    board_in_robot: str = typer.Option("0.12,0.1,-0.05,-90", "--board-in-robot",
-                                       help="Nao: the board frame in the robot's frame: x,y,z of marker 0's centre (m) and the "
-                                            "angle of the board's x axis (degrees)."),
+    board_in_robot: str | None = typer.Option(None, "--board-in-robot", help=BOARD_IN_ROBOT_HELP),
+    posture: str | None = typer.Option(None, "--posture", help=POSTURE_HELP),
+    head_pitch: str | None = typer.Option(None, "--head-pitch", help="Nao: the head's pitch (rad, down positive, -0.672..0.5149) "
+                                                                    "that lets the top camera see the board (default 0.5), or "
+                                                                    "none (keep the robot's)."),
+    rest: bool = typer.Option(True, "--rest/--no-rest", help="Nao: rest (crouch, stiffness off) at the end, also after an error."),
     turn_end: str = typer.Option("auto", "--turn-end", help="How the human's turn ends: enter (Enter, or the turn limit), limit "
                                                            "(the whole turn limit), now (no wait: recorded images); auto: now for "
                                                            "images:, else enter."),
@@ -222,7 +254,7 @@ def robot_run(
     and point; every turn is recorded."""
     import time
 
-    from hrcopt.robot.loop import ConsoleRobot, RobotLoop
+    from hrcopt.robot.loop import ConsoleRobot, Robot, RobotLoop
     from hrcopt.robot.recording import SessionRecorder
     from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore
     from hrcopt.study.plays import PuzzlePlay, TaskSetting
@@ -237,6 +269,16 @@ def robot_run(
         raise HrcoptError("--scenario plays a task without a camera: give what the human did with --source json:FILE or typed")
     if metrics is not None and scenario is None:
         raise HrcoptError("--metrics chooses the metric set of a --scenario's task; the puzzle's robot takes --case")
+    simulated = camera is not None and camera.startswith("mujoco:")
+    if simulated != (robot == "sim"):
+        raise HrcoptError("--robot sim plays in the simulated lab: give its camera, --camera mujoco:SCENE.xml" if robot == "sim" else
+                          "--camera mujoco: is the simulated lab's camera: its robot is --robot sim")
+    if simulated and script is None:
+        raise HrcoptError("--robot sim needs the simulated participant's actions, e.g. --participant b,g,g")
+    if simulated and session is not None:
+        raise HrcoptError("--robot sim plays a new session whole, in a new scene: --session resumes a real one")
+    if script is not None and not simulated:
+        raise HrcoptError("--participant is the simulated lab's participant: give --robot sim --camera mujoco:SCENE.xml")
     recorder = None if record is None else SessionRecorder(output_file(record, "--record"))
     if turn_end not in ("auto", "enter", "limit", "now"):
         raise HrcoptError(f"--turn-end must be auto, enter, limit or now, got {turn_end!r}")
@@ -251,16 +293,20 @@ def robot_run(
         if not loaded.multi_turn:
             raise HrcoptError(f"{scenario}: the robot loop plays a task over iterations: expected a [task] table")
         task_name, metrics = loaded.name, metrics or loaded.metrics
-    nao_session = None
+    nao_session, nao = None, None
+    if not robot.startswith("nao://") and (given := [name for name, value in [("--board-in-robot", board_in_robot),
+                                                                              ("--posture", posture), ("--head-pitch", head_pitch),
+                                                                              ("--no-rest", None if rest else True)]
+                                             if value is not None]):
+        raise HrcoptError(f"{', '.join(given)}: for a Nao (--robot nao://HOST:PORT), got --robot {robot!r}")
+    agent: Robot  # --robot sim: the simulation's, built with its scene below
     if robot == "console":
         agent = ConsoleRobot(sys.stderr if as_json else None)
     elif robot.startswith("nao://"):
-        from hrcopt.robot.nao import NaoRobot, connect, parse_board_in_robot
-
-        nao_session = connect(robot)
-        agent = NaoRobot(nao_session, parse_board_in_robot(board_in_robot))
-    else:
-        raise HrcoptError(f"--robot must be console or nao://HOST:PORT, got {robot!r}")
+        agent = nao = _nao_robot(robot, board_in_robot, posture, head_pitch, rest)
+        nao_session = nao.session
+    elif not simulated:
+        raise HrcoptError(f"--robot must be console, nao://HOST:PORT or sim, got {robot!r}")
     if source == "typed":
         from hrcopt.robot.sources import TypedSource
 
@@ -269,12 +315,18 @@ def robot_run(
         from hrcopt.robot.sources import JsonSource
 
         seen = JsonSource.open(source[len("json:"):])
-    else:
+    elif not simulated:
         images = _open_camera(camera, nao_session)  # type: ignore[arg-type]
     _, found = _layout(puzzle, puzzles)
     if session is not None and not db.is_file():
         raise HrcoptError(f"no study database at {str(db)!r} to resume session {session} from")
-    study = Study(StudyStore(str(db)), found)
+    if simulated:
+        from hrcopt.lab.session import parse_camera
+        from hrcopt.lab.simulation import LabSimulation
+
+        scene, scene_camera = parse_camera(camera[len("mujoco:"):])  # type: ignore[index]
+        simulation = LabSimulation(scene, found[puzzle])
+    study = Study(StudyStore(str(db)), found, clock=simulation.clock) if simulated else Study(StudyStore(str(db)), found)
     if session is None and task_name is not None:
         participant = study.create_participant(StudySettings(TaskSetting(task_name, metrics), turn_limit, 0.0), sessions=1)
         session = participant["sessions"][0]["id"]
@@ -292,10 +344,25 @@ def robot_run(
             raise HrcoptError(f"session {session} plays task {row['task']!r}, which has no board for a camera: give --source "
                               "json:FILE or typed")
         layout = BoardLayout.from_puzzle(study.puzzle_of(row))
-        seen = BoardCamera(images, Perceiver(layout, _calibration(calibration)), waits[turn_end],
-                           pause=(lambda _s: None) if offline else time.sleep)
+        perceiver = Perceiver(layout, _calibration(calibration))
+        if simulated:
+            import numpy as np
+
+            from hrcopt.lab.participant import ScriptedParticipant
+            from hrcopt.lab.robot import SimRobot
+            from hrcopt.lab.session import simulated_board
+
+            durations = study.setting_of(row).durations
+            agent = SimRobot(simulation, durations, sys.stderr if as_json else None)
+            player = ScriptedParticipant(simulation, [a.strip() for a in script.split(",") if a.strip()],  # type: ignore[union-attr]
+                                         durations, np.random.default_rng(seed))
+            seen = simulated_board(simulation, scene_camera, perceiver, player)
+        else:
+            seen = BoardCamera(images, perceiver, waits[turn_end], pause=(lambda _s: None) if offline else time.sleep)
     try:
         loop = RobotLoop(study, session, seen, agent, recorder=recorder)
+        if nao is not None:
+            nao.wake()
         play = loop.play
         task = play.puzzle if isinstance(play, PuzzlePlay) else None
         if not as_json:
@@ -321,8 +388,10 @@ def robot_run(
             typer.echo(f"{seen.name}: the session is finished; {left} line{'s' if left > 1 else ''} after line {seen.line} "
                        "not played", err=True)
     finally:
-        seen.close()
-        agent.close()
+        try:
+            seen.close()
+        finally:
+            agent.close()  # a Nao rests, also after an error or Ctrl-C
     if as_json:
         return
     turns = study.store.turns(session)
@@ -367,7 +436,9 @@ def robot_replay(
 @robot_app.command("calibrate")
 def robot_calibrate(
     camera: str = typer.Option(..., "--camera", help="images:DIR of views of the printed board (all four board markers in each, "
-                                                     "from different tilts), or opencv:DEVICE / ros:TOPIC (press Enter per view)."),
+                                                     "from different tilts), or opencv:DEVICE / ros:TOPIC / nao (with --robot) "
+                                                     "(press Enter per view)."),
+    robot: str | None = typer.Option(None, "--robot", help=ROBOT_NAO_HELP),
     puzzle: str = typer.Option("puzzle-2", "--puzzle", help="The printed board in the views."),
     out: Path = typer.Option(..., "--out", help="The calibration file to write (JSON)."),
     views: int = typer.Option(12, "--views", help="Views to take from a live camera."),
@@ -377,7 +448,14 @@ def robot_calibrate(
     from hrcopt.robot.perception import calibrate_camera
 
     layout, _ = _layout(puzzle, puzzles)
-    source = _open_camera(camera)
+    nao_session = None
+    if robot is not None:
+        from hrcopt.robot.nao import connect
+
+        if camera != "nao":
+            raise HrcoptError(f"--robot gives the camera of --camera nao, got --camera {camera!r}")
+        nao_session = connect(robot)
+    source = _open_camera(camera, nao_session)
     images = []
     try:
         if camera.startswith("images:"):
@@ -395,3 +473,71 @@ def robot_calibrate(
     k = result.camera_matrix
     typer.echo(f"{out}: focal length {k[0, 0]:.1f} x {k[1, 1]:.1f} px, principal point ({k[0, 2]:.1f}, {k[1, 2]:.1f}), "
                f"RMS {result.rms_px:.2f} px over {len(images)} views")
+
+
+@robot_app.command("check-pointing")
+def robot_check_pointing(
+    robot: str = typer.Option(..., "--robot", help="The Nao: nao://HOST:9559."),
+    board_in_robot: str | None = typer.Option(None, "--board-in-robot", help=BOARD_IN_ROBOT_HELP),
+    out: Path | None = typer.Option(None, "--out", help="Write the transform the check ends with (JSON, for --board-in-robot)."),
+    yes: bool = typer.Option(False, "--yes", help="Point at each marker once and ask nothing (a non-interactive check)."),
+    posture: str | None = typer.Option(None, "--posture", help=POSTURE_HELP),
+    puzzle: str = typer.Option("puzzle-2", "--puzzle", help="The printed board on the table."),
+    puzzles: Path | None = typer.Option(None, "--puzzles", help=PUZZLES_HELP),
+) -> None:
+    """Point at the four board markers in turn; the experimenter confirms each or says where it is, and the board's place
+    in the robot's frame is fitted again from the answers until every marker is confirmed."""
+    from hrcopt.robot.board import BOARD_MARKER_IDS
+    from hrcopt.robot.nao import fit_board_in_robot
+
+    layout, _ = _layout(puzzle, puzzles)
+    markers = list(zip(BOARD_MARKER_IDS, layout.board_marker_centres))
+    out_file = None if out is None else output_file(out, "--out")
+    agent = _nao_robot(robot, board_in_robot, posture, "none")
+    try:
+        agent.wake()
+        while True:
+            board, found = agent.board, []
+            for marker_id, (mx, my) in markers:
+                position = board.to_robot(mx, my, 0.0)
+                agent.point_at(position)
+                agent.say(f"Board marker {marker_id}.")
+                where = ", ".join(f"{v:.3f}" for v in position)
+                if yes:
+                    typer.echo(f"marker {marker_id}: pointed at ({where}) m")
+                    found.append(position)
+                    continue
+                found.append(_marker_answer(marker_id, where, position))
+            if found == [board.to_robot(mx, my, 0.0) for _, (mx, my) in markers]:
+                break
+            agent.board = fit_board_in_robot([c for _, c in markers], found)
+            b = agent.board
+            typer.echo(f"corrected: --board-in-robot {b.x_m:.4f},{b.y_m:.4f},{b.z_m:.4f},{b.yaw_deg:.2f}; pointing again")
+    finally:
+        agent.close()
+    b = agent.board
+    typer.echo(f"every marker confirmed: --board-in-robot {b.x_m:.4f},{b.y_m:.4f},{b.z_m:.4f},{b.yaw_deg:.2f}")
+    if out_file is not None:
+        typer.echo(str(b.save(out_file)))
+
+
+def _marker_answer(marker_id: int, where: str, position: list[float]) -> list[float]:
+    """Where board marker ``marker_id``'s centre is (m, the robot's frame), as the experimenter
+    answers: Enter (or y) when the arm points at it, else its x,y,z measured; asked again until
+    it is one of these."""
+    while True:
+        typer.echo(f"marker {marker_id}: the arm points at ({where}) m; Enter if that is the marker's centre, "
+                   "else its centre as x,y,z (m):")
+        line = sys.stdin.readline()
+        if line == "":
+            raise HrcoptError("the input ended before every marker was confirmed; nothing written")
+        text = line.strip()
+        if text in ("", "y", "yes"):
+            return position
+        try:
+            values = [float(v) for v in text.split(",")]
+        except ValueError:
+            values = []
+        if len(values) == 3 and all(math.isfinite(v) for v in values):
+            return values
+        typer.echo(f"expected Enter, y, or the marker's centre as x,y,z in metres, got {text!r}")
