@@ -81,6 +81,27 @@ class SimulationSpec:
 
 
 @dataclass(frozen=True)
+class GridSpec:
+    """The ``[grid]`` table: the grid study of Sec. 5.4.3 for the file's task. The ``human``
+    whose behaviour is swept (default: the first human agent), over the simplex of its actions
+    in steps of ``step`` (the paper's 65-point I1/I2 grid for three actions and step 0.1) or
+    over the ``points`` given (action -> probability); the task's ``units`` (the puzzle's
+    cubes); the ``durations`` (agent -> action -> seconds) the configurations start from and
+    the ``scales`` of the robots' durations (the paper's ratios t_r/t_h); the robots'
+    ``metrics`` (the last the baseline of Eq. 16 and 17) and whether the ``optimal`` robot
+    (Bellman method, Eq. 8, minimum expected time) is studied too. None: the default."""
+
+    human: str | None = None
+    step: float = 0.1
+    points: tuple[Mapping[str, float], ...] | None = None
+    units: tuple[int, ...] | None = None
+    durations: Mapping[str, Mapping[str, float]] | None = None
+    scales: tuple[float, ...] = (1.0,)
+    metrics: tuple[str, ...] | None = None
+    optimal: bool = True
+
+
+@dataclass(frozen=True)
 class ScenarioState:
     """E^k of a scenario's task: the units ``done`` and the ``flags`` set."""
 
@@ -281,6 +302,8 @@ class Scenario:
     declared_metrics: Mapping[str, Any] = field(default_factory=dict)
     #: ``scenario.tie_break``: how d_{M,S} chooses among equally good actions (default: the first listed).
     tie_break: TieBreak = FIRST
+    #: The ``[grid]`` table (:class:`GridSpec`): the grid study ``hrcopt study-grid`` runs by default.
+    grid: GridSpec | None = None
 
     # -- the formalization ------------------------------------------------------------------
     def decision_function(self) -> DecisionFunction:
@@ -592,4 +615,4 @@ class Scenario:
             raise ScenarioError(one_line(f"{self.source}: task: expected a task that {names} can complete ({exc})")) from None
 
 
-__all__ = ["OneIteration", "Scenario", "ScenarioState", "ScenarioTask", "SimulationSpec", "TaskSpec", "one_line"]
+__all__ = ["GridSpec", "OneIteration", "Scenario", "ScenarioState", "ScenarioTask", "SimulationSpec", "TaskSpec", "one_line"]

@@ -31,7 +31,7 @@ from hrcopt.core.utility import Quantity
 from hrcopt.errors import HrcoptError, ScenarioError
 from hrcopt.files import read_text
 from hrcopt.metrics import CATALOGUE, METRIC_ALIASES, REWARD_RULES, FixedQuantity, Metric, TimePerUnit, reward_rule
-from hrcopt.scenario.model import EVERY_UNIT_DONE, Scenario, SimulationSpec, TaskSpec, one_line
+from hrcopt.scenario.model import EVERY_UNIT_DONE, GridSpec, Scenario, SimulationSpec, TaskSpec, one_line
 from hrcopt.scenario.rules import (
     MEASURED,
     OPERATORS,
@@ -50,7 +50,7 @@ from hrcopt.scenario.rules import (
 
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "data" / "scenarios"
 
-TOP_KEYS = ("scenario", "agents", "metrics", "metric_sets", "quantities", "behaviour", "task", "simulation")
+TOP_KEYS = ("scenario", "agents", "metrics", "metric_sets", "quantities", "behaviour", "task", "simulation", "grid")
 SCENARIO_KEYS = ("name", "description", "order", "iteration_time", "method", "strategy", "metrics", "observe", "tie_break",
                  "tie_seed")
 AGENT_KEYS = ("name", "kind", "actions")
@@ -59,6 +59,7 @@ TERM_KEYS = ("metrics", "weight", "rule", "parameters")
 TASK_KEYS = ("units", "flags", "complete", "effects", "legal")
 EFFECT_KEYS = ("done", "set", "clear", "cases")
 SIMULATION_KEYS = ("games", "seed", "baseline")
+GRID_KEYS = ("human", "step", "points", "units", "durations", "scales", "metrics", "optimal")
 METRIC_KEYS = ("label", "description", "unit", "of", "agents", "cases", "over_iterations", "better")
 MAX_GAMES = 10_000_000
 MAX_FLAGS = 12
@@ -305,6 +306,68 @@ def parse_scenario(document: Any, source: str = "<scenario>") -> Scenario:
         raise ScenarioError(one_line(f"{source}: agents: expected a valid task ({exc})")) from None
 
 
+def _grid(r: Reader, raw: Any, agents: Sequence[Agent], metric_sets: Sequence[str], task_spec: TaskSpec | None) -> GridSpec:
+    """The ``[grid]`` table (:class:`~hrcopt.scenario.model.GridSpec`), every key checked."""
+    grid = r.table(raw, "grid")
+    r.keys(grid, "grid", GRID_KEYS)
+    if task_spec is None:
+        raise r.fail("grid", "a [task] table: the grid study plays the task over iterations", show=False)
+    humans = [a for a in agents if a.kind == "human"]
+    if not humans:
+        raise r.fail("grid", "a human agent whose behaviour the grid sweeps", show=False)
+    human = next(a for a in humans if a.name == r.string(grid.get("human", humans[0].name), "grid.human",
+                                                        tuple(a.name for a in humans)))
+    step = r.number(grid.get("step", 0.1), "grid.step", 0.0, 1.0, strict_low=True)
+    if abs(1.0 / step - round(1.0 / step)) > 1e-9:
+        raise r.fail("grid.step", "a step that divides 1 (0.1, 0.25, 0.5, ...)", step)
+    points = None
+    if "points" in grid:
+        points = []
+        for k, raw_point in enumerate(r.array(grid["points"], "grid.points")):
+            key = join("grid.points", k)
+            point = r.table(raw_point, key)
+            for action in point:
+                r.string(action, join(key, action), human.action_names)
+            values = {a: r.number(point.get(a, 0.0), join(key, a), 0.0, 1.0) for a in human.action_names}
+            if abs(sum(values.values()) - 1.0) > 1e-9:
+                raise r.fail(key, f"probabilities of {human.name!r}'s actions that sum to 1", point)
+            points.append(values)
+        if not points:
+            raise r.fail("grid.points", "at least one point (action -> probability)", [])
+    units = None
+    if "units" in grid:
+        units = tuple(r.integer(u, join("grid.units", k), 1) for k, u in enumerate(r.array(grid["units"], "grid.units")))
+        if not units:
+            raise r.fail("grid.units", "at least one number of units", [])
+    durations = None
+    if "durations" in grid:
+        durations = {}
+        for agent_name, actions in r.table(grid["durations"], "grid.durations").items():
+            agent = next((a for a in agents if a.name == agent_name), None)
+            if agent is None:
+                raise r.fail(join("grid.durations", agent_name), f"an agent of the file ({', '.join(a.name for a in agents)})",
+                             agent_name)
+            key = join("grid.durations", agent_name)
+            durations[agent_name] = {r.string(a, join(key, a), agent.action_names): r.number(t, join(key, a), 0.0)
+                                     for a, t in r.table(actions, key).items()}
+    scales = (1.0,)
+    if "scales" in grid:
+        scales = tuple(r.number(x, join("grid.scales", k), 0.0, strict_low=True)
+                       for k, x in enumerate(r.array(grid["scales"], "grid.scales")))
+        if not scales:
+            raise r.fail("grid.scales", "at least one scale of the robots' durations", [])
+    metrics = None
+    if "metrics" in grid:
+        metrics = tuple(r.string(m, join("grid.metrics", k), tuple(metric_sets))
+                        for k, m in enumerate(r.array(grid["metrics"], "grid.metrics")))
+        if not metrics or len(set(metrics)) != len(metrics):
+            raise r.fail("grid.metrics", "metric sets of the file, each once (the last is the baseline)", list(metrics))
+    optimal = grid.get("optimal", True)
+    if not isinstance(optimal, bool):
+        raise r.fail("grid.optimal", "true or false", optimal)
+    return GridSpec(human.name, step, None if points is None else tuple(points), units, durations, scales, metrics, optimal)
+
+
 def _parse(document: Any, source: str) -> Scenario:
     import copy
 
@@ -365,9 +428,10 @@ def _parse(document: Any, source: str) -> Scenario:
             raise r.fail(join("behaviour", missing[0]), f"the action probabilities of {missing[0]!r} (the simulated human)",
                          show=False)
 
+    grid = _grid(r, doc["grid"], agents, tuple(metric_sets), task_spec) if "grid" in doc else None
     scenario = Scenario(source, name, description, tuple(agents), order, iteration_time, constraint,  # type: ignore[arg-type]
                         metric_sets, chosen, method, strategy, behaviour, tuple(observe), task_spec, simulation,
-                        copy.deepcopy(doc), parse_scenario, tie_break=tie_break, declared_metrics=declared)
+                        copy.deepcopy(doc), parse_scenario, tie_break=tie_break, declared_metrics=declared, grid=grid)
     if task_spec is not None:
         _check_task(r, scenario)
     _check(r, scenario)

@@ -19,8 +19,9 @@ from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
-from hrcopt.errors import HrcoptError, InvalidDurationError, InvalidGameError
+from hrcopt.errors import InvalidDurationError, InvalidGameError
 from hrcopt.progress import ProgressBar
+from hrcopt.sim.cluster import ClusterError, dask_map
 from hrcopt.tasks.assembly import HumanModel, paper_grid
 from hrcopt.sim.engine import check_games
 from hrcopt.tasks.assembly.points import PAPER_CUBES, PAPER_RATIOS, exact_batch, point_seed, simulate_point
@@ -32,11 +33,6 @@ __all__ = [
     "PAPER_RATIOS", "PAPER_CUBES", "Configuration", "SweepResult", "ClusterError", "paper_configurations",
     "run_sweep", "run_configuration",
 ]
-
-
-
-class ClusterError(HrcoptError):
-    """The Dask scheduler cannot be reached or the cluster cannot be started."""
 
 
 def _format_number(x: float) -> str:
@@ -157,17 +153,6 @@ def _default_threads() -> int:
     return max(1, min(cpus, 8)) + 1
 
 
-def _connect(cluster: str, timeout: float):
-    from distributed import Client
-
-    try:
-        return Client(cluster, timeout=timeout, set_as_default=False)
-    except (OSError, TimeoutError) as exc:
-        raise ClusterError(f"cannot reach the Dask scheduler at {cluster!r}: {exc}".replace("\n", " ")) from None
-    except Exception as exc:  # distributed raises various types for bad addresses
-        raise ClusterError(f"cannot reach the Dask scheduler at {cluster!r}: {type(exc).__name__}: {exc}".replace("\n", " ")) from None
-
-
 def run_sweep(configurations: Sequence[Configuration] | None = None, models: Sequence[HumanModel] | None = None,
               games: int = 10_000, seed: int = 1, exact: bool = False, workers: int | None = None,
               cluster: str | None = None, threads: int | None = None, progress: bool | None = None,
@@ -222,25 +207,8 @@ def run_sweep(configurations: Sequence[Configuration] | None = None, models: Seq
 
 
 def _run_dask(configs, models, games, seed, exact, workers, cluster, timeout, done, bar) -> None:
-    from distributed import Client, LocalCluster, as_completed
+    def finished(config: Configuration, rows: tuple[PointResult, ...]) -> None:
+        done(config, rows)
+        bar.advance(config.label)
 
-    local = None
-    if cluster is None:
-        try:
-            local = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
-        except Exception as exc:  # pragma: no cover - environment dependent
-            raise ClusterError(f"cannot start a local Dask cluster with {workers} workers: {exc}") from None
-        client = Client(local, set_as_default=False)
-    else:
-        client = _connect(cluster, timeout)
-    try:
-        with client.as_current():
-            futures = {client.submit(run_configuration, c, models, games, seed, exact, True, pure=False): c for c in configs}
-            for future in as_completed(list(futures)):
-                config = futures[future]
-                done(config, future.result())
-                bar.advance(config.label)
-    finally:
-        client.close()
-        if local is not None:
-            local.close()
+    dask_map(run_configuration, configs, (models, games, seed, exact, True), workers, cluster, timeout, finished)
