@@ -10,6 +10,7 @@ from hrcopt.cli import study  # noqa: F401  (registers play, serve, study export
 from hrcopt.cli import fitting  # noqa: F401  (registers study fit, study predict, study simulate, bayes)
 from hrcopt.cli import sim  # noqa: F401  (registers simulate, reproduce)
 from hrcopt.cli import optimize  # noqa: F401  (registers optimize, compare)
+from hrcopt.cli import grid  # noqa: F401  (registers study-grid, plot)
 from hrcopt.cli import scenario  # noqa: F401  (registers run, scenarios, metrics, export-efg)
 from hrcopt.cli import robot  # noqa: F401  (registers board print/render, perceive, robot run/calibrate)
 from hrcopt.cli.app import app, run_app

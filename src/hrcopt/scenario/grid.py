@@ -28,7 +28,7 @@ from hrcopt.scenario.model import GridSpec, Scenario, one_line
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
 
-__all__ = ["GridConfiguration", "GridStudy", "OPTIMAL", "grid_configurations", "grid_points", "grid_robots",
+__all__ = ["GridConfiguration", "GridStudy", "OPTIMAL", "grid_configurations", "grid_points", "grid_robots", "swept_human",
            "probability_column", "run_grid", "simplex_points"]
 
 #: The name of the optimal robot's rows.
@@ -82,7 +82,7 @@ class GridConfiguration:
         return f"units{self.units}_scale{self.scale:g}"
 
 
-def _human(scenario: Scenario, spec: GridSpec):  # noqa: ANN202 - the swept human's Agent
+def swept_human(scenario: Scenario, spec: GridSpec):  # noqa: ANN202 - the swept human's Agent
     humans = [a for a in scenario.agents if a.kind == "human"]
     name = spec.human or (humans[0].name if humans else None)
     found = next((a for a in humans if a.name == name), None)
@@ -95,7 +95,7 @@ def _human(scenario: Scenario, spec: GridSpec):  # noqa: ANN202 - the swept huma
 def grid_points(scenario: Scenario, spec: GridSpec) -> list[dict[str, float]]:
     """The behaviours of the swept human: the spec's points, or the simplex of its actions (an
     action whose G is -1 in every case is an error, :func:`simplex_points`)."""
-    human = _human(scenario, spec)
+    human = swept_human(scenario, spec)
     if spec.points is not None:
         return [{a: float(dict(p).get(a, 0.0)) for a in human.action_names} for p in spec.points]
     errors = [a for a in human.action_names
@@ -160,7 +160,7 @@ def configuration_rows(scenario: Scenario, spec: GridSpec, config: GridConfigura
     )
 
     s = configured(scenario, spec, config)
-    human = _human(s, spec)
+    human = swept_human(s, spec)
     robots, baseline = grid_robots(s, spec)
     measures = declared_additive(s)
     table = s.task.table
@@ -273,7 +273,7 @@ def run_grid(scenario: Scenario, spec: GridSpec | None = None, games: int | None
         raise ScenarioError(f"{scenario.source}: grid seed: expected a non-negative integer, got {seed!r}")
     if workers is not None and cluster is not None:
         raise ScenarioError("grid: give either workers (a local Dask cluster) or cluster (an existing scheduler), not both")
-    human = _human(scenario, spec)
+    human = swept_human(scenario, spec)
     spec = replace(spec, human=human.name)
     configs = tuple(grid_configurations(scenario, spec))
     robots, baseline = grid_robots(scenario, spec)

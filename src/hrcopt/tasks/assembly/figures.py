@@ -24,7 +24,7 @@ from matplotlib.figure import Figure  # noqa: E402
 from hrcopt.files import atomic_write  # noqa: E402
 from hrcopt.sim.result import PointResult  # noqa: E402
 
-__all__ = ["QUANTITIES", "PAPER_FIGURES", "PaperFigure", "best_point", "lines_figure", "scatter_figure", "write_figure",
+__all__ = ["PUZZLE_AXES", "QUANTITIES", "PAPER_FIGURES", "PaperFigure", "best_point", "lines_figure", "scatter_figure", "write_figure",
            "authors_figures", "paper_figure", "place_clear_of_points", "box_extent"]
 
 FORMATS = ("png", "svg")
@@ -83,17 +83,23 @@ def best_point(points: Sequence[PointResult], quantity: str) -> PointResult:
     return max(points, key=q.value)
 
 
-def _where(p: PointResult) -> str:
-    return f"I\u2081 = {p.i1:g}, I\u2082 = {p.i2:g}, I\u2083 = {p.i3:.1f}"
+#: the names of a point's coordinates: the probabilities of the human's g, w and b (Sec. 5.4.1)
+PUZZLE_AXES = ("I\u2081", "I\u2082", "I\u2083")
+
+
+def _where(p: PointResult, names: Sequence[str] = PUZZLE_AXES) -> str:
+    return f"{names[0]} = {p.i1:g}, {names[1]} = {p.i2:g}, {names[2]} = {p.i3:.1f}"
 
 
 def lines_figure(points: Sequence[PointResult], quantity: str, title: str, ylabel: str | None = None,
-                 exact: Sequence[PointResult] | None = None) -> Figure:
+                 exact: Sequence[PointResult] | None = None, names: Sequence[str] = PUZZLE_AXES,
+                 colour_label: str = "I\u2081 of the line (P(human good action))") -> Figure:
     """One line per I1 value (x: I2), coloured by I1 on a sequential colour map with its colour
     bar, each annotated 'I1 = ...' just below its last dot (no two labels on one another); the
     maximum is marked with a star and labelled in a box that covers no plotted point. Given
     the ``exact`` evaluation of the same grid, a Monte Carlo maximum (a maximum over noisy
-    estimates, biased upwards) gets the exact value at its point beside it, drawn and written."""
+    estimates, biased upwards) gets the exact value at its point beside it, drawn and written.
+    ``names``: what I1, I2 and I3 are called (another task's human: P(its actions))."""
     from matplotlib import colormaps
     from matplotlib.cm import ScalarMappable
     from matplotlib.colors import Normalize
@@ -112,8 +118,8 @@ def lines_figure(points: Sequence[PointResult], quantity: str, title: str, ylabe
     for i1, line in _by_i1(points).items():
         xs = [p.i2 for p in line]
         ys = [q.value(p) for p in line]
-        ax.plot(xs, ys, "-o", markersize=4, color=cmap(norm(i1)), label=f"I\u2081 = {i1:g}")
-        labels.append(ax.annotate(f"I\u2081 = {i1:g}", xy=(xs[-1], ys[-1]), xytext=(3, -5), textcoords="offset points",
+        ax.plot(xs, ys, "-o", markersize=4, color=cmap(norm(i1)), label=f"{names[0]} = {i1:g}")
+        labels.append(ax.annotate(f"{names[0]} = {i1:g}", xy=(xs[-1], ys[-1]), xytext=(3, -5), textcoords="offset points",
                                   fontsize=8, ha="left", va="top", color="0.2"))
     ax.set_xlim(-0.03, 1.18)
     low, high = ax.get_ylim()
@@ -123,7 +129,7 @@ def lines_figure(points: Sequence[PointResult], quantity: str, title: str, ylabe
         y = q.value(best)
         ax.plot([best.i2], [y], "*", color="#d62728", markeredgecolor="k", markersize=16, zorder=5, gid=MAXIMUM,
                 label="maximum")
-        text = f"maximum {q.shown(y)}" + ("" if games is None else f" ({games} games)") + f"\n{_where(best)}"
+        text = f"maximum {q.shown(y)}" + ("" if games is None else f" ({games} games)") + f"\n{_where(best, names)}"
         there = {(round(p.i1, 6), round(p.i2, 6)): p for p in exact or ()}.get((round(best.i1, 6), round(best.i2, 6)))
         if there is not None and games is not None:
             ax.plot([best.i2], [q.value(there)], "D", mfc="none", mec="k", mew=1.2, markersize=9, zorder=6, gid=EXACT,
@@ -137,8 +143,8 @@ def lines_figure(points: Sequence[PointResult], quantity: str, title: str, ylabe
     else:
         _spread(fig, labels)
     colorbar = fig.colorbar(ScalarMappable(norm, cmap), cax=fig.add_axes((0.905, 0.08, 0.015, 0.80)))
-    colorbar.set_label("I\u2081 of the line (P(human good action))")
-    ax.set_xlabel("Values of I\u2082")
+    colorbar.set_label(colour_label)
+    ax.set_xlabel(f"Values of {names[1]}")
     ax.set_ylabel((ylabel or q.axis_2d).format(n=_simulations(games)), fontsize=9)
     ax.set_title(title)
     return fig
