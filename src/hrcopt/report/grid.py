@@ -17,14 +17,14 @@ from typing import TYPE_CHECKING, Any
 
 from hrcopt.errors import ScenarioError
 from hrcopt.files import atomic_write, whole_folder
-from hrcopt.scenario.grid import GridStudy, probability_column
+from hrcopt.scenario.grid import GridConfiguration, GridStudy, probability_column
 from hrcopt.sim.result import PointResult
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
     from matplotlib.figure import Figure
 
-__all__ = ["FIGURE_QUANTITIES", "grid_points_of", "plot_table", "read_table", "write_grid_report"]
+__all__ = ["FIGURE_QUANTITIES", "grid_figure", "grid_points_of", "plot_table", "read_table", "write_grid_report"]
 
 #: The paper's figure types of a grid study: quantity -> (what it is, the y axis).
 FIGURE_QUANTITIES = {
@@ -58,30 +58,40 @@ def grid_points_of(study: GridStudy, frame: pd.DataFrame, robot: str, kind: str)
     return points
 
 
+def grid_figure(study: GridStudy, config: GridConfiguration, robot: str, quantity: str) -> Figure:
+    """The paper's figure type of ``quantity`` (a key of :data:`FIGURE_QUANTITIES`) for one
+    configuration and robot against the baseline: the Monte Carlo points (the exact ones for an
+    exact study), the maximum marked with its value and, for a Monte Carlo maximum, the exact
+    value there."""
+    from hrcopt.tasks.assembly.figures import lines_figure
+
+    names = [probability_column(a) for a in study.actions]
+    kind = "exact" if study.games is None else "mc"
+    frame = study.frame[(study.frame["units"] == config.units) & (study.frame["scale"] == config.scale)]
+    points = grid_points_of(study, frame, robot, kind)
+    exact = None if kind == "exact" else grid_points_of(study, frame, robot, "exact")
+    what, ylabel = FIGURE_QUANTITIES[quantity]
+    shown = "the exact evaluation" if kind == "exact" else f"{study.games} paired games a point"
+    title = f"{what}: {robot} against {study.baseline}\n{study.scenario}, {config.label} ({shown})"
+    return lines_figure(points, quantity, title, ylabel=ylabel, exact=exact, names=names, colour_label=f"{names[0]} of the line")
+
+
 def _figures(study: GridStudy, folder: Path, formats: Sequence[str]) -> dict[str, dict[str, Path]]:
     """The paper's figure types per configuration, robot and quantity (a human of three
     actions: I1, I2 and the rest give every point; Eq. 17 only where I3 is known)."""
-    from hrcopt.tasks.assembly.figures import lines_figure, write_figure
+    from hrcopt.tasks.assembly.figures import write_figure
 
     out: dict[str, dict[str, Path]] = {}
-    names = [probability_column(a) for a in study.actions]
-    kind = "exact" if study.games is None else "mc"
     for config in study.configurations:
-        frame = study.frame[(study.frame["units"] == config.units) & (study.frame["scale"] == config.scale)]
+        known = not study.frame["error_probability"].isna().any()
         for robot in study.robots:
             if robot == study.baseline:
                 continue
-            points = grid_points_of(study, frame, robot, kind)
-            exact = None if kind == "exact" else grid_points_of(study, frame, robot, "exact")
-            for quantity, (what, ylabel) in FIGURE_QUANTITIES.items():
-                if quantity == "human_error_reduction" and frame["error_probability"].isna().any():
+            for quantity in FIGURE_QUANTITIES:
+                if quantity == "human_error_reduction" and not known:
                     continue
-                shown = "the exact evaluation" if kind == "exact" else f"{study.games} paired games a point"
-                title = (f"{what}: {robot} against {study.baseline}\n{study.scenario}, {config.label} ({shown})")
-                fig = lines_figure(points, quantity, title, ylabel=ylabel, exact=exact, names=names,
-                                   colour_label=f"{names[0]} of the line")
                 stem = f"{config.slug}_{robot}_{quantity}"
-                out[stem] = write_figure(fig, folder, stem, formats)
+                out[stem] = write_figure(grid_figure(study, config, robot, quantity), folder, stem, formats)
     return out
 
 
