@@ -53,7 +53,10 @@ def written(tmp_path_factory) -> dict[tuple[str, str], Path]:
     assert run_app(["study", "predict", "--model", model, "--draws", "3", "--per-draw", "2", "--out", str(folder / "predict")]) == 0
     assert run_app(["bayes", "--prior", "2,1,1", "--cubes", "2", "--horizon", "5", "--humans", "3", "--out", str(folder / "bayes")]) == 0
     assert run_app(["bayes", "--grid", "--cubes", "2", "--horizon", "4", "--out", str(folder / "bayes")]) == 0
+    assert run_app(["study-grid", str(ROOT / "docs" / "examples" / "handover.toml"), "--step", "0.5", "--games", "20",
+                    "--no-figures", "--out", str(folder / "grid")]) == 0
     return {
+        ("hrcopt study-grid", "grid.csv"): folder / "grid" / "grid.csv",
         **{("hrcopt study fit", f"{name}.csv"): folder / "fit" / f"{name}.csv"
            for name in ("population", "participants", "durations", "learning", "checks")},
         ("hrcopt study predict", "predict.csv"): folder / "predict" / "predict.csv",

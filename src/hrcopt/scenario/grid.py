@@ -208,13 +208,15 @@ def configuration_rows(scenario: Scenario, spec: GridSpec, config: GridConfigura
                     figures["time_improvement"] = time_improvement_estimate(g.time, played[last].time)
                     if i3 is not None:
                         figures["human_error_reduction"] = human_error_reduction_estimate(i3, g.error_ratios)
-                row.update({"games": games, "seed": seed, "mc_std": std, "mc_min": low, "mc_max": high})
+                row.update({"games": games, "seed": seed})
                 for name in ("mean", "human_errors", "error_ratio", *measures, "time_improvement", "human_error_reduction"):
                     found = figures.get(name)
                     low95, high95 = found.interval_95 if found is not None else (None, None)
                     row.update({f"mc_{name}": None if found is None else found.mean,
                                 f"mc_{name}_se": None if found is None else found.standard_error,
                                 f"mc_{name}_ci_low": low95, f"mc_{name}_ci_high": high95})
+                    if name == "mean":  # the population std (ddof = 0), min and max of the published tables
+                        row.update({"mc_std": std, "mc_min": low, "mc_max": high})
             rows.append(row)
     return rows
 
