@@ -3,7 +3,7 @@ tables and figures) and ``hrcopt plot`` (one of its tables drawn again with othe
 
 import typer
 
-from hrcopt.cli.app import app, emit_json, info, numbers, output_file, output_folder, progress
+from hrcopt.cli.app import app, emit_json, numbers, output_file, output_folder, progress
 from hrcopt.cli.scenario import DURATIONS_HELP, _assignments, metric_names, scenario_for_run
 from hrcopt.errors import InvalidGameError, ScenarioError
 
@@ -110,7 +110,6 @@ def study_grid(
         emit_json({"source": s.source, **study.document(),
                    "tables": [str(p) for p in written["tables"]], "figures": [str(p) for p in written["figures"]]})
         return
-    info(f"wrote {written['folder'] / 'index.md'}")
     _echo_maxima(study)
     typer.echo(f"index: {out.rstrip('/')}/index.md")
 
