@@ -1,6 +1,6 @@
 """The lab's scene running in MuJoCo: the simulation's clock (the study's clock in a simulated
-session: a turn lasts what the participant and the robot take, not what the computer takes),
-where the cubes stand, moving a cube (a hand or the robot's gripper setting it down, then physics
+session, :class:`hrcopt.study.simulate.SimulatedClock`: a turn lasts what the participant and
+the robot take, not what the computer takes), where the cubes stand, moving a cube (a hand or the robot's gripper setting it down, then physics
 letting it settle), and what a camera of the scene sees (:class:`MujocoCamera`, the loop's
 ``mujoco:`` camera).
 
@@ -16,10 +16,11 @@ from pathlib import Path
 
 import numpy as np
 
-from hrcopt.lab.scene import IMAGE_SIZE, PUZZLE_TEXT, SceneError, cube_body
+from hrcopt.lab.scene import IMAGE_SIZE, SceneError, cube_body, scene_puzzle
 from hrcopt.robot.board import BoardLayout
 from hrcopt.robot.camera import CameraError
 from hrcopt.study.puzzles import Puzzle, PuzzleBoard
+from hrcopt.study.simulate import SimulatedClock
 
 #: seconds of physics after a cube is set down (it comes to rest well within them)
 SETTLE_S = 0.3
@@ -38,47 +39,24 @@ def import_mujoco():  # noqa: ANN201
     return mujoco
 
 
-class SimulationClock:
-    """The simulated session's time (seconds since the epoch, as the study's clock): it starts at
-    the wall clock's time and moves only when the simulation says time passes."""
-
-    def __init__(self, start: float | None = None) -> None:
-        self.start = time.time() if start is None else float(start)
-        self.elapsed = 0.0
-
-    def __call__(self) -> float:
-        return self.start + self.elapsed
-
-    def advance(self, seconds: float) -> None:
-        if not seconds >= 0:
-            raise SceneError(f"the simulation's time moves forward only, got {seconds!r} s")
-        self.elapsed += float(seconds)
-
-
 class LabSimulation:
     """A scene written by :func:`hrcopt.lab.scene.write_scene`, loaded from ``scene.xml``, with
     the puzzle it was built for (its ``hrcopt.puzzle`` text must name ``puzzle``)."""
 
-    def __init__(self, scene: str | Path, puzzle: Puzzle, clock: SimulationClock | None = None) -> None:
+    def __init__(self, scene: str | Path, puzzle: Puzzle, clock: SimulatedClock | None = None) -> None:
         mujoco = import_mujoco()
         self.path = Path(scene)
-        if not self.path.is_file():
-            raise SceneError(f"no scene file {str(self.path)!r}; write one with hrcopt lab scene PUZZLE --out DIR")
+        built_for = scene_puzzle(self.path)
+        if built_for != puzzle.id:
+            raise SceneError(f"{self.path} is the scene of {built_for!r}, the session's puzzle is {puzzle.id!r}")
         try:
             self.model = mujoco.MjModel.from_xml_path(str(self.path))
         except ValueError as exc:
             raise SceneError(f"{self.path}: not a MuJoCo scene ({str(exc).splitlines()[0]})") from None
-        k = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_TEXT, PUZZLE_TEXT)
-        if k < 0:
-            raise SceneError(f"{self.path}: not a scene of hrcopt (no {PUZZLE_TEXT} text); write one with hrcopt lab scene")
-        adr, size = self.model.text_adr[k], self.model.text_size[k]
-        built_for = bytes(self.model.text_data[adr:adr + size]).rstrip(b"\0").decode("utf-8")
-        if built_for != puzzle.id:
-            raise SceneError(f"{self.path} is the scene of {built_for!r}, the session's puzzle is {puzzle.id!r}")
         self.layout = BoardLayout.from_puzzle(puzzle)
         self.data = mujoco.MjData(self.model)
         mujoco.mj_forward(self.model, self.data)
-        self.clock = clock if clock is not None else SimulationClock()
+        self.clock = clock if clock is not None else SimulatedClock()
         self._mujoco = mujoco
         self._joints = {c.name: self.model.joint(f"{cube_body(c.name)}:joint") for c in puzzle.cubes}
         self.home = {c: self.position_mm(c)[:2] for c in self._joints}
