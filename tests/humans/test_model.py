@@ -1,11 +1,11 @@
-"""Human behaviour models (Sec. 5.4.1) as keys of the robots' caches."""
+"""Human behaviour models (Sec. 5.4.1) as keys of the robots' caches, and the grid of them (Sec. 5.4.3)."""
 
 from __future__ import annotations
 
 import pytest
 
 from hrcopt.errors import InvalidProbabilityError
-from hrcopt.humans import ActionDistribution
+from hrcopt.humans import ActionDistribution, simplex_points
 
 
 def test_an_action_distribution_is_one_key_whatever_the_order_of_its_actions():
@@ -42,3 +42,19 @@ def test_an_action_distribution_pickled_in_another_process_is_the_same_key_here(
     there = pickle.loads(out)  # noqa: S301 - our own child's bytes
     here = ActionDistribution({"b": 0.2, "g": 0.6, "w": 0.2})
     assert there == here and hash(there) == hash(here) and {here: "robot"}[there] == "robot"
+
+
+def test_the_simplex_of_g_w_b_in_tenths_is_the_papers_65_models_in_their_order():
+    points = simplex_points(("g", "w", "b"), ("b",))
+    tenths = [k / 10 for k in range(11)]
+    assert [(p["g"], p["w"]) for p in points] == [(a, b) for a in tenths for b in tenths if a + b <= 1 and a + b > 0]
+    assert len(points) == 65 and all(abs(sum(p.values()) - 1) < 1e-12 for p in points)
+
+
+def test_a_coarser_step_and_more_actions_count_the_compositions():
+    # 4 actions in steps of 1/4: C(4 + 3, 3) = 35 compositions, the one all on the error left out
+    assert len(simplex_points(("a", "b", "c", "d"), ("d",), 0.25)) == 34
+    with pytest.raises(InvalidProbabilityError, match="divides 1"):
+        simplex_points(("a", "b"), (), 0.3)
+    with pytest.raises(InvalidProbabilityError, match="divides 1"):
+        simplex_points(("a", "b"), (), 0.0)

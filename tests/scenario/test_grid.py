@@ -18,10 +18,8 @@ from hrcopt.scenario.grid import (
     grid_points,
     grid_robots,
     run_grid,
-    simplex_points,
 )
 from hrcopt.scenario.model import GridSpec
-from hrcopt.tasks.assembly import paper_grid
 from hrcopt.tasks.assembly.sweep import Configuration, run_sweep
 from hrcopt.tasks.assembly.tables import results_frame
 from tests.scenario.helpers import paper_durations
@@ -36,20 +34,9 @@ def handover():
     return load_scenario(str(Path(__file__).resolve().parents[2] / HANDOVER))
 
 
-def test_the_simplex_of_g_w_b_in_tenths_is_the_papers_65_models_in_their_order():
-    points = simplex_points(("g", "w", "b"), ("b",))
-    assert [(p["g"], p["w"]) for p in points] == [(m.i1, m.i2) for m in paper_grid()]
-    assert all(abs(sum(p.values()) - 1) < 1e-12 for p in points)
-
-
-def test_a_coarser_step_and_more_actions_count_the_compositions():
-    # 4 actions in steps of 1/4: C(4 + 3, 3) = 35 compositions, the one all on the error left out
-    assert len(simplex_points(("a", "b", "c", "d"), ("d",), 0.25)) == 34
-    with pytest.raises(ScenarioError, match="divides 1"):
-        simplex_points(("a", "b"), (), 0.3)
-
-
 def test_the_handover_grid_sweeps_the_worker_leaving_out_only_drop(handover):
+    with pytest.raises(ScenarioError, match="grid.step: expected a step that divides 1"):
+        grid_points(handover, GridSpec(step=0.0))
     points = grid_points(handover, GridSpec())
     assert len(points) == 65 and {"fasten": 0.0, "wait": 0.0, "drop": 1.0} not in points
     assert grid_robots(handover, GridSpec(metrics=("fast", "plain"))) == (["fast", OPTIMAL, "plain"], "plain")

@@ -3,6 +3,6 @@ human's actions in a state), the fixed model of any task (:class:`ActionDistribu
 assembly task's :class:`~hrcopt.tasks.assembly.HumanModel` (I1, I2, I3) is one) and learned
 ones (:mod:`hrcopt.humans.bayesian`)."""
 
-from hrcopt.humans.model import ActionDistribution, HumanBehaviour, inverse_draw
+from hrcopt.humans.model import ActionDistribution, HumanBehaviour, inverse_draw, simplex_points
 
-__all__ = ["ActionDistribution", "HumanBehaviour", "inverse_draw"]
+__all__ = ["ActionDistribution", "HumanBehaviour", "inverse_draw", "simplex_points"]

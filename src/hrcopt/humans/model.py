@@ -94,3 +94,29 @@ def inverse_draw(probabilities: Mapping[str, float], u: float) -> str:
     if last is None:
         raise InvalidProbabilityError(f"no action has a positive probability in {dict(probabilities)}")
     return last
+
+
+def simplex_points(actions: Sequence[str], errors: Sequence[str] = (), step: float = 0.1) -> list[dict[str, float]]:
+    """The grid of i.i.d. humans of Sec. 5.4.3 over any actions: every behaviour whose
+    probabilities are multiples of ``step`` (summing to 1), the first action outermost (the
+    authors' order: I1 outer, I2 inner), except those that give the ``errors`` (actions with
+    G < 0) all the probability: a human who only errs never lets the task complete (the paper
+    leaves out I1 = I2 = 0). For g, w, b in tenths: the paper's 65 models."""
+    n = round(1.0 / step) if isinstance(step, (int, float)) and 0 < step <= 1 else 0
+    if n < 1 or abs(n * step - 1.0) > 1e-9:
+        raise InvalidProbabilityError(f"expected a step that divides 1 (0.1, 0.25, 0.5, ...), got {step!r}")
+    if not actions:
+        raise InvalidProbabilityError("expected a human with at least one action to sweep")
+    points: list[dict[str, float]] = []
+
+    def walk(prefix: list[int], left: int) -> None:
+        if len(prefix) == len(actions) - 1:
+            counts = [*prefix, left]
+            if sum(c for a, c in zip(actions, counts) if a in errors) < n:
+                points.append({a: round(c / n, 10) for a, c in zip(actions, counts)})
+            return
+        for c in range(left + 1):
+            walk([*prefix, c], left - c)
+
+    walk([], n)
+    return points

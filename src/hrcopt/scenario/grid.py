@@ -21,7 +21,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from hrcopt.errors import ScenarioError
+from hrcopt.errors import HrcoptError, ScenarioError
+from hrcopt.humans.model import simplex_points
 from hrcopt.progress import ProgressBar
 from hrcopt.scenario.model import GridSpec, Scenario, one_line
 
@@ -29,7 +30,7 @@ if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
 
 __all__ = ["GridConfiguration", "GridStudy", "OPTIMAL", "grid_configurations", "grid_points", "grid_robots", "swept_human",
-           "probability_column", "run_grid", "simplex_points"]
+           "probability_column", "run_grid"]
 
 #: The name of the optimal robot's rows.
 OPTIMAL = "optimal"
@@ -38,31 +39,6 @@ OPTIMAL = "optimal"
 def probability_column(action: str) -> str:
     """The column of the probability of one of the swept human's actions: ``P(fasten)``."""
     return f"P({action})"
-
-
-def simplex_points(actions: Sequence[str], errors: Sequence[str], step: float = 0.1) -> list[dict[str, float]]:
-    """Every behaviour over ``actions`` whose probabilities are multiples of ``step`` (summing
-    to 1), the first action outermost (the authors' order: I1 outer, I2 inner), except those
-    that give the ``errors`` (actions with G < 0) all the probability: a human who only errs
-    never lets the task complete (the paper leaves out I1 = I2 = 0)."""
-    n = round(1.0 / step)
-    if n < 1 or abs(n * step - 1.0) > 1e-9:
-        raise ScenarioError(f"grid step: expected a step that divides 1 (0.1, 0.25, 0.5, ...), got {step!r}")
-    if not actions:
-        raise ScenarioError("grid: expected a human with at least one action")
-    points: list[dict[str, float]] = []
-
-    def walk(prefix: list[int], left: int) -> None:
-        if len(prefix) == len(actions) - 1:
-            counts = [*prefix, left]
-            if sum(c for a, c in zip(actions, counts) if a in errors) < n:
-                points.append({a: round(c / n, 10) for a, c in zip(actions, counts)})
-            return
-        for c in range(left + 1):
-            walk([*prefix, c], left - c)
-
-    walk([], n)
-    return points
 
 
 @dataclass(frozen=True)
@@ -100,7 +76,10 @@ def grid_points(scenario: Scenario, spec: GridSpec) -> list[dict[str, float]]:
         return [{a: float(dict(p).get(a, 0.0)) for a in human.action_names} for p in spec.points]
     errors = [a for a in human.action_names
               if scenario.constraint.progress[(human.name, a)] < 0 and not scenario.constraint.cases.get((human.name, a))]
-    return simplex_points(human.action_names, errors, spec.step)
+    try:
+        return [dict(p) for p in simplex_points(human.action_names, errors, spec.step)]
+    except HrcoptError as exc:
+        raise ScenarioError(f"{scenario.source}: grid.step: {exc}") from None
 
 
 def grid_configurations(scenario: Scenario, spec: GridSpec) -> list[GridConfiguration]:

@@ -16,7 +16,7 @@ import numpy as np
 
 from hrcopt.core.agents import Agent
 from hrcopt.errors import InvalidProbabilityError
-from hrcopt.humans.model import ActionDistribution, _over_agent
+from hrcopt.humans.model import ActionDistribution, _over_agent, simplex_points
 from hrcopt.tasks.assembly.rules import HUMAN_ACTIONS
 
 __all__ = ["HumanModel", "paper_grid"]
@@ -106,5 +106,4 @@ class HumanModel(ActionDistribution):
 def paper_grid() -> tuple[HumanModel, ...]:
     """The 65 human models of Sec. 5.4.3: I1, I2 in {0, 0.1, ..., 1}, I1 + I2 <= 1, except
     I1 = I2 = 0, in the authors' order (I1 outer, I2 inner)."""
-    steps = [round(0.1 * k, 1) for k in range(11)]
-    return tuple(HumanModel(a, b) for a in steps for b in steps if a + b <= 1.0 + 1e-9 and (a, b) != (0.0, 0.0))
+    return tuple(HumanModel(p["g"], p["w"]) for p in simplex_points(HUMAN_ACTIONS, ("b",), 0.1))
