@@ -192,7 +192,7 @@ def plot_table(frame: pd.DataFrame, x: str, y: str, colour: str | None = None, f
     cmap = colormaps["viridis"]
     for ax, panel in zip(axes, panels):
         part = rows if facet is None else rows[rows[facet] == panel]
-        groups = [(v, part[part[colour] == v]) for v in values] if colour else [(None, part)]
+        groups: list[tuple[Any, pd.DataFrame]] = [(v, part[part[colour] == v]) for v in values] if colour else [(None, part)]
         for value, line in groups:
             line = line.dropna(subset=[y]).sort_values(x)
             if line.empty:

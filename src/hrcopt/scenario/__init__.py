@@ -20,7 +20,8 @@ A scenario file says everything Eq. 6 and Eq. 7 need, without Python:
 The package is split by job: :mod:`~hrcopt.scenario.reader` reads and validates the document,
 :mod:`~hrcopt.scenario.rules` is the small interpreter of the data-driven rules,
 :mod:`~hrcopt.scenario.model` is the scenario and its task, :mod:`~hrcopt.scenario.documents` the
-documents the commands print from it (``run_document``, ``simulation_document``...).
+documents the commands print from it (``run_document``, ``simulation_document``...),
+:mod:`~hrcopt.scenario.grid` the paper's grid study (Sec. 5.4.3) of the file's task.
 """
 
 from hrcopt.scenario.documents import (

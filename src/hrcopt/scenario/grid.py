@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
+from functools import partial
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -155,8 +156,10 @@ def configuration_rows(scenario: Scenario, spec: GridSpec, config: GridConfigura
                 raise ScenarioError(one_line(f"{exc} [{config.label}, {where}, {what}]")) from None
 
         p = solve(lambda: s.chance_probabilities(humans), "the human's behaviour")
-        policies = [solve(lambda r=r: s.optimal(None, humans).policy if r == OPTIMAL else s.policy(r, humans), r)
-                    for r in robots]
+        def policy(robot: str) -> np.ndarray:
+            return s.optimal(None, humans).policy if robot == OPTIMAL else s.policy(robot, humans)
+
+        policies = [solve(partial(policy, r), r) for r in robots]
         exact = solve(lambda: s.checked(lambda: evaluate_batch(table, np.repeat(p[None], len(robots), axis=0),
                                                                np.stack(policies), (TIME, ERRORS, *measures), True),
                                         [s.metric_set(r) for r in robots if r != OPTIMAL]), "the exact evaluation")
