@@ -132,3 +132,16 @@ def test_on_dask_the_same_numbers(handover):
     here = run_grid(handover, spec, games=300, seed=2).frame
     there = run_grid(handover, spec, games=300, seed=2, workers=2).frame
     assert here.equals(there)
+
+
+def test_a_robot_that_cannot_complete_the_task_at_a_point_is_named_with_the_point(handover):
+    """A cobot that never helps (R = -1 for help) against a worker who never fastens: the task
+    never ends; the error names the configuration and the point, nothing is written."""
+    doc = copy.deepcopy(dict(handover.document))
+    doc["metric_sets"]["idle"] = {"description": "never helps", "terms": [{"metrics": ["time_to_completion"], "rule": {
+        "default": 1, "cases": [{"value": -1, "when": [{"left": "a(self)", "op": "==", "right": "help"}]}]}}]}
+    s = parse_scenario(doc, "idle.toml")
+    with pytest.raises(ScenarioError) as info:
+        run_grid(s, GridSpec(step=0.5, metrics=("idle", "plain")), games=None)
+    message = str(info.value)
+    assert "never completes the task" in message and "P(fasten) = 0, P(wait) = 0.5, P(drop) = 0.5" in message
