@@ -10,14 +10,20 @@ from the repository root: ``python bench/decide.py``; it ends with one JSON line
   scratch); ``new_inputs_us``, Figure 4's iteration with durations t_h, t_r drawn anew at every
   call (on a 1e-6 s grid, none seen before; the task and its iteration built in the call), the
   caches as earlier calls left them; ``solve_only_us`` the backward induction alone on the
-  tree in array form;
-* ``decide_us_C*``: one decision of a robot already set up (``robot(...).decide(h)``);
-* ``setup_us_C*``: a robot for a new human model, then one decision: ``robot(case, durations,
-  HumanModel(...)).decide("g")`` with a model never seen before at every call (C3 computes
-  Eq. 15 from the C1 and C2 decisions and takes C1's or C2's table; C1 and C2 read no model);
-* ``service_decide_us``: what ``POST /v1/decide`` computes for a body of ``bench/load_decide.py
-  --distinct`` (a C3 decision for a human model no call had, the task from its parameters):
-  ``hrcopt.tasks.decisions.decide(task, C3, given, {"human": ActionDistribution(p)})``.
+  tree in array form, its memo emptied before each call (the tree built once: **all caches
+  emptied** of the solve alone);
+* ``decide_us_C*``, **memoised**: one decision of a robot already set up
+  (``robot(...).decide(h)``; the robot keeps each decision by human action, so this is the
+  lookup a robot's every turn after the first is);
+* ``setup_us_C*``, **new inputs** for C3 only: a robot for a new human model, then one
+  decision: ``robot(case, durations, HumanModel(...)).decide("g")`` with a model never seen
+  before at every call (C3 computes Eq. 15 from the new model and takes C1's or C2's table, those
+  memoised on the task's iteration; C1 and C2 read no model, so theirs is a new robot object
+  and a **memoised** decision of the shared iteration);
+* ``service_decide_us``, **new inputs**: what ``POST /v1/decide`` computes for a body of
+  ``bench/load_decide.py --distinct`` (a C3 decision for a human model no call had, the task
+  from its parameters): ``hrcopt.tasks.decisions.decide(task, C3, given, {"human":
+  ActionDistribution(p)})``.
 
 Times are CPU time (``time.process_time``: the machine may be shared), per call, the median of
 7 repetitions (and the minimum). The machine's load is printed with them.
