@@ -8,8 +8,11 @@ test: the numbers depend on the machine and its load. Run from the repository ro
     python bench/bayes.py [--points 5] [--skip-12]
 
 Each figure is wall time and CPU time (``time.process_time``, or the child's user + system time
-for the whole process), with the load average when it ran; the numba kernels are loaded from
-their disk cache (a first run compiles them). It ends with one JSON line.
+for the whole process), with the load average when it ran, and each is for inputs no earlier
+call had with **all caches emptied**: the whole process a new one, the two in-process figures
+after ``hrcopt.core.memo.clear_caches`` (what one solve shares inside itself, the posterior-mean
+robot's plans across a configuration's populations, is the method's); the numba kernels are
+loaded from their disk cache (a first run compiles them). It ends with one JSON line.
 """
 
 from __future__ import annotations
@@ -21,6 +24,8 @@ import resource
 import subprocess
 import sys
 import time
+
+from hrcopt.core.memo import clear_caches
 
 
 def whole_process(args: list[str]) -> dict:
@@ -38,6 +43,7 @@ def grid_configuration(points: int) -> dict:
     from hrcopt.tasks.assembly.bayes_grid import gain_grid
 
     models = paper_grid()[:: max(1, 65 // points)][:points]
+    clear_caches()
     c0, w0 = time.process_time(), time.perf_counter()
     rows = gain_grid((3,), (3.0,), (0.0,), models=models)
     cpu, wall = time.process_time() - c0, time.perf_counter() - w0
@@ -50,6 +56,7 @@ def twelve_cubes() -> dict:
     from hrcopt.sim.bayes_adaptive import BayesAdaptiveRobot
     from hrcopt.tasks.assembly import AssemblyTask, Durations
 
+    clear_caches()  # the grid's count layers and quadrature rules (H = 60, K = 3) are the same
     c0, w0 = time.process_time(), time.perf_counter()
     robot = BayesAdaptiveRobot(AssemblyTask(Durations.from_ratio(3.0), 12, last_slot_errors=False), DirichletHuman((2.0, 10.0, 1.0)), 60)
     bayes, pm = robot.population_values()
