@@ -190,21 +190,14 @@ def exact_batch(cubes: Sequence[int], durations: Sequence[Durations], models: Se
         baselines = list(baselines)
     if not (len(policies) == len(baselines) == n):
         raise InvalidGameError("exact_batch needs one policy and one baseline per point")
-    numbers: dict[bytes, int] = {}  # each distinct reaction table's number, in order of first appearance
-    robots: list[tuple[bytes, ReactionPolicy]] = []
-    numbered: list[tuple[int, int]] = []
+    distinct: dict[bytes, ReactionPolicy] = {}  # each distinct reaction table, in order of first appearance
     for a, b in zip(policies, baselines):
-        ja = numbers.get(ka := a.key)
-        if ja is None:
-            ja = numbers[ka] = len(robots)
-            robots.append((ka, a))
-        jb = numbers.get(kb := b.key)
-        if jb is None:
-            jb = numbers[kb] = len(robots)
-            robots.append((kb, b))
-        numbered.append((ja, jb))
-    pairs = np.array(numbered, dtype=np.int64).reshape(n, 2)
-    immediate = np.array([_correction(r) == "immediate" for _, r in robots])[pairs].all(axis=1)
+        distinct.setdefault(a.key, a)
+        distinct.setdefault(b.key, b)
+    number = {key: j for j, key in enumerate(distinct)}
+    robots = list(distinct.values())
+    pairs = np.array([(number[a.key], number[b.key]) for a, b in zip(policies, baselines)], dtype=np.int64).reshape(n, 2)
+    immediate = np.array([_correction(r) == "immediate" for r in robots])[pairs].all(axis=1)
     groups: dict[tuple[int, Durations, str], list[np.ndarray]] = {}
     for c, d, start, end in runs:
         rule = immediate[start:end]
@@ -222,7 +215,7 @@ def exact_batch(cubes: Sequence[int], durations: Sequence[Durations], models: Se
         pair = pairs[idx]
         used = sorted(set(pair.ravel().tolist()))
         slot_of[used] = range(len(used))
-        slots = np.stack([_policy_slots(robots[j][0], robots[j][1], c, d, corr) for j in used])[slot_of[pair]]
+        slots = np.stack([_policy_slots(robots[j], c, d, corr) for j in used])[slot_of[pair]]
         jobs += [(table, p, slots[:, 0]), (table, p, slots[:, 1])]
         indices.append(idx)
     order = np.concatenate(indices)
@@ -253,10 +246,10 @@ def _runs(cubes: Sequence[int], durations: Sequence[Durations]) -> list[tuple[in
     return [tuple(r) for r in runs]  # type: ignore[misc]
 
 
-def _policy_slots(key: bytes, policy: ReactionPolicy, cubes: int, durations: Durations, correction: str) -> np.ndarray:
-    """:meth:`ReactionPolicy.slots` of ``policy`` (its table's bytes ``key``) for a puzzle of
-    ``cubes`` on :func:`assembly_table`'s table, cached by value (read-only)."""
-    found = _SLOTS.get(k := (key, policy.cubes, cubes, durations, correction))
+def _policy_slots(policy: ReactionPolicy, cubes: int, durations: Durations, correction: str) -> np.ndarray:
+    """:meth:`ReactionPolicy.slots` of ``policy`` for a puzzle of ``cubes`` on
+    :func:`assembly_table`'s table, cached by value (its table's bytes; read-only)."""
+    found = _SLOTS.get(k := (policy.key, cubes, durations, correction))  # the bytes give the table's size too
     if found is None:
         found = policy.with_cubes(cubes).slots(assembly_table(cubes, durations, correction))
         found.setflags(write=False)
@@ -264,7 +257,7 @@ def _policy_slots(key: bytes, policy: ReactionPolicy, cubes: int, durations: Dur
     return found
 
 
-#: The slots of the reaction tables, by (table bytes, its puzzle size, cubes, durations, correction).
+#: The slots of the reaction tables, by (table bytes, cubes, durations, correction).
 _SLOTS = BoundedCache(4096)
 
 
