@@ -359,6 +359,20 @@ def completing_policy(table, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  #
     return policies[inverse], node_good[:, table.root][inverse]
 
 
+def action_costs(table, p: np.ndarray, cost: np.ndarray, values: np.ndarray,  # noqa: ANN001
+                 tol: float = 1e-9) -> dict[int, tuple[dict[str, float], list[str]]]:
+    """At every decision node n: each legal action's expected cost to complete the task, Q of
+    Eq. 8 at the state values ``values`` (one problem: ``p`` [nodes, width], ``values`` [S]),
+    and the actions tied for the least, within ``tol`` (relative) of it, in their legal order."""
+    kids = node_values(table, p[None], cost, np.asarray(values)[None])[1][0]
+    out = {}
+    for n in table.decisions:
+        costs = {a: float(kids[n, k]) for k, a in enumerate(table.legal[n])}
+        best = min(costs.values())
+        out[int(n)] = costs, [a for a, c in costs.items() if c <= best + tol * max(1.0, abs(best))]
+    return out
+
+
 def solve_task(table, p: np.ndarray, cost: np.ndarray, tol: float = 1e-9, tie_break: float = 1e-9,  # noqa: ANN001
                max_iterations: int = 1000) -> TaskPlan:
     """The optimal robot on a tabulated task (:func:`solve_tasks` for one problem)."""

@@ -161,18 +161,12 @@ class WholeTaskTree:
         when its horizon is worth the optimal cost; the tree takes the first tied slot."""
         if self.plan is None:
             return {}
-        from hrcopt.methods.bellman import node_values
+        from hrcopt.methods.bellman import action_costs
 
         table = self.tree.table
-        kids = node_values(table, self.p[None], table.cost(self.weights), self.plan.values[None])[1][0]
-        out = {}
-        for n in table.decisions[table.node_state[table.decisions] == 0]:
-            costs = {a: float(kids[n, k]) for k, a in enumerate(table.legal[n])}
-            best = min(costs.values())
-            tied = {a: c for a, c in costs.items() if c <= best + tol * max(1.0, abs(best))}
-            if len(tied) > 1:
-                out[table.turns[n].actions] = tied
-        return out
+        return {table.turns[n].actions: {a: costs[a] for a in tied}
+                for n, (costs, tied) in action_costs(table, self.p, table.cost(self.weights), self.plan.values, tol).items()
+                if table.node_state[n] == 0 and len(tied) > 1}
 
 
 HORIZONS = ("optimal", "zero")

@@ -160,20 +160,15 @@ def optimal_policy(robot: Any, p: np.ndarray, tol: float = 1e-9) -> PolicyTable:
     the actions within ``tol`` (relative) of the least are a tie, which the Bellman method
     breaks (:data:`BELLMAN_TIES`: toward the shorter game, then the action its policy
     iteration found first)."""
-    from hrcopt.methods.bellman import node_values
+    from hrcopt.methods.bellman import action_costs
 
     table, plan = robot.table, robot.plan
-    kids = node_values(table, p[None], table.cost(robot.weights), plan.values[None])[1][0]
     rows = []
-    for n in table.decisions:
+    for n, (costs, tied) in action_costs(table, p, table.cost(robot.weights), plan.values, tol).items():
         turn = table.turns[n]
-        legal = table.legal[n]
-        costs = {a: float(kids[n, k]) for k, a in enumerate(legal)}
-        best = min(costs.values())
-        tied = [a for a in legal if costs[a] <= best + tol * max(1.0, abs(best))]
         tie = {"rule": BELLMAN_TIES, "branches": {a: costs[a] for a in tied}} if len(tied) > 1 else None
         rows.append(PolicyRow(write_state(table.task, turn.start), _observed(table, n), turn.agent_name,
-                              legal[int(plan.policy[n])], costs, tie))
+                              table.legal[n][int(plan.policy[n])], costs, tie))
     return PolicyTable(robot.name, table, plan.policy, tuple(rows), "expected_cost", "expected_cost")
 
 
