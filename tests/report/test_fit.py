@@ -3,21 +3,15 @@ participant's interval, and the population's band is labelled as the interval it
 
 from __future__ import annotations
 
-import numpy as np
-
 from hrcopt.report.fit import probabilities_figure
 from hrcopt.study.fit import fit_study, turns_from_csv
+
+from tests.study.helpers import pick_idle_drop_csv
 
 
 def test_the_probabilities_legend_hides_no_interval_and_names_the_band_an_interval(tmp_path):
     path = tmp_path / "turns.csv"
-    rows = ["participant,session,k,action,legal,duration_s"]
-    rng = np.random.default_rng(0)
-    for p in range(8):
-        for k in range(1, 13):
-            a = ["pick", "idle", "drop"][int(rng.choice(3, p=[0.6, 0.3, 0.1]))]
-            rows.append(f"P{p},S{p},{k},{a},pick|idle|drop,{rng.lognormal(1.5, 0.3):.3f}")
-    path.write_text("\n".join(rows) + "\n")
+    pick_idle_drop_csv(path, 8)
     fit = fit_study(turns_from_csv(path, ("pick", "idle", "drop")), seed=2, bootstrap=0, permutations=20, replications=20)
     fig = probabilities_figure(fit)
     fig.canvas.draw()

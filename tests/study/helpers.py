@@ -1,7 +1,9 @@
 """Shared helpers of the study tests: the shipped puzzles, Table 3's moves, a clock the test
-moves by hand and a session of one puzzle started."""
+moves by hand, a session of one puzzle started and a CSV of turns of a task of one's own."""
 
 from __future__ import annotations
+
+import numpy as np
 
 from hrcopt.study import StudySettings, load_puzzles
 
@@ -30,3 +32,15 @@ def play_moves(study, sid, moves) -> None:
     (the server refuses a move while it shows)."""
     for cube, slot in moves:
         study.clock.t += study.play_turn(sid, cube, slot).turn["robot_shown_after_s"]
+
+
+def pick_idle_drop_csv(path, participants: int) -> None:
+    """A turns CSV of ``participants`` people, 12 turns each, of a task whose human actions are
+    pick, idle and drop (drawn with P = 0.6, 0.3, 0.1; durations lognormal around 4.5 s)."""
+    rows = ["participant,session,k,action,legal,duration_s"]
+    rng = np.random.default_rng(0)
+    for p in range(participants):
+        for k in range(1, 13):
+            a = ["pick", "idle", "drop"][int(rng.choice(3, p=[0.6, 0.3, 0.1]))]
+            rows.append(f"P{p},S{p},{k},{a},pick|idle|drop,{rng.lognormal(1.5, 0.3):.3f}")
+    path.write_text("\n".join(rows) + "\n")

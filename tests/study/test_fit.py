@@ -15,6 +15,8 @@ from hrcopt.study import Study, StudySettings, StudyStore, load_puzzles
 from hrcopt.study.fit import fit_stages, fit_study, legal_actions, turns_from_csv, turns_from_store
 from hrcopt.study.simulate import simulate_study
 
+from .helpers import pick_idle_drop_csv
+
 ALPHA = np.array([4.8, 1.6, 1.6])
 DURATIONS = {"g": LognormalDuration(math.log(7.0), 0.4), "w": LognormalDuration(math.log(5.0), 0.5),
              "b": LognormalDuration(math.log(9.0), 0.4)}
@@ -53,14 +55,9 @@ def test_web_and_robot_loop_sessions_are_read_alike():
 
 def test_a_csv_of_turns_of_any_task(tmp_path):
     path = tmp_path / "turns.csv"
-    rows = ["participant,session,k,action,legal,duration_s"]
-    rng = np.random.default_rng(0)
-    for p in range(6):
-        for k in range(1, 13):
-            a = ["pick", "idle", "drop"][int(rng.choice(3, p=[0.6, 0.3, 0.1]))]
-            rows.append(f"P{p},S{p},{k},{a},pick|idle|drop,{rng.lognormal(1.5, 0.3):.3f}")
-    rows.append("P0,S0,13,pick,pick|idle,2.0")
-    path.write_text("\n".join(rows) + "\n")
+    pick_idle_drop_csv(path, 6)
+    with path.open("a") as f:
+        f.write("P0,S0,13,pick,pick|idle,2.0\n")
     with pytest.raises(FitError, match=":2: action 'idle' is not one of the task's actions g, w, b"):
         turns_from_csv(path)  # the action set is the task's, not the file's
     data = turns_from_csv(path, ("pick", "idle", "drop"))
