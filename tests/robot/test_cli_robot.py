@@ -69,9 +69,9 @@ def test_perceive_prints_the_state_and_with_the_previous_state_the_human_action(
 
 def test_bad_camera_and_robot_specs_are_refused(tmp_path):
     bad = run_cli("robot", "run", "--camera", "webcam", "--db", str(tmp_path / "db.sqlite"))
-    assert bad.returncode == 2 and "--camera must be images:DIR, opencv:DEVICE, ros:TOPIC or nao, got 'webcam'" in bad.stderr
+    assert bad.returncode == 2 and "--camera must be images:DIR, opencv:DEVICE, ros:TOPIC, nao or mujoco:SCENE.xml, got 'webcam'" in bad.stderr
     bad = run_cli("robot", "run", "--camera", f"images:{tmp_path}", "--robot", "pepper", "--db", str(tmp_path / "db.sqlite"))
-    assert bad.returncode == 2 and "--robot must be console or nao://HOST:PORT, got 'pepper'" in bad.stderr
+    assert bad.returncode == 2 and "--robot must be console, nao://HOST:PORT or sim, got 'pepper'" in bad.stderr
 
 
 # -- a task without a camera ---------------------------------------------------------------------------
@@ -148,6 +148,8 @@ def test_a_json_session_that_stops_resumes_with_session(capsys, tmp_path):
     (["--camera", "images:x", "--settle", "-1"], "--settle must be a number of seconds in [0, 60], got -1.0"),
     (["--camera", "images:x", "--min-frames", "0"], "--min-frames must be a whole number of frames in [1, 100], got 0"),
     (["--source", "json:-", "--min-frames", "2"], "--settle and --min-frames are the camera's settle rule: give them with --camera"),
+    (["--source", "json:-", "--posture", "Sit", "--no-rest"], "--posture, --no-rest: for a Nao (--robot nao://HOST:PORT), "
+                                                            "got --robot 'console'"),
 ])
 def test_bad_task_loop_options_are_one_line_exit_2(capsys, tmp_path, args, message):
     code, out, err = run(capsys, "robot", "run", "--db", str(tmp_path / "study.sqlite"), *args)

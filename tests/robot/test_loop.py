@@ -17,7 +17,8 @@ from hrcopt.robot.synthetic import Noise
 from hrcopt.robot.loop import ConsoleRobot, RobotLoop, RobotLoopError, scripted_move, scripted_session
 from hrcopt.robot.perception import MIN_FRAMES, Perceiver, PuzzleState
 from hrcopt.core.task import Turn
-from hrcopt.robot.sources import MAX_RETAKES, BoardCamera, JsonSource, SimulatedTime
+from hrcopt.robot.sources import MAX_RETAKES, BoardCamera, JsonSource
+from hrcopt.study.simulate import SimulatedClock
 from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore
 from hrcopt.study.analysis import compare_session
 
@@ -67,8 +68,8 @@ def _boards(actions, case="C2", puzzle="puzzle-2"):
 def _run(layouts, camera, case="C2", puzzle="puzzle-2"):
     study, sid = _session(case, puzzle)
     out = io.StringIO()
-    time = SimulatedTime(0.0)
-    loop = RobotLoop(study, sid, BoardCamera(camera, Perceiver(layouts[puzzle]), lambda limit: True, pause=time.pause, clock=time.clock),
+    clock = SimulatedClock()
+    loop = RobotLoop(study, sid, BoardCamera(camera, Perceiver(layouts[puzzle]), lambda limit: True, pause=clock.advance, clock=clock),
                      ConsoleRobot(out))
     decisions = loop.run()
     return study, sid, decisions, out.getvalue()

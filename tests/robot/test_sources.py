@@ -208,15 +208,16 @@ def _camera_session(layouts, frames, **settle):
 
     from hrcopt.robot.loop import ConsoleRobot, RobotLoop
     from hrcopt.robot.perception import Perceiver
-    from hrcopt.robot.sources import BoardCamera, SimulatedTime
+    from hrcopt.robot.sources import BoardCamera
+    from hrcopt.study.simulate import SimulatedClock
     from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore
 
     from .conftest import PUZZLES
 
     study = Study(StudyStore(":memory:"), PUZZLES)
     sid = study.create_participant(StudySettings(RobotSetting.build("C2"), robot_delay_s=0.0), ["puzzle-2"])["sessions"][0]["id"]
-    time = SimulatedTime(0.0)
-    source = BoardCamera(frames, Perceiver(layouts["puzzle-2"]), lambda limit: True, pause=time.pause, clock=time.clock, **settle)
+    clock = SimulatedClock()
+    source = BoardCamera(frames, Perceiver(layouts["puzzle-2"]), lambda limit: True, pause=clock.advance, clock=clock, **settle)
     loop = RobotLoop(study, sid, source, ConsoleRobot(io.StringIO()))
     loop.start()
     return loop, source

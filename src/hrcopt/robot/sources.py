@@ -50,20 +50,6 @@ def _placed(board: Any) -> str:
     return ", ".join(f"{c} in {s}" for s, c in board.positions) or "no cube on the board"
 
 
-class SimulatedTime:
-    """The time of recorded images (``images:DIR``): a pause takes none, and moves the clock on
-    by its length, so that recorded frames are as far apart as the pauses between the captures."""
-
-    def __init__(self, start_s: float | None = None) -> None:
-        self.now_s = time.time() if start_s is None else start_s
-
-    def clock(self) -> float:
-        return self.now_s
-
-    def pause(self, seconds: float) -> None:
-        self.now_s += seconds
-
-
 class BoardCamera:
     """The puzzle's board seen by ``camera`` through ``perceiver`` (Fig. S1). The human's turn
     ends when ``wait_for_turn_end(limit)`` returns (False: the limit ran out, the 20 s turn of
