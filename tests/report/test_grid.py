@@ -66,11 +66,19 @@ def test_the_figure_marks_the_tables_maximum_and_the_exact_value_there(study, qu
 
 
 def test_plot_draws_other_axes_with_a_panel_per_facet_and_the_maximum(study):
-    fig = plot_table(study.frame, "P(fasten)", "mc_mean", colour="P(wait)", facet="robot", robot=None)
-    rows = study.frame[study.frame["robot"] == "fast"]
+    from hrcopt.tasks.assembly.figures import box_extent
+
+    fig = plot_table(study.frame, "P(fasten)", "mc_mean", colour="P(wait)")
+    rows = study.frame[study.frame["robot"] == "fast"]  # the first robot that is not the baseline
     [star] = _marked(fig, MAXIMUM)
     assert star.get_ydata()[0] == pytest.approx(rows["mc_mean"].max())
     assert fig.axes[0].get_xlabel() == "P(fasten)" and "95 % interval" in fig.axes[0].get_ylabel()
+    [box] = _marked(fig, MAXIMUM_BOX)
+    x, y = fig.axes[0].transData.transform((star.get_xdata()[0], star.get_ydata()[0]))
+    assert not box_extent(box, fig.canvas.get_renderer()).contains(x, y)  # the box leaves the star seen
+    panels = plot_table(study.frame, "P(wait)", "exact_mean", colour="P(fasten)", facet="robot")
+    assert [a.get_title() for a in panels.axes if a.get_xlabel() == "P(wait)"] == [f"robot = {r}" for r in study.robots]
+    assert len(_marked(panels, MAXIMUM)) == 3
     both = plot_table(study.frame.assign(panel=study.frame["point"] % 2), "P(wait)", "exact_mean", facet="panel",
                       where={"P(fasten)": 0.2})
     assert len([a for a in both.axes if a.get_xlabel() == "P(wait)"]) == 2
@@ -90,3 +98,16 @@ def test_plot_refuses_what_the_table_does_not_have(study, kwargs, needle):
 def test_read_table_wants_a_grid_table(tmp_path):
     with pytest.raises(ScenarioError, match="expected a table of a grid study"):
         read_table(tmp_path / "grid.txt")
+
+
+def test_plot_draws_reproduces_tables_too():
+    """A table of hrcopt reproduce (no robot column): Figure 7's configuration, exactly, whose
+    maximum is the paper's 66.7 % (Sec. 5.4.4.1)."""
+    from hrcopt.tasks.assembly.sweep import Configuration, run_sweep
+    from hrcopt.tasks.assembly.tables import results_frame
+
+    config = Configuration.from_ratio(4, 5.0)
+    fig = plot_table(results_frame(run_sweep([config], exact=True, progress=False)[config]), "I2", "time_improvement",
+                     colour="I1")
+    [star] = _marked(fig, MAXIMUM)
+    assert star.get_ydata()[0] == pytest.approx(66.7, abs=0.05)

@@ -155,7 +155,8 @@ def plot_table(frame: pd.DataFrame, x: str, y: str, colour: str | None = None, f
                robot: str | None = None, where: Mapping[str, float] | None = None, title: str | None = None) -> Figure:
     """``y`` against ``x``, a line per value of ``colour`` (on a sequential colour map with its
     colour bar), a panel per value of ``facet``, the rows of ``robot`` only (default: the
-    first robot that is not the baseline) and those whose columns equal ``where``'s values; a
+    first robot that is not the baseline; every robot when ``colour`` or ``facet`` is the robot)
+    and those whose columns equal ``where``'s values; a
     Monte Carlo column with its 95 % interval (``mc_..._ci_low``/``_ci_high``) gets it as error
     bars. Each panel's maximum is marked with a star and its value."""
     from matplotlib import colormaps
@@ -164,12 +165,12 @@ def plot_table(frame: pd.DataFrame, x: str, y: str, colour: str | None = None, f
     from matplotlib.colors import Normalize
     from matplotlib.figure import Figure
 
-    from hrcopt.tasks.assembly.figures import MAXIMUM
+    from hrcopt.tasks.assembly.figures import MAXIMUM, MAXIMUM_BOX, place_clear_of_points
 
     for name, option in ((x, "--x"), (y, "--y"), (colour, "--colour"), (facet, "--facet")):
         _column(frame, name, option)
     rows = frame
-    if "robot" in frame.columns:
+    if "robot" in frame.columns and "robot" not in (colour, facet):
         robots = list(dict.fromkeys(frame["robot"]))
         others = [r for r in robots if "baseline" not in frame.columns or r not in set(frame["baseline"])]
         chosen = robot or (others or robots)[0]
@@ -182,7 +183,9 @@ def plot_table(frame: pd.DataFrame, x: str, y: str, colour: str | None = None, f
     if rows.empty or rows[y].isna().all():
         raise ScenarioError(f"the rows chosen have no value of {y!r}; expected a robot, --where and a column with values")
     panels = list(dict.fromkeys(rows[facet])) if facet else [None]
-    fig = Figure(figsize=(min(6 + 5 * (len(panels) - 1), 20), 5), dpi=100, layout="constrained")
+    fig = Figure(figsize=(min(6 + 5 * (len(panels) - 1), 20), 5), dpi=100)
+    # a fixed layout (the maximum's box is placed clear of the points, which needs the axes where they stay)
+    fig.subplots_adjust(left=0.12 / len(panels) ** 0.5, right=0.86 if colour else 0.96, bottom=0.12, top=0.86, wspace=0.08)
     FigureCanvasAgg(fig)
     axes = fig.subplots(1, len(panels), squeeze=False, sharey=True)[0]
     low_high = (f"{y.removesuffix('_se')}_ci_low", f"{y.removesuffix('_se')}_ci_high")
@@ -190,6 +193,7 @@ def plot_table(frame: pd.DataFrame, x: str, y: str, colour: str | None = None, f
     values = sorted(set(rows[colour].dropna())) if colour else []
     norm = Normalize(min(values, default=0.0), max(values, default=1.0) if len(values) > 1 else min(values, default=0.0) + 1.0)
     cmap = colormaps["viridis"]
+    boxes = []
     for ax, panel in zip(axes, panels):
         part = rows if facet is None else rows[rows[facet] == panel]
         groups: list[tuple[Any, pd.DataFrame]] = [(v, part[part[colour] == v]) for v in values] if colour else [(None, part)]
@@ -206,17 +210,22 @@ def plot_table(frame: pd.DataFrame, x: str, y: str, colour: str | None = None, f
         best = part.loc[part[y].idxmax()]
         ax.plot([best[x]], [best[y]], "*", color="#d62728", markeredgecolor="k", markersize=16, zorder=5, gid=MAXIMUM)
         at = f"{x} = {best[x]:g}" + (f", {colour} = {best[colour]:g}" if colour else "")
-        ax.annotate(f"maximum {best[y]:.4g}\n{at}", xy=(best[x], best[y]), xytext=(0.03, 0.97), textcoords="axes fraction",
-                    va="top", fontsize=9, arrowprops={"arrowstyle": "->", "shrinkB": 9},
-                    bbox={"boxstyle": "round", "fc": "white", "ec": "0.6"})
+        box = ax.annotate(f"maximum {best[y]:.4g}\n{at}", xy=(best[x], best[y]), xytext=(0.5, 0.5), textcoords="axes fraction",
+                          ha="left", va="top", fontsize=9, arrowprops={"arrowstyle": "->", "shrinkB": 9}, gid=MAXIMUM_BOX,
+                          bbox={"boxstyle": "round", "fc": "white", "ec": "0.6"}, zorder=7)
+        boxes.append((ax, box))
         ax.grid(True)
         ax.set_xlabel(x)
         if facet is not None:
             ax.set_title(f"{facet} = {panel:g}" if isinstance(panel, (int, float)) else f"{facet} = {panel}", fontsize=10)
     axes[0].set_ylabel(y + (" (95 % interval)" if bars else ""))
     if colour:
-        fig.colorbar(ScalarMappable(norm, cmap), ax=list(axes)).set_label(colour)
-    chosen_label = f" ({rows['robot'].iloc[0]}" + (f" against {rows['baseline'].iloc[0]})" if "baseline" in rows else ")") \
-        if "robot" in rows else ""
+        fig.colorbar(ScalarMappable(norm, cmap), cax=fig.add_axes((0.88, 0.12, 0.015, 0.74))).set_label(colour)
+    for ax, box in boxes:
+        ax.autoscale_view()  # the limits the points are drawn at, before the box is placed clear of them
+        place_clear_of_points(fig, ax, box)
+    chosen_label = ""
+    if "robot" in rows and rows["robot"].nunique() == 1:
+        chosen_label = f" ({rows['robot'].iloc[0]}" + (f" against {rows['baseline'].iloc[0]})" if "baseline" in rows else ")")
     fig.suptitle(title or f"{y} against {x}{chosen_label}")
     return fig
