@@ -119,7 +119,7 @@ def configured(scenario: Scenario, spec: GridSpec, config: GridConfiguration) ->
 
 
 def point_seed(seed: int, config: GridConfiguration, point: int) -> np.random.SeedSequence:
-    """The seed of one point: keyed by (seed, units, scale, point index), not by where it runs."""
+    """One point's seed sequence: keyed by (seed, units, scale, point index), not by where it runs."""
     return np.random.SeedSequence(seed, spawn_key=(config.units, round(config.scale * 1_000_000), point))
 
 
@@ -216,7 +216,7 @@ def _configuration_rows(config: GridConfiguration, document: Mapping[str, Any], 
 class GridStudy:
     """A grid study's result: the long table (a row per configuration, point and robot), the
     spec it ran, the configurations, the swept human's actions, the robots, the baseline, the
-    games (None: exact only) and the seed."""
+    games (None: exact only) and its seed."""
 
     frame: pd.DataFrame
     scenario: str
