@@ -145,3 +145,12 @@ def test_a_robot_that_cannot_complete_the_task_at_a_point_is_named_with_the_poin
         run_grid(s, GridSpec(step=0.5, metrics=("idle", "plain")), games=None)
     message = str(info.value)
     assert "never completes the task" in message and "P(fasten) = 0, P(wait) = 0.5, P(drop) = 0.5" in message
+
+
+def test_a_scheduler_that_cannot_be_reached_is_named(handover):
+    from hrcopt.sim.cluster import ClusterError
+
+    with pytest.raises(ClusterError, match="cannot reach the Dask scheduler at 'tcp://127.0.0.1:9'"):
+        run_grid(handover, GridSpec(step=0.5), games=None, cluster="tcp://127.0.0.1:9", timeout=1.0)
+    with pytest.raises(ScenarioError, match="either workers"):
+        run_grid(handover, GridSpec(step=0.5), games=None, workers=2, cluster="tcp://127.0.0.1:9")
