@@ -73,3 +73,35 @@ def test_table_3_b_g_g_in_the_simulated_lab_takes_160_s_under_c1_and_140_s_under
 def test_a_camera_is_a_scene_file_and_a_camera_name():
     assert parse_camera("lab/scene.xml") == (parse_camera("lab/scene.xml#robot")[0], "robot")
     assert parse_camera("lab/scene.xml#overhead")[1] == "overhead"
+
+
+def _turns(store):
+    return [[(t["human_action"], t["human_cube"], t["human_slot"], t["timed_out"], t["robot_action"]) for t in store.turns(s["id"])]
+            for s in store.sessions()]
+
+
+@pytest.mark.slow
+def test_a_study_in_the_lab_records_what_study_simulate_draws_with_the_same_seed(tmp_path):
+    """Participants drawn from a population play in the scenes (the robot's camera, the
+    perceiver, the loop) and the study records, turn by turn, exactly the actions, cubes, slots,
+    timeouts and robot reactions that the session code alone records for the same draws: the
+    perceiver never saw a board other than it stood, and the loop decided as the study does."""
+    import math
+
+    from hrcopt.humans.population import LognormalDuration, PopulationModel
+    from hrcopt.lab.session import LabSessions
+    from hrcopt.study.simulate import simulate_study
+
+    population = PopulationModel(("g", "w", "b"), np.array([[3.0, 1.0, 1.5]]),
+                                 {"g": LognormalDuration(math.log(7.0), 0.4), "w": LognormalDuration(math.log(5.0), 0.5),
+                                  "b": LognormalDuration(math.log(19.0), 0.3)})  # a bad move takes ~19 s: some time out
+    protocol = ["training-1", "puzzle-2", "puzzle-3"]
+    plain, lab = StudyStore(":memory:"), StudyStore(":memory:")
+    simulate_study(plain, population, 3, seed=5, protocol=protocol)
+    sessions = LabSessions(tmp_path / "scenes")
+    simulate_study(lab, population, 3, seed=5, protocol=protocol, play=sessions)
+    recorded = _turns(lab)
+    assert len(recorded) == 9 and {s["status"] for s in lab.sessions()} == {"finished"}
+    assert recorded == _turns(plain)
+    assert any(t[3] for s in recorded for t in s) and any(t[0] == "b" for s in recorded for t in s)  # timeouts and errors were seen
+    assert sessions.frames >= sum(len(s) for s in recorded) and sorted(p.name for p in (tmp_path / "scenes").iterdir()) == sorted(protocol)

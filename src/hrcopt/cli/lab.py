@@ -1,4 +1,4 @@
-"""``hrcopt lab scene`` and ``hrcopt lab view``: the simulated lab (:mod:`hrcopt.lab`). MuJoCo is imported inside the
+"""``hrcopt lab scene``, ``hrcopt lab view`` and ``hrcopt lab run``: the simulated lab (:mod:`hrcopt.lab`). MuJoCo is imported inside the
 commands, so that ``hrcopt --help`` stays fast."""
 
 from pathlib import Path
@@ -69,3 +69,47 @@ def lab_view(
         raise HrcoptError(f"cannot encode the image of camera {camera!r} as PNG")
     atomic_write(output_file(out, "--out"), lambda tmp: tmp.write_bytes(png.tobytes()))
     typer.echo(f"{out}: {'exact' if state.exact else 'not exact'}: {state.describe()}")
+
+
+@lab_app.command("run")
+def lab_run(
+    population: Path = typer.Option(..., "--population", help="The population: a fitted model.json or a population TOML."),
+    participants: int = typer.Option(10, "--participants", help="Simulated participants."),
+    db: Path = typer.Option(..., "--db", help="The study's SQLite file (created if missing; participants are added)."),
+    scenes: Path = typer.Option(Path("lab-scenes"), "--scenes", help="The folder of the puzzles' scenes (written where missing)."),
+    camera: str = typer.Option("robot", "--camera", help="The camera the robot perceives through: robot or overhead."),
+    seed: int = typer.Option(1, "--seed", help="Seed of every draw."),
+    case: str | None = typer.Option(None, "--case", help="The robot's case: C1, C2 (the paper's study, the default) or C3 "
+                                    "(on the population mean)."),
+    turn_limit: float = typer.Option(20.0, "--turn-limit", help="Seconds per human turn; a move not made in time is a pass."),
+    truth: Path | None = typer.Option(None, "--truth", help="Write each participant's drawn probabilities here (JSON)."),
+) -> None:
+    """A study in the simulated lab: participants drawn from a population (as hrcopt study simulate draws them) play the
+    protocol of Sec. 5.3.1, each session in the scene of its puzzle through the robot's camera, perception and decision loop."""
+    import time
+
+    from hrcopt.cli.app import human_model_file, study_case
+    from hrcopt.lab.session import LabSessions
+    from hrcopt.report.fit import write_json
+    from hrcopt.study import StudyStore
+    from hrcopt.study.simulate import simulate_study
+
+    output_file(db, "--db")
+    if truth is not None:
+        output_file(truth, "--truth")
+    output_folder(scenes, "--scenes", whole=False)
+    pop = human_model_file(population)
+    lab = LabSessions(scenes, camera, seed)
+    store = StudyStore(db)
+    began = time.perf_counter()
+    try:
+        people = simulate_study(store, pop, participants, seed, study_case(case), turn_limit, play=lab)
+    finally:
+        store.close()
+    if truth is not None:
+        write_json(truth, {"population": str(population), "seed": seed,
+                           "participants": [{"id": p.id, "probabilities": p.probabilities, "sessions": list(p.sessions)} for p in people]})
+    sessions = sum(len(p.sessions) for p in people)
+    typer.echo(f"{len(people)} simulated participants ({sessions} sessions) played in the simulated lab into {db}")
+    typer.echo(f"{lab.frames} frames rendered by camera {camera} in {lab.render_s:.1f} s; {time.perf_counter() - began:.1f} s in all",
+               err=True)

@@ -12,7 +12,7 @@ from hrcopt.cli import sim  # noqa: F401  (registers simulate, reproduce)
 from hrcopt.cli import optimize  # noqa: F401  (registers optimize, compare)
 from hrcopt.cli import scenario  # noqa: F401  (registers run, scenarios, metrics, export-efg)
 from hrcopt.cli import robot  # noqa: F401  (registers board print/render, perceive, robot run/calibrate)
-from hrcopt.cli import lab  # noqa: F401  (registers lab scene, lab view)
+from hrcopt.cli import lab  # noqa: F401  (registers lab scene, lab view, lab run)
 from hrcopt.cli.app import app, run_app
 
 __all__ = ["app", "main"]

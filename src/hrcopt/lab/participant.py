@@ -1,20 +1,41 @@
-"""A participant of the simulated lab who plays a script: at each of their turns the next of the
-script's actions (Eq. 10: ``g`` a cube into its solution slot, ``w`` a pass, ``b`` a cube into a
-slot not its own; :func:`hrcopt.robot.loop.scripted_move` chooses which on the board as it stands
-in the scene), carried out by hand in the scene: the cube set down within ``jitter_mm`` of the
-slot's centre, turned by up to ``yaw_deg``. The turn takes the simulation's clock t_{A_h} of the
-session's durations (Sec. 5.3: 20 s to place a cube; a pass, 0 s)."""
+"""The participants of the simulated lab. Each turn they look at the board as it stands in the
+scene and make a move by hand: the cube set down within ``jitter_mm`` of the slot's centre,
+turned by up to ``yaw_deg``; the turn takes the simulation's clock.
+
+* :class:`ScriptedParticipant` plays a script: at each turn the next of its actions (Eq. 10:
+  ``g`` a cube into its solution slot, ``w`` a pass, ``b`` a cube into a slot not its own;
+  :func:`hrcopt.robot.loop.scripted_move` chooses which), each taking t_{A_h} of the session's
+  durations (Sec. 5.3: 20 s to place a cube; a pass, 0 s);
+* :class:`ModelParticipant` is a human model's: each turn an action drawn from their
+  probabilities (P(g) = I1, P(w) = I2, P(b) = I3, Sec. 5.4.1, restricted to what the board
+  allows) and a duration drawn from the population's (:func:`hrcopt.study.simulate.draw_turn`,
+  the draw of ``study simulate``, in the same order from the same generator, so that a study
+  in the lab draws what ``study simulate`` draws with the same seed); a move that takes longer
+  than the turn limit and the server's grace is not made in time: the turn ends at the limit
+  with the board unchanged (a pass left to the clock). Where the hand sets a cube down is drawn
+  from a generator of its own (``hand``)."""
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from hrcopt.humans.population import LognormalDuration
 from hrcopt.lab.simulation import LabSimulation
 from hrcopt.robot.loop import RobotLoopError, scripted_move
+from hrcopt.study.fit import legal_actions
+from hrcopt.study.session import CLOCK_GRACE_S
+from hrcopt.study.simulate import draw_turn
 from hrcopt.tasks.assembly.rules import HUMAN_ACTIONS, Durations
+
+
+def set_down_in(simulation: LabSimulation, cube: str, slot: str, rng: np.random.Generator, jitter_mm: float, yaw_deg: float) -> None:
+    """A hand sets ``cube`` down in ``slot``: within ``jitter_mm`` of its centre, turned by up to ``yaw_deg``."""
+    x, y = simulation.layout.slots[slot]
+    r, a = jitter_mm * math.sqrt(rng.random()), rng.uniform(0, 2 * math.pi)
+    simulation.set_down(cube, x + r * math.cos(a), y + r * math.sin(a), float(rng.uniform(-yaw_deg, yaw_deg)))
 
 
 class ScriptedParticipant:
@@ -40,9 +61,35 @@ class ScriptedParticipant:
         sim = self.simulation
         cube, slot = scripted_move(sim.board(), action)
         if cube is not None and slot is not None:
-            x, y = sim.layout.slots[slot]
-            r, a = self.jitter_mm * math.sqrt(self.rng.random()), self.rng.uniform(0, 2 * math.pi)
-            sim.set_down(cube, x + r * math.cos(a), y + r * math.sin(a), float(self.rng.uniform(-self.yaw_deg, self.yaw_deg)))
+            set_down_in(sim, cube, slot, self.rng, self.jitter_mm, self.yaw_deg)
         seconds = self.durations.human[HUMAN_ACTIONS.index(action)]
         sim.clock.advance(seconds)
         return seconds <= limit_s
+
+
+class ModelParticipant:
+    """A participant of probabilities ``theta`` (g, w, b) and ``durations`` (per action; the
+    population's) in ``simulation``; ``rng`` draws their actions, moves and durations, ``hand``
+    where they set each cube down."""
+
+    def __init__(self, simulation: LabSimulation, theta: Mapping[str, float], durations: Mapping[str, LognormalDuration],
+                 rng: np.random.Generator, hand: np.random.Generator, *, jitter_mm: float = 3.0, yaw_deg: float = 8.0) -> None:
+        self.simulation, self.theta, self.durations, self.rng, self.hand = simulation, theta, durations, rng, hand
+        self.jitter_mm, self.yaw_deg = jitter_mm, yaw_deg
+        self.played: list[str] = []
+
+    def end_turn(self, limit_s: float) -> bool:
+        """Draw and make the turn's move in the scene (the loop's wait for the end of the human's
+        turn): False when it would take longer than ``limit_s`` and the server's grace (then it is
+        not made)."""
+        board = self.simulation.board()
+        action, move, seconds = draw_turn(legal_actions(board), board, self.theta, self.durations, self.rng)
+        if seconds > limit_s + CLOCK_GRACE_S:
+            self.simulation.clock.advance(limit_s)
+            self.played.append("w")
+            return False
+        if move is not None and move[0] is not None and move[1] is not None:
+            set_down_in(self.simulation, move[0], move[1], self.hand, self.jitter_mm, self.yaw_deg)
+        self.simulation.clock.advance(seconds)
+        self.played.append(action)
+        return True

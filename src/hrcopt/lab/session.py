@@ -4,17 +4,32 @@ the ArUco perceiver with the camera's calibration file, the scripted participant
 when their move is made, the simulation's clock for every wait (a board taken again
 ``recapture_s`` later is the scene a simulated half second later). The robot carries out its
 own instructions (:class:`hrcopt.lab.robot.SimRobot`): the loop does not wait for a human to
-carry them out, it looks once they are done."""
+carry them out, it looks once they are done.
+
+:class:`LabSessions` plays the sessions of ``study simulate``'s participants (drawn from a
+population, :func:`hrcopt.study.simulate.simulate_study`) in the scenes of their puzzles
+(``hrcopt lab run``): the same participants, the same draws, each session through the robot loop
+instead of the session code alone."""
 
 from __future__ import annotations
 
+import io
+from collections.abc import Mapping
 from pathlib import Path
 
-from hrcopt.lab.participant import ScriptedParticipant
-from hrcopt.lab.scene import SceneError
+import numpy as np
+
+from hrcopt.humans.population import LognormalDuration
+from hrcopt.lab.participant import ModelParticipant, ScriptedParticipant
+from hrcopt.lab.robot import SimRobot
+from hrcopt.lab.scene import SCENE_FILE, SceneError, write_scene
 from hrcopt.lab.simulation import LabSimulation
-from hrcopt.robot.perception import Perceiver
+from hrcopt.robot.board import BoardLayout
+from hrcopt.robot.loop import RobotLoop
+from hrcopt.robot.perception import CameraCalibration, Perceiver
 from hrcopt.robot.sources import BoardCamera
+from hrcopt.study.session import Study
+from hrcopt.study.simulate import SimulatedClock
 
 
 def parse_camera(spec: str) -> tuple[Path, str]:
@@ -25,7 +40,43 @@ def parse_camera(spec: str) -> tuple[Path, str]:
     return Path(scene), camera or "robot"
 
 
-def simulated_board(simulation: LabSimulation, camera: str, perceiver: Perceiver, participant: ScriptedParticipant) -> BoardCamera:
+def simulated_board(simulation: LabSimulation, camera: str, perceiver: Perceiver,
+                    participant: ScriptedParticipant | ModelParticipant) -> BoardCamera:
     """The loop's source for a simulated session: the board seen by the scene's ``camera``."""
     clock = simulation.clock
     return BoardCamera(simulation.camera(camera), perceiver, participant.end_turn, pause=clock.advance, instruction_wait_s=0.0)
+
+
+class LabSessions:
+    """Plays a simulated participant's session (a :data:`hrcopt.study.simulate.SessionPlayer`) in
+    the scene of its puzzle, written into ``scenes/<puzzle>/`` the first time it is needed, seen
+    by ``camera`` through its calibration file; the robot's durations are the session's; where
+    the participants' hands set the cubes down is drawn from ``hand_seed``. Counts the frames
+    rendered (``frames``) and their render time (``render_s``)."""
+
+    def __init__(self, scenes: str | Path, camera: str = "robot", hand_seed: int = 0) -> None:
+        self.scenes, self.camera = Path(scenes), camera
+        self.hand = np.random.default_rng(hand_seed)
+        self.frames, self.render_s = 0, 0.0
+
+    def scene(self, layout: BoardLayout) -> Path:
+        path = self.scenes / layout.puzzle.id / SCENE_FILE
+        return path if path.is_file() else write_scene(layout, path.parent)
+
+    def __call__(self, study: Study, session_id: str, theta: Mapping[str, float], durations: Mapping[str, LognormalDuration],
+                 clock: SimulatedClock, rng: np.random.Generator) -> None:
+        row = study.session_row(session_id)
+        layout = BoardLayout.from_puzzle(study.puzzle_of(row))
+        scene = self.scene(layout)
+        simulation = LabSimulation(scene, layout.puzzle, clock)
+        perceiver = Perceiver(layout, CameraCalibration.load(scene.parent / f"{self.camera}.calibration.json"))
+        participant = ModelParticipant(simulation, theta, durations, rng, self.hand)
+        source = simulated_board(simulation, self.camera, perceiver, participant)
+        robot = SimRobot(simulation, study.setting_of(row).durations, io.StringIO())
+        try:
+            RobotLoop(study, session_id, source, robot).run()
+        finally:
+            source.close()
+            view = source.camera
+            self.frames += len(view.render_s)  # type: ignore[attr-defined]
+            self.render_s += sum(view.render_s)  # type: ignore[attr-defined]

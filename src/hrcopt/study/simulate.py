@@ -24,7 +24,7 @@ on a simulated clock, so that the database is indistinguishable from a real one:
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,7 +39,7 @@ from hrcopt.study.session import Study, StudySettings
 from hrcopt.study.storage import StudyStore
 from hrcopt.tasks.assembly import HUMAN_ACTIONS, STUDY_SET, HumanModel
 
-__all__ = ["SimulatedClock", "SimulatedParticipant", "simulate_study"]
+__all__ = ["SessionPlayer", "SimulatedClock", "SimulatedParticipant", "draw_turn", "play_session", "simulate_study"]
 
 #: the simulated clock's start (2021-01-01, UTC): a fixed epoch, so that a run is reproducible
 CLOCK_START = 1_609_459_200.0
@@ -85,7 +85,22 @@ def _move(board: PuzzleBoard, action: str, rng: np.random.Generator) -> tuple[st
     return cube, slot
 
 
-def _turn(study: Study, session_id: str, state: dict, theta: Mapping[str, float], durations: dict[str, LognormalDuration],
+def draw_turn(legal: Sequence[str], board: PuzzleBoard | None, theta: Mapping[str, float],
+              durations: Mapping[str, LognormalDuration], rng: np.random.Generator) -> tuple[str, tuple[str | None, str | None] | None, float]:
+    """What the participant of probabilities ``theta`` does in a turn: an action drawn from
+    theta restricted to the ``legal`` ones, on the puzzle's ``board`` a concrete move for it
+    (cube, slot; a pass: None, None; no board: None), and how long it takes (drawn from the
+    action's duration, :data:`DEFAULT_DURATION_S` without one)."""
+    p = np.array([theta[a] for a in legal])
+    if p.sum() <= 0:
+        p = np.ones(len(legal))
+    action = legal[int(rng.choice(len(legal), p=p / p.sum()))]
+    move = None if board is None else _move(board, action, rng)  # drawn before the duration: one seed, one study, as before
+    duration = durations[action].sample(rng) if action in durations else DEFAULT_DURATION_S
+    return action, move, duration
+
+
+def _turn(study: Study, session_id: str, state: dict, theta: Mapping[str, float], durations: Mapping[str, LognormalDuration],
           clock: SimulatedClock, rng: np.random.Generator) -> dict:
     """One turn of the participant of probabilities ``theta`` in the session at ``state``."""
     if state.get("task_state") is not None:
@@ -95,22 +110,37 @@ def _turn(study: Study, session_id: str, state: dict, theta: Mapping[str, float]
         board = PuzzleBoard.from_positions(study.puzzle_of(study.store.session(session_id)),
                                            [(p["slot"], p["cube"]) for p in state["board"]["positions"]])
         legal = legal_actions(board)
-    p = np.array([theta[a] for a in legal])
-    if p.sum() <= 0:
-        p = np.ones(len(legal))
-    action = legal[int(rng.choice(len(legal), p=p / p.sum()))]
-    move = None if board is None else _move(board, action, rng)  # drawn before the duration: one seed, one study, as before
-    duration = durations[action].sample(rng) if action in durations else DEFAULT_DURATION_S
+    action, move, duration = draw_turn(legal, board, theta, durations, rng)
     clock.advance(duration)
     if move is None:
         return study.play_turn(session_id, action=action).state
     return study.play_turn(session_id, *move).state
 
 
+#: how a simulated participant's session is played: (study, session id, their probabilities,
+#: their durations, the clock, the generator) -> None, the session finished
+SessionPlayer = Callable[[Study, str, Mapping[str, float], Mapping[str, LognormalDuration], SimulatedClock, np.random.Generator], None]
+
+
+def play_session(study: Study, session_id: str, theta: Mapping[str, float], durations: Mapping[str, LognormalDuration],
+                 clock: SimulatedClock, rng: np.random.Generator) -> None:
+    """Play a session through the session code, turn by turn (the web page's path): each turn
+    starts when the robot's answer shows, the participant's move (:func:`draw_turn`) comes when
+    its duration has passed."""
+    state = study.start(session_id)
+    for _turns in range(MAX_TURNS):
+        if state["status"] == "finished":
+            return
+        clock.advance(state["turn_starts_in_s"] or 0.0)
+        state = _turn(study, session_id, state, theta, durations, clock, rng)
+    raise HrcoptError(f"the simulated participant did not finish session {session_id} in {MAX_TURNS} turns "
+                      "(a population whose humans almost never place a cube?)")
+
+
 def simulate_study(store: StudyStore, population: PopulationModel, participants: int, seed: int = 1, case: str = STUDY_SET,
                    turn_limit_s: float = 20.0, puzzles: dict[str, Puzzle] | None = None,
                    protocol: Sequence[str] | None = None, uncertainty: bool = True,
-                   sessions: int | None = None) -> list[SimulatedParticipant]:
+                   sessions: int | None = None, play: SessionPlayer = play_session) -> list[SimulatedParticipant]:
     """Add ``participants`` simulated participants drawn from ``population`` to the study of
     ``store`` (see the module docstring), each playing the protocol (``protocol``: puzzle ids;
     default Sec. 5.3.1's two training puzzles and three drawn study puzzles; for the population
@@ -118,7 +148,8 @@ def simulate_study(store: StudyStore, population: PopulationModel, participants:
     with the robot of metric set ``case`` (C3 plans on the population's mean; a task's robot
     models its human by the population's mean). ``uncertainty``: draw each participant's alpha
     from the population's posterior draws (else its predictive Dirichlet). Every draw comes
-    from ``seed``."""
+    from ``seed``. ``play`` plays each session (default :func:`play_session`, the web page's
+    path; the simulated lab plays it in its scene, :class:`hrcopt.lab.session.LabSessions`)."""
     if isinstance(participants, bool) or not isinstance(participants, (int, np.integer)) or not 1 <= participants <= 100_000:
         raise HrcoptError(f"participants must be an integer in 1..100000, got {participants!r}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
@@ -146,15 +177,7 @@ def simulate_study(store: StudyStore, population: PopulationModel, participants:
         played = [s["id"] for s in person["sessions"]]
         probabilities = dict(zip(population.actions, (float(x) for x in theta)))
         for sid in played:
-            state = study.start(sid)
-            for _turns in range(MAX_TURNS):
-                if state["status"] == "finished":
-                    break
-                clock.advance(state["turn_starts_in_s"] or 0.0)
-                state = _turn(study, sid, state, probabilities, durations, clock, rng)
-            else:
-                raise HrcoptError(f"simulated participant {person['id']} did not finish session {sid} in {MAX_TURNS} turns "
-                                  "(a population whose humans almost never place a cube?)")
+            play(study, sid, probabilities, durations, clock, rng)
             clock.advance(60.0)  # between two puzzles
         out.append(SimulatedParticipant(person["id"], probabilities, tuple(played)))
     return out
