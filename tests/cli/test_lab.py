@@ -47,3 +47,23 @@ def test_the_sim_robot_needs_the_simulated_camera_and_a_participant(tmp_path):
     bad = run_cli("robot", "run", "--camera", f"images:{tmp_path}", "--participant", "b,g,g", "--db", db)
     assert bad.returncode == 2 and "--participant is the simulated lab's participant" in bad.stderr
     assert not (tmp_path / "db.sqlite").exists()
+
+
+@pytest.mark.slow
+def test_lab_run_plays_a_population_study_that_study_report_and_study_fit_read(tmp_path, mujoco_renders):  # noqa: F811
+    population = tmp_path / "population.toml"
+    population.write_text('[population]\nactions = ["g", "w", "b"]\nmean = { g = 0.6, w = 0.2, b = 0.2 }\nconcentration = 8\n\n'
+                          '[durations]\ng = { median_s = 7, sigma = 0.4 }\nw = { median_s = 5, sigma = 0.5 }\nb = { median_s = 9, sigma = 0.4 }\n')
+    db = tmp_path / "lab.sqlite"
+    run = run_cli("lab", "run", "--population", str(population), "--participants", "2", "--db", str(db), "--scenes",
+                  str(tmp_path / "scenes"), "--case", "C1", "--seed", "3")
+    assert run.returncode == 0, run.stderr
+    assert run.stdout == f"2 simulated participants (10 sessions) played in the simulated lab into {db}\n"
+    assert "frames rendered by camera robot" in run.stderr
+    report = run_cli("study", "report", "--db", str(db), "--out", str(tmp_path / "report"), "--json")
+    assert report.returncode == 0, report.stderr
+    sessions = json.loads(report.stdout)["sessions"]
+    assert len(sessions) == 10 and {s["measured_case"] for s in sessions} == {"C1"} and sum(s["kind"] == "study" for s in sessions) == 6
+    fit = run_cli("study", "fit", "--db", str(db), "--out", str(tmp_path / "fit"))
+    assert fit.returncode == 0, fit.stderr
+    assert fit.stdout.startswith("2 participants, 10 sessions, ")

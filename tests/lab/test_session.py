@@ -43,7 +43,7 @@ def _play(puzzles, scene, case: str, script: str, camera: str = "robot", seed: i
     perceiver = Perceiver(sim.layout, CameraCalibration.load(scene.parent / f"{camera}.calibration.json"))
     participant = ScriptedParticipant(sim, list(script), setting.durations, np.random.default_rng(seed))
     out = io.StringIO()
-    loop = RobotLoop(study, sid, simulated_board(sim, camera, perceiver, participant), SimRobot(sim, setting.durations, out))
+    loop = RobotLoop(study, sid, simulated_board(sim.camera(camera), perceiver, participant), SimRobot(sim, setting.durations, out))
     decisions = loop.run()
     return study, sid, decisions, out.getvalue(), sim
 
@@ -99,9 +99,13 @@ def test_a_study_in_the_lab_records_what_study_simulate_draws_with_the_same_seed
     plain, lab = StudyStore(":memory:"), StudyStore(":memory:")
     simulate_study(plain, population, 3, seed=5, protocol=protocol)
     sessions = LabSessions(tmp_path / "scenes")
-    simulate_study(lab, population, 3, seed=5, protocol=protocol, play=sessions)
+    try:
+        simulate_study(lab, population, 3, seed=5, protocol=protocol, play=sessions)
+        frames = sessions.frames
+    finally:
+        sessions.close()
     recorded = _turns(lab)
     assert len(recorded) == 9 and {s["status"] for s in lab.sessions()} == {"finished"}
     assert recorded == _turns(plain)
     assert any(t[3] for s in recorded for t in s) and any(t[0] == "b" for s in recorded for t in s)  # timeouts and errors were seen
-    assert sessions.frames >= sum(len(s) for s in recorded) and sorted(p.name for p in (tmp_path / "scenes").iterdir()) == sorted(protocol)
+    assert frames >= sum(len(s) for s in recorded) and sorted(p.name for p in (tmp_path / "scenes").iterdir()) == sorted(protocol)

@@ -104,12 +104,14 @@ def lab_run(
     began = time.perf_counter()
     try:
         people = simulate_study(store, pop, participants, seed, study_case(case), turn_limit, play=lab)
+        frames, render_s = lab.frames, lab.render_s
     finally:
+        lab.close()
         store.close()
     if truth is not None:
         write_json(truth, {"population": str(population), "seed": seed,
                            "participants": [{"id": p.id, "probabilities": p.probabilities, "sessions": list(p.sessions)} for p in people]})
     sessions = sum(len(p.sessions) for p in people)
     typer.echo(f"{len(people)} simulated participants ({sessions} sessions) played in the simulated lab into {db}")
-    typer.echo(f"{lab.frames} frames rendered by camera {camera} in {lab.render_s:.1f} s; {time.perf_counter() - began:.1f} s in all",
+    typer.echo(f"{frames} frames rendered by camera {camera} in {render_s:.1f} s; {time.perf_counter() - began:.1f} s in all",
                err=True)

@@ -356,7 +356,7 @@ def robot_run(
             agent = SimRobot(simulation, durations, sys.stderr if as_json else None)
             player = ScriptedParticipant(simulation, [a.strip() for a in script.split(",") if a.strip()],  # type: ignore[union-attr]
                                          durations, np.random.default_rng(seed))
-            seen = simulated_board(simulation, scene_camera, perceiver, player)
+            seen = simulated_board(simulation.camera(scene_camera), perceiver, player)
         else:
             seen = BoardCamera(images, perceiver, waits[turn_end], pause=(lambda _s: None) if offline else time.sleep)
     try:

@@ -23,7 +23,7 @@ from hrcopt.humans.population import LognormalDuration
 from hrcopt.lab.participant import ModelParticipant, ScriptedParticipant
 from hrcopt.lab.robot import SimRobot
 from hrcopt.lab.scene import SCENE_FILE, SceneError, write_scene
-from hrcopt.lab.simulation import LabSimulation
+from hrcopt.lab.simulation import LabSimulation, MujocoCamera
 from hrcopt.robot.board import BoardLayout
 from hrcopt.robot.loop import RobotLoop
 from hrcopt.robot.perception import CameraCalibration, Perceiver
@@ -40,43 +40,54 @@ def parse_camera(spec: str) -> tuple[Path, str]:
     return Path(scene), camera or "robot"
 
 
-def simulated_board(simulation: LabSimulation, camera: str, perceiver: Perceiver,
-                    participant: ScriptedParticipant | ModelParticipant) -> BoardCamera:
-    """The loop's source for a simulated session: the board seen by the scene's ``camera``."""
-    clock = simulation.clock
-    return BoardCamera(simulation.camera(camera), perceiver, participant.end_turn, pause=clock.advance, instruction_wait_s=0.0)
+def simulated_board(view: MujocoCamera, perceiver: Perceiver, participant: ScriptedParticipant | ModelParticipant) -> BoardCamera:
+    """The loop's source for a simulated session: the board seen by ``view``, a camera of the scene."""
+    return BoardCamera(view, perceiver, participant.end_turn, pause=view.simulation.clock.advance, instruction_wait_s=0.0)
 
 
 class LabSessions:
     """Plays a simulated participant's session (a :data:`hrcopt.study.simulate.SessionPlayer`) in
-    the scene of its puzzle, written into ``scenes/<puzzle>/`` the first time it is needed, seen
-    by ``camera`` through its calibration file; the robot's durations are the session's; where
-    the participants' hands set the cubes down is drawn from ``hand_seed``. Counts the frames
-    rendered (``frames``) and their render time (``render_s``)."""
+    the scene of its puzzle, written into ``scenes/<puzzle>/`` the first time it is needed (then
+    loaded once, and reset for each session), seen by ``camera`` through its calibration file;
+    the robot's durations are the session's; where the participants' hands set the cubes down is
+    drawn from ``hand_seed``. Counts the frames rendered (``frames``) and their render time
+    (``render_s``); :meth:`close` frees the renderers."""
 
     def __init__(self, scenes: str | Path, camera: str = "robot", hand_seed: int = 0) -> None:
         self.scenes, self.camera = Path(scenes), camera
         self.hand = np.random.default_rng(hand_seed)
-        self.frames, self.render_s = 0, 0.0
+        self._labs: dict[str, tuple[LabSimulation, MujocoCamera, Perceiver]] = {}
 
-    def scene(self, layout: BoardLayout) -> Path:
-        path = self.scenes / layout.puzzle.id / SCENE_FILE
-        return path if path.is_file() else write_scene(layout, path.parent)
+    @property
+    def frames(self) -> int:
+        return sum(len(view.render_s) for _, view, _ in self._labs.values())
+
+    @property
+    def render_s(self) -> float:
+        return sum(sum(view.render_s) for _, view, _ in self._labs.values())
+
+    def _lab(self, layout: BoardLayout, clock: SimulatedClock) -> tuple[LabSimulation, MujocoCamera, Perceiver]:
+        found = self._labs.get(layout.puzzle.id)
+        if found is not None:
+            found[0].reset(clock)
+            return found
+        scene = self.scenes / layout.puzzle.id / SCENE_FILE
+        if not scene.is_file():
+            write_scene(layout, scene.parent)
+        simulation = LabSimulation(scene, layout.puzzle, clock)
+        perceiver = Perceiver(layout, CameraCalibration.load(scene.parent / f"{self.camera}.calibration.json"))
+        self._labs[layout.puzzle.id] = found = (simulation, simulation.camera(self.camera), perceiver)
+        return found
 
     def __call__(self, study: Study, session_id: str, theta: Mapping[str, float], durations: Mapping[str, LognormalDuration],
                  clock: SimulatedClock, rng: np.random.Generator) -> None:
         row = study.session_row(session_id)
-        layout = BoardLayout.from_puzzle(study.puzzle_of(row))
-        scene = self.scene(layout)
-        simulation = LabSimulation(scene, layout.puzzle, clock)
-        perceiver = Perceiver(layout, CameraCalibration.load(scene.parent / f"{self.camera}.calibration.json"))
+        simulation, view, perceiver = self._lab(BoardLayout.from_puzzle(study.puzzle_of(row)), clock)
         participant = ModelParticipant(simulation, theta, durations, rng, self.hand)
-        source = simulated_board(simulation, self.camera, perceiver, participant)
-        robot = SimRobot(simulation, study.setting_of(row).durations, io.StringIO())
-        try:
-            RobotLoop(study, session_id, source, robot).run()
-        finally:
-            source.close()
-            view = source.camera
-            self.frames += len(view.render_s)  # type: ignore[attr-defined]
-            self.render_s += sum(view.render_s)  # type: ignore[attr-defined]
+        source = simulated_board(view, perceiver, participant)
+        RobotLoop(study, session_id, source, SimRobot(simulation, study.setting_of(row).durations, io.StringIO())).run()
+
+    def close(self) -> None:
+        for _, view, _ in self._labs.values():
+            view.close()
+        self._labs.clear()

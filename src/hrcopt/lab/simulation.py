@@ -61,6 +61,13 @@ class LabSimulation:
         self._joints = {c.name: self.model.joint(f"{cube_body(c.name)}:joint") for c in puzzle.cubes}
         self.home = {c: self.position_mm(c)[:2] for c in self._joints}
 
+    def reset(self, clock: SimulatedClock) -> None:
+        """The scene as it was built (every cube in front of the sheet), on ``clock``: a new
+        session in the same scene."""
+        self._mujoco.mj_resetData(self.model, self.data)
+        self._mujoco.mj_forward(self.model, self.data)
+        self.clock = clock
+
     # -- the cubes ---------------------------------------------------------------------------------
     def position_mm(self, cube: str) -> tuple[float, float, float]:
         """Where a cube's centre is, in the board frame (mm)."""
