@@ -96,7 +96,7 @@ def draw_turn(legal: Sequence[str], board: PuzzleBoard | None, theta: Mapping[st
         p = np.ones(len(legal))
     action = legal[int(rng.choice(len(legal), p=p / p.sum()))]
     move = None if board is None else _move(board, action, rng)  # drawn before the duration: one seed, one study, as before
-    duration = durations[action].sample(rng) if action in durations else DEFAULT_DURATION_S
+    duration = float(durations[action].sample(rng)) if action in durations else DEFAULT_DURATION_S
     return action, move, duration
 
 
