@@ -67,6 +67,20 @@ def run_driver(version: int, *args: str, timeout: float = 300) -> dict:
     return json.loads(result.stdout.splitlines()[-1])
 
 
+def without_module(monkeypatch, module: str) -> None:
+    """Make ``import module`` fail in this test, as where it is not installed."""
+    import builtins
+
+    real_import = builtins.__import__
+
+    def blocked(name, *args, **kwargs):
+        if name == module:
+            raise ImportError(f"No module named {module!r}")
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", blocked)
+
+
 def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -141,8 +155,8 @@ class Driver:
         self.version = version
         self.received: dict[str, list[str]] = {kind: [] for kind in TOPICS}
         self.changed = threading.Condition()
-        for kind in TOPICS:
-            self.transport.subscribe(f"/hrcopt/{kind}", "string", self._keep(kind), latched=kind in LATCHED)
+        self.subscriptions = [self.transport.subscribe(f"/hrcopt/{kind}", "string", self._keep(kind), latched=kind in LATCHED)
+                              for kind in TOPICS]
 
     def _keep(self, kind: str):
         def callback(text: str) -> None:
@@ -155,6 +169,16 @@ class Driver:
         with self.changed:
             if not self.changed.wait_for(predicate, timeout):
                 raise RuntimeError(f"timed out waiting for {what}; got {self.received}")
+
+    def reach(self, publisher) -> None:
+        """Wait (the caller holds ``changed``) until ``publisher`` is connected to the node's
+        subscriber and each of the node's topics to the driver's: what is sent before is lost
+        (~turn_end, ~human and ~say are not latched; ROS 1 latches only the last message)."""
+        deadline = time.monotonic() + 60
+        while publisher.subscribers() == 0 or any(s.publishers() == 0 for s in self.subscriptions):
+            if time.monotonic() > deadline:
+                raise RuntimeError(f"timed out waiting for the node's connections; got {self.received}")
+            self.changed.wait(0.05)
 
     def ended(self) -> bool:
         return "complete" in self.received["status"] or any(s.startswith("error") for s in self.received["status"])
@@ -221,8 +245,6 @@ def puzzle_main(version: int, argv: list[str]) -> dict:
                 params["instruction_wait"] = 0.2
             if a.record:
                 params["record"] = a.record
-            node = subprocess.Popen(node_command(version, params), env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                                    start_new_session=True)
             kind = "compressed" if a.compressed else "image"
             image_pub = driver.transport.publisher("/camera/image_raw/compressed" if a.compressed else "/camera/image_raw", kind)
             turn_end = driver.transport.publisher("/hrcopt/turn_end", "empty")
@@ -234,7 +256,9 @@ def puzzle_main(version: int, argv: list[str]) -> dict:
                     image_pub(shown["image"])
                     time.sleep(0.1)
 
-            threading.Thread(target=publish_images, daemon=True).start()
+            threading.Thread(target=publish_images, daemon=True).start()  # the camera's driver first, as docs/robot.md says
+            node = subprocess.Popen(node_command(version, params), env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                    start_new_session=True)
             index, turn, delays = 0, 0, []  # the image shown: boards[index]
             received = driver.received
             while True:
@@ -246,6 +270,8 @@ def puzzle_main(version: int, argv: list[str]) -> dict:
                 unclear = a.unclear_first_turn and turn == 1
                 shown["image"] = blank if unclear else images[index]
                 time.sleep(0.4)  # the human's move, seen by the camera
+                with driver.changed:
+                    driver.reach(turn_end)
                 turn_end()
                 driver.wait(lambda: len(received["decision"]) >= turn, f"decision {turn}")
                 shown["image"] = images[index]
@@ -291,10 +317,7 @@ def task_main(version: int, argv: list[str]) -> dict:
                     if "complete" in received["status"]:
                         break
                     if line != "-":
-                        if human.subscribers() == 0:
-                            while human.subscribers() == 0:
-                                driver.changed.wait(0.05)
-                            driver.changed.wait(0.5)  # ROS 1 counts the connection before the subscriber's side is ready
+                        driver.reach(human)
                         human(line)
                     sent += 1
                 if not driver.changed.wait_for(driver.ended, 60):
@@ -413,8 +436,7 @@ def expect_task_from_lines(out: dict, db: str) -> None:
     refused = [s for s in out["received"]["status"] if s.startswith("refused")]
     assert refused == ["refused: /hrcopt/human line 2: expected a JSON object, got '{fasten' (Expecting property name enclosed in "
                        "double quotes); not recorded"]
-    # ~say is not latched: its first sentence may go before the driver's subscription connects
-    assert out["received"]["say"][-3:] == ["I realign the dropped part.", "I fasten the next part.", "The task is complete."]
+    assert out["received"]["say"] == ["I wait.", "I realign the dropped part.", "I fasten the next part.", "The task is complete."]
     store = StudyStore(db)
     (session,) = store.query("SELECT * FROM sessions")
     assert (session["task"], session["case_name"], session["status"]) == ("handover", "fast", "finished")
