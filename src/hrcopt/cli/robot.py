@@ -376,7 +376,7 @@ def robot_run(
             agent = SimRobot(simulation, durations, sys.stderr if as_json else None)
             player = ScriptedParticipant(simulation, [a.strip() for a in script.split(",") if a.strip()],  # type: ignore[union-attr]
                                          durations, np.random.default_rng(seed))
-            seen = simulated_board(simulation, scene_camera, perceiver, player, settle_s, frames)
+            seen = simulated_board(simulation.camera(scene_camera), perceiver, player, settle_s, frames)
         else:
             recorded_time = SimulatedClock()  # recorded images: one per capture, as far apart as the pauses between them
             seen = BoardCamera(images, perceiver, waits[turn_end], pause=recorded_time.advance if offline else time.sleep,
