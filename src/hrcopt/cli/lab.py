@@ -88,10 +88,12 @@ def lab_run(
     protocol of Sec. 5.3.1, each session in the scene of its puzzle through the robot's camera, perception and decision loop."""
     import time
 
-    from hrcopt.cli.app import human_model_file, study_case
+    from hrcopt.cli.app import human_model_file, progress, study_case
     from hrcopt.lab.session import LabSessions
     from hrcopt.report.fit import write_json
     from hrcopt.study import StudyStore
+    from hrcopt.progress import ProgressBar
+    from hrcopt.study.session import PUZZLES_DRAWN, TRAINING_PUZZLES
     from hrcopt.study.simulate import simulate_study
 
     output_file(db, "--db")
@@ -99,15 +101,16 @@ def lab_run(
         output_file(truth, "--truth")
     output_folder(scenes, "--scenes", whole=False)
     pop = human_model_file(population)
-    lab = LabSessions(scenes, camera, seed)
     store = StudyStore(db)
     began = time.perf_counter()
-    try:
-        people = simulate_study(store, pop, participants, seed, study_case(case), turn_limit, play=lab)
-        frames, render_s = lab.frames, lab.render_s
-    finally:
-        lab.close()
-        store.close()
+    with ProgressBar(participants * (len(TRAINING_PUZZLES) + PUZZLES_DRAWN), progress(), "lab") as bar:
+        lab = LabSessions(scenes, camera, seed, on_session=lambda sid, puzzle: bar.advance(f"{sid} ({puzzle})"))
+        try:
+            people = simulate_study(store, pop, participants, seed, study_case(case), turn_limit, play=lab)
+            frames, render_s = lab.frames, lab.render_s
+        finally:
+            lab.close()
+            store.close()
     if truth is not None:
         write_json(truth, {"population": str(population), "seed": seed,
                            "participants": [{"id": p.id, "probabilities": p.probabilities, "sessions": list(p.sessions)} for p in people]})

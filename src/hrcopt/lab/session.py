@@ -14,7 +14,7 @@ instead of the session code alone."""
 from __future__ import annotations
 
 import io
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 import numpy as np
@@ -50,11 +50,13 @@ class LabSessions:
     the scene of its puzzle, written into ``scenes/<puzzle>/`` the first time it is needed (then
     loaded once, and reset for each session), seen by ``camera`` through its calibration file;
     the robot's durations are the session's; where the participants' hands set the cubes down is
-    drawn from ``hand_seed``. Counts the frames rendered (``frames``) and their render time
-    (``render_s``); :meth:`close` frees the renderers."""
+    drawn from ``hand_seed``; ``on_session`` (optional) is told each session played (its id and
+    puzzle). Counts the frames rendered (``frames``) and their render time (``render_s``);
+    :meth:`close` frees the renderers."""
 
-    def __init__(self, scenes: str | Path, camera: str = "robot", hand_seed: int = 0) -> None:
-        self.scenes, self.camera = Path(scenes), camera
+    def __init__(self, scenes: str | Path, camera: str = "robot", hand_seed: int = 0,
+                 on_session: Callable[[str, str], None] | None = None) -> None:
+        self.scenes, self.camera, self.on_session = Path(scenes), camera, on_session
         self.hand = np.random.default_rng(hand_seed)
         self._labs: dict[str, tuple[LabSimulation, MujocoCamera, Perceiver]] = {}
 
@@ -86,6 +88,8 @@ class LabSessions:
         participant = ModelParticipant(simulation, theta, durations, rng, self.hand)
         source = simulated_board(view, perceiver, participant)
         RobotLoop(study, session_id, source, SimRobot(simulation, study.setting_of(row).durations, io.StringIO())).run()
+        if self.on_session is not None:
+            self.on_session(session_id, simulation.layout.puzzle.id)
 
     def close(self) -> None:
         for _, view, _ in self._labs.values():
