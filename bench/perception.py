@@ -14,7 +14,18 @@ each kind): *held*, a cube held 25-120 mm above an empty slot (it must not be pl
 *square-on*, a camera (true focal length 606 px, no calibration) tilted 0-3 degrees from looking
 straight down (the perceiver must refuse the view, asking for a calibration, or read it right).
 
-    python bench/perception.py [--scenes 1000] [--hard 200] [--seed 0] [--width 640 --height 480]
+Then two kinds of moving scene, ``--moving`` sequences of each: frames 0.5 s apart (the robot
+loop's) while a person's hand moves, then three with the hand gone, read by the loop's settle
+rule (:class:`hrcopt.robot.perception.Settling`, its defaults: the same exact board in 3 frames
+over 1 s). *moving_hand*: a hand 30-120 mm above the sheet sweeps over two or three points of
+the board at 0.1-0.6 m/s, pausing up to 0.6 s at each, on a still board; *carried*: a hand
+lifts a free cube 0.5-40 mm, carries it at 0.1-0.4 m/s over the empty slots that are not its
+goal, 0.5-8 mm above each (a height a frame alone cannot tell from a placed cube's), pausing up
+to 0.6 s there (a person choosing where to put it), sets it down in an empty slot and leaves.
+Per kind: the sequences whose settled board was ever wrong (target 0), right at the end, never
+settled; and the frames that, decided on alone, would have been wrong.
+
+    python bench/perception.py [--scenes 1000] [--hard 200] [--moving 100] [--seed 0] [--width 640 --height 480]
 """
 
 from __future__ import annotations
@@ -50,6 +61,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenes", type=int, default=1000)
     parser.add_argument("--hard", type=int, default=200)
+    parser.add_argument("--moving", type=int, default=100)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--width", type=int, default=640)
     parser.add_argument("--height", type=int, default=480)
@@ -107,6 +119,7 @@ def main(argv: list[str] | None = None) -> int:
         "opencv": cv2.__version__, "threads": cv2.getNumThreads(), "load_average": round(os.getloadavg()[0], 2),
     }
     result["kinds"] = hard_scenes(args, puzzles, cameras, perceivers, rng)
+    result["kinds"].update(moving_scenes(args, puzzles, cameras, perceivers, rng))
     print(json.dumps(result))
     return 0
 
@@ -164,6 +177,82 @@ def hard_scenes(args, puzzles, cameras, perceivers, rng) -> dict:
                 kinds[kind]["right"] += 1
             else:
                 kinds[kind]["unsure"] += 1
+    return kinds
+
+
+def moving_scenes(args, puzzles, cameras, perceivers, rng) -> dict:
+    """Moving-hand and carried-cube sequences (the module's doc): per kind, the sequences whose
+    settled board was ever wrong, right at the end, never settled; the frames wrong alone."""
+    from dataclasses import replace
+
+    from hrcopt.robot.camera import CameraError
+    from hrcopt.robot.perception import PerceptionError, PuzzleState, Settling
+    from hrcopt.robot.synthetic import HandMove, Noise, moving_hand_frames
+
+    frame_s = 0.5
+    kinds = {}
+    for kind in ("moving_hand", "carried"):
+        counts = {"sequences": 0, "settled_wrong": 0, "settled_right": 0, "never_settled": 0, "frames": 0, "frames_wrong_alone": 0}
+        while counts["sequences"] < args.moving:
+            puzzle = puzzles[int(rng.integers(len(puzzles)))]
+            board = random_board(puzzle, rng)
+            camera = cameras[puzzle.id]
+            lay = camera.layout
+            placements = camera.placements_for(board, rng)
+            carried = None
+            if kind == "moving_hand":
+                z = float(rng.uniform(30, 120))
+                inner = [(float(rng.uniform(0, lay.width_mm)), float(rng.uniform(0, lay.height_mm)), z) for _ in range(int(rng.integers(2, 4)))]
+                points = [(inner[0][0], -80.0, z), *inner, (inner[-1][0], -120.0, z)]
+                move = HandMove(tuple(points), float(rng.uniform(100, 600)), (0.0, *rng.uniform(0, 0.6, len(inner)).tolist(), 0.0))
+            else:
+                if not board.free_cubes or not board.empty_slots:
+                    continue
+                carried = board.free_cubes[int(rng.integers(len(board.free_cubes)))]
+                empty = list(board.empty_slots)
+                goal = empty.pop(int(rng.integers(len(empty))))
+                rng.shuffle(empty)
+                rest, lift = placements[carried], float(rng.uniform(0.5, 40))
+                points = [(rest.x_mm, rest.y_mm, 0.0), (rest.x_mm, rest.y_mm, lift)]
+                hovers = [0.0, 0.0]
+                for slot in [*empty[:2], goal]:
+                    x, y = lay.slots[slot]
+                    points.append((x + float(rng.uniform(-4, 4)), y + float(rng.uniform(-4, 4)), float(rng.uniform(0.5, 8))))
+                    hovers.append(float(rng.uniform(0, 0.6)))
+                points.append((points[-1][0], points[-1][1], 0.0))  # set down in the goal slot, let go
+                hovers.append(float(rng.uniform(0, 0.4)))
+                points.append((points[-1][0], -120.0, 60.0))  # the hand leaves
+                hovers.append(0.0)
+                move = HandMove(tuple(points), float(rng.uniform(100, 400)), tuple(hovers), release=len(points) - 2)
+            try:
+                pose = camera.random_pose(rng, placements)
+                images, truths = moving_hand_frames(camera, placements, pose, replace(Noise.realistic(rng), occlusion=False), rng, move,
+                                                    carried=carried, frame_s=frame_s)
+            except CameraError:  # no pose sees the board, or the hand's path leaves the camera's front: draw another
+                continue
+            counts["sequences"] += 1
+            settling, ever_wrong, settled = Settling(), False, None
+            for k, (image, truth) in enumerate(zip(images, truths)):
+                whole = camera.state_of(truth.placements)  # what is where, seen or not (a carried cube: ambiguous)
+                try:
+                    seen = perceivers[puzzle.id].perceive(image)
+                except PerceptionError:
+                    seen = PuzzleState(puzzle.id, unseen=tuple(c.name for c in puzzle.cubes), ambiguous=(("board", "refused"),))
+                counts["frames"] += 1
+                counts["frames_wrong_alone"] += bool(seen.exact and wrong_cubes(seen, whole))
+                settled = settling.add(seen, k * frame_s)
+                if settled is not None and wrong_cubes(settled, whole):
+                    ever_wrong = True
+                    print(json.dumps({"kind": kind, "puzzle": puzzle.id, "frame": k, "seen": settled.describe(),
+                                      "truth": whole.describe()}), file=sys.stderr)
+            final = camera.state_of(truths[-1].placements)
+            if ever_wrong:
+                counts["settled_wrong"] += 1
+            elif settled is not None and (settled.slots, settled.off_board) == (final.slots, final.off_board):
+                counts["settled_right"] += 1
+            else:
+                counts["never_settled"] += 1
+        kinds[kind] = counts
     return kinds
 
 
