@@ -28,13 +28,27 @@ def check_duration(value: object, what: str) -> float:
     """Return ``value`` as a float duration in seconds: 0 (an action that takes no time) or in
     [:data:`MIN_DURATION_S`, :data:`MAX_DURATION_S`], what the utilities of Eq. 12 can be
     computed with; else raise InvalidDurationError."""
+    seconds = duration_or_none(value)
+    if seconds is not None:
+        return seconds
+    try:
+        float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise InvalidDurationError(f"{what} must be a number of seconds, got {value!r}") from None
+    raise InvalidDurationError(f"{what} must be 0 or between {MIN_DURATION_S:g} and {MAX_DURATION_S:g} s, got {value!r}")
+
+
+def duration_or_none(value: object) -> float | None:
+    """``value`` as a float duration in seconds when :func:`check_duration` accepts it, else None
+    (the check without its message: many durations are checked at once, and the message of the
+    first bad one is made by :func:`check_duration`)."""
     try:
         seconds = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
-        raise InvalidDurationError(f"{what} must be a number of seconds, got {value!r}") from None
-    if not math.isfinite(seconds) or not (seconds == 0 or MIN_DURATION_S <= seconds <= MAX_DURATION_S):
-        raise InvalidDurationError(f"{what} must be 0 or between {MIN_DURATION_S:g} and {MAX_DURATION_S:g} s, got {value!r}")
-    return seconds
+        return None
+    if seconds == 0 or MIN_DURATION_S <= seconds <= MAX_DURATION_S:  # NaN fails both
+        return seconds
+    return None
 
 
 @dataclass(frozen=True)
@@ -89,6 +103,31 @@ class Agent:
         raise UnknownActionError(
             f"unknown action {name!r} for {self.kind} {self.name!r}; expected one of {', '.join(self.action_names)}"
         )
+
+    def with_durations(self, durations: tuple[float, ...]) -> Agent:
+        """The same agent with the duration of each of its actions, in order, replaced by
+        ``durations`` (checked as :func:`check_duration` checks them; names, kind, descriptions
+        and units are this agent's, not checked again): a task's agents for new durations."""
+        actions = self.actions
+        if len(durations) != len(actions):
+            raise InvalidDurationError(f"agent {self.name!r} has {len(actions)} actions; got {len(durations)} durations")
+        moved = []
+        for action, t in zip(actions, durations):
+            seconds = duration_or_none(t)
+            if seconds is None:
+                check_duration(t, f"duration of action {action.name!r}")
+            if seconds == action.duration:
+                moved.append(action)
+                continue
+            copy = object.__new__(Action)
+            copy.__dict__.update(action.__dict__)
+            copy.__dict__["duration"] = seconds
+            moved.append(copy)
+        agent = object.__new__(Agent)
+        agent.__dict__.update(self.__dict__)
+        agent.__dict__["actions"] = tuple(moved)
+        agent.__dict__["_by_name"] = dict(zip(self._names, moved))  # type: ignore[attr-defined]
+        return agent
 
     def index(self, name: str) -> int:
         """Position of action ``name`` in {A_i}."""

@@ -165,6 +165,17 @@ class Iteration:
         return self._structure  # type: ignore[attr-defined]
 
     @property
+    def shape(self) -> HashedKey:
+        """The agents' names and actions and the constraint: what the action profiles and their
+        constraint values G (Table 2) depend on (not the durations, t, the quantities, the
+        behaviour or the state)."""
+        found = self.__dict__.get("_shape")
+        if found is None:
+            found = HashedKey((self.agent_names, tuple([a.action_names for a in self.agents]), self._structure.key[1]))  # type: ignore[attr-defined]
+            object.__setattr__(self, "_shape", found)
+        return found
+
+    @property
     def agent_names(self) -> tuple[str, ...]:
         return self._structure.names  # type: ignore[attr-defined]
 

@@ -17,6 +17,8 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 from typing import Any, NamedTuple, Protocol
 
+import numpy as np
+
 from hrcopt.core.iteration import Iteration
 from hrcopt.core.memo import BoundedCache, Immutable, snapshot, value_key
 from hrcopt.core.profiles import ActionProfile, UtilityProfile
@@ -36,7 +38,12 @@ class RewardRule(Protocol):
       any quantity of the iteration.
     * ``for_iteration(iteration) -> RewardRule``: the rule this one amounts to in that
       iteration (Eq. 14 is Eq. 13 when t_C2 < t_C1, else R = 1); it must give the same
-      rewards there."""
+      rewards there.
+    * ``rewards(table, durations, iteration) -> array``: R of every agent in every profile at
+      once, shape (profiles, agents), from the :class:`ProfileTable` (its ``G``, ``slots`` and
+      profiles) and the durations of each profile's actions (same shape): the same numbers as
+      ``reward``, with no Python work per profile. A rule without it is asked profile by
+      profile."""
 
     def reward(self, profile: ActionProfile, agent: int, progress: tuple[float, ...], iteration: Iteration) -> float: ...
 
@@ -240,30 +247,51 @@ _PROFILES = BoundedCache(1024)
 
 @dataclass(frozen=True, eq=False)
 class ProfileTable:
-    """Every action profile of an iteration's structure (agents, constraint, order), in the
-    order of ``itertools.product`` over the agents' actions (the leaves of the tree, left to
-    right): the action names, the :class:`ActionProfile`, the constraint values G of each
-    agent (Table 2: they depend on the profile only) and each action's duration."""
+    """Every action profile of an iteration's shape (its agents' names and actions, its
+    constraint: :attr:`Iteration.shape`), in the order of ``itertools.product`` over the
+    agents' actions (the leaves of the tree, left to right): the action names, the
+    :class:`ActionProfile`, the constraint values G of each agent (Table 2: they depend on the
+    profile only, not on the durations), also as an array ``G`` of shape (profiles, agents),
+    and ``slots``, the position of each agent's action among all the agents' actions listed
+    one agent after the other (what :meth:`durations_in` reads an iteration's durations by);
+    ``on_scale`` whether every G is -1, 0 or 1; ``moving`` where G != 0 and ``moving_slots``
+    the actions that have G != 0 in some profile (those Eq. 12 divides by the duration of).
+    Iterations that differ in their durations only share one table."""
 
     action_sets: tuple[tuple[str, ...], ...]
     actions: tuple[tuple[str, ...], ...]
     profiles: tuple[ActionProfile, ...]
     progress: tuple[tuple[float, ...], ...]
-    durations: tuple[tuple[float, ...], ...]
+    G: np.ndarray
+    slots: np.ndarray
+    on_scale: bool
+    moving: np.ndarray
+    moving_slots: frozenset[int]
 
     @classmethod
     def of(cls, iteration: Iteration) -> ProfileTable:
-        found = _PROFILES.get(iteration.structure)
+        shape = iteration.shape
+        found = _PROFILES.get(shape)
         if found is not None:
             return found
         names = iteration.agent_names
         action_sets = tuple(a.action_names for a in iteration.agents)
-        by_name = [{a.name: a.duration for a in agent.actions} for agent in iteration.agents]
         actions = tuple(itertools.product(*action_sets))
         profiles = tuple(ActionProfile(names, combo) for combo in actions)
         progress = tuple(tuple(float(iteration.constraint.task_progress(p, i)) for i in range(len(names))) for p in profiles)
-        durations = tuple(tuple(by_name[i][a] for i, a in enumerate(combo)) for combo in actions)
-        return _PROFILES.put(iteration.structure, cls(action_sets, actions, profiles, progress, durations))
+        offsets = np.cumsum([0] + [len(a) for a in action_sets[:-1]])
+        slots = np.array(list(itertools.product(*(range(len(a)) for a in action_sets))), dtype=np.intp).reshape(len(actions), len(names))
+        slots += offsets
+        G = np.array(progress, dtype=float).reshape(len(actions), len(names))
+        moving = G != 0
+        G.flags.writeable = slots.flags.writeable = moving.flags.writeable = False
+        on_scale = all(g in (-1.0, 0.0, 1.0) for row in progress for g in row)  # Table 2's scale
+        return _PROFILES.put(shape, cls(action_sets, actions, profiles, progress, G, slots, on_scale, moving,
+                                        frozenset(slots[moving].tolist())))
+
+    def durations_in(self, iteration: Iteration) -> np.ndarray:
+        """t_{A_{i,a}} of each agent's action in each profile, shape (profiles, agents)."""
+        return np.array([a.duration for agent in iteration.agents for a in agent.actions])[self.slots]
 
 
 def _read_quantities(iteration: Iteration, rules: tuple[tuple[float, Any], ...]) -> tuple:
@@ -281,6 +309,43 @@ def _read_quantities(iteration: Iteration, rules: tuple[tuple[float, Any], ...])
     if not names:  # the rules as they stand read none (a C3 rule once Eq. 14 has chosen)
         return ()
     return tuple((n, iteration.quantities[n]) for n in sorted(names) if n in iteration.quantities)
+
+
+class UtilityTable(tuple):
+    """The utilities of every action profile (Eq. 7), one tuple of the agents' utilities per
+    profile in the order of :class:`ProfileTable`: a tuple of tuples (equal and hashed by its
+    values), with the same numbers as a read-only array of shape (profiles, agents) in
+    ``array``."""
+
+    array: np.ndarray
+
+    def __new__(cls, values: np.ndarray) -> UtilityTable:
+        new = super().__new__(cls, map(tuple, values.tolist()))
+        values.flags.writeable = False
+        new.array = values
+        return new
+
+
+def _rewards(rule: Any, table: ProfileTable, durations: np.ndarray, iteration: Iteration, needed: np.ndarray | None) -> np.ndarray:
+    """R of ``rule`` in every profile, shape (profiles, agents): its ``rewards`` when it has
+    them, else its ``reward`` profile by profile (only where ``needed``: with Eq. 12, where
+    G != 0; 0 elsewhere)."""
+    vectorised = getattr(rule, "rewards", None)
+    if vectorised is not None:
+        return np.asarray(vectorised(table, durations, iteration), dtype=float).reshape(table.G.shape)
+    n = table.G.shape[1]
+    out = np.zeros(table.G.shape)
+    for p, (profile, progress) in enumerate(zip(table.profiles, table.progress)):
+        for i in range(n):
+            if needed is None or progress[i] != 0:
+                out[p, i] = rule.reward(profile, i, progress, iteration)
+    return out
+
+
+def _check(iteration: Iteration, metrics: MetricSet, utility: UtilityFunction) -> None:
+    from hrcopt.core.checker import check_iteration  # the checker imports this module
+
+    check_iteration(iteration, metrics, utility)
 
 
 @dataclass(frozen=True)
@@ -316,13 +381,13 @@ class UtilityFunction:
             for i in range(len(actions))
         )
 
-    def utility_table(self, iteration: Iteration, metrics: MetricSet) -> tuple[tuple[float, ...], ...]:
+    def utility_table(self, iteration: Iteration, metrics: MetricSet) -> UtilityTable:
         """(U_{A_1}, ..., U_{A_n}) of every action profile, in the order of
         :class:`ProfileTable` (Eq. 7; cached, see the class docstring; the iteration object
         remembers its table, :meth:`Iteration.memo`)."""
         return iteration.memo(("utilities", self, metrics), lambda: self._shared_table(iteration, metrics))
 
-    def _shared_table(self, iteration: Iteration, metrics: MetricSet) -> tuple[tuple[float, ...], ...]:
+    def _shared_table(self, iteration: Iteration, metrics: MetricSet) -> UtilityTable:
         rules = metrics.rules_in(iteration)
         key = (self.form, iteration.structure, iteration.iteration_time, _read_quantities(iteration, rules), rules)
         try:
@@ -334,38 +399,51 @@ class UtilityFunction:
             found = UTILITY_TABLES.put(key, self._checked_table(iteration, metrics, rules))
         return found
 
-    def _checked_table(self, iteration: Iteration, metrics: MetricSet, rules: tuple[tuple[float, Any], ...]) -> tuple:
+    def _checked_table(self, iteration: Iteration, metrics: MetricSet, rules: tuple[tuple[float, Any], ...]) -> UtilityTable:
         """:meth:`_table`, checked the first time it is made: a G outside {-1, 0, 1}, a reward or
         utility that is not a finite number, a progressing action of 0 s raise InvalidGameError
         listing every problem of the iteration (:func:`hrcopt.core.checker.check_iteration`,
         the checker a scenario file passes), for a task written in Python as for a file."""
-        from hrcopt.core.checker import check_iteration
-
         try:
             table = self._table(iteration, rules)
         except InvalidGameError:
-            check_iteration(iteration, metrics, self)
+            _check(iteration, metrics, self)
             raise
-        progress = ProfileTable.of(iteration).progress
-        if not all(g in (-1.0, 0.0, 1.0) for row in progress for g in row) or not all(math.isfinite(u) for row in table for u in row):
-            check_iteration(iteration, metrics, self)
+        # the sum is finite when every utility is (or, rarely, it overflows: the checker then finds nothing)
+        if not ProfileTable.of(iteration).on_scale or not math.isfinite(table.array.sum()):
+            _check(iteration, metrics, self)
         return table
 
-    def _table(self, iteration: Iteration, rules: tuple[tuple[float, Any], ...]) -> tuple[tuple[float, ...], ...]:
+    def _table(self, iteration: Iteration, rules: tuple[tuple[float, Any], ...]) -> UtilityTable:
+        """Eq. 7 over every profile at once: R = sum_m eps_m R_m (each rule's ``rewards``, or its
+        ``reward`` profile by profile), then the form; with Eq. 12, U = G R t / t_a where G != 0
+        and 0 elsewhere (a rule read profile by profile is not asked where G = 0)."""
         table = ProfileTable.of(iteration)
         form, t = self.form, iteration.iteration_time
-        skip_zero = form is time_scaled_utility  # Eq. 12 is 0 where G = 0, whatever R
-        rows = []
-        for profile, progress, durations in zip(table.profiles, table.progress, table.durations):
-            row = []
-            for i, g in enumerate(progress):
-                if skip_zero and g == 0:
-                    row.append(0.0)
-                    continue
-                r = sum(w * rule.reward(profile, i, progress, iteration) for w, rule in rules) if rules else 1.0
-                row.append(float(form(durations[i], g, r, t)))
-            rows.append(tuple(row))
-        return tuple(rows)
+        G = table.G
+        flat = [a.duration for agent in iteration.agents for a in agent.actions]
+        durations = np.array(flat)[table.slots]
+        eq_12 = form is time_scaled_utility
+        if rules:
+            reward: Any = 0
+            for w, rule in rules:
+                reward = reward + w * _rewards(rule, table, durations, iteration, table.moving if eq_12 else None)
+        else:
+            reward = np.ones(G.shape)
+        if eq_12:
+            still = [k for k, d in enumerate(flat) if not d > 0]  # a wait: what Eq. 12 must not divide by
+            if still:
+                if not table.moving_slots.isdisjoint(still):
+                    g = float(G[table.moving & np.isin(table.slots, still)][0])
+                    raise InvalidGameError(f"an action with task progress G={g:g} must last > 0 s (Eq. 12 divides by it)")
+                durations = np.array([d if d > 0 else 1.0 for d in flat])[table.slots]
+            values = np.where(table.moving, G * reward * t / durations, 0.0)
+        else:
+            n = G.shape[1]
+            d, g, r = durations.tolist(), table.progress, reward.tolist()
+            values = np.array([[float(form(d[p][i], g[p][i], r[p][i], t)) for i in range(n)] for p in range(len(g))],
+                              dtype=float).reshape(G.shape)
+        return UtilityTable(values)
 
     def utility_profile(self, iteration: Iteration, metrics: MetricSet) -> UtilityProfile:
         """(U)_A^k = f_u({M}, {G}, {R}, {eps}) (Eq. 7) over every action profile of {A}^k."""

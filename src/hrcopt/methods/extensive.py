@@ -17,6 +17,8 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from hrcopt.core.memo import BoundedCache, Singleton
 from hrcopt.core.profiles import UtilityProfile
 from hrcopt.core.iteration import Iteration
@@ -78,21 +80,47 @@ class TreeArrays:
     (:class:`Decision`, :class:`Terminal`) is built from it on demand, and the other way round.
     A tree's solutions are memoised on its array form (``memo``): the tree is immutable."""
 
-    __slots__ = ("agents", "agent", "first", "actions", "probabilities", "utilities", "history", "memo", "product")
+    __slots__ = ("agents", "agent", "first", "actions", "_probabilities", "_utilities", "history", "memo", "product")
 
     def __init__(self, agents: tuple[str, ...], agent: tuple[int, ...], first: tuple[int, ...],
-                 actions: tuple[tuple[str, ...], ...], probabilities: tuple[tuple[float, ...] | None, ...],
-                 utilities: tuple[tuple[float, ...] | None, ...], history: tuple[History, ...],
+                 actions: tuple[tuple[str, ...], ...], probabilities: tuple[tuple[float, ...] | None, ...] | None,
+                 utilities: tuple[tuple[float, ...] | None, ...] | None, history: tuple[History, ...],
                  product: ProductForm | None = None) -> None:
+        if (probabilities is None or utilities is None) and product is None:
+            raise InvalidGameError("a tree in array form needs its probabilities and utilities, or its product form")
         self.agents = agents
         self.agent = agent
         self.first = first
         self.actions = actions
-        self.probabilities = probabilities
-        self.utilities = utilities
+        self._probabilities = probabilities
+        self._utilities = utilities
         self.history = history
         self.memo: dict = {}
         self.product = product
+
+    @property
+    def probabilities(self) -> tuple[tuple[float, ...] | None, ...]:
+        """Per node: the chance node's probabilities, None elsewhere (of a tree in product form:
+        made when first asked)."""
+        found = self._probabilities
+        if found is None:
+            form = self.product
+            rows: list = [None] * len(self.agent)
+            for level, row in zip(form.levels, form.chance):  # type: ignore[union-attr]
+                if row is not None:
+                    rows[level.start: level.stop] = [row] * len(level)
+            found = self._probabilities = tuple(rows)
+        return found
+
+    @property
+    def utilities(self) -> tuple[tuple[float, ...] | None, ...]:
+        """Per node: the terminal node's utility of every agent, None elsewhere (of a tree in
+        product form: made when first asked)."""
+        found = self._utilities
+        if found is None:
+            form = self.product
+            found = self._utilities = (None,) * form.levels[-1].start + tuple(form.rows)  # type: ignore[union-attr]
+        return found
 
     @property
     def n_nodes(self) -> int:
@@ -166,13 +194,15 @@ class ProductForm:
     came before (the tree of every action profile, Figure 4) as arrays, one per depth:
     ``levels[j]`` the node numbers at depth j, ``sizes[j]`` the number of actions of agent j,
     ``chance[j]`` its probabilities (None for a choice), ``leaves`` the utilities of the
-    leaves, shape (profiles, agents), left to right. Node x at depth j with local index
-    i = x - levels[j].start has children i * sizes[j] + a at depth j + 1."""
+    leaves, an array of shape (profiles, agents), left to right, and ``rows`` the same as
+    one tuple per leaf. Node x at depth j with local index i = x - levels[j].start has
+    children i * sizes[j] + a at depth j + 1."""
 
     levels: tuple[range, ...]
     sizes: tuple[int, ...]
     chance: tuple[Any, ...]
-    leaves: Any
+    leaves: np.ndarray
+    rows: tuple[tuple[float, ...], ...]
 
 
 @dataclass(frozen=True, eq=False)
@@ -221,25 +251,27 @@ def _shape(action_sets: tuple[tuple[str, ...], ...]) -> _Shape:
 
 def iteration_arrays(iteration: Iteration, utilities: tuple[tuple[float, ...], ...]) -> TreeArrays:
     """The array form of the iteration's tree (Figure 4) with ``utilities`` at the leaves, one
-    row per action profile in the order of ``itertools.product`` (the leaves left to right);
-    an agent with a behaviour gets chance nodes."""
-    sets = tuple(a.action_names for a in iteration.agents)
+    row per action profile in the order of ``itertools.product`` (the leaves left to right:
+    a :class:`~hrcopt.core.utility.UtilityTable`, or any rows of numbers); an agent with a
+    behaviour gets chance nodes. Nothing is made per node: the tree's shape is shared by
+    every iteration of the same actions, its probabilities and utilities are the product
+    form's rows (:class:`TreeArrays` makes the per-node tuples when asked)."""
+    sets = tuple([a.action_names for a in iteration.agents])
     shape = _shape(sets)
-    probabilities: list[tuple[float, ...] | None] = [None] * len(shape.agent)
-    for depth, agent in enumerate(iteration.agents):
-        behaviour = iteration.behaviour.get(agent.name)
-        if behaviour:
-            row = tuple(float(behaviour.get(a, 0.0)) for a in sets[depth])
-            for n in shape.levels[depth]:
-                probabilities[n] = row
     leaves = shape.levels[-1]
-    if len(utilities) != len(leaves):
-        raise InvalidGameError(f"expected {len(leaves)} utility rows (one per action profile), got {len(utilities)}")
-    values: tuple = (None,) * leaves.start + tuple(utilities)
-    chance = tuple(probabilities[level.start] for level in shape.levels[:-1])
-    product = ProductForm(shape.levels, tuple(len(a) for a in sets), chance, utilities)
-    return TreeArrays(iteration.agent_names, shape.agent, shape.first, shape.actions, tuple(probabilities), values, shape.history,
-                      product)
+    array = getattr(utilities, "array", None)
+    if array is None:
+        rows = tuple(tuple(float(u) for u in row) for row in utilities)
+        array = np.array(rows, dtype=float).reshape(len(rows), len(sets))
+    else:
+        rows = utilities
+    if len(rows) != len(leaves):
+        raise InvalidGameError(f"expected {len(leaves)} utility rows (one per action profile), got {len(rows)}")
+    behaviour = iteration.behaviour
+    chance = tuple([tuple([float(behaviour[agent.name].get(a, 0.0)) for a in names]) if behaviour.get(agent.name) else None
+                    for agent, names in zip(iteration.agents, sets)]) if behaviour else (None,) * len(sets)
+    product = ProductForm(shape.levels, tuple([len(a) for a in sets]), chance, array, rows)
+    return TreeArrays(iteration.agent_names, shape.agent, shape.first, shape.actions, None, None, shape.history, product)
 
 
 class GameTree:
@@ -360,7 +392,7 @@ class ExtensiveForm(Singleton):
     def tree(self, iteration: Iteration, utilities: UtilityProfile) -> GameTree:
         """The tree of the iteration with the given utility profile at its leaves (Figure 4)."""
         _check_sequential(iteration)
-        rows = tuple(tuple(float(u) for u in utilities[p]) for p in itertools.product(*(a.action_names for a in iteration.agents)))
+        rows = [utilities[p] for p in itertools.product(*(a.action_names for a in iteration.agents))]
         return GameTree(iteration.agent_names, arrays=iteration_arrays(iteration, rows))
 
 

@@ -24,11 +24,13 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
+import numpy as np
+
 from hrcopt.core.memo import BoundedCache, Immutable
 from hrcopt.core.profiles import ActionProfile
 from hrcopt.core.registry import Registry
 from hrcopt.core.iteration import Iteration
-from hrcopt.core.utility import MetricSet, Quantity, QuantityContext
+from hrcopt.core.utility import MetricSet, ProfileTable, Quantity, QuantityContext
 from hrcopt.errors import HrcoptError, InvalidGameError
 from hrcopt.metrics.catalogue import ISO_GUTTER_COMFORT, ComfortRange, posture_discomfort
 
@@ -156,6 +158,9 @@ class ConstantReward:
     def reward(self, profile: ActionProfile, agent: int, progress: tuple[float, ...], iteration: Iteration) -> float:
         return float(self.value)
 
+    def rewards(self, table: ProfileTable, durations: np.ndarray, iteration: Iteration) -> np.ndarray:
+        return np.full(table.G.shape, float(self.value))
+
 
 @dataclass(frozen=True)
 class FasterAgentYields:
@@ -173,6 +178,13 @@ class FasterAgentYields:
             if other != agent and g == 1 and iteration.duration(other, profile.actions[other]) < mine:
                 return -1.0
         return 1.0
+
+    def rewards(self, table: ProfileTable, durations: np.ndarray, iteration: Iteration) -> np.ndarray:
+        """Eq. 13 in every profile at once: [profile, i, i'] holds whether i' did a good action
+        faster than i's (i' = i never: t < t is false)."""
+        G = table.G
+        faster = ((G == 1)[:, None, :] & (durations[:, None, :] < durations[:, :, None])).any(axis=2)
+        return np.where((G > 0) & faster, -1.0, 1.0)
 
 
 @dataclass(frozen=True)
@@ -201,6 +213,9 @@ class ExpectedTimeRule:
 
     def reward(self, profile: ActionProfile, agent: int, progress: tuple[float, ...], iteration: Iteration) -> float:
         return self.for_iteration(iteration).reward(profile, agent, progress, iteration)
+
+    def rewards(self, table: ProfileTable, durations: np.ndarray, iteration: Iteration) -> np.ndarray:
+        return self.for_iteration(iteration).rewards(table, durations, iteration)
 
 
 _EQ_13 = FasterAgentYields()

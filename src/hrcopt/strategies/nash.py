@@ -13,6 +13,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 
 import numpy as np
@@ -146,15 +147,16 @@ def _outcomes(node: Node) -> list[tuple[tuple[float, ...], History, bool]]:
 
 
 # -- the array form ----------------------------------------------------------------------------
-def backward_induction(arrays: TreeArrays) -> tuple[list[tuple[float, ...]], list[int], list[bool]]:
-    """Backward induction over a tree in array form, every node at once (children are numbered
-    after their parent, so one pass from the last node to the root): the value of every node
-    under the chosen plan (the first maximising action of the acting agent, Eq. 9, at a
-    choice node; the expectation at a chance node), the chosen slot at every choice node (-1
-    elsewhere) and whether a tie at the maximum lies at or below the node (then
-    :func:`spe_outcomes` lists the equilibria; otherwise the subgame has one). Memoised on the
-    tree."""
-    found = arrays.memo.get("backward-induction")
+def backward_induction(arrays: TreeArrays, node: int = 0) -> tuple[list[tuple[float, ...]], list[int], list[bool]]:
+    """Backward induction over the subgame at ``node`` of a tree in array form (the whole tree
+    at the root), every node of it at once (children are numbered after their parent, so one
+    pass from the last node to the first): the value of every node under the chosen plan
+    (the first maximising action of the acting agent, Eq. 9, at a choice node; the
+    expectation at a chance node), the chosen slot at every choice node (-1 elsewhere) and
+    whether a tie at the maximum lies at or below the node (then :func:`spe_outcomes` lists
+    the equilibria; otherwise the subgame has one); nodes outside the subgame hold None, -1
+    and False. Memoised on the tree."""
+    found = arrays.memo.get(("backward-induction", 0)) or arrays.memo.get(("backward-induction", node))
     if found is not None:
         return found
     agent, first, actions, probabilities, utilities = arrays.agent, arrays.first, arrays.actions, arrays.probabilities, arrays.utilities
@@ -163,7 +165,7 @@ def backward_induction(arrays: TreeArrays) -> tuple[list[tuple[float, ...]], lis
     values: list = [None] * n
     choice = [-1] * n
     tie = [False] * n
-    for x in range(n - 1, -1, -1):
+    for x in range(n - 1, -1, -1) if node == 0 else reversed(arrays.subtree(node)):
         a = agent[x]
         if a < 0:
             values[x] = utilities[x]
@@ -182,7 +184,7 @@ def backward_induction(arrays: TreeArrays) -> tuple[list[tuple[float, ...]], lis
         choice[x] = c
         values[x] = kids[c]
         tie[x] = len(near) > 1 or any(tie[f: f + m])
-    arrays.memo["backward-induction"] = found = (values, choice, tie)
+    arrays.memo[("backward-induction", node)] = found = (values, choice, tie)
     return found
 
 
@@ -216,85 +218,85 @@ def spe_outcomes(arrays: TreeArrays, node: int, values: list[tuple[float, ...]])
     return outs[node]
 
 
-def product_induction(arrays: TreeArrays) -> tuple[list[np.ndarray], list[np.ndarray | None], list[np.ndarray]]:
-    """Backward induction over an iteration's tree (:class:`~hrcopt.methods.extensive.ProductForm`),
-    vectorised a depth at a time: per depth j, the value of every node (shape (nodes, agents)),
-    the chosen slot at a choice depth (None at a chance depth) and whether a tie at the maximum
-    lies at or below the node (then :func:`spe_outcomes` lists the equilibria; otherwise the
-    subgame has one). The same arithmetic as :func:`backward_induction`, in the same order.
-    Memoised on the tree."""
-    found = arrays.memo.get("product-induction")
-    if found is not None:
-        return found
+def product_induction(arrays: TreeArrays, j: int, local: int) -> tuple[list[np.ndarray], list[np.ndarray | None], list[np.ndarray]]:
+    """Backward induction over the subgame of an iteration's tree
+    (:class:`~hrcopt.methods.extensive.ProductForm`) at the node of local index ``local`` at
+    depth ``j``, vectorised a depth at a time (the subgame holds consecutive nodes at every
+    depth below, its leaves a block of rows): per depth d >= j (at index d - j), the value
+    of every node of the subgame at that depth (shape (nodes, agents)), the chosen slot at a
+    choice depth (None at a chance depth) and whether a tie at the maximum lies at or below
+    the node (then :func:`spe_outcomes` lists the equilibria; otherwise the subgame has
+    one). The same arithmetic as :func:`backward_induction`, in the same order."""
     form = arrays.product
     depth = len(form.sizes)
+    span = math.prod(form.sizes[j:])
     k = len(arrays.agents)
-    leaves = np.asarray(form.leaves, dtype=float).reshape(-1, k)
-    values: list = [None] * depth + [leaves]
-    choices: list = [None] * depth
-    ties: list = [None] * depth + [np.zeros(leaves.shape[0], dtype=bool)]
-    for j in range(depth - 1, -1, -1):
-        m = form.sizes[j]
-        below = values[j + 1].reshape(-1, m, k)
-        probs = form.chance[j]
+    leaves = form.leaves[local * span: (local + 1) * span]
+    values: list = [None] * (depth - j) + [leaves]
+    choices: list = [None] * (depth - j)
+    ties: list = [None] * (depth - j) + [np.zeros(leaves.shape[0], dtype=bool)]
+    for d in range(depth - 1, j - 1, -1):
+        m = form.sizes[d]
+        below = values[d + 1 - j].reshape(-1, m, k)
+        probs = form.chance[d]
         if probs is not None:
             total = np.zeros((below.shape[0], k))
             for a, pa in enumerate(probs):
                 total = total + pa * below[:, a, :]
-            values[j] = total
-            ties[j] = np.zeros(below.shape[0], dtype=bool)  # a chance node is one outcome: its lottery
+            values[d - j] = total
+            ties[d - j] = np.zeros(below.shape[0], dtype=bool)  # a chance node is one outcome: its lottery
             continue
-        own = below[:, :, j]
+        own = below[:, :, d]
         near = own >= (own.max(axis=1) - TOL)[:, None]
         chosen = near.argmax(axis=1)
-        values[j] = below[np.arange(below.shape[0]), chosen]
-        choices[j] = chosen
-        ties[j] = (near.sum(axis=1) > 1) | ties[j + 1].reshape(-1, m).any(axis=1)
-    arrays.memo["product-induction"] = found = (values, choices, ties)
-    return found
+        values[d - j] = below[np.arange(below.shape[0]), chosen]
+        choices[d - j] = chosen
+        ties[d - j] = (near.sum(axis=1) > 1) | ties[d + 1 - j].reshape(-1, m).any(axis=1)
+    return values, choices, ties
 
 
-def _product_solution(name: str, arrays: TreeArrays, node: int) -> Solution:
+def _product_solution(name: str, arrays: TreeArrays, j: int, local: int) -> Solution:
     form = arrays.product
-    values, choices, ties = product_induction(arrays)
+    node = form.levels[j].start + local
+    values, choices, ties = product_induction(arrays, j, local)
     depth = len(form.sizes)
-    j = next(d for d, level in enumerate(form.levels) if node in level)
-    local = node - form.levels[j].start
     agents, history = arrays.agents, arrays.history
-    d, i = j, local
-    while d < depth and choices[d] is not None:
-        i = i * form.sizes[d] + int(choices[d][i])
+    d, i, count = j, 0, 1  # i: the plan's node among the subgame's count nodes at depth d
+    while d < depth and choices[d - j] is not None:
+        i = i * form.sizes[d] + int(choices[d - j][i])
+        count *= form.sizes[d]
         d += 1
-    profile = ActionProfile(agents, history[form.levels[d].start + i]) if d == depth else None
-    if not ties[j][local]:
+    profile = ActionProfile(agents, history[form.levels[d].start + local * count + i]) if d == depth else None
+    if not ties[0][0]:
         alternatives: tuple[ActionProfile, ...] = (profile,) if profile is not None else ()
     else:
-        flat, _, _ = backward_induction(arrays)
+        flat, _, _ = backward_induction(arrays, node)
         alternatives = tuple(dict.fromkeys(
             ActionProfile(agents, history[e]) for _, e in spe_outcomes(arrays, node, flat)
             if arrays.agent[e] < 0 and len(history[e]) == len(agents)))
     plan: dict[History, str] = {}
-    span = 1
+    count = 1
     for d in range(j, depth):
-        if choices[d] is not None:
-            start, names = form.levels[d].start, arrays.actions[form.levels[d].start]
-            lo = local * span
-            for x, c in enumerate(choices[d][lo: lo + span].tolist(), start + lo):
+        if choices[d - j] is not None:
+            start, names = form.levels[d].start + local * count, arrays.actions[form.levels[d].start]
+            for x, c in enumerate(choices[d - j].tolist(), start):
                 plan[history[x]] = names[c]
-        span *= form.sizes[d]
-    return Solution(name, profile, tuple(float(v) for v in values[j][local]), alternatives, plan)
+        count *= form.sizes[d]
+    return Solution(name, profile, tuple(float(v) for v in values[0][0]), alternatives, plan)
 
 
-#: Iteration trees with more nodes than this are solved a depth at a time with numpy
-#: (:func:`product_induction`); smaller ones node by node (:func:`backward_induction`), which
-#: costs less than numpy's call overhead.
+#: The subgames of an iteration's tree with more nodes than this are solved a depth at a time
+#: with numpy (:func:`product_induction`); a smaller tree's node by node
+#: (:func:`backward_induction`), which costs less than numpy's call overhead.
 VECTORISE_ABOVE = 150
 
 
 def _spe_solution(name: str, arrays: TreeArrays, node: int) -> Solution:
-    if arrays.product is not None and arrays.n_nodes > VECTORISE_ABOVE:
-        return _product_solution(name, arrays, node)
-    values, choice, tie = backward_induction(arrays)
+    form = arrays.product
+    if form is not None and arrays.n_nodes > VECTORISE_ABOVE:
+        j = next(d for d, level in enumerate(form.levels) if node in level)
+        return _product_solution(name, arrays, j, node - form.levels[j].start)
+    values, choice, tie = backward_induction(arrays, node)
     agent, first, probabilities, history = arrays.agent, arrays.first, arrays.probabilities, arrays.history
     n_agents = len(arrays.agents)
     x = node

@@ -14,7 +14,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from hrcopt.core.agents import Action, check_duration
+from hrcopt.core.agents import Action, Agent, check_duration, duration_or_none
+from hrcopt.core.memo import BoundedCache
 from hrcopt.core.profiles import ActionProfile
 from hrcopt.errors import InvalidDurationError, UnknownActionError
 HUMAN_ACTIONS = ("g", "w", "b")
@@ -42,6 +43,10 @@ def parse_durations(value: str | float | Sequence[float], who: str) -> tuple[flo
     """Durations of an agent's three actions. One number t means (t, 0, t): the good and the
     bad/correct actions take t, a wait 0 s (the paper's simulations); three numbers give the
     g, w, b (human) or g, w, c (robot) durations."""
+    if type(value) is tuple and len(value) == 3:  # the common case: three numbers, checked at once
+        times = (duration_or_none(value[0]), duration_or_none(value[1]), duration_or_none(value[2]))
+        if None not in times:
+            return times  # type: ignore[return-value]
     if isinstance(value, str):
         parts: list = [p.strip() for p in value.split(",")]
     elif isinstance(value, (int, float)):
@@ -66,13 +71,16 @@ class Durations:
     robot: tuple[float, float, float] = (45.0, 0.0, 45.0)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "human", parse_durations(tuple(self.human), "human"))
-        object.__setattr__(self, "robot", parse_durations(tuple(self.robot), "robot"))
-        for who, times, names in (("human", self.human, HUMAN_ACTIONS), ("robot", self.robot, ROBOT_ACTIONS)):
-            for name, t in zip(names, times):
-                if name != "w" and t <= 0:
-                    raise InvalidDurationError(f"{who} time of {name!r} must be > 0 s (Eq. 12 divides by it), got {t:g}")
-        object.__setattr__(self, "_hash", hash((self.human, self.robot)))
+        human = parse_durations(tuple(self.human), "human")
+        robot = parse_durations(tuple(self.robot), "robot")
+        object.__setattr__(self, "human", human)
+        object.__setattr__(self, "robot", robot)
+        if not (human[0] > 0 and human[2] > 0 and robot[0] > 0 and robot[2] > 0):  # g and b, g and c: all but w
+            for who, times, names in (("human", human, HUMAN_ACTIONS), ("robot", robot, ROBOT_ACTIONS)):
+                for name, t in zip(names, times):
+                    if name != "w" and t <= 0:
+                        raise InvalidDurationError(f"{who} time of {name!r} must be > 0 s (Eq. 12 divides by it), got {t:g}")
+        object.__setattr__(self, "_hash", hash((human, robot)))
 
     def __hash__(self) -> int:  # computed once: durations key the caches of robots and tables
         return self._hash  # type: ignore[attr-defined]
@@ -103,11 +111,32 @@ class Durations:
 
     def human_actions(self) -> tuple[Action, ...]:
         """{A_h} (Eq. 10) with these durations."""
-        return tuple(Action(a, t, HUMAN_DESCRIPTIONS[a], UNITS.get(a, 0.0)) for a, t in zip(HUMAN_ACTIONS, self.human))
+        return self.human_agent().actions
 
     def robot_actions(self) -> tuple[Action, ...]:
         """{A_r} (Eq. 11) with these durations."""
-        return tuple(Action(a, t, ROBOT_DESCRIPTIONS[a], UNITS.get(a, 0.0)) for a, t in zip(ROBOT_ACTIONS, self.robot))
+        return self.robot_agent().actions
+
+    def human_agent(self, name: str = "human") -> Agent:
+        """The human agent, its actions {A_h} (Eq. 10) with these durations."""
+        return _agent(name, "human").with_durations(self.human)
+
+    def robot_agent(self, name: str = "robot") -> Agent:
+        """The robot agent, its actions {A_r} (Eq. 11) with these durations."""
+        return _agent(name, "robot").with_durations(self.robot)
+
+
+_AGENTS = BoundedCache(64)
+
+
+def _agent(name: str, kind: str) -> Agent:
+    """The agent ``name`` of the task with its actions, descriptions and units (their durations
+    the defaults': :meth:`Agent.with_durations` gives it others)."""
+    found = _AGENTS.get((name, kind))
+    if found is None:
+        names, descriptions = (HUMAN_ACTIONS, HUMAN_DESCRIPTIONS) if kind == "human" else (ROBOT_ACTIONS, ROBOT_DESCRIPTIONS)
+        found = _AGENTS.put((name, kind), Agent(name, kind, tuple(Action(a, 1.0, descriptions[a], UNITS.get(a, 0.0)) for a in names)))
+    return found
 
 
 def _index(names: tuple[str, ...], action: str, who: str) -> int:

@@ -22,7 +22,6 @@ from __future__ import annotations
 import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from functools import cached_property
 from typing import Any
 
 from hrcopt.core.agents import Agent
@@ -138,16 +137,19 @@ class AssemblyTask:
         if not isinstance(self.last_slot_errors, bool):
             raise InvalidGameError(f"last_slot_errors must be true or false, got {self.last_slot_errors!r}")
 
-    @cached_property
+    @property
     def agents(self) -> tuple[Agent, ...]:
-        return _shared(("agents", self._agents_key()), self._make_agents)
+        found = self.__dict__.get("_agents")  # kept by hand, as iteration(): a property without a lock
+        if found is None:
+            found = self.__dict__["_agents"] = _shared(("agents", self._agents_key()), self._make_agents)
+        return found
 
     def _agents_key(self) -> tuple:
         """What the agents depend on (tasks with equal keys share their agents and iteration)."""
         return (type(self), self.durations)
 
     def _make_agents(self) -> tuple[Agent, ...]:
-        return (Agent("human", "human", self.durations.human_actions()), Agent("robot", "robot", self.durations.robot_actions()))
+        return (self.durations.human_agent(), self.durations.robot_agent())
 
     @property
     def metric_sets(self) -> Mapping[str, MetricSet]:
@@ -163,15 +165,13 @@ class AssemblyTask:
         t_h + t_r = 20 + 60 = 80 s)."""
         return sum(a.action("g").duration for a in self.agents)
 
-    @cached_property
-    def _iteration(self) -> Iteration:
-        # one Iteration object per agents: its hash and comparisons are then immediate
-        return _shared(("iteration", self._agents_key()), lambda: Iteration(
-            self.agents, AssemblyConstraint(tuple(a.name for a in self.agents if a.kind == "robot")), self.iteration_time,
-            "sequential"))
-
     def iteration_in(self, board: Board) -> Iteration:
-        return self._iteration.with_state(board)
+        found = self.__dict__.get("_iteration")
+        if found is None:  # one Iteration object per agents: its hash and comparisons are then immediate
+            found = self.__dict__["_iteration"] = _shared(("iteration", self._agents_key()), lambda: Iteration(
+                self.agents, AssemblyConstraint(tuple(a.name for a in self.agents if a.kind == "robot")), self.iteration_time,
+                "sequential"))
+        return found.with_state(board)
 
     @staticmethod
     def exact_statistics(jobs: Any, error_ratio: Any, tol: float) -> Any:
@@ -247,6 +247,5 @@ class AssemblyTeamTask(AssemblyTask):
         return (type(self), self.durations, self.human_durations)
 
     def _make_agents(self) -> tuple[Agent, ...]:
-        humans = tuple(Agent(f"human{k + 1}", "human", Durations(h, self.durations.robot).human_actions())
-                       for k, h in enumerate(self.human_durations))
-        return (*humans, Agent("robot", "robot", self.durations.robot_actions()))
+        humans = tuple(Durations(h, self.durations.robot).human_agent(f"human{k + 1}") for k, h in enumerate(self.human_durations))
+        return (*humans, self.durations.robot_agent())
