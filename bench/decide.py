@@ -9,8 +9,11 @@ from the repository root: ``python bench/decide.py``; it ends with one JSON line
   table, the tree's shape, the utilities f_u, the tree and its backward induction from
   scratch); ``new_inputs_us``, Figure 4's iteration with durations t_h, t_r drawn anew at every
   call (on a 1e-6 s grid, none seen before; the task and its iteration built in the call), the
-  caches as earlier calls left them; ``solve_only_us`` the backward induction alone on the
-  tree in array form;
+  caches as earlier calls left them; ``plain_python_us`` beside it, the same decision for the
+  same new durations written as plain Python for this one tree (Table 2's G, Eq. 13's R and
+  Eq. 12's U of the 9 profiles in loops, then the backward induction of the 3 x 3 tree: the
+  robot's best reply to each human action, the human's best action), and ``new_over_plain``
+  the ratio; ``solve_only_us`` the backward induction alone on the tree in array form;
 * ``decide_us_C*``: one decision of a robot already set up (``robot(...).decide(h)``);
 * ``setup_us_C*``: a robot for a new human model, then one decision: ``robot(case, durations,
   HumanModel(...)).decide("g")`` with a model never seen before at every call (C3 computes
@@ -82,6 +85,31 @@ def fresh_durations(n: int, seed: int = 11):
     return iter(out)
 
 
+def plain_python(th: float, tr: float) -> tuple[str, str, float]:
+    """Figure 4's decision for t_h, t_r (each action g, b / g, c lasting that long, a wait 0 s)
+    under C2, in plain Python: the utilities of the 9 profiles (Table 2, Eq. 13, Eq. 12), the
+    robot's reply after the human's g and the human's best action (backward induction)."""
+    t = th + tr
+    human = (("g", th, 1.0), ("w", 0.0, 0.0), ("b", th, -1.0))
+    best_h = None
+    reply_after_g = ""
+    for h, dh, gh in human:
+        wrong = h == "b"
+        best_r = None
+        for r, dr, gr in (("g", tr, -1.0 if wrong else 1.0), ("w", 0.0, 0.0), ("c", tr, 1.0 if wrong else -1.0)):
+            rh = -1.0 if gh > 0 and gr == 1 and dr < dh else 1.0  # Eq. 13
+            rr = -1.0 if gr > 0 and gh == 1 and dh < dr else 1.0
+            uh = gh * rh * t / dh if gh != 0 else 0.0  # Eq. 12
+            ur = gr * rr * t / dr if gr != 0 else 0.0
+            if best_r is None or ur > best_r[2] + 1e-12:
+                best_r = (r, uh, ur)
+        if h == "g":
+            reply_after_g = best_r[0]
+        if best_h is None or best_r[1] > best_h[1] + 1e-12:
+            best_h = (h, best_r[1])
+    return reply_after_g, best_h[0], best_h[1]
+
+
 def main() -> int:
     d = decision_function("pief", "spe")
     iteration = AssemblyTask(FIG4).iteration()
@@ -105,6 +133,15 @@ def main() -> int:
 
     new_inputs()
     result["new_inputs_us"] = per_call_us(new_inputs, 2_000)[0]
+    plain_durations = fresh_durations(2_000 * 7 + 1, seed=12)
+
+    def plain():
+        return plain_python(*next(plain_durations))
+
+    th, tr = 20.0, 60.0
+    assert plain_python(th, tr)[0] == d.decide(iteration, C2, {"human": "g"}).profile["robot"]
+    result["plain_python_us"] = per_call_us(plain, 2_000)[0]
+    result["new_over_plain"] = round(result["new_inputs_us"] / result["plain_python_us"], 2)
     tree = d.game(iteration, C2)
 
     def solve():

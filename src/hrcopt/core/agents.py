@@ -90,6 +90,10 @@ class Agent:
             raise InvalidGameError(f"agent {self.name!r} has duplicate action names {names}")
         object.__setattr__(self, "_names", tuple(names))
         object.__setattr__(self, "_by_name", {a.name: a for a in self.actions})
+        object.__setattr__(self, "_hash", hash((self.name, self.kind, self.actions)))
+
+    def __hash__(self) -> int:  # computed once: an iteration's agents key its caches
+        return self._hash  # type: ignore[attr-defined]
 
     @property
     def action_names(self) -> tuple[str, ...]:
@@ -127,6 +131,7 @@ class Agent:
         agent.__dict__.update(self.__dict__)
         agent.__dict__["actions"] = tuple(moved)
         agent.__dict__["_by_name"] = dict(zip(self._names, moved))  # type: ignore[attr-defined]
+        agent.__dict__["_hash"] = hash((self.name, self.kind, agent.actions))
         return agent
 
     def index(self, name: str) -> int:

@@ -180,7 +180,7 @@ class DecisionFunction:
         by that order). The method and the strategy cache what they compute per input (the
         tree per iteration and metric set, its solution per subgame): the same inputs again
         cost a look-up."""
-        if feasible or self.tie_break != FIRST:
+        if feasible or (self.tie_break is not FIRST and self.tie_break != FIRST):
             iteration = self.feasible_iteration(iteration, given, feasible)
         return self.strategy.solve(self.method.build(iteration, _metric_set(metrics), self.utility), given)
 

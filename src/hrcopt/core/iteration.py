@@ -81,28 +81,28 @@ class Iteration:
     state: Any = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "agents", tuple(self.agents))
-        if not self.agents:
+        d = self.__dict__  # a frozen dataclass's own attributes, set once here
+        agents = d["agents"] = tuple(self.agents)
+        if not agents:
             raise InvalidGameError("an iteration needs at least one agent")
-        names = [a.name for a in self.agents]
+        names = tuple([a.name for a in agents])
         if len(set(names)) != len(names):
-            raise InvalidGameError(f"agent names must be unique, got {names}")
+            raise InvalidGameError(f"agent names must be unique, got {list(names)}")
         if self.order not in ("sequential", "simultaneous"):
             raise InvalidGameError(f"order must be 'sequential' or 'simultaneous', got {self.order!r}")
         t = check_duration(self.iteration_time, "iteration time t")
         if t <= 0:
             raise InvalidGameError(f"iteration time t must be > 0 s, got {self.iteration_time!r}")
-        object.__setattr__(self, "iteration_time", t)
-        object.__setattr__(self, "quantities", _checked_quantities(self.quantities))
-        object.__setattr__(self, "behaviour", self._checked_behaviour(self.behaviour))
-        constraint = snapshot(self.constraint)  # a constraint that is not a value: the iteration's own copy
-        object.__setattr__(self, "constraint", constraint)
+        d["iteration_time"] = t
+        d["quantities"] = _checked_quantities(self.quantities) if self.quantities else {}
+        d["behaviour"] = self._checked_behaviour(self.behaviour) if self.behaviour else {}
+        constraint = d["constraint"] = snapshot(self.constraint)  # a constraint that is not a value: the iteration's own copy
         # Agents, constraint and order: what the tree's shape and the constraint values G depend on.
-        structure = HashedKey((self.agents, value_key(constraint), self.order))
-        structure.names = tuple(names)  # type: ignore[attr-defined]
-        object.__setattr__(self, "_structure", structure)
-        object.__setattr__(self, "_robots", tuple(i for i, a in enumerate(self.agents) if a.kind == "robot"))
-        self._rekey()
+        structure = HashedKey((agents, value_key(constraint), self.order))
+        structure.names = names  # type: ignore[attr-defined]
+        d["_structure"] = structure
+        d["_robots"] = tuple([i for i, a in enumerate(agents) if a.kind == "robot"])
+        d["_key"] = None  # computed when the iteration is first hashed or compared
 
     def _checked_behaviour(self, behaviour: Mapping[str, Mapping[str, float]]) -> dict[str, dict[str, float]]:
         checked = {}
@@ -114,10 +114,6 @@ class Iteration:
                     agent.action(action)  # raises, naming the agent's actions
             checked[agent_name] = check_probabilities(probs, f"behaviour of {agent_name!r}")
         return checked
-
-    def _rekey(self) -> None:
-        """Forget the key: it is computed when the iteration is first hashed or compared."""
-        object.__setattr__(self, "_key", None)
 
     def _keyed(self) -> tuple:
         key = self._key  # type: ignore[attr-defined]

@@ -424,20 +424,18 @@ class UtilityFunction:
         flat = [a.duration for agent in iteration.agents for a in agent.actions]
         durations = np.array(flat)[table.slots]
         eq_12 = form is time_scaled_utility
-        if rules:
-            reward: Any = 0
+        if rules:  # sum(eps_m R_m) as Python sums it: 0 + eps_1 R_1 + ... (0 + -0.0 is 0.0)
+            reward: Any = 0.0
             for w, rule in rules:
-                reward = reward + w * _rewards(rule, table, durations, iteration, table.moving if eq_12 else None)
+                term = _rewards(rule, table, durations, iteration, table.moving if eq_12 else None)
+                reward = reward + (term if w == 1.0 else w * term)
         else:
             reward = np.ones(G.shape)
         if eq_12:
-            still = [k for k, d in enumerate(flat) if not d > 0]  # a wait: what Eq. 12 must not divide by
-            if still:
-                if not table.moving_slots.isdisjoint(still):
-                    g = float(G[table.moving & np.isin(table.slots, still)][0])
-                    raise InvalidGameError(f"an action with task progress G={g:g} must last > 0 s (Eq. 12 divides by it)")
-                durations = np.array([d if d > 0 else 1.0 for d in flat])[table.slots]
-            values = np.where(table.moving, G * reward * t / durations, 0.0)
+            if not table.moving_slots.isdisjoint([k for k, d in enumerate(flat) if not d > 0]):
+                g = float(G[table.moving & ~(durations > 0)][0])
+                raise InvalidGameError(f"an action with task progress G={g:g} must last > 0 s (Eq. 12 divides by it)")
+            values = np.divide(G * reward * t, durations, out=np.zeros(G.shape), where=table.moving)
         else:
             n = G.shape[1]
             d, g, r = durations.tolist(), table.progress, reward.tolist()

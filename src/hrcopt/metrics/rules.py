@@ -180,11 +180,12 @@ class FasterAgentYields:
         return 1.0
 
     def rewards(self, table: ProfileTable, durations: np.ndarray, iteration: Iteration) -> np.ndarray:
-        """Eq. 13 in every profile at once: [profile, i, i'] holds whether i' did a good action
-        faster than i's (i' = i never: t < t is false)."""
+        """Eq. 13 in every profile at once: another agent did a good action faster than i's
+        when the quickest good action of the profile is quicker than i's (i's own is not: t < t
+        is false)."""
         G = table.G
-        faster = ((G == 1)[:, None, :] & (durations[:, None, :] < durations[:, :, None])).any(axis=2)
-        return np.where((G > 0) & faster, -1.0, 1.0)
+        quickest = np.where(G == 1, durations, np.inf).min(axis=1, keepdims=True)
+        return np.where((G > 0) & (quickest < durations), -1.0, 1.0)
 
 
 @dataclass(frozen=True)
