@@ -69,9 +69,9 @@ def test_perceive_prints_the_state_and_with_the_previous_state_the_human_action(
 
 def test_bad_camera_and_robot_specs_are_refused(tmp_path):
     bad = run_cli("robot", "run", "--camera", "webcam", "--db", str(tmp_path / "db.sqlite"))
-    assert bad.returncode == 2 and "--camera must be images:DIR, opencv:DEVICE, ros:TOPIC or nao, got 'webcam'" in bad.stderr
+    assert bad.returncode == 2 and "--camera must be images:DIR, opencv:DEVICE, ros:TOPIC, nao or mujoco:SCENE.xml, got 'webcam'" in bad.stderr
     bad = run_cli("robot", "run", "--camera", f"images:{tmp_path}", "--robot", "pepper", "--db", str(tmp_path / "db.sqlite"))
-    assert bad.returncode == 2 and "--robot must be console or nao://HOST:PORT, got 'pepper'" in bad.stderr
+    assert bad.returncode == 2 and "--robot must be console, nao://HOST:PORT or sim, got 'pepper'" in bad.stderr
 
 
 # -- a task without a camera ---------------------------------------------------------------------------
@@ -145,6 +145,8 @@ def test_a_json_session_that_stops_resumes_with_session(capsys, tmp_path):
     (["--source", "json:-", "--metrics", "fast"], "--metrics chooses the metric set of a --scenario's task"),
     (["--source", "json:missing.jsonl", "--scenario", str(HANDOVER)], "cannot read the JSON lines 'missing.jsonl'"),
     (["--source", "json:-", "--scenario", "simultaneous_handover"], "expected a [task] table"),
+    (["--source", "json:-", "--posture", "Sit", "--no-rest"], "--posture, --no-rest: for a Nao (--robot nao://HOST:PORT), "
+                                                            "got --robot 'console'"),
 ])
 def test_bad_task_loop_options_are_one_line_exit_2(capsys, tmp_path, args, message):
     code, out, err = run(capsys, "robot", "run", "--db", str(tmp_path / "study.sqlite"), *args)

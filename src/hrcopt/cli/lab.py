@@ -1,0 +1,120 @@
+"""``hrcopt lab scene``, ``hrcopt lab view`` and ``hrcopt lab run``: the simulated lab (:mod:`hrcopt.lab`). MuJoCo is imported inside the
+commands, so that ``hrcopt --help`` stays fast."""
+
+from pathlib import Path
+
+import typer
+
+from hrcopt.cli.app import PLAIN_HELP, app, output_file, output_folder
+from hrcopt.cli.robot import PUZZLES_HELP, _layout
+from hrcopt.errors import HrcoptError
+
+lab_app = typer.Typer(help="The simulated lab: the paper's experiment in MuJoCo (the scene, its cameras).", no_args_is_help=True,
+                      rich_markup_mode=PLAIN_HELP)
+app.add_typer(lab_app, name="lab")
+
+
+@lab_app.command("scene")
+def lab_scene(
+    puzzle: str = typer.Argument(..., help="The puzzle id, e.g. puzzle-2."),
+    out: Path = typer.Option(..., "--out", help="The folder to write scene.xml, its textures and each camera's calibration file into."),
+    puzzles: Path | None = typer.Option(None, "--puzzles", help=PUZZLES_HELP),
+) -> None:
+    """Write the puzzle's scene (table, printed board, cubes, the robot's and an overhead camera) in MJCF, with each camera's
+    calibration file (for hrcopt robot run --camera mujoco:SCENE.xml --calibration DIR/robot.calibration.json)."""
+    from hrcopt.lab.scene import write_scene
+
+    layout, _ = _layout(puzzle, puzzles)
+    typer.echo(str(write_scene(layout, output_folder(out, "--out"))))
+
+
+@lab_app.command("view")
+def lab_view(
+    scene: Path = typer.Argument(..., help="A scene.xml written by hrcopt lab scene."),
+    out: Path = typer.Option(..., "--out", help="The PNG to write: the scene as the camera sees it."),
+    camera: str = typer.Option("robot", "--camera", help="The scene's camera: robot or overhead."),
+    board: str = typer.Option("", "--board", help="Cubes to set in slots first, CUBE:SLOT,... e.g. orange:B (default: the empty "
+                                                  "board, every cube in front of it)."),
+    puzzles: Path | None = typer.Option(None, "--puzzles", help=PUZZLES_HELP),
+) -> None:
+    """Render what a camera of the scene sees, and say what the perceiver makes of it with the camera's calibration file (does
+    the camera see the board from where it stands?)."""
+    import cv2
+
+    from hrcopt.files import atomic_write
+    from hrcopt.lab.scene import scene_puzzle
+    from hrcopt.lab.simulation import LabSimulation
+    from hrcopt.robot.perception import CameraCalibration, Perceiver
+
+    if out.suffix.lower() != ".png":
+        raise HrcoptError(f"--out must name a .png file, got {str(out)!r}")
+    layout, _ = _layout(scene_puzzle(scene), puzzles)
+    simulation = LabSimulation(scene, layout.puzzle)
+    placed = layout.puzzle.empty_board()
+    for pair in (p.strip() for p in board.split(",") if p.strip()):
+        cube, sep, slot = pair.partition(":")
+        if not sep:
+            raise HrcoptError(f"--board takes CUBE:SLOT pairs, e.g. orange:B; got {pair!r}")
+        placed = placed.place(cube, slot)
+    for slot, cube in placed.positions:
+        simulation.set_down(cube, *layout.slots[slot])
+    view = simulation.camera(camera)
+    image = view.capture()
+    view.close()
+    calibration = CameraCalibration.load(scene.parent / f"{camera}.calibration.json")
+    state = Perceiver(layout, calibration).perceive(image)
+
+    ok, png = cv2.imencode(".png", image)
+    if not ok:
+        raise HrcoptError(f"cannot encode the image of camera {camera!r} as PNG")
+    atomic_write(output_file(out, "--out"), lambda tmp: tmp.write_bytes(png.tobytes()))
+    typer.echo(f"{out}: {'exact' if state.exact else 'not exact'}: {state.describe()}")
+
+
+@lab_app.command("run")
+def lab_run(
+    population: Path = typer.Option(..., "--population", help="The population: a fitted model.json or a population TOML."),
+    participants: int = typer.Option(10, "--participants", help="Simulated participants."),
+    db: Path = typer.Option(..., "--db", help="The study's SQLite file (created if missing; participants are added)."),
+    scenes: Path = typer.Option(Path("lab-scenes"), "--scenes", help="The folder of the puzzles' scenes (written where missing)."),
+    camera: str = typer.Option("robot", "--camera", help="The camera the robot perceives through: robot or overhead."),
+    seed: int = typer.Option(1, "--seed", help="Seed of every draw."),
+    case: str | None = typer.Option(None, "--case", help="The robot's case: C1, C2 (the paper's study, the default) or C3 "
+                                    "(on the population mean)."),
+    turn_limit: float = typer.Option(20.0, "--turn-limit", help="Seconds per human turn; a move not made in time is a pass."),
+    truth: Path | None = typer.Option(None, "--truth", help="Write each participant's drawn probabilities here (JSON)."),
+) -> None:
+    """A study in the simulated lab: participants drawn from a population (as hrcopt study simulate draws them) play the
+    protocol of Sec. 5.3.1, each session in the scene of its puzzle through the robot's camera, perception and decision loop."""
+    import time
+
+    from hrcopt.cli.app import human_model_file, progress, study_case
+    from hrcopt.lab.session import LabSessions
+    from hrcopt.report.fit import write_json
+    from hrcopt.study import StudyStore
+    from hrcopt.progress import ProgressBar
+    from hrcopt.study.session import PUZZLES_DRAWN, TRAINING_PUZZLES
+    from hrcopt.study.simulate import simulate_study
+
+    output_file(db, "--db")
+    if truth is not None:
+        output_file(truth, "--truth")
+    output_folder(scenes, "--scenes", whole=False)
+    pop = human_model_file(population)
+    store = StudyStore(db)
+    began = time.perf_counter()
+    with ProgressBar(participants * (len(TRAINING_PUZZLES) + PUZZLES_DRAWN), progress(), "lab") as bar:
+        lab = LabSessions(scenes, camera, seed, on_session=lambda sid, puzzle: bar.advance(f"{sid} ({puzzle})"))
+        try:
+            people = simulate_study(store, pop, participants, seed, study_case(case), turn_limit, play=lab)
+            frames, render_s = lab.frames, lab.render_s
+        finally:
+            lab.close()
+            store.close()
+    if truth is not None:
+        write_json(truth, {"population": str(population), "seed": seed,
+                           "participants": [{"id": p.id, "probabilities": p.probabilities, "sessions": list(p.sessions)} for p in people]})
+    sessions = sum(len(p.sessions) for p in people)
+    typer.echo(f"{len(people)} simulated participants ({sessions} sessions) played in the simulated lab into {db}")
+    typer.echo(f"{frames} frames rendered by camera {camera} in {render_s:.1f} s; {time.perf_counter() - began:.1f} s in all",
+               err=True)
