@@ -45,6 +45,12 @@ def test_the_figures_are_written_with_the_maximum_and_the_exact_value_marked(stu
     assert len(written["figures"]) == 4 and all(p.stat().st_size > 0 for p in written["figures"])
     svg = (tmp_path / "out" / "figures" / "units3_scale1_optimal_time_improvement.svg").read_text()
     assert f'id="{MAXIMUM}"' in svg and f'id="{EXACT}"' in svg
+    # the figure's text (an SVG comment per text) against the table written beside it
+    table = read_table(tmp_path / "out" / "grid.csv")
+    rows = table[table["robot"] == "optimal"]
+    best = rows.loc[rows["mc_time_improvement"].idxmax()]
+    assert f"<!-- maximum {best['mc_time_improvement']:.1f} % (400 games) -->" in svg
+    assert f"<!-- exact there: {best['exact_time_improvement']:.1f} % (\u25c7) -->" in svg
     assert "units3_scale1_fast_human_error_reduction" in (tmp_path / "out" / "index.md").read_text()
 
 
