@@ -75,6 +75,9 @@ def board_render(
     robot_time: str = typer.Option("60,20,60", "--robot-time", help="Accounted robot durations g,w,c (s)."),
     views: int = typer.Option(1, "--views", help="Images of each board, each from another camera pose (e.g. 12 views of the empty "
                                                   "board for hrcopt robot calibrate)."),
+    frames: int | None = typer.Option(None, "--frames", help="Consecutive frames of each view (one pose, fresh sensor noise): "
+                                                             "a still board as the robot's camera sees it over its settle rule "
+                                                             "(default: for a session, --human-actions, robot run's --min-frames, 3; else 1)."),
     noise: str = typer.Option("realistic", "--noise", help="realistic (blur, sensor noise, uneven light, occlusion) or none."),
     seed: int = typer.Option(0, "--seed", help="Seed of the camera poses, placements and noise."),
     puzzles: Path | None = typer.Option(None, "--puzzles", help=PUZZLES_HELP),
@@ -86,7 +89,7 @@ def board_render(
     from hrcopt.files import whole_folder
     from hrcopt.robot.files import write_json
     from hrcopt.robot.loop import scripted_session
-    from hrcopt.robot.perception import PuzzleState
+    from hrcopt.robot.perception import MIN_FRAMES, PuzzleState
     from hrcopt.robot.synthetic import NO_NOISE, Noise, SyntheticCamera
     from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore
 
@@ -96,6 +99,9 @@ def board_render(
         raise HrcoptError(f"--views must be in 1..1000, got {views}")
     layout, found = _layout(puzzle, puzzles)
     actions = [a.strip() for a in human_actions.split(",") if a.strip()]
+    frames = (MIN_FRAMES if actions else 1) if frames is None else frames
+    if not 1 <= frames <= 100:
+        raise HrcoptError(f"--frames must be in 1..100, got {frames}")
     if actions:
         study = Study(StudyStore(":memory:"), found)
         setting = RobotSetting.build(study_case(case), human_time, robot_time, i1, i2)
@@ -108,16 +114,19 @@ def board_render(
     rng = np.random.default_rng(seed)
     truths = []
     with whole_folder(out) as new:
-        for k, board in enumerate((b for b in boards for _ in range(views)), start=1):
+        k = 0
+        for board in (b for b in boards for _ in range(views)):
             placements = camera.placements_for(board, rng)
             pose = camera.random_pose(rng, placements)
-            image, truth = camera.render(placements, pose, Noise.realistic(rng) if noise == "realistic" else NO_NOISE, rng,
-                                         PuzzleState.of_board(board))
-            path = new.path / f"{k:03d}.png"
-            if not cv2.imwrite(str(path), image):
-                raise HrcoptError(f"cannot write {str(out / path.name)!r}")
-            truths.append({"image": path.name, **truth.state.as_dict()})
-            typer.echo(f"{out / path.name}  {truth.state.describe()}")
+            images, truth = camera.still_frames(placements, pose, Noise.realistic(rng) if noise == "realistic" else NO_NOISE, rng,
+                                                frames, PuzzleState.of_board(board))
+            for image in images:
+                k += 1
+                path = new.path / f"{k:03d}.png"
+                if not cv2.imwrite(str(path), image):
+                    raise HrcoptError(f"cannot write {str(out / path.name)!r}")
+                truths.append({"image": path.name, **truth.state.as_dict()})
+                typer.echo(f"{out / path.name}  {truth.state.describe()}")
         write_json(new.path / "truth.json", truths)
 
 
@@ -244,6 +253,11 @@ def robot_run(
     turn_end: str = typer.Option("auto", "--turn-end", help="How the human's turn ends: enter (Enter, or the turn limit), limit "
                                                            "(the whole turn limit), now (no wait: recorded images); auto: now for "
                                                            "images:, else enter."),
+    settle: float | None = typer.Option(None, "--settle", help="Seconds over which the board must be seen the same, exact, in "
+                                                               "consecutive frames before the robot decides on it (default 1; a "
+                                                               "hand moving over it, a cube carried across it, never settles)."),
+    min_frames: int | None = typer.Option(None, "--min-frames", help="Consecutive frames (0.5 s apart) in which the board must be "
+                                                                     "seen the same before the robot decides on it (default 3)."),
     as_json: bool = typer.Option(False, "--json", help="Print each decision as one JSON line (the robot's words go to stderr)."),
     record: Path | None = typer.Option(None, "--record", help="Record the session as MCAP (ROS 2 messages): the frames perceived "
                                                               "on, the boards, the decisions, what the robot said and pointed at, "
@@ -255,6 +269,7 @@ def robot_run(
     import time
 
     from hrcopt.robot.loop import ConsoleRobot, Robot, RobotLoop
+    from hrcopt.robot.perception import MIN_FRAMES, SETTLE_S, settle_parameters
     from hrcopt.robot.recording import SessionRecorder
     from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore
     from hrcopt.study.plays import PuzzlePlay, TaskSetting
@@ -269,6 +284,10 @@ def robot_run(
         raise HrcoptError("--scenario plays a task without a camera: give what the human did with --source json:FILE or typed")
     if metrics is not None and scenario is None:
         raise HrcoptError("--metrics chooses the metric set of a --scenario's task; the puzzle's robot takes --case")
+    if source is not None and (settle is not None or min_frames is not None):
+        raise HrcoptError("--settle and --min-frames are the camera's settle rule: give them with --camera")
+    settle_s, frames = settle_parameters(SETTLE_S if settle is None else settle, MIN_FRAMES if min_frames is None else min_frames,
+                                         ("--settle", "--min-frames"))
     simulated = camera is not None and camera.startswith("mujoco:")
     if simulated != (robot == "sim"):
         raise HrcoptError("--robot sim plays in the simulated lab: give its camera, --camera mujoco:SCENE.xml" if robot == "sim" else
@@ -338,6 +357,7 @@ def robot_run(
         from hrcopt.robot.board import BoardLayout
         from hrcopt.robot.perception import Perceiver
         from hrcopt.robot.sources import BoardCamera
+        from hrcopt.study.simulate import SimulatedClock
 
         waits = {"now": lambda _limit: True, "enter": _wait_for_enter, "limit": lambda limit: time.sleep(limit) or False}
         if not isinstance(study.play_of(row), PuzzlePlay):
@@ -356,9 +376,11 @@ def robot_run(
             agent = SimRobot(simulation, durations, sys.stderr if as_json else None)
             player = ScriptedParticipant(simulation, [a.strip() for a in script.split(",") if a.strip()],  # type: ignore[union-attr]
                                          durations, np.random.default_rng(seed))
-            seen = simulated_board(simulation.camera(scene_camera), perceiver, player)
+            seen = simulated_board(simulation.camera(scene_camera), perceiver, player, settle_s, frames)
         else:
-            seen = BoardCamera(images, perceiver, waits[turn_end], pause=(lambda _s: None) if offline else time.sleep)
+            recorded_time = SimulatedClock()  # recorded images: one per capture, as far apart as the pauses between them
+            seen = BoardCamera(images, perceiver, waits[turn_end], pause=recorded_time.advance if offline else time.sleep,
+                               clock=recorded_time if offline else time.time, settle_s=settle_s, min_frames=frames)
     try:
         loop = RobotLoop(study, session, seen, agent, recorder=recorder)
         if nao is not None:

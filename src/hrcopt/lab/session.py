@@ -14,7 +14,7 @@ instead of the session code alone."""
 from __future__ import annotations
 
 import io
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +26,7 @@ from hrcopt.lab.scene import SCENE_FILE, SceneError, write_scene
 from hrcopt.lab.simulation import LabSimulation, MujocoCamera
 from hrcopt.robot.board import BoardLayout
 from hrcopt.robot.loop import RobotLoop
-from hrcopt.robot.perception import CameraCalibration, Perceiver
+from hrcopt.robot.perception import MIN_FRAMES, SETTLE_S, CameraCalibration, Perceiver
 from hrcopt.robot.sources import BoardCamera
 from hrcopt.study.session import Study
 from hrcopt.study.simulate import SimulatedClock
@@ -40,9 +40,13 @@ def parse_camera(spec: str) -> tuple[Path, str]:
     return Path(scene), camera or "robot"
 
 
-def simulated_board(view: MujocoCamera, perceiver: Perceiver, participant: ScriptedParticipant | ModelParticipant) -> BoardCamera:
-    """The loop's source for a simulated session: the board seen by ``view``, a camera of the scene."""
-    return BoardCamera(view, perceiver, participant.end_turn, pause=view.simulation.clock.advance, instruction_wait_s=0.0)
+def simulated_board(view: MujocoCamera, perceiver: Perceiver, participant: ScriptedParticipant | ModelParticipant,
+                    settle_s: float = SETTLE_S, min_frames: int = MIN_FRAMES) -> BoardCamera:
+    """The loop's source for a simulated session: the board seen by ``view``, a camera of the
+    scene, decided on once settled (``settle_s``, ``min_frames``) on the simulation's clock."""
+    clock = view.simulation.clock
+    return BoardCamera(view, perceiver, participant.end_turn, pause=clock.advance, clock=clock, instruction_wait_s=0.0,
+                       settle_s=settle_s, min_frames=min_frames)
 
 
 class LabSessions:
@@ -50,11 +54,13 @@ class LabSessions:
     the scene of its puzzle, written into ``scenes/<puzzle>/`` the first time it is needed (then
     loaded once, and reset for each session), seen by ``camera`` through its calibration file;
     the robot's durations are the session's; where the participants' hands set the cubes down is
-    drawn from ``hand_seed``. Counts the frames rendered (``frames``) and their render time
-    (``render_s``); :meth:`close` frees the renderers."""
+    drawn from ``hand_seed``; ``on_session`` (optional) is told each session played (its id and
+    puzzle). Counts the frames rendered (``frames``) and their render time (``render_s``);
+    :meth:`close` frees the renderers."""
 
-    def __init__(self, scenes: str | Path, camera: str = "robot", hand_seed: int = 0) -> None:
-        self.scenes, self.camera = Path(scenes), camera
+    def __init__(self, scenes: str | Path, camera: str = "robot", hand_seed: int = 0,
+                 on_session: Callable[[str, str], None] | None = None) -> None:
+        self.scenes, self.camera, self.on_session = Path(scenes), camera, on_session
         self.hand = np.random.default_rng(hand_seed)
         self._labs: dict[str, tuple[LabSimulation, MujocoCamera, Perceiver]] = {}
 
@@ -86,6 +92,8 @@ class LabSessions:
         participant = ModelParticipant(simulation, theta, durations, rng, self.hand)
         source = simulated_board(view, perceiver, participant)
         RobotLoop(study, session_id, source, SimRobot(simulation, study.setting_of(row).durations, io.StringIO())).run()
+        if self.on_session is not None:
+            self.on_session(session_id, simulation.layout.puzzle.id)
 
     def close(self) -> None:
         for _, view, _ in self._labs.values():
