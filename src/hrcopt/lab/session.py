@@ -26,7 +26,7 @@ from hrcopt.lab.scene import SCENE_FILE, SceneError, write_scene
 from hrcopt.lab.simulation import LabSimulation, MujocoCamera
 from hrcopt.robot.board import BoardLayout
 from hrcopt.robot.loop import RobotLoop
-from hrcopt.robot.perception import CameraCalibration, Perceiver
+from hrcopt.robot.perception import MIN_FRAMES, SETTLE_S, CameraCalibration, Perceiver
 from hrcopt.robot.sources import BoardCamera
 from hrcopt.study.session import Study
 from hrcopt.study.simulate import SimulatedClock
@@ -40,9 +40,13 @@ def parse_camera(spec: str) -> tuple[Path, str]:
     return Path(scene), camera or "robot"
 
 
-def simulated_board(view: MujocoCamera, perceiver: Perceiver, participant: ScriptedParticipant | ModelParticipant) -> BoardCamera:
-    """The loop's source for a simulated session: the board seen by ``view``, a camera of the scene."""
-    return BoardCamera(view, perceiver, participant.end_turn, pause=view.simulation.clock.advance, instruction_wait_s=0.0)
+def simulated_board(view: MujocoCamera, perceiver: Perceiver, participant: ScriptedParticipant | ModelParticipant,
+                    settle_s: float = SETTLE_S, min_frames: int = MIN_FRAMES) -> BoardCamera:
+    """The loop's source for a simulated session: the board seen by ``view``, a camera of the
+    scene, decided on once settled (``settle_s``, ``min_frames``) on the simulation's clock."""
+    clock = view.simulation.clock
+    return BoardCamera(view, perceiver, participant.end_turn, pause=clock.advance, clock=clock, instruction_wait_s=0.0,
+                       settle_s=settle_s, min_frames=min_frames)
 
 
 class LabSessions:
