@@ -333,13 +333,14 @@ def _rewards(rule: Any, table: ProfileTable, durations: np.ndarray, iteration: I
     vectorised = getattr(rule, "rewards", None)
     if vectorised is not None:
         return np.asarray(vectorised(table, durations, iteration), dtype=float).reshape(table.G.shape)
-    n = table.G.shape[1]
-    out = np.zeros(table.G.shape)
-    for p, (profile, progress) in enumerate(zip(table.profiles, table.progress)):
-        for i in range(n):
-            if needed is None or progress[i] != 0:
-                out[p, i] = rule.reward(profile, i, progress, iteration)
-    return out
+    n = range(table.G.shape[1])
+    reward = rule.reward
+    if needed is None:
+        rows = [[reward(profile, i, progress, iteration) for i in n] for profile, progress in zip(table.profiles, table.progress)]
+    else:
+        rows = [[reward(profile, i, progress, iteration) if progress[i] != 0 else 0.0 for i in n]
+                for profile, progress in zip(table.profiles, table.progress)]
+    return np.array(rows, dtype=float).reshape(table.G.shape)
 
 
 def _check(iteration: Iteration, metrics: MetricSet, utility: UtilityFunction) -> None:
