@@ -1,5 +1,6 @@
 """Eq. 15 (:class:`hrcopt.metrics.rules.TimePerUnit`) against its definition written out:
-t_C = sum_p P(p) T(p, r(p)) / sum_p P(p) N_c(p, r(p)) over the observed agents' combinations."""
+t_C = sum_p P(p) T(p, r(p)) / sum_p P(p) N_c(p, r(p)) over the observed agents' combinations;
+Eq. 13 over every profile at once against Eq. 13 profile by profile."""
 
 from __future__ import annotations
 
@@ -7,12 +8,15 @@ import itertools
 import math
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from hrcopt.core.utility import QuantityContext
+from hrcopt.core.utility import ProfileTable, QuantityContext
 from hrcopt.errors import InvalidGameError
 from hrcopt.tasks.assembly import HumanModel
 from hrcopt.humans.model import ActionDistribution
 from hrcopt.metrics import TimePerUnit, get_metric_set
+from hrcopt.metrics.rules import FasterAgentYields
 from hrcopt.tasks.assembly import AssemblyTask, AssemblyTeamTask, Durations
 from hrcopt.tasks.decisions import PAPER_DECISION, FrameworkRobot
 
@@ -78,3 +82,21 @@ def test_a_robot_that_observes_no_one_or_an_unmodelled_agent_is_refused():
         quantity.evaluate(QuantityContext(iteration, 0, PAPER_DECISION))
     with pytest.raises(InvalidGameError, match=r"weighs the actions of 'human' by their probabilities: give its behaviour"):
         quantity.evaluate(QuantityContext(iteration, 1, PAPER_DECISION))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.sampled_from([0.0, 1.0, 2.0, 2.5, 5.0]), min_size=9, max_size=9))
+def test_eq_13_over_every_profile_at_once_is_eq_13_profile_by_profile(times):
+    """FasterAgentYields.rewards (all profiles at once) gives R of Eq. 13 as reward does profile
+    by profile, on the team task (two humans and a robot: 27 profiles), durations tied often
+    (t < t is no faster) and the waits of 0 s included."""
+    good = lambda k: times[k] or 1.0  # noqa: E731 - g, b and c last more than 0 s
+    task = AssemblyTeamTask(Durations((good(0), times[1], good(2)), (good(6), times[7], good(8))),
+                            human_durations=((good(0), times[1], good(2)), (good(3), times[4], good(5))))
+    iteration = task.iteration()
+    table = ProfileTable.of(iteration)
+    rule = FasterAgentYields()
+    at_once = rule.rewards(table, table.durations_in(iteration), iteration)
+    one_by_one = [[rule.reward(p, i, g, iteration) for i in range(3)] for p, g in zip(table.profiles, table.progress)]
+    assert at_once.tolist() == one_by_one
+    assert {-1.0, 1.0} >= set(at_once.ravel().tolist())
