@@ -279,15 +279,15 @@ class ProfileTable:
         actions = tuple(itertools.product(*action_sets))
         profiles = tuple(ActionProfile(names, combo) for combo in actions)
         progress = tuple(tuple(float(iteration.constraint.task_progress(p, i)) for i in range(len(names))) for p in profiles)
-        offsets = np.cumsum([0] + [len(a) for a in action_sets[:-1]])
-        slots = np.array(list(itertools.product(*(range(len(a)) for a in action_sets))), dtype=np.intp).reshape(len(actions), len(names))
-        slots += offsets
+        offsets = itertools.accumulate([len(a) for a in action_sets[:-1]], initial=0)
+        index = list(itertools.product(*(range(o, o + len(a)) for o, a in zip(offsets, action_sets))))
+        slots = np.array(index, dtype=np.intp).reshape(len(actions), len(names))
         G = np.array(progress, dtype=float).reshape(len(actions), len(names))
         moving = G != 0
         G.flags.writeable = slots.flags.writeable = moving.flags.writeable = False
         on_scale = all(g in (-1.0, 0.0, 1.0) for row in progress for g in row)  # Table 2's scale
-        return _PROFILES.put(shape, cls(action_sets, actions, profiles, progress, G, slots, on_scale, moving,
-                                        frozenset(slots[moving].tolist())))
+        moving_slots = frozenset(k for ks, gs in zip(index, progress) for k, g in zip(ks, gs) if g != 0)
+        return _PROFILES.put(shape, cls(action_sets, actions, profiles, progress, G, slots, on_scale, moving, moving_slots))
 
     def durations_in(self, iteration: Iteration) -> np.ndarray:
         """t_{A_{i,a}} of each agent's action in each profile, shape (profiles, agents)."""
