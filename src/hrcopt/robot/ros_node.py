@@ -80,7 +80,14 @@ class Ros1:
     def subscribe(self, topic: str, kind: str, callback: Callable[[Any], None], latched: bool = False) -> Subscription:
         subscriber = self.rospy.Subscriber(topic, self.types[kind], lambda msg: callback(received(kind, msg)),
                                            queue_size=1 if kind in ("image", "compressed") else 50, buff_size=2 ** 24)
-        return Subscription(subscriber.unregister, subscriber.get_num_connections)
+
+        def connected() -> int:
+            # get_num_connections() counts a publisher before the handshake, while what it sends is lost; md5sum
+            # comes with the publisher's header
+            with subscriber.impl.c_lock:
+                return sum(c.md5sum is not None for c in subscriber.impl.connections)
+
+        return Subscription(subscriber.unregister, connected)
 
     def resolve(self, topic: str) -> str:
         return self.rospy.resolve_name(topic)
