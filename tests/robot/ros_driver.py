@@ -189,15 +189,25 @@ class Driver:
 
 
 def _node_result(node: subprocess.Popen, driver: Driver, **extra) -> dict:
-    node.wait(timeout=30)
-    _, err = node.communicate()
+    """What the node published, its exit status and stderr, once it exits (its pipes read
+    meanwhile: a node writing more than a pipe holds would block on it)."""
+    try:
+        _, err = node.communicate(timeout=30)
+    except subprocess.TimeoutExpired:
+        node.kill()
+        _, err = node.communicate()
+        raise RuntimeError(f"the node did not exit within 30 s; its stderr: {err[-3000:]}; got {driver.received}") from None
     return {"received": driver.received, "node_rc": node.returncode, "node_err": err[-2000:], **extra}
 
 
 def _stop(node: subprocess.Popen | None) -> None:
     if node is not None and node.poll() is None:
         node.terminate()
-        node.wait(timeout=10)
+        try:
+            node.communicate(timeout=10)
+        except subprocess.TimeoutExpired:
+            node.kill()
+            node.communicate()
 
 
 def puzzle_main(version: int, argv: list[str]) -> dict:
