@@ -13,7 +13,9 @@ from __future__ import annotations
 
 import importlib.util
 import os
+import signal
 import sys
+import threading
 from collections.abc import Callable
 from typing import Any
 
@@ -48,7 +50,11 @@ def import_rospy():
 
 
 class Ros1:
-    """The node's :class:`hrcopt.robot.node.Transport` on ROS 1 (rospy, initialised here)."""
+    """The node's :class:`hrcopt.robot.node.Transport` on ROS 1 (rospy, initialised here).
+
+    Ctrl-C (SIGINT) and SIGTERM shut rospy down in a thread of their own: rospy's own handler
+    does it in the interrupted thread, and when that thread was inside a publish (rospy's queued
+    connection holds its lock) closing the connection waits for that lock forever."""
 
     program = "hrcopt-ros"
 
@@ -60,8 +66,13 @@ class Ros1:
 
         self.types = {"string": String, "empty": Empty, "image": Image, "compressed": CompressedImage}
         if not rospy.core.is_initialized():
-            rospy.init_node(name, argv=argv if argv is not None else sys.argv, anonymous=anonymous,
-                            disable_signals=disable_signals)
+            rospy.init_node(name, argv=argv if argv is not None else sys.argv, anonymous=anonymous, disable_signals=True)
+            if not disable_signals:
+                for signum in (signal.SIGINT, signal.SIGTERM):
+                    signal.signal(signum, self._shut_down)
+
+    def _shut_down(self, signum: int, _frame: Any) -> None:
+        threading.Thread(target=self.rospy.signal_shutdown, args=(f"signal-{signum}",), name="hrcopt-ros-shutdown").start()
 
     def param(self, name: str, default: Any) -> Any:
         return self.rospy.get_param(f"~{name}", default)
