@@ -268,10 +268,15 @@ class SyntheticCamera:
 
     # -- rendering -------------------------------------------------------------------------------
     def render(self, placements: Mapping[str, CubePlacement], pose: CameraPose, noise: Noise = NO_NOISE,
-               rng: np.random.Generator | None = None, state: PuzzleState | None = None) -> tuple[np.ndarray, SceneTruth]:
+               rng: np.random.Generator | None = None, state: PuzzleState | None = None, hand: np.ndarray | None = None,
+               sensor_rng: np.random.Generator | None = None) -> tuple[np.ndarray, SceneTruth]:
         """The BGR image of the cubes at ``placements`` seen from ``pose``, and its truth.
         ``state`` is the state the placements stand for (the truth's; cubes whose marker is not
-        fully in view become unseen); without it the truth is worked out from the placements."""
+        fully in view become unseen); without it the truth is worked out from the placements.
+        ``hand``: a hand and its arm over the board (a polygon, px), drawn over the sheet and the
+        cubes standing on it and under a cube held above it (the hand holds it by its sides).
+        ``sensor_rng``: where the sensor noise is drawn from (default ``rng``): the frames of a
+        still scene are one scene (``rng`` seeded alike) with fresh sensor noise each."""
         import cv2
 
         rng = rng if rng is not None else np.random.default_rng(0)
@@ -289,16 +294,34 @@ class SyntheticCamera:
                             borderMode=cv2.BORDER_TRANSPARENT)
         camera_position = -r.T @ t
         order = sorted(placements, key=lambda c: -math.dist(camera_position[:2], (placements[c].x_mm, placements[c].y_mm)))
-        for cube in order:
+        for cube in (c for c in order if placements[c].z_mm == 0):
+            self._draw_cube(image, cube, placements[cube], pose, camera_position, k, r, t)
+        if hand is not None:
+            cv2.fillPoly(image, [np.round(np.asarray(hand) * s).astype(np.int32)], (110, 140, 195), cv2.LINE_AA)
+        for cube in (c for c in order if placements[c].z_mm != 0):
             self._draw_cube(image, cube, placements[cube], pose, camera_position, k, r, t)
         occluder = self._occluder(placements, pose, rng) if noise.occlusion else None
         if occluder is not None:
             shade = float(rng.uniform(0.75, 1.0))
             cv2.fillPoly(image, [np.round(occluder * s).astype(np.int32)], (120 * shade, 150 * shade, 205 * shade), cv2.LINE_AA)
         small = cv2.resize(image, (self.width, self.height), interpolation=cv2.INTER_AREA)
-        small = self._apply_noise(small, noise, rng)
-        truth = self._truth(placements, pose, occluder, state)
+        small = self._apply_noise(small, noise, rng, rng if sensor_rng is None else sensor_rng)
+        truth = self._truth(placements, pose, occluder, state, None if hand is None else np.asarray(hand, np.float32))
         return small, truth
+
+    def still_frames(self, placements: Mapping[str, CubePlacement], pose: CameraPose, noise: Noise, rng: np.random.Generator,
+                     frames: int, state: PuzzleState | None = None) -> tuple[list[np.ndarray], SceneTruth]:
+        """``frames`` consecutive frames of a still scene (the board as the camera sees it
+        while nobody touches it): one scene, drawn from ``rng``, each frame with fresh sensor
+        noise; and its truth."""
+        seed = int(rng.integers(2 ** 63))
+        images, truth = [], None
+        for _ in range(frames):
+            image, truth = self.render(placements, pose, noise, np.random.default_rng(seed), state, sensor_rng=rng)
+            images.append(image)
+        if truth is None:
+            raise CameraError(f"a still scene needs at least one frame, got {frames}")
+        return images, truth
 
     def _check_in_front(self, pose: CameraPose) -> None:
         lay = self.layout
@@ -362,10 +385,7 @@ class SyntheticCamera:
             direction = np.array([inward[0] * math.cos(angle) - inward[1] * math.sin(angle),
                                   inward[0] * math.sin(angle) + inward[1] * math.cos(angle)])
             length, width = rng.uniform(0.15, 0.45) * max(w, h), rng.uniform(0.07, 0.16) * max(w, h)
-            normal = np.array([-direction[1], direction[0]]) * width / 2
-            tip = np.asarray(start) + direction * length
-            arm = np.array([start + normal, tip + normal * 0.8, tip + direction * width * 0.4, tip - normal * 0.8, start - normal],
-                           np.float32)
+            arm = arm_polygon(np.asarray(start, float), np.asarray(start) + direction * length, width)
             if any(cv2.intersectConvexConvex(arm, m)[0] > 0 for m in keep):
                 continue
             if sum(cv2.intersectConvexConvex(arm, b)[0] > 0 for b in boards) > 1:
@@ -375,7 +395,7 @@ class SyntheticCamera:
             return arm
         return None
 
-    def _apply_noise(self, image: np.ndarray, noise: Noise, rng: np.random.Generator) -> np.ndarray:
+    def _apply_noise(self, image: np.ndarray, noise: Noise, rng: np.random.Generator, sensor_rng: np.random.Generator) -> np.ndarray:
         import cv2
 
         h, w = image.shape[:2]
@@ -393,21 +413,24 @@ class SyntheticCamera:
             out = cv2.GaussianBlur(out, (0, 0), noise.blur_px)
         if noise.read_noise > 0 or noise.shot_noise > 0:
             sigma = np.sqrt(noise.read_noise ** 2 + noise.shot_noise ** 2 * np.clip(out, 0, 255))
-            out = out + rng.standard_normal(out.shape).astype(np.float32) * sigma
+            out = out + sensor_rng.standard_normal(out.shape).astype(np.float32) * sigma
         return np.clip(np.round(out), 0, 255).astype(np.uint8)
 
-    def _truth(self, placements, pose, occluder, state: PuzzleState | None) -> SceneTruth:
+    def _truth(self, placements, pose, occluder, state: PuzzleState | None, hand: np.ndarray | None = None) -> SceneTruth:
         import cv2
 
         def in_frame(poly: np.ndarray) -> bool:
             return bool(np.all(poly >= 2) and np.all(poly[:, 0] <= self.width - 3) and np.all(poly[:, 1] <= self.height - 3))
 
-        def covered(poly: np.ndarray) -> bool:
-            return occluder is not None and cv2.intersectConvexConvex(occluder, poly.astype(np.float32))[0] > 0
+        def covered(poly: np.ndarray, by: np.ndarray | None) -> bool:
+            return by is not None and cv2.intersectConvexConvex(by, poly.astype(np.float32))[0] > 0
+
+        hand = None if hand is None else cv2.convexHull(hand)  # a hand's outline need not be convex: its hull covers it
 
         hidden = tuple(c.name for c in self.layout.puzzle.cubes if c.name in placements
-                       and (not in_frame(m := self.marker_polygon(pose, placements[c.name])) or covered(m)))
-        visible = self._unblocked(pose, placements, occluder)
+                       and (not in_frame(m := self.marker_polygon(pose, placements[c.name])) or covered(m, occluder)
+                            or (placements[c.name].z_mm == 0 and covered(m, hand))))
+        visible = [m for m in self._unblocked(pose, placements, occluder) if not covered(self.board_marker_polygon(pose, m), hand)]
         if state is None:
             state = self.state_of(placements)
         missing = [c.name for c in self.layout.puzzle.cubes if c.name not in placements]
@@ -482,6 +505,89 @@ class SyntheticCamera:
             if all(inside[:len(polys)]) and sum(inside[len(polys):]) >= 3 and len(self._unblocked(pose, placements)) >= 3:
                 return pose
         raise CameraError(f"no camera pose in {tries} tries sees every cube and three board markers")
+
+
+def arm_polygon(start_px: np.ndarray, tip_px: np.ndarray, width_px: float) -> np.ndarray:
+    """An arm ``width_px`` wide from ``start_px`` (where it enters the image) to its hand at
+    ``tip_px``: a polygon in px."""
+    direction = (tip_px - start_px) / max(float(np.linalg.norm(tip_px - start_px)), 1e-9)
+    normal = np.array([-direction[1], direction[0]]) * width_px / 2
+    return np.array([start_px + normal, tip_px + normal * 0.8, tip_px + direction * width_px * 0.4, tip_px - normal * 0.8,
+                     start_px - normal], np.float32)
+
+
+@dataclass(frozen=True)
+class HandMove:
+    """A person's hand moving over the board: through ``waypoints`` (x, y, z mm in the board
+    frame) in order at ``speed_mm_s``, pausing ``hovers_s[i]`` at waypoint i; a cube it
+    carries is let go at waypoint ``release`` (set down there, on the sheet), and after the
+    last waypoint the hand has left the camera's view."""
+
+    waypoints: tuple[tuple[float, float, float], ...]
+    speed_mm_s: float
+    hovers_s: tuple[float, ...]
+    release: int | None = None
+
+    def __post_init__(self) -> None:
+        if len(self.waypoints) < 2 or len(self.hovers_s) != len(self.waypoints) or not self.speed_mm_s > 0:
+            raise CameraError(f"a hand's move needs two or more waypoints, a pause at each and a positive speed, got "
+                              f"{len(self.waypoints)} waypoints, {len(self.hovers_s)} pauses, {self.speed_mm_s} mm/s")
+
+    def arrivals_s(self) -> list[float]:
+        """When the hand reaches each waypoint."""
+        times, t = [0.0], 0.0
+        for k in range(1, len(self.waypoints)):
+            t += self.hovers_s[k - 1] + math.dist(self.waypoints[k - 1], self.waypoints[k]) / self.speed_mm_s
+            times.append(t)
+        return times
+
+    @property
+    def duration_s(self) -> float:
+        return self.arrivals_s()[-1] + self.hovers_s[-1]
+
+    def at(self, t_s: float) -> tuple[np.ndarray, bool]:
+        """Where the hand is at ``t_s`` (mm), and whether it has let its cube go."""
+        arrivals = self.arrivals_s()
+        released = self.release is not None and t_s >= arrivals[self.release]
+        for k in range(len(self.waypoints) - 1):
+            leave = arrivals[k] + self.hovers_s[k]
+            if t_s <= leave:
+                return np.asarray(self.waypoints[k], float), released
+            if t_s < arrivals[k + 1]:
+                a, b = np.asarray(self.waypoints[k], float), np.asarray(self.waypoints[k + 1], float)
+                return a + (b - a) * (t_s - leave) / (arrivals[k + 1] - leave), released
+        return np.asarray(self.waypoints[-1], float), released
+
+
+def moving_hand_frames(camera: SyntheticCamera, placements: Mapping[str, CubePlacement], pose: CameraPose, noise: Noise,
+                       rng: np.random.Generator, move: HandMove, *, carried: str | None = None, frame_s: float = 0.5,
+                       still_frames: int = 3) -> tuple[list[np.ndarray], list[SceneTruth]]:
+    """Frames ``frame_s`` apart (from a random moment) while a hand moves along ``move`` over
+    the scene, carrying the cube ``carried`` (its bottom at the hand's height, the hand
+    holding it by its sides) until it lets it go; then ``still_frames`` frames with the hand
+    gone. One scene (light, table) for all, fresh sensor noise in each; each frame's truth
+    (a cube carried is ambiguous: held above the sheet)."""
+    seed = int(rng.integers(2 ** 63))
+    start = np.array([rng.uniform(0.2, 0.8) * camera.width, camera.height + 30.0])  # the arm enters at the image's bottom
+    width = float(rng.uniform(0.08, 0.14)) * max(camera.width, camera.height)
+    times = np.arange(float(rng.uniform(0, frame_s)), move.duration_s, frame_s).tolist()
+    times += [move.duration_s + frame_s * (k + 1) for k in range(still_frames)]
+    images, truths = [], []
+    scene = dict(placements)
+    for t in times:
+        point, released = move.at(t)
+        hand = None
+        if t <= move.duration_s:
+            tip = point + (0.0, 0.0, camera.layout.cube_mm / 2 if carried is not None else 0.0)
+            hand = arm_polygon(start, camera.project(pose, tip[None, :])[0], width)
+        if carried is not None:
+            yaw = scene[carried].yaw_deg
+            x, y, z = move.waypoints[move.release] if released and move.release is not None else point
+            scene[carried] = CubePlacement(float(x), float(y), yaw, 0.0 if released else float(z))
+        image, truth = camera.render(scene, pose, noise, np.random.default_rng(seed), None, hand, sensor_rng=rng)
+        images.append(image)
+        truths.append(truth)
+    return images, truths
 
 
 def render_state(camera: SyntheticCamera, board: PuzzleBoard, pose: CameraPose, noise: Noise = NO_NOISE,
