@@ -109,3 +109,29 @@ def test_a_study_in_the_lab_records_what_study_simulate_draws_with_the_same_seed
     assert recorded == _turns(plain)
     assert any(t[3] for s in recorded for t in s) and any(t[0] == "b" for s in recorded for t in s)  # timeouts and errors were seen
     assert frames >= sum(len(s) for s in recorded) and sorted(p.name for p in (tmp_path / "scenes").iterdir()) == sorted(protocol)
+
+
+@pytest.mark.slow
+def test_a_cube_still_held_over_its_slot_is_never_taken_for_placed(tmp_path):
+    """Participants who, half the time, still hold the cube over its slot when their turn ends:
+    the perceiver is unsure of each such frame (the cube's marker is nearer the camera than a
+    placed cube's top), never confidently wrong over the whole study, the loop looks again once
+    the cube is set down, and the study records what the session code alone records."""
+    import math
+
+    from hrcopt.humans.population import LognormalDuration, PopulationModel
+    from hrcopt.lab.session import LabSessions
+    from hrcopt.study.simulate import simulate_study
+
+    population = PopulationModel(("g", "w", "b"), np.array([[3.0, 1.0, 1.5]]), {a: LognormalDuration(math.log(6.0), 0.3) for a in "gwb"})
+    protocol = ["puzzle-2", "puzzle-3"]
+    plain, lab = StudyStore(":memory:"), StudyStore(":memory:")
+    simulate_study(plain, population, 2, seed=8, protocol=protocol)
+    sessions = LabSessions(tmp_path / "scenes", hand_seed=4, hold_probability=0.5)
+    try:
+        simulate_study(lab, population, 2, seed=8, protocol=protocol, play=sessions)
+    finally:
+        sessions.close()
+    seen = sessions.perception
+    assert seen.wrong == 0 and seen.unsure >= 3 and seen.right > seen.unsure
+    assert _turns(lab) == _turns(plain)

@@ -83,6 +83,8 @@ def lab_run(
                                     "(on the population mean)."),
     turn_limit: float = typer.Option(20.0, "--turn-limit", help="Seconds per human turn; a move not made in time is a pass."),
     truth: Path | None = typer.Option(None, "--truth", help="Write each participant's drawn probabilities here (JSON)."),
+    hold: float = typer.Option(0.0, "--hold", help="The probability that a participant still holds the cube over its slot when "
+                                                   "their turn ends (set down a moment later)."),
 ) -> None:
     """A study in the simulated lab: participants drawn from a population (as hrcopt study simulate draws them) play the
     protocol of Sec. 5.3.1, each session in the scene of its puzzle through the robot's camera, perception and decision loop."""
@@ -104,10 +106,10 @@ def lab_run(
     store = StudyStore(db)
     began = time.perf_counter()
     with ProgressBar(participants * (len(TRAINING_PUZZLES) + PUZZLES_DRAWN), progress(), "lab") as bar:
-        lab = LabSessions(scenes, camera, seed, on_session=lambda sid, puzzle: bar.advance(f"{sid} ({puzzle})"))
+        lab = LabSessions(scenes, camera, seed, on_session=lambda sid, puzzle: bar.advance(f"{sid} ({puzzle})"), hold_probability=hold)
         try:
             people = simulate_study(store, pop, participants, seed, study_case(case), turn_limit, play=lab)
-            frames, render_s = lab.frames, lab.render_s
+            frames, render_s, seen = lab.frames, lab.render_s, lab.perception
         finally:
             lab.close()
             store.close()
@@ -116,5 +118,7 @@ def lab_run(
                            "participants": [{"id": p.id, "probabilities": p.probabilities, "sessions": list(p.sessions)} for p in people]})
     sessions = sum(len(p.sessions) for p in people)
     typer.echo(f"{len(people)} simulated participants ({sessions} sessions) played in the simulated lab into {db}")
+    typer.echo(f"perception: {seen.right} frames exact and right, {seen.wrong} confidently wrong, {seen.unsure} unsure "
+               "(looked at again)")
     typer.echo(f"{frames} frames rendered by camera {camera} in {render_s:.1f} s; {time.perf_counter() - began:.1f} s in all",
                err=True)

@@ -13,7 +13,10 @@ turned by up to ``yaw_deg``; the turn takes the simulation's clock.
   in the lab draws what ``study simulate`` draws with the same seed); a move that takes longer
   than the turn limit and the server's grace is not made in time: the turn ends at the limit
   with the board unchanged (a pass left to the clock). Where the hand sets a cube down is drawn
-  from a generator of its own (``hand``)."""
+  from a generator of its own (``hand``), and so is a hesitation: with ``hold_probability`` the
+  turn ends with the cube still held over its slot, ``hold_mm`` above it (the robot must not
+  take it for placed), and it is set down a moment later (:meth:`ModelParticipant.carry_on`,
+  while the robot looks again)."""
 
 from __future__ import annotations
 
@@ -66,6 +69,10 @@ class ScriptedParticipant:
         sim.clock.advance(seconds)
         return seconds <= limit_s
 
+    def carry_on(self, seconds: float) -> None:
+        """``seconds`` pass (the robot looks again)."""
+        self.simulation.clock.advance(seconds)
+
 
 class ModelParticipant:
     """A participant of probabilities ``theta`` (g, w, b) and ``durations`` (per action; the
@@ -73,10 +80,15 @@ class ModelParticipant:
     where they set each cube down."""
 
     def __init__(self, simulation: LabSimulation, theta: Mapping[str, float], durations: Mapping[str, LognormalDuration],
-                 rng: np.random.Generator, hand: np.random.Generator, *, jitter_mm: float = 3.0, yaw_deg: float = 8.0) -> None:
+                 rng: np.random.Generator, hand: np.random.Generator, *, jitter_mm: float = 3.0, yaw_deg: float = 8.0,
+                 hold_probability: float = 0.0, hold_mm: float = 30.0) -> None:
+        if not 0.0 <= hold_probability <= 1.0:
+            raise RobotLoopError(f"hold_probability must be in [0, 1], got {hold_probability!r}")
         self.simulation, self.theta, self.durations, self.rng, self.hand = simulation, theta, durations, rng, hand
-        self.jitter_mm, self.yaw_deg = jitter_mm, yaw_deg
+        self.jitter_mm, self.yaw_deg, self.hold_probability, self.hold_mm = jitter_mm, yaw_deg, hold_probability, hold_mm
         self.played: list[str] = []
+        self.held: tuple[str, str] | None = None
+        self.holds = 0
 
     def end_turn(self, limit_s: float) -> bool:
         """Draw and make the turn's move in the scene (the loop's wait for the end of the human's
@@ -89,7 +101,19 @@ class ModelParticipant:
             self.played.append("w")
             return False
         if move is not None and move[0] is not None and move[1] is not None:
-            set_down_in(self.simulation, move[0], move[1], self.hand, self.jitter_mm, self.yaw_deg)
+            if self.hand.random() < self.hold_probability:
+                x, y = self.simulation.layout.slots[move[1]]
+                self.simulation.hold(move[0], x, y, self.hold_mm)
+                self.held, self.holds = (move[0], move[1]), self.holds + 1
+            else:
+                set_down_in(self.simulation, move[0], move[1], self.hand, self.jitter_mm, self.yaw_deg)
         self.simulation.clock.advance(seconds)
         self.played.append(action)
         return True
+
+    def carry_on(self, seconds: float) -> None:
+        """``seconds`` pass (the robot looks again): a cube still held is set down."""
+        self.simulation.clock.advance(seconds)
+        if self.held is not None:
+            set_down_in(self.simulation, *self.held, self.hand, self.jitter_mm, self.yaw_deg)
+            self.held = None

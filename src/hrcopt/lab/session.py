@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import io
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -25,8 +26,8 @@ from hrcopt.lab.robot import SimRobot
 from hrcopt.lab.scene import SCENE_FILE, SceneError, write_scene
 from hrcopt.lab.simulation import LabSimulation, MujocoCamera
 from hrcopt.robot.board import BoardLayout
-from hrcopt.robot.loop import RobotLoop
-from hrcopt.robot.perception import CameraCalibration, Perceiver
+from hrcopt.robot.loop import Decision, Move, PointTarget, RobotLoop
+from hrcopt.robot.perception import CameraCalibration, Perceiver, PuzzleState
 from hrcopt.robot.sources import BoardCamera
 from hrcopt.study.session import Study
 from hrcopt.study.simulate import SimulatedClock
@@ -41,8 +42,46 @@ def parse_camera(spec: str) -> tuple[Path, str]:
 
 
 def simulated_board(view: MujocoCamera, perceiver: Perceiver, participant: ScriptedParticipant | ModelParticipant) -> BoardCamera:
-    """The loop's source for a simulated session: the board seen by ``view``, a camera of the scene."""
-    return BoardCamera(view, perceiver, participant.end_turn, pause=view.simulation.clock.advance, instruction_wait_s=0.0)
+    """The loop's source for a simulated session: the board seen by ``view``, a camera of the
+    scene; while the robot waits to look again, the participant carries on."""
+    return BoardCamera(view, perceiver, participant.end_turn, pause=participant.carry_on, instruction_wait_s=0.0)
+
+
+@dataclass
+class PerceptionTally:
+    """A recorder of the robot loop (:class:`hrcopt.robot.loop.Recorder`) that holds each board
+    the loop perceived against the board as it stood in ``simulation`` when the frame was taken:
+    ``right`` (exact, and the slots as they stood), ``wrong`` (exact, and not: the perceiver
+    confidently wrong, which must never happen), ``unsure`` (not exact: the loop looks again)."""
+
+    simulation: LabSimulation | None = None
+    right: int = 0
+    wrong: int = 0
+    unsure: int = 0
+
+    def frame(self, image: object, state: PuzzleState) -> None:
+        if self.simulation is None:
+            raise SceneError("a perception tally needs the simulation whose frames it checks")
+        if not state.exact:
+            self.unsure += 1
+        elif state.by_slot == self.simulation.board().by_slot:
+            self.right += 1
+        else:
+            self.wrong += 1
+
+    def begin(self, loop: RobotLoop) -> None: ...
+
+    def turn_end(self, timed_out: bool) -> None: ...
+
+    def move(self, move: Move) -> None: ...
+
+    def decision(self, decision: Decision, turn: dict) -> None: ...
+
+    def say(self, text: str) -> None: ...
+
+    def point(self, target: PointTarget) -> None: ...
+
+    def close(self) -> None: ...
 
 
 class LabSessions:
@@ -50,13 +89,17 @@ class LabSessions:
     the scene of its puzzle, written into ``scenes/<puzzle>/`` the first time it is needed (then
     loaded once, and reset for each session), seen by ``camera`` through its calibration file;
     the robot's durations are the session's; where the participants' hands set the cubes down is
-    drawn from ``hand_seed``; ``on_session`` (optional) is told each session played (its id and
-    puzzle). Counts the frames rendered (``frames``) and their render time (``render_s``);
-    :meth:`close` frees the renderers."""
+    drawn from ``hand_seed``, as are their hesitations (``hold_probability``: a cube still held
+    over its slot at the end of the turn); ``on_session`` (optional) is told each session played
+    (its id and puzzle). Counts the frames rendered (``frames``) and their render time
+    (``render_s``), and tallies what the perceiver made of each (``perception``); :meth:`close`
+    frees the renderers."""
 
     def __init__(self, scenes: str | Path, camera: str = "robot", hand_seed: int = 0,
-                 on_session: Callable[[str, str], None] | None = None) -> None:
+                 on_session: Callable[[str, str], None] | None = None, hold_probability: float = 0.0) -> None:
         self.scenes, self.camera, self.on_session = Path(scenes), camera, on_session
+        self.hold_probability = hold_probability
+        self.perception = PerceptionTally()
         self.hand = np.random.default_rng(hand_seed)
         self._labs: dict[str, tuple[LabSimulation, MujocoCamera, Perceiver]] = {}
 
@@ -85,9 +128,11 @@ class LabSessions:
                  clock: SimulatedClock, rng: np.random.Generator) -> None:
         row = study.session_row(session_id)
         simulation, view, perceiver = self._lab(BoardLayout.from_puzzle(study.puzzle_of(row)), clock)
-        participant = ModelParticipant(simulation, theta, durations, rng, self.hand)
+        participant = ModelParticipant(simulation, theta, durations, rng, self.hand, hold_probability=self.hold_probability)
         source = simulated_board(view, perceiver, participant)
-        RobotLoop(study, session_id, source, SimRobot(simulation, study.setting_of(row).durations, io.StringIO())).run()
+        self.perception.simulation = simulation
+        robot = SimRobot(simulation, study.setting_of(row).durations, io.StringIO())
+        RobotLoop(study, session_id, source, robot, recorder=self.perception).run()
         if self.on_session is not None:
             self.on_session(session_id, simulation.layout.puzzle.id)
 

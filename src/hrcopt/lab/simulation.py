@@ -89,12 +89,24 @@ class LabSimulation:
         for _ in range(int(round(SETTLE_S / self.model.opt.timestep))):
             self._mujoco.mj_step(self.model, self.data)
 
+    def hold(self, cube: str, x_mm: float, y_mm: float, height_mm: float) -> None:
+        """A hand holds ``cube`` upright with its bottom ``height_mm`` above the table at (x, y)
+        (kinematic: physics does not run while it is held; :meth:`set_down` lets go of it)."""
+        joint = self._joints[cube]
+        adr, dof = joint.qposadr[0], joint.dofadr[0]
+        self.data.qpos[adr:adr + 7] = (x_mm / 1000, y_mm / 1000, (self.layout.cube_mm / 2 + height_mm) / 1000, 1.0, 0.0, 0.0, 0.0)
+        self.data.qvel[dof:dof + 6] = 0.0
+        self._mujoco.mj_forward(self.model, self.data)
+
     def board(self) -> PuzzleBoard:
         """The board as it stands in the scene (the truth, not what a camera sees): each cube
-        whose centre is within ``tolerance_mm`` of a slot's is in it."""
+        standing on the table with its centre within ``tolerance_mm`` of a slot's is in it (a
+        cube held above the board is in none)."""
         placed = []
         for cube in self._joints:
-            x, y, _ = self.position_mm(cube)
+            x, y, z = self.position_mm(cube)
+            if z > self.layout.cube_mm / 2 + RELEASE_MM:
+                continue
             slot, d = min(((s, math.dist((x, y), xy)) for s, xy in self.layout.slots.items()), key=lambda q: q[1])
             if d <= self.layout.tolerance_mm:
                 placed.append((slot, cube))
