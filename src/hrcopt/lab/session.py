@@ -27,7 +27,7 @@ from hrcopt.lab.scene import SCENE_FILE, SceneError, write_scene
 from hrcopt.lab.simulation import LabSimulation, MujocoCamera
 from hrcopt.robot.board import BoardLayout
 from hrcopt.robot.loop import Decision, Move, PointTarget, RobotLoop
-from hrcopt.robot.perception import CameraCalibration, Perceiver, PuzzleState
+from hrcopt.robot.perception import MIN_FRAMES, SETTLE_S, CameraCalibration, Perceiver, PuzzleState
 from hrcopt.robot.sources import BoardCamera
 from hrcopt.study.session import Study
 from hrcopt.study.simulate import SimulatedClock
@@ -41,10 +41,13 @@ def parse_camera(spec: str) -> tuple[Path, str]:
     return Path(scene), camera or "robot"
 
 
-def simulated_board(view: MujocoCamera, perceiver: Perceiver, participant: ScriptedParticipant | ModelParticipant) -> BoardCamera:
+def simulated_board(view: MujocoCamera, perceiver: Perceiver, participant: ScriptedParticipant | ModelParticipant,
+                    settle_s: float = SETTLE_S, min_frames: int = MIN_FRAMES) -> BoardCamera:
     """The loop's source for a simulated session: the board seen by ``view``, a camera of the
-    scene; while the robot waits to look again, the participant carries on."""
-    return BoardCamera(view, perceiver, participant.end_turn, pause=participant.carry_on, instruction_wait_s=0.0)
+    scene, decided on once settled (``settle_s``, ``min_frames``) on the simulation's clock;
+    while the robot waits to look again, the participant carries on."""
+    return BoardCamera(view, perceiver, participant.end_turn, pause=participant.carry_on, clock=view.simulation.clock,
+                       instruction_wait_s=0.0, settle_s=settle_s, min_frames=min_frames)
 
 
 @dataclass
@@ -59,7 +62,7 @@ class PerceptionTally:
     wrong: int = 0
     unsure: int = 0
 
-    def frame(self, image: object, state: PuzzleState) -> None:
+    def frame(self, image: object, state: PuzzleState, stamp_s: float) -> None:
         if self.simulation is None:
             raise SceneError("a perception tally needs the simulation whose frames it checks")
         if not state.exact:
