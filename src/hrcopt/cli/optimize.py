@@ -30,6 +30,7 @@ from hrcopt.cli.scenario import (
     UNITS_HELP,
     echo_robots,
     echo_ties,
+    figure_text,
     metric_names,
     objective_label,
     read_policies,
@@ -229,8 +230,10 @@ def compare(
                    f"{w['time_C3']:.1f} s -> {w['time_optimal']:.1f} s), mean {g['mean_gap_pct']:.2f} % over {g['points']} "
                    f"points, {g['points_improved']} improved")
     for a in doc.get("adaptive", []):
-        typer.echo(f"adaptive {a['planner']} ({a['human_pass_time']:g} s passes, {a['games']} games per point): mean regret "
-                   f"{a['mean_regret_s']:.1f} s, mean relative regret {a['mean_relative_regret_pct']:.2f} %")
+        typer.echo(f"adaptive {a['planner']} ({a['human_pass_time']:g} s passes, {a['games']} games per point, "
+                   f"{a['points']} points): mean regret {figure_text(a, 'mean_regret_s', a['mean_regret_s'], 2, ' s')}, "
+                   f"mean relative regret {figure_text(a, 'mean_relative_regret_pct', a['mean_relative_regret_pct'], 2, ' %')}, "
+                   f"largest {figure_text(a, 'largest_relative_regret_pct', a['largest_relative_regret_pct'], 2, ' %')}")
     typer.echo(f"tables and figures: {str(out).rstrip('/')}/")
 
 

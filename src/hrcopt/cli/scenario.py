@@ -113,7 +113,7 @@ def start_label(scenario: "Scenario", doc: Mapping[str, Any]) -> str:
     return "" if doc["start"] == scenario.task.initial_state().describe() else f", from {state_label(doc['start'])}"
 
 
-def _figure(r: Mapping[str, Any], key: str, value: float, digits: int, unit: str = "", signed: bool = False) -> str:
+def figure_text(r: Mapping[str, Any], key: str, value: float, digits: int, unit: str = "", signed: bool = False) -> str:
     """``0.1621`` (exact) or ``0.1621 (se 0.0040, 95 % [0.1543, 0.1699])`` (Monte Carlo);
     ``signed``: ``+0.1621``, the interval's ends signed too."""
     number = (lambda x: _signed(x, digits)) if signed else (lambda x: f"{x:.{digits}f}")
@@ -138,9 +138,9 @@ def echo_simulation(scenario: "Scenario", doc: Mapping[str, Any], indent: str = 
             time = f"{r['mean']:.2f} s (se {r['standard_error']['mean']:.2f}, 95 % [{low:.2f}, {high:.2f}]; {spread})"
         else:
             time = f"{r['mean']:.2f} s ({spread})"
-        errors = (f"human errors {_figure(r, 'human_errors', r['human_errors'], 4)}, "
-                  f"error ratio {_figure(r, 'error_ratio', r['error_ratio'], 4)}")
-        measured = ", ".join(f"{m} {_figure(r, m, v, 4, ' ' + scenario.declared_metrics[m].unit)}"
+        errors = (f"human errors {figure_text(r, 'human_errors', r['human_errors'], 4)}, "
+                  f"error ratio {figure_text(r, 'error_ratio', r['error_ratio'], 4)}")
+        measured = ", ".join(f"{m} {figure_text(r, m, v, 4, ' ' + scenario.declared_metrics[m].unit)}"
                              for m, v in r["measures"].items())
         if "standard_error" in r:
             typer.echo(f"{indent}  {name:<{width}}  mean time {time}")
@@ -154,12 +154,12 @@ def echo_simulation(scenario: "Scenario", doc: Mapping[str, Any], indent: str = 
         first, second = row["robot"], row["baseline"]
         reduction, pct = row["human_error_reduction"], row["human_errors_change_pct"]
         typer.echo(f"{indent}  {first} against {second}: time improvement "
-                   f"{_figure(row, 'time_improvement', row['time_improvement'], 2, ' %')} (Eq. 16)")
-        eq17 = "" if reduction is None else f"Eq. 17 ratio to I3 {_figure(row, 'human_error_reduction', reduction, 2, ' %')}; "
-        relative = "" if pct is None else _figure(row, "human_errors_change_pct", pct, 2, " %", signed=True)
+                   f"{figure_text(row, 'time_improvement', row['time_improvement'], 2, ' %')} (Eq. 16)")
+        eq17 = "" if reduction is None else f"Eq. 17 ratio to I3 {figure_text(row, 'human_error_reduction', reduction, 2, ' %')}; "
+        relative = "" if pct is None else figure_text(row, "human_errors_change_pct", pct, 2, " %", signed=True)
         relative = relative and (f", {relative}" if "standard_error" in row else f" ({relative})")
         typer.echo(f"{indent}  {first}: {eq17}human errors per task, {first} - {second}: "
-                   f"{_figure(row, 'human_errors_change', row['human_errors_change'], 4, signed=True)}{relative}")
+                   f"{figure_text(row, 'human_errors_change', row['human_errors_change'], 4, signed=True)}{relative}")
 
 
 def _signed(x: float, digits: int) -> str:

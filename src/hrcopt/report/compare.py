@@ -9,8 +9,10 @@ Files written in the output folder:
   time for C1, C2, C3 and the optimum, the gap of C3 to the optimum (% and s), expected human
   errors per task and their reduction against C1, Eq. 17 for C1, C3 and the optimum.
 * ``gaps_by_configuration.csv``: per (pass time, cubes, ratio), the largest and the mean gap.
-* ``adaptive.csv``: the adaptive robot's mean time, its known-model counterpart, the regret.
-* ``headline.json``: the largest and mean gap per pass time, the adaptive robot's regret.
+* ``adaptive.csv``: the adaptive robot's mean time, its known-model counterpart, the regret, each
+  Monte Carlo figure with its standard error and 95 % interval (``_se``, ``_ci_low``, ``_ci_high``).
+* ``headline.json``: the largest and mean gap per pass time, the adaptive robot's regret (with
+  ``standard_error`` and ``interval_95``).
 * Figures (PNG): ``gaps_pass{t}s`` (largest and mean gap per configuration), ``times_{n}cubes_1to{k}_pass{t}s``
   (the four robots' times per human, the configurations of Figures 7 and S2) and
   ``errors_{n}cubes_1to{k}`` (Eq. 17 against the expected-errors reduction, Figure 8's configuration).
@@ -34,6 +36,7 @@ from matplotlib.patches import Rectangle  # noqa: E402
 
 from hrcopt.files import atomic_write, whole_folder  # noqa: E402
 from hrcopt.sim.adaptive import AdaptiveResult  # noqa: E402
+from hrcopt.sim.result import mean_estimate, uncertainty  # noqa: E402
 from hrcopt.tasks.assembly import MODEL_SET, REFERENCE_SET  # noqa: E402
 from hrcopt.tasks.assembly.compare import Comparison, headline  # noqa: E402
 
@@ -63,7 +66,9 @@ def gaps_by_configuration(frame: pd.DataFrame) -> pd.DataFrame:
 def headline_document(comparisons: Sequence[Comparison], adaptive: Sequence[AdaptiveResult] = (),
                       command: str | None = None) -> dict:
     """The headline: per pass time the largest and the mean gap of C3 to the optimum, where the
-    largest is, and the adaptive robot's regret (mean, largest relative)."""
+    largest is, and the adaptive robot's regret (mean over the points, largest relative), each
+    Monte Carlo figure with its standard error and 95 % interval (the points are seeded apart:
+    the mean's by :func:`~hrcopt.sim.result.mean_estimate`; the largest's is that point's)."""
     doc: dict = {"command": command, "gaps": []}
     for h in headline(comparisons):
         w = h.worst
@@ -74,15 +79,18 @@ def headline_document(comparisons: Sequence[Comparison], adaptive: Sequence[Adap
                            f"time_{MODEL_SET}": w.time[MODEL_SET], "time_optimal": w.time["optimal"]},
         })
     if adaptive:
-        frame = adaptive_frame(adaptive)
+        groups: dict[tuple[float, str], list[AdaptiveResult]] = {}
+        for r in adaptive:
+            groups.setdefault((float(r.labels["human_pass_time"]), r.planner), []).append(r)
         doc["adaptive"] = []
-        for (t, planner), rows in frame.groupby(["human_pass_time", "planner"]):
-            doc["adaptive"].append({
-                "human_pass_time": float(t), "planner": planner, "points": int(len(rows)), "games": int(rows["games"].iloc[0]),
-                "mean_regret_s": float(rows["regret"].mean()),
-                "mean_relative_regret_pct": float(rows["relative_regret_pct"].mean()),
-                "largest_relative_regret_pct": float(rows["relative_regret_pct"].max()),
-            })
+        for (t, planner), rows in sorted(groups.items()):
+            points = [r.figures() for r in rows]
+            relative = [f["relative_regret_pct"] for f in points]
+            figures = {"mean_regret_s": mean_estimate([f["regret"] for f in points]),
+                       "mean_relative_regret_pct": mean_estimate(relative),
+                       "largest_relative_regret_pct": max(relative, key=lambda e: e.mean)}
+            doc["adaptive"].append({"human_pass_time": t, "planner": planner, "points": len(rows), "games": rows[0].games,
+                                    **{k: e.mean for k, e in figures.items()}, **uncertainty(figures)})
     return doc
 
 

@@ -85,6 +85,7 @@ def simulation_document(scenario: Scenario, metric_sets: Sequence[str | MetricSe
         human_error_reduction_estimate,
         time_improvement,
         time_improvement_estimate,
+        uncertainty,
     )
 
     sets = [m if isinstance(m, PolicyTable) else scenario.metric_set(m) for m in (metric_sets or [scenario.metrics])]
@@ -105,7 +106,7 @@ def simulation_document(scenario: Scenario, metric_sets: Sequence[str | MetricSe
                        **{m: estimate(g.measures[m]) for m in measures}}
             results[name] = {"mean": mean, "std": std, "min": low, "max": high, "human_errors": figures["human_errors"].mean,
                              "error_ratio": figures["error_ratio"].mean, "measures": {m: figures[m].mean for m in measures},
-                             **_uncertainty(figures)}
+                             **uncertainty(figures)}
     doc: dict[str, Any] = {
         "scenario": scenario.name, "units": scenario.task.units, "metrics": [m.name for m in sets],
         "start": scenario.start_state(start).describe(),
@@ -138,15 +139,9 @@ def simulation_document(scenario: Scenario, metric_sets: Sequence[str | MetricSe
                 row.update({k: e.mean for k, e in figures.items()})
                 row.setdefault("human_error_reduction", None)
                 row.setdefault("human_errors_change_pct", None)
-                row.update(_uncertainty(figures))
+                row.update(uncertainty(figures))
             doc["comparisons"].append(row)
     return doc
-
-
-def _uncertainty(figures: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
-    """The standard error and the 95 % interval of each Monte Carlo figure, by name."""
-    return {"standard_error": {k: e.standard_error for k, e in figures.items()},
-            "interval_95": {k: list(e.interval_95) for k, e in figures.items()}}
 
 
 def ties_document(scenario: Scenario, robot: Any, humans: Mapping[str, Any] | None = None,

@@ -41,6 +41,7 @@ from hrcopt.methods.tabular import TaskTable, tabulate
 from hrcopt.metrics import get_metric_set
 from hrcopt.sim.engine import MAX_ITERATIONS, PlayedGames, UniformStream, as_generator, check_games, play_games
 from hrcopt.sim.exact import evaluate
+from hrcopt.sim.result import Estimate, estimate
 from hrcopt.methods.bellman import solve_tasks
 from hrcopt.sim.optimal import objective_weights, optimal_robot
 from hrcopt.tasks.decisions import FrameworkRobot
@@ -215,7 +216,8 @@ class AdaptiveResult:
 
     ``regret`` is the paired mean of (adaptive - known) times, ``regret_se`` its standard
     error; ``known_exact`` the known-model robot's exact expected time. ``labels`` describe the
-    point (cubes, ratio, pass time for the assembly task)."""
+    point (cubes, ratio, pass time for the assembly task). Every Monte Carlo figure of
+    :meth:`row` has its standard error and 95 % interval (:mod:`hrcopt.sim.result`)."""
 
     model: Any
     planner: str
@@ -226,30 +228,43 @@ class AdaptiveResult:
     labels: Mapping[str, Any] = field(default_factory=dict)
 
     @property
+    def regret_estimate(self) -> Estimate:
+        """The paired games' mean of (adaptive - known) times and its standard error."""
+        return estimate(self.adaptive.time - self.known.time)
+
+    @property
     def regret(self) -> float:
-        return float(np.mean(self.adaptive.time - self.known.time))
+        return self.regret_estimate.mean
 
     @property
     def regret_se(self) -> float:
-        diff = self.adaptive.time - self.known.time
-        return float(diff.std(ddof=1) / np.sqrt(diff.size)) if diff.size > 1 else float("nan")
+        return self.regret_estimate.standard_error
 
     @property
     def relative_regret(self) -> float:
         """Regret as a fraction of the known-model robot's exact expected time."""
         return self.regret / self.known_exact
 
+    def figures(self) -> dict[str, Estimate]:
+        """The Monte Carlo figures of the point by column name: the adaptive and the known-model
+        robots' mean times and human errors per game, the regret and the relative regret (in %
+        of the exact known-model time, a constant: its standard error scales with it)."""
+        regret = self.regret_estimate
+        return {"adaptive_mean": estimate(self.adaptive.time), "known_mean": estimate(self.known.time),
+                "regret": regret, "relative_regret_pct": regret.scaled(100.0 / self.known_exact),
+                "adaptive_errors": estimate(self.adaptive.errors), "known_errors": estimate(self.known.errors)}
+
     def row(self) -> dict[str, Any]:
         out: dict[str, Any] = dict(self.labels)
         labels = getattr(self.model, "labels", None)
         out.update(labels() if callable(labels) else {f"P({a})": p for a, p in self.model.probabilities.items()})
-        out.update({
-            "planner": self.planner, "games": self.games,
-            "adaptive_mean": self.adaptive.mean, "adaptive_std": float(self.adaptive.time.std()),
-            "known_mean": self.known.mean, "known_exact": self.known_exact,
-            "regret": self.regret, "regret_se": self.regret_se, "relative_regret_pct": 100 * self.relative_regret,
-            "adaptive_errors": float(self.adaptive.errors.mean()), "known_errors": float(self.known.errors.mean()),
-        })
+        out.update({"planner": self.planner, "games": self.games})
+        for name, e in self.figures().items():
+            out.update(e.columns(name))
+            if name == "adaptive_mean":  # the population std (ddof = 0) of the adaptive robot's times
+                out["adaptive_std"] = float(self.adaptive.time.std())
+            elif name == "known_mean":
+                out["known_exact"] = self.known_exact
         return out
 
 

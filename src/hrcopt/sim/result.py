@@ -6,7 +6,10 @@ C3 games; 0 where I3 = 0 (I3 compared after rounding to 2 decimals, as the autho
 
 A Monte Carlo figure is an :class:`Estimate`: the mean over the games, its standard error and
 the 95 % interval of the normal approximation (:func:`estimate`); Eq. 16 over paired games gets
-its standard error by the delta method on the pairs (:func:`time_improvement_estimate`).
+its standard error by the delta method on the pairs (:func:`time_improvement_estimate`); the
+mean of independent points' figures gets sqrt(sum se_i^2) / n (:func:`mean_estimate`). Every
+command writes them the same way: :meth:`Estimate.columns` in a table, :func:`uncertainty` in a
+JSON document.
 """
 
 from __future__ import annotations
@@ -19,7 +22,8 @@ from typing import Any
 import numpy as np
 
 __all__ = ["Estimate", "PointResult", "ROW_FIELDS", "Z_95", "estimate", "human_error_reduction",
-           "human_error_reduction_estimate", "time_improvement", "time_improvement_estimate"]
+           "human_error_reduction_estimate", "mean_estimate", "time_improvement", "time_improvement_estimate",
+           "uncertainty"]
 
 #: The two-sided 95 % quantile of the standard normal distribution.
 Z_95 = 1.959963984540054
@@ -58,6 +62,16 @@ class Estimate:
     def document(self) -> dict[str, Any]:
         return {"mean": self.mean, "standard_error": self.standard_error, "interval_95": list(self.interval_95)}
 
+    def columns(self, name: str) -> dict[str, float]:
+        """The figure as the columns of a table: ``name`` (the mean), ``name_se``,
+        ``name_ci_low`` and ``name_ci_high`` (the 95 % interval)."""
+        low, high = self.interval_95
+        return {name: self.mean, f"{name}_se": self.standard_error, f"{name}_ci_low": low, f"{name}_ci_high": high}
+
+    def scaled(self, factor: float) -> Estimate:
+        """``factor`` times the figure (a known constant: the standard error scales with it)."""
+        return Estimate(factor * self.mean, abs(factor) * self.standard_error)
+
 
 def estimate(samples: Any) -> Estimate:
     """The mean of per-game values and its standard error s / sqrt(n) (s the sample std,
@@ -65,6 +79,20 @@ def estimate(samples: Any) -> Estimate:
     x = np.asarray(samples, dtype=float)
     se = float(x.std(ddof=1) / math.sqrt(x.size)) if x.size > 1 else 0.0
     return Estimate(float(x.mean()), se)
+
+
+def mean_estimate(estimates: Sequence[Estimate]) -> Estimate:
+    """The mean of independent Monte Carlo figures (points seeded apart, as a grid's are) and
+    its standard error sqrt(sum se_i^2) / n."""
+    se = np.array([e.standard_error for e in estimates], dtype=float)
+    return Estimate(float(np.mean([e.mean for e in estimates])), float(math.sqrt(float(np.sum(se * se))) / se.size))
+
+
+def uncertainty(figures: dict[str, Estimate]) -> dict[str, dict[str, Any]]:
+    """The standard error and the 95 % interval of each Monte Carlo figure, by name: the
+    ``standard_error`` and ``interval_95`` of a JSON document beside the figures' means."""
+    return {"standard_error": {k: e.standard_error for k, e in figures.items()},
+            "interval_95": {k: list(e.interval_95) for k, e in figures.items()}}
 
 
 def time_improvement_estimate(robot: Any, baseline: Any) -> Estimate:
