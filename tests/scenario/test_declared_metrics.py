@@ -107,7 +107,8 @@ def test_simulate_exact_measures_the_declared_metrics_as_the_hand_chain(capsys):
         r = doc["results"][name]
         assert r["mean"] == pytest.approx(time, abs=1e-9)
         assert r["human_errors"] == pytest.approx(errors, abs=1e-9)
-        assert r["measures"] == pytest.approx({"collision_risk": risk, "close_calls": calls}, abs=1e-9)
+        assert r["measures"] == pytest.approx({"collision_risk": risk, "close_calls": calls,
+                                               "peak_exposure": 10 * hit_probability(robot)}, abs=1e-9)
     assert doc["results"]["careful"]["measures"]["collision_risk"] == 0.0  # it never loads near a weld
     assert doc["results"]["plain"]["measures"]["collision_risk"] == pytest.approx(6.105263157894737, abs=1e-9)
     (row,) = doc["comparisons"]
@@ -123,8 +124,9 @@ def test_simulate_exact_from_any_start_state(capsys):
         for name, robot in (("careful", careful), ("plain", plain)):
             time, risk, calls, _ = chain(robot, start)
             r = doc["results"][name]
-            assert (r["mean"], r["measures"]["collision_risk"], r["measures"]["close_calls"]) == pytest.approx(
-                (time, risk, calls), abs=1e-9)
+            assert (r["mean"], r["measures"]["collision_risk"], r["measures"]["close_calls"],
+                    r["measures"]["peak_exposure"]) == pytest.approx((time, risk, calls, 10 * hit_probability(robot, start)),
+                                                                      abs=1e-9)
 
 
 def test_monte_carlo_intervals_cover_the_exact_values(capsys):
@@ -241,3 +243,101 @@ def test_the_tutorials_cell_is_the_example_file():
     tutorial = CELL.parents[1] / "bring_your_own_task.md"
     block = tutorial.read_text().split("<!-- doc-test\nwrite welding_cell.toml\n-->\n```toml\n", 1)[1].split("```", 1)[0]
     assert block == CELL.read_text()
+
+
+# -- a metric whose game value is its largest iteration's (over_iterations = "max") ------------------
+def hit_probability(robot, start=0):
+    """P(some iteration has the robot in the welding zone while the welder welds) under
+    ``robot``: the chain in which such an iteration ends the game, h = P_hit + P_miss h."""
+    P, hit = np.zeros((UNITS, UNITS)), np.zeros(UNITS)
+    for d in range(UNITS):
+        for w, f, p in draws():
+            nxt, _, risk, _, _ = iteration(d, w, f, robot(d, w, f))
+            if risk > 0:
+                hit[d] += p
+            elif nxt < UNITS:
+                P[d, nxt] += p
+    return np.linalg.solve(np.eye(UNITS) - P, hit)[start]
+
+
+def test_simulate_reports_the_largest_iteration_metric_exactly_and_by_monte_carlo(capsys):
+    # peak_exposure: the robot's 10 s in the zone while the welder welds, in one iteration: a game's is 10 if that ever
+    # happens, else 0, so its expectation is 10 P(hit) (the sum, collision_risk, counts every such iteration)
+    # (the exact values against the hand chain: test_simulate_exact_measures_the_declared_metrics_as_the_hand_chain)
+    exact = cli_json(capsys, "simulate", str(CELL), "--exact")
+    assert exact["over_iterations"] == {"collision_risk": "sum", "close_calls": "sum", "peak_exposure": "max"}
+    plain_peak = exact["results"]["plain"]["measures"]["peak_exposure"]
+    assert plain_peak == pytest.approx(10 * hit_probability(plain), rel=1e-9) and 0 < plain_peak < 6.105263157894737
+    assert run_app(["simulate", str(CELL), "--games", "4000", "--json"]) == 0
+    mc = json.loads(capsys.readouterr().out)["results"]["plain"]
+    low, high = mc["interval_95"]["peak_exposure"]
+    assert mc["standard_error"]["peak_exposure"] > 0 and low < plain_peak < high
+    assert run_app(["simulate", str(CELL), "--exact"]) == 0
+    assert f"peak_exposure (largest iteration) {plain_peak:.4f} s" in capsys.readouterr().out
+
+
+BREAKS = """[scenario]
+name = "breaks"
+description = "a worker places two parts, resting or slipping in between; the robot waits"
+order = "sequential"
+iteration_time = 8
+method = "pief"
+strategy = "spe"
+metrics = "plain"
+observe = ["worker"]
+
+[[agents]]
+name = "worker"
+kind = "human"
+actions = [
+  { name = "work", duration = 5, progress = 1, units = 1, description = "place a part" },
+  { name = "rest", duration = 3, progress = 0, description = "rest" },
+  { name = "slip", duration = 8, progress = 0, description = "drop the part and pick it up again" },
+]
+
+[[agents]]
+name = "robot"
+kind = "robot"
+actions = [{ name = "wait", duration = 0, progress = 0, description = "wait" }]
+
+[behaviour.worker]
+work = 0.5
+rest = 0.3
+slip = 0.2
+
+[metrics.longest_move]
+unit = "s"
+of = "duration"
+agents = ["worker"]
+over_iterations = "max"
+
+[metrics.worker_time]
+unit = "s"
+of = "duration"
+agents = ["worker"]
+
+[metric_sets.plain]
+terms = []
+
+[task]
+units = 2
+
+[task.effects.worker]
+work = { done = 1 }
+"""
+
+
+def test_the_expected_largest_iteration_of_a_small_task_by_hand(tmp_path, capsys):
+    # Two works (5 s each) with rests (3 s, p 0.3) and slips (8 s, p 0.2) between them: the longest move of a game is
+    # 8 s if it ever slips, else 5 s. The non-works before the second work number n with P = (n + 1) 0.5^(n + 2), each a
+    # rest with probability 0.6: P(never a slip) = sum (n + 1) 0.25 0.3^n = 0.25 / 0.7^2, E = 5 + 3 (1 - 0.25 / 0.49).
+    path = tmp_path / "breaks.toml"
+    path.write_text(BREAKS, encoding="utf-8")
+    assert run_app(["simulate", str(path), "--exact", "--json"]) == 0
+    measures = json.loads(capsys.readouterr().out)["results"]["plain"]["measures"]
+    assert measures["longest_move"] == pytest.approx(5 + 3 * (1 - 0.25 / 0.49), rel=1e-12)
+    assert measures["worker_time"] == pytest.approx(2 * 5 + 2 * (0.6 * 3 + 0.4 * 8))  # the sum: 2 non-works expected
+    assert run_app(["simulate", str(path), "--games", "20000", "--json"]) == 0
+    mc = json.loads(capsys.readouterr().out)["results"]["plain"]
+    low, high = mc["interval_95"]["longest_move"]
+    assert low < 5 + 3 * (1 - 0.25 / 0.49) < high and high - low < 0.1

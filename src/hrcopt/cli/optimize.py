@@ -303,7 +303,7 @@ def _optimize_scenario(path: str, weights: list[str] | None, units: int | None, 
             by_state.setdefault(state_label(row["state"]), []).append(f"{seen} -> {row['action']}")
         for state, cells in by_state.items():
             typer.echo(f"  {state}: " + " / ".join(cells))
-        echo_robots(doc, list(doc["expected_time"]))
+        echo_robots(s, doc, list(doc["expected_time"]))
         typer.echo(f"gap {s.metrics} -> optimal: {doc['gap_to_optimal_pct'][s.metrics]:.2f} %")
         echo_ties(doc["ties"])
 
@@ -326,7 +326,7 @@ def _compare_scenario(path: str, metrics: str | None, weights: list[str] | None,
         label = ",".join(f"{m}={e:g}" for m, e in doc["weights"].items()) if doc["weights"] else "as written"
         typer.echo(f"{doc['scenario']} ({s.source}): {doc['units']} units{start_label(s, doc)}; weights {label}; "
                    f"objective {objective_label(doc['objective'])}")
-        echo_robots(doc, doc["robots"])
+        echo_robots(s, doc, doc["robots"])
         for name, gap in doc.get("gap_to_optimal_pct", {}).items():
             if name != "optimal":
                 typer.echo(f"  gap {name} -> optimal: {gap:.2f} %")

@@ -140,7 +140,7 @@ def echo_simulation(scenario: "Scenario", doc: Mapping[str, Any], indent: str = 
             time = f"{r['mean']:.2f} s ({spread})"
         errors = (f"human errors {figure_text(r, 'human_errors', r['human_errors'], 4)}, "
                   f"error ratio {figure_text(r, 'error_ratio', r['error_ratio'], 4)}")
-        measured = ", ".join(f"{m} {figure_text(r, m, v, 4, ' ' + scenario.declared_metrics[m].unit)}"
+        measured = ", ".join(f"{metric_label(scenario, m)} {figure_text(r, m, v, 4, ' ' + scenario.declared_metrics[m].unit)}"
                              for m, v in r["measures"].items())
         if "standard_error" in r:
             typer.echo(f"{indent}  {name:<{width}}  mean time {time}")
@@ -162,12 +162,19 @@ def echo_simulation(scenario: "Scenario", doc: Mapping[str, Any], indent: str = 
                    f"{figure_text(row, 'human_errors_change', row['human_errors_change'], 4, signed=True)}{relative}")
 
 
+def metric_label(scenario: "Scenario", name: str) -> str:
+    """A metric's name, and for one the file declares with ``over_iterations = "max"`` that its
+    value is a game's largest iteration's (``peak_exposure (largest iteration)``)."""
+    declared = scenario.declared_metrics.get(name)
+    return f"{name} (largest iteration)" if declared is not None and declared.largest else name
+
+
 def _signed(x: float, digits: int) -> str:
     """``x`` with its sign, +0 for what rounds to 0 (never -0.0000)."""
     return f"{x if round(x, digits) != 0 else 0.0:+.{digits}f}"
 
 
-def echo_robots(doc: Mapping[str, Any], names: Sequence[str]) -> None:
+def echo_robots(scenario: "Scenario", doc: Mapping[str, Any], names: Sequence[str]) -> None:
     """One line per robot: exact expected time, std, human errors and cost."""
     width = max(len(n) for n in names)
     objective = doc["objective"]
@@ -175,7 +182,7 @@ def echo_robots(doc: Mapping[str, Any], names: Sequence[str]) -> None:
     for name in names:
         line = (f"  {name:<{width}}  expected time {doc['expected_time'][name]:.3f} s (std {doc['std_time'][name]:.3f}), "
                 f"expected human errors {doc['expected_human_errors'][name]:.4f}")
-        line += "".join(f", {m} {v:.4f}" for m, v in doc["expected_metrics"][name].items())
+        line += "".join(f", {metric_label(scenario, m)} {v:.4f}" for m, v in doc["expected_metrics"][name].items())
         if costs:
             line += f", expected cost {doc['expected_cost'][name]:.3f}"
         typer.echo(line)

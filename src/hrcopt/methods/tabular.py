@@ -96,7 +96,28 @@ class TaskTable:
         leaf's record (0 elsewhere); ``"human_actions"`` counts the human moves (N_ha of Eq. 17).
         A metric that does not add up over iterations is refused: its total is not the sum of
         the leaves'."""
+        if name != HUMAN_ACTIONS_MEASURE:
+            from hrcopt.metrics import get_metric
+
+            metric = get_metric(name, self.task)
+            if not (metric.additive and metric.measurable):
+                raise InvalidGameError(f"metric {name!r} is not a sum over iterations "
+                                       f"({metric.not_additive or 'it is not declared additive'}): its total over a "
+                                       "task is not the sum of its iterations' values")
         return self._measures(name)
+
+    def largest(self, name: str) -> bool:
+        """Whether a game's value of the metric ``name`` is its largest iteration's
+        (:attr:`Metric.largest`) rather than the sum of its iterations'."""
+        from hrcopt.metrics import get_metric
+
+        return name != HUMAN_ACTIONS_MEASURE and get_metric(name, self.task).largest
+
+    def iteration_values(self, name: str) -> np.ndarray:
+        """Per node, the metric on the leaf's iteration (0 elsewhere), for a metric that adds up
+        over iterations (:meth:`measure`) or whose game value is the largest of them
+        (:meth:`largest`)."""
+        return self._measures(name) if self.largest(name) else self.measure(name)
 
     def _measures(self, name: str) -> np.ndarray:
         cache = self.__dict__.setdefault("_measure_cache", {})
@@ -109,10 +130,6 @@ class TaskTable:
                 from hrcopt.metrics import get_metric
 
                 metric = get_metric(name, self.task)
-                if not (metric.additive and metric.measurable):
-                    raise InvalidGameError(f"metric {name!r} is not a sum over iterations "
-                                           f"({metric.not_additive or 'it is not declared additive'}): its total over a "
-                                           "task is not the sum of its iterations' values")
                 for n in self.leaves:
                     out[n] = metric(GameRecord((self.records[n],)))  # type: ignore[arg-type]
             out.setflags(write=False)

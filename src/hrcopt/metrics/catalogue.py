@@ -158,7 +158,10 @@ class Metric:
     measure it, ``measure(record) -> float``; ``better`` says whether lower or higher values
     are better. ``unit`` is the measure's unit. ``additive``: the value of a game is the sum of
     the values of its iterations, so that the metric can be a stage cost of Eq. 8 (a planning
-    robot's objective); ``not_additive`` says why a metric is not (shown when it is refused)."""
+    robot's objective); ``not_additive`` says why a metric is not (shown when it is refused).
+    ``largest``: the value of a game is the largest of its iterations' values (a scenario file's
+    ``over_iterations = "max"``): measured by the Monte Carlo and, exactly, by the chain's
+    probabilities of reaching each value (:mod:`hrcopt.sim.exact`), never a stage cost."""
 
     name: str
     label: str
@@ -169,6 +172,7 @@ class Metric:
     unit: str = ""
     additive: bool = False
     not_additive: str = ""
+    largest: bool = False
 
     @property
     def measurable(self) -> bool:

@@ -71,8 +71,9 @@ def simulation_document(scenario: Scenario, metric_sets: Sequence[str | MetricSe
     """The paired Monte Carlo (or, ``exact``, the exact evaluation) of any number of metric
     sets' robots as plain data, the task played from its first state or from ``start`` (a state
     as JSON, ``{"done": 1}``): per robot the mean, population std, min and max of the total
-    time, the expected number of human errors, Eq. 17's error ratio and the file's own additive
-    metrics (``measures``); every robot but the last against the last (the baseline,
+    time, the expected number of human errors, Eq. 17's error ratio and the file's own metrics
+    (``measures``: a game's total, or for ``over_iterations = "max"`` its largest iteration's,
+    as ``over_iterations`` says per metric); every robot but the last against the last (the baseline,
     ``comparisons``): the time improvement of Eq. 16; the change in human errors per task from
     the baseline to the robot (``human_errors_change``, and in % of the baseline's); and, when
     the human's error probability I3 is known, Eq. 17's human-error reduction of the robot,
@@ -92,7 +93,7 @@ def simulation_document(scenario: Scenario, metric_sets: Sequence[str | MetricSe
     if len({m.name for m in sets}) != len(sets):
         raise ScenarioError(f"{scenario.source}: metric_sets: expected different metric sets to compare, "
                             f"got {[m.name for m in sets]}")
-    measures = declared_additive(scenario)
+    measures = declared_measures(scenario)
     results: dict[str, dict[str, Any]] = {}
     if exact:
         for name, e in scenario.evaluate(sets, humans, (TIME, ERRORS, *measures), start=start).items():
@@ -110,7 +111,8 @@ def simulation_document(scenario: Scenario, metric_sets: Sequence[str | MetricSe
     doc: dict[str, Any] = {
         "scenario": scenario.name, "units": scenario.task.units, "metrics": [m.name for m in sets],
         "start": scenario.start_state(start).describe(),
-        "games": None if exact else games, "seed": None if exact else seed, "exact": exact, "results": results,
+        "games": None if exact else games, "seed": None if exact else seed, "exact": exact,
+        "over_iterations": {m: "max" if scenario.declared_metrics[m].largest else "sum" for m in measures}, "results": results,
         "comparisons": [],
     }
     doc["ties"] = {m.name: ties_document(scenario, m, humans) for m in sets}
@@ -167,7 +169,7 @@ def optimize_document(scenario: Scenario, objective: Mapping[str, float] | None 
 
     best = scenario.optimal(_objective(scenario, objective), humans)
     weights = dict(best.weights)
-    measures = tuple(dict.fromkeys((TIME, ERRORS, *weights, *declared_additive(scenario))))
+    measures = tuple(dict.fromkeys((TIME, ERRORS, *weights, *declared_measures(scenario))))
     results = scenario.evaluate(list(scenario.metric_sets), humans, measures, error_ratio=False, start=start)
     results["optimal"] = _evaluate_policy(scenario, best.policy, measures, humans, start)
     policy = [{"state": row["state"].describe(), "observed": row["observed"], "action": row["action"]}
@@ -205,7 +207,7 @@ def compare_document(scenario: Scenario, metric_sets: Sequence[str] | None = Non
     sets.extend(policies)
     if len({m.name for m in sets}) != len(sets):
         raise ScenarioError(f"{scenario.source}: --policy: expected robots of different names, got {[m.name for m in sets]}")
-    measures = tuple(dict.fromkeys((TIME, ERRORS, *objective, *declared_additive(scenario))))
+    measures = tuple(dict.fromkeys((TIME, ERRORS, *objective, *declared_measures(scenario))))
     results = scenario.evaluate(sets, humans, measures, error_ratio=False, start=start) if sets else {}
     if "optimal" in names:
         results["optimal"] = _evaluate_policy(scenario, scenario.optimal(objective, humans).policy, measures, humans, start)
@@ -235,10 +237,11 @@ def _evaluate_policy(scenario: Scenario, policy: Any, measures: Sequence[str], h
     return scenario.checked(lambda: evaluate(table, scenario.chance_probabilities(humans), policy, measures, start=index), ())
 
 
-def declared_additive(scenario: Scenario) -> tuple[str, ...]:
-    """The additive metrics the file declares (``[metrics.NAME]`` with ``over_iterations = "sum"``):
-    those the exact evaluator and the Monte Carlo measure for every robot."""
-    return tuple(n for n, m in scenario.declared_metrics.items() if m.additive)
+def declared_measures(scenario: Scenario) -> tuple[str, ...]:
+    """The metrics the file declares (``[metrics.NAME]``): those the exact evaluator and the
+    Monte Carlo measure for every robot, a game's value the sum of its iterations'
+    (``over_iterations = "sum"``) or the largest (``"max"``, :attr:`Metric.largest`)."""
+    return tuple(scenario.declared_metrics)
 
 
 def _objective(scenario: Scenario, weights: Mapping[str, float] | None) -> dict[str, float]:

@@ -148,7 +148,7 @@ def configuration_rows(scenario: Scenario, spec: GridSpec, config: GridConfigura
     """Every row of one configuration: per point, per robot, the exact statistics and (``games``
     not None) the paired Monte Carlo's, with Eq. 16 and 17 against the baseline."""
     from hrcopt.humans import ActionDistribution
-    from hrcopt.scenario.documents import declared_additive
+    from hrcopt.scenario.documents import declared_measures
     from hrcopt.sim.engine import paired_games
     from hrcopt.sim.exact import ERRORS, TIME, evaluate_batch
     from hrcopt.sim.result import (
@@ -162,7 +162,7 @@ def configuration_rows(scenario: Scenario, spec: GridSpec, config: GridConfigura
     s = configured(scenario, spec, config)
     human = swept_human(s, spec)
     robots, baseline = grid_robots(s, spec)
-    measures = declared_additive(s)
+    measures = declared_measures(s)
     table = s.task.table
     rows: list[dict[str, Any]] = []
     for k, point in enumerate(grid_points(s, spec)):

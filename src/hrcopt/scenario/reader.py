@@ -687,7 +687,7 @@ def _declared_metrics(r: Reader, doc: Mapping[str, Any], agents: list[Agent]) ->
                                   description or f"the {of} of the moves of {', '.join(counted)} its cases select",
                                   MoveMeasure(tuple(agents), tuple(counted), cases, of, over),
                                   r.string(t.get("better", "lower"), join(mk, "better"), ("lower", "higher")),  # type: ignore[arg-type]
-                                  r.text(t["unit"], join(mk, "unit")), over == "sum", why)
+                                  r.text(t["unit"], join(mk, "unit")), over == "sum", why, over == "max")
     return out
 
 

@@ -93,7 +93,8 @@ class UniformStream:
 @dataclass(frozen=True)
 class PlayedGames:
     """Per-game totals of many games of one robot: ``time`` (s), the human's ``errors`` (N_he,
-    moves with G < 0) and ``actions`` (N_ha), and the other ``measures`` requested."""
+    moves with G < 0) and ``actions`` (N_ha), and the other ``measures`` requested (a metric
+    whose game value is its largest iteration's, :attr:`Metric.largest`: that largest)."""
 
     time: np.ndarray
     errors: np.ndarray
@@ -150,13 +151,14 @@ def play_games(table: TaskTable, p: np.ndarray, policy: np.ndarray | Decider, st
     time_of = table.measure(TIME)
     errors_of = table.measure(ERRORS)
     humans_of = table.measure(HUMAN_ACTIONS_MEASURE)
-    extra = {m: table.measure(m) for m in measures if m not in (TIME, ERRORS)}
+    extra = {m: table.iteration_values(m) for m in measures if m not in (TIME, ERRORS)}
+    largest = {m for m in extra if table.largest(m)}  # a game's value: its largest iteration's
     state = np.full(games, start, dtype=np.int64)
     draws = np.zeros(games, dtype=np.int64)
     time = np.zeros(games)
     errors = np.zeros(games)
     actions = np.zeros(games)
-    totals = {m: np.zeros(games) for m in extra}
+    totals = {m: np.full(games, -np.inf) if m in largest else np.zeros(games) for m in extra}
     live = np.arange(games)
     done = table.done
     for _ in range(max_iterations):
@@ -194,7 +196,10 @@ def play_games(table: TaskTable, p: np.ndarray, policy: np.ndarray | Decider, st
         errors[live] += errors_of[node]
         actions[live] += humans_of[node]
         for m, values in extra.items():
-            totals[m][live] += values[node]
+            if m in largest:
+                totals[m][live] = np.maximum(totals[m][live], values[node])
+            else:
+                totals[m][live] += values[node]
         nxt = table.next_state[node]
         state[live] = nxt
         live = live[nxt != done]

@@ -12,6 +12,11 @@ choices, the leaves with their next state and their iteration's moves).
 * Second moment q = E[T^2]: q(s) = sum_leaf P(leaf | s) [c^2 + 2 c m(s') + q(s')], a second
   linear system with the same matrix; std = sqrt(q - m^2) (the population std of the published
   tables estimates it).
+* A metric whose game value is its largest iteration's (a file's ``over_iterations = "max"``),
+  M = max_n v(leaf_n): with v_0 < v_1 < ... the values its leaves take, E[M] = v_0 +
+  sum_k (v_k - v_{k-1}) P(M >= v_k), and P(M >= v) is the probability that the game reaches a
+  leaf of value >= v: the first-step analysis of the chain in which such a leaf ends the game,
+  (I - P_{<v}) h = (the mass of the leaves >= v), one solve per value (:func:`_expected_largest`).
 * Error ratio E[N_he / N_ha] (Eq. 17), N_ha the human's actions and N_he its errors (moves with
   G < 0) in a game: not linear in the chain, so it is summed over the game's length. When every
   iteration has exactly one human action (the paper's task) N_ha is the number of iterations
@@ -257,11 +262,29 @@ def _generic(table: TaskTable, p: np.ndarray, policies: np.ndarray, measures: Se
     var = second[:, start] - mean[:, start] ** 2
     var = np.where(np.abs(var) < 1e-12 * np.maximum(1.0, second[:, start]), 0.0, var)
     std = np.sqrt(np.maximum(var, 0.0))
-    totals = {name: (mean[:, start] if name == TIME else solve(_per_state(table, rl * table.measure(name)[leaves]))[:, start])
+    totals = {name: (mean[:, start] if name == TIME
+                     else _expected_largest(table, rl, reach, table.iteration_values(name), start) if table.largest(name)
+                     else solve(_per_state(table, rl * table.measure(name)[leaves]))[:, start])
               for name in measures}
     iterations = solve(_per_state(table, rl))[:, start]
     ratios = np.asarray(_error_ratio(table, P, rl, tol, start), dtype=float) if error_ratio else None
     return Evaluations(mean[:, start], std, totals, iterations, ratios)
+
+
+def _expected_largest(table: TaskTable, rl: np.ndarray, reach: np.ndarray, values: np.ndarray, start: int) -> np.ndarray:
+    """E[max over a game's iterations of ``values``] per point (the module docstring): ``rl``
+    the leaves' reach probabilities per point, ``reach`` the states each point's chain reaches."""
+    S = table.n_states
+    leaf_values = values[table.leaves]
+    levels = np.unique(leaf_values)
+    eye = np.eye(S)[None]
+    out = np.full(rl.shape[0], float(levels[0]))
+    for low, v in zip(levels[:-1], levels[1:]):
+        below = leaf_values < v
+        A = np.where(reach[:, :, None], eye - _transitions(table, rl * below)[:, :, :S], eye)
+        hit = np.where(reach, _per_state(table, rl * ~below), 0.0)
+        out += (v - low) * np.linalg.solve(A, hit[..., None])[..., 0][:, start]
+    return out
 
 
 def evaluate(table: TaskTable, p: np.ndarray, policy: np.ndarray, measures: Sequence[str] = (TIME,),
