@@ -17,11 +17,13 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
+from functools import partial
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from hrcopt.errors import ScenarioError
+from hrcopt.errors import HrcoptError, ScenarioError
+from hrcopt.humans.model import simplex_points
 from hrcopt.progress import ProgressBar
 from hrcopt.scenario.model import GridSpec, Scenario, one_line
 
@@ -29,7 +31,7 @@ if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
 
 __all__ = ["GridConfiguration", "GridStudy", "OPTIMAL", "grid_configurations", "grid_points", "grid_robots", "swept_human",
-           "probability_column", "run_grid", "simplex_points"]
+           "probability_column", "run_grid"]
 
 #: The name of the optimal robot's rows.
 OPTIMAL = "optimal"
@@ -38,31 +40,6 @@ OPTIMAL = "optimal"
 def probability_column(action: str) -> str:
     """The column of the probability of one of the swept human's actions: ``P(fasten)``."""
     return f"P({action})"
-
-
-def simplex_points(actions: Sequence[str], errors: Sequence[str], step: float = 0.1) -> list[dict[str, float]]:
-    """Every behaviour over ``actions`` whose probabilities are multiples of ``step`` (summing
-    to 1), the first action outermost (the authors' order: I1 outer, I2 inner), except those
-    that give the ``errors`` (actions with G < 0) all the probability: a human who only errs
-    never lets the task complete (the paper leaves out I1 = I2 = 0)."""
-    n = round(1.0 / step)
-    if n < 1 or abs(n * step - 1.0) > 1e-9:
-        raise ScenarioError(f"grid step: expected a step that divides 1 (0.1, 0.25, 0.5, ...), got {step!r}")
-    if not actions:
-        raise ScenarioError("grid: expected a human with at least one action")
-    points: list[dict[str, float]] = []
-
-    def walk(prefix: list[int], left: int) -> None:
-        if len(prefix) == len(actions) - 1:
-            counts = [*prefix, left]
-            if sum(c for a, c in zip(actions, counts) if a in errors) < n:
-                points.append({a: round(c / n, 10) for a, c in zip(actions, counts)})
-            return
-        for c in range(left + 1):
-            walk([*prefix, c], left - c)
-
-    walk([], n)
-    return points
 
 
 @dataclass(frozen=True)
@@ -100,7 +77,10 @@ def grid_points(scenario: Scenario, spec: GridSpec) -> list[dict[str, float]]:
         return [{a: float(dict(p).get(a, 0.0)) for a in human.action_names} for p in spec.points]
     errors = [a for a in human.action_names
               if scenario.constraint.progress[(human.name, a)] < 0 and not scenario.constraint.cases.get((human.name, a))]
-    return simplex_points(human.action_names, errors, spec.step)
+    try:
+        return [dict(p) for p in simplex_points(human.action_names, errors, spec.step)]
+    except HrcoptError as exc:
+        raise ScenarioError(f"{scenario.source}: grid.step: {exc}") from None
 
 
 def grid_configurations(scenario: Scenario, spec: GridSpec) -> list[GridConfiguration]:
@@ -139,7 +119,7 @@ def configured(scenario: Scenario, spec: GridSpec, config: GridConfiguration) ->
 
 
 def point_seed(seed: int, config: GridConfiguration, point: int) -> np.random.SeedSequence:
-    """The seed of one point: keyed by (seed, units, scale, point index), not by where it runs."""
+    """One point's seed sequence: keyed by (seed, units, scale, point index), not by where it runs."""
     return np.random.SeedSequence(seed, spawn_key=(config.units, round(config.scale * 1_000_000), point))
 
 
@@ -176,8 +156,10 @@ def configuration_rows(scenario: Scenario, spec: GridSpec, config: GridConfigura
                 raise ScenarioError(one_line(f"{exc} [{config.label}, {where}, {what}]")) from None
 
         p = solve(lambda: s.chance_probabilities(humans), "the human's behaviour")
-        policies = [solve(lambda r=r: s.optimal(None, humans).policy if r == OPTIMAL else s.policy(r, humans), r)
-                    for r in robots]
+        def policy(robot: str) -> np.ndarray:
+            return s.optimal(None, humans).policy if robot == OPTIMAL else s.policy(robot, humans)
+
+        policies = [solve(partial(policy, r), r) for r in robots]
         exact = solve(lambda: s.checked(lambda: evaluate_batch(table, np.repeat(p[None], len(robots), axis=0),
                                                                np.stack(policies), (TIME, ERRORS, *measures), True),
                                         [s.metric_set(r) for r in robots if r != OPTIMAL]), "the exact evaluation")
@@ -234,7 +216,7 @@ def _configuration_rows(config: GridConfiguration, document: Mapping[str, Any], 
 class GridStudy:
     """A grid study's result: the long table (a row per configuration, point and robot), the
     spec it ran, the configurations, the swept human's actions, the robots, the baseline, the
-    games (None: exact only) and the seed."""
+    games (None: exact only) and its seed."""
 
     frame: pd.DataFrame
     scenario: str
