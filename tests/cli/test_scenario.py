@@ -156,6 +156,37 @@ def test_export_efg_and_lists(capsys, tmp_path):
     assert any(m["name"] == "posture" and m["measurable"] for m in catalogue["metrics"])
 
 
+CELL = str(Path(HANDOVER).with_name("welding_cell.toml"))
+
+
+def test_metrics_of_a_file_lists_its_declared_metrics_and_its_metric_sets_term_by_term(capsys):
+    doc = as_json(capsys, "metrics", CELL)
+    assert any(m["name"] == "posture" for m in doc["metrics"])  # the catalogue still
+    own = doc["scenario"]
+    assert (own["name"], own["source"]) == ("welding_cell", CELL)
+    declared = {m["name"]: m for m in own["declared_metrics"]}
+    assert list(declared) == ["collision_risk", "close_calls", "peak_exposure"]
+    assert {k: declared["collision_risk"][k] for k in ("of", "agents", "unit", "over_iterations", "objective")} == {
+        "of": "duration", "agents": ["robot"], "unit": "s", "over_iterations": "sum", "objective": True}
+    assert (declared["close_calls"]["of"], declared["close_calls"]["unit"]) == ("count", "moves")
+    peak = declared["peak_exposure"]
+    assert (peak["over_iterations"], peak["objective"]) == ("max", False) and "largest iteration" in peak["not_objective"]
+    sets = {m["name"]: m for m in own["metric_sets"]}
+    assert list(sets) == ["plain", "careful"] and sets["careful"]["default"] and not sets["plain"]["default"]
+    assert sets["plain"]["terms"] == []
+    assert sets["careful"]["terms"] == [{"metrics": ["collision_risk"], "weight": 1.0, "rule": "cases"}]
+    shared = {m["name"]: m for m in as_json(capsys, "metrics", HANDOVER)["scenario"]["metric_sets"]}["shared"]
+    assert shared["terms"] == [{"metrics": ["time_to_completion"], "weight": 0.6, "rule": "faster-agent-yields"},
+                               {"metrics": ["effort"], "weight": 0.4, "rule": "cases"}]
+    text = ok(capsys, "metrics", CELL)
+    assert " * collision_risk" in text and "additive (sum over iterations)" in text
+    line = next(x for x in text.splitlines() if "peak_exposure" in x)
+    assert line.startswith("   peak_exposure") and "max (largest iteration)" in line and "in s" in line
+    assert next(x for x in text.splitlines() if x.startswith(" > careful")).split()[2:6] == ["1", "x", "collision_risk", "by"]
+    assert "reward rules:" in text
+    assert_one_line_error(*run(capsys, "metrics", "no_such_file.toml"), "no_such_file.toml")
+
+
 # -- simulate SCENARIO ----------------------------------------------------------------------------------
 def test_simulate_scenario_exact_equals_the_library_and_the_builtin(capsys):
     """``hrcopt simulate assembly_c3.toml --exact`` with the paper's durations for 3 cubes, 1:3 and

@@ -334,16 +334,24 @@ def scenarios_command(as_json: bool = typer.Option(False, "--json", help="Print 
 
 
 @app.command("metrics")
-def metrics_command(as_json: bool = typer.Option(False, "--json", help="Print one JSON document.")) -> None:
-    """The metric catalogue (Table 1 / Table S1) and the reward rules a scenario can name."""
+def metrics_command(
+    scenario: str | None = typer.Argument(None, help="A scenario file (or a shipped one's name): also list the metrics it "
+                                          "declares ([metrics.NAME]) and its metric sets with their terms."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
+) -> None:
+    """The metric catalogue (Table 1 / Table S1) and the reward rules a scenario can name; given
+    a scenario file, also its own metrics (what each measures, its unit, whether a game's value
+    is the sum of its iterations' or the largest, whether a planning robot can minimise it) and
+    its metric sets ({M}, {R}, {eps} of Eq. 7, term by term)."""
     from hrcopt.metrics import CATALOGUE, REWARD_RULES
 
     metrics = [{"name": m.name, "label": m.label, "task_types": list(m.task_types), "definition": m.definition,
                 "measurable": m.measurable, "better": m.better, "unit": m.unit} for m in CATALOGUE.values()]
     rules = [{"name": r.name, "description": r.description, "parameters": dict(r.parameters),
               "quantities": list(r.quantities)} for r in REWARD_RULES.values()]
+    own = None if scenario is None else _scenario_metrics(scenario)
     if as_json:
-        emit_json({"metrics": metrics, "reward_rules": rules})
+        emit_json({"metrics": metrics, "reward_rules": rules, **({} if own is None else {"scenario": own})})
         return
     typer.echo("metrics (* = measured on simulated tasks):")
     for m in metrics:
@@ -351,6 +359,45 @@ def metrics_command(as_json: bool = typer.Option(False, "--json", help="Print on
     typer.echo("reward rules:")
     for r in rules:
         typer.echo(f"   {r['name']:<22} {r['description']}")
+    if own is None:
+        return
+    typer.echo(f"{own['name']} ({own['source']}): metrics it declares (* = an objective a planning robot can minimise):")
+    for m in own["declared_metrics"]:
+        over = "additive (sum over iterations)" if m["over_iterations"] == "sum" else "max (largest iteration)"
+        typer.echo(f" {'*' if m['objective'] else ' '} {m['name']:<24} {m['of']} of {', '.join(m['agents'])}'s moves, "
+                   f"in {m['unit']}, {over}, {m['better']} is better: {m['description']}")
+    if not own["declared_metrics"]:
+        typer.echo("   (none)")
+    typer.echo(f"{own['name']}: metric sets (> = the file's):")
+    for m in own["metric_sets"]:
+        terms = "; ".join(f"{t['weight']:g} x {', '.join(t['metrics'])} by {t['rule'] or 'no rule (measured only)'}"
+                          for t in m["terms"]) or "no term: R = 1"
+        typer.echo(f" {'>' if m['default'] else ' '} {m['name']:<24} {terms}" + (f" ({m['description']})" if m["description"] else ""))
+
+
+def _scenario_metrics(path: str) -> dict[str, Any]:
+    """The metrics a scenario file declares and its metric sets, as plain data (``hrcopt metrics FILE``)."""
+    from hrcopt.metrics import REWARD_RULES
+    from hrcopt.scenario import load_scenario
+    from hrcopt.scenario.rules import ComparisonRule
+
+    s = load_scenario(path)
+
+    def rule(r: Any) -> str | None:
+        if r is None:
+            return None
+        if isinstance(r, ComparisonRule):
+            return "cases"  # the file's own rule: its when / value cases
+        return next((spec.name for spec in REWARD_RULES.values() if spec.factory is type(r)), type(r).__name__)
+
+    declared = [{"name": n, "label": m.label, "description": m.definition, "of": m.measure.of,
+                 "agents": list(m.measure.counted), "unit": m.unit, "over_iterations": "max" if m.largest else "sum",
+                 "better": m.better, "objective": m.additive and m.measurable, "not_objective": m.not_additive or None}
+                for n, m in s.declared_metrics.items()]
+    sets = [{"name": n, "description": m.description, "default": n == s.metrics,
+             "terms": [{"metrics": list(t.metrics), "weight": t.weight, "rule": rule(t.rule)} for t in m.terms]}
+            for n, m in s.metric_sets.items()]
+    return {"name": s.name, "source": s.source, "declared_metrics": declared, "metric_sets": sets}
 
 
 @app.command("export-efg")
