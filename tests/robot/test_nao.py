@@ -24,8 +24,9 @@ from hrcopt.robot.synthetic import CameraPose, Noise  # noqa: E402
 from hrcopt.robot.loop import RobotLoop, scripted_session  # noqa: E402
 from hrcopt.robot.nao import (DEFAULT_BOARD_IN_ROBOT, FRAME_ROBOT, BoardInRobot, NaoCamera, NaoError, NaoPose,  # noqa: E402
                               NaoRobot, connect, fit_board_in_robot, parse_address, parse_board_in_robot)
-from hrcopt.robot.perception import Perceiver, PuzzleState  # noqa: E402
+from hrcopt.robot.perception import MIN_FRAMES, Perceiver, PuzzleState  # noqa: E402
 from hrcopt.robot.sources import BoardCamera  # noqa: E402
+from hrcopt.study.simulate import SimulatedClock  # noqa: E402
 from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore  # noqa: E402
 from tests.conftest import run_cli  # noqa: E402
 
@@ -134,8 +135,8 @@ def nao(cameras):
     images = []
     for board in boards:
         placements = camera.placements_for(board, rng)
-        images.append(camera.render(placements, camera.random_pose(rng, placements), Noise.realistic(rng), rng,
-                                    PuzzleState.of_board(board))[0])
+        images += camera.still_frames(placements, camera.random_pose(rng, placements), Noise.realistic(rng), rng, MIN_FRAMES,
+                                      PuzzleState.of_board(board))[0]
     server = qi.Session()
     server.listenStandalone("tcp://127.0.0.1:0")
     log: list[tuple] = []  # the body's calls, speech and pointing, in the order the robot got them
@@ -156,7 +157,8 @@ def test_the_loop_speaks_and_points_through_naoqi(nao, layouts):
     study = Study(StudyStore(":memory:"), PUZZLES)
     sid = study.create_participant(StudySettings(RobotSetting.build("C1"), robot_delay_s=0.0), ["puzzle-2"])["sessions"][0]["id"]
     camera = NaoCamera(session)
-    source = BoardCamera(camera, Perceiver(layouts["puzzle-2"]), lambda limit: True, pause=lambda s: None)
+    clock = SimulatedClock()
+    source = BoardCamera(camera, Perceiver(layouts["puzzle-2"]), lambda limit: True, pause=clock.advance, clock=clock)
     decisions = RobotLoop(study, sid, source, NaoRobot(session, board)).run()
     source.close()
     session.close()
