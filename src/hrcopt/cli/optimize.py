@@ -30,6 +30,7 @@ from hrcopt.cli.scenario import (
     UNITS_HELP,
     echo_robots,
     echo_ties,
+    figure_text,
     metric_names,
     objective_label,
     read_policies,
@@ -229,8 +230,10 @@ def compare(
                    f"{w['time_C3']:.1f} s -> {w['time_optimal']:.1f} s), mean {g['mean_gap_pct']:.2f} % over {g['points']} "
                    f"points, {g['points_improved']} improved")
     for a in doc.get("adaptive", []):
-        typer.echo(f"adaptive {a['planner']} ({a['human_pass_time']:g} s passes, {a['games']} games per point): mean regret "
-                   f"{a['mean_regret_s']:.1f} s, mean relative regret {a['mean_relative_regret_pct']:.2f} %")
+        typer.echo(f"adaptive {a['planner']} ({a['human_pass_time']:g} s passes, {a['games']} games per point, "
+                   f"{a['points']} points): mean regret {figure_text(a, 'mean_regret_s', a['mean_regret_s'], 2, ' s')}, "
+                   f"mean relative regret {figure_text(a, 'mean_relative_regret_pct', a['mean_relative_regret_pct'], 2, ' %')}, "
+                   f"largest {figure_text(a, 'largest_relative_regret_pct', a['largest_relative_regret_pct'], 2, ' %')}")
     typer.echo(f"tables and figures: {str(out).rstrip('/')}/")
 
 
@@ -300,7 +303,7 @@ def _optimize_scenario(path: str, weights: list[str] | None, units: int | None, 
             by_state.setdefault(state_label(row["state"]), []).append(f"{seen} -> {row['action']}")
         for state, cells in by_state.items():
             typer.echo(f"  {state}: " + " / ".join(cells))
-        echo_robots(doc, list(doc["expected_time"]))
+        echo_robots(s, doc, list(doc["expected_time"]))
         typer.echo(f"gap {s.metrics} -> optimal: {doc['gap_to_optimal_pct'][s.metrics]:.2f} %")
         echo_ties(doc["ties"])
 
@@ -323,7 +326,7 @@ def _compare_scenario(path: str, metrics: str | None, weights: list[str] | None,
         label = ",".join(f"{m}={e:g}" for m, e in doc["weights"].items()) if doc["weights"] else "as written"
         typer.echo(f"{doc['scenario']} ({s.source}): {doc['units']} units{start_label(s, doc)}; weights {label}; "
                    f"objective {objective_label(doc['objective'])}")
-        echo_robots(doc, doc["robots"])
+        echo_robots(s, doc, doc["robots"])
         for name, gap in doc.get("gap_to_optimal_pct", {}).items():
             if name != "optimal":
                 typer.echo(f"  gap {name} -> optimal: {gap:.2f} %")
