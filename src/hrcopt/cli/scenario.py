@@ -113,7 +113,7 @@ def start_label(scenario: "Scenario", doc: Mapping[str, Any]) -> str:
     return "" if doc["start"] == scenario.task.initial_state().describe() else f", from {state_label(doc['start'])}"
 
 
-def _figure(r: Mapping[str, Any], key: str, value: float, digits: int, unit: str = "", signed: bool = False) -> str:
+def figure_text(r: Mapping[str, Any], key: str, value: float, digits: int, unit: str = "", signed: bool = False) -> str:
     """``0.1621`` (exact) or ``0.1621 (se 0.0040, 95 % [0.1543, 0.1699])`` (Monte Carlo);
     ``signed``: ``+0.1621``, the interval's ends signed too."""
     number = (lambda x: _signed(x, digits)) if signed else (lambda x: f"{x:.{digits}f}")
@@ -138,9 +138,9 @@ def echo_simulation(scenario: "Scenario", doc: Mapping[str, Any], indent: str = 
             time = f"{r['mean']:.2f} s (se {r['standard_error']['mean']:.2f}, 95 % [{low:.2f}, {high:.2f}]; {spread})"
         else:
             time = f"{r['mean']:.2f} s ({spread})"
-        errors = (f"human errors {_figure(r, 'human_errors', r['human_errors'], 4)}, "
-                  f"error ratio {_figure(r, 'error_ratio', r['error_ratio'], 4)}")
-        measured = ", ".join(f"{m} {_figure(r, m, v, 4, ' ' + scenario.declared_metrics[m].unit)}"
+        errors = (f"human errors {figure_text(r, 'human_errors', r['human_errors'], 4)}, "
+                  f"error ratio {figure_text(r, 'error_ratio', r['error_ratio'], 4)}")
+        measured = ", ".join(f"{metric_label(scenario, m)} {figure_text(r, m, v, 4, ' ' + scenario.declared_metrics[m].unit)}"
                              for m, v in r["measures"].items())
         if "standard_error" in r:
             typer.echo(f"{indent}  {name:<{width}}  mean time {time}")
@@ -154,12 +154,19 @@ def echo_simulation(scenario: "Scenario", doc: Mapping[str, Any], indent: str = 
         first, second = row["robot"], row["baseline"]
         reduction, pct = row["human_error_reduction"], row["human_errors_change_pct"]
         typer.echo(f"{indent}  {first} against {second}: time improvement "
-                   f"{_figure(row, 'time_improvement', row['time_improvement'], 2, ' %')} (Eq. 16)")
-        eq17 = "" if reduction is None else f"Eq. 17 ratio to I3 {_figure(row, 'human_error_reduction', reduction, 2, ' %')}; "
-        relative = "" if pct is None else _figure(row, "human_errors_change_pct", pct, 2, " %", signed=True)
+                   f"{figure_text(row, 'time_improvement', row['time_improvement'], 2, ' %')} (Eq. 16)")
+        eq17 = "" if reduction is None else f"Eq. 17 ratio to I3 {figure_text(row, 'human_error_reduction', reduction, 2, ' %')}; "
+        relative = "" if pct is None else figure_text(row, "human_errors_change_pct", pct, 2, " %", signed=True)
         relative = relative and (f", {relative}" if "standard_error" in row else f" ({relative})")
         typer.echo(f"{indent}  {first}: {eq17}human errors per task, {first} - {second}: "
-                   f"{_figure(row, 'human_errors_change', row['human_errors_change'], 4, signed=True)}{relative}")
+                   f"{figure_text(row, 'human_errors_change', row['human_errors_change'], 4, signed=True)}{relative}")
+
+
+def metric_label(scenario: "Scenario", name: str) -> str:
+    """A metric's name, and for one the file declares with ``over_iterations = "max"`` that its
+    value is a game's largest iteration's (``peak_exposure (largest iteration)``)."""
+    declared = scenario.declared_metrics.get(name)
+    return f"{name} (largest iteration)" if declared is not None and declared.largest else name
 
 
 def _signed(x: float, digits: int) -> str:
@@ -167,7 +174,7 @@ def _signed(x: float, digits: int) -> str:
     return f"{x if round(x, digits) != 0 else 0.0:+.{digits}f}"
 
 
-def echo_robots(doc: Mapping[str, Any], names: Sequence[str]) -> None:
+def echo_robots(scenario: "Scenario", doc: Mapping[str, Any], names: Sequence[str]) -> None:
     """One line per robot: exact expected time, std, human errors and cost."""
     width = max(len(n) for n in names)
     objective = doc["objective"]
@@ -175,7 +182,7 @@ def echo_robots(doc: Mapping[str, Any], names: Sequence[str]) -> None:
     for name in names:
         line = (f"  {name:<{width}}  expected time {doc['expected_time'][name]:.3f} s (std {doc['std_time'][name]:.3f}), "
                 f"expected human errors {doc['expected_human_errors'][name]:.4f}")
-        line += "".join(f", {m} {v:.4f}" for m, v in doc["expected_metrics"][name].items())
+        line += "".join(f", {metric_label(scenario, m)} {v:.4f}" for m, v in doc["expected_metrics"][name].items())
         if costs:
             line += f", expected cost {doc['expected_cost'][name]:.3f}"
         typer.echo(line)
@@ -327,16 +334,24 @@ def scenarios_command(as_json: bool = typer.Option(False, "--json", help="Print 
 
 
 @app.command("metrics")
-def metrics_command(as_json: bool = typer.Option(False, "--json", help="Print one JSON document.")) -> None:
-    """The metric catalogue (Table 1 / Table S1) and the reward rules a scenario can name."""
+def metrics_command(
+    scenario: str | None = typer.Argument(None, help="A scenario file (or a shipped one's name): also list the metrics it "
+                                          "declares ([metrics.NAME]) and its metric sets with their terms."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
+) -> None:
+    """The metric catalogue (Table 1 / Table S1) and the reward rules a scenario can name; given
+    a scenario file, also its own metrics (what each measures, its unit, whether a game's value
+    is the sum of its iterations' or the largest, whether a planning robot can minimise it) and
+    its metric sets ({M}, {R}, {eps} of Eq. 7, term by term)."""
     from hrcopt.metrics import CATALOGUE, REWARD_RULES
 
     metrics = [{"name": m.name, "label": m.label, "task_types": list(m.task_types), "definition": m.definition,
                 "measurable": m.measurable, "better": m.better, "unit": m.unit} for m in CATALOGUE.values()]
     rules = [{"name": r.name, "description": r.description, "parameters": dict(r.parameters),
               "quantities": list(r.quantities)} for r in REWARD_RULES.values()]
+    own = None if scenario is None else _scenario_metrics(scenario)
     if as_json:
-        emit_json({"metrics": metrics, "reward_rules": rules})
+        emit_json({"metrics": metrics, "reward_rules": rules, **({} if own is None else {"scenario": own})})
         return
     typer.echo("metrics (* = measured on simulated tasks):")
     for m in metrics:
@@ -344,6 +359,45 @@ def metrics_command(as_json: bool = typer.Option(False, "--json", help="Print on
     typer.echo("reward rules:")
     for r in rules:
         typer.echo(f"   {r['name']:<22} {r['description']}")
+    if own is None:
+        return
+    typer.echo(f"{own['name']} ({own['source']}): metrics it declares (* = an objective a planning robot can minimise):")
+    for m in own["declared_metrics"]:
+        over = "additive (sum over iterations)" if m["over_iterations"] == "sum" else "max (largest iteration)"
+        typer.echo(f" {'*' if m['objective'] else ' '} {m['name']:<24} {m['of']} of {', '.join(m['agents'])}'s moves, "
+                   f"in {m['unit']}, {over}, {m['better']} is better: {m['description']}")
+    if not own["declared_metrics"]:
+        typer.echo("   (none)")
+    typer.echo(f"{own['name']}: metric sets (> = the file's):")
+    for m in own["metric_sets"]:
+        terms = "; ".join(f"{t['weight']:g} x {', '.join(t['metrics'])} by {t['rule'] or 'no rule (measured only)'}"
+                          for t in m["terms"]) or "no term: R = 1"
+        typer.echo(f" {'>' if m['default'] else ' '} {m['name']:<24} {terms}" + (f" ({m['description']})" if m["description"] else ""))
+
+
+def _scenario_metrics(path: str) -> dict[str, Any]:
+    """The metrics a scenario file declares and its metric sets, as plain data (``hrcopt metrics FILE``)."""
+    from hrcopt.metrics import REWARD_RULES
+    from hrcopt.scenario import load_scenario
+    from hrcopt.scenario.rules import ComparisonRule
+
+    s = load_scenario(path)
+
+    def rule(r: Any) -> str | None:
+        if r is None:
+            return None
+        if isinstance(r, ComparisonRule):
+            return "cases"  # the file's own rule: its when / value cases
+        return next((spec.name for spec in REWARD_RULES.values() if spec.factory is type(r)), type(r).__name__)
+
+    declared = [{"name": n, "label": m.label, "description": m.definition, "of": m.measure.of,
+                 "agents": list(m.measure.counted), "unit": m.unit, "over_iterations": "max" if m.largest else "sum",
+                 "better": m.better, "objective": m.additive and m.measurable, "not_objective": m.not_additive or None}
+                for n, m in s.declared_metrics.items()]
+    sets = [{"name": n, "description": m.description, "default": n == s.metrics,
+             "terms": [{"metrics": list(t.metrics), "weight": t.weight, "rule": rule(t.rule)} for t in m.terms]}
+            for n, m in s.metric_sets.items()]
+    return {"name": s.name, "source": s.source, "declared_metrics": declared, "metric_sets": sets}
 
 
 @app.command("export-efg")
