@@ -23,6 +23,7 @@ from hrcopt.cli.scenario import (
     TASK_SCENARIO_HELP,
     UNITS_HELP,
     echo_simulation,
+    figure_text,
     given_options,
     metric_names,
     read_policies,
@@ -107,7 +108,8 @@ def simulate(
         if models is not None:
             raise InvalidProbabilityError("give --model FILE or --i1 and --i2, not both")
         models = [assembly_model(model)]
-    result = run_sweep([config], models=models, games=games, seed=seed, exact=exact, progress=progress(as_json))
+    result = run_sweep([config], models=models, games=games, seed=seed, exact=exact, progress=progress(as_json),
+                       estimates=not exact)
     rows = result[config]
     if as_json:
         emit_json({
@@ -120,6 +122,14 @@ def simulate(
     mode = "exact" if exact else f"{games} paired games, seed {seed}"
     typer.echo(f"{config.label} ({mode})")
     typer.echo(text_grid(published_table(rows)), nl=False)
+    if not exact:
+        typer.echo("Monte Carlo figures with their standard error and 95 % interval (Eq. 16 by the delta method on the pairs):")
+        for r in rows:
+            row = r.row()
+            figures = ", ".join(f"{label} {figure_text(row, key, row[key], 2, unit)}" for key, label, unit in (
+                ("c3_mean", "C3", " s"), ("c1_mean", "C1", " s"), ("time_improvement", "time improvement", " %"),
+                ("human_error_reduction", "human errors improvement", " %")))
+            typer.echo(f"  I1 {r.i1:g}, I2 {r.i2:g}: {figures}")
 
 
 def _simulate_scenario(ctx: typer.Context, path: str, games: int, seed: int, exact: bool, metrics: str | None,

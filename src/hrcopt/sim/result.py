@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 __all__ = ["Estimate", "PointResult", "ROW_FIELDS", "Z_95", "estimate", "human_error_reduction",
-           "human_error_reduction_estimate", "mean_estimate", "time_improvement", "time_improvement_estimate",
+           "human_error_reduction_estimate", "mean_estimate", "point_estimates", "time_improvement", "time_improvement_estimate",
            "uncertainty"]
 
 #: The two-sided 95 % quantile of the standard normal distribution.
@@ -120,10 +120,21 @@ def human_error_reduction_estimate(i3: float, ratios: Any) -> Estimate:
     return Estimate(human_error_reduction(i3, ratio.mean), 100.0 * ratio.standard_error / i3)
 
 
+def point_estimates(c3: Any, c1: Any, ratios: Any, i3: float) -> dict[str, Estimate]:
+    """The Monte Carlo figures of a point of the puzzle's sweep with their standard errors, from
+    the paired games' times of C3 and of C1 and C3's error ratios: the mean times
+    (:func:`estimate`), Eq. 16 of the pairs (:func:`time_improvement_estimate`) and Eq. 17
+    (:func:`human_error_reduction_estimate`), as the scenario path computes them."""
+    return {"c3_mean": estimate(c3), "c1_mean": estimate(c1), "time_improvement": time_improvement_estimate(c3, c1),
+            "human_error_reduction": human_error_reduction_estimate(i3, ratios)}
+
+
 @dataclass(frozen=True)
 class PointResult:
     """The results of one (I1, I2) point. ``games`` is None for an exact evaluation, where the
-    minima and maxima are None as well. ``error_ratio`` is mean(N_he/N_ha) over the C3 games."""
+    minima and maxima are None as well. ``error_ratio`` is mean(N_he/N_ha) over the C3 games.
+    ``estimates``, when the Monte Carlo was asked for them, are the point's figures with their
+    standard errors (c3_mean, c1_mean, time_improvement, human_error_reduction: :class:`Estimate`)."""
 
     i1: float
     i2: float
@@ -139,6 +150,7 @@ class PointResult:
     time_improvement: float
     human_error_reduction: float
     error_ratio: float
+    estimates: dict[str, Estimate] | None = None
 
     @property
     def i3(self) -> float:
@@ -149,16 +161,19 @@ class PointResult:
         """D_C1 - D_C3 in seconds (the authors' first figure)."""
         return self.c1_mean - self.c3_mean
 
-    def row(self) -> dict[str, float | None]:
+    def row(self) -> dict[str, Any]:
         """The JSON row of ``hrcopt simulate`` (published columns, paper's names for I1, I2)."""
         d = asdict(self)
         out: dict[str, float | None] = {"I1": self.i1, "I2": self.i2}
         for key in ROW_FIELDS[2:]:
             out[key] = d[key]
+        if self.estimates is not None:
+            out.update(uncertainty(self.estimates))  # type: ignore[arg-type]
         return out
 
     @classmethod
-    def from_stats(cls, i1: float, i2: float, games: int | None, c3: tuple, c1: tuple, error_ratio: float) -> PointResult:
+    def from_stats(cls, i1: float, i2: float, games: int | None, c3: tuple, c1: tuple, error_ratio: float,
+                   estimates: dict[str, Estimate] | None = None) -> PointResult:
         """From (mean, std, min, max) of C3 and of C1 and the C3 games' mean error ratio."""
         i3 = max(0.0, 1.0 - (i1 + i2))
         return cls(
@@ -167,6 +182,7 @@ class PointResult:
             None if c3[2] is None else float(c3[2]), None if c3[3] is None else float(c3[3]),
             None if c1[2] is None else float(c1[2]), None if c1[3] is None else float(c1[3]),
             time_improvement(float(c1[0]), float(c3[0])), human_error_reduction(i3, float(error_ratio)), float(error_ratio),
+            estimates,
         )
 
     @classmethod
@@ -184,7 +200,7 @@ class PointResult:
         with np.errstate(divide="ignore", invalid="ignore"):
             reduction = np.where(np.round(i3, 2) == 0, 0.0, (i3 - ratio) / i3 * 100.0)  # Eq. 17
         out: list[PointResult] = []
-        new, append, rest = object.__new__, out.append, (games, None, None, None, None)
+        new, append, rest = object.__new__, out.append, (games, None, None, None, None, None)
         for row in zip(i1.tolist(), i2.tolist(), a_mean.tolist(), b_mean.tolist(), a_std.tolist(), b_std.tolist(),
                        improvement.tolist(), reduction.tolist(), ratio.tolist()):
             point = new(cls)
@@ -194,4 +210,4 @@ class PointResult:
 
 
 _EXACT_FIELDS = ("i1", "i2", "c3_mean", "c1_mean", "c3_std", "c1_std", "time_improvement", "human_error_reduction", "error_ratio",
-                 "games", "c3_min", "c3_max", "c1_min", "c1_max")
+                 "games", "c3_min", "c3_max", "c1_min", "c1_max", "estimates")

@@ -218,3 +218,16 @@ def test_a_batch_of_interleaved_points_gives_each_point_its_own_result():
         assert (got.c3_mean, got.c3_std, got.c1_mean, got.c1_std, got.error_ratio) == pytest.approx(
             (alone.c3_mean, alone.c3_std, alone.c1_mean, alone.c1_std, alone.error_ratio), rel=1e-12, abs=1e-12)
     assert batch[2].c3_mean != pytest.approx(exact_point(3, d2, HumanModel(0.6, 0.1)).c3_mean)  # the patient robot is not C3
+
+
+@pytest.mark.parametrize("compiled", [False, True])
+def test_a_point_with_its_estimates_has_the_same_figures_by_either_kernel(compiled):
+    d, model = Durations.from_ratio(3.0), HumanModel(0.4, 0.3)
+    plain = simulate_point(3, d, model, 2000, 11, compiled=compiled)
+    kept = simulate_point(3, d, model, 2000, 11, compiled=compiled, estimates=True)
+    assert kept.row()["c3_mean"] == plain.c3_mean and kept.time_improvement == plain.time_improvement
+    assert (kept.c3_std, kept.c1_max, kept.error_ratio) == (plain.c3_std, plain.c1_max, plain.error_ratio)
+    numpy_games = simulate_point(3, d, model, 2000, 11, compiled=False, estimates=True)
+    assert kept.estimates == pytest.approx(numpy_games.estimates)
+    assert kept.estimates["time_improvement"].mean == pytest.approx(plain.time_improvement)
+    assert kept.estimates["c3_mean"].standard_error > 0 and plain.estimates is None

@@ -26,10 +26,10 @@ from hrcopt.methods.tabular import TaskTable, tabulate
 from hrcopt.metrics import get_metric_set
 from hrcopt.sim.engine import as_generator, check_games, paired_games
 from hrcopt.sim.exact import DEFAULT_TOL, error_ratio_moments, evaluate, evaluate_tables
-from hrcopt.sim.result import PointResult
+from hrcopt.sim.result import PointResult, point_estimates
 from hrcopt.tasks.assembly import AssemblyTask, Durations, check_cubes, robot
 from hrcopt.tasks.assembly.rules import HUMAN_ACTIONS
-from hrcopt.tasks.assembly.simulation import ReactionPolicy, progressive_summary
+from hrcopt.tasks.assembly.simulation import ReactionPolicy, moments, progressive_games, progressive_summary
 
 __all__ = [
     "PAPER_CUBES", "PAPER_RATIOS", "assembly_table", "case_policy", "case_reactions", "exact_batch", "exact_error_ratio", "exact_error_ratio_std",
@@ -121,11 +121,13 @@ def _fast(policy: ReactionPolicy) -> int | None:
 
 def simulate_point(cubes: int, durations: Durations, model: HumanModel, games: int = 10_000, seed=1,
                    policy: ReactionPolicy | None = None, baseline: ReactionPolicy | None = None,
-                   compiled: bool | None = None) -> PointResult:
+                   compiled: bool | None = None, estimates: bool = False) -> PointResult:
     """Paired Monte Carlo of one point: ``policy`` (default: the framework's C3 robot for this
     human) against ``baseline`` (default: C1), ``games`` pairs, seeded by ``seed`` (int,
     SeedSequence or Generator). ``compiled``: the paper's robots' games by the compiled kernel
-    or by numpy (:func:`~hrcopt.tasks.assembly.simulation.progressive_summary`; the same numbers)."""
+    or by numpy (:func:`~hrcopt.tasks.assembly.simulation.progressive_summary`; the same numbers).
+    ``estimates``: keep the games to give every figure its standard error and 95 % interval
+    (:func:`~hrcopt.sim.result.point_estimates`; the same figures)."""
     cubes, durations, model = _check(cubes, durations, model)
     games = check_games(games)
     rng = as_generator(seed)
@@ -133,12 +135,18 @@ def simulate_point(cubes: int, durations: Durations, model: HumanModel, games: i
     baseline = case_policy("C1", cubes, durations) if baseline is None else baseline.with_cubes(cubes)
     ra, rb = _fast(policy), _fast(baseline)
     if ra is not None and rb is not None:
-        first, second, ratio = progressive_summary(cubes, durations, model.as_array(), games, rng, ra, rb, compiled)
-        return PointResult.from_stats(model.i1, model.i2, games, first, second, ratio)
+        if not estimates:
+            first, second, ratio = progressive_summary(cubes, durations, model.as_array(), games, rng, ra, rb, compiled)
+            return PointResult.from_stats(model.i1, model.i2, games, first, second, ratio)
+        ta, tb, ratios = progressive_games(cubes, durations, model.as_array(), games, rng, ra, rb, compiled)
+        first = moments(ta)
+        return PointResult.from_stats(model.i1, model.i2, games, first, first if ra == rb else moments(tb),
+                                      moments(ratios)[0], point_estimates(ta, tb, ratios, model.i3))
     table = assembly_table(cubes, durations, _correction(policy, baseline))
     p = table.chance_probabilities(model.action_probabilities)
     a, b = paired_games(table, p, [policy.slots(table), baseline.slots(table)], games, rng)
-    return PointResult.from_stats(model.i1, model.i2, games, a.summary(), b.summary(), a.error_ratio)
+    found = point_estimates(a.time, b.time, a.error_ratios, model.i3) if estimates else None
+    return PointResult.from_stats(model.i1, model.i2, games, a.summary(), b.summary(), a.error_ratio, found)
 
 
 def _correction(*policies: ReactionPolicy) -> str:

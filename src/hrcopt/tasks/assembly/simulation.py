@@ -35,7 +35,7 @@ from hrcopt.errors import InvalidGameError, UnknownActionError
 from hrcopt.tasks.assembly.rules import HUMAN_ACTIONS, ROBOT_ACTIONS, Durations
 from hrcopt.tasks.assembly.task import check_cubes
 
-__all__ = ["COMPILED_ABOVE", "ReactionPolicy", "progressive_games", "progressive_numpy", "progressive_summary"]
+__all__ = ["COMPILED_ABOVE", "ReactionPolicy", "moments", "progressive_games", "progressive_numpy", "progressive_summary"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -237,11 +237,11 @@ def progressive_summary(cubes: int, durations: Durations, probabilities: np.ndar
 
         return summary(*args, r_g_a, r_g_b)
     ta, tb, ratio = progressive_numpy(*args, r_g_a, r_g_b)
-    first = _moments(ta)
-    return first, (first if r_g_a == r_g_b else _moments(tb)), _moments(ratio)[0]  # the same policy: the same games
+    first = moments(ta)
+    return first, (first if r_g_a == r_g_b else moments(tb)), moments(ratio)[0]  # the same policy: the same games
 
 
-def _moments(x: np.ndarray) -> tuple[float, float, float, float]:
+def moments(x: np.ndarray) -> tuple[float, float, float, float]:
     """The compiled kernel's (mean, population std, min, max): sequential sums (``cumsum``, not
     numpy's pairwise ``sum``), two passes, in the kernel's order."""
     mean = float(np.cumsum(x)[-1]) / x.size

@@ -107,33 +107,35 @@ class SweepResult:
 
 
 def run_configuration(config: Configuration, models: Sequence[HumanModel], games: int | None, seed: int,
-                      exact: bool = False, compiled: bool | None = None) -> tuple[PointResult, ...]:
+                      exact: bool = False, compiled: bool | None = None, estimates: bool = False) -> tuple[PointResult, ...]:
     """All points of one configuration, one after the other (the unit of work sent to a Dask
     worker; in-process, :func:`run_sweep` runs the points on threads). ``compiled``:
     the paper's robots' games by the compiled kernel (a sweep of many configurations) or by
-    numpy (one configuration: loading numba would cost more than it saves); None: by size."""
+    numpy (one configuration: loading numba would cost more than it saves); None: by size.
+    ``estimates``: every Monte Carlo figure with its standard error (:func:`simulate_point`)."""
     if exact:
         n = len(models)
         return tuple(exact_batch([config.cubes] * n, [config.durations] * n, list(models)))
     if compiled is None:
         compiled = games is not None and len(models) * games > COMPILED_ABOVE
-    return tuple(_point(config, models, games, seed, k, compiled) for k in range(len(models)))
+    return tuple(_point(config, models, games, seed, k, compiled, estimates) for k in range(len(models)))
 
 
-def _point(config: Configuration, models: Sequence[HumanModel], games: int, seed: int, k: int, compiled: bool) -> PointResult:
+def _point(config: Configuration, models: Sequence[HumanModel], games: int, seed: int, k: int, compiled: bool,
+           estimates: bool = False) -> PointResult:
     """Point ``k`` of a configuration, seeded by :func:`point_seed`."""
     return simulate_point(config.cubes, config.durations, models[k], games, point_seed(seed, config.cubes, config.durations, k),
-                          compiled=compiled)
+                          compiled=compiled, estimates=estimates)
 
 
 def _run_threads(configs: Sequence[Configuration], models: Sequence[HumanModel], games: int, seed: int, threads: int,
-                 done: Callable, bar: ProgressBar) -> None:
+                 done: Callable, bar: ProgressBar, estimates: bool = False) -> None:
     """Every point of every configuration, by the compiled kernel, on one pool of ``threads``
     threads (the kernel releases the GIL): the configurations are handed to ``done`` in order while the
     threads go on with the next ones, and an interrupt cancels what has not started."""
     pool = ThreadPoolExecutor(max_workers=threads)
     try:
-        pending = [(config, [pool.submit(_point, config, models, games, seed, k, True) for k in range(len(models))])
+        pending = [(config, [pool.submit(_point, config, models, games, seed, k, True, estimates) for k in range(len(models))])
                    for config in configs]
         for config, futures in pending:
             done(config, tuple(f.result() for f in futures))
@@ -156,12 +158,14 @@ def _default_threads() -> int:
 def run_sweep(configurations: Sequence[Configuration] | None = None, models: Sequence[HumanModel] | None = None,
               games: int = 10_000, seed: int = 1, exact: bool = False, workers: int | None = None,
               cluster: str | None = None, threads: int | None = None, progress: bool | None = None,
-              timeout: float = 10.0, on_result: Callable[[Configuration, tuple[PointResult, ...]], None] | None = None
-              ) -> SweepResult:
+              timeout: float = 10.0, on_result: Callable[[Configuration, tuple[PointResult, ...]], None] | None = None,
+              estimates: bool = False) -> SweepResult:
     """Run every configuration of the grid (default: the paper's 24) over ``models`` (default:
     the 65 of the paper). ``workers``: start a local Dask cluster with that many worker
     processes; ``cluster``: the address of an existing scheduler; neither: in this process with
-    ``threads`` threads. ``on_result`` is called in the main process as each configuration ends."""
+    ``threads`` threads. ``on_result`` is called in the main process as each configuration ends.
+    ``estimates``: every Monte Carlo figure with its standard error and 95 % interval
+    (:attr:`PointResult.estimates`; the same figures)."""
     configs = tuple(paper_configurations() if configurations is None else configurations)
     if not configs:
         raise InvalidGameError("the grid of configurations is empty; expected at least one (cubes, ratio)")
@@ -195,20 +199,20 @@ def run_sweep(configurations: Sequence[Configuration] | None = None, models: Seq
             else:
                 compiled = len(configs) * len(models) * games_used > COMPILED_ABOVE
                 if compiled and n_threads > 1:  # numpy's games hold the GIL: threads would slow them down
-                    _run_threads(configs, models, games_used, seed, n_threads, done, bar)
+                    _run_threads(configs, models, games_used, seed, n_threads, done, bar, estimates)
                 else:
                     for config in configs:
-                        done(config, run_configuration(config, models, games_used, seed, exact, compiled))
+                        done(config, run_configuration(config, models, games_used, seed, exact, compiled, estimates))
                         bar.advance(config.label)
         else:
-            _run_dask(configs, models, games_used, seed, exact, workers, cluster, timeout, done, bar)
+            _run_dask(configs, models, games_used, seed, exact, workers, cluster, timeout, done, bar, estimates)
     ordered = {c: results[c] for c in configs}
     return SweepResult(configs, ordered, games_used, seed, exact)
 
 
-def _run_dask(configs, models, games, seed, exact, workers, cluster, timeout, done, bar) -> None:
+def _run_dask(configs, models, games, seed, exact, workers, cluster, timeout, done, bar, estimates=False) -> None:
     def finished(config: Configuration, rows: tuple[PointResult, ...]) -> None:
         done(config, rows)
         bar.advance(config.label)
 
-    dask_map(run_configuration, configs, (models, games, seed, exact, True), workers, cluster, timeout, finished)
+    dask_map(run_configuration, configs, (models, games, seed, exact, True, estimates), workers, cluster, timeout, finished)
