@@ -34,7 +34,7 @@ def compared(tmp_path_factory):
 def test_the_adaptive_tables_figures_have_numpys_standard_error_and_interval(compared, capsys):
     frame = pd.read_csv(compared / "adaptive.csv")
     assert len(frame) == 65
-    # the point of the largest spread, played again with the seed compare gives it: (seed, cubes, ratio x 1000,
+    # the point of the largest spread, played again with compare's seed for it: (seed, cubes, ratio x 1000,
     # pass x 1000, index)
     k = int(frame["regret_se"].idxmax())
     model = paper_grid()[k]
