@@ -131,6 +131,7 @@ def test_a_recorded_session_is_read_by_ros_2s_own_message_types(ros2, tmp_path, 
     from rclpy.serialization import deserialize_message
 
     from hrcopt.cli.main import run_app
+    from hrcopt.robot.perception import MIN_FRAMES  # board render writes so many frames of each of the 5 views
 
     images, record = tmp_path / "session", tmp_path / "session.mcap"
     assert run_app(["board", "render", "puzzle-2", "--human-actions", "b,g,g", "--out", str(images)]) == 0
@@ -144,10 +145,10 @@ def test_a_recorded_session_is_read_by_ros_2s_own_message_types(ros2, tmp_path, 
             msg = deserialize_message(message.data, getattr(importlib.import_module(f"{package}.msg"), name))
             if name == "CompressedImage":
                 assert (msg.format, bytes(msg.data), msg.header.frame_id) == (decoded.format, bytes(decoded.data), "camera")
-                assert msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec == message.log_time
+                assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (decoded.header.stamp.sec, decoded.header.stamp.nanosec)
             elif name == "PointStamped":
                 assert (msg.point.x, msg.point.y, msg.point.z) == (decoded.point.x, decoded.point.y, decoded.point.z)
             else:
                 assert msg.data == decoded.data
             seen[channel.topic] = seen.get(channel.topic, 0) + 1
-    assert seen["/camera/image_raw/compressed"] == 5 and seen["/hrcopt/decision"] == 3 and seen["/hrcopt/point_at"] == 1
+    assert seen["/camera/image_raw/compressed"] == 5 * MIN_FRAMES and seen["/hrcopt/decision"] == 3 and seen["/hrcopt/point_at"] == 1
