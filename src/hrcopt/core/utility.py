@@ -439,8 +439,8 @@ class UtilityFunction:
             values = np.divide(G * reward * t, durations, out=np.zeros(G.shape), where=table.moving)
         else:
             n = G.shape[1]
-            d, g, r = durations.tolist(), table.progress, reward.tolist()
-            values = np.array([[float(form(d[p][i], g[p][i], r[p][i], t)) for i in range(n)] for p in range(len(g))],
+            d, progress, r = durations.tolist(), table.progress, reward.tolist()
+            values = np.array([[float(form(d[p][i], progress[p][i], r[p][i], t)) for i in range(n)] for p in range(len(progress))],
                               dtype=float).reshape(G.shape)
         return UtilityTable(values)
 
