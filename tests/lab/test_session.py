@@ -4,7 +4,8 @@ perceived by the ArUco perceiver with the scene's calibration file, the study's 
 the ``sim`` robot carrying its decisions out in the scene) takes 160 s of accounted task time
 under C1 (2 iterations) and 140 s under C2 (3 iterations), every decision the one ``hrcopt
 decide`` gives, and the simulation's clock agrees: the session lasted what the accounted
-durations say (Sec. 5.3: t_h = 20 s, t_r = 60 s, Nao's pass 20 s)."""
+durations say (Sec. 5.3: t_h = 20 s, t_r = 60 s, Nao's pass 20 s) and the robot's looks at the
+board until it settled."""
 
 from __future__ import annotations
 
@@ -19,7 +20,7 @@ from hrcopt.lab.robot import SimRobot
 from hrcopt.lab.session import parse_camera, simulated_board
 from hrcopt.lab.simulation import LabSimulation
 from hrcopt.robot.loop import RobotLoop
-from hrcopt.robot.perception import CameraCalibration, Perceiver
+from hrcopt.robot.perception import SETTLE_S, CameraCalibration, Perceiver
 from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore
 from hrcopt.study.simulate import CLOCK_START
 from tests.conftest import run_cli
@@ -62,10 +63,13 @@ def test_table_3_b_g_g_in_the_simulated_lab_takes_160_s_under_c1_and_140_s_under
         assert state["status"] == "finished" and state["task_time_s"] == total
         # the scene shows the solution: the robot's g and c moved the cubes, the camera saw it
         assert sim.board().by_slot == {"A": "orange", "B": "blue"}
-        # the study's clock is the simulation's: each human turn lasted t_h, the session its accounted time
+        # the study's clock is the simulation's: each human turn lasted t_h (the turn limit), the session its
+        # accounted time and the robot's looks (the first board, each human move, each of its own moves), each
+        # until the board had settled (SETTLE_S)
         turns = study.store.turns(sid)
         assert [t["human_duration_s"] for t in turns] == [20.0] * len(turns)
-        assert sim.clock() - CLOCK_START == pytest.approx(total)
+        looks = 1 + len(decisions) + sum(d.robot_action in ("g", "c") for d in decisions)
+        assert sim.clock() - CLOCK_START == pytest.approx(total + looks * SETTLE_S)
         assert "robot says: Take the orange cube off slot B." in said
         assert ("robot says: I pass my turn." in said) == (case == "C2")
 
@@ -109,3 +113,29 @@ def test_a_study_in_the_lab_records_what_study_simulate_draws_with_the_same_seed
     assert recorded == _turns(plain)
     assert any(t[3] for s in recorded for t in s) and any(t[0] == "b" for s in recorded for t in s)  # timeouts and errors were seen
     assert frames >= sum(len(s) for s in recorded) and sorted(p.name for p in (tmp_path / "scenes").iterdir()) == sorted(protocol)
+
+
+@pytest.mark.slow
+def test_a_cube_still_held_over_its_slot_is_never_taken_for_placed(tmp_path):
+    """Participants who, half the time, still hold the cube over its slot when their turn ends:
+    the perceiver is unsure of each such frame (the cube's marker is nearer the camera than a
+    placed cube's top), never confidently wrong over the whole study, the loop looks again once
+    the cube is set down, and the study records what the session code alone records."""
+    import math
+
+    from hrcopt.humans.population import LognormalDuration, PopulationModel
+    from hrcopt.lab.session import LabSessions
+    from hrcopt.study.simulate import simulate_study
+
+    population = PopulationModel(("g", "w", "b"), np.array([[3.0, 1.0, 1.5]]), {a: LognormalDuration(math.log(6.0), 0.3) for a in "gwb"})
+    protocol = ["puzzle-2", "puzzle-3"]
+    plain, lab = StudyStore(":memory:"), StudyStore(":memory:")
+    simulate_study(plain, population, 2, seed=8, protocol=protocol)
+    sessions = LabSessions(tmp_path / "scenes", hand_seed=4, hold_probability=0.5)
+    try:
+        simulate_study(lab, population, 2, seed=8, protocol=protocol, play=sessions)
+    finally:
+        sessions.close()
+    seen = sessions.perception
+    assert seen.wrong == 0 and seen.unsure >= 3 and seen.right > seen.unsure
+    assert _turns(lab) == _turns(plain)
