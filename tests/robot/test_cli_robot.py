@@ -31,8 +31,8 @@ def test_the_offline_robot_run_over_a_rendered_session_gives_table_3(tmp_path):
     images, db = tmp_path / "session", tmp_path / "study.sqlite"
     rendered = run_cli("board", "render", "puzzle-2", "--human-actions", "b,g,g", "--out", str(images))
     assert rendered.returncode == 0, rendered.stderr
-    assert sorted(p.name for p in images.iterdir()) == [".hrcopt-folder.json", "001.png", "002.png", "003.png", "004.png", "005.png",
-                                                         "truth.json"]
+    # five boards (before, b, the robot's c, g, g), each in robot run's --min-frames (3) frames
+    assert sorted(p.name for p in images.iterdir()) == [".hrcopt-folder.json", *(f"{k:03d}.png" for k in range(1, 16)), "truth.json"]
     c2 = run_cli("robot", "run", "--camera", f"images:{images}", "--robot", "console", "--db", str(db))
     assert c2.returncode == 0, c2.stderr
     assert "robot says: Take the orange cube off slot B." in c2.stdout
@@ -54,7 +54,7 @@ def test_the_offline_robot_run_over_a_rendered_session_gives_table_3(tmp_path):
 @pytest.mark.slow
 def test_perceive_prints_the_state_and_with_the_previous_state_the_human_action(tmp_path):
     images = tmp_path / "session"
-    assert run_cli("board", "render", "puzzle-2", "--human-actions", "b", "--out", str(images)).returncode == 0
+    assert run_cli("board", "render", "puzzle-2", "--human-actions", "b", "--frames", "1", "--out", str(images)).returncode == 0
     first = run_cli("perceive", str(images / "001.png"), "--puzzle", "puzzle-2", "--json")
     assert first.returncode == 0, first.stderr
     state = json.loads(first.stdout)
