@@ -51,10 +51,8 @@ MIN_BOARD_MARKERS = 3
 MAX_BOARD_REPROJECTION_PX = 3.0
 #: a cube's marker, mapped onto the plane of the cubes' tops, must measure as one that lies in
 #: that plane to within this height (mm): a larger marker is nearer the camera, a cube held above
-#: the board (25 mm above its top plane measures ~4 % larger from 600 mm), never a placed cube.
-#: Midway between what a placed cube's marker measures (-2.5 mm, sd 4.4: its corners' sub-pixel
-#: error) and what one held 25 mm up does (23.7 mm, sd 3.7): each ~3 sd from it
-HELD_MM = 12.0
+#: the board (25 mm above its top plane measures ~4 % larger from 600 mm), never a placed cube
+HELD_MM = 8.0
 #: ... and measure no less than this share of cube_marker_mm (a marker that is too small is not
 #: a cube's top on this board)
 MARKER_SIZE_TOLERANCE = 0.2
