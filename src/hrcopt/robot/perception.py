@@ -383,6 +383,12 @@ class Perceiver:
         self.focal_px = focal_px
         parameters = cv2.aruco.DetectorParameters()
         parameters.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
+        # refine each corner over half a bit cell around it (up to 8 px; OpenCV's default 0.3 is ~1 px on a
+        # 25 px marker, too little for a blurred edge): a placed cube's marker then measures its height on the
+        # cubes' top plane to sd 2.3 mm, not 4.9, and none reads above HELD_MM (tuned on the synthetic camera's
+        # scenes: 0.8 cells reaches into the marker's bits and biases it)
+        parameters.relativeCornerRefinmentWinSize = 0.5
+        parameters.cornerRefinementWinSize = 8
         # read each bit from the middle of its cell, over more pixels: blurred, tilted markers
         # of 20-40 px decode (tuned on the synthetic camera's scenes; no false detection)
         parameters.perspectiveRemovePixelPerCell = 8
@@ -392,7 +398,8 @@ class Perceiver:
         # a second look, only when a cube's marker or a needed board marker is missing: a finer threshold, closer
         # to the image's edge, a tighter polygon fit (dim, blurred or marginal markers)
         second = cv2.aruco.DetectorParameters()
-        for name in ("cornerRefinementMethod", "perspectiveRemovePixelPerCell", "perspectiveRemoveIgnoredMarginPerCell"):
+        for name in ("cornerRefinementMethod", "relativeCornerRefinmentWinSize", "cornerRefinementWinSize", "perspectiveRemovePixelPerCell",
+                     "perspectiveRemoveIgnoredMarginPerCell"):
             setattr(second, name, getattr(parameters, name))
         second.adaptiveThreshConstant = 4
         second.minDistanceToBorder = 0
