@@ -385,8 +385,8 @@ class Perceiver:
         parameters.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
         # refine each corner over half a bit cell around it (up to 8 px; OpenCV's default 0.3 is ~1 px on a
         # 25 px marker, too little for a blurred edge): a placed cube's marker then measures its height on the
-        # cubes' top plane to sd 2.3 mm, not 4.9, and none reads above HELD_MM (tuned on the synthetic camera's
-        # scenes: 0.8 cells reaches into the marker's bits and biases it)
+        # cubes' top plane to sd 2.3 mm, not 4.4 (tuned on the synthetic camera's scenes: 0.8 cells reaches into
+        # the marker's bits and biases it)
         parameters.relativeCornerRefinmentWinSize = 0.5
         parameters.cornerRefinementWinSize = 8
         # read each bit from the middle of its cell, over more pixels: blurred, tilted markers
