@@ -92,7 +92,7 @@ def simulate(
         return
     refuse_options(ctx, SCENARIO_OPTIONS, "a scenario file (hrcopt simulate SCENARIO.toml ...) for this option")
     from hrcopt.tasks.assembly import HumanModel
-    from hrcopt.tasks.assembly.tables import published_table, text_grid
+    from hrcopt.tasks.assembly.tables import ESTIMATED_FIGURES, published_table, text_grid
     from hrcopt.sim.engine import check_games
     from hrcopt.tasks.assembly.sweep import run_sweep
 
@@ -126,9 +126,7 @@ def simulate(
         typer.echo("Monte Carlo figures with their standard error and 95 % interval (Eq. 16 by the delta method on the pairs):")
         for r in rows:
             row = r.row()
-            figures = ", ".join(f"{label} {figure_text(row, key, row[key], 2, unit)}" for key, label, unit in (
-                ("c3_mean", "C3", " s"), ("c1_mean", "C1", " s"), ("time_improvement", "time improvement", " %"),
-                ("human_error_reduction", "human errors improvement", " %")))
+            figures = ", ".join(f"{label} {figure_text(row, key, row[key], 2, unit)}" for key, label, unit in ESTIMATED_FIGURES)
             typer.echo(f"  I1 {r.i1:g}, I2 {r.i2:g}: {figures}")
 
 

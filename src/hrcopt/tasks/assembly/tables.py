@@ -33,6 +33,12 @@ MACHINE_COLUMNS = (
     "I1", "I2", "I3", "c3_mean", "c1_mean", "time_improvement", "human_error_reduction", "c3_std", "c1_std",
     "c3_max", "c3_min", "c1_max", "c1_min", "games", "error_ratio",
 )
+#: The Monte Carlo figures of a point that carry a standard error (Eq. 16 by the delta method):
+#: (machine column, label, unit).
+ESTIMATED_FIGURES = (
+    ("c3_mean", "C3", " s"), ("c1_mean", "C1", " s"), ("time_improvement", "time improvement", " %"),
+    ("human_error_reduction", "human errors improvement", " %"),
+)
 
 
 def results_frame(points: Sequence[PointResult]) -> pd.DataFrame:
