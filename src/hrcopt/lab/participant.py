@@ -1,6 +1,8 @@
 """The participants of the simulated lab. Each turn they look at the board as it stands in the
-scene and make a move by hand: the cube set down within ``jitter_mm`` of the slot's centre,
-turned by up to ``yaw_deg``; the turn takes the simulation's clock.
+scene and make a move with their hand (:class:`Hand`, the scene's kinematic hand): it reaches for
+the cube, picks it up, carries it over the slot, hesitates, lowers it and lets go of it within
+``jitter_mm`` of the slot's centre, turned by up to ``yaw_deg`` (physics decides where it
+lands), and goes back to rest; the turn takes the simulation's clock.
 
 * :class:`ScriptedParticipant` plays a script: at each turn the next of its actions (Eq. 10:
   ``g`` a cube into its solution slot, ``w`` a pass, ``b`` a cube into a slot not its own;
@@ -12,46 +14,153 @@ turned by up to ``yaw_deg``; the turn takes the simulation's clock.
   the draw of ``study simulate``, in the same order from the same generator, so that a study
   in the lab draws what ``study simulate`` draws with the same seed); a move that takes longer
   than the turn limit and the server's grace is not made in time: the turn ends at the limit
-  with the board unchanged (a pass left to the clock). Where the hand sets a cube down is drawn
-  from a generator of its own (``hand``), and so is a hesitation: with ``hold_probability`` the
-  turn ends with the cube still held over its slot, ``hold_mm`` above it (the robot must not
-  take it for placed), and it is set down a moment later (:meth:`ModelParticipant.carry_on`,
-  while the robot looks again)."""
+  with the board unchanged (a pass left to the clock). How the hand moves is drawn from a
+  generator of its own (``hand``), and so is a longer hesitation: with ``hold_probability`` the
+  turn ends with the cube still held over its slot (the robot must not take it for placed), and
+  it is set down a moment later (:meth:`ModelParticipant.carry_on`, while the robot looks
+  again)."""
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
 from hrcopt.humans.population import LognormalDuration
 from hrcopt.lab.simulation import LabSimulation
 from hrcopt.robot.loop import RobotLoopError, scripted_move
+from hrcopt.robot.sources import RECAPTURE_S
 from hrcopt.study.fit import legal_actions
 from hrcopt.study.session import CLOCK_GRACE_S
 from hrcopt.study.simulate import draw_turn
 from hrcopt.tasks.assembly.rules import HUMAN_ACTIONS, Durations
 
 
-def set_down_in(simulation: LabSimulation, cube: str, slot: str, rng: np.random.Generator, jitter_mm: float, yaw_deg: float) -> None:
-    """A hand sets ``cube`` down in ``slot``: within ``jitter_mm`` of its centre, turned by up to ``yaw_deg``."""
-    x, y = simulation.layout.slots[slot]
-    r, a = jitter_mm * math.sqrt(rng.random()), rng.uniform(0, 2 * math.pi)
-    simulation.set_down(cube, x + r * math.cos(a), y + r * math.sin(a), float(rng.uniform(-yaw_deg, yaw_deg)))
+#: the participant's hand (mm over the cube's resting centre): how high it carries a cube, where
+#: it hesitates over the slot, and from where it lets go of it (drawn up to DROP_MM)
+CARRY_MM, HOVER_MM, DROP_MM = 60.0, 30.0, 4.0
+#: the hand's last moves (s): lowering a cube from HOVER_MM to let go of it, and going back to
+#: rest once it has let go (while the robot looks)
+LOWER_S, RETREAT_S = 0.25, 1.2
+#: the fastest the hand still moves sideways as it lets go (mm/s; drawn up to it)
+DRIFT_MM_S = 20.0
+
+
+@dataclass(frozen=True)
+class HandPath:
+    """A move of the participant's hand: keyframes (time s, hand's point mm, the cube it holds
+    then or None) from rest to rest; at ``release_s`` it lets go of ``cube`` over ``target``
+    (mm), ``drop_mm`` over the table, moving at ``drift_mm_s``, turned by ``yaw_deg``."""
+
+    keys: tuple[tuple[float, tuple[float, float, float], str | None], ...]
+    cube: str
+    target: tuple[float, float]
+    release_s: float
+    drop_mm: float
+    drift_mm_s: tuple[float, float, float]
+    yaw_deg: float
+
+    def at(self, t: float) -> tuple[np.ndarray, str | None]:
+        """Where the hand is ``t`` seconds into the move, and the cube it holds (eased between
+        keyframes: at rest at each)."""
+        for (t0, p0, held), (t1, p1, _) in zip(self.keys, self.keys[1:]):
+            if t < t1:
+                s = 0.5 - 0.5 * math.cos(math.pi * max(t - t0, 0.0) / (t1 - t0))
+                return np.asarray(p0) + s * (np.asarray(p1) - np.asarray(p0)), held
+        return np.asarray(self.keys[-1][1], float), None
+
+
+class Hand:
+    """The participant's hand in ``simulation`` (the scene's kinematic hand): it reaches for a
+    cube, picks it up, carries it over its slot, hesitates there, lowers it and lets go of it
+    (physics decides where it lands), and goes back to rest. Where it aims, within ``jitter_mm``
+    of the slot's centre, how it turns the cube (up to ``yaw_deg``), how long it hesitates and how
+    it lets go are drawn from ``rng``. ``watch`` (optional) is shown the scene every ``frame_s``
+    seconds of a move, counted back from the moment the cube is let go (the frames a camera
+    streaming at the loop's rate takes while the hand is over the board)."""
+
+    def __init__(self, simulation: LabSimulation, rng: np.random.Generator, jitter_mm: float, yaw_deg: float,
+                 watch: Callable[[], None] | None = None, frame_s: float = RECAPTURE_S) -> None:
+        self.simulation, self.rng, self.jitter_mm, self.yaw_deg = simulation, rng, jitter_mm, yaw_deg
+        self.watch, self.frame_s = watch, frame_s
+        self.path: HandPath | None = None
+        self.t = 0.0
+
+    def plan(self, cube: str, slot: str, release_s: float) -> HandPath:
+        """The move of ``cube`` into ``slot`` letting go of it ``release_s`` after the hand sets off."""
+        sim, rng = self.simulation, self.rng
+        half = sim.layout.cube_mm / 2
+        rest = tuple(float(v) for v in sim.hand_mm())
+        x0, y0, _ = sim.position_mm(cube)
+        sx, sy = sim.layout.slots[slot]
+        r, a = self.jitter_mm * math.sqrt(rng.random()), rng.uniform(0, 2 * math.pi)
+        x1, y1 = sx + r * math.cos(a), sy + r * math.sin(a)
+        yaw = float(rng.uniform(-self.yaw_deg, self.yaw_deg))
+        drop = float(rng.uniform(0.5, DROP_MM))
+        heading = rng.uniform(0, 2 * math.pi)
+        drift = float(rng.uniform(0, DRIFT_MM_S))
+        hesitate = float(rng.uniform(0.0, 0.3))  # the share of the move spent hesitating over the slot
+        t = max(release_s - LOWER_S, 0.0)
+        moving = t * (1 - hesitate)
+        keys = ((0.0, rest, None), (0.35 * moving, (x0, y0, half + CARRY_MM), None), (0.45 * moving, (x0, y0, half), None),
+                (0.55 * moving, (x0, y0, half + CARRY_MM), cube), (moving, (x1, y1, half + HOVER_MM), cube),
+                (t, (x1, y1, half + HOVER_MM), cube), (release_s, (x1, y1, half + drop), None),
+                (release_s + RETREAT_S / 3, (x1, y1 - 30.0, half + CARRY_MM), None), (release_s + RETREAT_S, rest, None))
+        return HandPath(keys, cube, (x1, y1), release_s, drop, (drift * math.cos(heading), drift * math.sin(heading), 0.0), yaw)
+
+    def start(self, path: HandPath) -> None:
+        self.path, self.t = path, 0.0
+
+    def advance(self, seconds: float) -> None:
+        """The move ``seconds`` on (none under way: nothing moves), the watch shown each frame on
+        the way."""
+        path = self.path
+        if path is None:
+            return
+        end = self.t + seconds
+        times = []
+        if self.watch is not None:
+            k = math.floor((path.release_s - self.t) / self.frame_s - 1e-9)
+            times = [path.release_s - j * self.frame_s for j in range(k, 0, -1) if path.release_s - j * self.frame_s < end]
+        for t in [*times, end]:
+            self._go(t)
+            if t in times and self.watch is not None:
+                self.watch()
+        if self.t >= path.keys[-1][0]:
+            self.path = None
+
+    def _go(self, t: float) -> None:
+        path, sim = self.path, self.simulation
+        assert path is not None
+        if self.t < path.release_s <= t:  # it lets go on the way
+            self._go_to(path.release_s)
+            sim.set_down(path.cube, *path.target, path.yaw_deg, path.drop_mm, path.drift_mm_s)
+        self._go_to(t)
+
+    def _go_to(self, t: float) -> None:
+        path, sim = self.path, self.simulation
+        assert path is not None
+        where, held = path.at(t)
+        sim.move_hand(*where)
+        if held is not None:
+            sim.hold(held, where[0], where[1], where[2] - sim.layout.cube_mm / 2, path.yaw_deg)
+        self.t = t
 
 
 class ScriptedParticipant:
     """Plays ``actions`` (g, w, b) in ``simulation``, one per turn, with the human's ``durations``;
-    ``rng`` draws where in the slot each cube is set down."""
+    ``rng`` draws how their hand moves each cube (:class:`Hand`). Their move takes the whole of
+    t_{A_h}: the hand is back at rest when the turn ends."""
 
     def __init__(self, simulation: LabSimulation, actions: Sequence[str], durations: Durations, rng: np.random.Generator, *,
                  jitter_mm: float = 3.0, yaw_deg: float = 8.0) -> None:
         unknown = [a for a in actions if a not in HUMAN_ACTIONS]
         if unknown:
             raise RobotLoopError(f"a participant's script is a list of g, w, b; got {unknown[0]!r}")
-        self.simulation, self.actions, self.durations, self.rng = simulation, list(actions), durations, rng
-        self.jitter_mm, self.yaw_deg = jitter_mm, yaw_deg
+        self.simulation, self.actions, self.durations = simulation, list(actions), durations
+        self.hand = Hand(simulation, rng, jitter_mm, yaw_deg)
         self.played = 0
 
     def end_turn(self, limit_s: float) -> bool:
@@ -63,9 +172,10 @@ class ScriptedParticipant:
         self.played += 1
         sim = self.simulation
         cube, slot = scripted_move(sim.board(), action)
-        if cube is not None and slot is not None:
-            set_down_in(sim, cube, slot, self.rng, self.jitter_mm, self.yaw_deg)
         seconds = self.durations.human[HUMAN_ACTIONS.index(action)]
+        if cube is not None and slot is not None:
+            self.hand.start(self.hand.plan(cube, slot, max(seconds - RETREAT_S, LOWER_S)))
+            self.hand.advance(seconds)
         sim.clock.advance(seconds)
         return seconds <= limit_s
 
@@ -77,17 +187,20 @@ class ScriptedParticipant:
 class ModelParticipant:
     """A participant of probabilities ``theta`` (g, w, b) and ``durations`` (per action; the
     population's) in ``simulation``; ``rng`` draws their actions, moves and durations, ``hand``
-    where they set each cube down."""
+    how their hand moves each cube (:class:`Hand`; ``watch`` and ``frame_s``: the frames shown
+    along the way). Their turn ends when they let go of the cube; their hand goes back to rest
+    while the robot looks. With ``hold_probability`` they hesitate longer: the turn ends with the
+    cube still held :data:`HOVER_MM` over its slot, and they set it down while the robot looks."""
 
     def __init__(self, simulation: LabSimulation, theta: Mapping[str, float], durations: Mapping[str, LognormalDuration],
                  rng: np.random.Generator, hand: np.random.Generator, *, jitter_mm: float = 3.0, yaw_deg: float = 8.0,
-                 hold_probability: float = 0.0, hold_mm: float = 30.0) -> None:
+                 hold_probability: float = 0.0, watch: Callable[[], None] | None = None, frame_s: float = RECAPTURE_S) -> None:
         if not 0.0 <= hold_probability <= 1.0:
             raise RobotLoopError(f"hold_probability must be in [0, 1], got {hold_probability!r}")
-        self.simulation, self.theta, self.durations, self.rng, self.hand = simulation, theta, durations, rng, hand
-        self.jitter_mm, self.yaw_deg, self.hold_probability, self.hold_mm = jitter_mm, yaw_deg, hold_probability, hold_mm
+        self.simulation, self.theta, self.durations, self.rng = simulation, theta, durations, rng
+        self.hand = Hand(simulation, hand, jitter_mm, yaw_deg, watch, frame_s)
+        self.hold_probability = hold_probability
         self.played: list[str] = []
-        self.held: tuple[str, str] | None = None
         self.holds = 0
 
     def end_turn(self, limit_s: float) -> bool:
@@ -101,19 +214,16 @@ class ModelParticipant:
             self.played.append("w")
             return False
         if move is not None and move[0] is not None and move[1] is not None:
-            if self.hand.random() < self.hold_probability:
-                x, y = self.simulation.layout.slots[move[1]]
-                self.simulation.hold(move[0], x, y, self.hold_mm)
-                self.held, self.holds = (move[0], move[1]), self.holds + 1
-            else:
-                set_down_in(self.simulation, move[0], move[1], self.hand, self.jitter_mm, self.yaw_deg)
+            held = self.hand.rng.random() < self.hold_probability
+            self.holds += held
+            self.hand.start(self.hand.plan(move[0], move[1], seconds + LOWER_S if held else seconds))
+            self.hand.advance(seconds)
         self.simulation.clock.advance(seconds)
         self.played.append(action)
         return True
 
     def carry_on(self, seconds: float) -> None:
-        """``seconds`` pass (the robot looks again): a cube still held is set down."""
+        """``seconds`` pass (the robot looks again): the hand carries on (a cube still held is set
+        down, the hand goes back to rest)."""
         self.simulation.clock.advance(seconds)
-        if self.held is not None:
-            set_down_in(self.simulation, *self.held, self.hand, self.jitter_mm, self.yaw_deg)
-            self.held = None
+        self.hand.advance(seconds)

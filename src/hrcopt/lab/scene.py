@@ -2,7 +2,10 @@
 (:mod:`hrcopt.robot.board`): the table, the printed sheet with its board markers as a texture
 (the sheet ``hrcopt board print`` draws: DICT_4X4_50, the same geometry), one free cube of
 ``cube_mm`` per cube of the puzzle with its marker sticker on its top face, standing in a row in
-front of the sheet, and two cameras:
+front of the sheet, the robot (:func:`robot_mjcf`: a mast carrying its head camera and a small
+arm with a two-finger gripper beside it, across the table from the participant), the
+participant's hand (:func:`hand_mjcf`, a kinematic body on their side of the table), and two
+cameras:
 
 * ``robot``: where the paper's robot looks from (Sec. 5.3.1: Nao across the table from the
   participant, its top camera, 640 x 480 px, about 61 degrees across, tilted down at the board);
@@ -41,6 +44,24 @@ FOCAL_PX = 545.0
 CUBE_KG = 0.04
 #: the table's top (mm beyond the sheet on each side) and its thickness
 TABLE_BORDER_MM, TABLE_MM = 250.0, 30.0
+#: the robot's arm (mm): its base beside the robot's camera, from the board's centre; the
+#: shoulder's height over the table, the upper arm's and the forearm's lengths, and the gripper's
+#: from the wrist's axis to the point between its fingertips (where a gripped cube's centre is)
+ARM_BASE_MM, SHOULDER_MM, UPPER_ARM_MM, FOREARM_MM, GRIPPER_MM = (160.0, 330.0), 150.0, 330.0, 330.0, 100.0
+#: the arm's joints: the base's yaw (0: the arm pointing along +x), the shoulder's and the elbow's
+#: pitch (0: the link upright; positive, leaning along the arm's direction), the wrist's pitch,
+#: and each finger's slide (the gap from the gripper's middle to the finger's inner face, m);
+#: each with its limits (rad; m for the fingers)
+ARM_JOINTS = {"yaw": (-2.9, 0.3), "shoulder": (-0.5, 1.4), "elbow": (0.3, 2.8), "wrist": (-0.3, 1.7)}
+FINGER_RANGE = (0.018, 0.034)
+#: the arm at rest, folded on the robot's side of its base, out of its camera's view (rad)
+ARM_REST = {"yaw": 0.0, "shoulder": -0.2, "elbow": 2.6, "wrist": math.pi + 0.2 - 2.6}
+#: where the participant's hand rests (mm from the board's centre, and over the table: the point
+#: between thumb and finger, where a held cube's centre is): on their side of the table, out of
+#: the robot's camera's view
+HAND_REST_MM = (0.0, -470.0, 220.0)
+#: the hand's and the robot's colours
+SKIN_RGBA, ROBOT_RGBA, GRIPPER_RGBA = "0.87 0.68 0.56 1", "0.82 0.84 0.87 1", "0.25 0.27 0.30 1"
 
 
 class SceneError(HrcoptError):
@@ -90,6 +111,89 @@ def cube_body(cube: str) -> str:
     return f"cube:{cube}"
 
 
+def arm_joint(name: str) -> str:
+    """The name of a joint of the robot's arm in the scene (``yaw``, ..., ``finger_left``)."""
+    return f"arm:{name}"
+
+
+#: the arm's site between the gripper's fingertips, and the participant's hand's (mocap) body
+GRIP_SITE, HAND_BODY = "arm:grip", "hand"
+
+
+def robot_mjcf(layout: BoardLayout, camera: SceneCamera) -> str:
+    """The robot: a mast up to a head around ``camera`` (behind its lens), and beside it an arm
+    on a turret (:data:`ARM_JOINTS`: yaw, shoulder, elbow, wrist, each a hinge within its limits)
+    with a two-finger gripper (two slides). Its geoms touch nothing (the arm is moved along its
+    trajectory, :mod:`hrcopt.lab.robot`; a cube in its grip is carried with it) and its bodies are
+    compensated for gravity, so physics leaves it where it is put."""
+    r, t = camera.pose.rotation_translation()
+    lens = -r.T @ t / 1000.0
+    head = lens - r[2] * 0.055
+    bx, by = layout.width_mm / 2000 + ARM_BASE_MM[0] / 1000, layout.height_mm / 2000 + ARM_BASE_MM[1] / 1000
+    s, l1, l2, g = SHOULDER_MM / 1000, UPPER_ARM_MM / 1000, FOREARM_MM / 1000, GRIPPER_MM / 1000
+    ghost = 'contype="0" conaffinity="0"'
+
+    def hinge(name: str, axis: str) -> str:
+        lo, hi = ARM_JOINTS[name]
+        return f'<joint name="{arm_joint(name)}" type="hinge" axis="{axis}" range="{lo:g} {hi:g}" limited="true" damping="1"/>'
+
+    def finger(side: str, sign: int) -> str:
+        lo, hi = FINGER_RANGE
+        return (f'<body name="arm:finger_{side}" pos="0 0 {g - 0.03:g}" gravcomp="1">'
+                f'<joint name="{arm_joint("finger_" + side)}" type="slide" axis="{sign} 0 0" range="{lo:g} {hi:g}" limited="true" damping="1"/>'
+                f'<geom type="box" pos="{sign * 0.006:g} 0 0.008" size="0.006 0.011 0.024" rgba="{GRIPPER_RGBA}" mass="0.05" {ghost}/></body>')
+
+    return f"""<body name="robot:mast" pos="{_numbers((head[0], head[1] + 0.03, 0))}">
+      <geom type="cylinder" pos="0 0 {(head[2] - 0.05) / 2:g}" size="0.025 {(head[2] - 0.05) / 2:g}" rgba="{ROBOT_RGBA}" {ghost}/>
+    </body>
+    <geom name="robot:head" type="box" pos="{_numbers(head)}" size="0.045 0.045 0.045" xyaxes="{_numbers(np.concatenate([r[0], -r[1]]))}" rgba="{ROBOT_RGBA}" {ghost}/>
+    <body name="arm:base" pos="{_numbers((bx, by, 0))}">
+      <geom type="cylinder" pos="0 0 0.02" size="0.07 0.02" rgba="{GRIPPER_RGBA}" {ghost}/>
+      <body name="arm:turret" gravcomp="1">
+        {hinge("yaw", "0 0 1")}
+        <geom type="cylinder" pos="0 0 {s / 2:g}" size="0.045 {s / 2:g}" rgba="{ROBOT_RGBA}" mass="2" {ghost}/>
+        <body name="arm:upper" pos="0 0 {s:g}" gravcomp="1">
+          {hinge("shoulder", "0 1 0")}
+          <geom type="capsule" fromto="0 0 0 0 0 {l1:g}" size="0.032" rgba="{ROBOT_RGBA}" mass="1.5" {ghost}/>
+          <body name="arm:fore" pos="0 0 {l1:g}" gravcomp="1">
+            {hinge("elbow", "0 1 0")}
+            <geom type="capsule" fromto="0 0 0 0 0 {l2:g}" size="0.026" rgba="{ROBOT_RGBA}" mass="1" {ghost}/>
+            <body name="arm:hand" pos="0 0 {l2:g}" gravcomp="1">
+              {hinge("wrist", "0 1 0")}
+              <geom type="cylinder" fromto="0 -0.03 0 0 0.03 0" size="0.028" rgba="{GRIPPER_RGBA}" mass="0.3" {ghost}/>
+              <geom type="box" pos="0 0 {g - 0.045:g}" size="0.045 0.02 0.012" rgba="{GRIPPER_RGBA}" mass="0.2" {ghost}/>
+              <geom type="capsule" fromto="0 0 0 0 0 {g - 0.05:g}" size="0.018" rgba="{GRIPPER_RGBA}" mass="0.1" {ghost}/>
+              <site name="{GRIP_SITE}" pos="0 0 {g:g}" size="0.004"/>
+              {finger("left", -1)}
+              {finger("right", 1)}
+            </body>
+          </body>
+        </body>
+      </body>
+    </body>"""
+
+
+def hand_rest_m(layout: BoardLayout) -> np.ndarray:
+    """Where the participant's hand rests in the board frame (m)."""
+    return np.array([layout.width_mm / 2 + HAND_REST_MM[0], layout.height_mm / 2 + HAND_REST_MM[1], HAND_REST_MM[2]]) / 1000
+
+
+def hand_mjcf(layout: BoardLayout) -> str:
+    """The participant's hand: a kinematic (mocap) body whose origin is the point between its
+    thumb and index finger, where a held cube's centre is; its palm rests behind and above a held
+    cube (on the participant's side), its forearm reaches back to them. It touches nothing: a
+    cube it holds is carried with it, one it lets go of falls where physics takes it."""
+    ghost = f'contype="0" conaffinity="0" rgba="{SKIN_RGBA}"'
+    fingers = "".join(f'<geom type="capsule" fromto="{x:g} -0.05 0.045 {x:g} -0.018 0.028" size="0.0075" {ghost}/>' for x in (-0.012, 0.004))
+    return f"""<body name="{HAND_BODY}" mocap="true" pos="{_numbers(hand_rest_m(layout))}">
+      <geom type="box" pos="0 -0.07 0.045" size="0.042 0.045 0.014" euler="0.25 0 0" {ghost}/>
+      <geom type="capsule" fromto="0.028 -0.04 0.04 0.028 0.0 0.006" size="0.008" {ghost}/>
+      <geom type="capsule" fromto="-0.03 -0.045 0.035 -0.029 -0.004 0.008" size="0.009" {ghost}/>
+      {fingers}
+      <geom type="capsule" fromto="0 -0.11 0.055 0 -0.34 0.16" size="0.033" {ghost}/>
+    </body>"""
+
+
 def scene_xml(layout: BoardLayout) -> str:
     """The MJCF of ``layout``'s scene (its textures are the files :func:`write_scene` writes
     beside it)."""
@@ -111,6 +215,7 @@ def scene_xml(layout: BoardLayout) -> str:
                       f'<geom type="box" size="{_numbers((half_cube,) * 3)}" material="{cube.name}" mass="{CUBE_KG}" '
                       'friction="0.8 0.01 0.001"/></body>')
     cameras = "\n    ".join(c.mjcf() for c in scene_cameras(layout))
+    robot = robot_mjcf(layout, next(c for c in scene_cameras(layout) if c.name == "robot"))
     body_text = "\n    ".join(bodies)
     texture_text = "\n    ".join(textures)
     return f"""<mujoco model={quoteattr(f"hrcopt lab: {layout.puzzle.id}")}>
@@ -132,6 +237,8 @@ def scene_xml(layout: BoardLayout) -> str:
     <geom name="table" type="box" pos="{_numbers((sheet_centre[0], sheet_centre[1], -table[2]))}" size="{_numbers(table)}" material="table" friction="0.8 0.01 0.001"/>
     <geom name="sheet" type="plane" pos="{_numbers((sheet_centre[0], sheet_centre[1], 0.0002))}" size="{_numbers((sheet_w / 2, sheet_h / 2, 0.01))}" material="sheet" contype="0" conaffinity="0"/>
     {cameras}
+    {robot}
+    {hand_mjcf(layout)}
     {body_text}
   </worldbody>
 </mujoco>
