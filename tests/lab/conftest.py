@@ -49,3 +49,25 @@ def scene_of_puzzle_two(tmp_path_factory, puzzles):
     from hrcopt.robot.board import BoardLayout
 
     return write_scene(BoardLayout.from_puzzle(puzzles["puzzle-2"]), tmp_path_factory.mktemp("lab") / "puzzle-2")
+
+
+
+@pytest.fixture(scope="session")
+def visible_bodies():
+    """What a camera of a scene shows: the names of the bodies whose geoms it renders (MuJoCo's
+    segmentation render; a geom of the world body under its own name: table, sheet, robot:head)."""
+    import mujoco
+
+    def shown(simulation, camera: str = "robot") -> set[str]:
+        model = simulation.model
+        renderer = mujoco.Renderer(model, 240, 320)
+        try:
+            renderer.enable_segmentation_rendering()
+            renderer.update_scene(simulation.data, model.camera(camera).id)
+            seg = renderer.render()
+        finally:
+            renderer.close()
+        geoms = {int(g) for g, kind in seg.reshape(-1, 2) if kind == mujoco.mjtObj.mjOBJ_GEOM}
+        return {model.geom(g).name if model.geom_bodyid[g] == 0 else model.body(model.geom_bodyid[g]).name for g in geoms}
+
+    return shown

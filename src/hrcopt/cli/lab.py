@@ -109,7 +109,7 @@ def lab_run(
         lab = LabSessions(scenes, camera, seed, on_session=lambda sid, puzzle: bar.advance(f"{sid} ({puzzle})"), hold_probability=hold)
         try:
             people = simulate_study(store, pop, participants, seed, study_case(case), turn_limit, play=lab)
-            frames, render_s, seen = lab.frames, lab.render_s, lab.perception
+            frames, render_s, seen, moving = lab.frames, lab.render_s, lab.perception, lab.moving
         finally:
             lab.close()
             store.close()
@@ -120,5 +120,7 @@ def lab_run(
     typer.echo(f"{len(people)} simulated participants ({sessions} sessions) played in the simulated lab into {db}")
     typer.echo(f"perception: {seen.right} frames exact and right, {seen.wrong} confidently wrong, {seen.unsure} unsure "
                "(looked at again)")
+    typer.echo(f"hands moving: {moving.right} frames exact and right, {moving.wrong} confidently wrong, {moving.unsure} unsure "
+               "(taken along the participants' moves)")
     typer.echo(f"{frames} frames rendered by camera {camera} in {render_s:.1f} s; {time.perf_counter() - began:.1f} s in all",
                err=True)

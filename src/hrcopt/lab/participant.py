@@ -83,6 +83,9 @@ class Hand:
 
     def __init__(self, simulation: LabSimulation, rng: np.random.Generator, jitter_mm: float, yaw_deg: float,
                  watch: Callable[[], None] | None = None, frame_s: float = RECAPTURE_S) -> None:
+        if watch is not None and not frame_s >= LOWER_S:
+            raise RobotLoopError(f"frames along a hand's move must be at least {LOWER_S:g} s apart (the time it takes to lower a "
+                                 f"cube onto the table, which one frame cannot tell from set down), got {frame_s!r}")
         self.simulation, self.rng, self.jitter_mm, self.yaw_deg = simulation, rng, jitter_mm, yaw_deg
         self.watch, self.frame_s = watch, frame_s
         self.path: HandPath | None = None

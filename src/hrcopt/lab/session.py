@@ -28,7 +28,7 @@ from hrcopt.lab.simulation import LabSimulation, MujocoCamera
 from hrcopt.robot.board import BoardLayout
 from hrcopt.robot.loop import Decision, Move, PointTarget, RobotLoop
 from hrcopt.robot.perception import MIN_FRAMES, SETTLE_S, CameraCalibration, Perceiver, PuzzleState
-from hrcopt.robot.sources import BoardCamera
+from hrcopt.robot.sources import RECAPTURE_S, BoardCamera
 from hrcopt.study.session import Study
 from hrcopt.study.simulate import SimulatedClock
 
@@ -91,18 +91,21 @@ class LabSessions:
     """Plays a simulated participant's session (a :data:`hrcopt.study.simulate.SessionPlayer`) in
     the scene of its puzzle, written into ``scenes/<puzzle>/`` the first time it is needed (then
     loaded once, and reset for each session), seen by ``camera`` through its calibration file;
-    the robot's durations are the session's; where the participants' hands set the cubes down is
+    the robot's durations are the session's; how the participants' hands move the cubes is
     drawn from ``hand_seed``, as are their hesitations (``hold_probability``: a cube still held
     over its slot at the end of the turn); ``on_session`` (optional) is told each session played
     (its id and puzzle). Counts the frames rendered (``frames``) and their render time
-    (``render_s``), and tallies what the perceiver made of each (``perception``); :meth:`close`
-    frees the renderers."""
+    (``render_s``), and tallies what the perceiver made of each: the frames the loop perceived on
+    (``perception``: the hand still going back to rest in the first of them), and the frames
+    taken along each hand's move every ``move_frame_s`` (``moving``: the loop's frame interval,
+    decimated; the hand over the board, a cube in it); :meth:`close` frees the renderers."""
 
     def __init__(self, scenes: str | Path, camera: str = "robot", hand_seed: int = 0,
-                 on_session: Callable[[str, str], None] | None = None, hold_probability: float = 0.0) -> None:
+                 on_session: Callable[[str, str], None] | None = None, hold_probability: float = 0.0,
+                 move_frame_s: float = 2 * RECAPTURE_S) -> None:
         self.scenes, self.camera, self.on_session = Path(scenes), camera, on_session
-        self.hold_probability = hold_probability
-        self.perception = PerceptionTally()
+        self.hold_probability, self.move_frame_s = hold_probability, move_frame_s
+        self.perception, self.moving = PerceptionTally(), PerceptionTally()
         self.hand = np.random.default_rng(hand_seed)
         self._labs: dict[str, tuple[LabSimulation, MujocoCamera, Perceiver]] = {}
 
@@ -131,9 +134,14 @@ class LabSessions:
                  clock: SimulatedClock, rng: np.random.Generator) -> None:
         row = study.session_row(session_id)
         simulation, view, perceiver = self._lab(BoardLayout.from_puzzle(study.puzzle_of(row)), clock)
-        participant = ModelParticipant(simulation, theta, durations, rng, self.hand, hold_probability=self.hold_probability)
+        def watch() -> None:
+            image = view.capture()
+            self.moving.frame(image, perceiver.perceive(image), simulation.clock())
+
+        participant = ModelParticipant(simulation, theta, durations, rng, self.hand, hold_probability=self.hold_probability,
+                                       watch=watch, frame_s=self.move_frame_s)
         source = simulated_board(view, perceiver, participant)
-        self.perception.simulation = simulation
+        self.perception.simulation = self.moving.simulation = simulation
         robot = SimRobot(simulation, study.setting_of(row).durations, io.StringIO())
         RobotLoop(study, session_id, source, robot, recorder=self.perception).run()
         if self.on_session is not None:
