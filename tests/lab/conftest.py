@@ -57,17 +57,21 @@ def visible_bodies():
     """What a camera of a scene shows: the names of the bodies whose geoms it renders (MuJoCo's
     segmentation render; a geom of the world body under its own name: table, sheet, robot:head)."""
     import mujoco
+    import numpy as np
+
+    renderers: dict[int, tuple[object, object]] = {}  # one per scene's model, kept with it
 
     def shown(simulation, camera: str = "robot") -> set[str]:
         model = simulation.model
-        renderer = mujoco.Renderer(model, 240, 320)
-        try:
-            renderer.enable_segmentation_rendering()
-            renderer.update_scene(simulation.data, model.camera(camera).id)
-            seg = renderer.render()
-        finally:
-            renderer.close()
-        geoms = {int(g) for g, kind in seg.reshape(-1, 2) if kind == mujoco.mjtObj.mjOBJ_GEOM}
+        if id(model) not in renderers:
+            renderers[id(model)] = (model, mujoco.Renderer(model, 240, 320))
+            renderers[id(model)][1].enable_segmentation_rendering()
+        renderer = renderers[id(model)][1]
+        renderer.update_scene(simulation.data, model.camera(camera).id)
+        seg = renderer.render()
+        geoms = {int(g) for g in np.unique(seg[:, :, 0][seg[:, :, 1] == mujoco.mjtObj.mjOBJ_GEOM])}
         return {model.geom(g).name if model.geom_bodyid[g] == 0 else model.body(model.geom_bodyid[g]).name for g in geoms}
 
-    return shown
+    yield shown
+    for _, renderer in renderers.values():
+        renderer.close()

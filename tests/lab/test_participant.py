@@ -43,3 +43,42 @@ def test_a_model_participant_too_slow_for_the_turn_limit_makes_no_move(scene_of_
     quick = {a: LognormalDuration(math.log(21.0), 0.01) for a in "gwb"}  # within the 2 s of grace: made
     human = ModelParticipant(sim, {"g": 1.0, "w": 0.0, "b": 0.0}, quick, np.random.default_rng(1), np.random.default_rng(2))
     assert human.end_turn(20.0) and len(sim.board().by_slot) == 1 and human.played == ["g"]
+
+
+@pytest.mark.slow
+def test_the_hand_hides_what_it_covers_and_the_settle_rule_waits_until_it_is_gone(scene_of_puzzle_two, puzzles, visible_bodies):
+    """A participant's move (the blue cube into slot B, 6.25 s) seen from the robot's camera every
+    half second along the hand's path: the hand in view reaching, carrying the cube, covering it;
+    the perceiver unsure of each frame in which the hand hides a marker or holds the cube (its
+    marker measures larger: nearer the camera), never confidently wrong. The turn ends as the hand
+    lets go, its hand over the cube: the loop's settle rule waits for three frames over a second
+    that agree, exact, and settles on the board as it lies, once the hand has gone back."""
+    from hrcopt.robot.perception import MIN_FRAMES, CameraCalibration, Perceiver, Settling
+
+    sim = LabSimulation(scene_of_puzzle_two, puzzles["puzzle-2"])
+    view = sim.camera()
+    perceiver = Perceiver(sim.layout, CameraCalibration.load(scene_of_puzzle_two.parent / "robot.calibration.json"))
+    seen = []
+
+    def watch(t: float) -> None:
+        state = perceiver.perceive(view.capture())
+        seen.append((state, sim.board().by_slot, "hand" in visible_bodies(sim)))
+
+    fixed = {a: LognormalDuration(math.log(6.25), 1e-6) for a in "gwb"}
+    human = ModelParticipant(sim, {"g": 1.0, "w": 0.0, "b": 0.0}, fixed, np.random.default_rng(1), np.random.default_rng(1), watch=watch)
+    assert human.end_turn(20.0) and human.played == ["g"]
+    assert len(seen) == 12  # every 0.5 s counted back from the let-go, 6.25 s into the move
+    assert all(state.by_slot == truth for state, truth, _ in seen if state.exact)  # never confidently wrong
+    hidden = [s for s, _, hand in seen if hand and s.unseen]
+    held = [s for s, _, hand in seen if hand and any("held in a hand" in why for _, why in s.ambiguous)]
+    assert hidden and held and any(hand and s.exact for s, _, hand in seen)  # the hand in view, hiding, holding, or not in the way
+    settling, looks = Settling(), []
+    while (settled := settling.add(state := perceiver.perceive(view.capture()), sim.clock())) is None:
+        looks.append((state.exact, "hand" in visible_bodies(sim)))
+        human.carry_on(0.5)
+    assert looks[0] == (False, True)  # as it lets go the hand covers the cube's marker
+    assert len(looks) + 1 > MIN_FRAMES and settled.by_slot == sim.board().by_slot == {"B": "blue"}
+    assert "hand" not in visible_bodies(sim)
+    x, y, _ = sim.position_mm("blue")
+    blue = next(s for s in settled.sightings if s.cube == "blue")
+    assert math.dist((blue.x_mm, blue.y_mm), (x, y)) < 1.5  # where physics left it

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hrcopt.humans.population import LognormalDuration
+from hrcopt.lab.scene import hand_rest_m
 from hrcopt.lab.simulation import LabSimulation
 from hrcopt.robot.loop import RobotLoopError, scripted_move
 from hrcopt.robot.sources import RECAPTURE_S
@@ -46,6 +47,9 @@ CARRY_MM, HOVER_MM, DROP_MM = 60.0, 30.0, 4.0
 LOWER_S, RETREAT_S = 0.25, 1.2
 #: the fastest the hand still moves sideways as it lets go (mm/s; drawn up to it)
 DRIFT_MM_S = 20.0
+#: how closely a difference of two readings of the simulation's clock (seconds since the epoch,
+#: a float) gives the seconds between them
+CLOCK_RESOLUTION_S = 1e-6
 
 
 @dataclass(frozen=True)
@@ -77,25 +81,29 @@ class Hand:
     cube, picks it up, carries it over its slot, hesitates there, lowers it and lets go of it
     (physics decides where it lands), and goes back to rest. Where it aims, within ``jitter_mm``
     of the slot's centre, how it turns the cube (up to ``yaw_deg``), how long it hesitates and how
-    it lets go are drawn from ``rng``. ``watch`` (optional) is shown the scene every ``frame_s``
-    seconds of a move, counted back from the moment the cube is let go (the frames a camera
-    streaming at the loop's rate takes while the hand is over the board)."""
+    it lets go are drawn from ``rng``. ``watch(t)`` (optional) is shown the scene every ``frame_s``
+    seconds of a move (``t`` s into it), counted back from the moment the cube is let go (the
+    frames a camera streaming at the loop's rate takes while the hand is at work); none falls in
+    the :data:`LOWER_S` before it, when a cube within millimetres of its slot, one frame cannot
+    tell from a cube set down (:mod:`hrcopt.robot.perception`: the settle rule's part)."""
 
     def __init__(self, simulation: LabSimulation, rng: np.random.Generator, jitter_mm: float, yaw_deg: float,
-                 watch: Callable[[], None] | None = None, frame_s: float = RECAPTURE_S) -> None:
+                 watch: Callable[[float], None] | None = None, frame_s: float = RECAPTURE_S) -> None:
         if watch is not None and not frame_s >= LOWER_S:
             raise RobotLoopError(f"frames along a hand's move must be at least {LOWER_S:g} s apart (the time it takes to lower a "
                                  f"cube onto the table, which one frame cannot tell from set down), got {frame_s!r}")
         self.simulation, self.rng, self.jitter_mm, self.yaw_deg = simulation, rng, jitter_mm, yaw_deg
         self.watch, self.frame_s = watch, frame_s
         self.path: HandPath | None = None
-        self.t = 0.0
+        self.began = self.t = 0.0
+        self._watching = False
+        simulation.movers.append(self.catch_up)
 
     def plan(self, cube: str, slot: str, release_s: float) -> HandPath:
         """The move of ``cube`` into ``slot`` letting go of it ``release_s`` after the hand sets off."""
         sim, rng = self.simulation, self.rng
         half = sim.layout.cube_mm / 2
-        rest = tuple(float(v) for v in sim.hand_mm())
+        rest = tuple(float(v) for v in hand_rest_m(sim.layout) * 1000.0)
         x0, y0, _ = sim.position_mm(cube)
         sx, sy = sim.layout.slots[slot]
         r, a = self.jitter_mm * math.sqrt(rng.random()), rng.uniform(0, 2 * math.pi)
@@ -114,15 +122,20 @@ class Hand:
         return HandPath(keys, cube, (x1, y1), release_s, drop, (drift * math.cos(heading), drift * math.sin(heading), 0.0), yaw)
 
     def start(self, path: HandPath) -> None:
-        self.path, self.t = path, 0.0
+        """Set off on ``path`` now (the simulation's clock): the scene shows the hand where the
+        clock says it is each time a camera looks (:meth:`catch_up`)."""
+        self.catch_up(math.inf)  # a move still under way ends first
+        self.path, self.began, self.t = path, self.simulation.clock(), 0.0
 
-    def advance(self, seconds: float) -> None:
-        """The move ``seconds`` on (none under way: nothing moves), the watch shown each frame on
-        the way."""
+    def catch_up(self, until: float | None = None) -> None:
+        """The move on to the simulation's clock (or to ``until`` s into it; none under way:
+        nothing moves), the watch shown each frame on the way."""
         path = self.path
-        if path is None:
+        if path is None or self._watching:  # the watch's own camera looks at the scene as the move has it
             return
-        end = self.t + seconds
+        end = min(self.simulation.clock() - self.began if until is None else until, path.keys[-1][0])
+        if 0.0 < path.release_s - end < CLOCK_RESOLUTION_S:  # the clock's difference is the release itself
+            end = path.release_s
         times = []
         if self.watch is not None:
             k = math.floor((path.release_s - self.t) / self.frame_s - 1e-9)
@@ -130,7 +143,11 @@ class Hand:
         for t in [*times, end]:
             self._go(t)
             if t in times and self.watch is not None:
-                self.watch()
+                self._watching = True
+                try:
+                    self.watch(t)
+                finally:
+                    self._watching = False
         if self.t >= path.keys[-1][0]:
             self.path = None
 
@@ -178,8 +195,8 @@ class ScriptedParticipant:
         seconds = self.durations.human[HUMAN_ACTIONS.index(action)]
         if cube is not None and slot is not None:
             self.hand.start(self.hand.plan(cube, slot, max(seconds - RETREAT_S, LOWER_S)))
-            self.hand.advance(seconds)
         sim.clock.advance(seconds)
+        self.hand.catch_up()
         return seconds <= limit_s
 
     def carry_on(self, seconds: float) -> None:
@@ -197,7 +214,7 @@ class ModelParticipant:
 
     def __init__(self, simulation: LabSimulation, theta: Mapping[str, float], durations: Mapping[str, LognormalDuration],
                  rng: np.random.Generator, hand: np.random.Generator, *, jitter_mm: float = 3.0, yaw_deg: float = 8.0,
-                 hold_probability: float = 0.0, watch: Callable[[], None] | None = None, frame_s: float = RECAPTURE_S) -> None:
+                 hold_probability: float = 0.0, watch: Callable[[float], None] | None = None, frame_s: float = RECAPTURE_S) -> None:
         if not 0.0 <= hold_probability <= 1.0:
             raise RobotLoopError(f"hold_probability must be in [0, 1], got {hold_probability!r}")
         self.simulation, self.theta, self.durations, self.rng = simulation, theta, durations, rng
@@ -220,13 +237,12 @@ class ModelParticipant:
             held = self.hand.rng.random() < self.hold_probability
             self.holds += held
             self.hand.start(self.hand.plan(move[0], move[1], seconds + LOWER_S if held else seconds))
-            self.hand.advance(seconds)
         self.simulation.clock.advance(seconds)
+        self.hand.catch_up()
         self.played.append(action)
         return True
 
     def carry_on(self, seconds: float) -> None:
         """``seconds`` pass (the robot looks again): the hand carries on (a cube still held is set
-        down, the hand goes back to rest)."""
+        down, the hand goes back to rest) as the camera looks."""
         self.simulation.clock.advance(seconds)
-        self.hand.advance(seconds)

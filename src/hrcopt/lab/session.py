@@ -134,9 +134,9 @@ class LabSessions:
                  clock: SimulatedClock, rng: np.random.Generator) -> None:
         row = study.session_row(session_id)
         simulation, view, perceiver = self._lab(BoardLayout.from_puzzle(study.puzzle_of(row)), clock)
-        def watch() -> None:
+        def watch(t: float) -> None:  # t s into the participant's move, which began at the clock's time
             image = view.capture()
-            self.moving.frame(image, perceiver.perceive(image), simulation.clock())
+            self.moving.frame(image, perceiver.perceive(image), simulation.clock() + t)
 
         participant = ModelParticipant(simulation, theta, durations, rng, self.hand, hold_probability=self.hold_probability,
                                        watch=watch, frame_s=self.move_frame_s)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 import os
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 import numpy as np
@@ -69,6 +69,9 @@ class LabSimulation:
         except KeyError:
             raise SceneError(f"{self.path} has no robot arm or hand; write it again with hrcopt lab scene") from None
         self._grip = self.model.site(GRIP_SITE).id
+        #: what moves on its own with the clock (a participant's hand): each brought to the clock's
+        #: time before a camera looks
+        self.movers: list[Callable[[], None]] = []
         self.rest()
         self.home = {c: self.position_mm(c)[:2] for c in self._joints}
 
@@ -77,6 +80,7 @@ class LabSimulation:
         rest), on ``clock``: a new session in the same scene."""
         self._mujoco.mj_resetData(self.model, self.data)
         self.rest()
+        self.movers.clear()
         self.clock = clock
 
     def rest(self) -> None:
@@ -187,6 +191,8 @@ class MujocoCamera:
         self.render_s: list[float] = []
 
     def capture(self) -> np.ndarray:
+        for catch_up in self.simulation.movers:
+            catch_up()
         began = time.perf_counter()
         self.renderer.update_scene(self.simulation.data, self.name)
         image = np.ascontiguousarray(self.renderer.render()[:, :, ::-1])
