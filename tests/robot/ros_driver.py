@@ -56,10 +56,11 @@ def ros_ready(version: int) -> str | None:
     return None
 
 
-def run_driver(version: int, *args: str, timeout: float = 300) -> dict:
-    """Run this driver on ROS ``version`` in a network namespace of its own; what it printed."""
+def run_driver(version: int, *args: str, timeout: float = 300, module: str = "tests.robot.ros_driver") -> dict:
+    """Run this driver (or another ``module`` of the tests) on ROS ``version`` in a network
+    namespace of its own; the JSON document it printed last."""
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT / "src"), str(ROOT), os.environ.get("PYTHONPATH", "")]))
-    command = " ".join(["ip link set lo up && exec", shlex.quote(sys.executable), "-m tests.robot.ros_driver", str(version),
+    command = " ".join(["ip link set lo up && exec", shlex.quote(sys.executable), "-m", module, str(version),
                         *(shlex.quote(a) for a in args)])
     result = subprocess.run(["unshare", "--net", "sh", "-c", command], capture_output=True, text=True, timeout=timeout, cwd=ROOT,
                             env=env)

@@ -1,6 +1,7 @@
-"""``hrcopt lab scene``, ``hrcopt lab view`` and ``hrcopt lab run``: the simulated lab (:mod:`hrcopt.lab`). MuJoCo is imported inside the
+"""``hrcopt lab scene``, ``hrcopt lab view``, ``hrcopt lab run`` and ``hrcopt lab ros``: the simulated lab (:mod:`hrcopt.lab`). MuJoCo is imported inside the
 commands, so that ``hrcopt --help`` stays fast."""
 
+import sys
 from pathlib import Path
 
 import typer
@@ -122,3 +123,49 @@ def lab_run(
                "(looked at again)")
     typer.echo(f"{frames} frames rendered by camera {camera} in {render_s:.1f} s; {time.perf_counter() - began:.1f} s in all",
                err=True)
+
+
+@lab_app.command("ros")
+def lab_ros(
+    scene: Path = typer.Argument(..., help="A scene.xml written by hrcopt lab scene."),
+    participant: str = typer.Option(..., "--participant", help="The simulated participant's actions, one per human turn: g, w, b "
+                                                               "(e.g. b,g,g)."),
+    ros: int = typer.Option(2, "--ros", help="The ROS of the robot's node: 2 (hrcopt-ros2) or 1 (hrcopt-ros)."),
+    camera: str = typer.Option("robot", "--camera", help="The scene's camera published: robot or overhead."),
+    image_topic: str = typer.Option("/camera/image_raw", "--image-topic", help="The topic the frames are published on (the node's "
+                                                                              "image_topic)."),
+    node: str = typer.Option("hrcopt", "--node", help="The robot's node (its ~status, ~decision and ~turn_end topics)."),
+    rate: float = typer.Option(5.0, "--rate", help="Frames published a second."),
+    turn_limit: float = typer.Option(20.0, "--turn-limit", help="The node's turn limit (s): a move slower than it is not made."),
+    seed: int = typer.Option(0, "--seed", help="Seed of where the participant sets each cube down."),
+    puzzles: Path | None = typer.Option(None, "--puzzles", help=PUZZLES_HELP),
+) -> None:
+    """Stand the simulated lab in for the robot's world on a ROS graph: publish the scene's camera frames, play the participant
+    at the robot node's human turns (ending each on ~turn_end), and carry out the node's decisions in the scene; ends when the
+    node's session is complete."""
+    import numpy as np
+
+    from hrcopt.lab.participant import ScriptedParticipant
+    from hrcopt.lab.robot import SimRobot
+    from hrcopt.lab.ros import LabOnRos, ros_transport
+    from hrcopt.lab.scene import scene_puzzle
+    from hrcopt.lab.simulation import LabSimulation
+    from hrcopt.robot.perception import PuzzleState
+    from hrcopt.study import PAPER_STUDY_DURATIONS
+
+    layout, _ = _layout(scene_puzzle(scene), puzzles)
+    simulation = LabSimulation(scene, layout.puzzle)
+    player = ScriptedParticipant(simulation, [a.strip() for a in participant.split(",") if a.strip()], PAPER_STUDY_DURATIONS,
+                                 np.random.default_rng(seed))
+    view = simulation.camera(camera)
+    transport = ros_transport(ros)
+    lab = LabOnRos(transport, view, player, SimRobot(simulation, PAPER_STUDY_DURATIONS, sys.stderr), image_topic=image_topic,
+                   node=node.strip("/"), rate_hz=rate, turn_limit_s=turn_limit)
+    try:
+        decisions = lab.run()
+    finally:
+        lab.close()
+        view.close()
+        transport.close()
+    typer.echo(f"{len(decisions)} decisions of the node carried out in the scene; the board: "
+               f"{PuzzleState.of_board(simulation.board()).describe()}")

@@ -134,6 +134,9 @@ class Transport(Protocol):
     def log(self, level: str, text: str) -> None:
         """``info`` or ``warn``."""
 
+    def close(self) -> None:
+        """Leave the graph."""
+
 
 class Publisher:
     """What :meth:`Transport.publisher` gives: called with a value, it publishes it;

@@ -109,6 +109,10 @@ class Ros1:
     def log(self, level: str, text: str) -> None:
         (self.rospy.logwarn if level == "warn" else self.rospy.loginfo)(text)
 
+    def close(self) -> None:
+        """Shut rospy's node down (the process has one; it cannot start another)."""
+        self.rospy.signal_shutdown("closed")
+
 
 def ros_camera(topic: str, image_transport: str = "raw") -> TopicCamera:
     """The images of a ROS 1 topic (``--camera ros:TOPIC``), in a node of their own."""
