@@ -189,8 +189,6 @@ def bayes(
     (DIR/bayes_grid.csv)."""
     import numpy as np
 
-    from hrcopt.report.fit import write_json
-    from hrcopt.report.study import _write_csv
     from hrcopt.tasks.assembly.bayes_grid import gain_grid, population_comparison
 
     if sum(x is not None for x in (model, prior)) + grid != 1:
@@ -214,7 +212,10 @@ def bayes(
                                      human_time=human_time, robot_pass_time=robot_pass_time, last_slot_errors=last_slot_errors)
         doc = {"alpha": list(alpha), "horizon": horizon, "last_slot_errors": last_slot_errors, "humans": humans, "seed": seed,
                "rows": rows}
-    if out is not None:
+    if out is not None:  # the report modules (matplotlib, scipy.stats) only when files are written
+        from hrcopt.report.fit import write_json
+        from hrcopt.report.study import _write_csv
+
         stem = "bayes_grid" if grid else "bayes"
         doc["files"] = [str(write_json(out / f"{stem}.json", doc)), str(_write_csv(out / f"{stem}.csv", rows, list(rows[0].keys())))]
     if as_json:
