@@ -132,9 +132,14 @@ class CountLayers:
 
 
 def count_layers(K: int, H: int) -> CountLayers:
-    """:class:`CountLayers` for K actions up to a total of H."""
+    """:class:`CountLayers` for K actions up to a total of H (read-only, shared)."""
     if isinstance(H, bool) or not isinstance(H, (int, np.integer)) or H < 1:
         raise InvalidGameError(f"the horizon H (human actions the robot learns from) must be an integer >= 1, got {H!r}")
+    return _count_layers(int(K), int(H))
+
+
+@functools.lru_cache(maxsize=64)
+def _count_layers(K: int, H: int) -> CountLayers:
     base = H + 1
     weights = base ** np.arange(K, dtype=np.int64)
     vectors = tuple(_compositions(N, K) for N in range(H + 1))
@@ -144,7 +149,12 @@ def count_layers(K: int, H: int) -> CountLayers:
         order = np.argsort(keys)
         shifted = vectors[N] @ weights
         up.append(np.stack([order[np.searchsorted(keys[order], shifted + weights[a])] for a in range(K)]))
+    for u in up:
+        u.flags.writeable = False
     return CountLayers(K, int(H), vectors, tuple(up))
+
+
+register_cache(_count_layers.cache_clear)
 
 
 # -- results ----------------------------------------------------------------------------------------
@@ -353,20 +363,19 @@ class BayesAdaptiveRobot:
             return np.zeros((0, self.table.n_nodes), dtype=np.int64)
         if cache.get("bayes-plan-array") is None or len(cache["bayes-plan-array"]) != len(plans):
             cache["bayes-plan-array"] = np.asarray(plans)
-        out = cache["bayes-plan-array"][index[code]]
-        refused = ~self.allowed[np.arange(self.table.n_nodes)[None, :], out] & (self.table.kind == DECISION)[None, :]
+        used = cache["bayes-plan-array"][np.unique(index[code])]  # each distinct plan checked once
+        refused = ~self.allowed[np.arange(self.table.n_nodes)[None, :], used] & (self.table.kind == DECISION)[None, :]
         if refused.any():
             n = int(np.flatnonzero(refused.any(axis=0))[0])
-            raise InvalidGameError(f"the posterior-mean robot plays {self.table.legal[n][int(out[refused.any(axis=1)][0, n])]!r} in "
+            raise InvalidGameError(f"the posterior-mean robot plays {self.table.legal[n][int(used[refused.any(axis=1)][0, n])]!r} in "
                                    f"{self.table.states[int(self.table.node_state[n])]!r}, which leads the learned human back from "
                                    "a restricted turn to a free one (not supported)")
-        return out
+        return cache["bayes-plan-array"][index[code]]
 
-    def pm_slots(self, N: int) -> np.ndarray:
+    def pm_slots(self, vec: np.ndarray) -> np.ndarray:
         """The posterior-mean robot's slot at every decision node for each count vector of
-        layer N: [decisions, V_N] (its estimate includes the human's action of the iteration)."""
+        ``vec`` [V, K]: [decisions, V] (its estimate includes the human's action of the iteration)."""
         t = self.table
-        vec = self.layers.vectors[N]
         d = t.decisions
         out = np.zeros((d.size, vec.shape[0]), dtype=np.int64)
         for a in np.unique(self.delta[d]):
@@ -473,10 +482,21 @@ class BayesAdaptiveRobot:
         """The true continuation ``F`` at the vectors ``cols`` of layer H, by quadrature, inside
         the rigorous bracket (it can only leave it by its own error)."""
         cols = cols[~f["priced"][cols]]
-        for u in np.unique(f["plan_of"][cols]):
-            mine = cols[f["plan_of"][cols] == u]
-            values = self._expected_plan_values(f["plans"][u], f["post"][mine]).T
-            f["F"][:, mine] = np.minimum(np.maximum(values, f["L"][:, mine]), f["U"][:, mine])
+        if not cols.size:
+            return
+        # E[V^pi_theta] over Dirichlet(beta) depends on beta and the plan alone: shared by every robot of
+        # this continuation and objective (the populations of a grid configuration meet at the same beta)
+        store = self.continuation._cache.setdefault(("bayes-continuation", self.cost.tobytes()), {})  # type: ignore[union-attr]
+        plan_ids = [store.setdefault(plan.tobytes(), len(store)) for plan in f["plans"]]
+        keys = [(plan_ids[u], beta.tobytes()) for u, beta in zip(f["plan_of"][cols], np.round(f["post"][cols], 9))]
+        todo = np.array([k not in store for k in keys], dtype=bool)
+        fresh = cols[todo]
+        for u in np.unique(f["plan_of"][fresh]):
+            mine = np.flatnonzero(todo)[f["plan_of"][fresh] == u]
+            values = self._expected_plan_values(f["plans"][u], f["post"][cols[mine]])
+            store.update((keys[i], v) for i, v in zip(mine, values))
+        values = np.stack([store[k] for k in keys], axis=1)
+        f["F"][:, cols] = np.minimum(np.maximum(values, f["L"][:, cols]), f["U"][:, cols])
         f["priced"][cols] = True
 
     def _expected_plan_values(self, plan: np.ndarray, beta: np.ndarray, chunk: int = 4096) -> np.ndarray:
@@ -539,20 +559,21 @@ class BayesAdaptiveRobot:
              measure: str | None = None) -> tuple[np.ndarray, np.ndarray | None]:
         """Backward induction from layer H (``frontier`` [S, V_H, M]) to the root, the learned
         human being the urn (``theta`` None) or the humans ``theta`` [M, K]; the robot plays
-        ``slots`` [decisions, all count vectors] or, when None, the best slot (M must be 1),
-        returned. Returns the root's value [M] and the choice."""
+        ``slots`` [decisions, all count vectors] or, when None, the best slot of column 0 with
+        ``tie_break`` added to every iteration's cost there (the other columns, without it, follow
+        that choice), returned. Returns the root's value [M] and the choice."""
         f = self._flat
         t = self.table
         M = frontier.shape[2]
         choose = slots is None
         if choose:
             slots = np.zeros((t.decisions.size, int(f["offset"][-1])), dtype=np.int64)
-        cost = self._cost(measure) + tie_break * (t.kind == LEAF)
+        cost = self._cost(measure)
         alpha = np.asarray(self.prior.alpha, dtype=np.float64)  # type: ignore[union-attr]
         th = np.zeros((M, alpha.size)) if theta is None else np.ascontiguousarray(theta, dtype=np.float64)
         root = backward_layers(np.ascontiguousarray(frontier, dtype=np.float64), f["sizes"], f["offset"], f["vectors"], f["up"], f["kind"],
                          f["children"], f["slot_action"], f["delta"], f["next_state"], f["root"], f["row"], cost.astype(np.float64),
-                         alpha, th, theta is None, slots, choose, int(t.done), self.allowed)
+                         alpha, th, theta is None, slots, choose, int(t.done), self.allowed, float(tie_break))
         return root, (slots if choose else None)
 
     # -- solving and evaluating ---------------------------------------------------------------------------
@@ -571,11 +592,12 @@ class BayesAdaptiveRobot:
         if "policy" not in self._solved:
             f = self.frontier
             while True:
-                _, chosen = self._run(f["F"][:, :, None], None, None, TIE_BREAK)
                 slack = np.where(f["priced"][None, :], 0.0, f["U"] - f["L"])
-                stack = np.stack([f["F"], f["F"] + slack], axis=2)
-                errors = [np.diff(self._run(stack, None, slots)[0])[0] for slots in (chosen, self.pm_policy)]
-                value = self._run(f["F"][:, :, None], None, chosen)[0][0]
+                # the choice on F with the tie-break; the chosen policy on F and on F + slack
+                mine, chosen = self._run(np.stack([f["F"], f["F"], f["F"] + slack], axis=2), None, None, TIE_BREAK)
+                pm, _ = self._run(np.stack([f["F"], f["F"] + slack], axis=2), None, self.pm_policy)
+                errors = [mine[2] - mine[1], pm[1] - pm[0]]
+                value = mine[1]
                 if max(errors) <= SOLVE_TOLERANCE * max(1.0, abs(value)) or f["priced"].all():
                     break
                 todo = f["order"][~f["priced"][f["order"]]]
@@ -592,10 +614,7 @@ class BayesAdaptiveRobot:
     @cached_property
     def pm_policy(self) -> np.ndarray:
         """The posterior-mean robot's slots, laid out as :attr:`policy`."""
-        steps = [np.eye(len(self.prior.actions), dtype=np.int64)[a] if a >= 0 else 0  # type: ignore[union-attr]
-                 for a in np.unique(self.delta[self.table.decisions])]
-        self._plans(np.concatenate([v + step for v in self.layers.vectors for step in steps]))  # every plan at once
-        return np.concatenate([self.pm_slots(N) for N in range(self.layers.H + 1)], axis=1)
+        return self.pm_slots(np.concatenate(self.layers.vectors))  # every layer at once
 
     def population_values(self) -> tuple[PolicyValue, PolicyValue]:
         """The values of this robot and of the posterior-mean robot on the population they

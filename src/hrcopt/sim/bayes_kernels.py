@@ -12,12 +12,13 @@ __all__ = ["backward_layers", "plan_values"]
 
 @numba.njit(cache=True, nogil=True)
 def backward_layers(frontier, sizes, offset, vectors, up, kind, children, slot_action, delta, next_state, root, row, cost,  # noqa: ANN001, ANN202
-              alpha, theta, urn, slots, choose, done, allowed):
+              alpha, theta, urn, slots, choose, done, allowed, tie):
     """The layers' backward induction (see :meth:`BayesAdaptiveRobot._run`): nodes are
     numbered parents first, so one pass in decreasing order values every iteration tree, for
-    the M humans at once (innermost). The human's probabilities at a turn are restricted to its
-    legal actions and renormalised (the urn's: the Dirichlet's aggregation, see
-    :meth:`BayesAdaptiveRobot._restrictions`)."""
+    the M frontiers or humans at once (innermost). The human's probabilities at a turn are
+    restricted to its legal actions and renormalised (the urn's: the Dirichlet's aggregation, see
+    :meth:`BayesAdaptiveRobot._restrictions`). With ``choose`` the robot's slot is the best of
+    column 0, whose iterations cost ``tie`` more (the tie-break), and the other columns follow it."""
     H = sizes.size - 1
     S = root.size
     M = frontier.shape[2]
@@ -43,13 +44,10 @@ def backward_layers(frontier, sizes, offset, vectors, up, kind, children, slot_a
                 k = kind[n]
                 if k == 2:
                     nx = next_state[n]
-                    if nx == done:
-                        for m in range(M):
-                            X[n, m] = cost[n]
-                    else:
-                        u = up[delta[n], base + v]
-                        for m in range(M):
-                            X[n, m] = cost[n] + nxt[nx, u, m]
+                    u = up[delta[n], base + v] if nx != done else 0
+                    for m in range(M):
+                        here = cost[n] + tie if choose and m == 0 else cost[n]
+                        X[n, m] = here if nx == done else here + nxt[nx, u, m]
                 elif k == 0:
                     for m in range(M):
                         total[m] = 0.0
@@ -75,8 +73,10 @@ def backward_layers(frontier, sizes, offset, vectors, up, kind, children, slot_a
                             if c >= 0 and allowed[n, j] and X[c, 0] < best:
                                 best = X[c, 0]
                                 arg = j
-                        X[n, 0] = best
                         slots[r, base + v] = arg
+                        c = children[n, arg]
+                        for m in range(M):
+                            X[n, m] = X[c, m]
                     else:
                         c = children[n, slots[r, base + v]]
                         for m in range(M):

@@ -23,3 +23,20 @@ def test_worker_processes_give_the_same_rows():
 
 def test_a_grid_point_is_the_belief_after_ten_actions_from_a_uniform_prior():
     assert grid_population(0.1, 0.9, 10.0).alpha == pytest.approx((2.0, 10.0, 1.0))
+
+
+def test_the_shared_continuation_gives_each_populations_own_values():
+    """The populations of a configuration share the posterior-mean plans and the continuation's
+    quadrature at the Dirichlet parameters they meet at (alpha + counts): every row is the value of
+    that population's robot solved alone."""
+    from hrcopt.core.memo import clear_caches
+    from hrcopt.sim.bayes_adaptive import BayesAdaptiveRobot
+    from hrcopt.tasks.assembly import AssemblyTask, Durations
+
+    models = paper_grid()[20:26]
+    rows = gain_grid((3,), (3.0,), (0.0,), horizon=8, models=models)
+    task = AssemblyTask(Durations.from_ratio(3.0), 3, last_slot_errors=False)
+    for m, row in zip(models, rows):
+        clear_caches()
+        bayes, pm = BayesAdaptiveRobot(task, grid_population(m.i1, m.i2, 10.0), 8).population_values()
+        assert (row["bayes"], row["posterior_mean"], row["bayes_low"], row["bayes_high"]) == (bayes.value, pm.value, bayes.low, bayes.high)
