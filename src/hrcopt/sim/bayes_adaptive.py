@@ -342,6 +342,14 @@ class BayesAdaptiveRobot:
         """The posterior-mean robot's plan (slots per node) for each row of counts [V, K]: its
         plan for the rounded estimate (:meth:`AdaptiveRobot.policy_for_key`), looked up in a
         table over the rounding grid shared by every robot with the same continuation."""
+        index = self._plan_index(counts)
+        if not index.size:
+            return np.zeros((0, self.table.n_nodes), dtype=np.int64)
+        return self.continuation._cache["bayes-plan-array"][index]  # type: ignore[union-attr]
+
+    def _plan_index(self, counts: np.ndarray) -> np.ndarray:
+        """For each row of counts [V, K], the index of its plan (:meth:`_plans`) in the shared
+        table's ``bayes-plan-array``."""
         pm = self.continuation
         alpha = np.asarray(self.prior.alpha)  # type: ignore[union-attr]
         post = counts + alpha
@@ -351,26 +359,33 @@ class BayesAdaptiveRobot:
         shape = (steps + 1,) * keys.shape[1]
         if "bayes-plan-index" not in cache:
             cache["bayes-plan-index"] = np.full(int(np.prod(shape)), -1, dtype=np.int64)
-            cache["bayes-plans"] = []
-        index, plans = cache["bayes-plan-index"], cache["bayes-plans"]
+            cache["bayes-plans"], cache["bayes-plan-ids"] = [], {}
+        index, plans, ids = cache["bayes-plan-index"], cache["bayes-plans"], cache["bayes-plan-ids"]
         code = np.ravel_multi_index(tuple(keys.T), shape)
-        missing = np.unique(code[index[code] < 0])
+        absent = index[code] < 0
+        missing = np.unique(code[absent]) if absent.any() else code[:0]
         if missing.size:
             found = pm.policies_for_keys(np.stack(np.unravel_index(missing, shape), axis=1))  # type: ignore[union-attr]
-            index[missing] = len(plans) + np.arange(missing.size)
-            plans.extend(found)
+            for k, plan in zip(missing, found):  # the distinct plans, each once
+                key = np.asarray(plan).tobytes()
+                if key not in ids:
+                    ids[key] = len(plans)
+                    plans.append(plan)
+                index[k] = ids[key]
         if not len(plans):
-            return np.zeros((0, self.table.n_nodes), dtype=np.int64)
+            return code[:0]
         if cache.get("bayes-plan-array") is None or len(cache["bayes-plan-array"]) != len(plans):
             cache["bayes-plan-array"] = np.asarray(plans)
-        used = cache["bayes-plan-array"][np.unique(index[code])]  # each distinct plan checked once
+        seen = np.zeros(len(plans), dtype=bool)
+        seen[index[code]] = True
+        used = cache["bayes-plan-array"][seen]  # each distinct plan checked once
         refused = ~self.allowed[np.arange(self.table.n_nodes)[None, :], used] & (self.table.kind == DECISION)[None, :]
         if refused.any():
             n = int(np.flatnonzero(refused.any(axis=0))[0])
             raise InvalidGameError(f"the posterior-mean robot plays {self.table.legal[n][int(used[refused.any(axis=1)][0, n])]!r} in "
                                    f"{self.table.states[int(self.table.node_state[n])]!r}, which leads the learned human back from "
                                    "a restricted turn to a free one (not supported)")
-        return cache["bayes-plan-array"][index[code]]
+        return index[code]
 
     def pm_slots(self, vec: np.ndarray) -> np.ndarray:
         """The posterior-mean robot's slot at every decision node for each count vector of
@@ -383,8 +398,8 @@ class BayesAdaptiveRobot:
             counts = vec.copy()
             if a >= 0:
                 counts[:, a] += 1
-            plans = self._plans(counts)
-            out[rows] = plans[:, d[rows]].T
+            index = self._plan_index(counts)
+            out[rows] = self.continuation._cache["bayes-plan-array"][:, d[rows]][index].T  # type: ignore[union-attr]
         return out
 
     # -- conditional transitions of a fixed plan ------------------------------------------------------
@@ -445,8 +460,9 @@ class BayesAdaptiveRobot:
         vec = self.layers.vectors[self.layers.H]
         alpha = np.asarray(self.prior.alpha)  # type: ignore[union-attr]
         post = vec + alpha
-        plans = self._plans(vec)
-        uniq, plan_of = np.unique(plans, axis=0, return_inverse=True)
+        index = self._plan_index(vec)
+        used, plan_of = np.unique(index, return_inverse=True)
+        uniq = self.continuation._cache["bayes-plan-array"][used]  # type: ignore[union-attr]
         plan_of = plan_of.ravel()
         mean = post / post.sum(axis=1, keepdims=True)
         W = np.zeros((S, vec.shape[0]))
@@ -473,7 +489,7 @@ class BayesAdaptiveRobot:
         order = np.argsort(-score, kind="stable")
         rest = np.cumsum(score[order][::-1])[::-1]  # the score left from each position on
         first = int(np.searchsorted(-rest, -FRONTIER_TOLERANCE * max(1.0, float(np.max(L[0]))), side="right"))
-        f = {"plans": uniq, "plan_of": plan_of, "W": W, "L": L, "U": U, "F": L.copy(), "priced": np.zeros(vec.shape[0], dtype=bool),
+        f = {"plans": uniq, "plan_ids": used, "plan_of": plan_of, "W": W, "L": L, "U": U, "F": L.copy(), "priced": np.zeros(vec.shape[0], dtype=bool),
              "order": order, "post": post}
         self._price(f, order[: max(first, 1)])
         return f
@@ -487,8 +503,7 @@ class BayesAdaptiveRobot:
         # E[V^pi_theta] over Dirichlet(beta) depends on beta and the plan alone: shared by every robot of
         # this continuation and objective (the populations of a grid configuration meet at the same beta)
         store = self.continuation._cache.setdefault(("bayes-continuation", self.cost.tobytes()), {})  # type: ignore[union-attr]
-        plan_ids = [store.setdefault(plan.tobytes(), len(store)) for plan in f["plans"]]
-        keys = [(plan_ids[u], beta.tobytes()) for u, beta in zip(f["plan_of"][cols], np.round(f["post"][cols], 9))]
+        keys = [(int(f["plan_ids"][u]), beta.tobytes()) for u, beta in zip(f["plan_of"][cols], np.round(f["post"][cols], 9))]
         todo = np.array([k not in store for k in keys], dtype=bool)
         fresh = cols[todo]
         for u in np.unique(f["plan_of"][fresh]):
@@ -593,16 +608,20 @@ class BayesAdaptiveRobot:
             f = self.frontier
             while True:
                 slack = np.where(f["priced"][None, :], 0.0, f["U"] - f["L"])
-                # the choice on F with the tie-break; the chosen policy on F and on F + slack
-                mine, chosen = self._run(np.stack([f["F"], f["F"], f["F"] + slack], axis=2), None, None, TIE_BREAK)
-                pm, _ = self._run(np.stack([f["F"], f["F"] + slack], axis=2), None, self.pm_policy)
-                errors = [mine[2] - mine[1], pm[1] - pm[0]]
-                value = mine[1]
-                if max(errors) <= SOLVE_TOLERANCE * max(1.0, abs(value)) or f["priced"].all():
+                # the choice on F with the tie-break; each policy on F, F + slack, and (for
+                # population_values, the last round's) L, U and W
+                values = [f["F"], f["F"] + slack, f["L"], f["U"], f["W"]]
+                mine, chosen = self._run(np.stack([f["F"], *values], axis=2), None, None, TIE_BREAK)
+                mine = mine[1:]
+                pm, _ = self._run(np.stack(values, axis=2), None, self.pm_policy)
+                errors = [mine[1] - mine[0], pm[1] - pm[0]]
+                if max(errors) <= SOLVE_TOLERANCE * max(1.0, abs(mine[0])) or f["priced"].all():
                     break
                 todo = f["order"][~f["priced"][f["order"]]]
                 self._price(f, todo[: max(int(f["priced"].sum()), 1)])  # twice as many priced
             self._solved["policy"] = chosen
+            self._solved["population"] = tuple(PolicyValue(name, *(float(root[i]) for i in (0, 2, 3, 4)))
+                                               for name, root in (("bayes-adaptive", mine), ("posterior-mean", pm)))
         return self
 
     @property
@@ -620,16 +639,7 @@ class BayesAdaptiveRobot:
         """The values of this robot and of the posterior-mean robot on the population they
         are built for: the true value (the continuation after H by quadrature), its rigorous
         bracket, and the value on P_H (see the module docstring)."""
-        if "population" not in self._solved:
-            policies = (("bayes-adaptive", self.policy), ("posterior-mean", self.pm_policy))
-            f = self.frontier
-            stack = np.stack([f["F"], f["L"], f["U"], f["W"]], axis=2)
-            out = []
-            for name, slots in policies:
-                root, _ = self._run(stack, None, slots)
-                out.append(PolicyValue(name, float(root[0]), float(root[1]), float(root[2]), float(root[3])))
-            self._solved["population"] = tuple(out)
-        return self._solved["population"]
+        return self.solve()._solved["population"]
 
     def human_values(self, theta: np.ndarray, robots: Sequence[str] = ("bayes-adaptive", "posterior-mean"),
                      measure: str | None = None, chunk: int = 256) -> dict[str, np.ndarray]:
