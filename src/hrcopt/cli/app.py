@@ -128,6 +128,19 @@ def study_case(case: str | None) -> str:
     return STUDY_SET
 
 
+PROTOCOL_HELP = ("A protocol file (TOML, [protocol]: training, puzzles, drawn, conditions), or 'paper': Sec. 5.3.1's, the two "
+                 "training puzzles, then three of the five study puzzles under C2 and under C1, counterbalanced.")
+
+
+def study_protocol(spec: str, case: str | None):  # noqa: ANN201 - a StudyProtocol
+    """``--protocol FILE`` or ``paper`` (:data:`hrcopt.study.protocol.PAPER_PROTOCOL`); with ``--case``, its puzzles under
+    that one condition."""
+    from hrcopt.study.protocol import PAPER_PROTOCOL, load_protocol
+
+    protocol = PAPER_PROTOCOL if spec == "paper" else load_protocol(spec)
+    return protocol if case is None else protocol.under(case)
+
+
 def fail(message: str) -> None:
     """Report bad input: one line on stderr, exit status 2."""
     typer.echo(f"hrcopt: error: {message}", err=True)

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import typer
 
-from hrcopt.cli.app import (app, assembly_model, emit_json, existing_db, human_model_file, info, numbers, output_file, output_folder,
-                            stages, study_case)
+from hrcopt.cli.app import (PROTOCOL_HELP, app, assembly_model, emit_json, existing_db, human_model_file, info, numbers, output_file,
+                            output_folder, stages, study_case, study_protocol)
 from hrcopt.cli.study import SCENARIO_HELP, scenario_tasks, study_app
 from hrcopt.errors import HrcoptError
 
@@ -137,10 +137,12 @@ def simulate(
     scenario: list[str] | None = typer.Option(None, "--scenario", help=SCENARIO_HELP),
     sessions: int | None = typer.Option(None, "--sessions", help="A task's population: sessions of the task per participant "
                                                                 "(default 3)."),
+    protocol: str | None = typer.Option(None, "--protocol", help=PROTOCOL_HELP + " Its puzzles under its conditions (with "
+                                        "--case: under that one). Default: Sec. 5.3.1's puzzles under --case."),
 ) -> None:
     """Fill a study database with participants drawn from a population, through the same session
-    code as the web page (simulated clock): the puzzles of Sec. 5.3.1, or the task the population
-    was fitted on."""
+    code as the web page (simulated clock): the puzzles of Sec. 5.3.1 (or of a protocol file), or
+    the task the population was fitted on."""
     from hrcopt.report.fit import write_json
     from hrcopt.study import StudyStore
     from hrcopt.study.simulate import simulate_study
@@ -152,7 +154,11 @@ def simulate(
     pop = human_model_file(population)
     store = StudyStore(db)
     try:
-        people = simulate_study(store, pop, participants, seed, study_case(case), turn_limit, sessions=sessions)
+        if protocol is None:
+            people = simulate_study(store, pop, participants, seed, study_case(case), turn_limit, sessions=sessions)
+        else:
+            people = simulate_study(store, pop, participants, seed, None, turn_limit, sessions=sessions,
+                                    protocol=study_protocol(protocol, case))
     finally:
         store.close()
     if truth is not None:

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import typer
 
-from hrcopt.cli.app import PLAIN_HELP, app, output_file, output_folder
+from hrcopt.cli.app import PLAIN_HELP, PROTOCOL_HELP, app, output_file, output_folder, study_protocol
 from hrcopt.cli.robot import PUZZLES_HELP, _layout
 from hrcopt.errors import HrcoptError
 
@@ -79,36 +79,38 @@ def lab_run(
     scenes: Path = typer.Option(Path("lab-scenes"), "--scenes", help="The folder of the puzzles' scenes (written where missing)."),
     camera: str = typer.Option("robot", "--camera", help="The camera the robot perceives through: robot or overhead."),
     seed: int = typer.Option(1, "--seed", help="Seed of every draw."),
-    case: str | None = typer.Option(None, "--case", help="The robot's case: C1, C2 (the paper's study, the default) or C3 "
-                                    "(on the population mean)."),
+    protocol: str = typer.Option("paper", "--protocol", help=PROTOCOL_HELP),
+    case: str | None = typer.Option(None, "--case", help="The protocol's puzzles under this one robot case: C1, C2 or C3 (on "
+                                    "the population mean); default the protocol's conditions."),
     turn_limit: float = typer.Option(20.0, "--turn-limit", help="Seconds per human turn; a move not made in time is a pass."),
     truth: Path | None = typer.Option(None, "--truth", help="Write each participant's drawn probabilities here (JSON)."),
     hold: float = typer.Option(0.0, "--hold", help="The probability that a participant still holds the cube over its slot when "
                                                    "their turn ends (set down a moment later)."),
 ) -> None:
     """A study in the simulated lab: participants drawn from a population (as hrcopt study simulate draws them) play the
-    protocol of Sec. 5.3.1, each session in the scene of its puzzle through the robot's camera, perception and decision loop."""
+    protocol (Sec. 5.3.1's: the training puzzles, then three study puzzles under C2 and under C1, counterbalanced), each
+    session in the scene of its puzzle through the robot's camera, perception and decision loop."""
     import time
 
-    from hrcopt.cli.app import human_model_file, progress, study_case
+    from hrcopt.cli.app import human_model_file, progress
     from hrcopt.lab.session import LabSessions
     from hrcopt.report.fit import write_json
     from hrcopt.study import StudyStore
     from hrcopt.progress import ProgressBar
-    from hrcopt.study.session import PUZZLES_DRAWN, TRAINING_PUZZLES
     from hrcopt.study.simulate import simulate_study
 
     output_file(db, "--db")
     if truth is not None:
         output_file(truth, "--truth")
     output_folder(scenes, "--scenes", whole=False)
+    plan = study_protocol(protocol, case)
     pop = human_model_file(population)
     store = StudyStore(db)
     began = time.perf_counter()
-    with ProgressBar(participants * (len(TRAINING_PUZZLES) + PUZZLES_DRAWN), progress(), "lab") as bar:
+    with ProgressBar(participants * plan.sessions, progress(), "lab") as bar:
         lab = LabSessions(scenes, camera, seed, on_session=lambda sid, puzzle: bar.advance(f"{sid} ({puzzle})"), hold_probability=hold)
         try:
-            people = simulate_study(store, pop, participants, seed, study_case(case), turn_limit, play=lab)
+            people = simulate_study(store, pop, participants, seed, None, turn_limit, protocol=plan, play=lab)
             frames, render_s, seen = lab.frames, lab.render_s, lab.perception
         finally:
             lab.close()
@@ -117,8 +119,10 @@ def lab_run(
         write_json(truth, {"population": str(population), "seed": seed,
                            "participants": [{"id": p.id, "probabilities": p.probabilities, "sessions": list(p.sessions)} for p in people]})
     sessions = sum(len(p.sessions) for p in people)
-    typer.echo(f"{len(people)} simulated participants ({sessions} sessions) played in the simulated lab into {db}")
-    typer.echo(f"perception: {seen.right} frames exact and right, {seen.wrong} confidently wrong, {seen.unsure} unsure "
-               "(looked at again)")
+    typer.echo(f"{len(people)} simulated participants ({sessions} sessions, under {' and '.join(plan.conditions)}) played in the "
+               f"simulated lab into {db}")
+    seen_all = max(1, seen.right + seen.wrong + seen.unsure)
+    typer.echo(f"perception: {seen.right} frames exact and right ({100 * seen.right / seen_all:.1f} %), {seen.wrong} confidently "
+               f"wrong, {seen.unsure} unsure ({100 * seen.unsure / seen_all:.1f} %, looked at again)")
     typer.echo(f"{frames} frames rendered by camera {camera} in {render_s:.1f} s; {time.perf_counter() - began:.1f} s in all",
                err=True)

@@ -19,7 +19,6 @@
 from __future__ import annotations
 
 import json
-import random
 import re
 import secrets
 import time
@@ -30,12 +29,10 @@ from hrcopt.core.memo import BoundedCache
 from hrcopt.errors import HrcoptError, InvalidDurationError, UnknownNameError
 from hrcopt.study.decisions import RobotSetting
 from hrcopt.study.plays import PUZZLE_TASK, PuzzlePlay, TaskPlay, TaskSetting
+from hrcopt.study.protocol import PAPER_PROTOCOL
 from hrcopt.study.puzzles import Puzzle
 from hrcopt.study.storage import TURN_COLUMNS, StudyStore, dumps
 
-TRAINING_PUZZLES = ("training-1", "training-2")
-STUDY_PUZZLES = ("puzzle-1", "puzzle-2", "puzzle-3", "puzzle-4", "puzzle-5")
-PUZZLES_DRAWN = 3
 TURN_LIMIT_S = 20.0
 #: slack for the network between the page's clock and the server's
 CLOCK_GRACE_S = 2.0
@@ -127,26 +124,25 @@ class Study:
     # -- protocol ---------------------------------------------------------------------------
     def protocol(self, puzzles: Sequence[str] | None = None, seed: int | None = None) -> list[str]:
         """The puzzle ids of a protocol: ``puzzles`` as given, or Sec. 5.3.1's: the two training
-        puzzles, then three drawn at random (``seed``) from the five study puzzles."""
-        if puzzles is not None:
-            chosen = list(puzzles)
-            if not chosen:
-                raise UnknownNameError("a protocol needs at least one puzzle")
-        else:
-            pool = [p for p in STUDY_PUZZLES if p in self.puzzles]
-            if len(pool) < PUZZLES_DRAWN:
-                raise UnknownNameError(f"the paper's protocol needs at least {PUZZLES_DRAWN} of the study puzzles {', '.join(STUDY_PUZZLES)}")
-            chosen = [*[t for t in TRAINING_PUZZLES if t in self.puzzles], *random.Random(seed).sample(pool, PUZZLES_DRAWN)]
+        puzzles, then three drawn at random (``seed``) from the five study puzzles
+        (:data:`~hrcopt.study.protocol.PAPER_PROTOCOL`)."""
+        if puzzles is None:
+            return PAPER_PROTOCOL.draw(self.puzzles, seed)
+        chosen = list(puzzles)
+        if not chosen:
+            raise UnknownNameError("a protocol needs at least one puzzle")
         for p in chosen:
             if p not in self.puzzles:
                 raise UnknownNameError(f"unknown puzzle {p!r}; expected one of {', '.join(sorted(self.puzzles))}")
         return chosen
 
     def create_participant(self, settings: StudySettings, puzzles: Sequence[str] | None = None, seed: int | None = None,
-                           sessions: int | None = None) -> dict:
+                           sessions: int | None = None, cases: Sequence[str] | None = None) -> dict:
         """A new pseudonymous participant with their protocol (one pending session per puzzle,
         or ``sessions`` sessions of the task of a :class:`TaskSetting`, :data:`TASK_SESSIONS` by
-        default)."""
+        default). ``cases``: on the puzzles, each session's robot case (a within-subject
+        protocol's conditions, :meth:`hrcopt.study.protocol.StudyProtocol.plan`), one per
+        puzzle; default the setting's for all."""
         r = settings.robot
         if isinstance(r, TaskSetting):
             play = r.play
@@ -156,10 +152,16 @@ class Study:
             definition = play.definition()
             start = dumps(play.record(play.task.initial_state())["state"])
             durations = [a.duration for a in play.human.actions], [a.duration for a in play.robot.actions]
-            plays = [(play.name, "study", definition)] * count
+            if cases is not None:
+                raise UnknownNameError("a task's sessions are played under the task setting's metric set; cases are the puzzles'")
+            plays, robots = [(play.name, "study", definition)] * count, [r.case] * count
             task, parameters, humans, i1, i2 = play.name, dumps(dict(r.parameters)), dumps(play.humans_document), None, None
         else:
-            plays = [(p, self.puzzles[p].kind, self.puzzles[p].as_dict()) for p in self.protocol(puzzles, seed)]
+            chosen = self.protocol(puzzles, seed)
+            if cases is not None and len(cases) != len(chosen):
+                raise UnknownNameError(f"a protocol gives each of its {len(chosen)} puzzles a case, got {len(cases)} cases")
+            robots = [r.case] * len(chosen) if cases is None else [RobotSetting(c, r.durations, r.model).case for c in cases]
+            plays = [(p, self.puzzles[p].kind, self.puzzles[p].as_dict()) for p in chosen]
             start = dumps({"placed": 0, "wrong": False})
             durations = list(r.durations.human), list(r.durations.robot)
             m = r.model
@@ -179,7 +181,7 @@ class Study:
                     "INSERT INTO sessions (id, participant_id, position, kind, puzzle_id, puzzle, case_name, i1, i2, human_times, "
                     "robot_times, turn_limit_s, robot_delay_s, status, board, created_at, task, task_parameters, humans, state) "
                     "VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)",
-                    (new_id("S-", 6), pid, position, kind, played, dumps(definition_), r.case, i1, i2, dumps(durations[0]),
+                    (new_id("S-", 6), pid, position, kind, played, dumps(definition_), robots[position - 1], i1, i2, dumps(durations[0]),
                      dumps(durations[1]), settings.turn_limit_s, settings.robot_delay_s, "pending", "[]", now, task, parameters,
                      humans, start))
         return self.participant(pid)

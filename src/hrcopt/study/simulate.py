@@ -31,9 +31,11 @@ import numpy as np
 
 from hrcopt.errors import HrcoptError
 from hrcopt.humans.population import LognormalDuration, PopulationModel
+from hrcopt.metrics import get_metric_set
 from hrcopt.study.decisions import PAPER_STUDY_DURATIONS, RobotSetting
 from hrcopt.study.fit import legal_actions
 from hrcopt.study.plays import PUZZLE_TASK, TaskSetting
+from hrcopt.study.protocol import StudyProtocol
 from hrcopt.study.puzzles import Puzzle, PuzzleBoard, load_puzzles
 from hrcopt.study.session import Study, StudySettings
 from hrcopt.study.storage import StudyStore
@@ -137,31 +139,42 @@ def play_session(study: Study, session_id: str, theta: Mapping[str, float], dura
                       "(a population whose humans almost never place a cube?)")
 
 
-def simulate_study(store: StudyStore, population: PopulationModel, participants: int, seed: int = 1, case: str = STUDY_SET,
+def simulate_study(store: StudyStore, population: PopulationModel, participants: int, seed: int = 1, case: str | None = None,
                    turn_limit_s: float = 20.0, puzzles: dict[str, Puzzle] | None = None,
-                   protocol: Sequence[str] | None = None, uncertainty: bool = True,
+                   protocol: Sequence[str] | StudyProtocol | None = None, uncertainty: bool = True,
                    sessions: int | None = None, play: SessionPlayer = play_session) -> list[SimulatedParticipant]:
     """Add ``participants`` simulated participants drawn from ``population`` to the study of
-    ``store`` (see the module docstring), each playing the protocol (``protocol``: puzzle ids;
-    default Sec. 5.3.1's two training puzzles and three drawn study puzzles; for the population
-    of a task, ``sessions`` sessions of it, with the parameters its fitted sessions recorded)
-    with the robot of metric set ``case`` (C3 plans on the population's mean; a task's robot
-    models its human by the population's mean). ``uncertainty``: draw each participant's alpha
-    from the population's posterior draws (else its predictive Dirichlet). Every draw comes
-    from ``seed``. ``play`` plays each session (default :func:`play_session`, the web page's
-    path; the simulated lab plays it in its scene, :class:`hrcopt.lab.session.LabSessions`)."""
+    ``store`` (see the module docstring), each playing the protocol: a
+    :class:`~hrcopt.study.protocol.StudyProtocol` (its puzzles under its conditions, the k-th
+    participant of the study taking them in its counterbalanced order), puzzle ids played in
+    order, or by default Sec. 5.3.1's two training puzzles and three drawn study puzzles (for
+    the population of a task, ``sessions`` sessions of it, with the parameters its fitted
+    sessions recorded), with the robot of metric set ``case`` (default C2; a protocol names its
+    own; C3 plans on the population's mean; a task's robot models its human by the population's
+    mean). ``uncertainty``: draw each participant's alpha from the population's posterior draws
+    (else its predictive Dirichlet). Every draw comes from ``seed``. ``play`` plays each session
+    (default :func:`play_session`, the web page's path; the simulated lab plays it in its scene,
+    :class:`hrcopt.lab.session.LabSessions`)."""
     if isinstance(participants, bool) or not isinstance(participants, (int, np.integer)) or not 1 <= participants <= 100_000:
         raise HrcoptError(f"participants must be an integer in 1..100000, got {participants!r}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise HrcoptError(f"seed must be an integer >= 0, got {seed!r}")
+    if isinstance(protocol, StudyProtocol):
+        if case is not None:
+            raise HrcoptError(f"the robot's case is the protocol's conditions ({', '.join(protocol.conditions)}); got also case {case!r}")
+        conditions = protocol.conditions
+    else:
+        conditions = (STUDY_SET if case is None else case,)
     if population.task in (None, PUZZLE_TASK):
         if population.actions != HUMAN_ACTIONS:
             raise HrcoptError(f"the study's human plays g, w, b; the population is over {', '.join(population.actions)}")
-        setting = RobotSetting(case, PAPER_STUDY_DURATIONS, HumanModel.of(population.behaviour()))
-        if not setting.robot.case.quantities:
-            setting = RobotSetting(case, PAPER_STUDY_DURATIONS, None)
+        model = HumanModel.of(population.behaviour())
+        needs = any(get_metric_set(c).quantities for c in conditions)  # C3 plans on the population's mean
+        setting = RobotSetting(conditions[0], PAPER_STUDY_DURATIONS, model if needs else None)
     else:
-        setting = TaskSetting(population.task, case, population.study.get("task_parameters", {}),
+        if isinstance(protocol, StudyProtocol):
+            raise HrcoptError(f"a protocol file's puzzles are the puzzle study's; the population is of task {population.task!r}")
+        setting = TaskSetting(population.task, conditions[0], population.study.get("task_parameters", {}),
                               {population.human: population.probabilities})
         population.for_agent(setting.play.human)
     settings = StudySettings(setting, turn_limit_s, None)
@@ -169,11 +182,17 @@ def simulate_study(store: StudyStore, population: PopulationModel, participants:
     latest = store.one("SELECT MAX(created_at) AS t FROM sessions")
     clock = SimulatedClock(max(CLOCK_START, (latest or {}).get("t") or 0.0) + 1.0)
     study = Study(store, puzzles if puzzles is not None else load_puzzles(), clock)
+    earlier = store.one("SELECT COUNT(*) AS n FROM participants")["n"]  # the counterbalancing goes on in a study added to
     durations = dict(population.durations)
     out = []
-    for _ in range(int(participants)):
+    for index in range(int(participants)):
         theta = population.sample_probabilities(rng, 1, uncertainty)[0]
-        person = study.create_participant(settings, protocol, int(rng.integers(2**31)), sessions)
+        drawn = int(rng.integers(2**31))
+        if isinstance(protocol, StudyProtocol):
+            plan = protocol.plan(study.puzzles, earlier + index, drawn)
+            person = study.create_participant(settings, [p for p, _ in plan], cases=[c for _, c in plan])
+        else:
+            person = study.create_participant(settings, protocol, drawn, sessions)
         played = [s["id"] for s in person["sessions"]]
         probabilities = dict(zip(population.actions, (float(x) for x in theta)))
         for sid in played:
