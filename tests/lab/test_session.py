@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import io
 import json
+import re
 
 import numpy as np
 import pytest
@@ -139,3 +140,49 @@ def test_a_cube_still_held_over_its_slot_is_never_taken_for_placed(tmp_path):
     seen = sessions.perception
     assert seen.wrong == 0 and seen.unsure >= 3 and seen.right > seen.unsure
     assert _turns(lab) == _turns(plain)
+
+
+POPULATION_TOML = """[population]
+actions = ["g", "w", "b"]
+mean = { g = 0.6, w = 0.2, b = 0.2 }
+concentration = 8
+
+[durations]
+g = { median_s = 7, sigma = 0.4 }
+w = { median_s = 5, sigma = 0.5 }
+b = { median_s = 9, sigma = 0.4 }
+"""
+
+
+@pytest.mark.slow
+def test_a_lab_study_of_c1_against_c2_is_one_command_that_study_report_and_study_fit_read(tmp_path, cli):
+    """``hrcopt lab run`` plays a within-subject protocol (the same puzzles under C2 and under C1,
+    counterbalanced) in the scenes, with hesitating hands: the perceiver is never confidently
+    wrong, the study records each session's condition and the turns ``study simulate`` records
+    for the same draws, ``study report`` sets each measured C1 against deduced C2 and each
+    measured C2 against deduced C1 per puzzle (Figure 5), and ``study fit`` recovers the
+    population the participants were drawn from (its mean inside each 90 % interval)."""
+    (tmp_path / "population.toml").write_text(POPULATION_TOML)
+    (tmp_path / "protocol.toml").write_text('[protocol]\ntraining = ["training-1"]\npuzzles = ["puzzle-2", "puzzle-3", "puzzle-4"]\n'
+                                            'drawn = 2\nconditions = ["C2", "C1"]\n')
+    common = ("--population", str(tmp_path / "population.toml"), "--participants", "4", "--seed", "3",
+              "--protocol", str(tmp_path / "protocol.toml"))
+    out = cli("lab", "run", *common, "--db", str(tmp_path / "lab.sqlite"), "--scenes", str(tmp_path / "scenes"), "--hold", "0.3").stdout
+    assert "4 simulated participants (20 sessions, under C2 and C1)" in out
+    right, wrong, unsure = (int(x) for x in re.search(r"(\d+) frames exact and right .* (\d+) confidently wrong, (\d+) unsure", out).groups())
+    assert wrong == 0 and unsure > 0 and right > unsure
+    cli("study", "simulate", *common, "--db", str(tmp_path / "plain.sqlite"))
+    lab, plain = StudyStore(tmp_path / "lab.sqlite"), StudyStore(tmp_path / "plain.sqlite")
+    assert _turns(lab) == _turns(plain)
+    cases = [s["case_name"] for s in lab.sessions()]
+    assert cases == ["C2"] * 3 + ["C1"] * 2 + ["C1"] * 3 + ["C2"] * 2 + ["C2"] * 3 + ["C1"] * 2 + ["C1"] * 3 + ["C2"] * 2
+
+    report = json.loads(cli("study", "report", "--db", str(tmp_path / "lab.sqlite"), "--out", str(tmp_path / "report"), "--json").stdout)
+    pairs = {(r["puzzle_id"], r["measured_case"], r["deduced_case"]): r["sessions"] for r in report["figure5"]}
+    played = {(s["puzzle_id"], s["case_name"]) for s in lab.sessions() if s["kind"] == "study"}
+    assert pairs == {(p, c, {"C1": "C2", "C2": "C1"}[c]): sum(1 for s in lab.sessions() if (s["puzzle_id"], s["case_name"]) == (p, c))
+                     for p, c in played}
+
+    fit = json.loads(cli("study", "fit", "--db", str(tmp_path / "lab.sqlite"), "--json").stdout)
+    for row in fit["population"]["rows"]:
+        assert row["mean_lower"] <= {"g": 0.6, "w": 0.2, "b": 0.2}[row["action"]] <= row["mean_upper"], row
