@@ -323,3 +323,39 @@ def test_a_board_settles_once_seen_the_same_exact_in_enough_frames_over_the_sett
 def test_a_bad_settle_rule_is_refused(settle_s, min_frames, message):
     with pytest.raises(PerceptionError, match=re.escape(message)):
         Settling(settle_s, min_frames)
+
+
+@pytest.mark.parametrize(("azimuth", "behind_y", "far_slot"), [(270, 198.0, "A"), (90, -58.0, "C")])
+def test_a_cube_raised_beyond_the_board_is_off_it_and_one_held_over_the_board_is_unsure(layouts, cameras, azimuth, behind_y, far_slot):
+    """A camera 520 mm from the board's centre, tilted 30 degrees: its foot 260 mm from the
+    centre, D = 410 mm above the cubes' tops. A free cube raised h = 30 mm on the far side of the
+    sheet maps onto the top plane h / (D - h) of its distance from the foot (~388 mm) farther
+    away, ~31 mm, and measures ~30 mm above the tops: it is still off the board, over the point
+    it stands on (within a few mm), and the board is exact. A cube held h = 120 mm over the far
+    slot maps onto the top plane ~120 mm beyond it, off the sheet: it is over the slot, and the
+    board is unsure (never off the board, never in the slot)."""
+    layout, camera = layouts["puzzle-4"], cameras["puzzle-4"]
+    pose = CameraPose.looking_at((115, 70), 520, 30, azimuth)
+    foot = np.array(pose.position_mm[:2])
+    raised = CubePlacement(115.0, behind_y, 10.0, 30.0)
+    placements = {"blue": CubePlacement(145, 100 if far_slot == "C" else 40), "red": raised,
+                  "green": CubePlacement(40, -behind_y + 140), "yellow": CubePlacement(190, -behind_y + 140)}
+    d = pose.position_mm[2] - layout.cube_mm
+    shift = math.dist(foot, (raised.x_mm, raised.y_mm)) * raised.z_mm / (d - raised.z_mm)
+    assert shift > layout.tolerance_mm + layout.margin_mm  # on the top plane it would be ~31 mm beyond where it is
+    image, truth = camera.render(placements, pose, NO_NOISE)
+    seen = Perceiver(layout).perceive(image)
+    assert truth.state.off_board == ("green", "red", "yellow") and seen.exact
+    assert (seen.slots, seen.off_board) == (truth.state.slots, truth.state.off_board)
+    red = next(s for s in seen.sightings if s.cube == "red")
+    assert math.dist((red.x_mm, red.y_mm), (raised.x_mm, raised.y_mm)) < 4.0
+
+    x, y = layout.slots[far_slot]
+    placements["green"] = CubePlacement(x, y, 0.0, 120.0)
+    image, truth = camera.render(placements, pose, NO_NOISE)
+    seen = Perceiver(layout).perceive(image)
+    assert "green" not in seen.off_board and "green" not in seen.by_slot.values() and not seen.exact
+    why = dict(seen.ambiguous)["cube green"]
+    assert "above the cubes' tops" in why and abs(float(re.search(r"lies (\d+) mm above", why).group(1)) - 120) < 10, why
+    green = next(s for s in seen.sightings if s.cube == "green")
+    assert math.dist((green.x_mm, green.y_mm), (x, y)) < 6.0

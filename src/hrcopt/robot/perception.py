@@ -13,10 +13,11 @@ cube's marker lies, so that a cube seen from the side is not placed where its to
 falls on the sheet.
 
 A cube is in a slot when its marker centre is within ``tolerance_mm`` of the slot's centre;
-off the board when it lies outside the working area (beyond ``margin_mm``); anything else is
+off the board when it lies outside the working area (beyond ``margin_mm``), standing or held:
+a marker measured above the cubes' tops is placed over the point it lies above; anything else is
 *ambiguous* and reported with its reason, never guessed: a cube near a slot but not within the
-tolerance, on the board in no slot, two cubes in one slot, a marker seen twice, a marker whose
-size does not fit a cube's top, too few board markers. A cube whose marker is not detected is
+tolerance, on the board in no slot, held over the board, two cubes in one slot, a marker seen
+twice, a marker too small for a cube's top, too few board markers. A cube whose marker is not detected is
 *unseen*. Only a state with nothing ambiguous and nothing unseen is *exact*.
 
 A state is decided on only once the board has *settled* (:class:`Settling`): seen the same,
@@ -483,7 +484,8 @@ class Perceiver:
             k = np.array([[f, 0.0, (width - 1) / 2], [0.0, f, (height - 1) / 2], [0.0, 0.0, 1.0]])
         rotation, t = board_pose(h0, k)
         top_inv = np.linalg.inv(plane_homography(k, rotation, t, layout.cube_mm))
-        camera_above_top = float(-(rotation.T @ t)[2]) - layout.cube_mm
+        camera = -(rotation.T @ t)  # the camera's centre in the board frame (mm)
+        camera = (float(camera[0]), float(camera[1]), float(camera[2]) - layout.cube_mm)  # ... its height above the cubes' tops
         # ArUco's corners of a blurred marker lie inside it by about the same pixels for every
         # marker: the board markers, fitted by the homography, say by how much (each edge)
         inset_px = float(np.mean([side_px(to_plane(h0, corners_mm)) - side_px(pts) for corners_mm, pts in zip(board_pts, image_pts)])) / 2
@@ -498,7 +500,7 @@ class Perceiver:
                     ambiguous.append((f"cube {cube}", f"its marker {marker_id} is seen {counts[marker_id]} times"))
                 continue
             x, y = to_plane(top_inv, marker_centre(pts)[None, :])[0]
-            sighting = self._place(cube, marker_id, float(x), float(y), to_plane(top_inv, grown(pts, inset_px)), camera_above_top)
+            sighting = self._place(cube, marker_id, float(x), float(y), to_plane(top_inv, grown(pts, inset_px)), camera)
             sightings.append(sighting)
             if sighting.where == "slot":
                 slots.append((sighting.slot, cube))
@@ -518,22 +520,29 @@ class Perceiver:
             tuple(c for c in all_cubes if c not in seen_cubes), tuple(ambiguous), tuple(seen_board), tuple(sightings),
             reprojection, float(k[0, 0]))
 
-    def _place(self, cube: str, marker_id: int, x: float, y: float, corners_mm: np.ndarray, camera_above_top: float) -> CubeSighting:
-        """Where a cube's marker, centred at (x, y) on the cubes' top plane, puts the cube. A
-        marker lying ``h`` above that plane, seen from ``camera_above_top`` mm above it, maps
-        onto it ``D / (D - h)`` times its size (similar triangles): its measured size gives its
-        height, and a cube whose marker is not on the top plane (held, tilted, another board's)
-        is placed nowhere."""
+    def _place(self, cube: str, marker_id: int, x: float, y: float, corners_mm: np.ndarray, camera: tuple[float, float, float]) -> CubeSighting:
+        """Where a cube's marker, centred at (x, y) on the cubes' top plane, puts the cube, seen
+        from ``camera`` (its x, y and its height D above that plane, mm). A marker lying ``h``
+        above that plane maps onto it ``D / (D - h)`` times its size, and ``D / (D - h)`` times
+        as far from the camera's foot (similar triangles): its measured size gives its height,
+        and a cube whose marker is not on the top plane (held, tilted, another board's) is in no
+        slot. It is over the point at ``(D - h) / D`` of that distance: a cube held over the
+        board, or over its edge, leaves the board unsure; one held (or measured above the
+        plane) beyond the working area and its margin is off the board, held or not."""
         layout = self.layout
         sides = np.linalg.norm(corners_mm - np.roll(corners_mm, -1, axis=0), axis=1)
         side = float(sides.mean())
-        height = camera_above_top * (1.0 - layout.cube_marker_mm / side)
-        if height > HELD_MM or side < (1 - MARKER_SIZE_TOLERANCE) * layout.cube_marker_mm:
-            return CubeSighting(cube, marker_id, x, y, "ambiguous",
-                                reason=f"its marker measures {side:.1f} mm on the cubes' top plane, not {layout.cube_marker_mm:g} mm: "
-                                       f"it lies {height:.0f} mm {'above' if height > 0 else 'below'} the cubes' tops "
-                                       "(held in a hand, not upright, or not of this board?)")
+        height = camera[2] * (1.0 - layout.cube_marker_mm / side)
+        if side < (1 - MARKER_SIZE_TOLERANCE) * layout.cube_marker_mm:
+            return CubeSighting(cube, marker_id, x, y, "ambiguous", reason=self._off_plane(side, height))
         slot, distance = min(((s, math.dist((x, y), xy)) for s, xy in layout.slots.items()), key=lambda p: p[1])
+        if height > HELD_MM:
+            shrink = (camera[2] - height) / camera[2]
+            over = (camera[0] + (x - camera[0]) * shrink, camera[1] + (y - camera[1]) * shrink)
+            if not layout.on_working_area(*over, layout.margin_mm):
+                return CubeSighting(cube, marker_id, over[0], over[1], "off_board", None,
+                                    min(math.dist(over, xy) for xy in layout.slots.values()))
+            return CubeSighting(cube, marker_id, over[0], over[1], "ambiguous", reason=self._off_plane(side, height))
         if distance <= layout.tolerance_mm:
             return CubeSighting(cube, marker_id, x, y, "slot", slot, distance)
         if distance <= layout.tolerance_mm + layout.margin_mm:
@@ -545,6 +554,12 @@ class Perceiver:
         return CubeSighting(cube, marker_id, x, y, "ambiguous", slot, distance,
                             f"on the board at ({x:.0f}, {y:.0f}) mm but in no slot" if layout.on_working_area(x, y)
                             else f"at the edge of the board at ({x:.0f}, {y:.0f}) mm")
+
+    def _off_plane(self, side: float, height: float) -> str:
+        """Why a marker measuring ``side`` mm on the cubes' top plane (``height`` mm off it) places its cube nowhere."""
+        return (f"its marker measures {side:.1f} mm on the cubes' top plane, not {self.layout.cube_marker_mm:g} mm: "
+                f"it lies {abs(height):.0f} mm {'above' if height > 0 else 'below'} the cubes' tops "
+                "(held in a hand, not upright, or not of this board?)")
 
 
 def calibrate_camera(images: Sequence[np.ndarray], layout: BoardLayout) -> CameraCalibration:

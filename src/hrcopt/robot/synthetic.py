@@ -442,22 +442,21 @@ class SyntheticCamera:
 
     def state_of(self, placements: Mapping[str, CubePlacement]) -> PuzzleState:
         """The state placements stand for, by the board's rules (a cube within tolerance of a
-        slot is in it; one outside the working area is off the board; else ambiguous, as is a
-        cube held above the sheet, wherever it is)."""
+        slot is in it; one outside the working area is off the board, held or not; else
+        ambiguous, as is a cube held over the board)."""
         lay = self.layout
         slots, off, ambiguous = [], [], []
         for c in lay.puzzle.cubes:
             if c.name not in placements:
                 continue
             p = placements[c.name]
-            if p.z_mm != 0:
-                ambiguous.append((f"cube {c.name}", f"held {p.z_mm:g} mm above the sheet"))
-                continue
             slot, d = min(((s, math.dist((p.x_mm, p.y_mm), xy)) for s, xy in lay.slots.items()), key=lambda q: q[1])
-            if d <= lay.tolerance_mm:
-                slots.append((slot, c.name))
-            elif d > lay.tolerance_mm + lay.margin_mm and not lay.on_working_area(p.x_mm, p.y_mm, lay.margin_mm):
+            if d > lay.tolerance_mm + lay.margin_mm and not lay.on_working_area(p.x_mm, p.y_mm, lay.margin_mm):
                 off.append(c.name)
+            elif p.z_mm != 0:
+                ambiguous.append((f"cube {c.name}", f"held {p.z_mm:g} mm above the sheet"))
+            elif d <= lay.tolerance_mm:
+                slots.append((slot, c.name))
             else:
                 ambiguous.append((f"cube {c.name}", "placed where the robot must be unsure"))
         return PuzzleState(lay.puzzle.id, tuple(slots), tuple(off), (), tuple(ambiguous))
