@@ -233,7 +233,7 @@ def moving_scenes(args, puzzles, cameras, perceivers, rng) -> dict:
             counts["sequences"] += 1
             settling, ever_wrong, settled = Settling(), False, None
             for k, (image, truth) in enumerate(zip(images, truths)):
-                whole = camera.state_of(truth.placements)  # what is where, seen or not (a carried cube: ambiguous)
+                whole = camera.state_of(truth.placements)  # what is where, seen or not (a cube carried over the board: ambiguous)
                 try:
                     seen = perceivers[puzzle.id].perceive(image)
                 except PerceptionError:

@@ -52,7 +52,8 @@ MIN_BOARD_MARKERS = 3
 MAX_BOARD_REPROJECTION_PX = 3.0
 #: a cube's marker, mapped onto the plane of the cubes' tops, must measure as one that lies in
 #: that plane to within this height (mm): a larger marker is nearer the camera, a cube held above
-#: the board (25 mm above its top plane measures ~4 % larger from 600 mm), never a placed cube
+#: the board (25 mm above its top plane measures ~4 % larger from 600 mm), never a placed cube;
+#: it leaves the board unsure when it is over the board, and is off the board when it is not
 HELD_MM = 8.0
 #: ... and measure no less than this share of cube_marker_mm (a marker that is too small is not
 #: a cube's top on this board)

@@ -565,7 +565,7 @@ def moving_hand_frames(camera: SyntheticCamera, placements: Mapping[str, CubePla
     the scene, carrying the cube ``carried`` (its bottom at the hand's height, the hand
     holding it by its sides) until it lets it go; then ``still_frames`` frames with the hand
     gone. One scene (light, table) for all, fresh sensor noise in each; each frame's truth
-    (a cube carried is ambiguous: held above the sheet)."""
+    (a cube carried over the board is ambiguous, one carried beside it off the board)."""
     seed = int(rng.integers(2 ** 63))
     start = np.array([rng.uniform(0.2, 0.8) * camera.width, camera.height + 30.0])  # the arm enters at the image's bottom
     width = float(rng.uniform(0.08, 0.14)) * max(camera.width, camera.height)
