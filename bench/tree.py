@@ -1,6 +1,7 @@
 """Whole-task game trees: the assembly task unrolled over d = 1..7 iterations (the human a
 chance node, the robot choosing to minimise the time), built and solved by backward induction
-(:mod:`hrcopt.methods.task_tree`), beside OpenSpiel's expectiminimax on the same tree in the
+(:mod:`hrcopt.methods.task_tree`: over the nodes' keys, each distinct subtree once, every node
+given its key's value and choice), beside OpenSpiel's expectiminimax on the same tree in the
 same run. Not a test: the numbers depend on the machine. Run from the repository root:
 
     python bench/tree.py [--openspiel-depth 6]

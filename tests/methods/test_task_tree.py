@@ -12,7 +12,7 @@ from hrcopt.errors import InvalidGameError
 from hrcopt.tasks.assembly import HumanModel
 from hrcopt.methods.bellman import evaluate_task_policy, solve_task
 from hrcopt.methods.tabular import DECISION, LEAF, tabulate
-from hrcopt.methods.task_tree import unroll
+from hrcopt.methods.task_tree import BYTES_PER_NODE, unroll
 from hrcopt.metrics import C1, C2
 from hrcopt.sim.exact import evaluate
 from hrcopt.tasks.assembly.points import case_policy
@@ -148,7 +148,10 @@ def test_bad_input():
     table, p, cost = setup(2)
     with pytest.raises(InvalidGameError, match="iterations must be an integer >= 1"):
         unroll(table, 0)
-    with pytest.raises(InvalidGameError, match="more than 100 nodes"):
+    # refused before it is built, with its size: counted over the keys, the built tree's own
+    nodes = unroll(table, 5).n_nodes
+    with pytest.raises(InvalidGameError, match=f"has {nodes:,} nodes, about {nodes * BYTES_PER_NODE / 2**20:.1f} MiB "
+                       "to build and solve .* at most 100 nodes"):
         unroll(table, 5, max_nodes=100)
     with pytest.raises(InvalidGameError, match="one per state"):
         unroll(table, 1).solve(p, cost, np.zeros(1))
@@ -166,3 +169,31 @@ def test_transitions_of_many_problems_are_each_problems_own():
         np.testing.assert_array_equal(P[k], Pk)
         np.testing.assert_array_equal(reach[k], rk)
         np.testing.assert_allclose(Pk.sum(axis=1), 1.0, rtol=1e-12)
+
+
+def test_a_tree_too_large_is_refused_with_its_size_before_it_is_built():
+    """The 12-cube puzzle over 9 iterations: 580,907,503 nodes, counted over the keys (the
+    count matches the built tree's at d <= 8, test above and below), refused with its size
+    and memory before anything per node is allocated; 10**6 iterations: a lower bound."""
+    import tracemalloc
+
+    table, _, _ = setup(12, "deferred")
+    tracemalloc.start()
+    with pytest.raises(InvalidGameError, match=r"9 iterations has 580,907,503 nodes, about 11\.9 GiB to build and "
+                       r"solve \(22 bytes a node\); at most 100,000,000 nodes"):
+        unroll(table, 9)
+    with pytest.raises(InvalidGameError, match=r"1000000 iterations has more than [\d.]+e\+\d+ nodes"):
+        unroll(table, 10**6)
+    assert tracemalloc.get_traced_memory()[1] < 20 * 2**20
+    tracemalloc.stop()
+
+
+@pytest.mark.slow
+def test_eight_iterations_of_the_puzzle_fit_and_give_the_optimal_cost():
+    """d = 8 of the 12-cube puzzle: 64,565,668 nodes (about 1.3 GiB), built and solved; over
+    the optimal V the root is worth the Bellman method's optimal cost, as at every d."""
+    table, p, cost = setup(12, "deferred")
+    plan = solve_task(table, p, cost)
+    tree = unroll(table, 8)
+    assert tree.n_nodes == tree.counts["nodes"] == 64_565_668
+    assert tree.solve(p, cost, plan.values).value == pytest.approx(plan.expected_cost, rel=1e-10)

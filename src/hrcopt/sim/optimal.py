@@ -147,10 +147,11 @@ class WholeTaskTree:
 
         tree, table = self.tree, self.tree.table
         out = {}
-        stop = tree.levels[min(len(tree.levels), len(table.task.agents)) - 1].stop  # the first iteration's depths
-        for x in np.flatnonzero(tree.kind[:stop] == DECISION):
-            n = int(tree.node[x])
-            out[table.turns[n].actions] = table.legal[n][int(self.values.choice[x])]
+        for k in range(min(len(tree.levels), len(table.task.agents))):  # the first iteration's depths
+            level, choice = tree.level(k), self.values.by_level[1][k]
+            for x in np.flatnonzero(level["kind"] == DECISION):
+                n = int(level["node"][x])
+                out[table.turns[n].actions] = table.legal[n][int(choice[x])]
         return out
 
 
