@@ -166,3 +166,19 @@ def test_no_gain_is_claimed_where_the_brackets_overlap(capsys):
     for name, line in rows.items():
         value, low, high = (float(x) for x in line.replace("[", " ").replace("]", " ").replace(",", " ").split()[-3:])
         assert low <= value <= high, name
+
+
+def test_study_simulate_plays_a_protocol_file_and_says_a_bad_one_before_opening_the_study(fitted, capsys, tmp_path):
+    protocol = tmp_path / "protocol.toml"
+    protocol.write_text('[protocol]\ntraining = []\npuzzles = ["puzzle-2"]\ndrawn = 1\nconditions = ["C1", "C2"]\n')
+    population = str(fitted / "population.toml")
+    code, out, err = run(capsys, "study", "simulate", "--population", population, "--participants", "2", "--db",
+                         str(tmp_path / "s.sqlite"), "--protocol", str(protocol))
+    assert code == 0 and "2 simulated participants (4 sessions)" in out, err
+    from hrcopt.study import StudyStore
+
+    assert [s["case_name"] for s in StudyStore(tmp_path / "s.sqlite").sessions()] == ["C1", "C2", "C2", "C1"]
+    protocol.write_text('[protocol]\ntraining = []\npuzzles = ["puzzle-2"]\ndrawn = 1\nconditions = ["C7"]\n')
+    code, out, err = run(capsys, "study", "simulate", "--population", population, "--participants", "2", "--db",
+                         str(tmp_path / "bad.sqlite"), "--protocol", str(protocol))
+    assert code == 2 and "unknown metric set 'C7'" in err and not (tmp_path / "bad.sqlite").exists()

@@ -152,13 +152,13 @@ def simulate(
         output_file(truth, "--truth")
     scenario_tasks(scenario)
     pop = human_model_file(population)
+    plan = None if protocol is None else study_protocol(protocol, case)  # a bad file is said before the study is opened
     store = StudyStore(db)
     try:
-        if protocol is None:
+        if plan is None:
             people = simulate_study(store, pop, participants, seed, study_case(case), turn_limit, sessions=sessions)
         else:
-            people = simulate_study(store, pop, participants, seed, None, turn_limit, sessions=sessions,
-                                    protocol=study_protocol(protocol, case))
+            people = simulate_study(store, pop, participants, seed, None, turn_limit, sessions=sessions, protocol=plan)
     finally:
         store.close()
     if truth is not None:
