@@ -8,8 +8,8 @@ from pathlib import Path
 
 import typer
 
-from hrcopt.cli.app import (app, assembly_model, emit_json, existing_db, human_model_file, info, numbers, output_file, output_folder,
-                            stages, study_case)
+from hrcopt.cli.app import (PROTOCOL_HELP, app, assembly_model, emit_json, existing_db, human_model_file, info, numbers, output_file,
+                            output_folder, stages, study_case, study_protocol)
 from hrcopt.cli.study import SCENARIO_HELP, scenario_tasks, study_app
 from hrcopt.errors import HrcoptError
 
@@ -137,10 +137,12 @@ def simulate(
     scenario: list[str] | None = typer.Option(None, "--scenario", help=SCENARIO_HELP),
     sessions: int | None = typer.Option(None, "--sessions", help="A task's population: sessions of the task per participant "
                                                                 "(default 3)."),
+    protocol: str | None = typer.Option(None, "--protocol", help=PROTOCOL_HELP + " Its puzzles under its conditions (with "
+                                        "--case: under that one). Default: Sec. 5.3.1's puzzles under --case."),
 ) -> None:
     """Fill a study database with participants drawn from a population, through the same session
-    code as the web page (simulated clock): the puzzles of Sec. 5.3.1, or the task the population
-    was fitted on."""
+    code as the web page (simulated clock): the puzzles of Sec. 5.3.1 (or of a protocol file), or
+    the task the population was fitted on."""
     from hrcopt.report.fit import write_json
     from hrcopt.study import StudyStore
     from hrcopt.study.simulate import simulate_study
@@ -150,9 +152,13 @@ def simulate(
         output_file(truth, "--truth")
     scenario_tasks(scenario)
     pop = human_model_file(population)
+    plan = None if protocol is None else study_protocol(protocol, case)  # a bad file is said before the study is opened
     store = StudyStore(db)
     try:
-        people = simulate_study(store, pop, participants, seed, study_case(case), turn_limit, sessions=sessions)
+        if plan is None:
+            people = simulate_study(store, pop, participants, seed, study_case(case), turn_limit, sessions=sessions)
+        else:
+            people = simulate_study(store, pop, participants, seed, None, turn_limit, sessions=sessions, protocol=plan)
     finally:
         store.close()
     if truth is not None:
@@ -189,8 +195,6 @@ def bayes(
     (DIR/bayes_grid.csv)."""
     import numpy as np
 
-    from hrcopt.report.fit import write_json
-    from hrcopt.report.study import _write_csv
     from hrcopt.tasks.assembly.bayes_grid import gain_grid, population_comparison
 
     if sum(x is not None for x in (model, prior)) + grid != 1:
@@ -214,7 +218,10 @@ def bayes(
                                      human_time=human_time, robot_pass_time=robot_pass_time, last_slot_errors=last_slot_errors)
         doc = {"alpha": list(alpha), "horizon": horizon, "last_slot_errors": last_slot_errors, "humans": humans, "seed": seed,
                "rows": rows}
-    if out is not None:
+    if out is not None:  # the report modules (matplotlib, scipy.stats) only when files are written
+        from hrcopt.report.fit import write_json
+        from hrcopt.report.study import _write_csv
+
         stem = "bayes_grid" if grid else "bayes"
         doc["files"] = [str(write_json(out / f"{stem}.json", doc)), str(_write_csv(out / f"{stem}.csv", rows, list(rows[0].keys())))]
     if as_json:

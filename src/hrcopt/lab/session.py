@@ -134,6 +134,7 @@ class LabSessions:
                  clock: SimulatedClock, rng: np.random.Generator) -> None:
         row = study.session_row(session_id)
         simulation, view, perceiver = self._lab(BoardLayout.from_puzzle(study.puzzle_of(row)), clock)
+
         def watch(t: float) -> None:  # t s into the participant's move, which began at the clock's time
             image = view.capture()
             self.moving.frame(image, perceiver.perceive(image), simulation.clock() + t)

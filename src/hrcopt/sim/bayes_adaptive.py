@@ -132,9 +132,14 @@ class CountLayers:
 
 
 def count_layers(K: int, H: int) -> CountLayers:
-    """:class:`CountLayers` for K actions up to a total of H."""
+    """:class:`CountLayers` for K actions up to a total of H (read-only, shared)."""
     if isinstance(H, bool) or not isinstance(H, (int, np.integer)) or H < 1:
         raise InvalidGameError(f"the horizon H (human actions the robot learns from) must be an integer >= 1, got {H!r}")
+    return _count_layers(int(K), int(H))
+
+
+@functools.lru_cache(maxsize=64)
+def _count_layers(K: int, H: int) -> CountLayers:
     base = H + 1
     weights = base ** np.arange(K, dtype=np.int64)
     vectors = tuple(_compositions(N, K) for N in range(H + 1))
@@ -144,7 +149,12 @@ def count_layers(K: int, H: int) -> CountLayers:
         order = np.argsort(keys)
         shifted = vectors[N] @ weights
         up.append(np.stack([order[np.searchsorted(keys[order], shifted + weights[a])] for a in range(K)]))
+    for u in up:
+        u.flags.writeable = False
     return CountLayers(K, int(H), vectors, tuple(up))
+
+
+register_cache(_count_layers.cache_clear)
 
 
 # -- results ----------------------------------------------------------------------------------------
@@ -332,6 +342,14 @@ class BayesAdaptiveRobot:
         """The posterior-mean robot's plan (slots per node) for each row of counts [V, K]: its
         plan for the rounded estimate (:meth:`AdaptiveRobot.policy_for_key`), looked up in a
         table over the rounding grid shared by every robot with the same continuation."""
+        index = self._plan_index(counts)
+        if not index.size:
+            return np.zeros((0, self.table.n_nodes), dtype=np.int64)
+        return self.continuation._cache["bayes-plan-array"][index]  # type: ignore[union-attr]
+
+    def _plan_index(self, counts: np.ndarray) -> np.ndarray:
+        """For each row of counts [V, K], the index of its plan (:meth:`_plans`) in the shared
+        table's ``bayes-plan-array``."""
         pm = self.continuation
         alpha = np.asarray(self.prior.alpha)  # type: ignore[union-attr]
         post = counts + alpha
@@ -341,32 +359,38 @@ class BayesAdaptiveRobot:
         shape = (steps + 1,) * keys.shape[1]
         if "bayes-plan-index" not in cache:
             cache["bayes-plan-index"] = np.full(int(np.prod(shape)), -1, dtype=np.int64)
-            cache["bayes-plans"] = []
-        index, plans = cache["bayes-plan-index"], cache["bayes-plans"]
+            cache["bayes-plans"], cache["bayes-plan-ids"] = [], {}
+        index, plans, ids = cache["bayes-plan-index"], cache["bayes-plans"], cache["bayes-plan-ids"]
         code = np.ravel_multi_index(tuple(keys.T), shape)
-        missing = np.unique(code[index[code] < 0])
+        absent = index[code] < 0
+        missing = np.unique(code[absent]) if absent.any() else code[:0]
         if missing.size:
             found = pm.policies_for_keys(np.stack(np.unravel_index(missing, shape), axis=1))  # type: ignore[union-attr]
-            index[missing] = len(plans) + np.arange(missing.size)
-            plans.extend(found)
+            for k, plan in zip(missing, found):  # the distinct plans, each once
+                key = np.asarray(plan).tobytes()
+                if key not in ids:
+                    ids[key] = len(plans)
+                    plans.append(plan)
+                index[k] = ids[key]
         if not len(plans):
-            return np.zeros((0, self.table.n_nodes), dtype=np.int64)
+            return code[:0]
         if cache.get("bayes-plan-array") is None or len(cache["bayes-plan-array"]) != len(plans):
             cache["bayes-plan-array"] = np.asarray(plans)
-        out = cache["bayes-plan-array"][index[code]]
-        refused = ~self.allowed[np.arange(self.table.n_nodes)[None, :], out] & (self.table.kind == DECISION)[None, :]
+        seen = np.zeros(len(plans), dtype=bool)
+        seen[index[code]] = True
+        used = cache["bayes-plan-array"][seen]  # each distinct plan checked once
+        refused = ~self.allowed[np.arange(self.table.n_nodes)[None, :], used] & (self.table.kind == DECISION)[None, :]
         if refused.any():
             n = int(np.flatnonzero(refused.any(axis=0))[0])
-            raise InvalidGameError(f"the posterior-mean robot plays {self.table.legal[n][int(out[refused.any(axis=1)][0, n])]!r} in "
+            raise InvalidGameError(f"the posterior-mean robot plays {self.table.legal[n][int(used[refused.any(axis=1)][0, n])]!r} in "
                                    f"{self.table.states[int(self.table.node_state[n])]!r}, which leads the learned human back from "
                                    "a restricted turn to a free one (not supported)")
-        return out
+        return index[code]
 
-    def pm_slots(self, N: int) -> np.ndarray:
+    def pm_slots(self, vec: np.ndarray) -> np.ndarray:
         """The posterior-mean robot's slot at every decision node for each count vector of
-        layer N: [decisions, V_N] (its estimate includes the human's action of the iteration)."""
+        ``vec`` [V, K]: [decisions, V] (its estimate includes the human's action of the iteration)."""
         t = self.table
-        vec = self.layers.vectors[N]
         d = t.decisions
         out = np.zeros((d.size, vec.shape[0]), dtype=np.int64)
         for a in np.unique(self.delta[d]):
@@ -374,8 +398,8 @@ class BayesAdaptiveRobot:
             counts = vec.copy()
             if a >= 0:
                 counts[:, a] += 1
-            plans = self._plans(counts)
-            out[rows] = plans[:, d[rows]].T
+            index = self._plan_index(counts)
+            out[rows] = self.continuation._cache["bayes-plan-array"][:, d[rows]][index].T  # type: ignore[union-attr]
         return out
 
     # -- conditional transitions of a fixed plan ------------------------------------------------------
@@ -436,8 +460,9 @@ class BayesAdaptiveRobot:
         vec = self.layers.vectors[self.layers.H]
         alpha = np.asarray(self.prior.alpha)  # type: ignore[union-attr]
         post = vec + alpha
-        plans = self._plans(vec)
-        uniq, plan_of = np.unique(plans, axis=0, return_inverse=True)
+        index = self._plan_index(vec)
+        used, plan_of = np.unique(index, return_inverse=True)
+        uniq = self.continuation._cache["bayes-plan-array"][used]  # type: ignore[union-attr]
         plan_of = plan_of.ravel()
         mean = post / post.sum(axis=1, keepdims=True)
         W = np.zeros((S, vec.shape[0]))
@@ -464,7 +489,7 @@ class BayesAdaptiveRobot:
         order = np.argsort(-score, kind="stable")
         rest = np.cumsum(score[order][::-1])[::-1]  # the score left from each position on
         first = int(np.searchsorted(-rest, -FRONTIER_TOLERANCE * max(1.0, float(np.max(L[0]))), side="right"))
-        f = {"plans": uniq, "plan_of": plan_of, "W": W, "L": L, "U": U, "F": L.copy(), "priced": np.zeros(vec.shape[0], dtype=bool),
+        f = {"plans": uniq, "plan_ids": used, "plan_of": plan_of, "W": W, "L": L, "U": U, "F": L.copy(), "priced": np.zeros(vec.shape[0], dtype=bool),
              "order": order, "post": post}
         self._price(f, order[: max(first, 1)])
         return f
@@ -473,10 +498,20 @@ class BayesAdaptiveRobot:
         """The true continuation ``F`` at the vectors ``cols`` of layer H, by quadrature, inside
         the rigorous bracket (it can only leave it by its own error)."""
         cols = cols[~f["priced"][cols]]
-        for u in np.unique(f["plan_of"][cols]):
-            mine = cols[f["plan_of"][cols] == u]
-            values = self._expected_plan_values(f["plans"][u], f["post"][mine]).T
-            f["F"][:, mine] = np.minimum(np.maximum(values, f["L"][:, mine]), f["U"][:, mine])
+        if not cols.size:
+            return
+        # E[V^pi_theta] over Dirichlet(beta) depends on beta and the plan alone: shared by every robot of
+        # this continuation and objective (the populations of a grid configuration meet at the same beta)
+        store = self.continuation._cache.setdefault(("bayes-continuation", self.cost.tobytes()), {})  # type: ignore[union-attr]
+        keys = [(int(f["plan_ids"][u]), beta.tobytes()) for u, beta in zip(f["plan_of"][cols], np.round(f["post"][cols], 9))]
+        todo = np.array([k not in store for k in keys], dtype=bool)
+        fresh = cols[todo]
+        for u in np.unique(f["plan_of"][fresh]):
+            mine = np.flatnonzero(todo)[f["plan_of"][fresh] == u]
+            values = self._expected_plan_values(f["plans"][u], f["post"][cols[mine]])
+            store.update((keys[i], v) for i, v in zip(mine, values))
+        values = np.stack([store[k] for k in keys], axis=1)
+        f["F"][:, cols] = np.minimum(np.maximum(values, f["L"][:, cols]), f["U"][:, cols])
         f["priced"][cols] = True
 
     def _expected_plan_values(self, plan: np.ndarray, beta: np.ndarray, chunk: int = 4096) -> np.ndarray:
@@ -539,20 +574,21 @@ class BayesAdaptiveRobot:
              measure: str | None = None) -> tuple[np.ndarray, np.ndarray | None]:
         """Backward induction from layer H (``frontier`` [S, V_H, M]) to the root, the learned
         human being the urn (``theta`` None) or the humans ``theta`` [M, K]; the robot plays
-        ``slots`` [decisions, all count vectors] or, when None, the best slot (M must be 1),
-        returned. Returns the root's value [M] and the choice."""
+        ``slots`` [decisions, all count vectors] or, when None, the best slot of column 0 with
+        ``tie_break`` added to every iteration's cost there (the other columns, without it, follow
+        that choice), returned. Returns the root's value [M] and the choice."""
         f = self._flat
         t = self.table
         M = frontier.shape[2]
         choose = slots is None
         if choose:
             slots = np.zeros((t.decisions.size, int(f["offset"][-1])), dtype=np.int64)
-        cost = self._cost(measure) + tie_break * (t.kind == LEAF)
+        cost = self._cost(measure)
         alpha = np.asarray(self.prior.alpha, dtype=np.float64)  # type: ignore[union-attr]
         th = np.zeros((M, alpha.size)) if theta is None else np.ascontiguousarray(theta, dtype=np.float64)
         root = backward_layers(np.ascontiguousarray(frontier, dtype=np.float64), f["sizes"], f["offset"], f["vectors"], f["up"], f["kind"],
                          f["children"], f["slot_action"], f["delta"], f["next_state"], f["root"], f["row"], cost.astype(np.float64),
-                         alpha, th, theta is None, slots, choose, int(t.done), self.allowed)
+                         alpha, th, theta is None, slots, choose, int(t.done), self.allowed, float(tie_break))
         return root, (slots if choose else None)
 
     # -- solving and evaluating ---------------------------------------------------------------------------
@@ -571,16 +607,21 @@ class BayesAdaptiveRobot:
         if "policy" not in self._solved:
             f = self.frontier
             while True:
-                _, chosen = self._run(f["F"][:, :, None], None, None, TIE_BREAK)
                 slack = np.where(f["priced"][None, :], 0.0, f["U"] - f["L"])
-                stack = np.stack([f["F"], f["F"] + slack], axis=2)
-                errors = [np.diff(self._run(stack, None, slots)[0])[0] for slots in (chosen, self.pm_policy)]
-                value = self._run(f["F"][:, :, None], None, chosen)[0][0]
-                if max(errors) <= SOLVE_TOLERANCE * max(1.0, abs(value)) or f["priced"].all():
+                # the choice on F with the tie-break; each policy on F, F + slack, and (for
+                # population_values, the last round's) L, U and W
+                values = [f["F"], f["F"] + slack, f["L"], f["U"], f["W"]]
+                mine, chosen = self._run(np.stack([f["F"], *values], axis=2), None, None, TIE_BREAK)
+                mine = mine[1:]
+                pm, _ = self._run(np.stack(values, axis=2), None, self.pm_policy)
+                errors = [mine[1] - mine[0], pm[1] - pm[0]]
+                if max(errors) <= SOLVE_TOLERANCE * max(1.0, abs(mine[0])) or f["priced"].all():
                     break
                 todo = f["order"][~f["priced"][f["order"]]]
                 self._price(f, todo[: max(int(f["priced"].sum()), 1)])  # twice as many priced
             self._solved["policy"] = chosen
+            self._solved["population"] = tuple(PolicyValue(name, *(float(root[i]) for i in (0, 2, 3, 4)))
+                                               for name, root in (("bayes-adaptive", mine), ("posterior-mean", pm)))
         return self
 
     @property
@@ -592,25 +633,13 @@ class BayesAdaptiveRobot:
     @cached_property
     def pm_policy(self) -> np.ndarray:
         """The posterior-mean robot's slots, laid out as :attr:`policy`."""
-        steps = [np.eye(len(self.prior.actions), dtype=np.int64)[a] if a >= 0 else 0  # type: ignore[union-attr]
-                 for a in np.unique(self.delta[self.table.decisions])]
-        self._plans(np.concatenate([v + step for v in self.layers.vectors for step in steps]))  # every plan at once
-        return np.concatenate([self.pm_slots(N) for N in range(self.layers.H + 1)], axis=1)
+        return self.pm_slots(np.concatenate(self.layers.vectors))  # every layer at once
 
     def population_values(self) -> tuple[PolicyValue, PolicyValue]:
         """The values of this robot and of the posterior-mean robot on the population they
         are built for: the true value (the continuation after H by quadrature), its rigorous
         bracket, and the value on P_H (see the module docstring)."""
-        if "population" not in self._solved:
-            policies = (("bayes-adaptive", self.policy), ("posterior-mean", self.pm_policy))
-            f = self.frontier
-            stack = np.stack([f["F"], f["L"], f["U"], f["W"]], axis=2)
-            out = []
-            for name, slots in policies:
-                root, _ = self._run(stack, None, slots)
-                out.append(PolicyValue(name, float(root[0]), float(root[1]), float(root[2]), float(root[3])))
-            self._solved["population"] = tuple(out)
-        return self._solved["population"]
+        return self.solve()._solved["population"]
 
     def human_values(self, theta: np.ndarray, robots: Sequence[str] = ("bayes-adaptive", "posterior-mean"),
                      measure: str | None = None, chunk: int = 256) -> dict[str, np.ndarray]:
