@@ -49,8 +49,9 @@ def test_a_model_participant_too_slow_for_the_turn_limit_makes_no_move(scene_of_
 def test_the_hand_hides_what_it_covers_and_the_settle_rule_waits_until_it_is_gone(scene_of_puzzle_two, puzzles, visible_bodies):
     """A participant's move (the blue cube into slot B, 6.25 s) seen from the robot's camera every
     half second along the hand's path: the hand in view reaching, carrying the cube, covering it;
-    the perceiver unsure of each frame in which the hand hides a marker or holds the cube (its
-    marker measures larger: nearer the camera), never confidently wrong. The turn ends as the hand
+    the perceiver unsure of each frame in which the hand hides a marker, and of each in which it
+    holds the cube over the board (hidden, or its marker measuring larger: nearer the camera),
+    never confidently wrong. The turn ends as the hand
     lets go, its hand over the cube: the loop's settle rule waits for three frames over a second
     that agree, exact, and settles on the board as it lies, once the hand has gone back."""
     from hrcopt.robot.perception import MIN_FRAMES, CameraCalibration, Perceiver, Settling
@@ -62,16 +63,19 @@ def test_the_hand_hides_what_it_covers_and_the_settle_rule_waits_until_it_is_gon
 
     def watch(t: float) -> None:
         state = perceiver.perceive(view.capture())
-        seen.append((state, sim.board().by_slot, "hand" in visible_bodies(sim)))
+        x, y, z = sim.position_mm("blue")
+        over_board = z > sim.layout.cube_mm / 2 + 1.0 and sim.layout.on_working_area(x, y)
+        seen.append((state, sim.board().by_slot, "hand" in visible_bodies(sim), over_board))
 
     fixed = {a: LognormalDuration(math.log(6.25), 1e-6) for a in "gwb"}
     human = ModelParticipant(sim, {"g": 1.0, "w": 0.0, "b": 0.0}, fixed, np.random.default_rng(1), np.random.default_rng(1), watch=watch)
     assert human.end_turn(20.0) and human.played == ["g"]
     assert len(seen) == 12  # every 0.5 s counted back from the let-go, 6.25 s into the move
-    assert all(state.by_slot == truth for state, truth, _ in seen if state.exact)  # never confidently wrong
-    hidden = [s for s, _, hand in seen if hand and s.unseen]
-    held = [s for s, _, hand in seen if hand and any("held in a hand" in why for _, why in s.ambiguous)]
-    assert hidden and held and any(hand and s.exact for s, _, hand in seen)  # the hand in view, hiding, holding, or not in the way
+    assert all(state.by_slot == truth for state, truth, _, _ in seen if state.exact)  # never confidently wrong
+    carried = [state for state, _, _, over_board in seen if over_board]
+    assert len(carried) >= 3 and not any(state.exact for state in carried)  # a cube held over the board: unsure, hidden or held
+    assert any(hand and state.unseen for state, _, hand, _ in seen)  # the hand in view hides a cube's marker
+    assert any(hand and state.exact for state, _, hand, _ in seen)  # ... or is not in the way
     settling, looks = Settling(), []
     while (settled := settling.add(state := perceiver.perceive(view.capture()), sim.clock())) is None:
         looks.append((state.exact, "hand" in visible_bodies(sim)))

@@ -36,29 +36,44 @@ def lab_view(
     camera: str = typer.Option("robot", "--camera", help="The scene's camera: robot or overhead."),
     board: str = typer.Option("", "--board", help="Cubes to set in slots first, CUBE:SLOT,... e.g. orange:B (default: the empty "
                                                   "board, every cube in front of it)."),
+    hand: str = typer.Option("", "--hand", help="CUBE:SLOT: the participant's hand holds the cube over the slot, hesitating "
+                                                "30 mm above it."),
+    arm: str = typer.Option("", "--arm", help="CUBE:SLOT: the robot's arm carries the cube over the slot."),
     puzzles: Path | None = typer.Option(None, "--puzzles", help=PUZZLES_HELP),
 ) -> None:
     """Render what a camera of the scene sees, and say what the perceiver makes of it with the camera's calibration file (does
-    the camera see the board from where it stands?)."""
+    the camera see the board from where it stands; what does a hand or the arm over it hide?)."""
     import cv2
 
     from hrcopt.files import atomic_write
+    from hrcopt.lab.participant import hold_over
+    from hrcopt.lab.robot import carry_over
     from hrcopt.lab.scene import scene_puzzle
     from hrcopt.lab.simulation import LabSimulation
     from hrcopt.robot.perception import CameraCalibration, Perceiver
+
+    def pair(text: str, option: str) -> tuple[str, str]:
+        cube, sep, slot = text.strip().partition(":")
+        if not sep or cube not in {c.name for c in layout.puzzle.cubes} or slot not in layout.slots:
+            raise HrcoptError(f"{option} takes CUBE:SLOT, a cube and a slot of {layout.puzzle.id}, e.g. "
+                              f"{layout.puzzle.cubes[0].name}:{next(iter(layout.slots))}; got {text!r}")
+        return cube, slot
 
     if out.suffix.lower() != ".png":
         raise HrcoptError(f"--out must name a .png file, got {str(out)!r}")
     layout, _ = _layout(scene_puzzle(scene), puzzles)
     simulation = LabSimulation(scene, layout.puzzle)
     placed = layout.puzzle.empty_board()
-    for pair in (p.strip() for p in board.split(",") if p.strip()):
-        cube, sep, slot = pair.partition(":")
+    for text in (p.strip() for p in board.split(",") if p.strip()):
+        cube, sep, slot = text.partition(":")
         if not sep:
-            raise HrcoptError(f"--board takes CUBE:SLOT pairs, e.g. orange:B; got {pair!r}")
+            raise HrcoptError(f"--board takes CUBE:SLOT pairs, e.g. orange:B; got {text!r}")
         placed = placed.place(cube, slot)
     for slot, cube in placed.positions:
         simulation.set_down(cube, *layout.slots[slot])
+    for text, option, show in ((hand, "--hand", hold_over), (arm, "--arm", carry_over)):
+        if text:
+            show(simulation, *pair(text, option))
     view = simulation.camera(camera)
     image = view.capture()
     view.close()

@@ -52,6 +52,13 @@ DRIFT_MM_S = 20.0
 CLOCK_RESOLUTION_S = 1e-6
 
 
+def hold_over(simulation: LabSimulation, cube: str, slot: str) -> None:
+    """The hand holding ``cube`` :data:`HOVER_MM` over ``slot``'s centre, hesitating (``hrcopt lab view --hand``)."""
+    x, y = simulation.layout.slots[slot]
+    simulation.move_hand(x, y, simulation.layout.cube_mm / 2 + HOVER_MM)
+    simulation.hold(cube, x, y, HOVER_MM)
+
+
 @dataclass(frozen=True)
 class HandPath:
     """A move of the participant's hand: keyframes (time s, hand's point mm, the cube it holds

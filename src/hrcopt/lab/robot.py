@@ -124,6 +124,16 @@ def plan_motion(simulation: LabSimulation, cube: str, target: tuple[float, float
     return ArmMotion(legs, cube, target)
 
 
+def carry_over(simulation: LabSimulation, cube: str, slot: str) -> None:
+    """The arm holding ``cube`` in its grip :data:`CLEARANCE_MM` over ``slot``'s centre, as it
+    carries it there (``hrcopt lab view --arm``)."""
+    half = simulation.layout.cube_mm / 2
+    simulation.pose_arm({**arm_pose_for(simulation.layout, *simulation.layout.slots[slot], half + CLEARANCE_MM),
+                         "finger_left": half / 1000, "finger_right": half / 1000})
+    grip = simulation.grip_mm()
+    simulation.hold(cube, grip[0], grip[1], grip[2] - half, simulation.grip_yaw_deg())
+
+
 def play_motion(simulation: LabSimulation, motion: ArmMotion, frame_s: float | None = None,
                 watch: Callable[[float], None] | None = None) -> None:
     """Move the arm along ``motion`` in the scene: the cube in its grip carried with the gripper,

@@ -11,7 +11,7 @@ participant are booked. The node runs unchanged; this process is its world:
   their turn ends on ``~turn_end`` (``std_msgs/Empty``), as a lab's button or the study page
   ends it;
 * the robot's body: each decision on the node's ``~decision`` is carried out in the scene by
-  the simulated robot (:class:`hrcopt.lab.robot.SimRobot`: it sets the named cube down, takes
+  the simulated robot (:class:`hrcopt.lab.robot.SimRobot`: its arm sets the named cube down, takes
   the wrong one back, or passes), which the node then sees done through the camera.
 
 It ends when the node's status is ``complete`` (exit 0) or ``error: ...`` (the node's error).
