@@ -110,7 +110,8 @@ class Hand:
         """The move of ``cube`` into ``slot`` letting go of it ``release_s`` after the hand sets off."""
         sim, rng = self.simulation, self.rng
         half = sim.layout.cube_mm / 2
-        rest = tuple(float(v) for v in hand_rest_m(sim.layout) * 1000.0)
+        rx, ry, rz = (float(v) for v in hand_rest_m(sim.layout) * 1000.0)
+        rest = (rx, ry, rz)
         x0, y0, _ = sim.position_mm(cube)
         sx, sy = sim.layout.slots[slot]
         r, a = self.jitter_mm * math.sqrt(rng.random()), rng.uniform(0, 2 * math.pi)

@@ -92,12 +92,11 @@ def leg(start: Mapping[str, float], end: Mapping[str, float], cube: str | None =
 
 @dataclass(frozen=True)
 class ArmMotion:
-    """The arm's motion for an action: its legs in order; ``cube`` carried from ``source`` to
-    ``target`` (mm) between its grip and its release."""
+    """The arm's motion for an action: its legs in order; ``cube``, gripped in one, carried in
+    the next ones, let go of as the fingers open."""
 
     legs: tuple[Leg, ...]
     cube: str
-    target: tuple[float, float]
 
     @property
     def duration_s(self) -> float:
@@ -121,7 +120,7 @@ def plan_motion(simulation: LabSimulation, cube: str, target: tuple[float, float
             leg({**at_cube, **gripped}, {**over_cube, **gripped}, cube), leg({**over_cube, **gripped}, over_target, cube),
             leg(over_target, at_target, cube), leg(at_target, {**at_target, **fingers}),
             leg({**at_target, **fingers}, {**over_target, **fingers}), leg({**over_target, **fingers}, rest))
-    return ArmMotion(legs, cube, target)
+    return ArmMotion(legs, cube)
 
 
 def carry_over(simulation: LabSimulation, cube: str, slot: str) -> None:

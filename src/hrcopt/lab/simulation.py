@@ -114,9 +114,6 @@ class LabSimulation:
         self.data.mocap_pos[self._hand] = (x_mm / 1000, y_mm / 1000, z_mm / 1000)
         self._mujoco.mj_forward(self.model, self.data)
 
-    def hand_mm(self) -> np.ndarray:
-        return self.data.mocap_pos[self._hand] * 1000.0
-
     def yaw_deg(self, cube: str) -> float:
         """A cube's heading about the vertical (degrees)."""
         adr = self._joints[cube].qposadr[0]
