@@ -2,10 +2,13 @@
 (no error on the last slot): ``hrcopt bayes --prior 2,2,2 --cubes 3 --ratios 3`` as a whole
 process; one grid configuration (3 cubes, 1:3) over ``--points`` of the 65 populations of Sec.
 5.4.3 in process (the posterior-mean robot's plans shared), extrapolated to the paper's grid
-(2-5 cubes x 1:1, 1:3, 1:5: 12 configurations); and one population on the 12-cube puzzle. Not a
+(2-5 cubes x 1:1, 1:3, 1:5: 12 configurations); and one population on the 12-cube puzzle; with
+``--grid``, the paper's grid itself, ``hrcopt bayes --grid --cubes 2,3,4,5 --ratios 1,3,5``, as
+a whole process (the extrapolation from a few points overstates it: the populations of a
+configuration share the continuation where they meet at the same Dirichlet parameters). Not a
 test: the numbers depend on the machine and its load. Run from the repository root:
 
-    python bench/bayes.py [--points 5] [--skip-12]
+    python bench/bayes.py [--points 5] [--skip-12] [--grid]
 
 Each figure is wall time and CPU time (``time.process_time``, or the child's user + system time
 for the whole process), with the load average when it ran, and each is for inputs no earlier
@@ -68,6 +71,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--points", type=int, default=5)
     parser.add_argument("--skip-12", action="store_true")
+    parser.add_argument("--grid", action="store_true", help="also the whole grid as a process (minutes)")
     a = parser.parse_args()
     out = {"load": os.getloadavg()[0]}
     whole_process(["bayes", "--prior", "2,2,2", "--cubes", "2", "--ratios", "3", "--horizon", "5", "--humans", "2"])  # warm numba's cache
@@ -78,6 +82,9 @@ def main() -> None:
     if not a.skip_12:
         out["twelve_cubes"] = twelve_cubes()
         print("12 cubes:", out["twelve_cubes"], file=sys.stderr)
+    if a.grid:
+        out["grid_whole_process"] = whole_process(["bayes", "--grid", "--cubes", "2,3,4,5", "--ratios", "1,3,5", "--json"])
+        print("hrcopt bayes --grid --cubes 2,3,4,5 --ratios 1,3,5:", out["grid_whole_process"], file=sys.stderr)
     out["load_after"] = os.getloadavg()[0]
     print(json.dumps(out))
 
