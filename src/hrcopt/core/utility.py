@@ -252,8 +252,9 @@ class ProfileTable:
     agents' actions (the leaves of the tree, left to right): the action names, the
     :class:`ActionProfile`, the constraint values G of each agent (Table 2: they depend on the
     profile only, not on the durations), also as an array ``G`` of shape (profiles, agents),
-    and ``slots``, the position of each agent's action among all the agents' actions listed
-    one agent after the other (what :meth:`durations_in` reads an iteration's durations by);
+    and ``index``, the position of each agent's action among all the agents' actions listed
+    one agent after the other (what an iteration's durations are read by), also as an array
+    ``slots`` (:meth:`durations_in`);
     ``on_scale`` whether every G is -1, 0 or 1; ``moving`` where G != 0 and ``moving_slots``
     the actions that have G != 0 in some profile (those Eq. 12 divides by the duration of).
     Iterations that differ in their durations only share one table."""
@@ -262,6 +263,7 @@ class ProfileTable:
     actions: tuple[tuple[str, ...], ...]
     profiles: tuple[ActionProfile, ...]
     progress: tuple[tuple[float, ...], ...]
+    index: tuple[tuple[int, ...], ...]
     G: np.ndarray
     slots: np.ndarray
     on_scale: bool
@@ -280,14 +282,14 @@ class ProfileTable:
         profiles = tuple(ActionProfile(names, combo) for combo in actions)
         progress = tuple(tuple(float(iteration.constraint.task_progress(p, i)) for i in range(len(names))) for p in profiles)
         offsets = itertools.accumulate([len(a) for a in action_sets[:-1]], initial=0)
-        index = list(itertools.product(*(range(o, o + len(a)) for o, a in zip(offsets, action_sets))))
+        index = tuple(itertools.product(*(range(o, o + len(a)) for o, a in zip(offsets, action_sets))))
         slots = np.array(index, dtype=np.intp).reshape(len(actions), len(names))
         G = np.array(progress, dtype=float).reshape(len(actions), len(names))
         moving = G != 0
         G.flags.writeable = slots.flags.writeable = moving.flags.writeable = False
         on_scale = all(g in (-1.0, 0.0, 1.0) for row in progress for g in row)  # Table 2's scale
         moving_slots = frozenset(k for ks, gs in zip(index, progress) for k, g in zip(ks, gs) if g != 0)
-        return _PROFILES.put(shape, cls(action_sets, actions, profiles, progress, G, slots, on_scale, moving, moving_slots))
+        return _PROFILES.put(shape, cls(action_sets, actions, profiles, progress, index, G, slots, on_scale, moving, moving_slots))
 
     def durations_in(self, iteration: Iteration) -> np.ndarray:
         """t_{A_{i,a}} of each agent's action in each profile, shape (profiles, agents)."""
@@ -313,17 +315,14 @@ def _read_quantities(iteration: Iteration, rules: tuple[tuple[float, Any], ...])
 
 class UtilityTable(tuple):
     """The utilities of every action profile (Eq. 7), one tuple of the agents' utilities per
-    profile in the order of :class:`ProfileTable`: a tuple of tuples (equal and hashed by its
-    values), with the same numbers as a read-only array of shape (profiles, agents) in
-    ``array``."""
+    profile in the order of :class:`ProfileTable`: a tuple of tuples, equal and hashed by its
+    values (the game tree's leaves, :func:`hrcopt.methods.extensive.iteration_arrays`)."""
 
-    array: np.ndarray
 
-    def __new__(cls, values: np.ndarray) -> UtilityTable:
-        new = super().__new__(cls, map(tuple, values.tolist()))
-        values.flags.writeable = False
-        new.array = values
-        return new
+#: f_u over a profile table of at most this many profiles is computed in plain Python, profile by
+#: profile (each rule's ``reward``); above, a rule at a time over arrays (each rule's ``rewards``):
+#: on the assembly task's 9 profiles numpy's call overhead exceeds the whole loop.
+PLAIN_PYTHON_PROFILES = 64
 
 
 def _rewards(rule: Any, table: ProfileTable, durations: np.ndarray, iteration: Iteration, needed: np.ndarray | None) -> np.ndarray:
@@ -333,14 +332,26 @@ def _rewards(rule: Any, table: ProfileTable, durations: np.ndarray, iteration: I
     vectorised = getattr(rule, "rewards", None)
     if vectorised is not None:
         return np.asarray(vectorised(table, durations, iteration), dtype=float).reshape(table.G.shape)
-    n = range(table.G.shape[1])
+    return np.array(_reward_rows(rule, table, iteration, needed is not None), dtype=float).reshape(table.G.shape)
+
+
+def _reward_rows(rule: Any, table: ProfileTable, iteration: Iteration, moving_only: bool) -> list[list[float]]:
+    """R of ``rule`` in every profile by its ``reward``, one list per profile (with
+    ``moving_only``, asked only where G != 0, 0 elsewhere: Eq. 12 multiplies it by G)."""
+    n = range(len(table.action_sets))
     reward = rule.reward
-    if needed is None:
-        rows = [[reward(profile, i, progress, iteration) for i in n] for profile, progress in zip(table.profiles, table.progress)]
-    else:
-        rows = [[reward(profile, i, progress, iteration) if progress[i] != 0 else 0.0 for i in n]
-                for profile, progress in zip(table.profiles, table.progress)]
-    return np.array(rows, dtype=float).reshape(table.G.shape)
+    if not moving_only:
+        return [[reward(profile, i, progress, iteration) for i in n] for profile, progress in zip(table.profiles, table.progress)]
+    return [[reward(profile, i, progress, iteration) if progress[i] != 0 else 0.0 for i in n]
+            for profile, progress in zip(table.profiles, table.progress)]
+
+
+def _moving_without_time(table: ProfileTable, flat: list[float]) -> None:
+    """Eq. 12 divides by the duration of every action with G != 0: raise InvalidGameError when
+    one of them lasts 0 s (naming the G of the first such profile's action)."""
+    if not table.moving_slots.isdisjoint([k for k, d in enumerate(flat) if not d > 0]):
+        g = next(g for ks, gs in zip(table.index, table.progress) for k, g in zip(ks, gs) if g != 0 and not flat[k] > 0)
+        raise InvalidGameError(f"an action with task progress G={g:g} must last > 0 s (Eq. 12 divides by it)")
 
 
 def _check(iteration: Iteration, metrics: MetricSet, utility: UtilityFunction) -> None:
@@ -410,19 +421,46 @@ class UtilityFunction:
         except InvalidGameError:
             _check(iteration, metrics, self)
             raise
-        # the sum is finite when every utility is (or, rarely, it overflows: the checker then finds nothing)
-        if not ProfileTable.of(iteration).on_scale or not math.isfinite(table.array.sum()):
+        if not ProfileTable.of(iteration).on_scale or not all(map(math.isfinite, itertools.chain.from_iterable(table))):
             _check(iteration, metrics, self)
         return table
 
     def _table(self, iteration: Iteration, rules: tuple[tuple[float, Any], ...]) -> UtilityTable:
-        """Eq. 7 over every profile at once: R = sum_m eps_m R_m (each rule's ``rewards``, or its
-        ``reward`` profile by profile), then the form; with Eq. 12, U = G R t / t_a where G != 0
-        and 0 elsewhere (a rule read profile by profile is not asked where G = 0)."""
+        """Eq. 7 over every profile: R = sum_m eps_m R_m, then the form; with Eq. 12, U = G R t /
+        t_a where G != 0 and 0 elsewhere (a rule read profile by profile is not asked where
+        G = 0). A table of at most :data:`PLAIN_PYTHON_PROFILES` profiles in plain Python, a
+        larger one over arrays: the same numbers, in the same order of operations."""
         table = ProfileTable.of(iteration)
+        flat = [a.duration for agent in iteration.agents for a in agent.actions]
+        if len(table.profiles) > PLAIN_PYTHON_PROFILES:
+            return self._array_table(iteration, rules, table, flat)
+        form, t = self.form, iteration.iteration_time
+        eq_12 = form is time_scaled_utility
+        if eq_12:
+            _moving_without_time(table, flat)
+        n = range(len(table.action_sets))
+        rows = []
+        for profile, gs, ks in zip(table.profiles, table.progress, table.index):
+            row = []
+            for i in n:
+                g = gs[i]
+                if eq_12 and g == 0:
+                    row.append(0.0)
+                    continue
+                r = 0.0 if rules else 1.0  # sum(eps_m R_m) as Python sums it: 0 + eps_1 R_1 + ... (0 + -0.0 is 0.0)
+                for w, rule in rules:
+                    x = rule.reward(profile, i, gs, iteration)
+                    r = r + (x if w == 1.0 else w * x)
+                row.append(g * r * t / flat[ks[i]] if eq_12 else float(form(flat[ks[i]], g, r, t)))
+            rows.append(tuple(row))
+        return UtilityTable(rows)
+
+    def _array_table(self, iteration: Iteration, rules: tuple[tuple[float, Any], ...], table: ProfileTable,
+                     flat: list[float]) -> UtilityTable:
+        """:meth:`_table` over arrays, a rule at a time (each rule's ``rewards``, or its
+        ``reward`` profile by profile)."""
         form, t = self.form, iteration.iteration_time
         G = table.G
-        flat = [a.duration for agent in iteration.agents for a in agent.actions]
         durations = np.array(flat)[table.slots]
         eq_12 = form is time_scaled_utility
         if rules:  # sum(eps_m R_m) as Python sums it: 0 + eps_1 R_1 + ... (0 + -0.0 is 0.0)
@@ -433,16 +471,14 @@ class UtilityFunction:
         else:
             reward = np.ones(G.shape)
         if eq_12:
-            if not table.moving_slots.isdisjoint([k for k, d in enumerate(flat) if not d > 0]):
-                g = float(G[table.moving & ~(durations > 0)][0])
-                raise InvalidGameError(f"an action with task progress G={g:g} must last > 0 s (Eq. 12 divides by it)")
+            _moving_without_time(table, flat)
             values = np.divide(G * reward * t, durations, out=np.zeros(G.shape), where=table.moving)
         else:
             n = G.shape[1]
             d, progress, r = durations.tolist(), table.progress, reward.tolist()
             values = np.array([[float(form(d[p][i], progress[p][i], r[p][i], t)) for i in range(n)] for p in range(len(progress))],
                               dtype=float).reshape(G.shape)
-        return UtilityTable(values)
+        return UtilityTable(map(tuple, values.tolist()))
 
     def utility_profile(self, iteration: Iteration, metrics: MetricSet) -> UtilityProfile:
         """(U)_A^k = f_u({M}, {G}, {R}, {eps}) (Eq. 7) over every action profile of {A}^k."""

@@ -22,7 +22,7 @@ import numpy as np
 from hrcopt.core.memo import BoundedCache, Singleton
 from hrcopt.core.profiles import UtilityProfile
 from hrcopt.core.iteration import Iteration
-from hrcopt.core.utility import MetricSet, UtilityFunction
+from hrcopt.core.utility import MetricSet, UtilityFunction, UtilityTable
 from hrcopt.errors import InvalidGameError, UnknownActionError
 
 History = tuple[str, ...]
@@ -188,21 +188,34 @@ class TreeArrays:
         return built[0]  # type: ignore[return-value]
 
 
-@dataclass(frozen=True, eq=False)
 class ProductForm:
     """The tree of an iteration in which agent j acts at depth j with the same actions whatever
     came before (the tree of every action profile, Figure 4) as arrays, one per depth:
     ``levels[j]`` the node numbers at depth j, ``sizes[j]`` the number of actions of agent j,
-    ``chance[j]`` its probabilities (None for a choice), ``leaves`` the utilities of the
-    leaves, an array of shape (profiles, agents), left to right, and ``rows`` the same as
-    one tuple per leaf. Node x at depth j with local index i = x - levels[j].start has
-    children i * sizes[j] + a at depth j + 1."""
+    ``chance[j]`` its probabilities (None for a choice), ``rows`` the utilities of the leaves,
+    one tuple per leaf, left to right, and ``leaves`` the same as an array of shape (profiles,
+    agents), made when first asked (what a large tree is solved with, a depth at a time).
+    Node x at depth j with local index i = x - levels[j].start has children i * sizes[j] + a
+    at depth j + 1."""
 
-    levels: tuple[range, ...]
-    sizes: tuple[int, ...]
-    chance: tuple[Any, ...]
-    leaves: np.ndarray
-    rows: tuple[tuple[float, ...], ...]
+    __slots__ = ("levels", "sizes", "chance", "rows", "_leaves")
+
+    def __init__(self, levels: tuple[range, ...], sizes: tuple[int, ...], chance: tuple[Any, ...],
+                 rows: tuple[tuple[float, ...], ...]) -> None:
+        self.levels = levels
+        self.sizes = sizes
+        self.chance = chance
+        self.rows = rows
+        self._leaves: np.ndarray | None = None
+
+    @property
+    def leaves(self) -> np.ndarray:
+        found = self._leaves
+        if found is None:
+            found = np.array(self.rows, dtype=float).reshape(len(self.rows), len(self.sizes))
+            found.flags.writeable = False
+            self._leaves = found
+        return found
 
 
 @dataclass(frozen=True, eq=False)
@@ -259,18 +272,19 @@ def iteration_arrays(iteration: Iteration, utilities: tuple[tuple[float, ...], .
     sets = tuple([a.action_names for a in iteration.agents])
     shape = _shape(sets)
     leaves = shape.levels[-1]
-    array = getattr(utilities, "array", None)
-    if array is None:
-        rows = tuple(tuple(float(u) for u in row) for row in utilities)
-        array = np.array(rows, dtype=float).reshape(len(rows), len(sets))
-    else:
+    if isinstance(utilities, UtilityTable):  # f_u's table: one row of the agents' utilities per profile
         rows = utilities
+    else:
+        rows = tuple(tuple(float(u) for u in row) for row in utilities)
+        wrong = next((row for row in rows if len(row) != len(sets)), None)
+        if wrong is not None:
+            raise InvalidGameError(f"expected a utility for each of the {len(sets)} agents in every row, got {wrong!r}")
     if len(rows) != len(leaves):
         raise InvalidGameError(f"expected {len(leaves)} utility rows (one per action profile), got {len(rows)}")
     behaviour = iteration.behaviour
     chance = tuple([tuple([float(behaviour[agent.name].get(a, 0.0)) for a in names]) if behaviour.get(agent.name) else None
                     for agent, names in zip(iteration.agents, sets)]) if behaviour else (None,) * len(sets)
-    product = ProductForm(shape.levels, tuple([len(a) for a in sets]), chance, array, rows)
+    product = ProductForm(shape.levels, tuple([len(a) for a in sets]), chance, rows)
     return TreeArrays(iteration.agent_names, shape.agent, shape.first, shape.actions, None, None, shape.history, product)
 
 

@@ -173,9 +173,10 @@ class FasterAgentYields:
     def reward(self, profile: ActionProfile, agent: int, progress: tuple[float, ...], iteration: Iteration) -> float:
         if progress[agent] <= 0:
             return 1.0
-        mine = iteration.duration(agent, profile.actions[agent])
+        agents, actions = iteration.agents, profile.actions
+        mine = agents[agent].action(actions[agent]).duration
         for other, g in enumerate(progress):
-            if other != agent and g == 1 and iteration.duration(other, profile.actions[other]) < mine:
+            if g == 1 and other != agent and agents[other].action(actions[other]).duration < mine:
                 return -1.0
         return 1.0
 
