@@ -223,6 +223,28 @@ class Iteration:
         """The same iteration played in task state ``state`` (equal to this one)."""
         return self._derive(state=state)
 
+    def with_agents(self, agents: tuple[Agent, ...], iteration_time: float) -> Iteration:
+        """The same iteration with ``agents`` of the same names, kinds and actions as its own
+        (their durations others, :meth:`Agent.with_durations`) and the iteration time t of
+        Eq. 12 they give: a task's iteration for new durations, made from one it made before
+        (everything else, the constraint and the shape of its profiles and tree, this
+        iteration's)."""
+        agents = tuple(agents)
+        mine = self.agents
+        if len(agents) != len(mine) or any(a.name != b.name or a.kind != b.kind or a.action_names != b.action_names
+                                           for a, b in zip(agents, mine)):
+            raise InvalidGameError(f"with_agents keeps the agents' names, kinds and actions "
+                                   f"({', '.join(f'{a.name}: {a.action_names}' for a in mine)}), got "
+                                   f"{', '.join(f'{a.name}: {a.action_names}' for a in agents)}")
+        t = check_duration(iteration_time, "iteration time t")
+        if t <= 0:
+            raise InvalidGameError(f"iteration time t must be > 0 s, got {iteration_time!r}")
+        self.shape  # noqa: B018 - computed here once, the same for every iteration derived (copied with the attributes)
+        old = self._structure  # type: ignore[attr-defined]
+        structure = HashedKey((agents, old.key[1], self.order))
+        structure.names = old.names  # type: ignore[attr-defined]
+        return self._derive(agents=agents, iteration_time=t, _structure=structure)
+
     def with_quantities(self, quantities: Mapping[str, float]) -> Iteration:
         """The same iteration with these named quantities added (or replaced)."""
         new = self._derive(quantities={**self.quantities, **_checked_quantities(quantities)})

@@ -416,21 +416,22 @@ class UtilityFunction:
         utility that is not a finite number, a progressing action of 0 s raise InvalidGameError
         listing every problem of the iteration (:func:`hrcopt.core.checker.check_iteration`,
         the checker a scenario file passes), for a task written in Python as for a file."""
+        profiles = ProfileTable.of(iteration)
         try:
-            table = self._table(iteration, rules)
+            table = self._table(iteration, rules, profiles)
         except InvalidGameError:
             _check(iteration, metrics, self)
             raise
-        if not ProfileTable.of(iteration).on_scale or not all(map(math.isfinite, itertools.chain.from_iterable(table))):
+        if not profiles.on_scale or not all(map(math.isfinite, itertools.chain.from_iterable(table))):
             _check(iteration, metrics, self)
         return table
 
-    def _table(self, iteration: Iteration, rules: tuple[tuple[float, Any], ...]) -> UtilityTable:
+    def _table(self, iteration: Iteration, rules: tuple[tuple[float, Any], ...], table: ProfileTable) -> UtilityTable:
         """Eq. 7 over every profile: R = sum_m eps_m R_m, then the form; with Eq. 12, U = G R t /
         t_a where G != 0 and 0 elsewhere (a rule read profile by profile is not asked where
         G = 0). A table of at most :data:`PLAIN_PYTHON_PROFILES` profiles in plain Python, a
-        larger one over arrays: the same numbers, in the same order of operations."""
-        table = ProfileTable.of(iteration)
+        larger one over arrays: the same numbers, in the same order of operations. ``table`` is
+        the iteration's :class:`ProfileTable`."""
         flat = [a.duration for agent in iteration.agents for a in agent.actions]
         if len(table.profiles) > PLAIN_PYTHON_PROFILES:
             return self._array_table(iteration, rules, table, flat)

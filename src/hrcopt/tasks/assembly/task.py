@@ -53,6 +53,12 @@ def check_cubes(cubes: object) -> int:
     return int(cubes)
 
 
+def nominal_time(agents: tuple[Agent, ...]) -> float:
+    """t of Eq. 12: the nominal iteration, every agent doing its good action (Figure 4: t_h +
+    t_r = 20 + 60 = 80 s)."""
+    return sum(a.action("g").duration for a in agents)
+
+
 @dataclass(frozen=True)
 class Board:
     """The puzzle's state: ``placed`` cubes correctly placed and whether a ``wrong`` cube is on
@@ -139,10 +145,7 @@ class AssemblyTask:
 
     @property
     def agents(self) -> tuple[Agent, ...]:
-        found = self.__dict__.get("_agents")  # kept by hand, as iteration(): a property without a lock
-        if found is None:
-            found = self.__dict__["_agents"] = _shared(("agents", self._agents_key()), self._make_agents)
-        return found
+        return self._bare_iteration().agents
 
     def _agents_key(self) -> tuple:
         """What the agents depend on (tasks with equal keys share their agents and iteration)."""
@@ -161,17 +164,29 @@ class AssemblyTask:
 
     @property
     def iteration_time(self) -> float:
-        """t of Eq. 12: the nominal iteration, every agent doing its good action (Figure 4:
-        t_h + t_r = 20 + 60 = 80 s)."""
-        return sum(a.action("g").duration for a in self.agents)
+        """t of Eq. 12 (:func:`nominal_time`)."""
+        return self._bare_iteration().iteration_time
 
     def iteration_in(self, board: Board) -> Iteration:
+        return self._bare_iteration().with_state(board)
+
+    def _bare_iteration(self) -> Iteration:
+        """The task's iteration without a state: one object per agents, shared by equal tasks (its
+        hash and comparisons are then immediate), kept by hand in the task's ``__dict__``, as
+        :meth:`iteration` (a property without a lock). Tasks of one type with other durations
+        derive theirs from the first one's (:meth:`Iteration.with_agents`)."""
         found = self.__dict__.get("_iteration")
-        if found is None:  # one Iteration object per agents: its hash and comparisons are then immediate
-            found = self.__dict__["_iteration"] = _shared(("iteration", self._agents_key()), lambda: Iteration(
-                self.agents, AssemblyConstraint(tuple(a.name for a in self.agents if a.kind == "robot")), self.iteration_time,
-                "sequential"))
-        return found.with_state(board)
+        if found is None:
+            found = self.__dict__["_iteration"] = _shared(("iteration", self._agents_key()), self._make_iteration)
+        return found
+
+    def _make_iteration(self) -> Iteration:
+        agents = self._make_agents()
+        t = nominal_time(agents)
+        shape = tuple([(a.name, a.kind, a.action_names) for a in agents])
+        template = _shared(("template", type(self), shape), lambda: Iteration(
+            agents, AssemblyConstraint(tuple(a.name for a in agents if a.kind == "robot")), t, "sequential"))
+        return template if template.agents == agents else template.with_agents(agents, t)
 
     @staticmethod
     def exact_statistics(jobs: Any, error_ratio: Any, tol: float) -> Any:
