@@ -90,9 +90,12 @@ class Agent:
             raise InvalidGameError(f"agent {self.name!r} has duplicate action names {names}")
         object.__setattr__(self, "_names", tuple(names))
         object.__setattr__(self, "_by_name", {a.name: a for a in self.actions})
-        object.__setattr__(self, "_hash", hash((self.name, self.kind, self.actions)))
+        object.__setattr__(self, "_hash", hash((self.name, self.kind, tuple(names), tuple([a.duration for a in self.actions]))))
 
     def __hash__(self) -> int:  # computed once: an iteration's agents key its caches
+        """Of the name, the kind and the actions' names and durations (equal agents have equal
+        ones; the actions' own hashes are not computed: a task's agents for new durations are
+        made and hashed at every call, :meth:`with_durations`)."""
         return self._hash  # type: ignore[attr-defined]
 
     @property
@@ -116,22 +119,26 @@ class Agent:
         if len(durations) != len(actions):
             raise InvalidDurationError(f"agent {self.name!r} has {len(actions)} actions; got {len(durations)} durations")
         moved = []
+        seconds_all = []
         for action, t in zip(actions, durations):
             seconds = duration_or_none(t)
             if seconds is None:
                 check_duration(t, f"duration of action {action.name!r}")
+            seconds_all.append(seconds)
             if seconds == action.duration:
                 moved.append(action)
                 continue
             copy = object.__new__(Action)
-            copy.__dict__.update(action.__dict__)
-            copy.__dict__["duration"] = seconds
+            attributes = copy.__dict__
+            attributes.update(action.__dict__)
+            attributes["duration"] = seconds
             moved.append(copy)
         agent = object.__new__(Agent)
-        agent.__dict__.update(self.__dict__)
-        agent.__dict__["actions"] = tuple(moved)
-        agent.__dict__["_by_name"] = dict(zip(self._names, moved))  # type: ignore[attr-defined]
-        agent.__dict__["_hash"] = hash((self.name, self.kind, agent.actions))
+        attributes = agent.__dict__
+        attributes.update(self.__dict__)
+        attributes["actions"] = tuple(moved)
+        attributes["_by_name"] = dict(zip(self._names, moved))  # type: ignore[attr-defined]
+        attributes["_hash"] = hash((self.name, self.kind, self._names, tuple(seconds_all)))  # type: ignore[attr-defined]
         return agent
 
     def index(self, name: str) -> int:
