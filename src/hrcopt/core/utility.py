@@ -264,10 +264,7 @@ class ProfileTable:
     profiles: tuple[ActionProfile, ...]
     progress: tuple[tuple[float, ...], ...]
     index: tuple[tuple[int, ...], ...]
-    G: np.ndarray
-    slots: np.ndarray
     on_scale: bool
-    moving: np.ndarray
     moving_slots: frozenset[int]
 
     @classmethod
@@ -279,17 +276,39 @@ class ProfileTable:
         names = iteration.agent_names
         action_sets = tuple(a.action_names for a in iteration.agents)
         actions = tuple(itertools.product(*action_sets))
-        profiles = tuple(ActionProfile(names, combo) for combo in actions)
-        progress = tuple(tuple(float(iteration.constraint.task_progress(p, i)) for i in range(len(names))) for p in profiles)
+        profiles = tuple([ActionProfile(names, combo) for combo in actions])
+        task_progress, n = iteration.constraint.task_progress, range(len(names))
+        progress = tuple([tuple([float(task_progress(p, i)) for i in n]) for p in profiles])
         offsets = itertools.accumulate([len(a) for a in action_sets[:-1]], initial=0)
         index = tuple(itertools.product(*(range(o, o + len(a)) for o, a in zip(offsets, action_sets))))
-        slots = np.array(index, dtype=np.intp).reshape(len(actions), len(names))
-        G = np.array(progress, dtype=float).reshape(len(actions), len(names))
-        moving = G != 0
-        G.flags.writeable = slots.flags.writeable = moving.flags.writeable = False
         on_scale = all(g in (-1.0, 0.0, 1.0) for row in progress for g in row)  # Table 2's scale
         moving_slots = frozenset(k for ks, gs in zip(index, progress) for k, g in zip(ks, gs) if g != 0)
-        return _PROFILES.put(shape, cls(action_sets, actions, profiles, progress, index, G, slots, on_scale, moving, moving_slots))
+        return _PROFILES.put(shape, cls(action_sets, actions, profiles, progress, index, on_scale, moving_slots))
+
+    def _array(self, name: str, make: Callable[[], np.ndarray]) -> np.ndarray:
+        """A read-only array of the table, made when first asked (a table small enough for f_u
+        in plain Python needs none)."""
+        found = self.__dict__.get(name)
+        if found is None:
+            found = make()
+            found.flags.writeable = False
+            object.__setattr__(self, name, found)
+        return found
+
+    @property
+    def G(self) -> np.ndarray:
+        """The constraint values G as an array of shape (profiles, agents)."""
+        return self._array("_G", lambda: np.array(self.progress, dtype=float).reshape(len(self.actions), len(self.action_sets)))
+
+    @property
+    def slots(self) -> np.ndarray:
+        """``index`` as an array of shape (profiles, agents)."""
+        return self._array("_slots", lambda: np.array(self.index, dtype=np.intp).reshape(len(self.actions), len(self.action_sets)))
+
+    @property
+    def moving(self) -> np.ndarray:
+        """Where G != 0, shape (profiles, agents)."""
+        return self._array("_moving", lambda: self.G != 0)
 
     def durations_in(self, iteration: Iteration) -> np.ndarray:
         """t_{A_{i,a}} of each agent's action in each profile, shape (profiles, agents)."""
