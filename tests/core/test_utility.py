@@ -122,3 +122,48 @@ def test_an_iteration_holds_a_snapshot_of_a_constraint_that_is_not_a_value(value
         assert iteration.constraint is value  # a value stands for itself
     else:
         assert iteration.constraint is not value and type(iteration.constraint) is type(value)
+
+
+def _signed(table) -> list:  # noqa: ANN001
+    """The table's numbers as their repr (0.0 and -0.0 apart)."""
+    return [[repr(u) for u in row] for row in table]
+
+
+@pytest.mark.parametrize("case", ["C1", "C2", "C3-like weighted", "form"])
+def test_the_plain_python_table_is_the_array_table_bit_for_bit(case, monkeypatch):
+    # Eq. 7 over a small table is computed profile by profile in Python, over a large one rule by
+    # rule over arrays: forcing either on the same iterations gives the same numbers, zeros' signs
+    # included (the assembly task's 9 profiles and the team task's 27, new durations each).
+    import numpy as np
+
+    from hrcopt.core import utility
+    from hrcopt.metrics import C1, C2
+    from hrcopt.metrics.rules import ConstantReward, FasterAgentYields
+    from hrcopt.tasks.assembly import AssemblyTask, Durations
+    from hrcopt.tasks.assembly.task import AssemblyTeamTask
+
+    metrics = {"C1": C1, "C2": C2,
+               "C3-like weighted": MetricSet("w", (WeightedReward(("time",), FasterAgentYields(), 0.3),
+                                                   WeightedReward(("errors",), ConstantReward(-0.5), 0.7))),
+               "form": C2}[case]
+    form = UtilityFunction(lambda d, g, r, t: g * r - d / t) if case == "form" else UtilityFunction()
+    rng = np.random.default_rng(5)
+    for _ in range(30):
+        th, tr = (round(float(x), 6) for x in rng.uniform(1, 60, size=2))
+        for task in (AssemblyTask(Durations((th, 0, th), (tr, 0, tr))),
+                     AssemblyTeamTask(Durations((th, 0, th), (tr, 3, tr)), human_durations=((th, 0, th), (tr / 2, 0, tr / 2)))):
+            it = task.iteration()
+            rules = metrics.rules_in(it)
+            table = utility.ProfileTable.of(it)
+            plain = form._table(it, rules, table)
+            monkeypatch.setattr(utility, "PLAIN_PYTHON_PROFILES", 0)
+            arrays = form._table(it, rules, table)
+            monkeypatch.undo()
+            assert len(plain) == len(table.profiles) and _signed(plain) == _signed(arrays)
+            assert list(plain) == uncached_profiles(it, metrics, form)
+
+
+def uncached_profiles(iteration: Iteration, metrics: MetricSet, form: UtilityFunction) -> list[tuple[float, ...]]:
+    import itertools
+
+    return [form.action_utilities(iteration, metrics, p) for p in itertools.product(*(a.action_names for a in iteration.agents))]
