@@ -299,16 +299,22 @@ def _usage_message(exc: BaseException) -> str:
     return _one_line(message)
 
 
-def _flags_as_flags(command: Any) -> None:
-    """typer 0.29's help shows a flag as ``--json <bool>``: a flag takes no value, so it gets an
-    empty metavar (older typers already show flags bare)."""
+def _params(command: Any) -> list[Any]:
+    """A command's options and arguments, and its ``--help`` (made on demand and cached by
+    typer 0.29's click)."""
     params = list(getattr(command, "params", ()))
     get_help_option = getattr(command, "get_help_option", None)
-    if callable(get_help_option):  # --help itself: made on demand and cached by typer 0.29's click
+    if callable(get_help_option):
         help_option = get_help_option(command.context_class(command))
         if help_option is not None:
             params.append(help_option)
-    for param in params:
+    return params
+
+
+def _flags_as_flags(command: Any) -> None:
+    """typer 0.29's help shows a flag as ``--json <bool>``: a flag takes no value, so it gets an
+    empty metavar (older typers already show flags bare)."""
+    for param in _params(command):
         if getattr(param, "is_flag", False) and getattr(param, "metavar", None) is None:
             param.metavar = ""
     for sub in getattr(command, "commands", {}).values():
@@ -337,11 +343,91 @@ def _short_helps(command: Any) -> None:
         _short_helps(sub)
 
 
+def _plain(annotation: Any, value: Any) -> Any:
+    """A command-line value as ``annotation`` (str, int, float, bool or Path), read as typer's
+    pydantic adapters read it (an int may be written 5.0; surrounding spaces are ignored);
+    ValueError if it is not one."""
+    if annotation is str or isinstance(value, annotation):
+        return value if isinstance(value, annotation) else str(value)
+    text = str(value).strip()
+    if annotation is int:
+        whole, _, zeros = text.partition(".")
+        if zeros.strip("0"):
+            raise ValueError(f"{value!r} is not a valid integer")
+        try:
+            return int(whole)
+        except ValueError:
+            raise ValueError(f"{value!r} is not a valid integer") from None
+    if annotation is float:
+        try:
+            return float(text)
+        except ValueError:
+            raise ValueError(f"{value!r} is not a valid number") from None
+    if annotation is bool:
+        if text.lower() in ("", "0", "false", "f", "no", "n", "off"):
+            return False
+        if text.lower() in ("1", "true", "t", "yes", "y", "on"):
+            return True
+        raise ValueError(f"{value!r} is not a valid boolean")
+    return Path(text)
+
+
+#: The annotations :func:`_plain` reads (a list of one of them: an option given several times).
+PLAIN_TYPES = (str, int, float, bool, Path)
+
+
+def _plain_values(command: Any) -> None:
+    """typer >= 0.29 reads every option's value through a pydantic adapter that it builds when
+    the command runs, for every option given or not, importing pydantic first: 100-160 ms of
+    every command's start for options that are plain strings, numbers, flags and paths. Those
+    options read their values with :func:`_plain` instead (typer's own reading of a path's
+    checks, and of every other option, unchanged); an older typer reads them through click."""
+    try:
+        from dataclasses import dataclass
+
+        from typer._click.exceptions import BadParameter
+        from typer._coercion import RuntimeParam
+        from typer._param_types import coerce_cli_path
+    except ImportError:  # typer < 0.29: click's types, no pydantic
+        return
+
+    @dataclass(frozen=True)
+    class Plain(RuntimeParam):
+        def _coerce_value(self, value: Any, param: Any, ctx: Any) -> Any:
+            many = isinstance(value, (list, tuple))
+            kind = self.annotation.__args__[0] if many else self.annotation
+            try:
+                out = [_plain(kind, v) for v in value] if many else _plain(kind, value)
+            except ValueError as exc:
+                raise BadParameter(f"{exc}.", ctx=ctx, param=param) from None
+            if kind is Path:
+                return coerce_cli_path(out, self.parameter_info, path_type=Path, param=param, ctx=ctx)
+            return out
+
+    def plain(info: Any, annotation: Any) -> bool:
+        if getattr(annotation, "__origin__", None) is list:
+            annotation = annotation.__args__[0]
+        return (annotation in PLAIN_TYPES and info.parser is None and getattr(info, "click_type", None) is None and info.min is None
+                and info.max is None and (annotation is Path or not getattr(info, "path_type", None)))
+
+    def walk(cmd: Any) -> None:
+        for param in _params(cmd):
+            descriptor = getattr(param, "type_descriptor", None)
+            if (descriptor is not None and getattr(param, "_runtime_param", False) is None and not descriptor.is_file
+                    and not descriptor.is_choice and plain(descriptor.parameter_info, descriptor.annotation)):
+                param._runtime_param = Plain(descriptor.parameter_info, descriptor.annotation)
+        for sub in getattr(cmd, "commands", {}).values():
+            walk(sub)
+
+    walk(command)
+
+
 def cli_command() -> Any:
     """The click command of the whole app (what ``hrcopt`` runs)."""
     command = typer.main.get_command(app)
     _flags_as_flags(command)
     _short_helps(command)
+    _plain_values(command)
     return command
 
 
