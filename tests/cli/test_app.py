@@ -16,8 +16,10 @@ import sys
 import pytest
 
 from hrcopt.cli.app import I1_HELP, I2_HELP, cli_command
-from hrcopt.cli.main import run_app
+from hrcopt.cli.main import load_commands, run_app
 from hrcopt.study import StudyStore
+
+load_commands([])  # every command registered, as `hrcopt --help` has them
 
 
 def run(capsys, *argv: str) -> tuple[int, str, str]:

@@ -1,22 +1,52 @@
-"""Entry point of the ``hrcopt`` console script: every command module registers on ``app``."""
+"""Entry point of the ``hrcopt`` console script: every command module registers its commands
+on ``app`` when it is imported; a run imports the module of the command it runs (``hrcopt
+simulate ...``: :mod:`hrcopt.cli.sim` and what it imports), and all of them, in the order of
+:data:`COMMAND_MODULES`, when it names no known command (``hrcopt --help``, a mistyped name)."""
 
 from __future__ import annotations
 
+import importlib
 import sys
 
-from hrcopt.cli import framework  # noqa: F401  (registers decide, tree, replay)
-from hrcopt.cli import gutter  # noqa: F401  (registers gutter train)
-from hrcopt.cli import study  # noqa: F401  (registers play, serve, study export, study report)
-from hrcopt.cli import fitting  # noqa: F401  (registers study fit, study predict, study simulate, bayes)
-from hrcopt.cli import sim  # noqa: F401  (registers simulate, reproduce)
-from hrcopt.cli import optimize  # noqa: F401  (registers optimize, compare)
-from hrcopt.cli import grid  # noqa: F401  (registers study-grid, plot)
-from hrcopt.cli import scenario  # noqa: F401  (registers run, scenarios, metrics, export-efg)
-from hrcopt.cli import robot  # noqa: F401  (registers board print/render, perceive, robot run/calibrate)
-from hrcopt.cli import lab  # noqa: F401  (registers lab scene, lab view, lab run)
-from hrcopt.cli.app import app, run_app
+from hrcopt.cli import app as _app
 
-__all__ = ["app", "main"]
+__all__ = ["COMMAND_MODULES", "app", "load_commands", "main", "run_app"]
+
+#: The modules of :mod:`hrcopt.cli` and the top-level commands (and groups) each registers.
+COMMAND_MODULES = {
+    "framework": ("decide", "tree", "replay"),
+    "gutter": ("gutter",),
+    "study": ("play", "serve", "study"),
+    "fitting": ("study", "bayes"),  # study fit, study predict, study simulate
+    "sim": ("simulate", "reproduce"),
+    "optimize": ("optimize", "compare", "regret"),
+    "grid": ("study-grid", "plot"),
+    "scenario": ("run", "policy", "scenarios", "metrics", "export-efg"),
+    "robot": ("board", "robot", "perceive"),
+    "lab": ("lab",),
+}
+
+
+def load_commands(argv: list[str]) -> None:
+    """Import the command modules a run of ``hrcopt argv`` needs: the first argument that is
+    not a root option (they take no value) names the command."""
+    name = next((a for a in argv if not a.startswith("-")), None)
+    modules = [m for m, names in COMMAND_MODULES.items() if name in names] or list(COMMAND_MODULES)
+    for module in modules:
+        importlib.import_module(f"hrcopt.cli.{module}")
+
+
+def run_app(argv: list[str]) -> int:
+    """:func:`hrcopt.cli.app.run_app` with the commands ``argv`` needs loaded."""
+    load_commands(argv)
+    return _app.run_app(argv)
+
+
+def __getattr__(name: str):  # noqa: ANN202 - ``hrcopt.cli.main.app``: the app with every command
+    if name == "app":
+        load_commands([])
+        return _app.app
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def main() -> None:
