@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 import os
-import secrets
 import shutil
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
@@ -139,6 +138,8 @@ def whole_folder(path: str | Path) -> Iterator[NewFolder]:
 
 def _new_name(path: Path, make: Callable[[Path], object]) -> Path:
     """``make(name)`` for a new name ``.<name>.<random>.tmp`` beside ``path``; the name."""
+    import secrets  # here: it imports hashlib and random, which a command that writes nothing does not need
+
     for _ in range(100):
         name = path.with_name(f".{path.name}.{secrets.token_hex(6)}.tmp")
         try:
