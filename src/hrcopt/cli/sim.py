@@ -137,7 +137,6 @@ def _simulate_scenario(ctx: typer.Context, path: str, games: int, seed: int, exa
     """``hrcopt simulate SCENARIO.toml``: the paired Monte Carlo (Sec. 5.4.4) of the file's robots
     (and the policies given), each against the last (the baseline), through the generic engine."""
     from hrcopt.metrics import parse_weights
-    from hrcopt.sim.engine import check_games
 
     s = scenario_for_run(path, units, durations, behaviour, iteration_time)
     policies = read_policies(s, policy)
@@ -151,6 +150,8 @@ def _simulate_scenario(ctx: typer.Context, path: str, games: int, seed: int, exa
             games = games if "--games" in given else s.simulation.games
             seed = seed if "--seed" in given else s.simulation.seed
     if not exact:
+        from hrcopt.sim.engine import check_games
+
         check_games(games)
     sets = [s.metric_set(n) for n in names]
     from hrcopt.scenario import simulation_document
