@@ -383,12 +383,14 @@ def _plain_values(command: Any) -> None:
     options read their values with :func:`_plain` instead (typer's own reading of a path's
     checks, and of every other option, unchanged); an older typer reads them through click."""
     try:
-        from dataclasses import dataclass
+        from dataclasses import dataclass, fields
 
         from typer._click.exceptions import BadParameter
         from typer._coercion import RuntimeParam
         from typer._param_types import coerce_cli_path
     except ImportError:  # typer < 0.29: click's types, no pydantic
+        return
+    if {f.name for f in fields(RuntimeParam)} != {"parameter_info", "annotation"}:  # another typer: its own reading
         return
 
     @dataclass(frozen=True)
@@ -415,7 +417,7 @@ def _plain_values(command: Any) -> None:
             descriptor = getattr(param, "type_descriptor", None)
             if (descriptor is not None and getattr(param, "_runtime_param", False) is None and not descriptor.is_file
                     and not descriptor.is_choice and plain(descriptor.parameter_info, descriptor.annotation)):
-                param._runtime_param = Plain(descriptor.parameter_info, descriptor.annotation)
+                param._runtime_param = Plain(parameter_info=descriptor.parameter_info, annotation=descriptor.annotation)
         for sub in getattr(cmd, "commands", {}).values():
             walk(sub)
 

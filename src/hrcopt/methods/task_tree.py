@@ -144,7 +144,7 @@ def _count(keys: _Keys, root: int, max_nodes: int) -> tuple[list[np.ndarray], np
     ``max_nodes`` nodes the tree is refused with its size (its whole count, if it ends within
     :data:`COUNTED_LEVELS` levels)."""
     present = [np.array([root], dtype=np.int64)]
-    frontier, nodes = present[0], np.ones(1)
+    frontier, nodes = present[0], np.ones(1)  # the keys of a level and how many nodes each has there
     total = keys.own(frontier)[0]
     depth, ended = 1, True
     while True:
@@ -156,7 +156,7 @@ def _count(keys: _Keys, root: int, max_nodes: int) -> tuple[list[np.ndarray], np
             ended = False
             break
         frontier, where = np.unique(children[has], return_inverse=True)
-        nodes = np.bincount(where, weights=np.repeat(nodes, has.sum(axis=1)))
+        nodes = np.bincount(where, weights=np.repeat(nodes, has.sum(axis=1))).astype(float)
         total = total + nodes @ keys.own(frontier)
         depth += 1
         if total.sum() <= max_nodes:
