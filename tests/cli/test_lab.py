@@ -58,9 +58,10 @@ def test_lab_run_plays_a_population_study_that_study_report_and_study_fit_read(t
     run = run_cli("lab", "run", "--population", str(population), "--participants", "2", "--db", str(db), "--scenes",
                   str(tmp_path / "scenes"), "--case", "C1", "--seed", "3")
     assert run.returncode == 0, run.stderr
-    first, second = run.stdout.splitlines()
-    assert first == f"2 simulated participants (10 sessions) played in the simulated lab into {db}"
-    assert second.startswith("perception: ") and ", 0 confidently wrong, 0 unsure (looked at again)" in second
+    first, second, third = run.stdout.splitlines()
+    assert first == f"2 simulated participants (10 sessions, under C1) played in the simulated lab into {db}"
+    assert second.startswith("perception: ") and ", 0 confidently wrong, " in second
+    assert third.startswith("hands moving: ") and ", 0 confidently wrong, " in third
     assert "frames rendered by camera robot" in run.stderr
     report = run_cli("study", "report", "--db", str(db), "--out", str(tmp_path / "report"), "--json")
     assert report.returncode == 0, report.stderr
