@@ -119,7 +119,9 @@ class TreeArrays:
         found = self._utilities
         if found is None:
             form = self.product
-            found = self._utilities = (None,) * form.levels[-1].start + tuple(form.rows)  # type: ignore[union-attr]
+            rows: list[tuple[float, ...] | None] = [None] * form.levels[-1].start  # type: ignore[union-attr]
+            rows.extend(form.rows)  # type: ignore[union-attr]
+            found = self._utilities = tuple(rows)
         return found
 
     @property
@@ -272,6 +274,7 @@ def iteration_arrays(iteration: Iteration, utilities: tuple[tuple[float, ...], .
     sets = tuple([a.action_names for a in iteration.agents])
     shape = _shape(sets)
     leaves = shape.levels[-1]
+    rows: tuple[tuple[float, ...], ...]
     if isinstance(utilities, UtilityTable):  # f_u's table: one row of the agents' utilities per profile
         rows = utilities
     else:

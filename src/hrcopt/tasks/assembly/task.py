@@ -186,7 +186,7 @@ class AssemblyTask:
         shape = tuple([(a.name, a.kind, a.action_names) for a in agents])
         template = _shared(("template", type(self), shape), lambda: Iteration(
             agents, AssemblyConstraint(tuple(a.name for a in agents if a.kind == "robot")), t, "sequential"))
-        return template if template.agents == agents else template.with_agents(agents, t)
+        return template if template.agents is agents else template.with_agents(agents, t)  # the template made just now, or derived
 
     @staticmethod
     def exact_statistics(jobs: Any, error_ratio: Any, tol: float) -> Any:
