@@ -36,29 +36,44 @@ def lab_view(
     camera: str = typer.Option("robot", "--camera", help="The scene's camera: robot or overhead."),
     board: str = typer.Option("", "--board", help="Cubes to set in slots first, CUBE:SLOT,... e.g. orange:B (default: the empty "
                                                   "board, every cube in front of it)."),
+    hand: str = typer.Option("", "--hand", help="CUBE:SLOT: the participant's hand holds the cube over the slot, hesitating "
+                                                "30 mm above it."),
+    arm: str = typer.Option("", "--arm", help="CUBE:SLOT: the robot's arm carries the cube over the slot."),
     puzzles: Path | None = typer.Option(None, "--puzzles", help=PUZZLES_HELP),
 ) -> None:
     """Render what a camera of the scene sees, and say what the perceiver makes of it with the camera's calibration file (does
-    the camera see the board from where it stands?)."""
+    the camera see the board from where it stands; what does a hand or the arm over it hide?)."""
     import cv2
 
     from hrcopt.files import atomic_write
+    from hrcopt.lab.participant import hold_over
+    from hrcopt.lab.robot import carry_over
     from hrcopt.lab.scene import scene_puzzle
     from hrcopt.lab.simulation import LabSimulation
     from hrcopt.robot.perception import CameraCalibration, Perceiver
+
+    def pair(text: str, option: str) -> tuple[str, str]:
+        cube, sep, slot = text.strip().partition(":")
+        if not sep or cube not in {c.name for c in layout.puzzle.cubes} or slot not in layout.slots:
+            raise HrcoptError(f"{option} takes CUBE:SLOT, a cube and a slot of {layout.puzzle.id}, e.g. "
+                              f"{layout.puzzle.cubes[0].name}:{next(iter(layout.slots))}; got {text!r}")
+        return cube, slot
 
     if out.suffix.lower() != ".png":
         raise HrcoptError(f"--out must name a .png file, got {str(out)!r}")
     layout, _ = _layout(scene_puzzle(scene), puzzles)
     simulation = LabSimulation(scene, layout.puzzle)
     placed = layout.puzzle.empty_board()
-    for pair in (p.strip() for p in board.split(",") if p.strip()):
-        cube, sep, slot = pair.partition(":")
+    for text in (p.strip() for p in board.split(",") if p.strip()):
+        cube, sep, slot = text.partition(":")
         if not sep:
-            raise HrcoptError(f"--board takes CUBE:SLOT pairs, e.g. orange:B; got {pair!r}")
+            raise HrcoptError(f"--board takes CUBE:SLOT pairs, e.g. orange:B; got {text!r}")
         placed = placed.place(cube, slot)
     for slot, cube in placed.positions:
         simulation.set_down(cube, *layout.slots[slot])
+    for text, option, show in ((hand, "--hand", hold_over), (arm, "--arm", carry_over)):
+        if text:
+            show(simulation, *pair(text, option))
     view = simulation.camera(camera)
     image = view.capture()
     view.close()
@@ -112,7 +127,7 @@ def lab_run(
         lab = LabSessions(scenes, camera, seed, on_session=lambda sid, puzzle: bar.advance(f"{sid} ({puzzle})"), hold_probability=hold)
         try:
             people = simulate_study(store, pop, participants, seed, None, turn_limit, protocol=plan, play=lab)
-            frames, render_s, seen = lab.frames, lab.render_s, lab.perception
+            frames, render_s, seen, moving = lab.frames, lab.render_s, lab.perception, lab.moving
         finally:
             lab.close()
             store.close()
@@ -122,9 +137,10 @@ def lab_run(
     sessions = sum(len(p.sessions) for p in people)
     typer.echo(f"{len(people)} simulated participants ({sessions} sessions, under {' and '.join(plan.conditions)}) played in the "
                f"simulated lab into {db}")
-    seen_all = max(1, seen.right + seen.wrong + seen.unsure)
-    typer.echo(f"perception: {seen.right} frames exact and right ({100 * seen.right / seen_all:.1f} %), {seen.wrong} confidently "
-               f"wrong, {seen.unsure} unsure ({100 * seen.unsure / seen_all:.1f} %, looked at again)")
+    for name, tally, what in (("perception", seen, "looked at again"), ("hands moving", moving, "taken along the participants' moves")):
+        counted = max(1, tally.right + tally.wrong + tally.unsure)
+        typer.echo(f"{name}: {tally.right} frames exact and right ({100 * tally.right / counted:.1f} %), {tally.wrong} confidently "
+                   f"wrong, {tally.unsure} unsure ({100 * tally.unsure / counted:.1f} %, {what})")
     typer.echo(f"{frames} frames rendered by camera {camera} in {render_s:.1f} s; {time.perf_counter() - began:.1f} s in all",
                err=True)
 
