@@ -182,7 +182,7 @@ def simulate_study(store: StudyStore, population: PopulationModel, participants:
     latest = store.one("SELECT MAX(created_at) AS t FROM sessions")
     clock = SimulatedClock(max(CLOCK_START, (latest or {}).get("t") or 0.0) + 1.0)
     study = Study(store, puzzles if puzzles is not None else load_puzzles(), clock)
-    earlier = store.one("SELECT COUNT(*) AS n FROM participants")["n"]  # the counterbalancing goes on in a study added to
+    earlier = store.query("SELECT COUNT(*) AS n FROM participants")[0]["n"]  # the counterbalancing goes on in a study added to
     durations = dict(population.durations)
     out = []
     for index in range(int(participants)):
