@@ -70,3 +70,25 @@ def test_lab_run_plays_a_population_study_that_study_report_and_study_fit_read(t
     fit = run_cli("study", "fit", "--db", str(db), "--out", str(tmp_path / "fit"))
     assert fit.returncode == 0, fit.stderr
     assert fit.stdout.startswith("2 participants, 10 sessions, ")
+
+
+@pytest.mark.slow
+def test_lab_run_records_each_session_and_robot_replay_reproduces_every_decision(tmp_path, mujoco_renders):  # noqa: F811
+    population = tmp_path / "population.toml"
+    population.write_text('[population]\nactions = ["g", "w", "b"]\nmean = { g = 0.5, w = 0.2, b = 0.3 }\nconcentration = 8\n\n'
+                          '[durations]\ng = { median_s = 7, sigma = 0.4 }\nw = { median_s = 5, sigma = 0.5 }\nb = { median_s = 9, sigma = 0.4 }\n')
+    db, record = tmp_path / "lab.sqlite", tmp_path / "recordings"
+    run = run_cli("lab", "run", "--population", str(population), "--participants", "1", "--db", str(db), "--scenes",
+                  str(tmp_path / "scenes"), "--case", "C2", "--seed", "5", "--record", str(record))
+    assert run.returncode == 0, run.stderr
+    from hrcopt.robot.recording import read_recording
+    from hrcopt.study import StudyStore
+
+    sessions = [s["id"] for s in StudyStore(str(db)).query("SELECT id FROM sessions ORDER BY position")]
+    assert sorted(p.name for p in record.iterdir()) == sorted(f"{s}.mcap" for s in sessions) and len(sessions) == 5
+    for sid in sessions:
+        turns = StudyStore(str(db)).turns(sid)
+        assert len(read_recording(record / f"{sid}.mcap").of("/hrcopt/decision")) == len(turns)
+        replayed = run_cli("robot", "replay", str(record / f"{sid}.mcap"))
+        assert replayed.returncode == 0, replayed.stdout + replayed.stderr
+        assert replayed.stdout.strip().endswith(f"{len(turns)} of {len(turns)} decisions replayed, every one the same")

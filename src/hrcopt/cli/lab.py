@@ -100,6 +100,9 @@ def lab_run(
                                     "the population mean); default the protocol's conditions."),
     turn_limit: float = typer.Option(20.0, "--turn-limit", help="Seconds per human turn; a move not made in time is a pass."),
     truth: Path | None = typer.Option(None, "--truth", help="Write each participant's drawn probabilities here (JSON)."),
+    record: Path | None = typer.Option(None, "--record", help="A folder to record each session in as MCAP (ROS 2 messages: "
+                                       "the frames perceived, the boards, decisions, speech), SESSION.mcap; hrcopt robot "
+                                       "replay plays one again."),
     hold: float = typer.Option(0.0, "--hold", help="The probability that a participant still holds the cube over its slot when "
                                                    "their turn ends (set down a moment later)."),
 ) -> None:
@@ -119,12 +122,15 @@ def lab_run(
     if truth is not None:
         output_file(truth, "--truth")
     output_folder(scenes, "--scenes", whole=False)
+    if record is not None:
+        output_folder(record, "--record", whole=False).mkdir(parents=True, exist_ok=True)
     plan = study_protocol(protocol, case)
     pop = human_model_file(population)
     store = StudyStore(db)
     began = time.perf_counter()
     with ProgressBar(participants * plan.sessions, progress(), "lab") as bar:
-        lab = LabSessions(scenes, camera, seed, on_session=lambda sid, puzzle: bar.advance(f"{sid} ({puzzle})"), hold_probability=hold)
+        lab = LabSessions(scenes, camera, seed, on_session=lambda sid, puzzle: bar.advance(f"{sid} ({puzzle})"), hold_probability=hold,
+                          record=record)
         try:
             people = simulate_study(store, pop, participants, seed, None, turn_limit, protocol=plan, play=lab)
             frames, render_s, seen, moving = lab.frames, lab.render_s, lab.perception, lab.moving

@@ -26,7 +26,7 @@ from hrcopt.lab.robot import SimRobot
 from hrcopt.lab.scene import SCENE_FILE, SceneError, write_scene
 from hrcopt.lab.simulation import LabSimulation, MujocoCamera
 from hrcopt.robot.board import BoardLayout
-from hrcopt.robot.loop import Decision, Move, PointTarget, RobotLoop
+from hrcopt.robot.loop import Decision, Move, PointTarget, Recorder, RobotLoop
 from hrcopt.robot.perception import MIN_FRAMES, SETTLE_S, CameraCalibration, Perceiver, PuzzleState
 from hrcopt.robot.sources import RECAPTURE_S, BoardCamera
 from hrcopt.study.session import Study
@@ -55,12 +55,14 @@ class PerceptionTally:
     """A recorder of the robot loop (:class:`hrcopt.robot.loop.Recorder`) that holds each board
     the loop perceived against the board as it stood in ``simulation`` when the frame was taken:
     ``right`` (exact, and the slots as they stood), ``wrong`` (exact, and not: the perceiver
-    confidently wrong, which must never happen), ``unsure`` (not exact: the loop looks again)."""
+    confidently wrong, which must never happen), ``unsure`` (not exact: the loop looks again);
+    it passes all it is told on to ``then`` (a session's recording, ``--record``), if any."""
 
     simulation: LabSimulation | None = None
     right: int = 0
     wrong: int = 0
     unsure: int = 0
+    then: Recorder | None = None
 
     def frame(self, image: object, state: PuzzleState, stamp_s: float) -> None:
         if self.simulation is None:
@@ -71,20 +73,38 @@ class PerceptionTally:
             self.right += 1
         else:
             self.wrong += 1
+        if self.then is not None:
+            self.then.frame(image, state, stamp_s)
 
-    def begin(self, loop: RobotLoop) -> None: ...
+    def begin(self, loop: RobotLoop) -> None:
+        if self.then is not None:
+            self.then.begin(loop)
 
-    def turn_end(self, timed_out: bool) -> None: ...
+    def turn_end(self, timed_out: bool) -> None:
+        if self.then is not None:
+            self.then.turn_end(timed_out)
 
-    def move(self, move: Move) -> None: ...
+    def move(self, move: Move) -> None:
+        if self.then is not None:
+            self.then.move(move)
 
-    def decision(self, decision: Decision, turn: dict) -> None: ...
+    def decision(self, decision: Decision, turn: dict) -> None:
+        if self.then is not None:
+            self.then.decision(decision, turn)
 
-    def say(self, text: str) -> None: ...
+    def say(self, text: str) -> None:
+        if self.then is not None:
+            self.then.say(text)
 
-    def point(self, target: PointTarget) -> None: ...
+    def point(self, target: PointTarget) -> None:
+        if self.then is not None:
+            self.then.point(target)
 
-    def close(self) -> None: ...
+    def close(self) -> None:
+        """Close the session's recording, if any (the tally goes on over the next session)."""
+        if self.then is not None:
+            self.then.close()
+            self.then = None
 
 
 class LabSessions:
@@ -98,12 +118,15 @@ class LabSessions:
     (``render_s``), and tallies what the perceiver made of each: the frames the loop perceived on
     (``perception``: the hand still going back to rest in the first of them), and the frames
     taken along each hand's move every ``move_frame_s`` (``moving``: the loop's frame interval,
-    decimated; the hand over the board, a cube in it); :meth:`close` frees the renderers."""
+    decimated; the hand over the board, a cube in it); with ``record`` (a folder), each session
+    is recorded as ``record/<session id>.mcap`` (:class:`hrcopt.robot.recording.SessionRecorder`,
+    which ``hrcopt robot replay`` plays again); :meth:`close` frees the renderers."""
 
     def __init__(self, scenes: str | Path, camera: str = "robot", hand_seed: int = 0,
                  on_session: Callable[[str, str], None] | None = None, hold_probability: float = 0.0,
-                 move_frame_s: float = 2 * RECAPTURE_S) -> None:
+                 move_frame_s: float = 2 * RECAPTURE_S, record: str | Path | None = None) -> None:
         self.scenes, self.camera, self.on_session = Path(scenes), camera, on_session
+        self.record = None if record is None else Path(record)
         self.hold_probability, self.move_frame_s = hold_probability, move_frame_s
         self.perception, self.moving = PerceptionTally(), PerceptionTally()
         self.hand = np.random.default_rng(hand_seed)
@@ -144,6 +167,10 @@ class LabSessions:
         source = simulated_board(view, perceiver, participant)
         self.perception.simulation = self.moving.simulation = simulation
         robot = SimRobot(simulation, study.setting_of(row).durations, io.StringIO())
+        if self.record is not None:
+            from hrcopt.robot.recording import SessionRecorder
+
+            self.perception.then = SessionRecorder(self.record / f"{session_id}.mcap")
         RobotLoop(study, session_id, source, robot, recorder=self.perception).run()
         if self.on_session is not None:
             self.on_session(session_id, simulation.layout.puzzle.id)
