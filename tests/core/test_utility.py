@@ -42,14 +42,18 @@ def test_an_unhashable_rule_recreated_300_times_gives_every_table_right():
     iteration = gutter_like()
     f = UtilityFunction()
     wrong = 0
-    for k in range(300):
-        low = -20.0 + (k % 37)
-        rule = PostureComfortReward({"-25": -25.0 + k % 11, "0": 0.0, "25": 25.0 - k % 7},
-                                    ComfortRange(low, low + 10.0, low - 15.0, low + 25.0))
-        metrics = MetricSet(f"posture-{k}", (WeightedReward(("posture",), rule),))
-        wrong += list(f.utility_table(gutter_like(), metrics)) != uncached(iteration, metrics)
-        del rule, metrics
-        gc.collect()
+    gc.freeze()  # what the suite made before: each collection below looks at this test's objects only
+    try:
+        for k in range(300):
+            low = -20.0 + (k % 37)
+            rule = PostureComfortReward({"-25": -25.0 + k % 11, "0": 0.0, "25": 25.0 - k % 7},
+                                        ComfortRange(low, low + 10.0, low - 15.0, low + 25.0))
+            metrics = MetricSet(f"posture-{k}", (WeightedReward(("posture",), rule),))
+            wrong += list(f.utility_table(gutter_like(), metrics)) != uncached(iteration, metrics)
+            del rule, metrics
+            gc.collect()
+    finally:
+        gc.unfreeze()
     assert wrong == 0
 
 
