@@ -75,7 +75,7 @@ def test_adaptive_c3_reacts_like_c3_of_its_estimate():
     assert robot.react(believes_errors, after_g) == "g"  # C1 for an error-prone human
 
 
-@pytest.mark.parametrize("planner", ["C3", "optimal"])
+@pytest.mark.parametrize("planner", ["C3", pytest.param("optimal", marks=pytest.mark.slow)])  # optimal: about 27 s
 def test_regret_shrinks_relative_to_the_task_as_games_lengthen(planner):
     """The adaptive robot's mean time approaches the known-model robot's: relative regret at
     40 cubes is well below that at 5 cubes (Dirichlet(1, 1, 1) prior, 15 s passes, 1:3)."""
