@@ -10,6 +10,7 @@ import json
 
 import pytest
 
+from tests.cli.test_fitting import POPULATION
 from tests.conftest import run_cli
 from tests.lab.conftest import mujoco_renders  # noqa: F401 (the fixture: skip or fail without MuJoCo)
 
@@ -52,8 +53,7 @@ def test_the_sim_robot_needs_the_simulated_camera_and_a_participant(tmp_path):
 @pytest.mark.slow
 def test_lab_run_plays_a_population_study_that_study_report_and_study_fit_read(tmp_path, mujoco_renders):  # noqa: F811
     population = tmp_path / "population.toml"
-    population.write_text('[population]\nactions = ["g", "w", "b"]\nmean = { g = 0.6, w = 0.2, b = 0.2 }\nconcentration = 8\n\n'
-                          '[durations]\ng = { median_s = 7, sigma = 0.4 }\nw = { median_s = 5, sigma = 0.5 }\nb = { median_s = 9, sigma = 0.4 }\n')
+    population.write_text(POPULATION)
     db = tmp_path / "lab.sqlite"
     run = run_cli("lab", "run", "--population", str(population), "--participants", "2", "--db", str(db), "--scenes",
                   str(tmp_path / "scenes"), "--case", "C1", "--seed", "3")
@@ -75,8 +75,7 @@ def test_lab_run_plays_a_population_study_that_study_report_and_study_fit_read(t
 @pytest.mark.slow
 def test_lab_run_records_each_session_and_robot_replay_reproduces_every_decision(tmp_path, mujoco_renders):  # noqa: F811
     population = tmp_path / "population.toml"
-    population.write_text('[population]\nactions = ["g", "w", "b"]\nmean = { g = 0.5, w = 0.2, b = 0.3 }\nconcentration = 8\n\n'
-                          '[durations]\ng = { median_s = 7, sigma = 0.4 }\nw = { median_s = 5, sigma = 0.5 }\nb = { median_s = 9, sigma = 0.4 }\n')
+    population.write_text(POPULATION)
     db, record = tmp_path / "lab.sqlite", tmp_path / "recordings"
     run = run_cli("lab", "run", "--population", str(population), "--participants", "1", "--db", str(db), "--scenes",
                   str(tmp_path / "scenes"), "--case", "C2", "--seed", "5", "--record", str(record))

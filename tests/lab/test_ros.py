@@ -14,19 +14,10 @@ import os
 
 import pytest
 
-from hrcopt.lab.ros import decision_of
-from hrcopt.robot.loop import Decision, PointTarget
 from tests.robot.ros_driver import ros_ready, run_driver
 
 #: Table 3, puzzle two, the human b, g, g: the robot's answers and the accounted task time
 TABLE_3 = {"C1": (["c", "g"], [80.0, 160.0]), "C2": (["c", "w", None], [80.0, 120.0, 140.0])}
-
-
-def test_a_decision_message_is_the_decision_the_loop_published():
-    decision = Decision("s1", 2, "g", False, "g", "Put the blue cube in slot B.", "orange", "A", "blue", "B",
-                        (PointTarget("cube blue", 143.0, -58.0, 40.0), PointTarget("slot B", 145.0, 70.0, 0.0)), 80.0, 160.0,
-                        True, {"g": 1.0}, None)
-    assert decision_of(json.loads(json.dumps(decision.as_dict()))) == decision
 
 
 @pytest.mark.slow

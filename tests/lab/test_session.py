@@ -16,6 +16,8 @@ import re
 import numpy as np
 import pytest
 
+from tests.cli.test_fitting import POPULATION
+
 from hrcopt.lab.participant import ScriptedParticipant
 from hrcopt.lab.robot import SimRobot
 from hrcopt.lab.session import parse_camera, simulated_board
@@ -142,16 +144,6 @@ def test_a_cube_still_held_over_its_slot_is_never_taken_for_placed(tmp_path):
     assert _turns(lab) == _turns(plain)
 
 
-POPULATION_TOML = """[population]
-actions = ["g", "w", "b"]
-mean = { g = 0.6, w = 0.2, b = 0.2 }
-concentration = 8
-
-[durations]
-g = { median_s = 7, sigma = 0.4 }
-w = { median_s = 5, sigma = 0.5 }
-b = { median_s = 9, sigma = 0.4 }
-"""
 
 
 @pytest.mark.slow
@@ -162,7 +154,7 @@ def test_a_lab_study_of_c1_against_c2_is_one_command_that_study_report_and_study
     for the same draws, ``study report`` sets each measured C1 against deduced C2 and each
     measured C2 against deduced C1 per puzzle (Figure 5), and ``study fit`` recovers the
     population the participants were drawn from (its mean inside each 90 % interval)."""
-    (tmp_path / "population.toml").write_text(POPULATION_TOML)
+    (tmp_path / "population.toml").write_text(POPULATION)
     (tmp_path / "protocol.toml").write_text('[protocol]\ntraining = ["training-1"]\npuzzles = ["puzzle-2", "puzzle-3", "puzzle-4"]\n'
                                             'drawn = 2\nconditions = ["C2", "C1"]\n')
     common = ("--population", str(tmp_path / "population.toml"), "--participants", "4", "--seed", "3",

@@ -313,3 +313,12 @@ def test_a_camera_cannot_watch_a_task_without_a_board(layouts):
     with pytest.raises(RobotLoopError, match="plays task 'handover', which has no board for a camera to see"):
         RobotLoop(study, sid, BoardCamera(FrameList(None, []), Perceiver(layouts["puzzle-2"]), lambda limit: True),
                   ConsoleRobot(io.StringIO()))
+
+
+def test_a_decision_is_read_back_from_its_dictionary():
+    from hrcopt.robot.loop import Decision, PointTarget
+
+    decision = Decision("s1", 2, "g", False, "g", "Put the blue cube in slot B.", "orange", "A", "blue", "B",
+                        (PointTarget("cube blue", 143.0, -58.0, 40.0), PointTarget("slot B", 145.0, 70.0, 0.0)), 80.0, 160.0,
+                        True, {"g": 1.0}, None)
+    assert Decision.from_dict(json.loads(json.dumps(decision.as_dict()))) == decision

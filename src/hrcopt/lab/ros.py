@@ -20,18 +20,17 @@ thread that made it); the transport's callbacks only queue what they receive."""
 
 from __future__ import annotations
 
-import io
 import json
 import queue
 import sys
 import time
-from typing import Any
+from typing import TextIO
 
 from hrcopt.errors import HrcoptError
 from hrcopt.lab.participant import ScriptedParticipant
 from hrcopt.lab.robot import SimRobot
 from hrcopt.lab.simulation import MujocoCamera
-from hrcopt.robot.loop import Decision, PointTarget
+from hrcopt.robot.loop import Decision
 from hrcopt.robot.node import NODE_NAME, Transport
 
 #: the name of the simulated lab's node on the graph
@@ -57,15 +56,6 @@ def ros_transport(version: int, name: str = LAB_NODE_NAME) -> Transport:
     raise HrcoptError(f"--ros must be 1 or 2, got {version!r}")
 
 
-def decision_of(message: dict[str, Any]) -> Decision:
-    """The node's ``~decision`` message (:meth:`hrcopt.robot.loop.Decision.as_dict`) as the
-    decision a robot carries out."""
-    return Decision(message["session"], message["turn"], message["human_action"], message["timed_out"], message["robot_action"],
-                    message["says"], message["human_cube"], message["human_slot"], message["robot_cube"], message["robot_slot"],
-                    tuple(PointTarget(p["what"], p["x_mm"], p["y_mm"], p["z_mm"]) for p in message["point_at"]),
-                    message["iteration_time_s"], message["task_time_s"], message["complete"], message["utilities"], message["state"])
-
-
 class LabOnRos:
     """The scene of ``view`` (its simulation) around the robot's node named ``node``, through
     ``transport``: frames on ``image_topic`` at ``rate_hz``, the ``participant``'s moves at the
@@ -74,7 +64,7 @@ class LabOnRos:
 
     def __init__(self, transport: Transport, view: MujocoCamera, participant: ScriptedParticipant, robot: SimRobot, *,
                  image_topic: str = "/camera/image_raw", node: str = NODE_NAME, rate_hz: float = 5.0, show_s: float = 0.5,
-                 turn_limit_s: float = 20.0, log: io.TextIOBase | Any = None) -> None:
+                 turn_limit_s: float = 20.0, log: TextIO | None = None) -> None:
         if not rate_hz > 0:
             raise HrcoptError(f"--rate must be a positive number of frames a second, got {rate_hz!r}")
         self.transport, self.view, self.participant, self.robot = transport, view, participant, robot
@@ -133,7 +123,7 @@ class LabOnRos:
                         decided.add(message["turn"])
                         self.decisions.append(message)
                         self._say(f"turn {message['turn']}: the node decides {message['robot_action']}")
-                        self.robot.act(decision_of(message))
+                        self.robot.act(Decision.from_dict(message))
             except queue.Empty:
                 pass
             if time.monotonic() - heard > wait_s:

@@ -92,6 +92,14 @@ class Decision:
                 "iteration_time_s": self.iteration_time_s, "task_time_s": self.task_time_s, "complete": self.complete,
                 "utilities": self.utilities, "state": self.state}
 
+    @classmethod
+    def from_dict(cls, message: dict) -> Decision:
+        """The decision of :meth:`as_dict`'s dictionary (a node's ``~decision`` message)."""
+        return cls(message["session"], message["turn"], message["human_action"], message["timed_out"], message["robot_action"],
+                   message["says"], message["human_cube"], message["human_slot"], message["robot_cube"], message["robot_slot"],
+                   tuple(PointTarget(p["what"], p["x_mm"], p["y_mm"], p["z_mm"]) for p in message["point_at"]),
+                   message["iteration_time_s"], message["task_time_s"], message["complete"], message["utilities"], message["state"])
+
 
 class Robot(Protocol):
     """What the loop asks of a robot: to speak, and to carry out a decision (speak and point)."""

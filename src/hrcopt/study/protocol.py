@@ -18,7 +18,6 @@ study measures both. :data:`PAPER_PROTOCOL` is the bundled file of Sec. 5.3.1 (C
 from __future__ import annotations
 
 import random
-import tomllib
 from collections.abc import Collection, Mapping
 from dataclasses import dataclass, replace
 from importlib import resources
@@ -26,6 +25,7 @@ from pathlib import Path
 
 from hrcopt.errors import ScenarioError, UnknownNameError
 from hrcopt.metrics import get_metric_set
+from hrcopt.study.puzzles import read_toml
 
 __all__ = ["PAPER_PROTOCOL", "StudyProtocol", "load_protocol"]
 
@@ -107,15 +107,7 @@ class StudyProtocol:
 
 def load_protocol(path: str | Path) -> StudyProtocol:
     """The protocol of a protocol file (see the module docstring)."""
-    path = Path(path)
-    try:
-        with path.open("rb") as fh:
-            document = tomllib.load(fh)
-    except OSError as exc:
-        raise ScenarioError(f"cannot read protocol file {str(path)!r}: {exc.strerror}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"protocol file {str(path)!r} is not valid TOML: {exc}") from None
-    return StudyProtocol.from_dict(document, str(path))
+    return StudyProtocol.from_dict(read_toml(Path(path), "protocol file"), str(path))
 
 
 #: Sec. 5.3.1: two training puzzles, then three of the five study puzzles, under C2 and C1

@@ -290,15 +290,21 @@ def bundled_puzzle_dir() -> Path:
     return Path(str(resources.files("hrcopt") / "data" / "puzzles"))
 
 
-def load_puzzle(path: str | Path) -> Puzzle:
-    path = Path(path)
+def read_toml(path: Path, kind: str) -> dict:
+    """The TOML document of the ``kind`` file (a puzzle file, a protocol file) at ``path``, or one
+    clear error naming it."""
     try:
         with path.open("rb") as fh:
-            doc = tomllib.load(fh)
+            return tomllib.load(fh)
     except OSError as exc:
-        raise ScenarioError(f"cannot read puzzle file {str(path)!r}: {exc.strerror}") from None
+        raise ScenarioError(f"cannot read {kind} {str(path)!r}: {exc.strerror}") from None
     except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"puzzle file {str(path)!r} is not valid TOML: {exc}") from None
+        raise ScenarioError(f"{kind} {str(path)!r} is not valid TOML: {exc}") from None
+
+
+def load_puzzle(path: str | Path) -> Puzzle:
+    path = Path(path)
+    doc = read_toml(path, "puzzle file")
     try:
         return Puzzle.from_dict(doc, str(path))
     except ScenarioError as exc:
