@@ -1,15 +1,16 @@
 """The entry point imports the command modules a run needs: the table of which module registers
 which command is the registration's own, and a run of one command leaves the others' modules
-unloaded."""
+unloaded; its process runs OpenBLAS on one thread unless told otherwise."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from collections import defaultdict
 
 from hrcopt.cli import app as app_module
-from hrcopt.cli.main import COMMAND_MODULES, load_commands
+from hrcopt.cli.main import BLAS_THREADS, COMMAND_MODULES, load_commands
 
 
 def _module(callback) -> str:
@@ -40,3 +41,30 @@ def test_a_run_of_one_command_imports_its_module_only():
     out = subprocess.run([sys.executable, "-c", probe, "-q", "simulat"], capture_output=True, text=True)
     assert "simulate" in out.stderr  # an unknown command: every module loaded, the nearest name suggested
     assert out.stdout.splitlines()[-1].startswith("2 ") and "hrcopt.cli.robot" in out.stdout
+
+
+#: ``hrcopt ARGS`` as the console script runs it (``main()``); it prints the thread variables as
+#: the import of numpy found them.
+BLAS_PROBE = ("import os, runpy, sys; sys.argv = ['hrcopt'] + sys.argv[1:]; seen = {{}}\n"
+              "class Finder:\n"
+              "    def find_spec(self, name, path=None, target=None):\n"
+              "        if name == 'numpy' and not seen: seen.update((n, os.environ.get(n)) for n in {names!r})\n"
+              "sys.meta_path.insert(0, Finder())\n"
+              "try:\n    runpy.run_module('hrcopt.cli.main', run_name='__main__')\n"
+              "except SystemExit:\n    pass\n"
+              "print(seen)").format(names=BLAS_THREADS[0])
+
+
+def _blas_seen(**given: str) -> dict:
+    env = {**{k: v for k, v in os.environ.items() if k not in BLAS_THREADS[0]}, **given}
+    out = subprocess.run([sys.executable, "-c", BLAS_PROBE, "simulate", "handover", "--exact", "--json"],
+                         capture_output=True, text=True, env=env, check=True, timeout=120)
+    return eval(out.stdout.splitlines()[-1])  # noqa: S307 - the probe's own dict of strings
+
+
+def test_the_command_runs_openblas_on_one_thread_from_before_numpy_loads():
+    assert _blas_seen() == {"OPENBLAS_NUM_THREADS": "1", "GOTO_NUM_THREADS": None, "OMP_NUM_THREADS": None}
+
+
+def test_a_thread_count_the_user_gives_is_kept():
+    assert _blas_seen(OMP_NUM_THREADS="2") == {"OPENBLAS_NUM_THREADS": None, "GOTO_NUM_THREADS": None, "OMP_NUM_THREADS": "2"}

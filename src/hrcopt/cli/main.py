@@ -1,16 +1,27 @@
 """Entry point of the ``hrcopt`` console script: every command module registers its commands
 on ``app`` when it is imported; a run imports the module of the command it runs (``hrcopt
 simulate ...``: :mod:`hrcopt.cli.sim` and what it imports), and all of them, in the order of
-:data:`COMMAND_MODULES`, when it names no known command (``hrcopt --help``, a mistyped name)."""
+:data:`COMMAND_MODULES`, when it names no known command (``hrcopt --help``, a mistyped name).
+
+The command's process runs OpenBLAS (numpy's linear algebra) on one thread unless the user says
+otherwise (:data:`BLAS_THREADS`)."""
 
 from __future__ import annotations
 
 import importlib
+import os
 import sys
 
 from hrcopt.cli import app as _app
 
-__all__ = ["COMMAND_MODULES", "app", "load_commands", "main", "run_app"]
+__all__ = ["BLAS_THREADS", "COMMAND_MODULES", "app", "load_commands", "main", "run_app"]
+
+#: The variables OpenBLAS reads its thread count from, in its order, and the count the command
+#: sets when none is given: every product hrcopt computes is a few numbers wide (3 x 3 at most),
+#: below the size OpenBLAS splits over threads, and the workers of a sweep or a Dask cluster are
+#: the parallelism; the threads OpenBLAS starts when numpy loads only spin idle for their
+#: timeout (OpenBLAS's default, 2^28 cycles: ~0.1 s of CPU a thread at every start of a command).
+BLAS_THREADS = (("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS"), "1")
 
 #: The modules of :mod:`hrcopt.cli` and the top-level commands (and groups) each registers.
 COMMAND_MODULES = {
@@ -50,6 +61,11 @@ def __getattr__(name: str):  # noqa: ANN202 - ``hrcopt.cli.main.app``: the app w
 
 
 def main() -> None:
+    """The ``hrcopt`` command: :data:`BLAS_THREADS` set for this process and its children
+    before any command imports numpy, then :func:`run_app` on the arguments."""
+    names, count = BLAS_THREADS
+    if not any(name in os.environ for name in names):
+        os.environ[names[0]] = count
     sys.exit(run_app(sys.argv[1:]))
 
 
