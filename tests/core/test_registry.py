@@ -1,7 +1,16 @@
 """The one registry type: a new name is added, a taken one needs replace=True, a missing one is
-an error listing the names known; every registry of the library follows that rule."""
+an error listing the names known; every registry of the library follows that rule. A built-in
+entry named by where it lives is listed and held before its module is imported; the strategies'
+and methods' tables name every class their modules define."""
 
 from __future__ import annotations
+
+import collections
+import importlib
+import pkgutil
+import subprocess
+import sys
+from typing import Any
 
 import pytest
 
@@ -99,3 +108,65 @@ def test_contents_is_a_value_that_changes_with_every_registration():
     reg.register(MetricSet("B", ()))
     reg.unregister("B")
     assert reg.contents == replaced and reg.contents is not replaced
+
+
+def test_a_lazy_entry_is_listed_known_and_held_before_its_module_is_imported(tmp_path, monkeypatch):
+    (tmp_path / "lazy_entry_probe.py").write_text("class Thing:\n    name = 'thing'\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    reg: Registry = Registry("task", entries={"a": list}, lazy={"thing": "lazy_entry_probe:Thing"})
+    assert list(reg) == ["a", "thing"] and "thing" in reg and len(reg) == 2 and reg.lazy() == {"thing": "lazy_entry_probe:Thing"}
+    with pytest.raises(UnknownNameError, match=r"unknown task 'b'; expected one of a, thing"):
+        reg["b"]
+    assert "lazy_entry_probe" not in sys.modules
+    with pytest.raises(InvalidGameError, match="a task named 'thing' is already registered"):
+        reg.register(dict, "thing")  # the name is taken before its object is loaded
+    thing = sys.modules["lazy_entry_probe"].Thing
+    assert reg["thing"] is thing and reg.get("thing") is thing and reg.lazy() == {} and list(reg) == ["a", "thing"]
+    assert reg.register(thing) is thing  # the very object again: nothing changes
+
+
+def test_a_lazy_entry_at_no_module_attribute_or_a_taken_name_is_refused():
+    for lazy in ({"x": "collections"}, {"x": ":OrderedDict"}, {"a": "collections:OrderedDict"}):
+        with pytest.raises(InvalidGameError, match=r"a lazy task '(x|a)' must be a new name at 'module:attribute'"):
+            Registry("task", entries={"a": list}, lazy=lazy)
+    with pytest.raises(InvalidGameError, match="a task factory must be callable, got str"):
+        Registry("task", lazy={"x": "string:ascii_letters"})["x"]
+
+
+def test_contents_of_a_lazy_registry_holds_the_objects():
+    reg: Registry = Registry("task", lazy={"od": "collections:OrderedDict"})
+    before = reg.contents
+    assert reg.lazy() == {} and before.key == (("od", collections.OrderedDict),)
+    assert reg.contents is before  # the import changed nothing: the same key
+
+
+def _declared(package: Any, method: str) -> dict[str, type]:
+    """The classes the modules of ``package`` define with a ``name`` and the protocol's
+    ``method`` (Strategy.solve, Method.build), by that name."""
+    found: dict[str, type] = {}
+    for info in pkgutil.iter_modules(package.__path__):
+        module = importlib.import_module(f"{package.__name__}.{info.name}")
+        for obj in vars(module).values():
+            if (isinstance(obj, type) and obj.__module__ == module.__name__ and isinstance(obj.__dict__.get("name"), str)
+                    and callable(getattr(obj, method, None))):
+                assert obj.name not in found, f"two {package.__name__} classes named {obj.name!r}"
+                found[obj.name] = obj
+    return found
+
+
+@pytest.mark.parametrize(("registry", "package", "method"), [(STRATEGIES, "hrcopt.strategies", "solve"),
+                                                              (METHODS, "hrcopt.methods", "build")])
+def test_the_lazy_tables_name_every_strategy_and_method_the_modules_define(registry, package, method):
+    declared = _declared(importlib.import_module(package), method)
+    assert set(declared) == set(registry) and {n: registry[n] for n in registry} == declared
+
+
+def test_looking_up_one_strategy_and_method_loads_their_modules_only():
+    probe = ("import sys; from hrcopt.strategies import STRATEGIES; from hrcopt.methods import METHODS\n"
+             "assert list(STRATEGIES) == ['nash', 'spe', 'dominance', 'pareto', 'stackelberg', 'mixed-nash']\n"
+             "assert 'bellman' in METHODS and len(METHODS) == 3\n"
+             "STRATEGIES['spe'](); METHODS['pief']()\n"
+             "print(sorted(m for m in sys.modules if m.startswith(('hrcopt.strategies.', 'hrcopt.methods.'))))")
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True, timeout=120)
+    assert out.stdout.split() == ["['hrcopt.methods.extensive',", "'hrcopt.methods.normal_form',", "'hrcopt.strategies.base',",
+                                  "'hrcopt.strategies.nash']"]

@@ -1,16 +1,43 @@
 """Decision-making methods M (Eq. 6), selectable by name (``get_method``): the perfect-information
 extensive form ``pief`` (Sec. 4.1), the ``normal-form`` (Sec. 2.1) and the Bellman method
-``bellman`` over the whole task (Eq. 8). Each follows :class:`hrcopt.core.decision.Method`."""
+``bellman`` over the whole task (Eq. 8). Each follows :class:`hrcopt.core.decision.Method`. The
+registry names each built-in method by where it lives; its module is imported when the method is
+first looked up (or one of the names below first asked for): a decision by ``pief`` does not load
+the Bellman method."""
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 from hrcopt.core.decision import Method
 from hrcopt.core.registry import Registry
-from hrcopt.methods.bellman import BellmanMethod
-from hrcopt.methods.extensive import ExtensiveForm, GameTree
-from hrcopt.methods.normal_form import NormalForm, NormalFormGame
 
-METHODS: Registry[type] = Registry("method", entries={"pief": ExtensiveForm, "normal-form": NormalForm, "bellman": BellmanMethod})
+METHODS: Registry[type] = Registry("method", lazy={
+    "pief": "hrcopt.methods.extensive:ExtensiveForm",
+    "normal-form": "hrcopt.methods.normal_form:NormalForm",
+    "bellman": "hrcopt.methods.bellman:BellmanMethod",
+})
+
+#: The names this package offers besides the registry's: each built-in method's class and the
+#: games they build, from their modules.
+_LAZY = {where.partition(":")[2]: where.partition(":")[0] for where in METHODS.lazy().values()}
+_LAZY.update(GameTree="hrcopt.methods.extensive", NormalFormGame="hrcopt.methods.normal_form")
+
+if TYPE_CHECKING:  # pragma: no cover
+    from hrcopt.methods.bellman import BellmanMethod
+    from hrcopt.methods.extensive import ExtensiveForm, GameTree
+    from hrcopt.methods.normal_form import NormalForm, NormalFormGame
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'hrcopt.methods' has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
 
 
 def register_method(name: str, factory: type, replace: bool = False) -> None:

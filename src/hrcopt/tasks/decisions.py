@@ -28,8 +28,8 @@ from hrcopt.core.iteration import Iteration
 from hrcopt.core.utility import MetricSet, QuantityContext
 from hrcopt.errors import InvalidGameError
 from hrcopt.metrics import get_metric_set
-from hrcopt.methods import ExtensiveForm
-from hrcopt.strategies import SubgamePerfect
+from hrcopt.methods.extensive import ExtensiveForm
+from hrcopt.strategies.nash import SubgamePerfect
 
 #: d_{M,S} of the paper (Sec. 4): perfect-information extensive form, subgame-perfect Nash.
 PAPER_DECISION = DecisionFunction(ExtensiveForm(), SubgamePerfect())
