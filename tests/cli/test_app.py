@@ -15,7 +15,7 @@ import sys
 
 import pytest
 
-from hrcopt.cli.app import I1_HELP, I2_HELP, cli_command
+from hrcopt.cli.app import I1_HELP, I2_HELP, cli_command, command_name
 from hrcopt.cli.main import load_commands, run_app
 from hrcopt.study import StudyStore
 
@@ -178,6 +178,18 @@ def test_the_command_lists_show_each_first_sentence_whole(capsys, monkeypatch):
             first = " ".join(sub.help.split()).split(". ")[0]
             assert first.split(" (Eq.")[0] in listing, (path, name)
         assert "..." not in listing, path
+
+
+def test_a_run_builds_the_command_it_names_alone():
+    """``hrcopt simulate ...`` builds the simulate command only; a group keeps every command of
+    its own; a name no command has, or none, builds them all (the help, the suggestion)."""
+    load_commands([])
+    every = cli_command()
+    assert len(every.commands) >= 20 and command_name(["-q", "study", "fit", "--db", "x"]) == "study"
+    assert list(cli_command("simulate").commands) == ["simulate"] and list(cli_command("export-efg").commands) == ["export-efg"]
+    study = cli_command("study").commands
+    assert list(study) == ["study"] and list(study["study"].commands) == list(every.commands["study"].commands)
+    assert list(cli_command("simulat").commands) == list(cli_command(None).commands) == list(every.commands)
 
 
 def test_i1_and_i2_have_one_name_everywhere():

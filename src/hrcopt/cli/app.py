@@ -8,6 +8,7 @@ study database, the human-model file).
 The usage errors come from the click that typer runs on: typer >= 0.29 bundles its own copy
 (``typer._click``), older ones use the ``click`` package; :func:`run_app` handles both."""
 
+import copy
 import json
 import sys
 import time
@@ -424,9 +425,28 @@ def _plain_values(command: Any) -> None:
     walk(command)
 
 
-def cli_command() -> Any:
-    """The click command of the whole app (what ``hrcopt`` runs)."""
-    command = typer.main.get_command(app)
+def command_name(argv: Sequence[str]) -> str | None:
+    """The command a run of ``hrcopt argv`` names: its first argument that is not a root option
+    (they take no value); None when there is none (``hrcopt --help``)."""
+    return next((a for a in argv if not a.startswith("-")), None)
+
+
+def _registered_name(info: Any) -> str:
+    return info.name or info.callback.__name__.lower().replace("_", "-")
+
+
+def cli_command(name: str | None = None) -> Any:
+    """The click command of the app (what ``hrcopt`` runs): with ``name``, a registered command
+    or group, the root with that command alone (the run of one command does not build the
+    others'), else with every command registered."""
+    only = app
+    if name is not None:
+        commands = [c for c in app.registered_commands if _registered_name(c) == name]
+        groups = [g for g in app.registered_groups if g.name == name]
+        if commands or groups:
+            only = copy.copy(app)
+            only.registered_commands, only.registered_groups = commands, groups
+    command = typer.main.get_command(only)
     _flags_as_flags(command)
     _short_helps(command)
     _plain_values(command)
@@ -446,7 +466,7 @@ def run_app(argv: list[str] | None = None) -> int:
     try:
         # Without standalone mode click returns the code of a typer.Exit raised in a command
         # (typer >= 0.29 turns Ctrl-C into Exit(130); older ones raise Abort).
-        code = cli_command().main(args=argv, prog_name="hrcopt", standalone_mode=False)
+        code = cli_command(command_name(sys.argv[1:] if argv is None else argv)).main(args=argv, prog_name="hrcopt", standalone_mode=False)
     except HrcoptError as exc:
         typer.echo(f"hrcopt: error: {_one_line(exc)}", err=True)
         return 2

@@ -39,9 +39,9 @@ COMMAND_MODULES = {
 
 
 def load_commands(argv: list[str]) -> None:
-    """Import the command modules a run of ``hrcopt argv`` needs: the first argument that is
-    not a root option (they take no value) names the command."""
-    name = next((a for a in argv if not a.startswith("-")), None)
+    """Import the command modules a run of ``hrcopt argv`` needs: those registering the command
+    it names (:func:`hrcopt.cli.app.command_name`)."""
+    name = _app.command_name(argv)
     modules = [m for m, names in COMMAND_MODULES.items() if name in names] or list(COMMAND_MODULES)
     for module in modules:
         importlib.import_module(f"hrcopt.cli.{module}")
