@@ -8,9 +8,12 @@ import os
 import subprocess
 import sys
 from collections import defaultdict
+from pathlib import Path
 
 from hrcopt.cli import app as app_module
 from hrcopt.cli.main import BLAS_THREADS, COMMAND_MODULES, load_commands
+
+HANDOVER = str(Path(__file__).resolve().parents[2] / "docs" / "examples" / "handover.toml")
 
 
 def _module(callback) -> str:
@@ -57,7 +60,7 @@ BLAS_PROBE = ("import os, runpy, sys; sys.argv = ['hrcopt'] + sys.argv[1:]; seen
 
 def _blas_seen(**given: str) -> dict:
     env = {**{k: v for k, v in os.environ.items() if k not in BLAS_THREADS[0]}, **given}
-    out = subprocess.run([sys.executable, "-c", BLAS_PROBE, "simulate", "handover", "--exact", "--json"],
+    out = subprocess.run([sys.executable, "-c", BLAS_PROBE, "simulate", HANDOVER, "--exact", "--json"],
                          capture_output=True, text=True, env=env, check=True, timeout=120)
     return eval(out.stdout.splitlines()[-1])  # noqa: S307 - the probe's own dict of strings
 
@@ -68,3 +71,32 @@ def test_the_command_runs_openblas_on_one_thread_from_before_numpy_loads():
 
 def test_a_thread_count_the_user_gives_is_kept():
     assert _blas_seen(OMP_NUM_THREADS="2") == {"OPENBLAS_NUM_THREADS": None, "GOTO_NUM_THREADS": None, "OMP_NUM_THREADS": "2"}
+
+
+#: ``hrcopt ARGS`` through main(), the run also registering an exit handler, holding an object
+#: whose finaliser would print in the teardown, and leaving a thread that prints a moment later.
+END_PROBE = ("import atexit, sys, threading, time; import hrcopt.cli.main as m\n"
+             "class Held:\n"
+             "    def __del__(self): print('torn down', flush=True)\n"
+             "def run(argv):\n"
+             "    atexit.register(print, 'handler ran')\n"
+             "    m.held = Held()\n"
+             "    code = run_app(argv)\n"
+             "    threading.Thread(target=lambda: (time.sleep(0.2), print('thread done'))).start()\n"
+             "    return code\n"
+             "run_app, m.run_app = m.run_app, run; sys.argv = ['hrcopt'] + sys.argv[1:]; m.main()")
+
+
+def test_the_process_ends_after_its_threads_and_exit_handlers_without_the_teardown():
+    done = subprocess.run([sys.executable, "-c", END_PROBE, "simulate", HANDOVER, "--exact", "--json"],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    body, tail = done.stdout.rsplit("}", 1)
+    assert '"scenario": "handover"' in body and tail.split() == ["thread", "done", "handler", "ran"]
+
+
+def test_the_process_ends_with_the_commands_status():
+    done = subprocess.run([sys.executable, "-c", END_PROBE, "simulate", HANDOVER, "--games", "0"],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2 and done.stderr == "hrcopt: error: games must be an integer >= 1, got 0\n", done.stderr
+    assert done.stdout.split() == ["thread", "done", "handler", "ran"]

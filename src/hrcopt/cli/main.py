@@ -4,10 +4,11 @@ simulate ...``: :mod:`hrcopt.cli.sim` and what it imports), and all of them, in 
 :data:`COMMAND_MODULES`, when it names no known command (``hrcopt --help``, a mistyped name).
 
 The command's process runs OpenBLAS (numpy's linear algebra) on one thread unless the user says
-otherwise (:data:`BLAS_THREADS`)."""
+otherwise (:data:`BLAS_THREADS`), and ends without the interpreter's teardown (:func:`main`)."""
 
 from __future__ import annotations
 
+import atexit
 import importlib
 import os
 import sys
@@ -60,13 +61,32 @@ def __getattr__(name: str):  # noqa: ANN202 - ``hrcopt.cli.main.app``: the app w
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
+def _end(status: list[int]) -> None:
+    """The process's last exit handler: stdout and stderr flushed, then the process ends with
+    ``status[0]`` (120 if a stream cannot be flushed, as Python's own exit says) without the
+    teardown of its modules, which frees every object one by one (20-28 ms of CPU once numpy,
+    typer and a command's modules are loaded) for a process about to end."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe or stream
+            status[0] = status[0] or 120
+    os._exit(status[0])
+
+
 def main() -> None:
     """The ``hrcopt`` command: :data:`BLAS_THREADS` set for this process and its children
-    before any command imports numpy, then :func:`run_app` on the arguments."""
+    before any command imports numpy, then :func:`run_app` on the arguments, and the process's
+    end through :func:`_end`. It is registered before any command runs, so it runs last: the
+    handlers registered by the command and the libraries it loads (Dask's, multiprocessing's,
+    logging's) run before it, and Python joins the threads left running before any handler."""
     names, count = BLAS_THREADS
     if not any(name in os.environ for name in names):
         os.environ[names[0]] = count
-    sys.exit(run_app(sys.argv[1:]))
+    status = [1]  # a run that raises: Python's status after a traceback
+    atexit.register(_end, status)
+    status[0] = run_app(sys.argv[1:])
+    sys.exit(status[0])
 
 
 if __name__ == "__main__":
