@@ -132,7 +132,7 @@ def _independent_value(robot: BayesAdaptiveRobot, policy: np.ndarray) -> float:
         values = robot._plan_values(f["plans"][f["plan_of"][col]], theta)
         F[:, col] = density @ values / density.sum()
     root, _ = robot._run(F[:, :, None], None, policy)
-    return float(root[0])
+    return float(root[0, 0])
 
 
 @pytest.mark.slow

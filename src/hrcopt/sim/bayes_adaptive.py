@@ -63,7 +63,7 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from typing import Any
 
@@ -79,7 +79,8 @@ from hrcopt.sim.adaptive import AdaptiveRobot
 from hrcopt.sim.bayes_kernels import backward_layers, plan_values
 from hrcopt.sim.optimal import objective_weights
 
-__all__ = ["DEFAULT_HORIZON", "BayesAdaptiveRobot", "PolicyValue", "count_layers", "dirichlet_quadrature", "play_bayes_game"]
+__all__ = ["DEFAULT_HORIZON", "BayesAdaptiveRobot", "PolicyValue", "count_layers", "dirichlet_quadrature", "play_bayes_game",
+           "values_of_populations"]
 
 DEFAULT_HORIZON = 60
 #: the largest number of belief states (count vectors x task states) solved at once
@@ -131,11 +132,15 @@ class CountLayers:
         return N, pos
 
 
-def count_layers(K: int, H: int) -> CountLayers:
-    """:class:`CountLayers` for K actions up to a total of H (read-only, shared)."""
+def _horizon(H: Any) -> int:
     if isinstance(H, bool) or not isinstance(H, (int, np.integer)) or H < 1:
         raise InvalidGameError(f"the horizon H (human actions the robot learns from) must be an integer >= 1, got {H!r}")
-    return _count_layers(int(K), int(H))
+    return int(H)
+
+
+def count_layers(K: int, H: int) -> CountLayers:
+    """:class:`CountLayers` for K actions up to a total of H (read-only, shared)."""
+    return _count_layers(int(K), _horizon(H))
 
 
 @functools.lru_cache(maxsize=64)
@@ -479,20 +484,30 @@ class BayesAdaptiveRobot:
             delta = np.where(self.legal_mask.T[None], phi[:, None, :] - expected, 0.0)  # [m, K, S] (0: a not legal at s)
             U[:, cols] = _drift_bound(phi, delta, C, C0, post[cols], B[cols], upper=True).T
             L[:, cols] = np.maximum(self._cheapest(plan)[:, None], _drift_bound(phi, delta, C, C0, post[cols], B[cols], upper=False).T)
-        # where to price the continuation first: the vectors most likely reached (the urn's
-        # probability of the counts, Dirichlet-multinomial) times the width of their bracket
-        log_dm = (gammaln(self.layers.H + 1.0) - gammaln(vec + 1.0).sum(axis=1) + gammaln(alpha.sum()) - gammaln(B)
+        return {"plans": uniq, "plan_ids": used, "plan_of": plan_of, "W": W, "L": L, "U": U, "F": L.copy(),
+                "priced": np.zeros(vec.shape[0], dtype=bool), "post": post}
+
+    def _pricing_order(self, root: np.ndarray) -> tuple[np.ndarray, int]:
+        """Where to price the continuation first for the robot started at the counts ``root``
+        (whose prior is this one's plus those counts, and whose horizon ends at layer H): the
+        vectors of layer H it reaches (those above ``root``), the most likely first (the urn's
+        probability of the counts, Dirichlet-multinomial) times the width of their bracket; and
+        how many of them make all but ``FRONTIER_TOLERANCE`` of that score (at least one)."""
+        f = self.frontier
+        vec = self.layers.vectors[self.layers.H]
+        cols = np.flatnonzero(np.all(vec >= root, axis=1))
+        alpha = np.asarray(self.prior.alpha) + root  # type: ignore[union-attr]
+        post = f["post"][cols]
+        counts = vec[cols] - root
+        log_dm = (gammaln(counts.sum(axis=1)[0] + 1.0) - gammaln(counts + 1.0).sum(axis=1) + gammaln(alpha.sum()) - gammaln(post.sum(axis=1))
                   + (gammaln(post) - gammaln(alpha)).sum(axis=1))
         with np.errstate(invalid="ignore", over="ignore"):
-            score = np.exp(log_dm) * (U - L).max(axis=0)
+            score = np.exp(log_dm) * (f["U"][:, cols] - f["L"][:, cols]).max(axis=0)
         score = np.where(np.isnan(score), np.inf, score)
         order = np.argsort(-score, kind="stable")
         rest = np.cumsum(score[order][::-1])[::-1]  # the score left from each position on
-        first = int(np.searchsorted(-rest, -FRONTIER_TOLERANCE * max(1.0, float(np.max(L[0]))), side="right"))
-        f = {"plans": uniq, "plan_ids": used, "plan_of": plan_of, "W": W, "L": L, "U": U, "F": L.copy(), "priced": np.zeros(vec.shape[0], dtype=bool),
-             "order": order, "post": post}
-        self._price(f, order[: max(first, 1)])
-        return f
+        first = int(np.searchsorted(-rest, -FRONTIER_TOLERANCE * max(1.0, float(np.max(f["L"][0, cols]))), side="right"))
+        return cols[order], max(first, 1)
 
     def _price(self, f: dict, cols: np.ndarray) -> None:
         """The true continuation ``F`` at the vectors ``cols`` of layer H, by quadrature, inside
@@ -571,12 +586,13 @@ class BayesAdaptiveRobot:
                 "root": t.root.astype(np.int64)}
 
     def _run(self, frontier: np.ndarray, theta: np.ndarray | None, slots: np.ndarray | None, tie_break: float = 0.0,
-             measure: str | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+             measure: str | None = None, stop: int = 0) -> tuple[np.ndarray, np.ndarray | None]:
         """Backward induction from layer H (``frontier`` [S, V_H, M]) to the root, the learned
         human being the urn (``theta`` None) or the humans ``theta`` [M, K]; the robot plays
         ``slots`` [decisions, all count vectors] or, when None, the best slot of column 0 with
         ``tie_break`` added to every iteration's cost there (the other columns, without it, follow
-        that choice), returned. Returns the root's value [M] and the choice."""
+        that choice), returned. Returns the values of the first task state at the count vectors of
+        layer ``stop`` [V_stop, M] (layer 0: the root's, [1, M]) and the choice."""
         f = self._flat
         t = self.table
         M = frontier.shape[2]
@@ -588,7 +604,7 @@ class BayesAdaptiveRobot:
         th = np.zeros((M, alpha.size)) if theta is None else np.ascontiguousarray(theta, dtype=np.float64)
         root = backward_layers(np.ascontiguousarray(frontier, dtype=np.float64), f["sizes"], f["offset"], f["vectors"], f["up"], f["kind"],
                          f["children"], f["slot_action"], f["delta"], f["next_state"], f["root"], f["row"], cost.astype(np.float64),
-                         alpha, th, theta is None, slots, choose, int(t.done), self.allowed, float(tie_break))
+                         alpha, th, theta is None, slots, choose, int(t.done), self.allowed, float(tie_break), int(stop))
         return root, (slots if choose else None)
 
     # -- solving and evaluating ---------------------------------------------------------------------------
@@ -605,24 +621,39 @@ class BayesAdaptiveRobot:
         left unpriced under its policy (the same for the posterior-mean robot's); more vectors
         are priced (twice as many each round) until e <= ``SOLVE_TOLERANCE`` of the value."""
         if "policy" not in self._solved:
-            f = self.frontier
-            while True:
-                slack = np.where(f["priced"][None, :], 0.0, f["U"] - f["L"])
-                # the choice on F with the tie-break; each policy on F, F + slack, and (for
-                # population_values, the last round's) L, U and W
-                values = [f["F"], f["F"] + slack, f["L"], f["U"], f["W"]]
-                mine, chosen = self._run(np.stack([f["F"], *values], axis=2), None, None, TIE_BREAK)
-                mine = mine[1:]
-                pm, _ = self._run(np.stack(values, axis=2), None, self.pm_policy)
-                errors = [mine[1] - mine[0], pm[1] - pm[0]]
-                if max(errors) <= SOLVE_TOLERANCE * max(1.0, abs(mine[0])) or f["priced"].all():
-                    break
-                todo = f["order"][~f["priced"][f["order"]]]
-                self._price(f, todo[: max(int(f["priced"].sum()), 1)])  # twice as many priced
-            self._solved["policy"] = chosen
-            self._solved["population"] = tuple(PolicyValue(name, *(float(root[i]) for i in (0, 2, 3, 4)))
-                                               for name, root in (("bayes-adaptive", mine), ("posterior-mean", pm)))
+            self._solved["population"] = self._solve_roots(np.zeros((1, len(self.prior.actions)), dtype=np.int64))[0]  # type: ignore[union-attr]
         return self
+
+    def _solve_roots(self, roots: np.ndarray) -> list[tuple[PolicyValue, PolicyValue]]:
+        """:meth:`solve` for the robots started at the count vectors ``roots`` [R, K] of one layer
+        kappa (the robots of the populations Dirichlet(prior + root), each learning for H - kappa
+        actions: their layers are these layers from kappa on): one backward induction for all of
+        them, the continuation priced where any of them needs it (each by its own order, as if
+        alone, until each one's unpriced error is within the tolerance). Their values, in order."""
+        f = self.frontier
+        kappa = int(roots[0].sum())
+        positions = np.array([self.layers.index(r)[1] for r in roots])
+        pricing = [self._pricing_order(r) for r in roots]
+        self._price(f, np.unique(np.concatenate([order[:first] for order, first in pricing])))
+        while True:
+            slack = np.where(f["priced"][None, :], 0.0, f["U"] - f["L"])
+            # the choice on F with the tie-break; each policy on F, F + slack, and (for
+            # population_values, the last round's) L, U and W
+            values = [f["F"], f["F"] + slack, f["L"], f["U"], f["W"]]
+            mine, chosen = self._run(np.stack([f["F"], *values], axis=2), None, None, TIE_BREAK, stop=kappa)
+            mine = mine[positions, 1:]
+            pm = self._run(np.stack(values, axis=2), None, self.pm_policy, stop=kappa)[0][positions]
+            todo = []
+            for (order, _), me, other in zip(pricing, mine, pm):
+                left = order[~f["priced"][order]]
+                if max(me[1] - me[0], other[1] - other[0]) > SOLVE_TOLERANCE * max(1.0, abs(me[0])) and left.size:
+                    todo.append(left[: max(order.size - left.size, 1)])  # twice as many priced
+            if not todo:
+                break
+            self._price(f, np.unique(np.concatenate(todo)))
+        self._solved["policy"] = chosen
+        return [tuple(PolicyValue(name, *(float(root[i]) for i in (0, 2, 3, 4))) for name, root in (("bayes-adaptive", me), ("posterior-mean", other)))
+                for me, other in zip(mine, pm)]
 
     @property
     def policy(self) -> np.ndarray:
@@ -664,7 +695,7 @@ class BayesAdaptiveRobot:
                 frontier[:, cols, :] = self._plan_values(plan, th, measure).T[:, None, :]
             for name in robots:
                 root, _ = self._run(frontier, th, policies[name](), measure=measure)
-                out[name][start:start + th.shape[0]] = root
+                out[name][start:start + th.shape[0]] = root[0]
         return out
 
     # -- playing --------------------------------------------------------------------------------------
@@ -684,6 +715,43 @@ class BayesAdaptiveRobot:
         N, v = self.layers.index(c)
         row = int(np.flatnonzero(t.decisions == n)[0])
         return t.legal[n][int(self.policy[row, self._flat["offset"][N] + v])]
+
+
+def values_of_populations(task: Any, priors: Sequence[DirichletHuman], horizon: int = DEFAULT_HORIZON,
+                      continuation: AdaptiveRobot | None = None) -> list[tuple[PolicyValue, PolicyValue]]:
+    """Per prior, :meth:`BayesAdaptiveRobot.population_values` of its robot on ``task`` with
+    ``horizon``, the priors solved together where they share their belief states: Dirichlet(alpha)
+    after the counts n is Dirichlet(alpha + n), so two priors whose parameters differ by whole
+    actions, alpha' = alpha + k, with the same total (the grid's populations, Dirichlet(1 + s I)
+    with s I in whole actions) meet at the same beliefs at the same number of actions to go
+    before their horizon. Their robots' problems are then one set of layers: those of the
+    smallest such prior b (alpha = b + k for each) with the horizon H + |k|, from layer |k| on,
+    each robot's root at its k (:meth:`BayesAdaptiveRobot._solve_roots`), the posterior-mean plans
+    and the continuation's quadrature shared by construction. ``continuation``: the posterior-mean
+    robot whose plan cache they share (its prior is replaced)."""
+    out: list[tuple[PolicyValue, PolicyValue] | None] = [None] * len(priors)
+    groups: list[list[int]] = []
+    alphas = [np.asarray(p.alpha, dtype=float) for p in priors]
+    for i, a in enumerate(alphas):
+        for g in groups:
+            k = a - alphas[g[0]]
+            if priors[i].actions == priors[g[0]].actions and np.array_equal(k, np.round(k)) and k.sum() == 0:
+                g.append(i)
+                break
+        else:
+            groups.append([i])
+    for g in groups:
+        base = np.min([alphas[i] for i in g], axis=0)
+        roots = np.array([alphas[i] - base for i in g])
+        exact = all(np.array_equal(base + r, alphas[i]) for r, i in zip(roots, g))
+        for members, ks in ([(g, roots)] if exact else [([i], np.zeros((1, base.size))) for i in g]):
+            prior = replace(priors[members[0]], alpha=tuple(alphas[members[0]] - ks[0]))
+            pm = None if continuation is None else replace(continuation, prior=prior)
+            robot = BayesAdaptiveRobot(task, prior, _horizon(horizon) + int(ks[0].sum()), continuation=pm)
+            continuation = robot.continuation
+            for i, values in zip(members, robot._solve_roots(ks.astype(np.int64))):
+                out[i] = values
+    return out  # type: ignore[return-value]
 
 
 #: Gauss-Jacobi nodes per coordinate of the Dirichlet quadrature of the continuation after H

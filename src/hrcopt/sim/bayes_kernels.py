@@ -12,13 +12,14 @@ __all__ = ["backward_layers", "plan_values"]
 
 @numba.njit(cache=True, nogil=True)
 def backward_layers(frontier, sizes, offset, vectors, up, kind, children, slot_action, delta, next_state, root, row, cost,  # noqa: ANN001, ANN202
-              alpha, theta, urn, slots, choose, done, allowed, tie):
+              alpha, theta, urn, slots, choose, done, allowed, tie, stop):
     """The layers' backward induction (see :meth:`BayesAdaptiveRobot._run`): nodes are
     numbered parents first, so one pass in decreasing order values every iteration tree, for
     the M frontiers or humans at once (innermost). The human's probabilities at a turn are
     restricted to its legal actions and renormalised (the urn's: the Dirichlet's aggregation, see
     :meth:`BayesAdaptiveRobot._restrictions`). With ``choose`` the robot's slot is the best of
-    column 0, whose iterations cost ``tie`` more (the tie-break), and the other columns follow it."""
+    column 0, whose iterations cost ``tie`` more (the tie-break), and the other columns follow it.
+    Returns the values of the first task state at every count vector of layer ``stop``: [V_stop, M]."""
     H = sizes.size - 1
     S = root.size
     M = frontier.shape[2]
@@ -32,7 +33,7 @@ def backward_layers(frontier, sizes, offset, vectors, up, kind, children, slot_a
     total = np.empty(M)
     z = np.empty(M)
     A = alpha.sum()
-    for N in range(H - 1, -1, -1):
+    for N in range(H - 1, stop - 1, -1):
         V = sizes[N]
         base = offset[N]
         cur = np.zeros((S + 1, V, M))
@@ -85,10 +86,7 @@ def backward_layers(frontier, sizes, offset, vectors, up, kind, children, slot_a
                 for m in range(M):
                     cur[s, v, m] = X[root[s], m]
         nxt = cur
-    out = np.empty(M)
-    for m in range(M):
-        out[m] = nxt[0, 0, m]
-    return out
+    return nxt[0].copy()
 
 
 @numba.njit(cache=True, nogil=True)

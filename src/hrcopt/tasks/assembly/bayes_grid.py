@@ -11,7 +11,6 @@ beside it; a gain is established only where the brackets separate.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -20,7 +19,7 @@ from hrcopt.errors import InvalidGameError
 from hrcopt.tasks.assembly import paper_grid
 from hrcopt.humans.bayesian import DirichletHuman
 from hrcopt.metrics import get_metric_set, metric_set_names
-from hrcopt.sim.bayes_adaptive import BayesAdaptiveRobot
+from hrcopt.sim.bayes_adaptive import BayesAdaptiveRobot, values_of_populations
 from hrcopt.sim.bayes_population import compare_on_population, gain_established
 from hrcopt.tasks.assembly import AssemblyTask, Durations
 
@@ -43,11 +42,14 @@ def _configurations(cubes: Sequence[int], ratios: Sequence[float], pass_times: S
 
 
 def grid_population(i1: float, i2: float, concentration: float) -> DirichletHuman:
-    """Dirichlet(1 + s (I1, I2, I3)) (see the module docstring)."""
+    """Dirichlet(1 + s (I1, I2, I3)) (see the module docstring), its parameters rounded to 12
+    decimals (1 + 10 x 0.7 is 8, not 8.000000000000002: the grid's points lie whole actions apart,
+    which lets a configuration's populations share their belief states,
+    :func:`~hrcopt.sim.bayes_adaptive.values_of_populations`)."""
     if not concentration >= 0:
         raise InvalidGameError(f"the concentration must be a number >= 0, got {concentration!r}")
     i3 = max(0.0, 1.0 - i1 - i2)
-    return DirichletHuman(tuple(1.0 + concentration * x for x in (i1, i2, i3)))
+    return DirichletHuman(tuple(round(1.0 + concentration * x, 12) for x in (i1, i2, i3)))
 
 
 def population_comparison(alpha: Sequence[float], cubes: Sequence[int], ratios: Sequence[float], pass_times: Sequence[float],
@@ -130,14 +132,9 @@ def gain_grid(cubes: Sequence[int], ratios: Sequence[float], pass_times: Sequenc
 def _configuration_rows(job: tuple) -> list[dict[str, Any]]:
     """The rows of :func:`gain_grid` for one configuration (in a worker process or not)."""
     labels, task, models, concentration, horizon = job
-    continuation = None
     rows = []
-    for m in models:
-        prior = grid_population(m.i1, m.i2, concentration)
-        kwargs = {} if continuation is None else {"continuation": replace(continuation, prior=prior)}
-        robot = BayesAdaptiveRobot(task, prior, horizon, **kwargs)
-        continuation = robot.continuation
-        bayes, pm = robot.population_values()
+    priors = [grid_population(m.i1, m.i2, concentration) for m in models]
+    for m, (bayes, pm) in zip(models, values_of_populations(task, priors, horizon)):
         gain = pm.value - bayes.value
         rows.append({**labels, "I1": m.i1, "I2": m.i2, "concentration": concentration, "horizon": horizon,
                      "bayes": bayes.value, "posterior_mean": pm.value, "gain_s": gain,
