@@ -185,7 +185,10 @@ def bayes(
                                           "human may err on every turn) instead of the real puzzle's rules (no error on the "
                                           "last empty slot)."),
     humans: int = typer.Option(200, "--humans", help="Humans drawn from the population for the per-human comparison."),
-    workers: int | None = typer.Option(None, "--workers", help="With --grid: solve the configurations in N processes at once."),
+    workers: int | None = typer.Option(None, "--workers", help="With --grid: solve the configurations on a local Dask cluster "
+                                       "of N worker processes."),
+    cluster: str | None = typer.Option(None, "--cluster", help="With --grid: solve the configurations on an existing Dask "
+                                       "scheduler (tcp://host:port)."),
     seed: int = typer.Option(1, "--seed", help="Seed of the drawn humans."),
     out: Path | None = typer.Option(None, "--out", help="Directory to write bayes.json and bayes.csv into."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON document."),
@@ -206,7 +209,7 @@ def bayes(
     times = numbers(pass_times, "--pass-times")
     if grid:
         rows = gain_grid(sizes, ks, times, concentration, horizon, log=info, human_time=human_time, robot_pass_time=robot_pass_time,
-                         last_slot_errors=last_slot_errors, workers=workers)
+                         last_slot_errors=last_slot_errors, workers=workers, cluster=cluster)
         doc = {"concentration": concentration, "horizon": horizon, "last_slot_errors": last_slot_errors, "rows": rows}
     else:
         if model is not None:

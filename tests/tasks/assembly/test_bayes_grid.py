@@ -11,14 +11,29 @@ from hrcopt.tasks.assembly import paper_grid
 from hrcopt.tasks.assembly.bayes_grid import gain_grid, grid_population
 
 
-def test_worker_processes_give_the_same_rows():
+@pytest.mark.slow
+def test_a_local_dask_cluster_and_an_existing_scheduler_give_the_same_rows():
+    from distributed import LocalCluster
+
     models = paper_grid()[10:13]
     serial = gain_grid((2, 3), (3.0,), (0.0,), horizon=6, models=models)
-    parallel = gain_grid((2, 3), (3.0,), (0.0,), horizon=6, models=models, workers=2)
-    assert parallel == serial and len(serial) == 6
+    local = gain_grid((2, 3), (3.0,), (0.0,), horizon=6, models=models, workers=2)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None) as cluster:
+        remote = gain_grid((2, 3), (3.0,), (0.0,), horizon=6, models=models, cluster=cluster.scheduler_address)
+    assert local == serial and remote == serial and len(serial) == 6
     assert all(r["gain_s"] >= -1e-9 * r["posterior_mean"] for r in serial)
+
+
+def test_bad_workers_and_an_unreachable_scheduler_raise_our_errors():
+    from hrcopt.sim.cluster import ClusterError
+
+    models = paper_grid()[10:11]
     with pytest.raises(InvalidGameError, match="workers"):
         gain_grid((2,), (3.0,), (0.0,), horizon=6, models=models, workers=0)
+    with pytest.raises(InvalidGameError, match="not both"):
+        gain_grid((2,), (3.0,), (0.0,), horizon=6, models=models, workers=2, cluster="tcp://127.0.0.1:9")
+    with pytest.raises(ClusterError, match="cannot reach the Dask scheduler at 'tcp://127.0.0.1:9'"):
+        gain_grid((2,), (3.0,), (0.0,), horizon=6, models=models, cluster="tcp://127.0.0.1:9", timeout=2)
 
 
 def test_a_grid_point_is_the_belief_after_ten_actions_from_a_uniform_prior():

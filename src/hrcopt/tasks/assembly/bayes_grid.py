@@ -97,41 +97,45 @@ def _planners(task) -> dict:  # noqa: ANN001
 def gain_grid(cubes: Sequence[int], ratios: Sequence[float], pass_times: Sequence[float], concentration: float = 10.0,
               horizon: int = 60, models: Sequence[Any] | None = None, log: Callable[[str], Any] | None = None,
               human_time: float = 15.0, robot_pass_time: float = 0.0, last_slot_errors: bool = False,
-              workers: int | None = None) -> list[dict[str, Any]]:
+              workers: int | None = None, cluster: str | None = None, timeout: float = 10.0) -> list[dict[str, Any]]:
     """For each configuration and grid point: the true values of the Bayes-adaptive and the
     posterior-mean robots on the point's population, the gain (s and %), whether it is
-    established (the brackets separate), the brackets, and the values on P_H. The posterior-mean
-    robot's plans are shared by the points of a configuration (they depend on the estimate, not
-    on the prior); ``workers``: configurations solved in that many processes at once."""
+    established (the brackets separate), the brackets, and the values on P_H. The points of a
+    configuration are solved together where their populations share belief states
+    (:func:`~hrcopt.sim.bayes_adaptive.values_of_populations`: the paper's grid, all 65 in one set
+    of layers). The configurations are solved in this process, on a local Dask cluster of
+    ``workers`` processes, or on the Dask scheduler at ``cluster`` (:func:`hrcopt.sim.cluster.dask_map`):
+    the same rows, in the same order, either way."""
+    from hrcopt.sim.cluster import dask_map
+
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise InvalidGameError(f"workers must be an integer >= 1, got {workers!r}")
+    if workers is not None and cluster is not None:
+        raise InvalidGameError("give either workers (a local Dask cluster) or cluster (an existing scheduler), not both")
     models = list(paper_grid() if models is None else models)
     configs = list(_configurations(cubes, ratios, pass_times, human_time, robot_pass_time, last_slot_errors))
-    jobs = [(labels, task, models, concentration, horizon) for labels, task in configs]
-    if workers is None or workers == 1 or len(jobs) == 1:
-        parts = map(_configuration_rows, jobs)
+    parts: dict[int, list[dict[str, Any]]] = {}
+
+    def done(i: int, part: list[dict[str, Any]]) -> None:
+        parts[i] = part
+        if log is not None:
+            labels = configs[i][0]
+            log(f"{labels['cubes']} cubes, 1:{labels['ratio']:g}, {labels['human_pass_time']:g} s passes: largest gain "
+                f"{max(r['gain_pct'] for r in part):.3f} %, mean {np.mean([r['gain_pct'] for r in part]):.3f} %, "
+                f"established at {sum(r['gain_established'] for r in part)} of {len(part)} points")
+
+    arguments = (configs, models, concentration, horizon)
+    if cluster is None and (workers is None or workers == 1 or len(configs) == 1):
+        for i in range(len(configs)):
+            done(i, _configuration_rows(i, *arguments))
     else:
-        from concurrent.futures import ProcessPoolExecutor
-
-        pool = ProcessPoolExecutor(max_workers=workers)
-        parts = pool.map(_configuration_rows, jobs)
-    rows = []
-    try:
-        for (labels, _), part in zip(configs, parts):
-            rows.extend(part)
-            if log is not None:
-                log(f"{labels['cubes']} cubes, 1:{labels['ratio']:g}, {labels['human_pass_time']:g} s passes: largest gain "
-                    f"{max(r['gain_pct'] for r in part):.3f} %, mean {np.mean([r['gain_pct'] for r in part]):.3f} %, "
-                    f"established at {sum(r['gain_established'] for r in part)} of {len(part)} points")
-    finally:
-        if workers is not None and workers > 1 and len(jobs) > 1:
-            pool.shutdown()
-    return rows
+        dask_map(_configuration_rows, list(range(len(configs))), arguments, workers, cluster, timeout, done)
+    return [row for i in range(len(configs)) for row in parts[i]]
 
 
-def _configuration_rows(job: tuple) -> list[dict[str, Any]]:
-    """The rows of :func:`gain_grid` for one configuration (in a worker process or not)."""
-    labels, task, models, concentration, horizon = job
+def _configuration_rows(i: int, configs: list, models: list, concentration: float, horizon: int) -> list[dict[str, Any]]:
+    """The rows of :func:`gain_grid` for configuration ``i`` (in a worker process or not)."""
+    labels, task = configs[i]
     rows = []
     priors = [grid_population(m.i1, m.i2, concentration) for m in models]
     for m, (bayes, pm) in zip(models, values_of_populations(task, priors, horizon)):
