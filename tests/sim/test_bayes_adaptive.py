@@ -18,8 +18,9 @@ from hrcopt.errors import InvalidGameError, InvalidProbabilityError
 from hrcopt.tasks.assembly import HumanModel
 from hrcopt.humans.bayesian import DirichletHuman
 from hrcopt.methods.tabular import DECISION, LEAF, tabulate
-from hrcopt.sim.adaptive import simulate_adaptive
-from hrcopt.sim.bayes_adaptive import TIE_BREAK, BayesAdaptiveRobot, count_layers, dirichlet_quadrature, play_bayes_game
+from hrcopt.sim.adaptive import AdaptiveRobot, simulate_adaptive
+from hrcopt.sim.bayes_adaptive import (TIE_BREAK, BayesAdaptiveRobot, count_layers, dirichlet_quadrature, play_bayes_game,
+                                      values_of_populations)
 from hrcopt.sim.exact import evaluate
 from hrcopt.sim.optimal import optimal_robot
 from hrcopt.tasks.assembly import AssemblyTask, AssemblyTeamTask, Durations
@@ -219,6 +220,24 @@ def test_the_values_are_the_previous_solvers(cubes, ratio, passes, alpha, horizo
     assert (bayes.value, bayes.low, bayes.high, pm.value) == pytest.approx(population, rel=1e-9)
     values = robot.human_values(np.array([[0.5, 0.3, 0.2]]))
     assert (values["bayes-adaptive"][0], values["posterior-mean"][0]) == pytest.approx(human, rel=1e-9)
+
+
+def test_populations_whole_actions_apart_share_their_layers_and_keep_their_values():
+    """Three priors whose parameters differ by whole actions with the same total (one set of layers,
+    from the smallest (1, 1, 1) on) and one that does not (solved alone): each keeps the values of
+    its robot solved alone, to the solver's tolerance (the shared layers price the continuation
+    wherever any of them needs it)."""
+    task = assembly(3, 3.0, last_slot_errors=False)
+    priors = [DirichletHuman((2.0, 3.0, 1.0)), DirichletHuman((1.0, 4.0, 1.0)), DirichletHuman((3.0, 1.0, 2.0)),
+              DirichletHuman((1.5, 2.0, 2.5))]
+    shared = values_of_populations(task, priors, 20, AdaptiveRobot(task, "optimal", priors[0], COARSE))
+    for prior, pair in zip(priors, shared):
+        alone = BayesAdaptiveRobot(task, prior, 20, resolution=COARSE).population_values()
+        for mine, theirs in zip(pair, alone):
+            assert (mine.value, mine.low, mine.high, mine.truncated) == pytest.approx(
+                (theirs.value, theirs.low, theirs.high, theirs.truncated), rel=1e-9)
+    with pytest.raises(InvalidGameError, match="horizon"):
+        values_of_populations(task, priors[:1], 0)
 
 
 # -- the real puzzle's last slot (no error there): against an enumeration of histories --------------------------
