@@ -7,9 +7,10 @@ from the repository root:
 Each command runs once first, so that Python's bytecode caches exist (an installed package has
 them; ``PYTHONDONTWRITEBYTECODE`` is cleared for the children) and numba's on-disk cache of
 the compiled kernel too, then ``--repeat`` times; the median and the minimum wall time are
-reported, the median CPU time of the child (user + sys, ``resource.getrusage``: on a shared
-machine the wall time waits for other jobs, the CPU time does not), with the modules each command leaves unloaded among pandas, matplotlib, numba, dask,
-fastapi and scipy. It ends with one JSON line.
+reported, and the least and the median CPU time of the child (user + sys, ``resource.getrusage``:
+on a shared machine the wall time waits for other jobs, the CPU time does not), with the modules
+each command leaves unloaded among pandas, matplotlib, numba, dask, fastapi and scipy. It ends
+with one JSON line.
 """
 
 from __future__ import annotations
@@ -66,9 +67,10 @@ def main(argv: list[str] | None = None) -> int:
         result[f"{name}_s"] = round(statistics.median(times), 3)
         result[f"{name}_min_s"] = round(min(times), 3)
         result[f"{name}_cpu_s"] = round(statistics.median(cpu for _, cpu in runs), 3)
+        result[f"{name}_cpu_min_s"] = round(min(cpu for _, cpu in runs), 3)
         result[f"{name}_loads"] = loaded(command, env)
         print(f"{'hrcopt ' + ' '.join(command):<70} median {statistics.median(times):.3f} s, min {min(times):.3f} s, "
-              f"CPU {result[f'{name}_cpu_s']:.3f} s; "
+              f"CPU least / median {result[f'{name}_cpu_min_s']:.3f} / {result[f'{name}_cpu_s']:.3f} s; "
               f"loads {', '.join(result[f'{name}_loads']) or 'none of ' + ', '.join(HEAVY)}", file=sys.stderr)
     result["load_average"] = round(os.getloadavg()[0], 2)
     result["cpus"] = os.cpu_count()
