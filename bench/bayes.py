@@ -1,21 +1,21 @@
 """The Bayes-adaptive robot (:mod:`hrcopt.sim.bayes_adaptive`) at H = 60 on the real puzzle
 (no error on the last slot): ``hrcopt bayes --prior 2,2,2 --cubes 3 --ratios 3`` as a whole
 process; one grid configuration (3 cubes, 1:3) over ``--points`` of the 65 populations of Sec.
-5.4.3 in process (the posterior-mean robot's plans shared), extrapolated to the paper's grid
-(2-5 cubes x 1:1, 1:3, 1:5: 12 configurations); and one population on the 12-cube puzzle; with
-``--grid``, the paper's grid itself, ``hrcopt bayes --grid --cubes 2,3,4,5 --ratios 1,3,5``, as
-a whole process (the extrapolation from a few points overstates it: the populations of a
-configuration share the continuation where they meet at the same Dirichlet parameters). Not a
-test: the numbers depend on the machine and its load. Run from the repository root:
+5.4.3 in process (all 65 by default: they are solved in one set of belief layers,
+:func:`~hrcopt.sim.bayes_adaptive.values_of_populations`, so a few points say little about the
+65); and one population on the 12-cube puzzle; with ``--grid``, the paper's grid itself,
+``hrcopt bayes --grid --cubes 2,3,4,5 --ratios 1,3,5`` (12 configurations x 65 points), as a whole
+process. Not a test: the numbers depend on the machine and its load. Run from the repository root:
 
-    python bench/bayes.py [--points 5] [--skip-12] [--grid]
+    python bench/bayes.py [--points 65] [--skip-12] [--grid]
 
 Each figure is wall time and CPU time (``time.process_time``, or the child's user + system time
 for the whole process), with the load average when it ran, and each is for inputs no earlier
 call had with **all caches emptied**: the whole process a new one, the two in-process figures
-after ``hrcopt.core.memo.clear_caches`` (what one solve shares inside itself, the posterior-mean
-robot's plans across a configuration's populations, is the method's); the numba kernels are
-loaded from their disk cache (a first run compiles them). It ends with one JSON line.
+after ``hrcopt.core.memo.clear_caches`` (what one solve shares inside itself, the belief layers
+and the posterior-mean robot's plans across a configuration's populations, is the method's); the
+numba kernels are loaded from their disk cache (a first run compiles them). It ends with one JSON
+line.
 """
 
 from __future__ import annotations
@@ -50,8 +50,7 @@ def grid_configuration(points: int) -> dict:
     c0, w0 = time.process_time(), time.perf_counter()
     rows = gain_grid((3,), (3.0,), (0.0,), models=models)
     cpu, wall = time.process_time() - c0, time.perf_counter() - w0
-    return {"points": len(rows), "wall_s": round(wall, 3), "cpu_s": round(cpu, 3),
-            "grid_cpu_s_extrapolated": round(cpu / len(rows) * 65 * 12, 1)}
+    return {"points": len(rows), "wall_s": round(wall, 3), "cpu_s": round(cpu, 3)}
 
 
 def twelve_cubes() -> dict:
@@ -69,9 +68,9 @@ def twelve_cubes() -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--points", type=int, default=5)
+    parser.add_argument("--points", type=int, default=65)
     parser.add_argument("--skip-12", action="store_true")
-    parser.add_argument("--grid", action="store_true", help="also the whole grid as a process (minutes)")
+    parser.add_argument("--grid", action="store_true", help="also the whole grid as a process (about 20 s of CPU)")
     a = parser.parse_args()
     out = {"load": os.getloadavg()[0]}
     whole_process(["bayes", "--prior", "2,2,2", "--cubes", "2", "--ratios", "3", "--horizon", "5", "--humans", "2"])  # warm numba's cache
