@@ -131,11 +131,11 @@ class AdaptiveRobot:
     def _probabilities(self, models: Sequence[Any]) -> np.ndarray:
         """The chance probabilities [Q, nodes, width] of the table with the learned human played
         by each of ``models`` (i.i.d. estimates), as :meth:`TaskTable.chance_probabilities`
-        gives them: restricted to each turn's legal actions and renormalised."""
-        agent = self.agent
-        actions = agent.action_names
-        return self.table.iid_probabilities([[m.action_probabilities(None, agent).get(a, 0.0) for a in actions] for m in models],
-                                            actions)
+        gives them: restricted to each turn's legal actions and renormalised. The models are
+        rounded estimates (:func:`~hrcopt.humans.bayesian.model_of_key`: distributions over the
+        prior's actions, the human's), read directly."""
+        actions = self.agent.action_names
+        return self.table.iid_probabilities([[m.probabilities.get(a, 0.0) for a in actions] for m in models], actions)
 
     def known_policy(self, model: Any) -> np.ndarray:
         """The same planner told the true human: the known-model robot the regret compares to."""

@@ -42,6 +42,11 @@ Against one human with known theta (a human drawn from the population), the same
 played with theta instead of the urn, and the robot's plan after layer H is evaluated exactly
 (a linear system per plan): the values are then exact.
 
+The layers depend on the prior only through alpha + n: priors whose parameters lie whole
+actions apart with the same total (the populations of the grid of Sec. 5.4.3) meet at the same
+beliefs with the same number of actions left, so their robots are solved in one set of layers,
+each from its own root (:func:`values_of_populations`).
+
 Where the human cannot play every action (the real puzzle's last empty slot, where the one
 free cube can only go to its own slot: g or w), their choice is theta restricted to the legal
 set R and renormalised, theta_a / theta_R, as everywhere in the library. Under Dirichlet(beta)
