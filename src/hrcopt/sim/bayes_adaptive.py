@@ -73,8 +73,6 @@ from functools import cached_property
 from typing import Any
 
 import numpy as np
-from scipy import linalg
-from scipy.special import gammaln
 
 from hrcopt.core.memo import register_cache
 from hrcopt.errors import InvalidGameError
@@ -504,8 +502,8 @@ class BayesAdaptiveRobot:
         alpha = np.asarray(self.prior.alpha) + root  # type: ignore[union-attr]
         post = f["post"][cols]
         counts = vec[cols] - root
-        log_dm = (gammaln(counts.sum(axis=1)[0] + 1.0) - gammaln(counts + 1.0).sum(axis=1) + gammaln(alpha.sum()) - gammaln(post.sum(axis=1))
-                  + (gammaln(post) - gammaln(alpha)).sum(axis=1))
+        log_dm = (_lgamma(counts.sum(axis=1)[0] + 1.0) - _lgamma(counts + 1.0).sum(axis=1) + _lgamma(alpha.sum()) - _lgamma(post.sum(axis=1))
+                  + (_lgamma(post) - _lgamma(alpha)).sum(axis=1))
         with np.errstate(invalid="ignore", over="ignore"):
             score = np.exp(log_dm) * (f["U"][:, cols] - f["L"][:, cols]).max(axis=0)
         score = np.where(np.isnan(score), np.inf, score)
@@ -768,37 +766,59 @@ SOLVE_TOLERANCE = 1e-10
 FRONTIER_TOLERANCE = 1e-8
 
 
-@functools.lru_cache(maxsize=65536)
-def _jacobi(n: int, p: float, q: float) -> tuple[np.ndarray, np.ndarray]:
-    """Nodes x in (0, 1) and weights w (summing to 1) with sum w f(x) = E[f(X)], X ~ Beta(p, q),
-    for f(x) = g(x) / (x^i (1 - x)^j) with g a polynomial of degree < 2n and i, j in {0, 1}
-    where p > 1, q > 1 (the shifted weight x^(p - 1 - i)(1 - x)^(q - 1 - j): a value that
-    grows like 1 / theta_a as theta_a -> 0 is integrated as a polynomial)."""
-    i, j = float(p > 1.0), float(q > 1.0)
-    t, w = _gauss_jacobi(n, q - 1.0 - j, p - 1.0 - i)
-    x = (1.0 + t) / 2.0
-    w = w * x**i * (1.0 - x) ** j
-    return x, w / w.sum()
+#: the Gauss-Jacobi rules computed so far: (nodes, p, q) -> (x, w) (see :func:`_jacobi_rules`)
+_RULES: dict[tuple[int, float, float], tuple[np.ndarray, np.ndarray]] = {}
+register_cache(_RULES.clear)
 
 
-register_cache(_jacobi.cache_clear)
+def _jacobi_rules(n: int, pq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For each row (p, q) of ``pq`` [U, 2], nodes x in (0, 1) and weights w (summing to 1) with
+    sum w f(x) = E[f(X)], X ~ Beta(p, q), for f(x) = g(x) / (x^i (1 - x)^j) with g a polynomial of
+    degree < 2n and i, j in {0, 1} where p > 1, q > 1 (the shifted weight x^(p - 1 - i)(1 - x)^(q - 1 - j):
+    a value that grows like 1 / theta_a as theta_a -> 0 is integrated as a polynomial): [U, n]
+    each; the rules not computed before are computed at once (:func:`_gauss_jacobi`) and kept."""
+    keys = [(n, float(p), float(q)) for p, q in pq]
+    missing = np.array([k[1:] for k in dict.fromkeys(keys) if k not in _RULES], dtype=float).reshape(-1, 2)
+    if missing.size:
+        p, q = missing[:, 0], missing[:, 1]
+        i, j = (p > 1.0).astype(float), (q > 1.0).astype(float)
+        t, w = _gauss_jacobi(n, q - 1.0 - j, p - 1.0 - i)
+        x = (1.0 + t) / 2.0
+        w = w * x ** i[:, None] * (1.0 - x) ** j[:, None]
+        w = w / w.sum(axis=1, keepdims=True)
+        _RULES.update(((n, float(a), float(b)), (xa, wa)) for a, b, xa, wa in zip(p, q, x, w))
+    rules = [_RULES[k] for k in keys]
+    return np.array([r[0] for r in rules]).reshape(len(keys), n), np.array([r[1] for r in rules]).reshape(len(keys), n)
 
 
-def _gauss_jacobi(n: int, a: float, b: float) -> tuple[np.ndarray, np.ndarray]:
-    """The n-point Gauss rule of the weight (1 - t)^a (1 + t)^b on (-1, 1), weights up to a
-    constant, by Golub-Welsch on the monic Jacobi recurrence (no normalising constant
-    2^(a + b + 1) B(a + 1, b + 1), which overflows for a population of thousands of actions)."""
-    k = np.arange(n, dtype=float)
+def _gauss_jacobi(n: int, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The n-point Gauss rules of the weights (1 - t)^a (1 + t)^b on (-1, 1), one per entry of a and
+    b [U], weights up to a constant: [U, n] each. Golub-Welsch on the monic Jacobi recurrence (no
+    normalising constant 2^(a + b + 1) B(a + 1, b + 1), which overflows for a population of
+    thousands of actions): the nodes are the eigenvalues of the symmetric tridiagonal Jacobi matrix
+    J (every rule's at once), the weights the Christoffel numbers 1 / sum_k p_k(t)^2 of its
+    orthonormal polynomials (J's recurrence), which are the squared first components of J's
+    normalised eigenvectors."""
+    k = np.arange(n, dtype=float)[None, :]
+    a, b = np.asarray(a, dtype=float)[:, None], np.asarray(b, dtype=float)[:, None]
     s = 2.0 * k + a + b
     with np.errstate(invalid="ignore", divide="ignore"):
         diagonal = np.where(k == 0, (b - a) / (a + b + 2.0), (b * b - a * a) / (s * (s + 2.0)))
-    m = k[1:]
-    sm = s[1:]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        off = np.where(m == 1, 4.0 * (1 + a) * (1 + b) / ((2 + a + b) ** 2 * (3 + a + b)),
-                       4.0 * m * (m + a) * (m + b) * (m + a + b) / (sm**2 * (sm + 1.0) * (sm - 1.0)))
-    t, vectors = linalg.eigh_tridiagonal(diagonal, np.sqrt(off))
-    return t, vectors[0] ** 2
+        m, sm = k[:, 1:], s[:, 1:]
+        off = np.sqrt(np.where(m == 1, 4.0 * (1 + a) * (1 + b) / ((2 + a + b) ** 2 * (3 + a + b)),
+                               4.0 * m * (m + a) * (m + b) * (m + a + b) / (sm**2 * (sm + 1.0) * (sm - 1.0))))
+    J = np.zeros((a.shape[0], n, n))
+    r = np.arange(n)
+    J[:, r, r] = diagonal
+    J[:, r[:-1], r[1:]] = off
+    J[:, r[1:], r[:-1]] = off
+    t = np.linalg.eigvalsh(J)
+    previous, current = np.zeros_like(t), np.ones_like(t)
+    total = np.ones_like(t)
+    for i in range(n - 1):
+        previous, current = current, ((t - diagonal[:, i:i + 1]) * current - (off[:, i - 1:i] * previous if i else 0.0)) / off[:, i:i + 1]
+        total += current * current
+    return t, 1.0 / total
 
 
 def dirichlet_quadrature(beta: np.ndarray, nodes: int = QUADRATURE_NODES) -> tuple[np.ndarray, np.ndarray]:
@@ -813,9 +833,9 @@ def dirichlet_quadrature(beta: np.ndarray, nodes: int = QUADRATURE_NODES) -> tup
     for k in range(K - 1):
         pairs = np.round(np.stack([beta[:, k], rest[:, k + 1]], axis=1), 12)
         unique, inverse = np.unique(pairs, axis=0, return_inverse=True)
-        rules = [_jacobi(int(nodes), float(a), float(b)) for a, b in unique]
-        xs[:, k] = np.stack([r[0] for r in rules])[inverse.ravel()]
-        ws[:, k] = np.stack([r[1] for r in rules])[inverse.ravel()]
+        x, w = _jacobi_rules(int(nodes), unique)
+        xs[:, k] = x[inverse.ravel()]
+        ws[:, k] = w[inverse.ravel()]
     grid = np.indices((nodes,) * (K - 1)).reshape(K - 1, -1)  # [K - 1, nodes^(K-1)]
     theta = np.zeros((m, grid.shape[1], K))
     weights = np.ones((m, grid.shape[1]))
@@ -827,6 +847,11 @@ def dirichlet_quadrature(beta: np.ndarray, nodes: int = QUADRATURE_NODES) -> tup
         weights = weights * ws[:, k, grid[k]]
     theta[:, :, K - 1] = left
     return theta, weights
+
+
+def _lgamma(x: Any) -> np.ndarray:
+    """log Gamma(x), elementwise (:func:`math.lgamma`)."""
+    return np.asarray(np.frompyfunc(math.lgamma, 1, 1)(np.asarray(x, dtype=float)), dtype=float)
 
 
 def _dirichlet_ratio(beta: np.ndarray, B: np.ndarray, subset: np.ndarray, a: int) -> np.ndarray:
