@@ -146,10 +146,10 @@ def test_the_gain_reported_on_the_truncated_model_was_not_the_built_robots():
     from hrcopt.sim.bayes_population import gain_established, gain_message
 
     robot = BayesAdaptiveRobot(assembly(2, 3.0), DirichletHuman((2.0, 10.0, 1.0)), horizon=8)
-    f = robot.frontier
+    f = robot.solve().frontier  # the continuation priced where the robot's value needs it
     _, truncated_robot = robot._run(f["W"][:, :, None], None, None, TIE_BREAK)
     stack = np.stack([f["F"], f["L"], f["U"], f["W"]], axis=2)
-    old, _ = robot._run(stack, None, truncated_robot)
+    old = robot._run(stack, None, truncated_robot)[0][0]
     assert old[3] == pytest.approx(88.274, abs=1e-3) and old[0] == pytest.approx(101.693, abs=1e-3)
     assert old[1] <= old[0] <= old[2]
     bayes, pm = robot.population_values()

@@ -462,7 +462,8 @@ class BayesAdaptiveRobot:
         """Per count vector v of layer H (and task state s): ``plan`` index, ``W`` the plan's
         value against a human with the estimate's probabilities (P_H), ``F`` its expected value
         over the Dirichlet(alpha + v) of the human's probabilities (the true continuation, by
-        quadrature), and ``L`` and ``U`` the rigorous bounds of that expectation."""
+        quadrature where :meth:`solve` prices it, ``priced``; ``L`` elsewhere), and ``L`` and ``U``
+        the rigorous bounds of that expectation."""
         t = self.table
         S = t.n_states
         vec = self.layers.vectors[self.layers.H]
