@@ -1,6 +1,7 @@
 """The entry point imports the command modules a run needs: the table of which module registers
 which command is the registration's own, and a run of one command leaves the others' modules
-unloaded; its process runs OpenBLAS on one thread unless told otherwise."""
+unloaded; its process runs OpenBLAS on one thread unless told otherwise, collects garbage every
+GC_THRESHOLD objects and ends without the teardown."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ from collections import defaultdict
 from pathlib import Path
 
 from hrcopt.cli import app as app_module
-from hrcopt.cli.main import BLAS_THREADS, COMMAND_MODULES, load_commands
+from hrcopt.cli.main import BLAS_THREADS, COMMAND_MODULES, GC_THRESHOLD, load_commands
 
 HANDOVER = str(Path(__file__).resolve().parents[2] / "docs" / "examples" / "handover.toml")
 
@@ -100,3 +101,24 @@ def test_the_process_ends_with_the_commands_status():
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 2 and done.stderr == "hrcopt: error: games must be an integer >= 1, got 0\n", done.stderr
     assert done.stdout.split() == ["thread", "done", "handler", "ran"]
+
+
+#: ``hrcopt ARGS`` through main(), the run printing the collector's first threshold and how many
+#: collections it made, on the last line.
+GC_PROBE = ("import gc, sys; import hrcopt.cli.main as m\n"
+            "def run(argv):\n"
+            "    before = sum(s['collections'] for s in gc.get_stats())\n"
+            "    code = run_app(argv)\n"
+            "    print(gc.get_threshold()[0], sum(s['collections'] for s in gc.get_stats()) - before)\n"
+            "    return code\n"
+            "run_app, m.run_app = m.run_app, run; sys.argv = ['hrcopt'] + sys.argv[1:]; m.main()")
+
+
+def test_the_command_collects_garbage_every_gc_threshold_objects():
+    """The scenario command's start (typer, numpy, hrcopt's modules: ~30,000 objects that live
+    until the end) makes one collection at most, where Python's 700 made about 80."""
+    done = subprocess.run([sys.executable, "-c", GC_PROBE, "simulate", HANDOVER, "--exact", "--json"],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    threshold, collections = map(int, done.stdout.splitlines()[-1].split())
+    assert threshold == GC_THRESHOLD == 50_000 and collections <= 1
