@@ -150,6 +150,8 @@ def test_the_bayes_command(capsys, tmp_path):
     assert len(grid) == 65 and all(r["gain_s"] >= -1e-9 for r in grid)
     code, out, err = run(capsys, "bayes", "--grid", "--prior", "1,1,1")
     assert code == 2 and "one of" in err
+    code, out, err = run(capsys, "bayes", "--grid", "--cubes", "2", "--horizon", "6", "--workers", "2", "--cluster", "tcp://127.0.0.1:9")
+    assert code == 2 and "not both" in err
 
 
 @pytest.mark.slow
