@@ -501,10 +501,12 @@ class BayesAdaptiveRobot:
         vec = self.layers.vectors[self.layers.H]
         cols = np.flatnonzero(np.all(vec >= root, axis=1))
         alpha = np.asarray(self.prior.alpha) + root  # type: ignore[union-attr]
-        post = f["post"][cols]
+        if "lgamma" not in f:  # log Gamma of the frontier's parameters, their totals and of n + 1: shared by every root
+            f["lgamma"] = (_lgamma(f["post"]), _lgamma(f["post"].sum(axis=1)), _lgamma(np.arange(self.layers.H + 1) + 1.0))
+        lg_post, lg_total, lg_factorial = f["lgamma"]
         counts = vec[cols] - root
-        log_dm = (_lgamma(counts.sum(axis=1)[0] + 1.0) - _lgamma(counts + 1.0).sum(axis=1) + _lgamma(alpha.sum()) - _lgamma(post.sum(axis=1))
-                  + (_lgamma(post) - _lgamma(alpha)).sum(axis=1))
+        log_dm = (lg_factorial[counts.sum(axis=1)[0]] - lg_factorial[counts].sum(axis=1) + _lgamma(alpha.sum()) - lg_total[cols]
+                  + (lg_post[cols] - _lgamma(alpha)).sum(axis=1))
         with np.errstate(invalid="ignore", over="ignore"):
             score = np.exp(log_dm) * (f["U"][:, cols] - f["L"][:, cols]).max(axis=0)
         score = np.where(np.isnan(score), np.inf, score)
