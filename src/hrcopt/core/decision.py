@@ -163,6 +163,8 @@ class DecisionFunction:
             object.__setattr__(self, "tie_break", TieBreak(self.tie_break))
         object.__setattr__(self, "_hash", tuple_hash((self.method, self.strategy, self.utility, self.tie_break)))
         object.__setattr__(self, "plans_ahead", bool(getattr(self.method, "plans_ahead", False)))
+        solver = getattr(self.strategy, "iteration_solver", None)  # the strategy's direct form for this method
+        object.__setattr__(self, "_direct", solver(self.method) if solver is not None else None)
 
     def __hash__(self) -> int:  # computed once: a key of the caches that hold decisions
         return self._hash  # type: ignore[attr-defined]
@@ -179,10 +181,20 @@ class DecisionFunction:
         agent's feasible actions in the order of :attr:`tie_break` (the strategies break ties
         by that order). The method and the strategy cache what they compute per input (the
         tree per iteration and metric set, its solution per subgame): the same inputs again
-        cost a look-up."""
+        cost a look-up. A strategy may solve the method's game from the iteration directly
+        (``strategy.iteration_solver(method)``: a callable ``(iteration, metrics, utility,
+        given) -> Solution``, or None where it builds the game after all), the same solution
+        without the game's objects (the subgame-perfect one of a small PIEF tree:
+        :func:`hrcopt.strategies.nash.small_tree_solution`); the iteration object then keeps
+        the decision (:meth:`Iteration.memo`)."""
         if feasible or (self.tie_break is not FIRST and self.tie_break != FIRST):
             iteration = self.feasible_iteration(iteration, given, feasible)
-        return self.strategy.solve(self.method.build(iteration, _metric_set(metrics), self.utility), given)
+        metrics = _metric_set(metrics)
+        direct = self._direct  # type: ignore[attr-defined]
+        if direct is None:
+            return self.strategy.solve(self.method.build(iteration, metrics, self.utility), given)
+        return iteration.memo(("decision", self, metrics, tuple(given.items()) if given else ()), lambda: (
+            direct(iteration, metrics, self.utility, given) or self.strategy.solve(self.method.build(iteration, metrics, self.utility), given)))
 
     def feasible_iteration(self, iteration: Iteration, given: Mapping[str, str] | None = None,
                            feasible: Mapping[str, tuple[str, ...]] | None = None) -> Iteration:

@@ -431,13 +431,15 @@ class UtilityFunction:
         return found
 
     def _checked_table(self, iteration: Iteration, metrics: MetricSet, rules: tuple[tuple[float, Any], ...]) -> UtilityTable:
-        """:meth:`_table`, checked the first time it is made: a G outside {-1, 0, 1}, a reward or
-        utility that is not a finite number, a progressing action of 0 s raise InvalidGameError
-        listing every problem of the iteration (:func:`hrcopt.core.checker.check_iteration`,
-        the checker a scenario file passes), for a task written in Python as for a file."""
+        """Eq. 7 over every profile (:meth:`checked_rows`; a table of more than
+        :data:`PLAIN_PYTHON_PROFILES` profiles over arrays, a rule at a time: the same numbers,
+        in the same order of operations), checked as :meth:`checked_rows` checks it."""
         profiles = ProfileTable.of(iteration)
+        if len(profiles.profiles) <= PLAIN_PYTHON_PROFILES:
+            return UtilityTable(self.checked_rows(iteration, metrics, rules, profiles, range(len(profiles.profiles))))
+        flat = [a.duration for agent in iteration.agents for a in agent.actions]
         try:
-            table = self._table(iteration, rules, profiles)
+            table = self._array_table(iteration, rules, profiles, flat)
         except InvalidGameError:
             _check(iteration, metrics, self)
             raise
@@ -445,22 +447,40 @@ class UtilityFunction:
             _check(iteration, metrics, self)
         return table
 
-    def _table(self, iteration: Iteration, rules: tuple[tuple[float, Any], ...], table: ProfileTable) -> UtilityTable:
-        """Eq. 7 over every profile: R = sum_m eps_m R_m, then the form; with Eq. 12, U = G R t /
-        t_a where G != 0 and 0 elsewhere (a rule read profile by profile is not asked where
-        G = 0). A table of at most :data:`PLAIN_PYTHON_PROFILES` profiles in plain Python, a
-        larger one over arrays: the same numbers, in the same order of operations. ``table`` is
-        the iteration's :class:`ProfileTable`."""
+    def checked_rows(self, iteration: Iteration, metrics: MetricSet, rules: tuple[tuple[float, Any], ...], table: ProfileTable,
+                     profiles: range) -> list[tuple[float, ...]]:
+        """:meth:`rows` of the ``profiles`` (positions in the iteration's :class:`ProfileTable`
+        ``table``), checked: a G outside {-1, 0, 1}, a reward or utility that is not a finite
+        number, a progressing action of 0 s raise InvalidGameError listing every problem of
+        the iteration (:func:`hrcopt.core.checker.check_iteration`, the checker a scenario file
+        passes), for a task written in Python as for a file."""
         flat = [a.duration for agent in iteration.agents for a in agent.actions]
-        if len(table.profiles) > PLAIN_PYTHON_PROFILES:
-            return self._array_table(iteration, rules, table, flat)
+        try:
+            if self.form is time_scaled_utility:
+                _moving_without_time(table, flat)
+            rows = self.rows(iteration, rules, table, flat, profiles)
+        except InvalidGameError:
+            _check(iteration, metrics, self)
+            raise
+        if not table.on_scale or not all(map(math.isfinite, itertools.chain.from_iterable(rows))):
+            _check(iteration, metrics, self)
+        return rows
+
+    def rows(self, iteration: Iteration, rules: tuple[tuple[float, Any], ...], table: ProfileTable, flat: list[float],
+             profiles: range) -> list[tuple[float, ...]]:
+        """Eq. 7 in plain Python for the ``profiles`` (positions in ``table``) of the iteration
+        whose action durations, one agent after the other, are ``flat``: R = sum_m eps_m R_m
+        (``rules`` as they stand in the iteration, :meth:`MetricSet.rules_in`), then the form
+        (with Eq. 12, U = G R t / t_a where G != 0 and 0 elsewhere; a rule is not asked where
+        G = 0). Eq. 12's check that no progressing action lasts 0 s is the caller's
+        (:func:`_moving_without_time`)."""
         form, t = self.form, iteration.iteration_time
         eq_12 = form is time_scaled_utility
-        if eq_12:
-            _moving_without_time(table, flat)
         n = range(len(table.action_sets))
-        rows = []
-        for profile, gs, ks in zip(table.profiles, table.progress, table.index):
+        out = []
+        all_profiles, all_progress, all_index = table.profiles, table.progress, table.index
+        for p in profiles:
+            profile, gs, ks = all_profiles[p], all_progress[p], all_index[p]
             row = []
             for i in n:
                 g = gs[i]
@@ -472,13 +492,13 @@ class UtilityFunction:
                     x = rule.reward(profile, i, gs, iteration)
                     r = r + (x if w == 1.0 else w * x)
                 row.append(g * r * t / flat[ks[i]] if eq_12 else float(form(flat[ks[i]], g, r, t)))
-            rows.append(tuple(row))
-        return UtilityTable(rows)
+            out.append(tuple(row))
+        return out
 
     def _array_table(self, iteration: Iteration, rules: tuple[tuple[float, Any], ...], table: ProfileTable,
                      flat: list[float]) -> UtilityTable:
-        """:meth:`_table` over arrays, a rule at a time (each rule's ``rewards``, or its
-        ``reward`` profile by profile)."""
+        """:meth:`rows` of every profile over arrays, a rule at a time (each rule's ``rewards``,
+        or its ``reward`` profile by profile)."""
         form, t = self.form, iteration.iteration_time
         G = table.G
         durations = np.array(flat)[table.slots]

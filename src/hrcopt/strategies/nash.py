@@ -14,14 +14,16 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 
 import numpy as np
 
-from hrcopt.core.memo import Singleton
+from hrcopt.core.iteration import Iteration
+from hrcopt.core.memo import BoundedCache, Singleton
 from hrcopt.core.profiles import ActionProfile
+from hrcopt.core.utility import PLAIN_PYTHON_PROFILES, MetricSet, ProfileTable, UtilityFunction
 from hrcopt.errors import InvalidGameError
-from hrcopt.methods.extensive import Decision, GameTree, History, Node, Terminal, TreeArrays
+from hrcopt.methods.extensive import Decision, ExtensiveForm, GameTree, History, Node, Terminal, TreeArrays
 from hrcopt.methods.normal_form import NormalFormGame
 from hrcopt.strategies.base import (Solution, as_normal_form, best_response_mask, memoised, solution_from_cells, subgame,
                                    subgame_node)
@@ -87,6 +89,13 @@ class SubgamePerfect(Singleton):
             node = subgame_node(arrays, given)
             found = arrays.memo[key] = memoised(arrays, self, node, lambda: _spe_solution(self.name, arrays, node))
         return found
+
+    def iteration_solver(self, method: object) -> Callable[[Iteration, MetricSet, UtilityFunction, Mapping[str, str] | None],
+                                                            Solution | None] | None:
+        """The direct form of ``solve(method.build(iteration, metrics, utility), given)`` for
+        the PIEF method (:func:`small_tree_solution`, what d_{M,S} decides a new iteration by),
+        None for another method."""
+        return small_tree_solution if type(method) is ExtensiveForm else None
 
     def solve_readable(self, game: GameTree, given: Mapping[str, str] | None = None) -> Solution:
         """The same answer as :meth:`solve`, by recursion over :class:`Decision` and
@@ -314,3 +323,125 @@ def _spe_solution(name: str, arrays: TreeArrays, node: int) -> Solution:
     nodes = range(arrays.n_nodes) if node == 0 else arrays.subtree(node)
     plan = {history[y]: actions[y][choice[y]] for y in nodes if choice[y] >= 0}
     return Solution(name, profile, tuple(float(v) for v in values[node]), alternatives, plan)
+
+
+# -- a new decision on a small tree, from the iteration ----------------------------------------
+class _Subgame:
+    """What the subgame-perfect decision on a small iteration tree (at most
+    :data:`~hrcopt.core.utility.PLAIN_PYTHON_PROFILES` profiles, agents acting in sequence)
+    after the ``given`` actions needs, per shape of the iteration (its agents' names and
+    actions and its constraint, :attr:`Iteration.shape`) and given actions: the profile table
+    (Table 2's G of every profile), the depth ``start`` the subgame starts at, its leaves
+    (the profiles ``leaves``, in the order of the table) and its decision nodes, one
+    (depth, index among the subgame's nodes at that depth, history) each, in the order the
+    tree's plan lists them (level order from the root, depth-first in a subgame below it)."""
+
+    __slots__ = ("table", "start", "leaves", "nodes")
+
+    def __init__(self, table: ProfileTable, start: int, prefix: tuple[str, ...], leaves: range) -> None:
+        self.table = table
+        self.start = start
+        self.leaves = leaves
+        sets = table.action_sets
+        nodes: list[tuple[int, int, tuple[str, ...]]] = []
+        if start == 0:  # the whole tree: its plan in level order
+            level: list[tuple[str, ...]] = [()]
+            for d in range(len(sets)):
+                nodes.extend((d, i, h) for i, h in enumerate(level))
+                level = [h + (a,) for h in level for a in sets[d]]
+        else:  # a subgame: its plan in depth-first order (TreeArrays.subtree)
+            def visit(d: int, i: int, h: tuple[str, ...]) -> None:
+                if d == len(sets):
+                    return
+                nodes.append((d, i, h))
+                for a, name in enumerate(sets[d]):
+                    visit(d + 1, i * len(sets[d]) + a, h + (name,))
+
+            visit(start, 0, prefix)
+        self.nodes = tuple(nodes)
+
+
+_SUBGAMES = BoundedCache(1024)
+_GENERAL = object()  # a subgame the tree is built for (a large tree, or given actions that are not on the path)
+
+
+def _subgame(iteration: Iteration, given: tuple[tuple[str, str], ...]) -> _Subgame | object:
+    key = (iteration.shape, given)
+    found = _SUBGAMES.get(key)
+    if found is not None:
+        return found
+    table = ProfileTable.of(iteration)
+    sets, names = table.action_sets, iteration.agent_names
+    found = _GENERAL
+    if len(table.profiles) <= PLAIN_PYTHON_PROFILES and all(name in names for name, _ in given):
+        left = dict(given)
+        d = local = 0
+        prefix: tuple[str, ...] = ()
+        while d < len(sets) and names[d] in left and left[names[d]] in sets[d]:
+            a = left.pop(names[d])
+            local = local * len(sets[d]) + sets[d].index(a)
+            prefix += (a,)
+            d += 1
+        if not left:
+            span = math.prod(len(a) for a in sets[d:])
+            found = _Subgame(table, d, prefix, range(local * span, (local + 1) * span))
+    return _SUBGAMES.put(key, found)
+
+
+def small_tree_solution(iteration: Iteration, metrics: MetricSet, utility: UtilityFunction,
+                        given: Mapping[str, str] | None) -> Solution | None:
+    """The subgame-perfect solution of the iteration's PIEF tree after the ``given`` actions
+    (Sec. 4.2), ``SubgamePerfect().solve(ExtensiveForm().build(iteration, metrics, utility),
+    given)``, without the tree: the utilities f_u (Eq. 7) of the subgame's leaves only
+    (:meth:`~hrcopt.core.utility.UtilityFunction.checked_rows`), then backward induction a
+    depth at a time over them (the acting agent's first maximising action, Eq. 9; a chance
+    node's expectation), with :func:`backward_induction`'s arithmetic in its order. What a new
+    iteration costs (new durations, a new human model) is then Eq. 7's rules and the
+    induction, about as much as plain code for that one tree. None, and the tree is built,
+    for a tree of more than :data:`~hrcopt.core.utility.PLAIN_PYTHON_PROFILES` profiles, for
+    agents acting at once, for ``given`` actions that are not on the path from the root (the
+    tree's error names them) and for a tie at the maximum in the subgame (its equilibria are
+    listed from the tree, :func:`spe_outcomes`)."""
+    if iteration.order != "sequential":
+        return None
+    sub = _subgame(iteration, tuple(given.items()) if given else ())
+    if sub is _GENERAL:
+        return None
+    table, start, leaves = sub.table, sub.start, sub.leaves  # type: ignore[union-attr]
+    values: list = utility.checked_rows(iteration, metrics, metrics.rules_in(iteration), table, leaves)
+    sets = table.action_sets
+    behaviour = iteration.behaviour
+    names = iteration.agent_names
+    k = range(len(sets))
+    choices: list = [None] * len(sets)
+    ties = [False] * len(values)
+    for d in range(len(sets) - 1, start - 1, -1):
+        m = len(sets[d])
+        probs = behaviour.get(names[d]) if behaviour else None
+        if probs:  # a chance node is one outcome, its lottery: ties below do not count
+            probs = [float(probs.get(a, 0.0)) for a in sets[d]]
+            values = [tuple(sum(p * v[i] for p, v in zip(probs, values[x: x + m])) for i in k) for x in range(0, len(values), m)]
+            ties = [False] * len(values)
+            continue
+        chosen, above, tied = [], [], []
+        for x in range(0, len(values), m):
+            own = [v[d] for v in values[x: x + m]]
+            top = max(own) - TOL
+            near = [j for j in range(m) if own[j] >= top]
+            c = near[0]
+            chosen.append(c)
+            above.append(values[x + c])
+            tied.append(len(near) > 1 or any(ties[x: x + m]))
+        choices[d], values, ties = chosen, above, tied
+    if ties[0]:
+        return None
+    i = 0
+    for d in range(start, len(sets)):
+        if choices[d] is None:
+            profile = None
+            break
+        i = i * len(sets[d]) + choices[d][i]
+    else:
+        profile = table.profiles[leaves.start + i]
+    plan = {h: sets[d][choices[d][x]] for d, x, h in sub.nodes if choices[d] is not None}  # type: ignore[union-attr]
+    return Solution(SubgamePerfect.name, profile, tuple(float(v) for v in values[0]), (profile,) if profile is not None else (), plan)
