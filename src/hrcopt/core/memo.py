@@ -74,8 +74,9 @@ class BoundedCache:
         return value
 
     def clear(self) -> None:
-        with self._lock:
-            self._data.clear()
+        if self._data:
+            with self._lock:
+                self._data.clear()
 
     def __len__(self) -> int:
         return len(self._data)

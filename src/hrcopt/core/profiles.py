@@ -26,6 +26,16 @@ class ActionProfile:
         if len(self.agents) != len(self.actions):
             raise InvalidGameError(f"profile has {len(self.agents)} agents but {len(self.actions)} actions")
 
+    @classmethod
+    def of(cls, agents: tuple[str, ...], actions: tuple[str, ...]) -> ActionProfile:
+        """The profile of ``actions`` (one per agent, in order: the caller's guarantee, as
+        ``itertools.product`` over the agents' actions gives them), without the check."""
+        profile = object.__new__(cls)
+        d = profile.__dict__
+        d["agents"] = agents
+        d["actions"] = actions
+        return profile
+
     def __getitem__(self, agent: str) -> str:
         try:
             return self.actions[self.agents.index(agent)]

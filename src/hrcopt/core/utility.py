@@ -257,7 +257,9 @@ class ProfileTable:
     ``slots`` (:meth:`durations_in`);
     ``on_scale`` whether every G is -1, 0 or 1; ``moving`` where G != 0 and ``moving_slots``
     the actions that have G != 0 in some profile (those Eq. 12 divides by the duration of).
-    Iterations that differ in their durations only share one table."""
+    Iterations that differ in their durations only share one table. A table of the profiles
+    that begin with given actions (:meth:`of`'s ``prefix``) holds those profiles only, with
+    ``action_sets`` all the agents' actions still."""
 
     action_sets: tuple[tuple[str, ...], ...]
     actions: tuple[tuple[str, ...], ...]
@@ -268,22 +270,28 @@ class ProfileTable:
     moving_slots: frozenset[int]
 
     @classmethod
-    def of(cls, iteration: Iteration) -> ProfileTable:
+    def of(cls, iteration: Iteration, prefix: tuple[str, ...] = ()) -> ProfileTable:
+        """The table of the iteration's shape; with a ``prefix`` (actions of the first agents
+        of the order, each one of its agent's), the table of the profiles that begin with
+        it only (the leaves of the subgame after those actions, in the same order)."""
         shape = iteration.shape
-        found = _PROFILES.get(shape)
+        key = (shape, prefix) if prefix else shape
+        found = _PROFILES.get(key)
         if found is not None:
             return found
         names = iteration.agent_names
-        action_sets = tuple(a.action_names for a in iteration.agents)
-        actions = tuple(itertools.product(*action_sets))
-        profiles = tuple([ActionProfile(names, combo) for combo in actions])
+        action_sets = tuple([a.action_names for a in iteration.agents])
+        j = len(prefix)
+        actions = tuple(itertools.product(*[(a,) for a in prefix], *action_sets[j:]))
+        profiles = tuple([ActionProfile.of(names, combo) for combo in actions])
         task_progress, n = iteration.constraint.task_progress, range(len(names))
         progress = tuple([tuple([float(task_progress(p, i)) for i in n]) for p in profiles])
-        offsets = itertools.accumulate([len(a) for a in action_sets[:-1]], initial=0)
-        index = tuple(itertools.product(*(range(o, o + len(a)) for o, a in zip(offsets, action_sets))))
+        offsets = list(itertools.accumulate([len(a) for a in action_sets[:-1]], initial=0))
+        index = tuple(itertools.product(*[(o + s.index(a),) for o, s, a in zip(offsets, action_sets, prefix)],
+                                        *[range(o, o + len(a)) for o, a in zip(offsets[j:], action_sets[j:])]))
         on_scale = all(g in (-1.0, 0.0, 1.0) for row in progress for g in row)  # Table 2's scale
         moving_slots = frozenset(k for ks, gs in zip(index, progress) for k, g in zip(ks, gs) if g != 0)
-        return _PROFILES.put(shape, cls(action_sets, actions, profiles, progress, index, on_scale, moving_slots))
+        return _PROFILES.put(key, cls(action_sets, actions, profiles, progress, index, on_scale, moving_slots))
 
     def _array(self, name: str, make: Callable[[], np.ndarray]) -> np.ndarray:
         """A read-only array of the table, made when first asked (a table small enough for f_u
@@ -477,6 +485,8 @@ class UtilityFunction:
         form, t = self.form, iteration.iteration_time
         eq_12 = form is time_scaled_utility
         n = range(len(table.action_sets))
+        terms = [(w, rule.reward) for w, rule in rules]
+        one = terms[0][1] if len(terms) == 1 and terms[0][0] == 1.0 else None  # R = 0 + R_1 (the paper's sets)
         out = []
         all_profiles, all_progress, all_index = table.profiles, table.progress, table.index
         for p in profiles:
@@ -487,10 +497,13 @@ class UtilityFunction:
                 if eq_12 and g == 0:
                     row.append(0.0)
                     continue
-                r = 0.0 if rules else 1.0  # sum(eps_m R_m) as Python sums it: 0 + eps_1 R_1 + ... (0 + -0.0 is 0.0)
-                for w, rule in rules:
-                    x = rule.reward(profile, i, gs, iteration)
-                    r = r + (x if w == 1.0 else w * x)
+                if one is not None:
+                    r = 0.0 + one(profile, i, gs, iteration)
+                else:
+                    r = 0.0 if terms else 1.0  # sum(eps_m R_m) as Python sums it: 0 + eps_1 R_1 + ... (0 + -0.0 is 0.0)
+                    for w, reward in terms:
+                        x = reward(profile, i, gs, iteration)
+                        r = r + (x if w == 1.0 else w * x)
                 row.append(g * r * t / flat[ks[i]] if eq_12 else float(form(flat[ks[i]], g, r, t)))
             out.append(tuple(row))
         return out

@@ -330,26 +330,26 @@ class _Subgame:
     """What the subgame-perfect decision on a small iteration tree (at most
     :data:`~hrcopt.core.utility.PLAIN_PYTHON_PROFILES` profiles, agents acting in sequence)
     after the ``given`` actions needs, per shape of the iteration (its agents' names and
-    actions and its constraint, :attr:`Iteration.shape`) and given actions: the profile table
-    (Table 2's G of every profile), the depth ``start`` the subgame starts at, its leaves
-    (the profiles ``leaves``, in the order of the table) and its decision nodes, one
-    (depth, index among the subgame's nodes at that depth, history) each, in the order the
-    tree's plan lists them (level order from the root, depth-first in a subgame below it)."""
+    actions and its constraint, :attr:`Iteration.shape`) and given actions: the table of the
+    subgame's leaves (``ProfileTable.of(iteration, prefix)``: the profiles that begin with
+    the given actions, Table 2's G of each), the depth ``start`` the subgame starts at and its
+    decision nodes, one (depth, index among the subgame's nodes at that depth, history) each,
+    in the order the tree's plan lists them (level order from the root, depth-first in a
+    subgame below it: :meth:`~hrcopt.methods.extensive.TreeArrays.subtree`)."""
 
-    __slots__ = ("table", "start", "leaves", "nodes")
+    __slots__ = ("table", "start", "nodes")
 
-    def __init__(self, table: ProfileTable, start: int, prefix: tuple[str, ...], leaves: range) -> None:
+    def __init__(self, table: ProfileTable, prefix: tuple[str, ...]) -> None:
         self.table = table
-        self.start = start
-        self.leaves = leaves
+        self.start = start = len(prefix)
         sets = table.action_sets
         nodes: list[tuple[int, int, tuple[str, ...]]] = []
-        if start == 0:  # the whole tree: its plan in level order
+        if start == 0:
             level: list[tuple[str, ...]] = [()]
             for d in range(len(sets)):
                 nodes.extend((d, i, h) for i, h in enumerate(level))
                 level = [h + (a,) for h in level for a in sets[d]]
-        else:  # a subgame: its plan in depth-first order (TreeArrays.subtree)
+        else:
             def visit(d: int, i: int, h: tuple[str, ...]) -> None:
                 if d == len(sets):
                     return
@@ -370,21 +370,16 @@ def _subgame(iteration: Iteration, given: tuple[tuple[str, str], ...]) -> _Subga
     found = _SUBGAMES.get(key)
     if found is not None:
         return found
-    table = ProfileTable.of(iteration)
-    sets, names = table.action_sets, iteration.agent_names
+    names, sets = iteration.agent_names, [a.action_names for a in iteration.agents]
     found = _GENERAL
-    if len(table.profiles) <= PLAIN_PYTHON_PROFILES and all(name in names for name, _ in given):
-        left = dict(given)
-        d = local = 0
-        prefix: tuple[str, ...] = ()
-        while d < len(sets) and names[d] in left and left[names[d]] in sets[d]:
-            a = left.pop(names[d])
-            local = local * len(sets[d]) + sets[d].index(a)
-            prefix += (a,)
+    if math.prod([len(a) for a in sets]) <= PLAIN_PYTHON_PROFILES and all(name in names for name, _ in given):
+        seen = dict(given)
+        d = 0
+        while d < len(sets) and seen.get(names[d]) in sets[d]:
             d += 1
-        if not left:
-            span = math.prod(len(a) for a in sets[d:])
-            found = _Subgame(table, d, prefix, range(local * span, (local + 1) * span))
+        if d == len(seen):  # every given action is one of the first d agents' (the path from the root)
+            prefix = tuple([seen[name] for name in names[:d]])
+            found = _Subgame(ProfileTable.of(iteration, prefix), prefix)
     return _SUBGAMES.put(key, found)
 
 
@@ -407,8 +402,8 @@ def small_tree_solution(iteration: Iteration, metrics: MetricSet, utility: Utili
     sub = _subgame(iteration, tuple(given.items()) if given else ())
     if sub is _GENERAL:
         return None
-    table, start, leaves = sub.table, sub.start, sub.leaves  # type: ignore[union-attr]
-    values: list = utility.checked_rows(iteration, metrics, metrics.rules_in(iteration), table, leaves)
+    table, start = sub.table, sub.start  # type: ignore[union-attr]
+    values: list = utility.checked_rows(iteration, metrics, metrics.rules_in(iteration), table, range(len(table.profiles)))
     sets = table.action_sets
     behaviour = iteration.behaviour
     names = iteration.agent_names
@@ -442,6 +437,6 @@ def small_tree_solution(iteration: Iteration, metrics: MetricSet, utility: Utili
             break
         i = i * len(sets[d]) + choices[d][i]
     else:
-        profile = table.profiles[leaves.start + i]
+        profile = table.profiles[i]
     plan = {h: sets[d][choices[d][x]] for d, x, h in sub.nodes if choices[d] is not None}  # type: ignore[union-attr]
     return Solution(SubgamePerfect.name, profile, tuple(float(v) for v in values[0]), (profile,) if profile is not None else (), plan)
