@@ -88,9 +88,32 @@ class Agent:
         names = [a.name for a in self.actions]
         if len(set(names)) != len(names):
             raise InvalidGameError(f"agent {self.name!r} has duplicate action names {names}")
+        durations = tuple([a.duration for a in self.actions])
         object.__setattr__(self, "_names", tuple(names))
         object.__setattr__(self, "_by_name", {a.name: a for a in self.actions})
-        object.__setattr__(self, "_hash", hash((self.name, self.kind, tuple(names), tuple([a.duration for a in self.actions]))))
+        object.__setattr__(self, "_positions", {a: k for k, a in enumerate(names)})
+        object.__setattr__(self, "_durations", durations)
+        object.__setattr__(self, "_hash", hash((self.name, self.kind, tuple(names), durations)))
+
+    def __getattr__(self, name: str) -> object:
+        """The actions of an agent made by :meth:`with_durations`, made when first read (a
+        decision reads the durations only: :attr:`durations`, :meth:`duration_of`)."""
+        d = self.__dict__
+        if name in ("actions", "_by_name") and "_source" in d:
+            moved = []
+            for action, seconds in zip(d["_source"], d["_durations"]):
+                if seconds == action.duration:
+                    moved.append(action)
+                    continue
+                copy = object.__new__(Action)
+                attributes = copy.__dict__
+                attributes.update(action.__dict__)
+                attributes["duration"] = seconds
+                moved.append(copy)
+            d["_by_name"] = dict(zip(d["_names"], moved))
+            d["actions"] = tuple(moved)
+            return d[name]
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     def __hash__(self) -> int:  # computed once: an iteration's agents key its caches
         """Of the name, the kind and the actions' names and durations (equal agents have equal
@@ -111,36 +134,44 @@ class Agent:
             f"unknown action {name!r} for {self.kind} {self.name!r}; expected one of {', '.join(self.action_names)}"
         )
 
+    @property
+    def durations(self) -> tuple[float, ...]:
+        """t_{A_{i,a}} of each action, in the order of :attr:`actions`."""
+        return self._durations  # type: ignore[attr-defined]
+
+    def duration_of(self, name: str) -> float:
+        """t_{A_{i,a}} of the action called ``name`` (UnknownActionError as :meth:`action`)."""
+        k = self._positions.get(name)  # type: ignore[attr-defined]
+        return self._durations[k] if k is not None else self.action(name).duration  # type: ignore[attr-defined]
+
     def with_durations(self, durations: tuple[float, ...]) -> Agent:
         """The same agent with the duration of each of its actions, in order, replaced by
         ``durations`` (checked as :func:`check_duration` checks them; names, kind, descriptions
-        and units are this agent's, not checked again): a task's agents for new durations."""
-        actions = self.actions
-        if len(durations) != len(actions):
-            raise InvalidDurationError(f"agent {self.name!r} has {len(actions)} actions; got {len(durations)} durations")
-        moved = []
-        seconds_all = []
-        for action, t in zip(actions, durations):
-            seconds = duration_or_none(t)
-            if seconds is None:
-                check_duration(t, f"duration of action {action.name!r}")
-            seconds_all.append(seconds)
-            if seconds == action.duration:
-                moved.append(action)
-                continue
-            copy = object.__new__(Action)
-            attributes = copy.__dict__
-            attributes.update(action.__dict__)
-            attributes["duration"] = seconds
-            moved.append(copy)
+        and units are this agent's, not checked again): a task's agents for new durations.
+        Its :class:`Action` objects are made when first read."""
+        names = self._names  # type: ignore[attr-defined]
+        if len(durations) != len(names):
+            raise InvalidDurationError(f"agent {self.name!r} has {len(names)} actions; got {len(durations)} durations")
+        seconds = tuple([duration_or_none(t) for t in durations])
+        if None in seconds:
+            for name, t in zip(names, durations):
+                check_duration(t, f"duration of action {name!r}")
         agent = object.__new__(Agent)
         attributes = agent.__dict__
-        attributes.update(self.__dict__)
-        attributes["actions"] = tuple(moved)
-        attributes["_by_name"] = dict(zip(self._names, moved))  # type: ignore[attr-defined]
-        attributes["_hash"] = hash((self.name, self.kind, self._names, tuple(seconds_all)))  # type: ignore[attr-defined]
+        mine = self.__dict__
+        attributes.update(mine)
+        attributes.pop("actions", None)
+        attributes.pop("_by_name", None)
+        attributes["_source"] = mine["_source"] if "_source" in mine else mine["actions"]
+        attributes["_durations"] = seconds
+        attributes["_hash"] = hash((self.name, self.kind, names, seconds))
         return agent
 
     def index(self, name: str) -> int:
         """Position of action ``name`` in {A_i}."""
         return self.action_names.index(self.action(name).name)
+
+
+# The field's default stays __init__'s (it is read when the class is made); without the class
+# attribute, an agent of with_durations that has not made its actions yet reaches __getattr__.
+del Agent.actions

@@ -209,7 +209,7 @@ class Iteration:
 
     def duration(self, agent: int, action: str) -> float:
         """t_{A_{i,a}} of agent i's action."""
-        return self.agents[agent].action(action).duration
+        return self.agents[agent].duration_of(action)
 
     def quantity(self, name: str) -> float:
         try:

@@ -257,9 +257,7 @@ class ProfileTable:
     ``slots`` (:meth:`durations_in`);
     ``on_scale`` whether every G is -1, 0 or 1; ``moving`` where G != 0 and ``moving_slots``
     the actions that have G != 0 in some profile (those Eq. 12 divides by the duration of).
-    Iterations that differ in their durations only share one table. A table of the profiles
-    that begin with given actions (:meth:`of`'s ``prefix``) holds those profiles only, with
-    ``action_sets`` all the agents' actions still."""
+    Iterations that differ in their durations only share one table."""
 
     action_sets: tuple[tuple[str, ...], ...]
     actions: tuple[tuple[str, ...], ...]
@@ -270,28 +268,22 @@ class ProfileTable:
     moving_slots: frozenset[int]
 
     @classmethod
-    def of(cls, iteration: Iteration, prefix: tuple[str, ...] = ()) -> ProfileTable:
-        """The table of the iteration's shape; with a ``prefix`` (actions of the first agents
-        of the order, each one of its agent's), the table of the profiles that begin with
-        it only (the leaves of the subgame after those actions, in the same order)."""
+    def of(cls, iteration: Iteration) -> ProfileTable:
         shape = iteration.shape
-        key = (shape, prefix) if prefix else shape
-        found = _PROFILES.get(key)
+        found = _PROFILES.get(shape)
         if found is not None:
             return found
         names = iteration.agent_names
         action_sets = tuple([a.action_names for a in iteration.agents])
-        j = len(prefix)
-        actions = tuple(itertools.product(*[(a,) for a in prefix], *action_sets[j:]))
+        actions = tuple(itertools.product(*action_sets))
         profiles = tuple([ActionProfile.of(names, combo) for combo in actions])
         task_progress, n = iteration.constraint.task_progress, range(len(names))
         progress = tuple([tuple([float(task_progress(p, i)) for i in n]) for p in profiles])
-        offsets = list(itertools.accumulate([len(a) for a in action_sets[:-1]], initial=0))
-        index = tuple(itertools.product(*[(o + s.index(a),) for o, s, a in zip(offsets, action_sets, prefix)],
-                                        *[range(o, o + len(a)) for o, a in zip(offsets[j:], action_sets[j:])]))
+        offsets = itertools.accumulate([len(a) for a in action_sets[:-1]], initial=0)
+        index = tuple(itertools.product(*(range(o, o + len(a)) for o, a in zip(offsets, action_sets))))
         on_scale = all(g in (-1.0, 0.0, 1.0) for row in progress for g in row)  # Table 2's scale
         moving_slots = frozenset(k for ks, gs in zip(index, progress) for k, g in zip(ks, gs) if g != 0)
-        return _PROFILES.put(key, cls(action_sets, actions, profiles, progress, index, on_scale, moving_slots))
+        return _PROFILES.put(shape, cls(action_sets, actions, profiles, progress, index, on_scale, moving_slots))
 
     def _array(self, name: str, make: Callable[[], np.ndarray]) -> np.ndarray:
         """A read-only array of the table, made when first asked (a table small enough for f_u
@@ -320,7 +312,7 @@ class ProfileTable:
 
     def durations_in(self, iteration: Iteration) -> np.ndarray:
         """t_{A_{i,a}} of each agent's action in each profile, shape (profiles, agents)."""
-        return np.array([a.duration for agent in iteration.agents for a in agent.actions])[self.slots]
+        return np.array([t for agent in iteration.agents for t in agent.durations])[self.slots]
 
 
 def _read_quantities(iteration: Iteration, rules: tuple[tuple[float, Any], ...]) -> tuple:
@@ -445,7 +437,7 @@ class UtilityFunction:
         profiles = ProfileTable.of(iteration)
         if len(profiles.profiles) <= PLAIN_PYTHON_PROFILES:
             return UtilityTable(self.checked_rows(iteration, metrics, rules, profiles, range(len(profiles.profiles))))
-        flat = [a.duration for agent in iteration.agents for a in agent.actions]
+        flat = [t for agent in iteration.agents for t in agent.durations]
         try:
             table = self._array_table(iteration, rules, profiles, flat)
         except InvalidGameError:
@@ -458,11 +450,12 @@ class UtilityFunction:
     def checked_rows(self, iteration: Iteration, metrics: MetricSet, rules: tuple[tuple[float, Any], ...], table: ProfileTable,
                      profiles: range) -> list[tuple[float, ...]]:
         """:meth:`rows` of the ``profiles`` (positions in the iteration's :class:`ProfileTable`
-        ``table``), checked: a G outside {-1, 0, 1}, a reward or utility that is not a finite
-        number, a progressing action of 0 s raise InvalidGameError listing every problem of
-        the iteration (:func:`hrcopt.core.checker.check_iteration`, the checker a scenario file
-        passes), for a task written in Python as for a file."""
-        flat = [a.duration for agent in iteration.agents for a in agent.actions]
+        ``table``), checked: a G outside {-1, 0, 1} in any profile of the table, a progressing
+        action of 0 s in any, a reward or utility of these profiles that is not a finite number
+        raise InvalidGameError listing every problem of the iteration
+        (:func:`hrcopt.core.checker.check_iteration`, the checker a scenario file passes), for a
+        task written in Python as for a file."""
+        flat = [t for agent in iteration.agents for t in agent.durations]
         try:
             if self.form is time_scaled_utility:
                 _moving_without_time(table, flat)

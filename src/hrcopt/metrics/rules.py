@@ -174,9 +174,9 @@ class FasterAgentYields:
         if progress[agent] <= 0:
             return 1.0
         agents, actions = iteration.agents, profile.actions
-        mine = agents[agent].action(actions[agent]).duration
+        mine = agents[agent].duration_of(actions[agent])
         for other, g in enumerate(progress):
-            if g == 1 and other != agent and agents[other].action(actions[other]).duration < mine:
+            if g == 1 and other != agent and agents[other].duration_of(actions[other]) < mine:
                 return -1.0
         return 1.0
 

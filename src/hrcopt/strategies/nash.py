@@ -330,19 +330,25 @@ class _Subgame:
     """What the subgame-perfect decision on a small iteration tree (at most
     :data:`~hrcopt.core.utility.PLAIN_PYTHON_PROFILES` profiles, agents acting in sequence)
     after the ``given`` actions needs, per shape of the iteration (its agents' names and
-    actions and its constraint, :attr:`Iteration.shape`) and given actions: the table of the
-    subgame's leaves (``ProfileTable.of(iteration, prefix)``: the profiles that begin with
-    the given actions, Table 2's G of each), the depth ``start`` the subgame starts at and its
-    decision nodes, one (depth, index among the subgame's nodes at that depth, history) each,
-    in the order the tree's plan lists them (level order from the root, depth-first in a
-    subgame below it: :meth:`~hrcopt.methods.extensive.TreeArrays.subtree`)."""
+    actions and its constraint, :attr:`Iteration.shape`) and given actions: the iteration's
+    profile table (Table 2's G of every profile, checked in every call), the subgame's
+    ``leaves`` (the profiles that begin with the given actions: positions in the table), the
+    depth ``start`` it starts at and its decision nodes, one (depth, index among the
+    subgame's nodes at that depth, history) each, in the order the tree's plan lists them
+    (level order from the root, depth-first in a subgame below it:
+    :meth:`~hrcopt.methods.extensive.TreeArrays.subtree`)."""
 
-    __slots__ = ("table", "start", "nodes")
+    __slots__ = ("table", "start", "leaves", "nodes")
 
     def __init__(self, table: ProfileTable, prefix: tuple[str, ...]) -> None:
         self.table = table
         self.start = start = len(prefix)
         sets = table.action_sets
+        local = 0
+        for d, a in enumerate(prefix):
+            local = local * len(sets[d]) + sets[d].index(a)
+        span = math.prod([len(a) for a in sets[start:]])
+        self.leaves = range(local * span, (local + 1) * span)
         nodes: list[tuple[int, int, tuple[str, ...]]] = []
         if start == 0:
             level: list[tuple[str, ...]] = [()]
@@ -378,8 +384,7 @@ def _subgame(iteration: Iteration, given: tuple[tuple[str, str], ...]) -> _Subga
         while d < len(sets) and seen.get(names[d]) in sets[d]:
             d += 1
         if d == len(seen):  # every given action is one of the first d agents' (the path from the root)
-            prefix = tuple([seen[name] for name in names[:d]])
-            found = _Subgame(ProfileTable.of(iteration, prefix), prefix)
+            found = _Subgame(ProfileTable.of(iteration), tuple([seen[name] for name in names[:d]]))
     return _SUBGAMES.put(key, found)
 
 
@@ -402,8 +407,8 @@ def small_tree_solution(iteration: Iteration, metrics: MetricSet, utility: Utili
     sub = _subgame(iteration, tuple(given.items()) if given else ())
     if sub is _GENERAL:
         return None
-    table, start = sub.table, sub.start  # type: ignore[union-attr]
-    values: list = utility.checked_rows(iteration, metrics, metrics.rules_in(iteration), table, range(len(table.profiles)))
+    table, start, leaves = sub.table, sub.start, sub.leaves  # type: ignore[union-attr]
+    values: list = utility.checked_rows(iteration, metrics, metrics.rules_in(iteration), table, leaves)
     sets = table.action_sets
     behaviour = iteration.behaviour
     names = iteration.agent_names
@@ -437,6 +442,6 @@ def small_tree_solution(iteration: Iteration, metrics: MetricSet, utility: Utili
             break
         i = i * len(sets[d]) + choices[d][i]
     else:
-        profile = table.profiles[i]
+        profile = table.profiles[leaves.start + i]
     plan = {h: sets[d][choices[d][x]] for d, x, h in sub.nodes if choices[d] is not None}  # type: ignore[union-attr]
     return Solution(SubgamePerfect.name, profile, tuple(float(v) for v in values[0]), (profile,) if profile is not None else (), plan)

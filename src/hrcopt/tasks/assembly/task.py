@@ -56,7 +56,7 @@ def check_cubes(cubes: object) -> int:
 def nominal_time(agents: tuple[Agent, ...]) -> float:
     """t of Eq. 12: the nominal iteration, every agent doing its good action (Figure 4: t_h +
     t_r = 20 + 60 = 80 s)."""
-    return sum(a.action("g").duration for a in agents)
+    return sum(a.duration_of("g") for a in agents)
 
 
 @dataclass(frozen=True)
