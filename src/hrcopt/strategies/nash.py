@@ -444,4 +444,4 @@ def small_tree_solution(iteration: Iteration, metrics: MetricSet, utility: Utili
     else:
         profile = table.profiles[leaves.start + i]
     plan = {h: sets[d][choices[d][x]] for d, x, h in sub.nodes if choices[d] is not None}  # type: ignore[union-attr]
-    return Solution(SubgamePerfect.name, profile, tuple(float(v) for v in values[0]), (profile,) if profile is not None else (), plan)
+    return Solution(SubgamePerfect.name, profile, values[0], (profile,) if profile is not None else (), plan)  # a row of floats
