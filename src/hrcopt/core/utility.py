@@ -278,11 +278,12 @@ class ProfileTable:
         actions = tuple(itertools.product(*action_sets))
         profiles = tuple([ActionProfile.of(names, combo) for combo in actions])
         task_progress, n = iteration.constraint.task_progress, range(len(names))
-        progress = tuple([tuple([float(task_progress(p, i)) for i in n]) for p in profiles])
+        flat = [float(task_progress(p, i)) for p in profiles for i in n]
+        progress = tuple(zip(*[iter(flat)] * len(n)))  # one row of the agents' G per profile
         offsets = itertools.accumulate([len(a) for a in action_sets[:-1]], initial=0)
         index = tuple(itertools.product(*(range(o, o + len(a)) for o, a in zip(offsets, action_sets))))
-        on_scale = all(g in (-1.0, 0.0, 1.0) for row in progress for g in row)  # Table 2's scale
-        moving_slots = frozenset(k for ks, gs in zip(index, progress) for k, g in zip(ks, gs) if g != 0)
+        on_scale = set(flat) <= {-1.0, 0.0, 1.0}  # Table 2's scale (NaN is not on it)
+        moving_slots = frozenset(itertools.compress(itertools.chain.from_iterable(index), [g != 0 for g in flat]))
         return _PROFILES.put(shape, cls(action_sets, actions, profiles, progress, index, on_scale, moving_slots))
 
     def _array(self, name: str, make: Callable[[], np.ndarray]) -> np.ndarray:

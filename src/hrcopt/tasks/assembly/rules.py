@@ -159,12 +159,17 @@ class AssemblyConstraint:
     HUMAN = {"g": 1.0, "w": 0.0, "b": -1.0}
 
     def task_progress(self, profile: ActionProfile, agent: int) -> float:
-        action = profile.actions[agent]
-        if profile.agents[agent] not in self.robots:
+        names, actions, robots = profile.agents, profile.actions, self.robots
+        action = actions[agent]
+        if names[agent] not in robots:
             return self.HUMAN[action]
-        wrong = any(a == "b" for name, a in zip(profile.agents[:agent], profile.actions[:agent]) if name not in self.robots)
         if action == "w":
             return 0.0
+        wrong = False  # a human of the iteration did b before the robot
+        for k in range(agent):
+            if actions[k] == "b" and names[k] not in robots:
+                wrong = True
+                break
         if action == "g":
             return -1.0 if wrong else 1.0
         return 1.0 if wrong else -1.0
