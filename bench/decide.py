@@ -6,8 +6,9 @@ from the repository root: ``python bench/decide.py``; it ends with one JSON line
   ``memoised_us``, as a robot meets it every turn (Sec. 5.1.2: the same iteration, so the tree
   and its solution are looked up); ``all_caches_emptied_us``, the same inputs with every cache
   of the library emptied before each call (``hrcopt.core.memo.clear_caches``: the profile
-  table, the tree's shape, the utilities f_u, the tree and its backward induction from
-  scratch); ``new_inputs_us``, Figure 4's iteration with durations t_h, t_r drawn anew at every
+  table and the subgame's plan, the utilities f_u of the subgame's leaves and its backward
+  induction from scratch; d_{M,S} solves a tree this small from the iteration, without
+  building the tree: ``hrcopt.strategies.nash.small_tree_solution``); ``new_inputs_us``, Figure 4's iteration with durations t_h, t_r drawn anew at every
   call (on a 1e-6 s grid, none seen before; the task and its iteration built in the call), the
   caches as earlier calls left them; ``plain_python_us`` beside it, the same decision for the
   same new durations written as plain Python for this one tree (Table 2's G, Eq. 13's R and

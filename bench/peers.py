@@ -12,8 +12,11 @@ with 2-5 actions (generic utilities, one agent in four a chance node), each buil
 * hrcopt: ``decision_function("pief", "spe").decide(iteration, metrics)``, the framework path,
   three ways: ``memoised`` (as a robot meets it: the same inputs again, so the tree and its
   solution are looked up), ``all caches emptied`` (the same inputs, every cache of the library
-  emptied before each call by ``hrcopt.core.memo.clear_caches``: profile table, tree shape,
-  utilities f_u, tree and backward induction from scratch) and ``new inputs`` (durations drawn
+  emptied before each call by ``hrcopt.core.memo.clear_caches``: profile table, subgame
+  plan, utilities f_u and backward induction from scratch; a tree of at most 64 leaves is
+  solved from the iteration without building the tree, ``hrcopt.strategies.nash.
+  small_tree_solution``, a larger one through the tree's shape, the tree and its solution)
+  and ``new inputs`` (durations drawn
   anew at every call, none seen before: Figure 4's t_h and t_r, a random tree's action
   durations; the iteration built in the call, the caches as earlier calls left them); also
   the backward induction alone on the tree in array form (``solve``) and the readable
