@@ -240,6 +240,20 @@ def test_populations_whole_actions_apart_share_their_layers_and_keep_their_value
         values_of_populations(task, priors[:1], 0)
 
 
+def test_priors_whose_shared_layers_would_be_too_large_are_solved_alone(monkeypatch):
+    """Two cubes (2 states), H = 6: Dirichlet(1, 1, 3) and (3, 1, 1) share the layers of (1, 1, 1) up
+    to 8 actions (165 count vectors, 330 belief states); with room for 200 belief states each is
+    solved alone in its own 84 x 2, and has exactly its own robot's values."""
+    import hrcopt.sim.bayes_adaptive as module
+
+    task = assembly(2, 3.0, last_slot_errors=False)
+    priors = [DirichletHuman((1.0, 1.0, 3.0)), DirichletHuman((3.0, 1.0, 1.0))]
+    monkeypatch.setattr(module, "MAX_BELIEF_STATES", 200)
+    values = values_of_populations(task, priors, 6, AdaptiveRobot(task, "optimal", priors[0], COARSE))
+    for prior, pair in zip(priors, values):
+        assert pair == BayesAdaptiveRobot(task, prior, 6, resolution=COARSE).population_values()
+
+
 # -- the real puzzle's last slot (no error there): against an enumeration of histories --------------------------
 def _simplex_rule() -> tuple[np.ndarray, np.ndarray]:
     """Points theta (g, w, b) on the simplex and Lebesgue weights: the tanh-sinh product rule

@@ -733,8 +733,9 @@ def values_of_populations(task: Any, priors: Sequence[DirichletHuman], horizon: 
     before their horizon. Their robots' problems are then one set of layers: those of the
     smallest such prior b (alpha = b + k for each) with the horizon H + |k|, from layer |k| on,
     each robot's root at its k (:meth:`BayesAdaptiveRobot._solve_roots`), the posterior-mean plans
-    and the continuation's quadrature shared by construction. ``continuation``: the posterior-mean
-    robot whose plan cache they share (its prior is replaced)."""
+    and the continuation's quadrature shared by construction (priors whose shared layers would
+    exceed ``MAX_BELIEF_STATES`` are solved alone). ``continuation``: the posterior-mean robot
+    whose plan cache they share (its prior is replaced; by default the optimal planner's)."""
     out: list[tuple[PolicyValue, PolicyValue] | None] = [None] * len(priors)
     groups: list[list[int]] = []
     alphas = [np.asarray(p.alpha, dtype=float) for p in priors]
@@ -746,15 +747,18 @@ def values_of_populations(task: Any, priors: Sequence[DirichletHuman], horizon: 
                 break
         else:
             groups.append([i])
+    H = _horizon(horizon)
+    if continuation is None:
+        continuation = AdaptiveRobot(task, "optimal", priors[0]) if priors else None
     for g in groups:
         base = np.min([alphas[i] for i in g], axis=0)
         roots = np.array([alphas[i] - base for i in g])
-        exact = all(np.array_equal(base + r, alphas[i]) for r, i in zip(roots, g))
-        for members, ks in ([(g, roots)] if exact else [([i], np.zeros((1, base.size))) for i in g]):
+        kappa = int(roots[0].sum())
+        shared = (all(np.array_equal(base + r, alphas[i]) for r, i in zip(roots, g))
+                  and math.comb(H + kappa + base.size, base.size) * continuation.table.n_states <= MAX_BELIEF_STATES)  # type: ignore[union-attr]
+        for members, ks in ([(g, roots)] if shared else [([i], np.zeros((1, base.size))) for i in g]):
             prior = replace(priors[members[0]], alpha=tuple(alphas[members[0]] - ks[0]))
-            pm = None if continuation is None else replace(continuation, prior=prior)
-            robot = BayesAdaptiveRobot(task, prior, _horizon(horizon) + int(ks[0].sum()), continuation=pm)
-            continuation = robot.continuation
+            robot = BayesAdaptiveRobot(task, prior, H + int(ks[0].sum()), continuation=replace(continuation, prior=prior))
             for i, values in zip(members, robot._solve_roots(ks.astype(np.int64))):
                 out[i] = values
     return out  # type: ignore[return-value]
