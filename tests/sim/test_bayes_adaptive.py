@@ -146,10 +146,10 @@ def test_the_gain_reported_on_the_truncated_model_was_not_the_built_robots():
     from hrcopt.sim.bayes_population import gain_established, gain_message
 
     robot = BayesAdaptiveRobot(assembly(2, 3.0), DirichletHuman((2.0, 10.0, 1.0)), horizon=8)
-    f = robot.frontier
+    f = robot.solve().frontier  # the continuation priced where the robot's value needs it
     _, truncated_robot = robot._run(f["W"][:, :, None], None, None, TIE_BREAK)
     stack = np.stack([f["F"], f["L"], f["U"], f["W"]], axis=2)
-    old, _ = robot._run(stack, None, truncated_robot)
+    old = robot._run(stack, None, truncated_robot)[0][0]
     assert old[3] == pytest.approx(88.274, abs=1e-3) and old[0] == pytest.approx(101.693, abs=1e-3)
     assert old[1] <= old[0] <= old[2]
     bayes, pm = robot.population_values()
@@ -238,6 +238,20 @@ def test_populations_whole_actions_apart_share_their_layers_and_keep_their_value
                 (theirs.value, theirs.low, theirs.high, theirs.truncated), rel=1e-9)
     with pytest.raises(InvalidGameError, match="horizon"):
         values_of_populations(task, priors[:1], 0)
+
+
+def test_priors_whose_shared_layers_would_be_too_large_are_solved_alone(monkeypatch):
+    """Two cubes (2 states), H = 6: Dirichlet(1, 1, 3) and (3, 1, 1) share the layers of (1, 1, 1) up
+    to 8 actions (165 count vectors, 330 belief states); with room for 200 belief states each is
+    solved alone in its own 84 x 2, and has exactly its own robot's values."""
+    import hrcopt.sim.bayes_adaptive as module
+
+    task = assembly(2, 3.0, last_slot_errors=False)
+    priors = [DirichletHuman((1.0, 1.0, 3.0)), DirichletHuman((3.0, 1.0, 1.0))]
+    monkeypatch.setattr(module, "MAX_BELIEF_STATES", 200)
+    values = values_of_populations(task, priors, 6, AdaptiveRobot(task, "optimal", priors[0], COARSE))
+    for prior, pair in zip(priors, values):
+        assert pair == BayesAdaptiveRobot(task, prior, 6, resolution=COARSE).population_values()
 
 
 # -- the real puzzle's last slot (no error there): against an enumeration of histories --------------------------
