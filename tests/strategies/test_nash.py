@@ -109,3 +109,16 @@ def test_given_actions_off_the_path_are_refused_by_the_trees_error():
         d.decide(iteration, C2, {"human": "x"})
     with pytest.raises(InvalidGameError, match="unknown agent 'nobody'"):
         d.decide(iteration, C2, {"nobody": "g"})
+
+
+def test_clear_caches_empties_the_subgames_kept_per_shape():
+    from hrcopt.core.memo import clear_caches
+    from hrcopt.strategies.nash import _SUBGAMES
+
+    iteration = AssemblyTask(Durations((20, 0, 20), (60, 0, 60))).iteration()
+    decision_function("pief", "spe").decide(iteration.with_state(None), C2, {"human": "g"})
+    assert len(_SUBGAMES) >= 1
+    clear_caches()
+    assert len(_SUBGAMES) == 0
+    # decided again from nothing kept: the same answer (Figure 4: after the human's g the robot waits)
+    assert decision_function("pief", "spe").decide(iteration.with_state(None), C2, {"human": "g"}).profile.actions == ("g", "w")
