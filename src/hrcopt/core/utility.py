@@ -274,15 +274,16 @@ class ProfileTable:
         if found is not None:
             return found
         names = iteration.agent_names
-        action_sets = tuple(a.action_names for a in iteration.agents)
+        action_sets = tuple([a.action_names for a in iteration.agents])
         actions = tuple(itertools.product(*action_sets))
-        profiles = tuple([ActionProfile(names, combo) for combo in actions])
+        profiles = tuple([ActionProfile.of(names, combo) for combo in actions])
         task_progress, n = iteration.constraint.task_progress, range(len(names))
-        progress = tuple([tuple([float(task_progress(p, i)) for i in n]) for p in profiles])
+        flat = [float(task_progress(p, i)) for p in profiles for i in n]
+        progress = tuple(zip(*[iter(flat)] * len(n)))  # one row of the agents' G per profile
         offsets = itertools.accumulate([len(a) for a in action_sets[:-1]], initial=0)
         index = tuple(itertools.product(*(range(o, o + len(a)) for o, a in zip(offsets, action_sets))))
-        on_scale = all(g in (-1.0, 0.0, 1.0) for row in progress for g in row)  # Table 2's scale
-        moving_slots = frozenset(k for ks, gs in zip(index, progress) for k, g in zip(ks, gs) if g != 0)
+        on_scale = set(flat) <= {-1.0, 0.0, 1.0}  # Table 2's scale (NaN is not on it)
+        moving_slots = frozenset(itertools.compress(itertools.chain.from_iterable(index), [g != 0 for g in flat]))
         return _PROFILES.put(shape, cls(action_sets, actions, profiles, progress, index, on_scale, moving_slots))
 
     def _array(self, name: str, make: Callable[[], np.ndarray]) -> np.ndarray:
@@ -312,7 +313,7 @@ class ProfileTable:
 
     def durations_in(self, iteration: Iteration) -> np.ndarray:
         """t_{A_{i,a}} of each agent's action in each profile, shape (profiles, agents)."""
-        return np.array([a.duration for agent in iteration.agents for a in agent.actions])[self.slots]
+        return np.array([t for agent in iteration.agents for t in agent.durations])[self.slots]
 
 
 def _read_quantities(iteration: Iteration, rules: tuple[tuple[float, Any], ...]) -> tuple:
@@ -431,13 +432,15 @@ class UtilityFunction:
         return found
 
     def _checked_table(self, iteration: Iteration, metrics: MetricSet, rules: tuple[tuple[float, Any], ...]) -> UtilityTable:
-        """:meth:`_table`, checked the first time it is made: a G outside {-1, 0, 1}, a reward or
-        utility that is not a finite number, a progressing action of 0 s raise InvalidGameError
-        listing every problem of the iteration (:func:`hrcopt.core.checker.check_iteration`,
-        the checker a scenario file passes), for a task written in Python as for a file."""
+        """Eq. 7 over every profile (:meth:`checked_rows`; a table of more than
+        :data:`PLAIN_PYTHON_PROFILES` profiles over arrays, a rule at a time: the same numbers,
+        in the same order of operations), checked as :meth:`checked_rows` checks it."""
         profiles = ProfileTable.of(iteration)
+        if len(profiles.profiles) <= PLAIN_PYTHON_PROFILES:
+            return UtilityTable(self.checked_rows(iteration, metrics, rules, profiles, range(len(profiles.profiles))))
+        flat = [t for agent in iteration.agents for t in agent.durations]
         try:
-            table = self._table(iteration, rules, profiles)
+            table = self._array_table(iteration, rules, profiles, flat)
         except InvalidGameError:
             _check(iteration, metrics, self)
             raise
@@ -445,40 +448,64 @@ class UtilityFunction:
             _check(iteration, metrics, self)
         return table
 
-    def _table(self, iteration: Iteration, rules: tuple[tuple[float, Any], ...], table: ProfileTable) -> UtilityTable:
-        """Eq. 7 over every profile: R = sum_m eps_m R_m, then the form; with Eq. 12, U = G R t /
-        t_a where G != 0 and 0 elsewhere (a rule read profile by profile is not asked where
-        G = 0). A table of at most :data:`PLAIN_PYTHON_PROFILES` profiles in plain Python, a
-        larger one over arrays: the same numbers, in the same order of operations. ``table`` is
-        the iteration's :class:`ProfileTable`."""
-        flat = [a.duration for agent in iteration.agents for a in agent.actions]
-        if len(table.profiles) > PLAIN_PYTHON_PROFILES:
-            return self._array_table(iteration, rules, table, flat)
+    def checked_rows(self, iteration: Iteration, metrics: MetricSet, rules: tuple[tuple[float, Any], ...], table: ProfileTable,
+                     profiles: range) -> list[tuple[float, ...]]:
+        """:meth:`rows` of the ``profiles`` (positions in the iteration's :class:`ProfileTable`
+        ``table``), checked: a G outside {-1, 0, 1} in any profile of the table, a progressing
+        action of 0 s in any, a reward or utility of these profiles that is not a finite number
+        raise InvalidGameError listing every problem of the iteration
+        (:func:`hrcopt.core.checker.check_iteration`, the checker a scenario file passes), for a
+        task written in Python as for a file."""
+        flat = [t for agent in iteration.agents for t in agent.durations]
+        try:
+            if self.form is time_scaled_utility:
+                _moving_without_time(table, flat)
+            rows = self.rows(iteration, rules, table, flat, profiles)
+        except InvalidGameError:
+            _check(iteration, metrics, self)
+            raise
+        if not table.on_scale or not all(map(math.isfinite, itertools.chain.from_iterable(rows))):
+            _check(iteration, metrics, self)
+        return rows
+
+    def rows(self, iteration: Iteration, rules: tuple[tuple[float, Any], ...], table: ProfileTable, flat: list[float],
+             profiles: range) -> list[tuple[float, ...]]:
+        """Eq. 7 in plain Python for the ``profiles`` (positions in ``table``) of the iteration
+        whose action durations, one agent after the other, are ``flat``: R = sum_m eps_m R_m
+        (``rules`` as they stand in the iteration, :meth:`MetricSet.rules_in`), then the form
+        (with Eq. 12, U = G R t / t_a where G != 0 and 0 elsewhere; a rule is not asked where
+        G = 0). Eq. 12's check that no progressing action lasts 0 s is the caller's
+        (:func:`_moving_without_time`)."""
         form, t = self.form, iteration.iteration_time
         eq_12 = form is time_scaled_utility
-        if eq_12:
-            _moving_without_time(table, flat)
         n = range(len(table.action_sets))
-        rows = []
-        for profile, gs, ks in zip(table.profiles, table.progress, table.index):
+        terms = [(w, rule.reward) for w, rule in rules]
+        one = terms[0][1] if len(terms) == 1 and terms[0][0] == 1.0 else None  # R = 0 + R_1 (the paper's sets)
+        out = []
+        all_profiles, all_progress, all_index = table.profiles, table.progress, table.index
+        for p in profiles:
+            profile, gs, ks = all_profiles[p], all_progress[p], all_index[p]
             row = []
             for i in n:
                 g = gs[i]
                 if eq_12 and g == 0:
                     row.append(0.0)
                     continue
-                r = 0.0 if rules else 1.0  # sum(eps_m R_m) as Python sums it: 0 + eps_1 R_1 + ... (0 + -0.0 is 0.0)
-                for w, rule in rules:
-                    x = rule.reward(profile, i, gs, iteration)
-                    r = r + (x if w == 1.0 else w * x)
+                if one is not None:
+                    r = 0.0 + one(profile, i, gs, iteration)
+                else:
+                    r = 0.0 if terms else 1.0  # sum(eps_m R_m) as Python sums it: 0 + eps_1 R_1 + ... (0 + -0.0 is 0.0)
+                    for w, reward in terms:
+                        x = reward(profile, i, gs, iteration)
+                        r = r + (x if w == 1.0 else w * x)
                 row.append(g * r * t / flat[ks[i]] if eq_12 else float(form(flat[ks[i]], g, r, t)))
-            rows.append(tuple(row))
-        return UtilityTable(rows)
+            out.append(tuple(row))
+        return out
 
     def _array_table(self, iteration: Iteration, rules: tuple[tuple[float, Any], ...], table: ProfileTable,
                      flat: list[float]) -> UtilityTable:
-        """:meth:`_table` over arrays, a rule at a time (each rule's ``rewards``, or its
-        ``reward`` profile by profile)."""
+        """:meth:`rows` of every profile over arrays, a rule at a time (each rule's ``rewards``,
+        or its ``reward`` profile by profile)."""
         form, t = self.form, iteration.iteration_time
         G = table.G
         durations = np.array(flat)[table.slots]
