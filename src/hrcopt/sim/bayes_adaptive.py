@@ -626,7 +626,7 @@ class BayesAdaptiveRobot:
         e of the optimum and its value within e of the true one, e the expected bracket width
         left unpriced under its policy (the same for the posterior-mean robot's); more vectors
         are priced (twice as many each round) until e <= ``SOLVE_TOLERANCE`` of the value."""
-        if "policy" not in self._solved:
+        if "population" not in self._solved:
             self._solved["population"] = self._solve_roots(np.zeros((1, len(self.prior.actions)), dtype=np.int64))[0]  # type: ignore[union-attr]
         return self
 
@@ -773,7 +773,8 @@ SOLVE_TOLERANCE = 1e-10
 FRONTIER_TOLERANCE = 1e-8
 
 
-#: the Gauss-Jacobi rules computed so far: (nodes, p, q) -> (x, w) (see :func:`_jacobi_rules`)
+#: the Gauss-Jacobi rules computed so far: (nodes, p, q) -> (x, w) (see :func:`_jacobi_rules`), at most MAX_RULES
+MAX_RULES = 65536
 _RULES: dict[tuple[int, float, float], tuple[np.ndarray, np.ndarray]] = {}
 register_cache(_RULES.clear)
 
@@ -786,6 +787,9 @@ def _jacobi_rules(n: int, pq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     each; the rules not computed before are computed at once (:func:`_gauss_jacobi`) and kept."""
     keys = [(n, float(p), float(q)) for p, q in pq]
     missing = np.array([k[1:] for k in dict.fromkeys(keys) if k not in _RULES], dtype=float).reshape(-1, 2)
+    if len(_RULES) + len(missing) > MAX_RULES:  # a long process: start the store anew rather than grow without bound
+        _RULES.clear()
+        missing = np.array(list(dict.fromkeys(k[1:] for k in keys)), dtype=float).reshape(-1, 2)
     if missing.size:
         p, q = missing[:, 0], missing[:, 1]
         i, j = (p > 1.0).astype(float), (q > 1.0).astype(float)
