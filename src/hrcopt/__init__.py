@@ -18,6 +18,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 from hrcopt.errors import HrcoptError
+from hrcopt.lazy import lazy_attributes
 
 __version__ = "0.1.0"
 
@@ -39,15 +40,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from hrcopt.strategies import get_strategy, register_strategy
 
 
-def __getattr__(name: str) -> Any:
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module 'hrcopt' has no attribute {name!r}")
-    import importlib
-
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_attributes(__name__, _LAZY, globals())
 
 
 def decision_function(method: str = "pief", strategy: str = "spe", utility: UtilityFunction | None = None,

@@ -7,10 +7,11 @@ the Bellman method."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from hrcopt.core.decision import Method
 from hrcopt.core.registry import Registry
+from hrcopt.lazy import lazy_attributes
 
 METHODS: Registry[type] = Registry("method", lazy={
     "pief": "hrcopt.methods.extensive:ExtensiveForm",
@@ -29,15 +30,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from hrcopt.methods.normal_form import NormalForm, NormalFormGame
 
 
-def __getattr__(name: str) -> Any:
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module 'hrcopt.methods' has no attribute {name!r}")
-    import importlib
-
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_attributes(__name__, _LAZY, globals())
 
 
 def register_method(name: str, factory: type, replace: bool = False) -> None:

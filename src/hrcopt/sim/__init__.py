@@ -6,7 +6,9 @@ Monte Carlo engine."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from hrcopt.lazy import lazy_attributes
 
 _LAZY = {
     "PlayedGames": "engine", "paired_games": "engine", "play_games": "engine", "reference_games": "engine",
@@ -20,15 +22,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from hrcopt.sim.result import PointResult
 
 
-def __getattr__(name: str) -> Any:
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module 'hrcopt.sim' has no attribute {name!r}")
-    import importlib
-
-    value = getattr(importlib.import_module(f"hrcopt.sim.{module}"), name)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_attributes(__name__, {name: f"hrcopt.sim.{module}" for name, module in _LAZY.items()}, globals())
 
 
 __all__ = ["Evaluation", "Evaluations", "PlayedGames", "PointResult", "evaluate", "evaluate_batch", "evaluate_tables", "paired_games",

@@ -5,10 +5,11 @@ others."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from hrcopt.core.decision import Solution, Strategy
 from hrcopt.core.registry import Registry
+from hrcopt.lazy import lazy_attributes
 
 STRATEGIES: Registry[type] = Registry("strategy", lazy={
     "nash": "hrcopt.strategies.nash:PureNash",
@@ -32,15 +33,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from hrcopt.strategies.stackelberg import Stackelberg
 
 
-def __getattr__(name: str) -> Any:
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module 'hrcopt.strategies' has no attribute {name!r}")
-    import importlib
-
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_attributes(__name__, _LAZY, globals())
 
 
 def register_strategy(name: str, factory: type, replace: bool = False) -> None:

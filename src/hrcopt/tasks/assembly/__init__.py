@@ -21,6 +21,7 @@ The task never changes from C1 to C2 to C3: only the metric set does
 (:func:`hrcopt.metrics.get_metric_set`).
 """
 
+from hrcopt.lazy import lazy_attributes
 from hrcopt.metrics import C1, C2, C3
 from hrcopt.tasks.assembly.human import HumanModel, paper_grid
 from hrcopt.tasks.assembly.robot import AssemblyRobot, PlayedIteration, RobotDecision, replay, robot
@@ -58,9 +59,4 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str):
-    if name in _LAZY:
-        import importlib
-
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    raise AttributeError(f"module 'hrcopt.tasks.assembly' has no attribute {name!r}")
+__getattr__ = lazy_attributes(__name__, _LAZY, globals())
