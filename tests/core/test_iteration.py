@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 from hrcopt.core import Action, Agent, Iteration, UtilityFunction
 from hrcopt.core.profiles import ActionProfile
-from hrcopt.errors import InvalidGameError
+from hrcopt.errors import HrcoptError, InvalidGameError
 from hrcopt.metrics import C2
 
 
@@ -28,7 +28,7 @@ def agents(th: float, tr: float) -> tuple[Agent, Agent]:
 
 def test_an_iteration_with_new_agents_is_the_iteration_built_for_them():
     template = Iteration(agents(20, 60), Progress(), 80.0)
-    derived = template.with_agents(agents(7.5, 31.25), 38.75)
+    derived = template.with_durations(((7.5, 0.0, 7.5), (31.25, 0.0, 31.25)), 38.75)
     built = Iteration(agents(7.5, 31.25), Progress(), 38.75)
     assert derived == built and hash(derived) == hash(built) and derived != template
     assert derived.structure == built.structure and derived.shape == built.shape and derived.iteration_time == 38.75
@@ -43,12 +43,18 @@ def test_an_agent_made_for_new_durations_hashes_as_one_built_with_them():
     assert made == agents(20, 12)[1] and hash(made) == hash(agents(20, 12)[1])
 
 
-@pytest.mark.parametrize("other", [
-    (Agent("person", "human", (Action("g", 1.0), Action("w", 0.0), Action("b", 1.0))), agents(1, 1)[1]),
-    (Agent("human", "human", (Action("g", 1.0), Action("b", 1.0))), agents(1, 1)[1]),
-    agents(1, 1)[:1],
-])
-def test_new_agents_must_keep_the_names_and_actions(other):
+def test_an_iteration_with_new_durations_keeps_its_agents_actions_and_descriptions():
     template = Iteration(agents(20, 60), Progress(), 80.0)
-    with pytest.raises(InvalidGameError, match="keeps the agents' names, kinds and actions"):
-        template.with_agents(other, 2.0)
+    derived = template.with_durations(((7.5, 0.0, 7.5), (31.25, 0.0, 31.25)), 38.75)
+    assert [a.action("g").units for a in derived.agents] == [1.0, 1.0] and derived.agents[1].action("c").duration == 31.25
+
+
+@pytest.mark.parametrize(("durations", "message"), [
+    (((1.0, 0.0, 1.0),), "durations of each of the 2 agents"),
+    (((1.0, 0.0), (1.0, 0.0, 1.0)), "agent 'human' has 3 actions; got 2 durations"),
+    (((1.0, 0.0, -3.0), (1.0, 0.0, 1.0)), "duration of action 'b' must be 0 or between .* got -3.0"),
+])
+def test_new_durations_must_fit_the_agents_actions(durations, message):
+    template = Iteration(agents(20, 60), Progress(), 80.0)
+    with pytest.raises(HrcoptError, match=message):
+        template.with_durations(durations, 2.0)

@@ -223,19 +223,18 @@ class Iteration:
         """The same iteration played in task state ``state`` (equal to this one)."""
         return self._derive(state=state)
 
-    def with_agents(self, agents: tuple[Agent, ...], iteration_time: float) -> Iteration:
-        """The same iteration with ``agents`` of the same names, kinds and actions as its own
-        (their durations others, :meth:`Agent.with_durations`) and the iteration time t of
-        Eq. 12 they give: a task's iteration for new durations, made from one it made before
-        (everything else, the constraint and the shape of its profiles and tree, this
-        iteration's)."""
-        agents = tuple(agents)
+    def with_durations(self, durations: tuple[tuple[float, ...], ...], iteration_time: float) -> Iteration:
+        """The same iteration with the durations t_{A_{i,a}} of every agent's actions replaced,
+        one tuple per agent in the order of its actions (:meth:`Agent.with_durations`, which
+        checks them), and the iteration time t of Eq. 12 they give: a task's iteration for new
+        durations, made from one it made before (everything else, the agents' names, kinds and
+        actions, the constraint and the shape of its profiles and tree, this iteration's: they
+        are not checked again)."""
         mine = self.agents
-        if len(agents) != len(mine) or any(a.name != b.name or a.kind != b.kind or a.action_names != b.action_names
-                                           for a, b in zip(agents, mine)):
-            raise InvalidGameError(f"with_agents keeps the agents' names, kinds and actions "
-                                   f"({', '.join(f'{a.name}: {a.action_names}' for a in mine)}), got "
-                                   f"{', '.join(f'{a.name}: {a.action_names}' for a in agents)}")
+        if len(durations) != len(mine):
+            raise InvalidGameError(f"with_durations needs the durations of each of the {len(mine)} agents "
+                                   f"({', '.join(self.agent_names)}), got {len(durations)}")
+        agents = tuple([a.with_durations(d) for a, d in zip(mine, durations)])
         t = check_duration(iteration_time, "iteration time t")
         if t <= 0:
             raise InvalidGameError(f"iteration time t must be > 0 s, got {iteration_time!r}")

@@ -37,6 +37,10 @@ CORRECTIONS = ("immediate", "deferred")
 #: Agents and iterations of the tasks made so far, shared by equal tasks (a robot is often built
 #: for the same durations again: a new human model, a service request).
 _SHARED = BoundedCache(1024)
+#: The first iteration of each task type, which its iterations for other durations are derived
+#: from (:meth:`Iteration.with_durations`): kept apart from :data:`_SHARED`, which new durations
+#: fill, so that every iteration of a type shares one shape object (its profile table's key).
+_TEMPLATES = BoundedCache(64)
 
 
 def _shared(key: tuple, make):  # noqa: ANN001, ANN202
@@ -53,10 +57,11 @@ def check_cubes(cubes: object) -> int:
     return int(cubes)
 
 
-def nominal_time(agents: tuple[Agent, ...]) -> float:
-    """t of Eq. 12: the nominal iteration, every agent doing its good action (Figure 4: t_h +
-    t_r = 20 + 60 = 80 s)."""
-    return sum(a.duration_of("g") for a in agents)
+def nominal_time(durations: tuple[tuple[float, float, float], ...]) -> float:
+    """t of Eq. 12 from each agent's (g, w, b) or (g, w, c) durations: the nominal iteration,
+    every agent doing its good action g, the first of {A_h} and {A_r} (Eq. 10, 11; Figure 4:
+    t_h + t_r = 20 + 60 = 80 s)."""
+    return sum(times[0] for times in durations)
 
 
 @dataclass(frozen=True)
@@ -154,6 +159,10 @@ class AssemblyTask:
     def _make_agents(self) -> tuple[Agent, ...]:
         return (self.durations.human_agent(), self.durations.robot_agent())
 
+    def _agent_durations(self) -> tuple[tuple[float, float, float], ...]:
+        """The durations of each agent's actions, in the order of :meth:`_make_agents`."""
+        return (self.durations.human, self.durations.robot)
+
     @property
     def metric_sets(self) -> Mapping[str, MetricSet]:
         return {}
@@ -174,19 +183,21 @@ class AssemblyTask:
         """The task's iteration without a state: one object per agents, shared by equal tasks (its
         hash and comparisons are then immediate), kept by hand in the task's ``__dict__``, as
         :meth:`iteration` (a property without a lock). Tasks of one type with other durations
-        derive theirs from the first one's (:meth:`Iteration.with_agents`)."""
+        derive theirs from the type's first one (:meth:`Iteration.with_durations`: a type's
+        agents have the same names, kinds and actions whatever their durations)."""
         found = self.__dict__.get("_iteration")
         if found is None:
             found = self.__dict__["_iteration"] = _shared(("iteration", self._agents_key()), self._make_iteration)
         return found
 
     def _make_iteration(self) -> Iteration:
+        durations = self._agent_durations()
+        template = _TEMPLATES.get(type(self))
+        if template is not None:
+            return template.with_durations(durations, nominal_time(durations))
         agents = self._make_agents()
-        t = nominal_time(agents)
-        shape = tuple([(a.name, a.kind, a.action_names) for a in agents])
-        template = _shared(("template", type(self), shape), lambda: Iteration(
-            agents, AssemblyConstraint(tuple(a.name for a in agents if a.kind == "robot")), t, "sequential"))
-        return template if template.agents is agents else template.with_agents(agents, t)  # the template made just now, or derived
+        return _TEMPLATES.put(type(self), Iteration(
+            agents, AssemblyConstraint(tuple(a.name for a in agents if a.kind == "robot")), nominal_time(durations), "sequential"))
 
     @staticmethod
     def exact_statistics(jobs: Any, error_ratio: Any, tol: float) -> Any:
@@ -264,3 +275,6 @@ class AssemblyTeamTask(AssemblyTask):
     def _make_agents(self) -> tuple[Agent, ...]:
         humans = tuple(Durations(h, self.durations.robot).human_agent(f"human{k + 1}") for k, h in enumerate(self.human_durations))
         return (*humans, self.durations.robot_agent())
+
+    def _agent_durations(self) -> tuple[tuple[float, float, float], ...]:
+        return (*self.human_durations, self.durations.robot)
