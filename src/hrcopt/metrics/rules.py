@@ -173,11 +173,14 @@ class FasterAgentYields:
     def reward(self, profile: ActionProfile, agent: int, progress: tuple[float, ...], iteration: Iteration) -> float:
         if progress[agent] <= 0:
             return 1.0
-        agents, actions = iteration.agents, profile.actions
-        mine = agents[agent].duration_of(actions[agent])
+        mine = None  # t_{i,a}, read when another agent did a good action
         for other, g in enumerate(progress):
-            if g == 1 and other != agent and agents[other].duration_of(actions[other]) < mine:
-                return -1.0
+            if g == 1 and other != agent:
+                agents, actions = iteration.agents, profile.actions
+                if mine is None:
+                    mine = agents[agent].duration_of(actions[agent])
+                if agents[other].duration_of(actions[other]) < mine:
+                    return -1.0
         return 1.0
 
     def rewards(self, table: ProfileTable, durations: np.ndarray, iteration: Iteration) -> np.ndarray:
