@@ -168,11 +168,29 @@ def rounded_key(means: np.ndarray, resolution: float) -> np.ndarray:
     return keys
 
 
+def probabilities_of_keys(keys: np.ndarray, resolution: float) -> np.ndarray:
+    """The probabilities [Q, K] of rounded keys [Q, K - 1] (:func:`rounded_key`): each of the
+    first K - 1 the key's share round(key / steps, 10), at most what the previous ones leave, the
+    last the complement max(0, 1 - sum) (:meth:`ActionDistribution.complement`, the same
+    floats), all rows at once."""
+    steps = _steps(resolution)
+    keys = np.asarray(keys, dtype=np.int64).reshape(-1, np.shape(keys)[-1])
+    if np.any((keys < 0) | (keys > steps)):
+        raise InvalidProbabilityError(f"rounded keys must be integers in [0, {steps}] at resolution {resolution}, "
+                                      f"got {keys[np.any((keys < 0) | (keys > steps), axis=1)][0].tolist()}")
+    share = np.array([round(i / steps, 10) for i in range(steps + 1)])  # Python's correctly rounded round, as the models'
+    out = np.zeros((keys.shape[0], keys.shape[1] + 1))
+    used = np.zeros(keys.shape[0])
+    for i in range(keys.shape[1]):
+        out[:, i] = share[keys[:, i]] if i == 0 else np.minimum(share[keys[:, i]], 1.0 - used)
+        used = used + out[:, i]
+    out[:, -1] = np.maximum(0.0, 1.0 - used)
+    return out
+
+
 def model_of_key(key: Sequence[int], resolution: float, actions: tuple[str, ...] = DEFAULT_ACTIONS) -> Any:
     """The model of a rounded key (:func:`rounded_key`)."""
-    steps = _steps(resolution)
-    head = [round(int(k) / steps, 10) for k in key]
-    return model_of_probabilities([*head, max(0.0, 1.0 - sum(head))], actions)
+    return model_of_probabilities(probabilities_of_keys(np.asarray(key)[None], resolution)[0].tolist(), actions)
 
 
-__all__ = ["DirichletHuman", "model_of_key", "model_of_probabilities", "rounded_key"]
+__all__ = ["DirichletHuman", "model_of_key", "model_of_probabilities", "probabilities_of_keys", "rounded_key"]

@@ -36,7 +36,7 @@ from hrcopt.core.task import by_agent, play_task
 from hrcopt.core.utility import MetricSet
 from hrcopt.errors import InvalidGameError
 from hrcopt.humans import inverse_draw
-from hrcopt.humans.bayesian import DirichletHuman, model_of_key, rounded_key
+from hrcopt.humans.bayesian import DirichletHuman, model_of_key, probabilities_of_keys, rounded_key
 from hrcopt.methods.tabular import TaskTable, tabulate
 from hrcopt.metrics import get_metric_set
 from hrcopt.sim.engine import MAX_ITERATIONS, PlayedGames, UniformStream, as_generator, check_games, play_games
@@ -119,23 +119,14 @@ class AdaptiveRobot:
         keys = [tuple(int(k) for k in key) for key in keys]
         missing = list(dict.fromkeys(k for k in keys if k not in self._cache))
         if missing:
-            models = [model_of_key(k, self.resolution, self.prior.actions) for k in missing]  # type: ignore[union-attr]
             if isinstance(self.planner, str):
-                plans = [plan.policy for plan in solve_tasks(self.table, self._probabilities(models),
+                theta = probabilities_of_keys(np.array(missing), self.resolution)
+                plans = [plan.policy for plan in solve_tasks(self.table, self.table.iid_probabilities(theta, self.prior.actions),  # type: ignore[union-attr]
                                                              self.table.cost(objective_weights(self.objective, self.task)))]
             else:
-                plans = [self.plan(m) for m in models]
+                plans = [self.plan(model_of_key(k, self.resolution, self.prior.actions)) for k in missing]  # type: ignore[union-attr]
             self._cache.update(zip(missing, plans))
         return [self._cache[k] for k in keys]
-
-    def _probabilities(self, models: Sequence[Any]) -> np.ndarray:
-        """The chance probabilities [Q, nodes, width] of the table with the learned human played
-        by each of ``models`` (i.i.d. estimates), as :meth:`TaskTable.chance_probabilities`
-        gives them: restricted to each turn's legal actions and renormalised. The models are
-        rounded estimates (:func:`~hrcopt.humans.bayesian.model_of_key`: distributions over the
-        prior's actions, the human's), read directly."""
-        actions = self.agent.action_names
-        return self.table.iid_probabilities([[m.probabilities.get(a, 0.0) for a in actions] for m in models], actions)
 
     def known_policy(self, model: Any) -> np.ndarray:
         """The same planner told the true human: the known-model robot the regret compares to."""

@@ -847,17 +847,18 @@ def dirichlet_quadrature(beta: np.ndarray, nodes: int = QUADRATURE_NODES) -> tup
         x, w = _jacobi_rules(int(nodes), unique)
         xs[:, k] = x[inverse.ravel()]
         ws[:, k] = w[inverse.ravel()]
-    grid = np.indices((nodes,) * (K - 1)).reshape(K - 1, -1)  # [K - 1, nodes^(K-1)]
-    theta = np.zeros((m, grid.shape[1], K))
-    weights = np.ones((m, grid.shape[1]))
-    left = np.ones((m, grid.shape[1]))
+    grid = (nodes,) * (K - 1)
+    theta = np.zeros((m, *grid, K))
+    weights = np.ones((m, *grid))
+    left = np.ones((m, *grid))
     for k in range(K - 1):
-        xk = xs[:, k, grid[k]]
-        theta[:, :, k] = left * xk
+        along = (m, *(nodes if j == k else 1 for j in range(K - 1)))  # coordinate k varies along axis k + 1 of the grid
+        xk = xs[:, k].reshape(along)
+        theta[..., k] = left * xk
         left = left * (1.0 - xk)
-        weights = weights * ws[:, k, grid[k]]
-    theta[:, :, K - 1] = left
-    return theta, weights
+        weights = weights * ws[:, k].reshape(along)
+    theta[..., K - 1] = left
+    return theta.reshape(m, -1, K), weights.reshape(m, -1)
 
 
 def _lgamma(x: Any) -> np.ndarray:
