@@ -343,11 +343,12 @@ def completing_policy(table, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  #
     many iterations they need at least, and every decision node of a state picks a slot from
     which a lower-ranked state (or completion) can follow. It depends on which probabilities
     are positive only: computed once per pattern."""
-    patterns, inverse = np.unique((p > 0).reshape(p.shape[0], -1), axis=0, return_inverse=True)
-    inverse = inverse.ravel()
+    ids: dict[bytes, int] = {}  # pattern -> its number, in the order first seen
+    inverse = np.array([ids.setdefault(row.tobytes(), len(ids)) for row in np.packbits((p > 0).reshape(p.shape[0], -1), axis=1)],
+                       dtype=np.int64).reshape(p.shape[0])
+    first = np.unique(inverse, return_index=True)[1]  # each pattern's first problem
     d = table.decisions
-    policies = np.full((patterns.shape[0], table.n_nodes), -1, dtype=np.int64)
-    first = np.array([int(np.flatnonzero(inverse == u)[0]) for u in range(patterns.shape[0])])
+    policies = np.full((first.size, table.n_nodes), -1, dtype=np.int64)
     for node_good, good in _completion_layers(table, p[first], None):
         ch = table.children[d]
         ok = (ch >= 0)[None] & node_good[:, np.where(ch >= 0, ch, 0)]

@@ -29,7 +29,10 @@ def backward_layers(frontier, sizes, offset, vectors, up, kind, children, slot_a
     nxt = np.zeros((S + 1, sizes[H], M))
     nxt[:S] = frontier
     X = np.empty((n_nodes, M))
-    p = np.empty((M, K))
+    p = np.empty((K, M))  # the human's probabilities, actions first: contiguous over the M columns
+    for a in range(K):
+        for m in range(M):
+            p[a, m] = theta[m, a]
     total = np.empty(M)
     z = np.empty(M)
     A = alpha.sum()
@@ -38,17 +41,27 @@ def backward_layers(frontier, sizes, offset, vectors, up, kind, children, slot_a
         base = offset[N]
         cur = np.zeros((S + 1, V, M))
         for v in range(V):
-            for m in range(M):
+            if urn:
                 for a in range(K):
-                    p[m, a] = (alpha[a] + vectors[base + v, a]) / (A + N) if urn else theta[m, a]
+                    q = (alpha[a] + vectors[base + v, a]) / (A + N)
+                    for m in range(M):
+                        p[a, m] = q
             for n in range(n_nodes - 1, -1, -1):
                 k = kind[n]
                 if k == 2:
                     nx = next_state[n]
-                    u = up[delta[n], base + v] if nx != done else 0
-                    for m in range(M):
-                        here = cost[n] + tie if choose and m == 0 else cost[n]
-                        X[n, m] = here if nx == done else here + nxt[nx, u, m]
+                    here = cost[n]
+                    if nx == done:
+                        for m in range(M):
+                            X[n, m] = here
+                        if choose:
+                            X[n, 0] = here + tie
+                    else:
+                        u = up[delta[n], base + v]
+                        for m in range(M):
+                            X[n, m] = here + nxt[nx, u, m]
+                        if choose:
+                            X[n, 0] = (here + tie) + nxt[nx, u, 0]
                 elif k == 0:
                     for m in range(M):
                         total[m] = 0.0
@@ -58,10 +71,9 @@ def backward_layers(frontier, sizes, offset, vectors, up, kind, children, slot_a
                         a = slot_action[n, j]
                         if c >= 0 and a >= 0:
                             for m in range(M):
-                                q = p[m, a]
-                                if q > 0.0:
-                                    total[m] += q * X[c, m]
-                                    z[m] += q
+                                q = p[a, m]
+                                total[m] += q * X[c, m] if q > 0.0 else 0.0
+                                z[m] += q if q > 0.0 else 0.0
                     for m in range(M):
                         X[n, m] = total[m] / z[m] if z[m] > 0.0 else np.inf
                 else:
