@@ -99,9 +99,9 @@ def _compositions(total: int, parts: int) -> np.ndarray:
     if parts == 1:
         out = np.array([[total]], dtype=np.int64)
     else:
-        blocks = [np.column_stack([np.full(len(rest), first, dtype=np.int64), rest])
-                  for first in range(total, -1, -1) for rest in [_compositions(total - first, parts - 1)]]
-        out = np.concatenate(blocks)
+        firsts = np.arange(total, -1, -1, dtype=np.int64)
+        rests = [_compositions(total - first, parts - 1) for first in range(total, -1, -1)]
+        out = np.column_stack([np.repeat(firsts, [len(rest) for rest in rests]), np.concatenate(rests)])
     out.flags.writeable = False
     return out
 
