@@ -18,8 +18,9 @@ def backward_layers(frontier, sizes, offset, vectors, up, kind, children, slot_a
     the M frontiers or humans at once (innermost). The human's probabilities at a turn are
     restricted to its legal actions and renormalised (the urn's: the Dirichlet's aggregation, see
     :meth:`BayesAdaptiveRobot._restrictions`). With ``choose`` the robot's slot is the best of
-    column 0, whose iterations cost ``tie`` more (the tie-break), and the other columns follow it.
-    Returns the values of the first task state at every count vector of layer ``stop``: [V_stop, M]."""
+    column 0, whose iterations cost ``tie`` more (the tie-break), and the other columns follow it;
+    otherwise only the nodes the given slots reach are valued. Returns the values of the first
+    task state at every count vector of layer ``stop``: [V_stop, M]."""
     H = sizes.size - 1
     S = root.size
     M = frontier.shape[2]
@@ -35,6 +36,7 @@ def backward_layers(frontier, sizes, offset, vectors, up, kind, children, slot_a
             p[a, m] = theta[m, a]
     total = np.empty(M)
     z = np.empty(M)
+    need = np.ones(n_nodes, dtype=np.bool_)  # the nodes whose values are read: with the slots given, those the slots reach
     A = alpha.sum()
     for N in range(H - 1, stop - 1, -1):
         V = sizes[N]
@@ -46,7 +48,20 @@ def backward_layers(frontier, sizes, offset, vectors, up, kind, children, slot_a
                     q = (alpha[a] + vectors[base + v, a]) / (A + N)
                     for m in range(M):
                         p[a, m] = q
+            if not choose:
+                need[:] = False
+                for s in range(S):
+                    need[root[s]] = True
+                for n in range(n_nodes):
+                    if need[n] and kind[n] == 0:
+                        for j in range(width):
+                            if children[n, j] >= 0 and slot_action[n, j] >= 0:
+                                need[children[n, j]] = True
+                    elif need[n] and kind[n] != 2:
+                        need[children[n, slots[row[n], base + v]]] = True
             for n in range(n_nodes - 1, -1, -1):
+                if not need[n]:
+                    continue
                 k = kind[n]
                 if k == 2:
                     nx = next_state[n]
