@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from hrcopt.errors import InvalidProbabilityError, UnknownActionError
 from hrcopt.humans import ActionDistribution
 from hrcopt.tasks.assembly import HumanModel
-from hrcopt.humans.bayesian import DirichletHuman, model_of_key, rounded_key
+from hrcopt.humans.bayesian import DirichletHuman, model_of_key, probabilities_of_keys, rounded_key
 
 
 def test_dirichlet_posterior_mean_and_update():
@@ -40,6 +40,20 @@ def test_rounded_estimates_are_always_valid_models(raw, resolution):
     key = rounded_key(p[None, :], resolution)[0]
     model = HumanModel.of(model_of_key(key, resolution))  # raises if I1 + I2 not in (0, 1]
     assert abs(model.i1 - p[0]) <= resolution + 1e-9 and abs(model.i2 - p[1]) <= resolution + 1e-9
+
+
+def test_the_probabilities_of_many_keys_are_their_models_floats():
+    # every key of the 0.01 grid (I1 + I2 <= 1), and keys whose shares would exceed 1 (clipped, as a model's)
+    steps = 100
+    keys = np.array([(i, j) for i in range(steps + 1) for j in range(steps + 1)])
+    rows = probabilities_of_keys(keys, 0.01)
+    for key, row in zip(keys, rows):
+        probabilities = model_of_key(key, 0.01).probabilities
+        assert row.tolist() == [probabilities[a] for a in ("g", "w", "b")]  # the same floats, not approximately
+    assert rows[keys.tolist().index([3, 7])].tolist() == [0.03, 0.07, 1.0 - (0.03 + 0.07)]
+    assert rows.min() >= 0 and np.all(rows.sum(axis=1) <= 1 + 1e-15)
+    with pytest.raises(InvalidProbabilityError, match=r"\[0, 100\].*\[101, 0\]"):
+        probabilities_of_keys(np.array([[1, 2], [101, 0]]), 0.01)
 
 
 def test_a_belief_over_any_actions_is_a_behaviour_model():
