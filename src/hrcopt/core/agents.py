@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any, Literal
 
 from hrcopt.errors import InvalidDurationError, InvalidGameError, UnknownActionError
 
@@ -95,7 +95,7 @@ class Agent:
         object.__setattr__(self, "_durations", durations)
         object.__setattr__(self, "_hash", hash((self.name, self.kind, tuple(names), durations)))
 
-    def __getattr__(self, name: str) -> object:
+    def __getattr__(self, name: str) -> Any:
         """The actions of an agent made by :meth:`with_durations`, made when first read (a
         decision reads the durations only: :attr:`durations`, :meth:`duration_of`)."""
         d = self.__dict__

@@ -41,14 +41,14 @@ class Registry(Mapping[str, T], Generic[T]):
     ``lazy`` the built-in ones named by where they live (``"module:attribute"``)."""
 
     def __init__(self, kind: str, expects: type | None = None, entries: Mapping[str, T] | Iterable[tuple[str, T]] = (),
-                 lazy: Mapping[str, str] = ()):
+                 lazy: Mapping[str, str] | None = None):
         self.kind = kind
         self.expects = expects
         self._entries: dict[str, Any] = {}
         self._contents: HashedKey | None = None
         for name, value in dict(entries).items():
             self.register(value, name)
-        for name, where in dict(lazy).items():
+        for name, where in dict(lazy or {}).items():
             module, sep, attribute = where.partition(":")
             if not sep or not module or not attribute or name in self._entries:
                 raise InvalidGameError(f"a lazy {self.kind} {name!r} must be a new name at 'module:attribute', got {where!r}")

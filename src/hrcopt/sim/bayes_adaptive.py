@@ -658,8 +658,10 @@ class BayesAdaptiveRobot:
                 break
             self._price(f, np.unique(np.concatenate(todo)))
         self._solved["policy"] = chosen
-        return [tuple(PolicyValue(name, *(float(root[i]) for i in (0, 2, 3, 4))) for name, root in (("bayes-adaptive", me), ("posterior-mean", other)))
-                for me, other in zip(mine, pm)]
+        def value(name: str, root: np.ndarray) -> PolicyValue:
+            return PolicyValue(name, *(float(root[i]) for i in (0, 2, 3, 4)))
+
+        return [(value("bayes-adaptive", me), value("posterior-mean", other)) for me, other in zip(mine, pm)]
 
     @property
     def policy(self) -> np.ndarray:
@@ -748,8 +750,10 @@ def values_of_populations(task: Any, priors: Sequence[DirichletHuman], horizon: 
         else:
             groups.append([i])
     H = _horizon(horizon)
+    if not priors:
+        return []
     if continuation is None:
-        continuation = AdaptiveRobot(task, "optimal", priors[0]) if priors else None
+        continuation = AdaptiveRobot(task, "optimal", priors[0])
     for g in groups:
         base = np.min([alphas[i] for i in g], axis=0)
         roots = np.array([alphas[i] - base for i in g])

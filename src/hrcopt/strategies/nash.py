@@ -405,9 +405,9 @@ def small_tree_solution(iteration: Iteration, metrics: MetricSet, utility: Utili
     if iteration.order != "sequential":
         return None
     sub = _subgame(iteration, tuple(given.items()) if given else ())
-    if sub is _GENERAL:
+    if not isinstance(sub, _Subgame):  # _GENERAL
         return None
-    table, start, leaves = sub.table, sub.start, sub.leaves  # type: ignore[union-attr]
+    table, start, leaves = sub.table, sub.start, sub.leaves
     values: list = utility.checked_rows(iteration, metrics, metrics.rules_in(iteration), table, leaves)
     sets = table.action_sets
     behaviour = iteration.behaviour
@@ -417,9 +417,9 @@ def small_tree_solution(iteration: Iteration, metrics: MetricSet, utility: Utili
     ties = [False] * len(values)
     for d in range(len(sets) - 1, start - 1, -1):
         m = len(sets[d])
-        probs = behaviour.get(names[d]) if behaviour else None
-        if probs:  # a chance node is one outcome, its lottery: ties below do not count
-            probs = [float(probs.get(a, 0.0)) for a in sets[d]]
+        chance = behaviour.get(names[d]) if behaviour else None
+        if chance:  # a chance node is one outcome, its lottery: ties below do not count
+            probs = [float(chance.get(a, 0.0)) for a in sets[d]]
             values = [tuple(sum(p * v[i] for p, v in zip(probs, values[x: x + m])) for i in k) for x in range(0, len(values), m)]
             ties = [False] * len(values)
             continue
@@ -443,5 +443,5 @@ def small_tree_solution(iteration: Iteration, metrics: MetricSet, utility: Utili
         i = i * len(sets[d]) + choices[d][i]
     else:
         profile = table.profiles[leaves.start + i]
-    plan = {h: sets[d][choices[d][x]] for d, x, h in sub.nodes if choices[d] is not None}  # type: ignore[union-attr]
+    plan = {h: sets[d][choices[d][x]] for d, x, h in sub.nodes if choices[d] is not None}
     return Solution(SubgamePerfect.name, profile, values[0], (profile,) if profile is not None else (), plan)  # a row of floats

@@ -20,9 +20,9 @@ a robot, acting in sequence each iteration (the formalization is written for n a
 from __future__ import annotations
 
 import numbers
-from collections.abc import Mapping
+from collections.abc import Hashable, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 from hrcopt.core.agents import Agent
 from hrcopt.core.memo import BoundedCache
@@ -192,11 +192,12 @@ class AssemblyTask:
 
     def _make_iteration(self) -> Iteration:
         durations = self._agent_durations()
-        template = _TEMPLATES.get(type(self))
+        kind = cast(Hashable, type(self))  # the task's class (mypy checks its instances' __hash__ here)
+        template = _TEMPLATES.get(kind)
         if template is not None:
             return template.with_durations(durations, nominal_time(durations))
         agents = self._make_agents()
-        return _TEMPLATES.put(type(self), Iteration(
+        return _TEMPLATES.put(kind, Iteration(
             agents, AssemblyConstraint(tuple(a.name for a in agents if a.kind == "robot")), nominal_time(durations), "sequential"))
 
     @staticmethod
