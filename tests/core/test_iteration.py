@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 from hrcopt.core import Action, Agent, Iteration, UtilityFunction
 from hrcopt.core.profiles import ActionProfile
-from hrcopt.errors import HrcoptError, InvalidGameError
+from hrcopt.errors import HrcoptError
 from hrcopt.metrics import C2
 
 

@@ -185,3 +185,21 @@ def test_a_task_keeps_one_empty_board_and_one_iteration_of_it():
     for _ in range(3):
         assert robot("C2", task.durations, HumanModel(0.5, 0.3)).decide("g").robot_action == "w"
         assert robot("C1", task.durations, HumanModel(0.2, 0.3)).decide("g").robot_action == "g"
+
+
+@pytest.mark.parametrize("make", [
+    lambda k: AssemblyTask(Durations((20 + k, 0, 20 + k), (60 - k / 100, 0, 60))),
+    lambda k: AssemblyTeamTask(Durations((20, 0, 20), (60 + k, 0, 60 + k)), human_durations=((10 + k, 0, 10), (30, 1, 30))),
+])
+def test_an_iteration_for_new_durations_is_the_one_built_for_them_and_shares_its_types_shape(make):
+    from hrcopt.core import Iteration
+
+    first = make(0).iteration()
+    for k in range(1, 1100):  # more tasks than the shared iterations' cache holds
+        task = make(k)
+        task.iteration()
+    derived = task.iteration()
+    built = Iteration(task._make_agents(), AssemblyConstraint(("robot",)), sum(a.duration_of("g") for a in task._make_agents()))
+    assert derived.shape is first.shape and derived.without_quantities() == built.with_state(None)
+    assert derived.iteration_time == sum(a.action("g").duration for a in task.agents)  # t of Eq. 12 (Figure 4: 20 + 60 s)
+    assert UtilityFunction().utility_table(derived, C2) == UtilityFunction().utility_table(built, C2)
