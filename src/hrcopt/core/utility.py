@@ -439,14 +439,7 @@ class UtilityFunction:
         if len(profiles.profiles) <= PLAIN_PYTHON_PROFILES:
             return UtilityTable(self.checked_rows(iteration, metrics, rules, profiles, range(len(profiles.profiles))))
         flat = [t for agent in iteration.agents for t in agent.durations]
-        try:
-            table = self._array_table(iteration, rules, profiles, flat)
-        except InvalidGameError:
-            _check(iteration, metrics, self)
-            raise
-        if not profiles.on_scale or not all(map(math.isfinite, itertools.chain.from_iterable(table))):
-            _check(iteration, metrics, self)
-        return table
+        return self._checked(iteration, metrics, profiles, lambda: self._array_table(iteration, rules, profiles, flat))
 
     def checked_rows(self, iteration: Iteration, metrics: MetricSet, rules: tuple[tuple[float, Any], ...], table: ProfileTable,
                      profiles: range) -> list[tuple[float, ...]]:
@@ -457,10 +450,21 @@ class UtilityFunction:
         (:func:`hrcopt.core.checker.check_iteration`, the checker a scenario file passes), for a
         task written in Python as for a file."""
         flat = [t for agent in iteration.agents for t in agent.durations]
-        try:
+
+        def compute() -> list[tuple[float, ...]]:
             if self.form is time_scaled_utility:
                 _moving_without_time(table, flat)
-            rows = self.rows(iteration, rules, table, flat, profiles)
+            return self.rows(iteration, rules, table, flat, profiles)
+
+        return self._checked(iteration, metrics, table, compute)
+
+    def _checked(self, iteration: Iteration, metrics: MetricSet, table: ProfileTable, compute: Callable[[], Any]) -> Any:
+        """``compute()`` (utility rows, or a table), checked: if it raises InvalidGameError, or
+        some G of ``table`` is off {-1, 0, 1}, or a value it gives is not finite, the iteration's
+        checker (:func:`_check`) raises the error listing every problem (a compute that raised
+        for a problem the checker does not name raises as it did)."""
+        try:
+            rows = compute()
         except InvalidGameError:
             _check(iteration, metrics, self)
             raise
