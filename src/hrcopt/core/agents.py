@@ -97,8 +97,12 @@ class Agent:
 
     def __getattr__(self, name: str) -> Any:
         """The actions of an agent made by :meth:`with_durations`, made when first read (a
-        decision reads the durations only: :attr:`durations`, :meth:`duration_of`)."""
+        decision reads the durations only: :attr:`durations`, :meth:`duration_of`), and its
+        hash, made when first hashed."""
         d = self.__dict__
+        if name == "_hash":  # of an agent made by with_durations: when first hashed
+            found = d["_hash"] = hash((d["name"], d["kind"], d["_names"], d["_durations"]))
+            return found
         if name in ("actions", "_by_name") and "_source" in d:
             moved = []
             for action, seconds in zip(d["_source"], d["_durations"]):
@@ -118,7 +122,7 @@ class Agent:
     def __hash__(self) -> int:  # computed once: an iteration's agents key its caches
         """Of the name, the kind and the actions' names and durations (equal agents have equal
         ones; the actions' own hashes are not computed: a task's agents for new durations are
-        made and hashed at every call, :meth:`with_durations`)."""
+        made at every call, :meth:`with_durations`, and hashed when first asked)."""
         return self._hash  # type: ignore[attr-defined]
 
     @property
@@ -152,19 +156,24 @@ class Agent:
         names = self._names  # type: ignore[attr-defined]
         if len(durations) != len(names):
             raise InvalidDurationError(f"agent {self.name!r} has {len(names)} actions; got {len(durations)} durations")
-        seconds = tuple([duration_or_none(t) for t in durations])
-        if None in seconds:
-            for name, t in zip(names, durations):
-                check_duration(t, f"duration of action {name!r}")
+        for t in durations:  # the common case, durations a task has checked already, without a call per duration
+            if type(t) is not float or not (t == 0.0 or MIN_DURATION_S <= t <= MAX_DURATION_S):
+                seconds = tuple([duration_or_none(t) for t in durations])
+                if None in seconds:
+                    for name, value in zip(names, durations):
+                        check_duration(value, f"duration of action {name!r}")
+                break
+        else:
+            seconds = tuple(durations)
         agent = object.__new__(Agent)
         attributes = agent.__dict__
         mine = self.__dict__
         attributes.update(mine)
         attributes.pop("actions", None)
         attributes.pop("_by_name", None)
+        attributes.pop("_hash", None)  # made when first hashed (__getattr__)
         attributes["_source"] = mine["_source"] if "_source" in mine else mine["actions"]
         attributes["_durations"] = seconds
-        attributes["_hash"] = hash((self.name, self.kind, names, seconds))
         return agent
 
     def index(self, name: str) -> int:

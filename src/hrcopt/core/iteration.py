@@ -69,7 +69,8 @@ class Iteration:
     Two iterations are equal when everything but the state is: the paper's iteration is the
     same every turn (Sec. 5.1.2), so a decision made in one state holds in every state whose
     iteration is equal (a method that plans ahead, such as Bellman's, also looks at the state).
-    The hash is computed once; :meth:`with_state`, :meth:`with_quantities` and
+    The hash and :attr:`structure` are computed once, when first asked (a decision for new
+    durations asks neither); :meth:`with_state`, :meth:`with_quantities` and
     :meth:`with_behaviour` validate only what they change."""
 
     agents: tuple[Agent, ...]
@@ -97,10 +98,9 @@ class Iteration:
         d["quantities"] = _checked_quantities(self.quantities) if self.quantities else {}
         d["behaviour"] = self._checked_behaviour(self.behaviour) if self.behaviour else {}
         constraint = d["constraint"] = snapshot(self.constraint)  # a constraint that is not a value: the iteration's own copy
-        # Agents, constraint and order: what the tree's shape and the constraint values G depend on.
-        structure = HashedKey((agents, value_key(constraint), self.order))
-        structure.names = names  # type: ignore[attr-defined]
-        d["_structure"] = structure
+        d["_names"] = names
+        d["_constraint_key"] = value_key(constraint)
+        d["_structure"] = None  # made when first asked (:attr:`structure`)
         d["_robots"] = tuple([i for i, a in enumerate(agents) if a.kind == "robot"])
         d["_key"] = None  # computed when the iteration is first hashed or compared
 
@@ -119,7 +119,7 @@ class Iteration:
         key = self._key  # type: ignore[attr-defined]
         if key is None:
             quantities, behaviour = self.quantities, self.behaviour
-            key = (self._structure, self.iteration_time,  # type: ignore[attr-defined]
+            key = (self.structure, self.iteration_time,
                    tuple(sorted(quantities.items())) if quantities else (),
                    tuple([(a, tuple(p.items())) for a, p in behaviour.items()]) if behaviour else ())
             object.__setattr__(self, "_key", key)
@@ -127,10 +127,9 @@ class Iteration:
         return key
 
     def _derive(self, **changes: Any) -> Iteration:
-        """A copy with ``changes`` (already validated) and the key recomputed."""
+        """A copy with ``changes`` (already validated) and the key recomputed (when first asked:
+        a copy in another state keeps the key this iteration has made, if any)."""
         keep_key = "state" in changes and len(changes) == 1
-        if keep_key and self._key is None:  # type: ignore[attr-defined]
-            self._keyed()  # once here rather than in every copy played in another state
         new = object.__new__(Iteration)
         d = new.__dict__
         d.update(self.__dict__)
@@ -157,8 +156,13 @@ class Iteration:
     def structure(self) -> HashedKey:
         """The agents, the constraint and the order: what the game tree's shape and the
         constraint values G (Table 2) of every profile depend on (not t, the quantities, the
-        behaviour or the state)."""
-        return self._structure  # type: ignore[attr-defined]
+        behaviour or the state). Made when first asked (a decision for new durations needs only
+        :attr:`shape`, shared by every iteration derived by :meth:`with_durations`)."""
+        found = self._structure  # type: ignore[attr-defined]
+        if found is None:
+            found = HashedKey((self.agents, self._constraint_key, self.order))  # type: ignore[attr-defined]
+            object.__setattr__(self, "_structure", found)
+        return found
 
     @property
     def shape(self) -> HashedKey:
@@ -167,13 +171,13 @@ class Iteration:
         behaviour or the state)."""
         found = self.__dict__.get("_shape")
         if found is None:
-            found = HashedKey((self.agent_names, tuple([a.action_names for a in self.agents]), self._structure.key[1]))  # type: ignore[attr-defined]
+            found = HashedKey((self.agent_names, tuple([a.action_names for a in self.agents]), self._constraint_key))  # type: ignore[attr-defined]
             object.__setattr__(self, "_shape", found)
         return found
 
     @property
     def agent_names(self) -> tuple[str, ...]:
-        return self._structure.names  # type: ignore[attr-defined]
+        return self._names  # type: ignore[attr-defined]
 
     @property
     def robots(self) -> tuple[int, ...]:
@@ -239,10 +243,7 @@ class Iteration:
         if t <= 0:
             raise InvalidGameError(f"iteration time t must be > 0 s, got {iteration_time!r}")
         self.shape  # noqa: B018 - computed here once, the same for every iteration derived (copied with the attributes)
-        old = self._structure  # type: ignore[attr-defined]
-        structure = HashedKey((agents, old.key[1], self.order))
-        structure.names = old.names  # type: ignore[attr-defined]
-        return self._derive(agents=agents, iteration_time=t, _structure=structure)
+        return self._derive(agents=agents, iteration_time=t, _structure=None)
 
     def with_quantities(self, quantities: Mapping[str, float]) -> Iteration:
         """The same iteration with these named quantities added (or replaced)."""

@@ -221,12 +221,11 @@ class HashedKey:
     object compares equal at once. Its elements must be values or snapshots; one that cannot
     be hashed contributes its type to the hash and still compares by ``==``."""
 
-    __slots__ = ("key", "_hash", "names")
+    __slots__ = ("key", "_hash")
 
     def __init__(self, key: tuple) -> None:
         self.key = key
         self._hash = tuple_hash(key)
-        self.names: tuple = ()  # what the holder wants to keep beside the key (an iteration: its agents' names)
 
     def __hash__(self) -> int:
         return self._hash

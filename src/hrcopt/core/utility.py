@@ -43,7 +43,14 @@ class RewardRule(Protocol):
       once, shape (profiles, agents), from the :class:`ProfileTable` (its ``G``, ``slots`` and
       profiles) and the durations of each profile's actions (same shape): the same numbers as
       ``reward``, with no Python work per profile. A rule without it is asked profile by
-      profile."""
+      profile.
+    * ``duration_rewards(table, profiles) -> callable | None``: for a rule whose R reads the
+      profile, G and the durations of the actions only (not t, the quantities, the behaviour
+      or the state), a function of the durations ``flat`` (every agent's actions, one agent
+      after the other) giving R of every (profile, agent) of the ``profiles`` (positions in the
+      :class:`ProfileTable` ``table``), profile after profile: the numbers ``reward`` gives in
+      every iteration with those durations (None where the rule cannot promise it). The
+      compiled Eq. 7 of :meth:`UtilityFunction.compiled_rows` is made of them."""
 
     def reward(self, profile: ActionProfile, agent: int, progress: tuple[float, ...], iteration: Iteration) -> float: ...
 
@@ -457,6 +464,60 @@ class UtilityFunction:
             return self.rows(iteration, rules, table, flat, profiles)
 
         return self._checked(iteration, metrics, table, compute)
+
+    def compiled_rows(self, table: ProfileTable, rules: tuple[tuple[float, Any], ...],
+                      profiles: range) -> Callable[[Iteration], list[tuple[float, ...]] | None] | None:
+        """:meth:`checked_rows` of the ``profiles`` as a function of the iteration, made once per
+        table, rules and profiles: Eq. 12's U = G R t / t_a with R = sum_m eps_m R_m from each
+        rule's ``duration_rewards`` (:class:`RewardRule`), the same numbers in the same order of
+        operations as :meth:`rows`, and no rule object asked per call. None when the form is
+        not Eq. 12 or a rule has no ``duration_rewards``. The function returns None, and the
+        caller computes :meth:`checked_rows` (its error, its checker), when a check of
+        :meth:`checked_rows` would look further: a G off {-1, 0, 1}, a progressing action of
+        0 s, a value that is not finite."""
+        if self.form is not time_scaled_utility or not table.on_scale:
+            return None
+        programs = []
+        for weight, rule in rules:
+            make = getattr(rule, "duration_rewards", None)
+            program = make(table, profiles) if make is not None else None
+            if program is None:
+                return None
+            programs.append((weight, program))
+        moving = tuple(sorted(table.moving_slots))
+        width = len(table.action_sets)
+        # one (position among the cells, G, slot of the action's duration) per cell with G != 0
+        cells = tuple((c, g, k) for c, (g, k) in enumerate(zip(itertools.chain.from_iterable(table.progress[p] for p in profiles),
+                                                                itertools.chain.from_iterable(table.index[p] for p in profiles))) if g != 0)
+        zeros = [0.0] * (len(profiles) * width)
+        single = programs[0][1] if len(programs) == 1 and programs[0][0] == 1.0 else None  # R = 0 + R_1 (the paper's sets)
+
+        def compute(iteration: Iteration) -> list[tuple[float, ...]] | None:
+            flat = [t for agent in iteration.agents for t in agent._durations]  # type: ignore[attr-defined] # Agent.durations' own
+            for k in moving:
+                if not flat[k] > 0:
+                    return None
+            t = iteration.iteration_time
+            values = zeros.copy()
+            if single is not None:
+                r = single(flat)
+                for c, g, k in cells:
+                    values[c] = g * (0.0 + r[c]) * t / flat[k]
+            elif not programs:
+                for c, g, k in cells:
+                    values[c] = g * 1.0 * t / flat[k]
+            else:
+                terms = [(w, program(flat)) for w, program in programs]
+                for c, g, k in cells:
+                    total = 0.0  # sum(eps_m R_m) as rows sums it
+                    for w, r in terms:
+                        total = total + (r[c] if w == 1.0 else w * r[c])
+                    values[c] = g * total * t / flat[k]
+            if not math.isfinite(sum(values)):  # a value not finite (or a sum too large: the checked path decides)
+                return None
+            return list(zip(*[iter(values)] * width))
+
+        return compute
 
     def _checked(self, iteration: Iteration, metrics: MetricSet, table: ProfileTable, compute: Callable[[], Any]) -> Any:
         """``compute()`` (utility rows, or a table), checked: if it raises InvalidGameError, or

@@ -161,6 +161,15 @@ class ConstantReward:
     def rewards(self, table: ProfileTable, durations: np.ndarray, iteration: Iteration) -> np.ndarray:
         return np.full(table.G.shape, float(self.value))
 
+    def duration_rewards(self, table: ProfileTable, profiles: range) -> Callable[[list[float]], list[float]] | None:
+        """R = value in every (profile, agent) of ``profiles``, whatever the durations
+        (:class:`~hrcopt.core.utility.RewardRule`); None for a value that is not a plain number
+        (equal values could then give other floats) or a subclass with a reward of its own."""
+        if type(self).reward is not ConstantReward.reward or type(self.value) not in (int, float):
+            return None
+        values = [float(self.value)] * (len(profiles) * len(table.action_sets))
+        return lambda flat: values
+
 
 @dataclass(frozen=True)
 class FasterAgentYields:
@@ -182,6 +191,35 @@ class FasterAgentYields:
                 if agents[other].duration_of(actions[other]) < mine:
                     return -1.0
         return 1.0
+
+    def duration_rewards(self, table: ProfileTable, profiles: range) -> Callable[[list[float]], list[float]] | None:
+        """Eq. 13 in every (profile, agent) of ``profiles`` from the durations ``flat`` alone
+        (:class:`~hrcopt.core.utility.RewardRule`): per cell with G > 0, the slot of its own
+        action's duration and those of the other agents' actions with G = 1, compared as
+        :meth:`reward` compares them; R = 1 elsewhere. None for a subclass with a reward of its
+        own."""
+        if type(self).reward is not FasterAgentYields.reward:
+            return None
+        cells = []
+        for p in profiles:
+            progress, slots = table.progress[p], table.index[p]
+            for i, g in enumerate(progress):
+                cells.append((slots[i], tuple(slots[o] for o, h in enumerate(progress) if h == 1 and o != i)) if g > 0 else None)
+
+        def rewards(flat: list[float]) -> list[float]:
+            out = []
+            for cell in cells:
+                r = 1.0
+                if cell is not None:
+                    mine = flat[cell[0]]
+                    for other in cell[1]:
+                        if flat[other] < mine:
+                            r = -1.0
+                            break
+                out.append(r)
+            return out
+
+        return rewards
 
     def rewards(self, table: ProfileTable, durations: np.ndarray, iteration: Iteration) -> np.ndarray:
         """Eq. 13 in every profile at once: another agent did a good action faster than i's

@@ -14,6 +14,7 @@
 from __future__ import annotations
 
 import math
+import operator
 from collections.abc import Callable, Mapping
 
 import numpy as np
@@ -388,6 +389,69 @@ def _subgame(iteration: Iteration, given: tuple[tuple[str, str], ...]) -> _Subga
     return _SUBGAMES.put(key, found)
 
 
+class _Plan:
+    """A small subgame's decision compiled for one utility function and the rules as they stand
+    (:meth:`MetricSet.rules_in`): its :class:`_Subgame` and ``rows``, Eq. 7 of its leaves as a
+    function of the iteration (:meth:`UtilityFunction.compiled_rows`; None when a rule cannot
+    be compiled: the rules are then asked), valid where none of the ``deciders`` (the agents
+    acting in the subgame) is drawn by chance."""
+
+    __slots__ = ("sub", "rows", "deciders", "depths")
+
+    def __init__(self, sub: _Subgame, utility: UtilityFunction, rules: tuple[tuple[float, object], ...]) -> None:
+        self.sub = sub
+        self.rows = utility.compiled_rows(sub.table, rules, sub.leaves)
+        self.deciders = frozenset(sub.table.profiles[0].agents[sub.start:])
+        sets = sub.table.action_sets
+        self.depths = tuple((d, len(sets[d]), operator.itemgetter(d)) for d in range(len(sets) - 1, sub.start - 1, -1))
+
+    def solve(self, values: list[tuple[float, ...]]) -> Solution | None:
+        """Backward induction over the leaves' ``values`` of a subgame without a chance node, as
+        :func:`small_tree_solution` does it (a tie sends the decision to the tree: None). The
+        acting agent's first action within TOL of its best is the best one itself unless
+        another is within TOL too (the second best of the sorted utilities): a tie."""
+        choices: list = [None] * (len(self.depths) + self.sub.start)
+        for d, m, own_of in self.depths:
+            if m == 1:
+                choices[d] = [0] * len(values)
+                continue
+            chosen, above = [], []
+            for x in range(0, len(values), m):
+                own = list(map(own_of, values[x: x + m]))
+                ranked = sorted(own)
+                best = ranked[-1]
+                if ranked[-2] >= best - TOL:
+                    return None
+                c = own.index(best)
+                chosen.append(c)
+                above.append(values[x + c])
+            choices[d], values = chosen, above
+        sub = self.sub
+        sets = sub.table.action_sets
+        i = 0
+        for d in range(sub.start, len(sets)):
+            i = i * len(sets[d]) + choices[d][i]
+        profile = sub.table.profiles[sub.leaves.start + i]
+        return Solution(SubgamePerfect.name, profile, values[0], (profile,), {h: sets[d][choices[d][x]] for d, x, h in sub.nodes})
+
+
+#: The plans made so far, per (iteration shape, given actions, utility function, rules by value).
+_PLANS = BoundedCache(1024)
+
+
+def _plan(iteration: Iteration, given: tuple[tuple[str, str], ...], utility: UtilityFunction,
+          rules: tuple[tuple[float, object], ...]) -> _Plan | _Subgame | object:
+    key = (iteration.shape, given, utility, rules)
+    try:
+        found = _PLANS.get(key)
+    except TypeError:  # a rule that cannot be hashed (a snapshot: see WeightedReward): asked as it is
+        return _subgame(iteration, given)
+    if found is None:
+        sub = _subgame(iteration, given)
+        found = _PLANS.put(key, _Plan(sub, utility, rules) if isinstance(sub, _Subgame) else _GENERAL)
+    return found
+
+
 def small_tree_solution(iteration: Iteration, metrics: MetricSet, utility: UtilityFunction,
                         given: Mapping[str, str] | None) -> Solution | None:
     """The subgame-perfect solution of the iteration's PIEF tree after the ``given`` actions
@@ -404,37 +468,48 @@ def small_tree_solution(iteration: Iteration, metrics: MetricSet, utility: Utili
     listed from the tree, :func:`spe_outcomes`)."""
     if iteration.order != "sequential":
         return None
-    sub = _subgame(iteration, tuple(given.items()) if given else ())
-    if not isinstance(sub, _Subgame):  # _GENERAL
+    rules = metrics.rules_in(iteration)
+    plan = _plan(iteration, tuple(given.items()) if given else (), utility, rules)
+    if plan is _GENERAL:
         return None
-    table, start, leaves = sub.table, sub.start, sub.leaves
-    values: list = utility.checked_rows(iteration, metrics, metrics.rules_in(iteration), table, leaves)
-    sets = table.action_sets
     behaviour = iteration.behaviour
+    values: list | None = None
+    if isinstance(plan, _Plan):
+        sub = plan.sub
+        if plan.rows is not None and (not behaviour or plan.deciders.isdisjoint(behaviour)):
+            values = plan.rows(iteration)
+            if values is not None:
+                return plan.solve(values)
+    else:
+        sub = plan  # type: ignore[assignment]
+    table, start, leaves = sub.table, sub.start, sub.leaves
+    if values is None:
+        values = utility.checked_rows(iteration, metrics, rules, table, leaves)
+    sets = table.action_sets
     names = iteration.agent_names
     k = range(len(sets))
+    # A tie at a choice node above every chance node of the subgame makes its equilibria several
+    # (the tree lists them); one below a chance node does not count (its lottery is one outcome).
+    counted = next((d for d in range(start, len(sets)) if behaviour.get(names[d])), len(sets)) if behaviour else len(sets)
     choices: list = [None] * len(sets)
-    ties = [False] * len(values)
     for d in range(len(sets) - 1, start - 1, -1):
         m = len(sets[d])
         chance = behaviour.get(names[d]) if behaviour else None
-        if chance:  # a chance node is one outcome, its lottery: ties below do not count
+        if chance:
             probs = [float(chance.get(a, 0.0)) for a in sets[d]]
             values = [tuple(sum(p * v[i] for p, v in zip(probs, values[x: x + m])) for i in k) for x in range(0, len(values), m)]
-            ties = [False] * len(values)
             continue
-        chosen, above, tied = [], [], []
+        chosen, above = [], []
         for x in range(0, len(values), m):
             own = [v[d] for v in values[x: x + m]]
             top = max(own) - TOL
             near = [j for j in range(m) if own[j] >= top]
+            if len(near) > 1 and d < counted:
+                return None
             c = near[0]
             chosen.append(c)
             above.append(values[x + c])
-            tied.append(len(near) > 1 or any(ties[x: x + m]))
-        choices[d], values, ties = chosen, above, tied
-    if ties[0]:
-        return None
+        choices[d], values = chosen, above
     i = 0
     for d in range(start, len(sets)):
         if choices[d] is None:
