@@ -171,3 +171,25 @@ def uncached_profiles(iteration: Iteration, metrics: MetricSet, form: UtilityFun
     import itertools
 
     return [form.action_utilities(iteration, metrics, p) for p in itertools.product(*(a.action_names for a in iteration.agents))]
+
+
+@pytest.mark.parametrize("th, tr", [(20.0, 60.0), (60.0, 20.0), (7.25, 7.25), (0.001, 999999.0)])
+def test_eq_7_compiled_is_eq_7_rule_by_rule(th, tr):
+    """UtilityFunction.compiled_rows (the rules' duration_rewards) gives the numbers rows gives,
+    to the last bit, for no rule (C1: R = 1), one (C2: Eq. 13) and two weighted terms, over the
+    whole table and a subgame's block of profiles; None for another form."""
+    from hrcopt.core.utility import ProfileTable
+    from hrcopt.metrics import C1, C2
+    from hrcopt.metrics.rules import ConstantReward, FasterAgentYields
+    from hrcopt.tasks.assembly import AssemblyTask, Durations
+
+    iteration = AssemblyTask(Durations((th, 0, th), (tr, 0, tr))).iteration()
+    table = ProfileTable.of(iteration)
+    f = UtilityFunction()
+    flat = [t for agent in iteration.agents for t in agent.durations]
+    two = MetricSet("two", (WeightedReward(("time",), FasterAgentYields(), 0.3), WeightedReward(("other",), ConstantReward(2.0), 0.5)))
+    for metrics in (C1, C2, two):
+        rules = metrics.rules_in(iteration)
+        for profiles in (range(9), range(3, 6)):
+            assert f.compiled_rows(table, rules, profiles)(iteration) == f.rows(iteration, rules, table, flat, profiles)
+    assert UtilityFunction(lambda duration, progress, reward, t: reward).compiled_rows(table, (), range(9)) is None

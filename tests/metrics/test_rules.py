@@ -16,7 +16,7 @@ from hrcopt.errors import InvalidGameError
 from hrcopt.tasks.assembly import HumanModel
 from hrcopt.humans.model import ActionDistribution
 from hrcopt.metrics import TimePerUnit, get_metric_set
-from hrcopt.metrics.rules import FasterAgentYields
+from hrcopt.metrics.rules import ConstantReward, FasterAgentYields
 from hrcopt.tasks.assembly import AssemblyTask, AssemblyTeamTask, Durations
 from hrcopt.tasks.decisions import PAPER_DECISION, FrameworkRobot
 
@@ -100,3 +100,22 @@ def test_eq_13_over_every_profile_at_once_is_eq_13_profile_by_profile(times):
     one_by_one = [[rule.reward(p, i, g, iteration) for i in range(3)] for p, g in zip(table.profiles, table.progress)]
     assert at_once.tolist() == one_by_one
     assert {-1.0, 1.0} >= set(at_once.ravel().tolist())
+    # from the durations alone (the compiled Eq. 7 of a subgame's leaves), over every block of profiles
+    flat = [t for agent in iteration.agents for t in agent.durations]
+    for profiles in (range(27), range(9, 18), range(4, 5)):
+        assert rule.duration_rewards(table, profiles)(flat) == [r for p in profiles for r in one_by_one[p]]
+    assert ConstantReward(2).duration_rewards(table, range(3))(flat) == [2.0] * 9
+
+
+class Turned(FasterAgentYields):
+    def reward(self, profile, agent, progress, iteration):
+        return -super().reward(profile, agent, progress, iteration)
+
+
+def test_rules_not_known_to_read_the_durations_only_are_not_compiled():
+    """A subclass with a reward of its own, a constant that is not a plain number: asked as they are."""
+    from decimal import Decimal
+
+    table = ProfileTable.of(AssemblyTask().iteration())
+    assert Turned().duration_rewards(table, range(9)) is None
+    assert ConstantReward(Decimal("0.5")).duration_rewards(table, range(9)) is None

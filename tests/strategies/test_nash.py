@@ -122,3 +122,77 @@ def test_clear_caches_empties_the_subgames_kept_per_shape():
     assert len(_SUBGAMES) == 0
     # decided again from nothing kept: the same answer (Figure 4: after the human's g the robot waits)
     assert decision_function("pief", "spe").decide(iteration.with_state(None), C2, {"human": "g"}).profile.actions == ("g", "w")
+
+
+def _plan_of(iteration, metrics, given_):
+    from hrcopt.strategies.nash import _PLANS
+
+    key = (iteration.shape, tuple(given_.items()), UtilityFunction(), metrics.rules_in(iteration))
+    return _PLANS.get(key)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(st.sampled_from([5.0, 20.0, 60.0]) | st.floats(0.001, 1e4), st.sampled_from([5.0, 20.0, 60.0]) | st.floats(0.001, 1e4),
+                          st.sampled_from([0.0, 3.0]), st.sampled_from([0.0, 20.0])), min_size=2, max_size=6),
+       st.sampled_from(["C1", "C2", "C3"]))
+def test_the_compiled_decision_is_the_trees_on_new_durations(durations, case):
+    """The decision compiled per shape (made the second time a shape is met: Eq. 7 from the rules'
+    duration_rewards, the induction without a chance node) is the tree's, plan order included,
+    for Figure 4's task with other durations (ties of t_h and t_r too), under C1, C2 and C3 (a
+    human model: Eq. 14 is Eq. 13 or R = 1), after every given human action and from the root."""
+    from hrcopt.metrics import C1, C3
+    from hrcopt.tasks.assembly import HumanModel
+    from hrcopt.tasks.decisions import FrameworkRobot
+
+    metrics = {"C1": C1, "C2": C2, "C3": C3}[case]
+    utility = UtilityFunction()
+    robot = FrameworkRobot(C3, humans={"human": HumanModel(0.6, 0.2)})
+    for th, tr, hw, rw in durations:
+        task = AssemblyTask(Durations((th, hw, th), (tr, rw, tr)))
+        iteration = robot.iteration(task.initial_state()) if case == "C3" else task.iteration()
+        for given_ in ({"human": "g"}, {"human": "w"}, {"human": "b"}, {}):
+            tree = SubgamePerfect().solve(ExtensiveForm().build(iteration, metrics, utility), given_)
+            for _ in range(2):  # the second time the shape is met, the compiled plan decides
+                direct = small_tree_solution(iteration, metrics, utility, given_)
+                if direct is not None:
+                    assert direct == tree and list(direct.plan.items()) == list(tree.plan.items())
+            if not given_ and iteration.behaviour:
+                continue  # the human drawn by chance at the root: its rows are the rules' (no plan compiled for it)
+            assert _plan_of(iteration, metrics, given_).program is not None
+
+
+class SlowerYields(__import__("hrcopt.metrics.rules", fromlist=["FasterAgentYields"]).FasterAgentYields):
+    """Eq. 13 turned around (a subclass with a reward of its own): not compiled, asked as it is."""
+
+    def reward(self, profile, agent, progress, iteration):
+        return -super().reward(profile, agent, progress, iteration)
+
+
+def test_a_rule_of_its_own_is_asked_and_clear_caches_empties_the_plans():
+    from hrcopt.core.memo import clear_caches
+    from hrcopt.strategies.nash import _PLANS
+
+    turned = MetricSet("turned", (WeightedReward(("time_to_completion",), SlowerYields()),))
+    utility = UtilityFunction()
+    for th, tr in ((20.0, 60.0), (60.0, 20.0), (20.0, 60.0)):
+        iteration = AssemblyTask(Durations((th, 0, th), (tr, 0, tr))).iteration()
+        tree = SubgamePerfect().solve(ExtensiveForm().build(iteration, turned, utility), {"human": "b"})
+        assert small_tree_solution(iteration, turned, utility, {"human": "b"}) == tree
+    assert _plan_of(iteration, turned, {"human": "b"}).program is None
+    # every R turned around: after the human's b the robot's c (G = 1) is worth -t / t_r, its g (G = -1) t / t_r
+    assert tree.profile.actions == ("b", "g") and tree.utilities == (pytest.approx(80 / 20), pytest.approx(80 / 60))
+    assert len(_PLANS) >= 1
+    clear_caches()
+    assert len(_PLANS) == 0
+
+
+def test_a_progressing_action_of_no_time_is_refused_on_the_compiled_path_as_on_the_first():
+    utility = UtilityFunction()
+    good = AssemblyTask(Durations((20, 0, 20), (60, 0, 60))).iteration()
+    for _ in range(2):
+        small_tree_solution(good, C2, utility, {"human": "g"})
+    assert _plan_of(good, C2, {"human": "g"}).program is not None
+    # an iteration of the same shape whose robot's g lasts 0 s (Eq. 12 divides by it): the checker's error
+    bad = good.with_durations(((20.0, 0.0, 20.0), (0.0, 0.0, 60.0)), 20.0)
+    with pytest.raises(InvalidGameError, match="must last > 0 s"):
+        small_tree_solution(bad, C2, utility, {"human": "g"})

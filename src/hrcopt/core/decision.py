@@ -52,6 +52,15 @@ class Solution:
     alternatives: tuple[ActionProfile, ...] = ()
     plan: Mapping[History, str] = field(default_factory=dict)
 
+    @classmethod
+    def of(cls, strategy: str, profile: ActionProfile | None, utilities: tuple[float, ...], alternatives: tuple[ActionProfile, ...],
+           plan: Mapping[History, str]) -> Solution:
+        """The same object as ``Solution(...)`` of every field, without the frozen dataclass's
+        ``__init__`` (a new decision makes one per call)."""
+        solution = object.__new__(cls)
+        solution.__dict__.update(strategy=strategy, profile=profile, utilities=utilities, alternatives=alternatives, plan=plan)
+        return solution
+
 
 class Method(Protocol):
     """M of Eq. 6: models an iteration under a metric set as a game. ``plans_ahead`` is True for

@@ -180,8 +180,15 @@ class MetricSet(Immutable):
     def rules_in(self, iteration: Iteration) -> tuple[tuple[float, RewardRule], ...]:
         """(eps, R) of every term with a rule, each rule as it stands in ``iteration`` (its
         ``for_iteration``, when it has one: Eq. 14 in an iteration is Eq. 13 or R = 1)."""
+        rules = self.rules
+        specialised = self.__dict__.get("_specialised")
+        if specialised is None:  # whether a rule has a for_iteration (else the rules are themselves in every iteration)
+            specialised = any(getattr(rule, "for_iteration", None) is not None for _, rule in rules)
+            object.__setattr__(self, "_specialised", specialised)
+        if not specialised:
+            return rules
         out = []
-        for weight, rule in self.rules:
+        for weight, rule in rules:
             specialise = getattr(rule, "for_iteration", None)
             out.append((weight, specialise(iteration) if specialise is not None else rule))
         return tuple(out)

@@ -391,19 +391,34 @@ def _subgame(iteration: Iteration, given: tuple[tuple[str, str], ...]) -> _Subga
 
 class _Plan:
     """A small subgame's decision compiled for one utility function and the rules as they stand
-    (:meth:`MetricSet.rules_in`): its :class:`_Subgame` and ``rows``, Eq. 7 of its leaves as a
-    function of the iteration (:meth:`UtilityFunction.compiled_rows`; None when a rule cannot
-    be compiled: the rules are then asked), valid where none of the ``deciders`` (the agents
-    acting in the subgame) is drawn by chance."""
+    (:meth:`MetricSet.rules_in`): its :class:`_Subgame` and :meth:`rows`, Eq. 7 of its leaves as
+    a function of the iteration (:meth:`UtilityFunction.compiled_rows`, made the second time the
+    plan is used: a shape met once, as after :func:`~hrcopt.core.memo.clear_caches`, is decided
+    without compiling; None when a rule cannot be compiled: the rules are then asked), valid
+    where none of the ``deciders`` (the agents acting in the subgame) is drawn by chance."""
 
-    __slots__ = ("sub", "rows", "deciders", "depths")
+    __slots__ = ("sub", "program", "deciders", "depths", "utility", "rules", "uses")
 
     def __init__(self, sub: _Subgame, utility: UtilityFunction, rules: tuple[tuple[float, object], ...]) -> None:
         self.sub = sub
-        self.rows = utility.compiled_rows(sub.table, rules, sub.leaves)
+        self.utility, self.rules, self.uses = utility, rules, 0
+        self.program: Callable[[Iteration], list | None] | None = None
         self.deciders = frozenset(sub.table.profiles[0].agents[sub.start:])
         sets = sub.table.action_sets
         self.depths = tuple((d, len(sets[d]), operator.itemgetter(d)) for d in range(len(sets) - 1, sub.start - 1, -1))
+
+    def rows(self, iteration: Iteration) -> list[tuple[float, ...]] | None:
+        """The compiled Eq. 7 of the subgame's leaves in ``iteration`` (None: compute them
+        checked, :meth:`UtilityFunction.checked_rows`)."""
+        program = self.program
+        if program is None:
+            self.uses += 1
+            if self.uses != 2:
+                return None
+            program = self.program = self.utility.compiled_rows(self.sub.table, self.rules, self.sub.leaves)
+            if program is None:
+                return None
+        return program(iteration)
 
     def solve(self, values: list[tuple[float, ...]]) -> Solution | None:
         """Backward induction over the leaves' ``values`` of a subgame without a chance node, as
@@ -432,7 +447,7 @@ class _Plan:
         for d in range(sub.start, len(sets)):
             i = i * len(sets[d]) + choices[d][i]
         profile = sub.table.profiles[sub.leaves.start + i]
-        return Solution(SubgamePerfect.name, profile, values[0], (profile,), {h: sets[d][choices[d][x]] for d, x, h in sub.nodes})
+        return Solution.of(SubgamePerfect.name, profile, values[0], (profile,), {h: sets[d][choices[d][x]] for d, x, h in sub.nodes})
 
 
 #: The plans made so far, per (iteration shape, given actions, utility function, rules by value).
@@ -476,7 +491,7 @@ def small_tree_solution(iteration: Iteration, metrics: MetricSet, utility: Utili
     values: list | None = None
     if isinstance(plan, _Plan):
         sub = plan.sub
-        if plan.rows is not None and (not behaviour or plan.deciders.isdisjoint(behaviour)):
+        if not behaviour or plan.deciders.isdisjoint(behaviour):
             values = plan.rows(iteration)
             if values is not None:
                 return plan.solve(values)

@@ -61,7 +61,7 @@ def nominal_time(durations: tuple[tuple[float, float, float], ...]) -> float:
     """t of Eq. 12 from each agent's (g, w, b) or (g, w, c) durations: the nominal iteration,
     every agent doing its good action g, the first of {A_h} and {A_r} (Eq. 10, 11; Figure 4:
     t_h + t_r = 20 + 60 = 80 s)."""
-    return sum(times[0] for times in durations)
+    return sum([times[0] for times in durations])
 
 
 @dataclass(frozen=True)
@@ -72,6 +72,14 @@ class Board:
     task: Any
     placed: int = 0
     wrong: bool = False
+
+    @classmethod
+    def empty(cls, task: Any) -> Board:
+        """``Board(task)``, no cube placed and no wrong one, without the frozen dataclass's
+        ``__init__`` (a task for new durations makes one, :meth:`AssemblyTask.initial_state`)."""
+        board = object.__new__(cls)
+        board.__dict__.update(task=task, placed=0, wrong=False)
+        return board
 
     @property
     def cubes(self) -> int:
@@ -216,14 +224,14 @@ class AssemblyTask:
         every robot of the task."""
         found = self.__dict__.get("_initial_iteration")
         if found is None:
-            found = self.__dict__["_initial_iteration"] = self.initial_state().iteration()
+            found = self.__dict__["_initial_iteration"] = self.iteration_in(self.initial_state())
         return found
 
     def initial_state(self) -> Board:
         """The empty board (one object per task)."""
         found = self.__dict__.get("_initial_state")
         if found is None:
-            found = self.__dict__["_initial_state"] = Board(self)
+            found = self.__dict__["_initial_state"] = Board.empty(self)
         return found
 
     def board(self, placed: int, wrong: bool = False) -> Board:
