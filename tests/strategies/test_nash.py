@@ -113,13 +113,13 @@ def test_given_actions_off_the_path_are_refused_by_the_trees_error():
 
 def test_clear_caches_empties_the_subgames_kept_per_shape():
     from hrcopt.core.memo import clear_caches
-    from hrcopt.strategies.nash import _SUBGAMES
+    from hrcopt.strategies.nash import _PLANS
 
     iteration = AssemblyTask(Durations((20, 0, 20), (60, 0, 60))).iteration()
     decision_function("pief", "spe").decide(iteration.with_state(None), C2, {"human": "g"})
-    assert len(_SUBGAMES) >= 1
+    assert len(_PLANS) >= 1
     clear_caches()
-    assert len(_SUBGAMES) == 0
+    assert len(_PLANS) == 0
     # decided again from nothing kept: the same answer (Figure 4: after the human's g the robot waits)
     assert decision_function("pief", "spe").decide(iteration.with_state(None), C2, {"human": "g"}).profile.actions == ("g", "w")
 
@@ -168,10 +168,7 @@ class SlowerYields(__import__("hrcopt.metrics.rules", fromlist=["FasterAgentYiel
         return -super().reward(profile, agent, progress, iteration)
 
 
-def test_a_rule_of_its_own_is_asked_and_clear_caches_empties_the_plans():
-    from hrcopt.core.memo import clear_caches
-    from hrcopt.strategies.nash import _PLANS
-
+def test_a_rule_of_its_own_is_asked():
     turned = MetricSet("turned", (WeightedReward(("time_to_completion",), SlowerYields()),))
     utility = UtilityFunction()
     for th, tr in ((20.0, 60.0), (60.0, 20.0), (20.0, 60.0)):
@@ -181,9 +178,6 @@ def test_a_rule_of_its_own_is_asked_and_clear_caches_empties_the_plans():
     assert _plan_of(iteration, turned, {"human": "b"}).program is None
     # every R turned around: after the human's b the robot's c (G = 1) is worth -t / t_r, its g (G = -1) t / t_r
     assert tree.profile.actions == ("b", "g") and tree.utilities == (pytest.approx(80 / 20), pytest.approx(80 / 60))
-    assert len(_PLANS) >= 1
-    clear_caches()
-    assert len(_PLANS) == 0
 
 
 def test_a_progressing_action_of_no_time_is_refused_on_the_compiled_path_as_on_the_first():

@@ -10,7 +10,7 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal, Protocol
 
-from hrcopt.core.agents import Agent, check_duration
+from hrcopt.core.agents import MAX_DURATION_S, MIN_DURATION_S, Agent, check_duration
 from hrcopt.core.memo import HashedKey, snapshot, value_key
 from hrcopt.core.profiles import ActionProfile
 from hrcopt.errors import InvalidGameError, InvalidProbabilityError
@@ -118,25 +118,41 @@ class Iteration:
     def _keyed(self) -> tuple:
         key = self._key  # type: ignore[attr-defined]
         if key is None:
-            quantities, behaviour = self.quantities, self.behaviour
-            key = (self.structure, self.iteration_time,
-                   tuple(sorted(quantities.items())) if quantities else (),
-                   tuple([(a, tuple(p.items())) for a, p in behaviour.items()]) if behaviour else ())
+            source = self.__dict__.get("_key_of")
+            if source is not None:  # a copy in another state: the key of the iteration it was made from, made there once
+                key, seed = source._keyed(), source._hash
+            else:
+                quantities, behaviour = self.quantities, self.behaviour
+                key = (self.structure, self.iteration_time,
+                       tuple(sorted(quantities.items())) if quantities else (),
+                       tuple([(a, tuple(p.items())) for a, p in behaviour.items()]) if behaviour else ())
+                seed = hash(key)
             object.__setattr__(self, "_key", key)
-            object.__setattr__(self, "_hash", hash(key))
+            object.__setattr__(self, "_hash", seed)
         return key
 
     def _derive(self, **changes: Any) -> Iteration:
-        """A copy with ``changes`` (already validated) and the key recomputed (when first asked:
-        a copy in another state keeps the key this iteration has made, if any)."""
+        """A copy with ``changes`` (already validated). What the changes leave as they were is
+        made once for the copies of an iteration, when first asked: the structure of a copy
+        with the same agents (:attr:`structure`), the key of a copy in another state
+        (:meth:`_keyed`); they are then one object, compared at once."""
         keep_key = "state" in changes and len(changes) == 1
+        mine = self.__dict__
         new = object.__new__(Iteration)
         d = new.__dict__
-        d.update(self.__dict__)
-        d.pop("_derived", None)
+        d.update(mine)
+        if "_derived" in d:
+            del d["_derived"]
         d.update(changes)
+        if "_structure" in changes:
+            d.pop("_structure_of", None)
+        elif mine["_structure"] is None:
+            d["_structure_of"] = mine.get("_structure_of") or self
         if not keep_key:
             d["_key"] = None
+            d.pop("_key_of", None)
+        elif mine["_key"] is None:
+            d["_key_of"] = mine.get("_key_of") or self
         return new
 
     def __eq__(self, other: object) -> bool:
@@ -160,7 +176,8 @@ class Iteration:
         :attr:`shape`, shared by every iteration derived by :meth:`with_durations`)."""
         found = self._structure  # type: ignore[attr-defined]
         if found is None:
-            found = HashedKey((self.agents, self._constraint_key, self.order))  # type: ignore[attr-defined]
+            source = self.__dict__.get("_structure_of")
+            found = source.structure if source is not None else HashedKey((self.agents, self._constraint_key, self.order))  # type: ignore[attr-defined]
             object.__setattr__(self, "_structure", found)
         return found
 
@@ -239,7 +256,8 @@ class Iteration:
             raise InvalidGameError(f"with_durations needs the durations of each of the {len(mine)} agents "
                                    f"({', '.join(self.agent_names)}), got {len(durations)}")
         agents = tuple([a.with_durations(d) for a, d in zip(mine, durations)])
-        t = check_duration(iteration_time, "iteration time t")
+        t = iteration_time if type(iteration_time) is float and MIN_DURATION_S <= iteration_time <= MAX_DURATION_S else check_duration(
+            iteration_time, "iteration time t")  # most often a sum of durations already checked: checked without a call
         if t <= 0:
             raise InvalidGameError(f"iteration time t must be > 0 s, got {iteration_time!r}")
         self.shape  # noqa: B018 - computed here once, the same for every iteration derived (copied with the attributes)

@@ -20,7 +20,7 @@ from collections.abc import Callable, Mapping
 import numpy as np
 
 from hrcopt.core.iteration import Iteration
-from hrcopt.core.memo import BoundedCache, Singleton
+from hrcopt.core.memo import BoundedCache, Singleton, value_key
 from hrcopt.core.profiles import ActionProfile
 from hrcopt.core.utility import PLAIN_PYTHON_PROFILES, MetricSet, ProfileTable, UtilityFunction
 from hrcopt.errors import InvalidGameError
@@ -368,25 +368,19 @@ class _Subgame:
         self.nodes = tuple(nodes)
 
 
-_SUBGAMES = BoundedCache(1024)
 _GENERAL = object()  # a subgame the tree is built for (a large tree, or given actions that are not on the path)
 
 
 def _subgame(iteration: Iteration, given: tuple[tuple[str, str], ...]) -> _Subgame | object:
-    key = (iteration.shape, given)
-    found = _SUBGAMES.get(key)
-    if found is not None:
-        return found
     names, sets = iteration.agent_names, [a.action_names for a in iteration.agents]
-    found = _GENERAL
     if math.prod([len(a) for a in sets]) <= PLAIN_PYTHON_PROFILES and all(name in names for name, _ in given):
         seen = dict(given)
         d = 0
         while d < len(sets) and seen.get(names[d]) in sets[d]:
             d += 1
         if d == len(seen):  # every given action is one of the first d agents' (the path from the root)
-            found = _Subgame(ProfileTable.of(iteration), tuple([seen[name] for name in names[:d]]))
-    return _SUBGAMES.put(key, found)
+            return _Subgame(ProfileTable.of(iteration), tuple([seen[name] for name in names[:d]]))
+    return _GENERAL
 
 
 class _Plan:
@@ -403,9 +397,8 @@ class _Plan:
         self.sub = sub
         self.utility, self.rules, self.uses = utility, rules, 0
         self.program: Callable[[Iteration], list | None] | None = None
-        self.deciders = frozenset(sub.table.profiles[0].agents[sub.start:])
-        sets = sub.table.action_sets
-        self.depths = tuple((d, len(sets[d]), operator.itemgetter(d)) for d in range(len(sets) - 1, sub.start - 1, -1))
+        self.deciders = sub.table.profiles[0].agents[sub.start:]
+        self.depths: tuple = ()  # (depth, its number of actions, the reader of its agent's utility), deepest first, once compiled
 
     def rows(self, iteration: Iteration) -> list[tuple[float, ...]] | None:
         """The compiled Eq. 7 of the subgame's leaves in ``iteration`` (None: compute them
@@ -415,9 +408,12 @@ class _Plan:
             self.uses += 1
             if self.uses != 2:
                 return None
-            program = self.program = self.utility.compiled_rows(self.sub.table, self.rules, self.sub.leaves)
+            program = self.utility.compiled_rows(self.sub.table, self.rules, self.sub.leaves)
             if program is None:
                 return None
+            sets = self.sub.table.action_sets
+            self.depths = tuple((d, len(sets[d]), operator.itemgetter(d)) for d in range(len(sets) - 1, self.sub.start - 1, -1))
+            self.program = program
         return program(iteration)
 
     def solve(self, values: list[tuple[float, ...]]) -> Solution | None:
@@ -450,17 +446,19 @@ class _Plan:
         return Solution.of(SubgamePerfect.name, profile, values[0], (profile,), {h: sets[d][choices[d][x]] for d, x, h in sub.nodes})
 
 
-#: The plans made so far, per (iteration shape, given actions, utility function, rules by value).
+#: The plans made so far, per (iteration shape, given actions, utility function, rules by value): a
+#: :class:`_Plan`, or ``_GENERAL`` for a subgame the tree is built for.
 _PLANS = BoundedCache(1024)
 
 
 def _plan(iteration: Iteration, given: tuple[tuple[str, str], ...], utility: UtilityFunction,
-          rules: tuple[tuple[float, object], ...]) -> _Plan | _Subgame | object:
+          rules: tuple[tuple[float, object], ...]) -> _Plan | object:
     key = (iteration.shape, given, utility, rules)
     try:
         found = _PLANS.get(key)
-    except TypeError:  # a rule that cannot be hashed (a snapshot: see WeightedReward): asked as it is
-        return _subgame(iteration, given)
+    except TypeError:  # a rule that cannot be hashed (a snapshot: see WeightedReward) keys by its contents
+        key = (*key[:-1], tuple([(w, value_key(r)) for w, r in rules]))
+        found = _PLANS.get(key)
     if found is None:
         sub = _subgame(iteration, given)
         found = _PLANS.put(key, _Plan(sub, utility, rules) if isinstance(sub, _Subgame) else _GENERAL)
@@ -487,19 +485,15 @@ def small_tree_solution(iteration: Iteration, metrics: MetricSet, utility: Utili
     plan = _plan(iteration, tuple(given.items()) if given else (), utility, rules)
     if plan is _GENERAL:
         return None
+    assert isinstance(plan, _Plan)
     behaviour = iteration.behaviour
-    values: list | None = None
-    if isinstance(plan, _Plan):
-        sub = plan.sub
-        if not behaviour or plan.deciders.isdisjoint(behaviour):
-            values = plan.rows(iteration)
-            if values is not None:
-                return plan.solve(values)
-    else:
-        sub = plan  # type: ignore[assignment]
+    if not behaviour or not any(name in behaviour for name in plan.deciders):
+        compiled = plan.rows(iteration)
+        if compiled is not None:
+            return plan.solve(compiled)
+    sub = plan.sub
     table, start, leaves = sub.table, sub.start, sub.leaves
-    if values is None:
-        values = utility.checked_rows(iteration, metrics, rules, table, leaves)
+    values: list = utility.checked_rows(iteration, metrics, rules, table, leaves)
     sets = table.action_sets
     names = iteration.agent_names
     k = range(len(sets))
