@@ -116,61 +116,103 @@ def backward_layers(frontier, sizes, offset, vectors, up, kind, children, slot_a
     return nxt[0].copy()
 
 
-@numba.njit(cache=True, nogil=True)
+#: humans per block of :func:`plan_values`: innermost in its loops (SIMD over the humans)
+PLAN_BLOCK = 256
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def plan_values(P, C, P0, C0, mask, theta):  # noqa: ANN001, ANN202
     """V [M, S] of a fixed plan against humans ``theta`` [M, K] (see
     :meth:`BayesAdaptiveRobot._plan_values`): per human the transitions T[s, s'] = sum_a
     theta_a P[a, s, s'] / theta_R(s) + P0[s, s'] (R(s) the legal actions at s: theta restricted
     and renormalised) and costs likewise, then (I - T) V = c by Gaussian elimination with
-    partial pivoting; a singular system (a plan that never completes the task) gives inf."""
+    partial pivoting; a singular system (a plan that never completes the task) gives inf. The
+    humans go by blocks of ``PLAN_BLOCK``, each loop running over a block's humans (every
+    human's arithmetic is its own, in the same order: a human's values do not depend on the
+    others; ``error_model="numpy"``: the divisions a zero could reach are guarded or, for a
+    singular system, discarded)."""
     M, K = theta.shape
     S = C.shape[1]
     out = np.empty((M, S))
-    A = np.empty((S, S))
-    b = np.empty(S)
-    for m in range(M):
+    W = max(1, min(M, PLAN_BLOCK))
+    th = np.empty((K, W))
+    A = np.empty((S, S, W))
+    b = np.empty((S, W))
+    V = np.empty((S, W))
+    z = np.empty(W)
+    x = np.empty(W)
+    f = np.empty(W)
+    big = np.empty(W)
+    piv = np.empty(W, dtype=np.int64)
+    singular = np.empty(W, dtype=np.bool_)
+    for start in range(0, M, W):
+        n = min(W, M - start)
+        for a in range(K):
+            for i in range(n):
+                th[a, i] = theta[start + i, a]
         for s in range(S):
-            z = 0.0
+            for i in range(n):
+                z[i] = 0.0
             for a in range(K):
                 if mask[s, a]:
-                    z += theta[m, a]
-            cs = 0.0
+                    for i in range(n):
+                        z[i] += th[a, i]
+            for i in range(n):
+                x[i] = 0.0
             for a in range(K):
-                cs += theta[m, a] * C[a, s]
-            b[s] = (cs / z if z > 0.0 else 0.0) + C0[s]
+                c = C[a, s]
+                for i in range(n):
+                    x[i] += th[a, i] * c
+            c0 = C0[s]
+            for i in range(n):
+                b[s, i] = (x[i] / z[i] if z[i] > 0.0 else 0.0) + c0
             for t in range(S):
-                x = 0.0
+                for i in range(n):
+                    x[i] = 0.0
                 for a in range(K):
-                    x += theta[m, a] * P[a, s, t]
-                A[s, t] = (1.0 if s == t else 0.0) - ((x / z if z > 0.0 else 0.0) + P0[s, t])
-        singular = False
+                    q = P[a, s, t]
+                    for i in range(n):
+                        x[i] += th[a, i] * q
+                eye = 1.0 if s == t else 0.0
+                q0 = P0[s, t]
+                for i in range(n):
+                    A[s, t, i] = eye - ((x[i] / z[i] if z[i] > 0.0 else 0.0) + q0)
+        for i in range(n):
+            singular[i] = False
         for col in range(S):
-            piv = col
-            big = abs(A[col, col])
+            for i in range(n):
+                piv[i] = col
+                big[i] = abs(A[col, col, i])
             for r in range(col + 1, S):
-                if abs(A[r, col]) > big:
-                    big = abs(A[r, col])
-                    piv = r
-            if big <= 1e-300:
-                singular = True
-                break
-            if piv != col:
-                for t in range(S):
-                    A[col, t], A[piv, t] = A[piv, t], A[col, t]
-                b[col], b[piv] = b[piv], b[col]
+                for i in range(n):
+                    if abs(A[r, col, i]) > big[i]:
+                        big[i] = abs(A[r, col, i])
+                        piv[i] = r
+            for i in range(n):
+                if big[i] <= 1e-300:
+                    singular[i] = True
+                r = piv[i]
+                if r != col:
+                    for t in range(S):
+                        A[col, t, i], A[r, t, i] = A[r, t, i], A[col, t, i]
+                    b[col, i], b[r, i] = b[r, i], b[col, i]
             for r in range(col + 1, S):
-                f = A[r, col] / A[col, col]
-                if f != 0.0:
-                    for t in range(col, S):
-                        A[r, t] -= f * A[col, t]
-                    b[r] -= f * b[col]
-        if singular:
-            for s in range(S):
-                out[m, s] = np.inf
-            continue
+                for i in range(n):
+                    f[i] = A[r, col, i] / A[col, col, i]
+                for t in range(col, S):
+                    for i in range(n):
+                        A[r, t, i] = A[r, t, i] - f[i] * A[col, t, i] if f[i] != 0.0 else A[r, t, i]
+                for i in range(n):
+                    b[r, i] = b[r, i] - f[i] * b[col, i] if f[i] != 0.0 else b[r, i]
         for s in range(S - 1, -1, -1):
-            x = b[s]
+            for i in range(n):
+                x[i] = b[s, i]
             for t in range(s + 1, S):
-                x -= A[s, t] * out[m, t]
-            out[m, s] = x / A[s, s]
+                for i in range(n):
+                    x[i] -= A[s, t, i] * V[t, i]
+            for i in range(n):
+                V[s, i] = x[i] / A[s, s, i]
+        for i in range(n):
+            for s in range(S):
+                out[start + i, s] = np.inf if singular[i] else V[s, i]
     return out
