@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hrcopt.sim.bayes_kernels import plan_values
+from hrcopt.sim.bayes_kernels import PLAN_BLOCK, plan_values
 
 
 def test_a_plans_values_solve_its_linear_system():
@@ -35,3 +35,24 @@ def test_a_plan_that_never_completes_is_worth_inf():
     C = np.ones((K, S))
     values = plan_values(P, C, np.zeros((S, S + 1)), np.zeros(S), np.ones((S, K), dtype=bool), np.array([[0.5, 0.5]]))
     assert np.isinf(values[0, 0])
+
+
+def test_each_humans_values_are_its_own_across_the_blocks():
+    """The humans go by blocks (PLAN_BLOCK): a human's values, bit for bit, do not depend on
+    the others in the call, nor on where the blocks split them; a singular system among them
+    (a human who never plays the action that completes the task) is inf alone."""
+    rng = np.random.default_rng(7)
+    K, S = 3, 3
+    M = PLAN_BLOCK + 37
+    P = rng.uniform(0, 1, (K, S, S + 1))
+    P[0, :, :S] = np.eye(S)  # action 0 makes no progress: a human who only plays it never completes the task
+    P[1:] /= P[1:].sum(axis=2, keepdims=True)
+    C = rng.uniform(0, 30, (K, S))
+    P0, C0 = np.zeros((S, S + 1)), np.zeros(S)
+    mask = np.ones((S, K), dtype=bool)
+    theta = rng.dirichlet((2.0, 2.0, 2.0), M)
+    theta[PLAN_BLOCK - 1] = (1.0, 0.0, 0.0)  # the last of the first block
+    together = plan_values(P, C, P0, C0, mask, theta)
+    alone = np.concatenate([plan_values(P, C, P0, C0, mask, theta[m:m + 1]) for m in range(M)])
+    assert together.tobytes() == alone.tobytes()
+    assert np.isinf(together[PLAN_BLOCK - 1]).all() and np.isfinite(np.delete(together, PLAN_BLOCK - 1, axis=0)).all()

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-__all__ = ["backward_layers", "plan_values"]
+__all__ = ["PLAN_BLOCK", "backward_layers", "plan_values"]
 
 
 @numba.njit(cache=True, nogil=True)
