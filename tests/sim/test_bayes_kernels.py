@@ -1,12 +1,14 @@
 """The compiled loops of the Bayes-adaptive robot against plain linear algebra: a fixed plan's
 values are the solution of (I - T) V = c with T and c from theta restricted to each state's legal
-actions and renormalised; a plan that never completes the task gives inf."""
+actions and renormalised; a plan that never completes the task gives inf; their expectation over a
+quadrature rule is the rule's sum."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from hrcopt.sim.bayes_kernels import PLAN_BLOCK, plan_values
+from hrcopt.sim.bayes_adaptive import dirichlet_quadrature, stick_rules
+from hrcopt.sim.bayes_kernels import PLAN_BLOCK, expected_plan_values, plan_values
 
 
 def test_a_plans_values_solve_its_linear_system():
@@ -56,3 +58,25 @@ def test_each_humans_values_are_its_own_across_the_blocks():
     alone = np.concatenate([plan_values(P, C, P0, C0, mask, theta[m:m + 1]) for m in range(M)])
     assert together.tobytes() == alone.tobytes()
     assert np.isinf(together[PLAN_BLOCK - 1]).all() and np.isfinite(np.delete(together, PLAN_BLOCK - 1, axis=0)).all()
+
+
+def test_a_plans_expected_values_are_the_quadratures_sum_of_its_values():
+    """E[V^plan_theta] over the product rule of each row (K = 3, and K = 2: one coordinate) is
+    sum_q w_q V(theta_q) over dirichlet_quadrature's points, in its order, bit for bit: the
+    compiled loop makes the points, values them and sums them without storing them; a rule with a
+    human who never completes the task is reported not finite."""
+    rng = np.random.default_rng(11)
+    for K, S, nodes in ((3, 4, 9), (2, 3, 7)):
+        P = rng.uniform(0, 1, (K, S, S + 1))
+        P /= P.sum(axis=2, keepdims=True) * 1.02
+        C, P0, C0 = rng.uniform(0, 30, (K, S)), rng.uniform(0, 0.01, (S, S + 1)), rng.uniform(0, 1, S)
+        mask = np.ones((S, K), dtype=bool)
+        beta = rng.uniform(0.5, 9.0, (5, K))
+        theta, w = dirichlet_quadrature(beta, nodes)
+        m, q, _ = theta.shape
+        expected = np.einsum("mq,mqs->ms", w, plan_values(P, C, P0, C0, mask, theta.reshape(m * q, K)).reshape(m, q, S))
+        values, finite = expected_plan_values(P, C, P0, C0, mask, *stick_rules(beta, nodes))
+        assert finite and values.tobytes() == expected.tobytes()
+    P[:, S - 1] = 0.0
+    P[:, S - 1, S - 1] = 1.0  # the last state loops forever
+    assert not expected_plan_values(P, C, np.zeros((S, S + 1)), C0, mask, *stick_rules(beta, nodes))[1]

@@ -79,11 +79,11 @@ from hrcopt.errors import InvalidGameError
 from hrcopt.humans.bayesian import DirichletHuman, rounded_key
 from hrcopt.methods.tabular import CHANCE, DECISION, LEAF, TaskTable
 from hrcopt.sim.adaptive import AdaptiveRobot
-from hrcopt.sim.bayes_kernels import backward_layers, plan_values
+from hrcopt.sim.bayes_kernels import backward_layers, expected_plan_values, plan_values
 from hrcopt.sim.optimal import objective_weights
 
 __all__ = ["DEFAULT_HORIZON", "BayesAdaptiveRobot", "PolicyValue", "count_layers", "dirichlet_quadrature", "play_bayes_game",
-           "values_of_populations"]
+           "stick_rules", "values_of_populations"]
 
 DEFAULT_HORIZON = 60
 #: the largest number of belief states (count vectors x task states) solved at once
@@ -535,17 +535,18 @@ class BayesAdaptiveRobot:
         f["F"][:, cols] = np.minimum(np.maximum(values, f["L"][:, cols]), f["U"][:, cols])
         f["priced"][cols] = True
 
-    def _expected_plan_values(self, plan: np.ndarray, beta: np.ndarray, chunk: int = 4096) -> np.ndarray:
+    def _expected_plan_values(self, plan: np.ndarray, beta: np.ndarray) -> np.ndarray:
         """E[V^plan_theta(s)] over theta ~ Dirichlet(beta[m]) for each row m: [m, S], by the
         product Gauss-Jacobi rule of :func:`dirichlet_quadrature` (``QUADRATURE_NODES`` per
-        coordinate)."""
-        out = np.zeros((beta.shape[0], self.table.n_states))
-        theta, weights = dirichlet_quadrature(beta, QUADRATURE_NODES)
-        m, q, K = theta.shape
-        flat = theta.reshape(m * q, K)
-        values = np.concatenate([self._plan_values(plan, flat[k:k + chunk]) for k in range(0, m * q, chunk)])
-        out[:] = np.einsum("mq,mqs->ms", weights, values.reshape(m, q, -1))
-        return out
+        coordinate), its points made and valued in the compiled loop
+        (:func:`~hrcopt.sim.bayes_kernels.expected_plan_values`) from the coordinates' rules
+        (:func:`stick_rules`)."""
+        P, C, P0, C0 = self._conditional_cached(plan)
+        xs, ws = stick_rules(beta, QUADRATURE_NODES)
+        values, finite = expected_plan_values(P, C, P0, C0, self.legal_mask, xs, ws)
+        if not finite:
+            raise InvalidGameError("the posterior-mean plan never completes the task against one of these humans")
+        return values
 
     def _cheapest(self, plan: np.ndarray | None) -> np.ndarray:
         """The cheapest completion from each state under ``plan`` (None: the robot's cheapest
@@ -836,10 +837,10 @@ def _gauss_jacobi(n: int, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.
     return t, 1.0 / total
 
 
-def dirichlet_quadrature(beta: np.ndarray, nodes: int = QUADRATURE_NODES) -> tuple[np.ndarray, np.ndarray]:
-    """A product Gauss-Jacobi rule for E[f(theta)], theta ~ Dirichlet(beta[m]) ([m, K]), by
-    stick breaking: theta_1 = x_1, theta_k = x_k prod_{j<k} (1 - x_j), x_k ~ Beta(beta_k,
-    sum_{j>k} beta_j) independent. Returns the points [m, nodes^(K-1), K] and weights [m, nodes^(K-1)]."""
+def stick_rules(beta: np.ndarray, nodes: int = QUADRATURE_NODES) -> tuple[np.ndarray, np.ndarray]:
+    """The one-dimensional rules of :func:`dirichlet_quadrature`: per row of ``beta`` [m, K], the
+    Gauss-Jacobi nodes and weights of each stick-breaking coordinate x_k ~ Beta(beta_k, sum_{j>k}
+    beta_j) (:func:`_jacobi_rules`): [m, K - 1, nodes] each."""
     beta = np.atleast_2d(np.asarray(beta, dtype=float))
     m, K = beta.shape
     rest = np.cumsum(beta[:, ::-1], axis=1)[:, ::-1]  # sum_{j >= k} beta_j
@@ -851,6 +852,16 @@ def dirichlet_quadrature(beta: np.ndarray, nodes: int = QUADRATURE_NODES) -> tup
         x, w = _jacobi_rules(int(nodes), unique)
         xs[:, k] = x[inverse.ravel()]
         ws[:, k] = w[inverse.ravel()]
+    return xs, ws
+
+
+def dirichlet_quadrature(beta: np.ndarray, nodes: int = QUADRATURE_NODES) -> tuple[np.ndarray, np.ndarray]:
+    """A product Gauss-Jacobi rule for E[f(theta)], theta ~ Dirichlet(beta[m]) ([m, K]), by
+    stick breaking: theta_1 = x_1, theta_k = x_k prod_{j<k} (1 - x_j), x_k ~ Beta(beta_k,
+    sum_{j>k} beta_j) independent (:func:`stick_rules`). Returns the points [m, nodes^(K-1), K]
+    and weights [m, nodes^(K-1)]."""
+    xs, ws = stick_rules(beta, nodes)
+    m, K = xs.shape[0], xs.shape[1] + 1
     grid = (nodes,) * (K - 1)
     theta = np.zeros((m, *grid, K))
     weights = np.ones((m, *grid))

@@ -1,13 +1,14 @@
 """The compiled loops of the Bayes-adaptive robot (:mod:`hrcopt.sim.bayes_adaptive`): the
-layers' backward induction and a fixed plan's values against many humans. A module of their own,
-so that numba's cache of them outlives edits of the robot's Python."""
+layers' backward induction, a fixed plan's values against many humans and their expectation
+over a quadrature rule. A module of their own, so that numba's cache of them outlives edits
+of the robot's Python."""
 
 from __future__ import annotations
 
 import numba
 import numpy as np
 
-__all__ = ["PLAN_BLOCK", "backward_layers", "plan_values"]
+__all__ = ["PLAN_BLOCK", "backward_layers", "expected_plan_values", "plan_values"]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -116,8 +117,90 @@ def backward_layers(frontier, sizes, offset, vectors, up, kind, children, slot_a
     return nxt[0].copy()
 
 
-#: humans per block of :func:`plan_values`: innermost in its loops (SIMD over the humans)
+#: humans per block of :func:`plan_values` and :func:`expected_plan_values`: innermost in the
+#: loops of :func:`_block_values` (SIMD over the humans)
 PLAN_BLOCK = 256
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _block_values(P, C, P0, C0, mask, th, n, V, singular):  # noqa: ANN001, ANN202
+    """The values V [S, :n] of a fixed plan against the first n humans of ``th`` [K, W] (theta
+    transposed: the humans innermost, so every loop runs over them) and which of them are
+    ``singular`` [:n] (see :func:`plan_values`). Every human's arithmetic is its own, in the same
+    order whatever the others (``error_model="numpy"``: the divisions a zero could reach are
+    guarded or, for a singular system, discarded)."""
+    K = th.shape[0]
+    S = C.shape[1]
+    W = th.shape[1]
+    A = np.empty((S, S, W))
+    b = np.empty((S, W))
+    z = np.empty(W)
+    x = np.empty(W)
+    f = np.empty(W)
+    big = np.empty(W)
+    piv = np.empty(W, dtype=np.int64)
+    for s in range(S):
+        for i in range(n):
+            z[i] = 0.0
+        for a in range(K):
+            if mask[s, a]:
+                for i in range(n):
+                    z[i] += th[a, i]
+        for i in range(n):
+            x[i] = 0.0
+        for a in range(K):
+            c = C[a, s]
+            for i in range(n):
+                x[i] += th[a, i] * c
+        c0 = C0[s]
+        for i in range(n):
+            b[s, i] = (x[i] / z[i] if z[i] > 0.0 else 0.0) + c0
+        for t in range(S):
+            for i in range(n):
+                x[i] = 0.0
+            for a in range(K):
+                q = P[a, s, t]
+                for i in range(n):
+                    x[i] += th[a, i] * q
+            eye = 1.0 if s == t else 0.0
+            q0 = P0[s, t]
+            for i in range(n):
+                A[s, t, i] = eye - ((x[i] / z[i] if z[i] > 0.0 else 0.0) + q0)
+    for i in range(n):
+        singular[i] = False
+    for col in range(S):
+        for i in range(n):
+            piv[i] = col
+            big[i] = abs(A[col, col, i])
+        for r in range(col + 1, S):
+            for i in range(n):
+                if abs(A[r, col, i]) > big[i]:
+                    big[i] = abs(A[r, col, i])
+                    piv[i] = r
+        for i in range(n):
+            if big[i] <= 1e-300:
+                singular[i] = True
+            r = piv[i]
+            if r != col:
+                for t in range(S):
+                    A[col, t, i], A[r, t, i] = A[r, t, i], A[col, t, i]
+                b[col, i], b[r, i] = b[r, i], b[col, i]
+        for r in range(col + 1, S):
+            for i in range(n):
+                f[i] = A[r, col, i] / A[col, col, i]
+            for t in range(col, S):
+                for i in range(n):
+                    A[r, t, i] = A[r, t, i] - f[i] * A[col, t, i] if f[i] != 0.0 else A[r, t, i]
+            for i in range(n):
+                b[r, i] = b[r, i] - f[i] * b[col, i] if f[i] != 0.0 else b[r, i]
+    for s in range(S - 1, -1, -1):
+        for i in range(n):
+            x[i] = b[s, i]
+        for t in range(s + 1, S):
+            for i in range(n):
+                x[i] -= A[s, t, i] * V[t, i]
+        for i in range(n):
+            V[s, i] = x[i] / A[s, s, i]
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -127,92 +210,70 @@ def plan_values(P, C, P0, C0, mask, theta):  # noqa: ANN001, ANN202
     theta_a P[a, s, s'] / theta_R(s) + P0[s, s'] (R(s) the legal actions at s: theta restricted
     and renormalised) and costs likewise, then (I - T) V = c by Gaussian elimination with
     partial pivoting; a singular system (a plan that never completes the task) gives inf. The
-    humans go by blocks of ``PLAN_BLOCK``, each loop running over a block's humans (every
-    human's arithmetic is its own, in the same order: a human's values do not depend on the
-    others; ``error_model="numpy"``: the divisions a zero could reach are guarded or, for a
-    singular system, discarded)."""
+    humans go by blocks of ``PLAN_BLOCK`` (:func:`_block_values`): a human's values do not
+    depend on the others."""
     M, K = theta.shape
     S = C.shape[1]
     out = np.empty((M, S))
     W = max(1, min(M, PLAN_BLOCK))
     th = np.empty((K, W))
-    A = np.empty((S, S, W))
-    b = np.empty((S, W))
     V = np.empty((S, W))
-    z = np.empty(W)
-    x = np.empty(W)
-    f = np.empty(W)
-    big = np.empty(W)
-    piv = np.empty(W, dtype=np.int64)
     singular = np.empty(W, dtype=np.bool_)
     for start in range(0, M, W):
         n = min(W, M - start)
         for a in range(K):
             for i in range(n):
                 th[a, i] = theta[start + i, a]
-        for s in range(S):
-            for i in range(n):
-                z[i] = 0.0
-            for a in range(K):
-                if mask[s, a]:
-                    for i in range(n):
-                        z[i] += th[a, i]
-            for i in range(n):
-                x[i] = 0.0
-            for a in range(K):
-                c = C[a, s]
-                for i in range(n):
-                    x[i] += th[a, i] * c
-            c0 = C0[s]
-            for i in range(n):
-                b[s, i] = (x[i] / z[i] if z[i] > 0.0 else 0.0) + c0
-            for t in range(S):
-                for i in range(n):
-                    x[i] = 0.0
-                for a in range(K):
-                    q = P[a, s, t]
-                    for i in range(n):
-                        x[i] += th[a, i] * q
-                eye = 1.0 if s == t else 0.0
-                q0 = P0[s, t]
-                for i in range(n):
-                    A[s, t, i] = eye - ((x[i] / z[i] if z[i] > 0.0 else 0.0) + q0)
-        for i in range(n):
-            singular[i] = False
-        for col in range(S):
-            for i in range(n):
-                piv[i] = col
-                big[i] = abs(A[col, col, i])
-            for r in range(col + 1, S):
-                for i in range(n):
-                    if abs(A[r, col, i]) > big[i]:
-                        big[i] = abs(A[r, col, i])
-                        piv[i] = r
-            for i in range(n):
-                if big[i] <= 1e-300:
-                    singular[i] = True
-                r = piv[i]
-                if r != col:
-                    for t in range(S):
-                        A[col, t, i], A[r, t, i] = A[r, t, i], A[col, t, i]
-                    b[col, i], b[r, i] = b[r, i], b[col, i]
-            for r in range(col + 1, S):
-                for i in range(n):
-                    f[i] = A[r, col, i] / A[col, col, i]
-                for t in range(col, S):
-                    for i in range(n):
-                        A[r, t, i] = A[r, t, i] - f[i] * A[col, t, i] if f[i] != 0.0 else A[r, t, i]
-                for i in range(n):
-                    b[r, i] = b[r, i] - f[i] * b[col, i] if f[i] != 0.0 else b[r, i]
-        for s in range(S - 1, -1, -1):
-            for i in range(n):
-                x[i] = b[s, i]
-            for t in range(s + 1, S):
-                for i in range(n):
-                    x[i] -= A[s, t, i] * V[t, i]
-            for i in range(n):
-                V[s, i] = x[i] / A[s, s, i]
+        _block_values(P, C, P0, C0, mask, th, n, V, singular)
         for i in range(n):
             for s in range(S):
                 out[start + i, s] = np.inf if singular[i] else V[s, i]
     return out
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def expected_plan_values(P, C, P0, C0, mask, xs, ws):  # noqa: ANN001, ANN202
+    """E[V^plan_theta] [m, S] over each row's product rule (see
+    :meth:`BayesAdaptiveRobot._expected_plan_values`): the stick-breaking coordinates' nodes
+    ``xs`` and weights ``ws`` [m, K - 1, nodes] (:func:`~hrcopt.sim.bayes_adaptive.stick_rules`)
+    give the points theta_k = x_k prod_{j<k} (1 - x_j) (the last the rest) with weights prod_k w_k,
+    the grid's last coordinate varying fastest (:func:`~hrcopt.sim.bayes_adaptive.dirichlet_quadrature`'s
+    order), valued by blocks (:func:`_block_values`) and summed in that order; no point is
+    stored. Also returns whether every point's values are finite (a plan that completes the
+    task against every human of the rule)."""
+    m, D, nodes = xs.shape
+    K = D + 1
+    S = C.shape[1]
+    Q = nodes ** D
+    W = max(1, min(Q, PLAN_BLOCK))
+    out = np.zeros((m, S))
+    th = np.empty((K, W))
+    wt = np.empty(W)
+    index = np.empty(D, dtype=np.int64)
+    V = np.empty((S, W))
+    singular = np.empty(W, dtype=np.bool_)
+    finite = True
+    for row in range(m):
+        for start in range(0, Q, W):
+            n = min(W, Q - start)
+            for i in range(n):
+                rest = start + i
+                for k in range(D - 1, -1, -1):  # the point's node per coordinate, the last fastest
+                    index[k] = rest % nodes
+                    rest //= nodes
+                left = 1.0
+                w = 1.0
+                for k in range(D):
+                    xk = xs[row, k, index[k]]
+                    th[k, i] = left * xk
+                    left = left * (1.0 - xk)
+                    w = w * ws[row, k, index[k]]
+                th[D, i] = left
+                wt[i] = w
+            _block_values(P, C, P0, C0, mask, th, n, V, singular)
+            for i in range(n):
+                for s in range(S):
+                    v = np.inf if singular[i] else V[s, i]
+                    finite = finite and np.isfinite(v)
+                    out[row, s] += wt[i] * v
+    return out, finite
