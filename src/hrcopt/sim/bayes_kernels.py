@@ -20,17 +20,20 @@ def backward_layers(frontier, sizes, offset, vectors, up, kind, children, slot_a
     restricted to its legal actions and renormalised (the urn's: the Dirichlet's aggregation, see
     :meth:`BayesAdaptiveRobot._restrictions`). With ``choose`` the robot's slot is the best of
     column 0, whose iterations cost ``tie`` more (the tie-break), and the other columns follow it;
-    otherwise only the nodes the given slots reach are valued. Returns the values of the first
-    task state at every count vector of layer ``stop``: [V_stop, M]."""
+    otherwise only the nodes the given slots reach are valued. A decision node's values are its
+    chosen child's row (``src``), not a copy, and two layers' buffers alternate. Returns the
+    values of the first task state at every count vector of layer ``stop``: [V_stop, M]."""
     H = sizes.size - 1
     S = root.size
     M = frontier.shape[2]
     K = alpha.size
     n_nodes = kind.size
     width = children.shape[1]
-    nxt = np.zeros((S + 1, sizes[H], M))
-    nxt[:S] = frontier
+    nxt = np.empty((S, sizes[H], M))  # layer N + 1's values, then (swapped) layer N's: every entry read is written first
+    nxt[:] = frontier
+    cur = np.empty((S, sizes[H], M))
     X = np.empty((n_nodes, M))
+    src = np.arange(n_nodes)  # the row of X holding a node's values: a decision node's is its chosen child's
     p = np.empty((K, M))  # the human's probabilities, actions first: contiguous over the M columns
     for a in range(K):
         for m in range(M):
@@ -42,7 +45,6 @@ def backward_layers(frontier, sizes, offset, vectors, up, kind, children, slot_a
     for N in range(H - 1, stop - 1, -1):
         V = sizes[N]
         base = offset[N]
-        cur = np.zeros((S + 1, V, M))
         for v in range(V):
             if urn:
                 for a in range(K):
@@ -86,6 +88,7 @@ def backward_layers(frontier, sizes, offset, vectors, up, kind, children, slot_a
                         c = children[n, j]
                         a = slot_action[n, j]
                         if c >= 0 and a >= 0:
+                            c = src[c]
                             for m in range(M):
                                 q = p[a, m]
                                 total[m] += q * X[c, m] if q > 0.0 else 0.0
@@ -99,22 +102,19 @@ def backward_layers(frontier, sizes, offset, vectors, up, kind, children, slot_a
                         arg = 0
                         for j in range(width):
                             c = children[n, j]
-                            if c >= 0 and allowed[n, j] and X[c, 0] < best:
-                                best = X[c, 0]
+                            if c >= 0 and allowed[n, j] and X[src[c], 0] < best:
+                                best = X[src[c], 0]
                                 arg = j
                         slots[r, base + v] = arg
-                        c = children[n, arg]
-                        for m in range(M):
-                            X[n, m] = X[c, m]
+                        src[n] = src[children[n, arg]]
                     else:
-                        c = children[n, slots[r, base + v]]
-                        for m in range(M):
-                            X[n, m] = X[c, m]
+                        src[n] = src[children[n, slots[r, base + v]]]
             for s in range(S):
+                c = src[root[s]]
                 for m in range(M):
-                    cur[s, v, m] = X[root[s], m]
-        nxt = cur
-    return nxt[0].copy()
+                    cur[s, v, m] = X[c, m]
+        nxt, cur = cur, nxt
+    return nxt[0, :sizes[stop]].copy()
 
 
 #: humans per block of :func:`plan_values` and :func:`expected_plan_values`: innermost in the
