@@ -1,13 +1,14 @@
 """The compiled loops of the Bayes-adaptive robot (:mod:`hrcopt.sim.bayes_adaptive`): the
-layers' backward induction and a fixed plan's values against many humans. A module of their own,
-so that numba's cache of them outlives edits of the robot's Python."""
+layers' backward induction, a fixed plan's values against many humans and their expectation
+over a quadrature rule. A module of their own, so that numba's cache of them outlives edits
+of the robot's Python."""
 
 from __future__ import annotations
 
 import numba
 import numpy as np
 
-__all__ = ["backward_layers", "plan_values"]
+__all__ = ["PLAN_BLOCK", "backward_layers", "expected_plan_values", "plan_values"]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -19,17 +20,20 @@ def backward_layers(frontier, sizes, offset, vectors, up, kind, children, slot_a
     restricted to its legal actions and renormalised (the urn's: the Dirichlet's aggregation, see
     :meth:`BayesAdaptiveRobot._restrictions`). With ``choose`` the robot's slot is the best of
     column 0, whose iterations cost ``tie`` more (the tie-break), and the other columns follow it;
-    otherwise only the nodes the given slots reach are valued. Returns the values of the first
-    task state at every count vector of layer ``stop``: [V_stop, M]."""
+    otherwise only the nodes the given slots reach are valued. A decision node's values are its
+    chosen child's row (``src``), not a copy, and two layers' buffers alternate. Returns the
+    values of the first task state at every count vector of layer ``stop``: [V_stop, M]."""
     H = sizes.size - 1
     S = root.size
     M = frontier.shape[2]
     K = alpha.size
     n_nodes = kind.size
     width = children.shape[1]
-    nxt = np.zeros((S + 1, sizes[H], M))
-    nxt[:S] = frontier
+    nxt = np.empty((S, sizes[H], M))  # layer N + 1's values, then (swapped) layer N's: every entry read is written first
+    nxt[:] = frontier
+    cur = np.empty((S, sizes[H], M))
     X = np.empty((n_nodes, M))
+    src = np.arange(n_nodes)  # the row of X holding a node's values: a decision node's is its chosen child's
     p = np.empty((K, M))  # the human's probabilities, actions first: contiguous over the M columns
     for a in range(K):
         for m in range(M):
@@ -41,7 +45,6 @@ def backward_layers(frontier, sizes, offset, vectors, up, kind, children, slot_a
     for N in range(H - 1, stop - 1, -1):
         V = sizes[N]
         base = offset[N]
-        cur = np.zeros((S + 1, V, M))
         for v in range(V):
             if urn:
                 for a in range(K):
@@ -85,6 +88,7 @@ def backward_layers(frontier, sizes, offset, vectors, up, kind, children, slot_a
                         c = children[n, j]
                         a = slot_action[n, j]
                         if c >= 0 and a >= 0:
+                            c = src[c]
                             for m in range(M):
                                 q = p[a, m]
                                 total[m] += q * X[c, m] if q > 0.0 else 0.0
@@ -98,79 +102,178 @@ def backward_layers(frontier, sizes, offset, vectors, up, kind, children, slot_a
                         arg = 0
                         for j in range(width):
                             c = children[n, j]
-                            if c >= 0 and allowed[n, j] and X[c, 0] < best:
-                                best = X[c, 0]
+                            if c >= 0 and allowed[n, j] and X[src[c], 0] < best:
+                                best = X[src[c], 0]
                                 arg = j
                         slots[r, base + v] = arg
-                        c = children[n, arg]
-                        for m in range(M):
-                            X[n, m] = X[c, m]
+                        src[n] = src[children[n, arg]]
                     else:
-                        c = children[n, slots[r, base + v]]
-                        for m in range(M):
-                            X[n, m] = X[c, m]
+                        src[n] = src[children[n, slots[r, base + v]]]
             for s in range(S):
+                c = src[root[s]]
                 for m in range(M):
-                    cur[s, v, m] = X[root[s], m]
-        nxt = cur
-    return nxt[0].copy()
+                    cur[s, v, m] = X[c, m]
+        nxt, cur = cur, nxt
+    return nxt[0, :sizes[stop]].copy()
 
 
-@numba.njit(cache=True, nogil=True)
+#: humans per block of :func:`plan_values` and :func:`expected_plan_values`: innermost in the
+#: loops of :func:`_block_values` (SIMD over the humans)
+PLAN_BLOCK = 256
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _block_values(P, C, P0, C0, mask, th, n, V, singular):  # noqa: ANN001, ANN202
+    """The values V [S, :n] of a fixed plan against the first n humans of ``th`` [K, W] (theta
+    transposed: the humans innermost, so every loop runs over them) and which of them are
+    ``singular`` [:n] (see :func:`plan_values`). Every human's arithmetic is its own, in the same
+    order whatever the others (``error_model="numpy"``: the divisions a zero could reach are
+    guarded or, for a singular system, discarded)."""
+    K = th.shape[0]
+    S = C.shape[1]
+    W = th.shape[1]
+    A = np.empty((S, S, W))
+    b = np.empty((S, W))
+    z = np.empty(W)
+    x = np.empty(W)
+    f = np.empty(W)
+    big = np.empty(W)
+    piv = np.empty(W, dtype=np.int64)
+    for s in range(S):
+        for i in range(n):
+            z[i] = 0.0
+        for a in range(K):
+            if mask[s, a]:
+                for i in range(n):
+                    z[i] += th[a, i]
+        for i in range(n):
+            x[i] = 0.0
+        for a in range(K):
+            c = C[a, s]
+            for i in range(n):
+                x[i] += th[a, i] * c
+        c0 = C0[s]
+        for i in range(n):
+            b[s, i] = (x[i] / z[i] if z[i] > 0.0 else 0.0) + c0
+        for t in range(S):
+            for i in range(n):
+                x[i] = 0.0
+            for a in range(K):
+                q = P[a, s, t]
+                for i in range(n):
+                    x[i] += th[a, i] * q
+            eye = 1.0 if s == t else 0.0
+            q0 = P0[s, t]
+            for i in range(n):
+                A[s, t, i] = eye - ((x[i] / z[i] if z[i] > 0.0 else 0.0) + q0)
+    for i in range(n):
+        singular[i] = False
+    for col in range(S):
+        for i in range(n):
+            piv[i] = col
+            big[i] = abs(A[col, col, i])
+        for r in range(col + 1, S):
+            for i in range(n):
+                if abs(A[r, col, i]) > big[i]:
+                    big[i] = abs(A[r, col, i])
+                    piv[i] = r
+        for i in range(n):
+            if big[i] <= 1e-300:
+                singular[i] = True
+            r = piv[i]
+            if r != col:
+                for t in range(S):
+                    A[col, t, i], A[r, t, i] = A[r, t, i], A[col, t, i]
+                b[col, i], b[r, i] = b[r, i], b[col, i]
+        for r in range(col + 1, S):
+            for i in range(n):
+                f[i] = A[r, col, i] / A[col, col, i]
+            for t in range(col, S):
+                for i in range(n):
+                    A[r, t, i] = A[r, t, i] - f[i] * A[col, t, i] if f[i] != 0.0 else A[r, t, i]
+            for i in range(n):
+                b[r, i] = b[r, i] - f[i] * b[col, i] if f[i] != 0.0 else b[r, i]
+    for s in range(S - 1, -1, -1):
+        for i in range(n):
+            x[i] = b[s, i]
+        for t in range(s + 1, S):
+            for i in range(n):
+                x[i] -= A[s, t, i] * V[t, i]
+        for i in range(n):
+            V[s, i] = x[i] / A[s, s, i]
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def plan_values(P, C, P0, C0, mask, theta):  # noqa: ANN001, ANN202
     """V [M, S] of a fixed plan against humans ``theta`` [M, K] (see
     :meth:`BayesAdaptiveRobot._plan_values`): per human the transitions T[s, s'] = sum_a
     theta_a P[a, s, s'] / theta_R(s) + P0[s, s'] (R(s) the legal actions at s: theta restricted
     and renormalised) and costs likewise, then (I - T) V = c by Gaussian elimination with
-    partial pivoting; a singular system (a plan that never completes the task) gives inf."""
+    partial pivoting; a singular system (a plan that never completes the task) gives inf. The
+    humans go by blocks of ``PLAN_BLOCK`` (:func:`_block_values`): a human's values do not
+    depend on the others."""
     M, K = theta.shape
     S = C.shape[1]
     out = np.empty((M, S))
-    A = np.empty((S, S))
-    b = np.empty(S)
-    for m in range(M):
-        for s in range(S):
-            z = 0.0
-            for a in range(K):
-                if mask[s, a]:
-                    z += theta[m, a]
-            cs = 0.0
-            for a in range(K):
-                cs += theta[m, a] * C[a, s]
-            b[s] = (cs / z if z > 0.0 else 0.0) + C0[s]
-            for t in range(S):
-                x = 0.0
-                for a in range(K):
-                    x += theta[m, a] * P[a, s, t]
-                A[s, t] = (1.0 if s == t else 0.0) - ((x / z if z > 0.0 else 0.0) + P0[s, t])
-        singular = False
-        for col in range(S):
-            piv = col
-            big = abs(A[col, col])
-            for r in range(col + 1, S):
-                if abs(A[r, col]) > big:
-                    big = abs(A[r, col])
-                    piv = r
-            if big <= 1e-300:
-                singular = True
-                break
-            if piv != col:
-                for t in range(S):
-                    A[col, t], A[piv, t] = A[piv, t], A[col, t]
-                b[col], b[piv] = b[piv], b[col]
-            for r in range(col + 1, S):
-                f = A[r, col] / A[col, col]
-                if f != 0.0:
-                    for t in range(col, S):
-                        A[r, t] -= f * A[col, t]
-                    b[r] -= f * b[col]
-        if singular:
+    W = max(1, min(M, PLAN_BLOCK))
+    th = np.empty((K, W))
+    V = np.empty((S, W))
+    singular = np.empty(W, dtype=np.bool_)
+    for start in range(0, M, W):
+        n = min(W, M - start)
+        for a in range(K):
+            for i in range(n):
+                th[a, i] = theta[start + i, a]
+        _block_values(P, C, P0, C0, mask, th, n, V, singular)
+        for i in range(n):
             for s in range(S):
-                out[m, s] = np.inf
-            continue
-        for s in range(S - 1, -1, -1):
-            x = b[s]
-            for t in range(s + 1, S):
-                x -= A[s, t] * out[m, t]
-            out[m, s] = x / A[s, s]
+                out[start + i, s] = np.inf if singular[i] else V[s, i]
     return out
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def expected_plan_values(P, C, P0, C0, mask, xs, ws):  # noqa: ANN001, ANN202
+    """E[V^plan_theta] [m, S] over each row's product rule (see
+    :meth:`BayesAdaptiveRobot._expected_plan_values`): the stick-breaking coordinates' nodes
+    ``xs`` and weights ``ws`` [m, K - 1, nodes] (:func:`~hrcopt.sim.bayes_adaptive.stick_rules`)
+    give the points theta_k = x_k prod_{j<k} (1 - x_j) (the last the rest) with weights prod_k w_k,
+    the grid's last coordinate varying fastest (:func:`~hrcopt.sim.bayes_adaptive.dirichlet_quadrature`'s
+    order), valued by blocks (:func:`_block_values`) and summed in that order; no point is
+    stored. Also returns whether every point's values are finite (a plan that completes the
+    task against every human of the rule)."""
+    m, D, nodes = xs.shape
+    K = D + 1
+    S = C.shape[1]
+    Q = nodes ** D
+    W = max(1, min(Q, PLAN_BLOCK))
+    out = np.zeros((m, S))
+    th = np.empty((K, W))
+    wt = np.empty(W)
+    index = np.empty(D, dtype=np.int64)
+    V = np.empty((S, W))
+    singular = np.empty(W, dtype=np.bool_)
+    finite = True
+    for row in range(m):
+        for start in range(0, Q, W):
+            n = min(W, Q - start)
+            for i in range(n):
+                rest = start + i
+                for k in range(D - 1, -1, -1):  # the point's node per coordinate, the last fastest
+                    index[k] = rest % nodes
+                    rest //= nodes
+                left = 1.0
+                w = 1.0
+                for k in range(D):
+                    xk = xs[row, k, index[k]]
+                    th[k, i] = left * xk
+                    left = left * (1.0 - xk)
+                    w = w * ws[row, k, index[k]]
+                th[D, i] = left
+                wt[i] = w
+            _block_values(P, C, P0, C0, mask, th, n, V, singular)
+            for i in range(n):
+                for s in range(S):
+                    v = np.inf if singular[i] else V[s, i]
+                    finite = finite and np.isfinite(v)
+                    out[row, s] += wt[i] * v
+    return out, finite
