@@ -398,7 +398,9 @@ class _Plan:
         self.utility, self.rules, self.uses = utility, rules, 0
         self.program: Callable[[Iteration], list | None] | None = None
         self.deciders = sub.table.profiles[0].agents[sub.start:]
-        self.depths: tuple = ()  # (depth, its number of actions, the reader of its agent's utility), deepest first, once compiled
+        sets = sub.table.action_sets
+        # (depth, its number of actions, the reader of its agent's utility), deepest first
+        self.depths = tuple((d, len(sets[d]), operator.itemgetter(d)) for d in range(len(sets) - 1, sub.start - 1, -1))
 
     def rows(self, iteration: Iteration) -> list[tuple[float, ...]] | None:
         """The compiled Eq. 7 of the subgame's leaves in ``iteration`` (None: compute them
@@ -411,14 +413,13 @@ class _Plan:
             program = self.utility.compiled_rows(self.sub.table, self.rules, self.sub.leaves)
             if program is None:
                 return None
-            sets = self.sub.table.action_sets
-            self.depths = tuple((d, len(sets[d]), operator.itemgetter(d)) for d in range(len(sets) - 1, self.sub.start - 1, -1))
             self.program = program
         return program(iteration)
 
     def solve(self, values: list[tuple[float, ...]]) -> Solution | None:
-        """Backward induction over the leaves' ``values`` of a subgame without a chance node, as
-        :func:`small_tree_solution` does it (a tie sends the decision to the tree: None). The
+        """Backward induction over the leaves' ``values`` of a subgame without a chance node
+        (:func:`small_tree_solution` solves one with chance nodes; a tie sends the decision to
+        the tree: None), :func:`backward_induction`'s choices. The
         acting agent's first action within TOL of its best is the best one itself unless
         another is within TOL too (the second best of the sorted utilities): a tie."""
         choices: list = [None] * (len(self.depths) + self.sub.start)
@@ -472,9 +473,11 @@ def small_tree_solution(iteration: Iteration, metrics: MetricSet, utility: Utili
     given)``, without the tree: the utilities f_u (Eq. 7) of the subgame's leaves only
     (:meth:`~hrcopt.core.utility.UtilityFunction.checked_rows`), then backward induction a
     depth at a time over them (the acting agent's first maximising action, Eq. 9; a chance
-    node's expectation), with :func:`backward_induction`'s arithmetic in its order. What a new
-    iteration costs (new durations, a new human model) is then Eq. 7's rules and the
-    induction, about as much as plain code for that one tree. None, and the tree is built,
+    node's expectation), with :func:`backward_induction`'s arithmetic in its order. Per shape,
+    given actions, utility function and rules (:class:`_Plan`), met a second time, Eq. 7 is
+    compiled from the rules' ``duration_rewards`` (:meth:`UtilityFunction.compiled_rows`), so
+    that what a new iteration costs (new durations, a new human model) is a few arithmetic
+    operations per leaf and the induction. None, and the tree is built,
     for a tree of more than :data:`~hrcopt.core.utility.PLAIN_PYTHON_PROFILES` profiles, for
     agents acting at once, for ``given`` actions that are not on the path from the root (the
     tree's error names them) and for a tie at the maximum in the subgame (its equilibria are
@@ -487,23 +490,21 @@ def small_tree_solution(iteration: Iteration, metrics: MetricSet, utility: Utili
         return None
     assert isinstance(plan, _Plan)
     behaviour = iteration.behaviour
-    if not behaviour or not any(name in behaviour for name in plan.deciders):
-        compiled = plan.rows(iteration)
-        if compiled is not None:
-            return plan.solve(compiled)
     sub = plan.sub
     table, start, leaves = sub.table, sub.start, sub.leaves
+    if not behaviour or not any(name in behaviour for name in plan.deciders):  # no chance node in the subgame
+        return plan.solve(plan.rows(iteration) or utility.checked_rows(iteration, metrics, rules, table, leaves))
     values: list = utility.checked_rows(iteration, metrics, rules, table, leaves)
     sets = table.action_sets
     names = iteration.agent_names
     k = range(len(sets))
     # A tie at a choice node above every chance node of the subgame makes its equilibria several
     # (the tree lists them); one below a chance node does not count (its lottery is one outcome).
-    counted = next((d for d in range(start, len(sets)) if behaviour.get(names[d])), len(sets)) if behaviour else len(sets)
+    counted = next((d for d in range(start, len(sets)) if behaviour.get(names[d])), len(sets))
     choices: list = [None] * len(sets)
     for d in range(len(sets) - 1, start - 1, -1):
         m = len(sets[d])
-        chance = behaviour.get(names[d]) if behaviour else None
+        chance = behaviour.get(names[d])
         if chance:
             probs = [float(chance.get(a, 0.0)) for a in sets[d]]
             values = [tuple(sum(p * v[i] for p, v in zip(probs, values[x: x + m])) for i in k) for x in range(0, len(values), m)]
