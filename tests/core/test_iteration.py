@@ -58,3 +58,18 @@ def test_new_durations_must_fit_the_agents_actions(durations, message):
     template = Iteration(agents(20, 60), Progress(), 80.0)
     with pytest.raises(HrcoptError, match=message):
         template.with_durations(durations, 2.0)
+
+
+def test_copies_share_the_structure_and_key_made_once_in_their_iteration():
+    """An iteration's structure and key are made when first asked; its copies in another state
+    (and with other quantities: the same structure) take the ones it makes, equal to those of an
+    iteration built anew; an agent made for new durations hashes when first asked, as one
+    built with them."""
+    template = Iteration(agents(20, 60), Progress(), 80.0)
+    derived = template.with_durations(((7.5, 0.0, 7.5), (31.25, 0.0, 31.25)), 38.75)
+    here, there, quantified = derived.with_state("here"), derived.with_state("there"), derived.with_quantities({"t_C1": 1.0})
+    assert here.structure is there.structure is quantified.structure is derived.structure
+    built = Iteration(agents(7.5, 31.25), Progress(), 38.75)
+    assert here == there == built and hash(here) == hash(there) == hash(built) and quantified != built
+    assert here.structure == built.structure and hash(derived.agents[0]) == hash(agents(7.5, 31.25)[0])
+    assert derived.with_durations(((20.0, 0.0, 20.0), (60.0, 0.0, 60.0)), 80.0) == template

@@ -100,7 +100,7 @@ class Agent:
         decision reads the durations only: :attr:`durations`, :meth:`duration_of`), and its
         hash, made when first hashed."""
         d = self.__dict__
-        if name == "_hash":  # of an agent made by with_durations: when first hashed
+        if name == "_hash" and "_durations" in d:  # of an agent made by with_durations: when first hashed
             found = d["_hash"] = hash((d["name"], d["kind"], d["_names"], d["_durations"]))
             return found
         if name in ("actions", "_by_name") and "_source" in d:
