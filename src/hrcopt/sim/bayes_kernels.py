@@ -21,7 +21,9 @@ def backward_layers(frontier, sizes, offset, vectors, up, kind, children, slot_a
     :meth:`BayesAdaptiveRobot._restrictions`). With ``choose`` the robot's slot is the best of
     column 0, whose iterations cost ``tie`` more (the tie-break), and the other columns follow it;
     otherwise only the nodes the given slots reach are valued. A decision node's values are its
-    chosen child's row (``src``), not a copy, and two layers' buffers alternate. Returns the
+    chosen child's row (``src``), not a copy; against known humans each chance node's legal
+    mass is summed once (``Z``: it is the same at every count vector); two layers' buffers
+    alternate. Returns the
     values of the first task state at every count vector of layer ``stop``: [V_stop, M]."""
     H = sizes.size - 1
     S = root.size
@@ -38,8 +40,16 @@ def backward_layers(frontier, sizes, offset, vectors, up, kind, children, slot_a
     for a in range(K):
         for m in range(M):
             p[a, m] = theta[m, a]
-    total = np.empty(M)
     z = np.empty(M)
+    Z = np.zeros((n_nodes, M))  # without the urn: each chance node's legal mass, the same at every count vector
+    if not urn:
+        for n in range(n_nodes):
+            if kind[n] == 0:
+                for j in range(width):
+                    a = slot_action[n, j]
+                    if children[n, j] >= 0 and a >= 0:
+                        for m in range(M):
+                            Z[n, m] += p[a, m] if p[a, m] > 0.0 else 0.0
     need = np.ones(n_nodes, dtype=np.bool_)  # the nodes whose values are read: with the slots given, those the slots reach
     A = alpha.sum()
     for N in range(H - 1, stop - 1, -1):
@@ -82,19 +92,30 @@ def backward_layers(frontier, sizes, offset, vectors, up, kind, children, slot_a
                             X[n, 0] = (here + tie) + nxt[nx, u, 0]
                 elif k == 0:
                     for m in range(M):
-                        total[m] = 0.0
-                        z[m] = 0.0
+                        X[n, m] = 0.0
+                    if urn:
+                        for m in range(M):
+                            z[m] = 0.0
                     for j in range(width):
                         c = children[n, j]
                         a = slot_action[n, j]
                         if c >= 0 and a >= 0:
                             c = src[c]
-                            for m in range(M):
-                                q = p[a, m]
-                                total[m] += q * X[c, m] if q > 0.0 else 0.0
-                                z[m] += q if q > 0.0 else 0.0
-                    for m in range(M):
-                        X[n, m] = total[m] / z[m] if z[m] > 0.0 else np.inf
+                            if urn:
+                                for m in range(M):
+                                    q = p[a, m]
+                                    X[n, m] += q * X[c, m] if q > 0.0 else 0.0
+                                    z[m] += q if q > 0.0 else 0.0
+                            else:
+                                for m in range(M):
+                                    q = p[a, m]
+                                    X[n, m] += q * X[c, m] if q > 0.0 else 0.0
+                    if urn:
+                        for m in range(M):
+                            X[n, m] = X[n, m] / z[m] if z[m] > 0.0 else np.inf
+                    else:
+                        for m in range(M):
+                            X[n, m] = X[n, m] / Z[n, m] if Z[n, m] > 0.0 else np.inf
                 else:
                     r = row[n]
                     if choose:
