@@ -23,8 +23,8 @@ def backward_layers(frontier, sizes, offset, vectors, up, kind, children, slot_a
     otherwise only the nodes the given slots reach are valued. A decision node's values are its
     chosen child's row (``src``), not a copy; against known humans each chance node's legal
     mass is summed once (``Z``: it is the same at every count vector); two layers' buffers
-    alternate. Returns the
-    values of the first task state at every count vector of layer ``stop``: [V_stop, M]."""
+    alternate. Returns the values of the first task state at every count vector of layer
+    ``stop``: [V_stop, M]."""
     H = sizes.size - 1
     S = root.size
     M = frontier.shape[2]
