@@ -10,7 +10,7 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal, Protocol
 
-from hrcopt.core.agents import Agent, check_duration
+from hrcopt.core.agents import MAX_DURATION_S, MIN_DURATION_S, Agent, check_duration
 from hrcopt.core.memo import HashedKey, snapshot, value_key
 from hrcopt.core.profiles import ActionProfile
 from hrcopt.errors import InvalidGameError, InvalidProbabilityError
@@ -69,7 +69,8 @@ class Iteration:
     Two iterations are equal when everything but the state is: the paper's iteration is the
     same every turn (Sec. 5.1.2), so a decision made in one state holds in every state whose
     iteration is equal (a method that plans ahead, such as Bellman's, also looks at the state).
-    The hash is computed once; :meth:`with_state`, :meth:`with_quantities` and
+    The hash and :attr:`structure` are computed once, when first asked (a decision for new
+    durations asks neither); :meth:`with_state`, :meth:`with_quantities` and
     :meth:`with_behaviour` validate only what they change."""
 
     agents: tuple[Agent, ...]
@@ -97,10 +98,9 @@ class Iteration:
         d["quantities"] = _checked_quantities(self.quantities) if self.quantities else {}
         d["behaviour"] = self._checked_behaviour(self.behaviour) if self.behaviour else {}
         constraint = d["constraint"] = snapshot(self.constraint)  # a constraint that is not a value: the iteration's own copy
-        # Agents, constraint and order: what the tree's shape and the constraint values G depend on.
-        structure = HashedKey((agents, value_key(constraint), self.order))
-        structure.names = names  # type: ignore[attr-defined]
-        d["_structure"] = structure
+        d["_names"] = names
+        d["_constraint_key"] = value_key(constraint)
+        d["_structure"] = None  # made when first asked (:attr:`structure`)
         d["_robots"] = tuple([i for i, a in enumerate(agents) if a.kind == "robot"])
         d["_key"] = None  # computed when the iteration is first hashed or compared
 
@@ -118,26 +118,41 @@ class Iteration:
     def _keyed(self) -> tuple:
         key = self._key  # type: ignore[attr-defined]
         if key is None:
-            quantities, behaviour = self.quantities, self.behaviour
-            key = (self._structure, self.iteration_time,  # type: ignore[attr-defined]
-                   tuple(sorted(quantities.items())) if quantities else (),
-                   tuple([(a, tuple(p.items())) for a, p in behaviour.items()]) if behaviour else ())
+            source = self.__dict__.get("_key_of")
+            if source is not None:  # a copy in another state: the key of the iteration it was made from, made there once
+                key, seed = source._keyed(), source._hash
+            else:
+                quantities, behaviour = self.quantities, self.behaviour
+                key = (self.structure, self.iteration_time,
+                       tuple(sorted(quantities.items())) if quantities else (),
+                       tuple([(a, tuple(p.items())) for a, p in behaviour.items()]) if behaviour else ())
+                seed = hash(key)
             object.__setattr__(self, "_key", key)
-            object.__setattr__(self, "_hash", hash(key))
+            object.__setattr__(self, "_hash", seed)
         return key
 
     def _derive(self, **changes: Any) -> Iteration:
-        """A copy with ``changes`` (already validated) and the key recomputed."""
+        """A copy with ``changes`` (already validated). What the changes leave as they were is
+        made once for the copies of an iteration, when first asked: the structure of a copy
+        with the same agents (:attr:`structure`), the key of a copy in another state
+        (:meth:`_keyed`); they are then one object, compared at once."""
         keep_key = "state" in changes and len(changes) == 1
-        if keep_key and self._key is None:  # type: ignore[attr-defined]
-            self._keyed()  # once here rather than in every copy played in another state
+        mine = self.__dict__
         new = object.__new__(Iteration)
         d = new.__dict__
-        d.update(self.__dict__)
-        d.pop("_derived", None)
+        d.update(mine)
+        if "_derived" in d:
+            del d["_derived"]
         d.update(changes)
+        if "_structure" in changes:
+            d.pop("_structure_of", None)
+        elif mine["_structure"] is None:
+            d["_structure_of"] = mine.get("_structure_of") or self
         if not keep_key:
             d["_key"] = None
+            d.pop("_key_of", None)
+        elif mine["_key"] is None:
+            d["_key_of"] = mine.get("_key_of") or self
         return new
 
     def __eq__(self, other: object) -> bool:
@@ -157,8 +172,14 @@ class Iteration:
     def structure(self) -> HashedKey:
         """The agents, the constraint and the order: what the game tree's shape and the
         constraint values G (Table 2) of every profile depend on (not t, the quantities, the
-        behaviour or the state)."""
-        return self._structure  # type: ignore[attr-defined]
+        behaviour or the state). Made when first asked (a decision for new durations needs only
+        :attr:`shape`, shared by every iteration derived by :meth:`with_durations`)."""
+        found = self._structure  # type: ignore[attr-defined]
+        if found is None:
+            source = self.__dict__.get("_structure_of")
+            found = source.structure if source is not None else HashedKey((self.agents, self._constraint_key, self.order))  # type: ignore[attr-defined]
+            object.__setattr__(self, "_structure", found)
+        return found
 
     @property
     def shape(self) -> HashedKey:
@@ -167,13 +188,13 @@ class Iteration:
         behaviour or the state)."""
         found = self.__dict__.get("_shape")
         if found is None:
-            found = HashedKey((self.agent_names, tuple([a.action_names for a in self.agents]), self._structure.key[1]))  # type: ignore[attr-defined]
+            found = HashedKey((self.agent_names, tuple([a.action_names for a in self.agents]), self._constraint_key))  # type: ignore[attr-defined]
             object.__setattr__(self, "_shape", found)
         return found
 
     @property
     def agent_names(self) -> tuple[str, ...]:
-        return self._structure.names  # type: ignore[attr-defined]
+        return self._names  # type: ignore[attr-defined]
 
     @property
     def robots(self) -> tuple[int, ...]:
@@ -235,14 +256,12 @@ class Iteration:
             raise InvalidGameError(f"with_durations needs the durations of each of the {len(mine)} agents "
                                    f"({', '.join(self.agent_names)}), got {len(durations)}")
         agents = tuple([a.with_durations(d) for a, d in zip(mine, durations)])
-        t = check_duration(iteration_time, "iteration time t")
+        t = iteration_time if type(iteration_time) is float and MIN_DURATION_S <= iteration_time <= MAX_DURATION_S else check_duration(
+            iteration_time, "iteration time t")  # most often a sum of durations already checked: checked without a call
         if t <= 0:
             raise InvalidGameError(f"iteration time t must be > 0 s, got {iteration_time!r}")
         self.shape  # noqa: B018 - computed here once, the same for every iteration derived (copied with the attributes)
-        old = self._structure  # type: ignore[attr-defined]
-        structure = HashedKey((agents, old.key[1], self.order))
-        structure.names = old.names  # type: ignore[attr-defined]
-        return self._derive(agents=agents, iteration_time=t, _structure=structure)
+        return self._derive(agents=agents, iteration_time=t, _structure=None)
 
     def with_quantities(self, quantities: Mapping[str, float]) -> Iteration:
         """The same iteration with these named quantities added (or replaced)."""
