@@ -36,7 +36,7 @@ CORRECTIONS = ("immediate", "deferred")
 
 #: Agents and iterations of the tasks made so far, shared by equal tasks (a robot is often built
 #: for the same durations again: a new human model, a service request).
-_SHARED = BoundedCache(1024)
+_SHARED = BoundedCache(2048)
 #: The first iteration of each task type, which its iterations for other durations are derived
 #: from (:meth:`Iteration.with_durations`): kept apart from :data:`_SHARED`, which new durations
 #: fill, so that every iteration of a type shares one shape object (its profile table's key).
@@ -219,20 +219,18 @@ class AssemblyTask:
 
     def iteration(self) -> Iteration:
         """The iteration of every turn (Sec. 5.1.2), at the empty board: one object per task
-        (kept in its ``__dict__``, as its cached properties, without their lock: a robot for
-        each new human model asks it), so what it memoises (the utility table, say) serves
-        every robot of the task."""
-        found = self.__dict__.get("_initial_iteration")
-        if found is None:
-            found = self.__dict__["_initial_iteration"] = self.iteration_in(self.initial_state())
-        return found
+        value, shared by equal tasks (:data:`_SHARED`: a robot for each new human model asks
+        it), so what it memoises (the utility table, say) serves every robot of the task. Kept
+        there rather than in the task: the board holds the task, and a task holding its board
+        would make each task a reference cycle, garbage only the cycle collector frees (a task
+        for new durations at every call made it about a quarter of a new decision's time)."""
+        key = ("initial", self)
+        found = _SHARED.get(key)
+        return found if found is not None else _SHARED.put(key, self.iteration_in(Board.empty(self)))
 
     def initial_state(self) -> Board:
-        """The empty board (one object per task)."""
-        found = self.__dict__.get("_initial_state")
-        if found is None:
-            found = self.__dict__["_initial_state"] = Board.empty(self)
-        return found
+        """The empty board, the state of :meth:`iteration` (one object per task value)."""
+        return self.iteration().state
 
     def board(self, placed: int, wrong: bool = False) -> Board:
         """The state with ``placed`` cubes correctly placed (and a wrong cube or not)."""
