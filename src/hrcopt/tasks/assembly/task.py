@@ -20,6 +20,7 @@ a robot, acting in sequence each iteration (the formalization is written for n a
 from __future__ import annotations
 
 import numbers
+import weakref
 from collections.abc import Hashable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, cast
@@ -156,6 +157,21 @@ class AssemblyTask:
         if not isinstance(self.last_slot_errors, bool):
             raise InvalidGameError(f"last_slot_errors must be true or false, got {self.last_slot_errors!r}")
 
+    def __hash__(self) -> int:
+        """Of the fields (equal tasks hash alike), computed once: the task's empty board and
+        iteration are looked up by it (:meth:`iteration`). Not pickled (:meth:`__getstate__`:
+        the hash of a string changes from one process to the next)."""
+        found = self.__dict__.get("_hash")
+        if found is None:
+            found = self.__dict__["_hash"] = hash((self.durations, self.cubes, self.correction, self.last_slot_errors))
+        return found
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = dict(self.__dict__)
+        state.pop("_hash", None)
+        state.pop("_initial_iteration", None)  # a weak reference
+        return state
+
     @property
     def agents(self) -> tuple[Agent, ...]:
         return self._bare_iteration().agents
@@ -223,10 +239,17 @@ class AssemblyTask:
         it), so what it memoises (the utility table, say) serves every robot of the task. Kept
         there rather than in the task: the board holds the task, and a task holding its board
         would make each task a reference cycle, garbage only the cycle collector frees (a task
-        for new durations at every call made it about a quarter of a new decision's time)."""
-        key = ("initial", self)
-        found = _SHARED.get(key)
-        return found if found is not None else _SHARED.put(key, self.iteration_in(Board.empty(self)))
+        for new durations at every call made it about a quarter of a new decision's time); the
+        task keeps a weak reference to it."""
+        held = self.__dict__.get("_initial_iteration")  # a weak reference: the shared cache holds it
+        found = held() if held is not None else None
+        if found is None:
+            key = ("initial", self)
+            found = _SHARED.get(key)
+            if found is None:
+                found = _SHARED.put(key, self.iteration_in(Board.empty(self)))
+            self.__dict__["_initial_iteration"] = weakref.ref(found)
+        return found
 
     def initial_state(self) -> Board:
         """The empty board, the state of :meth:`iteration` (one object per task value)."""
