@@ -10,7 +10,7 @@ import sys
 import time
 from pathlib import Path
 
-import httpx
+import httpx2
 import pytest
 
 TOKEN = "experimenter-secret-token"
@@ -34,9 +34,9 @@ def start_server(db: Path, port: int, *args: str, token: str | None = TOKEN, std
         if proc.poll() is not None:
             raise AssertionError(f"server exited: {proc.stderr.read().decode()}")
         try:
-            if httpx.get(f"http://127.0.0.1:{port}/healthz", timeout=0.5).status_code == 200:
+            if httpx2.get(f"http://127.0.0.1:{port}/healthz", timeout=0.5).status_code == 200:
                 return proc
-        except httpx.HTTPError:
+        except httpx2.HTTPError:
             time.sleep(0.1)
     proc.kill()
     raise AssertionError("server did not start")

@@ -16,7 +16,7 @@ import sqlite3
 import time
 from pathlib import Path
 
-import httpx
+import httpx2
 import pytest
 
 from hrcopt.study.colours import contrast_ratio
@@ -50,7 +50,7 @@ def browser():
 
 
 def new_participant(base: str, **body) -> dict:
-    r = httpx.post(f"{base}/v1/admin/participants", json=body, headers=ADMIN)
+    r = httpx2.post(f"{base}/v1/admin/participants", json=body, headers=ADMIN)
     assert r.status_code == 201, r.text
     return r.json()
 
@@ -252,7 +252,7 @@ def test_the_experimenter_page_asks_for_the_token_creates_participants_and_pages
     expect()(page.locator("#sessions tr")).to_have_count(6)  # the new one's five sessions, with the one before on page 2
     text = page.inner_text("#sessions")
     assert "training-1" in text and "C3 (0.6, 0.2)" in text
-    listed = httpx.get(f"{base}/v1/admin/participants?offset=11", headers=ADMIN).json()
+    listed = httpx2.get(f"{base}/v1/admin/participants?offset=11", headers=ADMIN).json()
     assert len(listed) == 1 and [s["kind"] for s in listed[0]["sessions"]] == ["training"] * 2 + ["study"] * 3
 
 
@@ -358,13 +358,13 @@ def test_the_experimenter_page_creates_a_participant_of_a_served_task(task_serve
     page.fill("#task-sessions", "2")
     page.click("#create")
     expect()(page.locator("#created")).to_contain_text("(handover, handover)")
-    p = httpx.get(f"{base}/v1/admin/participants", headers=ADMIN).json()[-1]
+    p = httpx2.get(f"{base}/v1/admin/participants", headers=ADMIN).json()[-1]
     assert [(s["task"], s["case"], s["status"]) for s in p["sessions"]] == [("handover", "fast", "pending")] * 2
     key, sid = p["access_key"], p["sessions"][0]["id"]
     participant = {"X-Participant-Key": key}
-    assert httpx.post(f"{base}/v1/sessions/{sid}/start", headers=participant).status_code == 200
+    assert httpx2.post(f"{base}/v1/sessions/{sid}/start", headers=participant).status_code == 200
     for k in (1, 2, 3):  # under fast the cobot waits while the worker fastens
-        r = httpx.post(f"{base}/v1/sessions/{sid}/turns", json={"turn": k, "action": "fasten"}, headers=participant)
+        r = httpx2.post(f"{base}/v1/sessions/{sid}/turns", json={"turn": k, "action": "fasten"}, headers=participant)
         assert r.status_code == 200
         time.sleep(r.json()["turn"]["robot_shown_after_s"])  # the next turn starts once the robot's answer shows
     page.click("#refresh")

@@ -15,7 +15,7 @@ import sys
 import threading
 import time
 
-import httpx
+import httpx2
 import psutil
 import pytest
 
@@ -30,10 +30,10 @@ def test_sigkill_mid_session_loses_no_acknowledged_turn_and_the_session_resumes(
     server = start_server(db, port, "--robot-delay", "0", stdout=subprocess.PIPE)
     try:
         assert server.stdout.readline().decode().startswith("hrcopt study service on http://127.0.0.1:")
-        r = httpx.post(f"{base}/v1/admin/participants", json={"puzzles": ["puzzle-5"]}, headers=ADMIN)
+        r = httpx2.post(f"{base}/v1/admin/participants", json={"puzzles": ["puzzle-5"]}, headers=ADMIN)
         key = {"X-Participant-Key": r.json()["access_key"]}
         sid = r.json()["sessions"][0]["id"]
-        assert httpx.post(f"{base}/v1/sessions/{sid}/start", headers=key).status_code == 200
+        assert httpx2.post(f"{base}/v1/sessions/{sid}/start", headers=key).status_code == 200
         # puzzle-5: red C, blue E, green A, yellow D, purple B. Errors are always corrected,
         # so a stream of wrong moves goes on until the server dies.
         wrong = [("red", "A"), ("blue", "B"), ("green", "C"), ("yellow", "E"), ("purple", "D")]
@@ -41,13 +41,13 @@ def test_sigkill_mid_session_loses_no_acknowledged_turn_and_the_session_resumes(
         stop = threading.Event()
 
         def participant() -> None:
-            with httpx.Client(base_url=base, headers=key, timeout=5) as client:
+            with httpx2.Client(base_url=base, headers=key, timeout=5) as client:
                 k = 1
                 while not stop.is_set():
                     cube, slot = wrong[k % len(wrong)]
                     try:
                         r = client.post(f"/v1/sessions/{sid}/turns", json={"turn": k, "cube": cube, "slot": slot})
-                    except httpx.HTTPError:
+                    except httpx2.HTTPError:
                         return
                     assert r.status_code == 200, r.text
                     acknowledged.append(r.json()["turn"])
@@ -76,7 +76,7 @@ def test_sigkill_mid_session_loses_no_acknowledged_turn_and_the_session_resumes(
 
     server = start_server(db, port, "--robot-delay", "0")
     try:
-        state = httpx.post(f"{base}/v1/sessions/{sid}/start", headers=key).json()
+        state = httpx2.post(f"{base}/v1/sessions/{sid}/start", headers=key).json()
         assert state["status"] == "active" and state["resumes"] == 1 and state["next_turn"] == len(rows) + 1
         # the deadline of the interrupted turn is the one set before the crash
         con = sqlite3.connect(db)
@@ -87,14 +87,14 @@ def test_sigkill_mid_session_loses_no_acknowledged_turn_and_the_session_resumes(
         assert state["board"]["positions"] == []
         k = state["next_turn"]
         for cube, slot in [("red", "C"), ("blue", "E"), ("green", "A"), ("yellow", "D"), ("purple", "B")]:
-            r = httpx.post(f"{base}/v1/sessions/{sid}/turns", json={"turn": k, "cube": cube, "slot": slot}, headers=key)
+            r = httpx2.post(f"{base}/v1/sessions/{sid}/turns", json={"turn": k, "cube": cube, "slot": slot}, headers=key)
             assert r.status_code == 200, r.text
             k += 1
         final = r.json()["state"]
         assert final["status"] == "finished" and len(final["turns"]) == len(rows) + 5
         # measured C2: each corrected error 80 s, then g -> w (40 s) four times and the last g 20 s
         assert final["task_time_s"] == pytest.approx(80 * len(rows) + 4 * 40 + 20)
-        rep = httpx.get(f"{base}/v1/admin/report", headers=ADMIN).json()["sessions"][0]
+        rep = httpx2.get(f"{base}/v1/admin/report", headers=ADMIN).json()["sessions"][0]
         # deduced C1: same errors, then g -> g places two cubes per iteration: 80, 80, then the last g alone
         assert (rep["measured_total_s"], rep["deduced_total_s"]) == (final["task_time_s"], 80 * len(rows) + 80 + 80 + 20)
     finally:
@@ -121,21 +121,21 @@ def test_real_server_listens_on_loopback_refuses_bad_input_and_keeps_serving(tmp
         assert len(token) >= 20 and f"#token={token}" in lines[2]
         for _ in range(100):
             try:
-                httpx.get(f"{base}/healthz", timeout=0.5)
+                httpx2.get(f"{base}/healthz", timeout=0.5)
                 break
-            except httpx.HTTPError:
+            except httpx2.HTTPError:
                 time.sleep(0.1)
         listening = {c.laddr.ip for c in psutil.Process(proc.pid).net_connections(kind="inet") if c.status == psutil.CONN_LISTEN}
         assert listening == {"127.0.0.1"}
-        assert httpx.get(f"{base}/v1/admin/sessions").status_code == 401
-        assert httpx.get(f"{base}/v1/admin/sessions", headers={"Authorization": f"Bearer {token}"}).json() == []
+        assert httpx2.get(f"{base}/v1/admin/sessions").status_code == 401
+        assert httpx2.get(f"{base}/v1/admin/sessions", headers={"Authorization": f"Bearer {token}"}).json() == []
         big = b'{"metrics": "C2", "given": {"human": "g"}, "pad": "' + b"x" * (1 << 20) + b'"}'
 
         def chunked():
             for _ in range(20):
                 yield b"x" * 65536
 
-        with httpx.Client(base_url=base, timeout=5) as client:
+        with httpx2.Client(base_url=base, timeout=5) as client:
             for content, status in [(big, 413), (chunked(), 413), (b"{oops", 400), (b'{"metrics": "C4", "given": {"human": "g"}}', 422),
                                     (b'{"metrics": "C3", "given": {"human": "g"}, "humans": {"human": {"g": 2}}}', 422)]:
                 r = client.post("/v1/decide", content=content, headers={"Content-Type": "application/json"})
@@ -149,17 +149,17 @@ def test_real_server_listens_on_loopback_refuses_bad_input_and_keeps_serving(tmp
 
 def test_concurrent_retries_of_a_turn_record_it_once(live_server):
     base, db = live_server
-    r = httpx.post(f"{base}/v1/admin/participants", json={"puzzles": ["puzzle-5"]}, headers=ADMIN)
+    r = httpx2.post(f"{base}/v1/admin/participants", json={"puzzles": ["puzzle-5"]}, headers=ADMIN)
     key, sid = {"X-Participant-Key": r.json()["access_key"]}, r.json()["sessions"][0]["id"]
-    httpx.post(f"{base}/v1/sessions/{sid}/start", headers=key)
+    httpx2.post(f"{base}/v1/sessions/{sid}/start", headers=key)
     barrier = threading.Barrier(5)
 
-    def post(body: dict) -> httpx.Response:
-        with httpx.Client(base_url=base, headers=key, timeout=10) as client:
+    def post(body: dict) -> httpx2.Response:
+        with httpx2.Client(base_url=base, headers=key, timeout=10) as client:
             barrier.wait()
             return client.post(f"/v1/sessions/{sid}/turns", json=body)
 
-    def five(body: dict) -> list[httpx.Response]:
+    def five(body: dict) -> list[httpx2.Response]:
         out: list = [None] * 5
         threads = [threading.Thread(target=lambda i=i: out.__setitem__(i, post(body))) for i in range(5)]
         for t in threads:
@@ -198,7 +198,7 @@ def test_a_25_s_database_lock_keeps_the_time_of_20_quick_moves(tmp_path):
     base = f"http://127.0.0.1:{port}"
     sessions = []
     try:
-        with httpx.Client(base_url=base, timeout=10) as client:
+        with httpx2.Client(base_url=base, timeout=10) as client:
             for _ in range(20):
                 doc = client.post("/v1/admin/participants", json={"puzzles": ["puzzle-2"]}, headers=ADMIN).json()
                 key, sid = {"X-Participant-Key": doc["access_key"]}, doc["sessions"][0]["id"]
@@ -208,7 +208,7 @@ def test_a_25_s_database_lock_keeps_the_time_of_20_quick_moves(tmp_path):
 
         def read(key: dict, sid: str) -> None:
             t0 = time.monotonic()
-            assert httpx.get(f"{base}/v1/sessions/{sid}", headers=key).status_code == 200
+            assert httpx2.get(f"{base}/v1/sessions/{sid}", headers=key).status_code == 200
             reads.append(time.monotonic() - t0)
 
         readers = [threading.Thread(target=read, args=s) for s in sessions]
@@ -220,7 +220,7 @@ def test_a_25_s_database_lock_keeps_the_time_of_20_quick_moves(tmp_path):
         outside.execute("BEGIN IMMEDIATE")
         locked_at = time.monotonic()
         first_answers: list[float] = []
-        results: dict[str, httpx.Response] = {}
+        results: dict[str, httpx2.Response] = {}
         answered: list[float] = []
         sent: dict[str, float] = {}
         errors: list[BaseException] = []
@@ -234,7 +234,7 @@ def test_a_25_s_database_lock_keeps_the_time_of_20_quick_moves(tmp_path):
         def move(key: dict, sid: str) -> None:
             time.sleep(0.2)
             body = {"turn": 1, "cube": "orange", "slot": "A"}
-            with httpx.Client(base_url=base, timeout=10) as client:
+            with httpx2.Client(base_url=base, timeout=10) as client:
                 sent[sid] = time.time()
                 for attempt in range(60):
                     t0 = time.monotonic()
@@ -285,10 +285,10 @@ def test_after_a_clean_stop_the_database_file_alone_is_the_whole_study(tmp_path,
     proc = start_server(db, port, "--robot-delay", "0", "--workers", workers)
     base = f"http://127.0.0.1:{port}"
     try:
-        doc = httpx.post(f"{base}/v1/admin/participants", json={"puzzles": ["puzzle-2"]}, headers=ADMIN).json()
+        doc = httpx2.post(f"{base}/v1/admin/participants", json={"puzzles": ["puzzle-2"]}, headers=ADMIN).json()
         key, sid = {"X-Participant-Key": doc["access_key"]}, doc["sessions"][0]["id"]
-        httpx.post(f"{base}/v1/sessions/{sid}/start", headers=key)
-        assert httpx.post(f"{base}/v1/sessions/{sid}/turns", json={"turn": 1, "pass": True}, headers=key).status_code == 200
+        httpx2.post(f"{base}/v1/sessions/{sid}/start", headers=key)
+        assert httpx2.post(f"{base}/v1/sessions/{sid}/turns", json={"turn": 1, "pass": True}, headers=key).status_code == 200
     finally:
         stop_server(proc)
     copy = tmp_path / "copy"
@@ -310,9 +310,9 @@ def test_beyond_loopback_the_server_answers_only_to_its_own_host_names(tmp_path)
     base = f"http://127.0.0.1:{port}"
     try:
         for host in (f"127.0.0.1:{port}", f"localhost:{port}", "study.lab.example", f"{sockets.gethostname()}:{port}"):
-            assert httpx.get(f"{base}/healthz", headers={"Host": host}).status_code == 200, host
+            assert httpx2.get(f"{base}/healthz", headers={"Host": host}).status_code == 200, host
         for host in (f"evil.example:{port}", "study.lab.example.evil.example", ""):
-            r = httpx.get(f"{base}/v1/me", headers={"Host": host})
+            r = httpx2.get(f"{base}/v1/me", headers={"Host": host})
             assert r.status_code == 400 and r.headers["content-type"] == "application/json", host
             assert "is not a name of this server" in r.json()["detail"] and "--allowed-host" in r.json()["detail"]
             assert r.headers["x-frame-options"] == "DENY"
@@ -336,4 +336,4 @@ def test_a_request_uvicorn_cannot_parse_gets_a_json_400_with_the_security_header
     assert lines[0] == "HTTP/1.1 400 Bad Request" and headers["content-type"] == "application/json"
     assert headers["x-frame-options"] == "deny" and "frame-ancestors 'none'" in headers["content-security-policy"]
     assert json.loads(body)["detail"].startswith("malformed HTTP request: ")
-    assert httpx.get(f"{base}/healthz").status_code == 200  # and the server goes on
+    assert httpx2.get(f"{base}/healthz").status_code == 200  # and the server goes on

@@ -11,7 +11,7 @@ import subprocess
 import sys
 import threading
 
-import httpx
+import httpx2
 import psutil
 import pytest
 
@@ -111,23 +111,23 @@ def test_two_workers_answer_as_the_library_and_every_acknowledged_turn_is_in_the
         for metrics in ("C1", "C2"):
             for human in ("g", "w", "b"):
                 for _ in range(4):
-                    r = httpx.post(f"{base}/v1/decide", json={"metrics": metrics, "given": {"human": human}})
+                    r = httpx2.post(f"{base}/v1/decide", json={"metrics": metrics, "given": {"human": human}})
                     assert r.status_code == 200 and r.headers["x-frame-options"] == "DENY"
                     doc = r.json()
                     assert {k: doc[k] for k in ("action", "utilities", "alternatives")} == expected(metrics, human)
-        r = httpx.post(f"{base}/v1/decide", content=b"x" * 70_000, headers={"Content-Type": "application/json"})
+        r = httpx2.post(f"{base}/v1/decide", content=b"x" * 70_000, headers={"Content-Type": "application/json"})
         assert r.status_code == 413
         # participants playing at once, each on its own connections (so on either worker)
         acknowledged: dict[str, int] = {}
         failures: list[str] = []
 
         def play(i: int) -> None:
-            with httpx.Client(base_url=base, timeout=10) as client:
+            with httpx2.Client(base_url=base, timeout=10) as client:
                 doc = client.post("/v1/admin/participants", json={"puzzles": ["puzzle-5"]}, headers=ADMIN).json()
                 key, sid = {"X-Participant-Key": doc["access_key"]}, doc["sessions"][0]["id"]
                 state = client.post(f"/v1/sessions/{sid}/start", headers=key).json()
                 while state["status"] != "finished":
-                    with httpx.Client(base_url=base, timeout=10) as fresh:  # a new connection per turn
+                    with httpx2.Client(base_url=base, timeout=10) as fresh:  # a new connection per turn
                         r = fresh.post(f"/v1/sessions/{sid}/turns", json={"turn": state["next_turn"], "pass": True}, headers=key)
                     if r.status_code != 200:
                         failures.append(r.text)
@@ -159,7 +159,7 @@ def test_two_workers_answer_as_the_library_and_every_acknowledged_turn_is_in_the
             threading.Event().wait(0.1)
         assert len(psutil.Process(proc.pid).children()) == 2
         for _ in range(10):
-            r = httpx.post(f"{base}/v1/decide", json={"metrics": "C2", "given": {"human": "b"}})
+            r = httpx2.post(f"{base}/v1/decide", json={"metrics": "C2", "given": {"human": "b"}})
             assert r.status_code == 200 and json.loads(r.content)["action"] == "c"
         workers = psutil.Process(proc.pid).children()
     finally:
@@ -192,7 +192,7 @@ def test_workers_killed_under_another_programs_write_lock_are_replaced_and_serve
     base = f"http://127.0.0.1:{port}"
     outside = sqlite3.connect(db, isolation_level=None)
     try:
-        doc = httpx.post(f"{base}/v1/admin/participants", json={"puzzles": ["puzzle-5"]}, headers=ADMIN).json()
+        doc = httpx2.post(f"{base}/v1/admin/participants", json={"puzzles": ["puzzle-5"]}, headers=ADMIN).json()
         key, sid = {"X-Participant-Key": doc["access_key"]}, doc["sessions"][0]["id"]
         outside.execute("BEGIN IMMEDIATE")  # the write lock, held by another program
         workers = psutil.Process(proc.pid).children()
@@ -209,15 +209,15 @@ def test_workers_killed_under_another_programs_write_lock_are_replaced_and_serve
         workers = _replaced(proc, other.pid)
         threading.Event().wait(2.5)  # the replacements have been up longer than a failed start
         assert proc.poll() is None and len(psutil.Process(proc.pid).children()) == 2
-        r = httpx.post(f"{base}/v1/sessions/{sid}/start", headers=key)
+        r = httpx2.post(f"{base}/v1/sessions/{sid}/start", headers=key)
         assert r.status_code == 503 and r.headers["retry-after"] == "1"  # the lock still held: retry
         outside.execute("ROLLBACK")
-        r = httpx.post(f"{base}/v1/sessions/{sid}/start", headers=key)
+        r = httpx2.post(f"{base}/v1/sessions/{sid}/start", headers=key)
         assert r.status_code == 200, r.text
-        r = httpx.post(f"{base}/v1/sessions/{sid}/turns", json={"turn": 1, "pass": True}, headers=key)
+        r = httpx2.post(f"{base}/v1/sessions/{sid}/turns", json={"turn": 1, "pass": True}, headers=key)
         assert r.status_code == 200 and r.json()["turn"]["human_action"] == "w"
         for _ in range(12):  # new connections: both sockets' workers answer
-            r = httpx.post(f"{base}/v1/decide", json={"metrics": "C2", "given": {"human": "b"}})
+            r = httpx2.post(f"{base}/v1/decide", json={"metrics": "C2", "given": {"human": "b"}})
             assert r.status_code == 200 and r.json()["action"] == "c"
         assert sqlite3.connect(db).execute("SELECT COUNT(*) FROM turns WHERE session_id = ?", (sid,)).fetchone()[0] == 1
     finally:
