@@ -367,6 +367,23 @@ class _Subgame:
             visit(start, 0, prefix)
         self.nodes = tuple(nodes)
 
+    def solution(self, choices: list, utilities: tuple[float, ...]) -> Solution:
+        """The :class:`Solution` of the subgame solved by backward induction: ``choices[d]`` the
+        choice at each node of depth d (None at a chance node's depth), ``utilities`` the root's
+        values; the outcome the chosen actions lead to (None below a chance node) and the plan
+        of every decision node, as the tree's solve gives them."""
+        sets = self.table.action_sets
+        i = 0
+        for d in range(self.start, len(sets)):
+            if choices[d] is None:
+                profile = None
+                break
+            i = i * len(sets[d]) + choices[d][i]
+        else:
+            profile = self.table.profiles[self.leaves.start + i]
+        plan = {h: sets[d][choices[d][x]] for d, x, h in self.nodes if choices[d] is not None}
+        return Solution.of(SubgamePerfect.name, profile, utilities, (profile,) if profile is not None else (), plan)
+
 
 _GENERAL = object()  # a subgame the tree is built for (a large tree, or given actions that are not on the path)
 
@@ -438,13 +455,7 @@ class _Plan:
                 chosen.append(c)
                 above.append(values[x + c])
             choices[d], values = chosen, above
-        sub = self.sub
-        sets = sub.table.action_sets
-        i = 0
-        for d in range(sub.start, len(sets)):
-            i = i * len(sets[d]) + choices[d][i]
-        profile = sub.table.profiles[sub.leaves.start + i]
-        return Solution.of(SubgamePerfect.name, profile, values[0], (profile,), {h: sets[d][choices[d][x]] for d, x, h in sub.nodes})
+        return self.sub.solution(choices, values[0])
 
 
 #: The plans made so far, per (iteration shape, given actions, utility function, rules by value): a
@@ -520,13 +531,4 @@ def small_tree_solution(iteration: Iteration, metrics: MetricSet, utility: Utili
             chosen.append(c)
             above.append(values[x + c])
         choices[d], values = chosen, above
-    i = 0
-    for d in range(start, len(sets)):
-        if choices[d] is None:
-            profile = None
-            break
-        i = i * len(sets[d]) + choices[d][i]
-    else:
-        profile = table.profiles[leaves.start + i]
-    plan = {h: sets[d][choices[d][x]] for d, x, h in sub.nodes if choices[d] is not None}
-    return Solution(SubgamePerfect.name, profile, values[0], (profile,) if profile is not None else (), plan)  # a row of floats
+    return sub.solution(choices, values[0])
