@@ -7,6 +7,7 @@ network."""
 from __future__ import annotations
 
 import json
+import os
 import re
 import shutil
 import subprocess
@@ -57,10 +58,13 @@ def test_py_typed_is_package_data():
 
 
 @pytest.mark.slow
-def test_the_wheel_ships_py_typed_and_the_license(tmp_path):
+def test_the_wheel_ships_py_typed_the_license_and_the_compiled_loops(tmp_path):
+    """The wheel built from the sources (not from an editable install's extension) holds py.typed,
+    the license and, where HRCOPT_REQUIRE_AOT=1 (CI, with a C compiler), the Bayes-adaptive
+    robot's loops compiled ahead of time (setup.py)."""
     source = tmp_path / "source"  # a copy: building writes build/ and an egg-info beside the sources
-    shutil.copytree(ROOT / "src", source / "src", ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
-    for name in ("pyproject.toml", "README.md", "LICENSE"):
+    shutil.copytree(ROOT / "src", source / "src", ignore=shutil.ignore_patterns("__pycache__", "*.egg-info", "_aot_*"))
+    for name in ("pyproject.toml", "setup.py", "README.md", "LICENSE"):
         shutil.copy(ROOT / name, source / name)
     result = subprocess.run([sys.executable, "-m", "pip", "wheel", str(source), "--no-deps", "-q", "-w", str(tmp_path)],
                             capture_output=True, text=True, timeout=600)
@@ -69,6 +73,8 @@ def test_the_wheel_ships_py_typed_and_the_license(tmp_path):
     names = zipfile.ZipFile(wheel).namelist()
     assert "hrcopt/py.typed" in names
     assert any(n.endswith(".dist-info/licenses/LICENSE") for n in names)
+    if os.environ.get("HRCOPT_REQUIRE_AOT") == "1":
+        assert any(n.startswith("hrcopt/sim/_aot_bayes_kernels.") and n.endswith(".so") for n in names), names
 
 
 @pytest.mark.slow

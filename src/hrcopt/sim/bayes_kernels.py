@@ -1,17 +1,18 @@
 """The compiled loops of the Bayes-adaptive robot (:mod:`hrcopt.sim.bayes_adaptive`): the
 layers' backward induction, a fixed plan's values against many humans and their expectation
-over a quadrature rule. A module of their own, so that numba's cache of them outlives edits
-of the robot's Python."""
+over a quadrature rule. Plain Python here, compiled by :func:`hrcopt.compiled.bind` at the end:
+ahead of time when the package was installed (a run then does not import numba), else by numba
+just in time. A module of their own, so that an edit of the robot's Python keeps them compiled."""
 
 from __future__ import annotations
 
-import numba
 import numpy as np
+
+from hrcopt.compiled import bind
 
 __all__ = ["PLAN_BLOCK", "backward_layers", "expected_plan_values", "plan_values"]
 
 
-@numba.njit(cache=True, nogil=True)
 def backward_layers(frontier, sizes, offset, vectors, up, kind, children, slot_action, delta, next_state, root, row, cost,  # noqa: ANN001, ANN202
               alpha, theta, urn, slots, choose, done, allowed, tie, stop):
     """The layers' backward induction (see :meth:`BayesAdaptiveRobot._run`): nodes are
@@ -143,7 +144,6 @@ def backward_layers(frontier, sizes, offset, vectors, up, kind, children, slot_a
 PLAN_BLOCK = 256
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
 def _block_values(P, C, P0, C0, mask, th, n, V, singular):  # noqa: ANN001, ANN202
     """The values V [S, :n] of a fixed plan against the first n humans of ``th`` [K, W] (theta
     transposed: the humans innermost, so every loop runs over them) and which of them are
@@ -224,7 +224,6 @@ def _block_values(P, C, P0, C0, mask, th, n, V, singular):  # noqa: ANN001, ANN2
             V[s, i] = x[i] / A[s, s, i]
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
 def plan_values(P, C, P0, C0, mask, theta):  # noqa: ANN001, ANN202
     """V [M, S] of a fixed plan against humans ``theta`` [M, K] (see
     :meth:`BayesAdaptiveRobot._plan_values`): per human the transitions T[s, s'] = sum_a
@@ -252,7 +251,6 @@ def plan_values(P, C, P0, C0, mask, theta):  # noqa: ANN001, ANN202
     return out
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
 def expected_plan_values(P, C, P0, C0, mask, xs, ws):  # noqa: ANN001, ANN202
     """E[V^plan_theta] [m, S] over each row's product rule (see
     :meth:`BayesAdaptiveRobot._expected_plan_values`): the stick-breaking coordinates' nodes
@@ -298,3 +296,17 @@ def expected_plan_values(P, C, P0, C0, mask, xs, ws):  # noqa: ANN001, ANN202
                     finite = finite and np.isfinite(v)
                     out[row, s] += wt[i] * v
     return out, finite
+
+
+#: the loops this module offers, with the types the robot calls them with (C-contiguous arrays)
+EXPORTS = {
+    "backward_layers": "f8[:, ::1](f8[:, :, ::1], i8[::1], i8[::1], f8[:, ::1], i8[:, ::1], i8[::1], i8[:, ::1], i8[:, ::1], "
+                       "i8[::1], i8[::1], i8[::1], i8[::1], f8[::1], f8[::1], f8[:, ::1], b1, i8[:, ::1], b1, i8, "
+                       "b1[:, ::1], f8, i8)",
+    "plan_values": "f8[:, ::1](f8[:, :, ::1], f8[:, ::1], f8[:, ::1], f8[::1], b1[:, ::1], f8[:, ::1])",
+    "expected_plan_values": "Tuple((f8[:, ::1], b1))(f8[:, :, ::1], f8[:, ::1], f8[:, ::1], f8[::1], b1[:, ::1], "
+                            "f8[:, :, ::1], f8[:, :, ::1])",
+}
+#: the loop they call, and its numba options
+HELPERS = {"_block_values": {"error_model": "numpy"}}
+bind(globals(), EXPORTS, HELPERS)
