@@ -24,7 +24,7 @@ nav:
   - hrcopt.lab: lab.md
   - hrcopt.service: service.md
   - hrcopt.report: report.md
-  - hrcopt.errors and hrcopt.files: errors.md
+  - hrcopt.errors, hrcopt.files and hrcopt.compiled: errors.md
 plugins:
   - mkdocstrings:
       handlers:
