@@ -13,9 +13,11 @@ Each figure is wall time and CPU time (``time.process_time``, or the child's use
 for the whole process), with the load average when it ran, and each is for inputs no earlier
 call had with **all caches emptied**: the whole process a new one, the two in-process figures
 after ``hrcopt.core.memo.clear_caches`` (what one solve shares inside itself, the belief layers
-and the posterior-mean robot's plans across a configuration's populations, is the method's); the
-numba kernels are loaded from their disk cache (a first run compiles them). It ends with one JSON
-line.
+and the posterior-mean robot's plans across a configuration's populations, is the method's).
+The whole process runs ``--repeat`` times as installed (the loops compiled ahead of time when
+the install could, ``ahead_of_time``) alternated with as many runs whose loops numba's JIT
+compiles (loaded from its disk cache; a first run compiles them): the medians and their ratio
+``installed_over_jit``. It ends with one JSON line.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ import argparse
 import json
 import os
 import resource
+import statistics
 import subprocess
 import sys
 import time
@@ -31,10 +34,16 @@ import time
 from hrcopt.core.memo import clear_caches
 
 
-def whole_process(args: list[str]) -> dict:
+#: a process running the command with the loops compiled by numba's JIT, not the install's ahead-of-time
+#: extension (its digest made not to match: hrcopt.compiled.bind then makes numba dispatchers)
+JIT = ("import sys, hrcopt.compiled as c; c.source_digest = lambda path: -1; from hrcopt.cli.main import main; "
+       "sys.argv[0] = 'hrcopt'; main()")
+
+
+def whole_process(args: list[str], jit: bool = False) -> dict:
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     w0 = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "hrcopt.cli.main", *args], check=True, capture_output=True)
+    subprocess.run([sys.executable, *(("-c", JIT) if jit else ("-m", "hrcopt.cli.main")), *args], check=True, capture_output=True)
     wall = time.perf_counter() - w0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
@@ -69,13 +78,27 @@ def twelve_cubes() -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--points", type=int, default=65)
+    parser.add_argument("--repeat", type=int, default=5, help="whole-process runs of each kind, alternated")
     parser.add_argument("--skip-12", action="store_true")
     parser.add_argument("--grid", action="store_true", help="also the whole grid as a process (about 20 s of CPU)")
     a = parser.parse_args()
     out = {"load": os.getloadavg()[0]}
-    whole_process(["bayes", "--prior", "2,2,2", "--cubes", "2", "--ratios", "3", "--horizon", "5", "--humans", "2"])  # warm numba's cache
-    out["bayes_3_cubes_whole_process"] = whole_process(["bayes", "--prior", "2,2,2", "--cubes", "3", "--ratios", "3"])
-    print("hrcopt bayes --prior 2,2,2 --cubes 3 --ratios 3:", out["bayes_3_cubes_whole_process"], file=sys.stderr)
+    from hrcopt.compiled import ahead_of_time
+    from hrcopt.sim import bayes_kernels
+
+    out["ahead_of_time"] = ahead_of_time(bayes_kernels)
+    run = ["bayes", "--prior", "2,2,2", "--cubes", "3", "--ratios", "3"]
+    for jit in (False, True):
+        whole_process(["bayes", "--prior", "2,2,2", "--cubes", "2", "--ratios", "3", "--horizon", "5", "--humans", "2"], jit)  # warm caches
+    runs: dict[bool, list[dict]] = {False: [], True: []}
+    for _ in range(a.repeat):  # alternated, so that both see the same load
+        for jit in (False, True):
+            runs[jit].append(whole_process(run, jit))
+    for jit, name in ((False, "bayes_3_cubes_whole_process"), (True, "bayes_3_cubes_whole_process_jit")):
+        out[name] = {key: statistics.median(r[key] for r in runs[jit]) for key in ("wall_s", "cpu_s")}
+        print(f"hrcopt bayes --prior 2,2,2 --cubes 3 --ratios 3 ({'numba JIT' if jit else 'as installed'}), median of {a.repeat}:",
+              out[name], file=sys.stderr)
+    out["installed_over_jit"] = round(out["bayes_3_cubes_whole_process"]["cpu_s"] / out["bayes_3_cubes_whole_process_jit"]["cpu_s"], 3)
     out["grid_configuration"] = grid_configuration(a.points)
     print("one grid configuration:", out["grid_configuration"], file=sys.stderr)
     if not a.skip_12:

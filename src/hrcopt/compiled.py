@@ -62,9 +62,10 @@ def bind(namespace: dict[str, Any], exports: Mapping[str, str], helpers: Mapping
     if module not in _COMPILING:
         try:
             extension = importlib.import_module(extension_name(module))
-        except ImportError:
-            extension = None
-        if extension is not None and extension.source_digest() == source_digest(path):
+            built_from = extension.source_digest()
+        except (ImportError, AttributeError):  # none, one numpy cannot load, or one without a digest
+            extension, built_from = None, None
+        if extension is not None and built_from == source_digest(path):
             @functools.cache
             def jit() -> dict[str, Any]:
                 return _jit(namespace, plain, helpers, cache=True)
