@@ -8,6 +8,7 @@ from __future__ import annotations
 import importlib
 import importlib.util
 import os
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -68,6 +69,8 @@ def test_a_kernel_module_compiled_ahead_of_time_and_then_edited(tmp_path, monkey
     while the source is the one it was built from: the edited module falls back to numba's
     dispatchers, which give the same values (a helper's options, numpy's division by zero, hold
     in both)."""
+    if shutil.which(os.environ.get("CC", "cc")) is None and os.environ.get("HRCOPT_REQUIRE_AOT") != "1":
+        pytest.skip("no C compiler (cc) to link an extension")
     package = tmp_path / "kernels_pkg"
     package.mkdir()
     (package / "__init__.py").write_text("")
