@@ -15,7 +15,9 @@ with the same options, so they do the same arithmetic:
   checkout): the extension holds the digest of the source it was built from.
 
 The extension targets the CPU it is built on (``host``, as numba's JIT does). Its functions hold the
-GIL, so loops that threads run in parallel (``nogil``) stay just in time.
+GIL, so loops that threads run in parallel (``nogil``, the assembly task's sweep kernel) stay just
+in time. numba.pycc is pending deprecation in numba (a successor is being developed): a numba
+without it makes the install fall back to the JIT, as a missing C compiler does.
 """
 
 from __future__ import annotations
