@@ -77,6 +77,7 @@ def test_a_kernel_module_compiled_ahead_of_time_and_then_edited(tmp_path, monkey
     source = package / "loops.py"
     source.write_text(KERNEL)
     compiled.compile_ahead(source, "kernels_pkg.loops", package / "_aot_loops.so")
+    assert sorted(p.name for p in package.iterdir() if p.name != "__pycache__") == ["__init__.py", "_aot_loops.so", "loops.py"]
     monkeypatch.syspath_prepend(str(tmp_path))
     x, w = np.array([1.0, 2.0, 3.0]), np.array([2.0, 0.0, 4.0])
     aot = importlib.import_module("kernels_pkg.loops")
@@ -98,7 +99,7 @@ def test_a_failed_build_leaves_no_extension(tmp_path):
     source.write_text(KERNEL.replace("out[i] = _scale(x[i], w[i])", "out[i] = _scale(x[i], 'w')"))
     with pytest.raises(Exception, match="(?i)typing|resolution|invalid"):
         compiled.compile_ahead(source, "broken", tmp_path / "_aot_broken.so")
-    assert not (tmp_path / "_aot_broken.so").exists()
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name != "__pycache__") == ["broken.py"]
 
 
 def test_the_install_compiled_the_bayes_adaptive_loops_from_this_source():

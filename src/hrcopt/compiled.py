@@ -142,7 +142,8 @@ def ahead_of_time(module: Any) -> bool:
 def compile_ahead(source: str | os.PathLike[str], module: str, target: str | os.PathLike[str]) -> None:
     """Compile kernel module ``module`` (its file ``source``) ahead of time into the extension
     file ``target`` (numba.pycc, for the CPU it runs on), with the source's digest as its
-    ``source_digest()``. Raises what numba or the C compiler raise when this cannot be done."""
+    ``source_digest()``; the file appears whole or not at all. Raises what numba or the C
+    compiler raise when this cannot be done."""
     import warnings
 
     from numba import types
@@ -161,8 +162,9 @@ def compile_ahead(source: str | os.PathLike[str], module: str, target: str | os.
     finally:
         _COMPILING.remove(module)
     target = Path(target)
+    partial = target.with_name(target.name + ".partial")  # linked beside it, then renamed: never half an extension
     cc = CC(extension_name(module).rpartition(".")[2])
-    cc.output_dir, cc.output_file = str(target.parent), target.name
+    cc.output_dir, cc.output_file = str(target.parent), partial.name
     cc.target_cpu = "host"
     cc.verbose = False
     for name, signature in kernels.EXPORTS.items():
@@ -170,4 +172,8 @@ def compile_ahead(source: str | os.PathLike[str], module: str, target: str | os.
     digest = source_digest(source)
     cc.export("source_digest", types.int64())(lambda: digest)
     target.parent.mkdir(parents=True, exist_ok=True)
-    cc.compile()
+    try:
+        cc.compile()
+        os.replace(partial, target)
+    finally:
+        partial.unlink(missing_ok=True)
