@@ -13,15 +13,15 @@ SRC = Path(__file__).resolve().parent / "src"
 sys.path.insert(0, str(SRC))
 from hrcopt.compiled import compile_ahead, extension_name  # noqa: E402 - from the source tree being built
 
-#: the kernel modules compiled ahead of time
-KERNELS = ["hrcopt.sim.bayes_kernels"]
+#: the kernel modules compiled ahead of time, by the name of their extension
+KERNELS = {extension_name(module): module for module in ["hrcopt.sim.bayes_kernels"]}
 
 
 class BuildKernels(build_ext):
     """build_ext for the kernel modules: each extension is made by compile_ahead, not from C sources."""
 
     def build_extension(self, ext: Extension) -> None:
-        module = KERNELS[[extension_name(m) for m in KERNELS].index(ext.name)]
+        module = KERNELS[ext.name]
         try:
             compile_ahead(ext.depends[0], module, self.get_ext_fullpath(ext.name))
         except Exception as error:  # noqa: BLE001 - optional: numba compiles the loops at first use instead
@@ -30,7 +30,7 @@ class BuildKernels(build_ext):
 
 
 setup(
-    ext_modules=[Extension(extension_name(module), sources=[], optional=True,
-                           depends=[str(SRC.joinpath(*module.split(".")).with_suffix(".py"))]) for module in KERNELS],
+    ext_modules=[Extension(name, sources=[], optional=True, depends=[str(SRC.joinpath(*module.split(".")).with_suffix(".py"))])
+                 for name, module in KERNELS.items()],
     cmdclass={"build_ext": BuildKernels},
 )
