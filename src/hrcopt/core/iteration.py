@@ -244,13 +244,13 @@ class Iteration:
         """The same iteration played in task state ``state`` (equal to this one)."""
         return self._derive(state=state)
 
-    def with_durations(self, durations: tuple[tuple[float, ...], ...], iteration_time: float) -> Iteration:
+    def with_durations(self, durations: tuple[tuple[float, ...], ...], iteration_time: float, state: Any = None) -> Iteration:
         """The same iteration with the durations t_{A_{i,a}} of every agent's actions replaced,
         one tuple per agent in the order of its actions (:meth:`Agent.with_durations`, which
-        checks them), and the iteration time t of Eq. 12 they give: a task's iteration for new
-        durations, made from one it made before (everything else, the agents' names, kinds and
-        actions, the constraint and the shape of its profiles and tree, this iteration's: they
-        are not checked again)."""
+        checks them), and the iteration time t of Eq. 12 they give, played in task state
+        ``state``: a task's iteration for new durations, made from one it made before
+        (everything else, the agents' names, kinds and actions, the constraint and the shape of
+        its profiles and tree, this iteration's: they are not checked again)."""
         mine = self.agents
         if len(durations) != len(mine):
             raise InvalidGameError(f"with_durations needs the durations of each of the {len(mine)} agents "
@@ -261,7 +261,7 @@ class Iteration:
         if t <= 0:
             raise InvalidGameError(f"iteration time t must be > 0 s, got {iteration_time!r}")
         self.shape  # noqa: B018 - computed here once, the same for every iteration derived (copied with the attributes)
-        return self._derive(agents=agents, iteration_time=t, _structure=None)
+        return self._derive(agents=agents, iteration_time=t, _structure=None, state=state)
 
     def with_quantities(self, quantities: Mapping[str, float]) -> Iteration:
         """The same iteration with these named quantities added (or replaced)."""

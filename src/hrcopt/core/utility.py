@@ -19,6 +19,7 @@ from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
+from hrcopt.core import generated
 from hrcopt.core.iteration import Iteration
 from hrcopt.core.memo import BoundedCache, Immutable, snapshot, value_key
 from hrcopt.core.profiles import ActionProfile, UtilityProfile
@@ -496,35 +497,34 @@ class UtilityFunction:
         # one (position among the cells, G, slot of the action's duration) per cell with G != 0
         cells = tuple((c, g, k) for c, (g, k) in enumerate(zip(itertools.chain.from_iterable(table.progress[p] for p in profiles),
                                                                 itertools.chain.from_iterable(table.index[p] for p in profiles))) if g != 0)
-        zeros = [0.0] * (len(profiles) * width)
-        single = programs[0][1] if len(programs) == 1 and programs[0][0] == 1.0 else None  # R = 0 + R_1 (the paper's sets)
-
-        def compute(iteration: Iteration) -> list[tuple[float, ...]] | None:
-            flat = [t for agent in iteration.agents for t in agent._durations]  # type: ignore[attr-defined] # Agent.durations' own
-            for k in moving:
-                if not flat[k] > 0:
-                    return None
-            t = iteration.iteration_time
-            values = zeros.copy()
-            if single is not None:
-                r = single(flat)
-                for c, g, k in cells:
-                    values[c] = g * (0.0 + r[c]) * t / flat[k]
+        terms = [f"r{m}" for m in range(len(programs))]
+        namespace: dict[str, Any] = {"isfinite": math.isfinite, **{f"P{m}": p for m, (_, p) in enumerate(programs)}}
+        agents = [f"a{i}" for i in range(width)]  # every agent's durations, one after the other: Agent.durations' own
+        lines = ["def compute(iteration):", f"    {', '.join(agents)}, = iteration.agents",
+                 f"    flat = {' + '.join(f'{a}._durations' for a in agents)}"]
+        if moving:
+            lines.append(f"    if {' or '.join(f'not flat[{k}] > 0' for k in moving)}:")
+            lines.append("        return None")
+        lines.append("    t = iteration.iteration_time")
+        lines.extend(f"    {r} = P{m}(flat)" for m, r in enumerate(terms))
+        value = {}
+        for c, g, k in cells:
+            if len(programs) == 1 and programs[0][0] == 1.0:  # R = 0 + R_1 (the paper's sets)
+                total = f"(0.0 + r0[{c}])"
             elif not programs:
-                for c, g, k in cells:
-                    values[c] = g * 1.0 * t / flat[k]
-            else:
-                terms = [(w, program(flat)) for w, program in programs]
-                for c, g, k in cells:
-                    total = 0.0  # sum(eps_m R_m) as rows sums it
-                    for w, r in terms:
-                        total = total + (r[c] if w == 1.0 else w * r[c])
-                    values[c] = g * total * t / flat[k]
-            if not math.isfinite(sum(values)):  # a value not finite (or a sum too large: the checked path decides)
-                return None
-            return list(zip(*[iter(values)] * width))
-
-        return compute
+                total = "1.0"
+            else:  # sum(eps_m R_m) as rows sums it: 0 + eps_1 R_1 + ...
+                total = "0.0"
+                for (w, _), r in zip(programs, terms):
+                    total = f"({total} + {f'{r}[{c}]' if w == 1.0 else f'{w!r} * {r}[{c}]'})"
+            value[c] = f"v{c}"
+            lines.append(f"    v{c} = {float(g)!r} * {total} * t / flat[{k}]")
+        if cells:  # a value not finite (or a sum too large: the checked path decides)
+            lines.append(f"    if not isfinite({' + '.join(value.values())}):")
+            lines.append("        return None")
+        rows = [f"({', '.join(value.get(p * width + i, '0.0') for i in range(width))},)" for p in range(len(profiles))]
+        lines.append(f"    return [{', '.join(rows)}]")
+        return generated.function("compute", lines, namespace)
 
     def _checked(self, iteration: Iteration, metrics: MetricSet, table: ProfileTable, compute: Callable[[], Any]) -> Any:
         """``compute()`` (utility rows, or a table), checked: if it raises InvalidGameError, or

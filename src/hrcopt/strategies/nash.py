@@ -19,6 +19,7 @@ from collections.abc import Callable, Mapping
 
 import numpy as np
 
+from hrcopt.core import generated
 from hrcopt.core.iteration import Iteration
 from hrcopt.core.memo import BoundedCache, Singleton, value_key
 from hrcopt.core.profiles import ActionProfile
@@ -408,12 +409,13 @@ class _Plan:
     without compiling; None when a rule cannot be compiled: the rules are then asked), valid
     where none of the ``deciders`` (the agents acting in the subgame) is drawn by chance."""
 
-    __slots__ = ("sub", "program", "deciders", "depths", "utility", "rules", "uses")
+    __slots__ = ("sub", "program", "induction", "deciders", "depths", "utility", "rules", "uses")
 
     def __init__(self, sub: _Subgame, utility: UtilityFunction, rules: tuple[tuple[float, object], ...]) -> None:
         self.sub = sub
         self.utility, self.rules, self.uses = utility, rules, 0
         self.program: Callable[[Iteration], list | None] | None = None
+        self.induction: Callable[[list], Solution | None] = self.solve
         self.deciders = sub.table.profiles[0].agents[sub.start:]
         sets = sub.table.action_sets
         # (depth, its number of actions, the reader of its agent's utility), deepest first
@@ -430,8 +432,45 @@ class _Plan:
             program = self.utility.compiled_rows(self.sub.table, self.rules, self.sub.leaves)
             if program is None:
                 return None
-            self.program = program
+            self.program, self.induction = program, self._written_induction()
         return program(iteration)
+
+    def _written_induction(self) -> Callable[[list], Solution | None]:
+        """:meth:`solve` written out for this subgame (:mod:`hrcopt.core.generated`): a
+        statement per node, deepest first, the same comparisons in the same order, then the
+        outcome and the plan of :meth:`_Subgame.solution`. Made with :meth:`rows`' compiled
+        Eq. 7, when the plan is used a second time."""
+        sub = self.sub
+        sets = sub.table.action_sets
+        level = [f"u{j}" for j in range(len(sub.leaves))]  # the values at the nodes of a depth, deepest first
+        lines = ["def solve(values):", f"    {', '.join(level)}, = values"]
+        choice: dict[tuple[int, int], str] = {}  # (depth, node) -> the index of the action chosen there
+        for d, m, _ in self.depths:
+            above = []
+            for x in range(len(level) // m):
+                below, node = level[x * m:(x + 1) * m], f"n{d}_{x}"
+                if m == 1:
+                    choice[d, x] = "0"
+                    lines.append(f"    {node} = {below[0]}")
+                else:
+                    choice[d, x] = c = f"c{d}_{x}"
+                    lines += [f"    own = ({', '.join(f'{v}[{d}]' for v in below)},)", "    ranked = sorted(own)", "    best = ranked[-1]",
+                              "    if ranked[-2] >= best - TOL:", "        return None", f"    {c} = own.index(best)",
+                              f"    {node} = ({', '.join(below)},)[{c}]"]
+                above.append(node)
+            level = above
+        lines.append("    i = 0")
+        nodes = 1
+        for d in range(sub.start, len(sets)):
+            if len(sets[d]) > 1:
+                lines.append(f"    i = i * {len(sets[d])} + ({', '.join(choice[d, x] for x in range(nodes))},)[i]")
+            nodes *= len(sets[d])
+        plan = ", ".join(f"H{j}: A{d}[{choice[d, x]}]" for j, (d, x, _) in enumerate(sub.nodes))
+        lines += [f"    profile = PROFILES[{sub.leaves.start} + i]",
+                  f"    return solution(NAME, profile, {level[0]}, (profile,), {{{plan}}})"]
+        namespace = {"TOL": TOL, "PROFILES": sub.table.profiles, "NAME": SubgamePerfect.name, "solution": Solution.of,
+                     **{f"A{d}": names for d, names in enumerate(sets)}, **{f"H{j}": h for j, (_, _, h) in enumerate(sub.nodes)}}
+        return generated.function("solve", lines, namespace)
 
     def solve(self, values: list[tuple[float, ...]]) -> Solution | None:
         """Backward induction over the leaves' ``values`` of a subgame without a chance node
@@ -504,7 +543,8 @@ def small_tree_solution(iteration: Iteration, metrics: MetricSet, utility: Utili
     sub = plan.sub
     table, start, leaves = sub.table, sub.start, sub.leaves
     if not behaviour or not any(name in behaviour for name in plan.deciders):  # no chance node in the subgame
-        return plan.solve(plan.rows(iteration) or utility.checked_rows(iteration, metrics, rules, table, leaves))
+        values = plan.rows(iteration)
+        return plan.induction(values) if values is not None else plan.solve(utility.checked_rows(iteration, metrics, rules, table, leaves))
     values: list = utility.checked_rows(iteration, metrics, rules, table, leaves)
     sets = table.action_sets
     names = iteration.agent_names

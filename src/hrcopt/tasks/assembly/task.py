@@ -247,9 +247,20 @@ class AssemblyTask:
             key = ("initial", self)
             found = _SHARED.get(key)
             if found is None:
-                found = _SHARED.put(key, self.iteration_in(Board.empty(self)))
+                found = _SHARED.put(key, self._make_initial())
             self.__dict__["_initial_iteration"] = weakref.ref(found)
         return found
+
+    def _make_initial(self) -> Iteration:
+        """:meth:`iteration` made: from the task's iteration without a state when it has one,
+        else straight from its type's first iteration (a task for new durations: one
+        iteration made, not two)."""
+        board = Board.empty(self)
+        template = _TEMPLATES.get(cast(Hashable, type(self)))
+        if template is None or "_iteration" in self.__dict__:
+            return self.iteration_in(board)
+        durations = self._agent_durations()
+        return template.with_durations(durations, nominal_time(durations), board)
 
     def initial_state(self) -> Board:
         """The empty board, the state of :meth:`iteration` (one object per task value)."""
