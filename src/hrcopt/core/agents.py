@@ -148,11 +148,9 @@ class Agent:
         k = self._positions.get(name)  # type: ignore[attr-defined]
         return self._durations[k] if k is not None else self.action(name).duration  # type: ignore[attr-defined]
 
-    def with_durations(self, durations: tuple[float, ...]) -> Agent:
-        """The same agent with the duration of each of its actions, in order, replaced by
-        ``durations`` (checked as :func:`check_duration` checks them; names, kind, descriptions
-        and units are this agent's, not checked again): a task's agents for new durations.
-        Its :class:`Action` objects are made when first read."""
+    def checked_durations(self, durations: tuple[float, ...]) -> tuple[float, ...]:
+        """``durations``, one per action in order, as float seconds checked as
+        :func:`check_duration` checks them (InvalidDurationError naming the action otherwise)."""
         names = self._names  # type: ignore[attr-defined]
         if len(durations) != len(names):
             raise InvalidDurationError(f"agent {self.name!r} has {len(names)} actions; got {len(durations)} durations")
@@ -162,9 +160,15 @@ class Agent:
                 if None in seconds:
                     for name, value in zip(names, durations):
                         check_duration(value, f"duration of action {name!r}")
-                break
-        else:
-            seconds = tuple(durations)
+                return seconds  # type: ignore[return-value]
+        return tuple(durations)
+
+    def with_durations(self, durations: tuple[float, ...]) -> Agent:
+        """The same agent with the duration of each of its actions, in order, replaced by
+        ``durations`` (checked as :func:`check_duration` checks them; names, kind, descriptions
+        and units are this agent's, not checked again): a task's agents for new durations.
+        Its :class:`Action` objects are made when first read."""
+        seconds = self.checked_durations(durations)
         agent = object.__new__(Agent)
         attributes = agent.__dict__
         mine = self.__dict__

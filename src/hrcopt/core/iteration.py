@@ -143,6 +143,9 @@ class Iteration:
         d.update(mine)
         if "_derived" in d:
             del d["_derived"]
+        if "agents" in changes:  # the durations and the agents made when first read are the old agents'
+            d.pop("_durations", None)
+            d.pop("_agents_from", None)
         d.update(changes)
         if "_structure" in changes:
             d.pop("_structure_of", None)
@@ -251,17 +254,39 @@ class Iteration:
         ``state``: a task's iteration for new durations, made from one it made before
         (everything else, the agents' names, kinds and actions, the constraint and the shape of
         its profiles and tree, this iteration's: they are not checked again)."""
-        mine = self.agents
+        mine = self.__dict__.get("_agents_from") or self.agents
         if len(durations) != len(mine):
             raise InvalidGameError(f"with_durations needs the durations of each of the {len(mine)} agents "
                                    f"({', '.join(self.agent_names)}), got {len(durations)}")
-        agents = tuple([a.with_durations(d) for a, d in zip(mine, durations)])
+        checked = tuple([a.checked_durations(d) for a, d in zip(mine, durations)])
         t = iteration_time if type(iteration_time) is float and MIN_DURATION_S <= iteration_time <= MAX_DURATION_S else check_duration(
             iteration_time, "iteration time t")  # most often a sum of durations already checked: checked without a call
         if t <= 0:
             raise InvalidGameError(f"iteration time t must be > 0 s, got {iteration_time!r}")
         self.shape  # noqa: B018 - computed here once, the same for every iteration derived (copied with the attributes)
-        return self._derive(agents=agents, iteration_time=t, _structure=None, state=state)
+        new = self._derive(iteration_time=t, _structure=None, state=state, _agents_from=mine, _durations=checked)
+        del new.__dict__["agents"]  # made when first read (__getattr__): a decision reads the durations only
+        return new
+
+    def __getattr__(self, name: str) -> Any:
+        """The agents of an iteration made by :meth:`with_durations`, made when first read
+        (:meth:`Agent.with_durations` of the agents it was derived from; a decision reads
+        :attr:`durations` only)."""
+        d = self.__dict__
+        if name == "agents" and "_agents_from" in d:
+            found = d["agents"] = tuple([a.with_durations(t) for a, t in zip(d["_agents_from"], d["_durations"])])
+            return found
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+    @property
+    def durations(self) -> tuple[tuple[float, ...], ...]:
+        """t_{A_{i,a}} of every agent's actions, one tuple per agent in the order, each in the
+        order of the agent's actions (:attr:`Agent.durations`)."""
+        d = self.__dict__
+        found = d.get("_durations")
+        if found is None:
+            found = d["_durations"] = tuple([a.durations for a in self.agents])
+        return found
 
     def with_quantities(self, quantities: Mapping[str, float]) -> Iteration:
         """The same iteration with these named quantities added (or replaced)."""

@@ -328,7 +328,7 @@ class ProfileTable:
 
     def durations_in(self, iteration: Iteration) -> np.ndarray:
         """t_{A_{i,a}} of each agent's action in each profile, shape (profiles, agents)."""
-        return np.array([t for agent in iteration.agents for t in agent.durations])[self.slots]
+        return np.array([t for durations in iteration.durations for t in durations])[self.slots]
 
 
 def _read_quantities(iteration: Iteration, rules: tuple[tuple[float, Any], ...]) -> tuple:
@@ -453,7 +453,7 @@ class UtilityFunction:
         profiles = ProfileTable.of(iteration)
         if len(profiles.profiles) <= PLAIN_PYTHON_PROFILES:
             return UtilityTable(self.checked_rows(iteration, metrics, rules, profiles, range(len(profiles.profiles))))
-        flat = [t for agent in iteration.agents for t in agent.durations]
+        flat = [t for durations in iteration.durations for t in durations]
         return self._checked(iteration, metrics, profiles, lambda: self._array_table(iteration, rules, profiles, flat))
 
     def checked_rows(self, iteration: Iteration, metrics: MetricSet, rules: tuple[tuple[float, Any], ...], table: ProfileTable,
@@ -464,7 +464,7 @@ class UtilityFunction:
         raise InvalidGameError listing every problem of the iteration
         (:func:`hrcopt.core.checker.check_iteration`, the checker a scenario file passes), for a
         task written in Python as for a file."""
-        flat = [t for agent in iteration.agents for t in agent.durations]
+        flat = [t for durations in iteration.durations for t in durations]
 
         def compute() -> list[tuple[float, ...]]:
             if self.form is time_scaled_utility:
@@ -499,9 +499,9 @@ class UtilityFunction:
                                                                 itertools.chain.from_iterable(table.index[p] for p in profiles))) if g != 0)
         terms = [f"r{m}" for m in range(len(programs))]
         namespace: dict[str, Any] = {"isfinite": math.isfinite, **{f"P{m}": p for m, (_, p) in enumerate(programs)}}
-        agents = [f"a{i}" for i in range(width)]  # every agent's durations, one after the other: Agent.durations' own
-        lines = ["def compute(iteration):", f"    {', '.join(agents)}, = iteration.agents",
-                 f"    flat = {' + '.join(f'{a}._durations' for a in agents)}"]
+        agents = [f"d{i}" for i in range(width)]  # every agent's durations, one after the other
+        lines = ["def compute(iteration):", f"    {', '.join(agents)}, = iteration.durations",
+                 f"    flat = {' + '.join(agents)}"]
         if moving:
             lines.append(f"    if {' or '.join(f'not flat[{k}] > 0' for k in moving)}:")
             lines.append("        return None")

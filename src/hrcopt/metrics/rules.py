@@ -26,6 +26,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from hrcopt.core import generated
 from hrcopt.core.memo import BoundedCache, Immutable
 from hrcopt.core.profiles import ActionProfile
 from hrcopt.core.registry import Registry
@@ -197,29 +198,18 @@ class FasterAgentYields:
         (:class:`~hrcopt.core.utility.RewardRule`): per cell with G > 0, the slot of its own
         action's duration and those of the other agents' actions with G = 1, compared as
         :meth:`reward` compares them; R = 1 elsewhere. None for a subclass with a reward of its
-        own."""
+        own. The function is written out for the cells (:func:`hrcopt.core.generated.function`):
+        one comparison per other agent's good action, no loop."""
         if type(self).reward is not FasterAgentYields.reward:
             return None
         cells = []
         for p in profiles:
             progress, slots = table.progress[p], table.index[p]
             for i, g in enumerate(progress):
-                cells.append((slots[i], tuple(slots[o] for o, h in enumerate(progress) if h == 1 and o != i)) if g > 0 else None)
-
-        def rewards(flat: list[float]) -> list[float]:
-            out = []
-            for cell in cells:
-                r = 1.0
-                if cell is not None:
-                    mine = flat[cell[0]]
-                    for other in cell[1]:
-                        if flat[other] < mine:
-                            r = -1.0
-                            break
-                out.append(r)
-            return out
-
-        return rewards
+                others = [slots[o] for o, h in enumerate(progress) if h == 1 and o != i] if g > 0 else []
+                faster = " or ".join(f"flat[{o}] < flat[{slots[i]}]" for o in others)
+                cells.append(f"(-1.0 if {faster} else 1.0)" if faster else "1.0")
+        return generated.function("rewards", ["def rewards(flat):", f"    return [{', '.join(cells)}]"], {})
 
     def rewards(self, table: ProfileTable, durations: np.ndarray, iteration: Iteration) -> np.ndarray:
         """Eq. 13 in every profile at once: another agent did a good action faster than i's

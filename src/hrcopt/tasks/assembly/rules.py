@@ -14,7 +14,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from hrcopt.core.agents import Action, Agent, check_duration, duration_or_none
+from hrcopt.core.agents import MAX_DURATION_S, MIN_DURATION_S, Action, Agent, check_duration
 from hrcopt.core.memo import BoundedCache
 from hrcopt.core.profiles import ActionProfile
 from hrcopt.errors import InvalidDurationError, UnknownActionError
@@ -43,10 +43,15 @@ def parse_durations(value: str | float | Sequence[float], who: str) -> tuple[flo
     """Durations of an agent's three actions. One number t means (t, 0, t): the good and the
     bad/correct actions take t, a wait 0 s (the paper's simulations); three numbers give the
     g, w, b (human) or g, w, c (robot) durations."""
-    if type(value) is tuple and len(value) == 3:  # the common case: three numbers, checked at once
-        times = (duration_or_none(value[0]), duration_or_none(value[1]), duration_or_none(value[2]))
-        if None not in times:
-            return times  # type: ignore[return-value]
+    if type(value) is tuple and len(value) == 3:  # the common case: three numbers, checked as check_duration does, without a call each
+        try:
+            g, w, x = times = (float(value[0]), float(value[1]), float(value[2]))
+        except (TypeError, ValueError):
+            pass
+        else:
+            if (g == 0 or MIN_DURATION_S <= g <= MAX_DURATION_S) and (w == 0 or MIN_DURATION_S <= w <= MAX_DURATION_S) and (
+                    x == 0 or MIN_DURATION_S <= x <= MAX_DURATION_S):  # NaN fails both
+                return times
     if isinstance(value, str):
         parts: list = [p.strip() for p in value.split(",")]
     elif isinstance(value, (int, float)):
@@ -71,16 +76,15 @@ class Durations:
     robot: tuple[float, float, float] = (45.0, 0.0, 45.0)
 
     def __post_init__(self) -> None:
-        human = parse_durations(tuple(self.human), "human")
-        robot = parse_durations(tuple(self.robot), "robot")
-        object.__setattr__(self, "human", human)
-        object.__setattr__(self, "robot", robot)
+        d = self.__dict__  # a frozen dataclass's own attributes, set once here
+        human = d["human"] = parse_durations(tuple(self.human), "human")
+        robot = d["robot"] = parse_durations(tuple(self.robot), "robot")
         if not (human[0] > 0 and human[2] > 0 and robot[0] > 0 and robot[2] > 0):  # g and b, g and c: all but w
             for who, times, names in (("human", human, HUMAN_ACTIONS), ("robot", robot, ROBOT_ACTIONS)):
                 for name, t in zip(names, times):
                     if name != "w" and t <= 0:
                         raise InvalidDurationError(f"{who} time of {name!r} must be > 0 s (Eq. 12 divides by it), got {t:g}")
-        object.__setattr__(self, "_hash", hash((human, robot)))
+        d["_hash"] = hash((human, robot))
 
     def __hash__(self) -> int:  # computed once: durations key the caches of robots and tables
         return self._hash  # type: ignore[attr-defined]
