@@ -174,6 +174,7 @@ class DecisionFunction:
         object.__setattr__(self, "plans_ahead", bool(getattr(self.method, "plans_ahead", False)))
         solver = getattr(self.strategy, "iteration_solver", None)  # the strategy's direct form for this method
         object.__setattr__(self, "_direct", solver(self.method) if solver is not None else None)
+        object.__setattr__(self, "_reorders", self.tie_break != FIRST)  # whether ties go by another order than the actions'
 
     def __hash__(self) -> int:  # computed once: a key of the caches that hold decisions
         return self._hash  # type: ignore[attr-defined]
@@ -196,9 +197,10 @@ class DecisionFunction:
         without the game's objects (the subgame-perfect one of a small PIEF tree:
         :func:`hrcopt.strategies.nash.small_tree_solution`); the iteration object then keeps
         the decision (:meth:`Iteration.memo`)."""
-        if feasible or (self.tie_break is not FIRST and self.tie_break != FIRST):
+        if feasible or self._reorders:  # type: ignore[attr-defined]
             iteration = self.feasible_iteration(iteration, given, feasible)
-        metrics = _metric_set(metrics)
+        if type(metrics) is not MetricSet:
+            metrics = _metric_set(metrics)
         direct = self._direct  # type: ignore[attr-defined]
         if direct is None:
             return self.strategy.solve(self.method.build(iteration, metrics, self.utility), given)

@@ -306,10 +306,12 @@ class Iteration:
         tree), made once per iteration object: iterations are immutable. The same memo holds
         the utility tables of :meth:`UtilityFunction.utility_table`; a copy in another state
         starts with none."""
-        memo = self.__dict__.get("_derived")
-        if memo is None:
-            memo = {}
-            object.__setattr__(self, "_derived", memo)
+        d = self.__dict__
+        memo = d.get("_derived")
+        if memo is None:  # the iteration's first: nothing to look up
+            memo = d["_derived"] = {}
+            found = memo[key] = make()
+            return found
         found = memo.get(key)
         if found is None:
             found = memo[key] = make()

@@ -68,9 +68,9 @@ class BoundedCache:
         """Store ``value`` for ``key`` (dropping the oldest entry when full); return ``value``."""
         with self._lock:
             data = self._data
-            if key not in data and len(data) >= self.size:
+            data[key] = value  # a key stored already keeps its place
+            if len(data) > self.size:
                 data.popitem(last=False)
-            data[key] = value
         return value
 
     def clear(self) -> None:

@@ -244,10 +244,9 @@ class AssemblyTask:
         held = self.__dict__.get("_initial_iteration")  # a weak reference: the shared cache holds it
         found = held() if held is not None else None
         if found is None:
-            key = ("initial", self)
-            found = _SHARED.get(key)
+            found = _SHARED.get(self)  # the task itself keys its iteration (the cache's other keys are tuples)
             if found is None:
-                found = _SHARED.put(key, self._make_initial())
+                found = _SHARED.put(self, self._make_initial())
             self.__dict__["_initial_iteration"] = weakref.ref(found)
         return found
 
