@@ -543,8 +543,8 @@ def small_tree_solution(iteration: Iteration, metrics: MetricSet, utility: Utili
     sub = plan.sub
     table, start, leaves = sub.table, sub.start, sub.leaves
     if not behaviour or not any(name in behaviour for name in plan.deciders):  # no chance node in the subgame
-        values = plan.rows(iteration)
-        return plan.induction(values) if values is not None else plan.solve(utility.checked_rows(iteration, metrics, rules, table, leaves))
+        compiled = plan.rows(iteration)
+        return plan.induction(compiled) if compiled is not None else plan.solve(utility.checked_rows(iteration, metrics, rules, table, leaves))
     values: list = utility.checked_rows(iteration, metrics, rules, table, leaves)
     sets = table.action_sets
     names = iteration.agent_names
