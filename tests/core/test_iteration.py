@@ -73,3 +73,21 @@ def test_copies_share_the_structure_and_key_made_once_in_their_iteration():
     assert here == there == built and hash(here) == hash(there) == hash(built) and quantified != built
     assert here.structure == built.structure and hash(derived.agents[0]) == hash(agents(7.5, 31.25)[0])
     assert derived.with_durations(((20.0, 0.0, 20.0), (60.0, 0.0, 60.0)), 80.0) == template
+
+
+def test_an_iteration_for_new_durations_makes_its_agents_when_first_read():
+    """Derived again before its agents are read, moved to another state, pickled, or given fewer
+    actions, an iteration for new durations is the iteration built anew; :attr:`durations` is
+    every agent's, in order."""
+    import pickle
+
+    template = Iteration(agents(20, 60), Progress(), 80.0)
+    derived = template.with_durations(((7.5, 0.0, 7.5), (31.25, 0.0, 31.25)), 38.75)
+    assert "agents" not in derived.__dict__ and derived.durations == ((7.5, 0.0, 7.5), (31.25, 0.0, 31.25))
+    again = derived.with_durations(((12.0, 0.0, 12.0), (3.0, 0.0, 3.0)), 15.0)
+    assert again == Iteration(agents(12, 3), Progress(), 15.0) and again.agents[1].durations == (3.0, 0.0, 3.0)
+    moved = derived.with_state("here")
+    assert pickle.loads(pickle.dumps(moved)) == moved == Iteration(agents(7.5, 31.25), Progress(), 38.75)
+    fewer = derived.with_actions({"robot": ("w", "g")})
+    assert fewer.agents[1].action_names == ("w", "g") and fewer.durations == ((7.5, 0.0, 7.5), (0.0, 31.25))
+    assert template.durations == ((20.0, 0.0, 20.0), (60.0, 0.0, 60.0))

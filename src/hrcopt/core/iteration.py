@@ -249,11 +249,12 @@ class Iteration:
 
     def with_durations(self, durations: tuple[tuple[float, ...], ...], iteration_time: float, state: Any = None) -> Iteration:
         """The same iteration with the durations t_{A_{i,a}} of every agent's actions replaced,
-        one tuple per agent in the order of its actions (:meth:`Agent.with_durations`, which
-        checks them), and the iteration time t of Eq. 12 they give, played in task state
-        ``state``: a task's iteration for new durations, made from one it made before
-        (everything else, the agents' names, kinds and actions, the constraint and the shape of
-        its profiles and tree, this iteration's: they are not checked again)."""
+        one tuple per agent in the order of its actions (checked by :meth:`Agent.checked_durations`),
+        and the iteration time t of Eq. 12 they give, played in task state ``state``: a task's
+        iteration for new durations, made from one it made before (everything else, the agents'
+        names, kinds and actions, the constraint and the shape of its profiles and tree, this
+        iteration's: they are not checked again). Its agents are made when first read
+        (:meth:`Agent.with_durations`); a decision reads :attr:`durations` only."""
         mine = self.__dict__.get("_agents_from") or self.agents
         if len(durations) != len(mine):
             raise InvalidGameError(f"with_durations needs the durations of each of the {len(mine)} agents "
@@ -265,7 +266,7 @@ class Iteration:
             raise InvalidGameError(f"iteration time t must be > 0 s, got {iteration_time!r}")
         self.shape  # noqa: B018 - computed here once, the same for every iteration derived (copied with the attributes)
         new = self._derive(iteration_time=t, _structure=None, state=state, _agents_from=mine, _durations=checked)
-        del new.__dict__["agents"]  # made when first read (__getattr__): a decision reads the durations only
+        new.__dict__.pop("agents", None)  # made when first read (__getattr__); absent already when this iteration's are not made yet
         return new
 
     def __getattr__(self, name: str) -> Any:
