@@ -311,9 +311,9 @@ class Iteration:
         memo = d.get("_derived")
         if memo is None:  # the iteration's first: nothing to look up
             memo = d["_derived"] = {}
-            found = memo[key] = make()
-            return found
-        found = memo.get(key)
+            found = None
+        else:
+            found = memo.get(key)
         if found is None:
             found = memo[key] = make()
         return found

@@ -507,9 +507,10 @@ class UtilityFunction:
             lines.append("        return None")
         lines.append("    t = iteration.iteration_time")
         lines.extend(f"    {r} = P{m}(flat)" for m, r in enumerate(terms))
+        single = len(programs) == 1 and programs[0][0] == 1.0  # R = 0 + R_1 (the paper's sets)
         value = {}
         for c, g, k in cells:
-            if len(programs) == 1 and programs[0][0] == 1.0:  # R = 0 + R_1 (the paper's sets)
+            if single:
                 total = f"(0.0 + r0[{c}])"
             elif not programs:
                 total = "1.0"
