@@ -223,16 +223,23 @@ def test_ctrl_c_during_a_session_rests_the_nao(nao, tmp_path):
     """Ctrl-C while the human's turn runs (the robot awake, its head down to the board): the
     command stops and the robot rests."""
     url, services = nao
-    process = subprocess.Popen([sys.executable, "-m", "hrcopt.cli.main", "robot", "run", "--robot", url, "--camera", "nao",
-                                "--case", "C1", "--db", str(tmp_path / "study.sqlite"), "--turn-end", "limit",
+    # -X faulthandler: a command still running a minute after Ctrl-C is stopped with SIGABRT,
+    # which prints where each of its threads was (the failure then says where it hung)
+    process = subprocess.Popen([sys.executable, "-X", "faulthandler", "-m", "hrcopt.cli.main", "robot", "run", "--robot", url,
+                                "--camera", "nao", "--case", "C1", "--db", str(tmp_path / "study.sqlite"), "--turn-end", "limit",
                                 "--turn-limit", "60"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60
     while services["ALVideoDevice"].position == 0 and time.monotonic() < deadline and process.poll() is None:
         time.sleep(0.05)  # until the first look at the board: the turn's wait has begun
     assert services["ALVideoDevice"].position > 0, process.communicate()[1]
     process.send_signal(signal.SIGINT)
-    _, err = process.communicate(timeout=60)
-    assert process.returncode != 0, err
+    try:
+        _, err = process.communicate(timeout=60)
+    except subprocess.TimeoutExpired:
+        process.send_signal(signal.SIGABRT)
+        _, err = process.communicate(timeout=30)
+        pytest.fail(f"the command did not stop within 60 s of Ctrl-C; the robot got {services['log']}; where it was:\n{err}")
+    assert process.returncode == 130 and err.strip().endswith("hrcopt: interrupted"), err
     assert services["log"][:4] == [("setState", "disabled"), ("wakeUp",), ("goToPosture", "Stand", 0.5),
                                    ("angleInterpolationWithSpeed", "HeadPitch", 0.5, 0.5)]
     assert services["log"][-1] == ("rest",) and services["log"].count(("rest",)) == 1
