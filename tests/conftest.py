@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -17,6 +18,20 @@ def run_cli(*args: str, input: str | None = None) -> subprocess.CompletedProcess
     typed on its stdin."""
     return subprocess.run([sys.executable, "-m", "hrcopt.cli.main", *args], capture_output=True, text=True, timeout=300,
                           input=input)
+
+
+def cli_process(*argv: str, stderr=subprocess.PIPE, **kwargs) -> subprocess.Popen:
+    """``hrcopt ARGV`` in a child process that Ctrl-C (SIGINT) interrupts as in a shell, also when
+    the tests run with Ctrl-C ignored: a shell without job control (a script's ``&``) starts its
+    background jobs so, and SIG_IGN passes on to their children, while a handler is reset to
+    the default at exec. Python's handler is set around the start (from the main thread: no
+    Python code runs in the forked child)."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        return subprocess.Popen([sys.executable, "-m", "hrcopt.cli.main", *argv], stdout=subprocess.PIPE, stderr=stderr,
+                                text=True, **kwargs)
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 @pytest.fixture

@@ -10,14 +10,13 @@ import os
 import re
 import signal
 import socket
-import subprocess
-import sys
 
 import pytest
 
 from hrcopt.cli.app import I1_HELP, I2_HELP, cli_command, command_name
 from hrcopt.cli.main import load_commands, run_app
 from hrcopt.study import StudyStore
+from tests.conftest import cli_process
 
 load_commands([])  # every command registered, as `hrcopt --help` has them
 
@@ -239,12 +238,6 @@ def test_quiet_silences_what_a_run_is_doing_but_not_its_errors(capsys, tmp_path)
     (tmp_path / "file").write_text("")
     code, out, err = run(capsys, "--quiet", *argv, "--out", str(tmp_path / "file" / "c"))
     assert_one_line_error(code, out, err, "--out")
-
-
-def cli_process(*argv: str, stderr=subprocess.PIPE, **kwargs) -> subprocess.Popen:
-    """``hrcopt ARGV`` in a child process that Ctrl-C (SIGINT) interrupts as in a shell."""
-    return subprocess.Popen([sys.executable, "-m", "hrcopt.cli.main", *argv], stdout=subprocess.PIPE, stderr=stderr,
-                            text=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL), **kwargs)
 
 
 @pytest.mark.slow

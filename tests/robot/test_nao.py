@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import signal
 import subprocess
 import sys
@@ -28,7 +29,7 @@ from hrcopt.robot.perception import MIN_FRAMES, Perceiver, PuzzleState  # noqa: 
 from hrcopt.robot.sources import BoardCamera  # noqa: E402
 from hrcopt.study.simulate import SimulatedClock  # noqa: E402
 from hrcopt.study import RobotSetting, Study, StudySettings, StudyStore  # noqa: E402
-from tests.conftest import run_cli  # noqa: E402
+from tests.conftest import cli_process, run_cli  # noqa: E402
 
 from .conftest import PUZZLES  # noqa: E402
 
@@ -223,11 +224,10 @@ def test_ctrl_c_during_a_session_rests_the_nao(nao, tmp_path):
     """Ctrl-C while the human's turn runs (the robot awake, its head down to the board): the
     command stops and the robot rests."""
     url, services = nao
-    # -X faulthandler: a command still running a minute after Ctrl-C is stopped with SIGABRT,
+    # with faulthandler: a command still running a minute after Ctrl-C is stopped with SIGABRT,
     # which prints where each of its threads was (the failure then says where it hung)
-    process = subprocess.Popen([sys.executable, "-X", "faulthandler", "-m", "hrcopt.cli.main", "robot", "run", "--robot", url,
-                                "--camera", "nao", "--case", "C1", "--db", str(tmp_path / "study.sqlite"), "--turn-end", "limit",
-                                "--turn-limit", "60"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    process = cli_process("robot", "run", "--robot", url, "--camera", "nao", "--case", "C1", "--db", str(tmp_path / "study.sqlite"),
+                          "--turn-end", "limit", "--turn-limit", "60", env={**os.environ, "PYTHONFAULTHANDLER": "1"})
     deadline = time.monotonic() + 60
     while services["ALVideoDevice"].position == 0 and time.monotonic() < deadline and process.poll() is None:
         time.sleep(0.05)  # until the first look at the board: the turn's wait has begun
