@@ -20,18 +20,23 @@ def run_cli(*args: str, input: str | None = None) -> subprocess.CompletedProcess
                           input=input)
 
 
-def cli_process(*argv: str, stderr=subprocess.PIPE, **kwargs) -> subprocess.Popen:
-    """``hrcopt ARGV`` in a child process that Ctrl-C (SIGINT) interrupts as in a shell, also when
-    the tests run with Ctrl-C ignored: a shell without job control (a script's ``&``) starts its
-    background jobs so, and SIG_IGN passes on to their children, while a handler is reset to
-    the default at exec. Python's handler is set around the start (from the main thread: no
-    Python code runs in the forked child)."""
+def interruptible_popen(args: list[str], **kwargs) -> subprocess.Popen:
+    """``subprocess.Popen(args, **kwargs)`` for a child that Ctrl-C (SIGINT) interrupts as in a
+    shell, also when the tests run with Ctrl-C ignored: a shell without job control (a script's
+    ``&``) starts its background jobs so, and SIG_IGN passes on to their children, while a
+    handler is reset to the default at exec. Python's handler is set around the start (from the
+    main thread: no Python code runs in the forked child)."""
     previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
-        return subprocess.Popen([sys.executable, "-m", "hrcopt.cli.main", *argv], stdout=subprocess.PIPE, stderr=stderr,
-                                text=True, **kwargs)
+        return subprocess.Popen(args, **kwargs)
     finally:
         signal.signal(signal.SIGINT, previous)
+
+
+def cli_process(*argv: str, stderr=subprocess.PIPE, **kwargs) -> subprocess.Popen:
+    """``hrcopt ARGV`` in a child process that Ctrl-C interrupts as in a shell (:func:`interruptible_popen`)."""
+    return interruptible_popen([sys.executable, "-m", "hrcopt.cli.main", *argv], stdout=subprocess.PIPE, stderr=stderr,
+                               text=True, **kwargs)
 
 
 @pytest.fixture

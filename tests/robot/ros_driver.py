@@ -27,6 +27,8 @@ import threading
 import time
 from pathlib import Path
 
+from tests.conftest import interruptible_popen
+
 ROOT = Path(__file__).resolve().parents[2]
 #: the kinds of the node's topics the driver listens to
 TOPICS = ("decision", "status", "say", "turns")
@@ -268,8 +270,8 @@ def puzzle_main(version: int, argv: list[str]) -> dict:
                     time.sleep(0.1)
 
             threading.Thread(target=publish_images, daemon=True).start()  # the camera's driver first, as docs/robot.md says
-            node = subprocess.Popen(node_command(version, params), env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                                    start_new_session=True)
+            node = interruptible_popen(node_command(version, params), env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                       text=True, start_new_session=True)
             index, turn, delays = 0, 0, []  # the image shown: boards[index]
             received = driver.received
             while True:
@@ -317,8 +319,8 @@ def task_main(version: int, argv: list[str]) -> dict:
         driver = Driver(version)  # listening before the node starts: its first turn is not missed
         try:
             human = driver.transport.publisher("/hrcopt/human", "string")
-            node = subprocess.Popen(node_command(version, {"scenario": scenario, "db": db, "turn_limit": TASK_TURN_LIMIT_S}), env=env,
-                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+            node = interruptible_popen(node_command(version, {"scenario": scenario, "db": db, "turn_limit": TASK_TURN_LIMIT_S}),
+                                       env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
             sent, received = 0, driver.received
             with driver.changed:
                 for line in lines:  # each line (or "-") answers one wait of the node: the (sent + 1)-th human_turn
