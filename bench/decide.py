@@ -14,7 +14,9 @@ from the repository root: ``python bench/decide.py``; it ends with one JSON line
   same new durations written as plain Python for this one tree (Table 2's G, Eq. 13's R and
   Eq. 12's U of the 9 profiles in loops, then the backward induction of the 3 x 3 tree: the
   robot's best reply to each human action, the human's best action), and ``new_over_plain``
-  the ratio; ``solve_only_us`` the backward induction alone on the
+  the ratio: these two in 21 rounds of 1,000 calls, a round of each in turn, their medians, and
+  the ratio the median of the rounds' ratios (a pair of rounds a moment apart: the machine's
+  speed changes within a run); ``solve_only_us`` the backward induction alone on the
   tree in array form, its memo emptied before each call (the tree built once: **all caches
   emptied** of the solve alone);
 * ``decide_us_C*``, **memoised**: one decision of a robot already set up
@@ -133,23 +135,26 @@ def main() -> int:
         return d.decide(iteration.with_state(None), C2, {"human": "g"})
 
     result["all_caches_emptied_us"] = per_call_us(cold, 2_000)[0]
-    new_durations = fresh_durations(2_000 * 7 + 1)
+    rounds, number = 21, 1_000
+    new_durations = fresh_durations(number * rounds + 1)
 
     def new_inputs():
         th, tr = next(new_durations)
         return d.decide(AssemblyTask(Durations((th, 0, th), (tr, 0, tr))).iteration(), C2, {"human": "g"})
 
     new_inputs()
-    result["new_inputs_us"] = per_call_us(new_inputs, 2_000)[0]
-    plain_durations = fresh_durations(2_000 * 7 + 1, seed=12)
+    plain_durations = fresh_durations(number * rounds + 1, seed=12)
 
     def plain():
         return plain_python(*next(plain_durations))
 
     th, tr = 20.0, 60.0
     assert plain_python(th, tr)[0] == d.decide(iteration, C2, {"human": "g"}).profile["robot"]
-    result["plain_python_us"] = per_call_us(plain, 2_000)[0]
-    result["new_over_plain"] = round(result["new_inputs_us"] / result["plain_python_us"], 2)
+    paired = [(timeit.timeit(new_inputs, number=number, timer=time.process_time) / number * 1e6,
+               timeit.timeit(plain, number=number, timer=time.process_time) / number * 1e6) for _ in range(rounds)]
+    result["new_inputs_us"] = round(statistics.median([n for n, _ in paired]), 3)
+    result["plain_python_us"] = round(statistics.median([p for _, p in paired]), 3)
+    result["new_over_plain"] = round(statistics.median([n / p for n, p in paired]), 2)
     tree = d.game(iteration, C2)
 
     def solve():

@@ -91,3 +91,28 @@ def test_an_iteration_for_new_durations_makes_its_agents_when_first_read():
     fewer = derived.with_actions({"robot": ("w", "g")})
     assert fewer.agents[1].action_names == ("w", "g") and fewer.durations == ((7.5, 0.0, 7.5), (0.0, 31.25))
     assert template.durations == ((20.0, 0.0, 20.0), (60.0, 0.0, 60.0))
+
+
+def test_durations_of_any_number_type_or_sequence_give_the_iteration_built_for_them():
+    """Lists and integer seconds take the checked path (:meth:`Agent.checked_durations`): the
+    same iteration as float tuples, and a value off the range still names its action."""
+    template = Iteration(agents(20, 60), Progress(), 80.0)
+    built = Iteration(agents(7, 31), Progress(), 38.0)
+    assert template.with_durations([[7, 0, 7], (31.0, 0.0, 31.0)], 38.0) == built
+    assert template.with_durations(((7, 0, 7), (31, 0, 31)), 38).durations == ((7.0, 0.0, 7.0), (31.0, 0.0, 31.0))
+    with pytest.raises(HrcoptError, match="duration of action 'g' must be 0 or between"):
+        template.with_durations(((float("nan"), 0.0, 7.0), (31.0, 0.0, 31.0)), 38.0)
+
+
+def test_a_copy_with_other_actions_derives_iterations_for_new_durations_of_its_own_actions():
+    """What an iteration keeps for :meth:`Iteration.with_durations` is its own: a copy with
+    fewer actions (or other quantities) derives from its agents and keeps its quantities."""
+    template = Iteration(agents(20, 60), Progress(), 80.0)
+    template.with_durations(((7.5, 0.0, 7.5), (31.25, 0.0, 31.25)), 38.75)  # the template's made once here
+    fewer = template.with_actions({"robot": ("w", "g")})
+    derived = fewer.with_durations(((1.0, 0.0, 1.0), (0.0, 2.0)), 3.0)
+    assert derived.agents[1].action_names == ("w", "g") and derived.durations == ((1.0, 0.0, 1.0), (0.0, 2.0))
+    with pytest.raises(HrcoptError, match="agent 'robot' has 2 actions; got 3 durations"):
+        fewer.with_durations(((1.0, 0.0, 1.0), (0.0, 2.0, 2.0)), 3.0)
+    quantified = template.with_quantities({"t_C1": 4.0}).with_durations(((7.5, 0.0, 7.5), (31.25, 0.0, 31.25)), 38.75)
+    assert quantified.quantities == {"t_C1": 4.0} and quantified == Iteration(agents(7.5, 31.25), Progress(), 38.75).with_quantities({"t_C1": 4.0})

@@ -204,8 +204,13 @@ class DecisionFunction:
         direct = self._direct  # type: ignore[attr-defined]
         if direct is None:
             return self.strategy.solve(self.method.build(iteration, metrics, self.utility), given)
-        return iteration.memo(("decision", self, metrics, tuple(given.items()) if given else ()), lambda: (
-            direct(iteration, metrics, self.utility, given) or self.strategy.solve(self.method.build(iteration, metrics, self.utility), given)))
+        return iteration.memo(("decision", self, metrics, tuple(given.items()) if given else ()), self._solve_directly, iteration, metrics, given)
+
+    def _solve_directly(self, iteration: Iteration, metrics: MetricSet, given: Mapping[str, str] | None) -> Solution:
+        """The strategy's direct solution of the iteration (:meth:`decide`), or, where it has
+        none, the solution of the method's game."""
+        return self._direct(iteration, metrics, self.utility, given) or self.strategy.solve(  # type: ignore[attr-defined]
+            self.method.build(iteration, metrics, self.utility), given)
 
     def feasible_iteration(self, iteration: Iteration, given: Mapping[str, str] | None = None,
                            feasible: Mapping[str, tuple[str, ...]] | None = None) -> Iteration:

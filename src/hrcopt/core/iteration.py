@@ -141,8 +141,8 @@ class Iteration:
         new = object.__new__(Iteration)
         d = new.__dict__
         d.update(mine)
-        if "_derived" in d:
-            del d["_derived"]
+        d.pop("_derived", None)
+        d.pop("_durations_base", None)  # this iteration's (:meth:`with_durations`), not the copy's
         if "agents" in changes:  # the durations and the agents made when first read are the old agents'
             d.pop("_durations", None)
             d.pop("_agents_from", None)
@@ -255,19 +255,49 @@ class Iteration:
         names, kinds and actions, the constraint and the shape of its profiles and tree, this
         iteration's: they are not checked again). Its agents are made when first read
         (:meth:`Agent.with_durations`); a decision reads :attr:`durations` only."""
-        mine = self.__dict__.get("_agents_from") or self.agents
+        base, counts = self.__dict__.get("_durations_base") or self._durations_base()
+        mine = base["_agents_from"]
         if len(durations) != len(mine):
             raise InvalidGameError(f"with_durations needs the durations of each of the {len(mine)} agents "
                                    f"({', '.join(self.agent_names)}), got {len(durations)}")
-        checked = tuple([a.checked_durations(d) for a, d in zip(mine, durations)])
+        given = tuple(durations)
+        checked: tuple | None = given
+        for count, times in zip(counts, given):  # the common case, durations a task has checked already: checked without a call
+            if type(times) is not tuple or len(times) != count:
+                checked = None
+                break
+            for x in times:
+                if type(x) is not float or not (x == 0.0 or MIN_DURATION_S <= x <= MAX_DURATION_S):
+                    checked = None
+                    break
+            if checked is None:
+                break
+        if checked is None:
+            checked = tuple([a.checked_durations(d) for a, d in zip(mine, durations)])
         t = iteration_time if type(iteration_time) is float and MIN_DURATION_S <= iteration_time <= MAX_DURATION_S else check_duration(
             iteration_time, "iteration time t")  # most often a sum of durations already checked: checked without a call
         if t <= 0:
             raise InvalidGameError(f"iteration time t must be > 0 s, got {iteration_time!r}")
-        self.shape  # noqa: B018 - computed here once, the same for every iteration derived (copied with the attributes)
-        new = self._derive(iteration_time=t, _structure=None, state=state, _agents_from=mine, _durations=checked)
-        new.__dict__.pop("agents", None)  # made when first read (__getattr__); absent already when this iteration's are not made yet
+        new = object.__new__(Iteration)
+        d = new.__dict__
+        d.update(base)
+        d["iteration_time"], d["state"], d["_durations"] = t, state, checked
         return new
+
+    def _durations_base(self) -> tuple[dict[str, Any], tuple[int, ...]]:
+        """The attributes of every iteration :meth:`with_durations` derives from this one but
+        its time, state and durations, made once (what :meth:`_derive` would copy and change:
+        the structure and the key made when first asked, the agents when first read, the
+        shape computed here, the same for every one of them, kept), and each agent's number
+        of actions."""
+        self.shape  # noqa: B018 - computed here once, copied with the attributes
+        base = dict(self.__dict__)
+        for name in ("_derived", "agents", "_structure_of", "_key_of", "_durations", "_agents_from"):
+            base.pop(name, None)
+        agents = self.__dict__.get("_agents_from") or self.agents
+        base.update(_structure=None, _key=None, _agents_from=agents)
+        found = self.__dict__["_durations_base"] = (base, tuple([len(a.action_names) for a in agents]))
+        return found
 
     def __getattr__(self, name: str) -> Any:
         """The agents of an iteration made by :meth:`with_durations`, made when first read
@@ -302,8 +332,8 @@ class Iteration:
             return self
         return self.memo(("without_quantities",), lambda: self._derive(quantities={}))
 
-    def memo(self, key: tuple, make: Callable[[], Any]) -> Any:
-        """What ``make()`` derives from this iteration (a copy without quantities, a game
+    def memo(self, key: tuple, make: Callable[..., Any], *args: Any) -> Any:
+        """What ``make(*args)`` derives from this iteration (a copy without quantities, a game
         tree), made once per iteration object: iterations are immutable. The same memo holds
         the utility tables of :meth:`UtilityFunction.utility_table`; a copy in another state
         starts with none."""
@@ -315,7 +345,7 @@ class Iteration:
         else:
             found = memo.get(key)
         if found is None:
-            found = memo[key] = make()
+            found = memo[key] = make(*args)
         return found
 
     def with_actions(self, actions: Mapping[str, tuple[str, ...]]) -> Iteration:

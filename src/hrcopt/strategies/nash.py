@@ -543,7 +543,8 @@ def small_tree_solution(iteration: Iteration, metrics: MetricSet, utility: Utili
     sub = plan.sub
     table, start, leaves = sub.table, sub.start, sub.leaves
     if not behaviour or not any(name in behaviour for name in plan.deciders):  # no chance node in the subgame
-        compiled = plan.rows(iteration)
+        program = plan.program  # compiled: called without rows()
+        compiled = program(iteration) if program is not None else plan.rows(iteration)
         return plan.induction(compiled) if compiled is not None else plan.solve(utility.checked_rows(iteration, metrics, rules, table, leaves))
     values: list = utility.checked_rows(iteration, metrics, rules, table, leaves)
     sets = table.action_sets

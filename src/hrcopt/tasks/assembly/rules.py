@@ -70,15 +70,17 @@ def parse_durations(value: str | float | Sequence[float], who: str) -> tuple[flo
 
 @dataclass(frozen=True)
 class Durations:
-    """t_{A_h} = (g, w, b) and t_{A_r} = (g, w, c) in seconds."""
+    """t_{A_h} = (g, w, b) and t_{A_r} = (g, w, c) in seconds, each given as
+    :func:`parse_durations` reads it: three numbers, one number t for (t, 0, t), or a string
+    such as ``"20,0,20"``."""
 
     human: tuple[float, float, float] = (15.0, 0.0, 15.0)
     robot: tuple[float, float, float] = (45.0, 0.0, 45.0)
 
     def __post_init__(self) -> None:
         d = self.__dict__  # a frozen dataclass's own attributes, set once here
-        human = d["human"] = parse_durations(tuple(self.human), "human")
-        robot = d["robot"] = parse_durations(tuple(self.robot), "robot")
+        human = d["human"] = parse_durations(self.human, "human")
+        robot = d["robot"] = parse_durations(self.robot, "robot")
         if not (human[0] > 0 and human[2] > 0 and robot[0] > 0 and robot[2] > 0):  # g and b, g and c: all but w
             for who, times, names in (("human", human, HUMAN_ACTIONS), ("robot", robot, ROBOT_ACTIONS)):
                 for name, t in zip(names, times):

@@ -62,7 +62,10 @@ def nominal_time(durations: tuple[tuple[float, float, float], ...]) -> float:
     """t of Eq. 12 from each agent's (g, w, b) or (g, w, c) durations: the nominal iteration,
     every agent doing its good action g, the first of {A_h} and {A_r} (Eq. 10, 11; Figure 4:
     t_h + t_r = 20 + 60 = 80 s)."""
-    return sum([times[0] for times in durations])
+    t = 0.0
+    for times in durations:
+        t += times[0]
+    return t
 
 
 @dataclass(frozen=True)
@@ -151,7 +154,8 @@ class AssemblyTask:
     def __post_init__(self) -> None:
         if not isinstance(self.durations, Durations):
             raise InvalidGameError(f"durations must be a hrcopt.tasks.assembly.Durations, got {type(self.durations).__name__}")
-        object.__setattr__(self, "cubes", check_cubes(self.cubes))
+        if type(self.cubes) is not int or self.cubes < 1:  # the common case, an int >= 1, without a call
+            object.__setattr__(self, "cubes", check_cubes(self.cubes))
         if self.correction not in CORRECTIONS:
             raise UnknownNameError(f"unknown correction rule {self.correction!r}; expected one of {', '.join(CORRECTIONS)}")
         if not isinstance(self.last_slot_errors, bool):
@@ -221,8 +225,9 @@ class AssemblyTask:
         if template is not None:
             return template.with_durations(durations, nominal_time(durations))
         agents = self._make_agents()
-        return _TEMPLATES.put(kind, Iteration(
-            agents, AssemblyConstraint(tuple(a.name for a in agents if a.kind == "robot")), nominal_time(durations), "sequential"))
+        template = Iteration(agents, AssemblyConstraint(tuple(a.name for a in agents if a.kind == "robot")), nominal_time(durations), "sequential")
+        template.shape  # noqa: B018 - made before any copy (with_state, with_durations): every iteration of the type then holds this one
+        return _TEMPLATES.put(kind, template)
 
     @staticmethod
     def exact_statistics(jobs: Any, error_ratio: Any, tol: float) -> Any:
@@ -255,7 +260,7 @@ class AssemblyTask:
         else straight from its type's first iteration (a task for new durations: one
         iteration made, not two)."""
         board = Board.empty(self)
-        template = _TEMPLATES.get(cast(Hashable, type(self)))
+        template = _TEMPLATES.get(type(self))  # type: ignore[arg-type] # the task's class (as _make_iteration's cast, without the call)
         if template is None or "_iteration" in self.__dict__:
             return self.iteration_in(board)
         durations = self._agent_durations()
