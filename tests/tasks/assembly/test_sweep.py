@@ -72,6 +72,7 @@ def test_unreachable_scheduler_is_one_clear_error():
     assert time.monotonic() - start < 30
 
 
+@pytest.mark.slow  # the client tries the closed port for reproduce's 10 s connect timeout
 def test_cli_unreachable_scheduler_exits_2():
     proc = subprocess.run([sys.executable, "-m", "hrcopt.cli.main", "reproduce", "--out", "/tmp/hrcopt-unreachable",
                            "--games", "10", "--cluster", "tcp://127.0.0.1:9"], capture_output=True, text=True, timeout=120)
