@@ -18,7 +18,10 @@ with 2-5 actions (generic utilities, one agent in four a chance node), each buil
   small_tree_solution``, a larger one through the tree's shape, the tree and its solution)
   and ``new inputs`` (durations drawn
   anew at every call, none seen before: Figure 4's t_h and t_r, a random tree's action
-  durations; the iteration built in the call, the caches as earlier calls left them); also
+  durations; the iteration built in the call, the caches as earlier calls left them; for the
+  C3 tree the C3 robot's iteration, with Eq. 15's t_C1 and t_C2 computed from the human model
+  for the new durations, which the other two figures' iteration already holds: more work
+  than they do, not a slower path); also
   the backward induction alone on the tree in array form (``solve``) and the readable
   recursion over node objects (``readable``);
 * OpenSpiel (``pyspiel``): the tree loaded from its ``.efg`` text and solved by backward
