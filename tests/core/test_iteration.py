@@ -94,8 +94,8 @@ def test_an_iteration_for_new_durations_makes_its_agents_when_first_read():
 
 
 def test_durations_of_any_number_type_or_sequence_give_the_iteration_built_for_them():
-    """Lists and integer seconds take the checked path (:meth:`Agent.checked_durations`): the
-    same iteration as float tuples, and a value off the range still names its action."""
+    """Lists and integer seconds (:meth:`Agent.checked_durations` reads them): the same
+    iteration as float tuples, and a value off the range names its action."""
     template = Iteration(agents(20, 60), Progress(), 80.0)
     built = Iteration(agents(7, 31), Progress(), 38.0)
     assert template.with_durations([[7, 0, 7], (31.0, 0.0, 31.0)], 38.0) == built

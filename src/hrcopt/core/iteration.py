@@ -255,25 +255,12 @@ class Iteration:
         names, kinds and actions, the constraint and the shape of its profiles and tree, this
         iteration's: they are not checked again). Its agents are made when first read
         (:meth:`Agent.with_durations`); a decision reads :attr:`durations` only."""
-        base, counts = self.__dict__.get("_durations_base") or self._durations_base()
+        base = self.__dict__.get("_durations_base") or self._durations_base()
         mine = base["_agents_from"]
         if len(durations) != len(mine):
             raise InvalidGameError(f"with_durations needs the durations of each of the {len(mine)} agents "
                                    f"({', '.join(self.agent_names)}), got {len(durations)}")
-        given = tuple(durations)
-        checked: tuple | None = given
-        for count, times in zip(counts, given):  # the common case, durations a task has checked already: checked without a call
-            if type(times) is not tuple or len(times) != count:
-                checked = None
-                break
-            for x in times:
-                if type(x) is not float or not (x == 0.0 or MIN_DURATION_S <= x <= MAX_DURATION_S):
-                    checked = None
-                    break
-            if checked is None:
-                break
-        if checked is None:
-            checked = tuple([a.checked_durations(d) for a, d in zip(mine, durations)])
+        checked = tuple([a.checked_durations(d) for a, d in zip(mine, durations)])
         t = iteration_time if type(iteration_time) is float and MIN_DURATION_S <= iteration_time <= MAX_DURATION_S else check_duration(
             iteration_time, "iteration time t")  # most often a sum of durations already checked: checked without a call
         if t <= 0:
@@ -284,20 +271,19 @@ class Iteration:
         d["iteration_time"], d["state"], d["_durations"] = t, state, checked
         return new
 
-    def _durations_base(self) -> tuple[dict[str, Any], tuple[int, ...]]:
+    def _durations_base(self) -> dict[str, Any]:
         """The attributes of every iteration :meth:`with_durations` derives from this one but
         its time, state and durations, made once (what :meth:`_derive` would copy and change:
         the structure and the key made when first asked, the agents when first read, the
-        shape computed here, the same for every one of them, kept), and each agent's number
-        of actions."""
+        shape computed here, the same for every one of them, kept)."""
         self.shape  # noqa: B018 - computed here once, copied with the attributes
         base = dict(self.__dict__)
         for name in ("_derived", "agents", "_structure_of", "_key_of", "_durations", "_agents_from"):
             base.pop(name, None)
         agents = self.__dict__.get("_agents_from") or self.agents
         base.update(_structure=None, _key=None, _agents_from=agents)
-        found = self.__dict__["_durations_base"] = (base, tuple([len(a.action_names) for a in agents]))
-        return found
+        self.__dict__["_durations_base"] = base
+        return base
 
     def __getattr__(self, name: str) -> Any:
         """The agents of an iteration made by :meth:`with_durations`, made when first read

@@ -21,9 +21,9 @@ from __future__ import annotations
 
 import numbers
 import weakref
-from collections.abc import Hashable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, cast
+from typing import Any
 
 from hrcopt.core.agents import Agent
 from hrcopt.core.memo import BoundedCache
@@ -154,8 +154,7 @@ class AssemblyTask:
     def __post_init__(self) -> None:
         if not isinstance(self.durations, Durations):
             raise InvalidGameError(f"durations must be a hrcopt.tasks.assembly.Durations, got {type(self.durations).__name__}")
-        if type(self.cubes) is not int or self.cubes < 1:  # the common case, an int >= 1, without a call
-            object.__setattr__(self, "cubes", check_cubes(self.cubes))
+        object.__setattr__(self, "cubes", check_cubes(self.cubes))
         if self.correction not in CORRECTIONS:
             raise UnknownNameError(f"unknown correction rule {self.correction!r}; expected one of {', '.join(CORRECTIONS)}")
         if not isinstance(self.last_slot_errors, bool):
@@ -220,14 +219,14 @@ class AssemblyTask:
 
     def _make_iteration(self) -> Iteration:
         durations = self._agent_durations()
-        kind = cast(Hashable, type(self))  # the task's class (mypy checks its instances' __hash__ here)
-        template = _TEMPLATES.get(kind)
+        kind = type(self)
+        template = _TEMPLATES.get(kind)  # type: ignore[arg-type] # the task's class (mypy checks its instances' __hash__ here)
         if template is not None:
             return template.with_durations(durations, nominal_time(durations))
         agents = self._make_agents()
         template = Iteration(agents, AssemblyConstraint(tuple(a.name for a in agents if a.kind == "robot")), nominal_time(durations), "sequential")
         template.shape  # noqa: B018 - made before any copy (with_state, with_durations): every iteration of the type then holds this one
-        return _TEMPLATES.put(kind, template)
+        return _TEMPLATES.put(kind, template)  # type: ignore[arg-type]
 
     @staticmethod
     def exact_statistics(jobs: Any, error_ratio: Any, tol: float) -> Any:
@@ -260,7 +259,7 @@ class AssemblyTask:
         else straight from its type's first iteration (a task for new durations: one
         iteration made, not two)."""
         board = Board.empty(self)
-        template = _TEMPLATES.get(type(self))  # type: ignore[arg-type] # the task's class (as _make_iteration's cast, without the call)
+        template = _TEMPLATES.get(type(self))  # type: ignore[arg-type] # the task's class, as in _make_iteration
         if template is None or "_iteration" in self.__dict__:
             return self.iteration_in(board)
         durations = self._agent_durations()
