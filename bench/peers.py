@@ -21,13 +21,19 @@ with 2-5 actions (generic utilities, one agent in four a chance node), each buil
   durations; the iteration built in the call, the caches as earlier calls left them; for the
   C3 tree the C3 robot's iteration, with Eq. 15's t_C1 and t_C2 computed from the human model
   for the new durations, which the other two figures' iteration already holds: more work
-  than they do, not a slower path); also
+  than they do, not a slower path); ``utilities``, the part of all caches emptied that is
+  Eq. 7 alone (every cache emptied, then ``utility_table``: the profile table with the task's
+  constraint G asked per profile and agent, the metric set's rules R per cell and the
+  form, no tree and no solve); also
   the backward induction alone on the tree in array form (``solve``) and the readable
   recursion over node objects (``readable``);
 * OpenSpiel (``pyspiel``): the tree loaded from its ``.efg`` text and solved by backward
   induction over OpenSpiel's states (the load is in the time: it is how the tree reaches it;
   OpenSpiel keeps nothing between calls, so its time is set beside both of hrcopt's figures
-  without a cache: ``openspiel_over_emptied`` and ``openspiel_over_new``);
+  without a cache: ``openspiel_over_emptied`` and ``openspiel_over_new``; its utilities are
+  numbers in the ``.efg`` text, where hrcopt computes them from the rules, so
+  ``openspiel_over_utilities`` is the most ``openspiel_over_emptied`` could be with a solve
+  that cost nothing);
 * nashpy: the induced normal form (two agents, at most 2,000 cells), its equilibria by vertex
   enumeration; an equilibrium is subgame perfect or not;
 * Gambit (``pygambit``): the ``.efg`` text read and solved by ``logit_solve`` (its logit
@@ -240,6 +246,10 @@ def measure(name: str, iteration: Iteration, new_iteration, metrics, utility=Non
         clear_caches()  # every cache of the library
         return d.decide(iteration.with_state(None), metrics)
 
+    def utilities():
+        clear_caches()
+        return d.utility.utility_table(iteration.with_state(None), metrics)
+
     def solve_only():
         tree.arrays.memo.clear()
         return SubgamePerfect().solve(tree)
@@ -250,6 +260,7 @@ def measure(name: str, iteration: Iteration, new_iteration, metrics, utility=Non
         row["hrcopt_memoised_given_us"] = round(per_call_us(lambda: d.decide(iteration, metrics, given))[0], 3)
     row["hrcopt_emptied_us"] = round(per_call_us(cold)[0], 2)
     row["hrcopt_new_us"] = round(per_call_us(lambda: d.decide(new_iteration(), metrics))[0], 2)
+    row["hrcopt_utilities_us"] = round(per_call_us(utilities)[0], 2)
     row["hrcopt_solve_us"] = round(per_call_us(solve_only)[0], 2)
     row["hrcopt_readable_us"] = round(per_call_us(lambda: SubgamePerfect().solve_readable(readable_tree))[0], 2)
     assert cold() == solution and SubgamePerfect().solve_readable(readable_tree).plan == solution.plan
@@ -281,6 +292,7 @@ def measure(name: str, iteration: Iteration, new_iteration, metrics, utility=Non
             row[f"{peer}_over_memoised"] = round(row[f"{peer}_us"] / row["hrcopt_memoised_us"], 1)
             row[f"{peer}_over_emptied"] = round(row[f"{peer}_us"] / row["hrcopt_emptied_us"], 2)
             row[f"{peer}_over_new"] = round(row[f"{peer}_us"] / row["hrcopt_new_us"], 2)
+            row[f"{peer}_over_utilities"] = round(row[f"{peer}_us"] / row["hrcopt_utilities_us"], 2)
     return row
 
 
@@ -312,7 +324,7 @@ def main(argv: list[str] | None = None) -> int:
         peers = "  ".join(f"{p} {r[p + '_us']:.1f} us ({r[p + '_over_memoised']}x memoised, {r[p + '_over_emptied']}x "
                           f"emptied, {r[p + '_over_new']}x new)" for p in ("openspiel", "nashpy", "gambit") if p + "_us" in r)
         print(f"{r['tree']:<42} nodes {r['nodes']:>5}  hrcopt memoised {r['hrcopt_memoised_us']:.2f} us, all caches emptied "
-              f"{r['hrcopt_emptied_us']:.1f} us, new inputs {r['hrcopt_new_us']:.1f} us, solve {r['hrcopt_solve_us']:.1f} us, "
+              f"{r['hrcopt_emptied_us']:.1f} us (utilities {r['hrcopt_utilities_us']:.1f} us), new inputs {r['hrcopt_new_us']:.1f} us, solve {r['hrcopt_solve_us']:.1f} us, "
               f"readable {r['hrcopt_readable_us']:.1f} us  {peers}", file=sys.stderr)
     fig4 = rows[1]
     randoms = rows[3:]
@@ -328,10 +340,13 @@ def main(argv: list[str] | None = None) -> int:
         "figure4_C2_openspiel_over_memoised": fig4.get("openspiel_over_memoised"),
         "figure4_C2_openspiel_over_emptied": fig4.get("openspiel_over_emptied"),
         "figure4_C2_openspiel_over_new": fig4.get("openspiel_over_new"),
+        "figure4_C2_utilities_us": fig4["hrcopt_utilities_us"], "figure4_C2_openspiel_over_utilities": fig4.get("openspiel_over_utilities"),
         "random_median_memoised_us": med("hrcopt_memoised_us", randoms), "random_median_emptied_us": med("hrcopt_emptied_us", randoms),
         "random_median_new_us": med("hrcopt_new_us", randoms), "random_median_openspiel_us": med("openspiel_us", randoms),
         "random_median_openspiel_over_emptied": med("openspiel_over_emptied", randoms),
         "random_median_openspiel_over_new": med("openspiel_over_new", randoms),
+        "random_median_utilities_us": med("hrcopt_utilities_us", randoms),
+        "random_median_openspiel_over_utilities": med("openspiel_over_utilities", randoms),
         "random_median_gambit_us": med("gambit_us", randoms),
         "all_openspiel_agree": all(r.get("openspiel_agrees", True) for r in rows),
         "all_gambit_agree": all(r.get("gambit_agrees", True) for r in rows),

@@ -167,6 +167,49 @@ def test_the_plain_python_table_is_the_array_table_bit_for_bit(case, monkeypatch
             assert list(plain) == uncached_profiles(it, metrics, form)
 
 
+@dataclass(frozen=True)
+class Sequence:
+    """R = 1 + the agent's position + the index of its action (asked profile by profile)."""
+
+    quantities = ()
+
+    def reward(self, profile: ActionProfile, agent: int, progress: tuple[float, ...], iteration: Iteration) -> float:
+        return 1.0 + agent + int(profile.actions[agent][1:])
+
+
+@dataclass(frozen=True)
+class VectorisedSequence(Sequence):
+    """The same R, also for every profile at once (``rewards``)."""
+
+    def rewards(self, table, durations, iteration):  # noqa: ANN001, ANN201
+        import numpy as np
+
+        return np.array([[self.reward(p, i, g, iteration) for i in range(len(g))] for p, g in zip(table.profiles, table.progress)])
+
+
+@pytest.mark.parametrize("rule", [Sequence(), VectorisedSequence()])
+def test_a_large_table_takes_the_arrays_only_when_every_rule_gives_its_rewards(rule, monkeypatch):
+    # 5 x 5 x 5 = 125 profiles, above PLAIN_PYTHON_PROFILES: a rule asked profile by profile is
+    # asked within rows (the arrays would only convert its numbers); a rule with rewards is asked
+    # once, over arrays. The numbers are Eq. 12's either way, to the last bit.
+    from hrcopt.core import utility
+
+    agents = tuple(Agent(f"a{i}", "robot", tuple(Action(f"x{j}", 1.0 + i + j) for j in range(5))) for i in range(3))
+    iteration = Iteration(agents, Progress(), 6.0)
+    metrics = MetricSet("sequence", (WeightedReward(("time",), rule),))
+    taken = []
+    for name in ("rows", "_array_table"):
+        method = getattr(utility.UtilityFunction, name)
+        monkeypatch.setattr(utility.UtilityFunction, name,
+                            lambda self, *args, _m=method, _n=name: (taken.append(_n), _m(self, *args))[1])
+    table = UtilityFunction()._checked_table(iteration, metrics, metrics.rules_in(iteration))
+    monkeypatch.undo()
+    assert len(table) == 125 > utility.PLAIN_PYTHON_PROFILES
+    assert taken == (["_array_table"] if isinstance(rule, VectorisedSequence) else ["rows"])
+    assert _signed(table) == _signed(uncached_profiles(iteration, metrics, UtilityFunction()))
+    assert table[-1] == (6.0, 6.0, 6.0)  # (x4, x4, x4): U = G R t / t_a = 1 * (5 + i) * 6 / (5 + i)
+
+
 def uncached_profiles(iteration: Iteration, metrics: MetricSet, form: UtilityFunction) -> list[tuple[float, ...]]:
     import itertools
 

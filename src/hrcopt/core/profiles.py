@@ -15,9 +15,10 @@ from dataclasses import dataclass
 from hrcopt.errors import InvalidGameError
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class ActionProfile:
-    """``(A)^k`` of Eq. 5: one action name per agent, in the agents' order."""
+    """``(A)^k`` of Eq. 5: one action name per agent, in the agents' order. Slotted: a table of
+    profiles makes one per leaf, and every rule reads its ``actions``."""
 
     agents: tuple[str, ...]
     actions: tuple[str, ...]
@@ -30,10 +31,9 @@ class ActionProfile:
     def of(cls, agents: tuple[str, ...], actions: tuple[str, ...]) -> ActionProfile:
         """The profile of ``actions`` (one per agent, in order: the caller's guarantee, as
         ``itertools.product`` over the agents' actions gives them), without the check."""
-        profile = object.__new__(cls)
-        d = profile.__dict__
-        d["agents"] = agents
-        d["actions"] = actions
+        profile = _new(cls)
+        _set_agents(profile, agents)
+        _set_actions(profile, actions)
         return profile
 
     def __getitem__(self, agent: str) -> str:
@@ -47,6 +47,11 @@ class ActionProfile:
 
     def __str__(self) -> str:
         return "(" + ", ".join(f"{g}:{a}" for g, a in zip(self.agents, self.actions)) + ")"
+
+
+_new = object.__new__
+_set_agents = ActionProfile.agents.__set__  # type: ignore[misc, attr-defined] # the slots' own setters (the frozen class refuses setattr)
+_set_actions = ActionProfile.actions.__set__  # type: ignore[misc, attr-defined]
 
 
 @dataclass(frozen=True)

@@ -296,10 +296,13 @@ class ProfileTable:
         flat = [float(task_progress(p, i)) for p in profiles for i in n]
         progress = tuple(zip(*[iter(flat)] * len(n)))  # one row of the agents' G per profile
         offsets = itertools.accumulate([len(a) for a in action_sets[:-1]], initial=0)
-        index = tuple(itertools.product(*(range(o, o + len(a)) for o, a in zip(offsets, action_sets))))
+        index = tuple(itertools.product(*[range(o, o + len(a)) for o, a in zip(offsets, action_sets)]))
         on_scale = set(flat) <= {-1.0, 0.0, 1.0}  # Table 2's scale (NaN is not on it)
-        moving_slots = frozenset(itertools.compress(itertools.chain.from_iterable(index), [g != 0 for g in flat]))
-        return _PROFILES.put(shape, cls(action_sets, actions, profiles, progress, index, on_scale, moving_slots))
+        moving_slots = frozenset(itertools.compress(itertools.chain.from_iterable(index), flat))  # G != 0 (a NaN too)
+        table = object.__new__(cls)  # the fields as computed, without the frozen dataclass's __init__
+        table.__dict__.update(action_sets=action_sets, actions=actions, profiles=profiles, progress=progress, index=index,
+                              on_scale=on_scale, moving_slots=moving_slots)
+        return _PROFILES.put(shape, table)
 
     def _array(self, name: str, make: Callable[[], np.ndarray]) -> np.ndarray:
         """A read-only array of the table, made when first asked (a table small enough for f_u
@@ -355,30 +358,15 @@ class UtilityTable(tuple):
 
 
 #: f_u over a profile table of at most this many profiles is computed in plain Python, profile by
-#: profile (each rule's ``reward``); above, a rule at a time over arrays (each rule's ``rewards``):
-#: on the assembly task's 9 profiles numpy's call overhead exceeds the whole loop.
+#: profile (each rule's ``reward``); above, a rule at a time over arrays when every rule gives
+#: its ``rewards`` (else profile by profile still): on the assembly task's 9 profiles numpy's call
+#: overhead exceeds the whole loop.
 PLAIN_PYTHON_PROFILES = 64
 
 
-def _rewards(rule: Any, table: ProfileTable, durations: np.ndarray, iteration: Iteration, needed: np.ndarray | None) -> np.ndarray:
-    """R of ``rule`` in every profile, shape (profiles, agents): its ``rewards`` when it has
-    them, else its ``reward`` profile by profile (only where ``needed``: with Eq. 12, where
-    G != 0; 0 elsewhere)."""
-    vectorised = getattr(rule, "rewards", None)
-    if vectorised is not None:
-        return np.asarray(vectorised(table, durations, iteration), dtype=float).reshape(table.G.shape)
-    return np.array(_reward_rows(rule, table, iteration, needed is not None), dtype=float).reshape(table.G.shape)
-
-
-def _reward_rows(rule: Any, table: ProfileTable, iteration: Iteration, moving_only: bool) -> list[list[float]]:
-    """R of ``rule`` in every profile by its ``reward``, one list per profile (with
-    ``moving_only``, asked only where G != 0, 0 elsewhere: Eq. 12 multiplies it by G)."""
-    n = range(len(table.action_sets))
-    reward = rule.reward
-    if not moving_only:
-        return [[reward(profile, i, progress, iteration) for i in n] for profile, progress in zip(table.profiles, table.progress)]
-    return [[reward(profile, i, progress, iteration) if progress[i] != 0 else 0.0 for i in n]
-            for profile, progress in zip(table.profiles, table.progress)]
+def _rewards(rule: Any, table: ProfileTable, durations: np.ndarray, iteration: Iteration) -> np.ndarray:
+    """R of ``rule`` in every profile, shape (profiles, agents): its ``rewards``."""
+    return np.asarray(rule.rewards(table, durations, iteration), dtype=float).reshape(table.G.shape)
 
 
 def _moving_without_time(table: ProfileTable, flat: list[float]) -> None:
@@ -448,10 +436,12 @@ class UtilityFunction:
 
     def _checked_table(self, iteration: Iteration, metrics: MetricSet, rules: tuple[tuple[float, Any], ...]) -> UtilityTable:
         """Eq. 7 over every profile (:meth:`checked_rows`; a table of more than
-        :data:`PLAIN_PYTHON_PROFILES` profiles over arrays, a rule at a time: the same numbers,
-        in the same order of operations), checked as :meth:`checked_rows` checks it."""
+        :data:`PLAIN_PYTHON_PROFILES` profiles whose rules all give their ``rewards`` over
+        arrays, a rule at a time: the same numbers, in the same order of operations; a rule
+        asked profile by profile is asked within :meth:`rows`, the arrays would only add their
+        conversions), checked as :meth:`checked_rows` checks it."""
         profiles = ProfileTable.of(iteration)
-        if len(profiles.profiles) <= PLAIN_PYTHON_PROFILES:
+        if len(profiles.profiles) <= PLAIN_PYTHON_PROFILES or any(getattr(rule, "rewards", None) is None for _, rule in rules):
             return UtilityTable(self.checked_rows(iteration, metrics, rules, profiles, range(len(profiles.profiles))))
         flat = [t for durations in iteration.durations for t in durations]
         return self._checked(iteration, metrics, profiles, lambda: self._array_table(iteration, rules, profiles, flat))
@@ -577,8 +567,8 @@ class UtilityFunction:
 
     def _array_table(self, iteration: Iteration, rules: tuple[tuple[float, Any], ...], table: ProfileTable,
                      flat: list[float]) -> UtilityTable:
-        """:meth:`rows` of every profile over arrays, a rule at a time (each rule's ``rewards``,
-        or its ``reward`` profile by profile)."""
+        """:meth:`rows` of every profile over arrays, a rule at a time (each rule's
+        ``rewards``)."""
         form, t = self.form, iteration.iteration_time
         G = table.G
         durations = np.array(flat)[table.slots]
@@ -586,7 +576,7 @@ class UtilityFunction:
         if rules:  # sum(eps_m R_m) as Python sums it: 0 + eps_1 R_1 + ... (0 + -0.0 is 0.0)
             reward: Any = 0.0
             for w, rule in rules:
-                term = _rewards(rule, table, durations, iteration, table.moving if eq_12 else None)
+                term = _rewards(rule, table, durations, iteration)
                 reward = reward + (term if w == 1.0 else w * term)
         else:
             reward = np.ones(G.shape)

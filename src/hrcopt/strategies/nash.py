@@ -354,9 +354,10 @@ class _Subgame:
         nodes: list[tuple[int, int, tuple[str, ...]]] = []
         if start == 0:
             level: list[tuple[str, ...]] = [()]
-            for d in range(len(sets)):
+            for d in range(len(sets) - 1):
                 nodes.extend((d, i, h) for i, h in enumerate(level))
                 level = [h + (a,) for h in level for a in sets[d]]
+            nodes.extend((len(sets) - 1, i, h) for i, h in enumerate(level))  # the last agent's nodes (the leaves' histories unneeded)
         else:
             def visit(d: int, i: int, h: tuple[str, ...]) -> None:
                 if d == len(sets):
