@@ -62,13 +62,16 @@ class Action:
     units: float = 0.0
 
     def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not self.name:
-            raise InvalidGameError(f"an action name must be a non-empty string, got {self.name!r}")
-        object.__setattr__(self, "duration", check_duration(self.duration, f"duration of action {self.name!r}"))
-        units = self.units
-        if isinstance(units, bool) or not isinstance(units, (int, float)) or not math.isfinite(units) or units < 0:
-            raise InvalidGameError(f"units of action {self.name!r} must be a finite number >= 0 (N_c of Eq. 15), got {units!r}")
-        object.__setattr__(self, "units", float(units))
+        d = self.__dict__  # a frozen dataclass's own attributes, set once here
+        name, seconds, units = d["name"], d["duration"], d["units"]
+        if not isinstance(name, str) or not name:
+            raise InvalidGameError(f"an action name must be a non-empty string, got {name!r}")
+        if type(seconds) is not float or not (seconds == 0.0 or MIN_DURATION_S <= seconds <= MAX_DURATION_S):  # a float in range is kept
+            d["duration"] = check_duration(seconds, f"duration of action {name!r}")
+        if type(units) is not float or not 0.0 <= units < math.inf:  # a finite float >= 0 is kept (NaN fails)
+            if isinstance(units, bool) or not isinstance(units, (int, float)) or not math.isfinite(units) or units < 0:
+                raise InvalidGameError(f"units of action {name!r} must be a finite number >= 0 (N_c of Eq. 15), got {units!r}")
+            d["units"] = float(units)
 
 
 @dataclass(frozen=True)
@@ -80,20 +83,21 @@ class Agent:
     actions: tuple[Action, ...] = field(default=())
 
     def __post_init__(self) -> None:
+        d = self.__dict__  # a frozen dataclass's own attributes, set once here
         if self.kind not in ("human", "robot"):
             raise InvalidGameError(f"agent {self.name!r}: kind must be 'human' or 'robot', got {self.kind!r}")
-        object.__setattr__(self, "actions", tuple(self.actions))
-        if not self.actions:
+        actions = d["actions"] = tuple(d["actions"])
+        if not actions:
             raise InvalidGameError(f"agent {self.name!r} has no feasible action; expected at least one")
-        names = [a.name for a in self.actions]
+        names = tuple([a.name for a in actions])
         if len(set(names)) != len(names):
-            raise InvalidGameError(f"agent {self.name!r} has duplicate action names {names}")
-        durations = tuple([a.duration for a in self.actions])
-        object.__setattr__(self, "_names", tuple(names))
-        object.__setattr__(self, "_by_name", {a.name: a for a in self.actions})
-        object.__setattr__(self, "_positions", {a: k for k, a in enumerate(names)})
-        object.__setattr__(self, "_durations", durations)
-        object.__setattr__(self, "_hash", hash((self.name, self.kind, tuple(names), durations)))
+            raise InvalidGameError(f"agent {self.name!r} has duplicate action names {list(names)}")
+        durations = tuple([a.duration for a in actions])
+        d["_names"] = names
+        d["_by_name"] = dict(zip(names, actions))
+        d["_positions"] = {a: k for k, a in enumerate(names)}
+        d["_durations"] = durations
+        d["_hash"] = hash((self.name, self.kind, names, durations))
 
     def __getattr__(self, name: str) -> Any:
         """The actions of an agent made by :meth:`with_durations`, made when first read (a

@@ -247,13 +247,15 @@ def _shape(action_sets: tuple[tuple[str, ...], ...]) -> _Shape:
     level: list[History] = [()]
     for depth, names in enumerate(action_sets):
         start = len(agent)
-        following: list[History] = []
         offset = start + len(level)
+        m = len(names)
+        agent.extend([depth] * len(level))
+        first.extend(range(offset, offset + m * len(level), m))
+        actions.extend([names] * len(level))
+        singles = [(a,) for a in names]
+        following: list[History] = []
         for h in level:
-            agent.append(depth)
-            first.append(offset + len(following))
-            actions.append(names)
-            following.extend(h + (a,) for a in names)
+            following.extend(map(h.__add__, singles))  # h + (a,) for each action, in C
         levels.append(range(start, start + len(level)))
         history.extend(following)
         level = following

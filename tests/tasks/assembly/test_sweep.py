@@ -73,13 +73,15 @@ def test_unreachable_scheduler_is_one_clear_error():
 
 
 @pytest.mark.slow  # the client tries the closed port for reproduce's 10 s connect timeout
-def test_cli_unreachable_scheduler_exits_2():
-    proc = subprocess.run([sys.executable, "-m", "hrcopt.cli.main", "reproduce", "--out", "/tmp/hrcopt-unreachable",
+def test_cli_unreachable_scheduler_exits_2(tmp_path):
+    out = tmp_path / "out"
+    proc = subprocess.run([sys.executable, "-m", "hrcopt.cli.main", "reproduce", "--out", str(out),
                            "--games", "10", "--cluster", "tcp://127.0.0.1:9"], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert lines[-1].startswith("hrcopt: error: cannot reach the Dask scheduler"), proc.stderr
     assert "Traceback" not in proc.stderr
+    assert not out.exists()  # nothing written: no half-made results directory
 
 
 def test_exact_sweep_matches_pointwise():
