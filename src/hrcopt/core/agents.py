@@ -63,15 +63,14 @@ class Action:
 
     def __post_init__(self) -> None:
         d = self.__dict__  # a frozen dataclass's own attributes, set once here
-        name, seconds, units = d["name"], d["duration"], d["units"]
+        name, given, units = d["name"], d["duration"], d["units"]
         if not isinstance(name, str) or not name:
             raise InvalidGameError(f"an action name must be a non-empty string, got {name!r}")
-        if type(seconds) is not float or not (seconds == 0.0 or MIN_DURATION_S <= seconds <= MAX_DURATION_S):  # a float in range is kept
-            d["duration"] = check_duration(seconds, f"duration of action {name!r}")
-        if type(units) is not float or not 0.0 <= units < math.inf:  # a finite float >= 0 is kept (NaN fails)
-            if isinstance(units, bool) or not isinstance(units, (int, float)) or not math.isfinite(units) or units < 0:
-                raise InvalidGameError(f"units of action {name!r} must be a finite number >= 0 (N_c of Eq. 15), got {units!r}")
-            d["units"] = float(units)
+        seconds = duration_or_none(given)  # the check without its message, made only for a duration it refuses
+        d["duration"] = seconds if seconds is not None else check_duration(given, f"duration of action {name!r}")
+        if isinstance(units, bool) or not isinstance(units, (int, float)) or not 0 <= units < math.inf:  # NaN fails too
+            raise InvalidGameError(f"units of action {name!r} must be a finite number >= 0 (N_c of Eq. 15), got {units!r}")
+        d["units"] = units if type(units) is float else float(units)
 
 
 @dataclass(frozen=True)
