@@ -16,7 +16,11 @@ from the repository root: ``python bench/decide.py``; it ends with one JSON line
   robot's best reply to each human action, the human's best action), and ``new_over_plain``
   the ratio: these two in 21 rounds of 1,000 calls, a round of each in turn, their medians, and
   the ratio the median of the rounds' ratios (a pair of rounds a moment apart: the machine's
-  speed changes within a run); ``solve_only_us`` the backward induction alone on the
+  speed changes within a run); ``new_iteration_us``, **new inputs** too, in the same rounds:
+  the durations drawn anew at every call, the iteration for them derived from Figure 4's by
+  ``Iteration.with_durations`` (no task built: a sweep over durations of one task, the core
+  path any task's iterations take), and ``new_iteration_over_plain`` its ratio to plain
+  Python as above; ``solve_only_us`` the backward induction alone on the
   tree in array form, its memo emptied before each call (the tree built once: **all caches
   emptied** of the solve alone);
 * ``decide_us_C*``, **memoised**: one decision of a robot already set up
@@ -148,13 +152,27 @@ def main() -> int:
     def plain():
         return plain_python(*next(plain_durations))
 
-    th, tr = 20.0, 60.0
-    assert plain_python(th, tr)[0] == d.decide(iteration, C2, {"human": "g"}).profile["robot"]
-    paired = [(timeit.timeit(new_inputs, number=number, timer=time.process_time) / number * 1e6,
-               timeit.timeit(plain, number=number, timer=time.process_time) / number * 1e6) for _ in range(rounds)]
-    result["new_inputs_us"] = round(statistics.median([n for n, _ in paired]), 3)
-    result["plain_python_us"] = round(statistics.median([p for _, p in paired]), 3)
-    result["new_over_plain"] = round(statistics.median([n / p for n, p in paired]), 2)
+    derived_durations = fresh_durations(number * rounds + 1, seed=13)
+
+    def new_iteration():
+        th, tr = next(derived_durations)
+        return d.decide(iteration.with_durations(((th, 0.0, th), (tr, 0.0, tr)), th + tr, iteration.state), C2, {"human": "g"})
+
+    new_iteration()
+    for th, tr in ((20.0, 60.0), (30.5, 12.25), (7.0, 90.0)):
+        task_path = d.decide(AssemblyTask(Durations((th, 0, th), (tr, 0, tr))).iteration(), C2, {"human": "g"})
+        derived = d.decide(iteration.with_durations(((th, 0.0, th), (tr, 0.0, tr)), th + tr, iteration.state), C2, {"human": "g"})
+        assert plain_python(th, tr)[0] == task_path.profile["robot"] and task_path == derived, (th, tr)
+
+    def us(fn) -> float:
+        return timeit.timeit(fn, number=number, timer=time.process_time) / number * 1e6
+
+    paired = [(us(new_inputs), us(new_iteration), us(plain)) for _ in range(rounds)]
+    result["new_inputs_us"] = round(statistics.median([n for n, _, _ in paired]), 3)
+    result["new_iteration_us"] = round(statistics.median([i for _, i, _ in paired]), 3)
+    result["plain_python_us"] = round(statistics.median([p for _, _, p in paired]), 3)
+    result["new_over_plain"] = round(statistics.median([n / p for n, _, p in paired]), 2)
+    result["new_iteration_over_plain"] = round(statistics.median([i / p for _, i, p in paired]), 2)
     tree = d.game(iteration, C2)
 
     def solve():
