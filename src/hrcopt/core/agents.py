@@ -9,6 +9,7 @@ every strategy uses to break ties.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -35,20 +36,35 @@ def check_duration(value: object, what: str) -> float:
         float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
         raise InvalidDurationError(f"{what} must be a number of seconds, got {value!r}") from None
+    except OverflowError:  # a number, too large for a float
+        pass
     raise InvalidDurationError(f"{what} must be 0 or between {MIN_DURATION_S:g} and {MAX_DURATION_S:g} s, got {value!r}")
+
+
+def durations_or_none(values: Sequence[object]) -> tuple[float, ...] | None:
+    """``values`` as float durations in seconds when :func:`check_duration` accepts every one,
+    else None: the rule of a duration, written once (0, or within [:data:`MIN_DURATION_S`,
+    :data:`MAX_DURATION_S`]), checked without a call per value (an agent's durations, a task's
+    new ones); the message of the first bad one is made by :func:`check_duration`."""
+    seconds = values
+    for t in values:
+        if type(t) is not float:  # ints, numpy numbers, strings: all converted, once
+            try:
+                seconds = tuple(map(float, values))  # type: ignore[arg-type]
+            except (TypeError, ValueError, OverflowError):
+                return None
+            break
+    for t in seconds:
+        if not (t == 0 or MIN_DURATION_S <= t <= MAX_DURATION_S):  # type: ignore[operator] # NaN fails both
+            return None
+    return seconds if type(seconds) is tuple else tuple(seconds)  # type: ignore[arg-type]
 
 
 def duration_or_none(value: object) -> float | None:
     """``value`` as a float duration in seconds when :func:`check_duration` accepts it, else None
-    (the check without its message: many durations are checked at once, and the message of the
-    first bad one is made by :func:`check_duration`)."""
-    try:
-        seconds = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        return None
-    if seconds == 0 or MIN_DURATION_S <= seconds <= MAX_DURATION_S:  # NaN fails both
-        return seconds
-    return None
+    (:func:`durations_or_none` of the one value)."""
+    seconds = durations_or_none((value,))
+    return None if seconds is None else seconds[0]
 
 
 @dataclass(frozen=True)
@@ -157,14 +173,11 @@ class Agent:
         names = self._names  # type: ignore[attr-defined]
         if len(durations) != len(names):
             raise InvalidDurationError(f"agent {self.name!r} has {len(names)} actions; got {len(durations)} durations")
-        for t in durations:  # the common case, durations a task has checked already, without a call per duration
-            if type(t) is not float or not (t == 0.0 or MIN_DURATION_S <= t <= MAX_DURATION_S):
-                seconds = tuple([duration_or_none(t) for t in durations])
-                if None in seconds:
-                    for name, value in zip(names, durations):
-                        check_duration(value, f"duration of action {name!r}")
-                return seconds  # type: ignore[return-value]
-        return tuple(durations)
+        seconds = durations_or_none(durations)
+        if seconds is None:
+            for name, value in zip(names, durations):
+                check_duration(value, f"duration of action {name!r}")  # raises for the first refused
+        return seconds  # type: ignore[return-value]
 
     def with_durations(self, durations: tuple[float, ...]) -> Agent:
         """The same agent with the duration of each of its actions, in order, replaced by

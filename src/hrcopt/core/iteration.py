@@ -10,7 +10,7 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal, Protocol
 
-from hrcopt.core.agents import MAX_DURATION_S, MIN_DURATION_S, Agent, check_duration
+from hrcopt.core.agents import Agent, check_duration, duration_or_none
 from hrcopt.core.memo import HashedKey, snapshot, value_key
 from hrcopt.core.profiles import ActionProfile
 from hrcopt.errors import InvalidGameError, InvalidProbabilityError
@@ -261,9 +261,9 @@ class Iteration:
             raise InvalidGameError(f"with_durations needs the durations of each of the {len(mine)} agents "
                                    f"({', '.join(self.agent_names)}), got {len(durations)}")
         checked = tuple([a.checked_durations(d) for a, d in zip(mine, durations)])
-        t = iteration_time if type(iteration_time) is float and MIN_DURATION_S <= iteration_time <= MAX_DURATION_S else check_duration(
-            iteration_time, "iteration time t")  # most often a sum of durations already checked: checked without a call
-        if t <= 0:
+        t = duration_or_none(iteration_time)
+        if not t:  # refused, or 0 s (Eq. 12 divides by t)
+            check_duration(iteration_time, "iteration time t")  # raises for a value it refuses
             raise InvalidGameError(f"iteration time t must be > 0 s, got {iteration_time!r}")
         new = object.__new__(Iteration)
         d = new.__dict__

@@ -14,7 +14,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from hrcopt.core.agents import MAX_DURATION_S, MIN_DURATION_S, Action, Agent, check_duration
+from hrcopt.core.agents import Action, Agent, check_duration, durations_or_none
 from hrcopt.core.memo import BoundedCache
 from hrcopt.core.profiles import ActionProfile
 from hrcopt.errors import InvalidDurationError, UnknownActionError
@@ -43,15 +43,10 @@ def parse_durations(value: str | float | Sequence[float], who: str) -> tuple[flo
     """Durations of an agent's three actions. One number t means (t, 0, t): the good and the
     bad/correct actions take t, a wait 0 s (the paper's simulations); three numbers give the
     g, w, b (human) or g, w, c (robot) durations."""
-    if type(value) is tuple and len(value) == 3:  # the common case: three numbers, checked as check_duration does, without a call each
-        try:
-            g, w, x = times = (float(value[0]), float(value[1]), float(value[2]))
-        except (TypeError, ValueError):
-            pass
-        else:
-            if (g == 0 or MIN_DURATION_S <= g <= MAX_DURATION_S) and (w == 0 or MIN_DURATION_S <= w <= MAX_DURATION_S) and (
-                    x == 0 or MIN_DURATION_S <= x <= MAX_DURATION_S):  # NaN fails both
-                return times
+    if type(value) is tuple and len(value) == 3:  # the common case: three numbers, checked at once
+        times = durations_or_none(value)
+        if times is not None:
+            return times  # type: ignore[return-value]
     if isinstance(value, str):
         parts: list = [p.strip() for p in value.split(",")]
     elif isinstance(value, (int, float)):
