@@ -260,7 +260,7 @@ class Iteration:
         if len(durations) != len(mine):
             raise InvalidGameError(f"with_durations needs the durations of each of the {len(mine)} agents "
                                    f"({', '.join(self.agent_names)}), got {len(durations)}")
-        checked = tuple([a.checked_durations(d) for a, d in zip(mine, durations)])
+        checked = tuple(map(Agent.checked_durations, mine, durations))  # no comprehension's frame (Python 3.11)
         t = duration_or_none(iteration_time)
         if not t:  # refused, or 0 s (Eq. 12 divides by t)
             check_duration(iteration_time, "iteration time t")  # raises for a value it refuses
