@@ -168,7 +168,7 @@ def test_the_plain_python_table_is_the_array_table_bit_for_bit(case, monkeypatch
 
 
 @dataclass(frozen=True)
-class Sequence:
+class ByActionIndex:
     """R = 1 + the agent's position + the index of its action (asked profile by profile)."""
 
     quantities = ()
@@ -178,7 +178,7 @@ class Sequence:
 
 
 @dataclass(frozen=True)
-class VectorisedSequence(Sequence):
+class VectorisedByActionIndex(ByActionIndex):
     """The same R, also for every profile at once (``rewards``)."""
 
     def rewards(self, table, durations, iteration):  # noqa: ANN001, ANN201
@@ -187,7 +187,7 @@ class VectorisedSequence(Sequence):
         return np.array([[self.reward(p, i, g, iteration) for i in range(len(g))] for p, g in zip(table.profiles, table.progress)])
 
 
-@pytest.mark.parametrize("rule", [Sequence(), VectorisedSequence()])
+@pytest.mark.parametrize("rule", [ByActionIndex(), VectorisedByActionIndex()])
 def test_a_large_table_takes_the_arrays_only_when_every_rule_gives_its_rewards(rule, monkeypatch):
     # 5 x 5 x 5 = 125 profiles, above PLAIN_PYTHON_PROFILES: a rule asked profile by profile is
     # asked within rows (the arrays would only convert its numbers); a rule with rewards is asked
@@ -205,7 +205,7 @@ def test_a_large_table_takes_the_arrays_only_when_every_rule_gives_its_rewards(r
     table = UtilityFunction()._checked_table(iteration, metrics, metrics.rules_in(iteration))
     monkeypatch.undo()
     assert len(table) == 125 > utility.PLAIN_PYTHON_PROFILES
-    assert taken == (["_array_table"] if isinstance(rule, VectorisedSequence) else ["rows"])
+    assert taken == (["_array_table"] if isinstance(rule, VectorisedByActionIndex) else ["rows"])
     assert _signed(table) == _signed(uncached_profiles(iteration, metrics, UtilityFunction()))
     assert table[-1] == (6.0, 6.0, 6.0)  # (x4, x4, x4): U = G R t / t_a = 1 * (5 + i) * 6 / (5 + i)
 

@@ -364,11 +364,6 @@ class UtilityTable(tuple):
 PLAIN_PYTHON_PROFILES = 64
 
 
-def _rewards(rule: Any, table: ProfileTable, durations: np.ndarray, iteration: Iteration) -> np.ndarray:
-    """R of ``rule`` in every profile, shape (profiles, agents): its ``rewards``."""
-    return np.asarray(rule.rewards(table, durations, iteration), dtype=float).reshape(table.G.shape)
-
-
 def _moving_without_time(table: ProfileTable, flat: list[float]) -> None:
     """Eq. 12 divides by the duration of every action with G != 0: raise InvalidGameError when
     one of them lasts 0 s (naming the G of the first such profile's action)."""
@@ -576,7 +571,7 @@ class UtilityFunction:
         if rules:  # sum(eps_m R_m) as Python sums it: 0 + eps_1 R_1 + ... (0 + -0.0 is 0.0)
             reward: Any = 0.0
             for w, rule in rules:
-                term = _rewards(rule, table, durations, iteration)
+                term = np.asarray(rule.rewards(table, durations, iteration), dtype=float).reshape(G.shape)  # R, (profiles, agents)
                 reward = reward + (term if w == 1.0 else w * term)
         else:
             reward = np.ones(G.shape)
